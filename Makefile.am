@@ -1,0 +1,52 @@
+# Makefile.am - libmpr, one non-recursive Makefile. Each area of the tree
+# keeps its rules in a fragment (AREA/local.mk) included below.
+ACLOCAL_AMFLAGS = -I m4
+
+AM_CPPFLAGS = -I$(top_srcdir)/libmpr -I$(top_builddir)
+AM_CFLAGS = $(MPR_CFLAGS) $(PTHREAD_CFLAGS)
+
+lib_LTLIBRARIES = libmpr.la
+libmpr_la_SOURCES =
+libmpr_la_LIBADD = $(PNG_LIBS)
+libmpr_la_LDFLAGS = -version-info $(MPR_LT_VERSION) -no-undefined
+libmpr_la_CPPFLAGS = $(AM_CPPFLAGS) $(PNG_CFLAGS)
+include_HEADERS = libmpr/mpr.h
+noinst_HEADERS =
+pkgconfig_DATA = mpr.pc
+
+bin_PROGRAMS =
+bin_SCRIPTS =
+noinst_PROGRAMS =
+noinst_LTLIBRARIES =
+check_PROGRAMS =
+check_LTLIBRARIES =
+dist_noinst_SCRIPTS =
+dist_noinst_DATA =
+TESTS =
+XFAIL_TESTS =
+EXTRA_DIST = README.md doc/ARCHITECTURE.md bench/RESULTS.md
+CLEANFILES =
+DISTCLEANFILES =
+BUILT_SOURCES =
+
+# Tests speak TAP (tests/tap.h for C, tests/srfi64-tap.scm for Scheme).
+LOG_DRIVER = env AM_TAP_AWK='$(AWK)' $(SHELL) $(top_srcdir)/build-aux/tap-driver.sh
+TEST_EXTENSIONS = .scm .sh
+SCM_LOG_DRIVER = $(LOG_DRIVER)
+SH_LOG_DRIVER = $(LOG_DRIVER)
+AM_TESTS_ENVIRONMENT = \
+	MPR_MODELS='$(MPR_MODELS)'; export MPR_MODELS; \
+	top_srcdir='$(abs_top_srcdir)'; export top_srcdir; \
+	top_builddir='$(abs_top_builddir)'; export top_builddir;
+
+AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)' \
+	--with-guile-site-dir='$${prefix}/share/guile/site/3.0'
+
+include libmpr/local.mk
+include libmpr/formats.mk
+include tests/local.mk
+include tests/formats.mk
+include cuda/local.mk
+include opencl/local.mk
+include guile/local.mk
+include bench/local.mk

@@ -1,0 +1,1 @@
+# bench/local.mk - rules for this area (included by Makefile.am)

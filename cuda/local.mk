@@ -1,0 +1,1 @@
+# cuda/local.mk - rules for this area (included by Makefile.am)

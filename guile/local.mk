@@ -1,0 +1,1 @@
+# guile/local.mk - rules for this area (included by Makefile.am)

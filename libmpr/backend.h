@@ -1,0 +1,82 @@
+/*
+ * backend.h - the internal backend interface (one vtable, one folder per
+ * backend). Public wrappers in backend.c check arguments and NULL slots, so
+ * a backend only implements what it has.
+ */
+#ifndef MPR_BACKEND_H
+#define MPR_BACKEND_H
+
+#include "mpr.h"
+#include "tape.h"
+#include "mpr-math.h"
+#include "mpr-sample.h"
+
+#include <stdarg.h>
+
+typedef struct mpr__backend_iface {
+    const char *name;
+    /* Creates the backend's private state in be->ctx for `device`. On
+     * failure returns a status and sets be's message (mpr__be_fail). */
+    mpr_status (*init)(mpr_backend *be, int device);
+    /* Frees be->ctx and every resource (device memory) it owns. */
+    void (*free)(mpr_backend *be);
+    /* (optional) Makes `tape` resident on the device; called by the render
+     * wrappers whenever the tape's serial differs from be->tape_serial. */
+    mpr_status (*upload)(mpr_backend *be, const mpr_tape *tape);
+    /* (optional) 2D render into a GRAY8 mask, view/params validated. */
+    mpr_status (*render_2d)(mpr_backend *be, const mpr_tape *tape,
+                            const mpr__xform *xf, const mpr_view *view,
+                            const mpr_render_params *params, mpr_image *mask);
+    /* (optional) 3D render; each output may be NULL; formats validated. */
+    mpr_status (*render_3d)(mpr_backend *be, const mpr_tape *tape,
+                            const mpr__xform *xf, const mpr_view *view,
+                            const mpr_render_params *params, mpr_image *depth,
+                            mpr_image *normals, mpr_image *shaded);
+} mpr__backend_iface;
+
+struct mpr_backend {
+    uint32_t magic;                  /* MPR__BACKEND_MAGIC while alive */
+    const mpr__backend_iface *iface;
+    void *ctx;
+    uint64_t tape_serial;            /* serial of the uploaded tape, 0 none */
+    char device[256];
+    char errmsg[1024];
+};
+
+#define MPR__BACKEND_MAGIC 0xbacc0de5u
+
+/* Records a failure on the backend (and as the thread's mpr_errmsg). */
+mpr_status mpr__be_fail(mpr_backend *be, mpr_status st, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* The thread's error message (status.c). */
+mpr_status mpr__fail(mpr_status st, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+mpr_status mpr__vfail(mpr_status st, const char *fmt, va_list ap);
+
+/* Builds the transform for a validated view. */
+void mpr__xform_from_view(const mpr_view *v, mpr__xform *x);
+
+/* Shading shared by all backends: gray level (0..1) of a unit normal. */
+static inline float mpr__shade(const float n[3], const float light[3]) {
+    float d = n[0] * light[0] + n[1] * light[1] + n[2] * light[2];
+    float l = 0.25f + 0.75f * (d > 0.0f ? d : 0.0f);
+    return l > 1.0f ? 1.0f : l;
+}
+
+/* The interfaces compiled in (NULL when absent). */
+extern const mpr__backend_iface mpr__cpu_iface;
+#ifdef MPR_HAVE_CUDA
+extern const mpr__backend_iface mpr__cuda_iface;
+#endif
+#ifdef MPR_HAVE_OPENCL
+extern const mpr__backend_iface mpr__opencl_iface;
+#endif
+
+#endif /* MPR_BACKEND_H */

@@ -1,0 +1,1 @@
+# libmpr/formats.mk - rules for this area (included by Makefile.am)

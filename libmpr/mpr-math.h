@@ -1,0 +1,166 @@
+/*
+ * mpr-math.h - the semantics of every opcode, written once for all backends.
+ *
+ * This header compiles as C11 (the CPU backend), as CUDA (nvcc defines
+ * __CUDACC__) and as OpenCL C (__OPENCL_VERSION__). It defines, per op:
+ *   - point evaluation            mpr_pt_<op>(a, b)           float
+ *   - interval evaluation         mpr_iv_<op>(a, b [, &choice]) sound
+ *                                 mpr_ivf_<op>(...)            fast
+ *   - forward-mode derivatives    mpr_dv_<op>(a, b)           value + grad
+ * and the sample-coordinate rule every backend uses.
+ *
+ * POINT SEMANTICS are IEEE single precision with C's functions (sqrt of a
+ * negative number is NaN, x/0 is +-Inf, ...), except min and max, which
+ * follow fmin/fmax: a NaN operand is ignored. A sample is "filled" iff
+ * f < 0, so NaN samples are empty.
+ *
+ * INTERVAL SEMANTICS. An interval [lo, hi] returned by a rule contains the
+ * value of the op at every point of the input box. The interval
+ * [-Inf, +Inf] ("full") is also the UNKNOWN interval: it is returned
+ * whenever the op may produce NaN somewhere in the box, and every rule
+ * maps a full input to a full output (min/max excepted: fmin ignores NaN).
+ * Hence a non-full interval never hides a NaN, which is what lets the
+ * renderer call a tile filled (hi < 0) or prune a min/max. Per-op rules at
+ * the domain edges (README "Interval rules" lists them):
+ *   +, -, *      endpoints; a NaN endpoint (Inf - Inf, 0 * Inf) -> full
+ *   /            divisor containing 0 -> full
+ *   sqrt, log    lower bound < 0 -> full; log(0) = -Inf
+ *   asin, acos   outside [-1, 1] -> full
+ *   sin, cos     exact extrema via the critical points k*pi/2, judged with
+ *                a margin (|x| > 1e4 or width >= 2 pi -> [-1, 1]);
+ *                an infinite endpoint -> full
+ *   tan          a pole possibly inside -> full
+ *   exp, atan    monotone; exp >= 0
+ *   atan2        the box touches the origin or the negative x axis
+ *                (the branch cut) -> [-pi, pi]; else the corners
+ *   pow          base >= 0: corners (monotone in each argument);
+ *                negative base: exact integer exponent handled, else full
+ *   mod          divisor containing 0 or Inf -> full; a point divisor
+ *                c > 0 within one period -> exact; else [0, c] / [c, 0]
+ * SOUND mode rounds every bound outward: + - * / sqrt by one ulp (zero
+ * results of + and - are exact and kept; the sign of a zero product tells
+ * the side), other functions by MPR_TRANS_ULPS ulps of the platform's
+ * documented error (CUDA uses its directed-rounding intrinsics instead for
+ * + - * / sqrt). FAST mode skips all rounding (round-to-nearest bounds).
+ */
+#ifndef MPR_MATH_H
+#define MPR_MATH_H
+
+/* ---- platform layer ---------------------------------------------- */
+
+#if defined(__OPENCL_VERSION__)
+#  define MPR_HD static inline
+#  define MPR_PRIVATE __private
+#  define MPR_INF INFINITY
+typedef uint mpr_u32;
+MPR_HD float mpr__bits_to_float(mpr_u32 u) { return as_float(u); }
+MPR_HD mpr_u32 mpr__float_to_bits(float f) { return as_uint(f); }
+#  define MPR_TRANS_ULPS 6
+#  define MPR_POW_ULPS 16
+#elif defined(__CUDACC__)
+#  define MPR_HD static __host__ __device__ __forceinline__
+#  define MPR_PRIVATE
+#  define MPR_INF __int_as_float(0x7f800000)
+#  include <stdint.h>
+#  include <math.h>
+typedef uint32_t mpr_u32;
+MPR_HD float mpr__bits_to_float(mpr_u32 u) {
+#  ifdef __CUDA_ARCH__
+    return __uint_as_float(u);
+#  else
+    float f; memcpy(&f, &u, 4); return f;
+#  endif
+}
+MPR_HD mpr_u32 mpr__float_to_bits(float f) {
+#  ifdef __CUDA_ARCH__
+    return __float_as_uint(f);
+#  else
+    mpr_u32 u; memcpy(&u, &f, 4); return u;
+#  endif
+}
+#  define MPR_TRANS_ULPS 4
+#  define MPR_POW_ULPS 8
+#else
+#  include <math.h>
+#  include <stdint.h>
+#  include <string.h>
+#  define MPR_HD static inline
+#  define MPR_PRIVATE
+#  define MPR_INF INFINITY
+typedef uint32_t mpr_u32;
+MPR_HD float mpr__bits_to_float(mpr_u32 u) { float f; memcpy(&f, &u, 4); return f; }
+MPR_HD mpr_u32 mpr__float_to_bits(float f) { mpr_u32 u; memcpy(&u, &f, 4); return u; }
+/* glibc documents <= 1 ulp for the float functions used here (libm's
+ * "known maximum errors" table for x86_64 and aarch64); 4 leaves margin
+ * for other C libraries of similar quality. */
+#  define MPR_TRANS_ULPS 4
+#  define MPR_POW_ULPS 8
+#endif
+
+#define MPR_PI_F     3.14159265358979323846f
+#define MPR_HALFPI_UP 1.57079637050628662109375f   /* float(pi/2) rounds up */
+#define MPR_PI_UP     3.1415927410125732421875f    /* float(pi) rounds up */
+#define MPR_DENORM_MIN 1.40129846e-45f
+
+typedef struct mpr_iv { float lo, hi; } mpr_iv;
+typedef struct mpr_dv { float v, dx, dy, dz; } mpr_dv;
+
+MPR_HD mpr_iv mpr_iv_make(float lo, float hi) { mpr_iv r; r.lo = lo; r.hi = hi; return r; }
+MPR_HD mpr_iv mpr_iv_full(void) { return mpr_iv_make(-MPR_INF, MPR_INF); }
+MPR_HD int mpr_iv_is_full(mpr_iv a) { return a.lo == -MPR_INF && a.hi == MPR_INF; }
+/* Any NaN bound means "unknown". */
+MPR_HD mpr_iv mpr_iv_norm(mpr_iv a) {
+    if (a.lo != a.lo || a.hi != a.hi) return mpr_iv_full();
+    return a;
+}
+
+/* The next float towards +Inf / -Inf (NaN and the infinity in that
+ * direction are kept; +-0 step to the smallest denormal). */
+MPR_HD float mpr__next_up(float x) {
+    if (x != x || x == MPR_INF) return x;
+    if (x == 0.0f) return MPR_DENORM_MIN;
+    mpr_u32 u = mpr__float_to_bits(x);
+    return mpr__bits_to_float(x > 0.0f ? u + 1u : u - 1u);
+}
+MPR_HD float mpr__next_dn(float x) { return -mpr__next_up(-x); }
+MPR_HD float mpr__ulps_up(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_up(x); return x; }
+MPR_HD float mpr__ulps_dn(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_dn(x); return x; }
+
+MPR_HD float mpr__min(float a, float b) { return (a < b || b != b) ? a : b; }
+MPR_HD float mpr__max(float a, float b) { return (a > b || b != b) ? a : b; }
+/* Plain comparisons for interval bounds, which are never NaN. */
+MPR_HD float mpr__lmin(float a, float b) { return a < b ? a : b; }
+MPR_HD float mpr__lmax(float a, float b) { return a > b ? a : b; }
+
+/* ---- point rules --------------------------------------------------- */
+
+MPR_HD float mpr_pt_neg(float a)    { return -a; }
+MPR_HD float mpr_pt_abs(float a)    { return fabs(a); }
+MPR_HD float mpr_pt_square(float a) { return a * a; }
+MPR_HD float mpr_pt_sqrt(float a)   { return sqrt(a); }
+MPR_HD float mpr_pt_sin(float a)    { return sin(a); }
+MPR_HD float mpr_pt_cos(float a)    { return cos(a); }
+MPR_HD float mpr_pt_tan(float a)    { return tan(a); }
+MPR_HD float mpr_pt_asin(float a)   { return asin(a); }
+MPR_HD float mpr_pt_acos(float a)   { return acos(a); }
+MPR_HD float mpr_pt_atan(float a)   { return atan(a); }
+MPR_HD float mpr_pt_exp(float a)    { return exp(a); }
+MPR_HD float mpr_pt_log(float a)    { return log(a); }
+MPR_HD float mpr_pt_copy(float a)   { return a; }
+MPR_HD float mpr_pt_add(float a, float b) { return a + b; }
+MPR_HD float mpr_pt_sub(float a, float b) { return a - b; }
+MPR_HD float mpr_pt_mul(float a, float b) { return a * b; }
+MPR_HD float mpr_pt_div(float a, float b) { return a / b; }
+MPR_HD float mpr_pt_min(float a, float b) { return mpr__min(a, b); }
+MPR_HD float mpr_pt_max(float a, float b) { return mpr__max(a, b); }
+MPR_HD float mpr_pt_atan2(float a, float b) { return atan2(a, b); }
+MPR_HD float mpr_pt_pow(float a, float b) { return pow(a, b); }
+MPR_HD float mpr_pt_mod(float a, float b) {
+    float r = fmod(a, b);
+    if (r != 0.0f && ((r < 0.0f) != (b < 0.0f))) r += b;
+    return r;
+}
+
+#include "mpr-math-rules.h"
+
+#endif /* MPR_MATH_H */

@@ -1,0 +1,464 @@
+/*
+ * mpr.h - the public interface of libmpr.
+ *
+ * libmpr renders closed-form implicit surfaces f(x, y, z) (f < 0 inside,
+ * f > 0 outside) with the hierarchical interval-arithmetic algorithm of
+ * Keeter, "Massively Parallel Rendering of Complex Closed-Form Implicit
+ * Surfaces" (SIGGRAPH 2020).
+ *
+ * The flow is  tree -> tape -> backend -> image:
+ *
+ *     mpr_tree *t = mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(
+ *                       mpr_tree_square(mpr_tree_x()),
+ *                       mpr_tree_square(mpr_tree_y()))),
+ *                   mpr_tree_const(1.0f));        // a unit circle
+ *     mpr_tape *tape = NULL;
+ *     if (mpr_tape_compile(t, &tape) != MPR_OK) { ... mpr_errmsg() ... }
+ *     mpr_tree_unref(t);                         // the tape is independent
+ *     mpr_backend *be = NULL;
+ *     mpr_backend_new("cpu", 0, &be);
+ *     mpr_view v;  mpr_view_init(&v, 512, 512, 0);
+ *     mpr_image img;  mpr_image_alloc(&img, 512, 512, MPR_PIXEL_GRAY8);
+ *     mpr_render_2d(be, tape, &v, NULL, &img);
+ *     mpr_image_write_png(&img, "circle.png");
+ *     mpr_image_release(&img); mpr_backend_free(be); mpr_tape_free(tape);
+ *
+ * Conventions used throughout:
+ *  - Fallible calls return an mpr_status (MPR_OK == 0) and write results
+ *    through OUT pointers, which are set to NULL (or zeroed) on failure.
+ *  - Free functions accept NULL and then do nothing.
+ *  - The library never prints and never exits; the detail of the most
+ *    recent failure is available from mpr_errmsg() (per thread) and, for
+ *    backend calls, from mpr_backend_errmsg() (per backend).
+ *  - Plain C11; no CUDA, OpenCL or Guile types appear here.
+ */
+#ifndef MPR_H
+#define MPR_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if defined(__GNUC__) && !defined(MPR_STATIC_BUILD)
+#define MPR_API __attribute__((visibility("default")))
+#else
+#define MPR_API
+#endif
+
+#define MPR_VERSION_MAJOR 0
+#define MPR_VERSION_MINOR 1
+#define MPR_VERSION_PATCH 0
+
+/* The library's version as "MAJOR.MINOR.PATCH". */
+MPR_API const char *mpr_version(void);
+
+/* ------------------------------------------------------------------ */
+/* Status codes                                                        */
+/* ------------------------------------------------------------------ */
+
+/* X(name, value, message). Values are fixed forever; new codes are
+ * appended. */
+#define MPR_STATUS_LIST(X)                                              \
+    X(OK,           0, "success")                                       \
+    X(ERR_NOMEM,    1, "out of memory")                                 \
+    X(ERR_INVALID,  2, "invalid argument")                              \
+    X(ERR_PARSE,    3, "malformed input")                               \
+    X(ERR_IO,       4, "input/output error")                            \
+    X(ERR_NOBACKEND,5, "backend not available")                         \
+    X(ERR_UNSUPPORTED, 6, "operation not supported by this backend")    \
+    X(ERR_LIMIT,    7, "resource limit exceeded")                       \
+    X(ERR_DEVICE,   8, "device error")                                  \
+    X(ERR_MISUSE,   9, "library misuse (freed or foreign handle)")      \
+    X(ERR_INTERNAL, 10, "internal error")
+
+typedef enum mpr_status {
+#define MPR__STATUS_ENUM(name, value, msg) MPR_##name = value,
+    MPR_STATUS_LIST(MPR__STATUS_ENUM)
+#undef MPR__STATUS_ENUM
+    MPR__STATUS_COUNT
+} mpr_status;
+
+/* "MPR_OK", "MPR_ERR_NOMEM", ...; "MPR_UNKNOWN" for values out of range. */
+MPR_API const char *mpr_status_name(mpr_status s);
+/* A short English sentence describing the status. Never NULL. */
+MPR_API const char *mpr_status_str(mpr_status s);
+/* The detailed message of the last failed call made by this thread
+ * (parsers put "LINE:COL: message" here). Valid until the next failing call
+ * on the same thread. Never NULL; "" when nothing failed yet. */
+MPR_API const char *mpr_errmsg(void);
+
+/* ------------------------------------------------------------------ */
+/* Opcodes                                                             */
+/* ------------------------------------------------------------------ */
+
+/* X(NAME, number, arity, sexp-name, vm-name). Numbers are part of the tape
+ * format and of the C API: fixed forever, new ops only appended. Arity 0 are
+ * leaves. COPY (tape-only) never appears in a tree: tape shortening uses it
+ * for a min/max whose branch was decided. */
+#define MPR_OPCODES(X)                                                  \
+    X(CONST,  1, 0, "const",  "const")                                  \
+    X(VAR_X,  2, 0, "x",      "var-x")                                  \
+    X(VAR_Y,  3, 0, "y",      "var-y")                                  \
+    X(VAR_Z,  4, 0, "z",      "var-z")                                  \
+    X(NEG,   10, 1, "neg",    "neg")                                    \
+    X(ABS,   11, 1, "abs",    "abs")                                    \
+    X(SQUARE,12, 1, "square", "square")                                 \
+    X(SQRT,  13, 1, "sqrt",   "sqrt")                                   \
+    X(SIN,   14, 1, "sin",    "sin")                                    \
+    X(COS,   15, 1, "cos",    "cos")                                    \
+    X(TAN,   16, 1, "tan",    "tan")                                    \
+    X(ASIN,  17, 1, "asin",   "asin")                                   \
+    X(ACOS,  18, 1, "acos",   "acos")                                   \
+    X(ATAN,  19, 1, "atan",   "atan")                                   \
+    X(EXP,   20, 1, "exp",    "exp")                                    \
+    X(LOG,   21, 1, "log",    "ln")                                     \
+    X(COPY,  30, 1, "copy",   "copy")                                   \
+    X(ADD,   40, 2, "+",      "add")                                    \
+    X(SUB,   41, 2, "-",      "sub")                                    \
+    X(MUL,   42, 2, "*",      "mul")                                    \
+    X(DIV,   43, 2, "/",      "div")                                    \
+    X(MIN,   44, 2, "min",    "min")                                    \
+    X(MAX,   45, 2, "max",    "max")                                    \
+    X(ATAN2, 46, 2, "atan2",  "atan2")                                  \
+    X(POW,   47, 2, "pow",    "pow")                                    \
+    X(MOD,   48, 2, "mod",    "mod")
+
+typedef enum mpr_op {
+    MPR_OP_INVALID = 0,
+#define MPR__OP_ENUM(name, num, arity, sx, vm) MPR_OP_##name = num,
+    MPR_OPCODES(MPR__OP_ENUM)
+#undef MPR__OP_ENUM
+    MPR_OP__MAX = 64
+} mpr_op;
+
+/* Arity (0, 1, 2) of an opcode, or -1 if the number is not an opcode. */
+MPR_API int mpr_op_arity(int op);
+/* Name in the S-expression format ("+", "sqrt", ...), or NULL. */
+MPR_API const char *mpr_op_name(int op);
+/* Name in the SSA (.vm) format ("add", "ln", ...), or NULL. */
+MPR_API const char *mpr_op_vm_name(int op);
+
+/* ------------------------------------------------------------------ */
+/* Trees                                                               */
+/* ------------------------------------------------------------------ */
+
+/*
+ * An mpr_tree is an immutable, reference-counted node of an expression DAG.
+ * Nodes are hash-consed: building the same expression twice yields the same
+ * node (pointer-equal). Construction folds constants and applies a few exact
+ * identities (x+0, x-0, x*1, x/1, min(a,a), max(a,a), -(-a), |(-a)|,
+ * (-a)^2, x*-1 -> -x). Of these only x+0 -> x can be told apart from the
+ * unfolded form, and only by the sign of a zero (-0 + 0 is +0).
+ *
+ * OWNERSHIP: constructors CONSUME one reference to each argument and return
+ * a new reference. Nested expressions therefore need no temporaries:
+ *     mpr_tree *t = mpr_tree_add(mpr_tree_x(), mpr_tree_const(1));
+ * To use a tree twice, take another reference first with mpr_tree_ref().
+ * Release the result with mpr_tree_unref().
+ *
+ * NULL: a constructor given a NULL argument releases its other arguments and
+ * returns NULL, so a whole expression can be checked once at the end. A
+ * constructor also returns NULL when memory runs out (mpr_errmsg() says so).
+ *
+ * THREADS: all tree functions may be called from any thread concurrently.
+ */
+typedef struct mpr_tree mpr_tree;
+
+MPR_API mpr_tree *mpr_tree_x(void);
+MPR_API mpr_tree *mpr_tree_y(void);
+MPR_API mpr_tree *mpr_tree_z(void);
+/* Any float, including +-Inf; NaN is accepted too (it propagates). */
+MPR_API mpr_tree *mpr_tree_const(float value);
+
+MPR_API mpr_tree *mpr_tree_neg(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_abs(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_square(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_sqrt(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_sin(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_cos(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_tan(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_asin(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_acos(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_atan(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_exp(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_log(mpr_tree *a);
+
+MPR_API mpr_tree *mpr_tree_add(mpr_tree *a, mpr_tree *b);
+MPR_API mpr_tree *mpr_tree_sub(mpr_tree *a, mpr_tree *b);
+MPR_API mpr_tree *mpr_tree_mul(mpr_tree *a, mpr_tree *b);
+MPR_API mpr_tree *mpr_tree_div(mpr_tree *a, mpr_tree *b);
+MPR_API mpr_tree *mpr_tree_min(mpr_tree *a, mpr_tree *b);
+MPR_API mpr_tree *mpr_tree_max(mpr_tree *a, mpr_tree *b);
+/* atan2(a, b): the angle of the point (b, a), like C's atan2(y, x). */
+MPR_API mpr_tree *mpr_tree_atan2(mpr_tree *a, mpr_tree *b);
+/* pow(a, b) as C's powf. */
+MPR_API mpr_tree *mpr_tree_pow(mpr_tree *a, mpr_tree *b);
+/* mod(a, b) = a - b * floor(a / b): the result has the sign of b. */
+MPR_API mpr_tree *mpr_tree_mod(mpr_tree *a, mpr_tree *b);
+
+/* Generic constructors by opcode (CONST, VAR_* and COPY are refused with
+ * NULL). Same ownership rules as above. */
+MPR_API mpr_tree *mpr_tree_unary(int op, mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_binary(int op, mpr_tree *a, mpr_tree *b);
+
+/* Takes another reference; returns t. NULL is returned unchanged. */
+MPR_API mpr_tree *mpr_tree_ref(mpr_tree *t);
+/* Drops one reference; the node (and, iteratively, its children) is freed
+ * when the last one goes. NULL is a no-op. */
+MPR_API void mpr_tree_unref(mpr_tree *t);
+
+/* Inspection (borrowed pointers, valid while t is). */
+MPR_API int       mpr_tree_op(const mpr_tree *t);
+MPR_API float     mpr_tree_value(const mpr_tree *t);   /* CONST only; else NaN */
+MPR_API const mpr_tree *mpr_tree_lhs(const mpr_tree *t); /* NULL for leaves */
+MPR_API const mpr_tree *mpr_tree_rhs(const mpr_tree *t); /* NULL unless binary */
+/* Number of distinct nodes reachable from t (constants and variables
+ * included). */
+MPR_API size_t    mpr_tree_size(const mpr_tree *t);
+
+/* ------------------------------------------------------------------ */
+/* Text formats                                                        */
+/* ------------------------------------------------------------------ */
+
+/*
+ * Three formats are read, two written (see README "Formats"):
+ *  MPR_FORMAT_SEXP  (max (- 0.5 (sqrt (+ (square x) (square y)))) ...)
+ *  MPR_FORMAT_VM    SSA text, one clause a line: "_id opcode operands..."
+ *  MPR_FORMAT_FREP  libfive's binary archive (read only); both its packed
+ *                   and its default opcode numbering are read, told apart
+ *                   by MPR_FREP_PACKED / MPR_FREP_DEFAULT in flags, or
+ *                   guessed (MPR_FREP_AUTO, the default; see README).
+ * MPR_FORMAT_AUTO sniffs the content.
+ */
+typedef enum mpr_format {
+    MPR_FORMAT_AUTO = 0,
+    MPR_FORMAT_SEXP = 1,
+    MPR_FORMAT_VM   = 2,
+    MPR_FORMAT_FREP = 3
+} mpr_format;
+
+#define MPR_FREP_AUTO    0u
+#define MPR_FREP_PACKED  1u
+#define MPR_FREP_DEFAULT 2u
+
+/* Parses `len` bytes of `data` (need not be NUL-terminated). On success
+ * *out holds a new reference. On failure *out is NULL, the status is
+ * MPR_ERR_PARSE (or MPR_ERR_NOMEM) and mpr_errmsg() reads
+ * "LINE:COL: message" (byte offset instead of line for .frep). Never
+ * returns a partial tree. `flags` takes MPR_FREP_*. */
+MPR_API mpr_status mpr_tree_parse(const char *data, size_t len,
+                                  mpr_format fmt, unsigned flags,
+                                  mpr_tree **out);
+/* Reads a file (format by extension .sexp/.vm/.frep, else sniffed, unless
+ * fmt says otherwise). Errors read "PATH:LINE:COL: message". */
+MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
+                                 unsigned flags, mpr_tree **out);
+/* Writes t as text in fmt (SEXP or VM). *out is a NUL-terminated string
+ * from malloc; the caller frees it with free(). *len (may be NULL) gets the
+ * length. The S-expression form writes shared subexpressions out again each
+ * time (use VM for large DAGs). Reading the text back gives the same DAG. */
+MPR_API mpr_status mpr_tree_print(const mpr_tree *t, mpr_format fmt,
+                                  char **out, size_t *len);
+
+/* ------------------------------------------------------------------ */
+/* Tapes                                                               */
+/* ------------------------------------------------------------------ */
+
+/*
+ * A tape is the compiled form of a tree: a straight-line list of clauses
+ * over numbered slots (see libmpr/tape.h for the exact layout). It is plain
+ * data, independent of the tree once compiled, and immutable; it may be
+ * shared by threads.
+ */
+typedef struct mpr_tape mpr_tape;
+
+typedef struct mpr_interval {
+    float lower, upper;
+} mpr_interval;
+
+/* Compiles t (borrowed). *out is owned by the caller: mpr_tape_free(). */
+MPR_API mpr_status mpr_tape_compile(const mpr_tree *t, mpr_tape **out);
+MPR_API void       mpr_tape_free(mpr_tape *t);
+
+/* Number of clauses (operations; constants and x, y, z are not clauses)
+ * and of slots (including the three reserved for x, y, z). */
+MPR_API size_t mpr_tape_clause_count(const mpr_tape *t);
+MPR_API size_t mpr_tape_slot_count(const mpr_tape *t);
+
+/* Evaluates the tape at one point. Thread-safe. Returns NaN for a NULL
+ * tape (or if scratch memory cannot be had for a huge tape). */
+MPR_API float mpr_tape_eval(const mpr_tape *t, float x, float y, float z);
+
+/* Evaluates n points: out[i] = f(xs[i], ys[i], zs[i]). */
+MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *t, size_t n,
+                                       const float *xs, const float *ys,
+                                       const float *zs, float *out);
+
+/* Interval evaluation over the box x * y * z, in the default sound mode.
+ * The result contains f(p) for every p in the box where f(p) is a number;
+ * the whole line [-Inf, +Inf] is returned whenever f may be NaN somewhere
+ * in the box (it is the "unknown" interval). */
+MPR_API mpr_interval mpr_tape_eval_interval(const mpr_tape *t, mpr_interval x,
+                                            mpr_interval y, mpr_interval z);
+
+/* Value and gradient at a point, by forward-mode differentiation:
+ * out[0] = f, out[1..3] = df/dx, df/dy, df/dz. */
+MPR_API mpr_status mpr_tape_eval_deriv(const mpr_tape *t, float x, float y,
+                                       float z, float out[4]);
+
+/* Evaluates t over the box with intervals and builds the shortened tape
+ * that is valid everywhere in it: min/max whose branch is decided become
+ * copies, dead clauses are dropped and slots are reallocated. *out is a new
+ * tape (free it with mpr_tape_free); *iv (may be NULL) gets the interval. */
+MPR_API mpr_status mpr_tape_shorten(const mpr_tape *t, mpr_interval x,
+                                    mpr_interval y, mpr_interval z,
+                                    mpr_interval *iv, mpr_tape **out);
+
+/* ------------------------------------------------------------------ */
+/* Images                                                              */
+/* ------------------------------------------------------------------ */
+
+typedef enum mpr_pixel_format {
+    MPR_PIXEL_GRAY8  = 1,   /* one byte per pixel */
+    MPR_PIXEL_GRAY16 = 2,   /* uint16_t per pixel, host byte order */
+    MPR_PIXEL_RGB8   = 3    /* three bytes per pixel, R G B */
+} mpr_pixel_format;
+
+/* A caller-owned pixel buffer. Row 0 is the top of the picture (largest y).
+ * stride is the distance between rows in bytes. */
+typedef struct mpr_image {
+    uint32_t width, height;
+    size_t stride;
+    mpr_pixel_format format;
+    void *data;
+} mpr_image;
+
+/* Bytes per pixel of a format, or 0 for an unknown one. */
+MPR_API size_t mpr_pixel_size(mpr_pixel_format f);
+/* Allocates a zeroed buffer (stride = width * pixel size). On failure img
+ * is zeroed. Release with mpr_image_release(). */
+MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t width,
+                                   uint32_t height, mpr_pixel_format f);
+/* Frees what mpr_image_alloc allocated and zeroes img. NULL is a no-op. */
+MPR_API void mpr_image_release(mpr_image *img);
+/* Writes img as PNG (8-bit gray, 16-bit gray, or 8-bit RGB). libpng errors
+ * come back as MPR_ERR_IO with libpng's message in mpr_errmsg(). */
+MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path);
+
+/* ------------------------------------------------------------------ */
+/* Views                                                               */
+/* ------------------------------------------------------------------ */
+
+/*
+ * Which points are sampled. For pixel (i, j) of a width x height image and
+ * depth layer k of `depth` layers:
+ *   1. normalized u = ((i + 0.5) / width - 0.5) * 2, likewise v from the
+ *      row counted from the BOTTOM (row 0 of the image is the top), and
+ *      w from k (k = depth - 1 is nearest the viewer);
+ *   2. world s = lower + (u + 1) / 2 * (upper - lower) per axis;
+ *      in 2D the z coordinate is (lower[2] + upper[2]) / 2;
+ *   3. the model point is (M (s, 1)) with its x, y, z divided by its w.
+ * Coordinates are computed in double and rounded to float once, the same
+ * way by every backend, so every backend samples exactly the same points.
+ * M defaults to the identity; the paper's benchmark camera sets M[3][2].
+ */
+typedef struct mpr_view {
+    uint32_t width, height, depth;
+    double lower[3], upper[3];
+    double matrix[4][4];        /* row-major: q = matrix * (x y z 1)^T */
+} mpr_view;
+
+/* Identity matrix, bounds [-1, 1] on every axis, the given size. */
+MPR_API void mpr_view_init(mpr_view *v, uint32_t width, uint32_t height,
+                           uint32_t depth);
+/* Sets the benchmark camera: M[3][2] = p, i.e. w = 1 + p * z. */
+MPR_API void mpr_view_perspective(mpr_view *v, double p);
+
+/* ------------------------------------------------------------------ */
+/* Rendering                                                           */
+/* ------------------------------------------------------------------ */
+
+typedef enum mpr_precision {
+    MPR_PRECISION_SOUND = 0,   /* f32, intervals rounded outward (default) */
+    MPR_PRECISION_FAST  = 1,   /* f32, round-to-nearest intervals */
+    MPR_PRECISION_F64   = 2    /* double intervals and points */
+} mpr_precision;
+
+#define MPR_STATS_LEVELS 4
+
+/* Counters a render fills in when asked (params.stats). Level 0 is the
+ * root tile level (64^2 or 64^3), then 8^2 (2D) or 16^3, 4^3 (3D). */
+typedef struct mpr_stats {
+    unsigned levels;                        /* levels used by this render */
+    uint32_t tile_size[MPR_STATS_LEVELS];   /* edge of a tile at each level */
+    uint64_t tiles[MPR_STATS_LEVELS];       /* evaluated with intervals */
+    uint64_t filled[MPR_STATS_LEVELS];
+    uint64_t empty[MPR_STATS_LEVELS];
+    uint64_t ambiguous[MPR_STATS_LEVELS];
+    uint64_t culled[MPR_STATS_LEVELS];      /* skipped by depth culling */
+    double   tape_sum[MPR_STATS_LEVELS];    /* sum of tape lengths used */
+    uint64_t points;                        /* per-point evaluations */
+    double   point_clauses;                 /* clauses walked per point, summed */
+    double   interval_clauses;              /* clauses walked by intervals */
+    uint64_t root_clauses;                  /* length of the full tape */
+    uint64_t samples;                       /* pixels (2D) or voxels (3D) */
+} mpr_stats;
+
+/* Optional parameters of a render; NULL means all defaults. Zero-fill it
+ * (or use mpr_render_params_init) and set what you need. */
+typedef struct mpr_render_params {
+    unsigned threads;          /* CPU: worker threads, 0 = all cores */
+    mpr_precision precision;
+    int brute;                 /* 1: every sample runs the whole tape */
+    mpr_stats *stats;          /* filled in if not NULL */
+    float light[3];            /* shading: direction towards the light;
+                                  all zero = default (-0.4, 0.5, 0.75) */
+} mpr_render_params;
+
+MPR_API void mpr_render_params_init(mpr_render_params *p);
+
+typedef struct mpr_backend mpr_backend;
+
+/* Creates a backend: "cpu" (always there), "cuda", "opencl". `device` picks
+ * the GPU (or OpenCL device; -1 = default). MPR_ERR_NOBACKEND when not
+ * compiled in or no device exists; mpr_errmsg() says which and why.
+ * Free with mpr_backend_free. A backend is used by one thread at a time. */
+MPR_API mpr_status mpr_backend_new(const char *name, int device,
+                                   mpr_backend **out);
+MPR_API void       mpr_backend_free(mpr_backend *be);
+/* The backend's name ("cpu", ...) and a description of its device. */
+MPR_API const char *mpr_backend_name(const mpr_backend *be);
+MPR_API const char *mpr_backend_device(const mpr_backend *be);
+/* Message of the backend's last failure; "" if none. */
+MPR_API const char *mpr_backend_errmsg(const mpr_backend *be);
+/* 1 if the named backend was compiled into this library. */
+MPR_API int mpr_backend_available(const char *name);
+/* Names of compiled-in backends, NULL-terminated. */
+MPR_API const char *const *mpr_backend_list(void);
+
+/* Renders a 2D slice into `mask` (MPR_PIXEL_GRAY8, view->width x
+ * view->height): 255 where f < 0 at the pixel centre, else 0. */
+MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape,
+                                 const mpr_view *view,
+                                 const mpr_render_params *params,
+                                 mpr_image *mask);
+
+/* Renders a view->width x height x depth volume seen along -z. Each output
+ * may be NULL (not wanted). depth: MPR_PIXEL_GRAY16, 0 where no voxel is
+ * filled else (z index + 1) of the nearest filled voxel. normals:
+ * MPR_PIXEL_RGB8, (n + 1) / 2 * 255 of the unit screen-space normal (0 0 0
+ * where empty). shaded: MPR_PIXEL_GRAY8 or MPR_PIXEL_RGB8, directional plus
+ * ambient light. */
+MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape,
+                                 const mpr_view *view,
+                                 const mpr_render_params *params,
+                                 mpr_image *depth, mpr_image *normals,
+                                 mpr_image *shaded);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* MPR_H */

@@ -1,0 +1,313 @@
+/*
+ * tree.c - hash-consed, reference-counted expression nodes.
+ *
+ * Every live node is in one global table keyed by (op, value, children), so
+ * structurally equal expressions share one node. Children are compared by
+ * identity, which hash-consing makes equivalent to structural equality.
+ * Nothing here depends on the numeric value of an address except the
+ * table's bucket placement, so tapes compiled from the same input are the
+ * same on every run.
+ *
+ * Reference counts are atomic. The 1 -> 0 transition only happens under
+ * the table lock, and lookups take their new reference under the same
+ * lock, so a node is never found while it is being freed.
+ */
+#include "config.h"
+#include "backend.h"
+#include "util.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+
+struct mpr_tree {
+    atomic_uint rc;
+    uint8_t op;
+    float value;
+    uint64_t hash;
+    struct mpr_tree *a, *b;
+    struct mpr_tree *next;      /* bucket chain; free list while dying */
+};
+
+static pthread_mutex_t mpr__table_lock = PTHREAD_MUTEX_INITIALIZER;
+static struct mpr_tree **mpr__buckets;
+static size_t mpr__nbuckets, mpr__nnodes;
+
+MPR_API int mpr_op_arity(int op) {
+    switch (op) {
+#define MPR__AR(name, num, arity, sx, vm) case num: return arity;
+    MPR_OPCODES(MPR__AR)
+#undef MPR__AR
+    default: return -1;
+    }
+}
+
+MPR_API const char *mpr_op_name(int op) {
+    switch (op) {
+#define MPR__NM(name, num, arity, sx, vm) case num: return sx;
+    MPR_OPCODES(MPR__NM)
+#undef MPR__NM
+    default: return NULL;
+    }
+}
+
+MPR_API const char *mpr_op_vm_name(int op) {
+    switch (op) {
+#define MPR__VN(name, num, arity, sx, vm) case num: return vm;
+    MPR_OPCODES(MPR__VN)
+#undef MPR__VN
+    default: return NULL;
+    }
+}
+
+static uint32_t mpr__fbits(float f) { uint32_t u; memcpy(&u, &f, 4); return u; }
+
+static uint64_t mpr__hash(int op, float value, const mpr_tree *a, const mpr_tree *b) {
+    uint64_t h = 0x9e3779b97f4a7c15ULL * (uint64_t)(op + 1);
+    h ^= mpr__fbits(value) + 0x632be59bd9b4e019ULL + (h << 6) + (h >> 2);
+    h ^= (uint64_t)(uintptr_t)a * 0xff51afd7ed558ccdULL + (h << 6) + (h >> 2);
+    h ^= (uint64_t)(uintptr_t)b * 0xc4ceb9fe1a85ec53ULL + (h << 6) + (h >> 2);
+    h ^= h >> 29;
+    return h;
+}
+
+/* Called with the lock held. Failure to grow is harmless. */
+static void mpr__table_grow(void) {
+    size_t n = mpr__nbuckets ? mpr__nbuckets * 2 : 4096;
+    struct mpr_tree **nb = calloc(n, sizeof *nb);
+    if (!nb) return;
+    for (size_t i = 0; i < mpr__nbuckets; i++) {
+        struct mpr_tree *t = mpr__buckets[i];
+        while (t) {
+            struct mpr_tree *next = t->next;
+            size_t j = t->hash & (n - 1);
+            t->next = nb[j]; nb[j] = t;
+            t = next;
+        }
+    }
+    free(mpr__buckets);
+    mpr__buckets = nb;
+    mpr__nbuckets = n;
+}
+
+/* Finds or creates the node; consumes the references to a and b. */
+static mpr_tree *mpr__intern(int op, float value, mpr_tree *a, mpr_tree *b) {
+    uint64_t h = mpr__hash(op, value, a, b);
+    uint32_t vb = mpr__fbits(value);
+    pthread_mutex_lock(&mpr__table_lock);
+    if (mpr__nbuckets == 0 || mpr__nnodes > mpr__nbuckets) mpr__table_grow();
+    if (mpr__nbuckets == 0) {
+        pthread_mutex_unlock(&mpr__table_lock);
+        mpr_tree_unref(a); mpr_tree_unref(b);
+        mpr__fail(MPR_ERR_NOMEM, "out of memory building a tree");
+        return NULL;
+    }
+    size_t i = h & (mpr__nbuckets - 1);
+    for (mpr_tree *t = mpr__buckets[i]; t; t = t->next) {
+        if (t->hash == h && t->op == op && t->a == a && t->b == b &&
+            mpr__fbits(t->value) == vb) {
+            atomic_fetch_add(&t->rc, 1);
+            pthread_mutex_unlock(&mpr__table_lock);
+            /* The existing node already holds its children. */
+            mpr_tree_unref(a); mpr_tree_unref(b);
+            return t;
+        }
+    }
+    mpr_tree *t = malloc(sizeof *t);
+    if (!t) {
+        pthread_mutex_unlock(&mpr__table_lock);
+        mpr_tree_unref(a); mpr_tree_unref(b);
+        mpr__fail(MPR_ERR_NOMEM, "out of memory building a tree");
+        return NULL;
+    }
+    atomic_init(&t->rc, 1);
+    t->op = (uint8_t)op;
+    t->value = value;
+    t->hash = h;
+    t->a = a; t->b = b;
+    t->next = mpr__buckets[i];
+    mpr__buckets[i] = t;
+    mpr__nnodes++;
+    pthread_mutex_unlock(&mpr__table_lock);
+    return t;
+}
+
+static void mpr__table_remove(mpr_tree *t) {
+    mpr_tree **p = &mpr__buckets[t->hash & (mpr__nbuckets - 1)];
+    while (*p && *p != t) p = &(*p)->next;
+    if (*p) *p = t->next;
+    mpr__nnodes--;
+}
+
+MPR_API mpr_tree *mpr_tree_ref(mpr_tree *t) {
+    if (t) atomic_fetch_add(&t->rc, 1);
+    return t;
+}
+
+MPR_API void mpr_tree_unref(mpr_tree *t) {
+    if (!t) return;
+    unsigned old = atomic_load(&t->rc);
+    while (old > 1)
+        if (atomic_compare_exchange_weak(&t->rc, &old, old - 1)) return;
+    pthread_mutex_lock(&mpr__table_lock);
+    if (atomic_fetch_sub(&t->rc, 1) != 1) {
+        pthread_mutex_unlock(&mpr__table_lock);
+        return;
+    }
+    /* Free iteratively: dying nodes are chained through `next`, so even a
+     * chain of millions of nodes uses no stack. */
+    mpr__table_remove(t);
+    t->next = NULL;
+    mpr_tree *dying = t;
+    while (dying) {
+        mpr_tree *n = dying;
+        dying = n->next;
+        /* a == b holds two references, dropped one at a time. */
+        mpr_tree *kids[2] = {n->a, n->b};
+        for (int k = 0; k < 2; k++) {
+            mpr_tree *c = kids[k];
+            if (c && atomic_fetch_sub(&c->rc, 1) == 1) {
+                mpr__table_remove(c);
+                c->next = dying;
+                dying = c;
+            }
+        }
+        free(n);
+    }
+    pthread_mutex_unlock(&mpr__table_lock);
+}
+
+MPR_API mpr_tree *mpr_tree_x(void) { return mpr__intern(MPR_OP_VAR_X, 0.0f, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_y(void) { return mpr__intern(MPR_OP_VAR_Y, 0.0f, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_z(void) { return mpr__intern(MPR_OP_VAR_Z, 0.0f, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_const(float v) { return mpr__intern(MPR_OP_CONST, v, NULL, NULL); }
+
+static int mpr__is_const(const mpr_tree *t, float v) {
+    return t->op == MPR_OP_CONST && t->value == v;
+}
+
+/* Returns `keep` after dropping `drop` (both consumed references). */
+static mpr_tree *mpr__pick(mpr_tree *keep, mpr_tree *drop) {
+    mpr_tree_unref(drop);
+    return keep;
+}
+
+MPR_API mpr_tree *mpr_tree_unary(int op, mpr_tree *a) {
+    if (!a) return NULL;
+    if (mpr_op_arity(op) != 1 || op == MPR_OP_COPY) {
+        mpr_tree_unref(a);
+        mpr__fail(MPR_ERR_INVALID, "opcode %d is not a unary operation", op);
+        return NULL;
+    }
+    if (a->op == MPR_OP_CONST) {
+        float v = mpr__pt_op(op, a->value, 0.0f);
+        mpr_tree_unref(a);
+        return mpr_tree_const(v);
+    }
+    switch (op) {
+    case MPR_OP_NEG:
+        if (a->op == MPR_OP_NEG) return mpr__pick(mpr_tree_ref(a->a), a);
+        break;
+    case MPR_OP_ABS:
+        if (a->op == MPR_OP_NEG) return mpr__pick(mpr_tree_unary(MPR_OP_ABS, mpr_tree_ref(a->a)), a);
+        if (a->op == MPR_OP_ABS) return a;
+        break;
+    case MPR_OP_SQUARE:
+        if (a->op == MPR_OP_NEG) return mpr__pick(mpr_tree_unary(MPR_OP_SQUARE, mpr_tree_ref(a->a)), a);
+        break;
+    default:
+        break;
+    }
+    return mpr__intern(op, 0.0f, a, NULL);
+}
+
+MPR_API mpr_tree *mpr_tree_binary(int op, mpr_tree *a, mpr_tree *b) {
+    if (!a || !b) {
+        mpr_tree_unref(a); mpr_tree_unref(b);
+        return NULL;
+    }
+    if (mpr_op_arity(op) != 2) {
+        mpr_tree_unref(a); mpr_tree_unref(b);
+        mpr__fail(MPR_ERR_INVALID, "opcode %d is not a binary operation", op);
+        return NULL;
+    }
+    if (a->op == MPR_OP_CONST && b->op == MPR_OP_CONST) {
+        float v = mpr__pt_op(op, a->value, b->value);
+        mpr_tree_unref(a); mpr_tree_unref(b);
+        return mpr_tree_const(v);
+    }
+    /* Identities that hold for every float (NaN and -0 included, except
+     * x + 0, which maps -0 to +0; see mpr.h). */
+    switch (op) {
+    case MPR_OP_ADD:
+        if (mpr__is_const(b, 0.0f)) return mpr__pick(a, b);
+        if (mpr__is_const(a, 0.0f)) return mpr__pick(b, a);
+        break;
+    case MPR_OP_SUB:
+        if (mpr__is_const(b, 0.0f) && !signbit(b->value)) return mpr__pick(a, b);
+        break;
+    case MPR_OP_MUL:
+        if (mpr__is_const(b, 1.0f)) return mpr__pick(a, b);
+        if (mpr__is_const(a, 1.0f)) return mpr__pick(b, a);
+        if (mpr__is_const(b, -1.0f)) return mpr__pick(mpr_tree_unary(MPR_OP_NEG, a), b);
+        if (mpr__is_const(a, -1.0f)) return mpr__pick(mpr_tree_unary(MPR_OP_NEG, b), a);
+        break;
+    case MPR_OP_DIV:
+        if (mpr__is_const(b, 1.0f)) return mpr__pick(a, b);
+        break;
+    case MPR_OP_MIN:
+    case MPR_OP_MAX:
+        if (a == b) return mpr__pick(a, b);
+        break;
+    default:
+        break;
+    }
+    return mpr__intern(op, 0.0f, a, b);
+}
+
+#define MPR__UNARY(fn, OP) \
+    MPR_API mpr_tree *mpr_tree_##fn(mpr_tree *a) { return mpr_tree_unary(MPR_OP_##OP, a); }
+#define MPR__BINARY(fn, OP) \
+    MPR_API mpr_tree *mpr_tree_##fn(mpr_tree *a, mpr_tree *b) { return mpr_tree_binary(MPR_OP_##OP, a, b); }
+MPR__UNARY(neg, NEG) MPR__UNARY(abs, ABS) MPR__UNARY(square, SQUARE)
+MPR__UNARY(sqrt, SQRT) MPR__UNARY(sin, SIN) MPR__UNARY(cos, COS) MPR__UNARY(tan, TAN)
+MPR__UNARY(asin, ASIN) MPR__UNARY(acos, ACOS) MPR__UNARY(atan, ATAN)
+MPR__UNARY(exp, EXP) MPR__UNARY(log, LOG)
+MPR__BINARY(add, ADD) MPR__BINARY(sub, SUB) MPR__BINARY(mul, MUL) MPR__BINARY(div, DIV)
+MPR__BINARY(min, MIN) MPR__BINARY(max, MAX) MPR__BINARY(atan2, ATAN2)
+MPR__BINARY(pow, POW) MPR__BINARY(mod, MOD)
+
+MPR_API int mpr_tree_op(const mpr_tree *t) { return t ? t->op : MPR_OP_INVALID; }
+MPR_API float mpr_tree_value(const mpr_tree *t) {
+    return (t && t->op == MPR_OP_CONST) ? t->value : NAN;
+}
+MPR_API const mpr_tree *mpr_tree_lhs(const mpr_tree *t) { return t ? t->a : NULL; }
+MPR_API const mpr_tree *mpr_tree_rhs(const mpr_tree *t) { return t ? t->b : NULL; }
+
+MPR_API size_t mpr_tree_size(const mpr_tree *t) {
+    if (!t) return 0;
+    mpr__pmap seen;
+    if (mpr__pmap_init(&seen, 1024) != 0) return 0;
+    size_t cap = 1024, n = 0, count = 0;
+    const mpr_tree **stack = malloc(cap * sizeof *stack);
+    if (!stack) { mpr__pmap_free(&seen); return 0; }
+    stack[n++] = t;
+    while (n) {
+        const mpr_tree *u = stack[--n];
+        if (mpr__pmap_get(&seen, u)) continue;
+        if (mpr__pmap_put(&seen, u, 0) != 0) { count = 0; break; }
+        count++;
+        if (n + 2 > cap) {
+            const mpr_tree **ns = realloc(stack, 2 * cap * sizeof *stack);
+            if (!ns) { count = 0; break; }
+            stack = ns; cap *= 2;
+        }
+        if (u->a) stack[n++] = u->a;
+        if (u->b) stack[n++] = u->b;
+    }
+    free(stack);
+    mpr__pmap_free(&seen);
+    return count;
+}

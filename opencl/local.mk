@@ -1,0 +1,1 @@
+# opencl/local.mk - rules for this area (included by Makefile.am)

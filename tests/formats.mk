@@ -1,0 +1,1 @@
+# tests/formats.mk - rules for this area (included by Makefile.am)
