@@ -99,6 +99,9 @@ int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
                       mpr__shorten_scratch *s, mpr_clause *out_clauses,
                       mpr__tape *out);
 
+/* A fresh, process-unique tape serial (never 0). */
+uint64_t mpr__tape_new_serial(void);
+
 /* Validates a public handle; NULL if it is not a live tape. */
 const mpr__tape *mpr__tape_get(const mpr_tape *t);
 

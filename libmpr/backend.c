@@ -1,0 +1,211 @@
+/*
+ * backend.c - the registry of backends and the public render wrappers.
+ * Wrappers validate everything a backend would otherwise have to, so each
+ * backend sees only well-formed requests.
+ */
+#include "config.h"
+#include "backend.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const mpr__backend_iface *const mpr__ifaces[] = {
+    &mpr__cpu_iface,
+#ifdef MPR_HAVE_CUDA
+    &mpr__cuda_iface,
+#endif
+#ifdef MPR_HAVE_OPENCL
+    &mpr__opencl_iface,
+#endif
+    NULL
+};
+
+static const char *const mpr__names[] = {
+    "cpu",
+#ifdef MPR_HAVE_CUDA
+    "cuda",
+#endif
+#ifdef MPR_HAVE_OPENCL
+    "opencl",
+#endif
+    NULL
+};
+
+MPR_API const char *const *mpr_backend_list(void) { return mpr__names; }
+
+static const mpr__backend_iface *mpr__find(const char *name) {
+    for (int i = 0; mpr__ifaces[i]; i++)
+        if (strcmp(mpr__ifaces[i]->name, name) == 0) return mpr__ifaces[i];
+    return NULL;
+}
+
+MPR_API int mpr_backend_available(const char *name) { return name && mpr__find(name) != NULL; }
+
+MPR_API mpr_status mpr_backend_new(const char *name, int device, mpr_backend **out) {
+    if (!out) return mpr__fail(MPR_ERR_INVALID, "mpr_backend_new: out is NULL");
+    *out = NULL;
+    if (!name) return mpr__fail(MPR_ERR_INVALID, "mpr_backend_new: name is NULL");
+    const mpr__backend_iface *ifc = mpr__find(name);
+    if (!ifc) {
+        if (!strcmp(name, "cuda"))
+            return mpr__fail(MPR_ERR_NOBACKEND, "backend 'cuda' is not compiled in: "
+                             "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda");
+        if (!strcmp(name, "opencl"))
+            return mpr__fail(MPR_ERR_NOBACKEND, "backend 'opencl' is not compiled in: install "
+                             "ocl-icd-opencl-dev and opencl-headers and reconfigure with --with-opencl");
+        return mpr__fail(MPR_ERR_NOBACKEND, "unknown backend '%s' (known: cpu, cuda, opencl)", name);
+    }
+    mpr_backend *be = calloc(1, sizeof *be);
+    if (!be) return mpr__fail(MPR_ERR_NOMEM, "out of memory creating a backend");
+    be->magic = MPR__BACKEND_MAGIC;
+    be->iface = ifc;
+    mpr_status st = ifc->init(be, device);
+    if (st != MPR_OK) {
+        /* init leaves nothing allocated on failure; keep its message. */
+        be->magic = 0;
+        free(be);
+        return st;
+    }
+    *out = be;
+    return MPR_OK;
+}
+
+static int mpr__be_ok(const mpr_backend *be) { return be && be->magic == MPR__BACKEND_MAGIC; }
+
+MPR_API void mpr_backend_free(mpr_backend *be) {
+    if (!mpr__be_ok(be)) return;
+    be->iface->free(be);
+    be->magic = 0;
+    free(be);
+}
+
+MPR_API const char *mpr_backend_name(const mpr_backend *be) {
+    return mpr__be_ok(be) ? be->iface->name : "";
+}
+MPR_API const char *mpr_backend_device(const mpr_backend *be) {
+    return mpr__be_ok(be) ? be->device : "";
+}
+MPR_API const char *mpr_backend_errmsg(const mpr_backend *be) {
+    return mpr__be_ok(be) ? be->errmsg : "not a backend";
+}
+
+MPR_API void mpr_view_init(mpr_view *v, uint32_t w, uint32_t h, uint32_t d) {
+    if (!v) return;
+    memset(v, 0, sizeof *v);
+    v->width = w; v->height = h; v->depth = d;
+    for (int a = 0; a < 3; a++) { v->lower[a] = -1.0; v->upper[a] = 1.0; }
+    for (int r = 0; r < 4; r++) v->matrix[r][r] = 1.0;
+}
+
+MPR_API void mpr_view_perspective(mpr_view *v, double p) {
+    if (v) v->matrix[3][2] = p;
+}
+
+MPR_API void mpr_render_params_init(mpr_render_params *p) {
+    if (p) memset(p, 0, sizeof *p);
+}
+
+void mpr__xform_from_view(const mpr_view *v, mpr__xform *x) {
+    memset(x, 0, sizeof *x);
+    int id = 1;
+    for (int r = 0; r < 4; r++)
+        for (int c = 0; c < 4; c++) {
+            x->m[4 * r + c] = v->matrix[r][c];
+            if (v->matrix[r][c] != (r == c ? 1.0 : 0.0)) id = 0;
+        }
+    x->identity = id;
+    uint32_t n[3] = {v->width, v->height, v->depth ? v->depth : 1};
+    for (int a = 0; a < 3; a++) {
+        x->lo[a] = v->lower[a];
+        x->step[a] = (v->upper[a] - v->lower[a]) / (double)n[a];
+    }
+    x->z2d = 0.5 * (v->lower[2] + v->upper[2]);
+}
+
+static mpr_status mpr__check_view(mpr_backend *be, const mpr_view *v, int is3d) {
+    if (!v) return mpr__be_fail(be, MPR_ERR_INVALID, "view is NULL");
+    if (v->width == 0 || v->height == 0 || (is3d && v->depth == 0))
+        return mpr__be_fail(be, MPR_ERR_INVALID, "view size %ux%ux%u has a zero side",
+                            v->width, v->height, v->depth);
+    if (v->width > 65536 || v->height > 65536 || v->depth > 65535)
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "view size %ux%ux%u exceeds 65536 per side "
+                            "(65535 in depth)", v->width, v->height, v->depth);
+    for (int a = 0; a < 3; a++)
+        if (!isfinite(v->lower[a]) || !isfinite(v->upper[a]) || !(v->lower[a] <= v->upper[a]))
+            return mpr__be_fail(be, MPR_ERR_INVALID, "bounds of axis %c are not finite and ordered",
+                                "xyz"[a]);
+    for (int r = 0; r < 4; r++)
+        for (int c = 0; c < 4; c++)
+            if (!isfinite(v->matrix[r][c]))
+                return mpr__be_fail(be, MPR_ERR_INVALID, "view matrix has a non-finite entry");
+    return MPR_OK;
+}
+
+static mpr_status mpr__check_image(mpr_backend *be, const mpr_image *img, const mpr_view *v,
+                                   const char *what, int fmt_a, int fmt_b) {
+    if (!img) return MPR_OK;
+    if (!img->data) return mpr__be_fail(be, MPR_ERR_INVALID, "%s image has no data", what);
+    if ((int)img->format != fmt_a && (int)img->format != fmt_b)
+        return mpr__be_fail(be, MPR_ERR_INVALID, "%s image has the wrong pixel format", what);
+    if (img->width != v->width || img->height != v->height)
+        return mpr__be_fail(be, MPR_ERR_INVALID, "%s image is %ux%u, the view %ux%u", what,
+                            img->width, img->height, v->width, v->height);
+    if (img->stride < (size_t)img->width * mpr_pixel_size(img->format))
+        return mpr__be_fail(be, MPR_ERR_INVALID, "%s image stride is too small", what);
+    return MPR_OK;
+}
+
+static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
+                               const mpr_render_params *params) {
+    if (!mpr__tape_get(tape)) return mpr__be_fail(be, MPR_ERR_INVALID, "not a live tape");
+    if (params && (params->precision < MPR_PRECISION_SOUND || params->precision > MPR_PRECISION_F64))
+        return mpr__be_fail(be, MPR_ERR_INVALID, "unknown precision %d", (int)params->precision);
+    if (params && params->stats) memset(params->stats, 0, sizeof *params->stats);
+    if (be->iface->upload && be->tape_serial != tape->serial) {
+        be->tape_serial = 0;
+        mpr_status st = be->iface->upload(be, tape);
+        if (st != MPR_OK) return st;
+        be->tape_serial = tape->serial;
+    }
+    be->errmsg[0] = 0;
+    return MPR_OK;
+}
+
+MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr_view *view,
+                                 const mpr_render_params *params, mpr_image *mask) {
+    if (!mpr__be_ok(be)) return mpr__fail(MPR_ERR_MISUSE, "mpr_render_2d: not a live backend");
+    mpr_status st = mpr__check_view(be, view, 0);
+    if (st) return st;
+    if (!mask) return mpr__be_fail(be, MPR_ERR_INVALID, "mask image is NULL");
+    if ((st = mpr__check_image(be, mask, view, "mask", MPR_PIXEL_GRAY8, MPR_PIXEL_GRAY8))) return st;
+    if (!be->iface->render_2d)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render 2D", be->iface->name);
+    if ((st = mpr__prepare(be, tape, params))) return st;
+    mpr_render_params defaults;
+    mpr_render_params_init(&defaults);
+    mpr__xform xf;
+    mpr__xform_from_view(view, &xf);
+    return be->iface->render_2d(be, tape, &xf, view, params ? params : &defaults, mask);
+}
+
+MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_view *view,
+                                 const mpr_render_params *params, mpr_image *depth,
+                                 mpr_image *normals, mpr_image *shaded) {
+    if (!mpr__be_ok(be)) return mpr__fail(MPR_ERR_MISUSE, "mpr_render_3d: not a live backend");
+    mpr_status st = mpr__check_view(be, view, 1);
+    if (st) return st;
+    if ((st = mpr__check_image(be, depth, view, "depth", MPR_PIXEL_GRAY16, MPR_PIXEL_GRAY16)) ||
+        (st = mpr__check_image(be, normals, view, "normals", MPR_PIXEL_RGB8, MPR_PIXEL_RGB8)) ||
+        (st = mpr__check_image(be, shaded, view, "shaded", MPR_PIXEL_GRAY8, MPR_PIXEL_RGB8)))
+        return st;
+    if (!be->iface->render_3d)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render 3D", be->iface->name);
+    if ((st = mpr__prepare(be, tape, params))) return st;
+    mpr_render_params defaults;
+    mpr_render_params_init(&defaults);
+    mpr__xform xf;
+    mpr__xform_from_view(view, &xf);
+    return be->iface->render_3d(be, tape, &xf, view, params ? params : &defaults, depth, normals,
+                                shaded);
+}

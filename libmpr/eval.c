@@ -1,0 +1,239 @@
+/*
+ * eval.c - CPU tape evaluators: point, batch (SIMD-friendly arrays),
+ * interval and forward-mode derivatives, plus the public entry points.
+ * The op rules come from mpr-math.h; only the loops are here.
+ */
+#include "config.h"
+#include "eval.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static inline float mpr__arg(const mpr__tape *t, const float *slots, uint32_t v, int is_const) {
+    return is_const ? t->consts[v] : slots[v];
+}
+
+float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float z) {
+    if (t->out_is_const) return t->consts[t->out];
+    slots[0] = x; slots[1] = y; slots[2] = z;
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        float a = mpr__arg(t, slots, c->a, c->flags & MPR_ARG_A_CONST);
+        float b = mpr__arg(t, slots, c->b, c->flags & MPR_ARG_B_CONST);
+        slots[c->out] = mpr__pt_op(c->op, a, b);
+    }
+    return slots[t->out];
+}
+
+/* One loop per op and operand kind; the compiler vectorizes each. */
+#define MPR__LOOP1(F)                                                      \
+    do {                                                                   \
+        if (c->flags & MPR_ARG_A_CONST) {                                  \
+            float av = t->consts[c->a];                                    \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(av);                 \
+        } else {                                                           \
+            const float *A = slots + (size_t)c->a * MPR_BATCH;             \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k]);               \
+        }                                                                  \
+    } while (0)
+#define MPR__LOOP2(F)                                                      \
+    do {                                                                   \
+        const float *A = slots + (size_t)c->a * MPR_BATCH;                 \
+        const float *B = slots + (size_t)c->b * MPR_BATCH;                 \
+        if (c->flags & MPR_ARG_A_CONST) {                                  \
+            float av = t->consts[c->a];                                    \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k]);           \
+        } else if (c->flags & MPR_ARG_B_CONST) {                           \
+            float bv = t->consts[c->b];                                    \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv);           \
+        } else {                                                           \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k]);         \
+        }                                                                  \
+    } while (0)
+
+void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
+                     const float *x, const float *y, const float *z, float *out) {
+    if (t->out_is_const) {
+        for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];
+        return;
+    }
+    memcpy(slots, x, n * sizeof *x);
+    memcpy(slots + MPR_BATCH, y, n * sizeof *y);
+    memcpy(slots + 2 * MPR_BATCH, z, n * sizeof *z);
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        float *o = slots + (size_t)c->out * MPR_BATCH;
+        switch (c->op) {
+        case MPR_OP_NEG:    MPR__LOOP1(mpr_pt_neg); break;
+        case MPR_OP_ABS:    MPR__LOOP1(mpr_pt_abs); break;
+        case MPR_OP_SQUARE: MPR__LOOP1(mpr_pt_square); break;
+        case MPR_OP_SQRT:   MPR__LOOP1(mpr_pt_sqrt); break;
+        case MPR_OP_SIN:    MPR__LOOP1(mpr_pt_sin); break;
+        case MPR_OP_COS:    MPR__LOOP1(mpr_pt_cos); break;
+        case MPR_OP_TAN:    MPR__LOOP1(mpr_pt_tan); break;
+        case MPR_OP_ASIN:   MPR__LOOP1(mpr_pt_asin); break;
+        case MPR_OP_ACOS:   MPR__LOOP1(mpr_pt_acos); break;
+        case MPR_OP_ATAN:   MPR__LOOP1(mpr_pt_atan); break;
+        case MPR_OP_EXP:    MPR__LOOP1(mpr_pt_exp); break;
+        case MPR_OP_LOG:    MPR__LOOP1(mpr_pt_log); break;
+        case MPR_OP_COPY:   MPR__LOOP1(mpr_pt_copy); break;
+        case MPR_OP_ADD:    MPR__LOOP2(mpr_pt_add); break;
+        case MPR_OP_SUB:    MPR__LOOP2(mpr_pt_sub); break;
+        case MPR_OP_MUL:    MPR__LOOP2(mpr_pt_mul); break;
+        case MPR_OP_DIV:    MPR__LOOP2(mpr_pt_div); break;
+        case MPR_OP_MIN:    MPR__LOOP2(mpr_pt_min); break;
+        case MPR_OP_MAX:    MPR__LOOP2(mpr_pt_max); break;
+        case MPR_OP_ATAN2:  MPR__LOOP2(mpr_pt_atan2); break;
+        case MPR_OP_POW:    MPR__LOOP2(mpr_pt_pow); break;
+        case MPR_OP_MOD:    MPR__LOOP2(mpr_pt_mod); break;
+        default:
+            for (uint32_t k = 0; k < n; k++) o[k] = NAN;
+            break;
+        }
+    }
+    memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
+}
+
+static inline mpr_iv mpr__iarg(const mpr__tape *t, const mpr_iv *slots, uint32_t v, int is_const) {
+    if (is_const) {
+        float c = t->consts[v];
+        return mpr_iv_norm(mpr_iv_make(c, c));
+    }
+    return slots[v];
+}
+
+static inline mpr_iv mpr__eval_interval_impl(const mpr__tape *t, mpr_iv *slots, mpr_iv x,
+                                             mpr_iv y, mpr_iv z, uint8_t *choices,
+                                             const int sound) {
+    if (t->out_is_const) {
+        float c = t->consts[t->out];
+        return mpr_iv_norm(mpr_iv_make(c, c));
+    }
+    slots[0] = mpr_iv_norm(x); slots[1] = mpr_iv_norm(y); slots[2] = mpr_iv_norm(z);
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        mpr_iv a = mpr__iarg(t, slots, c->a, c->flags & MPR_ARG_A_CONST);
+        mpr_iv b = mpr__iarg(t, slots, c->b, c->flags & MPR_ARG_B_CONST);
+        int ch = 0;
+        slots[c->out] = mpr__iv_op(c->op, a, b, sound, &ch);
+        if (choices) choices[i] = (uint8_t)ch;
+    }
+    return slots[t->out];
+}
+
+mpr_iv mpr__eval_interval(const mpr__tape *t, mpr_iv *slots, mpr_iv x, mpr_iv y,
+                          mpr_iv z, uint8_t *choices, int sound) {
+    return sound ? mpr__eval_interval_impl(t, slots, x, y, z, choices, 1)
+                 : mpr__eval_interval_impl(t, slots, x, y, z, choices, 0);
+}
+
+mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mpr_dv z) {
+    if (t->out_is_const) return mpr__dv(t->consts[t->out], 0.0f, 0.0f, 0.0f);
+    slots[0] = x; slots[1] = y; slots[2] = z;
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        mpr_dv a = (c->flags & MPR_ARG_A_CONST) ? mpr__dv(t->consts[c->a], 0, 0, 0) : slots[c->a];
+        mpr_dv b = (c->flags & MPR_ARG_B_CONST) ? mpr__dv(t->consts[c->b], 0, 0, 0) : slots[c->b];
+        slots[c->out] = mpr__dv_op(c->op, a, b);
+    }
+    return slots[t->out];
+}
+
+/* ---- public entry points ------------------------------------------- */
+
+/* Scratch on the stack for small tapes, else on the heap. */
+#define MPR__STACK_SLOTS 512
+
+MPR_API float mpr_tape_eval(const mpr_tape *tape, float x, float y, float z) {
+    const mpr__tape *t = mpr__tape_get(tape);
+    if (!t) { mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval: not a tape"); return NAN; }
+    float buf[MPR__STACK_SLOTS];
+    float *slots = t->n_slots <= MPR__STACK_SLOTS ? buf : malloc(t->n_slots * sizeof *slots);
+    if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; }
+    float v = mpr__eval_point(t, slots, x, y, z);
+    if (slots != buf) free(slots);
+    return v;
+}
+
+MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *tape, size_t n, const float *xs,
+                                       const float *ys, const float *zs, float *out) {
+    const mpr__tape *t = mpr__tape_get(tape);
+    if (!t) return mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval_batch: not a tape");
+    if (n && (!xs || !ys || !zs || !out))
+        return mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval_batch: NULL array");
+    float *slots = malloc((size_t)t->n_slots * MPR_BATCH * sizeof *slots);
+    if (!slots) return mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape");
+    for (size_t i = 0; i < n; i += MPR_BATCH) {
+        uint32_t m = (uint32_t)(n - i < MPR_BATCH ? n - i : MPR_BATCH);
+        mpr__eval_batch(t, slots, m, xs + i, ys + i, zs + i, out + i);
+    }
+    free(slots);
+    return MPR_OK;
+}
+
+MPR_API mpr_interval mpr_tape_eval_interval(const mpr_tape *tape, mpr_interval x,
+                                            mpr_interval y, mpr_interval z) {
+    mpr_interval r = {-INFINITY, INFINITY};
+    const mpr__tape *t = mpr__tape_get(tape);
+    if (!t) { mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval_interval: not a tape"); return r; }
+    mpr_iv buf[MPR__STACK_SLOTS];
+    mpr_iv *slots = t->n_slots <= MPR__STACK_SLOTS ? buf : malloc(t->n_slots * sizeof *slots);
+    if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return r; }
+    mpr_iv v = mpr__eval_interval(t, slots, mpr_iv_make(x.lower, x.upper),
+                                  mpr_iv_make(y.lower, y.upper), mpr_iv_make(z.lower, z.upper),
+                                  NULL, 1);
+    if (slots != buf) free(slots);
+    r.lower = v.lo; r.upper = v.hi;
+    return r;
+}
+
+MPR_API mpr_status mpr_tape_eval_deriv(const mpr_tape *tape, float x, float y, float z,
+                                       float out[4]) {
+    const mpr__tape *t = mpr__tape_get(tape);
+    if (!t || !out) return mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval_deriv: bad argument");
+    mpr_dv *slots = malloc(t->n_slots * sizeof *slots);
+    if (!slots) return mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape");
+    mpr_dv v = mpr__eval_deriv(t, slots, mpr__dv(x, 1, 0, 0), mpr__dv(y, 0, 1, 0),
+                               mpr__dv(z, 0, 0, 1));
+    free(slots);
+    out[0] = v.v; out[1] = v.dx; out[2] = v.dy; out[3] = v.dz;
+    return MPR_OK;
+}
+
+MPR_API mpr_status mpr_tape_shorten(const mpr_tape *tape, mpr_interval x, mpr_interval y,
+                                    mpr_interval z, mpr_interval *iv, mpr_tape **out) {
+    if (out) *out = NULL;
+    const mpr__tape *t = mpr__tape_get(tape);
+    if (!t || !out) return mpr__fail(MPR_ERR_INVALID, "mpr_tape_shorten: bad argument");
+    mpr_status st = MPR_ERR_NOMEM;
+    mpr_iv *slots = malloc(t->n_slots * sizeof *slots);
+    uint8_t *choices = malloc(t->n_clauses + 1);
+    mpr_clause *cl = malloc((t->n_clauses + 1) * sizeof *cl);
+    float *consts = malloc((t->n_consts + 1) * sizeof *consts);
+    mpr_tape *nt = calloc(1, sizeof *nt);
+    mpr__shorten_scratch s = {0};
+    if (!slots || !choices || !cl || !consts || !nt ||
+        mpr__shorten_scratch_reserve(&s, t->n_slots) != 0)
+        goto fail;
+    mpr_iv v = mpr__eval_interval(t, slots, mpr_iv_make(x.lower, x.upper),
+                                  mpr_iv_make(y.lower, y.upper), mpr_iv_make(z.lower, z.upper),
+                                  choices, 1);
+    if (iv) { iv->lower = v.lo; iv->upper = v.hi; }
+    if (mpr__tape_shorten(t, choices, &s, cl, &nt->t) != 0) goto fail;
+    memcpy(consts, t->consts, t->n_consts * sizeof *consts);
+    nt->magic = MPR__TAPE_MAGIC;
+    nt->version = MPR_TAPE_VERSION;
+    nt->serial = mpr__tape_new_serial();
+    nt->clause_mem = cl;
+    nt->const_mem = consts;
+    nt->t.clauses = cl;
+    nt->t.consts = consts;
+    *out = nt;
+    cl = NULL; consts = NULL; nt = NULL;
+    st = MPR_OK;
+fail:
+    if (st != MPR_OK) mpr__fail(st, "out of memory shortening a tape");
+    mpr__shorten_scratch_release(&s);
+    free(slots); free(choices); free(cl); free(consts); free(nt);
+    return st;
+}

@@ -1,0 +1,29 @@
+/*
+ * eval.h - the CPU evaluators (internal). All take caller-provided scratch
+ * so a renderer allocates once per thread, never per tile.
+ */
+#ifndef MPR_EVAL_H
+#define MPR_EVAL_H
+
+#include "backend.h"
+
+/* Lanes of the batch evaluator: one 8x8 subtile or one 4x4x4 block. */
+#define MPR_BATCH 64
+
+/* Point value. `slots` holds at least t->n_slots floats. */
+float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float z);
+
+/* n <= MPR_BATCH points; `slots` holds t->n_slots * MPR_BATCH floats. */
+void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
+                     const float *x, const float *y, const float *z, float *out);
+
+/* Interval value over a box; records one choice per clause into `choices`
+ * (may be NULL). `sound` selects the sound (1) or fast (0) rules. */
+mpr_iv mpr__eval_interval(const mpr__tape *t, mpr_iv *slots, mpr_iv x, mpr_iv y,
+                          mpr_iv z, uint8_t *choices, int sound);
+
+/* Value and gradient (dx, dy, dz seeds given by the caller, so a view's
+ * Jacobian can be folded in). */
+mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mpr_dv z);
+
+#endif /* MPR_EVAL_H */

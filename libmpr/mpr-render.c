@@ -1,0 +1,364 @@
+/*
+ * mpr-render - render a model file to PNG (see --help and README "CLI").
+ */
+#include "config.h"
+#include "mpr.h"
+
+#include <errno.h>
+#include <getopt.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+#include <time.h>
+
+#ifndef MPR_LIBEXECDIR
+#define MPR_LIBEXECDIR "/usr/local/libexec"
+#endif
+
+static const char *prog = "mpr-render";
+
+static void usage(FILE *f) {
+    fprintf(f,
+"Usage: %s [OPTIONS] MODEL\n"
+"Render an implicit surface model (.sexp, .vm, .frep, .scm, or - for stdin) to PNG.\n"
+"\n"
+"  -s, --size N|WxH|WxHxD   image size (default 512; 3D depth defaults to the width)\n"
+"  -2, --2d                 render a 2D slice at z = mid-bounds (default)\n"
+"  -3, --3d                 render a 3D heightmap\n"
+"  -m, --mode MODE          2D: mask; 3D: depth | normals | shaded (default shaded)\n"
+"  -b, --bounds X0,X1,Y0,Y1[,Z0,Z1]  region per axis (default -1,1 each)\n"
+"  -p, --perspective P      the benchmark camera: w = 1 + P*z\n"
+"  -B, --backend NAME       cpu | cuda | opencl (default cpu)\n"
+"  -d, --device N           device index for GPU backends (default: first)\n"
+"  -t, --threads N          CPU worker threads (default: all cores)\n"
+"  -P, --precision MODE     sound | fast | f64 (default sound)\n"
+"  -o, --output FILE.png    output file (default out.png; none with --repeat unless given)\n"
+"  -r, --repeat N           render N times and print min/median/max ms\n"
+"  -S, --stats              print tile counts, tape lengths and work per pixel\n"
+"      --brute              every sample runs the whole tape (the reference)\n"
+"  -f, --format FMT         sexp | vm | frep: override the format guess\n"
+"  -h, --help               this text\n"
+"  -V, --version            print the version\n"
+"\n"
+"Exit status: 0 success, 1 bad input or render failure, 2 bad usage.\n", prog);
+}
+
+static int bad_usage(const char *fmt, const char *arg) {
+    fprintf(stderr, "%s: ", prog);
+    fprintf(stderr, fmt, arg);
+    fprintf(stderr, "\nTry '%s --help'.\n", prog);
+    return 2;
+}
+
+static int parse_u32(const char *s, uint32_t *out) {
+    char *end;
+    errno = 0;
+    unsigned long v = strtoul(s, &end, 10);
+    if (errno || end == s || v == 0 || v > 65536) return -1;
+    *out = (uint32_t)v;
+    return (int)(end - s);
+}
+
+static int parse_size(const char *s, uint32_t dims[3], int *ndims) {
+    int n = 0;
+    while (n < 3) {
+        int used = parse_u32(s, &dims[n]);
+        if (used < 0) return -1;
+        n++;
+        s += used;
+        if (*s == 0) break;
+        if (*s != 'x' && *s != 'X') return -1;
+        s++;
+    }
+    if (*s) return -1;
+    *ndims = n;
+    return 0;
+}
+
+static double now_ms(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
+}
+
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static int ends_with(const char *s, const char *suf) {
+    size_t n = strlen(s), m = strlen(suf);
+    return n >= m && strcmp(s + n - m, suf) == 0;
+}
+
+/* Runs the Guile evaluator on a .scm script and parses its SSA output. */
+static mpr_status load_scm(const char *path, mpr_tree **out) {
+    *out = NULL;
+    const char *tool = getenv("MPR_SCM_TO_VM");
+    char deftool[4096];
+    if (!tool || !*tool) {
+        snprintf(deftool, sizeof deftool, "%s/mpr/mpr-scm-to-vm", MPR_LIBEXECDIR);
+        tool = deftool;
+    }
+    /* Quote the path for the shell. */
+    size_t len = strlen(tool) + 4 * strlen(path) + 16;
+    char *cmd = malloc(len);
+    if (!cmd) return MPR_ERR_NOMEM;
+    char *w = cmd;
+    w += sprintf(w, "'%s' '", tool);
+    for (const char *p = path; *p; p++) {
+        if (*p == '\'') { strcpy(w, "'\\''"); w += 4; }
+        else *w++ = *p;
+    }
+    strcpy(w, "'");
+    FILE *f = popen(cmd, "r");
+    free(cmd);
+    if (!f) {
+        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator %s\n", prog, path, tool);
+        return MPR_ERR_IO;
+    }
+    size_t cap = 1 << 16, n = 0;
+    char *buf = malloc(cap);
+    size_t got;
+    while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
+        n += got;
+        if (n == cap) {
+            char *nb = realloc(buf, cap * 2);
+            if (!nb) { free(buf); buf = NULL; break; }
+            buf = nb; cap *= 2;
+        }
+    }
+    int rc = pclose(f);
+    if (!buf) return MPR_ERR_NOMEM;
+    if (rc == -1 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
+        free(buf);
+        if (WIFEXITED(rc) && WEXITSTATUS(rc) == 127)
+            fprintf(stderr, "%s: %s: the Scheme evaluator %s was not found: build with "
+                    "--with-guile (guile-3.0-dev) or set MPR_SCM_TO_VM\n", prog, path, tool);
+        return MPR_ERR_PARSE;   /* the evaluator printed FILE:LINE:COL already */
+    }
+    mpr_status st = mpr_tree_parse(buf, n, MPR_FORMAT_VM, 0, out);
+    if (st != MPR_OK) fprintf(stderr, "%s: %s: evaluator output: %s\n", prog, path, mpr_errmsg());
+    free(buf);
+    return st;
+}
+
+static void print_stats(const mpr_stats *s, uint32_t w, uint32_t h) {
+    printf("stats: %llu clauses in the full tape, %llu samples\n",
+           (unsigned long long)s->root_clauses, (unsigned long long)s->samples);
+    for (unsigned l = 0; l < s->levels; l++) {
+        double mean = s->tiles[l] ? s->tape_sum[l] / (double)s->tiles[l] : 0.0;
+        printf("  level %u (%u^n): %llu tiles: %llu filled, %llu empty, %llu ambiguous, "
+               "%llu culled; mean tape %.1f\n", l, s->tile_size[l],
+               (unsigned long long)s->tiles[l], (unsigned long long)s->filled[l],
+               (unsigned long long)s->empty[l], (unsigned long long)s->ambiguous[l],
+               (unsigned long long)s->culled[l], mean);
+    }
+    double leaf = s->points ? s->point_clauses / (double)s->points : 0.0;
+    printf("  per-sample evaluations: %llu (mean tape %.1f)\n", (unsigned long long)s->points, leaf);
+    if (s->root_clauses) {
+        double work = (s->interval_clauses + s->point_clauses) /
+                      ((double)w * h * (double)s->root_clauses);
+        printf("  normalized amortized work per pixel: %.4f (1 = the full tape once)\n", work);
+    }
+}
+
+int main(int argc, char **argv) {
+    enum { OPT_BRUTE = 1000 };
+    static const struct option longopts[] = {
+        {"size", required_argument, 0, 's'},   {"2d", no_argument, 0, '2'},
+        {"3d", no_argument, 0, '3'},           {"mode", required_argument, 0, 'm'},
+        {"bounds", required_argument, 0, 'b'}, {"perspective", required_argument, 0, 'p'},
+        {"backend", required_argument, 0, 'B'}, {"device", required_argument, 0, 'd'},
+        {"threads", required_argument, 0, 't'}, {"precision", required_argument, 0, 'P'},
+        {"output", required_argument, 0, 'o'}, {"repeat", required_argument, 0, 'r'},
+        {"stats", no_argument, 0, 'S'},        {"brute", no_argument, 0, OPT_BRUTE},
+        {"format", required_argument, 0, 'f'}, {"help", no_argument, 0, 'h'},
+        {"version", no_argument, 0, 'V'},      {0, 0, 0, 0}};
+    uint32_t dims[3] = {512, 512, 512};
+    int ndims = 1, is3d = 0, stats = 0, brute = 0, device = -1;
+    unsigned threads = 0, repeat = 0;
+    const char *mode = NULL, *backend = "cpu", *output = NULL, *bounds = NULL;
+    double persp = 0.0;
+    mpr_precision prec = MPR_PRECISION_SOUND;
+    mpr_format fmt = MPR_FORMAT_AUTO;
+    int c;
+    while ((c = getopt_long(argc, argv, "s:23m:b:p:B:d:t:P:o:r:Sf:hV", longopts, NULL)) != -1) {
+        char *end;
+        switch (c) {
+        case 's':
+            if (parse_size(optarg, dims, &ndims) != 0) return bad_usage("bad --size '%s'", optarg);
+            break;
+        case '2': is3d = 0; break;
+        case '3': is3d = 1; break;
+        case 'm': mode = optarg; break;
+        case 'b': bounds = optarg; break;
+        case 'p':
+            persp = strtod(optarg, &end);
+            if (*end || end == optarg) return bad_usage("bad --perspective '%s'", optarg);
+            break;
+        case 'B': backend = optarg; break;
+        case 'd':
+            device = (int)strtol(optarg, &end, 10);
+            if (*end || end == optarg) return bad_usage("bad --device '%s'", optarg);
+            break;
+        case 't': {
+            long v = strtol(optarg, &end, 10);
+            if (*end || v < 1 || v > 256) return bad_usage("bad --threads '%s'", optarg);
+            threads = (unsigned)v;
+            break;
+        }
+        case 'P':
+            if (!strcmp(optarg, "sound")) prec = MPR_PRECISION_SOUND;
+            else if (!strcmp(optarg, "fast")) prec = MPR_PRECISION_FAST;
+            else if (!strcmp(optarg, "f64")) prec = MPR_PRECISION_F64;
+            else return bad_usage("bad --precision '%s' (sound, fast, f64)", optarg);
+            break;
+        case 'o': output = optarg; break;
+        case 'r': {
+            long v = strtol(optarg, &end, 10);
+            if (*end || v < 1 || v > 1000000) return bad_usage("bad --repeat '%s'", optarg);
+            repeat = (unsigned)v;
+            break;
+        }
+        case 'S': stats = 1; break;
+        case OPT_BRUTE: brute = 1; break;
+        case 'f':
+            if (!strcmp(optarg, "sexp")) fmt = MPR_FORMAT_SEXP;
+            else if (!strcmp(optarg, "vm")) fmt = MPR_FORMAT_VM;
+            else if (!strcmp(optarg, "frep")) fmt = MPR_FORMAT_FREP;
+            else return bad_usage("bad --format '%s' (sexp, vm, frep)", optarg);
+            break;
+        case 'h': usage(stdout); return 0;
+        case 'V': printf("mpr-render (libmpr) %s\n", mpr_version()); return 0;
+        default: fprintf(stderr, "Try '%s --help'.\n", prog); return 2;
+        }
+    }
+    if (optind != argc - 1) return bad_usage("%s", optind >= argc ? "no MODEL given" : "more than one MODEL given");
+    const char *model = argv[optind];
+
+    if (ndims == 1) dims[1] = dims[2] = dims[0];
+    else if (ndims == 2) dims[2] = dims[0];
+    if (!is3d && ndims == 3) return bad_usage("%s", "a WxHxD size needs --3d");
+    if (!mode) mode = is3d ? "shaded" : "mask";
+    if (!is3d && strcmp(mode, "mask")) return bad_usage("2D renders have only --mode mask, not '%s'", mode);
+    if (is3d && strcmp(mode, "depth") && strcmp(mode, "normals") && strcmp(mode, "shaded"))
+        return bad_usage("bad --mode '%s' for 3D (depth, normals, shaded)", mode);
+
+    mpr_view view;
+    mpr_view_init(&view, dims[0], dims[1], is3d ? dims[2] : 0);
+    if (bounds) {
+        double b[6];
+        int n = 0;
+        const char *p = bounds;
+        while (n < 6) {
+            char *end;
+            b[n] = strtod(p, &end);
+            if (end == p) break;
+            n++;
+            p = end;
+            if (*p == ',') p++;
+            else break;
+        }
+        if (*p || (n != 4 && n != 6)) return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
+        for (int a = 0; a < n / 2; a++) {
+            if (!(b[2 * a] < b[2 * a + 1])) return bad_usage("--bounds '%s' must have lower < upper", bounds);
+            view.lower[a] = b[2 * a];
+            view.upper[a] = b[2 * a + 1];
+        }
+    }
+    if (persp != 0.0) mpr_view_perspective(&view, persp);
+    if (!output && !repeat && !stats) output = "out.png";
+
+    /* Load. */
+    mpr_tree *tree = NULL;
+    mpr_status st;
+    if (ends_with(model, ".scm")) {
+        st = load_scm(model, &tree);
+        if (st != MPR_OK) return 1;
+    } else {
+        st = mpr_tree_load(model, fmt, MPR_FREP_AUTO, &tree);
+        if (st != MPR_OK) {
+            fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
+            return 1;
+        }
+    }
+    mpr_tape *tape = NULL;
+    st = mpr_tape_compile(tree, &tape);
+    mpr_tree_unref(tree);
+    if (st != MPR_OK) {
+        fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
+        return 1;
+    }
+
+    mpr_backend *be = NULL;
+    if (mpr_backend_new(backend, device, &be) != MPR_OK) {
+        fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
+        mpr_tape_free(tape);
+        return 1;
+    }
+
+    mpr_image img[3];
+    memset(img, 0, sizeof img);
+    int rc = 1;
+    mpr_stats s;
+    mpr_render_params params;
+    mpr_render_params_init(&params);
+    params.threads = threads;
+    params.precision = prec;
+    params.brute = brute;
+    mpr_image *depth = NULL, *normals = NULL, *shaded = NULL, *out_img = NULL;
+    if (!is3d) {
+        if (mpr_image_alloc(&img[0], dims[0], dims[1], MPR_PIXEL_GRAY8) != MPR_OK) goto fail;
+        out_img = &img[0];
+    } else {
+        if (!strcmp(mode, "depth")) {
+            if (mpr_image_alloc(&img[0], dims[0], dims[1], MPR_PIXEL_GRAY16) != MPR_OK) goto fail;
+            depth = out_img = &img[0];
+        } else if (!strcmp(mode, "normals")) {
+            if (mpr_image_alloc(&img[1], dims[0], dims[1], MPR_PIXEL_RGB8) != MPR_OK) goto fail;
+            normals = out_img = &img[1];
+        } else {
+            if (mpr_image_alloc(&img[2], dims[0], dims[1], MPR_PIXEL_GRAY8) != MPR_OK) goto fail;
+            shaded = out_img = &img[2];
+        }
+    }
+    unsigned runs = repeat ? repeat : 1;
+    double *ms = calloc(runs, sizeof *ms);
+    if (!ms) goto fail;
+    for (unsigned i = 0; i < runs; i++) {
+        params.stats = (stats && i == runs - 1) ? &s : NULL;
+        double t0 = now_ms();
+        st = is3d ? mpr_render_3d(be, tape, &view, &params, depth, normals, shaded)
+                  : mpr_render_2d(be, tape, &view, &params, out_img);
+        ms[i] = now_ms() - t0;
+        if (st != MPR_OK) {
+            fprintf(stderr, "%s: %s: render failed: %s\n", prog, model, mpr_backend_errmsg(be));
+            free(ms);
+            goto fail;
+        }
+    }
+    if (repeat) {
+        qsort(ms, runs, sizeof *ms, cmp_double);
+        char sz[48];
+        if (is3d) snprintf(sz, sizeof sz, "%ux%ux%u", dims[0], dims[1], dims[2]);
+        else snprintf(sz, sizeof sz, "%ux%u", dims[0], dims[1]);
+        printf("%s %s %s %s: %u runs, min %.3f ms, median %.3f ms, max %.3f ms (%s)\n",
+               model, is3d ? "3d" : "2d", sz, mpr_backend_name(be), runs, ms[0],
+               ms[runs / 2], ms[runs - 1], mpr_backend_device(be));
+    }
+    free(ms);
+    if (stats) print_stats(&s, dims[0], dims[1]);
+    if (output && mpr_image_write_png(out_img, output) != MPR_OK) {
+        fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
+        goto fail;
+    }
+    rc = 0;
+fail:
+    if (rc && st == MPR_OK && mpr_errmsg()[0]) fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
+    for (int i = 0; i < 3; i++) mpr_image_release(&img[i]);
+    mpr_backend_free(be);
+    mpr_tape_free(tape);
+    return rc;
+}

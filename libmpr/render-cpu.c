@@ -1,0 +1,496 @@
+/*
+ * render-cpu.c - the CPU backend: the paper's hierarchy on threads.
+ *
+ * 2D: 64x64 tiles -> interval -> filled / empty / ambiguous; an ambiguous
+ * tile gets a shortened tape and splits into 8x8 subtiles, evaluated the
+ * same way; an ambiguous subtile is evaluated per pixel (64 lanes at once)
+ * with its own shortened tape.
+ *
+ * 3D: columns of 64x64 pixels; in each, 64^3 tiles from the viewer down,
+ * split 64 -> 16 -> 4 -> voxels, nearest sub-tiles first. A tile whose
+ * pixels all already hold a depth at or above its top layer is culled; a
+ * filled tile writes its top face. The first depth a pixel receives is
+ * final (tiles are visited in decreasing z for every pixel), so its normal
+ * is computed right then, with the shortest tape valid there.
+ *
+ * Threads take root tiles (2D) or columns (3D) from a shared atomic
+ * counter. Every thread allocates its scratch once per render.
+ */
+#include "config.h"
+#include "eval.h"
+
+#include <pthread.h>
+#include <stdio.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define MPR__MAX_LEVELS 4
+
+typedef struct mpr__cpu_ctx {
+    unsigned default_threads;
+} mpr__cpu_ctx;
+
+/* What every worker of one render shares. */
+typedef struct mpr__job {
+    const mpr__tape *root;
+    const mpr__xform *xf;
+    const mpr_view *view;
+    const mpr_render_params *params;
+    int is3d, sound, brute;
+    uint32_t w, h, d;
+    uint32_t tiles_x, tiles_y, tiles_z;
+    float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
+    atomic_uint next;            /* next root tile / column */
+    uint32_t ntasks;
+    /* outputs */
+    uint8_t *mask; size_t mask_stride;
+    uint32_t *height;            /* 3D: z index + 1, 0 = empty */
+    float *normals;              /* 3D: 3 floats per pixel, or NULL */
+    atomic_int failed;
+} mpr__job;
+
+/* Per-thread scratch and counters. */
+typedef struct mpr__worker {
+    mpr__job *job;
+    mpr_iv *iv;
+    uint8_t *choices;
+    mpr_clause *tapebuf[MPR__MAX_LEVELS];
+    mpr__tape tapes[MPR__MAX_LEVELS];
+    mpr__shorten_scratch sh;
+    float *slots;                /* n_slots * MPR_BATCH */
+    mpr_dv *dv;
+    float px[MPR_BATCH], py[MPR_BATCH], pz[MPR_BATCH], out[MPR_BATCH];
+    mpr_stats st;
+} mpr__worker;
+
+static unsigned mpr__ncpu(void) {
+    long n = sysconf(_SC_NPROCESSORS_ONLN);
+    return n > 0 ? (unsigned)n : 1u;
+}
+
+static mpr_status mpr__cpu_init(mpr_backend *be, int device) {
+    (void)device;
+    mpr__cpu_ctx *c = calloc(1, sizeof *c);
+    if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
+    c->default_threads = mpr__ncpu();
+    be->ctx = c;
+    snprintf(be->device, sizeof be->device, "CPU, %u threads", c->default_threads);
+    return MPR_OK;
+}
+
+static void mpr__cpu_free(mpr_backend *be) {
+    free(be->ctx);
+    be->ctx = NULL;
+}
+
+static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
+    memset(w, 0, sizeof *w);
+    w->job = job;
+    const mpr__tape *t = job->root;
+    uint32_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
+    w->iv = malloc(ns * sizeof *w->iv);
+    w->choices = malloc(nc);
+    w->slots = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots);
+    w->dv = malloc(ns * sizeof *w->dv);
+    if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
+    for (int l = 0; l < MPR__MAX_LEVELS; l++)
+        if (!(w->tapebuf[l] = malloc(nc * sizeof(mpr_clause)))) return -1;
+    if (mpr__shorten_scratch_reserve(&w->sh, ns) != 0) return -1;
+    return 0;
+}
+
+static void mpr__worker_release(mpr__worker *w) {
+    free(w->iv); free(w->choices); free(w->slots); free(w->dv);
+    for (int l = 0; l < MPR__MAX_LEVELS; l++) free(w->tapebuf[l]);
+    mpr__shorten_scratch_release(&w->sh);
+}
+
+/* Model point of sample (i, j, k); k ignored in 2D. */
+static inline void mpr__sample(const mpr__job *job, uint32_t i, uint32_t j, uint32_t k,
+                               float *x, float *y, float *z) {
+    if (job->xf->identity) {
+        *x = job->xs[i]; *y = job->ys[j]; *z = job->is3d ? job->zs[k] : job->zs[0];
+        return;
+    }
+    float p[3];
+    double sz = job->is3d ? mpr__world(job->xf, 2, k) : job->xf->z2d;
+    mpr__point(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j), sz, p);
+    *x = p[0]; *y = p[1]; *z = p[2];
+}
+
+/* Interval of a block of samples (inclusive index ranges). */
+static inline void mpr__block_iv(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0,
+                                 uint32_t j1, uint32_t k0, uint32_t k1, mpr_iv *box) {
+    mpr__box(job->xf, !job->is3d, i0, i1, j0, j1, k0, k1, box);
+}
+
+/* Interval-evaluates `t` over a block and, when ambiguous, shortens it into
+ * level `lvl`. Returns -1 filled, 1 empty, 0 ambiguous (w->tapes[lvl] set).
+ * A filled block is also shortened when `want_tape` (3D normals). */
+static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, const mpr_iv *box,
+                         int want_tape) {
+    mpr_iv r = mpr__eval_interval(t, w->iv, box[0], box[1], box[2], w->choices, w->job->sound);
+    w->st.tiles[lvl]++;
+    w->st.tape_sum[lvl] += t->n_clauses;
+    w->st.interval_clauses += t->n_clauses;
+    int cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
+    if (cls < 0) w->st.filled[lvl]++;
+    else if (cls > 0) w->st.empty[lvl]++;
+    else w->st.ambiguous[lvl]++;
+    if (cls == 0 || (cls < 0 && want_tape))
+        mpr__tape_shorten(t, w->choices, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+    return cls;
+}
+
+/* ---- 2D ------------------------------------------------------------ */
+
+static void mpr__fill_rows(mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
+                           uint8_t v) {
+    for (uint32_t j = j0; j < j1; j++) {
+        uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride;
+        memset(row + i0, v, i1 - i0);
+    }
+}
+
+/* Per-pixel evaluation of a block of at most 8x8 pixels. */
+static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_t i1,
+                           uint32_t j0, uint32_t j1) {
+    mpr__job *job = w->job;
+    uint32_t n = 0;
+    for (uint32_t j = j0; j < j1; j++)
+        for (uint32_t i = i0; i < i1; i++, n++)
+            mpr__sample(job, i, j, 0, &w->px[n], &w->py[n], &w->pz[n]);
+    mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
+    w->st.points += n;
+    w->st.point_clauses += (double)n * t->n_clauses;
+    n = 0;
+    for (uint32_t j = j0; j < j1; j++) {
+        uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride;
+        for (uint32_t i = i0; i < i1; i++, n++) row[i] = w->out[n] < 0.0f ? 255 : 0;
+    }
+}
+
+static void mpr__tile_2d(mpr__worker *w, uint32_t tile) {
+    mpr__job *job = w->job;
+    uint32_t tx = tile % job->tiles_x, ty = tile / job->tiles_x;
+    uint32_t i0 = tx * 64, j0 = ty * 64;
+    uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w;
+    uint32_t j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+    if (job->brute) {
+        for (uint32_t j = j0; j < j1; j += 8)
+            for (uint32_t i = i0; i < i1; i += 8)
+                mpr__pixels_2d(w, job->root, i, i + 8 < i1 ? i + 8 : i1, j, j + 8 < j1 ? j + 8 : j1);
+        return;
+    }
+    mpr_iv box[3];
+    mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
+    int c = mpr__classify(w, job->root, 0, box, 0);
+    if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); return; }
+    const mpr__tape *t1 = &w->tapes[0];
+    for (uint32_t sj = j0; sj < j1; sj += 8) {
+        for (uint32_t si = i0; si < i1; si += 8) {
+            uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
+            mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, 0, 0, box);
+            int c2 = mpr__classify(w, t1, 1, box, 0);
+            if (c2 != 0) { mpr__fill_rows(job, si, si1, sj, sj1, c2 < 0 ? 255 : 0); continue; }
+            mpr__pixels_2d(w, &w->tapes[1], si, si1, sj, sj1);
+        }
+    }
+}
+
+/* ---- 3D ------------------------------------------------------------ */
+
+/* Records the depth of pixel (i, j) and, if wanted, its normal. */
+static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint32_t j,
+                           uint32_t k) {
+    mpr__job *job = w->job;
+    size_t p = (size_t)(job->h - 1 - j) * job->w + i;
+    job->height[p] = k + 1;
+    if (!job->normals) return;
+    float x, y, z, J[9];
+    mpr__sample(job, i, j, k, &x, &y, &z);
+    mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
+                  mpr__world(job->xf, 2, k), J);
+    /* Seeds: d(model)/d(world), so the gradient comes out in world
+     * (screen-aligned) coordinates. */
+    mpr_dv g = mpr__eval_deriv(t, w->dv, mpr__dv(x, J[0], J[1], J[2]), mpr__dv(y, J[3], J[4], J[5]),
+                               mpr__dv(z, J[6], J[7], J[8]));
+    mpr__normal(g.dx, g.dy, g.dz, job->normals + 3 * p);
+}
+
+static int mpr__culled(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
+                       uint32_t k1) {
+    for (uint32_t j = j0; j < j1; j++) {
+        const uint32_t *row = job->height + (size_t)(job->h - 1 - j) * job->w;
+        for (uint32_t i = i0; i < i1; i++)
+            if (row[i] < k1) return 0;
+    }
+    return 1;
+}
+
+/* Voxels of a block of at most 4x4x4: evaluate all, then per column take
+ * the highest filled one. */
+static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_t i1, uint32_t j0,
+                        uint32_t j1, uint32_t k0, uint32_t k1) {
+    mpr__job *job = w->job;
+    uint32_t n = 0;
+    for (uint32_t k = k0; k < k1; k++)
+        for (uint32_t j = j0; j < j1; j++)
+            for (uint32_t i = i0; i < i1; i++, n++)
+                mpr__sample(job, i, j, k, &w->px[n], &w->py[n], &w->pz[n]);
+    mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
+    w->st.points += n;
+    w->st.point_clauses += (double)n * t->n_clauses;
+    uint32_t ni = i1 - i0, nj = j1 - j0;
+    for (uint32_t j = j0; j < j1; j++)
+        for (uint32_t i = i0; i < i1; i++) {
+            size_t p = (size_t)(job->h - 1 - j) * job->w + i;
+            for (uint32_t k = k1; k-- > k0;) {
+                if (job->height[p] > k) break;
+                if (w->out[((k - k0) * nj + (j - j0)) * ni + (i - i0)] < 0.0f) {
+                    mpr__set_depth(w, t, i, j, k);
+                    break;
+                }
+            }
+        }
+}
+
+static const uint32_t mpr__sizes3d[4] = {64, 16, 4, 1};
+
+/* A tile of edge mpr__sizes3d[lvl] at (i0, j0, k0), clipped to the view,
+ * evaluated with tape t. */
+static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i0, uint32_t j0,
+                         uint32_t k0) {
+    mpr__job *job = w->job;
+    uint32_t s = mpr__sizes3d[lvl];
+    uint32_t i1 = i0 + s < job->w ? i0 + s : job->w;
+    uint32_t j1 = j0 + s < job->h ? j0 + s : job->h;
+    uint32_t k1 = k0 + s < job->d ? k0 + s : job->d;
+    if (mpr__culled(job, i0, i1, j0, j1, k1)) { w->st.culled[lvl]++; return; }
+    mpr_iv box[3];
+    mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, box);
+    int c = mpr__classify(w, t, lvl, box, job->normals != NULL);
+    if (c > 0) return;
+    if (c < 0) {
+        const mpr__tape *tn = job->normals ? &w->tapes[lvl] : t;
+        for (uint32_t j = j0; j < j1; j++)
+            for (uint32_t i = i0; i < i1; i++) {
+                size_t p = (size_t)(job->h - 1 - j) * job->w + i;
+                if (job->height[p] < k1) mpr__set_depth(w, tn, i, j, k1 - 1);
+            }
+        return;
+    }
+    const mpr__tape *sub = &w->tapes[lvl];
+    if (lvl == 2) { mpr__voxels(w, sub, i0, i1, j0, j1, k0, k1); return; }
+    uint32_t ss = mpr__sizes3d[lvl + 1];
+    /* Nearest layer of sub-tiles first. */
+    uint32_t nk = (k1 - k0 + ss - 1) / ss;
+    for (uint32_t kk = nk; kk-- > 0;)
+        for (uint32_t sj = j0; sj < j1; sj += ss)
+            for (uint32_t si = i0; si < i1; si += ss)
+                mpr__tile_3d(w, sub, lvl + 1, si, sj, k0 + kk * ss);
+}
+
+static void mpr__column_3d(mpr__worker *w, uint32_t col) {
+    mpr__job *job = w->job;
+    uint32_t tx = col % job->tiles_x, ty = col / job->tiles_x;
+    uint32_t i0 = tx * 64, j0 = ty * 64;
+    if (job->brute) {
+        uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w;
+        uint32_t j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+        for (uint32_t kt = job->tiles_z; kt-- > 0;)
+            for (uint32_t sj = j0; sj < j1; sj += 4)
+                for (uint32_t si = i0; si < i1; si += 4)
+                    for (uint32_t k = kt * 64 + 64; k > kt * 64; k -= 4) {
+                        uint32_t k0 = k - 4, kk1 = k < job->d ? k : job->d;
+                        if (k0 >= kk1) continue;
+                        uint32_t si1 = si + 4 < i1 ? si + 4 : i1, sj1 = sj + 4 < j1 ? sj + 4 : j1;
+                        if (mpr__culled(job, si, si1, sj, sj1, kk1)) continue;
+                        mpr__voxels(w, job->root, si, si1, sj, sj1, k0, kk1);
+                    }
+        return;
+    }
+    for (uint32_t kt = job->tiles_z; kt-- > 0;)
+        mpr__tile_3d(w, job->root, 0, i0, j0, kt * 64);
+}
+
+/* ---- threads ------------------------------------------------------- */
+
+static void *mpr__worker_main(void *arg) {
+    mpr__worker *w = arg;
+    mpr__job *job = w->job;
+    for (;;) {
+        unsigned task = atomic_fetch_add(&job->next, 1);
+        if (task >= job->ntasks) break;
+        if (job->is3d) mpr__column_3d(w, task);
+        else mpr__tile_2d(w, task);
+    }
+    return NULL;
+}
+
+static void mpr__stats_add(mpr_stats *a, const mpr_stats *b) {
+    for (int l = 0; l < MPR_STATS_LEVELS; l++) {
+        a->tiles[l] += b->tiles[l]; a->filled[l] += b->filled[l];
+        a->empty[l] += b->empty[l]; a->ambiguous[l] += b->ambiguous[l];
+        a->culled[l] += b->culled[l]; a->tape_sum[l] += b->tape_sum[l];
+    }
+    a->points += b->points;
+    a->point_clauses += b->point_clauses;
+    a->interval_clauses += b->interval_clauses;
+}
+
+static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
+    mpr__cpu_ctx *ctx = be->ctx;
+    unsigned nt = job->params->threads ? job->params->threads : ctx->default_threads;
+    if (nt > job->ntasks) nt = job->ntasks ? job->ntasks : 1;
+    if (nt > 256) nt = 256;
+    mpr__worker *ws = calloc(nt, sizeof *ws);
+    pthread_t *th = calloc(nt, sizeof *th);
+    mpr_status st = MPR_OK;
+    unsigned started = 0, ready = 0;
+    if (!ws || !th) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for %u workers", nt); goto done; }
+    for (; ready < nt; ready++)
+        if (mpr__worker_init(&ws[ready], job) != 0) {
+            mpr__worker_release(&ws[ready]);
+            st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for render scratch");
+            goto done;
+        }
+    atomic_store(&job->next, 0);
+    /* Worker 0 runs on this thread. */
+    for (started = 1; started < nt; started++)
+        if (pthread_create(&th[started], NULL, mpr__worker_main, &ws[started]) != 0) break;
+    mpr__worker_main(&ws[0]);
+    for (unsigned i = 1; i < started; i++) pthread_join(th[i], NULL);
+    if (job->params->stats) {
+        mpr_stats *s = job->params->stats;
+        for (unsigned i = 0; i < nt; i++) mpr__stats_add(s, &ws[i].st);
+    }
+done:
+    if (ws)
+        for (unsigned i = 0; i < ready; i++) mpr__worker_release(&ws[i]);
+    free(ws);
+    free(th);
+    return st;
+}
+
+static mpr_status mpr__axes(mpr_backend *be, mpr__job *job) {
+    job->xs = malloc(job->w * sizeof(float));
+    job->ys = malloc(job->h * sizeof(float));
+    job->zs = malloc((job->d ? job->d : 1) * sizeof(float));
+    if (!job->xs || !job->ys || !job->zs)
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for sample coordinates");
+    for (uint32_t i = 0; i < job->w; i++) job->xs[i] = (float)mpr__world(job->xf, 0, i);
+    for (uint32_t j = 0; j < job->h; j++) job->ys[j] = (float)mpr__world(job->xf, 1, j);
+    if (job->is3d)
+        for (uint32_t k = 0; k < job->d; k++) job->zs[k] = (float)mpr__world(job->xf, 2, k);
+    else
+        job->zs[0] = (float)job->xf->z2d;
+    return MPR_OK;
+}
+
+static void mpr__job_init(mpr__job *job, const mpr_tape *tape, const mpr__xform *xf,
+                          const mpr_view *view, const mpr_render_params *params, int is3d) {
+    memset(job, 0, sizeof *job);
+    job->root = mpr__tape_get(tape);
+    job->xf = xf;
+    job->view = view;
+    job->params = params;
+    job->is3d = is3d;
+    job->sound = params->precision != MPR_PRECISION_FAST;
+    job->brute = params->brute;
+    job->w = view->width; job->h = view->height; job->d = is3d ? view->depth : 0;
+    job->tiles_x = (job->w + 63) / 64;
+    job->tiles_y = (job->h + 63) / 64;
+    job->tiles_z = is3d ? (job->d + 63) / 64 : 1;
+    job->ntasks = job->tiles_x * job->tiles_y;
+}
+
+static void mpr__stats_finish(mpr_stats *s, const mpr__job *job) {
+    if (!s) return;
+    s->levels = job->is3d ? 3 : 2;
+    if (job->is3d) { s->tile_size[0] = 64; s->tile_size[1] = 16; s->tile_size[2] = 4; }
+    else { s->tile_size[0] = 64; s->tile_size[1] = 8; }
+    s->root_clauses = job->root->n_clauses;
+    s->samples = (uint64_t)job->w * job->h * (job->is3d ? job->d : 1);
+}
+
+static mpr_status mpr__check_precision(mpr_backend *be, const mpr_render_params *p) {
+    if (p->precision == MPR_PRECISION_F64)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                            "the CPU backend has no f64 mode yet (use sound or fast)");
+    return MPR_OK;
+}
+
+static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                                     const mpr_view *view, const mpr_render_params *params,
+                                     mpr_image *mask) {
+    mpr_status st = mpr__check_precision(be, params);
+    if (st) return st;
+    mpr__job job;
+    mpr__job_init(&job, tape, xf, view, params, 0);
+    job.mask = mask->data;
+    job.mask_stride = mask->stride;
+    if ((st = mpr__axes(be, &job)) == MPR_OK) st = mpr__run(be, &job);
+    mpr__stats_finish(params->stats, &job);
+    free(job.xs); free(job.ys); free(job.zs);
+    return st;
+}
+
+static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                                     const mpr_view *view, const mpr_render_params *params,
+                                     mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
+    mpr_status st = mpr__check_precision(be, params);
+    if (st) return st;
+    mpr__job job;
+    mpr__job_init(&job, tape, xf, view, params, 1);
+    size_t npix = (size_t)job.w * job.h;
+    job.height = calloc(npix, sizeof *job.height);
+    if (normals || shaded) job.normals = malloc(npix * 3 * sizeof(float));
+    if (!job.height || ((normals || shaded) && !job.normals)) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u heightmap", job.w, job.h);
+        goto done;
+    }
+    if ((st = mpr__axes(be, &job)) != MPR_OK) goto done;
+    if ((st = mpr__run(be, &job)) != MPR_OK) goto done;
+    float light[3] = {params->light[0], params->light[1], params->light[2]};
+    if (light[0] == 0.0f && light[1] == 0.0f && light[2] == 0.0f) {
+        light[0] = -0.4f; light[1] = 0.5f; light[2] = 0.75f;
+    }
+    mpr__normal(light[0], light[1], light[2], light);
+    for (uint32_t r = 0; r < job.h; r++) {
+        uint16_t *drow = depth ? (uint16_t *)((uint8_t *)depth->data + r * depth->stride) : NULL;
+        uint8_t *nrow = normals ? (uint8_t *)normals->data + r * normals->stride : NULL;
+        uint8_t *srow = shaded ? (uint8_t *)shaded->data + r * shaded->stride : NULL;
+        for (uint32_t i = 0; i < job.w; i++) {
+            size_t p = (size_t)r * job.w + i;
+            uint32_t hgt = job.height[p];
+            if (drow) drow[i] = (uint16_t)hgt;
+            const float *n = job.normals ? job.normals + 3 * p : NULL;
+            if (nrow) {
+                for (int c = 0; c < 3; c++)
+                    nrow[3 * i + c] = hgt ? (uint8_t)((n[c] + 1.0f) * 0.5f * 255.0f + 0.5f) : 0;
+            }
+            if (srow) {
+                uint8_t g = hgt ? (uint8_t)(mpr__shade(n, light) * 255.0f + 0.5f) : 0;
+                if (shaded->format == MPR_PIXEL_RGB8) { srow[3 * i] = srow[3 * i + 1] = srow[3 * i + 2] = g; }
+                else srow[i] = g;
+            }
+        }
+    }
+done:
+    mpr__stats_finish(params->stats, &job);
+    free(job.height); free(job.normals);
+    free(job.xs); free(job.ys); free(job.zs);
+    return st;
+}
+
+const mpr__backend_iface mpr__cpu_iface = {
+    .name = "cpu",
+    .init = mpr__cpu_init,
+    .free = mpr__cpu_free,
+    .upload = NULL,
+    .render_2d = mpr__cpu_render_2d,
+    .render_3d = mpr__cpu_render_3d,
+};
