@@ -1,2 +1,15 @@
 # tests/local.mk - C tests of the core and the CPU backend.
 noinst_HEADERS += tests/tap.h
+
+TEST_CFLAGS = -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests
+check_PROGRAMS += tests/test-interval
+tests_test_interval_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_interval_LDADD = libmpr.la -lm
+TESTS += tests/test-interval
+noinst_HEADERS += tests/randexpr.h
+check_PROGRAMS += tests/test-tree tests/test-eval
+tests_test_tree_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_tree_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
+tests_test_eval_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_eval_LDADD = libmpr.la -lm
+TESTS += tests/test-tree tests/test-eval
