@@ -102,6 +102,9 @@ static inline mpr_iv mpr__iarg(const mpr__tape *t, const mpr_iv *slots, uint32_t
     return slots[v];
 }
 
+/* Direct-threaded interpreter (GNU C computed goto: one indirect jump per
+ * op, which branch predictors handle far better than one shared switch);
+ * a portable switch otherwise. */
 static inline mpr_iv mpr__eval_interval_impl(const mpr__tape *t, mpr_iv *slots, mpr_iv x,
                                              mpr_iv y, mpr_iv z, uint8_t *choices,
                                              const int sound) {
@@ -110,14 +113,66 @@ static inline mpr_iv mpr__eval_interval_impl(const mpr__tape *t, mpr_iv *slots, 
         return mpr_iv_norm(mpr_iv_make(c, c));
     }
     slots[0] = mpr_iv_norm(x); slots[1] = mpr_iv_norm(y); slots[2] = mpr_iv_norm(z);
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr_clause *c = &t->clauses[i];
-        mpr_iv a = mpr__iarg(t, slots, c->a, c->flags & MPR_ARG_A_CONST);
-        mpr_iv b = mpr__iarg(t, slots, c->b, c->flags & MPR_ARG_B_CONST);
-        int ch = 0;
-        slots[c->out] = mpr__iv_op(c->op, a, b, sound, &ch);
-        if (choices) choices[i] = (uint8_t)ch;
+    const mpr_clause *c = t->clauses, *end = t->clauses + t->n_clauses;
+    uint8_t dummy[1];
+    uint8_t *ch = choices ? choices : dummy;
+    const size_t chstep = choices ? 1 : 0;
+    mpr_iv a, b;
+    int choice;
+#define MPR__IA() (a = (c->flags & MPR_ARG_A_CONST) ? mpr__iarg(t, slots, c->a, 1) : slots[c->a])
+#define MPR__IB() (b = (c->flags & MPR_ARG_B_CONST) ? mpr__iarg(t, slots, c->b, 1) : slots[c->b])
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Woverride-init"
+    static const void *const labels[64] = {
+        [0 ... 63] = &&op_bad,
+        [MPR_OP_NEG] = &&op_neg, [MPR_OP_ABS] = &&op_abs, [MPR_OP_SQUARE] = &&op_square,
+        [MPR_OP_SQRT] = &&op_sqrt, [MPR_OP_SIN] = &&op_sin, [MPR_OP_COS] = &&op_cos,
+        [MPR_OP_TAN] = &&op_tan, [MPR_OP_ASIN] = &&op_asin, [MPR_OP_ACOS] = &&op_acos,
+        [MPR_OP_ATAN] = &&op_atan, [MPR_OP_EXP] = &&op_exp, [MPR_OP_LOG] = &&op_log,
+        [MPR_OP_COPY] = &&op_copy, [MPR_OP_ADD] = &&op_add, [MPR_OP_SUB] = &&op_sub,
+        [MPR_OP_MUL] = &&op_mul, [MPR_OP_DIV] = &&op_div, [MPR_OP_MIN] = &&op_min,
+        [MPR_OP_MAX] = &&op_max, [MPR_OP_ATAN2] = &&op_atan2, [MPR_OP_POW] = &&op_pow,
+        [MPR_OP_MOD] = &&op_mod,
+    };
+#pragma GCC diagnostic pop
+#define MPR__NEXT() do { c++; ch += chstep; if (c == end) goto done; goto *labels[c->op & 63]; } while (0)
+#define MPR__OP1(name) op_##name: MPR__IA(); slots[c->out] = mpr__iv_##name(a, sound); MPR__NEXT();
+#define MPR__OP2(name) op_##name: MPR__IA(); MPR__IB(); slots[c->out] = mpr__iv_##name(a, b, sound); MPR__NEXT();
+    if (c == end) goto done;
+    goto *labels[c->op & 63];
+    MPR__OP1(neg) MPR__OP1(abs) MPR__OP1(square) MPR__OP1(sqrt) MPR__OP1(sin) MPR__OP1(cos)
+    MPR__OP1(tan) MPR__OP1(asin) MPR__OP1(acos) MPR__OP1(atan) MPR__OP1(exp) MPR__OP1(log)
+    MPR__OP1(copy)
+    MPR__OP2(add) MPR__OP2(sub) MPR__OP2(mul) MPR__OP2(div) MPR__OP2(atan2) MPR__OP2(pow)
+    MPR__OP2(mod)
+op_min:
+    MPR__IA(); MPR__IB();
+    slots[c->out] = mpr__iv_min(a, b, sound, &choice);
+    *ch = (uint8_t)choice;
+    MPR__NEXT();
+op_max:
+    MPR__IA(); MPR__IB();
+    slots[c->out] = mpr__iv_max(a, b, sound, &choice);
+    *ch = (uint8_t)choice;
+    MPR__NEXT();
+op_bad:
+    slots[c->out] = mpr_iv_full();
+    MPR__NEXT();
+done:
+#undef MPR__NEXT
+#undef MPR__OP1
+#undef MPR__OP2
+#else
+    for (; c != end; c++, ch += chstep) {
+        MPR__IA(); MPR__IB();
+        choice = 0;
+        slots[c->out] = mpr__iv_op(c->op, a, b, sound, &choice);
+        *ch = (uint8_t)choice;
     }
+#endif
+#undef MPR__IA
+#undef MPR__IB
     return slots[t->out];
 }
 

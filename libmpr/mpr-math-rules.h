@@ -9,12 +9,28 @@
 
 /* ---- directed rounding ------------------------------------------- */
 
+/* Outward steps without branches: |r| * 2^-22 is at least two ulps of a
+ * normal r, and the added denormal covers subnormal results, so r - d
+ * rounded to nearest lies below r by more than the half ulp that a
+ * correctly rounded operation can be off. The clamp keeps Inf finite-free
+ * (Inf - d = Inf). k-ulp variants scale the step for library functions. */
+#define MPR__STEP_K(k) ((float)(k) * 1.1920928955078125e-07f)   /* k * 2^-23 */
+MPR_HD float mpr__step(float r, float rel, float k) {
+    return mpr__lmin(fabs(r) * rel, 8.2e31f) + k * MPR_DENORM_MIN;
+}
+/* An overflowed bound (lower +Inf, upper -Inf) steps back to the largest
+ * finite float: the real value is beyond it, the float result is Inf. */
+#define MPR_FLT_MAX 3.40282347e+38f
+/* (Argument order matters: a NaN in the second argument passes through.) */
+MPR_HD float mpr__wdn(float r) { return mpr__lmin(MPR_FLT_MAX, r - mpr__step(r, MPR__STEP_K(2), 1.0f)); }
+MPR_HD float mpr__wup(float r) { return mpr__lmax(-MPR_FLT_MAX, r + mpr__step(r, MPR__STEP_K(2), 1.0f)); }
+
 MPR_HD float mpr__add_dn(float a, float b, int s) {
 #if defined(__CUDA_ARCH__)
     return s ? __fadd_rd(a, b) : a + b;
 #else
     float r = a + b;              /* a zero sum is exact in IEEE arithmetic */
-    return (s && r != 0.0f) ? mpr__next_dn(r) : r;
+    return (s && r != 0.0f) ? mpr__wdn(r) : r;
 #endif
 }
 MPR_HD float mpr__add_up(float a, float b, int s) {
@@ -22,7 +38,7 @@ MPR_HD float mpr__add_up(float a, float b, int s) {
     return s ? __fadd_ru(a, b) : a + b;
 #else
     float r = a + b;
-    return (s && r != 0.0f) ? mpr__next_up(r) : r;
+    return (s && r != 0.0f) ? mpr__wup(r) : r;
 #endif
 }
 MPR_HD float mpr__sub_dn(float a, float b, int s) { return mpr__add_dn(a, -b, s); }
@@ -37,7 +53,7 @@ MPR_HD float mpr__mul_dn(float a, float b, int s) {
     float r = a * b;
     if (!s) return r;
     if (r == 0.0f) return (a == 0.0f || b == 0.0f || !signbit(r)) ? r : -MPR_DENORM_MIN;
-    return mpr__next_dn(r);
+    return mpr__wdn(r);
 #endif
 }
 MPR_HD float mpr__mul_up(float a, float b, int s) {
@@ -47,7 +63,7 @@ MPR_HD float mpr__mul_up(float a, float b, int s) {
     float r = a * b;
     if (!s) return r;
     if (r == 0.0f) return (a == 0.0f || b == 0.0f || signbit(r)) ? r : MPR_DENORM_MIN;
-    return mpr__next_up(r);
+    return mpr__wup(r);
 #endif
 }
 MPR_HD float mpr__div_dn(float a, float b, int s) {
@@ -57,7 +73,7 @@ MPR_HD float mpr__div_dn(float a, float b, int s) {
     float r = a / b;
     if (!s) return r;
     if (r == 0.0f) return (a == 0.0f || !signbit(r)) ? r : -MPR_DENORM_MIN;
-    return mpr__next_dn(r);
+    return mpr__wdn(r);
 #endif
 }
 MPR_HD float mpr__div_up(float a, float b, int s) {
@@ -67,7 +83,7 @@ MPR_HD float mpr__div_up(float a, float b, int s) {
     float r = a / b;
     if (!s) return r;
     if (r == 0.0f) return (a == 0.0f || signbit(r)) ? r : MPR_DENORM_MIN;
-    return mpr__next_up(r);
+    return mpr__wup(r);
 #endif
 }
 MPR_HD float mpr__sqrt_dn(float a, int s) {
@@ -75,7 +91,7 @@ MPR_HD float mpr__sqrt_dn(float a, int s) {
     return s ? __fsqrt_rd(a) : sqrtf(a);
 #else
     float r = mpr_pt_sqrt(a);
-    return (s && r != 0.0f) ? mpr__next_dn(r) : r;   /* sqrt(x) == 0 iff x == 0 */
+    return (s && r != 0.0f) ? mpr__wdn(r) : r;   /* sqrt(x) == 0 iff x == 0 */
 #endif
 }
 MPR_HD float mpr__sqrt_up(float a, int s) {
@@ -83,12 +99,16 @@ MPR_HD float mpr__sqrt_up(float a, int s) {
     return s ? __fsqrt_ru(a) : sqrtf(a);
 #else
     float r = mpr_pt_sqrt(a);
-    return (s && r != 0.0f) ? mpr__next_up(r) : r;
+    return (s && r != 0.0f) ? mpr__wup(r) : r;
 #endif
 }
 /* Bounds from a library function with at most `k` ulps of error. */
-MPR_HD float mpr__fn_dn(float r, int s, int k) { return s ? mpr__ulps_dn(r, k) : r; }
-MPR_HD float mpr__fn_up(float r, int s, int k) { return s ? mpr__ulps_up(r, k) : r; }
+MPR_HD float mpr__fn_dn(float r, int s, int k) {
+    return s ? mpr__lmin(MPR_FLT_MAX, r - mpr__step(r, MPR__STEP_K(k + 1), (float)k)) : r;
+}
+MPR_HD float mpr__fn_up(float r, int s, int k) {
+    return s ? mpr__lmax(-MPR_FLT_MAX, r + mpr__step(r, MPR__STEP_K(k + 1), (float)k)) : r;
+}
 
 /* Does [t(lo), t(hi)] possibly contain an integer, where t(x) = (x - off) /
  * period? Errs on the side of yes, which only widens intervals. */
