@@ -1,0 +1,108 @@
+/*
+ * formats.h - internal interface of the text and archive readers and the
+ * printers (doc/FORMATS.md describes the formats themselves).
+ *
+ * Every reader takes the whole input as (data, len), which need not be
+ * NUL-terminated, and returns an mpr_status. On failure *out is NULL, every
+ * node built so far has been released and the thread's message reads
+ * "LINE:COL: message" (text formats) or "OFFSET: message" (.frep).
+ * Positions are found from byte offsets only when a failure is reported, so
+ * the readers keep no line counters.
+ */
+#ifndef MPR_FORMATS_H
+#define MPR_FORMATS_H
+
+#include "mpr.h"
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+
+/* Deepest nesting of parentheses the S-expression reader accepts. The reader
+ * keeps its own stack on the heap (24 bytes a level), so this only bounds
+ * memory; deeper input is a parse error. */
+#define MPR__SEXP_MAX_DEPTH (1u << 21)
+
+/* Longest S-expression mpr_tree_print writes (shared subexpressions are
+ * repeated, so a small DAG can expand without bound); longer is
+ * MPR_ERR_LIMIT. */
+#define MPR__SEXP_MAX_TEXT ((size_t)1 << 30)
+
+/* Longest number token read; longer ones are an error (no float needs more
+ * than a few dozen digits to be written exactly enough). */
+#define MPR__NUM_MAX 128
+
+/* Records a failure at byte `off` of a text input: the message becomes
+ * "LINE:COL: <fmt...>" (1-based; COL counts bytes). Returns st. */
+mpr_status mpr__text_fail(const char *data, size_t len, size_t off,
+                          mpr_status st, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 5, 6)))
+#endif
+    ;
+
+/* The 1-based line and column (in bytes) of byte `off` of data. */
+void mpr__text_pos(const char *data, size_t len, size_t off, size_t *line,
+                   size_t *col);
+
+/* Writes at most `max` bytes of tok[0..n) into buf (size >= 4 * max + 8) as
+ * printable ASCII: other bytes become \xNN, and "..." marks a cut. For
+ * quoting input in messages. Returns buf. */
+char *mpr__quote(char *buf, const char *tok, size_t n, size_t max);
+
+/* Results of mpr__scan_number. */
+enum {
+    MPR__NUM_OK = 0,
+    MPR__NUM_NOT = -1,       /* not a number token */
+    MPR__NUM_NAN = -2,       /* "nan" in any spelling: refused */
+    MPR__NUM_LONG = -3       /* longer than MPR__NUM_MAX */
+};
+
+/* Reads a whole token as a number: optional sign, then digits with at most
+ * one '.' (at least one digit), then an optional exponent (e/E, optional
+ * sign, digits); or inf / -inf / +inf. Decimal only (no hex floats), exact
+ * to the nearest float, independent of the C locale. Returns MPR__NUM_*. */
+int mpr__scan_number(const char *tok, size_t n, float *out);
+
+/* Formats a finite or infinite float in the shortest "%.Ng" form (N <= 9)
+ * that reads back to the same bits, with '.' whatever the locale; infinities
+ * are "inf" and "-inf". Returns the length (< 32) or 0 for NaN, which has no
+ * token (printers write it as an expression). */
+size_t mpr__format_float(float v, char buf[32]);
+
+/* The opcode whose S-expression (vm = 0) or SSA (vm = 1) name is tok[0..n),
+ * or MPR_OP_INVALID. COPY is never found (it is tape-only). */
+int mpr__op_lookup(const char *tok, size_t n, int vm);
+
+/* The format of `data` guessed from its content (never MPR_FORMAT_AUTO):
+ * 'T' or 't' and then '"' is .frep; otherwise the first thing after blank
+ * space decides: '#' is VM, '(' or ';' is SEXP, and a first line whose
+ * second token is an SSA opcode is VM; everything else is SEXP. */
+mpr_format mpr__sniff(const char *data, size_t len);
+
+/* The readers (read-sexp.c, read-vm.c, read-frep.c). */
+mpr_status mpr__read_sexp(const char *data, size_t len, mpr_tree **out);
+mpr_status mpr__read_vm(const char *data, size_t len, mpr_tree **out);
+mpr_status mpr__read_frep(const char *data, size_t len, unsigned flags,
+                          mpr_tree **out);
+
+/* A growable byte buffer for the printers; on allocation failure it sets
+ * `failed` and further appends do nothing. */
+typedef struct mpr__sbuf {
+    char *p;
+    size_t n, cap;
+    int failed;
+} mpr__sbuf;
+
+/* Makes room for `extra` more bytes (plus a NUL); returns 0 or -1. */
+int mpr__sbuf_reserve(mpr__sbuf *b, size_t extra);
+/* Appends n bytes. */
+void mpr__sbuf_put(mpr__sbuf *b, const char *s, size_t n);
+/* Appends a printf-formatted string. */
+void mpr__sbuf_printf(mpr__sbuf *b, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
+#endif /* MPR_FORMATS_H */

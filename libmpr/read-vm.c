@@ -1,0 +1,258 @@
+/*
+ * read-vm.c - the SSA (.vm) reader.
+ *
+ *   line   := blank* [id blank+ opcode (blank+ operand)*] blank* ['#' text] '\n'
+ *
+ * An id is any run of bytes other than blank space, '#' and control bytes;
+ * it names the clause's value and must not be defined twice. Operands are
+ * ids defined on earlier lines, or one number for `const`. The last clause
+ * is the result. Ids are kept in a hash table that points into the input,
+ * together with the tree of each clause, so nothing is copied.
+ */
+#include "config.h"
+#include "backend.h"
+#include "formats.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct mpr__vm_ent {
+    const char *id;     /* NULL: empty slot */
+    size_t n;
+    size_t off;         /* where it was defined */
+    uint64_t hash;
+    mpr_tree *tree;     /* a reference */
+} mpr__vm_ent;
+
+typedef struct mpr__vm {
+    const char *data;
+    size_t len;
+    mpr__vm_ent *tab;
+    size_t cap, count;  /* cap is a power of two */
+} mpr__vm;
+
+static uint64_t mpr__vm_hash(const char *s, size_t n) {
+    uint64_t h = 0xcbf29ce484222325ULL;
+    for (size_t i = 0; i < n; i++) {
+        h ^= (unsigned char)s[i];
+        h *= 0x100000001b3ULL;
+    }
+    return h ^ (h >> 31);
+}
+
+static mpr__vm_ent *mpr__vm_find(const mpr__vm *v, const char *id, size_t n, uint64_t h) {
+    size_t i = (size_t)h & (v->cap - 1);
+    while (v->tab[i].id) {
+        const mpr__vm_ent *e = &v->tab[i];
+        if (e->hash == h && e->n == n && memcmp(e->id, id, n) == 0)
+            return &v->tab[i];
+        i = (i + 1) & (v->cap - 1);
+    }
+    return &v->tab[i];      /* the empty slot where it would go */
+}
+
+static int mpr__vm_grow(mpr__vm *v) {
+    size_t cap = v->cap ? v->cap * 2 : 1024;
+    mpr__vm_ent *t = calloc(cap, sizeof *t);
+    if (!t) return -1;
+    for (size_t i = 0; i < v->cap; i++) {
+        if (!v->tab[i].id) continue;
+        size_t j = (size_t)v->tab[i].hash & (cap - 1);
+        while (t[j].id) j = (j + 1) & (cap - 1);
+        t[j] = v->tab[i];
+    }
+    free(v->tab);
+    v->tab = t;
+    v->cap = cap;
+    return 0;
+}
+
+static void mpr__vm_release(mpr__vm *v) {
+    for (size_t i = 0; i < v->cap; i++)
+        if (v->tab[i].id) mpr_tree_unref(v->tab[i].tree);
+    free(v->tab);
+    v->tab = NULL;
+    v->cap = v->count = 0;
+}
+
+static int mpr__vm_space(char c) {
+    return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f';
+}
+
+static int mpr__vm_control(unsigned char c) {
+    return (c < 0x20 && c != '\n' && !mpr__vm_space((char)c)) || c == 0x7f;
+}
+
+/* Skips spaces on the line; returns the new offset. */
+static size_t mpr__vm_skip(const mpr__vm *v, size_t i) {
+    while (i < v->len && mpr__vm_space(v->data[i])) i++;
+    return i;
+}
+
+/* Whether a token starts at i (not the end of the line or a comment); a
+ * control byte there is an error. */
+static mpr_status mpr__vm_at_token(const mpr__vm *v, size_t i, int *yes) {
+    *yes = 0;
+    if (i >= v->len) return MPR_OK;
+    unsigned char c = (unsigned char)v->data[i];
+    if (c == '\n' || c == '#') return MPR_OK;
+    if (mpr__vm_control(c))
+        return mpr__text_fail(v->data, v->len, i, MPR_ERR_PARSE, "unexpected byte 0x%02x", c);
+    *yes = 1;
+    return MPR_OK;
+}
+
+static size_t mpr__vm_token_end(const mpr__vm *v, size_t i) {
+    while (i < v->len) {
+        unsigned char c = (unsigned char)v->data[i];
+        if (c == '\n' || c == '#' || mpr__vm_space((char)c) || mpr__vm_control(c)) break;
+        i++;
+    }
+    return i;
+}
+
+/* Reads the operand id at i (a token must be there) into *t (borrowed). */
+static mpr_status mpr__vm_operand(const mpr__vm *v, size_t i, size_t e, mpr_tree **t) {
+    const char *id = v->data + i;
+    mpr__vm_ent *ent = mpr__vm_find(v, id, e - i, mpr__vm_hash(id, e - i));
+    if (!ent->id) {
+        char q[4 * 40 + 8];
+        return mpr__text_fail(v->data, v->len, i, MPR_ERR_PARSE, "undefined id '%s'",
+                              mpr__quote(q, id, e - i, 40));
+    }
+    *t = ent->tree;
+    return MPR_OK;
+}
+
+/* Parses the line at *pos; on success *pos is the start of the next line
+ * and *last the clause's tree (borrowed), unless the line is blank. */
+static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
+    char q[4 * 40 + 8];
+    size_t i = mpr__vm_skip(v, *pos);
+    int tok;
+    mpr_status st = mpr__vm_at_token(v, i, &tok);
+    if (st != MPR_OK) return st;
+    if (tok) {
+        /* The id. */
+        size_t id_at = i, id_end = mpr__vm_token_end(v, i);
+        const char *id = v->data + id_at;
+        size_t idn = id_end - id_at;
+        uint64_t h = mpr__vm_hash(id, idn);
+        mpr__vm_ent *ent = mpr__vm_find(v, id, idn, h);
+        if (ent->id) {
+            size_t line, col;
+            mpr__text_pos(v->data, v->len, ent->off, &line, &col);
+            return mpr__text_fail(v->data, v->len, id_at, MPR_ERR_PARSE,
+                                  "duplicate id '%s' (first defined at %zu:%zu)",
+                                  mpr__quote(q, id, idn, 40), line, col);
+        }
+        /* The opcode. */
+        i = mpr__vm_skip(v, id_end);
+        if ((st = mpr__vm_at_token(v, i, &tok)) != MPR_OK) return st;
+        if (!tok || i == id_end)
+            return mpr__text_fail(v->data, v->len, i, MPR_ERR_PARSE,
+                                  "expected an opcode after the id");
+        size_t op_at = i, op_end = mpr__vm_token_end(v, i);
+        int op = mpr__op_lookup(v->data + op_at, op_end - op_at, 1);
+        if (op == MPR_OP_INVALID)
+            return mpr__text_fail(v->data, v->len, op_at, MPR_ERR_PARSE, "unknown opcode '%s'",
+                                  mpr__quote(q, v->data + op_at, op_end - op_at, 40));
+        i = op_end;
+        /* The operands. */
+        int arity = mpr_op_arity(op);
+        int want = op == MPR_OP_CONST ? 1 : arity;
+        size_t at[2] = {0, 0}, end[2] = {0, 0};
+        for (int k = 0; k < want; k++) {
+            size_t j = mpr__vm_skip(v, i);
+            if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+            if (!tok || j == i)
+                return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
+                                      "'%s' takes %d operand%s, got %d", mpr_op_vm_name(op),
+                                      want, want == 1 ? "" : "s", k);
+            at[k] = j;
+            end[k] = i = mpr__vm_token_end(v, j);
+        }
+        size_t j = mpr__vm_skip(v, i);
+        if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+        if (tok)
+            return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
+                                  "too many operands for '%s' (it takes %d)",
+                                  mpr_op_vm_name(op), want);
+        i = j;
+        /* Build the clause. */
+        mpr_tree *t = NULL;
+        if (op == MPR_OP_CONST) {
+            float f;
+            const char *num = v->data + at[0];
+            size_t nn = end[0] - at[0];
+            switch (mpr__scan_number(num, nn, &f)) {
+            case MPR__NUM_OK: t = mpr_tree_const(f); break;
+            case MPR__NUM_NAN:
+                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
+                                      "NaN is not allowed as a number");
+            case MPR__NUM_LONG:
+                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
+                                      "number longer than %d characters", MPR__NUM_MAX);
+            default:
+                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
+                                      "expected a number, not '%s'",
+                                      mpr__quote(q, num, nn, 40));
+            }
+        } else if (op == MPR_OP_VAR_X) {
+            t = mpr_tree_x();
+        } else if (op == MPR_OP_VAR_Y) {
+            t = mpr_tree_y();
+        } else if (op == MPR_OP_VAR_Z) {
+            t = mpr_tree_z();
+        } else {
+            mpr_tree *a = NULL, *b = NULL;
+            if ((st = mpr__vm_operand(v, at[0], end[0], &a)) != MPR_OK) return st;
+            if (arity == 2 && (st = mpr__vm_operand(v, at[1], end[1], &b)) != MPR_OK)
+                return st;
+            t = arity == 1 ? mpr_tree_unary(op, mpr_tree_ref(a))
+                           : mpr_tree_binary(op, mpr_tree_ref(a), mpr_tree_ref(b));
+        }
+        if (!t) return mpr__text_fail(v->data, v->len, id_at, MPR_ERR_NOMEM, "out of memory");
+        /* Insert (the table may have to grow, which moves entries). */
+        if ((v->count + 1) * 2 > v->cap) {
+            if (mpr__vm_grow(v) != 0) {
+                mpr_tree_unref(t);
+                return mpr__text_fail(v->data, v->len, id_at, MPR_ERR_NOMEM, "out of memory");
+            }
+            ent = mpr__vm_find(v, id, idn, h);
+        }
+        ent->id = id;
+        ent->n = idn;
+        ent->off = id_at;
+        ent->hash = h;
+        ent->tree = t;
+        v->count++;
+        *last = t;
+    }
+    /* The rest of the line is a comment, or nothing. */
+    if (i < v->len && v->data[i] == '#') {
+        const char *nl = memchr(v->data + i, '\n', v->len - i);
+        i = nl ? (size_t)(nl - v->data) : v->len;
+    }
+    if (i < v->len) i++;     /* the '\n' */
+    *pos = i;
+    return MPR_OK;
+}
+
+mpr_status mpr__read_vm(const char *data, size_t len, mpr_tree **out) {
+    mpr__vm v = {data, len, NULL, 0, 0};
+    mpr_status st = MPR_OK;
+    if (mpr__vm_grow(&v) != 0)
+        return mpr__text_fail(data, len, 0, MPR_ERR_NOMEM, "out of memory");
+    mpr_tree *last = NULL;
+    size_t pos = 0;
+    while (pos < len) {
+        st = mpr__vm_line(&v, &pos, &last);
+        if (st != MPR_OK) break;
+    }
+    if (st == MPR_OK && !last)
+        st = mpr__text_fail(data, len, len, MPR_ERR_PARSE, "no clauses: expected 'ID OPCODE ...'");
+    if (st == MPR_OK) *out = mpr_tree_ref(last);
+    mpr__vm_release(&v);
+    return st;
+}

@@ -1,0 +1,3 @@
+(+ x
+  ; comment (not a list)
+	y)

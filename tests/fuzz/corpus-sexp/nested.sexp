@@ -1,0 +1,1 @@
+(sin (cos (tan (sin (cos (tan (sin (cos x))))))))
