@@ -13,3 +13,7 @@ tests_test_tree_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
 tests_test_eval_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_eval_LDADD = libmpr.la -lm
 TESTS += tests/test-tree tests/test-eval
+check_PROGRAMS += tests/test-render
+tests_test_render_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_render_LDADD = libmpr.la -lm
+TESTS += tests/test-render
