@@ -50,3 +50,12 @@ include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk
 include bench/local.mk
+
+# `make example`: the README's first command renders this shape.
+EXAMPLE = $(srcdir)/examples/bracket.scm
+example: mpr-render$(EXEEXT)
+	@if test ! -x ./pre-inst-env; then \
+	  echo "make example needs the Guile bindings (apt-get install guile-3.0-dev; ./configure --with-guile)"; exit 1; fi
+	./pre-inst-env ./mpr-render --3d --mode shaded -s 768 -p 0.3 -o example.png $(EXAMPLE)
+	@echo "wrote example.png"
+.PHONY: example
