@@ -1,0 +1,12 @@
+/*
+ * fuzz-vm.c - libFuzzer target of the SSA reader
+ * (tests/fuzz/build.sh builds it).
+ */
+#include "fuzz-common.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
+    fuzz_one(data, size, MPR_FORMAT_VM, 0);
+    return 0;
+}
