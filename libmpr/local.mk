@@ -12,6 +12,7 @@ noinst_HEADERS += \
 	libmpr/eval.h \
 	libmpr/mpr-math.h \
 	libmpr/mpr-math-rules.h \
+	libmpr/mpr-math-real.inc \
 	libmpr/mpr-sample.h \
 	libmpr/tape.h \
 	libmpr/util.h

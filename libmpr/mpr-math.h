@@ -60,7 +60,7 @@ MPR_HD mpr_u32 mpr__float_to_bits(float f) { return as_uint(f); }
 #elif defined(__CUDACC__)
 #  define MPR_HD static __host__ __device__ __forceinline__
 #  define MPR_PRIVATE
-#  define MPR_INF __int_as_float(0x7f800000)
+#  define MPR_INF INFINITY
 #  include <stdint.h>
 #  include <math.h>
 typedef uint32_t mpr_u32;
@@ -101,18 +101,10 @@ MPR_HD mpr_u32 mpr__float_to_bits(float f) { mpr_u32 u; memcpy(&u, &f, 4); retur
 #define MPR_HALFPI_UP 1.57079637050628662109375f   /* float(pi/2) rounds up */
 #define MPR_PI_UP     3.1415927410125732421875f    /* float(pi) rounds up */
 #define MPR_DENORM_MIN 1.40129846e-45f
+#define MPR_FLT_MAX 3.40282347e+38f
 
 typedef struct mpr_iv { float lo, hi; } mpr_iv;
 typedef struct mpr_dv { float v, dx, dy, dz; } mpr_dv;
-
-MPR_HD mpr_iv mpr_iv_make(float lo, float hi) { mpr_iv r; r.lo = lo; r.hi = hi; return r; }
-MPR_HD mpr_iv mpr_iv_full(void) { return mpr_iv_make(-MPR_INF, MPR_INF); }
-MPR_HD int mpr_iv_is_full(mpr_iv a) { return a.lo == -MPR_INF && a.hi == MPR_INF; }
-/* Any NaN bound means "unknown". */
-MPR_HD mpr_iv mpr_iv_norm(mpr_iv a) {
-    if (a.lo != a.lo || a.hi != a.hi) return mpr_iv_full();
-    return a;
-}
 
 /* The next float towards +Inf / -Inf (NaN and the infinity in that
  * direction are kept; +-0 step to the smallest denormal). */
@@ -125,41 +117,6 @@ MPR_HD float mpr__next_up(float x) {
 MPR_HD float mpr__next_dn(float x) { return -mpr__next_up(-x); }
 MPR_HD float mpr__ulps_up(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_up(x); return x; }
 MPR_HD float mpr__ulps_dn(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_dn(x); return x; }
-
-MPR_HD float mpr__min(float a, float b) { return (a < b || b != b) ? a : b; }
-MPR_HD float mpr__max(float a, float b) { return (a > b || b != b) ? a : b; }
-/* Plain comparisons for interval bounds, which are never NaN. */
-MPR_HD float mpr__lmin(float a, float b) { return a < b ? a : b; }
-MPR_HD float mpr__lmax(float a, float b) { return a > b ? a : b; }
-
-/* ---- point rules --------------------------------------------------- */
-
-MPR_HD float mpr_pt_neg(float a)    { return -a; }
-MPR_HD float mpr_pt_abs(float a)    { return fabs(a); }
-MPR_HD float mpr_pt_square(float a) { return a * a; }
-MPR_HD float mpr_pt_sqrt(float a)   { return sqrt(a); }
-MPR_HD float mpr_pt_sin(float a)    { return sin(a); }
-MPR_HD float mpr_pt_cos(float a)    { return cos(a); }
-MPR_HD float mpr_pt_tan(float a)    { return tan(a); }
-MPR_HD float mpr_pt_asin(float a)   { return asin(a); }
-MPR_HD float mpr_pt_acos(float a)   { return acos(a); }
-MPR_HD float mpr_pt_atan(float a)   { return atan(a); }
-MPR_HD float mpr_pt_exp(float a)    { return exp(a); }
-MPR_HD float mpr_pt_log(float a)    { return log(a); }
-MPR_HD float mpr_pt_copy(float a)   { return a; }
-MPR_HD float mpr_pt_add(float a, float b) { return a + b; }
-MPR_HD float mpr_pt_sub(float a, float b) { return a - b; }
-MPR_HD float mpr_pt_mul(float a, float b) { return a * b; }
-MPR_HD float mpr_pt_div(float a, float b) { return a / b; }
-MPR_HD float mpr_pt_min(float a, float b) { return mpr__min(a, b); }
-MPR_HD float mpr_pt_max(float a, float b) { return mpr__max(a, b); }
-MPR_HD float mpr_pt_atan2(float a, float b) { return atan2(a, b); }
-MPR_HD float mpr_pt_pow(float a, float b) { return pow(a, b); }
-MPR_HD float mpr_pt_mod(float a, float b) {
-    float r = fmod(a, b);
-    if (r != 0.0f && ((r < 0.0f) != (b < 0.0f))) r += b;
-    return r;
-}
 
 #include "mpr-math-rules.h"
 

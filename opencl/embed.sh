@@ -9,7 +9,7 @@ set -e
 srcdir=${1:-.}
 lib="$srcdir/libmpr"
 ocl="$srcdir/opencl"
-for f in "$lib/tape.h" "$lib/mpr-math.h" "$lib/mpr-math-rules.h" "$lib/mpr-sample.h" \
+for f in "$lib/tape.h" "$lib/mpr-math.h" "$lib/mpr-math-rules.h" "$lib/mpr-math-real.inc" "$lib/mpr-sample.h" \
          "$ocl/opencl-shared.h" "$ocl/kernels.cl"; do
     test -r "$f" || { echo "embed.sh: cannot read $f" >&2; exit 1; }
 done
@@ -44,7 +44,11 @@ HEAD
     # mpr-math.h ends by including the rules; they follow it here instead.
     sed -e 's|^#include "mpr-math-rules.h"|/* mpr-math-rules.h follows */|' "$lib/mpr-math.h"
     echo '#line 1 "libmpr/mpr-math-rules.h"'
-    cat "$lib/mpr-math-rules.h"
+    # The rules' template is included once per real type: inline it.
+    sed -e "/^#include \"mpr-math-real.inc\"/{
+r $lib/mpr-math-real.inc
+d
+}" "$lib/mpr-math-rules.h"
     echo '#line 1 "libmpr/mpr-sample.h"'
     cat "$lib/mpr-sample.h"
     echo '#line 1 "opencl/opencl-shared.h"'

@@ -13,6 +13,7 @@ MPR_OPENCL_EMBEDDED = \
 	$(srcdir)/libmpr/tape.h \
 	$(srcdir)/libmpr/mpr-math.h \
 	$(srcdir)/libmpr/mpr-math-rules.h \
+	$(srcdir)/libmpr/mpr-math-real.inc \
 	$(srcdir)/libmpr/mpr-sample.h \
 	$(srcdir)/opencl/opencl-shared.h \
 	$(srcdir)/opencl/kernels.cl
