@@ -64,7 +64,8 @@ mpr_status mpr__vfail(mpr_status st, const char *fmt, va_list ap);
 void mpr__xform_from_view(const mpr_view *v, mpr__xform *x);
 
 /* Shading shared by all backends: gray level (0..1) of a unit normal. */
-static inline float mpr__shade(const float n[3], const float light[3]) {
+/* MPR_HD: GPU backends shade on the device with the same function. */
+MPR_HD float mpr__shade(const float n[3], const float light[3]) {
     float d = n[0] * light[0] + n[1] * light[1] + n[2] * light[2];
     float l = 0.25f + 0.75f * (d > 0.0f ? d : 0.0f);
     return l > 1.0f ? 1.0f : l;

@@ -405,6 +405,9 @@ typedef struct mpr_stats {
     double   interval_clauses;              /* clauses walked by intervals */
     uint64_t root_clauses;                  /* length of the full tape */
     uint64_t samples;                       /* pixels (2D) or voxels (3D) */
+    double   device_ms;                     /* GPU backends: device time of the
+                                               render (first launch to last
+                                               copy back); 0 on the CPU */
 } mpr_stats;
 
 /* Optional parameters of a render; NULL means all defaults. Zero-fill it
