@@ -58,4 +58,3 @@ example: mpr-render$(EXEEXT)
 	  echo "make example needs the Guile bindings (apt-get install guile-3.0-dev; ./configure --with-guile)"; exit 1; fi
 	./pre-inst-env ./mpr-render --3d --mode shaded -s 768 -p 0.3 -o example.png $(EXAMPLE)
 	@echo "wrote example.png"
-.PHONY: example

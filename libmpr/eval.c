@@ -194,6 +194,109 @@ mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mp
     return slots[t->out];
 }
 
+/* ---- double precision (f64 mode) ----------------------------------- */
+
+#define MPR__DLOOP1(F)                                                     \
+    do {                                                                   \
+        if (c->flags & MPR_ARG_A_CONST) {                                  \
+            double av = t->consts[c->a];                                   \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(av);                 \
+        } else {                                                           \
+            const double *A = slots + (size_t)c->a * MPR_BATCH;            \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k]);               \
+        }                                                                  \
+    } while (0)
+#define MPR__DLOOP2(F)                                                     \
+    do {                                                                   \
+        const double *A = slots + (size_t)c->a * MPR_BATCH;                \
+        const double *B = slots + (size_t)c->b * MPR_BATCH;                \
+        if (c->flags & MPR_ARG_A_CONST) {                                  \
+            double av = t->consts[c->a];                                   \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k]);           \
+        } else if (c->flags & MPR_ARG_B_CONST) {                           \
+            double bv = t->consts[c->b];                                   \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv);           \
+        } else {                                                           \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k]);         \
+        }                                                                  \
+    } while (0)
+
+void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
+                       const double *x, const double *y, const double *z, double *out) {
+    if (t->out_is_const) {
+        for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];
+        return;
+    }
+    memcpy(slots, x, n * sizeof *x);
+    memcpy(slots + MPR_BATCH, y, n * sizeof *y);
+    memcpy(slots + 2 * MPR_BATCH, z, n * sizeof *z);
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        double *o = slots + (size_t)c->out * MPR_BATCH;
+        switch (c->op) {
+        case MPR_OP_NEG:    MPR__DLOOP1(mpr_dpt_neg); break;
+        case MPR_OP_ABS:    MPR__DLOOP1(mpr_dpt_abs); break;
+        case MPR_OP_SQUARE: MPR__DLOOP1(mpr_dpt_square); break;
+        case MPR_OP_SQRT:   MPR__DLOOP1(mpr_dpt_sqrt); break;
+        case MPR_OP_SIN:    MPR__DLOOP1(mpr_dpt_sin); break;
+        case MPR_OP_COS:    MPR__DLOOP1(mpr_dpt_cos); break;
+        case MPR_OP_TAN:    MPR__DLOOP1(mpr_dpt_tan); break;
+        case MPR_OP_ASIN:   MPR__DLOOP1(mpr_dpt_asin); break;
+        case MPR_OP_ACOS:   MPR__DLOOP1(mpr_dpt_acos); break;
+        case MPR_OP_ATAN:   MPR__DLOOP1(mpr_dpt_atan); break;
+        case MPR_OP_EXP:    MPR__DLOOP1(mpr_dpt_exp); break;
+        case MPR_OP_LOG:    MPR__DLOOP1(mpr_dpt_log); break;
+        case MPR_OP_COPY:   MPR__DLOOP1(mpr_dpt_copy); break;
+        case MPR_OP_ADD:    MPR__DLOOP2(mpr_dpt_add); break;
+        case MPR_OP_SUB:    MPR__DLOOP2(mpr_dpt_sub); break;
+        case MPR_OP_MUL:    MPR__DLOOP2(mpr_dpt_mul); break;
+        case MPR_OP_DIV:    MPR__DLOOP2(mpr_dpt_div); break;
+        case MPR_OP_MIN:    MPR__DLOOP2(mpr_dpt_min); break;
+        case MPR_OP_MAX:    MPR__DLOOP2(mpr_dpt_max); break;
+        case MPR_OP_ATAN2:  MPR__DLOOP2(mpr_dpt_atan2); break;
+        case MPR_OP_POW:    MPR__DLOOP2(mpr_dpt_pow); break;
+        case MPR_OP_MOD:    MPR__DLOOP2(mpr_dpt_mod); break;
+        default:
+            for (uint32_t k = 0; k < n; k++) o[k] = NAN;
+            break;
+        }
+    }
+    memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
+}
+
+mpr_ivd mpr__eval_interval_d(const mpr__tape *t, mpr_ivd *slots, mpr_ivd x, mpr_ivd y,
+                             mpr_ivd z, uint8_t *choices) {
+    if (t->out_is_const) {
+        double c = t->consts[t->out];
+        return mpr_ivd_norm(mpr_ivd_make(c, c));
+    }
+    slots[0] = mpr_ivd_norm(x); slots[1] = mpr_ivd_norm(y); slots[2] = mpr_ivd_norm(z);
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        mpr_ivd a, b;
+        if (c->flags & MPR_ARG_A_CONST) { double v = t->consts[c->a]; a = mpr_ivd_norm(mpr_ivd_make(v, v)); }
+        else a = slots[c->a];
+        if (c->flags & MPR_ARG_B_CONST) { double v = t->consts[c->b]; b = mpr_ivd_norm(mpr_ivd_make(v, v)); }
+        else b = slots[c->b];
+        int ch = 0;
+        slots[c->out] = mpr__d_iv_op(c->op, a, b, 1, &ch);
+        if (choices) choices[i] = (uint8_t)ch;
+    }
+    return slots[t->out];
+}
+
+mpr_dvd mpr__eval_deriv_d(const mpr__tape *t, mpr_dvd *slots, mpr_dvd x, mpr_dvd y, mpr_dvd z) {
+    if (t->out_is_const) return mpr__d_dv(t->consts[t->out], 0.0, 0.0, 0.0);
+    slots[0] = x; slots[1] = y; slots[2] = z;
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        mpr_dvd a = (c->flags & MPR_ARG_A_CONST) ? mpr__d_dv(t->consts[c->a], 0, 0, 0) : slots[c->a];
+        mpr_dvd b = (c->flags & MPR_ARG_B_CONST) ? mpr__d_dv(t->consts[c->b], 0, 0, 0) : slots[c->b];
+        slots[c->out] = mpr__d_dv_op(c->op, a, b);
+    }
+    return slots[t->out];
+}
+
 /* ---- public entry points ------------------------------------------- */
 
 /* Scratch on the stack for small tapes, else on the heap. */

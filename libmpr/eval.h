@@ -26,4 +26,12 @@ mpr_iv mpr__eval_interval(const mpr__tape *t, mpr_iv *slots, mpr_iv x, mpr_iv y,
  * Jacobian can be folded in). */
 mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mpr_dv z);
 
+/* Double-precision twins (the f64 mode): constants are the tape's floats
+ * widened to double; rules from the double instance of mpr-math-real.inc. */
+void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
+                       const double *x, const double *y, const double *z, double *out);
+mpr_ivd mpr__eval_interval_d(const mpr__tape *t, mpr_ivd *slots, mpr_ivd x, mpr_ivd y,
+                             mpr_ivd z, uint8_t *choices);
+mpr_dvd mpr__eval_deriv_d(const mpr__tape *t, mpr_dvd *slots, mpr_dvd x, mpr_dvd y, mpr_dvd z);
+
 #endif /* MPR_EVAL_H */

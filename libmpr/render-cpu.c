@@ -38,7 +38,7 @@ typedef struct mpr__job {
     const mpr__xform *xf;
     const mpr_view *view;
     const mpr_render_params *params;
-    int is3d, sound, brute;
+    int is3d, sound, brute, f64;
     uint32_t w, h, d;
     uint32_t tiles_x, tiles_y, tiles_z;
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
@@ -62,6 +62,12 @@ typedef struct mpr__worker {
     float *slots;                /* n_slots * MPR_BATCH */
     mpr_dv *dv;
     float px[MPR_BATCH], py[MPR_BATCH], pz[MPR_BATCH], out[MPR_BATCH];
+    /* f64 mode */
+    double *slots_d;
+    mpr_ivd *ivd;
+    mpr_dvd *dvd;
+    double dx[MPR_BATCH], dy[MPR_BATCH], dz[MPR_BATCH], dout[MPR_BATCH];
+    uint8_t inside[MPR_BATCH];
     mpr_stats st;
 } mpr__worker;
 
@@ -95,6 +101,12 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
     w->slots = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots);
     w->dv = malloc(ns * sizeof *w->dv);
     if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
+    if (job->f64) {
+        w->slots_d = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots_d);
+        w->ivd = malloc(ns * sizeof *w->ivd);
+        w->dvd = malloc(ns * sizeof *w->dvd);
+        if (!w->slots_d || !w->ivd || !w->dvd) return -1;
+    }
     for (int l = 0; l < MPR__MAX_LEVELS; l++)
         if (!(w->tapebuf[l] = malloc(nc * sizeof(mpr_clause)))) return -1;
     if (mpr__shorten_scratch_reserve(&w->sh, ns) != 0) return -1;
@@ -103,6 +115,7 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
 
 static void mpr__worker_release(mpr__worker *w) {
     free(w->iv); free(w->choices); free(w->slots); free(w->dv);
+    free(w->slots_d); free(w->ivd); free(w->dvd);
     for (int l = 0; l < MPR__MAX_LEVELS; l++) free(w->tapebuf[l]);
     mpr__shorten_scratch_release(&w->sh);
 }
@@ -120,28 +133,98 @@ static inline void mpr__sample(const mpr__job *job, uint32_t i, uint32_t j, uint
     *x = p[0]; *y = p[1]; *z = p[2];
 }
 
+/* Model point of a sample in double (f64 mode: never rounded to float). */
+static inline void mpr__sample_d(const mpr__job *job, uint32_t i, uint32_t j, uint32_t k,
+                                 double *x, double *y, double *z) {
+    const mpr__xform *xf = job->xf;
+    double sx = mpr__world(xf, 0, i), sy = mpr__world(xf, 1, j);
+    double sz = job->is3d ? mpr__world(xf, 2, k) : xf->z2d;
+    if (xf->identity) { *x = sx; *y = sy; *z = sz; return; }
+    double q[4];
+    mpr__project(xf, sx, sy, sz, q);
+    *x = q[0] / q[3]; *y = q[1] / q[3]; *z = q[2] / q[3];
+}
+
+/* The f64 twin of mpr__box: exact for the identity; under a projective
+ * matrix the hull of the corners, widened for the rounding of interior
+ * points (a few ulps of double). */
+static void mpr__box_d(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
+                       uint32_t k0, uint32_t k1, mpr_ivd *box) {
+    const mpr__xform *xf = job->xf;
+    double s0[3] = {mpr__world(xf, 0, i0), mpr__world(xf, 1, j0), job->is3d ? mpr__world(xf, 2, k0) : xf->z2d};
+    double s1[3] = {mpr__world(xf, 0, i1), mpr__world(xf, 1, j1), job->is3d ? mpr__world(xf, 2, k1) : xf->z2d};
+    if (xf->identity) {
+        for (int a = 0; a < 3; a++) box[a] = mpr_ivd_make(s0[a], s1[a]);
+        return;
+    }
+    double lo[3] = {1e308, 1e308, 1e308}, hi[3] = {-1e308, -1e308, -1e308};
+    for (int c = 0; c < 8; c++) {
+        double q[4];
+        mpr__project(xf, (c & 1) ? s1[0] : s0[0], (c & 2) ? s1[1] : s0[1], (c & 4) ? s1[2] : s0[2], q);
+        if (!(q[3] > 0.0)) { box[0] = box[1] = box[2] = mpr_ivd_full(); return; }
+        for (int a = 0; a < 3; a++) {
+            double v = q[a] / q[3];
+            lo[a] = v < lo[a] ? v : lo[a];
+            hi[a] = v > hi[a] ? v : hi[a];
+        }
+    }
+    for (int a = 0; a < 3; a++)
+        box[a] = mpr_ivd_make(lo[a] - 1e-13 * (1.0 + fabs(lo[a])), hi[a] + 1e-13 * (1.0 + fabs(hi[a])));
+}
+
 /* Interval of a block of samples (inclusive index ranges). */
 static inline void mpr__block_iv(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0,
                                  uint32_t j1, uint32_t k0, uint32_t k1, mpr_iv *box) {
     mpr__box(job->xf, !job->is3d, i0, i1, j0, j1, k0, k1, box);
 }
 
-/* Interval-evaluates `t` over a block and, when ambiguous, shortens it into
- * level `lvl`. Returns -1 filled, 1 empty, 0 ambiguous (w->tapes[lvl] set).
- * A filled block is also shortened when `want_tape` (3D normals). */
-static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, const mpr_iv *box,
-                         int want_tape) {
-    mpr_iv r = mpr__eval_interval(t, w->iv, box[0], box[1], box[2], w->choices, w->job->sound);
+/* Interval-evaluates `t` over the block of samples [i0, i1] x [j0, j1] x
+ * [k0, k1] (inclusive) and, when ambiguous, shortens it into level `lvl`.
+ * Returns -1 filled, 1 empty, 0 ambiguous (w->tapes[lvl] set). A filled
+ * block is also shortened when `want_tape` (3D normals). */
+static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i0, uint32_t i1,
+                         uint32_t j0, uint32_t j1, uint32_t k0, uint32_t k1, int want_tape) {
+    mpr__job *job = w->job;
+    int cls;
+    if (job->f64) {
+        mpr_ivd box[3];
+        mpr__box_d(job, i0, i1, j0, j1, k0, k1, box);
+        mpr_ivd r = mpr__eval_interval_d(t, w->ivd, box[0], box[1], box[2], w->choices);
+        cls = r.hi < 0.0 ? -1 : (r.lo >= 0.0 ? 1 : 0);
+    } else {
+        mpr_iv box[3];
+        mpr__block_iv(job, i0, i1, j0, j1, k0, k1, box);
+        mpr_iv r = mpr__eval_interval(t, w->iv, box[0], box[1], box[2], w->choices, job->sound);
+        cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
+    }
     w->st.tiles[lvl]++;
     w->st.tape_sum[lvl] += t->n_clauses;
     w->st.interval_clauses += t->n_clauses;
-    int cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
     if (cls < 0) w->st.filled[lvl]++;
     else if (cls > 0) w->st.empty[lvl]++;
     else w->st.ambiguous[lvl]++;
     if (cls == 0 || (cls < 0 && want_tape))
         mpr__tape_shorten(t, w->choices, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
     return cls;
+}
+
+/* Evaluates the n samples whose indices the caller listed in w->px/py/pz
+ * order (set by mpr__gather) and writes w->inside[]. */
+static void mpr__eval_samples(mpr__worker *w, const mpr__tape *t, uint32_t n) {
+    if (w->job->f64) {
+        mpr__eval_batch_d(t, w->slots_d, n, w->dx, w->dy, w->dz, w->dout);
+        for (uint32_t q = 0; q < n; q++) w->inside[q] = w->dout[q] < 0.0;
+    } else {
+        mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
+        for (uint32_t q = 0; q < n; q++) w->inside[q] = w->out[q] < 0.0f;
+    }
+    w->st.points += n;
+    w->st.point_clauses += (double)n * t->n_clauses;
+}
+
+static inline void mpr__gather(mpr__worker *w, uint32_t n, uint32_t i, uint32_t j, uint32_t k) {
+    if (w->job->f64) mpr__sample_d(w->job, i, j, k, &w->dx[n], &w->dy[n], &w->dz[n]);
+    else mpr__sample(w->job, i, j, k, &w->px[n], &w->py[n], &w->pz[n]);
 }
 
 /* ---- 2D ------------------------------------------------------------ */
@@ -160,15 +243,12 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
     mpr__job *job = w->job;
     uint32_t n = 0;
     for (uint32_t j = j0; j < j1; j++)
-        for (uint32_t i = i0; i < i1; i++, n++)
-            mpr__sample(job, i, j, 0, &w->px[n], &w->py[n], &w->pz[n]);
-    mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
-    w->st.points += n;
-    w->st.point_clauses += (double)n * t->n_clauses;
+        for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, 0);
+    mpr__eval_samples(w, t, n);
     n = 0;
     for (uint32_t j = j0; j < j1; j++) {
         uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride;
-        for (uint32_t i = i0; i < i1; i++, n++) row[i] = w->out[n] < 0.0f ? 255 : 0;
+        for (uint32_t i = i0; i < i1; i++, n++) row[i] = w->inside[n] ? 255 : 0;
     }
 }
 
@@ -184,16 +264,13 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile) {
                 mpr__pixels_2d(w, job->root, i, i + 8 < i1 ? i + 8 : i1, j, j + 8 < j1 ? j + 8 : j1);
         return;
     }
-    mpr_iv box[3];
-    mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
-    int c = mpr__classify(w, job->root, 0, box, 0);
+    int c = mpr__classify(w, job->root, 0, i0, i1 - 1, j0, j1 - 1, 0, 0, 0);
     if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); return; }
     const mpr__tape *t1 = &w->tapes[0];
     for (uint32_t sj = j0; sj < j1; sj += 8) {
         for (uint32_t si = i0; si < i1; si += 8) {
             uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
-            mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, 0, 0, box);
-            int c2 = mpr__classify(w, t1, 1, box, 0);
+            int c2 = mpr__classify(w, t1, 1, si, si1 - 1, sj, sj1 - 1, 0, 0, 0);
             if (c2 != 0) { mpr__fill_rows(job, si, si1, sj, sj1, c2 < 0 ? 255 : 0); continue; }
             mpr__pixels_2d(w, &w->tapes[1], si, si1, sj, sj1);
         }
@@ -210,9 +287,21 @@ static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint3
     job->height[p] = k + 1;
     if (!job->normals) return;
     float x, y, z, J[9];
-    mpr__sample(job, i, j, k, &x, &y, &z);
     mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
                   mpr__world(job->xf, 2, k), J);
+    if (job->f64) {
+        double X, Y, Z;
+        mpr__sample_d(job, i, j, k, &X, &Y, &Z);
+        mpr_dvd g = mpr__eval_deriv_d(t, w->dvd, mpr__d_dv(X, J[0], J[1], J[2]),
+                                      mpr__d_dv(Y, J[3], J[4], J[5]), mpr__d_dv(Z, J[6], J[7], J[8]));
+        /* Scale before narrowing so huge or tiny gradients survive. */
+        double m = fabs(g.dx) > fabs(g.dy) ? fabs(g.dx) : fabs(g.dy);
+        m = fabs(g.dz) > m ? fabs(g.dz) : m;
+        if (!(m > 0.0) || m != m || m > 1e308) m = 1.0;
+        mpr__normal((float)(g.dx / m), (float)(g.dy / m), (float)(g.dz / m), job->normals + 3 * p);
+        return;
+    }
+    mpr__sample(job, i, j, k, &x, &y, &z);
     /* Seeds: d(model)/d(world), so the gradient comes out in world
      * (screen-aligned) coordinates. */
     mpr_dv g = mpr__eval_deriv(t, w->dv, mpr__dv(x, J[0], J[1], J[2]), mpr__dv(y, J[3], J[4], J[5]),
@@ -238,18 +327,15 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
     uint32_t n = 0;
     for (uint32_t k = k0; k < k1; k++)
         for (uint32_t j = j0; j < j1; j++)
-            for (uint32_t i = i0; i < i1; i++, n++)
-                mpr__sample(job, i, j, k, &w->px[n], &w->py[n], &w->pz[n]);
-    mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
-    w->st.points += n;
-    w->st.point_clauses += (double)n * t->n_clauses;
+            for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, k);
+    mpr__eval_samples(w, t, n);
     uint32_t ni = i1 - i0, nj = j1 - j0;
     for (uint32_t j = j0; j < j1; j++)
         for (uint32_t i = i0; i < i1; i++) {
             size_t p = (size_t)(job->h - 1 - j) * job->w + i;
             for (uint32_t k = k1; k-- > k0;) {
                 if (job->height[p] > k) break;
-                if (w->out[((k - k0) * nj + (j - j0)) * ni + (i - i0)] < 0.0f) {
+                if (w->inside[((k - k0) * nj + (j - j0)) * ni + (i - i0)]) {
                     mpr__set_depth(w, t, i, j, k);
                     break;
                 }
@@ -269,9 +355,7 @@ static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
     uint32_t j1 = j0 + s < job->h ? j0 + s : job->h;
     uint32_t k1 = k0 + s < job->d ? k0 + s : job->d;
     if (mpr__culled(job, i0, i1, j0, j1, k1)) { w->st.culled[lvl]++; return; }
-    mpr_iv box[3];
-    mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, box);
-    int c = mpr__classify(w, t, lvl, box, job->normals != NULL);
+    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals != NULL);
     if (c > 0) return;
     if (c < 0) {
         const mpr__tape *tn = job->normals ? &w->tapes[lvl] : t;
@@ -400,6 +484,7 @@ static void mpr__job_init(mpr__job *job, const mpr_tape *tape, const mpr__xform 
     job->is3d = is3d;
     job->sound = params->precision != MPR_PRECISION_FAST;
     job->brute = params->brute;
+    job->f64 = params->precision == MPR_PRECISION_F64;
     job->w = view->width; job->h = view->height; job->d = is3d ? view->depth : 0;
     job->tiles_x = (job->w + 63) / 64;
     job->tiles_y = (job->h + 63) / 64;
@@ -416,18 +501,10 @@ static void mpr__stats_finish(mpr_stats *s, const mpr__job *job) {
     s->samples = (uint64_t)job->w * job->h * (job->is3d ? job->d : 1);
 }
 
-static mpr_status mpr__check_precision(mpr_backend *be, const mpr_render_params *p) {
-    if (p->precision == MPR_PRECISION_F64)
-        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
-                            "the CPU backend has no f64 mode yet (use sound or fast)");
-    return MPR_OK;
-}
-
 static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
                                      const mpr_view *view, const mpr_render_params *params,
                                      mpr_image *mask) {
-    mpr_status st = mpr__check_precision(be, params);
-    if (st) return st;
+    mpr_status st;
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 0);
     job.mask = mask->data;
@@ -441,8 +518,7 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
 static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
                                      const mpr_view *view, const mpr_render_params *params,
                                      mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
-    mpr_status st = mpr__check_precision(be, params);
-    if (st) return st;
+    mpr_status st = MPR_OK;
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 1);
     size_t npix = (size_t)job.w * job.h;

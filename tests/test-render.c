@@ -19,6 +19,7 @@
 #include <string.h>
 
 static mpr_backend *cpu;
+static mpr_precision precision = MPR_PRECISION_SOUND;   /* of every render below */
 
 static mpr_tape *compile(mpr_tree *t) {
     mpr_tape *tape = NULL;
@@ -80,6 +81,7 @@ static int render2d(mpr_tape *tape, const mpr_view *v, int brute, unsigned threa
     mpr_render_params_init(&p);
     p.brute = brute;
     p.threads = threads;
+    p.precision = precision;
     if (mpr_image_alloc(img, v->width, v->height, MPR_PIXEL_GRAY8) != MPR_OK) return -1;
     memset(img->data, 0x5a, img->stride * img->height);     /* poison */
     return mpr_render_2d(cpu, tape, v, &p, img) == MPR_OK ? 0 : -1;
@@ -108,6 +110,7 @@ static int render3d(mpr_tape *tape, const mpr_view *v, int brute, unsigned threa
     mpr_render_params_init(&p);
     p.brute = brute;
     p.threads = threads;
+    p.precision = precision;
     if (mpr_image_alloc(d, v->width, v->height, MPR_PIXEL_GRAY16) != MPR_OK) return -1;
     if (n && mpr_image_alloc(n, v->width, v->height, MPR_PIXEL_RGB8) != MPR_OK) return -1;
     memset(d->data, 0x5a, d->stride * d->height);
@@ -340,6 +343,30 @@ int main(void) {
     edge_cases();
     misuse();
     models();
+    /* The fast and f64 modes: hierarchical = brute force within each mode. */
+    if (tap_models_dir()) {
+        mpr_precision modes[2] = {MPR_PRECISION_FAST, MPR_PRECISION_F64};
+        const char *names[2] = {"fast", "f64"};
+        for (int m = 0; m < 2; m++) {
+            precision = modes[m];
+            char what[64];
+            mpr_tape *t = load("text.vm");
+            mpr_view v;
+            mpr_view_init(&v, 300, 301, 0);
+            snprintf(what, sizeof what, "%s text.vm", names[m]);
+            if (t) check_2d(what, t, &v);
+            mpr_tape_free(t);
+            t = load("architecture.vm");
+            mpr_view_init(&v, 96, 100, 90);
+            mpr_view_perspective(&v, 0.3);
+            snprintf(what, sizeof what, "%s architecture.vm", names[m]);
+            if (t) check_3d(what, t, &v);
+            mpr_tape_free(t);
+        }
+        precision = MPR_PRECISION_SOUND;
+    } else {
+        tap_skip(6, "MPR_MODELS not set");
+    }
     mpr_backend_free(cpu);
     return tap_done();
 }
