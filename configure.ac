@@ -84,8 +84,8 @@ have_guile=no
 AS_IF([test "x$with_guile" != xno], [
   PKG_CHECK_MODULES([GUILE], [guile-3.0], [have_guile=yes], [have_guile=no])
   AS_IF([test "x$have_guile" = xyes], [
-    AC_PATH_PROG([GUILE], [guile3.0 guile-3.0 guile])
-    AC_PATH_PROG([GUILD], [guild3.0 guild-3.0 guild])
+    AC_PATH_PROGS([GUILE], [guile3.0 guile-3.0 guile])
+    AC_PATH_PROGS([GUILD], [guild3.0 guild-3.0 guild])
     AS_IF([test -z "$GUILE" || test -z "$GUILD"], [have_guile=no])])
   AS_IF([test "x$have_guile" = xno && test "x$with_guile" != xcheck],
         [AC_MSG_ERROR([--with-guile was given but Guile 3.0 (guile-3.0-dev) was not found])])
