@@ -163,7 +163,8 @@ static void mpr__clbuf_release(mpr__clbuf *b) {
 /* Makes b hold at least `bytes` (contents are not kept). */
 static mpr_status mpr__cl_reserve(mpr_backend *be, mpr__cl *c, mpr__clbuf *b, size_t bytes,
                                   const char *what) {
-    if (bytes < 64) bytes = 64;
+    /* Multiples of 16 bytes, so a 4-byte fill pattern always fits. */
+    bytes = bytes < 64 ? 64 : (bytes + 15) & ~(size_t)15;
     if (b->mem && b->size >= bytes) return MPR_OK;
     if (bytes > c->max_alloc)
         return mpr__be_fail(be, MPR_ERR_LIMIT,
@@ -232,10 +233,18 @@ static void mpr__cl_destroy(mpr__cl *c) {
     free(c);
 }
 
+/* A device string, truncated to fit buf ("" if it cannot be read). */
 static void mpr__cl_str(cl_device_id d, cl_device_info what, char *buf, size_t n) {
+    size_t len = 0;
     buf[0] = 0;
-    if (clGetDeviceInfo(d, what, n, buf, NULL) != CL_SUCCESS) buf[0] = 0;
-    buf[n - 1] = 0;
+    if (clGetDeviceInfo(d, what, 0, NULL, &len) != CL_SUCCESS || len == 0) return;
+    char *tmp = malloc(len + 1);
+    if (!tmp) return;
+    if (clGetDeviceInfo(d, what, len, tmp, NULL) == CL_SUCCESS) {
+        tmp[len] = 0;
+        snprintf(buf, n, "%s", tmp);
+    }
+    free(tmp);
 }
 
 /*
@@ -291,6 +300,7 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
         free(ds);
     }
     free(pls);
+    if (found) return MPR_OK;
     if (total == 0)
         return mpr__be_fail(be, MPR_ERR_NOBACKEND, "OpenCL: the platforms list no device");
     if (device >= 0 && !found)
@@ -376,7 +386,7 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
     mpr_status st = MPR_OK;
     cl_int e = CL_SUCCESS;
     cl_platform_id pl = NULL;
-    char name[128], pname[128], ver[64], drv[64];
+    char name[128], pname[128], ver[128], drv[64];
     if ((st = mpr__cl_pick(be, device, &c->dev, &pl)) != MPR_OK) goto fail;
     mpr__cl_str(c->dev, CL_DEVICE_NAME, name, sizeof name);
     if ((st = mpr__cl_check(be, c->dev, name)) != MPR_OK) goto fail;
@@ -421,7 +431,8 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
         (st = mpr__cl_reserve(be, c, &c->list[MPR_CL_L_ROOT], sizeof(mpr__cl_tile), "root list")))
         goto fail;
     c->list_cap[MPR_CL_L_ROOT] = 1;
-    snprintf(be->device, sizeof be->device, "%s (%s, %s, driver %s)", name, pname, ver, drv);
+    snprintf(be->device, sizeof be->device, "%.90s (%.50s, %.60s, driver %.40s)", name, pname,
+             ver, drv);
     be->ctx = c;
     return MPR_OK;
 fail:
@@ -512,8 +523,21 @@ static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
         (st = mpr__cl_reserve(be, c, &c->consts, (t->n_consts ? t->n_consts : 1) * sizeof(float),
                               "constant table")))
         return st;
+    /* Initial pool: room for a few shortened tapes per root clause, or
+     * $MPR_OPENCL_POOL clauses (at least the root tape and one more). */
     uint64_t cap = (uint64_t)t->n_clauses * 8;
     if (cap < (1u << 18)) cap = 1u << 18;
+    const char *env = getenv("MPR_OPENCL_POOL");
+    if (env && *env) {
+        char *end = NULL;
+        unsigned long long v = strtoull(env, &end, 10);
+        if (*end || v == 0)
+            return mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: MPR_OPENCL_POOL='%s' is not a "
+                                "positive number of clauses", env);
+        cap = v > t->n_clauses ? v : (uint64_t)t->n_clauses + 1;
+        mpr__clbuf_release(&c->pool);
+        c->pool_cap = 0;
+    }
     if (c->pool_cap < cap) {
         mpr__clbuf_release(&c->pool);
         c->pool_cap = 0;
