@@ -97,6 +97,8 @@ typedef struct mpr__cl {
     mpr__clbuf list[MPR_CL_L_COUNT];
     uint32_t list_cap[MPR_CL_L_COUNT];
     uint32_t counters[MPR_CL_CTR_COUNT];
+    /* The first command and the last copy of a render (device_ms). */
+    cl_event ev_first, ev_last;
 } mpr__cl;
 
 /* ---- errors -------------------------------------------------------- */
@@ -219,8 +221,28 @@ static cl_int mpr__cl_args(cl_kernel k, ...) {
 
 /* ---- device selection and setup ------------------------------------ */
 
+static void mpr__cl_events_release(mpr__cl *c) {
+    if (c->ev_first) clReleaseEvent(c->ev_first);
+    if (c->ev_last) clReleaseEvent(c->ev_last);
+    c->ev_first = c->ev_last = NULL;
+}
+
+/* Milliseconds from the start of the render's first command to the end of
+ * its last copy (0 if the driver cannot say). */
+static double mpr__cl_device_ms(mpr__cl *c) {
+    cl_ulong t0 = 0, t1 = 0;
+    if (!c->ev_first || !c->ev_last ||
+        clGetEventProfilingInfo(c->ev_first, CL_PROFILING_COMMAND_START, sizeof t0, &t0, NULL) !=
+            CL_SUCCESS ||
+        clGetEventProfilingInfo(c->ev_last, CL_PROFILING_COMMAND_END, sizeof t1, &t1, NULL) !=
+            CL_SUCCESS || t1 < t0)
+        return 0.0;
+    return (double)(t1 - t0) * 1e-6;
+}
+
 static void mpr__cl_destroy(mpr__cl *c) {
     if (!c) return;
+    mpr__cl_events_release(c);
     mpr__clbuf *bufs[] = {&c->pool, &c->consts, &c->slots, &c->choices, &c->live, &c->xform,
                           &c->ctr, &c->maps, &c->mask, &c->normals};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++) mpr__clbuf_release(bufs[i]);
@@ -421,7 +443,7 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
 
     c->ctx = clCreateContext(NULL, 1, &c->dev, NULL, NULL, &e);
     if (!c->ctx) { st = mpr__cl_fail(be, e, "clCreateContext"); goto fail; }
-    c->q = clCreateCommandQueue(c->ctx, c->dev, 0, &e);
+    c->q = clCreateCommandQueue(c->ctx, c->dev, CL_QUEUE_PROFILING_ENABLE, &e);
     if (!c->q) { st = mpr__cl_fail(be, e, "clCreateCommandQueue"); goto fail; }
     if ((st = mpr__cl_build(be, c, name)) != MPR_OK) goto fail;
     if (c->local < 1) c->local = 1;
@@ -661,8 +683,9 @@ static mpr_status mpr__cl_begin(mpr_backend *be, mpr__cl *c, const mpr__xform *x
     mpr__cl_tile root;
     memset(&root, 0, sizeof root);
     root.len = c->root_len;
-    MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->xform.mem, CL_FALSE, 0, sizeof *xf, xf, 0, NULL, NULL),
-               "uploading the view");
+    mpr__cl_events_release(c);
+    MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->xform.mem, CL_FALSE, 0, sizeof *xf, xf, 0, NULL,
+                                    &c->ev_first), "uploading the view");
     MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->ctr.mem, CL_FALSE, 0, sizeof c->counters, c->counters,
                                     0, NULL, NULL), "resetting the counters");
     MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->list[MPR_CL_L_ROOT].mem, CL_TRUE, 0, sizeof root,
@@ -787,12 +810,13 @@ static mpr_status mpr__cl_render_2d(mpr_backend *be, const mpr_tape *tape, const
     {
         size_t origin[3] = {0, 0, 0}, region[3] = {j.W, j.H, 1};
         MPR_CL_TRY(clEnqueueReadBufferRect(c->q, c->mask.mem, CL_TRUE, origin, origin, region,
-                                           j.W, 0, mask->stride, 0, mask->data, 0, NULL, NULL),
-                   "reading the mask");
+                                           j.W, 0, mask->stride, 0, mask->data, 0, NULL,
+                                           &c->ev_last), "reading the mask");
     }
     if (params->stats) {
         if ((st = mpr__cl_read_counters(be, c))) return st;
         mpr__cl_stats(c, &j, params->stats, 2, tsz);
+        params->stats->device_ms = mpr__cl_device_ms(c);
     }
     return MPR_OK;
 fail:
@@ -906,14 +930,16 @@ static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const
         goto fail;
     }
     MPR_CL_TRY(clEnqueueReadBuffer(c->q, c->maps.mem, CL_FALSE, j.map_off.s[3] * sizeof(cl_uint),
-                                   npix * sizeof *hmap, hmap, 0, NULL, NULL), "reading the depth");
+                                   npix * sizeof *hmap, hmap, 0, NULL, want_n ? NULL : &c->ev_last),
+               "reading the depth");
     if (want_n)
         MPR_CL_TRY(clEnqueueReadBuffer(c->q, c->normals.mem, CL_FALSE, 0, npix * 3 * sizeof *nrm,
-                                       nrm, 0, NULL, NULL), "reading the normals");
+                                       nrm, 0, NULL, &c->ev_last), "reading the normals");
     MPR_CL_TRY(clFinish(c->q), "finishing the render");
     if (params->stats) {
         if ((st = mpr__cl_read_counters(be, c))) goto fail;
         mpr__cl_stats(c, &j, params->stats, 3, tsz);
+        params->stats->device_ms = mpr__cl_device_ms(c);
     }
 
     /* Output bytes exactly as the CPU backend writes them. */

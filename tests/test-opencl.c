@@ -564,6 +564,8 @@ static void stats(void) {
        s.interval_clauses == s.tape_sum[0] + s.tape_sum[1] && s.culled[0] == 0 &&
        s.point_clauses <= (double)s.points * s.root_clauses,
        "2D statistics are consistent");
+    ok(r == 0 && s.device_ms > 0.0 && s.device_ms < 1e6, "device time is reported (%.3f ms)",
+       s.device_ms);
     mpr_image_release(&img);
     mpr_view v3;
     mpr_view_init(&v3, 70, 70, 70);
