@@ -176,6 +176,98 @@ done:
     return slots[t->out];
 }
 
+#define MPR__ILOOP1(F)                                                     \
+    do {                                                                   \
+        if (c->flags & MPR_ARG_A_CONST) {                                  \
+            mpr_iv av = mpr__iarg(t, slots, c->a, 1);                      \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(av, sound);          \
+        } else {                                                           \
+            const mpr_iv *A = slots + (size_t)c->a * MPR_BATCH;            \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], sound);        \
+        }                                                                  \
+    } while (0)
+#define MPR__ILOOP2(F)                                                     \
+    do {                                                                   \
+        const mpr_iv *A = slots + (size_t)c->a * MPR_BATCH;                \
+        const mpr_iv *B = slots + (size_t)c->b * MPR_BATCH;                \
+        if (c->flags & MPR_ARG_A_CONST) {                                  \
+            mpr_iv av = mpr__iarg(t, slots, c->a, 1);                      \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k], sound);    \
+        } else if (c->flags & MPR_ARG_B_CONST) {                           \
+            mpr_iv bv = mpr__iarg(t, slots, c->b, 1);                      \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv, sound);    \
+        } else {                                                           \
+            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k], sound);  \
+        }                                                                  \
+    } while (0)
+#define MPR__ILOOPC(F)                                                     \
+    do {                                                                   \
+        const mpr_iv *A = slots + (size_t)c->a * MPR_BATCH;                \
+        const mpr_iv *B = slots + (size_t)c->b * MPR_BATCH;                \
+        mpr_iv av = mpr__iarg(t, slots, c->a, 1), bv = mpr__iarg(t, slots, c->b, 1); \
+        int ac = (c->flags & MPR_ARG_A_CONST) != 0, bc = (c->flags & MPR_ARG_B_CONST) != 0; \
+        for (uint32_t k = 0; k < n; k++) {                                 \
+            int chv;                                                       \
+            o[k] = F(ac ? av : A[k], bc ? bv : B[k], sound, &chv);         \
+            ch[k] = (uint8_t)chv;                                          \
+        }                                                                  \
+    } while (0)
+
+static inline void mpr__eval_interval_batch_impl(const mpr__tape *t, mpr_iv *slots, uint32_t n,
+                                                 const mpr_iv *x, const mpr_iv *y, const mpr_iv *z,
+                                                 uint8_t *choices, mpr_iv *out, const int sound) {
+    if (t->out_is_const) {
+        float v = t->consts[t->out];
+        for (uint32_t k = 0; k < n; k++) out[k] = mpr_iv_norm(mpr_iv_make(v, v));
+        return;
+    }
+    for (uint32_t k = 0; k < n; k++) {
+        slots[k] = mpr_iv_norm(x[k]);
+        slots[MPR_BATCH + k] = mpr_iv_norm(y[k]);
+        slots[2 * MPR_BATCH + k] = mpr_iv_norm(z[k]);
+    }
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr_clause *c = &t->clauses[i];
+        mpr_iv *o = slots + (size_t)c->out * MPR_BATCH;
+        uint8_t *ch = choices + (size_t)i * MPR_BATCH;
+        switch (c->op) {
+        case MPR_OP_NEG:    MPR__ILOOP1(mpr__iv_neg); break;
+        case MPR_OP_ABS:    MPR__ILOOP1(mpr__iv_abs); break;
+        case MPR_OP_SQUARE: MPR__ILOOP1(mpr__iv_square); break;
+        case MPR_OP_SQRT:   MPR__ILOOP1(mpr__iv_sqrt); break;
+        case MPR_OP_SIN:    MPR__ILOOP1(mpr__iv_sin); break;
+        case MPR_OP_COS:    MPR__ILOOP1(mpr__iv_cos); break;
+        case MPR_OP_TAN:    MPR__ILOOP1(mpr__iv_tan); break;
+        case MPR_OP_ASIN:   MPR__ILOOP1(mpr__iv_asin); break;
+        case MPR_OP_ACOS:   MPR__ILOOP1(mpr__iv_acos); break;
+        case MPR_OP_ATAN:   MPR__ILOOP1(mpr__iv_atan); break;
+        case MPR_OP_EXP:    MPR__ILOOP1(mpr__iv_exp); break;
+        case MPR_OP_LOG:    MPR__ILOOP1(mpr__iv_log); break;
+        case MPR_OP_COPY:   MPR__ILOOP1(mpr__iv_copy); break;
+        case MPR_OP_ADD:    MPR__ILOOP2(mpr__iv_add); break;
+        case MPR_OP_SUB:    MPR__ILOOP2(mpr__iv_sub); break;
+        case MPR_OP_MUL:    MPR__ILOOP2(mpr__iv_mul); break;
+        case MPR_OP_DIV:    MPR__ILOOP2(mpr__iv_div); break;
+        case MPR_OP_MIN:    MPR__ILOOPC(mpr__iv_min); break;
+        case MPR_OP_MAX:    MPR__ILOOPC(mpr__iv_max); break;
+        case MPR_OP_ATAN2:  MPR__ILOOP2(mpr__iv_atan2); break;
+        case MPR_OP_POW:    MPR__ILOOP2(mpr__iv_pow); break;
+        case MPR_OP_MOD:    MPR__ILOOP2(mpr__iv_mod); break;
+        default:
+            for (uint32_t k = 0; k < n; k++) o[k] = mpr_iv_full();
+            break;
+        }
+    }
+    memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
+}
+
+void mpr__eval_interval_batch(const mpr__tape *t, mpr_iv *slots, uint32_t n, const mpr_iv *x,
+                              const mpr_iv *y, const mpr_iv *z, uint8_t *choices, mpr_iv *out,
+                              int sound) {
+    if (sound) mpr__eval_interval_batch_impl(t, slots, n, x, y, z, choices, out, 1);
+    else mpr__eval_interval_batch_impl(t, slots, n, x, y, z, choices, out, 0);
+}
+
 mpr_iv mpr__eval_interval(const mpr__tape *t, mpr_iv *slots, mpr_iv x, mpr_iv y,
                           mpr_iv z, uint8_t *choices, int sound) {
     return sound ? mpr__eval_interval_impl(t, slots, x, y, z, choices, 1)

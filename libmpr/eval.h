@@ -22,6 +22,14 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
 mpr_iv mpr__eval_interval(const mpr__tape *t, mpr_iv *slots, mpr_iv x, mpr_iv y,
                           mpr_iv z, uint8_t *choices, int sound);
 
+/* Interval values of n <= MPR_BATCH boxes at once, all with tape t: one
+ * loop per clause over the boxes instead of one dispatch per box and
+ * clause. slots: t->n_slots * MPR_BATCH intervals; choices: the choice of
+ * clause i for box k at choices[i * MPR_BATCH + k]. */
+void mpr__eval_interval_batch(const mpr__tape *t, mpr_iv *slots, uint32_t n, const mpr_iv *x,
+                              const mpr_iv *y, const mpr_iv *z, uint8_t *choices, mpr_iv *out,
+                              int sound);
+
 /* Value and gradient (dx, dy, dz seeds given by the caller, so a view's
  * Jacobian can be folded in). */
 mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mpr_dv z);

@@ -68,6 +68,10 @@ typedef struct mpr__worker {
     mpr_dvd *dvd;
     double dx[MPR_BATCH], dy[MPR_BATCH], dz[MPR_BATCH], dout[MPR_BATCH];
     uint8_t inside[MPR_BATCH];
+    /* batched subtile intervals (2D, float modes) */
+    mpr_iv *ivb;
+    uint8_t *bchoices;
+    mpr_iv bx[MPR_BATCH], by[MPR_BATCH], bz[MPR_BATCH], bout[MPR_BATCH];
     mpr_stats st;
 } mpr__worker;
 
@@ -101,6 +105,9 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
     w->slots = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots);
     w->dv = malloc(ns * sizeof *w->dv);
     if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
+    w->ivb = malloc((size_t)ns * MPR_BATCH * sizeof *w->ivb);
+    w->bchoices = malloc((size_t)nc * MPR_BATCH);
+    if (!w->ivb || !w->bchoices) return -1;
     if (job->f64) {
         w->slots_d = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots_d);
         w->ivd = malloc(ns * sizeof *w->ivd);
@@ -116,6 +123,7 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
 static void mpr__worker_release(mpr__worker *w) {
     free(w->iv); free(w->choices); free(w->slots); free(w->dv);
     free(w->slots_d); free(w->ivd); free(w->dvd);
+    free(w->ivb); free(w->bchoices);
     for (int l = 0; l < MPR__MAX_LEVELS; l++) free(w->tapebuf[l]);
     mpr__shorten_scratch_release(&w->sh);
 }
@@ -267,6 +275,36 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile) {
     int c = mpr__classify(w, job->root, 0, i0, i1 - 1, j0, j1 - 1, 0, 0, 0);
     if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); return; }
     const mpr__tape *t1 = &w->tapes[0];
+    if (!job->f64) {
+        /* All 8x8 subtiles of the tile in one batched interval pass. */
+        uint32_t n = 0, sub[MPR_BATCH][4];
+        for (uint32_t sj = j0; sj < j1; sj += 8)
+            for (uint32_t si = i0; si < i1; si += 8, n++) {
+                uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
+                mpr_iv box[3];
+                mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, 0, 0, box);
+                w->bx[n] = box[0]; w->by[n] = box[1]; w->bz[n] = box[2];
+                sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
+            }
+        mpr__eval_interval_batch(t1, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, job->sound);
+        w->st.tiles[1] += n;
+        w->st.tape_sum[1] += (double)n * t1->n_clauses;
+        w->st.interval_clauses += (double)n * t1->n_clauses;
+        for (uint32_t q = 0; q < n; q++) {
+            mpr_iv r = w->bout[q];
+            int c2 = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
+            if (c2 != 0) {
+                w->st.filled[1] += c2 < 0;
+                w->st.empty[1] += c2 > 0;
+                mpr__fill_rows(job, sub[q][0], sub[q][1], sub[q][2], sub[q][3], c2 < 0 ? 255 : 0);
+                continue;
+            }
+            w->st.ambiguous[1]++;
+            mpr__tape_shorten_strided(t1, w->bchoices + q, MPR_BATCH, &w->sh, w->tapebuf[1], &w->tapes[1]);
+            mpr__pixels_2d(w, &w->tapes[1], sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
+        }
+        return;
+    }
     for (uint32_t sj = j0; sj < j1; sj += 8) {
         for (uint32_t si = i0; si < i1; si += 8) {
             uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;

@@ -247,6 +247,11 @@ void mpr__shorten_scratch_release(mpr__shorten_scratch *s) {
 int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
                       mpr__shorten_scratch *s, mpr_clause *out_clauses,
                       mpr__tape *out) {
+    return mpr__tape_shorten_strided(in, choices, 1, s, out_clauses, out);
+}
+
+int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                              mpr__shorten_scratch *s, mpr_clause *out_clauses, mpr__tape *out) {
     if (s->cap_slots < in->n_slots) return -1;
     uint32_t *bind = s->bind, *heap = s->free_slots;
     uint32_t nheap = 0, next = MPR_FIRST_SLOT;
@@ -266,7 +271,7 @@ int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
         r -= 1;
         bind[c->out] = 0;
         int op = c->op;
-        int ch = (op == MPR_OP_MIN || op == MPR_OP_MAX) ? choices[i] : MPR_CHOICE_BOTH;
+        int ch = (op == MPR_OP_MIN || op == MPR_OP_MAX) ? choices[(size_t)i * stride] : MPR_CHOICE_BOTH;
         mpr_clause nc = *c;
         if (ch != MPR_CHOICE_BOTH) {
             uint32_t arg = ch == MPR_CHOICE_A ? c->a : c->b;

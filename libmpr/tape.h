@@ -102,6 +102,11 @@ int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
 /* A fresh, process-unique tape serial (never 0). */
 uint64_t mpr__tape_new_serial(void);
 
+/* The same with the choice of clause i at choices[i * stride] (the batch
+ * interval evaluator stores the choices of 64 boxes interleaved). */
+int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                              mpr__shorten_scratch *s, mpr_clause *out_clauses, mpr__tape *out);
+
 /* Validates a public handle; NULL if it is not a live tape. */
 const mpr__tape *mpr__tape_get(const mpr_tape *t);
 
