@@ -343,6 +343,31 @@ int main(void) {
     edge_cases();
     misuse();
     models();
+    /* Tape lengths per level on text at 1024^2 (the paper: 6056 -> ~356 in
+     * 64^2 tiles -> ~28 in 8^2 tiles). */
+    mpr_tape *text = load("text.vm");
+    if (text) {
+        mpr_view v;
+        mpr_view_init(&v, 1024, 1024, 0);
+        mpr_image m;
+        mpr_stats st;
+        mpr_render_params p;
+        mpr_render_params_init(&p);
+        p.stats = &st;
+        mpr_image_alloc(&m, 1024, 1024, MPR_PIXEL_GRAY8);
+        mpr_render_2d(cpu, text, &v, &p, &m);
+        double l1 = st.tape_sum[1] / (double)st.tiles[1], leaf = st.point_clauses / (double)st.points;
+        diag("text 1024^2: %llu of %llu 64^2 tiles ambiguous, %llu of %llu 8^2 tiles ambiguous",
+             (unsigned long long)st.ambiguous[0], (unsigned long long)st.tiles[0],
+             (unsigned long long)st.ambiguous[1], (unsigned long long)st.tiles[1]);
+        ok(st.root_clauses > 6000 && l1 < 500 && leaf < 50,
+           "text 1024^2: tape %llu clauses -> mean %.1f in 64^2 tiles -> mean %.1f in 8^2 tiles",
+           (unsigned long long)st.root_clauses, l1, leaf);
+        mpr_image_release(&m);
+        mpr_tape_free(text);
+    } else {
+        tap_skip(1, "MPR_MODELS not set");
+    }
     /* The fast and f64 modes: hierarchical = brute force within each mode. */
     if (tap_models_dir()) {
         mpr_precision modes[2] = {MPR_PRECISION_FAST, MPR_PRECISION_F64};
