@@ -1,0 +1,27 @@
+;;; (mpr stdlib) -- everything at once: the kernel, vectors, CSG,
+;;; transforms, shapes and text.
+;;;
+;;;     (use-modules (mpr stdlib))
+;;;     (define part (difference (box #[-1 -1 -1] #[1 1 1]) (sphere 1.2)))
+;;;
+;;; Scripts evaluated by load-shape or mpr-scm-to-vm, and the mpr-repl
+;;; prompt, see these bindings without importing anything.
+
+(define-module (mpr stdlib)
+  #:use-module (mpr kernel)
+  #:use-module (mpr vec)
+  #:use-module (mpr csg)
+  #:use-module (mpr transforms)
+  #:use-module (mpr shapes)
+  #:use-module (mpr text)
+  #:use-module (srfi srfi-1))
+
+(define %stdlib-modules
+  '((mpr kernel) (mpr vec) (mpr csg) (mpr transforms) (mpr shapes) (mpr text)))
+
+;; Re-export every public binding of the modules above.
+(module-re-export!
+ (current-module)
+ (append-map (lambda (name)
+               (module-map (lambda (sym var) sym) (resolve-interface name)))
+             %stdlib-modules))
