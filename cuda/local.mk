@@ -1,1 +1,49 @@
-# cuda/local.mk - rules for this area (included by Makefile.am)
+# cuda/local.mk - the CUDA backend, its test and its benchmark (built when
+# configure finds nvcc; see cuda/NOTES.md).
+EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md
+dist_noinst_SCRIPTS += cuda/nvcc-libtool
+
+if HAVE_CUDA
+# sm_90 machine code plus compute_90 PTX for later GPUs. --fmad=false keeps
+# a * b + c unfused, as the CPU build's -ffp-contract=off does, so point
+# values and derivatives round the same way on both. -Xptxas -v writes the
+# register / spill / shared-memory report to cuda/cuda-backend.ptxas.
+MPR_NVCC_ARCH = -gencode arch=compute_90,code=[sm_90,compute_90]
+MPR_NVCCFLAGS = $(MPR_NVCC_ARCH) -O3 -std=c++17 --fmad=false --ptxas-options=-v \
+	--compiler-options=-fvisibility=hidden,-Wall,-Wno-unused-function
+MPR_LTNVCC = $(LIBTOOL) $(AM_V_lt) --tag=CC $(AM_LIBTOOLFLAGS) $(LIBTOOLFLAGS) \
+	--mode=compile $(SHELL) $(top_srcdir)/cuda/nvcc-libtool $(NVCC)
+
+libmpr_la_LIBADD += cuda/cuda-backend.lo $(CUDA_LIBS) -lstdc++
+
+cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda-kernels.cuh \
+		$(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/backend.h \
+		$(top_srcdir)/libmpr/tape.h $(top_srcdir)/libmpr/mpr-math.h \
+		$(top_srcdir)/libmpr/mpr-math-rules.h $(top_srcdir)/libmpr/mpr-math-real.inc \
+		$(top_srcdir)/libmpr/mpr-sample.h config.h
+	@$(MKDIR_P) cuda
+	$(AM_V_GEN)$(MPR_LTNVCC) -prefer-pic $(MPR_NVCCFLAGS) $(NVCCFLAGS) \
+		-I$(top_srcdir)/libmpr -I$(top_builddir) $(CUDA_CPPFLAGS) \
+		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
+		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
+
+check_PROGRAMS += tests/test-cuda
+tests_test_cuda_SOURCES = tests/test-cuda.c
+tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_cuda_LDADD = libmpr.la -lm
+TESTS += tests/test-cuda
+
+noinst_PROGRAMS += bench/cuda-bench
+bench_cuda_bench_SOURCES = bench/cuda-bench.c
+bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) $(CUDA_CPPFLAGS)
+bench_cuda_bench_LDADD = libmpr.la $(CUDA_LIBS) -lm
+else
+EXTRA_DIST += tests/test-cuda.c bench/cuda-bench.c
+endif
+
+# The object is built by hand above, so its libtool leftovers are too.
+CLEANFILES += cuda/cuda-backend.lo cuda/cuda-backend.o cuda/cuda-backend.ptxas
+clean-local: clean-cuda
+clean-cuda:
+	-rm -rf cuda/.libs
+.PHONY: clean-cuda

@@ -1,0 +1,697 @@
+/*
+ * cuda-backend.cu - the CUDA backend (mpr__cuda_iface).
+ *
+ * A frame is a fixed sequence of launches on the backend's own stream,
+ * with no host round trip between levels:
+ *
+ *   2D  memset counters | root tiles 64^2 | 8^2 tiles | pixels | copy back
+ *   3D  memset counters, heightmaps | root tiles 64^3 | 16^3 | 4^3 |
+ *       voxels | depth + normals + shading | copy back
+ *
+ * Each level after the first reads its work count from a device counter
+ * and loops over it with a grid sized to fill the GPU. The host waits once,
+ * for the copy back, which brings the counters with the image; if a tape
+ * pool or tile list overflowed, the buffer grows and the frame is rendered
+ * again (so an image is never wrong, and a second frame of the same scene
+ * never overflows). All device memory is plain cudaMalloc, sized to the
+ * scene and kept across frames. The 2D mask travels as one bit per pixel
+ * and is widened on the host.
+ *
+ * See cuda-kernels.cuh for the device tape format and the kernels.
+ */
+#include "config.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cuda_runtime.h>
+
+extern "C" {
+#include "backend.h"
+}
+
+#include "cuda-kernels.cuh"
+
+/* Default size of the tape pool; MPR_CUDA_POOL_BYTES overrides it (tests
+ * make it tiny), MPR_CUDA_POOL_FIXED=1 forbids growing it. */
+#define CU_POOL_DEFAULT (32u << 20)
+
+typedef struct cu_ctx {
+    int dev, nsm;
+    size_t smem_optin;
+    cudaStream_t stream;
+    cudaEvent_t ev0, ev1;
+    char devname[128];
+
+    /* the uploaded tape */
+    uint32_t nclauses, nslots, nconsts, nmm, nwaves, maxwidth, root_ref, root_out;
+    uint2 *h_root;                  /* header + clauses, device format */
+    float *d_consts;
+    cu_ssa *d_ssa;
+    uint32_t *d_o2p, *d_woff;
+    int have_tape;
+
+    /* launch shapes (depend on the tape's slot count) */
+    size_t smem_root, smem_tiles, smem_points, smem_merge, smem_brute;
+    uint32_t root_threads;
+    int occ_tiles[2], occ_points;
+
+    /* device buffers, kept across frames */
+    uint2 *d_pool; size_t pool_cap;              /* cells */
+    size_t pool_init;
+    int pool_fixed;
+    cu_counters *d_ctr;
+    cu_tile *d_list[4]; size_t list_cap[4];
+    uint32_t *d_chw; size_t chw_cap;             /* words */
+    float2 *d_l0val; size_t l0val_cap;           /* level-0 scratch when shared is too small */
+    uint8_t *d_l0st; size_t l0st_cap;
+    uint8_t *d_bits; size_t bits_cap;
+    unsigned long long *d_hm; size_t hm_cap;     /* entries */
+    uint8_t *d_img; size_t img_cap;
+    uint8_t *h_stage; size_t stage_cap;          /* pinned */
+
+    uint64_t lut[256];                           /* byte of mask bits -> 8 pixels */
+} cu_ctx;
+
+static mpr_status cu_fail(mpr_backend *be, cudaError_t e, const char *what) {
+    cudaGetLastError();             /* clear a sticky launch error */
+    return mpr__be_fail(be, e == cudaErrorMemoryAllocation ? MPR_ERR_NOMEM : MPR_ERR_DEVICE,
+                        "CUDA: %s: %s", what, cudaGetErrorString(e));
+}
+
+#define CU_TRY(call, what)                                  \
+    do {                                                    \
+        cudaError_t cu_e_ = (call);                         \
+        if (cu_e_ != cudaSuccess) { st = cu_fail(be, cu_e_, what); goto fail; } \
+    } while (0)
+
+/* (Re)allocates a device buffer to hold at least `bytes`; contents are
+ * not kept. */
+static mpr_status cu_reserve(mpr_backend *be, void **p, size_t *cap, size_t bytes, size_t unit,
+                             const char *what) {
+    if (*cap * unit >= bytes && *p) return MPR_OK;
+    if (*p) cudaFree(*p);
+    *p = NULL;
+    *cap = 0;
+    cudaError_t e = cudaMalloc(p, bytes ? bytes : unit);
+    if (e != cudaSuccess) {
+        *p = NULL;
+        cudaGetLastError();
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "CUDA: cannot allocate %zu bytes for %s: %s",
+                            bytes, what, cudaGetErrorString(e));
+    }
+    *cap = (bytes ? bytes : unit) / unit;
+    return MPR_OK;
+}
+
+static mpr_status cu_reserve_host(mpr_backend *be, cu_ctx *c, size_t bytes) {
+    if (c->stage_cap >= bytes && c->h_stage) return MPR_OK;
+    if (c->h_stage) cudaFreeHost(c->h_stage);
+    c->h_stage = NULL;
+    c->stage_cap = 0;
+    cudaError_t e = cudaHostAlloc((void **)&c->h_stage, bytes, cudaHostAllocDefault);
+    if (e != cudaSuccess) {
+        c->h_stage = NULL;
+        cudaGetLastError();
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "CUDA: cannot allocate %zu bytes of pinned "
+                            "host memory: %s", bytes, cudaGetErrorString(e));
+    }
+    c->stage_cap = bytes;
+    return MPR_OK;
+}
+
+static_assert(sizeof(cu_counters) <= 256, "counters fit the staging header");
+
+static void cu_drop_tape(cu_ctx *c) {
+    cudaFree(c->d_consts); cudaFree(c->d_ssa); cudaFree(c->d_o2p); cudaFree(c->d_woff);
+    c->d_consts = NULL; c->d_ssa = NULL; c->d_o2p = NULL; c->d_woff = NULL;
+    free(c->h_root);
+    c->h_root = NULL;
+    c->have_tape = 0;
+}
+
+static void cu_free(mpr_backend *be) {
+    cu_ctx *c = (cu_ctx *)be->ctx;
+    if (!c) return;
+    cudaSetDevice(c->dev);
+    if (c->stream) cudaStreamSynchronize(c->stream);
+    cu_drop_tape(c);
+    cudaFree(c->d_pool); cudaFree(c->d_ctr); cudaFree(c->d_chw);
+    cudaFree(c->d_l0val); cudaFree(c->d_l0st);
+    cudaFree(c->d_bits); cudaFree(c->d_hm); cudaFree(c->d_img);
+    for (int l = 0; l < 4; l++) cudaFree(c->d_list[l]);
+    if (c->h_stage) cudaFreeHost(c->h_stage);
+    if (c->ev0) cudaEventDestroy(c->ev0);
+    if (c->ev1) cudaEventDestroy(c->ev1);
+    if (c->stream) cudaStreamDestroy(c->stream);
+    cudaGetLastError();
+    free(c);
+    be->ctx = NULL;
+}
+
+static size_t cu_env_size(const char *name, size_t dflt) {
+    const char *s = getenv(name);
+    if (!s || !*s) return dflt;
+    char *end;
+    unsigned long long v = strtoull(s, &end, 10);
+    return (*end || v == 0) ? dflt : (size_t)v;
+}
+
+static mpr_status cu_init(mpr_backend *be, int device) {
+    mpr_status st = MPR_OK;
+    int count = 0;
+    cudaError_t e = cudaGetDeviceCount(&count);
+    if (e != cudaSuccess || count == 0) {
+        cudaGetLastError();
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: no usable device (%s)",
+                            e != cudaSuccess ? cudaGetErrorString(e) : "none found");
+    }
+    int dev = device < 0 ? 0 : device;
+    if (dev >= count)
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: device %d asked for, %d present", dev, count);
+    cudaDeviceProp prop;
+    e = cudaGetDeviceProperties(&prop, dev);
+    if (e != cudaSuccess) return cu_fail(be, e, "cudaGetDeviceProperties");
+    if (prop.major < 9)
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: device %d (%s) is compute capability "
+                            "%d.%d; this build has code for 9.0 and later", dev, prop.name,
+                            prop.major, prop.minor);
+    cu_ctx *c = (cu_ctx *)calloc(1, sizeof *c);
+    if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
+    be->ctx = c;
+    c->dev = dev;
+    c->nsm = prop.multiProcessorCount;
+    c->smem_optin = prop.sharedMemPerBlockOptin;
+    snprintf(c->devname, sizeof c->devname, "%.127s", prop.name);
+    c->pool_init = cu_env_size("MPR_CUDA_POOL_BYTES", CU_POOL_DEFAULT) / sizeof(uint2);
+    if (c->pool_init < 1) c->pool_init = 1;
+    const char *fx = getenv("MPR_CUDA_POOL_FIXED");
+    c->pool_fixed = fx && *fx && *fx != '0';
+    for (int b = 0; b < 256; b++) {
+        uint64_t v = 0;
+        for (int i = 0; i < 8; i++)
+            if (b & (1 << i)) v |= (uint64_t)0xff << (8 * i);
+        c->lut[b] = v;   /* little-endian: byte i of v is pixel i */
+    }
+    CU_TRY(cudaSetDevice(dev), "cudaSetDevice");
+    CU_TRY(cudaStreamCreateWithFlags(&c->stream, cudaStreamNonBlocking), "cudaStreamCreate");
+    CU_TRY(cudaEventCreate(&c->ev0), "cudaEventCreate");
+    CU_TRY(cudaEventCreate(&c->ev1), "cudaEventCreate");
+    CU_TRY(cudaMalloc((void **)&c->d_ctr, sizeof(cu_counters)), "allocating counters");
+    {
+        const void *ks[] = {(const void *)cu_k_root<1>, (const void *)cu_k_root<0>,
+                            (const void *)cu_k_tiles<1>, (const void *)cu_k_tiles<0>,
+                            (const void *)cu_k_points, (const void *)cu_k_merge,
+                            (const void *)cu_k_brute2d, (const void *)cu_k_brute3d};
+        for (size_t k = 0; k < sizeof ks / sizeof *ks; k++)
+            CU_TRY(cudaFuncSetAttribute(ks[k], cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                        (int)c->smem_optin - 1024),
+                   "cudaFuncSetAttribute");
+    }
+    snprintf(be->device, sizeof be->device, "%.200s (sm_%d%d, %d SMs, %.0f GiB)", prop.name,
+             prop.major, prop.minor, prop.multiProcessorCount,
+             (double)prop.totalGlobalMem / (1024.0 * 1024.0 * 1024.0));
+    return MPR_OK;
+fail:
+    cu_free(be);
+    return st;
+}
+
+/* ---- upload: the root tape in device format, and its SSA waves ------- */
+
+static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
+    cu_ctx *c = (cu_ctx *)be->ctx;
+    const mpr__tape *t = mpr__tape_get(tape);
+    mpr_status st = MPR_OK;
+    uint32_t n = t->n_clauses;
+    uint32_t *writer = NULL, *depth = NULL, *o2p = NULL, *woff = NULL, *fill = NULL;
+    cu_ssa *ssa = NULL;
+    cudaSetDevice(c->dev);
+    cudaStreamSynchronize(c->stream);
+    cu_drop_tape(c);
+    if (t->n_slots > 65535 || t->n_consts > 65535 || n > 0x7ffffff0u)
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: tape too large (%u slots, %u constants, %u "
+                            "clauses; the device format holds 65535 slots and constants)",
+                            t->n_slots, t->n_consts, n);
+    uint32_t nslots = t->n_slots < 3 ? 3 : t->n_slots;
+    uint32_t nlive = (nslots + 31) / 32;
+    c->smem_tiles = (size_t)nslots * 8 * 64 + (size_t)nlive * 4 * 64;
+    c->smem_points = (size_t)nslots * 4 * 64;
+    c->smem_merge = (size_t)nslots * 16 * 32;
+    c->smem_brute = (size_t)nslots * 4 * 128;
+    size_t lim = c->smem_optin - 1024;
+    if (c->smem_tiles > lim || c->smem_merge > lim || c->smem_brute > lim)
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: the tape needs %u slots; this device holds "
+                            "the slots of 64 tiles in %zu bytes of shared memory, enough for about "
+                            "%zu", nslots, lim, lim / (8 * 64 + 8));
+
+    c->h_root = (uint2 *)malloc((size_t)(n + 1) * sizeof(uint2));
+    writer = (uint32_t *)malloc(nslots * sizeof *writer);
+    depth = (uint32_t *)malloc((n ? n : 1) * sizeof *depth);
+    o2p = (uint32_t *)malloc((n ? n : 1) * sizeof *o2p);
+    ssa = (cu_ssa *)malloc((n ? n : 1) * sizeof *ssa);
+    if (!c->h_root || !writer || !depth || !o2p || !ssa) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape");
+        goto fail;
+    }
+    {
+        /* SSA producers and depths. */
+        const uint32_t NOWR = 0xffffffffu;
+        for (uint32_t s = 0; s < nslots; s++) writer[s] = NOWR;
+        uint32_t maxd = 0, nmm = 0;
+        for (uint32_t i = 0; i < n; i++) {
+            const mpr_clause *cl = &t->clauses[i];
+            int binary = mpr_op_arity(cl->op) == 2;
+            uint32_t ref[2] = {CU_REF_NONE, CU_REF_NONE};
+            uint32_t d = 0;
+            for (int k = 0; k < 1 + binary; k++) {
+                uint32_t v = k ? cl->b : cl->a;
+                int isc = (cl->flags & (k ? MPR_ARG_B_CONST : MPR_ARG_A_CONST)) != 0;
+                if (isc) { ref[k] = CU_REF_CONST | v; continue; }
+                if (v >= nslots) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: clause %u reads slot %u of %u", i, v, nslots); goto fail; }
+                if (writer[v] == NOWR) {
+                    if (v >= 3) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: clause %u reads unwritten slot %u", i, v); goto fail; }
+                    ref[k] = v;
+                } else {
+                    ref[k] = 3 + writer[v];     /* clause index for now */
+                    if (depth[writer[v]] + 1 > d) d = depth[writer[v]] + 1;
+                }
+            }
+            if (cl->out >= nslots || cl->out < 3) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: clause %u writes slot %u", i, cl->out); goto fail; }
+            depth[i] = d;
+            if (d > maxd) maxd = d;
+            writer[cl->out] = i;
+            ssa[i].op = cl->op; ssa[i].a = ref[0]; ssa[i].b = ref[1]; ssa[i].orig = i;
+            if (cl->op == MPR_OP_MIN || cl->op == MPR_OP_MAX) nmm++;
+            c->h_root[1 + i].x = (uint32_t)cl->op | ((uint32_t)cl->flags << 8) | (cl->out << 16);
+            c->h_root[1 + i].y = (cl->a & 0xffffu) | ((binary ? cl->b & 0xffffu : 0u) << 16);
+        }
+        uint32_t nw = n ? maxd + 1 : 0;
+        woff = (uint32_t *)calloc(nw + 2, sizeof *woff);
+        fill = (uint32_t *)calloc(nw + 1, sizeof *fill);
+        if (!woff || !fill) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape"); goto fail; }
+        for (uint32_t i = 0; i < n; i++) woff[depth[i] + 1]++;
+        uint32_t maxw = 0;
+        for (uint32_t w = 0; w < nw; w++) { if (woff[w + 1] > maxw) maxw = woff[w + 1]; woff[w + 1] += woff[w]; }
+        for (uint32_t i = 0; i < n; i++) o2p[i] = woff[depth[i]] + fill[depth[i]]++;
+        /* Permute into wave order and map producer references. */
+        cu_ssa *perm = (cu_ssa *)malloc((n ? n : 1) * sizeof *perm);
+        if (!perm) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape"); goto fail; }
+        for (uint32_t i = 0; i < n; i++) {
+            cu_ssa s = ssa[i];
+            if (s.a >= 3 && !(s.a & CU_REF_CONST)) s.a = 3 + o2p[s.a - 3];
+            if (s.b >= 3 && !(s.b & CU_REF_CONST)) s.b = 3 + o2p[s.b - 3];
+            perm[o2p[i]] = s;
+        }
+        free(ssa);
+        ssa = perm;
+        /* The result. */
+        uint32_t rref;
+        if (t->out_is_const) rref = CU_REF_CONST | t->out;
+        else if (t->out < nslots && writer[t->out] != NOWR) rref = 3 + o2p[writer[t->out]];
+        else if (t->out < 3) rref = t->out;
+        else { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: tape result is unwritten slot %u", t->out); goto fail; }
+        c->h_root[0].x = n;
+        c->h_root[0].y = t->out_is_const ? (CU_OUT_CONST | t->out) : t->out;
+        c->nclauses = n; c->nslots = nslots; c->nconsts = t->n_consts; c->nmm = nmm;
+        c->nwaves = nw; c->maxwidth = maxw; c->root_ref = rref; c->root_out = c->h_root[0].y;
+
+        size_t nc = t->n_consts ? t->n_consts : 1;
+        CU_TRY(cudaMalloc((void **)&c->d_consts, nc * sizeof(float)), "allocating constants");
+        CU_TRY(cudaMalloc((void **)&c->d_ssa, (n ? n : 1) * sizeof(cu_ssa)), "allocating the tape");
+        CU_TRY(cudaMalloc((void **)&c->d_o2p, (n ? n : 1) * sizeof(uint32_t)), "allocating the tape");
+        CU_TRY(cudaMalloc((void **)&c->d_woff, (nw + 1) * sizeof(uint32_t)), "allocating the tape");
+        if (t->n_consts)
+            CU_TRY(cudaMemcpy(c->d_consts, t->consts, t->n_consts * sizeof(float), cudaMemcpyHostToDevice), "uploading constants");
+        if (n) {
+            CU_TRY(cudaMemcpy(c->d_ssa, ssa, n * sizeof(cu_ssa), cudaMemcpyHostToDevice), "uploading the tape");
+            CU_TRY(cudaMemcpy(c->d_o2p, o2p, n * sizeof(uint32_t), cudaMemcpyHostToDevice), "uploading the tape");
+        }
+        CU_TRY(cudaMemcpy(c->d_woff, woff, (nw + 1) * sizeof(uint32_t), cudaMemcpyHostToDevice), "uploading the tape");
+    }
+    {
+        /* Level 0: a block per tile, enough threads for the widest wave. */
+        uint32_t th = (c->maxwidth + 31) / 32 * 32;
+        c->root_threads = th < 64 ? 64 : th > 256 ? 256 : th;
+        c->smem_root = (size_t)n * (sizeof(float2) + 1);
+        if (c->smem_root > lim) c->smem_root = 0;       /* global scratch instead */
+        /* Occupancy of the per-tile kernels sizes their grids. */
+        int o;
+        CU_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<1>, 64, c->smem_tiles), "occupancy");
+        c->occ_tiles[1] = o > 0 ? o : 1;
+        CU_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<0>, 64, c->smem_tiles), "occupancy");
+        c->occ_tiles[0] = o > 0 ? o : 1;
+        CU_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_points, 64, c->smem_points), "occupancy");
+        c->occ_points = o > 0 ? o : 1;
+    }
+    /* The root tape opens the pool. */
+    {
+        size_t need = (size_t)n + 1;
+        size_t cap = c->pool_init > need * 2 ? c->pool_init : need * 2;
+        if (cap > 0xfffffff0u) cap = 0xfffffff0u;
+        if (!c->d_pool || c->pool_cap < need) {
+            if ((st = cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2), sizeof(uint2), "the tape pool"))) goto fail;
+        }
+        CU_TRY(cudaMemcpy(c->d_pool, c->h_root, need * sizeof(uint2), cudaMemcpyHostToDevice), "uploading the tape");
+    }
+    c->have_tape = 1;
+    be->tape_serial = tape->serial;
+    free(writer); free(depth); free(o2p); free(ssa); free(woff); free(fill);
+    return MPR_OK;
+fail:
+    free(writer); free(depth); free(o2p); free(ssa); free(woff); free(fill);
+    cu_drop_tape(c);
+    return st;
+}
+
+/* ---- rendering ------------------------------------------------------- */
+
+static uint32_t cu_grid(const cu_ctx *c, int occ, size_t bound) {
+    size_t g = (size_t)occ * c->nsm;
+    if (g > bound) g = bound;
+    return g ? (uint32_t)g : 1;
+}
+
+/* Grows the pool to hold `need` cells (keeping the root tape). */
+static mpr_status cu_grow_pool(mpr_backend *be, cu_ctx *c, size_t need) {
+    if (c->pool_fixed)
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: the tape pool of %zu bytes is exhausted "
+                            "(this frame needs at least %zu; MPR_CUDA_POOL_FIXED forbids growing it)",
+                            c->pool_cap * sizeof(uint2), need * sizeof(uint2));
+    size_t cap = c->pool_cap * 2 > need + need / 4 ? c->pool_cap * 2 : need + need / 4;
+    if (cap > 0xfffffff0u) cap = 0xfffffff0u;
+    if (cap < need)
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: this frame needs %zu bytes of tapes, more "
+                            "than the pool's limit of 32 GiB", need * sizeof(uint2));
+    cudaFree(c->d_pool);
+    c->d_pool = NULL; c->pool_cap = 0;
+    mpr_status st = cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2),
+                               sizeof(uint2), "the tape pool");
+    if (st) return st;
+    cudaError_t e = cudaMemcpy(c->d_pool, c->h_root, ((size_t)c->nclauses + 1) * sizeof(uint2),
+                               cudaMemcpyHostToDevice);
+    if (e != cudaSuccess) return cu_fail(be, e, "uploading the tape");
+    return MPR_OK;
+}
+
+static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const mpr_view *v,
+                           const mpr_render_params *params, int is3d) {
+    memset(P, 0, sizeof *P);
+    P->xf = *xf;
+    P->w = v->width; P->h = v->height; P->d = is3d ? v->depth : 1;
+    P->is3d = is3d;
+    P->stats = params->stats != NULL;
+    P->consts = c->d_consts;
+    P->nslots = c->nslots;
+    P->nlive = (c->nslots + 31) / 32;
+    P->nchw = (c->nmm + 15) / 16 + 1;
+    P->ssa = c->d_ssa; P->o2p = c->d_o2p; P->woff = c->d_woff;
+    P->nwaves = c->nwaves; P->nclauses = c->nclauses;
+    P->root_ref = c->root_ref; P->root_out = c->root_out;
+    P->root_cells = c->nclauses + 1;
+    P->tiles_x = (P->w + 63) / 64; P->tiles_y = (P->h + 63) / 64;
+    P->tiles_z = is3d ? (P->d + 63) / 64 : 1;
+    P->ctr = c->d_ctr;
+}
+
+/* Buffers every frame needs: lists, choice scratch, level-0 scratch. */
+static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uint32_t *grid0,
+                                   uint32_t *grid_t, int S) {
+    mpr_status st;
+    uint32_t ntiles = P->tiles_x * P->tiles_y * P->tiles_z;
+    size_t want1 = ntiles, want2 = (size_t)ntiles * 64;
+    if ((st = cu_reserve(be, (void **)&c->d_list[1], &c->list_cap[1], want1 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
+    if ((st = cu_reserve(be, (void **)&c->d_list[2], &c->list_cap[2], want2 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
+    if (P->is3d) {
+        size_t want3 = ((size_t)(P->w / 4 + 1) * (P->h / 4 + 1)) * 8;
+        if (want3 < 65536) want3 = 65536;
+        if (c->list_cap[3] > want3) want3 = c->list_cap[3];
+        if ((st = cu_reserve(be, (void **)&c->d_list[3], &c->list_cap[3], want3 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
+    }
+    for (int l = 1; l < 4; l++) {
+        P->list[l] = c->d_list[l];
+        size_t cap = c->list_cap[l];
+        P->cap[l] = cap > 0xffffffffu ? 0xffffffffu : (uint32_t)cap;
+    }
+    /* Grids: level 0 a block per root tile (bounded when using global
+     * scratch); the others fill the GPU. */
+    if (c->smem_root || c->nclauses == 0) {
+        *grid0 = ntiles;
+    } else {
+        uint32_t g = (uint32_t)c->nsm * 2;
+        *grid0 = g < ntiles ? g : ntiles;
+        if ((st = cu_reserve(be, (void **)&c->d_l0val, &c->l0val_cap, (size_t)*grid0 * c->nclauses * sizeof(float2), sizeof(float2), "level-0 scratch"))) return st;
+        if ((st = cu_reserve(be, (void **)&c->d_l0st, &c->l0st_cap, (size_t)*grid0 * c->nclauses, 1, "level-0 scratch"))) return st;
+        P->l0_val = c->d_l0val;
+        P->l0_st = c->d_l0st;
+    }
+    /* The per-tile levels loop over their lists with at most this many
+     * blocks, each with its own choice scratch. */
+    *grid_t = cu_grid(c, c->occ_tiles[S], want2);
+    size_t words = (size_t)*grid_t * P->nchw * 64;
+    if ((st = cu_reserve(be, (void **)&c->d_chw, &c->chw_cap, words * 4, 4, "choice scratch"))) return st;
+    P->chw = c->d_chw;
+    P->pool = c->d_pool;
+    P->pool_cap = (uint32_t)c->pool_cap;
+    return MPR_OK;
+}
+
+/* After a frame: overflow means grow and render again. Returns 1 to
+ * retry, 0 if done, -1 with the status in *st on failure. */
+static int cu_check_overflow(mpr_backend *be, cu_ctx *c, const cu_counters *h, mpr_status *st) {
+    if (!h->overflow) return 0;
+    if (h->overflow & CU_OVF_POOL) {
+        size_t need = (size_t)c->nclauses + 1 + h->pool_top;
+        if ((*st = cu_grow_pool(be, c, need))) return -1;
+    }
+    if (h->overflow & CU_OVF_LIST) {
+        for (int l = 1; l < 4; l++) {
+            if (h->n[l] <= c->list_cap[l]) continue;
+            size_t want = c->list_cap[l] * 2 > (size_t)h->n[l] * 5 / 4 ? c->list_cap[l] * 2 : (size_t)h->n[l] * 5 / 4;
+            cudaFree(c->d_list[l]);
+            c->d_list[l] = NULL; c->list_cap[l] = 0;
+            if ((*st = cu_reserve(be, (void **)&c->d_list[l], &c->list_cap[l], want * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return -1;
+        }
+    }
+    return 1;
+}
+
+static void cu_fill_stats(const cu_ctx *c, const cu_counters *h, const mpr_view *v, int is3d,
+                          float ms, mpr_stats *s) {
+    if (!s) return;
+    memset(s, 0, sizeof *s);
+    s->levels = is3d ? 3 : 2;
+    s->tile_size[0] = 64;
+    s->tile_size[1] = is3d ? 16 : 8;
+    if (is3d) s->tile_size[2] = 4;
+    for (int l = 0; l < MPR_STATS_LEVELS; l++) {
+        s->tiles[l] = h->tiles[l]; s->filled[l] = h->filled[l]; s->empty[l] = h->empty[l];
+        s->ambiguous[l] = h->amb[l]; s->culled[l] = h->culled[l];
+        s->tape_sum[l] = (double)h->tape_sum[l];
+    }
+    s->points = h->points;
+    s->point_clauses = (double)h->point_clauses;
+    s->interval_clauses = (double)h->interval_clauses;
+    s->root_clauses = c->nclauses;
+    s->samples = (uint64_t)v->width * v->height * (is3d ? v->depth : 1);
+    s->device_ms = ms;
+}
+
+static mpr_status cu_check_tape(mpr_backend *be, cu_ctx *c, const mpr_tape *tape,
+                                const mpr_render_params *params) {
+    if (params->precision == MPR_PRECISION_F64)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "CUDA: no f64 mode (use sound or fast)");
+    if (!c->have_tape || be->tape_serial != tape->serial) {
+        mpr_status st = cu_upload(be, tape);
+        if (st) return st;
+    }
+    return MPR_OK;
+}
+
+/* Widens the bit mask (rows bottom up) into the caller's GRAY8 image. */
+static void cu_expand(const cu_ctx *c, const uint8_t *bits, size_t pitch, mpr_image *img) {
+    const uint32_t w = img->width, h = img->height, nb = w / 8;
+    for (uint32_t r = 0; r < h; r++) {
+        const uint8_t *src = bits + (size_t)(h - 1 - r) * pitch;
+        uint8_t *dst = (uint8_t *)img->data + (size_t)r * img->stride;
+        for (uint32_t b = 0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &c->lut[src[b]], 8);
+        for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+    }
+}
+
+static mpr_status cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                               const mpr_view *view, const mpr_render_params *params,
+                               mpr_image *mask) {
+    cu_ctx *c = (cu_ctx *)be->ctx;
+    mpr_status st = MPR_OK;
+    cu_params P;
+    uint32_t grid0 = 0, gridt = 0;
+    const int S = params->precision != MPR_PRECISION_FAST;
+    size_t bits_bytes, mask_bytes;
+    const cu_counters *hc;
+    float ms = 0.0f;
+    cudaSetDevice(c->dev);
+    if ((st = cu_check_tape(be, c, tape, params))) return st;
+    cu_params_init(c, &P, xf, view, params, 0);
+    P.pitch = P.tiles_x * 8;
+    bits_bytes = (size_t)P.pitch * P.tiles_y * 64;
+    mask_bytes = (size_t)P.pitch * P.h;
+    if ((st = cu_reserve(be, (void **)&c->d_bits, &c->bits_cap, bits_bytes, 1, "the mask"))) goto fail;
+    if ((st = cu_reserve_host(be, c, 256 + mask_bytes))) goto fail;
+    for (int attempt = 0;; attempt++) {
+        if ((st = cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
+        P.bits = c->d_bits;
+        CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+        CU_TRY(cudaMemsetAsync(c->d_ctr, 0, sizeof(cu_counters), c->stream), "cudaMemsetAsync");
+        if (params->brute) {
+            dim3 g((P.w + 31) / 32, (P.h + 3) / 4);
+            cu_k_brute2d<<<g, 128, c->smem_brute, c->stream>>>(P);
+        } else {
+            if (S) cu_k_root<1><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
+            else cu_k_root<0><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
+            CU_TRY(cudaGetLastError(), "launching the root tiles");
+            uint32_t g1 = gridt < P.cap[1] ? gridt : P.cap[1];
+            if (S) cu_k_tiles<1><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
+            else cu_k_tiles<0><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
+            CU_TRY(cudaGetLastError(), "launching the subtiles");
+            uint32_t gp = cu_grid(c, c->occ_points, P.cap[2]);
+            cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 2);
+        }
+        CU_TRY(cudaGetLastError(), "launching the pixels");
+        CU_TRY(cudaMemcpyAsync(c->h_stage, c->d_ctr, sizeof(cu_counters), cudaMemcpyDeviceToHost, c->stream), "copying counters");
+        CU_TRY(cudaMemcpyAsync(c->h_stage + 256, c->d_bits, mask_bytes, cudaMemcpyDeviceToHost, c->stream), "copying the mask");
+        CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
+        CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
+        hc = (const cu_counters *)c->h_stage;
+        int r = cu_check_overflow(be, c, hc, &st);
+        if (r < 0) goto fail;
+        if (r == 0) break;
+        if (attempt >= 8) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1); goto fail; }
+    }
+    cudaEventElapsedTime(&ms, c->ev0, c->ev1);
+    cu_expand(c, c->h_stage + 256, P.pitch, mask);
+    cu_fill_stats(c, hc, view, 0, ms, params->stats);
+    return MPR_OK;
+fail:
+    return st;
+}
+
+static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                               const mpr_view *view, const mpr_render_params *params,
+                               mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
+    cu_ctx *c = (cu_ctx *)be->ctx;
+    mpr_status st = MPR_OK;
+    cu_params P;
+    uint32_t grid0 = 0, gridt = 0;
+    const int S = params->precision != MPR_PRECISION_FAST;
+    size_t npix, hmn[4], hm_total = 0, off_d = 0, off_n = 0, off_s = 0, img_bytes = 0;
+    const cu_counters *hc;
+    float ms = 0.0f;
+    cudaSetDevice(c->dev);
+    if ((st = cu_check_tape(be, c, tape, params))) return st;
+    cu_params_init(c, &P, xf, view, params, 1);
+    npix = (size_t)P.w * P.h;
+    {
+        const uint32_t sz[4] = {64, 16, 4, 1};
+        for (int l = 0; l < 4; l++) {
+            P.hmw[l] = (P.w + sz[l] - 1) / sz[l];
+            hmn[l] = (size_t)P.hmw[l] * ((P.h + sz[l] - 1) / sz[l]);
+            hm_total += hmn[l];
+        }
+    }
+    if ((st = cu_reserve(be, (void **)&c->d_hm, &c->hm_cap, hm_total * 8, 8, "heightmaps"))) goto fail;
+    {
+        size_t o = 0;
+        for (int l = 0; l < 4; l++) { P.hm[l] = c->d_hm + o; o += hmn[l]; }
+    }
+    /* Output images, tight, in one buffer: depth, normals, shading. */
+    if (depth) { off_d = img_bytes; img_bytes += (npix * 2 + 15) & ~(size_t)15; }
+    if (normals) { off_n = img_bytes; img_bytes += (npix * 3 + 15) & ~(size_t)15; }
+    if (shaded) {
+        off_s = img_bytes;
+        img_bytes += (npix * (shaded->format == MPR_PIXEL_RGB8 ? 3 : 1) + 15) & ~(size_t)15;
+    }
+    if ((st = cu_reserve(be, (void **)&c->d_img, &c->img_cap, img_bytes ? img_bytes : 16, 1, "output images"))) goto fail;
+    if ((st = cu_reserve_host(be, c, 256 + img_bytes))) goto fail;
+    P.o_depth = depth ? (uint16_t *)(c->d_img + off_d) : NULL;
+    P.o_norm = normals ? c->d_img + off_n : NULL;
+    P.o_shade = shaded ? c->d_img + off_s : NULL;
+    P.shade_rgb = shaded && shaded->format == MPR_PIXEL_RGB8;
+    P.want_normals = normals || shaded;
+    {
+        float l[3] = {params->light[0], params->light[1], params->light[2]};
+        if (l[0] == 0.0f && l[1] == 0.0f && l[2] == 0.0f) { l[0] = -0.4f; l[1] = 0.5f; l[2] = 0.75f; }
+        mpr__normal(l[0], l[1], l[2], l);
+        P.light[0] = l[0]; P.light[1] = l[1]; P.light[2] = l[2];
+    }
+    for (int attempt = 0;; attempt++) {
+        if ((st = cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
+        CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+        CU_TRY(cudaMemsetAsync(c->d_ctr, 0, sizeof(cu_counters), c->stream), "cudaMemsetAsync");
+        CU_TRY(cudaMemsetAsync(c->d_hm, 0, hm_total * 8, c->stream), "cudaMemsetAsync");
+        if (params->brute) {
+            dim3 g((P.w + 31) / 32, (P.h + 3) / 4);
+            cu_k_brute3d<<<g, 128, c->smem_brute, c->stream>>>(P);
+        } else {
+            if (S) cu_k_root<1><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
+            else cu_k_root<0><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
+            CU_TRY(cudaGetLastError(), "launching the root tiles");
+            for (int lvl = 1; lvl <= 2; lvl++) {
+                uint32_t g = gridt < P.cap[lvl] ? gridt : P.cap[lvl];
+                if (S) cu_k_tiles<1><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
+                else cu_k_tiles<0><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
+                CU_TRY(cudaGetLastError(), "launching the subtiles");
+            }
+            uint32_t gp = cu_grid(c, c->occ_points, P.cap[3]);
+            cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 3);
+        }
+        CU_TRY(cudaGetLastError(), "launching the voxels");
+        if (img_bytes) {
+            dim3 g((P.w + 7) / 8, (P.h + 3) / 4);
+            cu_k_merge<<<g, 32, P.want_normals ? c->smem_merge : 0, c->stream>>>(P);
+            CU_TRY(cudaGetLastError(), "launching the shading");
+        }
+        CU_TRY(cudaMemcpyAsync(c->h_stage, c->d_ctr, sizeof(cu_counters), cudaMemcpyDeviceToHost, c->stream), "copying counters");
+        if (img_bytes)
+            CU_TRY(cudaMemcpyAsync(c->h_stage + 256, c->d_img, img_bytes, cudaMemcpyDeviceToHost, c->stream), "copying images");
+        CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
+        CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
+        hc = (const cu_counters *)c->h_stage;
+        int r = cu_check_overflow(be, c, hc, &st);
+        if (r < 0) goto fail;
+        if (r == 0) break;
+        if (attempt >= 8) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1); goto fail; }
+    }
+    cudaEventElapsedTime(&ms, c->ev0, c->ev1);
+    {
+        const uint8_t *base = c->h_stage + 256;
+        for (uint32_t r = 0; r < P.h; r++) {
+            if (depth)
+                memcpy((uint8_t *)depth->data + r * depth->stride, base + off_d + (size_t)r * P.w * 2, (size_t)P.w * 2);
+            if (normals)
+                memcpy((uint8_t *)normals->data + r * normals->stride, base + off_n + (size_t)r * P.w * 3, (size_t)P.w * 3);
+            if (shaded) {
+                size_t ps = P.shade_rgb ? 3 : 1;
+                memcpy((uint8_t *)shaded->data + r * shaded->stride, base + off_s + (size_t)r * P.w * ps, (size_t)P.w * ps);
+            }
+        }
+    }
+    cu_fill_stats(c, hc, view, 1, ms, params->stats);
+    return MPR_OK;
+fail:
+    return st;
+}
+
+extern "C" const mpr__backend_iface mpr__cuda_iface = {
+    "cuda",
+    cu_init,
+    cu_free,
+    cu_upload,
+    cu_render_2d,
+    cu_render_3d,
+};
