@@ -10,7 +10,8 @@
 guile_in_files = \
 	guile/mpr/config.scm.in \
 	guile/pre-inst-env.in \
-	guile/mpr-scm-to-vm.in
+	guile/mpr-scm-to-vm.in \
+	guile/mpr-repl.in
 
 guile_test_files = tests/guile-kernel.scm
 
@@ -25,7 +26,8 @@ if HAVE_GUILE
 mpr_kernel_scm = \
 	guile/mpr/ffi.scm \
 	guile/mpr/kernel.scm \
-	guile/mpr/script.scm
+	guile/mpr/script.scm \
+	guile/mpr/repl.scm
 mpr_stdlib_scm = \
 	scm/mpr/vec.scm \
 	scm/mpr/csg.scm \
@@ -46,6 +48,7 @@ nodist_mprccache_DATA = \
 
 mprlibexecdir = $(libexecdir)/mpr
 nodist_mprlibexec_SCRIPTS = guile/mpr-scm-to-vm
+nodist_bin_SCRIPTS = guile/mpr-repl
 noinst_SCRIPTS = pre-inst-env
 
 CLEANFILES += guile/mpr/config.scm $(nodist_mprccache_DATA) \

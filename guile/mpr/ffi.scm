@@ -37,6 +37,7 @@
             mpr-tape-eval mpr-tape-eval-interval mpr-tape-eval-deriv
             ;; images
             mpr-pixel-size mpr-image-write-png
+            mpr-view-init mpr-render-params-init
             ;; backends and rendering
             mpr-backend-new mpr-backend-free mpr-backend-name
             mpr-backend-device mpr-backend-errmsg mpr-backend-available
@@ -120,7 +121,8 @@
           (repeat MPR_STATS_LEVELS uint32)       ; tile_size
           (repeat (* 5 MPR_STATS_LEVELS) uint64) ; tiles filled empty ambiguous culled
           (repeat MPR_STATS_LEVELS double)       ; tape_sum
-          (list uint64 double double uint64 uint64)))
+          (list uint64 double double uint64 uint64) ; points .. samples
+          (list double)))                        ; device_ms
 
 ;;; ------------------------------------------------------------------
 ;;; Opening the library
@@ -213,6 +215,11 @@
 
 (define-foreign mpr-pixel-size size_t "mpr_pixel_size" (int))
 (define-foreign mpr-image-write-png int "mpr_image_write_png" ('* '*))
+
+;;; Views and parameters
+
+(define-foreign mpr-view-init void "mpr_view_init" ('* uint32 uint32 uint32))
+(define-foreign mpr-render-params-init void "mpr_render_params_init" ('*))
 
 ;;; Backends and rendering
 

@@ -31,7 +31,7 @@
             square
             lambda-shape define-shape remap-shape shape-remap
             shape-op shape-value shape-children shape-size shape-equal?
-            shape-constant? shape-id shape-clause-count
+            shape-constant? shape-id shape-clause-count shape-variables
             shape-eval shape-derivs
             shape->string string->shape load-shape save-shape
             ;; errors
@@ -320,6 +320,25 @@ shapes built the same way have the same id while both are alive."
   (= (shape-id a) (shape-id b)))
 
 (define-method (equal? (a <shape>) (b <shape>)) (shape-equal? a b))
+
+(define (shape-variables s)
+  "The coordinates the shape S depends on: a sublist of (x y z)."
+  (let ((seen (make-hash-table)) (found '()))
+    (let loop ((stack (list (shape-ptr (ensure-shape s "shape-variables")))))
+      (unless (null? stack)
+        (let* ((p (car stack)) (addr (pointer-address p)))
+          (if (hashv-ref seen addr)
+              (loop (cdr stack))
+              (let ((op (mpr-tree-op p)))
+                (hashv-set! seen addr #t)
+                (cond ((= op OP_VAR_X) (set! found (cons 'x found)))
+                      ((= op OP_VAR_Y) (set! found (cons 'y found)))
+                      ((= op OP_VAR_Z) (set! found (cons 'z found))))
+                (let ((a (mpr-tree-lhs p)) (b (mpr-tree-rhs p)))
+                  (loop (append (if (null-pointer? a) '() (list a))
+                                (if (null-pointer? b) '() (list b))
+                                (cdr stack)))))))))
+    (filter (lambda (v) (memq v found)) '(x y z))))
 
 ;; The shortest decimal that reads back as the same single float.
 (define (f32 x)
@@ -852,7 +871,7 @@ integer for gray images, a list (R G B) for rgb8 ones."
         (tape-sum . ,(field 6))
         (points . ,(list-ref tail 0)) (point-clauses . ,(list-ref tail 1))
         (interval-clauses . ,(list-ref tail 2)) (root-clauses . ,(list-ref tail 3))
-        (samples . ,(list-ref tail 4))))))
+        (samples . ,(list-ref tail 4)) (device-ms . ,(list-ref tail 5))))))
 
 (define (with-backend-arg backend who proc)
   (cond ((backend? backend) (proc backend))

@@ -104,12 +104,17 @@
 
 (define %lambda-shape-threshold 64)
 
+(define (distinct? symbols)
+  (let ((seen (make-hash-table)))
+    (every (lambda (s) (and (not (hashq-ref seen s)) (hashq-set! seen s #t)))
+           symbols)))
+
 (define (big-lambda-shape? form module)
   (match form
     (('lambda-shape ((? symbol? a) (? symbol? b) (? symbol? c))
                     ('let* (((? symbol? names) _) ...) body ..1))
      (and (>= (length names) %lambda-shape-threshold)
-          (= (length names) (length (delete-duplicates names eq?)))
+          (distinct? names)
           (not (any (lambda (n) (memq n (list a b c))) names))
           ;; lambda-shape must still mean ours in the script's module.
           (let ((v (module-variable module 'lambda-shape)))
@@ -120,7 +125,10 @@
 (define (eval-big-lambda-shape file form module)
   (match form
     ((_ (a b c) ('let* bindings body ...))
-     (let ((child (make-module 31 (list module))))
+     ;; A user module (with a public interface, so that the expander's
+     ;; lookups by module name find it without trying to autoload it).
+     (let ((child (make-fresh-user-module)))
+       (module-use! child module)
        (module-define! child a (shape-x))
        (module-define! child b (shape-y))
        (module-define! child c (shape-z))
