@@ -5,7 +5,7 @@
 # is embedded in the library here: opencl/embed.sh turns the shared op
 # headers and opencl/kernels.cl into opencl/kernels-src.c (an array of C
 # string literals), with nothing but sh and sed.
-EXTRA_DIST += opencl/README.md opencl/embed.sh opencl/kernels.cl
+EXTRA_DIST += opencl/README.md opencl/embed.sh opencl/kernels.cl opencl/bench.sh
 noinst_HEADERS += opencl/opencl-shared.h
 
 MPR_OPENCL_EMBEDDED = \
@@ -35,4 +35,11 @@ tests_test_opencl_SOURCES = tests/test-opencl.c
 tests_test_opencl_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests
 tests_test_opencl_LDADD = libmpr.la -lm
 TESTS += tests/test-opencl
+
+check_PROGRAMS += tests/test-opencl-oom
+tests_test_opencl_oom_SOURCES = tests/test-opencl-oom.c
+tests_test_opencl_oom_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
+tests_test_opencl_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
+tests_test_opencl_oom_LDADD = libmpr.la -ldl
+TESTS += tests/test-opencl-oom
 endif

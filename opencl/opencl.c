@@ -255,18 +255,20 @@ static void mpr__cl_destroy(mpr__cl *c) {
     free(c);
 }
 
-/* A device string, truncated to fit buf ("" if it cannot be read). */
-static void mpr__cl_str(cl_device_id d, cl_device_info what, char *buf, size_t n) {
+/* A device string, truncated to fit buf ("" if the driver cannot say).
+ * -1 only when out of memory. */
+static int mpr__cl_str(cl_device_id d, cl_device_info what, char *buf, size_t n) {
     size_t len = 0;
     buf[0] = 0;
-    if (clGetDeviceInfo(d, what, 0, NULL, &len) != CL_SUCCESS || len == 0) return;
+    if (clGetDeviceInfo(d, what, 0, NULL, &len) != CL_SUCCESS || len == 0) return 0;
     char *tmp = malloc(len + 1);
-    if (!tmp) return;
+    if (!tmp) return -1;
     if (clGetDeviceInfo(d, what, len, tmp, NULL) == CL_SUCCESS) {
         tmp[len] = 0;
         snprintf(buf, n, "%s", tmp);
     }
     free(tmp);
+    return 0;
 }
 
 /*
@@ -335,14 +337,15 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
 /* Refuses devices that cannot give the documented results. */
 static mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name) {
     char ver[128], ext[8192];
-    mpr__cl_str(d, CL_DEVICE_VERSION, ver, sizeof ver);
+    if (mpr__cl_str(d, CL_DEVICE_VERSION, ver, sizeof ver) ||
+        mpr__cl_str(d, CL_DEVICE_EXTENSIONS, ext, sizeof ext))
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory reading device information");
     int major = 0, minor = 0;
     if (sscanf(ver, "OpenCL %d.%d", &major, &minor) != 2 || major * 10 + minor < 12)
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
                             "OpenCL: %s is '%s'; the backend needs OpenCL 1.2 or later", name, ver);
     cl_device_fp_config dfp = 0, sfp = 0;
     clGetDeviceInfo(d, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof dfp, &dfp, NULL);
-    mpr__cl_str(d, CL_DEVICE_EXTENSIONS, ext, sizeof ext);
     if (dfp == 0 && !strstr(ext, "cl_khr_fp64"))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
                             "OpenCL: %s lacks cl_khr_fp64; sample coordinates are computed in "
@@ -383,7 +386,7 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name) {
                 n = 0;
             log[n] = 0;
         }
-        st = mpr__be_fail(be, MPR_ERR_DEVICE,
+        st = mpr__be_fail(be, n > 0 && !log ? MPR_ERR_NOMEM : MPR_ERR_DEVICE,
                           "OpenCL: building the kernels for %s failed: %s (%d); options '%s'; "
                           "compiler log: %s", name, mpr__cl_errname(e), (int)e, opts,
                           log && *log ? log : "(empty)");
@@ -410,13 +413,16 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
     cl_platform_id pl = NULL;
     char name[128], pname[128], ver[128], drv[64];
     if ((st = mpr__cl_pick(be, device, &c->dev, &pl)) != MPR_OK) goto fail;
-    mpr__cl_str(c->dev, CL_DEVICE_NAME, name, sizeof name);
+    if (mpr__cl_str(c->dev, CL_DEVICE_NAME, name, sizeof name) ||
+        mpr__cl_str(c->dev, CL_DEVICE_VERSION, ver, sizeof ver) ||
+        mpr__cl_str(c->dev, CL_DRIVER_VERSION, drv, sizeof drv)) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory reading device information");
+        goto fail;
+    }
     if ((st = mpr__cl_check(be, c->dev, name)) != MPR_OK) goto fail;
     if (clGetPlatformInfo(pl, CL_PLATFORM_NAME, sizeof pname, pname, NULL) != CL_SUCCESS)
         pname[0] = 0;
     pname[sizeof pname - 1] = 0;
-    mpr__cl_str(c->dev, CL_DEVICE_VERSION, ver, sizeof ver);
-    mpr__cl_str(c->dev, CL_DRIVER_VERSION, drv, sizeof drv);
 
     cl_ulong max_alloc = 0;
     cl_uint cus = 1;
