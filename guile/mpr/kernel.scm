@@ -173,14 +173,17 @@ raise wrong-type-arg otherwise."
         ((real? x) (number->shape x))
         (else (bad-arg who pos x "shape or real number"))))
 
-(define-syntax-rule (define-cached name expr)
+(define-syntax-rule (define-cached name doc expr)
   (define name
     (let ((v #f))
-      (lambda () (or v (begin (set! v expr) v))))))
+      (lambda () doc (or v (begin (set! v expr) v))))))
 
-(define-cached shape-x (wrap-tree (mpr-tree-x) "shape-x"))
-(define-cached shape-y (wrap-tree (mpr-tree-y) "shape-y"))
-(define-cached shape-z (wrap-tree (mpr-tree-z) "shape-z"))
+(define-cached shape-x "The shape of the x coordinate (what lambda-shape binds x to)."
+  (wrap-tree (mpr-tree-x) "shape-x"))
+(define-cached shape-y "The shape of the y coordinate (what lambda-shape binds y to)."
+  (wrap-tree (mpr-tree-y) "shape-y"))
+(define-cached shape-z "The shape of the z coordinate (what lambda-shape binds z to)."
+  (wrap-tree (mpr-tree-z) "shape-z"))
 
 (define (unary op a who)
   (wrap-tree (mpr-tree-unary op (ref a)) who))
@@ -236,6 +239,10 @@ be shapes or numbers.  (make-shape 'x) is the X coordinate, and so on."
 
 (define-shape-binary + OP_ADD "+")
 (define-shape-binary - OP_SUB "-")
+;; Guile's compiler turns (- a) into (- 0 a); keep that a negation, so that
+;; compiled and interpreted code build the same tree.
+(define-method (- (a <integer>) (b <shape>))
+  (if (eqv? a 0) (unary OP_NEG b "-") (binary OP_SUB (number->shape a) b "-")))
 (define-shape-binary * OP_MUL "*")
 (define-shape-binary / OP_DIV "/")
 (define-shape-binary min OP_MIN "min")
@@ -385,7 +392,6 @@ shapes built the same way have the same id while both are alive."
 
 (define-method (write (s <shape>) port)
   (format port "#<shape ~a>" (shape-preview s 60)))
-(define-method (display (s <shape>) port) (write s port))
 
 ;;; ------------------------------------------------------------------
 ;;; Building shapes from Scheme code

@@ -60,9 +60,10 @@ it); exact for exact distance fields."
   (difference a (offset b o)))
 
 (define (shell a o)
-  "A shell of thickness O inside the surface of the shape A (negative O
-gives a shell outside)."
-  (clearance a a o))
+  "A hollow shell of thickness |O| along the surface of the shape A: inside
+it when O is positive, outside it when O is negative.  (libfive's shell
+keeps the inner shell only for a negative O.)"
+  (- (abs (+ a (/ o 2))) (/ (abs o) 2)))
 
 (define (blend-expt a b m)
   "Blend A and B by the exponential smooth minimum -log(e^-ma + e^-mb)/m:
@@ -98,8 +99,9 @@ at ZMIN to the 2D shape B at ZMAX."
          (/ (+ (* (- z zmin) b) (* (- zmax z) a)) (- zmax zmin)))))
 
 (define (loft-between a b lower upper)
-  "Like loft, between z = (.z LOWER) and (.z UPPER), with the sections also
-sliding in xy from the position of LOWER (for A) to that of UPPER (for B)."
+  "Like loft, between z = (.z LOWER) and (.z UPPER): the 2D shape A, drawn
+at the xy position of LOWER, slides towards the position of UPPER as it
+blends into B, drawn at the xy position of UPPER."
   (let* ((lower (->vec3 lower "loft-between"))
          (upper (->vec3 upper "loft-between")))
     (lambda-shape (x y z)

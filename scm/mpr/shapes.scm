@@ -270,11 +270,11 @@ circle of the tube, RI the radius of the tube."
 (define torus torus-z)
 
 (define (gyroid period thickness)
-  "A space-filling gyroid surface thickened to a sheet of THICKNESS (in units
-of its field, which ranges over about [-1.5, 1.5]); PERIOD is a 3D vector of
-the lengths over which it repeats along x, y and z."
+  "A space-filling gyroid surface thickened to a sheet THICKNESS thick (in
+units of its field, which ranges over about [-1.5, 1.5]); PERIOD is a 3D
+vector of the lengths over which it repeats along x, y and z."
   (let ((p (->vec3 period "gyroid")) (tau (* 2 pi)))
-    (shell (lambda-shape (x y z)
-             (let ((u (* x (/ tau (.x p)))) (v (* y (/ tau (.y p)))) (w (* z (/ tau (.z p)))))
-               (+ (* (sin u) (cos v)) (* (sin v) (cos w)) (* (sin w) (cos u)))))
-           (- thickness))))
+    (lambda-shape (x y z)
+      (let ((u (* x (/ tau (.x p)))) (v (* y (/ tau (.y p)))) (w (* z (/ tau (.z p)))))
+        (- (abs (+ (* (sin u) (cos v)) (* (sin v) (cos w)) (* (sin w) (cos u))))
+           (/ thickness 2))))))

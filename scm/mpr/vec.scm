@@ -94,8 +94,6 @@ three components) to a vec3; a 2D point gets z = 0."
   (format port "#[~s ~s]" (vec2-x v) (vec2-y v)))
 (define-method (write (v <vec3>) port)
   (format port "#[~s ~s ~s]" (vec3-x v) (vec3-y v) (vec3-z v)))
-(define-method (display (v <vec2>) port) (write v port))
-(define-method (display (v <vec3>) port) (write v port))
 
 (define-method (equal? (a <vec2>) (b <vec2>))
   (and (equal? (vec2-x a) (vec2-x b)) (equal? (vec2-y a) (vec2-y b))))
