@@ -524,6 +524,27 @@ static void pool(void) {
     mpr_image_release(&b);
     mpr_image_release(&c);
     mpr_backend_free(tiny);
+    /* 3D, where filled tiles of every level also carry tapes for the
+     * normals: a fresh one-clause pool must not change a byte. */
+    setenv("MPR_OPENCL_POOL", "1", 1);
+    tiny = NULL;
+    st = mpr_backend_new("opencl", -1, &tiny);
+    unsetenv("MPR_OPENCL_POOL");
+    mpr_view v3;
+    mpr_view_init(&v3, 70, 60, 66);
+    mpr_view_perspective(&v3, 0.3);
+    img3 m1, m2;
+    memset(&m1, 0, sizeof m1);
+    memset(&m2, 0, sizeof m2);
+    int same = st == MPR_OK && !render3(ocl, t, &v3, 0, MPR_PIXEL_RGB8, NULL, &m1) &&
+               !render3(tiny, t, &v3, 0, MPR_PIXEL_RGB8, NULL, &m2) &&
+               !memcmp(m1.depth.data, m2.depth.data, m1.depth.stride * m1.depth.height) &&
+               !memcmp(m1.normals.data, m2.normals.data, m1.normals.stride * m1.normals.height) &&
+               !memcmp(m1.shaded.data, m2.shaded.data, m1.shaded.stride * m1.shaded.height);
+    ok(same, "a one-clause pool in 3D: the same depth, normals and shading");
+    img3_release(&m1);
+    img3_release(&m2);
+    mpr_backend_free(tiny);
     mpr_tape_free(t);
 }
 
