@@ -13,7 +13,13 @@ guile_in_files = \
 	guile/mpr-scm-to-vm.in \
 	guile/mpr-repl.in
 
-guile_test_files = tests/guile-kernel.scm
+guile_test_files = \
+	tests/guile-kernel.scm \
+	tests/guile-stdlib.scm \
+	tests/guile-text.scm \
+	tests/guile-models.scm \
+	tests/guile-scripts.scm \
+	tests/guile-render.scm
 
 guile_example_files =
 

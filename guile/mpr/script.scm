@@ -89,13 +89,14 @@
            (else #f)))
     (_ #f)))
 
-(define (evaluate file form thunk)
-  ;; Run THUNK; turn any exception into FILE:LINE:COL: message at FORM.
+(define (evaluate file where thunk)
+  ;; Run THUNK; turn any exception into FILE:LINE:COL: message, at the
+  ;; source position WHERE (unless a syntax error names a better one).
   (with-exception-handler
    (lambda (exn)
      (if (mpr-error? exn)
-         (script-error file (form-where form) (mpr-error-message exn))
-         (script-error file (or (syntax-error-where exn) (form-where form))
+         (script-error file where (mpr-error-message exn))
+         (script-error file (or (syntax-error-where exn) where)
                        (exception->string exn))))
    thunk
    #:unwind? #t))
@@ -134,17 +135,28 @@
        (module-define! child c (shape-z))
        (for-each
         (lambda (binding)
-          (evaluate file binding
+          (evaluate file (form-where binding)
                     (lambda () (eval `(define ,@binding) child))))
         bindings)
        (let loop ((body body))
-         (let ((v (evaluate file (car body) (lambda () (eval (car body) child)))))
+         (let ((v (evaluate file (form-where (car body)) (lambda () (eval (car body) child)))))
            (if (null? (cdr body))
-               (evaluate file (car body)
+               (evaluate file (form-where (car body))
                          (lambda () (ensure-shape v "lambda-shape")))
                (loop (cdr body)))))))))
 
 ;;; Reading and evaluating a script
+
+(define (skip-blanks port)
+  ;; Skip whitespace and ; comments, so that the port is at the next datum.
+  (let ((c (peek-char port)))
+    (cond ((eof-object? c) #t)
+          ((char-whitespace? c) (read-char port) (skip-blanks port))
+          ((char=? c #\;)
+           (let loop () (let ((c (read-char port)))
+                          (unless (or (eof-object? c) (char=? c #\newline)) (loop))))
+           (skip-blanks port))
+          (else #t))))
 
 (define* (read-scheme-shape port #:optional (file (or (port-filename port) "<input>")))
   "Evaluate the Scheme code read from PORT (named FILE in messages) in a
@@ -154,8 +166,10 @@ mpr-error whose message reads FILE:LINE:COL: message."
     (save-module-excursion
      (lambda ()
        (set-current-module module)
-       (let loop ((last-form #f) (last-value #f))
-         (let ((form (with-exception-handler
+       (let loop ((last-where #f) (last-value #f))
+         (let* ((where (begin (skip-blanks port)
+                              `((line . ,(port-line port)) (column . ,(port-column port)))))
+                (form (with-exception-handler
                       (lambda (exn)
                         (scm-error 'mpr-error "load-scheme-shape" "~a"
                                    (list (if (read-error? exn)
@@ -164,22 +178,23 @@ mpr-error whose message reads FILE:LINE:COL: message."
                                                             (exception->string exn))))
                                    (list 'MPR_ERR_PARSE)))
                       (lambda () (read port))
-                      #:unwind? #t)))
+                      #:unwind? #t))
+                (where (if (pair? (form-where form)) (form-where form) where)))
            (cond
             ((eof-object? form)
-             (unless last-form
+             (unless last-where
                (scm-error 'mpr-error "load-scheme-shape" "~a"
                           (list (string-append file ":1:1: no expression"))
                           (list 'MPR_ERR_PARSE)))
              (if (or (shape? last-value) (real? last-value))
                  (ensure-shape last-value)
-                 (script-error file (form-where last-form)
+                 (script-error file last-where
                                (format #f "the last expression is not a shape: ~s"
                                        last-value))))
             ((big-lambda-shape? form module)
-             (loop form (eval-big-lambda-shape file form module)))
+             (loop where (eval-big-lambda-shape file form module)))
             (else
-             (loop form (evaluate file form (lambda () (eval form module))))))))))))
+             (loop where (evaluate file where (lambda () (eval form module))))))))))))
 
 (define (load-scheme-shape file)
   "Evaluate the Scheme file FILE and return its last expression, a shape.
