@@ -21,10 +21,17 @@ guile_test_files = \
 	tests/guile-scripts.scm \
 	tests/guile-render.scm
 
-guile_example_files =
+guile_example_files = \
+	examples/bracket.scm \
+	examples/hello-text.scm \
+	examples/blobby.scm \
+	examples/temple.scm \
+	examples/render-examples.scm
 
 EXTRA_DIST += $(guile_in_files) $(guile_test_files) $(guile_example_files) \
-	tests/srfi64-tap.scm
+	tests/srfi64-tap.scm doc/GUILE.md \
+	doc/img/bracket.png doc/img/hello-text.png doc/img/blobby.png \
+	doc/img/temple.png
 
 if HAVE_GUILE
 

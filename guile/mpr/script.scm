@@ -1,9 +1,9 @@
 ;;; (mpr script) -- evaluating .scm model files whose last expression is a
 ;;; shape.
 ;;;
-;;; A script runs in a fresh module that sees Guile's default bindings and
-;;; all of (mpr stdlib), so it may use lambda-shape, the standard library
-;;; and #[x y z] without importing anything.  Errors are reported as
+;;; A script runs in a fresh module that sees Guile's default bindings,
+;;; SRFI-1 and all of (mpr stdlib), so it may use lambda-shape, the standard
+;;; library, fold and #[x y z] without importing anything.  Errors are reported as
 ;;; FILE:LINE:COL: message, pointing at the top-level form (or the binding
 ;;; of a large lambda-shape, see below) being evaluated when it happened.
 ;;;
@@ -26,8 +26,10 @@
             exception->string))
 
 (define (make-script-module)
-  "A fresh module with Guile's default bindings and (mpr stdlib)."
+  "A fresh module with Guile's default bindings, SRFI-1 (list library) and
+(mpr stdlib)."
   (let ((m (make-fresh-user-module)))
+    (module-use! m (resolve-interface '(srfi srfi-1)))
     (module-use! m (resolve-interface '(mpr stdlib)))
     m))
 
