@@ -1,0 +1,176 @@
+/*
+ * test-oom - out of memory in the core and the CPU backend: for every N
+ * until a call no longer reaches its Nth allocation, the call with
+ * allocation N failing returns MPR_OK or MPR_ERR_NOMEM (never another
+ * status, never a crash), hands out nothing on failure, and leaves as many
+ * blocks allocated as before.
+ */
+#include "mpr.h"
+#include "alloc-hook.h"
+#include "tap.h"
+
+#include <math.h>
+#include <string.h>
+#include <unistd.h>
+
+#if ALLOC_HOOKS
+static mpr_tree *shape(void) {
+    mpr_tree *c = mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_square(mpr_tree_x()),
+                                                          mpr_tree_add(mpr_tree_square(mpr_tree_y()),
+                                                                       mpr_tree_square(mpr_tree_z())))),
+                               mpr_tree_const(0.6f));
+    mpr_tree *b = mpr_tree_max(mpr_tree_sub(mpr_tree_abs(mpr_tree_x()), mpr_tree_const(0.9f)),
+                               mpr_tree_sub(mpr_tree_abs(mpr_tree_y()), mpr_tree_const(0.2f)));
+    return mpr_tree_min(c, b);
+}
+
+typedef mpr_status (*call_fn)(void *ctx);
+
+/* Sweeps N; returns the number of failure points, or -1. */
+static long sweep(const char *what, call_fn fn, void *ctx) {
+    for (long n = 0;; n++) {
+        long before = atomic_load(&alloc_live);
+        atomic_store(&alloc_seen, 0);
+        atomic_store(&alloc_fail_at, n);
+        mpr_status st = fn(ctx);
+        atomic_store(&alloc_fail_at, -1);
+        int hit = atomic_load(&alloc_seen) > n;
+        if (st != MPR_OK && st != MPR_ERR_NOMEM) {
+            diag("%s, allocation %ld: %s (%s)", what, n, mpr_status_name(st), mpr_errmsg());
+            return -1;
+        }
+        if (atomic_load(&alloc_live) != before) {
+            diag("%s, allocation %ld: %ld blocks leaked", what, n, atomic_load(&alloc_live) - before);
+            return -1;
+        }
+        if (!hit) return n;
+    }
+}
+
+static const mpr_tree *the_tree;
+static mpr_tape *the_tape;
+static mpr_backend *the_be;
+static unsigned threads;
+
+static mpr_status do_compile(void *ctx) {
+    (void)ctx;
+    mpr_tape *t = (mpr_tape *)1;
+    mpr_status st = mpr_tape_compile(the_tree, &t);
+    if (st == MPR_OK) mpr_tape_free(t);
+    else if (t != NULL) return MPR_ERR_INTERNAL;
+    return st;
+}
+
+static mpr_status do_shorten(void *ctx) {
+    (void)ctx;
+    mpr_interval x = {0.5f, 1}, y = {-0.1f, 0.1f}, z = {0, 0};
+    mpr_tape *t = (mpr_tape *)1;
+    mpr_status st = mpr_tape_shorten(the_tape, x, y, z, NULL, &t);
+    if (st == MPR_OK) mpr_tape_free(t);
+    else if (t != NULL) return MPR_ERR_INTERNAL;
+    return st;
+}
+
+static mpr_status do_batch(void *ctx) {
+    (void)ctx;
+    float x[100], y[100], z[100], out[100];
+    for (int i = 0; i < 100; i++) { x[i] = i * 0.01f; y[i] = 0; z[i] = 0; }
+    return mpr_tape_eval_batch(the_tape, 100, x, y, z, out);
+}
+
+static mpr_status do_backend(void *ctx) {
+    (void)ctx;
+    mpr_backend *be = (mpr_backend *)1;
+    mpr_status st = mpr_backend_new("cpu", 0, &be);
+    if (st == MPR_OK) mpr_backend_free(be);
+    else if (be != NULL) return MPR_ERR_INTERNAL;
+    return st;
+}
+
+static mpr_status do_render2d(void *ctx) {
+    (void)ctx;
+    mpr_view v;
+    mpr_view_init(&v, 150, 100, 0);
+    mpr_image img;
+    mpr_status st = mpr_image_alloc(&img, 150, 100, MPR_PIXEL_GRAY8);
+    if (st != MPR_OK) return img.data ? MPR_ERR_INTERNAL : st;
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.threads = threads;
+    st = mpr_render_2d(the_be, the_tape, &v, &p, &img);
+    mpr_image_release(&img);
+    return st;
+}
+
+static mpr_status do_render3d(void *ctx) {
+    (void)ctx;
+    mpr_view v;
+    mpr_view_init(&v, 40, 30, 40);
+    mpr_view_perspective(&v, 0.3);
+    mpr_image d, s;
+    mpr_status st = mpr_image_alloc(&d, 40, 30, MPR_PIXEL_GRAY16);
+    if (st != MPR_OK) return st;
+    st = mpr_image_alloc(&s, 40, 30, MPR_PIXEL_RGB8);
+    if (st != MPR_OK) { mpr_image_release(&d); return st; }
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.threads = threads;
+    st = mpr_render_3d(the_be, the_tape, &v, &p, &d, NULL, &s);
+    mpr_image_release(&d);
+    mpr_image_release(&s);
+    return st;
+}
+
+static char png_path[256];
+static mpr_status do_png(void *ctx) {
+    mpr_image *img = ctx;
+    mpr_status st = mpr_image_write_png(img, png_path);
+    return st == MPR_ERR_IO ? MPR_ERR_NOMEM : st;   /* libpng reports its OOM as an error */
+}
+#endif
+
+int main(void) {
+#if !ALLOC_HOOKS
+    tap_skip_all("allocation hooks need glibc without AddressSanitizer");
+#else
+    tap_plan(0);
+    mpr_tree *t = shape();
+    the_tree = t;
+    /* Warm up: grow the tree table and thread-local state outside sweeps. */
+    mpr_tape_compile(t, &the_tape);
+    mpr_backend_new("cpu", 0, &the_be);
+    /* glibc allocates some state for good the first time a thread starts. */
+    threads = 2;
+    ok(the_tape && the_be && do_render2d(NULL) == MPR_OK && do_render3d(NULL) == MPR_OK, "setup");
+    long n;
+    n = sweep("compile", do_compile, NULL);
+    ok(n > 3, "mpr_tape_compile: %ld failure points, each NOMEM without leaks", n);
+    n = sweep("shorten", do_shorten, NULL);
+    ok(n > 3, "mpr_tape_shorten: %ld failure points", n);
+    n = sweep("batch", do_batch, NULL);
+    ok(n >= 1, "mpr_tape_eval_batch: %ld failure points", n);
+    n = sweep("backend", do_backend, NULL);
+    ok(n >= 2, "mpr_backend_new: %ld failure points", n);
+    threads = 1;
+    n = sweep("render 2d", do_render2d, NULL);
+    ok(n > 5, "mpr_render_2d, 1 thread: %ld failure points", n);
+    n = sweep("render 3d", do_render3d, NULL);
+    ok(n > 5, "mpr_render_3d, 1 thread: %ld failure points", n);
+    threads = 2;
+    n = sweep("render 2d", do_render2d, NULL);
+    ok(n > 5, "mpr_render_2d, 2 threads: %ld failure points", n);
+    n = sweep("render 3d", do_render3d, NULL);
+    ok(n > 5, "mpr_render_3d, 2 threads: %ld failure points", n);
+    mpr_image img;
+    mpr_image_alloc(&img, 64, 48, MPR_PIXEL_GRAY16);
+    snprintf(png_path, sizeof png_path, "test-oom-%ld.png", (long)getpid());
+    n = sweep("png", do_png, &img);
+    ok(n > 2, "mpr_image_write_png: %ld failure points", n);
+    unlink(png_path);
+    mpr_image_release(&img);
+    mpr_backend_free(the_be);
+    mpr_tape_free(the_tape);
+    mpr_tree_unref(t);
+    return tap_done();
+#endif
+}
