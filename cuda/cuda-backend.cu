@@ -29,6 +29,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <pthread.h>
+#include <unistd.h>
+
 #include <cuda_runtime.h>
 
 extern "C" {
@@ -49,12 +52,14 @@ typedef struct cu_ctx {
     char devname[128];
 
     /* the uploaded tape */
-    uint32_t nclauses, nslots, nconsts, nmm, nwaves, maxwidth, root_ref, root_out;
-    uint2 *h_root;                  /* header + clauses, device format */
+    uint32_t nclauses, nslots, nconsts, nmm, nwaves, maxwidth, root_out;
+    uint2 *h_root;                  /* slot tape, then wave tape: pool cells 0.. */
+    size_t root_cells;
     float *d_consts;
-    cu_ssa *d_ssa;
-    uint32_t *d_o2p, *d_woff;
     int have_tape;
+    /* warp-per-child level 1: tapes of wave_min..wave_cap entries */
+    uint32_t wave_min, wave_cap, wave_capmax, occ_wcap;
+    int occ_wtiles;
 
     /* launch shapes (depend on the tape's slot count) */
     size_t smem_root, smem_tiles, smem_points, smem_merge, smem_brute;
@@ -66,7 +71,7 @@ typedef struct cu_ctx {
     size_t pool_init;
     int pool_fixed;
     cu_counters *d_ctr;
-    cu_tile *d_list[4]; size_t list_cap[4];
+    cu_tile *d_list[5]; size_t list_cap[5];
     uint32_t *d_chw; size_t chw_cap;             /* words */
     float2 *d_l0val; size_t l0val_cap;           /* level-0 scratch when shared is too small */
     uint8_t *d_l0st; size_t l0st_cap;
@@ -125,11 +130,16 @@ static mpr_status cu_reserve_host(mpr_backend *be, cu_ctx *c, size_t bytes) {
     return MPR_OK;
 }
 
+/* One clause of the root tape in SSA form (upload only). */
+struct cu_ssa {
+    uint32_t op, a, b, orig;
+};
+
 static_assert(sizeof(cu_counters) <= 256, "counters fit the staging header");
 
 static void cu_drop_tape(cu_ctx *c) {
-    cudaFree(c->d_consts); cudaFree(c->d_ssa); cudaFree(c->d_o2p); cudaFree(c->d_woff);
-    c->d_consts = NULL; c->d_ssa = NULL; c->d_o2p = NULL; c->d_woff = NULL;
+    cudaFree(c->d_consts);
+    c->d_consts = NULL;
     free(c->h_root);
     c->h_root = NULL;
     c->have_tape = 0;
@@ -144,7 +154,7 @@ static void cu_free(mpr_backend *be) {
     cudaFree(c->d_pool); cudaFree(c->d_ctr); cudaFree(c->d_chw);
     cudaFree(c->d_l0val); cudaFree(c->d_l0st);
     cudaFree(c->d_bits); cudaFree(c->d_hm); cudaFree(c->d_img);
-    for (int l = 0; l < 4; l++) cudaFree(c->d_list[l]);
+    for (int l = 0; l < 5; l++) cudaFree(c->d_list[l]);
     if (c->h_stage) cudaFreeHost(c->h_stage);
     if (c->ev0) cudaEventDestroy(c->ev0);
     if (c->ev1) cudaEventDestroy(c->ev1);
@@ -192,6 +202,8 @@ static mpr_status cu_init(mpr_backend *be, int device) {
     if (c->pool_init < 1) c->pool_init = 1;
     const char *fx = getenv("MPR_CUDA_POOL_FIXED");
     c->pool_fixed = fx && *fx && *fx != '0';
+    c->wave_min = (uint32_t)cu_env_size("MPR_CUDA_WAVE_MIN", 128);
+    c->wave_capmax = (uint32_t)((c->smem_optin - 1024) / (4 * (sizeof(float2) + 1))) & ~15u;
     for (int b = 0; b < 256; b++) {
         uint64_t v = 0;
         for (int i = 0; i < 8; i++)
@@ -206,6 +218,7 @@ static mpr_status cu_init(mpr_backend *be, int device) {
     {
         const void *ks[] = {(const void *)cu_k_root<1>, (const void *)cu_k_root<0>,
                             (const void *)cu_k_tiles<1>, (const void *)cu_k_tiles<0>,
+                            (const void *)cu_k_wtiles<1>, (const void *)cu_k_wtiles<0>,
                             (const void *)cu_k_points, (const void *)cu_k_merge,
                             (const void *)cu_k_brute2d, (const void *)cu_k_brute3d};
         for (size_t k = 0; k < sizeof ks / sizeof *ks; k++)
@@ -319,20 +332,30 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
         c->h_root[0].x = n;
         c->h_root[0].y = t->out_is_const ? (CU_OUT_CONST | t->out) : t->out;
         c->nclauses = n; c->nslots = nslots; c->nconsts = t->n_consts; c->nmm = nmm;
-        c->nwaves = nw; c->maxwidth = maxw; c->root_ref = rref; c->root_out = c->h_root[0].y;
+        c->nwaves = nw; c->maxwidth = maxw; c->root_out = c->h_root[0].y;
+        /* The wave tape behind the slot tape (format in cuda-kernels.cuh). */
+        size_t wcells = cu_wt_cells(n, nw);
+        c->root_cells = (size_t)n + 1 + wcells;
+        if (c->root_cells > 0x7fffffffu) { st = mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: tape too large"); goto fail; }
+        uint2 *grown = (uint2 *)realloc(c->h_root, c->root_cells * sizeof(uint2));
+        if (!grown) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape"); goto fail; }
+        c->h_root = grown;
+        uint2 *w = c->h_root + n + 1;
+        memset(w, 0, wcells * sizeof(uint2));
+        w[0] = make_uint2(n, rref);
+        w[1] = make_uint2(nw, 0);
+        memcpy(w + 2, woff, (nw + 1) * sizeof(uint32_t));
+        uint2 *ent = w + 2 + (nw + 2) / 2;
+        for (uint32_t q = 0; q < n; q++) {
+            ent[2 * q] = make_uint2(ssa[q].op, ssa[q].orig);
+            ent[2 * q + 1] = make_uint2(ssa[q].a, ssa[q].b);
+        }
+        memcpy(ent + 2 * (size_t)n, o2p, n * sizeof(uint32_t));
 
         size_t nc = t->n_consts ? t->n_consts : 1;
         CU_TRY(cudaMalloc((void **)&c->d_consts, nc * sizeof(float)), "allocating constants");
-        CU_TRY(cudaMalloc((void **)&c->d_ssa, (n ? n : 1) * sizeof(cu_ssa)), "allocating the tape");
-        CU_TRY(cudaMalloc((void **)&c->d_o2p, (n ? n : 1) * sizeof(uint32_t)), "allocating the tape");
-        CU_TRY(cudaMalloc((void **)&c->d_woff, (nw + 1) * sizeof(uint32_t)), "allocating the tape");
         if (t->n_consts)
             CU_TRY(cudaMemcpy(c->d_consts, t->consts, t->n_consts * sizeof(float), cudaMemcpyHostToDevice), "uploading constants");
-        if (n) {
-            CU_TRY(cudaMemcpy(c->d_ssa, ssa, n * sizeof(cu_ssa), cudaMemcpyHostToDevice), "uploading the tape");
-            CU_TRY(cudaMemcpy(c->d_o2p, o2p, n * sizeof(uint32_t), cudaMemcpyHostToDevice), "uploading the tape");
-        }
-        CU_TRY(cudaMemcpy(c->d_woff, woff, (nw + 1) * sizeof(uint32_t), cudaMemcpyHostToDevice), "uploading the tape");
     }
     {
         /* Level 0: a block per tile, enough threads for the widest wave. */
@@ -351,13 +374,21 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
     }
     /* The root tape opens the pool. */
     {
-        size_t need = (size_t)n + 1;
+        size_t need = c->root_cells;
         size_t cap = c->pool_init > need * 2 ? c->pool_init : need * 2;
         if (cap > 0xfffffff0u) cap = 0xfffffff0u;
         if (!c->d_pool || c->pool_cap < need) {
             if ((st = cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2), sizeof(uint2), "the tape pool"))) goto fail;
         }
         CU_TRY(cudaMemcpy(c->d_pool, c->h_root, need * sizeof(uint2), cudaMemcpyHostToDevice), "uploading the tape");
+    }
+    {
+        /* First frames route every long tile to the warp level; later
+         * ones size its shared memory by what the last frame needed. */
+        uint32_t cap = 64;
+        while (cap < n && cap < c->wave_capmax) cap *= 2;
+        c->wave_cap = cap < c->wave_capmax ? cap : c->wave_capmax;
+        c->occ_wcap = 0;
     }
     c->have_tape = 1;
     be->tape_serial = tape->serial;
@@ -393,7 +424,7 @@ static mpr_status cu_grow_pool(mpr_backend *be, cu_ctx *c, size_t need) {
     mpr_status st = cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2),
                                sizeof(uint2), "the tape pool");
     if (st) return st;
-    cudaError_t e = cudaMemcpy(c->d_pool, c->h_root, ((size_t)c->nclauses + 1) * sizeof(uint2),
+    cudaError_t e = cudaMemcpy(c->d_pool, c->h_root, c->root_cells * sizeof(uint2),
                                cudaMemcpyHostToDevice);
     if (e != cudaSuccess) return cu_fail(be, e, "uploading the tape");
     return MPR_OK;
@@ -410,10 +441,12 @@ static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const 
     P->nslots = c->nslots;
     P->nlive = (c->nslots + 31) / 32;
     P->nchw = (c->nmm + 15) / 16 + 1;
-    P->ssa = c->d_ssa; P->o2p = c->d_o2p; P->woff = c->d_woff;
-    P->nwaves = c->nwaves; P->nclauses = c->nclauses;
-    P->root_ref = c->root_ref; P->root_out = c->root_out;
-    P->root_cells = c->nclauses + 1;
+    P->root_w = c->nclauses + 1;
+    P->nclauses = c->nclauses;
+    P->root_out = c->root_out;
+    P->root_cells = (uint32_t)c->root_cells;
+    P->wave_min = c->wave_min;
+    P->wave_cap = c->wave_cap;
     P->tiles_x = (P->w + 63) / 64; P->tiles_y = (P->h + 63) / 64;
     P->tiles_z = is3d ? (P->d + 63) / 64 : 1;
     P->ctr = c->d_ctr;
@@ -427,13 +460,14 @@ static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uin
     size_t want1 = ntiles, want2 = (size_t)ntiles * 64;
     if ((st = cu_reserve(be, (void **)&c->d_list[1], &c->list_cap[1], want1 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
     if ((st = cu_reserve(be, (void **)&c->d_list[2], &c->list_cap[2], want2 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
+    if ((st = cu_reserve(be, (void **)&c->d_list[4], &c->list_cap[4], want1 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
     if (P->is3d) {
         size_t want3 = ((size_t)(P->w / 4 + 1) * (P->h / 4 + 1)) * 8;
         if (want3 < 65536) want3 = 65536;
         if (c->list_cap[3] > want3) want3 = c->list_cap[3];
         if ((st = cu_reserve(be, (void **)&c->d_list[3], &c->list_cap[3], want3 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
     }
-    for (int l = 1; l < 4; l++) {
+    for (int l = 1; l < 5; l++) {
         P->list[l] = c->d_list[l];
         size_t cap = c->list_cap[l];
         P->cap[l] = cap > 0xffffffffu ? 0xffffffffu : (uint32_t)cap;
@@ -461,16 +495,42 @@ static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uin
     return MPR_OK;
 }
 
+/* The warp-per-child level: shared memory for 4 warps of wave_cap
+ * entries; occupancy recomputed when wave_cap changes. */
+static mpr_status cu_launch_wtiles(mpr_backend *be, cu_ctx *c, const cu_params *P, int S) {
+    size_t smem = 4 * (size_t)c->wave_cap * (sizeof(float2) + 1);
+    if (c->occ_wcap != c->wave_cap) {
+        int o = 0;
+        cudaError_t e = S ? cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_wtiles<1>, 128, smem)
+                          : cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_wtiles<0>, 128, smem);
+        if (e != cudaSuccess) return cu_fail(be, e, "occupancy");
+        c->occ_wtiles = o > 0 ? o : 1;
+        c->occ_wcap = c->wave_cap;
+    }
+    /* Children of at most cap[4] tiles, four a block. */
+    uint32_t g = cu_grid(c, c->occ_wtiles, ((size_t)P->cap[4] * 64 + 3) / 4);
+    if (S) cu_k_wtiles<1><<<g, 128, smem, c->stream>>>(*P);
+    else cu_k_wtiles<0><<<g, 128, smem, c->stream>>>(*P);
+    cudaError_t e = cudaGetLastError();
+    return e == cudaSuccess ? MPR_OK : cu_fail(be, e, "launching the warp-per-child level");
+}
+
 /* After a frame: overflow means grow and render again. Returns 1 to
  * retry, 0 if done, -1 with the status in *st on failure. */
 static int cu_check_overflow(mpr_backend *be, cu_ctx *c, const cu_counters *h, mpr_status *st) {
-    if (!h->overflow) return 0;
+    if (!h->overflow) {
+        /* Size the warp level's shared memory for this scene's tapes. */
+        uint32_t cap = 64;
+        while (cap < h->max_live && cap < c->wave_capmax) cap *= 2;
+        c->wave_cap = cap < c->wave_capmax ? cap : c->wave_capmax;
+        return 0;
+    }
     if (h->overflow & CU_OVF_POOL) {
-        size_t need = (size_t)c->nclauses + 1 + h->pool_top;
+        size_t need = c->root_cells + h->pool_top;
         if ((*st = cu_grow_pool(be, c, need))) return -1;
     }
     if (h->overflow & CU_OVF_LIST) {
-        for (int l = 1; l < 4; l++) {
+        for (int l = 1; l < 5; l++) {
             if (h->n[l] <= c->list_cap[l]) continue;
             size_t want = c->list_cap[l] * 2 > (size_t)h->n[l] * 5 / 4 ? c->list_cap[l] * 2 : (size_t)h->n[l] * 5 / 4;
             cudaFree(c->d_list[l]);
@@ -513,14 +573,71 @@ static mpr_status cu_check_tape(mpr_backend *be, cu_ctx *c, const mpr_tape *tape
     return MPR_OK;
 }
 
-/* Widens the bit mask (rows bottom up) into the caller's GRAY8 image. */
-static void cu_expand(const cu_ctx *c, const uint8_t *bits, size_t pitch, mpr_image *img) {
-    const uint32_t w = img->width, h = img->height, nb = w / 8;
-    for (uint32_t r = 0; r < h; r++) {
-        const uint8_t *src = bits + (size_t)(h - 1 - r) * pitch;
-        uint8_t *dst = (uint8_t *)img->data + (size_t)r * img->stride;
-        for (uint32_t b = 0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &c->lut[src[b]], 8);
-        for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+/* Copying results into the caller's images is host memory bandwidth
+ * bound (16 MB for a 4096^2 mask); large images are split into bands of
+ * rows over a few threads. */
+typedef struct cu_out {
+    const cu_ctx *c;
+    const uint8_t *src;            /* staging: mask bits or tight images */
+    size_t pitch;                  /* mask: bytes per bit row */
+    uint32_t w, h, r0, r1;
+    mpr_image *mask, *depth, *normals, *shaded;
+    size_t off_d, off_n, off_s;
+} cu_out;
+
+static void cu_out_rows(const cu_out *o) {
+    const uint32_t w = o->w, h = o->h;
+    for (uint32_t r = o->r0; r < o->r1; r++) {
+        if (o->mask) {
+            /* The mask's rows run bottom up; image row 0 is the top. */
+            const uint8_t *src = o->src + (size_t)(h - 1 - r) * o->pitch;
+            uint8_t *dst = (uint8_t *)o->mask->data + (size_t)r * o->mask->stride;
+            const uint32_t nb = w / 8;
+            for (uint32_t b = 0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &o->c->lut[src[b]], 8);
+            for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+        }
+        if (o->depth)
+            memcpy((uint8_t *)o->depth->data + r * o->depth->stride,
+                   o->src + o->off_d + (size_t)r * w * 2, (size_t)w * 2);
+        if (o->normals)
+            memcpy((uint8_t *)o->normals->data + r * o->normals->stride,
+                   o->src + o->off_n + (size_t)r * w * 3, (size_t)w * 3);
+        if (o->shaded) {
+            size_t ps = o->shaded->format == MPR_PIXEL_RGB8 ? 3 : 1;
+            memcpy((uint8_t *)o->shaded->data + r * o->shaded->stride,
+                   o->src + o->off_s + (size_t)r * w * ps, (size_t)w * ps);
+        }
+    }
+}
+
+static void *cu_out_main(void *arg) {
+    cu_out_rows((const cu_out *)arg);
+    return NULL;
+}
+
+/* Writes all rows; `bytes` is what lands in the caller's images. */
+static void cu_out_all(const cu_out *o, size_t bytes) {
+    enum { MAXT = 8 };
+    long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    unsigned nt = (unsigned)(bytes >> 21);            /* a thread per 2 MB */
+    if (nt > MAXT) nt = MAXT;
+    if (ncpu > 0 && nt > (unsigned)ncpu) nt = (unsigned)ncpu;
+    if (nt > o->h) nt = o->h;
+    if (nt < 2) { cu_out_rows(o); return; }
+    cu_out part[MAXT];
+    pthread_t th[MAXT];
+    int started[MAXT] = {0};
+    for (unsigned t = 0; t < nt; t++) {
+        part[t] = *o;
+        part[t].r0 = (uint32_t)((uint64_t)o->h * t / nt);
+        part[t].r1 = (uint32_t)((uint64_t)o->h * (t + 1) / nt);
+        /* Band 0 runs here; a band whose thread cannot start runs here too. */
+        if (t > 0) started[t] = pthread_create(&th[t], NULL, cu_out_main, &part[t]) == 0;
+    }
+    cu_out_rows(&part[0]);
+    for (unsigned t = 1; t < nt; t++) {
+        if (started[t]) pthread_join(th[t], NULL);
+        else cu_out_rows(&part[t]);
     }
 }
 
@@ -559,6 +676,7 @@ static mpr_status cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr_
             if (S) cu_k_tiles<1><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
             else cu_k_tiles<0><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
             CU_TRY(cudaGetLastError(), "launching the subtiles");
+            if ((st = cu_launch_wtiles(be, c, &P, S))) goto fail;
             uint32_t gp = cu_grid(c, c->occ_points, P.cap[2]);
             cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 2);
         }
@@ -574,7 +692,14 @@ static mpr_status cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr_
         if (attempt >= 8) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1); goto fail; }
     }
     cudaEventElapsedTime(&ms, c->ev0, c->ev1);
-    cu_expand(c, c->h_stage + 256, P.pitch, mask);
+    {
+        cu_out o;
+        memset(&o, 0, sizeof o);
+        o.c = c; o.src = c->h_stage + 256; o.pitch = P.pitch;
+        o.w = P.w; o.h = P.h; o.r0 = 0; o.r1 = P.h;
+        o.mask = mask;
+        cu_out_all(&o, (size_t)P.w * P.h);
+    }
     cu_fill_stats(c, hc, view, 0, ms, params->stats);
     return MPR_OK;
 fail:
@@ -646,6 +771,7 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
                 if (S) cu_k_tiles<1><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
                 else cu_k_tiles<0><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
                 CU_TRY(cudaGetLastError(), "launching the subtiles");
+                if (lvl == 1 && (st = cu_launch_wtiles(be, c, &P, S))) goto fail;
             }
             uint32_t gp = cu_grid(c, c->occ_points, P.cap[3]);
             cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 3);
@@ -669,17 +795,13 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
     }
     cudaEventElapsedTime(&ms, c->ev0, c->ev1);
     {
-        const uint8_t *base = c->h_stage + 256;
-        for (uint32_t r = 0; r < P.h; r++) {
-            if (depth)
-                memcpy((uint8_t *)depth->data + r * depth->stride, base + off_d + (size_t)r * P.w * 2, (size_t)P.w * 2);
-            if (normals)
-                memcpy((uint8_t *)normals->data + r * normals->stride, base + off_n + (size_t)r * P.w * 3, (size_t)P.w * 3);
-            if (shaded) {
-                size_t ps = P.shade_rgb ? 3 : 1;
-                memcpy((uint8_t *)shaded->data + r * shaded->stride, base + off_s + (size_t)r * P.w * ps, (size_t)P.w * ps);
-            }
-        }
+        cu_out o;
+        memset(&o, 0, sizeof o);
+        o.c = c; o.src = c->h_stage + 256;
+        o.w = P.w; o.h = P.h; o.r0 = 0; o.r1 = P.h;
+        o.depth = depth; o.normals = normals; o.shaded = shaded;
+        o.off_d = off_d; o.off_n = off_n; o.off_s = off_s;
+        cu_out_all(&o, img_bytes);
     }
     cu_fill_stats(c, hc, view, 1, ms, params->stats);
     return MPR_OK;

@@ -57,15 +57,7 @@ struct cu_tile {
     uint32_t tape;
     uint32_t xy;    /* x | y << 16 */
     uint32_t z;
-};
-
-/* One SSA clause of the root tape (level 0 only). Operand references:
- * 0..2 x, y, z; CU_REF_CONST | i constant i; CU_REF_NONE nothing; else
- * 3 + position of the producing clause in wave order. */
-struct cu_ssa {
-    uint32_t op;
-    uint32_t a, b;
-    uint32_t orig;  /* index of the clause in the root tape */
+    uint32_t wtape; /* wave tape (list 4 only) */
 };
 
 /* Device counters, zeroed before every frame. */
@@ -73,7 +65,8 @@ struct cu_counters {
     unsigned int pool_top;          /* cells allocated behind the root tape */
     unsigned int n[4];              /* list lengths (list l feeds level l) */
     unsigned int overflow;          /* CU_OVF_* */
-    unsigned int pad[2];
+    unsigned int max_live;          /* longest live tape of an ambiguous root tile */
+    unsigned int pad[1];
     unsigned long long tiles[4], filled[4], empty[4], amb[4], culled[4], tape_sum[4];
     unsigned long long points, point_clauses, interval_clauses;
 };
@@ -86,20 +79,18 @@ struct cu_params {
     /* tapes */
     uint2 *pool;
     uint32_t pool_cap;              /* cells */
-    uint32_t root_cells;            /* the root tape's cells (header included) */
+    uint32_t root_cells;            /* cells of the root's two tapes */
     const float *consts;
     uint32_t nslots, nlive, nchw;   /* slots; live-mask words; choice words */
-    /* the root tape as SSA waves */
-    const cu_ssa *ssa;
-    const uint32_t *o2p;            /* clause index -> SSA position */
-    const uint32_t *woff;           /* wave w = positions [woff[w], woff[w+1]) */
-    uint32_t nwaves, nclauses, root_ref, root_out;
+    /* the root tape's wave form; which tiles take the warp-per-child path */
+    uint32_t root_w, nclauses, root_out;
+    uint32_t wave_min, wave_cap;
     float2 *l0_val;                 /* global scratch for level 0, or NULL */
     uint8_t *l0_st;
     uint32_t tiles_x, tiles_y, tiles_z;
     cu_counters *ctr;
-    cu_tile *list[4];
-    uint32_t cap[4];
+    cu_tile *list[5];               /* 1: long-tape root tiles go to 4 instead */
+    uint32_t cap[5];
     uint32_t *chw;                  /* choice scratch: grid x nchw x 64 */
     /* 2D output: one bit per pixel, rows by sample index j (bottom up) */
     uint8_t *bits;
@@ -150,11 +141,52 @@ __device__ __forceinline__ int cu_hidden(const cu_params &P, int lvl, uint32_t i
     return 0;
 }
 
-/* ---- level 0: a block per root tile, SSA waves ---------------------- */
+/* ---- wave tapes: SSA clauses grouped by DAG depth --------------------
+ *
+ * WAVE TAPE FORMAT (pool cells):
+ *   cell 0      x: K entries       y: result reference
+ *   cell 1      x: waves W         y: 0
+ *   then        W + 1 wave offsets (u32, two a cell): wave w is entries
+ *               [woff[w], woff[w+1])
+ *   then        K entries of two cells: {op | choice << 8, root clause},
+ *               {a, b}; a decided min/max is op COPY with its choice
+ *               (1 a, 2 b) and the chosen reference in a
+ *   then        K u32: the entries in root-clause order (entry indices)
+ * References: 0..2 x, y, z; CU_REF_CONST | i constant i; CU_REF_NONE none;
+ * 3 + q entry q. The root tape's wave tape is uploaded; root tiles with
+ * long shortened tapes emit one for the warp-per-child level below.
+ */
 
-__device__ __forceinline__ mpr_iv cu_ref_iv(uint32_t r, const float2 *val, const mpr_iv *box,
-                                            const float *consts) {
-    if (r < 3) return box[r];
+struct cu_wt {
+    const uint32_t *woff, *r2q;
+    const uint2 *ent;
+    uint32_t K, res, nw;
+};
+
+__device__ __forceinline__ cu_wt cu_wt_get(const uint2 *pool, uint32_t off) {
+    cu_wt t;
+    const uint2 h0 = pool[off], h1 = pool[off + 1];
+    t.K = h0.x; t.res = h0.y; t.nw = h1.x;
+    t.woff = (const uint32_t *)(pool + off + 2);
+    t.ent = pool + off + 2 + (t.nw + 2) / 2;
+    t.r2q = (const uint32_t *)(t.ent + 2 * (size_t)t.K);
+    return t;
+}
+
+/* Cells of a wave tape of K entries and W waves. */
+__host__ __device__ __forceinline__ uint32_t cu_wt_cells(uint32_t K, uint32_t W) {
+    return 2 + (W + 2) / 2 + 2 * K + (K + 1) / 2;
+}
+
+template <bool WARP> struct cu_grp {
+    static __device__ __forceinline__ uint32_t rank() { return WARP ? (threadIdx.x & 31) : threadIdx.x; }
+    static __device__ __forceinline__ uint32_t size() { return WARP ? 32u : blockDim.x; }
+    static __device__ __forceinline__ void sync() { if (WARP) __syncwarp(); else __syncthreads(); }
+};
+
+__device__ __forceinline__ mpr_iv cu_ref_iv(uint32_t r, const float2 *val, mpr_iv bx, mpr_iv by,
+                                            mpr_iv bz, const float *consts) {
+    if (r < 3) return r == 0 ? bx : r == 1 ? by : bz;
     if (r & CU_REF_CONST) {
         if (r == CU_REF_NONE) return mpr_iv_make(0.0f, 0.0f);
         return cu_civ(consts[r & ~CU_REF_CONST]);
@@ -167,19 +199,60 @@ __device__ __forceinline__ void cu_mark(uint8_t *st, uint32_t r) {
     if (r >= 3 && !(r & CU_REF_CONST)) st[r - 3] |= 4;
 }
 
-/* Should root clause i stay in a tile's tape? (live, and not a decided
- * min/max whose chosen operand already sits in the output slot). */
-__device__ __forceinline__ int cu_keep(const cu_params &P, const uint8_t *st, uint32_t i,
-                                       uint2 *emit) {
-    uint32_t s = st[P.o2p[i]];
+/* Interval values of all entries, wave by wave. st[q] gets the choice. */
+template <int S, bool WARP>
+__device__ __forceinline__ void cu_w_forward(const cu_params &P, const cu_wt &t, mpr_iv bx,
+                                             mpr_iv by, mpr_iv bz, float2 *val, uint8_t *st) {
+    typedef cu_grp<WARP> G;
+    for (uint32_t w = 0; w < t.nw; w++) {
+        const uint32_t e = t.woff[w + 1];
+        for (uint32_t q = t.woff[w] + G::rank(); q < e; q += G::size()) {
+            const uint2 A = t.ent[2 * q], B = t.ent[2 * q + 1];
+            mpr_iv a = cu_ref_iv(B.x, val, bx, by, bz, P.consts);
+            mpr_iv b = cu_ref_iv(B.y, val, bx, by, bz, P.consts);
+            int ch = 0;
+            mpr_iv v = mpr__iv_op((int)(A.x & 0xffu), a, b, S, &ch);
+            val[q] = make_float2(v.lo, v.hi);
+            st[q] = (uint8_t)ch;
+        }
+        G::sync();
+    }
+}
+
+/* Marks the live entries (bit 2 of st), last wave first. */
+template <bool WARP>
+__device__ __forceinline__ void cu_w_live(const cu_wt &t, uint8_t *st) {
+    typedef cu_grp<WARP> G;
+    if (G::rank() == 0) cu_mark(st, t.res);
+    G::sync();
+    for (int w = (int)t.nw - 1; w >= 0; w--) {
+        const uint32_t e = t.woff[w + 1];
+        for (uint32_t q = t.woff[w] + G::rank(); q < e; q += G::size()) {
+            const uint32_t s = st[q];
+            if (!(s & 4)) continue;
+            const uint2 B = t.ent[2 * q + 1];
+            if ((s & 3) != 2) cu_mark(st, B.x);
+            if ((s & 3) != 1 && B.y != CU_REF_NONE) cu_mark(st, B.y);
+        }
+        G::sync();
+    }
+}
+
+/* The slot-form clause of live entry q, or 0 when it adds nothing (a
+ * decided min/max whose chosen operand already sits in the output slot). */
+__device__ __forceinline__ int cu_w_clause(const cu_params &P, const cu_wt &t, const uint8_t *st,
+                                           uint32_t q, uint2 *emit) {
+    const uint32_t s = st[q];
     if (!(s & 4)) return 0;
-    uint2 c = P.pool[1 + i];
+    const uint2 A = t.ent[2 * q];
+    uint2 c = P.pool[1 + A.y];              /* the root clause */
     uint32_t op, fl, o, a, b;
     cu_decode(c, op, fl, o, a, b);
-    uint32_t ch = s & 3;
+    const uint32_t ch0 = (A.x >> 8) & 3u;
+    const uint32_t ch = ch0 ? ch0 : (s & 3u);
     if ((op == CU_OP_MIN || op == CU_OP_MAX) && ch) {
-        uint32_t src = ch == 1 ? a : b;
-        uint32_t sc = ch == 1 ? (fl & MPR_ARG_A_CONST) : (fl & MPR_ARG_B_CONST);
+        const uint32_t src = ch == 1 ? a : b;
+        const uint32_t sc = ch == 1 ? (fl & MPR_ARG_A_CONST) : (fl & MPR_ARG_B_CONST);
         if (!sc && src == o) return 0;
         c.x = CU_OP_COPY | ((sc ? MPR_ARG_A_CONST : 0u) << 8) | (o << 16);
         c.y = src;
@@ -188,33 +261,145 @@ __device__ __forceinline__ int cu_keep(const cu_params &P, const uint8_t *st, ui
     return 1;
 }
 
-/* Block-wide exclusive scan of v (blockDim.x <= 1024); *total gets the sum. */
-__device__ __forceinline__ uint32_t cu_block_scan(uint32_t v, uint32_t *warp_sums, uint32_t *total) {
-    const uint32_t lane = threadIdx.x & 31, wid = threadIdx.x >> 5, nw = (blockDim.x + 31) >> 5;
+/* Exclusive scan over the group; *total gets the sum. `tmp` holds 33 words
+ * (block only). */
+template <bool WARP>
+__device__ __forceinline__ uint32_t cu_scan(uint32_t v, uint32_t *tmp, uint32_t *total) {
+    const uint32_t lane = threadIdx.x & 31;
     uint32_t x = v;
     for (int o = 1; o < 32; o <<= 1) {
         uint32_t y = __shfl_up_sync(0xffffffffu, x, o);
         if (lane >= (uint32_t)o) x += y;
     }
-    if (lane == 31) warp_sums[wid] = x;
+    if (WARP) {
+        *total = __shfl_sync(0xffffffffu, x, 31);
+        return x - v;
+    }
+    const uint32_t wid = threadIdx.x >> 5, nw = (blockDim.x + 31) >> 5;
+    if (lane == 31) tmp[wid] = x;
     __syncthreads();
     if (threadIdx.x == 0) {
         uint32_t acc = 0;
-        for (uint32_t w = 0; w < nw; w++) { uint32_t t = warp_sums[w]; warp_sums[w] = acc; acc += t; }
-        warp_sums[32] = acc;
+        for (uint32_t w = 0; w < nw; w++) { uint32_t t = tmp[w]; tmp[w] = acc; acc += t; }
+        tmp[32] = acc;
     }
     __syncthreads();
-    *total = warp_sums[32];
-    return warp_sums[wid] + x - v;
+    *total = tmp[32];
+    const uint32_t r = tmp[wid] + x - v;
+    __syncthreads();            /* tmp may be reused right away */
+    return r;
 }
+
+/* Leader's value to the whole group. */
+template <bool WARP>
+__device__ __forceinline__ uint32_t cu_bcast(uint32_t v, uint32_t *tmp) {
+    if (WARP) return __shfl_sync(0xffffffffu, v, 0);
+    if (threadIdx.x == 0) tmp[0] = v;
+    __syncthreads();
+    v = tmp[0];
+    __syncthreads();
+    return v;
+}
+
+/* Allocates `need` pool cells (leader only); 0xffffffff on overflow. */
+__device__ __forceinline__ uint32_t cu_alloc(const cu_params &P, uint32_t need) {
+    const uint32_t base = P.root_cells + atomicAdd(&P.ctr->pool_top, need);
+    if ((unsigned long long)base + need > P.pool_cap) {
+        atomicOr(&P.ctr->overflow, CU_OVF_POOL);
+        return 0xffffffffu;
+    }
+    return base;
+}
+
+/* Writes the slot-form tape of the live entries, in root order. Returns
+ * its offset, or 0xffffffff when the pool is full. */
+template <bool WARP>
+__device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const uint8_t *st,
+                                    uint32_t out, uint32_t *tmp) {
+    typedef cu_grp<WARP> G;
+    const uint32_t chunk = (t.K + G::size() - 1) / G::size();
+    const uint32_t c0 = min(t.K, G::rank() * chunk), c1 = min(t.K, c0 + chunk);
+    uint32_t cnt = 0;
+    uint2 c;
+    for (uint32_t r = c0; r < c1; r++) cnt += cu_w_clause(P, t, st, t.r2q[r], &c);
+    uint32_t total;
+    uint32_t pos = cu_scan<WARP>(cnt, tmp, &total);
+    uint32_t base = 0;
+    if (G::rank() == 0) base = cu_alloc(P, total + 1);
+    base = cu_bcast<WARP>(base, tmp);
+    if (base == 0xffffffffu) return base;
+    for (uint32_t r = c0; r < c1; r++)
+        if (cu_w_clause(P, t, st, t.r2q[r], &c)) P.pool[base + 1 + pos++] = c;
+    if (G::rank() == 0) P.pool[base] = make_uint2(total, out);
+    return base;
+}
+
+/* Block only: writes the wave tape of the live entries. `nps` is scratch
+ * for K new positions (the values are dead by now). Returns the offset, or
+ * 0xffffffff when the pool is full. */
+__device__ uint32_t cu_w_emit_waves(const cu_params &P, const cu_wt &t, const uint8_t *st,
+                                    uint32_t *nps, uint32_t *tmp) {
+    typedef cu_grp<false> G;
+    const uint32_t chunk = (t.K + G::size() - 1) / G::size();
+    const uint32_t c0 = min(t.K, G::rank() * chunk), c1 = min(t.K, c0 + chunk);
+    /* New positions in entry (wave) order. */
+    uint32_t cnt = 0;
+    for (uint32_t q = c0; q < c1; q++) cnt += (st[q] >> 2) & 1u;
+    uint32_t KL;
+    uint32_t pos = cu_scan<false>(cnt, tmp, &KL);
+    for (uint32_t q = c0; q < c1; q++) { nps[q] = pos; pos += (st[q] >> 2) & 1u; }
+    /* Ranks in root order. */
+    cnt = 0;
+    for (uint32_t r = c0; r < c1; r++) cnt += (st[t.r2q[r]] >> 2) & 1u;
+    uint32_t KL2;
+    uint32_t rk = cu_scan<false>(cnt, tmp, &KL2);
+    uint32_t base = 0;
+    const uint32_t need = cu_wt_cells(KL, t.nw);
+    if (G::rank() == 0) base = cu_alloc(P, need);
+    base = cu_bcast<false>(base, tmp);      /* also orders nps writes before reads */
+    if (base == 0xffffffffu) return base;
+    uint32_t *woff = (uint32_t *)(P.pool + base + 2);
+    uint2 *ent = P.pool + base + 2 + (t.nw + 2) / 2;
+    uint32_t *r2q = (uint32_t *)(ent + 2 * (size_t)KL);
+#define CU_REMAP(r) (((r) >= 3 && !((r) & CU_REF_CONST)) ? 3 + nps[(r) - 3] : (r))
+    for (uint32_t q = c0; q < c1; q++) {
+        const uint32_t s = st[q];
+        if (!(s & 4)) continue;
+        uint2 A = t.ent[2 * q], B = t.ent[2 * q + 1];
+        const uint32_t ch = (A.x >> 8) & 3u ? (A.x >> 8) & 3u : (s & 3u);
+        const uint32_t op = A.x & 0xffu;
+        if ((op == CU_OP_MIN || op == CU_OP_MAX) && ch) {
+            A.x = CU_OP_COPY | (ch << 8);
+            B.x = ch == 1 ? B.x : B.y;
+            B.y = CU_REF_NONE;
+        }
+        B.x = CU_REMAP(B.x);
+        if (B.y != CU_REF_NONE) B.y = CU_REMAP(B.y);
+        ent[2 * nps[q]] = A;
+        ent[2 * nps[q] + 1] = B;
+    }
+    for (uint32_t r = c0; r < c1; r++) {
+        const uint32_t q = t.r2q[r];
+        if (st[q] & 4) r2q[rk++] = nps[q];
+    }
+    for (uint32_t w = G::rank(); w <= t.nw; w += G::size())
+        woff[w] = t.woff[w] < t.K ? nps[t.woff[w]] : KL;
+    if (G::rank() == 0) P.pool[base] = make_uint2(KL, CU_REMAP(t.res));
+    if (G::rank() == 0) P.pool[base + 1] = make_uint2(t.nw, 0);
+#undef CU_REMAP
+    return base;
+}
+
+/* ---- level 0: a block per root tile --------------------------------- */
 
 template <int S>
 __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_params P) {
     extern __shared__ __align__(16) unsigned char cu_smem[];
     __shared__ mpr_iv s_box[3];
-    __shared__ uint32_t s_sums[33];
-    __shared__ uint32_t s_go, s_base;
-    const uint32_t n = P.nclauses;
+    __shared__ uint32_t s_tmp[33];
+    __shared__ uint32_t s_go;
+    const cu_wt t = cu_wt_get(P.pool, P.root_w);
+    const uint32_t n = t.K;
     float2 *val;
     uint8_t *st;
     if (P.l0_val) {
@@ -225,10 +410,10 @@ __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_para
         st = (uint8_t *)(val + n);
     }
     const uint32_t per = P.tiles_x * P.tiles_y, ntiles = per * P.tiles_z;
-    for (uint32_t t = blockIdx.x; t < ntiles; t += gridDim.x) {
+    for (uint32_t tile = blockIdx.x; tile < ntiles; tile += gridDim.x) {
         /* Nearest layer of root tiles first, so their heightmap entries
          * cull the farther ones scheduled later. */
-        const uint32_t tz = P.tiles_z - 1 - t / per, r = t % per;
+        const uint32_t tz = P.tiles_z - 1 - tile / per, r = tile % per;
         const uint32_t tx = r % P.tiles_x, ty = r / P.tiles_x;
         const uint32_t i0 = tx * 64, j0 = ty * 64, k0 = tz * 64;
         const uint32_t i1 = min(i0 + 64, P.w) - 1, j1 = min(j0 + 64, P.h) - 1;
@@ -248,20 +433,9 @@ __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_para
         }
         __syncthreads();
         if (!s_go) continue;
-        for (uint32_t w = 0; w < P.nwaves; w++) {
-            const uint32_t e = P.woff[w + 1];
-            for (uint32_t p = P.woff[w] + threadIdx.x; p < e; p += blockDim.x) {
-                const cu_ssa s = P.ssa[p];
-                mpr_iv a = cu_ref_iv(s.a, val, s_box, P.consts);
-                mpr_iv b = cu_ref_iv(s.b, val, s_box, P.consts);
-                int ch = 0;
-                mpr_iv v = mpr__iv_op((int)s.op, a, b, S, &ch);
-                val[p] = make_float2(v.lo, v.hi);
-                st[p] = (uint8_t)ch;
-            }
-            __syncthreads();
-        }
-        const mpr_iv res = cu_ref_iv(P.root_ref, val, s_box, P.consts);
+        const mpr_iv bx = s_box[0], by = s_box[1], bz = s_box[2];
+        cu_w_forward<S, false>(P, t, bx, by, bz, val, st);
+        const mpr_iv res = cu_ref_iv(t.res, val, bx, by, bz, P.consts);
         const int cls = res.hi < 0.0f ? -1 : (res.lo >= 0.0f ? 1 : 0);
         if (threadIdx.x == 0 && P.stats) {
             atomicAdd(&P.ctr->tiles[0], 1ull);
@@ -282,57 +456,110 @@ __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_para
                 atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], cu_hm_pack(k1 + 1, 0));
             continue;
         }
-        /* Live clauses, last wave first. */
-        if (threadIdx.x == 0) cu_mark(st, P.root_ref);
-        __syncthreads();
-        for (int w = (int)P.nwaves - 1; w >= 0; w--) {
-            const uint32_t e = P.woff[w + 1];
-            for (uint32_t p = P.woff[w] + threadIdx.x; p < e; p += blockDim.x) {
-                const uint32_t s = st[p];
-                if (!(s & 4)) continue;
-                const cu_ssa c = P.ssa[p];
-                if ((s & 3) != 2) cu_mark(st, c.a);
-                if ((s & 3) != 1) cu_mark(st, c.b);
-            }
-            __syncthreads();
-        }
-        /* Compaction in root order: each thread a contiguous chunk. */
-        const uint32_t chunk = (n + blockDim.x - 1) / blockDim.x;
-        const uint32_t c0 = min(n, threadIdx.x * chunk), c1 = min(n, c0 + chunk);
-        uint32_t cnt = 0;
-        uint2 tmp;
-        for (uint32_t i = c0; i < c1; i++) cnt += cu_keep(P, st, i, &tmp);
-        uint32_t total;
-        uint32_t pos = cu_block_scan(cnt, s_sums, &total);
-        if (threadIdx.x == 0) {
-            const uint32_t need = total + 1;
-            uint32_t base = P.root_cells + atomicAdd(&P.ctr->pool_top, need);
-            if ((unsigned long long)base + need > P.pool_cap) {
-                atomicOr(&P.ctr->overflow, CU_OVF_POOL);
-                base = 0xffffffffu;
-            }
-            s_base = base;
-        }
-        __syncthreads();
-        const uint32_t base = s_base;
+        cu_w_live<false>(t, st);
+        const uint32_t base = cu_w_emit_slots<false>(P, t, st, P.root_out, s_tmp);
         if (base == 0xffffffffu) continue;
-        for (uint32_t i = c0; i < c1; i++) {
-            uint2 c;
-            if (cu_keep(P, st, i, &c)) P.pool[base + 1 + pos++] = c;
+        if (cls < 0) {
+            if (threadIdx.x == 0)
+                atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], cu_hm_pack(k1 + 1, base));
+            continue;
+        }
+        /* Long tapes go to the warp-per-child level, short ones to the
+         * thread-per-child one. */
+        uint32_t cnt = 0;
+        for (uint32_t q = threadIdx.x; q < n; q += blockDim.x) cnt += (st[q] >> 2) & 1u;
+        uint32_t KL;
+        cu_scan<false>(cnt, s_tmp, &KL);
+        uint32_t wbase = 0xffffffffu;
+        if (KL >= P.wave_min && KL <= P.wave_cap) {
+            wbase = cu_w_emit_waves(P, t, st, (uint32_t *)val, s_tmp);
+            if (wbase == 0xffffffffu) continue;
         }
         if (threadIdx.x == 0) {
-            P.pool[base] = make_uint2(total, P.root_out);
-            if (cls < 0) {
-                atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], cu_hm_pack(k1 + 1, base));
+            atomicMax(&P.ctr->max_live, KL);
+            const int wave = wbase != 0xffffffffu;
+            const int l = wave ? 4 : 1;
+            const uint32_t idx = atomicAdd(&P.ctr->n[l], 1u);
+            if (idx < P.cap[l]) {
+                cu_tile e;
+                e.tape = base; e.xy = tx | (ty << 16); e.z = tz; e.wtape = wbase;
+                P.list[l][idx] = e;
             } else {
-                const uint32_t idx = atomicAdd(&P.ctr->n[1], 1u);
-                if (idx < P.cap[1]) {
-                    cu_tile e;
-                    e.tape = base; e.xy = tx | (ty << 16); e.z = tz;
-                    P.list[1][idx] = e;
-                } else {
-                    atomicOr(&P.ctr->overflow, CU_OVF_LIST);
-                }
+                atomicOr(&P.ctr->overflow, CU_OVF_LIST);
+            }
+        }
+    }
+}
+
+/* ---- level 1 for long tapes: a warp per child ----------------------- */
+
+/* Blocks of 4 warps; each warp evaluates one child (8x8 in 2D, 16^3 in
+ * 3D) of a tile from list 4 with the tile's wave tape, in shared memory
+ * sized for P.wave_cap entries. Outputs as cu_k_tiles at level 1. */
+template <int S>
+__global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_params P) {
+    extern __shared__ __align__(16) unsigned char cu_smem[];
+    const uint32_t warp = threadIdx.x >> 5, lane = threadIdx.x & 31;
+    float2 *val = (float2 *)cu_smem + (size_t)warp * P.wave_cap;
+    uint8_t *st = (uint8_t *)((float2 *)cu_smem + 4 * (size_t)P.wave_cap) + (size_t)warp * P.wave_cap;
+    const uint32_t ntile = min(P.ctr->n[4], P.cap[4]);
+    const int is3d = P.is3d;
+    const uint32_t csz = is3d ? 16 : 8;
+    for (uint32_t task = blockIdx.x * 4 + warp; task < ntile * 64; task += gridDim.x * 4) {
+        const uint32_t child = task & 63;
+        const cu_tile e = P.list[4][task >> 6];
+        const uint32_t cx = is3d ? (child & 3) : (child & 7);
+        const uint32_t cy = is3d ? ((child >> 2) & 3) : (child >> 3);
+        const uint32_t cz = is3d ? (child >> 4) : 0;
+        const uint32_t i0 = (e.xy & 0xffffu) * 64 + cx * csz;
+        const uint32_t j0 = (e.xy >> 16) * 64 + cy * csz;
+        const uint32_t k0 = e.z * 64 + cz * csz;
+        if (i0 >= P.w || j0 >= P.h || (is3d && k0 >= P.d)) continue;
+        const uint32_t i1 = min(i0 + csz, P.w) - 1, j1 = min(j0 + csz, P.h) - 1;
+        const uint32_t k1 = is3d ? min(k0 + csz, P.d) - 1 : 0;
+        if (is3d && cu_hidden(P, 1, i0, j0, k1)) {
+            if (P.stats && lane == 0) atomicAdd(&P.ctr->culled[1], 1ull);
+            continue;
+        }
+        const cu_wt t = cu_wt_get(P.pool, e.wtape);
+        mpr_iv b[3];
+        mpr__box(&P.xf, !is3d, i0, i1, j0, j1, k0, k1, b);
+        const mpr_iv bx = mpr_iv_norm(b[0]), by = mpr_iv_norm(b[1]), bz = mpr_iv_norm(b[2]);
+        cu_w_forward<S, true>(P, t, bx, by, bz, val, st);
+        const mpr_iv res = cu_ref_iv(t.res, val, bx, by, bz, P.consts);
+        const int cls = res.hi < 0.0f ? -1 : (res.lo >= 0.0f ? 1 : 0);
+        const uint32_t n = P.pool[e.tape].x;    /* the slot tape's length, as the stats count it */
+        if (P.stats && lane == 0) {
+            atomicAdd(&P.ctr->tiles[1], 1ull);
+            atomicAdd(&P.ctr->tape_sum[1], (unsigned long long)n);
+            atomicAdd(&P.ctr->interval_clauses, (unsigned long long)t.K);
+            atomicAdd(cls < 0 ? &P.ctr->filled[1] : cls > 0 ? &P.ctr->empty[1] : &P.ctr->amb[1], 1ull);
+        }
+        if (!is3d && cls != 0) {
+            if (lane < 8) P.bits[(size_t)(j0 + lane) * P.pitch + (i0 >> 3)] = cls < 0 ? 0xffu : 0u;
+            continue;
+        }
+        if (cls > 0) continue;
+        if (cls < 0) {
+            if (lane == 0)
+                atomicMax(&P.hm[1][(size_t)(j0 / csz) * P.hmw[1] + i0 / csz], cu_hm_pack(k1 + 1, e.tape));
+            continue;
+        }
+        cu_w_live<true>(t, st);
+        const uint32_t out = P.pool[e.tape].y;
+        const uint32_t base = cu_w_emit_slots<true>(P, t, st, out, NULL);
+        if (base == 0xffffffffu) continue;
+        if (lane == 0) {
+            const uint32_t idx = atomicAdd(&P.ctr->n[2], 1u);
+            if (idx < P.cap[2]) {
+                cu_tile ne;
+                ne.tape = base;
+                ne.xy = (i0 / csz) | ((j0 / csz) << 16);
+                ne.z = k0 / csz;
+                ne.wtape = 0xffffffffu;
+                P.list[2][idx] = ne;
+            } else {
+                atomicOr(&P.ctr->overflow, CU_OVF_LIST);
             }
         }
     }
@@ -496,6 +723,7 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
             ne.tape = tape;
             ne.xy = (i0 / csz) | ((j0 / csz) << 16);
             ne.z = k0 / csz;
+            ne.wtape = 0xffffffffu;
             P.list[level + 1][idx] = ne;
         } else {
             atomicOr(&P.ctr->overflow, CU_OVF_LIST);

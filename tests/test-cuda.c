@@ -410,6 +410,39 @@ static void test_tiny_pool(void) {
     mpr_tape_free(bear);
 }
 
+/* Level 1 has two paths (a thread per child for short tapes, a warp per
+ * child for long ones): force each. */
+static void test_paths(void) {
+    mpr_tape *text = load_model("text"), *gears = load_model("gears-3d");
+    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
+    static const char *mins[] = {"1", "1000000"};
+    for (int m = 0; m < 2; m++) {
+        mpr_backend *saved = gpu, *be = NULL;
+        setenv("MPR_CUDA_WAVE_MIN", mins[m], 1);
+        if (!ok(mpr_backend_new("cuda", -1, &be) == MPR_OK, "backend with MPR_CUDA_WAVE_MIN=%s", mins[m]))
+            continue;
+        gpu = be;
+        mpr_render_params prm;
+        mpr_render_params_init(&prm);
+        mpr_view v2, v3;
+        mpr_view_init(&v2, 700, 513, 0);
+        mpr_view_init(&v3, 150, 140, 130);
+        mpr_view_perspective(&v3, 0.3);
+        char n2[64], n3[64];
+        snprintf(n2, sizeof n2, "text, wave min %s", mins[m]);
+        snprintf(n3, sizeof n3, "gears-3d, wave min %s", mins[m]);
+        for (int rep = 0; rep < 2; rep++) {     /* the second frame adapts its buffers */
+            cmp_2d(n2, text, &v2, &prm);
+            cmp_3d(n3, gears, &v3, &prm);
+        }
+        gpu = saved;
+        mpr_backend_free(be);
+    }
+    unsetenv("MPR_CUDA_WAVE_MIN");
+    mpr_tape_free(text);
+    mpr_tape_free(gears);
+}
+
 static void test_quick(void) {
     mpr_tape *text = load_model("text"), *arch = load_model("architecture");
     mpr_render_params prm;
@@ -450,6 +483,7 @@ int main(void) {
         test_ops();
         test_models();
         test_modes();
+        test_paths();
         test_tiny_pool();
     }
     mpr_backend_free(gpu);
