@@ -23,6 +23,13 @@
  *       PREFIX-tape.dat and PREFIX-work.dat (matrices, one value per 8x8
  *       tile, row 0 at the top).
  *
+ *   mpr-bench tiles3d MODEL [-s N] [-p P] [-o PREFIX]
+ *       3D: redoes the renderer's hierarchy (64^3 -> 16^3 -> 4^3 -> voxels,
+ *       nearest first, heightmap culling) with mpr_tape_shorten and
+ *       mpr_tape_eval_batch; prints the counters of mpr-render --stats and
+ *       writes PREFIX-work.dat, normalized amortized work per pixel (at most
+ *       512 x 512, averaged over blocks; row 0 at the top).
+ *
  *   mpr-bench union -k K [--3d] [-s N] [-p P] [-t T] [-r R] [--brute] [-o FILE.vm]
  *       Builds the union (a balanced min tree) of K random circles (2D) or
  *       spheres (3D) with the C API, then renders it R times (or writes it
@@ -643,6 +650,197 @@ static int cmd_tiles(opts *o) {
     return 0;
 }
 
+/* ---- the 3D hierarchy, redone with the public API ---------------------- */
+
+static float d2f_dn(double d) { float f = (float)d; return (double)f > d ? nextafterf(f, -INFINITY) : f; }
+static float d2f_up(double d) { float f = (float)d; return (double)f < d ? nextafterf(f, INFINITY) : f; }
+
+/* The renderer's box of samples [i0, i1] x [j0, j1] x [k0, k1] (inclusive;
+ * j from the bottom, k from the far side): the end samples' floats under
+ * the identity, else the hull of the projected corners widened by a
+ * relative 1e-9 and rounded outward (full when w may be <= 0). */
+static void box3(const sampler *s, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
+                 uint32_t k0, uint32_t k1, mpr_interval *b) {
+    double s0[3] = {sampler_world(s, 0, i0), sampler_world(s, 1, j0), sampler_world(s, 2, k0)};
+    double s1[3] = {sampler_world(s, 0, i1), sampler_world(s, 1, j1), sampler_world(s, 2, k1)};
+    if (s->identity) {
+        for (int a = 0; a < 3; a++) {
+            float u = (float)s0[a], v = (float)s1[a];
+            b[a].lower = u < v ? u : v;
+            b[a].upper = u < v ? v : u;
+        }
+        return;
+    }
+    double lo[3] = {1e308, 1e308, 1e308}, hi[3] = {-1e308, -1e308, -1e308};
+    for (int c = 0; c < 8; c++) {
+        double p[3] = {(c & 1) ? s1[0] : s0[0], (c & 2) ? s1[1] : s0[1], (c & 4) ? s1[2] : s0[2]};
+        double q[4];
+        for (int r = 0; r < 4; r++) {
+            double x = s->m[r][0] * p[0], y = s->m[r][1] * p[1], z = s->m[r][2] * p[2];
+            q[r] = ((x + y) + z) + s->m[r][3];
+        }
+        if (!(q[3] > 0.0)) {
+            for (int a = 0; a < 3; a++) { b[a].lower = -INFINITY; b[a].upper = INFINITY; }
+            return;
+        }
+        for (int a = 0; a < 3; a++) {
+            double v = q[a] / q[3];
+            lo[a] = v < lo[a] ? v : lo[a];
+            hi[a] = v > hi[a] ? v : hi[a];
+        }
+    }
+    for (int a = 0; a < 3; a++) {
+        double ml = 1e-9 * (1.0 + fabs(lo[a])), mh = 1e-9 * (1.0 + fabs(hi[a]));
+        b[a].lower = d2f_dn(lo[a] - ml);
+        b[a].upper = d2f_up(hi[a] + mh);
+    }
+}
+
+typedef struct walk3 {
+    sampler s;
+    uint32_t w, h, d;
+    uint32_t *height;          /* z index + 1, row 0 at the BOTTOM here */
+    double *work;              /* clauses per pixel, same layout */
+    double L0;
+    uint64_t tiles[3], filled[3], empty[3], amb[3], culled[3];
+    double tape_sum[3], interval, point;
+    uint64_t points;
+    float *xs, *ys, *zs, *out;
+} walk3;
+
+static const uint32_t sizes3[4] = {64, 16, 4, 1};
+
+static void walk3_tile(walk3 *W, const mpr_tape *t, int lvl, uint32_t i0, uint32_t j0, uint32_t k0) {
+    uint32_t s = sizes3[lvl];
+    uint32_t i1 = i0 + s < W->w ? i0 + s : W->w, j1 = j0 + s < W->h ? j0 + s : W->h;
+    uint32_t k1 = k0 + s < W->d ? k0 + s : W->d;
+    int culled = 1;
+    for (uint32_t j = j0; j < j1 && culled; j++)
+        for (uint32_t i = i0; i < i1; i++)
+            if (W->height[(size_t)j * W->w + i] < k1) { culled = 0; break; }
+    if (culled) { W->culled[lvl]++; return; }
+    mpr_interval b[3], iv;
+    box3(&W->s, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, b);
+    mpr_tape *sub = NULL;
+    if (mpr_tape_shorten(t, b[0], b[1], b[2], &iv, &sub) != MPR_OK) die("%s", mpr_errmsg());
+    double L = (double)mpr_tape_clause_count(t), fp = (double)(i1 - i0) * (j1 - j0);
+    W->tiles[lvl]++;
+    W->tape_sum[lvl] += L;
+    W->interval += L;
+    for (uint32_t j = j0; j < j1; j++)
+        for (uint32_t i = i0; i < i1; i++) W->work[(size_t)j * W->w + i] += L / fp;
+    if (iv.lower >= 0.0f) { W->empty[lvl]++; mpr_tape_free(sub); return; }
+    if (iv.upper < 0.0f) {
+        W->filled[lvl]++;
+        for (uint32_t j = j0; j < j1; j++)
+            for (uint32_t i = i0; i < i1; i++)
+                if (W->height[(size_t)j * W->w + i] < k1) W->height[(size_t)j * W->w + i] = k1;
+        mpr_tape_free(sub);
+        return;
+    }
+    W->amb[lvl]++;
+    if (lvl == 2) {
+        uint32_t n = 0, ni = i1 - i0, nj = j1 - j0;
+        for (uint32_t k = k0; k < k1; k++) {
+            double sz = sampler_world(&W->s, 2, k);
+            for (uint32_t j = j0; j < j1; j++)
+                for (uint32_t i = i0; i < i1; i++, n++) {
+                    float p[3];
+                    sampler_point(&W->s, sampler_world(&W->s, 0, i), sampler_world(&W->s, 1, j), sz, p);
+                    W->xs[n] = p[0]; W->ys[n] = p[1]; W->zs[n] = p[2];
+                }
+        }
+        if (mpr_tape_eval_batch(sub, n, W->xs, W->ys, W->zs, W->out) != MPR_OK) die("%s", mpr_errmsg());
+        double Ls = (double)mpr_tape_clause_count(sub);
+        W->points += n;
+        W->point += (double)n * Ls;
+        for (uint32_t j = j0; j < j1; j++)
+            for (uint32_t i = i0; i < i1; i++) {
+                size_t p = (size_t)j * W->w + i;
+                W->work[p] += (double)(k1 - k0) * Ls;
+                for (uint32_t k = k1; k-- > k0;) {
+                    if (W->height[p] > k) break;
+                    if (W->out[((k - k0) * nj + (j - j0)) * ni + (i - i0)] < 0.0f) { W->height[p] = k + 1; break; }
+                }
+            }
+        mpr_tape_free(sub);
+        return;
+    }
+    uint32_t ss = sizes3[lvl + 1], nk = (k1 - k0 + ss - 1) / ss;
+    for (uint32_t kk = nk; kk-- > 0;)
+        for (uint32_t sj = j0; sj < j1; sj += ss)
+            for (uint32_t si = i0; si < i1; si += ss)
+                walk3_tile(W, sub, lvl + 1, si, sj, k0 + kk * ss);
+    mpr_tape_free(sub);
+}
+
+static int cmd_tiles3d(opts *o) {
+    if (o->nargs != 1) die("%s", "usage: tiles3d MODEL [-s N] [-p P] [-o PREFIX]");
+    mpr_tree *t = load_model(o->args[0]);
+    mpr_tape *root = compile_tree(t);
+    mpr_tree_unref(t);
+    o->is3d = 1;
+    mpr_view v;
+    make_view(o, &v);
+    walk3 W;
+    memset(&W, 0, sizeof W);
+    sampler_init(&W.s, &v);
+    W.w = W.h = W.d = o->size;
+    size_t npix = (size_t)W.w * W.h;
+    W.height = calloc(npix, sizeof *W.height);
+    W.work = calloc(npix, sizeof *W.work);
+    W.xs = malloc(64 * sizeof(float)); W.ys = malloc(64 * sizeof(float));
+    W.zs = malloc(64 * sizeof(float)); W.out = malloc(64 * sizeof(float));
+    if (!W.height || !W.work || !W.xs || !W.ys || !W.zs || !W.out) die("%s", "out of memory");
+    W.L0 = (double)mpr_tape_clause_count(root);
+    uint32_t tx = (W.w + 63) / 64, ty = (W.h + 63) / 64, tz = (W.d + 63) / 64;
+    for (uint32_t c = 0; c < tx * ty; c++)
+        for (uint32_t kt = tz; kt-- > 0;)
+            walk3_tile(&W, root, 0, (c % tx) * 64, (c / tx) * 64, kt * 64);
+    printf("tiles3d %s 3d %u^3%s: %.0f clauses in the full tape\n", o->args[0], o->size,
+           o->persp != 0.0 ? " (perspective)" : "", W.L0);
+    for (int l = 0; l < 3; l++)
+        printf("  level %d (%u^3): %llu tiles: %llu filled, %llu empty, %llu ambiguous, %llu culled; "
+               "mean tape %.1f\n", l, sizes3[l], (unsigned long long)W.tiles[l],
+               (unsigned long long)W.filled[l], (unsigned long long)W.empty[l],
+               (unsigned long long)W.amb[l], (unsigned long long)W.culled[l],
+               W.tiles[l] ? W.tape_sum[l] / (double)W.tiles[l] : 0.0);
+    printf("  per-voxel evaluations: %llu (mean tape %.1f)\n", (unsigned long long)W.points,
+           W.points ? W.point / (double)W.points : 0.0);
+    size_t filled = 0;
+    for (size_t p = 0; p < npix; p++) filled += W.height[p] != 0;
+    printf("  normalized amortized work per pixel: %.5f (interval %.5f + per-voxel %.5f); %.2f %% filled\n",
+           (W.interval + W.point) / ((double)npix * W.L0), W.interval / ((double)npix * W.L0),
+           W.point / ((double)npix * W.L0), 100.0 * (double)filled / (double)npix);
+    if (o->out) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s-work.dat", o->out);
+        FILE *f = fopen(path, "w");
+        if (!f) die("cannot write %s", path);
+        /* At most 512 columns: average blocks of pixels. */
+        uint32_t blk = (W.w + 511) / 512, nb = (W.w + blk - 1) / blk;
+        for (uint32_t r = 0; r < nb; r++) {
+            for (uint32_t c = 0; c < nb; c++) {
+                double sum = 0.0;
+                unsigned n = 0;
+                for (uint32_t dy = 0; dy < blk; dy++)
+                    for (uint32_t dx = 0; dx < blk; dx++) {
+                        uint32_t row = r * blk + dy, col = c * blk + dx;
+                        if (row >= W.h || col >= W.w) continue;
+                        sum += W.work[(size_t)(W.h - 1 - row) * W.w + col];
+                        n++;
+                    }
+                fprintf(f, c ? " %.6g" : "%.6g", n ? sum / n / W.L0 : 0.0);
+            }
+            fputc('\n', f);
+        }
+        fclose(f);
+    }
+    free(W.height); free(W.work); free(W.xs); free(W.ys); free(W.zs); free(W.out);
+    mpr_tape_free(root);
+    return 0;
+}
+
 /* ---- timed renders ---------------------------------------------------- */
 
 static void time_render(const opts *o, const mpr_tape *tape, const char *what) {
@@ -764,7 +962,7 @@ static int cmd_union(opts *o) {
 
 int main(int argc, char **argv) {
     if (argc < 2) {
-        fprintf(stderr, "usage: %s cgen|compiled|tiles|union|render ARGS (see the source)\n", prog);
+        fprintf(stderr, "usage: %s cgen|compiled|tiles|tiles3d|union|render ARGS (see the source)\n", prog);
         return 2;
     }
     opts o;
@@ -773,6 +971,7 @@ int main(int argc, char **argv) {
     if (!strcmp(c, "cgen")) return cmd_cgen(&o);
     if (!strcmp(c, "compiled")) return cmd_compiled(&o);
     if (!strcmp(c, "tiles")) return cmd_tiles(&o);
+    if (!strcmp(c, "tiles3d")) return cmd_tiles3d(&o);
     if (!strcmp(c, "union")) return cmd_union(&o);
     if (!strcmp(c, "render")) return cmd_render(&o);
     fprintf(stderr, "%s: unknown command '%s'\n", prog, c);

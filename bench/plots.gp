@@ -1,12 +1,13 @@
 # bench/plots.gp - the plots of bench/run (gnuplot 5).
 #   gnuplot -e "d='DATA_DIR'; o='PNG_DIR'; which='NAME'; tsize='1024'" bench/plots.gp
-# NAME: frame2d frame3d interp2d interp3d tapehist tapemap workmap size clauses.
+# NAME: frame2d frame3d interp2d interp3d tapehist tapemap workmap workmap3d size clauses.
 # Reads the data files bench/run leaves in DATA_DIR; writes PNG_DIR/bench-*.png.
 
 if (!exists("d")) d = "bench-out"
 if (!exists("o")) o = d . "/img"
 if (!exists("which")) which = "frame2d"
 if (!exists("tsize")) tsize = "1024"
+if (!exists("t3size")) t3size = "512"
 
 set terminal pngcairo size 1100,700 font "DejaVu Sans,11" enhanced
 set grid
@@ -149,4 +150,22 @@ if (which eq "clauses") {
          f3 using 2:3 with linespoints lw 2 pt 5 lc 2 title "3D, hierarchical", \
          f3 using 2:5 with linespoints lw 2 pt 4 lc 2 dt 2 title "3D, brute force", \
          x / 10 with lines lc rgb "gray" dt 3 title "slope 1"
+}
+
+if (which eq "workmap3d") {
+    f = d . "/tiles3d-architecture-" . t3size . "-work.dat"
+    if (!fexists(f)) { exit }
+    set output o . "/bench-work-map-3d.png"
+    set terminal pngcairo size 1000,900 font "DejaVu Sans,11" enhanced
+    unset grid
+    unset key
+    set size ratio -1
+    unset xtics
+    unset ytics
+    set palette rgbformulae 33,13,10
+    set title "architecture at " . t3size . "³ (w = 1 + 0.3 z): normalized amortized work per pixel (1 = the full tape once)"
+    set logscale cb
+    set format cb "10^{%T}"
+    set cblabel "work / pixel"
+    plot f matrix using 1:(-$2):($3 > 0 ? $3 : NaN) with image notitle
 }
