@@ -68,8 +68,10 @@ CLEANFILES += guile/mpr/config.scm $(nodist_mprccache_DATA) \
 	guile/mpr-scm-to-vm guile/mpr-repl pre-inst-env
 
 # The .go files must be installed after (so: be newer than) the sources, or
-# Guile would consider them stale.
-install-nodist_mprccacheDATA: install-dist_mprsiteDATA install-nodist_mprsiteDATA
+# Guile would consider them stale.  The target is named through a variable
+# so that Automake adds this prerequisite instead of replacing its rule.
+mpr_install_go_target = install-nodist_mprccacheDATA
+$(mpr_install_go_target): install-dist_mprsiteDATA install-nodist_mprsiteDATA
 
 guile_subst = $(SED) \
 	-e 's|@GUILE[@]|$(GUILE)|g' \

@@ -115,6 +115,7 @@
   (inside/outside "cone-ang" (cone-ang (/ pi 4) 1) ((0 0 0.5)) ((0 0 1.1)))
   (inside/outside "pyramid-z" (pyramid-z #[-1 -1] #[1 1] 0 1)
                   ((0 0 0.5) (0.8 0.8 0.05)) ((0 0 1.05) (0.6 0.6 0.5) (0 0 -0.1)))
+  (inside/outside "pyramid" (pyramid #[0 0] #[1 1] 0 1) ((0.5 0.5 0.5)) ((0.9 0.9 0.5)))
   (inside/outside "torus-z" (torus-z 1 0.25) ((1 0 0) (0 -1.2 0)) ((0 0 0) (1 0 0.3) (1.3 0 0)))
   (inside/outside "torus" (torus 1 0.25 #[0 0 1]) ((1 0 1)) ((1 0 0)))
   (inside/outside "gyroid" (gyroid #[1 1 1] 0.5) ((0 0 0)) ((0.25 0 0)))

@@ -19,7 +19,7 @@
             rounded-box-exact
             sphere ellipsoid capsule half-space
             cylinder-z cylinder cone-ang-z cone-ang cone-z cone
-            pyramid-z torus-z torus gyroid
+            pyramid-z pyramid torus-z torus gyroid
             pi))
 
 (define pi 3.141592653589793)
@@ -257,6 +257,8 @@ HEIGHT above the rectangle's center."
         (max (- zmin z)
              (side (- x cx) hx) (side (- cx x) hx)
              (side (- y cy) hy) (side (- cy y) hy))))))
+
+(define pyramid pyramid-z)
 
 (define* (torus-z ro ri #:optional (center origin3))
   "A torus about the z axis through CENTER: RO is the radius of the center
