@@ -2,7 +2,8 @@
 # cuda-device.sh - what one device-machine call runs, from the repository
 # root: STAGES among test, sanitize, bench (default all). Binaries, the
 # libraries they need and the models travel in .device-carry/ (built here
-# by bench/cuda-carry.sh); logs go to $OUT.
+# by bench/cuda-carry.sh); logs go to $OUT. Stages: test, sanitize[-TOOL],
+# prof (ncu per-kernel times), bench, bench-MODEL.
 C=.device-carry
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
@@ -26,6 +27,19 @@ for s in $stages; do
                 "$C/test-cuda" > "$OUT/sanitize-$tool.log" 2>&1
             echo "compute-sanitizer $tool rc=$? $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$OUT/sanitize-$tool.log" | tr '\n' ' ')"
             grep -m3 -B2 -A12 'Invalid\|Race\|Barrier\|Error' "$OUT/sanitize-$tool.log" | head -40
+        done ;;
+    prof)
+        # Per-kernel device times (Nsight Compute) of 2 frames of mpr-render.
+        p() { n=$1; shift; echo "== $*"
+              ncu --metrics gpu__time_duration.sum --csv "$C/mpr-render" -B cuda "$@" 2>&1 |
+                  grep '^"' | awk -F'","' 'NR > 1 { print $5 "\t" $NF }' |
+                  sed 's/"//g; s/(cu_params[^\t]*//' | tail -"$n"; }
+        M=$MPR_MODELS
+        p 4 -r 2 -s 256 $M/text.vm
+        p 4 -r 2 -s 1024 $M/text.vm
+        p 4 -r 2 -s 4096 $M/text.vm
+        for m in architecture bear gears-3d; do
+            p 7 -r 2 -3 -s 1024 -p 0.3 -m normals $M/$m.vm
         done ;;
     bench)
         timeout 420 "$C/cuda-bench" "$MPR_MODELS" 100 all "$OUT/bench.csv" > "$OUT/bench.log" 2>&1

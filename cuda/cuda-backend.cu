@@ -61,9 +61,10 @@ typedef struct cu_ctx {
     uint32_t wave_min, wave_cap, wave_capmax, occ_wcap;
     int occ_wtiles;
 
-    /* launch shapes (depend on the tape's slot count) */
+    /* launch shapes: the per-thread kernels' slot arrays hold slot_bound
+     * slots (the most a tape used last frame; the root's at first) */
     size_t smem_root, smem_tiles, smem_points, smem_merge, smem_brute;
-    uint32_t root_threads;
+    uint32_t root_threads, slot_bound, occ_bound;
     int occ_tiles[2], occ_points;
 
     /* device buffers, kept across frames */
@@ -203,7 +204,6 @@ static mpr_status cu_init(mpr_backend *be, int device) {
     const char *fx = getenv("MPR_CUDA_POOL_FIXED");
     c->pool_fixed = fx && *fx && *fx != '0';
     c->wave_min = (uint32_t)cu_env_size("MPR_CUDA_WAVE_MIN", 128);
-    c->wave_capmax = (uint32_t)((c->smem_optin - 1024) / (4 * (sizeof(float2) + 1))) & ~15u;
     for (int b = 0; b < 256; b++) {
         uint64_t v = 0;
         for (int i = 0; i < 8; i++)
@@ -247,18 +247,17 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
     cudaSetDevice(c->dev);
     cudaStreamSynchronize(c->stream);
     cu_drop_tape(c);
-    if (t->n_slots > 65535 || t->n_consts > 65535 || n > 0x7ffffff0u)
+    if (t->n_slots > 32767 || t->n_consts > 65535 || n > 0x7ffffff0u)
         return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: tape too large (%u slots, %u constants, %u "
-                            "clauses; the device format holds 65535 slots and constants)",
+                            "clauses; the device format holds 32767 slots and 65535 constants)",
                             t->n_slots, t->n_consts, n);
     uint32_t nslots = t->n_slots < 3 ? 3 : t->n_slots;
     uint32_t nlive = (nslots + 31) / 32;
-    c->smem_tiles = (size_t)nslots * 8 * 64 + (size_t)nlive * 4 * 64;
-    c->smem_points = (size_t)nslots * 4 * 64;
-    c->smem_merge = (size_t)nslots * 16 * 32;
+    (void)nlive;
     c->smem_brute = (size_t)nslots * 4 * 128;
     size_t lim = c->smem_optin - 1024;
-    if (c->smem_tiles > lim || c->smem_merge > lim || c->smem_brute > lim)
+    if ((size_t)nslots * 8 * 64 + (size_t)(nslots + 31) / 32 * 4 * 64 > lim ||
+        (size_t)nslots * 16 * 32 > lim || c->smem_brute > lim)
         return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: the tape needs %u slots; this device holds "
                             "the slots of 64 tiles in %zu bytes of shared memory, enough for about "
                             "%zu", nslots, lim, lim / (8 * 64 + 8));
@@ -330,7 +329,7 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
         else if (t->out < 3) rref = t->out;
         else { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: tape result is unwritten slot %u", t->out); goto fail; }
         c->h_root[0].x = n;
-        c->h_root[0].y = t->out_is_const ? (CU_OUT_CONST | t->out) : t->out;
+        c->h_root[0].y = (t->out_is_const ? (CU_OUT_CONST | t->out) : t->out) | (nslots << 16);
         c->nclauses = n; c->nslots = nslots; c->nconsts = t->n_consts; c->nmm = nmm;
         c->nwaves = nw; c->maxwidth = maxw; c->root_out = c->h_root[0].y;
         /* The wave tape behind the slot tape (format in cuda-kernels.cuh). */
@@ -361,16 +360,16 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
         /* Level 0: a block per tile, enough threads for the widest wave. */
         uint32_t th = (c->maxwidth + 31) / 32 * 32;
         c->root_threads = th < 64 ? 64 : th > 256 ? 256 : th;
-        c->smem_root = (size_t)n * (sizeof(float2) + 1);
-        if (c->smem_root > lim) c->smem_root = 0;       /* global scratch instead */
-        /* Occupancy of the per-tile kernels sizes their grids. */
-        int o;
-        CU_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<1>, 64, c->smem_tiles), "occupancy");
-        c->occ_tiles[1] = o > 0 ? o : 1;
-        CU_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<0>, 64, c->smem_tiles), "occupancy");
-        c->occ_tiles[0] = o > 0 ? o : 1;
-        CU_TRY(cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_points, 64, c->smem_points), "occupancy");
-        c->occ_points = o > 0 ? o : 1;
+        /* Values and states in shared memory when they fit (else global
+         * scratch), then 3 bytes a slot for renumbering. */
+        size_t ren = (size_t)3 * nslots + 16;
+        c->smem_root = ((size_t)n * sizeof(float2) + ((n + 7) & ~7u)) + ren;
+        if (c->smem_root > lim) c->smem_root = ren;
+        if (c->smem_root > lim) { st = mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: tape has too many slots"); goto fail; }
+        c->slot_bound = nslots;
+        c->occ_bound = 0;
+        size_t wl = c->smem_optin - 1024 - 4 * (((size_t)3 * nslots + 8) & ~(size_t)7);
+        c->wave_capmax = (uint32_t)(wl / (4 * (sizeof(float2) + 1))) & ~15u;
     }
     /* The root tape opens the pool. */
     {
@@ -438,8 +437,9 @@ static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const 
     P->is3d = is3d;
     P->stats = params->stats != NULL;
     P->consts = c->d_consts;
-    P->nslots = c->nslots;
-    P->nlive = (c->nslots + 31) / 32;
+    P->nslots = params->brute ? c->nslots : c->slot_bound;
+    P->nlive = (P->nslots + 31) / 32;
+    P->root_ns = c->nslots;
     P->nchw = (c->nmm + 15) / 16 + 1;
     P->root_w = c->nclauses + 1;
     P->nclauses = c->nclauses;
@@ -452,11 +452,33 @@ static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const 
     P->ctr = c->d_ctr;
 }
 
+/* Shared memory and occupancy of the per-thread kernels for slot arrays
+ * of `ns` slots (recomputed when the bound changes). */
+static mpr_status cu_shapes(mpr_backend *be, cu_ctx *c, uint32_t ns) {
+    c->smem_tiles = (size_t)ns * 8 * 64 + (size_t)(ns + 31) / 32 * 4 * 64;
+    c->smem_points = (size_t)ns * 4 * 64;
+    c->smem_merge = (size_t)ns * 16 * 32;
+    if (c->occ_bound == ns) return MPR_OK;
+    int o;
+    cudaError_t e;
+    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<1>, 64, c->smem_tiles))) return cu_fail(be, e, "occupancy");
+    c->occ_tiles[1] = o > 0 ? o : 1;
+    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<0>, 64, c->smem_tiles))) return cu_fail(be, e, "occupancy");
+    c->occ_tiles[0] = o > 0 ? o : 1;
+    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_points, 64, c->smem_points))) return cu_fail(be, e, "occupancy");
+    c->occ_points = o > 0 ? o : 1;
+    c->occ_bound = ns;
+    return MPR_OK;
+}
+
 /* Buffers every frame needs: lists, choice scratch, level-0 scratch. */
 static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uint32_t *grid0,
                                    uint32_t *grid_t, int S) {
     mpr_status st;
     uint32_t ntiles = P->tiles_x * P->tiles_y * P->tiles_z;
+    P->nslots = P->nslots == c->nslots ? c->nslots : c->slot_bound;
+    P->nlive = (P->nslots + 31) / 32;
+    if ((st = cu_shapes(be, c, P->nslots))) return st;
     size_t want1 = ntiles, want2 = (size_t)ntiles * 64;
     if ((st = cu_reserve(be, (void **)&c->d_list[1], &c->list_cap[1], want1 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
     if ((st = cu_reserve(be, (void **)&c->d_list[2], &c->list_cap[2], want2 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
@@ -474,7 +496,7 @@ static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uin
     }
     /* Grids: level 0 a block per root tile (bounded when using global
      * scratch); the others fill the GPU. */
-    if (c->smem_root || c->nclauses == 0) {
+    if (c->smem_root > 3 * (size_t)c->nslots + 16 || c->nclauses == 0) {
         *grid0 = ntiles;
     } else {
         uint32_t g = (uint32_t)c->nsm * 2;
@@ -498,7 +520,8 @@ static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uin
 /* The warp-per-child level: shared memory for 4 warps of wave_cap
  * entries; occupancy recomputed when wave_cap changes. */
 static mpr_status cu_launch_wtiles(mpr_backend *be, cu_ctx *c, const cu_params *P, int S) {
-    size_t smem = 4 * (size_t)c->wave_cap * (sizeof(float2) + 1);
+    size_t smem = 4 * (size_t)c->wave_cap * (sizeof(float2) + 1) +
+                  4 * (((size_t)3 * c->nslots + 8) & ~(size_t)7);
     if (c->occ_wcap != c->wave_cap) {
         int o = 0;
         cudaError_t e = S ? cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_wtiles<1>, 128, smem)
@@ -518,13 +541,19 @@ static mpr_status cu_launch_wtiles(mpr_backend *be, cu_ctx *c, const cu_params *
 /* After a frame: overflow means grow and render again. Returns 1 to
  * retry, 0 if done, -1 with the status in *st on failure. */
 static int cu_check_overflow(mpr_backend *be, cu_ctx *c, const cu_counters *h, mpr_status *st) {
+    /* Slot arrays for the tapes this scene makes (a little headroom). */
+    uint32_t b = (h->max_slots + 4) & ~3u;
+    if (b < 4) b = 4;
+    if (b > c->nslots) b = c->nslots;
     if (!h->overflow) {
         /* Size the warp level's shared memory for this scene's tapes. */
         uint32_t cap = 64;
         while (cap < h->max_live && cap < c->wave_capmax) cap *= 2;
         c->wave_cap = cap < c->wave_capmax ? cap : c->wave_capmax;
+        if (h->max_slots) c->slot_bound = b;
         return 0;
     }
+    if (h->overflow & CU_OVF_SLOTS) c->slot_bound = b > c->slot_bound ? b : c->nslots;
     if (h->overflow & CU_OVF_POOL) {
         size_t need = c->root_cells + h->pool_top;
         if ((*st = cu_grow_pool(be, c, need))) return -1;

@@ -6,17 +6,21 @@
  * DEVICE TAPE FORMAT. The pool is an array of 8-byte cells (uint2). A tape
  * is one header cell followed by its clauses:
  *
- *   header   x: number of clauses      y: bits 0..30 result (slot or
- *                                         constant index), bit 31 constant
+ *   header   x: number of clauses      y: bits 0..15 result (slot or
+ *                                         constant index), 16..30 slots used,
+ *                                         bit 31 result is a constant
  *   clause   x: bits 0..7 op, 8..15 flags (MPR_ARG_*), 16..31 out slot
  *            y: bits 0..15 a, 16..31 b (slot or constant index; b = 0 for
  *               unary ops)
  *
  * A tape is named by the pool offset of its header. The root tape sits at
- * offset 0; shortened tapes are bump-allocated behind it. Shortened tapes
- * keep the root's slot numbering (a subset of the root's clauses in the
- * root's order, decided min/max turned into COPY or dropped), so every tape
- * runs with the root's slot count.
+ * offset 0; shortened tapes are bump-allocated behind it. A shortened tape
+ * is a subset of the root's clauses in the root's order (decided min/max
+ * turned into COPY, or dropped); tapes written from wave tapes renumber the
+ * slots they use densely (x, y, z stay 0..2), tapes written by the
+ * per-thread levels keep their parent's numbering. Per-thread kernels size
+ * their slot arrays by a bound from the previous frame; a tape above it
+ * flags the frame, which is rendered again with a larger bound.
  *
  * ROOT TILES (level 0) are evaluated by a block per tile on an SSA form of
  * the root tape, clauses grouped into waves of equal depth in the DAG, so
@@ -47,9 +51,14 @@
 #define CU_REF_CONST 0x80000000u
 #define CU_REF_NONE 0xffffffffu
 #define CU_OUT_CONST 0x80000000u
+/* Header y: result (bits 0..15), slots the tape uses (16..30), constant (31). */
+#define CU_HOUT(y) ((y) & 0xffffu)
+#define CU_HNS(y) (((y) >> 16) & 0x7fffu)
+#define CU_HCONST(y) ((y) >> 31)
 
 #define CU_OVF_POOL 1u
 #define CU_OVF_LIST 2u
+#define CU_OVF_SLOTS 4u      /* a tape uses more slots than this frame's bound */
 
 /* Tile-list entry: tape offset and the tile's position in units of its
  * own edge. */
@@ -66,7 +75,7 @@ struct cu_counters {
     unsigned int n[4];              /* list lengths (list l feeds level l) */
     unsigned int overflow;          /* CU_OVF_* */
     unsigned int max_live;          /* longest live tape of an ambiguous root tile */
-    unsigned int pad[1];
+    unsigned int max_slots;         /* most slots a renumbered tape uses */
     unsigned long long tiles[4], filled[4], empty[4], amb[4], culled[4], tape_sum[4];
     unsigned long long points, point_clauses, interval_clauses;
 };
@@ -81,7 +90,9 @@ struct cu_params {
     uint32_t pool_cap;              /* cells */
     uint32_t root_cells;            /* cells of the root's two tapes */
     const float *consts;
-    uint32_t nslots, nlive, nchw;   /* slots; live-mask words; choice words */
+    uint32_t nslots, nlive, nchw;   /* slot arrays of the per-thread kernels; live-mask
+                                       words; choice words */
+    uint32_t root_ns;               /* the root tape's slots */
     /* the root tape's wave form; which tiles take the warp-per-child path */
     uint32_t root_w, nclauses, root_out;
     uint32_t wave_min, wave_cap;
@@ -133,12 +144,18 @@ __device__ __forceinline__ unsigned long long cu_hm_pack(uint32_t depth, uint32_
  * heightmaps 0..lvl already hold? */
 __device__ __forceinline__ int cu_hidden(const cu_params &P, int lvl, uint32_t i, uint32_t j,
                                          uint32_t k1) {
-    for (int l = 0; l <= lvl; l++) {
+    /* All loads first: they are independent, and a loop that returns
+     * early would wait for each in turn. */
+    unsigned long long v[4] = {0, 0, 0, 0};
+#pragma unroll
+    for (int l = 0; l < 4; l++) {
         const uint32_t sh = 6 - 2 * l;     /* edges 64, 16, 4, 1 */
-        unsigned long long v = P.hm[l][(size_t)(j >> sh) * P.hmw[l] + (i >> sh)];
-        if ((uint32_t)(v >> 32) > k1) return 1;
+        if (l <= lvl) v[l] = __ldcg(&P.hm[l][(size_t)(j >> sh) * P.hmw[l] + (i >> sh)]);
     }
-    return 0;
+    uint32_t m = 0;
+#pragma unroll
+    for (int l = 0; l < 4; l++) m = max(m, (uint32_t)(v[l] >> 32));
+    return m > k1;
 }
 
 /* ---- wave tapes: SSA clauses grouped by DAG depth --------------------
@@ -311,26 +328,69 @@ __device__ __forceinline__ uint32_t cu_alloc(const cu_params &P, uint32_t need) 
     return base;
 }
 
-/* Writes the slot-form tape of the live entries, in root order. Returns
- * its offset, or 0xffffffff when the pool is full. */
+__device__ __forceinline__ uint32_t cu_binary(uint32_t op) { return op >= 40; }
+
+/* Writes the slot-form tape of the live entries, in root order, with the
+ * slots it uses renumbered densely. `used` is group scratch of 3 bytes a
+ * root slot. Returns the tape's offset, or 0xffffffff when the pool is
+ * full. */
 template <bool WARP>
 __device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const uint8_t *st,
-                                    uint32_t out, uint32_t *tmp) {
+                                    uint8_t *used, uint32_t *tmp) {
     typedef cu_grp<WARP> G;
+    const uint32_t ns = P.root_ns;
+    uint16_t *map = (uint16_t *)(used + ((ns + 1) & ~1u));
+    const uint32_t out = P.root_out;
+    for (uint32_t s = G::rank(); s < ns; s += G::size())
+        used[s] = s < 3 || (!CU_HCONST(out) && s == CU_HOUT(out));
+    G::sync();
     const uint32_t chunk = (t.K + G::size() - 1) / G::size();
     const uint32_t c0 = min(t.K, G::rank() * chunk), c1 = min(t.K, c0 + chunk);
     uint32_t cnt = 0;
     uint2 c;
-    for (uint32_t r = c0; r < c1; r++) cnt += cu_w_clause(P, t, st, t.r2q[r], &c);
+    for (uint32_t r = c0; r < c1; r++) {
+        if (!cu_w_clause(P, t, st, t.r2q[r], &c)) continue;
+        cnt++;
+        uint32_t op, fl, o, a, b;
+        cu_decode(c, op, fl, o, a, b);
+        used[o] = 1;
+        if (!(fl & MPR_ARG_A_CONST)) used[a] = 1;
+        if (cu_binary(op) && !(fl & MPR_ARG_B_CONST)) used[b] = 1;
+    }
     uint32_t total;
     uint32_t pos = cu_scan<WARP>(cnt, tmp, &total);
+    G::sync();
+    /* Dense numbers for the used slots. */
+    const uint32_t sch = (ns + G::size() - 1) / G::size();
+    const uint32_t s0 = min(ns, G::rank() * sch), s1 = min(ns, s0 + sch);
+    uint32_t u = 0;
+    for (uint32_t q = s0; q < s1; q++) u += used[q];
+    uint32_t nsn;
+    uint32_t m = cu_scan<WARP>(u, tmp, &nsn);
+    for (uint32_t q = s0; q < s1; q++) { map[q] = (uint16_t)m; m += used[q]; }
     uint32_t base = 0;
-    if (G::rank() == 0) base = cu_alloc(P, total + 1);
+    if (G::rank() == 0) {
+        base = cu_alloc(P, total + 1);
+        atomicMax(&P.ctr->max_slots, nsn);
+        if (nsn > P.nslots) atomicOr(&P.ctr->overflow, CU_OVF_SLOTS);
+    }
     base = cu_bcast<WARP>(base, tmp);
+    G::sync();                              /* the map before its use */
     if (base == 0xffffffffu) return base;
-    for (uint32_t r = c0; r < c1; r++)
-        if (cu_w_clause(P, t, st, t.r2q[r], &c)) P.pool[base + 1 + pos++] = c;
-    if (G::rank() == 0) P.pool[base] = make_uint2(total, out);
+    for (uint32_t r = c0; r < c1; r++) {
+        if (!cu_w_clause(P, t, st, t.r2q[r], &c)) continue;
+        uint32_t op, fl, o, a, b;
+        cu_decode(c, op, fl, o, a, b);
+        o = map[o];
+        if (!(fl & MPR_ARG_A_CONST)) a = map[a];
+        if (!cu_binary(op)) b = 0;
+        else if (!(fl & MPR_ARG_B_CONST)) b = map[b];
+        P.pool[base + 1 + pos++] = make_uint2(op | (fl << 8) | (o << 16), a | (b << 16));
+    }
+    if (G::rank() == 0) {
+        const uint32_t ro = CU_HCONST(out) ? CU_HOUT(out) : map[CU_HOUT(out)];
+        P.pool[base] = make_uint2(total, ro | (nsn << 16) | (out & CU_OUT_CONST));
+    }
     return base;
 }
 
@@ -401,13 +461,15 @@ __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_para
     const cu_wt t = cu_wt_get(P.pool, P.root_w);
     const uint32_t n = t.K;
     float2 *val;
-    uint8_t *st;
+    uint8_t *st, *used;
     if (P.l0_val) {
         val = P.l0_val + (size_t)blockIdx.x * n;
         st = P.l0_st + (size_t)blockIdx.x * n;
+        used = cu_smem;
     } else {
         val = (float2 *)cu_smem;
         st = (uint8_t *)(val + n);
+        used = st + ((n + 7) & ~7u);
     }
     const uint32_t per = P.tiles_x * P.tiles_y, ntiles = per * P.tiles_z;
     for (uint32_t tile = blockIdx.x; tile < ntiles; tile += gridDim.x) {
@@ -457,7 +519,7 @@ __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_para
             continue;
         }
         cu_w_live<false>(t, st);
-        const uint32_t base = cu_w_emit_slots<false>(P, t, st, P.root_out, s_tmp);
+        const uint32_t base = cu_w_emit_slots<false>(P, t, st, used, s_tmp);
         if (base == 0xffffffffu) continue;
         if (cls < 0) {
             if (threadIdx.x == 0)
@@ -502,6 +564,8 @@ __global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_pa
     const uint32_t warp = threadIdx.x >> 5, lane = threadIdx.x & 31;
     float2 *val = (float2 *)cu_smem + (size_t)warp * P.wave_cap;
     uint8_t *st = (uint8_t *)((float2 *)cu_smem + 4 * (size_t)P.wave_cap) + (size_t)warp * P.wave_cap;
+    uint8_t *used = (uint8_t *)((float2 *)cu_smem + 4 * (size_t)P.wave_cap) + 4 * (size_t)P.wave_cap +
+                    (size_t)warp * ((3 * P.root_ns + 8) & ~7u);
     const uint32_t ntile = min(P.ctr->n[4], P.cap[4]);
     const int is3d = P.is3d;
     const uint32_t csz = is3d ? 16 : 8;
@@ -546,8 +610,7 @@ __global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_pa
             continue;
         }
         cu_w_live<true>(t, st);
-        const uint32_t out = P.pool[e.tape].y;
-        const uint32_t base = cu_w_emit_slots<true>(P, t, st, out, NULL);
+        const uint32_t base = cu_w_emit_slots<true>(P, t, st, used, NULL);
         if (base == 0xffffffffu) continue;
         if (lane == 0) {
             const uint32_t idx = atomicAdd(&P.ctr->n[2], 1u);
@@ -587,7 +650,7 @@ __device__ uint32_t cu_shorten(const cu_params &P, const uint2 *c, uint32_t n, u
                                uint32_t nmm, const uint32_t *chw, uint32_t *live, uint2 *dst,
                                uint32_t total) {
     for (uint32_t w = 0; w < P.nlive; w++) live[w * 64] = 0;
-    if (!(out & CU_OUT_CONST)) cu_set(live, out);
+    if (!CU_HCONST(out)) cu_set(live, CU_HOUT(out));
     uint32_t k = nmm, cur = 0xffffffffu, word = 0, cnt = 0;
     for (uint32_t i = n; i-- > 0;) {
         const uint2 cl = c[i];
@@ -680,8 +743,8 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
         }
         if (k & 15) chw[(k >> 4) * 64] = word;
         mpr_iv res;
-        if (out & CU_OUT_CONST) res = cu_civ(P.consts[out & ~CU_OUT_CONST]);
-        else { float2 v = sv[out * 64 + tid]; res = mpr_iv_make(v.x, v.y); }
+        if (CU_HCONST(out)) res = cu_civ(P.consts[CU_HOUT(out)]);
+        else { float2 v = sv[CU_HOUT(out) * 64 + tid]; res = mpr_iv_make(v.x, v.y); }
         const int cls = res.hi < 0.0f ? -1 : (res.lo >= 0.0f ? 1 : 0);
         if (P.stats) {
             cu_count(&P.ctr->tiles[level], 1);
@@ -745,7 +808,7 @@ __device__ __forceinline__ float cu_walk_point(const cu_params &P, const uint2 *
         if (fl & MPR_ARG_B_CONST) y = P.consts[b]; else y = sp[b * stride];
         sp[o * stride] = mpr__pt_op((int)op, x, y);
     }
-    return (out & CU_OUT_CONST) ? P.consts[out & ~CU_OUT_CONST] : sp[out * stride];
+    return CU_HCONST(out) ? P.consts[CU_HOUT(out)] : sp[CU_HOUT(out) * stride];
 }
 
 __device__ __forceinline__ void cu_point(const cu_params &P, uint32_t i, uint32_t j, uint32_t k,
@@ -903,8 +966,8 @@ __global__ void __launch_bounds__(32) cu_k_merge(const __grid_constant__ cu_para
             mpr_dv r = mpr__dv_op((int)op, va, vb);
             sd[o * 32] = make_float4(r.v, r.dx, r.dy, r.dz);
         }
-        if (hd.y & CU_OUT_CONST) g = mpr__dv(P.consts[hd.y & ~CU_OUT_CONST], 0.0f, 0.0f, 0.0f);
-        else { float4 t = sd[hd.y * 32]; g = mpr__dv(t.x, t.y, t.z, t.w); }
+        if (CU_HCONST(hd.y)) g = mpr__dv(P.consts[CU_HOUT(hd.y)], 0.0f, 0.0f, 0.0f);
+        else { float4 t = sd[CU_HOUT(hd.y) * 32]; g = mpr__dv(t.x, t.y, t.z, t.w); }
         mpr__normal(g.dx, g.dy, g.dz, n);
     }
     if (P.o_norm) {
