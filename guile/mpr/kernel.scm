@@ -492,6 +492,12 @@ no deep recursion."
 (define (out-pointer) (make-bytevector (sizeof '*) 0))
 (define (out-pointer-ref bv) (make-pointer (bytevector-uint-ref bv 0 (native-endianness) (sizeof '*))))
 
+;; Tapes live in C memory the collector does not see, so many large ones
+;; could pile up between collections; after every few million compiled
+;; clauses the collector is run, which finalizes the unreachable ones.
+(define %clauses-since-gc 0)
+(define %clauses-per-gc 4000000)
+
 (define (shape-tape s who)
   ;; The compiled tape of S (a pointer finalized by mpr_tape_free), cached.
   (or (slot-ref s 'tape)
@@ -501,6 +507,10 @@ no deep recursion."
         (let ((tape (make-pointer (pointer-address (out-pointer-ref out))
                                   (tape-finalizer))))
           (slot-set! s 'tape tape)
+          (set! %clauses-since-gc (+ %clauses-since-gc (mpr-tape-clause-count tape)))
+          (when (> %clauses-since-gc %clauses-per-gc)
+            (set! %clauses-since-gc 0)
+            (gc))
           tape))))
 
 (define (shape-clause-count s)
