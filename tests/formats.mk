@@ -48,4 +48,9 @@ EXTRA_DIST += \
 	tests/fuzz/corpus-frep/circle-packed.frep \
 	tests/fuzz/corpus-frep/ops-default.frep \
 	tests/fuzz/corpus-frep/ops-packed.frep \
-	tests/fuzz/corpus-frep/vars.frep
+	tests/fuzz/corpus-frep/vars.frep \
+	tests/fuzz/regress/frep-default-add.frep \
+	tests/fuzz/regress/frep-truncated-escape.frep \
+	tests/fuzz/regress/sexp-nan-folding.sexp \
+	tests/fuzz/regress/sexp-unclosed.sexp \
+	tests/fuzz/regress/vm-duplicate.vm

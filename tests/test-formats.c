@@ -779,7 +779,7 @@ static void test_regress(void) {
             count++;
         }
         closedir(d);
-        ok(good && (count > 0 || i == 0), "tests/fuzz/%s: %d inputs replayed", subdirs[i], count);
+        ok(good && count > 0, "tests/fuzz/%s: %d inputs replayed", subdirs[i], count);
     }
 }
 

@@ -1,0 +1,1 @@
+(+ x (- inf inf) (- (- inf inf)) (sqrt -1) 1e39 -0)
