@@ -103,10 +103,14 @@ static void run(const char *dir, const char *name, int is3d, uint32_t n, int fra
     /* Brute force: fewer frames where one takes long. */
     p.stats = NULL;
     p.brute = 1;
+    /* Skipped for 3D above 1024^3 (an interpreted march takes seconds). */
     double t0 = now_ms();
-    if (st == MPR_OK) st = render(be, tape, &v, is3d, &p, &im);
-    double one = now_ms() - t0;
-    int bf = one > 200 ? 3 : one > 20 ? 10 : frames;
+    int bf = 0;
+    if (st == MPR_OK && !(is3d && n > 1024)) {
+        st = render(be, tape, &v, is3d, &p, &im);
+        double one = now_ms() - t0;
+        bf = one > 200 ? 2 : one > 20 ? 10 : frames;
+    }
     p.stats = &s;
     for (int i = 0; i < bf && st == MPR_OK; i++) {
         t0 = now_ms();

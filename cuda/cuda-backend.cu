@@ -58,7 +58,7 @@ typedef struct cu_ctx {
     float *d_consts;
     int have_tape;
     /* warp-per-child level 1: tapes of wave_min..wave_cap entries */
-    uint32_t wave_min, wave_cap, wave_capmax, occ_wcap;
+    uint32_t wave_min, wave_cap, wave_capmax, occ_wcap, wave_tiles;
     int occ_wtiles;
 
     /* launch shapes: the per-thread kernels' slot arrays hold slot_bound
@@ -203,7 +203,10 @@ static mpr_status cu_init(mpr_backend *be, int device) {
     if (c->pool_init < 1) c->pool_init = 1;
     const char *fx = getenv("MPR_CUDA_POOL_FIXED");
     c->pool_fixed = fx && *fx && *fx != '0';
+    /* The warp-per-child level pays off only where a thread per child
+     * would leave the GPU idle: small images with long tapes. */
     c->wave_min = (uint32_t)cu_env_size("MPR_CUDA_WAVE_MIN", 128);
+    c->wave_tiles = (uint32_t)cu_env_size("MPR_CUDA_WAVE_TILES", 64);
     for (int b = 0; b < 256; b++) {
         uint64_t v = 0;
         for (int i = 0; i < 8; i++)
@@ -359,7 +362,7 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
     {
         /* Level 0: a block per tile, enough threads for the widest wave. */
         uint32_t th = (c->maxwidth + 31) / 32 * 32;
-        c->root_threads = th < 64 ? 64 : th > 256 ? 256 : th;
+        c->root_threads = th < 64 ? 64 : th > 1024 ? 1024 : th;
         /* Values and states in shared memory when they fit (else global
          * scratch), then 3 bytes a slot for renumbering. */
         size_t ren = (size_t)3 * nslots + 16;
@@ -447,6 +450,7 @@ static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const 
     P->root_cells = (uint32_t)c->root_cells;
     P->wave_min = c->wave_min;
     P->wave_cap = c->wave_cap;
+    P->wave_tiles = c->wave_tiles;
     P->tiles_x = (P->w + 63) / 64; P->tiles_y = (P->h + 63) / 64;
     P->tiles_z = is3d ? (P->d + 63) / 64 : 1;
     P->ctr = c->d_ctr;
@@ -698,8 +702,11 @@ static mpr_status cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr_
             dim3 g((P.w + 31) / 32, (P.h + 3) / 4);
             cu_k_brute2d<<<g, 128, c->smem_brute, c->stream>>>(P);
         } else {
-            if (S) cu_k_root<1><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
-            else cu_k_root<0><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
+            /* 2D has few root tiles: as many threads as the widest wave;
+             * 3D has many, so more blocks a multiprocessor instead. */
+            const uint32_t th0 = P.is3d && c->root_threads > 256 ? 256 : c->root_threads;
+            if (S) cu_k_root<1><<<grid0, th0, c->smem_root, c->stream>>>(P);
+            else cu_k_root<0><<<grid0, th0, c->smem_root, c->stream>>>(P);
             CU_TRY(cudaGetLastError(), "launching the root tiles");
             uint32_t g1 = gridt < P.cap[1] ? gridt : P.cap[1];
             if (S) cu_k_tiles<1><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
@@ -792,8 +799,11 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
             dim3 g((P.w + 31) / 32, (P.h + 3) / 4);
             cu_k_brute3d<<<g, 128, c->smem_brute, c->stream>>>(P);
         } else {
-            if (S) cu_k_root<1><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
-            else cu_k_root<0><<<grid0, c->root_threads, c->smem_root, c->stream>>>(P);
+            /* 2D has few root tiles: as many threads as the widest wave;
+             * 3D has many, so more blocks a multiprocessor instead. */
+            const uint32_t th0 = P.is3d && c->root_threads > 256 ? 256 : c->root_threads;
+            if (S) cu_k_root<1><<<grid0, th0, c->smem_root, c->stream>>>(P);
+            else cu_k_root<0><<<grid0, th0, c->smem_root, c->stream>>>(P);
             CU_TRY(cudaGetLastError(), "launching the root tiles");
             for (int lvl = 1; lvl <= 2; lvl++) {
                 uint32_t g = gridt < P.cap[lvl] ? gridt : P.cap[lvl];

@@ -95,7 +95,7 @@ struct cu_params {
     uint32_t root_ns;               /* the root tape's slots */
     /* the root tape's wave form; which tiles take the warp-per-child path */
     uint32_t root_w, nclauses, root_out;
-    uint32_t wave_min, wave_cap;
+    uint32_t wave_min, wave_cap, wave_tiles;
     float2 *l0_val;                 /* global scratch for level 0, or NULL */
     uint8_t *l0_st;
     uint32_t tiles_x, tiles_y, tiles_z;
@@ -453,7 +453,7 @@ __device__ uint32_t cu_w_emit_waves(const cu_params &P, const cu_wt &t, const ui
 /* ---- level 0: a block per root tile --------------------------------- */
 
 template <int S>
-__global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_params P) {
+__global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_params P) {
     extern __shared__ __align__(16) unsigned char cu_smem[];
     __shared__ mpr_iv s_box[3];
     __shared__ uint32_t s_tmp[33];
@@ -533,7 +533,7 @@ __global__ void __launch_bounds__(256) cu_k_root(const __grid_constant__ cu_para
         uint32_t KL;
         cu_scan<false>(cnt, s_tmp, &KL);
         uint32_t wbase = 0xffffffffu;
-        if (KL >= P.wave_min && KL <= P.wave_cap) {
+        if (KL >= P.wave_min && KL <= P.wave_cap && ntiles <= P.wave_tiles) {
             wbase = cu_w_emit_waves(P, t, st, (uint32_t *)val, s_tmp);
             if (wbase == 0xffffffffu) continue;
         }
@@ -713,6 +713,9 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
         const uint2 hd = P.pool[e.tape];
         const uint32_t n = hd.x, out = hd.y;
         const uint2 *c = P.pool + e.tape + 1;
+        /* A tape above this frame's slot bound: the frame is flagged and
+         * rendered again; skip it here. */
+        if (CU_HNS(out) > P.nslots) continue;
         {
             mpr_iv b[3];
             mpr__box(&P.xf, !is3d, i0, i1, j0, j1, k0, k1, b);
@@ -838,6 +841,7 @@ __global__ void __launch_bounds__(64) cu_k_points(const __grid_constant__ cu_par
         int active = i < P.w && j < P.h && (!is3d || k < P.d);
         if (active && is3d && cu_hidden(P, 3, i, j, k)) active = 0;
         const uint2 hd = P.pool[e.tape];
+        if (CU_HNS(hd.y) > P.nslots) active = 0;    /* flagged frame: see cu_k_tiles */
         float f = 1.0f;
         if (active) {
             float p[3];
@@ -955,7 +959,8 @@ __global__ void __launch_bounds__(32) cu_k_merge(const __grid_constant__ cu_para
         const uint2 hd = P.pool[tape];
         const uint2 *c = P.pool + tape + 1;
         mpr_dv g;
-        for (uint32_t q = 0; q < hd.x; q++) {
+        const uint32_t nq = CU_HNS(hd.y) > P.nslots ? 0 : hd.x;  /* flagged frame */
+        for (uint32_t q = 0; q < nq; q++) {
             uint32_t op, fl, o, a, b;
             cu_decode(c[q], op, fl, o, a, b);
             mpr_dv va, vb;
@@ -966,7 +971,8 @@ __global__ void __launch_bounds__(32) cu_k_merge(const __grid_constant__ cu_para
             mpr_dv r = mpr__dv_op((int)op, va, vb);
             sd[o * 32] = make_float4(r.v, r.dx, r.dy, r.dz);
         }
-        if (CU_HCONST(hd.y)) g = mpr__dv(P.consts[CU_HOUT(hd.y)], 0.0f, 0.0f, 0.0f);
+        if (nq != hd.x) g = mpr__dv(0.0f, 0.0f, 0.0f, 0.0f);
+        else if (CU_HCONST(hd.y)) g = mpr__dv(P.consts[CU_HOUT(hd.y)], 0.0f, 0.0f, 0.0f);
         else { float4 t = sd[CU_HOUT(hd.y) * 32]; g = mpr__dv(t.x, t.y, t.z, t.w); }
         mpr__normal(g.dx, g.dy, g.dz, n);
     }

@@ -419,6 +419,7 @@ static void test_paths(void) {
     for (int m = 0; m < 2; m++) {
         mpr_backend *saved = gpu, *be = NULL;
         setenv("MPR_CUDA_WAVE_MIN", mins[m], 1);
+        setenv("MPR_CUDA_WAVE_TILES", "1000000", 1);
         if (!ok(mpr_backend_new("cuda", -1, &be) == MPR_OK, "backend with MPR_CUDA_WAVE_MIN=%s", mins[m]))
             continue;
         gpu = be;
@@ -439,6 +440,7 @@ static void test_paths(void) {
         mpr_backend_free(be);
     }
     unsetenv("MPR_CUDA_WAVE_MIN");
+    unsetenv("MPR_CUDA_WAVE_TILES");
     mpr_tape_free(text);
     mpr_tape_free(gears);
 }
