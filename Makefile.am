@@ -46,6 +46,7 @@ include libmpr/local.mk
 include libmpr/formats.mk
 include tests/local.mk
 include tests/formats.mk
+include tests/accuracy.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk

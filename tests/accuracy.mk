@@ -1,0 +1,24 @@
+# tests/accuracy.mk - accuracy and numerical-extremes tests, and the
+# accuracy benchmarks of bench/accuracy/ (included by Makefile.am).
+# The exact reference links MPFI over MPFR and GMP (Debian: libmpfi-dev).
+ACC_LIBS = -lmpfi -lmpfr -lgmp -lm
+ACC_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests -I$(top_srcdir)/bench/accuracy
+noinst_HEADERS += bench/accuracy/acc-ref.h
+
+check_PROGRAMS += tests/test-accuracy
+TESTS += tests/test-accuracy
+tests_test_accuracy_SOURCES = tests/test-accuracy.c
+tests_test_accuracy_CPPFLAGS = $(ACC_CPPFLAGS)
+tests_test_accuracy_LDADD = libmpr.la $(ACC_LIBS)
+
+noinst_PROGRAMS += bench/accuracy/soundness
+bench_accuracy_soundness_SOURCES = bench/accuracy/soundness.c
+bench_accuracy_soundness_CPPFLAGS = $(ACC_CPPFLAGS)
+bench_accuracy_soundness_LDADD = libmpr.la $(ACC_LIBS)
+
+# Focused reproductions of library bugs the accuracy tests found.
+check_PROGRAMS += tests/test-accuracy-bugs
+TESTS += tests/test-accuracy-bugs
+tests_test_accuracy_bugs_SOURCES = tests/test-accuracy-bugs.c
+tests_test_accuracy_bugs_CPPFLAGS = $(ACC_CPPFLAGS)
+tests_test_accuracy_bugs_LDADD = libmpr.la -lm
