@@ -346,6 +346,9 @@ MPR_HD MPR_IVT MPR_N(iv_pow)(MPR_IVT a, MPR_IVT b, int s) {
         return MPR_IVF(norm)(MPR_IVF(make)(lo, hi));
     }
     if (a.lo < MPR_K(0.0)) return MPR_IVF(full)();          /* NaN for some points */
+    /* A base touching 0 (possibly -0) with a negative exponent reaches
+     * +Inf and, for odd integer exponents at -0, -Inf. */
+    if (a.lo == MPR_K(0.0) && b.lo < MPR_K(0.0)) return MPR_IVF(full)();
     /* For a >= 0, pow is monotone in each argument: corners bound it. */
     MPR_R c1 = MPR_PT(pow)(a.lo, b.lo), c2 = MPR_PT(pow)(a.lo, b.hi);
     MPR_R c3 = MPR_PT(pow)(a.hi, b.lo), c4 = MPR_PT(pow)(a.hi, b.hi);

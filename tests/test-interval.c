@@ -203,6 +203,8 @@ static void hand_checked(void) {
     ok(tight(ev(t, -2, -1, 3, 3), -8, -1, 1e-5), "pow([-2,-1], 3) = [-8,-1]");
     ok(is_full(ev(t, -2, -1, 0.5f, 0.5f)), "pow of a negative base, fractional exponent is unknown");
     ok(tight(ev(t, 1, 4, 0.5f, 0.5f), 1, 2, 1e-5), "pow([1,4], 0.5) = [1,2]");
+    r = ev(t, -0.0f, 0.5f, -1, 0.5f);
+    ok(r.upper == INFINITY && r.lower == -INFINITY, "pow([-0,0.5], [-1,0.5]) reaches +inf (and -inf at -0)");
     mpr_tape_free(t);
 
     t = op_tape(MPR_OP_MOD);
