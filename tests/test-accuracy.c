@@ -41,8 +41,8 @@ int main(int argc, char **argv) {
            "known pow(-0) bug)", st.f64_bad, st.f64_out_bad, st.f64_known);
     else
         tap_skip(1, "no double rules in mpr-math.h");
-    diag("FAST rules: %ld of %ld node checks miss the exact range (%.3g%%; %ld where the op may be NaN), "
-         "%ld of %ld roots", st.fast_bad, st.node_checks, 100.0 * st.fast_bad / st.node_checks,
-         st.fast_nan_bad, st.fast_out_bad, st.boxes);
+    diag("FAST rules: %ld of %ld node checks miss the exact range (%.3g%%; %ld where the op may be NaN; "
+         "%ld a wrong sign decision), %ld of %ld roots", st.fast_bad, st.node_checks,
+         100.0 * st.fast_bad / st.node_checks, st.fast_nan_bad, st.fast_flip, st.fast_out_bad, st.boxes);
     return tap_done();
 }

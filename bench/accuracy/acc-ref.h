@@ -18,6 +18,9 @@
  *     the exponent is one exact finite integer; mod by a range containing
  *     0 or with an infinite divisor or dividend; any operand NaN (for min
  *     and max: both operands).
+ * The reference is real-valued: a zero is +0 (x / [0, 1] and
+ * pow([0, 1], -1) reach +Inf only); the float semantics of signed zeros
+ * at points are tests/test-eval's business.
  * A node that may be NaN is the interval [-inf, +inf] (the library's
  * "unknown"). Ops that MPFI lacks are written here from MPFR primitives:
  *     atan2  the box touching the origin or the negative x axis gives
@@ -295,8 +298,13 @@ static void acc_pow_int(acc_dag *d, acc_rv *r, const acc_rv *a, mpfr_srcptr n) {
             mpfr_set_zero(r->lo, 1);
             mpfr_max(r->hi, d->t1, d->t2, MPFR_RNDN);
         }
-    } else if (acc_has0(a)) {                /* negative power across 0 */
-        if (!even) { acc_unbounded(r); return; }
+    } else if (acc_has0(a)) {                /* negative power reaching 0 */
+        if (!even && mpfr_sgn(L) < 0) { acc_unbounded(r); return; }
+        if (!even) {                         /* [+0, H]: zero is +0, x^n > 0 */
+            mpfr_pow(r->lo, H, n, MPFR_RNDD);
+            mpfr_set_inf(r->hi, 1);
+            return;
+        }
         mpfr_abs(d->t1, L, MPFR_RNDN); mpfr_abs(d->t2, H, MPFR_RNDN);
         mpfr_max(d->t1, d->t1, d->t2, MPFR_RNDN);
         mpfr_pow(r->lo, d->t1, n, MPFR_RNDD);
@@ -407,10 +415,15 @@ static void acc_ref_node(acc_dag *d, int i, const mpr_interval box[3]) {
     case MPR_OP_DIV:
         if (acc_infend(a) && acc_infend(b)) { acc_full(r); return; }      /* Inf / Inf */
         if (acc_has0(b)) {
-            /* 0 / 0 is NaN; x / +-0 is +-Inf with the sign of the zero,
-             * and a float zero may carry either sign */
+            /* 0 / 0 is NaN; x / +0 is +-Inf by the sign of x */
             if (acc_has0(a)) { acc_full(r); return; }
-            acc_unbounded(r);
+            int apos = mpfr_sgn(a->lo) > 0;
+            if (mpfr_sgn(b->lo) == 0 && mpfr_sgn(b->hi) > 0) {             /* b in [+0, hi] */
+                if (apos) { mpfr_div(r->lo, a->lo, b->hi, MPFR_RNDD); mpfr_set_inf(r->hi, 1); }
+                else { mpfr_set_inf(r->lo, -1); mpfr_div(r->hi, a->hi, b->hi, MPFR_RNDU); }
+            } else {
+                acc_unbounded(r);           /* both signs of b, or b = [0, 0] */
+            }
             break;
         }
         acc_corners(d, r, mpfr_div, a, b);
@@ -643,6 +656,8 @@ typedef struct {
     long api_mismatch;                 /* API != the sound float rules */
     long fast_bad, fast_out_bad;       /* FAST rules unsound */
     long fast_nan_bad;                 /* ... where the reference may be NaN */
+    long fast_flip, fast_flip_out;     /* FAST says < 0 or >= 0 wrongly (a tile decision) */
+    long fast_reported;
     long f64_bad, f64_out_bad;         /* double rules unsound */
     long ref_full, lib_full;           /* nodes with reference / library unknown */
     long self_points, self_bad;        /* reference self-check */
@@ -654,7 +669,9 @@ typedef struct {
 static void acc_print_violation(acc_dag *d, const char *what, int i, const mpr_interval box[3],
                                 double lo, double hi) {
     char *s = NULL;
-    mpr_tree_print(d->node[i], MPR_FORMAT_SEXP, &s, NULL);
+    size_t len = 0;
+    mpr_tree_print(d->node[i], MPR_FORMAT_SEXP, &s, &len);
+    while (s && len && s[len - 1] == '\n') s[--len] = 0;
     printf("# %s violation: %s\n#   box x [%a, %a] y [%a, %a] z [%a, %a]\n", what, s ? s : "?",
            box[0].lower, box[0].upper, box[1].lower, box[1].upper, box[2].lower, box[2].upper);
     printf("#   library [%.17g, %.17g]  reference %s[", lo, hi, d->rv[i].nan ? "(may be NaN) " : "");
@@ -713,9 +730,19 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
                     printf("# API [%a, %a] != rules [%a, %a] at node %d\n", v.lower, v.upper, d->fs[i].lo, d->fs[i].hi, i);
             }
             if (!acc_contains(&d->rv[i], d->ff[i].lo, d->ff[i].hi)) {
+                const acc_rv *rf = &d->rv[i];
                 st->fast_bad++;
-                if (d->rv[i].nan) st->fast_nan_bad++;
+                if (rf->nan) {
+                    st->fast_nan_bad++;
+                    if (st->fast_reported++ < st->report / 4)
+                        acc_print_violation(d, "fast (NaN hidden)", i, box, d->ff[i].lo, d->ff[i].hi);
+                }
                 if (i == root) st->fast_out_bad++;
+                /* a wrong decision: filled (hi < 0) or empty (lo >= 0) */
+                int flip = (d->ff[i].hi < 0 && (rf->nan || mpfr_sgn(rf->hi) >= 0)) ||
+                           (d->ff[i].lo >= 0 && (rf->nan || mpfr_sgn(rf->lo) < 0));
+                st->fast_flip += flip;
+                if (i == root) st->fast_flip_out += flip;
             }
 #ifdef MPR_HAVE_F64_RULES
             st->have_f64 = 1;
@@ -738,7 +765,9 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
             if (!acc_selfcheck_point(d, p, &bad)) {
                 if (st->self_bad++ < st->report) {
                     char *s = NULL;
-                    mpr_tree_print(d->node[bad], MPR_FORMAT_SEXP, &s, NULL);
+                    size_t len = 0;
+                    mpr_tree_print(d->node[bad], MPR_FORMAT_SEXP, &s, &len);
+                    while (s && len && s[len - 1] == '\n') s[--len] = 0;
                     printf("# reference self-check: %s at (%a, %a, %a)", s ? s : "?", p[0], p[1], p[2]);
                     mpfr_printf(" = %.20Rg outside [%.20Rg, %.20Rg]\n", d->pt[bad], d->rv[bad].lo, d->rv[bad].hi);
                     free(s);

@@ -1,0 +1,449 @@
+/*
+ * trade - the speed / accuracy trade of the precision modes, one model and
+ * size per call:
+ *
+ *   trade [-r RUNS] [-t THREADS] [-p PERSPECTIVE] [-b MAX] [-o OFFSET] [-R CACHE] [-N]
+ *         MODEL {2|3} SIZE
+ *
+ * renders MODEL with the CPU backend in each mode (sound, fast, f64) and
+ * prints, per mode, one line
+ *
+ *   model dim size mode status median_ms min_ms differing far tiles[0..3] tape[0..3] points point_tape
+ *
+ * (far: 3D pixels whose depth is off by more than one voxel; tiles[l]:
+ * tiles evaluated with intervals at level l; tape[l]: their mean tape
+ * length; points: per-sample evaluations; point_tape: their mean tape
+ * length; all from mpr_stats)
+ *
+ * where `differing` counts pixels (2D mask; 3D depth) that differ from a
+ * brute-force f64 REFERENCE computed here, independently of the library:
+ * the model's tree is flattened through the public tree API and every
+ * sample is evaluated in double (IEEE double with C's functions, min/max
+ * ignoring NaN, float constants widened exactly), at the sample position
+ * computed in double and never rounded to float (mpr.h's view formula).
+ * 3D columns are scanned from the front, 64 voxels at a time, up to the
+ * first filled voxel. The library's own f64 brute force (params.brute) is
+ * also compared with the reference ("f64-brute"; 0 expected), for views of
+ * at most MAX samples (default 3e7). -o moves the model and the bounds by
+ * OFFSET on each axis (x -> x - OFFSET in the tree): the f32 modes then
+ * sample coarser floats, f64 does not (the model is named NAME@OFFSET).
+ * -R keeps the reference in CACHE (read if present, else written); -N
+ * stops after the reference (so it can be computed at low priority and
+ * the renders timed separately).
+ *
+ * Times are the median (and minimum) of RUNS renders after one warm-up,
+ * with THREADS workers (default 0 = all cores). The reference uses THREADS
+ * threads too (all cores when 0).
+ */
+#include "mpr.h"
+
+#include <math.h>
+#include <pthread.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+/* ---- the model as a flat DAG -------------------------------------- */
+
+typedef struct {
+    int n;
+    int *op, *a, *b;
+    double *val;
+    const mpr_tree **node;
+    /* open-addressing map from node pointer to index */
+    const mpr_tree **hkey;
+    int *hval;
+    size_t hcap;
+} flat;
+
+static size_t fl_hash(const flat *f, const mpr_tree *t) {
+    return (size_t)((((uintptr_t)t >> 4) * 0x9E3779B97F4A7C15ULL) >> 20) & (f->hcap - 1);
+}
+
+static int fl_find(const flat *f, const mpr_tree *t) {
+    size_t h = fl_hash(f, t);
+    while (f->hkey[h]) {
+        if (f->hkey[h] == t) return f->hval[h];
+        h = (h + 1) & (f->hcap - 1);
+    }
+    return -1;
+}
+
+/* Iterative post-order (models are deep: no recursion). */
+static int fl_build(flat *f, const mpr_tree *root) {
+    size_t cap = mpr_tree_size(root) + 1;
+    f->n = 0;
+    f->op = malloc(cap * sizeof *f->op);
+    f->a = malloc(cap * sizeof *f->a);
+    f->b = malloc(cap * sizeof *f->b);
+    f->val = malloc(cap * sizeof *f->val);
+    f->node = malloc(cap * sizeof *f->node);
+    f->hcap = 1;
+    while (f->hcap < 2 * cap) f->hcap <<= 1;
+    f->hkey = calloc(f->hcap, sizeof *f->hkey);
+    f->hval = malloc(f->hcap * sizeof *f->hval);
+    const mpr_tree **stack = malloc(2 * cap * sizeof *stack);
+    if (!f->op || !f->a || !f->b || !f->val || !f->node || !f->hkey || !f->hval || !stack) return -1;
+    size_t sp = 0;
+    stack[sp++] = root;
+    while (sp) {
+        const mpr_tree *t = stack[sp - 1];
+        if (fl_find(f, t) >= 0) { sp--; continue; }
+        int op = mpr_tree_op(t), ar = mpr_op_arity(op);
+        const mpr_tree *l = ar >= 1 ? mpr_tree_lhs(t) : NULL, *r = ar == 2 ? mpr_tree_rhs(t) : NULL;
+        int pending = 0;
+        if (l && fl_find(f, l) < 0) { stack[sp++] = l; pending = 1; }
+        if (r && fl_find(f, r) < 0) { stack[sp++] = r; pending = 1; }
+        if (pending) continue;
+        sp--;
+        int i = f->n++;
+        f->op[i] = op;
+        f->a[i] = l ? fl_find(f, l) : -1;
+        f->b[i] = r ? fl_find(f, r) : -1;
+        f->val[i] = op == MPR_OP_CONST ? (double)mpr_tree_value(t) : 0.0;
+        f->node[i] = t;
+        size_t h = fl_hash(f, t);
+        while (f->hkey[h]) h = (h + 1) & (f->hcap - 1);
+        f->hkey[h] = t;
+        f->hval[h] = i;
+    }
+    free(stack);
+    return f->n;
+}
+
+/* The tree moved by (ox, oy, oz): x -> x - ox, ... (a new reference). */
+static mpr_tree *translate(const flat *f, double ox, double oy, double oz) {
+    mpr_tree **b = calloc((size_t)f->n, sizeof *b);
+    if (!b) return NULL;
+    for (int i = 0; i < f->n; i++) {
+        int op = f->op[i];
+        switch (op) {
+        case MPR_OP_VAR_X: b[i] = mpr_tree_sub(mpr_tree_x(), mpr_tree_const((float)ox)); break;
+        case MPR_OP_VAR_Y: b[i] = mpr_tree_sub(mpr_tree_y(), mpr_tree_const((float)oy)); break;
+        case MPR_OP_VAR_Z: b[i] = mpr_tree_sub(mpr_tree_z(), mpr_tree_const((float)oz)); break;
+        case MPR_OP_CONST: b[i] = mpr_tree_const((float)f->val[i]); break;
+        default:
+            b[i] = mpr_op_arity(op) == 1 ? mpr_tree_unary(op, mpr_tree_ref(b[f->a[i]]))
+                                         : mpr_tree_binary(op, mpr_tree_ref(b[f->a[i]]), mpr_tree_ref(b[f->b[i]]));
+        }
+    }
+    mpr_tree *root = b[f->n - 1];
+    for (int i = 0; i < f->n - 1; i++) mpr_tree_unref(b[i]);
+    free(b);
+    return root;
+}
+
+static void fl_free(flat *f) {
+    free(f->op); free(f->a); free(f->b); free(f->val); free(f->node); free(f->hkey); free(f->hval);
+}
+
+/* ---- double point evaluation, LANES points at a time -------------- */
+
+#define LANES 64
+
+static double dmod(double a, double b) {
+    double r = fmod(a, b);
+    if (r != 0.0 && ((r < 0.0) != (b < 0.0))) r += b;
+    return r;
+}
+
+/* slots: f->n * LANES doubles. Returns the root's lanes. */
+static const double *fl_eval(const flat *f, double *slots, int n, const double *x, const double *y,
+                             const double *z) {
+    for (int i = 0; i < f->n; i++) {
+        double *o = slots + (size_t)i * LANES;
+        const double *A = f->a[i] >= 0 ? slots + (size_t)f->a[i] * LANES : NULL;
+        const double *B = f->b[i] >= 0 ? slots + (size_t)f->b[i] * LANES : NULL;
+        int k;
+        switch (f->op[i]) {
+        case MPR_OP_CONST: for (k = 0; k < n; k++) o[k] = f->val[i]; break;
+        case MPR_OP_VAR_X: memcpy(o, x, n * sizeof *o); break;
+        case MPR_OP_VAR_Y: memcpy(o, y, n * sizeof *o); break;
+        case MPR_OP_VAR_Z: memcpy(o, z, n * sizeof *o); break;
+        case MPR_OP_NEG: for (k = 0; k < n; k++) o[k] = -A[k]; break;
+        case MPR_OP_ABS: for (k = 0; k < n; k++) o[k] = fabs(A[k]); break;
+        case MPR_OP_SQUARE: for (k = 0; k < n; k++) o[k] = A[k] * A[k]; break;
+        case MPR_OP_SQRT: for (k = 0; k < n; k++) o[k] = sqrt(A[k]); break;
+        case MPR_OP_SIN: for (k = 0; k < n; k++) o[k] = sin(A[k]); break;
+        case MPR_OP_COS: for (k = 0; k < n; k++) o[k] = cos(A[k]); break;
+        case MPR_OP_TAN: for (k = 0; k < n; k++) o[k] = tan(A[k]); break;
+        case MPR_OP_ASIN: for (k = 0; k < n; k++) o[k] = asin(A[k]); break;
+        case MPR_OP_ACOS: for (k = 0; k < n; k++) o[k] = acos(A[k]); break;
+        case MPR_OP_ATAN: for (k = 0; k < n; k++) o[k] = atan(A[k]); break;
+        case MPR_OP_EXP: for (k = 0; k < n; k++) o[k] = exp(A[k]); break;
+        case MPR_OP_LOG: for (k = 0; k < n; k++) o[k] = log(A[k]); break;
+        case MPR_OP_ADD: for (k = 0; k < n; k++) o[k] = A[k] + B[k]; break;
+        case MPR_OP_SUB: for (k = 0; k < n; k++) o[k] = A[k] - B[k]; break;
+        case MPR_OP_MUL: for (k = 0; k < n; k++) o[k] = A[k] * B[k]; break;
+        case MPR_OP_DIV: for (k = 0; k < n; k++) o[k] = A[k] / B[k]; break;
+        case MPR_OP_MIN: for (k = 0; k < n; k++) o[k] = fmin(A[k], B[k]); break;
+        case MPR_OP_MAX: for (k = 0; k < n; k++) o[k] = fmax(A[k], B[k]); break;
+        case MPR_OP_ATAN2: for (k = 0; k < n; k++) o[k] = atan2(A[k], B[k]); break;
+        case MPR_OP_POW: for (k = 0; k < n; k++) o[k] = pow(A[k], B[k]); break;
+        case MPR_OP_MOD: for (k = 0; k < n; k++) o[k] = dmod(A[k], B[k]); break;
+        default: for (k = 0; k < n; k++) o[k] = NAN; break;
+        }
+    }
+    return slots + (size_t)(f->n - 1) * LANES;
+}
+
+/* ---- sample positions in double (mpr.h "Views") -------------------- */
+
+static double world(const mpr_view *v, int axis, uint32_t idx, uint32_t n) {
+    double step = (v->upper[axis] - v->lower[axis]) / (double)n;
+    return v->lower[axis] + ((double)idx + 0.5) * step;
+}
+
+static void model_point(const mpr_view *v, double sx, double sy, double sz, double p[3]) {
+    double q[4];
+    for (int r = 0; r < 4; r++)
+        q[r] = v->matrix[r][0] * sx + v->matrix[r][1] * sy + v->matrix[r][2] * sz + v->matrix[r][3];
+    for (int a = 0; a < 3; a++) p[a] = q[a] / q[3];
+}
+
+/* ---- the reference, threaded over image rows ----------------------- */
+
+typedef struct {
+    const flat *f;
+    const mpr_view *v;
+    int dim;
+    uint16_t *out;          /* 2D: 1 = filled; 3D: depth */
+    int next_row;
+    pthread_mutex_t lock;
+} ref_job;
+
+static void *ref_worker(void *arg) {
+    ref_job *j = arg;
+    const mpr_view *v = j->v;
+    double *slots = malloc((size_t)j->f->n * LANES * sizeof *slots);
+    double xs[LANES], ys[LANES], zs[LANES];
+    if (!slots) return NULL;
+    for (;;) {
+        pthread_mutex_lock(&j->lock);
+        int row = j->next_row++;
+        pthread_mutex_unlock(&j->lock);
+        if (row >= (int)v->height) break;
+        uint32_t jy = v->height - 1 - (uint32_t)row;
+        double sy = world(v, 1, jy, v->height);
+        if (j->dim == 2) {
+            double sz = 0.5 * (v->lower[2] + v->upper[2]);
+            for (uint32_t i0 = 0; i0 < v->width; i0 += LANES) {
+                int n = (int)(v->width - i0 < LANES ? v->width - i0 : LANES);
+                for (int k = 0; k < n; k++) {
+                    double p[3];
+                    model_point(v, world(v, 0, i0 + k, v->width), sy, sz, p);
+                    xs[k] = p[0]; ys[k] = p[1]; zs[k] = p[2];
+                }
+                const double *r = fl_eval(j->f, slots, n, xs, ys, zs);
+                for (int k = 0; k < n; k++) j->out[(size_t)row * v->width + i0 + k] = r[k] < 0.0;
+            }
+        } else {
+            for (uint32_t i = 0; i < v->width; i++) {
+                double sx = world(v, 0, i, v->width);
+                uint16_t depth = 0;
+                for (int k1 = (int)v->depth - 1; k1 >= 0 && !depth; k1 -= LANES) {
+                    int n = k1 + 1 < LANES ? k1 + 1 : LANES;
+                    for (int k = 0; k < n; k++) {
+                        double p[3];
+                        model_point(v, sx, sy, world(v, 2, (uint32_t)(k1 - k), v->depth), p);
+                        xs[k] = p[0]; ys[k] = p[1]; zs[k] = p[2];
+                    }
+                    const double *r = fl_eval(j->f, slots, n, xs, ys, zs);
+                    for (int k = 0; k < n; k++)
+                        if (r[k] < 0.0) { depth = (uint16_t)(k1 - k + 1); break; }
+                }
+                j->out[(size_t)row * v->width + i] = depth;
+            }
+        }
+    }
+    free(slots);
+    return NULL;
+}
+
+static void reference(const flat *f, const mpr_view *v, int dim, unsigned threads, uint16_t *out) {
+    ref_job j = {f, v, dim, out, 0, PTHREAD_MUTEX_INITIALIZER};
+    if (threads == 0) threads = (unsigned)sysconf(_SC_NPROCESSORS_ONLN);
+    if (threads < 1) threads = 1;
+    pthread_t *th = malloc(threads * sizeof *th);
+    for (unsigned t = 0; t < threads; t++) pthread_create(&th[t], NULL, ref_worker, &j);
+    for (unsigned t = 0; t < threads; t++) pthread_join(th[t], NULL);
+    free(th);
+}
+
+/* ---- renders ------------------------------------------------------- */
+
+static double now_ms(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+static int cmp_d(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* Renders once into img (mask or depth); returns the status. */
+static mpr_status render(mpr_backend *be, const mpr_tape *tape, const mpr_view *v, int dim,
+                         const mpr_render_params *p, mpr_image *img) {
+    return dim == 2 ? mpr_render_2d(be, tape, v, p, img) : mpr_render_3d(be, tape, v, p, img, NULL, NULL);
+}
+
+static long count_diff(const mpr_image *img, const mpr_view *v, int dim, const uint16_t *ref, long *far) {
+    long n = 0;
+    *far = 0;
+    for (uint32_t r = 0; r < v->height; r++)
+        for (uint32_t i = 0; i < v->width; i++) {
+            uint16_t got = dim == 2 ? (((const uint8_t *)img->data)[r * img->stride + i] == 255)
+                                    : ((const uint16_t *)((const uint8_t *)img->data + r * img->stride))[i];
+            uint16_t want = ref[(size_t)r * v->width + i];
+            if (got != want) {
+                n++;
+                if (dim == 3 && abs((int)got - (int)want) > 1) (*far)++;
+            }
+        }
+    return n;
+}
+
+int main(int argc, char **argv) {
+    int runs = 5, opt;
+    double brute_max = 3e7;        /* skip the library's brute force above this many samples */
+    unsigned threads = 0;
+    double persp = -1, offset = 0;
+    const char *cache = NULL;
+    int ref_only = 0;
+    while ((opt = getopt(argc, argv, "r:t:p:b:o:R:N")) != -1) {
+        if (opt == 'o') offset = atof(optarg);
+        else if (opt == 'R') cache = optarg;
+        else if (opt == 'N') ref_only = 1;
+        else if (opt == 'r') runs = atoi(optarg);
+        else if (opt == 'b') brute_max = atof(optarg);
+        else if (opt == 't') threads = (unsigned)atoi(optarg);
+        else if (opt == 'p') persp = atof(optarg);
+        else { fprintf(stderr, "usage: trade [-r RUNS] [-t THREADS] [-p P] [-b MAX] [-o OFFSET] [-R CACHE] [-N] MODEL {2|3} SIZE\n"); return 2; }
+    }
+    if (argc - optind != 3) { fprintf(stderr, "usage: trade [-r RUNS] [-t THREADS] [-p P] [-b MAX] [-o OFFSET] [-R CACHE] [-N] MODEL {2|3} SIZE\n"); return 2; }
+    const char *path = argv[optind];
+    int dim = atoi(argv[optind + 1]);
+    uint32_t size = (uint32_t)atoi(argv[optind + 2]);
+    if (runs < 1) runs = 1;
+    if (persp < 0) persp = dim == 3 ? 0.3 : 0.0;
+
+    mpr_tree *tree = NULL;
+    if (mpr_tree_load(path, MPR_FORMAT_AUTO, 0, &tree) != MPR_OK) { fprintf(stderr, "%s\n", mpr_errmsg()); return 1; }
+    flat f;
+    if (fl_build(&f, tree) < 1) { fprintf(stderr, "out of memory\n"); return 1; }
+    if (offset != 0) {       /* the model and the bounds moved by (offset, offset, offset in 3D) */
+        mpr_tree *moved = translate(&f, offset, offset, dim == 3 ? offset : 0);
+        if (!moved) { fprintf(stderr, "out of memory\n"); return 1; }
+        mpr_tree_unref(tree);
+        tree = moved;
+        fl_free(&f);
+        if (fl_build(&f, tree) < 1) { fprintf(stderr, "out of memory\n"); return 1; }
+    }
+    mpr_tape *tape = NULL;
+    if (mpr_tape_compile(tree, &tape) != MPR_OK) { fprintf(stderr, "%s\n", mpr_errmsg()); return 1; }
+    const char *name = strrchr(path, '/');
+    name = name ? name + 1 : path;
+    char model[256];
+    snprintf(model, sizeof model, "%s", name);
+    char *dot = strrchr(model, '.');
+    if (dot) *dot = 0;
+    if (offset != 0) snprintf(model + strlen(model), sizeof model - strlen(model), "@%g", offset);
+
+    mpr_view v;
+    mpr_view_init(&v, size, size, dim == 3 ? size : 0);
+    if (persp > 0) mpr_view_perspective(&v, persp);
+    for (int a = 0; a < 3; a++) {
+        if (a == 2 && dim == 2) break;
+        v.lower[a] += offset;
+        v.upper[a] += offset;
+    }
+    if (persp > 0 && offset != 0 && dim == 3) {
+        /* the same camera about the moved centre o: model point
+         * o + (s - o) / w with w = 1 + p (s_z - o), i.e. q = s + o p (s_z - o) */
+        double o = offset, P = persp;
+        for (int r = 0; r < 3; r++) {
+            v.matrix[r][2] += o * P;
+            v.matrix[r][3] = -o * P * o;
+        }
+        v.matrix[3][3] = 1.0 - P * o;
+    }
+    uint16_t *ref = malloc((size_t)size * size * sizeof *ref);
+    double t0 = now_ms();
+    size_t npx = (size_t)size * size;
+    FILE *cf = cache ? fopen(cache, "rb") : NULL;
+    int cached = cf && fread(ref, sizeof *ref, npx, cf) == npx && fgetc(cf) == EOF;
+    if (cf) fclose(cf);
+    if (!cached) {
+        reference(&f, &v, dim, threads, ref);
+        if (cache && (cf = fopen(cache, "wb"))) {
+            fwrite(ref, sizeof *ref, npx, cf);
+            fclose(cf);
+        }
+    }
+    double tref = now_ms() - t0;
+    long filled = 0;
+    for (size_t i = 0; i < (size_t)size * size; i++) filled += ref[i] != 0;
+    printf("# %s %dD %u: reference %.0f ms%s (%zu clauses), %.1f%% filled, perspective %g\n", model, dim, size,
+           tref, cached ? " (cached)" : "", mpr_tape_clause_count(tape), 100.0 * filled / ((double)size * size), persp);
+    if (ref_only) return 0;
+
+    mpr_backend *be = NULL;
+    if (mpr_backend_new("cpu", 0, &be) != MPR_OK) { fprintf(stderr, "%s\n", mpr_errmsg()); return 1; }
+    mpr_image img;
+    if (mpr_image_alloc(&img, size, size, dim == 2 ? MPR_PIXEL_GRAY8 : MPR_PIXEL_GRAY16) != MPR_OK) return 1;
+    static const struct { const char *name; mpr_precision p; int brute; } modes[] = {
+        {"sound", MPR_PRECISION_SOUND, 0}, {"fast", MPR_PRECISION_FAST, 0}, {"f64", MPR_PRECISION_F64, 0},
+        {"f64-brute", MPR_PRECISION_F64, 1}};
+    double *ms = malloc((size_t)runs * sizeof *ms);
+    for (size_t m = 0; m < sizeof modes / sizeof *modes; m++) {
+        mpr_render_params p;
+        mpr_render_params_init(&p);
+        p.threads = threads;
+        p.precision = modes[m].p;
+        p.brute = modes[m].brute;
+        mpr_stats st;
+        memset(&st, 0, sizeof st);
+        p.stats = &st;
+        double samples = (double)size * size * (dim == 3 ? size : 1);
+        if (modes[m].brute && samples > brute_max) {
+            printf("%s %d %u %s SKIPPED - - - - - - - - - - - - -\n", model, dim, size, modes[m].name);
+            continue;
+        }
+        double tw = now_ms();
+        mpr_status s = render(be, tape, &v, dim, &p, &img);     /* warm-up, with stats */
+        tw = now_ms() - tw;
+        if (s != MPR_OK) {
+            printf("%s %d %u %s %s - - - - - - - - - - - - -\n", model, dim, size, modes[m].name, mpr_status_name(s));
+            continue;
+        }
+        long far = 0, nd = count_diff(&img, &v, dim, ref, &far);
+        p.stats = NULL;
+        int nr = modes[m].brute ? 1 : runs;
+        ms[0] = tw;                          /* brute force: the one (warm-up) frame */
+        for (int r = 0; r < nr && !modes[m].brute; r++) {
+            double a = now_ms();
+            render(be, tape, &v, dim, &p, &img);
+            ms[r] = now_ms() - a;
+        }
+        qsort(ms, (size_t)nr, sizeof *ms, cmp_d);
+        double med = nr % 2 ? ms[nr / 2] : 0.5 * (ms[nr / 2 - 1] + ms[nr / 2]);
+        printf("%s %d %u %s OK %.2f %.2f %ld %ld", model, dim, size, modes[m].name, med, ms[0], nd, far);
+        for (int l = 0; l < 4; l++) printf(" %llu", l < (int)st.levels ? (unsigned long long)st.tiles[l] : 0ULL);
+        for (int l = 0; l < 4; l++)
+            printf(" %.1f", l < (int)st.levels && st.tiles[l] ? st.tape_sum[l] / (double)st.tiles[l] : 0.0);
+        printf(" %llu %.1f\n", (unsigned long long)st.points, st.points ? st.point_clauses / (double)st.points : 0.0);
+        fflush(stdout);
+    }
+    free(ms);
+    free(ref);
+    mpr_image_release(&img);
+    mpr_backend_free(be);
+    mpr_tape_free(tape);
+    mpr_tree_unref(tree);
+    return 0;
+}
