@@ -128,7 +128,7 @@ if (which eq "size") {
     set logscale xy
     set xlabel "samples (N² pixels in 2D, N³ voxels in 3D)"
     set ylabel "ms"
-    set key top left
+    set key bottom right
     set format x "10^{%T}"
     ms = "text gears-2d architecture gears-3d bear"
     plot for [i = 1:words(ms)] d . "/size-" . word(ms, i) . ".dat" using 1:2 with linespoints lw 2 pt 7 lc i title word(ms, i) . ", hierarchical", \
@@ -142,6 +142,7 @@ if (which eq "clauses") {
     set logscale xy
     set xlabel "clauses"
     set ylabel "ms"
+    set key bottom right
     set format x "10^{%T}"
     f2 = d . "/union2.dat"
     f3 = d . "/union3.dat"
