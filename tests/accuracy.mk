@@ -29,3 +29,9 @@ bench_accuracy_trade_SOURCES = bench/accuracy/trade.c
 bench_accuracy_trade_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr
 bench_accuracy_trade_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
 dist_noinst_SCRIPTS += bench/accuracy/run
+
+check_PROGRAMS += tests/test-extremes
+TESTS += tests/test-extremes
+tests_test_extremes_SOURCES = tests/test-extremes.c
+tests_test_extremes_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
+tests_test_extremes_LDADD = libmpr.la -lm
