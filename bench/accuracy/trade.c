@@ -9,11 +9,13 @@
  * prints, per mode, one line
  *
  *   model dim size mode status median_ms min_ms differing far tiles[0..3] tape[0..3] points point_tape
+ *   vs_sound
  *
  * (far: 3D pixels whose depth is off by more than one voxel; tiles[l]:
  * tiles evaluated with intervals at level l; tape[l]: their mean tape
  * length; points: per-sample evaluations; point_tape: their mean tape
- * length; all from mpr_stats)
+ * length; all from mpr_stats; vs_sound: pixels that differ from the sound
+ * mode's image)
  *
  * where `differing` counts pixels (2D mask; 3D depth) that differ from a
  * brute-force f64 REFERENCE computed here, independently of the library:
@@ -400,6 +402,7 @@ int main(int argc, char **argv) {
         {"sound", MPR_PRECISION_SOUND, 0}, {"fast", MPR_PRECISION_FAST, 0}, {"f64", MPR_PRECISION_F64, 0},
         {"f64-brute", MPR_PRECISION_F64, 1}};
     double *ms = malloc((size_t)runs * sizeof *ms);
+    uint8_t *sound_img = NULL;
     for (size_t m = 0; m < sizeof modes / sizeof *modes; m++) {
         mpr_render_params p;
         mpr_render_params_init(&p);
@@ -422,6 +425,14 @@ int main(int argc, char **argv) {
             continue;
         }
         long far = 0, nd = count_diff(&img, &v, dim, ref, &far);
+        /* pixels that differ from the sound image (the first mode) */
+        long vs_sound = 0;
+        size_t bytes = img.stride * img.height;
+        if (m == 0) { sound_img = malloc(bytes); if (sound_img) memcpy(sound_img, img.data, bytes); }
+        else if (sound_img) {
+            size_t ps = dim == 2 ? 1 : 2;
+            for (size_t q = 0; q < bytes; q += ps) vs_sound += memcmp((uint8_t *)img.data + q, sound_img + q, ps) != 0;
+        }
         p.stats = NULL;
         int nr = modes[m].brute ? 1 : runs;
         ms[0] = tw;                          /* brute force: the one (warm-up) frame */
@@ -436,10 +447,12 @@ int main(int argc, char **argv) {
         for (int l = 0; l < 4; l++) printf(" %llu", l < (int)st.levels ? (unsigned long long)st.tiles[l] : 0ULL);
         for (int l = 0; l < 4; l++)
             printf(" %.1f", l < (int)st.levels && st.tiles[l] ? st.tape_sum[l] / (double)st.tiles[l] : 0.0);
-        printf(" %llu %.1f\n", (unsigned long long)st.points, st.points ? st.point_clauses / (double)st.points : 0.0);
+        printf(" %llu %.1f %ld\n", (unsigned long long)st.points, st.points ? st.point_clauses / (double)st.points : 0.0,
+               vs_sound);
         fflush(stdout);
     }
     free(ms);
+    free(sound_img);
     free(ref);
     mpr_image_release(&img);
     mpr_backend_free(be);
