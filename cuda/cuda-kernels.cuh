@@ -257,15 +257,28 @@ __device__ __forceinline__ void cu_w_live(const cu_wt &t, uint8_t *st) {
 
 /* The slot-form clause of live entry q, or 0 when it adds nothing (a
  * decided min/max whose chosen operand already sits in the output slot). */
+/* r: the entry's rank in root order; ROOT: t is the root's wave tape,
+ * whose r-th entry in root order is root clause r with no choice yet, so
+ * the clause load need not wait for the entry's. */
+template <bool ROOT>
 __device__ __forceinline__ int cu_w_clause(const cu_params &P, const cu_wt &t, const uint8_t *st,
-                                           uint32_t q, uint2 *emit) {
-    const uint32_t s = st[q];
-    if (!(s & 4)) return 0;
-    const uint2 A = t.ent[2 * q];
-    uint2 c = P.pool[1 + A.y];              /* the root clause */
+                                           uint32_t r, uint2 *emit) {
+    uint2 c;
+    uint32_t ch0 = 0, s;
+    if (ROOT) {
+        c = P.pool[1 + r];
+        s = st[t.r2q[r]];
+        if (!(s & 4)) return 0;
+    } else {
+        const uint32_t q = t.r2q[r];
+        s = st[q];
+        if (!(s & 4)) return 0;
+        const uint2 A = t.ent[2 * q];
+        c = P.pool[1 + A.y];                /* the root clause */
+        ch0 = (A.x >> 8) & 3u;
+    }
     uint32_t op, fl, o, a, b;
     cu_decode(c, op, fl, o, a, b);
-    const uint32_t ch0 = (A.x >> 8) & 3u;
     const uint32_t ch = ch0 ? ch0 : (s & 3u);
     if ((op == CU_OP_MIN || op == CU_OP_MAX) && ch) {
         const uint32_t src = ch == 1 ? a : b;
@@ -334,7 +347,7 @@ __device__ __forceinline__ uint32_t cu_binary(uint32_t op) { return op >= 40; }
  * slots it uses renumbered densely. `used` is group scratch of 3 bytes a
  * root slot. Returns the tape's offset, or 0xffffffff when the pool is
  * full. */
-template <bool WARP>
+template <bool WARP, bool ROOT>
 __device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const uint8_t *st,
                                     uint8_t *used, uint32_t *tmp) {
     typedef cu_grp<WARP> G;
@@ -349,7 +362,7 @@ __device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const ui
     uint32_t cnt = 0;
     uint2 c;
     for (uint32_t r = c0; r < c1; r++) {
-        if (!cu_w_clause(P, t, st, t.r2q[r], &c)) continue;
+        if (!cu_w_clause<ROOT>(P, t, st, r, &c)) continue;
         cnt++;
         uint32_t op, fl, o, a, b;
         cu_decode(c, op, fl, o, a, b);
@@ -378,7 +391,7 @@ __device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const ui
     G::sync();                              /* the map before its use */
     if (base == 0xffffffffu) return base;
     for (uint32_t r = c0; r < c1; r++) {
-        if (!cu_w_clause(P, t, st, t.r2q[r], &c)) continue;
+        if (!cu_w_clause<ROOT>(P, t, st, r, &c)) continue;
         uint32_t op, fl, o, a, b;
         cu_decode(c, op, fl, o, a, b);
         o = map[o];
@@ -519,7 +532,7 @@ __global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_
             continue;
         }
         cu_w_live<false>(t, st);
-        const uint32_t base = cu_w_emit_slots<false>(P, t, st, used, s_tmp);
+        const uint32_t base = cu_w_emit_slots<false, true>(P, t, st, used, s_tmp);
         if (base == 0xffffffffu) continue;
         if (cls < 0) {
             if (threadIdx.x == 0)
@@ -610,7 +623,7 @@ __global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_pa
             continue;
         }
         cu_w_live<true>(t, st);
-        const uint32_t base = cu_w_emit_slots<true>(P, t, st, used, NULL);
+        const uint32_t base = cu_w_emit_slots<true, false>(P, t, st, used, NULL);
         if (base == 0xffffffffu) continue;
         if (lane == 0) {
             const uint32_t idx = atomicAdd(&P.ctr->n[2], 1u);
