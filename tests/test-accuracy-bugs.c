@@ -1,7 +1,8 @@
 /*
  * test-accuracy-bugs - focused reproductions of library bugs found by the
- * accuracy tests (tests/test-accuracy, bench/accuracy/soundness). Each
- * case names the rule, the box and the value the interval misses.
+ * accuracy tests (tests/test-accuracy, bench/accuracy/soundness), kept as
+ * regression tests. Each case names the rule, the box and the value the
+ * interval missed.
  *
  * 1. pow with a base interval whose lower bound is -0 (found by
  *    bench/accuracy/acc-ref.h on (pow (* (mod y y) (/ x y)) ...), where
@@ -12,8 +13,8 @@
  *    base +0 -- and every large value of pow near base 0 -- is lost:
  *        pow([-0, 1], [-1, 0.5]) = [0, 1],  but pow(0.001, -1) = 1000
  *    and pow(+0, -1) = +Inf lie in the box. Same in the double rules.
- *    ([+0, 1] gives the correct [0, inf].) A fix: treat a.lo == 0 as +0
- *    in the pow rule (e.g. a.lo = a.lo + 0, or test signbit-free).
+ *    ([+0, 1] gave the correct [0, inf].) Fixed in 1a945de (a base
+ *    touching 0 with a negative exponent is unknown).
  */
 #include "mpr.h"
 #include "mpr-math.h"

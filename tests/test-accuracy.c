@@ -28,8 +28,8 @@ int main(int argc, char **argv) {
        st.boxes, st.trees, st.node_checks);
     ok(st.self_bad == 0, "reference self-check: %ld MPFR point evaluations lie in the reference (%ld outside)",
        st.self_points, st.self_bad);
-    ok(st.api_bad == st.api_known, "sound mode: %ld node checks, %ld violations (%ld at the root; %ld from the "
-       "known pow(-0) bug, see test-accuracy-bugs)", st.node_checks, st.api_bad, st.api_out_bad, st.api_known);
+    ok(st.api_bad == 0, "sound mode: %ld node checks, %ld violations (%ld at the root)", st.node_checks,
+       st.api_bad, st.api_out_bad);
     ok(st.api_mismatch == 0, "mpr_tape_eval_interval = the sound rules of mpr-math.h bit for bit (%ld differ)",
        st.api_mismatch);
     /* Not vacuous: most intervals are informative. */
@@ -37,8 +37,7 @@ int main(int argc, char **argv) {
        "unknown intervals: library %.1f%%, reference %.1f%% of node checks",
        100.0 * st.lib_full / st.node_checks, 100.0 * st.ref_full / st.node_checks);
     if (st.have_f64)
-        ok(st.f64_bad == st.f64_known, "f64 rules (double, sound): %ld violations (%ld at the root; %ld from the "
-           "known pow(-0) bug)", st.f64_bad, st.f64_out_bad, st.f64_known);
+        ok(st.f64_bad == 0, "f64 rules (double, sound): %ld violations (%ld at the root)", st.f64_bad, st.f64_out_bad);
     else
         tap_skip(1, "no double rules in mpr-math.h");
     diag("FAST rules: %ld of %ld node checks miss the exact range (%.3g%%; %ld where the op may be NaN; "

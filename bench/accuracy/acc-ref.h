@@ -84,7 +84,6 @@ typedef struct {
     mpr_ivd ds[ACC_MAXN];                /* double sound rules */
 #endif
     mpfr_t pt[ACC_MAXN];                 /* point values (reference self-check) */
-    unsigned char expl_f[ACC_MAXN], expl_d[ACC_MAXN];   /* violation explained by a known bug */
     mpfr_t t1, t2, t3, t4, big;
     mpfi_t i1;
     acc_rv tmp1, tmp2;
@@ -652,7 +651,6 @@ typedef struct {
     long trees, boxes;                 /* (tree, box) pairs */
     long node_checks;                  /* (non-leaf node, box) pairs */
     long api_bad, api_out_bad;         /* public API unsound: per node / at the root */
-    long api_known, f64_known;         /* ... of which explained by a known bug */
     long api_mismatch;                 /* API != the sound float rules */
     long fast_bad, fast_out_bad;       /* FAST rules unsound */
     long fast_nan_bad;                 /* ... where the reference may be NaN */
@@ -679,24 +677,6 @@ static void acc_print_violation(acc_dag *d, const char *what, int i, const mpr_i
     free(s);
 }
 
-/* KNOWN BUG (reported to the lead, reproduced in tests/test-accuracy-bugs.c):
- * the pow rule takes a base interval whose lower bound is -0 as
- * non-negative and evaluates the corner pow(-0, b.lo) = -Inf for a
- * negative odd b.lo, so the +Inf (and every large value near base 0) is
- * lost: pow([-0, 1], [-1, 0.5]) = [0, 1]. A violation at a pow node with
- * such a base, or at a node above a violation so explained, is counted
- * apart (acc_stats.api_known / f64_known). */
-static int acc_known_bug(acc_dag *d, int i, int viol, double base_lo, unsigned char *expl) {
-    int e = 0;
-    if (viol) {
-        if (d->op[i] == MPR_OP_POW && base_lo == 0.0 && signbit(base_lo)) e = 1;
-        if (d->a[i] >= 0 && expl[d->a[i]]) e = 1;
-        if (d->b[i] >= 0 && expl[d->b[i]]) e = 1;
-    }
-    expl[i] = (unsigned char)e;
-    return e;
-}
-
 /* Checks one tree over `nbox` boxes; `npts` self-check points per box. */
 static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats *st) {
     int root = d->n - 1;
@@ -708,22 +688,16 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
         acc_rules_eval(d, box);
         st->boxes++;
         for (int i = 0; i < d->n; i++) {
-            d->expl_f[i] = d->expl_d[i] = 0;
             if (!d->tape[i]) continue;
             mpr_interval v = mpr_tape_eval_interval(d->tape[i], box[0], box[1], box[2]);
-            int known;
             st->node_checks++;
             st->ref_full += d->rv[i].nan;
             st->lib_full += v.lower == -INFINITY && v.upper == INFINITY;
-            int viol = !acc_contains(&d->rv[i], v.lower, v.upper);
-            known = acc_known_bug(d, i, viol, d->fs[d->a[i]].lo, d->expl_f);
-            if (viol) {
+            if (!acc_contains(&d->rv[i], v.lower, v.upper)) {
                 st->api_bad++;
-                st->api_known += known;
                 if (i == root) st->api_out_bad++;
                 if (st->reported++ < st->report)
-                    acc_print_violation(d, known ? "sound (mpr_tape_eval_interval), known pow(-0) bug," :
-                                        "sound (mpr_tape_eval_interval)", i, box, v.lower, v.upper);
+                    acc_print_violation(d, "sound (mpr_tape_eval_interval)", i, box, v.lower, v.upper);
             }
             if (memcmp(&v.lower, &d->fs[i].lo, sizeof(float)) || memcmp(&v.upper, &d->fs[i].hi, sizeof(float))) {
                 if (st->api_mismatch++ < st->report)
@@ -746,15 +720,11 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
             }
 #ifdef MPR_HAVE_F64_RULES
             st->have_f64 = 1;
-            viol = !acc_contains(&d->rv[i], d->ds[i].lo, d->ds[i].hi);
-            known = acc_known_bug(d, i, viol, d->ds[d->a[i]].lo, d->expl_d);
-            if (viol) {
+            if (!acc_contains(&d->rv[i], d->ds[i].lo, d->ds[i].hi)) {
                 st->f64_bad++;
-                st->f64_known += known;
                 if (i == root) st->f64_out_bad++;
                 if (st->reported++ < st->report)
-                    acc_print_violation(d, known ? "f64 rules, known pow(-0) bug," : "f64 rules", i, box,
-                                        d->ds[i].lo, d->ds[i].hi);
+                    acc_print_violation(d, "f64 rules", i, box, d->ds[i].lo, d->ds[i].hi);
             }
 #endif
         }

@@ -35,6 +35,5 @@ int main(int argc, char **argv) {
     printf("fast f32 wrong sign decisions (hi < 0 or lo >= 0 not implied by the exact range): %ld nodes = "
            "%.4f%%, %ld roots = %.4f%%\n", st.fast_flip, 100.0 * st.fast_flip / st.node_checks,
            st.fast_flip_out, 100.0 * st.fast_flip_out / st.boxes);
-    printf("known pow(-0) bug: %ld of the f32 and %ld of the f64 violations\n", st.api_known, st.f64_known);
-    return (st.api_bad > st.api_known || st.api_mismatch || st.self_bad || st.f64_bad > st.f64_known) ? 1 : 0;
+    return (st.api_bad || st.api_mismatch || st.self_bad || st.f64_bad) ? 1 : 0;
 }
