@@ -1,6 +1,7 @@
 # tests/accuracy.mk - accuracy and numerical-extremes tests, and the
 # accuracy benchmarks of bench/accuracy/ (included by Makefile.am).
-# The exact reference links MPFI over MPFR and GMP (Debian: libmpfi-dev).
+# The exact reference links MPFI over MPFR and GMP (Debian: libmpfi-dev):
+# only `make check` needs them.
 ACC_LIBS = -lmpfi -lmpfr -lgmp -lm
 ACC_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests -I$(top_srcdir)/bench/accuracy
 noinst_HEADERS += bench/accuracy/acc-ref.h
@@ -11,7 +12,9 @@ tests_test_accuracy_SOURCES = tests/test-accuracy.c
 tests_test_accuracy_CPPFLAGS = $(ACC_CPPFLAGS)
 tests_test_accuracy_LDADD = libmpr.la $(ACC_LIBS)
 
-noinst_PROGRAMS += bench/accuracy/soundness
+# The long soundness run needs MPFI too, so it is built with the tests
+# (make check, or make bench/accuracy/soundness), not by plain make.
+check_PROGRAMS += bench/accuracy/soundness
 bench_accuracy_soundness_SOURCES = bench/accuracy/soundness.c
 bench_accuracy_soundness_CPPFLAGS = $(ACC_CPPFLAGS)
 bench_accuracy_soundness_LDADD = libmpr.la $(ACC_LIBS)

@@ -515,8 +515,13 @@ static void acc_pt_node(acc_dag *d, int i, const double p[3]) {
     int op = d->op[i];
     switch (op) {
     case MPR_OP_VAR_X: case MPR_OP_VAR_Y: case MPR_OP_VAR_Z:
-        mpfr_set_d(r, p[op - MPR_OP_VAR_X], MPFR_RNDN); return;
-    case MPR_OP_CONST: mpfr_set_flt(r, d->val[i], MPFR_RNDN); return;
+        mpfr_set_d(r, p[op - MPR_OP_VAR_X], MPFR_RNDN);
+        if (mpfr_zero_p(r)) mpfr_set_zero(r, 1);
+        return;
+    case MPR_OP_CONST:
+        mpfr_set_flt(r, d->val[i], MPFR_RNDN);
+        if (mpfr_zero_p(r)) mpfr_set_zero(r, 1);   /* a -0 constant is +0 here too */
+        return;
     default: break;
     }
     mpfr_srcptr a = d->pt[d->a[i]], b = d->b[i] >= 0 ? d->pt[d->b[i]] : NULL;
