@@ -103,10 +103,10 @@ static void run(const char *dir, const char *name, int is3d, uint32_t n, int fra
     /* Brute force: fewer frames where one takes long. */
     p.stats = NULL;
     p.brute = 1;
-    /* Skipped for 3D above 1024^3 (an interpreted march takes seconds). */
+    /* Skipped for 3D above 512^3 (an interpreted march takes seconds). */
     double t0 = now_ms();
     int bf = 0;
-    if (st == MPR_OK && !(is3d && n > 1024)) {
+    if (st == MPR_OK && !(is3d && n > 512)) {
         st = render(be, tape, &v, is3d, &p, &im);
         double one = now_ms() - t0;
         bf = one > 200 ? 2 : one > 20 ? 10 : frames;
@@ -174,12 +174,12 @@ int main(int argc, char **argv) {
     static const char *m2[] = {"text", "gears-2d"};
     static const uint32_t s2[] = {256, 512, 1024, 2048, 4096};
     static const char *m3[] = {"architecture", "gears-3d", "bear"};
-    static const uint32_t s3[] = {256, 512, 1024, 1536, 2048};
+    static const uint32_t s3[] = {256, 512, 1024, 2048};
     for (int m = 0; m < 2; m++)
         for (int i = 0; i < 5; i++)
             if (!only || !strcmp(only, m2[m])) run(argv[1], m2[m], 0, s2[i], frames, base, csv);
     for (int m = 0; m < 3; m++)
-        for (int i = 0; i < 5; i++)
+        for (int i = 0; i < 4; i++)
             if (!only || !strcmp(only, m3[m])) run(argv[1], m3[m], 1, s3[i], frames, base, csv);
     if (csv) fclose(csv);
     return 0;

@@ -72,7 +72,7 @@ struct cu_tile {
 /* Device counters, zeroed before every frame. */
 struct cu_counters {
     unsigned int pool_top;          /* cells allocated behind the root tape */
-    unsigned int n[4];              /* list lengths (list l feeds level l) */
+    unsigned int n[5];              /* list lengths (list l feeds level l; 4: warp level) */
     unsigned int overflow;          /* CU_OVF_* */
     unsigned int max_live;          /* longest live tape of an ambiguous root tile */
     unsigned int max_slots;         /* most slots a renumbered tape uses */
@@ -255,9 +255,9 @@ __device__ __forceinline__ void cu_w_live(const cu_wt &t, uint8_t *st) {
     }
 }
 
-/* The slot-form clause of live entry q, or 0 when it adds nothing (a
- * decided min/max whose chosen operand already sits in the output slot). */
-/* r: the entry's rank in root order; ROOT: t is the root's wave tape,
+/* The slot-form clause of the r-th entry in root order if it is live, or
+ * 0 when it is dead or adds nothing (a decided min/max whose chosen operand
+ * already sits in the output slot). ROOT: t is the root's wave tape,
  * whose r-th entry in root order is root clause r with no choice yet, so
  * the clause load need not wait for the entry's. */
 template <bool ROOT>
