@@ -44,6 +44,7 @@ typedef struct mpr__job {
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
     atomic_uint next;            /* next root tile / column */
     uint32_t ntasks;
+    uint32_t chunk;              /* 2D: root tiles per task */
     /* outputs */
     uint8_t *mask; size_t mask_stride;
     uint32_t *height;            /* 3D: z index + 1, 0 = empty */
@@ -71,6 +72,7 @@ typedef struct mpr__worker {
     /* batched subtile intervals (2D, float modes) */
     mpr_iv *ivb;
     uint8_t *bchoices;
+    uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
     mpr_iv bx[MPR_BATCH], by[MPR_BATCH], bz[MPR_BATCH], bout[MPR_BATCH];
     mpr_stats st;
 } mpr__worker;
@@ -107,7 +109,8 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
     if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
     w->ivb = malloc((size_t)ns * MPR_BATCH * sizeof *w->ivb);
     w->bchoices = malloc((size_t)nc * MPR_BATCH);
-    if (!w->ivb || !w->bchoices) return -1;
+    w->rchoices = malloc((size_t)nc * MPR_BATCH);
+    if (!w->ivb || !w->bchoices || !w->rchoices) return -1;
     if (job->f64) {
         w->slots_d = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots_d);
         w->ivd = malloc(ns * sizeof *w->ivd);
@@ -123,7 +126,7 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
 static void mpr__worker_release(mpr__worker *w) {
     free(w->iv); free(w->choices); free(w->slots); free(w->dv);
     free(w->slots_d); free(w->ivd); free(w->dvd);
-    free(w->ivb); free(w->bchoices);
+    free(w->ivb); free(w->bchoices); free(w->rchoices);
     for (int l = 0; l < MPR__MAX_LEVELS; l++) free(w->tapebuf[l]);
     mpr__shorten_scratch_release(&w->sh);
 }
@@ -260,7 +263,9 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
     }
 }
 
-static void mpr__tile_2d(mpr__worker *w, uint32_t tile) {
+/* One root tile. `pre` is its class when the caller already evaluated it
+ * (-1 filled, 1 empty, 0 ambiguous with w->tapes[0] set), or 2. */
+static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
     mpr__job *job = w->job;
     uint32_t tx = tile % job->tiles_x, ty = tile / job->tiles_x;
     uint32_t i0 = tx * 64, j0 = ty * 64;
@@ -272,7 +277,7 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile) {
                 mpr__pixels_2d(w, job->root, i, i + 8 < i1 ? i + 8 : i1, j, j + 8 < j1 ? j + 8 : j1);
         return;
     }
-    int c = mpr__classify(w, job->root, 0, i0, i1 - 1, j0, j1 - 1, 0, 0, 0);
+    int c = pre != 2 ? pre : mpr__classify(w, job->root, 0, i0, i1 - 1, j0, j1 - 1, 0, 0, 0);
     if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); return; }
     const mpr__tape *t1 = &w->tapes[0];
     if (!job->f64) {
@@ -312,6 +317,44 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile) {
             if (c2 != 0) { mpr__fill_rows(job, si, si1, sj, sj1, c2 < 0 ? 255 : 0); continue; }
             mpr__pixels_2d(w, &w->tapes[1], si, si1, sj, sj1);
         }
+    }
+}
+
+/* A run of root tiles whose intervals are computed in one batched pass
+ * over the root tape (float modes). */
+static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
+    mpr__job *job = w->job;
+    uint32_t ntiles = job->tiles_x * job->tiles_y;
+    uint32_t t0 = chunk * job->chunk, t1 = t0 + job->chunk < ntiles ? t0 + job->chunk : ntiles;
+    if (job->brute || job->f64 || t1 - t0 < 2) {
+        for (uint32_t t = t0; t < t1; t++) mpr__tile_2d(w, t, 2);
+        return;
+    }
+    uint32_t n = t1 - t0;
+    for (uint32_t q = 0; q < n; q++) {
+        uint32_t tx = (t0 + q) % job->tiles_x, ty = (t0 + q) / job->tiles_x;
+        uint32_t i0 = tx * 64, j0 = ty * 64;
+        uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w, j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+        mpr_iv box[3];
+        mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
+        w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
+    }
+    const mpr__tape *root = job->root;
+    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, w->bout, job->sound);
+    mpr_iv res[MPR_BATCH];
+    memcpy(res, w->bout, n * sizeof *res);
+    w->st.tiles[0] += n;
+    w->st.tape_sum[0] += (double)n * root->n_clauses;
+    w->st.interval_clauses += (double)n * root->n_clauses;
+    for (uint32_t q = 0; q < n; q++) {
+        int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+        if (c < 0) w->st.filled[0]++;
+        else if (c > 0) w->st.empty[0]++;
+        else {
+            w->st.ambiguous[0]++;
+            mpr__tape_shorten_strided(root, w->rchoices + q, MPR_BATCH, &w->sh, w->tapebuf[0], &w->tapes[0]);
+        }
+        mpr__tile_2d(w, t0 + q, c);
     }
 }
 
@@ -447,7 +490,7 @@ static void *mpr__worker_main(void *arg) {
         unsigned task = atomic_fetch_add(&job->next, 1);
         if (task >= job->ntasks) break;
         if (job->is3d) mpr__column_3d(w, task);
-        else mpr__tile_2d(w, task);
+        else mpr__chunk_2d(w, task);
     }
     return NULL;
 }
@@ -528,6 +571,7 @@ static void mpr__job_init(mpr__job *job, const mpr_tape *tape, const mpr__xform 
     job->tiles_y = (job->h + 63) / 64;
     job->tiles_z = is3d ? (job->d + 63) / 64 : 1;
     job->ntasks = job->tiles_x * job->tiles_y;
+    job->chunk = 1;
 }
 
 static void mpr__stats_finish(mpr_stats *s, const mpr__job *job) {
@@ -547,6 +591,11 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     mpr__job_init(&job, tape, xf, view, params, 0);
     job.mask = mask->data;
     job.mask_stride = mask->stride;
+    /* Batch root tiles, but keep about eight tasks per thread. */
+    unsigned nt = params->threads ? params->threads : ((mpr__cpu_ctx *)be->ctx)->default_threads;
+    uint32_t k = job.ntasks / (8 * nt);
+    job.chunk = k < 1 ? 1 : (k > MPR_BATCH ? MPR_BATCH : k);
+    job.ntasks = (job.ntasks + job.chunk - 1) / job.chunk;
     if ((st = mpr__axes(be, &job)) == MPR_OK) st = mpr__run(be, &job);
     mpr__stats_finish(params->stats, &job);
     free(job.xs); free(job.ys); free(job.zs);
