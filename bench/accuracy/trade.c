@@ -33,8 +33,9 @@
  * stops after the reference (so it can be computed at low priority and
  * the renders timed separately).
  *
- * Times are the median (and minimum) of RUNS renders after one warm-up,
- * with THREADS workers (default 0 = all cores). The reference uses THREADS
+ * Times are the median (and minimum) of RUNS renders after one warm-up
+ * frame per mode, the modes interleaved round by round, with THREADS
+ * workers (default 0 = all cores). The reference uses THREADS
  * threads too (all cores when 0).
  */
 #include "mpr.h"
@@ -403,54 +404,71 @@ int main(int argc, char **argv) {
         {"f64-brute", MPR_PRECISION_F64, 1}};
     double *ms = malloc((size_t)runs * sizeof *ms);
     uint8_t *sound_img = NULL;
-    for (size_t m = 0; m < sizeof modes / sizeof *modes; m++) {
-        mpr_render_params p;
-        mpr_render_params_init(&p);
-        p.threads = threads;
-        p.precision = modes[m].p;
-        p.brute = modes[m].brute;
-        mpr_stats st;
-        memset(&st, 0, sizeof st);
-        p.stats = &st;
+    enum { NM = sizeof modes / sizeof *modes };
+    mpr_render_params pm[NM];
+    mpr_stats stm[NM];
+    mpr_status stat[NM];
+    long ndm[NM], farm[NM], vsm[NM];
+    double *times = malloc((size_t)NM * (size_t)runs * sizeof *times);
+    int skipped[NM];
+    /* 1. one frame per mode, with statistics: the pixel counts */
+    for (size_t m = 0; m < NM; m++) {
+        mpr_render_params *p = &pm[m];
+        mpr_render_params_init(p);
+        p->threads = threads;
+        p->precision = modes[m].p;
+        p->brute = modes[m].brute;
+        memset(&stm[m], 0, sizeof stm[m]);
+        p->stats = &stm[m];
         double samples = (double)size * size * (dim == 3 ? size : 1);
-        if (modes[m].brute && samples > brute_max) {
-            printf("%s %d %u %s SKIPPED - - - - - - - - - - - - -\n", model, dim, size, modes[m].name);
-            continue;
-        }
+        skipped[m] = modes[m].brute && samples > brute_max;
+        ndm[m] = farm[m] = vsm[m] = 0;
+        stat[m] = MPR_OK;
+        if (skipped[m]) continue;
         double tw = now_ms();
-        mpr_status s = render(be, tape, &v, dim, &p, &img);     /* warm-up, with stats */
-        tw = now_ms() - tw;
-        if (s != MPR_OK) {
-            printf("%s %d %u %s %s - - - - - - - - - - - - -\n", model, dim, size, modes[m].name, mpr_status_name(s));
-            continue;
-        }
-        long far = 0, nd = count_diff(&img, &v, dim, ref, &far);
+        stat[m] = render(be, tape, &v, dim, p, &img);
+        times[m * (size_t)runs] = now_ms() - tw;       /* brute force: this one frame */
+        p->stats = NULL;
+        if (stat[m] != MPR_OK) continue;
+        ndm[m] = count_diff(&img, &v, dim, ref, &farm[m]);
         /* pixels that differ from the sound image (the first mode) */
-        long vs_sound = 0;
         size_t bytes = img.stride * img.height;
         if (m == 0) { sound_img = malloc(bytes); if (sound_img) memcpy(sound_img, img.data, bytes); }
         else if (sound_img) {
             size_t ps = dim == 2 ? 1 : 2;
-            for (size_t q = 0; q < bytes; q += ps) vs_sound += memcmp((uint8_t *)img.data + q, sound_img + q, ps) != 0;
+            for (size_t q = 0; q < bytes; q += ps) vsm[m] += memcmp((uint8_t *)img.data + q, sound_img + q, ps) != 0;
         }
-        p.stats = NULL;
-        int nr = modes[m].brute ? 1 : runs;
-        ms[0] = tw;                          /* brute force: the one (warm-up) frame */
-        for (int r = 0; r < nr && !modes[m].brute; r++) {
+    }
+    /* 2. timed frames, the modes interleaved round by round so that a
+     *    change of machine load hits them alike */
+    for (int r = 0; r < runs; r++)
+        for (size_t m = 0; m < NM; m++) {
+            if (skipped[m] || stat[m] != MPR_OK || modes[m].brute) continue;
             double a = now_ms();
-            render(be, tape, &v, dim, &p, &img);
-            ms[r] = now_ms() - a;
+            render(be, tape, &v, dim, &pm[m], &img);
+            times[m * (size_t)runs + (size_t)r] = now_ms() - a;
         }
+    /* 3. report */
+    for (size_t m = 0; m < NM; m++) {
+        if (skipped[m] || stat[m] != MPR_OK) {
+            printf("%s %d %u %s %s - - - - - - - - - - - - - -\n", model, dim, size, modes[m].name,
+                   skipped[m] ? "SKIPPED" : mpr_status_name(stat[m]));
+            continue;
+        }
+        int nr = modes[m].brute ? 1 : runs;
+        memcpy(ms, times + m * (size_t)runs, (size_t)nr * sizeof *ms);
         qsort(ms, (size_t)nr, sizeof *ms, cmp_d);
         double med = nr % 2 ? ms[nr / 2] : 0.5 * (ms[nr / 2 - 1] + ms[nr / 2]);
-        printf("%s %d %u %s OK %.2f %.2f %ld %ld", model, dim, size, modes[m].name, med, ms[0], nd, far);
-        for (int l = 0; l < 4; l++) printf(" %llu", l < (int)st.levels ? (unsigned long long)st.tiles[l] : 0ULL);
+        const mpr_stats *st = &stm[m];
+        printf("%s %d %u %s OK %.2f %.2f %ld %ld", model, dim, size, modes[m].name, med, ms[0], ndm[m], farm[m]);
+        for (int l = 0; l < 4; l++) printf(" %llu", l < (int)st->levels ? (unsigned long long)st->tiles[l] : 0ULL);
         for (int l = 0; l < 4; l++)
-            printf(" %.1f", l < (int)st.levels && st.tiles[l] ? st.tape_sum[l] / (double)st.tiles[l] : 0.0);
-        printf(" %llu %.1f %ld\n", (unsigned long long)st.points, st.points ? st.point_clauses / (double)st.points : 0.0,
-               vs_sound);
+            printf(" %.1f", l < (int)st->levels && st->tiles[l] ? st->tape_sum[l] / (double)st->tiles[l] : 0.0);
+        printf(" %llu %.1f %ld\n", (unsigned long long)st->points,
+               st->points ? st->point_clauses / (double)st->points : 0.0, vsm[m]);
         fflush(stdout);
     }
+    free(times);
     free(ms);
     free(sound_img);
     free(ref);
