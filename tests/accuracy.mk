@@ -38,3 +38,5 @@ TESTS += tests/test-extremes
 tests_test_extremes_SOURCES = tests/test-extremes.c
 tests_test_extremes_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_extremes_LDADD = libmpr.la -lm
+
+EXTRA_DIST += doc/ACCURACY.md doc/img/accuracy-trade.png
