@@ -1,7 +1,7 @@
 # cuda/local.mk - the CUDA backend, its test and its benchmark (built when
 # configure finds nvcc; see cuda/NOTES.md).
 EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md
-dist_noinst_SCRIPTS += cuda/nvcc-libtool
+dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh
 
 if HAVE_CUDA
 # sm_90 machine code plus compute_90 PTX for later GPUs. --fmad=false keeps
