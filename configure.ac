@@ -103,6 +103,13 @@ AC_SUBST([GUILE_SITE_CCACHE])
 AC_SUBST([GUILE_EXTENSION])
 AM_CONDITIONAL([HAVE_GUILE], [test "x$have_guile" = xyes])
 
+# ---- MPFI (the exact interval reference of tests/test-accuracy), optional
+have_mpfi=yes
+AC_CHECK_HEADER([mpfi.h], [], [have_mpfi=no])
+AS_IF([test "x$have_mpfi" = xyes],
+      [AC_CHECK_LIB([mpfi], [mpfi_init2], [:], [have_mpfi=no], [-lmpfr -lgmp])])
+AM_CONDITIONAL([HAVE_MPFI], [test "x$have_mpfi" = xyes])
+
 # ---- fuzzers (clang -fsanitize=fuzzer), optional ------------------------
 AC_ARG_ENABLE([fuzzers],
   [AS_HELP_STRING([--enable-fuzzers], [build libFuzzer targets (needs clang)])],
@@ -124,6 +131,7 @@ AC_MSG_NOTICE([
     CUDA backend      $have_cuda ${NVCC}
     OpenCL backend    $have_opencl
     Guile bindings    $have_guile
+    MPFI reference    $have_mpfi (tests/test-accuracy)
     fuzzers           $enable_fuzzers
     prefix            $prefix
 ])

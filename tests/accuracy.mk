@@ -1,11 +1,13 @@
 # tests/accuracy.mk - accuracy and numerical-extremes tests, and the
 # accuracy benchmarks of bench/accuracy/ (included by Makefile.am).
 # The exact reference links MPFI over MPFR and GMP (Debian: libmpfi-dev):
-# only `make check` needs them.
+# only `make check` needs them, and without them (configure says so) the
+# MPFI-based test is not built.
 ACC_LIBS = -lmpfi -lmpfr -lgmp -lm
 ACC_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests -I$(top_srcdir)/bench/accuracy
 noinst_HEADERS += bench/accuracy/acc-ref.h
 
+if HAVE_MPFI
 check_PROGRAMS += tests/test-accuracy
 TESTS += tests/test-accuracy
 tests_test_accuracy_SOURCES = tests/test-accuracy.c
@@ -18,6 +20,7 @@ check_PROGRAMS += bench/accuracy/soundness
 bench_accuracy_soundness_SOURCES = bench/accuracy/soundness.c
 bench_accuracy_soundness_CPPFLAGS = $(ACC_CPPFLAGS)
 bench_accuracy_soundness_LDADD = libmpr.la $(ACC_LIBS)
+endif
 
 # Focused reproductions of library bugs the accuracy tests found.
 check_PROGRAMS += tests/test-accuracy-bugs
