@@ -784,12 +784,7 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
     P.o_shade = shaded ? c->d_img + off_s : NULL;
     P.shade_rgb = shaded && shaded->format == MPR_PIXEL_RGB8;
     P.want_normals = normals || shaded;
-    {
-        float l[3] = {params->light[0], params->light[1], params->light[2]};
-        if (l[0] == 0.0f && l[1] == 0.0f && l[2] == 0.0f) { l[0] = -0.4f; l[1] = 0.5f; l[2] = 0.75f; }
-        mpr__normal(l[0], l[1], l[2], l);
-        P.light[0] = l[0]; P.light[1] = l[1]; P.light[2] = l[2];
-    }
+    mpr__light_dir(params, P.light);
     for (int attempt = 0;; attempt++) {
         if ((st = cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
         CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");

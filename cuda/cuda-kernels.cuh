@@ -992,10 +992,10 @@ __global__ void __launch_bounds__(32) cu_k_merge(const __grid_constant__ cu_para
     if (P.o_norm) {
         uint8_t *q = P.o_norm + 3 * px;
         for (int c = 0; c < 3; c++)
-            q[c] = depth ? (uint8_t)((n[c] + 1.0f) * 0.5f * 255.0f + 0.5f) : 0;
+            q[c] = depth ? mpr__normal_byte(n[c]) : 0;
     }
     if (P.o_shade) {
-        const uint8_t g = depth ? (uint8_t)(mpr__shade(n, P.light) * 255.0f + 0.5f) : 0;
+        const uint8_t g = depth ? mpr__shade_byte(n, P.light) : 0;
         if (P.shade_rgb) { uint8_t *q = P.o_shade + 3 * px; q[0] = q[1] = q[2] = g; }
         else P.o_shade[px] = g;
     }

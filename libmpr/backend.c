@@ -209,3 +209,34 @@ MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape, const mp
     return be->iface->render_3d(be, tape, &xf, view, params ? params : &defaults, depth, normals,
                                 shaded);
 }
+
+void mpr__light_dir(const mpr_render_params *params, float light[3]) {
+    light[0] = params->light[0]; light[1] = params->light[1]; light[2] = params->light[2];
+    if (light[0] == 0.0f && light[1] == 0.0f && light[2] == 0.0f) {
+        light[0] = -0.4f; light[1] = 0.5f; light[2] = 0.75f;
+    }
+    mpr__normal(light[0], light[1], light[2], light);
+}
+
+void mpr__write_3d(const uint32_t *height, const float *nrm, uint32_t w, uint32_t h,
+                   int bottom_up, const float light[3], mpr_image *depth, mpr_image *normals,
+                   mpr_image *shaded) {
+    for (uint32_t r = 0; r < h; r++) {
+        size_t src = (size_t)(bottom_up ? h - 1 - r : r) * w;
+        uint16_t *drow = depth ? (uint16_t *)((uint8_t *)depth->data + r * depth->stride) : NULL;
+        uint8_t *nrow = normals ? (uint8_t *)normals->data + r * normals->stride : NULL;
+        uint8_t *srow = shaded ? (uint8_t *)shaded->data + r * shaded->stride : NULL;
+        for (uint32_t i = 0; i < w; i++) {
+            uint32_t hgt = height[src + i];
+            const float *n = nrm ? nrm + 3 * (src + i) : NULL;
+            if (drow) drow[i] = (uint16_t)hgt;
+            if (nrow)
+                for (int c = 0; c < 3; c++) nrow[3 * i + c] = hgt ? mpr__normal_byte(n[c]) : 0;
+            if (srow) {
+                uint8_t g = hgt ? mpr__shade_byte(n, light) : 0;
+                if (shaded->format == MPR_PIXEL_RGB8) srow[3 * i] = srow[3 * i + 1] = srow[3 * i + 2] = g;
+                else srow[i] = g;
+            }
+        }
+    }
+}

@@ -71,6 +71,24 @@ MPR_HD float mpr__shade(const float n[3], const float light[3]) {
     return l > 1.0f ? 1.0f : l;
 }
 
+/* Image bytes, the same on every backend (device code included). */
+MPR_HD uint8_t mpr__normal_byte(float c) { return (uint8_t)((c + 1.0f) * 0.5f * 255.0f + 0.5f); }
+MPR_HD uint8_t mpr__shade_byte(const float n[3], const float light[3]) {
+    return (uint8_t)(mpr__shade(n, light) * 255.0f + 0.5f);
+}
+
+/* The unit light direction of a render: params->light, or the default
+ * (-0.4, 0.5, 0.75) when that is all zero. */
+void mpr__light_dir(const mpr_render_params *params, float light[3]);
+
+/* Writes the requested 3D outputs (each may be NULL) from a w x h heightmap
+ * (z index + 1, 0 = empty) and 3 floats of unit normal per pixel (NULL if
+ * neither normals nor shaded is wanted). Row 0 of the maps is the top of
+ * the picture, or the bottom when bottom_up. */
+void mpr__write_3d(const uint32_t *height, const float *nrm, uint32_t w, uint32_t h,
+                   int bottom_up, const float light[3], mpr_image *depth, mpr_image *normals,
+                   mpr_image *shaded);
+
 /* The interfaces compiled in (NULL when absent). */
 extern const mpr__backend_iface mpr__cpu_iface;
 #ifdef MPR_HAVE_CUDA

@@ -617,31 +617,9 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     }
     if ((st = mpr__axes(be, &job)) != MPR_OK) goto done;
     if ((st = mpr__run(be, &job)) != MPR_OK) goto done;
-    float light[3] = {params->light[0], params->light[1], params->light[2]};
-    if (light[0] == 0.0f && light[1] == 0.0f && light[2] == 0.0f) {
-        light[0] = -0.4f; light[1] = 0.5f; light[2] = 0.75f;
-    }
-    mpr__normal(light[0], light[1], light[2], light);
-    for (uint32_t r = 0; r < job.h; r++) {
-        uint16_t *drow = depth ? (uint16_t *)((uint8_t *)depth->data + r * depth->stride) : NULL;
-        uint8_t *nrow = normals ? (uint8_t *)normals->data + r * normals->stride : NULL;
-        uint8_t *srow = shaded ? (uint8_t *)shaded->data + r * shaded->stride : NULL;
-        for (uint32_t i = 0; i < job.w; i++) {
-            size_t p = (size_t)r * job.w + i;
-            uint32_t hgt = job.height[p];
-            if (drow) drow[i] = (uint16_t)hgt;
-            const float *n = job.normals ? job.normals + 3 * p : NULL;
-            if (nrow) {
-                for (int c = 0; c < 3; c++)
-                    nrow[3 * i + c] = hgt ? (uint8_t)((n[c] + 1.0f) * 0.5f * 255.0f + 0.5f) : 0;
-            }
-            if (srow) {
-                uint8_t g = hgt ? (uint8_t)(mpr__shade(n, light) * 255.0f + 0.5f) : 0;
-                if (shaded->format == MPR_PIXEL_RGB8) { srow[3 * i] = srow[3 * i + 1] = srow[3 * i + 2] = g; }
-                else srow[i] = g;
-            }
-        }
-    }
+    float light[3];
+    mpr__light_dir(params, light);
+    mpr__write_3d(job.height, job.normals, job.w, job.h, 0, light, depth, normals, shaded);
 done:
     mpr__stats_finish(params->stats, &job);
     free(job.height); free(job.normals);

@@ -948,31 +948,11 @@ static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const
         params->stats->device_ms = mpr__cl_device_ms(c);
     }
 
-    /* Output bytes exactly as the CPU backend writes them. */
-    float light[3] = {params->light[0], params->light[1], params->light[2]};
-    if (light[0] == 0.0f && light[1] == 0.0f && light[2] == 0.0f) {
-        light[0] = -0.4f; light[1] = 0.5f; light[2] = 0.75f;
-    }
-    mpr__normal(light[0], light[1], light[2], light);
-    for (uint32_t r = 0; r < j.H; r++) {
-        size_t src = (size_t)(j.H - 1 - r) * j.W;      /* maps count rows from the bottom */
-        uint16_t *drow = depth ? (uint16_t *)((uint8_t *)depth->data + r * depth->stride) : NULL;
-        uint8_t *nrow = normals ? (uint8_t *)normals->data + r * normals->stride : NULL;
-        uint8_t *srow = shaded ? (uint8_t *)shaded->data + r * shaded->stride : NULL;
-        for (uint32_t i = 0; i < j.W; i++) {
-            uint32_t hgt = hmap[src + i];
-            if (drow) drow[i] = (uint16_t)hgt;
-            const float *n = nrm ? nrm + 3 * (src + i) : NULL;
-            if (nrow)
-                for (int ch = 0; ch < 3; ch++)
-                    nrow[3 * i + ch] = hgt ? (uint8_t)((n[ch] + 1.0f) * 0.5f * 255.0f + 0.5f) : 0;
-            if (srow) {
-                uint8_t g = hgt ? (uint8_t)(mpr__shade(n, light) * 255.0f + 0.5f) : 0;
-                if (shaded->format == MPR_PIXEL_RGB8) { srow[3 * i] = srow[3 * i + 1] = srow[3 * i + 2] = g; }
-                else srow[i] = g;
-            }
-        }
-    }
+    /* Output bytes exactly as the CPU backend writes them (maps count
+     * rows from the bottom). */
+    float light[3];
+    mpr__light_dir(params, light);
+    mpr__write_3d(hmap, nrm, j.W, j.H, 1, light, depth, normals, shaded);
     free(hmap);
     free(nrm);
     return MPR_OK;
