@@ -1,8 +1,8 @@
 /*
  * test-formats-oom.c - out of memory in the readers and printers.
  *
- * The test replaces malloc, calloc, realloc and free (forwarding to glibc's
- * __libc_* entry points), so it can make the Nth allocation fail. For every
+ * The test replaces malloc, calloc, realloc and free (tests/alloc-hook.h)
+ * to make the Nth allocation fail. For every
  * N until a call no longer reaches the Nth allocation, each reader and
  * printer must return MPR_OK or MPR_ERR_NOMEM, hand out nothing on failure,
  * and leave exactly as many blocks allocated as before the call (the tree
@@ -15,58 +15,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#ifndef __has_feature
-#define __has_feature(x) 0
-#endif
-#if defined(__GLIBC__) && !defined(__SANITIZE_ADDRESS__) && !__has_feature(address_sanitizer)
-#define HAVE_HOOKS 1
+#include "alloc-hook.h"
 
-extern void *__libc_malloc(size_t n);
-extern void *__libc_calloc(size_t n, size_t m);
-extern void *__libc_realloc(void *p, size_t n);
-extern void __libc_free(void *p);
-
-static volatile long fail_at = -1;     /* which allocation fails; -1 none */
-static volatile long seen;             /* allocations since arming */
-static volatile long live;             /* blocks allocated and not freed */
-
-/* The hooks must be visible to the library despite -fvisibility=hidden. */
-#define HOOK __attribute__((visibility("default")))
-
-static int hook_fail(void) {
-    if (fail_at < 0) return 0;
-    return seen++ == fail_at;
-}
-
-HOOK void *malloc(size_t n) {
-    if (hook_fail()) return NULL;
-    void *p = __libc_malloc(n);
-    if (p) live++;
-    return p;
-}
-
-HOOK void *calloc(size_t n, size_t m) {
-    if (hook_fail()) return NULL;
-    void *p = __libc_calloc(n, m);
-    if (p) live++;
-    return p;
-}
-
-HOOK void *realloc(void *q, size_t n) {
-    if (hook_fail()) return NULL;
-    void *p = __libc_realloc(q, n);
-    if (p && !q) live++;
-    if (q && n == 0 && !p) live--;
-    return p;
-}
-
-HOOK void free(void *p) {
-    if (p) live--;
-    __libc_free(p);
-}
-#endif
-
-#ifdef HAVE_HOOKS
+#if ALLOC_HOOKS
 /* Runs parse or print with allocation N failing, for N = 0, 1, ...;
  * returns the number of failure points tried, or -1 on a wrong result. */
 static long sweep_parse(const char *data, size_t len, mpr_format fmt) {
@@ -79,13 +30,13 @@ static long sweep_parse(const char *data, size_t len, mpr_format fmt) {
     mpr_tree_unref(want);
     if (!want_text) return -1;
     for (long n = 0;; n++) {
-        long before = live;
+        long before = alloc_live;
         mpr_tree *t = (mpr_tree *)(uintptr_t)1;
-        seen = 0;
-        fail_at = n;
+        alloc_seen = 0;
+        alloc_fail_at = n;
         mpr_status st = mpr_tree_parse(data, len, fmt, 0, &t);
-        fail_at = -1;
-        int hit = seen > n;
+        alloc_fail_at = -1;
+        int hit = alloc_seen > n;
         if (st == MPR_OK) {
             mpr_tree_print(t, MPR_FORMAT_VM, &got_text, NULL);
             mpr_tree_unref(t);
@@ -102,8 +53,8 @@ static long sweep_parse(const char *data, size_t len, mpr_format fmt) {
             free(want_text);
             return -1;
         }
-        if (live != before) {
-            diag("allocation %ld: %ld blocks leaked", n, live - before);
+        if (alloc_live != before) {
+            diag("allocation %ld: %ld blocks leaked", n, alloc_live - before);
             free(want_text);
             return -1;
         }
@@ -116,21 +67,21 @@ static long sweep_parse(const char *data, size_t len, mpr_format fmt) {
 
 static long sweep_print(const mpr_tree *t, mpr_format fmt) {
     for (long n = 0;; n++) {
-        long before = live;
+        long before = alloc_live;
         char *s = (char *)1;
         size_t len = 7;
-        seen = 0;
-        fail_at = n;
+        alloc_seen = 0;
+        alloc_fail_at = n;
         mpr_status st = mpr_tree_print(t, fmt, &s, &len);
-        fail_at = -1;
-        int hit = seen > n;
+        alloc_fail_at = -1;
+        int hit = alloc_seen > n;
         if (st == MPR_OK) {
             free(s);
         } else if (st != MPR_ERR_NOMEM || s != NULL || len != 0) {
             return -1;
         }
-        if (live != before) {
-            diag("allocation %ld: %ld blocks leaked", n, live - before);
+        if (alloc_live != before) {
+            diag("allocation %ld: %ld blocks leaked", n, alloc_live - before);
             return -1;
         }
         if (!hit) return n;
@@ -139,7 +90,7 @@ static long sweep_print(const mpr_tree *t, mpr_format fmt) {
 #endif
 
 int main(void) {
-#ifndef HAVE_HOOKS
+#if !ALLOC_HOOKS
     tap_skip_all("allocation hooks need glibc without AddressSanitizer");
 #else
     tap_plan(0);
