@@ -25,31 +25,59 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
     return slots[t->out];
 }
 
-/* One loop per op and operand kind; the compiler vectorizes each. */
-#define MPR__LOOP1(F)                                                      \
+/* One loop per op and operand kind; the compiler vectorizes each. T is the
+ * lane type (float, or double in f64 mode), PT the prefix of its point
+ * rules (mpr_pt_, mpr_dpt_). */
+#define MPR__LOOP1(T, F)                                                   \
     do {                                                                   \
         if (c->flags & MPR_ARG_A_CONST) {                                  \
-            float av = t->consts[c->a];                                    \
+            T av = t->consts[c->a];                                        \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av);                 \
         } else {                                                           \
-            const float *A = slots + (size_t)c->a * MPR_BATCH;             \
+            const T *A = slots + (size_t)c->a * MPR_BATCH;                 \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k]);               \
         }                                                                  \
     } while (0)
-#define MPR__LOOP2(F)                                                      \
+#define MPR__LOOP2(T, F)                                                   \
     do {                                                                   \
-        const float *A = slots + (size_t)c->a * MPR_BATCH;                 \
-        const float *B = slots + (size_t)c->b * MPR_BATCH;                 \
+        const T *A = slots + (size_t)c->a * MPR_BATCH;                     \
+        const T *B = slots + (size_t)c->b * MPR_BATCH;                     \
         if (c->flags & MPR_ARG_A_CONST) {                                  \
-            float av = t->consts[c->a];                                    \
+            T av = t->consts[c->a];                                        \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k]);           \
         } else if (c->flags & MPR_ARG_B_CONST) {                           \
-            float bv = t->consts[c->b];                                    \
+            T bv = t->consts[c->b];                                        \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv);           \
         } else {                                                           \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k]);         \
         }                                                                  \
     } while (0)
+#define MPR__BATCH_CASES(T, PT)                                            \
+    case MPR_OP_NEG:    MPR__LOOP1(T, PT##neg); break;                     \
+    case MPR_OP_ABS:    MPR__LOOP1(T, PT##abs); break;                     \
+    case MPR_OP_SQUARE: MPR__LOOP1(T, PT##square); break;                  \
+    case MPR_OP_SQRT:   MPR__LOOP1(T, PT##sqrt); break;                    \
+    case MPR_OP_SIN:    MPR__LOOP1(T, PT##sin); break;                     \
+    case MPR_OP_COS:    MPR__LOOP1(T, PT##cos); break;                     \
+    case MPR_OP_TAN:    MPR__LOOP1(T, PT##tan); break;                     \
+    case MPR_OP_ASIN:   MPR__LOOP1(T, PT##asin); break;                    \
+    case MPR_OP_ACOS:   MPR__LOOP1(T, PT##acos); break;                    \
+    case MPR_OP_ATAN:   MPR__LOOP1(T, PT##atan); break;                    \
+    case MPR_OP_EXP:    MPR__LOOP1(T, PT##exp); break;                     \
+    case MPR_OP_LOG:    MPR__LOOP1(T, PT##log); break;                     \
+    case MPR_OP_COPY:   MPR__LOOP1(T, PT##copy); break;                    \
+    case MPR_OP_ADD:    MPR__LOOP2(T, PT##add); break;                     \
+    case MPR_OP_SUB:    MPR__LOOP2(T, PT##sub); break;                     \
+    case MPR_OP_MUL:    MPR__LOOP2(T, PT##mul); break;                     \
+    case MPR_OP_DIV:    MPR__LOOP2(T, PT##div); break;                     \
+    case MPR_OP_MIN:    MPR__LOOP2(T, PT##min); break;                     \
+    case MPR_OP_MAX:    MPR__LOOP2(T, PT##max); break;                     \
+    case MPR_OP_ATAN2:  MPR__LOOP2(T, PT##atan2); break;                   \
+    case MPR_OP_POW:    MPR__LOOP2(T, PT##pow); break;                     \
+    case MPR_OP_MOD:    MPR__LOOP2(T, PT##mod); break;                     \
+    default:                                                               \
+        for (uint32_t k = 0; k < n; k++) o[k] = NAN;                       \
+        break;
 
 void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
                      const float *x, const float *y, const float *z, float *out) {
@@ -63,33 +91,7 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr_clause *c = &t->clauses[i];
         float *o = slots + (size_t)c->out * MPR_BATCH;
-        switch (c->op) {
-        case MPR_OP_NEG:    MPR__LOOP1(mpr_pt_neg); break;
-        case MPR_OP_ABS:    MPR__LOOP1(mpr_pt_abs); break;
-        case MPR_OP_SQUARE: MPR__LOOP1(mpr_pt_square); break;
-        case MPR_OP_SQRT:   MPR__LOOP1(mpr_pt_sqrt); break;
-        case MPR_OP_SIN:    MPR__LOOP1(mpr_pt_sin); break;
-        case MPR_OP_COS:    MPR__LOOP1(mpr_pt_cos); break;
-        case MPR_OP_TAN:    MPR__LOOP1(mpr_pt_tan); break;
-        case MPR_OP_ASIN:   MPR__LOOP1(mpr_pt_asin); break;
-        case MPR_OP_ACOS:   MPR__LOOP1(mpr_pt_acos); break;
-        case MPR_OP_ATAN:   MPR__LOOP1(mpr_pt_atan); break;
-        case MPR_OP_EXP:    MPR__LOOP1(mpr_pt_exp); break;
-        case MPR_OP_LOG:    MPR__LOOP1(mpr_pt_log); break;
-        case MPR_OP_COPY:   MPR__LOOP1(mpr_pt_copy); break;
-        case MPR_OP_ADD:    MPR__LOOP2(mpr_pt_add); break;
-        case MPR_OP_SUB:    MPR__LOOP2(mpr_pt_sub); break;
-        case MPR_OP_MUL:    MPR__LOOP2(mpr_pt_mul); break;
-        case MPR_OP_DIV:    MPR__LOOP2(mpr_pt_div); break;
-        case MPR_OP_MIN:    MPR__LOOP2(mpr_pt_min); break;
-        case MPR_OP_MAX:    MPR__LOOP2(mpr_pt_max); break;
-        case MPR_OP_ATAN2:  MPR__LOOP2(mpr_pt_atan2); break;
-        case MPR_OP_POW:    MPR__LOOP2(mpr_pt_pow); break;
-        case MPR_OP_MOD:    MPR__LOOP2(mpr_pt_mod); break;
-        default:
-            for (uint32_t k = 0; k < n; k++) o[k] = NAN;
-            break;
-        }
+        switch (c->op) { MPR__BATCH_CASES(float, mpr_pt_) }
     }
     memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
 }
@@ -288,31 +290,6 @@ mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mp
 
 /* ---- double precision (f64 mode) ----------------------------------- */
 
-#define MPR__DLOOP1(F)                                                     \
-    do {                                                                   \
-        if (c->flags & MPR_ARG_A_CONST) {                                  \
-            double av = t->consts[c->a];                                   \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(av);                 \
-        } else {                                                           \
-            const double *A = slots + (size_t)c->a * MPR_BATCH;            \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k]);               \
-        }                                                                  \
-    } while (0)
-#define MPR__DLOOP2(F)                                                     \
-    do {                                                                   \
-        const double *A = slots + (size_t)c->a * MPR_BATCH;                \
-        const double *B = slots + (size_t)c->b * MPR_BATCH;                \
-        if (c->flags & MPR_ARG_A_CONST) {                                  \
-            double av = t->consts[c->a];                                   \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k]);           \
-        } else if (c->flags & MPR_ARG_B_CONST) {                           \
-            double bv = t->consts[c->b];                                   \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv);           \
-        } else {                                                           \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k]);         \
-        }                                                                  \
-    } while (0)
-
 void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
                        const double *x, const double *y, const double *z, double *out) {
     if (t->out_is_const) {
@@ -325,33 +302,7 @@ void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr_clause *c = &t->clauses[i];
         double *o = slots + (size_t)c->out * MPR_BATCH;
-        switch (c->op) {
-        case MPR_OP_NEG:    MPR__DLOOP1(mpr_dpt_neg); break;
-        case MPR_OP_ABS:    MPR__DLOOP1(mpr_dpt_abs); break;
-        case MPR_OP_SQUARE: MPR__DLOOP1(mpr_dpt_square); break;
-        case MPR_OP_SQRT:   MPR__DLOOP1(mpr_dpt_sqrt); break;
-        case MPR_OP_SIN:    MPR__DLOOP1(mpr_dpt_sin); break;
-        case MPR_OP_COS:    MPR__DLOOP1(mpr_dpt_cos); break;
-        case MPR_OP_TAN:    MPR__DLOOP1(mpr_dpt_tan); break;
-        case MPR_OP_ASIN:   MPR__DLOOP1(mpr_dpt_asin); break;
-        case MPR_OP_ACOS:   MPR__DLOOP1(mpr_dpt_acos); break;
-        case MPR_OP_ATAN:   MPR__DLOOP1(mpr_dpt_atan); break;
-        case MPR_OP_EXP:    MPR__DLOOP1(mpr_dpt_exp); break;
-        case MPR_OP_LOG:    MPR__DLOOP1(mpr_dpt_log); break;
-        case MPR_OP_COPY:   MPR__DLOOP1(mpr_dpt_copy); break;
-        case MPR_OP_ADD:    MPR__DLOOP2(mpr_dpt_add); break;
-        case MPR_OP_SUB:    MPR__DLOOP2(mpr_dpt_sub); break;
-        case MPR_OP_MUL:    MPR__DLOOP2(mpr_dpt_mul); break;
-        case MPR_OP_DIV:    MPR__DLOOP2(mpr_dpt_div); break;
-        case MPR_OP_MIN:    MPR__DLOOP2(mpr_dpt_min); break;
-        case MPR_OP_MAX:    MPR__DLOOP2(mpr_dpt_max); break;
-        case MPR_OP_ATAN2:  MPR__DLOOP2(mpr_dpt_atan2); break;
-        case MPR_OP_POW:    MPR__DLOOP2(mpr_dpt_pow); break;
-        case MPR_OP_MOD:    MPR__DLOOP2(mpr_dpt_mod); break;
-        default:
-            for (uint32_t k = 0; k < n; k++) o[k] = NAN;
-            break;
-        }
+        switch (c->op) { MPR__BATCH_CASES(double, mpr_dpt_) }
     }
     memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
 }
