@@ -79,22 +79,26 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
         for (uint32_t k = 0; k < n; k++) o[k] = NAN;                       \
         break;
 
-void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
-                     const float *x, const float *y, const float *z, float *out) {
-    if (t->out_is_const) {
-        for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];
-        return;
+/* The batch evaluator for lane type T (both precisions share this body). */
+#define MPR__DEFINE_BATCH(NAME, T, PT)                                          \
+    void NAME(const mpr__tape *t, T *slots, uint32_t n, const T *x, const T *y, \
+              const T *z, T *out) {                                             \
+        if (t->out_is_const) {                                                  \
+            for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];        \
+            return;                                                             \
+        }                                                                       \
+        memcpy(slots, x, n * sizeof *x);                                        \
+        memcpy(slots + MPR_BATCH, y, n * sizeof *y);                            \
+        memcpy(slots + 2 * MPR_BATCH, z, n * sizeof *z);                        \
+        for (uint32_t i = 0; i < t->n_clauses; i++) {                           \
+            const mpr_clause *c = &t->clauses[i];                               \
+            T *o = slots + (size_t)c->out * MPR_BATCH;                          \
+            switch (c->op) { MPR__BATCH_CASES(T, PT) }                          \
+        }                                                                       \
+        memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);       \
     }
-    memcpy(slots, x, n * sizeof *x);
-    memcpy(slots + MPR_BATCH, y, n * sizeof *y);
-    memcpy(slots + 2 * MPR_BATCH, z, n * sizeof *z);
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr_clause *c = &t->clauses[i];
-        float *o = slots + (size_t)c->out * MPR_BATCH;
-        switch (c->op) { MPR__BATCH_CASES(float, mpr_pt_) }
-    }
-    memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
-}
+
+MPR__DEFINE_BATCH(mpr__eval_batch, float, mpr_pt_)
 
 static inline mpr_iv mpr__iarg(const mpr__tape *t, const mpr_iv *slots, uint32_t v, int is_const) {
     if (is_const) {
@@ -290,22 +294,7 @@ mpr_dv mpr__eval_deriv(const mpr__tape *t, mpr_dv *slots, mpr_dv x, mpr_dv y, mp
 
 /* ---- double precision (f64 mode) ----------------------------------- */
 
-void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
-                       const double *x, const double *y, const double *z, double *out) {
-    if (t->out_is_const) {
-        for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];
-        return;
-    }
-    memcpy(slots, x, n * sizeof *x);
-    memcpy(slots + MPR_BATCH, y, n * sizeof *y);
-    memcpy(slots + 2 * MPR_BATCH, z, n * sizeof *z);
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr_clause *c = &t->clauses[i];
-        double *o = slots + (size_t)c->out * MPR_BATCH;
-        switch (c->op) { MPR__BATCH_CASES(double, mpr_dpt_) }
-    }
-    memcpy(out, slots + (size_t)t->out * MPR_BATCH, n * sizeof *out);
-}
+MPR__DEFINE_BATCH(mpr__eval_batch_d, double, mpr_dpt_)
 
 mpr_ivd mpr__eval_interval_d(const mpr__tape *t, mpr_ivd *slots, mpr_ivd x, mpr_ivd y,
                              mpr_ivd z, uint8_t *choices) {

@@ -9,7 +9,8 @@
  * MPR_CU(x) (CUDA's directed-rounding intrinsics). The float instance
  * gives the names the backends use (mpr_pt_add, mpr__iv_add, ...); the
  * double instance prefixes them with d (mpr_dpt_add, mpr__d_iv_add, ...).
- * No include guard: it is meant to be included once per type.
+ * No include guard: it is meant to be included once per type, and it
+ * undefines its parameters at its end.
  */
 
 MPR_HD MPR_IVT MPR_IVF(make)(MPR_R lo, MPR_R hi) { MPR_IVT r; r.lo = lo; r.hi = hi; return r; }
@@ -490,3 +491,19 @@ MPR_HD MPR_DVT MPR_N(dv_op)(int op, MPR_DVT a, MPR_DVT b) {
     }
 }
 
+/* Its parameters end with it, ready for the next instance. */
+#undef MPR_R
+#undef MPR_IVT
+#undef MPR_DVT
+#undef MPR_N
+#undef MPR_PT
+#undef MPR_IVF
+#undef MPR_K
+#undef MPR_RDENORM
+#undef MPR_RMAX
+#undef MPR_RSTEPCLAMP
+#undef MPR__STEP_K
+#undef MPR_RPI
+#undef MPR_RPI_UP
+#undef MPR_RHALFPI_UP
+#undef MPR_CU

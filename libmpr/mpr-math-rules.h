@@ -26,21 +26,6 @@
 #define MPR_RHALFPI_UP 1.57079637050628662109375f
 #define MPR_CU(x) __f##x
 #include "mpr-math-real.inc"
-#undef MPR_R
-#undef MPR_IVT
-#undef MPR_DVT
-#undef MPR_N
-#undef MPR_PT
-#undef MPR_IVF
-#undef MPR_K
-#undef MPR_RDENORM
-#undef MPR_RMAX
-#undef MPR_RSTEPCLAMP
-#undef MPR__STEP_K
-#undef MPR_RPI
-#undef MPR_RPI_UP
-#undef MPR_RHALFPI_UP
-#undef MPR_CU
 
 /* ---- double --------------------------------------------------------- */
 #if (!defined(__OPENCL_VERSION__) && !defined(__CUDACC__)) || defined(MPR_WANT_F64)
@@ -63,21 +48,6 @@ typedef struct mpr_dvd { double v, dx, dy, dz; } mpr_dvd;
 #define MPR_RHALFPI_UP 1.5707963267948968
 #define MPR_CU(x) __d##x
 #include "mpr-math-real.inc"
-#undef MPR_R
-#undef MPR_IVT
-#undef MPR_DVT
-#undef MPR_N
-#undef MPR_PT
-#undef MPR_IVF
-#undef MPR_K
-#undef MPR_RDENORM
-#undef MPR_RMAX
-#undef MPR_RSTEPCLAMP
-#undef MPR__STEP_K
-#undef MPR_RPI
-#undef MPR_RPI_UP
-#undef MPR_RHALFPI_UP
-#undef MPR_CU
 #endif
 
 /* ---- float entry points and helpers ----------------------------------- */
