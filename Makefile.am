@@ -10,7 +10,7 @@ libmpr_la_SOURCES =
 libmpr_la_LIBADD = $(PNG_LIBS)
 libmpr_la_LDFLAGS = -version-info $(MPR_LT_VERSION) -no-undefined
 libmpr_la_CPPFLAGS = $(AM_CPPFLAGS) $(PNG_CFLAGS)
-include_HEADERS = libmpr/mpr.h
+include_HEADERS = libmpr/mpr.h libmpr/mpr-ops.def
 noinst_HEADERS =
 pkgconfig_DATA = mpr.pc
 
@@ -43,7 +43,9 @@ AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)' \
 	--with-guile-site-dir='$${prefix}/share/guile/site/3.0'
 
 include libmpr/local.mk
-include libmpr/formats.mk
+include libmpr/formats/local.mk
+include cpu/local.mk
+include programs/local.mk
 include tests/local.mk
 include tests/formats.mk
 include tests/accuracy.mk

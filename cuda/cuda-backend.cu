@@ -35,16 +35,16 @@
 #include <cuda_runtime.h>
 
 extern "C" {
-#include "backend.h"
+#include "backend/backend.h"
 }
 
 #include "cuda-kernels.cuh"
 
 /* Default size of the tape pool; MPR_CUDA_POOL_BYTES overrides it (tests
  * make it tiny), MPR_CUDA_POOL_FIXED=1 forbids growing it. */
-#define CU_POOL_DEFAULT (32u << 20)
+#define MPR__CU_POOL_DEFAULT (32u << 20)
 
-typedef struct cu_ctx {
+typedef struct mpr__cu_ctx {
     int dev, nsm;
     size_t smem_optin;
     cudaStream_t stream;
@@ -71,8 +71,8 @@ typedef struct cu_ctx {
     uint2 *d_pool; size_t pool_cap;              /* cells */
     size_t pool_init;
     int pool_fixed;
-    cu_counters *d_ctr;
-    cu_tile *d_list[5]; size_t list_cap[5];
+    mpr__cu_counters *d_ctr;
+    mpr__cu_tile *d_list[5]; size_t list_cap[5];
     uint32_t *d_chw; size_t chw_cap;             /* words */
     float2 *d_l0val; size_t l0val_cap;           /* level-0 scratch when shared is too small */
     uint8_t *d_l0st; size_t l0st_cap;
@@ -82,23 +82,23 @@ typedef struct cu_ctx {
     uint8_t *h_stage; size_t stage_cap;          /* pinned */
 
     uint64_t lut[256];                           /* byte of mask bits -> 8 pixels */
-} cu_ctx;
+} mpr__cu_ctx;
 
-static mpr_status cu_fail(mpr_backend *be, cudaError_t e, const char *what) {
+static mpr_status mpr__cu_fail(mpr_backend *be, cudaError_t e, const char *what) {
     cudaGetLastError();             /* clear a sticky launch error */
     return mpr__be_fail(be, e == cudaErrorMemoryAllocation ? MPR_ERR_NOMEM : MPR_ERR_DEVICE,
                         "CUDA: %s: %s", what, cudaGetErrorString(e));
 }
 
-#define CU_TRY(call, what)                                  \
+#define MPR__CU_TRY(call, what)                                  \
     do {                                                    \
-        cudaError_t cu_e_ = (call);                         \
-        if (cu_e_ != cudaSuccess) { st = cu_fail(be, cu_e_, what); goto fail; } \
+        cudaError_t mpr__cu_e_ = (call);                         \
+        if (mpr__cu_e_ != cudaSuccess) { st = mpr__cu_fail(be, mpr__cu_e_, what); goto fail; } \
     } while (0)
 
 /* (Re)allocates a device buffer to hold at least `bytes`; contents are
  * not kept. */
-static mpr_status cu_reserve(mpr_backend *be, void **p, size_t *cap, size_t bytes, size_t unit,
+static mpr_status mpr__cu_reserve(mpr_backend *be, void **p, size_t *cap, size_t bytes, size_t unit,
                              const char *what) {
     if (*cap * unit >= bytes && *p) return MPR_OK;
     if (*p) cudaFree(*p);
@@ -115,7 +115,7 @@ static mpr_status cu_reserve(mpr_backend *be, void **p, size_t *cap, size_t byte
     return MPR_OK;
 }
 
-static mpr_status cu_reserve_host(mpr_backend *be, cu_ctx *c, size_t bytes) {
+static mpr_status mpr__cu_reserve_host(mpr_backend *be, mpr__cu_ctx *c, size_t bytes) {
     if (c->stage_cap >= bytes && c->h_stage) return MPR_OK;
     if (c->h_stage) cudaFreeHost(c->h_stage);
     c->h_stage = NULL;
@@ -132,26 +132,26 @@ static mpr_status cu_reserve_host(mpr_backend *be, cu_ctx *c, size_t bytes) {
 }
 
 /* One clause of the root tape in SSA form (upload only). */
-struct cu_ssa {
+struct mpr__cu_ssa {
     uint32_t op, a, b, orig;
 };
 
-static_assert(sizeof(cu_counters) <= 256, "counters fit the staging header");
+static_assert(sizeof(mpr__cu_counters) <= 256, "counters fit the staging header");
 
-static void cu_drop_tape(cu_ctx *c) {
+static void mpr__cu_drop_tape(mpr__cu_ctx *c) {
     cudaFree(c->d_consts);
     c->d_consts = NULL;
-    free(c->h_root);
+    mpr__free(c->h_root);
     c->h_root = NULL;
     c->have_tape = 0;
 }
 
-static void cu_free(mpr_backend *be) {
-    cu_ctx *c = (cu_ctx *)be->ctx;
+static void mpr__cu_free(mpr_backend *be) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
     if (!c) return;
     cudaSetDevice(c->dev);
     if (c->stream) cudaStreamSynchronize(c->stream);
-    cu_drop_tape(c);
+    mpr__cu_drop_tape(c);
     cudaFree(c->d_pool); cudaFree(c->d_ctr); cudaFree(c->d_chw);
     cudaFree(c->d_l0val); cudaFree(c->d_l0st);
     cudaFree(c->d_bits); cudaFree(c->d_hm); cudaFree(c->d_img);
@@ -161,11 +161,11 @@ static void cu_free(mpr_backend *be) {
     if (c->ev1) cudaEventDestroy(c->ev1);
     if (c->stream) cudaStreamDestroy(c->stream);
     cudaGetLastError();
-    free(c);
+    mpr__free(c);
     be->ctx = NULL;
 }
 
-static size_t cu_env_size(const char *name, size_t dflt) {
+static size_t mpr__cu_env_size(const char *name, size_t dflt) {
     const char *s = getenv(name);
     if (!s || !*s) return dflt;
     char *end;
@@ -173,7 +173,7 @@ static size_t cu_env_size(const char *name, size_t dflt) {
     return (*end || v == 0) ? dflt : (size_t)v;
 }
 
-static mpr_status cu_init(mpr_backend *be, int device) {
+static mpr_status mpr__cu_init(mpr_backend *be, int device) {
     mpr_status st = MPR_OK;
     int count = 0;
     cudaError_t e = cudaGetDeviceCount(&count);
@@ -187,45 +187,45 @@ static mpr_status cu_init(mpr_backend *be, int device) {
         return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: device %d asked for, %d present", dev, count);
     cudaDeviceProp prop;
     e = cudaGetDeviceProperties(&prop, dev);
-    if (e != cudaSuccess) return cu_fail(be, e, "cudaGetDeviceProperties");
+    if (e != cudaSuccess) return mpr__cu_fail(be, e, "cudaGetDeviceProperties");
     if (prop.major < 9)
         return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: device %d (%s) is compute capability "
                             "%d.%d; this build has code for 9.0 and later", dev, prop.name,
                             prop.major, prop.minor);
-    cu_ctx *c = (cu_ctx *)calloc(1, sizeof *c);
+    mpr__cu_ctx *c = (mpr__cu_ctx *)mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
     be->ctx = c;
     c->dev = dev;
     c->nsm = prop.multiProcessorCount;
     c->smem_optin = prop.sharedMemPerBlockOptin;
     snprintf(c->devname, sizeof c->devname, "%.127s", prop.name);
-    c->pool_init = cu_env_size("MPR_CUDA_POOL_BYTES", CU_POOL_DEFAULT) / sizeof(uint2);
+    c->pool_init = mpr__cu_env_size("MPR_CUDA_POOL_BYTES", MPR__CU_POOL_DEFAULT) / sizeof(uint2);
     if (c->pool_init < 1) c->pool_init = 1;
     const char *fx = getenv("MPR_CUDA_POOL_FIXED");
     c->pool_fixed = fx && *fx && *fx != '0';
     /* The warp-per-child level pays off only where a thread per child
      * would leave the GPU idle: small images with long tapes. */
-    c->wave_min = (uint32_t)cu_env_size("MPR_CUDA_WAVE_MIN", 128);
-    c->wave_tiles = (uint32_t)cu_env_size("MPR_CUDA_WAVE_TILES", 64);
+    c->wave_min = (uint32_t)mpr__cu_env_size("MPR_CUDA_WAVE_MIN", 128);
+    c->wave_tiles = (uint32_t)mpr__cu_env_size("MPR_CUDA_WAVE_TILES", 64);
     for (int b = 0; b < 256; b++) {
         uint64_t v = 0;
         for (int i = 0; i < 8; i++)
             if (b & (1 << i)) v |= (uint64_t)0xff << (8 * i);
         c->lut[b] = v;   /* little-endian: byte i of v is pixel i */
     }
-    CU_TRY(cudaSetDevice(dev), "cudaSetDevice");
-    CU_TRY(cudaStreamCreateWithFlags(&c->stream, cudaStreamNonBlocking), "cudaStreamCreate");
-    CU_TRY(cudaEventCreate(&c->ev0), "cudaEventCreate");
-    CU_TRY(cudaEventCreate(&c->ev1), "cudaEventCreate");
-    CU_TRY(cudaMalloc((void **)&c->d_ctr, sizeof(cu_counters)), "allocating counters");
+    MPR__CU_TRY(cudaSetDevice(dev), "cudaSetDevice");
+    MPR__CU_TRY(cudaStreamCreateWithFlags(&c->stream, cudaStreamNonBlocking), "cudaStreamCreate");
+    MPR__CU_TRY(cudaEventCreate(&c->ev0), "cudaEventCreate");
+    MPR__CU_TRY(cudaEventCreate(&c->ev1), "cudaEventCreate");
+    MPR__CU_TRY(cudaMalloc((void **)&c->d_ctr, sizeof(mpr__cu_counters)), "allocating counters");
     {
-        const void *ks[] = {(const void *)cu_k_root<1>, (const void *)cu_k_root<0>,
-                            (const void *)cu_k_tiles<1>, (const void *)cu_k_tiles<0>,
-                            (const void *)cu_k_wtiles<1>, (const void *)cu_k_wtiles<0>,
-                            (const void *)cu_k_points, (const void *)cu_k_merge,
-                            (const void *)cu_k_brute2d, (const void *)cu_k_brute3d};
+        const void *ks[] = {(const void *)mpr__cu_k_root<1>, (const void *)mpr__cu_k_root<0>,
+                            (const void *)mpr__cu_k_tiles<1>, (const void *)mpr__cu_k_tiles<0>,
+                            (const void *)mpr__cu_k_wtiles<1>, (const void *)mpr__cu_k_wtiles<0>,
+                            (const void *)mpr__cu_k_points, (const void *)mpr__cu_k_merge,
+                            (const void *)mpr__cu_k_brute2d, (const void *)mpr__cu_k_brute3d};
         for (size_t k = 0; k < sizeof ks / sizeof *ks; k++)
-            CU_TRY(cudaFuncSetAttribute(ks[k], cudaFuncAttributeMaxDynamicSharedMemorySize,
+            MPR__CU_TRY(cudaFuncSetAttribute(ks[k], cudaFuncAttributeMaxDynamicSharedMemorySize,
                                         (int)c->smem_optin - 1024),
                    "cudaFuncSetAttribute");
     }
@@ -234,22 +234,22 @@ static mpr_status cu_init(mpr_backend *be, int device) {
              (double)prop.totalGlobalMem / (1024.0 * 1024.0 * 1024.0));
     return MPR_OK;
 fail:
-    cu_free(be);
+    mpr__cu_free(be);
     return st;
 }
 
 /* ---- upload: the root tape in device format, and its SSA waves ------- */
 
-static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
-    cu_ctx *c = (cu_ctx *)be->ctx;
+static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
     const mpr__tape *t = mpr__tape_get(tape);
     mpr_status st = MPR_OK;
     uint32_t n = t->n_clauses;
     uint32_t *writer = NULL, *depth = NULL, *o2p = NULL, *woff = NULL, *fill = NULL;
-    cu_ssa *ssa = NULL;
+    mpr__cu_ssa *ssa = NULL;
     cudaSetDevice(c->dev);
     cudaStreamSynchronize(c->stream);
-    cu_drop_tape(c);
+    mpr__cu_drop_tape(c);
     if (t->n_slots > 32767 || t->n_consts > 65535 || n > 0x7ffffff0u)
         return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: tape too large (%u slots, %u constants, %u "
                             "clauses; the device format holds 32767 slots and 65535 constants)",
@@ -265,11 +265,11 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
                             "the slots of 64 tiles in %zu bytes of shared memory, enough for about "
                             "%zu", nslots, lim, lim / (8 * 64 + 8));
 
-    c->h_root = (uint2 *)malloc((size_t)(n + 1) * sizeof(uint2));
-    writer = (uint32_t *)malloc(nslots * sizeof *writer);
-    depth = (uint32_t *)malloc((n ? n : 1) * sizeof *depth);
-    o2p = (uint32_t *)malloc((n ? n : 1) * sizeof *o2p);
-    ssa = (cu_ssa *)malloc((n ? n : 1) * sizeof *ssa);
+    c->h_root = (uint2 *)mpr__malloc((size_t)(n + 1) * sizeof(uint2));
+    writer = (uint32_t *)mpr__malloc(nslots * sizeof *writer);
+    depth = (uint32_t *)mpr__malloc((n ? n : 1) * sizeof *depth);
+    o2p = (uint32_t *)mpr__malloc((n ? n : 1) * sizeof *o2p);
+    ssa = (mpr__cu_ssa *)mpr__malloc((n ? n : 1) * sizeof *ssa);
     if (!c->h_root || !writer || !depth || !o2p || !ssa) {
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape");
         goto fail;
@@ -280,14 +280,14 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
         for (uint32_t s = 0; s < nslots; s++) writer[s] = NOWR;
         uint32_t maxd = 0, nmm = 0;
         for (uint32_t i = 0; i < n; i++) {
-            const mpr_clause *cl = &t->clauses[i];
+            const mpr__clause *cl = &t->clauses[i];
             int binary = mpr_op_arity(cl->op) == 2;
-            uint32_t ref[2] = {CU_REF_NONE, CU_REF_NONE};
+            uint32_t ref[2] = {MPR__CU_REF_NONE, MPR__CU_REF_NONE};
             uint32_t d = 0;
             for (int k = 0; k < 1 + binary; k++) {
                 uint32_t v = k ? cl->b : cl->a;
-                int isc = (cl->flags & (k ? MPR_ARG_B_CONST : MPR_ARG_A_CONST)) != 0;
-                if (isc) { ref[k] = CU_REF_CONST | v; continue; }
+                int isc = (cl->flags & (k ? MPR__ARG_B_CONST : MPR__ARG_A_CONST)) != 0;
+                if (isc) { ref[k] = MPR__CU_REF_CONST | v; continue; }
                 if (v >= nslots) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: clause %u reads slot %u of %u", i, v, nslots); goto fail; }
                 if (writer[v] == NOWR) {
                     if (v >= 3) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: clause %u reads unwritten slot %u", i, v); goto fail; }
@@ -307,39 +307,39 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
             c->h_root[1 + i].y = (cl->a & 0xffffu) | ((binary ? cl->b & 0xffffu : 0u) << 16);
         }
         uint32_t nw = n ? maxd + 1 : 0;
-        woff = (uint32_t *)calloc(nw + 2, sizeof *woff);
-        fill = (uint32_t *)calloc(nw + 1, sizeof *fill);
+        woff = (uint32_t *)mpr__calloc(nw + 2, sizeof *woff);
+        fill = (uint32_t *)mpr__calloc(nw + 1, sizeof *fill);
         if (!woff || !fill) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape"); goto fail; }
         for (uint32_t i = 0; i < n; i++) woff[depth[i] + 1]++;
         uint32_t maxw = 0;
         for (uint32_t w = 0; w < nw; w++) { if (woff[w + 1] > maxw) maxw = woff[w + 1]; woff[w + 1] += woff[w]; }
         for (uint32_t i = 0; i < n; i++) o2p[i] = woff[depth[i]] + fill[depth[i]]++;
         /* Permute into wave order and map producer references. */
-        cu_ssa *perm = (cu_ssa *)malloc((n ? n : 1) * sizeof *perm);
+        mpr__cu_ssa *perm = (mpr__cu_ssa *)mpr__malloc((n ? n : 1) * sizeof *perm);
         if (!perm) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape"); goto fail; }
         for (uint32_t i = 0; i < n; i++) {
-            cu_ssa s = ssa[i];
-            if (s.a >= 3 && !(s.a & CU_REF_CONST)) s.a = 3 + o2p[s.a - 3];
-            if (s.b >= 3 && !(s.b & CU_REF_CONST)) s.b = 3 + o2p[s.b - 3];
+            mpr__cu_ssa s = ssa[i];
+            if (s.a >= 3 && !(s.a & MPR__CU_REF_CONST)) s.a = 3 + o2p[s.a - 3];
+            if (s.b >= 3 && !(s.b & MPR__CU_REF_CONST)) s.b = 3 + o2p[s.b - 3];
             perm[o2p[i]] = s;
         }
-        free(ssa);
+        mpr__free(ssa);
         ssa = perm;
         /* The result. */
         uint32_t rref;
-        if (t->out_is_const) rref = CU_REF_CONST | t->out;
+        if (t->out_is_const) rref = MPR__CU_REF_CONST | t->out;
         else if (t->out < nslots && writer[t->out] != NOWR) rref = 3 + o2p[writer[t->out]];
         else if (t->out < 3) rref = t->out;
         else { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: tape result is unwritten slot %u", t->out); goto fail; }
         c->h_root[0].x = n;
-        c->h_root[0].y = (t->out_is_const ? (CU_OUT_CONST | t->out) : t->out) | (nslots << 16);
+        c->h_root[0].y = (t->out_is_const ? (MPR__CU_OUT_CONST | t->out) : t->out) | (nslots << 16);
         c->nclauses = n; c->nslots = nslots; c->nconsts = t->n_consts; c->nmm = nmm;
         c->nwaves = nw; c->maxwidth = maxw; c->root_out = c->h_root[0].y;
         /* The wave tape behind the slot tape (format in cuda-kernels.cuh). */
-        size_t wcells = cu_wt_cells(n, nw);
+        size_t wcells = mpr__cu_wt_cells(n, nw);
         c->root_cells = (size_t)n + 1 + wcells;
         if (c->root_cells > 0x7fffffffu) { st = mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: tape too large"); goto fail; }
-        uint2 *grown = (uint2 *)realloc(c->h_root, c->root_cells * sizeof(uint2));
+        uint2 *grown = (uint2 *)mpr__realloc(c->h_root, c->root_cells * sizeof(uint2));
         if (!grown) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory converting a tape"); goto fail; }
         c->h_root = grown;
         uint2 *w = c->h_root + n + 1;
@@ -355,9 +355,9 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
         memcpy(ent + 2 * (size_t)n, o2p, n * sizeof(uint32_t));
 
         size_t nc = t->n_consts ? t->n_consts : 1;
-        CU_TRY(cudaMalloc((void **)&c->d_consts, nc * sizeof(float)), "allocating constants");
+        MPR__CU_TRY(cudaMalloc((void **)&c->d_consts, nc * sizeof(float)), "allocating constants");
         if (t->n_consts)
-            CU_TRY(cudaMemcpy(c->d_consts, t->consts, t->n_consts * sizeof(float), cudaMemcpyHostToDevice), "uploading constants");
+            MPR__CU_TRY(cudaMemcpy(c->d_consts, t->consts, t->n_consts * sizeof(float), cudaMemcpyHostToDevice), "uploading constants");
     }
     {
         /* Level 0: a block per tile, enough threads for the widest wave. */
@@ -380,9 +380,9 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
         size_t cap = c->pool_init > need * 2 ? c->pool_init : need * 2;
         if (cap > 0xfffffff0u) cap = 0xfffffff0u;
         if (!c->d_pool || c->pool_cap < need) {
-            if ((st = cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2), sizeof(uint2), "the tape pool"))) goto fail;
+            if ((st = mpr__cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2), sizeof(uint2), "the tape pool"))) goto fail;
         }
-        CU_TRY(cudaMemcpy(c->d_pool, c->h_root, need * sizeof(uint2), cudaMemcpyHostToDevice), "uploading the tape");
+        MPR__CU_TRY(cudaMemcpy(c->d_pool, c->h_root, need * sizeof(uint2), cudaMemcpyHostToDevice), "uploading the tape");
     }
     {
         /* First frames route every long tile to the warp level; later
@@ -394,24 +394,24 @@ static mpr_status cu_upload(mpr_backend *be, const mpr_tape *tape) {
     }
     c->have_tape = 1;
     be->tape_serial = tape->serial;
-    free(writer); free(depth); free(o2p); free(ssa); free(woff); free(fill);
+    mpr__free(writer); mpr__free(depth); mpr__free(o2p); mpr__free(ssa); mpr__free(woff); mpr__free(fill);
     return MPR_OK;
 fail:
-    free(writer); free(depth); free(o2p); free(ssa); free(woff); free(fill);
-    cu_drop_tape(c);
+    mpr__free(writer); mpr__free(depth); mpr__free(o2p); mpr__free(ssa); mpr__free(woff); mpr__free(fill);
+    mpr__cu_drop_tape(c);
     return st;
 }
 
 /* ---- rendering ------------------------------------------------------- */
 
-static uint32_t cu_grid(const cu_ctx *c, int occ, size_t bound) {
+static uint32_t mpr__cu_grid(const mpr__cu_ctx *c, int occ, size_t bound) {
     size_t g = (size_t)occ * c->nsm;
     if (g > bound) g = bound;
     return g ? (uint32_t)g : 1;
 }
 
 /* Grows the pool to hold `need` cells (keeping the root tape). */
-static mpr_status cu_grow_pool(mpr_backend *be, cu_ctx *c, size_t need) {
+static mpr_status mpr__cu_grow_pool(mpr_backend *be, mpr__cu_ctx *c, size_t need) {
     if (c->pool_fixed)
         return mpr__be_fail(be, MPR_ERR_LIMIT, "CUDA: the tape pool of %zu bytes is exhausted "
                             "(this frame needs at least %zu; MPR_CUDA_POOL_FIXED forbids growing it)",
@@ -423,16 +423,16 @@ static mpr_status cu_grow_pool(mpr_backend *be, cu_ctx *c, size_t need) {
                             "than the pool's limit of 32 GiB", need * sizeof(uint2));
     cudaFree(c->d_pool);
     c->d_pool = NULL; c->pool_cap = 0;
-    mpr_status st = cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2),
+    mpr_status st = mpr__cu_reserve(be, (void **)&c->d_pool, &c->pool_cap, cap * sizeof(uint2),
                                sizeof(uint2), "the tape pool");
     if (st) return st;
     cudaError_t e = cudaMemcpy(c->d_pool, c->h_root, c->root_cells * sizeof(uint2),
                                cudaMemcpyHostToDevice);
-    if (e != cudaSuccess) return cu_fail(be, e, "uploading the tape");
+    if (e != cudaSuccess) return mpr__cu_fail(be, e, "uploading the tape");
     return MPR_OK;
 }
 
-static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const mpr_view *v,
+static void mpr__cu_params_init(mpr__cu_ctx *c, mpr__cu_params *P, const mpr__xform *xf, const mpr_view *v,
                            const mpr_render_params *params, int is3d) {
     memset(P, 0, sizeof *P);
     P->xf = *xf;
@@ -458,40 +458,40 @@ static void cu_params_init(cu_ctx *c, cu_params *P, const mpr__xform *xf, const 
 
 /* Shared memory and occupancy of the per-thread kernels for slot arrays
  * of `ns` slots (recomputed when the bound changes). */
-static mpr_status cu_shapes(mpr_backend *be, cu_ctx *c, uint32_t ns) {
+static mpr_status mpr__cu_shapes(mpr_backend *be, mpr__cu_ctx *c, uint32_t ns) {
     c->smem_tiles = (size_t)ns * 8 * 64 + (size_t)(ns + 31) / 32 * 4 * 64;
     c->smem_points = (size_t)ns * 4 * 64;
     c->smem_merge = (size_t)ns * 16 * 32;
     if (c->occ_bound == ns) return MPR_OK;
     int o;
     cudaError_t e;
-    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<1>, 64, c->smem_tiles))) return cu_fail(be, e, "occupancy");
+    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, mpr__cu_k_tiles<1>, 64, c->smem_tiles))) return mpr__cu_fail(be, e, "occupancy");
     c->occ_tiles[1] = o > 0 ? o : 1;
-    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_tiles<0>, 64, c->smem_tiles))) return cu_fail(be, e, "occupancy");
+    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, mpr__cu_k_tiles<0>, 64, c->smem_tiles))) return mpr__cu_fail(be, e, "occupancy");
     c->occ_tiles[0] = o > 0 ? o : 1;
-    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_points, 64, c->smem_points))) return cu_fail(be, e, "occupancy");
+    if ((e = cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, mpr__cu_k_points, 64, c->smem_points))) return mpr__cu_fail(be, e, "occupancy");
     c->occ_points = o > 0 ? o : 1;
     c->occ_bound = ns;
     return MPR_OK;
 }
 
 /* Buffers every frame needs: lists, choice scratch, level-0 scratch. */
-static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uint32_t *grid0,
+static mpr_status mpr__cu_frame_buffers(mpr_backend *be, mpr__cu_ctx *c, mpr__cu_params *P, uint32_t *grid0,
                                    uint32_t *grid_t, int S) {
     mpr_status st;
     uint32_t ntiles = P->tiles_x * P->tiles_y * P->tiles_z;
     P->nslots = P->nslots == c->nslots ? c->nslots : c->slot_bound;
     P->nlive = (P->nslots + 31) / 32;
-    if ((st = cu_shapes(be, c, P->nslots))) return st;
+    if ((st = mpr__cu_shapes(be, c, P->nslots))) return st;
     size_t want1 = ntiles, want2 = (size_t)ntiles * 64;
-    if ((st = cu_reserve(be, (void **)&c->d_list[1], &c->list_cap[1], want1 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
-    if ((st = cu_reserve(be, (void **)&c->d_list[2], &c->list_cap[2], want2 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
-    if ((st = cu_reserve(be, (void **)&c->d_list[4], &c->list_cap[4], want1 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_list[1], &c->list_cap[1], want1 * sizeof(mpr__cu_tile), sizeof(mpr__cu_tile), "a tile list"))) return st;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_list[2], &c->list_cap[2], want2 * sizeof(mpr__cu_tile), sizeof(mpr__cu_tile), "a tile list"))) return st;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_list[4], &c->list_cap[4], want1 * sizeof(mpr__cu_tile), sizeof(mpr__cu_tile), "a tile list"))) return st;
     if (P->is3d) {
         size_t want3 = ((size_t)(P->w / 4 + 1) * (P->h / 4 + 1)) * 8;
         if (want3 < 65536) want3 = 65536;
         if (c->list_cap[3] > want3) want3 = c->list_cap[3];
-        if ((st = cu_reserve(be, (void **)&c->d_list[3], &c->list_cap[3], want3 * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return st;
+        if ((st = mpr__cu_reserve(be, (void **)&c->d_list[3], &c->list_cap[3], want3 * sizeof(mpr__cu_tile), sizeof(mpr__cu_tile), "a tile list"))) return st;
     }
     for (int l = 1; l < 5; l++) {
         P->list[l] = c->d_list[l];
@@ -505,16 +505,16 @@ static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uin
     } else {
         uint32_t g = (uint32_t)c->nsm * 2;
         *grid0 = g < ntiles ? g : ntiles;
-        if ((st = cu_reserve(be, (void **)&c->d_l0val, &c->l0val_cap, (size_t)*grid0 * c->nclauses * sizeof(float2), sizeof(float2), "level-0 scratch"))) return st;
-        if ((st = cu_reserve(be, (void **)&c->d_l0st, &c->l0st_cap, (size_t)*grid0 * c->nclauses, 1, "level-0 scratch"))) return st;
+        if ((st = mpr__cu_reserve(be, (void **)&c->d_l0val, &c->l0val_cap, (size_t)*grid0 * c->nclauses * sizeof(float2), sizeof(float2), "level-0 scratch"))) return st;
+        if ((st = mpr__cu_reserve(be, (void **)&c->d_l0st, &c->l0st_cap, (size_t)*grid0 * c->nclauses, 1, "level-0 scratch"))) return st;
         P->l0_val = c->d_l0val;
         P->l0_st = c->d_l0st;
     }
     /* The per-tile levels loop over their lists with at most this many
      * blocks, each with its own choice scratch. */
-    *grid_t = cu_grid(c, c->occ_tiles[S], want2);
+    *grid_t = mpr__cu_grid(c, c->occ_tiles[S], want2);
     size_t words = (size_t)*grid_t * P->nchw * 64;
-    if ((st = cu_reserve(be, (void **)&c->d_chw, &c->chw_cap, words * 4, 4, "choice scratch"))) return st;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_chw, &c->chw_cap, words * 4, 4, "choice scratch"))) return st;
     P->chw = c->d_chw;
     P->pool = c->d_pool;
     P->pool_cap = (uint32_t)c->pool_cap;
@@ -523,28 +523,28 @@ static mpr_status cu_frame_buffers(mpr_backend *be, cu_ctx *c, cu_params *P, uin
 
 /* The warp-per-child level: shared memory for 4 warps of wave_cap
  * entries; occupancy recomputed when wave_cap changes. */
-static mpr_status cu_launch_wtiles(mpr_backend *be, cu_ctx *c, const cu_params *P, int S) {
+static mpr_status mpr__cu_launch_wtiles(mpr_backend *be, mpr__cu_ctx *c, const mpr__cu_params *P, int S) {
     size_t smem = 4 * (size_t)c->wave_cap * (sizeof(float2) + 1) +
                   4 * (((size_t)3 * c->nslots + 8) & ~(size_t)7);
     if (c->occ_wcap != c->wave_cap) {
         int o = 0;
-        cudaError_t e = S ? cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_wtiles<1>, 128, smem)
-                          : cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, cu_k_wtiles<0>, 128, smem);
-        if (e != cudaSuccess) return cu_fail(be, e, "occupancy");
+        cudaError_t e = S ? cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, mpr__cu_k_wtiles<1>, 128, smem)
+                          : cudaOccupancyMaxActiveBlocksPerMultiprocessor(&o, mpr__cu_k_wtiles<0>, 128, smem);
+        if (e != cudaSuccess) return mpr__cu_fail(be, e, "occupancy");
         c->occ_wtiles = o > 0 ? o : 1;
         c->occ_wcap = c->wave_cap;
     }
     /* Children of at most cap[4] tiles, four a block. */
-    uint32_t g = cu_grid(c, c->occ_wtiles, ((size_t)P->cap[4] * 64 + 3) / 4);
-    if (S) cu_k_wtiles<1><<<g, 128, smem, c->stream>>>(*P);
-    else cu_k_wtiles<0><<<g, 128, smem, c->stream>>>(*P);
+    uint32_t g = mpr__cu_grid(c, c->occ_wtiles, ((size_t)P->cap[4] * 64 + 3) / 4);
+    if (S) mpr__cu_k_wtiles<1><<<g, 128, smem, c->stream>>>(*P);
+    else mpr__cu_k_wtiles<0><<<g, 128, smem, c->stream>>>(*P);
     cudaError_t e = cudaGetLastError();
-    return e == cudaSuccess ? MPR_OK : cu_fail(be, e, "launching the warp-per-child level");
+    return e == cudaSuccess ? MPR_OK : mpr__cu_fail(be, e, "launching the warp-per-child level");
 }
 
 /* After a frame: overflow means grow and render again. Returns 1 to
  * retry, 0 if done, -1 with the status in *st on failure. */
-static int cu_check_overflow(mpr_backend *be, cu_ctx *c, const cu_counters *h, mpr_status *st) {
+static int mpr__cu_check_overflow(mpr_backend *be, mpr__cu_ctx *c, const mpr__cu_counters *h, mpr_status *st) {
     /* Slot arrays for the tapes this scene makes (a little headroom). */
     uint32_t b = (h->max_slots + 4) & ~3u;
     if (b < 4) b = 4;
@@ -557,24 +557,24 @@ static int cu_check_overflow(mpr_backend *be, cu_ctx *c, const cu_counters *h, m
         if (h->max_slots) c->slot_bound = b;
         return 0;
     }
-    if (h->overflow & CU_OVF_SLOTS) c->slot_bound = b > c->slot_bound ? b : c->nslots;
-    if (h->overflow & CU_OVF_POOL) {
+    if (h->overflow & MPR__CU_OVF_SLOTS) c->slot_bound = b > c->slot_bound ? b : c->nslots;
+    if (h->overflow & MPR__CU_OVF_POOL) {
         size_t need = c->root_cells + h->pool_top;
-        if ((*st = cu_grow_pool(be, c, need))) return -1;
+        if ((*st = mpr__cu_grow_pool(be, c, need))) return -1;
     }
-    if (h->overflow & CU_OVF_LIST) {
+    if (h->overflow & MPR__CU_OVF_LIST) {
         for (int l = 1; l < 5; l++) {
             if (h->n[l] <= c->list_cap[l]) continue;
             size_t want = c->list_cap[l] * 2 > (size_t)h->n[l] * 5 / 4 ? c->list_cap[l] * 2 : (size_t)h->n[l] * 5 / 4;
             cudaFree(c->d_list[l]);
             c->d_list[l] = NULL; c->list_cap[l] = 0;
-            if ((*st = cu_reserve(be, (void **)&c->d_list[l], &c->list_cap[l], want * sizeof(cu_tile), sizeof(cu_tile), "a tile list"))) return -1;
+            if ((*st = mpr__cu_reserve(be, (void **)&c->d_list[l], &c->list_cap[l], want * sizeof(mpr__cu_tile), sizeof(mpr__cu_tile), "a tile list"))) return -1;
         }
     }
     return 1;
 }
 
-static void cu_fill_stats(const cu_ctx *c, const cu_counters *h, const mpr_view *v, int is3d,
+static void mpr__cu_fill_stats(const mpr__cu_ctx *c, const mpr__cu_counters *h, const mpr_view *v, int is3d,
                           float ms, mpr_stats *s) {
     if (!s) return;
     memset(s, 0, sizeof *s);
@@ -595,12 +595,12 @@ static void cu_fill_stats(const cu_ctx *c, const cu_counters *h, const mpr_view 
     s->device_ms = ms;
 }
 
-static mpr_status cu_check_tape(mpr_backend *be, cu_ctx *c, const mpr_tape *tape,
+static mpr_status mpr__cu_check_tape(mpr_backend *be, mpr__cu_ctx *c, const mpr_tape *tape,
                                 const mpr_render_params *params) {
     if (params->precision == MPR_PRECISION_F64)
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "CUDA: no f64 mode (use sound or fast)");
     if (!c->have_tape || be->tape_serial != tape->serial) {
-        mpr_status st = cu_upload(be, tape);
+        mpr_status st = mpr__cu_upload(be, tape);
         if (st) return st;
     }
     return MPR_OK;
@@ -609,16 +609,16 @@ static mpr_status cu_check_tape(mpr_backend *be, cu_ctx *c, const mpr_tape *tape
 /* Copying results into the caller's images is host memory bandwidth
  * bound (16 MB for a 4096^2 mask); large images are split into bands of
  * rows over a few threads. */
-typedef struct cu_out {
-    const cu_ctx *c;
+typedef struct mpr__cu_out {
+    const mpr__cu_ctx *c;
     const uint8_t *src;            /* staging: mask bits or tight images */
     size_t pitch;                  /* mask: bytes per bit row */
     uint32_t w, h, r0, r1;
     mpr_image *mask, *depth, *normals, *shaded;
     size_t off_d, off_n, off_s;
-} cu_out;
+} mpr__cu_out;
 
-static void cu_out_rows(const cu_out *o) {
+static void mpr__cu_out_rows(const mpr__cu_out *o) {
     const uint32_t w = o->w, h = o->h;
     for (uint32_t r = o->r0; r < o->r1; r++) {
         if (o->mask) {
@@ -643,21 +643,21 @@ static void cu_out_rows(const cu_out *o) {
     }
 }
 
-static void *cu_out_main(void *arg) {
-    cu_out_rows((const cu_out *)arg);
+static void *mpr__cu_out_main(void *arg) {
+    mpr__cu_out_rows((const mpr__cu_out *)arg);
     return NULL;
 }
 
 /* Writes all rows; `bytes` is what lands in the caller's images. */
-static void cu_out_all(const cu_out *o, size_t bytes) {
+static void mpr__cu_out_all(const mpr__cu_out *o, size_t bytes) {
     enum { MAXT = 8 };
     long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
     unsigned nt = (unsigned)(bytes >> 21);            /* a thread per 2 MB */
     if (nt > MAXT) nt = MAXT;
     if (ncpu > 0 && nt > (unsigned)ncpu) nt = (unsigned)ncpu;
     if (nt > o->h) nt = o->h;
-    if (nt < 2) { cu_out_rows(o); return; }
-    cu_out part[MAXT];
+    if (nt < 2) { mpr__cu_out_rows(o); return; }
+    mpr__cu_out part[MAXT];
     pthread_t th[MAXT];
     int started[MAXT] = {0};
     for (unsigned t = 0; t < nt; t++) {
@@ -665,97 +665,97 @@ static void cu_out_all(const cu_out *o, size_t bytes) {
         part[t].r0 = (uint32_t)((uint64_t)o->h * t / nt);
         part[t].r1 = (uint32_t)((uint64_t)o->h * (t + 1) / nt);
         /* Band 0 runs here; a band whose thread cannot start runs here too. */
-        if (t > 0) started[t] = pthread_create(&th[t], NULL, cu_out_main, &part[t]) == 0;
+        if (t > 0) started[t] = pthread_create(&th[t], NULL, mpr__cu_out_main, &part[t]) == 0;
     }
-    cu_out_rows(&part[0]);
+    mpr__cu_out_rows(&part[0]);
     for (unsigned t = 1; t < nt; t++) {
         if (started[t]) pthread_join(th[t], NULL);
-        else cu_out_rows(&part[t]);
+        else mpr__cu_out_rows(&part[t]);
     }
 }
 
-static mpr_status cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+static mpr_status mpr__cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
                                const mpr_view *view, const mpr_render_params *params,
                                mpr_image *mask) {
-    cu_ctx *c = (cu_ctx *)be->ctx;
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
     mpr_status st = MPR_OK;
-    cu_params P;
+    mpr__cu_params P;
     uint32_t grid0 = 0, gridt = 0;
     const int S = params->precision != MPR_PRECISION_FAST;
     size_t bits_bytes, mask_bytes;
-    const cu_counters *hc;
+    const mpr__cu_counters *hc;
     float ms = 0.0f;
     cudaSetDevice(c->dev);
-    if ((st = cu_check_tape(be, c, tape, params))) return st;
-    cu_params_init(c, &P, xf, view, params, 0);
+    if ((st = mpr__cu_check_tape(be, c, tape, params))) return st;
+    mpr__cu_params_init(c, &P, xf, view, params, 0);
     P.pitch = P.tiles_x * 8;
     bits_bytes = (size_t)P.pitch * P.tiles_y * 64;
     mask_bytes = (size_t)P.pitch * P.h;
-    if ((st = cu_reserve(be, (void **)&c->d_bits, &c->bits_cap, bits_bytes, 1, "the mask"))) goto fail;
-    if ((st = cu_reserve_host(be, c, 256 + mask_bytes))) goto fail;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_bits, &c->bits_cap, bits_bytes, 1, "the mask"))) goto fail;
+    if ((st = mpr__cu_reserve_host(be, c, 256 + mask_bytes))) goto fail;
     for (int attempt = 0;; attempt++) {
-        if ((st = cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
+        if ((st = mpr__cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
         P.bits = c->d_bits;
-        CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
-        CU_TRY(cudaMemsetAsync(c->d_ctr, 0, sizeof(cu_counters), c->stream), "cudaMemsetAsync");
+        MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+        MPR__CU_TRY(cudaMemsetAsync(c->d_ctr, 0, sizeof(mpr__cu_counters), c->stream), "cudaMemsetAsync");
         if (params->brute) {
             dim3 g((P.w + 31) / 32, (P.h + 3) / 4);
-            cu_k_brute2d<<<g, 128, c->smem_brute, c->stream>>>(P);
+            mpr__cu_k_brute2d<<<g, 128, c->smem_brute, c->stream>>>(P);
         } else {
             /* 2D has few root tiles: as many threads as the widest wave;
              * 3D has many, so more blocks a multiprocessor instead. */
             const uint32_t th0 = P.is3d && c->root_threads > 256 ? 256 : c->root_threads;
-            if (S) cu_k_root<1><<<grid0, th0, c->smem_root, c->stream>>>(P);
-            else cu_k_root<0><<<grid0, th0, c->smem_root, c->stream>>>(P);
-            CU_TRY(cudaGetLastError(), "launching the root tiles");
+            if (S) mpr__cu_k_root<1><<<grid0, th0, c->smem_root, c->stream>>>(P);
+            else mpr__cu_k_root<0><<<grid0, th0, c->smem_root, c->stream>>>(P);
+            MPR__CU_TRY(cudaGetLastError(), "launching the root tiles");
             uint32_t g1 = gridt < P.cap[1] ? gridt : P.cap[1];
-            if (S) cu_k_tiles<1><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
-            else cu_k_tiles<0><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
-            CU_TRY(cudaGetLastError(), "launching the subtiles");
-            if ((st = cu_launch_wtiles(be, c, &P, S))) goto fail;
-            uint32_t gp = cu_grid(c, c->occ_points, P.cap[2]);
-            cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 2);
+            if (S) mpr__cu_k_tiles<1><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
+            else mpr__cu_k_tiles<0><<<g1, 64, c->smem_tiles, c->stream>>>(P, 1);
+            MPR__CU_TRY(cudaGetLastError(), "launching the subtiles");
+            if ((st = mpr__cu_launch_wtiles(be, c, &P, S))) goto fail;
+            uint32_t gp = mpr__cu_grid(c, c->occ_points, P.cap[2]);
+            mpr__cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 2);
         }
-        CU_TRY(cudaGetLastError(), "launching the pixels");
-        CU_TRY(cudaMemcpyAsync(c->h_stage, c->d_ctr, sizeof(cu_counters), cudaMemcpyDeviceToHost, c->stream), "copying counters");
-        CU_TRY(cudaMemcpyAsync(c->h_stage + 256, c->d_bits, mask_bytes, cudaMemcpyDeviceToHost, c->stream), "copying the mask");
-        CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
-        CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
-        hc = (const cu_counters *)c->h_stage;
-        int r = cu_check_overflow(be, c, hc, &st);
+        MPR__CU_TRY(cudaGetLastError(), "launching the pixels");
+        MPR__CU_TRY(cudaMemcpyAsync(c->h_stage, c->d_ctr, sizeof(mpr__cu_counters), cudaMemcpyDeviceToHost, c->stream), "copying counters");
+        MPR__CU_TRY(cudaMemcpyAsync(c->h_stage + 256, c->d_bits, mask_bytes, cudaMemcpyDeviceToHost, c->stream), "copying the mask");
+        MPR__CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
+        MPR__CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
+        hc = (const mpr__cu_counters *)c->h_stage;
+        int r = mpr__cu_check_overflow(be, c, hc, &st);
         if (r < 0) goto fail;
         if (r == 0) break;
         if (attempt >= 8) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1); goto fail; }
     }
     cudaEventElapsedTime(&ms, c->ev0, c->ev1);
     {
-        cu_out o;
+        mpr__cu_out o;
         memset(&o, 0, sizeof o);
         o.c = c; o.src = c->h_stage + 256; o.pitch = P.pitch;
         o.w = P.w; o.h = P.h; o.r0 = 0; o.r1 = P.h;
         o.mask = mask;
-        cu_out_all(&o, (size_t)P.w * P.h);
+        mpr__cu_out_all(&o, (size_t)P.w * P.h);
     }
-    cu_fill_stats(c, hc, view, 0, ms, params->stats);
+    mpr__cu_fill_stats(c, hc, view, 0, ms, params->stats);
     return MPR_OK;
 fail:
     return st;
 }
 
-static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+static mpr_status mpr__cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
                                const mpr_view *view, const mpr_render_params *params,
                                mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
-    cu_ctx *c = (cu_ctx *)be->ctx;
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
     mpr_status st = MPR_OK;
-    cu_params P;
+    mpr__cu_params P;
     uint32_t grid0 = 0, gridt = 0;
     const int S = params->precision != MPR_PRECISION_FAST;
     size_t npix, hmn[4], hm_total = 0, off_d = 0, off_n = 0, off_s = 0, img_bytes = 0;
-    const cu_counters *hc;
+    const mpr__cu_counters *hc;
     float ms = 0.0f;
     cudaSetDevice(c->dev);
-    if ((st = cu_check_tape(be, c, tape, params))) return st;
-    cu_params_init(c, &P, xf, view, params, 1);
+    if ((st = mpr__cu_check_tape(be, c, tape, params))) return st;
+    mpr__cu_params_init(c, &P, xf, view, params, 1);
     npix = (size_t)P.w * P.h;
     {
         const uint32_t sz[4] = {64, 16, 4, 1};
@@ -765,7 +765,7 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
             hm_total += hmn[l];
         }
     }
-    if ((st = cu_reserve(be, (void **)&c->d_hm, &c->hm_cap, hm_total * 8, 8, "heightmaps"))) goto fail;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_hm, &c->hm_cap, hm_total * 8, 8, "heightmaps"))) goto fail;
     {
         size_t o = 0;
         for (int l = 0; l < 4; l++) { P.hm[l] = c->d_hm + o; o += hmn[l]; }
@@ -777,8 +777,8 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
         off_s = img_bytes;
         img_bytes += (npix * (shaded->format == MPR_PIXEL_RGB8 ? 3 : 1) + 15) & ~(size_t)15;
     }
-    if ((st = cu_reserve(be, (void **)&c->d_img, &c->img_cap, img_bytes ? img_bytes : 16, 1, "output images"))) goto fail;
-    if ((st = cu_reserve_host(be, c, 256 + img_bytes))) goto fail;
+    if ((st = mpr__cu_reserve(be, (void **)&c->d_img, &c->img_cap, img_bytes ? img_bytes : 16, 1, "output images"))) goto fail;
+    if ((st = mpr__cu_reserve_host(be, c, 256 + img_bytes))) goto fail;
     P.o_depth = depth ? (uint16_t *)(c->d_img + off_d) : NULL;
     P.o_norm = normals ? c->d_img + off_n : NULL;
     P.o_shade = shaded ? c->d_img + off_s : NULL;
@@ -786,58 +786,58 @@ static mpr_status cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_
     P.want_normals = normals || shaded;
     mpr__light_dir(params, P.light);
     for (int attempt = 0;; attempt++) {
-        if ((st = cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
-        CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
-        CU_TRY(cudaMemsetAsync(c->d_ctr, 0, sizeof(cu_counters), c->stream), "cudaMemsetAsync");
-        CU_TRY(cudaMemsetAsync(c->d_hm, 0, hm_total * 8, c->stream), "cudaMemsetAsync");
+        if ((st = mpr__cu_frame_buffers(be, c, &P, &grid0, &gridt, S))) goto fail;
+        MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+        MPR__CU_TRY(cudaMemsetAsync(c->d_ctr, 0, sizeof(mpr__cu_counters), c->stream), "cudaMemsetAsync");
+        MPR__CU_TRY(cudaMemsetAsync(c->d_hm, 0, hm_total * 8, c->stream), "cudaMemsetAsync");
         if (params->brute) {
             dim3 g((P.w + 31) / 32, (P.h + 3) / 4);
-            cu_k_brute3d<<<g, 128, c->smem_brute, c->stream>>>(P);
+            mpr__cu_k_brute3d<<<g, 128, c->smem_brute, c->stream>>>(P);
         } else {
             /* 2D has few root tiles: as many threads as the widest wave;
              * 3D has many, so more blocks a multiprocessor instead. */
             const uint32_t th0 = P.is3d && c->root_threads > 256 ? 256 : c->root_threads;
-            if (S) cu_k_root<1><<<grid0, th0, c->smem_root, c->stream>>>(P);
-            else cu_k_root<0><<<grid0, th0, c->smem_root, c->stream>>>(P);
-            CU_TRY(cudaGetLastError(), "launching the root tiles");
+            if (S) mpr__cu_k_root<1><<<grid0, th0, c->smem_root, c->stream>>>(P);
+            else mpr__cu_k_root<0><<<grid0, th0, c->smem_root, c->stream>>>(P);
+            MPR__CU_TRY(cudaGetLastError(), "launching the root tiles");
             for (int lvl = 1; lvl <= 2; lvl++) {
                 uint32_t g = gridt < P.cap[lvl] ? gridt : P.cap[lvl];
-                if (S) cu_k_tiles<1><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
-                else cu_k_tiles<0><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
-                CU_TRY(cudaGetLastError(), "launching the subtiles");
-                if (lvl == 1 && (st = cu_launch_wtiles(be, c, &P, S))) goto fail;
+                if (S) mpr__cu_k_tiles<1><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
+                else mpr__cu_k_tiles<0><<<g, 64, c->smem_tiles, c->stream>>>(P, lvl);
+                MPR__CU_TRY(cudaGetLastError(), "launching the subtiles");
+                if (lvl == 1 && (st = mpr__cu_launch_wtiles(be, c, &P, S))) goto fail;
             }
-            uint32_t gp = cu_grid(c, c->occ_points, P.cap[3]);
-            cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 3);
+            uint32_t gp = mpr__cu_grid(c, c->occ_points, P.cap[3]);
+            mpr__cu_k_points<<<gp, 64, c->smem_points, c->stream>>>(P, 3);
         }
-        CU_TRY(cudaGetLastError(), "launching the voxels");
+        MPR__CU_TRY(cudaGetLastError(), "launching the voxels");
         if (img_bytes) {
             dim3 g((P.w + 7) / 8, (P.h + 3) / 4);
-            cu_k_merge<<<g, 32, P.want_normals ? c->smem_merge : 0, c->stream>>>(P);
-            CU_TRY(cudaGetLastError(), "launching the shading");
+            mpr__cu_k_merge<<<g, 32, P.want_normals ? c->smem_merge : 0, c->stream>>>(P);
+            MPR__CU_TRY(cudaGetLastError(), "launching the shading");
         }
-        CU_TRY(cudaMemcpyAsync(c->h_stage, c->d_ctr, sizeof(cu_counters), cudaMemcpyDeviceToHost, c->stream), "copying counters");
+        MPR__CU_TRY(cudaMemcpyAsync(c->h_stage, c->d_ctr, sizeof(mpr__cu_counters), cudaMemcpyDeviceToHost, c->stream), "copying counters");
         if (img_bytes)
-            CU_TRY(cudaMemcpyAsync(c->h_stage + 256, c->d_img, img_bytes, cudaMemcpyDeviceToHost, c->stream), "copying images");
-        CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
-        CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
-        hc = (const cu_counters *)c->h_stage;
-        int r = cu_check_overflow(be, c, hc, &st);
+            MPR__CU_TRY(cudaMemcpyAsync(c->h_stage + 256, c->d_img, img_bytes, cudaMemcpyDeviceToHost, c->stream), "copying images");
+        MPR__CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
+        MPR__CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
+        hc = (const mpr__cu_counters *)c->h_stage;
+        int r = mpr__cu_check_overflow(be, c, hc, &st);
         if (r < 0) goto fail;
         if (r == 0) break;
         if (attempt >= 8) { st = mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1); goto fail; }
     }
     cudaEventElapsedTime(&ms, c->ev0, c->ev1);
     {
-        cu_out o;
+        mpr__cu_out o;
         memset(&o, 0, sizeof o);
         o.c = c; o.src = c->h_stage + 256;
         o.w = P.w; o.h = P.h; o.r0 = 0; o.r1 = P.h;
         o.depth = depth; o.normals = normals; o.shaded = shaded;
         o.off_d = off_d; o.off_n = off_n; o.off_s = off_s;
-        cu_out_all(&o, img_bytes);
+        mpr__cu_out_all(&o, img_bytes);
     }
-    cu_fill_stats(c, hc, view, 1, ms, params->stats);
+    mpr__cu_fill_stats(c, hc, view, 1, ms, params->stats);
     return MPR_OK;
 fail:
     return st;
@@ -845,9 +845,9 @@ fail:
 
 extern "C" const mpr__backend_iface mpr__cuda_iface = {
     "cuda",
-    cu_init,
-    cu_free,
-    cu_upload,
-    cu_render_2d,
-    cu_render_3d,
+    mpr__cu_init,
+    mpr__cu_free,
+    mpr__cu_upload,
+    mpr__cu_render_2d,
+    mpr__cu_render_3d,
 };

@@ -44,25 +44,22 @@
  * and renders again.
  */
 
-#define CU_OP_MIN 44u
-#define CU_OP_MAX 45u
-#define CU_OP_COPY 30u
 
-#define CU_REF_CONST 0x80000000u
-#define CU_REF_NONE 0xffffffffu
-#define CU_OUT_CONST 0x80000000u
+#define MPR__CU_REF_CONST 0x80000000u
+#define MPR__CU_REF_NONE 0xffffffffu
+#define MPR__CU_OUT_CONST 0x80000000u
 /* Header y: result (bits 0..15), slots the tape uses (16..30), constant (31). */
-#define CU_HOUT(y) ((y) & 0xffffu)
-#define CU_HNS(y) (((y) >> 16) & 0x7fffu)
-#define CU_HCONST(y) ((y) >> 31)
+#define MPR__CU_HOUT(y) ((y) & 0xffffu)
+#define MPR__CU_HNS(y) (((y) >> 16) & 0x7fffu)
+#define MPR__CU_HCONST(y) ((y) >> 31)
 
-#define CU_OVF_POOL 1u
-#define CU_OVF_LIST 2u
-#define CU_OVF_SLOTS 4u      /* a tape uses more slots than this frame's bound */
+#define MPR__CU_OVF_POOL 1u
+#define MPR__CU_OVF_LIST 2u
+#define MPR__CU_OVF_SLOTS 4u      /* a tape uses more slots than this frame's bound */
 
 /* Tile-list entry: tape offset and the tile's position in units of its
  * own edge. */
-struct cu_tile {
+struct mpr__cu_tile {
     uint32_t tape;
     uint32_t xy;    /* x | y << 16 */
     uint32_t z;
@@ -70,17 +67,17 @@ struct cu_tile {
 };
 
 /* Device counters, zeroed before every frame. */
-struct cu_counters {
+struct mpr__cu_counters {
     unsigned int pool_top;          /* cells allocated behind the root tape */
     unsigned int n[5];              /* list lengths (list l feeds level l; 4: warp level) */
-    unsigned int overflow;          /* CU_OVF_* */
+    unsigned int overflow;          /* MPR__CU_OVF_* */
     unsigned int max_live;          /* longest live tape of an ambiguous root tile */
     unsigned int max_slots;         /* most slots a renumbered tape uses */
     unsigned long long tiles[4], filled[4], empty[4], amb[4], culled[4], tape_sum[4];
     unsigned long long points, point_clauses, interval_clauses;
 };
 
-struct cu_params {
+struct mpr__cu_params {
     mpr__xform xf;
     uint32_t w, h, d;
     int is3d;
@@ -99,8 +96,8 @@ struct cu_params {
     float2 *l0_val;                 /* global scratch for level 0, or NULL */
     uint8_t *l0_st;
     uint32_t tiles_x, tiles_y, tiles_z;
-    cu_counters *ctr;
-    cu_tile *list[5];               /* 1: long-tape root tiles go to 4 instead */
+    mpr__cu_counters *ctr;
+    mpr__cu_tile *list[5];               /* 1: long-tape root tiles go to 4 instead */
     uint32_t cap[5];
     uint32_t *chw;                  /* choice scratch: grid x nchw x 64 */
     /* 2D output: one bit per pixel, rows by sample index j (bottom up) */
@@ -118,9 +115,9 @@ struct cu_params {
     float light[3];
 };
 
-__device__ __forceinline__ mpr_iv cu_civ(float c) { return mpr_iv_norm(mpr_iv_make(c, c)); }
+__device__ __forceinline__ mpr__iv mpr__cu_civ(float c) { return mpr__iv_norm(mpr__iv_make(c, c)); }
 
-__device__ __forceinline__ void cu_decode(uint2 c, uint32_t &op, uint32_t &fl, uint32_t &o,
+__device__ __forceinline__ void mpr__cu_decode(uint2 c, uint32_t &op, uint32_t &fl, uint32_t &o,
                                           uint32_t &a, uint32_t &b) {
     op = c.x & 0xffu;
     fl = (c.x >> 8) & 0xffu;
@@ -130,19 +127,19 @@ __device__ __forceinline__ void cu_decode(uint2 c, uint32_t &op, uint32_t &fl, u
 }
 
 /* Warp-aggregated statistics counter. */
-__device__ __forceinline__ void cu_count(unsigned long long *p, unsigned v) {
+__device__ __forceinline__ void mpr__cu_count(unsigned long long *p, unsigned v) {
     unsigned m = __activemask();
     unsigned s = __reduce_add_sync(m, v);
     if ((threadIdx.x & 31) == (unsigned)(__ffs(m) - 1) && s) atomicAdd(p, (unsigned long long)s);
 }
 
-__device__ __forceinline__ unsigned long long cu_hm_pack(uint32_t depth, uint32_t tape) {
+__device__ __forceinline__ unsigned long long mpr__cu_hm_pack(uint32_t depth, uint32_t tape) {
     return ((unsigned long long)depth << 32) | tape;
 }
 
 /* Is a tile with top layer k1 (inclusive) at column (i, j) hidden by what
  * heightmaps 0..lvl already hold? */
-__device__ __forceinline__ int cu_hidden(const cu_params &P, int lvl, uint32_t i, uint32_t j,
+__device__ __forceinline__ int mpr__cu_hidden(const mpr__cu_params &P, int lvl, uint32_t i, uint32_t j,
                                          uint32_t k1) {
     /* All loads first: they are independent, and a loop that returns
      * early would wait for each in turn. */
@@ -169,19 +166,19 @@ __device__ __forceinline__ int cu_hidden(const cu_params &P, int lvl, uint32_t i
  *               {a, b}; a decided min/max is op COPY with its choice
  *               (1 a, 2 b) and the chosen reference in a
  *   then        K u32: the entries in root-clause order (entry indices)
- * References: 0..2 x, y, z; CU_REF_CONST | i constant i; CU_REF_NONE none;
+ * References: 0..2 x, y, z; MPR__CU_REF_CONST | i constant i; MPR__CU_REF_NONE none;
  * 3 + q entry q. The root tape's wave tape is uploaded; root tiles with
  * long shortened tapes emit one for the warp-per-child level below.
  */
 
-struct cu_wt {
+struct mpr__cu_wt {
     const uint32_t *woff, *r2q;
     const uint2 *ent;
     uint32_t K, res, nw;
 };
 
-__device__ __forceinline__ cu_wt cu_wt_get(const uint2 *pool, uint32_t off) {
-    cu_wt t;
+__device__ __forceinline__ mpr__cu_wt mpr__cu_wt_get(const uint2 *pool, uint32_t off) {
+    mpr__cu_wt t;
     const uint2 h0 = pool[off], h1 = pool[off + 1];
     t.K = h0.x; t.res = h0.y; t.nw = h1.x;
     t.woff = (const uint32_t *)(pool + off + 2);
@@ -191,44 +188,44 @@ __device__ __forceinline__ cu_wt cu_wt_get(const uint2 *pool, uint32_t off) {
 }
 
 /* Cells of a wave tape of K entries and W waves. */
-__host__ __device__ __forceinline__ uint32_t cu_wt_cells(uint32_t K, uint32_t W) {
+__host__ __device__ __forceinline__ uint32_t mpr__cu_wt_cells(uint32_t K, uint32_t W) {
     return 2 + (W + 2) / 2 + 2 * K + (K + 1) / 2;
 }
 
-template <bool WARP> struct cu_grp {
+template <bool WARP> struct mpr__cu_grp {
     static __device__ __forceinline__ uint32_t rank() { return WARP ? (threadIdx.x & 31) : threadIdx.x; }
     static __device__ __forceinline__ uint32_t size() { return WARP ? 32u : blockDim.x; }
     static __device__ __forceinline__ void sync() { if (WARP) __syncwarp(); else __syncthreads(); }
 };
 
-__device__ __forceinline__ mpr_iv cu_ref_iv(uint32_t r, const float2 *val, mpr_iv bx, mpr_iv by,
-                                            mpr_iv bz, const float *consts) {
+__device__ __forceinline__ mpr__iv mpr__cu_ref_iv(uint32_t r, const float2 *val, mpr__iv bx, mpr__iv by,
+                                            mpr__iv bz, const float *consts) {
     if (r < 3) return r == 0 ? bx : r == 1 ? by : bz;
-    if (r & CU_REF_CONST) {
-        if (r == CU_REF_NONE) return mpr_iv_make(0.0f, 0.0f);
-        return cu_civ(consts[r & ~CU_REF_CONST]);
+    if (r & MPR__CU_REF_CONST) {
+        if (r == MPR__CU_REF_NONE) return mpr__iv_make(0.0f, 0.0f);
+        return mpr__cu_civ(consts[r & ~MPR__CU_REF_CONST]);
     }
     float2 v = val[r - 3];
-    return mpr_iv_make(v.x, v.y);
+    return mpr__iv_make(v.x, v.y);
 }
 
-__device__ __forceinline__ void cu_mark(uint8_t *st, uint32_t r) {
-    if (r >= 3 && !(r & CU_REF_CONST)) st[r - 3] |= 4;
+__device__ __forceinline__ void mpr__cu_mark(uint8_t *st, uint32_t r) {
+    if (r >= 3 && !(r & MPR__CU_REF_CONST)) st[r - 3] |= 4;
 }
 
 /* Interval values of all entries, wave by wave. st[q] gets the choice. */
 template <int S, bool WARP>
-__device__ __forceinline__ void cu_w_forward(const cu_params &P, const cu_wt &t, mpr_iv bx,
-                                             mpr_iv by, mpr_iv bz, float2 *val, uint8_t *st) {
-    typedef cu_grp<WARP> G;
+__device__ __forceinline__ void mpr__cu_w_forward(const mpr__cu_params &P, const mpr__cu_wt &t, mpr__iv bx,
+                                             mpr__iv by, mpr__iv bz, float2 *val, uint8_t *st) {
+    typedef mpr__cu_grp<WARP> G;
     for (uint32_t w = 0; w < t.nw; w++) {
         const uint32_t e = t.woff[w + 1];
         for (uint32_t q = t.woff[w] + G::rank(); q < e; q += G::size()) {
             const uint2 A = t.ent[2 * q], B = t.ent[2 * q + 1];
-            mpr_iv a = cu_ref_iv(B.x, val, bx, by, bz, P.consts);
-            mpr_iv b = cu_ref_iv(B.y, val, bx, by, bz, P.consts);
+            mpr__iv a = mpr__cu_ref_iv(B.x, val, bx, by, bz, P.consts);
+            mpr__iv b = mpr__cu_ref_iv(B.y, val, bx, by, bz, P.consts);
             int ch = 0;
-            mpr_iv v = mpr__iv_op((int)(A.x & 0xffu), a, b, S, &ch);
+            mpr__iv v = mpr__iv_op((int)(A.x & 0xffu), a, b, S, &ch);
             val[q] = make_float2(v.lo, v.hi);
             st[q] = (uint8_t)ch;
         }
@@ -238,9 +235,9 @@ __device__ __forceinline__ void cu_w_forward(const cu_params &P, const cu_wt &t,
 
 /* Marks the live entries (bit 2 of st), last wave first. */
 template <bool WARP>
-__device__ __forceinline__ void cu_w_live(const cu_wt &t, uint8_t *st) {
-    typedef cu_grp<WARP> G;
-    if (G::rank() == 0) cu_mark(st, t.res);
+__device__ __forceinline__ void mpr__cu_w_live(const mpr__cu_wt &t, uint8_t *st) {
+    typedef mpr__cu_grp<WARP> G;
+    if (G::rank() == 0) mpr__cu_mark(st, t.res);
     G::sync();
     for (int w = (int)t.nw - 1; w >= 0; w--) {
         const uint32_t e = t.woff[w + 1];
@@ -248,8 +245,8 @@ __device__ __forceinline__ void cu_w_live(const cu_wt &t, uint8_t *st) {
             const uint32_t s = st[q];
             if (!(s & 4)) continue;
             const uint2 B = t.ent[2 * q + 1];
-            if ((s & 3) != 2) cu_mark(st, B.x);
-            if ((s & 3) != 1 && B.y != CU_REF_NONE) cu_mark(st, B.y);
+            if ((s & 3) != 2) mpr__cu_mark(st, B.x);
+            if ((s & 3) != 1 && B.y != MPR__CU_REF_NONE) mpr__cu_mark(st, B.y);
         }
         G::sync();
     }
@@ -261,7 +258,7 @@ __device__ __forceinline__ void cu_w_live(const cu_wt &t, uint8_t *st) {
  * whose r-th entry in root order is root clause r with no choice yet, so
  * the clause load need not wait for the entry's. */
 template <bool ROOT>
-__device__ __forceinline__ int cu_w_clause(const cu_params &P, const cu_wt &t, const uint8_t *st,
+__device__ __forceinline__ int mpr__cu_w_clause(const mpr__cu_params &P, const mpr__cu_wt &t, const uint8_t *st,
                                            uint32_t r, uint2 *emit) {
     uint2 c;
     uint32_t ch0 = 0, s;
@@ -278,13 +275,13 @@ __device__ __forceinline__ int cu_w_clause(const cu_params &P, const cu_wt &t, c
         ch0 = (A.x >> 8) & 3u;
     }
     uint32_t op, fl, o, a, b;
-    cu_decode(c, op, fl, o, a, b);
+    mpr__cu_decode(c, op, fl, o, a, b);
     const uint32_t ch = ch0 ? ch0 : (s & 3u);
-    if ((op == CU_OP_MIN || op == CU_OP_MAX) && ch) {
+    if (mpr__op_is_choice((int)op) && ch) {
         const uint32_t src = ch == 1 ? a : b;
-        const uint32_t sc = ch == 1 ? (fl & MPR_ARG_A_CONST) : (fl & MPR_ARG_B_CONST);
+        const uint32_t sc = ch == 1 ? (fl & MPR__ARG_A_CONST) : (fl & MPR__ARG_B_CONST);
         if (!sc && src == o) return 0;
-        c.x = CU_OP_COPY | ((sc ? MPR_ARG_A_CONST : 0u) << 8) | (o << 16);
+        c.x = (uint32_t)MPR_OP_COPY | ((sc ? MPR__ARG_A_CONST : 0u) << 8) | (o << 16);
         c.y = src;
     }
     *emit = c;
@@ -294,7 +291,7 @@ __device__ __forceinline__ int cu_w_clause(const cu_params &P, const cu_wt &t, c
 /* Exclusive scan over the group; *total gets the sum. `tmp` holds 33 words
  * (block only). */
 template <bool WARP>
-__device__ __forceinline__ uint32_t cu_scan(uint32_t v, uint32_t *tmp, uint32_t *total) {
+__device__ __forceinline__ uint32_t mpr__cu_scan(uint32_t v, uint32_t *tmp, uint32_t *total) {
     const uint32_t lane = threadIdx.x & 31;
     uint32_t x = v;
     for (int o = 1; o < 32; o <<= 1) {
@@ -322,7 +319,7 @@ __device__ __forceinline__ uint32_t cu_scan(uint32_t v, uint32_t *tmp, uint32_t 
 
 /* Leader's value to the whole group. */
 template <bool WARP>
-__device__ __forceinline__ uint32_t cu_bcast(uint32_t v, uint32_t *tmp) {
+__device__ __forceinline__ uint32_t mpr__cu_bcast(uint32_t v, uint32_t *tmp) {
     if (WARP) return __shfl_sync(0xffffffffu, v, 0);
     if (threadIdx.x == 0) tmp[0] = v;
     __syncthreads();
@@ -332,46 +329,45 @@ __device__ __forceinline__ uint32_t cu_bcast(uint32_t v, uint32_t *tmp) {
 }
 
 /* Allocates `need` pool cells (leader only); 0xffffffff on overflow. */
-__device__ __forceinline__ uint32_t cu_alloc(const cu_params &P, uint32_t need) {
+__device__ __forceinline__ uint32_t mpr__cu_alloc(const mpr__cu_params &P, uint32_t need) {
     const uint32_t base = P.root_cells + atomicAdd(&P.ctr->pool_top, need);
     if ((unsigned long long)base + need > P.pool_cap) {
-        atomicOr(&P.ctr->overflow, CU_OVF_POOL);
+        atomicOr(&P.ctr->overflow, MPR__CU_OVF_POOL);
         return 0xffffffffu;
     }
     return base;
 }
 
-__device__ __forceinline__ uint32_t cu_binary(uint32_t op) { return op >= 40; }
 
 /* Writes the slot-form tape of the live entries, in root order, with the
  * slots it uses renumbered densely. `used` is group scratch of 3 bytes a
  * root slot. Returns the tape's offset, or 0xffffffff when the pool is
  * full. */
 template <bool WARP, bool ROOT>
-__device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const uint8_t *st,
+__device__ uint32_t mpr__cu_w_emit_slots(const mpr__cu_params &P, const mpr__cu_wt &t, const uint8_t *st,
                                     uint8_t *used, uint32_t *tmp) {
-    typedef cu_grp<WARP> G;
+    typedef mpr__cu_grp<WARP> G;
     const uint32_t ns = P.root_ns;
     uint16_t *map = (uint16_t *)(used + ((ns + 1) & ~1u));
     const uint32_t out = P.root_out;
     for (uint32_t s = G::rank(); s < ns; s += G::size())
-        used[s] = s < 3 || (!CU_HCONST(out) && s == CU_HOUT(out));
+        used[s] = s < 3 || (!MPR__CU_HCONST(out) && s == MPR__CU_HOUT(out));
     G::sync();
     const uint32_t chunk = (t.K + G::size() - 1) / G::size();
     const uint32_t c0 = min(t.K, G::rank() * chunk), c1 = min(t.K, c0 + chunk);
     uint32_t cnt = 0;
     uint2 c;
     for (uint32_t r = c0; r < c1; r++) {
-        if (!cu_w_clause<ROOT>(P, t, st, r, &c)) continue;
+        if (!mpr__cu_w_clause<ROOT>(P, t, st, r, &c)) continue;
         cnt++;
         uint32_t op, fl, o, a, b;
-        cu_decode(c, op, fl, o, a, b);
+        mpr__cu_decode(c, op, fl, o, a, b);
         used[o] = 1;
-        if (!(fl & MPR_ARG_A_CONST)) used[a] = 1;
-        if (cu_binary(op) && !(fl & MPR_ARG_B_CONST)) used[b] = 1;
+        if (!(fl & MPR__ARG_A_CONST)) used[a] = 1;
+        if ((mpr__op_arity((int)op) == 2) && !(fl & MPR__ARG_B_CONST)) used[b] = 1;
     }
     uint32_t total;
-    uint32_t pos = cu_scan<WARP>(cnt, tmp, &total);
+    uint32_t pos = mpr__cu_scan<WARP>(cnt, tmp, &total);
     G::sync();
     /* Dense numbers for the used slots. */
     const uint32_t sch = (ns + G::size() - 1) / G::size();
@@ -379,30 +375,30 @@ __device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const ui
     uint32_t u = 0;
     for (uint32_t q = s0; q < s1; q++) u += used[q];
     uint32_t nsn;
-    uint32_t m = cu_scan<WARP>(u, tmp, &nsn);
+    uint32_t m = mpr__cu_scan<WARP>(u, tmp, &nsn);
     for (uint32_t q = s0; q < s1; q++) { map[q] = (uint16_t)m; m += used[q]; }
     uint32_t base = 0;
     if (G::rank() == 0) {
-        base = cu_alloc(P, total + 1);
+        base = mpr__cu_alloc(P, total + 1);
         atomicMax(&P.ctr->max_slots, nsn);
-        if (nsn > P.nslots) atomicOr(&P.ctr->overflow, CU_OVF_SLOTS);
+        if (nsn > P.nslots) atomicOr(&P.ctr->overflow, MPR__CU_OVF_SLOTS);
     }
-    base = cu_bcast<WARP>(base, tmp);
+    base = mpr__cu_bcast<WARP>(base, tmp);
     G::sync();                              /* the map before its use */
     if (base == 0xffffffffu) return base;
     for (uint32_t r = c0; r < c1; r++) {
-        if (!cu_w_clause<ROOT>(P, t, st, r, &c)) continue;
+        if (!mpr__cu_w_clause<ROOT>(P, t, st, r, &c)) continue;
         uint32_t op, fl, o, a, b;
-        cu_decode(c, op, fl, o, a, b);
+        mpr__cu_decode(c, op, fl, o, a, b);
         o = map[o];
-        if (!(fl & MPR_ARG_A_CONST)) a = map[a];
-        if (!cu_binary(op)) b = 0;
-        else if (!(fl & MPR_ARG_B_CONST)) b = map[b];
+        if (!(fl & MPR__ARG_A_CONST)) a = map[a];
+        if (!(mpr__op_arity((int)op) == 2)) b = 0;
+        else if (!(fl & MPR__ARG_B_CONST)) b = map[b];
         P.pool[base + 1 + pos++] = make_uint2(op | (fl << 8) | (o << 16), a | (b << 16));
     }
     if (G::rank() == 0) {
-        const uint32_t ro = CU_HCONST(out) ? CU_HOUT(out) : map[CU_HOUT(out)];
-        P.pool[base] = make_uint2(total, ro | (nsn << 16) | (out & CU_OUT_CONST));
+        const uint32_t ro = MPR__CU_HCONST(out) ? MPR__CU_HOUT(out) : map[MPR__CU_HOUT(out)];
+        P.pool[base] = make_uint2(total, ro | (nsn << 16) | (out & MPR__CU_OUT_CONST));
     }
     return base;
 }
@@ -410,44 +406,44 @@ __device__ uint32_t cu_w_emit_slots(const cu_params &P, const cu_wt &t, const ui
 /* Block only: writes the wave tape of the live entries. `nps` is scratch
  * for K new positions (the values are dead by now). Returns the offset, or
  * 0xffffffff when the pool is full. */
-__device__ uint32_t cu_w_emit_waves(const cu_params &P, const cu_wt &t, const uint8_t *st,
+__device__ uint32_t mpr__cu_w_emit_waves(const mpr__cu_params &P, const mpr__cu_wt &t, const uint8_t *st,
                                     uint32_t *nps, uint32_t *tmp) {
-    typedef cu_grp<false> G;
+    typedef mpr__cu_grp<false> G;
     const uint32_t chunk = (t.K + G::size() - 1) / G::size();
     const uint32_t c0 = min(t.K, G::rank() * chunk), c1 = min(t.K, c0 + chunk);
     /* New positions in entry (wave) order. */
     uint32_t cnt = 0;
     for (uint32_t q = c0; q < c1; q++) cnt += (st[q] >> 2) & 1u;
     uint32_t KL;
-    uint32_t pos = cu_scan<false>(cnt, tmp, &KL);
+    uint32_t pos = mpr__cu_scan<false>(cnt, tmp, &KL);
     for (uint32_t q = c0; q < c1; q++) { nps[q] = pos; pos += (st[q] >> 2) & 1u; }
     /* Ranks in root order. */
     cnt = 0;
     for (uint32_t r = c0; r < c1; r++) cnt += (st[t.r2q[r]] >> 2) & 1u;
     uint32_t KL2;
-    uint32_t rk = cu_scan<false>(cnt, tmp, &KL2);
+    uint32_t rk = mpr__cu_scan<false>(cnt, tmp, &KL2);
     uint32_t base = 0;
-    const uint32_t need = cu_wt_cells(KL, t.nw);
-    if (G::rank() == 0) base = cu_alloc(P, need);
-    base = cu_bcast<false>(base, tmp);      /* also orders nps writes before reads */
+    const uint32_t need = mpr__cu_wt_cells(KL, t.nw);
+    if (G::rank() == 0) base = mpr__cu_alloc(P, need);
+    base = mpr__cu_bcast<false>(base, tmp);      /* also orders nps writes before reads */
     if (base == 0xffffffffu) return base;
     uint32_t *woff = (uint32_t *)(P.pool + base + 2);
     uint2 *ent = P.pool + base + 2 + (t.nw + 2) / 2;
     uint32_t *r2q = (uint32_t *)(ent + 2 * (size_t)KL);
-#define CU_REMAP(r) (((r) >= 3 && !((r) & CU_REF_CONST)) ? 3 + nps[(r) - 3] : (r))
+#define MPR__CU_REMAP(r) (((r) >= 3 && !((r) & MPR__CU_REF_CONST)) ? 3 + nps[(r) - 3] : (r))
     for (uint32_t q = c0; q < c1; q++) {
         const uint32_t s = st[q];
         if (!(s & 4)) continue;
         uint2 A = t.ent[2 * q], B = t.ent[2 * q + 1];
         const uint32_t ch = (A.x >> 8) & 3u ? (A.x >> 8) & 3u : (s & 3u);
         const uint32_t op = A.x & 0xffu;
-        if ((op == CU_OP_MIN || op == CU_OP_MAX) && ch) {
-            A.x = CU_OP_COPY | (ch << 8);
+        if (mpr__op_is_choice((int)op) && ch) {
+            A.x = (uint32_t)MPR_OP_COPY | (ch << 8);
             B.x = ch == 1 ? B.x : B.y;
-            B.y = CU_REF_NONE;
+            B.y = MPR__CU_REF_NONE;
         }
-        B.x = CU_REMAP(B.x);
-        if (B.y != CU_REF_NONE) B.y = CU_REMAP(B.y);
+        B.x = MPR__CU_REMAP(B.x);
+        if (B.y != MPR__CU_REF_NONE) B.y = MPR__CU_REMAP(B.y);
         ent[2 * nps[q]] = A;
         ent[2 * nps[q] + 1] = B;
     }
@@ -457,30 +453,30 @@ __device__ uint32_t cu_w_emit_waves(const cu_params &P, const cu_wt &t, const ui
     }
     for (uint32_t w = G::rank(); w <= t.nw; w += G::size())
         woff[w] = t.woff[w] < t.K ? nps[t.woff[w]] : KL;
-    if (G::rank() == 0) P.pool[base] = make_uint2(KL, CU_REMAP(t.res));
+    if (G::rank() == 0) P.pool[base] = make_uint2(KL, MPR__CU_REMAP(t.res));
     if (G::rank() == 0) P.pool[base + 1] = make_uint2(t.nw, 0);
-#undef CU_REMAP
+#undef MPR__CU_REMAP
     return base;
 }
 
 /* ---- level 0: a block per root tile --------------------------------- */
 
 template <int S>
-__global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_params P) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
-    __shared__ mpr_iv s_box[3];
+__global__ void __launch_bounds__(1024, 1) mpr__cu_k_root(const __grid_constant__ mpr__cu_params P) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
+    __shared__ mpr__iv s_box[3];
     __shared__ uint32_t s_tmp[33];
     __shared__ uint32_t s_go;
-    const cu_wt t = cu_wt_get(P.pool, P.root_w);
+    const mpr__cu_wt t = mpr__cu_wt_get(P.pool, P.root_w);
     const uint32_t n = t.K;
     float2 *val;
     uint8_t *st, *used;
     if (P.l0_val) {
         val = P.l0_val + (size_t)blockIdx.x * n;
         st = P.l0_st + (size_t)blockIdx.x * n;
-        used = cu_smem;
+        used = mpr__cu_smem;
     } else {
-        val = (float2 *)cu_smem;
+        val = (float2 *)mpr__cu_smem;
         st = (uint8_t *)(val + n);
         used = st + ((n + 7) & ~7u);
     }
@@ -496,21 +492,21 @@ __global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_
         __syncthreads();        /* the previous tile is done with shared memory */
         if (threadIdx.x == 0) {
             uint32_t go = 1;
-            if (P.is3d && cu_hidden(P, 0, i0, j0, k1)) {
+            if (P.is3d && mpr__cu_hidden(P, 0, i0, j0, k1)) {
                 go = 0;
                 if (P.stats) atomicAdd(&P.ctr->culled[0], 1ull);
             } else {
-                mpr_iv b[3];
+                mpr__iv b[3];
                 mpr__box(&P.xf, !P.is3d, i0, i1, j0, j1, k0, k1, b);
-                for (int a = 0; a < 3; a++) s_box[a] = mpr_iv_norm(b[a]);
+                for (int a = 0; a < 3; a++) s_box[a] = mpr__iv_norm(b[a]);
             }
             s_go = go;
         }
         __syncthreads();
         if (!s_go) continue;
-        const mpr_iv bx = s_box[0], by = s_box[1], bz = s_box[2];
-        cu_w_forward<S, false>(P, t, bx, by, bz, val, st);
-        const mpr_iv res = cu_ref_iv(t.res, val, bx, by, bz, P.consts);
+        const mpr__iv bx = s_box[0], by = s_box[1], bz = s_box[2];
+        mpr__cu_w_forward<S, false>(P, t, bx, by, bz, val, st);
+        const mpr__iv res = mpr__cu_ref_iv(t.res, val, bx, by, bz, P.consts);
         const int cls = res.hi < 0.0f ? -1 : (res.lo >= 0.0f ? 1 : 0);
         if (threadIdx.x == 0 && P.stats) {
             atomicAdd(&P.ctr->tiles[0], 1ull);
@@ -528,15 +524,15 @@ __global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_
         if (cls > 0) continue;
         if (cls < 0 && !P.want_normals) {
             if (threadIdx.x == 0)
-                atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], cu_hm_pack(k1 + 1, 0));
+                atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], mpr__cu_hm_pack(k1 + 1, 0));
             continue;
         }
-        cu_w_live<false>(t, st);
-        const uint32_t base = cu_w_emit_slots<false, true>(P, t, st, used, s_tmp);
+        mpr__cu_w_live<false>(t, st);
+        const uint32_t base = mpr__cu_w_emit_slots<false, true>(P, t, st, used, s_tmp);
         if (base == 0xffffffffu) continue;
         if (cls < 0) {
             if (threadIdx.x == 0)
-                atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], cu_hm_pack(k1 + 1, base));
+                atomicMax(&P.hm[0][(size_t)ty * P.hmw[0] + tx], mpr__cu_hm_pack(k1 + 1, base));
             continue;
         }
         /* Long tapes go to the warp-per-child level, short ones to the
@@ -544,10 +540,10 @@ __global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_
         uint32_t cnt = 0;
         for (uint32_t q = threadIdx.x; q < n; q += blockDim.x) cnt += (st[q] >> 2) & 1u;
         uint32_t KL;
-        cu_scan<false>(cnt, s_tmp, &KL);
+        mpr__cu_scan<false>(cnt, s_tmp, &KL);
         uint32_t wbase = 0xffffffffu;
         if (KL >= P.wave_min && KL <= P.wave_cap && ntiles <= P.wave_tiles) {
-            wbase = cu_w_emit_waves(P, t, st, (uint32_t *)val, s_tmp);
+            wbase = mpr__cu_w_emit_waves(P, t, st, (uint32_t *)val, s_tmp);
             if (wbase == 0xffffffffu) continue;
         }
         if (threadIdx.x == 0) {
@@ -556,11 +552,11 @@ __global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_
             const int l = wave ? 4 : 1;
             const uint32_t idx = atomicAdd(&P.ctr->n[l], 1u);
             if (idx < P.cap[l]) {
-                cu_tile e;
+                mpr__cu_tile e;
                 e.tape = base; e.xy = tx | (ty << 16); e.z = tz; e.wtape = wbase;
                 P.list[l][idx] = e;
             } else {
-                atomicOr(&P.ctr->overflow, CU_OVF_LIST);
+                atomicOr(&P.ctr->overflow, MPR__CU_OVF_LIST);
             }
         }
     }
@@ -570,21 +566,21 @@ __global__ void __launch_bounds__(1024, 1) cu_k_root(const __grid_constant__ cu_
 
 /* Blocks of 4 warps; each warp evaluates one child (8x8 in 2D, 16^3 in
  * 3D) of a tile from list 4 with the tile's wave tape, in shared memory
- * sized for P.wave_cap entries. Outputs as cu_k_tiles at level 1. */
+ * sized for P.wave_cap entries. Outputs as mpr__cu_k_tiles at level 1. */
 template <int S>
-__global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_params P) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
+__global__ void __launch_bounds__(128) mpr__cu_k_wtiles(const __grid_constant__ mpr__cu_params P) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
     const uint32_t warp = threadIdx.x >> 5, lane = threadIdx.x & 31;
-    float2 *val = (float2 *)cu_smem + (size_t)warp * P.wave_cap;
-    uint8_t *st = (uint8_t *)((float2 *)cu_smem + 4 * (size_t)P.wave_cap) + (size_t)warp * P.wave_cap;
-    uint8_t *used = (uint8_t *)((float2 *)cu_smem + 4 * (size_t)P.wave_cap) + 4 * (size_t)P.wave_cap +
+    float2 *val = (float2 *)mpr__cu_smem + (size_t)warp * P.wave_cap;
+    uint8_t *st = (uint8_t *)((float2 *)mpr__cu_smem + 4 * (size_t)P.wave_cap) + (size_t)warp * P.wave_cap;
+    uint8_t *used = (uint8_t *)((float2 *)mpr__cu_smem + 4 * (size_t)P.wave_cap) + 4 * (size_t)P.wave_cap +
                     (size_t)warp * ((3 * P.root_ns + 8) & ~7u);
     const uint32_t ntile = min(P.ctr->n[4], P.cap[4]);
     const int is3d = P.is3d;
     const uint32_t csz = is3d ? 16 : 8;
     for (uint32_t task = blockIdx.x * 4 + warp; task < ntile * 64; task += gridDim.x * 4) {
         const uint32_t child = task & 63;
-        const cu_tile e = P.list[4][task >> 6];
+        const mpr__cu_tile e = P.list[4][task >> 6];
         const uint32_t cx = is3d ? (child & 3) : (child & 7);
         const uint32_t cy = is3d ? ((child >> 2) & 3) : (child >> 3);
         const uint32_t cz = is3d ? (child >> 4) : 0;
@@ -594,16 +590,16 @@ __global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_pa
         if (i0 >= P.w || j0 >= P.h || (is3d && k0 >= P.d)) continue;
         const uint32_t i1 = min(i0 + csz, P.w) - 1, j1 = min(j0 + csz, P.h) - 1;
         const uint32_t k1 = is3d ? min(k0 + csz, P.d) - 1 : 0;
-        if (is3d && cu_hidden(P, 1, i0, j0, k1)) {
+        if (is3d && mpr__cu_hidden(P, 1, i0, j0, k1)) {
             if (P.stats && lane == 0) atomicAdd(&P.ctr->culled[1], 1ull);
             continue;
         }
-        const cu_wt t = cu_wt_get(P.pool, e.wtape);
-        mpr_iv b[3];
+        const mpr__cu_wt t = mpr__cu_wt_get(P.pool, e.wtape);
+        mpr__iv b[3];
         mpr__box(&P.xf, !is3d, i0, i1, j0, j1, k0, k1, b);
-        const mpr_iv bx = mpr_iv_norm(b[0]), by = mpr_iv_norm(b[1]), bz = mpr_iv_norm(b[2]);
-        cu_w_forward<S, true>(P, t, bx, by, bz, val, st);
-        const mpr_iv res = cu_ref_iv(t.res, val, bx, by, bz, P.consts);
+        const mpr__iv bx = mpr__iv_norm(b[0]), by = mpr__iv_norm(b[1]), bz = mpr__iv_norm(b[2]);
+        mpr__cu_w_forward<S, true>(P, t, bx, by, bz, val, st);
+        const mpr__iv res = mpr__cu_ref_iv(t.res, val, bx, by, bz, P.consts);
         const int cls = res.hi < 0.0f ? -1 : (res.lo >= 0.0f ? 1 : 0);
         const uint32_t n = P.pool[e.tape].x;    /* the slot tape's length, as the stats count it */
         if (P.stats && lane == 0) {
@@ -619,23 +615,23 @@ __global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_pa
         if (cls > 0) continue;
         if (cls < 0) {
             if (lane == 0)
-                atomicMax(&P.hm[1][(size_t)(j0 / csz) * P.hmw[1] + i0 / csz], cu_hm_pack(k1 + 1, e.tape));
+                atomicMax(&P.hm[1][(size_t)(j0 / csz) * P.hmw[1] + i0 / csz], mpr__cu_hm_pack(k1 + 1, e.tape));
             continue;
         }
-        cu_w_live<true>(t, st);
-        const uint32_t base = cu_w_emit_slots<true, false>(P, t, st, used, NULL);
+        mpr__cu_w_live<true>(t, st);
+        const uint32_t base = mpr__cu_w_emit_slots<true, false>(P, t, st, used, NULL);
         if (base == 0xffffffffu) continue;
         if (lane == 0) {
             const uint32_t idx = atomicAdd(&P.ctr->n[2], 1u);
             if (idx < P.cap[2]) {
-                cu_tile ne;
+                mpr__cu_tile ne;
                 ne.tape = base;
                 ne.xy = (i0 / csz) | ((j0 / csz) << 16);
                 ne.z = k0 / csz;
                 ne.wtape = 0xffffffffu;
                 P.list[2][idx] = ne;
             } else {
-                atomicOr(&P.ctr->overflow, CU_OVF_LIST);
+                atomicOr(&P.ctr->overflow, MPR__CU_OVF_LIST);
             }
         }
     }
@@ -643,13 +639,13 @@ __global__ void __launch_bounds__(128) cu_k_wtiles(const __grid_constant__ cu_pa
 
 /* ---- lower interval levels: 64 threads, one child each -------------- */
 
-__device__ __forceinline__ int cu_bit(const uint32_t *live, uint32_t s) {
+__device__ __forceinline__ int mpr__cu_bit(const uint32_t *live, uint32_t s) {
     return (live[(s >> 5) * 64] >> (s & 31)) & 1u;
 }
-__device__ __forceinline__ void cu_set(uint32_t *live, uint32_t s) {
+__device__ __forceinline__ void mpr__cu_set(uint32_t *live, uint32_t s) {
     live[(s >> 5) * 64] |= 1u << (s & 31);
 }
-__device__ __forceinline__ void cu_clr(uint32_t *live, uint32_t s) {
+__device__ __forceinline__ void mpr__cu_clr(uint32_t *live, uint32_t s) {
     live[(s >> 5) * 64] &= ~(1u << (s & 31));
 }
 
@@ -659,37 +655,37 @@ __device__ __forceinline__ void cu_clr(uint32_t *live, uint32_t s) {
  * mask, `chw` its column of the choice words, `nmm` the number of min/max
  * clauses the forward pass saw. */
 template <bool EMIT>
-__device__ uint32_t cu_shorten(const cu_params &P, const uint2 *c, uint32_t n, uint32_t out,
+__device__ uint32_t mpr__cu_shorten(const mpr__cu_params &P, const uint2 *c, uint32_t n, uint32_t out,
                                uint32_t nmm, const uint32_t *chw, uint32_t *live, uint2 *dst,
                                uint32_t total) {
     for (uint32_t w = 0; w < P.nlive; w++) live[w * 64] = 0;
-    if (!CU_HCONST(out)) cu_set(live, CU_HOUT(out));
+    if (!MPR__CU_HCONST(out)) mpr__cu_set(live, MPR__CU_HOUT(out));
     uint32_t k = nmm, cur = 0xffffffffu, word = 0, cnt = 0;
     for (uint32_t i = n; i-- > 0;) {
         const uint2 cl = c[i];
         uint32_t op, fl, o, a, b;
-        cu_decode(cl, op, fl, o, a, b);
+        mpr__cu_decode(cl, op, fl, o, a, b);
         uint32_t ch = 0;
-        if (op == CU_OP_MIN || op == CU_OP_MAX) {
+        if (mpr__op_is_choice((int)op)) {
             k--;
             if ((k >> 4) != cur) { cur = k >> 4; word = chw[cur * 64]; }
             ch = (word >> (2 * (k & 15))) & 3u;
         }
-        if (!cu_bit(live, o)) continue;
-        cu_clr(live, o);
+        if (!mpr__cu_bit(live, o)) continue;
+        mpr__cu_clr(live, o);
         if (ch) {
             const uint32_t src = ch == 1 ? a : b;
-            const uint32_t sc = ch == 1 ? (fl & MPR_ARG_A_CONST) : (fl & MPR_ARG_B_CONST);
+            const uint32_t sc = ch == 1 ? (fl & MPR__ARG_A_CONST) : (fl & MPR__ARG_B_CONST);
             if (!sc) {
-                cu_set(live, src);
+                mpr__cu_set(live, src);
                 if (src == o) continue;    /* the operand already holds the result */
             }
             if (EMIT)
-                dst[total - 1 - cnt] = make_uint2(CU_OP_COPY | ((sc ? MPR_ARG_A_CONST : 0u) << 8) | (o << 16), src);
+                dst[total - 1 - cnt] = make_uint2((uint32_t)MPR_OP_COPY | ((sc ? MPR__ARG_A_CONST : 0u) << 8) | (o << 16), src);
             cnt++;
         } else {
-            if (!(fl & MPR_ARG_A_CONST)) cu_set(live, a);
-            if (op >= 40 && !(fl & MPR_ARG_B_CONST)) cu_set(live, b);
+            if (!(fl & MPR__ARG_A_CONST)) mpr__cu_set(live, a);
+            if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) mpr__cu_set(live, b);
             if (EMIT) dst[total - 1 - cnt] = cl;
             cnt++;
         }
@@ -698,9 +694,9 @@ __device__ uint32_t cu_shorten(const cu_params &P, const uint2 *c, uint32_t n, u
 }
 
 template <int S>
-__global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_params P, int level) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
-    float2 *sv = (float2 *)cu_smem;                         /* [nslots][64] */
+__global__ void __launch_bounds__(64) mpr__cu_k_tiles(const __grid_constant__ mpr__cu_params P, int level) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
+    float2 *sv = (float2 *)mpr__cu_smem;                         /* [nslots][64] */
     uint32_t *live = (uint32_t *)(sv + (size_t)P.nslots * 64) + threadIdx.x;
     const uint32_t tid = threadIdx.x;
     uint32_t *chw = P.chw + (size_t)blockIdx.x * P.nchw * 64 + tid;
@@ -712,15 +708,15 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
     const uint32_t cy = is3d ? ((tid >> 2) & 3) : (tid >> 3);
     const uint32_t cz = is3d ? (tid >> 4) : 0;
     for (uint32_t it = blockIdx.x; it < nitems; it += gridDim.x) {
-        const cu_tile e = P.list[level][it];
+        const mpr__cu_tile e = P.list[level][it];
         const uint32_t i0 = (e.xy & 0xffffu) * psz + cx * csz;
         const uint32_t j0 = (e.xy >> 16) * psz + cy * csz;
         const uint32_t k0 = e.z * psz + cz * csz;
         if (i0 >= P.w || j0 >= P.h || (is3d && k0 >= P.d)) continue;
         const uint32_t i1 = min(i0 + csz, P.w) - 1, j1 = min(j0 + csz, P.h) - 1;
         const uint32_t k1 = is3d ? min(k0 + csz, P.d) - 1 : 0;
-        if (is3d && cu_hidden(P, level, i0, j0, k1)) {
-            if (P.stats) cu_count(&P.ctr->culled[level], 1);
+        if (is3d && mpr__cu_hidden(P, level, i0, j0, k1)) {
+            if (P.stats) mpr__cu_count(&P.ctr->culled[level], 1);
             continue;
         }
         const uint2 hd = P.pool[e.tape];
@@ -728,12 +724,12 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
         const uint2 *c = P.pool + e.tape + 1;
         /* A tape above this frame's slot bound: the frame is flagged and
          * rendered again; skip it here. */
-        if (CU_HNS(out) > P.nslots) continue;
+        if (MPR__CU_HNS(out) > P.nslots) continue;
         {
-            mpr_iv b[3];
+            mpr__iv b[3];
             mpr__box(&P.xf, !is3d, i0, i1, j0, j1, k0, k1, b);
             for (int a = 0; a < 3; a++) {
-                mpr_iv v = mpr_iv_norm(b[a]);
+                mpr__iv v = mpr__iv_norm(b[a]);
                 sv[a * 64 + tid] = make_float2(v.lo, v.hi);
             }
         }
@@ -741,34 +737,34 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
         uint2 next = n ? c[0] : make_uint2(0, 0);
         for (uint32_t i = 0; i < n; i++) {
             uint32_t op, fl, o, a, b;
-            cu_decode(next, op, fl, o, a, b);
+            mpr__cu_decode(next, op, fl, o, a, b);
             if (i + 1 < n) next = c[i + 1];     /* the next clause's load overlaps this op */
-            mpr_iv va, vb;
-            if (fl & MPR_ARG_A_CONST) va = cu_civ(P.consts[a]);
-            else { float2 x = sv[a * 64 + tid]; va = mpr_iv_make(x.x, x.y); }
-            if (fl & MPR_ARG_B_CONST) vb = cu_civ(P.consts[b]);
-            else { float2 y = sv[b * 64 + tid]; vb = mpr_iv_make(y.x, y.y); }
+            mpr__iv va, vb;
+            if (fl & MPR__ARG_A_CONST) va = mpr__cu_civ(P.consts[a]);
+            else { float2 x = sv[a * 64 + tid]; va = mpr__iv_make(x.x, x.y); }
+            if (fl & MPR__ARG_B_CONST) vb = mpr__cu_civ(P.consts[b]);
+            else { float2 y = sv[b * 64 + tid]; vb = mpr__iv_make(y.x, y.y); }
             int ch = 0;
-            mpr_iv r = mpr__iv_op((int)op, va, vb, S, &ch);
+            mpr__iv r = mpr__iv_op((int)op, va, vb, S, &ch);
             sv[o * 64 + tid] = make_float2(r.lo, r.hi);
-            if (op == CU_OP_MIN || op == CU_OP_MAX) {
+            if (mpr__op_is_choice((int)op)) {
                 word |= (uint32_t)ch << (2 * (k & 15));
                 if ((k & 15) == 15) { chw[(k >> 4) * 64] = word; word = 0; }
                 k++;
             }
         }
         if (k & 15) chw[(k >> 4) * 64] = word;
-        mpr_iv res;
-        if (CU_HCONST(out)) res = cu_civ(P.consts[CU_HOUT(out)]);
-        else { float2 v = sv[CU_HOUT(out) * 64 + tid]; res = mpr_iv_make(v.x, v.y); }
+        mpr__iv res;
+        if (MPR__CU_HCONST(out)) res = mpr__cu_civ(P.consts[MPR__CU_HOUT(out)]);
+        else { float2 v = sv[MPR__CU_HOUT(out) * 64 + tid]; res = mpr__iv_make(v.x, v.y); }
         const int cls = res.hi < 0.0f ? -1 : (res.lo >= 0.0f ? 1 : 0);
         if (P.stats) {
-            cu_count(&P.ctr->tiles[level], 1);
-            cu_count(&P.ctr->tape_sum[level], n);
-            cu_count(&P.ctr->interval_clauses, n);
-            cu_count(&P.ctr->filled[level], cls < 0);
-            cu_count(&P.ctr->empty[level], cls > 0);
-            cu_count(&P.ctr->amb[level], cls == 0);
+            mpr__cu_count(&P.ctr->tiles[level], 1);
+            mpr__cu_count(&P.ctr->tape_sum[level], n);
+            mpr__cu_count(&P.ctr->interval_clauses, n);
+            mpr__cu_count(&P.ctr->filled[level], cls < 0);
+            mpr__cu_count(&P.ctr->empty[level], cls > 0);
+            mpr__cu_count(&P.ctr->amb[level], cls == 0);
         }
         if (!is3d && cls != 0) {
             const uint8_t v = cls < 0 ? 0xffu : 0u;
@@ -778,70 +774,70 @@ __global__ void __launch_bounds__(64) cu_k_tiles(const __grid_constant__ cu_para
         }
         if (cls > 0) continue;
         if (cls < 0) {
-            atomicMax(&P.hm[level][(size_t)(j0 / csz) * P.hmw[level] + i0 / csz], cu_hm_pack(k1 + 1, e.tape));
+            atomicMax(&P.hm[level][(size_t)(j0 / csz) * P.hmw[level] + i0 / csz], mpr__cu_hm_pack(k1 + 1, e.tape));
             continue;
         }
         /* Ambiguous: shorten, unless that saves too little to be worth the
          * pool space. */
-        const uint32_t cnt = cu_shorten<false>(P, c, n, out, k, chw, live, NULL, 0);
+        const uint32_t cnt = mpr__cu_shorten<false>(P, c, n, out, k, chw, live, NULL, 0);
         uint32_t tape = e.tape;
         if (cnt * 16 < n * 15) {
             const uint32_t need = cnt + 1;
             const uint32_t base = P.root_cells + atomicAdd(&P.ctr->pool_top, need);
             if ((unsigned long long)base + need > P.pool_cap) {
-                atomicOr(&P.ctr->overflow, CU_OVF_POOL);
+                atomicOr(&P.ctr->overflow, MPR__CU_OVF_POOL);
                 continue;
             }
-            cu_shorten<true>(P, c, n, out, k, chw, live, P.pool + base + 1, cnt);
+            mpr__cu_shorten<true>(P, c, n, out, k, chw, live, P.pool + base + 1, cnt);
             P.pool[base] = make_uint2(cnt, out);
             tape = base;
         }
         const uint32_t idx = atomicAdd(&P.ctr->n[level + 1], 1u);
         if (idx < P.cap[level + 1]) {
-            cu_tile ne;
+            mpr__cu_tile ne;
             ne.tape = tape;
             ne.xy = (i0 / csz) | ((j0 / csz) << 16);
             ne.z = k0 / csz;
             ne.wtape = 0xffffffffu;
             P.list[level + 1][idx] = ne;
         } else {
-            atomicOr(&P.ctr->overflow, CU_OVF_LIST);
+            atomicOr(&P.ctr->overflow, MPR__CU_OVF_LIST);
         }
     }
 }
 
 /* ---- points: 64 threads, one pixel or voxel each --------------------- */
 
-__device__ __forceinline__ float cu_walk_point(const cu_params &P, const uint2 *c, uint32_t n,
+__device__ __forceinline__ float mpr__cu_walk_point(const mpr__cu_params &P, const uint2 *c, uint32_t n,
                                                uint32_t out, float *sp, uint32_t stride) {
     uint2 next = n ? c[0] : make_uint2(0, 0);
     for (uint32_t i = 0; i < n; i++) {
         uint32_t op, fl, o, a, b;
-        cu_decode(next, op, fl, o, a, b);
+        mpr__cu_decode(next, op, fl, o, a, b);
         if (i + 1 < n) next = c[i + 1];
         float x, y;
-        if (fl & MPR_ARG_A_CONST) x = P.consts[a]; else x = sp[a * stride];
-        if (fl & MPR_ARG_B_CONST) y = P.consts[b]; else y = sp[b * stride];
+        if (fl & MPR__ARG_A_CONST) x = P.consts[a]; else x = sp[a * stride];
+        if (fl & MPR__ARG_B_CONST) y = P.consts[b]; else y = sp[b * stride];
         sp[o * stride] = mpr__pt_op((int)op, x, y);
     }
-    return CU_HCONST(out) ? P.consts[CU_HOUT(out)] : sp[CU_HOUT(out) * stride];
+    return MPR__CU_HCONST(out) ? P.consts[MPR__CU_HOUT(out)] : sp[MPR__CU_HOUT(out) * stride];
 }
 
-__device__ __forceinline__ void cu_point(const cu_params &P, uint32_t i, uint32_t j, uint32_t k,
+__device__ __forceinline__ void mpr__cu_point(const mpr__cu_params &P, uint32_t i, uint32_t j, uint32_t k,
                                          float *p) {
     const double sz = P.is3d ? mpr__world(&P.xf, 2, k) : P.xf.z2d;
     mpr__point(&P.xf, mpr__world(&P.xf, 0, i), mpr__world(&P.xf, 1, j), sz, p);
 }
 
-__global__ void __launch_bounds__(64) cu_k_points(const __grid_constant__ cu_params P, int level) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
-    float *sp = (float *)cu_smem + threadIdx.x;               /* [nslots][64] */
+__global__ void __launch_bounds__(64) mpr__cu_k_points(const __grid_constant__ mpr__cu_params P, int level) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
+    float *sp = (float *)mpr__cu_smem + threadIdx.x;               /* [nslots][64] */
     __shared__ int s_col[16];
     const uint32_t tid = threadIdx.x;
     const uint32_t nitems = min(P.ctr->n[level], P.cap[level]);
     const int is3d = P.is3d;
     for (uint32_t it = blockIdx.x; it < nitems; it += gridDim.x) {
-        const cu_tile e = P.list[level][it];
+        const mpr__cu_tile e = P.list[level][it];
         uint32_t i, j, k = 0;
         if (is3d) {
             i = (e.xy & 0xffffu) * 4 + (tid & 3);
@@ -852,19 +848,19 @@ __global__ void __launch_bounds__(64) cu_k_points(const __grid_constant__ cu_par
             j = (e.xy >> 16) * 8 + (tid >> 3);
         }
         int active = i < P.w && j < P.h && (!is3d || k < P.d);
-        if (active && is3d && cu_hidden(P, 3, i, j, k)) active = 0;
+        if (active && is3d && mpr__cu_hidden(P, 3, i, j, k)) active = 0;
         const uint2 hd = P.pool[e.tape];
-        if (CU_HNS(hd.y) > P.nslots) active = 0;    /* flagged frame: see cu_k_tiles */
+        if (MPR__CU_HNS(hd.y) > P.nslots) active = 0;    /* flagged frame: see mpr__cu_k_tiles */
         float f = 1.0f;
         if (active) {
             float p[3];
-            cu_point(P, i, j, k, p);
+            mpr__cu_point(P, i, j, k, p);
             sp[0] = p[0]; sp[64] = p[1]; sp[128] = p[2];
-            f = cu_walk_point(P, P.pool + e.tape + 1, hd.x, hd.y, sp, 64);
+            f = mpr__cu_walk_point(P, P.pool + e.tape + 1, hd.x, hd.y, sp, 64);
         }
         if (P.stats) {
-            cu_count(&P.ctr->points, active);
-            cu_count(&P.ctr->point_clauses, active ? hd.x : 0);
+            mpr__cu_count(&P.ctr->points, active);
+            mpr__cu_count(&P.ctr->point_clauses, active ? hd.x : 0);
         }
         const int in = active && f < 0.0f;
         if (!is3d) {
@@ -884,16 +880,16 @@ __global__ void __launch_bounds__(64) cu_k_points(const __grid_constant__ cu_par
         if (in) atomicMax(&s_col[tid & 15], (int)k);
         __syncthreads();
         if (tid < 16 && s_col[tid] >= 0 && i < P.w && j < P.h)
-            atomicMax(&P.hm[3][(size_t)j * P.w + i], cu_hm_pack((uint32_t)s_col[tid] + 1, e.tape));
+            atomicMax(&P.hm[3][(size_t)j * P.w + i], mpr__cu_hm_pack((uint32_t)s_col[tid] + 1, e.tape));
     }
 }
 
 /* ---- brute force: every sample runs the whole tape ------------------- */
 
 /* 2D: blocks of 32x4 pixels. */
-__global__ void __launch_bounds__(128) cu_k_brute2d(const __grid_constant__ cu_params P) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
-    float *sp = (float *)cu_smem + threadIdx.x;               /* [nslots][128] */
+__global__ void __launch_bounds__(128) mpr__cu_k_brute2d(const __grid_constant__ mpr__cu_params P) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
+    float *sp = (float *)mpr__cu_smem + threadIdx.x;               /* [nslots][128] */
     const uint32_t lane = threadIdx.x & 31, wid = threadIdx.x >> 5;
     const uint32_t i = blockIdx.x * 32 + lane, j = blockIdx.y * 4 + wid;
     const int active = i < P.w && j < P.h;
@@ -901,13 +897,13 @@ __global__ void __launch_bounds__(128) cu_k_brute2d(const __grid_constant__ cu_p
     const uint2 hd = P.pool[0];
     if (active) {
         float p[3];
-        cu_point(P, i, j, 0, p);
+        mpr__cu_point(P, i, j, 0, p);
         sp[0] = p[0]; sp[128] = p[1]; sp[256] = p[2];
-        f = cu_walk_point(P, P.pool + 1, hd.x, hd.y, sp, 128);
+        f = mpr__cu_walk_point(P, P.pool + 1, hd.x, hd.y, sp, 128);
     }
     if (P.stats) {
-        cu_count(&P.ctr->points, active);
-        cu_count(&P.ctr->point_clauses, active ? hd.x : 0);
+        mpr__cu_count(&P.ctr->points, active);
+        mpr__cu_count(&P.ctr->point_clauses, active ? hd.x : 0);
     }
     const uint32_t m = __ballot_sync(0xffffffffu, active && f < 0.0f);
     if (lane == 0) *(uint32_t *)(P.bits + (size_t)j * P.pitch + blockIdx.x * 4) = m;
@@ -915,22 +911,22 @@ __global__ void __launch_bounds__(128) cu_k_brute2d(const __grid_constant__ cu_p
 
 /* 3D: a thread per pixel marches from the nearest layer down to the first
  * filled voxel. */
-__global__ void __launch_bounds__(128) cu_k_brute3d(const __grid_constant__ cu_params P) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
-    float *sp = (float *)cu_smem + threadIdx.x;
+__global__ void __launch_bounds__(128) mpr__cu_k_brute3d(const __grid_constant__ mpr__cu_params P) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
+    float *sp = (float *)mpr__cu_smem + threadIdx.x;
     const uint32_t i = blockIdx.x * 32 + (threadIdx.x & 31), j = blockIdx.y * 4 + (threadIdx.x >> 5);
     if (i >= P.w || j >= P.h) return;
     const uint2 hd = P.pool[0];
     uint32_t evals = 0, depth = 0;
     for (uint32_t k = P.d; k-- > 0;) {
         float p[3];
-        cu_point(P, i, j, k, p);
+        mpr__cu_point(P, i, j, k, p);
         sp[0] = p[0]; sp[128] = p[1]; sp[256] = p[2];
-        const float f = cu_walk_point(P, P.pool + 1, hd.x, hd.y, sp, 128);
+        const float f = mpr__cu_walk_point(P, P.pool + 1, hd.x, hd.y, sp, 128);
         evals++;
         if (f < 0.0f) { depth = k + 1; break; }
     }
-    P.hm[3][(size_t)j * P.w + i] = cu_hm_pack(depth, 0);
+    P.hm[3][(size_t)j * P.w + i] = mpr__cu_hm_pack(depth, 0);
     if (P.stats) {
         atomicAdd(&P.ctr->points, (unsigned long long)evals);
         atomicAdd(&P.ctr->point_clauses, (unsigned long long)evals * hd.x);
@@ -941,9 +937,9 @@ __global__ void __launch_bounds__(128) cu_k_brute3d(const __grid_constant__ cu_p
 
 /* Blocks of 8x4 pixels (one warp), so the pixels of a warp mostly share
  * the tapes of a few 4x4 columns. */
-__global__ void __launch_bounds__(32) cu_k_merge(const __grid_constant__ cu_params P) {
-    extern __shared__ __align__(16) unsigned char cu_smem[];
-    float4 *sd = (float4 *)cu_smem + threadIdx.x;            /* [nslots][32] */
+__global__ void __launch_bounds__(32) mpr__cu_k_merge(const __grid_constant__ mpr__cu_params P) {
+    extern __shared__ __align__(16) unsigned char mpr__cu_smem[];
+    float4 *sd = (float4 *)mpr__cu_smem + threadIdx.x;            /* [nslots][32] */
     const uint32_t i = blockIdx.x * 8 + (threadIdx.x & 7), j = blockIdx.y * 4 + (threadIdx.x >> 3);
     if (i >= P.w || j >= P.h) return;
     unsigned long long h = P.hm[3][(size_t)j * P.w + i];
@@ -971,22 +967,22 @@ __global__ void __launch_bounds__(32) cu_k_merge(const __grid_constant__ cu_para
         sd[64] = make_float4(p[2], J[6], J[7], J[8]);
         const uint2 hd = P.pool[tape];
         const uint2 *c = P.pool + tape + 1;
-        mpr_dv g;
-        const uint32_t nq = CU_HNS(hd.y) > P.nslots ? 0 : hd.x;  /* flagged frame */
+        mpr__dv g;
+        const uint32_t nq = MPR__CU_HNS(hd.y) > P.nslots ? 0 : hd.x;  /* flagged frame */
         for (uint32_t q = 0; q < nq; q++) {
             uint32_t op, fl, o, a, b;
-            cu_decode(c[q], op, fl, o, a, b);
-            mpr_dv va, vb;
-            if (fl & MPR_ARG_A_CONST) va = mpr__dv(P.consts[a], 0.0f, 0.0f, 0.0f);
-            else { float4 t = sd[a * 32]; va = mpr__dv(t.x, t.y, t.z, t.w); }
-            if (fl & MPR_ARG_B_CONST) vb = mpr__dv(P.consts[b], 0.0f, 0.0f, 0.0f);
-            else { float4 t = sd[b * 32]; vb = mpr__dv(t.x, t.y, t.z, t.w); }
-            mpr_dv r = mpr__dv_op((int)op, va, vb);
+            mpr__cu_decode(c[q], op, fl, o, a, b);
+            mpr__dv va, vb;
+            if (fl & MPR__ARG_A_CONST) va = mpr__dv_make(P.consts[a], 0.0f, 0.0f, 0.0f);
+            else { float4 t = sd[a * 32]; va = mpr__dv_make(t.x, t.y, t.z, t.w); }
+            if (fl & MPR__ARG_B_CONST) vb = mpr__dv_make(P.consts[b], 0.0f, 0.0f, 0.0f);
+            else { float4 t = sd[b * 32]; vb = mpr__dv_make(t.x, t.y, t.z, t.w); }
+            mpr__dv r = mpr__dv_op((int)op, va, vb);
             sd[o * 32] = make_float4(r.v, r.dx, r.dy, r.dz);
         }
-        if (nq != hd.x) g = mpr__dv(0.0f, 0.0f, 0.0f, 0.0f);
-        else if (CU_HCONST(hd.y)) g = mpr__dv(P.consts[CU_HOUT(hd.y)], 0.0f, 0.0f, 0.0f);
-        else { float4 t = sd[CU_HOUT(hd.y) * 32]; g = mpr__dv(t.x, t.y, t.z, t.w); }
+        if (nq != hd.x) g = mpr__dv_make(0.0f, 0.0f, 0.0f, 0.0f);
+        else if (MPR__CU_HCONST(hd.y)) g = mpr__dv_make(P.consts[MPR__CU_HOUT(hd.y)], 0.0f, 0.0f, 0.0f);
+        else { float4 t = sd[MPR__CU_HOUT(hd.y) * 32]; g = mpr__dv_make(t.x, t.y, t.z, t.w); }
         mpr__normal(g.dx, g.dy, g.dz, n);
     }
     if (P.o_norm) {

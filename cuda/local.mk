@@ -17,10 +17,11 @@ MPR_LTNVCC = $(LIBTOOL) $(AM_V_lt) --tag=CC $(AM_LIBTOOLFLAGS) $(LIBTOOLFLAGS) \
 libmpr_la_LIBADD += cuda/cuda-backend.lo $(CUDA_LIBS) -lstdc++
 
 cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda-kernels.cuh \
-		$(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/backend.h \
-		$(top_srcdir)/libmpr/tape.h $(top_srcdir)/libmpr/mpr-math.h \
-		$(top_srcdir)/libmpr/mpr-math-rules.h $(top_srcdir)/libmpr/mpr-math-real.inc \
-		$(top_srcdir)/libmpr/mpr-sample.h config.h
+		$(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/mpr-ops.def \
+		$(top_srcdir)/libmpr/backend/backend.h $(top_srcdir)/libmpr/core/errors.h \
+		$(top_srcdir)/libmpr/core/tape.h $(top_srcdir)/libmpr/math/mpr-math.h \
+		$(top_srcdir)/libmpr/math/mpr-math-rules.h $(top_srcdir)/libmpr/math/mpr-math-real.inc \
+		$(top_srcdir)/libmpr/math/mpr-sample.h $(top_srcdir)/libmpr/math/mpr-shade.h config.h
 	@$(MKDIR_P) cuda
 	$(AM_V_GEN)$(MPR_LTNVCC) -prefer-pic $(MPR_NVCCFLAGS) $(NVCCFLAGS) \
 		-I$(top_srcdir)/libmpr -I$(top_builddir) $(CUDA_CPPFLAGS) \

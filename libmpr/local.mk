@@ -1,24 +1,23 @@
-# libmpr/local.mk - the C core and the CPU backend.
+# libmpr/local.mk - the library's core: trees, tapes, evaluators, op math,
+# errors and memory, the backend interface and registry (the formats are
+# in libmpr/formats/local.mk, the CPU backend in cpu/local.mk).
 libmpr_la_SOURCES += \
-	libmpr/status.c \
-	libmpr/tree.c \
-	libmpr/tape.c \
-	libmpr/eval.c \
-	libmpr/backend.c \
-	libmpr/image.c \
-	libmpr/render-cpu.c
+	libmpr/core/errors.c \
+	libmpr/core/tree.c \
+	libmpr/core/tape.c \
+	libmpr/core/shorten.c \
+	libmpr/core/eval.c \
+	libmpr/core/image.c \
+	libmpr/backend/backend.c
 noinst_HEADERS += \
-	libmpr/backend.h \
-	libmpr/eval.h \
-	libmpr/mpr-math.h \
-	libmpr/mpr-math-rules.h \
-	libmpr/mpr-math-real.inc \
-	libmpr/mpr-sample.h \
-	libmpr/tape.h \
-	libmpr/util.h
+	libmpr/core/errors.h \
+	libmpr/core/eval.h \
+	libmpr/core/tape.h \
+	libmpr/core/util.h \
+	libmpr/math/mpr-math.h \
+	libmpr/math/mpr-math-rules.h \
+	libmpr/math/mpr-math-real.inc \
+	libmpr/math/mpr-sample.h \
+	libmpr/math/mpr-shade.h \
+	libmpr/backend/backend.h
 libmpr_la_CFLAGS = $(AM_CFLAGS) -O3
-
-bin_PROGRAMS += mpr-render
-mpr_render_SOURCES = libmpr/mpr-render.c
-mpr_render_CPPFLAGS = $(AM_CPPFLAGS) -DMPR_LIBEXECDIR='"$(libexecdir)"'
-mpr_render_LDADD = libmpr.la

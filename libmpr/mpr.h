@@ -91,47 +91,53 @@ MPR_API const char *mpr_status_str(mpr_status s);
 MPR_API const char *mpr_errmsg(void);
 
 /* ------------------------------------------------------------------ */
+/* Memory                                                              */
+/* ------------------------------------------------------------------ */
+
+/*
+ * Every allocation of host memory the library makes goes through one
+ * allocator: the C library's malloc/realloc/free unless another is
+ * installed. `user` is passed to each function. realloc is never called
+ * with a NULL pointer and no function with a size of 0.
+ *
+ * THREADS: install it before any other call of the library, and never while
+ * another thread uses the library; memory allocated under one allocator must
+ * be freed under the same one. (Device memory of GPU backends is the
+ * driver's and does not go through it.)
+ */
+typedef struct mpr_allocator {
+    void *(*malloc)(size_t size, void *user);
+    void *(*realloc)(void *p, size_t size, void *user);
+    void (*free)(void *p, void *user);
+    void *user;
+} mpr_allocator;
+
+/* Installs *a (copied); NULL restores the C library's allocator.
+ * MPR_ERR_INVALID if a function is missing. */
+MPR_API mpr_status mpr_set_allocator(const mpr_allocator *a);
+/* The allocator in use. */
+MPR_API void mpr_get_allocator(mpr_allocator *a);
+/* Frees memory the library returned to the caller (mpr_tree_print's
+ * text): the allocator's free. NULL is a no-op. */
+MPR_API void mpr_free(void *p);
+
+/* ------------------------------------------------------------------ */
 /* Opcodes                                                             */
 /* ------------------------------------------------------------------ */
 
-/* X(NAME, number, arity, sexp-name, vm-name). Numbers are part of the tape
- * format and of the C API: fixed forever, new ops only appended. Arity 0 are
- * leaves. COPY (tape-only) never appears in a tree: tape shortening uses it
- * for a min/max whose branch was decided. */
-#define MPR_OPCODES(X)                                                  \
-    X(CONST,  1, 0, "const",  "const")                                  \
-    X(VAR_X,  2, 0, "x",      "var-x")                                  \
-    X(VAR_Y,  3, 0, "y",      "var-y")                                  \
-    X(VAR_Z,  4, 0, "z",      "var-z")                                  \
-    X(NEG,   10, 1, "neg",    "neg")                                    \
-    X(ABS,   11, 1, "abs",    "abs")                                    \
-    X(SQUARE,12, 1, "square", "square")                                 \
-    X(SQRT,  13, 1, "sqrt",   "sqrt")                                   \
-    X(SIN,   14, 1, "sin",    "sin")                                    \
-    X(COS,   15, 1, "cos",    "cos")                                    \
-    X(TAN,   16, 1, "tan",    "tan")                                    \
-    X(ASIN,  17, 1, "asin",   "asin")                                   \
-    X(ACOS,  18, 1, "acos",   "acos")                                   \
-    X(ATAN,  19, 1, "atan",   "atan")                                   \
-    X(EXP,   20, 1, "exp",    "exp")                                    \
-    X(LOG,   21, 1, "log",    "ln")                                     \
-    X(COPY,  30, 1, "copy",   "copy")                                   \
-    X(ADD,   40, 2, "+",      "add")                                    \
-    X(SUB,   41, 2, "-",      "sub")                                    \
-    X(MUL,   42, 2, "*",      "mul")                                    \
-    X(DIV,   43, 2, "/",      "div")                                    \
-    X(MIN,   44, 2, "min",    "min")                                    \
-    X(MAX,   45, 2, "max",    "max")                                    \
-    X(ATAN2, 46, 2, "atan2",  "atan2")                                  \
-    X(POW,   47, 2, "pow",    "pow")                                    \
-    X(MOD,   48, 2, "mod",    "mod")
+/* The opcodes come from one table, libmpr/mpr-ops.def (installed beside
+ * this header): X(NAME, name, number, arity, kind, sexp-name, vm-name).
+ * Numbers are part of the tape format and of the C API: fixed forever, new
+ * ops only appended. Arity 0 are leaves. COPY (kind TAPE) never appears in
+ * a tree: tape shortening uses it for a min/max whose branch was decided. */
+#include "mpr-ops.def"
 
 typedef enum mpr_op {
     MPR_OP_INVALID = 0,
-#define MPR__OP_ENUM(name, num, arity, sx, vm) MPR_OP_##name = num,
+#define MPR__OP_ENUM(NAME, name, num, arity, kind, sx, vm) MPR_OP_##NAME = num,
     MPR_OPCODES(MPR__OP_ENUM)
 #undef MPR__OP_ENUM
-    MPR_OP__MAX = 64
+    MPR_OP__MAX = MPR_OP_LIMIT     /* every opcode is below this */
 } mpr_op;
 
 /* Arity (0, 1, 2) of an opcode, or -1 if the number is not an opcode. */
@@ -257,7 +263,8 @@ MPR_API mpr_status mpr_tree_parse(const char *data, size_t len,
 MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
                                  unsigned flags, mpr_tree **out);
 /* Writes t as text in fmt (SEXP or VM). *out is a NUL-terminated string
- * from malloc; the caller frees it with free(). *len (may be NULL) gets the
+ * from the library's allocator: free it with mpr_free() (or free()
+ * while the default allocator is in use). *len (may be NULL) gets the
  * length. The S-expression form writes shared subexpressions out again each
  * time (use VM for large DAGs). Reading the text back gives the same DAG. */
 MPR_API mpr_status mpr_tree_print(const mpr_tree *t, mpr_format fmt,

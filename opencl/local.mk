@@ -2,33 +2,35 @@
 # and its cross-backend test.
 #
 # The kernels are compiled by the OpenCL driver at run time from text that
-# is embedded in the library here: opencl/embed.sh turns the shared op
-# headers and opencl/kernels.cl into opencl/kernels-src.c (an array of C
+# is embedded in the library here: opencl/opencl-embed.sh turns the shared op
+# headers and opencl/opencl-kernels.cl into opencl/opencl-kernels-src.c (an array of C
 # string literals), with nothing but sh and sed.
-EXTRA_DIST += opencl/README.md opencl/embed.sh opencl/kernels.cl opencl/bench.sh
+EXTRA_DIST += opencl/README.md opencl/opencl-embed.sh opencl/opencl-kernels.cl opencl/opencl-bench.sh
 noinst_HEADERS += opencl/opencl-shared.h
 
 MPR_OPENCL_EMBEDDED = \
-	$(srcdir)/opencl/embed.sh \
-	$(srcdir)/libmpr/tape.h \
-	$(srcdir)/libmpr/mpr-math.h \
-	$(srcdir)/libmpr/mpr-math-rules.h \
-	$(srcdir)/libmpr/mpr-math-real.inc \
-	$(srcdir)/libmpr/mpr-sample.h \
+	$(srcdir)/opencl/opencl-embed.sh \
+	$(srcdir)/libmpr/mpr-ops.def \
+	$(srcdir)/libmpr/core/tape.h \
+	$(srcdir)/libmpr/math/mpr-math.h \
+	$(srcdir)/libmpr/math/mpr-math-rules.h \
+	$(srcdir)/libmpr/math/mpr-math-real.inc \
+	$(srcdir)/libmpr/math/mpr-sample.h \
+	$(srcdir)/libmpr/math/mpr-shade.h \
 	$(srcdir)/opencl/opencl-shared.h \
-	$(srcdir)/opencl/kernels.cl
+	$(srcdir)/opencl/opencl-kernels.cl
 
-opencl/kernels-src.c: $(MPR_OPENCL_EMBEDDED)
+opencl/opencl-kernels-src.c: $(MPR_OPENCL_EMBEDDED)
 	$(AM_V_GEN)$(MKDIR_P) opencl && \
-	$(SHELL) $(srcdir)/opencl/embed.sh $(srcdir) > $@-t && mv -f $@-t $@
+	$(SHELL) $(srcdir)/opencl/opencl-embed.sh $(srcdir) > $@-t && mv -f $@-t $@
 
 if HAVE_OPENCL
-libmpr_la_SOURCES += opencl/opencl.c
-nodist_libmpr_la_SOURCES = opencl/kernels-src.c
+libmpr_la_SOURCES += opencl/opencl-backend.c
+nodist_libmpr_la_SOURCES = opencl/opencl-kernels-src.c
 libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl
 libmpr_la_LIBADD += $(OPENCL_LIBS)
-BUILT_SOURCES += opencl/kernels-src.c
-CLEANFILES += opencl/kernels-src.c
+BUILT_SOURCES += opencl/opencl-kernels-src.c
+CLEANFILES += opencl/opencl-kernels-src.c
 
 check_PROGRAMS += tests/test-opencl
 tests_test_opencl_SOURCES = tests/test-opencl.c

@@ -30,20 +30,20 @@ typedef struct mpr__cl_tile {
  * host reads back after every level. 64-bit statistics are word pairs
  * (low, high) kept by add-with-carry.
  */
-#define MPR_CL_CTR_POOL       0u   /* next free clause of the pool */
-#define MPR_CL_CTR_POOL_OVF   1u   /* a tile could not get pool space */
-#define MPR_CL_CTR_AMB        2u   /* + level: ambiguous tiles listed */
-#define MPR_CL_CTR_FILLED     6u   /* + level: filled tiles listed */
-#define MPR_CL_CTR_LIST_OVF  10u   /* a list entry fell beyond its capacity */
-#define MPR_CL_CTR_STATS     16u   /* + 12 * level + 2 * field */
-#define MPR_CL_STAT_TILES     0u
-#define MPR_CL_STAT_FILLED    1u
-#define MPR_CL_STAT_EMPTY     2u
-#define MPR_CL_STAT_AMBIG     3u
-#define MPR_CL_STAT_CULLED    4u
-#define MPR_CL_STAT_TAPE      5u
-#define MPR_CL_CTR_POINTS    64u   /* 64-bit: per-point evaluations */
-#define MPR_CL_CTR_PCLAUSES  66u   /* 64-bit: clauses walked by them */
-#define MPR_CL_CTR_COUNT     72u
+#define MPR__CL_CTR_POOL       0u   /* next free clause of the pool */
+#define MPR__CL_CTR_POOL_OVF   1u   /* a tile could not get pool space */
+#define MPR__CL_CTR_AMB        2u   /* + level: ambiguous tiles listed */
+#define MPR__CL_CTR_FILLED     6u   /* + level: filled tiles listed */
+#define MPR__CL_CTR_LIST_OVF  10u   /* a list entry fell beyond its capacity */
+#define MPR__CL_CTR_STATS     16u   /* + 12 * level + 2 * field */
+#define MPR__CL_STAT_TILES     0u
+#define MPR__CL_STAT_FILLED    1u
+#define MPR__CL_STAT_EMPTY     2u
+#define MPR__CL_STAT_AMBIG     3u
+#define MPR__CL_STAT_CULLED    4u
+#define MPR__CL_STAT_TAPE      5u
+#define MPR__CL_CTR_POINTS    64u   /* 64-bit: per-point evaluations */
+#define MPR__CL_CTR_PCLAUSES  66u   /* 64-bit: clauses walked by them */
+#define MPR__CL_CTR_COUNT     72u
 
 #endif /* MPR_OPENCL_SHARED_H */

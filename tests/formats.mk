@@ -13,8 +13,9 @@ tests_test_formats_oom_LDADD = libmpr.la
 # libFuzzer targets (configure CC=clang --enable-fuzzers; or, without
 # configure, tests/fuzz/build.sh). The readers are compiled into each target
 # so that they are instrumented.
-MPR_FUZZ_LIB = libmpr/status.c libmpr/tree.c libmpr/formats.c \
-	libmpr/read-sexp.c libmpr/read-vm.c libmpr/read-frep.c libmpr/print.c
+MPR_FUZZ_LIB = libmpr/core/errors.c libmpr/core/tree.c libmpr/formats/formats.c \
+	libmpr/formats/read-sexp.c libmpr/formats/read-vm.c libmpr/formats/read-frep.c \
+	libmpr/formats/print.c
 MPR_FUZZ_FLAGS = -fsanitize=fuzzer,address,undefined
 if ENABLE_FUZZERS
 noinst_PROGRAMS += tests/fuzz/fuzz-sexp tests/fuzz/fuzz-vm tests/fuzz/fuzz-frep

@@ -17,7 +17,7 @@
  *    touching 0 with a negative exponent is unknown).
  */
 #include "mpr.h"
-#include "mpr-math.h"
+#include "math/mpr-math.h"
 #include "tap.h"
 
 #include <math.h>
@@ -40,8 +40,8 @@ static void pow_negative_zero(void) {
     ok(contains(r, v1) && contains(r, v2), "pow([+0, 1], [-1, 0.5]) = [%g, %g] (the same box spelled with +0)",
        r.lower, r.upper);
     mpr_tape_free(tape);
-#ifdef MPR_HAVE_F64_RULES
-    mpr_ivd d = mpr__d_iv_pow(mpr_ivd_make(-0.0, 1.0), mpr_ivd_make(-1.0, 0.5), 1);
+#ifdef MPR__HAVE_F64_RULES
+    mpr__ivd d = mpr__d_iv_pow(mpr__d_iv_make(-0.0, 1.0), mpr__d_iv_make(-1.0, 0.5), 1);
     ok(d.lo <= 1000.0 && d.hi == INFINITY, "double rule: pow([-0, 1], [-1, 0.5]) = [%g, %g] contains 1000 and inf",
        d.lo, d.hi);
 #else

@@ -81,8 +81,8 @@ static mpr_tree *chain(int n) {
 static void test_ops(void) {
     mpr_tree *all = mpr_tree_z();
     int n = 0, good_sx = 1, good_vm = 1, good_hand = 1;
-#define TRY_OP(name, num, arity, sx, vm)                                          \
-    if (arity > 0 && MPR_OP_##name != MPR_OP_COPY) {                              \
+#define TRY_OP(NAME, name, num, arity, kind, sx, vm)                            \
+    if (arity > 0 && MPR_OP_##NAME != MPR_OP_COPY) {                              \
         mpr_tree *a = mpr_tree_add(mpr_tree_x(), mpr_tree_const(0.25f));          \
         mpr_tree *t = arity == 1 ? mpr_tree_unary(num, a)                         \
                                  : mpr_tree_binary(num, a, mpr_tree_sin(mpr_tree_y())); \
@@ -103,7 +103,11 @@ static void test_ops(void) {
     }
     MPR_OPCODES(TRY_OP)
 #undef TRY_OP
-    ok(n == 21, "all 21 operations tried (%d)", n);
+    int want = 0;
+#define COUNT_OP(NAME, name, num, arity, kind, sx, vm) want += arity > 0 && MPR_OP_##NAME != MPR_OP_COPY;
+    MPR_OPCODES(COUNT_OP)
+#undef COUNT_OP
+    ok(n == want && n >= 21, "all %d operations of the table tried (%d)", want, n);
     ok(good_sx, "every op round-trips through the S-expression printer");
     ok(good_vm, "every op round-trips through the SSA printer");
     ok(good_hand, "hand-written S-expression and SSA give the constructors' trees");

@@ -27,8 +27,8 @@
  */
 #include "config.h"
 #include "mpr.h"
-#include "mpr-math.h"
-#include "mpr-sample.h"
+#include "math/mpr-math.h"
+#include "math/mpr-sample.h"
 #include "randexpr.h"
 #include "tap.h"
 

@@ -50,7 +50,7 @@
 #define MPR_ACC_REF_H
 
 #include "mpr.h"
-#include "mpr-math.h"
+#include "math/mpr-math.h"
 #include "randexpr.h"
 
 #include <mpfi.h>
@@ -79,9 +79,9 @@ typedef struct {
     const mpr_tree *hkey[ACC_HASH];
     int hval[ACC_HASH];
     acc_rv rv[ACC_MAXN];                 /* reference intervals */
-    mpr_iv fs[ACC_MAXN], ff[ACC_MAXN];   /* float sound / fast rules */
-#ifdef MPR_HAVE_F64_RULES
-    mpr_ivd ds[ACC_MAXN];                /* double sound rules */
+    mpr__iv fs[ACC_MAXN], ff[ACC_MAXN];   /* float sound / fast rules */
+#ifdef MPR__HAVE_F64_RULES
+    mpr__ivd ds[ACC_MAXN];                /* double sound rules */
 #endif
     mpfr_t pt[ACC_MAXN];                 /* point values (reference self-check) */
     mpfr_t t1, t2, t3, t4, big;
@@ -464,16 +464,16 @@ static void acc_ref_eval(acc_dag *d, const mpr_interval box[3]) {
 static void acc_rules_eval(acc_dag *d, const mpr_interval box[3]) {
     for (int i = 0; i < d->n; i++) {
         int op = d->op[i], ch = 0;
-        mpr_iv s, f;
+        mpr__iv s, f;
         switch (op) {
         case MPR_OP_VAR_X: case MPR_OP_VAR_Y: case MPR_OP_VAR_Z: {
             const mpr_interval *bx = &box[op - MPR_OP_VAR_X];
-            s = f = mpr_iv_norm(mpr_iv_make(bx->lower, bx->upper));
+            s = f = mpr__iv_norm(mpr__iv_make(bx->lower, bx->upper));
             break;
         }
-        case MPR_OP_CONST: s = f = mpr_iv_norm(mpr_iv_make(d->val[i], d->val[i])); break;
+        case MPR_OP_CONST: s = f = mpr__iv_norm(mpr__iv_make(d->val[i], d->val[i])); break;
         default: {
-            mpr_iv z = mpr_iv_make(0.0f, 0.0f);
+            mpr__iv z = mpr__iv_make(0.0f, 0.0f);
             int bi = d->b[i];
             s = mpr__iv_op(op, d->fs[d->a[i]], bi >= 0 ? d->fs[bi] : z, 1, &ch);
             f = mpr__iv_op(op, d->ff[d->a[i]], bi >= 0 ? d->ff[bi] : z, 0, &ch);
@@ -481,17 +481,17 @@ static void acc_rules_eval(acc_dag *d, const mpr_interval box[3]) {
         }
         d->fs[i] = s;
         d->ff[i] = f;
-#ifdef MPR_HAVE_F64_RULES
-        mpr_ivd ds;
+#ifdef MPR__HAVE_F64_RULES
+        mpr__ivd ds;
         switch (op) {
         case MPR_OP_VAR_X: case MPR_OP_VAR_Y: case MPR_OP_VAR_Z: {
             const mpr_interval *bx = &box[op - MPR_OP_VAR_X];
-            ds = mpr_ivd_norm(mpr_ivd_make(bx->lower, bx->upper));
+            ds = mpr__d_iv_norm(mpr__d_iv_make(bx->lower, bx->upper));
             break;
         }
-        case MPR_OP_CONST: ds = mpr_ivd_norm(mpr_ivd_make(d->val[i], d->val[i])); break;
+        case MPR_OP_CONST: ds = mpr__d_iv_norm(mpr__d_iv_make(d->val[i], d->val[i])); break;
         default: {
-            mpr_ivd z = mpr_ivd_make(0.0, 0.0);
+            mpr__ivd z = mpr__d_iv_make(0.0, 0.0);
             int bi = d->b[i];
             ds = mpr__d_iv_op(op, d->ds[d->a[i]], bi >= 0 ? d->ds[bi] : z, 1, &ch);
         }
@@ -723,7 +723,7 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
                 st->fast_flip += flip;
                 if (i == root) st->fast_flip_out += flip;
             }
-#ifdef MPR_HAVE_F64_RULES
+#ifdef MPR__HAVE_F64_RULES
             st->have_f64 = 1;
             if (!acc_contains(&d->rv[i], d->ds[i].lo, d->ds[i].hi)) {
                 st->f64_bad++;

@@ -13,7 +13,8 @@ CC=${CC:-clang-14}
 mkdir -p "$out"
 printf '#define PACKAGE_VERSION "fuzz"\n' > "$out/config.h"
 lib=""
-for s in status.c tree.c formats.c read-sexp.c read-vm.c read-frep.c print.c; do
+for s in core/errors.c core/tree.c formats/formats.c formats/read-sexp.c formats/read-vm.c \
+         formats/read-frep.c formats/print.c; do
     lib="$lib $top/libmpr/$s"
 done
 for t in sexp vm frep; do

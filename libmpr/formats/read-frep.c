@@ -13,8 +13,8 @@
  * the default one (doc/FORMATS.md explains why that order).
  */
 #include "config.h"
-#include "backend.h"
-#include "formats.h"
+#include "core/errors.h"
+#include "formats/formats.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -222,7 +222,7 @@ static mpr_status mpr__fr_record(mpr__fr *r, unsigned code, size_t at) {
     if (!t) return mpr__fr_fail(r, at, MPR_ERR_NOMEM, "out of memory");
     if (r->n == r->cap) {
         size_t cap = r->cap ? r->cap * 2 : 256;
-        mpr_tree **nn = realloc(r->nodes, cap * sizeof *nn);
+        mpr_tree **nn = mpr__realloc(r->nodes, cap * sizeof *nn);
         if (!nn) {
             mpr_tree_unref(t);
             return mpr__fr_fail(r, at, MPR_ERR_NOMEM, "out of memory");
@@ -276,7 +276,7 @@ static mpr_status mpr__fr_run(mpr__fr *r) {
 
 static void mpr__fr_release(mpr__fr *r) {
     for (size_t k = 0; k < r->n; k++) mpr_tree_unref(r->nodes[k]);
-    free(r->nodes);
+    mpr__free(r->nodes);
     r->nodes = NULL;
     r->n = r->cap = 0;
 }

@@ -31,12 +31,12 @@ typedef struct mpr__xform {
     int pad;
 } mpr__xform;
 
-MPR_HD double mpr__world(const MPR_PRIVATE mpr__xform *x, int axis, double idx) {
+MPR__HD double mpr__world(const MPR__PRIVATE mpr__xform *x, int axis, double idx) {
     return MPR__DADD(x->lo[axis], MPR__DMUL(idx + 0.5, x->step[axis]));
 }
 
-MPR_HD void mpr__project(const MPR_PRIVATE mpr__xform *x, double sx, double sy, double sz,
-                         MPR_PRIVATE double *q) {
+MPR__HD void mpr__project(const MPR__PRIVATE mpr__xform *x, double sx, double sy, double sz,
+                         MPR__PRIVATE double *q) {
     for (int r = 0; r < 4; r++) {
         const double *m = x->m + 4 * r;
         q[r] = MPR__DADD(MPR__DADD(MPR__DADD(MPR__DMUL(m[0], sx), MPR__DMUL(m[1], sy)),
@@ -45,8 +45,8 @@ MPR_HD void mpr__project(const MPR_PRIVATE mpr__xform *x, double sx, double sy, 
 }
 
 /* The float model point of a world point. */
-MPR_HD void mpr__point(const MPR_PRIVATE mpr__xform *x, double sx, double sy, double sz,
-                       MPR_PRIVATE float *p) {
+MPR__HD void mpr__point(const MPR__PRIVATE mpr__xform *x, double sx, double sy, double sz,
+                       MPR__PRIVATE float *p) {
     if (x->identity) { p[0] = (float)sx; p[1] = (float)sy; p[2] = (float)sz; return; }
     double q[4];
     mpr__project(x, sx, sy, sz, q);
@@ -55,11 +55,11 @@ MPR_HD void mpr__point(const MPR_PRIVATE mpr__xform *x, double sx, double sy, do
     p[2] = (float)(q[2] / q[3]);
 }
 
-MPR_HD float mpr__d2f_dn(double d) {
+MPR__HD float mpr__d2f_dn(double d) {
     float f = (float)d;
     return ((double)f > d) ? mpr__next_dn(f) : f;
 }
-MPR_HD float mpr__d2f_up(double d) {
+MPR__HD float mpr__d2f_up(double d) {
     float f = (float)d;
     return ((double)f < d) ? mpr__next_up(f) : f;
 }
@@ -68,8 +68,8 @@ MPR_HD float mpr__d2f_up(double d) {
  * [i0, i1] x [j0, j1] x [k0, k1] (inclusive; k ignored when is2d). The
  * projective image of a box lies in the hull of its corners while w keeps
  * its sign; if w may be <= 0 the result is full. */
-MPR_HD void mpr__box(const MPR_PRIVATE mpr__xform *x, int is2d, double i0, double i1,
-                     double j0, double j1, double k0, double k1, MPR_PRIVATE mpr_iv *out) {
+MPR__HD void mpr__box(const MPR__PRIVATE mpr__xform *x, int is2d, double i0, double i1,
+                     double j0, double j1, double k0, double k1, MPR__PRIVATE mpr__iv *out) {
     double s0[3], s1[3];
     s0[0] = mpr__world(x, 0, i0); s1[0] = mpr__world(x, 0, i1);
     s0[1] = mpr__world(x, 1, j0); s1[1] = mpr__world(x, 1, j1);
@@ -80,7 +80,7 @@ MPR_HD void mpr__box(const MPR_PRIVATE mpr__xform *x, int is2d, double i0, doubl
          * the rounded ends, exactly. */
         for (int a = 0; a < 3; a++) {
             float u = (float)s0[a], v = (float)s1[a];
-            out[a] = mpr_iv_make(mpr__lmin(u, v), mpr__lmax(u, v));
+            out[a] = mpr__iv_make(mpr__lmin(u, v), mpr__lmax(u, v));
         }
         return;
     }
@@ -90,7 +90,7 @@ MPR_HD void mpr__box(const MPR_PRIVATE mpr__xform *x, int is2d, double i0, doubl
         mpr__project(x, (c & 1) ? s1[0] : s0[0], (c & 2) ? s1[1] : s0[1],
                      (c & 4) ? s1[2] : s0[2], q);
         if (!(q[3] > 0.0)) {
-            out[0] = out[1] = out[2] = mpr_iv_full();
+            out[0] = out[1] = out[2] = mpr__iv_full();
             return;
         }
         for (int a = 0; a < 3; a++) {
@@ -102,14 +102,14 @@ MPR_HD void mpr__box(const MPR_PRIVATE mpr__xform *x, int is2d, double i0, doubl
     for (int a = 0; a < 3; a++) {
         /* Margin for the double rounding of interior points. */
         double ml = 1e-9 * (1.0 + fabs(lo[a])), mh = 1e-9 * (1.0 + fabs(hi[a]));
-        out[a] = mpr_iv_norm(mpr_iv_make(mpr__d2f_dn(lo[a] - ml), mpr__d2f_up(hi[a] + mh)));
+        out[a] = mpr__iv_norm(mpr__iv_make(mpr__d2f_dn(lo[a] - ml), mpr__d2f_up(hi[a] + mh)));
     }
 }
 
 /* Jacobian of model point with respect to world coordinates at a world
  * point: J[r][c] = d p_r / d s_c. For the identity it is the identity. */
-MPR_HD void mpr__jacobian(const MPR_PRIVATE mpr__xform *x, double sx, double sy, double sz,
-                          MPR_PRIVATE float *J) {
+MPR__HD void mpr__jacobian(const MPR__PRIVATE mpr__xform *x, double sx, double sy, double sz,
+                          MPR__PRIVATE float *J) {
     if (x->identity) {
         for (int r = 0; r < 9; r++) J[r] = (r % 4 == 0) ? 1.0f : 0.0f;
         return;

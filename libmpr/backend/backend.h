@@ -7,9 +7,11 @@
 #define MPR_BACKEND_H
 
 #include "mpr.h"
-#include "tape.h"
-#include "mpr-math.h"
-#include "mpr-sample.h"
+#include "core/errors.h"
+#include "core/tape.h"
+#include "math/mpr-math.h"
+#include "math/mpr-sample.h"
+#include "math/mpr-shade.h"
 
 #include <stdarg.h>
 
@@ -52,30 +54,8 @@ mpr_status mpr__be_fail(mpr_backend *be, mpr_status st, const char *fmt, ...)
 #endif
     ;
 
-/* The thread's error message (status.c). */
-mpr_status mpr__fail(mpr_status st, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-mpr_status mpr__vfail(mpr_status st, const char *fmt, va_list ap);
-
 /* Builds the transform for a validated view. */
 void mpr__xform_from_view(const mpr_view *v, mpr__xform *x);
-
-/* Shading shared by all backends: gray level (0..1) of a unit normal. */
-/* MPR_HD: GPU backends shade on the device with the same function. */
-MPR_HD float mpr__shade(const float n[3], const float light[3]) {
-    float d = n[0] * light[0] + n[1] * light[1] + n[2] * light[2];
-    float l = 0.25f + 0.75f * (d > 0.0f ? d : 0.0f);
-    return l > 1.0f ? 1.0f : l;
-}
-
-/* Image bytes, the same on every backend (device code included). */
-MPR_HD uint8_t mpr__normal_byte(float c) { return (uint8_t)((c + 1.0f) * 0.5f * 255.0f + 0.5f); }
-MPR_HD uint8_t mpr__shade_byte(const float n[3], const float light[3]) {
-    return (uint8_t)(mpr__shade(n, light) * 255.0f + 0.5f);
-}
 
 /* The unit light direction of a render: params->light, or the default
  * (-0.4, 0.5, 0.75) when that is all zero. */

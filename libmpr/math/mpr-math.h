@@ -2,12 +2,14 @@
  * mpr-math.h - the semantics of every opcode, written once for all backends.
  *
  * This header compiles as C11 (the CPU backend), as CUDA (nvcc defines
- * __CUDACC__) and as OpenCL C (__OPENCL_VERSION__). It defines, per op:
- *   - point evaluation            mpr_pt_<op>(a, b)           float
- *   - interval evaluation         mpr_iv_<op>(a, b [, &choice]) sound
- *                                 mpr_ivf_<op>(...)            fast
- *   - forward-mode derivatives    mpr_dv_<op>(a, b)           value + grad
- * and the sample-coordinate rule every backend uses.
+ * __CUDACC__) and as OpenCL C (__OPENCL_VERSION__). For every op of the
+ * opcode table (mpr-ops.def, included here) it defines
+ *   - point evaluation            mpr__pt_<op>(a[, b])             float
+ *   - interval evaluation         mpr__iv_<op>(a[, b], s[, &choice]) s: 1 sound, 0 fast
+ *   - forward-mode derivatives    mpr__dv_<op>(a[, b])             value + grad
+ * with generated dispatchers mpr__pt_op, mpr__iv_op, mpr__dv_op (and their
+ * double twins mpr__d_* on the CPU); libmpr/math/mpr-sample.h has the
+ * sample-coordinate rule every backend uses.
  *
  * POINT SEMANTICS are IEEE single precision with C's functions (sqrt of a
  * negative number is NaN, x/0 is +-Inf, ...), except min and max, which
@@ -39,7 +41,7 @@
  *                c > 0 within one period -> exact; else [0, c] / [c, 0]
  * SOUND mode rounds every bound outward: + - * / sqrt by one ulp (zero
  * results of + and - are exact and kept; the sign of a zero product tells
- * the side), other functions by MPR_TRANS_ULPS ulps of the platform's
+ * the side), other functions by MPR__TRANS_ULPS ulps of the platform's
  * documented error (CUDA uses its directed-rounding intrinsics instead for
  * + - * / sqrt). FAST mode skips all rounding (round-to-nearest bounds).
  */
@@ -49,74 +51,87 @@
 /* ---- platform layer ---------------------------------------------- */
 
 #if defined(__OPENCL_VERSION__)
-#  define MPR_HD static inline
-#  define MPR_PRIVATE __private
-#  define MPR_INF INFINITY
-typedef uint mpr_u32;
-MPR_HD float mpr__bits_to_float(mpr_u32 u) { return as_float(u); }
-MPR_HD mpr_u32 mpr__float_to_bits(float f) { return as_uint(f); }
-#  define MPR_TRANS_ULPS 6
-#  define MPR_POW_ULPS 16
+#  define MPR__HD static inline
+#  define MPR__PRIVATE __private
+#  define MPR__INF INFINITY
+typedef uint mpr__u32;
+MPR__HD float mpr__bits_to_float(mpr__u32 u) { return as_float(u); }
+MPR__HD mpr__u32 mpr__float_to_bits(float f) { return as_uint(f); }
+#  define MPR__TRANS_ULPS 6
+#  define MPR__POW_ULPS 16
 #elif defined(__CUDACC__)
-#  define MPR_HD static __host__ __device__ __forceinline__
-#  define MPR_PRIVATE
-#  define MPR_INF INFINITY
+#  define MPR__HD static __host__ __device__ __forceinline__
+#  define MPR__PRIVATE
+#  define MPR__INF INFINITY
 #  include <stdint.h>
 #  include <math.h>
-typedef uint32_t mpr_u32;
-MPR_HD float mpr__bits_to_float(mpr_u32 u) {
+typedef uint32_t mpr__u32;
+MPR__HD float mpr__bits_to_float(mpr__u32 u) {
 #  ifdef __CUDA_ARCH__
     return __uint_as_float(u);
 #  else
     float f; memcpy(&f, &u, 4); return f;
 #  endif
 }
-MPR_HD mpr_u32 mpr__float_to_bits(float f) {
+MPR__HD mpr__u32 mpr__float_to_bits(float f) {
 #  ifdef __CUDA_ARCH__
     return __float_as_uint(f);
 #  else
-    mpr_u32 u; memcpy(&u, &f, 4); return u;
+    mpr__u32 u; memcpy(&u, &f, 4); return u;
 #  endif
 }
-#  define MPR_TRANS_ULPS 4
-#  define MPR_POW_ULPS 8
+#  define MPR__TRANS_ULPS 4
+#  define MPR__POW_ULPS 8
 #else
 #  include <math.h>
 #  include <stdint.h>
 #  include <string.h>
-#  define MPR_HD static inline
-#  define MPR_PRIVATE
-#  define MPR_INF INFINITY
-typedef uint32_t mpr_u32;
-MPR_HD float mpr__bits_to_float(mpr_u32 u) { float f; memcpy(&f, &u, 4); return f; }
-MPR_HD mpr_u32 mpr__float_to_bits(float f) { mpr_u32 u; memcpy(&u, &f, 4); return u; }
+#  define MPR__HD static inline
+#  define MPR__PRIVATE
+#  define MPR__INF INFINITY
+typedef uint32_t mpr__u32;
+MPR__HD float mpr__bits_to_float(mpr__u32 u) { float f; memcpy(&f, &u, 4); return f; }
+MPR__HD mpr__u32 mpr__float_to_bits(float f) { mpr__u32 u; memcpy(&u, &f, 4); return u; }
 /* glibc documents <= 1 ulp for the float functions used here (libm's
  * "known maximum errors" table for x86_64 and aarch64); 4 leaves margin
  * for other C libraries of similar quality. */
-#  define MPR_TRANS_ULPS 4
-#  define MPR_POW_ULPS 8
+#  define MPR__TRANS_ULPS 4
+#  define MPR__POW_ULPS 8
 #endif
 
-#define MPR_PI_F     3.14159265358979323846f
-#define MPR_HALFPI_UP 1.57079637050628662109375f   /* float(pi/2) rounds up */
-#define MPR_PI_UP     3.1415927410125732421875f    /* float(pi) rounds up */
-#define MPR_DENORM_MIN 1.40129846e-45f
-#define MPR_FLT_MAX 3.40282347e+38f
+#define MPR__PI_F     3.14159265358979323846f
+#define MPR__HALFPI_UP 1.57079637050628662109375f   /* float(pi/2) rounds up */
+#define MPR__PI_UP     3.1415927410125732421875f    /* float(pi) rounds up */
+#define MPR__DENORM_MIN 1.40129846e-45f
+#define MPR__FLT_MAX 3.40282347e+38f
 
-typedef struct mpr_iv { float lo, hi; } mpr_iv;
-typedef struct mpr_dv { float v, dx, dy, dz; } mpr_dv;
+typedef struct mpr__iv { float lo, hi; } mpr__iv;
+typedef struct mpr__dv { float v, dx, dy, dz; } mpr__dv;
 
 /* The next float towards +Inf / -Inf (NaN and the infinity in that
  * direction are kept; +-0 step to the smallest denormal). */
-MPR_HD float mpr__next_up(float x) {
-    if (x != x || x == MPR_INF) return x;
-    if (x == 0.0f) return MPR_DENORM_MIN;
-    mpr_u32 u = mpr__float_to_bits(x);
+MPR__HD float mpr__next_up(float x) {
+    if (x != x || x == MPR__INF) return x;
+    if (x == 0.0f) return MPR__DENORM_MIN;
+    mpr__u32 u = mpr__float_to_bits(x);
     return mpr__bits_to_float(x > 0.0f ? u + 1u : u - 1u);
 }
-MPR_HD float mpr__next_dn(float x) { return -mpr__next_up(-x); }
-MPR_HD float mpr__ulps_up(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_up(x); return x; }
-MPR_HD float mpr__ulps_dn(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_dn(x); return x; }
+MPR__HD float mpr__next_dn(float x) { return -mpr__next_up(-x); }
+MPR__HD float mpr__ulps_up(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_up(x); return x; }
+MPR__HD float mpr__ulps_dn(float x, int k) { for (int i = 0; i < k; i++) x = mpr__next_dn(x); return x; }
+
+#include "mpr-ops.def"
+
+/* Device code that cannot include mpr.h (OpenCL C) gets the opcode names
+ * from the same table. */
+#ifndef MPR_H
+enum mpr_op {
+#define MPR__OP_ENUM(NAME, name, num, arity, kind, sx, vm) MPR_OP_##NAME = num,
+    MPR_OPCODES(MPR__OP_ENUM)
+#undef MPR__OP_ENUM
+    MPR_OP__MAX = MPR_OP_LIMIT
+};
+#endif
 
 #include "mpr-math-rules.h"
 

@@ -13,8 +13,9 @@
  * lock, so a node is never found while it is being freed.
  */
 #include "config.h"
-#include "backend.h"
-#include "util.h"
+#include "core/errors.h"
+#include "core/util.h"
+#include "math/mpr-math.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -37,7 +38,7 @@ static size_t mpr__nbuckets, mpr__nnodes;
 
 MPR_API int mpr_op_arity(int op) {
     switch (op) {
-#define MPR__AR(name, num, arity, sx, vm) case num: return arity;
+#define MPR__AR(NAME, name, num, arity, kind, sx, vm) case num: return arity;
     MPR_OPCODES(MPR__AR)
 #undef MPR__AR
     default: return -1;
@@ -46,7 +47,7 @@ MPR_API int mpr_op_arity(int op) {
 
 MPR_API const char *mpr_op_name(int op) {
     switch (op) {
-#define MPR__NM(name, num, arity, sx, vm) case num: return sx;
+#define MPR__NM(NAME, name, num, arity, kind, sx, vm) case num: return sx;
     MPR_OPCODES(MPR__NM)
 #undef MPR__NM
     default: return NULL;
@@ -55,7 +56,7 @@ MPR_API const char *mpr_op_name(int op) {
 
 MPR_API const char *mpr_op_vm_name(int op) {
     switch (op) {
-#define MPR__VN(name, num, arity, sx, vm) case num: return vm;
+#define MPR__VN(NAME, name, num, arity, kind, sx, vm) case num: return vm;
     MPR_OPCODES(MPR__VN)
 #undef MPR__VN
     default: return NULL;
@@ -76,7 +77,7 @@ static uint64_t mpr__hash(int op, float value, const mpr_tree *a, const mpr_tree
 /* Called with the lock held. Failure to grow is harmless. */
 static void mpr__table_grow(void) {
     size_t n = mpr__nbuckets ? mpr__nbuckets * 2 : 4096;
-    struct mpr_tree **nb = calloc(n, sizeof *nb);
+    struct mpr_tree **nb = mpr__calloc(n, sizeof *nb);
     if (!nb) return;
     for (size_t i = 0; i < mpr__nbuckets; i++) {
         struct mpr_tree *t = mpr__buckets[i];
@@ -87,7 +88,7 @@ static void mpr__table_grow(void) {
             t = next;
         }
     }
-    free(mpr__buckets);
+    mpr__free(mpr__buckets);
     mpr__buckets = nb;
     mpr__nbuckets = n;
 }
@@ -115,7 +116,7 @@ static mpr_tree *mpr__intern(int op, float value, mpr_tree *a, mpr_tree *b) {
             return t;
         }
     }
-    mpr_tree *t = malloc(sizeof *t);
+    mpr_tree *t = mpr__malloc(sizeof *t);
     if (!t) {
         pthread_mutex_unlock(&mpr__table_lock);
         mpr_tree_unref(a); mpr_tree_unref(b);
@@ -174,7 +175,7 @@ MPR_API void mpr_tree_unref(mpr_tree *t) {
                 dying = c;
             }
         }
-        free(n);
+        mpr__free(n);
     }
     pthread_mutex_unlock(&mpr__table_lock);
 }
@@ -291,7 +292,7 @@ MPR_API size_t mpr_tree_size(const mpr_tree *t) {
     mpr__pmap seen;
     if (mpr__pmap_init(&seen, 1024) != 0) return 0;
     size_t cap = 1024, n = 0, count = 0;
-    const mpr_tree **stack = malloc(cap * sizeof *stack);
+    const mpr_tree **stack = mpr__malloc(cap * sizeof *stack);
     if (!stack) { mpr__pmap_free(&seen); return 0; }
     stack[n++] = t;
     while (n) {
@@ -300,14 +301,14 @@ MPR_API size_t mpr_tree_size(const mpr_tree *t) {
         if (mpr__pmap_put(&seen, u, 0) != 0) { count = 0; break; }
         count++;
         if (n + 2 > cap) {
-            const mpr_tree **ns = realloc(stack, 2 * cap * sizeof *stack);
+            const mpr_tree **ns = mpr__realloc(stack, 2 * cap * sizeof *stack);
             if (!ns) { count = 0; break; }
             stack = ns; cap *= 2;
         }
         if (u->a) stack[n++] = u->a;
         if (u->b) stack[n++] = u->b;
     }
-    free(stack);
+    mpr__free(stack);
     mpr__pmap_free(&seen);
     return count;
 }

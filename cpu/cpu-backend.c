@@ -17,7 +17,8 @@
  * counter. Every thread allocates its scratch once per render.
  */
 #include "config.h"
-#include "eval.h"
+#include "backend/backend.h"
+#include "core/eval.h"
 
 #include <pthread.h>
 #include <stdio.h>
@@ -55,25 +56,25 @@ typedef struct mpr__job {
 /* Per-thread scratch and counters. */
 typedef struct mpr__worker {
     mpr__job *job;
-    mpr_iv *iv;
+    mpr__iv *iv;
     uint8_t *choices;
-    mpr_clause *tapebuf[MPR__MAX_LEVELS];
+    mpr__clause *tapebuf[MPR__MAX_LEVELS];
     mpr__tape tapes[MPR__MAX_LEVELS];
     mpr__shorten_scratch sh;
-    float *slots;                /* n_slots * MPR_BATCH */
-    mpr_dv *dv;
-    float px[MPR_BATCH], py[MPR_BATCH], pz[MPR_BATCH], out[MPR_BATCH];
+    float *slots;                /* n_slots * MPR__BATCH */
+    mpr__dv *dv;
+    float px[MPR__BATCH], py[MPR__BATCH], pz[MPR__BATCH], out[MPR__BATCH];
     /* f64 mode */
     double *slots_d;
-    mpr_ivd *ivd;
-    mpr_dvd *dvd;
-    double dx[MPR_BATCH], dy[MPR_BATCH], dz[MPR_BATCH], dout[MPR_BATCH];
-    uint8_t inside[MPR_BATCH];
+    mpr__ivd *ivd;
+    mpr__dvd *dvd;
+    double dx[MPR__BATCH], dy[MPR__BATCH], dz[MPR__BATCH], dout[MPR__BATCH];
+    uint8_t inside[MPR__BATCH];
     /* batched subtile intervals (2D, float modes) */
-    mpr_iv *ivb;
+    mpr__iv *ivb;
     uint8_t *bchoices;
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
-    mpr_iv bx[MPR_BATCH], by[MPR_BATCH], bz[MPR_BATCH], bout[MPR_BATCH];
+    mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH], bout[MPR__BATCH];
     mpr_stats st;
 } mpr__worker;
 
@@ -84,7 +85,7 @@ static unsigned mpr__ncpu(void) {
 
 static mpr_status mpr__cpu_init(mpr_backend *be, int device) {
     (void)device;
-    mpr__cpu_ctx *c = calloc(1, sizeof *c);
+    mpr__cpu_ctx *c = mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
     c->default_threads = mpr__ncpu();
     be->ctx = c;
@@ -93,7 +94,7 @@ static mpr_status mpr__cpu_init(mpr_backend *be, int device) {
 }
 
 static void mpr__cpu_free(mpr_backend *be) {
-    free(be->ctx);
+    mpr__free(be->ctx);
     be->ctx = NULL;
 }
 
@@ -102,32 +103,32 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
     w->job = job;
     const mpr__tape *t = job->root;
     uint32_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
-    w->iv = malloc(ns * sizeof *w->iv);
-    w->choices = malloc(nc);
-    w->slots = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots);
-    w->dv = malloc(ns * sizeof *w->dv);
+    w->iv = mpr__malloc(ns * sizeof *w->iv);
+    w->choices = mpr__malloc(nc);
+    w->slots = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots);
+    w->dv = mpr__malloc(ns * sizeof *w->dv);
     if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
-    w->ivb = malloc((size_t)ns * MPR_BATCH * sizeof *w->ivb);
-    w->bchoices = malloc((size_t)nc * MPR_BATCH);
-    w->rchoices = malloc((size_t)nc * MPR_BATCH);
+    w->ivb = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->ivb);
+    w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
+    w->rchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     if (!w->ivb || !w->bchoices || !w->rchoices) return -1;
     if (job->f64) {
-        w->slots_d = malloc((size_t)ns * MPR_BATCH * sizeof *w->slots_d);
-        w->ivd = malloc(ns * sizeof *w->ivd);
-        w->dvd = malloc(ns * sizeof *w->dvd);
+        w->slots_d = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots_d);
+        w->ivd = mpr__malloc(ns * sizeof *w->ivd);
+        w->dvd = mpr__malloc(ns * sizeof *w->dvd);
         if (!w->slots_d || !w->ivd || !w->dvd) return -1;
     }
     for (int l = 0; l < MPR__MAX_LEVELS; l++)
-        if (!(w->tapebuf[l] = malloc(nc * sizeof(mpr_clause)))) return -1;
+        if (!(w->tapebuf[l] = mpr__malloc(nc * sizeof(mpr__clause)))) return -1;
     if (mpr__shorten_scratch_reserve(&w->sh, ns) != 0) return -1;
     return 0;
 }
 
 static void mpr__worker_release(mpr__worker *w) {
-    free(w->iv); free(w->choices); free(w->slots); free(w->dv);
-    free(w->slots_d); free(w->ivd); free(w->dvd);
-    free(w->ivb); free(w->bchoices); free(w->rchoices);
-    for (int l = 0; l < MPR__MAX_LEVELS; l++) free(w->tapebuf[l]);
+    mpr__free(w->iv); mpr__free(w->choices); mpr__free(w->slots); mpr__free(w->dv);
+    mpr__free(w->slots_d); mpr__free(w->ivd); mpr__free(w->dvd);
+    mpr__free(w->ivb); mpr__free(w->bchoices); mpr__free(w->rchoices);
+    for (int l = 0; l < MPR__MAX_LEVELS; l++) mpr__free(w->tapebuf[l]);
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -160,19 +161,19 @@ static inline void mpr__sample_d(const mpr__job *job, uint32_t i, uint32_t j, ui
  * matrix the hull of the corners, widened for the rounding of interior
  * points (a few ulps of double). */
 static void mpr__box_d(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
-                       uint32_t k0, uint32_t k1, mpr_ivd *box) {
+                       uint32_t k0, uint32_t k1, mpr__ivd *box) {
     const mpr__xform *xf = job->xf;
     double s0[3] = {mpr__world(xf, 0, i0), mpr__world(xf, 1, j0), job->is3d ? mpr__world(xf, 2, k0) : xf->z2d};
     double s1[3] = {mpr__world(xf, 0, i1), mpr__world(xf, 1, j1), job->is3d ? mpr__world(xf, 2, k1) : xf->z2d};
     if (xf->identity) {
-        for (int a = 0; a < 3; a++) box[a] = mpr_ivd_make(s0[a], s1[a]);
+        for (int a = 0; a < 3; a++) box[a] = mpr__d_iv_make(s0[a], s1[a]);
         return;
     }
     double lo[3] = {1e308, 1e308, 1e308}, hi[3] = {-1e308, -1e308, -1e308};
     for (int c = 0; c < 8; c++) {
         double q[4];
         mpr__project(xf, (c & 1) ? s1[0] : s0[0], (c & 2) ? s1[1] : s0[1], (c & 4) ? s1[2] : s0[2], q);
-        if (!(q[3] > 0.0)) { box[0] = box[1] = box[2] = mpr_ivd_full(); return; }
+        if (!(q[3] > 0.0)) { box[0] = box[1] = box[2] = mpr__d_iv_full(); return; }
         for (int a = 0; a < 3; a++) {
             double v = q[a] / q[3];
             lo[a] = v < lo[a] ? v : lo[a];
@@ -180,12 +181,12 @@ static void mpr__box_d(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j
         }
     }
     for (int a = 0; a < 3; a++)
-        box[a] = mpr_ivd_make(lo[a] - 1e-13 * (1.0 + fabs(lo[a])), hi[a] + 1e-13 * (1.0 + fabs(hi[a])));
+        box[a] = mpr__d_iv_make(lo[a] - 1e-13 * (1.0 + fabs(lo[a])), hi[a] + 1e-13 * (1.0 + fabs(hi[a])));
 }
 
 /* Interval of a block of samples (inclusive index ranges). */
 static inline void mpr__block_iv(const mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0,
-                                 uint32_t j1, uint32_t k0, uint32_t k1, mpr_iv *box) {
+                                 uint32_t j1, uint32_t k0, uint32_t k1, mpr__iv *box) {
     mpr__box(job->xf, !job->is3d, i0, i1, j0, j1, k0, k1, box);
 }
 
@@ -198,14 +199,14 @@ static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
     mpr__job *job = w->job;
     int cls;
     if (job->f64) {
-        mpr_ivd box[3];
+        mpr__ivd box[3];
         mpr__box_d(job, i0, i1, j0, j1, k0, k1, box);
-        mpr_ivd r = mpr__eval_interval_d(t, w->ivd, box[0], box[1], box[2], w->choices);
+        mpr__ivd r = mpr__eval_interval_d(t, w->ivd, box[0], box[1], box[2], w->choices);
         cls = r.hi < 0.0 ? -1 : (r.lo >= 0.0 ? 1 : 0);
     } else {
-        mpr_iv box[3];
+        mpr__iv box[3];
         mpr__block_iv(job, i0, i1, j0, j1, k0, k1, box);
-        mpr_iv r = mpr__eval_interval(t, w->iv, box[0], box[1], box[2], w->choices, job->sound);
+        mpr__iv r = mpr__eval_interval(t, w->iv, box[0], box[1], box[2], w->choices, job->sound);
         cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
     }
     w->st.tiles[lvl]++;
@@ -282,11 +283,11 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
     const mpr__tape *t1 = &w->tapes[0];
     if (!job->f64) {
         /* All 8x8 subtiles of the tile in one batched interval pass. */
-        uint32_t n = 0, sub[MPR_BATCH][4];
+        uint32_t n = 0, sub[MPR__BATCH][4];
         for (uint32_t sj = j0; sj < j1; sj += 8)
             for (uint32_t si = i0; si < i1; si += 8, n++) {
                 uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
-                mpr_iv box[3];
+                mpr__iv box[3];
                 mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, 0, 0, box);
                 w->bx[n] = box[0]; w->by[n] = box[1]; w->bz[n] = box[2];
                 sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
@@ -296,7 +297,7 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
         w->st.tape_sum[1] += (double)n * t1->n_clauses;
         w->st.interval_clauses += (double)n * t1->n_clauses;
         for (uint32_t q = 0; q < n; q++) {
-            mpr_iv r = w->bout[q];
+            mpr__iv r = w->bout[q];
             int c2 = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
             if (c2 != 0) {
                 w->st.filled[1] += c2 < 0;
@@ -305,7 +306,7 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
                 continue;
             }
             w->st.ambiguous[1]++;
-            mpr__tape_shorten_strided(t1, w->bchoices + q, MPR_BATCH, &w->sh, w->tapebuf[1], &w->tapes[1]);
+            mpr__tape_shorten_strided(t1, w->bchoices + q, MPR__BATCH, &w->sh, w->tapebuf[1], &w->tapes[1]);
             mpr__pixels_2d(w, &w->tapes[1], sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
         }
         return;
@@ -335,13 +336,13 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
         uint32_t tx = (t0 + q) % job->tiles_x, ty = (t0 + q) / job->tiles_x;
         uint32_t i0 = tx * 64, j0 = ty * 64;
         uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w, j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
-        mpr_iv box[3];
+        mpr__iv box[3];
         mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
         w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
     }
     const mpr__tape *root = job->root;
     mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, w->bout, job->sound);
-    mpr_iv res[MPR_BATCH];
+    mpr__iv res[MPR__BATCH];
     memcpy(res, w->bout, n * sizeof *res);
     w->st.tiles[0] += n;
     w->st.tape_sum[0] += (double)n * root->n_clauses;
@@ -352,7 +353,7 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
         else if (c > 0) w->st.empty[0]++;
         else {
             w->st.ambiguous[0]++;
-            mpr__tape_shorten_strided(root, w->rchoices + q, MPR_BATCH, &w->sh, w->tapebuf[0], &w->tapes[0]);
+            mpr__tape_shorten_strided(root, w->rchoices + q, MPR__BATCH, &w->sh, w->tapebuf[0], &w->tapes[0]);
         }
         mpr__tile_2d(w, t0 + q, c);
     }
@@ -373,8 +374,8 @@ static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint3
     if (job->f64) {
         double X, Y, Z;
         mpr__sample_d(job, i, j, k, &X, &Y, &Z);
-        mpr_dvd g = mpr__eval_deriv_d(t, w->dvd, mpr__d_dv(X, J[0], J[1], J[2]),
-                                      mpr__d_dv(Y, J[3], J[4], J[5]), mpr__d_dv(Z, J[6], J[7], J[8]));
+        mpr__dvd g = mpr__eval_deriv_d(t, w->dvd, mpr__d_dv_make(X, J[0], J[1], J[2]),
+                                      mpr__d_dv_make(Y, J[3], J[4], J[5]), mpr__d_dv_make(Z, J[6], J[7], J[8]));
         /* Scale before narrowing so huge or tiny gradients survive. */
         double m = fabs(g.dx) > fabs(g.dy) ? fabs(g.dx) : fabs(g.dy);
         m = fabs(g.dz) > m ? fabs(g.dz) : m;
@@ -385,8 +386,8 @@ static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint3
     mpr__sample(job, i, j, k, &x, &y, &z);
     /* Seeds: d(model)/d(world), so the gradient comes out in world
      * (screen-aligned) coordinates. */
-    mpr_dv g = mpr__eval_deriv(t, w->dv, mpr__dv(x, J[0], J[1], J[2]), mpr__dv(y, J[3], J[4], J[5]),
-                               mpr__dv(z, J[6], J[7], J[8]));
+    mpr__dv g = mpr__eval_deriv(t, w->dv, mpr__dv_make(x, J[0], J[1], J[2]), mpr__dv_make(y, J[3], J[4], J[5]),
+                               mpr__dv_make(z, J[6], J[7], J[8]));
     mpr__normal(g.dx, g.dy, g.dz, job->normals + 3 * p);
 }
 
@@ -511,8 +512,8 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
     unsigned nt = job->params->threads ? job->params->threads : ctx->default_threads;
     if (nt > job->ntasks) nt = job->ntasks ? job->ntasks : 1;
     if (nt > 256) nt = 256;
-    mpr__worker *ws = calloc(nt, sizeof *ws);
-    pthread_t *th = calloc(nt, sizeof *th);
+    mpr__worker *ws = mpr__calloc(nt, sizeof *ws);
+    pthread_t *th = mpr__calloc(nt, sizeof *th);
     mpr_status st = MPR_OK;
     unsigned started = 0, ready = 0;
     if (!ws || !th) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for %u workers", nt); goto done; }
@@ -535,15 +536,15 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
 done:
     if (ws)
         for (unsigned i = 0; i < ready; i++) mpr__worker_release(&ws[i]);
-    free(ws);
-    free(th);
+    mpr__free(ws);
+    mpr__free(th);
     return st;
 }
 
 static mpr_status mpr__axes(mpr_backend *be, mpr__job *job) {
-    job->xs = malloc(job->w * sizeof(float));
-    job->ys = malloc(job->h * sizeof(float));
-    job->zs = malloc((job->d ? job->d : 1) * sizeof(float));
+    job->xs = mpr__malloc(job->w * sizeof(float));
+    job->ys = mpr__malloc(job->h * sizeof(float));
+    job->zs = mpr__malloc((job->d ? job->d : 1) * sizeof(float));
     if (!job->xs || !job->ys || !job->zs)
         return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for sample coordinates");
     for (uint32_t i = 0; i < job->w; i++) job->xs[i] = (float)mpr__world(job->xf, 0, i);
@@ -594,11 +595,11 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     /* Batch root tiles, but keep about eight tasks per thread. */
     unsigned nt = params->threads ? params->threads : ((mpr__cpu_ctx *)be->ctx)->default_threads;
     uint32_t k = job.ntasks / (8 * nt);
-    job.chunk = k < 1 ? 1 : (k > MPR_BATCH ? MPR_BATCH : k);
+    job.chunk = k < 1 ? 1 : (k > MPR__BATCH ? MPR__BATCH : k);
     job.ntasks = (job.ntasks + job.chunk - 1) / job.chunk;
     if ((st = mpr__axes(be, &job)) == MPR_OK) st = mpr__run(be, &job);
     mpr__stats_finish(params->stats, &job);
-    free(job.xs); free(job.ys); free(job.zs);
+    mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);
     return st;
 }
 
@@ -609,8 +610,8 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 1);
     size_t npix = (size_t)job.w * job.h;
-    job.height = calloc(npix, sizeof *job.height);
-    if (normals || shaded) job.normals = malloc(npix * 3 * sizeof(float));
+    job.height = mpr__calloc(npix, sizeof *job.height);
+    if (normals || shaded) job.normals = mpr__malloc(npix * 3 * sizeof(float));
     if (!job.height || ((normals || shaded) && !job.normals)) {
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u heightmap", job.w, job.h);
         goto done;
@@ -622,8 +623,8 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     mpr__write_3d(job.height, job.normals, job.w, job.h, 0, light, depth, normals, shaded);
 done:
     mpr__stats_finish(params->stats, &job);
-    free(job.height); free(job.normals);
-    free(job.xs); free(job.ys); free(job.zs);
+    mpr__free(job.height); mpr__free(job.normals);
+    mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);
     return st;
 }
 

@@ -1,5 +1,5 @@
 /*
- * tape.c - compiling a tree to a tape, and shortening tapes.
+ * tape.c - tape handles, and compiling a tree to a tape.
  *
  * Compilation: an iterative post-order walk gives a topological order
  * (children before parents, left before right; deterministic for a given
@@ -9,14 +9,12 @@
  * smallest free slot is taken first, so a clause may write the slot of an
  * operand it reads last.
  *
- * Shortening walks a tape backwards, keeping only clauses whose result is
- * needed, turning decided min/max into copies (or into nothing, when the
- * chosen operand can simply take over the result's register), and
- * allocating new slots in the same greedy way, in reverse.
+ * Shortening is in shorten.c.
  */
 #include "config.h"
-#include "backend.h"
-#include "util.h"
+#include "core/errors.h"
+#include "core/tape.h"
+#include "core/util.h"
 
 #include <stdatomic.h>
 #include <stdlib.h>
@@ -27,16 +25,16 @@ static atomic_ullong mpr__tape_serials = 1;
 uint64_t mpr__tape_new_serial(void) { return atomic_fetch_add(&mpr__tape_serials, 1); }
 
 const mpr__tape *mpr__tape_get(const mpr_tape *t) {
-    if (!t || t->magic != MPR__TAPE_MAGIC || t->version != MPR_TAPE_VERSION) return NULL;
+    if (!t || t->magic != MPR__TAPE_MAGIC || t->version != MPR__TAPE_VERSION) return NULL;
     return &t->t;
 }
 
 MPR_API void mpr_tape_free(mpr_tape *t) {
     if (!t || t->magic != MPR__TAPE_MAGIC) return;
     t->magic = 0;
-    free(t->clause_mem);
-    free(t->const_mem);
-    free(t);
+    mpr__free(t->clause_mem);
+    mpr__free(t->const_mem);
+    mpr__free(t);
 }
 
 MPR_API size_t mpr_tape_clause_count(const mpr_tape *t) {
@@ -72,15 +70,15 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
     mpr__cnode *nodes = NULL;
     uint32_t *slot_of = NULL, *heap = NULL;
     float *consts = NULL;
-    mpr_clause *clauses = NULL;
+    mpr__clause *clauses = NULL;
     mpr_tape *tape = NULL;
     size_t ncap = 1024, nn = 0, ccap = 64, nc = 0, scap = 1024, sn = 0;
 
     if (mpr__pmap_init(&map, 1024) != 0) goto fail;
-    stack = malloc(scap * sizeof *stack);
-    state = malloc(scap);
-    nodes = malloc(ncap * sizeof *nodes);
-    consts = malloc(ccap * sizeof *consts);
+    stack = mpr__malloc(scap * sizeof *stack);
+    state = mpr__malloc(scap);
+    nodes = mpr__malloc(ncap * sizeof *nodes);
+    consts = mpr__malloc(ccap * sizeof *consts);
     if (!stack || !state || !nodes || !consts) goto fail;
 
     /* Post-order walk with an explicit stack: state 0 = children not yet
@@ -96,10 +94,10 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
                 if (!kids[k] || mpr__pmap_get(&map, kids[k])) continue;
                 if (sn + 1 > scap) {
                     size_t nc2 = scap * 2;
-                    const mpr_tree **ns = realloc(stack, nc2 * sizeof *stack);
+                    const mpr_tree **ns = mpr__realloc(stack, nc2 * sizeof *stack);
                     if (!ns) goto fail;
                     stack = ns;
-                    uint8_t *nst = realloc(state, nc2);
+                    uint8_t *nst = mpr__realloc(state, nc2);
                     if (!nst) goto fail;
                     state = nst;
                     scap = nc2;
@@ -114,7 +112,7 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
         uint32_t val;
         if (op == MPR_OP_CONST) {
             if (nc == ccap) {
-                float *n2 = realloc(consts, 2 * ccap * sizeof *consts);
+                float *n2 = mpr__realloc(consts, 2 * ccap * sizeof *consts);
                 if (!n2) goto fail;
                 consts = n2; ccap *= 2;
             }
@@ -124,7 +122,7 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
             val = MPR__VAL(MPR__K_VAR, (uint32_t)(op - MPR_OP_VAR_X));
         } else {
             if (nn == ncap) {
-                mpr__cnode *n2 = realloc(nodes, 2 * ncap * sizeof *nodes);
+                mpr__cnode *n2 = mpr__realloc(nodes, 2 * ncap * sizeof *nodes);
                 if (!n2) goto fail;
                 nodes = n2; ncap *= 2;
             }
@@ -149,15 +147,15 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
         }
     }
 
-    clauses = malloc((nn ? nn : 1) * sizeof *clauses);
-    slot_of = malloc((nn ? nn : 1) * sizeof *slot_of);
-    heap = malloc((nn ? nn : 1) * sizeof *heap);
+    clauses = mpr__malloc((nn ? nn : 1) * sizeof *clauses);
+    slot_of = mpr__malloc((nn ? nn : 1) * sizeof *slot_of);
+    heap = mpr__malloc((nn ? nn : 1) * sizeof *heap);
     if (!clauses || !slot_of || !heap) goto fail;
 
-    uint32_t nheap = 0, next_slot = MPR_FIRST_SLOT;
+    uint32_t nheap = 0, next_slot = MPR__FIRST_SLOT;
     for (size_t i = 0; i < nn; i++) {
         const mpr_tree *t = nodes[i].node;
-        mpr_clause c = {0};
+        mpr__clause c = {0};
         c.op = (uint8_t)mpr_tree_op(t);
         const mpr_tree *kids[2] = {mpr_tree_lhs(t), mpr_tree_rhs(t)};
         uint32_t args[2] = {0, 0};
@@ -167,7 +165,7 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
             switch (MPR__KIND(v)) {
             case MPR__K_CONST:
                 args[k] = MPR__IDX(v);
-                c.flags |= (uint8_t)(k == 0 ? MPR_ARG_A_CONST : MPR_ARG_B_CONST);
+                c.flags |= (uint8_t)(k == 0 ? MPR__ARG_A_CONST : MPR__ARG_B_CONST);
                 break;
             case MPR__K_VAR:
                 args[k] = MPR__IDX(v);
@@ -191,10 +189,10 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
         clauses[i] = c;
     }
 
-    tape = calloc(1, sizeof *tape);
+    tape = mpr__calloc(1, sizeof *tape);
     if (!tape) goto fail;
     tape->magic = MPR__TAPE_MAGIC;
-    tape->version = MPR_TAPE_VERSION;
+    tape->version = MPR__TAPE_VERSION;
     tape->serial = mpr__tape_new_serial();
     tape->clause_mem = clauses;
     tape->const_mem = consts;
@@ -215,101 +213,7 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
 fail:
     if (st == MPR_ERR_NOMEM) mpr__fail(st, "out of memory compiling a tape");
     mpr__pmap_free(&map);
-    free(stack); free(state); free(nodes); free(slot_of); free(heap);
-    free(consts); free(clauses);
+    mpr__free(stack); mpr__free(state); mpr__free(nodes); mpr__free(slot_of); mpr__free(heap);
+    mpr__free(consts); mpr__free(clauses);
     return st;
-}
-
-/* ---- shortening ---------------------------------------------------- */
-
-int mpr__shorten_scratch_reserve(mpr__shorten_scratch *s, uint32_t n_slots) {
-    if (s->cap_slots >= n_slots) return 0;
-    uint32_t *b = realloc(s->bind, n_slots * sizeof *b);
-    if (!b) return -1;
-    s->bind = b;
-    uint32_t *f = realloc(s->free_slots, n_slots * sizeof *f);
-    if (!f) return -1;
-    s->free_slots = f;
-    s->cap_slots = n_slots;
-    return 0;
-}
-
-void mpr__shorten_scratch_release(mpr__shorten_scratch *s) {
-    free(s->bind); free(s->free_slots);
-    memset(s, 0, sizeof *s);
-}
-
-/*
- * Backwards pass. bind[old] = new register + 1 for values still needed
- * "later" (i.e. by clauses already emitted), 0 when dead. New registers
- * start at MPR_FIRST_SLOT; variables keep slots 0..2.
- */
-int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
-                      mpr__shorten_scratch *s, mpr_clause *out_clauses,
-                      mpr__tape *out) {
-    return mpr__tape_shorten_strided(in, choices, 1, s, out_clauses, out);
-}
-
-int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
-                              mpr__shorten_scratch *s, mpr_clause *out_clauses, mpr__tape *out) {
-    if (s->cap_slots < in->n_slots) return -1;
-    uint32_t *bind = s->bind, *heap = s->free_slots;
-    uint32_t nheap = 0, next = MPR_FIRST_SLOT;
-    memset(bind, 0, in->n_slots * sizeof *bind);
-    for (uint32_t v = 0; v < MPR_FIRST_SLOT && v < in->n_slots; v++) bind[v] = v + 1;
-
-    *out = *in;
-    if (in->out_is_const) { out->n_clauses = 0; out->n_slots = MPR_FIRST_SLOT; return 0; }
-    if (in->out >= MPR_FIRST_SLOT) bind[in->out] = (next++) + 1;
-
-    uint32_t n = 0;      /* clauses emitted, in reverse at the end of out_clauses */
-    mpr_clause *w = out_clauses + in->n_clauses;
-    for (uint32_t i = in->n_clauses; i-- > 0;) {
-        const mpr_clause *c = &in->clauses[i];
-        uint32_t r = bind[c->out];
-        if (r == 0) continue;                    /* result never read */
-        r -= 1;
-        bind[c->out] = 0;
-        int op = c->op;
-        int ch = (op == MPR_OP_MIN || op == MPR_OP_MAX) ? choices[(size_t)i * stride] : MPR_CHOICE_BOTH;
-        mpr_clause nc = *c;
-        if (ch != MPR_CHOICE_BOTH) {
-            uint32_t arg = ch == MPR_CHOICE_A ? c->a : c->b;
-            int is_const = (c->flags & (ch == MPR_CHOICE_A ? MPR_ARG_A_CONST : MPR_ARG_B_CONST)) != 0;
-            /* The chosen operand takes over register r, unless it is a
-             * variable, a constant, or already live in another register:
-             * then a copy is needed. */
-            if (!is_const && arg >= MPR_FIRST_SLOT && bind[arg] == 0) {
-                bind[arg] = r + 1;
-                continue;
-            }
-            nc.op = MPR_OP_COPY;
-            nc.flags = is_const ? MPR_ARG_A_CONST : 0;
-            nc.a = arg;
-            nc.b = 0;
-        }
-        mpr__heap_push(heap, &nheap, r);     /* r is free before this clause */
-        /* Operands: bind those not yet live. */
-        int arity = nc.op == MPR_OP_COPY ? 1 : mpr_op_arity(nc.op);
-        uint32_t *args[2] = {&nc.a, &nc.b};
-        uint8_t cflag[2] = {MPR_ARG_A_CONST, MPR_ARG_B_CONST};
-        for (int k = 0; k < arity; k++) {
-            if (nc.flags & cflag[k]) continue;
-            uint32_t old = *args[k];
-            if (bind[old] == 0) {
-                uint32_t nr = nheap ? mpr__heap_pop(heap, &nheap) : next++;
-                bind[old] = nr + 1;
-            }
-            *args[k] = bind[old] - 1;
-        }
-        nc.out = r;
-        *--w = nc;
-        n++;
-    }
-    memmove(out_clauses, w, n * sizeof *out_clauses);
-    out->clauses = out_clauses;
-    out->n_clauses = n;
-    out->n_slots = next;
-    out->out = in->out < MPR_FIRST_SLOT ? in->out : MPR_FIRST_SLOT;
-    return 0;
 }

@@ -4,7 +4,7 @@
  * backend sees only well-formed requests.
  */
 #include "config.h"
-#include "backend.h"
+#include "backend/backend.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -56,7 +56,7 @@ MPR_API mpr_status mpr_backend_new(const char *name, int device, mpr_backend **o
                              "ocl-icd-opencl-dev and opencl-headers and reconfigure with --with-opencl");
         return mpr__fail(MPR_ERR_NOBACKEND, "unknown backend '%s' (known: cpu, cuda, opencl)", name);
     }
-    mpr_backend *be = calloc(1, sizeof *be);
+    mpr_backend *be = mpr__calloc(1, sizeof *be);
     if (!be) return mpr__fail(MPR_ERR_NOMEM, "out of memory creating a backend");
     be->magic = MPR__BACKEND_MAGIC;
     be->iface = ifc;
@@ -64,7 +64,7 @@ MPR_API mpr_status mpr_backend_new(const char *name, int device, mpr_backend **o
     if (st != MPR_OK) {
         /* init leaves nothing allocated on failure; keep its message. */
         be->magic = 0;
-        free(be);
+        mpr__free(be);
         return st;
     }
     *out = be;
@@ -77,7 +77,7 @@ MPR_API void mpr_backend_free(mpr_backend *be) {
     if (!mpr__be_ok(be)) return;
     be->iface->free(be);
     be->magic = 0;
-    free(be);
+    mpr__free(be);
 }
 
 MPR_API const char *mpr_backend_name(const mpr_backend *be) {

@@ -11,8 +11,8 @@
  * arrive, so a list of any length holds one tree reference.
  */
 #include "config.h"
-#include "backend.h"
-#include "formats.h"
+#include "core/errors.h"
+#include "formats/formats.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -78,7 +78,7 @@ static size_t mpr__sx_atom_end(const mpr__sx *s, size_t i) {
 
 static void mpr__sx_release(mpr__sx *s) {
     for (size_t k = 0; k < s->depth; k++) mpr_tree_unref(s->stack[k].acc);
-    free(s->stack);
+    mpr__free(s->stack);
     s->stack = NULL;
     s->depth = 0;
     mpr_tree_unref(s->result);
@@ -170,7 +170,7 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
 
     if (s->depth == s->cap) {
         size_t cap = s->cap ? s->cap * 2 : 64;
-        mpr__frame *ns = realloc(s->stack, cap * sizeof *ns);
+        mpr__frame *ns = mpr__realloc(s->stack, cap * sizeof *ns);
         if (!ns) return mpr__text_fail(s->data, s->len, at, MPR_ERR_NOMEM, "out of memory");
         s->stack = ns;
         s->cap = cap;

@@ -1,7 +1,7 @@
 /*
  * tape.h - the tape format (internal; shared by every backend).
  *
- * TAPE FORMAT, version 1 (MPR_TAPE_VERSION).
+ * TAPE FORMAT, version 1 (MPR__TAPE_VERSION).
  *
  * A tape is a straight-line program over numbered value slots. Slots 0, 1
  * and 2 always hold x, y and z; the compiler never writes them. Every clause
@@ -13,7 +13,7 @@
  *         +-------+-------+---------------+----------+----------+----------+
  *
  *   op     an MPR_OP_* number (mpr.h), never CONST or VAR_*; COPY copies a.
- *   flags  MPR_ARG_A_CONST / MPR_ARG_B_CONST: the operand is an index into
+ *   flags  MPR__ARG_A_CONST / MPR__ARG_B_CONST: the operand is an index into
  *          the tape's constant table instead of a slot.
  *   out    the slot written.
  *   a, b   slot or constant index; b is 0 and unused for unary ops.
@@ -31,33 +31,35 @@
 #ifndef MPR_TAPE_H
 #define MPR_TAPE_H
 
+#include "mpr.h"
+
 #include <stdint.h>
 
-#define MPR_TAPE_VERSION 1u
+#define MPR__TAPE_VERSION 1u
 
-#define MPR_ARG_A_CONST 1u
-#define MPR_ARG_B_CONST 2u
+#define MPR__ARG_A_CONST 1u
+#define MPR__ARG_B_CONST 2u
 
 /* The first slot that clauses may write; 0..2 hold x, y, z. */
-#define MPR_FIRST_SLOT 3u
+#define MPR__FIRST_SLOT 3u
 
-typedef struct mpr_clause {
+typedef struct mpr__clause {
     uint8_t op;
     uint8_t flags;
     uint16_t pad;
     uint32_t out, a, b;
-} mpr_clause;
+} mpr__clause;
 
 /* Interval evaluation records a choice for every min/max clause. */
 enum {
-    MPR_CHOICE_BOTH = 0,
-    MPR_CHOICE_A = 1,    /* the result is always operand a */
-    MPR_CHOICE_B = 2     /* the result is always operand b */
+    MPR__CHOICE_BOTH = 0,
+    MPR__CHOICE_A = 1,    /* the result is always operand a */
+    MPR__CHOICE_B = 2     /* the result is always operand b */
 };
 
 /* A view of a tape: the root tape and every shortened tape are one. */
 typedef struct mpr__tape {
-    const mpr_clause *clauses;
+    const mpr__clause *clauses;
     uint32_t n_clauses;
     uint32_t n_slots;           /* including the three variable slots */
     const float *consts;        /* the root tape's constant table */
@@ -68,10 +70,10 @@ typedef struct mpr__tape {
 
 struct mpr_tape {
     uint32_t magic;             /* MPR__TAPE_MAGIC while alive */
-    uint32_t version;           /* MPR_TAPE_VERSION */
+    uint32_t version;           /* MPR__TAPE_VERSION */
     uint64_t serial;            /* unique per compiled tape: backend caches */
     mpr__tape t;
-    mpr_clause *clause_mem;
+    mpr__clause *clause_mem;
     float *const_mem;
 };
 
@@ -96,7 +98,7 @@ void mpr__shorten_scratch_release(mpr__shorten_scratch *s);
  * choices hold. Returns 0, or -1 if scratch is too small.
  */
 int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
-                      mpr__shorten_scratch *s, mpr_clause *out_clauses,
+                      mpr__shorten_scratch *s, mpr__clause *out_clauses,
                       mpr__tape *out);
 
 /* A fresh, process-unique tape serial (never 0). */
@@ -105,7 +107,7 @@ uint64_t mpr__tape_new_serial(void);
 /* The same with the choice of clause i at choices[i * stride] (the batch
  * interval evaluator stores the choices of 64 boxes interleaved). */
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
-                              mpr__shorten_scratch *s, mpr_clause *out_clauses, mpr__tape *out);
+                              mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out);
 
 /* Validates a public handle; NULL if it is not a live tape. */
 const mpr__tape *mpr__tape_get(const mpr_tape *t);

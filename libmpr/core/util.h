@@ -5,6 +5,8 @@
 #ifndef MPR_UTIL_H
 #define MPR_UTIL_H
 
+#include "core/errors.h"
+
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -24,15 +26,15 @@ static inline size_t mpr__phash(const void *p) {
 static inline int mpr__pmap_init(mpr__pmap *m, size_t hint) {
     size_t cap = 64;
     while (cap < hint * 2) cap <<= 1;
-    m->keys = calloc(cap, sizeof *m->keys);
-    m->vals = malloc(cap * sizeof *m->vals);
+    m->keys = mpr__calloc(cap, sizeof *m->keys);
+    m->vals = mpr__malloc(cap * sizeof *m->vals);
     m->cap = cap; m->count = 0;
-    if (!m->keys || !m->vals) { free(m->keys); free(m->vals); m->keys = NULL; m->vals = NULL; return -1; }
+    if (!m->keys || !m->vals) { mpr__free(m->keys); mpr__free(m->vals); m->keys = NULL; m->vals = NULL; return -1; }
     return 0;
 }
 
 static inline void mpr__pmap_free(mpr__pmap *m) {
-    free(m->keys); free(m->vals);
+    mpr__free(m->keys); mpr__free(m->vals);
     m->keys = NULL; m->vals = NULL; m->cap = m->count = 0;
 }
 

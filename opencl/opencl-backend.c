@@ -25,7 +25,7 @@
 #include <CL/cl.h>
 #endif
 
-#include "backend.h"
+#include "backend/backend.h"
 #include "opencl-shared.h"
 
 #include <stdarg.h>
@@ -33,34 +33,31 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The program text (opencl/embed.sh writes kernels-src.c at build time). */
+/* The program text (opencl/opencl-embed.sh writes opencl-kernels-src.c at build time). */
 extern const char *const mpr__opencl_source[];
 extern const size_t mpr__opencl_source_count;
 
-/* The kernels hard-code these opcode numbers (fixed forever by mpr.h). */
-_Static_assert(MPR_OP_COPY == 30 && MPR_OP_MIN == 44 && MPR_OP_MAX == 45 && MPR_OP_ADD == 40,
-               "kernels.cl opcode numbers");
-_Static_assert(sizeof(mpr_clause) == 16, "clause layout shared with the kernels");
+_Static_assert(sizeof(mpr__clause) == 16, "clause layout shared with the kernels");
 _Static_assert(sizeof(mpr__cl_tile) == 32, "tile layout shared with the kernels");
-_Static_assert(sizeof(mpr_iv) == 8 && sizeof(mpr_dv) == 16, "slot layouts");
+_Static_assert(sizeof(mpr__iv) == 8 && sizeof(mpr__dv) == 16, "slot layouts");
 
 /* Limits that keep every 32-bit device index exact: the pool counter can
  * overshoot its capacity by at most one request per work item in flight,
  * and stride * root length is bounded by the choices buffer. */
-#define MPR_CL_POOL_MAX   (1u << 30)          /* clauses */
-#define MPR_CL_CHOICES_MAX ((size_t)1 << 31)  /* bytes */
+#define MPR__CL_POOL_MAX   (1u << 30)          /* clauses */
+#define MPR__CL_CHOICES_MAX ((size_t)1 << 31)  /* bytes */
 
 enum {
-    MPR_CL_K_TILES,
-    MPR_CL_K_POINTS2D,
-    MPR_CL_K_VOXELS,
-    MPR_CL_K_COMPOSE2D,
-    MPR_CL_K_COMPOSE3D,
-    MPR_CL_K_NORMALS,
-    MPR_CL_K_COUNT
+    MPR__CL_K_TILES,
+    MPR__CL_K_POINTS2D,
+    MPR__CL_K_VOXELS,
+    MPR__CL_K_COMPOSE2D,
+    MPR__CL_K_COMPOSE3D,
+    MPR__CL_K_NORMALS,
+    MPR__CL_K_COUNT
 };
 
-static const char *const mpr__cl_knames[MPR_CL_K_COUNT] = {
+static const char *const mpr__cl_knames[MPR__CL_K_COUNT] = {
     "mpr_tiles", "mpr_points2d", "mpr_voxels", "mpr_compose2d", "mpr_compose3d", "mpr_normals",
 };
 
@@ -70,14 +67,14 @@ typedef struct mpr__clbuf {
 } mpr__clbuf;
 
 /* Lists: the root entry, then ambiguous and filled tiles per level. */
-enum { MPR_CL_L_ROOT = 0, MPR_CL_L_AMB = 1, MPR_CL_L_FILLED = 4, MPR_CL_L_COUNT = 7 };
+enum { MPR__CL_L_ROOT = 0, MPR__CL_L_AMB = 1, MPR__CL_L_FILLED = 4, MPR__CL_L_COUNT = 7 };
 
 typedef struct mpr__cl {
     cl_device_id dev;
     cl_context ctx;
     cl_command_queue q;
     cl_program prog;
-    cl_kernel k[MPR_CL_K_COUNT];
+    cl_kernel k[MPR__CL_K_COUNT];
     size_t local;                /* work-group size of every launch */
     size_t max_alloc;
     cl_ulong global_mem;
@@ -94,9 +91,9 @@ typedef struct mpr__cl {
 
     /* Per render, reused. */
     mpr__clbuf xform, ctr, maps, mask, normals;
-    mpr__clbuf list[MPR_CL_L_COUNT];
-    uint32_t list_cap[MPR_CL_L_COUNT];
-    uint32_t counters[MPR_CL_CTR_COUNT];
+    mpr__clbuf list[MPR__CL_L_COUNT];
+    uint32_t list_cap[MPR__CL_L_COUNT];
+    uint32_t counters[MPR__CL_CTR_COUNT];
     /* The first command and the last copy of a render (device_ms). */
     cl_event ev_first, ev_last;
 } mpr__cl;
@@ -148,7 +145,7 @@ static mpr_status mpr__cl_fail(mpr_backend *be, cl_int e, const char *what) {
     return mpr__be_fail(be, st, "OpenCL: %s failed: %s (%d)", what, mpr__cl_errname(e), (int)e);
 }
 
-#define MPR_CL_TRY(expr, what)                                                 \
+#define MPR__CL_TRY(expr, what)                                                 \
     do {                                                                       \
         cl_int e_ = (expr);                                                    \
         if (e_ != CL_SUCCESS) { st = mpr__cl_fail(be, e_, what); goto fail; } \
@@ -195,7 +192,7 @@ static cl_int mpr__cl_zero(mpr__cl *c, mpr__clbuf *b, size_t bytes) {
                                NULL, NULL);
 }
 
-/* Kernel arguments as (size, pointer) pairs, ended by MPR_CL_END; the
+/* Kernel arguments as (size, pointer) pairs, ended by MPR__CL_END; the
  * count must be the kernel's (checked, so a mismatch is an error rather
  * than a garbage argument). */
 static cl_int mpr__cl_args(cl_kernel k, ...) {
@@ -215,9 +212,9 @@ static cl_int mpr__cl_args(cl_kernel k, ...) {
     if (e == CL_SUCCESS && want != i) e = CL_INVALID_KERNEL_ARGS;
     return e;
 }
-#define MPR_CL_END ((size_t)0)
-#define MPR_CL_MEM(b) sizeof(cl_mem), (const void *)&(b).mem
-#define MPR_CL_VAL(v) sizeof(v), (const void *)&(v)
+#define MPR__CL_END ((size_t)0)
+#define MPR__CL_MEM(b) sizeof(cl_mem), (const void *)&(b).mem
+#define MPR__CL_VAL(v) sizeof(v), (const void *)&(v)
 
 /* ---- device selection and setup ------------------------------------ */
 
@@ -246,13 +243,13 @@ static void mpr__cl_destroy(mpr__cl *c) {
     mpr__clbuf *bufs[] = {&c->pool, &c->consts, &c->slots, &c->choices, &c->live, &c->xform,
                           &c->ctr, &c->maps, &c->mask, &c->normals};
     for (size_t i = 0; i < sizeof bufs / sizeof bufs[0]; i++) mpr__clbuf_release(bufs[i]);
-    for (int i = 0; i < MPR_CL_L_COUNT; i++) mpr__clbuf_release(&c->list[i]);
-    for (int i = 0; i < MPR_CL_K_COUNT; i++)
+    for (int i = 0; i < MPR__CL_L_COUNT; i++) mpr__clbuf_release(&c->list[i]);
+    for (int i = 0; i < MPR__CL_K_COUNT; i++)
         if (c->k[i]) clReleaseKernel(c->k[i]);
     if (c->prog) clReleaseProgram(c->prog);
     if (c->q) clReleaseCommandQueue(c->q);
     if (c->ctx) clReleaseContext(c->ctx);
-    free(c);
+    mpr__free(c);
 }
 
 /* A device string, truncated to fit buf ("" if the driver cannot say).
@@ -261,13 +258,13 @@ static int mpr__cl_str(cl_device_id d, cl_device_info what, char *buf, size_t n)
     size_t len = 0;
     buf[0] = 0;
     if (clGetDeviceInfo(d, what, 0, NULL, &len) != CL_SUCCESS || len == 0) return 0;
-    char *tmp = malloc(len + 1);
+    char *tmp = mpr__malloc(len + 1);
     if (!tmp) return -1;
     if (clGetDeviceInfo(d, what, len, tmp, NULL) == CL_SUCCESS) {
         tmp[len] = 0;
         snprintf(buf, n, "%s", tmp);
     }
-    free(tmp);
+    mpr__free(tmp);
     return 0;
 }
 
@@ -285,11 +282,11 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
                             "OpenCL: no platform found (no ICD installed, or OCL_ICD_VENDORS "
                             "names a folder without one)");
     if (e != CL_SUCCESS) return mpr__cl_fail(be, e, "clGetPlatformIDs");
-    cl_platform_id *pls = calloc(np, sizeof *pls);
+    cl_platform_id *pls = mpr__calloc(np, sizeof *pls);
     if (!pls) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory listing OpenCL platforms");
     mpr_status st = MPR_OK;
     e = clGetPlatformIDs(np, pls, NULL);
-    if (e != CL_SUCCESS) { st = mpr__cl_fail(be, e, "clGetPlatformIDs"); free(pls); return st; }
+    if (e != CL_SUCCESS) { st = mpr__cl_fail(be, e, "clGetPlatformIDs"); mpr__free(pls); return st; }
 
     if (device < 0) {
         const char *env = getenv("MPR_OPENCL_DEVICE");
@@ -297,7 +294,7 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
             char *end = NULL;
             long v = strtol(env, &end, 10);
             if (*end || v < 0 || v > 1 << 20) {
-                free(pls);
+                mpr__free(pls);
                 return mpr__be_fail(be, MPR_ERR_INVALID,
                                     "OpenCL: MPR_OPENCL_DEVICE='%s' is not a device index", env);
             }
@@ -309,8 +306,8 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
         cl_uint nd = 0;
         if (clGetDeviceIDs(pls[p], CL_DEVICE_TYPE_ALL, 0, NULL, &nd) != CL_SUCCESS || nd == 0)
             continue;
-        cl_device_id *ds = calloc(nd, sizeof *ds);
-        if (!ds) { free(pls); return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory"); }
+        cl_device_id *ds = mpr__calloc(nd, sizeof *ds);
+        if (!ds) { mpr__free(pls); return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory"); }
         if (clGetDeviceIDs(pls[p], CL_DEVICE_TYPE_ALL, nd, ds, NULL) != CL_SUCCESS) nd = 0;
         for (cl_uint i = 0; i < nd; i++, total++) {
             cl_device_type t = 0;
@@ -321,9 +318,9 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
             }
             if (device < 0 && total == 0 && first_gpu < 0) { *out = ds[i]; *out_pl = pls[p]; }
         }
-        free(ds);
+        mpr__free(ds);
     }
-    free(pls);
+    mpr__free(pls);
     if (found) return MPR_OK;
     if (total == 0)
         return mpr__be_fail(be, MPR_ERR_NOBACKEND, "OpenCL: the platforms list no device");
@@ -380,7 +377,7 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name) {
         size_t n = 0;
         char *log = NULL;
         if (clGetProgramBuildInfo(c->prog, c->dev, CL_PROGRAM_BUILD_LOG, 0, NULL, &n) ==
-                CL_SUCCESS && n > 0 && (log = malloc(n + 1)) != NULL) {
+                CL_SUCCESS && n > 0 && (log = mpr__malloc(n + 1)) != NULL) {
             if (clGetProgramBuildInfo(c->prog, c->dev, CL_PROGRAM_BUILD_LOG, n, log, NULL) !=
                 CL_SUCCESS)
                 n = 0;
@@ -390,10 +387,10 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name) {
                           "OpenCL: building the kernels for %s failed: %s (%d); options '%s'; "
                           "compiler log: %s", name, mpr__cl_errname(e), (int)e, opts,
                           log && *log ? log : "(empty)");
-        free(log);
+        mpr__free(log);
         return st;
     }
-    for (int i = 0; i < MPR_CL_K_COUNT; i++) {
+    for (int i = 0; i < MPR__CL_K_COUNT; i++) {
         c->k[i] = clCreateKernel(c->prog, mpr__cl_knames[i], &e);
         if (!c->k[i]) return mpr__cl_fail(be, e, mpr__cl_knames[i]);
         size_t wg = 0;
@@ -406,7 +403,7 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name) {
 }
 
 static mpr_status mpr__cl_init(mpr_backend *be, int device) {
-    mpr__cl *c = calloc(1, sizeof *c);
+    mpr__cl *c = mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
     mpr_status st = MPR_OK;
     cl_int e = CL_SUCCESS;
@@ -428,15 +425,15 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
     cl_uint cus = 1;
     cl_device_type type = 0;
     size_t max_wg = 0;
-    MPR_CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc,
+    MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc,
                                NULL), "clGetDeviceInfo");
-    MPR_CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof c->global_mem,
+    MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof c->global_mem,
                                &c->global_mem, NULL), "clGetDeviceInfo");
-    MPR_CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof cus, &cus, NULL),
+    MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof cus, &cus, NULL),
                "clGetDeviceInfo");
-    MPR_CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_TYPE, sizeof type, &type, NULL),
+    MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_TYPE, sizeof type, &type, NULL),
                "clGetDeviceInfo");
-    MPR_CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof max_wg, &max_wg,
+    MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof max_wg, &max_wg,
                                NULL), "clGetDeviceInfo");
     c->max_alloc = max_alloc > (cl_ulong)SIZE_MAX ? SIZE_MAX : (size_t)max_alloc;
     /* 64 work items = one 8x8 subtile, or four 4x4 voxel columns blocks:
@@ -456,9 +453,9 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
     c->max_stride -= c->max_stride % (uint32_t)c->local;
     if ((st = mpr__cl_reserve(be, c, &c->xform, sizeof(mpr__xform), "view transform")) ||
         (st = mpr__cl_reserve(be, c, &c->ctr, sizeof c->counters, "counter block")) ||
-        (st = mpr__cl_reserve(be, c, &c->list[MPR_CL_L_ROOT], sizeof(mpr__cl_tile), "root list")))
+        (st = mpr__cl_reserve(be, c, &c->list[MPR__CL_L_ROOT], sizeof(mpr__cl_tile), "root list")))
         goto fail;
-    c->list_cap[MPR_CL_L_ROOT] = 1;
+    c->list_cap[MPR__CL_L_ROOT] = 1;
     snprintf(be->device, sizeof be->device, "%.90s (%.50s, %.60s, driver %.40s)", name, pname,
              ver, drv);
     be->ctx = c;
@@ -479,15 +476,15 @@ static void mpr__cl_free(mpr_backend *be) {
 static mpr_status mpr__cl_grow_pool(mpr_backend *be, mpr__cl *c, uint64_t need, uint32_t used) {
     uint64_t cap = (uint64_t)c->pool_cap * 2;
     if (cap < need) cap = need;
-    if (cap > MPR_CL_POOL_MAX) cap = MPR_CL_POOL_MAX;
-    if (cap * sizeof(mpr_clause) > c->max_alloc) cap = c->max_alloc / sizeof(mpr_clause);
+    if (cap > MPR__CL_POOL_MAX) cap = MPR__CL_POOL_MAX;
+    if (cap * sizeof(mpr__clause) > c->max_alloc) cap = c->max_alloc / sizeof(mpr__clause);
     if (cap <= c->pool_cap) return MPR_OK;    /* tiles keep their parents' tapes */
     mpr_status st = MPR_OK;
     cl_int e = CL_SUCCESS;
-    cl_mem m = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, (size_t)cap * sizeof(mpr_clause), NULL, &e);
+    cl_mem m = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, (size_t)cap * sizeof(mpr__clause), NULL, &e);
     if (!m) return mpr__cl_fail(be, e, "allocating the clause pool");
     if (used) {
-        e = clEnqueueCopyBuffer(c->q, c->pool.mem, m, 0, 0, (size_t)used * sizeof(mpr_clause), 0,
+        e = clEnqueueCopyBuffer(c->q, c->pool.mem, m, 0, 0, (size_t)used * sizeof(mpr__clause), 0,
                                 NULL, NULL);
         if (e != CL_SUCCESS) {
             clReleaseMemObject(m);
@@ -496,7 +493,7 @@ static mpr_status mpr__cl_grow_pool(mpr_backend *be, mpr__cl *c, uint64_t need, 
     }
     mpr__clbuf_release(&c->pool);
     c->pool.mem = m;
-    c->pool.size = (size_t)cap * sizeof(mpr_clause);
+    c->pool.size = (size_t)cap * sizeof(mpr__clause);
     c->pool_cap = (uint32_t)cap;
     return st;
 }
@@ -508,35 +505,35 @@ static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
     if (!t) return mpr__be_fail(be, MPR_ERR_INVALID, "not a live tape");
     /* Every index is checked here once, so kernels never index out of
      * bounds whatever the tape holds. */
-    if (t->n_slots < MPR_FIRST_SLOT ||
+    if (t->n_slots < MPR__FIRST_SLOT ||
         (t->out_is_const ? t->out >= t->n_consts : t->out >= t->n_slots))
         return mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: malformed tape (result index)");
     for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr_clause *k = &t->clauses[i];
+        const mpr__clause *k = &t->clauses[i];
         int ar = mpr_op_arity(k->op);
-        if (ar < 1 || k->out < MPR_FIRST_SLOT || k->out >= t->n_slots ||
-            k->a >= ((k->flags & MPR_ARG_A_CONST) ? t->n_consts : t->n_slots) ||
-            (ar == 2 && k->b >= ((k->flags & MPR_ARG_B_CONST) ? t->n_consts : t->n_slots)) ||
-            (ar == 1 && (k->flags & MPR_ARG_B_CONST) && k->b >= t->n_consts) ||
-            (ar == 1 && !(k->flags & MPR_ARG_B_CONST) && k->b >= t->n_slots))
+        if (ar < 1 || k->out < MPR__FIRST_SLOT || k->out >= t->n_slots ||
+            k->a >= ((k->flags & MPR__ARG_A_CONST) ? t->n_consts : t->n_slots) ||
+            (ar == 2 && k->b >= ((k->flags & MPR__ARG_B_CONST) ? t->n_consts : t->n_slots)) ||
+            (ar == 1 && (k->flags & MPR__ARG_B_CONST) && k->b >= t->n_consts) ||
+            (ar == 1 && !(k->flags & MPR__ARG_B_CONST) && k->b >= t->n_slots))
             return mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: malformed tape (clause %u)", i);
     }
-    if (t->n_clauses >= MPR_CL_POOL_MAX / 2)
+    if (t->n_clauses >= MPR__CL_POOL_MAX / 2)
         return mpr__be_fail(be, MPR_ERR_LIMIT, "OpenCL: the tape has %u clauses; at most %u fit",
-                            t->n_clauses, MPR_CL_POOL_MAX / 2 - 1);
+                            t->n_clauses, MPR__CL_POOL_MAX / 2 - 1);
 
     /* Scratch per work item: derivative slots (the widest kind), one
      * choice byte per clause, one liveness byte per slot. */
-    size_t per_slot = sizeof(mpr_dv) + 1, nc = t->n_clauses ? t->n_clauses : 1;
+    size_t per_slot = sizeof(mpr__dv) + 1, nc = t->n_clauses ? t->n_clauses : 1;
     size_t per_item = t->n_slots * per_slot + nc;
     size_t budget = c->global_mem / 4;
     if (budget > ((size_t)1 << 30)) budget = (size_t)1 << 30;
     size_t stride = budget / per_item;
     if (stride > c->max_stride) stride = c->max_stride;
-    if (stride > c->max_alloc / (t->n_slots * sizeof(mpr_dv)))
-        stride = c->max_alloc / (t->n_slots * sizeof(mpr_dv));
+    if (stride > c->max_alloc / (t->n_slots * sizeof(mpr__dv)))
+        stride = c->max_alloc / (t->n_slots * sizeof(mpr__dv));
     if (stride > c->max_alloc / nc) stride = c->max_alloc / nc;
-    if (stride > MPR_CL_CHOICES_MAX / nc) stride = MPR_CL_CHOICES_MAX / nc;
+    if (stride > MPR__CL_CHOICES_MAX / nc) stride = MPR__CL_CHOICES_MAX / nc;
     stride -= stride % c->local;
     if (stride < c->local)
         return mpr__be_fail(be, MPR_ERR_LIMIT,
@@ -545,7 +542,7 @@ static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
                             t->n_clauses, t->n_slots, per_item);
 
     c->root_len = c->n_slots = c->n_consts = 0;
-    if ((st = mpr__cl_reserve(be, c, &c->slots, stride * t->n_slots * sizeof(mpr_dv), "slots")) ||
+    if ((st = mpr__cl_reserve(be, c, &c->slots, stride * t->n_slots * sizeof(mpr__dv), "slots")) ||
         (st = mpr__cl_reserve(be, c, &c->choices, stride * nc, "choice bytes")) ||
         (st = mpr__cl_reserve(be, c, &c->live, stride * t->n_slots, "liveness bytes")) ||
         (st = mpr__cl_reserve(be, c, &c->consts, (t->n_consts ? t->n_consts : 1) * sizeof(float),
@@ -574,11 +571,11 @@ static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
             return mpr__be_fail(be, MPR_ERR_LIMIT, "OpenCL: the tape does not fit one buffer");
     }
     if (t->n_clauses)
-        MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->pool.mem, CL_TRUE, 0,
-                                        t->n_clauses * sizeof(mpr_clause), t->clauses, 0, NULL,
+        MPR__CL_TRY(clEnqueueWriteBuffer(c->q, c->pool.mem, CL_TRUE, 0,
+                                        t->n_clauses * sizeof(mpr__clause), t->clauses, 0, NULL,
                                         NULL), "uploading the tape");
     if (t->n_consts)
-        MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->consts.mem, CL_TRUE, 0,
+        MPR__CL_TRY(clEnqueueWriteBuffer(c->q, c->consts.mem, CL_TRUE, 0,
                                         t->n_consts * sizeof(float), t->consts, 0, NULL, NULL),
                    "uploading the constants");
     c->stride = (uint32_t)stride;
@@ -597,9 +594,9 @@ fail:
 
 static mpr_status mpr__cl_read_counters(mpr_backend *be, mpr__cl *c) {
     mpr_status st = MPR_OK;
-    MPR_CL_TRY(clEnqueueReadBuffer(c->q, c->ctr.mem, CL_TRUE, 0, sizeof c->counters, c->counters,
+    MPR__CL_TRY(clEnqueueReadBuffer(c->q, c->ctr.mem, CL_TRUE, 0, sizeof c->counters, c->counters,
                                    0, NULL, NULL), "reading the counters");
-    if (c->counters[MPR_CL_CTR_LIST_OVF])
+    if (c->counters[MPR__CL_CTR_LIST_OVF])
         return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: a tile list overflowed");
     return MPR_OK;
 fail:
@@ -610,15 +607,15 @@ fail:
 static mpr_status mpr__cl_after_level(mpr_backend *be, mpr__cl *c) {
     mpr_status st = mpr__cl_read_counters(be, c);
     if (st) return st;
-    uint32_t top = c->counters[MPR_CL_CTR_POOL];
-    if (!c->counters[MPR_CL_CTR_POOL_OVF] && top <= c->pool_cap) return MPR_OK;
+    uint32_t top = c->counters[MPR__CL_CTR_POOL];
+    if (!c->counters[MPR__CL_CTR_POOL_OVF] && top <= c->pool_cap) return MPR_OK;
     /* Allocations past the capacity failed and used nothing, and every
      * later one failed as well: the pool holds exactly [0, min(top, cap)). */
     uint32_t used = top < c->pool_cap ? top : c->pool_cap;
     if ((st = mpr__cl_grow_pool(be, c, (uint64_t)c->pool_cap * 2, used)) != MPR_OK) return st;
-    c->counters[MPR_CL_CTR_POOL] = used;
-    c->counters[MPR_CL_CTR_POOL_OVF] = 0;
-    MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->ctr.mem, CL_TRUE, 0, 2 * sizeof(cl_uint), c->counters,
+    c->counters[MPR__CL_CTR_POOL] = used;
+    c->counters[MPR__CL_CTR_POOL_OVF] = 0;
+    MPR__CL_TRY(clEnqueueWriteBuffer(c->q, c->ctr.mem, CL_TRUE, 0, 2 * sizeof(cl_uint), c->counters,
                                     0, NULL, NULL), "resetting the pool counter");
     return MPR_OK;
 fail:
@@ -637,9 +634,9 @@ static mpr_status mpr__cl_run(mpr_backend *be, mpr__cl *c, cl_kernel k, uint64_t
         cl_uint n = (cl_uint)(n_work - base < chunk ? n_work - base : chunk);
         size_t g = n < c->stride ? n : c->stride;
         g = (g + c->local - 1) / c->local * c->local;
-        MPR_CL_TRY(clSetKernelArg(k, 5, sizeof wb, &wb), what);
-        MPR_CL_TRY(clSetKernelArg(k, 6, sizeof n, &n), what);
-        MPR_CL_TRY(clEnqueueNDRangeKernel(c->q, k, 1, NULL, &g, &c->local, 0, NULL, NULL), what);
+        MPR__CL_TRY(clSetKernelArg(k, 5, sizeof wb, &wb), what);
+        MPR__CL_TRY(clSetKernelArg(k, 6, sizeof n, &n), what);
+        MPR__CL_TRY(clEnqueueNDRangeKernel(c->q, k, 1, NULL, &g, &c->local, 0, NULL, NULL), what);
     }
     return MPR_OK;
 fail:
@@ -651,7 +648,7 @@ static mpr_status mpr__cl_run_pixels(mpr_backend *be, mpr__cl *c, cl_kernel k, s
                                      const char *what) {
     mpr_status st = MPR_OK;
     size_t g = (n + c->local - 1) / c->local * c->local;
-    MPR_CL_TRY(clEnqueueNDRangeKernel(c->q, k, 1, NULL, &g, &c->local, 0, NULL, NULL), what);
+    MPR__CL_TRY(clEnqueueNDRangeKernel(c->q, k, 1, NULL, &g, &c->local, 0, NULL, NULL), what);
     return MPR_OK;
 fail:
     return st;
@@ -685,16 +682,16 @@ static mpr_status mpr__cl_begin(mpr_backend *be, mpr__cl *c, const mpr__xform *x
     j->sound = params->precision != MPR_PRECISION_FAST;
     j->want_stats = params->stats != NULL;
     memset(c->counters, 0, sizeof c->counters);
-    c->counters[MPR_CL_CTR_POOL] = c->root_len;
+    c->counters[MPR__CL_CTR_POOL] = c->root_len;
     mpr__cl_tile root;
     memset(&root, 0, sizeof root);
     root.len = c->root_len;
     mpr__cl_events_release(c);
-    MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->xform.mem, CL_FALSE, 0, sizeof *xf, xf, 0, NULL,
+    MPR__CL_TRY(clEnqueueWriteBuffer(c->q, c->xform.mem, CL_FALSE, 0, sizeof *xf, xf, 0, NULL,
                                     &c->ev_first), "uploading the view");
-    MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->ctr.mem, CL_FALSE, 0, sizeof c->counters, c->counters,
+    MPR__CL_TRY(clEnqueueWriteBuffer(c->q, c->ctr.mem, CL_FALSE, 0, sizeof c->counters, c->counters,
                                     0, NULL, NULL), "resetting the counters");
-    MPR_CL_TRY(clEnqueueWriteBuffer(c->q, c->list[MPR_CL_L_ROOT].mem, CL_TRUE, 0, sizeof root,
+    MPR__CL_TRY(clEnqueueWriteBuffer(c->q, c->list[MPR__CL_L_ROOT].mem, CL_TRUE, 0, sizeof root,
                                     &root, 0, NULL, NULL), "writing the root tile");
     return MPR_OK;
 fail:
@@ -707,7 +704,7 @@ static mpr_status mpr__cl_level(mpr_backend *be, mpr__cl *c, const mpr__cl_job *
                                 cl_uint tsize, cl_uint level) {
     mpr_status st = MPR_OK;
     uint64_t n_work = (uint64_t)n_in * fan_x * fan_y * fan_z;
-    int amb = MPR_CL_L_AMB + (int)level, filled = MPR_CL_L_FILLED + (int)level;
+    int amb = MPR__CL_L_AMB + (int)level, filled = MPR__CL_L_FILLED + (int)level;
     if ((st = mpr__cl_list(be, c, amb, n_work)) ||
         (j->want_filled && (st = mpr__cl_list(be, c, filled, n_work))))
         return st;
@@ -715,21 +712,21 @@ static mpr_status mpr__cl_level(mpr_backend *be, mpr__cl *c, const mpr__cl_job *
     if (j->want_filled && c->list_cap[filled] < cap) cap = c->list_cap[filled];
     cl_ulong zero64 = 0;
     cl_uint zero = 0;
-    cl_kernel k = c->k[MPR_CL_K_TILES];
+    cl_kernel k = c->k[MPR__CL_K_TILES];
     cl_mem filled_mem = j->want_filled ? c->list[filled].mem : c->list[amb].mem;
-    MPR_CL_TRY(mpr__cl_args(k, MPR_CL_MEM(c->xform), MPR_CL_MEM(c->consts),
-                            MPR_CL_MEM(c->pool), MPR_CL_MEM(c->ctr), MPR_CL_MEM(c->list[in]),
-                            MPR_CL_VAL(zero64), MPR_CL_VAL(zero), MPR_CL_VAL(fan_x),
-                            MPR_CL_VAL(fan_y), MPR_CL_VAL(fan_z), MPR_CL_VAL(tsize),
-                            MPR_CL_VAL(level), MPR_CL_VAL(j->is2d), MPR_CL_VAL(j->W),
-                            MPR_CL_VAL(j->H), MPR_CL_VAL(j->D), MPR_CL_MEM(c->maps),
-                            MPR_CL_VAL(j->map_off), MPR_CL_VAL(j->map_tsz),
-                            MPR_CL_MEM(c->list[amb]), sizeof(cl_mem), (const void *)&filled_mem,
-                            MPR_CL_VAL(cap), MPR_CL_VAL(j->want_filled), MPR_CL_MEM(c->slots),
-                            MPR_CL_MEM(c->choices), MPR_CL_MEM(c->live), MPR_CL_VAL(c->stride),
-                            MPR_CL_VAL(c->n_slots), MPR_CL_VAL(c->out),
-                            MPR_CL_VAL(c->out_is_const), MPR_CL_VAL(j->sound),
-                            MPR_CL_VAL(c->pool_cap), MPR_CL_VAL(j->want_stats), MPR_CL_END),
+    MPR__CL_TRY(mpr__cl_args(k, MPR__CL_MEM(c->xform), MPR__CL_MEM(c->consts),
+                            MPR__CL_MEM(c->pool), MPR__CL_MEM(c->ctr), MPR__CL_MEM(c->list[in]),
+                            MPR__CL_VAL(zero64), MPR__CL_VAL(zero), MPR__CL_VAL(fan_x),
+                            MPR__CL_VAL(fan_y), MPR__CL_VAL(fan_z), MPR__CL_VAL(tsize),
+                            MPR__CL_VAL(level), MPR__CL_VAL(j->is2d), MPR__CL_VAL(j->W),
+                            MPR__CL_VAL(j->H), MPR__CL_VAL(j->D), MPR__CL_MEM(c->maps),
+                            MPR__CL_VAL(j->map_off), MPR__CL_VAL(j->map_tsz),
+                            MPR__CL_MEM(c->list[amb]), sizeof(cl_mem), (const void *)&filled_mem,
+                            MPR__CL_VAL(cap), MPR__CL_VAL(j->want_filled), MPR__CL_MEM(c->slots),
+                            MPR__CL_MEM(c->choices), MPR__CL_MEM(c->live), MPR__CL_VAL(c->stride),
+                            MPR__CL_VAL(c->n_slots), MPR__CL_VAL(c->out),
+                            MPR__CL_VAL(c->out_is_const), MPR__CL_VAL(j->sound),
+                            MPR__CL_VAL(c->pool_cap), MPR__CL_VAL(j->want_stats), MPR__CL_END),
                "setting mpr_tiles arguments");
     if ((st = mpr__cl_run(be, c, k, n_work, "launching mpr_tiles")) != MPR_OK) return st;
     return mpr__cl_after_level(be, c);
@@ -745,18 +742,18 @@ static void mpr__cl_stats(const mpr__cl *c, const mpr__cl_job *j, mpr_stats *s, 
     memset(s, 0, sizeof *s);
     s->levels = levels;
     for (unsigned l = 0; l < levels; l++) {
-        uint32_t b = MPR_CL_CTR_STATS + 12u * l;
+        uint32_t b = MPR__CL_CTR_STATS + 12u * l;
         s->tile_size[l] = tsize[l];
-        s->tiles[l] = MPR__U64(b + 2 * MPR_CL_STAT_TILES);
-        s->filled[l] = MPR__U64(b + 2 * MPR_CL_STAT_FILLED);
-        s->empty[l] = MPR__U64(b + 2 * MPR_CL_STAT_EMPTY);
-        s->ambiguous[l] = MPR__U64(b + 2 * MPR_CL_STAT_AMBIG);
-        s->culled[l] = MPR__U64(b + 2 * MPR_CL_STAT_CULLED);
-        s->tape_sum[l] = (double)MPR__U64(b + 2 * MPR_CL_STAT_TAPE);
+        s->tiles[l] = MPR__U64(b + 2 * MPR__CL_STAT_TILES);
+        s->filled[l] = MPR__U64(b + 2 * MPR__CL_STAT_FILLED);
+        s->empty[l] = MPR__U64(b + 2 * MPR__CL_STAT_EMPTY);
+        s->ambiguous[l] = MPR__U64(b + 2 * MPR__CL_STAT_AMBIG);
+        s->culled[l] = MPR__U64(b + 2 * MPR__CL_STAT_CULLED);
+        s->tape_sum[l] = (double)MPR__U64(b + 2 * MPR__CL_STAT_TAPE);
         s->interval_clauses += s->tape_sum[l];
     }
-    s->points = MPR__U64(MPR_CL_CTR_POINTS);
-    s->point_clauses = (double)MPR__U64(MPR_CL_CTR_PCLAUSES);
+    s->points = MPR__U64(MPR__CL_CTR_POINTS);
+    s->point_clauses = (double)MPR__U64(MPR__CL_CTR_PCLAUSES);
 #undef MPR__U64
     s->root_clauses = c->root_len;
     s->samples = (uint64_t)j->W * j->H * j->D;
@@ -782,40 +779,40 @@ static mpr_status mpr__cl_render_2d(mpr_backend *be, const mpr_tape *tape, const
     if ((st = mpr__cl_reserve(be, c, &c->maps, map_words * sizeof(cl_uint), "tile maps")) ||
         (st = mpr__cl_reserve(be, c, &c->mask, npix, "mask")))
         return st;
-    MPR_CL_TRY(mpr__cl_zero(c, &c->maps, map_words * sizeof(cl_uint)), "clearing the tile maps");
-    MPR_CL_TRY(mpr__cl_zero(c, &c->mask, npix), "clearing the mask");
+    MPR__CL_TRY(mpr__cl_zero(c, &c->maps, map_words * sizeof(cl_uint)), "clearing the tile maps");
+    MPR__CL_TRY(mpr__cl_zero(c, &c->mask, npix), "clearing the mask");
 
-    int pts_in = MPR_CL_L_ROOT;
+    int pts_in = MPR__CL_L_ROOT;
     uint64_t pts_work = npix;
     cl_uint fan_x = j.W, fan_y = j.H;
     if (!params->brute) {
-        if ((st = mpr__cl_level(be, c, &j, MPR_CL_L_ROOT, 1, nx0, ny0, 1, 64, 0)) ||
-            (st = mpr__cl_level(be, c, &j, MPR_CL_L_AMB + 0, c->counters[MPR_CL_CTR_AMB + 0], 8, 8,
+        if ((st = mpr__cl_level(be, c, &j, MPR__CL_L_ROOT, 1, nx0, ny0, 1, 64, 0)) ||
+            (st = mpr__cl_level(be, c, &j, MPR__CL_L_AMB + 0, c->counters[MPR__CL_CTR_AMB + 0], 8, 8,
                                 1, 8, 1)))
             return st;
-        pts_in = MPR_CL_L_AMB + 1;
-        pts_work = (uint64_t)c->counters[MPR_CL_CTR_AMB + 1] * 64;
+        pts_in = MPR__CL_L_AMB + 1;
+        pts_work = (uint64_t)c->counters[MPR__CL_CTR_AMB + 1] * 64;
         fan_x = fan_y = 8;
     }
-    cl_kernel k = c->k[MPR_CL_K_POINTS2D];
+    cl_kernel k = c->k[MPR__CL_K_POINTS2D];
     cl_ulong zero64 = 0;
     cl_uint zero = 0;
-    MPR_CL_TRY(mpr__cl_args(k, MPR_CL_MEM(c->xform), MPR_CL_MEM(c->consts),
-                            MPR_CL_MEM(c->pool), MPR_CL_MEM(c->ctr), MPR_CL_MEM(c->list[pts_in]),
-                            MPR_CL_VAL(zero64), MPR_CL_VAL(zero), MPR_CL_VAL(fan_x),
-                            MPR_CL_VAL(fan_y), MPR_CL_VAL(j.W), MPR_CL_VAL(j.H),
-                            MPR_CL_MEM(c->mask), MPR_CL_MEM(c->slots), MPR_CL_VAL(c->stride),
-                            MPR_CL_VAL(c->out), MPR_CL_VAL(c->out_is_const),
-                            MPR_CL_VAL(j.want_stats), MPR_CL_END), "setting mpr_points2d arguments");
+    MPR__CL_TRY(mpr__cl_args(k, MPR__CL_MEM(c->xform), MPR__CL_MEM(c->consts),
+                            MPR__CL_MEM(c->pool), MPR__CL_MEM(c->ctr), MPR__CL_MEM(c->list[pts_in]),
+                            MPR__CL_VAL(zero64), MPR__CL_VAL(zero), MPR__CL_VAL(fan_x),
+                            MPR__CL_VAL(fan_y), MPR__CL_VAL(j.W), MPR__CL_VAL(j.H),
+                            MPR__CL_MEM(c->mask), MPR__CL_MEM(c->slots), MPR__CL_VAL(c->stride),
+                            MPR__CL_VAL(c->out), MPR__CL_VAL(c->out_is_const),
+                            MPR__CL_VAL(j.want_stats), MPR__CL_END), "setting mpr_points2d arguments");
     if ((st = mpr__cl_run(be, c, k, pts_work, "launching mpr_points2d"))) return st;
-    k = c->k[MPR_CL_K_COMPOSE2D];
-    MPR_CL_TRY(mpr__cl_args(k, MPR_CL_MEM(c->maps), MPR_CL_VAL(j.map_off),
-                            MPR_CL_VAL(j.map_tsz), MPR_CL_VAL(j.W), MPR_CL_VAL(j.H),
-                            MPR_CL_MEM(c->mask), MPR_CL_END), "setting mpr_compose2d arguments");
+    k = c->k[MPR__CL_K_COMPOSE2D];
+    MPR__CL_TRY(mpr__cl_args(k, MPR__CL_MEM(c->maps), MPR__CL_VAL(j.map_off),
+                            MPR__CL_VAL(j.map_tsz), MPR__CL_VAL(j.W), MPR__CL_VAL(j.H),
+                            MPR__CL_MEM(c->mask), MPR__CL_END), "setting mpr_compose2d arguments");
     if ((st = mpr__cl_run_pixels(be, c, k, npix, "launching mpr_compose2d"))) return st;
     {
         size_t origin[3] = {0, 0, 0}, region[3] = {j.W, j.H, 1};
-        MPR_CL_TRY(clEnqueueReadBufferRect(c->q, c->mask.mem, CL_TRUE, origin, origin, region,
+        MPR__CL_TRY(clEnqueueReadBufferRect(c->q, c->mask.mem, CL_TRUE, origin, origin, region,
                                            j.W, 0, mask->stride, 0, mask->data, 0, NULL,
                                            &c->ev_last), "reading the mask");
     }
@@ -836,16 +833,16 @@ static mpr_status mpr__cl_normals(mpr_backend *be, mpr__cl *c, const mpr__cl_job
                                   uint32_t n, cl_uint fx, cl_uint fy, cl_uint fz) {
     mpr_status st = MPR_OK;
     if (n == 0) return MPR_OK;
-    cl_kernel k = c->k[MPR_CL_K_NORMALS];
+    cl_kernel k = c->k[MPR__CL_K_NORMALS];
     cl_ulong zero64 = 0;
     cl_uint zero = 0, depth_off = j->map_off.s[3];
-    MPR_CL_TRY(mpr__cl_args(k, MPR_CL_MEM(c->xform), MPR_CL_MEM(c->consts),
-                            MPR_CL_MEM(c->pool), MPR_CL_MEM(c->ctr), MPR_CL_MEM(c->list[which]),
-                            MPR_CL_VAL(zero64), MPR_CL_VAL(zero), MPR_CL_VAL(fx), MPR_CL_VAL(fy),
-                            MPR_CL_VAL(fz), MPR_CL_VAL(j->W), MPR_CL_VAL(j->H),
-                            MPR_CL_MEM(c->maps), MPR_CL_VAL(depth_off), MPR_CL_MEM(c->normals),
-                            MPR_CL_MEM(c->slots), MPR_CL_VAL(c->stride), MPR_CL_VAL(c->out),
-                            MPR_CL_VAL(c->out_is_const), MPR_CL_END),
+    MPR__CL_TRY(mpr__cl_args(k, MPR__CL_MEM(c->xform), MPR__CL_MEM(c->consts),
+                            MPR__CL_MEM(c->pool), MPR__CL_MEM(c->ctr), MPR__CL_MEM(c->list[which]),
+                            MPR__CL_VAL(zero64), MPR__CL_VAL(zero), MPR__CL_VAL(fx), MPR__CL_VAL(fy),
+                            MPR__CL_VAL(fz), MPR__CL_VAL(j->W), MPR__CL_VAL(j->H),
+                            MPR__CL_MEM(c->maps), MPR__CL_VAL(depth_off), MPR__CL_MEM(c->normals),
+                            MPR__CL_MEM(c->slots), MPR__CL_VAL(c->stride), MPR__CL_VAL(c->out),
+                            MPR__CL_VAL(c->out_is_const), MPR__CL_END),
                "setting mpr_normals arguments");
     return mpr__cl_run(be, c, k, (uint64_t)n * fx * fy, "launching mpr_normals");
 fail:
@@ -879,69 +876,69 @@ static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const
     if ((st = mpr__cl_reserve(be, c, &c->maps, map_words * sizeof(cl_uint), "heightmaps")) ||
         (want_n && (st = mpr__cl_reserve(be, c, &c->normals, npix * 3 * sizeof(float), "normals"))))
         return st;
-    MPR_CL_TRY(mpr__cl_zero(c, &c->maps, map_words * sizeof(cl_uint)), "clearing the heightmaps");
+    MPR__CL_TRY(mpr__cl_zero(c, &c->maps, map_words * sizeof(cl_uint)), "clearing the heightmaps");
 
     cl_uint nx0 = (j.W + 63) / 64, ny0 = (j.H + 63) / 64, nz0 = (j.D + 63) / 64;
-    int vox_in = MPR_CL_L_ROOT;
+    int vox_in = MPR__CL_L_ROOT;
     uint64_t vox_work = npix;
     cl_uint fan_x = j.W, fan_y = j.H, fan_z = j.D;
     if (!params->brute) {
-        if ((st = mpr__cl_level(be, c, &j, MPR_CL_L_ROOT, 1, nx0, ny0, nz0, 64, 0)) ||
-            (st = mpr__cl_level(be, c, &j, MPR_CL_L_AMB + 0, c->counters[MPR_CL_CTR_AMB + 0], 4, 4,
+        if ((st = mpr__cl_level(be, c, &j, MPR__CL_L_ROOT, 1, nx0, ny0, nz0, 64, 0)) ||
+            (st = mpr__cl_level(be, c, &j, MPR__CL_L_AMB + 0, c->counters[MPR__CL_CTR_AMB + 0], 4, 4,
                                 4, 16, 1)) ||
-            (st = mpr__cl_level(be, c, &j, MPR_CL_L_AMB + 1, c->counters[MPR_CL_CTR_AMB + 1], 4, 4,
+            (st = mpr__cl_level(be, c, &j, MPR__CL_L_AMB + 1, c->counters[MPR__CL_CTR_AMB + 1], 4, 4,
                                 4, 4, 2)))
             return st;
-        vox_in = MPR_CL_L_AMB + 2;
-        vox_work = (uint64_t)c->counters[MPR_CL_CTR_AMB + 2] * 16;
+        vox_in = MPR__CL_L_AMB + 2;
+        vox_work = (uint64_t)c->counters[MPR__CL_CTR_AMB + 2] * 16;
         fan_x = fan_y = fan_z = 4;
     }
-    cl_kernel k = c->k[MPR_CL_K_VOXELS];
+    cl_kernel k = c->k[MPR__CL_K_VOXELS];
     cl_ulong zero64 = 0;
     cl_uint zero = 0;
-    MPR_CL_TRY(mpr__cl_args(k, MPR_CL_MEM(c->xform), MPR_CL_MEM(c->consts),
-                            MPR_CL_MEM(c->pool), MPR_CL_MEM(c->ctr), MPR_CL_MEM(c->list[vox_in]),
-                            MPR_CL_VAL(zero64), MPR_CL_VAL(zero), MPR_CL_VAL(fan_x),
-                            MPR_CL_VAL(fan_y), MPR_CL_VAL(fan_z), MPR_CL_VAL(j.W), MPR_CL_VAL(j.H),
-                            MPR_CL_VAL(j.D), MPR_CL_MEM(c->maps), MPR_CL_VAL(j.map_off),
-                            MPR_CL_VAL(j.map_tsz), MPR_CL_MEM(c->slots), MPR_CL_VAL(c->stride),
-                            MPR_CL_VAL(c->out), MPR_CL_VAL(c->out_is_const),
-                            MPR_CL_VAL(j.want_stats), MPR_CL_END), "setting mpr_voxels arguments");
+    MPR__CL_TRY(mpr__cl_args(k, MPR__CL_MEM(c->xform), MPR__CL_MEM(c->consts),
+                            MPR__CL_MEM(c->pool), MPR__CL_MEM(c->ctr), MPR__CL_MEM(c->list[vox_in]),
+                            MPR__CL_VAL(zero64), MPR__CL_VAL(zero), MPR__CL_VAL(fan_x),
+                            MPR__CL_VAL(fan_y), MPR__CL_VAL(fan_z), MPR__CL_VAL(j.W), MPR__CL_VAL(j.H),
+                            MPR__CL_VAL(j.D), MPR__CL_MEM(c->maps), MPR__CL_VAL(j.map_off),
+                            MPR__CL_VAL(j.map_tsz), MPR__CL_MEM(c->slots), MPR__CL_VAL(c->stride),
+                            MPR__CL_VAL(c->out), MPR__CL_VAL(c->out_is_const),
+                            MPR__CL_VAL(j.want_stats), MPR__CL_END), "setting mpr_voxels arguments");
     if ((st = mpr__cl_run(be, c, k, vox_work, "launching mpr_voxels"))) return st;
-    k = c->k[MPR_CL_K_COMPOSE3D];
-    MPR_CL_TRY(mpr__cl_args(k, MPR_CL_MEM(c->maps), MPR_CL_VAL(j.map_off),
-                            MPR_CL_VAL(j.map_tsz), MPR_CL_VAL(j.W), MPR_CL_VAL(j.H),
-                            MPR_CL_END), "setting mpr_compose3d arguments");
+    k = c->k[MPR__CL_K_COMPOSE3D];
+    MPR__CL_TRY(mpr__cl_args(k, MPR__CL_MEM(c->maps), MPR__CL_VAL(j.map_off),
+                            MPR__CL_VAL(j.map_tsz), MPR__CL_VAL(j.W), MPR__CL_VAL(j.H),
+                            MPR__CL_END), "setting mpr_compose3d arguments");
     if ((st = mpr__cl_run_pixels(be, c, k, npix, "launching mpr_compose3d"))) return st;
 
     if (want_n) {
-        MPR_CL_TRY(mpr__cl_zero(c, &c->normals, npix * 3 * sizeof(float)), "clearing the normals");
+        MPR__CL_TRY(mpr__cl_zero(c, &c->normals, npix * 3 * sizeof(float)), "clearing the normals");
         if (params->brute) {
-            st = mpr__cl_normals(be, c, &j, MPR_CL_L_ROOT, 1, j.W, j.H, j.D);
+            st = mpr__cl_normals(be, c, &j, MPR__CL_L_ROOT, 1, j.W, j.H, j.D);
         } else {
             for (int l = 0; l < 3 && st == MPR_OK; l++)
-                st = mpr__cl_normals(be, c, &j, MPR_CL_L_FILLED + l,
-                                     c->counters[MPR_CL_CTR_FILLED + l], tsz[l], tsz[l], tsz[l]);
+                st = mpr__cl_normals(be, c, &j, MPR__CL_L_FILLED + l,
+                                     c->counters[MPR__CL_CTR_FILLED + l], tsz[l], tsz[l], tsz[l]);
             if (st == MPR_OK)
-                st = mpr__cl_normals(be, c, &j, MPR_CL_L_AMB + 2, c->counters[MPR_CL_CTR_AMB + 2],
+                st = mpr__cl_normals(be, c, &j, MPR__CL_L_AMB + 2, c->counters[MPR__CL_CTR_AMB + 2],
                                      4, 4, 4);
         }
         if (st) return st;
     }
 
-    hmap = malloc(npix * sizeof *hmap);
-    if (want_n) nrm = malloc(npix * 3 * sizeof *nrm);
+    hmap = mpr__malloc(npix * sizeof *hmap);
+    if (want_n) nrm = mpr__malloc(npix * 3 * sizeof *nrm);
     if (!hmap || (want_n && !nrm)) {
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u heightmap", j.W, j.H);
         goto fail;
     }
-    MPR_CL_TRY(clEnqueueReadBuffer(c->q, c->maps.mem, CL_FALSE, j.map_off.s[3] * sizeof(cl_uint),
+    MPR__CL_TRY(clEnqueueReadBuffer(c->q, c->maps.mem, CL_FALSE, j.map_off.s[3] * sizeof(cl_uint),
                                    npix * sizeof *hmap, hmap, 0, NULL, want_n ? NULL : &c->ev_last),
                "reading the depth");
     if (want_n)
-        MPR_CL_TRY(clEnqueueReadBuffer(c->q, c->normals.mem, CL_FALSE, 0, npix * 3 * sizeof *nrm,
+        MPR__CL_TRY(clEnqueueReadBuffer(c->q, c->normals.mem, CL_FALSE, 0, npix * 3 * sizeof *nrm,
                                        nrm, 0, NULL, &c->ev_last), "reading the normals");
-    MPR_CL_TRY(clFinish(c->q), "finishing the render");
+    MPR__CL_TRY(clFinish(c->q), "finishing the render");
     if (params->stats) {
         if ((st = mpr__cl_read_counters(be, c))) goto fail;
         mpr__cl_stats(c, &j, params->stats, 3, tsz);
@@ -953,14 +950,14 @@ static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const
     float light[3];
     mpr__light_dir(params, light);
     mpr__write_3d(hmap, nrm, j.W, j.H, 1, light, depth, normals, shaded);
-    free(hmap);
-    free(nrm);
+    mpr__free(hmap);
+    mpr__free(nrm);
     return MPR_OK;
 fail:
     /* Leave the queue idle so the host buffers are no longer targets. */
     clFinish(c->q);
-    free(hmap);
-    free(nrm);
+    mpr__free(hmap);
+    mpr__free(nrm);
     return st;
 }
 

@@ -4,7 +4,7 @@
  * records the message and every failure unwinds to one place.
  */
 #include "config.h"
-#include "backend.h"
+#include "core/errors.h"
 
 #include <png.h>
 #include <setjmp.h>
@@ -28,7 +28,7 @@ MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t w, uint32_t h, mpr_p
     if (!ps) return mpr__fail(MPR_ERR_INVALID, "mpr_image_alloc: unknown pixel format %d", (int)f);
     if (w == 0 || h == 0) return mpr__fail(MPR_ERR_INVALID, "mpr_image_alloc: empty image %ux%u", w, h);
     if ((size_t)w > SIZE_MAX / ps / h) return mpr__fail(MPR_ERR_NOMEM, "image %ux%u is too large", w, h);
-    void *d = calloc((size_t)w * h, ps);
+    void *d = mpr__calloc((size_t)w * h, ps);
     if (!d) return mpr__fail(MPR_ERR_NOMEM, "out of memory for a %ux%u image", w, h);
     img->width = w; img->height = h; img->format = f;
     img->stride = (size_t)w * ps;
@@ -38,7 +38,7 @@ MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t w, uint32_t h, mpr_p
 
 MPR_API void mpr_image_release(mpr_image *img) {
     if (!img) return;
-    free(img->data);
+    mpr__free(img->data);
     memset(img, 0, sizeof *img);
 }
 
@@ -83,7 +83,7 @@ MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path) {
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
     if (depth == 16) {
-        row = malloc((size_t)img->width * 2);
+        row = mpr__malloc((size_t)img->width * 2);
         if (!row) { st = MPR_ERR_NOMEM; snprintf(err.msg, sizeof err.msg, "out of memory"); goto done; }
     }
     for (uint32_t j = 0; j < img->height; j++) {
@@ -108,7 +108,7 @@ done:
         png_infop i = info;
         png_destroy_write_struct(&p, i ? &i : NULL);
     }
-    free(row);
+    mpr__free(row);
     if (fclose(f) != 0 && st == MPR_OK) {
         st = MPR_ERR_IO;
         snprintf(err.msg, sizeof err.msg, "write failed");

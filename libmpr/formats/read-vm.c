@@ -10,8 +10,8 @@
  * together with the tree of each clause, so nothing is copied.
  */
 #include "config.h"
-#include "backend.h"
-#include "formats.h"
+#include "core/errors.h"
+#include "formats/formats.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -53,7 +53,7 @@ static mpr__vm_ent *mpr__vm_find(const mpr__vm *v, const char *id, size_t n, uin
 
 static int mpr__vm_grow(mpr__vm *v) {
     size_t cap = v->cap ? v->cap * 2 : 1024;
-    mpr__vm_ent *t = calloc(cap, sizeof *t);
+    mpr__vm_ent *t = mpr__calloc(cap, sizeof *t);
     if (!t) return -1;
     for (size_t i = 0; i < v->cap; i++) {
         if (!v->tab[i].id) continue;
@@ -61,7 +61,7 @@ static int mpr__vm_grow(mpr__vm *v) {
         while (t[j].id) j = (j + 1) & (cap - 1);
         t[j] = v->tab[i];
     }
-    free(v->tab);
+    mpr__free(v->tab);
     v->tab = t;
     v->cap = cap;
     return 0;
@@ -70,7 +70,7 @@ static int mpr__vm_grow(mpr__vm *v) {
 static void mpr__vm_release(mpr__vm *v) {
     for (size_t i = 0; i < v->cap; i++)
         if (v->tab[i].id) mpr_tree_unref(v->tab[i].tree);
-    free(v->tab);
+    mpr__free(v->tab);
     v->tab = NULL;
     v->cap = v->count = 0;
 }

@@ -14,9 +14,9 @@
  * into a NaN constant of the same sign.
  */
 #include "config.h"
-#include "backend.h"
-#include "formats.h"
-#include "util.h"
+#include "core/errors.h"
+#include "core/util.h"
+#include "formats/formats.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -31,7 +31,7 @@ typedef struct mpr__pstack {
 static int mpr__ps_push(mpr__pstack *s, const mpr_tree *t) {
     if (s->n == s->cap) {
         size_t cap = s->cap ? s->cap * 2 : 256;
-        const mpr_tree **np = realloc(s->p, cap * sizeof *np);
+        const mpr_tree **np = mpr__realloc(s->p, cap * sizeof *np);
         if (!np) return -1;
         s->p = np;
         s->cap = cap;
@@ -116,7 +116,7 @@ static mpr_status mpr__print_vm(const mpr_tree *root, mpr__sbuf *b) {
         if (b->failed || mpr__pmap_put(&ids, t, next) != 0) { st = MPR_ERR_NOMEM; break; }
         next++;
     }
-    free(s.p);
+    mpr__free(s.p);
     mpr__pmap_free(&ids);
     if (st == MPR_OK && b->failed) st = MPR_ERR_NOMEM;
     if (st == MPR_ERR_LIMIT) return mpr__fail(st, "too many nodes for the SSA printer");
@@ -174,7 +174,7 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
         s.n--;
         if (ninfo == capinfo) {
             size_t cap = capinfo ? capinfo * 2 : 256;
-            mpr__sxinfo *ni = cap > UINT32_MAX ? NULL : realloc(info, cap * sizeof *ni);
+            mpr__sxinfo *ni = cap > UINT32_MAX ? NULL : mpr__realloc(info, cap * sizeof *ni);
             if (!ni) { st = MPR_ERR_NOMEM; break; }
             info = ni;
             capinfo = cap;
@@ -221,13 +221,13 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
         total = info[*mpr__pmap_get(&idx, root)].len;
         if (total > MPR__SEXP_MAX_TEXT) st = MPR_ERR_LIMIT;
     }
-    if (st == MPR_OK && !(text = malloc(total + 2))) st = MPR_ERR_NOMEM;
+    if (st == MPR_OK && !(text = mpr__malloc(total + 2))) st = MPR_ERR_NOMEM;
 
     /* Write. */
     size_t w = 0;
     if (st == MPR_OK) {
         capitems = 256;
-        items = malloc(capitems * sizeof *items);
+        items = mpr__malloc(capitems * sizeof *items);
         if (!items) st = MPR_ERR_NOMEM;
         else items[nitems++] = (mpr__sxitem){root, 0};
     }
@@ -248,7 +248,7 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
         w += nn;
         text[w++] = ' ';
         if (capitems - nitems < 4) {
-            mpr__sxitem *ni = realloc(items, capitems * 2 * sizeof *ni);
+            mpr__sxitem *ni = mpr__realloc(items, capitems * 2 * sizeof *ni);
             if (!ni) { st = MPR_ERR_NOMEM; break; }
             items = ni;
             capitems *= 2;
@@ -267,11 +267,11 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
         *outlen = w;
         text = NULL;
     }
-    free(text);
-    free(items);
-    free(pool.p);
-    free(info);
-    free(s.p);
+    mpr__free(text);
+    mpr__free(items);
+    mpr__free(pool.p);
+    mpr__free(info);
+    mpr__free(s.p);
     mpr__pmap_free(&idx);
     if (st == MPR_ERR_LIMIT)
         return mpr__fail(st, "the S-expression would be longer than %zu bytes "
@@ -295,7 +295,7 @@ MPR_API mpr_status mpr_tree_print(const mpr_tree *t, mpr_format fmt, char **out,
         mpr__sbuf b = {NULL, 0, 0, 0};
         st = mpr__print_vm(t, &b);
         if (st == MPR_OK) { *out = b.p; n = b.n; }
-        else free(b.p);
+        else mpr__free(b.p);
     } else {
         return mpr__fail(MPR_ERR_INVALID,
                          "mpr_tree_print: format %d cannot be written (SEXP or VM only)",

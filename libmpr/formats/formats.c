@@ -4,8 +4,8 @@
  * mpr_tree_parse and mpr_tree_load.
  */
 #include "config.h"
-#include "backend.h"
-#include "formats.h"
+#include "core/errors.h"
+#include "formats/formats.h"
 
 #include <errno.h>
 #include <locale.h>
@@ -164,8 +164,8 @@ size_t mpr__format_float(float v, char buf[32]) {
 /* ---- opcode names -------------------------------------------------- */
 
 int mpr__op_lookup(const char *tok, size_t n, int vm) {
-#define MPR__LOOK(name, num, arity, sx, vmn)                              \
-    if (MPR_OP_##name != MPR_OP_COPY) {                                  \
+#define MPR__LOOK(NAME, name, num, arity, kind, sx, vmn)                              \
+    if (MPR_OP_##NAME != MPR_OP_COPY) {                                  \
         const char *s = vm ? vmn : sx;                                   \
         if (strlen(s) == n && memcmp(s, tok, n) == 0) return num;        \
     }
@@ -206,7 +206,7 @@ int mpr__sbuf_reserve(mpr__sbuf *b, size_t extra) {
     if (b->n + extra + 1 <= b->cap) return 0;
     size_t cap = b->cap ? b->cap : 256;
     while (cap < b->n + extra + 1) cap *= 2;
-    char *p = realloc(b->p, cap);
+    char *p = mpr__realloc(b->p, cap);
     if (!p) { b->failed = 1; return -1; }
     b->p = p;
     b->cap = cap;
@@ -255,13 +255,13 @@ MPR_API mpr_status mpr_tree_parse(const char *data, size_t len, mpr_format fmt,
  * (ENOMEM when memory ran out). */
 static int mpr__slurp(FILE *f, char **data, size_t *len) {
     size_t cap = 1 << 16, n = 0;
-    char *p = malloc(cap);
+    char *p = mpr__malloc(cap);
     if (!p) return ENOMEM;
     for (;;) {
         if (n == cap) {
-            if (cap > SIZE_MAX / 2) { free(p); return ENOMEM; }
-            char *q = realloc(p, cap * 2);
-            if (!q) { free(p); return ENOMEM; }
+            if (cap > SIZE_MAX / 2) { mpr__free(p); return ENOMEM; }
+            char *q = mpr__realloc(p, cap * 2);
+            if (!q) { mpr__free(p); return ENOMEM; }
             p = q;
             cap *= 2;
         }
@@ -270,7 +270,7 @@ static int mpr__slurp(FILE *f, char **data, size_t *len) {
         if (k == 0) {
             if (ferror(f)) {
                 int e = errno ? errno : EIO;
-                free(p);
+                mpr__free(p);
                 return e;
             }
             break;
@@ -313,7 +313,7 @@ MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
         return mpr__fail(MPR_ERR_IO, "%s: read error: %s", shown, strerror(e));
     if (fmt == MPR_FORMAT_AUTO && !is_stdin) fmt = mpr__by_extension(path);
     mpr_status st = mpr_tree_parse(data, len, fmt, flags, out);
-    free(data);
+    mpr__free(data);
     if (st != MPR_OK) {
         char msg[1024];
         snprintf(msg, sizeof msg, "%s", mpr_errmsg());

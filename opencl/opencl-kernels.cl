@@ -34,11 +34,7 @@
  * pool before the next level.
  */
 
-#define MPR_CL_OP_COPY 30u
-#define MPR_CL_OP_MIN  44u
-#define MPR_CL_OP_MAX  45u
-#define MPR_CL_BINARY(op) ((op) >= 40u)
-#define MPR_CL_KEEP 0x80u
+#define MPR__CL_KEEP 0x80u
 
 /* ---- counters ------------------------------------------------------ */
 
@@ -54,7 +50,7 @@ static void mpr__cl_add64(volatile __global uint *c, ulong v) {
 }
 
 static void mpr__cl_stat(volatile __global uint *ctr, uint level, uint field, ulong v) {
-    mpr__cl_add64(ctr + MPR_CL_CTR_STATS + 12u * level + 2u * field, v);
+    mpr__cl_add64(ctr + MPR__CL_CTR_STATS + 12u * level + 2u * field, v);
 }
 
 static uint mpr__cl_pick(uint4 v, uint i) {
@@ -79,73 +75,73 @@ static int mpr__cl_covered(__global const uint *maps, uint4 off, uint4 tsz, uint
 
 /* ---- tape evaluation ----------------------------------------------- */
 
-#define MPR_CL_AT(buf, s) (buf)[(size_t)(s) * stride + gid]
+#define MPR__CL_AT(buf, s) (buf)[(size_t)(s) * stride + gid]
 
-static mpr_iv mpr__cl_iarg(__global const float *consts, __global const mpr_iv *slots,
+static mpr__iv mpr__cl_iarg(__global const float *consts, __global const mpr__iv *slots,
                            size_t stride, size_t gid, uint v, uint is_const) {
     if (is_const) {
         float c = consts[v];
-        return mpr_iv_norm(mpr_iv_make(c, c));
+        return mpr__iv_norm(mpr__iv_make(c, c));
     }
-    return MPR_CL_AT(slots, v);
+    return MPR__CL_AT(slots, v);
 }
 
 /* Interval value of a tape over a box; one choice byte per clause. */
-static mpr_iv mpr__cl_eval_iv(__global const mpr_clause *tape, uint n, uint out, uint out_is_const,
-                              __global const float *consts, __global mpr_iv *slots,
+static mpr__iv mpr__cl_eval_iv(__global const mpr__clause *tape, uint n, uint out, uint out_is_const,
+                              __global const float *consts, __global mpr__iv *slots,
                               __global uchar *choices, size_t stride, size_t gid,
-                              MPR_PRIVATE const mpr_iv *box, int sound) {
+                              MPR__PRIVATE const mpr__iv *box, int sound) {
     if (out_is_const) {
         float c = consts[out];
-        return mpr_iv_norm(mpr_iv_make(c, c));
+        return mpr__iv_norm(mpr__iv_make(c, c));
     }
-    MPR_CL_AT(slots, 0) = mpr_iv_norm(box[0]);
-    MPR_CL_AT(slots, 1) = mpr_iv_norm(box[1]);
-    MPR_CL_AT(slots, 2) = mpr_iv_norm(box[2]);
+    MPR__CL_AT(slots, 0) = mpr__iv_norm(box[0]);
+    MPR__CL_AT(slots, 1) = mpr__iv_norm(box[1]);
+    MPR__CL_AT(slots, 2) = mpr__iv_norm(box[2]);
     for (uint i = 0; i < n; i++) {
-        mpr_clause c = tape[i];
-        mpr_iv a = mpr__cl_iarg(consts, slots, stride, gid, c.a, c.flags & MPR_ARG_A_CONST);
-        mpr_iv b = mpr__cl_iarg(consts, slots, stride, gid, c.b, c.flags & MPR_ARG_B_CONST);
+        mpr__clause c = tape[i];
+        mpr__iv a = mpr__cl_iarg(consts, slots, stride, gid, c.a, c.flags & MPR__ARG_A_CONST);
+        mpr__iv b = mpr__cl_iarg(consts, slots, stride, gid, c.b, c.flags & MPR__ARG_B_CONST);
         int ch = 0;
-        mpr_iv r = mpr__iv_op(c.op, a, b, sound, &ch);
-        MPR_CL_AT(slots, c.out) = r;
-        MPR_CL_AT(choices, i) = (uchar)ch;
+        mpr__iv r = mpr__iv_op(c.op, a, b, sound, &ch);
+        MPR__CL_AT(slots, c.out) = r;
+        MPR__CL_AT(choices, i) = (uchar)ch;
     }
-    return MPR_CL_AT(slots, out);
+    return MPR__CL_AT(slots, out);
 }
 
-static float mpr__cl_eval_pt(__global const mpr_clause *tape, uint n, uint out, uint out_is_const,
+static float mpr__cl_eval_pt(__global const mpr__clause *tape, uint n, uint out, uint out_is_const,
                              __global const float *consts, __global float *slots, size_t stride,
                              size_t gid, float x, float y, float z) {
     if (out_is_const) return consts[out];
-    MPR_CL_AT(slots, 0) = x;
-    MPR_CL_AT(slots, 1) = y;
-    MPR_CL_AT(slots, 2) = z;
+    MPR__CL_AT(slots, 0) = x;
+    MPR__CL_AT(slots, 1) = y;
+    MPR__CL_AT(slots, 2) = z;
     for (uint i = 0; i < n; i++) {
-        mpr_clause c = tape[i];
-        float a = (c.flags & MPR_ARG_A_CONST) ? consts[c.a] : MPR_CL_AT(slots, c.a);
-        float b = (c.flags & MPR_ARG_B_CONST) ? consts[c.b] : MPR_CL_AT(slots, c.b);
-        MPR_CL_AT(slots, c.out) = mpr__pt_op(c.op, a, b);
+        mpr__clause c = tape[i];
+        float a = (c.flags & MPR__ARG_A_CONST) ? consts[c.a] : MPR__CL_AT(slots, c.a);
+        float b = (c.flags & MPR__ARG_B_CONST) ? consts[c.b] : MPR__CL_AT(slots, c.b);
+        MPR__CL_AT(slots, c.out) = mpr__pt_op(c.op, a, b);
     }
-    return MPR_CL_AT(slots, out);
+    return MPR__CL_AT(slots, out);
 }
 
-static mpr_dv mpr__cl_eval_dv(__global const mpr_clause *tape, uint n, uint out, uint out_is_const,
-                              __global const float *consts, __global mpr_dv *slots, size_t stride,
-                              size_t gid, mpr_dv x, mpr_dv y, mpr_dv z) {
-    if (out_is_const) return mpr__dv(consts[out], 0.0f, 0.0f, 0.0f);
-    MPR_CL_AT(slots, 0) = x;
-    MPR_CL_AT(slots, 1) = y;
-    MPR_CL_AT(slots, 2) = z;
+static mpr__dv mpr__cl_eval_dv(__global const mpr__clause *tape, uint n, uint out, uint out_is_const,
+                              __global const float *consts, __global mpr__dv *slots, size_t stride,
+                              size_t gid, mpr__dv x, mpr__dv y, mpr__dv z) {
+    if (out_is_const) return mpr__dv_make(consts[out], 0.0f, 0.0f, 0.0f);
+    MPR__CL_AT(slots, 0) = x;
+    MPR__CL_AT(slots, 1) = y;
+    MPR__CL_AT(slots, 2) = z;
     for (uint i = 0; i < n; i++) {
-        mpr_clause c = tape[i];
-        mpr_dv a = (c.flags & MPR_ARG_A_CONST) ? mpr__dv(consts[c.a], 0.0f, 0.0f, 0.0f)
-                                               : MPR_CL_AT(slots, c.a);
-        mpr_dv b = (c.flags & MPR_ARG_B_CONST) ? mpr__dv(consts[c.b], 0.0f, 0.0f, 0.0f)
-                                               : MPR_CL_AT(slots, c.b);
-        MPR_CL_AT(slots, c.out) = mpr__dv_op(c.op, a, b);
+        mpr__clause c = tape[i];
+        mpr__dv a = (c.flags & MPR__ARG_A_CONST) ? mpr__dv_make(consts[c.a], 0.0f, 0.0f, 0.0f)
+                                               : MPR__CL_AT(slots, c.a);
+        mpr__dv b = (c.flags & MPR__ARG_B_CONST) ? mpr__dv_make(consts[c.b], 0.0f, 0.0f, 0.0f)
+                                               : MPR__CL_AT(slots, c.b);
+        MPR__CL_AT(slots, c.out) = mpr__dv_op(c.op, a, b);
     }
-    return MPR_CL_AT(slots, out);
+    return MPR__CL_AT(slots, out);
 }
 
 /* ---- tape shortening ----------------------------------------------- */
@@ -153,59 +149,59 @@ static mpr_dv mpr__cl_eval_dv(__global const mpr_clause *tape, uint n, uint out,
 /* Shortens clauses [*off, *off + *len) of the pool with the choices left by
  * mpr__cl_eval_iv; on success *off and *len name the new tape, otherwise
  * (nothing to remove, or no pool space) they are left as they are. */
-static void mpr__cl_shorten(__global mpr_clause *pool, MPR_PRIVATE uint *off,
-                            MPR_PRIVATE uint *len, uint out, uint out_is_const,
+static void mpr__cl_shorten(__global mpr__clause *pool, MPR__PRIVATE uint *off,
+                            MPR__PRIVATE uint *len, uint out, uint out_is_const,
                             __global uchar *choices, __global uchar *live, size_t stride,
                             size_t gid, uint n_slots, volatile __global uint *ctr,
                             uint pool_cap) {
     uint n = *len;
     if (out_is_const || n == 0u) return;
-    __global const mpr_clause *tape = pool + *off;
-    for (uint s = 0; s < n_slots; s++) MPR_CL_AT(live, s) = 0;
-    MPR_CL_AT(live, out) = 1;
+    __global const mpr__clause *tape = pool + *off;
+    for (uint s = 0; s < n_slots; s++) MPR__CL_AT(live, s) = 0;
+    MPR__CL_AT(live, out) = 1;
     uint kept = 0;
     int changed = 0;
     /* Backward: a clause matters iff the slot it writes is read later. */
     for (uint i = n; i-- > 0u;) {
-        mpr_clause c = tape[i];
-        uint ch = MPR_CL_AT(choices, i);
-        if (!MPR_CL_AT(live, c.out)) { changed = 1; continue; }
-        MPR_CL_AT(live, c.out) = 0;              /* written here: dead above */
-        int mm = c.op == MPR_CL_OP_MIN || c.op == MPR_CL_OP_MAX;
-        if (!mm) ch = MPR_CHOICE_BOTH;
-        int use_a = ch != MPR_CHOICE_B;
-        int use_b = MPR_CL_BINARY(c.op) && ch != MPR_CHOICE_A;
-        if (use_a && !(c.flags & MPR_ARG_A_CONST)) MPR_CL_AT(live, c.a) = 1;
-        if (use_b && !(c.flags & MPR_ARG_B_CONST)) MPR_CL_AT(live, c.b) = 1;
-        if (ch != MPR_CHOICE_BOTH) {
+        mpr__clause c = tape[i];
+        uint ch = MPR__CL_AT(choices, i);
+        if (!MPR__CL_AT(live, c.out)) { changed = 1; continue; }
+        MPR__CL_AT(live, c.out) = 0;              /* written here: dead above */
+        int mm = mpr__op_is_choice(c.op);
+        if (!mm) ch = MPR__CHOICE_BOTH;
+        int use_a = ch != MPR__CHOICE_B;
+        int use_b = (mpr__op_arity(c.op) == 2) && ch != MPR__CHOICE_A;
+        if (use_a && !(c.flags & MPR__ARG_A_CONST)) MPR__CL_AT(live, c.a) = 1;
+        if (use_b && !(c.flags & MPR__ARG_B_CONST)) MPR__CL_AT(live, c.b) = 1;
+        if (ch != MPR__CHOICE_BOTH) {
             changed = 1;
-            int in_place = ch == MPR_CHOICE_A ? (!(c.flags & MPR_ARG_A_CONST) && c.a == c.out)
-                                              : (!(c.flags & MPR_ARG_B_CONST) && c.b == c.out);
-            if (in_place) { MPR_CL_AT(choices, i) = (uchar)ch; continue; }
+            int in_place = ch == MPR__CHOICE_A ? (!(c.flags & MPR__ARG_A_CONST) && c.a == c.out)
+                                              : (!(c.flags & MPR__ARG_B_CONST) && c.b == c.out);
+            if (in_place) { MPR__CL_AT(choices, i) = (uchar)ch; continue; }
         }
-        MPR_CL_AT(choices, i) = (uchar)(ch | MPR_CL_KEEP);
+        MPR__CL_AT(choices, i) = (uchar)(ch | MPR__CL_KEEP);
         kept++;
     }
     if (!changed) return;
-    uint base = atomic_add(&ctr[MPR_CL_CTR_POOL], kept);
+    uint base = atomic_add(&ctr[MPR__CL_CTR_POOL], kept);
     if (kept > pool_cap || base > pool_cap - kept) {
-        ctr[MPR_CL_CTR_POOL_OVF] = 1u;
+        ctr[MPR__CL_CTR_POOL_OVF] = 1u;
         return;
     }
     /* Forward: copy the kept clauses, decided min/max as copies. */
-    __global mpr_clause *dst = pool + base;
+    __global mpr__clause *dst = pool + base;
     for (uint i = 0; i < n; i++) {
-        uint ch = MPR_CL_AT(choices, i);
-        if (!(ch & MPR_CL_KEEP)) continue;
+        uint ch = MPR__CL_AT(choices, i);
+        if (!(ch & MPR__CL_KEEP)) continue;
         ch &= 3u;
-        mpr_clause c = tape[i];
-        if (ch != MPR_CHOICE_BOTH) {
-            uint from_b = ch == MPR_CHOICE_B;
-            uint is_const = c.flags & (from_b ? MPR_ARG_B_CONST : MPR_ARG_A_CONST);
+        mpr__clause c = tape[i];
+        if (ch != MPR__CHOICE_BOTH) {
+            uint from_b = ch == MPR__CHOICE_B;
+            uint is_const = c.flags & (from_b ? MPR__ARG_B_CONST : MPR__ARG_A_CONST);
             c.a = from_b ? c.b : c.a;
             c.b = 0u;
-            c.op = (uchar)MPR_CL_OP_COPY;
-            c.flags = (uchar)(is_const ? MPR_ARG_A_CONST : 0u);
+            c.op = (uchar)MPR_OP_COPY;
+            c.flags = (uchar)(is_const ? MPR__ARG_A_CONST : 0u);
         }
         *dst++ = c;
     }
@@ -216,7 +212,7 @@ static void mpr__cl_shorten(__global mpr_clause *pool, MPR_PRIVATE uint *off,
 static void mpr__cl_push(volatile __global uint *ctr, uint which, __global mpr__cl_tile *list,
                          uint cap, uint x0, uint y0, uint z0, uint off, uint len) {
     uint k = atomic_inc(&ctr[which]);
-    if (k >= cap) { ctr[MPR_CL_CTR_LIST_OVF] = 1u; return; }
+    if (k >= cap) { ctr[MPR__CL_CTR_LIST_OVF] = 1u; return; }
     mpr__cl_tile t;
     t.x0 = x0; t.y0 = y0; t.z0 = z0; t.off = off; t.len = len;
     t.pad[0] = 0u; t.pad[1] = 0u; t.pad[2] = 0u;
@@ -232,12 +228,12 @@ static void mpr__cl_push(volatile __global uint *ctr, uint which, __global mpr__
  * maps: per-level cells (2D: 1 = filled; 3D: top filled layer + 1).
  */
 __kernel void mpr_tiles(__global const mpr__xform *xfg, __global const float *consts,
-                        __global mpr_clause *pool, volatile __global uint *ctr,
+                        __global mpr__clause *pool, volatile __global uint *ctr,
                         __global const mpr__cl_tile *in, ulong work_base, uint n_work,
                         uint fan_x, uint fan_y, uint fan_z, uint tsize, uint level, uint is2d,
                         uint W, uint H, uint D, __global uint *maps, uint4 map_off,
                         uint4 map_tsz, __global mpr__cl_tile *amb, __global mpr__cl_tile *filled,
-                        uint list_cap, uint want_filled, __global mpr_iv *slots,
+                        uint list_cap, uint want_filled, __global mpr__iv *slots,
                         __global uchar *choices, __global uchar *live, uint stride_u,
                         uint n_slots, uint out, uint out_is_const, int sound, uint pool_cap,
                         uint want_stats) {
@@ -255,32 +251,32 @@ __kernel void mpr_tiles(__global const mpr__xform *xfg, __global const float *co
         uint x1 = min(x0 + tsize, W) - 1u, y1 = min(y0 + tsize, H) - 1u;
         uint z1 = min(z0 + tsize, D) - 1u;
         if (!is2d && mpr__cl_covered(maps, map_off, map_tsz, level, W, x0, y0, z1)) {
-            if (want_stats) mpr__cl_stat(ctr, level, MPR_CL_STAT_CULLED, 1);
+            if (want_stats) mpr__cl_stat(ctr, level, MPR__CL_STAT_CULLED, 1);
             continue;
         }
-        mpr_iv box[3];
+        mpr__iv box[3];
         mpr__box(&xf, (int)is2d, x0, x1, y0, y1, z0, z1, box);
-        mpr_iv r = mpr__cl_eval_iv(pool + p.off, p.len, out, out_is_const, consts, slots, choices,
+        mpr__iv r = mpr__cl_eval_iv(pool + p.off, p.len, out, out_is_const, consts, slots, choices,
                                    stride, gid, box, sound);
-        uint cls = r.hi < 0.0f ? MPR_CL_STAT_FILLED
-                 : r.lo >= 0.0f ? MPR_CL_STAT_EMPTY : MPR_CL_STAT_AMBIG;
+        uint cls = r.hi < 0.0f ? MPR__CL_STAT_FILLED
+                 : r.lo >= 0.0f ? MPR__CL_STAT_EMPTY : MPR__CL_STAT_AMBIG;
         if (want_stats) {
-            mpr__cl_stat(ctr, level, MPR_CL_STAT_TILES, 1);
-            mpr__cl_stat(ctr, level, MPR_CL_STAT_TAPE, p.len);
+            mpr__cl_stat(ctr, level, MPR__CL_STAT_TILES, 1);
+            mpr__cl_stat(ctr, level, MPR__CL_STAT_TAPE, p.len);
             mpr__cl_stat(ctr, level, cls, 1);
         }
-        if (cls == MPR_CL_STAT_FILLED) {
+        if (cls == MPR__CL_STAT_FILLED) {
             uint cell = mpr__cl_cell(map_off, map_tsz, level, W, x0, y0);
             if (is2d) maps[cell] = 1u;
             else atomic_max(&maps[cell], z1 + 1u);
             if (want_filled)
-                mpr__cl_push(ctr, MPR_CL_CTR_FILLED + level, filled, list_cap, x0, y0, z0,
+                mpr__cl_push(ctr, MPR__CL_CTR_FILLED + level, filled, list_cap, x0, y0, z0,
                              p.off, p.len);
-        } else if (cls == MPR_CL_STAT_AMBIG) {
+        } else if (cls == MPR__CL_STAT_AMBIG) {
             uint off = p.off, len = p.len;
             mpr__cl_shorten(pool, &off, &len, out, out_is_const, choices, live, stride, gid,
                             n_slots, ctr, pool_cap);
-            mpr__cl_push(ctr, MPR_CL_CTR_AMB + level, amb, list_cap, x0, y0, z0, off, len);
+            mpr__cl_push(ctr, MPR__CL_CTR_AMB + level, amb, list_cap, x0, y0, z0, off, len);
         }
     }
 }
@@ -288,7 +284,7 @@ __kernel void mpr_tiles(__global const mpr__xform *xfg, __global const float *co
 /* 2D pixels: fan_x * fan_y pixels per entry, straight into the mask (row 0
  * at the top, 255 = inside). */
 __kernel void mpr_points2d(__global const mpr__xform *xfg, __global const float *consts,
-                           __global const mpr_clause *pool, volatile __global uint *ctr,
+                           __global const mpr__clause *pool, volatile __global uint *ctr,
                            __global const mpr__cl_tile *in, ulong work_base, uint n_work,
                            uint fan_x, uint fan_y, uint W, uint H, __global uchar *mask,
                            __global float *slots, uint stride_u, uint out, uint out_is_const,
@@ -307,8 +303,8 @@ __kernel void mpr_points2d(__global const mpr__xform *xfg, __global const float 
                                   gid, q[0], q[1], q[2]);
         mask[(size_t)(H - 1u - py) * W + px] = f < 0.0f ? (uchar)255 : (uchar)0;
         if (want_stats) {
-            mpr__cl_add64(ctr + MPR_CL_CTR_POINTS, 1);
-            mpr__cl_add64(ctr + MPR_CL_CTR_PCLAUSES, p.len);
+            mpr__cl_add64(ctr + MPR__CL_CTR_POINTS, 1);
+            mpr__cl_add64(ctr + MPR__CL_CTR_PCLAUSES, p.len);
         }
     }
 }
@@ -316,7 +312,7 @@ __kernel void mpr_points2d(__global const mpr__xform *xfg, __global const float 
 /* 3D voxels: one work item per pixel column of an entry, fan_z layers
  * deep, from the nearest layer down to the first filled voxel. */
 __kernel void mpr_voxels(__global const mpr__xform *xfg, __global const float *consts,
-                         __global const mpr_clause *pool, volatile __global uint *ctr,
+                         __global const mpr__clause *pool, volatile __global uint *ctr,
                          __global const mpr__cl_tile *in, ulong work_base, uint n_work,
                          uint fan_x, uint fan_y, uint fan_z, uint W, uint H, uint D,
                          __global uint *maps, uint4 map_off, uint4 map_tsz,
@@ -345,8 +341,8 @@ __kernel void mpr_voxels(__global const mpr__xform *xfg, __global const float *c
             }
         }
         if (want_stats && pts) {
-            mpr__cl_add64(ctr + MPR_CL_CTR_POINTS, pts);
-            mpr__cl_add64(ctr + MPR_CL_CTR_PCLAUSES, (ulong)pts * p.len);
+            mpr__cl_add64(ctr + MPR__CL_CTR_POINTS, pts);
+            mpr__cl_add64(ctr + MPR__CL_CTR_PCLAUSES, (ulong)pts * p.len);
         }
     }
 }
@@ -383,11 +379,11 @@ __kernel void mpr_compose3d(__global uint *maps, uint4 map_off, uint4 map_tsz, u
  * ambiguous tiles), so each pixel is written once.
  */
 __kernel void mpr_normals(__global const mpr__xform *xfg, __global const float *consts,
-                          __global const mpr_clause *pool, volatile __global uint *ctr,
+                          __global const mpr__clause *pool, volatile __global uint *ctr,
                           __global const mpr__cl_tile *in, ulong work_base, uint n_work,
                           uint fan_x, uint fan_y, uint fan_z, uint W, uint H,
                           __global const uint *maps, uint depth_off, __global float *nrm,
-                          __global mpr_dv *slots, uint stride_u, uint out, uint out_is_const) {
+                          __global mpr__dv *slots, uint stride_u, uint out, uint out_is_const) {
     (void)ctr;
     __global const uint *depth = maps + depth_off;
     mpr__xform xf = *xfg;
@@ -407,10 +403,10 @@ __kernel void mpr_normals(__global const mpr__xform *xfg, __global const float *
         float q[3], J[9], n[3];
         mpr__point(&xf, sx, sy, sz, q);
         mpr__jacobian(&xf, sx, sy, sz, J);
-        mpr_dv g = mpr__cl_eval_dv(pool + p.off, p.len, out, out_is_const, consts, slots, stride,
-                                   gid, mpr__dv(q[0], J[0], J[1], J[2]),
-                                   mpr__dv(q[1], J[3], J[4], J[5]),
-                                   mpr__dv(q[2], J[6], J[7], J[8]));
+        mpr__dv g = mpr__cl_eval_dv(pool + p.off, p.len, out, out_is_const, consts, slots, stride,
+                                   gid, mpr__dv_make(q[0], J[0], J[1], J[2]),
+                                   mpr__dv_make(q[1], J[3], J[4], J[5]),
+                                   mpr__dv_make(q[2], J[6], J[7], J[8]));
         mpr__normal(g.dx, g.dy, g.dz, n);
         nrm[3 * pix] = n[0];
         nrm[3 * pix + 1] = n[1];

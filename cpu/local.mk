@@ -1,0 +1,3 @@
+# cpu/local.mk - the CPU backend (always built; the reference every other
+# backend is tested against).
+libmpr_la_SOURCES += cpu/cpu-backend.c

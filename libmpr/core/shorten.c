@@ -1,0 +1,111 @@
+/*
+ * shorten.c - shortening tapes: the tape that is valid in a region, given
+ * the min/max choices interval evaluation recorded there.
+ *
+ * Shortening walks a tape backwards, keeping only clauses whose result is
+ * needed, turning decided min/max into copies (or into nothing, when the
+ * chosen operand can simply take over the result's register), and
+ * allocating new slots in the same greedy way, in reverse.
+ */
+#include "config.h"
+#include "core/errors.h"
+#include "core/tape.h"
+#include "core/util.h"
+#include "math/mpr-math.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+/* ---- shortening ---------------------------------------------------- */
+
+int mpr__shorten_scratch_reserve(mpr__shorten_scratch *s, uint32_t n_slots) {
+    if (s->cap_slots >= n_slots) return 0;
+    uint32_t *b = mpr__realloc(s->bind, n_slots * sizeof *b);
+    if (!b) return -1;
+    s->bind = b;
+    uint32_t *f = mpr__realloc(s->free_slots, n_slots * sizeof *f);
+    if (!f) return -1;
+    s->free_slots = f;
+    s->cap_slots = n_slots;
+    return 0;
+}
+
+void mpr__shorten_scratch_release(mpr__shorten_scratch *s) {
+    mpr__free(s->bind); mpr__free(s->free_slots);
+    memset(s, 0, sizeof *s);
+}
+
+/*
+ * Backwards pass. bind[old] = new register + 1 for values still needed
+ * "later" (i.e. by clauses already emitted), 0 when dead. New registers
+ * start at MPR__FIRST_SLOT; variables keep slots 0..2.
+ */
+int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
+                      mpr__shorten_scratch *s, mpr__clause *out_clauses,
+                      mpr__tape *out) {
+    return mpr__tape_shorten_strided(in, choices, 1, s, out_clauses, out);
+}
+
+int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                              mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out) {
+    if (s->cap_slots < in->n_slots) return -1;
+    uint32_t *bind = s->bind, *heap = s->free_slots;
+    uint32_t nheap = 0, next = MPR__FIRST_SLOT;
+    memset(bind, 0, in->n_slots * sizeof *bind);
+    for (uint32_t v = 0; v < MPR__FIRST_SLOT && v < in->n_slots; v++) bind[v] = v + 1;
+
+    *out = *in;
+    if (in->out_is_const) { out->n_clauses = 0; out->n_slots = MPR__FIRST_SLOT; return 0; }
+    if (in->out >= MPR__FIRST_SLOT) bind[in->out] = (next++) + 1;
+
+    uint32_t n = 0;      /* clauses emitted, in reverse at the end of out_clauses */
+    mpr__clause *w = out_clauses + in->n_clauses;
+    for (uint32_t i = in->n_clauses; i-- > 0;) {
+        const mpr__clause *c = &in->clauses[i];
+        uint32_t r = bind[c->out];
+        if (r == 0) continue;                    /* result never read */
+        r -= 1;
+        bind[c->out] = 0;
+        int op = c->op;
+        int ch = mpr__op_is_choice(op) ? choices[(size_t)i * stride] : MPR__CHOICE_BOTH;
+        mpr__clause nc = *c;
+        if (ch != MPR__CHOICE_BOTH) {
+            uint32_t arg = ch == MPR__CHOICE_A ? c->a : c->b;
+            int is_const = (c->flags & (ch == MPR__CHOICE_A ? MPR__ARG_A_CONST : MPR__ARG_B_CONST)) != 0;
+            /* The chosen operand takes over register r, unless it is a
+             * variable, a constant, or already live in another register:
+             * then a copy is needed. */
+            if (!is_const && arg >= MPR__FIRST_SLOT && bind[arg] == 0) {
+                bind[arg] = r + 1;
+                continue;
+            }
+            nc.op = MPR_OP_COPY;
+            nc.flags = is_const ? MPR__ARG_A_CONST : 0;
+            nc.a = arg;
+            nc.b = 0;
+        }
+        mpr__heap_push(heap, &nheap, r);     /* r is free before this clause */
+        /* Operands: bind those not yet live. */
+        int arity = mpr__op_arity(nc.op);
+        uint32_t *args[2] = {&nc.a, &nc.b};
+        uint8_t cflag[2] = {MPR__ARG_A_CONST, MPR__ARG_B_CONST};
+        for (int k = 0; k < arity; k++) {
+            if (nc.flags & cflag[k]) continue;
+            uint32_t old = *args[k];
+            if (bind[old] == 0) {
+                uint32_t nr = nheap ? mpr__heap_pop(heap, &nheap) : next++;
+                bind[old] = nr + 1;
+            }
+            *args[k] = bind[old] - 1;
+        }
+        nc.out = r;
+        *--w = nc;
+        n++;
+    }
+    memmove(out_clauses, w, n * sizeof *out_clauses);
+    out->clauses = out_clauses;
+    out->n_clauses = n;
+    out->n_slots = next;
+    out->out = in->out < MPR__FIRST_SLOT ? in->out : MPR__FIRST_SLOT;
+    return 0;
+}
