@@ -83,14 +83,18 @@ static unsigned mpr__ncpu(void) {
     return n > 0 ? (unsigned)n : 1u;
 }
 
-static mpr_status mpr__cpu_init(mpr_backend *be, int device) {
-    (void)device;
+static mpr_status mpr__cpu_init(mpr_backend *be, const mpr_backend_options *opts) {
     mpr__cpu_ctx *c = mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
-    c->default_threads = mpr__ncpu();
+    c->default_threads = opts->threads ? opts->threads : mpr__ncpu();
     be->ctx = c;
     snprintf(be->device, sizeof be->device, "CPU, %u threads", c->default_threads);
     return MPR_OK;
+}
+
+static void mpr__cpu_caps(mpr_backend *be, mpr_backend_caps *caps) {
+    caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->parallelism = ((mpr__cpu_ctx *)be->ctx)->default_threads;
 }
 
 static void mpr__cpu_free(mpr_backend *be) {
@@ -149,12 +153,10 @@ static inline void mpr__sample(const mpr__job *job, uint32_t i, uint32_t j, uint
 static inline void mpr__sample_d(const mpr__job *job, uint32_t i, uint32_t j, uint32_t k,
                                  double *x, double *y, double *z) {
     const mpr__xform *xf = job->xf;
-    double sx = mpr__world(xf, 0, i), sy = mpr__world(xf, 1, j);
-    double sz = job->is3d ? mpr__world(xf, 2, k) : xf->z2d;
-    if (xf->identity) { *x = sx; *y = sy; *z = sz; return; }
-    double q[4];
-    mpr__project(xf, sx, sy, sz, q);
-    *x = q[0] / q[3]; *y = q[1] / q[3]; *z = q[2] / q[3];
+    double p[3];
+    mpr__point_d(xf, mpr__world(xf, 0, i), mpr__world(xf, 1, j),
+                 job->is3d ? mpr__world(xf, 2, k) : xf->z2d, p);
+    *x = p[0]; *y = p[1]; *z = p[2];
 }
 
 /* The f64 twin of mpr__box: exact for the identity; under a projective
@@ -631,6 +633,7 @@ done:
 const mpr__backend_iface mpr__cpu_iface = {
     .name = "cpu",
     .init = mpr__cpu_init,
+    .caps = mpr__cpu_caps,
     .free = mpr__cpu_free,
     .upload = NULL,
     .render_2d = mpr__cpu_render_2d,

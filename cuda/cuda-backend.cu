@@ -47,6 +47,7 @@ extern "C" {
 typedef struct mpr__cu_ctx {
     int dev, nsm;
     size_t smem_optin;
+    size_t mem_total;
     cudaStream_t stream;
     cudaEvent_t ev0, ev1;
     char devname[128];
@@ -165,15 +166,9 @@ static void mpr__cu_free(mpr_backend *be) {
     be->ctx = NULL;
 }
 
-static size_t mpr__cu_env_size(const char *name, size_t dflt) {
-    const char *s = getenv(name);
-    if (!s || !*s) return dflt;
-    char *end;
-    unsigned long long v = strtoull(s, &end, 10);
-    return (*end || v == 0) ? dflt : (size_t)v;
-}
 
-static mpr_status mpr__cu_init(mpr_backend *be, int device) {
+static mpr_status mpr__cu_init(mpr_backend *be, const mpr_backend_options *opts) {
+    const int device = opts->device;
     mpr_status st = MPR_OK;
     int count = 0;
     cudaError_t e = cudaGetDeviceCount(&count);
@@ -199,14 +194,14 @@ static mpr_status mpr__cu_init(mpr_backend *be, int device) {
     c->nsm = prop.multiProcessorCount;
     c->smem_optin = prop.sharedMemPerBlockOptin;
     snprintf(c->devname, sizeof c->devname, "%.127s", prop.name);
-    c->pool_init = mpr__cu_env_size("MPR_CUDA_POOL_BYTES", MPR__CU_POOL_DEFAULT) / sizeof(uint2);
+    c->pool_init = (opts->pool_bytes ? opts->pool_bytes : MPR__CU_POOL_DEFAULT) / sizeof(uint2);
     if (c->pool_init < 1) c->pool_init = 1;
-    const char *fx = getenv("MPR_CUDA_POOL_FIXED");
-    c->pool_fixed = fx && *fx && *fx != '0';
+    c->pool_fixed = opts->pool_fixed != 0;
+    c->mem_total = prop.totalGlobalMem;
     /* The warp-per-child level pays off only where a thread per child
      * would leave the GPU idle: small images with long tapes. */
-    c->wave_min = (uint32_t)mpr__cu_env_size("MPR_CUDA_WAVE_MIN", 128);
-    c->wave_tiles = (uint32_t)mpr__cu_env_size("MPR_CUDA_WAVE_TILES", 64);
+    c->wave_min = 128;
+    c->wave_tiles = 64;
     for (int b = 0; b < 256; b++) {
         uint64_t v = 0;
         for (int i = 0; i < 8; i++)
@@ -393,7 +388,6 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
         c->occ_wcap = 0;
     }
     c->have_tape = 1;
-    be->tape_serial = tape->serial;
     mpr__free(writer); mpr__free(depth); mpr__free(o2p); mpr__free(ssa); mpr__free(woff); mpr__free(fill);
     return MPR_OK;
 fail:
@@ -597,12 +591,10 @@ static void mpr__cu_fill_stats(const mpr__cu_ctx *c, const mpr__cu_counters *h, 
 
 static mpr_status mpr__cu_check_tape(mpr_backend *be, mpr__cu_ctx *c, const mpr_tape *tape,
                                 const mpr_render_params *params) {
-    if (params->precision == MPR_PRECISION_F64)
-        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "CUDA: no f64 mode (use sound or fast)");
-    if (!c->have_tape || be->tape_serial != tape->serial) {
-        mpr_status st = mpr__cu_upload(be, tape);
-        if (st) return st;
-    }
+    (void)params;
+    /* The wrappers upload a tape whose serial differs; a tape the backend
+     * dropped (an earlier upload failed) is uploaded again here. */
+    if (!c->have_tape) return mpr__cu_upload(be, tape);
     return MPR_OK;
 }
 
@@ -843,9 +835,20 @@ fail:
     return st;
 }
 
+static void mpr__cu_caps(mpr_backend *be, mpr_backend_caps *caps) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    size_t fr = 0, tot = 0;
+    cudaSetDevice(c->dev);
+    if (cudaMemGetInfo(&fr, &tot) != cudaSuccess) { cudaGetLastError(); fr = 0; tot = c->mem_total; }
+    caps->memory_bytes = tot;
+    caps->memory_free_bytes = fr;
+    caps->parallelism = (unsigned)c->nsm;
+}
+
 extern "C" const mpr__backend_iface mpr__cuda_iface = {
     "cuda",
     mpr__cu_init,
+    mpr__cu_caps,
     mpr__cu_free,
     mpr__cu_upload,
     mpr__cu_render_2d,

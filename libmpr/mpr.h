@@ -384,6 +384,25 @@ MPR_API void mpr_view_init(mpr_view *v, uint32_t width, uint32_t height,
 /* Sets the benchmark camera: M[3][2] = p, i.e. w = 1 + p * z. */
 MPR_API void mpr_view_perspective(mpr_view *v, double p);
 
+/* The model point of sample (i, j, k) of a view, exactly as every backend
+ * samples it: `dims` is 2 (a slice: k is ignored, z is the middle of the
+ * bounds) or 3. Sample index j counts rows from the BOTTOM: image row r is
+ * j = height - 1 - r. Coordinates are computed in double and rounded to
+ * float once (mpr_view_sample), or kept in double as the f64 precision
+ * mode samples them (mpr_view_sample_d). MPR_ERR_INVALID for a bad view or
+ * an index outside it. */
+MPR_API mpr_status mpr_view_sample(const mpr_view *v, int dims, uint32_t i, uint32_t j,
+                                   uint32_t k, float p[3]);
+MPR_API mpr_status mpr_view_sample_d(const mpr_view *v, int dims, uint32_t i, uint32_t j,
+                                     uint32_t k, double p[3]);
+/* Intervals holding the model points of every sample with indices in
+ * [i0, i1] x [j0, j1] x [k0, k1] (inclusive; k ignored when dims is 2), as
+ * the renderers bound a tile: exact for an affine view, the corners' hull
+ * widened for rounding under perspective, [-Inf, Inf] where w may be <= 0. */
+MPR_API mpr_status mpr_view_box(const mpr_view *v, int dims, uint32_t i0, uint32_t i1,
+                                uint32_t j0, uint32_t j1, uint32_t k0, uint32_t k1,
+                                mpr_interval box[3]);
+
 /* ------------------------------------------------------------------ */
 /* Rendering                                                           */
 /* ------------------------------------------------------------------ */
@@ -432,12 +451,57 @@ MPR_API void mpr_render_params_init(mpr_render_params *p);
 
 typedef struct mpr_backend mpr_backend;
 
-/* Creates a backend: "cpu" (always there), "cuda", "opencl". `device` picks
- * the GPU (or OpenCL device; -1 = default). MPR_ERR_NOBACKEND when not
- * compiled in or no device exists; mpr_errmsg() says which and why.
- * Free with mpr_backend_free. A backend is used by one thread at a time. */
+/* Options of a backend, given when it is created. Zero-fill it with
+ * mpr_backend_options_init (new fields are appended, and their zero means
+ * "the default") and set what you need. Fields a backend does not use are
+ * ignored. */
+typedef struct mpr_backend_options {
+    int device;                 /* GPU / OpenCL device index over all
+                                   platforms; -1 (the default): the first GPU,
+                                   else the first device */
+    unsigned threads;           /* cpu: worker threads when a render does not
+                                   say; 0 = all cores */
+    size_t pool_bytes;          /* cuda, opencl: first size of the pool that
+                                   holds shortened tapes; 0 = the backend's
+                                   default */
+    int pool_fixed;             /* cuda, opencl: 1 = never grow the pool; a
+                                   render that overflows it fails with
+                                   MPR_ERR_LIMIT instead */
+    const char *compiler_options; /* opencl: appended to the kernels' build
+                                   options (borrowed during mpr_backend_new) */
+} mpr_backend_options;
+
+/* Defaults: device -1, everything else 0 / NULL. */
+MPR_API void mpr_backend_options_init(mpr_backend_options *o);
+
+/* Creates a backend: "cpu" (always there), "cuda", "opencl", with `opts`
+ * (NULL: defaults). MPR_ERR_NOBACKEND when not compiled in or no device
+ * exists; mpr_errmsg() says which and why. Free with mpr_backend_free. A
+ * backend is used by one thread at a time. */
+MPR_API mpr_status mpr_backend_new_with(const char *name, const mpr_backend_options *opts,
+                                        mpr_backend **out);
+/* The same with default options but the device: `device` picks the GPU (or
+ * OpenCL device; -1 = default). */
 MPR_API mpr_status mpr_backend_new(const char *name, int device,
                                    mpr_backend **out);
+
+/* What a backend offers (mpr_backend_capabilities). */
+#define MPR_CAP_2D 1u            /* mpr_render_2d */
+#define MPR_CAP_3D 2u            /* mpr_render_3d */
+typedef struct mpr_backend_caps {
+    unsigned precisions;        /* bit (1u << p) for every mpr_precision p
+                                   the backend renders in */
+    unsigned features;          /* MPR_CAP_* */
+    uint32_t max_size[3];       /* largest view per axis */
+    uint64_t memory_bytes;      /* device memory; 0 for the CPU */
+    uint64_t memory_free_bytes; /* device memory free when asked; 0 for the CPU */
+    unsigned parallelism;       /* cpu: default worker threads; GPU:
+                                   multiprocessors or compute units */
+} mpr_backend_caps;
+
+/* Fills *caps. Renders asking for a precision or dimension the backend
+ * lacks fail with MPR_ERR_UNSUPPORTED before any work is done. */
+MPR_API mpr_status mpr_backend_capabilities(mpr_backend *be, mpr_backend_caps *caps);
 MPR_API void       mpr_backend_free(mpr_backend *be);
 /* The backend's name ("cpu", ...) and a description of its device. */
 MPR_API const char *mpr_backend_name(const mpr_backend *be);

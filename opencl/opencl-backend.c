@@ -84,6 +84,9 @@ typedef struct mpr__cl {
     uint32_t root_len, n_slots, n_consts, out, out_is_const;
     uint32_t pool_cap;           /* clauses */
     mpr__clbuf pool, consts;
+    uint64_t pool_first;         /* first capacity (clauses) from the options; 0 = default */
+    int pool_fixed;              /* never grow: tiles keep their parents' tapes */
+    cl_uint cus;                 /* compute units */
 
     /* Scratch for `stride` work items (sized by upload). */
     uint32_t stride;
@@ -270,7 +273,7 @@ static int mpr__cl_str(cl_device_id d, cl_device_info what, char *buf, size_t n)
 
 /*
  * Picks the device: `device` >= 0 is an index over the devices of all
- * platforms in order; -1 means $MPR_OPENCL_DEVICE if set, else the first
+ * platforms in order; -1 means the first
  * GPU, else the first device.
  */
 static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
@@ -288,19 +291,6 @@ static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
     e = clGetPlatformIDs(np, pls, NULL);
     if (e != CL_SUCCESS) { st = mpr__cl_fail(be, e, "clGetPlatformIDs"); mpr__free(pls); return st; }
 
-    if (device < 0) {
-        const char *env = getenv("MPR_OPENCL_DEVICE");
-        if (env && *env) {
-            char *end = NULL;
-            long v = strtol(env, &end, 10);
-            if (*end || v < 0 || v > 1 << 20) {
-                mpr__free(pls);
-                return mpr__be_fail(be, MPR_ERR_INVALID,
-                                    "OpenCL: MPR_OPENCL_DEVICE='%s' is not a device index", env);
-            }
-            device = (int)v;
-        }
-    }
     int total = 0, first_gpu = -1, found = 0;
     for (cl_uint p = 0; p < np && !found; p++) {
         cl_uint nd = 0;
@@ -360,14 +350,17 @@ static mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *nam
     return MPR_OK;
 }
 
-static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name) {
+static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name,
+                                const char *extra) {
     mpr_status st = MPR_OK;
     cl_int e = CL_SUCCESS;
-    char opts[512] = "-cl-fp32-correctly-rounded-divide-sqrt";
-    const char *extra = getenv("MPR_OPENCL_OPTIONS");
+    char opts[1024] = "-cl-fp32-correctly-rounded-divide-sqrt";
     if (extra && *extra) {
-        size_t n = strlen(opts);
-        snprintf(opts + n, sizeof opts - n, " %s", extra);
+        size_t n = strlen(opts), m = strlen(extra);
+        if (m >= sizeof opts - n - 1)
+            return mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: compiler options are too long");
+        opts[n] = ' ';
+        memcpy(opts + n + 1, extra, m + 1);
     }
     c->prog = clCreateProgramWithSource(c->ctx, (cl_uint)mpr__opencl_source_count,
                                         (const char **)mpr__opencl_source, NULL, &e);
@@ -402,9 +395,12 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, const char *name) {
     return MPR_OK;
 }
 
-static mpr_status mpr__cl_init(mpr_backend *be, int device) {
+static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts) {
+    const int device = opts->device;
     mpr__cl *c = mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
+    c->pool_first = opts->pool_bytes / sizeof(mpr__clause);
+    c->pool_fixed = opts->pool_fixed != 0;
     mpr_status st = MPR_OK;
     cl_int e = CL_SUCCESS;
     cl_platform_id pl = NULL;
@@ -448,7 +444,8 @@ static mpr_status mpr__cl_init(mpr_backend *be, int device) {
     if (!c->ctx) { st = mpr__cl_fail(be, e, "clCreateContext"); goto fail; }
     c->q = clCreateCommandQueue(c->ctx, c->dev, CL_QUEUE_PROFILING_ENABLE, &e);
     if (!c->q) { st = mpr__cl_fail(be, e, "clCreateCommandQueue"); goto fail; }
-    if ((st = mpr__cl_build(be, c, name)) != MPR_OK) goto fail;
+    c->cus = cus;
+    if ((st = mpr__cl_build(be, c, name, opts->compiler_options)) != MPR_OK) goto fail;
     if (c->local < 1) c->local = 1;
     c->max_stride -= c->max_stride % (uint32_t)c->local;
     if ((st = mpr__cl_reserve(be, c, &c->xform, sizeof(mpr__xform), "view transform")) ||
@@ -548,18 +545,12 @@ static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
         (st = mpr__cl_reserve(be, c, &c->consts, (t->n_consts ? t->n_consts : 1) * sizeof(float),
                               "constant table")))
         return st;
-    /* Initial pool: room for a few shortened tapes per root clause, or
-     * $MPR_OPENCL_POOL clauses (at least the root tape and one more). */
+    /* Initial pool: room for a few shortened tapes per root clause, or the
+     * options' pool size (at least the root tape and one more clause). */
     uint64_t cap = (uint64_t)t->n_clauses * 8;
     if (cap < (1u << 18)) cap = 1u << 18;
-    const char *env = getenv("MPR_OPENCL_POOL");
-    if (env && *env) {
-        char *end = NULL;
-        unsigned long long v = strtoull(env, &end, 10);
-        if (*end || v == 0)
-            return mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: MPR_OPENCL_POOL='%s' is not a "
-                                "positive number of clauses", env);
-        cap = v > t->n_clauses ? v : (uint64_t)t->n_clauses + 1;
+    if (c->pool_first) {
+        cap = c->pool_first > t->n_clauses ? c->pool_first : (uint64_t)t->n_clauses + 1;
         mpr__clbuf_release(&c->pool);
         c->pool_cap = 0;
     }
@@ -584,7 +575,6 @@ static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
     c->n_consts = t->n_consts;
     c->out = t->out;
     c->out_is_const = t->out_is_const;
-    be->tape_serial = tape->serial;
     return MPR_OK;
 fail:
     return st;
@@ -609,6 +599,9 @@ static mpr_status mpr__cl_after_level(mpr_backend *be, mpr__cl *c) {
     if (st) return st;
     uint32_t top = c->counters[MPR__CL_CTR_POOL];
     if (!c->counters[MPR__CL_CTR_POOL_OVF] && top <= c->pool_cap) return MPR_OK;
+    /* A fixed pool stays as it is: tiles that found it full keep their
+     * parents' tapes, which are valid there too (slower, never wrong). */
+    if (c->pool_fixed) return MPR_OK;
     /* Allocations past the capacity failed and used nothing, and every
      * later one failed as well: the pool holds exactly [0, min(top, cap)). */
     uint32_t used = top < c->pool_cap ? top : c->pool_cap;
@@ -676,9 +669,6 @@ typedef struct mpr__cl_job {
 static mpr_status mpr__cl_begin(mpr_backend *be, mpr__cl *c, const mpr__xform *xf,
                                 const mpr_render_params *params, mpr__cl_job *j) {
     mpr_status st = MPR_OK;
-    if (params->precision == MPR_PRECISION_F64)
-        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
-                            "the OpenCL backend has no f64 mode (use sound or fast)");
     j->sound = params->precision != MPR_PRECISION_FAST;
     j->want_stats = params->stats != NULL;
     memset(c->counters, 0, sizeof c->counters);
@@ -961,9 +951,16 @@ fail:
     return st;
 }
 
+static void mpr__cl_caps(mpr_backend *be, mpr_backend_caps *caps) {
+    mpr__cl *c = be->ctx;
+    caps->memory_bytes = c->global_mem;
+    caps->parallelism = c->cus;
+}
+
 const mpr__backend_iface mpr__opencl_iface = {
     .name = "opencl",
     .init = mpr__cl_init,
+    .caps = mpr__cl_caps,
     .free = mpr__cl_free,
     .upload = mpr__cl_upload,
     .render_2d = mpr__cl_render_2d,

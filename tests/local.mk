@@ -23,3 +23,7 @@ tests_test_oom_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_oom_LDADD = libmpr.la -lm
 TESTS += tests/test-oom
+check_PROGRAMS += tests/test-api
+tests_test_api_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_api_LDADD = libmpr.la -lm
+TESTS += tests/test-api

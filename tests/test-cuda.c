@@ -375,8 +375,10 @@ static void test_tiny_pool(void) {
     mpr_tape *text = load_model("text"), *bear = load_model("bear");
     if (!text || !bear) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(bear); return; }
     mpr_backend *saved = gpu, *small = NULL;
-    setenv("MPR_CUDA_POOL_BYTES", "4096", 1);
-    mpr_status st = mpr_backend_new("cuda", -1, &small);
+    mpr_backend_options opts;
+    mpr_backend_options_init(&opts);
+    opts.pool_bytes = 4096;
+    mpr_status st = mpr_backend_new_with("cuda", &opts, &small);
     if (ok(st == MPR_OK, "backend with a 4 KiB pool")) {
         gpu = small;
         mpr_render_params prm;
@@ -390,9 +392,9 @@ static void test_tiny_pool(void) {
         gpu = saved;
         mpr_backend_free(small);
     }
-    setenv("MPR_CUDA_POOL_FIXED", "1", 1);
+    opts.pool_fixed = 1;
     small = NULL;
-    st = mpr_backend_new("cuda", -1, &small);
+    st = mpr_backend_new_with("cuda", &opts, &small);
     if (ok(st == MPR_OK, "backend with a fixed 4 KiB pool")) {
         mpr_view v2;
         mpr_view_init(&v2, 640, 480, 0);
@@ -404,43 +406,31 @@ static void test_tiny_pool(void) {
         mpr_image_release(&img);
         mpr_backend_free(small);
     }
-    unsetenv("MPR_CUDA_POOL_BYTES");
-    unsetenv("MPR_CUDA_POOL_FIXED");
     mpr_tape_free(text);
     mpr_tape_free(bear);
 }
 
 /* Level 1 has two paths (a thread per child for short tapes, a warp per
- * child for long ones): force each. */
+ * child for long ones on images of at most 64 root tiles): take each. */
 static void test_paths(void) {
     mpr_tape *text = load_model("text"), *gears = load_model("gears-3d");
     if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
-    static const char *mins[] = {"1", "1000000"};
+    static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     for (int m = 0; m < 2; m++) {
-        mpr_backend *saved = gpu, *be = NULL;
-        setenv("MPR_CUDA_WAVE_MIN", mins[m], 1);
-        setenv("MPR_CUDA_WAVE_TILES", "1000000", 1);
-        if (!ok(mpr_backend_new("cuda", -1, &be) == MPR_OK, "backend with MPR_CUDA_WAVE_MIN=%s", mins[m]))
-            continue;
-        gpu = be;
         mpr_render_params prm;
         mpr_render_params_init(&prm);
         mpr_view v2, v3;
-        mpr_view_init(&v2, 700, 513, 0);
-        mpr_view_init(&v3, 150, 140, 130);
+        mpr_view_init(&v2, sizes[m][0], sizes[m][1], 0);
+        mpr_view_init(&v3, sizes[m][1], sizes[m][1], sizes[m][2]);
         mpr_view_perspective(&v3, 0.3);
         char n2[64], n3[64];
-        snprintf(n2, sizeof n2, "text, wave min %s", mins[m]);
-        snprintf(n3, sizeof n3, "gears-3d, wave min %s", mins[m]);
+        snprintf(n2, sizeof n2, "text %ux%u", sizes[m][0], sizes[m][1]);
+        snprintf(n3, sizeof n3, "gears-3d %ux%ux%u", sizes[m][1], sizes[m][1], sizes[m][2]);
         for (int rep = 0; rep < 2; rep++) {     /* the second frame adapts its buffers */
             cmp_2d(n2, text, &v2, &prm);
             cmp_3d(n3, gears, &v3, &prm);
         }
-        gpu = saved;
-        mpr_backend_free(be);
     }
-    unsetenv("MPR_CUDA_WAVE_MIN");
-    unsetenv("MPR_CUDA_WAVE_TILES");
     mpr_tape_free(text);
     mpr_tape_free(gears);
 }

@@ -502,11 +502,12 @@ static void pool(void) {
     memset(&s_small, 0, sizeof s_small);
     mpr_image a = {0}, b = {0};
     int r1 = render2(ocl, t, &v, 0, &s_big, &a);
-    setenv("MPR_OPENCL_POOL", "1", 1);
+    mpr_backend_options one;
+    mpr_backend_options_init(&one);
+    one.pool_bytes = 16;            /* one clause */
     mpr_backend *tiny = NULL;
-    mpr_status st = mpr_backend_new("opencl", -1, &tiny);
+    mpr_status st = mpr_backend_new_with("opencl", &one, &tiny);
     int r2 = st == MPR_OK ? render2(tiny, t, &v, 0, &s_small, &b) : -1;
-    unsetenv("MPR_OPENCL_POOL");
     ok(r1 == 0 && r2 == 0 && !memcmp(a.data, b.data, a.stride * a.height),
        "a one-clause pool: the same mask");
     ok(r2 == 0 && s_small.tape_sum[1] > s_big.tape_sum[1],
@@ -526,10 +527,8 @@ static void pool(void) {
     mpr_backend_free(tiny);
     /* 3D, where filled tiles of every level also carry tapes for the
      * normals: a fresh one-clause pool must not change a byte. */
-    setenv("MPR_OPENCL_POOL", "1", 1);
     tiny = NULL;
-    st = mpr_backend_new("opencl", -1, &tiny);
-    unsetenv("MPR_OPENCL_POOL");
+    st = mpr_backend_new_with("opencl", &one, &tiny);
     mpr_view v3;
     mpr_view_init(&v3, 70, 60, 66);
     mpr_view_perspective(&v3, 0.3);
@@ -627,13 +626,14 @@ static void devices(void) {
     is_int(mpr_backend_new("opencl", 9999, &be), MPR_ERR_NOBACKEND, "device 9999 does not exist");
     ok(be == NULL && strstr(mpr_errmsg(), "does not exist") != NULL, "  and says so: %s",
        mpr_errmsg());
-    setenv("MPR_OPENCL_DEVICE", "gpu", 1);
-    is_int(mpr_backend_new("opencl", -1, &be), MPR_ERR_INVALID, "MPR_OPENCL_DEVICE must be a number");
-    setenv("MPR_OPENCL_DEVICE", "0", 1);
-    mpr_status st = mpr_backend_new("opencl", -1, &be);
-    is_int(st, MPR_OK, "MPR_OPENCL_DEVICE=0 selects device 0");
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.device = -7;
+    is_int(mpr_backend_new_with("opencl", &o, &be), MPR_ERR_INVALID, "a device index below -1 is refused");
+    o.device = 0;
+    mpr_status st = mpr_backend_new_with("opencl", &o, &be);
+    is_int(st, MPR_OK, "options.device = 0 selects device 0");
     mpr_backend *be0 = NULL;
-    unsetenv("MPR_OPENCL_DEVICE");
     if (st == MPR_OK && mpr_backend_new("opencl", 0, &be0) == MPR_OK)
         ok(strcmp(mpr_backend_device(be), mpr_backend_device(be0)) == 0,
            "  the same device as index 0");
@@ -643,9 +643,9 @@ static void devices(void) {
     mpr_backend_free(be0);
     /* A program that does not compile: the driver's log is in the message. */
     be = NULL;
-    setenv("MPR_OPENCL_OPTIONS", "-Dget_global_id=no_such_function", 1);
-    st = mpr_backend_new("opencl", -1, &be);
-    unsetenv("MPR_OPENCL_OPTIONS");
+    mpr_backend_options_init(&o);
+    o.compiler_options = "-Dget_global_id=no_such_function";
+    st = mpr_backend_new_with("opencl", &o, &be);
     is_int(st, MPR_ERR_DEVICE, "a build failure is a device error");
     ok(be == NULL && strstr(mpr_errmsg(), "CL_BUILD_PROGRAM_FAILURE") &&
        strstr(mpr_errmsg(), "no_such_function"), "  with the compiler log in the message");

@@ -7,60 +7,95 @@
 #include "backend/backend.h"
 
 #include <math.h>
+#include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-static const mpr__backend_iface *const mpr__ifaces[] = {
-    &mpr__cpu_iface,
+/* The registry: every backend libmpr knows, whether compiled in or not, and
+ * what to do to get one that is missing. */
+typedef struct mpr__backend_entry {
+    const char *name;
+    const mpr__backend_iface *iface;      /* NULL: not compiled in */
+    const char *how;                      /* how to get it */
+} mpr__backend_entry;
+
+static const mpr__backend_entry mpr__registry[] = {
+    {"cpu", &mpr__cpu_iface, NULL},
 #ifdef MPR_HAVE_CUDA
-    &mpr__cuda_iface,
+    {"cuda", &mpr__cuda_iface, NULL},
+#else
+    {"cuda", NULL, "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda"},
 #endif
 #ifdef MPR_HAVE_OPENCL
-    &mpr__opencl_iface,
+    {"opencl", &mpr__opencl_iface, NULL},
+#else
+    {"opencl", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
+                     "--with-opencl"},
 #endif
-    NULL
 };
+#define MPR__NREG (sizeof mpr__registry / sizeof mpr__registry[0])
 
-static const char *const mpr__names[] = {
-    "cpu",
-#ifdef MPR_HAVE_CUDA
-    "cuda",
-#endif
-#ifdef MPR_HAVE_OPENCL
-    "opencl",
-#endif
-    NULL
-};
+/* The compiled-in names, in registry order, NULL-terminated. */
+static const char *mpr__names[MPR__NREG + 1];
+static pthread_once_t mpr__names_once = PTHREAD_ONCE_INIT;
 
-MPR_API const char *const *mpr_backend_list(void) { return mpr__names; }
+static void mpr__names_init(void) {
+    size_t n = 0;
+    for (size_t i = 0; i < MPR__NREG; i++)
+        if (mpr__registry[i].iface) mpr__names[n++] = mpr__registry[i].name;
+    mpr__names[n] = NULL;
+}
 
-static const mpr__backend_iface *mpr__find(const char *name) {
-    for (int i = 0; mpr__ifaces[i]; i++)
-        if (strcmp(mpr__ifaces[i]->name, name) == 0) return mpr__ifaces[i];
+MPR_API const char *const *mpr_backend_list(void) {
+    pthread_once(&mpr__names_once, mpr__names_init);
+    return mpr__names;
+}
+
+static const mpr__backend_entry *mpr__find(const char *name) {
+    for (size_t i = 0; i < MPR__NREG; i++)
+        if (strcmp(mpr__registry[i].name, name) == 0) return &mpr__registry[i];
     return NULL;
 }
 
-MPR_API int mpr_backend_available(const char *name) { return name && mpr__find(name) != NULL; }
+MPR_API int mpr_backend_available(const char *name) {
+    const mpr__backend_entry *e = name ? mpr__find(name) : NULL;
+    return e && e->iface;
+}
 
-MPR_API mpr_status mpr_backend_new(const char *name, int device, mpr_backend **out) {
+MPR_API void mpr_backend_options_init(mpr_backend_options *o) {
+    if (!o) return;
+    memset(o, 0, sizeof *o);
+    o->device = -1;
+}
+
+MPR_API mpr_status mpr_backend_new_with(const char *name, const mpr_backend_options *opts,
+                                        mpr_backend **out) {
     if (!out) return mpr__fail(MPR_ERR_INVALID, "mpr_backend_new: out is NULL");
     *out = NULL;
     if (!name) return mpr__fail(MPR_ERR_INVALID, "mpr_backend_new: name is NULL");
-    const mpr__backend_iface *ifc = mpr__find(name);
-    if (!ifc) {
-        if (!strcmp(name, "cuda"))
-            return mpr__fail(MPR_ERR_NOBACKEND, "backend 'cuda' is not compiled in: "
-                             "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda");
-        if (!strcmp(name, "opencl"))
-            return mpr__fail(MPR_ERR_NOBACKEND, "backend 'opencl' is not compiled in: install "
-                             "ocl-icd-opencl-dev and opencl-headers and reconfigure with --with-opencl");
-        return mpr__fail(MPR_ERR_NOBACKEND, "unknown backend '%s' (known: cpu, cuda, opencl)", name);
+    const mpr__backend_entry *ent = mpr__find(name);
+    if (!ent) {
+        char known[128] = "";
+        for (size_t i = 0; i < MPR__NREG; i++)
+            snprintf(known + strlen(known), sizeof known - strlen(known), "%s%s", i ? ", " : "",
+                     mpr__registry[i].name);
+        return mpr__fail(MPR_ERR_NOBACKEND, "unknown backend '%s' (known: %s)", name, known);
     }
+    if (!ent->iface)
+        return mpr__fail(MPR_ERR_NOBACKEND, "backend '%s' is not compiled in: %s", name, ent->how);
+    mpr_backend_options defaults;
+    if (!opts) {
+        mpr_backend_options_init(&defaults);
+        opts = &defaults;
+    }
+    if (opts->device < -1)
+        return mpr__fail(MPR_ERR_INVALID, "mpr_backend_new: device %d is not an index", opts->device);
     mpr_backend *be = mpr__calloc(1, sizeof *be);
     if (!be) return mpr__fail(MPR_ERR_NOMEM, "out of memory creating a backend");
     be->magic = MPR__BACKEND_MAGIC;
-    be->iface = ifc;
-    mpr_status st = ifc->init(be, device);
+    be->iface = ent->iface;
+    mpr_status st = ent->iface->init(be, opts);
     if (st != MPR_OK) {
         /* init leaves nothing allocated on failure; keep its message. */
         be->magic = 0;
@@ -69,6 +104,13 @@ MPR_API mpr_status mpr_backend_new(const char *name, int device, mpr_backend **o
     }
     *out = be;
     return MPR_OK;
+}
+
+MPR_API mpr_status mpr_backend_new(const char *name, int device, mpr_backend **out) {
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.device = device < 0 ? -1 : device;
+    return mpr_backend_new_with(name, &o, out);
 }
 
 static int mpr__be_ok(const mpr_backend *be) { return be && be->magic == MPR__BACKEND_MAGIC; }
@@ -88,6 +130,23 @@ MPR_API const char *mpr_backend_device(const mpr_backend *be) {
 }
 MPR_API const char *mpr_backend_errmsg(const mpr_backend *be) {
     return mpr__be_ok(be) ? be->errmsg : "not a backend";
+}
+
+static void mpr__caps(mpr_backend *be, mpr_backend_caps *caps) {
+    memset(caps, 0, sizeof *caps);
+    caps->precisions = (1u << MPR_PRECISION_SOUND) | (1u << MPR_PRECISION_FAST);
+    caps->features = MPR_CAP_2D | MPR_CAP_3D;
+    caps->max_size[0] = caps->max_size[1] = 65536;
+    caps->max_size[2] = 65535;
+    caps->parallelism = 1;
+    be->iface->caps(be, caps);
+}
+
+MPR_API mpr_status mpr_backend_capabilities(mpr_backend *be, mpr_backend_caps *caps) {
+    if (!mpr__be_ok(be)) return mpr__fail(MPR_ERR_MISUSE, "mpr_backend_capabilities: not a live backend");
+    if (!caps) return mpr__be_fail(be, MPR_ERR_INVALID, "mpr_backend_capabilities: caps is NULL");
+    mpr__caps(be, caps);
+    return MPR_OK;
 }
 
 MPR_API void mpr_view_init(mpr_view *v, uint32_t w, uint32_t h, uint32_t d) {
@@ -123,6 +182,7 @@ void mpr__xform_from_view(const mpr_view *v, mpr__xform *x) {
     x->z2d = 0.5 * (v->lower[2] + v->upper[2]);
 }
 
+/* The view's validity; be may be NULL (then only the thread's message). */
 static mpr_status mpr__check_view(mpr_backend *be, const mpr_view *v, int is3d) {
     if (!v) return mpr__be_fail(be, MPR_ERR_INVALID, "view is NULL");
     if (v->width == 0 || v->height == 0 || (is3d && v->depth == 0))
@@ -142,6 +202,58 @@ static mpr_status mpr__check_view(mpr_backend *be, const mpr_view *v, int is3d) 
     return MPR_OK;
 }
 
+/* Checks a view and a sample index box of it for the mpr_view_* calls. */
+static mpr_status mpr__check_samples(const char *who, const mpr_view *v, int dims, uint32_t i1,
+                                     uint32_t j1, uint32_t k1) {
+    if (dims != 2 && dims != 3) return mpr__fail(MPR_ERR_INVALID, "%s: dims must be 2 or 3", who);
+    mpr_status st = mpr__check_view(NULL, v, dims == 3);
+    if (st) return st;
+    if (i1 >= v->width || j1 >= v->height || (dims == 3 && k1 >= v->depth))
+        return mpr__fail(MPR_ERR_INVALID, "%s: sample (%u, %u, %u) is outside the %ux%ux%u view",
+                         who, i1, j1, k1, v->width, v->height, v->depth);
+    return MPR_OK;
+}
+
+MPR_API mpr_status mpr_view_sample(const mpr_view *v, int dims, uint32_t i, uint32_t j,
+                                   uint32_t k, float p[3]) {
+    mpr_status st = mpr__check_samples("mpr_view_sample", v, dims, i, j, k);
+    if (st) return st;
+    if (!p) return mpr__fail(MPR_ERR_INVALID, "mpr_view_sample: p is NULL");
+    mpr__xform xf;
+    mpr__xform_from_view(v, &xf);
+    double sz = dims == 3 ? mpr__world(&xf, 2, k) : xf.z2d;
+    mpr__point(&xf, mpr__world(&xf, 0, i), mpr__world(&xf, 1, j), sz, p);
+    return MPR_OK;
+}
+
+MPR_API mpr_status mpr_view_sample_d(const mpr_view *v, int dims, uint32_t i, uint32_t j,
+                                     uint32_t k, double p[3]) {
+    mpr_status st = mpr__check_samples("mpr_view_sample_d", v, dims, i, j, k);
+    if (st) return st;
+    if (!p) return mpr__fail(MPR_ERR_INVALID, "mpr_view_sample_d: p is NULL");
+    mpr__xform xf;
+    mpr__xform_from_view(v, &xf);
+    double sz = dims == 3 ? mpr__world(&xf, 2, k) : xf.z2d;
+    mpr__point_d(&xf, mpr__world(&xf, 0, i), mpr__world(&xf, 1, j), sz, p);
+    return MPR_OK;
+}
+
+MPR_API mpr_status mpr_view_box(const mpr_view *v, int dims, uint32_t i0, uint32_t i1,
+                                uint32_t j0, uint32_t j1, uint32_t k0, uint32_t k1,
+                                mpr_interval box[3]) {
+    mpr_status st = mpr__check_samples("mpr_view_box", v, dims, i1, j1, k1);
+    if (st) return st;
+    if (!box) return mpr__fail(MPR_ERR_INVALID, "mpr_view_box: box is NULL");
+    if (i0 > i1 || j0 > j1 || (dims == 3 && k0 > k1))
+        return mpr__fail(MPR_ERR_INVALID, "mpr_view_box: an index range is reversed");
+    mpr__xform xf;
+    mpr__xform_from_view(v, &xf);
+    mpr__iv b[3];
+    mpr__box(&xf, dims == 2, i0, i1, j0, j1, k0, k1, b);
+    for (int a = 0; a < 3; a++) { box[a].lower = b[a].lo; box[a].upper = b[a].hi; }
+    return MPR_OK;
+}
+
 static mpr_status mpr__check_image(mpr_backend *be, const mpr_image *img, const mpr_view *v,
                                    const char *what, int fmt_a, int fmt_b) {
     if (!img) return MPR_OK;
@@ -157,10 +269,20 @@ static mpr_status mpr__check_image(mpr_backend *be, const mpr_image *img, const 
 }
 
 static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
-                               const mpr_render_params *params) {
+                               const mpr_render_params *params, unsigned feature) {
+    static const char *const pnames[] = {"sound", "fast", "f64"};
     if (!mpr__tape_get(tape)) return mpr__be_fail(be, MPR_ERR_INVALID, "not a live tape");
     if (params && (params->precision < MPR_PRECISION_SOUND || params->precision > MPR_PRECISION_F64))
         return mpr__be_fail(be, MPR_ERR_INVALID, "unknown precision %d", (int)params->precision);
+    mpr_backend_caps caps;
+    mpr__caps(be, &caps);
+    mpr_precision prec = params ? params->precision : MPR_PRECISION_SOUND;
+    if (!(caps.precisions & (1u << prec)))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' (%s) has no %s precision mode",
+                            be->iface->name, be->device, pnames[prec]);
+    if (!(caps.features & feature))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render %s",
+                            be->iface->name, feature == MPR_CAP_3D ? "3D" : "2D");
     if (params && params->stats) memset(params->stats, 0, sizeof *params->stats);
     if (be->iface->upload && be->tape_serial != tape->serial) {
         be->tape_serial = 0;
@@ -181,7 +303,7 @@ MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape, const mp
     if ((st = mpr__check_image(be, mask, view, "mask", MPR_PIXEL_GRAY8, MPR_PIXEL_GRAY8))) return st;
     if (!be->iface->render_2d)
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render 2D", be->iface->name);
-    if ((st = mpr__prepare(be, tape, params))) return st;
+    if ((st = mpr__prepare(be, tape, params, MPR_CAP_2D))) return st;
     mpr_render_params defaults;
     mpr_render_params_init(&defaults);
     mpr__xform xf;
@@ -201,7 +323,7 @@ MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape, const mp
         return st;
     if (!be->iface->render_3d)
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render 3D", be->iface->name);
-    if ((st = mpr__prepare(be, tape, params))) return st;
+    if ((st = mpr__prepare(be, tape, params, MPR_CAP_3D))) return st;
     mpr_render_params defaults;
     mpr_render_params_init(&defaults);
     mpr__xform xf;

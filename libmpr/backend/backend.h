@@ -17,13 +17,19 @@
 
 typedef struct mpr__backend_iface {
     const char *name;
-    /* Creates the backend's private state in be->ctx for `device`. On
-     * failure returns a status and sets be's message (mpr__be_fail). */
-    mpr_status (*init)(mpr_backend *be, int device);
+    /* Creates the backend's private state in be->ctx with the options
+     * (never NULL; defaults filled in). On failure returns a status, sets
+     * be's message (mpr__be_fail) and leaves nothing allocated. */
+    mpr_status (*init)(mpr_backend *be, const mpr_backend_options *opts);
+    /* Fills what differs from the defaults the wrapper set (f32 sound and
+     * fast, 2D and 3D, 65536 x 65536 x 65535, no device memory). */
+    void (*caps)(mpr_backend *be, mpr_backend_caps *caps);
     /* Frees be->ctx and every resource (device memory) it owns. */
     void (*free)(mpr_backend *be);
-    /* (optional) Makes `tape` resident on the device; called by the render
-     * wrappers whenever the tape's serial differs from be->tape_serial. */
+    /* (optional) Makes `tape` resident on the device. Tape caching lives in
+     * the render wrappers alone: they call this whenever the tape's serial
+     * differs from be->tape_serial, and set be->tape_serial after it
+     * succeeded, so a backend never checks serials itself. */
     mpr_status (*upload)(mpr_backend *be, const mpr_tape *tape);
     /* (optional) 2D render into a GRAY8 mask, view/params validated. */
     mpr_status (*render_2d)(mpr_backend *be, const mpr_tape *tape,
@@ -69,7 +75,7 @@ void mpr__write_3d(const uint32_t *height, const float *nrm, uint32_t w, uint32_
                    int bottom_up, const float light[3], mpr_image *depth, mpr_image *normals,
                    mpr_image *shaded);
 
-/* The interfaces compiled in (NULL when absent). */
+/* The interfaces compiled in (the registry in backend.c lists them). */
 extern const mpr__backend_iface mpr__cpu_iface;
 #ifdef MPR_HAVE_CUDA
 extern const mpr__backend_iface mpr__cuda_iface;

@@ -55,6 +55,18 @@ MPR__HD void mpr__point(const MPR__PRIVATE mpr__xform *x, double sx, double sy, 
     p[2] = (float)(q[2] / q[3]);
 }
 
+/* The double model point of a world point (the f64 mode: never rounded to
+ * float). */
+MPR__HD void mpr__point_d(const MPR__PRIVATE mpr__xform *x, double sx, double sy, double sz,
+                          MPR__PRIVATE double *p) {
+    if (x->identity) { p[0] = sx; p[1] = sy; p[2] = sz; return; }
+    double q[4];
+    mpr__project(x, sx, sy, sz, q);
+    p[0] = q[0] / q[3];
+    p[1] = q[1] / q[3];
+    p[2] = q[2] / q[3];
+}
+
 MPR__HD float mpr__d2f_dn(double d) {
     float f = (float)d;
     return ((double)f > d) ? mpr__next_dn(f) : f;
