@@ -34,7 +34,7 @@
 (define opening (sphere 0.25 #[0 0 0.6]))
 
 (define core
-  (intersection (sphere 0.36 #[0 0 0.05]) (gyroid #[0.3 0.3 0.3] 0.6)))
+  (intersection (sphere 0.36 #[0 0 0.05]) (gyroid-sheet #[0.3 0.3 0.3] 0.6)))
 
 (rotate-x (move (scale (union (smooth-difference pod (union dimples opening) 0.05) core) 0.9)
                 #[0 0 0.12])

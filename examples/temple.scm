@@ -25,7 +25,7 @@
          (flutes (array-polar-z flute 10)))
     (union (difference shaft flutes)
            (torus-z r 0.012 (vec3 0 0 (+ column-bottom 0.012)))
-           (cone-z 0.065 0.05 (vec3 0 0 (- column-top 0.05)))
+           (right-cone-z 0.065 0.05 (vec3 0 0 (- column-top 0.05)))
            (slab -0.062 -0.062 (- column-top 0.01) 0.062 0.062 (+ column-top 0.02)))))
 
 (define (columns-along from to n)

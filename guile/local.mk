@@ -47,6 +47,7 @@ mpr_stdlib_scm = \
 	scm/mpr/transforms.scm \
 	scm/mpr/shapes.scm \
 	scm/mpr/text.scm \
+	scm/mpr/util.scm \
 	scm/mpr/stdlib.scm
 
 mprsitedir = $(GUILE_SITE)/mpr
@@ -115,8 +116,9 @@ scm/mpr/shapes.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
 	scm/mpr/transforms.go
 scm/mpr/text.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
 	scm/mpr/transforms.go scm/mpr/shapes.go
+scm/mpr/util.go: guile/mpr/kernel.go
 scm/mpr/stdlib.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
-	scm/mpr/transforms.go scm/mpr/shapes.go scm/mpr/text.go
+	scm/mpr/transforms.go scm/mpr/shapes.go scm/mpr/text.go scm/mpr/util.go
 guile/mpr/script.go: scm/mpr/stdlib.go
 guile/mpr/repl.go: scm/mpr/stdlib.go guile/mpr/script.go
 

@@ -3,7 +3,7 @@
 
 (use-modules (srfi srfi-64) (srfi srfi-1) (srfi srfi-11) (ice-9 match) (ice-9 regex)
              (rnrs bytevectors)
-             (mpr kernel) (mpr vec))
+             (mpr kernel) (mpr vec) ((mpr stdlib) #:select (circle sphere move scale-x)))
 
 (define (near? a b) (< (abs (- a b)) 1e-5))
 
@@ -138,9 +138,12 @@
      (test-assert "interval lower bound" (<= lo -1))
      (test-assert "interval upper bound" (>= hi 3))
      (test-assert "interval is tight enough" (and (> lo -1.01) (< hi 3.01)))))
-  (let-values (((v g) (shape-derivs s '(3 1 2))))
+  (let-values (((v g) (shape-eval-derivs s '(3 1 2))))
     (test-assert "derivs value" (near? v 9))
     (test-assert "derivs gradient" (and (near? (.x g) 6) (near? (.y g) 2) (near? (.z g) -1))))
+  (let ((g (shape-derivs s #[3 1 2])))
+    (test-assert "shape-derivs returns one vec3, as in libfive"
+      (and (vec3? g) (near? (.x g) 6) (near? (.y g) 2) (near? (.z g) -1))))
   (test-assert "NaN interval is unknown"
     (match (shape-eval (sqrt (shape-x)) '(-1 0 0) '(1 0 0))
       ((lo . hi) (and (= lo -inf.0) (= hi +inf.0))))))
@@ -252,5 +255,71 @@
           (when (zero? (modulo i 5000)) (gc))
           (loop (+ i 1) (and ok (near? (shape-eval s 1 0 0) (+ 1 (* i 1e-3))))))
         (test-assert "values survive collections" ok))))
+
+;;; ------------------------------------------------------------------
+(test-group "libfive's names and rules"
+  (define x (shape-x))
+  (define (at s . p) (shape-eval s p))
+  (define (status-of thunk)
+    (with-exception-handler (lambda (e) (and (mpr-error? e) (mpr-error-status e)))
+      thunk #:unwind? #t))
+  ;; expt with a fraction is libfive's real root, not powf.
+  (test-assert "(expt x 1/3) of a negative number is its real cube root"
+    (near? (at (expt x 1/3) -8 0 0) -2))
+  (test-assert "(expt x 1/3) of a positive number" (near? (at (expt x 1/3) 27 0 0) 3))
+  (test-assert "(expt x 1/2) of a negative number is NaN" (nan? (at (expt x 1/2) -4 0 0)))
+  (test-assert "(expt x 2/3) is the cube root of the square" (near? (at (expt x 2/3) -8 0 0) 4))
+  (test-assert "(expt x 1/3) has sound intervals"
+    (match (shape-eval (expt x 1/3) '(-8 0 0) '(1 0 0))
+      ((lo . hi) (and (<= lo -2) (>= hi 1)))))
+  (test-assert "nth-root of numbers" (and (near? (nth-root -27 3) -3) (nan? (nth-root -4 2))))
+  (test-assert "expt with a real exponent is powf" (near? (at (expt x 2.5) 4 0 0) 32))
+  ;; compare, sign and nan-fill.
+  (test-equal "compare of numbers" '(-1 0 1) (list (compare 1 2) (compare 2 2) (compare 3 2)))
+  (test-equal "compare of shapes" '(-1.0 0.0 1.0)
+    (map (lambda (v) (at (compare x 2) v 0 0)) '(1 2 3)))
+  (test-equal "sign of shapes, down to the smallest subnormal" '(-1.0 -1.0 0.0 1.0 1.0)
+    (map (lambda (v) (at (sign x) v 0 0)) '(-5 -1e-45 0 1e-45 5)))
+  (test-equal "nan-fill of numbers" '(2 1) (list (nan-fill +nan.0 2) (nan-fill 1 2)))
+  (if (op-available? 'nan-fill)
+      (test-assert "nan-fill of shapes" (near? (at (nan-fill (sqrt x) 7) -1 0 0) 7))
+      (test-equal "nan-fill of shapes needs the opcode" 'MPR_ERR_UNSUPPORTED
+        (status-of (lambda () (nan-fill (sqrt x) 7)))))
+  (if (op-available? 'floor)
+      (test-assert "floor of a shape" (near? (at (floor x) -1.5 0 0) -2))
+      (test-equal "floor of a shape needs the opcode" 'MPR_ERR_UNSUPPORTED
+        (status-of (lambda () (floor x)))))
+  ;; Free variables.
+  (if (free-variables-supported?)
+      (test-assert "make-var makes a variable" (var? (make-var)))
+      (test-equal "make-var needs libmpr's free variables" 'MPR_ERR_UNSUPPORTED
+        (status-of make-var)))
+  (test-assert "var? of a coordinate" (not (var? x)))
+  (test-assert "constant of a shape without variables is the shape"
+    (shape-equal? (constant (sphere 1)) (sphere 1)))
+  ;; Macros.
+  (test-equal "values->list" '(1 2 3) (values->list (values 1 2) 3))
+  (test-equal "values-from" '(1 2 3)
+    (call-with-values (lambda () (values-from (values 1 2) 3)) list))
+  (test-assert "sequence threads the first argument"
+    (shape-equal? (sequence (circle 1) (move #[1 0]) (scale-x 2))
+                  (scale-x (move (circle 1) #[1 0]) 2)))
+  (test-equal "sequence of several values" 2
+    (length (call-with-values (lambda () (sequence (values (circle 1) (circle 2)) (move #[1 0])))
+              list)))
+  (test-assert "(remap-shape s (x y z) ...), libfive's order"
+    (shape-equal? (remap-shape (circle 1) (x y z) (- x 1) y z) (move (circle 1) #[1 0])))
+  ;; Names.
+  (test-assert "make-shape with libfive's opcode names"
+    (and (near? (at (make-shape 'recip x) 4 0 0) 0.25)
+         (near? (at (make-shape 'nth-root x 3) -8 0 0) -2)
+         (shape-equal? (make-shape 'var-x) x)
+         (near? (at (make-shape 'log x) 1 0 0) 0)))
+  (test-equal "shape-tree-id is shape-id" (shape-id (sphere 1)) (shape-tree-id (sphere 1)))
+  (let ((file (string-append (or (getenv "TMPDIR") "/tmp") "/mpr-kernel-"
+                             (number->string (getpid)) ".vm")))
+    (shape-save (sphere 0.5) file)
+    (test-assert "shape-save and shape-load" (shape-equal? (shape-load file) (sphere 0.5)))
+    (delete-file file)))
 
 (test-end "guile-kernel")

@@ -107,21 +107,38 @@
   (inside/outside "half-space through a point" (half-space #[1 0 0] #[2 0 0]) ((1.9 0 0)) ((2.1 0 0)))
   (inside/outside "cylinder-z" (cylinder-z 0.5 2) ((0 0 1) (0.4 0 0.1)) ((0 0 -0.1) (0 0 2.1) (0.6 0 1)))
   (inside/outside "cylinder" (cylinder 0.5 2 #[1 0 -1]) ((1 0 0)) ((0 0 0)))
-  (inside/outside "cone-z" (cone-z 1 2) ((0 0 0.1) (0 0 1.9) (0.4 0 1)) ((0 0 2.1) (0.6 0 1) (0 0 -0.1)))
-  (inside/outside "cone" (cone 1 2) ((0 0 1.9)) ((0 0 2.1)))
-  (test-assert "cone apex is at its height"
-    (near? (shape-eval (cone-z 1 2) '(0 0 2)) 0))
-  (inside/outside "cone-ang-z" (cone-ang-z (/ pi 4) 1) ((0 0 0.5) (0.4 0 0.5)) ((0.6 0 0.5) (0 0 1.1)))
-  (inside/outside "cone-ang" (cone-ang (/ pi 4) 1) ((0 0 0.5)) ((0 0 1.1)))
+  ;; libfive's cones: the side is cos(a) r + sin(a) z = height, so cone-z
+  ;; of radius 1 and height 2 has its apex at 2 / sin(atan 1/2) = sqrt 20
+  ;; and a base of radius 2 / cos(atan 1/2) = sqrt 5.
+  (inside/outside "cone-z" (cone-z 1 2) ((0 0 0.1) (0 0 4.4) (2.2 0 0.01))
+                  ((0 0 4.6) (2.3 0 0.01) (0 0 -0.1)))
+  (inside/outside "cone" (cone 1 2) ((0 0 4.4)) ((0 0 4.6)))
+  (test-assert "cone-z apex is at height / sin(angle), as in libfive"
+    (near? (shape-eval (cone-z 1 2) (list 0 0 (sqrt 20))) 0))
+  (inside/outside "cone-ang-z" (cone-ang-z (/ pi 4) 1) ((0 0 1.3) (0.85 0 0.5))
+                  ((0.95 0 0.5) (0 0 1.5)))
+  (inside/outside "cone-ang" (cone-ang (/ pi 4) 1) ((0 0 1.3)) ((0 0 1.5)))
+  (inside/outside "right-cone-z" (right-cone-z 1 2) ((0 0 0.1) (0 0 1.9) (0.4 0 1))
+                  ((0 0 2.1) (0.6 0 1) (0 0 -0.1)))
+  (test-assert "right-cone-z apex is at its height"
+    (near? (shape-eval (right-cone-z 1 2) '(0 0 2)) 0))
   (inside/outside "pyramid-z" (pyramid-z #[-1 -1] #[1 1] 0 1)
                   ((0 0 0.5) (0.8 0.8 0.05)) ((0 0 1.05) (0.6 0.6 0.5) (0 0 -0.1)))
   (inside/outside "pyramid" (pyramid #[0 0] #[1 1] 0 1) ((0.5 0.5 0.5)) ((0.9 0.9 0.5)))
   (inside/outside "torus-z" (torus-z 1 0.25) ((1 0 0) (0 -1.2 0)) ((0 0 0) (1 0 0.3) (1.3 0 0)))
   (inside/outside "torus" (torus 1 0.25 #[0 0 1]) ((1 0 1)) ((1 0 0)))
-  (inside/outside "gyroid" (gyroid #[1 1 1] 0.5) ((0 0 0)) ((0.25 0 0)))
-  (test-assert "gyroid repeats with its period"
-    (near? (shape-eval (gyroid #[2 2 2] 0.3) '(0.1 0.3 0.7))
-           (shape-eval (gyroid #[2 2 2] 0.3) '(2.1 2.3 2.7)))))
+  ;; libfive's gyroid: sin(x px/2pi) ..., the shell on the negative side.
+  (define tau (* 2 pi))
+  (inside/outside "gyroid" (gyroid (vec3 tau tau tau) 0.5) ((-0.1 0 0)) ((0.1 0 0) (-1 0 0)))
+  (test-assert "gyroid repeats every 4 pi^2 / period"
+    (near? (shape-eval (gyroid #[2 3 4] 0.3) '(0.1 0.3 0.7))
+           (shape-eval (gyroid #[2 3 4] 0.3)
+                       (list (+ 0.1 (/ (* tau tau) 2)) (+ 0.3 (/ (* tau tau) 3))
+                             (+ 0.7 (/ (* tau tau) 4))))))
+  (inside/outside "gyroid-sheet" (gyroid-sheet #[1 1 1] 0.5) ((0 0 0)) ((0.25 0 0)))
+  (test-assert "gyroid-sheet repeats with its period"
+    (near? (shape-eval (gyroid-sheet #[2 2 2] 0.3) '(0.1 0.3 0.7))
+           (shape-eval (gyroid-sheet #[2 2 2] 0.3) '(2.1 2.3 2.7)))))
 
 ;;; ------------------------------------------------------------------
 (test-group "CSG"
@@ -149,7 +166,9 @@
   (inside/outside "offset shrinks" (offset a -0.5) ((0.4 0 0)) ((0.6 0 0)))
   (inside/outside "clearance" (clearance (box #[-2 -2 -2] #[2 2 2]) a 0.2) ((1.5 1.5 0)) ((1.1 0 0) (0 0 0)))
   (inside/outside "shell" (shell a 0.1) ((0.95 0 0)) ((0 0 0) (1.05 0 0)))
-  (inside/outside "outer shell" (shell a -0.1) ((1.05 0 0)) ((0.95 0 0) (1.15 0 0)))
+  (inside/outside "shell, negative offset (libfive: the same inner shell)" (shell a -0.1)
+                  ((0.95 0 0)) ((0 0 0) (1.05 0 0)))
+  (inside/outside "outer shell" (shell (inverse a) 0.1) ((1.05 0 0)) ((0.95 0 0) (1.15 0 0)))
   (define c (sphere 1 #[2.2 0 0]))
   (for-each
    (match-lambda
@@ -229,7 +248,9 @@
   (moves "rotate" (rotate q pi) ((-1 0 0)) ((1 0 0)))
   (moves "rotate-z about a center" (rotate-z q (/ pi 2) #[1 1 0]) ((2 1 0)) ((1 0 0)))
   (moves "rotate-x" (rotate-x (sphere 0.25 #[0 1 0]) (/ pi 2)) ((0 0 1)) ((0 1 0) (0 0 -1)))
-  (moves "rotate-y" (rotate-y (sphere 0.25 #[0 0 1]) (/ pi 2)) ((1 0 0)) ((0 0 1) (-1 0 0)))
+  ;; libfive's rotate-y samples at (cos a x + sin a z, y, -sin a x + cos a z):
+  ;; a quarter turn takes the point (0 0 1) to (-1 0 0).
+  (moves "rotate-y" (rotate-y (sphere 0.25 #[0 0 1]) (/ pi 2)) ((-1 0 0)) ((0 0 1) (1 0 0)))
   (moves "rotate-axis about z" (rotate-axis q (/ pi 2) #[0 0 1]) ((0 1 0)) ((1 0 0)))
   (moves "rotate-axis about (1,1,1)" (rotate-axis q (* 2/3 pi) #[1 1 1]) ((0 1 0)) ((1 0 0)))
   (test-assert "rotate-axis about z is rotate-z"
@@ -238,9 +259,9 @@
   (test-assert "rotate-axis about x is rotate-x"
     (near? (shape-eval (rotate-axis p 0.7 #[2 0 0]) '(0.2 0.9 0.1))
            (shape-eval (rotate-x p 0.7) '(0.2 0.9 0.1))))
-  (test-assert "rotate-axis about y is rotate-y"
+  (test-assert "rotate-axis about y is rotate-y by the opposite angle"
     (near? (shape-eval (rotate-axis p 0.7 #[0 1 0]) '(0.2 0.9 0.1))
-           (shape-eval (rotate-y p 0.7) '(0.2 0.9 0.1))))
+           (shape-eval (rotate-y p -0.7) '(0.2 0.9 0.1))))
   (define bar (rectangle #[-0.5 0] #[0.5 1]))
   (moves "taper-x-y" (taper-x-y bar #[0 0] 1 0.2) ((0.45 0.05) (0.05 0.95)) ((0.45 0.95)))
   (moves "taper-xy-z" (taper-xy-z (box #[-0.5 -0.5 0] #[0.5 0.5 1]) #[0 0 0] 1 0.2)
@@ -316,6 +337,6 @@
                 (and (string? doc) (> (string-length doc) 10)))))))
       (resolve-interface name)))
    '((mpr kernel) (mpr vec) (mpr csg) (mpr transforms) (mpr shapes) (mpr text)
-     (mpr script) (mpr repl))))
+     (mpr util) (mpr script) (mpr repl))))
 
 (test-end "guile-stdlib")

@@ -18,7 +18,7 @@
   #:use-module (system foreign-library)
   #:use-module (mpr config)
   #:export (libmpr
-            libmpr-pointer
+            libmpr-pointer libmpr-has-symbol?
             ;; status and errors
             mpr-version mpr-status-name mpr-status-str mpr-errmsg
             ;; opcodes
@@ -142,6 +142,14 @@
 (define (libmpr-pointer name)
   "Return the address of the C symbol NAME of libmpr as a pointer."
   (foreign-library-pointer (libmpr) name))
+
+(define (libmpr-has-symbol? name)
+  "True if the libmpr in use exports the C symbol NAME.  (mpr kernel) asks
+this before calling functions that newer versions of the library add, such
+as mpr_tree_var for free variables."
+  (catch #t
+    (lambda () (not (null-pointer? (libmpr-pointer name))))
+    (lambda _ #f)))
 
 ;; (define-foreign NAME RETURN-TYPE "c_name" (ARG-TYPE ...)) defines NAME as
 ;; a procedure of as many arguments as there are ARG-TYPEs that calls the C

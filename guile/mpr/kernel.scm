@@ -32,8 +32,14 @@
             lambda-shape define-shape remap-shape shape-remap
             shape-op shape-value shape-children shape-size shape-equal?
             shape-constant? shape-id shape-clause-count shape-variables
-            shape-eval shape-derivs
+            shape-eval shape-derivs shape-eval-derivs
             shape->string string->shape load-shape save-shape
+            ;; libfive's names
+            shape-save shape-load shape-tree-id
+            make-var var? constant free-variables-supported?
+            nth-root compare sign nan-fill
+            sequence values-from values->list
+            op-available?
             ;; errors
             mpr-error? mpr-error-status mpr-error-message
             ;; backends
@@ -192,23 +198,34 @@ raise wrong-type-arg otherwise."
   (wrap-tree (mpr-tree-binary op (ref a) (ref b)) who))
 
 (define (make-shape op . args)
-  "Build a shape from an opcode name (the S-expression name such as + sqrt
-atan2, or the .vm name such as add ln) and one or two arguments, which may
-be shapes or numbers.  (make-shape 'x) is the X coordinate, and so on."
-  (let ((n (and (symbol? op) (symbol->op op))))
-    (unless n (bad-arg "make-shape" 1 op "opcode name"))
-    (match (cons (caddr (op-info n)) args)
-      ((0) (cond ((= n OP_VAR_X) (shape-x)) ((= n OP_VAR_Y) (shape-y))
-                 ((= n OP_VAR_Z) (shape-z))
-                 (else (bad-arg "make-shape" 1 op "opcode other than const"))))
-      ((0 v) (if (= n OP_CONST) (number->shape v)
-                 (scm-error 'wrong-number-of-args "make-shape"
-                            "Opcode ~s takes no argument" (list op) #f)))
-      ((1 a) (unary n (ensure-shape a "make-shape" 2) "make-shape"))
-      ((2 a b) (binary n (ensure-shape a "make-shape" 2)
-                       (ensure-shape b "make-shape" 3) "make-shape"))
-      (_ (scm-error 'wrong-number-of-args "make-shape"
-                    "Wrong number of arguments for opcode ~s" (list op) #f)))))
+  "Build a shape from an opcode name and one or two arguments, which may be
+shapes or numbers: the S-expression name (+ sqrt atan2 ...), the .vm name
+(add ln ...) or libfive's name (recip nth-root nanfill const-var var-free
+...).  (make-shape 'x) is the X coordinate, and so on."
+  (match (cons op args)
+    (('recip a) (/ 1 (ensure-shape a "make-shape" 2)))
+    (('constant v) (number->shape v))
+    (('var-free) (make-var))
+    (('const-var a) (constant a))
+    (('nth-root a b) (nth-root (ensure-shape a "make-shape" 2) (inexact->exact b)))
+    (('nanfill a b) (nan-fill a b))
+    (('compare a b) (compare a b))
+    (_
+     (let ((n (and (symbol? op) (symbol->op op))))
+       (unless n (bad-arg "make-shape" 1 op "opcode name"))
+       (match (cons (caddr (op-info n)) args)
+         ((0) (cond ((= n OP_VAR_X) (shape-x)) ((= n OP_VAR_Y) (shape-y))
+                    ((= n OP_VAR_Z) (shape-z))
+                    ((eqv? n (find-op '(var var-free))) (make-var))
+                    (else (bad-arg "make-shape" 1 op "opcode other than const"))))
+         ((0 v) (if (= n OP_CONST) (number->shape v)
+                    (scm-error 'wrong-number-of-args "make-shape"
+                               "Opcode ~s takes no argument" (list op) #f)))
+         ((1 a) (unary n (ensure-shape a "make-shape" 2) "make-shape"))
+         ((2 a b) (binary n (ensure-shape a "make-shape" 2)
+                          (ensure-shape b "make-shape" 3) "make-shape"))
+         (_ (scm-error 'wrong-number-of-args "make-shape"
+                       "Wrong number of arguments for opcode ~s" (list op) #f)))))))
 
 ;;; ------------------------------------------------------------------
 ;;; Arithmetic.  The numeric procedures are primitive generics: numbers take
@@ -272,15 +289,187 @@ be shapes or numbers.  (make-shape 'x) is the X coordinate, and so on."
 (define-method (min (a <shape>)) a)
 (define-method (max (a <shape>)) a)
 
-;; expt: a shape to the power 2 is a square, to the power 1 itself; other
-;; exponents use pow (C's powf, so a negative base needs an integer power).
+;; expt: libfive's rules.  A shape to an integer power is a square (2),
+;; itself (1), or C's powf, which takes a negative base to an integer power;
+;; to a fraction p/q it is the real q-th root of the p-th power, as in
+;; libfive (odd roots of negative numbers are negative, even ones NaN); to
+;; any other real power it is powf (NaN for a negative base).
 (define-method (expt (a <shape>) (b <real>))
   (cond ((eqv? b 2) (unary OP_SQUARE a "expt"))
         ((eqv? b 1) a)
+        ((and (exact? b) (not (integer? b)))
+         (nth-root (expt a (numerator b)) (denominator b)))
         (else (binary OP_POW a (number->shape b) "expt"))))
 (define-method (expt (a <shape>) (b <shape>)) (binary OP_POW a b "expt"))
 (define-method (expt (a <real>) (b <shape>)) (binary OP_POW (number->shape a) b "expt"))
 (define-method (expt (a <top>) (b <top>)) (first-bad-arg "expt" (list a b)))
+
+;;; ------------------------------------------------------------------
+;;; Operations that newer versions of libmpr may add to their opcode table.
+;;; Each is looked up by name in the library's table (mpr_op_name or
+;;; mpr_op_vm_name) the first time it is used: where the library has it,
+;;; the shape uses the opcode; where not, the procedures below fall back on
+;;; an equivalent built from the ops every libmpr has, or raise an
+;;; mpr-error with status MPR_ERR_UNSUPPORTED naming what is missing.
+
+(define (find-op names)
+  ;; The opcode number of the first of NAMES the library knows, or #f.
+  (any symbol->op names))
+
+(define (op-available? name)
+  "True if the libmpr in use has an opcode named NAME (a symbol: its
+S-expression name such as atan2, or its .vm name such as ln)."
+  (and (symbol? name) (symbol->op name) #t))
+
+(define (unsupported who what)
+  ;; WHAT names the missing feature: "the floor opcode", ...
+  (raise-mpr-error who MPR_ERR_UNSUPPORTED
+                   (string-append who ": this libmpr has no " what)))
+
+(define (apply-op n args who)
+  (match args
+    ((a) (unary n (ensure-shape a who 1) who))
+    ((a b) (binary n (ensure-shape a who 1) (ensure-shape b who 2) who))))
+
+(define (signum-shape d)
+  ;; -1, 0 or 1 by the sign of D without a sign opcode: D scaled by 2^254
+  ;; (in two steps, so that even the smallest subnormal reaches 1) and
+  ;; clamped to [-1, 1].  Exact except that a NaN gives 1 (min and max
+  ;; ignore NaN).  Built from sound ops, so its intervals are sound.
+  (let ((k (number->shape (expt 2. 127))))
+    (max -1 (min 1 (* (* d k) k)))))
+
+(define (sign x)
+  "The sign of X, -1, 0 or 1: a number for a number; for a shape, the sign
+opcode of libmpr, or where the library has none an equivalent of min, max
+and products (which gives 1 where X is NaN)."
+  (cond ((real? x) (cond ((> x 0) 1) ((< x 0) -1) (else 0)))
+        ((shape? x) (let ((n (find-op '(sign))))
+                      (if n (apply-op n (list x) "sign") (signum-shape x))))
+        (else (bad-arg "sign" 1 x "shape or real number"))))
+
+(define (compare a b)
+  "libfive's compare: -1 where A < B, 1 where A > B, 0 where they are equal.
+For shapes, the compare opcode of libmpr, else the sign of A - B (see sign)."
+  (cond ((and (real? a) (real? b)) (cond ((< a b) -1) ((> a b) 1) (else 0)))
+        ((or (shape? a) (shape? b))
+         (let ((n (find-op '(compare))))
+           (if n
+               (apply-op n (list a b) "compare")
+               (sign (- (ensure-shape a "compare" 1) (ensure-shape b "compare" 2))))))
+        (else (first-bad-arg "compare" (list a b)))))
+
+(define (nan-fill a b)
+  "libfive's nan-fill: A, or B where A is NaN.  For shapes it needs the
+nan-fill opcode of libmpr (an mpr-error MPR_ERR_UNSUPPORTED otherwise)."
+  (cond ((and (real? a) (real? b)) (if (nan? a) b a))
+        ((or (shape? a) (shape? b))
+         (let ((n (find-op '(nan-fill nanfill))))
+           (if n (apply-op n (list a b) "nan-fill") (unsupported "nan-fill" "nan-fill opcode"))))
+        (else (first-bad-arg "nan-fill" (list a b)))))
+
+(define (nth-root a n)
+  "The real N-th root of A, N a positive integer, as libfive takes it: an
+odd root of a negative number is negative, an even one NaN.  For a shape,
+the nth-root opcode of libmpr, else sqrt for N = 2, powf for other even N
+and (sign A) |A|^(1/N) for odd N."
+  (unless (and (exact-integer? n) (> n 0)) (bad-arg "nth-root" 2 n "positive integer"))
+  (cond ((real? a)
+         (cond ((= n 1) a)
+               ((and (< a 0) (even? n)) +nan.0)
+               ((< a 0) (- (expt (- a) (/ 1. n))))
+               (else (expt a (/ 1. n)))))
+        ((shape? a)
+         (let ((op (find-op '(nth-root))))
+           (cond ((= n 1) a)
+                 (op (binary op a (number->shape n) "nth-root"))
+                 ((= n 2) (unary OP_SQRT a "nth-root"))
+                 ((even? n) (binary OP_POW a (number->shape (/ 1. n)) "nth-root"))
+                 (else (* (sign a) (binary OP_POW (abs a) (number->shape (/ 1. n))
+                                           "nth-root"))))))
+        (else (bad-arg "nth-root" 1 a "shape or real number"))))
+
+;; Rounding: Guile's floor, ceiling, round and truncate take shapes where the
+;; library has the opcodes.
+(define-syntax-rule (define-rounding generic names what)
+  (define-method (generic (a <shape>))
+    (let ((n (find-op 'names)))
+      (if n (unary n a what) (unsupported what (string-append what " opcode"))))))
+(define-rounding floor (floor) "floor")
+(define-rounding ceiling (ceil ceiling) "ceil")
+(define-rounding round (round) "round")
+(define-rounding truncate (trunc truncate) "trunc")
+
+;;; ------------------------------------------------------------------
+;;; Free variables (libfive's make-var, var?, constant).
+;;;
+;;; HOOK: a free variable is a leaf whose value is given at evaluation
+;;; time, so that a tape re-renders with new values without recompiling.
+;;; The kernel uses them as soon as libmpr exports mpr_tree_var (taken to
+;;; be `mpr_tree *mpr_tree_var(void)`, a new variable each call) and has an
+;;; opcode named var; until then make-var raises MPR_ERR_UNSUPPORTED and
+;;; scripts read Studio's #N literals as constants (see (mpr script)).
+
+(define %var-constructor 'unknown)
+(define (var-constructor)
+  (when (eq? %var-constructor 'unknown)
+    (set! %var-constructor
+      (and (libmpr-has-symbol? "mpr_tree_var") (find-op '(var var-free))
+           (pointer->procedure '* (libmpr-pointer "mpr_tree_var") '()))))
+  %var-constructor)
+
+(define (free-variables-supported?)
+  "True if the libmpr in use has free variables (make-var works)."
+  (and (var-constructor) #t))
+
+(define (make-var)
+  "A new free variable: a shape whose value is set when the shape is
+evaluated, not when it is built.  Needs a libmpr with free variables (see
+free-variables-supported?); raises an mpr-error MPR_ERR_UNSUPPORTED
+otherwise."
+  (let ((make (var-constructor)))
+    (if make
+        (wrap-tree (make) "make-var")
+        (unsupported "make-var" "free variables (mpr_tree_var)"))))
+
+(define (var? s)
+  "True if S is a free variable (made by make-var)."
+  (and (shape? s)
+       (let ((n (find-op '(var var-free))))
+         (and n (= (mpr-tree-op (shape-ptr s)) n)))))
+
+(define (constant s)
+  "The shape S with its free variables locked, as in libfive: the same
+values, but derivatives with respect to the variables are zero.  Uses the
+const-var opcode where libmpr has one; a shape without free variables is
+returned as it is."
+  (let ((s (ensure-shape s "constant"))
+        (n (find-op '(const-var))))
+    (if n (unary n s "constant") s)))
+
+;;; ------------------------------------------------------------------
+;;; libfive's macros for chains of operations and multiple values.
+
+(define-syntax-rule (values->list expr ...)
+  ;; All the values of every EXPR, in order, as one list.
+  (append (call-with-values (lambda () expr) list) ...))
+
+(define-syntax-rule (values-from expr ...)
+  ;; All the values of every EXPR, returned as multiple values.
+  (apply values (values->list expr ...)))
+
+(define-syntax thread-steps
+  (syntax-rules ()
+    ((_ v) v)
+    ((_ v (f arg ...) step ...) (thread-steps (f v arg ...) step ...))
+    ((_ v f step ...) (thread-steps (f v) step ...))))
+
+(define-syntax-rule (sequence first step ...)
+  ;; (sequence S (f a ...) (g b ...)) is (g (f S a ...) b ...): each step
+  ;; gets the result of the one before as its first argument.  When S
+  ;; returns several values, each goes through the steps and sequence
+  ;; returns all the results as multiple values.
+  (apply values (map (lambda (v) (thread-steps v step ...)) (values->list first))))
 
 ;;; ------------------------------------------------------------------
 ;;; Inspection
@@ -419,8 +608,13 @@ shapes built the same way have the same id while both are alive."
   (define name (lambda-shape formals body ...)))
 
 (define-syntax remap-shape
+  ;; (remap-shape (SHAPE x y z) X* Y* Z*) or, as libfive also writes it,
+  ;; (remap-shape SHAPE (x y z) X* Y* Z*): SHAPE with its coordinates
+  ;; replaced by the expressions X*, Y*, Z* of x, y and z.
   (syntax-rules ()
     ((_ (shape . formals) x* y* z*)
+     (remap-shape shape formals x* y* z*))
+    ((_ shape formals x* y* z*)
      (shape-remap shape
                   (lambda-shape formals x*)
                   (lambda-shape formals y*)
@@ -555,17 +749,23 @@ it is (-inf.0 . +inf.0) where the value may be NaN."
                       (coordinate x "shape-eval" 2) (coordinate y "shape-eval" 3)
                       (coordinate z "shape-eval" 4))))))
 
-(define (shape-derivs s p)
+(define (shape-eval-derivs s p)
   "Two values: the value of the shape S at the point P and its gradient
 there, a vec3 (df/dx df/dy df/dz), by forward-mode differentiation."
-  (let ((s (ensure-shape s "shape-derivs")))
-    (let-values (((x y z) (point->xyz p "shape-derivs" 2)))
+  (let ((s (ensure-shape s "shape-eval-derivs")))
+    (let-values (((x y z) (point->xyz p "shape-eval-derivs" 2)))
       (let* ((out (make-bytevector 16 0))
-             (st (mpr-tape-eval-deriv (shape-tape s "shape-derivs") x y z
+             (st (mpr-tape-eval-deriv (shape-tape s "shape-eval-derivs") x y z
                                       (bytevector->pointer out))))
-        (check-status st "shape-derivs")
+        (check-status st "shape-eval-derivs")
         (let ((f (lambda (i) (bytevector-ieee-single-native-ref out (* 4 i)))))
           (values (f 0) (vec3 (f 1) (f 2) (f 3))))))))
+
+(define (shape-derivs s p)
+  "The gradient of the shape S at the point P, a vec3 (df/dx df/dy df/dz),
+as libfive's shape-derivs returns it; shape-eval-derivs also gives the
+value."
+  (let-values (((v d) (shape-eval-derivs s p))) d))
 
 ;;; ------------------------------------------------------------------
 ;;; Text forms
@@ -620,10 +820,11 @@ Malformed text raises an mpr-error whose message reads LINE:COL: message."
 
 (define* (load-shape path #:key (format 'auto) (frep 'auto))
   "Read a shape from the file PATH: .sexp, .vm and .frep by extension (or as
-FORMAT says), .scm by evaluating the script (its last expression must be a
-shape).  Errors raise an mpr-error reading PATH:LINE:COL: message."
+FORMAT says), .scm and .io (libfive Studio's) by evaluating the script with
+load-scheme-shape.  Errors raise an mpr-error reading PATH:LINE:COL:
+message."
   (unless (string? path) (bad-arg "load-shape" 1 path "string"))
-  (if (and (eq? format 'auto) (string=? (extension path) "scm"))
+  (if (and (eq? format 'auto) (member (extension path) '("scm" "io")))
       ((module-ref (resolve-interface '(mpr script)) 'load-scheme-shape) path)
       (let* ((out (out-pointer))
              (st (mpr-tree-load (string->pointer path)
@@ -644,6 +845,20 @@ not given, as the extension of PATH says (.sexp or .vm)."
          (text (shape->string s fmt)))
     (call-with-output-file path
       (lambda (port) (display text port) (newline port)))))
+
+(define (shape-save s path)
+  "libfive's name for save-shape: write the shape S to the file PATH, as
+.sexp or .vm by its extension (libmpr writes no .frep)."
+  (save-shape s path))
+
+(define (shape-load path)
+  "libfive's name for load-shape: read a shape from the file PATH (.frep,
+.vm, .sexp, or a Scheme script)."
+  (load-shape path))
+
+(define (shape-tree-id s)
+  "libfive's name for shape-id: an integer naming the node of S."
+  (shape-id s))
 
 ;;; ------------------------------------------------------------------
 ;;; Backends: explicit lifetime, never finalized.

@@ -60,10 +60,10 @@ it); exact for exact distance fields."
   (difference a (offset b o)))
 
 (define (shell a o)
-  "A hollow shell of thickness |O| along the surface of the shape A: inside
-it when O is positive, outside it when O is negative.  (libfive's shell
-keeps the inner shell only for a negative O.)"
-  (- (abs (+ a (/ o 2))) (/ (abs o) 2)))
+  "A hollow shell of thickness |O| just inside the surface of the shape A
+(libfive's shell: A minus A shrunk by |O|, whatever the sign of O).  For a
+shell outside the surface, take the shell of (inverse A)."
+  (clearance a a (- (abs o))))
 
 (define (blend-expt a b m)
   "Blend A and B by the exponential smooth minimum -log(e^-ma + e^-mb)/m:

@@ -13,13 +13,14 @@
   #:use-module (mpr csg)
   #:use-module (mpr transforms)
   #:export (circle ring polygon rectangle rounded-rectangle rectangle-exact
+            rounded-rectangle-exact
             rectangle-centered-exact triangle ellipse capsule-2d
             box-mitered box cube box-mitered-centered box-centered cube-centered
             box-exact box-exact-centered rounded-box rounded-cube
             rounded-box-exact
             sphere ellipsoid capsule half-space
-            cylinder-z cylinder cone-ang-z cone-ang cone-z cone
-            pyramid-z pyramid torus-z torus gyroid
+            cylinder-z cylinder cone-ang-z cone-ang cone-z cone right-cone-z
+            pyramid-z pyramid torus-z torus gyroid gyroid-sheet
             pi))
 
 (define pi 3.141592653589793)
@@ -81,33 +82,36 @@ field (rounded outside the corners)."
 
 (define (rounded-rectangle a b r)
   "The rectangle between the corners A and B with its corners rounded to the
-radius R (an exact distance field)."
-  (let* ((a (->vec2 a "rounded-rectangle")) (b (->vec2 b "rounded-rectangle")))
+radius R, built as libfive builds it: the union of two rectangles and four
+discs (so its field is not a distance outside the corners; see
+rounded-rectangle-exact)."
+  (let* ((a (->vec2 a "rounded-rectangle")) (b (->vec2 b "rounded-rectangle"))
+         (x0 (.x a)) (y0 (.y a)) (x1 (.x b)) (y1 (.y b)))
+    (union (rectangle (vec2 x0 (+ y0 r)) (vec2 x1 (- y1 r)))
+           (rectangle (vec2 (+ x0 r) y0) (vec2 (- x1 r) y1))
+           (circle r (vec2 (+ x0 r) (+ y0 r))) (circle r (vec2 (- x1 r) (- y1 r)))
+           (circle r (vec2 (+ x0 r) (- y1 r))) (circle r (vec2 (- x1 r) (+ y0 r))))))
+
+(define (rounded-rectangle-exact a b r)
+  "The rectangle between the corners A and B with its corners rounded to the
+radius R, with an exact distance field."
+  (let* ((a (->vec2 a "rounded-rectangle-exact")) (b (->vec2 b "rounded-rectangle-exact")))
     (offset (rectangle-exact (+ a r) (- b r)) r)))
 
-(define (all-real? . xs) (every real? xs))
-
-(define (edge-line p q)
-  ;; Signed distance to the line from P to Q, negative on its left.
+(define (half-plane p q)
+  ;; libfive's half plane: negative on the left of the line from P to Q,
+  ;; scaled by the length of PQ (not a distance).
   (lambda-shape (x y)
-    (let ((dx (- (.x q) (.x p))) (dy (- (.y q) (.y p))))
-      (/ (- (* dy (- x (.x p))) (* dx (- y (.y p))))
-         (sqrt (+ (* dx dx) (* dy dy)))))))
+    (- (* (- (.y q) (.y p)) (- x (.x p))) (* (- (.x q) (.x p)) (- y (.y p))))))
 
 (define (triangle a b c)
-  "The triangle with corners A, B and C, in either order."
+  "The triangle with corners A, B and C, in either order: as in libfive,
+the union of the triangles of both windings, each the intersection of
+three half-planes whose fields are the cross products (the distance to the
+edge times its length)."
   (let ((a (->vec2 a "triangle")) (b (->vec2 b "triangle")) (c (->vec2 c "triangle")))
-    (define (wound p q r)
-      (intersection (edge-line p q) (edge-line q r) (edge-line r p)))
-    (if (all-real? (.x a) (.y a) (.x b) (.y b) (.x c) (.y c))
-        ;; Known corners: pick the counter-clockwise order.
-        (if (>= (- (* (- (.x b) (.x a)) (- (.y c) (.y a)))
-                   (* (- (.y b) (.y a)) (- (.x c) (.x a))))
-                0)
-            (wound a b c)
-            (wound a c b))
-        ;; Parametric corners: either winding may be the right one.
-        (union (wound a b c) (wound a c b)))))
+    (union (intersection (half-plane a b) (half-plane b c) (half-plane c a))
+           (intersection (half-plane a c) (half-plane c b) (half-plane b a)))))
 
 (define* (ellipse radii #:optional (center origin2))
   "An ellipse with the semi-axes RADII (a 2D vector) about CENTER.  The
@@ -224,23 +228,40 @@ vector)."
 (define cylinder cylinder-z)
 
 (define* (cone-ang-z angle height #:optional (base origin3))
-  "A cone along z standing on BASE, of HEIGHT, whose side makes ANGLE with
-the z axis."
+  "libfive's cone along z standing on BASE: the solid above BASE inside the
+surface cos(ANGLE) r + sin(ANGLE) z = HEIGHT, r the distance from the axis
+(so the side makes ANGLE with the axis, HEIGHT is the distance from BASE
+to the side, and the apex is at HEIGHT / sin(ANGLE); see right-cone-z)."
   (let ((b (->vec3 base "cone-ang-z")))
+    (move (lambda-shape (x y z)
+            (max (- z)
+                 (- (+ (* (cos angle) (sqrt (+ (square x) (square y))))
+                       (* (sin angle) z))
+                    height)))
+          b)))
+
+(define cone-ang cone-ang-z)
+
+(define* (cone-z radius height #:optional (base origin3))
+  "libfive's cone-z: (cone-ang-z (atan RADIUS HEIGHT) HEIGHT BASE), which is
+wider and taller than RADIUS and HEIGHT say (see right-cone-z for a cone of
+that radius and height)."
+  (cone-ang-z (atan radius height) height base))
+
+(define cone cone-z)
+
+(define* (right-cone-z radius height #:optional (base origin3))
+  "A right circular cone along z standing on BASE, with a base of RADIUS and
+its apex HEIGHT above BASE; the field is the distance to the side surface
+(the exact distance where that is the nearest surface)."
+  (let ((b (->vec3 base "right-cone-z"))
+        (angle (atan radius height)))
     (move (lambda-shape (x y z)
             (max (- z)
                  (- (+ (* (cos angle) (sqrt (+ (square x) (square y))))
                        (* (sin angle) z))
                     (* height (sin angle)))))
           b)))
-
-(define cone-ang cone-ang-z)
-
-(define* (cone-z radius height #:optional (base origin3))
-  "A cone along z standing on BASE, with a base of RADIUS and HEIGHT."
-  (cone-ang-z (atan radius height) height base))
-
-(define cone cone-z)
 
 (define (pyramid-z a b zmin height)
   "A pyramid on the rectangle with corners A and B (2D) at z = ZMIN, its apex
@@ -272,10 +293,22 @@ circle of the tube, RI the radius of the tube."
 (define torus torus-z)
 
 (define (gyroid period thickness)
-  "A space-filling gyroid surface thickened to a sheet THICKNESS thick (in
-units of its field, which ranges over about [-1.5, 1.5]); PERIOD is a 3D
-vector of the lengths over which it repeats along x, y and z."
+  "libfive's gyroid: the shell, THICKNESS thick (in units of its field, which
+ranges over about [-1.5, 1.5]) on its negative side, of the surface
+sin(x px/2pi) cos(y py/2pi) + sin(y py/2pi) cos(z pz/2pi) + sin(z pz/2pi)
+cos(x px/2pi) = 0, where (px py pz) is PERIOD: it repeats every 4 pi^2 / px
+along x, and so on.  See gyroid-sheet for one given by its repeat length."
   (let ((p (->vec3 period "gyroid")) (tau (* 2 pi)))
+    (lambda-shape (x y z)
+      (let ((u (/ (* x (.x p)) tau)) (v (/ (* y (.y p)) tau)) (w (/ (* z (.z p)) tau)))
+        (shell (+ (* (sin u) (cos v)) (* (sin v) (cos w)) (* (sin w) (cos u)))
+               (- thickness))))))
+
+(define (gyroid-sheet period thickness)
+  "A space-filling gyroid surface thickened to a sheet THICKNESS thick
+around it (in units of its field, which ranges over about [-1.5, 1.5]);
+PERIOD is a 3D vector of the lengths over which it repeats along x, y and z."
+  (let ((p (->vec3 period "gyroid-sheet")) (tau (* 2 pi)))
     (lambda-shape (x y z)
       (let ((u (* x (/ tau (.x p)))) (v (* y (/ tau (.y p)))) (w (* z (/ tau (.z p)))))
         (- (abs (+ (* (sin u) (cos v)) (* (sin v) (cos w)) (* (sin w) (cos u))))

@@ -1,5 +1,5 @@
 ;;; (mpr stdlib) -- everything at once: the kernel, vectors, CSG,
-;;; transforms, shapes and text.
+;;; transforms, shapes, text and libfive's utilities.
 ;;;
 ;;;     (use-modules (mpr stdlib))
 ;;;     (define part (difference (box #[-1 -1 -1] #[1 1 1]) (sphere 1.2)))
@@ -14,10 +14,12 @@
   #:use-module (mpr transforms)
   #:use-module (mpr shapes)
   #:use-module (mpr text)
+  #:use-module (mpr util)
   #:use-module (srfi srfi-1))
 
 (define %stdlib-modules
-  '((mpr kernel) (mpr vec) (mpr csg) (mpr transforms) (mpr shapes) (mpr text)))
+  '((mpr kernel) (mpr vec) (mpr csg) (mpr transforms) (mpr shapes) (mpr text)
+    (mpr util)))
 
 ;; Re-export every public binding of the modules above.
 (module-re-export!

@@ -130,7 +130,8 @@ is scaled too, so a distance field stays one."
            (+ (.y c) (/ (- y (.y c)) s))
            (+ (.z c) (/ (- z (.z c)) s))))))
 
-;;; Rotations (counter-clockwise looking down the axis towards the origin).
+;;; Rotations as libfive turns shapes: rotate-x and rotate-z counter-clockwise
+;;; looking down the axis towards the origin, rotate-y the other way.
 
 (define* (rotate-x shape angle #:optional (center origin))
   "SHAPE rotated by ANGLE about the x axis through CENTER."
@@ -142,12 +143,15 @@ is scaled too, so a distance field stays one."
           c)))
 
 (define* (rotate-y shape angle #:optional (center origin))
-  "SHAPE rotated by ANGLE about the y axis through CENTER."
+  "SHAPE rotated by ANGLE about the y axis through CENTER, the way libfive
+turns it: the shape is sampled at (cos a x + sin a z, y, -sin a x + cos a z),
+which turns it from z towards x (clockwise looking down the y axis, unlike
+rotate-x and rotate-z; rotate-axis follows the right-hand rule)."
   (let ((c (->vec3 center "rotate-y")) (ca (cos angle)) (sa (sin angle)))
     (move (remap-shape ((move shape (- c)) x y z)
-            (- (* ca x) (* sa z))
+            (+ (* ca x) (* sa z))
             y
-            (+ (* sa x) (* ca z)))
+            (- (* ca z) (* sa x)))
           c)))
 
 (define* (rotate-z shape angle #:optional (center origin))
@@ -183,8 +187,8 @@ length), counter-clockwise looking against AXIS."
 (define* (taper-x-y shape base h scale #:optional (base-scale 1))
   "SHAPE tapered along x as a function of y: its width is scaled by
 BASE-SCALE at y = (.y BASE) and by SCALE at (.y BASE) + H, about x = (.x
-BASE)."
-  (let ((b (->vec3 base "taper-x-y")))
+BASE).  BASE is a 2D point (a z component is ignored)."
+  (let ((b (vec3 (.x (->vec2 base "taper-x-y")) (.y (->vec2 base "taper-x-y")) 0)))
     (move (remap-shape ((move shape (- b)) x y z)
             (* x (/ h (+ (* scale y) (* base-scale (- h y)))))
             y z)

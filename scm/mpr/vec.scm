@@ -11,7 +11,7 @@
   #:use-module (ice-9 match)
   #:export (<vec2> <vec3> vec2 vec3 vec? vec2? vec3?
             .x .y .z vec->list
-            ->vec2 ->vec3 point-like?
+            ->vec2 ->vec3 point-like? vec-constructor
             dot cross norm normalize vec-lerp))
 
 (define-class <vec2> ()
@@ -87,6 +87,16 @@ three components) to a vec3; a 2D point gets z = 0."
     (_ (scm-error 'wrong-type-arg who
                   "Wrong type argument (expecting a 2D or 3D point): ~s"
                   (list p) (list p)))))
+
+(define (vec-constructor . components)
+  "A vec2 of two COMPONENTS, a vec3 of three: what libfive Studio's [x y z]
+brackets make."
+  (match components
+    ((x y) (vec2 x y))
+    ((x y z) (vec3 x y z))
+    (_ (scm-error 'wrong-number-of-args "vec-constructor"
+                  "a vector takes two or three components, not ~s"
+                  (list components) #f))))
 
 ;;; Printing and equality
 
