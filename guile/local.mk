@@ -117,9 +117,10 @@ scm/mpr/shapes.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
 scm/mpr/text.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
 	scm/mpr/transforms.go scm/mpr/shapes.go
 scm/mpr/util.go: guile/mpr/kernel.go
+guile/mpr/script.go: guile/mpr/kernel.go scm/mpr/vec.go
 scm/mpr/stdlib.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
-	scm/mpr/transforms.go scm/mpr/shapes.go scm/mpr/text.go scm/mpr/util.go
-guile/mpr/script.go: scm/mpr/stdlib.go
+	scm/mpr/transforms.go scm/mpr/shapes.go scm/mpr/text.go scm/mpr/util.go \
+	guile/mpr/script.go
 guile/mpr/repl.go: scm/mpr/stdlib.go guile/mpr/script.go
 
 # Tests: SRFI-64 suites reported as TAP by tests/srfi64-tap.scm.

@@ -4,7 +4,7 @@
 
 (use-modules (srfi srfi-64) (srfi srfi-1) (ice-9 rdelim) (ice-9 regex)
              (ice-9 textual-ports) (ice-9 binary-ports)
-             (mpr stdlib) (mpr script))
+             (mpr stdlib) (mpr script) (mpr repl))
 
 (test-begin "guile-scripts")
 
@@ -21,12 +21,14 @@
 (define (shell-quote s)
   (string-append "'" (regexp-substitute/global #f "'" s 'pre "'\\''" 'post) "'"))
 
-;; Run PROGRAM with ARGS (and STDIN text); return (status stdout stderr).
-(define* (run program args #:optional (stdin ""))
+;; Run PROGRAM with ARGS (and STDIN text), in the folder CWD if given;
+;; return (status stdout stderr).
+(define* (run program args #:optional (stdin "") #:key cwd)
   (let ((in (write-file "stdin" stdin))
         (out (string-append tmp "/stdout")) (err (string-append tmp "/stderr")))
     (let ((status (system (string-join
-                           (append (map shell-quote (cons program args))
+                           (append (if cwd (list "cd" (shell-quote cwd) "&&") '())
+                                   (map shell-quote (cons program args))
                                    (list "<" (shell-quote in) ">" (shell-quote out)
                                          "2>" (shell-quote err)))
                            " "))))
@@ -114,6 +116,103 @@ b
     (shape-equal? (sphere 1) (read-scheme-shape (open-input-string "(sphere 1)") "<string>"))))
 
 ;;; ------------------------------------------------------------------
+(define* (script text #:key (file "t.scm") (trusted? #f))
+  (read-scheme-script (open-input-string text) #:file file #:trusted? trusted?))
+
+(define (script-message text . opts)
+  ;; The mpr-error message of evaluating TEXT, or #f if it succeeds.
+  (with-exception-handler (lambda (e) (and (mpr-error? e) (mpr-error-message e)))
+    (lambda () (apply script text opts) #f) #:unwind? #t))
+
+(test-group "libfive's reader and Studio's settings"
+  (test-assert "[x y z] is a vec3 in scripts"
+    (equal? (vec3 1 2 3) (car (script-values (script "[1 2 3] (sphere 1)")))))
+  (test-assert "[x y] is a vec2, with expressions"
+    (equal? (vec2 1 5) (cadr (script-values (script "(define a 2) [1 (+ a 3)] (sphere 1)")))))
+  (test-equal "{a + b} is infix" 7 (car (script-values (script "{3 + 4} (sphere 1)"))))
+  (test-assert "#[x y z] still works"
+    (shape-equal? (sphere 1 #[0 1 0]) (script-shape (script "(sphere 1 #[0 1 0])"))))
+  (if (free-variables-supported?)
+      (test-assert "#0.2 is a free variable" (var? (car (script-values (script "#0.2 (sphere 1)")))))
+      (test-equal "#0.2 is its value while libmpr has no free variables" '(0.2 -3)
+        (list-head (script-values (script "#0.2 #-3 (sphere 1)")) 2)))
+  (test-assert "#N in a shape"
+    (shape-equal? (sphere 0.5) (script-shape (script "(sphere #0.5)"))))
+  (test-assert "Studio's [x y z] in a shape"
+    (shape-equal? (box #[-1 -1 -1] #[1 1 0]) (script-shape (script "(box [-1 -1 -1] [1 1 0])"))))
+  (test-assert "outside scripts [...] is a list again"
+    (equal? '(1 2) (read (open-input-string "[1 2]"))))
+  (test-assert "outside scripts #2(...) is an array again"
+    (array? (read (open-input-string "#2((1 2) (3 4))"))))
+  ;; Every top-level shape is drawn.
+  (let ((s (script "(circle 1) (define r 2) (sphere 0.5) 42 (values (circle 3) \"x\")")))
+    (test-equal "every top-level shape" 3 (length (script-shapes s)))
+    (test-assert "script-shape is their union"
+      (shape-equal? (script-shape s) (min (min (circle 1) (sphere 0.5)) (circle 3)))))
+  (test-assert "a number alone is a constant shape" (shape-equal? (number->shape 3) (script-shape (script "3"))))
+  (test-assert "no shape: an error at the last form"
+    (string-prefix? "t.scm:2:1: no shape" (script-message "(define a 1)\n\"text\"")))
+  ;; Settings.
+  (let ((s (script "(sphere 1)\n(set-quality! 8)\n(set-resolution! 10)\n(set-bounds! [-10 -10 -5] [10 10 5])")))
+    (test-equal "set-bounds!" '((-10. . 10.) (-10. . 10.) (-5. . 5.)) (script-bounds s))
+    (test-equal "set-resolution!" 10 (script-resolution s))
+    (test-equal "set-quality!" 8 (script-quality s))
+    (test-equal "the size follows resolution and bounds" '(200 200 100) (script-size s))
+    (test-equal "a Studio script of a 3D shape is drawn in 3D" '3d (script-view s))
+    (test-assert "the header carries the settings"
+      (every (lambda (l) (string-contains (script-header s) l))
+             '("# mpr-script shapes 1\n" "# mpr-script bounds -10.0 10.0 -10.0 10.0 -5.0 5.0\n"
+               "# mpr-script resolution 10\n" "# mpr-script quality 8\n"
+               "# mpr-script size 200 200 100\n" "# mpr-script view 3d\n"))))
+  (test-equal "a huge size is scaled down to 4096" '(4096 2048 2048)
+    (script-size (script "(set-resolution! 1000) (set-bounds! [0 0 0] [8 4 4]) (sphere 1)")))
+  (test-equal "a flat Studio shape is drawn in 2D" '2d
+    (script-view (script "(circle 1)" #:file "flat.io")))
+  (test-equal "a plain .scm script leaves the view to the renderer" #f
+    (script-view (script "(sphere 1)")))
+  (test-assert "bad bounds: FILE:LINE:COL"
+    (string-prefix? "t.scm:2:1: " (script-message "(sphere 1)\n(set-bounds! [1 0 0] [0 1 1])")))
+  (test-assert "bad quality" (script-message "(sphere 1) (set-quality! 12)"))
+  (test-assert "load-scheme-shape is in (mpr stdlib)"
+    (module-variable (resolve-interface '(mpr stdlib)) 'load-scheme-shape)))
+
+(test-group "sandbox"
+  (define (says? text what . opts)
+    (let ((m (apply script-message text opts)))
+      (and m (string-contains m what))))
+  (test-assert "(system ...) is refused" (says? "(system \"true\") (sphere 1)" "system"))
+  (test-assert "files cannot be written" (says? "(save-shape (sphere 1) \"x.vm\")" "save-shape"))
+  (test-assert "ports cannot be opened" (says? "(open-output-file \"x\")" "open-output-file"))
+  (test-assert "no module system" (says? "(use-modules (ice-9 ftw))" "use-modules"))
+  (test-assert "no @" (says? "((@ (guile) system) \"true\")" "@"))
+  (test-assert "no eval" (says? "(eval '(system \"true\") (interaction-environment))" "eval"))
+  (test-assert "no global set!" (says? "(set! sphere 1)" "set!"))
+  (test-assert "rendering is not for scripts" (says? "(render-2d (circle 1))" "render-2d"))
+  (test-assert "trusted scripts have all of Guile"
+    (shape-equal? (sphere 1) (script-shape (script "(if (number? (getpid)) (sphere 1))" #:trusted? #t))))
+  (test-assert "an endless loop stops at the time limit, with the loop's position"
+    (let ((m (parameterize ((script-time-limit 0.5))
+               (script-message "(sphere 1)\n(let lp ((i 0)) (lp i))"))))
+      (and m (string-prefix? "t.scm:2:1: " m) (string-contains m "time limit"))))
+  (test-assert "deep recursion stops at the stack limit"
+    (let ((m (script-message "(define (f n) (+ 1 (f (- n 1))))\n(f 100000000)")))
+      (and m (string-prefix? "t.scm:2:1: " m) (string-contains m "stack overflow"))))
+  (test-assert "allocation stops at the allocation limit"
+    (let ((m (parameterize ((script-allocation-limit 20000000))
+               (script-message "(let lp ((l '())) (lp (cons 1 l)))"))))
+      (and m (string-contains m "allocated more"))))
+  (test-assert "a script that prints still gives its shape"
+    (let* ((out (open-output-string))
+           (s (parameterize ((current-output-port out))
+                (script-shape (script "(begin (display \"junk\") (sphere 0.5))")))))
+      (and (shape-equal? s (sphere 0.5)) (string=? "junk" (get-output-string out)))))
+  (test-assert "a big lambda-shape stays in the sandbox"
+    (says? (string-append "(lambda-shape (x y z) (let* ("
+                          (string-concatenate (map (lambda (i) (format #f "(v~a (+ x ~a)) " i i)) (iota 70)))
+                          "(w (begin (system \"true\") x))) w))")
+           "system")))
+
+;;; ------------------------------------------------------------------
 (if (not (and to-vm (file-exists? to-vm)))
     (tap-skip "mpr-scm-to-vm" "MPR_SCM_TO_VM is not set (run through pre-inst-env)")
     (test-group "mpr-scm-to-vm"
@@ -142,6 +241,45 @@ b
       (let ((r (run to-vm (list (string-append tmp "/none.scm")))))
         (test-equal "missing file: exit status 1" 1 (car r))
         (test-assert "missing file: named" (string-prefix? (string-append tmp "/none.scm") (caddr r))))
+      (let* ((studio (write-file "studio.io" "(set-bounds! [-2 -2 -2] [2 2 2])\n(set-resolution! 20)\n(sphere 1)\n(box [0 0 0] [1 1 1])\n"))
+             (r (run to-vm (list studio))))
+        (test-equal "a Studio script: exit 0" 0 (car r))
+        (test-assert "a Studio script: its settings as # mpr-script lines"
+          (and (string-contains (cadr r) "# mpr-script shapes 2\n")
+               (string-contains (cadr r) "# mpr-script bounds -2.0 2.0 -2.0 2.0 -2.0 2.0\n")
+               (string-contains (cadr r) "# mpr-script size 80 80 80\n")
+               (string-contains (cadr r) "# mpr-script view 3d\n")))
+        (test-assert "a Studio script: the union of its shapes"
+          (shape-equal? (string->shape (cadr r) 'vm) (min (sphere 1) (box #[0 0 0] #[1 1 1])))))
+      (let* ((printing (write-file "print.scm" "(begin (display \"junk\") (sphere 0.5))\n"))
+             (r (run to-vm (list printing))))
+        (test-equal "a printing script: exit 0" 0 (car r))
+        (test-assert "a printing script: the model on stdout is intact"
+          (shape-equal? (sphere 0.5) (string->shape (cadr r) 'vm)))
+        (test-equal "a printing script: what it prints goes to stderr" "junk" (caddr r)))
+      (let* ((out (string-append tmp "/model.vm"))
+             (r (run to-vm (list "-o" out good))))
+        (test-equal "--output: exit 0" 0 (car r))
+        (test-equal "--output: nothing on stdout" "" (cadr r))
+        (test-assert "--output: the model in the file"
+          (shape-equal? expected (load-shape out)))
+        (delete-file out))
+      (let ((r (run to-vm (list (write-file "system.scm" "(system \"echo pwned\")\n(sphere 1)\n")))))
+        (test-equal "(system ...): exit 1" 1 (car r))
+        (test-assert "(system ...): refused, not run"
+          (and (string-contains (caddr r) "system.scm:1:1: ") (not (string-contains (cadr r) "pwned")))))
+      (let ((r (run to-vm (list "--trusted" (write-file "trusted.scm" "(getpid)\n(sphere 1)\n")))))
+        (test-equal "--trusted: all of Guile" 0 (car r)))
+      (let ((r (run to-vm (list "--time-limit" "1" (write-file "loop.scm" "(sphere 1)\n(let loop () (loop))\n")))))
+        (test-equal "an endless loop: exit 1" 1 (car r))
+        (test-assert "an endless loop: a clear message"
+          (and (string-contains (caddr r) "loop.scm:2:1: ") (string-contains (caddr r) "time limit"))))
+      (let ((r (run to-vm (list (write-file "deep.scm" "(define (f n) (+ 1 (f (- n 1))))\n(f 1000000000)\n")))))
+        (test-equal "deep recursion: exit 1" 1 (car r))
+        (test-assert "deep recursion: a clear message"
+          (and (string-contains (caddr r) "deep.scm:2:1: ") (string-contains (caddr r) "stack overflow"))))
+      (test-equal "a bad option: status 2" 2 (car (run to-vm (list "--frobnicate" good))))
+      (test-equal "a bad limit: status 2" 2 (car (run to-vm (list "--time-limit" "soon" good))))
       (test-equal "no argument: usage, status 2" 2 (car (run to-vm '())))
       (test-equal "--help: status 0" 0 (car (run to-vm '("--help"))))
       (let ((models (getenv "MPR_MODELS")))
@@ -168,12 +306,32 @@ b
                        (call-with-port (open-file png "rb") (lambda (p) (get-bytevector-n p 4))))))
         (test-assert "show draws half blocks" (string-contains (cadr r) "\u2588")))
       (let ((r (run repl (list good) "(display (shape? ball))\n")))
-        (test-assert "files given are loaded first" (string-contains (cadr r) "#t")))))
+        (test-assert "files given are loaded first" (string-contains (cadr r) "#t")))
+      (let ((r (run repl (list "good.scm") "(display (shape? ball))\n" #:cwd tmp)))
+        (test-assert "a relative file is found in the current folder"
+          (and (string-contains (cadr r) "#t") (string=? "" (caddr r)))))
+      (let ((r (run repl (list (write-file "repl.io" "(set-bounds! [-3 -3 -3] [3 3 3])\n(define b [1 2 3])\n(sphere 1)\n"))
+                    "(display (list (vec3? b) (length (script-shapes script))))\n")))
+        (test-assert "a Studio script: libfive's reader, definitions and the script record"
+          (string-contains (cadr r) "(#t 1)")))))
+
+(test-group "the REPL's banner"
+  (define example (read (open-input-string repl-example)))
+  (test-assert "the banner shows the example" (string-contains (repl-banner) repl-example))
+  (let* ((shape (eval (cadr example) (resolve-interface '(mpr stdlib))))
+         (img (render-2d shape #:size 64)))
+    (define (row-empty? y) (every (lambda (x) (zero? (image-ref img x y))) (iota 64)))
+    (define (column-empty? x) (every (lambda (y) (zero? (image-ref img x y))) (iota 64)))
+    (test-assert "the example's shape is drawn" (> (image-coverage img) 0.05))
+    (test-assert "the example's shape is not clipped by the default bounds"
+      (and (row-empty? 0) (row-empty? 63) (column-empty? 0) (column-empty? 63)))))
 
 (for-each (lambda (f) (when (file-exists? f) (delete-file f)))
           (map (lambda (n) (string-append tmp "/" n))
                '("good.scm" "runtime.scm" "read.scm" "notshape.scm" "unbound.scm" "syntax.scm"
-                 "bigbad.scm" "biggood.scm" "empty.scm" "stdin" "stdout" "stderr" "repl.png")))
+                 "bigbad.scm" "biggood.scm" "empty.scm" "stdin" "stdout" "stderr" "repl.png"
+                 "studio.io" "print.scm" "system.scm" "trusted.scm" "loop.scm" "deep.scm"
+                 "repl.io")))
 (rmdir tmp)
 
 (test-end "guile-scripts")

@@ -2,7 +2,7 @@
 ;;; transform has the right sign at known inside and outside points; CSG
 ;;; identities hold; transforms move known points; vectors; docstrings.
 
-(use-modules (srfi srfi-64) (srfi srfi-1) (ice-9 match)
+(use-modules (srfi srfi-64) (srfi srfi-1) (ice-9 match) (ice-9 documentation)
              (oop goops)
              (mpr stdlib) (mpr script) (mpr repl))
 
@@ -333,7 +333,7 @@
         (let ((v (and (variable-bound? var) (variable-ref var))))
           (when (and (procedure? v) (not (is-a? v <generic>)))
             (test-assert (format #f "~a ~a has a docstring" name sym)
-              (let ((doc (procedure-documentation v)))
+              (let ((doc (object-documentation v)))
                 (and (string? doc) (> (string-length doc) 10)))))))
       (resolve-interface name)))
    '((mpr kernel) (mpr vec) (mpr csg) (mpr transforms) (mpr shapes) (mpr text)

@@ -3,6 +3,7 @@
 ;;;     (show (sphere 0.8))             ; a shaded preview in the terminal
 ;;;     (show (circle 0.5))             ; 2D shapes show as a filled mask
 ;;;     (show (text "Hi") "hi.png")     ; or write a PNG instead
+;;;     (set-bounds! [-2 -2 -2] [2 2 2]) ; Studio's bounds, for every show after
 ;;;
 ;;; Terminal previews draw two pixels per character cell with the Unicode
 ;;; half blocks (U+2580 and friends) and 256-colour grays, sized to the
@@ -16,7 +17,34 @@
   #:use-module (ice-9 rdelim)
   #:use-module (rnrs bytevectors)
   #:use-module (mpr kernel)
-  #:export (show image->terminal terminal-size))
+  #:use-module (mpr script)
+  #:export (show image->terminal terminal-size
+            repl-banner repl-example repl-load))
+
+(define repl-example
+  ;; The example the banner suggests; tests render it.
+  "(show (text \"Hi\" #[-0.45 -0.5]) \"hi.png\")")
+
+(define (repl-banner)
+  "The lines mpr-repl greets an interactive session with."
+  (format #f "libmpr ~a: (mpr stdlib) and (mpr repl) are loaded.\n\
+Try (show (sphere 0.8)) or ~a.\n\n" (mpr-library-version) repl-example))
+
+(define (repl-load file)
+  "Load the file FILE into the current module, as mpr-repl does with the
+files it is given: a script (.scm, or libfive Studio's .io) is evaluated as
+a trusted script (libfive's reader, Studio's settings; its definitions stay)
+and its script record is bound to `script'; other files are loaded with
+load.  A relative FILE is relative to the current directory."
+  (let ((path (if (absolute-file-name? file) file (string-append (getcwd) "/" file))))
+    (if (or (string-suffix-ci? ".scm" file) (string-suffix-ci? ".io" file))
+        (let* ((s (load-scheme-script path #:trusted? #t #:module (current-module)
+                                      #:settings (current-script-settings)))
+               (n (length (script-shapes s))))
+          (module-define! (current-module) 'script s)
+          (format #t ";; ~a: ~a shape~a; (show (script-shape script)) draws ~a~%"
+                  file n (if (= n 1) "" "s") (if (= n 1) "it" "their union")))
+        (primitive-load path))))
 
 (define (env-number name)
   (let ((v (getenv name)))
@@ -93,9 +121,11 @@ With COLOR #f, only the glyphs are used (each pixel on or off)."
   "Show SHAPE: in the terminal, or written to the PNG FILE when given.
 MODE is 2d (the z = 0 slice), 3d (shaded), or auto (2d when SHAPE does not
 depend on z).  SIZE is the image size in pixels (default: fit the terminal,
-or 512 for a file); BOUNDS as for render-2d, default [-1, 1] on each axis.
-COLOR #f draws the terminal preview without colours."
+or 512 for a file); BOUNDS as for render-2d, default the bounds of the last
+set-bounds! (at the prompt or in a loaded script), else [-1, 1] on each
+axis.  COLOR #f draws the terminal preview without colours."
   (let* ((shape (ensure-shape shape "show"))
+         (bounds (or bounds (settings-bounds (current-script-settings))))
          (mode (if (eq? mode 'auto) (if (flat? shape) '2d '3d) mode))
          (size (or size
                    (if file
