@@ -3,7 +3,7 @@
 ;;; Two plates joined with a round fillet, two triangular ribs, counterbored
 ;;; holes in the base and slotted holes in the wall; every edge is rounded.
 ;;; Render it with
-;;;     mpr-render examples/bracket.scm -o bracket.png     (or)
+;;;     mpr-render -3 examples/bracket.scm -o bracket.png  (or)
 ;;;     (show (load-shape "examples/bracket.scm"))          in mpr-repl
 ;;; The last expression turns the part (z up) into a three-quarter view for
 ;;; a camera looking down -z.

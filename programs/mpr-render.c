@@ -9,8 +9,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/types.h>
 #include <sys/wait.h>
 #include <time.h>
+#include <unistd.h>
 
 #ifndef MPR_LIBEXECDIR
 #define MPR_LIBEXECDIR "/usr/local/libexec"
@@ -21,7 +23,8 @@ static const char *prog = "mpr-render";
 static void usage(FILE *f) {
     fprintf(f,
 "Usage: %s [OPTIONS] MODEL\n"
-"Render an implicit surface model (.sexp, .vm, .frep, .scm, or - for stdin) to PNG.\n"
+"Render an implicit surface model (.sexp, .vm, .frep, a Scheme script .scm or\n"
+"libfive Studio .io, or - for stdin) to PNG.\n"
 "\n"
 "  -s, --size N|WxH|WxHxD   image size (default 512; 3D depth defaults to the width)\n"
 "  -2, --2d                 render a 2D slice at z = mid-bounds (default)\n"
@@ -37,9 +40,17 @@ static void usage(FILE *f) {
 "  -r, --repeat N           render N times and print min/median/max ms\n"
 "  -S, --stats              print tile counts, tape lengths and work per pixel\n"
 "      --brute              every sample runs the whole tape (the reference)\n"
-"  -f, --format FMT         sexp | vm | frep: override the format guess\n"
+"  -f, --format FMT         sexp | vm | frep | scm: override the format guess\n"
+"      --trusted            run a Scheme script with all of Guile, no sandbox\n"
+"      --time-limit S       seconds a sandboxed script may run (default 30)\n"
 "  -h, --help               this text\n"
 "  -V, --version            print the version\n"
+"\n"
+"Scheme scripts run sandboxed (no files, no processes, limited time and\n"
+"memory); what they print goes to standard error.  Their settings (libfive\n"
+"Studio's set-bounds!, set-resolution!) give the default bounds and size,\n"
+"a Studio script of a 3D shape renders in 3D, and a script with several\n"
+"top-level shapes renders their union.\n"
 "\n"
 "Exit status: 0 success, 1 bad input or render failure, 2 bad usage.\n", prog);
 }
@@ -92,56 +103,165 @@ static int ends_with(const char *s, const char *suf) {
     return n >= m && strcmp(s + n - m, suf) == 0;
 }
 
-/* Runs the Guile evaluator on a .scm script and parses its SSA output. */
-static mpr_status load_scm(const char *path, mpr_tree **out) {
+/* What a Scheme script's '# mpr-script' header lines say (see
+ * guile/mpr-scm-to-vm.in): defaults for the view that options override. */
+typedef struct script_info {
+    int shapes;                 /* top-level shapes drawn (their union) */
+    int has_bounds;
+    double bounds[6];           /* X0 X1 Y0 Y1 Z0 Z1 */
+    int has_size;
+    uint32_t size[3];
+    int view;                   /* 0: no preference; 2 or 3 */
+} script_info;
+
+typedef struct script_opts {
+    int trusted;
+    const char *time_limit;     /* NULL: the evaluator's default */
+} script_opts;
+
+static void parse_script_header(const char *buf, size_t n, script_info *info) {
+    static const char tag[] = "# mpr-script ";
+    const char *p = buf, *end = buf + n;
+    while (p < end) {
+        const char *eol = memchr(p, '\n', (size_t)(end - p));
+        size_t len = eol ? (size_t)(eol - p) : (size_t)(end - p);
+        if (len > sizeof tag - 1 && len < 256 && !memcmp(p, tag, sizeof tag - 1)) {
+            char line[256];
+            memcpy(line, p + sizeof tag - 1, len - (sizeof tag - 1));
+            line[len - (sizeof tag - 1)] = 0;
+            double *b = info->bounds;
+            unsigned w, h, d;
+            char v[8];
+            if (sscanf(line, "shapes %d", &info->shapes) == 1) {
+            } else if (sscanf(line, "bounds %lf %lf %lf %lf %lf %lf",
+                              &b[0], &b[1], &b[2], &b[3], &b[4], &b[5]) == 6) {
+                info->has_bounds = b[0] < b[1] && b[2] < b[3] && b[4] < b[5];
+            } else if (sscanf(line, "size %u %u %u", &w, &h, &d) == 3) {
+                if (w && h && d && w <= 65536 && h <= 65536 && d <= 65536) {
+                    info->size[0] = w; info->size[1] = h; info->size[2] = d;
+                    info->has_size = 1;
+                }
+            } else if (sscanf(line, "view %7s", v) == 1) {
+                info->view = !strcmp(v, "3d") ? 3 : !strcmp(v, "2d") ? 2 : 0;
+            }
+        }
+        if (!eol) break;
+        p = eol + 1;
+    }
+}
+
+static char *read_all(FILE *f, size_t *n) {
+    size_t cap = 1 << 16;
+    char *buf = malloc(cap);
+    size_t got;
+    *n = 0;
+    while (buf && (got = fread(buf + *n, 1, cap - *n, f)) > 0) {
+        *n += got;
+        if (*n == cap) {
+            char *nb = realloc(buf, cap * 2);
+            if (!nb) { free(buf); return NULL; }
+            buf = nb; cap *= 2;
+        }
+    }
+    return buf;
+}
+
+static int make_temp(char *path, size_t size, const char *suffix) {
+    const char *dir = getenv("TMPDIR");
+    if (!dir || !*dir) dir = "/tmp";
+    snprintf(path, size, "%s/mpr-render-XXXXXX%s", dir, suffix);
+    return mkstemps(path, (int)strlen(suffix));
+}
+
+/* Runs the Scheme evaluator (mpr-scm-to-vm) on a script and parses the SSA
+ * it writes to a temporary file: the model never shares a stream with what
+ * the script prints, which goes to our standard error. */
+static mpr_status load_scm(const char *path, const script_opts *so, mpr_tree **out,
+                           script_info *info) {
     *out = NULL;
     const char *tool = getenv("MPR_SCM_TO_VM");
-    char deftool[4096];
+    char deftool[4096], tmp[4096], stdin_copy[4096] = "";
     if (!tool || !*tool) {
         snprintf(deftool, sizeof deftool, "%s/mpr/mpr-scm-to-vm", MPR_LIBEXECDIR);
         tool = deftool;
     }
-    /* Quote the path for the shell. */
-    size_t len = strlen(tool) + 4 * strlen(path) + 16;
-    char *cmd = malloc(len);
-    if (!cmd) return MPR_ERR_NOMEM;
-    char *w = cmd;
-    w += sprintf(w, "'%s' '", tool);
-    for (const char *p = path; *p; p++) {
-        if (*p == '\'') { strcpy(w, "'\\''"); w += 4; }
-        else *w++ = *p;
+    if (!strcmp(path, "-")) {           /* the evaluator reads files: copy stdin */
+        int fd = make_temp(stdin_copy, sizeof stdin_copy, ".scm");
+        FILE *f = fd < 0 ? NULL : fdopen(fd, "w");
+        size_t n = 0;
+        char *text = f ? read_all(stdin, &n) : NULL;
+        if (!f || !text || fwrite(text, 1, n, f) != n || fclose(f) != 0) {
+            fprintf(stderr, "%s: -: cannot copy the script to %s: %s\n", prog,
+                    fd < 0 ? "a temporary file" : stdin_copy, strerror(errno));
+            free(text);
+            if (fd >= 0) unlink(stdin_copy);
+            return MPR_ERR_IO;
+        }
+        free(text);
     }
-    strcpy(w, "'");
-    FILE *f = popen(cmd, "r");
-    free(cmd);
-    if (!f) {
-        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator %s\n", prog, path, tool);
+    int fd = make_temp(tmp, sizeof tmp, ".vm");
+    if (fd < 0) {
+        fprintf(stderr, "%s: %s: cannot create a temporary file: %s\n", prog, path, strerror(errno));
+        if (*stdin_copy) unlink(stdin_copy);
         return MPR_ERR_IO;
     }
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    size_t got;
-    while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
-        n += got;
-        if (n == cap) {
-            char *nb = realloc(buf, cap * 2);
-            if (!nb) { free(buf); buf = NULL; break; }
-            buf = nb; cap *= 2;
-        }
+    close(fd);
+    const char *argv[10];
+    int argc = 0;
+    argv[argc++] = tool;
+    if (so->trusted) argv[argc++] = "--trusted";
+    if (so->time_limit) { argv[argc++] = "--time-limit"; argv[argc++] = so->time_limit; }
+    argv[argc++] = "--output";
+    argv[argc++] = tmp;
+    argv[argc++] = "--";
+    argv[argc++] = *stdin_copy ? stdin_copy : path;
+    argv[argc] = NULL;
+    fflush(stdout);
+    fflush(stderr);
+    pid_t pid = fork();
+    if (pid == 0) {
+        dup2(STDERR_FILENO, STDOUT_FILENO);
+        execvp(tool, (char *const *)argv);
+        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator %s: %s\n", prog, path, tool,
+                strerror(errno));
+        _exit(127);
     }
-    int rc = pclose(f);
-    if (!buf) return MPR_ERR_NOMEM;
-    if (rc == -1 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
-        free(buf);
-        if (WIFEXITED(rc) && WEXITSTATUS(rc) == 127)
+    int rc = -1;
+    if (pid < 0)
+        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator: %s\n", prog, path, strerror(errno));
+    else
+        while (waitpid(pid, &rc, 0) < 0 && errno == EINTR) {}
+    if (*stdin_copy) unlink(stdin_copy);
+    if (pid < 0 || rc == -1 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
+        unlink(tmp);
+        if (pid > 0 && WIFEXITED(rc) && WEXITSTATUS(rc) == 127)
             fprintf(stderr, "%s: %s: the Scheme evaluator %s was not found: build with "
                     "--with-guile (guile-3.0-dev) or set MPR_SCM_TO_VM\n", prog, path, tool);
+        else if (pid > 0 && WIFSIGNALED(rc))
+            fprintf(stderr, "%s: %s: the Scheme evaluator was killed by signal %d\n", prog, path,
+                    WTERMSIG(rc));
         return MPR_ERR_PARSE;   /* the evaluator printed FILE:LINE:COL already */
     }
+    FILE *f = fopen(tmp, "rb");
+    size_t n = 0;
+    char *buf = f ? read_all(f, &n) : NULL;
+    int read_failed = !f || !buf || ferror(f);
+    if (f) fclose(f);
+    unlink(tmp);
+    if (read_failed) {
+        free(buf);
+        fprintf(stderr, "%s: %s: cannot read the evaluator's output\n", prog, path);
+        return buf ? MPR_ERR_IO : MPR_ERR_NOMEM;
+    }
+    parse_script_header(buf, n, info);
     mpr_status st = mpr_tree_parse(buf, n, MPR_FORMAT_VM, 0, out);
     if (st != MPR_OK) fprintf(stderr, "%s: %s: evaluator output: %s\n", prog, path, mpr_errmsg());
     free(buf);
     return st;
+}
+
+static int is_script(const char *path) {
+    return ends_with(path, ".scm") || ends_with(path, ".io");
 }
 
 static void print_stats(const mpr_stats *s, uint32_t w, uint32_t h) {
@@ -165,7 +285,7 @@ static void print_stats(const mpr_stats *s, uint32_t w, uint32_t h) {
 }
 
 int main(int argc, char **argv) {
-    enum { OPT_BRUTE = 1000 };
+    enum { OPT_BRUTE = 1000, OPT_TRUSTED, OPT_TIME_LIMIT };
     static const struct option longopts[] = {
         {"size", required_argument, 0, 's'},   {"2d", no_argument, 0, '2'},
         {"3d", no_argument, 0, '3'},           {"mode", required_argument, 0, 'm'},
@@ -175,9 +295,12 @@ int main(int argc, char **argv) {
         {"output", required_argument, 0, 'o'}, {"repeat", required_argument, 0, 'r'},
         {"stats", no_argument, 0, 'S'},        {"brute", no_argument, 0, OPT_BRUTE},
         {"format", required_argument, 0, 'f'}, {"help", no_argument, 0, 'h'},
-        {"version", no_argument, 0, 'V'},      {0, 0, 0, 0}};
+        {"version", no_argument, 0, 'V'},      {"trusted", no_argument, 0, OPT_TRUSTED},
+        {"time-limit", required_argument, 0, OPT_TIME_LIMIT}, {0, 0, 0, 0}};
     uint32_t dims[3] = {512, 512, 512};
     int ndims = 1, is3d = 0, stats = 0, brute = 0, device = -1;
+    int size_given = 0, dim_given = 0, scm = 0;
+    script_opts so = {0, NULL};
     unsigned threads = 0, repeat = 0;
     const char *mode = NULL, *backend = "cpu", *output = NULL, *bounds = NULL;
     double persp = 0.0;
@@ -189,9 +312,10 @@ int main(int argc, char **argv) {
         switch (c) {
         case 's':
             if (parse_size(optarg, dims, &ndims) != 0) return bad_usage("bad --size '%s'", optarg);
+            size_given = 1;
             break;
-        case '2': is3d = 0; break;
-        case '3': is3d = 1; break;
+        case '2': is3d = 0; dim_given = 1; break;
+        case '3': is3d = 1; dim_given = 1; break;
         case 'm': mode = optarg; break;
         case 'b': bounds = optarg; break;
         case 'p':
@@ -228,8 +352,16 @@ int main(int argc, char **argv) {
             if (!strcmp(optarg, "sexp")) fmt = MPR_FORMAT_SEXP;
             else if (!strcmp(optarg, "vm")) fmt = MPR_FORMAT_VM;
             else if (!strcmp(optarg, "frep")) fmt = MPR_FORMAT_FREP;
-            else return bad_usage("bad --format '%s' (sexp, vm, frep)", optarg);
+            else if (!strcmp(optarg, "scm")) scm = 1;
+            else return bad_usage("bad --format '%s' (sexp, vm, frep, scm)", optarg);
             break;
+        case OPT_TRUSTED: so.trusted = 1; break;
+        case OPT_TIME_LIMIT: {
+            double v = strtod(optarg, &end);
+            if (*end || end == optarg || !(v > 0)) return bad_usage("bad --time-limit '%s'", optarg);
+            so.time_limit = optarg;
+            break;
+        }
         case 'h': usage(stdout); return 0;
         case 'V': printf("mpr-render (libmpr) %s\n", mpr_version()); return 0;
         default: fprintf(stderr, "Try '%s --help'.\n", prog); return 2;
@@ -238,45 +370,42 @@ int main(int argc, char **argv) {
     if (optind != argc - 1) return bad_usage("%s", optind >= argc ? "no MODEL given" : "more than one MODEL given");
     const char *model = argv[optind];
 
-    if (ndims == 1) dims[1] = dims[2] = dims[0];
-    else if (ndims == 2) dims[2] = dims[0];
-    if (!is3d && ndims == 3) return bad_usage("%s", "a WxHxD size needs --3d");
-    if (!mode) mode = is3d ? "shaded" : "mask";
-    if (!is3d && strcmp(mode, "mask")) return bad_usage("2D renders have only --mode mask, not '%s'", mode);
-    if (is3d && strcmp(mode, "depth") && strcmp(mode, "normals") && strcmp(mode, "shaded"))
-        return bad_usage("bad --mode '%s' for 3D (depth, normals, shaded)", mode);
-
-    mpr_view view;
-    mpr_view_init(&view, dims[0], dims[1], is3d ? dims[2] : 0);
+    /* The bounds given, checked before anything runs. */
+    double bvals[6];
+    int nbounds = 0;
     if (bounds) {
-        double b[6];
-        int n = 0;
         const char *p = bounds;
-        while (n < 6) {
+        while (nbounds < 6) {
             char *end;
-            b[n] = strtod(p, &end);
+            bvals[nbounds] = strtod(p, &end);
             if (end == p) break;
-            n++;
+            nbounds++;
             p = end;
             if (*p == ',') p++;
             else break;
         }
-        if (*p || (n != 4 && n != 6)) return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
-        for (int a = 0; a < n / 2; a++) {
-            if (!(b[2 * a] < b[2 * a + 1])) return bad_usage("--bounds '%s' must have lower < upper", bounds);
-            view.lower[a] = b[2 * a];
-            view.upper[a] = b[2 * a + 1];
-        }
+        if (*p || (nbounds != 4 && nbounds != 6))
+            return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
+        for (int a = 0; a < nbounds / 2; a++)
+            if (!(bvals[2 * a] < bvals[2 * a + 1]))
+                return bad_usage("--bounds '%s' must have lower < upper", bounds);
     }
-    if (persp != 0.0) mpr_view_perspective(&view, persp);
-    if (!output && !repeat && !stats) output = "out.png";
 
-    /* Load. */
+    /* Load.  A script's settings are defaults that the options override. */
     mpr_tree *tree = NULL;
     mpr_status st;
-    if (ends_with(model, ".scm")) {
-        st = load_scm(model, &tree);
+    script_info info = {0};
+    if (scm || (fmt == MPR_FORMAT_AUTO && is_script(model))) {
+        st = load_scm(model, &so, &tree, &info);
         if (st != MPR_OK) return 1;
+        if (info.shapes > 1)
+            fprintf(stderr, "%s: %s: %d top-level shapes, drawn as their union\n", prog, model,
+                    info.shapes);
+        if (!dim_given && info.view) is3d = info.view == 3;
+        if (!size_given && info.has_size) {
+            memcpy(dims, info.size, sizeof dims);
+            ndims = 3;
+        }
     } else {
         st = mpr_tree_load(model, fmt, MPR_FREP_AUTO, &tree);
         if (st != MPR_OK) {
@@ -284,6 +413,39 @@ int main(int argc, char **argv) {
             return 1;
         }
     }
+
+    if (ndims == 1) dims[1] = dims[2] = dims[0];
+    else if (ndims == 2) dims[2] = dims[0];
+    const char *usage_error = NULL, *usage_arg = "";
+    if (!is3d && ndims == 3 && size_given) usage_error = "a WxHxD size needs --3d";
+    if (!mode) mode = is3d ? "shaded" : "mask";
+    if (!is3d && strcmp(mode, "mask")) {
+        usage_error = "2D renders have only --mode mask, not '%s'";
+        usage_arg = mode;
+    }
+    if (is3d && strcmp(mode, "depth") && strcmp(mode, "normals") && strcmp(mode, "shaded")) {
+        usage_error = "bad --mode '%s' for 3D (depth, normals, shaded)";
+        usage_arg = mode;
+    }
+    if (usage_error) {
+        mpr_tree_unref(tree);
+        return usage_arg[0] ? bad_usage(usage_error, usage_arg) : bad_usage("%s", usage_error);
+    }
+
+    mpr_view view;
+    mpr_view_init(&view, dims[0], dims[1], is3d ? dims[2] : 0);
+    if (info.has_bounds)
+        for (int a = 0; a < 3; a++) {
+            view.lower[a] = info.bounds[2 * a];
+            view.upper[a] = info.bounds[2 * a + 1];
+        }
+    for (int a = 0; a < nbounds / 2; a++) {
+        view.lower[a] = bvals[2 * a];
+        view.upper[a] = bvals[2 * a + 1];
+    }
+    if (persp != 0.0) mpr_view_perspective(&view, persp);
+    if (!output && !repeat && !stats) output = "out.png";
+
     mpr_tape *tape = NULL;
     st = mpr_tape_compile(tree, &tape);
     mpr_tree_unref(tree);
@@ -292,8 +454,14 @@ int main(int argc, char **argv) {
         return 1;
     }
 
+    /* The backend's own thread count is the one asked for, so that what it
+     * reports (mpr_backend_device) is what renders. */
     mpr_backend *be = NULL;
-    if (mpr_backend_new(backend, device, &be) != MPR_OK) {
+    mpr_backend_options bopts;
+    mpr_backend_options_init(&bopts);
+    bopts.device = device;
+    bopts.threads = threads;
+    if (mpr_backend_new_with(backend, &bopts, &be) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         mpr_tape_free(tape);
         return 1;

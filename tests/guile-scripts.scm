@@ -315,6 +315,83 @@ b
         (test-assert "a Studio script: libfive's reader, definitions and the script record"
           (string-contains (cadr r) "(#t 1)")))))
 
+;;; ------------------------------------------------------------------
+(define render (search-path (parse-path (or (getenv "PATH") "")) "mpr-render"))
+
+(define (same-png? file img)
+  ;; FILE holds the PNG that image-write-png writes for IMG (same pixels:
+  ;; the same encoder writes the same bytes).
+  (let ((ref (string-append tmp "/ref.png")))
+    (image-write-png img ref)
+    (let ((same (and (file-exists? file)
+                     (equal? (call-with-input-file file get-bytevector-all #:binary #t)
+                             (call-with-input-file ref get-bytevector-all #:binary #t)))))
+      (delete-file ref)
+      same)))
+
+(if (not (and render to-vm (file-exists? to-vm)))
+    (tap-skip "mpr-render on scripts" "mpr-render or MPR_SCM_TO_VM not found (run through pre-inst-env)")
+    (test-group "mpr-render on scripts"
+      (define png (string-append tmp "/render.png"))
+      (define studio (write-file "render.io" "(sphere 1)\n(box [0 0 0] [1.5 1.5 1.5])\n(set-resolution! 24)\n(set-bounds! [-2 -2 -2] [2 2 2])\n"))
+      (define studio-shape (min (sphere 1) (box #[0 0 0] #[1.5 1.5 1.5])))
+      (let ((r (run render (list "-o" png studio))))
+        (test-equal "a .io file is a Scheme script" 0 (car r))
+        (test-assert "Studio's settings: 3D, bounds and size from the script"
+          (same-png? png (render-3d studio-shape #:size 96 #:bounds 2)))
+        (test-assert "the union is announced" (string-contains (caddr r) "2 top-level shapes, drawn as their union")))
+      (run render (list "-2" "-s" "40" "-b" "-1,1,-1,1" "-o" png studio))
+      (test-assert "options override the script's settings"
+        (same-png? png (render-2d studio-shape #:size 40 #:bounds 1 #:z 0)))
+      (let ((r (run render (list "-o" png (write-file "print.scm" "(begin (display \"junk\") (sphere 0.5))\n")))))
+        (test-equal "a printing script renders" 0 (car r))
+        (test-assert "a printing script renders its sphere"
+          (same-png? png (render-2d (sphere 0.5) #:size 512)))
+        (test-assert "what it prints goes to stderr" (string-contains (caddr r) "junk")))
+      (let ((r (run render (list "-f" "scm" "-o" png "-") "(circle 0.5)\n")))
+        (test-assert "--format scm reads a script from stdin"
+          (and (= 0 (car r)) (same-png? png (render-2d (circle 0.5) #:size 512)))))
+      (delete-file png)
+      (let ((r (run render (list "-o" png (write-file "system.scm" "(system \"echo pwned\")\n(sphere 1)\n")))))
+        (test-equal "(system ...) in a script: exit 1" 1 (car r))
+        (test-assert "(system ...) in a script: refused, no image"
+          (and (not (file-exists? png)) (not (string-contains (string-append (cadr r) (caddr r)) "pwned"))
+               (string-contains (caddr r) "system.scm:1:1: "))))
+      (let ((r (run render (list "--trusted" "-o" png (write-file "trusted.scm" "(getpid)\n(sphere 1)\n")))))
+        (test-equal "--trusted: all of Guile" 0 (car r)))
+      (let ((r (run render (list "--time-limit" "1" "-o" png (write-file "loop.scm" "(sphere 1)\n(let loop () (loop))\n")))))
+        (test-equal "an endless loop: exit 1" 1 (car r))
+        (test-assert "an endless loop: a clear message" (string-contains (caddr r) "time limit of 1 s")))
+      (test-equal "a bad --time-limit: status 2" 2 (car (run render (list "--time-limit" "-3" studio))))
+      (let ((r (run render (list "-t" "1" "-r" "1" "-o" png (write-file "one.scm" "(circle 0.5)\n")))))
+        (test-assert "the timing line names the threads asked for"
+          (string-contains (cadr r) "(CPU, 1 thread")))
+      (when (file-exists? png) (delete-file png))
+      ;; The command an example's header gives renders it as it is meant to
+      ;; be seen: in 3D when it is a solid.
+      (let ((examples (string-append (or (getenv "top_srcdir") ".") "/examples")))
+        (for-each
+         (lambda (name)
+           (let* ((file (string-append examples "/" name))
+                  (header (call-with-input-file file get-string-all))
+                  (m (string-match ";;;[ ]+mpr-render ([^\n]*) -o [^ \n]+" header)))
+             (when m
+               (let* ((args (append (string-tokenize (match:substring m 1)) (list "-o" png)))
+                      (args (map (lambda (a) (if (string-prefix? "examples/" a)
+                                                 (string-append examples "/" (substring a 9))
+                                                 a))
+                                 args))
+                      (shape (load-shape file))
+                      (r (run render args)))
+                 (test-assert (string-append name ": its header's mpr-render command draws it in "
+                                             (if (memq 'z (shape-variables shape)) "3D" "2D"))
+                   (and (= 0 (car r))
+                        (same-png? png (if (memq 'z (shape-variables shape))
+                                           (render-3d shape #:size 512)
+                                           (render-2d shape #:size 512)))))))))
+         '("bracket.scm" "hello-text.scm" "blobby.scm" "temple.scm"))
+        (when (file-exists? png) (delete-file png)))))
+
 (test-group "the REPL's banner"
   (define example (read (open-input-string repl-example)))
   (test-assert "the banner shows the example" (string-contains (repl-banner) repl-example))
@@ -331,7 +408,7 @@ b
                '("good.scm" "runtime.scm" "read.scm" "notshape.scm" "unbound.scm" "syntax.scm"
                  "bigbad.scm" "biggood.scm" "empty.scm" "stdin" "stdout" "stderr" "repl.png"
                  "studio.io" "print.scm" "system.scm" "trusted.scm" "loop.scm" "deep.scm"
-                 "repl.io")))
+                 "repl.io" "render.io" "one.scm")))
 (rmdir tmp)
 
 (test-end "guile-scripts")

@@ -268,13 +268,13 @@ and view of the script."
   ;; The message for a sandbox limit, or #f if EXN is not one.
   (match (cons (exception-kind exn) (exception-args exn))
     (('limit-exceeded _ "Time limit exceeded" . _)
-     (format #f "the script ran past its time limit of ~a s (give trusted scripts more with --time-limit, or --trusted)"
+     (format #f "the script ran past its time limit of ~a s (raise it with --time-limit, or run a trusted script with --trusted)"
              (script-time-limit)))
     (('limit-exceeded . _)
-     (format #f "the script allocated more than its limit of ~a bytes (--memory-limit, or --trusted)"
+     (format #f "the script allocated more than its limit of ~a bytes (run a trusted script with --trusted)"
              (script-allocation-limit)))
     (('mpr-script-stack-overflow . _)
-     (format #f "stack overflow: the script recursed deeper than its stack limit of ~a bytes (--stack-limit, or --trusted)"
+     (format #f "stack overflow: the script recursed deeper than its stack limit of ~a bytes (run a trusted script with --trusted)"
              (script-stack-limit)))
     (_ #f)))
 
