@@ -19,6 +19,7 @@ guile_test_files = \
 	tests/guile-text.scm \
 	tests/guile-models.scm \
 	tests/guile-scripts.scm \
+	tests/guile-libfive.scm \
 	tests/guile-render.scm
 
 guile_example_files = \
