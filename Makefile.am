@@ -39,8 +39,7 @@ AM_TESTS_ENVIRONMENT = \
 	top_srcdir='$(abs_top_srcdir)'; export top_srcdir; \
 	top_builddir='$(abs_top_builddir)'; export top_builddir;
 
-AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)' \
-	--with-guile-site-dir='$${prefix}/share/guile/site/3.0'
+AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)'
 
 include libmpr/local.mk
 include libmpr/formats/local.mk
@@ -52,6 +51,7 @@ include tests/accuracy.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk
+include doc/local.mk
 include bench/local.mk
 
 # `make example`: the README's first command renders this shape.

@@ -92,12 +92,25 @@ AS_IF([test "x$with_guile" != xno], [
 ])
 AS_IF([test "x$have_guile" = xyes], [
   AC_DEFINE([MPR_HAVE_GUILE], [1], [Guile bindings])
-  GUILE_SITE=`$PKG_CONFIG --variable=sitedir guile-3.0`
-  GUILE_SITE_CCACHE=`$PKG_CONFIG --variable=siteccachedir guile-3.0`
+  GUILE_EFFECTIVE_VERSION=`$GUILE -c '(display (effective-version))'`
+  GUILE_SYSTEM_SITE=`$PKG_CONFIG --variable=sitedir guile-3.0`
   GUILE_EXTENSION=`$PKG_CONFIG --variable=extensiondir guile-3.0`])
+AS_IF([test -z "$GUILE_EFFECTIVE_VERSION"], [GUILE_EFFECTIVE_VERSION=3.0])
+# The modules install under the prefix, as everything else does, in the
+# folders Guile's own prefix would use; the installed programs add them to
+# Guile's load path.  --with-guile-site-dir puts the sources (and, unless
+# --with-guile-site-ccache-dir says otherwise, the compiled .go files)
+# elsewhere, such as Guile's system folders.
 AC_ARG_WITH([guile-site-dir],
-  [AS_HELP_STRING([--with-guile-site-dir=DIR], [where Scheme modules go (default: Guile's, or under prefix for distcheck)])],
-  [GUILE_SITE="$withval"; GUILE_SITE_CCACHE="$withval"])
+  [AS_HELP_STRING([--with-guile-site-dir=DIR], [where Scheme modules go (default: DATADIR/guile/site/EFFECTIVE-VERSION, under the prefix)])],
+  [GUILE_SITE="$withval"; guile_site_given=yes],
+  [GUILE_SITE='${datadir}/guile/site/$(GUILE_EFFECTIVE_VERSION)'; guile_site_given=no])
+AC_ARG_WITH([guile-site-ccache-dir],
+  [AS_HELP_STRING([--with-guile-site-ccache-dir=DIR], [where compiled Scheme modules go (default: LIBDIR/guile/EFFECTIVE-VERSION/site-ccache, or the site dir when --with-guile-site-dir is given)])],
+  [GUILE_SITE_CCACHE="$withval"],
+  [AS_IF([test "x$guile_site_given" = xyes], [GUILE_SITE_CCACHE="$GUILE_SITE"],
+         [GUILE_SITE_CCACHE='${libdir}/guile/$(GUILE_EFFECTIVE_VERSION)/site-ccache'])])
+AC_SUBST([GUILE_EFFECTIVE_VERSION])
 AC_SUBST([GUILE_SITE])
 AC_SUBST([GUILE_SITE_CCACHE])
 AC_SUBST([GUILE_EXTENSION])
@@ -122,6 +135,16 @@ AS_IF([test -z "$MPR_MODELS" && test -d "$srcdir/../shared/models"],
       [MPR_MODELS=`cd "$srcdir/../shared/models" && pwd`])
 AC_SUBST([MPR_MODELS])
 
+# For the summary: the module folder with the variables expanded.
+guile_site_shown=
+AS_IF([test "x$have_guile" = xyes], [
+  mpr_save_prefix=$prefix; mpr_save_exec_prefix=$exec_prefix
+  test "x$prefix" = xNONE && prefix=$ac_default_prefix
+  test "x$exec_prefix" = xNONE && exec_prefix=$prefix
+  guile_site_shown=`echo "$GUILE_SITE" | sed 's|\$(GUILE_EFFECTIVE_VERSION)|'"$GUILE_EFFECTIVE_VERSION"'|'`
+  for mpr_i in 1 2 3 4; do eval guile_site_shown=\"$guile_site_shown\"; done
+  prefix=$mpr_save_prefix; exec_prefix=$mpr_save_exec_prefix])
+
 AC_CONFIG_FILES([Makefile mpr.pc])
 AC_OUTPUT
 
@@ -130,7 +153,7 @@ AC_MSG_NOTICE([
     CPU backend       yes (always)
     CUDA backend      $have_cuda ${NVCC}
     OpenCL backend    $have_opencl
-    Guile bindings    $have_guile
+    Guile bindings    $have_guile${guile_site_shown:+ (modules in $guile_site_shown)}
     MPFI reference    $have_mpfi (tests/test-accuracy)
     fuzzers           $enable_fuzzers
     prefix            $prefix

@@ -20,6 +20,7 @@ guile_test_files = \
 	tests/guile-models.scm \
 	tests/guile-scripts.scm \
 	tests/guile-libfive.scm \
+	tests/guile-docs.scm \
 	tests/guile-render.scm
 
 guile_example_files = \
@@ -29,6 +30,13 @@ guile_example_files = \
 	examples/temple.scm \
 	examples/render-examples.scm
 
+# `make check-install': install a fresh build into a temporary prefix as a
+# non-root user and run the installed programs (tests/check-install.sh).
+check-install:
+	$(SHELL) $(srcdir)/tests/check-install.sh
+.PHONY: check-install
+
+EXTRA_DIST += tests/check-install.sh
 EXTRA_DIST += $(guile_in_files) $(guile_test_files) $(guile_example_files) \
 	tests/srfi64-tap.scm doc/GUILE.md \
 	doc/img/bracket.png doc/img/hello-text.png doc/img/blobby.png \

@@ -451,11 +451,13 @@ returned as it is."
 ;;; libfive's macros for chains of operations and multiple values.
 
 (define-syntax-rule (values->list expr ...)
-  ;; All the values of every EXPR, in order, as one list.
+  "(values->list expr ...)
+All the values of every EXPR, in order, as one list (libfive's)."
   (append (call-with-values (lambda () expr) list) ...))
 
 (define-syntax-rule (values-from expr ...)
-  ;; All the values of every EXPR, returned as multiple values.
+  "(values-from expr ...)
+All the values of every EXPR, returned as multiple values (libfive's)."
   (apply values (values->list expr ...)))
 
 (define-syntax thread-steps
@@ -465,10 +467,11 @@ returned as it is."
     ((_ v f step ...) (thread-steps (f v) step ...))))
 
 (define-syntax-rule (sequence first step ...)
-  ;; (sequence S (f a ...) (g b ...)) is (g (f S a ...) b ...): each step
-  ;; gets the result of the one before as its first argument.  When S
-  ;; returns several values, each goes through the steps and sequence
-  ;; returns all the results as multiple values.
+  "(sequence shape (f a ...) (g b ...) ...)
+libfive's chain of operations: (g (f SHAPE a ...) b ...), each step getting
+the result of the one before as its first argument.  When SHAPE returns
+several values, each goes through the steps and sequence returns all the
+results as multiple values."
   (apply values (map (lambda (v) (thread-steps v step ...)) (values->list first))))
 
 ;;; ------------------------------------------------------------------
@@ -586,11 +589,11 @@ shapes built the same way have the same id while both are alive."
 ;;; Building shapes from Scheme code
 
 (define-syntax lambda-shape
-  ;; (lambda-shape (x y z) body ...) runs BODY once, with x, y and z bound to
-  ;; the coordinate shapes; (lambda-shape (x y) ...) binds only x and y, and
-  ;; (lambda-shape (x) ...) only x.  The value is a shape (a number becomes
-  ;; a constant shape).
   (syntax-rules ()
+    "(lambda-shape (x y z) body ...)
+Run BODY once, with x, y and z bound to the coordinate shapes, and return
+the shape it computes (a number becomes a constant shape).  (lambda-shape
+(x y) ...) binds only x and y, (lambda-shape (x) ...) only x."
     ((_ (a) body ...)
      (finish-lambda-shape ((lambda (a) body ...) (shape-x))))
     ((_ (a b) body ...)
@@ -605,13 +608,16 @@ shapes built the same way have the same id while both are alive."
   (ensure-shape v "lambda-shape"))
 
 (define-syntax-rule (define-shape (name . formals) body ...)
+  "(define-shape (name x y z) body ...)
+Define NAME as the shape (lambda-shape (x y z) body ...)."
   (define name (lambda-shape formals body ...)))
 
 (define-syntax remap-shape
-  ;; (remap-shape (SHAPE x y z) X* Y* Z*) or, as libfive also writes it,
-  ;; (remap-shape SHAPE (x y z) X* Y* Z*): SHAPE with its coordinates
-  ;; replaced by the expressions X*, Y*, Z* of x, y and z.
   (syntax-rules ()
+    "(remap-shape (shape x y z) x* y* z*)
+SHAPE with its coordinates replaced by the expressions X*, Y* and Z* of x,
+y and z: its value at p is SHAPE's at (x*(p), y*(p), z*(p)).  libfive's
+order, (remap-shape shape (x y z) x* y* z*), works too."
     ((_ (shape . formals) x* y* z*)
      (remap-shape shape formals x* y* z*))
     ((_ shape formals x* y* z*)
