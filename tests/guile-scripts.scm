@@ -313,7 +313,13 @@ b
       (let ((r (run repl (list (write-file "repl.io" "(set-bounds! [-3 -3 -3] [3 3 3])\n(define b [1 2 3])\n(sphere 1)\n"))
                     "(display (list (vec3? b) (length (script-shapes script))))\n")))
         (test-assert "a Studio script: libfive's reader, definitions and the script record"
-          (string-contains (cadr r) "(#t 1)")))))
+          (string-contains (cadr r) "(#t 1)")))
+      (let ((r (run repl '() "(show (circle 2.5) #:size 8 #:color #f)\n(set-bounds! (vec3 -3 -3 -3) (vec3 3 3 3))\n(show (circle 2.5) #:size 8 #:color #f)\n")))
+        (define lines (filter (lambda (l) (= 8 (string-length l))) (string-split (cadr r) #\newline)))
+        (test-assert "set-bounds! at the prompt sets show's bounds"
+          (and (= 8 (length lines))
+               (string=? (car lines) (make-string 8 #\x2588))           ; [-1, 1]: all inside
+               (string-prefix? " " (list-ref lines 4)))))))              ; [-3, 3]: corners outside
 
 ;;; ------------------------------------------------------------------
 (define render (search-path (parse-path (or (getenv "PATH") "")) "mpr-render"))
