@@ -19,6 +19,8 @@ guile_test_files = \
 	tests/guile-text.scm \
 	tests/guile-models.scm \
 	tests/guile-scripts.scm \
+	tests/guile-libfive.scm \
+	tests/guile-docs.scm \
 	tests/guile-render.scm
 
 guile_example_files = \
@@ -28,6 +30,13 @@ guile_example_files = \
 	examples/temple.scm \
 	examples/render-examples.scm
 
+# `make check-install': install a fresh build into a temporary prefix as a
+# non-root user and run the installed programs (tests/check-install.sh).
+check-install:
+	$(SHELL) $(srcdir)/tests/check-install.sh
+.PHONY: check-install
+
+EXTRA_DIST += tests/check-install.sh
 EXTRA_DIST += $(guile_in_files) $(guile_test_files) $(guile_example_files) \
 	tests/srfi64-tap.scm doc/GUILE.md \
 	doc/img/bracket.png doc/img/hello-text.png doc/img/blobby.png \
@@ -47,6 +56,7 @@ mpr_stdlib_scm = \
 	scm/mpr/transforms.scm \
 	scm/mpr/shapes.scm \
 	scm/mpr/text.scm \
+	scm/mpr/util.scm \
 	scm/mpr/stdlib.scm
 
 mprsitedir = $(GUILE_SITE)/mpr
@@ -115,9 +125,11 @@ scm/mpr/shapes.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
 	scm/mpr/transforms.go
 scm/mpr/text.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
 	scm/mpr/transforms.go scm/mpr/shapes.go
+scm/mpr/util.go: guile/mpr/kernel.go
+guile/mpr/script.go: guile/mpr/kernel.go scm/mpr/vec.go
 scm/mpr/stdlib.go: guile/mpr/kernel.go scm/mpr/vec.go scm/mpr/csg.go \
-	scm/mpr/transforms.go scm/mpr/shapes.go scm/mpr/text.go
-guile/mpr/script.go: scm/mpr/stdlib.go
+	scm/mpr/transforms.go scm/mpr/shapes.go scm/mpr/text.go scm/mpr/util.go \
+	guile/mpr/script.go
 guile/mpr/repl.go: scm/mpr/stdlib.go guile/mpr/script.go
 
 # Tests: SRFI-64 suites reported as TAP by tests/srfi64-tap.scm.
