@@ -57,6 +57,37 @@ MPR__HD MPR__R MPR__N(pt_mod)(MPR__R a, MPR__R b) {
     if (r != MPR__K(0.0) && ((r < MPR__K(0.0)) != (b < MPR__K(0.0)))) r += b;
     return r;
 }
+MPR__HD MPR__R MPR__N(pt_floor)(MPR__R a) { return floor(a); }
+MPR__HD MPR__R MPR__N(pt_ceil)(MPR__R a)  { return ceil(a); }
+/* Halfway cases away from zero, as C's round. */
+MPR__HD MPR__R MPR__N(pt_round)(MPR__R a) { return round(a); }
+/* Logic on numbers, 0 being false (fidget's and / or / not): not(a) is 1
+ * where a is 0 and 0 elsewhere (NaN included); and(a, b) is a where a is
+ * 0, else b; or(a, b) is a where a is not 0 (NaN included), else b. */
+MPR__HD MPR__R MPR__N(pt_lnot)(MPR__R a) { return a == MPR__K(0.0) ? MPR__K(1.0) : MPR__K(0.0); }
+MPR__HD MPR__R MPR__N(pt_land)(MPR__R a, MPR__R b) { return a == MPR__K(0.0) ? a : b; }
+MPR__HD MPR__R MPR__N(pt_lor)(MPR__R a, MPR__R b) { return a != MPR__K(0.0) ? a : b; }
+/* -1, 0 or 1 as a < b, a = b or a > b; 0 when either is NaN (libfive's
+ * COMPARE). */
+MPR__HD MPR__R MPR__N(pt_compare)(MPR__R a, MPR__R b) {
+    return a < b ? -MPR__K(1.0) : (a > b ? MPR__K(1.0) : MPR__K(0.0));
+}
+/* b where a is NaN, else a (libfive's NANFILL). */
+MPR__HD MPR__R MPR__N(pt_nanfill)(MPR__R a, MPR__R b) { return a != a ? b : a; }
+/* Is n an integer exponent that nth-root takes: not 0, |n| < 2^24? */
+MPR__HD int MPR__N(root_index)(MPR__R n) {
+    return n == floor(n) && fabs(n) < MPR__K(16777216.0) && n != MPR__K(0.0);
+}
+/* The real n-th root (libfive's NTH_ROOT, what (expt a 1/n) becomes):
+ * pow(a, 1/n) for a >= 0; for a < 0, -pow(-a, 1/n) when n is odd and NaN
+ * when it is even. NaN unless n is an integer index (root_index). */
+MPR__HD MPR__R MPR__N(pt_nth_root)(MPR__R a, MPR__R n) {
+    if (!MPR__N(root_index)(n)) return MPR__K(0.0) / MPR__K(0.0);
+    MPR__R e = MPR__K(1.0) / n;
+    if (a < MPR__K(0.0))
+        return fmod(n, MPR__K(2.0)) != MPR__K(0.0) ? -pow(-a, e) : MPR__K(0.0) / MPR__K(0.0);
+    return pow(a, e);
+}
 
 /* ---- directed rounding ------------------------------------------- */
 
@@ -376,6 +407,97 @@ MPR__HD MPR__IVT MPR__N(iv_mod)(MPR__IVT a, MPR__IVT b, int s) {
     return MPR__N(iv_make)(b.lo, MPR__K(0.0));
 }
 
+/* floor, ceil and round are monotone and exact on every float: no
+ * rounding step, and a full input stays full. */
+MPR__HD MPR__IVT MPR__N(iv_floor)(MPR__IVT a, int s) { (void)s; return MPR__N(iv_make)(floor(a.lo), floor(a.hi)); }
+MPR__HD MPR__IVT MPR__N(iv_ceil)(MPR__IVT a, int s) { (void)s; return MPR__N(iv_make)(ceil(a.lo), ceil(a.hi)); }
+MPR__HD MPR__IVT MPR__N(iv_round)(MPR__IVT a, int s) { (void)s; return MPR__N(iv_make)(round(a.lo), round(a.hi)); }
+
+/* Does a hold only zeros / no zero? (A full a, which may be NaN, holds
+ * zero: neither.) */
+MPR__HD int MPR__N(iv_zero)(MPR__IVT a) { return a.lo == MPR__K(0.0) && a.hi == MPR__K(0.0); }
+MPR__HD int MPR__N(iv_nonzero)(MPR__IVT a) { return a.lo > MPR__K(0.0) || a.hi < MPR__K(0.0); }
+
+/* not, compare: never NaN (NaN gives 0), so never unknown. */
+MPR__HD MPR__IVT MPR__N(iv_lnot)(MPR__IVT a, int s) {
+    (void)s;
+    if (MPR__N(iv_zero)(a)) return MPR__N(iv_make)(MPR__K(1.0), MPR__K(1.0));
+    if (MPR__N(iv_nonzero)(a)) return MPR__N(iv_make)(MPR__K(0.0), MPR__K(0.0));
+    return MPR__N(iv_make)(MPR__K(0.0), MPR__K(1.0));
+}
+
+MPR__HD MPR__IVT MPR__N(iv_compare)(MPR__IVT a, MPR__IVT b, int s) {
+    (void)s;
+    /* A full operand has infinite ends, so only the last case applies to
+     * it (a NaN point gives 0, inside every answer but -1 and 1). */
+    if (a.hi < b.lo) return MPR__N(iv_make)(-MPR__K(1.0), -MPR__K(1.0));
+    if (a.lo > b.hi) return MPR__N(iv_make)(MPR__K(1.0), MPR__K(1.0));
+    MPR__R lo = a.hi <= b.lo ? -MPR__K(1.0) : (a.lo >= b.hi ? MPR__K(0.0) : -MPR__K(1.0));
+    MPR__R hi = a.lo >= b.hi ? MPR__K(1.0) : (a.hi <= b.lo ? MPR__K(0.0) : MPR__K(1.0));
+    if (a.lo == a.hi && b.lo == b.hi && a.lo == b.lo) lo = hi = MPR__K(0.0);
+    return MPR__N(iv_make)(lo, hi);
+}
+
+/* and, or, nanfill choose an operand, so they are choice ops: where the
+ * condition is decided the tape shortens to the chosen operand. and: a
+ * only zeros -> a; a no zero -> b; else b or 0. or: a no zero -> a (never
+ * NaN then); a only zeros -> b; else the hull. nanfill: a not full (never
+ * NaN) -> a; else unknown (a may be anything there). */
+MPR__HD MPR__IVT MPR__N(iv_land)(MPR__IVT a, MPR__IVT b, int s, MPR__PRIVATE int *choice) {
+    (void)s;
+    if (MPR__N(iv_zero)(a)) { *choice = 1; return a; }
+    if (MPR__N(iv_nonzero)(a)) { *choice = 2; return b; }
+    *choice = 0;
+    return MPR__N(iv_make)(MPR__N(lmin)(b.lo, MPR__K(0.0)), MPR__N(lmax)(b.hi, MPR__K(0.0)));
+}
+
+MPR__HD MPR__IVT MPR__N(iv_lor)(MPR__IVT a, MPR__IVT b, int s, MPR__PRIVATE int *choice) {
+    (void)s;
+    if (MPR__N(iv_nonzero)(a)) { *choice = 1; return a; }
+    if (MPR__N(iv_zero)(a)) { *choice = 2; return b; }
+    *choice = 0;
+    return MPR__N(iv_make)(MPR__N(lmin)(a.lo, b.lo), MPR__N(lmax)(a.hi, b.hi));
+}
+
+MPR__HD MPR__IVT MPR__N(iv_nanfill)(MPR__IVT a, MPR__IVT b, int s, MPR__PRIVATE int *choice) {
+    (void)s; (void)b;
+    *choice = MPR__N(iv_is_full)(a) ? 0 : 1;
+    return a;
+}
+
+/* A bound of the real n-th root of x (pt_nth_root with e = 1/n rounded),
+ * downwards or upwards: pow's error, plus the rounding of e, which moves
+ * |x|^e off |x|^(1/n) by a factor exp(ln|x| (1/n - e)), i.e. by at most
+ * |ln x| dl relative with dl = |1/n - e| (twice that is allowed). Zero and
+ * infinite x give exact results; an overflowed bound comes back as the
+ * largest finite value on its inner side. */
+MPR__HD MPR__R MPR__N(root_bound)(MPR__R x, MPR__R e, MPR__R dl, int s, int up) {
+    MPR__R m = fabs(x), r = pow(m, e), v = x < MPR__K(0.0) ? -r : r;
+    if (!s || m == MPR__K(0.0) || m == MPR__INF) return v;
+    MPR__R rel = MPR__STEP_K(MPR__POW_ULPS + 1) + MPR__K(2.0) * fabs(log(m)) * dl;
+    MPR__R st = MPR__N(lmin)(fabs(r) * rel, MPR__RSTEPCLAMP) + (MPR__R)MPR__POW_ULPS * MPR__RDENORM;
+    return up ? MPR__N(lmax)(-MPR__RMAX, v + st) : MPR__N(lmin)(MPR__RMAX, v - st);
+}
+
+/* The root is increasing for n > 0 (over all reals for odd n, from 0 for
+ * even n: a below 0 is NaN), decreasing on each side of 0 for n < 0, with
+ * a pole at 0 (+Inf from above and at +-0, -Inf from below). */
+MPR__HD MPR__IVT MPR__N(iv_nth_root)(MPR__IVT a, MPR__IVT b, int s) {
+    if (MPR__N(iv_is_full)(a) || MPR__N(iv_is_full)(b)) return MPR__N(iv_full)();
+    MPR__R n = b.lo;
+    if (b.lo != b.hi || !MPR__N(root_index)(n)) return MPR__N(iv_full)();
+    MPR__R e = MPR__K(1.0) / n, dl = fabs(fma(-e, n, MPR__K(1.0))) / fabs(n);
+    int odd = fmod(n, MPR__K(2.0)) != MPR__K(0.0);
+    if (!odd && a.lo < MPR__K(0.0)) return MPR__N(iv_full)();
+    if (n > MPR__K(0.0))
+        return MPR__N(iv_make)(MPR__N(root_bound)(a.lo, e, dl, s, 0), MPR__N(root_bound)(a.hi, e, dl, s, 1));
+    if (a.lo <= MPR__K(0.0) && a.hi >= MPR__K(0.0)) {
+        if (a.lo < MPR__K(0.0)) return MPR__N(iv_full)();
+        return MPR__N(iv_make)(MPR__N(root_bound)(a.hi, e, dl, s, 0), MPR__INF);
+    }
+    return MPR__N(iv_make)(MPR__N(root_bound)(a.hi, e, dl, s, 0), MPR__N(root_bound)(a.lo, e, dl, s, 1));
+}
+
 MPR__HD MPR__IVT MPR__N(iv_copy)(MPR__IVT a, int s) { (void)s; return a; }
 
 /* Dispatch by opcode, generated from the opcode table (mpr-ops.def). */
@@ -468,6 +590,28 @@ MPR__HD MPR__DVT MPR__N(dv_pow)(MPR__DVT a, MPR__DVT b) {
 MPR__HD MPR__DVT MPR__N(dv_mod)(MPR__DVT a, MPR__DVT b) {
     MPR__R k = floor(a.v / b.v);
     return MPR__N(dv_make)(MPR__N(pt_mod)(a.v, b.v), a.dx - k * b.dx, a.dy - k * b.dy, a.dz - k * b.dz);
+}
+
+/* Piecewise constant ops have zero derivatives (jumps aside). */
+MPR__HD MPR__DVT MPR__N(dv_floor)(MPR__DVT a) { return MPR__N(dv_make)(MPR__N(pt_floor)(a.v), MPR__K(0.0), MPR__K(0.0), MPR__K(0.0)); }
+MPR__HD MPR__DVT MPR__N(dv_ceil)(MPR__DVT a) { return MPR__N(dv_make)(MPR__N(pt_ceil)(a.v), MPR__K(0.0), MPR__K(0.0), MPR__K(0.0)); }
+MPR__HD MPR__DVT MPR__N(dv_round)(MPR__DVT a) { return MPR__N(dv_make)(MPR__N(pt_round)(a.v), MPR__K(0.0), MPR__K(0.0), MPR__K(0.0)); }
+MPR__HD MPR__DVT MPR__N(dv_lnot)(MPR__DVT a) { return MPR__N(dv_make)(MPR__N(pt_lnot)(a.v), MPR__K(0.0), MPR__K(0.0), MPR__K(0.0)); }
+MPR__HD MPR__DVT MPR__N(dv_compare)(MPR__DVT a, MPR__DVT b) {
+    return MPR__N(dv_make)(MPR__N(pt_compare)(a.v, b.v), MPR__K(0.0), MPR__K(0.0), MPR__K(0.0));
+}
+/* The chosen operand carries its derivatives. */
+MPR__HD MPR__DVT MPR__N(dv_land)(MPR__DVT a, MPR__DVT b) { return a.v == MPR__K(0.0) ? a : b; }
+MPR__HD MPR__DVT MPR__N(dv_lor)(MPR__DVT a, MPR__DVT b) { return a.v != MPR__K(0.0) ? a : b; }
+MPR__HD MPR__DVT MPR__N(dv_nanfill)(MPR__DVT a, MPR__DVT b) { return a.v != a.v ? b : a; }
+/* d root(a, n) = (1/n) |a|^(1/n - 1) da (both signs; +Inf at 0 for n > 0),
+ * and -root ln|a| / n^2 dn when n varies (as pow). */
+MPR__HD MPR__DVT MPR__N(dv_nth_root)(MPR__DVT a, MPR__DVT b) {
+    MPR__R v = MPR__N(pt_nth_root)(a.v, b.v), e = MPR__K(1.0) / b.v;
+    MPR__R ka = e * pow(fabs(a.v), e - MPR__K(1.0));
+    MPR__R kb = (b.dx == MPR__K(0.0) && b.dy == MPR__K(0.0) && b.dz == MPR__K(0.0))
+        ? MPR__K(0.0) : -v * log(fabs(a.v)) * e * e;
+    return MPR__N(dv_make)(v, ka * a.dx + kb * b.dx, ka * a.dy + kb * b.dy, ka * a.dz + kb * b.dz);
 }
 
 MPR__HD MPR__DVT MPR__N(dv_op)(int op, MPR__DVT a, MPR__DVT b) {
