@@ -154,10 +154,23 @@ MPR_API const char *mpr_op_vm_name(int op);
 /*
  * An mpr_tree is an immutable, reference-counted node of an expression DAG.
  * Nodes are hash-consed: building the same expression twice yields the same
- * node (pointer-equal). Construction folds constants and applies a few exact
- * identities (x+0, x-0, x*1, x/1, min(a,a), max(a,a), -(-a), |(-a)|,
- * (-a)^2, x*-1 -> -x). Of these only x+0 -> x can be told apart from the
- * unfolded form, and only by the sign of a zero (-0 + 0 is +0).
+ * node (pointer-equal); free variables (mpr_tree_var) are the exception:
+ * each is a node of its own. Construction folds constants and applies a few
+ * exact identities (x+0, x-0, x*1, x/1, min(a,a), max(a,a), and/or/nanfill
+ * of (a,a), -(-a), |(-a)|, (-a)^2, x*-1 -> -x, and/or/nanfill with a
+ * constant first operand). Of these only x+0 -> x can be told apart from
+ * the unfolded form, and only by the sign of a zero (-0 + 0 is +0).
+ *
+ * CONSTANTS AND PRECISION. A constant holds a double (mpr_tree_const_d, the
+ * readers of the text formats) or a float (mpr_tree_const, widened
+ * exactly). The f64 precision mode evaluates with the double, the f32 modes
+ * (sound, fast) with the double rounded to float. Folding keeps that
+ * exact in both: an operation on constants is folded only when its float
+ * result equals its double result rounded to float (bit for bit); where
+ * they differ (cancellation, e.g. (1e8 + 1) - 1e8 is 0 in float and 1 in
+ * double) the operation stays in the tree and each precision evaluates it.
+ * Hence a render in each precision equals a naive evaluation of the model
+ * in that precision, with its constants rounded once to that precision.
  *
  * OWNERSHIP: constructors CONSUME one reference to each argument and return
  * a new reference. Nested expressions therefore need no temporaries:
@@ -176,8 +189,30 @@ typedef struct mpr_tree mpr_tree;
 MPR_API mpr_tree *mpr_tree_x(void);
 MPR_API mpr_tree *mpr_tree_y(void);
 MPR_API mpr_tree *mpr_tree_z(void);
-/* Any float, including +-Inf; NaN is accepted too (it propagates). */
+/* Any float, including +-Inf; NaN is accepted too (it propagates). The
+ * constant is the double equal to it (so mpr_tree_const(0.1f) is
+ * 0.100000001490116...). */
 MPR_API mpr_tree *mpr_tree_const(float value);
+/* Any double: the f64 mode uses it as is, the f32 modes rounded to float.
+ * mpr_tree_const_d(v) and mpr_tree_const(v) are the same node when v is a
+ * float. */
+MPR_API mpr_tree *mpr_tree_const_d(double value);
+
+/*
+ * FREE VARIABLES. mpr_tree_var() makes a new variable, distinct from every
+ * other (never merged by hash-consing, even with one of the same name),
+ * with the default value 0 and no name; mpr_tree_var_named(name, value) one
+ * with a name (copied; NULL for none; only a label, never used to find or
+ * merge variables) and a default value. In every evaluator a variable is a
+ * number that does not depend on x, y, z: a point value, a point interval
+ * in interval evaluation, a constant (zero derivatives) in differentiation,
+ * but it is never folded. A compiled tape keeps its variables' values in
+ * its constant table (mpr_tape_var_*): they start at the defaults and
+ * change with mpr_tape_bind, which makes a new tape sharing the compiled
+ * code, without compiling again. Returns NULL when memory runs out.
+ */
+MPR_API mpr_tree *mpr_tree_var(void);
+MPR_API mpr_tree *mpr_tree_var_named(const char *name, double value);
 
 MPR_API mpr_tree *mpr_tree_neg(mpr_tree *a);
 MPR_API mpr_tree *mpr_tree_abs(mpr_tree *a);
@@ -191,6 +226,13 @@ MPR_API mpr_tree *mpr_tree_acos(mpr_tree *a);
 MPR_API mpr_tree *mpr_tree_atan(mpr_tree *a);
 MPR_API mpr_tree *mpr_tree_exp(mpr_tree *a);
 MPR_API mpr_tree *mpr_tree_log(mpr_tree *a);
+/* floor, ceil, round (halfway cases away from zero, as C's round). */
+MPR_API mpr_tree *mpr_tree_floor(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_ceil(mpr_tree *a);
+MPR_API mpr_tree *mpr_tree_round(mpr_tree *a);
+/* Logic on numbers, 0 being false: not(a) = 1 where a == 0, else 0 (NaN
+ * gives 0). */
+MPR_API mpr_tree *mpr_tree_not(mpr_tree *a);
 
 MPR_API mpr_tree *mpr_tree_add(mpr_tree *a, mpr_tree *b);
 MPR_API mpr_tree *mpr_tree_sub(mpr_tree *a, mpr_tree *b);
@@ -204,9 +246,24 @@ MPR_API mpr_tree *mpr_tree_atan2(mpr_tree *a, mpr_tree *b);
 MPR_API mpr_tree *mpr_tree_pow(mpr_tree *a, mpr_tree *b);
 /* mod(a, b) = a - b * floor(a / b): the result has the sign of b. */
 MPR_API mpr_tree *mpr_tree_mod(mpr_tree *a, mpr_tree *b);
+/* compare(a, b) = -1, 0 or 1 as a < b, a == b, a > b; 0 where either is
+ * NaN (libfive's compare). Never NaN. */
+MPR_API mpr_tree *mpr_tree_compare(mpr_tree *a, mpr_tree *b);
+/* and(a, b) = a where a == 0, else b; or(a, b) = a where a != 0 (NaN
+ * included), else b (fidget's and / or). Where interval evaluation decides
+ * the condition, tape shortening keeps only the chosen operand. */
+MPR_API mpr_tree *mpr_tree_and(mpr_tree *a, mpr_tree *b);
+MPR_API mpr_tree *mpr_tree_or(mpr_tree *a, mpr_tree *b);
+/* nanfill(a, b) = b where a is NaN, else a (libfive's nanfill). */
+MPR_API mpr_tree *mpr_tree_nanfill(mpr_tree *a, mpr_tree *b);
+/* nth_root(a, n): the real n-th root of a, for n an integer (not 0, |n| <
+ * 2^24; else NaN): pow(|a|, 1/n) for a >= 0 (-0 too); for a < 0, -pow(-a, 1/n) when
+ * n is odd and NaN when n is even (libfive's nth-root, which its Scheme
+ * (expt a p/q) becomes). */
+MPR_API mpr_tree *mpr_tree_nth_root(mpr_tree *a, mpr_tree *n);
 
-/* Generic constructors by opcode (CONST, VAR_* and COPY are refused with
- * NULL). Same ownership rules as above. */
+/* Generic constructors by opcode (CONST, VAR_*, VAR and COPY are refused
+ * with NULL). Same ownership rules as above. */
 MPR_API mpr_tree *mpr_tree_unary(int op, mpr_tree *a);
 MPR_API mpr_tree *mpr_tree_binary(int op, mpr_tree *a, mpr_tree *b);
 
@@ -218,7 +275,14 @@ MPR_API void mpr_tree_unref(mpr_tree *t);
 
 /* Inspection (borrowed pointers, valid while t is). */
 MPR_API int       mpr_tree_op(const mpr_tree *t);
-MPR_API float     mpr_tree_value(const mpr_tree *t);   /* CONST only; else NaN */
+/* CONST: the value (mpr_tree_value: rounded to float, what the f32 modes
+ * use); VAR: its default value; anything else: NaN. */
+MPR_API float     mpr_tree_value(const mpr_tree *t);
+MPR_API double    mpr_tree_value_d(const mpr_tree *t);
+/* VAR: its id (unique in the process, never 0; increasing in creation
+ * order) and name (NULL if none). Other nodes: 0 and NULL. */
+MPR_API uint64_t  mpr_tree_var_id(const mpr_tree *t);
+MPR_API const char *mpr_tree_var_name(const mpr_tree *t);
 MPR_API const mpr_tree *mpr_tree_lhs(const mpr_tree *t); /* NULL for leaves */
 MPR_API const mpr_tree *mpr_tree_rhs(const mpr_tree *t); /* NULL unless binary */
 /* Number of distinct nodes reachable from t (constants and variables
@@ -290,10 +354,40 @@ typedef struct mpr_interval {
 MPR_API mpr_status mpr_tape_compile(const mpr_tree *t, mpr_tape **out);
 MPR_API void       mpr_tape_free(mpr_tape *t);
 
-/* Number of clauses (operations; constants and x, y, z are not clauses)
- * and of slots (including the three reserved for x, y, z). */
+/* Number of clauses (operations; constants, variables and x, y, z are not
+ * clauses) and of slots (including the three reserved for x, y, z). */
 MPR_API size_t mpr_tape_clause_count(const mpr_tape *t);
 MPR_API size_t mpr_tape_slot_count(const mpr_tape *t);
+
+/*
+ * Free variables of a tape (see mpr_tree_var). A tape numbers the
+ * variables of its tree 0 .. mpr_tape_var_count() - 1 in increasing order
+ * of their ids (creation order). Each has a value, the variable's default
+ * until bound; every evaluation and render of the tape uses these values
+ * (the f32 modes rounded to float). The tape itself never changes:
+ *
+ *   mpr_tape_bind(tape, values, n, &bound)
+ *       makes `bound`, a new tape equal to `tape` but for the values of its
+ *       variables: values[i] for variable i, n == mpr_tape_var_count(tape)
+ *       (values may be NULL when n is 0). The compiled clauses are shared,
+ *       not copied or compiled again, so binding costs a copy of the
+ *       constant table; a backend re-sends only that table to a device.
+ *       `bound` is independent of `tape` (free both, in any order, with
+ *       mpr_tape_free) and may itself be bound again. MPR_ERR_INVALID for
+ *       a wrong n or a non-tape, MPR_ERR_NOMEM; *out is NULL on failure.
+ *
+ * mpr_tape_var_find sets *index to the tape's number for the variable
+ * `var` (MPR_ERR_INVALID if var is not a variable or not in the tape);
+ * mpr_tape_var_id and mpr_tape_var_value give the id and the current value
+ * of variable i (0 and NaN when out of range). THREADS: like every tape
+ * call, these may run concurrently on one tape.
+ */
+MPR_API size_t     mpr_tape_var_count(const mpr_tape *t);
+MPR_API mpr_status mpr_tape_var_find(const mpr_tape *t, const mpr_tree *var, size_t *index);
+MPR_API uint64_t   mpr_tape_var_id(const mpr_tape *t, size_t i);
+MPR_API double     mpr_tape_var_value(const mpr_tape *t, size_t i);
+MPR_API mpr_status mpr_tape_bind(const mpr_tape *t, const double *values, size_t n,
+                                 mpr_tape **out);
 
 /* Evaluates the tape at one point. Thread-safe. Returns NaN for a NULL
  * tape (or if scratch memory cannot be had for a huge tape). */
@@ -317,9 +411,10 @@ MPR_API mpr_status mpr_tape_eval_deriv(const mpr_tape *t, float x, float y,
                                        float z, float out[4]);
 
 /* Evaluates t over the box with intervals and builds the shortened tape
- * that is valid everywhere in it: min/max whose branch is decided become
- * copies, dead clauses are dropped and slots are reallocated. *out is a new
- * tape (free it with mpr_tape_free); *iv (may be NULL) gets the interval. */
+ * that is valid everywhere in it: choice ops (min, max, and, or, nanfill)
+ * whose branch is decided become copies, dead clauses are dropped and slots
+ * are reallocated. *out is a new tape (free it with mpr_tape_free) with
+ * t's variables and values; *iv (may be NULL) gets the interval. */
 MPR_API mpr_status mpr_tape_shorten(const mpr_tape *t, mpr_interval x,
                                     mpr_interval y, mpr_interval z,
                                     mpr_interval *iv, mpr_tape **out);

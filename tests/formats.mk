@@ -2,7 +2,7 @@
 # by Makefile.am.
 check_PROGRAMS += tests/test-formats tests/test-formats-oom
 TESTS += tests/test-formats tests/test-formats-oom
-tests_test_formats_SOURCES = tests/test-formats.c
+tests_test_formats_SOURCES = tests/test-formats.c tests/tree-equiv.h
 tests_test_formats_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_formats_LDADD = libmpr.la
 tests_test_formats_oom_SOURCES = tests/test-formats-oom.c

@@ -1,6 +1,7 @@
 /*
- * randexpr.h - random expressions for property tests (all ops, bounded
- * depth, constants including 0, +-tiny, +-huge, Inf and NaN).
+ * randexpr.h - random expressions for property tests (every op of the
+ * opcode table, bounded depth, constants including 0, +-tiny, +-huge, Inf
+ * and NaN).
  */
 #ifndef MPR_RANDEXPR_H
 #define MPR_RANDEXPR_H
@@ -17,11 +18,25 @@ static inline uint64_t rx_next(rx_rng *r) {
 }
 static inline double rx_unit(rx_rng *r) { return (rx_next(r) >> 11) * (1.0 / 9007199254740992.0); }
 
-static const int rx_unary[] = {MPR_OP_NEG, MPR_OP_ABS, MPR_OP_SQUARE, MPR_OP_SQRT, MPR_OP_SIN,
-                               MPR_OP_COS, MPR_OP_TAN, MPR_OP_ASIN, MPR_OP_ACOS, MPR_OP_ATAN,
-                               MPR_OP_EXP, MPR_OP_LOG};
-static const int rx_binary[] = {MPR_OP_ADD, MPR_OP_SUB, MPR_OP_MUL, MPR_OP_DIV, MPR_OP_MIN,
-                                MPR_OP_MAX, MPR_OP_ATAN2, MPR_OP_POW, MPR_OP_MOD};
+/* Every operation of the opcode table (mpr-ops.def), by arity: the kinds
+ * PURE and CHOICE (LEAF and the tape-only TAPE are not operations). */
+#define RX_OP(NAME, name, num, arity, kind, sx, vm) RX_OP_##kind##_##arity(num)
+#define RX_OP_LEAF_0(num)
+#define RX_OP_TAPE_1(num)
+#define RX_U_PURE_1(num) num,
+#define RX_B_PURE_2(num) num,
+#define RX_B_CHOICE_2(num) num,
+#define RX_OP_PURE_1(num) RX_U_PURE_1(num)
+#define RX_OP_PURE_2(num)
+#define RX_OP_CHOICE_2(num)
+static const int rx_unary[] = {MPR_OPCODES(RX_OP)};
+#undef RX_OP_PURE_1
+#undef RX_OP_PURE_2
+#undef RX_OP_CHOICE_2
+#define RX_OP_PURE_1(num)
+#define RX_OP_PURE_2(num) RX_B_PURE_2(num)
+#define RX_OP_CHOICE_2(num) RX_B_CHOICE_2(num)
+static const int rx_binary[] = {MPR_OPCODES(RX_OP)};
 
 static inline float rx_const(rx_rng *r, int wild) {
     switch (rx_next(r) % (wild ? 10 : 6)) {
@@ -53,6 +68,10 @@ static inline mpr_tree *rx_tree(rx_rng *r, int depth, int wild) {
     }
     int op = rx_binary[rx_next(r) % (sizeof rx_binary / sizeof *rx_binary)];
     if (k < 7) op = (rx_next(r) & 1) ? MPR_OP_MIN : MPR_OP_MAX;   /* plenty of choices */
+    if (op == MPR_OP_NTH_ROOT && rx_next(r) % 4) {     /* mostly an integer index, as in use */
+        mpr_tree *a = rx_tree(r, depth - 1, wild);
+        return mpr_tree_binary(op, a, mpr_tree_const((float)((int)(rx_next(r) % 9) - 4)));
+    }
     return mpr_tree_binary(op, rx_tree(r, depth - 1, wild), rx_tree(r, depth - 1, wild));
 }
 

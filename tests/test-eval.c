@@ -23,16 +23,20 @@ static mpr_tree *lin(float a, float b, float c, float d) {
 }
 
 static void deriv_per_op(rx_rng *r) {
-    static const int ops[] = {MPR_OP_NEG, MPR_OP_ABS, MPR_OP_SQUARE, MPR_OP_SQRT, MPR_OP_SIN,
-                              MPR_OP_COS, MPR_OP_TAN, MPR_OP_ASIN, MPR_OP_ACOS, MPR_OP_ATAN,
-                              MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ADD, MPR_OP_SUB, MPR_OP_MUL,
-                              MPR_OP_DIV, MPR_OP_MIN, MPR_OP_MAX, MPR_OP_ATAN2, MPR_OP_POW,
-                              MPR_OP_MOD};
-    for (size_t o = 0; o < sizeof ops / sizeof *ops; o++) {
+    /* Every op of the table (randexpr.h's lists); nth-root with the index
+     * 3 (NaN for other operands), and/or/not with a sign test as the
+     * condition so that both branches are taken. */
+    int ops[sizeof rx_unary / sizeof *rx_unary + sizeof rx_binary / sizeof *rx_binary], nops = 0;
+    for (size_t i = 0; i < sizeof rx_unary / sizeof *rx_unary; i++) ops[nops++] = rx_unary[i];
+    for (size_t i = 0; i < sizeof rx_binary / sizeof *rx_binary; i++) ops[nops++] = rx_binary[i];
+    for (int o = 0; o < nops; o++) {
         int op = ops[o];
-        mpr_tree *t = mpr_op_arity(op) == 1 ? mpr_tree_unary(op, lin(0.7f, 0.3f, -0.2f, 0.1f))
-                                            : mpr_tree_binary(op, lin(0.7f, 0.3f, -0.2f, 0.1f),
-                                                              lin(0.0f, 0.5f, -0.4f, 1.3f));
+        mpr_tree *a = lin(0.7f, 0.3f, -0.2f, 0.1f);
+        if (op == MPR_OP_AND || op == MPR_OP_OR || op == MPR_OP_NOT)
+            a = mpr_tree_max(mpr_tree_compare(a, mpr_tree_const(0)), mpr_tree_const(0));
+        mpr_tree *b = op == MPR_OP_NTH_ROOT ? mpr_tree_const(3) : lin(0.0f, 0.5f, -0.4f, 1.3f);
+        mpr_tree *t = mpr_op_arity(op) == 1 ? (mpr_tree_unref(b), mpr_tree_unary(op, a))
+                                            : mpr_tree_binary(op, a, b);
         mpr_tape *tape = NULL;
         mpr_tape_compile(t, &tape);
         int n = 0, bad = 0;

@@ -6,6 +6,7 @@
  */
 #include "mpr.h"
 #include "tap.h"
+#include "tree-equiv.h"
 
 #include <dirent.h>
 #include <float.h>
@@ -27,7 +28,8 @@ static mpr_tree *parse(const char *s, mpr_format fmt) {
     return t;
 }
 
-/* Prints t in fmt and reads it back; 1 if the result is t itself. */
+/* Prints t in fmt and reads it back; 1 if the result is t itself (up to
+ * the identity of free variables, which every read makes anew). */
 static int round_trip(const mpr_tree *t, mpr_format fmt) {
     char *text = NULL;
     size_t len = 0;
@@ -44,7 +46,7 @@ static int round_trip(const mpr_tree *t, mpr_format fmt) {
         if (len < 300) diag("text: %s", text);
         good = 0;
     }
-    good = good && back == t;
+    good = good && tree_equiv(t, back);
     if (!good && back && len < 300) diag("text: %s", text);
     mpr_tree_unref(back);
     free(text);
@@ -120,13 +122,22 @@ static void test_ops(void) {
 
 static uint32_t bits(float f) { uint32_t u; memcpy(&u, &f, 4); return u; }
 
+static uint64_t dbits(double d) { uint64_t u; memcpy(&u, &d, 8); return u; }
+
 static void test_numbers(void) {
-    static const struct { const char *text; float want; } nums[] = {
-        {"1", 1.0f}, {"-2.5", -2.5f}, {".5", 0.5f}, {"1e-3", 1e-3f}, {"5.", 5.0f},
-        {"+3", 3.0f}, {"1E3", 1000.0f}, {"-0", -0.0f}, {"0.1", 0.1f},
-        {"2.5e+2", 250.0f}, {"inf", INFINITY}, {"-inf", -INFINITY}, {"+inf", INFINITY},
-        {"1e39", INFINITY}, {"1e-50", 0.0f}, {"3.40282347e38", FLT_MAX},
-        {"1.40129846e-45", 1.40129846e-45f}, {"0.000000000000000000000000000001", 1e-30f},
+    /* Numbers read to the nearest double; the f32 modes use that rounded
+     * to float. */
+    static const struct { const char *text; double want; float wantf; } nums[] = {
+        {"1", 1.0, 1.0f}, {"-2.5", -2.5, -2.5f}, {".5", 0.5, 0.5f}, {"1e-3", 1e-3, 1e-3f},
+        {"5.", 5.0, 5.0f}, {"+3", 3.0, 3.0f}, {"1E3", 1000.0, 1000.0f}, {"-0", -0.0, -0.0f},
+        {"0.1", 0.1, 0.1f}, {"2.5e+2", 250.0, 250.0f}, {"inf", INFINITY, INFINITY},
+        {"-inf", -INFINITY, -INFINITY}, {"+inf", INFINITY, INFINITY}, {"1e39", 1e39, INFINITY},
+        {"1e-50", 1e-50, 0.0f}, {"3.40282347e38", 3.40282347e38, FLT_MAX},
+        {"1.40129846e-45", 1.40129846e-45, 1.40129846e-45f},
+        {"0.000000000000000000000000000001", 1e-30, 1e-30f}, {"1e400", INFINITY, INFINITY},
+        {"1e-400", 0.0, 0.0f}, {"10000000.1", 10000000.1, 10000000.0f},
+        {"0.30000000000000004", 0.30000000000000004, 0.3f},
+        {"4.9406564584124654e-324", 4.9406564584124654e-324, 0.0f},
     };
     int good = 1;
     for (size_t i = 0; i < sizeof nums / sizeof nums[0]; i++) {
@@ -134,15 +145,17 @@ static void test_numbers(void) {
         char vm[160];
         snprintf(vm, sizeof vm, "_0 const %s\n", nums[i].text);
         mpr_tree *u = parse(vm, MPR_FORMAT_VM);
-        if (!t || mpr_tree_op(t) != MPR_OP_CONST || bits(mpr_tree_value(t)) != bits(nums[i].want) ||
-            u != t) {
+        mpr_tree *c = mpr_tree_const_d(nums[i].want);
+        if (!t || mpr_tree_op(t) != MPR_OP_CONST || dbits(mpr_tree_value_d(t)) != dbits(nums[i].want) ||
+            bits(mpr_tree_value(t)) != bits(nums[i].wantf) || u != t || c != t) {
             good = 0;
             diag("number %s", nums[i].text);
         }
         mpr_tree_unref(t);
         mpr_tree_unref(u);
+        mpr_tree_unref(c);
     }
-    ok(good, "decimal, exponent and infinite numbers read exactly");
+    ok(good, "decimal, exponent and infinite numbers read exactly to double (and round to float)");
 
     /* Random bit patterns, plus the awkward ones. */
     int good_sx = 1, good_vm = 1;
@@ -166,6 +179,26 @@ static void test_numbers(void) {
     }
     ok(good_sx && good_vm, "20000 random floats round-trip exactly (sexp %d, vm %d)",
        good_sx, good_vm);
+    good_sx = good_vm = 1;
+    uint64_t y = 987654321;
+    double dspecial[] = {0.1, 1.0 / 3.0, 1e7 + 0.1, 4.9406564584124654e-324, DBL_MAX, -DBL_MIN,
+                         9007199254740993.0, 123456.789e-300};
+    for (int i = 0; i < 20000; i++) {
+        double v;
+        if (i < (int)(sizeof dspecial / sizeof dspecial[0])) {
+            v = dspecial[i];
+        } else {
+            y ^= y << 13; y ^= y >> 7; y ^= y << 17;
+            memcpy(&v, &y, 8);
+            if (isnan(v)) continue;
+        }
+        mpr_tree *t = mpr_tree_const_d(v);
+        if (!round_trip(t, MPR_FORMAT_SEXP)) { good_sx = 0; diag("sexp %.17g", v); }
+        if (!round_trip(t, MPR_FORMAT_VM)) { good_vm = 0; diag("vm %.17g", v); }
+        mpr_tree_unref(t);
+    }
+    ok(good_sx && good_vm, "20000 random doubles round-trip exactly (sexp %d, vm %d)",
+       good_sx, good_vm);
 
     /* NaN constants have no token but still round-trip (sign kept). */
     mpr_tree *n1 = mpr_tree_sub(mpr_tree_const(INFINITY), mpr_tree_const(INFINITY));
@@ -179,11 +212,26 @@ static void test_numbers(void) {
        round_trip(n3, MPR_FORMAT_VM), "NaN constants round-trip (vm)");
     mpr_tree_unref(n1); mpr_tree_unref(n2); mpr_tree_unref(n3);
 
-    /* Short forms are chosen. */
+    /* Short forms are chosen: the shortest text that reads back to the
+     * same double. */
     char *text = NULL;
-    mpr_tree *t = mpr_tree_add(mpr_tree_x(), mpr_tree_const(0.1f));
+    mpr_tree *t = mpr_tree_add(mpr_tree_x(), mpr_tree_const_d(0.1));
     mpr_tree_print(t, MPR_FORMAT_SEXP, &text, NULL);
-    ok(text && strcmp(text, "(+ x 0.1)\n") == 0, "0.1 is printed as 0.1 (%s)", text ? text : "");
+    ok(text && strcmp(text, "(+ x 0.1)\n") == 0, "0.1 is printed as 0.1");
+    free(text);
+    mpr_tree_unref(t);
+    t = mpr_tree_add(mpr_tree_x(), mpr_tree_const(0.1f));
+    text = NULL;
+    mpr_tree_print(t, MPR_FORMAT_VM, &text, NULL);
+    ok(text && strstr(text, "const 0.10000000149011612\n"), "the float 0.1f is the double "
+       "0.10000000149011612");
+    free(text);
+    mpr_tree_unref(t);
+    t = mpr_tree_const_d(1e7 + 0.1);
+    text = NULL;
+    mpr_tree_print(t, MPR_FORMAT_SEXP, &text, NULL);
+    ok(text && strcmp(text, "10000000.1\n") == 0 && mpr_tree_value(t) == 1e7f,
+       "1e7 + 0.1 is printed as 10000000.1 and is 1e7 in float");
     free(text);
     mpr_tree_unref(t);
 
@@ -205,11 +253,86 @@ static void test_numbers(void) {
     }
 }
 
+/* ---- free variables ------------------------------------------------ */
+
+static char *print(const mpr_tree *t, mpr_format fmt) {
+    char *text = NULL;
+    if (mpr_tree_print(t, fmt, &text, NULL) != MPR_OK) diag("print: %s", mpr_errmsg());
+    return text;
+}
+
+static void test_vars(void) {
+    const mpr_format S = MPR_FORMAT_SEXP, V = MPR_FORMAT_VM;
+    mpr_tree *t = parse("(+ (var a 0.5) (* (var a) (var b)))", S);
+    const mpr_tree *a = t ? mpr_tree_lhs(t) : NULL, *m = t ? mpr_tree_rhs(t) : NULL;
+    ok(t && mpr_tree_op(a) == MPR_OP_VAR && mpr_tree_lhs(m) == a && mpr_tree_op(mpr_tree_rhs(m)) == MPR_OP_VAR &&
+       mpr_tree_rhs(m) != a && strcmp(mpr_tree_var_name(a), "a") == 0 && mpr_tree_value_d(a) == 0.5 &&
+       mpr_tree_value_d(mpr_tree_rhs(m)) == 0.0, "sexp: (var NAME [VALUE]); one name, one variable");
+    mpr_tree *u = parse("(+ (var a 0.5) (* (var a) (var b)))", S);
+    ok(u && u != t && tree_equiv(t, u), "each read makes new variables (same expression)");
+    mpr_tree_unref(u);
+    u = parse("_0 var a 0.5\n_1 var b\n_2 var a 0.5\n_3 mul _2 _1\n_4 add _0 _3\n", V);
+    ok(u && tree_equiv(t, u) && mpr_tree_lhs(u) == mpr_tree_lhs(mpr_tree_rhs(u)),
+       "vm: ID var NAME [VALUE]; one name, one variable");
+    mpr_tree_unref(u);
+    char *text = print(t, S);
+    ok(text && strcmp(text, "(+ (var a 0.5) (* (var a 0.5) (var b 0)))\n") == 0,
+       "sexp printer writes (var NAME VALUE)");
+    free(text);
+    text = print(t, V);
+    ok(text && strcmp(text, "_0 var a 0.5\n_1 var b 0\n_2 mul _0 _1\n_3 add _0 _2\n") == 0,
+       "vm printer writes ID var NAME VALUE");
+    free(text);
+    ok(round_trip(t, S) && round_trip(t, V), "variables round-trip (sexp, vm)");
+    u = parse("_0 var a\n_1 var-x\n_2 add _0 _1\n", MPR_FORMAT_AUTO);
+    ok(u && mpr_tree_op(u) == MPR_OP_ADD, "a var line is sniffed as SSA");
+    mpr_tree_unref(u);
+    mpr_tree_unref(t);
+
+    /* Names that cannot be written, unnamed and clashing variables. */
+    mpr_tree *v1 = mpr_tree_var(), *v2 = mpr_tree_var_named("v1", 2), *v3 = mpr_tree_var_named("v1", 3);
+    mpr_tree *v4 = mpr_tree_var_named("has space", -1e300), *v5 = mpr_tree_var_named("1.5", 0.25);
+    t = mpr_tree_add(mpr_tree_add(mpr_tree_add(v1, v2), mpr_tree_add(v3, v4)), v5);
+    text = print(t, S);
+    ok(text && strcmp(text, "(+ (+ (+ (var v2 0) (var v1 2)) (+ (var v3 3) (var v4 -1e+300))) (var v5 0.25))\n") == 0,
+       "printers keep valid unique names and rename the others");
+    if (text && strcmp(text, "(+ (+ (+ (var v2 0) (var v1 2)) (+ (var v3 3) (var v4 -1e+300))) (var v5 0.25))\n"))
+        diag("got %s", text);
+    free(text);
+    ok(round_trip(t, S) && round_trip(t, V), "... and five distinct variables read back as five");
+    mpr_tree_unref(t);
+    t = mpr_tree_mul(mpr_tree_x(), mpr_tree_var_named("n", NAN));
+    text = (char *)1;
+    mpr_status st = mpr_tree_print(t, S, &text, NULL);
+    ok(st == MPR_ERR_INVALID && !text && strstr(mpr_errmsg(), "NaN"), "a NaN value cannot be written (%s)",
+       mpr_errmsg());
+    st = mpr_tree_print(t, V, &text, NULL);
+    ok(st == MPR_ERR_INVALID && !text, "... in either format");
+    mpr_tree_unref(t);
+
+    bad(S, "(var)", "1:5: ", "'var' needs a name", "var without a name");
+    bad(S, "(+ x (var 1))", "1:11: ", "'1' cannot name a variable", "var named by a number");
+    bad(S, "(var inf)", "1:6: ", "cannot name a variable", "var named inf");
+    bad(S, "(var a 1 2)", "1:10: ", "'var' takes a name and an optional number", "var: too many");
+    bad(S, "(var a (+ x 1))", "1:8: ", "'var' takes a name and an optional number", "var: a list");
+    bad(S, "(var a b)", "1:8: ", "expected the value of the variable, not 'b'", "var: bad value");
+    bad(S, "(var a nan)", "1:8: ", "NaN", "var: NaN value");
+    bad(S, "(+ (var a 1)\n (var a 2))", "2:9: ", "variable 'a' has the value 1 (given at 1:9)",
+        "var: two values");
+    bad(S, "(var a 1", "1:9: ", "missing ')'", "var: unclosed");
+    bad(S, "var", "1:1: ", "operator 'var' outside parentheses", "bare var");
+    bad(V, "_0 var\n", "1:7: ", "'var' takes a name and an optional number", "vm: var without a name");
+    bad(V, "_0 var a 1 2\n", "1:12: ", "too many operands for 'var'", "vm: var, too many");
+    bad(V, "_0 var 7\n", "1:8: ", "cannot name a variable", "vm: var named by a number");
+    bad(V, "_0 var a x\n", "1:10: ", "expected a number", "vm: var, bad value");
+    bad(V, "_0 var a 1\n_1 var a 1.5\n", "2:10: ", "variable 'a' has the value 1", "vm: var, two values");
+}
+
 /* ---- grammar ------------------------------------------------------- */
 
 static void test_grammar(void) {
     mpr_tree *x = mpr_tree_x(), *y = mpr_tree_y(), *z = mpr_tree_z();
-    mpr_tree *t, *u;
+    mpr_tree *t, *u, *v;
 
     t = parse("(+ x y z 1)", MPR_FORMAT_SEXP);
     u = mpr_tree_add(mpr_tree_add(mpr_tree_add(mpr_tree_ref(x), mpr_tree_ref(y)),
@@ -232,6 +355,13 @@ static void test_grammar(void) {
        "(- a b) is sub; Y Z are y z");
     mpr_tree_unref(t);
 
+    t = parse("(and x y z)", MPR_FORMAT_SEXP);
+    u = mpr_tree_and(mpr_tree_and(mpr_tree_ref(x), mpr_tree_ref(y)), mpr_tree_ref(z));
+    v = parse("(or x y z)", MPR_FORMAT_SEXP);
+    mpr_tree *w = mpr_tree_or(mpr_tree_or(mpr_tree_ref(x), mpr_tree_ref(y)), mpr_tree_ref(z));
+    ok(t && t == u && v && v == w, "n-ary and / or fold left");
+    mpr_tree_unref(t); mpr_tree_unref(u); mpr_tree_unref(v); mpr_tree_unref(w);
+
     t = parse("(atan y x)", MPR_FORMAT_SEXP);
     u = parse("(atan2 y x)", MPR_FORMAT_SEXP);
     ok(t && t == u && mpr_tree_op(t) == MPR_OP_ATAN2, "(atan a b) is atan2");
@@ -244,7 +374,7 @@ static void test_grammar(void) {
                                                              mpr_tree_square(mpr_tree_ref(y))))),
                      mpr_tree_sub(mpr_tree_ref(z), mpr_tree_const(1)));
     ok(t && t == u, "comments and blank space");
-    mpr_tree *v = parse("# header\r\n\r\n  a1 var-x # x\r\n\tb.2   var-y\r\nc3 square a1\r\n"
+    v = parse("# header\r\n\r\n  a1 var-x # x\r\n\tb.2   var-y\r\nc3 square a1\r\n"
                         "!d square b.2\n#\n_e add c3 !d\n_f sqrt _e\n_g const 0.5\n"
                         "_h sub _g _f\n_i var-z\n_j const 1\n_k sub _i _j\n_l max _h _k",
                         MPR_FORMAT_VM);
@@ -259,7 +389,7 @@ static void test_grammar(void) {
     t = parse("  (+ x 1)", MPR_FORMAT_AUTO);
     u = parse("_0 var-x\n_1 const 1\n_2 add _0 _1\n", MPR_FORMAT_AUTO);
     v = parse("# comment first\n_0 var-x\n_1 const 1\n_2 add _0 _1\n", MPR_FORMAT_AUTO);
-    mpr_tree *w = parse("; comment\n(+ x 1)", MPR_FORMAT_AUTO);
+    w = parse("; comment\n(+ x 1)", MPR_FORMAT_AUTO);
     ok(t && t == u && t == v && t == w, "MPR_FORMAT_AUTO tells S-expressions from SSA");
     mpr_tree_unref(t); mpr_tree_unref(u); mpr_tree_unref(v); mpr_tree_unref(w);
 
@@ -451,7 +581,56 @@ static void test_frep(void) {
        "ambiguous archive: AUTO reads packed, DEFAULT reads default");
     mpr_tree_unref(t); mpr_tree_unref(u);
 
-    /* const-var is the identity; named variables are skipped. */
+    /* nth-root, nanfill and compare in both numberings: 0 x, 1 const 3,
+     * 2 nth-root(x, 3), 3 y, 4 nanfill(2, y), 5 compare(4, x). */
+    for (int packed = 0; packed < 2; packed++) {
+        a_head(&a);
+        a_byte(&a, 2);
+        a_f32(&a, 3.0f);
+        a_bin(&a, packed ? 28 : 25, 0, 1);
+        a_byte(&a, 3);
+        a_bin(&a, packed ? 30 : 27, 2, 3);
+        a_bin(&a, 31, 4, 0);
+        a_byte(&a, 0xff);
+        a_byte(&a, 0xff);
+        want = mpr_tree_compare(mpr_tree_nanfill(mpr_tree_nth_root(mpr_tree_x(), mpr_tree_const(3)),
+                                                 mpr_tree_y()), mpr_tree_x());
+        t = frep(&a, packed ? MPR_FREP_PACKED : MPR_FREP_DEFAULT);
+        ok(t && t == want, "%s numbering: nth-root, nanfill and compare",
+           packed ? "packed" : "default");
+        mpr_tree_unref(t);
+        mpr_tree_unref(want);
+    }
+
+    /* Free variables: 0 var, 1 var, 2 x, 3 add(0, 2), 4 mul(3, 1); named
+     * "r" (record 1) and "s\"q" (record 0) after the records. */
+    a_head(&a);
+    a_byte(&a, 5);
+    a_byte(&a, 5);
+    a_byte(&a, 2);
+    a_bin(&a, 20, 0, 2);
+    a_bin(&a, 21, 3, 1);
+    a_byte(&a, 0xff);
+    a_byte(&a, '"'); a_byte(&a, 'r'); a_byte(&a, '"'); a_u32(&a, 1);
+    a_byte(&a, '"'); a_byte(&a, 's'); a_byte(&a, '\\'); a_byte(&a, '"'); a_byte(&a, 'q');
+    a_byte(&a, '"'); a_u32(&a, 0);
+    a_byte(&a, 0xff);
+    t = frep(&a, MPR_FREP_AUTO);
+    {
+        const mpr_tree *sum = t ? mpr_tree_lhs(t) : NULL;
+        const mpr_tree *v0 = sum ? mpr_tree_lhs(sum) : NULL, *v1 = t ? mpr_tree_rhs(t) : NULL;
+        ok(t && mpr_tree_op(t) == MPR_OP_MUL && mpr_tree_op(v0) == MPR_OP_VAR &&
+           mpr_tree_op(v1) == MPR_OP_VAR && v0 != v1 && mpr_tree_var_name(v0) &&
+           strcmp(mpr_tree_var_name(v0), "s\"q") == 0 && mpr_tree_var_name(v1) &&
+           strcmp(mpr_tree_var_name(v1), "r") == 0 && mpr_tree_value_d(v0) == 0.0,
+           "VAR_FREE records are free variables named by the archive");
+        ok(t && round_trip(t, MPR_FORMAT_SEXP) && round_trip(t, MPR_FORMAT_VM),
+           "... and print as variables (sexp, vm)");
+    }
+    mpr_tree_unref(t);
+
+    /* const-var is the identity; names of records other than variables
+     * are skipped. */
     a_head(&a);
     a_byte(&a, 2);
     a_un(&a, 6, 0);
@@ -459,7 +638,7 @@ static void test_frep(void) {
     a_byte(&a, '"'); a_byte(&a, 'v'); a_byte(&a, '"'); a_u32(&a, 0);
     a_byte(&a, 0xff);
     t = frep(&a, MPR_FREP_AUTO);
-    ok(t && mpr_tree_op(t) == MPR_OP_VAR_X, "CONST_VAR is the identity; variable names skipped");
+    ok(t && mpr_tree_op(t) == MPR_OP_VAR_X, "CONST_VAR is the identity; names of non-variables skipped");
     mpr_tree_unref(t);
 
     /* Errors, with byte offsets. The header "T"na\"me""" is 11 bytes. */
@@ -489,15 +668,9 @@ static void test_frep(void) {
             "frep: two shapes");
     a_head(&a);
     a_byte(&a, 2);
-    a_byte(&a, 3);
-    a_bin(&a, 28, 0, 1);
-    a_byte(&a, 0xff); a_byte(&a, 0xff);
-    bad_len(MPR_FORMAT_FREP, MPR_FREP_PACKED, (const char *)a.b, a.n, "13: ",
-            "(OP_NTH_ROOT) is not supported", "frep: nth-root");
-    a_head(&a);
-    a_byte(&a, 5);
-    bad_len(MPR_FORMAT_FREP, 0, (const char *)a.b, a.n, "11: ", "(VAR_FREE) is not supported",
-            "frep: free variable");
+    a_byte(&a, 32);
+    bad_len(MPR_FORMAT_FREP, 0, (const char *)a.b, a.n, "12: ", "(ORACLE) is not supported",
+            "frep: oracle");
     a_head(&a);
     a_byte(&a, 0xff); a_byte(&a, 0xff);
     bad_len(MPR_FORMAT_FREP, 0, (const char *)a.b, a.n, "11: ", "no records", "frep: empty tree");
@@ -792,6 +965,7 @@ int main(void) {
     test_ops();
     test_numbers();
     test_grammar();
+    test_vars();
     test_bad_sexp();
     test_bad_vm();
     test_huge_line();

@@ -6,6 +6,7 @@
  * when the interval is the full (unknown) one.
  */
 #include "mpr.h"
+#include "randexpr.h"
 #include "tap.h"
 
 #include <math.h>
@@ -83,14 +84,26 @@ static double ref_op(int op, double a, double b) {
         if (r != 0.0 && ((r < 0.0) != (b < 0.0))) r += b;
         return r;
     }
+    case MPR_OP_FLOOR: return floor(a);
+    case MPR_OP_CEIL: return ceil(a);
+    case MPR_OP_ROUND: return round(a);
+    case MPR_OP_NOT: return a == 0 ? 1 : 0;
+    case MPR_OP_COMPARE: return a < b ? -1 : a > b ? 1 : 0;
+    case MPR_OP_AND: return a == 0 ? a : b;
+    case MPR_OP_OR: return a != 0 ? a : b;
+    case MPR_OP_NANFILL: return a != a ? b : a;
+    case MPR_OP_NTH_ROOT: {
+        if (b != floor(b) || b == 0 || fabs(b) >= 16777216) return NAN;
+        if (a >= 0 || a != a) return pow(fabs(a), 1 / b);     /* -0 as 0 */
+        return fmod(b, 2) != 0 ? -pow(-a, 1 / b) : NAN;
+    }
     default: return NAN;
     }
 }
 
-static const int ops[] = {
-    MPR_OP_NEG, MPR_OP_ABS, MPR_OP_SQUARE, MPR_OP_SQRT, MPR_OP_SIN, MPR_OP_COS, MPR_OP_TAN,
-    MPR_OP_ASIN, MPR_OP_ACOS, MPR_OP_ATAN, MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ADD, MPR_OP_SUB,
-    MPR_OP_MUL, MPR_OP_DIV, MPR_OP_MIN, MPR_OP_MAX, MPR_OP_ATAN2, MPR_OP_POW, MPR_OP_MOD};
+/* Every op of the opcode table (randexpr.h builds the lists from it). */
+static int ops[sizeof rx_unary / sizeof *rx_unary + sizeof rx_binary / sizeof *rx_binary];
+static size_t nops;
 
 /* A tape computing op(x, y). */
 static mpr_tape *op_tape(int op) {
@@ -218,18 +231,88 @@ static void hand_checked(void) {
     r = ev(t, -INFINITY, INFINITY, 1, 2);
     ok(r.lower == -INFINITY && r.upper == 2.0f, "min(unknown, [1,2]) = [-inf, 2] (fmin ignores NaN)");
     mpr_tape_free(t);
+
+    t = op_tape(MPR_OP_FLOOR);
+    r = ev(t, -1.5f, 2.5f, 0, 0);
+    ok(r.lower == -2 && r.upper == 2, "floor [-1.5, 2.5] = [-2, 2] exactly");
+    ok(is_full(ev(t, -INFINITY, INFINITY, 0, 0)), "floor of unknown is unknown");
+    mpr_tape_free(t);
+    t = op_tape(MPR_OP_CEIL);
+    r = ev(t, -1.5f, 2.5f, 0, 0);
+    ok(r.lower == -1 && r.upper == 3, "ceil [-1.5, 2.5] = [-1, 3]");
+    mpr_tape_free(t);
+    t = op_tape(MPR_OP_ROUND);
+    r = ev(t, -2.5f, 0.5f, 0, 0);
+    ok(r.lower == -3 && r.upper == 1, "round [-2.5, 0.5] = [-3, 1] (halfway away from 0)");
+    mpr_tape_free(t);
+
+    t = op_tape(MPR_OP_NOT);
+    r = ev(t, 0, 0, 0, 0);
+    mpr_interval r2 = ev(t, 0.5f, 3, 0, 0), r3 = ev(t, -1, 1, 0, 0), r4 = ev(t, -INFINITY, INFINITY, 0, 0);
+    ok(r.lower == 1 && r.upper == 1 && r2.lower == 0 && r2.upper == 0 && r3.lower == 0 && r3.upper == 1 &&
+       r4.lower == 0 && r4.upper == 1, "not: [0,0] -> 1, no zero -> 0, else [0,1] (unknown too: NaN gives 0)");
+    mpr_tape_free(t);
+
+    t = op_tape(MPR_OP_COMPARE);
+    r = ev(t, 0, 1, 2, 3);
+    r2 = ev(t, 0, 2, 2, 3);
+    r3 = ev(t, 1, 1, 1, 1);
+    r4 = ev(t, -INFINITY, INFINITY, 0, 0);
+    mpr_interval r5 = ev(t, 0, 3, 1, 2), r6 = ev(t, 3, 4, 1, 3);
+    ok(r.lower == -1 && r.upper == -1 && r2.lower == -1 && r2.upper == 0 && r3.lower == 0 && r3.upper == 0 &&
+       r4.lower == -1 && r4.upper == 1 && r5.lower == -1 && r5.upper == 1 && r6.lower == 0 && r6.upper == 1,
+       "compare: below, touching, equal points, unknown, overlapping, touching above");
+    mpr_tape_free(t);
+
+    t = op_tape(MPR_OP_AND);
+    r = ev(t, 0, 0, 5, 6);
+    r2 = ev(t, 1, 2, 5, 6);
+    r3 = ev(t, -1, 1, 5, 6);
+    r4 = ev(t, -INFINITY, INFINITY, 5, 6);
+    ok(r.lower == 0 && r.upper == 0 && r2.lower == 5 && r2.upper == 6 && r3.lower == 0 && r3.upper == 6 &&
+       r4.lower == 0 && r4.upper == 6, "and: a = 0 -> a, a != 0 -> b, else b and 0 (unknown a too)");
+    mpr_tape_free(t);
+    t = op_tape(MPR_OP_OR);
+    r = ev(t, 0, 0, 5, 6);
+    r2 = ev(t, 1, 2, 5, 6);
+    r3 = ev(t, -1, 1, 5, 6);
+    ok(r.lower == 5 && r.upper == 6 && r2.lower == 1 && r2.upper == 2 && r3.lower == -1 && r3.upper == 6 &&
+       is_full(ev(t, -INFINITY, INFINITY, 5, 6)), "or: a = 0 -> b, a != 0 -> a, else the hull; unknown a -> unknown");
+    mpr_tape_free(t);
+    t = op_tape(MPR_OP_NANFILL);
+    r = ev(t, 1, 2, 5, 6);
+    ok(r.lower == 1 && r.upper == 2 && is_full(ev(t, -INFINITY, INFINITY, 5, 6)),
+       "nanfill: a defined -> a; a unknown -> unknown");
+    mpr_tape_free(t);
+
+    t = op_tape(MPR_OP_NTH_ROOT);
+    ok(tight(ev(t, -8, 27, 3, 3), -2, 3, 1e-5), "nth-root([-8, 27], 3) = [-2, 3]");
+    ok(tight(ev(t, 4, 9, 2, 2), 2, 3, 1e-5), "nth-root([4, 9], 2) = [2, 3]");
+    ok(is_full(ev(t, -1, 4, 2, 2)), "an even root reaching below 0 is unknown");
+    ok(tight(ev(t, 4, 16, -2, -2), 0.25, 0.5, 1e-5), "nth-root([4, 16], -2) = [1/4, 1/2]");
+    r = ev(t, 0, 4, -2, -2);
+    ok(r.upper == INFINITY && r.lower <= 0.5f && r.lower > 0.4999f, "nth-root([0, 4], -2) = [1/2, inf]");
+    ok(is_full(ev(t, -1, 1, -3, -3)), "an odd negative root across 0 is unknown (a pole)");
+    ok(is_full(ev(t, 1, 2, 2.5f, 2.5f)) && is_full(ev(t, 1, 2, 0, 0)) && is_full(ev(t, 1, 2, 2, 3)),
+       "nth-root with an index that is not one integer (or 0) is unknown");
+    r = ev(t, 1e30f, 1e30f, 3, 3);
+    ok(r.lower <= 1e10f && r.upper >= 1e10f && r.lower > 0.9999e10f, "nth-root(1e30, 3) holds 1e10 (%.9g, %.9g)",
+       r.lower, r.upper);
+    mpr_tape_free(t);
 }
 
 static void soundness(long checks_wanted) {
     long checks = 0, bad = 0, nan_bad = 0;
-    for (size_t oi = 0; oi < sizeof ops / sizeof *ops; oi++) {
+    for (size_t i = 0; i < sizeof rx_unary / sizeof *rx_unary; i++) ops[nops++] = rx_unary[i];
+    for (size_t i = 0; i < sizeof rx_binary / sizeof *rx_binary; i++) ops[nops++] = rx_binary[i];
+    for (size_t oi = 0; oi < nops; oi++) {
         int op = ops[oi];
         mpr_tape *t = op_tape(op);
-        long per_op = checks_wanted / (long)(sizeof ops / sizeof *ops);
+        long per_op = checks_wanted / (long)nops;
         long c0 = checks, bad0 = bad + nan_bad;
         while (checks - c0 < per_op) {
             mpr_interval x = pick_box(), y = pick_box(), z = {0, 0};
-            if (op == MPR_OP_POW && next_u64() % 2) {            /* integer exponents */
+            if ((op == MPR_OP_POW || op == MPR_OP_NTH_ROOT) && next_u64() % 2) {   /* integers */
                 float n = (float)((long)(next_u64() % 9) - 4);
                 y.lower = y.upper = n;
             }

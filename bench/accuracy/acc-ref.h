@@ -32,6 +32,16 @@
  *            the same integer over the box, a - k b (intersected with
  *            [0, b.hi] or [b.lo, 0]), else that whole range; a point a
  *            and b give the exactly rounded point value (mpfr_fmod).
+ *     floor, ceil, round   monotone: the ends, exact (mpfr_floor ...);
+ *     not, compare         the set of results {-1, 0, 1} the ranges allow
+ *            (an operand that may be NaN allows 0: never NaN themselves);
+ *     and, or, nanfill     the chosen operand, or the hull of the choices
+ *            the ranges allow (a NaN a: and gives b, or gives NaN,
+ *            nanfill b);
+ *     nth-root  the real root, mpfr_rootn_ui at 512 bits then directed
+ *            rounding: increasing for n > 0, decreasing on each side of
+ *            0 for n < 0 (+Inf at 0); NaN for an index that is not one
+ *            integer (0, |n| >= 2^24), for even roots below 0.
  *
  * A library interval [lo, hi] is SOUND for a node if it contains the
  * reference range (lo <= ref.lo and ref.hi <= hi, compared exactly), and
@@ -345,6 +355,103 @@ static void acc_trig(acc_dag *d, acc_rv *r, int (*f)(mpfi_ptr, mpfi_srcptr), con
     r->nan = 0;
 }
 
+static void acc_set_si(acc_rv *r, long lo, long hi) {
+    mpfr_set_si(r->lo, lo, MPFR_RNDN);
+    mpfr_set_si(r->hi, hi, MPFR_RNDN);
+    r->nan = 0;
+}
+
+/* r = the hull of a and b (b may be NULL: the point 0). */
+static void acc_hull(acc_rv *r, const acc_rv *a, const acc_rv *b) {
+    if (a->nan || (b && b->nan)) { acc_full(r); return; }
+    mpfr_set(r->lo, a->lo, MPFR_RNDN);
+    mpfr_set(r->hi, a->hi, MPFR_RNDN);
+    if (b) {
+        if (mpfr_less_p(b->lo, r->lo)) mpfr_set(r->lo, b->lo, MPFR_RNDN);
+        if (mpfr_greater_p(b->hi, r->hi)) mpfr_set(r->hi, b->hi, MPFR_RNDN);
+    } else {
+        if (mpfr_sgn(r->lo) > 0) mpfr_set_zero(r->lo, 1);
+        if (mpfr_sgn(r->hi) < 0) mpfr_set_zero(r->hi, 1);
+    }
+    r->nan = 0;
+}
+
+static void acc_copy(acc_rv *r, const acc_rv *a) {
+    mpfr_set(r->lo, a->lo, MPFR_RNDN);
+    mpfr_set(r->hi, a->hi, MPFR_RNDN);
+    r->nan = a->nan;
+}
+
+/* not, compare, and, or, nanfill: the results the ranges allow. A range
+ * that may be NaN is [-inf, inf] and holds 0. */
+static void acc_logic(acc_dag *d, acc_rv *r, int op, const acc_rv *a, const acc_rv *b) {
+    (void)d;
+    int zero = !a->nan && mpfr_zero_p(a->lo) && mpfr_zero_p(a->hi);
+    int nonzero = !a->nan && (mpfr_sgn(a->lo) > 0 || mpfr_sgn(a->hi) < 0);
+    switch (op) {
+    case MPR_OP_NOT:
+        if (zero) acc_set_si(r, 1, 1);
+        else if (nonzero) acc_set_si(r, 0, 0);
+        else acc_set_si(r, 0, 1);
+        return;
+    case MPR_OP_COMPARE: {
+        /* the numbers of the ranges ([-inf, inf] for a NaN-possible one),
+         * and 0 for a NaN operand */
+        long lo, hi;
+        if (mpfr_less_p(a->hi, b->lo)) lo = hi = -1;
+        else if (mpfr_greater_p(a->lo, b->hi)) lo = hi = 1;
+        else if (acc_point(a) && acc_point(b) && mpfr_equal_p(a->lo, b->lo)) lo = hi = 0;
+        else {
+            lo = mpfr_greaterequal_p(a->lo, b->hi) ? 0 : -1;
+            hi = mpfr_lessequal_p(a->hi, b->lo) ? 0 : 1;
+        }
+        if (a->nan || b->nan) { lo = lo > 0 ? 0 : lo; hi = hi < 0 ? 0 : hi; }
+        acc_set_si(r, lo, hi);
+        return;
+    }
+    case MPR_OP_AND:                         /* a == 0 ? a : b */
+        if (zero) acc_set_si(r, 0, 0);
+        else if (nonzero) acc_copy(r, b);
+        else acc_hull(r, b, NULL);           /* b, or a's zero (a NaN a gives b) */
+        return;
+    case MPR_OP_OR:                          /* a != 0 ? a : b */
+        if (a->nan) acc_full(r);
+        else if (nonzero) acc_copy(r, a);
+        else if (zero) acc_copy(r, b);
+        else acc_hull(r, a, b);
+        return;
+    default:                                 /* nanfill: isnan(a) ? b : a */
+        if (!a->nan) acc_copy(r, a);
+        else if (b->nan) acc_full(r);
+        else acc_unbounded(r);               /* a's numbers (unknown) or b */
+        return;
+    }
+}
+
+/* Is b one integer n that nth-root takes (not 0, |n| < 2^24)? */
+static int acc_root_index(const acc_rv *b, long *n) {
+    if (b->nan || !acc_point(b) || !mpfr_integer_p(b->lo) || mpfr_zero_p(b->lo) ||
+        mpfr_cmpabs_ui(b->lo, 16777216) >= 0)
+        return 0;
+    *n = mpfr_get_si(b->lo, MPFR_RNDN);
+    return 1;
+}
+
+/* rop = the real n-th root of x (n != 0; odd n for x < 0) rounded by rnd:
+ * at 512 bits, then (for n < 0) its reciprocal, rounded once. */
+static void acc_root(acc_dag *d, mpfr_ptr rop, mpfr_srcptr x, long n, mpfr_rnd_t rnd) {
+    unsigned long k = (unsigned long)(n < 0 ? -n : n);
+    if (n > 0) {
+        mpfr_rootn_ui(d->big, x, k, rnd);
+        mpfr_set(rop, d->big, rnd);
+        return;
+    }
+    /* 1 / root: decreasing in the root, so the root is rounded the other way */
+    mpfr_rootn_ui(d->big, x, k, rnd == MPFR_RNDD ? MPFR_RNDU : MPFR_RNDD);
+    if (mpfr_zero_p(d->big)) { mpfr_set_inf(rop, mpfr_signbit(d->big) ? -1 : 1); return; }
+    mpfr_ui_div(rop, 1, d->big, rnd);
+}
+
 /* Reference interval of node i from its operands. */
 static void acc_ref_node(acc_dag *d, int i, const mpr_interval box[3]) {
     acc_rv *r = &d->rv[i];
@@ -357,6 +464,12 @@ static void acc_ref_node(acc_dag *d, int i, const mpr_interval box[3]) {
     default: break;
     }
     const acc_rv *a = &d->rv[d->a[i]], *b = d->b[i] >= 0 ? &d->rv[d->b[i]] : NULL;
+    if (op == MPR_OP_NOT || op == MPR_OP_COMPARE || op == MPR_OP_AND || op == MPR_OP_OR ||
+        op == MPR_OP_NANFILL) {
+        acc_logic(d, r, op, a, b);
+        acc_fix(r);
+        return;
+    }
     if (op == MPR_OP_MIN || op == MPR_OP_MAX) {
         if (a->nan && b->nan) { acc_full(r); return; }
         /* a NaN-possible operand is [-inf, inf]: fmin ignores the NaN and
@@ -448,6 +561,25 @@ static void acc_ref_node(acc_dag *d, int i, const mpr_interval box[3]) {
         if (acc_has0(b) || acc_infend(a) || acc_infend(b)) { acc_full(r); return; }
         acc_mod(d, r, a, b);
         break;
+    case MPR_OP_FLOOR: mpfr_floor(r->lo, a->lo); mpfr_floor(r->hi, a->hi); break;
+    case MPR_OP_CEIL: mpfr_ceil(r->lo, a->lo); mpfr_ceil(r->hi, a->hi); break;
+    case MPR_OP_ROUND: mpfr_round(r->lo, a->lo); mpfr_round(r->hi, a->hi); break;
+    case MPR_OP_NTH_ROOT: {
+        long n;
+        if (!acc_root_index(b, &n) || (n % 2 == 0 && mpfr_sgn(a->lo) < 0)) { acc_full(r); return; }
+        if (n > 0) {
+            acc_root(d, r->lo, a->lo, n, MPFR_RNDD);
+            acc_root(d, r->hi, a->hi, n, MPFR_RNDU);
+        } else if (acc_has0(a)) {
+            if (mpfr_sgn(a->lo) < 0) { acc_unbounded(r); return; }   /* -Inf below 0, +Inf at 0 */
+            acc_root(d, r->lo, a->hi, n, MPFR_RNDD);
+            mpfr_set_inf(r->hi, 1);
+        } else {
+            acc_root(d, r->lo, a->hi, n, MPFR_RNDD);
+            acc_root(d, r->hi, a->lo, n, MPFR_RNDU);
+        }
+        break;
+    }
     default:
         acc_full(r);
         return;
@@ -563,6 +695,29 @@ static void acc_pt_node(acc_dag *d, int i, const double p[3]) {
         else
             mpfr_set(r, d->big, MPFR_RNDN);
         break;
+    case MPR_OP_FLOOR: mpfr_floor(r, a); break;
+    case MPR_OP_CEIL: mpfr_ceil(r, a); break;
+    case MPR_OP_ROUND: mpfr_round(r, a); break;
+    case MPR_OP_NOT: mpfr_set_si(r, mpfr_zero_p(a) ? 1 : 0, MPFR_RNDN); break;
+    case MPR_OP_COMPARE:
+        mpfr_set_si(r, mpfr_less_p(a, b) ? -1 : mpfr_greater_p(a, b) ? 1 : 0, MPFR_RNDN);
+        break;
+    case MPR_OP_AND: mpfr_set(r, mpfr_zero_p(a) ? a : b, MPFR_RNDN); break;
+    case MPR_OP_OR: mpfr_set(r, !mpfr_zero_p(a) ? a : b, MPFR_RNDN); break;   /* NaN != 0 */
+    case MPR_OP_NANFILL: mpfr_set(r, mpfr_nan_p(a) ? b : a, MPFR_RNDN); break;
+    case MPR_OP_NTH_ROOT: {
+        if (mpfr_nan_p(b) || !mpfr_integer_p(b) || mpfr_zero_p(b) || mpfr_cmpabs_ui(b, 16777216) >= 0) {
+            mpfr_set_nan(r);
+            break;
+        }
+        long n = mpfr_get_si(b, MPFR_RNDN);
+        unsigned long k = (unsigned long)(n < 0 ? -n : n);
+        if (mpfr_sgn(a) < 0 && k % 2 == 0) { mpfr_set_nan(r); break; }
+        mpfr_rootn_ui(d->big, a, k, MPFR_RNDN);
+        if (n < 0) mpfr_ui_div(r, 1, d->big, MPFR_RNDN);
+        else mpfr_set(r, d->big, MPFR_RNDN);
+        break;
+    }
     default: mpfr_set_nan(r); break;
     }
     if (mpfr_zero_p(r)) mpfr_set_zero(r, 1);   /* real-valued: no -0 */

@@ -31,7 +31,7 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
 #define MPR__LOOP1(T, F)                                                   \
     do {                                                                   \
         if (c->flags & MPR__ARG_A_CONST) {                                  \
-            T av = t->consts[c->a];                                        \
+            T av = MPR__BCONSTS[c->a];                                     \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av);                 \
         } else {                                                           \
             const T *A = slots + (size_t)c->a * MPR__BATCH;                 \
@@ -42,18 +42,23 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
     do {                                                                   \
         const T *A = slots + (size_t)c->a * MPR__BATCH;                     \
         const T *B = slots + (size_t)c->b * MPR__BATCH;                     \
-        if (c->flags & MPR__ARG_A_CONST) {                                  \
-            T av = t->consts[c->a];                                        \
+        if ((c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) ==            \
+            (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) {                        \
+            T v = F(MPR__BCONSTS[c->a], MPR__BCONSTS[c->b]);               \
+            for (uint32_t k = 0; k < n; k++) o[k] = v;                     \
+        } else if (c->flags & MPR__ARG_A_CONST) {                           \
+            T av = MPR__BCONSTS[c->a];                                     \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k]);           \
         } else if (c->flags & MPR__ARG_B_CONST) {                           \
-            T bv = t->consts[c->b];                                        \
+            T bv = MPR__BCONSTS[c->b];                                     \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv);           \
         } else {                                                           \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k]);         \
         }                                                                  \
     } while (0)
 /* One case per op of the opcode table: the loop of its arity, over the
- * point rule of lane type T (MPR__BT; MPR__BPT(stem) names its rule). */
+ * point rule of lane type T (MPR__BT; MPR__BPT(stem) names its rule,
+ * MPR__BCONSTS is the constant table of that precision). */
 #define MPR__BATCH_CASE(NAME, name, num, arity, kind, sx, vm) MPR__BATCH_CASE_##kind(NAME, pt_##name, arity)
 #define MPR__BATCH_CASE_LEAF(NAME, stem, arity)
 #define MPR__BATCH_CASE_PURE(NAME, stem, arity) \
@@ -67,7 +72,7 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
     void NAME(const mpr__tape *t, T *slots, uint32_t n, const T *x, const T *y, \
               const T *z, T *out) {                                             \
         if (t->out_is_const) {                                                  \
-            for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];        \
+            for (uint32_t k = 0; k < n; k++) out[k] = MPR__BCONSTS[t->out];     \
             return;                                                             \
         }                                                                       \
         memcpy(slots, x, n * sizeof *x);                                        \
@@ -88,9 +93,11 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
 
 #define MPR__BT float
 #define MPR__BPT(stem) mpr__##stem
+#define MPR__BCONSTS t->consts
 MPR__DEFINE_BATCH(mpr__eval_batch, float)
 #undef MPR__BT
 #undef MPR__BPT
+#undef MPR__BCONSTS
 
 static inline mpr__iv mpr__iarg(const mpr__tape *t, const mpr__iv *slots, uint32_t v, int is_const) {
     if (is_const) {
@@ -185,7 +192,11 @@ done:
     do {                                                                   \
         const mpr__iv *A = slots + (size_t)c->a * MPR__BATCH;                \
         const mpr__iv *B = slots + (size_t)c->b * MPR__BATCH;                \
-        if (c->flags & MPR__ARG_A_CONST) {                                  \
+        if ((c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) ==            \
+            (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) {                        \
+            mpr__iv v = F(mpr__iarg(t, slots, c->a, 1), mpr__iarg(t, slots, c->b, 1), sound); \
+            for (uint32_t k = 0; k < n; k++) o[k] = v;                     \
+        } else if (c->flags & MPR__ARG_A_CONST) {                           \
             mpr__iv av = mpr__iarg(t, slots, c->a, 1);                      \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k], sound);    \
         } else if (c->flags & MPR__ARG_B_CONST) {                           \
@@ -260,27 +271,29 @@ mpr__dv mpr__eval_deriv(const mpr__tape *t, mpr__dv *slots, mpr__dv x, mpr__dv y
     return slots[t->out];
 }
 
-/* ---- double precision (f64 mode) ----------------------------------- */
+/* ---- double precision (f64 mode): the double constant table ------- */
 
 #define MPR__BT double
 #define MPR__BPT(stem) mpr__d_##stem
+#define MPR__BCONSTS t->consts_d
 MPR__DEFINE_BATCH(mpr__eval_batch_d, double)
 #undef MPR__BT
 #undef MPR__BPT
+#undef MPR__BCONSTS
 
 mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, mpr__ivd y,
                              mpr__ivd z, uint8_t *choices) {
     if (t->out_is_const) {
-        double c = t->consts[t->out];
+        double c = t->consts_d[t->out];
         return mpr__d_iv_norm(mpr__d_iv_make(c, c));
     }
     slots[0] = mpr__d_iv_norm(x); slots[1] = mpr__d_iv_norm(y); slots[2] = mpr__d_iv_norm(z);
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         mpr__ivd a, b;
-        if (c->flags & MPR__ARG_A_CONST) { double v = t->consts[c->a]; a = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
+        if (c->flags & MPR__ARG_A_CONST) { double v = t->consts_d[c->a]; a = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
         else a = slots[c->a];
-        if (c->flags & MPR__ARG_B_CONST) { double v = t->consts[c->b]; b = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
+        if (c->flags & MPR__ARG_B_CONST) { double v = t->consts_d[c->b]; b = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
         else b = slots[c->b];
         int ch = 0;
         slots[c->out] = mpr__d_iv_op(c->op, a, b, 1, &ch);
@@ -290,12 +303,12 @@ mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, m
 }
 
 mpr__dvd mpr__eval_deriv_d(const mpr__tape *t, mpr__dvd *slots, mpr__dvd x, mpr__dvd y, mpr__dvd z) {
-    if (t->out_is_const) return mpr__d_dv_make(t->consts[t->out], 0.0, 0.0, 0.0);
+    if (t->out_is_const) return mpr__d_dv_make(t->consts_d[t->out], 0.0, 0.0, 0.0);
     slots[0] = x; slots[1] = y; slots[2] = z;
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
-        mpr__dvd a = (c->flags & MPR__ARG_A_CONST) ? mpr__d_dv_make(t->consts[c->a], 0, 0, 0) : slots[c->a];
-        mpr__dvd b = (c->flags & MPR__ARG_B_CONST) ? mpr__d_dv_make(t->consts[c->b], 0, 0, 0) : slots[c->b];
+        mpr__dvd a = (c->flags & MPR__ARG_A_CONST) ? mpr__d_dv_make(t->consts_d[c->a], 0, 0, 0) : slots[c->a];
+        mpr__dvd b = (c->flags & MPR__ARG_B_CONST) ? mpr__d_dv_make(t->consts_d[c->b], 0, 0, 0) : slots[c->b];
         slots[c->out] = mpr__d_dv_op(c->op, a, b);
     }
     return slots[t->out];
@@ -371,31 +384,21 @@ MPR_API mpr_status mpr_tape_shorten(const mpr_tape *tape, mpr_interval x, mpr_in
     mpr__iv *slots = mpr__malloc(t->n_slots * sizeof *slots);
     uint8_t *choices = mpr__malloc(t->n_clauses + 1);
     mpr__clause *cl = mpr__malloc((t->n_clauses + 1) * sizeof *cl);
-    float *consts = mpr__malloc((t->n_consts + 1) * sizeof *consts);
-    mpr_tape *nt = mpr__calloc(1, sizeof *nt);
+    mpr__tape view;
     mpr__shorten_scratch s = {0};
-    if (!slots || !choices || !cl || !consts || !nt ||
-        mpr__shorten_scratch_reserve(&s, t->n_slots) != 0)
+    if (!slots || !choices || !cl || mpr__shorten_scratch_reserve(&s, t->n_slots) != 0)
         goto fail;
     mpr__iv v = mpr__eval_interval(t, slots, mpr__iv_make(x.lower, x.upper),
                                   mpr__iv_make(y.lower, y.upper), mpr__iv_make(z.lower, z.upper),
                                   choices, 1);
     if (iv) { iv->lower = v.lo; iv->upper = v.hi; }
-    if (mpr__tape_shorten(t, choices, &s, cl, &nt->t) != 0) goto fail;
-    memcpy(consts, t->consts, t->n_consts * sizeof *consts);
-    nt->magic = MPR__TAPE_MAGIC;
-    nt->version = MPR__TAPE_VERSION;
-    nt->serial = mpr__tape_new_serial();
-    nt->clause_mem = cl;
-    nt->const_mem = consts;
-    nt->t.clauses = cl;
-    nt->t.consts = consts;
-    *out = nt;
-    cl = NULL; consts = NULL; nt = NULL;
-    st = MPR_OK;
+    if (mpr__tape_shorten(t, choices, &s, cl, &view) != 0) goto fail;
+    *out = mpr__tape_adopt(tape, cl, &view);
+    cl = NULL;
+    if (*out) st = MPR_OK;
 fail:
     if (st != MPR_OK) mpr__fail(st, "out of memory shortening a tape");
     mpr__shorten_scratch_release(&s);
-    mpr__free(slots); mpr__free(choices); mpr__free(cl); mpr__free(consts); mpr__free(nt);
+    mpr__free(slots); mpr__free(choices); mpr__free(cl);
     return st;
 }

@@ -36,8 +36,8 @@ void mpr__eval_interval_batch(const mpr__tape *t, mpr__iv *slots, uint32_t n, co
  * Jacobian can be folded in). */
 mpr__dv mpr__eval_deriv(const mpr__tape *t, mpr__dv *slots, mpr__dv x, mpr__dv y, mpr__dv z);
 
-/* Double-precision twins (the f64 mode): constants are the tape's floats
- * widened to double; rules from the double instance of mpr-math-real.inc. */
+/* Double-precision twins (the f64 mode): constants from the tape's double
+ * table (consts_d); rules from the double instance of mpr-math-real.inc. */
 void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
                        const double *x, const double *y, const double *z, double *out);
 mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, mpr__ivd y,

@@ -27,6 +27,21 @@
  *
  * A shortened tape has the same format; its constant indices refer to the
  * root tape's constant table, so the table is shared, not copied.
+ *
+ * CONSTANTS AND VARIABLES. The constant table holds every value that does
+ * not depend on x, y, z, twice: `consts` (float, for the f32 modes) and
+ * `consts_d` (double, for the f64 mode; consts[i] is (float)consts_d[i]).
+ * Its first n_vars entries are the tree's free variables, in increasing
+ * order of their ids (mpr_tree_var_id), then come the constants. A clause
+ * reads a variable exactly as a constant (MPR__ARG_*_CONST), so every
+ * evaluator treats it as one: a point interval, zero derivatives. The
+ * values of the variables are the only part of a tape that differs between
+ * a tape and its bindings (mpr_tape_bind): the clauses are shared (same
+ * code_serial), each binding has its own constant table. A backend that
+ * keeps a tape on a device therefore re-sends the constant table (at least
+ * its first n_vars entries) when the serial changes but code_serial does
+ * not; code generators must load constants 0 .. n_vars - 1 from the table
+ * at run time instead of inlining them.
  */
 #ifndef MPR_TAPE_H
 #define MPR_TAPE_H
@@ -62,19 +77,28 @@ typedef struct mpr__tape {
     const mpr__clause *clauses;
     uint32_t n_clauses;
     uint32_t n_slots;           /* including the three variable slots */
-    const float *consts;        /* the root tape's constant table */
-    uint32_t n_consts;
+    const float *consts;        /* the root tape's constant table, float */
+    const double *consts_d;     /* the same in double (the f64 mode) */
+    uint32_t n_consts;          /* entries of each, variables included */
+    uint32_t n_vars;            /* entries 0 .. n_vars - 1 are variables */
     uint32_t out;               /* slot or constant index of the result */
     uint8_t out_is_const;
 } mpr__tape;
 
+/* The clauses and variable ids of a tape, shared (reference-counted) by the
+ * tape and its bindings; defined in tape.c. */
+struct mpr__tape_code;
+
 struct mpr_tape {
     uint32_t magic;             /* MPR__TAPE_MAGIC while alive */
     uint32_t version;           /* MPR__TAPE_VERSION */
-    uint64_t serial;            /* unique per compiled tape: backend caches */
+    uint64_t serial;            /* unique per tape object: backend caches */
+    uint64_t code_serial;       /* the serial of the tape whose clauses these
+                                   are: equal for a tape and its bindings */
     mpr__tape t;
-    mpr__clause *clause_mem;
+    struct mpr__tape_code *code;
     float *const_mem;
+    double *const_d_mem;
 };
 
 #define MPR__TAPE_MAGIC 0x7a9e5eedu
@@ -111,5 +135,11 @@ int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint3
 
 /* Validates a public handle; NULL if it is not a live tape. */
 const mpr__tape *mpr__tape_get(const mpr_tape *t);
+
+/* A new tape object for `view`, a tape shortened from `from`: it takes
+ * over `clauses` (view->clauses, from mpr__malloc) and copies the constant
+ * table and the variable ids of `from`. NULL when memory runs out (the
+ * clauses are freed then). */
+mpr_tape *mpr__tape_adopt(const mpr_tape *from, mpr__clause *clauses, const mpr__tape *view);
 
 #endif /* MPR_TAPE_H */

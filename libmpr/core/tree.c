@@ -11,6 +11,11 @@
  * Reference counts are atomic. The 1 -> 0 transition only happens under
  * the table lock, and lookups take their new reference under the same
  * lock, so a node is never found while it is being freed.
+ *
+ * Constants hold a double; the f32 precision modes use it rounded to float.
+ * Folding keeps both precisions exact (mpr__fold_ok). Free variables
+ * (MPR_OP_VAR) are never merged: each is allocated on its own, with a
+ * process-unique id, and never enters the table.
  */
 #include "config.h"
 #include "core/errors.h"
@@ -26,11 +31,21 @@
 struct mpr_tree {
     atomic_uint rc;
     uint8_t op;
-    float value;
+    double value;               /* CONST: the value; VAR: its default value */
     uint64_t hash;
     struct mpr_tree *a, *b;
     struct mpr_tree *next;      /* bucket chain; free list while dying */
 };
+
+/* A free variable: the node, its id and its name (stored behind it). */
+typedef struct mpr__var_node {
+    struct mpr_tree t;
+    uint64_t id;
+    const char *name;           /* NULL when it has none */
+    char buf[];
+} mpr__var_node;
+
+static atomic_ullong mpr__var_ids = 1;
 
 static pthread_mutex_t mpr__table_lock = PTHREAD_MUTEX_INITIALIZER;
 static struct mpr_tree **mpr__buckets;
@@ -63,11 +78,11 @@ MPR_API const char *mpr_op_vm_name(int op) {
     }
 }
 
-static uint32_t mpr__fbits(float f) { uint32_t u; memcpy(&u, &f, 4); return u; }
+static uint64_t mpr__dbits(double d) { uint64_t u; memcpy(&u, &d, 8); return u; }
 
-static uint64_t mpr__hash(int op, float value, const mpr_tree *a, const mpr_tree *b) {
+static uint64_t mpr__hash(int op, double value, const mpr_tree *a, const mpr_tree *b) {
     uint64_t h = 0x9e3779b97f4a7c15ULL * (uint64_t)(op + 1);
-    h ^= mpr__fbits(value) + 0x632be59bd9b4e019ULL + (h << 6) + (h >> 2);
+    h ^= mpr__dbits(value) + 0x632be59bd9b4e019ULL + (h << 6) + (h >> 2);
     h ^= (uint64_t)(uintptr_t)a * 0xff51afd7ed558ccdULL + (h << 6) + (h >> 2);
     h ^= (uint64_t)(uintptr_t)b * 0xc4ceb9fe1a85ec53ULL + (h << 6) + (h >> 2);
     h ^= h >> 29;
@@ -94,9 +109,9 @@ static void mpr__table_grow(void) {
 }
 
 /* Finds or creates the node; consumes the references to a and b. */
-static mpr_tree *mpr__intern(int op, float value, mpr_tree *a, mpr_tree *b) {
+static mpr_tree *mpr__intern(int op, double value, mpr_tree *a, mpr_tree *b) {
     uint64_t h = mpr__hash(op, value, a, b);
-    uint32_t vb = mpr__fbits(value);
+    uint64_t vb = mpr__dbits(value);
     pthread_mutex_lock(&mpr__table_lock);
     if (mpr__nbuckets == 0 || mpr__nnodes > mpr__nbuckets) mpr__table_grow();
     if (mpr__nbuckets == 0) {
@@ -108,7 +123,7 @@ static mpr_tree *mpr__intern(int op, float value, mpr_tree *a, mpr_tree *b) {
     size_t i = h & (mpr__nbuckets - 1);
     for (mpr_tree *t = mpr__buckets[i]; t; t = t->next) {
         if (t->hash == h && t->op == op && t->a == a && t->b == b &&
-            mpr__fbits(t->value) == vb) {
+            mpr__dbits(t->value) == vb) {
             atomic_fetch_add(&t->rc, 1);
             pthread_mutex_unlock(&mpr__table_lock);
             /* The existing node already holds its children. */
@@ -158,8 +173,9 @@ MPR_API void mpr_tree_unref(mpr_tree *t) {
         return;
     }
     /* Free iteratively: dying nodes are chained through `next`, so even a
-     * chain of millions of nodes uses no stack. */
-    mpr__table_remove(t);
+     * chain of millions of nodes uses no stack. Variables are not in the
+     * table. */
+    if (t->op != MPR_OP_VAR) mpr__table_remove(t);
     t->next = NULL;
     mpr_tree *dying = t;
     while (dying) {
@@ -170,7 +186,7 @@ MPR_API void mpr_tree_unref(mpr_tree *t) {
         for (int k = 0; k < 2; k++) {
             mpr_tree *c = kids[k];
             if (c && atomic_fetch_sub(&c->rc, 1) == 1) {
-                mpr__table_remove(c);
+                if (c->op != MPR_OP_VAR) mpr__table_remove(c);
                 c->next = dying;
                 dying = c;
             }
@@ -180,13 +196,60 @@ MPR_API void mpr_tree_unref(mpr_tree *t) {
     pthread_mutex_unlock(&mpr__table_lock);
 }
 
-MPR_API mpr_tree *mpr_tree_x(void) { return mpr__intern(MPR_OP_VAR_X, 0.0f, NULL, NULL); }
-MPR_API mpr_tree *mpr_tree_y(void) { return mpr__intern(MPR_OP_VAR_Y, 0.0f, NULL, NULL); }
-MPR_API mpr_tree *mpr_tree_z(void) { return mpr__intern(MPR_OP_VAR_Z, 0.0f, NULL, NULL); }
-MPR_API mpr_tree *mpr_tree_const(float v) { return mpr__intern(MPR_OP_CONST, v, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_x(void) { return mpr__intern(MPR_OP_VAR_X, 0.0, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_y(void) { return mpr__intern(MPR_OP_VAR_Y, 0.0, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_z(void) { return mpr__intern(MPR_OP_VAR_Z, 0.0, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_const(float v) { return mpr__intern(MPR_OP_CONST, (double)v, NULL, NULL); }
+MPR_API mpr_tree *mpr_tree_const_d(double v) { return mpr__intern(MPR_OP_CONST, v, NULL, NULL); }
 
-static int mpr__is_const(const mpr_tree *t, float v) {
+MPR_API mpr_tree *mpr_tree_var_named(const char *name, double value) {
+    size_t n = name ? strlen(name) + 1 : 0;
+    mpr__var_node *v = mpr__malloc(sizeof *v + n);
+    if (!v) {
+        mpr__fail(MPR_ERR_NOMEM, "out of memory building a variable");
+        return NULL;
+    }
+    memset(&v->t, 0, sizeof v->t);
+    atomic_init(&v->t.rc, 1);
+    v->t.op = MPR_OP_VAR;
+    v->t.value = value;
+    v->id = atomic_fetch_add(&mpr__var_ids, 1);
+    v->t.hash = v->id;
+    if (name) memcpy(v->buf, name, n);
+    v->name = name ? v->buf : NULL;
+    return &v->t;
+}
+
+MPR_API mpr_tree *mpr_tree_var(void) { return mpr_tree_var_named(NULL, 0.0); }
+
+MPR_API uint64_t mpr_tree_var_id(const mpr_tree *t) {
+    return t && t->op == MPR_OP_VAR ? ((const mpr__var_node *)t)->id : 0;
+}
+
+MPR_API const char *mpr_tree_var_name(const mpr_tree *t) {
+    return t && t->op == MPR_OP_VAR ? ((const mpr__var_node *)t)->name : NULL;
+}
+
+static int mpr__is_const(const mpr_tree *t, double v) {
     return t->op == MPR_OP_CONST && t->value == v;
+}
+
+/* Whether an op on constants may fold to the constant d: the float
+ * evaluation gave f, and the folded node stands for (float)d in the f32
+ * modes, so (float)d must be f bit for bit (NaN: of the same sign).
+ * Otherwise the clause is kept, and each precision evaluates it as a
+ * naive evaluation of the model in that precision would. */
+static int mpr__fold_ok(float f, double d) {
+    float g = (float)d;
+    if (f != f || g != g) return f != f && g != g && !signbit(f) == !signbit(g);
+    return memcmp(&f, &g, sizeof f) == 0;
+}
+
+/* Does a constant decide "is zero" alike in both precisions (a double
+ * that rounds to a float 0 does not)? *zero gets the answer. */
+static int mpr__zero_alike(const mpr_tree *c, int *zero) {
+    *zero = c->value == 0.0;
+    return *zero == ((float)c->value == 0.0f);
 }
 
 /* Returns `keep` after dropping `drop` (both consumed references). */
@@ -203,9 +266,12 @@ MPR_API mpr_tree *mpr_tree_unary(int op, mpr_tree *a) {
         return NULL;
     }
     if (a->op == MPR_OP_CONST) {
-        float v = mpr__pt_op(op, a->value, 0.0f);
-        mpr_tree_unref(a);
-        return mpr_tree_const(v);
+        double d = mpr__d_pt_op(op, a->value, 0.0);
+        if (mpr__fold_ok(mpr__pt_op(op, (float)a->value, 0.0f), d)) {
+            mpr_tree_unref(a);
+            return mpr_tree_const_d(d);
+        }
+        return mpr__intern(op, 0.0, a, NULL);
     }
     switch (op) {
     case MPR_OP_NEG:
@@ -235,33 +301,49 @@ MPR_API mpr_tree *mpr_tree_binary(int op, mpr_tree *a, mpr_tree *b) {
         return NULL;
     }
     if (a->op == MPR_OP_CONST && b->op == MPR_OP_CONST) {
-        float v = mpr__pt_op(op, a->value, b->value);
-        mpr_tree_unref(a); mpr_tree_unref(b);
-        return mpr_tree_const(v);
+        double d = mpr__d_pt_op(op, a->value, b->value);
+        if (mpr__fold_ok(mpr__pt_op(op, (float)a->value, (float)b->value), d)) {
+            mpr_tree_unref(a); mpr_tree_unref(b);
+            return mpr_tree_const_d(d);
+        }
+        return mpr__intern(op, 0.0, a, b);
     }
     /* Identities that hold for every float (NaN and -0 included, except
      * x + 0, which maps -0 to +0; see mpr.h). */
     switch (op) {
     case MPR_OP_ADD:
-        if (mpr__is_const(b, 0.0f)) return mpr__pick(a, b);
-        if (mpr__is_const(a, 0.0f)) return mpr__pick(b, a);
+        if (mpr__is_const(b, 0.0)) return mpr__pick(a, b);
+        if (mpr__is_const(a, 0.0)) return mpr__pick(b, a);
         break;
     case MPR_OP_SUB:
-        if (mpr__is_const(b, 0.0f) && !signbit(b->value)) return mpr__pick(a, b);
+        if (mpr__is_const(b, 0.0) && !signbit(b->value)) return mpr__pick(a, b);
         break;
     case MPR_OP_MUL:
-        if (mpr__is_const(b, 1.0f)) return mpr__pick(a, b);
-        if (mpr__is_const(a, 1.0f)) return mpr__pick(b, a);
-        if (mpr__is_const(b, -1.0f)) return mpr__pick(mpr_tree_unary(MPR_OP_NEG, a), b);
-        if (mpr__is_const(a, -1.0f)) return mpr__pick(mpr_tree_unary(MPR_OP_NEG, b), a);
+        if (mpr__is_const(b, 1.0)) return mpr__pick(a, b);
+        if (mpr__is_const(a, 1.0)) return mpr__pick(b, a);
+        if (mpr__is_const(b, -1.0)) return mpr__pick(mpr_tree_unary(MPR_OP_NEG, a), b);
+        if (mpr__is_const(a, -1.0)) return mpr__pick(mpr_tree_unary(MPR_OP_NEG, b), a);
         break;
     case MPR_OP_DIV:
-        if (mpr__is_const(b, 1.0f)) return mpr__pick(a, b);
+        if (mpr__is_const(b, 1.0)) return mpr__pick(a, b);
         break;
     case MPR_OP_MIN:
     case MPR_OP_MAX:
+    case MPR_OP_NANFILL:
         if (a == b) return mpr__pick(a, b);
+        /* a constant first operand decides nanfill (NaN in both
+         * precisions or in neither) */
+        if (op == MPR_OP_NANFILL && a->op == MPR_OP_CONST)
+            return a->value != a->value ? mpr__pick(b, a) : mpr__pick(a, b);
         break;
+    case MPR_OP_AND:
+    case MPR_OP_OR: {
+        if (a == b) return mpr__pick(a, b);
+        int zero;
+        if (a->op == MPR_OP_CONST && mpr__zero_alike(a, &zero))
+            return (zero == (op == MPR_OP_AND)) ? mpr__pick(a, b) : mpr__pick(b, a);
+        break;
+    }
     default:
         break;
     }
@@ -276,13 +358,19 @@ MPR__UNARY(neg, NEG) MPR__UNARY(abs, ABS) MPR__UNARY(square, SQUARE)
 MPR__UNARY(sqrt, SQRT) MPR__UNARY(sin, SIN) MPR__UNARY(cos, COS) MPR__UNARY(tan, TAN)
 MPR__UNARY(asin, ASIN) MPR__UNARY(acos, ACOS) MPR__UNARY(atan, ATAN)
 MPR__UNARY(exp, EXP) MPR__UNARY(log, LOG)
+MPR__UNARY(floor, FLOOR) MPR__UNARY(ceil, CEIL) MPR__UNARY(round, ROUND) MPR__UNARY(not, NOT)
 MPR__BINARY(add, ADD) MPR__BINARY(sub, SUB) MPR__BINARY(mul, MUL) MPR__BINARY(div, DIV)
 MPR__BINARY(min, MIN) MPR__BINARY(max, MAX) MPR__BINARY(atan2, ATAN2)
 MPR__BINARY(pow, POW) MPR__BINARY(mod, MOD)
+MPR__BINARY(compare, COMPARE) MPR__BINARY(and, AND) MPR__BINARY(or, OR)
+MPR__BINARY(nanfill, NANFILL) MPR__BINARY(nth_root, NTH_ROOT)
 
 MPR_API int mpr_tree_op(const mpr_tree *t) { return t ? t->op : MPR_OP_INVALID; }
 MPR_API float mpr_tree_value(const mpr_tree *t) {
-    return (t && t->op == MPR_OP_CONST) ? t->value : NAN;
+    return (t && (t->op == MPR_OP_CONST || t->op == MPR_OP_VAR)) ? (float)t->value : NAN;
+}
+MPR_API double mpr_tree_value_d(const mpr_tree *t) {
+    return (t && (t->op == MPR_OP_CONST || t->op == MPR_OP_VAR)) ? t->value : NAN;
 }
 MPR_API const mpr_tree *mpr_tree_lhs(const mpr_tree *t) { return t ? t->a : NULL; }
 MPR_API const mpr_tree *mpr_tree_rhs(const mpr_tree *t) { return t ? t->b : NULL; }

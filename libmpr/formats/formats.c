@@ -5,6 +5,7 @@
  */
 #include "config.h"
 #include "core/errors.h"
+#include "core/util.h"
 #include "formats/formats.h"
 
 #include <errno.h>
@@ -76,7 +77,7 @@ static int mpr__ci_eq(const char *s, size_t n, const char *lit) {
 
 static int mpr__is_digit(char c) { return c >= '0' && c <= '9'; }
 
-int mpr__scan_number(const char *tok, size_t n, float *out) {
+int mpr__scan_number(const char *tok, size_t n, double *out) {
     size_t i = 0;
     int neg = 0;
     if (n > 0 && (tok[0] == '+' || tok[0] == '-')) { neg = tok[0] == '-'; i = 1; }
@@ -103,7 +104,7 @@ int mpr__scan_number(const char *tok, size_t n, float *out) {
     if (i != n) return MPR__NUM_NOT;
     if (n > MPR__NUM_MAX) return MPR__NUM_LONG;
 
-    /* strtof follows LC_NUMERIC, so the '.' becomes the locale's decimal
+    /* strtod follows LC_NUMERIC, so the '.' becomes the locale's decimal
      * point (the grammar above was checked without the locale). */
     char buf[MPR__NUM_MAX + 16];
     const char *dp = localeconv()->decimal_point;
@@ -118,27 +119,27 @@ int mpr__scan_number(const char *tok, size_t n, float *out) {
         buf[n - 1 + dpn] = '\0';
     }
     char *end = NULL;
-    float v = strtof(buf, &end);
+    double v = strtod(buf, &end);
     if (!end || *end != '\0') return MPR__NUM_NOT;
     *out = v;
     return MPR__NUM_OK;
 }
 
-size_t mpr__format_float(float v, char buf[32]) {
+size_t mpr__format_double(double v, char buf[32]) {
     if (isnan(v)) { buf[0] = '\0'; return 0; }
     if (isinf(v)) {
         strcpy(buf, v < 0 ? "-inf" : "inf");
         return strlen(buf);
     }
-    uint32_t want;
-    memcpy(&want, &v, 4);
+    uint64_t want;
+    memcpy(&want, &v, 8);
     const char *dp = localeconv()->decimal_point;
     size_t dpn = dp ? strlen(dp) : 0;
     int fix = !(dpn == 0 || (dpn == 1 && dp[0] == '.'));
     size_t n = 0;
-    for (int prec = 1; prec <= 9; prec++) {
+    for (int prec = 1; prec <= 17; prec++) {
         char tmp[64];
-        int k = snprintf(tmp, sizeof tmp, "%.*g", prec, (double)v);
+        int k = snprintf(tmp, sizeof tmp, "%.*g", prec, v);
         if (k <= 0 || (size_t)k >= sizeof tmp) continue;
         n = (size_t)k;
         if (fix) {
@@ -151,13 +152,13 @@ size_t mpr__format_float(float v, char buf[32]) {
         }
         if (n >= 32) continue;
         memcpy(buf, tmp, n + 1);
-        float back;
-        uint32_t got;
+        double back;
+        uint64_t got;
         if (mpr__scan_number(buf, n, &back) != MPR__NUM_OK) continue;
-        memcpy(&got, &back, 4);
+        memcpy(&got, &back, 8);
         if (got == want) return n;
     }
-    /* %.9g always reads back exactly (FLT_DECIMAL_DIG is 9). */
+    /* %.17g always reads back exactly (DBL_DECIMAL_DIG is 17). */
     return n;
 }
 
@@ -172,6 +173,178 @@ int mpr__op_lookup(const char *tok, size_t n, int vm) {
     MPR_OPCODES(MPR__LOOK)
 #undef MPR__LOOK
     return MPR_OP_INVALID;
+}
+
+/* ---- free variables -------------------------------------------------- */
+
+static uint64_t mpr__name_hash(const char *s, size_t n) {
+    uint64_t h = 0xcbf29ce484222325ULL;
+    for (size_t i = 0; i < n; i++) {
+        h ^= (unsigned char)s[i];
+        h *= 0x100000001b3ULL;
+    }
+    return h ^ (h >> 31);
+}
+
+static mpr__var_ent *mpr__vars_slot(const mpr__vars *v, const char *name, size_t n, uint64_t h) {
+    size_t i = (size_t)h & (v->cap - 1);
+    while (v->tab[i].name) {
+        mpr__var_ent *e = &v->tab[i];
+        if (e->hash == h && e->n == n && memcmp(e->name, name, n) == 0) return e;
+        i = (i + 1) & (v->cap - 1);
+    }
+    return &v->tab[i];
+}
+
+const mpr__var_ent *mpr__vars_find(const mpr__vars *v, const char *name, size_t n) {
+    if (!v->cap) return NULL;
+    const mpr__var_ent *e = mpr__vars_slot(v, name, n, mpr__name_hash(name, n));
+    return e->name ? e : NULL;
+}
+
+int mpr__vars_add(mpr__vars *v, const char *name, size_t n, mpr_tree *var, size_t off) {
+    if ((v->count + 1) * 2 > v->cap) {
+        size_t cap = v->cap ? v->cap * 2 : 16;
+        mpr__var_ent *t = mpr__calloc(cap, sizeof *t);
+        if (!t) { mpr_tree_unref(var); return -1; }
+        for (size_t i = 0; i < v->cap; i++) {
+            if (!v->tab[i].name) continue;
+            size_t j = (size_t)v->tab[i].hash & (cap - 1);
+            while (t[j].name) j = (j + 1) & (cap - 1);
+            t[j] = v->tab[i];
+        }
+        mpr__free(v->tab);
+        v->tab = t;
+        v->cap = cap;
+    }
+    char *copy = mpr__malloc(n + 1);
+    if (!copy) { mpr_tree_unref(var); return -1; }
+    memcpy(copy, name, n);
+    copy[n] = '\0';
+    uint64_t h = mpr__name_hash(name, n);
+    mpr__var_ent *e = mpr__vars_slot(v, name, n, h);
+    e->name = copy;
+    e->n = n;
+    e->off = off;
+    e->hash = h;
+    e->var = var;
+    v->count++;
+    return 0;
+}
+
+void mpr__vars_release(mpr__vars *v) {
+    for (size_t i = 0; i < v->cap; i++) {
+        if (!v->tab[i].name) continue;
+        mpr__free(v->tab[i].name);
+        mpr_tree_unref(v->tab[i].var);
+    }
+    mpr__free(v->tab);
+    memset(v, 0, sizeof *v);
+}
+
+int mpr__var_name_ok(const char *name, size_t n) {
+    if (n == 0) return 0;
+    for (size_t i = 0; i < n; i++) {
+        unsigned char c = (unsigned char)name[i];
+        if (c <= 0x20 || c == 0x7f || c == '(' || c == ')' || c == ';' || c == '#' || c == '"')
+            return 0;
+    }
+    double d;
+    return mpr__scan_number(name, n, &d) == MPR__NUM_NOT;
+}
+
+mpr_status mpr__text_var(const char *data, size_t len, mpr__vars *vars, size_t at, size_t n,
+                         int has_value, double value, size_t value_at, mpr_tree **out) {
+    char q[4 * 40 + 8];
+    *out = NULL;
+    if (!mpr__var_name_ok(data + at, n))
+        return mpr__text_fail(data, len, at, MPR_ERR_PARSE,
+                              "'%s' cannot name a variable (a number, or a byte out of place)",
+                              mpr__quote(q, data + at, n, 40));
+    const mpr__var_ent *e = mpr__vars_find(vars, data + at, n);
+    if (e) {
+        double d = mpr_tree_value_d(e->var);
+        if (has_value && memcmp(&d, &value, sizeof d) != 0) {
+            size_t line, col;
+            char num[32];
+            mpr__text_pos(data, len, e->off, &line, &col);
+            if (!mpr__format_double(d, num)) strcpy(num, "NaN");
+            return mpr__text_fail(data, len, value_at, MPR_ERR_PARSE,
+                                  "variable '%s' has the value %s (given at %zu:%zu)",
+                                  mpr__quote(q, data + at, n, 40), num, line, col);
+        }
+        *out = mpr_tree_ref(e->var);
+        return MPR_OK;
+    }
+    char *name = mpr__malloc(n + 1);
+    mpr_tree *v = NULL;
+    if (name) {
+        memcpy(name, data + at, n);
+        name[n] = '\0';
+        v = mpr_tree_var_named(name, has_value ? value : 0.0);
+        mpr__free(name);
+    }
+    if (!v || mpr__vars_add(vars, data + at, n, mpr_tree_ref(v), at) != 0) {
+        mpr_tree_unref(v);
+        return mpr__text_fail(data, len, at, MPR_ERR_NOMEM, "out of memory");
+    }
+    *out = v;
+    return MPR_OK;
+}
+
+int mpr__namer_reserve(mpr__namer *nm, const mpr_tree *root) {
+    mpr__pmap seen;
+    if (mpr__pmap_init(&seen, 256) != 0) return -1;
+    size_t cap = 256, n = 0;
+    const mpr_tree **stack = mpr__malloc(cap * sizeof *stack);
+    int rc = stack ? 0 : -1;
+    if (stack) stack[n++] = root;
+    while (rc == 0 && n) {
+        const mpr_tree *t = stack[--n];
+        if (mpr__pmap_get(&seen, t)) continue;
+        if (mpr__pmap_put(&seen, t, 0) != 0) { rc = -1; break; }
+        if (mpr_tree_op(t) == MPR_OP_VAR) {
+            const char *own = mpr_tree_var_name(t);
+            size_t len = own ? strlen(own) : 0;
+            if (own && mpr__var_name_ok(own, len) && !mpr__vars_find(&nm->used, own, len) &&
+                mpr__vars_add(&nm->used, own, len, mpr_tree_ref((mpr_tree *)t), 0) != 0)
+                rc = -1;
+            continue;
+        }
+        if (n + 2 > cap) {
+            const mpr_tree **ns = mpr__realloc(stack, 2 * cap * sizeof *stack);
+            if (!ns) { rc = -1; break; }
+            stack = ns;
+            cap *= 2;
+        }
+        if (mpr_tree_rhs(t)) stack[n++] = mpr_tree_rhs(t);
+        if (mpr_tree_lhs(t)) stack[n++] = mpr_tree_lhs(t);
+    }
+    mpr__free(stack);
+    mpr__pmap_free(&seen);
+    return rc;
+}
+
+const char *mpr__namer_get(mpr__namer *nm, const mpr_tree *var) {
+    const char *own = mpr_tree_var_name(var);
+    char gen[32];
+    const char *name = own;
+    size_t n = own ? strlen(own) : 0;
+    const mpr__var_ent *e = own ? mpr__vars_find(&nm->used, own, n) : NULL;
+    if (e && e->var == var) return e->name;        /* reserved for it */
+    if (!own || !mpr__var_name_ok(own, n) || e) {
+        do {
+            n = (size_t)snprintf(gen, sizeof gen, "v%lu", ++nm->next);
+        } while (mpr__vars_find(&nm->used, gen, n));
+        name = gen;
+    }
+    if (mpr__vars_add(&nm->used, name, n, mpr_tree_ref((mpr_tree *)var), 0) != 0) return NULL;
+    return mpr__vars_find(&nm->used, name, n)->name;
+}
+
+void mpr__namer_release(mpr__namer *nm) {
+    mpr__vars_release(&nm->used);
+    memset(nm, 0, sizeof *nm);
 }
 
 /* ---- sniffing ------------------------------------------------------ */

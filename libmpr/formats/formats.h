@@ -28,8 +28,8 @@
  * MPR_ERR_LIMIT. */
 #define MPR__SEXP_MAX_TEXT ((size_t)1 << 30)
 
-/* Longest number token read; longer ones are an error (no float needs more
- * than a few dozen digits to be written exactly enough). */
+/* Longest number token read; longer ones are an error (no double needs
+ * more than a few dozen digits to be written exactly enough). */
 #define MPR__NUM_MAX 128
 
 /* Records a failure at byte `off` of a text input: the message becomes
@@ -61,14 +61,14 @@ enum {
 /* Reads a whole token as a number: optional sign, then digits with at most
  * one '.' (at least one digit), then an optional exponent (e/E, optional
  * sign, digits); or inf / -inf / +inf. Decimal only (no hex floats), exact
- * to the nearest float, independent of the C locale. Returns MPR__NUM_*. */
-int mpr__scan_number(const char *tok, size_t n, float *out);
+ * to the nearest double, independent of the C locale. Returns MPR__NUM_*. */
+int mpr__scan_number(const char *tok, size_t n, double *out);
 
-/* Formats a finite or infinite float in the shortest "%.Ng" form (N <= 9)
+/* Formats a finite or infinite double in the shortest "%.Ng" form (N <= 17)
  * that reads back to the same bits, with '.' whatever the locale; infinities
  * are "inf" and "-inf". Returns the length (< 32) or 0 for NaN, which has no
  * token (printers write it as an expression). */
-size_t mpr__format_float(float v, char buf[32]);
+size_t mpr__format_double(double v, char buf[32]);
 
 /* The opcode whose S-expression (vm = 0) or SSA (vm = 1) name is tok[0..n),
  * or MPR_OP_INVALID. COPY is never found (it is tape-only). */
@@ -79,6 +79,59 @@ int mpr__op_lookup(const char *tok, size_t n, int vm);
  * space decides: '#' is VM, '(' or ';' is SEXP, and a first line whose
  * second token is an SSA opcode is VM; everything else is SEXP. */
 mpr_format mpr__sniff(const char *data, size_t len);
+
+/* ---- free variables in the text formats --------------------------- */
+
+/* Variables by name while one input is read or one tree printed: name ->
+ * variable (a reference) and the offset where the name was first seen. */
+typedef struct mpr__var_ent {
+    char *name;         /* a NUL-terminated copy; NULL: empty slot */
+    size_t n, off;
+    uint64_t hash;
+    mpr_tree *var;
+} mpr__var_ent;
+
+typedef struct mpr__vars {
+    mpr__var_ent *tab;
+    size_t cap, count;  /* cap is 0 or a power of two */
+} mpr__vars;
+
+/* The entry of `name` (n bytes), or NULL. */
+const mpr__var_ent *mpr__vars_find(const mpr__vars *v, const char *name, size_t n);
+/* Adds name -> var (consumes the reference to var; name must be absent).
+ * Returns 0, or -1 when memory runs out (var is released then). */
+int mpr__vars_add(mpr__vars *v, const char *name, size_t n, mpr_tree *var, size_t off);
+void mpr__vars_release(mpr__vars *v);
+
+/* Whether name[0..n) can be written as a variable's name in both text
+ * formats: not empty, no blank space, control byte, ( ) ; # or ", and not
+ * a number token (nor inf or nan). */
+int mpr__var_name_ok(const char *name, size_t n);
+
+/* The variable named data[at .. at + n) of a text input: the one of that
+ * name read before (whose value must then equal `value` when has_value),
+ * or a new one with `value` (0 without). *out gets a new reference. Parse
+ * errors point at the name (or at value_at for a value in conflict). */
+mpr_status mpr__text_var(const char *data, size_t len, mpr__vars *vars, size_t at, size_t n,
+                         int has_value, double value, size_t value_at, mpr_tree **out);
+
+/* The names a printer gives variables: a variable's own name when it is
+ * valid (mpr__var_name_ok) and no variable met earlier in a walk of the
+ * tree has it (mpr__namer_reserve), else "vN" with the smallest N >= 1
+ * that no variable of the output has. Zero-fill to start. */
+typedef struct mpr__namer {
+    mpr__vars used;             /* names given -> their variables */
+    unsigned long next;         /* the next N of "vN" to try */
+} mpr__namer;
+
+/* Reserves the own names of the variables of `root`. Returns 0, or -1 when
+ * memory runs out. */
+int mpr__namer_reserve(mpr__namer *nm, const mpr_tree *root);
+/* The name of `var`, a variable of the reserved tree, in this output;
+ * call it once per variable (printers visit each distinct node once).
+ * Returns the name (owned by nm), or NULL when memory runs out. */
+const char *mpr__namer_get(mpr__namer *nm, const mpr_tree *var);
+void mpr__namer_release(mpr__namer *nm);
 
 /* The readers (read-sexp.c, read-vm.c, read-frep.c). */
 mpr_status mpr__read_sexp(const char *data, size_t len, mpr_tree **out);

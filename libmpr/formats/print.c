@@ -7,11 +7,13 @@
  * exactly (a shared node counts once per occurrence), refuses what would be
  * too long, then writes into one allocation of the right size.
  *
- * Constants are written in the shortest form that reads back to the same
- * bits. NaN has no token (the readers refuse NaN literals), so a NaN
- * constant is written as the expression inf - inf, negated when the sign
- * differs from the NaN that subtraction gives; the readers fold that back
- * into a NaN constant of the same sign.
+ * Constants (doubles) are written in the shortest form that reads back to
+ * the same bits. NaN has no token (the readers refuse NaN literals), so a
+ * NaN constant is written as the expression inf - inf, negated when the
+ * sign differs from the NaN that subtraction gives; the readers fold that
+ * back into a NaN constant of the same sign. Free variables are written
+ * as "var NAME VALUE" with names unique in the output (mpr__namer); a NaN
+ * value cannot be written (MPR_ERR_INVALID).
  */
 #include "config.h"
 #include "core/errors.h"
@@ -19,6 +21,7 @@
 #include "formats/formats.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -49,18 +52,39 @@ static const char *mpr__sx_name(int op) {
 /* Whether a NaN constant must be written negated: its sign differs from
  * that of inf - inf as the tree constructors fold it. *neg gets the answer;
  * returns -1 when memory ran out. */
-static int mpr__nan_sign(float v, int *neg) {
+static int mpr__nan_sign(double v, int *neg) {
     mpr_tree *t = mpr_tree_sub(mpr_tree_const(INFINITY), mpr_tree_const(INFINITY));
     if (!t) return -1;
-    float d = mpr_tree_value(t);
+    double d = mpr_tree_value_d(t);
     mpr_tree_unref(t);
     *neg = (signbit(v) != 0) != (signbit(d) != 0);
     return 0;
 }
 
+/* The text "NAME VALUE" of a variable (from mpr__malloc, *n bytes):
+ * MPR_ERR_INVALID for a NaN value, MPR_ERR_NOMEM (the message is set). */
+static mpr_status mpr__var_text(mpr__namer *nm, const mpr_tree *v, char **text, size_t *n) {
+    double d = mpr_tree_value_d(v);
+    char num[32];
+    if (!mpr__format_double(d, num)) {
+        const char *own = mpr_tree_var_name(v);
+        return mpr__fail(MPR_ERR_INVALID, "variable '%s' has the value NaN, which the text formats "
+                         "cannot write", own ? own : "(unnamed)");
+    }
+    const char *name = mpr__namer_get(nm, v);
+    if (!name) return mpr__fail(MPR_ERR_NOMEM, "out of memory printing a tree");
+    size_t len = strlen(name) + 1 + strlen(num);
+    char *t = mpr__malloc(len + 1);
+    if (!t) return mpr__fail(MPR_ERR_NOMEM, "out of memory printing a tree");
+    snprintf(t, len + 1, "%s %s", name, num);
+    *text = t;
+    *n = len;
+    return MPR_OK;
+}
+
 /* ---- SSA ----------------------------------------------------------- */
 
-static mpr_status mpr__print_vm(const mpr_tree *root, mpr__sbuf *b) {
+static mpr_status mpr__print_vm(const mpr_tree *root, mpr__sbuf *b, mpr__namer *nm) {
     mpr__pmap ids;
     mpr__pstack s = {NULL, 0, 0};
     mpr_status st = MPR_OK;
@@ -86,8 +110,21 @@ static mpr_status mpr__print_vm(const mpr_tree *root, mpr__sbuf *b) {
         s.n--;
         if (next >= UINT32_MAX - 3) { st = MPR_ERR_LIMIT; break; }
         int op = mpr_tree_op(t);
-        if (op == MPR_OP_CONST) {
-            float v = mpr_tree_value(t);
+        if (op == MPR_OP_VAR) {
+            char *text = NULL;
+            size_t n;
+            mpr_status vs = mpr__var_text(nm, t, &text, &n);
+            if (vs != MPR_OK) {
+                mpr__free(s.p);
+                mpr__pmap_free(&ids);
+                return vs;
+            }
+            mpr__sbuf_printf(b, "_%x var ", next);
+            mpr__sbuf_put(b, text, n);
+            mpr__sbuf_put(b, "\n", 1);
+            mpr__free(text);
+        } else if (op == MPR_OP_CONST) {
+            double v = mpr_tree_value_d(t);
             char num[32];
             if (isnan(v)) {
                 int neg;
@@ -101,7 +138,7 @@ static mpr_status mpr__print_vm(const mpr_tree *root, mpr__sbuf *b) {
                 }
                 next--;         /* the id of the last line written */
             } else {
-                mpr__format_float(v, num);
+                mpr__format_double(v, num);
                 mpr__sbuf_printf(b, "_%x const %s\n", next, num);
             }
         } else if (!l) {
@@ -143,7 +180,7 @@ static size_t mpr__sat_add(size_t a, size_t b) {
     return a > SIZE_MAX - b ? SIZE_MAX : a + b;
 }
 
-static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outlen) {
+static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outlen, mpr__namer *nm) {
     mpr__pmap idx;
     mpr__pstack s = {NULL, 0, 0};
     mpr__sxinfo *info = NULL;
@@ -152,7 +189,7 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
     mpr__sxitem *items = NULL;
     size_t nitems = 0, capitems = 0;
     char *text = NULL;
-    mpr_status st = MPR_OK;
+    mpr_status st = MPR_OK, vst = MPR_OK;
     if (mpr__pmap_init(&idx, 1024) != 0) return mpr__fail(MPR_ERR_NOMEM, "out of memory");
 
     /* Measure. */
@@ -184,25 +221,36 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
         if (!l) {
             char num[32];
             const char *tok = num;
+            char *vtext = NULL;
             size_t n;
-            if (op == MPR_OP_CONST) {
-                float v = mpr_tree_value(t);
+            if (op == MPR_OP_VAR) {
+                char *body = NULL;
+                size_t bn;
+                if ((vst = mpr__var_text(nm, t, &body, &bn)) != MPR_OK) { st = vst; break; }
+                vtext = mpr__malloc(bn + 8);
+                if (!vtext) { mpr__free(body); st = MPR_ERR_NOMEM; break; }
+                n = (size_t)snprintf(vtext, bn + 8, "(var %s)", body);
+                mpr__free(body);
+                tok = vtext;
+            } else if (op == MPR_OP_CONST) {
+                double v = mpr_tree_value_d(t);
                 if (isnan(v)) {
                     int neg;
                     if (mpr__nan_sign(v, &neg) != 0) { st = MPR_ERR_NOMEM; break; }
                     tok = neg ? "(- (- inf inf))" : "(- inf inf)";
                     n = strlen(tok);
                 } else {
-                    n = mpr__format_float(v, num);
+                    n = mpr__format_double(v, num);
                 }
             } else {
                 tok = op == MPR_OP_VAR_X ? "x" : op == MPR_OP_VAR_Y ? "y" : "z";
                 n = 1;
             }
-            if (pool.n > UINT32_MAX - 64) { st = MPR_ERR_LIMIT; break; }
+            if (pool.n > UINT32_MAX - 64 - n) { mpr__free(vtext); st = MPR_ERR_LIMIT; break; }
             in->tok = (uint32_t)pool.n;
             in->tok_len = (uint32_t)n;
             mpr__sbuf_put(&pool, tok, n);
+            mpr__free(vtext);
             if (pool.failed) { st = MPR_ERR_NOMEM; break; }
             in->len = n;
         } else {
@@ -273,6 +321,7 @@ static mpr_status mpr__print_sexp(const mpr_tree *root, char **out, size_t *outl
     mpr__free(info);
     mpr__free(s.p);
     mpr__pmap_free(&idx);
+    if (vst != MPR_OK) return vst;      /* its message is set */
     if (st == MPR_ERR_LIMIT)
         return mpr__fail(st, "the S-expression would be longer than %zu bytes "
                          "(shared subexpressions are repeated); write SSA instead",
@@ -289,18 +338,24 @@ MPR_API mpr_status mpr_tree_print(const mpr_tree *t, mpr_format fmt, char **out,
     if (!t) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_print: the tree is NULL");
     size_t n = 0;
     mpr_status st;
-    if (fmt == MPR_FORMAT_SEXP) {
-        st = mpr__print_sexp(t, out, &n);
-    } else if (fmt == MPR_FORMAT_VM) {
-        mpr__sbuf b = {NULL, 0, 0, 0};
-        st = mpr__print_vm(t, &b);
-        if (st == MPR_OK) { *out = b.p; n = b.n; }
-        else mpr__free(b.p);
-    } else {
+    if (fmt != MPR_FORMAT_SEXP && fmt != MPR_FORMAT_VM)
         return mpr__fail(MPR_ERR_INVALID,
                          "mpr_tree_print: format %d cannot be written (SEXP or VM only)",
                          (int)fmt);
+    mpr__namer nm = {{NULL, 0, 0}, 0};
+    if (mpr__namer_reserve(&nm, t) != 0) {
+        mpr__namer_release(&nm);
+        return mpr__fail(MPR_ERR_NOMEM, "out of memory printing a tree");
     }
+    if (fmt == MPR_FORMAT_SEXP) {
+        st = mpr__print_sexp(t, out, &n, &nm);
+    } else {
+        mpr__sbuf b = {NULL, 0, 0, 0};
+        st = mpr__print_vm(t, &b, &nm);
+        if (st == MPR_OK) { *out = b.p; n = b.n; }
+        else mpr__free(b.p);
+    }
+    mpr__namer_release(&nm);
     if (st == MPR_OK && len) *len = n;
     return st;
 }

@@ -4,10 +4,13 @@
  *   'T' string(name) string(doc) record* 0xFF var* 0xFF
  *   string := '"' (byte other than '"' and '\' | '\' byte)* '"'
  *   record := u8 opcode [f32 value | u32 rhs u32 lhs | u32 lhs]
- *   var    := string(name) u32 index            (names are ignored)
+ *   var    := string(name) u32 index            (names of free variables)
  *
  * Records are numbered from 0 in order and refer only to earlier ones; the
- * last record is the tree. Numbers are little-endian. libfive numbers its
+ * last record is the tree. A VAR_FREE record is a new free variable (value
+ * 0) named by the var entry that gives its index; since the names follow
+ * the records, an archive with free variables and names is decoded twice,
+ * the second time with the names known. Numbers are little-endian. libfive numbers its
  * opcodes one of two ways depending on a build flag (the tables below);
  * MPR_FREP_AUTO decodes with the packed numbering first and falls back to
  * the default one (doc/FORMATS.md explains why that order).
@@ -30,6 +33,7 @@ enum {
     MPR__F_BINARY,
     MPR__F_RECIP,       /* 1 / a */
     MPR__F_IDENT,       /* CONST_VAR: a, marked constant for derivatives */
+    MPR__F_FREE,        /* VAR_FREE: a free variable */
     MPR__F_UNSUP        /* a libfive op libmpr cannot express */
 };
 
@@ -45,7 +49,7 @@ static const mpr__fop mpr__frep_default[33] = {
     [2]  = {MPR__F_LEAF, MPR_OP_VAR_X, "VAR_X"},
     [3]  = {MPR__F_LEAF, MPR_OP_VAR_Y, "VAR_Y"},
     [4]  = {MPR__F_LEAF, MPR_OP_VAR_Z, "VAR_Z"},
-    [5]  = {MPR__F_UNSUP, 0, "VAR_FREE"},
+    [5]  = {MPR__F_FREE, MPR_OP_VAR, "VAR_FREE"},
     [6]  = {MPR__F_IDENT, 0, "CONST_VAR"},
     [7]  = {MPR__F_UNARY, MPR_OP_SQUARE, "OP_SQUARE"},
     [8]  = {MPR__F_UNARY, MPR_OP_SQRT, "OP_SQRT"},
@@ -65,13 +69,13 @@ static const mpr__fop mpr__frep_default[33] = {
     [22] = {MPR__F_BINARY, MPR_OP_DIV, "OP_DIV"},
     [23] = {MPR__F_BINARY, MPR_OP_ATAN2, "OP_ATAN2"},
     [24] = {MPR__F_BINARY, MPR_OP_POW, "OP_POW"},
-    [25] = {MPR__F_UNSUP, 0, "OP_NTH_ROOT"},
+    [25] = {MPR__F_BINARY, MPR_OP_NTH_ROOT, "OP_NTH_ROOT"},
     [26] = {MPR__F_BINARY, MPR_OP_MOD, "OP_MOD"},
-    [27] = {MPR__F_UNSUP, 0, "OP_NANFILL"},
+    [27] = {MPR__F_BINARY, MPR_OP_NANFILL, "OP_NANFILL"},
     [28] = {MPR__F_UNARY, MPR_OP_ABS, "OP_ABS"},
     [29] = {MPR__F_RECIP, 0, "OP_RECIP"},
     [30] = {MPR__F_UNARY, MPR_OP_LOG, "OP_LOG"},
-    [31] = {MPR__F_UNSUP, 0, "OP_COMPARE"},
+    [31] = {MPR__F_BINARY, MPR_OP_COMPARE, "OP_COMPARE"},
     [32] = {MPR__F_UNSUP, 0, "ORACLE"},
 };
 
@@ -81,7 +85,7 @@ static const mpr__fop mpr__frep_packed[33] = {
     [2]  = {MPR__F_LEAF, MPR_OP_VAR_X, "VAR_X"},
     [3]  = {MPR__F_LEAF, MPR_OP_VAR_Y, "VAR_Y"},
     [4]  = {MPR__F_LEAF, MPR_OP_VAR_Z, "VAR_Z"},
-    [5]  = {MPR__F_UNSUP, 0, "VAR_FREE"},
+    [5]  = {MPR__F_FREE, MPR_OP_VAR, "VAR_FREE"},
     [6]  = {MPR__F_IDENT, 0, "CONST_VAR"},
     [7]  = {MPR__F_UNARY, MPR_OP_SQUARE, "OP_SQUARE"},
     [8]  = {MPR__F_UNARY, MPR_OP_SQRT, "OP_SQRT"},
@@ -104,12 +108,18 @@ static const mpr__fop mpr__frep_packed[33] = {
     [25] = {MPR__F_BINARY, MPR_OP_DIV, "OP_DIV"},
     [26] = {MPR__F_BINARY, MPR_OP_ATAN2, "OP_ATAN2"},
     [27] = {MPR__F_BINARY, MPR_OP_POW, "OP_POW"},
-    [28] = {MPR__F_UNSUP, 0, "OP_NTH_ROOT"},
+    [28] = {MPR__F_BINARY, MPR_OP_NTH_ROOT, "OP_NTH_ROOT"},
     [29] = {MPR__F_BINARY, MPR_OP_MOD, "OP_MOD"},
-    [30] = {MPR__F_UNSUP, 0, "OP_NANFILL"},
-    [31] = {MPR__F_UNSUP, 0, "OP_COMPARE"},
+    [30] = {MPR__F_BINARY, MPR_OP_NANFILL, "OP_NANFILL"},
+    [31] = {MPR__F_BINARY, MPR_OP_COMPARE, "OP_COMPARE"},
     [32] = {MPR__F_UNSUP, 0, "ORACLE"},
 };
+
+/* A name of the var section: the record it names, where its string is. */
+typedef struct mpr__frname {
+    uint32_t index;
+    size_t at;
+} mpr__frname;
 
 typedef struct mpr__fr {
     const unsigned char *data;
@@ -117,6 +127,10 @@ typedef struct mpr__fr {
     const mpr__fop *ops;
     mpr_tree **nodes;
     size_t n, cap;
+    size_t n_free;              /* VAR_FREE records read */
+    mpr__frname *names;         /* the var section, as read */
+    size_t n_names, cap_names;
+    int use_names;              /* names[] is known: name the variables */
     /* The failure, kept here so AUTO can choose between two attempts. */
     mpr_status st;
     size_t err_at;
@@ -168,6 +182,20 @@ static mpr_status mpr__fr_string(mpr__fr *r, const char *what) {
     return mpr__fr_fail(r, r->len, MPR_ERR_PARSE, "truncated archive: unterminated %s", what);
 }
 
+/* The string starting at data[at] (a '"'; already checked) unescaped into
+ * a new NUL-terminated buffer, or NULL when memory runs out. */
+static char *mpr__fr_unescape(const mpr__fr *r, size_t at) {
+    size_t i = at + 1, n = 0;
+    char *s = mpr__malloc(r->len - at);
+    if (!s) return NULL;
+    while (i < r->len && r->data[i] != '"') {
+        if (r->data[i] == '\\') i++;
+        s[n++] = (char)r->data[i++];
+    }
+    s[n] = '\0';
+    return s;
+}
+
 /* Reads an operand index and checks it names an earlier record. */
 static mpr_status mpr__fr_index(mpr__fr *r, mpr_tree **t) {
     size_t at = r->pos;
@@ -205,6 +233,19 @@ static mpr_status mpr__fr_record(mpr__fr *r, unsigned code, size_t at) {
         t = f->op == MPR_OP_VAR_X ? mpr_tree_x() : f->op == MPR_OP_VAR_Y ? mpr_tree_y()
                                                                           : mpr_tree_z();
         break;
+    case MPR__F_FREE: {
+        char *name = NULL;
+        r->n_free++;
+        for (size_t k = 0; r->use_names && k < r->n_names; k++)
+            if (r->names[k].index == r->n) {
+                if (!(name = mpr__fr_unescape(r, r->names[k].at)))
+                    return mpr__fr_fail(r, at, MPR_ERR_NOMEM, "out of memory");
+                break;
+            }
+        t = mpr_tree_var_named(name, 0.0);
+        mpr__free(name);
+        break;
+    }
     case MPR__F_BINARY:
         if ((st = mpr__fr_need(r, 8, "two operand indices")) != MPR_OK) return st;
         if ((st = mpr__fr_index(r, &b)) != MPR_OK) return st;     /* rhs comes first */
@@ -256,14 +297,31 @@ static mpr_status mpr__fr_run(mpr__fr *r) {
     }
     if (r->n == 0)
         return mpr__fr_fail(r, r->pos - 1, MPR_ERR_PARSE, "the tree has no records");
-    /* Names of free variables, which libmpr has no use for. */
+    /* Names of free variables (kept for the second decoding). */
+    r->n_names = 0;
     for (;;) {
         if ((st = mpr__fr_need(r, 1, "0xFF at the end of the shape")) != MPR_OK) return st;
         if (r->data[r->pos] == 0xFF) { r->pos++; break; }
+        size_t name_at = r->pos;
         if ((st = mpr__fr_string(r, "a variable name")) != MPR_OK) return st;
         if ((st = mpr__fr_need(r, 4, "a variable's index")) != MPR_OK) return st;
         mpr_tree *unused;
+        size_t index_at = r->pos;
         if ((st = mpr__fr_index(r, &unused)) != MPR_OK) return st;
+        if (!r->use_names) {
+            if (r->n_names == r->cap_names) {
+                size_t cap = r->cap_names ? r->cap_names * 2 : 16;
+                mpr__frname *nn = mpr__realloc(r->names, cap * sizeof *nn);
+                if (!nn) return mpr__fr_fail(r, name_at, MPR_ERR_NOMEM, "out of memory");
+                r->names = nn;
+                r->cap_names = cap;
+            }
+            r->names[r->n_names].at = name_at;
+            r->names[r->n_names].index = (uint32_t)r->data[index_at] | (uint32_t)r->data[index_at + 1] << 8 |
+                                         (uint32_t)r->data[index_at + 2] << 16 |
+                                         (uint32_t)r->data[index_at + 3] << 24;
+            r->n_names++;
+        }
     }
     if (r->pos < r->len) {
         unsigned char c = r->data[r->pos];
@@ -281,13 +339,21 @@ static void mpr__fr_release(mpr__fr *r) {
     r->n = r->cap = 0;
 }
 
-/* One decoding attempt with one numbering. */
+/* One decoding attempt with one numbering (twice for named variables). */
 static mpr_status mpr__fr_try(mpr__fr *r, const mpr__fop *ops, mpr_tree **out) {
     r->ops = ops;
-    r->pos = 0;
-    r->st = MPR_OK;
-    r->err[0] = '\0';
-    mpr_status st = mpr__fr_run(r);
+    mpr_status st;
+    r->use_names = 0;
+    for (;;) {
+        r->pos = 0;
+        r->n_free = 0;
+        r->st = MPR_OK;
+        r->err[0] = '\0';
+        st = mpr__fr_run(r);
+        if (st != MPR_OK || r->use_names || !r->n_free || !r->n_names) break;
+        mpr__fr_release(r);
+        r->use_names = 1;
+    }
     if (st == MPR_OK) *out = mpr_tree_ref(r->nodes[r->n - 1]);
     mpr__fr_release(r);
     return st;
@@ -300,13 +366,16 @@ mpr_status mpr__read_frep(const char *data, size_t len, unsigned flags, mpr_tree
     mpr_status st;
     if (flags == MPR_FREP_PACKED || flags == MPR_FREP_DEFAULT) {
         st = mpr__fr_try(&a, flags == MPR_FREP_PACKED ? mpr__frep_packed : mpr__frep_default, out);
+        mpr__free(a.names);
         if (st == MPR_OK) return st;
         return mpr__fail(st, "%zu: %s", a.err_at, a.err);
     }
     st = mpr__fr_try(&a, mpr__frep_packed, out);
+    mpr__free(a.names);
     if (st == MPR_OK) return st;
     if (st == MPR_ERR_NOMEM) return mpr__fail(st, "%zu: %s", a.err_at, a.err);
     st = mpr__fr_try(&b, mpr__frep_default, out);
+    mpr__free(b.names);
     if (st == MPR_OK) return st;
     if (st == MPR_ERR_NOMEM) return mpr__fail(st, "%zu: %s", b.err_at, b.err);
     /* Neither numbering fits: report the attempt that got further. */

@@ -2,8 +2,12 @@
  * read-sexp.c - the S-expression reader.
  *
  *   expr   := number | x | y | z | X | Y | Z | '(' op expr... ')'
+ *           | '(' var name [number] ')'
  *   number := [+-]? (digits ['.' digits?] | '.' digits) ([eE] [+-]? digits)?
  *             | [+-]? inf
+ *
+ * Numbers are read to the nearest double. A name of a free variable stands
+ * for the same variable wherever it appears in the input.
  *
  * The reader is a loop over tokens with its own stack of open lists on the
  * heap, so nesting depth costs memory, never C stack. Each open list keeps
@@ -40,6 +44,7 @@ typedef struct mpr__sx {
     mpr__frame *stack;
     size_t depth, cap;
     mpr_tree *result;
+    mpr__vars vars;
 } mpr__sx;
 
 static int mpr__sx_blank(char c) {
@@ -83,6 +88,7 @@ static void mpr__sx_release(mpr__sx *s) {
     s->depth = 0;
     mpr_tree_unref(s->result);
     s->result = NULL;
+    mpr__vars_release(&s->vars);
 }
 
 /* Whether the innermost open list (or the top level) takes one more
@@ -128,8 +134,54 @@ static mpr_status mpr__sx_deliver(mpr__sx *s, mpr_tree *v, size_t at) {
     return MPR_OK;
 }
 
+/* Reads the rest of "(var NAME [VALUE])" from i, just after "var"; *next
+ * gets the offset after the ')'. */
+static mpr_status mpr__sx_var(mpr__sx *s, size_t at, size_t i, size_t *next) {
+    size_t tok[2] = {0, 0}, end[2] = {0, 0};
+    int k = 0;
+    for (;;) {
+        i = mpr__sx_skip(s, i);
+        if (i >= s->len)
+            return mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE,
+                                  "unexpected end of input: missing ')' for the '(' of 'var'");
+        unsigned char c = (unsigned char)s->data[i];
+        if (c == ')') break;
+        if (c == '(' || mpr__sx_control(c) || k == 2)
+            return mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE,
+                                  "'var' takes a name and an optional number");
+        tok[k] = i;
+        end[k] = i = mpr__sx_atom_end(s, i);
+        k++;
+    }
+    if (k == 0)
+        return mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE, "'var' needs a name");
+    double value = 0.0;
+    if (k == 2) {
+        char q[4 * 40 + 8];
+        switch (mpr__scan_number(s->data + tok[1], end[1] - tok[1], &value)) {
+        case MPR__NUM_OK: break;
+        case MPR__NUM_NAN:
+            return mpr__text_fail(s->data, s->len, tok[1], MPR_ERR_PARSE,
+                                  "NaN is not allowed as a number");
+        case MPR__NUM_LONG:
+            return mpr__text_fail(s->data, s->len, tok[1], MPR_ERR_PARSE,
+                                  "number longer than %d characters", MPR__NUM_MAX);
+        default:
+            return mpr__text_fail(s->data, s->len, tok[1], MPR_ERR_PARSE,
+                                  "expected the value of the variable, not '%s'",
+                                  mpr__quote(q, s->data + tok[1], end[1] - tok[1], 40));
+        }
+    }
+    mpr_tree *v;
+    mpr_status st = mpr__text_var(s->data, s->len, &s->vars, tok[0], end[0] - tok[0], k == 2,
+                                  value, tok[1], &v);
+    if (st != MPR_OK) return st;
+    *next = i + 1;
+    return mpr__sx_deliver(s, v, at);
+}
+
 /* Opens a list at s->data[at] == '('; *next gets the offset after the
- * operator name. */
+ * operator name (after the whole list for 'var'). */
 static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
     mpr_status st = mpr__sx_can_take(s, at);
     if (st != MPR_OK) return st;
@@ -157,6 +209,7 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
         return mpr__text_fail(s->data, s->len, h, MPR_ERR_PARSE, "unknown operator '%s'",
                               mpr__quote(q, tok, n, 40));
     int arity = mpr_op_arity(op);
+    if (op == MPR_OP_VAR) return mpr__sx_var(s, at, e, next);
     if (arity == 0)
         return mpr__text_fail(s->data, s->len, h, MPR_ERR_PARSE, "'%s' is not an operator",
                               mpr__quote(q, tok, n, 40));
@@ -164,7 +217,8 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
     if (op == MPR_OP_SUB) kind = MPR__K_MINUS;
     else if (op == MPR_OP_ATAN) { kind = MPR__K_ATAN; op = MPR_OP_ATAN2; }
     else if (arity == 1) kind = MPR__K_UNARY;
-    else if (op == MPR_OP_ADD || op == MPR_OP_MUL || op == MPR_OP_MIN || op == MPR_OP_MAX)
+    else if (op == MPR_OP_ADD || op == MPR_OP_MUL || op == MPR_OP_MIN || op == MPR_OP_MAX ||
+             op == MPR_OP_AND || op == MPR_OP_OR)
         kind = MPR__K_NARY;
     else kind = MPR__K_BINARY;
 
@@ -237,11 +291,11 @@ static mpr_status mpr__sx_atom(mpr__sx *s, size_t at, size_t e) {
     else if (n == 1 && (tok[0] == 'y' || tok[0] == 'Y')) v = mpr_tree_y();
     else if (n == 1 && (tok[0] == 'z' || tok[0] == 'Z')) v = mpr_tree_z();
     else {
-        float f;
+        double f;
         char q[4 * 40 + 8];
         switch (mpr__scan_number(tok, n, &f)) {
         case MPR__NUM_OK:
-            v = mpr_tree_const(f);
+            v = mpr_tree_const_d(f);
             break;
         case MPR__NUM_NAN:
             return mpr__text_fail(s->data, s->len, at, MPR_ERR_PARSE,
@@ -297,7 +351,7 @@ static mpr_status mpr__sx_run(mpr__sx *s) {
 }
 
 mpr_status mpr__read_sexp(const char *data, size_t len, mpr_tree **out) {
-    mpr__sx s = {data, len, NULL, 0, 0, NULL};
+    mpr__sx s = {data, len, NULL, 0, 0, NULL, {NULL, 0, 0}};
     mpr_status st = mpr__sx_run(&s);
     if (st == MPR_OK) {
         *out = s.result;

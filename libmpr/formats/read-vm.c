@@ -5,8 +5,10 @@
  *
  * An id is any run of bytes other than blank space, '#' and control bytes;
  * it names the clause's value and must not be defined twice. Operands are
- * ids defined on earlier lines, or one number for `const`. The last clause
- * is the result. Ids are kept in a hash table that points into the input,
+ * ids defined on earlier lines, one number for `const` (read to the
+ * nearest double), or a name and an optional number for `var` (a free
+ * variable: one name is one variable throughout the input). The last
+ * clause is the result. Ids are kept in a hash table that points into the input,
  * together with the tree of each clause, so nothing is copied.
  */
 #include "config.h"
@@ -29,6 +31,7 @@ typedef struct mpr__vm {
     size_t len;
     mpr__vm_ent *tab;
     size_t cap, count;  /* cap is a power of two */
+    mpr__vars vars;
 } mpr__vm;
 
 static uint64_t mpr__vm_hash(const char *s, size_t n) {
@@ -73,6 +76,7 @@ static void mpr__vm_release(mpr__vm *v) {
     mpr__free(v->tab);
     v->tab = NULL;
     v->cap = v->count = 0;
+    mpr__vars_release(&v->vars);
 }
 
 static int mpr__vm_space(char c) {
@@ -160,11 +164,19 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
         i = op_end;
         /* The operands. */
         int arity = mpr_op_arity(op);
-        int want = op == MPR_OP_CONST ? 1 : arity;
+        int want = op == MPR_OP_CONST ? 1 : op == MPR_OP_VAR ? 2 : arity;
         size_t at[2] = {0, 0}, end[2] = {0, 0};
         for (int k = 0; k < want; k++) {
+            if (op == MPR_OP_VAR && k == 1) {       /* the value is optional */
+                size_t j = mpr__vm_skip(v, i);
+                if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+                if (!tok || j == i) { want = 1; break; }
+            }
             size_t j = mpr__vm_skip(v, i);
             if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+            if ((!tok || j == i) && op == MPR_OP_VAR)
+                return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
+                                      "'var' takes a name and an optional number");
             if (!tok || j == i)
                 return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
                                       "'%s' takes %d operand%s, got %d", mpr_op_vm_name(op),
@@ -174,30 +186,42 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
         }
         size_t j = mpr__vm_skip(v, i);
         if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+        if (tok && op == MPR_OP_VAR)
+            return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
+                                  "too many operands for 'var' (it takes a name and an optional number)");
         if (tok)
             return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
-                                  "too many operands for '%s' (it takes %d)",
-                                  mpr_op_vm_name(op), want);
+                                  "too many operands for '%s' (it takes %d)", mpr_op_vm_name(op), want);
         i = j;
         /* Build the clause. */
         mpr_tree *t = NULL;
-        if (op == MPR_OP_CONST) {
-            float f;
-            const char *num = v->data + at[0];
-            size_t nn = end[0] - at[0];
+        if (op == MPR_OP_CONST || (op == MPR_OP_VAR && want == 2)) {
+            double f;
+            int kk = op == MPR_OP_VAR;
+            const char *num = v->data + at[kk];
+            size_t nn = end[kk] - at[kk];
             switch (mpr__scan_number(num, nn, &f)) {
-            case MPR__NUM_OK: t = mpr_tree_const(f); break;
+            case MPR__NUM_OK:
+                if (op == MPR_OP_CONST) t = mpr_tree_const_d(f);
+                else if ((st = mpr__text_var(v->data, v->len, &v->vars, at[0], end[0] - at[0], 1, f,
+                                             at[1], &t)) != MPR_OK)
+                    return st;
+                break;
             case MPR__NUM_NAN:
-                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
+                return mpr__text_fail(v->data, v->len, at[kk], MPR_ERR_PARSE,
                                       "NaN is not allowed as a number");
             case MPR__NUM_LONG:
-                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
+                return mpr__text_fail(v->data, v->len, at[kk], MPR_ERR_PARSE,
                                       "number longer than %d characters", MPR__NUM_MAX);
             default:
-                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
+                return mpr__text_fail(v->data, v->len, at[kk], MPR_ERR_PARSE,
                                       "expected a number, not '%s'",
                                       mpr__quote(q, num, nn, 40));
             }
+        } else if (op == MPR_OP_VAR) {
+            if ((st = mpr__text_var(v->data, v->len, &v->vars, at[0], end[0] - at[0], 0, 0.0, 0, &t)) !=
+                MPR_OK)
+                return st;
         } else if (op == MPR_OP_VAR_X) {
             t = mpr_tree_x();
         } else if (op == MPR_OP_VAR_Y) {
@@ -240,7 +264,7 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
 }
 
 mpr_status mpr__read_vm(const char *data, size_t len, mpr_tree **out) {
-    mpr__vm v = {data, len, NULL, 0, 0};
+    mpr__vm v = {data, len, NULL, 0, 0, {NULL, 0, 0}};
     mpr_status st = MPR_OK;
     if (mpr__vm_grow(&v) != 0)
         return mpr__text_fail(data, len, 0, MPR_ERR_NOMEM, "out of memory");

@@ -79,14 +79,15 @@ MPR__HD int MPR__N(root_index)(MPR__R n) {
     return n == floor(n) && fabs(n) < MPR__K(16777216.0) && n != MPR__K(0.0);
 }
 /* The real n-th root (libfive's NTH_ROOT, what (expt a 1/n) becomes):
- * pow(a, 1/n) for a >= 0; for a < 0, -pow(-a, 1/n) when n is odd and NaN
- * when it is even. NaN unless n is an integer index (root_index). */
+ * pow(a, 1/n) for a >= 0 (-0 as +0); for a < 0, -pow(-a, 1/n) when n is
+ * odd and NaN when it is even. NaN unless n is an integer index
+ * (root_index). */
 MPR__HD MPR__R MPR__N(pt_nth_root)(MPR__R a, MPR__R n) {
     if (!MPR__N(root_index)(n)) return MPR__K(0.0) / MPR__K(0.0);
     MPR__R e = MPR__K(1.0) / n;
     if (a < MPR__K(0.0))
         return fmod(n, MPR__K(2.0)) != MPR__K(0.0) ? -pow(-a, e) : MPR__K(0.0) / MPR__K(0.0);
-    return pow(a, e);
+    return pow(fabs(a), e);     /* fabs: -0 is 0 (pow(-0, -1) would be -Inf) */
 }
 
 /* ---- directed rounding ------------------------------------------- */

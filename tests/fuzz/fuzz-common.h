@@ -1,7 +1,9 @@
 /*
  * fuzz-common.h - what the three libFuzzer targets share: after a
  * successful parse, the tree must print in both text formats and read back
- * as the very same node (hash-consing makes that pointer equality).
+ * as the very same node (hash-consing makes that pointer equality), or,
+ * when it holds free variables (each read makes new ones), as the same
+ * expression up to the identity of the variables (tree-equiv.h).
  * Anything else - a crash, a leak, a status other than OK, PARSE or NOMEM,
  * a tree with an error or an error with a tree - aborts.
  */
@@ -9,6 +11,7 @@
 #define MPR_FUZZ_COMMON_H
 
 #include "mpr.h"
+#include "../tree-equiv.h"
 
 #include <stdint.h>
 #include <stdio.h>
@@ -55,7 +58,7 @@ static void fuzz_round_trip(const mpr_tree *t, mpr_format fmt) {
     }
     mpr_tree *back = NULL;
     st = mpr_tree_parse(text, len, fmt, 0, &back);
-    if (st != MPR_OK || back != t) {
+    if (st != MPR_OK || !tree_equiv(t, back)) {
         fprintf(stderr, "round trip (%s) failed: %s\n%.*s\n",
                 fmt == MPR_FORMAT_SEXP ? "sexp" : "vm", mpr_errmsg(),
                 len > 2000 ? 2000 : (int)len, text);
