@@ -393,6 +393,10 @@ MPR_API mpr_status mpr_tape_bind(const mpr_tape *t, const double *values, size_t
  * tape (or if scratch memory cannot be had for a huge tape). */
 MPR_API float mpr_tape_eval(const mpr_tape *t, float x, float y, float z);
 
+/* The same in double, as the f64 mode evaluates a sample: the double
+ * constants and variable values, the double rules. NaN for a NULL tape. */
+MPR_API double mpr_tape_eval_d(const mpr_tape *t, double x, double y, double z);
+
 /* Evaluates n points: out[i] = f(xs[i], ys[i], zs[i]). */
 MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *t, size_t n,
                                        const float *xs, const float *ys,

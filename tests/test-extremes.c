@@ -1,6 +1,8 @@
 /*
  * test-extremes - numerical stability of renders at the extremes, in every
- * precision mode (sound, fast, f64) of the CPU backend:
+ * precision mode (sound, fast, f64) of the CPU backend, and the offset and
+ * domain-edge cases (1, 1b, 3) on every GPU backend present in every mode
+ * it offers (SKIP where none):
  *
  *  1. a unit circle / sphere moved to offsets 0, 1e3, 1e4, 1e5, 1e7 with the
  *     bounds moved with it, against the exact analytic answer: f32 modes
@@ -8,6 +10,11 @@
  *     (mpr.h: coordinates are computed in double and rounded to float
  *     once), f64 the analytic answer itself; the wrong-pixel counts of f32
  *     against the exact answer are printed (where f32 breaks);
+ * 1b. the same circle at offsets 1e3 + 0.1 ... 1e7 + 0.1, which no float
+ *     holds, built in C with double constants and read from S-expression
+ *     and SSA text: f64 renders equal the exact answer for the exact
+ *     centre (the constants stay double end to end), f32 renders the
+ *     answer for the float-rounded centre and samples;
  *  2. features of size 1e-6 inside unit bounds and in views zoomed onto
  *     them (at 0, where floats are dense, and at 0.5, where they are not);
  *  3. domain edges: division by ranges containing 0, sqrt / log of negative
@@ -27,17 +34,45 @@
  *     1000, clipped by the view so deep-inside voxels are shaded): never
  *     NaN or infinite in the image; mpr_tape_eval_deriv is finite on the
  *     smooth surfaces and undefined exactly where the math is.
+ *
+ * On a GPU backend every image must also equal the CPU's in the same mode
+ * (the cross-backend rule: pixel for pixel, except at samples where the
+ * CPU's value is within rounding of zero, which are counted and printed).
  */
 #include "mpr.h"
 #include "tap.h"
 
 #include <math.h>
+#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-static mpr_backend *cpu;
+static mpr_backend *cpu;   /* the reference */
+static mpr_backend *be;    /* the backend under test (cpu, or a GPU backend) */
+static char pfx[48] = "";  /* "" on the CPU, "NAME: " on another backend */
+
+/* One skipped test, with a printf-style reason. */
+static void skipf(const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 1, 2)))
+#endif
+    ;
+static void skipf(const char *fmt, ...) {
+    char why[256];
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(why, sizeof why, fmt, ap);
+    va_end(ap);
+    tap_skip(1, why);
+}
+
+/* Does the backend under test render in mode p? */
+static int has_mode(mpr_precision p) {
+    mpr_backend_caps caps;
+    return mpr_backend_capabilities(be, &caps) == MPR_OK && (caps.precisions & (1u << p));
+}
 
 static const struct { const char *name; mpr_precision p; } modes[] = {
     {"sound", MPR_PRECISION_SOUND}, {"fast", MPR_PRECISION_FAST}, {"f64", MPR_PRECISION_F64}};
@@ -76,7 +111,7 @@ static mpr_status render2d(const mpr_tape *t, const mpr_view *v, mpr_precision p
     rp.brute = brute;
     if (mpr_image_alloc(m, v->width, v->height, MPR_PIXEL_GRAY8) != MPR_OK) return MPR_ERR_NOMEM;
     memset(m->data, 0x5a, m->stride * m->height);
-    return mpr_render_2d(cpu, t, v, &rp, m);
+    return mpr_render_2d(be, t, v, &rp, m);
 }
 
 typedef struct { mpr_image d, n, s; } img3;
@@ -96,7 +131,7 @@ static mpr_status render3d(const mpr_tape *t, const mpr_view *v, mpr_precision p
     memset(im->d.data, 0x5a, im->d.stride * im->d.height);
     memset(im->n.data, 0x5a, im->n.stride * im->n.height);
     memset(im->s.data, 0x5a, im->s.stride * im->s.height);
-    return mpr_render_3d(cpu, t, v, &rp, &im->d, &im->n, &im->s);
+    return mpr_render_3d(be, t, v, &rp, &im->d, &im->n, &im->s);
 }
 
 static uint8_t px8(const mpr_image *m, uint32_t i, uint32_t r) { return ((const uint8_t *)m->data)[r * m->stride + i]; }
@@ -129,12 +164,109 @@ static long check_3d_defined(const mpr_view *v, const img3 *im, long *filled) {
     return bad;
 }
 
+/* ---- the cross-backend rule ------------------------------------------- */
+
+/* f at sample (i, j, k) of a view (dims 2 or 3), as the CPU evaluates it
+ * in mode p (f32 at the float sample, f64 at the double one). */
+static double f_at(const mpr_tape *t, const mpr_view *v, int dims, uint32_t i, uint32_t j, uint32_t k,
+                   mpr_precision p) {
+    if (p == MPR_PRECISION_F64) {
+        double q[3];
+        mpr_view_sample_d(v, dims, i, j, k, q);
+        return mpr_tape_eval_d(t, q[0], q[1], q[2]);
+    }
+    float q[3];
+    mpr_view_sample(v, dims, i, j, k, q);
+    return mpr_tape_eval(t, q[0], q[1], q[2]);
+}
+
+/* Within rounding of zero: |f| below 1e-5 (f32) or 1e-12 (f64) of the
+ * scale of the scene (1 + |offset|). */
+static int near_zero(double f, mpr_precision p, double scale) {
+    return fabs(f) <= (p == MPR_PRECISION_F64 ? 1e-12 : 1e-5) * (1 + scale);
+}
+
+/* Pixels of a 2D mask of the backend under test that differ from the
+ * CPU's render in the same mode: *near at samples within rounding of zero,
+ * *far elsewhere. 0 if the CPU render failed. */
+static int vs_cpu_2d(const mpr_tape *t, const mpr_view *v, mpr_precision p, const mpr_image *img,
+                     double scale, long *near, long *far) {
+    *near = *far = 0;
+    mpr_backend *saved = be;
+    mpr_image ref;
+    be = cpu;
+    mpr_status st = render2d(t, v, p, 0, &ref);
+    be = saved;
+    if (st == MPR_OK)
+        for (uint32_t r = 0; r < v->height; r++)
+            for (uint32_t i = 0; i < v->width; i++) {
+                if (px8(img, i, r) == px8(&ref, i, r)) continue;
+                if (near_zero(f_at(t, v, 2, i, v->height - 1 - r, 0, p), p, scale)) (*near)++;
+                else (*far)++;
+            }
+    mpr_image_release(&ref);
+    return st == MPR_OK;
+}
+
+/* The same for 3D depth images: a pixel whose depths differ is near when
+ * a voxel between the two depths is within rounding of zero. */
+static int vs_cpu_3d(const mpr_tape *t, const mpr_view *v, mpr_precision p, const img3 *im,
+                     double scale, long *near, long *far) {
+    *near = *far = 0;
+    mpr_backend *saved = be;
+    img3 ref;
+    be = cpu;
+    mpr_status st = render3d(t, v, p, 0, &ref);
+    be = saved;
+    if (st == MPR_OK)
+        for (uint32_t r = 0; r < v->height; r++)
+            for (uint32_t i = 0; i < v->width; i++) {
+                uint16_t a = px16(&im->d, i, r), c = px16(&ref.d, i, r);
+                if (a == c) continue;
+                uint16_t lo = a < c ? a : c, hi = a < c ? c : a;
+                int nz = 0;
+                for (uint32_t kk = lo ? lo - 1u : 0u; kk < hi && !nz; kk++)
+                    nz = near_zero(f_at(t, v, 3, i, v->height - 1 - r, kk, p), p, scale);
+                if (nz) (*near)++;
+                else (*far)++;
+            }
+    release3(&ref);
+    return st == MPR_OK;
+}
+
 /* ---- 1. offsets ------------------------------------------------------ */
+
+/* Checks a 2D render of the unit circle centred at (c, c) against the
+ * exact answer (f64: centre c, double samples) or the float one (f32:
+ * centre cf, float samples): *doc_bad pixels break that rule, *wrong
+ * differ from the exact answer. */
+static void check_circle(const mpr_view *v, const mpr_image *img, mpr_precision p, double c, double cf,
+                         long *wrong, long *doc_bad) {
+    uint32_t N = v->width;
+    *wrong = *doc_bad = 0;
+    for (uint32_t r = 0; r < N; r++)
+        for (uint32_t i = 0; i < N; i++) {
+            double sx = world(v, 0, i, N), sy = world(v, 1, N - 1 - r, N);
+            double de = sqrt((sx - c) * (sx - c) + (sy - c) * (sy - c));
+            double fx = (float)sx, fy = (float)sy;
+            double dfl = sqrt((fx - cf) * (fx - cf) + (fy - cf) * (fy - cf));
+            int got = px8(img, i, r) == 255;
+            /* samples on the circle in exact arithmetic (Pythagorean
+             * points such as (0.6, 0.8)) are ties: not counted */
+            if (got != (de < 1.0) && fabs(de - 1.0) > 1e-12) (*wrong)++;
+            if (p == MPR_PRECISION_F64) {
+                if (got != (de < 1.0) && fabs(de - 1.0) > 1e-12) (*doc_bad)++;
+            } else if (got != (dfl < 1.0) && fabs(dfl - 1.0) > 1e-5) {
+                (*doc_bad)++;
+            }
+        }
+}
 
 static void offsets(void) {
     static const double offs[] = {0, 1e3, 1e4, 1e5, 1e7};
     const uint32_t N2 = 255, N3 = 63;
     char table[2048] = "";
+    long near_total = 0;
     for (size_t oi = 0; oi < sizeof offs / sizeof *offs; oi++) {
         double c = offs[oi];
         float cf = (float)c;
@@ -145,36 +277,27 @@ static void offsets(void) {
         for (int a = 0; a < 2; a++) { v.lower[a] = c - 1.5; v.upper[a] = c + 1.5; }
         long wrong[NMODES], doc_bad[NMODES];
         for (int m = 0; m < NMODES; m++) {
+            wrong[m] = doc_bad[m] = -1;
+            if (!has_mode(modes[m].p)) { skipf("%sno %s mode", pfx, modes[m].name); continue; }
             mpr_image img;
             mpr_status st = render2d(t, &v, modes[m].p, 0, &img);
-            wrong[m] = doc_bad[m] = 0;
             if (st != MPR_OK) {
-                ok(0, "circle at %g, %s: %s", c, modes[m].name, mpr_status_name(st));
+                ok(0, "%scircle at %g, %s: %s", pfx, c, modes[m].name, mpr_status_name(st));
                 mpr_image_release(&img);
                 continue;
             }
-            for (uint32_t r = 0; r < N2; r++)
-                for (uint32_t i = 0; i < N2; i++) {
-                    double sx = world(&v, 0, i, N2), sy = world(&v, 1, N2 - 1 - r, N2);
-                    double de = sqrt((sx - c) * (sx - c) + (sy - c) * (sy - c));
-                    double fx = (float)sx, fy = (float)sy;
-                    double dfl = sqrt((fx - c) * (fx - c) + (fy - c) * (fy - c));
-                    int got = px8(&img, i, r) == 255;
-                    /* samples on the circle in exact arithmetic (Pythagorean
-                     * points such as (0.6, 0.8)) are ties: not counted */
-                    if (got != (de < 1.0) && fabs(de - 1.0) > 1e-12) wrong[m]++;
-                    if (modes[m].p == MPR_PRECISION_F64) {
-                        if (got != (de < 1.0) && fabs(de - 1.0) > 1e-12) doc_bad[m]++;
-                    } else if (got != (dfl < 1.0) && fabs(dfl - 1.0) > 1e-5) {
-                        doc_bad[m]++;
-                    }
-                }
+            check_circle(&v, &img, modes[m].p, c, c, &wrong[m], &doc_bad[m]);
+            long near = 0, far = 0;
+            int same = be == cpu || vs_cpu_2d(t, &v, modes[m].p, &img, c, &near, &far);
+            near_total += near;
             if (modes[m].p == MPR_PRECISION_F64)
-                ok(doc_bad[m] == 0, "circle at offset %g, f64: equals the exact answer (%ld wrong)", c, wrong[m]);
+                ok(doc_bad[m] == 0 && same && far == 0, "%scircle at offset %g, f64: equals the exact answer "
+                   "(%ld wrong)%s", pfx, c, wrong[m], be == cpu ? "" : " and the CPU's image");
             else
-                ok(doc_bad[m] == 0, "circle at offset %g, %s: equals the exact answer at float-rounded samples "
-                   "(%ld pixels differ from it; %ld wrong against the exact answer)", c, modes[m].name,
-                   doc_bad[m], wrong[m]);
+                ok(doc_bad[m] == 0 && same && far == 0, "%scircle at offset %g, %s: equals the exact answer at "
+                   "float-rounded samples (%ld pixels differ from it; %ld wrong against the exact answer)%s",
+                   pfx, c, modes[m].name, doc_bad[m], wrong[m], be == cpu ? "" : " and the CPU's image");
+            if (far) diag("%s%ld pixels differ from the CPU's away from the surface", pfx, far);
             mpr_image_release(&img);
         }
         mpr_tape_free(t);
@@ -185,11 +308,17 @@ static void offsets(void) {
         for (int a = 0; a < 3; a++) { v.lower[a] = c - 1.5; v.upper[a] = c + 1.5; }
         long wrong3[NMODES];
         for (int m = 0; m < NMODES; m++) {
+            wrong3[m] = -1;
+            if (!has_mode(modes[m].p)) { skipf("%sno %s mode", pfx, modes[m].name); continue; }
             img3 im;
             mpr_status st = render3d(t, &v, modes[m].p, 0, &im);
             long bad = 0, filled = 0;
             wrong3[m] = 0;
-            if (st != MPR_OK) { ok(0, "sphere at %g, %s: %s", c, modes[m].name, mpr_status_name(st)); release3(&im); continue; }
+            if (st != MPR_OK) {
+                ok(0, "%ssphere at %g, %s: %s", pfx, c, modes[m].name, mpr_status_name(st));
+                release3(&im);
+                continue;
+            }
             int is64 = modes[m].p == MPR_PRECISION_F64;
             for (uint32_t r = 0; r < N3; r++)
                 for (uint32_t i = 0; i < N3; i++) {
@@ -229,9 +358,13 @@ static void offsets(void) {
                     if (got != want && !amb) bad++;
                 }
             long undefined = check_3d_defined(&v, &im, &filled);
-            ok(bad == 0 && undefined == 0, "sphere at offset %g, %s: depth equals the %s answer (%ld wrong against "
-               "the exact one), normals and shading defined (%ld bad pixels)", c, modes[m].name,
-               modes[m].p == MPR_PRECISION_F64 ? "exact" : "float-sample", wrong3[m], undefined);
+            long near = 0, far = 0;
+            int same = be == cpu || vs_cpu_3d(t, &v, modes[m].p, &im, c, &near, &far);
+            near_total += near;
+            ok(bad == 0 && undefined == 0 && same && far == 0, "%ssphere at offset %g, %s: depth equals the %s "
+               "answer (%ld wrong against the exact one), normals and shading defined (%ld bad pixels)%s", pfx, c,
+               modes[m].name, modes[m].p == MPR_PRECISION_F64 ? "exact" : "float-sample", wrong3[m], undefined,
+               be == cpu ? "" : ", = the CPU's depth");
             release3(&im);
         }
         mpr_tape_free(t);
@@ -239,8 +372,57 @@ static void offsets(void) {
                  "#   %-8g  2D %3ld / %3ld / %3ld of %u px   3D %4ld / %4ld / %4ld of %u px\n", c, wrong[0], wrong[1],
                  wrong[2], N2 * N2, wrong3[0], wrong3[1], wrong3[2], N3 * N3);
     }
-    diag("wrong pixels against the exact analytic answer (sound / fast / f64; samples exactly on the surface not counted):");
+    diag("%swrong pixels against the exact analytic answer (sound / fast / f64, -1: no such mode; samples "
+         "exactly on the surface not counted):", pfx);
     printf("%s", table);
+    if (be != cpu) diag("%s%ld pixels differ from the CPU's within rounding of the surface", pfx, near_total);
+}
+
+/* ---- 1b. offsets written with double constants ------------------------- */
+
+/* (x - c)^2 + (y - c)^2 - 1 ... as a C tree with double constants. */
+static mpr_tree *circle_d(double c) {
+    mpr_tree *dx = mpr_tree_sub(X(), mpr_tree_const_d(c)), *dy = mpr_tree_sub(Y(), mpr_tree_const_d(c));
+    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_square(dx), mpr_tree_square(dy))),
+                        mpr_tree_const_d(1));
+}
+
+static void offsets_double(void) {
+    static const double offs[] = {1e3 + 0.1, 1e4 + 0.1, 1e5 + 0.1, 1e7 + 0.1};
+    const uint32_t N = 255;
+    for (size_t oi = 0; oi < sizeof offs / sizeof *offs; oi++) {
+        double c = offs[oi];
+        char sx[256], vm[256];
+        snprintf(sx, sizeof sx, "(- (sqrt (+ (square (- x %.17g)) (square (- y %.17g)))) 1)", c, c);
+        snprintf(vm, sizeof vm, "_0 var-x\n_1 const %.17g\n_2 sub _0 _1\n_3 square _2\n_4 var-y\n"
+                 "_5 sub _4 _1\n_6 square _5\n_7 add _3 _6\n_8 sqrt _7\n_9 const 1\n_a sub _8 _9\n", c);
+        mpr_tree *tc = circle_d(c), *ts = NULL, *tv = NULL;
+        mpr_tree_parse(sx, strlen(sx), MPR_FORMAT_SEXP, 0, &ts);
+        mpr_tree_parse(vm, strlen(vm), MPR_FORMAT_VM, 0, &tv);
+        ok(tc && ts == tc && tv == tc, "%scircle at %.1f: C, S-expression and SSA give one tree", pfx, c);
+        mpr_tree_unref(ts);
+        mpr_tree_unref(tv);
+        mpr_tape *t = compile(tc);
+        mpr_view v;
+        mpr_view_init(&v, N, N, 0);
+        for (int a = 0; a < 2; a++) { v.lower[a] = c - 1.5; v.upper[a] = c + 1.5; }
+        for (int m = 0; m < NMODES; m++) {
+            if (!has_mode(modes[m].p)) { skipf("%sno %s mode", pfx, modes[m].name); continue; }
+            mpr_image img;
+            mpr_status st = render2d(t, &v, modes[m].p, 0, &img);
+            long wrong = -1, doc_bad = -1, near = 0, far = 0;
+            int same = 1;
+            if (st == MPR_OK) {
+                check_circle(&v, &img, modes[m].p, c, (float)c, &wrong, &doc_bad);
+                same = be == cpu || vs_cpu_2d(t, &v, modes[m].p, &img, c, &near, &far);
+            }
+            ok(st == MPR_OK && doc_bad == 0 && same && far == 0, "%scircle at %.1f, %s: equals the %s (%ld wrong "
+               "against the exact answer)", pfx, c, modes[m].name, modes[m].p == MPR_PRECISION_F64
+               ? "exact answer" : "answer for the float centre at float samples", wrong);
+            mpr_image_release(&img);
+        }
+        mpr_tape_free(t);
+    }
 }
 
 /* ---- 2. tiny features ------------------------------------------------ */
@@ -328,6 +510,17 @@ static mpr_tree *s_sin_huge(void) { return mpr_tree_sub(mpr_tree_sin(mpr_tree_mu
 static mpr_tree *s_nan(void) { return mpr_tree_add(X(), k(NAN)); }
 static mpr_tree *s_min_nan(void) { return mpr_tree_min(k(NAN), mpr_tree_add(X(), mpr_tree_mul(k(0.3f), Z()))); }
 static mpr_tree *s_inf(void) { return mpr_tree_add(mpr_tree_mul(mpr_tree_add(X(), k(0.25f)), k(INFINITY)), Z()); }
+static mpr_tree *s_floor(void) { return mpr_tree_sub(mpr_tree_div(mpr_tree_floor(mpr_tree_mul(k(4), X())), k(4)), mpr_tree_add(Y(), mpr_tree_mul(k(0.2f), Z()))); }
+static mpr_tree *s_ceil(void) { return mpr_tree_sub(mpr_tree_ceil(mpr_tree_mul(k(3), mpr_tree_add(X(), Z()))), mpr_tree_mul(k(3), Y())); }
+static mpr_tree *s_round(void) { return mpr_tree_sub(mpr_tree_round(mpr_tree_mul(k(2.5f), Y())), mpr_tree_mul(k(3), mpr_tree_sub(X(), Z()))); }
+static mpr_tree *s_compare(void) { return mpr_tree_add(mpr_tree_compare(X(), mpr_tree_mul(Y(), Y())), mpr_tree_mul(k(0.6f), mpr_tree_add(Z(), k(0.5f)))); }
+static mpr_tree *s_and(void) { return mpr_tree_and(mpr_tree_max(X(), k(0)), mpr_tree_sub(mpr_tree_add(Y(), mpr_tree_mul(k(0.3f), Z())), k(0.3f))); }
+static mpr_tree *s_or(void) { return mpr_tree_or(mpr_tree_min(mpr_tree_add(X(), k(0.25f)), k(0)), mpr_tree_add(Y(), Z())); }
+static mpr_tree *s_not(void) { return mpr_tree_sub(mpr_tree_add(mpr_tree_not(mpr_tree_floor(mpr_tree_mul(k(2), X()))), mpr_tree_mul(k(0.2f), Z())), k(0.5f)); }
+static mpr_tree *s_nanfill(void) { return mpr_tree_add(mpr_tree_nanfill(mpr_tree_sub(mpr_tree_sqrt(X()), k(0.5f)), mpr_tree_sub(Y(), k(0.4f))), mpr_tree_mul(k(0.1f), Z())); }
+static mpr_tree *s_root3(void) { return mpr_tree_sub(mpr_tree_nth_root(mpr_tree_add(X(), mpr_tree_mul(k(0.1f), Z())), k(3)), mpr_tree_mul(k(1.2f), Y())); }
+static mpr_tree *s_root_neg(void) { return mpr_tree_sub(mpr_tree_nth_root(X(), k(-3)), mpr_tree_mul(k(4), mpr_tree_add(Y(), Z()))); }
+static mpr_tree *s_root2(void) { return mpr_tree_sub(mpr_tree_nth_root(mpr_tree_add(X(), Z()), k(2)), mpr_tree_add(Y(), k(0.5f))); }
 
 static const shape shapes[] = {
     {"x / (y + z/2) - 1/2", s_div}, {"x / x - 1/2", s_zero_div}, {"1 / |p|^2 - 4", s_pole},
@@ -336,25 +529,53 @@ static const shape shapes[] = {
     {"pow(x, y + 1) - 1/2 - 0.3z", s_pow_frac}, {"pow(x, 3) - y - z/2", s_pow_int}, {"pow(x, -1) - 4(y + z)", s_pow_neg},
     {"atan2(y, x) - 1 - 2z", s_atan2}, {"mod(x, y + z/10) - 0.2", s_mod}, {"mod(x, 0)", s_mod0},
     {"mod(10x, 1) - 1/2 + 0.3(y + z)", s_mod_many}, {"tan 10x - 3(y + z)", s_tan}, {"sin 1e6 x - y - z", s_sin_huge},
-    {"x + NaN", s_nan}, {"min(NaN, x + 0.3z)", s_min_nan}, {"(x + 1/4) inf + z", s_inf}};
+    {"x + NaN", s_nan}, {"min(NaN, x + 0.3z)", s_min_nan}, {"(x + 1/4) inf + z", s_inf},
+    {"floor(4x)/4 - y - z/5", s_floor}, {"ceil 3(x + z) - 3y", s_ceil}, {"round 2.5y - 3(x - z)", s_round},
+    {"compare(x, y^2) + 0.6(z + 1/2)", s_compare}, {"and(max(x, 0), y + 0.3z - 0.3)", s_and},
+    {"or(min(x + 1/4, 0), y + z)", s_or}, {"not(floor 2x) + z/5 - 1/2", s_not},
+    {"nanfill(sqrt x - 1/2, y - 0.4) + z/10", s_nanfill}, {"nth-root(x + z/10, 3) - 1.2y", s_root3},
+    {"nth-root(x, -3) - 4(y + z)", s_root_neg}, {"nth-root(x + z, 2) - y - 1/2", s_root2}};
+
+/* The image to compare with: brute force on the CPU, the CPU's
+ * hierarchical render on another backend. */
+static mpr_status reference2d(const mpr_tape *t, const mpr_view *v, mpr_precision p, mpr_image *m) {
+    mpr_backend *saved = be;
+    int brute = be == cpu;
+    be = cpu;
+    mpr_status st = render2d(t, v, p, brute, m);
+    be = saved;
+    return st;
+}
+
+static mpr_status reference3d(const mpr_tape *t, const mpr_view *v, mpr_precision p, img3 *im) {
+    mpr_backend *saved = be;
+    int brute = be == cpu;
+    be = cpu;
+    mpr_status st = render3d(t, v, p, brute, im);
+    be = saved;
+    return st;
+}
 
 static void domain_edges(void) {
     const uint32_t N2 = 65, N3 = 33;
+    const char *vs = be == cpu ? "hierarchical = brute force" : "= the CPU's images";
     for (size_t si = 0; si < sizeof shapes / sizeof *shapes; si++) {
         mpr_tape *t = compile(shapes[si].make());
         if (!t) { ok(0, "%s compiles", shapes[si].name); continue; }
-        int all_ok = 1;
-        long bad2 = 0, diff2 = 0, bad3 = 0, diff3 = 0, filled2 = 0, filled3 = 0;
+        int all_ok = 1, nm = 0;
+        long bad2 = 0, diff2 = 0, bad3 = 0, diff3 = 0, filled2 = 0, filled3 = 0, near2 = 0, near3 = 0;
         for (int m = 0; m < NMODES; m++) {
+            if (!has_mode(modes[m].p)) continue;
+            nm++;
             /* 2D, with the centre sample at the origin */
             mpr_view v;
             mpr_view_init(&v, N2, N2, 0);
             mpr_image h, b;
-            mpr_status s1 = render2d(t, &v, modes[m].p, 0, &h), s2 = render2d(t, &v, modes[m].p, 1, &b);
+            mpr_status s1 = render2d(t, &v, modes[m].p, 0, &h), s2 = reference2d(t, &v, modes[m].p, &b);
             if (s1 != MPR_OK || s2 != MPR_OK) {
                 all_ok = 0;
-                diag("%s, %s 2D: %s / %s: %s", shapes[si].name, modes[m].name, mpr_status_name(s1),
-                     mpr_status_name(s2), mpr_backend_errmsg(cpu));
+                diag("%s%s, %s 2D: %s / %s: %s", pfx, shapes[si].name, modes[m].name, mpr_status_name(s1),
+                     mpr_status_name(s2), mpr_backend_errmsg(be));
             }
             for (uint32_t r = 0; r < N2; r++)
                 for (uint32_t i = 0; i < N2; i++) {
@@ -363,8 +584,9 @@ static void domain_edges(void) {
                     if (m == 0) filled2 += a == 255;
                     if (a != c) {
                         float f = mpr_tape_eval(t, (float)world(&v, 0, i, N2), (float)world(&v, 1, N2 - 1 - r, N2), 0);
-                        if (!(fabsf(f) <= 1e-5f)) {
-                            if (diff2++ < 3) diag("%s, %s: pixel (%u, %u) hierarchical %u, brute %u, f = %g",
+                        if (fabsf(f) <= 1e-5f) near2++;
+                        else {
+                            if (diff2++ < 3) diag("%s%s, %s: pixel (%u, %u) %u, reference %u, f = %g", pfx,
                                                   shapes[si].name, modes[m].name, i, r, a, c, f);
                         }
                     }
@@ -377,10 +599,11 @@ static void domain_edges(void) {
                 if (persp) mpr_view_perspective(&v, 0.3);
                 img3 H, B;
                 s1 = render3d(t, &v, modes[m].p, 0, &H);
-                s2 = render3d(t, &v, modes[m].p, 1, &B);
+                s2 = reference3d(t, &v, modes[m].p, &B);
                 if (s1 != MPR_OK || s2 != MPR_OK) {
                     all_ok = 0;
-                    diag("%s, %s 3D: %s / %s", shapes[si].name, modes[m].name, mpr_status_name(s1), mpr_status_name(s2));
+                    diag("%s%s, %s 3D: %s / %s", pfx, shapes[si].name, modes[m].name, mpr_status_name(s1),
+                         mpr_status_name(s2));
                 }
                 long fh, fb;
                 bad3 += check_3d_defined(&v, &H, &fh) + check_3d_defined(&v, &B, &fb);
@@ -400,18 +623,19 @@ static void domain_edges(void) {
                             float f = mpr_tape_eval(t, (float)(q[0] / q[3]), (float)(q[1] / q[3]), (float)(q[2] / q[3]));
                             near = fabsf(f) <= 1e-5f;
                         }
+                        near3 += near;
                         if (!near && diff3++ < 3)
-                            diag("%s, %s 3D%s: pixel (%u, %u) depth %u vs brute %u", shapes[si].name, modes[m].name,
-                                 persp ? " perspective" : "", i, r, a, c);
+                            diag("%s%s, %s 3D%s: pixel (%u, %u) depth %u vs reference %u", pfx, shapes[si].name,
+                                 modes[m].name, persp ? " perspective" : "", i, r, a, c);
                     }
                 release3(&H);
                 release3(&B);
             }
         }
-        ok(all_ok && bad2 == 0 && bad3 == 0 && diff2 == 0 && diff3 == 0,
-           "%s: every mode renders (2D %u^2 %.0f%% filled, 3D %u^3 %.0f%%), images defined (%ld + %ld bad pixels), "
-           "hierarchical = brute force (%ld + %ld differ)", shapes[si].name, N2, 100.0 * filled2 / (N2 * N2), N3,
-           100.0 * filled3 / (N3 * N3), bad2, bad3, diff2, diff3);
+        ok(nm > 0 && all_ok && bad2 == 0 && bad3 == 0 && diff2 == 0 && diff3 == 0,
+           "%s%s: %d modes render (2D %u^2 %.0f%% filled, 3D %u^3 %.0f%%), images defined (%ld + %ld bad pixels), "
+           "%s (%ld + %ld differ away from 0, %ld + %ld within rounding of 0)", pfx, shapes[si].name, nm, N2,
+           100.0 * filled2 / (N2 * N2), N3, 100.0 * filled3 / (N3 * N3), bad2, bad3, vs, diff2, diff3, near2, near3);
         mpr_tape_free(t);
     }
     /* Hand-checked consequences of the NaN conventions. */
@@ -420,14 +644,22 @@ static void domain_edges(void) {
     mpr_view_init(&v, 64, 64, 0);
     mpr_image m;
     render2d(t, &v, MPR_PRECISION_SOUND, 0, &m);
-    ok(px8(&m, 10, 30) == 255 && px8(&m, 50, 30) == 0, "min(NaN, x) is x: the left half is filled");
+    ok(px8(&m, 10, 30) == 255 && px8(&m, 50, 30) == 0, "%smin(NaN, x) is x: the left half is filled", pfx);
     mpr_image_release(&m);
     mpr_tape_free(t);
     t = compile(s_mod0());
     render2d(t, &v, MPR_PRECISION_SOUND, 0, &m);
     long n = 0;
     for (uint32_t r = 0; r < 64; r++) for (uint32_t i = 0; i < 64; i++) n += px8(&m, i, r) != 0;
-    ok(n == 0, "mod(x, 0) is NaN everywhere: nothing filled (%ld)", n);
+    ok(n == 0, "%smod(x, 0) is NaN everywhere: nothing filled (%ld)", pfx, n);
+    mpr_image_release(&m);
+    mpr_tape_free(t);
+    /* nanfill(sqrt x - 1/2, y - 0.4): x < 0 gives y - 0.4 (inside below
+     * y = 0.4), x > 1/4 outside, 0 <= x < 1/4 inside. */
+    t = compile(mpr_tree_nanfill(mpr_tree_sub(mpr_tree_sqrt(X()), k(0.5f)), mpr_tree_sub(Y(), k(0.4f))));
+    render2d(t, &v, MPR_PRECISION_SOUND, 0, &m);
+    ok(px8(&m, 10, 50) == 255 && px8(&m, 10, 10) == 0 && px8(&m, 35, 10) == 255 && px8(&m, 60, 10) == 0,
+       "%snanfill fills sqrt's NaN with the other operand", pfx);
     mpr_image_release(&m);
     mpr_tape_free(t);
 }
@@ -709,12 +941,33 @@ int main(void) {
         ok(0, "cpu backend: %s", mpr_errmsg());
         return tap_done();
     }
+    be = cpu;
     offsets();
+    offsets_double();
     tiny_features();
     domain_edges();
     sizes();
     big_trees();
     normals();
+    /* The offsets and domain edges on every other backend present. */
+    int others = 0;
+    for (const char *const *n = mpr_backend_list(); *n; n++) {
+        if (strcmp(*n, "cpu") == 0) continue;
+        others++;
+        if (mpr_backend_new(*n, -1, &be) != MPR_OK) {
+            skipf("%s: no device (%s)", *n, mpr_errmsg());
+            continue;
+        }
+        snprintf(pfx, sizeof pfx, "%s: ", *n);
+        diag("%s%s", pfx, mpr_backend_device(be));
+        offsets();
+        offsets_double();
+        domain_edges();
+        mpr_backend_free(be);
+    }
+    if (!others) tap_skip(1, "no GPU backend compiled in");
+    be = cpu;
+    pfx[0] = '\0';
     mpr_backend_free(cpu);
     return tap_done();
 }

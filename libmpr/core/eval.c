@@ -330,6 +330,16 @@ MPR_API float mpr_tape_eval(const mpr_tape *tape, float x, float y, float z) {
     return v;
 }
 
+MPR_API double mpr_tape_eval_d(const mpr_tape *tape, double x, double y, double z) {
+    const mpr__tape *t = mpr__tape_get(tape);
+    if (!t) { mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval_d: not a tape"); return NAN; }
+    double *slots = mpr__malloc((size_t)t->n_slots * MPR__BATCH * sizeof *slots), v = NAN;
+    if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; }
+    mpr__eval_batch_d(t, slots, 1, &x, &y, &z, &v);
+    mpr__free(slots);
+    return v;
+}
+
 MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *tape, size_t n, const float *xs,
                                        const float *ys, const float *zs, float *out) {
     const mpr__tape *t = mpr__tape_get(tape);
