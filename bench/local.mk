@@ -9,6 +9,11 @@ noinst_PROGRAMS += bench/mpr-bench
 bench_mpr_bench_SOURCES = bench/mpr-bench.c
 bench_mpr_bench_LDADD = libmpr.la -ldl -lm $(PTHREAD_LIBS)
 
+# Re-rendering with a free variable (mpr_tape_bind) against recompiling.
+noinst_PROGRAMS += bench/mpr-vars-bench
+bench_mpr_vars_bench_SOURCES = bench/mpr-vars-bench.c
+bench_mpr_vars_bench_LDADD = libmpr.la -lm
+
 EXTRA_DIST += bench/run bench/plots.gp
 
 bench: mpr-render$(EXEEXT) bench/mpr-bench$(EXEEXT)
