@@ -41,15 +41,18 @@ EXTRA_DIST += \
 	tests/fuzz/corpus-sexp/nested.sexp \
 	tests/fuzz/corpus-sexp/numbers.sexp \
 	tests/fuzz/corpus-sexp/ops.sexp \
+	tests/fuzz/corpus-sexp/vars.sexp \
 	tests/fuzz/corpus-vm/circle.vm \
 	tests/fuzz/corpus-vm/leaf.vm \
 	tests/fuzz/corpus-vm/numbers.vm \
 	tests/fuzz/corpus-vm/ops.vm \
+	tests/fuzz/corpus-vm/vars.vm \
 	tests/fuzz/corpus-frep/circle-default.frep \
 	tests/fuzz/corpus-frep/circle-packed.frep \
 	tests/fuzz/corpus-frep/ops-default.frep \
 	tests/fuzz/corpus-frep/ops-packed.frep \
 	tests/fuzz/corpus-frep/vars.frep \
+	tests/fuzz/corpus-frep/free-vars.frep \
 	tests/fuzz/regress/frep-default-add.frep \
 	tests/fuzz/regress/frep-truncated-escape.frep \
 	tests/fuzz/regress/sexp-nan-folding.sexp \
