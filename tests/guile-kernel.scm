@@ -281,7 +281,7 @@
   (test-equal "sign of shapes, down to the smallest subnormal" '(-1.0 -1.0 0.0 1.0 1.0)
     (map (lambda (v) (at (sign x) v 0 0)) '(-5 -1e-45 0 1e-45 5)))
   (test-equal "nan-fill of numbers" '(2 1) (list (nan-fill +nan.0 2) (nan-fill 1 2)))
-  (if (op-available? 'nan-fill)
+  (if (op-available? 'nanfill)
       (test-assert "nan-fill of shapes" (near? (at (nan-fill (sqrt x) 7) -1 0 0) 7))
       (test-equal "nan-fill of shapes needs the opcode" 'MPR_ERR_UNSUPPORTED
         (status-of (lambda () (nan-fill (sqrt x) 7)))))

@@ -301,7 +301,11 @@
              (status (system* to-vm "-o" out (string-append tmp "/parts.io"))))
         (test-assert "parts.io through mpr-scm-to-vm is the same union"
           (and (zero? status)
-               (shape-equal? (load-shape out) (script-shape s1))))
+               ;; the same tree, or with #N variables (each read makes new
+               ;; ones) the same text
+               (or (shape-equal? (load-shape out) (script-shape s1))
+                   (equal? (shape->string (load-shape out) 'vm)
+                           (shape->string (script-shape s1) 'vm)))))
         (when (file-exists? out) (delete-file out)))))
 
 (for-each (lambda (n) (let ((f (string-append tmp "/" n))) (when (file-exists? f) (delete-file f))))

@@ -137,7 +137,11 @@ b
       (test-equal "#0.2 is its value while libmpr has no free variables" '(0.2 -3)
         (list-head (script-values (script "#0.2 #-3 (sphere 1)")) 2)))
   (test-assert "#N in a shape"
-    (shape-equal? (sphere 0.5) (script-shape (script "(sphere #0.5)"))))
+    (if (free-variables-supported?)
+        ;; a variable whose value is 0.5: the sphere of radius 0.5
+        (let ((s (script-shape (script "(sphere #0.5)"))))
+          (and (< (abs (+ (shape-eval s 0 0 0) 0.5)) 1e-6) (< (abs (shape-eval s 0.5 0 0)) 1e-6)))
+        (shape-equal? (sphere 0.5) (script-shape (script "(sphere #0.5)")))))
   (test-assert "Studio's [x y z] in a shape"
     (shape-equal? (box #[-1 -1 -1] #[1 1 0]) (script-shape (script "(box [-1 -1 -1] [1 1 0])"))))
   (test-assert "outside scripts [...] is a list again"

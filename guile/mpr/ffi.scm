@@ -24,7 +24,7 @@
             ;; opcodes
             mpr-op-arity mpr-op-name mpr-op-vm-name
             ;; trees
-            mpr-tree-x mpr-tree-y mpr-tree-z mpr-tree-const
+            mpr-tree-x mpr-tree-y mpr-tree-z mpr-tree-const mpr-tree-const-d
             mpr-tree-unary mpr-tree-binary
             mpr-tree-ref mpr-tree-unref mpr-tree-unref-pointer
             mpr-tree-op mpr-tree-value mpr-tree-lhs mpr-tree-rhs
@@ -187,6 +187,7 @@ as mpr_tree_var for free variables."
 (define-foreign mpr-tree-y '* "mpr_tree_y" ())
 (define-foreign mpr-tree-z '* "mpr_tree_z" ())
 (define-foreign mpr-tree-const '* "mpr_tree_const" (float))
+(define-foreign mpr-tree-const-d '* "mpr_tree_const_d" (double))
 (define-foreign mpr-tree-unary '* "mpr_tree_unary" (int '*))
 (define-foreign mpr-tree-binary '* "mpr_tree_binary" (int '* '*))
 (define-foreign mpr-tree-ref '* "mpr_tree_ref" ('*))

@@ -168,9 +168,10 @@ status symbol (MPR_ERR_...) is the one datum of its rest list."
   (mpr-tree-ref (shape-ptr s)))
 
 (define (number->shape n)
-  "The constant shape of the real number N (rounded to single precision)."
+  "The constant shape of the real number N, kept in double precision (the
+f64 mode uses it as it is, the f32 modes rounded to single precision)."
   (unless (real? n) (bad-arg "number->shape" 1 n "real number"))
-  (wrap-tree (mpr-tree-const (exact->inexact n)) "number->shape"))
+  (wrap-tree (mpr-tree-const-d (exact->inexact n)) "number->shape"))
 
 (define* (ensure-shape x #:optional (who "ensure-shape") (pos 1))
   "Return X if it is a shape, its constant shape if it is a real number;
@@ -405,32 +406,35 @@ and (sign A) |A|^(1/N) for odd N."
 ;;;
 ;;; HOOK: a free variable is a leaf whose value is given at evaluation
 ;;; time, so that a tape re-renders with new values without recompiling.
-;;; The kernel uses them as soon as libmpr exports mpr_tree_var (taken to
-;;; be `mpr_tree *mpr_tree_var(void)`, a new variable each call) and has an
-;;; opcode named var; until then make-var raises MPR_ERR_UNSUPPORTED and
-;;; scripts read Studio's #N literals as constants (see (mpr script)).
+;;; The kernel uses them as soon as libmpr exports mpr_tree_var_named
+;;; (`mpr_tree *mpr_tree_var_named(const char *name, double value)`, a new
+;;; variable each call, with a default value) and has an opcode named var;
+;;; until then make-var raises MPR_ERR_UNSUPPORTED and scripts read
+;;; Studio's #N literals as constants (see (mpr script)).
 
 (define %var-constructor 'unknown)
 (define (var-constructor)
   (when (eq? %var-constructor 'unknown)
     (set! %var-constructor
-      (and (libmpr-has-symbol? "mpr_tree_var") (find-op '(var var-free))
-           (pointer->procedure '* (libmpr-pointer "mpr_tree_var") '()))))
+      (and (libmpr-has-symbol? "mpr_tree_var_named") (find-op '(var var-free))
+           (pointer->procedure '* (libmpr-pointer "mpr_tree_var_named") (list '* double)))))
   %var-constructor)
 
 (define (free-variables-supported?)
   "True if the libmpr in use has free variables (make-var works)."
   (and (var-constructor) #t))
 
-(define (make-var)
+(define* (make-var #:optional (value 0))
   "A new free variable: a shape whose value is set when the shape is
-evaluated, not when it is built.  Needs a libmpr with free variables (see
+evaluated, not when it is built; VALUE (default 0) is its value until a
+compiled tape is bound to another.  Needs a libmpr with free variables (see
 free-variables-supported?); raises an mpr-error MPR_ERR_UNSUPPORTED
 otherwise."
+  (unless (real? value) (bad-arg "make-var" 1 value "real number"))
   (let ((make (var-constructor)))
     (if make
-        (wrap-tree (make) "make-var")
-        (unsupported "make-var" "free variables (mpr_tree_var)"))))
+        (wrap-tree (make %null-pointer (exact->inexact value)) "make-var")
+        (unsupported "make-var" "free variables (mpr_tree_var_named)"))))
 
 (define (var? s)
   "True if S is a free variable (made by make-var)."
@@ -658,7 +662,9 @@ no deep recursion."
                  ((= op OP_VAR_X) (hashv-set! memo addr (mpr-tree-ref xp)) (loop (cdr stack)))
                  ((= op OP_VAR_Y) (hashv-set! memo addr (mpr-tree-ref yp)) (loop (cdr stack)))
                  ((= op OP_VAR_Z) (hashv-set! memo addr (mpr-tree-ref zp)) (loop (cdr stack)))
-                 ((= op OP_CONST) (hashv-set! memo addr (mpr-tree-ref p)) (loop (cdr stack)))
+                 ;; constants and free variables (leaves) stay themselves
+                 ((or (= op OP_CONST) (= (mpr-op-arity op) 0))
+                  (hashv-set! memo addr (mpr-tree-ref p)) (loop (cdr stack)))
                  (else
                   (let* ((a (mpr-tree-lhs p))
                          (b (mpr-tree-rhs p))

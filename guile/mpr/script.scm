@@ -426,7 +426,7 @@ and the standard library less its I/O (rendering, files, backends)."
          (value (read port)))
     (unless (real? value) (error "#N takes a number (a Studio variable), not" value))
     (if (free-variables-supported?)
-        (let ((v (make-var)) (vars (current-script-variables)))
+        (let ((v (make-var value)) (vars (current-script-variables)))
           (when vars (current-script-variables (cons (list v value line column) vars)))
           v)
         value)))
