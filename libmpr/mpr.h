@@ -128,8 +128,10 @@ MPR_API void mpr_free(void *p);
 /* The opcodes come from one table, libmpr/mpr-ops.def (installed beside
  * this header): X(NAME, name, number, arity, kind, sexp-name, vm-name).
  * Numbers are part of the tape format and of the C API: fixed forever, new
- * ops only appended. Arity 0 are leaves. COPY (kind TAPE) never appears in
- * a tree: tape shortening uses it for a min/max whose branch was decided. */
+ * ops only appended. Arity 0 are leaves (CONST, VAR_X/Y/Z, VAR: a free
+ * variable). COPY (kind TAPE) never appears in a tree: tape shortening uses
+ * it for a choice op (min, max, and, or, nanfill) whose branch was
+ * decided. */
 #include "mpr-ops.def"
 
 typedef enum mpr_op {

@@ -106,7 +106,8 @@ static int fl_build(flat *f, const mpr_tree *root) {
         f->op[i] = op;
         f->a[i] = l ? fl_find(f, l) : -1;
         f->b[i] = r ? fl_find(f, r) : -1;
-        f->val[i] = op == MPR_OP_CONST ? (double)mpr_tree_value(t) : 0.0;
+        /* the double constant (a free variable: its value) */
+        f->val[i] = (op == MPR_OP_CONST || op == MPR_OP_VAR) ? mpr_tree_value_d(t) : 0.0;
         f->node[i] = t;
         size_t h = fl_hash(f, t);
         while (f->hkey[h]) h = (h + 1) & (f->hcap - 1);
@@ -124,10 +125,11 @@ static mpr_tree *translate(const flat *f, double ox, double oy, double oz) {
     for (int i = 0; i < f->n; i++) {
         int op = f->op[i];
         switch (op) {
-        case MPR_OP_VAR_X: b[i] = mpr_tree_sub(mpr_tree_x(), mpr_tree_const((float)ox)); break;
-        case MPR_OP_VAR_Y: b[i] = mpr_tree_sub(mpr_tree_y(), mpr_tree_const((float)oy)); break;
-        case MPR_OP_VAR_Z: b[i] = mpr_tree_sub(mpr_tree_z(), mpr_tree_const((float)oz)); break;
-        case MPR_OP_CONST: b[i] = mpr_tree_const((float)f->val[i]); break;
+        case MPR_OP_VAR_X: b[i] = mpr_tree_sub(mpr_tree_x(), mpr_tree_const_d(ox)); break;
+        case MPR_OP_VAR_Y: b[i] = mpr_tree_sub(mpr_tree_y(), mpr_tree_const_d(oy)); break;
+        case MPR_OP_VAR_Z: b[i] = mpr_tree_sub(mpr_tree_z(), mpr_tree_const_d(oz)); break;
+        case MPR_OP_CONST: b[i] = mpr_tree_const_d(f->val[i]); break;
+        case MPR_OP_VAR: b[i] = mpr_tree_ref((mpr_tree *)f->node[i]); break;
         default:
             b[i] = mpr_op_arity(op) == 1 ? mpr_tree_unary(op, mpr_tree_ref(b[f->a[i]]))
                                          : mpr_tree_binary(op, mpr_tree_ref(b[f->a[i]]), mpr_tree_ref(b[f->b[i]]));
@@ -153,6 +155,13 @@ static double dmod(double a, double b) {
     return r;
 }
 
+/* The real n-th root (libmpr's nth-root). */
+static double droot(double a, double n) {
+    if (n != floor(n) || n == 0 || fabs(n) >= 16777216) return NAN;
+    if (a < 0) return fmod(n, 2) != 0 ? -pow(-a, 1 / n) : NAN;
+    return pow(fabs(a), 1 / n);
+}
+
 /* slots: f->n * LANES doubles. Returns the root's lanes. */
 static const double *fl_eval(const flat *f, double *slots, int n, const double *x, const double *y,
                              const double *z) {
@@ -162,7 +171,7 @@ static const double *fl_eval(const flat *f, double *slots, int n, const double *
         const double *B = f->b[i] >= 0 ? slots + (size_t)f->b[i] * LANES : NULL;
         int k;
         switch (f->op[i]) {
-        case MPR_OP_CONST: for (k = 0; k < n; k++) o[k] = f->val[i]; break;
+        case MPR_OP_CONST: case MPR_OP_VAR: for (k = 0; k < n; k++) o[k] = f->val[i]; break;
         case MPR_OP_VAR_X: memcpy(o, x, n * sizeof *o); break;
         case MPR_OP_VAR_Y: memcpy(o, y, n * sizeof *o); break;
         case MPR_OP_VAR_Z: memcpy(o, z, n * sizeof *o); break;
@@ -187,6 +196,15 @@ static const double *fl_eval(const flat *f, double *slots, int n, const double *
         case MPR_OP_ATAN2: for (k = 0; k < n; k++) o[k] = atan2(A[k], B[k]); break;
         case MPR_OP_POW: for (k = 0; k < n; k++) o[k] = pow(A[k], B[k]); break;
         case MPR_OP_MOD: for (k = 0; k < n; k++) o[k] = dmod(A[k], B[k]); break;
+        case MPR_OP_FLOOR: for (k = 0; k < n; k++) o[k] = floor(A[k]); break;
+        case MPR_OP_CEIL: for (k = 0; k < n; k++) o[k] = ceil(A[k]); break;
+        case MPR_OP_ROUND: for (k = 0; k < n; k++) o[k] = round(A[k]); break;
+        case MPR_OP_NOT: for (k = 0; k < n; k++) o[k] = A[k] == 0 ? 1 : 0; break;
+        case MPR_OP_COMPARE: for (k = 0; k < n; k++) o[k] = A[k] < B[k] ? -1 : A[k] > B[k] ? 1 : 0; break;
+        case MPR_OP_AND: for (k = 0; k < n; k++) o[k] = A[k] == 0 ? A[k] : B[k]; break;
+        case MPR_OP_OR: for (k = 0; k < n; k++) o[k] = A[k] != 0 ? A[k] : B[k]; break;
+        case MPR_OP_NANFILL: for (k = 0; k < n; k++) o[k] = A[k] != A[k] ? B[k] : A[k]; break;
+        case MPR_OP_NTH_ROOT: for (k = 0; k < n; k++) o[k] = droot(A[k], B[k]); break;
         default: for (k = 0; k < n; k++) o[k] = NAN; break;
         }
     }
