@@ -756,8 +756,10 @@ static void test_models(void) {
             if (st != MPR_OK) { loaded = 0; diag("%s", mpr_errmsg()); }
         }
         ok(loaded, "%s loads as .sexp, .vm and .frep", names[i]);
-        ok(loaded && t[0] == t[1] && t[1] == t[2], "%s: the three forms give the same tree "
-           "(%zu nodes)", names[i], mpr_tree_size(t[2]));
+        /* The text forms read their decimals to double; the archive holds
+         * the floats they round to: one tree in f32. */
+        ok(loaded && t[0] == t[1] && tree_equiv_float(t[1], t[2]), "%s: .sexp and .vm give the same tree, "
+           ".frep the same in float (%zu nodes)", names[i], mpr_tree_size(t[2]));
         ok(t[2] && round_trip(t[2], MPR_FORMAT_SEXP), "%s: S-expression round trip", names[i]);
         ok(t[2] && round_trip(t[2], MPR_FORMAT_VM), "%s: SSA round trip", names[i]);
 
@@ -777,7 +779,7 @@ static void test_models(void) {
                 fclose(f);
             }
             mpr_tree *s = NULL;
-            if (!buf || mpr_tree_parse(buf, len, MPR_FORMAT_AUTO, 0, &s) != MPR_OK || s != t[2])
+            if (!buf || mpr_tree_parse(buf, len, MPR_FORMAT_AUTO, 0, &s) != MPR_OK || s != t[k])
                 sniffed = 0;
             mpr_tree_unref(s);
             if (k == 2 && buf) {

@@ -6,6 +6,9 @@
  * constants (bit for bit) and their variables correspond one to one with
  * equal values (names may differ: printers rename variables whose names
  * cannot be written). Iterative, so deep chains are fine.
+ * tree_equiv_float(a, b) also accepts constants that differ in double
+ * but agree rounded to float: the same model in the f32 modes (a .frep
+ * archive holds floats, its text form the decimals that read to them).
  */
 #ifndef MPR_TREE_EQUIV_H
 #define MPR_TREE_EQUIV_H
@@ -57,7 +60,7 @@ static int te_put(te_map *m, const mpr_tree *k, const mpr_tree *v) {
     return 0;
 }
 
-static int tree_equiv(const mpr_tree *a, const mpr_tree *b) {
+static int tree_equiv_mode(const mpr_tree *a, const mpr_tree *b, int in_float) {
     te_map fwd = {NULL, NULL, 0, 0}, back = {NULL, NULL, 0, 0};
     size_t cap = 256, n = 0;
     const mpr_tree **st = malloc(2 * cap * sizeof *st);
@@ -73,8 +76,9 @@ static int tree_equiv(const mpr_tree *a, const mpr_tree *b) {
         if (te_get(&back, y)) { good = 0; break; }
         int op = mpr_tree_op(x);
         double dx = mpr_tree_value_d(x), dy = mpr_tree_value_d(y);
-        if (op != mpr_tree_op(y) || ((op == MPR_OP_CONST || op == MPR_OP_VAR) &&
-                                     memcmp(&dx, &dy, sizeof dx) != 0)) {
+        float fx = (float)dx, fy = (float)dy;
+        int same = in_float ? memcmp(&fx, &fy, sizeof fx) == 0 : memcmp(&dx, &dy, sizeof dx) == 0;
+        if (op != mpr_tree_op(y) || ((op == MPR_OP_CONST || op == MPR_OP_VAR) && !same)) {
             good = 0;
             break;
         }
@@ -92,5 +96,8 @@ static int tree_equiv(const mpr_tree *a, const mpr_tree *b) {
     free(fwd.key); free(fwd.val); free(back.key); free(back.val);
     return good;
 }
+
+static int tree_equiv(const mpr_tree *a, const mpr_tree *b) { return tree_equiv_mode(a, b, 0); }
+static int tree_equiv_float(const mpr_tree *a, const mpr_tree *b) { return tree_equiv_mode(a, b, 1); }
 
 #endif /* MPR_TREE_EQUIV_H */
