@@ -297,7 +297,7 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
             if (d > maxd) maxd = d;
             writer[cl->out] = i;
             ssa[i].op = cl->op; ssa[i].a = ref[0]; ssa[i].b = ref[1]; ssa[i].orig = i;
-            if (cl->op == MPR_OP_MIN || cl->op == MPR_OP_MAX) nmm++;
+            if (mpr__op_is_choice(cl->op)) nmm++;
             c->h_root[1 + i].x = (uint32_t)cl->op | ((uint32_t)cl->flags << 8) | (cl->out << 16);
             c->h_root[1 + i].y = (cl->a & 0xffffu) | ((binary ? cl->b & 0xffffu : 0u) << 16);
         }
