@@ -11,6 +11,14 @@ bench_mpr_bench_LDADD = libmpr.la -ldl -lm $(PTHREAD_LIBS)
 
 EXTRA_DIST += bench/run bench/plots.gp
 
+# Peers built from their public sources (bench/peers/README.md); never built
+# by make: the scripts fetch and build them outside the tree.
+EXTRA_DIST += bench/peers/README.md bench/peers/get bench/peers/build-all \
+	bench/peers/build-janos95 bench/peers/build-apribadi bench/peers/build-libfive \
+	bench/peers/run bench/peers/profile bench/peers/janos95-main.cpp \
+	bench/peers/apribadi-main.c bench/peers/apribadi-simde.h bench/peers/apribadi-count.h \
+	bench/peers/libfive-render.cpp bench/peers/imgcmp.c bench/peers/prune-sim.c
+
 bench: mpr-render$(EXEEXT) bench/mpr-bench$(EXEEXT)
 	MPR_MODELS='$(MPR_MODELS)' $(SHELL) $(srcdir)/bench/run --build . --src $(srcdir) $(BENCH_FLAGS)
 .PHONY: bench
