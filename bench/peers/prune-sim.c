@@ -5,7 +5,7 @@
  * demand pruning, and does (b) still give today's image?
  *
  *   prune-sim MODEL.vm [-s N] [-3] [-p P] [-l S0,S1,...,Sm] [-m minmax|sign]
- *             [-o OUT.pgm] [-d]
+ *             [-o OUT.pgm] [-d] [-a]
  *
  * The hierarchy: root tiles of S0 pixels (voxels in 3D) a side, each
  * interval-evaluated with the whole program; an ambiguous tile's program is
@@ -36,7 +36,9 @@
  * Counted: "ops" = clauses other than constants and variables (a libmpr
  * tape's clauses). Prints per level the tiles, ambiguous tiles, the mean
  * program evaluated on them and clause-boxes per pixel, and the leaf
- * samples x program; -o writes the image (2D mask 255/0, 3D depth k + 1 as
+ * samples x program; -a also counts the ambiguous leaves whose samples all
+ * lie on one side (what any tighter bound could at most classify there; not
+ * counted as work); -o writes the image (2D mask 255/0, 3D depth k + 1 as
  * 16-bit PGM) to compare with mpr-render's (bench/peers/imgcmp); -d prints
  * a histogram of leaf program lengths.
  */
@@ -216,7 +218,8 @@ static float pt_op(int op, float a, float b) {
 
 /* ---- state ---------------------------------------------------------------- */
 
-static int N, is3d, sign_mode, nlev, sizes[16], histo = 0;
+static int N, is3d, sign_mode, nlev, sizes[16], histo = 0, uniform = 0;
+static double leaf_uniform, leaf_uniform_in, leaf_uniform_out;
 static double persp;
 static float *xs, *ys, *zs;          /* per-axis world coordinates (float of the double) */
 static uint32_t *height;             /* 3D: k + 1 */
@@ -380,6 +383,17 @@ static void set_fill(int i0, int i1, int j0, int j1, int ktop, int filled) {
 
 static void leaf(const prog *p, int i0, int i1, int j0, int j1, int k0, int k1) {
     leaf_tiles++;
+    if (uniform) { /* are all samples of this ambiguous leaf on one side? (not counted as work) */
+        int nin = 0, nout = 0;
+        for (int k = k0; k <= k1; k++)
+            for (int j = j0; j <= j1; j++)
+                for (int i = i0; i <= i1; i++) {
+                    float q[3];
+                    sample(i, j, k, q);
+                    if (eval_point(p, q) < 0.0f) nin++; else nout++;
+                }
+        if (!nin || !nout) { leaf_uniform++; if (nin) leaf_uniform_in++; else leaf_uniform_out++; }
+    }
     leaf_len += ops_in(p);
     if (histo) hist[ops_in(p) < 63 ? ops_in(p) : 63]++;
     for (int j = j0; j <= j1; j++)
@@ -453,9 +467,10 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "-m") && i + 1 < argc) sign_mode = !strcmp(argv[++i], "sign");
         else if (!strcmp(argv[i], "-o") && i + 1 < argc) outp = argv[++i];
         else if (!strcmp(argv[i], "-d")) histo = 1;
+        else if (!strcmp(argv[i], "-a")) uniform = 1;
         else model = argv[i];
     }
-    if (!model) { fprintf(stderr, "usage: prune-sim MODEL.vm [-s N] [-3] [-p P] [-l S0,..,Sm] [-m minmax|sign] [-o OUT.pgm] [-d]\n"); return 2; }
+    if (!model) { fprintf(stderr, "usage: prune-sim MODEL.vm [-s N] [-3] [-p P] [-l S0,..,Sm] [-m minmax|sign] [-o OUT.pgm] [-d] [-a]\n"); return 2; }
     if (persp < 0) persp = is3d ? 0.3 : 0.0;
     load(model);
     /* levels: a virtual level 0 of the whole image whose children are the root tiles */
@@ -511,6 +526,9 @@ int main(int argc, char **argv) {
     }
     printf("  leaves: %.0f tiles, mean program %.2f ops, %.0f samples, %.3f clause-samples/px\n", leaf_tiles,
            leaf_tiles ? leaf_len / leaf_tiles : 0.0, leaf_samples, leaf_work / px);
+    if (uniform)
+        printf("  ambiguous leaves whose samples are all on one side: %.0f of %.0f (%.1f %%: %.0f all filled, %.0f all empty)\n",
+               leaf_uniform, leaf_tiles, leaf_tiles ? 100.0 * leaf_uniform / leaf_tiles : 0.0, leaf_uniform_in, leaf_uniform_out);
     double pr = 0;
     for (int l = 1; l < nlev; l++) pr += st_pruned_in[l];
     printf("  total: %.3f clauses/px (interval %.3f + leaf %.3f); pruning passes walk %.3f clauses/px\n",
