@@ -23,6 +23,10 @@
  * One warm-up frame, then REPEAT frames; prints the set-up time and
  * "... R runs, min A ms, median B ms, max C ms" (mpr-render's format).
  *
+ * MODEL may also name a .frep file with a .vm beside it (the shared models
+ * come in both forms): the .vm is read. So this driver also serves as
+ * bench/run's LIBFIVE_RENDER hook (`driver MODEL.frep N THREADS 0.3 R`).
+ *
  * OUT.pgm: 2d an 8-bit mask (255 = filled, i.e. depth > -inf), top row
  * first; 3d a 16-bit PGM holding k + 1 for the voxel index k (0 = far
  * side) of the depth, 0 where empty: the encoding of mpr-render --mode
@@ -122,9 +126,14 @@ int main(int argc, char **argv) {
         std::fprintf(stderr, "%s: bad N, THREADS or REPEAT\n", argv[0]);
         return 2;
     }
+    std::string model = argv[1];
+    if (model.size() > 5 && model.compare(model.size() - 5, 5, ".frep") == 0) {
+        std::string vm = model.substr(0, model.size() - 5) + ".vm";
+        if (std::ifstream(vm)) model = vm;
+    }
     double t0 = now_ms();
     Tree tree = Tree::invalid();
-    if (!load_vm(argv[1], tree)) return 1;
+    if (!load_vm(model.c_str(), tree)) return 1;
     if (persp != 0.0) {
         Tree w = 1.0 + persp * Tree::Z();
         tree = tree.remap(Tree::X() / w, Tree::Y() / w, Tree::Z() / w);
@@ -148,7 +157,7 @@ int main(int argc, char **argv) {
     std::printf("libfive %s: load %.1f ms, optimize + %d evaluators %.1f ms (not timed below)\n", LIBFIVE_REV,
                 t1 - t0, threads, t2 - t1);
     std::printf("libfive %s %s %dx%d%s: %d runs, min %.3f ms, median %.3f ms, max %.3f ms (%d threads)\n",
-                argv[1], is3d ? "3d" : "2d", n, n, is3d ? ("x" + std::to_string(n)).c_str() : "", repeat,
+                model.c_str(), is3d ? "3d" : "2d", n, n, is3d ? ("x" + std::to_string(n)).c_str() : "", repeat,
                 ms[0], ms[ms.size() / 2], ms.back(), threads);
     if (argc > 7) {
         FILE *f = std::fopen(argv[7], "wb");
