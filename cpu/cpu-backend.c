@@ -71,7 +71,7 @@ typedef struct mpr__worker {
     double dx[MPR__BATCH], dy[MPR__BATCH], dz[MPR__BATCH], dout[MPR__BATCH];
     uint8_t inside[MPR__BATCH];
     /* batched subtile intervals (2D, float modes) */
-    mpr__iv *ivb;
+    float *ivb;                  /* n_slots * 2 * MPR__BATCH (bounds as arrays) */
     uint8_t *bchoices;
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
     mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH], bout[MPR__BATCH];
@@ -112,7 +112,7 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
     w->slots = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots);
     w->dv = mpr__malloc(ns * sizeof *w->dv);
     if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
-    w->ivb = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->ivb);
+    w->ivb = mpr__malloc((size_t)ns * 2 * MPR__BATCH * sizeof *w->ivb);
     w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     w->rchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     if (!w->ivb || !w->bchoices || !w->rchoices) return -1;

@@ -21,3 +21,10 @@ noinst_HEADERS += \
 	libmpr/math/mpr-shade.h \
 	libmpr/backend/backend.h
 libmpr_la_CFLAGS = $(AM_CFLAGS) -O3
+# The vectorised batch evaluators: their own flags (-fno-math-errno lets
+# sqrt vectorise; see the comment at the top of eval-simd.c).
+noinst_LTLIBRARIES += libmpr-simd.la
+libmpr_simd_la_SOURCES = libmpr/core/eval-simd.c
+libmpr_simd_la_CPPFLAGS = $(AM_CPPFLAGS)
+libmpr_simd_la_CFLAGS = $(AM_CFLAGS) -O3 -fno-math-errno
+libmpr_la_LIBADD += libmpr-simd.la

@@ -27,3 +27,11 @@ check_PROGRAMS += tests/test-api
 tests_test_api_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_api_LDADD = libmpr.la -lm
 TESTS += tests/test-api
+# The vectorised evaluators against the scalar rules (eval-simd.c compiled
+# in, with the library's flags for it).
+check_PROGRAMS += tests/test-eval-simd
+tests_test_eval_simd_SOURCES = tests/test-eval-simd.c libmpr/core/eval-simd.c
+tests_test_eval_simd_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_eval_simd_CFLAGS = $(AM_CFLAGS) -O3 -fno-math-errno
+tests_test_eval_simd_LDADD = -lm
+TESTS += tests/test-eval-simd

@@ -91,13 +91,7 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
         memcpy(out, slots + (size_t)t->out * MPR__BATCH, n * sizeof *out);       \
     }
 
-#define MPR__BT float
-#define MPR__BPT(stem) mpr__##stem
-#define MPR__BCONSTS t->consts
-MPR__DEFINE_BATCH(mpr__eval_batch, float)
-#undef MPR__BT
-#undef MPR__BPT
-#undef MPR__BCONSTS
+/* The float point batch and the interval batch are in eval-simd.c. */
 
 static inline mpr__iv mpr__iarg(const mpr__tape *t, const mpr__iv *slots, uint32_t v, int is_const) {
     if (is_const) {
@@ -108,7 +102,7 @@ static inline mpr__iv mpr__iarg(const mpr__tape *t, const mpr__iv *slots, uint32
 }
 
 /* Generated from the opcode table: the interpreter's jump table and op
- * bodies (by kind and arity), and the batch interval evaluator's cases. */
+ * bodies (by kind and arity). */
 #define MPR__LABEL(NAME, name, num, arity, kind, sx, vm) MPR__LABEL_##kind(NAME, name)
 #define MPR__LABEL_LEAF(NAME, name)
 #define MPR__LABEL_PURE(NAME, name) [MPR_OP_##NAME] = &&op_##name,
@@ -116,12 +110,6 @@ static inline mpr__iv mpr__iarg(const mpr__tape *t, const mpr__iv *slots, uint32
 #define MPR__LABEL_TAPE MPR__LABEL_PURE
 #define MPR__BODY(NAME, name, num, arity, kind, sx, vm) MPR__BODY_##kind##_##arity(name)
 #define MPR__BODY_LEAF_0(name)
-#define MPR__ICASE(NAME, name, num, arity, kind, sx, vm) MPR__ICASE_##kind##_##arity(NAME, name)
-#define MPR__ICASE_LEAF_0(NAME, name)
-#define MPR__ICASE_PURE_1(NAME, name) case MPR_OP_##NAME: MPR__ILOOP1(mpr__iv_##name); break;
-#define MPR__ICASE_PURE_2(NAME, name) case MPR_OP_##NAME: MPR__ILOOP2(mpr__iv_##name); break;
-#define MPR__ICASE_TAPE_1 MPR__ICASE_PURE_1
-#define MPR__ICASE_CHOICE_2(NAME, name) case MPR_OP_##NAME: MPR__ILOOPC(mpr__iv_##name); break;
 
 /* Direct-threaded interpreter (GNU C computed goto: one indirect jump per
  * op, which branch predictors handle far better than one shared switch);
@@ -176,81 +164,6 @@ done:
 #undef MPR__IA
 #undef MPR__IB
     return slots[t->out];
-}
-
-#define MPR__ILOOP1(F)                                                     \
-    do {                                                                   \
-        if (c->flags & MPR__ARG_A_CONST) {                                  \
-            mpr__iv av = mpr__iarg(t, slots, c->a, 1);                      \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(av, sound);          \
-        } else {                                                           \
-            const mpr__iv *A = slots + (size_t)c->a * MPR__BATCH;            \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], sound);        \
-        }                                                                  \
-    } while (0)
-#define MPR__ILOOP2(F)                                                     \
-    do {                                                                   \
-        const mpr__iv *A = slots + (size_t)c->a * MPR__BATCH;                \
-        const mpr__iv *B = slots + (size_t)c->b * MPR__BATCH;                \
-        if ((c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) ==            \
-            (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) {                        \
-            mpr__iv v = F(mpr__iarg(t, slots, c->a, 1), mpr__iarg(t, slots, c->b, 1), sound); \
-            for (uint32_t k = 0; k < n; k++) o[k] = v;                     \
-        } else if (c->flags & MPR__ARG_A_CONST) {                           \
-            mpr__iv av = mpr__iarg(t, slots, c->a, 1);                      \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k], sound);    \
-        } else if (c->flags & MPR__ARG_B_CONST) {                           \
-            mpr__iv bv = mpr__iarg(t, slots, c->b, 1);                      \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv, sound);    \
-        } else {                                                           \
-            for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k], sound);  \
-        }                                                                  \
-    } while (0)
-#define MPR__ILOOPC(F)                                                     \
-    do {                                                                   \
-        const mpr__iv *A = slots + (size_t)c->a * MPR__BATCH;                \
-        const mpr__iv *B = slots + (size_t)c->b * MPR__BATCH;                \
-        mpr__iv av = mpr__iarg(t, slots, c->a, 1), bv = mpr__iarg(t, slots, c->b, 1); \
-        int ac = (c->flags & MPR__ARG_A_CONST) != 0, bc = (c->flags & MPR__ARG_B_CONST) != 0; \
-        for (uint32_t k = 0; k < n; k++) {                                 \
-            int chv;                                                       \
-            o[k] = F(ac ? av : A[k], bc ? bv : B[k], sound, &chv);         \
-            ch[k] = (uint8_t)chv;                                          \
-        }                                                                  \
-    } while (0)
-
-static inline void mpr__eval_interval_batch_impl(const mpr__tape *t, mpr__iv *slots, uint32_t n,
-                                                 const mpr__iv *x, const mpr__iv *y, const mpr__iv *z,
-                                                 uint8_t *choices, mpr__iv *out, const int sound) {
-    if (t->out_is_const) {
-        float v = t->consts[t->out];
-        for (uint32_t k = 0; k < n; k++) out[k] = mpr__iv_norm(mpr__iv_make(v, v));
-        return;
-    }
-    for (uint32_t k = 0; k < n; k++) {
-        slots[k] = mpr__iv_norm(x[k]);
-        slots[MPR__BATCH + k] = mpr__iv_norm(y[k]);
-        slots[2 * MPR__BATCH + k] = mpr__iv_norm(z[k]);
-    }
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        mpr__iv *o = slots + (size_t)c->out * MPR__BATCH;
-        uint8_t *ch = choices + (size_t)i * MPR__BATCH;
-        switch (c->op) {
-        MPR_OPCODES(MPR__ICASE)
-        default:
-            for (uint32_t k = 0; k < n; k++) o[k] = mpr__iv_full();
-            break;
-        }
-    }
-    memcpy(out, slots + (size_t)t->out * MPR__BATCH, n * sizeof *out);
-}
-
-void mpr__eval_interval_batch(const mpr__tape *t, mpr__iv *slots, uint32_t n, const mpr__iv *x,
-                              const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
-                              int sound) {
-    if (sound) mpr__eval_interval_batch_impl(t, slots, n, x, y, z, choices, out, 1);
-    else mpr__eval_interval_batch_impl(t, slots, n, x, y, z, choices, out, 0);
 }
 
 mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__iv y,

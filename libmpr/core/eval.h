@@ -25,10 +25,11 @@ mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__i
                           mpr__iv z, uint8_t *choices, int sound);
 
 /* Interval values of n <= MPR__BATCH boxes at once, all with tape t: one
- * loop per clause over the boxes instead of one dispatch per box and
- * clause. slots: t->n_slots * MPR__BATCH intervals; choices: the choice of
- * clause i for box k at choices[i * MPR__BATCH + k]. */
-void mpr__eval_interval_batch(const mpr__tape *t, mpr__iv *slots, uint32_t n, const mpr__iv *x,
+ * vectorised loop per clause over the boxes (eval-simd.c), bit-equal to
+ * mpr__eval_interval box by box. slots: t->n_slots * 2 * MPR__BATCH
+ * floats (lower and upper bounds as separate arrays); choices: the choice
+ * of clause i for box k at choices[i * MPR__BATCH + k]. */
+void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
                               const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
                               int sound);
 

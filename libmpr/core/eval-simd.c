@@ -1,0 +1,406 @@
+/*
+ * eval-simd.c - the CPU's batch evaluators in structure-of-arrays form,
+ * written for the auto-vectoriser and compiled for several instruction
+ * sets (chosen at run time).
+ *
+ * INTERVALS. A batch holds up to MPR__BATCH boxes (the children of one
+ * tile). Slot s of the scratch holds their lower bounds at
+ * slots[2 s MPR__BATCH ...] and their upper bounds at
+ * slots[(2 s + 1) MPR__BATCH ...], so every clause is two or four
+ * contiguous float loads, a few selects and two stores per box, with no
+ * call and no branch. The common ops (+ - * / neg abs square sqrt min max
+ * copy) have branch-free "lane" forms below that return exactly the bits
+ * of their rules in mpr-math-real.inc (tests/test-eval-simd compares them
+ * on every pair of a table of awkward values); every other op runs its
+ * rule from mpr-math.h box by box.
+ *
+ * POINTS. The point batch is the same loop over lanes of floats, with the
+ * point rules of mpr-math.h (all of them branch-free already).
+ *
+ * Lanes beyond n are padded with copies of lane 0 and computed with the
+ * rest (the loops run over a multiple of 16 lanes), so the compiler needs
+ * no remainder loop; their results are never read.
+ *
+ * DISPATCH. On x86-64 with GCC's function multiversioning (target_clones)
+ * each evaluator exists as an AVX-512F, an AVX2 and a baseline (SSE2)
+ * clone, and the dynamic loader picks one for the running CPU once (an
+ * ifunc). Elsewhere the baseline alone is built. The file is compiled with
+ * -fno-math-errno (cpu/local.mk... libmpr/local.mk), which lets sqrt
+ * vectorise; results are unchanged (sqrt is correctly rounded either way,
+ * and no caller reads errno). Contraction stays off (-ffp-contract=off),
+ * so no clone fuses a multiply and an add: every clone gives the same
+ * bits.
+ */
+#include "config.h"
+#include "core/eval.h"
+
+#include <string.h>
+
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__has_attribute)
+#  if __has_attribute(target_clones)
+#    define MPR__CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
+#  endif
+#endif
+#ifndef MPR__CLONES
+#  define MPR__CLONES
+#endif
+
+#if !defined(__GNUC__)
+#  define __attribute__(x)
+#endif
+
+/* Everything the evaluators call is inlined into each clone. */
+#define MPR__AI __attribute__((always_inline))
+#define MPR__L MPR__BATCH
+/* Lanes computed: n rounded up to a multiple of 16. */
+#define MPR__LANES(n) (((n) + 15u) & ~15u)
+
+/* ---- branch-free rules on 16 boxes (bit-equal to mpr-math-real.inc) --- */
+
+/* GCC's generic vectors: 16 lanes, lowered to whatever each clone has
+ * (one zmm, two ymm or four xmm registers). Comparisons give -1 / 0 per
+ * lane; mpr__v_sel picks by such a mask. */
+/* (Every function taking or returning these is inlined: no ABI is involved.) */
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef float mpr__vf __attribute__((vector_size(32)));
+typedef int32_t mpr__vi __attribute__((vector_size(32)));
+typedef uint8_t mpr__vb __attribute__((vector_size(8)));
+#define MPR__V 8
+
+#define MPR__S_STEP2 2.384185791015625e-07f     /* MPR__STEP_K(2) = 2 * 2^-23 */
+#define MPR__S_CLAMP 8.2e31f                    /* MPR__RSTEPCLAMP */
+#define MPR__S_DENORM 1.40129846e-45f
+#define MPR__S_RMAX 3.40282347e+38f
+
+static inline MPR__AI mpr__vf mpr__v_ld(const float *p) { mpr__vf v; memcpy(&v, p, sizeof v); return v; }
+static inline MPR__AI void mpr__v_st(float *p, mpr__vf v) { memcpy(p, &v, sizeof v); }
+static inline MPR__AI mpr__vf mpr__v_splat(float c) {
+    mpr__vf v;
+    for (int i = 0; i < MPR__V; i++) v[i] = c;
+    return v;
+}
+static inline MPR__AI mpr__vf mpr__v_sel(mpr__vi m, mpr__vf a, mpr__vf b) {
+    return (mpr__vf)(((mpr__vi)a & m) | ((mpr__vi)b & ~m));
+}
+static inline MPR__AI mpr__vf mpr__v_min(mpr__vf a, mpr__vf b) { return mpr__v_sel(a < b, a, b); }
+static inline MPR__AI mpr__vf mpr__v_max(mpr__vf a, mpr__vf b) { return mpr__v_sel(a > b, a, b); }
+static inline MPR__AI mpr__vf mpr__v_abs(mpr__vf a) { return (mpr__vf)((mpr__vi)a & 0x7fffffff); }
+static inline MPR__AI mpr__vf mpr__v_sqrt(mpr__vf a) {
+    mpr__vf r;
+    for (int i = 0; i < MPR__V; i++) r[i] = sqrtf(a[i]);
+    return r;
+}
+/* step, wdn, wup, add_dn ... of mpr-math-real.inc, lane by lane. */
+static inline MPR__AI mpr__vf mpr__v_step(mpr__vf r) {
+    mpr__vf t = mpr__v_abs(r) * MPR__S_STEP2;
+    return mpr__v_sel(t < MPR__S_CLAMP, t, mpr__v_splat(MPR__S_CLAMP)) + MPR__S_DENORM;
+}
+static inline MPR__AI mpr__vf mpr__v_wdn(mpr__vf r) {
+    mpr__vf x = r - mpr__v_step(r);
+    return mpr__v_sel(x > MPR__S_RMAX, mpr__v_splat(MPR__S_RMAX), x);   /* lmin(RMAX, x) */
+}
+static inline MPR__AI mpr__vf mpr__v_wup(mpr__vf r) {
+    mpr__vf x = r + mpr__v_step(r);
+    return mpr__v_sel(x < -MPR__S_RMAX, mpr__v_splat(-MPR__S_RMAX), x); /* lmax(-RMAX, x) */
+}
+static inline MPR__AI mpr__vf mpr__v_add_dn(mpr__vf a, mpr__vf b, const int s) {
+    mpr__vf r = a + b;
+    return s ? mpr__v_sel(r != 0.0f, mpr__v_wdn(r), r) : r;
+}
+static inline MPR__AI mpr__vf mpr__v_add_up(mpr__vf a, mpr__vf b, const int s) {
+    mpr__vf r = a + b;
+    return s ? mpr__v_sel(r != 0.0f, mpr__v_wup(r), r) : r;
+}
+/* A zero product or quotient of non-zero operands keeps its exact side. */
+static inline MPR__AI mpr__vf mpr__v_mul_dn(mpr__vf a, mpr__vf b, const int s) {
+    mpr__vf r = a * b;
+    if (!s) return r;
+    mpr__vf z = mpr__v_sel((a == 0.0f) | (b == 0.0f) | ((mpr__vi)r >= 0), r, mpr__v_splat(-MPR__S_DENORM));
+    return mpr__v_sel(r == 0.0f, z, mpr__v_wdn(r));
+}
+static inline MPR__AI mpr__vf mpr__v_mul_up(mpr__vf a, mpr__vf b, const int s) {
+    mpr__vf r = a * b;
+    if (!s) return r;
+    mpr__vf z = mpr__v_sel((a == 0.0f) | (b == 0.0f) | ((mpr__vi)r < 0), r, mpr__v_splat(MPR__S_DENORM));
+    return mpr__v_sel(r == 0.0f, z, mpr__v_wup(r));
+}
+static inline MPR__AI mpr__vf mpr__v_div_dn(mpr__vf a, mpr__vf b, const int s) {
+    mpr__vf r = a / b;
+    if (!s) return r;
+    mpr__vf z = mpr__v_sel((a == 0.0f) | ((mpr__vi)r >= 0), r, mpr__v_splat(-MPR__S_DENORM));
+    return mpr__v_sel(r == 0.0f, z, mpr__v_wdn(r));
+}
+static inline MPR__AI mpr__vf mpr__v_div_up(mpr__vf a, mpr__vf b, const int s) {
+    mpr__vf r = a / b;
+    if (!s) return r;
+    mpr__vf z = mpr__v_sel((a == 0.0f) | ((mpr__vi)r < 0), r, mpr__v_splat(MPR__S_DENORM));
+    return mpr__v_sel(r == 0.0f, z, mpr__v_wup(r));
+}
+static inline MPR__AI mpr__vi mpr__v_full(mpr__vf lo, mpr__vf hi) {
+    return (lo == -INFINITY) & (hi == INFINITY);
+}
+static inline MPR__AI void mpr__v_setfull(mpr__vi f, mpr__vf *lo, mpr__vf *hi) {
+    *lo = mpr__v_sel(f, mpr__v_splat(-INFINITY), *lo);
+    *hi = mpr__v_sel(f, mpr__v_splat(INFINITY), *hi);
+}
+
+/* The interval rules: operands (al, ah), (bl, bh) -> (*lo, *hi). */
+static inline MPR__AI void mpr__v_iadd(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__vf bh,
+                                      mpr__vf *lo, mpr__vf *hi, const int s) {
+    *lo = mpr__v_add_dn(al, bl, s); *hi = mpr__v_add_up(ah, bh, s);
+    mpr__v_setfull((*lo != *lo) | (*hi != *hi), lo, hi);
+}
+static inline MPR__AI void mpr__v_isub(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__vf bh,
+                                      mpr__vf *lo, mpr__vf *hi, const int s) {
+    *lo = mpr__v_add_dn(al, -bh, s); *hi = mpr__v_add_up(ah, -bl, s);
+    mpr__v_setfull((*lo != *lo) | (*hi != *hi), lo, hi);
+}
+static inline MPR__AI void mpr__v_imul(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__vf bh,
+                                      mpr__vf *lo, mpr__vf *hi, const int s) {
+    mpr__vf l1 = mpr__v_mul_dn(al, bl, s), l2 = mpr__v_mul_dn(al, bh, s);
+    mpr__vf l3 = mpr__v_mul_dn(ah, bl, s), l4 = mpr__v_mul_dn(ah, bh, s);
+    mpr__vf h1 = mpr__v_mul_up(al, bl, s), h2 = mpr__v_mul_up(al, bh, s);
+    mpr__vf h3 = mpr__v_mul_up(ah, bl, s), h4 = mpr__v_mul_up(ah, bh, s);
+    mpr__vi f = mpr__v_full(al, ah) | mpr__v_full(bl, bh) | (l1 != l1) | (l2 != l2) | (l3 != l3) | (l4 != l4);
+    *lo = mpr__v_min(mpr__v_min(l1, l2), mpr__v_min(l3, l4));
+    *hi = mpr__v_max(mpr__v_max(h1, h2), mpr__v_max(h3, h4));
+    mpr__v_setfull(f, lo, hi);
+}
+static inline MPR__AI void mpr__v_idiv(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__vf bh,
+                                      mpr__vf *lo, mpr__vf *hi, const int s) {
+    mpr__vf l1 = mpr__v_div_dn(al, bl, s), l2 = mpr__v_div_dn(al, bh, s);
+    mpr__vf l3 = mpr__v_div_dn(ah, bl, s), l4 = mpr__v_div_dn(ah, bh, s);
+    mpr__vf h1 = mpr__v_div_up(al, bl, s), h2 = mpr__v_div_up(al, bh, s);
+    mpr__vf h3 = mpr__v_div_up(ah, bl, s), h4 = mpr__v_div_up(ah, bh, s);
+    mpr__vi f = mpr__v_full(al, ah) | mpr__v_full(bl, bh) | ((bl <= 0.0f) & (bh >= 0.0f)) |
+                (l1 != l1) | (l2 != l2) | (l3 != l3) | (l4 != l4);
+    *lo = mpr__v_min(mpr__v_min(l1, l2), mpr__v_min(l3, l4));
+    *hi = mpr__v_max(mpr__v_max(h1, h2), mpr__v_max(h3, h4));
+    mpr__v_setfull(f, lo, hi);
+}
+static inline MPR__AI void mpr__v_isquare(mpr__vf al, mpr__vf ah, mpr__vf *lo, mpr__vf *hi, const int s) {
+    mpr__vf m = mpr__v_max(-al, ah);
+    mpr__vi full = mpr__v_full(al, ah), pos = al >= 0.0f, neg = ah <= 0.0f;
+    mpr__vf l = mpr__v_sel(pos, mpr__v_mul_dn(al, al, s), mpr__v_sel(neg, mpr__v_mul_dn(ah, ah, s), mpr__v_splat(0.0f)));
+    mpr__vf h = mpr__v_sel(pos, mpr__v_mul_up(ah, ah, s), mpr__v_sel(neg, mpr__v_mul_up(al, al, s), mpr__v_mul_up(m, m, s)));
+    *lo = mpr__v_sel(full, al, l); *hi = mpr__v_sel(full, ah, h);
+}
+static inline MPR__AI void mpr__v_isqrt(mpr__vf al, mpr__vf ah, mpr__vf *lo, mpr__vf *hi, const int s) {
+    mpr__vf rl = mpr__v_sqrt(al), rh = mpr__v_sqrt(ah);
+    *lo = s ? mpr__v_sel(rl != 0.0f, mpr__v_wdn(rl), rl) : rl;
+    *hi = s ? mpr__v_sel(rh != 0.0f, mpr__v_wup(rh), rh) : rh;
+    mpr__v_setfull(al < 0.0f, lo, hi);
+}
+static inline MPR__AI void mpr__v_iabs(mpr__vf al, mpr__vf ah, mpr__vf *lo, mpr__vf *hi, const int s) {
+    (void)s;
+    mpr__vi keep = mpr__v_full(al, ah) | (al >= 0.0f), neg = ah <= 0.0f;
+    *lo = mpr__v_sel(keep, al, mpr__v_sel(neg, -ah, mpr__v_splat(0.0f)));
+    *hi = mpr__v_sel(keep, ah, mpr__v_sel(neg, -al, mpr__v_max(-al, ah)));
+}
+static inline MPR__AI void mpr__v_ineg(mpr__vf al, mpr__vf ah, mpr__vf *lo, mpr__vf *hi, const int s) {
+    (void)s; *lo = -ah; *hi = -al;
+}
+static inline MPR__AI void mpr__v_icopy(mpr__vf al, mpr__vf ah, mpr__vf *lo, mpr__vf *hi, const int s) {
+    (void)s; *lo = al; *hi = ah;
+}
+/* min / max and their choices (MPR__CHOICE_A = 1, MPR__CHOICE_B = 2). */
+static inline MPR__AI void mpr__v_imin(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__vf bh,
+                                      mpr__vf *lo, mpr__vf *hi, mpr__vi *ch) {
+    mpr__vi ca = ah < bl, cb = (bh < al) & ~ca;
+    *lo = mpr__v_sel(ca, al, mpr__v_sel(cb, bl, mpr__v_min(al, bl)));
+    *hi = mpr__v_sel(ca, ah, mpr__v_sel(cb, bh, mpr__v_min(ah, bh)));
+    *ch = (ca & MPR__CHOICE_A) | (cb & MPR__CHOICE_B);
+}
+static inline MPR__AI void mpr__v_imax(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__vf bh,
+                                      mpr__vf *lo, mpr__vf *hi, mpr__vi *ch) {
+    mpr__vi ca = al > bh, cb = (bl > ah) & ~ca;
+    *lo = mpr__v_sel(ca, al, mpr__v_sel(cb, bl, mpr__v_max(al, bl)));
+    *hi = mpr__v_sel(ca, ah, mpr__v_sel(cb, bh, mpr__v_max(ah, bh)));
+    *ch = (ca & MPR__CHOICE_A) | (cb & MPR__CHOICE_B);
+}
+
+/* ---- the interval batch ------------------------------------------- */
+
+#define MPR__LO(s) (slots + (size_t)(s) * (2 * MPR__L))
+#define MPR__HI(s) (slots + (size_t)(s) * (2 * MPR__L) + MPR__L)
+
+/* A constant operand as a normalised point interval. */
+static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
+    float c = t->consts[v];
+    return mpr__iv_norm(mpr__iv_make(c, c));
+}
+
+/* Operand x (a or b) of clause c for lanes k .. k + 15: from its slot or
+ * its constant (splatted once per clause). */
+#define MPR__OPND(x, FLAG)                                                          \
+    const int x##c = (c->flags & FLAG) != 0;                                        \
+    mpr__vf x##l0 = mpr__v_splat(0.0f), x##h0 = x##l0;                              \
+    if (x##c) { mpr__iv v_ = mpr__soa_const(t, c->x); x##l0 = mpr__v_splat(v_.lo); x##h0 = mpr__v_splat(v_.hi); } \
+    const float *x##L = MPR__LO(x##c ? 0 : c->x), *x##H = MPR__HI(x##c ? 0 : c->x)
+#define MPR__LD(x, k) mpr__vf x##l = x##c ? x##l0 : mpr__v_ld(x##L + (k)), x##h = x##c ? x##h0 : mpr__v_ld(x##H + (k))
+#define MPR__SOA2(F)                                                                \
+    do {                                                                            \
+        MPR__OPND(a, MPR__ARG_A_CONST); MPR__OPND(b, MPR__ARG_B_CONST);             \
+        for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
+            MPR__LD(a, k); MPR__LD(b, k);                                           \
+            mpr__vf l, h;                                                           \
+            F(al, ah, bl, bh, &l, &h, s);                                           \
+            mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
+        }                                                                           \
+    } while (0)
+#define MPR__SOAC(F)                                                                \
+    do {                                                                            \
+        MPR__OPND(a, MPR__ARG_A_CONST); MPR__OPND(b, MPR__ARG_B_CONST);             \
+        for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
+            MPR__LD(a, k); MPR__LD(b, k);                                           \
+            mpr__vf l, h;                                                           \
+            mpr__vi cv;                                                             \
+            F(al, ah, bl, bh, &l, &h, &cv);                                         \
+            mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
+            mpr__vb cb = __builtin_convertvector(cv, mpr__vb);                      \
+            memcpy(ch + k, &cb, sizeof cb);                                         \
+        }                                                                           \
+    } while (0)
+#define MPR__SOA1(F)                                                                \
+    do {                                                                            \
+        MPR__OPND(a, MPR__ARG_A_CONST);                                             \
+        for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
+            MPR__LD(a, k);                                                          \
+            mpr__vf l, h;                                                           \
+            F(al, ah, &l, &h, s);                                                   \
+            mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
+        }                                                                           \
+    } while (0)
+
+static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32_t m, uint8_t *choices,
+                                const int s) {
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr__clause *c = &t->clauses[i];
+        float *ol = MPR__LO(c->out), *oh = MPR__HI(c->out);
+        uint8_t *ch = choices + (size_t)i * MPR__L;
+        switch (c->op) {
+        case MPR_OP_ADD: MPR__SOA2(mpr__v_iadd); break;
+        case MPR_OP_SUB: MPR__SOA2(mpr__v_isub); break;
+        case MPR_OP_MUL: MPR__SOA2(mpr__v_imul); break;
+        case MPR_OP_DIV: MPR__SOA2(mpr__v_idiv); break;
+        case MPR_OP_MIN: MPR__SOAC(mpr__v_imin); break;
+        case MPR_OP_MAX: MPR__SOAC(mpr__v_imax); break;
+        case MPR_OP_NEG: MPR__SOA1(mpr__v_ineg); break;
+        case MPR_OP_COPY: MPR__SOA1(mpr__v_icopy); break;
+        case MPR_OP_ABS: MPR__SOA1(mpr__v_iabs); break;
+        case MPR_OP_SQUARE: MPR__SOA1(mpr__v_isquare); break;
+        case MPR_OP_SQRT: MPR__SOA1(mpr__v_isqrt); break;
+        default: {
+            /* Every other op: its rule from mpr-math.h, box by box. */
+            int ac = (c->flags & MPR__ARG_A_CONST) != 0, bc = (c->flags & MPR__ARG_B_CONST) != 0;
+            int ar = mpr__op_arity(c->op);
+            mpr__iv av = ac ? mpr__soa_const(t, c->a) : mpr__iv_full();
+            mpr__iv bv = (bc && ar == 2) ? mpr__soa_const(t, c->b) : mpr__iv_full();
+            const float *Al = MPR__LO(ac ? 0 : c->a), *Ah = MPR__HI(ac ? 0 : c->a);
+            const float *Bl = MPR__LO((bc || ar != 2) ? 0 : c->b), *Bh = MPR__HI((bc || ar != 2) ? 0 : c->b);
+            for (uint32_t k = 0; k < m; k++) {
+                mpr__iv a = ac ? av : mpr__iv_make(Al[k], Ah[k]);
+                mpr__iv b = (bc || ar != 2) ? bv : mpr__iv_make(Bl[k], Bh[k]);
+                int chv = 0;
+                mpr__iv r = ar < 0 ? mpr__iv_full() : mpr__iv_op(c->op, a, b, s, &chv);
+                ol[k] = r.lo; oh[k] = r.hi; ch[k] = (uint8_t)chv;
+            }
+            break;
+        }
+        }
+    }
+}
+
+MPR__CLONES
+void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
+                              const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
+                              int sound) {
+    if (n == 0) return;
+    if (t->out_is_const) {
+        mpr__iv v = mpr__soa_const(t, t->out);
+        for (uint32_t k = 0; k < n; k++) out[k] = v;
+        return;
+    }
+    uint32_t m = MPR__LANES(n);
+    const mpr__iv *in[3] = {x, y, z};
+    for (int a = 0; a < 3; a++) {
+        float *lo = MPR__LO(a), *hi = MPR__HI(a);
+        for (uint32_t k = 0; k < m; k++) {
+            mpr__iv v = mpr__iv_norm(in[a][k < n ? k : 0]);
+            lo[k] = v.lo; hi[k] = v.hi;
+        }
+    }
+    if (sound) mpr__soa_run(t, slots, m, choices, 1);
+    else mpr__soa_run(t, slots, m, choices, 0);
+    const float *lo = MPR__LO(t->out), *hi = MPR__HI(t->out);
+    for (uint32_t k = 0; k < n; k++) out[k] = mpr__iv_make(lo[k], hi[k]);
+}
+
+/* ---- the point batch ---------------------------------------------- */
+
+#define MPR__P(s) (slots + (size_t)(s) * MPR__L)
+#define MPR__PT2(F)                                                                 \
+    do {                                                                            \
+        if (!(c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST))) {                  \
+            const float *A = MPR__P(c->a), *B = MPR__P(c->b);                        \
+            _Pragma("GCC ivdep")                                                    \
+            for (uint32_t k = 0; k < m; k++) o[k] = F(A[k], B[k]);                  \
+        } else if (!(c->flags & MPR__ARG_A_CONST)) {                                \
+            const float *A = MPR__P(c->a);                                           \
+            float bv = t->consts[c->b];                                              \
+            _Pragma("GCC ivdep")                                                    \
+            for (uint32_t k = 0; k < m; k++) o[k] = F(A[k], bv);                    \
+        } else if (!(c->flags & MPR__ARG_B_CONST)) {                                \
+            const float *B = MPR__P(c->b);                                           \
+            float av = t->consts[c->a];                                              \
+            _Pragma("GCC ivdep")                                                    \
+            for (uint32_t k = 0; k < m; k++) o[k] = F(av, B[k]);                    \
+        } else {                                                                    \
+            float v = F(t->consts[c->a], t->consts[c->b]);                           \
+            for (uint32_t k = 0; k < m; k++) o[k] = v;                              \
+        }                                                                           \
+    } while (0)
+#define MPR__PT1(F)                                                                 \
+    do {                                                                            \
+        if (!(c->flags & MPR__ARG_A_CONST)) {                                       \
+            const float *A = MPR__P(c->a);                                           \
+            _Pragma("GCC ivdep")                                                    \
+            for (uint32_t k = 0; k < m; k++) o[k] = F(A[k]);                        \
+        } else {                                                                    \
+            float v = F(t->consts[c->a]);                                            \
+            for (uint32_t k = 0; k < m; k++) o[k] = v;                              \
+        }                                                                           \
+    } while (0)
+#define MPR__PTCASE(NAME, name, num, arity, kind, sx, vm) MPR__PTCASE_##kind(NAME, mpr__pt_##name, arity)
+#define MPR__PTCASE_LEAF(NAME, fn, arity)
+#define MPR__PTCASE_PURE(NAME, fn, arity) case MPR_OP_##NAME: MPR__PT##arity(fn); break;
+#define MPR__PTCASE_CHOICE MPR__PTCASE_PURE
+#define MPR__PTCASE_TAPE MPR__PTCASE_PURE
+
+MPR__CLONES
+void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *x,
+                     const float *y, const float *z, float *out) {
+    if (n == 0) return;
+    if (t->out_is_const) {
+        for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];
+        return;
+    }
+    uint32_t m = MPR__LANES(n);
+    const float *in[3] = {x, y, z};
+    for (int a = 0; a < 3; a++) {
+        float *o = MPR__P(a);
+        memcpy(o, in[a], n * sizeof *o);
+        for (uint32_t k = n; k < m; k++) o[k] = in[a][0];
+    }
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr__clause *c = &t->clauses[i];
+        float *o = MPR__P(c->out);
+        switch (c->op) {
+        MPR_OPCODES(MPR__PTCASE)
+        default:
+            for (uint32_t k = 0; k < m; k++) o[k] = NAN;
+            break;
+        }
+    }
+    memcpy(out, MPR__P(t->out), n * sizeof *out);
+}

@@ -1,0 +1,135 @@
+/*
+ * test-eval-simd.c - the vectorised batch evaluators (libmpr/core/eval-simd.c,
+ * compiled into this test) against the scalar rules of mpr-math.h: for
+ * every op, both precisions modes and every operand kind (slot or
+ * constant), every pair of intervals drawn from a table of awkward values
+ * must give the same bits, and the same min/max choices; points likewise.
+ * The clone the loader picks for this CPU is the one tested (AVX2 on the
+ * development machine; the AVX-512 clone is not run here).
+ */
+#include "config.h"
+#include "core/eval.h"
+#include "tap.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+static const float vals[] = {
+    -INFINITY, -FLT_MAX, -1e30f, -7.5f, -3.0f, -1.0f, -0.5f, -1e-30f, -1e-40f, -0.0f,
+    0.0f, 1e-40f, 1e-30f, 0.5f, 1.0f, 1.5707964f, 2.5f, 3.0f, 6.5f, 1e30f, FLT_MAX, INFINITY,
+};
+#define NV (sizeof vals / sizeof vals[0])
+
+static int same(float a, float b) {
+    uint32_t u, v;
+    memcpy(&u, &a, 4); memcpy(&v, &b, 4);
+    return u == v || (a != a && b != b);
+}
+
+static mpr__iv ivs[NV * NV];
+static unsigned niv;
+
+/* One op over every pair (a, b) in n-box batches; operand kinds by flags. */
+static int check_op(int op, int arity, uint8_t flags, int sound, unsigned *cases) {
+    static float slots[8 * 2 * MPR__BATCH];
+    static uint8_t choices[MPR__BATCH];
+    mpr__iv x[MPR__BATCH], y[MPR__BATCH], z[MPR__BATCH], out[MPR__BATCH];
+    float consts[2];
+    mpr__clause cl = {(uint8_t)op, flags, 0, 3, 0, 1};
+    mpr__tape t = {&cl, 1, 4, consts, NULL, 2, 0, 3, 0};
+    if (flags & MPR__ARG_A_CONST) cl.a = 0;
+    if (flags & MPR__ARG_B_CONST) cl.b = 1;
+    unsigned nb = arity == 2 ? niv : 1;
+    int bad = 0;
+    /* A constant operand takes the point values of the table. */
+    for (unsigned ia = 0; ia < niv; ia++) {
+        mpr__iv a = ivs[ia];
+        if ((flags & MPR__ARG_A_CONST) && (!same(a.lo, a.hi) || isinf(a.lo))) continue;
+        consts[0] = a.lo;
+        for (unsigned ib0 = 0; ib0 < nb; ib0 += MPR__BATCH) {
+            unsigned n = 0;
+            for (unsigned ib = ib0; ib < nb && n < MPR__BATCH; ib++) {
+                mpr__iv b = ivs[ib];
+                if ((flags & MPR__ARG_B_CONST) && (!same(b.lo, b.hi) || isinf(b.lo))) continue;
+                x[n] = a; y[n] = b; z[n] = a;
+                n++;
+            }
+            if (!n) continue;
+            for (unsigned k = 0; k < n; k++) {
+                if (!(flags & MPR__ARG_B_CONST)) continue;
+                consts[1] = y[k].lo;
+                /* One constant per batch: evaluate box k alone. */
+                mpr__eval_interval_batch(&t, slots, 1, &x[k], &y[k], &z[k], choices, out, sound);
+                int ch = 0;
+                mpr__iv r = mpr__iv_op(op, flags & MPR__ARG_A_CONST ? mpr__iv_make(a.lo, a.lo) : a,
+                                       mpr__iv_make(y[k].lo, y[k].lo), sound, &ch);
+                if (!same(out[0].lo, r.lo) || !same(out[0].hi, r.hi) ||
+                    (mpr__op_is_choice(op) && choices[0] != ch)) {
+                    if (bad++ < 3)
+                        diag("op %d flags %d s %d: [%g %g] [%g %g] -> [%g %g], rule [%g %g]", op, flags,
+                             sound, a.lo, a.hi, y[k].lo, y[k].hi, out[0].lo, out[0].hi, r.lo, r.hi);
+                }
+                (*cases)++;
+            }
+            if (flags & MPR__ARG_B_CONST) continue;
+            mpr__eval_interval_batch(&t, slots, n, x, y, z, choices, out, sound);
+            for (unsigned k = 0; k < n; k++) {
+                int ch = 0;
+                mpr__iv r = mpr__iv_op(op, x[k], y[k], sound, &ch);
+                if (!same(out[k].lo, r.lo) || !same(out[k].hi, r.hi) ||
+                    (mpr__op_is_choice(op) && choices[k] != ch)) {
+                    if (bad++ < 3)
+                        diag("op %d flags %d s %d: [%g %g] [%g %g] -> [%g %g] (%d), rule [%g %g] (%d)", op,
+                             flags, sound, x[k].lo, x[k].hi, y[k].lo, y[k].hi, out[k].lo, out[k].hi,
+                             choices[k], r.lo, r.hi, ch);
+                }
+                (*cases)++;
+            }
+        }
+    }
+    return bad;
+}
+
+static int check_points(int op, int arity, unsigned *cases) {
+    static float slots[8 * MPR__BATCH];
+    float x[MPR__BATCH], y[MPR__BATCH], z[MPR__BATCH], out[MPR__BATCH];
+    mpr__clause cl = {(uint8_t)op, 0, 0, 3, 0, 1};
+    mpr__tape t = {&cl, 1, 4, NULL, NULL, 0, 0, 3, 0};
+    int bad = 0;
+    for (unsigned i = 0; i < NV; i++) {
+        unsigned n = 0;
+        for (unsigned j = 0; j < (arity == 2 ? NV : 1); j++, n++) { x[n] = vals[i]; y[n] = vals[j]; z[n] = 0; }
+        mpr__eval_batch(&t, slots, n, x, y, z, out);
+        for (unsigned k = 0; k < n; k++, (*cases)++)
+            if (!same(out[k], mpr__pt_op(op, x[k], y[k])) && bad++ < 3)
+                diag("point op %d (%g, %g) -> %g, rule %g", op, x[k], y[k], out[k], mpr__pt_op(op, x[k], y[k]));
+    }
+    return bad;
+}
+
+int main(void) {
+    tap_plan(0);
+    for (unsigned i = 0; i < NV; i++)
+        for (unsigned j = i; j < NV; j++)
+            if (vals[i] <= vals[j] && !(vals[i] == 0 && vals[j] == 0 && signbit(vals[j]) && !signbit(vals[i])))
+                ivs[niv++] = mpr__iv_make(vals[i], vals[j]);
+#define X(NAME, name, num, arity, kind, sx, vm)                                            \
+    if (arity > 0) {                                                                         \
+        unsigned cases = 0;                                                                  \
+        int bad = 0;                                                                         \
+        for (int s = 0; s < 2; s++) {                                                        \
+            bad += check_op(MPR_OP_##NAME, arity, 0, s, &cases);                             \
+            bad += check_op(MPR_OP_##NAME, arity, MPR__ARG_A_CONST, s, &cases);              \
+            if (arity == 2) bad += check_op(MPR_OP_##NAME, arity, MPR__ARG_B_CONST, s, &cases); \
+        }                                                                                    \
+        ok(bad == 0, "interval batch %s: %u cases, %d differ from the rule", #name, cases, bad); \
+        cases = 0;                                                                           \
+        bad = check_points(MPR_OP_##NAME, arity, &cases);                                    \
+        ok(bad == 0, "point batch %s: %u cases, %d differ from the rule", #name, cases, bad);  \
+    }
+    MPR_OPCODES(X)
+#undef X
+    return tap_done();
+}
