@@ -74,6 +74,7 @@ typedef struct mpr__worker {
     float *ivb;                  /* n_slots * 2 * MPR__BATCH (bounds as arrays) */
     uint8_t *bchoices;
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
+    uint8_t *lchoices[MPR__MAX_LEVELS];  /* 3D: each level's batch choices */
     mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH], bout[MPR__BATCH];
     mpr_stats st;
 } mpr__worker;
@@ -116,6 +117,9 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
     w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     w->rchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     if (!w->ivb || !w->bchoices || !w->rchoices) return -1;
+    if (job->is3d && !job->f64)
+        for (int l = 0; l < MPR__MAX_LEVELS; l++)
+            if (!(w->lchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
     if (job->f64) {
         w->slots_d = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots_d);
         w->ivd = mpr__malloc(ns * sizeof *w->ivd);
@@ -132,7 +136,7 @@ static void mpr__worker_release(mpr__worker *w) {
     mpr__free(w->iv); mpr__free(w->choices); mpr__free(w->slots); mpr__free(w->dv);
     mpr__free(w->slots_d); mpr__free(w->ivd); mpr__free(w->dvd);
     mpr__free(w->ivb); mpr__free(w->bchoices); mpr__free(w->rchoices);
-    for (int l = 0; l < MPR__MAX_LEVELS; l++) mpr__free(w->tapebuf[l]);
+    for (int l = 0; l < MPR__MAX_LEVELS; l++) { mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); }
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -429,17 +433,15 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
 
 static const uint32_t mpr__sizes3d[4] = {64, 16, 4, 1};
 
-/* A tile of edge mpr__sizes3d[lvl] at (i0, j0, k0), clipped to the view,
- * evaluated with tape t. */
-static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i0, uint32_t j0,
-                         uint32_t k0) {
+static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint32_t i0,
+                             uint32_t i1, uint32_t j0, uint32_t j1, uint32_t k0, uint32_t k1);
+
+/* What follows the class c of a tile of level lvl (t: the tape it was
+ * evaluated with; w->tapes[lvl]: its shortened tape where c is 0, or c is
+ * -1 with normals wanted). */
+static void mpr__tile_3d_class(mpr__worker *w, const mpr__tape *t, int lvl, int c, uint32_t i0,
+                               uint32_t i1, uint32_t j0, uint32_t j1, uint32_t k0, uint32_t k1) {
     mpr__job *job = w->job;
-    uint32_t s = mpr__sizes3d[lvl];
-    uint32_t i1 = i0 + s < job->w ? i0 + s : job->w;
-    uint32_t j1 = j0 + s < job->h ? j0 + s : job->h;
-    uint32_t k1 = k0 + s < job->d ? k0 + s : job->d;
-    if (mpr__culled(job, i0, i1, j0, j1, k1)) { w->st.culled[lvl]++; return; }
-    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals != NULL);
     if (c > 0) return;
     if (c < 0) {
         const mpr__tape *tn = job->normals ? &w->tapes[lvl] : t;
@@ -452,13 +454,73 @@ static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
     }
     const mpr__tape *sub = &w->tapes[lvl];
     if (lvl == 2) { mpr__voxels(w, sub, i0, i1, j0, j1, k0, k1); return; }
-    uint32_t ss = mpr__sizes3d[lvl + 1];
-    /* Nearest layer of sub-tiles first. */
+    mpr__children_3d(w, sub, lvl + 1, i0, i1, j0, j1, k0, k1);
+}
+
+/* A tile of edge mpr__sizes3d[lvl] at (i0, j0, k0), clipped to the view,
+ * evaluated with tape t. */
+static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i0, uint32_t j0,
+                         uint32_t k0) {
+    mpr__job *job = w->job;
+    uint32_t s = mpr__sizes3d[lvl];
+    uint32_t i1 = i0 + s < job->w ? i0 + s : job->w;
+    uint32_t j1 = j0 + s < job->h ? j0 + s : job->h;
+    uint32_t k1 = k0 + s < job->d ? k0 + s : job->d;
+    if (mpr__culled(job, i0, i1, j0, j1, k1)) { w->st.culled[lvl]++; return; }
+    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals != NULL);
+    mpr__tile_3d_class(w, t, lvl, c, i0, i1, j0, j1, k0, k1);
+}
+
+/* The sub-tiles of level lvl of the block [i0, i1) x [j0, j1) x [k0, k1),
+ * nearest layer first. In the float modes each layer's sub-tiles (at most
+ * 4 x 4) are interval-evaluated in one batch: sub-tiles of one layer
+ * cover different pixels, so culling them all before the batch decides
+ * exactly what culling them one by one would. Each level keeps its own
+ * choices (w->lchoices), since the sub-tiles' own children overwrite the
+ * batch scratch before the next sub-tile is shortened. */
+static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint32_t i0,
+                             uint32_t i1, uint32_t j0, uint32_t j1, uint32_t k0, uint32_t k1) {
+    mpr__job *job = w->job;
+    uint32_t ss = mpr__sizes3d[lvl];
     uint32_t nk = (k1 - k0 + ss - 1) / ss;
-    for (uint32_t kk = nk; kk-- > 0;)
+    if (job->f64) {
+        for (uint32_t kk = nk; kk-- > 0;)
+            for (uint32_t sj = j0; sj < j1; sj += ss)
+                for (uint32_t si = i0; si < i1; si += ss)
+                    mpr__tile_3d(w, sub, lvl, si, sj, k0 + kk * ss);
+        return;
+    }
+    uint8_t *ch = w->lchoices[lvl];
+    for (uint32_t kk = nk; kk-- > 0;) {
+        uint32_t kb0 = k0 + kk * ss, kb1 = kb0 + ss < job->d ? kb0 + ss : job->d;
+        uint32_t n = 0, blk[16][4];
+        mpr__iv bx[16], by[16], bz[16], res[16];
         for (uint32_t sj = j0; sj < j1; sj += ss)
-            for (uint32_t si = i0; si < i1; si += ss)
-                mpr__tile_3d(w, sub, lvl + 1, si, sj, k0 + kk * ss);
+            for (uint32_t si = i0; si < i1; si += ss) {
+                uint32_t si1 = si + ss < job->w ? si + ss : job->w;
+                uint32_t sj1 = sj + ss < job->h ? sj + ss : job->h;
+                if (mpr__culled(job, si, si1, sj, sj1, kb1)) { w->st.culled[lvl]++; continue; }
+                mpr__iv box[3];
+                mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, kb0, kb1 - 1, box);
+                bx[n] = box[0]; by[n] = box[1]; bz[n] = box[2];
+                blk[n][0] = si; blk[n][1] = si1; blk[n][2] = sj; blk[n][3] = sj1;
+                n++;
+            }
+        if (!n) continue;
+        mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound);
+        w->st.tiles[lvl] += n;
+        w->st.tape_sum[lvl] += (double)n * sub->n_clauses;
+        w->st.interval_clauses += (double)n * sub->n_clauses;
+        for (uint32_t q = 0; q < n; q++) {
+            int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+            if (c < 0) w->st.filled[lvl]++;
+            else if (c > 0) w->st.empty[lvl]++;
+            else w->st.ambiguous[lvl]++;
+            if (c == 0 || (c < 0 && job->normals))
+                mpr__tape_shorten_strided(sub, ch + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+            mpr__tile_3d_class(w, sub, lvl, c, blk[q][0], blk[q][1], blk[q][2], blk[q][3], kb0, kb1);
+        }
+    }
 }
 
 static void mpr__column_3d(mpr__worker *w, uint32_t col) {
