@@ -19,6 +19,7 @@
 #include "config.h"
 #include "backend/backend.h"
 #include "core/eval.h"
+#include "cpu-sample.h"
 
 #include <pthread.h>
 #include <stdio.h>
@@ -260,8 +261,13 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
                            uint32_t j0, uint32_t j1) {
     mpr__job *job = w->job;
     uint32_t n = 0;
-    for (uint32_t j = j0; j < j1; j++)
-        for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, 0);
+    if (job->f64) {
+        for (uint32_t j = j0; j < j1; j++)
+            for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, 0);
+    } else {
+        n = (i1 - i0) * (j1 - j0);
+        mpr__cpu_sample_block(job->xf, 0, i0, i1 - i0, j0, j1 - j0, 0, 1, w->px, w->py, w->pz);
+    }
     mpr__eval_samples(w, t, n);
     n = 0;
     for (uint32_t j = j0; j < j1; j++) {
@@ -289,15 +295,15 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
     const mpr__tape *t1 = &w->tapes[0];
     if (!job->f64) {
         /* All 8x8 subtiles of the tile in one batched interval pass. */
-        uint32_t n = 0, sub[MPR__BATCH][4];
+        uint32_t n = 0, sub[MPR__BATCH][4], box[MPR__BATCH][6];
         for (uint32_t sj = j0; sj < j1; sj += 8)
             for (uint32_t si = i0; si < i1; si += 8, n++) {
                 uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
-                mpr__iv box[3];
-                mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, 0, 0, box);
-                w->bx[n] = box[0]; w->by[n] = box[1]; w->bz[n] = box[2];
+                box[n][0] = si; box[n][1] = si1 - 1; box[n][2] = sj; box[n][3] = sj1 - 1;
+                box[n][4] = box[n][5] = 0;
                 sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
             }
+        mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
         mpr__eval_interval_batch(t1, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, job->sound);
         w->st.tiles[1] += n;
         w->st.tape_sum[1] += (double)n * t1->n_clauses;
@@ -413,9 +419,14 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
                         uint32_t j1, uint32_t k0, uint32_t k1) {
     mpr__job *job = w->job;
     uint32_t n = 0;
-    for (uint32_t k = k0; k < k1; k++)
-        for (uint32_t j = j0; j < j1; j++)
-            for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, k);
+    if (job->f64) {
+        for (uint32_t k = k0; k < k1; k++)
+            for (uint32_t j = j0; j < j1; j++)
+                for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, k);
+    } else {
+        n = (i1 - i0) * (j1 - j0) * (k1 - k0);
+        mpr__cpu_sample_block(job->xf, 1, i0, i1 - i0, j0, j1 - j0, k0, k1 - k0, w->px, w->py, w->pz);
+    }
     mpr__eval_samples(w, t, n);
     uint32_t ni = i1 - i0, nj = j1 - j0;
     for (uint32_t j = j0; j < j1; j++)
@@ -493,20 +504,20 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
     uint8_t *ch = w->lchoices[lvl];
     for (uint32_t kk = nk; kk-- > 0;) {
         uint32_t kb0 = k0 + kk * ss, kb1 = kb0 + ss < job->d ? kb0 + ss : job->d;
-        uint32_t n = 0, blk[16][4];
+        uint32_t n = 0, blk[16][4], box[16][6];
         mpr__iv bx[16], by[16], bz[16], res[16];
         for (uint32_t sj = j0; sj < j1; sj += ss)
             for (uint32_t si = i0; si < i1; si += ss) {
                 uint32_t si1 = si + ss < job->w ? si + ss : job->w;
                 uint32_t sj1 = sj + ss < job->h ? sj + ss : job->h;
                 if (mpr__culled(job, si, si1, sj, sj1, kb1)) { w->st.culled[lvl]++; continue; }
-                mpr__iv box[3];
-                mpr__block_iv(job, si, si1 - 1, sj, sj1 - 1, kb0, kb1 - 1, box);
-                bx[n] = box[0]; by[n] = box[1]; bz[n] = box[2];
                 blk[n][0] = si; blk[n][1] = si1; blk[n][2] = sj; blk[n][3] = sj1;
+                box[n][0] = si; box[n][1] = si1 - 1; box[n][2] = sj; box[n][3] = sj1 - 1;
+                box[n][4] = kb0; box[n][5] = kb1 - 1;
                 n++;
             }
         if (!n) continue;
+        mpr__cpu_box_batch(job->xf, 0, n, (const uint32_t (*)[6])box, bx, by, bz);
         mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound);
         w->st.tiles[lvl] += n;
         w->st.tape_sum[lvl] += (double)n * sub->n_clauses;

@@ -14,6 +14,7 @@ noinst_HEADERS += \
 	libmpr/core/eval.h \
 	libmpr/core/tape.h \
 	libmpr/core/util.h \
+	libmpr/core/simd.h \
 	libmpr/math/mpr-math.h \
 	libmpr/math/mpr-math-rules.h \
 	libmpr/math/mpr-math-real.inc \

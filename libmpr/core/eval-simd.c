@@ -18,14 +18,15 @@
  * point rules of mpr-math.h (all of them branch-free already).
  *
  * Lanes beyond n are padded with copies of lane 0 and computed with the
- * rest (the loops run over a multiple of 16 lanes), so the compiler needs
- * no remainder loop; their results are never read.
+ * rest (the loops run over a multiple of 16 lanes), so no remainder loop
+ * is needed; their results are never read.
  *
- * DISPATCH. On x86-64 with GCC's function multiversioning (target_clones)
- * each evaluator exists as an AVX-512F, an AVX2 and a baseline (SSE2)
- * clone, and the dynamic loader picks one for the running CPU once (an
- * ifunc). Elsewhere the baseline alone is built. The file is compiled with
- * -fno-math-errno (cpu/local.mk... libmpr/local.mk), which lets sqrt
+ * DISPATCH (core/simd.h). On x86-64 with GCC's function multiversioning
+ * (target_clones) each evaluator exists as an AVX-512F, an AVX2 and a
+ * baseline (SSE2) clone, and the dynamic loader picks one for the running
+ * CPU once (an ifunc); the AVX-512F clone is built but untested here (the
+ * development machine has none). Elsewhere the baseline alone is built.
+ * The file is compiled with -fno-math-errno (libmpr/local.mk), which lets sqrt
  * vectorise; results are unchanged (sqrt is correctly rounded either way,
  * and no caller reads errno). Contraction stays off (-ffp-contract=off),
  * so no clone fuses a multiply and an add: every clone gives the same
@@ -33,33 +34,20 @@
  */
 #include "config.h"
 #include "core/eval.h"
+#include "core/simd.h"
 
 #include <string.h>
 
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__has_attribute)
-#  if __has_attribute(target_clones)
-#    define MPR__CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
-#  endif
-#endif
-#ifndef MPR__CLONES
-#  define MPR__CLONES
-#endif
-
-#if !defined(__GNUC__)
-#  define __attribute__(x)
-#endif
-
-/* Everything the evaluators call is inlined into each clone. */
-#define MPR__AI __attribute__((always_inline))
 #define MPR__L MPR__BATCH
 /* Lanes computed: n rounded up to a multiple of 16. */
 #define MPR__LANES(n) (((n) + 15u) & ~15u)
 
-/* ---- branch-free rules on 16 boxes (bit-equal to mpr-math-real.inc) --- */
+/* ---- branch-free rules on 8 boxes (bit-equal to mpr-math-real.inc) ---- */
 
-/* GCC's generic vectors: 16 lanes, lowered to whatever each clone has
- * (one zmm, two ymm or four xmm registers). Comparisons give -1 / 0 per
- * lane; mpr__v_sel picks by such a mask. */
+/* GCC's generic vectors of 8 floats: one ymm register in the AVX2 and
+ * AVX-512 clones, two xmm in the baseline. (16-float vectors were tried:
+ * GCC lowers their comparisons to scalar code on AVX2, twice as slow.)
+ * Comparisons give -1 / 0 per lane; mpr__v_sel picks by such a mask. */
 /* (Every function taking or returning these is inlined: no ABI is involved.) */
 #pragma GCC diagnostic ignored "-Wpsabi"
 typedef float mpr__vf __attribute__((vector_size(32)));

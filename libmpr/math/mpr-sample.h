@@ -80,6 +80,17 @@ MPR__HD float mpr__d2f_up(double d) {
  * [i0, i1] x [j0, j1] x [k0, k1] (inclusive; k ignored when is2d). The
  * projective image of a box lies in the hull of its corners while w keeps
  * its sign; if w may be <= 0 the result is full. */
+/* The float box of a projective block from the hull [lo, hi] of its
+ * projected corners (mpr__box; the CPU's batched boxes share it). */
+MPR__HD void mpr__box_round(const MPR__PRIVATE double *lo, const MPR__PRIVATE double *hi,
+                           MPR__PRIVATE mpr__iv *out) {
+    for (int a = 0; a < 3; a++) {
+        /* Margin for the double rounding of interior points. */
+        double ml = 1e-9 * (1.0 + fabs(lo[a])), mh = 1e-9 * (1.0 + fabs(hi[a]));
+        out[a] = mpr__iv_norm(mpr__iv_make(mpr__d2f_dn(lo[a] - ml), mpr__d2f_up(hi[a] + mh)));
+    }
+}
+
 MPR__HD void mpr__box(const MPR__PRIVATE mpr__xform *x, int is2d, double i0, double i1,
                      double j0, double j1, double k0, double k1, MPR__PRIVATE mpr__iv *out) {
     double s0[3], s1[3];
@@ -111,11 +122,7 @@ MPR__HD void mpr__box(const MPR__PRIVATE mpr__xform *x, int is2d, double i0, dou
             hi[a] = v > hi[a] ? v : hi[a];
         }
     }
-    for (int a = 0; a < 3; a++) {
-        /* Margin for the double rounding of interior points. */
-        double ml = 1e-9 * (1.0 + fabs(lo[a])), mh = 1e-9 * (1.0 + fabs(hi[a]));
-        out[a] = mpr__iv_norm(mpr__iv_make(mpr__d2f_dn(lo[a] - ml), mpr__d2f_up(hi[a] + mh)));
-    }
+    mpr__box_round(lo, hi, out);
 }
 
 /* Jacobian of model point with respect to world coordinates at a world
