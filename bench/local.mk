@@ -16,6 +16,10 @@ bench_mpr_vars_bench_LDADD = libmpr.la -lm
 
 EXTRA_DIST += bench/run bench/plots.gp
 
+# The CPU engine work (issue 13): interleaved A/B timing of two mpr-render
+# builds, and image equality of two builds on the shared models.
+EXTRA_DIST += bench/ab-cpu bench/cmp-images
+
 # Peers built from their public sources (bench/peers/README.md); never built
 # by make: the scripts fetch and build them outside the tree.
 EXTRA_DIST += bench/peers/README.md bench/peers/get bench/peers/build-all \

@@ -39,7 +39,7 @@
 #include <string.h>
 
 #define MPR__L MPR__BATCH
-/* Lanes computed: n rounded up to a multiple of 16. */
+/* Lanes computed: n rounded up to a multiple of 16 (two 8-lane vectors). */
 #define MPR__LANES(n) (((n) + 15u) & ~15u)
 
 /* ---- branch-free rules on 8 boxes (bit-equal to mpr-math-real.inc) ---- */
