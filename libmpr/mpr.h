@@ -299,6 +299,12 @@ MPR_API size_t mpr_tape_slot_count(const mpr_tape *t);
  * tape (or if scratch memory cannot be had for a huge tape). */
 MPR_API float mpr_tape_eval(const mpr_tape *t, float x, float y, float z);
 
+/* The same in double precision, with the rules of the f64 render mode (the
+ * tape's float constants widened to double): what an f64 render computes
+ * at a sample, and a reference for tests that judge float results (see
+ * tests/test-backends.c). Thread-safe; NaN for a NULL tape. */
+MPR_API double mpr_tape_eval_d(const mpr_tape *t, double x, double y, double z);
+
 /* Evaluates n points: out[i] = f(xs[i], ys[i], zs[i]). */
 MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *t, size_t n,
                                        const float *xs, const float *ys,

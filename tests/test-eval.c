@@ -22,17 +22,19 @@ static mpr_tree *lin(float a, float b, float c, float d) {
                         mpr_tree_const(d));
 }
 
+/* op(g1[, g2]) for every op of the opcode table that trees can hold (the
+ * table's TAPE ops, i.e. copy, cannot be built: NULL). */
+static mpr_tree *op_tree(int op) {
+    int ar = mpr_op_arity(op);
+    if (ar == 1) return mpr_tree_unary(op, lin(0.7f, 0.3f, -0.2f, 0.1f));
+    if (ar == 2) return mpr_tree_binary(op, lin(0.7f, 0.3f, -0.2f, 0.1f), lin(0.0f, 0.5f, -0.4f, 1.3f));
+    return NULL;
+}
+
 static void deriv_per_op(rx_rng *r) {
-    static const int ops[] = {MPR_OP_NEG, MPR_OP_ABS, MPR_OP_SQUARE, MPR_OP_SQRT, MPR_OP_SIN,
-                              MPR_OP_COS, MPR_OP_TAN, MPR_OP_ASIN, MPR_OP_ACOS, MPR_OP_ATAN,
-                              MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ADD, MPR_OP_SUB, MPR_OP_MUL,
-                              MPR_OP_DIV, MPR_OP_MIN, MPR_OP_MAX, MPR_OP_ATAN2, MPR_OP_POW,
-                              MPR_OP_MOD};
-    for (size_t o = 0; o < sizeof ops / sizeof *ops; o++) {
-        int op = ops[o];
-        mpr_tree *t = mpr_op_arity(op) == 1 ? mpr_tree_unary(op, lin(0.7f, 0.3f, -0.2f, 0.1f))
-                                            : mpr_tree_binary(op, lin(0.7f, 0.3f, -0.2f, 0.1f),
-                                                              lin(0.0f, 0.5f, -0.4f, 1.3f));
+    for (int op = 0; op < MPR_OP__MAX; op++) {
+        mpr_tree *t = op_tree(op);
+        if (!t) continue;
         mpr_tape *tape = NULL;
         mpr_tape_compile(t, &tape);
         int n = 0, bad = 0;
@@ -68,6 +70,44 @@ static void deriv_per_op(rx_rng *r) {
         ok(n >= 100 && bad == 0, "%s: derivatives match finite differences at %d points", mpr_op_name(op), n);
         mpr_tape_free(tape);
         mpr_tree_unref(t);
+    }
+}
+
+/* mpr_tape_eval_d: the double rules, which the float ones approximate. */
+static void eval_double(rx_rng *r) {
+    ok(isnan(mpr_tape_eval_d(NULL, 0, 0, 0)), "mpr_tape_eval_d of no tape is NaN");
+    /* x * x + y / 3 - z in double, operation for operation. */
+    mpr_tree *t = mpr_tree_sub(mpr_tree_add(mpr_tree_mul(mpr_tree_x(), mpr_tree_x()),
+                                            mpr_tree_div(mpr_tree_y(), mpr_tree_const(3))),
+                               mpr_tree_z());
+    mpr_tape *tape = NULL;
+    mpr_tape_compile(t, &tape);
+    mpr_tree_unref(t);
+    int exact = 1;
+    for (int i = 0; i < 1000; i++) {
+        double x = rx_unit(r) * 4 - 2, y = rx_unit(r) * 4 - 2, z = rx_unit(r) * 4 - 2;
+        volatile double xx = x * x, y3 = y / 3.0, s = xx + y3;
+        if (mpr_tape_eval_d(tape, x, y, z) != s - z) exact = 0;
+    }
+    ok(exact, "mpr_tape_eval_d rounds like C's double arithmetic");
+    mpr_tape_free(tape);
+    for (int op = 0; op < MPR_OP__MAX; op++) {
+        mpr_tree *e = op_tree(op);
+        if (!e) continue;
+        mpr_tape_compile(e, &tape);
+        mpr_tree_unref(e);
+        int n = 0, bad = 0;
+        for (int i = 0; i < 500; i++) {
+            float x = (float)(rx_unit(r) * 2 - 1), y = (float)(rx_unit(r) * 2 - 1), z = (float)(rx_unit(r) * 2 - 1);
+            float f = mpr_tape_eval(tape, x, y, z);
+            double d = mpr_tape_eval_d(tape, x, y, z);
+            if (!isfinite(f) || !isfinite(d)) { bad += isfinite(f) != isfinite(d) && fabs(d) < 1e30; continue; }
+            n++;
+            if (fabs(d - f) > 1e-5 * (1 + fabs(d))) bad++;
+        }
+        ok(n > 100 && bad == 0, "%s: double and float evaluation agree to float rounding (%d points)",
+           mpr_op_name(op), n);
+        mpr_tape_free(tape);
     }
 }
 
@@ -128,6 +168,7 @@ int main(void) {
     ok(trees > 2500, "%ld random trees compiled", trees);
     ok(agree_bad == 0, "point, batch and derivative values agree bit for bit (%ld trees x %d points)", trees, NP);
     deriv_per_op(&r);
+    eval_double(&r);
     ok(iv_bad == 0, "%ld points lie in their box's interval (NaN only under the unknown interval)", iv_n);
     ok(sh_bad == 0, "%ld points: shortened tapes evaluate exactly like the full tape", sh_n);
     ok(shorter > 1000, "shortening removed clauses in %ld boxes (mean %.1f -> %.1f clauses)", shorter,

@@ -9,21 +9,23 @@
 #include <stdlib.h>
 #include <string.h>
 
-static inline float mpr__arg(const mpr__tape *t, const float *slots, uint32_t v, int is_const) {
-    return is_const ? t->consts[v] : slots[v];
-}
-
-float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float z) {
-    if (t->out_is_const) return t->consts[t->out];
-    slots[0] = x; slots[1] = y; slots[2] = z;
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        float a = mpr__arg(t, slots, c->a, c->flags & MPR__ARG_A_CONST);
-        float b = mpr__arg(t, slots, c->b, c->flags & MPR__ARG_B_CONST);
-        slots[c->out] = mpr__pt_op(c->op, a, b);
+/* The point evaluator for real type T whose dispatcher is OP (float:
+ * mpr__pt_op; double: mpr__d_pt_op, with the tape's float constants
+ * widened). */
+#define MPR__DEFINE_POINT(NAME, T, OP)                                          \
+    T NAME(const mpr__tape *t, T *slots, T x, T y, T z) {                       \
+        if (t->out_is_const) return t->consts[t->out];                          \
+        slots[0] = x; slots[1] = y; slots[2] = z;                               \
+        for (uint32_t i = 0; i < t->n_clauses; i++) {                           \
+            const mpr__clause *c = &t->clauses[i];                              \
+            T a = (c->flags & MPR__ARG_A_CONST) ? (T)t->consts[c->a] : slots[c->a]; \
+            T b = (c->flags & MPR__ARG_B_CONST) ? (T)t->consts[c->b] : slots[c->b]; \
+            slots[c->out] = OP(c->op, a, b);                                    \
+        }                                                                       \
+        return slots[t->out];                                                   \
     }
-    return slots[t->out];
-}
+MPR__DEFINE_POINT(mpr__eval_point, float, mpr__pt_op)
+MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op)
 
 /* One loop per op and operand kind; the compiler vectorizes each. T is the
  * lane type (float, or double in f64 mode), PT the prefix of its point
@@ -306,16 +308,21 @@ mpr__dvd mpr__eval_deriv_d(const mpr__tape *t, mpr__dvd *slots, mpr__dvd x, mpr_
 /* Scratch on the stack for small tapes, else on the heap. */
 #define MPR__STACK_SLOTS 512
 
-MPR_API float mpr_tape_eval(const mpr_tape *tape, float x, float y, float z) {
-    const mpr__tape *t = mpr__tape_get(tape);
-    if (!t) { mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval: not a tape"); return NAN; }
-    float buf[MPR__STACK_SLOTS];
-    float *slots = t->n_slots <= MPR__STACK_SLOTS ? buf : mpr__malloc(t->n_slots * sizeof *slots);
-    if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; }
-    float v = mpr__eval_point(t, slots, x, y, z);
-    if (slots != buf) mpr__free(slots);
-    return v;
-}
+/* The public point evaluators (float and double): scratch on the stack for
+ * small tapes, else on the heap; NaN for a bad tape or no memory. */
+#define MPR__DEFINE_EVAL(NAME, T, EVAL)                                           \
+    MPR_API T NAME(const mpr_tape *tape, T x, T y, T z) {                         \
+        const mpr__tape *t = mpr__tape_get(tape);                                 \
+        if (!t) { mpr__fail(MPR_ERR_INVALID, #NAME ": not a tape"); return NAN; } \
+        T buf[MPR__STACK_SLOTS];                                                  \
+        T *slots = t->n_slots <= MPR__STACK_SLOTS ? buf : mpr__malloc(t->n_slots * sizeof *slots); \
+        if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; } \
+        T v = EVAL(t, slots, x, y, z);                                            \
+        if (slots != buf) mpr__free(slots);                                       \
+        return v;                                                                 \
+    }
+MPR__DEFINE_EVAL(mpr_tape_eval, float, mpr__eval_point)
+MPR__DEFINE_EVAL(mpr_tape_eval_d, double, mpr__eval_point_d)
 
 MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *tape, size_t n, const float *xs,
                                        const float *ys, const float *zs, float *out) {

@@ -38,6 +38,7 @@ mpr__dv mpr__eval_deriv(const mpr__tape *t, mpr__dv *slots, mpr__dv x, mpr__dv y
 
 /* Double-precision twins (the f64 mode): constants are the tape's floats
  * widened to double; rules from the double instance of mpr-math-real.inc. */
+double mpr__eval_point_d(const mpr__tape *t, double *slots, double x, double y, double z);
 void mpr__eval_batch_d(const mpr__tape *t, double *slots, uint32_t n,
                        const double *x, const double *y, const double *z, double *out);
 mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, mpr__ivd y,
