@@ -1,5 +1,5 @@
 /*
- * render-cpu.c - the CPU backend: the paper's hierarchy on threads.
+ * cpu-backend.c - the CPU backend: the paper's hierarchy on threads.
  *
  * 2D: 64x64 tiles -> interval -> filled / empty / ambiguous; an ambiguous
  * tile gets a shortened tape and splits into 8x8 subtiles, evaluated the
@@ -56,6 +56,7 @@ typedef struct mpr__job {
 /* Per-thread scratch and counters. */
 typedef struct mpr__worker {
     mpr__job *job;
+    unsigned index;              /* 0 .. threads - 1 (mpr_trace_tile.worker) */
     mpr__iv *iv;
     uint8_t *choices;
     mpr__clause *tapebuf[MPR__MAX_LEVELS];
@@ -94,6 +95,7 @@ static mpr_status mpr__cpu_init(mpr_backend *be, const mpr_backend_options *opts
 
 static void mpr__cpu_caps(mpr_backend *be, mpr_backend_caps *caps) {
     caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->features |= MPR_CAP_TRACE;
     caps->parallelism = ((mpr__cpu_ctx *)be->ctx)->default_threads;
 }
 
@@ -102,9 +104,10 @@ static void mpr__cpu_free(mpr_backend *be) {
     be->ctx = NULL;
 }
 
-static int mpr__worker_init(mpr__worker *w, mpr__job *job) {
+static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     memset(w, 0, sizeof *w);
     w->job = job;
+    w->index = index;
     const mpr__tape *t = job->root;
     uint32_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
     w->iv = mpr__malloc(ns * sizeof *w->iv);
@@ -192,6 +195,36 @@ static inline void mpr__block_iv(const mpr__job *job, uint32_t i0, uint32_t i1, 
     mpr__box(job->xf, !job->is3d, i0, i1, j0, j1, k0, k1, box);
 }
 
+/* Records a tile's outcome in the worker's counters and, when the render
+ * asked for one, in the trace: the one place every tile of every level
+ * passes through, so stats and trace agree by construction. Sample indices
+ * are half-open. cls: -1 filled, 1 empty, 0 ambiguous, 2 culled. */
+static void mpr__tile_done(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, uint32_t j0,
+                           uint32_t j1, uint32_t k0, uint32_t k1, int cls, uint32_t tape_in,
+                           uint32_t tape_out) {
+    if (cls == 2) {
+        w->st.culled[lvl]++;
+    } else {
+        w->st.tiles[lvl]++;
+        w->st.tape_sum[lvl] += tape_in;
+        w->st.interval_clauses += tape_in;
+        if (cls < 0) w->st.filled[lvl]++;
+        else if (cls > 0) w->st.empty[lvl]++;
+        else w->st.ambiguous[lvl]++;
+    }
+    const mpr_render_params *p = w->job->params;
+    if (!p->trace) return;
+    mpr_trace_tile tr;
+    tr.level = (unsigned)lvl;
+    tr.worker = w->index;
+    tr.i0 = i0; tr.i1 = i1; tr.j0 = j0; tr.j1 = j1; tr.k0 = k0; tr.k1 = k1;
+    tr.result = cls == 2 ? MPR_TILE_CULLED
+              : cls < 0 ? MPR_TILE_FILLED : cls > 0 ? MPR_TILE_EMPTY : MPR_TILE_AMBIGUOUS;
+    tr.tape_in = tape_in;
+    tr.tape_out = tape_out;
+    p->trace(&tr, p->trace_user);
+}
+
 /* Interval-evaluates `t` over the block of samples [i0, i1] x [j0, j1] x
  * [k0, k1] (inclusive) and, when ambiguous, shortens it into level `lvl`.
  * Returns -1 filled, 1 empty, 0 ambiguous (w->tapes[lvl] set). A filled
@@ -211,14 +244,12 @@ static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
         mpr__iv r = mpr__eval_interval(t, w->iv, box[0], box[1], box[2], w->choices, job->sound);
         cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
     }
-    w->st.tiles[lvl]++;
-    w->st.tape_sum[lvl] += t->n_clauses;
-    w->st.interval_clauses += t->n_clauses;
-    if (cls < 0) w->st.filled[lvl]++;
-    else if (cls > 0) w->st.empty[lvl]++;
-    else w->st.ambiguous[lvl]++;
-    if (cls == 0 || (cls < 0 && want_tape))
+    uint32_t out = 0;
+    if (cls == 0 || (cls < 0 && want_tape)) {
         mpr__tape_shorten(t, w->choices, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+        out = w->tapes[lvl].n_clauses;
+    }
+    mpr__tile_done(w, lvl, i0, i1 + 1, j0, j1 + 1, k0, job->is3d ? k1 + 1 : 1, cls, t->n_clauses, out);
     return cls;
 }
 
@@ -295,21 +326,15 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
                 sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
             }
         mpr__eval_interval_batch(t1, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, job->sound);
-        w->st.tiles[1] += n;
-        w->st.tape_sum[1] += (double)n * t1->n_clauses;
-        w->st.interval_clauses += (double)n * t1->n_clauses;
         for (uint32_t q = 0; q < n; q++) {
             mpr__iv r = w->bout[q];
             int c2 = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
-            if (c2 != 0) {
-                w->st.filled[1] += c2 < 0;
-                w->st.empty[1] += c2 > 0;
-                mpr__fill_rows(job, sub[q][0], sub[q][1], sub[q][2], sub[q][3], c2 < 0 ? 255 : 0);
-                continue;
-            }
-            w->st.ambiguous[1]++;
-            mpr__tape_shorten_strided(t1, w->bchoices + q, MPR__BATCH, &w->sh, w->tapebuf[1], &w->tapes[1]);
-            mpr__pixels_2d(w, &w->tapes[1], sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
+            if (c2 == 0)
+                mpr__tape_shorten_strided(t1, w->bchoices + q, MPR__BATCH, &w->sh, w->tapebuf[1], &w->tapes[1]);
+            mpr__tile_done(w, 1, sub[q][0], sub[q][1], sub[q][2], sub[q][3], 0, 1, c2, t1->n_clauses,
+                           c2 == 0 ? w->tapes[1].n_clauses : 0);
+            if (c2 != 0) mpr__fill_rows(job, sub[q][0], sub[q][1], sub[q][2], sub[q][3], c2 < 0 ? 255 : 0);
+            else mpr__pixels_2d(w, &w->tapes[1], sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
         }
         return;
     }
@@ -333,7 +358,7 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
         for (uint32_t t = t0; t < t1; t++) mpr__tile_2d(w, t, 2);
         return;
     }
-    uint32_t n = t1 - t0;
+    uint32_t n = t1 - t0, box_idx[MPR__BATCH][4];
     for (uint32_t q = 0; q < n; q++) {
         uint32_t tx = (t0 + q) % job->tiles_x, ty = (t0 + q) / job->tiles_x;
         uint32_t i0 = tx * 64, j0 = ty * 64;
@@ -341,22 +366,18 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
         mpr__iv box[3];
         mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
         w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
+        box_idx[q][0] = i0; box_idx[q][1] = i1; box_idx[q][2] = j0; box_idx[q][3] = j1;
     }
     const mpr__tape *root = job->root;
     mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, w->bout, job->sound);
     mpr__iv res[MPR__BATCH];
     memcpy(res, w->bout, n * sizeof *res);
-    w->st.tiles[0] += n;
-    w->st.tape_sum[0] += (double)n * root->n_clauses;
-    w->st.interval_clauses += (double)n * root->n_clauses;
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
-        if (c < 0) w->st.filled[0]++;
-        else if (c > 0) w->st.empty[0]++;
-        else {
-            w->st.ambiguous[0]++;
+        if (c == 0)
             mpr__tape_shorten_strided(root, w->rchoices + q, MPR__BATCH, &w->sh, w->tapebuf[0], &w->tapes[0]);
-        }
+        mpr__tile_done(w, 0, box_idx[q][0], box_idx[q][1], box_idx[q][2], box_idx[q][3], 0, 1, c,
+                       root->n_clauses, c == 0 ? w->tapes[0].n_clauses : 0);
         mpr__tile_2d(w, t0 + q, c);
     }
 }
@@ -438,7 +459,10 @@ static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
     uint32_t i1 = i0 + s < job->w ? i0 + s : job->w;
     uint32_t j1 = j0 + s < job->h ? j0 + s : job->h;
     uint32_t k1 = k0 + s < job->d ? k0 + s : job->d;
-    if (mpr__culled(job, i0, i1, j0, j1, k1)) { w->st.culled[lvl]++; return; }
+    if (mpr__culled(job, i0, i1, j0, j1, k1)) {
+        mpr__tile_done(w, lvl, i0, i1, j0, j1, k0, k1, 2, t->n_clauses, 0);
+        return;
+    }
     int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals != NULL);
     if (c > 0) return;
     if (c < 0) {
@@ -519,12 +543,13 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
     mpr_status st = MPR_OK;
     unsigned started = 0, ready = 0;
     if (!ws || !th) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for %u workers", nt); goto done; }
-    for (; ready < nt; ready++)
-        if (mpr__worker_init(&ws[ready], job) != 0) {
+    for (; ready < nt; ready++) {
+        if (mpr__worker_init(&ws[ready], job, ready) != 0) {
             mpr__worker_release(&ws[ready]);
             st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for render scratch");
             goto done;
         }
+    }
     atomic_store(&job->next, 0);
     /* Worker 0 runs on this thread. */
     for (started = 1; started < nt; started++)
@@ -635,7 +660,7 @@ const mpr__backend_iface mpr__cpu_iface = {
     .init = mpr__cpu_init,
     .caps = mpr__cpu_caps,
     .free = mpr__cpu_free,
-    .upload = NULL,
+    /* no upload: the CPU renders straight from the tape */
     .render_2d = mpr__cpu_render_2d,
     .render_3d = mpr__cpu_render_3d,
 };

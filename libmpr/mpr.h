@@ -442,6 +442,59 @@ typedef struct mpr_stats {
                                                copy back); 0 on the CPU */
 } mpr_stats;
 
+/*
+ * Per-tile trace: what a render did with each tile, for benchmarks and
+ * tools that study the hierarchy (bench/mpr-bench.c) without redoing it.
+ *
+ * A render whose params set `trace` calls it once for every tile it
+ * evaluates with intervals and, in 3D, for every tile it culls, at every
+ * level (mpr_stats' levels: 0 is the root tiles; the last level is
+ * mpr_stats.levels - 1). Summed over the calls, the results and tape
+ * lengths are exactly mpr_stats' tiles, filled, empty, ambiguous, culled
+ * and tape_sum. An ambiguous tile of the last level has every sample of
+ * its box evaluated with its shortened tape (tape_out clauses each); one of
+ * another level has its subtiles evaluated with that tape. Brute-force
+ * renders (params.brute) evaluate no tiles and make no calls.
+ *
+ * THREADS: the callback runs on the render's worker threads, concurrently,
+ * and must be thread-safe. `worker` (below the render's thread count:
+ * params.threads, else the backend's default, and below 256) tells which
+ * worker calls, so a callback can keep one accumulator per worker and need
+ * no lock; the calls of one worker come one after another. The tile's
+ * memory is valid during the call only. The callback must not call the
+ * render's backend. Calls come in the renderer's order within each worker
+ * (in 3D, nearest tiles first within a column); between workers, in any
+ * order.
+ *
+ * Backends without MPR_CAP_TRACE (the GPU backends today) refuse a render
+ * with a trace with MPR_ERR_UNSUPPORTED.
+ */
+typedef enum mpr_tile_result {
+    MPR_TILE_FILLED    = 1,     /* f < 0 everywhere in the tile's box */
+    MPR_TILE_EMPTY     = 2,     /* f >= 0 (or NaN) everywhere */
+    MPR_TILE_AMBIGUOUS = 3,     /* undecided: subdivided or sampled */
+    MPR_TILE_CULLED    = 4      /* 3D: not evaluated, every pixel under it
+                                   already holds a nearer depth */
+} mpr_tile_result;
+
+typedef struct mpr_trace_tile {
+    unsigned level;             /* 0 = root tiles */
+    unsigned worker;            /* the calling worker, 0 .. threads - 1 */
+    /* The tile's samples: [i0, i1) x [j0, j1) x [k0, k1), the indices of
+     * mpr_view_sample (j from the bottom); 2D: k0 = 0, k1 = 1. */
+    uint32_t i0, i1, j0, j1, k0, k1;
+    mpr_tile_result result;
+    uint32_t tape_in;           /* clauses of the tape evaluated over the
+                                   tile (culled: the tape it would have
+                                   been evaluated with) */
+    uint32_t tape_out;          /* clauses of the tape shortened for it:
+                                   always for an ambiguous tile; for a filled
+                                   one in 3D when normals or shading are
+                                   wanted (they use it); else 0 */
+} mpr_trace_tile;
+
+typedef void (*mpr_trace_fn)(const mpr_trace_tile *tile, void *user);
+
 /* Optional parameters of a render; NULL means all defaults. Zero-fill it
  * (or use mpr_render_params_init) and set what you need. */
 typedef struct mpr_render_params {
@@ -451,6 +504,8 @@ typedef struct mpr_render_params {
     mpr_stats *stats;          /* filled in if not NULL */
     float light[3];            /* shading: direction towards the light;
                                   all zero = default (-0.4, 0.5, 0.75) */
+    mpr_trace_fn trace;        /* per-tile trace (above), or NULL */
+    void *trace_user;          /* passed to trace */
 } mpr_render_params;
 
 MPR_API void mpr_render_params_init(mpr_render_params *p);
@@ -494,6 +549,7 @@ MPR_API mpr_status mpr_backend_new(const char *name, int device,
 /* What a backend offers (mpr_backend_capabilities). */
 #define MPR_CAP_2D 1u            /* mpr_render_2d */
 #define MPR_CAP_3D 2u            /* mpr_render_3d */
+#define MPR_CAP_TRACE 4u         /* renders call params.trace per tile */
 typedef struct mpr_backend_caps {
     unsigned precisions;        /* bit (1u << p) for every mpr_precision p
                                    the backend renders in */
@@ -505,8 +561,8 @@ typedef struct mpr_backend_caps {
                                    multiprocessors or compute units */
 } mpr_backend_caps;
 
-/* Fills *caps. Renders asking for a precision or dimension the backend
- * lacks fail with MPR_ERR_UNSUPPORTED before any work is done. */
+/* Fills *caps. Renders asking for a precision, dimension or trace the
+ * backend lacks fail with MPR_ERR_UNSUPPORTED before any work is done. */
 MPR_API mpr_status mpr_backend_capabilities(mpr_backend *be, mpr_backend_caps *caps);
 MPR_API void       mpr_backend_free(mpr_backend *be);
 /* The backend's name ("cpu", ...) and a description of its device. */

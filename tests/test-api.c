@@ -82,6 +82,11 @@ static void test_allocator(void) {
 
 /* ---- registry, options, capabilities ---------------------------------- */
 
+static void count_tile(const mpr_trace_tile *t, void *user) {
+    (void)t;
+    ++*(long *)user;      /* one thread: the renders below are 16x16 */
+}
+
 static void test_registry(void) {
     const char *const *names = mpr_backend_list();
     ok(names && names[0] && !strcmp(names[0], "cpu"), "the cpu backend is listed first");
@@ -104,7 +109,7 @@ static void test_registry(void) {
     is_int(mpr_backend_capabilities(be, &caps), MPR_OK, "capabilities");
     ok(caps.parallelism == 3, "  parallelism follows the option (%u)", caps.parallelism);
     ok(caps.precisions == 7u, "  sound, fast and f64 (%#x)", caps.precisions);
-    ok(caps.features == (MPR_CAP_2D | MPR_CAP_3D), "  2D and 3D");
+    ok(caps.features == (MPR_CAP_2D | MPR_CAP_3D | MPR_CAP_TRACE), "  2D, 3D and the trace");
     ok(caps.max_size[0] == 65536 && caps.max_size[2] == 65535, "  view limits");
     is_int(mpr_backend_capabilities(be, NULL), MPR_ERR_INVALID, "caps NULL");
     mpr_backend_free(be);
@@ -132,6 +137,16 @@ static void test_registry(void) {
             if (caps.precisions & (1u << p)) ok(st == MPR_OK, "%s renders precision %d", names[i], p);
             else ok(st == MPR_ERR_UNSUPPORTED, "%s refuses precision %d: %s", names[i], p, mpr_backend_errmsg(be));
         }
+        mpr_render_params prm;
+        mpr_render_params_init(&prm);
+        long calls = 0;
+        prm.trace = count_tile;
+        prm.trace_user = &calls;
+        mpr_status st = mpr_render_2d(be, tape, &v, &prm, &img);
+        if (caps.features & MPR_CAP_TRACE)
+            ok(st == MPR_OK && calls > 0, "%s traces its tiles (%ld calls)", names[i], calls);
+        else
+            ok(st == MPR_ERR_UNSUPPORTED && calls == 0, "%s refuses a trace: %s", names[i], mpr_backend_errmsg(be));
         mpr_image_release(&img);
         mpr_tape_free(tape);
         mpr_backend_free(be);

@@ -16,6 +16,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 static mpr_backend *cpu;
@@ -292,6 +293,129 @@ static void edge_cases(void) {
     mpr_tape_free(cone);
 }
 
+/* ---- the per-tile trace ---------------------------------------------- */
+
+#define TR_WORKERS 8
+
+/* Sums of the trace, one accumulator per worker (no lock needed). */
+typedef struct trace_sum {
+    uint64_t tiles[TR_WORKERS][MPR_STATS_LEVELS][5];   /* by mpr_tile_result */
+    double tape_in[TR_WORKERS][MPR_STATS_LEVELS];
+    double samples[TR_WORKERS];                       /* of last-level ambiguous tiles */
+    double point_clauses[TR_WORKERS];
+    uint32_t w, h, d, last;
+    int bad_box, bad_worker, bad_tape;
+} trace_sum;
+
+static void on_tile(const mpr_trace_tile *t, void *user) {
+    trace_sum *s = user;
+    if (t->worker >= TR_WORKERS || t->level >= MPR_STATS_LEVELS || t->result < MPR_TILE_FILLED ||
+        t->result > MPR_TILE_CULLED) {
+        s->bad_worker = 1;
+        return;
+    }
+    if (!(t->i0 < t->i1 && t->i1 <= s->w && t->j0 < t->j1 && t->j1 <= s->h && t->k0 < t->k1 &&
+          t->k1 <= (s->d ? s->d : 1)))
+        s->bad_box = 1;
+    if ((t->result == MPR_TILE_AMBIGUOUS && (t->tape_out == 0 || t->tape_out > t->tape_in)) ||
+        (t->result == MPR_TILE_EMPTY && t->tape_out) || (t->result == MPR_TILE_CULLED && t->tape_out))
+        s->bad_tape = 1;
+    s->tiles[t->worker][t->level][t->result]++;
+    if (t->result != MPR_TILE_CULLED) s->tape_in[t->worker][t->level] += t->tape_in;
+    if (t->result == MPR_TILE_AMBIGUOUS && t->level == s->last) {
+        double n = (double)(t->i1 - t->i0) * (t->j1 - t->j0) * (t->k1 - t->k0);
+        s->samples[t->worker] += n;
+        s->point_clauses[t->worker] += n * t->tape_out;
+    }
+}
+
+/* Renders with a trace and checks that it adds up to the statistics. */
+static void check_trace(const char *what, mpr_tape *tape, const mpr_view *v, int is3d,
+                        unsigned threads, int normals) {
+    trace_sum *s = calloc(1, sizeof *s);
+    mpr_stats st;
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.threads = threads;
+    p.stats = &st;
+    p.trace = on_tile;
+    p.trace_user = s;
+    s->w = v->width; s->h = v->height; s->d = is3d ? v->depth : 0;
+    s->last = is3d ? 2 : 1;
+    mpr_image a, n;
+    mpr_status rs;
+    if (is3d) {
+        mpr_image_alloc(&a, v->width, v->height, MPR_PIXEL_GRAY16);
+        mpr_image_alloc(&n, v->width, v->height, MPR_PIXEL_RGB8);
+        rs = mpr_render_3d(cpu, tape, v, &p, &a, normals ? &n : NULL, NULL);
+    } else {
+        mpr_image_alloc(&a, v->width, v->height, MPR_PIXEL_GRAY8);
+        mpr_image_alloc(&n, 1, 1, MPR_PIXEL_GRAY8);
+        rs = mpr_render_2d(cpu, tape, v, &p, &a);
+    }
+    int same = rs == MPR_OK;
+    double samples = 0, pclauses = 0;
+    uint64_t total = 0;
+    for (unsigned l = 0; l < MPR_STATS_LEVELS; l++) {
+        uint64_t c[5] = {0};
+        double tin = 0;
+        for (int w = 0; w < TR_WORKERS; w++) {
+            for (int r = 1; r <= 4; r++) c[r] += s->tiles[w][l][r];
+            tin += s->tape_in[w][l];
+        }
+        total += c[1] + c[2] + c[3] + c[4];
+        same = same && c[MPR_TILE_FILLED] == st.filled[l] && c[MPR_TILE_EMPTY] == st.empty[l] &&
+               c[MPR_TILE_AMBIGUOUS] == st.ambiguous[l] && c[MPR_TILE_CULLED] == st.culled[l] &&
+               c[1] + c[2] + c[3] == st.tiles[l] && tin == st.tape_sum[l];
+    }
+    for (int w = 0; w < TR_WORKERS; w++) { samples += s->samples[w]; pclauses += s->point_clauses[w]; }
+    same = same && samples == (double)st.points && pclauses == st.point_clauses;
+    ok(same && !s->bad_box && !s->bad_worker && !s->bad_tape,
+       "%s, %u thread%s: the trace (%llu tiles) adds up to the statistics; boxes, workers and tape "
+       "lengths are sound", what, threads, threads == 1 ? "" : "s", (unsigned long long)total);
+    mpr_image_release(&a);
+    mpr_image_release(&n);
+    free(s);
+}
+
+static void trace(void) {
+    mpr_tape *t = compile(mpr_tree_min(circle(0.2f, 0.1f, 0.5f), circle(-0.5f, -0.4f, 0.3f)));
+    mpr_tape *s = compile(sphere(0.6f));
+    mpr_view v;
+    mpr_view_init(&v, 333, 201, 0);
+    check_trace("2D two circles", t, &v, 0, 1, 0);
+    check_trace("2D two circles", t, &v, 0, 3, 0);
+    mpr_view_init(&v, 150, 97, 130);
+    mpr_view_perspective(&v, 0.3);
+    check_trace("3D sphere", s, &v, 1, 1, 0);
+    check_trace("3D sphere with normals", s, &v, 1, 2, 1);
+    /* Brute force evaluates no tile; f64 traces too. */
+    trace_sum *sum = calloc(1, sizeof *sum);
+    sum->w = v.width; sum->h = v.height; sum->d = v.depth;
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.brute = 1;
+    p.trace = on_tile;
+    p.trace_user = sum;
+    mpr_image d;
+    mpr_image_alloc(&d, v.width, v.height, MPR_PIXEL_GRAY16);
+    mpr_render_3d(cpu, s, &v, &p, &d, NULL, NULL);
+    uint64_t calls = 0;
+    for (int l = 0; l < MPR_STATS_LEVELS; l++)
+        for (int r = 1; r <= 4; r++) calls += sum->tiles[0][l][r];
+    ok(calls == 0, "brute force makes no trace calls (%llu)", (unsigned long long)calls);
+    p.brute = 0;
+    p.precision = MPR_PRECISION_F64;
+    is_int(mpr_render_3d(cpu, s, &v, &p, &d, NULL, NULL), MPR_OK, "an f64 render with a trace");
+    for (int l = 0; l < MPR_STATS_LEVELS; l++)
+        for (int r = 1; r <= 4; r++) calls += sum->tiles[0][l][r];
+    ok(calls > 0 && !sum->bad_box && !sum->bad_tape, "  traces its tiles (%llu)", (unsigned long long)calls);
+    mpr_image_release(&d);
+    free(sum);
+    mpr_tape_free(t);
+    mpr_tape_free(s);
+}
+
 static void misuse(void) {
     mpr_tape *t = compile(circle(0, 0, 0.5f));
     mpr_view v;
@@ -341,6 +465,7 @@ int main(void) {
         return tap_done();
     }
     edge_cases();
+    trace();
     misuse();
     models();
     /* Tape lengths per level on text at 1024^2 (the paper: 6056 -> ~356 in

@@ -112,8 +112,9 @@
 (define %mpr-image-type (list uint32 uint32 size_t int '*))
 
 ;; typedef struct mpr_render_params { unsigned threads;
-;;   mpr_precision precision; int brute; mpr_stats *stats; float light[3]; }
-(define %mpr-render-params-type (list unsigned-int int int '* float float float))
+;;   mpr_precision precision; int brute; mpr_stats *stats; float light[3];
+;;   mpr_trace_fn trace; void *trace_user; }
+(define %mpr-render-params-type (list unsigned-int int int '* float float float '* '*))
 
 ;; typedef struct mpr_stats { ... } (see mpr.h for the meaning of each)
 (define %mpr-stats-type

@@ -872,7 +872,8 @@ integer for gray images, a list (R G B) for rgb8 ones."
     (make-c-struct %mpr-render-params-type
                    (append (list threads (precision-number precision who)
                                  (if brute 1 0) stats)
-                           light))))
+                           light
+                           (list %null-pointer %null-pointer)))))   ; no trace
 
 (define (stats-buffer) (make-c-struct %mpr-stats-type (make-list (length %mpr-stats-type) 0)))
 

@@ -283,6 +283,9 @@ static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
     if (!(caps.features & feature))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render %s",
                             be->iface->name, feature == MPR_CAP_3D ? "3D" : "2D");
+    if (params && params->trace && !(caps.features & MPR_CAP_TRACE))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' has no per-tile trace",
+                            be->iface->name);
     if (params && params->stats) memset(params->stats, 0, sizeof *params->stats);
     if (be->iface->upload && be->tape_serial != tape->serial) {
         be->tape_serial = 0;
