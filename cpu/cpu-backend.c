@@ -655,12 +655,8 @@ done:
     return st;
 }
 
+/* No upload slot: the CPU renders straight from the tape. */
 const mpr__backend_iface mpr__cpu_iface = {
-    .name = "cpu",
-    .init = mpr__cpu_init,
-    .caps = mpr__cpu_caps,
-    .free = mpr__cpu_free,
-    /* no upload: the CPU renders straight from the tape */
-    .render_2d = mpr__cpu_render_2d,
-    .render_3d = mpr__cpu_render_3d,
+    .name = "cpu", .init = mpr__cpu_init, .caps = mpr__cpu_caps, .free = mpr__cpu_free,
+    .render_2d = mpr__cpu_render_2d, .render_3d = mpr__cpu_render_3d,
 };

@@ -1,5 +1,6 @@
-# cuda/local.mk - the CUDA backend, its test and its benchmark (built when
-# configure finds nvcc; see cuda/NOTES.md).
+# cuda/local.mk - the CUDA backend and its benchmark (built when configure
+# finds nvcc; see cuda/NOTES.md). Its test (tests/local.mk) is built
+# whether or not it is, and skips.
 EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md
 dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh
 
@@ -28,18 +29,13 @@ cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda
 		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
 		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
 
-check_PROGRAMS += tests/test-cuda
-tests_test_cuda_SOURCES = tests/test-cuda.c
-tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
-tests_test_cuda_LDADD = libmpr.la -lm
-TESTS += tests/test-cuda
 
 noinst_PROGRAMS += bench/cuda-bench
 bench_cuda_bench_SOURCES = bench/cuda-bench.c
 bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) $(CUDA_CPPFLAGS)
 bench_cuda_bench_LDADD = libmpr.la $(CUDA_LIBS) -lm
 else
-EXTRA_DIST += tests/test-cuda.c bench/cuda-bench.c
+EXTRA_DIST += bench/cuda-bench.c
 endif
 
 # The object is built by hand above, so its libtool leftovers are too.

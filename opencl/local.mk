@@ -1,5 +1,5 @@
-# opencl/local.mk - the OpenCL backend (built when configure finds OpenCL)
-# and its cross-backend test.
+# opencl/local.mk - the OpenCL backend (built when configure finds OpenCL).
+# Its tests (tests/local.mk) are built whether or not it is, and skip.
 #
 # The kernels are compiled by the OpenCL driver at run time from text that
 # is embedded in the library here: opencl/opencl-embed.sh turns the shared op
@@ -31,17 +31,4 @@ libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl
 libmpr_la_LIBADD += $(OPENCL_LIBS)
 BUILT_SOURCES += opencl/opencl-kernels-src.c
 CLEANFILES += opencl/opencl-kernels-src.c
-
-check_PROGRAMS += tests/test-opencl
-tests_test_opencl_SOURCES = tests/test-opencl.c
-tests_test_opencl_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests
-tests_test_opencl_LDADD = libmpr.la -lm
-TESTS += tests/test-opencl
-
-check_PROGRAMS += tests/test-opencl-oom
-tests_test_opencl_oom_SOURCES = tests/test-opencl-oom.c
-tests_test_opencl_oom_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
-tests_test_opencl_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
-tests_test_opencl_oom_LDADD = libmpr.la -ldl
-TESTS += tests/test-opencl-oom
 endif

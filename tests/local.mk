@@ -23,6 +23,22 @@ tests_test_oom_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_oom_LDADD = libmpr.la -lm
 TESTS += tests/test-oom
+noinst_HEADERS += tests/render-check.h
+check_PROGRAMS += tests/test-backends
+tests_test_backends_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_backends_LDADD = libmpr.la -lm
+TESTS += tests/test-backends
+# The GPU backends' own tests are built in every configuration; each skips
+# when its backend is not compiled in or has no device.
+check_PROGRAMS += tests/test-cuda tests/test-opencl tests/test-opencl-oom
+tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_cuda_LDADD = libmpr.la -lm
+tests_test_opencl_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_opencl_LDADD = libmpr.la -lm
+tests_test_opencl_oom_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_opencl_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
+tests_test_opencl_oom_LDADD = libmpr.la -ldl
+TESTS += tests/test-cuda tests/test-opencl tests/test-opencl-oom
 check_PROGRAMS += tests/test-api
 tests_test_api_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_api_LDADD = libmpr.la -lm

@@ -1,6 +1,6 @@
 /*
- * randexpr.h - random expressions for property tests (all ops, bounded
- * depth, constants including 0, +-tiny, +-huge, Inf and NaN).
+ * randexpr.h - random expressions for property tests (every op of the
+ * opcode table, bounded depth, constants including 0, +-tiny, +-huge, Inf and NaN).
  */
 #ifndef MPR_RANDEXPR_H
 #define MPR_RANDEXPR_H
@@ -17,11 +17,22 @@ static inline uint64_t rx_next(rx_rng *r) {
 }
 static inline double rx_unit(rx_rng *r) { return (rx_next(r) >> 11) * (1.0 / 9007199254740992.0); }
 
-static const int rx_unary[] = {MPR_OP_NEG, MPR_OP_ABS, MPR_OP_SQUARE, MPR_OP_SQRT, MPR_OP_SIN,
-                               MPR_OP_COS, MPR_OP_TAN, MPR_OP_ASIN, MPR_OP_ACOS, MPR_OP_ATAN,
-                               MPR_OP_EXP, MPR_OP_LOG};
-static const int rx_binary[] = {MPR_OP_ADD, MPR_OP_SUB, MPR_OP_MUL, MPR_OP_DIV, MPR_OP_MIN,
-                                MPR_OP_MAX, MPR_OP_ATAN2, MPR_OP_POW, MPR_OP_MOD};
+/* The ops trees can hold, by arity, from the opcode table (mpr_op_arity
+ * and the generic constructors), in opcode order: a new op takes part in
+ * every random test without an edit. */
+static int rx_ops[2][MPR_OP__MAX], rx_nops[2];
+
+static inline void rx_init_ops(void) {
+    if (rx_nops[0]) return;
+    for (int op = 0; op < MPR_OP__MAX; op++) {
+        int ar = mpr_op_arity(op);
+        if (ar < 1) continue;
+        mpr_tree *t = ar == 1 ? mpr_tree_unary(op, mpr_tree_x()) : mpr_tree_binary(op, mpr_tree_x(), mpr_tree_y());
+        if (!t) continue;                /* kind TAPE (copy) */
+        mpr_tree_unref(t);
+        rx_ops[ar - 1][rx_nops[ar - 1]++] = op;
+    }
+}
 
 static inline float rx_const(rx_rng *r, int wild) {
     switch (rx_next(r) % (wild ? 10 : 6)) {
@@ -38,6 +49,7 @@ static inline float rx_const(rx_rng *r, int wild) {
 /* A random tree of depth <= depth. `smooth` restricts to ops that keep
  * values finite on [-1,1]^3 most of the time (for derivative tests). */
 static inline mpr_tree *rx_tree(rx_rng *r, int depth, int wild) {
+    rx_init_ops();
     uint64_t k = rx_next(r) % 10;
     if (depth <= 0 || k == 0) {
         switch (rx_next(r) % 4) {
@@ -48,10 +60,10 @@ static inline mpr_tree *rx_tree(rx_rng *r, int depth, int wild) {
         }
     }
     if (k < 4) {
-        int op = rx_unary[rx_next(r) % (sizeof rx_unary / sizeof *rx_unary)];
+        int op = rx_ops[0][rx_next(r) % (uint64_t)rx_nops[0]];
         return mpr_tree_unary(op, rx_tree(r, depth - 1, wild));
     }
-    int op = rx_binary[rx_next(r) % (sizeof rx_binary / sizeof *rx_binary)];
+    int op = rx_ops[1][rx_next(r) % (uint64_t)rx_nops[1]];
     if (k < 7) op = (rx_next(r) & 1) ? MPR_OP_MIN : MPR_OP_MAX;   /* plenty of choices */
     return mpr_tree_binary(op, rx_tree(r, depth - 1, wild), rx_tree(r, depth - 1, wild));
 }

@@ -10,15 +10,9 @@
  *     against the exact answer are printed (where f32 breaks);
  *  2. features of size 1e-6 inside unit bounds and in views zoomed onto
  *     them (at 0, where floats are dense, and at 0.5, where they are not);
- *  3. domain edges: division by ranges containing 0, sqrt / log of negative
- *     ranges, asin / acos beyond +-1, exp overflow (Inf - Inf), pow with
- *     negative bases, atan2 at the origin and on its cut, mod by 0, tan
- *     poles, huge sin arguments, NaN and Inf constants: renders return
- *     MPR_OK, masks hold only 0 / 255, depths lie in [0, depth], normals
- *     decode to unit vectors (0 0 0 where empty), shaded pixels are at
- *     least the ambient level where filled and 0 where empty, and
- *     hierarchical images equal brute force (except at samples within
- *     rounding of the surface);
+ *  3. the NaN conventions at two domain edges, by hand (every domain edge,
+ *     hierarchical against brute force in every mode and on every backend,
+ *     is the "domain edges" group of tests/test-backends.c);
  *  4. image sizes 1x1 (2D, 3D), 16384^2 (2D, empty / full / a circle) and
  *     2048^3 (3D, empty / full) where memory allows;
  *  5. a tree of ~1e5 clauses (a grid of 14400 circles), a chain 1e5 deep,
@@ -63,10 +57,17 @@ static mpr_tree *sphere(float cx, float cy, float cz, float r) {
     return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(dist2(cx, cy), mpr_tree_square(mpr_tree_sub(Z(), k(cz))))), k(r));
 }
 
-/* World coordinate of sample idx on an axis (mpr.h "Views"), in double. */
+/* Coordinate a of the sample with index idx on axis a, in double
+ * (mpr_view_sample_d). The views here have no matrix, so an axis's
+ * coordinate depends on its own index only; n (the view's size on that
+ * axis) is documentation. */
 static double world(const mpr_view *v, int a, uint32_t idx, uint32_t n) {
-    double step = (v->upper[a] - v->lower[a]) / (double)n;
-    return v->lower[a] + ((double)idx + 0.5) * step;
+    uint32_t ijk[3] = {0, 0, 0};
+    double p[3] = {NAN, NAN, NAN};
+    (void)n;
+    ijk[a] = idx;
+    mpr_view_sample_d(v, v->depth ? 3 : 2, ijk[0], ijk[1], ijk[2], p);
+    return p[a];
 }
 
 static mpr_status render2d(const mpr_tape *t, const mpr_view *v, mpr_precision p, int brute, mpr_image *m) {
@@ -303,118 +304,13 @@ static void tiny_features(void) {
 
 /* ---- 3. domain edges ------------------------------------------------- */
 
-typedef struct { const char *name; mpr_tree *(*make)(void); } shape;
-
-static mpr_tree *s_div(void) { return mpr_tree_sub(mpr_tree_div(X(), mpr_tree_add(Y(), mpr_tree_mul(k(0.5f), Z()))), k(0.5f)); }
-static mpr_tree *s_zero_div(void) { return mpr_tree_sub(mpr_tree_div(X(), X()), k(0.5f)); }
-static mpr_tree *s_pole(void) { return mpr_tree_sub(mpr_tree_div(k(1), mpr_tree_add(dist2(0, 0), mpr_tree_square(Z()))), k(4)); }
-static mpr_tree *s_sqrt(void) { return mpr_tree_add(mpr_tree_sqrt(mpr_tree_add(X(), mpr_tree_mul(k(0.5f), Z()))), mpr_tree_sub(Y(), k(0.5f))); }
-static mpr_tree *s_log(void) { return mpr_tree_add(mpr_tree_log(X()), mpr_tree_add(Y(), mpr_tree_mul(k(0.2f), Z()))); }
-static mpr_tree *s_asin(void) { return mpr_tree_sub(mpr_tree_asin(mpr_tree_mul(k(2), X())), mpr_tree_add(Y(), mpr_tree_mul(k(0.2f), Z()))); }
-static mpr_tree *s_acos(void) { return mpr_tree_sub(mpr_tree_acos(mpr_tree_mul(k(2), X())), mpr_tree_add(k(1.5f), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_exp_nan(void) {   /* Inf - Inf where both overflow */
-    return mpr_tree_sub(mpr_tree_exp(mpr_tree_mul(k(100), X())), mpr_tree_exp(mpr_tree_mul(k(100), mpr_tree_add(Y(), mpr_tree_mul(k(0.1f), Z())))));
-}
-static mpr_tree *s_exp_inf(void) { return mpr_tree_sub(k(1), mpr_tree_exp(mpr_tree_mul(k(100), mpr_tree_add(X(), Z())))); }
-static mpr_tree *s_pow_frac(void) { return mpr_tree_sub(mpr_tree_pow(X(), mpr_tree_add(Y(), k(1))), mpr_tree_add(k(0.5f), mpr_tree_mul(k(0.3f), Z()))); }
-static mpr_tree *s_pow_int(void) { return mpr_tree_sub(mpr_tree_pow(X(), k(3)), mpr_tree_add(Y(), mpr_tree_mul(k(0.5f), Z()))); }
-static mpr_tree *s_pow_neg(void) { return mpr_tree_sub(mpr_tree_pow(X(), k(-1)), mpr_tree_mul(k(4), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_atan2(void) { return mpr_tree_sub(mpr_tree_atan2(Y(), X()), mpr_tree_add(k(1), mpr_tree_mul(k(2), Z()))); }
-static mpr_tree *s_mod(void) { return mpr_tree_sub(mpr_tree_mod(X(), mpr_tree_add(Y(), mpr_tree_mul(k(0.1f), Z()))), k(0.2f)); }
+/* The NaN conventions, checked by hand. (Every domain edge, hierarchical
+ * against brute force in every mode and on every backend, is a group of
+ * tests/test-backends.c.) */
 static mpr_tree *s_mod0(void) { return mpr_tree_mod(X(), k(0)); }
-static mpr_tree *s_mod_many(void) { return mpr_tree_add(mpr_tree_sub(mpr_tree_mod(mpr_tree_mul(k(10), X()), k(1)), k(0.5f)), mpr_tree_mul(k(0.3f), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_tan(void) { return mpr_tree_sub(mpr_tree_tan(mpr_tree_mul(k(10), X())), mpr_tree_mul(k(3), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_sin_huge(void) { return mpr_tree_sub(mpr_tree_sin(mpr_tree_mul(k(1e6f), X())), mpr_tree_add(Y(), Z())); }
-static mpr_tree *s_nan(void) { return mpr_tree_add(X(), k(NAN)); }
 static mpr_tree *s_min_nan(void) { return mpr_tree_min(k(NAN), mpr_tree_add(X(), mpr_tree_mul(k(0.3f), Z()))); }
-static mpr_tree *s_inf(void) { return mpr_tree_add(mpr_tree_mul(mpr_tree_add(X(), k(0.25f)), k(INFINITY)), Z()); }
-
-static const shape shapes[] = {
-    {"x / (y + z/2) - 1/2", s_div}, {"x / x - 1/2", s_zero_div}, {"1 / |p|^2 - 4", s_pole},
-    {"sqrt(x + z/2) + y - 1/2", s_sqrt}, {"log x + y + z/5", s_log}, {"asin 2x - y - z/5", s_asin},
-    {"acos 2x - 3/2 - y - z", s_acos}, {"exp 100x - exp 100(y + z/10)", s_exp_nan}, {"1 - exp 100(x + z)", s_exp_inf},
-    {"pow(x, y + 1) - 1/2 - 0.3z", s_pow_frac}, {"pow(x, 3) - y - z/2", s_pow_int}, {"pow(x, -1) - 4(y + z)", s_pow_neg},
-    {"atan2(y, x) - 1 - 2z", s_atan2}, {"mod(x, y + z/10) - 0.2", s_mod}, {"mod(x, 0)", s_mod0},
-    {"mod(10x, 1) - 1/2 + 0.3(y + z)", s_mod_many}, {"tan 10x - 3(y + z)", s_tan}, {"sin 1e6 x - y - z", s_sin_huge},
-    {"x + NaN", s_nan}, {"min(NaN, x + 0.3z)", s_min_nan}, {"(x + 1/4) inf + z", s_inf}};
 
 static void domain_edges(void) {
-    const uint32_t N2 = 65, N3 = 33;
-    for (size_t si = 0; si < sizeof shapes / sizeof *shapes; si++) {
-        mpr_tape *t = compile(shapes[si].make());
-        if (!t) { ok(0, "%s compiles", shapes[si].name); continue; }
-        int all_ok = 1;
-        long bad2 = 0, diff2 = 0, bad3 = 0, diff3 = 0, filled2 = 0, filled3 = 0;
-        for (int m = 0; m < NMODES; m++) {
-            /* 2D, with the centre sample at the origin */
-            mpr_view v;
-            mpr_view_init(&v, N2, N2, 0);
-            mpr_image h, b;
-            mpr_status s1 = render2d(t, &v, modes[m].p, 0, &h), s2 = render2d(t, &v, modes[m].p, 1, &b);
-            if (s1 != MPR_OK || s2 != MPR_OK) {
-                all_ok = 0;
-                diag("%s, %s 2D: %s / %s: %s", shapes[si].name, modes[m].name, mpr_status_name(s1),
-                     mpr_status_name(s2), mpr_backend_errmsg(cpu));
-            }
-            for (uint32_t r = 0; r < N2; r++)
-                for (uint32_t i = 0; i < N2; i++) {
-                    uint8_t a = px8(&h, i, r), c = px8(&b, i, r);
-                    if ((a != 0 && a != 255) || (c != 0 && c != 255)) bad2++;
-                    if (m == 0) filled2 += a == 255;
-                    if (a != c) {
-                        float f = mpr_tape_eval(t, (float)world(&v, 0, i, N2), (float)world(&v, 1, N2 - 1 - r, N2), 0);
-                        if (!(fabsf(f) <= 1e-5f)) {
-                            if (diff2++ < 3) diag("%s, %s: pixel (%u, %u) hierarchical %u, brute %u, f = %g",
-                                                  shapes[si].name, modes[m].name, i, r, a, c, f);
-                        }
-                    }
-                }
-            mpr_image_release(&h);
-            mpr_image_release(&b);
-            /* 3D, identity and perspective */
-            for (int persp = 0; persp < 2; persp++) {
-                mpr_view_init(&v, N3, N3, N3);
-                if (persp) mpr_view_perspective(&v, 0.3);
-                img3 H, B;
-                s1 = render3d(t, &v, modes[m].p, 0, &H);
-                s2 = render3d(t, &v, modes[m].p, 1, &B);
-                if (s1 != MPR_OK || s2 != MPR_OK) {
-                    all_ok = 0;
-                    diag("%s, %s 3D: %s / %s", shapes[si].name, modes[m].name, mpr_status_name(s1), mpr_status_name(s2));
-                }
-                long fh, fb;
-                bad3 += check_3d_defined(&v, &H, &fh) + check_3d_defined(&v, &B, &fb);
-                if (m == 0 && !persp) filled3 = fh;
-                for (uint32_t r = 0; r < N3; r++)
-                    for (uint32_t i = 0; i < N3; i++) {
-                        uint16_t a = px16(&H.d, i, r), c = px16(&B.d, i, r);
-                        if (a == c) continue;
-                        /* legitimate only if a voxel between is within rounding of 0
-                         * (evaluated at the float sample; f64 differs there too) */
-                        uint16_t lo = a < c ? a : c, hi = a < c ? c : a;
-                        int near = 0;
-                        for (uint32_t kk = lo ? lo - 1u : 0u; kk < hi && !near; kk++) {
-                            double s[3] = {world(&v, 0, i, N3), world(&v, 1, N3 - 1 - r, N3), world(&v, 2, kk, N3)}, q[4];
-                            for (int rr = 0; rr < 4; rr++)
-                                q[rr] = v.matrix[rr][0] * s[0] + v.matrix[rr][1] * s[1] + v.matrix[rr][2] * s[2] + v.matrix[rr][3];
-                            float f = mpr_tape_eval(t, (float)(q[0] / q[3]), (float)(q[1] / q[3]), (float)(q[2] / q[3]));
-                            near = fabsf(f) <= 1e-5f;
-                        }
-                        if (!near && diff3++ < 3)
-                            diag("%s, %s 3D%s: pixel (%u, %u) depth %u vs brute %u", shapes[si].name, modes[m].name,
-                                 persp ? " perspective" : "", i, r, a, c);
-                    }
-                release3(&H);
-                release3(&B);
-            }
-        }
-        ok(all_ok && bad2 == 0 && bad3 == 0 && diff2 == 0 && diff3 == 0,
-           "%s: every mode renders (2D %u^2 %.0f%% filled, 3D %u^3 %.0f%%), images defined (%ld + %ld bad pixels), "
-           "hierarchical = brute force (%ld + %ld differ)", shapes[si].name, N2, 100.0 * filled2 / (N2 * N2), N3,
-           100.0 * filled3 / (N3 * N3), bad2, bad3, diff2, diff3);
-        mpr_tape_free(t);
-    }
-    /* Hand-checked consequences of the NaN conventions. */
     mpr_tape *t = compile(s_min_nan());
     mpr_view v;
     mpr_view_init(&v, 64, 64, 0);
