@@ -7,7 +7,6 @@ tests_test_formats_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_formats_LDADD = libmpr.la
 tests_test_formats_oom_SOURCES = tests/test-formats-oom.c
 tests_test_formats_oom_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
-tests_test_formats_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_formats_oom_LDADD = libmpr.la
 
 # libFuzzer targets (configure CC=clang --enable-fuzzers; or, without

@@ -1,98 +1,76 @@
 /*
- * test-formats-oom.c - out of memory in the readers and printers.
- *
- * The test replaces malloc, calloc, realloc and free (tests/alloc-hook.h)
- * to make the Nth allocation fail. For every
- * N until a call no longer reaches the Nth allocation, each reader and
- * printer must return MPR_OK or MPR_ERR_NOMEM, hand out nothing on failure,
- * and leave exactly as many blocks allocated as before the call (the tree
- * table itself is grown beforehand so that it does not count).
+ * test-formats-oom.c - out of memory in the readers and printers, through
+ * the allocator hook (tests/alloc-hook.h): for every N until a call no
+ * longer reaches the Nth allocation, each reader and printer returns MPR_OK
+ * or MPR_ERR_NOMEM, hands out nothing on failure (a reader that succeeds
+ * gives the right tree), and leaves exactly as many blocks allocated as
+ * before the call (the tree table itself is grown beforehand so that it
+ * does not count).
  */
 #include "mpr.h"
+#include "alloc-hook.h"
 #include "tap.h"
 
 #include <stdint.h>
-#include <stdlib.h>
 #include <string.h>
 
-#include "alloc-hook.h"
+/* A reader's input and the tree it must give, as text: while the expected
+ * tree is alive, parsing would find every node already made and allocate
+ * none. */
+typedef struct parse_case {
+    const char *data;
+    size_t len;
+    mpr_format fmt;
+    char *want;
+} parse_case;
 
-#if ALLOC_HOOKS
-/* Runs parse or print with allocation N failing, for N = 0, 1, ...;
- * returns the number of failure points tried, or -1 on a wrong result. */
+static mpr_status do_parse(void *ctx) {
+    parse_case *c = ctx;
+    mpr_tree *t = (mpr_tree *)(uintptr_t)1;
+    mpr_status st = mpr_tree_parse(c->data, c->len, c->fmt, 0, &t);
+    if (st != MPR_OK) return t == NULL ? st : MPR_ERR_INTERNAL;
+    char *got = NULL;
+    alloc_pause();
+    mpr_tree_print(t, MPR_FORMAT_VM, &got, NULL);
+    mpr_tree_unref(t);
+    int same = got && strcmp(got, c->want) == 0;
+    mpr_free(got);
+    alloc_resume();
+    if (!same) diag("a different tree");
+    return same ? MPR_OK : MPR_ERR_INTERNAL;
+}
+
 static long sweep_parse(const char *data, size_t len, mpr_format fmt) {
-    /* The expected tree is kept only as text: while it is alive, parsing
-     * would find every node already made and allocate none. */
+    parse_case c = {data, len, fmt, NULL};
     mpr_tree *want = NULL;
-    char *want_text = NULL, *got_text = NULL;
     if (mpr_tree_parse(data, len, fmt, 0, &want) != MPR_OK) return -1;
-    mpr_tree_print(want, MPR_FORMAT_VM, &want_text, NULL);
+    mpr_tree_print(want, MPR_FORMAT_VM, &c.want, NULL);
     mpr_tree_unref(want);
-    if (!want_text) return -1;
-    for (long n = 0;; n++) {
-        long before = alloc_live;
-        mpr_tree *t = (mpr_tree *)(uintptr_t)1;
-        alloc_seen = 0;
-        alloc_fail_at = n;
-        mpr_status st = mpr_tree_parse(data, len, fmt, 0, &t);
-        alloc_fail_at = -1;
-        int hit = alloc_seen > n;
-        if (st == MPR_OK) {
-            mpr_tree_print(t, MPR_FORMAT_VM, &got_text, NULL);
-            mpr_tree_unref(t);
-            int same = got_text && strcmp(got_text, want_text) == 0;
-            free(got_text);
-            got_text = NULL;
-            if (!same) {
-                diag("allocation %ld: a different tree", n);
-                free(want_text);
-                return -1;
-            }
-        } else if (st != MPR_ERR_NOMEM || t != NULL) {
-            diag("allocation %ld: %s (%s)", n, mpr_status_name(st), mpr_errmsg());
-            free(want_text);
-            return -1;
-        }
-        if (alloc_live != before) {
-            diag("allocation %ld: %ld blocks leaked", n, alloc_live - before);
-            free(want_text);
-            return -1;
-        }
-        if (!hit) {
-            free(want_text);
-            return n;
-        }
-    }
+    if (!c.want) return -1;
+    long n = alloc_sweep("reader", do_parse, NULL, &c);
+    mpr_free(c.want);
+    return n;
+}
+
+typedef struct print_case { const mpr_tree *t; mpr_format fmt; } print_case;
+
+static mpr_status do_print(void *ctx) {
+    print_case *c = ctx;
+    char *s = (char *)1;
+    size_t len = 7;
+    mpr_status st = mpr_tree_print(c->t, c->fmt, &s, &len);
+    if (st == MPR_OK) mpr_free(s);
+    else if (s != NULL || len != 0) return MPR_ERR_INTERNAL;
+    return st;
 }
 
 static long sweep_print(const mpr_tree *t, mpr_format fmt) {
-    for (long n = 0;; n++) {
-        long before = alloc_live;
-        char *s = (char *)1;
-        size_t len = 7;
-        alloc_seen = 0;
-        alloc_fail_at = n;
-        mpr_status st = mpr_tree_print(t, fmt, &s, &len);
-        alloc_fail_at = -1;
-        int hit = alloc_seen > n;
-        if (st == MPR_OK) {
-            free(s);
-        } else if (st != MPR_ERR_NOMEM || s != NULL || len != 0) {
-            return -1;
-        }
-        if (alloc_live != before) {
-            diag("allocation %ld: %ld blocks leaked", n, alloc_live - before);
-            return -1;
-        }
-        if (!hit) return n;
-    }
+    print_case c = {t, fmt};
+    return alloc_sweep("printer", do_print, NULL, &c);
 }
-#endif
 
 int main(void) {
-#if !ALLOC_HOOKS
-    tap_skip_all("allocation hooks need glibc without AddressSanitizer");
-#else
+    alloc_hook_install();
     tap_plan(0);
     static const char sexp[] =
         "(min (+ x y z) (* x 2 -3.5e-2) (- x) (- x y) (/ x .5)\n"
@@ -137,5 +115,4 @@ int main(void) {
     mpr_tree_unref(nan);
     mpr_tree_unref(t);
     return tap_done();
-#endif
 }

@@ -1,9 +1,11 @@
 /*
- * test-oom - out of memory in the core and the CPU backend: for every N
- * until a call no longer reaches its Nth allocation, the call with
- * allocation N failing returns MPR_OK or MPR_ERR_NOMEM (never another
- * status, never a crash), hands out nothing on failure, and leaves as many
- * blocks allocated as before.
+ * test-oom - out of memory in the core and the CPU backend, through the
+ * allocator hook (tests/alloc-hook.h): for every N until a call no longer
+ * reaches its Nth allocation, the call with allocation N failing returns
+ * MPR_OK or MPR_ERR_NOMEM (never another status, never a crash), hands out
+ * nothing on failure, and leaves as many blocks allocated as before. Calls:
+ * compile, shorten, batch evaluation, backend creation, 2D and 3D renders
+ * with 1 and 2 threads (the renderer works after each failure), PNG output.
  */
 #include "mpr.h"
 #include "alloc-hook.h"
@@ -13,7 +15,6 @@
 #include <string.h>
 #include <unistd.h>
 
-#if ALLOC_HOOKS
 static mpr_tree *shape(void) {
     mpr_tree *c = mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_square(mpr_tree_x()),
                                                           mpr_tree_add(mpr_tree_square(mpr_tree_y()),
@@ -22,29 +23,6 @@ static mpr_tree *shape(void) {
     mpr_tree *b = mpr_tree_max(mpr_tree_sub(mpr_tree_abs(mpr_tree_x()), mpr_tree_const(0.9f)),
                                mpr_tree_sub(mpr_tree_abs(mpr_tree_y()), mpr_tree_const(0.2f)));
     return mpr_tree_min(c, b);
-}
-
-typedef mpr_status (*call_fn)(void *ctx);
-
-/* Sweeps N; returns the number of failure points, or -1. */
-static long sweep(const char *what, call_fn fn, void *ctx) {
-    for (long n = 0;; n++) {
-        long before = atomic_load(&alloc_live);
-        atomic_store(&alloc_seen, 0);
-        atomic_store(&alloc_fail_at, n);
-        mpr_status st = fn(ctx);
-        atomic_store(&alloc_fail_at, -1);
-        int hit = atomic_load(&alloc_seen) > n;
-        if (st != MPR_OK && st != MPR_ERR_NOMEM) {
-            diag("%s, allocation %ld: %s (%s)", what, n, mpr_status_name(st), mpr_errmsg());
-            return -1;
-        }
-        if (atomic_load(&alloc_live) != before) {
-            diag("%s, allocation %ld: %ld blocks leaked", what, n, atomic_load(&alloc_live) - before);
-            return -1;
-        }
-        if (!hit) return n;
-    }
 }
 
 static const mpr_tree *the_tree;
@@ -125,14 +103,38 @@ static char png_path[256];
 static mpr_status do_png(void *ctx) {
     mpr_image *img = ctx;
     mpr_status st = mpr_image_write_png(img, png_path);
-    return st == MPR_ERR_IO ? MPR_ERR_NOMEM : st;   /* libpng reports its OOM as an error */
+    return st;
 }
-#endif
+
+/* After a failed render the next one is whole: the same image as before
+ * the sweep. */
+static mpr_image ref2d, ref3d;
+static int same_as_before(const mpr_image *ref, int is3d) {
+    mpr_image a;
+    mpr_view v;
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.threads = threads;
+    mpr_status st;
+    if (is3d) {
+        mpr_view_init(&v, 40, 30, 40);
+        mpr_view_perspective(&v, 0.3);
+        st = mpr_image_alloc(&a, 40, 30, MPR_PIXEL_GRAY16);
+        if (st == MPR_OK) st = mpr_render_3d(the_be, the_tape, &v, &p, &a, NULL, NULL);
+    } else {
+        mpr_view_init(&v, 150, 100, 0);
+        st = mpr_image_alloc(&a, 150, 100, MPR_PIXEL_GRAY8);
+        if (st == MPR_OK) st = mpr_render_2d(the_be, the_tape, &v, &p, &a);
+    }
+    int same = st == MPR_OK && memcmp(a.data, ref->data, ref->stride * ref->height) == 0;
+    mpr_image_release(&a);
+    return same ? 0 : -1;
+}
+static int check2d(void *ctx) { (void)ctx; return same_as_before(&ref2d, 0); }
+static int check3d(void *ctx) { (void)ctx; return same_as_before(&ref3d, 1); }
 
 int main(void) {
-#if !ALLOC_HOOKS
-    tap_skip_all("allocation hooks need glibc without AddressSanitizer");
-#else
+    alloc_hook_install();
     tap_plan(0);
     mpr_tree *t = shape();
     the_tree = t;
@@ -142,35 +144,46 @@ int main(void) {
     /* glibc allocates some state for good the first time a thread starts. */
     threads = 2;
     ok(the_tape && the_be && do_render2d(NULL) == MPR_OK && do_render3d(NULL) == MPR_OK, "setup");
+    mpr_image_alloc(&ref2d, 150, 100, MPR_PIXEL_GRAY8);
+    mpr_image_alloc(&ref3d, 40, 30, MPR_PIXEL_GRAY16);
+    {
+        mpr_view v;
+        mpr_view_init(&v, 150, 100, 0);
+        mpr_render_2d(the_be, the_tape, &v, NULL, &ref2d);
+        mpr_view_init(&v, 40, 30, 40);
+        mpr_view_perspective(&v, 0.3);
+        mpr_render_3d(the_be, the_tape, &v, NULL, &ref3d, NULL, NULL);
+    }
     long n;
-    n = sweep("compile", do_compile, NULL);
+    n = alloc_sweep("compile", do_compile, NULL, NULL);
     ok(n > 3, "mpr_tape_compile: %ld failure points, each NOMEM without leaks", n);
-    n = sweep("shorten", do_shorten, NULL);
+    n = alloc_sweep("shorten", do_shorten, NULL, NULL);
     ok(n > 3, "mpr_tape_shorten: %ld failure points", n);
-    n = sweep("batch", do_batch, NULL);
+    n = alloc_sweep("batch", do_batch, NULL, NULL);
     ok(n >= 1, "mpr_tape_eval_batch: %ld failure points", n);
-    n = sweep("backend", do_backend, NULL);
+    n = alloc_sweep("backend", do_backend, NULL, NULL);
     ok(n >= 2, "mpr_backend_new: %ld failure points", n);
     threads = 1;
-    n = sweep("render 2d", do_render2d, NULL);
+    n = alloc_sweep("render 2d", do_render2d, check2d, NULL);
     ok(n > 5, "mpr_render_2d, 1 thread: %ld failure points", n);
-    n = sweep("render 3d", do_render3d, NULL);
+    n = alloc_sweep("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 1 thread: %ld failure points", n);
     threads = 2;
-    n = sweep("render 2d", do_render2d, NULL);
+    n = alloc_sweep("render 2d", do_render2d, check2d, NULL);
     ok(n > 5, "mpr_render_2d, 2 threads: %ld failure points", n);
-    n = sweep("render 3d", do_render3d, NULL);
+    n = alloc_sweep("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 2 threads: %ld failure points", n);
     mpr_image img;
     mpr_image_alloc(&img, 64, 48, MPR_PIXEL_GRAY16);
     snprintf(png_path, sizeof png_path, "test-oom-%ld.png", (long)getpid());
-    n = sweep("png", do_png, &img);
+    n = alloc_sweep("png", do_png, NULL, &img);
     ok(n > 2, "mpr_image_write_png: %ld failure points", n);
     unlink(png_path);
     mpr_image_release(&img);
     mpr_backend_free(the_be);
     mpr_tape_free(the_tape);
     mpr_tree_unref(t);
+    mpr_image_release(&ref2d);
+    mpr_image_release(&ref3d);
     return tap_done();
-#endif
 }

@@ -42,7 +42,22 @@ MPR_API void mpr_image_release(mpr_image *img) {
     memset(img, 0, sizeof *img);
 }
 
-typedef struct { jmp_buf jb; char msg[512]; } mpr__png_err;
+typedef struct { jmp_buf jb; char msg[512]; int nomem; } mpr__png_err;
+
+/* libpng (and zlib under it) allocate through the library's allocator, so
+ * that mpr_set_allocator accounts for them and out-of-memory tests reach
+ * them; a failure is remembered to report MPR_ERR_NOMEM, not libpng's
+ * error. */
+static png_voidp mpr__png_malloc(png_structp p, png_alloc_size_t n) {
+    void *q = mpr__malloc(n);
+    if (!q) ((mpr__png_err *)png_get_mem_ptr(p))->nomem = 1;
+    return q;
+}
+
+static void mpr__png_free(png_structp p, png_voidp q) {
+    (void)p;
+    mpr__free(q);
+}
 
 static void mpr__png_error(png_structp p, png_const_charp msg) {
     mpr__png_err *e = png_get_error_ptr(p);
@@ -69,11 +84,13 @@ MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path) {
     /* volatile: these survive the longjmp back into this frame. */
     mpr__png_err err;
     err.msg[0] = 0;
+    err.nomem = 0;
     png_structp volatile png = NULL;
     png_infop volatile info = NULL;
     uint8_t *volatile row = NULL;
     mpr_status st = MPR_ERR_IO;
-    png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &err, mpr__png_error, mpr__png_warning);
+    png = png_create_write_struct_2(PNG_LIBPNG_VER_STRING, &err, mpr__png_error, mpr__png_warning, &err,
+                                    mpr__png_malloc, mpr__png_free);
     if (!png) { st = MPR_ERR_NOMEM; snprintf(err.msg, sizeof err.msg, "out of memory in libpng"); goto done; }
     info = png_create_info_struct(png);
     if (!info) { st = MPR_ERR_NOMEM; snprintf(err.msg, sizeof err.msg, "out of memory in libpng"); goto done; }
@@ -113,6 +130,7 @@ done:
         st = MPR_ERR_IO;
         snprintf(err.msg, sizeof err.msg, "write failed");
     }
+    if (st == MPR_ERR_IO && err.nomem) st = MPR_ERR_NOMEM;
     if (st != MPR_OK) return mpr__fail(st, "%s: %s", path, err.msg[0] ? err.msg : "write failed");
     return MPR_OK;
 }
