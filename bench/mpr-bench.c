@@ -6,29 +6,32 @@
  *       Writes the model as one straight-line C function
  *           void mpr_cg_eval(size_t n, const float *xs, const float *ys,
  *                            const float *zs, float *out);
- *       (one local per DAG node, the library's point semantics) to be
- *       compiled into a shared object by gcc: the "compiled brute force".
+ *       (one local per DAG node, each a call of the library's point rule
+ *       of its op, mpr__pt_<op> of libmpr/math/mpr-math.h, found through
+ *       the opcode table: any op of the table works, and the semantics are
+ *       the library's) to be compiled into a shared object by gcc with
+ *       -I SRC/libmpr: the "compiled brute force".
  *
  *   mpr-bench compiled LIB.so [-s N] [--3d] [-p P] [-t T] [-r R] [--check MODEL]
  *       Loads LIB.so, evaluates every pixel (2D) or marches every column
  *       from the viewer down to its first filled voxel (3D) with T threads,
  *       R times; prints min / median / max ms. --check compares the image
- *       with the library's render of MODEL.
+ *       with the library's render of MODEL. Sample points come from
+ *       mpr_view_sample, tabulated before the timed runs.
  *
  *   mpr-bench tiles MODEL [-s N] [-o PREFIX]
- *       2D: redoes the renderer's hierarchy with mpr_tape_shorten over each
- *       tile box and reports tape lengths per level (mean, sd, min, max),
- *       tile counts, and normalized amortized work per pixel; writes
- *       PREFIX-l1.txt, PREFIX-l2.txt (one tape length per ambiguous tile),
- *       PREFIX-tape.dat and PREFIX-work.dat (matrices, one value per 8x8
- *       tile, row 0 at the top).
+ *       2D: renders MODEL on the CPU backend (one thread) with a per-tile
+ *       trace (mpr_render_params.trace) and reports tape lengths per level
+ *       (mean, sd, min, max), tile counts, and normalized amortized work
+ *       per pixel; writes PREFIX-l1.txt, PREFIX-l2.txt (one tape length per
+ *       ambiguous tile of each level), PREFIX-tape.dat and PREFIX-work.dat
+ *       (matrices, one value per last-level tile, row 0 at the top).
  *
  *   mpr-bench tiles3d MODEL [-s N] [-p P] [-o PREFIX]
- *       3D: redoes the renderer's hierarchy (64^3 -> 16^3 -> 4^3 -> voxels,
- *       nearest first, heightmap culling) with mpr_tape_shorten and
- *       mpr_tape_eval_batch; prints the counters of mpr-render --stats and
- *       writes PREFIX-work.dat, normalized amortized work per pixel (at most
- *       512 x 512, averaged over blocks; row 0 at the top).
+ *       3D: the same from a traced 3D render (depth only): the counters of
+ *       mpr-render --stats and PREFIX-work.dat, normalized amortized work
+ *       per pixel (at most 512 x 512, averaged over blocks; row 0 at the
+ *       top).
  *
  *   mpr-bench union -k K [--3d] [-s N] [-p P] [-t T] [-r R] [--brute] [-o FILE.vm]
  *       Builds the union (a balanced min tree) of K random circles (2D) or
@@ -156,45 +159,48 @@ static void make_view(const opts *o, mpr_view *v) {
     if (o->persp != 0.0) mpr_view_perspective(v, o->persp);
 }
 
-/* ---- sample coordinates: the rule of libmpr's mpr-sample.h ---------- */
+/* ---- sample coordinates ---------------------------------------------- */
 
-typedef struct sampler {
-    double m[4][4];
-    double lo[3], step[3], z2d;
-    int identity;
-} sampler;
+/* The model points of a view's samples, from libmpr's one sample rule
+ * (mpr_view_sample), tabulated so that the timed loops of `compiled` only
+ * look them up: x by (k, i), y by (k, j), z by k. That holds for the views
+ * this tool makes (make_view: no matrix, or the perspective M[3][2]), and
+ * is checked at every 97th sample. */
+typedef struct coords {
+    uint32_t w, h, d;
+    float *x, *y, *z;         /* d (1 in 2D) rows of w, of h; d values */
+} coords;
 
-static void sampler_init(sampler *s, const mpr_view *v) {
-    uint32_t n[3] = {v->width, v->height, v->depth ? v->depth : 1};
-    s->identity = 1;
-    for (int r = 0; r < 4; r++)
-        for (int c = 0; c < 4; c++) {
-            s->m[r][c] = v->matrix[r][c];
-            if (v->matrix[r][c] != (r == c ? 1.0 : 0.0)) s->identity = 0;
+static void coords_init(coords *c, const mpr_view *v, int is3d) {
+    int dims = is3d ? 3 : 2;
+    c->w = v->width; c->h = v->height; c->d = is3d ? v->depth : 1;
+    c->x = malloc((size_t)c->d * c->w * sizeof *c->x);
+    c->y = malloc((size_t)c->d * c->h * sizeof *c->y);
+    c->z = malloc((size_t)c->d * sizeof *c->z);
+    if (!c->x || !c->y || !c->z) die("%s", "out of memory");
+    float p[3];
+    for (uint32_t k = 0; k < c->d; k++) {
+        for (uint32_t i = 0; i < c->w; i++) {
+            if (mpr_view_sample(v, dims, i, 0, k, p) != MPR_OK) die("%s", mpr_errmsg());
+            c->x[(size_t)k * c->w + i] = p[0];
         }
-    for (int a = 0; a < 3; a++) {
-        s->lo[a] = v->lower[a];
-        s->step[a] = (v->upper[a] - v->lower[a]) / (double)n[a];
+        for (uint32_t j = 0; j < c->h; j++) {
+            mpr_view_sample(v, dims, 0, j, k, p);
+            c->y[(size_t)k * c->h + j] = p[1];
+        }
+        c->z[k] = p[2];
     }
-    s->z2d = 0.5 * (v->lower[2] + v->upper[2]);
+    uint64_t n = (uint64_t)c->w * c->h * c->d;
+    for (uint64_t s = 0; s < n; s += 97) {
+        uint32_t i = (uint32_t)(s % c->w), j = (uint32_t)(s / c->w % c->h), k = (uint32_t)(s / c->w / c->h);
+        mpr_view_sample(v, dims, i, j, k, p);
+        if (p[0] != c->x[(size_t)k * c->w + i] || p[1] != c->y[(size_t)k * c->h + j] || p[2] != c->z[k])
+            die("%s", "the view's sample coordinates are not separable by axis");
+    }
 }
 
-/* World coordinate of sample index idx on axis a (double, unfused). */
-static double sampler_world(const sampler *s, int a, double idx) {
-    double t = (idx + 0.5) * s->step[a];
-    return s->lo[a] + t;
-}
-
-static void sampler_point(const sampler *s, double sx, double sy, double sz, float *p) {
-    if (s->identity) { p[0] = (float)sx; p[1] = (float)sy; p[2] = (float)sz; return; }
-    double q[4];
-    for (int r = 0; r < 4; r++) {
-        double a = s->m[r][0] * sx, b = s->m[r][1] * sy, c = s->m[r][2] * sz;
-        q[r] = ((a + b) + c) + s->m[r][3];
-    }
-    p[0] = (float)(q[0] / q[3]);
-    p[1] = (float)(q[1] / q[3]);
-    p[2] = (float)(q[2] / q[3]);
+static void coords_release(coords *c) {
+    free(c->x); free(c->y); free(c->z);
 }
 
 /* ---- DAG walk (shared by cgen) ------------------------------------- */
@@ -253,6 +259,15 @@ static void emit_operand(FILE *f, node_map *m, const mpr_tree *t) {
     }
 }
 
+/* The stem of each op's rules (mpr__pt_<stem> in libmpr/math/mpr-math.h),
+ * from the opcode table; NULL for leaves and for ops trees cannot hold. */
+#define RULE_STEM(NAME, name, num, arity, kind, sx, vm) [num] = RULE_STEM_##kind(name),
+#define RULE_STEM_LEAF(name) NULL
+#define RULE_STEM_PURE(name) #name
+#define RULE_STEM_CHOICE(name) #name
+#define RULE_STEM_TAPE(name) NULL
+static const char *const rule_stem[MPR_OP__MAX] = {MPR_OPCODES(RULE_STEM)};
+
 static int cmd_cgen(opts *o) {
     if (o->nargs != 2) die("%s", "usage: cgen MODEL OUT.c");
     mpr_tree *root = load_model(o->args[0]);
@@ -265,17 +280,20 @@ static int cmd_cgen(opts *o) {
     unsigned char *st = malloc(cap);
     if (!stk || !st) die("%s", "out of memory");
     uint32_t next = 0;
+    /* Each node calls libmpr's own point rule (compile with -I SRC/libmpr),
+     * so the compiled code has the library's semantics bit for bit and any
+     * op of the table works. With MPR_CG_SIMD_LIBM the double functions
+     * the float rules call get glibc's vector variants (libmvec). */
     fprintf(f, "/* generated by mpr-bench cgen from %s: straight-line C, one local per DAG node,\n"
-               "   libmpr's point semantics (fmin/fmax ignore NaN). */\n"
-               "#include <math.h>\n#include <stddef.h>\n"
-               "#define MPR_CG_MIN(a, b) (((a) < (b) || (b) != (b)) ? (a) : (b))\n"
-               "#define MPR_CG_MAX(a, b) (((a) > (b) || (b) != (b)) ? (a) : (b))\n"
+               "   each calling libmpr's point rule of its op (libmpr/math/mpr-math.h). */\n"
+               "#include <stddef.h>\n"
+               "#include \"math/mpr-math.h\"\n"
                "#ifdef MPR_CG_SIMD_LIBM   /* vector libm (glibc libmvec, link -lmvec) */\n"
-               "#define D(f) extern float f(float) __attribute__((simd(\"notinbranch\"), const));\n"
-               "D(sinf) D(cosf) D(tanf) D(asinf) D(acosf) D(atanf) D(expf) D(logf)\n"
+               "#define D(f) extern double f(double) __attribute__((simd(\"notinbranch\"), const));\n"
+               "D(sin) D(cos) D(tan) D(asin) D(acos) D(atan) D(exp) D(log)\n"
                "#undef D\n"
-               "extern float atan2f(float, float) __attribute__((simd(\"notinbranch\"), const));\n"
-               "extern float powf(float, float) __attribute__((simd(\"notinbranch\"), const));\n"
+               "extern double atan2(double, double) __attribute__((simd(\"notinbranch\"), const));\n"
+               "extern double pow(double, double) __attribute__((simd(\"notinbranch\"), const));\n"
                "#endif\n"
                "void mpr_cg_eval(size_t n, const float *restrict xs, const float *restrict ys,\n"
                "                 const float *restrict zs, float *restrict out);\n"
@@ -302,50 +320,14 @@ static int cmd_cgen(opts *o) {
             continue;
         }
         sp--;
+        if (op < 0 || op >= MPR_OP__MAX || !rule_stem[op])
+            die("cgen: opcode %s has no point rule to call", mpr_op_name(op) ? mpr_op_name(op) : "?");
         uint32_t id = ++next;
         *map_slot(&m, t, 1) = id;
-        const mpr_tree *a = mpr_tree_lhs(t), *b = ar == 2 ? mpr_tree_rhs(t) : NULL;
-        fprintf(f, "        const float v%u = ", id);
-        const char *fn = NULL, *inf = NULL;
-        switch (op) {
-        case MPR_OP_NEG: inf = "-"; break;
-        case MPR_OP_ABS: fn = "fabsf"; break;
-        case MPR_OP_SQRT: fn = "sqrtf"; break;
-        case MPR_OP_SIN: fn = "sinf"; break;
-        case MPR_OP_COS: fn = "cosf"; break;
-        case MPR_OP_TAN: fn = "tanf"; break;
-        case MPR_OP_ASIN: fn = "asinf"; break;
-        case MPR_OP_ACOS: fn = "acosf"; break;
-        case MPR_OP_ATAN: fn = "atanf"; break;
-        case MPR_OP_EXP: fn = "expf"; break;
-        case MPR_OP_LOG: fn = "logf"; break;
-        case MPR_OP_ADD: inf = " + "; break;
-        case MPR_OP_SUB: inf = " - "; break;
-        case MPR_OP_MUL: inf = " * "; break;
-        case MPR_OP_DIV: inf = " / "; break;
-        case MPR_OP_MIN: fn = "MPR_CG_MIN"; break;
-        case MPR_OP_MAX: fn = "MPR_CG_MAX"; break;
-        case MPR_OP_ATAN2: fn = "atan2f"; break;
-        case MPR_OP_POW: fn = "powf"; break;
-        case MPR_OP_SQUARE: case MPR_OP_MOD: break;
-        default: die("cgen: opcode %s not handled", mpr_op_name(op) ? mpr_op_name(op) : "?");
-        }
-        if (op == MPR_OP_SQUARE) {
-            emit_operand(f, &m, a); fputs(" * ", f); emit_operand(f, &m, a);
-        } else if (op == MPR_OP_MOD) {
-            emit_operand(f, &m, a); fputs(" - ", f); emit_operand(f, &m, b);
-            fputs(" * floorf(", f); emit_operand(f, &m, a); fputs(" / ", f);
-            emit_operand(f, &m, b); fputs(")", f);
-        } else if (inf && !b) {
-            fputs(inf, f); emit_operand(f, &m, a);
-        } else if (inf) {
-            emit_operand(f, &m, a); fputs(inf, f); emit_operand(f, &m, b);
-        } else {
-            fprintf(f, "%s(", fn); emit_operand(f, &m, a);
-            if (b) { fputs(", ", f); emit_operand(f, &m, b); }
-            fputs(")", f);
-        }
-        fputs(";\n", f);
+        fprintf(f, "        const float v%u = mpr__pt_%s(", id, rule_stem[op]);
+        emit_operand(f, &m, mpr_tree_lhs(t));
+        if (ar == 2) { fputs(", ", f); emit_operand(f, &m, mpr_tree_rhs(t)); }
+        fputs(");\n", f);
     }
     fputs("        out[i] = ", f);
     emit_operand(f, &m, root);
@@ -363,7 +345,7 @@ typedef void (*cg_fn)(size_t, const float *, const float *, const float *, float
 
 typedef struct cjob {
     cg_fn fn;
-    sampler s;
+    coords c;
     uint32_t w, h, d;
     int is3d;
     atomic_uint next;
@@ -384,18 +366,14 @@ static void *cjob_main(void *arg) {
     float *zs = malloc(sizeof(float) * (w > CG_G * CG_K ? w : CG_G * CG_K));
     float *out = malloc(sizeof(float) * (w > CG_G * CG_K ? w : CG_G * CG_K));
     if (!xs || !ys || !zs || !out) die("%s", "out of memory");
+    const coords *c = &j->c;
     unsigned long long pts = 0;
     for (;;) {
         uint32_t row = atomic_fetch_add(&j->next, 1);
         if (row >= j->h) break;
         uint32_t jj = j->h - 1 - row;            /* index counted from the bottom */
-        double sy = sampler_world(&j->s, 1, jj);
         if (!j->is3d) {
-            for (uint32_t i = 0; i < w; i++) {
-                float p[3];
-                sampler_point(&j->s, sampler_world(&j->s, 0, i), sy, j->s.z2d, p);
-                xs[i] = p[0]; ys[i] = p[1]; zs[i] = p[2];
-            }
+            for (uint32_t i = 0; i < w; i++) { xs[i] = c->x[i]; ys[i] = c->y[jj]; zs[i] = c->z[0]; }
             j->fn(w, xs, ys, zs, out);
             pts += w;
             uint8_t *m = j->mask + (size_t)row * w;
@@ -410,11 +388,11 @@ static void *cjob_main(void *arg) {
             for (uint32_t ktop = j->d; ktop > 0 && na > 0;) {
                 uint32_t kn = ktop < CG_K ? ktop : CG_K, n = 0;
                 for (uint32_t kk = 0; kk < kn; kk++) {
-                    double sz = sampler_world(&j->s, 2, ktop - 1 - kk);
+                    uint32_t k = ktop - 1 - kk;
                     for (uint32_t q = 0; q < na; q++, n++) {
-                        float p[3];
-                        sampler_point(&j->s, sampler_world(&j->s, 0, act[q]), sy, sz, p);
-                        xs[n] = p[0]; ys[n] = p[1]; zs[n] = p[2];
+                        xs[n] = c->x[(size_t)k * w + act[q]];
+                        ys[n] = c->y[(size_t)k * j->h + jj];
+                        zs[n] = c->z[k];
                     }
                 }
                 j->fn(n, xs, ys, zs, out);
@@ -461,7 +439,7 @@ static int cmd_compiled(opts *o) {
     const unsigned long *ncl = dlsym(lib, "mpr_cg_clauses");
     mpr_view v;
     make_view(o, &v);
-    sampler_init(&j.s, &v);
+    coords_init(&j.c, &v, o->is3d);
     j.w = j.h = o->size;
     j.d = o->is3d ? o->size : 0;
     j.is3d = o->is3d;
@@ -513,11 +491,12 @@ static int cmd_compiled(opts *o) {
         mpr_tape_free(tape);
     }
     free(ms); free(j.depth); free(j.mask);
+    coords_release(&j.c);
     dlclose(lib);
     return 0;
 }
 
-/* ---- per-tile tape lengths and work (2D) ----------------------------- */
+/* ---- the renderer's hierarchy, from its trace (params.trace) ------------- */
 
 typedef struct acc { double sum, sum2; size_t n, min, max; } acc;
 
@@ -534,309 +513,208 @@ static void acc_print(const char *what, const acc *a) {
            var > 0 ? sqrt(var) : 0.0, a->min, a->max);
 }
 
-/* The box of samples [i0, i1] x [j0, j1] (inclusive; j from the bottom)
- * under the identity: the floats of the end samples. */
-static void tile_box(const sampler *s, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
-                     mpr_interval *bx, mpr_interval *by, mpr_interval *bz) {
-    float x0 = (float)sampler_world(s, 0, i0), x1 = (float)sampler_world(s, 0, i1);
-    float y0 = (float)sampler_world(s, 1, j0), y1 = (float)sampler_world(s, 1, j1);
-    bx->lower = x0 < x1 ? x0 : x1; bx->upper = x0 < x1 ? x1 : x0;
-    by->lower = y0 < y1 ? y0 : y1; by->upper = y0 < y1 ? y1 : y0;
-    bz->lower = bz->upper = (float)s->z2d;
+/* What the trace of one render adds up to. The render runs on one thread,
+ * so the callback needs no lock and the per-tile files come out in the
+ * renderer's order. Work is counted in clauses: a tile's interval pass
+ * costs its tape over the tile's pixels; an ambiguous tile of the last
+ * level costs its shortened tape once per sample. */
+typedef struct tile_log {
+    uint32_t w, h, cell;         /* view; edge of a map cell in pixels */
+    uint32_t cw, ch;             /* map cells per row and per column */
+    unsigned last;               /* the last level */
+    uint64_t cnt[MPR_STATS_LEVELS][5];      /* by mpr_tile_result */
+    double tape_sum[MPR_STATS_LEVELS];
+    double interval, point;
+    uint64_t points;
+    acc amb[MPR_STATS_LEVELS];   /* shortened tapes of ambiguous tiles */
+    FILE *files[MPR_STATS_LEVELS];
+    double *work;                /* per cell and pixel (cells of `cell` px), row 0 at the bottom */
+    double *tape;                /* per cell: the tape its samples ran, 0 if decided by intervals */
+    size_t filled;               /* pixels filled (2D) or with a depth (3D) */
+} tile_log;
+
+static void on_tile(const mpr_trace_tile *t, void *user) {
+    tile_log *L = user;
+    if (t->level >= MPR_STATS_LEVELS || t->result < MPR_TILE_FILLED || t->result > MPR_TILE_CULLED) return;
+    L->cnt[t->level][t->result]++;
+    if (t->result == MPR_TILE_CULLED) return;
+    L->tape_sum[t->level] += t->tape_in;
+    L->interval += t->tape_in;
+    double px = (double)(t->i1 - t->i0) * (t->j1 - t->j0), depth = (double)(t->k1 - t->k0);
+    int leaf = t->result == MPR_TILE_AMBIGUOUS && t->level == L->last;
+    if (leaf) {
+        L->points += (uint64_t)(px * depth);
+        L->point += px * depth * t->tape_out;
+    }
+    if (t->result == MPR_TILE_AMBIGUOUS) {
+        acc_add(&L->amb[t->level], t->tape_out);
+        if (L->files[t->level]) fprintf(L->files[t->level], "%u\n", t->tape_out);
+    }
+    /* Tiles cover whole cells (cells are last-level tiles or pixels). */
+    for (uint32_t cj = t->j0 / L->cell; cj * L->cell < t->j1; cj++)
+        for (uint32_t ci = t->i0 / L->cell; ci * L->cell < t->i1; ci++) {
+            size_t q = (size_t)cj * L->cw + ci;
+            L->work[q] += t->tape_in / px + (leaf ? depth * t->tape_out : 0.0);
+            if (leaf && L->tape) L->tape[q] = t->tape_out;
+        }
+}
+
+/* Renders the model on the CPU backend with a trace; fills *L (cells of
+ * the last level's tile edge in 2D, of one pixel in 3D) and *st. */
+static void trace_render(const opts *o, const mpr_tape *tape, tile_log *L, mpr_stats *st,
+                         const char *prefix) {
+    mpr_backend *be = NULL;
+    if (mpr_backend_new("cpu", 0, &be) != MPR_OK) die("%s", mpr_errmsg());
+    mpr_view v;
+    make_view(o, &v);
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.threads = 1;
+    p.stats = st;
+    /* A first render without a trace tells the hierarchy's levels. */
+    mpr_image img;
+    if (mpr_image_alloc(&img, v.width, v.height, o->is3d ? MPR_PIXEL_GRAY16 : MPR_PIXEL_GRAY8) != MPR_OK)
+        die("%s", "out of memory");
+    mpr_view probe = v;
+    probe.width = probe.height = 1;
+    if (o->is3d) probe.depth = 1;
+    mpr_image one;
+    if (mpr_image_alloc(&one, 1, 1, img.format) != MPR_OK) die("%s", "out of memory");
+    mpr_status s = o->is3d ? mpr_render_3d(be, tape, &probe, &p, &one, NULL, NULL)
+                           : mpr_render_2d(be, tape, &probe, &p, &one);
+    mpr_image_release(&one);
+    if (s != MPR_OK) die("render: %s", mpr_backend_errmsg(be));
+    L->w = v.width; L->h = v.height;
+    L->last = st->levels - 1;
+    L->cell = o->is3d ? 1 : st->tile_size[L->last];
+    L->cw = (L->w + L->cell - 1) / L->cell;
+    L->ch = (L->h + L->cell - 1) / L->cell;
+    L->work = calloc((size_t)L->cw * L->ch, sizeof *L->work);
+    L->tape = o->is3d ? NULL : calloc((size_t)L->cw * L->ch, sizeof *L->tape);
+    if (!L->work || (!o->is3d && !L->tape)) die("%s", "out of memory");
+    if (prefix && !o->is3d)
+        for (unsigned l = 0; l < 2; l++) {
+            char path[4096];
+            snprintf(path, sizeof path, "%s-l%u.txt", prefix, l + 1);
+            if (!(L->files[l] = fopen(path, "w"))) die("cannot write %s", path);
+        }
+    p.trace = on_tile;
+    p.trace_user = L;
+    s = o->is3d ? mpr_render_3d(be, tape, &v, &p, &img, NULL, NULL) : mpr_render_2d(be, tape, &v, &p, &img);
+    if (s != MPR_OK) die("render: %s", mpr_backend_errmsg(be));
+    for (unsigned l = 0; l < MPR_STATS_LEVELS; l++)
+        if (L->files[l] && fclose(L->files[l]) != 0) die("%s", "error writing a tape list");
+    /* Filled fraction (3D: pixels with a depth). */
+    size_t filled = 0;
+    for (uint32_t r = 0; r < img.height; r++) {
+        const uint8_t *row = (const uint8_t *)img.data + r * img.stride;
+        for (uint32_t i = 0; i < img.width; i++)
+            filled += o->is3d ? ((const uint16_t *)row)[i] != 0 : row[i] != 0;
+    }
+    L->filled = filled;
+    mpr_image_release(&img);
+    mpr_backend_free(be);
+}
+
+/* Writes a map of cells, row 0 at the top, each value scaled by `scale`,
+ * averaged over blocks so that at most 512 columns remain. */
+static void write_map(const char *path, const double *m, uint32_t cw, uint32_t ch, double scale) {
+    FILE *f = fopen(path, "w");
+    if (!f) die("cannot write %s", path);
+    uint32_t blk = (cw + 511) / 512, nb = (cw + blk - 1) / blk, nr = (ch + blk - 1) / blk;
+    for (uint32_t r = 0; r < nr; r++) {
+        for (uint32_t c = 0; c < nb; c++) {
+            double sum = 0.0;
+            unsigned n = 0;
+            for (uint32_t dy = 0; dy < blk; dy++)
+                for (uint32_t dx = 0; dx < blk; dx++) {
+                    uint32_t row = r * blk + dy, col = c * blk + dx;
+                    if (row >= ch || col >= cw) continue;
+                    sum += m[(size_t)(ch - 1 - row) * cw + col];
+                    n++;
+                }
+            fprintf(f, c ? " %.6g" : "%.6g", n ? sum / n * scale : 0.0);
+        }
+        fputc('\n', f);
+    }
+    if (fclose(f) != 0) die("error writing %s", path);
+}
+
+static mpr_tape *load_tape(const char *path) {
+    mpr_tree *t = load_model(path);
+    mpr_tape *tape = compile_tree(t);
+    mpr_tree_unref(t);
+    return tape;
 }
 
 static int cmd_tiles(opts *o) {
     if (o->nargs != 1) die("%s", "usage: tiles MODEL [-s N] [-o PREFIX]");
-    mpr_tree *t = load_model(o->args[0]);
-    mpr_tape *root = compile_tree(t);
-    mpr_tree_unref(t);
+    mpr_tape *root = load_tape(o->args[0]);
     o->is3d = 0;
-    mpr_view v;
-    make_view(o, &v);
-    if (o->persp != 0.0) die("%s", "tiles: 2D views have no perspective");
-    sampler s;
-    sampler_init(&s, &v);
-    uint32_t n = o->size, nt8 = (n + 7) / 8;
-    double L0 = (double)mpr_tape_clause_count(root);
-    /* Per 8x8 tile: the tape its pixels run (0 = decided by intervals) and
-     * the amortized work of its pixels, normalized by L0. */
-    double *tape8 = calloc((size_t)nt8 * nt8, sizeof *tape8);
-    double *work8 = calloc((size_t)nt8 * nt8, sizeof *work8);
-    if (!tape8 || !work8) die("%s", "out of memory");
-    FILE *f1 = NULL, *f2 = NULL;
-    char path[4096];
-    if (o->out) {
-        snprintf(path, sizeof path, "%s-l1.txt", o->out);
-        f1 = fopen(path, "w");
-        snprintf(path, sizeof path, "%s-l2.txt", o->out);
-        f2 = fopen(path, "w");
-        if (!f1 || !f2) die("cannot write %s", path);
-    }
-    acc a1 = {0}, a2 = {0};
-    size_t cnt[2][3] = {{0}};   /* level x {filled, empty, ambiguous} */
-    double work_total = 0.0, interval_clauses = 0.0, point_clauses = 0.0;
-    for (uint32_t j0 = 0; j0 < n; j0 += 64)
-        for (uint32_t i0 = 0; i0 < n; i0 += 64) {
-            uint32_t i1 = i0 + 64 < n ? i0 + 64 : n, j1 = j0 + 64 < n ? j0 + 64 : n;
-            mpr_interval bx, by, bz, iv;
-            tile_box(&s, i0, i1 - 1, j0, j1 - 1, &bx, &by, &bz);
-            mpr_tape *t1 = NULL;
-            if (mpr_tape_shorten(root, bx, by, bz, &iv, &t1) != MPR_OK) die("%s", mpr_errmsg());
-            double npx0 = (double)(i1 - i0) * (j1 - j0);
-            interval_clauses += L0;
-            int c0 = iv.upper < 0.0f ? 0 : (iv.lower >= 0.0f ? 1 : 2);
-            cnt[0][c0]++;
-            size_t len1 = mpr_tape_clause_count(t1);
-            if (c0 == 2) { acc_add(&a1, len1); if (f1) fprintf(f1, "%zu\n", len1); }
-            for (uint32_t sj = j0; sj < j1; sj += 8)
-                for (uint32_t si = i0; si < i1; si += 8) {
-                    uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
-                    double npx = (double)(si1 - si) * (sj1 - sj);
-                    double wk = L0 / npx0, tp = 0.0;
-                    if (c0 == 2) {
-                        tile_box(&s, si, si1 - 1, sj, sj1 - 1, &bx, &by, &bz);
-                        mpr_tape *t2 = NULL;
-                        if (mpr_tape_shorten(t1, bx, by, bz, &iv, &t2) != MPR_OK)
-                            die("%s", mpr_errmsg());
-                        interval_clauses += (double)len1;
-                        wk += (double)len1 / npx;
-                        int c1 = iv.upper < 0.0f ? 0 : (iv.lower >= 0.0f ? 1 : 2);
-                        cnt[1][c1]++;
-                        if (c1 == 2) {
-                            size_t len2 = mpr_tape_clause_count(t2);
-                            acc_add(&a2, len2);
-                            if (f2) fprintf(f2, "%zu\n", len2);
-                            wk += (double)len2;
-                            tp = (double)len2;
-                            point_clauses += (double)len2 * npx;
-                        }
-                        mpr_tape_free(t2);
-                    }
-                    size_t cell = (size_t)(nt8 - 1 - sj / 8) * nt8 + si / 8;   /* row 0 top */
-                    tape8[cell] = tp;
-                    work8[cell] = wk / L0;
-                    work_total += wk * npx;
-                }
-            mpr_tape_free(t1);
-        }
+    tile_log L;
+    memset(&L, 0, sizeof L);
+    mpr_stats st;
+    trace_render(o, root, &L, &st, o->out);
+    uint32_t n = o->size;
+    double L0 = (double)mpr_tape_clause_count(root), npx = (double)n * n;
     printf("tiles %s 2d %u^2: %.0f clauses in the full tape\n", o->args[0], n, L0);
-    printf("  level 0 (64^2): %zu filled, %zu empty, %zu ambiguous\n", cnt[0][0], cnt[0][1],
-           cnt[0][2]);
-    printf("  level 1 (8^2): %zu filled, %zu empty, %zu ambiguous\n", cnt[1][0], cnt[1][1],
-           cnt[1][2]);
-    acc_print("tapes of ambiguous 64^2 tiles (run on their 8^2 tiles)", &a1);
-    acc_print("tapes of ambiguous 8^2 tiles (run per pixel)", &a2);
-    printf("  normalized amortized work per pixel: %.5f (interval %.5f + per-pixel %.5f)\n",
-           work_total / ((double)n * n * L0), interval_clauses / ((double)n * n * L0),
-           point_clauses / ((double)n * n * L0));
-    if (o->out) {
-        fclose(f1); fclose(f2);
-        const char *names[2] = {"tape", "work"};
-        double *mats[2] = {tape8, work8};
-        for (int q = 0; q < 2; q++) {
-            snprintf(path, sizeof path, "%s-%s.dat", o->out, names[q]);
-            FILE *f = fopen(path, "w");
-            if (!f) die("cannot write %s", path);
-            for (uint32_t r = 0; r < nt8; r++) {
-                for (uint32_t c = 0; c < nt8; c++)
-                    fprintf(f, c ? " %.6g" : "%.6g", mats[q][(size_t)r * nt8 + c]);
-                fputc('\n', f);
-            }
-            fclose(f);
-        }
+    for (unsigned l = 0; l <= L.last; l++)
+        printf("  level %u (%u^2): %llu filled, %llu empty, %llu ambiguous\n", l, st.tile_size[l],
+               (unsigned long long)L.cnt[l][MPR_TILE_FILLED], (unsigned long long)L.cnt[l][MPR_TILE_EMPTY],
+               (unsigned long long)L.cnt[l][MPR_TILE_AMBIGUOUS]);
+    for (unsigned l = 0; l <= L.last; l++) {
+        char what[128];
+        if (l < L.last)
+            snprintf(what, sizeof what, "tapes of ambiguous %u^2 tiles (run on their %u^2 tiles)", st.tile_size[l],
+                     st.tile_size[l + 1]);
+        else
+            snprintf(what, sizeof what, "tapes of ambiguous %u^2 tiles (run per pixel)", st.tile_size[l]);
+        acc_print(what, &L.amb[l]);
     }
-    free(tape8); free(work8);
+    printf("  normalized amortized work per pixel: %.5f (interval %.5f + per-pixel %.5f)\n",
+           (L.interval + L.point) / (npx * L0), L.interval / (npx * L0), L.point / (npx * L0));
+    if (o->out) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s-tape.dat", o->out);
+        write_map(path, L.tape, L.cw, L.ch, 1.0);
+        snprintf(path, sizeof path, "%s-work.dat", o->out);
+        write_map(path, L.work, L.cw, L.ch, 1.0 / L0);
+    }
+    free(L.work); free(L.tape);
     mpr_tape_free(root);
     return 0;
 }
 
-/* ---- the 3D hierarchy, redone with the public API ---------------------- */
-
-static float d2f_dn(double d) { float f = (float)d; return (double)f > d ? nextafterf(f, -INFINITY) : f; }
-static float d2f_up(double d) { float f = (float)d; return (double)f < d ? nextafterf(f, INFINITY) : f; }
-
-/* The renderer's box of samples [i0, i1] x [j0, j1] x [k0, k1] (inclusive;
- * j from the bottom, k from the far side): the end samples' floats under
- * the identity, else the hull of the projected corners widened by a
- * relative 1e-9 and rounded outward (full when w may be <= 0). */
-static void box3(const sampler *s, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
-                 uint32_t k0, uint32_t k1, mpr_interval *b) {
-    double s0[3] = {sampler_world(s, 0, i0), sampler_world(s, 1, j0), sampler_world(s, 2, k0)};
-    double s1[3] = {sampler_world(s, 0, i1), sampler_world(s, 1, j1), sampler_world(s, 2, k1)};
-    if (s->identity) {
-        for (int a = 0; a < 3; a++) {
-            float u = (float)s0[a], v = (float)s1[a];
-            b[a].lower = u < v ? u : v;
-            b[a].upper = u < v ? v : u;
-        }
-        return;
-    }
-    double lo[3] = {1e308, 1e308, 1e308}, hi[3] = {-1e308, -1e308, -1e308};
-    for (int c = 0; c < 8; c++) {
-        double p[3] = {(c & 1) ? s1[0] : s0[0], (c & 2) ? s1[1] : s0[1], (c & 4) ? s1[2] : s0[2]};
-        double q[4];
-        for (int r = 0; r < 4; r++) {
-            double x = s->m[r][0] * p[0], y = s->m[r][1] * p[1], z = s->m[r][2] * p[2];
-            q[r] = ((x + y) + z) + s->m[r][3];
-        }
-        if (!(q[3] > 0.0)) {
-            for (int a = 0; a < 3; a++) { b[a].lower = -INFINITY; b[a].upper = INFINITY; }
-            return;
-        }
-        for (int a = 0; a < 3; a++) {
-            double v = q[a] / q[3];
-            lo[a] = v < lo[a] ? v : lo[a];
-            hi[a] = v > hi[a] ? v : hi[a];
-        }
-    }
-    for (int a = 0; a < 3; a++) {
-        double ml = 1e-9 * (1.0 + fabs(lo[a])), mh = 1e-9 * (1.0 + fabs(hi[a]));
-        b[a].lower = d2f_dn(lo[a] - ml);
-        b[a].upper = d2f_up(hi[a] + mh);
-    }
-}
-
-typedef struct walk3 {
-    sampler s;
-    uint32_t w, h, d;
-    uint32_t *height;          /* z index + 1, row 0 at the BOTTOM here */
-    double *work;              /* clauses per pixel, same layout */
-    double L0;
-    uint64_t tiles[3], filled[3], empty[3], amb[3], culled[3];
-    double tape_sum[3], interval, point;
-    uint64_t points;
-    float *xs, *ys, *zs, *out;
-} walk3;
-
-static const uint32_t sizes3[4] = {64, 16, 4, 1};
-
-static void walk3_tile(walk3 *W, const mpr_tape *t, int lvl, uint32_t i0, uint32_t j0, uint32_t k0) {
-    uint32_t s = sizes3[lvl];
-    uint32_t i1 = i0 + s < W->w ? i0 + s : W->w, j1 = j0 + s < W->h ? j0 + s : W->h;
-    uint32_t k1 = k0 + s < W->d ? k0 + s : W->d;
-    int culled = 1;
-    for (uint32_t j = j0; j < j1 && culled; j++)
-        for (uint32_t i = i0; i < i1; i++)
-            if (W->height[(size_t)j * W->w + i] < k1) { culled = 0; break; }
-    if (culled) { W->culled[lvl]++; return; }
-    mpr_interval b[3], iv;
-    box3(&W->s, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, b);
-    mpr_tape *sub = NULL;
-    if (mpr_tape_shorten(t, b[0], b[1], b[2], &iv, &sub) != MPR_OK) die("%s", mpr_errmsg());
-    double L = (double)mpr_tape_clause_count(t), fp = (double)(i1 - i0) * (j1 - j0);
-    W->tiles[lvl]++;
-    W->tape_sum[lvl] += L;
-    W->interval += L;
-    for (uint32_t j = j0; j < j1; j++)
-        for (uint32_t i = i0; i < i1; i++) W->work[(size_t)j * W->w + i] += L / fp;
-    if (iv.lower >= 0.0f) { W->empty[lvl]++; mpr_tape_free(sub); return; }
-    if (iv.upper < 0.0f) {
-        W->filled[lvl]++;
-        for (uint32_t j = j0; j < j1; j++)
-            for (uint32_t i = i0; i < i1; i++)
-                if (W->height[(size_t)j * W->w + i] < k1) W->height[(size_t)j * W->w + i] = k1;
-        mpr_tape_free(sub);
-        return;
-    }
-    W->amb[lvl]++;
-    if (lvl == 2) {
-        uint32_t n = 0, ni = i1 - i0, nj = j1 - j0;
-        for (uint32_t k = k0; k < k1; k++) {
-            double sz = sampler_world(&W->s, 2, k);
-            for (uint32_t j = j0; j < j1; j++)
-                for (uint32_t i = i0; i < i1; i++, n++) {
-                    float p[3];
-                    sampler_point(&W->s, sampler_world(&W->s, 0, i), sampler_world(&W->s, 1, j), sz, p);
-                    W->xs[n] = p[0]; W->ys[n] = p[1]; W->zs[n] = p[2];
-                }
-        }
-        if (mpr_tape_eval_batch(sub, n, W->xs, W->ys, W->zs, W->out) != MPR_OK) die("%s", mpr_errmsg());
-        double Ls = (double)mpr_tape_clause_count(sub);
-        W->points += n;
-        W->point += (double)n * Ls;
-        for (uint32_t j = j0; j < j1; j++)
-            for (uint32_t i = i0; i < i1; i++) {
-                size_t p = (size_t)j * W->w + i;
-                W->work[p] += (double)(k1 - k0) * Ls;
-                for (uint32_t k = k1; k-- > k0;) {
-                    if (W->height[p] > k) break;
-                    if (W->out[((k - k0) * nj + (j - j0)) * ni + (i - i0)] < 0.0f) { W->height[p] = k + 1; break; }
-                }
-            }
-        mpr_tape_free(sub);
-        return;
-    }
-    uint32_t ss = sizes3[lvl + 1], nk = (k1 - k0 + ss - 1) / ss;
-    for (uint32_t kk = nk; kk-- > 0;)
-        for (uint32_t sj = j0; sj < j1; sj += ss)
-            for (uint32_t si = i0; si < i1; si += ss)
-                walk3_tile(W, sub, lvl + 1, si, sj, k0 + kk * ss);
-    mpr_tape_free(sub);
-}
-
 static int cmd_tiles3d(opts *o) {
     if (o->nargs != 1) die("%s", "usage: tiles3d MODEL [-s N] [-p P] [-o PREFIX]");
-    mpr_tree *t = load_model(o->args[0]);
-    mpr_tape *root = compile_tree(t);
-    mpr_tree_unref(t);
+    mpr_tape *root = load_tape(o->args[0]);
     o->is3d = 1;
-    mpr_view v;
-    make_view(o, &v);
-    walk3 W;
-    memset(&W, 0, sizeof W);
-    sampler_init(&W.s, &v);
-    W.w = W.h = W.d = o->size;
-    size_t npix = (size_t)W.w * W.h;
-    W.height = calloc(npix, sizeof *W.height);
-    W.work = calloc(npix, sizeof *W.work);
-    W.xs = malloc(64 * sizeof(float)); W.ys = malloc(64 * sizeof(float));
-    W.zs = malloc(64 * sizeof(float)); W.out = malloc(64 * sizeof(float));
-    if (!W.height || !W.work || !W.xs || !W.ys || !W.zs || !W.out) die("%s", "out of memory");
-    W.L0 = (double)mpr_tape_clause_count(root);
-    uint32_t tx = (W.w + 63) / 64, ty = (W.h + 63) / 64, tz = (W.d + 63) / 64;
-    for (uint32_t c = 0; c < tx * ty; c++)
-        for (uint32_t kt = tz; kt-- > 0;)
-            walk3_tile(&W, root, 0, (c % tx) * 64, (c / tx) * 64, kt * 64);
+    tile_log L;
+    memset(&L, 0, sizeof L);
+    mpr_stats st;
+    trace_render(o, root, &L, &st, NULL);
+    double L0 = (double)mpr_tape_clause_count(root), npx = (double)L.w * L.h;
     printf("tiles3d %s 3d %u^3%s: %.0f clauses in the full tape\n", o->args[0], o->size,
-           o->persp != 0.0 ? " (perspective)" : "", W.L0);
-    for (int l = 0; l < 3; l++)
-        printf("  level %d (%u^3): %llu tiles: %llu filled, %llu empty, %llu ambiguous, %llu culled; "
-               "mean tape %.1f\n", l, sizes3[l], (unsigned long long)W.tiles[l],
-               (unsigned long long)W.filled[l], (unsigned long long)W.empty[l],
-               (unsigned long long)W.amb[l], (unsigned long long)W.culled[l],
-               W.tiles[l] ? W.tape_sum[l] / (double)W.tiles[l] : 0.0);
-    printf("  per-voxel evaluations: %llu (mean tape %.1f)\n", (unsigned long long)W.points,
-           W.points ? W.point / (double)W.points : 0.0);
-    size_t filled = 0;
-    for (size_t p = 0; p < npix; p++) filled += W.height[p] != 0;
+           o->persp != 0.0 ? " (perspective)" : "", L0);
+    for (unsigned l = 0; l <= L.last; l++) {
+        uint64_t tiles = L.cnt[l][MPR_TILE_FILLED] + L.cnt[l][MPR_TILE_EMPTY] + L.cnt[l][MPR_TILE_AMBIGUOUS];
+        printf("  level %u (%u^3): %llu tiles: %llu filled, %llu empty, %llu ambiguous, %llu culled; "
+               "mean tape %.1f\n", l, st.tile_size[l], (unsigned long long)tiles,
+               (unsigned long long)L.cnt[l][MPR_TILE_FILLED], (unsigned long long)L.cnt[l][MPR_TILE_EMPTY],
+               (unsigned long long)L.cnt[l][MPR_TILE_AMBIGUOUS], (unsigned long long)L.cnt[l][MPR_TILE_CULLED],
+               tiles ? L.tape_sum[l] / (double)tiles : 0.0);
+    }
+    printf("  per-voxel evaluations: %llu (mean tape %.1f)\n", (unsigned long long)L.points,
+           L.points ? L.point / (double)L.points : 0.0);
     printf("  normalized amortized work per pixel: %.5f (interval %.5f + per-voxel %.5f); %.2f %% filled\n",
-           (W.interval + W.point) / ((double)npix * W.L0), W.interval / ((double)npix * W.L0),
-           W.point / ((double)npix * W.L0), 100.0 * (double)filled / (double)npix);
+           (L.interval + L.point) / (npx * L0), L.interval / (npx * L0), L.point / (npx * L0),
+           100.0 * (double)L.filled / npx);
     if (o->out) {
         char path[4096];
         snprintf(path, sizeof path, "%s-work.dat", o->out);
-        FILE *f = fopen(path, "w");
-        if (!f) die("cannot write %s", path);
-        /* At most 512 columns: average blocks of pixels. */
-        uint32_t blk = (W.w + 511) / 512, nb = (W.w + blk - 1) / blk;
-        for (uint32_t r = 0; r < nb; r++) {
-            for (uint32_t c = 0; c < nb; c++) {
-                double sum = 0.0;
-                unsigned n = 0;
-                for (uint32_t dy = 0; dy < blk; dy++)
-                    for (uint32_t dx = 0; dx < blk; dx++) {
-                        uint32_t row = r * blk + dy, col = c * blk + dx;
-                        if (row >= W.h || col >= W.w) continue;
-                        sum += W.work[(size_t)(W.h - 1 - row) * W.w + col];
-                        n++;
-                    }
-                fprintf(f, c ? " %.6g" : "%.6g", n ? sum / n / W.L0 : 0.0);
-            }
-            fputc('\n', f);
-        }
-        fclose(f);
+        write_map(path, L.work, L.cw, L.ch, 1.0 / L0);
     }
-    free(W.height); free(W.work); free(W.xs); free(W.ys); free(W.zs); free(W.out);
+    free(L.work);
     mpr_tape_free(root);
     return 0;
 }
