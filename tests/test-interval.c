@@ -1,8 +1,9 @@
 /*
  * test-interval - interval rules: hand-checked results per op, and
- * soundness: for random boxes (including degenerate, huge, tiny, infinite
- * and straddling domain edges), every point sampled inside, evaluated in
- * double, lies in the float interval, and a point that is NaN only occurs
+ * soundness of every op of the opcode table: for random boxes (including
+ * degenerate, huge, tiny, infinite and straddling domain edges), every
+ * point sampled inside, evaluated in double (mpr_tape_eval_d), lies in the
+ * float interval, and a point that is NaN only occurs
  * when the interval is the full (unknown) one.
  */
 #include "mpr.h"
@@ -55,42 +56,21 @@ static double sample_in(mpr_interval iv) {
     return (float)v >= iv.lower && (float)v <= iv.upper ? (double)(float)v : lo;
 }
 
-/* The op in double (real-valued reference for float inputs). */
-static double ref_op(int op, double a, double b) {
-    switch (op) {
-    case MPR_OP_NEG: return -a;
-    case MPR_OP_ABS: return fabs(a);
-    case MPR_OP_SQUARE: return a * a;
-    case MPR_OP_SQRT: return sqrt(a);
-    case MPR_OP_SIN: return sin(a);
-    case MPR_OP_COS: return cos(a);
-    case MPR_OP_TAN: return tan(a);
-    case MPR_OP_ASIN: return asin(a);
-    case MPR_OP_ACOS: return acos(a);
-    case MPR_OP_ATAN: return atan(a);
-    case MPR_OP_EXP: return exp(a);
-    case MPR_OP_LOG: return log(a);
-    case MPR_OP_ADD: return a + b;
-    case MPR_OP_SUB: return a - b;
-    case MPR_OP_MUL: return a * b;
-    case MPR_OP_DIV: return a / b;
-    case MPR_OP_MIN: return (a < b || b != b) ? a : b;
-    case MPR_OP_MAX: return (a > b || b != b) ? a : b;
-    case MPR_OP_ATAN2: return atan2(a, b);
-    case MPR_OP_POW: return pow(a, b);
-    case MPR_OP_MOD: {
-        double r = fmod(a, b);
-        if (r != 0.0 && ((r < 0.0) != (b < 0.0))) r += b;
-        return r;
-    }
-    default: return NAN;
+/* The ops trees can hold, from the opcode table (so a new op is checked
+ * with no edit here): every op of arity 1 or 2 whose constructor accepts
+ * it. Their reference values are the double rules at the float inputs
+ * (mpr_tape_eval_d: C's double functions, min/max ignoring NaN). */
+static int ops[MPR_OP__MAX], nops;
+
+static void find_ops(void) {
+    for (int op = 0; op < MPR_OP__MAX; op++) {
+        int ar = mpr_op_arity(op);
+        if (ar < 1) continue;
+        mpr_tree *t = ar == 1 ? mpr_tree_unary(op, mpr_tree_x()) : mpr_tree_binary(op, mpr_tree_x(), mpr_tree_y());
+        if (t) ops[nops++] = op;
+        mpr_tree_unref(t);
     }
 }
-
-static const int ops[] = {
-    MPR_OP_NEG, MPR_OP_ABS, MPR_OP_SQUARE, MPR_OP_SQRT, MPR_OP_SIN, MPR_OP_COS, MPR_OP_TAN,
-    MPR_OP_ASIN, MPR_OP_ACOS, MPR_OP_ATAN, MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ADD, MPR_OP_SUB,
-    MPR_OP_MUL, MPR_OP_DIV, MPR_OP_MIN, MPR_OP_MAX, MPR_OP_ATAN2, MPR_OP_POW, MPR_OP_MOD};
 
 /* A tape computing op(x, y). */
 static mpr_tape *op_tape(int op) {
@@ -222,10 +202,10 @@ static void hand_checked(void) {
 
 static void soundness(long checks_wanted) {
     long checks = 0, bad = 0, nan_bad = 0;
-    for (size_t oi = 0; oi < sizeof ops / sizeof *ops; oi++) {
+    for (int oi = 0; oi < nops; oi++) {
         int op = ops[oi];
         mpr_tape *t = op_tape(op);
-        long per_op = checks_wanted / (long)(sizeof ops / sizeof *ops);
+        long per_op = checks_wanted / nops;
         long c0 = checks, bad0 = bad + nan_bad;
         while (checks - c0 < per_op) {
             mpr_interval x = pick_box(), y = pick_box(), z = {0, 0};
@@ -240,7 +220,7 @@ static void soundness(long checks_wanted) {
             mpr_interval r = mpr_tape_eval_interval(t, x, y, z);
             for (int s = 0; s < 8; s++) {
                 double a = sample_in(x), b = sample_in(y);
-                double v = ref_op(op, (float)a, (float)b);
+                double v = mpr_tape_eval_d(t, (float)a, (float)b, 0.0);
                 checks++;
                 if (v != v) {
                     if (!is_full(r) && nan_bad++ < 5)
@@ -263,6 +243,7 @@ static void soundness(long checks_wanted) {
 
 int main(void) {
     tap_plan(0);
+    find_ops();
     hand_checked();
     soundness(1100000);
     return tap_done();

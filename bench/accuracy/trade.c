@@ -22,7 +22,8 @@
  * the model's tree is flattened through the public tree API and every
  * sample is evaluated in double (IEEE double with C's functions, min/max
  * ignoring NaN, float constants widened exactly), at the sample position
- * computed in double and never rounded to float (mpr.h's view formula).
+ * computed in double and never rounded to float (mpr_view_sample_d). An
+ * op the reference does not know stops the program.
  * 3D columns are scanned from the front, 64 voxels at a time, up to the
  * first filled voxel. The library's own f64 brute force (params.brute) is
  * also compared with the reference ("f64-brute"; 0 expected), for views of
@@ -187,24 +188,15 @@ static const double *fl_eval(const flat *f, double *slots, int n, const double *
         case MPR_OP_ATAN2: for (k = 0; k < n; k++) o[k] = atan2(A[k], B[k]); break;
         case MPR_OP_POW: for (k = 0; k < n; k++) o[k] = pow(A[k], B[k]); break;
         case MPR_OP_MOD: for (k = 0; k < n; k++) o[k] = dmod(A[k], B[k]); break;
-        default: for (k = 0; k < n; k++) o[k] = NAN; break;
+        default:
+            /* An op of the table this independent reference does not
+             * know: no reference, rather than a wrong one. */
+            fprintf(stderr, "trade: no double reference for opcode %d (%s): add it to fl_eval\n", f->op[i],
+                    mpr_op_name(f->op[i]) ? mpr_op_name(f->op[i]) : "?");
+            exit(1);
         }
     }
     return slots + (size_t)(f->n - 1) * LANES;
-}
-
-/* ---- sample positions in double (mpr.h "Views") -------------------- */
-
-static double world(const mpr_view *v, int axis, uint32_t idx, uint32_t n) {
-    double step = (v->upper[axis] - v->lower[axis]) / (double)n;
-    return v->lower[axis] + ((double)idx + 0.5) * step;
-}
-
-static void model_point(const mpr_view *v, double sx, double sy, double sz, double p[3]) {
-    double q[4];
-    for (int r = 0; r < 4; r++)
-        q[r] = v->matrix[r][0] * sx + v->matrix[r][1] * sy + v->matrix[r][2] * sz + v->matrix[r][3];
-    for (int a = 0; a < 3; a++) p[a] = q[a] / q[3];
 }
 
 /* ---- the reference, threaded over image rows ----------------------- */
@@ -230,14 +222,14 @@ static void *ref_worker(void *arg) {
         pthread_mutex_unlock(&j->lock);
         if (row >= (int)v->height) break;
         uint32_t jy = v->height - 1 - (uint32_t)row;
-        double sy = world(v, 1, jy, v->height);
+        /* Sample points in double, never rounded to float: the library's
+         * rule (mpr_view_sample_d). */
         if (j->dim == 2) {
-            double sz = 0.5 * (v->lower[2] + v->upper[2]);
             for (uint32_t i0 = 0; i0 < v->width; i0 += LANES) {
                 int n = (int)(v->width - i0 < LANES ? v->width - i0 : LANES);
                 for (int k = 0; k < n; k++) {
                     double p[3];
-                    model_point(v, world(v, 0, i0 + k, v->width), sy, sz, p);
+                    mpr_view_sample_d(v, 2, i0 + (uint32_t)k, jy, 0, p);
                     xs[k] = p[0]; ys[k] = p[1]; zs[k] = p[2];
                 }
                 const double *r = fl_eval(j->f, slots, n, xs, ys, zs);
@@ -245,13 +237,12 @@ static void *ref_worker(void *arg) {
             }
         } else {
             for (uint32_t i = 0; i < v->width; i++) {
-                double sx = world(v, 0, i, v->width);
                 uint16_t depth = 0;
                 for (int k1 = (int)v->depth - 1; k1 >= 0 && !depth; k1 -= LANES) {
                     int n = k1 + 1 < LANES ? k1 + 1 : LANES;
                     for (int k = 0; k < n; k++) {
                         double p[3];
-                        model_point(v, sx, sy, world(v, 2, (uint32_t)(k1 - k), v->depth), p);
+                        mpr_view_sample_d(v, 3, i, jy, (uint32_t)(k1 - k), p);
                         xs[k] = p[0]; ys[k] = p[1]; zs[k] = p[2];
                     }
                     const double *r = fl_eval(j->f, slots, n, xs, ys, zs);
