@@ -179,31 +179,28 @@ MPR_API mpr_tree *mpr_tree_z(void);
 /* Any float, including +-Inf; NaN is accepted too (it propagates). */
 MPR_API mpr_tree *mpr_tree_const(float value);
 
-MPR_API mpr_tree *mpr_tree_neg(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_abs(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_square(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_sqrt(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_sin(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_cos(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_tan(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_asin(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_acos(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_atan(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_exp(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_log(mpr_tree *a);
-
-MPR_API mpr_tree *mpr_tree_add(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_sub(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_mul(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_div(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_min(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_max(mpr_tree *a, mpr_tree *b);
-/* atan2(a, b): the angle of the point (b, a), like C's atan2(y, x). */
-MPR_API mpr_tree *mpr_tree_atan2(mpr_tree *a, mpr_tree *b);
-/* pow(a, b) as C's powf. */
-MPR_API mpr_tree *mpr_tree_pow(mpr_tree *a, mpr_tree *b);
-/* mod(a, b) = a - b * floor(a / b): the result has the sign of b. */
-MPR_API mpr_tree *mpr_tree_mod(mpr_tree *a, mpr_tree *b);
+/* One constructor per op of the opcode table that trees hold (kinds PURE
+ * and CHOICE), named after the op's stem in mpr-ops.def and generated from
+ * it: mpr_tree_<stem>(a) for unary ops (mpr_tree_neg, mpr_tree_sqrt, ...,
+ * mpr_tree_log), mpr_tree_<stem>(a, b) for binary ones (mpr_tree_add,
+ * mpr_tree_sub, mpr_tree_mul, mpr_tree_div, mpr_tree_min, mpr_tree_max,
+ * ...). The ops with a convention of their own:
+ *   mpr_tree_atan2(a, b)  the angle of the point (b, a), like C's atan2(y, x);
+ *   mpr_tree_pow(a, b)    as C's pow;
+ *   mpr_tree_mod(a, b)    a - b * floor(a / b): the result has the sign of b. */
+#define MPR__TREE_CTOR(NAME, name, num, arity, kind, sx, vm) MPR__TREE_CTOR_##kind##_##arity(mpr_tree_##name)
+#define MPR__TREE_CTOR_LEAF_0(fn)
+#define MPR__TREE_CTOR_TAPE_1(fn)
+#define MPR__TREE_CTOR_PURE_1(fn) MPR_API mpr_tree *fn(mpr_tree *a);
+#define MPR__TREE_CTOR_PURE_2(fn) MPR_API mpr_tree *fn(mpr_tree *a, mpr_tree *b);
+#define MPR__TREE_CTOR_CHOICE_2 MPR__TREE_CTOR_PURE_2
+MPR_OPCODES(MPR__TREE_CTOR)
+#undef MPR__TREE_CTOR
+#undef MPR__TREE_CTOR_LEAF_0
+#undef MPR__TREE_CTOR_TAPE_1
+#undef MPR__TREE_CTOR_PURE_1
+#undef MPR__TREE_CTOR_PURE_2
+#undef MPR__TREE_CTOR_CHOICE_2
 
 /* Generic constructors by opcode (CONST, VAR_* and COPY are refused with
  * NULL). Same ownership rules as above. */

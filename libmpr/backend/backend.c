@@ -214,28 +214,30 @@ static mpr_status mpr__check_samples(const char *who, const mpr_view *v, int dim
     return MPR_OK;
 }
 
-MPR_API mpr_status mpr_view_sample(const mpr_view *v, int dims, uint32_t i, uint32_t j,
-                                   uint32_t k, float p[3]) {
-    mpr_status st = mpr__check_samples("mpr_view_sample", v, dims, i, j, k);
+/* The two public sample calls: the float point into pf or the double one
+ * into pd (the other is NULL). */
+static mpr_status mpr__view_sample(const char *who, const mpr_view *v, int dims, uint32_t i,
+                                   uint32_t j, uint32_t k, float *pf, double *pd) {
+    mpr_status st = mpr__check_samples(who, v, dims, i, j, k);
     if (st) return st;
-    if (!p) return mpr__fail(MPR_ERR_INVALID, "mpr_view_sample: p is NULL");
+    if (!pf && !pd) return mpr__fail(MPR_ERR_INVALID, "%s: p is NULL", who);
     mpr__xform xf;
     mpr__xform_from_view(v, &xf);
+    double sx = mpr__world(&xf, 0, i), sy = mpr__world(&xf, 1, j);
     double sz = dims == 3 ? mpr__world(&xf, 2, k) : xf.z2d;
-    mpr__point(&xf, mpr__world(&xf, 0, i), mpr__world(&xf, 1, j), sz, p);
+    if (pf) mpr__point(&xf, sx, sy, sz, pf);
+    else mpr__point_d(&xf, sx, sy, sz, pd);
     return MPR_OK;
+}
+
+MPR_API mpr_status mpr_view_sample(const mpr_view *v, int dims, uint32_t i, uint32_t j,
+                                   uint32_t k, float p[3]) {
+    return mpr__view_sample("mpr_view_sample", v, dims, i, j, k, p, NULL);
 }
 
 MPR_API mpr_status mpr_view_sample_d(const mpr_view *v, int dims, uint32_t i, uint32_t j,
                                      uint32_t k, double p[3]) {
-    mpr_status st = mpr__check_samples("mpr_view_sample_d", v, dims, i, j, k);
-    if (st) return st;
-    if (!p) return mpr__fail(MPR_ERR_INVALID, "mpr_view_sample_d: p is NULL");
-    mpr__xform xf;
-    mpr__xform_from_view(v, &xf);
-    double sz = dims == 3 ? mpr__world(&xf, 2, k) : xf.z2d;
-    mpr__point_d(&xf, mpr__world(&xf, 0, i), mpr__world(&xf, 1, j), sz, p);
-    return MPR_OK;
+    return mpr__view_sample("mpr_view_sample_d", v, dims, i, j, k, NULL, p);
 }
 
 MPR_API mpr_status mpr_view_box(const mpr_view *v, int dims, uint32_t i0, uint32_t i1,

@@ -250,17 +250,21 @@ mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__i
                  : mpr__eval_interval_impl(t, slots, x, y, z, choices, 0);
 }
 
-mpr__dv mpr__eval_deriv(const mpr__tape *t, mpr__dv *slots, mpr__dv x, mpr__dv y, mpr__dv z) {
-    if (t->out_is_const) return mpr__dv_make(t->consts[t->out], 0.0f, 0.0f, 0.0f);
-    slots[0] = x; slots[1] = y; slots[2] = z;
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        mpr__dv a = (c->flags & MPR__ARG_A_CONST) ? mpr__dv_make(t->consts[c->a], 0, 0, 0) : slots[c->a];
-        mpr__dv b = (c->flags & MPR__ARG_B_CONST) ? mpr__dv_make(t->consts[c->b], 0, 0, 0) : slots[c->b];
-        slots[c->out] = mpr__dv_op(c->op, a, b);
+/* The derivative evaluator for dual type DV whose rules are prefixed N
+ * (float: mpr__; double: mpr__d_): constants have a zero gradient. */
+#define MPR__DEFINE_DERIV(NAME, DV, N)                                                          \
+    DV NAME(const mpr__tape *t, DV *slots, DV x, DV y, DV z) {                                   \
+        if (t->out_is_const) return N##dv_make(t->consts[t->out], 0, 0, 0);                      \
+        slots[0] = x; slots[1] = y; slots[2] = z;                                                \
+        for (uint32_t i = 0; i < t->n_clauses; i++) {                                            \
+            const mpr__clause *c = &t->clauses[i];                                               \
+            DV a = (c->flags & MPR__ARG_A_CONST) ? N##dv_make(t->consts[c->a], 0, 0, 0) : slots[c->a]; \
+            DV b = (c->flags & MPR__ARG_B_CONST) ? N##dv_make(t->consts[c->b], 0, 0, 0) : slots[c->b]; \
+            slots[c->out] = N##dv_op(c->op, a, b);                                               \
+        }                                                                                        \
+        return slots[t->out];                                                                    \
     }
-    return slots[t->out];
-}
+MPR__DEFINE_DERIV(mpr__eval_deriv, mpr__dv, mpr__)
 
 /* ---- double precision (f64 mode) ----------------------------------- */
 
@@ -291,17 +295,7 @@ mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, m
     return slots[t->out];
 }
 
-mpr__dvd mpr__eval_deriv_d(const mpr__tape *t, mpr__dvd *slots, mpr__dvd x, mpr__dvd y, mpr__dvd z) {
-    if (t->out_is_const) return mpr__d_dv_make(t->consts[t->out], 0.0, 0.0, 0.0);
-    slots[0] = x; slots[1] = y; slots[2] = z;
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        mpr__dvd a = (c->flags & MPR__ARG_A_CONST) ? mpr__d_dv_make(t->consts[c->a], 0, 0, 0) : slots[c->a];
-        mpr__dvd b = (c->flags & MPR__ARG_B_CONST) ? mpr__d_dv_make(t->consts[c->b], 0, 0, 0) : slots[c->b];
-        slots[c->out] = mpr__d_dv_op(c->op, a, b);
-    }
-    return slots[t->out];
-}
+MPR__DEFINE_DERIV(mpr__eval_deriv_d, mpr__dvd, mpr__d_)
 
 /* ---- public entry points ------------------------------------------- */
 
@@ -390,13 +384,7 @@ MPR_API mpr_status mpr_tape_shorten(const mpr_tape *tape, mpr_interval x, mpr_in
     if (iv) { iv->lower = v.lo; iv->upper = v.hi; }
     if (mpr__tape_shorten(t, choices, &s, cl, &nt->t) != 0) goto fail;
     memcpy(consts, t->consts, t->n_consts * sizeof *consts);
-    nt->magic = MPR__TAPE_MAGIC;
-    nt->version = MPR__TAPE_VERSION;
-    nt->serial = mpr__tape_new_serial();
-    nt->clause_mem = cl;
-    nt->const_mem = consts;
-    nt->t.clauses = cl;
-    nt->t.consts = consts;
+    mpr__tape_own(nt, cl, consts);
     *out = nt;
     cl = NULL; consts = NULL; nt = NULL;
     st = MPR_OK;

@@ -29,6 +29,16 @@ const mpr__tape *mpr__tape_get(const mpr_tape *t) {
     return &t->t;
 }
 
+void mpr__tape_own(mpr_tape *tp, mpr__clause *clauses, float *consts) {
+    tp->magic = MPR__TAPE_MAGIC;
+    tp->version = MPR__TAPE_VERSION;
+    tp->serial = mpr__tape_new_serial();
+    tp->clause_mem = clauses;
+    tp->const_mem = consts;
+    tp->t.clauses = clauses;
+    tp->t.consts = consts;
+}
+
 MPR_API void mpr_tape_free(mpr_tape *t) {
     if (!t || t->magic != MPR__TAPE_MAGIC) return;
     t->magic = 0;
@@ -191,16 +201,10 @@ MPR_API mpr_status mpr_tape_compile(const mpr_tree *root, mpr_tape **out) {
 
     tape = mpr__calloc(1, sizeof *tape);
     if (!tape) goto fail;
-    tape->magic = MPR__TAPE_MAGIC;
-    tape->version = MPR__TAPE_VERSION;
-    tape->serial = mpr__tape_new_serial();
-    tape->clause_mem = clauses;
-    tape->const_mem = consts;
-    tape->t.clauses = clauses;
     tape->t.n_clauses = (uint32_t)nn;
     tape->t.n_slots = next_slot;
-    tape->t.consts = consts;
     tape->t.n_consts = (uint32_t)nc;
+    mpr__tape_own(tape, clauses, consts);
     {
         uint32_t v = *mpr__pmap_get(&map, root);
         tape->t.out_is_const = MPR__KIND(v) == MPR__K_CONST;

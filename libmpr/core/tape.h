@@ -104,6 +104,11 @@ int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
 /* A fresh, process-unique tape serial (never 0). */
 uint64_t mpr__tape_new_serial(void);
 
+/* Makes *tp, whose view tp->t is filled but for its two arrays, a live
+ * public tape (magic, version, a new serial) that owns `clauses` and
+ * `consts` (freed by mpr_tape_free); tp->t points at them. */
+void mpr__tape_own(mpr_tape *tp, mpr__clause *clauses, float *consts);
+
 /* The same with the choice of clause i at choices[i * stride] (the batch
  * interval evaluator stores the choices of 64 boxes interleaved). */
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,

@@ -268,17 +268,16 @@ MPR_API mpr_tree *mpr_tree_binary(int op, mpr_tree *a, mpr_tree *b) {
     return mpr__intern(op, 0.0f, a, b);
 }
 
-#define MPR__UNARY(fn, OP) \
-    MPR_API mpr_tree *mpr_tree_##fn(mpr_tree *a) { return mpr_tree_unary(MPR_OP_##OP, a); }
-#define MPR__BINARY(fn, OP) \
-    MPR_API mpr_tree *mpr_tree_##fn(mpr_tree *a, mpr_tree *b) { return mpr_tree_binary(MPR_OP_##OP, a, b); }
-MPR__UNARY(neg, NEG) MPR__UNARY(abs, ABS) MPR__UNARY(square, SQUARE)
-MPR__UNARY(sqrt, SQRT) MPR__UNARY(sin, SIN) MPR__UNARY(cos, COS) MPR__UNARY(tan, TAN)
-MPR__UNARY(asin, ASIN) MPR__UNARY(acos, ACOS) MPR__UNARY(atan, ATAN)
-MPR__UNARY(exp, EXP) MPR__UNARY(log, LOG)
-MPR__BINARY(add, ADD) MPR__BINARY(sub, SUB) MPR__BINARY(mul, MUL) MPR__BINARY(div, DIV)
-MPR__BINARY(min, MIN) MPR__BINARY(max, MAX) MPR__BINARY(atan2, ATAN2)
-MPR__BINARY(pow, POW) MPR__BINARY(mod, MOD)
+/* The per-op constructors declared in mpr.h, from the opcode table. */
+#define MPR__DEF_CTOR(NAME, name, num, arity, kind, sx, vm) MPR__DEF_CTOR_##kind##_##arity(mpr_tree_##name, NAME)
+#define MPR__DEF_CTOR_LEAF_0(fn, NAME)
+#define MPR__DEF_CTOR_TAPE_1(fn, NAME)
+#define MPR__DEF_CTOR_PURE_1(fn, NAME) \
+    MPR_API mpr_tree *fn(mpr_tree *a) { return mpr_tree_unary(MPR_OP_##NAME, a); }
+#define MPR__DEF_CTOR_PURE_2(fn, NAME) \
+    MPR_API mpr_tree *fn(mpr_tree *a, mpr_tree *b) { return mpr_tree_binary(MPR_OP_##NAME, a, b); }
+#define MPR__DEF_CTOR_CHOICE_2 MPR__DEF_CTOR_PURE_2
+MPR_OPCODES(MPR__DEF_CTOR)
 
 MPR_API int mpr_tree_op(const mpr_tree *t) { return t ? t->op : MPR_OP_INVALID; }
 MPR_API float mpr_tree_value(const mpr_tree *t) {
