@@ -13,6 +13,7 @@
  * the growth of cudaMemGetInfo's used memory over the run.
  */
 #include "mpr.h"
+#include "prog-time.h"
 
 #include <cuda_runtime.h>
 #include <stdio.h>
@@ -20,21 +21,7 @@
 #include <string.h>
 #include <time.h>
 
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static int cmp_d(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *v, int n) {
-    qsort(v, n, sizeof *v, cmp_d);
-    return n ? (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2])) : 0;
-}
+static double median(double *v, int n) { return median_ms(v, n > 0 ? (size_t)n : 0); }
 
 static size_t used_bytes(void) {
     size_t fr = 0, tot = 0;

@@ -7,6 +7,7 @@
 # timings.
 noinst_PROGRAMS += bench/mpr-bench
 bench_mpr_bench_SOURCES = bench/mpr-bench.c
+bench_mpr_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs
 bench_mpr_bench_LDADD = libmpr.la -ldl -lm $(PTHREAD_LIBS)
 
 EXTRA_DIST += bench/run bench/plots.gp

@@ -43,6 +43,7 @@
  */
 #include "config.h"
 #include "mpr.h"
+#include "prog-time.h"
 
 #include <dlfcn.h>
 #include <errno.h>
@@ -65,17 +66,6 @@ static void die(const char *fmt, const char *arg) {
     exit(1);
 }
 
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
-}
-
-static int cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
 static long peak_rss_kib(void) {
     struct rusage ru;
     if (getrusage(RUSAGE_SELF, &ru) != 0) return -1;
@@ -83,8 +73,7 @@ static long peak_rss_kib(void) {
 }
 
 static void print_times(const char *what, double *ms, unsigned n) {
-    qsort(ms, n, sizeof *ms, cmp_double);
-    double med = n % 2 ? ms[n / 2] : 0.5 * (ms[n / 2 - 1] + ms[n / 2]);
+    double med = median_ms(ms, n);
     printf("%s: %u runs, min %.3f ms, median %.3f ms, max %.3f ms\n", what, n, ms[0], med,
            ms[n - 1]);
 }
@@ -640,21 +629,22 @@ static void write_map(const char *path, const double *m, uint32_t cw, uint32_t c
     if (fclose(f) != 0) die("error writing %s", path);
 }
 
-static mpr_tape *load_tape(const char *path) {
-    mpr_tree *t = load_model(path);
-    mpr_tape *tape = compile_tree(t);
+/* The model of `tiles` and `tiles3d`, traced: its tape (free it), *L, *st. */
+static mpr_tape *trace_model(opts *o, int is3d, tile_log *L, mpr_stats *st) {
+    if (o->nargs != 1) die("usage: %s MODEL [-s N] [-p P] [-o PREFIX]", is3d ? "tiles3d" : "tiles");
+    mpr_tree *t = load_model(o->args[0]);
+    mpr_tape *root = compile_tree(t);
     mpr_tree_unref(t);
-    return tape;
+    o->is3d = is3d;
+    memset(L, 0, sizeof *L);
+    trace_render(o, root, L, st, is3d ? NULL : o->out);
+    return root;
 }
 
 static int cmd_tiles(opts *o) {
-    if (o->nargs != 1) die("%s", "usage: tiles MODEL [-s N] [-o PREFIX]");
-    mpr_tape *root = load_tape(o->args[0]);
-    o->is3d = 0;
     tile_log L;
-    memset(&L, 0, sizeof L);
     mpr_stats st;
-    trace_render(o, root, &L, &st, o->out);
+    mpr_tape *root = trace_model(o, 0, &L, &st);
     uint32_t n = o->size;
     double L0 = (double)mpr_tape_clause_count(root), npx = (double)n * n;
     printf("tiles %s 2d %u^2: %.0f clauses in the full tape\n", o->args[0], n, L0);
@@ -686,13 +676,9 @@ static int cmd_tiles(opts *o) {
 }
 
 static int cmd_tiles3d(opts *o) {
-    if (o->nargs != 1) die("%s", "usage: tiles3d MODEL [-s N] [-p P] [-o PREFIX]");
-    mpr_tape *root = load_tape(o->args[0]);
-    o->is3d = 1;
     tile_log L;
-    memset(&L, 0, sizeof L);
     mpr_stats st;
-    trace_render(o, root, &L, &st, NULL);
+    mpr_tape *root = trace_model(o, 1, &L, &st);
     double L0 = (double)mpr_tape_clause_count(root), npx = (double)L.w * L.h;
     printf("tiles3d %s 3d %u^3%s: %.0f clauses in the full tape\n", o->args[0], o->size,
            o->persp != 0.0 ? " (perspective)" : "", L0);

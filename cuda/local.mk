@@ -32,7 +32,7 @@ cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda
 
 noinst_PROGRAMS += bench/cuda-bench
 bench_cuda_bench_SOURCES = bench/cuda-bench.c
-bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) $(CUDA_CPPFLAGS)
+bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs $(CUDA_CPPFLAGS)
 bench_cuda_bench_LDADD = libmpr.la $(CUDA_LIBS) -lm
 else
 EXTRA_DIST += bench/cuda-bench.c

@@ -3,6 +3,7 @@
  */
 #include "config.h"
 #include "mpr.h"
+#include "prog-time.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -74,17 +75,6 @@ static int parse_size(const char *s, uint32_t dims[3], int *ndims) {
     if (*s) return -1;
     *ndims = n;
     return 0;
-}
-
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
-}
-
-static int cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
 }
 
 static int ends_with(const char *s, const char *suf) {

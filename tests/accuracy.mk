@@ -32,7 +32,7 @@ tests_test_accuracy_bugs_LDADD = libmpr.la -lm
 # The speed / accuracy trade (bench/accuracy/run drives it).
 noinst_PROGRAMS += bench/accuracy/trade
 bench_accuracy_trade_SOURCES = bench/accuracy/trade.c
-bench_accuracy_trade_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr
+bench_accuracy_trade_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/programs
 bench_accuracy_trade_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
 dist_noinst_SCRIPTS += bench/accuracy/run
 

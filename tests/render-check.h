@@ -273,6 +273,43 @@ static inline void rc_check(rc_result *r, mpr_backend *cpu, mpr_backend *be, con
     rc_release(&got);
 }
 
+/* Opens backend `name` for a test: the whole test is skipped ("1..0 #
+ * SKIP") when the backend is not compiled in or has no usable device; any
+ * other failure bails out. The caller starts the plan. */
+static inline mpr_backend *rc_open(const char *name) {
+    char why[1200];
+    if (!mpr_backend_available(name)) {
+        snprintf(why, sizeof why, "the %s backend is not compiled in", name);
+        tap_skip_all(why);
+    }
+    mpr_backend *be = NULL;
+    mpr_status st = mpr_backend_new(name, -1, &be);
+    if (st == MPR_ERR_NOBACKEND || st == MPR_ERR_UNSUPPORTED) {
+        snprintf(why, sizeof why, "no usable %s device: %s", name, mpr_errmsg());
+        tap_skip_all(why);
+    }
+    if (st != MPR_OK) {
+        printf("Bail out! the %s backend: %s: %s\n", name, mpr_status_name(st), mpr_errmsg());
+        exit(1);
+    }
+    return be;
+}
+
+/* Shapes most tests use: a disc of radius r at (cx, cy) (a cylinder in
+ * 3D) and a ball of radius r at the origin (distance fields). */
+static inline mpr_tree *rc_disc(float cx, float cy, float r) {
+    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_square(mpr_tree_sub(mpr_tree_x(), mpr_tree_const(cx))),
+                                                   mpr_tree_square(mpr_tree_sub(mpr_tree_y(), mpr_tree_const(cy))))),
+                        mpr_tree_const(r));
+}
+
+static inline mpr_tree *rc_ball(float r) {
+    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(mpr_tree_square(mpr_tree_x()),
+                                                                mpr_tree_square(mpr_tree_y())),
+                                                   mpr_tree_square(mpr_tree_z()))),
+                        mpr_tree_const(r));
+}
+
 /* Compiles t (consumed); NULL on failure. */
 static inline mpr_tape *rc_compile(mpr_tree *t) {
     mpr_tape *tape = NULL;

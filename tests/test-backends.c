@@ -181,19 +181,6 @@ static mpr_tree *quad(float a, float b, float c, float d) {
                         mpr_tree_add(mpr_tree_mul(k(c), mpr_tree_x()), k(d)));
 }
 
-static mpr_tree *disc(float cx, float cy, float r) {
-    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_square(mpr_tree_sub(mpr_tree_x(), k(cx))),
-                                                   mpr_tree_square(mpr_tree_sub(mpr_tree_y(), k(cy))))),
-                        k(r));
-}
-
-static mpr_tree *ball(float r) {
-    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(mpr_tree_square(mpr_tree_x()),
-                                                                mpr_tree_square(mpr_tree_y())),
-                                                   mpr_tree_square(mpr_tree_z()))),
-                        k(r));
-}
-
 /* e - e(p) for the first of a few points p where e is finite: the zero set
  * of any op's expression passes through the view. Consumes e. */
 static mpr_tree *through_view(mpr_tree *e) {
@@ -241,8 +228,8 @@ static void ops(void) {
                               : mpr_tree_binary(op, lin(1.9f, 0.8f, -0.6f, 0.1f), lin(-0.3f, 1.5f, -0.9f, 1.3f));
         mpr_tree *b = ar == 1 ? mpr_tree_unary(op, quad(4.0f, -2.5f, 1.5f, 0.2f))
                               : mpr_tree_binary(op, quad(4.0f, -2.5f, 1.5f, 0.2f), quad(-3.0f, 2.0f, 0.5f, -0.4f));
-        const mpr_tape *ta = tape_of(mpr_tree_min(through_view(a), disc(0.6f, -0.5f, 0.2f)));
-        const mpr_tape *tb = tape_of(mpr_tree_min(through_view(b), disc(-0.6f, 0.5f, 0.15f)));
+        const mpr_tape *ta = tape_of(mpr_tree_min(through_view(a), rc_disc(0.6f, -0.5f, 0.2f)));
+        const mpr_tape *tb = tape_of(mpr_tree_min(through_view(b), rc_disc(-0.6f, 0.5f, 0.15f)));
         char name[96];
         snprintf(name, sizeof name, "op %s", mpr_op_name(op));
         group_begin(name);
@@ -302,7 +289,7 @@ static void constants_and_edges(void) {
 static void sizes_and_views(void) {
     const mpr_tape *mm = tape_sexp("(min (max (- (abs x) 0.6) (- (abs y) 0.6)) (- (sqrt (+ (square (- x 0.5)) "
                                    "(+ (square (- y 0.5)) (square z)))) 0.3))");
-    const mpr_tape *two = tape_of(mpr_tree_min(disc(0.2f, 0.1f, 0.5f), disc(-0.5f, -0.4f, 0.3f)));
+    const mpr_tape *two = tape_of(mpr_tree_min(rc_disc(0.2f, 0.1f, 0.5f), rc_disc(-0.5f, -0.4f, 0.3f)));
     static const uint32_t s2[][2] = {{1, 1}, {3, 200}, {65, 63}, {129, 1}, {1, 130}, {129, 2}, {513, 70}};
     static const uint32_t s3[][3] = {{1, 1, 1}, {65, 3, 67}, {17, 70, 5}, {2, 2, 130}, {97, 61, 45}};
     mpr_view v;
@@ -324,7 +311,7 @@ static void sizes_and_views(void) {
     mpr_view_init(&v, 50, 40, 30);
     v.lower[0] = -0.3; v.upper[0] = 1.7; v.lower[2] = -2; v.upper[2] = 0.5;
     group_add("3D shifted bounds", mm, &v, 3, 0);
-    const mpr_tape *far = tape_of(disc(1000.0f, -2000.0f, 0.5f));
+    const mpr_tape *far = tape_of(rc_disc(1000.0f, -2000.0f, 0.5f));
     mpr_view_init(&v, 257, 255, 0);
     v.lower[0] = 999; v.upper[0] = 1001; v.lower[1] = -2001; v.upper[1] = -1999;
     group_add("2D disc at (1000, -2000)", far, &v, 2, 0);
@@ -332,7 +319,7 @@ static void sizes_and_views(void) {
     mpr_view_perspective(&v, 0.3);
     v.matrix[0][1] = 0.2;
     group_add("2D sheared + perspective", two, &v, 2, 0);
-    const mpr_tape *sph = tape_of(ball(0.6f));
+    const mpr_tape *sph = tape_of(rc_ball(0.6f));
     mpr_view_init(&v, 97, 61, 45);
     group_add("3D ball", sph, &v, 3, 0);
     mpr_view_perspective(&v, 0.3);
@@ -473,7 +460,7 @@ static void switching(backend *B, const mpr_tape *t1, const mpr_tape *t2) {
 static void per_backend(void) {
     const mpr_tape *mm = tape_sexp("(min (max (- (abs x) 0.6) (- (abs y) 0.6)) (- (sqrt (+ (square (- x 0.5)) "
                                    "(+ (square (- y 0.5)) (square z)))) 0.3))");
-    const mpr_tape *s = tape_of(ball(0.7f));
+    const mpr_tape *s = tape_of(rc_ball(0.7f));
     for (int b = 0; b < nbackends; b++) {
         outputs_one_at_a_time(&backends[b], mm);
         stats(&backends[b], mm);

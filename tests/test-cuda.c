@@ -135,17 +135,10 @@ static void test_quick(void) {
 }
 
 int main(void) {
-    if (!mpr_backend_available("cuda")) tap_skip_all("the CUDA backend is not compiled in");
-    mpr_status st = mpr_backend_new("cuda", -1, &gpu);
-    if (st == MPR_ERR_NOBACKEND) {
-        char why[600];
-        snprintf(why, sizeof why, "no CUDA device (%s)", mpr_errmsg());
-        tap_skip_all(why);
-    }
+    gpu = rc_open("cuda");
+    cpu = rc_open("cpu");
     tap_plan(0);
-    if (!ok(st == MPR_OK, "cuda backend opens (%s)", mpr_errmsg())) return tap_done();
     diag("device: %s", mpr_backend_device(gpu));
-    if (mpr_backend_new("cpu", -1, &cpu) != MPR_OK) { ok(0, "cpu backend"); return tap_done(); }
     const char *q = getenv("MPR_CUDA_TEST_QUICK");
     if (q && *q && *q != '0') {
         test_quick();

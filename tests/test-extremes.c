@@ -23,6 +23,7 @@
  *     smooth surfaces and undefined exactly where the math is.
  */
 #include "mpr.h"
+#include "render-check.h"
 #include "tap.h"
 
 #include <math.h>
@@ -600,11 +601,8 @@ static void normals(void) {
 }
 
 int main(void) {
+    cpu = rc_open("cpu");
     tap_plan(0);
-    if (mpr_backend_new("cpu", 0, &cpu) != MPR_OK) {
-        ok(0, "cpu backend: %s", mpr_errmsg());
-        return tap_done();
-    }
     offsets();
     tiny_features();
     domain_edges();

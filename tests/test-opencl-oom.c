@@ -15,6 +15,7 @@
  */
 #include "mpr.h"
 #include "alloc-hook.h"
+#include "render-check.h"
 #include "tap.h"
 
 #include <stdio.h>
@@ -78,15 +79,8 @@ static int again_3d(void *ctx) {
 
 int main(void) {
     alloc_hook_install();
-    if (!mpr_backend_available("opencl")) tap_skip_all("the OpenCL backend is not compiled in");
-    mpr_status st = mpr_backend_new("opencl", -1, &ocl);
-    if (st == MPR_ERR_NOBACKEND || st == MPR_ERR_UNSUPPORTED) {
-        char why[1200];
-        snprintf(why, sizeof why, "no usable OpenCL device: %s", mpr_errmsg());
-        tap_skip_all(why);
-    }
+    ocl = rc_open("opencl");
     tap_plan(0);
-    if (!ok(st == MPR_OK, "OpenCL backend created")) return tap_done();
     const char *text = "(min (- (sqrt (+ (square x) (+ (square y) (square z)))) 0.6) "
                        "(max (- (abs x) 0.9) (- (abs y) 0.2)))";
     mpr_tree *t = NULL;

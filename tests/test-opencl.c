@@ -146,23 +146,10 @@ static void devices(void) {
 }
 
 int main(void) {
-    if (!mpr_backend_available("opencl")) tap_skip_all("the OpenCL backend is not compiled in");
-    mpr_status st = mpr_backend_new("opencl", -1, &ocl);
-    if (st == MPR_ERR_NOBACKEND || st == MPR_ERR_UNSUPPORTED) {
-        char why[1200];
-        snprintf(why, sizeof why, "no usable OpenCL device: %s", mpr_errmsg());
-        tap_skip_all(why);
-    }
+    ocl = rc_open("opencl");
+    cpu = rc_open("cpu");
     tap_plan(0);
-    if (!ok(st == MPR_OK, "OpenCL backend created")) {
-        diag("%s: %s", mpr_status_name(st), mpr_errmsg());
-        return tap_done();
-    }
     diag("device: %s", mpr_backend_device(ocl));
-    if (mpr_backend_new("cpu", 0, &cpu) != MPR_OK) {
-        ok(0, "CPU backend created");
-        return tap_done();
-    }
     pool();
     device_time();
     devices();

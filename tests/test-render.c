@@ -36,20 +36,6 @@ static int render3d(mpr_tape *tape, const mpr_view *v, unsigned threads, mpr_ima
     return mpr_render_3d(cpu, tape, v, &p, d, n, NULL) == MPR_OK ? 0 : -1;
 }
 
-static mpr_tree *circle(float cx, float cy, float r) {
-    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_x(), mpr_tree_const(cx))),
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_y(), mpr_tree_const(cy))))),
-                        mpr_tree_const(r));
-}
-
-static mpr_tree *sphere(float r) {
-    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(mpr_tree_square(mpr_tree_x()),
-                                                                mpr_tree_square(mpr_tree_y())),
-                                                   mpr_tree_square(mpr_tree_z()))),
-                        mpr_tree_const(r));
-}
-
 static long count_filled(const mpr_image *m) {
     long n = 0;
     for (uint32_t r = 0; r < m->height; r++)
@@ -58,7 +44,7 @@ static long count_filled(const mpr_image *m) {
 }
 
 static void edge_cases(void) {
-    mpr_tape *t = rc_compile(mpr_tree_min(circle(0.2f, 0.1f, 0.5f), circle(-0.5f, -0.4f, 0.3f)));
+    mpr_tape *t = rc_compile(mpr_tree_min(rc_disc(0.2f, 0.1f, 0.5f), rc_disc(-0.5f, -0.4f, 0.3f)));
     mpr_view v;
     /* 1x1: the single sample at the centre (0, 0) is inside the circle. */
     mpr_image m;
@@ -75,7 +61,7 @@ static void edge_cases(void) {
        "row 0 is the top of the picture");
     mpr_image_release(&m);
     /* Bounds far from the origin, shape moved with them. */
-    mpr_tape *far = rc_compile(circle(1000.0f, -2000.0f, 0.5f));
+    mpr_tape *far = rc_compile(rc_disc(1000.0f, -2000.0f, 0.5f));
     mpr_view_init(&v, 257, 255, 0);
     v.lower[0] = 999; v.upper[0] = 1001; v.lower[1] = -2001; v.upper[1] = -1999;
     render2d(far, &v, 0, &m);
@@ -84,7 +70,7 @@ static void edge_cases(void) {
     mpr_image_release(&m);
     mpr_tape_free(far);
     /* Nothing in view; everything in view. */
-    mpr_tape *none = rc_compile(circle(5, 5, 0.5f)), *all = rc_compile(circle(0, 0, 10));
+    mpr_tape *none = rc_compile(rc_disc(5, 5, 0.5f)), *all = rc_compile(rc_disc(0, 0, 10));
     mpr_view_init(&v, 300, 200, 0);
     render2d(none, &v, 0, &m);
     ok(count_filled(&m) == 0, "a shape outside the view renders empty");
@@ -104,7 +90,7 @@ static void edge_cases(void) {
     mpr_tape_free(t);
 
     /* 3D: a sphere. */
-    mpr_tape *s = rc_compile(sphere(0.6f));
+    mpr_tape *s = rc_compile(rc_ball(0.6f));
     mpr_view_init(&v, 1, 1, 1);
     mpr_image d, n;
     render3d(s, &v, 0, &d, &n);
@@ -218,8 +204,8 @@ static void check_trace(const char *what, mpr_tape *tape, const mpr_view *v, int
 }
 
 static void trace(void) {
-    mpr_tape *t = rc_compile(mpr_tree_min(circle(0.2f, 0.1f, 0.5f), circle(-0.5f, -0.4f, 0.3f)));
-    mpr_tape *s = rc_compile(sphere(0.6f));
+    mpr_tape *t = rc_compile(mpr_tree_min(rc_disc(0.2f, 0.1f, 0.5f), rc_disc(-0.5f, -0.4f, 0.3f)));
+    mpr_tape *s = rc_compile(rc_ball(0.6f));
     mpr_view v;
     mpr_view_init(&v, 333, 201, 0);
     check_trace("2D two circles", t, &v, 0, 1, 0);
@@ -256,7 +242,7 @@ static void trace(void) {
 }
 
 static void misuse(void) {
-    mpr_tape *t = rc_compile(circle(0, 0, 0.5f));
+    mpr_tape *t = rc_compile(rc_disc(0, 0, 0.5f));
     mpr_view v;
     mpr_view_init(&v, 16, 16, 0);
     mpr_image img;
@@ -298,11 +284,8 @@ static void misuse(void) {
 }
 
 int main(void) {
+    cpu = rc_open("cpu");
     tap_plan(0);
-    if (mpr_backend_new("cpu", 0, &cpu) != MPR_OK) {
-        ok(0, "cpu backend: %s", mpr_errmsg());
-        return tap_done();
-    }
     edge_cases();
     trace();
     misuse();

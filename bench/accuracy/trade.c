@@ -40,6 +40,7 @@
  * threads too (all cores when 0).
  */
 #include "mpr.h"
+#include "prog-time.h"
 
 #include <math.h>
 #include <pthread.h>
@@ -269,16 +270,6 @@ static void reference(const flat *f, const mpr_view *v, int dim, unsigned thread
 
 /* ---- renders ------------------------------------------------------- */
 
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static int cmp_d(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 /* Renders once into img (mask or depth); returns the status. */
 static mpr_status render(mpr_backend *be, const mpr_tape *tape, const mpr_view *v, int dim,
@@ -448,7 +439,7 @@ int main(int argc, char **argv) {
         }
         int nr = modes[m].brute ? 1 : runs;
         memcpy(ms, times + m * (size_t)runs, (size_t)nr * sizeof *ms);
-        qsort(ms, (size_t)nr, sizeof *ms, cmp_d);
+        qsort(ms, (size_t)nr, sizeof *ms, cmp_double);
         double med = nr % 2 ? ms[nr / 2] : 0.5 * (ms[nr / 2 - 1] + ms[nr / 2]);
         const mpr_stats *st = &stm[m];
         printf("%s %d %u %s OK %.2f %.2f %ld %ld", model, dim, size, modes[m].name, med, ms[0], ndm[m], farm[m]);
