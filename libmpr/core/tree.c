@@ -36,6 +36,22 @@ static pthread_mutex_t mpr__table_lock = PTHREAD_MUTEX_INITIALIZER;
 static struct mpr_tree **mpr__buckets;
 static size_t mpr__nbuckets, mpr__nnodes;
 
+/* The table's rows, checked once at compile time: numbers in 1 ..
+ * MPR_OP_LIMIT - 1 (tables indexed by opcode have MPR_OP_LIMIT entries; 0
+ * is MPR_OP_INVALID), arities 0 .. 2, leaves of arity 0 and nothing else.
+ * (A number used twice is a duplicate case in the switches below.) */
+#define MPR__IS_LEAF_KIND_LEAF 1
+#define MPR__IS_LEAF_KIND_PURE 0
+#define MPR__IS_LEAF_KIND_CHOICE 0
+#define MPR__IS_LEAF_KIND_TAPE 0
+#define MPR__OP_CHECK(NAME, name, num, arity, kind, sx, vm)                                       \
+    _Static_assert(num > 0 && num < MPR_OP_LIMIT && arity >= 0 && arity <= 2 &&                    \
+                       (arity == 0) == MPR__IS_LEAF_KIND_##kind,                                   \
+                   "mpr-ops.def: opcode " #NAME ": number outside 1 .. MPR_OP_LIMIT - 1, or arity " \
+                   "outside 0 .. 2, or a leaf that is not of arity 0");
+MPR_OPCODES(MPR__OP_CHECK)
+#undef MPR__OP_CHECK
+
 MPR_API int mpr_op_arity(int op) {
     switch (op) {
 #define MPR__AR(NAME, name, num, arity, kind, sx, vm) case num: return arity;
