@@ -40,6 +40,15 @@ int main(int argc, char **argv) {
         ok(st.f64_bad == 0, "f64 rules (double, sound): %ld violations (%ld at the root)", st.f64_bad, st.f64_out_bad);
     else
         tap_skip(1, "no double rules in mpr-math.h");
+    /* An op of the table without an exact reference is not checked here:
+     * it shows as a SKIP, not as a failure (its interval rules are still
+     * checked against the double rules by test-interval). */
+    if (st.no_ref_trees) {
+        char missing[512], why[600];
+        snprintf(why, sizeof why, "no exact reference (bench/accuracy/acc-ref.h) for: %s; %ld random trees skipped",
+                 acc_missing_ops(&st, missing, sizeof missing), st.no_ref_trees);
+        tap_skip(1, why);
+    }
     diag("FAST rules: %ld of %ld node checks miss the exact range (%.3g%%; %ld where the op may be NaN; "
          "%ld a wrong sign decision), %ld of %ld roots", st.fast_bad, st.node_checks,
          100.0 * st.fast_bad / st.node_checks, st.fast_nan_bad, st.fast_flip, st.fast_out_bad, st.boxes);

@@ -87,6 +87,7 @@ typedef struct {
     mpfr_t t1, t2, t3, t4, big;
     mpfi_t i1;
     acc_rv tmp1, tmp2;
+    int no_ref;                          /* an op with no exact reference here, or 0 */
 } acc_dag;
 
 /* ---- the DAG ------------------------------------------------------- */
@@ -449,6 +450,9 @@ static void acc_ref_node(acc_dag *d, int i, const mpr_interval box[3]) {
         acc_mod(d, r, a, b);
         break;
     default:
+        /* An op of the table this independent reference does not define:
+         * the tree is not checked (acc_check_tree), and the run says so. */
+        d->no_ref = op;
         acc_full(r);
         return;
     }
@@ -664,6 +668,8 @@ typedef struct {
     long f64_bad, f64_out_bad;         /* double rules unsound */
     long ref_full, lib_full;           /* nodes with reference / library unknown */
     long self_points, self_bad;        /* reference self-check */
+    long no_ref_trees;                 /* trees with an op the reference lacks */
+    int no_ref_ops[MPR_OP__MAX];       /* those ops (1 = seen) */
     int have_f64;
     int report;                        /* print this many violations */
     long reported;
@@ -689,7 +695,13 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
     for (int bi = 0; bi < nbox; bi++) {
         mpr_interval box[3];
         acc_box(r, box);
+        d->no_ref = 0;
         acc_ref_eval(d, box);
+        if (d->no_ref) {
+            st->no_ref_trees++;
+            if (d->no_ref > 0 && d->no_ref < MPR_OP__MAX) st->no_ref_ops[d->no_ref] = 1;
+            return;
+        }
         acc_rules_eval(d, box);
         st->boxes++;
         for (int i = 0; i < d->n; i++) {
@@ -750,6 +762,16 @@ static void acc_check_tree(acc_dag *d, rx_rng *r, int nbox, int npts, acc_stats 
             }
         }
     }
+}
+
+/* The ops of the opcode table that random trees hold but the reference
+ * lacks, as "name, name" into buf ("" if none). */
+static const char *acc_missing_ops(const acc_stats *st, char *buf, size_t n) {
+    buf[0] = 0;
+    for (int op = 0; op < MPR_OP__MAX; op++)
+        if (st->no_ref_ops[op])
+            snprintf(buf + strlen(buf), n - strlen(buf), "%s%s", buf[0] ? ", " : "", mpr_op_name(op));
+    return buf;
 }
 
 /* Runs until `want_boxes` (tree, box) pairs are checked. */

@@ -23,6 +23,11 @@ int main(int argc, char **argv) {
     printf("soundness: seed %#llx, %ld trees, %ld (tree, box) pairs, %ld node checks, %.0f s CPU\n",
            (unsigned long long)seed, st.trees, st.boxes, st.node_checks, secs);
     printf("reference self-check: %ld points, %ld outside\n", st.self_points, st.self_bad);
+    if (st.no_ref_trees) {
+        char missing[512];
+        printf("not checked: %ld trees with ops the exact reference lacks (%s)\n", st.no_ref_trees,
+               acc_missing_ops(&st, missing, sizeof missing));
+    }
     printf("unknown [-inf, inf]: reference %.2f%%, library %.2f%% of node checks\n",
            100.0 * st.ref_full / st.node_checks, 100.0 * st.lib_full / st.node_checks);
     printf("sound f32 (mpr_tape_eval_interval): %ld violations (%ld at roots); API vs rules mismatches %ld\n",
