@@ -20,9 +20,13 @@
  *  - constant results, and domain edges (division by ranges holding 0,
  *    sqrt / log / asin / acos outside their domains, exp overflow, pow of
  *    negative bases, atan2's cut, mod by 0, tan's poles, huge sin arguments,
- *    NaN and Inf constants);
+ *    NaN and Inf constants, the steps of floor / ceil / round / compare,
+ *    and / or / not / nanfill deciding, nth-root's odd, even and negative
+ *    indices);
  *  - odd and degenerate sizes (1x1, 1x1x1, sizes around the 64 / 8 / 16 / 4
  *    tile edges), bounds away from [-1, 1], perspective, shear and rotation;
+ *  - free variables (at their defaults and bound with mpr_tape_bind) and
+ *    double constants;
  *  - random expressions over every op with wild constants;
  *  - the shared models (MPR_MODELS), 2D and 3D;
  * and per backend: outputs requested one at a time equal all at once,
@@ -55,7 +59,7 @@ static int nbackends;
 
 /* ---- groups: scenes judged together, one TAP line per backend and mode - */
 
-#define MAX_SCENES 64
+#define MAX_SCENES 96
 #define G_BRUTE 1          /* also compare the backend's own brute force */
 
 static struct {
@@ -253,7 +257,13 @@ static void constants_and_edges(void) {
         "(- (pow x 3) (+ y (* 0.5 z)))", "(- (pow x -1) (* 4 (+ y z)))",
         "(- (atan2 y x) (+ 1 (* 2 z)))", "(- (mod x (+ y (* 0.1 z))) 0.2)", "(mod x 0)",
         "(+ (- (mod (* 10 x) 1) 0.5) (* 0.3 (+ y z)))", "(- (mod x -0.45) (* 0.3 (- y z)))",
-        "(- (tan (* 10 x)) (* 3 (+ y z)))", "(- (sin (* 1e6 x)) (+ y z))", "(+ (* (+ x 0.25) inf) z)"};
+        "(- (tan (* 10 x)) (* 3 (+ y z)))", "(- (sin (* 1e6 x)) (+ y z))", "(+ (* (+ x 0.25) inf) z)",
+        "(- (/ (floor (* 4 x)) 4) (+ y (* 0.2 z)))", "(- (ceil (* 3 (+ x z))) (* 3 y))",
+        "(- (round (* 2.5 y)) (* 3 (- x z)))", "(+ (compare x (* y y)) (* 0.6 (+ z 0.5)))",
+        "(and (max x 0) (- (+ y (* 0.3 z)) 0.3))", "(or (min (+ x 0.25) 0) (+ y z))",
+        "(- (+ (not (floor (* 2 x))) (* 0.2 z)) 0.5)", "(+ (nanfill (- (sqrt x) 0.5) (- y 0.4)) (* 0.1 z))",
+        "(- (nth-root (+ x (* 0.1 z)) 3) (* 1.2 y))", "(- (nth-root x -3) (* 4 (+ y z)))",
+        "(- (nth-root (+ x z) 2) (+ y 0.5))"};
     mpr_view v2, v3, v3p;
     mpr_view_init(&v2, 65, 65, 0);
     mpr_view_init(&v3, 33, 33, 33);
@@ -329,6 +339,39 @@ static void sizes_and_views(void) {
                                                 mpr_tree_sub(k(0.5f), mpr_tree_z())));
     mpr_view_init(&v, 64, 64, 64);
     group_add("3D cone", cone, &v, 3, 0);
+    group_end();
+}
+
+/* Free variables (their values in the tape, changed by mpr_tape_bind
+ * without compiling) and double constants (the f64 mode uses them as
+ * written, the f32 modes rounded). */
+static void variables_and_doubles(void) {
+    mpr_view v2, v3;
+    mpr_view_init(&v2, 97, 61, 0);
+    mpr_view_init(&v3, 45, 38, 29);
+    mpr_view_perspective(&v3, 0.3);
+    group_begin("free variables and double constants");
+    mpr_tree *r = mpr_tree_var_named("r", 0.5), *cx = mpr_tree_var_named("cx", -0.2);
+    mpr_tree *t = mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(mpr_tree_square(mpr_tree_sub(mpr_tree_x(), cx)),
+                                                                       mpr_tree_square(mpr_tree_y())),
+                                                          mpr_tree_square(mpr_tree_z()))),
+                               r);
+    mpr_tape *tape = rc_compile(t);
+    const mpr_tape *defaults = keep(tape);
+    group_add("variables at their defaults", defaults, &v2, 2, G_BRUTE);
+    group_add("variables at their defaults", defaults, &v3, 3, G_BRUTE);
+    mpr_tape *bound = NULL;
+    double values[2] = {0.7, 0.15};
+    if (tape && mpr_tape_bind(tape, values, 2, &bound) != MPR_OK) bound = NULL;
+    const mpr_tape *b = keep(bound);
+    group_add("variables bound", b, &v2, 2, G_BRUTE);
+    group_add("variables bound", b, &v3, 3, G_BRUTE);
+    /* 0.1 and 0.3 are not floats: the f64 mode sees the doubles. */
+    const mpr_tape *d = tape_of(mpr_tree_sub(mpr_tree_add(mpr_tree_mul(mpr_tree_const_d(0.1), mpr_tree_x()),
+                                                          mpr_tree_square(mpr_tree_sub(mpr_tree_y(), mpr_tree_const_d(0.3)))),
+                                             mpr_tree_const_d(0.0123456789012345)));
+    group_add("double constants", d, &v2, 2, G_BRUTE);
+    group_add("double constants", d, &v3, 3, G_BRUTE);
     group_end();
 }
 
@@ -495,6 +538,7 @@ int main(void) {
     ops();
     constants_and_edges();
     sizes_and_views();
+    variables_and_doubles();
     random_exprs();
     models();
     per_backend();

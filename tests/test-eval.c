@@ -23,12 +23,18 @@ static mpr_tree *lin(float a, float b, float c, float d) {
 }
 
 /* op(g1[, g2]) for every op of the opcode table that trees can hold (the
- * table's TAPE ops, i.e. copy, cannot be built: NULL). */
+ * table's leaves and TAPE ops, i.e. copy, cannot be built: NULL):
+ * nth-root with the index 3 (NaN for other operands), and/or/not with a
+ * sign test as the condition so that both branches are taken. */
 static mpr_tree *op_tree(int op) {
     int ar = mpr_op_arity(op);
-    if (ar == 1) return mpr_tree_unary(op, lin(0.7f, 0.3f, -0.2f, 0.1f));
-    if (ar == 2) return mpr_tree_binary(op, lin(0.7f, 0.3f, -0.2f, 0.1f), lin(0.0f, 0.5f, -0.4f, 1.3f));
-    return NULL;
+    if (ar < 1) return NULL;
+    mpr_tree *a = lin(0.7f, 0.3f, -0.2f, 0.1f);
+    if (op == MPR_OP_AND || op == MPR_OP_OR || op == MPR_OP_NOT)
+        a = mpr_tree_max(mpr_tree_compare(a, mpr_tree_const(0)), mpr_tree_const(0));
+    if (ar == 1) return mpr_tree_unary(op, a);
+    mpr_tree *b = op == MPR_OP_NTH_ROOT ? mpr_tree_const(3) : lin(0.0f, 0.5f, -0.4f, 1.3f);
+    return mpr_tree_binary(op, a, b);
 }
 
 static void deriv_per_op(rx_rng *r) {

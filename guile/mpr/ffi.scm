@@ -18,13 +18,13 @@
   #:use-module (system foreign-library)
   #:use-module (mpr config)
   #:export (libmpr
-            libmpr-pointer
+            libmpr-pointer libmpr-has-symbol?
             ;; status and errors
             mpr-version mpr-status-name mpr-status-str mpr-errmsg
             ;; opcodes
             mpr-op-arity mpr-op-name mpr-op-vm-name
             ;; trees
-            mpr-tree-x mpr-tree-y mpr-tree-z mpr-tree-const
+            mpr-tree-x mpr-tree-y mpr-tree-z mpr-tree-const mpr-tree-const-d
             mpr-tree-unary mpr-tree-binary
             mpr-tree-ref mpr-tree-unref mpr-tree-unref-pointer
             mpr-tree-op mpr-tree-value mpr-tree-lhs mpr-tree-rhs
@@ -144,6 +144,14 @@
   "Return the address of the C symbol NAME of libmpr as a pointer."
   (foreign-library-pointer (libmpr) name))
 
+(define (libmpr-has-symbol? name)
+  "True if the libmpr in use exports the C symbol NAME.  (mpr kernel) asks
+this before calling functions that newer versions of the library add, such
+as mpr_tree_var for free variables."
+  (catch #t
+    (lambda () (not (null-pointer? (libmpr-pointer name))))
+    (lambda _ #f)))
+
 ;; (define-foreign NAME RETURN-TYPE "c_name" (ARG-TYPE ...)) defines NAME as
 ;; a procedure of as many arguments as there are ARG-TYPEs that calls the C
 ;; function; the symbol is resolved on the first call.
@@ -180,6 +188,7 @@
 (define-foreign mpr-tree-y '* "mpr_tree_y" ())
 (define-foreign mpr-tree-z '* "mpr_tree_z" ())
 (define-foreign mpr-tree-const '* "mpr_tree_const" (float))
+(define-foreign mpr-tree-const-d '* "mpr_tree_const_d" (double))
 (define-foreign mpr-tree-unary '* "mpr_tree_unary" (int '*))
 (define-foreign mpr-tree-binary '* "mpr_tree_binary" (int '* '*))
 (define-foreign mpr-tree-ref '* "mpr_tree_ref" ('*))

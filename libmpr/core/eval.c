@@ -9,23 +9,23 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The point evaluator for real type T whose dispatcher is OP (float:
- * mpr__pt_op; double: mpr__d_pt_op, with the tape's float constants
- * widened). */
-#define MPR__DEFINE_POINT(NAME, T, OP)                                          \
+/* The point evaluator for real type T whose dispatcher is OP and whose
+ * constant table is the tape's field K (float: mpr__pt_op, consts; double:
+ * mpr__d_pt_op, consts_d). */
+#define MPR__DEFINE_POINT(NAME, T, OP, K)                                       \
     T NAME(const mpr__tape *t, T *slots, T x, T y, T z) {                       \
-        if (t->out_is_const) return t->consts[t->out];                          \
+        if (t->out_is_const) return t->K[t->out];                               \
         slots[0] = x; slots[1] = y; slots[2] = z;                               \
         for (uint32_t i = 0; i < t->n_clauses; i++) {                           \
             const mpr__clause *c = &t->clauses[i];                              \
-            T a = (c->flags & MPR__ARG_A_CONST) ? (T)t->consts[c->a] : slots[c->a]; \
-            T b = (c->flags & MPR__ARG_B_CONST) ? (T)t->consts[c->b] : slots[c->b]; \
+            T a = (c->flags & MPR__ARG_A_CONST) ? t->K[c->a] : slots[c->a];     \
+            T b = (c->flags & MPR__ARG_B_CONST) ? t->K[c->b] : slots[c->b];     \
             slots[c->out] = OP(c->op, a, b);                                    \
         }                                                                       \
         return slots[t->out];                                                   \
     }
-MPR__DEFINE_POINT(mpr__eval_point, float, mpr__pt_op)
-MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op)
+MPR__DEFINE_POINT(mpr__eval_point, float, mpr__pt_op, consts)
+MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op, consts_d)
 
 /* One loop per op and operand kind; the compiler vectorizes each. T is the
  * lane type (float, or double in f64 mode), PT the prefix of its point
@@ -33,7 +33,7 @@ MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op)
 #define MPR__LOOP1(T, F)                                                   \
     do {                                                                   \
         if (c->flags & MPR__ARG_A_CONST) {                                  \
-            T av = t->consts[c->a];                                        \
+            T av = MPR__BCONSTS[c->a];                                     \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av);                 \
         } else {                                                           \
             const T *A = slots + (size_t)c->a * MPR__BATCH;                 \
@@ -44,18 +44,23 @@ MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op)
     do {                                                                   \
         const T *A = slots + (size_t)c->a * MPR__BATCH;                     \
         const T *B = slots + (size_t)c->b * MPR__BATCH;                     \
-        if (c->flags & MPR__ARG_A_CONST) {                                  \
-            T av = t->consts[c->a];                                        \
+        if ((c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) ==            \
+            (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) {                        \
+            T v = F(MPR__BCONSTS[c->a], MPR__BCONSTS[c->b]);               \
+            for (uint32_t k = 0; k < n; k++) o[k] = v;                     \
+        } else if (c->flags & MPR__ARG_A_CONST) {                           \
+            T av = MPR__BCONSTS[c->a];                                     \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k]);           \
         } else if (c->flags & MPR__ARG_B_CONST) {                           \
-            T bv = t->consts[c->b];                                        \
+            T bv = MPR__BCONSTS[c->b];                                     \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], bv);           \
         } else {                                                           \
             for (uint32_t k = 0; k < n; k++) o[k] = F(A[k], B[k]);         \
         }                                                                  \
     } while (0)
 /* One case per op of the opcode table: the loop of its arity, over the
- * point rule of lane type T (MPR__BT; MPR__BPT(stem) names its rule). */
+ * point rule of lane type T (MPR__BT; MPR__BPT(stem) names its rule,
+ * MPR__BCONSTS is the constant table of that precision). */
 #define MPR__BATCH_CASE(NAME, name, num, arity, kind, sx, vm) MPR__BATCH_CASE_##kind(NAME, pt_##name, arity)
 #define MPR__BATCH_CASE_LEAF(NAME, stem, arity)
 #define MPR__BATCH_CASE_PURE(NAME, stem, arity) \
@@ -69,7 +74,7 @@ MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op)
     void NAME(const mpr__tape *t, T *slots, uint32_t n, const T *x, const T *y, \
               const T *z, T *out) {                                             \
         if (t->out_is_const) {                                                  \
-            for (uint32_t k = 0; k < n; k++) out[k] = t->consts[t->out];        \
+            for (uint32_t k = 0; k < n; k++) out[k] = MPR__BCONSTS[t->out];     \
             return;                                                             \
         }                                                                       \
         memcpy(slots, x, n * sizeof *x);                                        \
@@ -90,9 +95,11 @@ MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op)
 
 #define MPR__BT float
 #define MPR__BPT(stem) mpr__##stem
+#define MPR__BCONSTS t->consts
 MPR__DEFINE_BATCH(mpr__eval_batch, float)
 #undef MPR__BT
 #undef MPR__BPT
+#undef MPR__BCONSTS
 
 static inline mpr__iv mpr__iarg(const mpr__tape *t, const mpr__iv *slots, uint32_t v, int is_const) {
     if (is_const) {
@@ -187,7 +194,11 @@ done:
     do {                                                                   \
         const mpr__iv *A = slots + (size_t)c->a * MPR__BATCH;                \
         const mpr__iv *B = slots + (size_t)c->b * MPR__BATCH;                \
-        if (c->flags & MPR__ARG_A_CONST) {                                  \
+        if ((c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) ==            \
+            (MPR__ARG_A_CONST | MPR__ARG_B_CONST)) {                        \
+            mpr__iv v = F(mpr__iarg(t, slots, c->a, 1), mpr__iarg(t, slots, c->b, 1), sound); \
+            for (uint32_t k = 0; k < n; k++) o[k] = v;                     \
+        } else if (c->flags & MPR__ARG_A_CONST) {                           \
             mpr__iv av = mpr__iarg(t, slots, c->a, 1);                      \
             for (uint32_t k = 0; k < n; k++) o[k] = F(av, B[k], sound);    \
         } else if (c->flags & MPR__ARG_B_CONST) {                           \
@@ -251,42 +262,45 @@ mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__i
 }
 
 /* The derivative evaluator for dual type DV whose rules are prefixed N
- * (float: mpr__; double: mpr__d_): constants have a zero gradient. */
-#define MPR__DEFINE_DERIV(NAME, DV, N)                                                          \
+ * and whose constant table is the tape's field K (float: mpr__, consts;
+ * double: mpr__d_, consts_d): constants have a zero gradient. */
+#define MPR__DEFINE_DERIV(NAME, DV, N, K)                                                       \
     DV NAME(const mpr__tape *t, DV *slots, DV x, DV y, DV z) {                                   \
-        if (t->out_is_const) return N##dv_make(t->consts[t->out], 0, 0, 0);                      \
+        if (t->out_is_const) return N##dv_make(t->K[t->out], 0, 0, 0);                           \
         slots[0] = x; slots[1] = y; slots[2] = z;                                                \
         for (uint32_t i = 0; i < t->n_clauses; i++) {                                            \
             const mpr__clause *c = &t->clauses[i];                                               \
-            DV a = (c->flags & MPR__ARG_A_CONST) ? N##dv_make(t->consts[c->a], 0, 0, 0) : slots[c->a]; \
-            DV b = (c->flags & MPR__ARG_B_CONST) ? N##dv_make(t->consts[c->b], 0, 0, 0) : slots[c->b]; \
+            DV a = (c->flags & MPR__ARG_A_CONST) ? N##dv_make(t->K[c->a], 0, 0, 0) : slots[c->a]; \
+            DV b = (c->flags & MPR__ARG_B_CONST) ? N##dv_make(t->K[c->b], 0, 0, 0) : slots[c->b]; \
             slots[c->out] = N##dv_op(c->op, a, b);                                               \
         }                                                                                        \
         return slots[t->out];                                                                    \
     }
-MPR__DEFINE_DERIV(mpr__eval_deriv, mpr__dv, mpr__)
+MPR__DEFINE_DERIV(mpr__eval_deriv, mpr__dv, mpr__, consts)
 
-/* ---- double precision (f64 mode) ----------------------------------- */
+/* ---- double precision (f64 mode): the double constant table ------- */
 
 #define MPR__BT double
 #define MPR__BPT(stem) mpr__d_##stem
+#define MPR__BCONSTS t->consts_d
 MPR__DEFINE_BATCH(mpr__eval_batch_d, double)
 #undef MPR__BT
 #undef MPR__BPT
+#undef MPR__BCONSTS
 
 mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, mpr__ivd y,
                              mpr__ivd z, uint8_t *choices) {
     if (t->out_is_const) {
-        double c = t->consts[t->out];
+        double c = t->consts_d[t->out];
         return mpr__d_iv_norm(mpr__d_iv_make(c, c));
     }
     slots[0] = mpr__d_iv_norm(x); slots[1] = mpr__d_iv_norm(y); slots[2] = mpr__d_iv_norm(z);
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         mpr__ivd a, b;
-        if (c->flags & MPR__ARG_A_CONST) { double v = t->consts[c->a]; a = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
+        if (c->flags & MPR__ARG_A_CONST) { double v = t->consts_d[c->a]; a = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
         else a = slots[c->a];
-        if (c->flags & MPR__ARG_B_CONST) { double v = t->consts[c->b]; b = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
+        if (c->flags & MPR__ARG_B_CONST) { double v = t->consts_d[c->b]; b = mpr__d_iv_norm(mpr__d_iv_make(v, v)); }
         else b = slots[c->b];
         int ch = 0;
         slots[c->out] = mpr__d_iv_op(c->op, a, b, 1, &ch);
@@ -295,7 +309,7 @@ mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, m
     return slots[t->out];
 }
 
-MPR__DEFINE_DERIV(mpr__eval_deriv_d, mpr__dvd, mpr__d_)
+MPR__DEFINE_DERIV(mpr__eval_deriv_d, mpr__dvd, mpr__d_, consts_d)
 
 /* ---- public entry points ------------------------------------------- */
 
@@ -372,25 +386,21 @@ MPR_API mpr_status mpr_tape_shorten(const mpr_tape *tape, mpr_interval x, mpr_in
     mpr__iv *slots = mpr__malloc(t->n_slots * sizeof *slots);
     uint8_t *choices = mpr__malloc(t->n_clauses + 1);
     mpr__clause *cl = mpr__malloc((t->n_clauses + 1) * sizeof *cl);
-    float *consts = mpr__malloc((t->n_consts + 1) * sizeof *consts);
-    mpr_tape *nt = mpr__calloc(1, sizeof *nt);
+    mpr__tape view;
     mpr__shorten_scratch s = {0};
-    if (!slots || !choices || !cl || !consts || !nt ||
-        mpr__shorten_scratch_reserve(&s, t->n_slots) != 0)
+    if (!slots || !choices || !cl || mpr__shorten_scratch_reserve(&s, t->n_slots) != 0)
         goto fail;
     mpr__iv v = mpr__eval_interval(t, slots, mpr__iv_make(x.lower, x.upper),
                                   mpr__iv_make(y.lower, y.upper), mpr__iv_make(z.lower, z.upper),
                                   choices, 1);
     if (iv) { iv->lower = v.lo; iv->upper = v.hi; }
-    if (mpr__tape_shorten(t, choices, &s, cl, &nt->t) != 0) goto fail;
-    memcpy(consts, t->consts, t->n_consts * sizeof *consts);
-    mpr__tape_own(nt, cl, consts);
-    *out = nt;
-    cl = NULL; consts = NULL; nt = NULL;
-    st = MPR_OK;
+    if (mpr__tape_shorten(t, choices, &s, cl, &view) != 0) goto fail;
+    *out = mpr__tape_adopt(tape, cl, &view);
+    cl = NULL;
+    if (*out) st = MPR_OK;
 fail:
     if (st != MPR_OK) mpr__fail(st, "out of memory shortening a tape");
     mpr__shorten_scratch_release(&s);
-    mpr__free(slots); mpr__free(choices); mpr__free(cl); mpr__free(consts); mpr__free(nt);
+    mpr__free(slots); mpr__free(choices); mpr__free(cl);
     return st;
 }
