@@ -97,6 +97,30 @@ static void eval_double(rx_rng *r) {
     }
     ok(exact, "mpr_tape_eval_d rounds like C's double arithmetic");
     mpr_tape_free(tape);
+    /* x * 0.1 + v with a double constant and a free variable (1/3, then
+     * bound to 2/3): the double evaluator uses them as written, the float
+     * one rounded to float. */
+    t = mpr_tree_add(mpr_tree_mul(mpr_tree_x(), mpr_tree_const_d(0.1)), mpr_tree_var_named("v", 1.0 / 3.0));
+    mpr_tape *bound = NULL;
+    double two3 = 2.0 / 3.0;
+    ok(mpr_tape_compile(t, &tape) == MPR_OK && mpr_tape_bind(tape, &two3, 1, &bound) == MPR_OK,
+       "x * 0.1 + v compiles and binds");
+    mpr_tree_unref(t);
+    int exact_d = 1, exact_f = 1;
+    for (int i = 0; i < 1000 && bound; i++) {
+        double x = rx_unit(r) * 4 - 2;
+        volatile double p = x * 0.1;
+        if (mpr_tape_eval_d(tape, x, 0, 0) != p + 1.0 / 3.0 || mpr_tape_eval_d(bound, x, 0, 0) != p + two3)
+            exact_d = 0;
+        float xf = (float)x;
+        volatile float pf = xf * 0.1f;
+        if (mpr_tape_eval(tape, xf, 0, 0) != pf + (float)(1.0 / 3.0) || mpr_tape_eval(bound, xf, 0, 0) != pf + (float)two3)
+            exact_f = 0;
+    }
+    ok(bound && exact_d, "mpr_tape_eval_d uses the double constants and the variable's value (bound too)");
+    ok(bound && exact_f, "mpr_tape_eval uses them rounded to float");
+    mpr_tape_free(bound);
+    mpr_tape_free(tape);
     for (int op = 0; op < MPR_OP__MAX; op++) {
         mpr_tree *e = op_tree(op);
         if (!e) continue;

@@ -258,6 +258,23 @@ static void hand_checked(void) {
     ok(r.lower <= 1e10f && r.upper >= 1e10f && r.lower > 0.9999e10f, "nth-root(1e30, 3) holds 1e10 (%.9g, %.9g)",
        r.lower, r.upper);
     mpr_tape_free(t);
+
+    /* The free-variable leaf: a point, its value (a bound tape's new one). */
+    mpr_tree *vx = mpr_tree_add(mpr_tree_x(), mpr_tree_var_named("v", 0.25));
+    mpr_tape *bound = NULL;
+    double nv = -1;
+    t = NULL;
+    if (mpr_tape_compile(vx, &t) != MPR_OK || mpr_tape_bind(t, &nv, 1, &bound) != MPR_OK) bound = NULL;
+    ok(bound && tight(ev(t, 1, 2, 0, 0), 1.25, 2.25, 1e-6) && tight(ev(bound, 1, 2, 0, 0), 0, 1, 1e-6),
+       "x + v: [1,2] + 0.25 = [1.25,2.25]; bound to -1, [0,1]");
+    mpr_tape_free(bound);
+    mpr_tape_free(t);
+    t = NULL;
+    if (mpr_tape_compile(mpr_tree_rhs(vx), &t) != MPR_OK) t = NULL;
+    r = ev(t, -5, 5, -5, 5);
+    ok(t && r.lower == 0.25f && r.upper == 0.25f, "a lone variable is the point [v, v] over any box");
+    mpr_tape_free(t);
+    mpr_tree_unref(vx);
 }
 
 static void soundness(long checks_wanted) {
