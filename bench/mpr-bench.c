@@ -237,7 +237,9 @@ static void emit_operand(FILE *f, node_map *m, const mpr_tree *t) {
     if (op == MPR_OP_VAR_X) fputs("x", f);
     else if (op == MPR_OP_VAR_Y) fputs("y", f);
     else if (op == MPR_OP_VAR_Z) fputs("z", f);
-    else if (op == MPR_OP_CONST) {
+    else if (op == MPR_OP_CONST || op == MPR_OP_VAR) {
+        /* a free variable is emitted as its value: the code is compiled
+         * for one binding (rebinding means generating again) */
         float c = mpr_tree_value(t);
         if (isnan(c)) fputs("NAN", f);
         else if (isinf(c)) fputs(c > 0 ? "INFINITY" : "(-INFINITY)", f);
