@@ -295,6 +295,45 @@
       (test-equal "make-var needs libmpr's free variables" 'MPR_ERR_UNSUPPORTED
         (status-of make-var)))
   (test-assert "var? of a coordinate" (not (var? x)))
+  (when (free-variables-supported?)
+    ;; Binding values: the same tape, new values, no new compilation.
+    (let* ((y (shape-y)) (z (shape-z))
+           (r (make-var 0.5))
+           (c (- (sqrt (+ (* x x) (* y y))) r))
+           (big (shape-bind c `((,r . 0.8))))
+           (img (lambda (s) (image-bytevector (render-2d s #:size 32))))
+           (fixed (lambda (v) (- (sqrt (+ (* x x) (* y y))) v))))
+      (test-assert "a variable's default is its value"
+        (near? (shape-var-value c r) 0.5))
+      (test-assert "shape-bind sets the value"
+        (and (near? (shape-var-value big r) 0.8) (near? (at big 0 0 0) -0.8)))
+      (test-assert "shape-bind leaves the shape it binds as it was"
+        (near? (at c 0 0 0) -0.5))
+      (test-equal "shape-bind keeps the clauses" (shape-clause-count c) (shape-clause-count big))
+      (test-assert "a bound shape renders as the same shape with a constant"
+        (and (bytevector=? (img big) (img (fixed 0.8)))
+             (bytevector=? (img c) (img (fixed 0.5)))
+             (not (bytevector=? (img big) (img c)))))
+      (test-assert "render-2d #:vars binds for that render"
+        (bytevector=? (image-bytevector (render-2d c #:size 32 #:vars `((,r . 0.8))))
+                      (img (fixed 0.8))))
+      (test-assert "render-3d #:vars binds for that render"
+        (let ((ball (lambda (v) (- (sqrt (+ (* x x) (* y y) (* z z))) v))))
+          (bytevector=? (image-bytevector (render-3d (ball r) #:size 24 #:mode 'depth
+                                                     #:vars `((,r . 0.7))))
+                        (image-bytevector (render-3d (ball 0.7) #:size 24 #:mode 'depth)))))
+      (test-assert "shape-bind again keeps the values it does not name"
+        (let* ((s (make-var 1))
+               (e (shape-bind (shape-bind (* r s) `((,r . 2))) `((,s . 3)))))
+          (near? (at e 0 0 0) 6)))
+      (test-assert "a variable the shape does not use is ignored"
+        (near? (at (shape-bind c `((,(make-var) . 9))) 0 0 0) -0.5))
+      (test-equal "shape-var-value of a variable the shape does not use" #f
+        (shape-var-value c (make-var)))
+      (test-error "shape-bind takes (variable . value) pairs" 'wrong-type-arg
+        (shape-bind c `((,x . 1))))
+      (test-error "shape-bind takes real values" 'wrong-type-arg
+        (shape-bind c `((,r . "1"))))))
   (test-assert "constant of a shape without variables is the shape"
     (shape-equal? (constant (sphere 1)) (sphere 1)))
   ;; Macros.

@@ -35,6 +35,7 @@
             mpr-tape-compile mpr-tape-free-pointer
             mpr-tape-clause-count mpr-tape-slot-count
             mpr-tape-eval mpr-tape-eval-interval mpr-tape-eval-deriv
+            mpr-tape-var-count mpr-tape-var-find mpr-tape-var-value mpr-tape-bind
             ;; images
             mpr-pixel-size mpr-image-write-png
             mpr-view-init mpr-render-params-init
@@ -219,6 +220,10 @@ as mpr_tree_var for free variables."
 (define-foreign mpr-tape-eval-interval %mpr-interval-type "mpr_tape_eval_interval"
   ('* %mpr-interval-type %mpr-interval-type %mpr-interval-type))
 (define-foreign mpr-tape-eval-deriv int "mpr_tape_eval_deriv" ('* float float float '*))
+(define-foreign mpr-tape-var-count size_t "mpr_tape_var_count" ('*))
+(define-foreign mpr-tape-var-find int "mpr_tape_var_find" ('* '* '*))
+(define-foreign mpr-tape-var-value double "mpr_tape_var_value" ('* size_t))
+(define-foreign mpr-tape-bind int "mpr_tape_bind" ('* '* size_t '*))
 
 ;;; Images
 

@@ -37,6 +37,7 @@
             ;; libfive's names
             shape-save shape-load shape-tree-id
             make-var var? constant free-variables-supported?
+            shape-bind shape-var-value
             nth-root compare sign nan-fill
             sequence values-from values->list
             op-available?
@@ -719,6 +720,65 @@ no deep recursion."
             (gc))
           tape))))
 
+;; Binding variables: a tape's variables have values (mpr_tape_bind makes a
+;; new tape sharing the compiled clauses), so a shape is re-rendered with
+;; other values without compiling it again.
+
+(define (var-index tape v who)
+  ;; The tape's number for the variable V, or #f if the tape does not use it.
+  (let* ((out (make-bytevector (sizeof size_t) 0))
+         (st (mpr-tape-var-find tape (shape-ptr v) (bytevector->pointer out))))
+    (and (= st MPR_OK)
+         (bytevector-uint-ref out 0 (native-endianness) (sizeof size_t)))))
+
+(define (check-bindings bindings who)
+  (unless (list? bindings) (bad-arg who 2 bindings "list of (variable . value) pairs"))
+  (for-each (lambda (b)
+              (unless (and (pair? b) (var? (car b)) (real? (cdr b)))
+                (bad-arg who 2 b "(variable . real value) pair")))
+            bindings))
+
+(define (shape-bind s bindings)
+  "A shape equal to S whose free variables take the values of BINDINGS,
+an alist of (VARIABLE . VALUE) pairs, e.g. (shape-bind s `((,r . 0.4))).
+Variables S does not use are ignored; those not named keep the values they
+have in S (their defaults, or an earlier shape-bind's).  S's compiled tape
+is shared, not compiled again: binding costs a copy of its constant table,
+so a shape can be re-rendered with new values at once.  The values belong
+to the returned shape only: a shape built from it (a union, a transform)
+is a new tree and starts again from the variables' defaults, so bind last."
+  (let ((s (ensure-shape s "shape-bind")))
+    (check-bindings bindings "shape-bind")
+    (let* ((tape (shape-tape s "shape-bind"))
+           (n (mpr-tape-var-count tape))
+           (vals (make-bytevector (* 8 (max n 1)) 0)))
+      (do ((i 0 (+ i 1))) ((= i n))
+        (bytevector-ieee-double-native-set! vals (* 8 i) (mpr-tape-var-value tape i)))
+      (for-each (lambda (b)
+                  (let ((i (var-index tape (car b) "shape-bind")))
+                    (when i
+                      (bytevector-ieee-double-native-set!
+                       vals (* 8 i) (exact->inexact (cdr b))))))
+                bindings)
+      (let* ((out (out-pointer))
+             (st (mpr-tape-bind tape (bytevector->pointer vals) n
+                                (bytevector->pointer out))))
+        (check-status st "shape-bind")
+        (let ((bound (make <shape> #:ptr (make-pointer (pointer-address (ref s))
+                                                       (tree-finalizer)))))
+          (slot-set! bound 'tape (make-pointer (pointer-address (out-pointer-ref out))
+                                               (tape-finalizer)))
+          bound)))))
+
+(define (shape-var-value s v)
+  "The value the free variable V has in the shape S (its default unless S
+comes from shape-bind), or #f if S does not use V."
+  (let ((s (ensure-shape s "shape-var-value")))
+    (unless (var? v) (bad-arg "shape-var-value" 2 v "free variable"))
+    (let* ((tape (shape-tape s "shape-var-value"))
+           (i (var-index tape v "shape-var-value")))
+      (and i (mpr-tape-var-value tape i)))))
+
 (define (shape-clause-count s)
   "The number of clauses (operations) of the compiled tape of the shape S."
   (let ((s (ensure-shape s "shape-clause-count")))
@@ -1129,17 +1189,23 @@ integer for gray images, a list (R G B) for rgb8 ones."
 (define (view-struct w h d lower upper matrix)
   (make-c-struct %mpr-view-type (append (list w h d) lower upper matrix)))
 
+(define (with-vars shape vars who)
+  (if (null? vars)
+      shape
+      (begin (check-bindings vars who) (shape-bind shape vars))))
+
 (define* (render-2d shape #:key (size 512) (bounds #f) (z #f) (backend 'cpu)
                     (precision 'sound) (threads 0) (brute #f) (matrix #f)
-                    (perspective #f) (stats #f))
+                    (perspective #f) (stats #f) (vars '()))
   "Render the slice of SHAPE at height Z (default: the middle of the z
 bounds) as a gray8 mask image: 255 where the shape is negative, else 0.
 SIZE is N or (W H) pixels; BOUNDS is a half-width R, two corners (LOWER
 UPPER), or ((X0 . X1) (Y0 . Y1)), default [-1, 1].  BACKEND is a backend
 or a backend name (opened and closed around the call); PRECISION is sound,
-fast or f64.  With #:stats #t, return two values: the image and an alist of
-the render's counters."
-  (let ((shape (ensure-shape shape "render-2d")))
+fast or f64.  VARS binds free variables for this render, as shape-bind
+does (no recompilation).  With #:stats #t, return two values: the image and
+an alist of the render's counters."
+  (let ((shape (with-vars (ensure-shape shape "render-2d") vars "render-2d")))
     (match (parse-size size "render-2d" #f)
       ((w h _)
        (let-values (((lower upper) (parse-bounds bounds "render-2d")))
@@ -1162,15 +1228,16 @@ the render's counters."
 
 (define* (render-3d shape #:key (size 512) (bounds #f) (mode 'shaded)
                     (backend 'cpu) (precision 'sound) (threads 0) (brute #f)
-                    (light #f) (matrix #f) (perspective #f) (stats #f))
+                    (light #f) (matrix #f) (perspective #f) (stats #f) (vars '()))
   "Render SHAPE as a volume seen along -z and return an image according to
 MODE: shaded (gray8 lit surface), shaded-rgb (rgb8), normals (rgb8 screen
 space normals) or depth (gray16, z index + 1 of the nearest filled voxel, 0
 where empty).  SIZE is N, (W H) or (W H D) voxels (depth defaults to the
 larger of W and H); BOUNDS as for render-2d plus an optional z range;
 LIGHT a direction towards the light; PERSPECTIVE sets w = 1 + p z; MATRIX
-a 4x4 row-major model transform.  Other keywords as for render-2d."
-  (let ((shape (ensure-shape shape "render-3d")))
+a 4x4 row-major model transform.  Other keywords (VARS too) as for
+render-2d."
+  (let ((shape (with-vars (ensure-shape shape "render-3d") vars "render-3d")))
     (match (parse-size size "render-3d" #t)
       ((w h d)
        (let-values (((lower upper) (parse-bounds bounds "render-3d")))

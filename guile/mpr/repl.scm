@@ -117,13 +117,15 @@ With COLOR #f, only the glyphs are used (each pixel on or off)."
 
 (define* (show shape #:optional file
                #:key (mode 'auto) (size #f) (bounds #f) (color #t)
-               (backend 'cpu) (precision 'sound))
+               (backend 'cpu) (precision 'sound) (vars '()))
   "Show SHAPE: in the terminal, or written to the PNG FILE when given.
 MODE is 2d (the z = 0 slice), 3d (shaded), or auto (2d when SHAPE does not
 depend on z).  SIZE is the image size in pixels (default: fit the terminal,
 or 512 for a file); BOUNDS as for render-2d, default the bounds of the last
 set-bounds! (at the prompt or in a loaded script), else [-1, 1] on each
-axis.  COLOR #f draws the terminal preview without colours."
+axis.  COLOR #f draws the terminal preview without colours.  VARS binds
+free variables, as shape-bind does: (show s #:vars `((,r . 0.3))) draws S
+again with a new value at once, without compiling it again."
   (let* ((shape (ensure-shape shape "show"))
          (bounds (or bounds (settings-bounds (current-script-settings))))
          (mode (if (eq? mode 'auto) (if (flat? shape) '2d '3d) mode))
@@ -138,9 +140,9 @@ axis.  COLOR #f draws the terminal preview without colours."
                  (list mode) (list mode)))
     (let ((img (if (eq? mode '2d)
                    (render-2d shape #:size size #:bounds bounds #:backend backend
-                              #:precision precision)
+                              #:precision precision #:vars vars)
                    (render-3d shape #:size size #:bounds bounds #:backend backend
-                              #:precision precision #:mode 'shaded))))
+                              #:precision precision #:mode 'shaded #:vars vars))))
       (if file
           (begin (image-write-png img file) file)
           (begin (image->terminal img (current-output-port) #:color color)
