@@ -1,8 +1,8 @@
 /*
  * test-extremes - numerical stability of renders at the extremes, in every
- * precision mode (sound, fast, f64) of the CPU backend, and the offset and
- * domain-edge cases (1, 1b, 3) on every GPU backend present in every mode
- * it offers (SKIP where none):
+ * precision mode (sound, fast, f64) of the CPU backend, and the offset
+ * cases (1, 1b) on every GPU backend present in every mode it offers (SKIP
+ * where none):
  *
  *  1. a unit circle / sphere moved to offsets 0, 1e3, 1e4, 1e5, 1e7 with the
  *     bounds moved with it, against the exact analytic answer: f32 modes
@@ -17,15 +17,9 @@
  *     answer for the float-rounded centre and samples;
  *  2. features of size 1e-6 inside unit bounds and in views zoomed onto
  *     them (at 0, where floats are dense, and at 0.5, where they are not);
- *  3. domain edges: division by ranges containing 0, sqrt / log of negative
- *     ranges, asin / acos beyond +-1, exp overflow (Inf - Inf), pow with
- *     negative bases, atan2 at the origin and on its cut, mod by 0, tan
- *     poles, huge sin arguments, NaN and Inf constants: renders return
- *     MPR_OK, masks hold only 0 / 255, depths lie in [0, depth], normals
- *     decode to unit vectors (0 0 0 where empty), shaded pixels are at
- *     least the ambient level where filled and 0 where empty, and
- *     hierarchical images equal brute force (except at samples within
- *     rounding of the surface);
+ *  3. the NaN conventions at domain edges, by hand (every domain edge,
+ *     hierarchical against brute force in every mode and on every backend,
+ *     is the "domain edges" group of tests/test-backends.c);
  *  4. image sizes 1x1 (2D, 3D), 16384^2 (2D, empty / full / a circle) and
  *     2048^3 (3D, empty / full) where memory allows;
  *  5. a tree of ~1e5 clauses (a grid of 14400 circles), a chain 1e5 deep,
@@ -35,11 +29,12 @@
  *     NaN or infinite in the image; mpr_tape_eval_deriv is finite on the
  *     smooth surfaces and undefined exactly where the math is.
  *
- * On a GPU backend every image must also equal the CPU's in the same mode
- * (the cross-backend rule: pixel for pixel, except at samples where the
- * CPU's value is within rounding of zero, which are counted and printed).
+ * On a GPU backend every image must also equal the CPU's in the same mode,
+ * by the cross-backend rule of tests/render-check.h (differing samples only
+ * where |f| is within rounding of zero; counted and printed).
  */
 #include "mpr.h"
+#include "render-check.h"
 #include "tap.h"
 
 #include <math.h>
@@ -98,10 +93,17 @@ static mpr_tree *sphere(float cx, float cy, float cz, float r) {
     return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(dist2(cx, cy), mpr_tree_square(mpr_tree_sub(Z(), k(cz))))), k(r));
 }
 
-/* World coordinate of sample idx on an axis (mpr.h "Views"), in double. */
+/* Coordinate a of the sample with index idx on axis a, in double
+ * (mpr_view_sample_d). The views here have no matrix, so an axis's
+ * coordinate depends on its own index only; n (the view's size on that
+ * axis) is documentation. */
 static double world(const mpr_view *v, int a, uint32_t idx, uint32_t n) {
-    double step = (v->upper[a] - v->lower[a]) / (double)n;
-    return v->lower[a] + ((double)idx + 0.5) * step;
+    uint32_t ijk[3] = {0, 0, 0};
+    double p[3] = {NAN, NAN, NAN};
+    (void)n;
+    ijk[a] = idx;
+    mpr_view_sample_d(v, v->depth ? 3 : 2, ijk[0], ijk[1], ijk[2], p);
+    return p[a];
 }
 
 static mpr_status render2d(const mpr_tape *t, const mpr_view *v, mpr_precision p, int brute, mpr_image *m) {
@@ -164,74 +166,48 @@ static long check_3d_defined(const mpr_view *v, const img3 *im, long *filled) {
     return bad;
 }
 
-/* ---- the cross-backend rule ------------------------------------------- */
+/* ---- against the CPU: the rule of tests/render-check.h ------------------ */
 
-/* f at sample (i, j, k) of a view (dims 2 or 3), as the CPU evaluates it
- * in mode p (f32 at the float sample, f64 at the double one). */
-static double f_at(const mpr_tape *t, const mpr_view *v, int dims, uint32_t i, uint32_t j, uint32_t k,
-                   mpr_precision p) {
-    if (p == MPR_PRECISION_F64) {
-        double q[3];
-        mpr_view_sample_d(v, dims, i, j, k, q);
-        return mpr_tape_eval_d(t, q[0], q[1], q[2]);
-    }
-    float q[3];
-    mpr_view_sample(v, dims, i, j, k, q);
-    return mpr_tape_eval(t, q[0], q[1], q[2]);
+/* Differences between an image of the backend under test and the CPU's
+ * render of the same scene in the same mode: *near where render-check's
+ * rule accepts them (|f| within rounding of zero), *far elsewhere
+ * (malformed pixels included). 0 if the CPU render failed. `scale` is not
+ * needed: the rule's bound grows with the sound interval at the sample. */
+static int vs_cpu(const mpr_tape *t, const mpr_view *v, int dims, mpr_precision p, const rc_images *got,
+                  long *near, long *far) {
+    rc_scene sc = {"vs cpu", t, *v, dims, MPR_PIXEL_GRAY8};
+    mpr_render_params prm;
+    mpr_render_params_init(&prm);
+    prm.precision = p;
+    rc_images ref;
+    mpr_status st = rc_render(cpu, &sc, &prm, &ref);
+    rc_result r;
+    memset(&r, 0, sizeof r);
+    if (st == MPR_OK) rc_compare(&r, &sc, &ref, got);
+    rc_release(&ref);
+    *near = (long)(r.differ - r.beyond);
+    *far = (long)(r.beyond + r.malformed);
+    return st == MPR_OK;
 }
 
-/* Within rounding of zero: |f| below 1e-5 (f32) or 1e-12 (f64) of the
- * scale of the scene (1 + |offset|). */
-static int near_zero(double f, mpr_precision p, double scale) {
-    return fabs(f) <= (p == MPR_PRECISION_F64 ? 1e-12 : 1e-5) * (1 + scale);
-}
-
-/* Pixels of a 2D mask of the backend under test that differ from the
- * CPU's render in the same mode: *near at samples within rounding of zero,
- * *far elsewhere. 0 if the CPU render failed. */
 static int vs_cpu_2d(const mpr_tape *t, const mpr_view *v, mpr_precision p, const mpr_image *img,
                      double scale, long *near, long *far) {
-    *near = *far = 0;
-    mpr_backend *saved = be;
-    mpr_image ref;
-    be = cpu;
-    mpr_status st = render2d(t, v, p, 0, &ref);
-    be = saved;
-    if (st == MPR_OK)
-        for (uint32_t r = 0; r < v->height; r++)
-            for (uint32_t i = 0; i < v->width; i++) {
-                if (px8(img, i, r) == px8(&ref, i, r)) continue;
-                if (near_zero(f_at(t, v, 2, i, v->height - 1 - r, 0, p), p, scale)) (*near)++;
-                else (*far)++;
-            }
-    mpr_image_release(&ref);
-    return st == MPR_OK;
+    rc_images got;
+    (void)scale;
+    memset(&got, 0, sizeof got);
+    got.mask = *img;
+    return vs_cpu(t, v, 2, p, &got, near, far);
 }
 
-/* The same for 3D depth images: a pixel whose depths differ is near when
- * a voxel between the two depths is within rounding of zero. */
 static int vs_cpu_3d(const mpr_tape *t, const mpr_view *v, mpr_precision p, const img3 *im,
                      double scale, long *near, long *far) {
-    *near = *far = 0;
-    mpr_backend *saved = be;
-    img3 ref;
-    be = cpu;
-    mpr_status st = render3d(t, v, p, 0, &ref);
-    be = saved;
-    if (st == MPR_OK)
-        for (uint32_t r = 0; r < v->height; r++)
-            for (uint32_t i = 0; i < v->width; i++) {
-                uint16_t a = px16(&im->d, i, r), c = px16(&ref.d, i, r);
-                if (a == c) continue;
-                uint16_t lo = a < c ? a : c, hi = a < c ? c : a;
-                int nz = 0;
-                for (uint32_t kk = lo ? lo - 1u : 0u; kk < hi && !nz; kk++)
-                    nz = near_zero(f_at(t, v, 3, i, v->height - 1 - r, kk, p), p, scale);
-                if (nz) (*near)++;
-                else (*far)++;
-            }
-    release3(&ref);
-    return st == MPR_OK;
+    rc_images got;
+    (void)scale;
+    memset(&got, 0, sizeof got);
+    got.depth = im->d;
+    got.normals = im->n;
+    got.shaded = im->s;
+    return vs_cpu(t, v, 3, p, &got, near, far);
 }
 
 /* ---- 1. offsets ------------------------------------------------------ */
@@ -485,160 +461,13 @@ static void tiny_features(void) {
 
 /* ---- 3. domain edges ------------------------------------------------- */
 
-typedef struct { const char *name; mpr_tree *(*make)(void); } shape;
-
-static mpr_tree *s_div(void) { return mpr_tree_sub(mpr_tree_div(X(), mpr_tree_add(Y(), mpr_tree_mul(k(0.5f), Z()))), k(0.5f)); }
-static mpr_tree *s_zero_div(void) { return mpr_tree_sub(mpr_tree_div(X(), X()), k(0.5f)); }
-static mpr_tree *s_pole(void) { return mpr_tree_sub(mpr_tree_div(k(1), mpr_tree_add(dist2(0, 0), mpr_tree_square(Z()))), k(4)); }
-static mpr_tree *s_sqrt(void) { return mpr_tree_add(mpr_tree_sqrt(mpr_tree_add(X(), mpr_tree_mul(k(0.5f), Z()))), mpr_tree_sub(Y(), k(0.5f))); }
-static mpr_tree *s_log(void) { return mpr_tree_add(mpr_tree_log(X()), mpr_tree_add(Y(), mpr_tree_mul(k(0.2f), Z()))); }
-static mpr_tree *s_asin(void) { return mpr_tree_sub(mpr_tree_asin(mpr_tree_mul(k(2), X())), mpr_tree_add(Y(), mpr_tree_mul(k(0.2f), Z()))); }
-static mpr_tree *s_acos(void) { return mpr_tree_sub(mpr_tree_acos(mpr_tree_mul(k(2), X())), mpr_tree_add(k(1.5f), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_exp_nan(void) {   /* Inf - Inf where both overflow */
-    return mpr_tree_sub(mpr_tree_exp(mpr_tree_mul(k(100), X())), mpr_tree_exp(mpr_tree_mul(k(100), mpr_tree_add(Y(), mpr_tree_mul(k(0.1f), Z())))));
-}
-static mpr_tree *s_exp_inf(void) { return mpr_tree_sub(k(1), mpr_tree_exp(mpr_tree_mul(k(100), mpr_tree_add(X(), Z())))); }
-static mpr_tree *s_pow_frac(void) { return mpr_tree_sub(mpr_tree_pow(X(), mpr_tree_add(Y(), k(1))), mpr_tree_add(k(0.5f), mpr_tree_mul(k(0.3f), Z()))); }
-static mpr_tree *s_pow_int(void) { return mpr_tree_sub(mpr_tree_pow(X(), k(3)), mpr_tree_add(Y(), mpr_tree_mul(k(0.5f), Z()))); }
-static mpr_tree *s_pow_neg(void) { return mpr_tree_sub(mpr_tree_pow(X(), k(-1)), mpr_tree_mul(k(4), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_atan2(void) { return mpr_tree_sub(mpr_tree_atan2(Y(), X()), mpr_tree_add(k(1), mpr_tree_mul(k(2), Z()))); }
-static mpr_tree *s_mod(void) { return mpr_tree_sub(mpr_tree_mod(X(), mpr_tree_add(Y(), mpr_tree_mul(k(0.1f), Z()))), k(0.2f)); }
+/* The NaN conventions, checked by hand. (Every domain edge, hierarchical
+ * against brute force in every mode and on every backend, is the "domain
+ * edges" group of tests/test-backends.c.) */
 static mpr_tree *s_mod0(void) { return mpr_tree_mod(X(), k(0)); }
-static mpr_tree *s_mod_many(void) { return mpr_tree_add(mpr_tree_sub(mpr_tree_mod(mpr_tree_mul(k(10), X()), k(1)), k(0.5f)), mpr_tree_mul(k(0.3f), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_tan(void) { return mpr_tree_sub(mpr_tree_tan(mpr_tree_mul(k(10), X())), mpr_tree_mul(k(3), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_sin_huge(void) { return mpr_tree_sub(mpr_tree_sin(mpr_tree_mul(k(1e6f), X())), mpr_tree_add(Y(), Z())); }
-static mpr_tree *s_nan(void) { return mpr_tree_add(X(), k(NAN)); }
 static mpr_tree *s_min_nan(void) { return mpr_tree_min(k(NAN), mpr_tree_add(X(), mpr_tree_mul(k(0.3f), Z()))); }
-static mpr_tree *s_inf(void) { return mpr_tree_add(mpr_tree_mul(mpr_tree_add(X(), k(0.25f)), k(INFINITY)), Z()); }
-static mpr_tree *s_floor(void) { return mpr_tree_sub(mpr_tree_div(mpr_tree_floor(mpr_tree_mul(k(4), X())), k(4)), mpr_tree_add(Y(), mpr_tree_mul(k(0.2f), Z()))); }
-static mpr_tree *s_ceil(void) { return mpr_tree_sub(mpr_tree_ceil(mpr_tree_mul(k(3), mpr_tree_add(X(), Z()))), mpr_tree_mul(k(3), Y())); }
-static mpr_tree *s_round(void) { return mpr_tree_sub(mpr_tree_round(mpr_tree_mul(k(2.5f), Y())), mpr_tree_mul(k(3), mpr_tree_sub(X(), Z()))); }
-static mpr_tree *s_compare(void) { return mpr_tree_add(mpr_tree_compare(X(), mpr_tree_mul(Y(), Y())), mpr_tree_mul(k(0.6f), mpr_tree_add(Z(), k(0.5f)))); }
-static mpr_tree *s_and(void) { return mpr_tree_and(mpr_tree_max(X(), k(0)), mpr_tree_sub(mpr_tree_add(Y(), mpr_tree_mul(k(0.3f), Z())), k(0.3f))); }
-static mpr_tree *s_or(void) { return mpr_tree_or(mpr_tree_min(mpr_tree_add(X(), k(0.25f)), k(0)), mpr_tree_add(Y(), Z())); }
-static mpr_tree *s_not(void) { return mpr_tree_sub(mpr_tree_add(mpr_tree_not(mpr_tree_floor(mpr_tree_mul(k(2), X()))), mpr_tree_mul(k(0.2f), Z())), k(0.5f)); }
-static mpr_tree *s_nanfill(void) { return mpr_tree_add(mpr_tree_nanfill(mpr_tree_sub(mpr_tree_sqrt(X()), k(0.5f)), mpr_tree_sub(Y(), k(0.4f))), mpr_tree_mul(k(0.1f), Z())); }
-static mpr_tree *s_root3(void) { return mpr_tree_sub(mpr_tree_nth_root(mpr_tree_add(X(), mpr_tree_mul(k(0.1f), Z())), k(3)), mpr_tree_mul(k(1.2f), Y())); }
-static mpr_tree *s_root_neg(void) { return mpr_tree_sub(mpr_tree_nth_root(X(), k(-3)), mpr_tree_mul(k(4), mpr_tree_add(Y(), Z()))); }
-static mpr_tree *s_root2(void) { return mpr_tree_sub(mpr_tree_nth_root(mpr_tree_add(X(), Z()), k(2)), mpr_tree_add(Y(), k(0.5f))); }
-
-static const shape shapes[] = {
-    {"x / (y + z/2) - 1/2", s_div}, {"x / x - 1/2", s_zero_div}, {"1 / |p|^2 - 4", s_pole},
-    {"sqrt(x + z/2) + y - 1/2", s_sqrt}, {"log x + y + z/5", s_log}, {"asin 2x - y - z/5", s_asin},
-    {"acos 2x - 3/2 - y - z", s_acos}, {"exp 100x - exp 100(y + z/10)", s_exp_nan}, {"1 - exp 100(x + z)", s_exp_inf},
-    {"pow(x, y + 1) - 1/2 - 0.3z", s_pow_frac}, {"pow(x, 3) - y - z/2", s_pow_int}, {"pow(x, -1) - 4(y + z)", s_pow_neg},
-    {"atan2(y, x) - 1 - 2z", s_atan2}, {"mod(x, y + z/10) - 0.2", s_mod}, {"mod(x, 0)", s_mod0},
-    {"mod(10x, 1) - 1/2 + 0.3(y + z)", s_mod_many}, {"tan 10x - 3(y + z)", s_tan}, {"sin 1e6 x - y - z", s_sin_huge},
-    {"x + NaN", s_nan}, {"min(NaN, x + 0.3z)", s_min_nan}, {"(x + 1/4) inf + z", s_inf},
-    {"floor(4x)/4 - y - z/5", s_floor}, {"ceil 3(x + z) - 3y", s_ceil}, {"round 2.5y - 3(x - z)", s_round},
-    {"compare(x, y^2) + 0.6(z + 1/2)", s_compare}, {"and(max(x, 0), y + 0.3z - 0.3)", s_and},
-    {"or(min(x + 1/4, 0), y + z)", s_or}, {"not(floor 2x) + z/5 - 1/2", s_not},
-    {"nanfill(sqrt x - 1/2, y - 0.4) + z/10", s_nanfill}, {"nth-root(x + z/10, 3) - 1.2y", s_root3},
-    {"nth-root(x, -3) - 4(y + z)", s_root_neg}, {"nth-root(x + z, 2) - y - 1/2", s_root2}};
-
-/* The image to compare with: brute force on the CPU, the CPU's
- * hierarchical render on another backend. */
-static mpr_status reference2d(const mpr_tape *t, const mpr_view *v, mpr_precision p, mpr_image *m) {
-    mpr_backend *saved = be;
-    int brute = be == cpu;
-    be = cpu;
-    mpr_status st = render2d(t, v, p, brute, m);
-    be = saved;
-    return st;
-}
-
-static mpr_status reference3d(const mpr_tape *t, const mpr_view *v, mpr_precision p, img3 *im) {
-    mpr_backend *saved = be;
-    int brute = be == cpu;
-    be = cpu;
-    mpr_status st = render3d(t, v, p, brute, im);
-    be = saved;
-    return st;
-}
 
 static void domain_edges(void) {
-    const uint32_t N2 = 65, N3 = 33;
-    const char *vs = be == cpu ? "hierarchical = brute force" : "= the CPU's images";
-    for (size_t si = 0; si < sizeof shapes / sizeof *shapes; si++) {
-        mpr_tape *t = compile(shapes[si].make());
-        if (!t) { ok(0, "%s compiles", shapes[si].name); continue; }
-        int all_ok = 1, nm = 0;
-        long bad2 = 0, diff2 = 0, bad3 = 0, diff3 = 0, filled2 = 0, filled3 = 0, near2 = 0, near3 = 0;
-        for (int m = 0; m < NMODES; m++) {
-            if (!has_mode(modes[m].p)) continue;
-            nm++;
-            /* 2D, with the centre sample at the origin */
-            mpr_view v;
-            mpr_view_init(&v, N2, N2, 0);
-            mpr_image h, b;
-            mpr_status s1 = render2d(t, &v, modes[m].p, 0, &h), s2 = reference2d(t, &v, modes[m].p, &b);
-            if (s1 != MPR_OK || s2 != MPR_OK) {
-                all_ok = 0;
-                diag("%s%s, %s 2D: %s / %s: %s", pfx, shapes[si].name, modes[m].name, mpr_status_name(s1),
-                     mpr_status_name(s2), mpr_backend_errmsg(be));
-            }
-            for (uint32_t r = 0; r < N2; r++)
-                for (uint32_t i = 0; i < N2; i++) {
-                    uint8_t a = px8(&h, i, r), c = px8(&b, i, r);
-                    if ((a != 0 && a != 255) || (c != 0 && c != 255)) bad2++;
-                    if (m == 0) filled2 += a == 255;
-                    if (a != c) {
-                        float f = mpr_tape_eval(t, (float)world(&v, 0, i, N2), (float)world(&v, 1, N2 - 1 - r, N2), 0);
-                        if (fabsf(f) <= 1e-5f) near2++;
-                        else {
-                            if (diff2++ < 3) diag("%s%s, %s: pixel (%u, %u) %u, reference %u, f = %g", pfx,
-                                                  shapes[si].name, modes[m].name, i, r, a, c, f);
-                        }
-                    }
-                }
-            mpr_image_release(&h);
-            mpr_image_release(&b);
-            /* 3D, identity and perspective */
-            for (int persp = 0; persp < 2; persp++) {
-                mpr_view_init(&v, N3, N3, N3);
-                if (persp) mpr_view_perspective(&v, 0.3);
-                img3 H, B;
-                s1 = render3d(t, &v, modes[m].p, 0, &H);
-                s2 = reference3d(t, &v, modes[m].p, &B);
-                if (s1 != MPR_OK || s2 != MPR_OK) {
-                    all_ok = 0;
-                    diag("%s%s, %s 3D: %s / %s", pfx, shapes[si].name, modes[m].name, mpr_status_name(s1),
-                         mpr_status_name(s2));
-                }
-                long fh, fb;
-                bad3 += check_3d_defined(&v, &H, &fh) + check_3d_defined(&v, &B, &fb);
-                if (m == 0 && !persp) filled3 = fh;
-                for (uint32_t r = 0; r < N3; r++)
-                    for (uint32_t i = 0; i < N3; i++) {
-                        uint16_t a = px16(&H.d, i, r), c = px16(&B.d, i, r);
-                        if (a == c) continue;
-                        /* legitimate only if a voxel between is within rounding of 0
-                         * (evaluated at the float sample; f64 differs there too) */
-                        uint16_t lo = a < c ? a : c, hi = a < c ? c : a;
-                        int near = 0;
-                        for (uint32_t kk = lo ? lo - 1u : 0u; kk < hi && !near; kk++) {
-                            double s[3] = {world(&v, 0, i, N3), world(&v, 1, N3 - 1 - r, N3), world(&v, 2, kk, N3)}, q[4];
-                            for (int rr = 0; rr < 4; rr++)
-                                q[rr] = v.matrix[rr][0] * s[0] + v.matrix[rr][1] * s[1] + v.matrix[rr][2] * s[2] + v.matrix[rr][3];
-                            float f = mpr_tape_eval(t, (float)(q[0] / q[3]), (float)(q[1] / q[3]), (float)(q[2] / q[3]));
-                            near = fabsf(f) <= 1e-5f;
-                        }
-                        near3 += near;
-                        if (!near && diff3++ < 3)
-                            diag("%s%s, %s 3D%s: pixel (%u, %u) depth %u vs reference %u", pfx, shapes[si].name,
-                                 modes[m].name, persp ? " perspective" : "", i, r, a, c);
-                    }
-                release3(&H);
-                release3(&B);
-            }
-        }
-        ok(nm > 0 && all_ok && bad2 == 0 && bad3 == 0 && diff2 == 0 && diff3 == 0,
-           "%s%s: %d modes render (2D %u^2 %.0f%% filled, 3D %u^3 %.0f%%), images defined (%ld + %ld bad pixels), "
-           "%s (%ld + %ld differ away from 0, %ld + %ld within rounding of 0)", pfx, shapes[si].name, nm, N2,
-           100.0 * filled2 / (N2 * N2), N3, 100.0 * filled3 / (N3 * N3), bad2, bad3, vs, diff2, diff3, near2, near3);
-        mpr_tape_free(t);
-    }
-    /* Hand-checked consequences of the NaN conventions. */
     mpr_tape *t = compile(s_min_nan());
     mpr_view v;
     mpr_view_init(&v, 64, 64, 0);
@@ -936,11 +765,8 @@ static void normals(void) {
 }
 
 int main(void) {
+    cpu = rc_open("cpu");
     tap_plan(0);
-    if (mpr_backend_new("cpu", 0, &cpu) != MPR_OK) {
-        ok(0, "cpu backend: %s", mpr_errmsg());
-        return tap_done();
-    }
     be = cpu;
     offsets();
     offsets_double();
@@ -949,7 +775,8 @@ int main(void) {
     sizes();
     big_trees();
     normals();
-    /* The offsets and domain edges on every other backend present. */
+    /* The offsets on every other backend present (their domain edges are
+     * in tests/test-backends.c). */
     int others = 0;
     for (const char *const *n = mpr_backend_list(); *n; n++) {
         if (strcmp(*n, "cpu") == 0) continue;
@@ -962,7 +789,6 @@ int main(void) {
         diag("%s%s", pfx, mpr_backend_device(be));
         offsets();
         offsets_double();
-        domain_edges();
         mpr_backend_free(be);
     }
     if (!others) tap_skip(1, "no GPU backend compiled in");

@@ -51,6 +51,22 @@ static pthread_mutex_t mpr__table_lock = PTHREAD_MUTEX_INITIALIZER;
 static struct mpr_tree **mpr__buckets;
 static size_t mpr__nbuckets, mpr__nnodes;
 
+/* The table's rows, checked once at compile time: numbers in 1 ..
+ * MPR_OP_LIMIT - 1 (tables indexed by opcode have MPR_OP_LIMIT entries; 0
+ * is MPR_OP_INVALID), arities 0 .. 2, leaves of arity 0 and nothing else.
+ * (A number used twice is a duplicate case in the switches below.) */
+#define MPR__IS_LEAF_KIND_LEAF 1
+#define MPR__IS_LEAF_KIND_PURE 0
+#define MPR__IS_LEAF_KIND_CHOICE 0
+#define MPR__IS_LEAF_KIND_TAPE 0
+#define MPR__OP_CHECK(NAME, name, num, arity, kind, sx, vm)                                       \
+    _Static_assert(num > 0 && num < MPR_OP_LIMIT && arity >= 0 && arity <= 2 &&                    \
+                       (arity == 0) == MPR__IS_LEAF_KIND_##kind,                                   \
+                   "mpr-ops.def: opcode " #NAME ": number outside 1 .. MPR_OP_LIMIT - 1, or arity " \
+                   "outside 0 .. 2, or a leaf that is not of arity 0");
+MPR_OPCODES(MPR__OP_CHECK)
+#undef MPR__OP_CHECK
+
 MPR_API int mpr_op_arity(int op) {
     switch (op) {
 #define MPR__AR(NAME, name, num, arity, kind, sx, vm) case num: return arity;
@@ -350,20 +366,17 @@ MPR_API mpr_tree *mpr_tree_binary(int op, mpr_tree *a, mpr_tree *b) {
     return mpr__intern(op, 0.0f, a, b);
 }
 
-#define MPR__UNARY(fn, OP) \
-    MPR_API mpr_tree *mpr_tree_##fn(mpr_tree *a) { return mpr_tree_unary(MPR_OP_##OP, a); }
-#define MPR__BINARY(fn, OP) \
-    MPR_API mpr_tree *mpr_tree_##fn(mpr_tree *a, mpr_tree *b) { return mpr_tree_binary(MPR_OP_##OP, a, b); }
-MPR__UNARY(neg, NEG) MPR__UNARY(abs, ABS) MPR__UNARY(square, SQUARE)
-MPR__UNARY(sqrt, SQRT) MPR__UNARY(sin, SIN) MPR__UNARY(cos, COS) MPR__UNARY(tan, TAN)
-MPR__UNARY(asin, ASIN) MPR__UNARY(acos, ACOS) MPR__UNARY(atan, ATAN)
-MPR__UNARY(exp, EXP) MPR__UNARY(log, LOG)
-MPR__UNARY(floor, FLOOR) MPR__UNARY(ceil, CEIL) MPR__UNARY(round, ROUND) MPR__UNARY(not, NOT)
-MPR__BINARY(add, ADD) MPR__BINARY(sub, SUB) MPR__BINARY(mul, MUL) MPR__BINARY(div, DIV)
-MPR__BINARY(min, MIN) MPR__BINARY(max, MAX) MPR__BINARY(atan2, ATAN2)
-MPR__BINARY(pow, POW) MPR__BINARY(mod, MOD)
-MPR__BINARY(compare, COMPARE) MPR__BINARY(and, AND) MPR__BINARY(or, OR)
-MPR__BINARY(nanfill, NANFILL) MPR__BINARY(nth_root, NTH_ROOT)
+/* The per-op constructors declared in mpr.h, from the opcode table (named
+ * by MPR__TREE_FN, as there). */
+#define MPR__DEF_CTOR(NAME, name, num, arity, kind, sx, vm) MPR__DEF_CTOR_##kind##_##arity(MPR__TREE_FN(name), NAME)
+#define MPR__DEF_CTOR_LEAF_0(fn, NAME)
+#define MPR__DEF_CTOR_TAPE_1(fn, NAME)
+#define MPR__DEF_CTOR_PURE_1(fn, NAME) \
+    MPR_API mpr_tree *fn(mpr_tree *a) { return mpr_tree_unary(MPR_OP_##NAME, a); }
+#define MPR__DEF_CTOR_PURE_2(fn, NAME) \
+    MPR_API mpr_tree *fn(mpr_tree *a, mpr_tree *b) { return mpr_tree_binary(MPR_OP_##NAME, a, b); }
+#define MPR__DEF_CTOR_CHOICE_2 MPR__DEF_CTOR_PURE_2
+MPR_OPCODES(MPR__DEF_CTOR)
 
 MPR_API int mpr_tree_op(const mpr_tree *t) { return t ? t->op : MPR_OP_INVALID; }
 MPR_API float mpr_tree_value(const mpr_tree *t) {
