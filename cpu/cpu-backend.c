@@ -44,6 +44,9 @@ typedef struct mpr__job {
     uint32_t w, h, d;
     uint32_t tiles_x, tiles_y, tiles_z;
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
+    int signs;                   /* sign demand (masks and depth only) */
+    uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
+    float *root_dt;
     atomic_uint next;            /* next root tile / column */
     uint32_t ntasks;
     uint32_t chunk;              /* 2D: root tiles per task */
@@ -63,6 +66,9 @@ typedef struct mpr__worker {
     mpr__clause *tapebuf[MPR__MAX_LEVELS];
     mpr__tape tapes[MPR__MAX_LEVELS];
     mpr__shorten_scratch sh;
+    uint8_t *dk[MPR__MAX_LEVELS];        /* sign demand of tapes[l] (job->signs) */
+    float *dt[MPR__MAX_LEVELS];
+    uint32_t *src;                       /* shortening: source clause of each clause */
     float *slots;                /* n_slots * MPR__BATCH */
     mpr__dv *dv;
     float px[MPR__BATCH], py[MPR__BATCH], pz[MPR__BATCH], out[MPR__BATCH];
@@ -124,6 +130,11 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     if (job->is3d && !job->f64)
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->lchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
+    if (job->signs) {
+        if (!(w->src = mpr__malloc(nc * sizeof *w->src))) return -1;
+        for (int l = 0; l < MPR__MAX_LEVELS; l++)
+            if (!(w->dk[l] = mpr__malloc(nc)) || !(w->dt[l] = mpr__malloc(nc * sizeof(float)))) return -1;
+    }
     if (job->f64) {
         w->slots_d = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots_d);
         w->ivd = mpr__malloc(ns * sizeof *w->ivd);
@@ -140,7 +151,10 @@ static void mpr__worker_release(mpr__worker *w) {
     mpr__free(w->iv); mpr__free(w->choices); mpr__free(w->slots); mpr__free(w->dv);
     mpr__free(w->slots_d); mpr__free(w->ivd); mpr__free(w->dvd);
     mpr__free(w->ivb); mpr__free(w->bchoices); mpr__free(w->rchoices);
-    for (int l = 0; l < MPR__MAX_LEVELS; l++) { mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); }
+    for (int l = 0; l < MPR__MAX_LEVELS; l++) {
+        mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
+    }
+    mpr__free(w->src);
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -230,6 +244,32 @@ static void mpr__tile_done(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, ui
     p->trace(&tr, p->trace_user);
 }
 
+/* The sign demand of `t` (the root tape or one of this worker's level
+ * tapes), NULL without sign demand. */
+static inline const uint8_t *mpr__dem_of(const mpr__worker *w, const mpr__tape *t, const float **dt) {
+    if (!w->job->signs) { *dt = NULL; return NULL; }
+    if (t == w->job->root) { *dt = w->job->root_dt; return w->job->root_dk; }
+    int l = (int)(t - w->tapes);
+    *dt = w->dt[l];
+    return w->dk[l];
+}
+
+/* Shortens `t` with the choices at choices[i * stride] into level lvl,
+ * carrying the sign demand of the clauses kept over. */
+static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choices,
+                         uint32_t stride, int lvl) {
+    if (!w->job->signs) {
+        mpr__tape_shorten_strided(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+        return;
+    }
+    const float *dt;
+    const uint8_t *dk = mpr__dem_of(w, t, &dt);
+    mpr__tape_shorten_src(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], w->src);
+    uint8_t *ok = w->dk[lvl];
+    float *ot = w->dt[lvl];
+    for (uint32_t j = 0; j < w->tapes[lvl].n_clauses; j++) { ok[j] = dk[w->src[j]]; ot[j] = dt[w->src[j]]; }
+}
+
 /* Interval-evaluates `t` over the block of samples [i0, i1] x [j0, j1] x
  * [k0, k1] (inclusive) and, when ambiguous, shortens it into level `lvl`.
  * Returns -1 filled, 1 empty, 0 ambiguous (w->tapes[lvl] set). A filled
@@ -243,6 +283,15 @@ static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
         mpr__box_d(job, i0, i1, j0, j1, k0, k1, box);
         mpr__ivd r = mpr__eval_interval_d(t, w->ivd, box[0], box[1], box[2], w->choices);
         cls = r.hi < 0.0 ? -1 : (r.lo >= 0.0 ? 1 : 0);
+    } else if (job->signs) {
+        /* A batch of one box: the batch evaluator makes the sign-demand
+         * choices (the same intervals as mpr__eval_interval). */
+        mpr__iv box[3], r;
+        mpr__block_iv(job, i0, i1, j0, j1, k0, k1, box);
+        const float *dt;
+        const uint8_t *dk = mpr__dem_of(w, t, &dt);
+        mpr__eval_interval_batch(t, w->ivb, 1, &box[0], &box[1], &box[2], w->rchoices, &r, job->sound, dk, dt);
+        cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
     } else {
         mpr__iv box[3];
         mpr__block_iv(job, i0, i1, j0, j1, k0, k1, box);
@@ -251,7 +300,8 @@ static int mpr__classify(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
     }
     uint32_t out = 0;
     if (cls == 0 || (cls < 0 && want_tape)) {
-        mpr__tape_shorten(t, w->choices, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+        if (job->signs && !job->f64) mpr__shorten(w, t, w->rchoices, MPR__BATCH, lvl);
+        else mpr__shorten(w, t, w->choices, 1, lvl);
         out = w->tapes[lvl].n_clauses;
     }
     mpr__tile_done(w, lvl, i0, i1 + 1, j0, j1 + 1, k0, job->is3d ? k1 + 1 : 1, cls, t->n_clauses, out);
@@ -335,12 +385,14 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
                 sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
             }
         mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
-        mpr__eval_interval_batch(t1, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, job->sound);
+        const float *dt;
+        const uint8_t *dk = mpr__dem_of(w, t1, &dt);
+        mpr__eval_interval_batch(t1, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, job->sound, dk, dt);
         for (uint32_t q = 0; q < n; q++) {
             mpr__iv r = w->bout[q];
             int c2 = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
             if (c2 == 0)
-                mpr__tape_shorten_strided(t1, w->bchoices + q, MPR__BATCH, &w->sh, w->tapebuf[1], &w->tapes[1]);
+                mpr__shorten(w, t1, w->bchoices + q, MPR__BATCH, 1);
             mpr__tile_done(w, 1, sub[q][0], sub[q][1], sub[q][2], sub[q][3], 0, 1, c2, t1->n_clauses,
                            c2 == 0 ? w->tapes[1].n_clauses : 0);
             if (c2 != 0) mpr__fill_rows(job, sub[q][0], sub[q][1], sub[q][2], sub[q][3], c2 < 0 ? 255 : 0);
@@ -379,13 +431,14 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
         box_idx[q][0] = i0; box_idx[q][1] = i1; box_idx[q][2] = j0; box_idx[q][3] = j1;
     }
     const mpr__tape *root = job->root;
-    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, w->bout, job->sound);
+    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, w->bout, job->sound,
+                             job->root_dk, job->root_dt);
     mpr__iv res[MPR__BATCH];
     memcpy(res, w->bout, n * sizeof *res);
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
         if (c == 0)
-            mpr__tape_shorten_strided(root, w->rchoices + q, MPR__BATCH, &w->sh, w->tapebuf[0], &w->tapes[0]);
+            mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
         mpr__tile_done(w, 0, box_idx[q][0], box_idx[q][1], box_idx[q][2], box_idx[q][3], 0, 1, c,
                        root->n_clauses, c == 0 ? w->tapes[0].n_clauses : 0);
         mpr__tile_2d(w, t0 + q, c);
@@ -544,7 +597,9 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             }
         if (n) {
             mpr__cpu_box_batch(job->xf, 0, n, (const uint32_t (*)[6])box, bx, by, bz);
-            mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound);
+            const float *dt;
+            const uint8_t *dk = mpr__dem_of(w, sub, &dt);
+            mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound, dk, dt);
         }
         /* In the order of the one-by-one walk: trace events and stats agree. */
         for (uint32_t a = 0; a < nall; a++) {
@@ -557,7 +612,7 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
             uint32_t out = 0;
             if (c == 0 || (c < 0 && job->normals)) {
-                mpr__tape_shorten_strided(sub, ch + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+                mpr__shorten(w, sub, ch + q, MPR__BATCH, lvl);
                 out = w->tapes[lvl].n_clauses;
             }
             mpr__tile_done(w, lvl, b[0], b[1], b[2], b[3], kb0, kb1, c, sub->n_clauses, out);
@@ -631,6 +686,20 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
             goto done;
         }
     }
+    if (job->signs) {
+        uint32_t nc = job->root->n_clauses ? job->root->n_clauses : 1, ns = job->root->n_slots;
+        uint8_t *sk = mpr__malloc(ns);
+        float *sv = mpr__malloc(ns * sizeof *sv);
+        job->root_dk = mpr__malloc(nc);
+        job->root_dt = mpr__malloc(nc * sizeof *job->root_dt);
+        if (sk && sv && job->root_dk && job->root_dt)
+            mpr__tape_demand(job->root, sk, sv, job->root_dk, job->root_dt);
+        mpr__free(sk); mpr__free(sv);
+        if (!job->root_dk || !job->root_dt) {
+            st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the sign demand");
+            goto done;
+        }
+    }
     atomic_store(&job->next, 0);
     /* Worker 0 runs on this thread. */
     for (started = 1; started < nt; started++)
@@ -646,6 +715,8 @@ done:
         for (unsigned i = 0; i < ready; i++) mpr__worker_release(&ws[i]);
     mpr__free(ws);
     mpr__free(th);
+    mpr__free(job->root_dk); mpr__free(job->root_dt);
+    job->root_dk = NULL; job->root_dt = NULL;
     return st;
 }
 
@@ -699,6 +770,7 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 0);
     job.mask = mask->data;
+    job.signs = !job.f64 && !job.brute;
     job.mask_stride = mask->stride;
     /* Batch root tiles, but keep about eight tasks per thread. */
     unsigned nt = params->threads ? params->threads : ((mpr__cpu_ctx *)be->ctx)->default_threads;
@@ -720,6 +792,8 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     size_t npix = (size_t)job.w * job.h;
     job.height = mpr__calloc(npix, sizeof *job.height);
     if (normals || shaded) job.normals = mpr__malloc(npix * 3 * sizeof(float));
+    /* Normals need values: sign demand only for depth alone. */
+    job.signs = !job.f64 && !job.brute && !(normals || shaded);
     if (!job.height || ((normals || shaded) && !job.normals)) {
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u heightmap", job.w, job.h);
         goto done;

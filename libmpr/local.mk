@@ -6,6 +6,7 @@ libmpr_la_SOURCES += \
 	libmpr/core/tree.c \
 	libmpr/core/tape.c \
 	libmpr/core/shorten.c \
+	libmpr/core/demand.c \
 	libmpr/core/eval.c \
 	libmpr/core/image.c \
 	libmpr/backend/backend.c

@@ -61,7 +61,7 @@ static int check_op(int op, int arity, uint8_t flags, int sound, unsigned *cases
                 if (!(flags & MPR__ARG_B_CONST)) continue;
                 consts[1] = y[k].lo;
                 /* One constant per batch: evaluate box k alone. */
-                mpr__eval_interval_batch(&t, slots, 1, &x[k], &y[k], &z[k], choices, out, sound);
+                mpr__eval_interval_batch(&t, slots, 1, &x[k], &y[k], &z[k], choices, out, sound, NULL, NULL);
                 int ch = 0;
                 mpr__iv r = mpr__iv_op(op, flags & MPR__ARG_A_CONST ? mpr__iv_make(a.lo, a.lo) : a,
                                        mpr__iv_make(y[k].lo, y[k].lo), sound, &ch);
@@ -74,7 +74,7 @@ static int check_op(int op, int arity, uint8_t flags, int sound, unsigned *cases
                 (*cases)++;
             }
             if (flags & MPR__ARG_B_CONST) continue;
-            mpr__eval_interval_batch(&t, slots, n, x, y, z, choices, out, sound);
+            mpr__eval_interval_batch(&t, slots, n, x, y, z, choices, out, sound, NULL, NULL);
             for (unsigned k = 0; k < n; k++) {
                 int ch = 0;
                 mpr__iv r = mpr__iv_op(op, x[k], y[k], sound, &ch);

@@ -207,6 +207,28 @@ static inline MPR__AI void mpr__v_imax(mpr__vf al, mpr__vf ah, mpr__vf bl, mpr__
     *ch = (ca & MPR__CHOICE_A) | (cb & MPR__CHOICE_B);
 }
 
+/* The sign-demand choice of min / max (core/demand.c) under "v < t"
+ * (lt) or "v > t": the operand whose comparison with t is constant on
+ * the box in the way that leaves the other deciding is dropped, unless
+ * the one kept is the unknown interval; a min/max choice where the
+ * intervals already decide. */
+static inline MPR__AI mpr__vi mpr__v_signch(int op, int lt, float th, mpr__vf al, mpr__vf ah,
+                                           mpr__vf bl, mpr__vf bh, mpr__vi ch) {
+    int is_or = lt == (op == MPR_OP_MIN);
+    mpr__vi da, db;     /* a / b leaves the other deciding */
+    if (lt) {
+        da = is_or ? (al >= th) : (ah < th);
+        db = is_or ? (bl >= th) : (bh < th);
+    } else {
+        da = is_or ? (ah <= th) : (al > th);
+        db = is_or ? (bh <= th) : (bl > th);
+    }
+    mpr__vi kb = da & ~mpr__v_full(bl, bh);
+    mpr__vi ka = db & ~mpr__v_full(al, ah) & ~kb;
+    mpr__vi sc = (ka & MPR__CHOICE_A) | (kb & MPR__CHOICE_B);
+    return (mpr__vi)mpr__v_sel(ch != 0, (mpr__vf)ch, (mpr__vf)sc);
+}
+
 /* ---- the interval batch ------------------------------------------- */
 
 #define MPR__LO(s) (slots + (size_t)(s) * (2 * MPR__L))
@@ -239,11 +261,15 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
 #define MPR__SOAC(F)                                                                \
     do {                                                                            \
         MPR__OPND(a, MPR__ARG_A_CONST); MPR__OPND(b, MPR__ARG_B_CONST);             \
+        int dk = dkind ? dkind[i] : MPR__DEMAND_VALUE;                              \
+        float dt = dk != MPR__DEMAND_VALUE ? dthr[i] : 0.0f;                        \
         for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
             MPR__LD(a, k); MPR__LD(b, k);                                           \
             mpr__vf l, h;                                                           \
             mpr__vi cv;                                                             \
             F(al, ah, bl, bh, &l, &h, &cv);                                         \
+            if (dk == MPR__DEMAND_LT || dk == MPR__DEMAND_GT)                        \
+                cv = mpr__v_signch(c->op, dk == MPR__DEMAND_LT, dt, al, ah, bl, bh, cv); \
             mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
             mpr__vb cb = __builtin_convertvector(cv, mpr__vb);                      \
             memcpy(ch + k, &cb, sizeof cb);                                         \
@@ -261,7 +287,7 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
     } while (0)
 
 static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32_t m, uint8_t *choices,
-                                const int s) {
+                                const uint8_t *dkind, const float *dthr, const int s) {
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *ol = MPR__LO(c->out), *oh = MPR__HI(c->out);
@@ -302,7 +328,7 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
 MPR__CLONES
 void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
                               const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
-                              int sound) {
+                              int sound, const uint8_t *dkind, const float *dthr) {
     if (n == 0) return;
     if (t->out_is_const) {
         mpr__iv v = mpr__soa_const(t, t->out);
@@ -318,8 +344,8 @@ void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, cons
             lo[k] = v.lo; hi[k] = v.hi;
         }
     }
-    if (sound) mpr__soa_run(t, slots, m, choices, 1);
-    else mpr__soa_run(t, slots, m, choices, 0);
+    if (sound) mpr__soa_run(t, slots, m, choices, dkind, dthr, 1);
+    else mpr__soa_run(t, slots, m, choices, dkind, dthr, 0);
     const float *lo = MPR__LO(t->out), *hi = MPR__HI(t->out);
     for (uint32_t k = 0; k < n; k++) out[k] = mpr__iv_make(lo[k], hi[k]);
 }

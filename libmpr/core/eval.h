@@ -28,10 +28,13 @@ mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__i
  * vectorised loop per clause over the boxes (eval-simd.c), bit-equal to
  * mpr__eval_interval box by box. slots: t->n_slots * 2 * MPR__BATCH
  * floats (lower and upper bounds as separate arrays); choices: the choice
- * of clause i for box k at choices[i * MPR__BATCH + k]. */
+ * of clause i for box k at choices[i * MPR__BATCH + k]. dkind, dthr: the
+ * sign demand of each clause (mpr__tape_demand; NULL: values throughout),
+ * which lets min/max choose by sign where their intervals overlap; the
+ * intervals themselves do not depend on it. */
 void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
                               const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
-                              int sound);
+                              int sound, const uint8_t *dkind, const float *dthr);
 
 /* Value and gradient (dx, dy, dz seeds given by the caller, so a view's
  * Jacobian can be folded in). */

@@ -48,6 +48,12 @@ int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
 
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
                               mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out) {
+    return mpr__tape_shorten_src(in, choices, stride, s, out_clauses, out, NULL);
+}
+
+int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                          mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                          uint32_t *src) {
     if (s->cap_slots < in->n_slots) return -1;
     uint32_t *bind = s->bind, *heap = s->free_slots;
     uint32_t nheap = 0, next = MPR__FIRST_SLOT;
@@ -101,8 +107,10 @@ int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint3
         nc.out = r;
         *--w = nc;
         n++;
+        if (src) src[in->n_clauses - n] = i;
     }
     memmove(out_clauses, w, n * sizeof *out_clauses);
+    if (src) memmove(src, src + in->n_clauses - n, n * sizeof *src);
     out->clauses = out_clauses;
     out->n_clauses = n;
     out->n_slots = next;

@@ -133,6 +133,21 @@ uint64_t mpr__tape_new_serial(void);
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
                               mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out);
 
+/* The same, also writing src[j] = the index in `in` of the clause that
+ * out_clauses[j] comes from (src may be NULL). */
+int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                          mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                          uint32_t *src);
+
+/* SIGN DEMAND (demand.c). What the result needs of clause i's value:
+ * dkind[i] = MPR__DEMAND_VALUE, or only whether it is below (LT) or above
+ * (GT) dthr[i]; from the result's "f < 0" back through min, max, neg,
+ * copy and the addition or subtraction of a constant. sk, st: n_slots
+ * scratch. Holds for every tape shortened from t (carry it over with
+ * mpr__tape_shorten_src). */
+enum { MPR__DEMAND_NONE = 0, MPR__DEMAND_VALUE = 1, MPR__DEMAND_LT = 2, MPR__DEMAND_GT = 3 };
+void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr);
+
 /* Validates a public handle; NULL if it is not a live tape. */
 const mpr__tape *mpr__tape_get(const mpr_tape *t);
 
