@@ -80,6 +80,8 @@ typedef struct mpr__worker {
     uint8_t inside[MPR__BATCH];
     /* batched subtile intervals (2D, float modes) */
     float *ivb;                  /* n_slots * 2 * MPR__BATCH (bounds as arrays) */
+    float *dvb;                  /* 3D normals: n_slots * 4 * MPR__BATCH (derivative batch) */
+    mpr__dv nseed[4][MPR__BATCH];        /* its x, y, z seeds and results */
     uint8_t *bchoices;
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
     uint8_t *lchoices[MPR__MAX_LEVELS];  /* 3D: each level's batch choices */
@@ -127,9 +129,11 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     w->rchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     if (!w->ivb || !w->bchoices || !w->rchoices) return -1;
-    if (job->is3d && !job->f64)
+    if (job->is3d && !job->f64) {
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->lchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
+        if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
+    }
     if (job->signs) {
         if (!(w->src = mpr__malloc(nc * sizeof *w->src))) return -1;
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
@@ -154,7 +158,7 @@ static void mpr__worker_release(mpr__worker *w) {
     for (int l = 0; l < MPR__MAX_LEVELS; l++) {
         mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
     }
-    mpr__free(w->src);
+    mpr__free(w->src); mpr__free(w->dvb);
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -447,6 +451,30 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
 
 /* ---- 3D ------------------------------------------------------------ */
 
+/* The normals of n <= MPR__BATCH pixels whose depth was just recorded,
+ * hit[q] = (i, j, k), all with tape t: one derivative batch (float modes;
+ * each lane as mpr__set_depth computes one). */
+static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
+                               const uint32_t (*hit)[3]) {
+    mpr__job *job = w->job;
+    mpr__dv *dx = w->nseed[0], *dy = w->nseed[1], *dz = w->nseed[2], *g = w->nseed[3];
+    for (uint32_t q = 0; q < n; q++) {
+        uint32_t i = hit[q][0], j = hit[q][1], k = hit[q][2];
+        float x, y, z, J[9];
+        mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
+                      mpr__world(job->xf, 2, k), J);
+        mpr__sample(job, i, j, k, &x, &y, &z);
+        dx[q] = mpr__dv_make(x, J[0], J[1], J[2]);
+        dy[q] = mpr__dv_make(y, J[3], J[4], J[5]);
+        dz[q] = mpr__dv_make(z, J[6], J[7], J[8]);
+    }
+    mpr__eval_deriv_batch(t, w->dvb, n, dx, dy, dz, g);
+    for (uint32_t q = 0; q < n; q++) {
+        size_t p = (size_t)(job->h - 1 - hit[q][1]) * job->w + hit[q][0];
+        mpr__normal(g[q].dx, g[q].dy, g[q].dz, job->normals + 3 * p);
+    }
+}
+
 /* Records the depth of pixel (i, j) and, if wanted, its normal. */
 static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint32_t j,
                            uint32_t k) {
@@ -502,18 +530,23 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
         mpr__cpu_sample_block(job->xf, 1, i0, i1 - i0, j0, j1 - j0, k0, k1 - k0, w->px, w->py, w->pz);
     }
     mpr__eval_samples(w, t, n);
-    uint32_t ni = i1 - i0, nj = j1 - j0;
+    uint32_t ni = i1 - i0, nj = j1 - j0, nh = 0, hit[MPR__BATCH][3];
+    int batch = job->normals && !job->f64;
     for (uint32_t j = j0; j < j1; j++)
         for (uint32_t i = i0; i < i1; i++) {
             size_t p = (size_t)(job->h - 1 - j) * job->w + i;
             for (uint32_t k = k1; k-- > k0;) {
                 if (job->height[p] > k) break;
                 if (w->inside[((k - k0) * nj + (j - j0)) * ni + (i - i0)]) {
-                    mpr__set_depth(w, t, i, j, k);
+                    if (!batch) { mpr__set_depth(w, t, i, j, k); break; }
+                    job->height[p] = k + 1;
+                    hit[nh][0] = i; hit[nh][1] = j; hit[nh][2] = k;
+                    nh++;
                     break;
                 }
             }
         }
+    if (nh) mpr__normals_batch(w, t, nh, (const uint32_t (*)[3])hit);
 }
 
 static const uint32_t mpr__sizes3d[4] = {64, 16, 4, 1};
@@ -530,11 +563,18 @@ static void mpr__tile_3d_class(mpr__worker *w, const mpr__tape *t, int lvl, int 
     if (c > 0) return;
     if (c < 0) {
         const mpr__tape *tn = job->normals ? &w->tapes[lvl] : t;
+        uint32_t nh = 0, hit[MPR__BATCH][3];
+        int batch = job->normals && !job->f64;
         for (uint32_t j = j0; j < j1; j++)
             for (uint32_t i = i0; i < i1; i++) {
                 size_t p = (size_t)(job->h - 1 - j) * job->w + i;
-                if (job->height[p] < k1) mpr__set_depth(w, tn, i, j, k1 - 1);
+                if (job->height[p] >= k1) continue;
+                if (!batch) { mpr__set_depth(w, tn, i, j, k1 - 1); continue; }
+                job->height[p] = k1;
+                hit[nh][0] = i; hit[nh][1] = j; hit[nh][2] = k1 - 1;
+                if (++nh == MPR__BATCH) { mpr__normals_batch(w, tn, nh, (const uint32_t (*)[3])hit); nh = 0; }
             }
+        if (nh) mpr__normals_batch(w, tn, nh, (const uint32_t (*)[3])hit);
         return;
     }
     const mpr__tape *sub = &w->tapes[lvl];

@@ -418,3 +418,57 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
     }
     memcpy(out, MPR__P(t->out), n * sizeof *out);
 }
+
+/* ---- the derivative batch ----------------------------------------- */
+
+/* Slot s: values at slots[4 s MPR__BATCH ...], then d/dx, d/dy, d/dz. Each
+ * clause runs its rule from mpr-math.h lane by lane, the dispatch hoisted
+ * out of the lane loop: the same operations as mpr__eval_deriv, per lane. */
+#define MPR__DV_LD(v, k) mpr__dv_make(D[4 * (size_t)(v) * MPR__L + (k)], D[(4 * (size_t)(v) + 1) * MPR__L + (k)], \
+                                      D[(4 * (size_t)(v) + 2) * MPR__L + (k)], D[(4 * (size_t)(v) + 3) * MPR__L + (k)])
+#define MPR__DV_OPND(x, FLAG, k) \
+    ((c->flags & FLAG) ? mpr__dv_make(t->consts[c->x], 0, 0, 0) : MPR__DV_LD(c->x, k))
+#define MPR__DVCASE(NAME, name, num, arity, kind, sx, vm) MPR__DVCASE_##kind(NAME, mpr__dv_##name, arity)
+#define MPR__DVCASE_LEAF(NAME, fn, arity)
+#define MPR__DVCASE_PURE(NAME, fn, arity)                                           \
+    case MPR_OP_##NAME:                                                             \
+        for (uint32_t k = 0; k < n; k++) {                                          \
+            mpr__dv a = MPR__DV_OPND(a, MPR__ARG_A_CONST, k);                       \
+            mpr__dv b = (arity) == 2 ? MPR__DV_OPND(b, MPR__ARG_B_CONST, k) : a;    \
+            (void)b;                                                                \
+            mpr__dv r = MPR__DVARGS_##arity(fn, a, b);                              \
+            o[k] = r.v; o[MPR__L + k] = r.dx; o[2 * MPR__L + k] = r.dy; o[3 * MPR__L + k] = r.dz; \
+        }                                                                           \
+        break;
+#define MPR__DVCASE_CHOICE MPR__DVCASE_PURE
+#define MPR__DVCASE_TAPE MPR__DVCASE_PURE
+#define MPR__DVARGS_1(f, a, b) f(a)
+#define MPR__DVARGS_2(f, a, b) f(a, b)
+
+MPR__CLONES
+void mpr__eval_deriv_batch(const mpr__tape *t, float *D, uint32_t n, const mpr__dv *x,
+                           const mpr__dv *y, const mpr__dv *z, mpr__dv *out) {
+    if (n == 0) return;
+    if (t->out_is_const) {
+        for (uint32_t k = 0; k < n; k++) out[k] = mpr__dv_make(t->consts[t->out], 0.0f, 0.0f, 0.0f);
+        return;
+    }
+    const mpr__dv *in[3] = {x, y, z};
+    for (int a = 0; a < 3; a++)
+        for (uint32_t k = 0; k < n; k++) {
+            float *o = D + 4 * (size_t)a * MPR__L;
+            o[k] = in[a][k].v; o[MPR__L + k] = in[a][k].dx;
+            o[2 * MPR__L + k] = in[a][k].dy; o[3 * MPR__L + k] = in[a][k].dz;
+        }
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr__clause *c = &t->clauses[i];
+        float *o = D + 4 * (size_t)c->out * MPR__L;
+        switch (c->op) {
+        MPR_OPCODES(MPR__DVCASE)
+        default:
+            for (uint32_t k = 0; k < n; k++) o[k] = o[MPR__L + k] = o[2 * MPR__L + k] = o[3 * MPR__L + k] = NAN;
+            break;
+        }
+    }
+    for (uint32_t k = 0; k < n; k++) out[k] = MPR__DV_LD(t->out, k);
+}

@@ -40,6 +40,12 @@ void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, cons
  * Jacobian can be folded in). */
 mpr__dv mpr__eval_deriv(const mpr__tape *t, mpr__dv *slots, mpr__dv x, mpr__dv y, mpr__dv z);
 
+/* Values and gradients at n <= MPR__BATCH points at once (eval-simd.c),
+ * each lane exactly as mpr__eval_deriv. slots: t->n_slots * 4 *
+ * MPR__BATCH floats. */
+void mpr__eval_deriv_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__dv *x,
+                           const mpr__dv *y, const mpr__dv *z, mpr__dv *out);
+
 /* Double-precision twins (the f64 mode): constants from the tape's double
  * table (consts_d); rules from the double instance of mpr-math-real.inc. */
 double mpr__eval_point_d(const mpr__tape *t, double *slots, double x, double y, double z);
