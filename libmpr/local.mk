@@ -8,9 +8,11 @@ libmpr_la_SOURCES += \
 	libmpr/core/shorten.c \
 	libmpr/core/eval.c \
 	libmpr/core/image.c \
+	libmpr/core/atomic-file.c \
 	libmpr/backend/backend.c
 noinst_HEADERS += \
 	libmpr/core/errors.h \
+	libmpr/core/atomic-file.h \
 	libmpr/core/eval.h \
 	libmpr/core/tape.h \
 	libmpr/core/util.h \

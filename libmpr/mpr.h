@@ -262,6 +262,12 @@ MPR_API mpr_status mpr_tree_parse(const char *data, size_t len,
  * fmt says otherwise). Errors read "PATH:LINE:COL: message". */
 MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
                                  unsigned flags, mpr_tree **out);
+/* Writes t (borrowed) to the file `path` as the text mpr_tree_print
+ * gives, ending in a newline, in fmt (SEXP or VM; MPR_FORMAT_AUTO: as the
+ * extension .sexp or .vm says). Atomic like mpr_image_write_png: a failed
+ * write leaves the previous file as it was. */
+MPR_API mpr_status mpr_tree_save(const mpr_tree *t, const char *path,
+                                 mpr_format fmt);
 /* Writes t as text in fmt (SEXP or VM). *out is a NUL-terminated string
  * from the library's allocator: free it with mpr_free() (or free()
  * while the default allocator is in use). *len (may be NULL) gets the
@@ -351,9 +357,23 @@ MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t width,
                                    uint32_t height, mpr_pixel_format f);
 /* Frees what mpr_image_alloc allocated and zeroes img. NULL is a no-op. */
 MPR_API void mpr_image_release(mpr_image *img);
-/* Writes img as PNG (8-bit gray, 16-bit gray, or 8-bit RGB). libpng errors
- * come back as MPR_ERR_IO with libpng's message in mpr_errmsg(). */
+/* Writes img as PNG (8-bit gray, 16-bit gray, or 8-bit RGB) to the file
+ * `path`, atomically: the PNG goes to a temporary file in the same
+ * directory, which is synced and renamed onto `path`; on any failure (a
+ * full disk, a write error, a signal that kills the process) `path` keeps
+ * its previous contents, or stays absent, and no truncated PNG appears. A
+ * replaced file keeps its permissions; a symbolic link is followed. A path
+ * that names an existing device or FIFO (/dev/stdout, /dev/null) is
+ * written in place. Errors: MPR_ERR_IO with "PATH: what: reason" (the
+ * system's reason, e.g. "No space left on device") or libpng's message in
+ * mpr_errmsg(); MPR_ERR_NOMEM; MPR_ERR_INVALID for a bad image. A process
+ * killed mid-write leaves the temporary ".NAME.tmp-PID-N" behind. */
 MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path);
+/* The same PNG written to the open file descriptor fd (borrowed: not
+ * closed, not synced), e.g. 1 for standard output. Errors as above, named
+ * "<stdout>" or "<fd N>". Nothing is atomic about a descriptor: on failure
+ * part of the PNG may have been written. */
+MPR_API mpr_status mpr_image_write_png_fd(const mpr_image *img, int fd);
 
 /* ------------------------------------------------------------------ */
 /* Views                                                               */

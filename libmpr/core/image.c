@@ -1,9 +1,12 @@
 /*
  * image.c - caller-owned pixel buffers and PNG output through libpng.
  * libpng reports errors by longjmp from its error callback; the callback
- * records the message and every failure unwinds to one place.
+ * records the message and every failure unwinds to one place. Files are
+ * written through core/atomic-file.h: a failed or interrupted write never
+ * leaves a truncated PNG and never destroys the previous file.
  */
 #include "config.h"
+#include "core/atomic-file.h"
 #include "core/errors.h"
 
 #include <png.h>
@@ -52,33 +55,61 @@ static void mpr__png_error(png_structp p, png_const_charp msg) {
 
 static void mpr__png_warning(png_structp p, png_const_charp msg) { (void)p; (void)msg; }
 
-MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path) {
-    if (!img || !path || !img->data || !img->width || !img->height)
-        return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: bad image or path");
-    int color, depth;
+/* libpng's output goes to an mpr__afile; a failed write (its errno kept in
+ * the file) stops the encoder through png_error. */
+static void mpr__png_write(png_structp p, png_bytep d, size_t n) {
+    if (mpr__afile_put(png_get_io_ptr(p), d, n) != 0) png_error(p, "write failed");
+}
+
+/* Without this libpng would fflush() its io pointer as a FILE. */
+static void mpr__png_flush(png_structp p) { (void)p; }
+
+/* libpng reports running out of memory through png_error like any other
+ * failure ("Out of memory", "zlib: insufficient memory"). */
+static int mpr__says_nomem(const char *msg) {
+    for (const char *p = msg; *p; p++) {
+        static const char w[] = "memory";
+        size_t i = 0;
+        while (w[i] && (p[i] | 0x20) == w[i]) i++;
+        if (!w[i]) return 1;
+    }
+    return 0;
+}
+
+static mpr_status mpr__png_check(const mpr_image *img, int *color, int *depth) {
+    if (!img || !img->data || !img->width || !img->height)
+        return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: bad image");
     switch (img->format) {
-    case MPR_PIXEL_GRAY8: color = PNG_COLOR_TYPE_GRAY; depth = 8; break;
-    case MPR_PIXEL_GRAY16: color = PNG_COLOR_TYPE_GRAY; depth = 16; break;
-    case MPR_PIXEL_RGB8: color = PNG_COLOR_TYPE_RGB; depth = 8; break;
+    case MPR_PIXEL_GRAY8: *color = PNG_COLOR_TYPE_GRAY; *depth = 8; break;
+    case MPR_PIXEL_GRAY16: *color = PNG_COLOR_TYPE_GRAY; *depth = 16; break;
+    case MPR_PIXEL_RGB8: *color = PNG_COLOR_TYPE_RGB; *depth = 8; break;
     default: return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: unknown pixel format");
     }
     if (img->stride < img->width * mpr_pixel_size(img->format))
         return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: stride too small");
-    FILE *f = fopen(path, "wb");
-    if (!f) return mpr__fail(MPR_ERR_IO, "%s: cannot open for writing", path);
+    return MPR_OK;
+}
+
+/* Encodes img into a. MPR_OK also when a write failed (a->err says so and
+ * mpr__afile_commit reports it); other failures are recorded here. */
+static mpr_status mpr__png_encode(const mpr_image *img, int color, int depth, mpr__afile *a) {
     /* volatile: these survive the longjmp back into this frame. */
     mpr__png_err err;
     err.msg[0] = 0;
     png_structp volatile png = NULL;
     png_infop volatile info = NULL;
     uint8_t *volatile row = NULL;
-    mpr_status st = MPR_ERR_IO;
+    mpr_status volatile st = MPR_ERR_IO;
     png = png_create_write_struct(PNG_LIBPNG_VER_STRING, &err, mpr__png_error, mpr__png_warning);
     if (!png) { st = MPR_ERR_NOMEM; snprintf(err.msg, sizeof err.msg, "out of memory in libpng"); goto done; }
     info = png_create_info_struct(png);
     if (!info) { st = MPR_ERR_NOMEM; snprintf(err.msg, sizeof err.msg, "out of memory in libpng"); goto done; }
-    if (setjmp(err.jb)) goto done;
-    png_init_io(png, f);
+    if (setjmp(err.jb)) {
+        if (a->err) st = MPR_OK;     /* the write's own failure: commit says why */
+        else if (mpr__says_nomem(err.msg)) st = MPR_ERR_NOMEM;
+        goto done;
+    }
+    png_set_write_fn(png, a, mpr__png_write, mpr__png_flush);
     png_set_IHDR(png, info, img->width, img->height, depth, color, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
@@ -109,10 +140,36 @@ done:
         png_destroy_write_struct(&p, i ? &i : NULL);
     }
     mpr__free(row);
-    if (fclose(f) != 0 && st == MPR_OK) {
-        st = MPR_ERR_IO;
-        snprintf(err.msg, sizeof err.msg, "write failed");
-    }
-    if (st != MPR_OK) return mpr__fail(st, "%s: %s", path, err.msg[0] ? err.msg : "write failed");
+    if (st != MPR_OK) return mpr__fail(st, "%s: %s", a->path, err.msg[0] ? err.msg : "write failed");
     return MPR_OK;
+}
+
+MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path) {
+    int color, depth;
+    if (!path) return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: path is NULL");
+    mpr_status st = mpr__png_check(img, &color, &depth);
+    if (st != MPR_OK) return st;
+    mpr__afile a;
+    if ((st = mpr__afile_open(&a, path)) != MPR_OK) return st;
+    if ((st = mpr__png_encode(img, color, depth, &a)) != MPR_OK) {
+        mpr__afile_abort(&a);
+        return st;
+    }
+    return mpr__afile_commit(&a);
+}
+
+MPR_API mpr_status mpr_image_write_png_fd(const mpr_image *img, int fd) {
+    int color, depth;
+    mpr_status st = mpr__png_check(img, &color, &depth);
+    if (st != MPR_OK) return st;
+    char name[32];
+    if (fd == 1) snprintf(name, sizeof name, "<stdout>");
+    else snprintf(name, sizeof name, "<fd %d>", fd);
+    mpr__afile a;
+    if ((st = mpr__afile_open_fd(&a, fd, name)) != MPR_OK) return st;
+    if ((st = mpr__png_encode(img, color, depth, &a)) != MPR_OK) {
+        mpr__afile_abort(&a);
+        return st;
+    }
+    return mpr__afile_commit(&a);
 }

@@ -1,9 +1,10 @@
 /*
  * formats.c - what the readers and printers share: positions in messages,
  * numbers, opcode names, format sniffing, and the public entry points
- * mpr_tree_parse and mpr_tree_load.
+ * mpr_tree_parse, mpr_tree_load and mpr_tree_save.
  */
 #include "config.h"
+#include "core/atomic-file.h"
 #include "core/errors.h"
 #include "formats/formats.h"
 
@@ -319,5 +320,30 @@ MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
         snprintf(msg, sizeof msg, "%s", mpr_errmsg());
         mpr__fail(st, "%s:%s", shown, msg);
     }
+    return st;
+}
+
+MPR_API mpr_status mpr_tree_save(const mpr_tree *t, const char *path, mpr_format fmt) {
+    if (!t) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_save: tree is NULL");
+    if (!path) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_save: path is NULL");
+    if (fmt == MPR_FORMAT_AUTO) {
+        fmt = mpr__by_extension(path);
+        if (fmt != MPR_FORMAT_SEXP && fmt != MPR_FORMAT_VM)
+            return mpr__fail(MPR_ERR_INVALID, "%s: name a format, or end the name in .sexp "
+                             "or .vm", path);
+    }
+    if (fmt != MPR_FORMAT_SEXP && fmt != MPR_FORMAT_VM)
+        return mpr__fail(MPR_ERR_INVALID, "mpr_tree_save: can write only SEXP or VM");
+    char *text = NULL;
+    size_t len = 0;
+    mpr_status st = mpr_tree_print(t, fmt, &text, &len);
+    if (st != MPR_OK) return st;
+    mpr__afile a;
+    if ((st = mpr__afile_open(&a, path)) == MPR_OK) {
+        mpr__afile_put(&a, text, len);
+        if (len == 0 || text[len - 1] != '\n') mpr__afile_put(&a, "\n", 1);
+        st = mpr__afile_commit(&a);
+    }
+    mpr__free(text);
     return st;
 }
