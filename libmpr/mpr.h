@@ -258,10 +258,29 @@ typedef enum mpr_format {
 MPR_API mpr_status mpr_tree_parse(const char *data, size_t len,
                                   mpr_format fmt, unsigned flags,
                                   mpr_tree **out);
-/* Reads a file (format by extension .sexp/.vm/.frep, else sniffed, unless
- * fmt says otherwise). Errors read "PATH:LINE:COL: message". */
+/* The most input mpr_tree_load reads (and mpr_tree_read_fd unless told
+ * otherwise): 1 GiB, some 40 million SSA clauses. */
+#define MPR_LOAD_MAX_BYTES ((size_t)1 << 30)
+
+/* Reads a file ("-": standard input) in the format its extension names
+ * (.sexp/.vm/.frep), else the one sniffed from its first 4096 bytes,
+ * unless fmt says otherwise. The file is read in chunks and parsed as it
+ * arrives: reading stops at the first error (a file of garbage, or
+ * /dev/zero, fails after its first chunk), and a file larger than
+ * MPR_LOAD_MAX_BYTES fails with MPR_ERR_LIMIT once that much has been
+ * read. Errors read "PATH:LINE:COL: message" ("<stdin>:..." for "-"); the
+ * same input gives the same result and message as mpr_tree_parse.
+ * MPR_ERR_IO for a file that cannot be opened or read (with the system's
+ * reason). */
 MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
                                  unsigned flags, mpr_tree **out);
+/* The same from an open descriptor (borrowed: read to its end or the
+ * first error, never closed), e.g. 0 or a pipe from another program. name
+ * (may be NULL: "<input>") goes in front of messages; fmt MPR_FORMAT_AUTO
+ * sniffs; max_bytes 0 means MPR_LOAD_MAX_BYTES. */
+MPR_API mpr_status mpr_tree_read_fd(int fd, const char *name, mpr_format fmt,
+                                    unsigned flags, size_t max_bytes,
+                                    mpr_tree **out);
 /* Writes t (borrowed) to the file `path` as the text mpr_tree_print
  * gives, ending in a newline, in fmt (SEXP or VM; MPR_FORMAT_AUTO: as the
  * extension .sexp or .vm says). Atomic like mpr_image_write_png: a failed

@@ -4,11 +4,18 @@ check_PROGRAMS += tests/test-formats tests/test-formats-oom
 TESTS += tests/test-formats tests/test-formats-oom
 tests_test_formats_SOURCES = tests/test-formats.c
 tests_test_formats_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
-tests_test_formats_LDADD = libmpr.la
+tests_test_formats_LDADD = libmpr.la $(PTHREAD_LIBS)
 tests_test_formats_oom_SOURCES = tests/test-formats-oom.c
 tests_test_formats_oom_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_formats_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_formats_oom_LDADD = libmpr.la
+noinst_HEADERS += tests/stream-feed.h
+check_PROGRAMS += tests/test-stream
+TESTS += tests/test-stream
+tests_test_stream_SOURCES = tests/test-stream.c
+tests_test_stream_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
+tests_test_stream_CFLAGS = $(AM_CFLAGS) -fno-builtin
+tests_test_stream_LDADD = libmpr.la $(PTHREAD_LIBS)
 
 # libFuzzer targets (configure CC=clang --enable-fuzzers; or, without
 # configure, tests/fuzz/build.sh). The readers are compiled into each target

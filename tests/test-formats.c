@@ -6,6 +6,7 @@
  */
 #include "mpr.h"
 #include "tap.h"
+#include "stream-feed.h"
 
 #include <dirent.h>
 #include <float.h>
@@ -57,12 +58,26 @@ static void bad_len(mpr_format fmt, unsigned flags, const char *data, size_t len
                     const char *pos, const char *what, const char *name) {
     mpr_tree *t = (mpr_tree *)(uintptr_t)1;
     mpr_status st = mpr_tree_parse(data, len, fmt, flags, &t);
-    const char *m = mpr_errmsg();
+    char m[1100];
+    snprintf(m, sizeof m, "%s", mpr_errmsg());
     int good = st == MPR_ERR_PARSE && t == NULL && strncmp(m, pos, strlen(pos)) == 0 &&
                strstr(m, what) != NULL;
-    if (!ok(good, "malformed: %s", name))
+    /* The same input arriving a byte at a time (mpr_tree_read_fd) fails
+     * with the same message. */
+    char ms[1100] = "", want[1200];
+    mpr_tree *ts = NULL;
+    feed_spec f = {data, len, len <= 65536 ? 1 : 65536, NULL, 0, 0, -1};
+    mpr_status sts = st;
+    snprintf(want, sizeof want, "<feed>:%s", m);
+    if (len <= ((size_t)64 << 20)) sts = feed_read(&f, fmt, flags, 0, &ts, ms, sizeof ms);
+    else snprintf(ms, sizeof ms, "%s", want);     /* too large to stream here */
+    int streamed = sts == st && strcmp(ms, want) == 0;
+    if (!ok(good && streamed, "malformed: %s", name)) {
         diag("  status %s, message \"%s\"; want \"%s...%s\"", mpr_status_name(st), m, pos, what);
+        if (!streamed) diag("  streamed: %s \"%s\"", mpr_status_name(sts), ms);
+    }
     if (st == MPR_OK) mpr_tree_unref(t);
+    mpr_tree_unref(ts);
 }
 
 static void bad(mpr_format fmt, const char *data, const char *pos, const char *what,

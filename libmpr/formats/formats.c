@@ -1,7 +1,8 @@
 /*
  * formats.c - what the readers and printers share: positions in messages,
- * numbers, opcode names, format sniffing, and the public entry points
- * mpr_tree_parse, mpr_tree_load and mpr_tree_save.
+ * numbers, opcode names, format sniffing, the incremental reader's
+ * dispatch, and the public entry points mpr_tree_parse, mpr_tree_read_fd,
+ * mpr_tree_load and mpr_tree_save.
  */
 #include "config.h"
 #include "core/atomic-file.h"
@@ -9,11 +10,17 @@
 #include "formats/formats.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <locale.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
+
+#ifndef O_CLOEXEC
+#define O_CLOEXEC 0
+#endif
 
 /* ---- messages ------------------------------------------------------ */
 
@@ -80,6 +87,13 @@ static int mpr__is_digit(char c) { return c >= '0' && c <= '9'; }
 int mpr__scan_number(const char *tok, size_t n, float *out) {
     size_t i = 0;
     int neg = 0;
+    /* A long token that starts like a number is a number too long, however
+     * it goes on: so a reader fed bit by bit can say so once it has seen
+     * MPR__NUM_MAX + 1 bytes of it. */
+    if (n > MPR__NUM_MAX) {
+        size_t j = tok[0] == '+' || tok[0] == '-';
+        if (mpr__is_digit(tok[j]) || tok[j] == '.') return MPR__NUM_LONG;
+    }
     if (n > 0 && (tok[0] == '+' || tok[0] == '-')) { neg = tok[0] == '-'; i = 1; }
     if (mpr__ci_eq(tok + i, n - i, "inf") || mpr__ci_eq(tok + i, n - i, "infinity")) {
         *out = neg ? -INFINITY : INFINITY;
@@ -182,6 +196,7 @@ static int mpr__is_blank(char c) {
 }
 
 mpr_format mpr__sniff(const char *data, size_t len) {
+    if (len > MPR__SNIFF_MAX) len = MPR__SNIFF_MAX;
     if (len >= 2 && (data[0] == 'T' || data[0] == 't') && data[1] == '"')
         return MPR_FORMAT_FREP;
     size_t i = 0;
@@ -231,7 +246,38 @@ void mpr__sbuf_printf(mpr__sbuf *b, const char *fmt, ...) {
     mpr__sbuf_put(b, tmp, (size_t)k);
 }
 
+/* ---- the incremental reader --------------------------------------- */
+
+mpr_status mpr__reader_feed(mpr__reader *r, mpr_tree **out) {
+    *out = NULL;
+    switch (r->fmt) {
+    case MPR_FORMAT_SEXP: return mpr__feed_sexp(r, out);
+    case MPR_FORMAT_VM:   return mpr__feed_vm(r, out);
+    case MPR_FORMAT_FREP: return mpr__feed_frep(r, out);
+    default:
+        return mpr__fail(MPR_ERR_INVALID, "unknown format %d", (int)r->fmt);
+    }
+}
+
+void mpr__reader_drop(mpr__reader *r) {
+    switch (r->fmt) {
+    case MPR_FORMAT_SEXP: mpr__drop_sexp(r); break;
+    case MPR_FORMAT_VM:   mpr__drop_vm(r); break;
+    case MPR_FORMAT_FREP: mpr__drop_frep(r); break;
+    default: break;
+    }
+}
+
 /* ---- entry points -------------------------------------------------- */
+
+static mpr_status mpr__check_args(mpr_format fmt, unsigned flags, const char *who) {
+    if (flags > MPR_FREP_DEFAULT)
+        return mpr__fail(MPR_ERR_INVALID, "%s: unknown flags 0x%x", who, flags);
+    if (fmt != MPR_FORMAT_AUTO && fmt != MPR_FORMAT_SEXP && fmt != MPR_FORMAT_VM &&
+        fmt != MPR_FORMAT_FREP)
+        return mpr__fail(MPR_ERR_INVALID, "%s: unknown format %d", who, (int)fmt);
+    return MPR_OK;
+}
 
 MPR_API mpr_status mpr_tree_parse(const char *data, size_t len, mpr_format fmt,
                                   unsigned flags, mpr_tree **out) {
@@ -240,46 +286,101 @@ MPR_API mpr_status mpr_tree_parse(const char *data, size_t len, mpr_format fmt,
     if (!data && len > 0)
         return mpr__fail(MPR_ERR_INVALID, "mpr_tree_parse: data is NULL");
     if (!data) data = "";
-    if (flags > MPR_FREP_DEFAULT)
-        return mpr__fail(MPR_ERR_INVALID, "mpr_tree_parse: unknown flags 0x%x", flags);
+    mpr_status st = mpr__check_args(fmt, flags, "mpr_tree_parse");
+    if (st != MPR_OK) return st;
     if (fmt == MPR_FORMAT_AUTO) fmt = mpr__sniff(data, len);
-    switch (fmt) {
-    case MPR_FORMAT_SEXP: return mpr__read_sexp(data, len, out);
-    case MPR_FORMAT_VM:   return mpr__read_vm(data, len, out);
-    case MPR_FORMAT_FREP: return mpr__read_frep(data, len, flags, out);
-    default:
-        return mpr__fail(MPR_ERR_INVALID, "mpr_tree_parse: unknown format %d", (int)fmt);
+    mpr__reader r = {fmt, flags, data, len, 1, 0, NULL};
+    st = mpr__reader_feed(&r, out);
+    if (st == MPR_OK && !*out) {
+        mpr__reader_drop(&r);
+        return mpr__fail(MPR_ERR_INTERNAL, "mpr_tree_parse: the reader wants more after the end");
     }
+    return st;
 }
 
-/* Reads all of f into a malloc'ed buffer. Returns 0, or an errno value
- * (ENOMEM when memory ran out). */
-static int mpr__slurp(FILE *f, char **data, size_t *len) {
-    size_t cap = 1 << 16, n = 0;
-    char *p = mpr__malloc(cap);
-    if (!p) return ENOMEM;
+/* Grows *buf to hold at least want bytes (at most cap_max). */
+static int mpr__grow(char **buf, size_t *cap, size_t want, size_t cap_max) {
+    if (want <= *cap) return 0;
+    size_t c = *cap ? *cap : 1 << 16;
+    while (c < want) c = c > SIZE_MAX / 2 ? SIZE_MAX : c * 2;
+    if (c > cap_max) c = cap_max;
+    char *p = mpr__realloc(*buf, c);
+    if (!p) return -1;
+    *buf = p;
+    *cap = c;
+    return 0;
+}
+
+MPR_API mpr_status mpr_tree_read_fd(int fd, const char *name, mpr_format fmt,
+                                    unsigned flags, size_t max_bytes, mpr_tree **out) {
+    if (!out) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_read_fd: out is NULL");
+    *out = NULL;
+    if (fd < 0) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_read_fd: bad descriptor %d", fd);
+    mpr_status st = mpr__check_args(fmt, flags, "mpr_tree_read_fd");
+    if (st != MPR_OK) return st;
+    const char *shown = name ? name : "<input>";
+    size_t max = max_bytes ? max_bytes : MPR_LOAD_MAX_BYTES;
+    if (max > SIZE_MAX - 2) max = SIZE_MAX - 2;
+    /* One byte past the limit tells a file of exactly max bytes from a
+     * longer one. */
+    size_t cap_max = max + 1;
+    char *buf = NULL;
+    size_t cap = 0, n = 0, fed = 0;
+    int eof = 0, from_reader = 0;
+    mpr__reader r = {fmt, flags, NULL, 0, 0, 0, NULL};
+    mpr_tree *t = NULL;
     for (;;) {
-        if (n == cap) {
-            if (cap > SIZE_MAX / 2) { mpr__free(p); return ENOMEM; }
-            char *q = mpr__realloc(p, cap * 2);
-            if (!q) { mpr__free(p); return ENOMEM; }
-            p = q;
-            cap *= 2;
+        if (n == cap && mpr__grow(&buf, &cap, n + 1, cap_max) != 0) {
+            st = mpr__fail(MPR_ERR_NOMEM, "%s: out of memory reading the input", shown);
+            break;
         }
-        size_t k = fread(p + n, 1, cap - n, f);
-        n += k;
-        if (k == 0) {
-            if (ferror(f)) {
-                int e = errno ? errno : EIO;
-                mpr__free(p);
-                return e;
-            }
+        ssize_t k = read(fd, buf + n, cap - n);
+        if (k < 0) {
+            if (errno == EINTR) continue;
+            st = mpr__fail(MPR_ERR_IO, "%s: read error: %s", shown, strerror(errno));
+            break;
+        }
+        if (k == 0) eof = 1;
+        n += (size_t)k;
+        if (n > max) {
+            st = mpr__fail(MPR_ERR_LIMIT, "%s: the input is larger than the limit of %zu bytes",
+                           shown, max);
+            break;
+        }
+        if (r.fmt == MPR_FORMAT_AUTO) {
+            if (!eof && n < MPR__SNIFF_MAX) continue;
+            r.fmt = mpr__sniff(buf, n);
+        }
+        /* Feed once the part not yet dealt with has doubled since the last
+         * feed (or at the end), so that a unit arriving in many small reads
+         * is scanned a bounded number of times. */
+        if (!eof && fed > r.resume && n - r.resume < 2 * (fed - r.resume)) continue;
+        r.data = buf;
+        r.len = n;
+        r.eof = eof;
+        st = mpr__reader_feed(&r, &t);
+        fed = n;
+        from_reader = st != MPR_OK;
+        if (st != MPR_OK || t) break;
+        if (eof) {
+            st = mpr__fail(MPR_ERR_INTERNAL, "%s: the reader wants more after the end", shown);
             break;
         }
     }
-    *data = p;
-    *len = n;
-    return 0;
+    if (st != MPR_OK) {
+        mpr__reader_drop(&r);
+        mpr__free(buf);
+        if (from_reader) {
+            /* "PATH:LINE:COL: message" */
+            char msg[1024];
+            snprintf(msg, sizeof msg, "%s", mpr_errmsg());
+            mpr__fail(st, "%s:%s", shown, msg);
+        }
+        return st;
+    }
+    mpr__free(buf);
+    *out = t;
+    return MPR_OK;
 }
 
 /* The format named by the extension of path, or MPR_FORMAT_AUTO. */
@@ -298,28 +399,20 @@ MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
     if (!out) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_load: out is NULL");
     *out = NULL;
     if (!path) return mpr__fail(MPR_ERR_INVALID, "mpr_tree_load: path is NULL");
+    mpr_status st = mpr__check_args(fmt, flags, "mpr_tree_load");
+    if (st != MPR_OK) return st;
     int is_stdin = strcmp(path, "-") == 0;
     const char *shown = is_stdin ? "<stdin>" : path;
-    FILE *f = is_stdin ? stdin : fopen(path, "rb");
-    if (!f)
-        return mpr__fail(MPR_ERR_IO, "%s: cannot open: %s", shown, strerror(errno));
-    char *data = NULL;
-    size_t len = 0;
-    errno = 0;
-    int e = mpr__slurp(f, &data, &len);
-    if (!is_stdin) fclose(f);
-    if (e == ENOMEM)
-        return mpr__fail(MPR_ERR_NOMEM, "%s: out of memory reading the file", shown);
-    if (e)
-        return mpr__fail(MPR_ERR_IO, "%s: read error: %s", shown, strerror(e));
-    if (fmt == MPR_FORMAT_AUTO && !is_stdin) fmt = mpr__by_extension(path);
-    mpr_status st = mpr_tree_parse(data, len, fmt, flags, out);
-    mpr__free(data);
-    if (st != MPR_OK) {
-        char msg[1024];
-        snprintf(msg, sizeof msg, "%s", mpr_errmsg());
-        mpr__fail(st, "%s:%s", shown, msg);
+    int fd = 0;
+    if (!is_stdin) {
+        do fd = open(path, O_RDONLY | O_CLOEXEC | O_NOCTTY);
+        while (fd < 0 && errno == EINTR);
+        if (fd < 0)
+            return mpr__fail(MPR_ERR_IO, "%s: cannot open: %s", shown, strerror(errno));
+        if (fmt == MPR_FORMAT_AUTO) fmt = mpr__by_extension(path);
     }
+    st = mpr_tree_read_fd(fd, shown, fmt, flags, 0, out);
+    if (!is_stdin) close(fd);
     return st;
 }
 

@@ -2,12 +2,18 @@
  * formats.h - internal interface of the text and archive readers and the
  * printers (doc/FORMATS.md describes the formats themselves).
  *
- * Every reader takes the whole input as (data, len), which need not be
- * NUL-terminated, and returns an mpr_status. On failure *out is NULL, every
- * node built so far has been released and the thread's message reads
- * "LINE:COL: message" (text formats) or "OFFSET: message" (.frep).
- * Positions are found from byte offsets only when a failure is reported, so
- * the readers keep no line counters.
+ * Every reader is incremental (mpr__reader below): it is fed the input
+ * as it arrives, parses every complete token, line or record, and stops at
+ * the first error it can tell from them, however much input may follow.
+ * mpr_tree_parse feeds the whole input at once; mpr_tree_load and
+ * mpr_tree_read_fd feed it chunk by chunk as read() delivers it. Either
+ * way the result and the message are the same. On failure no tree comes
+ * back, every node built so far has been released and the thread's
+ * message reads "LINE:COL: message" (text formats) or "OFFSET: message"
+ * (.frep). Positions are found from byte offsets only when a failure is
+ * reported, so the readers keep no line counters, and they keep offsets
+ * into the input, never pointers, since the buffer may move between
+ * calls.
  */
 #ifndef MPR_FORMATS_H
 #define MPR_FORMATS_H
@@ -61,7 +67,10 @@ enum {
 /* Reads a whole token as a number: optional sign, then digits with at most
  * one '.' (at least one digit), then an optional exponent (e/E, optional
  * sign, digits); or inf / -inf / +inf. Decimal only (no hex floats), exact
- * to the nearest float, independent of the C locale. Returns MPR__NUM_*. */
+ * to the nearest float, independent of the C locale. Returns MPR__NUM_*;
+ * MPR__NUM_LONG for any token longer than MPR__NUM_MAX that starts like a
+ * number (a sign, then a digit or '.'), whatever follows, so that the
+ * verdict on a long token never waits for its end. */
 int mpr__scan_number(const char *tok, size_t n, float *out);
 
 /* Formats a finite or infinite float in the shortest "%.Ng" form (N <= 9)
@@ -74,17 +83,49 @@ size_t mpr__format_float(float v, char buf[32]);
  * or MPR_OP_INVALID. COPY is never found (it is tape-only). */
 int mpr__op_lookup(const char *tok, size_t n, int vm);
 
-/* The format of `data` guessed from its content (never MPR_FORMAT_AUTO):
- * 'T' or 't' and then '"' is .frep; otherwise the first thing after blank
- * space decides: '#' is VM, '(' or ';' is SEXP, and a first line whose
- * second token is an SSA opcode is VM; everything else is SEXP. */
+/* How much of the input format sniffing looks at: the guess is made from
+ * the first MPR__SNIFF_MAX bytes (or all of a shorter input), so that a
+ * reader fed chunk by chunk can start as soon as that much has come. */
+#define MPR__SNIFF_MAX 4096
+
+/* The format of `data` guessed from its first MPR__SNIFF_MAX bytes (never
+ * MPR_FORMAT_AUTO): 'T' or 't' and then '"' is .frep; otherwise the first
+ * thing after blank space decides: '#' is VM, '(' or ';' is SEXP, and a
+ * first line whose second token is an SSA opcode is VM; everything else is
+ * SEXP. */
 mpr_format mpr__sniff(const char *data, size_t len);
 
-/* The readers (read-sexp.c, read-vm.c, read-frep.c). */
-mpr_status mpr__read_sexp(const char *data, size_t len, mpr_tree **out);
-mpr_status mpr__read_vm(const char *data, size_t len, mpr_tree **out);
-mpr_status mpr__read_frep(const char *data, size_t len, unsigned flags,
-                          mpr_tree **out);
+/* An incremental reader. Zero it, set fmt (not AUTO) and flags, then call
+ * mpr__reader_feed with data/len describing ALL the input so far (the
+ * buffer may be a different one each call; its first len bytes must not
+ * change) and eof set once nothing more will come:
+ *   MPR_OK, *out NULL: wants more input; it will go on from `resume`
+ *     (every byte before that has been dealt with).
+ *   MPR_OK, *out set: done (only once eof is set); *out is a new reference.
+ *   anything else: the failure, recorded with mpr__fail.
+ * The state is released by either of the last two; mpr__reader_drop
+ * releases it when the caller gives up first (a read error, a limit). */
+typedef struct mpr__reader {
+    mpr_format fmt;         /* SEXP, VM or FREP */
+    unsigned flags;         /* MPR_FREP_* */
+    const char *data;
+    size_t len;
+    int eof;
+    size_t resume;          /* out: where the next feed goes on from */
+    void *state;            /* the format's own; NULL before the first feed */
+} mpr__reader;
+
+mpr_status mpr__reader_feed(mpr__reader *r, mpr_tree **out);
+void mpr__reader_drop(mpr__reader *r);
+
+/* The readers behind it (read-sexp.c, read-vm.c, read-frep.c), with the
+ * same contract. */
+mpr_status mpr__feed_sexp(mpr__reader *r, mpr_tree **out);
+mpr_status mpr__feed_vm(mpr__reader *r, mpr_tree **out);
+mpr_status mpr__feed_frep(mpr__reader *r, mpr_tree **out);
+void mpr__drop_sexp(mpr__reader *r);
+void mpr__drop_vm(mpr__reader *r);
+void mpr__drop_frep(mpr__reader *r);
 
 /* A growable byte buffer for the printers; on allocation failure it sets
  * `failed` and further appends do nothing. */

@@ -11,6 +11,12 @@
  * opcodes one of two ways depending on a build flag (the tables below);
  * MPR_FREP_AUTO decodes with the packed numbering first and falls back to
  * the default one (doc/FORMATS.md explains why that order).
+ *
+ * It is incremental (formats.h): the header, each record and each
+ * variable is read whole or not at all; one that runs into the end of what
+ * has arrived before the end of the input is read again from its start
+ * once more has come. The fallback decoding starts over from the first
+ * byte (the input so far is all there) when the first one fails.
  */
 #include "config.h"
 #include "core/errors.h"
@@ -114,6 +120,9 @@ static const mpr__fop mpr__frep_packed[33] = {
 typedef struct mpr__fr {
     const unsigned char *data;
     size_t len, pos;
+    int eof;            /* len is the whole input */
+    int more;           /* a read ran into the end before eof */
+    int phase;          /* 0 header, 1 records, 2 variables, 3 the end */
     const mpr__fop *ops;
     mpr_tree **nodes;
     size_t n, cap;
@@ -138,9 +147,18 @@ static mpr_status mpr__fr_fail(mpr__fr *r, size_t at, mpr_status st, const char 
     return st;
 }
 
+/* Asking for more input unwinds like a failure (the callers return any
+ * status but MPR_OK), without recording one. */
+static mpr_status mpr__fr_more(mpr__fr *r) {
+    r->more = 1;
+    return MPR_ERR_PARSE;
+}
+
 static mpr_status mpr__fr_need(mpr__fr *r, size_t n, const char *what) {
-    if (r->len - r->pos < n)
+    if (r->len - r->pos < n) {
+        if (!r->eof) return mpr__fr_more(r);
         return mpr__fr_fail(r, r->len, MPR_ERR_PARSE, "truncated archive: expected %s", what);
+    }
     return MPR_OK;
 }
 
@@ -165,6 +183,7 @@ static mpr_status mpr__fr_string(mpr__fr *r, const char *what) {
             r->pos++;
         }
     }
+    if (!r->eof) return mpr__fr_more(r);
     return mpr__fr_fail(r, r->len, MPR_ERR_PARSE, "truncated archive: unterminated %s", what);
 }
 
@@ -234,36 +253,49 @@ static mpr_status mpr__fr_record(mpr__fr *r, unsigned code, size_t at) {
     return MPR_OK;
 }
 
+/* Reads from r->pos as far as the input that has arrived allows; with
+ * r->more set on return, r->pos is where the unit it could not finish
+ * began. */
 static mpr_status mpr__fr_run(mpr__fr *r) {
     mpr_status st;
-    if ((st = mpr__fr_need(r, 1, "the tag 'T'")) != MPR_OK) return st;
-    unsigned char tag = r->data[0];
-    if (tag == 't')
-        return mpr__fr_fail(r, 0, MPR_ERR_PARSE,
-                            "the shape refers to an earlier tree, but there is none");
-    if (tag != 'T')
-        return mpr__fr_fail(r, 0, MPR_ERR_PARSE,
-                            "not a libfive archive: expected 'T', got 0x%02x", tag);
-    r->pos = 1;
-    if ((st = mpr__fr_string(r, "the shape's name")) != MPR_OK) return st;
-    if ((st = mpr__fr_string(r, "the shape's doc string")) != MPR_OK) return st;
-    for (;;) {
-        if ((st = mpr__fr_need(r, 1, "an opcode or 0xFF")) != MPR_OK) return st;
+    size_t start = r->pos;
+    if (r->phase == 0) {
+        r->pos = 0;
+        if ((st = mpr__fr_need(r, 1, "the tag 'T'")) != MPR_OK) goto out;
+        unsigned char tag = r->data[0];
+        if (tag == 't')
+            return mpr__fr_fail(r, 0, MPR_ERR_PARSE,
+                                "the shape refers to an earlier tree, but there is none");
+        if (tag != 'T')
+            return mpr__fr_fail(r, 0, MPR_ERR_PARSE,
+                                "not a libfive archive: expected 'T', got 0x%02x", tag);
+        r->pos = 1;
+        if ((st = mpr__fr_string(r, "the shape's name")) != MPR_OK) goto out;
+        if ((st = mpr__fr_string(r, "the shape's doc string")) != MPR_OK) goto out;
+        r->phase = 1;
+    }
+    while (r->phase == 1) {
+        start = r->pos;
+        if ((st = mpr__fr_need(r, 1, "an opcode or 0xFF")) != MPR_OK) goto out;
         size_t at = r->pos;
         unsigned code = r->data[r->pos++];
-        if (code == 0xFF) break;
-        if ((st = mpr__fr_record(r, code, at)) != MPR_OK) return st;
+        if (code == 0xFF) {
+            if (r->n == 0)
+                return mpr__fr_fail(r, r->pos - 1, MPR_ERR_PARSE, "the tree has no records");
+            r->phase = 2;
+            break;
+        }
+        if ((st = mpr__fr_record(r, code, at)) != MPR_OK) goto out;
     }
-    if (r->n == 0)
-        return mpr__fr_fail(r, r->pos - 1, MPR_ERR_PARSE, "the tree has no records");
     /* Names of free variables, which libmpr has no use for. */
-    for (;;) {
-        if ((st = mpr__fr_need(r, 1, "0xFF at the end of the shape")) != MPR_OK) return st;
-        if (r->data[r->pos] == 0xFF) { r->pos++; break; }
-        if ((st = mpr__fr_string(r, "a variable name")) != MPR_OK) return st;
-        if ((st = mpr__fr_need(r, 4, "a variable's index")) != MPR_OK) return st;
+    while (r->phase == 2) {
+        start = r->pos;
+        if ((st = mpr__fr_need(r, 1, "0xFF at the end of the shape")) != MPR_OK) goto out;
+        if (r->data[r->pos] == 0xFF) { r->pos++; r->phase = 3; break; }
+        if ((st = mpr__fr_string(r, "a variable name")) != MPR_OK) goto out;
+        if ((st = mpr__fr_need(r, 4, "a variable's index")) != MPR_OK) goto out;
         mpr_tree *unused;
-        if ((st = mpr__fr_index(r, &unused)) != MPR_OK) return st;
+        if ((st = mpr__fr_index(r, &unused)) != MPR_OK) goto out;
     }
     if (r->pos < r->len) {
         unsigned char c = r->data[r->pos];
@@ -271,7 +303,11 @@ static mpr_status mpr__fr_run(mpr__fr *r) {
                             ? "the archive holds more than one shape (only one is supported)"
                             : "trailing bytes after the end of the shape");
     }
+    if (!r->eof) { r->more = 1; start = r->pos; st = MPR_ERR_PARSE; goto out; }
     return MPR_OK;
+out:
+    if (r->more) r->pos = r->phase == 0 ? 0 : start;
+    return st;
 }
 
 static void mpr__fr_release(mpr__fr *r) {
@@ -281,40 +317,83 @@ static void mpr__fr_release(mpr__fr *r) {
     r->n = r->cap = 0;
 }
 
-/* One decoding attempt with one numbering. */
-static mpr_status mpr__fr_try(mpr__fr *r, const mpr__fop *ops, mpr_tree **out) {
+/* The state of one load: the attempt with the packed numbering (or the one
+ * the flags name), then, under MPR_FREP_AUTO, the default one. */
+typedef struct mpr__frs {
+    mpr__fr a, b;
+    int stage;          /* 0: a runs; 1: a failed, b runs */
+} mpr__frs;
+
+static void mpr__fr_start(mpr__fr *r, const mpr__fop *ops) {
+    memset(r, 0, sizeof *r);
     r->ops = ops;
-    r->pos = 0;
-    r->st = MPR_OK;
-    r->err[0] = '\0';
+}
+
+/* Runs one attempt over the input so far: MPR_OK and *more when it wants
+ * more, MPR_OK with *out when done, else its failure (kept in r). */
+static mpr_status mpr__fr_step(mpr__fr *r, const mpr__reader *in, int *more, mpr_tree **out) {
+    r->data = (const unsigned char *)in->data;
+    r->len = in->len;
+    r->eof = in->eof;
+    r->more = 0;
+    *more = 0;
     mpr_status st = mpr__fr_run(r);
+    if (r->more) { *more = 1; return MPR_OK; }
     if (st == MPR_OK) *out = mpr_tree_ref(r->nodes[r->n - 1]);
     mpr__fr_release(r);
     return st;
 }
 
-mpr_status mpr__read_frep(const char *data, size_t len, unsigned flags, mpr_tree **out) {
-    mpr__fr a = {0}, b = {0};
-    a.data = b.data = (const unsigned char *)data;
-    a.len = b.len = len;
-    mpr_status st;
-    if (flags == MPR_FREP_PACKED || flags == MPR_FREP_DEFAULT) {
-        st = mpr__fr_try(&a, flags == MPR_FREP_PACKED ? mpr__frep_packed : mpr__frep_default, out);
-        if (st == MPR_OK) return st;
-        return mpr__fail(st, "%zu: %s", a.err_at, a.err);
+void mpr__drop_frep(mpr__reader *in) {
+    mpr__frs *s = in->state;
+    if (!s) return;
+    mpr__fr_release(&s->a);
+    mpr__fr_release(&s->b);
+    mpr__free(s);
+    in->state = NULL;
+}
+
+mpr_status mpr__feed_frep(mpr__reader *in, mpr_tree **out) {
+    *out = NULL;
+    unsigned flags = in->flags;
+    int fixed = flags == MPR_FREP_PACKED || flags == MPR_FREP_DEFAULT;
+    mpr__frs *s = in->state;
+    if (!s) {
+        s = mpr__calloc(1, sizeof *s);
+        if (!s) return mpr__fail(MPR_ERR_NOMEM, "0: out of memory");
+        in->state = s;
+        mpr__fr_start(&s->a, flags == MPR_FREP_DEFAULT ? mpr__frep_default : mpr__frep_packed);
     }
-    st = mpr__fr_try(&a, mpr__frep_packed, out);
-    if (st == MPR_OK) return st;
-    if (st == MPR_ERR_NOMEM) return mpr__fail(st, "%zu: %s", a.err_at, a.err);
-    st = mpr__fr_try(&b, mpr__frep_default, out);
-    if (st == MPR_OK) return st;
-    if (st == MPR_ERR_NOMEM) return mpr__fail(st, "%zu: %s", b.err_at, b.err);
-    /* Neither numbering fits: report the attempt that got further. */
-    if (a.err_at == b.err_at && strcmp(a.err, b.err) == 0)
-        return mpr__fail(MPR_ERR_PARSE, "%zu: %s", a.err_at, a.err);
-    if (b.err_at > a.err_at)
-        return mpr__fail(MPR_ERR_PARSE, "%zu: %s (with libfive's default opcode numbering)",
-                         b.err_at, b.err);
-    return mpr__fail(MPR_ERR_PARSE, "%zu: %s (with libfive's packed opcode numbering)",
-                     a.err_at, a.err);
+    int more;
+    mpr_status st;
+    if (s->stage == 0) {
+        st = mpr__fr_step(&s->a, in, &more, out);
+        if (st == MPR_OK && more) { in->resume = s->a.pos; return MPR_OK; }
+        if (st == MPR_OK || fixed || st == MPR_ERR_NOMEM) {
+            if (st != MPR_OK) mpr__fail(st, "%zu: %s", s->a.err_at, s->a.err);
+            mpr__drop_frep(in);
+            return st;
+        }
+        s->stage = 1;
+        mpr__fr_start(&s->b, mpr__frep_default);
+    }
+    st = mpr__fr_step(&s->b, in, &more, out);
+    if (st == MPR_OK && more) { in->resume = s->b.pos; return MPR_OK; }
+    mpr__fr *a = &s->a, *b = &s->b;
+    if (st == MPR_OK) {
+        /* done */
+    } else if (st == MPR_ERR_NOMEM) {
+        mpr__fail(st, "%zu: %s", b->err_at, b->err);
+    } else if (a->err_at == b->err_at && strcmp(a->err, b->err) == 0) {
+        /* Neither numbering fits: report the attempt that got further. */
+        mpr__fail(MPR_ERR_PARSE, "%zu: %s", a->err_at, a->err);
+    } else if (b->err_at > a->err_at) {
+        mpr__fail(MPR_ERR_PARSE, "%zu: %s (with libfive's default opcode numbering)",
+                  b->err_at, b->err);
+    } else {
+        mpr__fail(MPR_ERR_PARSE, "%zu: %s (with libfive's packed opcode numbering)",
+                  a->err_at, a->err);
+    }
+    mpr__drop_frep(in);
+    return st;
 }

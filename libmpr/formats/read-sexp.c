@@ -9,6 +9,14 @@
  * heap, so nesting depth costs memory, never C stack. Each open list keeps
  * one partial result: n-ary operators fold their operands left as they
  * arrive, so a list of any length holds one tree reference.
+ *
+ * It is incremental (formats.h): a token is acted on only once the byte
+ * after it has arrived (or the input has ended), and a step that finds the
+ * end of what has arrived changes nothing and asks for more, to be redone
+ * from the token's start. Checks that need only what came before a token
+ * (an operand too many, text after the expression) are made before the
+ * token is complete, so such input fails however long the token runs; so
+ * does an atom longer than MPR__NUM_MAX, which can only be an error.
  */
 #include "config.h"
 #include "core/errors.h"
@@ -37,6 +45,9 @@ typedef struct mpr__frame {
 typedef struct mpr__sx {
     const char *data;
     size_t len;
+    int eof;           /* len is the whole input */
+    int more;          /* set by a step that ran into the end before eof */
+    size_t pos;        /* where the next feed goes on from */
     mpr__frame *stack;
     size_t depth, cap;
     mpr_tree *result;
@@ -54,19 +65,30 @@ static int mpr__sx_delim(unsigned char c) {
     return mpr__sx_blank((char)c) || c == '(' || c == ')' || c == ';' || mpr__sx_control(c);
 }
 
-/* Skips blank space and comments; returns the new offset. */
-static size_t mpr__sx_skip(const mpr__sx *s, size_t i) {
+/* Whether offset i is the end of what has arrived but not of the input:
+ * then the step must wait for more. */
+static int mpr__sx_cut(mpr__sx *s, size_t i) {
+    if (i < s->len || s->eof) return 0;
+    s->more = 1;
+    return 1;
+}
+
+/* Skips blank space and comments; returns the new offset. A comment whose
+ * end has not arrived is not skipped (its ';' is returned, with more set). */
+static size_t mpr__sx_skip(mpr__sx *s, size_t i) {
     while (i < s->len) {
         char c = s->data[i];
         if (mpr__sx_blank(c)) {
             i++;
         } else if (c == ';') {
             const char *nl = memchr(s->data + i, '\n', s->len - i);
+            if (!nl && mpr__sx_cut(s, s->len)) return i;
             i = nl ? (size_t)(nl - s->data) + 1 : s->len;
         } else {
             break;
         }
     }
+    mpr__sx_cut(s, i);
     return i;
 }
 
@@ -137,6 +159,7 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
         return mpr__text_fail(s->data, s->len, at, MPR_ERR_PARSE,
                               "nesting deeper than %u levels", MPR__SEXP_MAX_DEPTH);
     size_t h = mpr__sx_skip(s, at + 1);
+    if (s->more) return MPR_OK;
     if (h >= s->len)
         return mpr__text_fail(s->data, s->len, h, MPR_ERR_PARSE,
                               "unexpected end of input: expected an operator after '('");
@@ -149,6 +172,7 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
     if (mpr__sx_control(c))
         return mpr__text_fail(s->data, s->len, h, MPR_ERR_PARSE, "unexpected byte 0x%02x", c);
     size_t e = mpr__sx_atom_end(s, h);
+    if (mpr__sx_cut(s, e)) return MPR_OK;
     const char *tok = s->data + h;
     size_t n = e - h;
     int op = mpr__op_lookup(tok, n, 0);
@@ -261,12 +285,16 @@ static mpr_status mpr__sx_atom(mpr__sx *s, size_t at, size_t e) {
     return mpr__sx_deliver(s, v, at);
 }
 
+/* Reads from s->pos as far as the input that has arrived allows. */
 static mpr_status mpr__sx_run(mpr__sx *s) {
-    size_t i = 0;
+    size_t i = s->pos;
     mpr_status st = MPR_OK;
     for (;;) {
+        s->pos = i;
         i = mpr__sx_skip(s, i);
+        if (s->more) { s->pos = i; return MPR_OK; }
         if (i >= s->len) break;
+        s->pos = i;
         unsigned char c = (unsigned char)s->data[i];
         if (c == '(') {
             st = mpr__sx_open(s, i, &i);
@@ -277,11 +305,18 @@ static mpr_status mpr__sx_run(mpr__sx *s) {
             st = mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE,
                                 "unexpected byte 0x%02x", c);
         } else {
+            /* Whether an operand may come here depends only on what came
+             * before; the atom itself must be whole. */
+            if ((st = mpr__sx_can_take(s, i)) != MPR_OK) return st;
             size_t e = mpr__sx_atom_end(s, i);
+            /* An atom longer than any number or name is an error whatever
+             * its end (mpr__scan_number), which need not be waited for. */
+            if (e - i <= MPR__NUM_MAX && mpr__sx_cut(s, e)) return MPR_OK;
             st = mpr__sx_atom(s, i, e);
             i = e;
         }
         if (st != MPR_OK) return st;
+        if (s->more) return MPR_OK;     /* redo from s->pos */
     }
     if (s->depth > 0) {
         size_t line, col;
@@ -296,13 +331,35 @@ static mpr_status mpr__sx_run(mpr__sx *s) {
     return MPR_OK;
 }
 
-mpr_status mpr__read_sexp(const char *data, size_t len, mpr_tree **out) {
-    mpr__sx s = {data, len, NULL, 0, 0, NULL};
-    mpr_status st = mpr__sx_run(&s);
-    if (st == MPR_OK) {
-        *out = s.result;
-        s.result = NULL;
+void mpr__drop_sexp(mpr__reader *r) {
+    mpr__sx *s = r->state;
+    if (!s) return;
+    mpr__sx_release(s);
+    mpr__free(s);
+    r->state = NULL;
+}
+
+mpr_status mpr__feed_sexp(mpr__reader *r, mpr_tree **out) {
+    *out = NULL;
+    mpr__sx *s = r->state;
+    if (!s) {
+        s = mpr__calloc(1, sizeof *s);
+        if (!s) return mpr__fail(MPR_ERR_NOMEM, "1:1: out of memory");
+        r->state = s;
     }
-    mpr__sx_release(&s);
+    s->data = r->data;
+    s->len = r->len;
+    s->eof = r->eof;
+    s->more = 0;
+    mpr_status st = mpr__sx_run(s);
+    if (st == MPR_OK && s->more) {
+        r->resume = s->pos;
+        return MPR_OK;
+    }
+    if (st == MPR_OK) {
+        *out = s->result;
+        s->result = NULL;
+    }
+    mpr__drop_sexp(r);
     return st;
 }

@@ -6,8 +6,14 @@
  * An id is any run of bytes other than blank space, '#' and control bytes;
  * it names the clause's value and must not be defined twice. Operands are
  * ids defined on earlier lines, or one number for `const`. The last clause
- * is the result. Ids are kept in a hash table that points into the input,
+ * is the result. Ids are kept in a hash table as offsets into the input,
  * together with the tree of each clause, so nothing is copied.
+ *
+ * It is incremental (formats.h): a line changes nothing until all of it
+ * has been checked, and a check that finds the end of what has arrived
+ * before the end of the input asks for more; the line is then read again
+ * from its start. So a line fails at its first bad token even when the
+ * rest of the line has not come yet.
  */
 #include "config.h"
 #include "core/errors.h"
@@ -17,9 +23,8 @@
 #include <string.h>
 
 typedef struct mpr__vm_ent {
-    const char *id;     /* NULL: empty slot */
-    size_t n;
-    size_t off;         /* where it was defined */
+    size_t n;           /* length of the id; 0: empty slot */
+    size_t off;         /* where it is (and was defined) in the input */
     uint64_t hash;
     mpr_tree *tree;     /* a reference */
 } mpr__vm_ent;
@@ -27,6 +32,10 @@ typedef struct mpr__vm_ent {
 typedef struct mpr__vm {
     const char *data;
     size_t len;
+    int eof;            /* len is the whole input */
+    int more;           /* set by a check that ran into the end before eof */
+    size_t pos;         /* the start of the next line to read */
+    mpr_tree *last;     /* the last clause (borrowed from the table) */
     mpr__vm_ent *tab;
     size_t cap, count;  /* cap is a power of two */
 } mpr__vm;
@@ -42,9 +51,9 @@ static uint64_t mpr__vm_hash(const char *s, size_t n) {
 
 static mpr__vm_ent *mpr__vm_find(const mpr__vm *v, const char *id, size_t n, uint64_t h) {
     size_t i = (size_t)h & (v->cap - 1);
-    while (v->tab[i].id) {
+    while (v->tab[i].n) {
         const mpr__vm_ent *e = &v->tab[i];
-        if (e->hash == h && e->n == n && memcmp(e->id, id, n) == 0)
+        if (e->hash == h && e->n == n && memcmp(v->data + e->off, id, n) == 0)
             return &v->tab[i];
         i = (i + 1) & (v->cap - 1);
     }
@@ -56,9 +65,9 @@ static int mpr__vm_grow(mpr__vm *v) {
     mpr__vm_ent *t = mpr__calloc(cap, sizeof *t);
     if (!t) return -1;
     for (size_t i = 0; i < v->cap; i++) {
-        if (!v->tab[i].id) continue;
+        if (!v->tab[i].n) continue;
         size_t j = (size_t)v->tab[i].hash & (cap - 1);
-        while (t[j].id) j = (j + 1) & (cap - 1);
+        while (t[j].n) j = (j + 1) & (cap - 1);
         t[j] = v->tab[i];
     }
     mpr__free(v->tab);
@@ -69,7 +78,7 @@ static int mpr__vm_grow(mpr__vm *v) {
 
 static void mpr__vm_release(mpr__vm *v) {
     for (size_t i = 0; i < v->cap; i++)
-        if (v->tab[i].id) mpr_tree_unref(v->tab[i].tree);
+        if (v->tab[i].n) mpr_tree_unref(v->tab[i].tree);
     mpr__free(v->tab);
     v->tab = NULL;
     v->cap = v->count = 0;
@@ -81,6 +90,14 @@ static int mpr__vm_space(char c) {
 
 static int mpr__vm_control(unsigned char c) {
     return (c < 0x20 && c != '\n' && !mpr__vm_space((char)c)) || c == 0x7f;
+}
+
+/* Whether offset i is the end of what has arrived but not of the input:
+ * then the line must wait for more. */
+static int mpr__vm_cut(mpr__vm *v, size_t i) {
+    if (i < v->len || v->eof) return 0;
+    v->more = 1;
+    return 1;
 }
 
 /* Skips spaces on the line; returns the new offset. */
@@ -115,7 +132,7 @@ static size_t mpr__vm_token_end(const mpr__vm *v, size_t i) {
 static mpr_status mpr__vm_operand(const mpr__vm *v, size_t i, size_t e, mpr_tree **t) {
     const char *id = v->data + i;
     mpr__vm_ent *ent = mpr__vm_find(v, id, e - i, mpr__vm_hash(id, e - i));
-    if (!ent->id) {
+    if (!ent->n) {
         char q[4 * 40 + 8];
         return mpr__text_fail(v->data, v->len, i, MPR_ERR_PARSE, "undefined id '%s'",
                               mpr__quote(q, id, e - i, 40));
@@ -125,21 +142,24 @@ static mpr_status mpr__vm_operand(const mpr__vm *v, size_t i, size_t e, mpr_tree
 }
 
 /* Parses the line at *pos; on success *pos is the start of the next line
- * and *last the clause's tree (borrowed), unless the line is blank. */
+ * and *last the clause's tree (borrowed), unless the line is blank. When
+ * v->more comes back set, nothing has changed. */
 static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
     char q[4 * 40 + 8];
     size_t i = mpr__vm_skip(v, *pos);
+    if (mpr__vm_cut(v, i)) return MPR_OK;
     int tok;
     mpr_status st = mpr__vm_at_token(v, i, &tok);
     if (st != MPR_OK) return st;
     if (tok) {
         /* The id. */
         size_t id_at = i, id_end = mpr__vm_token_end(v, i);
+        if (mpr__vm_cut(v, id_end)) return MPR_OK;
         const char *id = v->data + id_at;
         size_t idn = id_end - id_at;
         uint64_t h = mpr__vm_hash(id, idn);
         mpr__vm_ent *ent = mpr__vm_find(v, id, idn, h);
-        if (ent->id) {
+        if (ent->n) {
             size_t line, col;
             mpr__text_pos(v->data, v->len, ent->off, &line, &col);
             return mpr__text_fail(v->data, v->len, id_at, MPR_ERR_PARSE,
@@ -148,11 +168,13 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
         }
         /* The opcode. */
         i = mpr__vm_skip(v, id_end);
+        if (mpr__vm_cut(v, i)) return MPR_OK;
         if ((st = mpr__vm_at_token(v, i, &tok)) != MPR_OK) return st;
         if (!tok || i == id_end)
             return mpr__text_fail(v->data, v->len, i, MPR_ERR_PARSE,
                                   "expected an opcode after the id");
         size_t op_at = i, op_end = mpr__vm_token_end(v, i);
+        if (mpr__vm_cut(v, op_end)) return MPR_OK;
         int op = mpr__op_lookup(v->data + op_at, op_end - op_at, 1);
         if (op == MPR_OP_INVALID)
             return mpr__text_fail(v->data, v->len, op_at, MPR_ERR_PARSE, "unknown opcode '%s'",
@@ -164,6 +186,7 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
         size_t at[2] = {0, 0}, end[2] = {0, 0};
         for (int k = 0; k < want; k++) {
             size_t j = mpr__vm_skip(v, i);
+            if (mpr__vm_cut(v, j)) return MPR_OK;
             if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
             if (!tok || j == i)
                 return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
@@ -171,14 +194,21 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
                                       want, want == 1 ? "" : "s", k);
             at[k] = j;
             end[k] = i = mpr__vm_token_end(v, j);
+            if (mpr__vm_cut(v, i)) return MPR_OK;
         }
         size_t j = mpr__vm_skip(v, i);
+        if (mpr__vm_cut(v, j)) return MPR_OK;
         if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
         if (tok)
             return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
                                   "too many operands for '%s' (it takes %d)",
                                   mpr_op_vm_name(op), want);
         i = j;
+        /* The line's comment must have arrived whole before anything
+         * changes. */
+        if (i < v->len && v->data[i] == '#' && !memchr(v->data + i, '\n', v->len - i) &&
+            mpr__vm_cut(v, v->len))
+            return MPR_OK;
         /* Build the clause. */
         mpr_tree *t = NULL;
         if (op == MPR_OP_CONST) {
@@ -221,7 +251,6 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
             }
             ent = mpr__vm_find(v, id, idn, h);
         }
-        ent->id = id;
         ent->n = idn;
         ent->off = id_at;
         ent->hash = h;
@@ -232,6 +261,7 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
     /* The rest of the line is a comment, or nothing. */
     if (i < v->len && v->data[i] == '#') {
         const char *nl = memchr(v->data + i, '\n', v->len - i);
+        if (!nl && mpr__vm_cut(v, v->len)) return MPR_OK;
         i = nl ? (size_t)(nl - v->data) : v->len;
     }
     if (i < v->len) i++;     /* the '\n' */
@@ -239,20 +269,45 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
     return MPR_OK;
 }
 
-mpr_status mpr__read_vm(const char *data, size_t len, mpr_tree **out) {
-    mpr__vm v = {data, len, NULL, 0, 0};
-    mpr_status st = MPR_OK;
-    if (mpr__vm_grow(&v) != 0)
-        return mpr__text_fail(data, len, 0, MPR_ERR_NOMEM, "out of memory");
-    mpr_tree *last = NULL;
-    size_t pos = 0;
-    while (pos < len) {
-        st = mpr__vm_line(&v, &pos, &last);
-        if (st != MPR_OK) break;
+void mpr__drop_vm(mpr__reader *r) {
+    mpr__vm *v = r->state;
+    if (!v) return;
+    mpr__vm_release(v);
+    mpr__free(v);
+    r->state = NULL;
+}
+
+mpr_status mpr__feed_vm(mpr__reader *r, mpr_tree **out) {
+    *out = NULL;
+    mpr__vm *v = r->state;
+    if (!v) {
+        v = mpr__calloc(1, sizeof *v);
+        if (!v) return mpr__fail(MPR_ERR_NOMEM, "1:1: out of memory");
+        r->state = v;
+        v->data = r->data;
+        v->len = r->len;
+        if (mpr__vm_grow(v) != 0) {
+            mpr__drop_vm(r);
+            return mpr__text_fail(r->data, r->len, 0, MPR_ERR_NOMEM, "out of memory");
+        }
     }
-    if (st == MPR_OK && !last)
-        st = mpr__text_fail(data, len, len, MPR_ERR_PARSE, "no clauses: expected 'ID OPCODE ...'");
-    if (st == MPR_OK) *out = mpr_tree_ref(last);
-    mpr__vm_release(&v);
+    v->data = r->data;
+    v->len = r->len;
+    v->eof = r->eof;
+    v->more = 0;
+    mpr_status st = MPR_OK;
+    while (v->pos < v->len) {
+        st = mpr__vm_line(v, &v->pos, &v->last);
+        if (st != MPR_OK || v->more) break;
+    }
+    if (st == MPR_OK && !v->eof) {
+        r->resume = v->pos;
+        return MPR_OK;
+    }
+    if (st == MPR_OK && !v->last)
+        st = mpr__text_fail(v->data, v->len, v->len, MPR_ERR_PARSE,
+                            "no clauses: expected 'ID OPCODE ...'");
+    if (st == MPR_OK) *out = mpr_tree_ref(v->last);
+    mpr__drop_vm(r);
     return st;
 }
