@@ -6,6 +6,7 @@
 
 #include <errno.h>
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -36,7 +37,8 @@ static void usage(FILE *f) {
 "  -d, --device N           device index for GPU backends (default: first)\n"
 "  -t, --threads N          CPU worker threads (default: all cores)\n"
 "  -P, --precision MODE     sound | fast | f64 (default sound)\n"
-"  -o, --output FILE.png    output file (default out.png; none with --repeat unless given)\n"
+"  -o, --output FILE.png    output file (default out.png; none with --repeat unless given;\n"
+"                           - for standard output)\n"
 "  -r, --repeat N           render N times and print min/median/max ms\n"
 "  -S, --stats              print tile counts, tape lengths and work per pixel\n"
 "      --brute              every sample runs the whole tape (the reference)\n"
@@ -53,6 +55,16 @@ static void usage(FILE *f) {
 "top-level shapes renders their union.\n"
 "\n"
 "Exit status: 0 success, 1 bad input or render failure, 2 bad usage.\n", prog);
+}
+
+/* Standard output must have reached its destination (a full disk, a closed
+ * pipe): else the run failed. */
+static int finish(int rc) {
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "%s: <stdout>: write failed: %s\n", prog, strerror(errno));
+        return 1;
+    }
+    return rc;
 }
 
 static int bad_usage(const char *fmt, const char *arg) {
@@ -150,6 +162,8 @@ static void parse_script_header(const char *buf, size_t n, script_info *info) {
     }
 }
 
+/* Reads f to its end, at most MPR_LOAD_MAX_BYTES (more: NULL, errno
+ * EFBIG), as the library reads models. */
 static char *read_all(FILE *f, size_t *n) {
     size_t cap = 1 << 16;
     char *buf = malloc(cap);
@@ -157,6 +171,7 @@ static char *read_all(FILE *f, size_t *n) {
     *n = 0;
     while (buf && (got = fread(buf + *n, 1, cap - *n, f)) > 0) {
         *n += got;
+        if (*n > MPR_LOAD_MAX_BYTES) { free(buf); errno = EFBIG; return NULL; }
         if (*n == cap) {
             char *nb = realloc(buf, cap * 2);
             if (!nb) { free(buf); return NULL; }
@@ -264,23 +279,23 @@ static int is_script(const char *path) {
     return ends_with(path, ".scm") || ends_with(path, ".io");
 }
 
-static void print_stats(const mpr_stats *s, uint32_t w, uint32_t h) {
-    printf("stats: %llu clauses in the full tape, %llu samples\n",
+static void print_stats(FILE *f, const mpr_stats *s, uint32_t w, uint32_t h) {
+    fprintf(f, "stats: %llu clauses in the full tape, %llu samples\n",
            (unsigned long long)s->root_clauses, (unsigned long long)s->samples);
     for (unsigned l = 0; l < s->levels; l++) {
         double mean = s->tiles[l] ? s->tape_sum[l] / (double)s->tiles[l] : 0.0;
-        printf("  level %u (%u^n): %llu tiles: %llu filled, %llu empty, %llu ambiguous, "
+        fprintf(f, "  level %u (%u^n): %llu tiles: %llu filled, %llu empty, %llu ambiguous, "
                "%llu culled; mean tape %.1f\n", l, s->tile_size[l],
                (unsigned long long)s->tiles[l], (unsigned long long)s->filled[l],
                (unsigned long long)s->empty[l], (unsigned long long)s->ambiguous[l],
                (unsigned long long)s->culled[l], mean);
     }
     double leaf = s->points ? s->point_clauses / (double)s->points : 0.0;
-    printf("  per-sample evaluations: %llu (mean tape %.1f)\n", (unsigned long long)s->points, leaf);
+    fprintf(f, "  per-sample evaluations: %llu (mean tape %.1f)\n", (unsigned long long)s->points, leaf);
     if (s->root_clauses) {
         double work = (s->interval_clauses + s->point_clauses) /
                       ((double)w * h * (double)s->root_clauses);
-        printf("  normalized amortized work per pixel: %.4f (1 = the full tape once)\n", work);
+        fprintf(f, "  normalized amortized work per pixel: %.4f (1 = the full tape once)\n", work);
     }
 }
 
@@ -307,7 +322,8 @@ int main(int argc, char **argv) {
     mpr_precision prec = MPR_PRECISION_SOUND;
     mpr_format fmt = MPR_FORMAT_AUTO;
     int c;
-    while ((c = getopt_long(argc, argv, "s:23m:b:p:B:d:t:P:o:r:Sf:hV", longopts, NULL)) != -1) {
+    opterr = 0;     /* our messages name the program, not argv[0]'s path */
+    while ((c = getopt_long(argc, argv, ":s:23m:b:p:B:d:t:P:o:r:Sf:hV", longopts, NULL)) != -1) {
         char *end;
         switch (c) {
         case 's':
@@ -320,7 +336,8 @@ int main(int argc, char **argv) {
         case 'b': bounds = optarg; break;
         case 'p':
             persp = strtod(optarg, &end);
-            if (*end || end == optarg) return bad_usage("bad --perspective '%s'", optarg);
+            if (*end || end == optarg || !isfinite(persp))
+                return bad_usage("bad --perspective '%s' (a finite number)", optarg);
             break;
         case 'B': backend = optarg; break;
         case 'd':
@@ -362,9 +379,15 @@ int main(int argc, char **argv) {
             so.time_limit = optarg;
             break;
         }
-        case 'h': usage(stdout); return 0;
-        case 'V': printf("mpr-render (libmpr) %s\n", mpr_version()); return 0;
-        default: fprintf(stderr, "Try '%s --help'.\n", prog); return 2;
+        case 'h': usage(stdout); return finish(0);
+        case 'V': printf("mpr-render (libmpr) %s\n", mpr_version()); return finish(0);
+        case ':': return bad_usage("option '%s' needs a value", argv[optind - 1]);
+        default:
+            if (optopt) {
+                char o[3] = {'-', (char)optopt, 0};
+                return bad_usage("unknown option '%s'", o);
+            }
+            return bad_usage("unknown option '%s'", argv[optind - 1]);
         }
     }
     if (optind != argc - 1) return bad_usage("%s", optind >= argc ? "no MODEL given" : "more than one MODEL given");
@@ -386,6 +409,9 @@ int main(int argc, char **argv) {
         }
         if (*p || (nbounds != 4 && nbounds != 6))
             return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
+        for (int a = 0; a < nbounds; a++)
+            if (!isfinite(bvals[a]))
+                return bad_usage("--bounds '%s' must be finite numbers", bounds);
         for (int a = 0; a < nbounds / 2; a++)
             if (!(bvals[2 * a] < bvals[2 * a + 1]))
                 return bad_usage("--bounds '%s' must have lower < upper", bounds);
@@ -397,7 +423,7 @@ int main(int argc, char **argv) {
     script_info info = {0};
     if (scm || (fmt == MPR_FORMAT_AUTO && is_script(model))) {
         st = load_scm(model, &so, &tree, &info);
-        if (st != MPR_OK) return 1;
+        if (st != MPR_OK) return finish(1);
         if (info.shapes > 1)
             fprintf(stderr, "%s: %s: %d top-level shapes, drawn as their union\n", prog, model,
                     info.shapes);
@@ -410,7 +436,7 @@ int main(int argc, char **argv) {
         st = mpr_tree_load(model, fmt, MPR_FREP_AUTO, &tree);
         if (st != MPR_OK) {
             fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
-            return 1;
+            return finish(1);
         }
     }
 
@@ -444,14 +470,26 @@ int main(int argc, char **argv) {
         view.upper[a] = bvals[2 * a + 1];
     }
     if (persp != 0.0) mpr_view_perspective(&view, persp);
+    /* Whatever the library would refuse about the view (the depth limit,
+     * say) is found before anything is compiled: bad usage when the
+     * options chose the view, bad input when a script did. */
+    float probe[3];
+    if (mpr_view_sample(&view, is3d ? 3 : 2, 0, 0, 0, probe) != MPR_OK) {
+        mpr_tree_unref(tree);
+        if (size_given || nbounds || persp != 0.0) return bad_usage("%s", mpr_errmsg());
+        fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
+        return finish(1);
+    }
     if (!output && !repeat && !stats) output = "out.png";
+    int to_stdout = output && strcmp(output, "-") == 0;
+    FILE *info_out = to_stdout ? stderr : stdout;   /* the PNG owns stdout then */
 
     mpr_tape *tape = NULL;
     st = mpr_tape_compile(tree, &tape);
     mpr_tree_unref(tree);
     if (st != MPR_OK) {
         fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
-        return 1;
+        return finish(1);
     }
 
     /* The backend's own thread count is the one asked for, so that what it
@@ -464,11 +502,11 @@ int main(int argc, char **argv) {
     if (mpr_backend_new_with(backend, &bopts, &be) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         mpr_tape_free(tape);
-        return 1;
+        return finish(1);
     }
 
-    mpr_image img[3];
-    memset(img, 0, sizeof img);
+    mpr_image img;
+    memset(&img, 0, sizeof img);
     int rc = 1;
     mpr_stats s;
     mpr_render_params params;
@@ -477,24 +515,22 @@ int main(int argc, char **argv) {
     params.precision = prec;
     params.brute = brute;
     mpr_image *depth = NULL, *normals = NULL, *shaded = NULL, *out_img = NULL;
-    if (!is3d) {
-        if (mpr_image_alloc(&img[0], dims[0], dims[1], MPR_PIXEL_GRAY8) != MPR_OK) goto fail;
-        out_img = &img[0];
-    } else {
-        if (!strcmp(mode, "depth")) {
-            if (mpr_image_alloc(&img[0], dims[0], dims[1], MPR_PIXEL_GRAY16) != MPR_OK) goto fail;
-            depth = out_img = &img[0];
-        } else if (!strcmp(mode, "normals")) {
-            if (mpr_image_alloc(&img[1], dims[0], dims[1], MPR_PIXEL_RGB8) != MPR_OK) goto fail;
-            normals = out_img = &img[1];
-        } else {
-            if (mpr_image_alloc(&img[2], dims[0], dims[1], MPR_PIXEL_GRAY8) != MPR_OK) goto fail;
-            shaded = out_img = &img[2];
-        }
+    mpr_pixel_format pf = !is3d || !strcmp(mode, "shaded") ? MPR_PIXEL_GRAY8
+                          : !strcmp(mode, "depth") ? MPR_PIXEL_GRAY16 : MPR_PIXEL_RGB8;
+    out_img = &img;
+    if (mpr_image_alloc(out_img, dims[0], dims[1], pf) != MPR_OK) {
+        fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
+        goto fail;
     }
+    if (is3d && !strcmp(mode, "depth")) depth = out_img;
+    else if (is3d && !strcmp(mode, "normals")) normals = out_img;
+    else if (is3d) shaded = out_img;
     unsigned runs = repeat ? repeat : 1;
     double *ms = calloc(runs, sizeof *ms);
-    if (!ms) goto fail;
+    if (!ms) {
+        fprintf(stderr, "%s: out of memory\n", prog);
+        goto fail;
+    }
     for (unsigned i = 0; i < runs; i++) {
         params.stats = (stats && i == runs - 1) ? &s : NULL;
         double t0 = now_ms();
@@ -512,21 +548,25 @@ int main(int argc, char **argv) {
         char sz[48];
         if (is3d) snprintf(sz, sizeof sz, "%ux%ux%u", dims[0], dims[1], dims[2]);
         else snprintf(sz, sizeof sz, "%ux%u", dims[0], dims[1]);
-        printf("%s %s %s %s: %u runs, min %.3f ms, median %.3f ms, max %.3f ms (%s)\n",
+        fprintf(info_out, "%s %s %s %s: %u runs, min %.3f ms, median %.3f ms, max %.3f ms (%s)\n",
                model, is3d ? "3d" : "2d", sz, mpr_backend_name(be), runs, ms[0],
                ms[runs / 2], ms[runs - 1], mpr_backend_device(be));
     }
     free(ms);
-    if (stats) print_stats(&s, dims[0], dims[1]);
-    if (output && mpr_image_write_png(out_img, output) != MPR_OK) {
+    if (stats) print_stats(info_out, &s, dims[0], dims[1]);
+    if (to_stdout && fflush(stdout) != 0) {
+        fprintf(stderr, "%s: <stdout>: write failed: %s\n", prog, strerror(errno));
+        goto fail;
+    }
+    if (output && (to_stdout ? mpr_image_write_png_fd(out_img, STDOUT_FILENO)
+                             : mpr_image_write_png(out_img, output)) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         goto fail;
     }
     rc = 0;
 fail:
-    if (rc && st == MPR_OK && mpr_errmsg()[0]) fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
-    for (int i = 0; i < 3; i++) mpr_image_release(&img[i]);
+    mpr_image_release(&img);
     mpr_backend_free(be);
     mpr_tape_free(tape);
-    return rc;
+    return finish(rc);
 }

@@ -32,3 +32,5 @@ tests_test_atomic_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_atomic_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_atomic_LDADD = libmpr.la $(PTHREAD_LIBS)
 TESTS += tests/test-atomic
+TESTS += tests/test-cli.sh
+EXTRA_DIST += tests/test-cli.sh
