@@ -327,6 +327,8 @@ static void misuse(void) {
     mpr_backend_free(NULL);
     ok(mpr_image_write_png(&img, "/nonexistent-dir/x.png") == MPR_ERR_IO, "PNG to a bad path is MPR_ERR_IO: %s",
        mpr_errmsg());
+    /* mpr_image_alloc zeroes img first: release the 16x16 buffer before. */
+    mpr_image_release(&img);
     ok(mpr_image_alloc(&img, 0, 5, MPR_PIXEL_GRAY8) == MPR_ERR_INVALID && img.data == NULL, "zero-size image refused");
     mpr_image_release(&img);
     mpr_image_release(&rgb);
