@@ -395,6 +395,19 @@ MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path);
 MPR_API mpr_status mpr_image_write_png_fd(const mpr_image *img, int fd);
 
 /* ------------------------------------------------------------------ */
+/* Files                                                               */
+/* ------------------------------------------------------------------ */
+
+/* Writes len bytes of data as the whole new contents of the file `path`,
+ * atomically, as every writer of the library does (mpr_image_write_png,
+ * mpr_tree_save): through a temporary file beside it, synced and renamed
+ * onto it, so that on any failure `path` keeps its previous contents (or
+ * stays absent) and nothing truncated appears; a device or FIFO is written
+ * in place. For other writers of files (bindings, programs): MPR_ERR_IO
+ * with "PATH: what: reason", MPR_ERR_NOMEM, MPR_ERR_INVALID. */
+MPR_API mpr_status mpr_file_write(const char *path, const void *data, size_t len);
+
+/* ------------------------------------------------------------------ */
 /* Views                                                               */
 /* ------------------------------------------------------------------ */
 

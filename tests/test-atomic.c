@@ -373,6 +373,34 @@ static void test_save(void) {
     unlink(sx);
 }
 
+/* ---- mpr_file_write ------------------------------------------------ */
+
+static const char *fw_data;
+static size_t fw_len;
+static mpr_status write_bytes(void *arg) { (void)arg; return mpr_file_write(target, fw_data, fw_len); }
+
+static void test_file_write(void) {
+    const char *p = path_in("any.txt");
+    ok(mpr_file_write(p, "hello\n", 6) == MPR_OK && same_bytes(p, (const unsigned char *)"hello\n", 6),
+       "mpr_file_write writes the bytes");
+    ok(mpr_file_write(p, NULL, 0) == MPR_OK && same_bytes(p, (const unsigned char *)"", 0),
+       "... an empty file too");
+    static char blob[65536];
+    memset(blob, 'x', sizeof blob);
+    mpr_file_write(p, "old\n", 4);
+    target = p;
+    fw_data = blob;
+    fw_len = sizeof blob;
+    char msg[1100];
+    mpr_status s = limited(4096, write_bytes, NULL, msg, sizeof msg);
+    ok(s == MPR_ERR_IO && strstr(msg, strerror(EFBIG)) &&
+       same_bytes(p, (const unsigned char *)"old\n", 4) && count_temps() == 0,
+       "mpr_file_write on a full disk keeps the previous file (%s)", msg);
+    ok(mpr_file_write(NULL, "x", 1) == MPR_ERR_INVALID && mpr_file_write(p, NULL, 3) == MPR_ERR_INVALID,
+       "mpr_file_write: NULL path or data is MPR_ERR_INVALID");
+    unlink(p);
+}
+
 /* ---- threads ------------------------------------------------------- */
 
 static mpr_image timgs[4];
@@ -458,6 +486,7 @@ int main(void) {
     test_png();
     test_sigint();
     test_save();
+    test_file_write();
     test_threads();
     test_oom();
     mpr_image_release(&small);

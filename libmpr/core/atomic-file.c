@@ -283,3 +283,9 @@ mpr_status mpr__afile_write(const char *path, const void *data, size_t len) {
     mpr__afile_put(&a, data, len);
     return mpr__afile_commit(&a);
 }
+
+MPR_API mpr_status mpr_file_write(const char *path, const void *data, size_t len) {
+    if (!path) return mpr__fail(MPR_ERR_INVALID, "mpr_file_write: path is NULL");
+    if (!data && len > 0) return mpr__fail(MPR_ERR_INVALID, "mpr_file_write: data is NULL");
+    return mpr__afile_write(path, data ? data : "", len);
+}
