@@ -6,7 +6,7 @@
 # failed write; -o - writes the PNG to standard output; /dev/zero fails at
 # once. TAP output.
 set -u
-R="${top_builddir:-.}/mpr-render"
+R="$(cd "${top_builddir:-.}" && pwd)/mpr-render"
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/mpr-test-cli-XXXXXX") || { echo "1..0 # SKIP no temporary folder"; exit 0; }
 trap 'rm -rf "$tmp"' EXIT INT TERM
 n=0
@@ -83,7 +83,7 @@ end=$(tail -c 8 "$tmp/stdout.png" | od -An -tx1 | tr -d ' \n')
 [ "$rc" -eq 0 ] && [ "$sig" = 89504e470d0a1a0a ] && [ "$end" = 49454e44ae426082 ] && [ ! -e "$tmp/-" ] \
     && grep -q "^stats:" "$tmp/err"
 ok $? "-o - writes a whole PNG to standard output, no file '-', stats on stderr"
-echo '(+ x y)' | "$R" -s 8 -o - - > "$tmp/stdin.png" 2> "$tmp/err"
+echo '(+ x y)' | ( cd "$tmp" && "$R" -s 8 -o - - ) > "$tmp/stdin.png" 2> "$tmp/err"
 [ $? -eq 0 ] && [ "$(head -c 4 "$tmp/stdin.png" | od -An -tx1 | tr -d ' \n')" = 89504e47 ]
 ok $? "a model on standard input, the PNG on standard output"
 
