@@ -20,7 +20,8 @@ tests_test_stream_LDADD = libmpr.la $(PTHREAD_LIBS)
 # libFuzzer targets (configure CC=clang --enable-fuzzers; or, without
 # configure, tests/fuzz/build.sh). The readers are compiled into each target
 # so that they are instrumented.
-MPR_FUZZ_LIB = libmpr/core/errors.c libmpr/core/tree.c libmpr/formats/formats.c \
+MPR_FUZZ_LIB = libmpr/core/errors.c libmpr/core/tree.c libmpr/core/atomic-file.c \
+	libmpr/formats/formats.c \
 	libmpr/formats/read-sexp.c libmpr/formats/read-vm.c libmpr/formats/read-frep.c \
 	libmpr/formats/print.c
 MPR_FUZZ_FLAGS = -fsanitize=fuzzer,address,undefined

@@ -13,7 +13,7 @@ CC=${CC:-clang-14}
 mkdir -p "$out"
 printf '#define PACKAGE_VERSION "fuzz"\n' > "$out/config.h"
 lib=""
-for s in core/errors.c core/tree.c formats/formats.c formats/read-sexp.c formats/read-vm.c \
+for s in core/errors.c core/tree.c core/atomic-file.c formats/formats.c formats/read-sexp.c formats/read-vm.c \
          formats/read-frep.c formats/print.c; do
     lib="$lib $top/libmpr/$s"
 done

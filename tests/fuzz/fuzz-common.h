@@ -1,14 +1,18 @@
 /*
  * fuzz-common.h - what the three libFuzzer targets share: after a
  * successful parse, the tree must print in both text formats and read back
- * as the very same node (hash-consing makes that pointer equality).
- * Anything else - a crash, a leak, a status other than OK, PARSE or NOMEM,
- * a tree with an error or an error with a tree - aborts.
+ * as the very same node (hash-consing makes that pointer equality); and
+ * the incremental reader (formats.h) fed the input in chunks, each time in
+ * a fresh buffer of exactly the bytes that have arrived (so AddressSanitizer
+ * catches any look past them), must give the same tree, or the same status
+ * and message. Anything else - a crash, a leak, a status other than OK,
+ * PARSE or NOMEM, a tree with an error or an error with a tree - aborts.
  */
 #ifndef MPR_FUZZ_COMMON_H
 #define MPR_FUZZ_COMMON_H
 
 #include "mpr.h"
+#include "formats/formats.h"
 
 #include <stdint.h>
 #include <stdio.h>
@@ -65,11 +69,54 @@ static void fuzz_round_trip(const mpr_tree *t, mpr_format fmt) {
     free(text);
 }
 
+/* Feeds (data, size) to the incremental reader in chunks of 1 to 64 bytes
+ * (the sizes follow from the data) and compares with the whole parse. */
+static void fuzz_chunked(const uint8_t *data, size_t size, mpr_format fmt, unsigned flags,
+                         mpr_status want, const mpr_tree *want_tree, const char *want_msg) {
+    if (fmt == MPR_FORMAT_AUTO) fmt = mpr__sniff((const char *)data, size);
+    mpr__reader r = {fmt, flags, NULL, 0, 0, 0, NULL};
+    uint32_t h = 2166136261u;
+    for (size_t i = 0; i < size && i < 16; i++) h = (h ^ data[i]) * 16777619u;
+    size_t len = 0;
+    mpr_tree *t = NULL;
+    mpr_status st;
+    for (;;) {
+        size_t step = 1 + (h >> 26);            /* 1..64 */
+        h = h * 1103515245u + 12345u;
+        len = size - len < step ? size : len + step;
+        char *copy = malloc(len ? len : 1);
+        if (!copy) abort();
+        if (len) memcpy(copy, data, len);
+        r.data = copy;
+        r.len = len;
+        r.eof = len == size;
+        st = mpr__reader_feed(&r, &t);
+        free(copy);
+        if (st != MPR_OK || t) break;
+        if (r.eof || r.resume > len) {
+            fprintf(stderr, "the reader wants more after the end (resume %zu of %zu)\n",
+                    r.resume, len);
+            abort();
+        }
+    }
+    if (st == MPR_ERR_NOMEM) return;       /* under libFuzzer's malloc limit */
+    if (st != want || t != want_tree || (st != MPR_OK && strcmp(mpr_errmsg(), want_msg) != 0)) {
+        fprintf(stderr, "chunked read differs: %s \"%s\" vs whole %s \"%s\"\n",
+                mpr_status_name(st), st == MPR_OK ? "" : mpr_errmsg(), mpr_status_name(want),
+                want_msg);
+        abort();
+    }
+    mpr_tree_unref(t);
+}
+
 /* Parses (data, size) as fmt with flags and checks everything above. */
 static void fuzz_one(const uint8_t *data, size_t size, mpr_format fmt, unsigned flags) {
     static fuzz_memo memo;
+    static char msg[1100];
     mpr_tree *t = (mpr_tree *)(uintptr_t)1;
     mpr_status st = mpr_tree_parse((const char *)data, size, fmt, flags, &t);
+    snprintf(msg, sizeof msg, "%s", st == MPR_OK ? "" : mpr_errmsg());
+    if (st != MPR_ERR_NOMEM) fuzz_chunked(data, size, fmt, flags, st, st == MPR_OK ? t : NULL, msg);
     if (st != MPR_OK) {
         if (t != NULL || (st != MPR_ERR_PARSE && st != MPR_ERR_NOMEM)) {
             fprintf(stderr, "bad failure: %s %s\n", mpr_status_name(st), mpr_errmsg());
