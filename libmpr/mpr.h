@@ -381,9 +381,9 @@ MPR_API void mpr_image_release(mpr_image *img);
  * directory, which is synced and renamed onto `path`; on any failure (a
  * full disk, a write error, a signal that kills the process) `path` keeps
  * its previous contents, or stays absent, and no truncated PNG appears. A
- * replaced file keeps its permissions; a symbolic link is followed. A path
- * that names an existing device or FIFO (/dev/stdout, /dev/null) is
- * written in place. Errors: MPR_ERR_IO with "PATH: what: reason" (the
+ * replaced file keeps its permissions; a symbolic link is followed; the
+ * directory must be writable (for the temporary). A path that names an
+ * existing device or FIFO (/dev/stdout, /dev/null) is written in place. Errors: MPR_ERR_IO with "PATH: what: reason" (the
  * system's reason, e.g. "No space left on device") or libpng's message in
  * mpr_errmsg(); MPR_ERR_NOMEM; MPR_ERR_INVALID for a bad image. A process
  * killed mid-write leaves the temporary ".NAME.tmp-PID-N" behind. */
