@@ -2,7 +2,7 @@
 # by Makefile.am.
 check_PROGRAMS += tests/test-formats tests/test-formats-oom
 TESTS += tests/test-formats tests/test-formats-oom
-tests_test_formats_SOURCES = tests/test-formats.c
+tests_test_formats_SOURCES = tests/test-formats.c tests/tree-equiv.h
 tests_test_formats_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_formats_LDADD = libmpr.la $(PTHREAD_LIBS)
 tests_test_formats_oom_SOURCES = tests/test-formats-oom.c
@@ -12,7 +12,7 @@ tests_test_formats_oom_LDADD = libmpr.la
 noinst_HEADERS += tests/stream-feed.h
 check_PROGRAMS += tests/test-stream
 TESTS += tests/test-stream
-tests_test_stream_SOURCES = tests/test-stream.c
+tests_test_stream_SOURCES = tests/test-stream.c tests/tree-equiv.h
 tests_test_stream_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_stream_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_stream_LDADD = libmpr.la $(PTHREAD_LIBS)
@@ -49,15 +49,18 @@ EXTRA_DIST += \
 	tests/fuzz/corpus-sexp/nested.sexp \
 	tests/fuzz/corpus-sexp/numbers.sexp \
 	tests/fuzz/corpus-sexp/ops.sexp \
+	tests/fuzz/corpus-sexp/vars.sexp \
 	tests/fuzz/corpus-vm/circle.vm \
 	tests/fuzz/corpus-vm/leaf.vm \
 	tests/fuzz/corpus-vm/numbers.vm \
 	tests/fuzz/corpus-vm/ops.vm \
+	tests/fuzz/corpus-vm/vars.vm \
 	tests/fuzz/corpus-frep/circle-default.frep \
 	tests/fuzz/corpus-frep/circle-packed.frep \
 	tests/fuzz/corpus-frep/ops-default.frep \
 	tests/fuzz/corpus-frep/ops-packed.frep \
 	tests/fuzz/corpus-frep/vars.frep \
+	tests/fuzz/corpus-frep/free-vars.frep \
 	tests/fuzz/regress/frep-default-add.frep \
 	tests/fuzz/regress/frep-truncated-escape.frep \
 	tests/fuzz/regress/sexp-nan-folding.sexp \

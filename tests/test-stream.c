@@ -11,6 +11,7 @@
 #include "tap.h"
 #include "alloc-hook.h"
 #include "stream-feed.h"
+#include "tree-equiv.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -70,7 +71,7 @@ static int same(const char *data, size_t len, mpr_format fmt, unsigned flags, si
     char mb[1100];
     feed_spec f = {data, len, chunk, NULL, 0, 0, -1};
     mpr_status sb = feed_read(&f, fmt, flags, 0, &b, mb, sizeof mb);
-    int good = sa == sb && a == b && (sa == MPR_OK || strcmp(ma, mb) == 0);
+    int good = sa == sb && (sa == MPR_OK ? tree_equiv_named(a, b) : strcmp(ma, mb) == 0);
     compared++;
     if (!good) {
         mismatched++;
@@ -196,6 +197,19 @@ static void test_endless(void) {
             "an SSA line of control bytes without end");
     endless("T\"\"\"\"", 5, "\xee", 1, MPR_FORMAT_FREP, "<feed>:5: unknown opcode 238",
             "an archive of unknown opcodes");
+    /* Free variables (the formats' newer syntax) stop at the first error
+     * the same way. */
+    endless("(+ (var a 1) ", 13, "(var a 2) ", 10, MPR_FORMAT_SEXP,
+            "<feed>:1:21: variable 'a' has the value 1 (given at 1:9)",
+            "a variable given another value, endlessly");
+    endless("(var a 1", 8, "1", 1, MPR_FORMAT_SEXP,
+            "<feed>:1:8: number longer than 128 characters", "a variable's endless value");
+    endless("_0 var a 1\n", 11, "_1 var a 2\n", 11, MPR_FORMAT_VM,
+            "<feed>:2:10: variable 'a' has the value 1", "SSA: a variable given another value");
+    endless("_0 var a 1", 10, "1", 1, MPR_FORMAT_VM,
+            "<feed>:1:10: number longer than 128 characters", "SSA: a variable's endless value");
+    endless("_0 const -", 10, "7", 1, MPR_FORMAT_VM,
+            "<feed>:1:10: number longer than 128 characters", "SSA: an endless constant");
     /* Text longer than the limit: fails at the limit, not at the end. */
     feed_spec f = {";", 1, 4096, "comment ", 8, 0, -1};
     mpr_tree *t = NULL;

@@ -4,10 +4,14 @@
  *   'T' string(name) string(doc) record* 0xFF var* 0xFF
  *   string := '"' (byte other than '"' and '\' | '\' byte)* '"'
  *   record := u8 opcode [f32 value | u32 rhs u32 lhs | u32 lhs]
- *   var    := string(name) u32 index            (names are ignored)
+ *   var    := string(name) u32 index            (names of free variables)
  *
  * Records are numbered from 0 in order and refer only to earlier ones; the
- * last record is the tree. Numbers are little-endian. libfive numbers its
+ * last record is the tree. A VAR_FREE record is a new free variable (value
+ * 0) named by the var entry that gives its index; since the names follow
+ * the records, an archive with free variables and names is decoded twice,
+ * the second time (over the whole input, which has arrived by then) with
+ * the names known. Numbers are little-endian. libfive numbers its
  * opcodes one of two ways depending on a build flag (the tables below);
  * MPR_FREP_AUTO decodes with the packed numbering first and falls back to
  * the default one (doc/FORMATS.md explains why that order).
@@ -36,6 +40,7 @@ enum {
     MPR__F_BINARY,
     MPR__F_RECIP,       /* 1 / a */
     MPR__F_IDENT,       /* CONST_VAR: a, marked constant for derivatives */
+    MPR__F_FREE,        /* VAR_FREE: a free variable */
     MPR__F_UNSUP        /* a libfive op libmpr cannot express */
 };
 
@@ -51,7 +56,7 @@ static const mpr__fop mpr__frep_default[33] = {
     [2]  = {MPR__F_LEAF, MPR_OP_VAR_X, "VAR_X"},
     [3]  = {MPR__F_LEAF, MPR_OP_VAR_Y, "VAR_Y"},
     [4]  = {MPR__F_LEAF, MPR_OP_VAR_Z, "VAR_Z"},
-    [5]  = {MPR__F_UNSUP, 0, "VAR_FREE"},
+    [5]  = {MPR__F_FREE, MPR_OP_VAR, "VAR_FREE"},
     [6]  = {MPR__F_IDENT, 0, "CONST_VAR"},
     [7]  = {MPR__F_UNARY, MPR_OP_SQUARE, "OP_SQUARE"},
     [8]  = {MPR__F_UNARY, MPR_OP_SQRT, "OP_SQRT"},
@@ -71,13 +76,13 @@ static const mpr__fop mpr__frep_default[33] = {
     [22] = {MPR__F_BINARY, MPR_OP_DIV, "OP_DIV"},
     [23] = {MPR__F_BINARY, MPR_OP_ATAN2, "OP_ATAN2"},
     [24] = {MPR__F_BINARY, MPR_OP_POW, "OP_POW"},
-    [25] = {MPR__F_UNSUP, 0, "OP_NTH_ROOT"},
+    [25] = {MPR__F_BINARY, MPR_OP_NTH_ROOT, "OP_NTH_ROOT"},
     [26] = {MPR__F_BINARY, MPR_OP_MOD, "OP_MOD"},
-    [27] = {MPR__F_UNSUP, 0, "OP_NANFILL"},
+    [27] = {MPR__F_BINARY, MPR_OP_NANFILL, "OP_NANFILL"},
     [28] = {MPR__F_UNARY, MPR_OP_ABS, "OP_ABS"},
     [29] = {MPR__F_RECIP, 0, "OP_RECIP"},
     [30] = {MPR__F_UNARY, MPR_OP_LOG, "OP_LOG"},
-    [31] = {MPR__F_UNSUP, 0, "OP_COMPARE"},
+    [31] = {MPR__F_BINARY, MPR_OP_COMPARE, "OP_COMPARE"},
     [32] = {MPR__F_UNSUP, 0, "ORACLE"},
 };
 
@@ -87,7 +92,7 @@ static const mpr__fop mpr__frep_packed[33] = {
     [2]  = {MPR__F_LEAF, MPR_OP_VAR_X, "VAR_X"},
     [3]  = {MPR__F_LEAF, MPR_OP_VAR_Y, "VAR_Y"},
     [4]  = {MPR__F_LEAF, MPR_OP_VAR_Z, "VAR_Z"},
-    [5]  = {MPR__F_UNSUP, 0, "VAR_FREE"},
+    [5]  = {MPR__F_FREE, MPR_OP_VAR, "VAR_FREE"},
     [6]  = {MPR__F_IDENT, 0, "CONST_VAR"},
     [7]  = {MPR__F_UNARY, MPR_OP_SQUARE, "OP_SQUARE"},
     [8]  = {MPR__F_UNARY, MPR_OP_SQRT, "OP_SQRT"},
@@ -110,12 +115,18 @@ static const mpr__fop mpr__frep_packed[33] = {
     [25] = {MPR__F_BINARY, MPR_OP_DIV, "OP_DIV"},
     [26] = {MPR__F_BINARY, MPR_OP_ATAN2, "OP_ATAN2"},
     [27] = {MPR__F_BINARY, MPR_OP_POW, "OP_POW"},
-    [28] = {MPR__F_UNSUP, 0, "OP_NTH_ROOT"},
+    [28] = {MPR__F_BINARY, MPR_OP_NTH_ROOT, "OP_NTH_ROOT"},
     [29] = {MPR__F_BINARY, MPR_OP_MOD, "OP_MOD"},
-    [30] = {MPR__F_UNSUP, 0, "OP_NANFILL"},
-    [31] = {MPR__F_UNSUP, 0, "OP_COMPARE"},
+    [30] = {MPR__F_BINARY, MPR_OP_NANFILL, "OP_NANFILL"},
+    [31] = {MPR__F_BINARY, MPR_OP_COMPARE, "OP_COMPARE"},
     [32] = {MPR__F_UNSUP, 0, "ORACLE"},
 };
+
+/* A name of the var section: the record it names, where its string is. */
+typedef struct mpr__frname {
+    uint32_t index;
+    size_t at;
+} mpr__frname;
 
 typedef struct mpr__fr {
     const unsigned char *data;
@@ -126,6 +137,10 @@ typedef struct mpr__fr {
     const mpr__fop *ops;
     mpr_tree **nodes;
     size_t n, cap;
+    size_t n_free;              /* VAR_FREE records read */
+    mpr__frname *names;         /* the var section, as read */
+    size_t n_names, cap_names;
+    size_t *name_of;            /* second decoding: record -> 1 + offset of its name, or 0 */
     /* The failure, kept here so AUTO can choose between two attempts. */
     mpr_status st;
     size_t err_at;
@@ -187,6 +202,21 @@ static mpr_status mpr__fr_string(mpr__fr *r, const char *what) {
     return mpr__fr_fail(r, r->len, MPR_ERR_PARSE, "truncated archive: unterminated %s", what);
 }
 
+/* The string starting at data[at] (a '"'; already checked) unescaped into
+ * a new NUL-terminated buffer, or NULL when memory runs out. */
+static char *mpr__fr_unescape(const mpr__fr *r, size_t at) {
+    size_t i = at + 1, n = 0, e = i;
+    while (e < r->len && r->data[e] != '"') e += r->data[e] == '\\' ? 2 : 1;
+    char *s = mpr__malloc(e - at);
+    if (!s) return NULL;
+    while (i < e) {
+        if (r->data[i] == '\\') i++;
+        s[n++] = (char)r->data[i++];
+    }
+    s[n] = '\0';
+    return s;
+}
+
 /* Reads an operand index and checks it names an earlier record. */
 static mpr_status mpr__fr_index(mpr__fr *r, mpr_tree **t) {
     size_t at = r->pos;
@@ -224,6 +254,16 @@ static mpr_status mpr__fr_record(mpr__fr *r, unsigned code, size_t at) {
         t = f->op == MPR_OP_VAR_X ? mpr_tree_x() : f->op == MPR_OP_VAR_Y ? mpr_tree_y()
                                                                           : mpr_tree_z();
         break;
+    case MPR__F_FREE: {
+        char *name = NULL;
+        r->n_free++;
+        if (r->name_of && r->name_of[r->n] &&
+            !(name = mpr__fr_unescape(r, r->name_of[r->n] - 1)))
+            return mpr__fr_fail(r, at, MPR_ERR_NOMEM, "out of memory");
+        t = mpr_tree_var_named(name, 0.0);
+        mpr__free(name);
+        break;
+    }
     case MPR__F_BINARY:
         if ((st = mpr__fr_need(r, 8, "two operand indices")) != MPR_OK) return st;
         if ((st = mpr__fr_index(r, &b)) != MPR_OK) return st;     /* rhs comes first */
@@ -287,15 +327,30 @@ static mpr_status mpr__fr_run(mpr__fr *r) {
         }
         if ((st = mpr__fr_record(r, code, at)) != MPR_OK) goto out;
     }
-    /* Names of free variables, which libmpr has no use for. */
+    /* Names of free variables (kept for the second decoding). */
     while (r->phase == 2) {
         start = r->pos;
         if ((st = mpr__fr_need(r, 1, "0xFF at the end of the shape")) != MPR_OK) goto out;
         if (r->data[r->pos] == 0xFF) { r->pos++; r->phase = 3; break; }
+        size_t name_at = r->pos;
         if ((st = mpr__fr_string(r, "a variable name")) != MPR_OK) goto out;
         if ((st = mpr__fr_need(r, 4, "a variable's index")) != MPR_OK) goto out;
         mpr_tree *unused;
+        size_t index_at = r->pos;
         if ((st = mpr__fr_index(r, &unused)) != MPR_OK) goto out;
+        if (r->name_of) continue;           /* the second decoding has them */
+        if (r->n_names == r->cap_names) {
+            size_t cap = r->cap_names ? r->cap_names * 2 : 16;
+            mpr__frname *nn = mpr__realloc(r->names, cap * sizeof *nn);
+            if (!nn) return mpr__fr_fail(r, name_at, MPR_ERR_NOMEM, "out of memory");
+            r->names = nn;
+            r->cap_names = cap;
+        }
+        const unsigned char *p = r->data + index_at;
+        r->names[r->n_names].at = name_at;
+        r->names[r->n_names].index = (uint32_t)p[0] | (uint32_t)p[1] << 8 |
+                                     (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+        r->n_names++;
     }
     if (r->pos < r->len) {
         unsigned char c = r->data[r->pos];
@@ -310,11 +365,38 @@ out:
     return st;
 }
 
+/* Releases the records read (not the names). */
 static void mpr__fr_release(mpr__fr *r) {
     for (size_t k = 0; k < r->n; k++) mpr_tree_unref(r->nodes[k]);
     mpr__free(r->nodes);
     r->nodes = NULL;
     r->n = r->cap = 0;
+}
+
+/* Releases everything. */
+static void mpr__fr_clear(mpr__fr *r) {
+    mpr__fr_release(r);
+    mpr__free(r->names);
+    mpr__free(r->name_of);
+    r->names = NULL;
+    r->name_of = NULL;
+    r->n_names = r->cap_names = 0;
+}
+
+/* After a first decoding that met free variables and names: decodes the
+ * whole input (all of it is there) again with the names. */
+static mpr_status mpr__fr_rename(mpr__fr *r) {
+    size_t n = r->n;
+    r->name_of = mpr__calloc(n, sizeof *r->name_of);
+    if (!r->name_of) return mpr__fr_fail(r, 0, MPR_ERR_NOMEM, "out of memory");
+    /* The first name given to a record wins. */
+    for (size_t k = 0; k < r->n_names; k++)
+        if (!r->name_of[r->names[k].index]) r->name_of[r->names[k].index] = r->names[k].at + 1;
+    mpr__fr_release(r);
+    r->pos = 0;
+    r->phase = 0;
+    r->n_free = 0;
+    return mpr__fr_run(r);
 }
 
 /* The state of one load: the attempt with the packed numbering (or the one
@@ -339,16 +421,17 @@ static mpr_status mpr__fr_step(mpr__fr *r, const mpr__reader *in, int *more, mpr
     *more = 0;
     mpr_status st = mpr__fr_run(r);
     if (r->more) { *more = 1; return MPR_OK; }
+    if (st == MPR_OK && r->n_free && r->n_names) st = mpr__fr_rename(r);
     if (st == MPR_OK) *out = mpr_tree_ref(r->nodes[r->n - 1]);
-    mpr__fr_release(r);
+    mpr__fr_clear(r);
     return st;
 }
 
 void mpr__drop_frep(mpr__reader *in) {
     mpr__frs *s = in->state;
     if (!s) return;
-    mpr__fr_release(&s->a);
-    mpr__fr_release(&s->b);
+    mpr__fr_clear(&s->a);
+    mpr__fr_clear(&s->b);
     mpr__free(s);
     in->state = NULL;
 }

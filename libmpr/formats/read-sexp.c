@@ -2,8 +2,12 @@
  * read-sexp.c - the S-expression reader.
  *
  *   expr   := number | x | y | z | X | Y | Z | '(' op expr... ')'
+ *           | '(' var name [number] ')'
  *   number := [+-]? (digits ['.' digits?] | '.' digits) ([eE] [+-]? digits)?
  *             | [+-]? inf
+ *
+ * Numbers are read to the nearest double. A name of a free variable stands
+ * for the same variable wherever it appears in the input.
  *
  * The reader is a loop over tokens with its own stack of open lists on the
  * heap, so nesting depth costs memory, never C stack. Each open list keeps
@@ -16,7 +20,9 @@
  * from the token's start. Checks that need only what came before a token
  * (an operand too many, text after the expression) are made before the
  * token is complete, so such input fails however long the token runs; so
- * does an atom longer than MPR__NUM_MAX, which can only be an error.
+ * does an atom longer than MPR__NUM_MAX, which can only be an error (a
+ * variable's name is never a bare atom: it comes inside '(var ...)', and
+ * the value there too fails as soon as it is that long).
  */
 #include "config.h"
 #include "core/errors.h"
@@ -51,6 +57,7 @@ typedef struct mpr__sx {
     mpr__frame *stack;
     size_t depth, cap;
     mpr_tree *result;
+    mpr__vars vars;    /* the free variables by name */
 } mpr__sx;
 
 static int mpr__sx_blank(char c) {
@@ -105,6 +112,7 @@ static void mpr__sx_release(mpr__sx *s) {
     s->depth = 0;
     mpr_tree_unref(s->result);
     s->result = NULL;
+    mpr__vars_release(&s->vars);
 }
 
 /* Whether the innermost open list (or the top level) takes one more
@@ -150,8 +158,66 @@ static mpr_status mpr__sx_deliver(mpr__sx *s, mpr_tree *v, size_t at) {
     return MPR_OK;
 }
 
+/* Checks the value of a variable, the token data[at .. e). */
+static mpr_status mpr__sx_value(const mpr__sx *s, size_t at, size_t e, double *value) {
+    char q[4 * 40 + 8];
+    switch (mpr__scan_number(s->data + at, e - at, value)) {
+    case MPR__NUM_OK: return MPR_OK;
+    case MPR__NUM_NAN:
+        return mpr__text_fail(s->data, s->len, at, MPR_ERR_PARSE,
+                              "NaN is not allowed as a number");
+    case MPR__NUM_LONG:
+        return mpr__text_fail(s->data, s->len, at, MPR_ERR_PARSE,
+                              "number longer than %d characters", MPR__NUM_MAX);
+    default:
+        return mpr__text_fail(s->data, s->len, at, MPR_ERR_PARSE,
+                              "expected the value of the variable, not '%s'",
+                              mpr__quote(q, s->data + at, e - at, 40));
+    }
+}
+
+/* Reads the rest of "(var NAME [VALUE])" from i, just after "var"; *next
+ * gets the offset after the ')'. Like every step it changes nothing until
+ * the ')' has arrived; a value longer than MPR__NUM_MAX fails at once. */
+static mpr_status mpr__sx_var(mpr__sx *s, size_t at, size_t i, size_t *next) {
+    size_t tok[2] = {0, 0}, end[2] = {0, 0};
+    int k = 0;
+    double value = 0.0;
+    for (;;) {
+        i = mpr__sx_skip(s, i);
+        if (s->more) return MPR_OK;
+        if (i >= s->len)
+            return mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE,
+                                  "unexpected end of input: missing ')' for the '(' of 'var'");
+        unsigned char c = (unsigned char)s->data[i];
+        if (c == ')') break;
+        if (c == '(' || mpr__sx_control(c) || k == 2)
+            return mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE,
+                                  "'var' takes a name and an optional number");
+        size_t e = mpr__sx_atom_end(s, i);
+        if (k == 1 && e - i > MPR__NUM_MAX) {
+            mpr_status st = mpr__sx_value(s, i, e, &value);
+            if (st != MPR_OK) return st;
+        }
+        if (mpr__sx_cut(s, e)) return MPR_OK;
+        tok[k] = i;
+        end[k] = i = e;
+        k++;
+    }
+    if (k == 0)
+        return mpr__text_fail(s->data, s->len, i, MPR_ERR_PARSE, "'var' needs a name");
+    mpr_status st;
+    if (k == 2 && (st = mpr__sx_value(s, tok[1], end[1], &value)) != MPR_OK) return st;
+    mpr_tree *v;
+    st = mpr__text_var(s->data, s->len, &s->vars, tok[0], end[0] - tok[0], k == 2, value,
+                       tok[1], &v);
+    if (st != MPR_OK) return st;
+    *next = i + 1;
+    return mpr__sx_deliver(s, v, at);
+}
+
 /* Opens a list at s->data[at] == '('; *next gets the offset after the
- * operator name. */
+ * operator name (after the whole list for 'var'). */
 static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
     mpr_status st = mpr__sx_can_take(s, at);
     if (st != MPR_OK) return st;
@@ -181,6 +247,7 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
         return mpr__text_fail(s->data, s->len, h, MPR_ERR_PARSE, "unknown operator '%s'",
                               mpr__quote(q, tok, n, 40));
     int arity = mpr_op_arity(op);
+    if (op == MPR_OP_VAR) return mpr__sx_var(s, at, e, next);
     if (arity == 0)
         return mpr__text_fail(s->data, s->len, h, MPR_ERR_PARSE, "'%s' is not an operator",
                               mpr__quote(q, tok, n, 40));
@@ -188,7 +255,8 @@ static mpr_status mpr__sx_open(mpr__sx *s, size_t at, size_t *next) {
     if (op == MPR_OP_SUB) kind = MPR__K_MINUS;
     else if (op == MPR_OP_ATAN) { kind = MPR__K_ATAN; op = MPR_OP_ATAN2; }
     else if (arity == 1) kind = MPR__K_UNARY;
-    else if (op == MPR_OP_ADD || op == MPR_OP_MUL || op == MPR_OP_MIN || op == MPR_OP_MAX)
+    else if (op == MPR_OP_ADD || op == MPR_OP_MUL || op == MPR_OP_MIN || op == MPR_OP_MAX ||
+             op == MPR_OP_AND || op == MPR_OP_OR)
         kind = MPR__K_NARY;
     else kind = MPR__K_BINARY;
 
@@ -261,11 +329,11 @@ static mpr_status mpr__sx_atom(mpr__sx *s, size_t at, size_t e) {
     else if (n == 1 && (tok[0] == 'y' || tok[0] == 'Y')) v = mpr_tree_y();
     else if (n == 1 && (tok[0] == 'z' || tok[0] == 'Z')) v = mpr_tree_z();
     else {
-        float f;
+        double f;
         char q[4 * 40 + 8];
         switch (mpr__scan_number(tok, n, &f)) {
         case MPR__NUM_OK:
-            v = mpr_tree_const(f);
+            v = mpr_tree_const_d(f);
             break;
         case MPR__NUM_NAN:
             return mpr__text_fail(s->data, s->len, at, MPR_ERR_PARSE,

@@ -5,15 +5,18 @@
  *
  * An id is any run of bytes other than blank space, '#' and control bytes;
  * it names the clause's value and must not be defined twice. Operands are
- * ids defined on earlier lines, or one number for `const`. The last clause
- * is the result. Ids are kept in a hash table as offsets into the input,
- * together with the tree of each clause, so nothing is copied.
+ * ids defined on earlier lines, one number for `const` (read to the
+ * nearest double), or a name and an optional number for `var` (a free
+ * variable: one name is one variable throughout the input). The last
+ * clause is the result. Ids are kept in a hash table as offsets into the
+ * input, together with the tree of each clause, so nothing is copied.
  *
  * It is incremental (formats.h): a line changes nothing until all of it
  * has been checked, and a check that finds the end of what has arrived
  * before the end of the input asks for more; the line is then read again
  * from its start. So a line fails at its first bad token even when the
- * rest of the line has not come yet.
+ * rest of the line has not come yet, and a number (of const or var) fails
+ * once it is longer than MPR__NUM_MAX, before its end has come.
  */
 #include "config.h"
 #include "core/errors.h"
@@ -38,6 +41,7 @@ typedef struct mpr__vm {
     mpr_tree *last;     /* the last clause (borrowed from the table) */
     mpr__vm_ent *tab;
     size_t cap, count;  /* cap is a power of two */
+    mpr__vars vars;     /* the free variables by name */
 } mpr__vm;
 
 static uint64_t mpr__vm_hash(const char *s, size_t n) {
@@ -82,6 +86,7 @@ static void mpr__vm_release(mpr__vm *v) {
     mpr__free(v->tab);
     v->tab = NULL;
     v->cap = v->count = 0;
+    mpr__vars_release(&v->vars);
 }
 
 static int mpr__vm_space(char c) {
@@ -141,6 +146,23 @@ static mpr_status mpr__vm_operand(const mpr__vm *v, size_t i, size_t e, mpr_tree
     return MPR_OK;
 }
 
+/* Reads the number token data[at .. e) into *f. */
+static mpr_status mpr__vm_number(const mpr__vm *v, size_t at, size_t e, double *f) {
+    char q[4 * 40 + 8];
+    switch (mpr__scan_number(v->data + at, e - at, f)) {
+    case MPR__NUM_OK: return MPR_OK;
+    case MPR__NUM_NAN:
+        return mpr__text_fail(v->data, v->len, at, MPR_ERR_PARSE,
+                              "NaN is not allowed as a number");
+    case MPR__NUM_LONG:
+        return mpr__text_fail(v->data, v->len, at, MPR_ERR_PARSE,
+                              "number longer than %d characters", MPR__NUM_MAX);
+    default:
+        return mpr__text_fail(v->data, v->len, at, MPR_ERR_PARSE, "expected a number, not '%s'",
+                              mpr__quote(q, v->data + at, e - at, 40));
+    }
+}
+
 /* Parses the line at *pos; on success *pos is the start of the next line
  * and *last the clause's tree (borrowed), unless the line is blank. When
  * v->more comes back set, nothing has changed. */
@@ -182,23 +204,41 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
         i = op_end;
         /* The operands. */
         int arity = mpr_op_arity(op);
-        int want = op == MPR_OP_CONST ? 1 : arity;
+        int want = op == MPR_OP_CONST ? 1 : op == MPR_OP_VAR ? 2 : arity;
         size_t at[2] = {0, 0}, end[2] = {0, 0};
         for (int k = 0; k < want; k++) {
             size_t j = mpr__vm_skip(v, i);
             if (mpr__vm_cut(v, j)) return MPR_OK;
             if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+            if (op == MPR_OP_VAR && k == 1 && (!tok || j == i)) {
+                want = 1;           /* the value is optional */
+                break;
+            }
+            if ((!tok || j == i) && op == MPR_OP_VAR)
+                return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
+                                      "'var' takes a name and an optional number");
             if (!tok || j == i)
                 return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
                                       "'%s' takes %d operand%s, got %d", mpr_op_vm_name(op),
                                       want, want == 1 ? "" : "s", k);
             at[k] = j;
             end[k] = i = mpr__vm_token_end(v, j);
+            /* A number (const's operand, var's value) that long is an
+             * error however it ends: no need to wait for the end. */
+            double unused;
+            if (((op == MPR_OP_CONST && k == 0) || (op == MPR_OP_VAR && k == 1)) &&
+                end[k] - at[k] > MPR__NUM_MAX &&
+                (st = mpr__vm_number(v, at[k], end[k], &unused)) != MPR_OK)
+                return st;
             if (mpr__vm_cut(v, i)) return MPR_OK;
         }
         size_t j = mpr__vm_skip(v, i);
         if (mpr__vm_cut(v, j)) return MPR_OK;
         if ((st = mpr__vm_at_token(v, j, &tok)) != MPR_OK) return st;
+        if (tok && op == MPR_OP_VAR)
+            return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
+                                  "too many operands for 'var' (it takes a name and an "
+                                  "optional number)");
         if (tok)
             return mpr__text_fail(v->data, v->len, j, MPR_ERR_PARSE,
                                   "too many operands for '%s' (it takes %d)",
@@ -211,23 +251,18 @@ static mpr_status mpr__vm_line(mpr__vm *v, size_t *pos, mpr_tree **last) {
             return MPR_OK;
         /* Build the clause. */
         mpr_tree *t = NULL;
-        if (op == MPR_OP_CONST) {
-            float f;
-            const char *num = v->data + at[0];
-            size_t nn = end[0] - at[0];
-            switch (mpr__scan_number(num, nn, &f)) {
-            case MPR__NUM_OK: t = mpr_tree_const(f); break;
-            case MPR__NUM_NAN:
-                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
-                                      "NaN is not allowed as a number");
-            case MPR__NUM_LONG:
-                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
-                                      "number longer than %d characters", MPR__NUM_MAX);
-            default:
-                return mpr__text_fail(v->data, v->len, at[0], MPR_ERR_PARSE,
-                                      "expected a number, not '%s'",
-                                      mpr__quote(q, num, nn, 40));
-            }
+        if (op == MPR_OP_CONST || (op == MPR_OP_VAR && want == 2)) {
+            double f;
+            int kk = op == MPR_OP_VAR;
+            if ((st = mpr__vm_number(v, at[kk], end[kk], &f)) != MPR_OK) return st;
+            if (op == MPR_OP_CONST) t = mpr_tree_const_d(f);
+            else if ((st = mpr__text_var(v->data, v->len, &v->vars, at[0], end[0] - at[0], 1, f,
+                                         at[1], &t)) != MPR_OK)
+                return st;
+        } else if (op == MPR_OP_VAR) {
+            if ((st = mpr__text_var(v->data, v->len, &v->vars, at[0], end[0] - at[0], 0, 0.0, 0,
+                                    &t)) != MPR_OK)
+                return st;
         } else if (op == MPR_OP_VAR_X) {
             t = mpr_tree_x();
         } else if (op == MPR_OP_VAR_Y) {

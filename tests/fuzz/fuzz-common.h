@@ -1,18 +1,22 @@
 /*
  * fuzz-common.h - what the three libFuzzer targets share: after a
  * successful parse, the tree must print in both text formats and read back
- * as the very same node (hash-consing makes that pointer equality); and
- * the incremental reader (formats.h) fed the input in chunks, each time in
- * a fresh buffer of exactly the bytes that have arrived (so AddressSanitizer
- * catches any look past them), must give the same tree, or the same status
- * and message. Anything else - a crash, a leak, a status other than OK,
- * PARSE or NOMEM, a tree with an error or an error with a tree - aborts.
+ * as the very same node (hash-consing makes that pointer equality), or,
+ * when it holds free variables (each read makes new ones), as the same
+ * expression up to the identity of the variables (tree-equiv.h); and the
+ * incremental reader (formats.h) fed the input in chunks, each time in a
+ * fresh buffer of exactly the bytes that have arrived (so AddressSanitizer
+ * catches any look past them), must give the same tree (the same names of
+ * variables too), or the same status and message. Anything else - a
+ * crash, a leak, a status other than OK, PARSE or NOMEM, a tree with an
+ * error or an error with a tree - aborts.
  */
 #ifndef MPR_FUZZ_COMMON_H
 #define MPR_FUZZ_COMMON_H
 
 #include "mpr.h"
 #include "formats/formats.h"
+#include "../tree-equiv.h"
 
 #include <stdint.h>
 #include <stdio.h>
@@ -59,7 +63,7 @@ static void fuzz_round_trip(const mpr_tree *t, mpr_format fmt) {
     }
     mpr_tree *back = NULL;
     st = mpr_tree_parse(text, len, fmt, 0, &back);
-    if (st != MPR_OK || back != t) {
+    if (st != MPR_OK || !tree_equiv(t, back)) {
         fprintf(stderr, "round trip (%s) failed: %s\n%.*s\n",
                 fmt == MPR_FORMAT_SEXP ? "sexp" : "vm", mpr_errmsg(),
                 len > 2000 ? 2000 : (int)len, text);
@@ -100,7 +104,8 @@ static void fuzz_chunked(const uint8_t *data, size_t size, mpr_format fmt, unsig
         }
     }
     if (st == MPR_ERR_NOMEM) return;       /* under libFuzzer's malloc limit */
-    if (st != want || t != want_tree || (st != MPR_OK && strcmp(mpr_errmsg(), want_msg) != 0)) {
+    int same = st == want && (st != MPR_OK || tree_equiv_named(t, want_tree));
+    if (!same || (st != MPR_OK && strcmp(mpr_errmsg(), want_msg) != 0)) {
         fprintf(stderr, "chunked read differs: %s \"%s\" vs whole %s \"%s\"\n",
                 mpr_status_name(st), st == MPR_OK ? "" : mpr_errmsg(), mpr_status_name(want),
                 want_msg);
