@@ -210,8 +210,11 @@ done:
     do {                                                                   \
         const mpr__iv *A = slots + (size_t)c->a * MPR__BATCH;                \
         const mpr__iv *B = slots + (size_t)c->b * MPR__BATCH;                \
-        mpr__iv av = mpr__iarg(t, slots, c->a, 1), bv = mpr__iarg(t, slots, c->b, 1); \
         int ac = (c->flags & MPR__ARG_A_CONST) != 0, bc = (c->flags & MPR__ARG_B_CONST) != 0; \
+        /* Only a constant operand indexes consts (a slot index may be     \
+         * past its end). */                                               \
+        mpr__iv av = ac ? mpr__iarg(t, slots, c->a, 1) : mpr__iv_full();   \
+        mpr__iv bv = bc ? mpr__iarg(t, slots, c->b, 1) : mpr__iv_full();   \
         for (uint32_t k = 0; k < n; k++) {                                 \
             int chv;                                                       \
             o[k] = F(ac ? av : A[k], bc ? bv : B[k], sound, &chv);         \
