@@ -2,7 +2,7 @@
 ;;; remapping, evaluation, text forms, errors, backends and images.
 
 (use-modules (srfi srfi-64) (srfi srfi-1) (srfi srfi-11) (ice-9 match) (ice-9 regex)
-             (rnrs bytevectors)
+             (ice-9 rdelim) (rnrs bytevectors)
              (mpr kernel) (mpr vec) ((mpr stdlib) #:select (circle sphere move scale-x)))
 
 (define (near? a b) (< (abs (- a b)) 1e-5))
@@ -167,7 +167,47 @@
                      (write '(lambda-shape (x y z) (- (sqrt (+ (* x x) (* y y))) r)) port)))
     (test-assert "load-shape of a .scm script"
       (near? (shape-eval (load-shape (string-append file ".scm")) 1 0 0) 0.75))
-    (for-each (lambda (ext) (delete-file (string-append file ext))) '(".vm" ".sexp" ".scm"))))
+    (for-each (lambda (ext) (delete-file (string-append file ext))) '(".vm" ".sexp" ".scm")))
+  ;; save-shape writes whole or not at all: a temporary file beside the
+  ;; target, renamed onto it.
+  (let* ((dir (string-append (or (getenv "TMPDIR") "/tmp") "/mpr-kernel-atomic-"
+                             (number->string (getpid))))
+         (file (string-append dir "/model.vm"))
+         (big (fold (lambda (k acc) (max acc (move (sphere 0.1) (vector (* 0.1 k) 0 0))))
+                    (sphere 0.1) (iota 40)))
+         (slurp (lambda (f) (call-with-input-file f (lambda (p) (read-string p))))))
+    (mkdir dir)
+    (save-shape (sphere 0.5) file)
+    (let* ((old (slurp file))
+           (reader (open-input-file file)))
+      (save-shape big file)
+      (test-assert "save-shape replaces the file: a reader of the old one still reads it whole"
+        (string=? old (read-string reader)))
+      (close-port reader)
+      (test-assert "... and the new file holds the new shape" (shape-equal? big (load-shape file))))
+    (save-shape (sphere 0.5) file)
+    (let ((old (slurp file))
+          (limit (call-with-values (lambda () (getrlimit 'fsize)) cons))
+          (xfsz (sigaction SIGXFSZ)))
+      ;; A full disk: files may not grow past 64 bytes (SIGXFSZ ignored,
+      ;; so writes fail with EFBIG).
+      (sigaction SIGXFSZ SIG_IGN)
+      (setrlimit 'fsize 64 (cdr limit))
+      (let ((raised (catch #t (lambda () (save-shape big file) #f)
+                      (lambda (key . args) key))))
+        (setrlimit 'fsize (car limit) (cdr limit))
+        (sigaction SIGXFSZ (car xfsz) (cdr xfsz))
+        (test-eq "save-shape on a full disk raises an mpr-error" 'mpr-error raised))
+      (test-assert "... and leaves the previous file as it was" (string=? old (slurp file)))
+      (test-equal "... and no temporary file behind" '("model.vm")
+        (let ((d (opendir dir)))
+          (let loop ((acc '()))
+            (let ((e (readdir d)))
+              (cond ((eof-object? e) (closedir d) acc)
+                    ((member e '("." "..")) (loop acc))
+                    (else (loop (cons e acc)))))))))
+    (delete-file file)
+    (rmdir dir)))
 
 ;;; ------------------------------------------------------------------
 (test-group "errors"

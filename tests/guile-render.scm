@@ -166,6 +166,17 @@
   (test-raises "a string for the shape" 'wrong-type-arg (render-2d "circle" #:size 8))
   (test-raises "inverted bounds" 'mpr-error
     (render-2d c #:size 8 #:bounds '((1 . -1) (-1 . 1))))
-  (test-raises "too large" 'mpr-error (render-2d c #:size '(100000 1))))
+  (test-raises "too large" 'mpr-error (render-2d c #:size '(100000 1)))
+  ;; A view over the limit fails before its image is allocated (65537^2
+  ;; bytes would be 4 GB).
+  (let* ((before (assq-ref (gc-stats) 'heap-total-allocated))
+         (key (catch #t (lambda () (render-2d c #:size 65537) #f)
+                (lambda (key . args) (cons key args))))
+         (used (- (assq-ref (gc-stats) 'heap-total-allocated) before)))
+    (test-assert "65537^2: MPR_ERR_LIMIT" (and (pair? key) (eq? (car key) 'mpr-error)
+                                               (equal? (last key) '(MPR_ERR_LIMIT))))
+    (test-assert (format #f "65537^2: fails before allocating the image (~a bytes allocated)" used)
+      (< used 100000000)))
+  (test-raises "3D: a depth over the limit" 'mpr-error (render-3d c #:size '(8 8 65536))))
 
 (test-end "guile-render")

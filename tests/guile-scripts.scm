@@ -18,6 +18,15 @@
 
 (define (slurp file) (if (file-exists? file) (call-with-input-file file get-string-all) ""))
 
+(define (scandir* dir)
+  ;; The names in DIR other than . and ..
+  (let ((d (opendir dir)))
+    (let loop ((acc '()))
+      (let ((e (readdir d)))
+        (cond ((eof-object? e) (closedir d) (sort acc string<?))
+              ((member e '("." "..")) (loop acc))
+              (else (loop (cons e acc))))))))
+
 (define (shell-quote s)
   (string-append "'" (regexp-substitute/global #f "'" s 'pre "'\\''" 'post) "'"))
 
@@ -268,6 +277,28 @@ b
         (test-assert "--output: the model in the file"
           (shape-equal? expected (load-shape out)))
         (delete-file out))
+      ;; --output on a full disk (files may not grow past 512 bytes; SIGXFSZ
+      ;; ignored, so the write fails with EFBIG): exit 1 with the reason,
+      ;; the previous file as it was, no temporary file behind.
+      (let* ((dir (string-append tmp "/full"))
+             (out (string-append dir "/model.vm"))
+             (big (write-file "big.scm"
+                             (string-append
+                              "(union "
+                              (string-join (map (lambda (k) (format #f "(move (sphere 0.1) #[~a 0 0])" (/ k 10.)))
+                                                (iota 40)))
+                              ")\n")))
+             (_ (mkdir dir))
+             (_ (write-file "full/model.vm" "_0 var-x\n"))
+             (r (run "/bin/sh" (list "-c" "trap '' XFSZ; ulimit -f 1 && exec \"$0\" \"$@\""
+                                     to-vm "-o" out big))))
+        (test-equal "--output on a full disk: exit 1" 1 (car r))
+        (test-assert "--output on a full disk: the reason, once"
+          (and (string-contains (caddr r) out) (string-contains (caddr r) "File too large")))
+        (test-equal "--output on a full disk: the previous file as it was" "_0 var-x\n" (slurp out))
+        (test-equal "--output on a full disk: no temporary file" '("model.vm") (scandir* dir))
+        (delete-file out)
+        (rmdir dir))
       (let ((r (run to-vm (list (write-file "system.scm" "(system \"echo pwned\")\n(sphere 1)\n")))))
         (test-equal "(system ...): exit 1" 1 (car r))
         (test-assert "(system ...): refused, not run"
@@ -418,7 +449,7 @@ b
                '("good.scm" "runtime.scm" "read.scm" "notshape.scm" "unbound.scm" "syntax.scm"
                  "bigbad.scm" "biggood.scm" "empty.scm" "stdin" "stdout" "stderr" "repl.png"
                  "studio.io" "print.scm" "system.scm" "trusted.scm" "loop.scm" "deep.scm"
-                 "repl.io" "render.io" "one.scm")))
+                 "repl.io" "render.io" "one.scm" "big.scm")))
 (rmdir tmp)
 
 (test-end "guile-scripts")

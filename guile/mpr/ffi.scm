@@ -30,14 +30,14 @@
             mpr-tree-op mpr-tree-value mpr-tree-lhs mpr-tree-rhs
             mpr-tree-size
             ;; text formats
-            mpr-tree-parse mpr-tree-load mpr-tree-print
+            mpr-tree-parse mpr-tree-load mpr-tree-print mpr-tree-save mpr-file-write
             ;; tapes
             mpr-tape-compile mpr-tape-free-pointer
             mpr-tape-clause-count mpr-tape-slot-count
             mpr-tape-eval mpr-tape-eval-interval mpr-tape-eval-deriv
             ;; images
             mpr-pixel-size mpr-image-write-png
-            mpr-view-init mpr-render-params-init
+            mpr-view-init mpr-view-sample mpr-render-params-init
             ;; backends and rendering
             mpr-backend-new mpr-backend-free mpr-backend-name
             mpr-backend-device mpr-backend-errmsg mpr-backend-available
@@ -206,6 +206,8 @@ as mpr_tree_var for free variables."
 (define-foreign mpr-tree-parse int "mpr_tree_parse" ('* size_t int unsigned-int '*))
 (define-foreign mpr-tree-load int "mpr_tree_load" ('* int unsigned-int '*))
 (define-foreign mpr-tree-print int "mpr_tree_print" ('* int '* '*))
+(define-foreign mpr-tree-save int "mpr_tree_save" ('* '* int))
+(define-foreign mpr-file-write int "mpr_file_write" ('* '* size_t))
 
 ;;; Tapes
 
@@ -228,6 +230,7 @@ as mpr_tree_var for free variables."
 ;;; Views and parameters
 
 (define-foreign mpr-view-init void "mpr_view_init" ('* uint32 uint32 uint32))
+(define-foreign mpr-view-sample int "mpr_view_sample" ('* int uint32 uint32 uint32 '*))
 (define-foreign mpr-render-params-init void "mpr_render_params_init" ('*))
 
 ;;; Backends and rendering

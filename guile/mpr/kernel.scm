@@ -848,15 +848,18 @@ message."
 
 (define* (save-shape s path #:optional fmt)
   "Write the shape S to the file PATH, as FMT (sexp or vm) or, when FMT is
-not given, as the extension of PATH says (.sexp or .vm)."
+not given, as the extension of PATH says (.sexp or .vm).  The file appears
+whole or not at all: the text goes to a temporary file beside PATH, which
+is synced and renamed onto it, so a full disk or an error leaves the
+previous file as it was."
   (let* ((s (ensure-shape s "save-shape"))
          (fmt (or fmt
                   (match (extension path)
                     ("vm" 'vm) ("sexp" 'sexp)
                     (_ (bad-arg "save-shape" 2 path "a .sexp or .vm file name")))))
-         (text (shape->string s fmt)))
-    (call-with-output-file path
-      (lambda (port) (display text port) (newline port)))))
+         (f (format-number fmt "save-shape" #t)))
+    (unless (string? path) (bad-arg "save-shape" 2 path "string"))
+    (check-status (mpr-tree-save (shape-ptr s) (string->pointer path) f) "save-shape")))
 
 (define (shape-save s path)
   "libfive's name for save-shape: write the shape S to the file PATH, as
@@ -1129,6 +1132,13 @@ integer for gray images, a list (R G B) for rgb8 ones."
 (define (view-struct w h d lower upper matrix)
   (make-c-struct %mpr-view-type (append (list w h d) lower upper matrix)))
 
+(define (check-view view dims who)
+  ;; libmpr's verdict on VIEW (the size limits, finite ordered bounds)
+  ;; before the image is allocated: a view too large fails at once instead
+  ;; of after allocating gigabytes for its image.
+  (let ((p (make-bytevector 12 0)))
+    (check-status (mpr-view-sample view dims 0 0 0 (bytevector->pointer p)) who)))
+
 (define* (render-2d shape #:key (size 512) (bounds #f) (z #f) (backend 'cpu)
                     (precision 'sound) (threads 0) (brute #f) (matrix #f)
                     (perspective #f) (stats #f))
@@ -1148,6 +1158,7 @@ the render's counters."
                 (upper (if zs (list (car upper) (cadr upper) zs) upper))
                 (view (view-struct w h 1 lower upper
                                    (parse-matrix matrix perspective "render-2d")))
+                (_ (check-view view 2 "render-2d"))
                 (st-buf (if stats (stats-buffer) %null-pointer))
                 (params (make-params threads precision brute #f st-buf "render-2d"))
                 (img (make-image w h 'gray8))
@@ -1176,6 +1187,7 @@ a 4x4 row-major model transform.  Other keywords as for render-2d."
        (let-values (((lower upper) (parse-bounds bounds "render-3d")))
          (let* ((view (view-struct w h d lower upper
                                    (parse-matrix matrix perspective "render-3d")))
+                (_ (check-view view 3 "render-3d"))
                 (st-buf (if stats (stats-buffer) %null-pointer))
                 (params (make-params threads precision brute light st-buf "render-3d"))
                 (img (match mode
