@@ -216,53 +216,55 @@ MPR_API mpr_tree *mpr_tree_const_d(double value);
 MPR_API mpr_tree *mpr_tree_var(void);
 MPR_API mpr_tree *mpr_tree_var_named(const char *name, double value);
 
-MPR_API mpr_tree *mpr_tree_neg(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_abs(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_square(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_sqrt(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_sin(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_cos(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_tan(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_asin(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_acos(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_atan(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_exp(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_log(mpr_tree *a);
-/* floor, ceil, round (halfway cases away from zero, as C's round). */
-MPR_API mpr_tree *mpr_tree_floor(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_ceil(mpr_tree *a);
-MPR_API mpr_tree *mpr_tree_round(mpr_tree *a);
-/* Logic on numbers, 0 being false: not(a) = 1 where a == 0, else 0 (NaN
- * gives 0). */
-MPR_API mpr_tree *mpr_tree_not(mpr_tree *a);
-
-MPR_API mpr_tree *mpr_tree_add(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_sub(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_mul(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_div(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_min(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_max(mpr_tree *a, mpr_tree *b);
-/* atan2(a, b): the angle of the point (b, a), like C's atan2(y, x). */
-MPR_API mpr_tree *mpr_tree_atan2(mpr_tree *a, mpr_tree *b);
-/* pow(a, b) as C's powf. */
-MPR_API mpr_tree *mpr_tree_pow(mpr_tree *a, mpr_tree *b);
-/* mod(a, b) = a - b * floor(a / b): the result has the sign of b. */
-MPR_API mpr_tree *mpr_tree_mod(mpr_tree *a, mpr_tree *b);
-/* compare(a, b) = -1, 0 or 1 as a < b, a == b, a > b; 0 where either is
- * NaN (libfive's compare). Never NaN. */
-MPR_API mpr_tree *mpr_tree_compare(mpr_tree *a, mpr_tree *b);
-/* and(a, b) = a where a == 0, else b; or(a, b) = a where a != 0 (NaN
- * included), else b (fidget's and / or). Where interval evaluation decides
- * the condition, tape shortening keeps only the chosen operand. */
-MPR_API mpr_tree *mpr_tree_and(mpr_tree *a, mpr_tree *b);
-MPR_API mpr_tree *mpr_tree_or(mpr_tree *a, mpr_tree *b);
-/* nanfill(a, b) = b where a is NaN, else a (libfive's nanfill). */
-MPR_API mpr_tree *mpr_tree_nanfill(mpr_tree *a, mpr_tree *b);
-/* nth_root(a, n): the real n-th root of a, for n an integer (not 0, |n| <
- * 2^24; else NaN): pow(|a|, 1/n) for a >= 0 (-0 too); for a < 0, -pow(-a, 1/n) when
- * n is odd and NaN when n is even (libfive's nth-root, which its Scheme
- * (expt a p/q) becomes). */
-MPR_API mpr_tree *mpr_tree_nth_root(mpr_tree *a, mpr_tree *n);
+/* One constructor per op of the opcode table that trees hold (kinds PURE
+ * and CHOICE), generated from it: mpr_tree_<stem>(a) for unary ops,
+ * mpr_tree_<stem>(a, b) for binary ones, <stem> being the op's stem in
+ * mpr-ops.def, or for and / or / not (whose rules' stems are land / lor /
+ * lnot) the C API's name below (MPR__TREE_FN_*):
+ *   mpr_tree_neg abs square sqrt sin cos tan asin acos atan exp log
+ *            floor ceil round not                                  (a)
+ *   mpr_tree_add sub mul div min max atan2 pow mod compare and or
+ *            nanfill nth_root                                      (a, b)
+ * The ops with a convention of their own:
+ *   atan2(a, b)    the angle of the point (b, a), like C's atan2(y, x);
+ *   pow(a, b)      as C's pow;
+ *   mod(a, b)      a - b * floor(a / b): the result has the sign of b;
+ *   round(a)       halfway cases away from zero, as C's round;
+ *   compare(a, b)  -1, 0 or 1 as a < b, a == b, a > b; 0 where either is
+ *                  NaN (libfive's compare); never NaN;
+ *   not(a)         logic on numbers, 0 being false: 1 where a == 0, else 0
+ *                  (NaN gives 0);
+ *   and(a, b)      a where a == 0, else b; or(a, b): a where a != 0 (NaN
+ *                  included), else b (fidget's and / or). Where interval
+ *                  evaluation decides the condition, tape shortening keeps
+ *                  only the chosen operand;
+ *   nanfill(a, b)  b where a is NaN, else a (libfive's nanfill);
+ *   nth_root(a, n) the real n-th root of a, for n an integer (not 0,
+ *                  |n| < 2^24; else NaN): pow(|a|, 1/n) for a >= 0 (-0
+ *                  too); for a < 0, -pow(-a, 1/n) when n is odd and NaN
+ *                  when n is even (libfive's nth-root, which its Scheme
+ *                  (expt a p/q) becomes). */
+#define MPR__SECOND(a, b, ...) b
+#define MPR__SECOND_X(...) MPR__SECOND(__VA_ARGS__)
+/* The constructor of the op with stem `name`: mpr_tree_<name>, unless
+ * MPR__TREE_FN_<name> is defined as "~, <function name>". */
+#define MPR__TREE_FN(name) MPR__SECOND_X(MPR__TREE_FN_##name, mpr_tree_##name, ~)
+#define MPR__TREE_FN_land ~, mpr_tree_and
+#define MPR__TREE_FN_lor ~, mpr_tree_or
+#define MPR__TREE_FN_lnot ~, mpr_tree_not
+#define MPR__TREE_CTOR(NAME, name, num, arity, kind, sx, vm) MPR__TREE_CTOR_##kind##_##arity(MPR__TREE_FN(name))
+#define MPR__TREE_CTOR_LEAF_0(fn)
+#define MPR__TREE_CTOR_TAPE_1(fn)
+#define MPR__TREE_CTOR_PURE_1(fn) MPR_API mpr_tree *fn(mpr_tree *a);
+#define MPR__TREE_CTOR_PURE_2(fn) MPR_API mpr_tree *fn(mpr_tree *a, mpr_tree *b);
+#define MPR__TREE_CTOR_CHOICE_2 MPR__TREE_CTOR_PURE_2
+MPR_OPCODES(MPR__TREE_CTOR)
+#undef MPR__TREE_CTOR
+#undef MPR__TREE_CTOR_LEAF_0
+#undef MPR__TREE_CTOR_TAPE_1
+#undef MPR__TREE_CTOR_PURE_1
+#undef MPR__TREE_CTOR_PURE_2
+#undef MPR__TREE_CTOR_CHOICE_2
 
 /* Generic constructors by opcode (CONST, VAR_*, VAR and COPY are refused
  * with NULL). Same ownership rules as above. */
@@ -420,8 +422,10 @@ MPR_API mpr_status mpr_tape_bind(const mpr_tape *t, const double *values, size_t
  * tape (or if scratch memory cannot be had for a huge tape). */
 MPR_API float mpr_tape_eval(const mpr_tape *t, float x, float y, float z);
 
-/* The same in double, as the f64 mode evaluates a sample: the double
- * constants and variable values, the double rules. NaN for a NULL tape. */
+/* The same in double precision, as the f64 render mode evaluates a
+ * sample: the tape's double constants and variable values, the double
+ * rules. A reference for tests that judge float results (see
+ * tests/test-backends.c). Thread-safe; NaN for a NULL tape. */
 MPR_API double mpr_tape_eval_d(const mpr_tape *t, double x, double y, double z);
 
 /* Evaluates n points: out[i] = f(xs[i], ys[i], zs[i]). */
@@ -589,6 +593,59 @@ typedef struct mpr_stats {
                                                copy back); 0 on the CPU */
 } mpr_stats;
 
+/*
+ * Per-tile trace: what a render did with each tile, for benchmarks and
+ * tools that study the hierarchy (bench/mpr-bench.c) without redoing it.
+ *
+ * A render whose params set `trace` calls it once for every tile it
+ * evaluates with intervals and, in 3D, for every tile it culls, at every
+ * level (mpr_stats' levels: 0 is the root tiles; the last level is
+ * mpr_stats.levels - 1). Summed over the calls, the results and tape
+ * lengths are exactly mpr_stats' tiles, filled, empty, ambiguous, culled
+ * and tape_sum. An ambiguous tile of the last level has every sample of
+ * its box evaluated with its shortened tape (tape_out clauses each); one of
+ * another level has its subtiles evaluated with that tape. Brute-force
+ * renders (params.brute) evaluate no tiles and make no calls.
+ *
+ * THREADS: the callback runs on the render's worker threads, concurrently,
+ * and must be thread-safe. `worker` (below the render's thread count:
+ * params.threads, else the backend's default, and below 256) tells which
+ * worker calls, so a callback can keep one accumulator per worker and need
+ * no lock; the calls of one worker come one after another. The tile's
+ * memory is valid during the call only. The callback must not call the
+ * render's backend. Calls come in the renderer's order within each worker
+ * (in 3D, nearest tiles first within a column); between workers, in any
+ * order.
+ *
+ * Backends without MPR_CAP_TRACE (the GPU backends today) refuse a render
+ * with a trace with MPR_ERR_UNSUPPORTED.
+ */
+typedef enum mpr_tile_result {
+    MPR_TILE_FILLED    = 1,     /* f < 0 everywhere in the tile's box */
+    MPR_TILE_EMPTY     = 2,     /* f >= 0 (or NaN) everywhere */
+    MPR_TILE_AMBIGUOUS = 3,     /* undecided: subdivided or sampled */
+    MPR_TILE_CULLED    = 4      /* 3D: not evaluated, every pixel under it
+                                   already holds a nearer depth */
+} mpr_tile_result;
+
+typedef struct mpr_trace_tile {
+    unsigned level;             /* 0 = root tiles */
+    unsigned worker;            /* the calling worker, 0 .. threads - 1 */
+    /* The tile's samples: [i0, i1) x [j0, j1) x [k0, k1), the indices of
+     * mpr_view_sample (j from the bottom); 2D: k0 = 0, k1 = 1. */
+    uint32_t i0, i1, j0, j1, k0, k1;
+    mpr_tile_result result;
+    uint32_t tape_in;           /* clauses of the tape evaluated over the
+                                   tile (culled: the tape it would have
+                                   been evaluated with) */
+    uint32_t tape_out;          /* clauses of the tape shortened for it:
+                                   always for an ambiguous tile; for a filled
+                                   one in 3D when normals or shading are
+                                   wanted (they use it); else 0 */
+} mpr_trace_tile;
+
+typedef void (*mpr_trace_fn)(const mpr_trace_tile *tile, void *user);
+
 /* Optional parameters of a render; NULL means all defaults. Zero-fill it
  * (or use mpr_render_params_init) and set what you need. */
 typedef struct mpr_render_params {
@@ -598,6 +655,8 @@ typedef struct mpr_render_params {
     mpr_stats *stats;          /* filled in if not NULL */
     float light[3];            /* shading: direction towards the light;
                                   all zero = default (-0.4, 0.5, 0.75) */
+    mpr_trace_fn trace;        /* per-tile trace (above), or NULL */
+    void *trace_user;          /* passed to trace */
 } mpr_render_params;
 
 MPR_API void mpr_render_params_init(mpr_render_params *p);
@@ -641,6 +700,7 @@ MPR_API mpr_status mpr_backend_new(const char *name, int device,
 /* What a backend offers (mpr_backend_capabilities). */
 #define MPR_CAP_2D 1u            /* mpr_render_2d */
 #define MPR_CAP_3D 2u            /* mpr_render_3d */
+#define MPR_CAP_TRACE 4u         /* renders call params.trace per tile */
 typedef struct mpr_backend_caps {
     unsigned precisions;        /* bit (1u << p) for every mpr_precision p
                                    the backend renders in */
@@ -652,8 +712,8 @@ typedef struct mpr_backend_caps {
                                    multiprocessors or compute units */
 } mpr_backend_caps;
 
-/* Fills *caps. Renders asking for a precision or dimension the backend
- * lacks fail with MPR_ERR_UNSUPPORTED before any work is done. */
+/* Fills *caps. Renders asking for a precision, dimension or trace the
+ * backend lacks fail with MPR_ERR_UNSUPPORTED before any work is done. */
 MPR_API mpr_status mpr_backend_capabilities(mpr_backend *be, mpr_backend_caps *caps);
 MPR_API void       mpr_backend_free(mpr_backend *be);
 /* The backend's name ("cpu", ...) and a description of its device. */

@@ -7,7 +7,6 @@ tests_test_formats_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_formats_LDADD = libmpr.la $(PTHREAD_LIBS)
 tests_test_formats_oom_SOURCES = tests/test-formats-oom.c
 tests_test_formats_oom_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
-tests_test_formats_oom_CFLAGS = $(AM_CFLAGS) -fno-builtin
 tests_test_formats_oom_LDADD = libmpr.la
 noinst_HEADERS += tests/stream-feed.h
 check_PROGRAMS += tests/test-stream

@@ -22,21 +22,25 @@ static mpr_tree *lin(float a, float b, float c, float d) {
                         mpr_tree_const(d));
 }
 
+/* op(g1[, g2]) for every op of the opcode table that trees can hold (the
+ * table's leaves and TAPE ops, i.e. copy, cannot be built: NULL):
+ * nth-root with the index 3 (NaN for other operands), and/or/not with a
+ * sign test as the condition so that both branches are taken. */
+static mpr_tree *op_tree(int op) {
+    int ar = mpr_op_arity(op);
+    if (ar < 1) return NULL;
+    mpr_tree *a = lin(0.7f, 0.3f, -0.2f, 0.1f);
+    if (op == MPR_OP_AND || op == MPR_OP_OR || op == MPR_OP_NOT)
+        a = mpr_tree_max(mpr_tree_compare(a, mpr_tree_const(0)), mpr_tree_const(0));
+    if (ar == 1) return mpr_tree_unary(op, a);
+    mpr_tree *b = op == MPR_OP_NTH_ROOT ? mpr_tree_const(3) : lin(0.0f, 0.5f, -0.4f, 1.3f);
+    return mpr_tree_binary(op, a, b);
+}
+
 static void deriv_per_op(rx_rng *r) {
-    /* Every op of the table (randexpr.h's lists); nth-root with the index
-     * 3 (NaN for other operands), and/or/not with a sign test as the
-     * condition so that both branches are taken. */
-    int ops[sizeof rx_unary / sizeof *rx_unary + sizeof rx_binary / sizeof *rx_binary], nops = 0;
-    for (size_t i = 0; i < sizeof rx_unary / sizeof *rx_unary; i++) ops[nops++] = rx_unary[i];
-    for (size_t i = 0; i < sizeof rx_binary / sizeof *rx_binary; i++) ops[nops++] = rx_binary[i];
-    for (int o = 0; o < nops; o++) {
-        int op = ops[o];
-        mpr_tree *a = lin(0.7f, 0.3f, -0.2f, 0.1f);
-        if (op == MPR_OP_AND || op == MPR_OP_OR || op == MPR_OP_NOT)
-            a = mpr_tree_max(mpr_tree_compare(a, mpr_tree_const(0)), mpr_tree_const(0));
-        mpr_tree *b = op == MPR_OP_NTH_ROOT ? mpr_tree_const(3) : lin(0.0f, 0.5f, -0.4f, 1.3f);
-        mpr_tree *t = mpr_op_arity(op) == 1 ? (mpr_tree_unref(b), mpr_tree_unary(op, a))
-                                            : mpr_tree_binary(op, a, b);
+    for (int op = 0; op < MPR_OP__MAX; op++) {
+        mpr_tree *t = op_tree(op);
+        if (!t) continue;
         mpr_tape *tape = NULL;
         mpr_tape_compile(t, &tape);
         int n = 0, bad = 0;
@@ -72,6 +76,68 @@ static void deriv_per_op(rx_rng *r) {
         ok(n >= 100 && bad == 0, "%s: derivatives match finite differences at %d points", mpr_op_name(op), n);
         mpr_tape_free(tape);
         mpr_tree_unref(t);
+    }
+}
+
+/* mpr_tape_eval_d: the double rules, which the float ones approximate. */
+static void eval_double(rx_rng *r) {
+    ok(isnan(mpr_tape_eval_d(NULL, 0, 0, 0)), "mpr_tape_eval_d of no tape is NaN");
+    /* x * x + y / 3 - z in double, operation for operation. */
+    mpr_tree *t = mpr_tree_sub(mpr_tree_add(mpr_tree_mul(mpr_tree_x(), mpr_tree_x()),
+                                            mpr_tree_div(mpr_tree_y(), mpr_tree_const(3))),
+                               mpr_tree_z());
+    mpr_tape *tape = NULL;
+    mpr_tape_compile(t, &tape);
+    mpr_tree_unref(t);
+    int exact = 1;
+    for (int i = 0; i < 1000; i++) {
+        double x = rx_unit(r) * 4 - 2, y = rx_unit(r) * 4 - 2, z = rx_unit(r) * 4 - 2;
+        volatile double xx = x * x, y3 = y / 3.0, s = xx + y3;
+        if (mpr_tape_eval_d(tape, x, y, z) != s - z) exact = 0;
+    }
+    ok(exact, "mpr_tape_eval_d rounds like C's double arithmetic");
+    mpr_tape_free(tape);
+    /* x * 0.1 + v with a double constant and a free variable (1/3, then
+     * bound to 2/3): the double evaluator uses them as written, the float
+     * one rounded to float. */
+    t = mpr_tree_add(mpr_tree_mul(mpr_tree_x(), mpr_tree_const_d(0.1)), mpr_tree_var_named("v", 1.0 / 3.0));
+    mpr_tape *bound = NULL;
+    double two3 = 2.0 / 3.0;
+    ok(mpr_tape_compile(t, &tape) == MPR_OK && mpr_tape_bind(tape, &two3, 1, &bound) == MPR_OK,
+       "x * 0.1 + v compiles and binds");
+    mpr_tree_unref(t);
+    int exact_d = 1, exact_f = 1;
+    for (int i = 0; i < 1000 && bound; i++) {
+        double x = rx_unit(r) * 4 - 2;
+        volatile double p = x * 0.1;
+        if (mpr_tape_eval_d(tape, x, 0, 0) != p + 1.0 / 3.0 || mpr_tape_eval_d(bound, x, 0, 0) != p + two3)
+            exact_d = 0;
+        float xf = (float)x;
+        volatile float pf = xf * 0.1f;
+        if (mpr_tape_eval(tape, xf, 0, 0) != pf + (float)(1.0 / 3.0) || mpr_tape_eval(bound, xf, 0, 0) != pf + (float)two3)
+            exact_f = 0;
+    }
+    ok(bound && exact_d, "mpr_tape_eval_d uses the double constants and the variable's value (bound too)");
+    ok(bound && exact_f, "mpr_tape_eval uses them rounded to float");
+    mpr_tape_free(bound);
+    mpr_tape_free(tape);
+    for (int op = 0; op < MPR_OP__MAX; op++) {
+        mpr_tree *e = op_tree(op);
+        if (!e) continue;
+        mpr_tape_compile(e, &tape);
+        mpr_tree_unref(e);
+        int n = 0, bad = 0;
+        for (int i = 0; i < 500; i++) {
+            float x = (float)(rx_unit(r) * 2 - 1), y = (float)(rx_unit(r) * 2 - 1), z = (float)(rx_unit(r) * 2 - 1);
+            float f = mpr_tape_eval(tape, x, y, z);
+            double d = mpr_tape_eval_d(tape, x, y, z);
+            if (!isfinite(f) || !isfinite(d)) { bad += isfinite(f) != isfinite(d) && fabs(d) < 1e30; continue; }
+            n++;
+            if (fabs(d - f) > 1e-5 * (1 + fabs(d))) bad++;
+        }
+        ok(n > 100 && bad == 0, "%s: double and float evaluation agree to float rounding (%d points)",
+           mpr_op_name(op), n);
+        mpr_tape_free(tape);
     }
 }
 
@@ -132,6 +198,7 @@ int main(void) {
     ok(trees > 2500, "%ld random trees compiled", trees);
     ok(agree_bad == 0, "point, batch and derivative values agree bit for bit (%ld trees x %d points)", trees, NP);
     deriv_per_op(&r);
+    eval_double(&r);
     ok(iv_bad == 0, "%ld points lie in their box's interval (NaN only under the unknown interval)", iv_n);
     ok(sh_bad == 0, "%ld points: shortened tapes evaluate exactly like the full tape", sh_n);
     ok(shorter > 1000, "shortening removed clauses in %ld boxes (mean %.1f -> %.1f clauses)", shorter,

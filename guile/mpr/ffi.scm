@@ -35,6 +35,7 @@
             mpr-tape-compile mpr-tape-free-pointer
             mpr-tape-clause-count mpr-tape-slot-count
             mpr-tape-eval mpr-tape-eval-interval mpr-tape-eval-deriv
+            mpr-tape-var-count mpr-tape-var-find mpr-tape-var-value mpr-tape-bind
             ;; images
             mpr-pixel-size mpr-image-write-png
             mpr-view-init mpr-view-sample mpr-render-params-init
@@ -112,8 +113,9 @@
 (define %mpr-image-type (list uint32 uint32 size_t int '*))
 
 ;; typedef struct mpr_render_params { unsigned threads;
-;;   mpr_precision precision; int brute; mpr_stats *stats; float light[3]; }
-(define %mpr-render-params-type (list unsigned-int int int '* float float float))
+;;   mpr_precision precision; int brute; mpr_stats *stats; float light[3];
+;;   mpr_trace_fn trace; void *trace_user; }
+(define %mpr-render-params-type (list unsigned-int int int '* float float float '* '*))
 
 ;; typedef struct mpr_stats { ... } (see mpr.h for the meaning of each)
 (define %mpr-stats-type
@@ -221,6 +223,10 @@ as mpr_tree_var for free variables."
 (define-foreign mpr-tape-eval-interval %mpr-interval-type "mpr_tape_eval_interval"
   ('* %mpr-interval-type %mpr-interval-type %mpr-interval-type))
 (define-foreign mpr-tape-eval-deriv int "mpr_tape_eval_deriv" ('* float float float '*))
+(define-foreign mpr-tape-var-count size_t "mpr_tape_var_count" ('*))
+(define-foreign mpr-tape-var-find int "mpr_tape_var_find" ('* '* '*))
+(define-foreign mpr-tape-var-value double "mpr_tape_var_value" ('* size_t))
+(define-foreign mpr-tape-bind int "mpr_tape_bind" ('* '* size_t '*))
 
 ;;; Images
 
