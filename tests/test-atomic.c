@@ -262,6 +262,34 @@ static void test_png(void) {
     }
     unlink(real);
     unlink(p);
+
+    /* 16-bit pixels at an odd address and an odd stride (a caller's buffer
+     * need not align them): the same PNG as the packed image. Under
+     * UndefinedBehaviorSanitizer (make check-sanitize) a 16-bit load
+     * there is an error. */
+    mpr_image g16, odd;
+    noise_image(&g16, 33, 17, MPR_PIXEL_GRAY16, 3);
+    size_t ostride = g16.stride + 3;
+    unsigned char *obuf = malloc(1 + ostride * g16.height);
+    if (obuf) {
+        for (uint32_t r = 0; r < g16.height; r++)
+            memcpy(obuf + 1 + r * ostride, (unsigned char *)g16.data + r * g16.stride, g16.stride);
+        odd = g16;
+        odd.data = obuf + 1;
+        odd.stride = ostride;
+        const char *q = path_in("packed.png");
+        size_t n;
+        int good = mpr_image_write_png(&g16, q) == MPR_OK;
+        unsigned char *want = good ? read_all(q, &n) : NULL;
+        good = want && mpr_image_write_png(&odd, q) == MPR_OK && same_bytes(q, want, n);
+        ok(good, "gray16 at an odd address and stride: the same PNG as packed");
+        free(want);
+        free(obuf);
+        unlink(q);
+    } else {
+        ok(0, "gray16 at an odd address: out of memory");
+    }
+    mpr_image_release(&g16);
 }
 
 /* ---- SIGINT half-way ----------------------------------------------- */

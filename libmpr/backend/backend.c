@@ -350,13 +350,17 @@ void mpr__write_3d(const uint32_t *height, const float *nrm, uint32_t w, uint32_
                    mpr_image *shaded) {
     for (uint32_t r = 0; r < h; r++) {
         size_t src = (size_t)(bottom_up ? h - 1 - r : r) * w;
-        uint16_t *drow = depth ? (uint16_t *)((uint8_t *)depth->data + r * depth->stride) : NULL;
+        /* Bytes: a caller's stride need not keep 16-bit samples aligned. */
+        uint8_t *drow = depth ? (uint8_t *)depth->data + r * depth->stride : NULL;
         uint8_t *nrow = normals ? (uint8_t *)normals->data + r * normals->stride : NULL;
         uint8_t *srow = shaded ? (uint8_t *)shaded->data + r * shaded->stride : NULL;
         for (uint32_t i = 0; i < w; i++) {
             uint32_t hgt = height[src + i];
             const float *n = nrm ? nrm + 3 * (src + i) : NULL;
-            if (drow) drow[i] = (uint16_t)hgt;
+            if (drow) {
+                uint16_t d = (uint16_t)hgt;
+                memcpy(drow + 2 * (size_t)i, &d, sizeof d);
+            }
             if (nrow)
                 for (int c = 0; c < 3; c++) nrow[3 * i + c] = hgt ? mpr__normal_byte(n[c]) : 0;
             if (srow) {

@@ -137,11 +137,13 @@ static mpr_status mpr__png_encode(const mpr_image *img, int color, int depth, mp
     for (uint32_t j = 0; j < img->height; j++) {
         const uint8_t *src = (const uint8_t *)img->data + j * img->stride;
         if (depth == 16) {
-            /* PNG stores 16-bit samples big-endian. */
-            const uint16_t *s16 = (const uint16_t *)src;
+            /* PNG stores 16-bit samples big-endian. Read them bytewise:
+             * a caller's stride need not keep them aligned. */
             for (uint32_t i = 0; i < img->width; i++) {
-                row[2 * i] = (uint8_t)(s16[i] >> 8);
-                row[2 * i + 1] = (uint8_t)(s16[i] & 0xff);
+                uint16_t v;
+                memcpy(&v, src + 2 * (size_t)i, sizeof v);
+                row[2 * i] = (uint8_t)(v >> 8);
+                row[2 * i + 1] = (uint8_t)(v & 0xff);
             }
             png_write_row(png, row);
         } else {
