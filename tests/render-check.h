@@ -182,27 +182,31 @@ static inline void rc_compare(rc_result *r, const rc_scene *sc, const rc_images 
     r->malformed += rc_padding(&got->depth) + rc_padding(&got->normals) + rc_padding(&got->shaded);
     size_t sp = mpr_pixel_size(sc->shade);
     for (uint32_t row = 0; row < v->height; row++) {
-        const uint16_t *da = (const uint16_t *)((const uint8_t *)ref->depth.data + row * ref->depth.stride);
-        const uint16_t *db = (const uint16_t *)((const uint8_t *)got->depth.data + row * got->depth.stride);
+        /* Depth rows as bytes: a padded stride leaves them unaligned. */
+        const uint8_t *da8 = (const uint8_t *)ref->depth.data + row * ref->depth.stride;
+        const uint8_t *db8 = (const uint8_t *)got->depth.data + row * got->depth.stride;
         const uint8_t *na = (const uint8_t *)ref->normals.data + row * ref->normals.stride;
         const uint8_t *nb = (const uint8_t *)got->normals.data + row * got->normals.stride;
         const uint8_t *sa = (const uint8_t *)ref->shaded.data + row * ref->shaded.stride;
         const uint8_t *sb = (const uint8_t *)got->shaded.data + row * got->shaded.stride;
         for (uint32_t i = 0; i < v->width; i++) {
+            uint16_t dai, dbi;
+            memcpy(&dai, da8 + 2 * (size_t)i, 2);
+            memcpy(&dbi, db8 + 2 * (size_t)i, 2);
             r->samples++;
             const uint8_t *n = nb + 3 * i, *s = sb + sp * i;
-            if (db[i] > v->depth ||
-                (db[i] == 0 && (n[0] || n[1] || n[2] || s[0] || s[sp - 1])) ||
-                (db[i] != 0 && !rc_shaded_ok(n, s))) {
+            if (dbi > v->depth ||
+                (dbi == 0 && (n[0] || n[1] || n[2] || s[0] || s[sp - 1])) ||
+                (dbi != 0 && !rc_shaded_ok(n, s))) {
                 r->malformed++;
                 continue;
             }
-            if (da[i] != db[i]) {
-                uint32_t top = da[i] > db[i] ? da[i] : db[i];
+            if (dai != dbi) {
+                uint32_t top = dai > dbi ? dai : dbi;
                 rc_differ(r, sc, i, v->height - 1 - row, top - 1);
                 continue;
             }
-            if (!da[i]) continue;
+            if (!dai) continue;
             r->agree++;
             int worst = 0;
             for (int c = 0; c < 3; c++) {
