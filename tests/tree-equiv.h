@@ -9,6 +9,8 @@
  * tree_equiv_float(a, b) also accepts constants that differ in double
  * but agree rounded to float: the same model in the f32 modes (a .frep
  * archive holds floats, its text form the decimals that read to them).
+ * tree_equiv_named(a, b) also wants corresponding variables to have the
+ * same names: two reads of one input (whole and streamed, say).
  */
 #ifndef MPR_TREE_EQUIV_H
 #define MPR_TREE_EQUIV_H
@@ -60,7 +62,12 @@ static int te_put(te_map *m, const mpr_tree *k, const mpr_tree *v) {
     return 0;
 }
 
-static int tree_equiv_mode(const mpr_tree *a, const mpr_tree *b, int in_float) {
+static int te_same_name(const mpr_tree *x, const mpr_tree *y) {
+    const char *nx = mpr_tree_var_name(x), *ny = mpr_tree_var_name(y);
+    return nx == ny || (nx && ny && strcmp(nx, ny) == 0);
+}
+
+static int tree_equiv_mode(const mpr_tree *a, const mpr_tree *b, int in_float, int named) {
     te_map fwd = {NULL, NULL, 0, 0}, back = {NULL, NULL, 0, 0};
     size_t cap = 256, n = 0;
     const mpr_tree **st = malloc(2 * cap * sizeof *st);
@@ -78,7 +85,8 @@ static int tree_equiv_mode(const mpr_tree *a, const mpr_tree *b, int in_float) {
         double dx = mpr_tree_value_d(x), dy = mpr_tree_value_d(y);
         float fx = (float)dx, fy = (float)dy;
         int same = in_float ? memcmp(&fx, &fy, sizeof fx) == 0 : memcmp(&dx, &dy, sizeof dx) == 0;
-        if (op != mpr_tree_op(y) || ((op == MPR_OP_CONST || op == MPR_OP_VAR) && !same)) {
+        if (op != mpr_tree_op(y) || ((op == MPR_OP_CONST || op == MPR_OP_VAR) && !same) ||
+            (named && op == MPR_OP_VAR && !te_same_name(x, y))) {
             good = 0;
             break;
         }
@@ -97,7 +105,12 @@ static int tree_equiv_mode(const mpr_tree *a, const mpr_tree *b, int in_float) {
     return good;
 }
 
-static int tree_equiv(const mpr_tree *a, const mpr_tree *b) { return tree_equiv_mode(a, b, 0); }
-static int tree_equiv_float(const mpr_tree *a, const mpr_tree *b) { return tree_equiv_mode(a, b, 1); }
+static inline int tree_equiv(const mpr_tree *a, const mpr_tree *b) { return tree_equiv_mode(a, b, 0, 0); }
+static inline int tree_equiv_float(const mpr_tree *a, const mpr_tree *b) {
+    return tree_equiv_mode(a, b, 1, 0);
+}
+static inline int tree_equiv_named(const mpr_tree *a, const mpr_tree *b) {
+    return tree_equiv_mode(a, b, 0, 1);
+}
 
 #endif /* MPR_TREE_EQUIV_H */

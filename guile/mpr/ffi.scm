@@ -30,7 +30,7 @@
             mpr-tree-op mpr-tree-value mpr-tree-lhs mpr-tree-rhs
             mpr-tree-size
             ;; text formats
-            mpr-tree-parse mpr-tree-load mpr-tree-print
+            mpr-tree-parse mpr-tree-load mpr-tree-print mpr-tree-save mpr-file-write
             ;; tapes
             mpr-tape-compile mpr-tape-free-pointer
             mpr-tape-clause-count mpr-tape-slot-count
@@ -38,7 +38,7 @@
             mpr-tape-var-count mpr-tape-var-find mpr-tape-var-value mpr-tape-bind
             ;; images
             mpr-pixel-size mpr-image-write-png
-            mpr-view-init mpr-render-params-init
+            mpr-view-init mpr-view-sample mpr-render-params-init
             ;; backends and rendering
             mpr-backend-new mpr-backend-free mpr-backend-name
             mpr-backend-device mpr-backend-errmsg mpr-backend-available
@@ -208,6 +208,8 @@ as mpr_tree_var for free variables."
 (define-foreign mpr-tree-parse int "mpr_tree_parse" ('* size_t int unsigned-int '*))
 (define-foreign mpr-tree-load int "mpr_tree_load" ('* int unsigned-int '*))
 (define-foreign mpr-tree-print int "mpr_tree_print" ('* int '* '*))
+(define-foreign mpr-tree-save int "mpr_tree_save" ('* '* int))
+(define-foreign mpr-file-write int "mpr_file_write" ('* '* size_t))
 
 ;;; Tapes
 
@@ -234,6 +236,7 @@ as mpr_tree_var for free variables."
 ;;; Views and parameters
 
 (define-foreign mpr-view-init void "mpr_view_init" ('* uint32 uint32 uint32))
+(define-foreign mpr-view-sample int "mpr_view_sample" ('* int uint32 uint32 uint32 '*))
 (define-foreign mpr-render-params-init void "mpr_render_params_init" ('*))
 
 ;;; Backends and rendering
