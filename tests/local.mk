@@ -60,3 +60,8 @@ tests_test_atomic_LDADD = libmpr.la $(PTHREAD_LIBS)
 TESTS += tests/test-atomic
 TESTS += tests/test-cli.sh
 EXTRA_DIST += tests/test-cli.sh
+# Sign-demand pruning against brute force, exactly.
+check_PROGRAMS += tests/test-signs
+tests_test_signs_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_signs_LDADD = libmpr.la -lm
+TESTS += tests/test-signs
