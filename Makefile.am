@@ -44,6 +44,7 @@ AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)' \
 
 include libmpr/local.mk
 include libmpr/formats/local.mk
+include libmpr/mesh/local.mk
 include cpu/local.mk
 include programs/local.mk
 include tests/local.mk

@@ -72,7 +72,8 @@ MPR_API const char *mpr_version(void);
     X(ERR_LIMIT,    7, "resource limit exceeded")                       \
     X(ERR_DEVICE,   8, "device error")                                  \
     X(ERR_MISUSE,   9, "library misuse (freed or foreign handle)")      \
-    X(ERR_INTERNAL, 10, "internal error")
+    X(ERR_INTERNAL, 10, "internal error")                               \
+    X(ERR_CANCELLED, 11, "cancelled by the caller")
 
 typedef enum mpr_status {
 #define MPR__STATUS_ENUM(name, value, msg) MPR_##name = value,
@@ -531,6 +532,128 @@ MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape,
                                  const mpr_render_params *params,
                                  mpr_image *depth, mpr_image *normals,
                                  mpr_image *shaded);
+
+
+/* ------------------------------------------------------------------ */
+/* Meshes                                                              */
+/* ------------------------------------------------------------------ */
+
+/*
+ * Triangle meshes of the surface f = 0 (README "Meshes"): dual contouring
+ * on an interval-pruned octree. The region is cut into cubic-ish cells,
+ * `resolution` along its longest side; empty and filled parts are dropped
+ * by interval arithmetic with tapes shortened on the way down, as the
+ * renderer does; each surface cell gets one vertex per connected piece of
+ * its surface, placed by a quadric error function (QEF) of the tangent
+ * planes at its edge crossings (values and forward-mode gradients), so
+ * sharp edges and corners are kept. With `adapt_error` > 0, vertices of
+ * octree nodes are merged where the QEF error allows and the mesh stays a
+ * closed manifold (README "Meshes" lists the guarantees and limits).
+ *
+ * The result is the boundary of (shape ∩ region): closed (every edge in
+ * exactly two triangles), consistently wound (counter-clockwise seen from
+ * outside, so normals face out), no triangle repeats a vertex, vertices
+ * are shared (indexed).
+ */
+
+/* The largest resolution accepted (cells along the longest side). */
+#define MPR_MESH_MAX_RESOLUTION 32768u
+
+/* An indexed triangle mesh, allocated by the library (mpr_mesh_build) and
+ * owned by the caller: release with mpr_mesh_free. Plain arrays, so callers
+ * may read (and change) them; mpr_mesh_append grows them. */
+typedef struct mpr_mesh {
+    size_t vertex_count;
+    size_t triangle_count;
+    float *vertices;            /* x y z of each vertex */
+    uint32_t *triangles;        /* three vertex indices per triangle */
+} mpr_mesh;
+
+/* What to mesh: the box [lower, upper] (lower < upper on every axis) and
+ * the number of cells along its longest side (1 .. MPR_MESH_MAX_RESOLUTION);
+ * the other axes get as many cells as make the cells closest to cubes. */
+typedef struct mpr_mesh_region {
+    double lower[3], upper[3];
+    uint32_t resolution;
+} mpr_mesh_region;
+
+/* Counters of one mesh (mpr_mesh_options.stats). */
+typedef struct mpr_mesh_stats {
+    uint32_t cells[3];          /* cells per axis */
+    uint64_t leaf_blocks;       /* 4^3-cell blocks that were evaluated */
+    uint64_t surface_cells;     /* cells the surface crosses */
+    uint64_t crossings;         /* sign-changing edges (2 triangles each) */
+    uint64_t leaf_vertices;     /* vertices before merging */
+    uint64_t leaf_triangles;    /* triangles before merging */
+    uint64_t split_faces;       /* faces whose decision was flipped to keep
+                                   the mesh manifold */
+    uint64_t escaped;           /* corner or crease vertices moved into an
+                                   empty neighbour cell (a sharp tip there) */
+    uint64_t merges;            /* vertex clusters merged */
+    uint64_t merge_rejects;     /* clusters refused by the topology or shape
+                                   checks (the QEF error allowed them) */
+    double ms[5];               /* wall time of the stages: surface,
+                                   topology, vertices, triangles, merging */
+} mpr_mesh_stats;
+
+/* Reports progress (done in [0, 1]); return nonzero to cancel the mesh,
+ * which then fails with MPR_ERR_CANCELLED. Called on the thread that called
+ * mpr_mesh_build, every few milliseconds at most. */
+typedef int (*mpr_mesh_progress_fn)(void *user, double done);
+
+/* Options of a mesh; zero-fill (or mpr_mesh_options_init) and set what you
+ * need: a zero means "the default" for every field. */
+typedef struct mpr_mesh_options {
+    unsigned threads;           /* worker threads; 0: the backend's default
+                                   (all cores for "cpu") */
+    double feature_angle;       /* degrees, default 30: tangent planes
+                                   closer than this are one smooth surface;
+                                   sharper creases and corners are kept */
+    double adapt_error;         /* 0 (default): no merging; else the
+                                   largest error of a merged vertex, in
+                                   cells: the root of its QEF (summed
+                                   squared distances to its tangent planes) */
+    mpr_backend *backend;       /* evaluates the points (borrowed); NULL:
+                                   the CPU. Backends without a mesh
+                                   evaluator give MPR_ERR_UNSUPPORTED */
+    uint64_t max_bytes;         /* memory the mesher may hold; 0: half the
+                                   machine's memory. Exceeding it fails
+                                   with MPR_ERR_LIMIT before memory runs out */
+    mpr_mesh_progress_fn progress;  /* NULL: none */
+    void *progress_user;
+    mpr_mesh_stats *stats;      /* filled in if not NULL */
+} mpr_mesh_options;
+
+MPR_API void mpr_mesh_options_init(mpr_mesh_options *o);
+
+/* Meshes the surface of `tape` in `region`. *out is a new mesh (an empty
+ * one, no vertices and no triangles, when the region holds no surface);
+ * NULL on failure: MPR_ERR_INVALID (bad region or options),
+ * MPR_ERR_LIMIT (resolution or memory limit; mpr_errmsg says which),
+ * MPR_ERR_NOMEM, MPR_ERR_CANCELLED, MPR_ERR_UNSUPPORTED. The same inputs
+ * give the same mesh whatever the number of threads. THREADS: any number of
+ * meshes may run at once, on different backends. */
+MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *region,
+                                  const mpr_mesh_options *opts, mpr_mesh **out);
+/* Frees a mesh. NULL is a no-op. */
+MPR_API void mpr_mesh_free(mpr_mesh *m);
+/* Appends a copy of src's vertices and triangles to dst (both stay
+ * separate pieces of one mesh: what libfive writes for several shapes). */
+MPR_API mpr_status mpr_mesh_append(mpr_mesh *dst, const mpr_mesh *src);
+
+typedef enum mpr_mesh_format {
+    MPR_MESH_AUTO = 0,          /* by the path's extension */
+    MPR_MESH_STL = 1,           /* binary STL */
+    MPR_MESH_OBJ = 2,           /* Wavefront OBJ (text) */
+    MPR_MESH_PLY = 3            /* binary little-endian PLY */
+} mpr_mesh_format;
+
+/* Writes m to path: into a temporary file beside it, flushed to disk and
+ * renamed over path, so path is never left half-written (the temporary is
+ * removed on failure). MPR_ERR_INVALID for an unknown extension with
+ * MPR_MESH_AUTO, MPR_ERR_LIMIT for STL beyond 2^32 - 1 triangles,
+ * MPR_ERR_IO with the system's message. */
+MPR_API mpr_status mpr_mesh_write(const mpr_mesh *m, const char *path, mpr_mesh_format fmt);
 
 #ifdef __cplusplus
 }

@@ -1,0 +1,647 @@
+/*
+ * mesh-octree.c - stage 1 of the mesher: find the surface.
+ *
+ * Workers take top tiles of 64^3 cells from a counter. A tile's box is
+ * evaluated with intervals and the root tape: empty -> nothing; filled ->
+ * only its blocks on the region's faces matter (their corners there are
+ * outside by the sign rule), and they need no evaluation; ambiguous -> the
+ * tape is shortened for the tile and its 4^3 children of 16^3 cells are
+ * evaluated in one batched interval pass, then likewise their 4^3 children
+ * of 4^3 cells (the leaf blocks). Each ambiguous leaf block keeps its
+ * shortened tape in a pool until a batch of blocks is full; then the
+ * evaluator computes the corner values of the batch, this file the cell
+ * configurations, face decisions and edge crossings, the evaluator the
+ * values and gradients at the crossings, and the blocks are appended to
+ * the worker's output.
+ */
+#include "config.h"
+#include "core/eval.h"
+#include "mesh/mesh.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct mpr__mesh_leaf {
+    uint32_t b[3];              /* block coordinates */
+    uint32_t nc[3];             /* cells per axis in this block (clipped) */
+} mpr__mesh_leaf;
+
+typedef struct mpr__mesh_worker {
+    mpr__mesh_job *job;
+    mpr__mesh_blocks *out;
+    void *ev;                   /* evaluator context */
+    const float *xs[3];         /* corner coordinates per axis */
+    /* intervals and shortening */
+    mpr__iv *iv, *ivb;
+    uint8_t *choices, *bchoices, *bchoices2;  /* children of a tile, of a 16^3 node */
+    mpr__shorten_scratch sh;
+    mpr__clause *tbuf[2];
+    mpr__tape tapes[2];
+    mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH], bout[MPR__BATCH];
+    /* the pending batch of leaf blocks */
+    uint32_t cap_blocks, n_leaf;
+    mpr__mesh_leaf *leaf;
+    mpr__tape *ltapes;
+    mpr__clause *pool;
+    size_t pool_cap, pool_used;
+    /* corner points of the batch */
+    uint32_t *cfirst;           /* cap_blocks + 1 */
+    float *cx, *cy, *cz, *cval; /* cap_blocks * 125 */
+    float *corner;              /* cap_blocks * 125, by local index li + 5 lj + 25 lk */
+    /* crossing points of the batch */
+    uint32_t *efirst;           /* cap_blocks + 1 */
+    float *ex, *ey, *ez, *eval, *egrad;
+    float *elo, *ehi;           /* refinement brackets: parameter along the edge */
+    float *eflo, *efhi;
+    uint32_t *eslot;            /* crossing -> (block, edge id) */
+    mpr__mesh_hermite *herm;    /* cap_blocks * 192, by (block, edge id) */
+    uint8_t *etype;             /* cap_blocks * 192: 0 none, 1 forced, 2 evaluated */
+} mpr__mesh_worker;
+
+#define MPR__MESH_EDGES (3 * 64)
+
+static void mpr__worker_release(mpr__mesh_worker *w) {
+    if (w->ev) w->job->ev->ctx_free(w->ev);
+    mpr__free(w->iv); mpr__free(w->ivb); mpr__free(w->choices); mpr__free(w->bchoices); mpr__free(w->bchoices2);
+    mpr__shorten_scratch_release(&w->sh);
+    mpr__free(w->tbuf[0]); mpr__free(w->tbuf[1]);
+    mpr__free(w->leaf); mpr__free(w->ltapes); mpr__free(w->pool);
+    mpr__free(w->cfirst); mpr__free(w->cx); mpr__free(w->cy); mpr__free(w->cz);
+    mpr__free(w->cval); mpr__free(w->corner);
+    mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
+    mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
+    mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
+    mpr__free(w->herm); mpr__free(w->etype);
+    memset(w, 0, sizeof *w);
+}
+
+static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_blocks *out,
+                            const float *const xs[3]) {
+    memset(w, 0, sizeof *w);
+    w->job = job;
+    w->out = out;
+    for (int a = 0; a < 3; a++) w->xs[a] = xs[a];
+    const mpr__tape *t = job->root;
+    uint32_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
+    uint32_t cap = job->ev->batch_blocks ? job->ev->batch_blocks : 64;
+    w->cap_blocks = cap;
+    w->ev = job->ev->ctx_new(t);
+    w->iv = mpr__malloc(ns * sizeof *w->iv);
+    w->ivb = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->ivb);
+    w->choices = mpr__malloc(nc);
+    w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
+    w->bchoices2 = mpr__malloc((size_t)nc * MPR__BATCH);
+    w->tbuf[0] = mpr__malloc(nc * sizeof(mpr__clause));
+    w->tbuf[1] = mpr__malloc(nc * sizeof(mpr__clause));
+    w->leaf = mpr__malloc(cap * sizeof *w->leaf);
+    w->ltapes = mpr__malloc(cap * sizeof *w->ltapes);
+    /* Leaf tapes are short: room for `cap` of up to 256 clauses, and always
+     * for one of the full length. */
+    w->pool_cap = (size_t)cap * (nc < 256 ? nc : 256) + nc;
+    w->pool = mpr__malloc(w->pool_cap * sizeof *w->pool);
+    size_t nco = (size_t)cap * MPR__MESH_BCORNERS, ned = (size_t)cap * MPR__MESH_EDGES;
+    w->cfirst = mpr__malloc((cap + 1) * sizeof *w->cfirst);
+    w->cx = mpr__malloc(nco * sizeof(float));
+    w->cy = mpr__malloc(nco * sizeof(float));
+    w->cz = mpr__malloc(nco * sizeof(float));
+    w->cval = mpr__malloc(nco * sizeof(float));
+    w->corner = mpr__malloc(nco * sizeof(float));
+    w->efirst = mpr__malloc((cap + 1) * sizeof *w->efirst);
+    w->ex = mpr__malloc(ned * sizeof(float));
+    w->ey = mpr__malloc(ned * sizeof(float));
+    w->ez = mpr__malloc(ned * sizeof(float));
+    w->eval = mpr__malloc(ned * sizeof(float));
+    w->egrad = mpr__malloc(3 * ned * sizeof(float));
+    w->elo = mpr__malloc(ned * sizeof(float));
+    w->ehi = mpr__malloc(ned * sizeof(float));
+    w->eflo = mpr__malloc(ned * sizeof(float));
+    w->efhi = mpr__malloc(ned * sizeof(float));
+    w->eslot = mpr__malloc(ned * sizeof(uint32_t));
+    w->herm = mpr__malloc(ned * sizeof *w->herm);
+    w->etype = mpr__malloc(ned);
+    if (!w->ev || !w->iv || !w->ivb || !w->choices || !w->bchoices || !w->bchoices2 || !w->tbuf[0] ||
+        !w->tbuf[1] || !w->leaf || !w->ltapes || !w->pool || !w->cfirst || !w->cx || !w->cy ||
+        !w->cz || !w->cval || !w->corner || !w->efirst || !w->ex || !w->ey || !w->ez ||
+        !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot ||
+        !w->herm || !w->etype || mpr__shorten_scratch_reserve(&w->sh, ns) != 0)
+        return -1;
+    return 0;
+}
+
+/* ---- output ---------------------------------------------------------- */
+
+int mpr__mesh_blocks_reserve(mpr__mesh_blocks *b, size_t blocks, size_t cells, size_t edges) {
+#define MPR__GROW(arr, n, cap, want)                                          \
+    if ((n) + (want) > (cap)) {                                               \
+        size_t nc_ = (cap) ? (cap) : 64;                                      \
+        while (nc_ < (n) + (want)) nc_ *= 2;                                  \
+        void *p_ = mpr__realloc((arr), nc_ * sizeof *(arr));                 \
+        if (!p_) return -1;                                                   \
+        (arr) = p_;                                                           \
+        (cap) = nc_;                                                          \
+    }
+    MPR__GROW(b->blocks, b->n_blocks, b->cap_blocks, blocks)
+    MPR__GROW(b->cells, b->n_cells, b->cap_cells, cells)
+    MPR__GROW(b->edges, b->n_edges, b->cap_edges, edges)
+    return 0;
+}
+
+int mpr__mesh_blocks_add_digon(mpr__mesh_blocks *b, uint32_t block, uint32_t rank, uint32_t face) {
+    MPR__GROW(b->digons, b->n_digons, b->cap_digons, 3)
+#undef MPR__GROW
+    b->digons[b->n_digons++] = block;
+    b->digons[b->n_digons++] = rank;
+    b->digons[b->n_digons++] = face;
+    return 0;
+}
+
+void mpr__mesh_blocks_release(mpr__mesh_blocks *b) {
+    mpr__free(b->blocks); mpr__free(b->cells); mpr__free(b->edges); mpr__free(b->digons);
+    memset(b, 0, sizeof *b);
+}
+
+/* Bytes a block holds now and, projected, in the later stages (vertices,
+ * triangles, QEFs, hashes) per crossing. */
+#define MPR__MESH_BYTES_PER_CROSSING 160u
+
+/* Appends one block with its cells (surface cells only, in rank order) and
+ * its owned crossings (etype/herm indexed by edge id) to the output. */
+static int mpr__emit(mpr__mesh_worker *w, const uint32_t b[3], const uint8_t *config,
+                     const uint8_t *joined, const uint8_t *etype, const mpr__mesh_hermite *herm) {
+    mpr__mesh_blocks *o = w->out;
+    uint64_t cmask = 0, emask[3] = {0, 0, 0};
+    uint32_t ncells = 0, nedges = 0;
+    for (int m = 0; m < 64; m++)
+        if (config[m] != 0 && config[m] != 0xff) { cmask |= 1ull << m; ncells++; }
+    for (int e = 0; e < MPR__MESH_EDGES; e++)
+        if (etype[e]) { emask[e >> 6] |= 1ull << (e & 63); nedges++; }
+    if (!cmask) return 0;
+    if (mpr__mesh_blocks_reserve(o, 1, ncells, nedges) != 0) return -1;
+    mpr__mesh_block *blk = &o->blocks[o->n_blocks];
+    blk->b[0] = b[0]; blk->b[1] = b[1]; blk->b[2] = b[2];
+    blk->cell0 = (uint32_t)o->n_cells;
+    blk->cmask = cmask;
+    blk->emask[0] = emask[0]; blk->emask[1] = emask[1]; blk->emask[2] = emask[2];
+    blk->edge0 = (uint32_t)o->n_edges;
+    blk->vert0 = 0;
+    uint32_t rank = 0;
+    for (int m = 0; m < 64; m++) {
+        if (!((cmask >> m) & 1u)) continue;
+        mpr__mesh_cell *c = &o->cells[o->n_cells++];
+        c->config = config[m];
+        c->joined = joined[m];
+        c->vbase = 0;
+        c->comp = 0;
+        /* A piece holding both arcs of an ambiguous upper face: a candidate
+         * for the digon pass (mesh.c), which needs the cell above. */
+        uint8_t comp[12];
+        int any = 0, pair;
+        for (int f = 1; f < 6; f += 2) any |= mpr__mesh_face_ambiguous(config[m], f, &pair);
+        if (any) {
+            mpr__mesh_components(config[m], joined[m], comp);
+            for (int f = 1; f < 6; f += 2)
+                if (mpr__mesh_face_ambiguous(config[m], f, &pair) && mpr__mesh_face_together(f, comp) &&
+                    mpr__mesh_blocks_add_digon(o, (uint32_t)o->n_blocks, rank, (uint32_t)f) != 0)
+                    return -1;
+        }
+        rank++;
+    }
+    for (int e = 0; e < MPR__MESH_EDGES; e++)
+        if (etype[e]) o->edges[o->n_edges++] = herm[e];
+    o->n_blocks++;
+    return 0;
+}
+
+/* The forced crossing of the edge from corner (i, j, k) along axis a whose
+ * outside end `bc` (0 the lower, 1 the upper) is a boundary corner: that
+ * corner lies on the region face perpendicular to a (were it on a face
+ * parallel to the edge, the inside end would be a boundary corner too), so
+ * the crossing is the corner itself with that face's outward normal. */
+static void mpr__forced(const mpr__mesh_worker *w, uint32_t i, uint32_t j, uint32_t k, int a, int bc,
+                        mpr__mesh_hermite *h) {
+    uint32_t c[3] = {i, j, k};
+    c[a] += (uint32_t)bc;
+    for (int d = 0; d < 3; d++) { h->p[d] = w->xs[d][c[d]]; h->n[d] = 0.0f; }
+    h->n[a] = bc ? 1.0f : -1.0f;
+}
+
+/* A filled block on the region's faces: interior corners inside, boundary
+ * corners outside; its crossings are all forced. */
+static int mpr__emit_filled_block(mpr__mesh_worker *w, const uint32_t b[3]) {
+    const mpr__mesh_grid *g = &w->job->grid;
+    uint8_t config[64], joined[64], etype[MPR__MESH_EDGES];
+    mpr__mesh_hermite herm[MPR__MESH_EDGES];
+    memset(joined, 0, sizeof joined);
+    memset(etype, 0, sizeof etype);
+    for (uint32_t m = 0; m < 64; m++) {
+        uint32_t l[3], c[3];
+        mpr__mesh_demorton2(m, &l[0], &l[1], &l[2]);
+        int exists = 1;
+        for (int d = 0; d < 3; d++) {
+            c[d] = b[d] * MPR__MESH_B + l[d];
+            if (c[d] >= g->n[d]) exists = 0;
+        }
+        config[m] = 0;
+        if (!exists) continue;
+        uint32_t cfg = 0;
+        for (int q = 0; q < 8; q++)
+            if (!mpr__mesh_on_boundary(g, c[0] + (q & 1), c[1] + ((q >> 1) & 1), c[2] + ((q >> 2) & 1)))
+                cfg |= 1u << q;
+        config[m] = (uint8_t)cfg;
+        for (int a = 0; a < 3; a++) {
+            int in0 = (int)(cfg & 1u), in1 = (int)((cfg >> (1 << a)) & 1u);
+            if (in0 == in1) continue;
+            etype[a * 64 + m] = 1;
+            mpr__forced(w, c[0], c[1], c[2], a, in0 ? 1 : 0, &herm[a * 64 + m]);
+        }
+    }
+    return mpr__emit(w, b, config, joined, etype, herm);
+}
+
+/* Every block of the filled cell range [c0, c1) that touches the region's
+ * faces. */
+static int mpr__emit_filled(mpr__mesh_worker *w, const uint32_t c0[3], const uint32_t c1[3]) {
+    const mpr__mesh_grid *g = &w->job->grid;
+    int touches = 0;
+    for (int a = 0; a < 3; a++) touches |= c0[a] == 0 || c1[a] >= g->n[a];
+    if (!touches) return 0;
+    uint32_t b0[3], b1[3];
+    for (int a = 0; a < 3; a++) {
+        b0[a] = c0[a] / MPR__MESH_B;
+        b1[a] = (c1[a] + MPR__MESH_B - 1) / MPR__MESH_B;
+    }
+    uint32_t b[3];
+    for (b[2] = b0[2]; b[2] < b1[2]; b[2]++)
+        for (b[1] = b0[1]; b[1] < b1[1]; b[1]++)
+            for (b[0] = b0[0]; b[0] < b1[0]; b[0]++) {
+                int t = 0;
+                for (int a = 0; a < 3; a++)
+                    t |= b[a] == 0 || (b[a] + 1) * MPR__MESH_B >= g->n[a];
+                if (t && mpr__emit_filled_block(w, b) != 0) return -1;
+            }
+    return 0;
+}
+
+/* ---- leaf batches ---------------------------------------------------- */
+
+static inline int mpr__lidx(uint32_t i, uint32_t j, uint32_t k) {
+    return (int)(i + MPR__MESH_BC * (j + MPR__MESH_BC * k));
+}
+
+/* Corner values, configurations, crossings, Hermite samples of the pending
+ * batch, then output. */
+static mpr_status mpr__flush(mpr__mesh_worker *w) {
+    mpr__mesh_job *job = w->job;
+    const mpr__mesh_grid *g = &job->grid;
+    uint32_t nb = w->n_leaf;
+    if (!nb) return MPR_OK;
+    /* 1. Corner values. */
+    uint32_t np = 0;
+    for (uint32_t k = 0; k < nb; k++) {
+        const mpr__mesh_leaf *L = &w->leaf[k];
+        w->cfirst[k] = np;
+        for (uint32_t lk = 0; lk <= L->nc[2]; lk++)
+            for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
+                for (uint32_t li = 0; li <= L->nc[0]; li++, np++) {
+                    w->cx[np] = w->xs[0][L->b[0] * MPR__MESH_B + li];
+                    w->cy[np] = w->xs[1][L->b[1] * MPR__MESH_B + lj];
+                    w->cz[np] = w->xs[2][L->b[2] * MPR__MESH_B + lk];
+                }
+    }
+    w->cfirst[nb] = np;
+    mpr__mesh_points pts = {nb, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
+    mpr_status st = job->ev->values(w->ev, &pts);
+    if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed");
+    /* 2. Signs, configurations, crossings. */
+    uint32_t ne = 0;
+    uint8_t config[64], joined[64];
+    for (uint32_t k = 0; k < nb; k++) {
+        const mpr__mesh_leaf *L = &w->leaf[k];
+        float *cv = w->corner + (size_t)k * MPR__MESH_BCORNERS;
+        uint32_t p = w->cfirst[k];
+        for (uint32_t lk = 0; lk <= L->nc[2]; lk++)
+            for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
+                for (uint32_t li = 0; li <= L->nc[0]; li++) cv[mpr__lidx(li, lj, lk)] = w->cval[p++];
+        uint8_t *et = w->etype + (size_t)k * MPR__MESH_EDGES;
+        mpr__mesh_hermite *hm = w->herm + (size_t)k * MPR__MESH_EDGES;
+        memset(et, 0, MPR__MESH_EDGES);
+        w->efirst[k] = ne;
+        for (uint32_t m = 0; m < 64; m++) {
+            uint32_t l[3];
+            mpr__mesh_demorton2(m, &l[0], &l[1], &l[2]);
+            if (l[0] >= L->nc[0] || l[1] >= L->nc[1] || l[2] >= L->nc[2]) continue;
+            uint32_t c[3] = {L->b[0] * MPR__MESH_B + l[0], L->b[1] * MPR__MESH_B + l[1],
+                             L->b[2] * MPR__MESH_B + l[2]};
+            uint32_t cfg = 0;
+            for (int q = 0; q < 8; q++) {
+                uint32_t qi = q & 1, qj = (q >> 1) & 1, qk = (q >> 2) & 1;
+                float f = cv[mpr__lidx(l[0] + qi, l[1] + qj, l[2] + qk)];
+                if (mpr__mesh_inside(mpr__mesh_on_boundary(g, c[0] + qi, c[1] + qj, c[2] + qk), f))
+                    cfg |= 1u << q;
+            }
+            /* Owned edges: from the cell's corner 0 along each axis. */
+            for (int a = 0; a < 3; a++) {
+                int in0 = (int)(cfg & 1u), in1 = (int)((cfg >> (1 << a)) & 1u);
+                if (in0 == in1) continue;
+                int id = a * 64 + (int)m;
+                /* The outside end: forced if it is a boundary corner where
+                 * f < 0. */
+                uint32_t o[3] = {l[0], l[1], l[2]};
+                if (in0) o[a]++;
+                float fo = cv[mpr__lidx(o[0], o[1], o[2])];
+                uint32_t go[3] = {c[0] + (o[0] - l[0]), c[1] + (o[1] - l[1]), c[2] + (o[2] - l[2])};
+                if (fo < 0.0f && mpr__mesh_on_boundary(g, go[0], go[1], go[2])) {
+                    et[id] = 1;
+                    mpr__forced(w, c[0], c[1], c[2], a, in0 ? 1 : 0, &hm[id]);
+                    continue;
+                }
+                et[id] = 2;
+                float f0 = cv[mpr__lidx(l[0], l[1], l[2])];
+                uint32_t u1[3] = {l[0], l[1], l[2]};
+                u1[a]++;
+                float f1 = cv[mpr__lidx(u1[0], u1[1], u1[2])];
+                /* Parameter of the crossing along the edge (0 at the lower
+                 * end): linear interpolation, or the middle when a value is
+                 * not finite. */
+                float t = 0.5f;
+                if (isfinite(f0) && isfinite(f1) && f0 != f1) t = f0 / (f0 - f1);
+                if (!(t >= 0.0f)) t = 0.0f;
+                if (t > 1.0f) t = 1.0f;
+                w->elo[ne] = 0.0f; w->ehi[ne] = 1.0f;
+                w->eflo[ne] = f0; w->efhi[ne] = f1;
+                float pc[3] = {w->xs[0][c[0]], w->xs[1][c[1]], w->xs[2][c[2]]};
+                float e1 = w->xs[a][c[a] + 1];
+                float pa = pc[a] + t * (e1 - pc[a]);
+                if (pa < pc[a]) pa = pc[a];
+                if (pa > e1) pa = e1;
+                pc[a] = pa;
+                w->ex[ne] = pc[0]; w->ey[ne] = pc[1]; w->ez[ne] = pc[2];
+                w->eval[ne] = t;           /* the parameter, until evaluated */
+                w->eslot[ne] = k * MPR__MESH_EDGES + (uint32_t)id;
+                ne++;
+            }
+        }
+        w->efirst[k + 1] = ne;
+    }
+    w->efirst[nb] = ne;
+    /* 3. Optional refinement: regula falsi (Illinois) steps on every
+     * evaluated crossing. */
+    for (int step = 0; step < job->refine && ne; step++) {
+        float *tt = w->egrad;    /* scratch: the parameters */
+        for (uint32_t e = 0; e < ne; e++) tt[e] = w->eval[e];
+        mpr__mesh_points ep = {nb, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, NULL};
+        if ((st = job->ev->values(w->ev, &ep)) != MPR_OK)
+            return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed");
+        for (uint32_t e = 0; e < ne; e++) {
+            uint32_t slot = w->eslot[e], k = slot / MPR__MESH_EDGES, id = slot % MPR__MESH_EDGES;
+            const mpr__mesh_leaf *L = &w->leaf[k];
+            int a = (int)(id >> 6);
+            uint32_t l[3];
+            mpr__mesh_demorton2(id & 63, &l[0], &l[1], &l[2]);
+            uint32_t c[3] = {L->b[0] * MPR__MESH_B + l[0], L->b[1] * MPR__MESH_B + l[1],
+                             L->b[2] * MPR__MESH_B + l[2]};
+            float f = w->eval[e], t = tt[e];
+            int lo_in = w->eflo[e] < 0.0f;
+            int in = f < 0.0f;
+            if (in == lo_in) { w->elo[e] = t; w->eflo[e] = f; w->efhi[e] *= 0.5f; }
+            else { w->ehi[e] = t; w->efhi[e] = f; w->eflo[e] *= 0.5f; }
+            float a0 = w->elo[e], a1 = w->ehi[e], g0 = w->eflo[e], g1 = w->efhi[e];
+            float nt = 0.5f * (a0 + a1);
+            if (isfinite(g0) && isfinite(g1) && g0 != g1) {
+                float r = a0 + (a1 - a0) * (g0 / (g0 - g1));
+                if (r > a0 && r < a1) nt = r;
+            }
+            float p0 = w->xs[a][c[a]], p1 = w->xs[a][c[a] + 1];
+            float pa = p0 + nt * (p1 - p0);
+            if (pa < p0) pa = p0;
+            if (pa > p1) pa = p1;
+            if (a == 0) w->ex[e] = pa; else if (a == 1) w->ey[e] = pa; else w->ez[e] = pa;
+            w->eval[e] = nt;
+        }
+    }
+    /* 4. Values and gradients at the crossings: Hermite samples. */
+    if (ne) {
+        mpr__mesh_points ep = {nb, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad};
+        if ((st = job->ev->derivs(w->ev, &ep)) != MPR_OK)
+            return mpr__mesh_fail(job, st, "mesh: gradient evaluation failed");
+    }
+    for (uint32_t e = 0; e < ne; e++) {
+        uint32_t slot = w->eslot[e];
+        mpr__mesh_hermite *h = &w->herm[slot];
+        int a = (int)((slot % MPR__MESH_EDGES) >> 6);
+        float p[3] = {w->ex[e], w->ey[e], w->ez[e]};
+        double gx = w->egrad[3 * e], gy = w->egrad[3 * e + 1], gz = w->egrad[3 * e + 2];
+        double gl = sqrt(gx * gx + gy * gy + gz * gz);
+        double f = w->eval[e];
+        for (int d = 0; d < 3; d++) { h->p[d] = p[d]; h->n[d] = 0.0f; }
+        if (!(gl > 0.0) || !isfinite(gl) || !isfinite(f)) continue;
+        h->n[0] = (float)(gx / gl); h->n[1] = (float)(gy / gl); h->n[2] = (float)(gz / gl);
+        /* One Newton step onto the tangent plane's zero, no farther than
+         * half an edge. */
+        double step = f / gl;
+        double len = 0.5 * (g->upper[a] - g->lower[a]) / g->n[a];
+        if (step > len) step = len;
+        if (step < -len) step = -len;
+        h->p[0] = (float)(p[0] - step * h->n[0]);
+        h->p[1] = (float)(p[1] - step * h->n[1]);
+        h->p[2] = (float)(p[2] - step * h->n[2]);
+    }
+    /* 5. Face decisions and output. */
+    for (uint32_t k = 0; k < nb; k++) {
+        const mpr__mesh_leaf *L = &w->leaf[k];
+        const float *cv = w->corner + (size_t)k * MPR__MESH_BCORNERS;
+        memset(config, 0, sizeof config);
+        memset(joined, 0, sizeof joined);
+        for (uint32_t m = 0; m < 64; m++) {
+            uint32_t l[3];
+            mpr__mesh_demorton2(m, &l[0], &l[1], &l[2]);
+            if (l[0] >= L->nc[0] || l[1] >= L->nc[1] || l[2] >= L->nc[2]) continue;
+            uint32_t c[3] = {L->b[0] * MPR__MESH_B + l[0], L->b[1] * MPR__MESH_B + l[1],
+                             L->b[2] * MPR__MESH_B + l[2]};
+            uint32_t cfg = 0;
+            for (int q = 0; q < 8; q++) {
+                uint32_t qi = q & 1, qj = (q >> 1) & 1, qk = (q >> 2) & 1;
+                float f = cv[mpr__lidx(l[0] + qi, l[1] + qj, l[2] + qk)];
+                if (mpr__mesh_inside(mpr__mesh_on_boundary(g, c[0] + qi, c[1] + qj, c[2] + qk), f))
+                    cfg |= 1u << q;
+            }
+            config[m] = (uint8_t)cfg;
+            uint32_t jn = 0;
+            for (int f = 0; f < 6; f++) {
+                int pair;
+                if (!mpr__mesh_face_ambiguous(cfg, f, &pair)) continue;
+                float fv[4];
+                for (int q = 0; q < 4; q++) {
+                    int cc = mpr__mesh_face_corner(f, q);
+                    fv[q] = cv[mpr__lidx(l[0] + (cc & 1), l[1] + ((cc >> 1) & 1), l[2] + ((cc >> 2) & 1))];
+                }
+                if (mpr__mesh_face_joined(fv[0], fv[1], fv[2], fv[3], pair)) jn |= 1u << f;
+            }
+            joined[m] = (uint8_t)jn;
+        }
+        if (mpr__emit(w, L->b, config, joined, w->etype + (size_t)k * MPR__MESH_EDGES,
+                      w->herm + (size_t)k * MPR__MESH_EDGES) != 0)
+            return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
+    }
+    uint64_t bytes = (uint64_t)ne * MPR__MESH_BYTES_PER_CROSSING +
+                     (uint64_t)nb * (sizeof(mpr__mesh_block) + 16 * sizeof(mpr__mesh_cell));
+    w->n_leaf = 0;
+    w->pool_used = 0;
+    return mpr__mesh_account(job, bytes);
+}
+
+/* ---- the octree ------------------------------------------------------ */
+
+static inline int mpr__classify_iv(mpr__iv r) {
+    return r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
+}
+
+/* The cell range [c0, c1) of child q (of 4^3) of a node at c0 with child
+ * edge `s`; 0 if it lies outside the grid. */
+static int mpr__child(const mpr__mesh_grid *g, const uint32_t p0[3], const uint32_t p1[3],
+                      uint32_t s, int q, uint32_t c0[3], uint32_t c1[3]) {
+    uint32_t off[3] = {(uint32_t)q & 3u, ((uint32_t)q >> 2) & 3u, ((uint32_t)q >> 4) & 3u};
+    for (int a = 0; a < 3; a++) {
+        c0[a] = p0[a] + off[a] * s;
+        if (c0[a] >= p1[a]) return 0;
+        c1[a] = c0[a] + s < p1[a] ? c0[a] + s : p1[a];
+        (void)g;
+    }
+    return 1;
+}
+
+/* The ambiguous leaf blocks of a 16^3 node with tape t. */
+static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uint32_t p0[3],
+                              const uint32_t p1[3]) {
+    mpr__mesh_job *job = w->job;
+    const mpr__mesh_grid *g = &job->grid;
+    uint32_t c0s[64][3], c1s[64][3];
+    uint32_t n = 0;
+    for (int q = 0; q < 64; q++) {
+        uint32_t c0[3], c1[3];
+        if (!mpr__child(g, p0, p1, MPR__MESH_B, q, c0, c1)) continue;
+        w->bx[n] = mpr__iv_make(w->xs[0][c0[0]], w->xs[0][c1[0]]);
+        w->by[n] = mpr__iv_make(w->xs[1][c0[1]], w->xs[1][c1[1]]);
+        w->bz[n] = mpr__iv_make(w->xs[2][c0[2]], w->xs[2][c1[2]]);
+        memcpy(c0s[n], c0, sizeof c0); memcpy(c1s[n], c1, sizeof c1);
+        n++;
+    }
+    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1);
+    for (uint32_t q = 0; q < n; q++) {
+        int cls = mpr__classify_iv(w->bout[q]);
+        if (cls > 0) continue;
+        if (cls < 0) {
+            if (mpr__emit_filled(w, c0s[q], c1s[q]) != 0)
+                return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
+            continue;
+        }
+        if (w->n_leaf == w->cap_blocks || w->pool_cap - w->pool_used < (t->n_clauses ? t->n_clauses : 1)) {
+            mpr_status st = mpr__flush(w);
+            if (st != MPR_OK) return st;
+        }
+        mpr__mesh_leaf *L = &w->leaf[w->n_leaf];
+        for (int a = 0; a < 3; a++) {
+            L->b[a] = c0s[q][a] / MPR__MESH_B;
+            L->nc[a] = c1s[q][a] - c0s[q][a];
+        }
+        mpr__tape *lt = &w->ltapes[w->n_leaf];
+        mpr__tape_shorten_strided(t, w->bchoices2 + q, MPR__BATCH, &w->sh, w->pool + w->pool_used, lt);
+        w->pool_used += lt->n_clauses;
+        w->n_leaf++;
+    }
+    return MPR_OK;
+}
+
+typedef struct mpr__surface_ctx {
+    mpr__mesh_job *job;
+    mpr__mesh_worker *workers;
+    uint32_t tiles[3];
+} mpr__surface_ctx;
+
+static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
+    mpr__surface_ctx *sc = vctx;
+    mpr__mesh_worker *w = &sc->workers[wi];
+    mpr__mesh_job *job = sc->job;
+    const mpr__mesh_grid *g = &job->grid;
+    uint32_t tc[3] = {task % sc->tiles[0], (task / sc->tiles[0]) % sc->tiles[1],
+                      task / (sc->tiles[0] * sc->tiles[1])};
+    uint32_t p0[3], p1[3];
+    for (int a = 0; a < 3; a++) {
+        p0[a] = tc[a] * MPR__MESH_TILE;
+        p1[a] = p0[a] + MPR__MESH_TILE < g->n[a] ? p0[a] + MPR__MESH_TILE : g->n[a];
+    }
+    const mpr__tape *root = job->root;
+    mpr__iv r = mpr__eval_interval(root, w->iv, mpr__iv_make(w->xs[0][p0[0]], w->xs[0][p1[0]]),
+                                   mpr__iv_make(w->xs[1][p0[1]], w->xs[1][p1[1]]),
+                                   mpr__iv_make(w->xs[2][p0[2]], w->xs[2][p1[2]]), w->choices, 1);
+    int cls = mpr__classify_iv(r);
+    if (cls > 0) return;
+    if (cls < 0) {
+        if (mpr__emit_filled(w, p0, p1) != 0)
+            mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
+        return;
+    }
+    mpr__tape_shorten(root, w->choices, &w->sh, w->tbuf[0], &w->tapes[0]);
+    const mpr__tape *t0 = &w->tapes[0];
+    uint32_t c0s[64][3], c1s[64][3], n = 0;
+    for (int q = 0; q < 64; q++) {
+        uint32_t c0[3], c1[3];
+        if (!mpr__child(g, p0, p1, 16, q, c0, c1)) continue;
+        w->bx[n] = mpr__iv_make(w->xs[0][c0[0]], w->xs[0][c1[0]]);
+        w->by[n] = mpr__iv_make(w->xs[1][c0[1]], w->xs[1][c1[1]]);
+        w->bz[n] = mpr__iv_make(w->xs[2][c0[2]], w->xs[2][c1[2]]);
+        memcpy(c0s[n], c0, sizeof c0); memcpy(c1s[n], c1, sizeof c1);
+        n++;
+    }
+    mpr__iv res[MPR__BATCH];
+    mpr__eval_interval_batch(t0, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, 1);
+    memcpy(res, w->bout, n * sizeof *res);
+    for (uint32_t q = 0; q < n; q++) {
+        if (atomic_load(&job->cancel)) return;
+        int c2 = mpr__classify_iv(res[q]);
+        if (c2 > 0) continue;
+        if (c2 < 0) {
+            if (mpr__emit_filled(w, c0s[q], c1s[q]) != 0) {
+                mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
+                return;
+            }
+            continue;
+        }
+        mpr__tape_shorten_strided(t0, w->bchoices + q, MPR__BATCH, &w->sh, w->tbuf[1], &w->tapes[1]);
+        if (mpr__node16(w, &w->tapes[1], c0s[q], c1s[q]) != MPR_OK) return;
+    }
+    mpr__flush(w);
+}
+
+mpr_status mpr__mesh_surface(mpr__mesh_job *job, mpr__mesh_blocks *outs) {
+    const mpr__mesh_grid *g = &job->grid;
+    mpr_status st = MPR_OK;
+    float *xs[3] = {NULL, NULL, NULL};
+    mpr__surface_ctx sc;
+    memset(&sc, 0, sizeof sc);
+    sc.job = job;
+    for (int a = 0; a < 3; a++) {
+        xs[a] = mpr__malloc((g->n[a] + 1) * sizeof(float));
+        if (!xs[a]) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's grid"); goto done; }
+        for (uint32_t i = 0; i <= g->n[a]; i++) xs[a][i] = mpr__mesh_coord(g, a, i);
+        sc.tiles[a] = (g->n[a] + MPR__MESH_TILE - 1) / MPR__MESH_TILE;
+    }
+    sc.workers = mpr__calloc(job->threads, sizeof *sc.workers);
+    if (!sc.workers) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for mesh workers"); goto done; }
+    for (unsigned i = 0; i < job->threads; i++) {
+        const float *cx[3] = {xs[0], xs[1], xs[2]};
+        if (mpr__worker_init(&sc.workers[i], job, &outs[i], cx) != 0) {
+            st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for mesh workers");
+            goto done;
+        }
+    }
+    uint64_t ntiles = (uint64_t)sc.tiles[0] * sc.tiles[1] * sc.tiles[2];
+    st = mpr__mesh_parallel(job, (uint32_t)ntiles, mpr__tile_task, &sc);
+done:
+    if (sc.workers)
+        for (unsigned i = 0; i < job->threads; i++) mpr__worker_release(&sc.workers[i]);
+    mpr__free(sc.workers);
+    for (int a = 0; a < 3; a++) mpr__free(xs[a]);
+    return st;
+}
