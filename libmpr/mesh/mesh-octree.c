@@ -55,11 +55,17 @@ typedef struct mpr__mesh_worker {
     float *elo, *ehi;           /* refinement brackets: parameter along the edge */
     float *eflo, *efhi;
     uint32_t *eslot;            /* crossing -> (block, edge id) */
+    float *etp;                 /* the crossing's parameter along its edge */
+    uint8_t *esteps;            /* refinement steps it needs; 0x80: a NaN end */
+    uint32_t *afirst, *amap;    /* the crossings still refined, by block */
+    float *ax, *ay, *az, *aval;
     mpr__mesh_hermite *herm;    /* cap_blocks * 192, by (block, edge id) */
     uint8_t *etype;             /* cap_blocks * 192: 0 none, 1 forced, 2 evaluated */
 } mpr__mesh_worker;
 
 #define MPR__MESH_EDGES (3 * 64)
+/* Bisection steps on a crossing into a NaN corner (1/256 of a cell). */
+#define MPR__MESH_NAN_STEPS 8
 
 static void mpr__worker_release(mpr__mesh_worker *w) {
     if (w->ev) w->job->ev->ctx_free(w->ev);
@@ -72,6 +78,8 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
+    mpr__free(w->etp); mpr__free(w->esteps); mpr__free(w->afirst); mpr__free(w->amap);
+    mpr__free(w->ax); mpr__free(w->ay); mpr__free(w->az); mpr__free(w->aval);
     mpr__free(w->herm); mpr__free(w->etype);
     memset(w, 0, sizeof *w);
 }
@@ -118,12 +126,21 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->eflo = mpr__malloc(ned * sizeof(float));
     w->efhi = mpr__malloc(ned * sizeof(float));
     w->eslot = mpr__malloc(ned * sizeof(uint32_t));
+    w->etp = mpr__malloc(ned * sizeof(float));
+    w->esteps = mpr__malloc(ned);
+    w->afirst = mpr__malloc((cap + 1) * sizeof(uint32_t));
+    w->amap = mpr__malloc(ned * sizeof(uint32_t));
+    w->ax = mpr__malloc(ned * sizeof(float));
+    w->ay = mpr__malloc(ned * sizeof(float));
+    w->az = mpr__malloc(ned * sizeof(float));
+    w->aval = mpr__malloc(ned * sizeof(float));
     w->herm = mpr__malloc(ned * sizeof *w->herm);
     w->etype = mpr__malloc(ned);
     if (!w->ev || !w->iv || !w->ivb || !w->choices || !w->bchoices || !w->bchoices2 || !w->tbuf[0] ||
         !w->tbuf[1] || !w->leaf || !w->ltapes || !w->pool || !w->cfirst || !w->cx || !w->cy ||
         !w->cz || !w->cval || !w->corner || !w->efirst || !w->ex || !w->ey || !w->ez ||
-        !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot ||
+        !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot || !w->etp || !w->esteps || !w->afirst || !w->amap || !w->ax ||
+        !w->ay || !w->az || !w->aval ||
         !w->herm || !w->etype || mpr__shorten_scratch_reserve(&w->sh, ns) != 0)
         return -1;
     return 0;
@@ -377,7 +394,10 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 if (pa > e1) pa = e1;
                 pc[a] = pa;
                 w->ex[ne] = pc[0]; w->ey[ne] = pc[1]; w->ez[ne] = pc[2];
-                w->eval[ne] = t;           /* the parameter, until evaluated */
+                w->etp[ne] = t;
+                /* A crossing into a NaN (or infinite) corner is a boundary of
+                 * the field's domain, not a zero: bisect it finely. */
+                w->esteps[ne] = (uint8_t)(isfinite(f0) && isfinite(f1) ? job->refine : 0x80 | MPR__MESH_NAN_STEPS);
                 w->eslot[ne] = k * MPR__MESH_EDGES + (uint32_t)id;
                 ne++;
             }
@@ -385,25 +405,36 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         w->efirst[k + 1] = ne;
     }
     w->efirst[nb] = ne;
-    /* 3. Optional refinement: regula falsi (Illinois) steps on every
-     * evaluated crossing. */
-    for (int step = 0; step < job->refine && ne; step++) {
-        float *tt = w->egrad;    /* scratch: the parameters */
-        for (uint32_t e = 0; e < ne; e++) tt[e] = w->eval[e];
-        mpr__mesh_points ep = {nb, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, NULL};
+    /* 3. Refinement: regula falsi (Illinois) steps, job->refine of them,
+     * or MPR__MESH_NAN_STEPS of bisection where an end is not finite. */
+    for (int step = 0;; step++) {
+        uint32_t na = 0;
+        for (uint32_t k = 0; k < nb; k++) {
+            w->afirst[k] = na;
+            for (uint32_t e = w->efirst[k]; e < w->efirst[k + 1]; e++) {
+                if ((w->esteps[e] & 0x7f) <= step) continue;
+                w->amap[na] = e;
+                w->ax[na] = w->ex[e]; w->ay[na] = w->ey[e]; w->az[na] = w->ez[e];
+                na++;
+            }
+        }
+        w->afirst[nb] = na;
+        if (!na) break;
+        mpr__mesh_points ep = {nb, w->ltapes, w->afirst, w->ax, w->ay, w->az, w->aval, NULL};
         if ((st = job->ev->values(w->ev, &ep)) != MPR_OK)
             return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed");
-        for (uint32_t e = 0; e < ne; e++) {
+        for (uint32_t j = 0; j < na; j++) {
+            uint32_t e = w->amap[j];
             uint32_t slot = w->eslot[e], k = slot / MPR__MESH_EDGES, id = slot % MPR__MESH_EDGES;
             const mpr__mesh_leaf *L = &w->leaf[k];
             int a = (int)(id >> 6);
             uint32_t l[3];
             mpr__mesh_demorton2(id & 63, &l[0], &l[1], &l[2]);
-            uint32_t c[3] = {L->b[0] * MPR__MESH_B + l[0], L->b[1] * MPR__MESH_B + l[1],
-                             L->b[2] * MPR__MESH_B + l[2]};
-            float f = w->eval[e], t = tt[e];
-            int lo_in = w->eflo[e] < 0.0f;
-            int in = f < 0.0f;
+            uint32_t ca = L->b[a] * MPR__MESH_B + l[a];
+            float f = w->aval[j], t = w->etp[e];
+            /* The bracket keeps one end on each side of the sign rule (NaN
+             * is outside); the end kept twice has its value halved. */
+            int lo_in = w->eflo[e] < 0.0f, in = f < 0.0f;
             if (in == lo_in) { w->elo[e] = t; w->eflo[e] = f; w->efhi[e] *= 0.5f; }
             else { w->ehi[e] = t; w->efhi[e] = f; w->eflo[e] *= 0.5f; }
             float a0 = w->elo[e], a1 = w->ehi[e], g0 = w->eflo[e], g1 = w->efhi[e];
@@ -412,12 +443,12 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 float r = a0 + (a1 - a0) * (g0 / (g0 - g1));
                 if (r > a0 && r < a1) nt = r;
             }
-            float p0 = w->xs[a][c[a]], p1 = w->xs[a][c[a] + 1];
+            float p0 = w->xs[a][ca], p1 = w->xs[a][ca + 1];
             float pa = p0 + nt * (p1 - p0);
             if (pa < p0) pa = p0;
             if (pa > p1) pa = p1;
             if (a == 0) w->ex[e] = pa; else if (a == 1) w->ey[e] = pa; else w->ez[e] = pa;
-            w->eval[e] = nt;
+            w->etp[e] = nt;
         }
     }
     /* 4. Values and gradients at the crossings: Hermite samples. */
@@ -435,7 +466,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         double gl = sqrt(gx * gx + gy * gy + gz * gz);
         double f = w->eval[e];
         for (int d = 0; d < 3; d++) { h->p[d] = p[d]; h->n[d] = 0.0f; }
-        if (!(gl > 0.0) || !isfinite(gl) || !isfinite(f)) continue;
+        if ((w->esteps[e] & 0x80) || !(gl > 0.0) || !isfinite(gl) || !isfinite(f)) continue;
         h->n[0] = (float)(gx / gl); h->n[1] = (float)(gy / gl); h->n[2] = (float)(gz / gl);
         /* One Newton step onto the tangent plane's zero, no farther than
          * half an edge. */

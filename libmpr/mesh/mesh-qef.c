@@ -174,25 +174,34 @@ double mpr__qef_solve_ex(const mpr__qef *q, double tau, const double lo[3], cons
         for (int k = 0; k < 3; k++) xfree[k] = sol[rank][k];
         *rank_free = rank;
     }
-    int done = 0;
-    for (int r = rank; r >= 0 && !done; r--) {
-        int inside = 1;
-        for (int k = 0; k < 3; k++) inside &= sol[r][k] >= lo[k] && sol[r][k] <= hi[k];
-        if (inside) {
-            for (int k = 0; k < 3; k++) x[k] = sol[r][k];
-            done = 1;
-        } else if (r == 2 || r == 3) {
-            /* A crease (or the crease of a corner's two strongest planes):
-             * its line, clipped to the box. */
+    int inside = 1;
+    for (int k = 0; k < 3; k++) inside &= sol[rank][k] >= lo[k] && sol[rank][k] <= hi[k];
+    if (inside) {
+        for (int k = 0; k < 3; k++) x[k] = sol[rank][k];
+        return mpr__qef_error(q, x);
+    }
+    /* Outside the box: the candidate with the least error among the
+     * solutions of every rank pulled into the box and, for a crease or
+     * corner, the crease line's point inside it (a feature on the cell's
+     * boundary clamps well; an intersection far away, of nearly parallel
+     * planes, does not, and a lower rank wins). */
+    double best = INFINITY;
+    for (int r = rank; r >= -1; r--) {
+        double y[3];
+        if (r >= 0) {
+            for (int k = 0; k < 3; k++) y[k] = fmin(fmax(sol[r][k], lo[k]), hi[k]);
+        } else {
             double v[3] = {V[0][2], V[1][2], V[2][2]};
-            if (mpr__clip_line(sol[2], v, lo, hi, x)) done = 1;
+            if (rank < 2 || !mpr__clip_line(sol[2], v, lo, hi, y)) continue;
+        }
+        double e = mpr__qef_error(q, y);
+        if (e < best) {
+            best = e;
+            for (int k = 0; k < 3; k++) x[k] = y[k];
         }
     }
-    if (!done) for (int k = 0; k < 3; k++) x[k] = q->m[k];
-    for (int k = 0; k < 3; k++) {
-        if (!(x[k] >= lo[k])) x[k] = lo[k];
-        if (x[k] > hi[k]) x[k] = hi[k];
-    }
+    if (best == INFINITY)
+        for (int k = 0; k < 3; k++) x[k] = fmin(fmax(q->m[k], lo[k]), hi[k]);
     return mpr__qef_error(q, x);
 }
 

@@ -17,8 +17,9 @@
  *     oriented manifold of the same topology;
  *   - no cone triangle is flipped against the triangle it replaces or
  *     (nearly) degenerate.
- * A node with a vertex that could not be merged is frozen, and so are its
- * ancestors (merging only ever goes up from fully merged children).
+ * A group that could not be merged is frozen: a group of a larger node
+ * that holds one of its vertices is not tried (merging only ever goes up
+ * from fully merged pieces), while the node's other pieces go on.
  *
  * Threads: nodes of one level are processed in eight passes, one per
  * parity class of their coordinates. Nodes of one class are at least one
@@ -285,11 +286,6 @@ static int mpr__try_merge(mpr__simp *sp, mpr__sworker *w, const uint32_t *S, uin
     return 1;
 }
 
-static void mpr__freeze_range(mpr__simp *sp, uint32_t lo, uint32_t hi) {
-    for (uint32_t v = lo; v < hi; v++)
-        if (sp->flag[v] & MPR__V_ALIVE) sp->flag[v] |= MPR__V_FROZEN;
-}
-
 static void mpr__node_task(void *vctx, unsigned wi, uint32_t i) {
     mpr__simp *sp = vctx;
     mpr__sworker *w = &sp->workers[wi];
@@ -297,11 +293,7 @@ static void mpr__node_task(void *vctx, unsigned wi, uint32_t i) {
     const mpr__mesh_grid *g = &mb->job->grid;
     uint32_t lo = sp->nodes[2 * i], hi = sp->nodes[2 * i + 1];
     uint32_t n = hi - lo, na = 0;
-    for (uint32_t v = lo; v < hi; v++) {
-        if (!(sp->flag[v] & MPR__V_ALIVE)) continue;
-        if (sp->flag[v] & MPR__V_FROZEN) { mpr__freeze_range(sp, lo, hi); return; }
-        na++;
-    }
+    for (uint32_t v = lo; v < hi; v++) na += sp->flag[v] & MPR__V_ALIVE;
     if (na < 2) return;
     if (mpr__sw_reserve_range(w, n) != 0) {
         mpr__mesh_fail(mb->job, MPR_ERR_NOMEM, "out of memory merging mesh vertices");
@@ -346,18 +338,20 @@ static void mpr__node_task(void *vctx, unsigned wi, uint32_t i) {
         blo[a] = mpr__mesh_coord(g, a, (uint32_t)c0) + sp->margin[a];
         bhi[a] = mpr__mesh_coord(g, a, (uint32_t)c1) - sp->margin[a];
     }
-    int failed = 0;
     for (uint32_t r = 0; r < n; r++) {
         uint32_t s0 = w->gstart[r], s1 = w->gstart[r + 1];
         if (s1 - s0 < 2) continue;
-        int rc = mpr__try_merge(sp, w, w->members + s0, s1 - s0, blo, bhi);
+        /* A piece holding a vertex that could not be merged stays as it is. */
+        int frozen = 0;
+        for (uint32_t k = s0; k < s1; k++) frozen |= (sp->flag[w->members[k]] & MPR__V_FROZEN) != 0;
+        int rc = frozen ? 0 : mpr__try_merge(sp, w, w->members + s0, s1 - s0, blo, bhi);
         if (rc < 0) {
             mpr__mesh_fail(mb->job, MPR_ERR_NOMEM, "out of memory merging mesh vertices");
             return;
         }
-        if (rc == 0) failed = 1;
+        if (rc == 0)
+            for (uint32_t k = s0; k < s1; k++) sp->flag[w->members[k]] |= MPR__V_FROZEN;
     }
-    if (failed) mpr__freeze_range(sp, lo, hi);
 }
 
 mpr_status mpr__mesh_simplify(mpr__mesh_build *mb, double max_error, double tau) {
@@ -396,6 +390,10 @@ mpr_status mpr__mesh_simplify(mpr__mesh_build *mb, double max_error, double tau)
     for (size_t v = 0; v < V; v++) {
         sp.lst[v] = inc + off[v];
         sp.flag[v] = MPR__V_ALIVE;
+        /* A vertex that most of its samples give no plane for (the
+         * boundary of a NaN region) has no error to judge merges by. */
+        const mpr__qef *q = &mb->qef[v];
+        if (q->a[0] + q->a[3] + q->a[5] < 0.5f * q->count) sp.flag[v] |= MPR__V_FROZEN;
     }
     uint32_t nmax = g->n[0] > g->n[1] ? g->n[0] : g->n[1];
     if (g->n[2] > nmax) nmax = g->n[2];

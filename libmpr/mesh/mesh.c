@@ -927,6 +927,8 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     }
     if ((st = mpr__finish(&mb, adapt, out)) != MPR_OK) goto fail;
     if (opts->stats) memcpy(opts->stats->ms, ms, sizeof ms);
+    job.progress_lo = job.progress_hi = 1.0;
+    mpr__mesh_progress(&job, 1.0);
     mpr__build_release(&mb);
     mpr__free(outs);
     return MPR_OK;
