@@ -50,6 +50,7 @@ include programs/local.mk
 include tests/local.mk
 include tests/formats.mk
 include tests/accuracy.mk
+include tests/mesh.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk

@@ -3,25 +3,21 @@
  */
 #include "config.h"
 #include "mpr.h"
+#include "model-load.h"
 
 #include <errno.h>
 #include <getopt.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/wait.h>
 #include <time.h>
-
-#ifndef MPR_LIBEXECDIR
-#define MPR_LIBEXECDIR "/usr/local/libexec"
-#endif
 
 static const char *prog = "mpr-render";
 
 static void usage(FILE *f) {
     fprintf(f,
 "Usage: %s [OPTIONS] MODEL\n"
-"Render an implicit surface model (.sexp, .vm, .frep, .scm, or - for stdin) to PNG.\n"
+"Render an implicit surface model (.sexp, .vm, .frep, .scm, .io, or - for stdin) to PNG.\n"
 "\n"
 "  -s, --size N|WxH|WxHxD   image size (default 512; 3D depth defaults to the width)\n"
 "  -2, --2d                 render a 2D slice at z = mid-bounds (default)\n"
@@ -85,63 +81,6 @@ static double now_ms(void) {
 static int cmp_double(const void *a, const void *b) {
     double x = *(const double *)a, y = *(const double *)b;
     return x < y ? -1 : x > y;
-}
-
-static int ends_with(const char *s, const char *suf) {
-    size_t n = strlen(s), m = strlen(suf);
-    return n >= m && strcmp(s + n - m, suf) == 0;
-}
-
-/* Runs the Guile evaluator on a .scm script and parses its SSA output. */
-static mpr_status load_scm(const char *path, mpr_tree **out) {
-    *out = NULL;
-    const char *tool = getenv("MPR_SCM_TO_VM");
-    char deftool[4096];
-    if (!tool || !*tool) {
-        snprintf(deftool, sizeof deftool, "%s/mpr/mpr-scm-to-vm", MPR_LIBEXECDIR);
-        tool = deftool;
-    }
-    /* Quote the path for the shell. */
-    size_t len = strlen(tool) + 4 * strlen(path) + 16;
-    char *cmd = malloc(len);
-    if (!cmd) return MPR_ERR_NOMEM;
-    char *w = cmd;
-    w += sprintf(w, "'%s' '", tool);
-    for (const char *p = path; *p; p++) {
-        if (*p == '\'') { strcpy(w, "'\\''"); w += 4; }
-        else *w++ = *p;
-    }
-    strcpy(w, "'");
-    FILE *f = popen(cmd, "r");
-    free(cmd);
-    if (!f) {
-        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator %s\n", prog, path, tool);
-        return MPR_ERR_IO;
-    }
-    size_t cap = 1 << 16, n = 0;
-    char *buf = malloc(cap);
-    size_t got;
-    while (buf && (got = fread(buf + n, 1, cap - n, f)) > 0) {
-        n += got;
-        if (n == cap) {
-            char *nb = realloc(buf, cap * 2);
-            if (!nb) { free(buf); buf = NULL; break; }
-            buf = nb; cap *= 2;
-        }
-    }
-    int rc = pclose(f);
-    if (!buf) return MPR_ERR_NOMEM;
-    if (rc == -1 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
-        free(buf);
-        if (WIFEXITED(rc) && WEXITSTATUS(rc) == 127)
-            fprintf(stderr, "%s: %s: the Scheme evaluator %s was not found: build with "
-                    "--with-guile (guile-3.0-dev) or set MPR_SCM_TO_VM\n", prog, path, tool);
-        return MPR_ERR_PARSE;   /* the evaluator printed FILE:LINE:COL already */
-    }
-    mpr_status st = mpr_tree_parse(buf, n, MPR_FORMAT_VM, 0, out);
-    if (st != MPR_OK) fprintf(stderr, "%s: %s: evaluator output: %s\n", prog, path, mpr_errmsg());
-    free(buf);
-    return st;
 }
 
 static void print_stats(const mpr_stats *s, uint32_t w, uint32_t h) {
@@ -274,16 +213,7 @@ int main(int argc, char **argv) {
     /* Load. */
     mpr_tree *tree = NULL;
     mpr_status st;
-    if (ends_with(model, ".scm")) {
-        st = load_scm(model, &tree);
-        if (st != MPR_OK) return 1;
-    } else {
-        st = mpr_tree_load(model, fmt, MPR_FREP_AUTO, &tree);
-        if (st != MPR_OK) {
-            fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
-            return 1;
-        }
-    }
+    if ((st = model_load(prog, model, fmt, MPR_FREP_AUTO, &tree)) != MPR_OK) return 1;
     mpr_tape *tape = NULL;
     st = mpr_tape_compile(tree, &tape);
     mpr_tree_unref(tree);
