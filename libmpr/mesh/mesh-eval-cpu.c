@@ -129,8 +129,7 @@ static mpr_status mpr__mesh_cpu_derivs(void *ctx, const mpr__mesh_points *p) {
 
 const mpr__mesh_evaluator mpr__mesh_cpu_evaluator = {
     .name = "cpu",
-    .batch_blocks = 64,
-    .batch_points = 64 * 300,
+    .batch_blocks = 128,
     .ctx_new = mpr__mesh_cpu_new,
     .ctx_free = mpr__mesh_cpu_free,
     .values = mpr__mesh_cpu_values,

@@ -49,6 +49,12 @@ typedef struct mpr__mesh_worker {
     uint32_t *cfirst;           /* cap_blocks + 1 */
     float *cx, *cy, *cz, *cval; /* cap_blocks * 125 */
     float *corner;              /* cap_blocks * 125, by local index li + 5 lj + 25 lk */
+    uint32_t *cidx;             /* cap_blocks * 125: the corner's point */
+    uint8_t *cfg;               /* cap_blocks * 64: cell configurations */
+    /* corners shared by blocks of a batch are evaluated once: a hash of
+     * global corner index -> point, cleared by bumping gen */
+    uint64_t *hkey;
+    uint32_t *hval, *hgen, gen, hcap;
     /* crossing points of the batch */
     uint32_t *efirst;           /* cap_blocks + 1 */
     float *ex, *ey, *ez, *eval, *egrad;
@@ -74,7 +80,8 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->tbuf[0]); mpr__free(w->tbuf[1]);
     mpr__free(w->leaf); mpr__free(w->ltapes); mpr__free(w->pool);
     mpr__free(w->cfirst); mpr__free(w->cx); mpr__free(w->cy); mpr__free(w->cz);
-    mpr__free(w->cval); mpr__free(w->corner);
+    mpr__free(w->cval); mpr__free(w->corner); mpr__free(w->cidx); mpr__free(w->cfg);
+    mpr__free(w->hkey); mpr__free(w->hval); mpr__free(w->hgen);
     mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
@@ -115,6 +122,13 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->cz = mpr__malloc(nco * sizeof(float));
     w->cval = mpr__malloc(nco * sizeof(float));
     w->corner = mpr__malloc(nco * sizeof(float));
+    w->cidx = mpr__malloc(nco * sizeof(uint32_t));
+    w->cfg = mpr__malloc((size_t)cap * 64);
+    w->hcap = 64;
+    while (w->hcap < 2 * nco) w->hcap *= 2;
+    w->hkey = mpr__malloc(w->hcap * sizeof *w->hkey);
+    w->hval = mpr__malloc(w->hcap * sizeof *w->hval);
+    w->hgen = mpr__calloc(w->hcap, sizeof *w->hgen);
     w->efirst = mpr__malloc((cap + 1) * sizeof *w->efirst);
     w->ex = mpr__malloc(ned * sizeof(float));
     w->ey = mpr__malloc(ned * sizeof(float));
@@ -138,7 +152,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->etype = mpr__malloc(ned);
     if (!w->ev || !w->iv || !w->ivb || !w->choices || !w->bchoices || !w->bchoices2 || !w->tbuf[0] ||
         !w->tbuf[1] || !w->leaf || !w->ltapes || !w->pool || !w->cfirst || !w->cx || !w->cy ||
-        !w->cz || !w->cval || !w->corner || !w->efirst || !w->ex || !w->ey || !w->ez ||
+        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->hkey || !w->hval || !w->hgen || !w->efirst || !w->ex || !w->ey || !w->ez ||
         !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot || !w->etp || !w->esteps || !w->afirst || !w->amap || !w->ax ||
         !w->ay || !w->az || !w->aval ||
         !w->herm || !w->etype || mpr__shorten_scratch_reserve(&w->sh, ns) != 0)
@@ -213,12 +227,11 @@ static int mpr__emit(mpr__mesh_worker *w, const uint32_t b[3], const uint8_t *co
         /* A piece holding both arcs of an ambiguous upper face: a candidate
          * for the digon pass (mesh.c), which needs the cell above. */
         uint8_t comp[12];
-        int any = 0, pair;
-        for (int f = 1; f < 6; f += 2) any |= mpr__mesh_face_ambiguous(config[m], f, &pair);
-        if (any) {
+        uint32_t upper = w->job->ambiguous[config[m]] & 0x2au;
+        if (upper) {
             mpr__mesh_components(config[m], joined[m], comp);
             for (int f = 1; f < 6; f += 2)
-                if (mpr__mesh_face_ambiguous(config[m], f, &pair) && mpr__mesh_face_together(f, comp) &&
+                if (((upper >> f) & 1u) && mpr__mesh_face_together(f, comp) &&
                     mpr__mesh_blocks_add_digon(o, (uint32_t)o->n_blocks, rank, (uint32_t)f) != 0)
                     return -1;
         }
@@ -313,17 +326,36 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     const mpr__mesh_grid *g = &job->grid;
     uint32_t nb = w->n_leaf;
     if (!nb) return MPR_OK;
-    /* 1. Corner values. */
+    /* 1. Corner values, each corner once per batch (blocks of a batch
+     * are mostly neighbours), with the tape of the first block that needs
+     * it: tapes of different blocks agree wherever both are valid. */
     uint32_t np = 0;
+    if (++w->gen == 0) {
+        memset(w->hgen, 0, w->hcap * sizeof *w->hgen);
+        w->gen = 1;
+    }
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
+        uint32_t *ci = w->cidx + (size_t)k * MPR__MESH_BCORNERS;
         w->cfirst[k] = np;
         for (uint32_t lk = 0; lk <= L->nc[2]; lk++)
             for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
-                for (uint32_t li = 0; li <= L->nc[0]; li++, np++) {
-                    w->cx[np] = w->xs[0][L->b[0] * MPR__MESH_B + li];
-                    w->cy[np] = w->xs[1][L->b[1] * MPR__MESH_B + lj];
-                    w->cz[np] = w->xs[2][L->b[2] * MPR__MESH_B + lk];
+                for (uint32_t li = 0; li <= L->nc[0]; li++) {
+                    uint32_t gi = L->b[0] * MPR__MESH_B + li, gj = L->b[1] * MPR__MESH_B + lj,
+                             gk = L->b[2] * MPR__MESH_B + lk;
+                    uint64_t key = (uint64_t)gi | ((uint64_t)gj << 21) | ((uint64_t)gk << 42);
+                    uint32_t h = (uint32_t)((key * 0x9e3779b97f4a7c15ull) >> 40) & (w->hcap - 1);
+                    while (w->hgen[h] == w->gen && w->hkey[h] != key) h = (h + 1) & (w->hcap - 1);
+                    if (w->hgen[h] != w->gen) {
+                        w->hgen[h] = w->gen;
+                        w->hkey[h] = key;
+                        w->hval[h] = np;
+                        w->cx[np] = w->xs[0][gi];
+                        w->cy[np] = w->xs[1][gj];
+                        w->cz[np] = w->xs[2][gk];
+                        np++;
+                    }
+                    ci[mpr__lidx(li, lj, lk)] = w->hval[h];
                 }
     }
     w->cfirst[nb] = np;
@@ -336,10 +368,25 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
         float *cv = w->corner + (size_t)k * MPR__MESH_BCORNERS;
-        uint32_t p = w->cfirst[k];
+        const uint32_t *ci = w->cidx + (size_t)k * MPR__MESH_BCORNERS;
+        uint8_t *cf = w->cfg + (size_t)k * 64;
         for (uint32_t lk = 0; lk <= L->nc[2]; lk++)
             for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
-                for (uint32_t li = 0; li <= L->nc[0]; li++) cv[mpr__lidx(li, lj, lk)] = w->cval[p++];
+                for (uint32_t li = 0; li <= L->nc[0]; li++) {
+                    int x = mpr__lidx(li, lj, lk);
+                    cv[x] = w->cval[ci[x]];
+                }
+        memset(cf, 0, 64);
+        /* The sign of every corner once. */
+        uint8_t in[MPR__MESH_BCORNERS];
+        for (uint32_t lk = 0; lk <= L->nc[2]; lk++)
+            for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
+                for (uint32_t li = 0; li <= L->nc[0]; li++) {
+                    int x = mpr__lidx(li, lj, lk);
+                    in[x] = (uint8_t)mpr__mesh_inside(
+                        mpr__mesh_on_boundary(g, L->b[0] * MPR__MESH_B + li, L->b[1] * MPR__MESH_B + lj,
+                                              L->b[2] * MPR__MESH_B + lk), cv[x]);
+                }
         uint8_t *et = w->etype + (size_t)k * MPR__MESH_EDGES;
         mpr__mesh_hermite *hm = w->herm + (size_t)k * MPR__MESH_EDGES;
         memset(et, 0, MPR__MESH_EDGES);
@@ -350,13 +397,12 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
             if (l[0] >= L->nc[0] || l[1] >= L->nc[1] || l[2] >= L->nc[2]) continue;
             uint32_t c[3] = {L->b[0] * MPR__MESH_B + l[0], L->b[1] * MPR__MESH_B + l[1],
                              L->b[2] * MPR__MESH_B + l[2]};
-            uint32_t cfg = 0;
-            for (int q = 0; q < 8; q++) {
-                uint32_t qi = q & 1, qj = (q >> 1) & 1, qk = (q >> 2) & 1;
-                float f = cv[mpr__lidx(l[0] + qi, l[1] + qj, l[2] + qk)];
-                if (mpr__mesh_inside(mpr__mesh_on_boundary(g, c[0] + qi, c[1] + qj, c[2] + qk), f))
-                    cfg |= 1u << q;
-            }
+            int x0 = mpr__lidx(l[0], l[1], l[2]);
+            uint32_t cfg = (uint32_t)in[x0] | (uint32_t)in[x0 + 1] << 1 | (uint32_t)in[x0 + 5] << 2 |
+                           (uint32_t)in[x0 + 6] << 3 | (uint32_t)in[x0 + 25] << 4 | (uint32_t)in[x0 + 26] << 5 |
+                           (uint32_t)in[x0 + 30] << 6 | (uint32_t)in[x0 + 31] << 7;
+            cf[m] = (uint8_t)cfg;
+            if (cfg == 0 || cfg == 0xff) continue;
             /* Owned edges: from the cell's corner 0 along each axis. */
             for (int a = 0; a < 3; a++) {
                 int in0 = (int)(cfg & 1u), in1 = (int)((cfg >> (1 << a)) & 1u);
@@ -482,26 +528,18 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
         const float *cv = w->corner + (size_t)k * MPR__MESH_BCORNERS;
-        memset(config, 0, sizeof config);
+        memcpy(config, w->cfg + (size_t)k * 64, 64);
         memset(joined, 0, sizeof joined);
         for (uint32_t m = 0; m < 64; m++) {
+            uint32_t cfg = config[m];
+            if (cfg == 0 || cfg == 0xff) continue;
             uint32_t l[3];
             mpr__mesh_demorton2(m, &l[0], &l[1], &l[2]);
-            if (l[0] >= L->nc[0] || l[1] >= L->nc[1] || l[2] >= L->nc[2]) continue;
-            uint32_t c[3] = {L->b[0] * MPR__MESH_B + l[0], L->b[1] * MPR__MESH_B + l[1],
-                             L->b[2] * MPR__MESH_B + l[2]};
-            uint32_t cfg = 0;
-            for (int q = 0; q < 8; q++) {
-                uint32_t qi = q & 1, qj = (q >> 1) & 1, qk = (q >> 2) & 1;
-                float f = cv[mpr__lidx(l[0] + qi, l[1] + qj, l[2] + qk)];
-                if (mpr__mesh_inside(mpr__mesh_on_boundary(g, c[0] + qi, c[1] + qj, c[2] + qk), f))
-                    cfg |= 1u << q;
-            }
-            config[m] = (uint8_t)cfg;
-            uint32_t jn = 0;
-            for (int f = 0; f < 6; f++) {
-                int pair;
-                if (!mpr__mesh_face_ambiguous(cfg, f, &pair)) continue;
+            uint32_t jn = 0, amb = job->ambiguous[cfg];
+            for (int f = 0; amb && f < 6; f++) {
+                int pair = 0;
+                if (!((amb >> f) & 1u)) continue;
+                mpr__mesh_face_ambiguous(cfg, f, &pair);
                 float fv[4];
                 for (int q = 0; q < 4; q++) {
                     int cc = mpr__mesh_face_corner(f, q);
@@ -511,6 +549,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
             }
             joined[m] = (uint8_t)jn;
         }
+        (void)L;
         if (mpr__emit(w, L->b, config, joined, w->etype + (size_t)k * MPR__MESH_EDGES,
                       w->herm + (size_t)k * MPR__MESH_EDGES) != 0)
             return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
@@ -559,6 +598,11 @@ static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uin
         n++;
     }
     mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1);
+    /* Keep the node's blocks in one batch, so they share their corners. */
+    if (w->n_leaf + n > w->cap_blocks) {
+        mpr_status st = mpr__flush(w);
+        if (st != MPR_OK) return st;
+    }
     for (uint32_t q = 0; q < n; q++) {
         int cls = mpr__classify_iv(w->bout[q]);
         if (cls > 0) continue;

@@ -184,6 +184,10 @@ static int mpr__bref_cmp(const void *x, const void *y) {
     return a->key < b->key ? -1 : a->key > b->key;
 }
 
+static inline uint64_t mpr__hkey(uint32_t bx, uint32_t by, uint32_t bz) {
+    return ((uint64_t)bx | (uint64_t)by << 21 | (uint64_t)bz << 42) + 1;
+}
+
 static inline size_t mpr__hslot(uint64_t key, size_t cap) {
     uint64_t h = key * 0x9e3779b97f4a7c15ull;
     return (size_t)(h >> 20) & (cap - 1);
@@ -193,7 +197,7 @@ static inline size_t mpr__hslot(uint64_t key, size_t cap) {
 static inline int64_t mpr__find_block(const mpr__mesh_build *mb, uint32_t bx, uint32_t by, uint32_t bz) {
     const mpr__mesh_grid *g = &mb->job->grid;
     if (bx >= g->nb[0] || by >= g->nb[1] || bz >= g->nb[2]) return -1;
-    uint64_t key = mpr__mesh_morton3(bx, by, bz) + 1;
+    uint64_t key = mpr__hkey(bx, by, bz);
     size_t i = mpr__hslot(key, mb->hcap);
     while (mb->hkeys[i]) {
         if (mb->hkeys[i] == key) return mb->hvals[i];
@@ -202,14 +206,25 @@ static inline int64_t mpr__find_block(const mpr__mesh_build *mb, uint32_t bx, ui
     return -1;
 }
 
+/* The block at block coordinates b: `hint` (an index, or -1) first. */
+static inline int64_t mpr__find_block_hint(const mpr__mesh_build *mb, uint32_t bx, uint32_t by, uint32_t bz,
+                                           int64_t hint) {
+    if (hint >= 0) {
+        const mpr__mesh_block *h = &mb->all.blocks[hint];
+        if (h->b[0] == bx && h->b[1] == by && h->b[2] == bz) return hint;
+    }
+    return mpr__find_block(mb, bx, by, bz);
+}
+
 /* The cell record of the surface cell at global cell coordinates c (NULL
- * if it is not one); *bi gets its block. */
-static mpr__mesh_cell *mpr__find_cell(const mpr__mesh_build *mb, const int64_t c[3], int64_t *bi) {
+ * if it is not one); *bi gets its block. `hint`: a block to try first. */
+static mpr__mesh_cell *mpr__find_cell_hint(const mpr__mesh_build *mb, const int64_t c[3], int64_t *bi,
+                                           int64_t hint) {
     const mpr__mesh_grid *g = &mb->job->grid;
     for (int a = 0; a < 3; a++)
         if (c[a] < 0 || c[a] >= g->n[a]) return NULL;
-    int64_t b = mpr__find_block(mb, (uint32_t)c[0] / MPR__MESH_B, (uint32_t)c[1] / MPR__MESH_B,
-                                (uint32_t)c[2] / MPR__MESH_B);
+    int64_t b = mpr__find_block_hint(mb, (uint32_t)c[0] / MPR__MESH_B, (uint32_t)c[1] / MPR__MESH_B,
+                                     (uint32_t)c[2] / MPR__MESH_B, hint);
     if (b < 0) return NULL;
     const mpr__mesh_block *blk = &mb->all.blocks[b];
     uint32_t m = mpr__mesh_morton2((uint32_t)c[0] & 3u, (uint32_t)c[1] & 3u, (uint32_t)c[2] & 3u);
@@ -218,14 +233,19 @@ static mpr__mesh_cell *mpr__find_cell(const mpr__mesh_build *mb, const int64_t c
     return &mb->all.cells[blk->cell0 + mpr__mesh_popcount(blk->cmask & ((1ull << m) - 1))];
 }
 
+static mpr__mesh_cell *mpr__find_cell(const mpr__mesh_build *mb, const int64_t c[3], int64_t *bi) {
+    return mpr__find_cell_hint(mb, c, bi, -1);
+}
+
 /* The Hermite sample of the edge of cell c with cell-edge index e. */
-static const mpr__mesh_hermite *mpr__find_edge(const mpr__mesh_build *mb, const int64_t c[3], int e) {
+static const mpr__mesh_hermite *mpr__find_edge(const mpr__mesh_build *mb, const int64_t c[3], int e,
+                                               int64_t hint) {
     int a = e >> 2, u = mpr__mesh_axis_u(a), v = mpr__mesh_axis_v(a);
     int64_t o[3] = {c[0], c[1], c[2]};
     o[u] += e & 1;
     o[v] += (e >> 1) & 1;
-    int64_t b = mpr__find_block(mb, (uint32_t)o[0] / MPR__MESH_B, (uint32_t)o[1] / MPR__MESH_B,
-                                (uint32_t)o[2] / MPR__MESH_B);
+    int64_t b = mpr__find_block_hint(mb, (uint32_t)o[0] / MPR__MESH_B, (uint32_t)o[1] / MPR__MESH_B,
+                                     (uint32_t)o[2] / MPR__MESH_B, hint);
     if (b < 0) return NULL;
     const mpr__mesh_block *blk = &mb->all.blocks[b];
     uint32_t m = mpr__mesh_morton2((uint32_t)o[0] & 3u, (uint32_t)o[1] & 3u, (uint32_t)o[2] & 3u);
@@ -308,7 +328,8 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
     mb->hvals = mpr__malloc(mb->hcap * sizeof *mb->hvals);
     if (!mb->hkeys || !mb->hvals) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory hashing the mesh's blocks"); goto done; }
     for (size_t i = 0; i < nb; i++) {
-        uint64_t key = mpr__block_key(&all->blocks[i]) + 1;
+        const mpr__mesh_block *bk = &all->blocks[i];
+        uint64_t key = mpr__hkey(bk->b[0], bk->b[1], bk->b[2]);
         size_t s = mpr__hslot(key, mb->hcap);
         while (mb->hkeys[s]) s = (s + 1) & (mb->hcap - 1);
         mb->hkeys[s] = key;
@@ -372,12 +393,18 @@ static void mpr__count_task(void *vctx, unsigned wi, uint32_t i) {
     uint32_t base = 0;
     for (int r = 0; r < n; r++) {
         mpr__mesh_cell *c = &mb->all.cells[blk->cell0 + r];
-        uint8_t comp[12];
-        int k = mpr__mesh_components(c->config, c->joined, comp);
-        uint32_t packed = 0;
-        for (int e = 0; e < 12; e++)
-            if (comp[e] != 0xff) packed |= (uint32_t)comp[e] << (2 * e);
-        c->comp = packed | ((uint32_t)k << 24);
+        uint32_t packed;
+        if (!(mb->job->ambiguous[c->config] & c->joined)) {
+            packed = mb->job->comp0[c->config];
+        } else {
+            uint8_t comp[12];
+            int k = mpr__mesh_components(c->config, c->joined, comp);
+            packed = (uint32_t)k << 24;
+            for (int e = 0; e < 12; e++)
+                if (comp[e] != 0xff) packed |= (uint32_t)comp[e] << (2 * e);
+        }
+        c->comp = packed;
+        int k = (int)(packed >> 24);
         c->vbase = (uint16_t)base;
         base += (uint32_t)k;
     }
@@ -441,13 +468,13 @@ static void mpr__cell_box(const mpr__mesh_grid *g, const int64_t c[3], double lo
 
 /* The QEF of piece p of the surface cell at c. */
 static int mpr__piece_qef(const mpr__mesh_build *mb, const mpr__mesh_cell *cell, const int64_t c[3], int p,
-                          mpr__qef *q) {
+                          int64_t hint, mpr__qef *q) {
     const mpr__mesh_hermite *h[12];
     int nh = 0;
     for (int e = 0; e < 12; e++) {
         int s0 = (cell->config >> mpr__mesh_edge_c0(e)) & 1, s1 = (cell->config >> mpr__mesh_edge_c1(e)) & 1;
         if (s0 == s1 || (int)((cell->comp >> (2 * e)) & 3u) != p) continue;
-        const mpr__mesh_hermite *he = mpr__find_edge(mb, c, e);
+        const mpr__mesh_hermite *he = mpr__find_edge(mb, c, e, hint);
         if (!he) return -1;
         h[nh++] = he;
     }
@@ -478,7 +505,7 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
         int k = (int)(cell->comp >> 24);
         for (int p = 0; p < k; p++) {
             mpr__qef q;
-            if (mpr__piece_qef(mb, cell, c, p, &q) != 0) {
+            if (mpr__piece_qef(mb, cell, c, p, (int64_t)i, &q) != 0) {
                 mpr__mesh_fail(mb->job, MPR_ERR_INTERNAL, "mesh: a crossing has no Hermite sample");
                 return;
             }
@@ -580,7 +607,7 @@ static mpr_status mpr__vertices(mpr__mesh_build *mb, double tau, int keep_qef, u
                     for (int p = 0; p < k; p++) {
                         if ((taken >> p) & 1u) continue;
                         mpr__qef q;
-                        if (mpr__piece_qef(mb, cell, t, p, &q) != 0) continue;
+                        if (mpr__piece_qef(mb, cell, t, p, bi, &q) != 0) continue;
                         double x[3], xf[3];
                         int rank = 0;
                         mpr__qef_solve_ex(&q, tau, lo, hi, x, xf, &rank);
@@ -651,7 +678,7 @@ static void mpr__tri_task(void *vctx, unsigned wi, uint32_t i) {
                 int64_t c[3] = {o[0], o[1], o[2]}, bi;
                 c[p] -= dp[j];
                 c[q] -= dq[j];
-                const mpr__mesh_cell *cell = mpr__find_cell(mb, c, &bi);
+                const mpr__mesh_cell *cell = mpr__find_cell_hint(mb, c, &bi, (int64_t)i);
                 if (!cell) {
                     mpr__mesh_fail(mb->job, MPR_ERR_INTERNAL, "mesh: a crossing lacks one of its cells");
                     return;
@@ -828,6 +855,18 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     job.threads = threads;
     job.max_bytes = opts->max_bytes ? opts->max_bytes : mpr__default_max_bytes();
     job.refine = 1;
+    for (uint32_t cfg = 0; cfg < 256; cfg++) {
+        uint8_t comp[12];
+        int k = mpr__mesh_components(cfg, 0, comp);
+        uint32_t packed = (uint32_t)k << 24;
+        for (int e = 0; e < 12; e++)
+            if (comp[e] != 0xff) packed |= (uint32_t)comp[e] << (2 * e);
+        job.comp0[cfg] = packed;
+        int pair;
+        job.ambiguous[cfg] = 0;
+        for (int f = 0; f < 6; f++)
+            if (mpr__mesh_face_ambiguous(cfg, f, &pair)) job.ambiguous[cfg] |= (uint8_t)(1u << f);
+    }
     atomic_store(&job.bytes, 0);
     atomic_store(&job.cancel, 0);
     atomic_store(&job.status, 0);

@@ -95,15 +95,16 @@ typedef struct mpr__mesh_points {
  * The evaluator of the surface stage: what a backend implements to take
  * over the point work (corner values, edge refinement, gradients). The
  * CPU's is in mesh-eval-cpu.c. Every worker thread of the surface stage
- * makes its own context. Calls get up to `batch_blocks` blocks and
- * `batch_points` points; a GPU evaluator sets them large (thousands of
- * blocks), the CPU's to one 16^3 node's worth. Results must be the
+ * makes its own context. Calls get up to `batch_blocks` blocks (the
+ * points of a block: up to 125 corners, or its crossings); a GPU
+ * evaluator sets it large (thousands), the CPU's to two 16^3 nodes'
+ * worth. Results must be the
  * root tape's point values (mpr__pt_* rules) bit for bit, so that every
  * evaluator yields the same signs, hence the same mesh topology.
  */
 typedef struct mpr__mesh_evaluator {
     const char *name;
-    uint32_t batch_blocks, batch_points;
+    uint32_t batch_blocks;
     /* Makes a context for one worker evaluating shortened tapes of `root`
      * (NULL on out of memory). */
     void *(*ctx_new)(const mpr__tape *root);
@@ -132,6 +133,9 @@ typedef struct mpr__mesh_job {
     int refine;                 /* extra regula-falsi steps per crossing */
     char msg[512];              /* the first failure's message (workers
                                    fail on other threads than the caller's) */
+    uint32_t comp0[256];        /* pieces of each configuration with no
+                                   face joined: 2 bits per edge, count << 24 */
+    uint8_t ambiguous[256];     /* mask of a configuration's ambiguous faces */
 } mpr__mesh_job;
 
 /* Records a failure of the job (first one wins) and stops every worker.
@@ -212,22 +216,36 @@ typedef struct mpr__mesh_build {
 /* Stage 5: octree vertex clustering (mesh-simplify.c). */
 mpr_status mpr__mesh_simplify(mpr__mesh_build *mb, double max_error, double tau);
 
-/* Morton code of cell coordinates (up to 21 bits each). */
+/* Morton code of cell coordinates (up to 21 bits each): bits spread by
+ * shifts and masks. */
+static inline uint64_t mpr__mesh_spread3(uint32_t v) {
+    uint64_t x = v & 0x1fffffu;
+    x = (x | x << 32) & 0x1f00000000ffffull;
+    x = (x | x << 16) & 0x1f0000ff0000ffull;
+    x = (x | x << 8) & 0x100f00f00f00f00full;
+    x = (x | x << 4) & 0x10c30c30c30c30c3ull;
+    x = (x | x << 2) & 0x1249249249249249ull;
+    return x;
+}
+
+static inline uint32_t mpr__mesh_compact3(uint64_t x) {
+    x &= 0x1249249249249249ull;
+    x = (x ^ (x >> 2)) & 0x10c30c30c30c30c3ull;
+    x = (x ^ (x >> 4)) & 0x100f00f00f00f00full;
+    x = (x ^ (x >> 8)) & 0x1f0000ff0000ffull;
+    x = (x ^ (x >> 16)) & 0x1f00000000ffffull;
+    x = (x ^ (x >> 32)) & 0x1fffffull;
+    return (uint32_t)x;
+}
+
 static inline uint64_t mpr__mesh_morton3(uint32_t x, uint32_t y, uint32_t z) {
-    uint64_t m = 0;
-    for (int b = 0; b < 21; b++)
-        m |= ((uint64_t)((x >> b) & 1u) << (3 * b)) | ((uint64_t)((y >> b) & 1u) << (3 * b + 1)) |
-             ((uint64_t)((z >> b) & 1u) << (3 * b + 2));
-    return m;
+    return mpr__mesh_spread3(x) | mpr__mesh_spread3(y) << 1 | mpr__mesh_spread3(z) << 2;
 }
 
 static inline void mpr__mesh_demorton3(uint64_t m, uint32_t c[3]) {
-    c[0] = c[1] = c[2] = 0;
-    for (int b = 0; b < 21; b++) {
-        c[0] |= (uint32_t)((m >> (3 * b)) & 1u) << b;
-        c[1] |= (uint32_t)((m >> (3 * b + 1)) & 1u) << b;
-        c[2] |= (uint32_t)((m >> (3 * b + 2)) & 1u) << b;
-    }
+    c[0] = mpr__mesh_compact3(m);
+    c[1] = mpr__mesh_compact3(m >> 1);
+    c[2] = mpr__mesh_compact3(m >> 2);
 }
 
 #if defined(__GNUC__)
