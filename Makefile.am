@@ -54,6 +54,7 @@ include tests/mesh.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk
+include guile/mesh.mk
 include bench/local.mk
 
 # `make example`: the README's first command renders this shape.
