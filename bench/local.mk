@@ -14,3 +14,11 @@ EXTRA_DIST += bench/run bench/plots.gp
 bench: mpr-render$(EXEEXT) bench/mpr-bench$(EXEEXT)
 	MPR_MODELS='$(MPR_MODELS)' $(SHELL) $(srcdir)/bench/run --build . --src $(srcdir) $(BENCH_FLAGS)
 .PHONY: bench
+
+# The mesher's benchmark (bench/mesh-run drives it, and libfive's mesher
+# beside it where a libfive build exists).
+noinst_PROGRAMS += bench/mesh-bench
+bench_mesh_bench_SOURCES = bench/mesh-bench.c
+bench_mesh_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests
+bench_mesh_bench_LDADD = libmpr.la -lm
+EXTRA_DIST += bench/mesh-run bench/mesh-libfive.cpp

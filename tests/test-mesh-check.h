@@ -38,12 +38,12 @@ typedef struct mc__edge { uint64_t key; uint32_t count, tri; } mc__edge;
 
 static inline uint64_t mc__key(uint32_t a, uint32_t b) { return ((uint64_t)a << 32) | b; }
 
-static size_t mc__slot(uint64_t k, size_t cap) {
+static inline size_t mc__slot(uint64_t k, size_t cap) {
     k ^= k >> 33; k *= 0xff51afd7ed558ccdULL; k ^= k >> 33;
     return (size_t)k & (cap - 1);
 }
 
-static mc__edge *mc__find(mc__edge *t, size_t cap, uint64_t k, int insert) {
+static inline mc__edge *mc__find(mc__edge *t, size_t cap, uint64_t k, int insert) {
     size_t i = mc__slot(k, cap);
     while (t[i].key != UINT64_MAX) {
         if (t[i].key == k) return &t[i];
@@ -55,7 +55,7 @@ static mc__edge *mc__find(mc__edge *t, size_t cap, uint64_t k, int insert) {
     return &t[i];
 }
 
-static int mesh_topology(const mpr_mesh *m, mesh_report *r) {
+static inline int mesh_topology(const mpr_mesh *m, mesh_report *r) {
     memset(r, 0, sizeof *r);
     size_t nt = m->triangle_count, nv = m->vertex_count;
     size_t cap = 64;
@@ -137,7 +137,7 @@ static int mesh_topology(const mpr_mesh *m, mesh_report *r) {
     return 0;
 }
 
-static int mesh_report_ok(const mesh_report *r) {
+static inline int mesh_report_ok(const mesh_report *r) {
     return !r->bad_tris && !r->zero_area && !r->unpaired && !r->pinched && !r->unused;
 }
 
@@ -151,19 +151,13 @@ typedef struct dd_prog {
     mpr__dvd *slot;
 } dd_prog;
 
-static void dd_free(dd_prog *p) {
+static inline void dd_free(dd_prog *p) {
     free(p->op); free(p->a); free(p->b); free(p->val); free(p->node); free(p->slot);
     memset(p, 0, sizeof *p);
 }
 
-static int dd__index(const dd_prog *p, const mpr_tree *t) {
-    for (int i = p->n - 1; i >= 0; i--)
-        if (p->node[i] == t) return i;
-    return -1;
-}
-
 /* Flattens t (post-order, shared nodes once). */
-static int dd_build(dd_prog *p, const mpr_tree *t) {
+static inline int dd_build(dd_prog *p, const mpr_tree *t) {
     memset(p, 0, sizeof *p);
     size_t cap = mpr_tree_size(t) + 1;
     p->op = malloc(cap * sizeof *p->op); p->a = malloc(cap * sizeof *p->a);
@@ -213,12 +207,11 @@ static int dd_build(dd_prog *p, const mpr_tree *t) {
     }
 #undef DD_H
     free(stack); free(hk); free(hv);
-    (void)dd__index;
     return 0;
 }
 
 /* f and its gradient at (x, y, z), in double. */
-static mpr__dvd dd_eval(dd_prog *p, double x, double y, double z) {
+static inline mpr__dvd dd_eval(dd_prog *p, double x, double y, double z) {
     for (int i = 0; i < p->n; i++) {
         int op = p->op[i];
         mpr__dvd r;
@@ -237,7 +230,7 @@ static mpr__dvd dd_eval(dd_prog *p, double x, double y, double z) {
 
 /* Distance estimate of a point to the surface of (shape ∩ box), in the
  * units of the coordinates: |max(f / |grad f|, signed distance to the box)|. */
-static double dd_distance(dd_prog *p, const double lo[3], const double hi[3], const float *v) {
+static inline double dd_distance(dd_prog *p, const double lo[3], const double hi[3], const float *v) {
     mpr__dvd g = dd_eval(p, v[0], v[1], v[2]);
     double gl = sqrt(g.dx * g.dx + g.dy * g.dy + g.dz * g.dz);
     double s = gl > 0.0 ? g.v / gl : (g.v < 0 ? -INFINITY : INFINITY);
@@ -248,7 +241,7 @@ static double dd_distance(dd_prog *p, const double lo[3], const double hi[3], co
 
 /* The field of (shape ∩ box) at v: max(f, signed distance to the box),
  * NaN counted as outside. */
-static double dd__g(dd_prog *p, const double lo[3], const double hi[3], const double *v) {
+static inline double dd__g(dd_prog *p, const double lo[3], const double hi[3], const double *v) {
     mpr__dvd g = dd_eval(p, v[0], v[1], v[2]);
     double box = -INFINITY;
     for (int d = 0; d < 3; d++) box = fmax(box, fmax(lo[d] - v[d], v[d] - hi[d]));
@@ -261,7 +254,7 @@ static double dd__g(dd_prog *p, const double lo[3], const double hi[3], const do
  * distances overestimate it, so where that exceeds h, a sign change of g
  * within h along 26 directions (and the gradient's), sampled at eight
  * radii, also counts. *how gets 1 for the estimate, 2 for the search. */
-static int dd_near_surface(dd_prog *p, const double lo[3], const double hi[3], const float *v, double h,
+static inline int dd_near_surface(dd_prog *p, const double lo[3], const double hi[3], const float *v, double h,
                            int *how) {
     if (dd_distance(p, lo, hi, v) <= h) { *how = 1; return 1; }
     double x0[3] = {v[0], v[1], v[2]};

@@ -657,6 +657,12 @@ static double mpr__tri_quality(const float *a, const float *b, const float *c, d
     return l2 > 0.0 ? 2.0 * sqrt(3.0) * area2 / l2 : 0.0;
 }
 
+static double mpr__cos_between(const double *a, const double *b) {
+    double la = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]), lb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+    if (!(la > 0.0) || !(lb > 0.0)) return -2.0;
+    return (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) / (la * lb);
+}
+
 static void mpr__tri_task(void *vctx, unsigned wi, uint32_t i) {
     (void)wi;
     mpr__mesh_build *mb = vctx;
@@ -696,10 +702,16 @@ static void mpr__tri_task(void *vctx, unsigned wi, uint32_t i) {
             double n1[3], n2[3], n3[3], n4[3];
             double qa = fmin(mpr__tri_quality(P[0], P[1], P[2], n1), mpr__tri_quality(P[0], P[2], P[3], n2));
             double qb = fmin(mpr__tri_quality(P[0], P[1], P[3], n3), mpr__tri_quality(P[1], P[2], P[3], n4));
-            if (n1[0] * n2[0] + n1[1] * n2[1] + n1[2] * n2[2] < 0.0) qa -= 2.0;
-            if (n3[0] * n4[0] + n3[1] * n4[1] + n3[2] * n4[2] < 0.0) qb -= 2.0;
+            /* The split that folds less (the two triangles' normals agree
+             * more): it follows the surface's curvature; but never a
+             * sliver when the other split has none. */
+            double fa = mpr__cos_between(n1, n2), fb = mpr__cos_between(n3, n4);
+            int pick_a;
+            if ((qa < 0.05) != (qb < 0.05)) pick_a = qa >= qb;
+            else if (fa != fb) pick_a = fa > fb;
+            else pick_a = qa >= qb;
             uint32_t *t = mb->tris + 6 * k;
-            if (qa >= qb) {
+            if (pick_a) {
                 t[0] = vid[0]; t[1] = vid[1]; t[2] = vid[2];
                 t[3] = vid[0]; t[4] = vid[2]; t[5] = vid[3];
             } else {
