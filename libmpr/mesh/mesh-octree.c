@@ -51,10 +51,13 @@ typedef struct mpr__mesh_worker {
     float *corner;              /* cap_blocks * 125, by local index li + 5 lj + 25 lk */
     uint32_t *cidx;             /* cap_blocks * 125: the corner's point */
     uint8_t *cfg;               /* cap_blocks * 64: cell configurations */
-    /* corners shared by blocks of a batch are evaluated once: a hash of
-     * global corner index -> point, cleared by bumping gen */
-    uint64_t *hkey;
-    uint32_t *hval, *hgen, gen, hcap;
+    /* Corners are evaluated once per tile: a dense 65^3 table of the
+     * tile's corners holds the values of earlier batches (tgen == the
+     * tile's generation) and the points of this batch (tbat == the
+     * batch's generation, tidx the point). */
+    float *tval;
+    uint32_t *tgen, *tbat, *tidx, *pidx;
+    uint32_t tile_gen, batch_gen, t0[3];
     /* crossing points of the batch */
     uint32_t *efirst;           /* cap_blocks + 1 */
     float *ex, *ey, *ez, *eval, *egrad;
@@ -81,7 +84,7 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->leaf); mpr__free(w->ltapes); mpr__free(w->pool);
     mpr__free(w->cfirst); mpr__free(w->cx); mpr__free(w->cy); mpr__free(w->cz);
     mpr__free(w->cval); mpr__free(w->corner); mpr__free(w->cidx); mpr__free(w->cfg);
-    mpr__free(w->hkey); mpr__free(w->hval); mpr__free(w->hgen);
+    mpr__free(w->tval); mpr__free(w->tgen); mpr__free(w->tbat); mpr__free(w->tidx); mpr__free(w->pidx);
     mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
@@ -124,11 +127,12 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->corner = mpr__malloc(nco * sizeof(float));
     w->cidx = mpr__malloc(nco * sizeof(uint32_t));
     w->cfg = mpr__malloc((size_t)cap * 64);
-    w->hcap = 64;
-    while (w->hcap < 2 * nco) w->hcap *= 2;
-    w->hkey = mpr__malloc(w->hcap * sizeof *w->hkey);
-    w->hval = mpr__malloc(w->hcap * sizeof *w->hval);
-    w->hgen = mpr__calloc(w->hcap, sizeof *w->hgen);
+    size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
+    w->tval = mpr__malloc(tc * sizeof *w->tval);
+    w->tgen = mpr__calloc(tc, sizeof *w->tgen);
+    w->tbat = mpr__calloc(tc, sizeof *w->tbat);
+    w->tidx = mpr__malloc(tc * sizeof *w->tidx);
+    w->pidx = mpr__malloc(nco * sizeof *w->pidx);
     w->efirst = mpr__malloc((cap + 1) * sizeof *w->efirst);
     w->ex = mpr__malloc(ned * sizeof(float));
     w->ey = mpr__malloc(ned * sizeof(float));
@@ -152,7 +156,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->etype = mpr__malloc(ned);
     if (!w->ev || !w->iv || !w->ivb || !w->choices || !w->bchoices || !w->bchoices2 || !w->tbuf[0] ||
         !w->tbuf[1] || !w->leaf || !w->ltapes || !w->pool || !w->cfirst || !w->cx || !w->cy ||
-        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->hkey || !w->hval || !w->hgen || !w->efirst || !w->ex || !w->ey || !w->ez ||
+        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->tval || !w->tgen || !w->tbat || !w->tidx || !w->pidx || !w->efirst || !w->ex || !w->ey || !w->ez ||
         !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot || !w->etp || !w->esteps || !w->afirst || !w->amap || !w->ax ||
         !w->ay || !w->az || !w->aval ||
         !w->herm || !w->etype || mpr__shorten_scratch_reserve(&w->sh, ns) != 0)
@@ -326,42 +330,53 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     const mpr__mesh_grid *g = &job->grid;
     uint32_t nb = w->n_leaf;
     if (!nb) return MPR_OK;
-    /* 1. Corner values, each corner once per batch (blocks of a batch
-     * are mostly neighbours), with the tape of the first block that needs
-     * it: tapes of different blocks agree wherever both are valid. */
+    /* 1. Corner values, each corner once per tile (the blocks of a tile
+     * share faces), with the tape of the first block that needs it: tapes
+     * of different blocks agree wherever both are valid. */
     uint32_t np = 0;
-    if (++w->gen == 0) {
-        memset(w->hgen, 0, w->hcap * sizeof *w->hgen);
-        w->gen = 1;
+    if (++w->batch_gen == 0) {
+        size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
+        memset(w->tbat, 0, tc * sizeof *w->tbat);
+        w->batch_gen = 1;
     }
+    const uint32_t TS = MPR__MESH_TILE + 1;
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
         uint32_t *ci = w->cidx + (size_t)k * MPR__MESH_BCORNERS;
+        float *cv = w->corner + (size_t)k * MPR__MESH_BCORNERS;
         w->cfirst[k] = np;
         for (uint32_t lk = 0; lk <= L->nc[2]; lk++)
             for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
                 for (uint32_t li = 0; li <= L->nc[0]; li++) {
                     uint32_t gi = L->b[0] * MPR__MESH_B + li, gj = L->b[1] * MPR__MESH_B + lj,
                              gk = L->b[2] * MPR__MESH_B + lk;
-                    uint64_t key = (uint64_t)gi | ((uint64_t)gj << 21) | ((uint64_t)gk << 42);
-                    uint32_t h = (uint32_t)((key * 0x9e3779b97f4a7c15ull) >> 40) & (w->hcap - 1);
-                    while (w->hgen[h] == w->gen && w->hkey[h] != key) h = (h + 1) & (w->hcap - 1);
-                    if (w->hgen[h] != w->gen) {
-                        w->hgen[h] = w->gen;
-                        w->hkey[h] = key;
-                        w->hval[h] = np;
+                    uint32_t t = (gi - w->t0[0]) + TS * ((gj - w->t0[1]) + TS * (gk - w->t0[2]));
+                    int x = mpr__lidx(li, lj, lk);
+                    if (w->tgen[t] == w->tile_gen) {
+                        cv[x] = w->tval[t];
+                        ci[x] = UINT32_MAX;
+                        continue;
+                    }
+                    if (w->tbat[t] != w->batch_gen) {
+                        w->tbat[t] = w->batch_gen;
+                        w->tidx[t] = np;
+                        w->pidx[np] = t;
                         w->cx[np] = w->xs[0][gi];
                         w->cy[np] = w->xs[1][gj];
                         w->cz[np] = w->xs[2][gk];
                         np++;
                     }
-                    ci[mpr__lidx(li, lj, lk)] = w->hval[h];
+                    ci[x] = w->tidx[t];
                 }
     }
     w->cfirst[nb] = np;
     mpr__mesh_points pts = {nb, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
     mpr_status st = job->ev->values(w->ev, &pts);
     if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed");
+    for (uint32_t q = 0; q < np; q++) {
+        w->tval[w->pidx[q]] = w->cval[q];
+        w->tgen[w->pidx[q]] = w->tile_gen;
+    }
     /* 2. Signs, configurations, crossings. */
     uint32_t ne = 0;
     uint8_t config[64], joined[64];
@@ -374,7 +389,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
             for (uint32_t lj = 0; lj <= L->nc[1]; lj++)
                 for (uint32_t li = 0; li <= L->nc[0]; li++) {
                     int x = mpr__lidx(li, lj, lk);
-                    cv[x] = w->cval[ci[x]];
+                    if (ci[x] != UINT32_MAX) cv[x] = w->cval[ci[x]];
                 }
         memset(cf, 0, 64);
         /* The sign of every corner once. */
@@ -645,6 +660,12 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
     for (int a = 0; a < 3; a++) {
         p0[a] = tc[a] * MPR__MESH_TILE;
         p1[a] = p0[a] + MPR__MESH_TILE < g->n[a] ? p0[a] + MPR__MESH_TILE : g->n[a];
+    }
+    for (int a = 0; a < 3; a++) w->t0[a] = p0[a];
+    if (++w->tile_gen == 0) {
+        size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
+        memset(w->tgen, 0, tc * sizeof *w->tgen);
+        w->tile_gen = 1;
     }
     const mpr__tape *root = job->root;
     mpr__iv r = mpr__eval_interval(root, w->iv, mpr__iv_make(w->xs[0][p0[0]], w->xs[0][p1[0]]),
