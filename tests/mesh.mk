@@ -6,3 +6,5 @@ tests_test_mesh_LDADD = libmpr.la -lm
 tests_test_mesh_oom_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_mesh_oom_LDADD = libmpr.la -lm
 TESTS += tests/test-mesh tests/test-mesh-oom
+TESTS += tests/test-mesh-cli.sh
+EXTRA_DIST += tests/test-mesh-cli.sh

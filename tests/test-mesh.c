@@ -195,6 +195,21 @@ static void test_sphere(void) {
         ok(fabs(rep.volume - exact) < 0.02 * exact, "sphere adaptive: volume %.5f within 2%% of %.5f", rep.volume, exact);
     }
     mpr_mesh_free(m);
+    /* A region one cell thick has no interior corner: no surface. */
+    {
+        mpr_mesh_region thin = {{-1, -1, -0.01}, {1, 1, 0.01}, 32};
+        m = mesh_with(tape, &thin, 0.0, 2, &s, &st);
+        ok(st == MPR_OK && m && s.cells[2] == 1 && m->triangle_count == 0,
+           "a region one cell thick: %u x %u x %u cells, no triangles", s.cells[0], s.cells[1], s.cells[2]);
+        mpr_mesh_free(m);
+        mpr_mesh_region two = {{-1, -1, -0.05}, {1, 1, 0.05}, 32};
+        m = mesh_with(tape, &two, 0.0, 2, &s, &st);
+        if (ok(st == MPR_OK && m && s.cells[2] == 2, "a region two cells thick: %u cells in z", s.cells[2])) {
+            mesh_report rep;
+            check_mesh("two cells thick", m, t, &two, &s, 100000, &rep);
+        }
+        mpr_mesh_free(m);
+    }
     /* One cell and two cells a side. */
     for (uint32_t res = 1; res <= 2; res++) {
         mpr_mesh_region g1 = cube(1.0, res);

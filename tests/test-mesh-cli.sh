@@ -1,0 +1,57 @@
+#!/bin/sh
+# test-mesh-cli.sh - the mpr-mesh program: exit status 0 / 1 / 2 as
+# mpr-render, each output format by extension, counts printed, a bad model
+# or an impossible resolution refused with a message, nothing written
+# then. TAP on standard output.
+set -u
+BIN=${top_builddir:-.}/mpr-mesh
+TMP=$(mktemp -d "${TMPDIR:-/tmp}/test-mesh-cli.XXXXXX")
+trap 'rm -rf "$TMP"' EXIT
+n=0
+fail=0
+ok() { n=$((n + 1)); if [ "$1" = 0 ]; then echo "ok $n - $2"; else echo "not ok $n - $2"; fail=1; fi; }
+
+printf '(- (sqrt (+ (square x) (+ (square y) (square z)))) 0.7)\n' > "$TMP/ball.sexp"
+printf '(+ x (\n' > "$TMP/bad.sexp"
+
+"$BIN" -q -r 16 -o "$TMP/ball.stl" "$TMP/ball.sexp" > "$TMP/out" 2> "$TMP/err"
+ok $? "a sphere meshes (exit 0)"
+grep -q "triangles" "$TMP/out"; ok $? "prints the triangle count: $(cat "$TMP/out")"
+size=$(wc -c < "$TMP/ball.stl")
+tris=$(sed -n 's/.*: \([0-9]*\) triangles.*/\1/p' "$TMP/out")
+[ "$size" = $((84 + 50 * tris)) ]; ok $? "binary STL of the printed count ($size bytes)"
+
+for fmt in obj ply; do
+    "$BIN" -q -r 12 -a 0.2 -o "$TMP/ball.$fmt" "$TMP/ball.sexp" > /dev/null 2>&1
+    ok $? "writes .$fmt"
+done
+head -1 "$TMP/ball.ply" | grep -q '^ply$'; ok $? "the .ply is a PLY"
+grep -q '^v ' "$TMP/ball.obj"; ok $? "the .obj has vertices"
+
+"$BIN" -q -r 16 -S -b -1,1,-1,1,0,1 -o "$TMP/half.stl" "$TMP/ball.sexp" > "$TMP/out" 2>&1
+ok $? "bounds and --stats"
+grep -q "before merging" "$TMP/out"; ok $? "--stats prints the counts"
+
+"$BIN" -q -o "$TMP/x.stl" "$TMP/bad.sexp" > /dev/null 2> "$TMP/err"
+[ $? = 1 ]; ok $? "a malformed model: exit 1"
+grep -q "bad.sexp:[0-9]*:[0-9]*: " "$TMP/err"; ok $? "with FILE:LINE:COL ($(head -1 "$TMP/err"))"
+[ ! -e "$TMP/x.stl" ]; ok $? "and no output file"
+
+"$BIN" -q -r 40000 -o "$TMP/y.stl" "$TMP/ball.sexp" > /dev/null 2> "$TMP/err"
+[ $? = 1 ]; ok $? "a resolution above the limit: exit 1"
+grep -q "limit" "$TMP/err"; ok $? "saying so ($(head -1 "$TMP/err"))"
+
+"$BIN" -q -r 16384 -M 16 -o "$TMP/y.stl" "$TMP/ball.sexp" > /dev/null 2> "$TMP/err"
+[ $? = 1 ]; ok $? "a mesh beyond --max-memory: exit 1"
+grep -q "memory limit" "$TMP/err"; ok $? "saying so"
+
+for args in "-r 0" "-r abc" "-b 1,0,0,1" "-a -1" "-t 0" "-o out.png" "" "a b"; do
+    # shellcheck disable=SC2086
+    "$BIN" $args $( [ -n "$args" ] && [ "$args" != "a b" ] && echo "$TMP/ball.sexp") > /dev/null 2>&1
+    [ $? = 2 ]; ok $? "bad usage '$args': exit 2"
+done
+"$BIN" --help > "$TMP/out"; ok $? "--help"
+grep -q "resolution" "$TMP/out"; ok $? "--help lists the options"
+
+echo "1..$n"
+exit 0
