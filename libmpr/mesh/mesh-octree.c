@@ -711,6 +711,7 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
 }
 
 mpr_status mpr__mesh_surface(mpr__mesh_job *job, mpr__mesh_blocks *outs) {
+    if (job->ev->surface) return job->ev->surface(job, outs);
     const mpr__mesh_grid *g = &job->grid;
     mpr_status st = MPR_OK;
     float *xs[3] = {NULL, NULL, NULL};

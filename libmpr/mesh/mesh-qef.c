@@ -10,9 +10,11 @@
  * two planes at an angle t have eigenvalue ratio tan^2(t / 2), so tau =
  * tan^2(feature_angle / 2) treats planes closer than the feature angle as
  * one smooth surface (then the mass point fixes the free directions) and
- * keeps sharper creases and corners. A solution outside the cell drops the
- * next eigenvalue (a corner becomes the nearest point of its crease, a
- * crease a point of the plane) before the result is clamped to the cell.
+ * keeps sharper creases and corners. A solution outside the cell is
+ * replaced by the candidate of least error among the solutions of every
+ * rank clamped to the cell and the crease line clipped to it: a feature on
+ * the cell's boundary clamps well, an intersection far away (nearly
+ * parallel planes) loses to a lower rank.
  */
 #include "config.h"
 #include "mesh/mesh.h"

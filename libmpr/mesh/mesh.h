@@ -75,6 +75,8 @@ typedef struct mpr__mesh_blocks {
 
 /* ---- evaluation ----------------------------------------------------- */
 
+typedef struct mpr__mesh_job mpr__mesh_job;
+
 /*
  * Points to evaluate, grouped by leaf block: the points of block k are
  * [first[k], first[k + 1]) and are all inside block k's box, where tapes[k]
@@ -113,13 +115,20 @@ typedef struct mpr__mesh_evaluator {
     mpr_status (*values)(void *ctx, const mpr__mesh_points *p);
     /* f and its gradient (forward-mode derivatives) at every point. */
     mpr_status (*derivs)(void *ctx, const mpr__mesh_points *p);
+    /* (optional) The whole of stage 1 instead of the CPU's octree: fills
+     * outs[0 .. job->threads) (any split; one is enough) with the records
+     * mpr__mesh_surface would make: every block holding a surface cell,
+     * its surface cells' configurations and face bits, and a Hermite sample
+     * per owned crossing, by the rules of mesh-grid.h. NULL: the CPU's
+     * octree runs and calls values and derivs. */
+    mpr_status (*surface)(mpr__mesh_job *job, mpr__mesh_blocks *outs);
 } mpr__mesh_evaluator;
 
 extern const mpr__mesh_evaluator mpr__mesh_cpu_evaluator;
 
 /* ---- the job -------------------------------------------------------- */
 
-typedef struct mpr__mesh_job {
+struct mpr__mesh_job {
     const mpr__tape *root;
     mpr__mesh_grid grid;
     const mpr_mesh_options *opts;
@@ -136,7 +145,7 @@ typedef struct mpr__mesh_job {
     uint32_t comp0[256];        /* pieces of each configuration with no
                                    face joined: 2 bits per edge, count << 24 */
     uint8_t ambiguous[256];     /* mask of a configuration's ambiguous faces */
-} mpr__mesh_job;
+};
 
 /* Records a failure of the job (first one wins) and stops every worker.
  * Returns st. */
@@ -185,10 +194,11 @@ typedef struct mpr__qef {
 void mpr__qef_build(mpr__qef *q, const mpr__mesh_hermite *const *h, int n);
 /* Sum of k QEFs (about their common mass point). */
 void mpr__qef_merge(mpr__qef *out, const mpr__qef *const *q, int k);
-/* The minimizer in the box [lo, hi]: the pseudo-inverse solution about
- * the mass point, eigenvalues below `tau` times the largest dropped (rank
- * lowered while the point would leave the box), then clamped. Writes x and
- * returns E(x). */
+/* The minimizer in the box [lo, hi] (mesh-qef.c): the pseudo-inverse
+ * solution about the mass point with eigenvalues below `tau` times the
+ * largest dropped; when that leaves the box, the least-error candidate of
+ * every rank's solution clamped to the box and the crease line clipped to
+ * it. Writes x and returns E(x). */
 double mpr__qef_solve(const mpr__qef *q, double tau, const double lo[3], const double hi[3],
                       double x[3]);
 /* The same, also giving the minimizer without the box (xfree) and its
