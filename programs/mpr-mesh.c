@@ -33,14 +33,19 @@ static void usage(FILE *f) {
 "  -t, --threads N           worker threads (default: all cores)\n"
 "  -M, --max-memory MIB      refuse meshes needing more (default: half the RAM)\n"
 "  -o, --output FILE         .stl, .obj or .ply (default out.stl)\n"
-"  -f, --format FMT          sexp | vm | frep: override the model format guess\n"
+"  -f, --format FMT          sexp | vm | frep | scm: override the format guess\n"
+"      --trusted             run a Scheme script with all of Guile, no sandbox\n"
+"      --time-limit S        seconds a sandboxed script may run (default 30)\n"
 "  -S, --stats               print cell, vertex and triangle counts and stage times\n"
 "  -q, --quiet               no progress line\n"
 "  -h, --help                this text\n"
 "  -V, --version             print the version\n"
 "\n"
 "The mesh is the boundary of the model within the bounds: closed where the\n"
-"model leaves them. Exit status: 0 success, 1 bad input or failure, 2 bad usage.\n",
+"model leaves them. A Scheme script's settings (libfive Studio's set-bounds!\n"
+"and set-resolution!, in voxels per unit) are the defaults for --bounds and\n"
+"--resolution; a script with several top-level shapes meshes their union.\n"
+"Exit status: 0 success, 1 bad input or failure, 2 bad usage.\n",
             prog, MPR_MESH_MAX_RESOLUTION);
 }
 
@@ -73,6 +78,7 @@ static int on_progress(void *user, double done) {
 }
 
 int main(int argc, char **argv) {
+    enum { OPT_TRUSTED = 1000, OPT_TIME_LIMIT };
     static const struct option longopts[] = {
         {"resolution", required_argument, 0, 'r'}, {"bounds", required_argument, 0, 'b'},
         {"adapt", required_argument, 0, 'a'},      {"feature-angle", required_argument, 0, 'A'},
@@ -80,13 +86,15 @@ int main(int argc, char **argv) {
         {"max-memory", required_argument, 0, 'M'}, {"output", required_argument, 0, 'o'},
         {"format", required_argument, 0, 'f'},     {"stats", no_argument, 0, 'S'},
         {"quiet", no_argument, 0, 'q'},            {"help", no_argument, 0, 'h'},
-        {"version", no_argument, 0, 'V'},          {0, 0, 0, 0}};
+        {"version", no_argument, 0, 'V'},          {"trusted", no_argument, 0, OPT_TRUSTED},
+        {"time-limit", required_argument, 0, OPT_TIME_LIMIT}, {0, 0, 0, 0}};
     unsigned long resolution = 128;
     unsigned threads = 0;
     double adapt = 0.0, angle = 0.0, maxmib = 0.0;
     const char *backend = "cpu", *output = "out.stl", *bounds = NULL;
     mpr_format fmt = MPR_FORMAT_AUTO;
-    int stats = 0, quiet = 0, c;
+    int stats = 0, quiet = 0, scm = 0, res_given = 0, c;
+    model_script_opts so = {0, NULL};
     while ((c = getopt_long(argc, argv, "r:b:a:A:B:t:M:o:f:SqhV", longopts, NULL)) != -1) {
         char *end;
         switch (c) {
@@ -95,6 +103,7 @@ int main(int argc, char **argv) {
             resolution = strtoul(optarg, &end, 10);
             if (errno || *end || end == optarg || resolution == 0 || optarg[0] == '-')
                 return bad_usage("bad --resolution '%s'", optarg);
+            res_given = 1;
             break;
         case 'b': bounds = optarg; break;
         case 'a':
@@ -122,8 +131,16 @@ int main(int argc, char **argv) {
             if (!strcmp(optarg, "sexp")) fmt = MPR_FORMAT_SEXP;
             else if (!strcmp(optarg, "vm")) fmt = MPR_FORMAT_VM;
             else if (!strcmp(optarg, "frep")) fmt = MPR_FORMAT_FREP;
-            else return bad_usage("bad --format '%s' (sexp, vm, frep)", optarg);
+            else if (!strcmp(optarg, "scm")) scm = 1;
+            else return bad_usage("bad --format '%s' (sexp, vm, frep, scm)", optarg);
             break;
+        case OPT_TRUSTED: so.trusted = 1; break;
+        case OPT_TIME_LIMIT: {
+            double v = strtod(optarg, &end);
+            if (*end || end == optarg || !(v > 0)) return bad_usage("bad --time-limit '%s'", optarg);
+            so.time_limit = optarg;
+            break;
+        }
         case 'S': stats = 1; break;
         case 'q': quiet = 1; break;
         case 'h': usage(stdout); return 0;
@@ -141,33 +158,55 @@ int main(int argc, char **argv) {
             return bad_usage("--output '%s' must end in .stl, .obj or .ply", output);
     }
 
-    mpr_mesh_region region;
-    for (int a = 0; a < 3; a++) { region.lower[a] = -1.0; region.upper[a] = 1.0; }
+    /* The bounds given, checked before anything runs. */
+    double bvals[6];
+    int nbounds = 0;
     if (bounds) {
-        double b[6];
-        int n = 0;
         const char *p = bounds;
-        while (n < 6) {
+        while (nbounds < 6) {
             char *end;
-            b[n] = strtod(p, &end);
+            bvals[nbounds] = strtod(p, &end);
             if (end == p) break;
-            n++;
+            nbounds++;
             p = end;
             if (*p == ',') p++;
             else break;
         }
-        if (*p || (n != 4 && n != 6)) return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
-        for (int a = 0; a < n / 2; a++) {
-            if (!(b[2 * a] < b[2 * a + 1])) return bad_usage("--bounds '%s' must have lower < upper", bounds);
-            region.lower[a] = b[2 * a];
-            region.upper[a] = b[2 * a + 1];
-        }
+        if (*p || (nbounds != 4 && nbounds != 6))
+            return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
+        for (int a = 0; a < nbounds / 2; a++)
+            if (!(bvals[2 * a] < bvals[2 * a + 1]))
+                return bad_usage("--bounds '%s' must have lower < upper", bounds);
+    }
+
+    /* Load.  A script's settings are defaults that the options override. */
+    mpr_tree *tree = NULL;
+    model_info info;
+    if (model_load(prog, model, fmt, scm, MPR_FREP_AUTO, &so, &tree, &info) != MPR_OK) return 1;
+    if (info.shapes > 1)
+        fprintf(stderr, "%s: %s: %d top-level shapes, meshed as their union\n", prog, model,
+                info.shapes);
+    mpr_mesh_region region;
+    for (int a = 0; a < 3; a++) {
+        region.lower[a] = info.has_bounds ? info.bounds[2 * a] : -1.0;
+        region.upper[a] = info.has_bounds ? info.bounds[2 * a + 1] : 1.0;
+    }
+    for (int a = 0; a < nbounds / 2; a++) {
+        region.lower[a] = bvals[2 * a];
+        region.upper[a] = bvals[2 * a + 1];
+    }
+    if (!res_given && info.resolution > 0.0) {
+        /* libfive's resolution is per unit length; ours is along the
+         * longest side. */
+        double side = 0.0;
+        for (int a = 0; a < 3; a++)
+            if (region.upper[a] - region.lower[a] > side) side = region.upper[a] - region.lower[a];
+        double r = info.resolution * side + 0.5;
+        resolution = r < 1.0 ? 1 : r > 4294967295.0 ? 0xffffffffUL : (unsigned long)r;
     }
     /* Out-of-range resolutions go to the library, which says why. */
     region.resolution = resolution > 0xffffffffUL ? 0xffffffffu : (uint32_t)resolution;
 
-    mpr_tree *tree = NULL;
-    if (model_load(prog, model, fmt, MPR_FREP_AUTO, &tree) != MPR_OK) return 1;
     mpr_tape *tape = NULL;
     mpr_status st = mpr_tape_compile(tree, &tape);
     mpr_tree_unref(tree);

@@ -17,7 +17,8 @@ static const char *prog = "mpr-render";
 static void usage(FILE *f) {
     fprintf(f,
 "Usage: %s [OPTIONS] MODEL\n"
-"Render an implicit surface model (.sexp, .vm, .frep, .scm, .io, or - for stdin) to PNG.\n"
+"Render an implicit surface model (.sexp, .vm, .frep, a Scheme script .scm or\n"
+"libfive Studio .io, or - for stdin) to PNG.\n"
 "\n"
 "  -s, --size N|WxH|WxHxD   image size (default 512; 3D depth defaults to the width)\n"
 "  -2, --2d                 render a 2D slice at z = mid-bounds (default)\n"
@@ -33,9 +34,17 @@ static void usage(FILE *f) {
 "  -r, --repeat N           render N times and print min/median/max ms\n"
 "  -S, --stats              print tile counts, tape lengths and work per pixel\n"
 "      --brute              every sample runs the whole tape (the reference)\n"
-"  -f, --format FMT         sexp | vm | frep: override the format guess\n"
+"  -f, --format FMT         sexp | vm | frep | scm: override the format guess\n"
+"      --trusted            run a Scheme script with all of Guile, no sandbox\n"
+"      --time-limit S       seconds a sandboxed script may run (default 30)\n"
 "  -h, --help               this text\n"
 "  -V, --version            print the version\n"
+"\n"
+"Scheme scripts run sandboxed (no files, no processes, limited time and\n"
+"memory); what they print goes to standard error.  Their settings (libfive\n"
+"Studio's set-bounds!, set-resolution!) give the default bounds and size,\n"
+"a Studio script of a 3D shape renders in 3D, and a script with several\n"
+"top-level shapes renders their union.\n"
 "\n"
 "Exit status: 0 success, 1 bad input or render failure, 2 bad usage.\n", prog);
 }
@@ -104,7 +113,7 @@ static void print_stats(const mpr_stats *s, uint32_t w, uint32_t h) {
 }
 
 int main(int argc, char **argv) {
-    enum { OPT_BRUTE = 1000 };
+    enum { OPT_BRUTE = 1000, OPT_TRUSTED, OPT_TIME_LIMIT };
     static const struct option longopts[] = {
         {"size", required_argument, 0, 's'},   {"2d", no_argument, 0, '2'},
         {"3d", no_argument, 0, '3'},           {"mode", required_argument, 0, 'm'},
@@ -114,9 +123,12 @@ int main(int argc, char **argv) {
         {"output", required_argument, 0, 'o'}, {"repeat", required_argument, 0, 'r'},
         {"stats", no_argument, 0, 'S'},        {"brute", no_argument, 0, OPT_BRUTE},
         {"format", required_argument, 0, 'f'}, {"help", no_argument, 0, 'h'},
-        {"version", no_argument, 0, 'V'},      {0, 0, 0, 0}};
+        {"version", no_argument, 0, 'V'},      {"trusted", no_argument, 0, OPT_TRUSTED},
+        {"time-limit", required_argument, 0, OPT_TIME_LIMIT}, {0, 0, 0, 0}};
     uint32_t dims[3] = {512, 512, 512};
     int ndims = 1, is3d = 0, stats = 0, brute = 0, device = -1;
+    int size_given = 0, dim_given = 0, scm = 0;
+    model_script_opts so = {0, NULL};
     unsigned threads = 0, repeat = 0;
     const char *mode = NULL, *backend = "cpu", *output = NULL, *bounds = NULL;
     double persp = 0.0;
@@ -128,9 +140,10 @@ int main(int argc, char **argv) {
         switch (c) {
         case 's':
             if (parse_size(optarg, dims, &ndims) != 0) return bad_usage("bad --size '%s'", optarg);
+            size_given = 1;
             break;
-        case '2': is3d = 0; break;
-        case '3': is3d = 1; break;
+        case '2': is3d = 0; dim_given = 1; break;
+        case '3': is3d = 1; dim_given = 1; break;
         case 'm': mode = optarg; break;
         case 'b': bounds = optarg; break;
         case 'p':
@@ -167,8 +180,16 @@ int main(int argc, char **argv) {
             if (!strcmp(optarg, "sexp")) fmt = MPR_FORMAT_SEXP;
             else if (!strcmp(optarg, "vm")) fmt = MPR_FORMAT_VM;
             else if (!strcmp(optarg, "frep")) fmt = MPR_FORMAT_FREP;
-            else return bad_usage("bad --format '%s' (sexp, vm, frep)", optarg);
+            else if (!strcmp(optarg, "scm")) scm = 1;
+            else return bad_usage("bad --format '%s' (sexp, vm, frep, scm)", optarg);
             break;
+        case OPT_TRUSTED: so.trusted = 1; break;
+        case OPT_TIME_LIMIT: {
+            double v = strtod(optarg, &end);
+            if (*end || end == optarg || !(v > 0)) return bad_usage("bad --time-limit '%s'", optarg);
+            so.time_limit = optarg;
+            break;
+        }
         case 'h': usage(stdout); return 0;
         case 'V': printf("mpr-render (libmpr) %s\n", mpr_version()); return 0;
         default: fprintf(stderr, "Try '%s --help'.\n", prog); return 2;
@@ -177,43 +198,76 @@ int main(int argc, char **argv) {
     if (optind != argc - 1) return bad_usage("%s", optind >= argc ? "no MODEL given" : "more than one MODEL given");
     const char *model = argv[optind];
 
-    if (ndims == 1) dims[1] = dims[2] = dims[0];
-    else if (ndims == 2) dims[2] = dims[0];
-    if (!is3d && ndims == 3) return bad_usage("%s", "a WxHxD size needs --3d");
-    if (!mode) mode = is3d ? "shaded" : "mask";
-    if (!is3d && strcmp(mode, "mask")) return bad_usage("2D renders have only --mode mask, not '%s'", mode);
-    if (is3d && strcmp(mode, "depth") && strcmp(mode, "normals") && strcmp(mode, "shaded"))
-        return bad_usage("bad --mode '%s' for 3D (depth, normals, shaded)", mode);
-
-    mpr_view view;
-    mpr_view_init(&view, dims[0], dims[1], is3d ? dims[2] : 0);
+    /* The bounds given, checked before anything runs. */
+    double bvals[6];
+    int nbounds = 0;
     if (bounds) {
-        double b[6];
-        int n = 0;
         const char *p = bounds;
-        while (n < 6) {
+        while (nbounds < 6) {
             char *end;
-            b[n] = strtod(p, &end);
+            bvals[nbounds] = strtod(p, &end);
             if (end == p) break;
-            n++;
+            nbounds++;
             p = end;
             if (*p == ',') p++;
             else break;
         }
-        if (*p || (n != 4 && n != 6)) return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
-        for (int a = 0; a < n / 2; a++) {
-            if (!(b[2 * a] < b[2 * a + 1])) return bad_usage("--bounds '%s' must have lower < upper", bounds);
-            view.lower[a] = b[2 * a];
-            view.upper[a] = b[2 * a + 1];
+        if (*p || (nbounds != 4 && nbounds != 6))
+            return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
+        for (int a = 0; a < nbounds / 2; a++)
+            if (!(bvals[2 * a] < bvals[2 * a + 1]))
+                return bad_usage("--bounds '%s' must have lower < upper", bounds);
+    }
+
+    /* Load.  A script's settings are defaults that the options override. */
+    mpr_tree *tree = NULL;
+    mpr_status st;
+    model_info info;
+    st = model_load(prog, model, fmt, scm, MPR_FREP_AUTO, &so, &tree, &info);
+    if (st != MPR_OK) return 1;
+    if (info.script) {
+        if (info.shapes > 1)
+            fprintf(stderr, "%s: %s: %d top-level shapes, drawn as their union\n", prog, model,
+                    info.shapes);
+        if (!dim_given && info.view) is3d = info.view == 3;
+        if (!size_given && info.has_size) {
+            memcpy(dims, info.size, sizeof dims);
+            ndims = 3;
         }
+    }
+
+    if (ndims == 1) dims[1] = dims[2] = dims[0];
+    else if (ndims == 2) dims[2] = dims[0];
+    const char *usage_error = NULL, *usage_arg = "";
+    if (!is3d && ndims == 3 && size_given) usage_error = "a WxHxD size needs --3d";
+    if (!mode) mode = is3d ? "shaded" : "mask";
+    if (!is3d && strcmp(mode, "mask")) {
+        usage_error = "2D renders have only --mode mask, not '%s'";
+        usage_arg = mode;
+    }
+    if (is3d && strcmp(mode, "depth") && strcmp(mode, "normals") && strcmp(mode, "shaded")) {
+        usage_error = "bad --mode '%s' for 3D (depth, normals, shaded)";
+        usage_arg = mode;
+    }
+    if (usage_error) {
+        mpr_tree_unref(tree);
+        return usage_arg[0] ? bad_usage(usage_error, usage_arg) : bad_usage("%s", usage_error);
+    }
+
+    mpr_view view;
+    mpr_view_init(&view, dims[0], dims[1], is3d ? dims[2] : 0);
+    if (info.has_bounds)
+        for (int a = 0; a < 3; a++) {
+            view.lower[a] = info.bounds[2 * a];
+            view.upper[a] = info.bounds[2 * a + 1];
+        }
+    for (int a = 0; a < nbounds / 2; a++) {
+        view.lower[a] = bvals[2 * a];
+        view.upper[a] = bvals[2 * a + 1];
     }
     if (persp != 0.0) mpr_view_perspective(&view, persp);
     if (!output && !repeat && !stats) output = "out.png";
 
-    /* Load. */
-    mpr_tree *tree = NULL;
-    mpr_status st;
-    if ((st = model_load(prog, model, fmt, MPR_FREP_AUTO, &tree)) != MPR_OK) return 1;
     mpr_tape *tape = NULL;
     st = mpr_tape_compile(tree, &tape);
     mpr_tree_unref(tree);
@@ -222,8 +276,14 @@ int main(int argc, char **argv) {
         return 1;
     }
 
+    /* The backend's own thread count is the one asked for, so that what it
+     * reports (mpr_backend_device) is what renders. */
     mpr_backend *be = NULL;
-    if (mpr_backend_new(backend, device, &be) != MPR_OK) {
+    mpr_backend_options bopts;
+    mpr_backend_options_init(&bopts);
+    bopts.device = device;
+    bopts.threads = threads;
+    if (mpr_backend_new_with(backend, &bopts, &be) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         mpr_tape_free(tape);
         return 1;
