@@ -75,6 +75,15 @@ typedef struct mpr__mesh_worker {
 #define MPR__MESH_EDGES (3 * 64)
 /* Bisection steps on a crossing into a NaN corner (1/256 of a cell). */
 #define MPR__MESH_NAN_STEPS 8
+/* Regula falsi steps at most on a crossing between finite values: the
+ * Illinois steps converge fast where the field is smooth along the edge;
+ * more are taken only where it is not (a kink of min or max between
+ * fields of unlike slopes, where the linear guess lands on the wrong
+ * branch and the Hermite sample would describe the other surface). */
+#define MPR__MESH_MAX_STEPS 12
+/* A step that moves the guess less than this share of the edge ends the
+ * refinement. */
+#define MPR__MESH_MOVE 0.02f
 
 static void mpr__worker_release(mpr__mesh_worker *w) {
     if (w->ev) w->job->ev->ctx_free(w->ev);
@@ -466,8 +475,10 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         w->efirst[k + 1] = ne;
     }
     w->efirst[nb] = ne;
-    /* 3. Refinement: regula falsi (Illinois) steps, job->refine of them,
-     * or MPR__MESH_NAN_STEPS of bisection where an end is not finite. */
+    /* 3. Refinement: regula falsi (Illinois) steps, job->refine of them
+     * and more while a step moves the guess by more than MPR__MESH_MOVE of
+     * the edge (up to MPR__MESH_MAX_STEPS), or MPR__MESH_NAN_STEPS of
+     * bisection where an end is not finite. */
     for (int step = 0;; step++) {
         uint32_t na = 0;
         for (uint32_t k = 0; k < nb; k++) {
@@ -510,6 +521,11 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
             if (pa > p1) pa = p1;
             if (a == 0) w->ex[e] = pa; else if (a == 1) w->ey[e] = pa; else w->ez[e] = pa;
             w->etp[e] = nt;
+            /* Still moving: one more step. */
+            uint8_t need = w->esteps[e];
+            if (!(need & 0x80) && need == step + 1 && need < MPR__MESH_MAX_STEPS &&
+                fabsf(nt - t) > MPR__MESH_MOVE)
+                w->esteps[e] = (uint8_t)(need + 1);
         }
     }
     /* 4. Values and gradients at the crossings: Hermite samples. */
