@@ -12,7 +12,8 @@
  *                   flattened through the public inspection API and each
  *                   node is evaluated with the library's own double rules
  *                   (mpr__d_dv_op of math/mpr-math.h), so the op semantics
- *                   exist once.
+ *                   exist once; constants in double, free variables at
+ *                   their defaults or at a tape's values (dd_bind).
  */
 #ifndef MPR_TEST_MESH_CHECK_H
 #define MPR_TEST_MESH_CHECK_H
@@ -194,7 +195,7 @@ static inline int dd_build(dd_prog *p, const mpr_tree *t) {
         int i = p->n++;
         p->node[i] = x;
         p->op[i] = mpr_tree_op(x);
-        p->val[i] = mpr_tree_value(x);
+        p->val[i] = mpr_tree_value_d(x);
         p->a[i] = p->b[i] = -1;
         for (int k = 0; k < 2; k++) {
             if (!kids[k]) continue;
@@ -210,12 +211,24 @@ static inline int dd_build(dd_prog *p, const mpr_tree *t) {
     return 0;
 }
 
+/* The free variables take the values they have in `tape` (a tape of the
+ * tree, or a binding of it). Returns -1 if one is not in the tape. */
+static inline int dd_bind(dd_prog *p, const mpr_tape *tape) {
+    for (int i = 0; i < p->n; i++) {
+        size_t k;
+        if (p->op[i] != MPR_OP_VAR) continue;
+        if (mpr_tape_var_find(tape, p->node[i], &k) != MPR_OK) return -1;
+        p->val[i] = mpr_tape_var_value(tape, k);
+    }
+    return 0;
+}
+
 /* f and its gradient at (x, y, z), in double. */
 static inline mpr__dvd dd_eval(dd_prog *p, double x, double y, double z) {
     for (int i = 0; i < p->n; i++) {
         int op = p->op[i];
         mpr__dvd r;
-        if (op == MPR_OP_CONST) r = mpr__d_dv_make(p->val[i], 0, 0, 0);
+        if (op == MPR_OP_CONST || op == MPR_OP_VAR) r = mpr__d_dv_make(p->val[i], 0, 0, 0);
         else if (op == MPR_OP_VAR_X) r = mpr__d_dv_make(x, 1, 0, 0);
         else if (op == MPR_OP_VAR_Y) r = mpr__d_dv_make(y, 0, 1, 0);
         else if (op == MPR_OP_VAR_Z) r = mpr__d_dv_make(z, 0, 0, 1);

@@ -91,8 +91,9 @@ static double cell_size(const mpr_mesh_region *g, const mpr_mesh_stats *s) {
 
 /* Topology and orientation; vertices within one cell (every k-th vertex,
  * at most `maxv` checked). Returns the report; prints diagnostics. */
-static int check_mesh(const char *what, const mpr_mesh *m, const mpr_tree *t, const mpr_mesh_region *g,
-                      const mpr_mesh_stats *s, size_t maxv, mesh_report *rep) {
+/* `bound` (may be NULL) gives the free variables' values. */
+static int check_mesh_bound(const char *what, const mpr_mesh *m, const mpr_tree *t, const mpr_tape *bound,
+                            const mpr_mesh_region *g, const mpr_mesh_stats *s, size_t maxv, mesh_report *rep) {
     int good = 1;
     mesh_topology(m, rep);
     if (!ok(mesh_report_ok(rep), "%s: closed, oriented, manifold (%zu triangles)", what, m->triangle_count)) {
@@ -104,6 +105,11 @@ static int check_mesh(const char *what, const mpr_mesh *m, const mpr_tree *t, co
     if (t && m->vertex_count) {
         dd_prog p;
         if (dd_build(&p, t) != 0) return 0;
+        if (bound && dd_bind(&p, bound) != 0) {
+            ok(0, "%s: the tree's variables are in the tape", what);
+            dd_free(&p);
+            return 0;
+        }
         double h = cell_size(g, s);
         size_t step = m->vertex_count / maxv + 1, far = 0, checked = 0, searched = 0;
         double worst = 0.0;
@@ -126,6 +132,11 @@ static int check_mesh(const char *what, const mpr_mesh *m, const mpr_tree *t, co
         dd_free(&p);
     }
     return good;
+}
+
+static int check_mesh(const char *what, const mpr_mesh *m, const mpr_tree *t, const mpr_mesh_region *g,
+                      const mpr_mesh_stats *s, size_t maxv, mesh_report *rep) {
+    return check_mesh_bound(what, m, t, NULL, g, s, maxv, rep);
 }
 
 static mpr_mesh *mesh_with(const mpr_tape *tape, const mpr_mesh_region *g, double adapt, unsigned threads,
@@ -397,6 +408,188 @@ static void test_empty_full(void) {
         mpr_tape_free(tape);
         mpr_tree_unref(cases[i].t);
     }
+}
+
+/* ---- every op of the table ---------------------------------------------------- */
+
+static mpr_tree *ax(double a, mpr_tree *t, double b) { return mpr_tree_add(mpr_tree_mul(cst(a), t), cst(b)); }
+static mpr_tree *y2p(double c) { return mpr_tree_add(mpr_tree_square(mpr_tree_y()), cst(c)); }
+
+/* The face of op: a tree F(u) of the plane coordinate u (and of y or z
+ * where an operand needs them) with F < 0 exactly where u < 0 in the
+ * region, so that the face F = 0 is the plane u = 0 whatever the op. Where
+ * F has a nonzero gradient on the face (derivatives through the op),
+ * *smooth is set and the face's corners must come out sharp; the step ops
+ * (floor, compare, not, ...) have none. u (borrowed) lies in [-2.5, 1.5]
+ * in the region. NULL: no case for op. */
+static mpr_tree *op_face(int op, mpr_tree *u, int *smooth) {
+#define U mpr_tree_ref(u)
+    *smooth = 1;
+    switch (op) {
+    case MPR_OP_NEG: return mpr_tree_unary(op, mpr_tree_mul(cst(-1.0), U));
+    case MPR_OP_ABS: return mpr_tree_sub(mpr_tree_unary(op, ax(1.0, U, 3.0)), cst(3.0));
+    case MPR_OP_SQUARE: return mpr_tree_sub(mpr_tree_unary(op, ax(1.0, U, 3.0)), cst(9.0));
+    case MPR_OP_SQRT: return mpr_tree_sub(mpr_tree_unary(op, ax(1.0, U, 4.0)), cst(2.0));
+    case MPR_OP_SIN: return mpr_tree_unary(op, ax(0.25, U, 0.0));
+    case MPR_OP_COS: return mpr_tree_sub(mpr_tree_const_d(cos(1.0)), mpr_tree_unary(op, ax(0.25, U, 1.0)));
+    case MPR_OP_TAN: return mpr_tree_unary(op, ax(0.25, U, 0.0));
+    case MPR_OP_ASIN: return mpr_tree_unary(op, ax(0.25, U, 0.0));
+    case MPR_OP_ACOS: return mpr_tree_sub(mpr_tree_unary(op, ax(-0.25, U, 0.0)), mpr_tree_const_d(acos(0.0)));
+    case MPR_OP_ATAN: return mpr_tree_unary(op, U);
+    case MPR_OP_EXP: return mpr_tree_sub(mpr_tree_unary(op, U), cst(1.0));
+    case MPR_OP_LOG: return mpr_tree_unary(op, ax(0.25, U, 1.0));
+    case MPR_OP_ADD: return mpr_tree_binary(op, mpr_tree_add(ax(0.5, U, 0.0), mpr_tree_y()),
+                                            mpr_tree_sub(ax(0.5, U, 0.0), mpr_tree_y()));
+    case MPR_OP_SUB: return mpr_tree_binary(op, mpr_tree_add(ax(1.5, U, 0.0), mpr_tree_y()),
+                                            mpr_tree_add(ax(0.5, U, 0.0), mpr_tree_y()));
+    case MPR_OP_MUL: return mpr_tree_sub(mpr_tree_binary(op, ax(1.0, U, 3.0), ax(0.5, U, 2.0)), cst(6.0));
+    case MPR_OP_DIV: return mpr_tree_binary(op, U, y2p(2.0));
+    case MPR_OP_MIN: return mpr_tree_binary(op, U, ax(2.0, U, 0.0));
+    case MPR_OP_MAX: return mpr_tree_binary(op, U, ax(2.0, U, 0.0));
+    case MPR_OP_ATAN2: return mpr_tree_binary(op, U, y2p(2.0));
+    case MPR_OP_POW: return mpr_tree_sub(mpr_tree_binary(op, ax(1.0, U, 3.0), ax(0.25, U, 1.0)), cst(3.0));
+    case MPR_OP_MOD: return mpr_tree_sub(mpr_tree_binary(op, ax(1.0, U, 4.0), y2p(8.0)), cst(4.0));
+    case MPR_OP_NTH_ROOT: return mpr_tree_sub(mpr_tree_binary(op, ax(1.0, U, 8.0), cst(3.0)), cst(2.0));
+    /* The logic ops pass an operand's derivatives through. */
+    case MPR_OP_AND: return mpr_tree_binary(op, y2p(1.0), U);
+    case MPR_OP_OR: return mpr_tree_binary(op, U, mpr_tree_add(mpr_tree_square(mpr_tree_z()), cst(1.0)));
+    case MPR_OP_NANFILL:
+        return mpr_tree_binary(op, mpr_tree_sqrt(mpr_tree_sub(cst(-1.0), mpr_tree_square(mpr_tree_z()))), U);
+    default: break;
+    }
+    *smooth = 0;
+    switch (op) {
+    case MPR_OP_FLOOR: return mpr_tree_add(mpr_tree_unary(op, U), cst(0.5));
+    case MPR_OP_CEIL: return mpr_tree_sub(mpr_tree_unary(op, U), cst(0.5));
+    case MPR_OP_ROUND: return mpr_tree_add(mpr_tree_unary(op, ax(1.0, U, -0.5)), cst(0.5));
+    case MPR_OP_NOT: return mpr_tree_sub(cst(0.5), mpr_tree_unary(op, mpr_tree_max(U, cst(0.0))));
+    case MPR_OP_COMPARE: return mpr_tree_add(mpr_tree_binary(op, U, cst(0.0)), cst(0.5));
+    default: return NULL;
+    }
+#undef U
+}
+
+static int tree_has_op(const mpr_tree *t, int op) {
+    dd_prog p;
+    if (dd_build(&p, t) != 0) return 0;
+    int has = 0;
+    for (int i = 0; i < p.n; i++) has |= p.op[i] == op;
+    dd_free(&p);
+    return has;
+}
+
+/* A turned box whose +x face (of the box's axes) is op's face of the
+ * plane coordinate, moved out by `offset` (a free variable or a
+ * constant): every op of the opcode table meshes through the evaluators
+ * (intervals, values, forward-mode derivatives) with tapes shortened per
+ * block, a variable's bound value reaches them, and the mesh is closed,
+ * on the surface, of the right volume and, for ops with a gradient, keeps
+ * the face's corners. */
+static mpr_tree *op_box(int op, mpr_tree *offset, const double R[3][3], const double s[3], const double o[3],
+                        int *smooth) {
+    mpr_tree *q[3];
+    for (int i = 0; i < 3; i++)
+        q[i] = lin(R[0][i], R[1][i], R[2][i], -(R[0][i] * o[0] + R[1][i] * o[1] + R[2][i] * o[2]));
+    mpr_tree *u = mpr_tree_sub(mpr_tree_sub(mpr_tree_ref(q[0]), cst(s[0])), offset);
+    mpr_tree *face = op_face(op, u, smooth);
+    mpr_tree_unref(u);
+    if (!face) {
+        for (int i = 0; i < 3; i++) mpr_tree_unref(q[i]);
+        return NULL;
+    }
+    mpr_tree *f = mpr_tree_max(face, mpr_tree_sub(mpr_tree_neg(q[0]), cst(s[0])));
+    for (int i = 1; i < 3; i++) f = mpr_tree_max(f, mpr_tree_sub(mpr_tree_abs(q[i]), cst(s[i])));
+    return f;
+}
+
+static void test_ops(void) {
+    const double s[3] = {0.5, 0.4, 0.3}, o[3] = {0.03, -0.02, 0.01}, off = 0.1;
+    double R[3][3];
+    rotation(0.4, 0.38, 0.57, R);
+    mpr_mesh_region g = cube(1.0, 32);
+    int cases = 0;
+    for (int op = 0; op < MPR_OP_LIMIT; op++) {
+        if (!mpr_op_name(op) || mpr_op_arity(op) < 1 || op == MPR_OP_COPY) continue; /* leaves; tape-only */
+        const char *name = mpr_op_name(op);
+        mpr_tree *var = mpr_tree_var_named("offset", 0.0);
+        int smooth = 0, smooth_c = 0;
+        mpr_tree *t = op_box(op, mpr_tree_ref(var), R, s, o, &smooth);
+        mpr_tree *tc = op_box(op, mpr_tree_const_d(off), R, s, o, &smooth_c);
+        if (!ok(t && tc && tree_has_op(t, op), "op %s: the test has a shape that uses it", name)) {
+            mpr_tree_unref(t); mpr_tree_unref(tc); mpr_tree_unref(var);
+            continue;
+        }
+        cases++;
+        mpr_tape *tape = compile(t), *tapec = compile(tc), *bound = NULL;
+        size_t k = 0;
+        double value = off;
+        ok(tape && tapec && mpr_tape_var_find(tape, var, &k) == MPR_OK && k == 0 &&
+           mpr_tape_bind(tape, &value, 1, &bound) == MPR_OK, "op %s: compiled and the offset bound", name);
+        if (!bound) {
+            mpr_tape_free(tape); mpr_tape_free(tapec); mpr_tree_unref(t); mpr_tree_unref(tc); mpr_tree_unref(var);
+            continue;
+        }
+        mpr_mesh_stats st_, stc;
+        mpr_status st, stc_;
+        char what[64];
+        snprintf(what, sizeof what, "op %s", name);
+        mpr_mesh *m = mesh_with(bound, &g, 0.0, 2, &st_, &st);
+        mpr_mesh *mc = mesh_with(tapec, &g, 0.0, 2, &stc, &stc_);
+        if (ok(st == MPR_OK && m && m->triangle_count > 0, "%s: meshed (%zu triangles)", what, m ? m->triangle_count : 0)) {
+            mesh_report rep;
+            check_mesh_bound(what, m, t, bound, &g, &st_, 3000, &rep);
+            double exact = (2.0 * s[0] + off) * 2.0 * s[1] * 2.0 * s[2];
+            ok(fabs(rep.volume - exact) < 0.02 * exact, "%s: volume %.4f within 2%% of %.4f", what, rep.volume, exact);
+            if (smooth) {
+                double h = cell_size(&g, &st_), worst = 0.0;
+                for (int c = 0; c < 8; c++) {
+                    double q[3] = {(c & 1) ? s[0] + off : -s[0], (c & 2) ? s[1] : -s[1], (c & 4) ? s[2] : -s[2]}, p[3];
+                    for (int i = 0; i < 3; i++) {
+                        p[i] = o[i];
+                        for (int j = 0; j < 3; j++) p[i] += R[i][j] * q[j];
+                    }
+                    double best = INFINITY;
+                    for (size_t v = 0; v < m->vertex_count; v++) {
+                        double d = 0.0;
+                        for (int i = 0; i < 3; i++) d += (m->vertices[3 * v + i] - p[i]) * (m->vertices[3 * v + i] - p[i]);
+                        best = fmin(best, d);
+                    }
+                    worst = fmax(worst, sqrt(best) / h);
+                }
+                ok(worst <= 0.1, "%s: every corner has a vertex within 0.1 cell (worst %.3f)", what, worst);
+            }
+            /* The variable bound to `off` meshes as the constant `off`. */
+            double diff = 0.0;
+            int same = stc_ == MPR_OK && mc && mc->vertex_count == m->vertex_count &&
+                       mc->triangle_count == m->triangle_count;
+            for (size_t i = 0; same && i < 3 * m->vertex_count; i++)
+                diff = fmax(diff, fabs((double)m->vertices[i] - mc->vertices[i]));
+            for (size_t i = 0; same && i < 3 * m->triangle_count; i++) same = m->triangles[i] == mc->triangles[i];
+            ok(same && diff <= 1e-6, "%s: the bound variable meshes as the constant (largest difference %g)", what,
+               diff);
+        }
+        mpr_mesh_free(m);
+        mpr_mesh_free(mc);
+        /* Unbound, the variable is at its default: the box is shorter. */
+        m = mesh_with(tape, &g, 0.0, 2, &st_, &st);
+        if (m) {
+            mesh_report rep;
+            mesh_topology(m, &rep);
+            double exact = 2.0 * s[0] * 2.0 * s[1] * 2.0 * s[2];
+            ok(mesh_report_ok(&rep) && fabs(rep.volume - exact) < 0.02 * exact,
+               "%s: at the variable's default, volume %.4f within 2%% of %.4f", what, rep.volume, exact);
+        } else {
+            ok(0, "%s: meshed at the variable's default (%s)", what, mpr_errmsg());
+        }
+        mpr_mesh_free(m);
+        mpr_tape_free(bound);
+        mpr_tape_free(tape);
+        mpr_tape_free(tapec);
+        mpr_tree_unref(t);
+        mpr_tree_unref(tc);
+        mpr_tree_unref(var);
+    }
+    diag("  %d ops of the table meshed", cases);
 }
 
 /* ---- the shared models ------------------------------------------------------ */
@@ -735,6 +928,7 @@ int main(void) {
     test_turned_box();
     test_shapes();
     test_empty_full();
+    test_ops();
     test_threads();
     test_options();
     test_writers();
