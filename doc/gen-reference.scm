@@ -15,7 +15,7 @@
 
 (define modules
   '((mpr kernel) (mpr vec) (mpr csg) (mpr transforms) (mpr shapes) (mpr text)
-    (mpr util) (mpr script) (mpr repl)))
+    (mpr util) (mpr script) (mpr repl) (mpr mesh)))
 
 (define (module-title name)
   (string-append "(" (string-join (map symbol->string name) " ") ")"))

@@ -5,9 +5,8 @@ info_TEXINFOS = doc/libmpr.texi
 doc_libmpr_TEXINFOS = doc/reference.texi
 
 # A page for every installed program; tests/guile-docs.scm checks that each
-# describes every option its program's --help lists.  mpr-mesh, when it is
-# added to programs/, gets doc/man/mpr-mesh.1 here (and in guile-docs.scm).
-dist_man1_MANS = doc/man/mpr-render.1
+# describes every option its program's --help lists.
+dist_man1_MANS = doc/man/mpr-render.1 doc/man/mpr-mesh.1
 if HAVE_GUILE
 dist_man1_MANS += doc/man/mpr-repl.1
 endif

@@ -8,4 +8,4 @@ mpr_render_LDADD = libmpr.la
 bin_PROGRAMS += mpr-mesh
 mpr_mesh_SOURCES = programs/mpr-mesh.c programs/model-load.c
 mpr_mesh_CPPFLAGS = $(AM_CPPFLAGS) -DMPR_LIBEXECDIR='"$(libexecdir)"'
-mpr_mesh_LDADD = libmpr.la
+mpr_mesh_LDADD = libmpr.la -lm

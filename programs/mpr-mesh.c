@@ -8,6 +8,7 @@
 
 #include <errno.h>
 #include <getopt.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -197,11 +198,11 @@ int main(int argc, char **argv) {
     }
     if (!res_given && info.resolution > 0.0) {
         /* libfive's resolution is per unit length; ours is along the
-         * longest side. */
+         * longest side (rounded up, as (mpr mesh)'s shape-save-mesh). */
         double side = 0.0;
         for (int a = 0; a < 3; a++)
             if (region.upper[a] - region.lower[a] > side) side = region.upper[a] - region.lower[a];
-        double r = info.resolution * side + 0.5;
+        double r = ceil(info.resolution * side * (1.0 - 1e-12));
         resolution = r < 1.0 ? 1 : r > 4294967295.0 ? 0xffffffffUL : (unsigned long)r;
     }
     /* Out-of-range resolutions go to the library, which says why. */

@@ -70,12 +70,16 @@
      options)))
 
 (define render (search-path (parse-path (or (getenv "PATH") "")) "mpr-render"))
+(define mesher (search-path (parse-path (or (getenv "PATH") "")) "mpr-mesh"))
 (define to-vm (getenv "MPR_SCM_TO_VM"))
 (define repl (and to-vm (string-append (dirname to-vm) "/mpr-repl")))
 
 (if render
     (check-page render (string-append srcdir "/doc/man/mpr-render.1"))
     (tap-skip "mpr-render.1" "mpr-render is not on PATH (run through pre-inst-env)"))
+(if mesher
+    (check-page mesher (string-append srcdir "/doc/man/mpr-mesh.1"))
+    (tap-skip "mpr-mesh.1" "mpr-mesh is not on PATH (run through pre-inst-env)"))
 (if (and repl (file-exists? repl))
     (check-page repl (string-append srcdir "/doc/man/mpr-repl.1"))
     (tap-skip "mpr-repl.1" "mpr-repl not found beside MPR_SCM_TO_VM"))

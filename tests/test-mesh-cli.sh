@@ -2,7 +2,7 @@
 # test-mesh-cli.sh - the mpr-mesh program: exit status 0 / 1 / 2 as
 # mpr-render, each output format by extension, counts printed, a bad model
 # or an impossible resolution refused with a message, nothing written
-# then. TAP on standard output.
+# then; Scheme scripts with their settings. TAP on standard output.
 set -u
 BIN=${top_builddir:-.}/mpr-mesh
 TMP=$(mktemp -d "${TMPDIR:-/tmp}/test-mesh-cli.XXXXXX")
@@ -50,6 +50,31 @@ for args in "-r 0" "-r abc" "-b 1,0,0,1" "-a -1" "-t 0" "-o out.png" "" "a b"; d
     "$BIN" $args $( [ -n "$args" ] && [ "$args" != "a b" ] && echo "$TMP/ball.sexp") > /dev/null 2>&1
     [ $? = 2 ]; ok $? "bad usage '$args': exit 2"
 done
+# A libfive Studio script: its bounds and resolution (voxels per unit)
+# are the defaults, the options override them, several shapes mesh as
+# their union. Needs the Guile build (its pre-inst-env names the
+# evaluator).
+ENV=${top_builddir:-.}/pre-inst-env
+if [ -x "$ENV" ] && [ -x "${top_builddir:-.}/guile/mpr-scm-to-vm" ]; then
+    printf '(set-bounds! [-2 -2 -2] [2 2 2])\n(set-resolution! 4)\n(sphere 1)\n(box [0 0 0] [1.5 1.5 1.5])\n' \
+        > "$TMP/studio.io"
+    "$ENV" "$BIN" -q -o "$TMP/studio.stl" "$TMP/studio.io" > "$TMP/out" 2> "$TMP/err"
+    ok $? "a Studio script meshes"
+    grep -q " 16x16x16 cells" "$TMP/out"; ok $? "its bounds and resolution: 4 units at 4 a unit ($(cat "$TMP/out"))"
+    grep -q "2 top-level shapes, meshed as their union" "$TMP/err"; ok $? "its two shapes: said so"
+    "$ENV" "$BIN" -q -r 10 -b -1,1,-1,1,-1,1 -o "$TMP/studio.stl" "$TMP/studio.io" > "$TMP/out" 2> /dev/null
+    grep -q " 10x10x10 cells" "$TMP/out"; ok $? "--resolution and --bounds override them"
+    printf '(sphere 0.5)\n' | "$ENV" "$BIN" -q -f scm -r 8 -o "$TMP/stdin.stl" - > "$TMP/out" 2> /dev/null
+    ok $? "a script on standard input with -f scm"
+    printf '(let loop () (loop))\n' > "$TMP/loop.scm"
+    "$ENV" "$BIN" -q --time-limit 1 -o "$TMP/loop.stl" "$TMP/loop.scm" > /dev/null 2> "$TMP/err"
+    [ $? = 1 ] && grep -q "time limit" "$TMP/err"; ok $? "--time-limit stops a script: exit 1"
+else
+    for what in "a Studio script" "its settings" "its shapes" "overrides" "stdin" "--time-limit"; do
+        n=$((n + 1)); echo "ok $n # SKIP $what: no Guile build (pre-inst-env)"
+    done
+fi
+
 "$BIN" --help > "$TMP/out"; ok $? "--help"
 grep -q "resolution" "$TMP/out"; ok $? "--help lists the options"
 
