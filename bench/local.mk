@@ -7,6 +7,7 @@
 # timings.
 noinst_PROGRAMS += bench/mpr-bench
 bench_mpr_bench_SOURCES = bench/mpr-bench.c
+bench_mpr_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs
 bench_mpr_bench_LDADD = libmpr.la -ldl -lm $(PTHREAD_LIBS)
 
 # Re-rendering with a free variable (mpr_tape_bind) against recompiling.
@@ -32,6 +33,6 @@ bench: mpr-render$(EXEEXT) bench/mpr-bench$(EXEEXT)
 # beside it where a libfive build exists).
 noinst_PROGRAMS += bench/mesh-bench
 bench_mesh_bench_SOURCES = bench/mesh-bench.c
-bench_mesh_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests
+bench_mesh_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests -I$(top_srcdir)/programs
 bench_mesh_bench_LDADD = libmpr.la -lm
 EXTRA_DIST += bench/mesh-run bench/mesh-models bench/mesh-libfive.cpp

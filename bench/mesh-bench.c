@@ -21,6 +21,7 @@
  *              triangles stray from the surface between their vertices.
  */
 #include "mpr.h"
+#include "prog-time.h"
 #include "test-mesh-check.h"
 
 #include <getopt.h>
@@ -30,21 +31,10 @@
 #include <sys/resource.h>
 #include <time.h>
 
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
-}
-
 static double cpu_ms(void) {
     struct rusage ru;
     getrusage(RUSAGE_SELF, &ru);
     return (ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) * 1e3 + (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec) / 1e3;
-}
-
-static int cmp_double(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
 }
 
 /* The field of (shape ∩ [-1, 1]^3) at x, NaN as outside. */
@@ -230,9 +220,9 @@ int main(int argc, char **argv) {
         if (st != MPR_OK) { fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg()); return 1; }
         for (int k = 0; k < 5; k++) stage[k] += s.ms[k] / repeat;
     }
-    qsort(ms, repeat, sizeof *ms, cmp_double);
+    double med = median_ms(ms, repeat);
     printf("mpr %s %u adapt %g: %u runs, min %.1f ms, median %.1f ms, max %.1f ms, cpu %.1f ms/run "
-           "(%u threads)\n", model, res, adapt, repeat, ms[0], ms[repeat / 2], ms[repeat - 1], cpu / repeat,
+           "(%u threads)\n", model, res, adapt, repeat, ms[0], med, ms[repeat - 1], cpu / repeat,
            threads);
     printf("mesh: %zu triangles, %zu vertices (before merging %llu triangles); %llu leaf blocks, %llu "
            "surface cells, %llu faces split, %llu feature points moved, %llu merges\n",

@@ -9,3 +9,5 @@ bin_PROGRAMS += mpr-mesh
 mpr_mesh_SOURCES = programs/mpr-mesh.c programs/model-load.c
 mpr_mesh_CPPFLAGS = $(AM_CPPFLAGS) -DMPR_LIBEXECDIR='"$(libexecdir)"'
 mpr_mesh_LDADD = libmpr.la -lm
+# Timing helpers shared with the benchmarks (bench/).
+noinst_HEADERS += programs/prog-time.h

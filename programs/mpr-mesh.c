@@ -5,6 +5,7 @@
 #include "config.h"
 #include "mpr.h"
 #include "model-load.h"
+#include "prog-time.h"
 
 #include <errno.h>
 #include <getopt.h>
@@ -55,12 +56,6 @@ static int bad_usage(const char *fmt, const char *arg) {
     fprintf(stderr, fmt, arg);
     fprintf(stderr, "\nTry '%s --help'.\n", prog);
     return 2;
-}
-
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec / 1e6;
 }
 
 typedef struct progress {

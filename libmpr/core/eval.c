@@ -9,21 +9,23 @@
 #include <stdlib.h>
 #include <string.h>
 
-static inline float mpr__arg(const mpr__tape *t, const float *slots, uint32_t v, int is_const) {
-    return is_const ? t->consts[v] : slots[v];
-}
-
-float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float z) {
-    if (t->out_is_const) return t->consts[t->out];
-    slots[0] = x; slots[1] = y; slots[2] = z;
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        float a = mpr__arg(t, slots, c->a, c->flags & MPR__ARG_A_CONST);
-        float b = mpr__arg(t, slots, c->b, c->flags & MPR__ARG_B_CONST);
-        slots[c->out] = mpr__pt_op(c->op, a, b);
+/* The point evaluator for real type T whose dispatcher is OP and whose
+ * constant table is the tape's field K (float: mpr__pt_op, consts; double:
+ * mpr__d_pt_op, consts_d). */
+#define MPR__DEFINE_POINT(NAME, T, OP, K)                                       \
+    T NAME(const mpr__tape *t, T *slots, T x, T y, T z) {                       \
+        if (t->out_is_const) return t->K[t->out];                               \
+        slots[0] = x; slots[1] = y; slots[2] = z;                               \
+        for (uint32_t i = 0; i < t->n_clauses; i++) {                           \
+            const mpr__clause *c = &t->clauses[i];                              \
+            T a = (c->flags & MPR__ARG_A_CONST) ? t->K[c->a] : slots[c->a];     \
+            T b = (c->flags & MPR__ARG_B_CONST) ? t->K[c->b] : slots[c->b];     \
+            slots[c->out] = OP(c->op, a, b);                                    \
+        }                                                                       \
+        return slots[t->out];                                                   \
     }
-    return slots[t->out];
-}
+MPR__DEFINE_POINT(mpr__eval_point, float, mpr__pt_op, consts)
+MPR__DEFINE_POINT(mpr__eval_point_d, double, mpr__d_pt_op, consts_d)
 
 /* One loop per op and operand kind; the compiler vectorizes each. T is the
  * lane type (float, or double in f64 mode), PT the prefix of its point
@@ -259,17 +261,22 @@ mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__i
                  : mpr__eval_interval_impl(t, slots, x, y, z, choices, 0);
 }
 
-mpr__dv mpr__eval_deriv(const mpr__tape *t, mpr__dv *slots, mpr__dv x, mpr__dv y, mpr__dv z) {
-    if (t->out_is_const) return mpr__dv_make(t->consts[t->out], 0.0f, 0.0f, 0.0f);
-    slots[0] = x; slots[1] = y; slots[2] = z;
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        mpr__dv a = (c->flags & MPR__ARG_A_CONST) ? mpr__dv_make(t->consts[c->a], 0, 0, 0) : slots[c->a];
-        mpr__dv b = (c->flags & MPR__ARG_B_CONST) ? mpr__dv_make(t->consts[c->b], 0, 0, 0) : slots[c->b];
-        slots[c->out] = mpr__dv_op(c->op, a, b);
+/* The derivative evaluator for dual type DV whose rules are prefixed N
+ * and whose constant table is the tape's field K (float: mpr__, consts;
+ * double: mpr__d_, consts_d): constants have a zero gradient. */
+#define MPR__DEFINE_DERIV(NAME, DV, N, K)                                                       \
+    DV NAME(const mpr__tape *t, DV *slots, DV x, DV y, DV z) {                                   \
+        if (t->out_is_const) return N##dv_make(t->K[t->out], 0, 0, 0);                           \
+        slots[0] = x; slots[1] = y; slots[2] = z;                                                \
+        for (uint32_t i = 0; i < t->n_clauses; i++) {                                            \
+            const mpr__clause *c = &t->clauses[i];                                               \
+            DV a = (c->flags & MPR__ARG_A_CONST) ? N##dv_make(t->K[c->a], 0, 0, 0) : slots[c->a]; \
+            DV b = (c->flags & MPR__ARG_B_CONST) ? N##dv_make(t->K[c->b], 0, 0, 0) : slots[c->b]; \
+            slots[c->out] = N##dv_op(c->op, a, b);                                               \
+        }                                                                                        \
+        return slots[t->out];                                                                    \
     }
-    return slots[t->out];
-}
+MPR__DEFINE_DERIV(mpr__eval_deriv, mpr__dv, mpr__, consts)
 
 /* ---- double precision (f64 mode): the double constant table ------- */
 
@@ -302,43 +309,28 @@ mpr__ivd mpr__eval_interval_d(const mpr__tape *t, mpr__ivd *slots, mpr__ivd x, m
     return slots[t->out];
 }
 
-mpr__dvd mpr__eval_deriv_d(const mpr__tape *t, mpr__dvd *slots, mpr__dvd x, mpr__dvd y, mpr__dvd z) {
-    if (t->out_is_const) return mpr__d_dv_make(t->consts_d[t->out], 0.0, 0.0, 0.0);
-    slots[0] = x; slots[1] = y; slots[2] = z;
-    for (uint32_t i = 0; i < t->n_clauses; i++) {
-        const mpr__clause *c = &t->clauses[i];
-        mpr__dvd a = (c->flags & MPR__ARG_A_CONST) ? mpr__d_dv_make(t->consts_d[c->a], 0, 0, 0) : slots[c->a];
-        mpr__dvd b = (c->flags & MPR__ARG_B_CONST) ? mpr__d_dv_make(t->consts_d[c->b], 0, 0, 0) : slots[c->b];
-        slots[c->out] = mpr__d_dv_op(c->op, a, b);
-    }
-    return slots[t->out];
-}
+MPR__DEFINE_DERIV(mpr__eval_deriv_d, mpr__dvd, mpr__d_, consts_d)
 
 /* ---- public entry points ------------------------------------------- */
 
 /* Scratch on the stack for small tapes, else on the heap. */
 #define MPR__STACK_SLOTS 512
 
-MPR_API float mpr_tape_eval(const mpr_tape *tape, float x, float y, float z) {
-    const mpr__tape *t = mpr__tape_get(tape);
-    if (!t) { mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval: not a tape"); return NAN; }
-    float buf[MPR__STACK_SLOTS];
-    float *slots = t->n_slots <= MPR__STACK_SLOTS ? buf : mpr__malloc(t->n_slots * sizeof *slots);
-    if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; }
-    float v = mpr__eval_point(t, slots, x, y, z);
-    if (slots != buf) mpr__free(slots);
-    return v;
-}
-
-MPR_API double mpr_tape_eval_d(const mpr_tape *tape, double x, double y, double z) {
-    const mpr__tape *t = mpr__tape_get(tape);
-    if (!t) { mpr__fail(MPR_ERR_INVALID, "mpr_tape_eval_d: not a tape"); return NAN; }
-    double *slots = mpr__malloc((size_t)t->n_slots * MPR__BATCH * sizeof *slots), v = NAN;
-    if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; }
-    mpr__eval_batch_d(t, slots, 1, &x, &y, &z, &v);
-    mpr__free(slots);
-    return v;
-}
+/* The public point evaluators (float and double): scratch on the stack for
+ * small tapes, else on the heap; NaN for a bad tape or no memory. */
+#define MPR__DEFINE_EVAL(NAME, T, EVAL)                                           \
+    MPR_API T NAME(const mpr_tape *tape, T x, T y, T z) {                         \
+        const mpr__tape *t = mpr__tape_get(tape);                                 \
+        if (!t) { mpr__fail(MPR_ERR_INVALID, #NAME ": not a tape"); return NAN; } \
+        T buf[MPR__STACK_SLOTS];                                                  \
+        T *slots = t->n_slots <= MPR__STACK_SLOTS ? buf : mpr__malloc(t->n_slots * sizeof *slots); \
+        if (!slots) { mpr__fail(MPR_ERR_NOMEM, "out of memory evaluating a tape"); return NAN; } \
+        T v = EVAL(t, slots, x, y, z);                                            \
+        if (slots != buf) mpr__free(slots);                                       \
+        return v;                                                                 \
+    }
+MPR__DEFINE_EVAL(mpr_tape_eval, float, mpr__eval_point)
+MPR__DEFINE_EVAL(mpr_tape_eval_d, double, mpr__eval_point_d)
 
 MPR_API mpr_status mpr_tape_eval_batch(const mpr_tape *tape, size_t n, const float *xs,
                                        const float *ys, const float *zs, float *out) {
