@@ -2,10 +2,11 @@
 ;;; shapes; shape-save-mesh and shapes-save-mesh take libfive's arguments
 ;;; (resolution per unit length, bounds as pairs, quality) and write STL;
 ;;; mesh-save picks the format by extension; errors are mpr-errors or
-;;; wrong-type-arg; mesh->image draws a mesh.
+;;; wrong-type-arg; mesh->image draws a mesh; every example script meshes
+;;; closed and facing out.
 
-(use-modules (srfi srfi-64) (srfi srfi-1) (ice-9 match) (rnrs bytevectors)
-             (rnrs io ports) (mpr stdlib) (mpr mesh) (mpr kernel))
+(use-modules (srfi srfi-64) (srfi srfi-1) (ice-9 match) (ice-9 ftw) (rnrs bytevectors)
+             (rnrs io ports) (mpr stdlib) (mpr mesh) (mpr kernel) (mpr script))
 
 (test-begin "guile-mesh")
 
@@ -108,5 +109,30 @@
         (test-equal "a 32x32 gray image" '(32 32) (list (image-width img) (image-height img)))
         (test-assert "the sphere covers the middle, not the corner"
           (and (> (image-ref img 16 16) 0) (= (image-ref img 0 0) 0)))))))
+
+;;; Every example script (examples/*.scm, less the driver that renders
+;;; them) meshes closed and facing out, within its own bounds if it sets
+;;; them.
+(test-group "examples"
+  (let* ((dir (string-append (or (getenv "top_srcdir") ".") "/examples"))
+         (names (filter (lambda (n) (and (string-suffix? ".scm" n)
+                                         (not (string=? n "render-examples.scm"))))
+                        (or (false-if-exception (scandir dir)) '()))))
+    (test-assert "there are examples" (pair? names))
+    (for-each
+     (lambda (name)
+       (let* ((script (load-scheme-script (string-append dir "/" name)))
+              (bounds (script-bounds script)))
+         (call-with-values
+             (lambda () (mesh (script-shape script) #:bounds (or bounds 1) #:resolution 48))
+           (lambda (verts tris)
+             (test-assert (string-append name ": meshed") (> (vector-length tris) 0))
+             (test-assert (string-append name ": closed and consistently wound") (edge-pairs-ok? tris))
+             (test-assert (string-append name ": no triangle repeats a vertex")
+               (every (lambda (t) (match t (#(a b c) (not (or (= a b) (= b c) (= a c))))))
+                      (vector->list tris)))
+             (test-assert (string-append name ": facing out")
+               (> (signed-volume verts tris) 0))))))
+     (sort names string<?))))
 
 (test-end "guile-mesh")
