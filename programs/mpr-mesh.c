@@ -210,8 +210,13 @@ int main(int argc, char **argv) {
         fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
         return 1;
     }
+    /* The backend's own thread count is the one asked for, so that what it
+     * reports (mpr_backend_device) is what meshes. */
     mpr_backend *be = NULL;
-    if (mpr_backend_new(backend, -1, &be) != MPR_OK) {
+    mpr_backend_options bopts;
+    mpr_backend_options_init(&bopts);
+    bopts.threads = threads;
+    if (mpr_backend_new_with(backend, &bopts, &be) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         mpr_tape_free(tape);
         return 1;

@@ -28,6 +28,9 @@ done
 head -1 "$TMP/ball.ply" | grep -q '^ply$'; ok $? "the .ply is a PLY"
 grep -q '^v ' "$TMP/ball.obj"; ok $? "the .obj has vertices"
 
+"$BIN" -q -t 1 -r 8 -o "$TMP/one.stl" "$TMP/ball.sexp" > "$TMP/out" 2>&1
+grep -q "(CPU, 1 thread" "$TMP/out"; ok $? "-t 1: the line names the one thread ($(cat "$TMP/out"))"
+
 "$BIN" -q -r 16 -S -b -1,1,-1,1,0,1 -o "$TMP/half.stl" "$TMP/ball.sexp" > "$TMP/out" 2>&1
 ok $? "bounds and --stats"
 grep -q "before merging" "$TMP/out"; ok $? "--stats prints the counts"
