@@ -66,6 +66,8 @@ static void parse_script_header(const char *buf, size_t n, model_info *info) {
     }
 }
 
+/* Reads f to its end, at most MPR_LOAD_MAX_BYTES (more: NULL, errno
+ * EFBIG), as the library reads models. */
 static char *read_all(FILE *f, size_t *n) {
     size_t cap = 1 << 16;
     char *buf = malloc(cap);
@@ -73,6 +75,7 @@ static char *read_all(FILE *f, size_t *n) {
     *n = 0;
     while (buf && (got = fread(buf + *n, 1, cap - *n, f)) > 0) {
         *n += got;
+        if (*n > MPR_LOAD_MAX_BYTES) { free(buf); errno = EFBIG; return NULL; }
         if (*n == cap) {
             char *nb = realloc(buf, cap * 2);
             if (!nb) { free(buf); return NULL; }

@@ -51,6 +51,16 @@ static void usage(FILE *f) {
             prog, MPR_MESH_MAX_RESOLUTION);
 }
 
+/* Standard output must have reached its destination (a full disk, a closed
+ * pipe): else the run failed. */
+static int finish(int rc) {
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "%s: <stdout>: write failed: %s\n", prog, strerror(errno));
+        return 1;
+    }
+    return rc;
+}
+
 static int bad_usage(const char *fmt, const char *arg) {
     fprintf(stderr, "%s: ", prog);
     fprintf(stderr, fmt, arg);
@@ -91,7 +101,8 @@ int main(int argc, char **argv) {
     mpr_format fmt = MPR_FORMAT_AUTO;
     int stats = 0, quiet = 0, scm = 0, res_given = 0, c;
     model_script_opts so = {0, NULL};
-    while ((c = getopt_long(argc, argv, "r:b:a:A:B:t:M:o:f:SqhV", longopts, NULL)) != -1) {
+    opterr = 0;     /* our messages name the program, not argv[0]'s path */
+    while ((c = getopt_long(argc, argv, ":r:b:a:A:B:t:M:o:f:SqhV", longopts, NULL)) != -1) {
         char *end;
         switch (c) {
         case 'r':
@@ -139,9 +150,15 @@ int main(int argc, char **argv) {
         }
         case 'S': stats = 1; break;
         case 'q': quiet = 1; break;
-        case 'h': usage(stdout); return 0;
-        case 'V': printf("mpr-mesh (libmpr) %s\n", mpr_version()); return 0;
-        default: fprintf(stderr, "Try '%s --help'.\n", prog); return 2;
+        case 'h': usage(stdout); return finish(0);
+        case 'V': printf("mpr-mesh (libmpr) %s\n", mpr_version()); return finish(0);
+        case ':': return bad_usage("option '%s' needs a value", argv[optind - 1]);
+        default:
+            if (optopt) {
+                char o[3] = {'-', (char)optopt, 0};
+                return bad_usage("unknown option '%s'", o);
+            }
+            return bad_usage("unknown option '%s'", argv[optind - 1]);
         }
     }
     if (optind != argc - 1)
@@ -170,6 +187,9 @@ int main(int argc, char **argv) {
         }
         if (*p || (nbounds != 4 && nbounds != 6))
             return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
+        for (int a = 0; a < nbounds; a++)
+            if (!isfinite(bvals[a]))
+                return bad_usage("--bounds '%s' must be finite numbers", bounds);
         for (int a = 0; a < nbounds / 2; a++)
             if (!(bvals[2 * a] < bvals[2 * a + 1]))
                 return bad_usage("--bounds '%s' must have lower < upper", bounds);
@@ -178,7 +198,7 @@ int main(int argc, char **argv) {
     /* Load.  A script's settings are defaults that the options override. */
     mpr_tree *tree = NULL;
     model_info info;
-    if (model_load(prog, model, fmt, scm, MPR_FREP_AUTO, &so, &tree, &info) != MPR_OK) return 1;
+    if (model_load(prog, model, fmt, scm, MPR_FREP_AUTO, &so, &tree, &info) != MPR_OK) return finish(1);
     if (info.shapes > 1)
         fprintf(stderr, "%s: %s: %d top-level shapes, meshed as their union\n", prog, model,
                 info.shapes);
@@ -208,7 +228,7 @@ int main(int argc, char **argv) {
     mpr_tree_unref(tree);
     if (st != MPR_OK) {
         fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
-        return 1;
+        return finish(1);
     }
     /* The backend's own thread count is the one asked for, so that what it
      * reports (mpr_backend_device) is what meshes. */
@@ -219,7 +239,7 @@ int main(int argc, char **argv) {
     if (mpr_backend_new_with(backend, &bopts, &be) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         mpr_tape_free(tape);
-        return 1;
+        return finish(1);
     }
     progress pr = {now_ms(), 0, !quiet && isatty(STDERR_FILENO)};
     mpr_mesh_stats s;
@@ -267,5 +287,5 @@ done:
     mpr_mesh_free(m);
     mpr_backend_free(be);
     mpr_tape_free(tape);
-    return rc;
+    return finish(rc);
 }

@@ -48,7 +48,8 @@ grep -q "limit" "$TMP/err"; ok $? "saying so ($(head -1 "$TMP/err"))"
 [ $? = 1 ]; ok $? "a mesh beyond --max-memory: exit 1"
 grep -q "memory limit" "$TMP/err"; ok $? "saying so"
 
-for args in "-r 0" "-r abc" "-b 1,0,0,1" "-a -1" "-t 0" "-o out.png" "" "a b"; do
+for args in "-r 0" "-r abc" "-b 1,0,0,1" "-b nan,1,0,1" "-b -inf,1,0,1" "-a -1" "-t 0" "-o out.png" \
+            "--frobnicate" "" "a b"; do
     # shellcheck disable=SC2086
     "$BIN" $args $( [ -n "$args" ] && [ "$args" != "a b" ] && echo "$TMP/ball.sexp") > /dev/null 2>&1
     [ $? = 2 ]; ok $? "bad usage '$args': exit 2"
@@ -77,6 +78,11 @@ else
         n=$((n + 1)); echo "ok $n # SKIP $what: no Guile build (pre-inst-env)"
     done
 fi
+
+"$BIN" --frobnicate "$TMP/ball.sexp" > /dev/null 2> "$TMP/err"
+grep -q "^mpr-mesh: unknown option '--frobnicate'" "$TMP/err"; ok $? "an unknown option is named ($(head -1 "$TMP/err"))"
+"$BIN" "$TMP/ball.sexp" -r > /dev/null 2> "$TMP/err"
+[ $? = 2 ] && grep -q "needs a value" "$TMP/err"; ok $? "an option without its value: exit 2, said so"
 
 "$BIN" --help > "$TMP/out"; ok $? "--help"
 grep -q "resolution" "$TMP/out"; ok $? "--help lists the options"
