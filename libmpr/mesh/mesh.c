@@ -159,7 +159,7 @@ MPR_API mpr_status mpr_mesh_append(mpr_mesh *dst, const mpr_mesh *src) {
                                  : mpr__malloc((nt ? nt : 1) * 3 * sizeof *t);
     if (!t) return mpr__fail(MPR_ERR_NOMEM, "out of memory appending a mesh");
     dst->triangles = t;
-    memcpy(v + 3 * dst->vertex_count, src->vertices, src->vertex_count * 3 * sizeof *v);
+    if (src->vertex_count) memcpy(v + 3 * dst->vertex_count, src->vertices, src->vertex_count * 3 * sizeof *v);
     uint32_t base = (uint32_t)dst->vertex_count;
     for (size_t i = 0; i < 3 * src->triangle_count; i++)
         t[3 * dst->triangle_count + i] = src->triangles[i] + base;
@@ -290,7 +290,7 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
             refs[k].index = (uint32_t)i;
         }
     }
-    qsort(refs, nb, sizeof *refs, mpr__bref_cmp);
+    if (nb) qsort(refs, nb, sizeof *refs, mpr__bref_cmp);
     for (size_t i = 0; i < nb; i++) {
         const mpr__mesh_blocks *o = &outs[refs[i].worker];
         const mpr__mesh_block *src = &o->blocks[refs[i].index];
@@ -301,8 +301,9 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
                        mpr__mesh_popcount(src->emask[2]);
         dst->cell0 = (uint32_t)all->n_cells;
         dst->edge0 = (uint32_t)all->n_edges;
-        memcpy(all->cells + all->n_cells, o->cells + src->cell0, cells * sizeof *all->cells);
-        memcpy(all->edges + all->n_edges, o->edges + src->edge0, edges * sizeof *all->edges);
+        /* (an empty array may be NULL: no memcpy from it) */
+        if (cells) memcpy(all->cells + all->n_cells, o->cells + src->cell0, cells * sizeof *all->cells);
+        if (edges) memcpy(all->edges + all->n_edges, o->edges + src->edge0, edges * sizeof *all->edges);
         all->n_cells += cells;
         all->n_edges += edges;
         remap[refs[i].worker][refs[i].index] = (uint32_t)all->n_blocks;
@@ -362,7 +363,7 @@ static uint64_t mpr__resolve_digons(mpr__mesh_build *mb) {
     mpr__mesh_blocks *all = &mb->all;
     size_t n = all->n_digons / 3;
     uint64_t flips = 0;
-    qsort(all->digons, n, sizeof(mpr__dig), mpr__dig_cmp);
+    if (n) qsort(all->digons, n, sizeof(mpr__dig), mpr__dig_cmp);
     for (size_t i = 0; i < n; i++) {
         const mpr__dig *d = (const mpr__dig *)all->digons + i;
         const mpr__mesh_block *blk = &all->blocks[d->block];
@@ -583,7 +584,7 @@ static mpr_status mpr__vertices(mpr__mesh_build *mb, double tau, int keep_qef, u
         if (!all) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory placing mesh vertices"); goto done; }
         size_t k = 0;
         for (unsigned w = 0; w < job->threads; w++) {
-            memcpy(all + k, vc.esc[w], vc.n_esc[w] * sizeof *all);
+            if (vc.n_esc[w]) memcpy(all + k, vc.esc[w], vc.n_esc[w] * sizeof *all);
             k += vc.n_esc[w];
         }
         qsort(all, n, sizeof *all, mpr__escape_cmp);
