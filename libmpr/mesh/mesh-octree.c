@@ -33,7 +33,8 @@ typedef struct mpr__mesh_worker {
     void *ev;                   /* evaluator context */
     const float *xs[3];         /* corner coordinates per axis */
     /* intervals and shortening */
-    mpr__iv *iv, *ivb;
+    mpr__iv *iv;
+    float *ivb;                  /* batch interval slots (bounds as arrays, eval-simd.c) */
     uint8_t *choices, *bchoices, *bchoices2;  /* children of a tile, of a 16^3 node */
     mpr__shorten_scratch sh;
     mpr__clause *tbuf[2];
@@ -115,7 +116,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->cap_blocks = cap;
     w->ev = job->ev->ctx_new(t);
     w->iv = mpr__malloc(ns * sizeof *w->iv);
-    w->ivb = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->ivb);
+    w->ivb = mpr__malloc((size_t)ns * 2 * MPR__BATCH * sizeof *w->ivb);
     w->choices = mpr__malloc(nc);
     w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     w->bchoices2 = mpr__malloc((size_t)nc * MPR__BATCH);
@@ -628,7 +629,7 @@ static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uin
         memcpy(c0s[n], c0, sizeof c0); memcpy(c1s[n], c1, sizeof c1);
         n++;
     }
-    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1);
+    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1, NULL, NULL);
     /* Keep the node's blocks in one batch, so they share their corners. */
     if (w->n_leaf + n > w->cap_blocks) {
         mpr_status st = mpr__flush(w);
@@ -707,7 +708,7 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
         n++;
     }
     mpr__iv res[MPR__BATCH];
-    mpr__eval_interval_batch(t0, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, 1);
+    mpr__eval_interval_batch(t0, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, 1, NULL, NULL);
     memcpy(res, w->bout, n * sizeof *res);
     for (uint32_t q = 0; q < n; q++) {
         if (atomic_load(&job->cancel)) return;
