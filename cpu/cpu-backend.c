@@ -99,7 +99,8 @@ static mpr_status mpr__cpu_init(mpr_backend *be, const mpr_backend_options *opts
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
     c->default_threads = opts->threads ? opts->threads : mpr__ncpu();
     be->ctx = c;
-    snprintf(be->device, sizeof be->device, "CPU, %u threads", c->default_threads);
+    snprintf(be->device, sizeof be->device, "CPU, %u thread%s", c->default_threads,
+             c->default_threads == 1 ? "" : "s");
     return MPR_OK;
 }
 
