@@ -48,6 +48,7 @@ include programs/local.mk
 include tests/local.mk
 include tests/formats.mk
 include tests/accuracy.mk
+include gpu/local.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk
