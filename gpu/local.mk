@@ -2,8 +2,11 @@
 # once for CUDA and OpenCL C (gpu/*.h), and its host-side passes in the core
 # (libmpr/core/waves.c: SSA form and wave schedules; rebalance.c: min/max
 # chains balanced), tested on the CPU by tests/test-waves.
-libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c
-noinst_HEADERS += libmpr/core/waves.h
+libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c
+libmpr_la_CPPFLAGS += -I$(top_srcdir)/gpu
+noinst_HEADERS += libmpr/core/waves.h gpu/gp-host.h gpu/gp-format.h gpu/gp-dialect.h \
+	gpu/gp-pipeline.h
+EXTRA_DIST += gpu/gp-kernels.inc gpu/gp-space.inc
 
 # Linked statically: it calls internal (hidden) functions.
 check_PROGRAMS += tests/test-waves

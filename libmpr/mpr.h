@@ -570,6 +570,11 @@ typedef struct mpr_backend_options {
                                    MPR_ERR_LIMIT instead */
     const char *compiler_options; /* opencl: appended to the kernels' build
                                    options (borrowed during mpr_backend_new) */
+    const char *tuning;         /* cuda, opencl: settings of the GPU pipeline
+                                   for benchmarks and tests, "key=value,..."
+                                   (gpu/README.md lists them); NULL or "" =
+                                   defaults; an unknown key is MPR_ERR_INVALID
+                                   (borrowed during mpr_backend_new) */
 } mpr_backend_options;
 
 /* Defaults: device -1, everything else 0 / NULL. */

@@ -5,8 +5,7 @@
 # is embedded in the library here: opencl/opencl-embed.sh turns the shared op
 # headers and opencl/opencl-kernels.cl into opencl/opencl-kernels-src.c (an array of C
 # string literals), with nothing but sh and sed.
-EXTRA_DIST += opencl/README.md opencl/opencl-embed.sh opencl/opencl-kernels.cl opencl/opencl-bench.sh
-noinst_HEADERS += opencl/opencl-shared.h
+EXTRA_DIST += opencl/README.md opencl/opencl-embed.sh opencl/opencl-bench.sh
 
 MPR_OPENCL_EMBEDDED = \
 	$(srcdir)/opencl/opencl-embed.sh \
@@ -17,8 +16,11 @@ MPR_OPENCL_EMBEDDED = \
 	$(srcdir)/libmpr/math/mpr-math-real.inc \
 	$(srcdir)/libmpr/math/mpr-sample.h \
 	$(srcdir)/libmpr/math/mpr-shade.h \
-	$(srcdir)/opencl/opencl-shared.h \
-	$(srcdir)/opencl/opencl-kernels.cl
+	$(srcdir)/gpu/gp-dialect.h \
+	$(srcdir)/gpu/gp-format.h \
+	$(srcdir)/gpu/gp-pipeline.h \
+	$(srcdir)/gpu/gp-kernels.inc \
+	$(srcdir)/gpu/gp-space.inc
 
 opencl/opencl-kernels-src.c: $(MPR_OPENCL_EMBEDDED)
 	$(AM_V_GEN)$(MKDIR_P) opencl && \
@@ -27,7 +29,7 @@ opencl/opencl-kernels-src.c: $(MPR_OPENCL_EMBEDDED)
 if HAVE_OPENCL
 libmpr_la_SOURCES += opencl/opencl-backend.c
 nodist_libmpr_la_SOURCES = opencl/opencl-kernels-src.c
-libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl
+libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS)
 libmpr_la_LIBADD += $(OPENCL_LIBS)
 BUILT_SOURCES += opencl/opencl-kernels-src.c
 CLEANFILES += opencl/opencl-kernels-src.c

@@ -609,7 +609,20 @@ static void stats(void) {
        "brute force: every pixel runs the whole tape");
     p.brute = 0;
     p.precision = MPR_PRECISION_F64;
-    is_int(mpr_render_2d(ocl, t, &v, &p, &img), MPR_ERR_UNSUPPORTED, "f64 is refused");
+    {
+        /* f64 renders like the CPU's f64 (+ - * / sqrt are correctly
+         * rounded in double on both; library functions may differ by an
+         * ulp of double, far below any sample's |f| here). */
+        mpr_image ref;
+        mpr_image_alloc(&ref, 130, 70, MPR_PIXEL_GRAY8);
+        p.stats = NULL;
+        int r1 = mpr_render_2d(ocl, t, &v, &p, &img) == MPR_OK;
+        int r2 = mpr_render_2d(cpu, t, &v, &p, &ref) == MPR_OK;
+        size_t nd = 0;
+        for (size_t q = 0; q < (size_t)130 * 70; q++) nd += ((uint8_t *)img.data)[q] != ((uint8_t *)ref.data)[q];
+        ok(r1 && r2 && nd == 0, "f64 renders as the CPU's f64 (%zu pixels differ)", nd);
+        mpr_image_release(&ref);
+    }
     p.precision = MPR_PRECISION_FAST;
     mpr_image img2 = {0};
     mpr_image_alloc(&img2, 130, 70, MPR_PIXEL_GRAY8);
@@ -644,7 +657,7 @@ static void devices(void) {
     /* A program that does not compile: the driver's log is in the message. */
     be = NULL;
     mpr_backend_options_init(&o);
-    o.compiler_options = "-Dget_global_id=no_such_function";
+    o.compiler_options = "-Dget_local_id=no_such_function";
     st = mpr_backend_new_with("opencl", &o, &be);
     is_int(st, MPR_ERR_DEVICE, "a build failure is a device error");
     ok(be == NULL && strstr(mpr_errmsg(), "CL_BUILD_PROGRAM_FAILURE") &&

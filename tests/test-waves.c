@@ -142,16 +142,47 @@ static int check_schedule(const mpr__tape *t, const mpr__waves *w, const mpr__iv
             bad++;
             if (bad < 4) diag("  clause %u: choice %d, want %d", i, ch[i], ref_ch[i]);
         }
-    /* Backward, steps in reverse, as the device does. */
-    if (MPR__REF_IS_CLAUSE(w->result)) live[w->result - 3] = 1;
-    for (uint32_t st = w->n_steps; st-- > 0;)
-        for (uint32_t th = 0; th < T; th++) {
-            const uint32_t *b = w->bwd + ((size_t)st * T + th) * 4;
-            if (b[0] == MPR__REF_NONE || !live[b[0]]) continue;
-            const int c = ch[b[0]];
-            if (c != MPR__CHOICE_B && MPR__REF_IS_CLAUSE(b[1])) live[b[1] - 3] = 1;
-            if (c != MPR__CHOICE_A && b[2] != MPR__REF_NONE && MPR__REF_IS_CLAUSE(b[2])) live[b[2] - 3] = 1;
+    /* Backward, steps in reverse, as the device does, with live bits by
+     * wave: no word may hold bits of the wave being run and of a wave it
+     * marks. */
+    {
+        uint8_t *bit = calloc(w->n_livebits + 32, 1);
+        uint32_t *pos = malloc((n + 1) * sizeof *pos), *bwave = malloc((w->n_livebits / 32 + 1) * sizeof *bwave);
+        for (uint32_t k = 0; k <= w->n_livebits / 32; k++) bwave[k] = MPR__REF_NONE;
+        uint32_t stw = 0;
+        for (uint32_t st = 0; st < w->n_steps; st++) {
+            for (uint32_t th = 0; th < T; th++) {
+                const uint32_t *b = w->bwd + ((size_t)st * T + th) * 4;
+                if (b[0] == MPR__REF_NONE) continue;
+                pos[b[0]] = b[1];
+                if (b[1] >= w->n_livebits) { bad++; continue; }
+                if (bwave[b[1] / 32] != MPR__REF_NONE && bwave[b[1] / 32] != stw) {
+                    bad++;
+                    if (bad < 4) diag("  live word %u holds two waves", b[1] / 32);
+                }
+                bwave[b[1] / 32] = stw;
+            }
+            if (w->barrier[st]) stw++;
         }
+        if (MPR__REF_IS_CLAUSE(w->result)) bit[pos[w->result - 3]] = 1;
+        for (uint32_t st = w->n_steps; st-- > 0;)
+            for (uint32_t th = 0; th < T; th++) {
+                const uint32_t *b = w->bwd + ((size_t)st * T + th) * 4;
+                if (b[0] == MPR__REF_NONE || !bit[b[1]]) continue;
+                live[b[0]] = 1;
+                const int c = ch[b[0]];
+                for (int k = 2; k < 4; k++) {
+                    if (b[k] == MPR__REF_NONE || c == (k == 2 ? MPR__CHOICE_B : MPR__CHOICE_A)) continue;
+                    if (b[k] >= w->n_livebits || bwave[b[k] / 32] == bwave[b[1] / 32]) {
+                        bad++;
+                        if (bad < 4) diag("  a mark lands in the marking wave's word");
+                        continue;
+                    }
+                    bit[b[k]] = 1;
+                }
+            }
+        free(bit); free(pos); free(bwave);
+    }
     serial_live(t, ref_ch, ref_live);
     for (uint32_t i = 0; i < n; i++)
         if (live[i] != ref_live[i]) {

@@ -158,11 +158,21 @@ mpr_status mpr__waves_build(const mpr__tape *t, uint32_t threads, mpr__waves *w)
             w->fwd[c] = w->fwd[c + 1] = w->fwd[c + 2] = 0;
             w->fwd[c + 3] = MPR__REF_NONE;
             w->bwd[c] = MPR__REF_NONE;
-            w->bwd[c + 1] = w->bwd[c + 2] = MPR__REF_NONE;
-            w->bwd[c + 3] = 0;
+            w->bwd[c + 1] = w->bwd[c + 2] = w->bwd[c + 3] = MPR__REF_NONE;
         }
     }
 #define MPR__WREF(r) (MPR__REF_IS_CLAUSE(r) ? 3 + wslot[(r) - 3] : (r))
+    /* Live bit of every clause: its rank in its wave, waves padded to 32
+     * (freeq is free again: reused for the positions). */
+    {
+        uint32_t base = 0;
+        for (uint32_t q = 0; q < nw; q++) {
+            for (uint32_t k = start[q]; k < start[q + 1]; k++) freeq[order[k]] = base + (k - start[q]);
+            base += (start[q + 1] - start[q] + 31) & ~31u;
+        }
+        w->n_livebits = base;
+    }
+#define MPR__LBIT(r) (MPR__REF_IS_CLAUSE(r) ? freeq[(r) - 3] : MPR__REF_NONE)
     {
         uint32_t step = 0;
         for (uint32_t q = 0; q < nw; q++) {
@@ -177,8 +187,9 @@ mpr_status mpr__waves_build(const mpr__tape *t, uint32_t threads, mpr__waves *w)
                 w->fwd[e + 2] = s.b[i] == MPR__REF_NONE ? MPR__REF_NONE : MPR__WREF(s.b[i]);
                 w->fwd[e + 3] = i;
                 w->bwd[e] = i;
-                w->bwd[e + 1] = s.a[i];
-                w->bwd[e + 2] = s.b[i];
+                w->bwd[e + 1] = freeq[i];
+                w->bwd[e + 2] = MPR__LBIT(s.a[i]);
+                w->bwd[e + 3] = s.b[i] == MPR__REF_NONE ? MPR__REF_NONE : MPR__LBIT(s.b[i]);
             }
             step += (start[q + 1] - start[q] + threads - 1) / threads;
             if (step) w->barrier[step - 1] = 1;
@@ -187,6 +198,7 @@ mpr_status mpr__waves_build(const mpr__tape *t, uint32_t threads, mpr__waves *w)
     w->result = s.result;
     w->result_w = MPR__WREF(s.result);
 #undef MPR__WREF
+#undef MPR__LBIT
     st = MPR_OK;
 done:
     if (st) mpr__waves_release(w);

@@ -74,14 +74,18 @@ mpr_status mpr__tape_rebalance(const mpr_tape *in, mpr_tape **out, uint32_t *dep
  *   fwd  op | flags << 8 | wave slot written << 16;  a;  b;  clause index
  *        (a and b are references in wave-slot space: 0..2 x y z,
  *        MPR__REF_CONST | k, 3 + wave slot; flags as in tape.h)
- *   bwd  clause index;  SSA reference of a;  of b;  0
- *        (for the backward liveness pass: whose value each operand is)
+ *   bwd  clause index;  live bit of the clause;  live bit of a's producer;
+ *        of b's (MPR__REF_NONE where the operand is no clause)
+ * Live bits number the clauses wave by wave, each wave's run padded to a
+ * multiple of 32 (n_livebits in all), so a 32-bit word of live bits never
+ * holds clauses of two waves: the backward pass, which runs a wave's
+ * entries at once, reads its own bits while setting bits of earlier waves.
  * An idle entry has clause index MPR__REF_NONE. barrier[s] is 1 when a
  * barrier must follow step s (the last step of a wave). result_w is the
  * result in wave-slot space, result the SSA reference.
  */
 typedef struct mpr__waves {
-    uint32_t threads, n_steps, n_waves, n_wslots, n_clauses, widest;
+    uint32_t threads, n_steps, n_waves, n_wslots, n_clauses, widest, n_livebits;
     uint32_t *fwd, *bwd;
     uint8_t *barrier;
     uint32_t result, result_w;

@@ -1,0 +1,133 @@
+/*
+ * gp-format.h - the data the GPU pipeline's host side and its kernels
+ * share: the per-frame parameter block, the counter block, tile lists and
+ * the device tape format. Plain C with fixed-width types and doubles only,
+ * laid out so that C, nvcc and OpenCL C agree on every offset (8-byte
+ * fields first; the host checks sizes with static assertions).
+ *
+ * THE ARENA. A backend keeps all its device memory in one allocation, the
+ * arena; the parameter block gives each buffer's byte offset in it:
+ *
+ *   pool      tapes, in 8-byte cells (uint2): the root tape at cell 0, the
+ *             root's wave schedules behind it, shortened tapes behind those
+ *             (bump-allocated by the kernels; pool_top counts them)
+ *   consts    the root tape's constants (float, and double for f64)
+ *   lists     per level, the tiles that level evaluates (mpr__gp_tile)
+ *   chw       per-thread min/max choices of the per-thread levels
+ *   scratch   slot arrays of kernels whose slots do not fit group memory
+ *   bits      2D: one bit per pixel
+ *   hm        3D: heightmaps, one per tile level and one per pixel
+ *   images    3D: depth, normals, shading (tight, row 0 at the top)
+ *
+ * DEVICE TAPE FORMAT (pool cells, uint2). A tape is named by the cell
+ * index of its header.
+ *   header   x: number of clauses
+ *            y: bits 0..15 the result (slot, or constant index), 16..30
+ *               the slots the tape uses, 31 the result is a constant
+ *   clause   x: bits 0..7 op, 8..15 flags (MPR__ARG_*_CONST), 16..31 out
+ *            y: bits 0..15 a, 16..31 b (slot or constant; b = 0 if unary)
+ * A shortened tape is a subset of the root's clauses in the root's order
+ * (a decided min/max becomes COPY of the chosen operand, or disappears
+ * when that operand already sits in the output slot). Tapes written by the
+ * root level renumber the slots they use densely (x, y, z stay 0..2);
+ * lower levels keep their parent's numbering.
+ *
+ * ROOT WAVE SCHEDULE (pool cells, see libmpr/core/waves.h): steps x
+ * threads entries of two cells each, forward then backward, then one
+ * 32-bit barrier flag per step.
+ *   forward   op | flags << 8 | wave slot << 16;  a;  b;  root clause
+ *   backward  root clause;  live bit of itself;  of a's producer;  of b's
+ * References of the forward entries: 0..2 x, y, z; MPR__GP_REF_CONST | k;
+ * 3 + wave slot. Live bits are numbered by wave, each wave padded to 32,
+ * so no 32-bit word holds bits of two waves (a thread reads its own bit
+ * while others set bits of earlier waves with atomics).
+ */
+#ifndef MPR_GP_FORMAT_H
+#define MPR_GP_FORMAT_H
+
+#define MPR__GP_REF_CONST 0x80000000u
+#define MPR__GP_NONE 0xffffffffu
+
+/* Header y: result (bits 0..15), slots used (16..30), constant (31). */
+#define MPR__GP_HOUT(y) ((y) & 0xffffu)
+#define MPR__GP_HNS(y) (((y) >> 16) & 0x7fffu)
+#define MPR__GP_HCONST(y) ((y) >> 31)
+#define MPR__GP_OUT_CONST 0x80000000u
+
+/* Overflow flags (counters.overflow): the host grows the buffer and
+ * renders the frame again. */
+#define MPR__GP_OVF_POOL 1u
+#define MPR__GP_OVF_LIST 2u
+#define MPR__GP_OVF_SLOTS 4u     /* a tape uses more slots than this frame's bound */
+
+/* Tile levels (level 0 is the root) and lists: list l (1 ..) holds the
+ * ambiguous tiles of level l - 1, which level l evaluates; the last list
+ * feeds the per-sample level. */
+#define MPR__GP_MAXLEV 4
+#define MPR__GP_NLISTS (MPR__GP_MAXLEV + 1)
+
+/* One tile of a list: its tape, and its position in units of its edge. */
+typedef struct mpr__gp_tile {
+    uint32_t tape;
+    uint32_t xy;        /* x | y << 16 */
+    uint32_t z;
+    uint32_t pad;
+} mpr__gp_tile;
+
+/* Device counters, zeroed before every frame; copied back after it. */
+typedef struct mpr__gp_counters {
+    uint64_t tiles[MPR__GP_MAXLEV], filled[MPR__GP_MAXLEV], empty[MPR__GP_MAXLEV];
+    uint64_t amb[MPR__GP_MAXLEV], culled[MPR__GP_MAXLEV], tape_sum[MPR__GP_MAXLEV];
+    uint64_t points, point_clauses, interval_clauses;
+    uint32_t pool_top;          /* cells allocated behind root_cells */
+    uint32_t overflow;          /* MPR__GP_OVF_* */
+    uint32_t max_slots;         /* most slots a root-level tape uses */
+    uint32_t n[MPR__GP_NLISTS + 1];  /* list lengths (index = list) */
+    uint32_t pad[3];
+} mpr__gp_counters;
+
+/* The parameters of one frame (in device memory; read by every kernel). */
+typedef struct mpr__gp_params {
+    mpr__xform xf;
+    /* arena offsets, bytes */
+    uint64_t off_pool, off_consts, off_consts_d, off_ctr, off_chw, off_scratch, off_bits;
+    uint64_t off_list[MPR__GP_NLISTS + 1];
+    uint64_t off_hm[MPR__GP_MAXLEV + 1];
+    uint64_t off_depth, off_norm, off_shade, off_gray;
+    uint64_t scratch_stride;    /* slot arrays in scratch: columns (threads) */
+    /* the view */
+    uint32_t w, h, d, is3d;
+    uint32_t stats, want_normals, shade_rgb, pitch;   /* pitch: bytes per bit row */
+    uint32_t brute;             /* every sample runs the root tape */
+    uint32_t gray_stride;       /* 2D into a device image: its row stride */
+    float light[3];
+    uint32_t ntiles[3];         /* root tiles per axis */
+    /* the hierarchy: nlev tile levels, edge of each; hmw: heightmap row
+     * widths (cells) per level, the per-pixel one last */
+    uint32_t nlev;
+    uint32_t edge[MPR__GP_MAXLEV];
+    uint32_t hmw[MPR__GP_MAXLEV + 1];
+    uint32_t cap[MPR__GP_NLISTS + 1];
+    /* tapes */
+    uint32_t pool_cap;          /* cells */
+    uint32_t root_cells;        /* cells of the root tape and its schedules */
+    uint32_t root_n, root_ns, root_out;   /* clauses, slots, header y */
+    uint32_t nslots, nlive, nchw;         /* per-thread slot bound, its live words, choice words */
+    /* the root's wave schedule for this frame's group size */
+    uint32_t sched, sched_steps, sched_threads, sched_wslots, sched_res, sched_bits, sched_resbit;
+    uint32_t min_keep;          /* keep the parent's tape unless shortening drops 1/min_keep */
+} mpr__gp_params;
+
+/* Group memory of the root kernel (bytes): box and flags, scan scratch,
+ * live bits, used-slot bits and their prefix counts, then (group memory
+ * variant) choice bytes and wave-slot values. `nbits` is the schedule's
+ * live bits (a multiple of 32), `ns` the root's slots, `n` its clauses. */
+#define MPR__GP_ROOT_OFF_LIVE 4352u
+#define MPR__GP_ROOT_OFF_USED(nbits) (MPR__GP_ROOT_OFF_LIVE + 4u * ((nbits) / 32u))
+#define MPR__GP_ROOT_OFF_PRE(nbits, ns) (MPR__GP_ROOT_OFF_USED(nbits) + 4u * (((ns) + 31u) / 32u))
+#define MPR__GP_ROOT_OFF_ST(nbits, ns) ((MPR__GP_ROOT_OFF_PRE(nbits, ns) + 4u * (((ns) + 31u) / 32u) + 15u) & ~15u)
+#define MPR__GP_ROOT_OFF_VAL(nbits, ns, n) ((MPR__GP_ROOT_OFF_ST(nbits, ns) + (n) + 15u) & ~15u)
+/* Device-memory variant: choices and values per group in scratch. */
+#define MPR__GP_ROOT_SCRATCH(n, nw, r2) ((((n) + 15u) & ~15u) + (size_t)(nw) * (r2))
+
+#endif /* MPR_GP_FORMAT_H */

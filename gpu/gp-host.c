@@ -1,0 +1,731 @@
+/*
+ * gp-host.c - the host side of the GPU pipeline (see gp-host.h): tape
+ * preparation, frame plans, growth after overflow, statistics and image
+ * writing, for the CUDA and OpenCL backends alike.
+ */
+#include "config.h"
+#include "gp-host.h"
+#include "core/waves.h"
+
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+_Static_assert(sizeof(mpr__gp_tile) == 16, "tile entries are 16 bytes");
+_Static_assert(sizeof(mpr__gp_counters) <= 512, "counters fit the staging header");
+_Static_assert(sizeof(mpr__gp_params) <= 1024, "parameters fit their arena slot");
+_Static_assert(MPR__GP_OFF_CTR + sizeof(mpr__gp_counters) <= 2048, "counters fit their arena slot");
+
+#define MPR__GP_STAGE_OUT 512u
+#define MPR__GP_POOL_DEFAULT ((size_t)32 << 20)     /* bytes */
+#define MPR__GP_ALIGN(x) (((x) + 255u) & ~(uint64_t)255u)
+
+/* ---- kernel names ---------------------------------------------------- */
+
+static const char *const mpr__gp_kinds[MPR__GP_NKINDS] = {
+    "root_s", "root_f", "tiles_s", "tiles_f", "points", "brute3d", "merge"};
+static char mpr__gp_names[MPR__GP_NK][32];
+static pthread_once_t mpr__gp_names_once = PTHREAD_ONCE_INIT;
+
+static void mpr__gp_names_init(void) {
+    for (int kind = 0; kind < MPR__GP_NKINDS; kind++)
+        for (int dbl = 0; dbl < 2; dbl++)
+            for (int gl = 0; gl < 2; gl++) {
+                if (dbl && (kind == MPR__GP_K_ROOT_F || kind == MPR__GP_K_TILES_F)) continue;
+                snprintf(mpr__gp_names[MPR__GP_KID(kind, dbl, gl)], sizeof mpr__gp_names[0],
+                         "mpr__gp_k_%s_%c%c", mpr__gp_kinds[kind], dbl ? 'd' : 'f', gl ? 'g' : 'l');
+            }
+    snprintf(mpr__gp_names[MPR__GP_K_WIDEN], sizeof mpr__gp_names[0], "mpr__gp_k_widen");
+}
+
+const char *mpr__gp_kernel_name(int k) {
+    pthread_once(&mpr__gp_names_once, mpr__gp_names_init);
+    if (k < 0 || k >= MPR__GP_NK || !mpr__gp_names[k][0]) return NULL;
+    return mpr__gp_names[k];
+}
+
+int mpr__gp_kernel_takes_level(int k) {
+    if (k >= MPR__GP_K_WIDEN) return 0;
+    const int kind = k / 4;
+    return kind == MPR__GP_K_TILES_S || kind == MPR__GP_K_TILES_F;
+}
+
+/* ---- options ---------------------------------------------------------- */
+
+static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, size_t errn) {
+    t->rebalance = -1;
+    t->space = -1;
+    t->graph = -1;
+    t->min_keep = 16;
+    if (!s) return 0;
+    while (*s) {
+        char key[32];
+        size_t k = 0;
+        while (*s && *s != '=' && *s != ',' && k + 1 < sizeof key) key[k++] = *s++;
+        key[k] = 0;
+        if (*s != '=') { snprintf(err, errn, "'%s' has no value", key); return -1; }
+        s++;
+        char *end = NULL;
+        long v = strtol(s, &end, 10);
+        if (end == s || (*end && *end != ',')) { snprintf(err, errn, "'%s' needs a number", key); return -1; }
+        s = *end ? end + 1 : end;
+        if (!strcmp(key, "root2d")) {
+            if (v != 0 && v != 64 && v != 256 && v != 512) { snprintf(err, errn, "root2d is 64, 256 or 512"); return -1; }
+            t->root2d = (uint32_t)v;
+        } else if (!strcmp(key, "root3d")) {
+            if (v != 0 && v != 64 && v != 256) { snprintf(err, errn, "root3d is 64 or 256"); return -1; }
+            t->root3d = (uint32_t)v;
+        } else if (!strcmp(key, "threads2d") || !strcmp(key, "threads3d")) {
+            if (v != 0 && (v < 32 || v > 1024 || v % 32)) { snprintf(err, errn, "%s is a multiple of 32 up to 1024", key); return -1; }
+            if (key[7] == '2') t->threads2d = (uint32_t)v; else t->threads3d = (uint32_t)v;
+        } else if (!strcmp(key, "rebalance")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "rebalance is -1, 0 or 1"); return -1; }
+            t->rebalance = (int)v;
+        } else if (!strcmp(key, "space")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "space is -1, 0 or 1"); return -1; }
+            t->space = (int)v;
+        } else if (!strcmp(key, "keep")) {
+            if (v < 2 || v > 1024) { snprintf(err, errn, "keep is 2 .. 1024"); return -1; }
+            t->min_keep = (uint32_t)v;
+        } else if (!strcmp(key, "graph")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "graph is -1, 0 or 1"); return -1; }
+            t->graph = (int)v;
+        } else if (!strcmp(key, "fault")) {
+            if (v < 0) { snprintf(err, errn, "fault is >= 0"); return -1; }
+            t->fault = v;
+        } else {
+            snprintf(err, errn, "unknown setting '%s'", key);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+mpr_status mpr__gp_init(mpr_backend *be, mpr__gp *g, const mpr_backend_options *o) {
+    memset(g, 0, sizeof *g);
+    char err[128];
+    if (mpr__gp_parse_tuning(&g->tune, o->tuning, err, sizeof err))
+        return mpr__be_fail(be, MPR_ERR_INVALID, "tuning '%s': %s", o->tuning, err);
+    g->pool_first = o->pool_bytes / 8;
+    g->pool_fixed = o->pool_fixed != 0;
+    return MPR_OK;
+}
+
+static void mpr__gp_drop_tape(mpr__gp *g) {
+    mpr__free(g->root); mpr__free(g->consts_f); mpr__free(g->consts_d);
+    g->root = NULL; g->consts_f = NULL; g->consts_d = NULL;
+    g->have_tape = 0;
+}
+
+void mpr__gp_release(mpr__gp *g) { mpr__gp_drop_tape(g); }
+
+uint64_t mpr__gp_off_consts(const mpr__gp *g) { (void)g; return 2048u; }
+uint64_t mpr__gp_off_consts_d(const mpr__gp *g) {
+    return MPR__GP_ALIGN(mpr__gp_off_consts(g) + (uint64_t)(g->nconsts ? g->nconsts : 1) * 4u);
+}
+uint64_t mpr__gp_off_pool(const mpr__gp *g) {
+    return MPR__GP_ALIGN(mpr__gp_off_consts_d(g) + (uint64_t)(g->nconsts ? g->nconsts : 1) * 8u);
+}
+
+/* ---- the tape ---------------------------------------------------------- */
+
+/* The root group size for a wave schedule: enough threads for the widest
+ * wave (2D: few tiles, so one group a tile wants them all), fewer in 3D
+ * (many tiles: more groups a multiprocessor instead). */
+static uint32_t mpr__gp_threads(const mpr__gp *g, int is3d, uint32_t widest) {
+    uint32_t t = is3d ? g->tune.threads3d : g->tune.threads2d;
+    if (!t) {
+        t = (widest + 31u) / 32u * 32u;
+        if (t < 64u) t = 64u;
+        if (t > 1024u) t = 1024u;
+        if (is3d && t > 256u) t = 256u;
+        if (g->dev.cpu) t = 64u;
+    }
+    /* The root kernels' own limits (registers, driver). */
+    for (int k = MPR__GP_K_ROOT_S; k <= MPR__GP_K_ROOT_F; k++)
+        for (int v = 0; v < 4; v++) {
+            uint32_t m = g->dev.max_group[k * 4 + v];
+            if (m && t > m) t = m >= 32u ? m / 32u * 32u : m;
+        }
+    return t ? t : 32u;
+}
+
+mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
+    mpr__gp_drop_tape(g);
+    const mpr__tape *t0 = mpr__tape_get(tape);
+    if (!t0) return mpr__be_fail(be, MPR_ERR_INVALID, "not a live tape");
+    /* Every index is checked here once, so kernels never index out of
+     * bounds whatever the tape holds. */
+    if (t0->n_slots < MPR__FIRST_SLOT || t0->n_slots > 32767 || t0->n_consts > 65535 ||
+        t0->n_clauses > (1u << 26))
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: tape too large (%u slots, %u constants, %u "
+                            "clauses; the device format holds 32767 slots, 65535 constants and "
+                            "2^26 clauses)", t0->n_slots, t0->n_consts, t0->n_clauses);
+    if (t0->out_is_const ? t0->out >= t0->n_consts : t0->out >= t0->n_slots)
+        return mpr__be_fail(be, MPR_ERR_INVALID, "GPU: malformed tape (result index)");
+    for (uint32_t i = 0; i < t0->n_clauses; i++) {
+        const mpr__clause *k = &t0->clauses[i];
+        const int ar = mpr_op_arity(k->op);
+        if (ar < 1 || k->out < MPR__FIRST_SLOT || k->out >= t0->n_slots ||
+            k->a >= ((k->flags & MPR__ARG_A_CONST) ? t0->n_consts : t0->n_slots) ||
+            (ar == 2 && k->b >= ((k->flags & MPR__ARG_B_CONST) ? t0->n_consts : t0->n_slots)))
+            return mpr__be_fail(be, MPR_ERR_INVALID, "GPU: malformed tape (clause %u)", i);
+    }
+    /* Rebalance when the root's depth drops by half and was deep: a
+     * balanced union prunes a little less well (its groups are compared as
+     * wholes), so shallow tapes stay as they are. */
+    mpr_tape *rb = NULL;
+    uint32_t d0 = 0, d1 = 0;
+    mpr_status st = mpr__tape_rebalance(tape, &rb, &d0, &d1);
+    if (st) return mpr__be_fail(be, st, "%s", mpr_errmsg());
+    const int use_rb = g->tune.rebalance == 1 || (g->tune.rebalance < 0 && d0 > 64 && 2 * d1 < d0);
+    const mpr__tape *t = use_rb ? mpr__tape_get(rb) : t0;
+    g->waves_in = d0;
+    g->waves_out = use_rb ? d1 : d0;
+    const uint32_t n = t->n_clauses, ns = t->n_slots < 3 ? 3 : t->n_slots;
+    if (ns > 32767) {
+        mpr_tape_free(rb);
+        return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: the rebalanced tape needs %u slots", ns);
+    }
+    mpr__waves w[2];
+    memset(w, 0, sizeof w);
+    /* Schedules for the 2D and 3D group sizes. */
+    if ((st = mpr__waves_build(t, 1024, &w[0])) != MPR_OK) goto fail_msg;
+    g->widest = w[0].widest;
+    {
+        const uint32_t t2 = mpr__gp_threads(g, 0, w[0].widest), t3 = mpr__gp_threads(g, 1, w[0].widest);
+        mpr__waves_release(&w[0]);
+        if ((st = mpr__waves_build(t, t2, &w[0])) != MPR_OK) goto fail_msg;
+        if (t3 != t2 && (st = mpr__waves_build(t, t3, &w[1])) != MPR_OK) goto fail_msg;
+    }
+    {
+        /* The root region: the tape (header + clauses), then each
+         * schedule (forward and backward entries, two cells each, then
+         * one barrier word a step), every part at an even cell. */
+        size_t cells = (1 + (size_t)n + 1) & ~(size_t)1;
+        size_t at[2] = {0, 0};
+        for (int k = 0; k < 2; k++) {
+            const mpr__waves *s = w[k].threads ? &w[k] : &w[0];
+            if (k == 1 && !w[1].threads) { at[1] = at[0]; break; }
+            at[k] = cells;
+            cells += 4 * (size_t)s->n_steps * s->threads + (((size_t)s->n_steps + 1) / 2 + 1) / 2 * 2;
+        }
+        if (cells > 0x7fffffffu) { st = MPR_ERR_LIMIT; mpr__fail(st, "GPU: tape too large for the device format"); goto fail_msg; }
+        g->root = mpr__calloc(cells * 2, sizeof(uint32_t));
+        g->consts_f = mpr__malloc((t->n_consts ? t->n_consts : 1) * sizeof(float));
+        g->consts_d = mpr__malloc((t->n_consts ? t->n_consts : 1) * sizeof(double));
+        if (!g->root || !g->consts_f || !g->consts_d) {
+            st = mpr__fail(MPR_ERR_NOMEM, "out of memory converting a tape");
+            goto fail_msg;
+        }
+        uint32_t nmm = 0;
+        for (uint32_t i = 0; i < n; i++) {
+            const mpr__clause *c = &t->clauses[i];
+            const int binary = mpr_op_arity(c->op) == 2;
+            g->root[2 * (1 + i)] = (uint32_t)c->op | ((uint32_t)c->flags << 8) | (c->out << 16);
+            g->root[2 * (1 + i) + 1] = (c->a & 0xffffu) | ((binary ? c->b & 0xffffu : 0u) << 16);
+            nmm += mpr__op_is_choice(c->op);
+        }
+        g->root_out = (t->out_is_const ? (MPR__GP_OUT_CONST | t->out) : t->out) | (ns << 16);
+        g->root[0] = n;
+        g->root[1] = g->root_out;
+        for (int k = 0; k < 2; k++) {
+            const mpr__waves *s = w[k].threads ? &w[k] : &w[0];
+            uint32_t *dst = g->root + 2 * at[k];
+            const size_t ent = (size_t)s->n_steps * s->threads;
+            memcpy(dst, s->fwd, ent * 16);
+            memcpy(dst + 4 * ent, s->bwd, ent * 16);
+            for (uint32_t q = 0; q < s->n_steps; q++) dst[8 * ent + q] = s->barrier[q];
+            g->sched[k].threads = s->threads;
+            g->sched[k].cell = (uint32_t)at[k];
+            g->sched[k].steps = s->n_steps;
+            g->sched[k].wslots = s->n_wslots;
+            g->sched[k].bits = s->n_livebits;
+            g->sched[k].res = s->result_w;
+            g->sched[k].widest = s->widest;
+            /* The live bit of the result's clause (its position in its
+             * wave), found in the backward entries. */
+            g->sched[k].resbit = MPR__GP_NONE;
+            if (MPR__REF_IS_CLAUSE(s->result))
+                for (size_t e = 0; e < ent; e++)
+                    if (s->bwd[4 * e] == s->result - 3) { g->sched[k].resbit = s->bwd[4 * e + 1]; break; }
+        }
+        for (uint32_t q = 0; q < t->n_consts; q++) {
+            g->consts_f[q] = t->consts[q];
+            g->consts_d[q] = (double)t->consts[q];
+        }
+        g->root_cells = cells;
+        g->n = n;
+        g->ns = ns;
+        g->nconsts = t->n_consts;
+        g->nmm = nmm;
+    }
+    mpr__waves_release(&w[0]);
+    mpr__waves_release(&w[1]);
+    mpr_tape_free(rb);
+    g->slot_bound = g->ns;
+    {
+        uint64_t want = g->pool_first ? g->pool_first : MPR__GP_POOL_DEFAULT / 8;
+        if (!g->pool_first && want < 4 * (uint64_t)g->root_cells) want = 4 * (uint64_t)g->root_cells;
+        g->pool_cells = g->root_cells + (want > g->root_cells ? want - g->root_cells : 1);
+    }
+    memset(g->list_cap, 0, sizeof g->list_cap);
+    g->have_tape = 1;
+    return MPR_OK;
+fail_msg:
+    mpr__waves_release(&w[0]);
+    mpr__waves_release(&w[1]);
+    mpr_tape_free(rb);
+    mpr__gp_drop_tape(g);
+    return mpr__be_fail(be, st, "%s", mpr_errmsg());
+}
+
+/* ---- planning ---------------------------------------------------------- */
+
+static uint32_t mpr__gp_div_up(uint32_t a, uint32_t b) { return (a + b - 1) / b; }
+
+/* Groups of kernel k to launch: as many as fit the device at once, at
+ * most `work`. */
+static uint32_t mpr__gp_groups(const mpr__gp *g, int k, uint32_t threads, size_t smem, uint64_t work) {
+    int occ = g->dev.occupancy ? g->dev.occupancy(g->dev.user, k, threads, smem) : 0;
+    if (occ <= 0) occ = (int)(2048u / threads) > 0 ? (int)(2048u / threads) : 1;
+    uint64_t n = (uint64_t)occ * (g->dev.nsm ? g->dev.nsm : 1);
+    if (n > work) n = work;
+    return n ? (uint32_t)n : 1u;
+}
+
+static void mpr__gp_op_launch(mpr__gp_frame *f, int k, uint32_t groups, uint32_t threads, size_t smem,
+                              uint32_t level) {
+    mpr__gp_op *o = &f->ops[f->nops++];
+    memset(o, 0, sizeof *o);
+    o->kind = MPR__GP_OP_LAUNCH;
+    o->kernel = k;
+    o->groups = groups;
+    o->threads = threads;
+    o->smem = smem < 16 ? 16 : smem;
+    o->level = level;
+}
+
+static void mpr__gp_op_mem(mpr__gp_frame *f, int kind, uint64_t off, uint64_t bytes, size_t stage) {
+    mpr__gp_op *o = &f->ops[f->nops++];
+    memset(o, 0, sizeof *o);
+    o->kind = kind;
+    o->off = off;
+    o->bytes = bytes;
+    o->stage = stage;
+}
+
+mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr__xform *xf,
+                        const mpr_view *v, const mpr_render_params *p, int is3d,
+                        const mpr_image *depth, const mpr_image *normals, const mpr_image *shaded) {
+    memset(f, 0, sizeof *f);
+    mpr__gp_params *P = &f->P;
+    const int dbl = p->precision == MPR_PRECISION_F64;
+    if (dbl && !g->dev.f64)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "this device has no double-precision kernels");
+    f->is3d = is3d;
+    f->dbl = dbl;
+    f->sound = p->precision != MPR_PRECISION_FAST;
+    P->xf = *xf;
+    P->w = v->width; P->h = v->height; P->d = is3d ? v->depth : 1u;
+    P->is3d = (uint32_t)is3d;
+    P->stats = p->stats != NULL;
+    P->brute = p->brute != 0;
+    mpr__light_dir(p, P->light);
+    f->want_depth = depth != NULL;
+    f->want_norm = normals != NULL;
+    f->want_shade = shaded != NULL;
+    f->shade_rgb = shaded && shaded->format == MPR_PIXEL_RGB8;
+    P->want_normals = (uint32_t)(normals || shaded);
+    P->shade_rgb = (uint32_t)f->shade_rgb;
+    P->min_keep = g->tune.min_keep ? g->tune.min_keep : 16u;
+
+    /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
+    uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
+    if (!E0) E0 = (!is3d && (P->w > 2048 || P->h > 2048)) ? 256u : 64u;
+    static const uint32_t h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
+    static const uint32_t h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
+    const uint32_t *edges;
+    uint32_t nlev;
+    if (!is3d) {
+        if (E0 == 512) { edges = h2_512; nlev = 3; }
+        else if (E0 == 256) { edges = h2_256; nlev = 3; }
+        else { edges = h2_64; nlev = 2; }
+    } else {
+        if (E0 == 256) { edges = h3_256; nlev = 4; }
+        else { edges = h3_64; nlev = 3; }
+    }
+    P->nlev = nlev;
+    for (uint32_t l = 0; l < nlev; l++) P->edge[l] = edges[l];
+    const uint32_t ntx = mpr__gp_div_up(P->w, E0), nty = mpr__gp_div_up(P->h, E0);
+    const uint32_t ntz = is3d ? mpr__gp_div_up(P->d, E0) : 1u;
+    P->ntiles[0] = ntx; P->ntiles[1] = nty; P->ntiles[2] = ntz;
+    const uint64_t nroot = (uint64_t)ntx * nty * ntz;
+    if (nroot > 0xffffffffu) return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: too many root tiles");
+
+    /* Tapes and slot arrays. */
+    const uint32_t ns = g->ns;
+    const size_t R = dbl ? 8 : 4, R2 = 2 * R, R4 = 4 * R;
+    P->root_n = g->n;
+    P->root_ns = ns;
+    P->root_out = g->root_out;
+    P->nslots = P->brute ? ns : (g->slot_bound < ns ? g->slot_bound : ns);
+    if (P->nslots < 3) P->nslots = 3;
+    P->nlive = (P->nslots + 31u) / 32u;
+    P->nchw = (g->nmm + 15u) / 16u + 1u;
+    const int sk = is3d && g->sched[1].threads ? 1 : 0;
+    P->sched = g->sched[sk].cell;
+    P->sched_steps = g->sched[sk].steps;
+    P->sched_threads = g->sched[sk].threads;
+    P->sched_wslots = g->sched[sk].wslots;
+    P->sched_res = g->sched[sk].res;
+    P->sched_bits = g->sched[sk].bits;
+    P->sched_resbit = g->sched[sk].resbit;
+    P->root_cells = (uint32_t)g->root_cells;
+
+    /* List capacities: the first list holds every root tile; later ones
+     * start at the number of tiles that level has in the view, at most
+     * 2^20 entries (2^18 in 3D past the first), and grow on overflow. */
+    uint32_t *cap = g->list_cap[is3d];
+    if (memcmp(g->last_edge[is3d], P->edge, sizeof P->edge)) {
+        memset(cap, 0, sizeof g->list_cap[0]);
+        memcpy(g->last_edge[is3d], P->edge, sizeof P->edge);
+    }
+    for (uint32_t l = 1; l <= nlev; l++) {
+        const uint32_t e = edges[l - 1];
+        uint64_t exact = (uint64_t)mpr__gp_div_up(P->w, e) * mpr__gp_div_up(P->h, e) * (is3d ? mpr__gp_div_up(P->d, e) : 1u);
+        if (l == 1) exact = nroot;
+        uint64_t want = cap[l] ? cap[l] : exact;
+        if (!cap[l] && l > 1) {
+            uint64_t lim = is3d ? ((uint64_t)mpr__gp_div_up(P->w, e) * mpr__gp_div_up(P->h, e) * 8 + 65536) : ((uint64_t)1 << 20);
+            if (want > lim) want = lim;
+        }
+        if (want > exact) want = exact;
+        if (want < 1) want = 1;
+        if (want > 0x7fffffffu) want = 0x7fffffffu;
+        cap[l] = (uint32_t)want;
+        P->cap[l] = cap[l];
+    }
+
+    /* Launch shapes and memory spaces. */
+    const int force_g = g->tune.space == 1, force_l = g->tune.space == 0;
+    const size_t smax = g->dev.smem_max;
+    const int dk = dbl ? 1 : 0;
+    const uint32_t T = P->sched_threads;
+    int k_root = 0, k_tiles = 0, k_pts = 0, k_b3 = 0, k_merge = 0;
+    size_t sm_root = 0, sm_tiles = 0, sm_pts = 0, sm_merge = 0;
+    uint32_t g_root = 0, g_tiles[MPR__GP_MAXLEV] = {0}, g_pts = 0, g_merge = 0, g_b3 = 0;
+    uint64_t scratch = 0, stride = 0, chw_words = 0;
+    const uint32_t nbx8 = mpr__gp_div_up(P->w, 8), nby8 = mpr__gp_div_up(P->h, 8);
+    const uint64_t nblk8 = (uint64_t)nbx8 * nby8;
+    /* per-thread kernels in device memory: (kernel, groups, bytes a thread) */
+    struct { int glob; uint32_t groups; size_t per; } pt[4];
+    int npt = 0;
+    if (!P->brute) {
+        const size_t loc = MPR__GP_ROOT_OFF_VAL(P->sched_bits, ns, g->n) + (size_t)P->sched_wslots * R2;
+        const int glob = force_g || (!force_l && loc > smax);
+        sm_root = glob ? MPR__GP_ROOT_OFF_ST(P->sched_bits, ns) : loc;
+        if (sm_root > smax)
+            return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: the root level needs %zu bytes of group "
+                                "memory for this tape; the device gives %zu", sm_root, smax);
+        k_root = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_ROOT_S : MPR__GP_K_ROOT_F, dk, glob);
+        g_root = mpr__gp_groups(g, k_root, T, sm_root, nroot);
+        if (glob) {
+            const uint64_t need = (uint64_t)g_root * MPR__GP_ROOT_SCRATCH(g->n, P->sched_wslots, R2);
+            if (need > scratch) scratch = need;
+        }
+        {
+            const size_t per = (size_t)P->nslots * R2 + (size_t)P->nlive * 4u;
+            const int gl = force_g || (!force_l && 64u * per > smax);
+            sm_tiles = gl ? 16u : 64u * per;
+            if (sm_tiles > smax) return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: tapes of %u slots do not fit group memory", P->nslots);
+            k_tiles = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_TILES_S : MPR__GP_K_TILES_F, dk, gl);
+            for (uint32_t l = 1; l < nlev; l++) {
+                const uint32_t fan = edges[l - 1] / edges[l];
+                const uint32_t cpp = is3d ? fan * fan * fan : fan * fan, ppg = 64u / cpp;
+                g_tiles[l] = mpr__gp_groups(g, k_tiles, 64, sm_tiles, mpr__gp_div_up(cap[l], ppg));
+                if ((uint64_t)g_tiles[l] * 64u * P->nchw > chw_words) chw_words = (uint64_t)g_tiles[l] * 64u * P->nchw;
+                if (gl) { pt[npt].glob = 1; pt[npt].groups = g_tiles[l]; pt[npt].per = per; npt++; }
+            }
+        }
+    }
+    {
+        const size_t per = (size_t)P->nslots * R;
+        const int gl = force_g || (!force_l && 256u + 64u * per > smax);
+        sm_pts = gl ? 256u : 256u + 64u * per;
+        if (sm_pts > smax) return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: tapes of %u slots do not fit group memory", P->nslots);
+        if (is3d && P->brute) {
+            k_b3 = MPR__GP_KID(MPR__GP_K_BRUTE3D, dk, gl);
+            g_b3 = mpr__gp_groups(g, k_b3, 64, sm_pts, nblk8);
+            if (gl) { pt[npt].glob = 1; pt[npt].groups = g_b3; pt[npt].per = per; npt++; }
+        } else {
+            k_pts = MPR__GP_KID(MPR__GP_K_POINTS, dk, gl);
+            g_pts = mpr__gp_groups(g, k_pts, 64, sm_pts, P->brute ? nblk8 : cap[nlev]);
+            if (gl) { pt[npt].glob = 1; pt[npt].groups = g_pts; pt[npt].per = per; npt++; }
+        }
+    }
+    const int any3 = is3d && (depth || normals || shaded);
+    if (any3) {
+        const size_t per = P->want_normals ? (size_t)P->nslots * R4 : 0;
+        const int gl = force_g || (!force_l && 64u * per > smax);
+        sm_merge = gl ? 16u : 64u * per;
+        if (sm_merge > smax) return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: tapes of %u slots do not fit group memory", P->nslots);
+        k_merge = MPR__GP_KID(MPR__GP_K_MERGE, dk, gl);
+        g_merge = mpr__gp_groups(g, k_merge, 64, sm_merge, nblk8);
+        if (gl) { pt[npt].glob = 1; pt[npt].groups = g_merge; pt[npt].per = per; npt++; }
+    }
+    for (int q = 0; q < npt; q++)
+        if ((uint64_t)pt[q].groups * 64u > stride) stride = (uint64_t)pt[q].groups * 64u;
+    for (int q = 0; q < npt; q++)
+        if (stride * pt[q].per > scratch) scratch = stride * pt[q].per;
+    P->scratch_stride = stride;
+
+    /* The arena: parameters, counters, constants, the pool, then the
+     * frame's buffers. */
+    uint64_t off = mpr__gp_off_pool(g);
+    P->off_ctr = MPR__GP_OFF_CTR;
+    P->off_consts = mpr__gp_off_consts(g);
+    P->off_consts_d = mpr__gp_off_consts_d(g);
+    P->off_pool = off;
+    if (g->pool_cells > 0xfffffff0u) g->pool_cells = 0xfffffff0u;
+    P->pool_cap = (uint32_t)g->pool_cells;
+    off = MPR__GP_ALIGN(off + g->pool_cells * 8u);
+    for (uint32_t l = 1; l <= nlev; l++) {
+        P->off_list[l] = off;
+        off = MPR__GP_ALIGN(off + (uint64_t)cap[l] * sizeof(mpr__gp_tile));
+    }
+    P->off_chw = off;
+    off = MPR__GP_ALIGN(off + chw_words * 4u);
+    P->off_scratch = off;
+    off = MPR__GP_ALIGN(off + scratch);
+    uint64_t hm0 = 0, hm1 = 0;
+    if (!is3d) {
+        P->pitch = ntx * E0 / 8u;
+        P->off_bits = off;
+        off = MPR__GP_ALIGN(off + (uint64_t)P->pitch * nty * E0);
+    } else {
+        hm0 = off;
+        for (uint32_t l = 0; l <= nlev; l++) {
+            const uint32_t e = l < nlev ? edges[l] : 1u;
+            P->hmw[l] = mpr__gp_div_up(P->w, e);
+            P->off_hm[l] = off;
+            off = MPR__GP_ALIGN(off + (uint64_t)P->hmw[l] * mpr__gp_div_up(P->h, e) * 8u);
+        }
+        hm1 = off;
+        const uint64_t npix = (uint64_t)P->w * P->h;
+        if (depth) { P->off_depth = off; off = MPR__GP_ALIGN(off + npix * 2); }
+        if (normals) { P->off_norm = off; off = MPR__GP_ALIGN(off + npix * 3); }
+        if (shaded) { P->off_shade = off; off = MPR__GP_ALIGN(off + npix * (f->shade_rgb ? 3 : 1)); }
+    }
+    f->arena_bytes = off;
+    if (off > g->dev.max_buffer)
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "GPU: this render needs %llu bytes of device memory "
+                            "in one buffer; the device allows %llu", (unsigned long long)off,
+                            (unsigned long long)g->dev.max_buffer);
+
+    /* Staging: counters, then the outputs. */
+    f->stage_out = MPR__GP_STAGE_OUT;
+    size_t sb = MPR__GP_STAGE_OUT;
+    if (!is3d) {
+        sb += (size_t)P->pitch * P->h;
+    } else {
+        const size_t npix = (size_t)P->w * P->h;
+        if (depth) { f->off_d = sb - MPR__GP_STAGE_OUT; sb += (npix * 2 + 15) & ~(size_t)15; }
+        if (normals) { f->off_n = sb - MPR__GP_STAGE_OUT; sb += (npix * 3 + 15) & ~(size_t)15; }
+        if (shaded) { f->off_s = sb - MPR__GP_STAGE_OUT; sb += (npix * (f->shade_rgb ? 3 : 1) + 15) & ~(size_t)15; }
+    }
+    f->stage_bytes = sb;
+
+    /* The launches. */
+    mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, sizeof(mpr__gp_counters), 0);
+    if (is3d) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, hm0, hm1 - hm0, 0);
+    if (P->brute) {
+        if (is3d) mpr__gp_op_launch(f, k_b3, g_b3, 64, sm_pts, 0);
+        else mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
+    } else {
+        mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
+        for (uint32_t l = 1; l < nlev; l++) mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
+        mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
+    }
+    if (any3) mpr__gp_op_launch(f, k_merge, g_merge, 64, sm_merge, 0);
+    mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
+    if (!is3d) {
+        mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_bits, (uint64_t)P->pitch * P->h, f->stage_out);
+    } else {
+        const uint64_t npix = (uint64_t)P->w * P->h;
+        if (depth) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_depth, npix * 2, f->stage_out + f->off_d);
+        if (normals) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_norm, npix * 3, f->stage_out + f->off_n);
+        if (shaded) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_shade, npix * (f->shade_rgb ? 3 : 1), f->stage_out + f->off_s);
+    }
+    return MPR_OK;
+}
+
+/* ---- after a frame ------------------------------------------------------ */
+
+int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const void *stage,
+                  mpr_status *st) {
+    const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
+    const mpr__gp_params *P = &f->P;
+    int again = 0;
+    if (c->overflow & MPR__GP_OVF_LIST) {
+        for (uint32_t l = 1; l <= P->nlev; l++) {
+            if (c->n[l] <= P->cap[l]) continue;
+            uint64_t want = (uint64_t)P->cap[l] * 2;
+            if (want < (uint64_t)c->n[l] + c->n[l] / 4) want = (uint64_t)c->n[l] + c->n[l] / 4;
+            if (want > 0x7fffffffu) want = 0x7fffffffu;
+            g->list_cap[f->is3d][l] = (uint32_t)want;
+        }
+        again = 1;
+    }
+    if (c->overflow & MPR__GP_OVF_SLOTS) {
+        uint32_t b = g->slot_bound * 2;
+        if (b < c->max_slots + 4) b = c->max_slots + 4;
+        g->slot_bound = b < g->ns ? b : g->ns;
+        again = 1;
+    }
+    if (c->overflow & MPR__GP_OVF_POOL) {
+        /* Tiles that found the pool full kept their parents' tapes: the
+         * image is right, only slower. Grow it for the next frame. */
+        if (g->pool_fixed) {
+            *st = mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: the tape pool of %llu bytes is exhausted "
+                               "(options.pool_fixed forbids growing it)",
+                               (unsigned long long)g->pool_cells * 8u);
+            return -1;
+        }
+        uint64_t want = g->pool_cells * 2;
+        const uint64_t need = g->root_cells + (uint64_t)c->pool_top + c->pool_top / 4;
+        if (want < need) want = need;
+        g->pool_cells = want;
+    }
+    if (!c->overflow && !P->brute && c->max_slots) {
+        /* Slot arrays for the tapes this scene makes, with a little
+         * headroom. */
+        uint32_t b = (c->max_slots + 4u) & ~3u;
+        if (b < 4u) b = 4u;
+        g->slot_bound = b < g->ns ? b : g->ns;
+    }
+    return again;
+}
+
+void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage, const mpr_view *v,
+                   mpr_stats *s) {
+    if (!s) return;
+    const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
+    const mpr__gp_params *P = &f->P;
+    memset(s, 0, sizeof *s);
+    s->levels = P->brute ? 0 : P->nlev;
+    for (uint32_t l = 0; l < P->nlev && l < MPR_STATS_LEVELS; l++) {
+        s->tile_size[l] = P->edge[l];
+        s->tiles[l] = c->tiles[l]; s->filled[l] = c->filled[l]; s->empty[l] = c->empty[l];
+        s->ambiguous[l] = c->amb[l]; s->culled[l] = c->culled[l];
+        s->tape_sum[l] = (double)c->tape_sum[l];
+    }
+    s->points = c->points;
+    s->point_clauses = (double)c->point_clauses;
+    s->interval_clauses = (double)c->interval_clauses;
+    s->root_clauses = g->n;
+    s->samples = (uint64_t)v->width * v->height * (f->is3d ? v->depth : 1);
+}
+
+/* ---- writing the caller's images ----------------------------------------- */
+
+typedef struct mpr__gp_out {
+    const mpr__gp_frame *f;
+    const uint8_t *src;
+    uint32_t r0, r1;
+    mpr_image *mask, *depth, *normals, *shaded;
+} mpr__gp_out;
+
+static uint64_t mpr__gp_lut[256];
+static pthread_once_t mpr__gp_lut_once = PTHREAD_ONCE_INIT;
+static void mpr__gp_lut_init(void) {
+    for (int b = 0; b < 256; b++) {
+        uint64_t v = 0;
+        for (int i = 0; i < 8; i++)
+            if (b & (1 << i)) v |= (uint64_t)0xff << (8 * i);
+        mpr__gp_lut[b] = v;     /* little-endian: byte i of v is pixel i */
+    }
+}
+
+static void mpr__gp_out_rows(const mpr__gp_out *o) {
+    const mpr__gp_params *P = &o->f->P;
+    const uint32_t w = P->w, h = P->h;
+    for (uint32_t r = o->r0; r < o->r1; r++) {
+        if (o->mask) {
+            /* The bits' rows run bottom up; image row 0 is the top. */
+            const uint8_t *src = o->src + (size_t)(h - 1 - r) * P->pitch;
+            uint8_t *dst = (uint8_t *)o->mask->data + (size_t)r * o->mask->stride;
+            const uint32_t nb = w / 8;
+            for (uint32_t b = 0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &mpr__gp_lut[src[b]], 8);
+            for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+        }
+        if (o->depth)
+            memcpy((uint8_t *)o->depth->data + r * o->depth->stride, o->src + o->f->off_d + (size_t)r * w * 2, (size_t)w * 2);
+        if (o->normals)
+            memcpy((uint8_t *)o->normals->data + r * o->normals->stride, o->src + o->f->off_n + (size_t)r * w * 3, (size_t)w * 3);
+        if (o->shaded) {
+            const size_t ps = o->f->shade_rgb ? 3 : 1;
+            memcpy((uint8_t *)o->shaded->data + r * o->shaded->stride, o->src + o->f->off_s + (size_t)r * w * ps, (size_t)w * ps);
+        }
+    }
+}
+
+static void *mpr__gp_out_main(void *arg) {
+    mpr__gp_out_rows((const mpr__gp_out *)arg);
+    return NULL;
+}
+
+/* Host memory bandwidth bound (16 MB for a 4096^2 mask): large images
+ * are split into bands of rows over a few threads. */
+static void mpr__gp_out_all(const mpr__gp_out *o, size_t bytes) {
+    enum { MAXT = 8 };
+    const long ncpu = sysconf(_SC_NPROCESSORS_ONLN);
+    unsigned nt = (unsigned)(bytes >> 21);            /* a thread per 2 MB */
+    if (nt > MAXT) nt = MAXT;
+    if (ncpu > 0 && nt > (unsigned)ncpu) nt = (unsigned)ncpu;
+    if (nt > o->f->P.h) nt = o->f->P.h;
+    if (nt < 2) { mpr__gp_out_rows(o); return; }
+    mpr__gp_out part[MAXT];
+    pthread_t th[MAXT];
+    int started[MAXT] = {0};
+    for (unsigned t = 0; t < nt; t++) {
+        part[t] = *o;
+        part[t].r0 = (uint32_t)((uint64_t)o->f->P.h * t / nt);
+        part[t].r1 = (uint32_t)((uint64_t)o->f->P.h * (t + 1) / nt);
+        /* Band 0 runs here; a band whose thread cannot start runs here too. */
+        if (t > 0) started[t] = pthread_create(&th[t], NULL, mpr__gp_out_main, &part[t]) == 0;
+    }
+    mpr__gp_out_rows(&part[0]);
+    for (unsigned t = 1; t < nt; t++) {
+        if (started[t]) pthread_join(th[t], NULL);
+        else mpr__gp_out_rows(&part[t]);
+    }
+}
+
+void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask) {
+    pthread_once(&mpr__gp_lut_once, mpr__gp_lut_init);
+    mpr__gp_out o;
+    memset(&o, 0, sizeof o);
+    o.f = f;
+    o.src = (const uint8_t *)stage + f->stage_out;
+    o.r0 = 0;
+    o.r1 = f->P.h;
+    o.mask = mask;
+    mpr__gp_out_all(&o, (size_t)f->P.w * f->P.h);
+}
+
+void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,
+                      mpr_image *normals, mpr_image *shaded) {
+    mpr__gp_out o;
+    memset(&o, 0, sizeof o);
+    o.f = f;
+    o.src = (const uint8_t *)stage + f->stage_out;
+    o.r0 = 0;
+    o.r1 = f->P.h;
+    o.depth = depth;
+    o.normals = normals;
+    o.shaded = shaded;
+    mpr__gp_out_all(&o, f->stage_bytes - f->stage_out);
+}

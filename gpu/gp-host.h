@@ -1,0 +1,162 @@
+/*
+ * gp-host.h - the host side of the GPU pipeline, written once for the CUDA
+ * and OpenCL backends (internal). It owns everything that does not touch a
+ * device API: checking and preparing the tape (rebalancing, wave
+ * schedules, the device tape format), planning a frame (the hierarchy,
+ * the arena layout, the parameter block, the launches), deciding what to
+ * grow after a frame, statistics, and writing the caller's images. A
+ * backend supplies its device's limits and executes the plan: it owns the
+ * arena, copies, launches and waits.
+ *
+ * A FRAME:
+ *   mpr__gp_plan()          -> f.P (parameters), f.ops (what to run), f.arena_bytes
+ *   backend                 arena >= f.arena_bytes (a new arena needs
+ *                           mpr__gp_root_image() uploaded at offset 0 again),
+ *                           writes f.P at f.P.off_params... runs f.ops,
+ *                           reads back into its staging buffer, waits
+ *   mpr__gp_after()         0 done, 1 render again (something overflowed and
+ *                           was grown), or an error status
+ *   mpr__gp_write_2d/_3d()  the caller's images from the staging buffer
+ */
+#ifndef MPR_GP_HOST_H
+#define MPR_GP_HOST_H
+
+#include "backend/backend.h"
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "gp-format.h"
+
+/* Kernels: kind x real type (f, d) x slot space (group l, device g). */
+enum {
+    MPR__GP_K_ROOT_S, MPR__GP_K_ROOT_F, MPR__GP_K_TILES_S, MPR__GP_K_TILES_F,
+    MPR__GP_K_POINTS, MPR__GP_K_BRUTE3D, MPR__GP_K_MERGE, MPR__GP_NKINDS
+};
+#define MPR__GP_KID(kind, dbl, glob) (((kind) * 2 + (dbl)) * 2 + (glob))
+#define MPR__GP_K_WIDEN (MPR__GP_NKINDS * 4)
+#define MPR__GP_NK (MPR__GP_K_WIDEN + 1)
+
+/* The kernel's name (mpr__gp_k_root_s_fl ...), or NULL for a combination
+ * that does not exist (fast rules in double). */
+const char *mpr__gp_kernel_name(int k);
+/* Does kernel k take the level argument (the tiles kernels)? */
+int mpr__gp_kernel_takes_level(int k);
+
+/* What the backend tells the planner about its device. */
+typedef struct mpr__gp_dev {
+    uint32_t nsm;                      /* multiprocessors / compute units */
+    uint32_t max_group[MPR__GP_NK];    /* largest group per kernel (0: absent) */
+    size_t smem_max;                   /* group memory a group may use */
+    size_t max_buffer;                 /* the largest arena */
+    int cpu;                           /* a CPU device (OpenCL): small groups */
+    int f64;                           /* double kernels exist */
+    /* Resident groups of kernel k per multiprocessor for a launch shape,
+     * or 0 when unknown (the planner then assumes 2048 threads / SM). */
+    int (*occupancy)(void *user, int k, uint32_t threads, size_t smem);
+    void *user;
+} mpr__gp_dev;
+
+/* Knobs (options.tuning: "key=value,..."; see gpu/README.md). */
+typedef struct mpr__gp_tuning {
+    uint32_t root2d, root3d;           /* root tile edge; 0 = by view size */
+    uint32_t threads2d, threads3d;     /* root group size; 0 = by tape */
+    int rebalance;                     /* -1 auto, 0 never, 1 always */
+    int space;                         /* -1 auto, 0 group memory only, 1 device memory */
+    uint32_t min_keep;                 /* tiles keep their parent's tape unless saving 1/min_keep */
+    int graph;                         /* CUDA: -1 auto, 0 stream, 1 graph */
+    long fault;                        /* test only: fail the fault-th device operation (0 none) */
+} mpr__gp_tuning;
+
+/* One step of a frame. */
+enum { MPR__GP_OP_CLEAR, MPR__GP_OP_LAUNCH, MPR__GP_OP_READ };
+typedef struct mpr__gp_op {
+    int kind;
+    int kernel;                 /* LAUNCH: MPR__GP_K_* id */
+    uint32_t groups, threads, level;
+    size_t smem;
+    uint64_t off, bytes;        /* CLEAR, READ: arena range */
+    size_t stage;               /* READ: offset in the staging buffer */
+} mpr__gp_op;
+
+#define MPR__GP_MAXOPS 16
+
+typedef struct mpr__gp_frame {
+    mpr__gp_params P;
+    mpr__gp_op ops[MPR__GP_MAXOPS];
+    int nops;
+    uint64_t arena_bytes;       /* the arena this frame needs */
+    size_t stage_bytes;         /* host staging: counters at 0, outputs behind */
+    size_t stage_out;           /* where outputs start in staging */
+    size_t off_d, off_n, off_s; /* 3D: images in staging, from stage_out */
+    int is3d, dbl, sound;
+    int shade_rgb, want_depth, want_norm, want_shade;
+} mpr__gp_frame;
+
+/* The pipeline's host state, one per backend. */
+typedef struct mpr__gp {
+    mpr__gp_dev dev;
+    mpr__gp_tuning tune;
+    size_t pool_first;          /* options.pool_bytes / 8; 0 default */
+    int pool_fixed;
+    /* the uploaded tape (rebalanced or as given) */
+    int have_tape;
+    uint32_t n, ns, nconsts, nmm, root_out, waves_in, waves_out;
+    uint32_t *root;             /* the root region, cells (2 words each) */
+    size_t root_cells;
+    float *consts_f;
+    double *consts_d;
+    struct { uint32_t threads, cell, steps, wslots, bits, res, resbit, widest; } sched[2];
+    uint32_t widest;
+    /* adaptive sizes, kept across frames */
+    uint32_t slot_bound;
+    uint64_t pool_cells;
+    uint32_t list_cap[2][MPR__GP_NLISTS + 1];   /* per 2D / 3D */
+    uint32_t last_edge[2][MPR__GP_MAXLEV];
+    /* test hook: device operations so far (see tuning.fault) */
+    long ops_seen;
+} mpr__gp;
+
+/* Fills g (zeroed) from the options; MPR_ERR_INVALID (message set on be)
+ * for a tuning string that does not parse. */
+mpr_status mpr__gp_init(mpr_backend *be, mpr__gp *g, const mpr_backend_options *o);
+void mpr__gp_release(mpr__gp *g);
+
+/* Checks the tape, rebalances it and builds the root region (device tape
+ * and wave schedules) and constants. On failure the old tape is gone. */
+mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape);
+
+/* Arena offsets of what mpr__gp_upload prepared: constants (float, then
+ * double) and the root region, which starts the pool. */
+uint64_t mpr__gp_off_consts(const mpr__gp *g);
+uint64_t mpr__gp_off_consts_d(const mpr__gp *g);
+uint64_t mpr__gp_off_pool(const mpr__gp *g);
+/* Where the parameter block and the counters sit in every arena. */
+#define MPR__GP_OFF_PARAMS 0u
+#define MPR__GP_OFF_CTR 1024u
+
+/* Plans a frame. outputs: 2D mask (only its presence matters); 3D each
+ * may be NULL. */
+mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr__xform *xf,
+                        const mpr_view *v, const mpr_render_params *p, int is3d,
+                        const mpr_image *depth, const mpr_image *normals, const mpr_image *shaded);
+
+/* After a frame's counters are back (at staging offset 0): 0 done, 1 the
+ * frame must be rendered again (grown), or a status (message set). */
+int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const void *stage,
+                  mpr_status *st);
+
+void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage,
+                   const mpr_view *v, mpr_stats *s);
+
+/* The caller's images from the staging buffer. */
+void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask);
+void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,
+                      mpr_image *normals, mpr_image *shaded);
+
+/* The test hook: 1 if this device operation must fail (tuning.fault). */
+static inline int mpr__gp_fault(mpr__gp *g) {
+    return g->tune.fault > 0 && ++g->ops_seen == g->tune.fault;
+}
+
+#endif /* MPR_GP_HOST_H */

@@ -1,0 +1,242 @@
+/*
+ * gp-pipeline.h - the GPU pipeline, written once for CUDA and OpenCL C
+ * (see gp-dialect.h for the words it is written in, gp-format.h for its
+ * data). The CUDA backend compiles it with nvcc; the OpenCL backend embeds
+ * this text (opencl/opencl-embed.sh) and its driver compiles it. Op rules
+ * come from libmpr/math (mpr-math.h), sample positions from mpr-sample.h:
+ * nothing here re-implements an op; it schedules.
+ *
+ * ONE FRAME is a fixed sequence of launches with no host round trip:
+ *
+ *   root     a group per root tile (64^2 / 64^3, or larger for big
+ *            views): the threads split each wave of the root tape's wave
+ *            schedule, a barrier per wave; a backward pass over the waves
+ *            marks the clauses that feed the result; the live clauses are
+ *            written in root order as the tile's shortened tape (slots
+ *            renumbered densely).
+ *   tiles    (once per lower level) a thread per child tile, the threads
+ *            of a group walking their parent's tape together; a child
+ *            that stays ambiguous shortens the tape by two backward walks
+ *            (count, write) with its own live-slot mask.
+ *   points   a thread per pixel (2D) or voxel (3D) of the last level's
+ *            ambiguous tiles.
+ *   merge    (3D) depth as the maximum over the levels' heightmaps, the
+ *            normal there by forward-mode derivatives with the tape of the
+ *            tile the voxel lies in, shading.
+ *
+ * Every level after the root reads its work count from the counter block
+ * and loops over it with however many groups the host launched, so the
+ * host never waits between levels. A full tape pool, a full list or a tape
+ * with more slots than this frame's slot arrays sets an overflow flag and
+ * skips that work; the host then grows what overflowed and renders the
+ * frame again, so an image is never wrong.
+ *
+ * The kernels are instantiated (gp-kernels.inc) per real type (float for
+ * the sound and fast modes, double for f64 when MPR__GP_WANT_F64 is
+ * defined) and per memory space of their slot arrays (group memory, or
+ * device memory for tapes too large for it).
+ */
+#ifndef MPR_GP_PIPELINE_H
+#define MPR_GP_PIPELINE_H
+
+#include "gp-dialect.h"
+#ifndef __OPENCL_VERSION__
+#  include "math/mpr-math.h"
+#  include "math/mpr-sample.h"
+#  include "math/mpr-shade.h"
+#endif
+#include "gp-format.h"
+
+/* Token pasting for the instantiated names. */
+#define MPR__GP_CAT3(a, b, c) a##b##c
+#define MPR__GP_XCAT3(a, b, c) MPR__GP_CAT3(a, b, c)
+#define MPR__GP_CAT4(a, b, c, d) a##b##c##d
+#define MPR__GP_XCAT4(a, b, c, d) MPR__GP_CAT4(a, b, c, d)
+#define MPR__GP_CAT5(a, b, c, d, e) a##b##c##d##e
+#define MPR__GP_XCAT5(a, b, c, d, e) MPR__GP_CAT5(a, b, c, d, e)
+
+/* ---- shared helpers ------------------------------------------------ */
+
+MPR__DEV void mpr__gp_decode(uint2 c, MPR__PRIVATE uint32_t *op, MPR__PRIVATE uint32_t *fl,
+                             MPR__PRIVATE uint32_t *o, MPR__PRIVATE uint32_t *a,
+                             MPR__PRIVATE uint32_t *b) {
+    *op = c.x & 0xffu;
+    *fl = (c.x >> 8) & 0xffu;
+    *o = c.x >> 16;
+    *a = c.y & 0xffffu;
+    *b = c.y >> 16;
+}
+
+MPR__DEV MPR__G mpr__gp_counters *mpr__gp_ctr(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P) {
+    return (MPR__G mpr__gp_counters *)(arena + P->off_ctr);
+}
+
+MPR__DEV MPR__G uint2 *mpr__gp_pool(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P) {
+    return (MPR__G uint2 *)(arena + P->off_pool);
+}
+
+MPR__DEV MPR__G mpr__gp_tile *mpr__gp_list(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l) {
+    return (MPR__G mpr__gp_tile *)(arena + P->off_list[l]);
+}
+
+MPR__DEV MPR__G uint64_t *mpr__gp_hm(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l) {
+    return (MPR__G uint64_t *)(arena + P->off_hm[l]);
+}
+
+/* A statistics counter (only when the frame asked for statistics). */
+MPR__DEV void mpr__gp_count(MPR__G uint64_t *p, uint32_t v) {
+#if defined(MPR__GP_CUDA)
+    /* Warp-aggregated: one atomic per warp. */
+    const unsigned m = __activemask();
+    const unsigned s = __reduce_add_sync(m, v);
+    if ((threadIdx.x & 31) == (unsigned)(__ffs(m) - 1) && s) atomicAdd((unsigned long long *)p, (unsigned long long)s);
+#else
+    if (v) MPR__ATOM_ADD64(p, (uint64_t)v);
+#endif
+}
+
+/* Heightmap entries: (z index + 1) << 32 | tape of the tile. */
+MPR__DEV uint64_t mpr__gp_hm_pack(uint32_t depth, uint32_t tape) {
+    return ((uint64_t)depth << 32) | (uint64_t)tape;
+}
+
+/* 3D: is a block with top layer k1 (inclusive) at sample column (i, j)
+ * hidden by what heightmaps 0 .. upto already hold? (Culling only skips
+ * work that cannot change the image; what it sees depends on timing.) */
+MPR__DEV int mpr__gp_hidden(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t upto,
+                            uint32_t i, uint32_t j, uint32_t k1) {
+    uint32_t m = 0;
+    for (uint32_t l = 0; l <= upto; l++) {
+        const uint32_t e = l < P->nlev ? P->edge[l] : 1u;
+        const MPR__G volatile uint64_t *hm = mpr__gp_hm(arena, P, l);
+        const uint64_t v = hm[(size_t)(j / e) * P->hmw[l] + i / e];
+        const uint32_t d = (uint32_t)(v >> 32);
+        m = d > m ? d : m;
+    }
+    return m > k1;
+}
+
+/* Allocates `need` pool cells; MPR__GP_NONE (and the overflow flag) when
+ * the pool is full. */
+MPR__DEV uint32_t mpr__gp_alloc(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t need) {
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t top = MPR__ATOM_ADD(&ctr->pool_top, need);
+    if ((uint64_t)P->root_cells + top + need > (uint64_t)P->pool_cap) {
+        MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_POOL);
+        return MPR__GP_NONE;
+    }
+    return P->root_cells + top;
+}
+
+/* Appends a tile to list l (the overflow flag when it is full). */
+MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
+                           uint32_t tape, uint32_t x, uint32_t y, uint32_t z) {
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t idx = MPR__ATOM_ADD(&ctr->n[l], 1u);
+    if (idx >= P->cap[l]) {
+        MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_LIST);
+        return;
+    }
+    MPR__G mpr__gp_tile *t = mpr__gp_list(arena, P, l) + idx;
+    t->tape = tape;
+    t->xy = x | (y << 16);
+    t->z = z;
+    t->pad = 0;
+}
+
+/* 2D: sets an e x e block of mask bits (e a multiple of 8) at sample
+ * (i0, j0) to all ones or zeros; thread `t` of `nt` does its share. The
+ * bit buffer covers whole root tiles, so no bounds are needed. */
+MPR__DEV void mpr__gp_fill_bits(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t i0,
+                                uint32_t j0, uint32_t e, int filled, uint32_t t, uint32_t nt) {
+    MPR__G uint8_t *bits = arena + P->off_bits;
+    const uint32_t bpr = e / 8;
+    const uint8_t v = filled ? (uint8_t)0xffu : (uint8_t)0u;
+    for (uint32_t q = t; q < e * bpr; q += nt)
+        bits[(size_t)(j0 + q / bpr) * P->pitch + i0 / 8 + q % bpr] = v;
+}
+
+/* Exclusive prefix sum over the group (at most 1024 threads) of v;
+ * *total gets the sum. `tmp` is group memory of MPR__GP_SCAN_WORDS words.
+ * Every thread of the group must call it. */
+#define MPR__GP_SCAN_WORDS 1060
+MPR__DEV uint32_t mpr__gp_scan(uint32_t v, MPR__L uint32_t *tmp, MPR__PRIVATE uint32_t *total) {
+    const uint32_t lid = MPR__LID(), n = MPR__LSIZE();
+#if defined(MPR__GP_CUDA)
+    const uint32_t lane = lid & 31, wid = lid >> 5, nw = (n + 31) >> 5;
+    uint32_t x = v;
+    for (int o = 1; o < 32; o <<= 1) {
+        const uint32_t y = __shfl_up_sync(0xffffffffu, x, o);
+        if (lane >= (uint32_t)o) x += y;
+    }
+    if (lane == 31 || lid == n - 1) tmp[wid] = x;
+    __syncthreads();
+    if (lid < 32) {
+        const uint32_t s = lid < nw ? tmp[lid] : 0u;
+        uint32_t y = s;
+        for (int o = 1; o < 32; o <<= 1) {
+            const uint32_t z = __shfl_up_sync(0xffffffffu, y, o);
+            if (lid >= (uint32_t)o) y += z;
+        }
+        tmp[32 + lid] = y - s;
+        if (lid == 31) tmp[64] = y;
+    }
+    __syncthreads();
+    *total = tmp[64];
+    const uint32_t r = tmp[32 + wid] + x - v;
+    __syncthreads();            /* tmp may be reused at once */
+    return r;
+#else
+    /* 32 chunks: chunk sums, their scan, then each thread's offset within
+     * its chunk. Three barriers, n / 32 additions a thread. */
+    const uint32_t C = (n + 31) / 32;
+    tmp[lid] = v;
+    MPR__BARRIER();
+    if (lid < 32) {
+        uint32_t s = 0;
+        const uint32_t e = (lid + 1) * C < n ? (lid + 1) * C : n;
+        for (uint32_t k = lid * C; k < e; k++) s += tmp[k];
+        tmp[1024 + lid] = s;
+    }
+    MPR__BARRIER();
+    if (lid == 0) {
+        uint32_t acc = 0;
+        for (uint32_t k = 0; k < 32; k++) {
+            const uint32_t t = tmp[1024 + k];
+            tmp[1024 + k] = acc;
+            acc += t;
+        }
+        tmp[1056] = acc;
+    }
+    MPR__BARRIER();
+    const uint32_t c = lid / C;
+    uint32_t r = tmp[1024 + c];
+    for (uint32_t k = c * C; k < lid; k++) r += tmp[k];
+    *total = tmp[1056];
+    MPR__BARRIER();
+    return r;
+#endif
+}
+
+/* 2D into a device image: mask bits to GRAY8 (row 0 at the top), a
+ * thread per byte of bits (8 pixels). */
+MPR__GP_KERNEL void mpr__gp_k_widen(MPR__KERNEL_ARGS) {
+    const uint32_t nb = (P->w + 7u) / 8u, per = MPR__LSIZE() * MPR__NGROUPS();
+    MPR__G const uint8_t *bits = arena + P->off_bits;
+    MPR__G uint8_t *gray = arena + P->off_gray;
+    for (uint32_t q = MPR__GROUP() * MPR__LSIZE() + MPR__LID(); q < nb * P->h; q += per) {
+        const uint32_t bx = q % nb, j = q / nb;
+        const uint32_t v = bits[(size_t)j * P->pitch + bx];
+        MPR__G uint8_t *row = gray + (size_t)(P->h - 1u - j) * P->gray_stride;
+        for (uint32_t b = 0; b < 8u && bx * 8u + b < P->w; b++) row[bx * 8u + b] = ((v >> b) & 1u) ? (uint8_t)255u : (uint8_t)0u;
+    }
+}
+
+#include "gp-kernels.inc"   /* float */
+#ifdef MPR__GP_WANT_F64
+#  define MPR__GP_DOUBLE 1
+#  include "gp-kernels.inc"   /* double */
+#  undef MPR__GP_DOUBLE
+#endif
+
+#endif /* MPR_GP_PIPELINE_H */

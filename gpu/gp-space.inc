@@ -1,0 +1,652 @@
+/*
+ * gp-space.inc - the kernels for one real type (gp-kernels.inc) and one
+ * memory space of their slot arrays: MPR__GS is MPR__L (group memory, the
+ * fast path) or MPR__G (device memory: scratch columns in the arena, for
+ * tapes whose slots do not fit group memory). No include guard.
+ *
+ * Kernel names: mpr__gp_k_<kind>_<real><space>, real f or d, space l or g
+ * (e.g. mpr__gp_k_root_s_fl: root level, sound rules, float, group memory).
+ */
+
+#define MPR__GSN(x) MPR__GP_XCAT4(mpr__gp_, x, MPR__GRS, MPR__GSS)
+#define MPR__GKN(kind) MPR__GP_XCAT5(mpr__gp_k_, kind, _, MPR__GRS, MPR__GSS)
+
+#if defined(__OPENCL_VERSION__)
+#  define MPR__GP_XF(P) mpr__xform mpr__xf_ = (P)->xf; const mpr__xform *xf = &mpr__xf_
+#  define MPR__GP_LB(n)
+#  define MPR__GP_U4Z ((uint4)(0u, 0u, 0u, 0u))
+#else
+#  define MPR__GP_XF(P) const mpr__xform *xf = &(P)->xf
+#  define MPR__GP_LB(n) __launch_bounds__(n)
+#  define MPR__GP_U4Z make_uint4(0u, 0u, 0u, 0u)
+#endif
+
+/* ---- references of the root's wave schedule ------------------------- */
+
+MPR__DEV MPR__GIV MPR__GSN(wref_)(uint32_t r, MPR__GS const MPR__GR2 *val, MPR__GIV bx, MPR__GIV by,
+                                   MPR__GIV bz, MPR__G const MPR__GR *consts) {
+    if (r < 3u) return r == 0u ? bx : (r == 1u ? by : bz);
+    if (r & MPR__GP_REF_CONST) return MPR__GRN(civ_)(consts[r & ~MPR__GP_REF_CONST]);
+    return MPR__GRN(iv2_)(val[r - 3u]);
+}
+
+/* Root clause r as it goes into a shortened tape, given its state byte
+ * (choice | live << 2): 0 when it is dead or adds nothing (a decided
+ * min/max whose chosen operand already sits in its output slot). */
+MPR__DEV int MPR__GSN(emit_)(MPR__G const uint2 *pool, MPR__GS const uint8_t *st, uint32_t r,
+                              MPR__PRIVATE uint2 *out) {
+    const uint32_t s = st[r];
+    if (!(s & 4u)) return 0;
+    uint2 c = pool[1u + r];
+    const uint32_t op = c.x & 0xffu, ch = s & 3u;
+    if (ch && mpr__op_is_choice((int)op)) {
+        const uint32_t fl = (c.x >> 8) & 0xffu, o = c.x >> 16;
+        const uint32_t src = ch == 1u ? (c.y & 0xffffu) : (c.y >> 16);
+        const uint32_t sc = ch == 1u ? (fl & MPR__ARG_A_CONST) : (fl & MPR__ARG_B_CONST);
+        if (!sc && src == o) return 0;
+        c = MPR__U2((uint32_t)MPR_OP_COPY | ((sc ? MPR__ARG_A_CONST : 0u) << 8) | (o << 16), src);
+    }
+    *out = c;
+    return 1;
+}
+
+MPR__DEV uint32_t MPR__GSN(remap_)(MPR__L const uint32_t *used, MPR__L const uint32_t *pre, uint32_t s) {
+    return pre[s >> 5] + MPR__POPC(used[s >> 5] & ((1u << (s & 31u)) - 1u));
+}
+
+/* ---- level 0: a group per root tile --------------------------------- */
+
+MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
+                               const int S) {
+    const uint32_t T = MPR__LSIZE(), lid = MPR__LID();
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t n = P->root_n, ns = P->root_ns, nsteps = P->sched_steps, nbits = P->sched_bits;
+    const uint32_t nsw = (ns + 31u) / 32u;
+    MPR__G const uint4 *fwd = (MPR__G const uint4 *)(pool + P->sched);
+    MPR__G const uint4 *bwd = fwd + (size_t)nsteps * T;
+    MPR__G const uint32_t *bar = (MPR__G const uint32_t *)(bwd + (size_t)nsteps * T);
+    MPR__L MPR__GR2 *sbox = (MPR__L MPR__GR2 *)smem;
+    MPR__L uint32_t *sflag = (MPR__L uint32_t *)(smem + 48);
+    MPR__L uint32_t *stmp = (MPR__L uint32_t *)(smem + 64);
+    MPR__L uint32_t *live = (MPR__L uint32_t *)(smem + MPR__GP_ROOT_OFF_LIVE);
+    MPR__L uint32_t *used = (MPR__L uint32_t *)(smem + MPR__GP_ROOT_OFF_USED(nbits));
+    MPR__L uint32_t *pre = (MPR__L uint32_t *)(smem + MPR__GP_ROOT_OFF_PRE(nbits, ns));
+#ifdef MPR__GS_GLOBAL
+    MPR__G uint8_t *gs = arena + P->off_scratch +
+                         (size_t)MPR__GROUP() * MPR__GP_ROOT_SCRATCH(n, P->sched_wslots, sizeof(MPR__GR2));
+    MPR__G uint8_t *st = gs;
+    MPR__G MPR__GR2 *val = (MPR__G MPR__GR2 *)(gs + ((n + 15u) & ~15u));
+#else
+    MPR__L uint8_t *st = smem + MPR__GP_ROOT_OFF_ST(nbits, ns);
+    MPR__L MPR__GR2 *val = (MPR__L MPR__GR2 *)(smem + MPR__GP_ROOT_OFF_VAL(nbits, ns, n));
+#endif
+    const uint32_t ntx = P->ntiles[0], nty = P->ntiles[1], ntz = P->ntiles[2];
+    const uint32_t per = ntx * nty, ntot = per * ntz, E = P->edge[0];
+    const int is3d = (int)P->is3d;
+    const uint32_t rout = P->root_out;
+    MPR__GP_XF(P);
+    for (uint32_t tile = MPR__GROUP(); tile < ntot; tile += MPR__NGROUPS()) {
+        /* Nearest layer of root tiles first: their heightmap entries cull
+         * the farther ones scheduled later. */
+        const uint32_t tz = ntz - 1u - tile / per, rr = tile % per, tx = rr % ntx, ty = rr / ntx;
+        const uint32_t i0 = tx * E, j0 = ty * E, k0 = tz * E;
+        const uint32_t i1 = (i0 + E < P->w ? i0 + E : P->w) - 1u;
+        const uint32_t j1 = (j0 + E < P->h ? j0 + E : P->h) - 1u;
+        const uint32_t k1 = is3d ? (k0 + E < P->d ? k0 + E : P->d) - 1u : 0u;
+        MPR__BARRIER();         /* the previous tile is done with group memory */
+        if (lid == 0u) {
+            uint32_t go = 1u;
+            if (is3d && mpr__gp_hidden(arena, P, 0u, i0, j0, k1)) {
+                go = 0u;
+                if (P->stats) MPR__ATOM_ADD64(&ctr->culled[0], (uint64_t)1);
+            } else {
+                MPR__GIV b[3];
+                MPR__GRN(box_)(xf, is3d, i0, i1, j0, j1, k0, k1, b);
+                for (int a = 0; a < 3; a++) sbox[a] = MPR__GRN(v2_)(b[a]);
+            }
+            sflag[0] = go;
+        }
+        MPR__BARRIER();
+        if (!sflag[0]) continue;
+        const MPR__GIV bx = MPR__GRN(iv2_)(sbox[0]), by = MPR__GRN(iv2_)(sbox[1]), bz = MPR__GRN(iv2_)(sbox[2]);
+
+        /* Forward: interval values wave by wave; st[r] = the choice. */
+        uint4 e = nsteps ? fwd[lid] : MPR__GP_U4Z;
+        for (uint32_t s = 0; s < nsteps; s++) {
+            const uint4 c = e;
+            if (s + 1u < nsteps) e = fwd[(size_t)(s + 1u) * T + lid];   /* overlaps this step */
+            if (c.w != MPR__GP_NONE) {
+                const MPR__GIV a = MPR__GSN(wref_)(c.y, val, bx, by, bz, consts);
+                const MPR__GIV b = c.z == MPR__GP_NONE ? MPR__GM(iv_make)(0, 0)
+                                                       : MPR__GSN(wref_)(c.z, val, bx, by, bz, consts);
+                int ch = 0;
+                const MPR__GIV r = MPR__GM(iv_op)((int)(c.x & 0xffu), a, b, S, &ch);
+                val[c.x >> 16] = MPR__GRN(v2_)(r);
+                st[c.w] = (uint8_t)ch;
+            }
+            if (bar[s]) MPR__BARRIER();
+        }
+        const MPR__GIV res = MPR__GSN(wref_)(P->sched_res, val, bx, by, bz, consts);
+        const int cls = res.hi < 0 ? -1 : (res.lo >= 0 ? 1 : 0);
+        if (lid == 0u && P->stats) {
+            MPR__ATOM_ADD64(&ctr->tiles[0], (uint64_t)1);
+            MPR__ATOM_ADD64(&ctr->tape_sum[0], (uint64_t)n);
+            MPR__ATOM_ADD64(&ctr->interval_clauses, (uint64_t)n);
+            if (cls < 0) MPR__ATOM_ADD64(&ctr->filled[0], (uint64_t)1);
+            else if (cls > 0) MPR__ATOM_ADD64(&ctr->empty[0], (uint64_t)1);
+            else MPR__ATOM_ADD64(&ctr->amb[0], (uint64_t)1);
+        }
+        if (!is3d && cls != 0) {
+            mpr__gp_fill_bits(arena, P, i0, j0, E, cls < 0, lid, T);
+            continue;
+        }
+        if (cls > 0) continue;
+        if (cls < 0 && !P->want_normals) {
+            if (lid == 0u)
+                MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 0) + (size_t)ty * P->hmw[0] + tx, mpr__gp_hm_pack(k1 + 1u, 0u));
+            continue;
+        }
+
+        /* Backward: live clauses, last wave first. */
+        for (uint32_t q = lid; q < nbits / 32u; q += T) live[q] = 0u;
+        for (uint32_t q = lid; q < nsw; q += T) used[q] = 0u;
+        MPR__BARRIER();
+        if (lid == 0u) {
+            if (P->sched_resbit != MPR__GP_NONE) live[P->sched_resbit >> 5] = 1u << (P->sched_resbit & 31u);
+            used[0] |= 7u;                       /* x, y, z keep slots 0..2 */
+            if (!MPR__GP_HCONST(rout)) used[MPR__GP_HOUT(rout) >> 5] |= 1u << (MPR__GP_HOUT(rout) & 31u);
+        }
+        MPR__BARRIER();
+        uint4 eb = nsteps ? bwd[(size_t)(nsteps - 1u) * T + lid] : MPR__GP_U4Z;
+        for (uint32_t s = nsteps; s-- > 0u;) {
+            if (s + 1u < nsteps && bar[s]) MPR__BARRIER();
+            const uint4 b = eb;
+            if (s > 0u) eb = bwd[(size_t)(s - 1u) * T + lid];
+            if (b.x != MPR__GP_NONE && ((live[b.y >> 5] >> (b.y & 31u)) & 1u)) {
+                const uint32_t c = st[b.x], ch = c & 3u;
+                st[b.x] = (uint8_t)(c | 4u);
+                if (b.z != MPR__GP_NONE && ch != 2u) MPR__ATOM_OR(&live[b.z >> 5], 1u << (b.z & 31u));
+                if (b.w != MPR__GP_NONE && ch != 1u) MPR__ATOM_OR(&live[b.w >> 5], 1u << (b.w & 31u));
+            }
+        }
+        MPR__BARRIER();
+
+        /* The shortened tape: live clauses in root order, each thread a
+         * run of them; used slots renumbered densely. */
+        const uint32_t chunk = (n + T - 1u) / T;
+        const uint32_t r0 = lid * chunk < n ? lid * chunk : n, r1 = r0 + chunk < n ? r0 + chunk : n;
+        uint32_t cnt = 0;
+        for (uint32_t r = r0; r < r1; r++) {
+            uint2 c;
+            if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
+            cnt++;
+            uint32_t op, fl, o, a, b;
+            mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+            MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
+            if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
+            if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
+        }
+        uint32_t total;
+        uint32_t pos = mpr__gp_scan(cnt, stmp, &total);    /* its barriers also order `used` */
+        if (lid == 0u) {
+            uint32_t acc = 0;
+            for (uint32_t q = 0; q < nsw; q++) {
+                pre[q] = acc;
+                acc += MPR__POPC(used[q]);
+            }
+            const uint32_t base = mpr__gp_alloc(arena, P, total + 1u);
+            sflag[1] = base;
+            sflag[2] = acc;
+            MPR__ATOM_MAX(&ctr->max_slots, acc);
+            if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+        }
+        MPR__BARRIER();
+        const uint32_t base = sflag[1], nsn = sflag[2];
+        if (base == MPR__GP_NONE) {
+            /* The pool is full: the root tape is valid here too (slower;
+             * the host grows the pool for the next frame). */
+            if (lid == 0u) {
+                if (cls < 0)
+                    MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 0) + (size_t)ty * P->hmw[0] + tx, mpr__gp_hm_pack(k1 + 1u, 0u));
+                else
+                    mpr__gp_push(arena, P, 1u, 0u, tx, ty, tz);
+            }
+        }
+        /* (No `continue` from here on: PoCL 3.1 mis-runs one that ends an
+         * iteration after the last barrier.) */
+        for (uint32_t r = r0; base != MPR__GP_NONE && r < r1; r++) {
+            uint2 c;
+            if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
+            uint32_t op, fl, o, a, b;
+            mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+            o = MPR__GSN(remap_)(used, pre, o);
+            if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
+            if (mpr__op_arity((int)op) != 2) b = 0u;
+            else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
+            pool[base + 1u + pos++] = MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
+        }
+        if (lid == 0u && base != MPR__GP_NONE) {
+            const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
+            pool[base] = MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
+            if (cls < 0)
+                MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 0) + (size_t)ty * P->hmw[0] + tx, mpr__gp_hm_pack(k1 + 1u, base));
+            else
+                mpr__gp_push(arena, P, 1u, base, tx, ty, tz);
+        }
+        MPR__BARRIER();         /* (PoCL needs a loop with barriers to end with one) */
+    }
+}
+
+/* ---- lower levels: a thread per child tile --------------------------- */
+
+/* Backward walk over a tape with this thread's choices: counts (emit 0) or
+ * writes (emit 1, `total` from the counting walk) the shortened tape's
+ * clauses, in the parent's slot numbering. `live` is this thread's column
+ * of the live-slot mask (stride apart), `chw` its choice words. */
+MPR__DEV uint32_t MPR__GSN(shorten_)(MPR__G const uint2 *c, uint32_t n, uint32_t out, uint32_t nmm,
+                                      MPR__G const uint32_t *chw, size_t cstride, MPR__GS uint32_t *live,
+                                      size_t stride, uint32_t nlive, MPR__G uint2 *dst, uint32_t total,
+                                      const int emit) {
+    for (uint32_t w = 0; w < nlive; w++) live[w * stride] = 0u;
+    if (!MPR__GP_HCONST(out)) live[(MPR__GP_HOUT(out) >> 5) * stride] |= 1u << (MPR__GP_HOUT(out) & 31u);
+    uint32_t k = nmm, cur = MPR__GP_NONE, word = 0, cnt = 0;
+    for (uint32_t i = n; i-- > 0u;) {
+        const uint2 cl = c[i];
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(cl, &op, &fl, &o, &a, &b);
+        uint32_t ch = 0;
+        if (mpr__op_is_choice((int)op)) {
+            k--;
+            if ((k >> 4) != cur) { cur = k >> 4; word = chw[cur * cstride]; }
+            ch = (word >> (2u * (k & 15u))) & 3u;
+        }
+        MPR__GS uint32_t *lw = live + (o >> 5) * stride;
+        if (!((*lw >> (o & 31u)) & 1u)) continue;
+        *lw &= ~(1u << (o & 31u));
+        if (ch) {
+            const uint32_t src = ch == 1u ? a : b;
+            const uint32_t sc = ch == 1u ? (fl & MPR__ARG_A_CONST) : (fl & MPR__ARG_B_CONST);
+            if (!sc) {
+                live[(src >> 5) * stride] |= 1u << (src & 31u);
+                if (src == o) continue;        /* the operand already holds the result */
+            }
+            if (emit)
+                dst[total - 1u - cnt] = MPR__U2((uint32_t)MPR_OP_COPY | ((sc ? MPR__ARG_A_CONST : 0u) << 8) | (o << 16), src);
+            cnt++;
+        } else {
+            if (!(fl & MPR__ARG_A_CONST)) live[(a >> 5) * stride] |= 1u << (a & 31u);
+            if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) live[(b >> 5) * stride] |= 1u << (b & 31u);
+            if (emit) dst[total - 1u - cnt] = cl;
+            cnt++;
+        }
+    }
+    return cnt;
+}
+
+MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
+                                const int S, uint32_t level) {
+    const uint32_t lid = MPR__LID();
+    const uint32_t gid = MPR__GROUP() * 64u + lid;
+    const size_t cstride = (size_t)MPR__NGROUPS() * 64u;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t nslots = P->nslots, nlive = P->nlive;
+#ifdef MPR__GS_GLOBAL
+    const size_t stride = P->scratch_stride;
+    MPR__G MPR__GR2 *sv = (MPR__G MPR__GR2 *)(arena + P->off_scratch) + gid;
+    MPR__G uint32_t *live = (MPR__G uint32_t *)(arena + P->off_scratch + (size_t)nslots * stride * sizeof(MPR__GR2)) + gid;
+#else
+    const size_t stride = 64u;
+    MPR__L MPR__GR2 *sv = (MPR__L MPR__GR2 *)smem + lid;
+    MPR__L uint32_t *live = (MPR__L uint32_t *)(smem + (size_t)nslots * 64u * sizeof(MPR__GR2)) + lid;
+#endif
+    MPR__G uint32_t *chw = (MPR__G uint32_t *)(arena + P->off_chw) + gid;
+    MPR__G const mpr__gp_tile *list = mpr__gp_list(arena, P, level);
+    const uint32_t pe = P->edge[level - 1u], ce = P->edge[level], f = pe / ce;
+    const int is3d = (int)P->is3d;
+    const uint32_t cpp = is3d ? f * f * f : f * f, ppg = 64u / cpp;
+    const uint32_t nitems = ctr->n[level] < P->cap[level] ? ctr->n[level] : P->cap[level];
+    MPR__GP_XF(P);
+    for (uint32_t it = MPR__GROUP() * ppg; it < nitems; it += MPR__NGROUPS() * ppg) {
+        const uint32_t item = it + lid / cpp, cc = lid % cpp;
+        if (item >= nitems) continue;
+        const mpr__gp_tile e = list[item];
+        const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
+        const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
+        const uint32_t k0 = e.z * pe + cz * ce;
+        if (i0 >= P->w || j0 >= P->h || (is3d && k0 >= P->d)) continue;
+        const uint32_t i1 = (i0 + ce < P->w ? i0 + ce : P->w) - 1u, j1 = (j0 + ce < P->h ? j0 + ce : P->h) - 1u;
+        const uint32_t k1 = is3d ? (k0 + ce < P->d ? k0 + ce : P->d) - 1u : 0u;
+        if (is3d && mpr__gp_hidden(arena, P, level, i0, j0, k1)) {
+            if (P->stats) mpr__gp_count(&ctr->culled[level], 1u);
+            continue;
+        }
+        const uint2 hd = pool[e.tape];
+        const uint32_t n = hd.x, out = hd.y;
+        if (MPR__GP_HNS(out) > nslots) {
+            MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+            continue;
+        }
+        MPR__G const uint2 *c = pool + e.tape + 1u;
+        {
+            MPR__GIV b[3];
+            MPR__GRN(box_)(xf, is3d, i0, i1, j0, j1, k0, k1, b);
+            for (int a = 0; a < 3; a++) sv[(size_t)a * stride] = MPR__GRN(v2_)(b[a]);
+        }
+        uint32_t k = 0, word = 0;
+        uint2 next = n ? c[0] : MPR__U2(0u, 0u);
+        for (uint32_t i = 0; i < n; i++) {
+            uint32_t op, fl, o, a, b;
+            mpr__gp_decode(next, &op, &fl, &o, &a, &b);
+            if (i + 1u < n) next = c[i + 1u];       /* the next clause's load overlaps this op */
+            const MPR__GIV va = (fl & MPR__ARG_A_CONST) ? MPR__GRN(civ_)(consts[a]) : MPR__GRN(iv2_)(sv[(size_t)a * stride]);
+            const MPR__GIV vb = (fl & MPR__ARG_B_CONST) ? MPR__GRN(civ_)(consts[b]) : MPR__GRN(iv2_)(sv[(size_t)b * stride]);
+            int ch = 0;
+            const MPR__GIV r = MPR__GM(iv_op)((int)op, va, vb, S, &ch);
+            sv[(size_t)o * stride] = MPR__GRN(v2_)(r);
+            if (mpr__op_is_choice((int)op)) {
+                word |= (uint32_t)ch << (2u * (k & 15u));
+                if ((k & 15u) == 15u) { chw[(size_t)(k >> 4) * cstride] = word; word = 0u; }
+                k++;
+            }
+        }
+        if (k & 15u) chw[(size_t)(k >> 4) * cstride] = word;
+        MPR__GIV res;
+        if (MPR__GP_HCONST(out)) res = MPR__GRN(civ_)(consts[MPR__GP_HOUT(out)]);
+        else res = MPR__GRN(iv2_)(sv[(size_t)MPR__GP_HOUT(out) * stride]);
+        const int cls = res.hi < 0 ? -1 : (res.lo >= 0 ? 1 : 0);
+        if (P->stats) {
+            mpr__gp_count(&ctr->tiles[level], 1u);
+            mpr__gp_count(&ctr->tape_sum[level], n);
+            mpr__gp_count(&ctr->interval_clauses, n);
+            mpr__gp_count(&ctr->filled[level], cls < 0);
+            mpr__gp_count(&ctr->empty[level], cls > 0);
+            mpr__gp_count(&ctr->amb[level], cls == 0);
+        }
+        if (!is3d && cls != 0) {
+            mpr__gp_fill_bits(arena, P, i0, j0, ce, cls < 0, 0u, 1u);
+            continue;
+        }
+        if (cls > 0) continue;
+        if (cls < 0) {
+            MPR__ATOM_MAX64(mpr__gp_hm(arena, P, level) + (size_t)(j0 / ce) * P->hmw[level] + i0 / ce,
+                            mpr__gp_hm_pack(k1 + 1u, e.tape));
+            continue;
+        }
+        /* Ambiguous: shorten, unless that saves too little to be worth the
+         * pool space (the parent's tape is valid here too). */
+        const uint32_t cnt = MPR__GSN(shorten_)(c, n, out, k, chw, cstride, live, stride, nlive, pool, 0u, 0);
+        uint32_t tape = e.tape;
+        if ((uint64_t)cnt * P->min_keep < (uint64_t)n * (P->min_keep - 1u)) {
+            const uint32_t base = mpr__gp_alloc(arena, P, cnt + 1u);
+            if (base != MPR__GP_NONE) {     /* else the parent's tape (the pool is full) */
+                MPR__GSN(shorten_)(c, n, out, k, chw, cstride, live, stride, nlive, pool + base + 1u, cnt, 1);
+                pool[base] = MPR__U2(cnt, out);
+                tape = base;
+            }
+        }
+        mpr__gp_push(arena, P, level + 1u, tape, i0 / ce, j0 / ce, k0 / ce);
+    }
+}
+
+/* ---- points: a thread per pixel or voxel ----------------------------- */
+
+MPR__DEV MPR__GR MPR__GSN(walk_pt_)(MPR__G const uint2 *c, uint32_t n, uint32_t out,
+                                    MPR__G const MPR__GR *consts, MPR__GS MPR__GR *sp, size_t stride) {
+    uint2 next = n ? c[0] : MPR__U2(0u, 0u);
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(next, &op, &fl, &o, &a, &b);
+        if (i + 1u < n) next = c[i + 1u];
+        const MPR__GR x = (fl & MPR__ARG_A_CONST) ? consts[a] : sp[(size_t)a * stride];
+        const MPR__GR y = (fl & MPR__ARG_B_CONST) ? consts[b] : sp[(size_t)b * stride];
+        sp[(size_t)o * stride] = MPR__GM(pt_op)((int)op, x, y);
+    }
+    return MPR__GP_HCONST(out) ? consts[MPR__GP_HOUT(out)] : sp[(size_t)MPR__GP_HOUT(out) * stride];
+}
+
+/* Groups of 64: one 8x8 leaf tile (2D) or 4x4x4 (3D). Brute force (2D):
+ * the 8x8 blocks of the whole image, with the root tape. */
+MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem) {
+    const uint32_t lid = MPR__LID();
+    const uint32_t gid = MPR__GROUP() * 64u + lid;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    MPR__L uint32_t *sw = (MPR__L uint32_t *)smem;          /* 64 words */
+#ifdef MPR__GS_GLOBAL
+    const size_t stride = P->scratch_stride;
+    MPR__G MPR__GR *sp = (MPR__G MPR__GR *)(arena + P->off_scratch) + gid;
+#else
+    const size_t stride = 64u;
+    MPR__L MPR__GR *sp = (MPR__L MPR__GR *)(smem + 256) + lid;
+#endif
+    const int is3d = (int)P->is3d;
+    const uint32_t lev = P->nlev;
+    const uint32_t nbx = (P->w + 7u) / 8u;
+    const uint32_t nitems = P->brute ? nbx * ((P->h + 7u) / 8u)
+                                     : (ctr->n[lev] < P->cap[lev] ? ctr->n[lev] : P->cap[lev]);
+    MPR__G const mpr__gp_tile *list = mpr__gp_list(arena, P, lev);
+    MPR__GP_XF(P);
+    for (uint32_t it = MPR__GROUP(); it < nitems; it += MPR__NGROUPS()) {
+        mpr__gp_tile e;
+        if (P->brute) { e.tape = 0u; e.xy = (it % nbx) | ((it / nbx) << 16); e.z = 0u; e.pad = 0u; }
+        else e = list[it];
+        uint32_t i, j, k = 0;
+        if (is3d) {
+            i = (e.xy & 0xffffu) * 4u + (lid & 3u);
+            j = (e.xy >> 16) * 4u + ((lid >> 2) & 3u);
+            k = e.z * 4u + (lid >> 4);
+        } else {
+            i = (e.xy & 0xffffu) * 8u + (lid & 7u);
+            j = (e.xy >> 16) * 8u + (lid >> 3);
+        }
+        int active = i < P->w && j < P->h && (!is3d || k < P->d);
+        if (active && is3d && mpr__gp_hidden(arena, P, lev, i, j, k)) active = 0;
+        const uint2 hd = pool[e.tape];
+        if (MPR__GP_HNS(hd.y) > P->nslots) {
+            if (active) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+            active = 0;
+        }
+        MPR__GR f = 1;
+        if (active) {
+            MPR__GR p[3];
+            MPR__GRN(point_)(xf, is3d, i, j, k, p);
+            sp[0] = p[0]; sp[stride] = p[1]; sp[2u * stride] = p[2];
+            f = MPR__GSN(walk_pt_)(pool + e.tape + 1u, hd.x, hd.y, consts, sp, stride);
+        }
+        if (P->stats) {
+            mpr__gp_count(&ctr->points, (uint32_t)active);
+            mpr__gp_count(&ctr->point_clauses, active ? hd.x : 0u);
+        }
+        const uint32_t in = active && f < 0;
+        if (!is3d) {
+            MPR__G uint8_t *bits = arena + P->off_bits;
+#if defined(MPR__GP_CUDA)
+            /* Warp w holds rows 4w .. 4w + 3 of the 8x8 block, 8 lanes a row. */
+            const uint32_t m = __ballot_sync(0xffffffffu, in);
+            const uint32_t lane = lid & 31u;
+            if (lane < 4u) bits[(size_t)((e.xy >> 16) * 8u + (lid >> 5) * 4u + lane) * P->pitch + (e.xy & 0xffffu)] = (uint8_t)(m >> (8u * lane));
+#else
+            sw[lid] = in;
+            MPR__BARRIER();
+            if (lid < 8u) {
+                uint32_t byte = 0;
+                for (uint32_t q = 0; q < 8u; q++) byte |= sw[lid * 8u + q] << q;
+                bits[(size_t)((e.xy >> 16) * 8u + lid) * P->pitch + (e.xy & 0xffffu)] = (uint8_t)byte;
+            }
+            MPR__BARRIER();
+#endif
+            continue;
+        }
+        /* 3D: the highest filled voxel of each column, straight into the
+         * pixels' heightmap. (A reduction over the 16 columns in group
+         * memory first was mis-run by PoCL 3.1.) */
+        if (in) MPR__ATOM_MAX64(mpr__gp_hm(arena, P, lev) + (size_t)j * P->w + i, mpr__gp_hm_pack(k + 1u, e.tape));
+        MPR__BARRIER();         /* (see the root kernel) */
+    }
+}
+
+/* 3D brute force: a thread per pixel marches from the nearest layer down
+ * to the first filled voxel. Groups of 64 = 8x8 pixels. */
+MPR__DEV void MPR__GSN(brute3d_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem) {
+    const uint32_t lid = MPR__LID();
+    const uint32_t gid = MPR__GROUP() * 64u + lid;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+#ifdef MPR__GS_GLOBAL
+    const size_t stride = P->scratch_stride;
+    MPR__G MPR__GR *sp = (MPR__G MPR__GR *)(arena + P->off_scratch) + gid;
+    (void)smem;
+#else
+    const size_t stride = 64u;
+    MPR__L MPR__GR *sp = (MPR__L MPR__GR *)(smem + 256) + lid;
+#endif
+    const uint32_t nbx = (P->w + 7u) / 8u, nb = nbx * ((P->h + 7u) / 8u);
+    const uint2 hd = pool[0];
+    MPR__GP_XF(P);
+    for (uint32_t it = MPR__GROUP(); it < nb; it += MPR__NGROUPS()) {
+        const uint32_t i = (it % nbx) * 8u + (lid & 7u), j = (it / nbx) * 8u + (lid >> 3);
+        if (i >= P->w || j >= P->h) continue;
+        uint32_t evals = 0, depth = 0;
+        for (uint32_t k = P->d; k-- > 0u;) {
+            MPR__GR p[3];
+            MPR__GRN(point_)(xf, 1, i, j, k, p);
+            sp[0] = p[0]; sp[stride] = p[1]; sp[2u * stride] = p[2];
+            const MPR__GR f = MPR__GSN(walk_pt_)(pool + 1u, hd.x, hd.y, consts, sp, stride);
+            evals++;
+            if (f < 0) { depth = k + 1u; break; }
+        }
+        mpr__gp_hm(arena, P, P->nlev)[(size_t)j * P->w + i] = mpr__gp_hm_pack(depth, 0u);
+        if (P->stats) {
+            MPR__ATOM_ADD64(&ctr->points, (uint64_t)evals);
+            MPR__ATOM_ADD64(&ctr->point_clauses, (uint64_t)evals * hd.x);
+        }
+    }
+}
+
+/* ---- 3D output: depth, normals, shading ------------------------------ */
+
+/* Groups of 64 = 8x8 pixels; the normal at the visible voxel with the
+ * tape of the tile it lies in, seeded with the view's Jacobian as the CPU
+ * backend does (the gradient comes out in screen-aligned coordinates). */
+MPR__DEV void MPR__GSN(merge_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem) {
+    const uint32_t lid = MPR__LID();
+    const uint32_t gid = MPR__GROUP() * 64u + lid;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+#ifdef MPR__GS_GLOBAL
+    const size_t stride = P->scratch_stride;
+    MPR__G MPR__GR4 *sd = (MPR__G MPR__GR4 *)(arena + P->off_scratch) + gid;
+    (void)smem;
+#else
+    const size_t stride = 64u;
+    MPR__L MPR__GR4 *sd = (MPR__L MPR__GR4 *)smem + lid;
+#endif
+    const uint32_t nbx = (P->w + 7u) / 8u, nb = nbx * ((P->h + 7u) / 8u);
+    MPR__G uint16_t *o_depth = P->off_depth ? (MPR__G uint16_t *)(arena + P->off_depth) : 0;
+    MPR__G uint8_t *o_norm = P->off_norm ? arena + P->off_norm : 0;
+    MPR__G uint8_t *o_shade = P->off_shade ? arena + P->off_shade : 0;
+    float light[3];
+    light[0] = P->light[0]; light[1] = P->light[1]; light[2] = P->light[2];
+    MPR__GP_XF(P);
+    for (uint32_t it = MPR__GROUP(); it < nb; it += MPR__NGROUPS()) {
+        const uint32_t i = (it % nbx) * 8u + (lid & 7u), j = (it / nbx) * 8u + (lid >> 3);
+        if (i >= P->w || j >= P->h) continue;
+        uint64_t h = mpr__gp_hm(arena, P, P->nlev)[(size_t)j * P->w + i];
+        for (uint32_t l = 0; l < P->nlev; l++) {
+            const uint64_t v = mpr__gp_hm(arena, P, l)[(size_t)(j / P->edge[l]) * P->hmw[l] + i / P->edge[l]];
+            h = v > h ? v : h;
+        }
+        const uint32_t depth = (uint32_t)(h >> 32), tape = (uint32_t)h;
+        const size_t px = (size_t)(P->h - 1u - j) * P->w + i;
+        if (o_depth) o_depth[px] = (uint16_t)depth;
+        if (!P->want_normals) continue;
+        float nrm[3];
+        nrm[0] = 0.0f; nrm[1] = 0.0f; nrm[2] = 1.0f;
+        if (depth) {
+            const uint32_t k = depth - 1u;
+            const double sx = mpr__world(xf, 0, i), sy = mpr__world(xf, 1, j), sz = mpr__world(xf, 2, k);
+            MPR__GR p[3];
+            float J[9];
+            MPR__GPOINT(xf, sx, sy, sz, p);
+            mpr__jacobian(xf, sx, sy, sz, J);
+            sd[0] = MPR__GR4M(p[0], J[0], J[1], J[2]);
+            sd[stride] = MPR__GR4M(p[1], J[3], J[4], J[5]);
+            sd[2u * stride] = MPR__GR4M(p[2], J[6], J[7], J[8]);
+            const uint2 hd = pool[tape];
+            MPR__G const uint2 *c = pool + tape + 1u;
+            /* A tape above the slot bound cannot occur: the frame that made
+             * it was flagged and is rendered again; skip it to be safe. */
+            const uint32_t nq = MPR__GP_HNS(hd.y) > P->nslots ? 0u : hd.x;
+            for (uint32_t q = 0; q < nq; q++) {
+                uint32_t op, fl, o, a, b;
+                mpr__gp_decode(c[q], &op, &fl, &o, &a, &b);
+                MPR__GDV va, vb;
+                if (fl & MPR__ARG_A_CONST) va = MPR__GM(dv_make)(consts[a], 0, 0, 0);
+                else { const MPR__GR4 t = sd[(size_t)a * stride]; va = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+                if (fl & MPR__ARG_B_CONST) vb = MPR__GM(dv_make)(consts[b], 0, 0, 0);
+                else { const MPR__GR4 t = sd[(size_t)b * stride]; vb = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+                const MPR__GDV r = MPR__GM(dv_op)((int)op, va, vb);
+                sd[(size_t)o * stride] = MPR__GR4M(r.v, r.dx, r.dy, r.dz);
+            }
+            MPR__GDV g;
+            if (nq != hd.x) g = MPR__GM(dv_make)(0, 0, 0, 0);
+            else if (MPR__GP_HCONST(hd.y)) g = MPR__GM(dv_make)(consts[MPR__GP_HOUT(hd.y)], 0, 0, 0);
+            else { const MPR__GR4 t = sd[(size_t)MPR__GP_HOUT(hd.y) * stride]; g = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+            MPR__GNORMAL(g.dx, g.dy, g.dz, nrm);
+        }
+        if (o_norm)
+            for (int q = 0; q < 3; q++) o_norm[3 * px + q] = depth ? mpr__normal_byte(nrm[q]) : (uint8_t)0u;
+        if (o_shade) {
+            const uint8_t g = depth ? mpr__shade_byte(nrm, light) : (uint8_t)0u;
+            if (P->shade_rgb) { o_shade[3 * px] = g; o_shade[3 * px + 1] = g; o_shade[3 * px + 2] = g; }
+            else o_shade[px] = g;
+        }
+    }
+}
+
+/* ---- the kernels ----------------------------------------------------- */
+
+MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(root_s)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(root_)(arena, P, MPR__SMEM, 1);
+}
+MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(tiles_s)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
+                                                     uint32_t level MPR__SMEM_PARAM) {
+    MPR__SMEM_DECL
+    MPR__GSN(tiles_)(arena, P, MPR__SMEM, 1, level);
+}
+#ifndef MPR__GP_DOUBLE
+MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(root_f)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(root_)(arena, P, MPR__SMEM, 0);
+}
+MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(tiles_f)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
+                                                     uint32_t level MPR__SMEM_PARAM) {
+    MPR__SMEM_DECL
+    MPR__GSN(tiles_)(arena, P, MPR__SMEM, 0, level);
+}
+#endif
+MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(points)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(points_)(arena, P, MPR__SMEM);
+}
+MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(brute3d)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(brute3d_)(arena, P, MPR__SMEM);
+}
+MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(merge)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(merge_)(arena, P, MPR__SMEM);
+}
+
+#undef MPR__GSN
+#undef MPR__GKN
+#undef MPR__GP_XF
+#undef MPR__GP_LB
+#undef MPR__GP_U4Z
