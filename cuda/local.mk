@@ -1,6 +1,6 @@
 # cuda/local.mk - the CUDA backend, its test and its benchmark (built when
 # configure finds nvcc; see cuda/NOTES.md).
-EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md
+EXTRA_DIST += cuda/cuda-backend.cu cuda/NOTES.md
 dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh
 
 if HAVE_CUDA
@@ -16,7 +16,9 @@ MPR_LTNVCC = $(LIBTOOL) $(AM_V_lt) --tag=CC $(AM_LIBTOOLFLAGS) $(LIBTOOLFLAGS) \
 
 libmpr_la_LIBADD += cuda/cuda-backend.lo $(CUDA_LIBS) -lstdc++
 
-cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda-kernels.cuh \
+cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/gpu/gp-host.h \
+		$(top_srcdir)/gpu/gp-dialect.h $(top_srcdir)/gpu/gp-format.h $(top_srcdir)/gpu/gp-pipeline.h \
+		$(top_srcdir)/gpu/gp-kernels.inc $(top_srcdir)/gpu/gp-space.inc \
 		$(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/mpr-ops.def \
 		$(top_srcdir)/libmpr/backend/backend.h $(top_srcdir)/libmpr/core/errors.h \
 		$(top_srcdir)/libmpr/core/tape.h $(top_srcdir)/libmpr/math/mpr-math.h \
@@ -24,7 +26,7 @@ cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda
 		$(top_srcdir)/libmpr/math/mpr-sample.h $(top_srcdir)/libmpr/math/mpr-shade.h config.h
 	@$(MKDIR_P) cuda
 	$(AM_V_GEN)$(MPR_LTNVCC) -prefer-pic $(MPR_NVCCFLAGS) $(NVCCFLAGS) \
-		-I$(top_srcdir)/libmpr -I$(top_builddir) $(CUDA_CPPFLAGS) \
+		-I$(top_srcdir)/libmpr -I$(top_srcdir)/gpu -I$(top_builddir) $(CUDA_CPPFLAGS) \
 		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
 		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
 

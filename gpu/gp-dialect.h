@@ -53,6 +53,7 @@
 #define MPR__D2(x, y) ((double2)((x), (y)))
 #define MPR__F4(x, y, z, w) ((float4)((x), (y), (z), (w)))
 #define MPR__D4(x, y, z, w) ((double4)((x), (y), (z), (w)))
+#define MPR__GP_DOUBLE4 double4
 /* Dynamic group memory arrives as the kernel's last argument. */
 #define MPR__SMEM_PARAM , __local uchar *mpr__smem
 #define MPR__SMEM_DECL
@@ -81,7 +82,15 @@
 #define MPR__F2(x, y) make_float2((x), (y))
 #define MPR__D2(x, y) make_double2((x), (y))
 #define MPR__F4(x, y, z, w) make_float4((x), (y), (z), (w))
-#define MPR__D4(x, y, z, w) make_double4((x), (y), (z), (w))
+/* (CUDA 13 deprecates double4 for its ambiguous alignment.) */
+typedef struct __align__(16) mpr__gp_double4 { double x, y, z, w; } mpr__gp_double4;
+static __device__ __forceinline__ mpr__gp_double4 mpr__gp_make_d4(double x, double y, double z, double w) {
+    mpr__gp_double4 r;
+    r.x = x; r.y = y; r.z = z; r.w = w;
+    return r;
+}
+#define MPR__D4(x, y, z, w) mpr__gp_make_d4((x), (y), (z), (w))
+#define MPR__GP_DOUBLE4 mpr__gp_double4
 #define MPR__SMEM_PARAM
 #define MPR__SMEM_DECL extern __shared__ __align__(16) unsigned char mpr__smem[];
 #define MPR__SMEM mpr__smem

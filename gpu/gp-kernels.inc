@@ -9,7 +9,7 @@
 #  define MPR__GR double
 #  define MPR__GR2 double2
 #  define MPR__GR2M(a, b) MPR__D2(a, b)
-#  define MPR__GR4 double4
+#  define MPR__GR4 MPR__GP_DOUBLE4
 #  define MPR__GR4M(a, b, c, d) MPR__D4(a, b, c, d)
 #  define MPR__GIV mpr__ivd
 #  define MPR__GDV mpr__dvd

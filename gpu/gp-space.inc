@@ -14,10 +14,18 @@
 #if defined(__OPENCL_VERSION__)
 #  define MPR__GP_XF(P) mpr__xform mpr__xf_ = (P)->xf; const mpr__xform *xf = &mpr__xf_
 #  define MPR__GP_LB(n)
+#  define MPR__GP_LB_TILES
 #  define MPR__GP_U4Z ((uint4)(0u, 0u, 0u, 0u))
 #else
 #  define MPR__GP_XF(P) const mpr__xform *xf = &(P)->xf
 #  define MPR__GP_LB(n) __launch_bounds__(n)
+/* The per-thread tile levels: at least MPR__GP_TILES_MINB groups of 64
+ * resident (12: at most 85 registers), or registers rather than group
+ * memory bound their occupancy. */
+#  ifndef MPR__GP_TILES_MINB
+#    define MPR__GP_TILES_MINB 12
+#  endif
+#  define MPR__GP_LB_TILES __launch_bounds__(64, MPR__GP_TILES_MINB)
 #  define MPR__GP_U4Z make_uint4(0u, 0u, 0u, 0u)
 #endif
 
@@ -423,6 +431,7 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
 #else
     const size_t stride = 64u;
     MPR__L MPR__GR *sp = (MPR__L MPR__GR *)(smem + 256) + lid;
+    (void)gid;
 #endif
     const int is3d = (int)P->is3d;
     const uint32_t lev = P->nlev;
@@ -505,6 +514,7 @@ MPR__DEV void MPR__GSN(brute3d_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *
 #else
     const size_t stride = 64u;
     MPR__L MPR__GR *sp = (MPR__L MPR__GR *)(smem + 256) + lid;
+    (void)gid;
 #endif
     const uint32_t nbx = (P->w + 7u) / 8u, nb = nbx * ((P->h + 7u) / 8u);
     const uint2 hd = pool[0];
@@ -546,6 +556,7 @@ MPR__DEV void MPR__GSN(merge_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
 #else
     const size_t stride = 64u;
     MPR__L MPR__GR4 *sd = (MPR__L MPR__GR4 *)smem + lid;
+    (void)gid;
 #endif
     const uint32_t nbx = (P->w + 7u) / 8u, nb = nbx * ((P->h + 7u) / 8u);
     MPR__G uint16_t *o_depth = P->off_depth ? (MPR__G uint16_t *)(arena + P->off_depth) : 0;
@@ -616,7 +627,7 @@ MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(root_s)(MPR__KERNEL_ARGS) {
     MPR__SMEM_DECL
     MPR__GSN(root_)(arena, P, MPR__SMEM, 1);
 }
-MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(tiles_s)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
+MPR__GP_KERNEL void MPR__GP_LB_TILES MPR__GKN(tiles_s)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                                                      uint32_t level MPR__SMEM_PARAM) {
     MPR__SMEM_DECL
     MPR__GSN(tiles_)(arena, P, MPR__SMEM, 1, level);
@@ -626,7 +637,7 @@ MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(root_f)(MPR__KERNEL_ARGS) {
     MPR__SMEM_DECL
     MPR__GSN(root_)(arena, P, MPR__SMEM, 0);
 }
-MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(tiles_f)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
+MPR__GP_KERNEL void MPR__GP_LB_TILES MPR__GKN(tiles_f)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                                                      uint32_t level MPR__SMEM_PARAM) {
     MPR__SMEM_DECL
     MPR__GSN(tiles_)(arena, P, MPR__SMEM, 0, level);
@@ -649,4 +660,5 @@ MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(merge)(MPR__KERNEL_ARGS) {
 #undef MPR__GKN
 #undef MPR__GP_XF
 #undef MPR__GP_LB
+#undef MPR__GP_LB_TILES
 #undef MPR__GP_U4Z

@@ -314,13 +314,14 @@ static void test_modes(void) {
     cmp_2d("text again", text, &v2, &prm);
     cmp_3d("architecture again", arch, &v3, &prm);
 
+    /* f64 against the CPU's f64. */
     mpr_render_params_init(&prm);
     prm.precision = MPR_PRECISION_F64;
+    cmp_2d("text, f64", text, &v2, &prm);
+    cmp_3d("architecture, f64", arch, &v3, &prm);
     mpr_image img;
     mpr_image_alloc(&img, v2.width, v2.height, MPR_PIXEL_GRAY8);
-    mpr_status st = mpr_render_2d(gpu, text, &v2, &prm, &img);
-    ok(st == MPR_OK || st == MPR_ERR_UNSUPPORTED, "f64 renders or says unsupported (%s: %s)",
-       mpr_status_name(st), mpr_backend_errmsg(gpu));
+    mpr_status st;
 
     /* Statistics add up and agree with the CPU's. */
     mpr_view vs;
@@ -369,7 +370,8 @@ static void test_modes(void) {
     mpr_tape_free(arch);
 }
 
-/* A tape pool far too small: it grows (right image) or, when growing is
+/* A tape pool far too small: tiles keep their parents' tapes and the
+ * pool grows for the next frame (right images), or, when growing is
  * forbidden, the render fails with a message. */
 static void test_tiny_pool(void) {
     mpr_tape *text = load_model("text"), *bear = load_model("bear");
@@ -410,29 +412,54 @@ static void test_tiny_pool(void) {
     mpr_tape_free(bear);
 }
 
-/* Level 1 has two paths (a thread per child for short tapes, a warp per
- * child for long ones on images of at most 64 root tiles): take each. */
+/* The pipeline's other shapes (gpu/README.md "tuning"): larger root
+ * tiles (another level), slot arrays in device memory, other root group
+ * sizes, rebalanced tapes, no graphs; each frame twice (the second adapts
+ * its buffers). */
 static void test_paths(void) {
-    mpr_tape *text = load_model("text"), *gears = load_model("gears-3d");
-    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
+    mpr_tape *text = load_model("text"), *gears = load_model("gears-3d"), *pros = load_model("prospero");
+    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros); return; }
+    static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
+                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2"};
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
-    for (int m = 0; m < 2; m++) {
-        mpr_render_params prm;
-        mpr_render_params_init(&prm);
-        mpr_view v2, v3;
-        mpr_view_init(&v2, sizes[m][0], sizes[m][1], 0);
-        mpr_view_init(&v3, sizes[m][1], sizes[m][1], sizes[m][2]);
-        mpr_view_perspective(&v3, 0.3);
-        char n2[64], n3[64];
-        snprintf(n2, sizeof n2, "text %ux%u", sizes[m][0], sizes[m][1]);
-        snprintf(n3, sizeof n3, "gears-3d %ux%ux%u", sizes[m][1], sizes[m][1], sizes[m][2]);
-        for (int rep = 0; rep < 2; rep++) {     /* the second frame adapts its buffers */
-            cmp_2d(n2, text, &v2, &prm);
-            cmp_3d(n3, gears, &v3, &prm);
+    mpr_backend *saved = gpu;
+    for (size_t k = 0; k < sizeof tunings / sizeof *tunings; k++) {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = tunings[k];
+        mpr_backend *be = NULL;
+        if (!ok(mpr_backend_new_with("cuda", &o, &be) == MPR_OK, "backend with tuning %s", tunings[k])) continue;
+        gpu = be;
+        for (int m = 0; m < 2; m++) {
+            mpr_render_params prm;
+            mpr_render_params_init(&prm);
+            mpr_view v2, v3;
+            mpr_view_init(&v2, sizes[m][0], sizes[m][1], 0);
+            mpr_view_init(&v3, sizes[m][1], sizes[m][1], sizes[m][2]);
+            mpr_view_perspective(&v3, 0.3);
+            char n2[96], n3[96];
+            snprintf(n2, sizeof n2, "%s: text %ux%u", tunings[k], sizes[m][0], sizes[m][1]);
+            snprintf(n3, sizeof n3, "%s: gears-3d %ux%ux%u", tunings[k], sizes[m][1], sizes[m][1], sizes[m][2]);
+            for (int rep = 0; rep < 2; rep++) {
+                cmp_2d(n2, text, &v2, &prm);
+                cmp_3d(n3, gears, &v3, &prm);
+            }
+            if (pros && m == 1) cmp_2d(n2, pros, &v2, &prm);
         }
+        gpu = saved;
+        mpr_backend_free(be);
+    }
+    {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = "root2d=100";
+        mpr_backend *be = NULL;
+        mpr_status st = mpr_backend_new_with("cuda", &o, &be);
+        ok(st == MPR_ERR_INVALID && be == NULL, "a bad tuning string is refused: %s", mpr_errmsg());
     }
     mpr_tape_free(text);
     mpr_tape_free(gears);
+    mpr_tape_free(pros);
 }
 
 static void test_quick(void) {
