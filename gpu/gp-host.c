@@ -92,6 +92,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "graph")) {
             if (v < -1 || v > 1) { snprintf(err, errn, "graph is -1, 0 or 1"); return -1; }
             t->graph = (int)v;
+        } else if (!strcmp(key, "maxmem")) {
+            if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }
+            t->maxmem = (uint64_t)v;
         } else if (!strcmp(key, "fault")) {
             if (v < 0) { snprintf(err, errn, "fault is >= 0"); return -1; }
             t->fault = v;
@@ -520,10 +523,10 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         if (shaded) { P->off_shade = off; off = MPR__GP_ALIGN(off + npix * (f->shade_rgb ? 3 : 1)); }
     }
     f->arena_bytes = off;
-    if (off > g->dev.max_buffer)
+    if (off > g->dev.max_buffer || (g->tune.maxmem && off > g->tune.maxmem))
         return mpr__be_fail(be, MPR_ERR_NOMEM, "GPU: this render needs %llu bytes of device memory "
                             "in one buffer; the device allows %llu", (unsigned long long)off,
-                            (unsigned long long)g->dev.max_buffer);
+                            (unsigned long long)(g->tune.maxmem && g->tune.maxmem < g->dev.max_buffer ? g->tune.maxmem : g->dev.max_buffer));
 
     /* Staging: counters, then the outputs. */
     f->stage_out = MPR__GP_STAGE_OUT;

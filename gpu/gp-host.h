@@ -66,6 +66,7 @@ typedef struct mpr__gp_tuning {
     uint32_t min_keep;                 /* tiles keep their parent's tape unless saving 1/min_keep */
     int graph;                         /* CUDA: -1 auto, 0 stream, 1 graph */
     long fault;                        /* test only: fail the fault-th device operation (0 none) */
+    uint64_t maxmem;                   /* test only: device memory limit (bytes, 0 none) */
 } mpr__gp_tuning;
 
 /* One step of a frame. */

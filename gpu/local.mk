@@ -14,3 +14,10 @@ tests_test_waves_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_waves_LDFLAGS = -static
 tests_test_waves_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
 TESTS += tests/test-waves
+
+# Device faults, host threads and memory limits, for each GPU backend
+# present (SKIP otherwise).
+check_PROGRAMS += tests/test-cuda-faults
+tests_test_cuda_faults_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_cuda_faults_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
+TESTS += tests/test-cuda-faults
