@@ -35,13 +35,8 @@ tests_test_cuda_SOURCES = tests/test-cuda.c
 tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_cuda_LDADD = libmpr.la -lm
 TESTS += tests/test-cuda
-
-noinst_PROGRAMS += bench/cuda-bench
-bench_cuda_bench_SOURCES = bench/cuda-bench.c
-bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) $(CUDA_CPPFLAGS)
-bench_cuda_bench_LDADD = libmpr.la $(CUDA_LIBS) -lm
 else
-EXTRA_DIST += tests/test-cuda.c bench/cuda-bench.c
+EXTRA_DIST += tests/test-cuda.c
 endif
 
 # The object is built by hand above, so its libtool leftovers are too.

@@ -59,6 +59,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->space = -1;
     t->graph = -1;
     t->min_keep = 16;
+    t->output = 1;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -92,6 +93,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "graph")) {
             if (v < -1 || v > 1) { snprintf(err, errn, "graph is -1, 0 or 1"); return -1; }
             t->graph = (int)v;
+        } else if (!strcmp(key, "output")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "output is 0 or 1"); return -1; }
+            t->output = (int)v;
         } else if (!strcmp(key, "maxmem")) {
             if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }
             t->maxmem = (uint64_t)v;
@@ -156,9 +160,19 @@ static uint32_t mpr__gp_threads(const mpr__gp *g, int is3d, uint32_t widest) {
 }
 
 mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
-    mpr__gp_drop_tape(g);
     const mpr__tape *t0 = mpr__tape_get(tape);
     if (!t0) return mpr__be_fail(be, MPR_ERR_INVALID, "not a live tape");
+    if (g->have_tape && tape->code_serial == g->code_serial && t0->n_consts == g->nconsts) {
+        /* A binding of the resident tape (mpr_tape_bind): the same
+         * clauses, new values of its variables; only the constant tables
+         * change (the backend sends them again). */
+        for (uint32_t q = 0; q < t0->n_consts; q++) {
+            g->consts_f[q] = t0->consts[q];
+            g->consts_d[q] = t0->consts_d ? t0->consts_d[q] : (double)t0->consts[q];
+        }
+        return MPR_OK;
+    }
+    mpr__gp_drop_tape(g);
     /* Every index is checked here once, so kernels never index out of
      * bounds whatever the tape holds. */
     if (t0->n_slots < MPR__FIRST_SLOT || t0->n_slots > 32767 || t0->n_consts > 65535 ||
@@ -255,9 +269,11 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
                 for (size_t e = 0; e < ent; e++)
                     if (s->bwd[4 * e] == s->result - 3) { g->sched[k].resbit = s->bwd[4 * e + 1]; break; }
         }
+        /* f64 reads the double table (a tree's double constants), never
+         * the floats widened. */
         for (uint32_t q = 0; q < t->n_consts; q++) {
             g->consts_f[q] = t->consts[q];
-            g->consts_d[q] = (double)t->consts[q];
+            g->consts_d[q] = t->consts_d ? t->consts_d[q] : (double)t->consts[q];
         }
         g->root_cells = cells;
         g->n = n;
@@ -275,6 +291,7 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
         g->pool_cells = g->root_cells + (want > g->root_cells ? want - g->root_cells : 1);
     }
     memset(g->list_cap, 0, sizeof g->list_cap);
+    g->code_serial = tape->code_serial;
     g->have_tape = 1;
     return MPR_OK;
 fail_msg:
@@ -529,6 +546,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
                             (unsigned long long)(g->tune.maxmem && g->tune.maxmem < g->dev.max_buffer ? g->tune.maxmem : g->dev.max_buffer));
 
     /* Staging: counters, then the outputs. */
+    f->no_output = !g->tune.output;
     f->stage_out = MPR__GP_STAGE_OUT;
     size_t sb = MPR__GP_STAGE_OUT;
     if (!is3d) {
@@ -554,7 +572,9 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     }
     if (any3) mpr__gp_op_launch(f, k_merge, g_merge, 64, sm_merge, 0);
     mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
-    if (!is3d) {
+    if (!g->tune.output) {
+        /* (bench: the images stay on the device, as for a viewer) */
+    } else if (!is3d) {
         mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_bits, (uint64_t)P->pitch * P->h, f->stage_out);
     } else {
         const uint64_t npix = (uint64_t)P->w * P->h;
@@ -708,6 +728,7 @@ static void mpr__gp_out_all(const mpr__gp_out *o, size_t bytes) {
 }
 
 void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask) {
+    if (f->no_output) return;
     pthread_once(&mpr__gp_lut_once, mpr__gp_lut_init);
     mpr__gp_out o;
     memset(&o, 0, sizeof o);
@@ -721,6 +742,7 @@ void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask
 
 void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,
                       mpr_image *normals, mpr_image *shaded) {
+    if (f->no_output) return;
     mpr__gp_out o;
     memset(&o, 0, sizeof o);
     o.f = f;

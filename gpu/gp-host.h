@@ -67,6 +67,7 @@ typedef struct mpr__gp_tuning {
     int graph;                         /* CUDA: -1 auto, 0 stream, 1 graph */
     long fault;                        /* test only: fail the fault-th device operation (0 none) */
     uint64_t maxmem;                   /* test only: device memory limit (bytes, 0 none) */
+    int output;                        /* bench only: 0 = leave the images on the device */
 } mpr__gp_tuning;
 
 /* One step of a frame. */
@@ -92,6 +93,7 @@ typedef struct mpr__gp_frame {
     size_t off_d, off_n, off_s; /* 3D: images in staging, from stage_out */
     int is3d, dbl, sound;
     int shade_rgb, want_depth, want_norm, want_shade;
+    int no_output;              /* tuning output=0 */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */
@@ -102,6 +104,7 @@ typedef struct mpr__gp {
     int pool_fixed;
     /* the uploaded tape (rebalanced or as given) */
     int have_tape;
+    uint64_t code_serial;       /* of the tape whose clauses are resident */
     uint32_t n, ns, nconsts, nmm, root_out, waves_in, waves_out;
     uint32_t *root;             /* the root region, cells (2 words each) */
     size_t root_cells;
@@ -124,7 +127,8 @@ mpr_status mpr__gp_init(mpr_backend *be, mpr__gp *g, const mpr_backend_options *
 void mpr__gp_release(mpr__gp *g);
 
 /* Checks the tape, rebalances it and builds the root region (device tape
- * and wave schedules) and constants. On failure the old tape is gone. */
+ * and wave schedules) and constants; for a binding of the resident tape
+ * (same code_serial) only the constants. On failure the old tape is gone. */
 mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape);
 
 /* Arena offsets of what mpr__gp_upload prepared: constants (float, then

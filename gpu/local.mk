@@ -21,3 +21,9 @@ check_PROGRAMS += tests/test-cuda-faults
 tests_test_cuda_faults_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_cuda_faults_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
 TESTS += tests/test-cuda-faults
+
+# Frame times of a GPU backend (cuda or opencl) with pipeline variants side
+# by side (bench/cuda-device.sh runs it on the device machine).
+noinst_PROGRAMS += bench/cuda-bench
+bench_cuda_bench_SOURCES = bench/cuda-bench.c
+bench_cuda_bench_LDADD = libmpr.la -lm

@@ -97,7 +97,6 @@ mpr_status mpr__tape_rebalance(const mpr_tape *in, mpr_tape **out, uint32_t *dep
     uint32_t *keyref = mpr__malloc((2 * nn + 1) * sizeof *keyref);
     uint32_t *lastuse = NULL, *slot = NULL, *fheap = NULL;
     mpr__clause *clauses = NULL;
-    float *consts = NULL;
     mpr_tape *tape = NULL;
     uint32_t m = 0, maxd_out = 0;
     if (!user || !inner || !newref || !ndepth || !nodes || !leaves || !stack || !heap || !keyref) goto fail;
@@ -275,8 +274,7 @@ mpr_status mpr__tape_rebalance(const mpr_tape *in, mpr_tape **out, uint32_t *dep
         slot = mpr__malloc(mm * sizeof *slot);
         fheap = mpr__malloc(mm * sizeof *fheap);
         clauses = mpr__malloc(mm * sizeof *clauses);
-        consts = mpr__malloc((t->n_consts ? t->n_consts : 1) * sizeof *consts);
-        if (!lastuse || !slot || !fheap || !clauses || !consts) goto fail;
+        if (!lastuse || !slot || !fheap || !clauses) goto fail;
         for (uint32_t j = 0; j < m; j++) lastuse[j] = MPR__REF_NONE;
         for (uint32_t j = 0; j < m; j++) {
             if (MPR__REF_IS_CLAUSE(nodes[j].a)) lastuse[nodes[j].a - 3] = j;
@@ -310,24 +308,15 @@ mpr_status mpr__tape_rebalance(const mpr_tape *in, mpr_tape **out, uint32_t *dep
             /* A value nobody reads (only the result) is never released. */
             clauses[j] = c;
         }
-        if (t->n_consts) memcpy(consts, t->consts, t->n_consts * sizeof *consts);
-        tape = mpr__calloc(1, sizeof *tape);
-        if (!tape) goto fail;
-        tape->magic = MPR__TAPE_MAGIC;
-        tape->version = MPR__TAPE_VERSION;
-        tape->serial = mpr__tape_new_serial();
-        tape->clause_mem = clauses;
-        tape->const_mem = consts;
-        tape->t.clauses = clauses;
-        tape->t.n_clauses = m;
-        tape->t.n_slots = m ? next : t->n_slots;
-        tape->t.consts = consts;
-        tape->t.n_consts = t->n_consts;
-        tape->t.out_is_const = t->out_is_const;
-        tape->t.out = MPR__REF_IS_CLAUSE(res) ? slot[res - 3] : (res & ~MPR__REF_CONST);
-        if (!m && !t->out_is_const) tape->t.out = t->out;
+        mpr__tape view = *t;
+        view.clauses = clauses;
+        view.n_clauses = m;
+        view.n_slots = m ? next : t->n_slots;
+        view.out = MPR__REF_IS_CLAUSE(res) ? slot[res - 3] : (res & ~MPR__REF_CONST);
+        if (!m && !t->out_is_const) view.out = t->out;
+        tape = mpr__tape_adopt(in, clauses, &view);      /* takes the clauses, even on failure */
         clauses = NULL;
-        consts = NULL;
+        if (!tape) goto fail;
     }
 #undef MPR__RB_DEPTH
 #undef MPR__RB_MAP
@@ -338,7 +327,7 @@ fail:
     if (st == MPR_ERR_NOMEM) mpr__fail(st, "out of memory rebalancing a tape");
     mpr__free(user); mpr__free(inner); mpr__free(newref); mpr__free(ndepth); mpr__free(nodes);
     mpr__free(leaves); mpr__free(stack); mpr__free(heap); mpr__free(keyref);
-    mpr__free(lastuse); mpr__free(slot); mpr__free(fheap); mpr__free(clauses); mpr__free(consts);
+    mpr__free(lastuse); mpr__free(slot); mpr__free(fheap); mpr__free(clauses);
     mpr__ssa_release(&s);
     return st;
 }
