@@ -7,6 +7,7 @@ AM_CFLAGS = $(MPR_CFLAGS) $(PTHREAD_CFLAGS)
 
 lib_LTLIBRARIES = libmpr.la
 libmpr_la_SOURCES =
+nodist_libmpr_la_SOURCES =
 libmpr_la_LIBADD = $(PNG_LIBS)
 libmpr_la_LDFLAGS = -version-info $(MPR_LT_VERSION) -no-undefined
 libmpr_la_CPPFLAGS = $(AM_CPPFLAGS) $(PNG_CFLAGS)

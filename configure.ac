@@ -20,6 +20,9 @@ AC_SUBST([MPR_LT_VERSION], [0:0:0])
 
 AC_SEARCH_LIBS([sqrt], [m])
 
+# Tests and benchmarks of internal functions link the static library.
+AM_CONDITIONAL([MPR_HAVE_STATIC], [test "x$enable_static" = xyes])
+
 AC_SEARCH_LIBS([pthread_create], [pthread], [], [AC_MSG_ERROR([POSIX threads are required])])
 AC_CHECK_HEADERS([stdatomic.h], [], [AC_MSG_ERROR([a C11 compiler with <stdatomic.h> is required])])
 

@@ -1,6 +1,8 @@
 # cuda/local.mk - the CUDA backend, its test and its benchmark (built when
 # configure finds nvcc; see cuda/NOTES.md).
-EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md
+EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md bench/gpu-brute.c cuda/cuda-jit.c \
+	tests/test-cuda-jit.c
+noinst_HEADERS += cuda/cuda-jit.h
 dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh
 
 if HAVE_CUDA
@@ -27,6 +29,28 @@ cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda
 		-I$(top_srcdir)/libmpr -I$(top_builddir) $(CUDA_CPPFLAGS) \
 		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
 		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
+
+# Compiled tapes: NVRTC (opened at run time), caches, a compile thread.
+libmpr_la_SOURCES += cuda/cuda-jit.c
+libmpr_la_CPPFLAGS += $(CUDA_CPPFLAGS) -I$(top_srcdir)
+libmpr_la_LIBADD += -ldl
+
+# The compiled brute force (bench/RESULTS.md) and the jit's test call
+# internal functions: they link the static library.
+if MPR_HAVE_STATIC
+noinst_PROGRAMS += bench/gpu-brute
+bench_gpu_brute_SOURCES = bench/gpu-brute.c
+bench_gpu_brute_CPPFLAGS = $(AM_CPPFLAGS) $(CUDA_CPPFLAGS) -I$(top_srcdir)
+bench_gpu_brute_LDFLAGS = -static
+bench_gpu_brute_LDADD = libmpr.la $(CUDA_LIBS) $(PNG_LIBS) -ldl -lm $(PTHREAD_LIBS) -lstdc++
+
+check_PROGRAMS += tests/test-cuda-jit
+tests_test_cuda_jit_SOURCES = tests/test-cuda-jit.c
+tests_test_cuda_jit_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) $(CUDA_CPPFLAGS) -I$(top_srcdir)
+tests_test_cuda_jit_LDFLAGS = -static
+tests_test_cuda_jit_LDADD = libmpr.la $(CUDA_LIBS) $(PNG_LIBS) -ldl -lm $(PTHREAD_LIBS) -lstdc++
+TESTS += tests/test-cuda-jit
+endif
 
 check_PROGRAMS += tests/test-cuda
 tests_test_cuda_SOURCES = tests/test-cuda.c

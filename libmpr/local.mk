@@ -8,12 +8,14 @@ libmpr_la_SOURCES += \
 	libmpr/core/shorten.c \
 	libmpr/core/eval.c \
 	libmpr/core/image.c \
+	libmpr/core/codegen.c \
 	libmpr/backend/backend.c
 noinst_HEADERS += \
 	libmpr/core/errors.h \
 	libmpr/core/eval.h \
 	libmpr/core/tape.h \
 	libmpr/core/util.h \
+	libmpr/core/codegen.h \
 	libmpr/math/mpr-math.h \
 	libmpr/math/mpr-math-rules.h \
 	libmpr/math/mpr-math-real.inc \
@@ -21,3 +23,41 @@ noinst_HEADERS += \
 	libmpr/math/mpr-shade.h \
 	libmpr/backend/backend.h
 libmpr_la_CFLAGS = $(AM_CFLAGS) -O3
+
+# Compiled tapes (libmpr/core/codegen.h): the texts every generated module
+# embeds are turned into C string literals at build time, as the OpenCL
+# kernels are.
+MPR_CODEGEN_EMBEDDED = \
+	$(srcdir)/libmpr/core/codegen-embed.sh \
+	$(srcdir)/libmpr/core/codegen-kernels.h \
+	$(srcdir)/libmpr/mpr-ops.def \
+	$(srcdir)/libmpr/math/mpr-math.h \
+	$(srcdir)/libmpr/math/mpr-math-rules.h \
+	$(srcdir)/libmpr/math/mpr-math-real.inc \
+	$(srcdir)/libmpr/math/mpr-sample.h \
+	$(srcdir)/libmpr/math/mpr-shade.h
+EXTRA_DIST += libmpr/core/codegen-embed.sh libmpr/core/codegen-kernels.h
+nodist_libmpr_la_SOURCES += libmpr/core/codegen-src.c
+BUILT_SOURCES += libmpr/core/codegen-src.c
+CLEANFILES += libmpr/core/codegen-src.c
+libmpr/core/codegen-src.c: $(MPR_CODEGEN_EMBEDDED)
+	$(AM_V_GEN)$(MKDIR_P) libmpr/core && \
+	$(SHELL) $(srcdir)/libmpr/core/codegen-embed.sh $(srcdir) > $@-t && mv -f $@-t $@
+
+# Generated code against the interpreter (C through $(CC); OpenCL C on the
+# first OpenCL device). It calls internal functions, so it links the
+# static library.
+if MPR_HAVE_STATIC
+check_PROGRAMS += tests/test-codegen
+tests_test_codegen_SOURCES = tests/test-codegen.c
+tests_test_codegen_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DMPR_TEST_CC='"$(CC)"' $(OPENCL_CFLAGS)
+tests_test_codegen_LDFLAGS = -static
+tests_test_codegen_LDADD = libmpr.la $(OPENCL_LIBS) $(PNG_LIBS) -ldl -lm $(PTHREAD_LIBS)
+TESTS += tests/test-codegen
+if HAVE_CUDA
+tests_test_codegen_CPPFLAGS += $(CUDA_CPPFLAGS) -I$(top_srcdir)
+tests_test_codegen_LDADD += $(CUDA_LIBS) -lstdc++
+endif
+else
+EXTRA_DIST += tests/test-codegen.c
+endif

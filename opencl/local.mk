@@ -26,7 +26,7 @@ opencl/opencl-kernels-src.c: $(MPR_OPENCL_EMBEDDED)
 
 if HAVE_OPENCL
 libmpr_la_SOURCES += opencl/opencl-backend.c
-nodist_libmpr_la_SOURCES = opencl/opencl-kernels-src.c
+nodist_libmpr_la_SOURCES += opencl/opencl-kernels-src.c
 libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl
 libmpr_la_LIBADD += $(OPENCL_LIBS)
 BUILT_SOURCES += opencl/opencl-kernels-src.c
