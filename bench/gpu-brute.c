@@ -17,12 +17,22 @@
  *     --no-check      skip the comparison with the CPU backend's image
  *     --no-libmpr     skip timing libmpr's CUDA backend
  *     --compile-only  no GPU: NVRTC times of each generated variant
- *                     (point/brute, interval inline and outlined, derivative,
- *                     guided) for sm_90
+ *                     (brute force, interval inline and outlined, derivative,
+ *                     guided point, the tiled 2D module inline and outlined)
+ *                     for sm_90
  *     --emit D FILE   write the generated module (D: c, cuda, opencl; C also
  *                     gets mpr_cg_eval / mpr_cg_clauses for `mpr-bench
  *                     compiled`) of the one model and exit
  *     --csv FILE      one line per model and size
+ *     --tiled DIR     also the one-level compiled hierarchy (codegen's
+ *                     k_tiles* + k_guided*: compiled intervals per T-tile,
+ *                     then guided point code per sample), its modules from /
+ *                     into the disk cache DIR (prebuilt to save device time)
+ *     --tiled-outline the same with the interval rules outlined
+ *     --t2 LIST / --t3 LIST  tile edges (default 8,16,32 / 8,16)
+ *     --l2 P,T,... / --l3 P,T,...  also two levels: P-tiles, then T-tiles
+ *                     guided by their parent's choices (k_subtiles*), then
+ *                     samples guided by the T-tile's (default none)
  *
  * Per model it prints the NVRTC compile time (cold), the time to get the
  * module from the disk cache in a fresh jit (what a second process pays),
@@ -80,8 +90,10 @@ typedef struct opts {
     uint32_t s2[16], s3[16];
     int n2, n3;
     double persp;
-    int runs, check, libmpr, compile_only;
-    const char *cache, *emit_dialect, *emit_file, *csv;
+    int runs, check, libmpr, compile_only, tiled, tiled_outline, prebuild;
+    uint32_t t2[8], t3[8], p2[8], p3[8];   /* tile edges; two-level pairs P,T,P,T,... */
+    int nt2, nt3, np2, np3;
+    const char *cache, *tiled_cache, *emit_dialect, *emit_file, *csv;
 } opts;
 
 static int parse_sizes(const char *s, uint32_t *out) {
@@ -162,12 +174,13 @@ static int emit(const opts *o) {
 typedef struct variant { const char *name; unsigned what, outline; } variant;
 
 static const variant variants[] = {
-    {"brute (pt)", MPR__CG_PT | MPR__CG_BRUTE, 0},
+    {"brute 2D (pt)", MPR__CG_PT | MPR__CG_BRUTE2D, 0},
     {"iv inline", MPR__CG_IV | MPR__CG_KERNELS, 0},
     {"iv outlined", MPR__CG_IV | MPR__CG_KERNELS, MPR__CG_IV},
     {"dv", MPR__CG_DV | MPR__CG_KERNELS, 0},
     {"pt_g", MPR__CG_PT | MPR__CG_GUIDED | MPR__CG_KERNELS, 0},
-    {"iv_g outlined", MPR__CG_IV | MPR__CG_GUIDED | MPR__CG_KERNELS, MPR__CG_IV},
+    {"tiled 2D", MPR__CG_PT | MPR__CG_IV | MPR__CG_GUIDED | MPR__CG_TILED2D, 0},
+    {"tiled 2D outl.", MPR__CG_PT | MPR__CG_IV | MPR__CG_GUIDED | MPR__CG_TILED2D, MPR__CG_IV},
 };
 
 static int compile_only(const opts *o) {
@@ -214,6 +227,42 @@ static int compile_only(const opts *o) {
     return 0;
 }
 
+/* ---- --prebuild: the tiled modules into their disk cache, for sm_90 ---- */
+
+static int prebuild(const opts *o) {
+    if (!o->tiled) { fprintf(stderr, "gpu-brute: --prebuild needs --tiled DIR\n"); return 2; }
+    mpr__cuda_jit_config cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.arch = 90;
+    cfg.cache_dir = o->tiled_cache;
+    mpr__cuda_jit *j = NULL;
+    if (mpr__cuda_jit_new(&cfg, &j) != MPR_OK || !mpr__cuda_jit_available(j, NULL)) {
+        fprintf(stderr, "gpu-brute: no NVRTC\n");
+        return 1;
+    }
+    for (int i = 0; i < o->nm; i++) {
+        mpr_tape *tape = load(o->m[i].path);
+        mpr__cg_options to;
+        memset(&to, 0, sizeof to);
+        to.dialect = MPR__CG_CUDA;
+        to.sound = 1;
+        to.what = MPR__CG_PT | MPR__CG_IV | MPR__CG_GUIDED | (o->m[i].is3d ? MPR__CG_TILED3D : MPR__CG_TILED2D);
+        to.outline = o->tiled_outline ? MPR__CG_IV : 0;
+        mpr__cuda_jit_mod *m = NULL;
+        mpr_status st = mpr__cuda_jit_submit_tape(j, mpr__tape_get(tape), &to, &m);
+        if (st == MPR_OK) st = mpr__cuda_jit_wait(m, -1);
+        mpr__cuda_jit_info in;
+        mpr__cuda_jit_get_info(m, &in);
+        printf("%s: %s, %s %.0f ms, %zu bytes\n", o->m[i].name, st == MPR_OK ? "ok" : mpr_errmsg(),
+               in.from_disk ? "cached" : "compiled", in.compile_ms, in.binary_bytes);
+        fflush(stdout);
+        mpr__cuda_jit_release(m);
+        mpr_tape_free(tape);
+    }
+    mpr__cuda_jit_free(j);
+    return 0;
+}
+
 /* ---- the brute force on the GPU ------------------------------------------------ */
 
 static size_t count_diff(const mpr_image *ref, const void *dev, uint32_t w, uint32_t h, int is3d) {
@@ -228,14 +277,183 @@ static size_t count_diff(const mpr_image *ref, const void *dev, uint32_t w, uint
     return d;
 }
 
+/* The one-level compiled hierarchy at one size, for each tile edge:
+ * level-1 and total times (CUDA events, medians) and pixels that differ
+ * from the brute force's image `ref`. */
+/* Two levels, for each pair (P, T). */
+static void run_tiled2(const opts *o, const model *md, mpr__cuda_jit_mod *mt, uint32_t words, const mpr__xform *xf,
+                       uint32_t n, const void *ref, FILE *csv) {
+    const uint32_t *ps = md->is3d ? o->p3 : o->p2;
+    int nps = md->is3d ? o->np3 : o->np2;
+    cudaKernel_t kt = NULL, ks = NULL, kg = NULL;
+    if (!nps) return;
+    if (mpr__cuda_jit_kernel(mt, md->is3d ? "mpr__cg_k_tiles3d" : "mpr__cg_k_tiles2d", &kt) != MPR_OK ||
+        mpr__cuda_jit_kernel(mt, md->is3d ? "mpr__cg_k_subtiles3d" : "mpr__cg_k_subtiles2d", &ks) != MPR_OK ||
+        mpr__cuda_jit_kernel(mt, md->is3d ? "mpr__cg_k_guided3d" : "mpr__cg_k_guided2d", &kg) != MPR_OK) {
+        fprintf(stderr, "gpu-brute: two levels: %s\n", mpr_errmsg());
+        return;
+    }
+    for (int q = 0; q + 1 < nps; q += 2) {
+        uint32_t P = ps[q], T = ps[q + 1], w = n, h = n, d = n;
+        if (!T || !P || P % T) continue;
+        uint32_t pw = (n + P - 1) / P, tw = (n + T - 1) / T;
+        uint32_t np = pw * pw * (md->is3d ? pw : 1), nt = tw * tw * (md->is3d ? tw : 1);
+        size_t wb = 4u * (words ? words : 1);
+        void *piv = NULL, *pch = NULL, *iv = NULL, *ch = NULL, *img = NULL;
+        if (cudaMalloc(&piv, (size_t)np * 8) != cudaSuccess || cudaMalloc(&pch, (size_t)np * wb) != cudaSuccess ||
+            cudaMalloc(&iv, (size_t)nt * 8) != cudaSuccess || cudaMalloc(&ch, (size_t)nt * wb) != cudaSuccess ||
+            cudaMalloc(&img, (size_t)n * n * (md->is3d ? 2 : 1)) != cudaSuccess) {
+            cudaFree(piv); cudaFree(pch); cudaFree(iv); cudaFree(ch); cudaFree(img); cudaGetLastError();
+            printf("%-13s %s %5u | two levels %u,%u: no memory\n", md->name, md->is3d ? "3d" : "2d", n, P, T);
+            continue;
+        }
+        mpr__xform x = *xf;
+        void *at2[] = {&x, &w, &h, &P, &piv, &pch};
+        void *as2[] = {&x, &w, &h, &P, &T, &piv, &pch, &iv, &ch};
+        void *ag2[] = {&x, &w, &h, &T, &iv, &ch, &img};
+        void *at3[] = {&x, &w, &h, &d, &P, &piv, &pch};
+        void *as3[] = {&x, &w, &h, &d, &P, &T, &piv, &pch, &iv, &ch};
+        void *ag3[] = {&x, &w, &h, &d, &T, &iv, &ch, &img};
+        dim3 block = {128, 1, 1}, g1 = {(np + 127) / 128, 1, 1}, g2 = {(nt + 127) / 128, 1, 1};
+        dim3 g3 = {(unsigned)(((size_t)n * n + 127) / 128), 1, 1};
+        cudaEvent_t e[4];
+        for (int i = 0; i < 4; i++) CK(cudaEventCreate(&e[i]));
+        double *l1 = calloc((size_t)o->runs + 1, sizeof *l1), *l2 = calloc((size_t)o->runs + 1, sizeof *l2);
+        double *tot = calloc((size_t)o->runs + 1, sizeof *tot);
+        for (int r = 0; r <= o->runs; r++) {
+            CK(cudaEventRecord(e[0], 0));
+            CK(cudaLaunchKernel((const void *)kt, g1, block, md->is3d ? at3 : at2, 0, 0));
+            CK(cudaEventRecord(e[1], 0));
+            CK(cudaLaunchKernel((const void *)ks, g2, block, md->is3d ? as3 : as2, 0, 0));
+            CK(cudaEventRecord(e[2], 0));
+            CK(cudaLaunchKernel((const void *)kg, g3, block, md->is3d ? ag3 : ag2, 0, 0));
+            CK(cudaEventRecord(e[3], 0));
+            CK(cudaEventSynchronize(e[3]));
+            float a = 0, b = 0, c = 0;
+            CK(cudaEventElapsedTime(&a, e[0], e[1]));
+            CK(cudaEventElapsedTime(&b, e[1], e[2]));
+            CK(cudaEventElapsedTime(&c, e[0], e[3]));
+            if (r) { l1[r - 1] = a; l2[r - 1] = b; tot[r - 1] = c; }
+        }
+        size_t bytes = (size_t)n * n * (md->is3d ? 2 : 1), diff = (size_t)-1;
+        void *h2 = malloc(bytes);
+        if (h2 && cudaMemcpy(h2, img, bytes, cudaMemcpyDeviceToHost) == cudaSuccess) {
+            diff = 0;
+            for (size_t i = 0; i < bytes; i++) diff += ((const uint8_t *)h2)[i] != ((const uint8_t *)ref)[i];
+        }
+        double a = median(l1, o->runs), b = median(l2, o->runs), c = median(tot, o->runs);
+        printf("%-13s %s %5u | two levels %u -> %u: level 1 %8.3f ms, level 2 %8.3f ms, total %8.3f ms"
+               " | vs brute: %zu bytes differ\n", md->name, md->is3d ? "3d" : "2d", n, P, T, a, b, c, diff);
+        fflush(stdout);
+        if (csv) {
+            fprintf(csv, "%s,%s,%u,two-levels,%u,%u,%.4f,%.4f,%.4f,%zu\n", md->name, md->is3d ? "3d" : "2d", n, P, T,
+                    a, b, c, diff);
+            fflush(csv);
+        }
+        free(h2); free(l1); free(l2); free(tot);
+        for (int i = 0; i < 4; i++) cudaEventDestroy(e[i]);
+        cudaFree(piv); cudaFree(pch); cudaFree(iv); cudaFree(ch); cudaFree(img);
+    }
+}
+
+static void run_tiled(const opts *o, const model *md, mpr__cuda_jit_mod *mt, uint32_t words, const mpr__xform *xf,
+                      uint32_t n, const void *ref, FILE *csv) {
+    const uint32_t *ts = md->is3d ? o->t3 : o->t2;
+    int nts = md->is3d ? o->nt3 : o->nt2;
+    cudaKernel_t kt = NULL, kg = NULL;
+    if (mpr__cuda_jit_kernel(mt, md->is3d ? "mpr__cg_k_tiles3d" : "mpr__cg_k_tiles2d", &kt) != MPR_OK ||
+        mpr__cuda_jit_kernel(mt, md->is3d ? "mpr__cg_k_guided3d" : "mpr__cg_k_guided2d", &kg) != MPR_OK) {
+        fprintf(stderr, "gpu-brute: tiled: %s\n", mpr_errmsg());
+        return;
+    }
+    for (int q = 0; q < nts; q++) {
+        uint32_t T = ts[q], w = n, h = n, d = n;
+        uint32_t tw = (n + T - 1) / T, nt = tw * tw * (md->is3d ? tw : 1);
+        void *iv = NULL, *ch = NULL, *img = NULL;
+        if (cudaMalloc(&iv, (size_t)nt * 8) != cudaSuccess ||
+            cudaMalloc(&ch, (size_t)nt * 4 * (words ? words : 1)) != cudaSuccess ||
+            cudaMalloc(&img, (size_t)n * n * (md->is3d ? 2 : 1)) != cudaSuccess) {
+            cudaFree(iv); cudaFree(ch); cudaFree(img); cudaGetLastError();
+            printf("%-13s %s %5u | tiled T=%u: no memory for %u tiles\n", md->name, md->is3d ? "3d" : "2d", n, T, nt);
+            continue;
+        }
+        mpr__xform x = *xf;
+        void *at2[] = {&x, &w, &h, &T, &iv, &ch};
+        void *ag2[] = {&x, &w, &h, &T, &iv, &ch, &img};
+        void *at3[] = {&x, &w, &h, &d, &T, &iv, &ch};
+        void *ag3[] = {&x, &w, &h, &d, &T, &iv, &ch, &img};
+        dim3 block = {128, 1, 1}, gt = {(nt + 127) / 128, 1, 1}, gp = {(unsigned)(((size_t)n * n + 127) / 128), 1, 1};
+        cudaEvent_t e0, e1, e2;
+        CK(cudaEventCreate(&e0)); CK(cudaEventCreate(&e1)); CK(cudaEventCreate(&e2));
+        double *l1 = calloc((size_t)o->runs + 1, sizeof *l1), *tot = calloc((size_t)o->runs + 1, sizeof *tot);
+        for (int r = 0; r <= o->runs; r++) {      /* run 0 warms up */
+            CK(cudaEventRecord(e0, 0));
+            CK(cudaLaunchKernel((const void *)kt, gt, block, md->is3d ? at3 : at2, 0, 0));
+            CK(cudaEventRecord(e1, 0));
+            CK(cudaLaunchKernel((const void *)kg, gp, block, md->is3d ? ag3 : ag2, 0, 0));
+            CK(cudaEventRecord(e2, 0));
+            CK(cudaEventSynchronize(e2));
+            float a = 0, b = 0;
+            CK(cudaEventElapsedTime(&a, e0, e1));
+            CK(cudaEventElapsedTime(&b, e0, e2));
+            if (r) { l1[r - 1] = a; tot[r - 1] = b; }
+        }
+        size_t bytes = (size_t)n * n * (md->is3d ? 2 : 1);
+        void *h2 = malloc(bytes);
+        size_t diff = (size_t)-1;
+        if (h2 && cudaMemcpy(h2, img, bytes, cudaMemcpyDeviceToHost) == cudaSuccess) {
+            diff = 0;
+            for (size_t i = 0; i < bytes; i++) diff += ((const uint8_t *)h2)[i] != ((const uint8_t *)ref)[i];
+        }
+        /* Decided tiles. */
+        float *hiv = malloc((size_t)nt * 8);
+        uint32_t dec = 0;
+        if (hiv && cudaMemcpy(hiv, iv, (size_t)nt * 8, cudaMemcpyDeviceToHost) == cudaSuccess)
+            for (uint32_t t = 0; t < nt; t++) dec += hiv[2 * t + 1] < 0.0f || hiv[2 * t] >= 0.0f;
+        double ml1 = median(l1, o->runs), mtot = median(tot, o->runs);
+        printf("%-13s %s %5u | tiled%s T=%-3u %7u tiles (%5.1f %% decided): level 1 %8.3f ms, total %8.3f ms"
+               " | vs brute: %zu bytes differ\n", md->name, md->is3d ? "3d" : "2d", n, o->tiled_outline ? "(o)" : "",
+               T, nt, 100.0 * dec / nt, ml1, mtot, diff);
+        fflush(stdout);
+        if (csv) {
+            fprintf(csv, "%s,%s,%u,tiled%s,%u,%u,%.4f,%.4f,%zu\n", md->name, md->is3d ? "3d" : "2d", n,
+                    o->tiled_outline ? "-outline" : "", T, nt, ml1, mtot, diff);
+            fflush(csv);
+        }
+        free(hiv); free(h2); free(l1); free(tot);
+        cudaEventDestroy(e0); cudaEventDestroy(e1); cudaEventDestroy(e2);
+        cudaFree(iv); cudaFree(ch); cudaFree(img);
+    }
+}
+
 static void run_model(const opts *o, const model *md, FILE *csv) {
     mpr_tape *tape = load(md->path);
     const mpr__tape *t = mpr__tape_get(tape);
+    /* The tiled module compiles in the background (or comes from its
+     * cache) while the brute force runs. */
+    mpr__cuda_jit *jt = NULL;
+    mpr__cuda_jit_mod *mt = NULL;
+    double tiled_submit = now_ms();
+    if (o->tiled) {
+        mpr__cuda_jit_config tc;
+        memset(&tc, 0, sizeof tc);
+        tc.cache_dir = o->tiled_cache;
+        mpr__cg_options to;
+        memset(&to, 0, sizeof to);
+        to.dialect = MPR__CG_CUDA;
+        to.sound = 1;
+        to.what = MPR__CG_PT | MPR__CG_IV | MPR__CG_GUIDED | (md->is3d ? MPR__CG_TILED3D : MPR__CG_TILED2D);
+        to.outline = o->tiled_outline ? MPR__CG_IV : 0;
+        if (mpr__cuda_jit_new(&tc, &jt) != MPR_OK || mpr__cuda_jit_submit_tape(jt, t, &to, &mt) != MPR_OK) {
+            fprintf(stderr, "gpu-brute: tiled %s: %s\n", md->name, mpr_errmsg());
+            mt = NULL;
+        }
+    }
     mpr__cg_options co;
     memset(&co, 0, sizeof co);
     co.dialect = MPR__CG_CUDA;
     co.sound = 1;
-    co.what = MPR__CG_PT | MPR__CG_BRUTE;
+    co.what = MPR__CG_PT | (md->is3d ? MPR__CG_BRUTE3D : MPR__CG_BRUTE2D);
     mpr__cg_text txt;
     if (mpr__cg_generate(t, &co, &txt) != MPR_OK) { fprintf(stderr, "gpu-brute: %s\n", mpr_errmsg()); exit(1); }
 
@@ -263,6 +481,21 @@ static void run_model(const opts *o, const model *md, FILE *csv) {
     mpr__cuda_jit_release(m2);
     mpr__cuda_jit_free(j2);
     mpr__cg_text_free(&txt);
+    if (mt) {
+        mpr__jit_state ts = mpr__cuda_jit_poll(mt);
+        if (mpr__cuda_jit_wait(mt, -1) != MPR_OK) {
+            fprintf(stderr, "gpu-brute: tiled %s: %.2000s\n", md->name, mpr_errmsg());
+            mpr__cuda_jit_release(mt);
+            mt = NULL;
+        } else {
+            mpr__cuda_jit_info ti;
+            mpr__cuda_jit_get_info(mt, &ti);
+            printf("%-13s tiled module%s: %s, compile %.0f ms, ready %.0f ms after submit (%s when the brute force was ready)\n",
+                   md->name, o->tiled_outline ? " (outlined intervals)" : "", ti.from_disk ? "from the disk cache" : "compiled",
+                   ti.compile_ms, ti.queued_ms, ts == MPR__JIT_READY ? "ready" : ts == MPR__JIT_COMPILING ? "compiling" : "queued");
+        }
+    }
+    (void)tiled_submit;
 
     /* The first frame: module load into the context, kernel lookup, launch. */
     const char *kn = md->is3d ? "mpr__cg_k_brute3d" : "mpr__cg_k_brute2d";
@@ -315,8 +548,10 @@ static void run_model(const opts *o, const model *md, FILE *csv) {
         CK(cudaGetLastError());
         double med = median(ms, o->runs), mn = ms[0];
         CK(cudaMemcpy(hbuf, dbuf, (size_t)w * h * (md->is3d ? 2 : 1), cudaMemcpyDeviceToHost));
+        if (mt) run_tiled(o, md, mt, (mpr__cg_choice_count(t) + 15) / 16, &xf, n, hbuf, csv);
+        if (mt) run_tiled2(o, md, mt, (mpr__cg_choice_count(t) + 15) / 16, &xf, n, hbuf, csv);
         /* libmpr's CUDA backend on the same scene. */
-        double lw = -1, ld = -1, lws = -1, lds = -1;
+        double lw = -1, ld = -1, lws = -1, lds = -1, lfirst = -1;
         mpr_image img, nimg;
         memset(&img, 0, sizeof img);
         memset(&nimg, 0, sizeof nimg);
@@ -329,8 +564,11 @@ static void run_model(const opts *o, const model *md, FILE *csv) {
             for (int pass = 0; pass < (md->is3d ? 2 : 1); pass++) {
                 mpr_image *nrm = pass ? &nimg : NULL;
                 mpr_status rs = MPR_OK;
-                for (int r = 0; r < 3 && rs == MPR_OK; r++)
+                for (int r = 0; r < 3 && rs == MPR_OK; r++) {
+                    double a = now_ms();
                     rs = md->is3d ? mpr_render_3d(gpu, tape, &v, NULL, &img, nrm, NULL) : mpr_render_2d(gpu, tape, &v, NULL, &img);
+                    if (r == 0 && pass == 0) lfirst = now_ms() - a;
+                }
                 double *wv = calloc((size_t)o->runs, sizeof *wv), *dv = calloc((size_t)o->runs, sizeof *dv);
                 p.stats = &st;
                 for (int r = 0; r < o->runs && rs == MPR_OK; r++) {
@@ -353,15 +591,15 @@ static void run_model(const opts *o, const model *md, FILE *csv) {
         mpr_image_release(&img);
         mpr_image_release(&nimg);
         printf("%-13s %s %5u | brute: compile %7.0f ms, disk %5.1f ms, first %8.3f ms, steady %8.3f ms (min %.3f, %d regs)"
-               " | libmpr: %8.3f wall %8.3f dev", md->name, md->is3d ? "3d" : "2d", n, in.compile_ms, disk_ms,
-               first, med, mn, regs, lw, ld);
+               " | libmpr: first %8.3f, %8.3f wall %8.3f dev", md->name, md->is3d ? "3d" : "2d", n, in.compile_ms,
+               disk_ms, first, med, mn, regs, lfirst, lw, ld);
         if (md->is3d) printf(" | +normals %8.3f wall %8.3f dev", lws, lds);
         printf(" | vs cpu: %ld px differ\n", diff);
         fflush(stdout);
         if (csv) {
-            fprintf(csv, "%s,%s,%u,%u,%.1f,%.2f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,%.4f,%ld,%d\n", md->name,
-                    md->is3d ? "3d" : "2d", n, t->n_clauses, in.compile_ms, disk_ms, first, med, mn, regs, lw, ld,
-                    lws, lds, diff, in2.from_disk);
+            fprintf(csv, "%s,%s,%u,%u,%.1f,%.2f,%.4f,%.4f,%.4f,%d,%.4f,%.4f,%.4f,%.4f,%.4f,%ld,%d\n", md->name,
+                    md->is3d ? "3d" : "2d", n, t->n_clauses, in.compile_ms, disk_ms, first, med, mn, regs, lfirst, lw,
+                    ld, lws, lds, diff, in2.from_disk);
             fflush(csv);
         }
         free(ms);
@@ -374,6 +612,8 @@ static void run_model(const opts *o, const model *md, FILE *csv) {
     free(hbuf);
     mpr__cuda_jit_release(m);
     mpr__cuda_jit_free(j);
+    mpr__cuda_jit_release(mt);
+    mpr__cuda_jit_free(jt);
     mpr_tape_free(tape);
 }
 
@@ -382,6 +622,8 @@ int main(int argc, char **argv) {
     memset(&o, 0, sizeof o);
     o.n2 = parse_sizes("256,512,1024,2048,4096", o.s2);
     o.n3 = parse_sizes("256,512,1024", o.s3);
+    o.nt2 = parse_sizes("8,16,32", o.t2);
+    o.nt3 = parse_sizes("8,16", o.t3);
     o.persp = 0.3;
     o.runs = 20;
     o.check = o.libmpr = 1;
@@ -401,12 +643,20 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--no-check")) o.check = 0;
         else if (!strcmp(a, "--no-libmpr")) o.libmpr = 0;
         else if (!strcmp(a, "--compile-only")) o.compile_only = 1;
+        else if (!strcmp(a, "--tiled") && more) { o.tiled = 1; o.tiled_cache = argv[++i]; }
+        else if (!strcmp(a, "--tiled-outline")) o.tiled_outline = 1;
+        else if (!strcmp(a, "--t2") && more) o.nt2 = parse_sizes(argv[++i], o.t2);
+        else if (!strcmp(a, "--t3") && more) o.nt3 = parse_sizes(argv[++i], o.t3);
+        else if (!strcmp(a, "--l2") && more) o.np2 = parse_sizes(argv[++i], o.p2) / 2 * 2;
+        else if (!strcmp(a, "--l3") && more) o.np3 = parse_sizes(argv[++i], o.p3) / 2 * 2;
+        else if (!strcmp(a, "--prebuild")) o.prebuild = 1;
         else if (!strcmp(a, "--emit") && i + 2 < argc) { o.emit_dialect = argv[++i]; o.emit_file = argv[++i]; }
         else { fprintf(stderr, "usage: %s [options] {-2 MODEL | -3 MODEL}... (see the source)\n", argv[0]); return 2; }
     }
     if (!o.nm) { fprintf(stderr, "gpu-brute: no model\n"); return 2; }
     if (o.emit_dialect) return emit(&o);
     if (o.compile_only) return compile_only(&o);
+    if (o.prebuild) return prebuild(&o);
     char tmpl[] = "/tmp/mpr-jit-cache-XXXXXX";
     if (!o.cache) {
         if (!mkdtemp(tmpl)) { perror("mkdtemp"); return 1; }
@@ -418,7 +668,7 @@ int main(int argc, char **argv) {
            prop.name, prop.major, prop.minor, prop.multiProcessorCount, o.cache, o.runs);
     FILE *csv = o.csv ? fopen(o.csv, "w") : NULL;
     if (csv)
-        fprintf(csv, "model,dim,size,clauses,compile_ms,disk_ms,first_ms,brute_ms,brute_min_ms,regs,libmpr_wall_ms,"
+        fprintf(csv, "model,dim,size,clauses,compile_ms,disk_ms,first_ms,brute_ms,brute_min_ms,regs,libmpr_first_ms,libmpr_wall_ms,"
                      "libmpr_dev_ms,libmpr_normals_wall_ms,libmpr_normals_dev_ms,diff_px,disk_hit\n");
     for (int i = 0; i < o.nm; i++) run_model(&o, &o.m[i], csv);
     if (csv) fclose(csv);

@@ -5,6 +5,7 @@
 #include "config.h"
 #include "cuda/cuda-jit.h"
 #include "core/errors.h"
+#include "core/jit.h"
 
 #include <dlfcn.h>
 #include <errno.h>
@@ -75,53 +76,27 @@ static int jit_nvrtc_open(mpr__nvrtc *n) {
     return 1;
 }
 
-/* ---- the jit and its modules ---------------------------------------------- */
+/* ---- the jit ---------------------------------------------------------------- */
 
-struct mpr__cuda_jit_mod {
-    mpr__cuda_jit *j;
-    unsigned users;             /* callers' references + the worker's hold */
-    int cached;                 /* on j's in-memory list */
-    mpr__jit_state state;
-    mpr_status status;
-    char *src;
-    size_t len;
-    uint64_t hash;
+/* What a module holds: machine code, and its library once loaded. */
+typedef struct jit_cubin {
     void *bin;
-    size_t bin_len;
-    char *log;
-    int from_disk;
-    double t_submit, compile_ms, done_ms;
+    size_t len;
     cudaLibrary_t lib;
     int loaded;
-    mpr__cuda_jit_mod *next, *prev;     /* in-memory list, newest first */
-    mpr__cuda_jit_mod *qnext;           /* queue */
-    int queued;
-};
+} jit_cubin;
 
 struct mpr__cuda_jit {
-    pthread_mutex_t mu;
-    pthread_cond_t cv;
-    pthread_t worker;
-    int have_worker, stop;
+    mpr__jit *q;
     mpr__nvrtc nvrtc;
     int arch;
     char *cache_dir;
-    unsigned max_modules, n_cached;
-    size_t max_source;
     char **opts;
     unsigned n_opts;
     char *key;                  /* everything but the source that decides the code */
     size_t key_len;
-    mpr__cuda_jit_mod *head, *tail;     /* in-memory list */
-    mpr__cuda_jit_mod *qhead, *qtail;   /* compile queue */
-    unsigned file_serial;
+    unsigned file_serial;       /* temporary file names (worker only) */
 };
-
-static double jit_now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e3 + (double)ts.tv_nsec * 1e-6;
-}
 
 static char *jit_strdup(const char *s) {
     size_t n = strlen(s) + 1;
@@ -159,57 +134,12 @@ static char *jit_default_cache_dir(void) {
     return NULL;
 }
 
-static void jit_mod_destroy(mpr__cuda_jit_mod *m) {
-    if (m->loaded) cudaLibraryUnload(m->lib);
-    mpr__free(m->src);
-    mpr__free(m->bin);
-    mpr__free(m->log);
-    mpr__free(m);
-}
-
-/* Unlinks m from the in-memory list (mutex held). */
-static void jit_uncache(mpr__cuda_jit *j, mpr__cuda_jit_mod *m) {
-    if (!m->cached) return;
-    if (m->prev) m->prev->next = m->next; else j->head = m->next;
-    if (m->next) m->next->prev = m->prev; else j->tail = m->prev;
-    m->next = m->prev = NULL;
-    m->cached = 0;
-    j->n_cached--;
-}
-
-static void jit_dequeue(mpr__cuda_jit *j, mpr__cuda_jit_mod *m) {
-    if (!m->queued) return;
-    mpr__cuda_jit_mod **pp = &j->qhead, *prev = NULL;
-    while (*pp && *pp != m) { prev = *pp; pp = &(*pp)->qnext; }
-    if (*pp) {
-        *pp = m->qnext;
-        if (j->qtail == m) j->qtail = prev;
-    }
-    m->qnext = NULL;
-    m->queued = 0;
-}
-
-/* Keeps at most max_modules modules nobody holds (mutex held). */
-static void jit_evict(mpr__cuda_jit *j) {
-    mpr__cuda_jit_mod *m = j->tail;
-    while (m && j->n_cached > j->max_modules) {
-        mpr__cuda_jit_mod *p = m->prev;
-        if (m->users == 0 && m->state != MPR__JIT_QUEUED && m->state != MPR__JIT_COMPILING) {
-            jit_uncache(j, m);
-            jit_mod_destroy(m);
-        }
-        m = p;
-    }
-}
-
-static void jit_cache_front(mpr__cuda_jit *j, mpr__cuda_jit_mod *m) {
-    jit_uncache(j, m);
-    m->next = j->head;
-    m->prev = NULL;
-    if (j->head) j->head->prev = m; else j->tail = m;
-    j->head = m;
-    m->cached = 1;
-    j->n_cached++;
+static void jit_cubin_destroy(void *user, void *product) {
+    (void)user;
+    jit_cubin *c = product;
+    if (c->loaded) cudaLibraryUnload(c->lib);
+    mpr__free(c->bin);
+    mpr__free(c);
 }
 
 /* ---- disk cache ---------------------------------------------------------------- */
@@ -237,21 +167,24 @@ static char *jit_cache_path(const mpr__cuda_jit *j, uint64_t hash, const char *s
 static int jit_write_all(FILE *f, const void *p, size_t n) { return fwrite(p, 1, n, f) == n ? 0 : -1; }
 static int jit_write_u64(FILE *f, uint64_t v) { return jit_write_all(f, &v, sizeof v); }
 
-/* Writes m's entry; failures leave no file behind and are not errors. */
-static void jit_disk_store(mpr__cuda_jit *j, const mpr__cuda_jit_mod *m, unsigned serial) {
+/* Writes a module's entry (worker thread); failures leave no file
+ * behind and are not errors. */
+static void jit_disk_store(void *user, const char *src, size_t len, uint64_t hash, const void *product) {
+    mpr__cuda_jit *j = user;
+    const jit_cubin *c = product;
     if (!j->cache_dir || !j->cache_dir[0] || jit_mkdirs(j->cache_dir) != 0) return;
-    char *path = jit_cache_path(j, m->hash, ".cubin");
-    char *tmp = jit_printf("%s/.%016llx.%ld.%u.tmp", j->cache_dir, (unsigned long long)m->hash,
-                           (long)getpid(), serial);
+    char *path = jit_cache_path(j, hash, ".cubin");
+    char *tmp = jit_printf("%s/.%016llx.%ld.%p.%u.tmp", j->cache_dir, (unsigned long long)hash, (long)getpid(),
+                           (void *)j, ++j->file_serial);
     if (!path || !tmp) { mpr__free(path); mpr__free(tmp); return; }
     FILE *f = fopen(tmp, "wb");
     int bad = !f;
     if (f) {
-        uint64_t check = mpr__cg_hash(m->bin, m->bin_len, MPR__CG_HASH_SEED);
-        bad = jit_write_all(f, JIT_MAGIC, 8) || jit_write_u64(f, m->hash) ||
+        uint64_t check = mpr__cg_hash(c->bin, c->len, MPR__CG_HASH_SEED);
+        bad = jit_write_all(f, JIT_MAGIC, 8) || jit_write_u64(f, hash) ||
               jit_write_u64(f, j->key_len) || jit_write_all(f, j->key, j->key_len) ||
-              jit_write_u64(f, m->len) || jit_write_all(f, m->src, m->len) ||
-              jit_write_u64(f, m->bin_len) || jit_write_all(f, m->bin, m->bin_len) ||
+              jit_write_u64(f, len) || jit_write_all(f, src, len) ||
+              jit_write_u64(f, c->len) || jit_write_all(f, c->bin, c->len) ||
               jit_write_u64(f, check);
         if (fclose(f) != 0) bad = 1;
     }
@@ -275,44 +208,46 @@ static int jit_read_same(FILE *f, const void *p, size_t n) {
     return 0;
 }
 
-/* Loads m's machine code from the disk cache; 0 on a hit. */
-static int jit_disk_load(mpr__cuda_jit *j, mpr__cuda_jit_mod *m) {
+/* Loads machine code from the disk cache (caller's thread); 0 on a hit. */
+static int jit_disk_load(void *user, const char *src, size_t len, uint64_t hash, void **product) {
+    mpr__cuda_jit *j = user;
     if (!j->cache_dir || !j->cache_dir[0]) return -1;
-    char *path = jit_cache_path(j, m->hash, ".cubin");
+    char *path = jit_cache_path(j, hash, ".cubin");
     if (!path) return -1;
     FILE *f = fopen(path, "rb");
     mpr__free(path);
     if (!f) return -1;
     uint64_t h, kl, sl, bl, check;
     void *bin = NULL;
-    int ok = jit_read_same(f, JIT_MAGIC, 8) == 0 && jit_read_u64(f, &h) == 0 && h == m->hash &&
+    int ok = jit_read_same(f, JIT_MAGIC, 8) == 0 && jit_read_u64(f, &h) == 0 && h == hash &&
              jit_read_u64(f, &kl) == 0 && kl == j->key_len && jit_read_same(f, j->key, j->key_len) == 0 &&
-             jit_read_u64(f, &sl) == 0 && sl == m->len && jit_read_same(f, m->src, m->len) == 0 &&
+             jit_read_u64(f, &sl) == 0 && sl == len && jit_read_same(f, src, len) == 0 &&
              jit_read_u64(f, &bl) == 0 && bl > 0 && bl < ((uint64_t)1 << 32);
     if (ok) ok = (bin = mpr__malloc((size_t)bl)) != NULL;
     if (ok) ok = fread(bin, 1, (size_t)bl, f) == (size_t)bl && jit_read_u64(f, &check) == 0 &&
                  check == mpr__cg_hash(bin, (size_t)bl, MPR__CG_HASH_SEED);
     fclose(f);
-    if (!ok) { mpr__free(bin); return -1; }
-    m->bin = bin;
-    m->bin_len = (size_t)bl;
+    jit_cubin *c = ok ? mpr__calloc(1, sizeof *c) : NULL;
+    if (!c) { mpr__free(bin); return -1; }
+    c->bin = bin;
+    c->len = (size_t)bl;
+    *product = c;
     return 0;
 }
 
 /* ---- compiling (worker thread: no CUDA calls here) ------------------------- */
 
-static void jit_compile(mpr__cuda_jit *j, mpr__cuda_jit_mod *m) {
+static mpr_status jit_compile(void *user, const char *src, size_t len, void **product, char **logp) {
+    mpr__cuda_jit *j = user;
     mpr__nvrtc *n = &j->nvrtc;
     mpr__nvrtc_prog p = NULL;
-    double t0 = jit_now_ms();
-    mpr__nvrtc_result r = n->create(&p, m->src, "mpr-tape.cu", 0, NULL, NULL);
+    (void)len;                  /* the text is NUL-terminated */
+    mpr__nvrtc_result r = n->create(&p, src, "mpr-tape.cu", 0, NULL, NULL);
     if (r != 0) {
-        m->status = MPR_ERR_NOMEM;
-        m->log = jit_printf("nvrtcCreateProgram: %s", n->error_string(r));
-        return;
+        *logp = jit_printf("nvrtcCreateProgram: %s", n->error_string(r));
+        return MPR_ERR_NOMEM;
     }
     r = n->compile(p, (int)j->n_opts, (const char *const *)j->opts);
-    m->compile_ms = jit_now_ms() - t0;
     size_t ls = 0;
     char *log = NULL;
     if (n->log_size(p, &ls) == 0 && ls > 1 && (log = mpr__malloc(ls)) != NULL && n->log(p, log) != 0) {
@@ -320,55 +255,39 @@ static void jit_compile(mpr__cuda_jit *j, mpr__cuda_jit_mod *m) {
         log = NULL;
     }
     if (r != 0) {
-        m->status = MPR_ERR_INVALID;
-        m->log = jit_printf("NVRTC: %s%s%s", n->error_string(r), log ? "\n" : "", log ? log : "");
+        *logp = jit_printf("NVRTC: %s%s%s", n->error_string(r), log ? "\n" : "", log ? log : "");
         mpr__free(log);
         n->destroy(&p);
-        return;
+        return MPR_ERR_INVALID;
     }
     size_t bs = 0;
-    void *bin = NULL;
-    if (n->cubin_size(p, &bs) != 0 || bs == 0 || !(bin = mpr__malloc(bs)) || n->cubin(p, bin) != 0) {
-        m->status = bin || bs == 0 ? MPR_ERR_INTERNAL : MPR_ERR_NOMEM;
-        m->log = jit_printf("NVRTC: no machine code (%zu bytes)", bs);
-        mpr__free(bin);
+    jit_cubin *c = mpr__calloc(1, sizeof *c);
+    if (!c || n->cubin_size(p, &bs) != 0 || bs == 0 || !(c->bin = mpr__malloc(bs)) || n->cubin(p, c->bin) != 0) {
+        mpr_status st = !c || (bs && !c->bin) ? MPR_ERR_NOMEM : MPR_ERR_INTERNAL;
+        *logp = jit_printf("NVRTC: no machine code (%zu bytes)", bs);
+        if (c) mpr__free(c->bin);
+        mpr__free(c);
         mpr__free(log);
         n->destroy(&p);
-        return;
+        return st;
     }
     n->destroy(&p);
-    m->bin = bin;
-    m->bin_len = bs;
-    m->log = log;               /* warnings, if any */
-    m->status = MPR_OK;
-}
-
-static void *jit_worker(void *arg) {
-    mpr__cuda_jit *j = arg;
-    pthread_mutex_lock(&j->mu);
-    for (;;) {
-        while (!j->stop && !j->qhead) pthread_cond_wait(&j->cv, &j->mu);
-        if (j->stop) break;
-        mpr__cuda_jit_mod *m = j->qhead;
-        jit_dequeue(j, m);
-        m->users++;
-        m->state = MPR__JIT_COMPILING;
-        unsigned serial = ++j->file_serial;
-        pthread_mutex_unlock(&j->mu);
-        jit_compile(j, m);
-        if (m->status == MPR_OK) jit_disk_store(j, m, serial);
-        pthread_mutex_lock(&j->mu);
-        m->state = m->status == MPR_OK ? MPR__JIT_READY : MPR__JIT_FAILED;
-        m->done_ms = jit_now_ms();
-        m->users--;
-        if (m->users == 0 && !m->cached) jit_mod_destroy(m);
-        pthread_cond_broadcast(&j->cv);
-    }
-    pthread_mutex_unlock(&j->mu);
-    return NULL;
+    c->len = bs;
+    *product = c;
+    *logp = log;                /* warnings, if any */
+    return MPR_OK;
 }
 
 /* ---- public (internal) API ---------------------------------------------------- */
+
+static void jit_free_parts(mpr__cuda_jit *j) {
+    if (j->opts) for (unsigned i = 0; i < j->n_opts; i++) mpr__free(j->opts[i]);
+    mpr__free(j->opts);
+    mpr__free(j->cache_dir);
+    mpr__free(j->key);
+    if (j->nvrtc.lib) dlclose(j->nvrtc.lib);
+    mpr__free(j);
+}
 
 mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **out) {
     if (!out) return mpr__fail(MPR_ERR_INVALID, "cuda-jit: no output");
@@ -381,16 +300,16 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
         cudaError_t e = cudaGetDevice(&dev);
         if (e == cudaSuccess) e = cudaDeviceGetAttribute(&maj, cudaDevAttrComputeCapabilityMajor, dev);
         if (e == cudaSuccess) e = cudaDeviceGetAttribute(&min, cudaDevAttrComputeCapabilityMinor, dev);
-        if (e != cudaSuccess)
+        if (e != cudaSuccess) {
+            cudaGetLastError();
             return mpr__fail(MPR_ERR_DEVICE, "cuda-jit: no architecture given and no device: %s",
                              cudaGetErrorString(e));
+        }
         arch = 10 * maj + min;
     }
     mpr__cuda_jit *j = mpr__calloc(1, sizeof *j);
     if (!j) return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: out of memory");
     j->arch = arch;
-    j->max_modules = cfg->max_modules ? cfg->max_modules : 16;
-    j->max_source = cfg->max_source ? cfg->max_source : (size_t)16 << 20;
     jit_nvrtc_open(&j->nvrtc);
     int bad = 0;
     if (cfg->cache_dir) {
@@ -417,46 +336,18 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
         if (k.failed) { mpr__cg_text_free(&k); bad = 1; }
         else { j->key = k.s; j->key_len = k.len; }
     }
-    int have_mu = 0;
-    if (!bad) {
-        have_mu = pthread_mutex_init(&j->mu, NULL) == 0;
-        bad = !have_mu || pthread_cond_init(&j->cv, NULL) != 0;
-    }
-    if (bad) {
-        if (have_mu) pthread_mutex_destroy(&j->mu);
-        if (j->opts) for (unsigned i = 0; i < j->n_opts; i++) mpr__free(j->opts[i]);
-        mpr__free(j->opts);
-        mpr__free(j->cache_dir);
-        mpr__free(j->key);
-        if (j->nvrtc.lib) dlclose(j->nvrtc.lib);
-        mpr__free(j);
-        return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: out of memory");
-    }
+    if (bad) { jit_free_parts(j); return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: out of memory"); }
+    mpr__jit_hooks h = {j, jit_compile, jit_disk_load, jit_disk_store, jit_cubin_destroy};
+    mpr_status st = mpr__jit_new(&h, j->key, cfg->max_modules, cfg->max_source, &j->q);
+    if (st != MPR_OK) { jit_free_parts(j); return st; }
     *out = j;
     return MPR_OK;
 }
 
 void mpr__cuda_jit_free(mpr__cuda_jit *j) {
     if (!j) return;
-    pthread_mutex_lock(&j->mu);
-    j->stop = 1;
-    pthread_cond_broadcast(&j->cv);
-    pthread_mutex_unlock(&j->mu);
-    if (j->have_worker) pthread_join(j->worker, NULL);
-    while (j->qhead) jit_dequeue(j, j->qhead);
-    while (j->head) {
-        mpr__cuda_jit_mod *m = j->head;
-        jit_uncache(j, m);
-        jit_mod_destroy(m);
-    }
-    for (unsigned i = 0; i < j->n_opts; i++) mpr__free(j->opts[i]);
-    mpr__free(j->opts);
-    mpr__free(j->cache_dir);
-    mpr__free(j->key);
-    if (j->nvrtc.lib) dlclose(j->nvrtc.lib);
-    pthread_cond_destroy(&j->cv);
-    pthread_mutex_destroy(&j->mu);
-    mpr__free(j);
+    mpr__jit_free(j->q);
+    jit_free_parts(j);
 }
 
 int mpr__cuda_jit_available(const mpr__cuda_jit *j, int *version) {
@@ -471,70 +362,11 @@ const char *mpr__cuda_jit_cache_dir(const mpr__cuda_jit *j) {
 }
 
 mpr_status mpr__cuda_jit_submit(mpr__cuda_jit *j, const char *src, size_t len, mpr__cuda_jit_mod **out) {
-    if (!out) return mpr__fail(MPR_ERR_INVALID, "cuda-jit: no output");
-    *out = NULL;
-    if (!j || !src) return mpr__fail(MPR_ERR_INVALID, "cuda-jit: no jit or no source");
+    if (out) *out = NULL;
+    if (!j) return mpr__fail(MPR_ERR_INVALID, "cuda-jit: no jit");
     if (!j->nvrtc.lib)
         return mpr__fail(MPR_ERR_UNSUPPORTED, "cuda-jit: NVRTC (libnvrtc.so) was not found");
-    if (len > j->max_source)
-        return mpr__fail(MPR_ERR_LIMIT, "cuda-jit: the source has %zu bytes, more than the bound of %zu",
-                         len, j->max_source);
-    uint64_t hash = mpr__cg_hash(src, len, mpr__cg_hash(j->key, j->key_len, MPR__CG_HASH_SEED));
-    double t0 = jit_now_ms();
-    pthread_mutex_lock(&j->mu);
-    for (mpr__cuda_jit_mod *m = j->head; m; m = m->next) {
-        if (m->hash == hash && m->len == len && memcmp(m->src, src, len) == 0) {
-            m->users++;
-            jit_cache_front(j, m);
-            pthread_mutex_unlock(&j->mu);
-            *out = m;
-            return MPR_OK;
-        }
-    }
-    pthread_mutex_unlock(&j->mu);
-    mpr__cuda_jit_mod *m = mpr__calloc(1, sizeof *m);
-    char *copy = mpr__malloc(len + 1);
-    if (!m || !copy) {
-        mpr__free(m);
-        mpr__free(copy);
-        return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: out of memory");
-    }
-    memcpy(copy, src, len);
-    copy[len] = '\0';
-    m->j = j;
-    m->src = copy;
-    m->len = len;
-    m->hash = hash;
-    m->users = 1;
-    m->t_submit = t0;
-    if (jit_disk_load(j, m) == 0) {
-        m->state = MPR__JIT_READY;
-        m->status = MPR_OK;
-        m->from_disk = 1;
-        m->done_ms = jit_now_ms();
-    } else {
-        m->state = MPR__JIT_QUEUED;
-    }
-    pthread_mutex_lock(&j->mu);
-    if (m->state == MPR__JIT_QUEUED) {
-        if (!j->have_worker) {
-            if (pthread_create(&j->worker, NULL, jit_worker, j) != 0) {
-                pthread_mutex_unlock(&j->mu);
-                jit_mod_destroy(m);
-                return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: cannot start the compile thread");
-            }
-            j->have_worker = 1;
-        }
-        m->queued = 1;
-        if (j->qtail) j->qtail->qnext = m; else j->qhead = m;
-        j->qtail = m;
-        pthread_cond_broadcast(&j->cv);
-    }
-    jit_cache_front(j, m);
-    jit_evict(j);
-    pthread_mutex_unlock(&j->mu);
-    *out = m;
-    return MPR_OK;
+    return mpr__jit_submit(j->q, src, len, out);
 }
 
 mpr_status mpr__cuda_jit_submit_tape(mpr__cuda_jit *j, const mpr__tape *t, const mpr__cg_options *opts,
@@ -549,108 +381,57 @@ mpr_status mpr__cuda_jit_submit_tape(mpr__cuda_jit *j, const mpr__tape *t, const
     return st;
 }
 
-mpr__jit_state mpr__cuda_jit_poll(mpr__cuda_jit_mod *m) {
-    if (!m) return MPR__JIT_FAILED;
-    pthread_mutex_lock(&m->j->mu);
-    mpr__jit_state s = m->state;
-    pthread_mutex_unlock(&m->j->mu);
-    return s;
-}
-
-mpr_status mpr__cuda_jit_wait(mpr__cuda_jit_mod *m, double timeout_ms) {
-    if (!m) return mpr__fail(MPR_ERR_INVALID, "cuda-jit: no module");
-    mpr__cuda_jit *j = m->j;
-    struct timespec until;
-    if (timeout_ms > 0) {
-        clock_gettime(CLOCK_REALTIME, &until);
-        double ns = (double)until.tv_nsec + timeout_ms * 1e6;
-        until.tv_sec += (time_t)(ns / 1e9);
-        until.tv_nsec = (long)(ns - (double)(time_t)(ns / 1e9) * 1e9);
-    }
-    pthread_mutex_lock(&j->mu);
-    while (m->state == MPR__JIT_QUEUED || m->state == MPR__JIT_COMPILING) {
-        if (timeout_ms == 0) break;
-        if (timeout_ms < 0) pthread_cond_wait(&j->cv, &j->mu);
-        else if (pthread_cond_timedwait(&j->cv, &j->mu, &until) == ETIMEDOUT) break;
-    }
-    mpr__jit_state s = m->state;
-    mpr_status st = m->status;
-    pthread_mutex_unlock(&j->mu);
-    if (s == MPR__JIT_READY) return MPR_OK;
-    if (s == MPR__JIT_FAILED) return mpr__fail(st, "%s", m->log ? m->log : "cuda-jit: the compile failed");
-    return mpr__fail(MPR_ERR_LIMIT, "cuda-jit: still %s after %.0f ms",
-                     s == MPR__JIT_QUEUED ? "queued" : "compiling", timeout_ms);
-}
+mpr__jit_state mpr__cuda_jit_poll(mpr__cuda_jit_mod *m) { return mpr__jit_poll(m); }
+mpr_status mpr__cuda_jit_wait(mpr__cuda_jit_mod *m, double timeout_ms) { return mpr__jit_wait(m, timeout_ms); }
+const char *mpr__cuda_jit_log(mpr__cuda_jit_mod *m) { return mpr__jit_log(m); }
+void mpr__cuda_jit_release(mpr__cuda_jit_mod *m) { mpr__jit_release(m); }
 
 void mpr__cuda_jit_get_info(mpr__cuda_jit_mod *m, mpr__cuda_jit_info *info) {
+    mpr__jit_info gi;
+    mpr__jit_get_info(m, &gi);
     memset(info, 0, sizeof *info);
-    if (!m) { info->state = MPR__JIT_FAILED; return; }
-    pthread_mutex_lock(&m->j->mu);
-    info->state = m->state;
-    info->from_disk = m->from_disk;
-    info->compile_ms = m->compile_ms;
-    info->queued_ms = m->done_ms > 0 ? m->done_ms - m->t_submit : jit_now_ms() - m->t_submit;
-    info->source_bytes = m->len;
-    info->binary_bytes = m->bin_len;
-    info->hash = m->hash;
-    pthread_mutex_unlock(&m->j->mu);
+    info->state = gi.state;
+    info->from_disk = gi.from_cache;
+    info->compile_ms = gi.compile_ms;
+    info->queued_ms = gi.queued_ms;
+    info->source_bytes = gi.source_bytes;
+    info->hash = gi.hash;
+    const jit_cubin *c = mpr__jit_product(m);
+    info->binary_bytes = c ? c->len : 0;
 }
 
-const char *mpr__cuda_jit_log(mpr__cuda_jit_mod *m) {
-    if (!m) return "";
-    pthread_mutex_lock(&m->j->mu);
-    const char *s = (m->state == MPR__JIT_READY || m->state == MPR__JIT_FAILED) && m->log ? m->log : "";
-    pthread_mutex_unlock(&m->j->mu);
-    return s;
+typedef struct jit_lookup { const char *name; cudaKernel_t k; cudaError_t e; } jit_lookup;
+
+/* Under the jit's lock: load once, then look the kernel up. */
+static mpr_status jit_kernel_locked(void *user, void *product) {
+    jit_lookup *l = user;
+    jit_cubin *c = product;
+    l->e = cudaSuccess;
+    if (!c->loaded) {
+        l->e = cudaLibraryLoadData(&c->lib, c->bin, NULL, NULL, 0, NULL, NULL, 0);
+        if (l->e == cudaSuccess) c->loaded = 1;
+    }
+    if (l->e == cudaSuccess) l->e = cudaLibraryGetKernel(&l->k, c->lib, l->name);
+    return l->e == cudaSuccess ? MPR_OK : MPR_ERR_DEVICE;
 }
 
 mpr_status mpr__cuda_jit_kernel(mpr__cuda_jit_mod *m, const char *name, cudaKernel_t *k) {
     if (k) *k = NULL;
     if (!m || !name || !k) return mpr__fail(MPR_ERR_INVALID, "cuda-jit: no module, name or output");
-    mpr__cuda_jit *j = m->j;
-    pthread_mutex_lock(&j->mu);
-    if (m->state != MPR__JIT_READY) {
-        pthread_mutex_unlock(&j->mu);
-        return mpr__fail(MPR_ERR_INVALID, "cuda-jit: the module is not ready");
-    }
-    cudaError_t e = cudaSuccess;
-    if (!m->loaded) {
-        e = cudaLibraryLoadData(&m->lib, m->bin, NULL, NULL, 0, NULL, NULL, 0);
-        if (e == cudaSuccess) m->loaded = 1;
-    }
-    if (e == cudaSuccess) e = cudaLibraryGetKernel(k, m->lib, name);
-    pthread_mutex_unlock(&j->mu);
-    if (e != cudaSuccess) {
+    jit_lookup l = {name, NULL, cudaSuccess};
+    mpr_status st = mpr__jit_with_product(m, jit_kernel_locked, &l);
+    if (st == MPR_ERR_DEVICE) {
         cudaGetLastError();             /* not sticky: clear it */
-        *k = NULL;
-        return mpr__fail(MPR_ERR_DEVICE, "cuda-jit: kernel %s: %s (%s)", name, cudaGetErrorString(e),
-                         cudaGetErrorName(e));
+        return mpr__fail(MPR_ERR_DEVICE, "cuda-jit: kernel %s: %s (%s)", name, cudaGetErrorString(l.e),
+                         cudaGetErrorName(l.e));
     }
+    if (st != MPR_OK) return st;
+    *k = l.k;
     return MPR_OK;
 }
 
 const void *mpr__cuda_jit_binary(mpr__cuda_jit_mod *m, size_t *size) {
-    if (size) *size = 0;
-    if (!m) return NULL;
-    pthread_mutex_lock(&m->j->mu);
-    const void *b = m->state == MPR__JIT_READY ? m->bin : NULL;
-    if (b && size) *size = m->bin_len;
-    pthread_mutex_unlock(&m->j->mu);
-    return b;
-}
-
-void mpr__cuda_jit_release(mpr__cuda_jit_mod *m) {
-    if (!m) return;
-    mpr__cuda_jit *j = m->j;
-    pthread_mutex_lock(&j->mu);
-    if (m->users > 0) m->users--;
-    if (m->users == 0 && m->state == MPR__JIT_QUEUED) {
-        /* Nobody wants it: never compile it. */
-        jit_dequeue(j, m);
-        jit_uncache(j, m);
-        jit_mod_destroy(m);
-    } else {
-        jit_evict(j);
-    }
-    pthread_mutex_unlock(&j->mu);
+    const jit_cubin *c = mpr__jit_product(m);
+    if (size) *size = c ? c->len : 0;
+    return c ? c->bin : NULL;
 }

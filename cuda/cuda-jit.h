@@ -44,13 +44,16 @@
  * ERRORS come back as mpr_status with a message (mpr__fail, and
  * mpr__cuda_jit_log for a module: NVRTC's log is included); nothing here
  * prints or exits. Thread safety: a jit and its modules may be used from
- * several threads (one mutex); the worker is internal.
+ * several threads (one mutex); the worker is internal. The queue, worker
+ * and in-memory cache are libmpr/core/jit.h's; this file adds NVRTC, the
+ * disk cache and loading.
  */
 #ifndef MPR_CUDA_JIT_H
 #define MPR_CUDA_JIT_H
 
 #include "mpr.h"
 #include "core/codegen.h"
+#include "core/jit.h"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -58,7 +61,7 @@
 #include <cuda_runtime_api.h>
 
 typedef struct mpr__cuda_jit mpr__cuda_jit;
-typedef struct mpr__cuda_jit_mod mpr__cuda_jit_mod;
+typedef mpr__jit_mod mpr__cuda_jit_mod;         /* a module of the compile queue */
 
 typedef struct mpr__cuda_jit_config {
     int arch;                   /* compute capability as 10 * major + minor
@@ -69,13 +72,6 @@ typedef struct mpr__cuda_jit_config {
     const char *const *options; /* extra NVRTC options (copied), or NULL */
     unsigned n_options;
 } mpr__cuda_jit_config;
-
-typedef enum mpr__jit_state {
-    MPR__JIT_QUEUED = 0,
-    MPR__JIT_COMPILING = 1,
-    MPR__JIT_READY = 2,
-    MPR__JIT_FAILED = 3
-} mpr__jit_state;
 
 typedef struct mpr__cuda_jit_info {
     mpr__jit_state state;

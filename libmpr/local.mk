@@ -9,6 +9,7 @@ libmpr_la_SOURCES += \
 	libmpr/core/eval.c \
 	libmpr/core/image.c \
 	libmpr/core/codegen.c \
+	libmpr/core/jit.c \
 	libmpr/backend/backend.c
 noinst_HEADERS += \
 	libmpr/core/errors.h \
@@ -16,6 +17,7 @@ noinst_HEADERS += \
 	libmpr/core/tape.h \
 	libmpr/core/util.h \
 	libmpr/core/codegen.h \
+	libmpr/core/jit.h \
 	libmpr/math/mpr-math.h \
 	libmpr/math/mpr-math-rules.h \
 	libmpr/math/mpr-math-real.inc \
@@ -50,12 +52,12 @@ libmpr/core/codegen-src.c: $(MPR_CODEGEN_EMBEDDED)
 if MPR_HAVE_STATIC
 check_PROGRAMS += tests/test-codegen
 tests_test_codegen_SOURCES = tests/test-codegen.c
-tests_test_codegen_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DMPR_TEST_CC='"$(CC)"' $(OPENCL_CFLAGS)
+tests_test_codegen_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -I$(top_srcdir) -DMPR_TEST_CC='"$(CC)"' $(OPENCL_CFLAGS)
 tests_test_codegen_LDFLAGS = -static
 tests_test_codegen_LDADD = libmpr.la $(OPENCL_LIBS) $(PNG_LIBS) -ldl -lm $(PTHREAD_LIBS)
 TESTS += tests/test-codegen
 if HAVE_CUDA
-tests_test_codegen_CPPFLAGS += $(CUDA_CPPFLAGS) -I$(top_srcdir)
+tests_test_codegen_CPPFLAGS += $(CUDA_CPPFLAGS)
 tests_test_codegen_LDADD += $(CUDA_LIBS) -lstdc++
 endif
 else

@@ -6,7 +6,7 @@
 # headers and opencl/opencl-kernels.cl into opencl/opencl-kernels-src.c (an array of C
 # string literals), with nothing but sh and sed.
 EXTRA_DIST += opencl/README.md opencl/opencl-embed.sh opencl/opencl-kernels.cl opencl/opencl-bench.sh
-noinst_HEADERS += opencl/opencl-shared.h
+noinst_HEADERS += opencl/opencl-shared.h opencl/opencl-jit.h
 
 MPR_OPENCL_EMBEDDED = \
 	$(srcdir)/opencl/opencl-embed.sh \
@@ -25,9 +25,9 @@ opencl/opencl-kernels-src.c: $(MPR_OPENCL_EMBEDDED)
 	$(SHELL) $(srcdir)/opencl/opencl-embed.sh $(srcdir) > $@-t && mv -f $@-t $@
 
 if HAVE_OPENCL
-libmpr_la_SOURCES += opencl/opencl-backend.c
+libmpr_la_SOURCES += opencl/opencl-backend.c opencl/opencl-jit.c
 nodist_libmpr_la_SOURCES += opencl/opencl-kernels-src.c
-libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl
+libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl -I$(top_srcdir)
 libmpr_la_LIBADD += $(OPENCL_LIBS)
 BUILT_SOURCES += opencl/opencl-kernels-src.c
 CLEANFILES += opencl/opencl-kernels-src.c

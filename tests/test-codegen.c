@@ -25,6 +25,7 @@
 #include "core/codegen.h"
 #include "core/eval.h"
 #include "core/tape.h"
+#include "backend/backend.h"
 #include "randexpr.h"
 #include "tap.h"
 
@@ -37,12 +38,7 @@
 #include <unistd.h>
 
 #ifdef MPR_HAVE_OPENCL
-#define CL_TARGET_OPENCL_VERSION 120
-#ifdef __APPLE__
-#include <OpenCL/opencl.h>
-#else
-#include <CL/cl.h>
-#endif
+#include "opencl/opencl-jit.h"
 #endif
 
 #ifdef MPR_HAVE_CUDA
@@ -237,6 +233,7 @@ static char *module_text(mpr__cg_dialect d, const char *extra, size_t *len) {
         mpr__cg_options o = {0};
         o.dialect = d;
         o.what = MPR__CG_PT | MPR__CG_IV | MPR__CG_DV | MPR__CG_GUIDED | MPR__CG_KERNELS;
+        if (d == MPR__CG_C) o.what |= MPR__CG_BRUTE | MPR__CG_TILED;
         o.sound = 1;
         o.prefix = prefix;
         o.no_prelude = !first;
@@ -323,6 +320,80 @@ static int c_ref(void *ctx, int tc, int kind, uint32_t n, const float *x, const 
     return bad;
 }
 
+/* The one-level compiled hierarchy = the brute force, bit for bit, in 2D
+ * and in 3D under the benchmark camera. */
+typedef void (*k_b2_t)(mpr__xform, uint32_t, uint32_t, uint8_t *);
+typedef void (*k_b3_t)(mpr__xform, uint32_t, uint32_t, uint32_t, uint16_t *);
+typedef void (*k_t2_t)(mpr__xform, uint32_t, uint32_t, uint32_t, float *, uint32_t *);
+typedef void (*k_g2_t)(mpr__xform, uint32_t, uint32_t, uint32_t, const float *, const uint32_t *, uint8_t *);
+typedef void (*k_t3_t)(mpr__xform, uint32_t, uint32_t, uint32_t, uint32_t, float *, uint32_t *);
+typedef void (*k_g3_t)(mpr__xform, uint32_t, uint32_t, uint32_t, uint32_t, const float *, const uint32_t *, uint16_t *);
+typedef void (*k_s2_t)(mpr__xform, uint32_t, uint32_t, uint32_t, uint32_t, const float *, const uint32_t *, float *,
+                       uint32_t *);
+typedef void (*k_s3_t)(mpr__xform, uint32_t, uint32_t, uint32_t, uint32_t, uint32_t, const float *, const uint32_t *,
+                       float *, uint32_t *);
+
+static void *c_sym(void *lib, int tc, const char *what) {
+    char name[64];
+    snprintf(name, sizeof name, "t%d_%s", tc, what);
+    return dlsym(lib, name);
+}
+
+static void check_tiled(void *lib) {
+    enum { W = 37, D = 24, T = 8, P = 16 };
+    int bad2 = 0, bad3 = 0, bad22 = 0, bad33 = 0, decided = 0, tiles = 0;
+    for (int tc = 0; tc < n_cases; tc++) {
+        size_t words = cases[tc].words ? cases[tc].words : 1;
+        void *p[8] = {c_sym(lib, tc, "k_brute2d"), c_sym(lib, tc, "k_tiles2d"), c_sym(lib, tc, "k_guided2d"),
+                      c_sym(lib, tc, "k_brute3d"), c_sym(lib, tc, "k_tiles3d"), c_sym(lib, tc, "k_guided3d"),
+                      c_sym(lib, tc, "k_subtiles2d"), c_sym(lib, tc, "k_subtiles3d")};
+        if (!p[0] || !p[1] || !p[2] || !p[3] || !p[4] || !p[5] || !p[6] || !p[7]) { bad2++; continue; }
+        k_s2_t s2; k_s3_t s3;
+        memcpy(&s2, &p[6], sizeof s2); memcpy(&s3, &p[7], sizeof s3);
+        k_b2_t b2; k_t2_t t2; k_g2_t g2; k_b3_t b3; k_t3_t t3; k_g3_t g3;
+        memcpy(&b2, &p[0], sizeof b2); memcpy(&t2, &p[1], sizeof t2); memcpy(&g2, &p[2], sizeof g2);
+        memcpy(&b3, &p[3], sizeof b3); memcpy(&t3, &p[4], sizeof t3); memcpy(&g3, &p[5], sizeof g3);
+        uint32_t nt2 = ((W + T - 1) / T) * ((W + T - 1) / T), nt3 = nt2 * ((D + T - 1) / T);
+        float *iv = calloc(2 * nt3, 4), *piv = calloc(2 * nt3, 4);
+        uint32_t *ch = calloc(words * nt3, 4), *pch = calloc(words * nt3, 4);
+        uint8_t m1[W * W], m2[W * W];
+        uint16_t d1[W * W], d2[W * W];
+        if (!iv || !ch || !piv || !pch) { free(iv); free(ch); free(piv); free(pch); bad2++; continue; }
+        mpr_view v;
+        mpr__xform xf;
+        mpr_view_init(&v, W, W, 0);
+        mpr__xform_from_view(&v, &xf);
+        b2(xf, W, W, m1);
+        t2(xf, W, W, T, iv, ch);
+        g2(xf, W, W, T, iv, ch, m2);
+        bad2 += memcmp(m1, m2, sizeof m1) != 0;
+        for (uint32_t t = 0; t < nt2; t++) decided += iv[2 * t + 1] < 0.0f || iv[2 * t] >= 0.0f;
+        tiles += (int)nt2;
+        t2(xf, W, W, P, piv, pch);                  /* two levels: P, then T */
+        s2(xf, W, W, P, T, piv, pch, iv, ch);
+        memset(m2, 0x55, sizeof m2);
+        g2(xf, W, W, T, iv, ch, m2);
+        bad22 += memcmp(m1, m2, sizeof m1) != 0;
+        mpr_view_init(&v, W, W, D);
+        mpr_view_perspective(&v, 0.3);
+        mpr__xform_from_view(&v, &xf);
+        b3(xf, W, W, D, d1);
+        t3(xf, W, W, D, T, iv, ch);
+        g3(xf, W, W, D, T, iv, ch, d2);
+        bad3 += memcmp(d1, d2, sizeof d1) != 0;
+        t3(xf, W, W, D, P, piv, pch);
+        s3(xf, W, W, D, P, T, piv, pch, iv, ch);
+        memset(d2, 0x55, sizeof d2);
+        g3(xf, W, W, D, T, iv, ch, d2);
+        bad33 += memcmp(d1, d2, sizeof d1) != 0;
+        free(iv); free(ch); free(piv); free(pch);
+    }
+    ok(bad2 == 0, "C: tiled 2D = brute force on %d tapes (%d of %d tiles decided)", n_cases, decided, tiles);
+    ok(bad3 == 0, "C: tiled 3D = brute force on %d tapes (benchmark camera)", n_cases);
+    ok(bad22 == 0 && bad33 == 0, "C: two levels (%u, then %u) = brute force, 2D (%d differ) and 3D (%d differ)", P, T,
+       bad22, bad33);
+}
+
 static void test_c(void) {
     char dir[] = "/tmp/mpr-codegen-XXXXXX";
     if (!mkdtemp(dir)) { ok(0, "C: mkdtemp"); return; }
@@ -353,6 +424,7 @@ static void test_c(void) {
     if (lib) {
         runner R = {"C", lib, c_run, c_ref};
         check_all(&R, 0);
+        check_tiled(lib);
         dlclose(lib);
     }
     remove(src); remove(so); remove(log); rmdir(dir);
@@ -551,18 +623,36 @@ static void test_opencl(void) {
     }
     size_t len = 0;
     char *text = bad ? NULL : module_text(MPR__CG_OPENCL, ref_src, &len);
-    const char *srcs[1] = {text};
-    c.prog = text ? clCreateProgramWithSource(c.cx, 1, srcs, &len, &e) : NULL;
-    e = c.prog ? clBuildProgram(c.prog, 1, &dev, "-cl-fp32-correctly-rounded-divide-sqrt", NULL, NULL) : -1;
-    if (!ok(e == CL_SUCCESS, "OpenCL (%s): the module builds (%zu bytes)", dname, len)) {
-        char *log = malloc(1 << 16);
-        if (log && c.prog && clGetProgramBuildInfo(c.prog, dev, CL_PROGRAM_BUILD_LOG, 1 << 16, log, NULL) == CL_SUCCESS)
-            diag("%.2000s", log);
-        free(log);
-    } else {
+    /* Through the jit: a build in its worker thread. */
+    mpr__opencl_jit *jit = NULL;
+    mpr__opencl_jit_mod *mod = NULL;
+    mpr_status st = text ? mpr__opencl_jit_new(c.cx, dev, NULL, &jit) : MPR_ERR_NOMEM;
+    if (st == MPR_OK) st = mpr__opencl_jit_submit(jit, text, len, &mod);
+    mpr__jit_state s0 = mpr__jit_poll(mod);
+    ok(st == MPR_OK && (s0 == MPR__JIT_QUEUED || s0 == MPR__JIT_COMPILING), "OpenCL: submitted, building (%d)", (int)s0);
+    if (st == MPR_OK) st = mpr__jit_wait(mod, -1);
+    c.prog = mpr__opencl_jit_program(mod);
+    mpr__jit_info info;
+    mpr__jit_get_info(mod, &info);
+    if (!ok(st == MPR_OK && c.prog, "OpenCL (%s): the module builds (%zu bytes, %.0f ms)", dname, len, info.compile_ms))
+        diag("%.2000s", mpr_errmsg());
+    else {
         runner R = {"OpenCL", &c, cl_run_k, cl_ref_k};
         check_all(&R, 1);
     }
+    /* A failed build: the log reaches the message. */
+    static const char bad_src[] = "__kernel void k(__global float *o) { o[0] = undefined_name; }\n";
+    mpr__opencl_jit_mod *bm = NULL;
+    mpr_status bst = jit ? mpr__opencl_jit_submit(jit, bad_src, sizeof bad_src - 1, &bm) : MPR_ERR_INVALID;
+    if (bst == MPR_OK) bst = mpr__jit_wait(bm, -1);
+    ok(bst == MPR_ERR_INVALID && strstr(mpr_errmsg(), "clBuildProgram") && strstr(mpr_errmsg(), "undefined_name"),
+       "OpenCL: a failed build comes back with its log (%s)", mpr_status_name(bst));
+    cl_kernel kk = NULL;
+    ok(mpr__opencl_jit_kernel(bm, "k", &kk) == MPR_ERR_INVALID && !kk, "OpenCL: no kernel from a failed build");
+    mpr__jit_release(bm);
+    c.prog = NULL;              /* the jit owns it */
+    mpr__jit_release(mod);
+    mpr__opencl_jit_free(jit);
     free(text);
     for (int i = 0; i < n_cases; i++) {
         if (c.clauses[i]) clReleaseMemObject(c.clauses[i]);

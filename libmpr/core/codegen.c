@@ -379,7 +379,7 @@ static void cg_node(mpr__cg_text *o, const cg_dag *g, uint32_t i, int fk, int gu
             cg_puts(o, ";\n");
         }
         cg_indent(o, level + 1);
-        mpr__cg_printf(o, "if (cout) cout[%uu * stride] |= (mpr__u32)c << %uu;\n", CG_W(k), CG_SH(k));
+        mpr__cg_printf(o, "if (cout) cout[%uu * ostride] |= (mpr__u32)c << %uu;\n", CG_W(k), CG_SH(k));
         cg_indent(o, level);
         mpr__cg_printf(o, "} else {\n");
         cg_indent(o, level + 1);
@@ -426,9 +426,9 @@ static void cg_head(mpr__cg_text *o, const char *prefix, int fk, int guided) {
     static const char *const fn[3] = {"pt", "iv", "dv"};
     mpr__cg_printf(o, "MPR__CG_FN %s %s_%s%s(%s x, %s y, %s z", cg_type[fk], prefix, fn[fk],
                    guided ? "_g" : "", cg_type[fk], cg_type[fk], cg_type[fk]);
-    if (guided) cg_puts(o, ", const MPR__CG_CSPACE mpr__u32 *cin");
-    if (fk == FK_IV) cg_puts(o, ", MPR__CG_CSPACE mpr__u32 *cout");
-    if (guided || fk == FK_IV) cg_puts(o, ", mpr__u32 stride");
+    if (guided) cg_puts(o, ", const MPR__CG_CSPACE mpr__u32 *cin, mpr__u32 stride");
+    if (fk == FK_IV) cg_puts(o, guided ? ", MPR__CG_CSPACE mpr__u32 *cout, mpr__u32 ostride"
+                                       : ", MPR__CG_CSPACE mpr__u32 *cout, mpr__u32 stride");
     cg_puts(o, ") {\n");
     cg_puts(o, "    (void)x; (void)y; (void)z;\n");
     /* A NaN bound means unknown, as the interpreter reads its inputs. */
@@ -460,70 +460,65 @@ static mpr_status cg_function(mpr__cg_text *o, const cg_dag *g, const cg_emit *e
 }
 
 /* The guided function: the dominator tree, depth first, children in
- * ascending order, an explicit stack (DAGs thousands of levels deep). */
-typedef struct cg_frame { uint32_t n, next; int open; } cg_frame;
+ * ascending order, an explicit stack (DAGs thousands of levels deep). A
+ * guard is a forward goto over the guarded block rather than a nested
+ * block, so that deep chains of min/max nest no braces (compilers limit
+ * nesting); hence every value and choice is declared first (C++ forbids
+ * jumping past a declaration with an initializer). */
+typedef struct cg_frame { uint32_t n, next, open; } cg_frame;
+
+static void cg_choice_read(mpr__cg_text *o, const cg_dag *g, uint32_t n) {
+    uint32_t k = g->ck[n];
+    mpr__cg_printf(o, "    g%u = (cin[%uu * stride] >> %uu) & 3u;\n", n, CG_W(k), CG_SH(k));
+}
 
 static mpr_status cg_function_guided(mpr__cg_text *o, const cg_dag *g, const cg_emit *e, int fk) {
     cg_head(o, e->prefix, fk, 1);
     uint32_t nw = (g->n_choices + 15) / 16;
     if (fk == FK_IV) {
         if (nw) {
-            cg_puts(o, "    if (cout && cout != cin)\n");
-            mpr__cg_printf(o, "        for (mpr__u32 w = 0; w < %uu; w++) cout[w * stride] = cin[w * stride];\n", nw);
+            cg_puts(o, "    if (cout && (cout != cin || ostride != stride))\n");
+            mpr__cg_printf(o, "        for (mpr__u32 w = 0; w < %uu; w++) cout[w * ostride] = cin[w * stride];\n", nw);
         } else {
-            cg_puts(o, "    (void)cout;\n");
+            cg_puts(o, "    (void)cout; (void)ostride;\n");
         }
     }
     if (!nw) cg_puts(o, "    (void)cin; (void)stride;\n");
     if (g->out.kind == REF_NODE) {
+        for (uint32_t i = 0; i < g->n; i++) {
+            if (!g->live[i] || !g->node[i]) continue;
+            mpr__cg_printf(o, "    %s v%u = %s;", cg_type[fk], i, cg_zero[fk]);
+            if (cg_is_choice(g->t->clauses[i].op)) mpr__cg_printf(o, " mpr__u32 g%u = 0u;", i);
+            cg_puts(o, "\n");
+        }
         cg_frame *stk = mpr__malloc(sizeof *stk * ((size_t)g->n + 1));
-        uint8_t *pre = mpr__calloc(g->n, 1);
-        if (!stk || !pre) {
-            mpr__free(stk); mpr__free(pre);
-            return mpr__fail(MPR_ERR_NOMEM, "codegen: out of memory");
-        }
+        if (!stk) return mpr__fail(MPR_ERR_NOMEM, "codegen: out of memory");
         size_t sp = 0;
-        unsigned level = 0;
         uint32_t root = g->out.idx;
-        stk[sp++] = (cg_frame){root, g->child[root], 0};
-        if (cg_is_choice(g->t->clauses[root].op)) {
-            uint32_t k = g->ck[root];
-            mpr__cg_printf(o, "    const mpr__u32 g%u = (cin[%uu * stride] >> %uu) & 3u;\n", root, CG_W(k), CG_SH(k));
-        }
+        stk[sp++] = (cg_frame){root, g->child[root], CG_NONE};
+        if (cg_is_choice(g->t->clauses[root].op)) cg_choice_read(o, g, root);
         while (sp) {
             cg_frame *f = &stk[sp - 1];
-            if (f->open) {
-                level--;
-                cg_indent(o, level);
-                cg_puts(o, "}\n");
-                f->open = 0;
+            if (f->open != CG_NONE) {
+                mpr__cg_printf(o, "    s%u:;\n", f->open);
+                f->open = CG_NONE;
             }
             if (f->next != CG_NONE) {
                 uint32_t c = f->next;
                 f->next = g->sib[c];
                 int kill = cg_guard(g, f->n, c);
                 if (kill) {
-                    cg_indent(o, level);
-                    mpr__cg_printf(o, "%s v%u = %s;\n", cg_type[fk], c, cg_zero[fk]);
-                    cg_indent(o, level);
-                    mpr__cg_printf(o, "if (g%u != %du) {\n", f->n, kill);
-                    f->open = 1;
-                    pre[c] = 1;
-                    level++;
+                    mpr__cg_printf(o, "    if (g%u == %du) goto s%u;\n", f->n, kill, c);
+                    f->open = c;
                 }
-                if (cg_is_choice(g->t->clauses[c].op)) {
-                    uint32_t k = g->ck[c];
-                    cg_indent(o, level);
-                    mpr__cg_printf(o, "const mpr__u32 g%u = (cin[%uu * stride] >> %uu) & 3u;\n", c, CG_W(k), CG_SH(k));
-                }
-                stk[sp++] = (cg_frame){c, g->child[c], 0};
+                if (cg_is_choice(g->t->clauses[c].op)) cg_choice_read(o, g, c);
+                stk[sp++] = (cg_frame){c, g->child[c], CG_NONE};
                 continue;
             }
-            cg_node(o, g, f->n, fk, 1, e, !pre[f->n], level);
+            cg_node(o, g, f->n, fk, 1, e, 0, 0);
             sp--;
         }
         mpr__free(stk);
-        mpr__free(pre);
     }
     cg_return(o, g, fk);
     return o->failed ? mpr__fail(MPR_ERR_NOMEM, "codegen: out of memory") : MPR_OK;
@@ -650,7 +645,7 @@ mpr_status mpr__cg_generate(const mpr__tape *t, const mpr__cg_options *opts, mpr
         st = cg_function(out, &g, &e, fk);
         if (st == MPR_OK && (what & MPR__CG_GUIDED)) st = cg_function_guided(out, &g, &e, fk);
     }
-    if (st == MPR_OK && (what & (MPR__CG_KERNELS | MPR__CG_BRUTE))) {
+    if (st == MPR_OK && (what & (MPR__CG_KERNELS | MPR__CG_BRUTE | MPR__CG_TILED))) {
         mpr__cg_printf(out, "#define MPR__CG_CAT2(a, b) a##_##b\n#define MPR__CG_CAT(a, b) MPR__CG_CAT2(a, b)\n"
                             "#define MPR__CG_NAME(x) MPR__CG_CAT(%s, x)\n", prefix);
         if (what & MPR__CG_PT) cg_puts(out, "#define MPR__CG_HAVE_PT 1\n");
@@ -658,10 +653,14 @@ mpr_status mpr__cg_generate(const mpr__tape *t, const mpr__cg_options *opts, mpr
         if (what & MPR__CG_DV) cg_puts(out, "#define MPR__CG_HAVE_DV 1\n");
         if (what & MPR__CG_GUIDED) cg_puts(out, "#define MPR__CG_HAVE_GUIDED 1\n");
         if (what & MPR__CG_KERNELS) cg_puts(out, "#define MPR__CG_HAVE_ARRAYS 1\n");
-        if ((what & MPR__CG_BRUTE) && (what & MPR__CG_PT)) cg_puts(out, "#define MPR__CG_HAVE_BRUTE 1\n");
+        if ((what & MPR__CG_BRUTE2D) && (what & MPR__CG_PT)) cg_puts(out, "#define MPR__CG_HAVE_BRUTE2D 1\n");
+        if ((what & MPR__CG_BRUTE3D) && (what & MPR__CG_PT)) cg_puts(out, "#define MPR__CG_HAVE_BRUTE3D 1\n");
+        if (what & MPR__CG_TILED2D) cg_puts(out, "#define MPR__CG_HAVE_TILED2D 1\n");
+        if (what & MPR__CG_TILED3D) cg_puts(out, "#define MPR__CG_HAVE_TILED3D 1\n");
         cg_lines(out, mpr__cg_kernels_src, mpr__cg_kernels_src_count);
         cg_puts(out, "#undef MPR__CG_HAVE_PT\n#undef MPR__CG_HAVE_IV\n#undef MPR__CG_HAVE_DV\n"
-                     "#undef MPR__CG_HAVE_GUIDED\n#undef MPR__CG_HAVE_ARRAYS\n#undef MPR__CG_HAVE_BRUTE\n"
+                     "#undef MPR__CG_HAVE_GUIDED\n#undef MPR__CG_HAVE_ARRAYS\n#undef MPR__CG_HAVE_BRUTE2D\n"
+                     "#undef MPR__CG_HAVE_BRUTE3D\n#undef MPR__CG_HAVE_TILED2D\n#undef MPR__CG_HAVE_TILED3D\n"
                      "#undef MPR__CG_NAME\n");
     }
     if (st == MPR_OK && opts->extra) { cg_puts(out, "#line 1 \"extra\"\n"); cg_puts(out, opts->extra); cg_puts(out, "\n"); }

@@ -31,8 +31,8 @@
  *
  *   float   PREFIX_pt_g(float x, float y, float z,
  *                       const CSP mpr__u32 *cin, mpr__u32 stride)
- *   mpr__iv PREFIX_iv_g(mpr__iv x, mpr__iv y, mpr__iv z,
- *                       const CSP mpr__u32 *cin, CSP mpr__u32 *cout, mpr__u32 stride)
+ *   mpr__iv PREFIX_iv_g(mpr__iv x, mpr__iv y, mpr__iv z, const CSP mpr__u32 *cin,
+ *                       mpr__u32 stride, CSP mpr__u32 *cout, mpr__u32 ostride)
  *   mpr__dv PREFIX_dv_g(mpr__dv x, mpr__dv y, mpr__dv z,
  *                       const CSP mpr__u32 *cin, mpr__u32 stride)
  *
@@ -56,7 +56,7 @@
  * the same choices (mpr__tape_shorten). PREFIX_iv_g also records: cout
  * gets cin's words with the choices of the min/max it evaluated added
  * (decided ones keep their choice; skipped ones keep cin's bits), so it
- * feeds the next level; cout may be cin (updated in place).
+ * feeds the next level; cout may be cin (updated in place, same stride).
  *
  * KERNELS (MPR__CG_KERNELS, and MPR__CG_BRUTE for the last two; CUDA
  * `extern "C" __global__`, OpenCL `__kernel`, in C plain loops), one
@@ -74,6 +74,17 @@
  *       the nearest filled voxel of the column (marching from k = d - 1
  *       down, stopping at the first), 0 if none
  * where xf is an mpr__xform by value. n, w, h, d are mpr__u32.
+ * MPR__CG_TILED adds a one-level hierarchy of compiled code (T: tile edge):
+ *   PREFIX_k_tiles2d(xf, w, h, T, iv, ch) / PREFIX_k_tiles3d(xf, w, h, d, T,
+ *       iv, ch): per tile its interval (iv: 2 floats) and choice words (ch,
+ *       stride = number of tiles);
+ *   PREFIX_k_subtiles2d(xf, w, h, P, T, piv, pch, iv, ch) / _k_subtiles3d(xf,
+ *       w, h, d, P, T, piv, pch, iv, ch): a second level, T-tiles inside the
+ *       P-tiles of piv / pch, guided by their parent's words (PREFIX_iv_g);
+ *   PREFIX_k_guided2d(xf, w, h, T, iv, ch, mask) / PREFIX_k_guided3d(xf, w,
+ *       h, d, T, iv, ch, depth): the image, each sample decided by its
+ *       tile's interval or evaluated by PREFIX_pt_g with the tile's choices
+ *       (bit for bit the brute force's image).
  *
  * Errors: MPR_ERR_INVALID (bad tape or options), MPR_ERR_NOMEM; the
  * message goes through mpr__fail. Nothing is printed.
@@ -99,7 +110,13 @@ typedef enum mpr__cg_dialect {
 #define MPR__CG_DV      4u      /* PREFIX_dv */
 #define MPR__CG_GUIDED  8u      /* the _g variants of those asked for */
 #define MPR__CG_KERNELS 16u     /* the array kernels of those asked for */
-#define MPR__CG_BRUTE   32u     /* the brute-force kernels (need MPR__CG_PT) */
+#define MPR__CG_BRUTE2D 32u     /* the 2D brute-force kernel (needs MPR__CG_PT) */
+#define MPR__CG_BRUTE3D 64u     /* the 3D one */
+#define MPR__CG_BRUTE   (MPR__CG_BRUTE2D | MPR__CG_BRUTE3D)
+#define MPR__CG_TILED2D 128u    /* the one-level compiled hierarchy in 2D
+                                   (needs MPR__CG_PT | IV | GUIDED) */
+#define MPR__CG_TILED3D 256u    /* ... in 3D */
+#define MPR__CG_TILED   (MPR__CG_TILED2D | MPR__CG_TILED3D)
 
 typedef struct mpr__cg_options {
     mpr__cg_dialect dialect;
