@@ -3,7 +3,7 @@
 EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/NOTES.md bench/gpu-brute.c cuda/cuda-jit.c \
 	tests/test-cuda-jit.c
 noinst_HEADERS += cuda/cuda-jit.h
-dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh
+dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh bench/jit-device.sh bench/jit-carry.sh
 
 if HAVE_CUDA
 # sm_90 machine code plus compute_90 PTX for later GPUs. --fmad=false keeps
