@@ -9,21 +9,30 @@
  * strings (options.tuning, see gpu/README.md), each one a series per case
  * ("" = defaults); the first is the reference.
  *
- * Per case and tuning: 10 warm-up frames, then FRAMES frames of each of
+ * Per case and tuning: the first frame (tape upload included), 9 more
+ * warm-up frames, then FRAMES frames of each of
  *   e2e     host clock around one synchronous render into host images
  *           (mask in 2D; depth + normals in 3D, the paper's outputs;
  *           camera w = 1 + 0.3 z), copy and widening included
  *   dev     the render's device time (mpr_stats.device_ms: events from
- *           the first step to the last copy back)
+ *           the first step to the last copy back), the device's counters
+ *           off (tuning counters=0), so the kernels are those of e2e
  *   kern    the same render with the images left on the device (tuning
  *           output=0, as an interactive viewer would): host clock and
  *           device time
- * medians of each. The statistics of the last frame give the tiles and
+ * medians of each. One more frame with every statistic gives the tiles and
  * tape lengths. Device memory: the drop of the device's free memory while
- * the series' backend lives (CUDA).
+ * the series' backend lives (CUDA). MPR_BENCH_CHECK=1 also counts the
+ * pixels (mask / depth) and normals of the timed images that differ from
+ * the CPU backend's.
+ *
+ * Built with -DCUDA_BENCH_NO_TUNING it runs against a libmpr without
+ * options.tuning (an older main, as the baseline): e2e, and dev with the
+ * statistics that backend counts; no kern series.
  */
 #include "mpr.h"
 
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -59,36 +68,83 @@ static uint64_t free_mem(mpr_backend *be) {
     return c.memory_free_bytes;
 }
 
+/* Pixels of a that differ from b (mask / depth), and normals that differ
+ * where the depths agree. */
+static void count_diff(const imgs *a, const imgs *b, int is3d, uint32_t n, long *px, long *nrm) {
+    *px = 0;
+    *nrm = 0;
+    for (uint32_t y = 0; y < n; y++)
+        for (uint32_t x = 0; x < n; x++) {
+            if (!is3d) {
+                *px += ((const uint8_t *)a->m.data)[(size_t)y * a->m.stride + x] !=
+                       ((const uint8_t *)b->m.data)[(size_t)y * b->m.stride + x];
+                continue;
+            }
+            const uint16_t da = ((const uint16_t *)((const uint8_t *)a->d.data + (size_t)y * a->d.stride))[x];
+            const uint16_t db = ((const uint16_t *)((const uint8_t *)b->d.data + (size_t)y * b->d.stride))[x];
+            if (da != db) { (*px)++; continue; }
+            const uint8_t *na = (const uint8_t *)a->n.data + (size_t)y * a->n.stride + 3 * (size_t)x;
+            const uint8_t *nb = (const uint8_t *)b->n.data + (size_t)y * b->n.stride + 3 * (size_t)x;
+            *nrm += memcmp(na, nb, 3) != 0;
+        }
+}
+
+static mpr_backend *open_be(const char *backend, const char *tuning, const char *extra) {
+    mpr_backend *be = NULL;
+#ifdef CUDA_BENCH_NO_TUNING
+    (void)tuning; (void)extra;
+    if (mpr_backend_new(backend, -1, &be) != MPR_OK) return NULL;
+#else
+    char tk[256];
+    snprintf(tk, sizeof tk, "%s%s%s", tuning, *tuning && *extra ? "," : "", extra);
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = tk;
+    if (mpr_backend_new_with(backend, &o, &be) != MPR_OK) return NULL;
+#endif
+    return be;
+}
+
+static void alloc_imgs(imgs *im, int is3d, uint32_t n) {
+    memset(im, 0, sizeof *im);
+    if (is3d) {
+        mpr_image_alloc(&im->d, n, n, MPR_PIXEL_GRAY16);
+        mpr_image_alloc(&im->n, n, n, MPR_PIXEL_RGB8);
+    } else {
+        mpr_image_alloc(&im->m, n, n, MPR_PIXEL_GRAY8);
+    }
+}
+
+static void free_imgs(imgs *im) {
+    mpr_image_release(&im->d); mpr_image_release(&im->n); mpr_image_release(&im->m);
+}
+
 /* One series: returns 0, or -1 when the backend failed. */
 static int series(const char *backend, const char *tuning, const mpr_tape *tape, const char *name,
                   int is3d, uint32_t n, int frames, FILE *csv) {
-    mpr_backend_options o;
-    mpr_backend_options_init(&o);
-    char tk[256];
-    snprintf(tk, sizeof tk, "%s%soutput=0", tuning, *tuning ? "," : "");
-    mpr_backend *be = NULL, *bk = NULL;
     mpr_backend *probe = NULL;
     uint64_t free0 = 0;
     if (mpr_backend_new(backend, -1, &probe) == MPR_OK) free0 = free_mem(probe);
-    o.tuning = tuning;
-    if (mpr_backend_new_with(backend, &o, &be) != MPR_OK) {
+    /* be: the timed frames (device counters off, so a frame with
+     * statistics runs the kernels of one without); bk: the same with the
+     * images left on the device; bs: one frame with every statistic. */
+    mpr_backend *be = open_be(backend, tuning, "counters=0");
+    if (!be) {
         printf("%-12s %s %5u [%s] backend: %s\n", name, is3d ? "3d" : "2d", n, tuning, mpr_errmsg());
         mpr_backend_free(probe);
         return -1;
     }
-    o.tuning = tk;
-    if (mpr_backend_new_with(backend, &o, &bk) != MPR_OK) bk = NULL;
+#ifdef CUDA_BENCH_NO_TUNING
+    mpr_backend *bk = NULL, *bs = NULL;
+#else
+    mpr_backend *bk = open_be(backend, tuning, "counters=0,output=0");
+    mpr_backend *bs = open_be(backend, tuning, "");
+#endif
     mpr_view v;
     mpr_view_init(&v, n, n, is3d ? n : 0);
     if (is3d) mpr_view_perspective(&v, 0.3);
     imgs im;
-    memset(&im, 0, sizeof im);
-    if (is3d) {
-        mpr_image_alloc(&im.d, n, n, MPR_PIXEL_GRAY16);
-        mpr_image_alloc(&im.n, n, n, MPR_PIXEL_RGB8);
-    } else {
-        mpr_image_alloc(&im.m, n, n, MPR_PIXEL_GRAY8);
-    }
+    alloc_imgs(&im, is3d, n);
     mpr_render_params p;
     mpr_render_params_init(&p);
     mpr_stats s;
@@ -96,7 +152,10 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
     double *e2e = calloc(frames, sizeof *e2e), *dev = calloc(frames, sizeof *dev);
     double *kw = calloc(frames, sizeof *kw), *kd = calloc(frames, sizeof *kd);
     mpr_status st = MPR_OK;
-    for (int i = 0; i < 10 && st == MPR_OK; i++) st = render(be, tape, &v, is3d, &p, &im);
+    double first = now_ms();
+    st = render(be, tape, &v, is3d, &p, &im);
+    first = now_ms() - first;
+    for (int i = 0; i < 9 && st == MPR_OK; i++) st = render(be, tape, &v, is3d, &p, &im);
     uint64_t free1 = free0 ? free_mem(probe) : 0;
     for (int i = 0; i < frames && st == MPR_OK; i++) {
         double t0 = now_ms();
@@ -112,17 +171,42 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
     int kf = 0;
     if (bk && st == MPR_OK) {
         mpr_render_params_init(&p);
-        for (int i = 0; i < 10; i++) render(bk, tape, &v, is3d, &p, &im);
+        imgs ik;
+        alloc_imgs(&ik, is3d, n);
+        for (int i = 0; i < 10; i++) render(bk, tape, &v, is3d, &p, &ik);
         for (int i = 0; i < frames; i++) {
             double t0 = now_ms();
-            if (render(bk, tape, &v, is3d, &p, &im) != MPR_OK) break;
+            if (render(bk, tape, &v, is3d, &p, &ik) != MPR_OK) break;
             kw[i] = now_ms() - t0;
             kf++;
         }
         p.stats = &s;
         for (int i = 0; i < kf; i++) {
-            render(bk, tape, &v, is3d, &p, &im);
+            render(bk, tape, &v, is3d, &p, &ik);
             kd[i] = s.device_ms;
+        }
+        free_imgs(&ik);
+    }
+    if (bs && st == MPR_OK) {
+        mpr_render_params_init(&p);
+        p.stats = &keep;
+        imgs is;
+        alloc_imgs(&is, is3d, n);
+        if (render(bs, tape, &v, is3d, &p, &is) != MPR_OK) memset(&keep, 0, sizeof keep);
+        free_imgs(&is);
+    }
+    /* MPR_BENCH_CHECK=1: the timed images against the CPU backend's. */
+    long dpx = -1, dn = -1;
+    const char *chk = getenv("MPR_BENCH_CHECK");
+    if (st == MPR_OK && chk && *chk == '1') {
+        mpr_backend *cpu = NULL;
+        if (mpr_backend_new("cpu", 0, &cpu) == MPR_OK) {
+            imgs ic;
+            alloc_imgs(&ic, is3d, n);
+            mpr_render_params_init(&p);
+            if (render(cpu, tape, &v, is3d, &p, &ic) == MPR_OK) count_diff(&im, &ic, is3d, n, &dpx, &dn);
+            free_imgs(&ic);
+            mpr_backend_free(cpu);
         }
     }
     if (st != MPR_OK) {
@@ -132,9 +216,10 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
         const double mkw = kf ? median(kw, kf) : 0, mkd = kf ? median(kd, kf) : 0;
         const double mem = free0 && free1 && free0 > free1 ? (free0 - free1) / 1048576.0 : 0;
         const mpr_stats *k = &keep;
-        printf("%-12s %s %5u [%s] e2e %8.3f dev %8.3f | kern wall %8.3f dev %8.3f ms | mem %6.0f MB\n",
-               name, is3d ? "3d" : "2d", n, tuning, me, md, mkw, mkd, mem);
-        printf("    levels:");
+        printf("%-12s %s %5u [%s] first %8.3f e2e %8.3f dev %8.3f | kern wall %8.3f dev %8.3f ms | mem %6.0f MB",
+               name, is3d ? "3d" : "2d", n, tuning, first, me, md, mkw, mkd, mem);
+        if (dpx >= 0) printf(" | vs cpu %ld px, %ld normals", dpx, dn);
+        printf("\n    levels:");
         for (unsigned l = 0; l < k->levels; l++)
             printf(" L%u(%u) %llu/%llu/%.0f c%llu", l, k->tile_size[l], (unsigned long long)k->tiles[l],
                    (unsigned long long)k->ambiguous[l], k->tiles[l] ? k->tape_sum[l] / k->tiles[l] : 0.0,
@@ -142,8 +227,8 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
         printf(" | points %llu x %.1f\n", (unsigned long long)k->points,
                k->points ? k->point_clauses / k->points : 0.0);
         if (csv) {
-            fprintf(csv, "%s,%s,%s,%d,%u,\"%s\",%.4f,%.4f,%.4f,%.4f,%.0f,%llu", backend, name,
-                    is3d ? "3d" : "2d", frames, n, tuning, me, md, mkw, mkd, mem,
+            fprintf(csv, "%s,%s,%s,%d,%u,\"%s\",%.4f,%.4f,%.4f,%.4f,%.4f,%.0f,%ld,%ld,%llu", backend, name,
+                    is3d ? "3d" : "2d", frames, n, tuning, first, me, md, mkw, mkd, mem, dpx, dn,
                     (unsigned long long)k->points);
             for (unsigned l = 0; l < k->levels; l++)
                 fprintf(csv, ",%llu,%llu,%.2f", (unsigned long long)k->tiles[l],
@@ -154,9 +239,10 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
     }
     fflush(stdout);
     free(e2e); free(dev); free(kw); free(kd);
-    mpr_image_release(&im.d); mpr_image_release(&im.n); mpr_image_release(&im.m);
+    free_imgs(&im);
     mpr_backend_free(be);
     mpr_backend_free(bk);
+    mpr_backend_free(bs);
     mpr_backend_free(probe);
     return st == MPR_OK ? 0 : -1;
 }

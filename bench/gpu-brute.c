@@ -227,17 +227,37 @@ static int compile_only(const opts *o) {
     return 0;
 }
 
-/* ---- --prebuild: the tiled modules into their disk cache, for sm_90 ---- */
+/* ---- --prebuild: the brute-force modules (into --cache DIR) and the
+ * tiled ones (into --tiled DIR) for sm_90, so that a device call loads
+ * them from the disk cache instead of compiling ---- */
+
+static void prebuild_one(mpr__cuda_jit *j, const char *name, const mpr__tape *t, const mpr__cg_options *co,
+                         const char *what) {
+    mpr__cuda_jit_mod *m = NULL;
+    mpr_status st = mpr__cuda_jit_submit_tape(j, t, co, &m);
+    if (st == MPR_OK) st = mpr__cuda_jit_wait(m, -1);
+    mpr__cuda_jit_info in;
+    memset(&in, 0, sizeof in);
+    if (m) mpr__cuda_jit_get_info(m, &in);
+    printf("%s %s: %s, %s %.0f ms, %zu bytes\n", name, what, st == MPR_OK ? "ok" : mpr_errmsg(),
+           in.from_disk ? "cached" : "compiled", in.compile_ms, in.binary_bytes);
+    fflush(stdout);
+    mpr__cuda_jit_release(m);
+}
 
 static int prebuild(const opts *o) {
-    if (!o->tiled) { fprintf(stderr, "gpu-brute: --prebuild needs --tiled DIR\n"); return 2; }
+    if (!o->tiled && !o->cache) { fprintf(stderr, "gpu-brute: --prebuild needs --cache DIR or --tiled DIR\n"); return 2; }
     mpr__cuda_jit_config cfg;
     memset(&cfg, 0, sizeof cfg);
     cfg.arch = 90;
-    cfg.cache_dir = o->tiled_cache;
-    mpr__cuda_jit *j = NULL;
-    if (mpr__cuda_jit_new(&cfg, &j) != MPR_OK || !mpr__cuda_jit_available(j, NULL)) {
+    cfg.cache_dir = o->tiled ? o->tiled_cache : o->cache;
+    mpr__cuda_jit_config bcfg = cfg;
+    bcfg.cache_dir = o->cache;
+    mpr__cuda_jit *j = NULL, *jb = NULL;
+    if (mpr__cuda_jit_new(&cfg, &j) != MPR_OK || !mpr__cuda_jit_available(j, NULL) ||
+        (o->cache && mpr__cuda_jit_new(&bcfg, &jb) != MPR_OK)) {
         fprintf(stderr, "gpu-brute: no NVRTC\n");
+        mpr__cuda_jit_free(j);
         return 1;
     }
     for (int i = 0; i < o->nm; i++) {
@@ -246,19 +266,19 @@ static int prebuild(const opts *o) {
         memset(&to, 0, sizeof to);
         to.dialect = MPR__CG_CUDA;
         to.sound = 1;
-        to.what = MPR__CG_PT | MPR__CG_IV | MPR__CG_GUIDED | (o->m[i].is3d ? MPR__CG_TILED3D : MPR__CG_TILED2D);
-        to.outline = o->tiled_outline ? MPR__CG_IV : 0;
-        mpr__cuda_jit_mod *m = NULL;
-        mpr_status st = mpr__cuda_jit_submit_tape(j, mpr__tape_get(tape), &to, &m);
-        if (st == MPR_OK) st = mpr__cuda_jit_wait(m, -1);
-        mpr__cuda_jit_info in;
-        mpr__cuda_jit_get_info(m, &in);
-        printf("%s: %s, %s %.0f ms, %zu bytes\n", o->m[i].name, st == MPR_OK ? "ok" : mpr_errmsg(),
-               in.from_disk ? "cached" : "compiled", in.compile_ms, in.binary_bytes);
-        fflush(stdout);
-        mpr__cuda_jit_release(m);
+        if (jb) {
+            /* The brute force's text, as run_model generates it. */
+            to.what = MPR__CG_PT | (o->m[i].is3d ? MPR__CG_BRUTE3D : MPR__CG_BRUTE2D);
+            prebuild_one(jb, o->m[i].name, mpr__tape_get(tape), &to, "brute");
+        }
+        if (o->tiled) {
+            to.what = MPR__CG_PT | MPR__CG_IV | MPR__CG_GUIDED | (o->m[i].is3d ? MPR__CG_TILED3D : MPR__CG_TILED2D);
+            to.outline = o->tiled_outline ? MPR__CG_IV : 0;
+            prebuild_one(j, o->m[i].name, mpr__tape_get(tape), &to, "tiled");
+        }
         mpr_tape_free(tape);
     }
+    mpr__cuda_jit_free(jb);
     mpr__cuda_jit_free(j);
     return 0;
 }

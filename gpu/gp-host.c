@@ -60,6 +60,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->graph = -1;
     t->min_keep = 16;
     t->output = 1;
+    t->counters = 1;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -96,6 +97,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "output")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "output is 0 or 1"); return -1; }
             t->output = (int)v;
+        } else if (!strcmp(key, "counters")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "counters is 0 or 1"); return -1; }
+            t->counters = (int)v;
         } else if (!strcmp(key, "maxmem")) {
             if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }
             t->maxmem = (uint64_t)v;
@@ -351,7 +355,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     P->xf = *xf;
     P->w = v->width; P->h = v->height; P->d = is3d ? v->depth : 1u;
     P->is3d = (uint32_t)is3d;
-    P->stats = p->stats != NULL;
+    P->stats = p->stats != NULL && g->tune.counters;
     P->brute = p->brute != 0;
     mpr__light_dir(p, P->light);
     f->want_depth = depth != NULL;

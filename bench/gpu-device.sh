@@ -1,0 +1,123 @@
+#!/bin/sh
+# gpu-device.sh [STAGES] - one device-machine call of the GPU pipeline, run
+# from the checkout's root with everything in $C (default .dev/gpu, filled by
+# bench/gpu-carry.sh). Logs go to $L and are packed into $OUT/logs.tgz after
+# every stage (only a few files come back from a call); the summary is the
+# end of the output.
+# Stages (default: env tests bench brute opencl prof):
+#   env      card, driver, clocks (nvidia-smi), tools
+#   tests    in parallel: test-cuda (full), test-cuda-faults, test-extremes,
+#            test-api, test-cuda-jit, test-codegen, test-opencl (when an
+#            OpenCL GPU is there), and compute-sanitizer memcheck, racecheck
+#            and synccheck on test-cuda's quick subset
+#   bench    cuda-bench, the baseline (old/) then the new pipeline (new/),
+#            every case of $CASES, $FRAMES frames, images checked against
+#            the CPU backend
+#   brute    gpu-brute: the compiled brute force (NVRTC modules from
+#            $C/bcache), kernel time by CUDA events, image checked
+#   tiled    gpu-brute --tiled: the compiled hierarchy (modules from
+#            $C/tcache) against the brute force
+#   opencl   cuda-bench -B opencl beside cuda at 1024^2 / 1024^3
+#   prof     Nsight Compute per-kernel times of 2 frames (old and new)
+C=${C:-.dev/gpu}
+OUT=${OUT:-/tmp/out}
+L=${L:-/tmp/gpu-logs}
+mkdir -p "$OUT" "$L"
+C=$(cd "$C" && pwd)
+M=$C/models
+FRAMES=${FRAMES:-30}
+CASES=${CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096,architecture:3:256,architecture:3:512,architecture:3:1024,gears-3d:3:256,gears-3d:3:512,gears-3d:3:1024,bear:3:256,bear:3:512,bear:3:1024}
+export MPR_MODELS=$M
+LIBS=$C/lib:/usr/local/cuda/lib64
+new() { LD_LIBRARY_PATH=$C/new:$LIBS "$@"; }
+old() { LD_LIBRARY_PATH=$C/old:$LIBS "$@"; }
+pack() { (cd "$L" && tar czf "$OUT/logs.tgz" .) 2>/dev/null; }
+tap() { echo "$1 rc=$2 ok=$(grep -c '^ok' "$L/$1.log") not-ok=$(grep -c '^not ok' "$L/$1.log") skip=$(grep -c '# SKIP' "$L/$1.log")" | tee -a "$L/summary.txt"; }
+# NVIDIA's OpenCL driver, when the machine has one but no ICD file for it.
+if [ ! -d /etc/OpenCL/vendors ] || [ -z "$(ls /etc/OpenCL/vendors 2>/dev/null)" ]; then
+    ocl=$(ls /usr/lib/x86_64-linux-gnu/libnvidia-opencl.so.1 /usr/local/nvidia/lib64/libnvidia-opencl.so.1 2>/dev/null | head -1)
+    if [ -n "$ocl" ]; then mkdir -p /tmp/icd; echo "$ocl" > /tmp/icd/nvidia.icd; export OCL_ICD_VENDORS=/tmp/icd; fi
+fi
+stages=${*:-env tests bench brute opencl prof}
+T0=$(date +%s)
+for s in $stages; do
+    t0=$(date +%s)
+    case $s in
+    env)
+        nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm,clocks.mem,temperature.gpu,power.draw,power.limit --format=csv | tee "$L/gpu.txt"
+        nvidia-smi > "$L/nvidia-smi.txt" 2>&1
+        { nvcc --version | tail -2; which compute-sanitizer ncu; ls /etc/OpenCL/vendors 2>&1; echo "OCL_ICD_VENDORS=$OCL_ICD_VENDORS"; nproc; uptime; } > "$L/env.txt" 2>&1
+        cat "$L/env.txt" ;;
+    tests)
+        ( new timeout 300 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
+        ( new timeout 240 "$C/new/test-cuda-faults" > "$L/test-cuda-faults.log" 2>&1; echo $? > "$L/test-cuda-faults.rc" ) &
+        ( new timeout 240 "$C/new/test-extremes" > "$L/test-extremes.log" 2>&1; echo $? > "$L/test-extremes.rc" ) &
+        ( new timeout 120 "$C/new/test-api" > "$L/test-api.log" 2>&1; echo $? > "$L/test-api.rc" ) &
+        ( new timeout 120 "$C/new/test-cuda-jit" > "$L/test-cuda-jit.log" 2>&1; echo $? > "$L/test-cuda-jit.rc" ) &
+        ( new timeout 240 "$C/new/test-codegen" > "$L/test-codegen.log" 2>&1; echo $? > "$L/test-codegen.rc" ) &
+        ( new timeout 240 "$C/new/test-opencl" > "$L/test-opencl.log" 2>&1; echo $? > "$L/test-opencl.rc" ) &
+        for tool in memcheck racecheck synccheck; do
+            ( MPR_CUDA_TEST_QUICK=1 new timeout 280 compute-sanitizer --tool $tool --error-exitcode 9 \
+                  "$C/new/test-cuda" > "$L/sanitize-$tool.log" 2>&1; echo $? > "$L/sanitize-$tool.rc" ) &
+        done
+        wait
+        for t in test-cuda test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl; do
+            tap $t "$(cat "$L/$t.rc")"
+        done
+        for t in test-cuda test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl; do
+            grep -A4 '^not ok' "$L/$t.log" | head -40
+        done
+        grep '^# device\|^# NVRTC' "$L/test-cuda.log" "$L/test-codegen.log" | head -4
+        for tool in memcheck racecheck synccheck; do
+            echo "compute-sanitizer $tool rc=$(cat "$L/sanitize-$tool.rc") ok=$(grep -c '^ok' "$L/sanitize-$tool.log") not-ok=$(grep -c '^not ok' "$L/sanitize-$tool.log") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$L/sanitize-$tool.log" | tr '\n' ' ')" | tee -a "$L/summary.txt"
+            grep -m2 -A10 'Invalid\|Race reported\|Barrier error\|Error:' "$L/sanitize-$tool.log" | head -24
+        done ;;
+    bench)
+        for v in old new; do
+            [ -x "$C/$v/cuda-bench" ] || continue
+            MPR_BENCH_CHECK=1 $v timeout 240 "$C/$v/cuda-bench" cuda "$M" "$FRAMES" "$CASES" "" "$L/bench-$v.csv" > "$L/bench-$v.log" 2>&1
+            echo "cuda-bench $v rc=$?" | tee -a "$L/summary.txt"
+        done
+        for v in old new; do grep -v '^    levels' "$L/bench-$v.log" | sed "s/^/$v /"; done ;;
+    brute)
+        a=""
+        for m in text prospero gears-2d; do a="$a -2 $M/$m.vm"; done
+        for m in architecture gears-3d bear; do a="$a -3 $M/$m.vm"; done
+        cp -r "$C/bcache" /tmp/bcache 2>/dev/null || mkdir -p /tmp/bcache
+        new timeout 240 "$C/new/gpu-brute" -r 20 --no-libmpr --cache /tmp/bcache --s2 512,1024,2048,4096 --s3 256,512,1024 \
+            --csv "$L/brute.csv" $a > "$L/brute.log" 2>&1
+        echo "gpu-brute rc=$?" | tee -a "$L/summary.txt"
+        cut -c1-200 "$L/brute.log" ;;
+    tiled)
+        a=""
+        for m in text prospero gears-2d; do a="$a -2 $M/$m.vm"; done
+        for m in architecture gears-3d bear; do a="$a -3 $M/$m.vm"; done
+        cp -r "$C/tcache" /tmp/tcache 2>/dev/null || mkdir -p /tmp/tcache
+        new timeout 200 "$C/new/gpu-brute" -r 20 --no-libmpr --no-check --cache /tmp/bcache --tiled /tmp/tcache \
+            --s2 1024,4096 --s3 512,1024 --t2 8,16 --t3 8 --csv "$L/tiled.csv" $a > "$L/tiled.log" 2>&1
+        echo "gpu-brute tiled rc=$?" | tee -a "$L/summary.txt"
+        grep -v 'brute:' "$L/tiled.log" | cut -c1-220 ;;
+    opencl)
+        oc=text:2:1024,prospero:2:1024,gears-2d:2:1024,architecture:3:1024,gears-3d:3:1024,bear:3:1024
+        for v in old new; do
+            [ -x "$C/$v/cuda-bench" ] || continue
+            $v timeout 150 "$C/$v/cuda-bench" opencl "$M" 20 "$oc" "" "$L/opencl-$v.csv" > "$L/opencl-$v.log" 2>&1
+            echo "cuda-bench opencl $v rc=$?" | tee -a "$L/summary.txt"
+            grep -v '^    levels' "$L/opencl-$v.log" | sed "s/^/$v /"
+        done ;;
+    prof)
+        # Per-kernel device times (Nsight Compute) of 2 frames, old and new.
+        p() { echo "== $*"
+              ncu --clock-control none --metrics gpu__time_duration.sum --csv "$@" 2>/dev/null | grep '^"' |
+                  awk -F'","' 'NR > 1 { n = $5; sub(/\(.*/, "", n); print n "\t" $NF }' | sed 's/"//g' | tail -12; }
+        for v in old new; do
+            for a in "-r 2 -s 1024 $M/text.vm" "-r 2 -s 1024 $M/prospero.vm" "-r 2 -3 -s 1024 -p 0.3 -m normals $M/bear.vm"; do
+                (export LD_LIBRARY_PATH=$C/$v:$LIBS; echo "[$v]"; p timeout 60 "$C/$v/mpr-render" -B cuda $a)
+            done
+        done > "$L/prof.txt" 2>&1
+        cat "$L/prof.txt" ;;
+    esac
+    echo "== stage $s: $(( $(date +%s) - t0 )) s (total $(( $(date +%s) - T0 )) s)" | tee -a "$L/summary.txt"
+    pack
+done
+cat "$L/summary.txt"
