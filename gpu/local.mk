@@ -6,7 +6,7 @@ libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c
 libmpr_la_CPPFLAGS += -I$(top_srcdir)/gpu
 noinst_HEADERS += libmpr/core/waves.h gpu/gp-host.h gpu/gp-format.h gpu/gp-dialect.h \
 	gpu/gp-pipeline.h
-EXTRA_DIST += gpu/gp-kernels.inc gpu/gp-space.inc
+EXTRA_DIST += gpu/gp-kernels.inc gpu/gp-space.inc gpu/README.md
 
 # Linked statically: it calls internal (hidden) functions.
 check_PROGRAMS += tests/test-waves
