@@ -12,7 +12,7 @@
 #define MPR__GKN(kind) MPR__GP_XCAT5(mpr__gp_k_, kind, _, MPR__GRS, MPR__GSS)
 
 #if defined(__OPENCL_VERSION__)
-#  define MPR__GP_XF(P) mpr__xform mpr__xf_ = (P)->xf; const mpr__xform *xf = &mpr__xf_
+#  define MPR__GP_XF(P) mpr__xform mpr__xf_ = (P)->xf; const MPR__PRIVATE mpr__xform *xf = &mpr__xf_
 #  define MPR__GP_LB(n)
 #  define MPR__GP_LB_TILES
 #  define MPR__GP_U4Z ((uint4)(0u, 0u, 0u, 0u))
