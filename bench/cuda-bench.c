@@ -31,6 +31,7 @@
  * statistics that backend counts; no kern series.
  */
 #include "mpr.h"
+#include "prog-time.h"
 
 #include <stdint.h>
 #include <stdio.h>
@@ -38,21 +39,7 @@
 #include <string.h>
 #include <time.h>
 
-static double now_ms(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
-static int cmp_d(const void *a, const void *b) {
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y;
-}
-
-static double median(double *v, int n) {
-    qsort(v, n, sizeof *v, cmp_d);
-    return n ? (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2])) : 0;
-}
+static double median(double *v, int n) { return median_ms(v, n > 0 ? (size_t)n : 0); }
 
 typedef struct { mpr_image d, n, m; } imgs;
 

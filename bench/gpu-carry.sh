@@ -20,7 +20,7 @@ MODELS=${MPR_MODELS:-$SRC/../shared/models}
 rm -rf "$D"
 mkdir -p "$D/new" "$D/lib" "$D/models"
 real() { if [ -x "$(dirname "$1")/.libs/$(basename "$1")" ]; then echo "$(dirname "$1")/.libs/$(basename "$1")"; else echo "$1"; fi; }
-for p in tests/test-cuda tests/test-cuda-faults tests/test-extremes tests/test-api tests/test-opencl \
+for p in tests/test-cuda tests/test-cuda-gp tests/test-backends tests/test-cuda-faults tests/test-extremes tests/test-api tests/test-opencl \
          tests/test-cuda-jit tests/test-codegen bench/cuda-bench bench/gpu-brute mpr-render; do
     [ -e "$B/$p" ] && cp "$(real "$B/$p")" "$D/new/"
 done
@@ -34,7 +34,7 @@ if [ -n "$O" ]; then
     cp -L "$O/.libs/libmpr.so.0" "$D/old/"
     cp "$(real "$O/mpr-render")" "$D/old/"
     OSRC=$(sed -n "s/^abs_top_srcdir = //p" "$O/Makefile")
-    ${CC:-cc} -O2 -DCUDA_BENCH_NO_TUNING -I"$OSRC/libmpr" -o "$D/old/cuda-bench" "$SRC/bench/cuda-bench.c" \
+    ${CC:-cc} -O2 -DCUDA_BENCH_NO_TUNING -I"$OSRC/libmpr" -I"$SRC/programs" -o "$D/old/cuda-bench" "$SRC/bench/cuda-bench.c" \
         -L"$O/.libs" -lmpr -lm
 fi
 cp "$MODELS"/*.vm "$D/models/"

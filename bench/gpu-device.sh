@@ -4,15 +4,18 @@
 # bench/gpu-carry.sh). Logs go to $L and are packed into $OUT/logs.tgz after
 # every stage (only a few files come back from a call); the summary is the
 # end of the output.
-# Stages (default: env tests bench brute opencl prof):
+# Stages (default: env tests bench brute tiled opencl prof):
 #   env      card, driver, clocks (nvidia-smi), tools
-#   tests    in parallel: test-cuda (full), test-cuda-faults, test-extremes,
-#            test-api, test-cuda-jit, test-codegen, test-opencl (when an
-#            OpenCL GPU is there), and compute-sanitizer memcheck, racecheck
-#            and synccheck on test-cuda's quick subset
-#   bench    cuda-bench, the baseline (old/) then the new pipeline (new/),
-#            every case of $CASES, $FRAMES frames, images checked against
-#            the CPU backend
+#   tests    in parallel: test-backends (every backend, op, size, view,
+#            model and precision against the CPU), test-cuda (backend cuda),
+#            test-cuda-gp (backend cuda-gp), test-cuda-faults, test-extremes,
+#            test-api, test-cuda-jit, test-codegen, test-opencl, and
+#            compute-sanitizer memcheck, racecheck and synccheck on the quick
+#            subsets of test-cuda and test-cuda-gp
+#   bench    cuda-bench: the baseline build (old/, if carried) and each of
+#            $BACKENDS of the new one, every case of $CASES, $FRAMES frames,
+#            images checked against the CPU backend; then cuda-gp with the
+#            tuning series $GP_TUNINGS on $GP_CASES
 #   brute    gpu-brute: the compiled brute force (NVRTC modules from
 #            $C/bcache), kernel time by CUDA events, image checked
 #   tiled    gpu-brute --tiled: the compiled hierarchy (modules from
@@ -27,6 +30,9 @@ C=$(cd "$C" && pwd)
 M=$C/models
 FRAMES=${FRAMES:-30}
 CASES=${CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096,architecture:3:256,architecture:3:512,architecture:3:1024,gears-3d:3:256,gears-3d:3:512,gears-3d:3:1024,bear:3:256,bear:3:512,bear:3:1024}
+BACKENDS=${BACKENDS:-cuda cuda-gp}
+GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
+GP_TUNINGS=${GP_TUNINGS:-;root2d=64;threads2d=1024,threads3d=1024;rebalance=0}
 export MPR_MODELS=$M
 LIBS=$C/lib:/usr/local/cuda/lib64
 new() { LD_LIBRARY_PATH=$C/new:$LIBS "$@"; }
@@ -34,11 +40,11 @@ old() { LD_LIBRARY_PATH=$C/old:$LIBS "$@"; }
 pack() { (cd "$L" && tar czf "$OUT/logs.tgz" .) 2>/dev/null; }
 tap() { echo "$1 rc=$2 ok=$(grep -c '^ok' "$L/$1.log") not-ok=$(grep -c '^not ok' "$L/$1.log") skip=$(grep -c '# SKIP' "$L/$1.log")" | tee -a "$L/summary.txt"; }
 # NVIDIA's OpenCL driver, when the machine has one but no ICD file for it.
-if [ ! -d /etc/OpenCL/vendors ] || [ -z "$(ls /etc/OpenCL/vendors 2>/dev/null)" ]; then
-    ocl=$(ls /usr/lib/x86_64-linux-gnu/libnvidia-opencl.so.1 /usr/local/nvidia/lib64/libnvidia-opencl.so.1 2>/dev/null | head -1)
-    if [ -n "$ocl" ]; then mkdir -p /tmp/icd; echo "$ocl" > /tmp/icd/nvidia.icd; export OCL_ICD_VENDORS=/tmp/icd; fi
+ocl=$(ls /usr/lib/x86_64-linux-gnu/libnvidia-opencl.so* /usr/local/nvidia/lib64/libnvidia-opencl.so* /usr/lib64/libnvidia-opencl.so* 2>/dev/null | head -1)
+if [ -n "$ocl" ] && ! grep -qs nvidia /etc/OpenCL/vendors/*; then
+    mkdir -p /tmp/icd; echo "$ocl" > /tmp/icd/nvidia.icd; export OCL_ICD_VENDORS=/tmp/icd
 fi
-stages=${*:-env tests bench brute opencl prof}
+stages=${*:-env tests bench brute tiled opencl prof}
 T0=$(date +%s)
 for s in $stages; do
     t0=$(date +%s)
@@ -46,39 +52,49 @@ for s in $stages; do
     env)
         nvidia-smi --query-gpu=name,driver_version,memory.total,clocks.sm,clocks.max.sm,clocks.mem,temperature.gpu,power.draw,power.limit --format=csv | tee "$L/gpu.txt"
         nvidia-smi > "$L/nvidia-smi.txt" 2>&1
-        { nvcc --version | tail -2; which compute-sanitizer ncu; ls /etc/OpenCL/vendors 2>&1; echo "OCL_ICD_VENDORS=$OCL_ICD_VENDORS"; nproc; uptime; } > "$L/env.txt" 2>&1
+        { nvcc --version | tail -2; which compute-sanitizer ncu; ls /etc/OpenCL/vendors 2>&1; echo "OCL_ICD_VENDORS=$OCL_ICD_VENDORS ($ocl)";
+          ls /usr/lib/x86_64-linux-gnu /usr/local/nvidia/lib64 2>/dev/null | grep -i 'nvidia-opencl\|libcuda.so' | head; nproc; uptime; } > "$L/env.txt" 2>&1
         cat "$L/env.txt" ;;
     tests)
-        ( new timeout 300 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
+        ( new timeout 280 "$C/new/test-backends" > "$L/test-backends.log" 2>&1; echo $? > "$L/test-backends.rc" ) &
+        ( new timeout 240 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
+        ( new timeout 240 "$C/new/test-cuda-gp" > "$L/test-cuda-gp.log" 2>&1; echo $? > "$L/test-cuda-gp.rc" ) &
         ( new timeout 240 "$C/new/test-cuda-faults" > "$L/test-cuda-faults.log" 2>&1; echo $? > "$L/test-cuda-faults.rc" ) &
         ( new timeout 240 "$C/new/test-extremes" > "$L/test-extremes.log" 2>&1; echo $? > "$L/test-extremes.rc" ) &
         ( new timeout 120 "$C/new/test-api" > "$L/test-api.log" 2>&1; echo $? > "$L/test-api.rc" ) &
         ( new timeout 120 "$C/new/test-cuda-jit" > "$L/test-cuda-jit.log" 2>&1; echo $? > "$L/test-cuda-jit.rc" ) &
         ( new timeout 240 "$C/new/test-codegen" > "$L/test-codegen.log" 2>&1; echo $? > "$L/test-codegen.rc" ) &
         ( new timeout 240 "$C/new/test-opencl" > "$L/test-opencl.log" 2>&1; echo $? > "$L/test-opencl.rc" ) &
-        for tool in memcheck racecheck synccheck; do
-            ( MPR_CUDA_TEST_QUICK=1 new timeout 280 compute-sanitizer --tool $tool --error-exitcode 9 \
-                  "$C/new/test-cuda" > "$L/sanitize-$tool.log" 2>&1; echo $? > "$L/sanitize-$tool.rc" ) &
+        for tc in test-cuda test-cuda-gp; do
+            for tool in memcheck racecheck synccheck; do
+                ( MPR_CUDA_TEST_QUICK=1 new timeout 240 compute-sanitizer --tool $tool --error-exitcode 9 \
+                      "$C/new/$tc" > "$L/sanitize-$tool-$tc.log" 2>&1; echo $? > "$L/sanitize-$tool-$tc.rc" ) &
+            done
         done
         wait
-        for t in test-cuda test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl; do
-            tap $t "$(cat "$L/$t.rc")"
-        done
-        for t in test-cuda test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl; do
-            grep -A4 '^not ok' "$L/$t.log" | head -40
-        done
-        grep '^# device\|^# NVRTC' "$L/test-cuda.log" "$L/test-codegen.log" | head -4
-        for tool in memcheck racecheck synccheck; do
-            echo "compute-sanitizer $tool rc=$(cat "$L/sanitize-$tool.rc") ok=$(grep -c '^ok' "$L/sanitize-$tool.log") not-ok=$(grep -c '^not ok' "$L/sanitize-$tool.log") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$L/sanitize-$tool.log" | tr '\n' ' ')" | tee -a "$L/summary.txt"
-            grep -m2 -A10 'Invalid\|Race reported\|Barrier error\|Error:' "$L/sanitize-$tool.log" | head -24
+        TL="test-backends test-cuda test-cuda-gp test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl"
+        for t in $TL; do tap $t "$(cat "$L/$t.rc")"; done
+        for t in $TL; do grep -A4 '^not ok' "$L/$t.log" | head -40; done
+        grep '^# ' "$L/test-backends.log" | head -8
+        for tc in test-cuda test-cuda-gp; do
+            for tool in memcheck racecheck synccheck; do
+                f=$L/sanitize-$tool-$tc.log
+                echo "compute-sanitizer $tool $tc rc=$(cat "$L/sanitize-$tool-$tc.rc") ok=$(grep -c '^ok' "$f") not-ok=$(grep -c '^not ok' "$f") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$f" | tr '\n' ' ')" | tee -a "$L/summary.txt"
+                grep -m2 -A8 'Invalid\|Race reported\|Barrier error\|Error:' "$f" | head -20
+            done
         done ;;
     bench)
-        for v in old new; do
-            [ -x "$C/$v/cuda-bench" ] || continue
-            MPR_BENCH_CHECK=1 $v timeout 240 "$C/$v/cuda-bench" cuda "$M" "$FRAMES" "$CASES" "" "$L/bench-$v.csv" > "$L/bench-$v.log" 2>&1
-            echo "cuda-bench $v rc=$?" | tee -a "$L/summary.txt"
+        if [ -x "$C/old/cuda-bench" ]; then
+            MPR_BENCH_CHECK=1 old timeout 200 "$C/old/cuda-bench" cuda "$M" "$FRAMES" "$CASES" "" "$L/bench-old.csv" > "$L/bench-old.log" 2>&1
+            echo "cuda-bench old cuda rc=$?" | tee -a "$L/summary.txt"
+        fi
+        for b in $BACKENDS; do
+            MPR_BENCH_CHECK=1 new timeout 200 "$C/new/cuda-bench" $b "$M" "$FRAMES" "$CASES" "" "$L/bench-$b.csv" > "$L/bench-$b.log" 2>&1
+            echo "cuda-bench $b rc=$?" | tee -a "$L/summary.txt"
         done
-        for v in old new; do grep -v '^    levels' "$L/bench-$v.log" | sed "s/^/$v /"; done ;;
+        new timeout 120 "$C/new/cuda-bench" cuda-gp "$M" "$FRAMES" "$GP_CASES" "$GP_TUNINGS" "$L/bench-gp-tunings.csv" > "$L/bench-gp-tunings.log" 2>&1
+        echo "cuda-bench cuda-gp tunings rc=$?" | tee -a "$L/summary.txt"
+        for b in old $BACKENDS gp-tunings; do [ -f "$L/bench-$b.log" ] && grep -v '^    levels' "$L/bench-$b.log" | cut -c1-150 | sed "s/^/$b /"; done ;;
     brute)
         a=""
         for m in text prospero gears-2d; do a="$a -2 $M/$m.vm"; done
@@ -90,17 +106,17 @@ for s in $stages; do
         cut -c1-200 "$L/brute.log" ;;
     tiled)
         a=""
-        for m in text prospero gears-2d; do a="$a -2 $M/$m.vm"; done
-        for m in architecture gears-3d bear; do a="$a -3 $M/$m.vm"; done
+        for m in ${TILED2:-text}; do a="$a -2 $M/$m.vm"; done
+        for m in $TILED3; do a="$a -3 $M/$m.vm"; done
         cp -r "$C/tcache" /tmp/tcache 2>/dev/null || mkdir -p /tmp/tcache
         new timeout 200 "$C/new/gpu-brute" -r 20 --no-libmpr --no-check --cache /tmp/bcache --tiled /tmp/tcache \
             --s2 1024,4096 --s3 512,1024 --t2 8,16 --t3 8 --csv "$L/tiled.csv" $a > "$L/tiled.log" 2>&1
         echo "gpu-brute tiled rc=$?" | tee -a "$L/summary.txt"
         grep -v 'brute:' "$L/tiled.log" | cut -c1-220 ;;
     opencl)
+        [ -n "$OCL_ICD_VENDORS" ] || { echo "no NVIDIA OpenCL driver: opencl stage skipped" | tee -a "$L/summary.txt"; continue; }
         oc=text:2:1024,prospero:2:1024,gears-2d:2:1024,architecture:3:1024,gears-3d:3:1024,bear:3:1024
-        for v in old new; do
-            [ -x "$C/$v/cuda-bench" ] || continue
+        for v in new; do
             $v timeout 150 "$C/$v/cuda-bench" opencl "$M" 20 "$oc" "" "$L/opencl-$v.csv" > "$L/opencl-$v.log" 2>&1
             echo "cuda-bench opencl $v rc=$?" | tee -a "$L/summary.txt"
             grep -v '^    levels' "$L/opencl-$v.log" | sed "s/^/$v /"
@@ -110,9 +126,10 @@ for s in $stages; do
         p() { echo "== $*"
               ncu --clock-control none --metrics gpu__time_duration.sum --csv "$@" 2>/dev/null | grep '^"' |
                   awk -F'","' 'NR > 1 { n = $5; sub(/\(.*/, "", n); print n "\t" $NF }' | sed 's/"//g' | tail -12; }
-        for v in old new; do
-            for a in "-r 2 -s 1024 $M/text.vm" "-r 2 -s 1024 $M/prospero.vm" "-r 2 -3 -s 1024 -p 0.3 -m normals $M/bear.vm"; do
-                (export LD_LIBRARY_PATH=$C/$v:$LIBS; echo "[$v]"; p timeout 60 "$C/$v/mpr-render" -B cuda $a)
+        for b in ${PROF_BACKENDS:-cuda cuda-gp}; do
+            for a in "-r 2 -s 512 $M/text.vm" "-r 2 -s 512 $M/gears-2d.vm" "-r 2 -s 4096 $M/gears-2d.vm" \
+                     "-r 2 -3 -s 256 -p 0.3 -m normals $M/architecture.vm"; do
+                (export LD_LIBRARY_PATH=$C/new:$LIBS; echo "[$b]"; p timeout 60 "$C/new/mpr-render" -B $b $a)
             done
         done > "$L/prof.txt" 2>&1
         cat "$L/prof.txt" ;;

@@ -26,4 +26,13 @@ TESTS += tests/test-cuda-faults
 # by side (bench/cuda-device.sh runs it on the device machine).
 noinst_PROGRAMS += bench/cuda-bench
 bench_cuda_bench_SOURCES = bench/cuda-bench.c
+bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs
 bench_cuda_bench_LDADD = libmpr.la -lm
+
+# What is particular to the pipeline on CUDA (tuning variants, the pool):
+# tests/test-cuda.c built for the backend cuda-gp.
+check_PROGRAMS += tests/test-cuda-gp
+tests_test_cuda_gp_SOURCES = tests/test-cuda.c
+tests_test_cuda_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_CUDA_GP=1
+tests_test_cuda_gp_LDADD = libmpr.la -lm
+TESTS += tests/test-cuda-gp

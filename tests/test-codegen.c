@@ -820,13 +820,13 @@ static void test_errors(void) {
     /* A tape that reads a slot nobody wrote. */
     mpr__clause cl = {MPR_OP_ADD, 0, 0, 3, 0, 7};
     float k = 1.0f;
-    mpr__tape bad = {&cl, 1, 8, &k, 1, 3, 0};
+    mpr__tape bad = {.clauses = &cl, .n_clauses = 1, .n_slots = 8, .consts = &k, .n_consts = 1, .out = 3};
     o.prefix = NULL;
     ok(mpr__cg_generate(&bad, &o, &t) == MPR_ERR_INVALID && strstr(mpr_errmsg(), "slot 7"),
        "a tape reading an unwritten slot: MPR_ERR_INVALID (%s)", mpr_errmsg());
     mpr__cg_text_free(&t);
     mpr__clause cl2 = {MPR_OP_VAR_X, 0, 0, 3, 0, 0};
-    mpr__tape bad2 = {&cl2, 1, 8, &k, 1, 3, 0};
+    mpr__tape bad2 = {.clauses = &cl2, .n_clauses = 1, .n_slots = 8, .consts = &k, .n_consts = 1, .out = 3};
     ok(mpr__cg_generate(&bad2, &o, &t) == MPR_ERR_INVALID, "a leaf opcode as a clause: MPR_ERR_INVALID");
     mpr__cg_text_free(&t);
     /* Packing round trip. */

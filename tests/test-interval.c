@@ -1,8 +1,9 @@
 /*
  * test-interval - interval rules: hand-checked results per op, and
- * soundness: for random boxes (including degenerate, huge, tiny, infinite
- * and straddling domain edges), every point sampled inside, evaluated in
- * double, lies in the float interval, and a point that is NaN only occurs
+ * soundness of every op of the opcode table: for random boxes (including
+ * degenerate, huge, tiny, infinite and straddling domain edges), every
+ * point sampled inside, evaluated in double (mpr_tape_eval_d), lies in the
+ * float interval, and a point that is NaN only occurs
  * when the interval is the full (unknown) one.
  */
 #include "mpr.h"
@@ -56,52 +57,10 @@ static double sample_in(mpr_interval iv) {
     return (float)v >= iv.lower && (float)v <= iv.upper ? (double)(float)v : lo;
 }
 
-/* The op in double (real-valued reference for float inputs). */
-static double ref_op(int op, double a, double b) {
-    switch (op) {
-    case MPR_OP_NEG: return -a;
-    case MPR_OP_ABS: return fabs(a);
-    case MPR_OP_SQUARE: return a * a;
-    case MPR_OP_SQRT: return sqrt(a);
-    case MPR_OP_SIN: return sin(a);
-    case MPR_OP_COS: return cos(a);
-    case MPR_OP_TAN: return tan(a);
-    case MPR_OP_ASIN: return asin(a);
-    case MPR_OP_ACOS: return acos(a);
-    case MPR_OP_ATAN: return atan(a);
-    case MPR_OP_EXP: return exp(a);
-    case MPR_OP_LOG: return log(a);
-    case MPR_OP_ADD: return a + b;
-    case MPR_OP_SUB: return a - b;
-    case MPR_OP_MUL: return a * b;
-    case MPR_OP_DIV: return a / b;
-    case MPR_OP_MIN: return (a < b || b != b) ? a : b;
-    case MPR_OP_MAX: return (a > b || b != b) ? a : b;
-    case MPR_OP_ATAN2: return atan2(a, b);
-    case MPR_OP_POW: return pow(a, b);
-    case MPR_OP_MOD: {
-        double r = fmod(a, b);
-        if (r != 0.0 && ((r < 0.0) != (b < 0.0))) r += b;
-        return r;
-    }
-    case MPR_OP_FLOOR: return floor(a);
-    case MPR_OP_CEIL: return ceil(a);
-    case MPR_OP_ROUND: return round(a);
-    case MPR_OP_NOT: return a == 0 ? 1 : 0;
-    case MPR_OP_COMPARE: return a < b ? -1 : a > b ? 1 : 0;
-    case MPR_OP_AND: return a == 0 ? a : b;
-    case MPR_OP_OR: return a != 0 ? a : b;
-    case MPR_OP_NANFILL: return a != a ? b : a;
-    case MPR_OP_NTH_ROOT: {
-        if (b != floor(b) || b == 0 || fabs(b) >= 16777216) return NAN;
-        if (a >= 0 || a != a) return pow(fabs(a), 1 / b);     /* -0 as 0 */
-        return fmod(b, 2) != 0 ? -pow(-a, 1 / b) : NAN;
-    }
-    default: return NAN;
-    }
-}
-
-/* Every op of the opcode table (randexpr.h builds the lists from it). */
+/* Every op of the opcode table (randexpr.h builds the lists from it);
+ * their reference values are the double rules at the float inputs
+ * (mpr_tape_eval_d: C's double functions, min/max ignoring NaN), so a new
+ * op is checked with no edit here. */
 static int ops[sizeof rx_unary / sizeof *rx_unary + sizeof rx_binary / sizeof *rx_binary];
 static size_t nops;
 
@@ -299,6 +258,23 @@ static void hand_checked(void) {
     ok(r.lower <= 1e10f && r.upper >= 1e10f && r.lower > 0.9999e10f, "nth-root(1e30, 3) holds 1e10 (%.9g, %.9g)",
        r.lower, r.upper);
     mpr_tape_free(t);
+
+    /* The free-variable leaf: a point, its value (a bound tape's new one). */
+    mpr_tree *vx = mpr_tree_add(mpr_tree_x(), mpr_tree_var_named("v", 0.25));
+    mpr_tape *bound = NULL;
+    double nv = -1;
+    t = NULL;
+    if (mpr_tape_compile(vx, &t) != MPR_OK || mpr_tape_bind(t, &nv, 1, &bound) != MPR_OK) bound = NULL;
+    ok(bound && tight(ev(t, 1, 2, 0, 0), 1.25, 2.25, 1e-6) && tight(ev(bound, 1, 2, 0, 0), 0, 1, 1e-6),
+       "x + v: [1,2] + 0.25 = [1.25,2.25]; bound to -1, [0,1]");
+    mpr_tape_free(bound);
+    mpr_tape_free(t);
+    t = NULL;
+    if (mpr_tape_compile(mpr_tree_rhs(vx), &t) != MPR_OK) t = NULL;
+    r = ev(t, -5, 5, -5, 5);
+    ok(t && r.lower == 0.25f && r.upper == 0.25f, "a lone variable is the point [v, v] over any box");
+    mpr_tape_free(t);
+    mpr_tree_unref(vx);
 }
 
 static void soundness(long checks_wanted) {
@@ -323,7 +299,7 @@ static void soundness(long checks_wanted) {
             mpr_interval r = mpr_tape_eval_interval(t, x, y, z);
             for (int s = 0; s < 8; s++) {
                 double a = sample_in(x), b = sample_in(y);
-                double v = ref_op(op, (float)a, (float)b);
+                double v = mpr_tape_eval_d(t, (float)a, (float)b, 0.0);
                 checks++;
                 if (v != v) {
                     if (!is_full(r) && nan_bad++ < 5)
