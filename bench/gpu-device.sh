@@ -31,6 +31,7 @@ M=$C/models
 FRAMES=${FRAMES:-30}
 CASES=${CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096,architecture:3:256,architecture:3:512,architecture:3:1024,gears-3d:3:256,gears-3d:3:512,gears-3d:3:1024,bear:3:256,bear:3:512,bear:3:1024}
 BACKENDS=${BACKENDS:-cuda cuda-gp}
+SANITIZE=${SANITIZE-test-cuda test-cuda-gp}
 GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
 GP_TUNINGS=${GP_TUNINGS:-;root2d=64;threads2d=1024,threads3d=1024;rebalance=0}
 export MPR_MODELS=$M
@@ -59,24 +60,26 @@ for s in $stages; do
         ( new timeout 280 "$C/new/test-backends" > "$L/test-backends.log" 2>&1; echo $? > "$L/test-backends.rc" ) &
         ( new timeout 240 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
         ( new timeout 240 "$C/new/test-cuda-gp" > "$L/test-cuda-gp.log" 2>&1; echo $? > "$L/test-cuda-gp.rc" ) &
-        ( new timeout 240 "$C/new/test-cuda-faults" > "$L/test-cuda-faults.log" 2>&1; echo $? > "$L/test-cuda-faults.rc" ) &
+        ( new timeout 240 "$C/new/test-opencl-gp" > "$L/test-opencl-gp.log" 2>&1; echo $? > "$L/test-opencl-gp.rc" ) &
         ( new timeout 240 "$C/new/test-extremes" > "$L/test-extremes.log" 2>&1; echo $? > "$L/test-extremes.rc" ) &
         ( new timeout 120 "$C/new/test-api" > "$L/test-api.log" 2>&1; echo $? > "$L/test-api.rc" ) &
         ( new timeout 120 "$C/new/test-cuda-jit" > "$L/test-cuda-jit.log" 2>&1; echo $? > "$L/test-cuda-jit.rc" ) &
         ( new timeout 240 "$C/new/test-codegen" > "$L/test-codegen.log" 2>&1; echo $? > "$L/test-codegen.rc" ) &
         ( new timeout 240 "$C/new/test-opencl" > "$L/test-opencl.log" 2>&1; echo $? > "$L/test-opencl.rc" ) &
-        for tc in test-cuda test-cuda-gp; do
+        for tc in $SANITIZE; do
             for tool in memcheck racecheck synccheck; do
                 ( MPR_CUDA_TEST_QUICK=1 new timeout 240 compute-sanitizer --tool $tool --error-exitcode 9 \
                       "$C/new/$tc" > "$L/sanitize-$tool-$tc.log" 2>&1; echo $? > "$L/sanitize-$tool-$tc.rc" ) &
             done
         done
         wait
-        TL="test-backends test-cuda test-cuda-gp test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl"
+        # (alone: it compares the whole card's free memory before and after)
+        new timeout 240 "$C/new/test-cuda-faults" > "$L/test-cuda-faults.log" 2>&1; echo $? > "$L/test-cuda-faults.rc"
+        TL="test-backends test-cuda test-cuda-gp test-opencl-gp test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl"
         for t in $TL; do tap $t "$(cat "$L/$t.rc")"; done
         for t in $TL; do grep -A4 '^not ok' "$L/$t.log" | head -40; done
         grep '^# ' "$L/test-backends.log" | head -8
-        for tc in test-cuda test-cuda-gp; do
+        for tc in $SANITIZE; do
             for tool in memcheck racecheck synccheck; do
                 f=$L/sanitize-$tool-$tc.log
                 echo "compute-sanitizer $tool $tc rc=$(cat "$L/sanitize-$tool-$tc.rc") ok=$(grep -c '^ok' "$f") not-ok=$(grep -c '^not ok' "$f") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$f" | tr '\n' ' ')" | tee -a "$L/summary.txt"
@@ -121,6 +124,17 @@ for s in $stages; do
             echo "cuda-bench opencl $v rc=$?" | tee -a "$L/summary.txt"
             grep -v '^    levels' "$L/opencl-$v.log" | sed "s/^/$v /"
         done ;;
+    cldiag)
+        # opencl-gp on the machine's OpenCL GPU, one small render a process
+        # (a fault poisons the context): which kernels and shapes fail.
+        for a in "-s 64 --brute" "-s 64" "-s 256" "-3 -s 32 --brute" "-3 -s 32" "-3 -s 64 -m depth"; do
+            new timeout 30 "$C/new/mpr-render" -B opencl-gp -r 2 $a "$M/text.vm" > "$L/cl.txt" 2>&1
+            echo "opencl-gp mpr-render $a: rc=$? $(tail -1 "$L/cl.txt" | cut -c1-220)"
+        done | tee "$L/cldiag.txt"
+        for t in "space=1" "threads2d=64,threads3d=64" "threads2d=1024" "root2d=256" "rebalance=0" "keep=1024" "space=0"; do
+            new timeout 30 "$C/new/cuda-bench" opencl-gp "$M" 2 text:2:128 "$t" > "$L/cl.txt" 2>&1
+            echo "opencl-gp cuda-bench [$t]: rc=$? $(grep -v '^device\|levels' "$L/cl.txt" | tail -1 | cut -c1-200)"
+        done | tee -a "$L/cldiag.txt" ;;
     prof)
         # Per-kernel device times (Nsight Compute) of 2 frames, old and new.
         p() { echo "== $*"

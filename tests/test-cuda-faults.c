@@ -1,5 +1,5 @@
 /*
- * test-cuda-faults - the GPU pipeline's backends (cuda-gp, opencl: each one present)
+ * test-cuda-faults - the GPU pipeline's backends (cuda-gp, opencl-gp: each one present)
  * under device faults, many host threads, and renders too large for the
  * device.
  *
@@ -150,6 +150,8 @@ static void faults(const char *name, const mpr_tape *t, const images *ref) {
     ok(leaks == 0, "%s: no host block left after any fault (%ld sweeps leaked)", name, leaks);
     ok(unusable == 0, "%s: after every failed render the backend renders the right images (%ld not)",
        name, unusable);
+    /* The device's free memory is the whole card's: this check needs the
+     * card to itself (bench/gpu-device.sh runs this test alone). */
     const uint64_t free1 = device_free(name);
     if (free0 && free1)
         ok(free1 + (64u << 20) >= free0, "%s: device memory back after the sweep (%.1f MiB free before, "
@@ -225,7 +227,7 @@ static void too_large(const char *name, const mpr_tape *t, const images *ref) {
 }
 
 int main(void) {
-    static const char *const names[] = {"cuda-gp", "opencl"};
+    static const char *const names[] = {"cuda-gp", "opencl-gp"};
     mpr_allocator a = {cnt_malloc, cnt_realloc, cnt_free, NULL};
     mpr_set_allocator(&a);
     tap_plan(0);

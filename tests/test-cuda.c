@@ -8,8 +8,9 @@
  * tests/render-check.h; every op, size, view, model and precision is in
  * the cuda rows of tests/test-backends.c.
  *
- * Built with TEST_CUDA_GP (tests/test-cuda-gp) it tests the backend
- * cuda-gp, the shared GPU pipeline of gpu/, instead: the same pool and
+ * Built with TEST_GP_BACKEND="cuda-gp" (tests/test-cuda-gp) or
+ * "opencl-gp" (tests/test-opencl-gp) it tests that backend of the shared
+ * GPU pipeline (gpu/) instead: the same pool and
  * statistics checks, and in place of the two level-1 paths the pipeline's
  * tuning variants (gpu/README.md): larger root tiles (another level), slot
  * arrays in device memory, other root group sizes, rebalanced tapes, no
@@ -27,8 +28,9 @@
 #include <stdlib.h>
 #include <string.h>
 
-#ifdef TEST_CUDA_GP
-#  define BE "cuda-gp"
+#ifdef TEST_GP_BACKEND
+#  define TEST_GP 1
+#  define BE TEST_GP_BACKEND
 #else
 #  define BE "cuda"
 #endif
@@ -109,7 +111,7 @@ static void test_tiny_pool(void) {
     mpr_tape_free(bear);
 }
 
-#ifdef TEST_CUDA_GP
+#ifdef TEST_GP
 /* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
  * (the second adapts its buffers); prospero (a deep tape) at the larger
  * size. */
@@ -122,7 +124,10 @@ static void test_paths(void) {
     }
     static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
                                           "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2"};
+    /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
+    static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
+    const int is_cl = strncmp(BE, "opencl", 6) == 0;
     for (size_t k = 0; k < sizeof tunings / sizeof *tunings; k++) {
         mpr_backend_options o;
         mpr_backend_options_init(&o);
@@ -131,18 +136,19 @@ static void test_paths(void) {
         if (!ok(mpr_backend_new_with(BE, &o, &be) == MPR_OK, "backend with tuning %s", tunings[k])) continue;
         for (int m = 0; m < 2; m++) {
             mpr_view v2, v3;
-            mpr_view_init(&v2, sizes[m][0], sizes[m][1], 0);
-            mpr_view_init(&v3, sizes[m][1], sizes[m][1], sizes[m][2]);
+            const uint32_t *sz = is_cl ? small[m] : sizes[m];
+            mpr_view_init(&v2, sz[0], sz[1], 0);
+            mpr_view_init(&v3, sz[1], sz[1], sz[2]);
             mpr_view_perspective(&v3, 0.3);
             char n2[96], n3[96], np[96];
             snprintf(n2, sizeof n2, "%s: text", tunings[k]);
             snprintf(n3, sizeof n3, "%s: gears-3d", tunings[k]);
             snprintf(np, sizeof np, "%s: prospero", tunings[k]);
-            for (int rep = 0; rep < 2; rep++) {
+            for (int rep = 0; rep < (is_cl ? 1 : 2); rep++) {
                 check(be, n2, text, &v2, 2);
                 check(be, n3, gears, &v3, 3);
             }
-            if (pros && m == 1) check(be, np, pros, &v2, 2);
+            if (pros && m == 1 && !is_cl) check(be, np, pros, &v2, 2);
         }
         mpr_backend_free(be);
     }

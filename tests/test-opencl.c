@@ -51,6 +51,9 @@ static void pool(void) {
     mpr_render_params p;
     mpr_render_params_init(&p);
     rc_images a, b, c;
+    memset(&a, 0, sizeof a);      /* released below even when a render never ran */
+    memset(&b, 0, sizeof b);
+    memset(&c, 0, sizeof c);
     p.stats = &s_big;
     mpr_status r1 = rc_render(ocl, &sc, &p, &a);
     mpr_backend_options one;
@@ -137,7 +140,7 @@ static void devices(void) {
     /* A program that does not compile: the driver's log is in the message. */
     be = NULL;
     mpr_backend_options_init(&o);
-    o.compiler_options = "-Dget_local_id=no_such_function";
+    o.compiler_options = "-Dget_global_id=no_such_function";
     st = mpr_backend_new_with("opencl", &o, &be);
     is_int(st, MPR_ERR_DEVICE, "a build failure is a device error");
     ok(be == NULL && strstr(mpr_errmsg(), "CL_BUILD_PROGRAM_FAILURE") && strstr(mpr_errmsg(), "no_such_function"),

@@ -31,9 +31,12 @@ static const mpr__backend_entry mpr__registry[] = {
 #endif
 #ifdef MPR_HAVE_OPENCL
     {"opencl", &mpr__opencl_iface, NULL},
+    {"opencl-gp", &mpr__opencl_gp_iface, NULL},
 #else
     {"opencl", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
                      "--with-opencl"},
+    {"opencl-gp", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
+                        "--with-opencl"},
 #endif
 };
 #define MPR__NREG (sizeof mpr__registry / sizeof mpr__registry[0])

@@ -1,0 +1,540 @@
+/*
+ * opencl-gp.c - the OpenCL backend "opencl-gp": the shared GPU pipeline
+ * (gpu/) on any OpenCL 1.2+ device with cl_khr_fp64 and 64-bit atomics
+ * (see opencl/README.md). Tested on PoCL; on NVIDIA's OpenCL driver its
+ * kernels still fault (bench/RESULTS.md), so the default "opencl" backend
+ * (opencl-backend.c) keeps its own kernels.
+ *
+ * The kernels are the same text the CUDA backend compiles (gpu/gp-*.h),
+ * embedded at build time and compiled by the driver when the backend is
+ * created (the double-precision kernels when f64 is first asked for). A
+ * frame is what gpu/gp-host.c plans: one in-order queue of fills,
+ * launches and reads with no host wait until the last read; each level
+ * reads its work from device-side counters. When a tile list or the slot
+ * bound overflowed, the host grows it and renders the frame again.
+ *
+ * All device memory is one buffer, the arena, plus the parameter block (a
+ * __constant buffer); both grow, never shrink. Every OpenCL failure is
+ * recorded with the error's name and unwound through `goto fail`.
+ */
+#include "config.h"
+
+#define CL_TARGET_OPENCL_VERSION 120
+#ifdef __APPLE__
+#include <OpenCL/cl.h>
+#else
+#include <CL/cl.h>
+#endif
+
+#include "backend/backend.h"
+#include "gp-host.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* The program text (opencl/opencl-embed.sh writes opencl-kernels-src.c at build time). */
+extern const char *const mpr__opencl_gp_source[];
+extern const size_t mpr__opencl_gp_source_count;
+
+_Static_assert(sizeof(mpr__clause) == 16, "clause layout");
+
+typedef struct mpr__cl {
+    cl_device_id dev;
+    cl_context ctx;
+    cl_command_queue q;
+    cl_program prog[2];          /* float kernels; float and double kernels (built on demand) */
+    cl_kernel k[MPR__GP_NK];
+    char *build_extra;           /* options.compiler_options, copied */
+    char name[128];
+    cl_ulong global_mem;
+    cl_uint cus;
+
+    mpr__gp gp;                  /* the pipeline's host side */
+    cl_mem arena, params;
+    uint64_t arena_bytes;
+    int arena_has_root;          /* the root region and constants are uploaded */
+    mpr__gp_params P;            /* the last frame's parameters (host copy being written) */
+    uint8_t *stage;              /* host staging of a frame's results */
+    size_t stage_cap;
+    cl_event ev_first, ev_last;
+} mpr__cl;
+
+/* ---- errors -------------------------------------------------------- */
+
+static const char *mpr__cl_errname(cl_int e) {
+    switch (e) {
+#define MPR__CLE(x) case x: return #x;
+    MPR__CLE(CL_SUCCESS) MPR__CLE(CL_DEVICE_NOT_FOUND) MPR__CLE(CL_DEVICE_NOT_AVAILABLE)
+    MPR__CLE(CL_COMPILER_NOT_AVAILABLE) MPR__CLE(CL_MEM_OBJECT_ALLOCATION_FAILURE)
+    MPR__CLE(CL_OUT_OF_RESOURCES) MPR__CLE(CL_OUT_OF_HOST_MEMORY)
+    MPR__CLE(CL_PROFILING_INFO_NOT_AVAILABLE) MPR__CLE(CL_MEM_COPY_OVERLAP)
+    MPR__CLE(CL_IMAGE_FORMAT_MISMATCH) MPR__CLE(CL_IMAGE_FORMAT_NOT_SUPPORTED)
+    MPR__CLE(CL_BUILD_PROGRAM_FAILURE) MPR__CLE(CL_MAP_FAILURE)
+    MPR__CLE(CL_MISALIGNED_SUB_BUFFER_OFFSET)
+    MPR__CLE(CL_EXEC_STATUS_ERROR_FOR_EVENTS_IN_WAIT_LIST)
+    MPR__CLE(CL_COMPILE_PROGRAM_FAILURE) MPR__CLE(CL_LINKER_NOT_AVAILABLE)
+    MPR__CLE(CL_LINK_PROGRAM_FAILURE) MPR__CLE(CL_DEVICE_PARTITION_FAILED)
+    MPR__CLE(CL_KERNEL_ARG_INFO_NOT_AVAILABLE)
+    MPR__CLE(CL_INVALID_VALUE) MPR__CLE(CL_INVALID_DEVICE_TYPE) MPR__CLE(CL_INVALID_PLATFORM)
+    MPR__CLE(CL_INVALID_DEVICE) MPR__CLE(CL_INVALID_CONTEXT)
+    MPR__CLE(CL_INVALID_QUEUE_PROPERTIES) MPR__CLE(CL_INVALID_COMMAND_QUEUE)
+    MPR__CLE(CL_INVALID_HOST_PTR) MPR__CLE(CL_INVALID_MEM_OBJECT)
+    MPR__CLE(CL_INVALID_IMAGE_FORMAT_DESCRIPTOR) MPR__CLE(CL_INVALID_IMAGE_SIZE)
+    MPR__CLE(CL_INVALID_SAMPLER) MPR__CLE(CL_INVALID_BINARY) MPR__CLE(CL_INVALID_BUILD_OPTIONS)
+    MPR__CLE(CL_INVALID_PROGRAM) MPR__CLE(CL_INVALID_PROGRAM_EXECUTABLE)
+    MPR__CLE(CL_INVALID_KERNEL_NAME) MPR__CLE(CL_INVALID_KERNEL_DEFINITION)
+    MPR__CLE(CL_INVALID_KERNEL) MPR__CLE(CL_INVALID_ARG_INDEX) MPR__CLE(CL_INVALID_ARG_VALUE)
+    MPR__CLE(CL_INVALID_ARG_SIZE) MPR__CLE(CL_INVALID_KERNEL_ARGS)
+    MPR__CLE(CL_INVALID_WORK_DIMENSION) MPR__CLE(CL_INVALID_WORK_GROUP_SIZE)
+    MPR__CLE(CL_INVALID_WORK_ITEM_SIZE) MPR__CLE(CL_INVALID_GLOBAL_OFFSET)
+    MPR__CLE(CL_INVALID_EVENT_WAIT_LIST) MPR__CLE(CL_INVALID_EVENT) MPR__CLE(CL_INVALID_OPERATION)
+    MPR__CLE(CL_INVALID_GL_OBJECT) MPR__CLE(CL_INVALID_BUFFER_SIZE) MPR__CLE(CL_INVALID_MIP_LEVEL)
+    MPR__CLE(CL_INVALID_GLOBAL_WORK_SIZE) MPR__CLE(CL_INVALID_PROPERTY)
+    MPR__CLE(CL_INVALID_IMAGE_DESCRIPTOR) MPR__CLE(CL_INVALID_COMPILER_OPTIONS)
+    MPR__CLE(CL_INVALID_LINKER_OPTIONS) MPR__CLE(CL_INVALID_DEVICE_PARTITION_COUNT)
+#undef MPR__CLE
+    case -1001: return "CL_PLATFORM_NOT_FOUND_KHR";
+    default: return "unknown OpenCL error";
+    }
+}
+
+/* Records an OpenCL failure: out-of-memory codes become MPR_ERR_NOMEM. */
+static mpr_status mpr__cl_fail(mpr_backend *be, cl_int e, const char *what) {
+    mpr_status st = MPR_ERR_DEVICE;
+    if (e == CL_OUT_OF_HOST_MEMORY || e == CL_MEM_OBJECT_ALLOCATION_FAILURE) st = MPR_ERR_NOMEM;
+    else if (e == CL_INVALID_BUFFER_SIZE) st = MPR_ERR_LIMIT;
+    return mpr__be_fail(be, st, "OpenCL: %s failed: %s (%d)", what, mpr__cl_errname(e), (int)e);
+}
+
+#define MPR__CL_TRY(expr, what)                                                 \
+    do {                                                                       \
+        cl_int e_ = (expr);                                                    \
+        if (e_ != CL_SUCCESS) { st = mpr__cl_fail(be, e_, what); goto fail; } \
+    } while (0)
+
+/* A device string, truncated to fit buf ("" if the driver cannot say).
+ * -1 only when out of memory. */
+static int mpr__cl_str(cl_device_id d, cl_device_info what, char *buf, size_t n) {
+    size_t len = 0;
+    buf[0] = 0;
+    if (clGetDeviceInfo(d, what, 0, NULL, &len) != CL_SUCCESS || len == 0) return 0;
+    char *tmp = mpr__malloc(len + 1);
+    if (!tmp) return -1;
+    if (clGetDeviceInfo(d, what, len, tmp, NULL) == CL_SUCCESS) {
+        tmp[len] = 0;
+        snprintf(buf, n, "%s", tmp);
+    }
+    mpr__free(tmp);
+    return 0;
+}
+
+/*
+ * Picks the device: `device` >= 0 is an index over the devices of all
+ * platforms in order; -1 means the first
+ * GPU, else the first device.
+ */
+static mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
+                               cl_platform_id *out_pl) {
+    cl_uint np = 0;
+    cl_int e = clGetPlatformIDs(0, NULL, &np);
+    if (e == -1001 || (e == CL_SUCCESS && np == 0))
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND,
+                            "OpenCL: no platform found (no ICD installed, or OCL_ICD_VENDORS "
+                            "names a folder without one)");
+    if (e != CL_SUCCESS) return mpr__cl_fail(be, e, "clGetPlatformIDs");
+    cl_platform_id *pls = mpr__calloc(np, sizeof *pls);
+    if (!pls) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory listing OpenCL platforms");
+    mpr_status st = MPR_OK;
+    e = clGetPlatformIDs(np, pls, NULL);
+    if (e != CL_SUCCESS) { st = mpr__cl_fail(be, e, "clGetPlatformIDs"); mpr__free(pls); return st; }
+
+    int total = 0, first_gpu = -1, found = 0;
+    for (cl_uint p = 0; p < np && !found; p++) {
+        cl_uint nd = 0;
+        if (clGetDeviceIDs(pls[p], CL_DEVICE_TYPE_ALL, 0, NULL, &nd) != CL_SUCCESS || nd == 0)
+            continue;
+        cl_device_id *ds = mpr__calloc(nd, sizeof *ds);
+        if (!ds) { mpr__free(pls); return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory"); }
+        if (clGetDeviceIDs(pls[p], CL_DEVICE_TYPE_ALL, nd, ds, NULL) != CL_SUCCESS) nd = 0;
+        for (cl_uint i = 0; i < nd; i++, total++) {
+            cl_device_type t = 0;
+            clGetDeviceInfo(ds[i], CL_DEVICE_TYPE, sizeof t, &t, NULL);
+            if (device >= 0 && total == device) { *out = ds[i]; *out_pl = pls[p]; found = 1; break; }
+            if (device < 0 && first_gpu < 0 && (t & CL_DEVICE_TYPE_GPU)) {
+                first_gpu = total; *out = ds[i]; *out_pl = pls[p];
+            }
+            if (device < 0 && total == 0 && first_gpu < 0) { *out = ds[i]; *out_pl = pls[p]; }
+        }
+        mpr__free(ds);
+    }
+    mpr__free(pls);
+    if (found) return MPR_OK;
+    if (total == 0)
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "OpenCL: the platforms list no device");
+    if (device >= 0 && !found)
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND,
+                            "OpenCL: device %d does not exist (%d device%s: 0..%d)", device, total,
+                            total == 1 ? "" : "s", total - 1);
+    return MPR_OK;
+}
+
+/* Refuses devices that cannot give the documented results. */
+static mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name) {
+    char ver[128], ext[8192];
+    if (mpr__cl_str(d, CL_DEVICE_VERSION, ver, sizeof ver) ||
+        mpr__cl_str(d, CL_DEVICE_EXTENSIONS, ext, sizeof ext))
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory reading device information");
+    int major = 0, minor = 0;
+    if (sscanf(ver, "OpenCL %d.%d", &major, &minor) != 2 || major * 10 + minor < 12)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                            "OpenCL: %s is '%s'; the backend needs OpenCL 1.2 or later", name, ver);
+    cl_device_fp_config dfp = 0, sfp = 0;
+    clGetDeviceInfo(d, CL_DEVICE_DOUBLE_FP_CONFIG, sizeof dfp, &dfp, NULL);
+    if (dfp == 0 && !strstr(ext, "cl_khr_fp64"))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                            "OpenCL: %s lacks cl_khr_fp64; sample coordinates are computed in "
+                            "double on every backend, so this device cannot match them", name);
+    if (!strstr(ext, "cl_khr_int64_base_atomics") || !strstr(ext, "cl_khr_int64_extended_atomics"))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                            "OpenCL: %s lacks 64-bit atomics (cl_khr_int64_base_atomics and "
+                            "cl_khr_int64_extended_atomics), which the heightmaps and counters "
+                            "use", name);
+    clGetDeviceInfo(d, CL_DEVICE_SINGLE_FP_CONFIG, sizeof sfp, &sfp, NULL);
+    if (!(sfp & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                            "OpenCL: %s lacks correctly rounded float divide and sqrt "
+                            "(CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT), which the interval bounds "
+                            "assume", name);
+    if (!(sfp & CL_FP_DENORM))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                            "OpenCL: %s flushes float denormals to zero (no CL_FP_DENORM); the "
+                            "outward rounding of interval bounds near zero needs them", name);
+    return MPR_OK;
+}
+
+
+/* ---- the test hook: every device operation may be made to fail -------- */
+
+#define MPR__CL_FAULT(c, alloc) (mpr__gp_fault(&(c)->gp) ? ((alloc) ? CL_MEM_OBJECT_ALLOCATION_FAILURE : CL_OUT_OF_RESOURCES) : CL_SUCCESS)
+
+static void mpr__cl_events_release(mpr__cl *c) {
+    if (c->ev_first) clReleaseEvent(c->ev_first);
+    if (c->ev_last) clReleaseEvent(c->ev_last);
+    c->ev_first = c->ev_last = NULL;
+}
+
+/* Milliseconds from the start of the frame's first command to the end of
+ * its last read (0 if the driver cannot say). */
+static double mpr__cl_device_ms(mpr__cl *c) {
+    cl_ulong t0 = 0, t1 = 0;
+    if (!c->ev_first || !c->ev_last ||
+        clGetEventProfilingInfo(c->ev_first, CL_PROFILING_COMMAND_START, sizeof t0, &t0, NULL) != CL_SUCCESS ||
+        clGetEventProfilingInfo(c->ev_last, CL_PROFILING_COMMAND_END, sizeof t1, &t1, NULL) != CL_SUCCESS ||
+        t1 < t0)
+        return 0.0;
+    return (double)(t1 - t0) * 1e-6;
+}
+
+static void mpr__cl_destroy(mpr__cl *c) {
+    if (!c) return;
+    if (c->q) clFinish(c->q);
+    mpr__cl_events_release(c);
+    if (c->arena) clReleaseMemObject(c->arena);
+    if (c->params) clReleaseMemObject(c->params);
+    for (int i = 0; i < MPR__GP_NK; i++)
+        if (c->k[i]) clReleaseKernel(c->k[i]);
+    for (int i = 0; i < 2; i++)
+        if (c->prog[i]) clReleaseProgram(c->prog[i]);
+    if (c->q) clReleaseCommandQueue(c->q);
+    if (c->ctx) clReleaseContext(c->ctx);
+    mpr__gp_release(&c->gp);
+    mpr__free(c->stage);
+    mpr__free(c->build_extra);
+    mpr__free(c);
+}
+
+/* Builds program `which` (0: float kernels, 1: float and double) and its
+ * kernels. */
+static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, int which) {
+    mpr_status st = MPR_OK;
+    cl_int e = CL_SUCCESS;
+    char opts[1024];
+    snprintf(opts, sizeof opts, "-cl-fp32-correctly-rounded-divide-sqrt%s%s%s",
+             which ? " -DMPR__WANT_F64=1 -DMPR__GP_WANT_F64=1" : "", c->build_extra ? " " : "",
+             c->build_extra ? c->build_extra : "");
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
+        c->prog[which] = clCreateProgramWithSource(c->ctx, (cl_uint)mpr__opencl_gp_source_count,
+                                                   (const char **)mpr__opencl_gp_source, NULL, &e);
+    if (!c->prog[which]) return mpr__cl_fail(be, e, "clCreateProgramWithSource");
+    e = MPR__CL_FAULT(c, 0);
+    if (e == CL_SUCCESS) e = clBuildProgram(c->prog[which], 1, &c->dev, opts, NULL, NULL);
+    if (e != CL_SUCCESS) {
+        size_t n = 0;
+        char *log = NULL;
+        if (clGetProgramBuildInfo(c->prog[which], c->dev, CL_PROGRAM_BUILD_LOG, 0, NULL, &n) == CL_SUCCESS &&
+            n > 0 && (log = mpr__malloc(n + 1)) != NULL) {
+            if (clGetProgramBuildInfo(c->prog[which], c->dev, CL_PROGRAM_BUILD_LOG, n, log, NULL) != CL_SUCCESS) n = 0;
+            log[n] = 0;
+        }
+        st = mpr__be_fail(be, n > 0 && !log ? MPR_ERR_NOMEM : MPR_ERR_DEVICE,
+                          "OpenCL: building the kernels for %s failed: %s (%d); options '%s'; "
+                          "compiler log: %s", c->name, mpr__cl_errname(e), (int)e, opts,
+                          log && *log ? log : "(empty)");
+        mpr__free(log);
+        clReleaseProgram(c->prog[which]);
+        c->prog[which] = NULL;
+        return st;
+    }
+    for (int k = 0; k < MPR__GP_NK; k++) {
+        const char *nm = mpr__gp_kernel_name(k);
+        if (!nm || c->k[k]) continue;
+        const int dbl = k < MPR__GP_K_WIDEN && (k / 2) % 2 == 1;
+        if (dbl != which) continue;
+        if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) c->k[k] = clCreateKernel(c->prog[which], nm, &e);
+        if (!c->k[k]) return mpr__cl_fail(be, e, nm);
+        size_t wg = 0;
+        e = clGetKernelWorkGroupInfo(c->k[k], c->dev, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg, &wg, NULL);
+        if (e != CL_SUCCESS) return mpr__cl_fail(be, e, "clGetKernelWorkGroupInfo");
+        c->gp.dev.max_group[k] = (uint32_t)(wg > 1024 ? 1024 : wg);
+        if (c->gp.dev.max_group[k] < 64 && k != MPR__GP_K_WIDEN && (k / 4) != MPR__GP_K_ROOT_S && (k / 4) != MPR__GP_K_ROOT_F)
+            return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "OpenCL: %s runs at most %zu work items "
+                                "a group on %s; the pipeline needs 64", nm, wg, c->name);
+    }
+    return MPR_OK;
+}
+
+static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts) {
+    mpr__cl *c = mpr__calloc(1, sizeof *c);
+    if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
+    mpr_status st = MPR_OK;
+    cl_int e = CL_SUCCESS;
+    cl_platform_id pl = NULL;
+    char pname[128], ver[128], drv[64];
+    if ((st = mpr__gp_init(be, &c->gp, opts)) != MPR_OK) goto fail;
+    if (opts->compiler_options && *opts->compiler_options) {
+        size_t n = strlen(opts->compiler_options);
+        if (n > 900) { st = mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: compiler options are too long"); goto fail; }
+        if (!(c->build_extra = mpr__malloc(n + 1))) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory"); goto fail; }
+        memcpy(c->build_extra, opts->compiler_options, n + 1);
+    }
+    if ((st = mpr__cl_pick(be, opts->device, &c->dev, &pl)) != MPR_OK) goto fail;
+    if (mpr__cl_str(c->dev, CL_DEVICE_NAME, c->name, sizeof c->name) ||
+        mpr__cl_str(c->dev, CL_DEVICE_VERSION, ver, sizeof ver) ||
+        mpr__cl_str(c->dev, CL_DRIVER_VERSION, drv, sizeof drv)) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory reading device information");
+        goto fail;
+    }
+    if ((st = mpr__cl_check(be, c->dev, c->name)) != MPR_OK) goto fail;
+    if (clGetPlatformInfo(pl, CL_PLATFORM_NAME, sizeof pname, pname, NULL) != CL_SUCCESS) pname[0] = 0;
+    pname[sizeof pname - 1] = 0;
+    {
+        cl_ulong max_alloc = 0, local = 0;
+        cl_device_type type = 0;
+        MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc, NULL), "clGetDeviceInfo");
+        MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof c->global_mem, &c->global_mem, NULL), "clGetDeviceInfo");
+        MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_MAX_COMPUTE_UNITS, sizeof c->cus, &c->cus, NULL), "clGetDeviceInfo");
+        MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_TYPE, sizeof type, &type, NULL), "clGetDeviceInfo");
+        MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_LOCAL_MEM_SIZE, sizeof local, &local, NULL), "clGetDeviceInfo");
+        c->gp.dev.nsm = c->cus ? c->cus : 1;
+        c->gp.dev.smem_max = (size_t)local;
+        c->gp.dev.max_buffer = max_alloc > (cl_ulong)SIZE_MAX ? SIZE_MAX : (size_t)max_alloc;
+        c->gp.dev.cpu = (type & CL_DEVICE_TYPE_GPU) == 0;
+        c->gp.dev.f64 = 1;
+    }
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) c->ctx = clCreateContext(NULL, 1, &c->dev, NULL, NULL, &e);
+    if (!c->ctx) { st = mpr__cl_fail(be, e, "clCreateContext"); goto fail; }
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) c->q = clCreateCommandQueue(c->ctx, c->dev, CL_QUEUE_PROFILING_ENABLE, &e);
+    if (!c->q) { st = mpr__cl_fail(be, e, "clCreateCommandQueue"); goto fail; }
+    if ((st = mpr__cl_build(be, c, 0)) != MPR_OK) goto fail;
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
+        c->params = clCreateBuffer(c->ctx, CL_MEM_READ_ONLY, sizeof(mpr__gp_params), NULL, &e);
+    if (!c->params) { st = mpr__cl_fail(be, e, "allocating the parameter block"); goto fail; }
+    snprintf(be->device, sizeof be->device, "%.90s (%.50s, %.60s, driver %.40s)", c->name, pname, ver, drv);
+    be->ctx = c;
+    return MPR_OK;
+fail:
+    mpr__cl_destroy(c);
+    return st;
+}
+
+static void mpr__cl_free(mpr_backend *be) {
+    mpr__cl_destroy(be->ctx);
+    be->ctx = NULL;
+}
+
+static void mpr__cl_caps(mpr_backend *be, mpr_backend_caps *caps) {
+    mpr__cl *c = be->ctx;
+    caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->memory_bytes = c->global_mem;
+    caps->parallelism = c->cus;
+}
+
+/* ---- the tape ------------------------------------------------------- */
+
+static mpr_status mpr__cl_upload(mpr_backend *be, const mpr_tape *tape) {
+    mpr__cl *c = be->ctx;
+    clFinish(c->q);
+    c->arena_has_root = 0;
+    return mpr__gp_upload(be, &c->gp, tape);
+}
+
+/* Writes the root region and constants into the arena. */
+static mpr_status mpr__cl_put_root(mpr_backend *be, mpr__cl *c) {
+    mpr_status st = MPR_OK;
+    const mpr__gp *g = &c->gp;
+    const size_t nc = g->nconsts ? g->nconsts : 1;
+    cl_int e;
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(c->q, c->arena, CL_FALSE, mpr__gp_off_consts(g), nc * sizeof(float), g->consts_f, 0, NULL, NULL);
+    MPR__CL_TRY(e, "uploading the constants");
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(c->q, c->arena, CL_FALSE, mpr__gp_off_consts_d(g), nc * sizeof(double), g->consts_d, 0, NULL, NULL);
+    MPR__CL_TRY(e, "uploading the constants");
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(c->q, c->arena, CL_TRUE, mpr__gp_off_pool(g), g->root_cells * 8, g->root, 0, NULL, NULL);
+    MPR__CL_TRY(e, "uploading the tape");
+    c->arena_has_root = 1;
+    return MPR_OK;
+fail:
+    clFinish(c->q);
+    return st;
+}
+
+/* ---- frames --------------------------------------------------------- */
+
+/* Makes the arena hold `bytes` (contents are lost: the root is put back). */
+static mpr_status mpr__cl_arena(mpr_backend *be, mpr__cl *c, uint64_t bytes) {
+    if (c->arena && c->arena_bytes >= bytes) return MPR_OK;
+    if (c->arena) clReleaseMemObject(c->arena);
+    c->arena = NULL;
+    c->arena_bytes = 0;
+    c->arena_has_root = 0;
+    /* Grow by half again at least, so a series of larger renders does not
+     * reallocate every time. */
+    uint64_t want = bytes + bytes / 2;
+    if (want > c->gp.dev.max_buffer) want = bytes;
+    cl_int e;
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
+        c->arena = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, (size_t)want, NULL, &e);
+    if (!c->arena) {
+        char msg[96];
+        snprintf(msg, sizeof msg, "allocating %llu bytes of device memory", (unsigned long long)want);
+        return mpr__cl_fail(be, e, msg);
+    }
+    c->arena_bytes = want;
+    return MPR_OK;
+}
+
+static mpr_status mpr__cl_stage(mpr_backend *be, mpr__cl *c, size_t bytes) {
+    if (c->stage_cap >= bytes) return MPR_OK;
+    uint8_t *s = mpr__malloc(bytes);
+    if (!s) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %zu-byte result", bytes);
+    mpr__free(c->stage);
+    c->stage = s;
+    c->stage_cap = bytes;
+    return MPR_OK;
+}
+
+/* Enqueues a frame's steps and waits for the last one. */
+static mpr_status mpr__cl_run(mpr_backend *be, mpr__cl *c, const mpr__gp_frame *f) {
+    mpr_status st = MPR_OK;
+    cl_int e;
+    mpr__cl_events_release(c);
+    c->P = f->P;
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(c->q, c->params, CL_FALSE, 0, sizeof c->P, &c->P, 0, NULL, &c->ev_first);
+    MPR__CL_TRY(e, "writing the frame's parameters");
+    for (int i = 0; i < f->nops; i++) {
+        const mpr__gp_op *o = &f->ops[i];
+        const int last = i == f->nops - 1;
+        cl_event *ev = last ? &c->ev_last : NULL;
+        if ((e = MPR__CL_FAULT(c, 0)) != CL_SUCCESS) MPR__CL_TRY(e, "a frame step");
+        switch (o->kind) {
+        case MPR__GP_OP_CLEAR: {
+            static const cl_uint zero = 0;
+            MPR__CL_TRY(clEnqueueFillBuffer(c->q, c->arena, &zero, sizeof zero, (size_t)o->off,
+                                            (size_t)((o->bytes + 3) & ~(uint64_t)3), 0, NULL, ev), "clearing device memory");
+            break;
+        }
+        case MPR__GP_OP_READ:
+            MPR__CL_TRY(clEnqueueReadBuffer(c->q, c->arena, CL_FALSE, (size_t)o->off, (size_t)o->bytes,
+                                            c->stage + o->stage, 0, NULL, ev), "reading the results");
+            break;
+        default: {
+            cl_kernel k = c->k[o->kernel];
+            if (!k) return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: kernel %s is missing", mpr__gp_kernel_name(o->kernel));
+            cl_uint a = 0;
+            cl_uint lev = o->level;
+            MPR__CL_TRY(clSetKernelArg(k, a++, sizeof(cl_mem), &c->arena), "setting kernel arguments");
+            MPR__CL_TRY(clSetKernelArg(k, a++, sizeof(cl_mem), &c->params), "setting kernel arguments");
+            if (mpr__gp_kernel_takes_level(o->kernel))
+                MPR__CL_TRY(clSetKernelArg(k, a++, sizeof lev, &lev), "setting kernel arguments");
+            MPR__CL_TRY(clSetKernelArg(k, a++, o->smem, NULL), "setting kernel arguments");
+            const size_t local = o->threads, global = (size_t)o->groups * o->threads;
+            MPR__CL_TRY(clEnqueueNDRangeKernel(c->q, k, 1, NULL, &global, &local, 0, NULL, ev),
+                        mpr__gp_kernel_name(o->kernel));
+            break;
+        }
+        }
+    }
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clFinish(c->q);
+    MPR__CL_TRY(e, "rendering");
+    return MPR_OK;
+fail:
+    clFinish(c->q);
+    return st;
+}
+
+static mpr_status mpr__cl_render(mpr_backend *be, const mpr__xform *xf, const mpr_view *view,
+                                 const mpr_render_params *params, int is3d, mpr_image *mask,
+                                 mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
+    mpr__cl *c = be->ctx;
+    mpr_status st = MPR_OK;
+    mpr__gp_frame f;
+    if (!c->gp.have_tape) return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: no tape uploaded");
+    if (params->precision == MPR_PRECISION_F64 && !c->prog[1] && (st = mpr__cl_build(be, c, 1))) return st;
+    c->gp.dev.f64 = 1;
+    for (int attempt = 0;; attempt++) {
+        if ((st = mpr__gp_plan(be, &c->gp, &f, xf, view, params, is3d, depth, normals, shaded))) return st;
+        if ((st = mpr__cl_arena(be, c, f.arena_bytes)) || (st = mpr__cl_stage(be, c, f.stage_bytes))) return st;
+        if (!c->arena_has_root && (st = mpr__cl_put_root(be, c))) return st;
+        if ((st = mpr__cl_run(be, c, &f))) return st;
+        int r = mpr__gp_after(be, &c->gp, &f, c->stage, &st);
+        if (r < 0) return st;
+        if (r == 0) break;
+        if (attempt >= 8) return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: buffers still overflow after %d attempts", attempt + 1);
+    }
+    if (is3d) mpr__gp_write_3d(&f, c->stage, depth, normals, shaded);
+    else mpr__gp_write_2d(&f, c->stage, mask);
+    if (params->stats) {
+        mpr__gp_stats(&c->gp, &f, c->stage, view, params->stats);
+        params->stats->device_ms = mpr__cl_device_ms(c);
+    }
+    return MPR_OK;
+}
+
+static mpr_status mpr__cl_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                                    const mpr_view *view, const mpr_render_params *params,
+                                    mpr_image *mask) {
+    (void)tape;
+    return mpr__cl_render(be, xf, view, params, 0, mask, NULL, NULL, NULL);
+}
+
+static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                                    const mpr_view *view, const mpr_render_params *params,
+                                    mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
+    (void)tape;
+    return mpr__cl_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
+}
+
+const mpr__backend_iface mpr__opencl_gp_iface = {
+    .name = "opencl-gp",
+    .init = mpr__cl_init,
+    .caps = mpr__cl_caps,
+    .free = mpr__cl_free,
+    .upload = mpr__cl_upload,
+    .render_2d = mpr__cl_render_2d,
+    .render_3d = mpr__cl_render_3d,
+};
