@@ -329,6 +329,14 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
     if ((st = mpr__cl_check(be, c->dev, c->name)) != MPR_OK) goto fail;
     if (clGetPlatformInfo(pl, CL_PLATFORM_NAME, sizeof pname, pname, NULL) != CL_SUCCESS) pname[0] = 0;
     pname[sizeof pname - 1] = 0;
+    /* On NVIDIA's OpenCL driver every frame of these kernels faults (seen
+     * on an H200, driver 580; bench/RESULTS.md), and the fault breaks the
+     * process's other OpenCL contexts too: refuse it until that is found. */
+    if (strstr(pname, "NVIDIA") && !c->gp.tune.nvidia) {
+        st = mpr__be_fail(be, MPR_ERR_NOBACKEND, "OpenCL (opencl-gp): the pipeline's kernels fault on %s's "
+                          "driver (a known bug); use the backend opencl, or tuning nvidia=1 to try", pname);
+        goto fail;
+    }
     {
         cl_ulong max_alloc = 0, local = 0;
         cl_device_type type = 0;
