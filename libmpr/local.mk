@@ -10,9 +10,11 @@ libmpr_la_SOURCES += \
 	libmpr/core/image.c \
 	libmpr/core/codegen.c \
 	libmpr/core/jit.c \
+	libmpr/core/atomic-file.c \
 	libmpr/backend/backend.c
 noinst_HEADERS += \
 	libmpr/core/errors.h \
+	libmpr/core/atomic-file.h \
 	libmpr/core/eval.h \
 	libmpr/core/tape.h \
 	libmpr/core/util.h \

@@ -326,10 +326,35 @@ typedef enum mpr_format {
 MPR_API mpr_status mpr_tree_parse(const char *data, size_t len,
                                   mpr_format fmt, unsigned flags,
                                   mpr_tree **out);
-/* Reads a file (format by extension .sexp/.vm/.frep, else sniffed, unless
- * fmt says otherwise). Errors read "PATH:LINE:COL: message". */
+/* The most input mpr_tree_load reads (and mpr_tree_read_fd unless told
+ * otherwise): 1 GiB, some 40 million SSA clauses. */
+#define MPR_LOAD_MAX_BYTES ((size_t)1 << 30)
+
+/* Reads a file ("-": standard input) in the format its extension names
+ * (.sexp/.vm/.frep), else the one sniffed from its first 4096 bytes,
+ * unless fmt says otherwise. The file is read in chunks and parsed as it
+ * arrives: reading stops at the first error (a file of garbage, or
+ * /dev/zero, fails after its first chunk), and a file larger than
+ * MPR_LOAD_MAX_BYTES fails with MPR_ERR_LIMIT once that much has been
+ * read. Errors read "PATH:LINE:COL: message" ("<stdin>:..." for "-"); the
+ * same input gives the same result and message as mpr_tree_parse.
+ * MPR_ERR_IO for a file that cannot be opened or read (with the system's
+ * reason). */
 MPR_API mpr_status mpr_tree_load(const char *path, mpr_format fmt,
                                  unsigned flags, mpr_tree **out);
+/* The same from an open descriptor (borrowed: read to its end or the
+ * first error, never closed), e.g. 0 or a pipe from another program. name
+ * (may be NULL: "<input>") goes in front of messages; fmt MPR_FORMAT_AUTO
+ * sniffs; max_bytes 0 means MPR_LOAD_MAX_BYTES. */
+MPR_API mpr_status mpr_tree_read_fd(int fd, const char *name, mpr_format fmt,
+                                    unsigned flags, size_t max_bytes,
+                                    mpr_tree **out);
+/* Writes t (borrowed) to the file `path` as the text mpr_tree_print
+ * gives, ending in a newline, in fmt (SEXP or VM; MPR_FORMAT_AUTO: as the
+ * extension .sexp or .vm says). Atomic like mpr_image_write_png: a failed
+ * write leaves the previous file as it was. */
+MPR_API mpr_status mpr_tree_save(const mpr_tree *t, const char *path,
+                                 mpr_format fmt);
 /* Writes t as text in fmt (SEXP or VM). *out is a NUL-terminated string
  * from the library's allocator: free it with mpr_free() (or free()
  * while the default allocator is in use). *len (may be NULL) gets the
@@ -456,9 +481,36 @@ MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t width,
                                    uint32_t height, mpr_pixel_format f);
 /* Frees what mpr_image_alloc allocated and zeroes img. NULL is a no-op. */
 MPR_API void mpr_image_release(mpr_image *img);
-/* Writes img as PNG (8-bit gray, 16-bit gray, or 8-bit RGB). libpng errors
- * come back as MPR_ERR_IO with libpng's message in mpr_errmsg(). */
+/* Writes img as PNG (8-bit gray, 16-bit gray, or 8-bit RGB) to the file
+ * `path`, atomically: the PNG goes to a temporary file in the same
+ * directory, which is synced and renamed onto `path`; on any failure (a
+ * full disk, a write error, a signal that kills the process) `path` keeps
+ * its previous contents, or stays absent, and no truncated PNG appears. A
+ * replaced file keeps its permissions; a symbolic link is followed; the
+ * directory must be writable (for the temporary). A path that names an
+ * existing device or FIFO (/dev/stdout, /dev/null) is written in place. Errors: MPR_ERR_IO with "PATH: what: reason" (the
+ * system's reason, e.g. "No space left on device") or libpng's message in
+ * mpr_errmsg(); MPR_ERR_NOMEM; MPR_ERR_INVALID for a bad image. A process
+ * killed mid-write leaves the temporary ".NAME.tmp-PID-N" behind. */
 MPR_API mpr_status mpr_image_write_png(const mpr_image *img, const char *path);
+/* The same PNG written to the open file descriptor fd (borrowed: not
+ * closed, not synced), e.g. 1 for standard output. Errors as above, named
+ * "<stdout>" or "<fd N>". Nothing is atomic about a descriptor: on failure
+ * part of the PNG may have been written. */
+MPR_API mpr_status mpr_image_write_png_fd(const mpr_image *img, int fd);
+
+/* ------------------------------------------------------------------ */
+/* Files                                                               */
+/* ------------------------------------------------------------------ */
+
+/* Writes len bytes of data as the whole new contents of the file `path`,
+ * atomically, as every writer of the library does (mpr_image_write_png,
+ * mpr_tree_save): through a temporary file beside it, synced and renamed
+ * onto it, so that on any failure `path` keeps its previous contents (or
+ * stays absent) and nothing truncated appears; a device or FIFO is written
+ * in place. For other writers of files (bindings, programs): MPR_ERR_IO
+ * with "PATH: what: reason", MPR_ERR_NOMEM, MPR_ERR_INVALID. */
+MPR_API mpr_status mpr_file_write(const char *path, const void *data, size_t len);
 
 /* ------------------------------------------------------------------ */
 /* Views                                                               */
