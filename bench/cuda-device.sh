@@ -3,7 +3,8 @@
 # root: STAGES among test, sanitize, bench (default all). Binaries, the
 # libraries they need and the models travel in .device-carry/ (built here
 # by bench/cuda-carry.sh); logs go to $OUT. Stages: test, sanitize[-TOOL],
-# prof (ncu per-kernel times), bench, bench-MODEL.
+# prof (ncu per-kernel times), bench, bench-CASES (cuda-bench's
+# model:dims:size list). bench/gpu-device.sh runs both CUDA backends.
 C=.device-carry
 OUT=${OUT:-/tmp/out}
 mkdir -p "$OUT"
@@ -42,11 +43,11 @@ for s in $stages; do
             p 7 -r 2 -3 -s 1024 -p 0.3 -m normals $M/$m.vm
         done ;;
     bench)
-        timeout 420 "$C/cuda-bench" "$MPR_MODELS" 100 all "$OUT/bench.csv" > "$OUT/bench.log" 2>&1
+        timeout 420 "$C/cuda-bench" cuda "$MPR_MODELS" 100 all "" "$OUT/bench.csv" > "$OUT/bench.log" 2>&1
         echo "cuda-bench rc=$?"
         cat "$OUT/bench.log" ;;
     bench-*)
-        timeout 420 "$C/cuda-bench" "$MPR_MODELS" 100 "${s#bench-}" "$OUT/bench-${s#bench-}.csv" > "$OUT/bench-${s#bench-}.log" 2>&1
+        timeout 420 "$C/cuda-bench" cuda "$MPR_MODELS" 100 "${s#bench-}" "" "$OUT/bench-${s#bench-}.csv" > "$OUT/bench-${s#bench-}.log" 2>&1
         echo "cuda-bench ${s#bench-} rc=$?"
         cat "$OUT/bench-${s#bench-}.log" ;;
     esac
