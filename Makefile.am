@@ -44,16 +44,19 @@ AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)'
 
 include libmpr/local.mk
 include libmpr/formats/local.mk
+include libmpr/mesh/local.mk
 include cpu/local.mk
 include programs/local.mk
 include tests/local.mk
 include tests/formats.mk
 include tests/accuracy.mk
 include gpu/local.mk
+include tests/mesh.mk
 include tests/sanitize.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk
+include guile/mesh.mk
 include doc/local.mk
 include bench/local.mk
 

@@ -3,6 +3,7 @@
  */
 #include "config.h"
 #include "mpr.h"
+#include "model-load.h"
 #include "prog-time.h"
 
 #include <errno.h>
@@ -11,14 +12,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/types.h>
-#include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
-
-#ifndef MPR_LIBEXECDIR
-#define MPR_LIBEXECDIR "/usr/local/libexec"
-#endif
 
 static const char *prog = "mpr-render";
 
@@ -100,175 +95,6 @@ static int parse_size(const char *s, uint32_t dims[3], int *ndims) {
     return 0;
 }
 
-static int ends_with(const char *s, const char *suf) {
-    size_t n = strlen(s), m = strlen(suf);
-    return n >= m && strcmp(s + n - m, suf) == 0;
-}
-
-/* What a Scheme script's '# mpr-script' header lines say (see
- * guile/mpr-scm-to-vm.in): defaults for the view that options override. */
-typedef struct script_info {
-    int shapes;                 /* top-level shapes drawn (their union) */
-    int has_bounds;
-    double bounds[6];           /* X0 X1 Y0 Y1 Z0 Z1 */
-    int has_size;
-    uint32_t size[3];
-    int view;                   /* 0: no preference; 2 or 3 */
-} script_info;
-
-typedef struct script_opts {
-    int trusted;
-    const char *time_limit;     /* NULL: the evaluator's default */
-} script_opts;
-
-static void parse_script_header(const char *buf, size_t n, script_info *info) {
-    static const char tag[] = "# mpr-script ";
-    const char *p = buf, *end = buf + n;
-    while (p < end) {
-        const char *eol = memchr(p, '\n', (size_t)(end - p));
-        size_t len = eol ? (size_t)(eol - p) : (size_t)(end - p);
-        if (len > sizeof tag - 1 && len < 256 && !memcmp(p, tag, sizeof tag - 1)) {
-            char line[256];
-            memcpy(line, p + sizeof tag - 1, len - (sizeof tag - 1));
-            line[len - (sizeof tag - 1)] = 0;
-            double *b = info->bounds;
-            unsigned w, h, d;
-            char v[8];
-            if (sscanf(line, "shapes %d", &info->shapes) == 1) {
-            } else if (sscanf(line, "bounds %lf %lf %lf %lf %lf %lf",
-                              &b[0], &b[1], &b[2], &b[3], &b[4], &b[5]) == 6) {
-                info->has_bounds = b[0] < b[1] && b[2] < b[3] && b[4] < b[5];
-            } else if (sscanf(line, "size %u %u %u", &w, &h, &d) == 3) {
-                if (w && h && d && w <= 65536 && h <= 65536 && d <= 65536) {
-                    info->size[0] = w; info->size[1] = h; info->size[2] = d;
-                    info->has_size = 1;
-                }
-            } else if (sscanf(line, "view %7s", v) == 1) {
-                info->view = !strcmp(v, "3d") ? 3 : !strcmp(v, "2d") ? 2 : 0;
-            }
-        }
-        if (!eol) break;
-        p = eol + 1;
-    }
-}
-
-/* Reads f to its end, at most MPR_LOAD_MAX_BYTES (more: NULL, errno
- * EFBIG), as the library reads models. */
-static char *read_all(FILE *f, size_t *n) {
-    size_t cap = 1 << 16;
-    char *buf = malloc(cap);
-    size_t got;
-    *n = 0;
-    while (buf && (got = fread(buf + *n, 1, cap - *n, f)) > 0) {
-        *n += got;
-        if (*n > MPR_LOAD_MAX_BYTES) { free(buf); errno = EFBIG; return NULL; }
-        if (*n == cap) {
-            char *nb = realloc(buf, cap * 2);
-            if (!nb) { free(buf); return NULL; }
-            buf = nb; cap *= 2;
-        }
-    }
-    return buf;
-}
-
-static int make_temp(char *path, size_t size, const char *suffix) {
-    const char *dir = getenv("TMPDIR");
-    if (!dir || !*dir) dir = "/tmp";
-    snprintf(path, size, "%s/mpr-render-XXXXXX%s", dir, suffix);
-    return mkstemps(path, (int)strlen(suffix));
-}
-
-/* Runs the Scheme evaluator (mpr-scm-to-vm) on a script and parses the SSA
- * it writes to a temporary file: the model never shares a stream with what
- * the script prints, which goes to our standard error. */
-static mpr_status load_scm(const char *path, const script_opts *so, mpr_tree **out,
-                           script_info *info) {
-    *out = NULL;
-    const char *tool = getenv("MPR_SCM_TO_VM");
-    char deftool[4096], tmp[4096], stdin_copy[4096] = "";
-    if (!tool || !*tool) {
-        snprintf(deftool, sizeof deftool, "%s/mpr/mpr-scm-to-vm", MPR_LIBEXECDIR);
-        tool = deftool;
-    }
-    if (!strcmp(path, "-")) {           /* the evaluator reads files: copy stdin */
-        int fd = make_temp(stdin_copy, sizeof stdin_copy, ".scm");
-        FILE *f = fd < 0 ? NULL : fdopen(fd, "w");
-        size_t n = 0;
-        char *text = f ? read_all(stdin, &n) : NULL;
-        if (!f || !text || fwrite(text, 1, n, f) != n || fclose(f) != 0) {
-            fprintf(stderr, "%s: -: cannot copy the script to %s: %s\n", prog,
-                    fd < 0 ? "a temporary file" : stdin_copy, strerror(errno));
-            free(text);
-            if (fd >= 0) unlink(stdin_copy);
-            return MPR_ERR_IO;
-        }
-        free(text);
-    }
-    int fd = make_temp(tmp, sizeof tmp, ".vm");
-    if (fd < 0) {
-        fprintf(stderr, "%s: %s: cannot create a temporary file: %s\n", prog, path, strerror(errno));
-        if (*stdin_copy) unlink(stdin_copy);
-        return MPR_ERR_IO;
-    }
-    close(fd);
-    const char *argv[10];
-    int argc = 0;
-    argv[argc++] = tool;
-    if (so->trusted) argv[argc++] = "--trusted";
-    if (so->time_limit) { argv[argc++] = "--time-limit"; argv[argc++] = so->time_limit; }
-    argv[argc++] = "--output";
-    argv[argc++] = tmp;
-    argv[argc++] = "--";
-    argv[argc++] = *stdin_copy ? stdin_copy : path;
-    argv[argc] = NULL;
-    fflush(stdout);
-    fflush(stderr);
-    pid_t pid = fork();
-    if (pid == 0) {
-        dup2(STDERR_FILENO, STDOUT_FILENO);
-        execvp(tool, (char *const *)argv);
-        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator %s: %s\n", prog, path, tool,
-                strerror(errno));
-        _exit(127);
-    }
-    int rc = -1;
-    if (pid < 0)
-        fprintf(stderr, "%s: %s: cannot run the Scheme evaluator: %s\n", prog, path, strerror(errno));
-    else
-        while (waitpid(pid, &rc, 0) < 0 && errno == EINTR) {}
-    if (*stdin_copy) unlink(stdin_copy);
-    if (pid < 0 || rc == -1 || !WIFEXITED(rc) || WEXITSTATUS(rc) != 0) {
-        unlink(tmp);
-        if (pid > 0 && WIFEXITED(rc) && WEXITSTATUS(rc) == 127)
-            fprintf(stderr, "%s: %s: the Scheme evaluator %s was not found: build with "
-                    "--with-guile (guile-3.0-dev) or set MPR_SCM_TO_VM\n", prog, path, tool);
-        else if (pid > 0 && WIFSIGNALED(rc))
-            fprintf(stderr, "%s: %s: the Scheme evaluator was killed by signal %d\n", prog, path,
-                    WTERMSIG(rc));
-        return MPR_ERR_PARSE;   /* the evaluator printed FILE:LINE:COL already */
-    }
-    FILE *f = fopen(tmp, "rb");
-    size_t n = 0;
-    char *buf = f ? read_all(f, &n) : NULL;
-    int read_failed = !f || !buf || ferror(f);
-    if (f) fclose(f);
-    unlink(tmp);
-    if (read_failed) {
-        free(buf);
-        fprintf(stderr, "%s: %s: cannot read the evaluator's output\n", prog, path);
-        return buf ? MPR_ERR_IO : MPR_ERR_NOMEM;
-    }
-    parse_script_header(buf, n, info);
-    mpr_status st = mpr_tree_parse(buf, n, MPR_FORMAT_VM, 0, out);
-    if (st != MPR_OK) fprintf(stderr, "%s: %s: evaluator output: %s\n", prog, path, mpr_errmsg());
-    free(buf);
-    return st;
-}
-
-static int is_script(const char *path) {
-    return ends_with(path, ".scm") || ends_with(path, ".io");
-}
-
 static void print_stats(FILE *f, const mpr_stats *s, uint32_t w, uint32_t h) {
     fprintf(f, "stats: %llu clauses in the full tape, %llu samples\n",
            (unsigned long long)s->root_clauses, (unsigned long long)s->samples);
@@ -305,7 +131,7 @@ int main(int argc, char **argv) {
     uint32_t dims[3] = {512, 512, 512};
     int ndims = 1, is3d = 0, stats = 0, brute = 0, device = -1;
     int size_given = 0, dim_given = 0, scm = 0;
-    script_opts so = {0, NULL};
+    model_script_opts so = {0, NULL};
     unsigned threads = 0, repeat = 0;
     const char *mode = NULL, *backend = "cpu", *output = NULL, *bounds = NULL;
     double persp = 0.0;
@@ -410,10 +236,10 @@ int main(int argc, char **argv) {
     /* Load.  A script's settings are defaults that the options override. */
     mpr_tree *tree = NULL;
     mpr_status st;
-    script_info info = {0};
-    if (scm || (fmt == MPR_FORMAT_AUTO && is_script(model))) {
-        st = load_scm(model, &so, &tree, &info);
-        if (st != MPR_OK) return finish(1);
+    model_info info;
+    st = model_load(prog, model, fmt, scm, MPR_FREP_AUTO, &so, &tree, &info);
+    if (st != MPR_OK) return finish(1);
+    if (info.script) {
         if (info.shapes > 1)
             fprintf(stderr, "%s: %s: %d top-level shapes, drawn as their union\n", prog, model,
                     info.shapes);
@@ -421,12 +247,6 @@ int main(int argc, char **argv) {
         if (!size_given && info.has_size) {
             memcpy(dims, info.size, sizeof dims);
             ndims = 3;
-        }
-    } else {
-        st = mpr_tree_load(model, fmt, MPR_FREP_AUTO, &tree);
-        if (st != MPR_OK) {
-            fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
-            return finish(1);
         }
     }
 
