@@ -8,6 +8,14 @@
  * tests/render-check.h; every op, size, view, model and precision is in
  * the cuda rows of tests/test-backends.c.
  *
+ * Built with TEST_GP_BACKEND="cuda-gp" (tests/test-cuda-gp) or
+ * "opencl-gp" (tests/test-opencl-gp) it tests that backend of the shared
+ * GPU pipeline (gpu/) instead: the same pool and
+ * statistics checks, and in place of the two level-1 paths the pipeline's
+ * tuning variants (gpu/README.md): larger root tiles (another level), slot
+ * arrays in device memory, other root group sizes, rebalanced tapes, no
+ * graphs, and a refused tuning string.
+ *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
  * few small renders only (for compute-sanitizer).
  */
@@ -19,6 +27,13 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#ifdef TEST_GP_BACKEND
+#  define TEST_GP 1
+#  define BE TEST_GP_BACKEND
+#else
+#  define BE "cuda"
+#endif
 
 static mpr_backend *cpu, *gpu;
 
@@ -68,7 +83,7 @@ static void test_tiny_pool(void) {
     mpr_backend_options opts;
     mpr_backend_options_init(&opts);
     opts.pool_bytes = 4096;
-    mpr_status st = mpr_backend_new_with("cuda", &opts, &small);
+    mpr_status st = mpr_backend_new_with(BE, &opts, &small);
     if (ok(st == MPR_OK, "backend with a 4 KiB pool")) {
         mpr_view v2, v3;
         mpr_view_init(&v2, 640, 480, 0);
@@ -80,7 +95,7 @@ static void test_tiny_pool(void) {
     }
     opts.pool_fixed = 1;
     small = NULL;
-    st = mpr_backend_new_with("cuda", &opts, &small);
+    st = mpr_backend_new_with(BE, &opts, &small);
     if (ok(st == MPR_OK, "backend with a fixed 4 KiB pool")) {
         mpr_view v2;
         mpr_view_init(&v2, 640, 480, 0);
@@ -96,6 +111,58 @@ static void test_tiny_pool(void) {
     mpr_tape_free(bear);
 }
 
+#ifdef TEST_GP
+/* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
+ * (the second adapts its buffers); prospero (a deep tape) at the larger
+ * size. */
+static void test_paths(void) {
+    mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm"), *pros = rc_model("prospero.vm");
+    if (!text || !gears) {
+        tap_skip(1, "models missing");
+        mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
+        return;
+    }
+    static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
+                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2"};
+    /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
+    static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
+    static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
+    const int is_cl = strncmp(BE, "opencl", 6) == 0;
+    for (size_t k = 0; k < sizeof tunings / sizeof *tunings; k++) {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = tunings[k];
+        mpr_backend *be = NULL;
+        if (!ok(mpr_backend_new_with(BE, &o, &be) == MPR_OK, "backend with tuning %s", tunings[k])) continue;
+        for (int m = 0; m < 2; m++) {
+            mpr_view v2, v3;
+            const uint32_t *sz = is_cl ? small[m] : sizes[m];
+            mpr_view_init(&v2, sz[0], sz[1], 0);
+            mpr_view_init(&v3, sz[1], sz[1], sz[2]);
+            mpr_view_perspective(&v3, 0.3);
+            char n2[96], n3[96], np[96];
+            snprintf(n2, sizeof n2, "%s: text", tunings[k]);
+            snprintf(n3, sizeof n3, "%s: gears-3d", tunings[k]);
+            snprintf(np, sizeof np, "%s: prospero", tunings[k]);
+            for (int rep = 0; rep < (is_cl ? 1 : 2); rep++) {
+                check(be, n2, text, &v2, 2);
+                check(be, n3, gears, &v3, 3);
+            }
+            if (pros && m == 1 && !is_cl) check(be, np, pros, &v2, 2);
+        }
+        mpr_backend_free(be);
+    }
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = "root2d=100";
+    mpr_backend *be = NULL;
+    mpr_status st = mpr_backend_new_with(BE, &o, &be);
+    ok(st == MPR_ERR_INVALID && be == NULL, "a bad tuning string is refused: %s", mpr_errmsg());
+    mpr_tape_free(text);
+    mpr_tape_free(gears);
+    mpr_tape_free(pros);
+}
+#else
 /* Level 1 has two paths (a thread per child for short tapes, a warp per
  * child for long ones on images of at most 64 root tiles): take each. */
 static void test_paths(void) {
@@ -116,6 +183,8 @@ static void test_paths(void) {
     mpr_tape_free(gears);
 }
 
+#endif
+
 static void test_quick(void) {
     mpr_tape *text = rc_model("text.vm"), *arch = rc_model("architecture.vm");
     if (text) {
@@ -135,7 +204,7 @@ static void test_quick(void) {
 }
 
 int main(void) {
-    gpu = rc_open("cuda");
+    gpu = rc_open(BE);
     cpu = rc_open("cpu");
     tap_plan(0);
     diag("device: %s", mpr_backend_device(gpu));

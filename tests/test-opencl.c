@@ -51,6 +51,9 @@ static void pool(void) {
     mpr_render_params p;
     mpr_render_params_init(&p);
     rc_images a, b, c;
+    memset(&a, 0, sizeof a);      /* released below even when a render never ran */
+    memset(&b, 0, sizeof b);
+    memset(&c, 0, sizeof c);
     p.stats = &s_big;
     mpr_status r1 = rc_render(ocl, &sc, &p, &a);
     mpr_backend_options one;

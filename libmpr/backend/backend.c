@@ -24,14 +24,19 @@ static const mpr__backend_entry mpr__registry[] = {
     {"cpu", &mpr__cpu_iface, NULL},
 #ifdef MPR_HAVE_CUDA
     {"cuda", &mpr__cuda_iface, NULL},
+    {"cuda-gp", &mpr__cuda_gp_iface, NULL},
 #else
     {"cuda", NULL, "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda"},
+    {"cuda-gp", NULL, "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda"},
 #endif
 #ifdef MPR_HAVE_OPENCL
     {"opencl", &mpr__opencl_iface, NULL},
+    {"opencl-gp", &mpr__opencl_gp_iface, NULL},
 #else
     {"opencl", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
                      "--with-opencl"},
+    {"opencl-gp", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
+                        "--with-opencl"},
 #endif
 };
 #define MPR__NREG (sizeof mpr__registry / sizeof mpr__registry[0])

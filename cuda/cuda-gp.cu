@@ -1,0 +1,401 @@
+/*
+ * cuda-gp.cu - the CUDA backend "cuda-gp": the shared GPU pipeline
+ * (gpu/gp-*.h, compiled here by nvcc) executed on one stream. (The
+ * default "cuda" backend, cuda-backend.cu, keeps its own kernels until
+ * the pipeline is as fast everywhere: bench/RESULTS.md.)
+ *
+ * gpu/gp-host.c plans each frame (hierarchy, arena layout, launches); this
+ * file owns the device: one arena (cudaMalloc) holding the parameter
+ * block, counters, tapes and every buffer of the frame; a pinned staging
+ * buffer for what comes back; the stream. A frame is the plan's steps
+ * enqueued back to back (or replayed as one CUDA graph, see below) with
+ * one host wait at the end. When a list or the slot bound overflowed the
+ * frame is rendered again with what grew; a full tape pool only slows the
+ * frame (tiles keep their parents' tapes) and grows for the next one.
+ *
+ * Graphs: the steps of a frame are captured once into a CUDA graph and
+ * replayed while the plan's shape (launch sizes, arena, staging) stays
+ * the same; the parameters travel in the graph's first copy from a pinned
+ * host block, so a new view needs no new graph. (tuning graph=0 turns it
+ * off.)
+ */
+#include "config.h"
+
+/* Double-precision rules and kernels (the f64 mode). */
+#define MPR__WANT_F64 1
+#define MPR__GP_WANT_F64 1
+
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cuda_runtime.h>
+
+extern "C" {
+#include "gp-host.h"
+}
+
+#include "gp-pipeline.h"
+
+typedef struct mpr__cu_ctx {
+    int dev, nsm;
+    size_t smem_optin, mem_total;
+    cudaStream_t stream;
+    cudaEvent_t ev0, ev1;
+    mpr__gp gp;
+    const void *fn[MPR__GP_NK];          /* the kernels, by gp-host.h id */
+
+    uint8_t *arena;
+    uint64_t arena_bytes;
+    int arena_has_root;
+    uint8_t *stage;                      /* pinned: parameters at 0, results behind */
+    size_t stage_cap;
+
+    /* the captured frame */
+    cudaGraphExec_t graph;
+    mpr__gp_op gops[MPR__GP_MAXOPS];
+    int gnops;
+    uint8_t *garena, *gstage;
+} mpr__cu_ctx;
+
+/* Parameters ride at the start of the pinned staging buffer; results
+ * follow at MPR__CU_STAGE_RES. */
+#define MPR__CU_STAGE_RES 4096u
+
+/* ---- errors ----------------------------------------------------------- */
+
+static mpr_status mpr__cu_fail(mpr_backend *be, cudaError_t e, const char *what) {
+    cudaGetLastError();             /* clear a sticky launch error */
+    return mpr__be_fail(be, e == cudaErrorMemoryAllocation ? MPR_ERR_NOMEM : MPR_ERR_DEVICE,
+                        "CUDA: %s: %s", what, cudaGetErrorString(e));
+}
+
+/* The test hook: a device operation that is made to fail (tuning fault=N). */
+#define MPR__CU_FAULT(c, alloc) (mpr__gp_fault(&(c)->gp) ? ((alloc) ? cudaErrorMemoryAllocation : cudaErrorLaunchFailure) : cudaSuccess)
+
+#define MPR__CU_TRY(call, what)                                                             \
+    do {                                                                                    \
+        cudaError_t mpr__cu_e_ = MPR__CU_FAULT(c, 0);                                        \
+        if (mpr__cu_e_ == cudaSuccess) mpr__cu_e_ = (call);                                  \
+        if (mpr__cu_e_ != cudaSuccess) { st = mpr__cu_fail(be, mpr__cu_e_, what); goto fail; } \
+    } while (0)
+
+/* ---- kernels ------------------------------------------------------------ */
+
+/* Every kernel of gp-pipeline.h by its gp-host.h id. */
+static void mpr__cu_kernels(const void **fn) {
+#define MPR__CU_K(kind, dbl, gl, f) fn[MPR__GP_KID(kind, dbl, gl)] = (const void *)(f)
+    MPR__CU_K(MPR__GP_K_ROOT_S, 0, 0, mpr__gp_k_root_s_fl);   MPR__CU_K(MPR__GP_K_ROOT_S, 0, 1, mpr__gp_k_root_s_fg);
+    MPR__CU_K(MPR__GP_K_ROOT_F, 0, 0, mpr__gp_k_root_f_fl);   MPR__CU_K(MPR__GP_K_ROOT_F, 0, 1, mpr__gp_k_root_f_fg);
+    MPR__CU_K(MPR__GP_K_TILES_S, 0, 0, mpr__gp_k_tiles_s_fl); MPR__CU_K(MPR__GP_K_TILES_S, 0, 1, mpr__gp_k_tiles_s_fg);
+    MPR__CU_K(MPR__GP_K_TILES_F, 0, 0, mpr__gp_k_tiles_f_fl); MPR__CU_K(MPR__GP_K_TILES_F, 0, 1, mpr__gp_k_tiles_f_fg);
+    MPR__CU_K(MPR__GP_K_POINTS, 0, 0, mpr__gp_k_points_fl);   MPR__CU_K(MPR__GP_K_POINTS, 0, 1, mpr__gp_k_points_fg);
+    MPR__CU_K(MPR__GP_K_BRUTE3D, 0, 0, mpr__gp_k_brute3d_fl); MPR__CU_K(MPR__GP_K_BRUTE3D, 0, 1, mpr__gp_k_brute3d_fg);
+    MPR__CU_K(MPR__GP_K_MERGE, 0, 0, mpr__gp_k_merge_fl);     MPR__CU_K(MPR__GP_K_MERGE, 0, 1, mpr__gp_k_merge_fg);
+    MPR__CU_K(MPR__GP_K_ROOT_S, 1, 0, mpr__gp_k_root_s_dl);   MPR__CU_K(MPR__GP_K_ROOT_S, 1, 1, mpr__gp_k_root_s_dg);
+    MPR__CU_K(MPR__GP_K_TILES_S, 1, 0, mpr__gp_k_tiles_s_dl); MPR__CU_K(MPR__GP_K_TILES_S, 1, 1, mpr__gp_k_tiles_s_dg);
+    MPR__CU_K(MPR__GP_K_POINTS, 1, 0, mpr__gp_k_points_dl);   MPR__CU_K(MPR__GP_K_POINTS, 1, 1, mpr__gp_k_points_dg);
+    MPR__CU_K(MPR__GP_K_BRUTE3D, 1, 0, mpr__gp_k_brute3d_dl); MPR__CU_K(MPR__GP_K_BRUTE3D, 1, 1, mpr__gp_k_brute3d_dg);
+    MPR__CU_K(MPR__GP_K_MERGE, 1, 0, mpr__gp_k_merge_dl);     MPR__CU_K(MPR__GP_K_MERGE, 1, 1, mpr__gp_k_merge_dg);
+#undef MPR__CU_K
+    fn[MPR__GP_K_WIDEN] = (const void *)mpr__gp_k_widen;
+}
+
+static int mpr__cu_occupancy(void *user, int k, uint32_t threads, size_t smem) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)user;
+    int n = 0;
+    if (!c->fn[k] || cudaOccupancyMaxActiveBlocksPerMultiprocessor(&n, c->fn[k], (int)threads, smem) != cudaSuccess) {
+        cudaGetLastError();
+        return 0;
+    }
+    return n;
+}
+
+/* ---- life cycle --------------------------------------------------------- */
+
+static void mpr__cu_drop_graph(mpr__cu_ctx *c) {
+    if (c->graph) cudaGraphExecDestroy(c->graph);
+    c->graph = NULL;
+    c->gnops = 0;
+}
+
+static void mpr__cu_free(mpr_backend *be) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    if (!c) return;
+    cudaSetDevice(c->dev);
+    if (c->stream) cudaStreamSynchronize(c->stream);
+    mpr__cu_drop_graph(c);
+    cudaFree(c->arena);
+    if (c->stage) cudaFreeHost(c->stage);
+    if (c->ev0) cudaEventDestroy(c->ev0);
+    if (c->ev1) cudaEventDestroy(c->ev1);
+    if (c->stream) cudaStreamDestroy(c->stream);
+    cudaGetLastError();
+    mpr__gp_release(&c->gp);
+    mpr__free(c);
+    be->ctx = NULL;
+}
+
+static mpr_status mpr__cu_init(mpr_backend *be, const mpr_backend_options *opts) {
+    int count = 0;
+    cudaError_t e = cudaGetDeviceCount(&count);
+    if (e != cudaSuccess || count == 0) {
+        cudaGetLastError();
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: no usable device (%s)",
+                            e != cudaSuccess ? cudaGetErrorString(e) : "none found");
+    }
+    const int dev = opts->device < 0 ? 0 : opts->device;
+    if (dev >= count)
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: device %d asked for, %d present", dev, count);
+    cudaDeviceProp prop;
+    e = cudaGetDeviceProperties(&prop, dev);
+    if (e != cudaSuccess) return mpr__cu_fail(be, e, "cudaGetDeviceProperties");
+    if (prop.major < 9)
+        return mpr__be_fail(be, MPR_ERR_NOBACKEND, "CUDA: device %d (%s) is compute capability "
+                            "%d.%d; this build has code for 9.0 and later", dev, prop.name,
+                            prop.major, prop.minor);
+    mpr__cu_ctx *c = (mpr__cu_ctx *)mpr__calloc(1, sizeof *c);
+    if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
+    be->ctx = c;
+    mpr_status st = MPR_OK;
+    if ((st = mpr__gp_init(be, &c->gp, opts)) != MPR_OK) goto fail;
+    c->dev = dev;
+    c->nsm = prop.multiProcessorCount;
+    c->smem_optin = prop.sharedMemPerBlockOptin;
+    c->mem_total = prop.totalGlobalMem;
+    mpr__cu_kernels(c->fn);
+    MPR__CU_TRY(cudaSetDevice(dev), "cudaSetDevice");
+    MPR__CU_TRY(cudaStreamCreateWithFlags(&c->stream, cudaStreamNonBlocking), "cudaStreamCreate");
+    MPR__CU_TRY(cudaEventCreate(&c->ev0), "cudaEventCreate");
+    MPR__CU_TRY(cudaEventCreate(&c->ev1), "cudaEventCreate");
+    for (int k = 0; k < MPR__GP_NK; k++) {
+        if (!c->fn[k]) continue;
+        cudaFuncAttributes fa;
+        MPR__CU_TRY(cudaFuncSetAttribute(c->fn[k], cudaFuncAttributeMaxDynamicSharedMemorySize,
+                                         (int)c->smem_optin - 1024), "cudaFuncSetAttribute");
+        MPR__CU_TRY(cudaFuncGetAttributes(&fa, c->fn[k]), "cudaFuncGetAttributes");
+        c->gp.dev.max_group[k] = (uint32_t)fa.maxThreadsPerBlock;
+    }
+    c->gp.dev.nsm = (uint32_t)c->nsm;
+    c->gp.dev.smem_max = c->smem_optin - 1024;
+    c->gp.dev.max_buffer = c->mem_total;
+    c->gp.dev.f64 = 1;
+    c->gp.dev.occupancy = mpr__cu_occupancy;
+    c->gp.dev.user = c;
+    snprintf(be->device, sizeof be->device, "%.200s (sm_%d%d, %d SMs, %.0f GiB)", prop.name,
+             prop.major, prop.minor, prop.multiProcessorCount,
+             (double)prop.totalGlobalMem / (1024.0 * 1024.0 * 1024.0));
+    return MPR_OK;
+fail:
+    mpr__cu_free(be);
+    return st;
+}
+
+static void mpr__cu_caps(mpr_backend *be, mpr_backend_caps *caps) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    size_t fr = 0, tot = 0;
+    cudaSetDevice(c->dev);
+    if (cudaMemGetInfo(&fr, &tot) != cudaSuccess) { cudaGetLastError(); fr = 0; tot = c->mem_total; }
+    caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->memory_bytes = tot;
+    caps->memory_free_bytes = fr;
+    caps->parallelism = (unsigned)c->nsm;
+}
+
+/* ---- the tape ----------------------------------------------------------- */
+
+static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    cudaSetDevice(c->dev);
+    cudaStreamSynchronize(c->stream);
+    c->arena_has_root = 0;
+    mpr__cu_drop_graph(c);
+    return mpr__gp_upload(be, &c->gp, tape);
+}
+
+static mpr_status mpr__cu_put_root(mpr_backend *be, mpr__cu_ctx *c) {
+    mpr_status st = MPR_OK;
+    const mpr__gp *g = &c->gp;
+    const size_t nc = g->nconsts ? g->nconsts : 1;
+    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_consts(g), g->consts_f, nc * sizeof(float), cudaMemcpyHostToDevice), "uploading the constants");
+    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_consts_d(g), g->consts_d, nc * sizeof(double), cudaMemcpyHostToDevice), "uploading the constants");
+    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_pool(g), g->root, g->root_cells * 8, cudaMemcpyHostToDevice), "uploading the tape");
+    c->arena_has_root = 1;
+    return MPR_OK;
+fail:
+    return st;
+}
+
+/* ---- frames -------------------------------------------------------------- */
+
+static mpr_status mpr__cu_arena(mpr_backend *be, mpr__cu_ctx *c, uint64_t bytes) {
+    if (c->arena && c->arena_bytes >= bytes) return MPR_OK;
+    mpr_status st = MPR_OK;
+    mpr__cu_drop_graph(c);
+    cudaStreamSynchronize(c->stream);
+    cudaFree(c->arena);
+    c->arena = NULL;
+    c->arena_bytes = 0;
+    c->arena_has_root = 0;
+    /* Half again as much, so a series of larger frames does not
+     * reallocate every time (but never more than the device has). */
+    uint64_t want = bytes + bytes / 2;
+    size_t fr = 0, tot = 0;
+    if (cudaMemGetInfo(&fr, &tot) == cudaSuccess && want > fr) want = bytes;
+    cudaGetLastError();
+    cudaError_t e = MPR__CU_FAULT(c, 1);
+    if (e == cudaSuccess) e = cudaMalloc((void **)&c->arena, (size_t)want);
+    if (e != cudaSuccess) {
+        c->arena = NULL;
+        cudaGetLastError();
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "CUDA: this render needs %llu bytes of device "
+                            "memory: %s", (unsigned long long)bytes, cudaGetErrorString(e));
+    }
+    c->arena_bytes = want;
+    return st;
+}
+
+static mpr_status mpr__cu_stage(mpr_backend *be, mpr__cu_ctx *c, size_t bytes) {
+    bytes += MPR__CU_STAGE_RES;
+    if (c->stage && c->stage_cap >= bytes) return MPR_OK;
+    mpr__cu_drop_graph(c);
+    cudaStreamSynchronize(c->stream);
+    if (c->stage) cudaFreeHost(c->stage);
+    c->stage = NULL;
+    c->stage_cap = 0;
+    cudaError_t e = MPR__CU_FAULT(c, 1);
+    if (e == cudaSuccess) e = cudaHostAlloc((void **)&c->stage, bytes, cudaHostAllocDefault);
+    if (e != cudaSuccess) {
+        c->stage = NULL;
+        cudaGetLastError();
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "CUDA: cannot allocate %zu bytes of pinned host "
+                            "memory: %s", bytes, cudaGetErrorString(e));
+    }
+    c->stage_cap = bytes;
+    return MPR_OK;
+}
+
+/* Enqueues the frame's steps on the stream (also while capturing). */
+static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
+    cudaError_t e = MPR__CU_FAULT(c, 0);
+    if (e == cudaSuccess)
+        e = cudaMemcpyAsync(c->arena + MPR__GP_OFF_PARAMS, c->stage, sizeof(mpr__gp_params),
+                            cudaMemcpyHostToDevice, c->stream);
+    for (int i = 0; i < f->nops && e == cudaSuccess; i++) {
+        const mpr__gp_op *o = &f->ops[i];
+        if ((e = MPR__CU_FAULT(c, 0)) != cudaSuccess) break;
+        switch (o->kind) {
+        case MPR__GP_OP_CLEAR:
+            e = cudaMemsetAsync(c->arena + o->off, 0, (size_t)o->bytes, c->stream);
+            break;
+        case MPR__GP_OP_READ:
+            e = cudaMemcpyAsync(c->stage + MPR__CU_STAGE_RES + o->stage, c->arena + o->off, (size_t)o->bytes,
+                                cudaMemcpyDeviceToHost, c->stream);
+            break;
+        default: {
+            uint8_t *arena = c->arena;
+            const mpr__gp_params *P = (const mpr__gp_params *)(c->arena + MPR__GP_OFF_PARAMS);
+            uint32_t level = o->level;
+            void *args[3] = {&arena, &P, &level};
+            e = cudaLaunchKernel(c->fn[o->kernel], dim3(o->groups), dim3(o->threads), args, o->smem, c->stream);
+            break;
+        }
+        }
+    }
+    return e;
+}
+
+/* Is the captured graph this frame's? (Same steps, arena, staging.) */
+static int mpr__cu_graph_fits(const mpr__cu_ctx *c, const mpr__gp_frame *f) {
+    return c->graph && c->gnops == f->nops && c->garena == c->arena && c->gstage == c->stage &&
+           !memcmp(c->gops, f->ops, sizeof(mpr__gp_op) * (size_t)f->nops);
+}
+
+static mpr_status mpr__cu_run(mpr_backend *be, mpr__cu_ctx *c, const mpr__gp_frame *f) {
+    mpr_status st = MPR_OK;
+    memcpy(c->stage, &f->P, sizeof f->P);
+    const int use_graph = c->gp.tune.graph != 0 && c->gp.tune.fault == 0;
+    MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+    if (use_graph) {
+        if (!mpr__cu_graph_fits(c, f)) {
+            mpr__cu_drop_graph(c);
+            cudaGraph_t g = NULL;
+            MPR__CU_TRY(cudaStreamBeginCapture(c->stream, cudaStreamCaptureModeThreadLocal), "capturing a frame");
+            cudaError_t e = mpr__cu_enqueue(c, f), e2 = cudaStreamEndCapture(c->stream, &g);
+            if (e == cudaSuccess) e = e2;
+            if (e == cudaSuccess) e = cudaGraphInstantiate(&c->graph, g, 0);
+            if (g) cudaGraphDestroy(g);
+            if (e != cudaSuccess) { c->graph = NULL; st = mpr__cu_fail(be, e, "capturing a frame"); goto fail; }
+            memcpy(c->gops, f->ops, sizeof(mpr__gp_op) * (size_t)f->nops);
+            c->gnops = f->nops;
+            c->garena = c->arena;
+            c->gstage = c->stage;
+        }
+        MPR__CU_TRY(cudaGraphLaunch(c->graph, c->stream), "launching a frame");
+    } else {
+        cudaError_t e = mpr__cu_enqueue(c, f);
+        if (e != cudaSuccess) { st = mpr__cu_fail(be, e, "enqueueing a frame"); goto fail; }
+    }
+    MPR__CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
+    MPR__CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
+    return MPR_OK;
+fail:
+    cudaStreamSynchronize(c->stream);
+    cudaGetLastError();
+    return st;
+}
+
+static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mpr_view *view,
+                                 const mpr_render_params *params, int is3d, mpr_image *mask,
+                                 mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    mpr_status st = MPR_OK;
+    mpr__gp_frame f;
+    cudaSetDevice(c->dev);
+    if (!c->gp.have_tape) return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: no tape uploaded");
+    for (int attempt = 0;; attempt++) {
+        if ((st = mpr__gp_plan(be, &c->gp, &f, xf, view, params, is3d, depth, normals, shaded))) return st;
+        if ((st = mpr__cu_arena(be, c, f.arena_bytes)) || (st = mpr__cu_stage(be, c, f.stage_bytes))) return st;
+        if (!c->arena_has_root && (st = mpr__cu_put_root(be, c))) return st;
+        if ((st = mpr__cu_run(be, c, &f))) return st;
+        int r = mpr__gp_after(be, &c->gp, &f, c->stage + MPR__CU_STAGE_RES, &st);
+        if (r < 0) return st;
+        if (r == 0) break;
+        if (attempt >= 8)
+            return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1);
+    }
+    if (is3d) mpr__gp_write_3d(&f, c->stage + MPR__CU_STAGE_RES, depth, normals, shaded);
+    else mpr__gp_write_2d(&f, c->stage + MPR__CU_STAGE_RES, mask);
+    if (params->stats) {
+        float ms = 0.0f;
+        mpr__gp_stats(&c->gp, &f, c->stage + MPR__CU_STAGE_RES, view, params->stats);
+        if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); ms = 0.0f; }
+        params->stats->device_ms = ms;
+    }
+    return MPR_OK;
+}
+
+static mpr_status mpr__cu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                                    const mpr_view *view, const mpr_render_params *params,
+                                    mpr_image *mask) {
+    (void)tape;
+    return mpr__cu_render(be, xf, view, params, 0, mask, NULL, NULL, NULL);
+}
+
+static mpr_status mpr__cu_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
+                                    const mpr_view *view, const mpr_render_params *params,
+                                    mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
+    (void)tape;
+    return mpr__cu_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
+}
+
+extern "C" const mpr__backend_iface mpr__cuda_gp_iface = {
+    "cuda-gp",
+    mpr__cu_init,
+    mpr__cu_caps,
+    mpr__cu_free,
+    mpr__cu_upload,
+    mpr__cu_render_2d,
+    mpr__cu_render_3d,
+};

@@ -1,0 +1,41 @@
+# gpu/local.mk - what the GPU backends share: the device pipeline written
+# once for CUDA and OpenCL C (gpu/*.h), and its host-side passes in the core
+# (libmpr/core/waves.c: SSA form and wave schedules; rebalance.c: min/max
+# chains balanced), tested on the CPU by tests/test-waves.
+libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c
+libmpr_la_CPPFLAGS += -I$(top_srcdir)/gpu
+noinst_HEADERS += libmpr/core/waves.h gpu/gp-host.h gpu/gp-format.h gpu/gp-dialect.h \
+	gpu/gp-pipeline.h
+EXTRA_DIST += gpu/gp-kernels.inc gpu/gp-space.inc gpu/README.md
+
+# Linked statically: it calls internal (hidden) functions.
+check_PROGRAMS += tests/test-waves
+tests_test_waves_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_waves_LDFLAGS = -static
+tests_test_waves_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
+TESTS += tests/test-waves
+
+# Device faults, host threads and memory limits, for each GPU backend
+# present (SKIP otherwise).
+check_PROGRAMS += tests/test-cuda-faults
+tests_test_cuda_faults_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_cuda_faults_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
+TESTS += tests/test-cuda-faults
+
+# Frame times of a GPU backend (cuda or opencl) with pipeline variants side
+# by side (bench/cuda-device.sh runs it on the device machine).
+noinst_PROGRAMS += bench/cuda-bench
+bench_cuda_bench_SOURCES = bench/cuda-bench.c
+bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs
+bench_cuda_bench_LDADD = libmpr.la -lm
+
+# What is particular to the pipeline (tuning variants, the pool, stats):
+# tests/test-cuda.c built for the backends cuda-gp and opencl-gp.
+check_PROGRAMS += tests/test-cuda-gp tests/test-opencl-gp
+tests_test_cuda_gp_SOURCES = tests/test-cuda.c
+tests_test_cuda_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"cuda-gp"'
+tests_test_cuda_gp_LDADD = libmpr.la -lm
+tests_test_opencl_gp_SOURCES = tests/test-cuda.c
+tests_test_opencl_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"opencl-gp"'
+tests_test_opencl_gp_LDADD = libmpr.la -lm
+TESTS += tests/test-cuda-gp tests/test-opencl-gp
