@@ -12,7 +12,7 @@
 # and sed.
 EXTRA_DIST += opencl/README.md opencl/opencl-embed.sh opencl/opencl-gp-embed.sh opencl/opencl-kernels.cl \
 	opencl/opencl-bench.sh
-noinst_HEADERS += opencl/opencl-shared.h opencl/opencl-jit.h
+noinst_HEADERS += opencl/opencl-shared.h opencl/opencl-jit.h opencl/opencl-device.h
 
 MPR_OPENCL_MATH = \
 	$(srcdir)/libmpr/mpr-ops.def \
@@ -35,7 +35,7 @@ opencl/opencl-gp-src.c: $(srcdir)/opencl/opencl-gp-embed.sh $(MPR_OPENCL_MATH) \
 	$(SHELL) $(srcdir)/opencl/opencl-gp-embed.sh $(srcdir) > $@-t && mv -f $@-t $@
 
 if HAVE_OPENCL
-libmpr_la_SOURCES += opencl/opencl-backend.c opencl/opencl-gp.c opencl/opencl-jit.c
+libmpr_la_SOURCES += opencl/opencl-backend.c opencl/opencl-gp.c opencl/opencl-device.c opencl/opencl-jit.c
 nodist_libmpr_la_SOURCES += opencl/opencl-kernels-src.c opencl/opencl-gp-src.c
 libmpr_la_CPPFLAGS += $(OPENCL_CFLAGS) -I$(top_srcdir)/opencl -I$(top_srcdir)
 libmpr_la_LIBADD += $(OPENCL_LIBS)
