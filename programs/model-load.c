@@ -12,6 +12,7 @@
 #include "model-load.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -191,4 +192,24 @@ mpr_status model_load(const char *prog, const char *path, mpr_format fmt, int sc
     mpr_status st = mpr_tree_load(path, fmt, flags, out);
     if (st != MPR_OK) fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
     return st;
+}
+
+const char *model_parse_bounds(const char *s, double v[6], int *n) {
+    const char *p = s;
+    *n = 0;
+    while (*n < 6) {
+        char *end;
+        v[*n] = strtod(p, &end);
+        if (end == p) break;
+        (*n)++;
+        p = end;
+        if (*p == ',') p++;
+        else break;
+    }
+    if (*p || (*n != 4 && *n != 6)) return "bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])";
+    for (int a = 0; a < *n; a++)
+        if (!isfinite(v[a])) return "--bounds '%s' must be finite numbers";
+    for (int a = 0; a < *n / 2; a++)
+        if (!(v[2 * a] < v[2 * a + 1])) return "--bounds '%s' must have lower < upper";
+    return NULL;
 }

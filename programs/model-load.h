@@ -39,6 +39,11 @@ mpr_status model_load(const char *prog, const char *path, mpr_format fmt, int sc
                       unsigned flags, const model_script_opts *so, mpr_tree **out,
                       model_info *info);
 
+/* Parses a --bounds value "X0,X1,Y0,Y1[,Z0,Z1]" into v[0 .. *n - 1]
+ * (*n = 4 or 6: finite numbers, each lower < upper). Returns NULL, or a
+ * printf format with one %s (for the value) that says what is wrong. */
+const char *model_parse_bounds(const char *s, double v[6], int *n);
+
 /* 1 if path names a Scheme script (.scm or .io). */
 int model_is_script(const char *path);
 

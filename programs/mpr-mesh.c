@@ -175,24 +175,8 @@ int main(int argc, char **argv) {
     double bvals[6];
     int nbounds = 0;
     if (bounds) {
-        const char *p = bounds;
-        while (nbounds < 6) {
-            char *end;
-            bvals[nbounds] = strtod(p, &end);
-            if (end == p) break;
-            nbounds++;
-            p = end;
-            if (*p == ',') p++;
-            else break;
-        }
-        if (*p || (nbounds != 4 && nbounds != 6))
-            return bad_usage("bad --bounds '%s' (X0,X1,Y0,Y1[,Z0,Z1])", bounds);
-        for (int a = 0; a < nbounds; a++)
-            if (!isfinite(bvals[a]))
-                return bad_usage("--bounds '%s' must be finite numbers", bounds);
-        for (int a = 0; a < nbounds / 2; a++)
-            if (!(bvals[2 * a] < bvals[2 * a + 1]))
-                return bad_usage("--bounds '%s' must have lower < upper", bounds);
+        const char *why = model_parse_bounds(bounds, bvals, &nbounds);
+        if (why) return bad_usage(why, bounds);
     }
 
     /* Load.  A script's settings are defaults that the options override. */
