@@ -1,5 +1,6 @@
 # programs/local.mk - the command-line programs, built on the public API
-# only (libmpr/mpr.h). model-load.c reads model files for all of them.
+# only (libmpr/mpr.h). model-load.c reads model files for all of them and
+# holds their shared option and exit-status helpers.
 noinst_HEADERS += programs/model-load.h
 bin_PROGRAMS += mpr-render
 mpr_render_SOURCES = programs/mpr-render.c programs/model-load.c

@@ -213,3 +213,18 @@ const char *model_parse_bounds(const char *s, double v[6], int *n) {
         if (!(v[2 * a] < v[2 * a + 1])) return "--bounds '%s' must have lower < upper";
     return NULL;
 }
+
+int prog_finish(const char *prog, int rc) {
+    if (fflush(stdout) != 0 || ferror(stdout)) {
+        fprintf(stderr, "%s: <stdout>: write failed: %s\n", prog, strerror(errno));
+        return 1;
+    }
+    return rc;
+}
+
+int prog_bad_usage(const char *prog, const char *fmt, const char *arg) {
+    fprintf(stderr, "%s: ", prog);
+    fprintf(stderr, fmt, arg);
+    fprintf(stderr, "\nTry '%s --help'.\n", prog);
+    return 2;
+}

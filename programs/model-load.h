@@ -44,6 +44,14 @@ mpr_status model_load(const char *prog, const char *path, mpr_format fmt, int sc
  * printf format with one %s (for the value) that says what is wrong. */
 const char *model_parse_bounds(const char *s, double v[6], int *n);
 
+/* The exit status rc, or 1 if standard output did not reach its
+ * destination (a full disk, a closed pipe), which it then reports. */
+int prog_finish(const char *prog, int rc);
+
+/* Prints "PROG: " fmt (with arg for its one %s) and the --help hint on
+ * stderr; returns 2, the exit status of bad usage. */
+int prog_bad_usage(const char *prog, const char *fmt, const char *arg);
+
 /* 1 if path names a Scheme script (.scm or .io). */
 int model_is_script(const char *path);
 

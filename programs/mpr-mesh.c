@@ -51,22 +51,8 @@ static void usage(FILE *f) {
             prog, MPR_MESH_MAX_RESOLUTION);
 }
 
-/* Standard output must have reached its destination (a full disk, a closed
- * pipe): else the run failed. */
-static int finish(int rc) {
-    if (fflush(stdout) != 0 || ferror(stdout)) {
-        fprintf(stderr, "%s: <stdout>: write failed: %s\n", prog, strerror(errno));
-        return 1;
-    }
-    return rc;
-}
-
-static int bad_usage(const char *fmt, const char *arg) {
-    fprintf(stderr, "%s: ", prog);
-    fprintf(stderr, fmt, arg);
-    fprintf(stderr, "\nTry '%s --help'.\n", prog);
-    return 2;
-}
+static int finish(int rc) { return prog_finish(prog, rc); }
+static int bad_usage(const char *fmt, const char *arg) { return prog_bad_usage(prog, fmt, arg); }
 
 typedef struct progress {
     double t0;
