@@ -30,11 +30,13 @@ noinst_HEADERS += \
 	libmpr/backend/backend.h
 libmpr_la_CFLAGS = $(AM_CFLAGS) -O3
 # The vectorised batch evaluators: their own flags (-fno-math-errno lets
-# sqrt vectorise; see the comment at the top of eval-simd.c).
+# sqrt vectorise; see the comment at the top of eval-simd.c; -Wno-psabi:
+# gcc notes that 32-byte vector arguments changed ABI in GCC 4.6, which
+# concerns no caller here: the functions are static).
 noinst_LTLIBRARIES += libmpr-simd.la
 libmpr_simd_la_SOURCES = libmpr/core/eval-simd.c
 libmpr_simd_la_CPPFLAGS = $(AM_CPPFLAGS)
-libmpr_simd_la_CFLAGS = $(AM_CFLAGS) -O3 -fno-math-errno
+libmpr_simd_la_CFLAGS = $(AM_CFLAGS) -O3 -fno-math-errno -Wno-psabi
 libmpr_la_LIBADD += libmpr-simd.la
 
 # Compiled tapes (libmpr/core/codegen.h): the texts every generated module
