@@ -19,15 +19,7 @@
  */
 #include "config.h"
 
-#define CL_TARGET_OPENCL_VERSION 120
-#ifdef __APPLE__
-#include <OpenCL/cl.h>
-#else
-#include <CL/cl.h>
-#endif
-
-#include "backend/backend.h"
-#include "opencl-device.h"
+#include "opencl-device.h"  /* the OpenCL headers and backend/backend.h */
 #include "gp-host.h"
 
 #include <stdarg.h>

@@ -228,3 +228,20 @@ int prog_bad_usage(const char *prog, const char *fmt, const char *arg) {
     fprintf(stderr, "\nTry '%s --help'.\n", prog);
     return 2;
 }
+
+int model_parse_format(const char *s, mpr_format *fmt, int *scm) {
+    if (!strcmp(s, "sexp")) *fmt = MPR_FORMAT_SEXP;
+    else if (!strcmp(s, "vm")) *fmt = MPR_FORMAT_VM;
+    else if (!strcmp(s, "frep")) *fmt = MPR_FORMAT_FREP;
+    else if (!strcmp(s, "scm")) *scm = 1;
+    else return -1;
+    return 0;
+}
+
+int model_parse_time_limit(const char *s, model_script_opts *so) {
+    char *end;
+    double v = strtod(s, &end);
+    if (*end || end == s || !(v > 0)) return -1;
+    so->time_limit = s;
+    return 0;
+}

@@ -39,6 +39,14 @@ mpr_status model_load(const char *prog, const char *path, mpr_format fmt, int sc
                       unsigned flags, const model_script_opts *so, mpr_tree **out,
                       model_info *info);
 
+/* --format NAME: sexp, vm or frep set *fmt, scm sets *scm. 0, or -1 for
+ * another name. */
+int model_parse_format(const char *s, mpr_format *fmt, int *scm);
+
+/* --time-limit S (seconds, > 0) into so->time_limit. 0, or -1 if S is not
+ * a positive number. */
+int model_parse_time_limit(const char *s, model_script_opts *so);
+
 /* Parses a --bounds value "X0,X1,Y0,Y1[,Z0,Z1]" into v[0 .. *n - 1]
  * (*n = 4 or 6: finite numbers, each lower < upper). Returns NULL, or a
  * printf format with one %s (for the value) that says what is wrong. */

@@ -168,19 +168,13 @@ int main(int argc, char **argv) {
         case 'S': stats = 1; break;
         case OPT_BRUTE: brute = 1; break;
         case 'f':
-            if (!strcmp(optarg, "sexp")) fmt = MPR_FORMAT_SEXP;
-            else if (!strcmp(optarg, "vm")) fmt = MPR_FORMAT_VM;
-            else if (!strcmp(optarg, "frep")) fmt = MPR_FORMAT_FREP;
-            else if (!strcmp(optarg, "scm")) scm = 1;
-            else return bad_usage("bad --format '%s' (sexp, vm, frep, scm)", optarg);
+            if (model_parse_format(optarg, &fmt, &scm))
+                return bad_usage("bad --format '%s' (sexp, vm, frep, scm)", optarg);
             break;
         case OPT_TRUSTED: so.trusted = 1; break;
-        case OPT_TIME_LIMIT: {
-            double v = strtod(optarg, &end);
-            if (*end || end == optarg || !(v > 0)) return bad_usage("bad --time-limit '%s'", optarg);
-            so.time_limit = optarg;
+        case OPT_TIME_LIMIT:
+            if (model_parse_time_limit(optarg, &so)) return bad_usage("bad --time-limit '%s'", optarg);
             break;
-        }
         case 'h': usage(stdout); return finish(0);
         case 'V': printf("mpr-render (libmpr) %s\n", mpr_version()); return finish(0);
         case ':': return bad_usage("option '%s' needs a value", argv[optind - 1]);
