@@ -93,11 +93,14 @@ static void mpr__cu_kernels(const void **fn) {
     MPR__CU_K(MPR__GP_K_POINTS, 0, 0, mpr__gp_k_points_fl);   MPR__CU_K(MPR__GP_K_POINTS, 0, 1, mpr__gp_k_points_fg);
     MPR__CU_K(MPR__GP_K_BRUTE3D, 0, 0, mpr__gp_k_brute3d_fl); MPR__CU_K(MPR__GP_K_BRUTE3D, 0, 1, mpr__gp_k_brute3d_fg);
     MPR__CU_K(MPR__GP_K_MERGE, 0, 0, mpr__gp_k_merge_fl);     MPR__CU_K(MPR__GP_K_MERGE, 0, 1, mpr__gp_k_merge_fg);
+    MPR__CU_K(MPR__GP_K_COOP_S, 0, 0, mpr__gp_k_coop_s_fl);   MPR__CU_K(MPR__GP_K_COOP_S, 0, 1, mpr__gp_k_coop_s_fg);
+    MPR__CU_K(MPR__GP_K_COOP_F, 0, 0, mpr__gp_k_coop_f_fl);   MPR__CU_K(MPR__GP_K_COOP_F, 0, 1, mpr__gp_k_coop_f_fg);
     MPR__CU_K(MPR__GP_K_ROOT_S, 1, 0, mpr__gp_k_root_s_dl);   MPR__CU_K(MPR__GP_K_ROOT_S, 1, 1, mpr__gp_k_root_s_dg);
     MPR__CU_K(MPR__GP_K_TILES_S, 1, 0, mpr__gp_k_tiles_s_dl); MPR__CU_K(MPR__GP_K_TILES_S, 1, 1, mpr__gp_k_tiles_s_dg);
     MPR__CU_K(MPR__GP_K_POINTS, 1, 0, mpr__gp_k_points_dl);   MPR__CU_K(MPR__GP_K_POINTS, 1, 1, mpr__gp_k_points_dg);
     MPR__CU_K(MPR__GP_K_BRUTE3D, 1, 0, mpr__gp_k_brute3d_dl); MPR__CU_K(MPR__GP_K_BRUTE3D, 1, 1, mpr__gp_k_brute3d_dg);
     MPR__CU_K(MPR__GP_K_MERGE, 1, 0, mpr__gp_k_merge_dl);     MPR__CU_K(MPR__GP_K_MERGE, 1, 1, mpr__gp_k_merge_dg);
+    MPR__CU_K(MPR__GP_K_COOP_S, 1, 0, mpr__gp_k_coop_s_dl);   MPR__CU_K(MPR__GP_K_COOP_S, 1, 1, mpr__gp_k_coop_s_dg);
 #undef MPR__CU_K
     fn[MPR__GP_K_WIDEN] = (const void *)mpr__gp_k_widen;
 }

@@ -37,6 +37,17 @@
  * 32-bit barrier flag per step.
  *   forward   op | flags << 8 | wave slot << 16;  a;  b;  root clause
  *   backward  root clause;  live bit of itself;  of a's producer;  of b's
+ * WAVE TAPE (pool cells; written by the root for a tile of the coop list,
+ * read by the group-per-child level 1): the tile's live schedule entries
+ * grouped by wave.
+ *   cell 0   x: entries K, y: waves W
+ *   then     W + 1 wave offsets (u32, two a cell): wave w is entries
+ *            [off[w], off[w + 1]); padded to MPR__GP_WT_HEAD(W) cells
+ *   then     K forward entries (two cells each), then K backward entries,
+ *            as in the root's schedule, except that a min/max the tile
+ *            decided is COPY of its chosen operand (b none) with the
+ *            choice in bits 30..31 of the forward entry's clause word (its
+ *            backward entry is unchanged: the choice picks the operand).
  * References of the forward entries: 0..2 x, y, z; MPR__GP_REF_CONST | k;
  * 3 + wave slot. Live bits are numbered by wave, each wave padded to 32,
  * so no 32-bit word holds bits of two waves (a thread reads its own bit
@@ -65,13 +76,19 @@
  * feeds the per-sample level. */
 #define MPR__GP_MAXLEV 4
 #define MPR__GP_NLISTS (MPR__GP_MAXLEV + 1)
+/* The list the group-per-child level 1 reads (root tiles with a wave tape;
+ * mpr__gp_tile.pad is the wave tape's cell). */
+#define MPR__GP_LIST_COOP MPR__GP_NLISTS
+/* Cells of a wave tape's header and offsets (even, so entries are 16-byte
+ * aligned behind an even first cell). */
+#define MPR__GP_WT_HEAD(W) ((1u + ((W) + 2u) / 2u + 1u) & ~1u)
 
 /* One tile of a list: its tape, and its position in units of its edge. */
 typedef struct mpr__gp_tile {
     uint32_t tape;
     uint32_t xy;        /* x | y << 16 */
     uint32_t z;
-    uint32_t pad;
+    uint32_t pad;       /* coop list: the tile's wave tape */
 } mpr__gp_tile;
 
 /* Device counters, zeroed before every frame; copied back after it. */
@@ -116,6 +133,13 @@ typedef struct mpr__gp_params {
     /* the root's wave schedule for this frame's group size */
     uint32_t sched, sched_steps, sched_threads, sched_wslots, sched_res, sched_bits, sched_resbit;
     uint32_t min_keep;          /* keep the parent's tape unless shortening drops 1/min_keep */
+    /* the group-per-child level 1: root tiles whose shortened tape has at
+     * least coop_min clauses go to it (MPR__GP_NONE: none do), unless
+     * they have more than coop_max children in all (then the per-thread
+     * level 1 takes them); the root counts the schedule's sched_waves
+     * waves at byte root_off_wc of its group memory, the coop kernel keeps
+     * its bit masks of root clauses there */
+    uint32_t sched_waves, coop_min, root_off_wc, coop_max;
 } mpr__gp_params;
 
 /* Group memory of the root kernel (bytes): box and flags, scan scratch,

@@ -21,11 +21,17 @@ _Static_assert(MPR__GP_OFF_CTR + sizeof(mpr__gp_counters) <= 2048, "counters fit
 #define MPR__GP_STAGE_OUT 512u
 #define MPR__GP_POOL_DEFAULT ((size_t)32 << 20)     /* bytes */
 #define MPR__GP_ALIGN(x) (((x) + 255u) & ~(uint64_t)255u)
+/* Root tapes at least this long go to the group-per-child level 1 by
+ * default (tuning coop, coop_min). */
+#define MPR__GP_COOP_MIN 128u
+/* ... while they have at most this many child tiles a multiprocessor in
+ * all (tuning coop_max: children in all). */
+#define MPR__GP_COOP_PER_SM 64u
 
 /* ---- kernel names ---------------------------------------------------- */
 
 static const char *const mpr__gp_kinds[MPR__GP_NKINDS] = {
-    "root_s", "root_f", "tiles_s", "tiles_f", "points", "brute3d", "merge"};
+    "root_s", "root_f", "tiles_s", "tiles_f", "points", "brute3d", "merge", "coop_s", "coop_f"};
 static char mpr__gp_names[MPR__GP_NK][32];
 static pthread_once_t mpr__gp_names_once = PTHREAD_ONCE_INIT;
 
@@ -33,7 +39,7 @@ static void mpr__gp_names_init(void) {
     for (int kind = 0; kind < MPR__GP_NKINDS; kind++)
         for (int dbl = 0; dbl < 2; dbl++)
             for (int gl = 0; gl < 2; gl++) {
-                if (dbl && (kind == MPR__GP_K_ROOT_F || kind == MPR__GP_K_TILES_F)) continue;
+                if (dbl && (kind == MPR__GP_K_ROOT_F || kind == MPR__GP_K_TILES_F || kind == MPR__GP_K_COOP_F)) continue;
                 snprintf(mpr__gp_names[MPR__GP_KID(kind, dbl, gl)], sizeof mpr__gp_names[0],
                          "mpr__gp_k_%s_%c%c", mpr__gp_kinds[kind], dbl ? 'd' : 'f', gl ? 'g' : 'l');
             }
@@ -61,6 +67,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->min_keep = 16;
     t->output = 1;
     t->counters = 1;
+    t->coop = -1;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -103,6 +110,18 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "counters")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "counters is 0 or 1"); return -1; }
             t->counters = (int)v;
+        } else if (!strcmp(key, "coop")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "coop is -1, 0 or 1"); return -1; }
+            t->coop = (int)v;
+        } else if (!strcmp(key, "coop_min")) {
+            if (v < 0 || v > 65535) { snprintf(err, errn, "coop_min is 0 .. 65535"); return -1; }
+            t->coop_min = (uint32_t)v;
+        } else if (!strcmp(key, "coop_max")) {
+            if (v < 0) { snprintf(err, errn, "coop_max is >= 0"); return -1; }
+            t->coop_max = (uint32_t)(v > 0x7fffffffL ? 0x7fffffffL : v);
+        } else if (!strcmp(key, "coop_threads")) {
+            if (v != 0 && (v < 32 || v > 1024 || v % 32)) { snprintf(err, errn, "coop_threads is a multiple of 32 up to 1024"); return -1; }
+            t->coop_threads = (uint32_t)v;
         } else if (!strcmp(key, "maxmem")) {
             if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }
             t->maxmem = (uint64_t)v;
@@ -269,6 +288,7 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             g->sched[k].bits = s->n_livebits;
             g->sched[k].res = s->result_w;
             g->sched[k].widest = s->widest;
+            g->sched[k].waves = s->n_waves;
             /* The live bit of the result's clause (its position in its
              * wave), found in the backward entries. */
             g->sched[k].resbit = MPR__GP_NONE;
@@ -410,6 +430,8 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     P->sched_res = g->sched[sk].res;
     P->sched_bits = g->sched[sk].bits;
     P->sched_resbit = g->sched[sk].resbit;
+    P->sched_waves = g->sched[sk].waves;
+    P->coop_min = MPR__GP_NONE;
     P->root_cells = (uint32_t)g->root_cells;
 
     /* List capacities: the first list holds every root tile; later ones
@@ -441,8 +463,9 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     const size_t smax = g->dev.smem_max;
     const int dk = dbl ? 1 : 0;
     const uint32_t T = P->sched_threads;
-    int k_root = 0, k_tiles = 0, k_pts = 0, k_b3 = 0, k_merge = 0;
-    size_t sm_root = 0, sm_tiles = 0, sm_pts = 0, sm_merge = 0;
+    int k_root = 0, k_tiles = 0, k_pts = 0, k_b3 = 0, k_merge = 0, k_coop = 0;
+    size_t sm_root = 0, sm_tiles = 0, sm_pts = 0, sm_merge = 0, sm_coop = 0;
+    uint32_t G_coop = 0, g_coop = 0;
     uint32_t g_root = 0, g_tiles[MPR__GP_MAXLEV] = {0}, g_pts = 0, g_merge = 0, g_b3 = 0;
     uint64_t scratch = 0, stride = 0, chw_words = 0;
     const uint32_t nbx8 = mpr__gp_div_up(P->w, 8), nby8 = mpr__gp_div_up(P->h, 8);
@@ -458,9 +481,33 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             return mpr__be_fail(be, MPR_ERR_LIMIT, "GPU: the root level needs %zu bytes of group "
                                 "memory for this tape; the device gives %zu", sm_root, smax);
         k_root = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_ROOT_S : MPR__GP_K_ROOT_F, dk, glob);
+        /* The group-per-child level 1 (gp-space.inc, coop): its groups
+         * use the root's layout; the root also counts waves in group
+         * memory behind its own. */
+        const size_t wc_at = (sm_root + 15u) & ~(size_t)15u;
+        const size_t sm_root_wc = wc_at + 4u * ((size_t)P->sched_waves + 1u);
+        k_coop = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_COOP_S : MPR__GP_K_COOP_F, dk, glob);
+        G_coop = g->tune.coop_threads ? g->tune.coop_threads : 64u;
+        if (g->dev.max_group[k_coop] && G_coop > g->dev.max_group[k_coop]) G_coop = g->dev.max_group[k_coop];
+        /* (auto: not on a CPU device, where a barrier per wave costs more
+         * than a thread's walk) */
+        if (g->tune.coop != 0 && !(g->tune.coop < 0 && g->dev.cpu) && nlev >= 2 && sm_root_wc <= smax &&
+            wc_at + 8u * (((size_t)g->n + 31u) / 32u) <= smax && G_coop >= 32u && g->dev.max_group[k_coop] >= G_coop &&
+            P->sched_waves > 0) {
+            sm_root = sm_root_wc;
+            P->root_off_wc = (uint32_t)wc_at;
+            P->coop_min = g->tune.coop == 1 ? (g->tune.coop_min ? g->tune.coop_min : 1u)
+                                            : (g->tune.coop_min ? g->tune.coop_min : MPR__GP_COOP_MIN);
+            sm_coop = wc_at + 8u * (((size_t)g->n + 31u) / 32u);
+            P->coop_max = g->tune.coop_max ? g->tune.coop_max : MPR__GP_COOP_PER_SM * (g->dev.nsm ? g->dev.nsm : 1u);
+            const uint32_t fan = edges[0] / edges[1];
+            const uint64_t cpp1 = is3d ? (uint64_t)fan * fan * fan : (uint64_t)fan * fan;
+            g_coop = mpr__gp_groups(g, k_coop, G_coop, sm_coop, nroot * cpp1);
+        }
         g_root = mpr__gp_groups(g, k_root, T, sm_root, nroot);
         if (glob) {
-            const uint64_t need = (uint64_t)g_root * MPR__GP_ROOT_SCRATCH(g->n, P->sched_wslots, R2);
+            const uint32_t gm = g_root > g_coop ? g_root : g_coop;
+            const uint64_t need = (uint64_t)gm * MPR__GP_ROOT_SCRATCH(g->n, P->sched_wslots, R2);
             if (need > scratch) scratch = need;
         }
         {
@@ -523,6 +570,12 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         P->off_list[l] = off;
         off = MPR__GP_ALIGN(off + (uint64_t)cap[l] * sizeof(mpr__gp_tile));
     }
+    if (g_coop) {
+        /* every root tile goes to at most one of lists 1 and coop */
+        P->cap[MPR__GP_LIST_COOP] = cap[1];
+        P->off_list[MPR__GP_LIST_COOP] = off;
+        off = MPR__GP_ALIGN(off + (uint64_t)cap[1] * sizeof(mpr__gp_tile));
+    }
     P->off_chw = off;
     off = MPR__GP_ALIGN(off + chw_words * 4u);
     P->off_scratch = off;
@@ -574,6 +627,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         else mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
     } else {
         mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
+        if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);
         for (uint32_t l = 1; l < nlev; l++) mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
         mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
     }

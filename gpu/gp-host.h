@@ -31,7 +31,8 @@
 /* Kernels: kind x real type (f, d) x slot space (group l, device g). */
 enum {
     MPR__GP_K_ROOT_S, MPR__GP_K_ROOT_F, MPR__GP_K_TILES_S, MPR__GP_K_TILES_F,
-    MPR__GP_K_POINTS, MPR__GP_K_BRUTE3D, MPR__GP_K_MERGE, MPR__GP_NKINDS
+    MPR__GP_K_POINTS, MPR__GP_K_BRUTE3D, MPR__GP_K_MERGE, MPR__GP_K_COOP_S, MPR__GP_K_COOP_F,
+    MPR__GP_NKINDS
 };
 #define MPR__GP_KID(kind, dbl, glob) (((kind) * 2 + (dbl)) * 2 + (glob))
 #define MPR__GP_K_WIDEN (MPR__GP_NKINDS * 4)
@@ -72,6 +73,12 @@ typedef struct mpr__gp_tuning {
                                           kernels are known to fault there */
     int counters;                      /* bench only: 0 = statistics without the device's
                                           counters (device_ms alone, kernels as without stats) */
+    int coop;                          /* group-per-child level 1: -1 auto, 0 never, 1 always */
+    uint32_t coop_min;                 /* ... for shortened root tapes of at least this many
+                                          clauses (0: the default) */
+    uint32_t coop_threads;             /* its group size (0: the default) */
+    uint32_t coop_max;                 /* ... while the root tiles sent to it have at most this
+                                          many children in all (0: the default) */
 } mpr__gp_tuning;
 
 /* One step of a frame. */
@@ -114,7 +121,7 @@ typedef struct mpr__gp {
     size_t root_cells;
     float *consts_f;
     double *consts_d;
-    struct { uint32_t threads, cell, steps, wslots, bits, res, resbit, widest; } sched[2];
+    struct { uint32_t threads, cell, steps, wslots, bits, res, resbit, widest, waves; } sched[2];
     uint32_t widest;
     /* adaptive sizes, kept across frames */
     uint32_t slot_bound;

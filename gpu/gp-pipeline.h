@@ -14,6 +14,11 @@
  *            marks the clauses that feed the result; the live clauses are
  *            written in root order as the tile's shortened tape (slots
  *            renumbered densely).
+ *   coop     (level 1, root tiles whose shortened tape is long) a group
+ *            per child tile, the threads splitting each wave of the
+ *            root's schedule restricted to the tile's live clauses (its
+ *            "wave tape", written by the root), then shortening as the
+ *            root does.
  *   tiles    (once per lower level) a thread per child tile, the threads
  *            of a group walking their parent's tape together; a child
  *            that stays ambiguous shortens the tape by two backward walks
@@ -128,9 +133,10 @@ MPR__DEV uint32_t mpr__gp_alloc(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
     return P->root_cells + top;
 }
 
-/* Appends a tile to list l (the overflow flag when it is full). */
-MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
-                           uint32_t tape, uint32_t x, uint32_t y, uint32_t z) {
+/* Appends a tile to list l (the overflow flag when it is full); `wt` is
+ * its wave tape (the coop list) or 0. */
+MPR__DEV void mpr__gp_push_wt(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
+                              uint32_t tape, uint32_t wt, uint32_t x, uint32_t y, uint32_t z) {
     MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
     const uint32_t idx = MPR__ATOM_ADD(&ctr->n[l], 1u);
     if (idx >= P->cap[l]) {
@@ -141,7 +147,12 @@ MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uin
     t->tape = tape;
     t->xy = x | (y << 16);
     t->z = z;
-    t->pad = 0;
+    t->pad = wt;
+}
+
+MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
+                           uint32_t tape, uint32_t x, uint32_t y, uint32_t z) {
+    mpr__gp_push_wt(arena, P, l, tape, 0u, x, y, z);
 }
 
 /* 2D: sets an e x e block of mask bits (e a multiple of 8) at sample

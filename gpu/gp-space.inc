@@ -62,6 +62,214 @@ MPR__DEV uint32_t MPR__GSN(remap_)(MPR__L const uint32_t *used, MPR__L const uin
     return pre[s >> 5] + MPR__POPC(used[s >> 5] & ((1u << (s & 31u)) - 1u));
 }
 
+/* The shortened tape of the root clauses marked live in st (bit 2; bits
+ * 0..1 the choice), in root order, each thread a run of them, the slots
+ * they use renumbered densely (x, y, z stay 0..2). `used` must hold the
+ * slots x, y, z and the result's on entry. When `against` is not 0 the
+ * tape is written only if it drops 1/min_keep of that many clauses (else
+ * *total is set and MPR__GP_NONE returned, as for a full pool). Returns
+ * the tape's cell. Every thread of the group calls it. */
+MPR__DEV uint32_t MPR__GSN(emit_live_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__GS const uint8_t *st,
+                                        MPR__L uint32_t *used, MPR__L uint32_t *pre, MPR__L uint32_t *stmp,
+                                        MPR__L uint32_t *sflag, uint32_t against,
+                                        MPR__PRIVATE uint32_t *total_out) {
+    const uint32_t T = MPR__LSIZE(), lid = MPR__LID(), n = P->root_n, nsw = (P->root_ns + 31u) / 32u;
+    const uint32_t rout = P->root_out;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t chunk = (n + T - 1u) / T;
+    const uint32_t r0 = lid * chunk < n ? lid * chunk : n, r1 = r0 + chunk < n ? r0 + chunk : n;
+    uint32_t cnt = 0;
+    for (uint32_t r = r0; r < r1; r++) {
+        uint2 c;
+        if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
+        cnt++;
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+        MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
+        if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
+        if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
+    }
+    uint32_t total;
+    uint32_t pos = mpr__gp_scan(cnt, stmp, &total);    /* its barriers also order `used` */
+    if (lid == 0u) {
+        uint32_t acc = 0;
+        for (uint32_t q = 0; q < nsw; q++) {
+            pre[q] = acc;
+            acc += MPR__POPC(used[q]);
+        }
+        const int want = !against || (uint64_t)total * P->min_keep < (uint64_t)against * (P->min_keep - 1u);
+        const uint32_t base = want ? mpr__gp_alloc(arena, P, total + 1u) : MPR__GP_NONE;
+        sflag[1] = base;
+        sflag[2] = acc;
+        if (base != MPR__GP_NONE) {
+            MPR__ATOM_MAX(&ctr->max_slots, acc);
+            if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+        }
+    }
+    MPR__BARRIER();
+    const uint32_t base = sflag[1], nsn = sflag[2];
+    for (uint32_t r = r0; base != MPR__GP_NONE && r < r1; r++) {
+        uint2 c;
+        if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+        o = MPR__GSN(remap_)(used, pre, o);
+        if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
+        if (mpr__op_arity((int)op) != 2) b = 0u;
+        else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
+        pool[base + 1u + pos++] = MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
+    }
+    if (lid == 0u && base != MPR__GP_NONE) {
+        const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
+        pool[base] = MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
+    }
+    *total_out = total;
+    return base;
+}
+
+/* coop: the child's shortened tape from the live entries of its wave tape
+ * (`eb`, K backward entries), in root order: `em` (group memory, a bit a
+ * root clause, cleared by the caller) marks the clauses written, `emp`
+ * gets each word's prefix count, so a clause finds its place without a
+ * walk over the whole root tape. Otherwise as emit_live_. */
+MPR__DEV uint32_t MPR__GSN(emit_wt_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__GS const uint8_t *st,
+                                      MPR__G const uint4 *eb, uint32_t K, MPR__L uint32_t *used, MPR__L uint32_t *pre,
+                                      MPR__L uint32_t *em, MPR__L uint32_t *emp, MPR__L uint32_t *stmp,
+                                      MPR__L uint32_t *sflag, uint32_t against, MPR__PRIVATE uint32_t *total_out) {
+    const uint32_t G = MPR__LSIZE(), lid = MPR__LID(), nw = (P->root_n + 31u) / 32u;
+    const uint32_t nsw = (P->root_ns + 31u) / 32u, rout = P->root_out;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    for (uint32_t q = lid; q < K; q += G) {
+        const uint32_t r = eb[q].x;
+        uint2 c;
+        if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
+        MPR__ATOM_OR(&em[r >> 5], 1u << (r & 31u));
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+        MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
+        if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
+        if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
+    }
+    MPR__BARRIER();
+    const uint32_t C = (nw + G - 1u) / G;
+    const uint32_t w0 = lid * C < nw ? lid * C : nw, w1 = w0 + C < nw ? w0 + C : nw;
+    uint32_t cnt = 0;
+    for (uint32_t w = w0; w < w1; w++) cnt += MPR__POPC(em[w]);
+    uint32_t total;
+    uint32_t at = mpr__gp_scan(cnt, stmp, &total);
+    for (uint32_t w = w0; w < w1; w++) {
+        emp[w] = at;
+        at += MPR__POPC(em[w]);
+    }
+    if (lid == 0u) {
+        uint32_t acc = 0;
+        for (uint32_t q = 0; q < nsw; q++) {
+            pre[q] = acc;
+            acc += MPR__POPC(used[q]);
+        }
+        const int want = !against || (uint64_t)total * P->min_keep < (uint64_t)against * (P->min_keep - 1u);
+        const uint32_t base = want ? mpr__gp_alloc(arena, P, total + 1u) : MPR__GP_NONE;
+        sflag[1] = base;
+        sflag[2] = acc;
+        if (base != MPR__GP_NONE) {
+            MPR__ATOM_MAX(&ctr->max_slots, acc);
+            if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+        }
+    }
+    MPR__BARRIER();
+    const uint32_t base = sflag[1], nsn = sflag[2];
+    for (uint32_t q = lid; base != MPR__GP_NONE && q < K; q += G) {
+        const uint32_t r = eb[q].x;
+        uint2 c;
+        if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
+        const uint32_t pos = emp[r >> 5] + MPR__POPC(em[r >> 5] & ((1u << (r & 31u)) - 1u));
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+        o = MPR__GSN(remap_)(used, pre, o);
+        if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
+        if (mpr__op_arity((int)op) != 2) b = 0u;
+        else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
+        pool[base + 1u + pos] = MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
+    }
+    if (lid == 0u && base != MPR__GP_NONE) {
+        const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
+        pool[base] = MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
+    }
+    *total_out = total;
+    return base;
+}
+
+/* Root, for the group-per-child level 1: this tile's live schedule
+ * entries as a wave tape (format in gp-format.h). A min/max the tile
+ * decided becomes COPY of its chosen operand, the choice kept in the
+ * entry's clause word so the child's shortening sees it. `wc` is group
+ * memory of sched_waves + 1 words. Returns the wave tape's cell, or
+ * MPR__GP_NONE when the pool is full. Every thread of the group calls
+ * it. */
+MPR__DEV uint32_t MPR__GSN(wave_tape_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__GS const uint8_t *st,
+                                        MPR__G const uint4 *fwd, MPR__G const uint4 *bwd, MPR__G const uint32_t *bar,
+                                        MPR__L uint32_t *wc, MPR__L uint32_t *stmp, MPR__L uint32_t *sflag) {
+    const uint32_t T = MPR__LSIZE(), lid = MPR__LID(), nsteps = P->sched_steps, W = P->sched_waves;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    for (uint32_t q = lid; q <= W; q += T) wc[q] = 0u;
+    MPR__BARRIER();
+    uint32_t w = 0;
+    for (uint32_t s = 0; s < nsteps; s++) {
+        const uint32_t r = bwd[(size_t)s * T + lid].x;
+        if (r != MPR__GP_NONE && (st[r] & 4u)) MPR__ATOM_ADD(&wc[w], 1u);
+        w += bar[s] ? 1u : 0u;
+    }
+    MPR__BARRIER();
+    /* Wave counts to offsets: each thread a run of waves. */
+    const uint32_t C = (W + T - 1u) / T;
+    const uint32_t q0 = lid * C < W ? lid * C : W, q1 = q0 + C < W ? q0 + C : W;
+    uint32_t sum = 0;
+    for (uint32_t q = q0; q < q1; q++) sum += wc[q];
+    uint32_t K;
+    uint32_t at = mpr__gp_scan(sum, stmp, &K);
+    for (uint32_t q = q0; q < q1; q++) {
+        const uint32_t t = wc[q];
+        wc[q] = at;
+        at += t;
+    }
+    const uint32_t hc = MPR__GP_WT_HEAD(W);
+    if (lid == 0u) {
+        wc[W] = K;
+        const uint32_t b = mpr__gp_alloc(arena, P, hc + 4u * K + 1u);
+        sflag[3] = b == MPR__GP_NONE ? b : ((b + 1u) & ~1u);     /* entries at an even cell */
+    }
+    MPR__BARRIER();
+    const uint32_t wt = sflag[3];
+    if (wt == MPR__GP_NONE) return wt;
+    MPR__G uint32_t *woff = (MPR__G uint32_t *)(pool + wt + 1u);
+    for (uint32_t q = lid; q <= W; q += T) woff[q] = wc[q];
+    if (lid == 0u) pool[wt] = MPR__U2(K, W);
+    MPR__BARRIER();             /* wc now serves as the waves' cursors */
+    MPR__G uint4 *ef = (MPR__G uint4 *)(pool + wt + hc);
+    MPR__G uint4 *eb = ef + K;
+    w = 0;
+    for (uint32_t s = 0; s < nsteps; s++) {
+        const uint4 b = bwd[(size_t)s * T + lid];
+        if (b.x != MPR__GP_NONE && (st[b.x] & 4u)) {
+            uint4 c = fwd[(size_t)s * T + lid];
+            const uint32_t ch = st[b.x] & 3u;
+            if (ch && mpr__op_is_choice((int)(c.x & 0xffu))) {
+                c.x = (uint32_t)MPR_OP_COPY | (c.x & 0xffff0000u);
+                if (ch == 2u) c.y = c.z;
+                c.z = MPR__GP_NONE;
+                c.w |= ch << 30;        /* (the backward entry keeps both operands: the choice picks) */
+            }
+            const uint32_t p = MPR__ATOM_ADD(&wc[w], 1u);
+            ef[p] = c;
+            eb[p] = b;
+        }
+        w += bar[s] ? 1u : 0u;
+    }
+    return wt;
+}
+
 /* ---- level 0: a group per root tile --------------------------------- */
 
 MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
@@ -181,67 +389,25 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
         }
         MPR__BARRIER();
 
-        /* The shortened tape: live clauses in root order, each thread a
-         * run of them; used slots renumbered densely. */
-        const uint32_t chunk = (n + T - 1u) / T;
-        const uint32_t r0 = lid * chunk < n ? lid * chunk : n, r1 = r0 + chunk < n ? r0 + chunk : n;
-        uint32_t cnt = 0;
-        for (uint32_t r = r0; r < r1; r++) {
-            uint2 c;
-            if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
-            cnt++;
-            uint32_t op, fl, o, a, b;
-            mpr__gp_decode(c, &op, &fl, &o, &a, &b);
-            MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
-            if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
-            if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
-        }
         uint32_t total;
-        uint32_t pos = mpr__gp_scan(cnt, stmp, &total);    /* its barriers also order `used` */
-        if (lid == 0u) {
-            uint32_t acc = 0;
-            for (uint32_t q = 0; q < nsw; q++) {
-                pre[q] = acc;
-                acc += MPR__POPC(used[q]);
-            }
-            const uint32_t base = mpr__gp_alloc(arena, P, total + 1u);
-            sflag[1] = base;
-            sflag[2] = acc;
-            MPR__ATOM_MAX(&ctr->max_slots, acc);
-            if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
-        }
-        MPR__BARRIER();
-        const uint32_t base = sflag[1], nsn = sflag[2];
-        if (base == MPR__GP_NONE) {
-            /* The pool is full: the root tape is valid here too (slower;
-             * the host grows the pool for the next frame). */
-            if (lid == 0u) {
-                if (cls < 0)
-                    MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 0) + (size_t)ty * P->hmw[0] + tx, mpr__gp_hm_pack(k1 + 1u, 0u));
-                else
-                    mpr__gp_push(arena, P, 1u, 0u, tx, ty, tz);
-            }
-        }
+        const uint32_t base = MPR__GSN(emit_live_)(arena, P, st, used, pre, stmp, sflag, 0u, &total);
+        /* Long tapes of ambiguous tiles go to the group-per-child level 1
+         * with their wave tape (MPR__GP_NONE: the thread-per-child one). */
+        uint32_t wt = MPR__GP_NONE;
+        if (cls == 0 && base != MPR__GP_NONE && total >= P->coop_min)
+            wt = MPR__GSN(wave_tape_)(arena, P, st, fwd, bwd, bar, (MPR__L uint32_t *)(smem + P->root_off_wc), stmp, sflag);
         /* (No `continue` from here on: PoCL 3.1 mis-runs one that ends an
          * iteration after the last barrier.) */
-        for (uint32_t r = r0; base != MPR__GP_NONE && r < r1; r++) {
-            uint2 c;
-            if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
-            uint32_t op, fl, o, a, b;
-            mpr__gp_decode(c, &op, &fl, &o, &a, &b);
-            o = MPR__GSN(remap_)(used, pre, o);
-            if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
-            if (mpr__op_arity((int)op) != 2) b = 0u;
-            else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
-            pool[base + 1u + pos++] = MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
-        }
-        if (lid == 0u && base != MPR__GP_NONE) {
-            const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
-            pool[base] = MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
+        if (lid == 0u) {
+            /* A full pool leaves the root tape (cell 0), valid here too
+             * (slower; the host grows the pool for the next frame). */
+            const uint32_t tape = base == MPR__GP_NONE ? 0u : base;
             if (cls < 0)
-                MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 0) + (size_t)ty * P->hmw[0] + tx, mpr__gp_hm_pack(k1 + 1u, base));
+                MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 0) + (size_t)ty * P->hmw[0] + tx, mpr__gp_hm_pack(k1 + 1u, tape));
+            else if (wt != MPR__GP_NONE)
+                mpr__gp_push_wt(arena, P, MPR__GP_LIST_COOP, tape, wt, tx, ty, tz);
             else
-                mpr__gp_push(arena, P, 1u, base, tx, ty, tz);
+                mpr__gp_push(arena, P, 1u, tape, tx, ty, tz);
         }
         MPR__BARRIER();         /* (PoCL needs a loop with barriers to end with one) */
     }
@@ -316,12 +482,21 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
     const uint32_t pe = P->edge[level - 1u], ce = P->edge[level], f = pe / ce;
     const int is3d = (int)P->is3d;
     const uint32_t cpp = is3d ? f * f * f : f * f, ppg = 64u / cpp;
-    const uint32_t nitems = ctr->n[level] < P->cap[level] ? ctr->n[level] : P->cap[level];
+    const uint32_t n1 = ctr->n[level] < P->cap[level] ? ctr->n[level] : P->cap[level];
+    uint32_t nitems = n1;
+    MPR__G const mpr__gp_tile *listc = mpr__gp_list(arena, P, MPR__GP_LIST_COOP);
+    if (level == 1u && P->coop_min != MPR__GP_NONE) {
+        /* the coop list too when it has more children than coop_max (the
+         * group-per-child kernel then leaves it, see there) */
+        const uint32_t nc = ctr->n[MPR__GP_LIST_COOP] < P->cap[MPR__GP_LIST_COOP] ? ctr->n[MPR__GP_LIST_COOP]
+                                                                                   : P->cap[MPR__GP_LIST_COOP];
+        if ((uint64_t)nc * cpp > P->coop_max) nitems += nc;
+    }
     MPR__GP_XF(P);
     for (uint32_t it = MPR__GROUP() * ppg; it < nitems; it += MPR__NGROUPS() * ppg) {
         const uint32_t item = it + lid / cpp, cc = lid % cpp;
         if (item >= nitems) continue;
-        const mpr__gp_tile e = list[item];
+        const mpr__gp_tile e = item < n1 ? list[item] : listc[item - n1];
         const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
         const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
         const uint32_t k0 = e.z * pe + cz * ce;
@@ -397,6 +572,161 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             }
         }
         mpr__gp_push(arena, P, level + 1u, tape, i0 / ce, j0 / ce, k0 / ce);
+    }
+}
+
+/* ---- level 1 for long tapes: a group per child ---------------------- */
+
+/* A group per child tile of a root tile from the coop list, walking the
+ * root's wave tape of that tile (gp-format.h) a wave at a time, the
+ * group's threads splitting each wave, then marking live entries last
+ * wave first and writing the child's shortened tape as the root level
+ * does (same group memory layout). A thread walking a 700-clause tape
+ * alone is a chain of 700 dependent steps; here it is about as many
+ * steps as the tape has waves. Outputs as the per-thread level 1. */
+MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
+                               const int S) {
+    const uint32_t G = MPR__LSIZE(), lid = MPR__LID();
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t n = P->root_n, ns = P->root_ns, nbits = P->sched_bits;
+    const uint32_t nsw = (ns + 31u) / 32u, rout = P->root_out;
+    MPR__L MPR__GR2 *sbox = (MPR__L MPR__GR2 *)smem;
+    MPR__L uint32_t *sflag = (MPR__L uint32_t *)(smem + 48);
+    MPR__L uint32_t *stmp = (MPR__L uint32_t *)(smem + 64);
+    MPR__L uint32_t *live = (MPR__L uint32_t *)(smem + MPR__GP_ROOT_OFF_LIVE);
+    MPR__L uint32_t *used = (MPR__L uint32_t *)(smem + MPR__GP_ROOT_OFF_USED(nbits));
+    MPR__L uint32_t *pre = (MPR__L uint32_t *)(smem + MPR__GP_ROOT_OFF_PRE(nbits, ns));
+#ifdef MPR__GS_GLOBAL
+    MPR__G uint8_t *gs = arena + P->off_scratch +
+                         (size_t)MPR__GROUP() * MPR__GP_ROOT_SCRATCH(n, P->sched_wslots, sizeof(MPR__GR2));
+    MPR__G uint8_t *st = gs;
+    MPR__G MPR__GR2 *val = (MPR__G MPR__GR2 *)(gs + ((n + 15u) & ~15u));
+#else
+    MPR__L uint8_t *st = smem + MPR__GP_ROOT_OFF_ST(nbits, ns);
+    MPR__L MPR__GR2 *val = (MPR__L MPR__GR2 *)(smem + MPR__GP_ROOT_OFF_VAL(nbits, ns, n));
+#endif
+    MPR__G const mpr__gp_tile *list = mpr__gp_list(arena, P, MPR__GP_LIST_COOP);
+    const uint32_t pe = P->edge[0], ce = P->edge[1], f = pe / ce;
+    const int is3d = (int)P->is3d;
+    const uint32_t cpp = is3d ? f * f * f : f * f;
+    const uint32_t nitems = ctr->n[MPR__GP_LIST_COOP] < P->cap[MPR__GP_LIST_COOP] ? ctr->n[MPR__GP_LIST_COOP]
+                                                                                  : P->cap[MPR__GP_LIST_COOP];
+    /* Too many children for a group each: the per-thread level 1 takes
+     * this list too (mpr__gp_tiles_, decided alike from the same count). */
+    if ((uint64_t)nitems * cpp > P->coop_max) return;
+    const uint32_t ntask = nitems * cpp;
+    MPR__L uint32_t *em = (MPR__L uint32_t *)(smem + P->root_off_wc), *emp = em + (n + 31u) / 32u;
+    MPR__GP_XF(P);
+    for (uint32_t task = MPR__GROUP(); task < ntask; task += MPR__NGROUPS()) {
+        const mpr__gp_tile e = list[task / cpp];
+        const uint32_t cc = task % cpp;
+        const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
+        const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
+        const uint32_t k0 = e.z * pe + cz * ce;
+        const int inside = i0 < P->w && j0 < P->h && (!is3d || k0 < P->d);
+        const uint32_t i1 = inside ? (i0 + ce < P->w ? i0 + ce : P->w) - 1u : i0;
+        const uint32_t j1 = inside ? (j0 + ce < P->h ? j0 + ce : P->h) - 1u : j0;
+        const uint32_t k1 = is3d && inside ? (k0 + ce < P->d ? k0 + ce : P->d) - 1u : k0;
+        MPR__BARRIER();         /* the previous child is done with group memory */
+        if (lid == 0u) {
+            uint32_t go = (uint32_t)inside;
+            if (go && is3d && mpr__gp_hidden(arena, P, 1u, i0, j0, k1)) {
+                go = 0u;
+                if (P->stats) MPR__ATOM_ADD64(&ctr->culled[1], (uint64_t)1);
+            } else if (go) {
+                MPR__GIV b[3];
+                MPR__GRN(box_)(xf, is3d, i0, i1, j0, j1, k0, k1, b);
+                for (int a = 0; a < 3; a++) sbox[a] = MPR__GRN(v2_)(b[a]);
+            }
+            sflag[0] = go;
+        }
+        MPR__BARRIER();
+        if (!sflag[0]) continue;
+        const MPR__GIV bx = MPR__GRN(iv2_)(sbox[0]), by = MPR__GRN(iv2_)(sbox[1]), bz = MPR__GRN(iv2_)(sbox[2]);
+        const uint2 hw = pool[e.pad];
+        const uint32_t W = hw.y, hc = MPR__GP_WT_HEAD(W);
+        MPR__G const uint32_t *woff = (MPR__G const uint32_t *)(pool + e.pad + 1u);
+        MPR__G const uint4 *ef = (MPR__G const uint4 *)(pool + e.pad + hc);
+        MPR__G const uint4 *eb = ef + hw.x;
+
+        /* Forward, a wave at a time; each wave's first entry of this
+         * thread is loaded during the wave before. (Only entries of the
+         * wave tape are written in st, and only they are read after.) */
+        uint32_t qa = woff[0], qb = W ? woff[1] : 0u;
+        uint4 pf = qa + lid < qb ? ef[qa + lid] : MPR__GP_U4Z;
+        for (uint32_t w = 0; w < W; w++) {
+            const uint4 first = pf;
+            const uint32_t qn = w + 2u <= W ? woff[w + 2u] : qb;
+            if (qb + lid < qn) pf = ef[qb + lid];
+            for (uint32_t q = qa + lid; q < qb; q += G) {
+                const uint4 c = q == qa + lid ? first : ef[q];
+                const MPR__GIV a = MPR__GSN(wref_)(c.y, val, bx, by, bz, consts);
+                const MPR__GIV b = c.z == MPR__GP_NONE ? MPR__GM(iv_make)(0, 0)
+                                                       : MPR__GSN(wref_)(c.z, val, bx, by, bz, consts);
+                int ch = 0;
+                const MPR__GIV r = MPR__GM(iv_op)((int)(c.x & 0xffu), a, b, S, &ch);
+                val[c.x >> 16] = MPR__GRN(v2_)(r);
+                st[c.w & 0x3fffffffu] = (uint8_t)((uint32_t)ch | (c.w >> 30));
+            }
+            qa = qb;
+            qb = qn;
+            MPR__BARRIER();
+        }
+        const MPR__GIV res = MPR__GSN(wref_)(P->sched_res, val, bx, by, bz, consts);
+        const int cls = res.hi < 0 ? -1 : (res.lo >= 0 ? 1 : 0);
+        const uint32_t np = pool[e.tape].x;     /* the parent's tape, as the stats count it */
+        if (lid == 0u && P->stats) {
+            MPR__ATOM_ADD64(&ctr->tiles[1], (uint64_t)1);
+            MPR__ATOM_ADD64(&ctr->tape_sum[1], (uint64_t)np);
+            MPR__ATOM_ADD64(&ctr->interval_clauses, (uint64_t)np);
+            if (cls < 0) MPR__ATOM_ADD64(&ctr->filled[1], (uint64_t)1);
+            else if (cls > 0) MPR__ATOM_ADD64(&ctr->empty[1], (uint64_t)1);
+            else MPR__ATOM_ADD64(&ctr->amb[1], (uint64_t)1);
+        }
+        if (!is3d && cls != 0) {
+            mpr__gp_fill_bits(arena, P, i0, j0, ce, cls < 0, lid, G);
+            continue;
+        }
+        if (cls > 0) continue;
+        if (cls < 0) {
+            if (lid == 0u)
+                MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 1u) + (size_t)(j0 / ce) * P->hmw[1] + i0 / ce,
+                                mpr__gp_hm_pack(k1 + 1u, e.tape));
+            continue;
+        }
+
+        /* Backward: live entries, last wave first. */
+        for (uint32_t q = lid; q < nbits / 32u; q += G) live[q] = 0u;
+        for (uint32_t q = lid; q < nsw; q += G) used[q] = 0u;
+        for (uint32_t q = lid; q < (n + 31u) / 32u; q += G) em[q] = 0u;
+        MPR__BARRIER();
+        if (lid == 0u) {
+            if (P->sched_resbit != MPR__GP_NONE) live[P->sched_resbit >> 5] = 1u << (P->sched_resbit & 31u);
+            used[0] |= 7u;
+            if (!MPR__GP_HCONST(rout)) used[MPR__GP_HOUT(rout) >> 5] |= 1u << (MPR__GP_HOUT(rout) & 31u);
+        }
+        MPR__BARRIER();
+        for (uint32_t w = W; w-- > 0u;) {
+            const uint32_t q1 = woff[w + 1u];
+            for (uint32_t q = woff[w] + lid; q < q1; q += G) {
+                const uint4 b = eb[q];
+                if (!((live[b.y >> 5] >> (b.y & 31u)) & 1u)) continue;
+                const uint32_t c = st[b.x], ch = c & 3u;
+                st[b.x] = (uint8_t)(c | 4u);
+                if (b.z != MPR__GP_NONE && ch != 2u) MPR__ATOM_OR(&live[b.z >> 5], 1u << (b.z & 31u));
+                if (b.w != MPR__GP_NONE && ch != 1u) MPR__ATOM_OR(&live[b.w >> 5], 1u << (b.w & 31u));
+            }
+            MPR__BARRIER();
+        }
+
+        /* The child's tape, unless it saves too little over the parent's. */
+        uint32_t total;
+        const uint32_t base = MPR__GSN(emit_wt_)(arena, P, st, eb, hw.x, used, pre, em, emp, stmp, sflag, np, &total);
+        if (lid == 0u)
+            mpr__gp_push(arena, P, 2u, base == MPR__GP_NONE ? e.tape : base, i0 / ce, j0 / ce, k0 / ce);
+        MPR__BARRIER();         /* (see the root kernel) */
     }
 }
 
@@ -641,6 +971,16 @@ MPR__GP_KERNEL void MPR__GP_LB_TILES MPR__GKN(tiles_f)(MPR__G uint8_t *arena, MP
                                                      uint32_t level MPR__SMEM_PARAM) {
     MPR__SMEM_DECL
     MPR__GSN(tiles_)(arena, P, MPR__SMEM, 0, level);
+}
+#endif
+MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(coop_s)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(coop_)(arena, P, MPR__SMEM, 1);
+}
+#ifndef MPR__GP_DOUBLE
+MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(coop_f)(MPR__KERNEL_ARGS) {
+    MPR__SMEM_DECL
+    MPR__GSN(coop_)(arena, P, MPR__SMEM, 0);
 }
 #endif
 MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(points)(MPR__KERNEL_ARGS) {

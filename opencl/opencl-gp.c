@@ -145,7 +145,8 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, int which) {
         e = clGetKernelWorkGroupInfo(c->k[k], c->dev, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg, &wg, NULL);
         if (e != CL_SUCCESS) return mpr__cl_fail(be, e, "clGetKernelWorkGroupInfo");
         c->gp.dev.max_group[k] = (uint32_t)(wg > 1024 ? 1024 : wg);
-        if (c->gp.dev.max_group[k] < 64 && k != MPR__GP_K_WIDEN && (k / 4) != MPR__GP_K_ROOT_S && (k / 4) != MPR__GP_K_ROOT_F)
+        if (c->gp.dev.max_group[k] < 64 && k != MPR__GP_K_WIDEN && (k / 4) != MPR__GP_K_ROOT_S && (k / 4) != MPR__GP_K_ROOT_F &&
+            (k / 4) != MPR__GP_K_COOP_S && (k / 4) != MPR__GP_K_COOP_F)
             return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "OpenCL: %s runs at most %zu work items "
                                 "a group on %s; the pipeline needs 64", nm, wg, c->name);
     }

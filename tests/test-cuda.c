@@ -14,7 +14,7 @@
  * statistics checks, and in place of the two level-1 paths the pipeline's
  * tuning variants (gpu/README.md): larger root tiles (another level), slot
  * arrays in device memory, other root group sizes, rebalanced tapes, no
- * graphs, and a refused tuning string.
+ * graphs, the group-per-child level 1 (coop) on and off, and a refused tuning string.
  *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
  * few small renders only (for compute-sanitizer).
@@ -123,7 +123,10 @@ static void test_paths(void) {
         return;
     }
     static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
-                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2"};
+                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
+                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
+                                          "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
+                                          "coop=1,coop_max=1"};
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
