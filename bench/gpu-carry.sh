@@ -20,7 +20,7 @@ MODELS=${MPR_MODELS:-$SRC/../shared/models}
 rm -rf "$D"
 mkdir -p "$D/new" "$D/lib" "$D/models"
 real() { if [ -x "$(dirname "$1")/.libs/$(basename "$1")" ]; then echo "$(dirname "$1")/.libs/$(basename "$1")"; else echo "$1"; fi; }
-for p in tests/test-cuda tests/test-cuda-gp tests/test-opencl-gp tests/test-backends tests/test-cuda-faults tests/test-extremes tests/test-api tests/test-opencl \
+for p in tests/test-cuda tests/test-opencl-gp tests/test-backends tests/test-cuda-faults tests/test-extremes tests/test-api tests/test-opencl \
          tests/test-cuda-jit tests/test-codegen bench/cuda-bench bench/gpu-brute mpr-render; do
     [ -e "$B/$p" ] && cp "$(real "$B/$p")" "$D/new/"
 done

@@ -7,14 +7,14 @@
 # Stages (default: env tests bench brute tiled opencl prof):
 #   env      card, driver, clocks (nvidia-smi), tools
 #   tests    in parallel: test-backends (every backend, op, size, view,
-#            model and precision against the CPU), test-cuda (backend cuda),
-#            test-cuda-gp (backend cuda-gp), test-cuda-faults, test-extremes,
+#            model and precision against the CPU), test-cuda (backend cuda:
+#            the pipeline's tuning variants), test-cuda-faults, test-extremes,
 #            test-api, test-cuda-jit, test-codegen, test-opencl, and
 #            compute-sanitizer memcheck, racecheck and synccheck on the quick
-#            subsets of test-cuda and test-cuda-gp
+#            subset of test-cuda
 #   bench    cuda-bench: the baseline build (old/, if carried) and each of
 #            $BACKENDS of the new one, every case of $CASES, $FRAMES frames,
-#            images checked against the CPU backend; then cuda-gp with the
+#            images checked against the CPU backend; then cuda with the
 #            tuning series $GP_TUNINGS on $GP_CASES
 #   brute    gpu-brute: the compiled brute force (NVRTC modules from
 #            $C/bcache), kernel time by CUDA events, image checked
@@ -30,8 +30,8 @@ C=$(cd "$C" && pwd)
 M=$C/models
 FRAMES=${FRAMES:-30}
 CASES=${CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096,architecture:3:256,architecture:3:512,architecture:3:1024,gears-3d:3:256,gears-3d:3:512,gears-3d:3:1024,bear:3:256,bear:3:512,bear:3:1024}
-BACKENDS=${BACKENDS:-cuda cuda-gp}
-SANITIZE=${SANITIZE-test-cuda test-cuda-gp}
+BACKENDS=${BACKENDS:-cuda}
+SANITIZE=${SANITIZE-test-cuda}
 GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
 GP_TUNINGS=${GP_TUNINGS:-;root2d=64;threads2d=1024,threads3d=1024;rebalance=0}
 export MPR_MODELS=$M
@@ -59,7 +59,6 @@ for s in $stages; do
     tests)
         ( new timeout 280 "$C/new/test-backends" > "$L/test-backends.log" 2>&1; echo $? > "$L/test-backends.rc" ) &
         ( new timeout 240 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
-        ( new timeout 240 "$C/new/test-cuda-gp" > "$L/test-cuda-gp.log" 2>&1; echo $? > "$L/test-cuda-gp.rc" ) &
         ( new timeout 240 "$C/new/test-opencl-gp" > "$L/test-opencl-gp.log" 2>&1; echo $? > "$L/test-opencl-gp.rc" ) &
         ( new timeout 240 "$C/new/test-extremes" > "$L/test-extremes.log" 2>&1; echo $? > "$L/test-extremes.rc" ) &
         ( new timeout 120 "$C/new/test-api" > "$L/test-api.log" 2>&1; echo $? > "$L/test-api.rc" ) &
@@ -75,7 +74,7 @@ for s in $stages; do
         wait
         # (alone: it compares the whole card's free memory before and after)
         new timeout 240 "$C/new/test-cuda-faults" > "$L/test-cuda-faults.log" 2>&1; echo $? > "$L/test-cuda-faults.rc"
-        TL="test-backends test-cuda test-cuda-gp test-opencl-gp test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl"
+        TL="test-backends test-cuda test-opencl-gp test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl"
         for t in $TL; do tap $t "$(cat "$L/$t.rc")"; done
         for t in $TL; do grep -A4 '^not ok' "$L/$t.log" | head -40; done
         grep '^# ' "$L/test-backends.log" | head -8
@@ -95,8 +94,8 @@ for s in $stages; do
             MPR_BENCH_CHECK=1 new timeout 200 "$C/new/cuda-bench" $b "$M" "$FRAMES" "$CASES" "" "$L/bench-$b.csv" > "$L/bench-$b.log" 2>&1
             echo "cuda-bench $b rc=$?" | tee -a "$L/summary.txt"
         done
-        new timeout 120 "$C/new/cuda-bench" cuda-gp "$M" "$FRAMES" "$GP_CASES" "$GP_TUNINGS" "$L/bench-gp-tunings.csv" > "$L/bench-gp-tunings.log" 2>&1
-        echo "cuda-bench cuda-gp tunings rc=$?" | tee -a "$L/summary.txt"
+        new timeout 120 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$GP_CASES" "$GP_TUNINGS" "$L/bench-gp-tunings.csv" > "$L/bench-gp-tunings.log" 2>&1
+        echo "cuda-bench cuda tunings rc=$?" | tee -a "$L/summary.txt"
         for b in old $BACKENDS gp-tunings; do [ -f "$L/bench-$b.log" ] && grep -v '^    levels' "$L/bench-$b.log" | cut -c1-150 | sed "s/^/$b /"; done ;;
     brute)
         a=""
@@ -140,7 +139,7 @@ for s in $stages; do
         p() { echo "== $*"
               ncu --clock-control none --metrics gpu__time_duration.sum --csv "$@" 2>/dev/null | grep '^"' |
                   awk -F'","' 'NR > 1 { n = $5; sub(/\(.*/, "", n); print n "\t" $NF }' | sed 's/"//g' | tail -12; }
-        for b in ${PROF_BACKENDS:-cuda cuda-gp}; do
+        for b in ${PROF_BACKENDS:-cuda}; do
             for a in "-r 2 -s 512 $M/text.vm" "-r 2 -s 512 $M/gears-2d.vm" "-r 2 -s 4096 $M/gears-2d.vm" \
                      "-r 2 -3 -s 256 -p 0.3 -m normals $M/architecture.vm"; do
                 (export LD_LIBRARY_PATH=$C/new:$LIBS; echo "[$b]"; p timeout 60 "$C/new/mpr-render" -B $b $a)

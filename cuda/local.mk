@@ -1,10 +1,9 @@
-# cuda/local.mk - the CUDA backends (built when configure finds nvcc; see
-# cuda/NOTES.md): "cuda" (cuda-backend.cu with its own kernels,
-# cuda-kernels.cuh; the default) and "cuda-gp" (cuda-gp.cu: the shared GPU
-# pipeline of gpu/), NVRTC for compiled tapes (cuda-jit.c) and the compiled
+# cuda/local.mk - the CUDA backend (built when configure finds nvcc; see
+# cuda/NOTES.md): "cuda" (cuda-backend.cu: the shared GPU pipeline of gpu/
+# compiled by nvcc), NVRTC for compiled tapes (cuda-jit.c) and the compiled
 # brute force (bench/gpu-brute). Their tests (tests/local.mk, gpu/local.mk)
 # are built whether or not CUDA is, and skip.
-EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/cuda-gp.cu cuda/NOTES.md \
+EXTRA_DIST += cuda/cuda-backend.cu cuda/NOTES.md \
 	bench/gpu-brute.c cuda/cuda-jit.c tests/test-cuda-jit.c
 noinst_HEADERS += cuda/cuda-jit.h
 dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh bench/jit-device.sh \
@@ -21,7 +20,7 @@ MPR_NVCCFLAGS = $(MPR_NVCC_ARCH) -O3 -std=c++17 --fmad=false --ptxas-options=-v 
 MPR_LTNVCC = $(LIBTOOL) $(AM_V_lt) --tag=CC $(AM_LIBTOOLFLAGS) $(LIBTOOLFLAGS) \
 	--mode=compile $(SHELL) $(top_srcdir)/cuda/nvcc-libtool $(NVCC)
 
-libmpr_la_LIBADD += cuda/cuda-backend.lo cuda/cuda-gp.lo $(CUDA_LIBS) -lstdc++
+libmpr_la_LIBADD += cuda/cuda-backend.lo $(CUDA_LIBS) -lstdc++
 
 MPR_CUDA_DEPS = $(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/mpr-ops.def \
 	$(top_srcdir)/libmpr/backend/backend.h $(top_srcdir)/libmpr/core/errors.h \
@@ -29,21 +28,14 @@ MPR_CUDA_DEPS = $(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/mpr-ops.def \
 	$(top_srcdir)/libmpr/math/mpr-math-rules.h $(top_srcdir)/libmpr/math/mpr-math-real.inc \
 	$(top_srcdir)/libmpr/math/mpr-sample.h $(top_srcdir)/libmpr/math/mpr-shade.h config.h
 
-cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/cuda/cuda-kernels.cuh $(MPR_CUDA_DEPS)
-	@$(MKDIR_P) cuda
-	$(AM_V_GEN)$(MPR_LTNVCC) -prefer-pic $(MPR_NVCCFLAGS) $(NVCCFLAGS) \
-		-I$(top_srcdir)/libmpr -I$(top_builddir) $(CUDA_CPPFLAGS) \
-		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
-		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
-
-cuda/cuda-gp.lo: $(top_srcdir)/cuda/cuda-gp.cu $(top_srcdir)/gpu/gp-host.h \
+cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/gpu/gp-host.h \
 		$(top_srcdir)/gpu/gp-dialect.h $(top_srcdir)/gpu/gp-format.h $(top_srcdir)/gpu/gp-pipeline.h \
 		$(top_srcdir)/gpu/gp-kernels.inc $(top_srcdir)/gpu/gp-space.inc $(MPR_CUDA_DEPS)
 	@$(MKDIR_P) cuda
 	$(AM_V_GEN)$(MPR_LTNVCC) -prefer-pic $(MPR_NVCCFLAGS) $(NVCCFLAGS) \
 		-I$(top_srcdir)/libmpr -I$(top_srcdir)/gpu -I$(top_builddir) $(CUDA_CPPFLAGS) \
-		-c $(top_srcdir)/cuda/cuda-gp.cu -o $@ 2>cuda/cuda-gp.ptxas \
-		|| { cat cuda/cuda-gp.ptxas >&2; exit 1; }
+		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
+		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
 
 # Compiled tapes: NVRTC (opened at run time), caches, a compile thread.
 libmpr_la_SOURCES += cuda/cuda-jit.c
@@ -69,8 +61,7 @@ endif
 endif
 
 # The objects are built by hand above, so their libtool leftovers are too.
-CLEANFILES += cuda/cuda-backend.lo cuda/cuda-backend.o cuda/cuda-backend.ptxas \
-	cuda/cuda-gp.lo cuda/cuda-gp.o cuda/cuda-gp.ptxas
+CLEANFILES += cuda/cuda-backend.lo cuda/cuda-backend.o cuda/cuda-backend.ptxas
 clean-local: clean-cuda
 clean-cuda:
 	-rm -rf cuda/.libs

@@ -140,6 +140,7 @@ typedef struct mpr__gp_params {
      * waves at byte root_off_wc of its group memory, the coop kernel keeps
      * its bit masks of root clauses there */
     uint32_t sched_waves, coop_min, root_off_wc, coop_max;
+    uint32_t coop_cpp, pad_coop[3];     /* (host only: level 1's children a root tile) */
 } mpr__gp_params;
 
 /* Group memory of the root kernel (bytes): box and flags, scan scratch,

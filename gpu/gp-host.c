@@ -498,11 +498,23 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             P->root_off_wc = (uint32_t)wc_at;
             P->coop_min = g->tune.coop == 1 ? (g->tune.coop_min ? g->tune.coop_min : 1u)
                                             : (g->tune.coop_min ? g->tune.coop_min : MPR__GP_COOP_MIN);
+            /* auto: a view whose last frame sent too many children skips
+             * the wave tapes (they would go unused) until it changes */
+            const int ks = is3d ? 1 : 0;
+            if (g->tune.coop < 0 && g->coop_seen[ks].skip && g->coop_seen[ks].w == P->w &&
+                g->coop_seen[ks].h == P->h && g->coop_seen[ks].d == P->d)
+                P->coop_min = MPR__GP_NONE;
             sm_coop = wc_at + 8u * (((size_t)g->n + 31u) / 32u);
             P->coop_max = g->tune.coop_max ? g->tune.coop_max : MPR__GP_COOP_PER_SM * (g->dev.nsm ? g->dev.nsm : 1u);
             const uint32_t fan = edges[0] / edges[1];
             const uint64_t cpp1 = is3d ? (uint64_t)fan * fan * fan : (uint64_t)fan * fan;
             g_coop = mpr__gp_groups(g, k_coop, G_coop, sm_coop, nroot * cpp1);
+            P->coop_cpp = (uint32_t)cpp1;
+            if (P->coop_min == MPR__GP_NONE) {
+                /* (only to watch the view: lists and launch stay as planned) */
+                g_coop = 0;
+                sm_root = sm_root_wc - 4u * ((size_t)P->sched_waves + 1u);
+            }
         }
         g_root = mpr__gp_groups(g, k_root, T, sm_root, nroot);
         if (glob) {
@@ -653,6 +665,14 @@ int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const voi
     const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
     const mpr__gp_params *P = &f->P;
     int again = 0;
+    if (P->coop_cpp && g->tune.coop < 0) {
+        /* children the group-per-child level had, or would have had (all
+         * ambiguous root tiles, when it was skipped) */
+        const int ks = f->is3d ? 1 : 0;
+        const uint64_t nc = P->coop_min != MPR__GP_NONE ? c->n[MPR__GP_LIST_COOP] : c->n[1];
+        g->coop_seen[ks].w = P->w; g->coop_seen[ks].h = P->h; g->coop_seen[ks].d = P->d;
+        g->coop_seen[ks].skip = nc * P->coop_cpp > P->coop_max;
+    }
     if (c->overflow & MPR__GP_OVF_LIST) {
         for (uint32_t l = 1; l <= P->nlev; l++) {
             if (c->n[l] <= P->cap[l]) continue;

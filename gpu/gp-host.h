@@ -128,6 +128,9 @@ typedef struct mpr__gp {
     uint64_t pool_cells;
     uint32_t list_cap[2][MPR__GP_NLISTS + 1];   /* per 2D / 3D */
     uint32_t last_edge[2][MPR__GP_MAXLEV];
+    /* tuning coop auto: the last frame of this view (2D / 3D) had more
+     * children than coop_max, so the root writes no wave tapes */
+    struct { uint32_t w, h, d, skip; } coop_seen[2];
     /* test hook: device operations so far (see tuning.fault) */
     long ops_seen;
 } mpr__gp;

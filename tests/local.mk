@@ -34,7 +34,7 @@ TESTS += tests/test-backends
 # The GPU backends' own tests are built in every configuration; each skips
 # when its backend is not compiled in or has no device.
 check_PROGRAMS += tests/test-cuda tests/test-opencl tests/test-opencl-oom
-tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"cuda"'
 tests_test_cuda_LDADD = libmpr.la -lm
 tests_test_opencl_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_opencl_LDADD = libmpr.la -lm

@@ -1,20 +1,17 @@
 /*
- * test-cuda - what is particular to the CUDA backend: its tape pool (a
- * 4 KiB pool grows and gives the right images; a fixed one fails with
- * MPR_ERR_LIMIT and a message), both level-1 paths (a thread per child for
- * short tapes, a warp per child for long ones on images of at most 64 root
- * tiles), its statistics against the CPU's, and the device time. Images
- * are judged against the CPU brute force by the rule of
- * tests/render-check.h; every op, size, view, model and precision is in
- * the cuda rows of tests/test-backends.c.
+ * test-cuda - what is particular to the backends of the shared GPU
+ * pipeline (gpu/): its tape pool (a 4 KiB pool grows and gives the right
+ * images; a fixed one fails with MPR_ERR_LIMIT and a message), its
+ * statistics against the CPU's, the device time, and its tuning variants
+ * (gpu/README.md): larger root tiles (another level), slot arrays in
+ * device memory, other root group sizes, rebalanced tapes, no graphs, the
+ * group-per-child level 1 (coop) on, off and declining, and a refused
+ * tuning string. Images are judged against the CPU brute force by the rule
+ * of tests/render-check.h; every op, size, view, model and precision is in
+ * the rows of tests/test-backends.c.
  *
- * Built with TEST_GP_BACKEND="cuda-gp" (tests/test-cuda-gp) or
- * "opencl-gp" (tests/test-opencl-gp) it tests that backend of the shared
- * GPU pipeline (gpu/) instead: the same pool and
- * statistics checks, and in place of the two level-1 paths the pipeline's
- * tuning variants (gpu/README.md): larger root tiles (another level), slot
- * arrays in device memory, other root group sizes, rebalanced tapes, no
- * graphs, the group-per-child level 1 (coop) on and off, and a refused tuning string.
+ * Built for the backend "cuda" (tests/test-cuda) and, with
+ * TEST_GP_BACKEND="opencl-gp", for "opencl-gp" (tests/test-opencl-gp).
  *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
  * few small renders only (for compute-sanitizer).
@@ -29,7 +26,6 @@
 #include <string.h>
 
 #ifdef TEST_GP_BACKEND
-#  define TEST_GP 1
 #  define BE TEST_GP_BACKEND
 #else
 #  define BE "cuda"
@@ -111,7 +107,6 @@ static void test_tiny_pool(void) {
     mpr_tape_free(bear);
 }
 
-#ifdef TEST_GP
 /* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
  * (the second adapts its buffers); prospero (a deep tape) at the larger
  * size. */
@@ -165,28 +160,6 @@ static void test_paths(void) {
     mpr_tape_free(gears);
     mpr_tape_free(pros);
 }
-#else
-/* Level 1 has two paths (a thread per child for short tapes, a warp per
- * child for long ones on images of at most 64 root tiles): take each. */
-static void test_paths(void) {
-    mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm");
-    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
-    static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
-    for (int m = 0; m < 2; m++) {
-        mpr_view v2, v3;
-        mpr_view_init(&v2, sizes[m][0], sizes[m][1], 0);
-        mpr_view_init(&v3, sizes[m][1], sizes[m][1], sizes[m][2]);
-        mpr_view_perspective(&v3, 0.3);
-        for (int rep = 0; rep < 2; rep++) {     /* the second frame adapts its buffers */
-            check(gpu, "text", text, &v2, 2);
-            check(gpu, "gears-3d", gears, &v3, 3);
-        }
-    }
-    mpr_tape_free(text);
-    mpr_tape_free(gears);
-}
-
-#endif
 
 static void test_quick(void) {
     mpr_tape *text = rc_model("text.vm"), *arch = rc_model("architecture.vm");

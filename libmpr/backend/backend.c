@@ -24,10 +24,8 @@ static const mpr__backend_entry mpr__registry[] = {
     {"cpu", &mpr__cpu_iface, NULL},
 #ifdef MPR_HAVE_CUDA
     {"cuda", &mpr__cuda_iface, NULL},
-    {"cuda-gp", &mpr__cuda_gp_iface, NULL},
 #else
     {"cuda", NULL, "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda"},
-    {"cuda-gp", NULL, "install the CUDA toolkit (nvcc) and reconfigure with --with-cuda"},
 #endif
 #ifdef MPR_HAVE_OPENCL
     {"opencl", &mpr__opencl_iface, NULL},
@@ -57,7 +55,13 @@ MPR_API const char *const *mpr_backend_list(void) {
     return mpr__names;
 }
 
+/* Names kept for scripts written before a backend was renamed: "cuda-gp"
+ * (the shared pipeline, which became "cuda"). Accepted, not listed. */
+static const char *const mpr__aliases[][2] = {{"cuda-gp", "cuda"}};
+
 static const mpr__backend_entry *mpr__find(const char *name) {
+    for (size_t i = 0; i < sizeof mpr__aliases / sizeof mpr__aliases[0]; i++)
+        if (strcmp(mpr__aliases[i][0], name) == 0) name = mpr__aliases[i][1];
     for (size_t i = 0; i < MPR__NREG; i++)
         if (strcmp(mpr__registry[i].name, name) == 0) return &mpr__registry[i];
     return NULL;

@@ -79,7 +79,6 @@ void mpr__write_3d(const uint32_t *height, const float *nrm, uint32_t w, uint32_
 extern const mpr__backend_iface mpr__cpu_iface;
 #ifdef MPR_HAVE_CUDA
 extern const mpr__backend_iface mpr__cuda_iface;
-extern const mpr__backend_iface mpr__cuda_gp_iface;
 #endif
 #ifdef MPR_HAVE_OPENCL
 extern const mpr__backend_iface mpr__opencl_iface;
