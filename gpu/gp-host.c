@@ -487,7 +487,9 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         const size_t wc_at = (sm_root + 15u) & ~(size_t)15u;
         const size_t sm_root_wc = wc_at + 4u * ((size_t)P->sched_waves + 1u);
         k_coop = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_COOP_S : MPR__GP_K_COOP_F, dk, glob);
-        G_coop = g->tune.coop_threads ? g->tune.coop_threads : 64u;
+        /* (128 threads a group measured better for root tapes of 6000+
+         * clauses, 64 for 1300: bench/RESULTS.md) */
+        G_coop = g->tune.coop_threads ? g->tune.coop_threads : (g->n >= 4096u ? 128u : 64u);
         if (g->dev.max_group[k_coop] && G_coop > g->dev.max_group[k_coop]) G_coop = g->dev.max_group[k_coop];
         /* (auto: not on a CPU device, where a barrier per wave costs more
          * than a thread's walk) */
