@@ -390,6 +390,129 @@ static mpr_status mpr__cu_render_3d(mpr_backend *be, const mpr_tape *tape, const
     return mpr__cu_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
 }
 
+/* ---- the mesher's points (gpu/gp-mesh.c packs the batches) ------------- */
+
+/* One mesher worker's device state: its own stream, device buffer and
+ * pinned staging, so workers' batches overlap. */
+typedef struct mpr__cu_mesh {
+    mpr__cu_ctx *c;
+    cudaStream_t stream;
+    uint8_t *dbuf;
+    uint64_t dcap;
+    uint8_t *stage;
+    size_t scap;
+} mpr__cu_mesh;
+
+static void mpr__cu_mesh_msg(char *msg, size_t cap, cudaError_t e, const char *what) {
+    snprintf(msg, cap, "CUDA: %s: %s", what, cudaGetErrorString(e));
+    cudaGetLastError();
+}
+
+static void *mpr__cu_mesh_open(mpr_backend *be) {
+    mpr__cu_mesh *m = (mpr__cu_mesh *)mpr__calloc(1, sizeof *m);
+    if (m) m->c = (mpr__cu_ctx *)be->ctx;
+    return m;
+}
+
+static void mpr__cu_mesh_close(void *d) {
+    mpr__cu_mesh *m = (mpr__cu_mesh *)d;
+    if (!m) return;
+    cudaSetDevice(m->c->dev);
+    if (m->stream) cudaStreamSynchronize(m->stream);
+    cudaFree(m->dbuf);
+    if (m->stage) cudaFreeHost(m->stage);
+    if (m->stream) cudaStreamDestroy(m->stream);
+    cudaGetLastError();
+    mpr__free(m);
+}
+
+static uint32_t mpr__cu_mesh_max_threads(void *d) {
+    return (uint32_t)((mpr__cu_mesh *)d)->c->nsm * 1024u;
+}
+
+static uint8_t *mpr__cu_mesh_stage(void *d, size_t bytes, char *msg, size_t cap) {
+    mpr__cu_mesh *m = (mpr__cu_mesh *)d;
+    if (m->stage && m->scap >= bytes) return m->stage;
+    cudaSetDevice(m->c->dev);
+    if (m->stream) cudaStreamSynchronize(m->stream);
+    if (m->stage) cudaFreeHost(m->stage);
+    m->stage = NULL;
+    m->scap = 0;
+    const size_t want = bytes + bytes / 2;
+    cudaError_t e = MPR__CU_FAULT(m->c, 1);
+    if (e == cudaSuccess) e = cudaHostAlloc((void **)&m->stage, want, cudaHostAllocDefault);
+    if (e != cudaSuccess) {
+        m->stage = NULL;
+        mpr__cu_mesh_msg(msg, cap, e, "pinned host memory for a mesh batch");
+        return NULL;
+    }
+    m->scap = want;
+    return m->stage;
+}
+
+static mpr_status mpr__cu_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+                                   uint32_t groups, uint32_t threads, char *msg, size_t cap) {
+    mpr__cu_mesh *m = (mpr__cu_mesh *)d;
+    mpr__cu_ctx *c = m->c;
+    cudaError_t e = cudaSetDevice(c->dev);
+    if (e == cudaSuccess && !m->stream) e = cudaStreamCreateWithFlags(&m->stream, cudaStreamNonBlocking);
+    if (e != cudaSuccess) { mpr__cu_mesh_msg(msg, cap, e, "a stream for the mesher"); return MPR_ERR_DEVICE; }
+    if (!m->dbuf || m->dcap < dev_bytes) {
+        cudaStreamSynchronize(m->stream);
+        cudaFree(m->dbuf);
+        m->dbuf = NULL;
+        m->dcap = 0;
+        uint64_t want = dev_bytes + dev_bytes / 2;
+        size_t fr = 0, tot = 0;
+        if (cudaMemGetInfo(&fr, &tot) == cudaSuccess && want > fr) want = dev_bytes;
+        cudaGetLastError();
+        e = MPR__CU_FAULT(c, 1);
+        if (e == cudaSuccess) e = cudaMalloc((void **)&m->dbuf, (size_t)want);
+        if (e != cudaSuccess) {
+            m->dbuf = NULL;
+            mpr__cu_mesh_msg(msg, cap, e, "device memory for a mesh batch");
+            snprintf(msg + strlen(msg), cap - strlen(msg), " (%llu bytes)", (unsigned long long)dev_bytes);
+            return MPR_ERR_NOMEM;
+        }
+        m->dcap = want;
+    }
+    const size_t out_bytes = (size_t)M->n_points * (M->derivs ? 16u : 4u);
+    const char *what = "uploading a mesh batch";
+    if ((e = MPR__CU_FAULT(c, 0)) == cudaSuccess)
+        e = cudaMemcpyAsync(m->dbuf, m->stage, in_bytes, cudaMemcpyHostToDevice, m->stream);
+    if (e == cudaSuccess) {
+        what = "launching the mesh kernel";
+        if ((e = MPR__CU_FAULT(c, 0)) == cudaSuccess) {
+            mpr__gp_k_mesh<<<groups, threads, 0, m->stream>>>(m->dbuf, *M);
+            e = cudaGetLastError();
+        }
+    }
+    if (e == cudaSuccess) {
+        what = "reading a mesh batch";
+        if ((e = MPR__CU_FAULT(c, 0)) == cudaSuccess)
+            e = cudaMemcpyAsync(m->stage + M->off_out, m->dbuf + M->off_out, out_bytes, cudaMemcpyDeviceToHost,
+                                m->stream);
+    }
+    if (e == cudaSuccess) {
+        what = "evaluating a mesh batch";
+        e = cudaStreamSynchronize(m->stream);
+    }
+    if (e != cudaSuccess) {
+        cudaStreamSynchronize(m->stream);
+        mpr__cu_mesh_msg(msg, cap, e, what);
+        return e == cudaErrorMemoryAllocation ? MPR_ERR_NOMEM : MPR_ERR_DEVICE;
+    }
+    return MPR_OK;
+}
+
+extern "C" const mpr__gp_mesh_dev mpr__cuda_gp_mesh_dev = {
+    mpr__cu_mesh_open,
+    mpr__cu_mesh_close,
+    mpr__cu_mesh_max_threads,
+    mpr__cu_mesh_stage,
+    mpr__cu_mesh_run,
+};
+
 extern "C" const mpr__backend_iface mpr__cuda_gp_iface = {
     "cuda-gp",
     mpr__cu_init,
@@ -398,4 +521,5 @@ extern "C" const mpr__backend_iface mpr__cuda_gp_iface = {
     mpr__cu_upload,
     mpr__cu_render_2d,
     mpr__cu_render_3d,
+    &mpr__cuda_gp_mesh_evaluator,
 };

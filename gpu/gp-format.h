@@ -118,6 +118,28 @@ typedef struct mpr__gp_params {
     uint32_t min_keep;          /* keep the parent's tape unless shortening drops 1/min_keep */
 } mpr__gp_params;
 
+/*
+ * THE MESHER'S POINTS (mpr__gp_k_mesh, gp-pipeline.h; host side
+ * gp-mesh.c). A batch is one buffer of its own, not the frame's arena:
+ *
+ *   consts    the root tape's float constants
+ *   tapes     the batch's shortened tapes (pool cells, the device tape
+ *             format above, slots renumbered densely: x, y, z stay 0..2)
+ *   tape_of   per point, the cell of its tape's header
+ *   xyz       x of every point, then y, then z
+ *   out       per point f (values) or f, df/dx, df/dy, df/dz (derivs)
+ *   scratch   slot columns, `stride` threads apart
+ *
+ * The parameters travel by value as the kernel's second argument.
+ */
+typedef struct mpr__gp_mesh_params {
+    uint64_t off_consts, off_tapes, off_tape_of, off_xyz, off_out, off_scratch;
+    uint32_t n_points;
+    uint32_t derivs;            /* 0: values, 1: values and gradients */
+    uint32_t stride;            /* threads of the launch */
+    uint32_t nslots;            /* the most slots a tape of the batch uses */
+} mpr__gp_mesh_params;
+
 /* Group memory of the root kernel (bytes): box and flags, scan scratch,
  * live bits, used-slot bits and their prefix counts, then (group memory
  * variant) choice bytes and wave-slot values. `nbits` is the schedule's

@@ -163,6 +163,47 @@ void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask
 void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,
                       mpr_image *normals, mpr_image *shaded);
 
+/* ---- the mesher's points (gp-mesh.c) ----------------------------- */
+
+/*
+ * What a GPU backend does for the mesher's point evaluator (gp-mesh.c
+ * packs the batches: tapes, points, the layout of gp-format.h). Each of
+ * the mesher's worker threads opens its own device state (a stream or
+ * queue, a device buffer, a host staging buffer), so workers run batches
+ * side by side. Failures write their text into msg (cap bytes) and
+ * return a status (MPR_ERR_NOMEM for memory, MPR_ERR_DEVICE otherwise);
+ * nothing is written to the backend's message (workers are other threads).
+ */
+typedef struct mpr__gp_mesh_dev {
+    /* Per-worker device state of backend be; NULL on out of memory (device
+     * work waits for the first run). */
+    void *(*open)(mpr_backend *be);
+    void (*close)(void *d);
+    /* The most threads one launch should run (the kernel loops over the
+     * points with them). */
+    uint32_t (*max_threads)(void *d);
+    /* A host buffer of at least `bytes` (kept until the next call or close;
+     * pinned where that helps), or NULL with msg set. */
+    uint8_t *(*stage)(void *d, size_t bytes, char *msg, size_t cap);
+    /* Copies stage[0, in_bytes) to the start of a device buffer of at
+     * least dev_bytes, runs mpr__gp_k_mesh(buffer, *M) on groups x threads,
+     * copies the results (M->off_out, n_points x 1 or 4 floats) back into
+     * the stage at the same offset, and waits. */
+    mpr_status (*run)(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+                      uint32_t groups, uint32_t threads, char *msg, size_t cap);
+} mpr__gp_mesh_dev;
+
+/* The backends' device steps, and the evaluators gp-mesh.c makes of them
+ * (their backends' mesh slots). */
+#ifdef MPR_HAVE_CUDA
+extern const mpr__gp_mesh_dev mpr__cuda_gp_mesh_dev;        /* cuda/cuda-gp.cu */
+extern const struct mpr__mesh_evaluator mpr__cuda_gp_mesh_evaluator;
+#endif
+#ifdef MPR_HAVE_OPENCL
+extern const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev;      /* opencl/opencl-gp.c */
+extern const struct mpr__mesh_evaluator mpr__opencl_gp_mesh_evaluator;
+#endif
+
 /* The test hook: 1 if this device operation must fail (tuning.fault). */
 static inline int mpr__gp_fault(mpr__gp *g) {
     return g->tune.fault > 0 && ++g->ops_seen == g->tune.fault;

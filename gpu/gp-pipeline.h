@@ -233,6 +233,43 @@ MPR__GP_KERNEL void mpr__gp_k_widen(MPR__KERNEL_ARGS) {
 }
 
 #include "gp-kernels.inc"   /* float */
+
+/* ---- the mesher's points (gp-format.h) ------------------------------ */
+
+/* A thread per point (grid-stride): f, or f and its gradient, with the
+ * shortened tape of the point's leaf block; slots in device memory. The
+ * same walks as the renderer's points and normals, so values round as the
+ * CPU's do (mpr__pt_* / mpr__dv_* rules, no fused multiply-add). */
+MPR__GP_KERNEL void mpr__gp_k_mesh(MPR__G uint8_t *buf, const mpr__gp_mesh_params M) {
+    const uint32_t nt = MPR__LSIZE() * MPR__NGROUPS(), gid = MPR__GROUP() * MPR__LSIZE() + MPR__LID();
+    MPR__G const float *consts = (MPR__G const float *)(buf + M.off_consts);
+    MPR__G const uint2 *tapes = (MPR__G const uint2 *)(buf + M.off_tapes);
+    MPR__G const uint32_t *tape_of = (MPR__G const uint32_t *)(buf + M.off_tape_of);
+    MPR__G const float *xyz = (MPR__G const float *)(buf + M.off_xyz);
+    MPR__G float *out = (MPR__G float *)(buf + M.off_out);
+    const uint32_t n = M.n_points;
+    for (uint32_t i = gid; i < n; i += nt) {
+        const uint32_t t = tape_of[i];
+        const uint2 hd = tapes[t];
+        const float x = xyz[i], y = xyz[(size_t)n + i], z = xyz[2u * (size_t)n + i];
+        if (!M.derivs) {
+            MPR__G float *sp = (MPR__G float *)(buf + M.off_scratch) + gid;
+            sp[0] = x; sp[M.stride] = y; sp[2u * (size_t)M.stride] = z;
+            out[i] = mpr__gp_walk_pt_fg(tapes + t + 1u, hd.x, hd.y, consts, sp, M.stride);
+        } else {
+            MPR__G float4 *sd = (MPR__G float4 *)(buf + M.off_scratch) + gid;
+            sd[0] = MPR__F4(x, 1.0f, 0.0f, 0.0f);
+            sd[M.stride] = MPR__F4(y, 0.0f, 1.0f, 0.0f);
+            sd[2u * (size_t)M.stride] = MPR__F4(z, 0.0f, 0.0f, 1.0f);
+            const mpr__dv g = mpr__gp_walk_dv_fg(tapes + t + 1u, hd.x, hd.y, consts, sd, M.stride);
+            out[4u * (size_t)i] = g.v;
+            out[4u * (size_t)i + 1u] = g.dx;
+            out[4u * (size_t)i + 2u] = g.dy;
+            out[4u * (size_t)i + 3u] = g.dz;
+        }
+    }
+}
+
 #ifdef MPR__GP_WANT_F64
 #  define MPR__GP_DOUBLE 1
 #  include "gp-kernels.inc"   /* double */

@@ -416,6 +416,27 @@ MPR__DEV MPR__GR MPR__GSN(walk_pt_)(MPR__G const uint2 *c, uint32_t n, uint32_t 
     return MPR__GP_HCONST(out) ? consts[MPR__GP_HOUT(out)] : sp[(size_t)MPR__GP_HOUT(out) * stride];
 }
 
+/* Forward-mode derivatives along a tape (n clauses, header y `out`): the
+ * seeds are in slots 0..2 of sd (value and its three partials), the
+ * result's value and gradient come back. */
+MPR__DEV MPR__GDV MPR__GSN(walk_dv_)(MPR__G const uint2 *c, uint32_t n, uint32_t out,
+                                     MPR__G const MPR__GR *consts, MPR__GS MPR__GR4 *sd, size_t stride) {
+    for (uint32_t q = 0; q < n; q++) {
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c[q], &op, &fl, &o, &a, &b);
+        MPR__GDV va, vb;
+        if (fl & MPR__ARG_A_CONST) va = MPR__GM(dv_make)(consts[a], 0, 0, 0);
+        else { const MPR__GR4 t = sd[(size_t)a * stride]; va = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+        if (fl & MPR__ARG_B_CONST) vb = MPR__GM(dv_make)(consts[b], 0, 0, 0);
+        else { const MPR__GR4 t = sd[(size_t)b * stride]; vb = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+        const MPR__GDV r = MPR__GM(dv_op)((int)op, va, vb);
+        sd[(size_t)o * stride] = MPR__GR4M(r.v, r.dx, r.dy, r.dz);
+    }
+    if (MPR__GP_HCONST(out)) return MPR__GM(dv_make)(consts[MPR__GP_HOUT(out)], 0, 0, 0);
+    const MPR__GR4 t = sd[(size_t)MPR__GP_HOUT(out) * stride];
+    return MPR__GM(dv_make)(t.x, t.y, t.z, t.w);
+}
+
 /* Groups of 64: one 8x8 leaf tile (2D) or 4x4x4 (3D). Brute force (2D):
  * the 8x8 blocks of the whole image, with the root tape. */
 MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem) {
@@ -475,6 +496,7 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
         if (!is3d) {
             MPR__G uint8_t *bits = arena + P->off_bits;
 #if defined(MPR__GP_CUDA)
+            (void)sw;
             /* Warp w holds rows 4w .. 4w + 3 of the 8x8 block, 8 lanes a row. */
             const uint32_t m = __ballot_sync(0xffffffffu, in);
             const uint32_t lane = lid & 31u;
@@ -590,25 +612,10 @@ MPR__DEV void MPR__GSN(merge_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             sd[stride] = MPR__GR4M(p[1], J[3], J[4], J[5]);
             sd[2u * stride] = MPR__GR4M(p[2], J[6], J[7], J[8]);
             const uint2 hd = pool[tape];
-            MPR__G const uint2 *c = pool + tape + 1u;
             /* A tape above the slot bound cannot occur: the frame that made
              * it was flagged and is rendered again; skip it to be safe. */
-            const uint32_t nq = MPR__GP_HNS(hd.y) > P->nslots ? 0u : hd.x;
-            for (uint32_t q = 0; q < nq; q++) {
-                uint32_t op, fl, o, a, b;
-                mpr__gp_decode(c[q], &op, &fl, &o, &a, &b);
-                MPR__GDV va, vb;
-                if (fl & MPR__ARG_A_CONST) va = MPR__GM(dv_make)(consts[a], 0, 0, 0);
-                else { const MPR__GR4 t = sd[(size_t)a * stride]; va = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
-                if (fl & MPR__ARG_B_CONST) vb = MPR__GM(dv_make)(consts[b], 0, 0, 0);
-                else { const MPR__GR4 t = sd[(size_t)b * stride]; vb = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
-                const MPR__GDV r = MPR__GM(dv_op)((int)op, va, vb);
-                sd[(size_t)o * stride] = MPR__GR4M(r.v, r.dx, r.dy, r.dz);
-            }
-            MPR__GDV g;
-            if (nq != hd.x) g = MPR__GM(dv_make)(0, 0, 0, 0);
-            else if (MPR__GP_HCONST(hd.y)) g = MPR__GM(dv_make)(consts[MPR__GP_HOUT(hd.y)], 0, 0, 0);
-            else { const MPR__GR4 t = sd[(size_t)MPR__GP_HOUT(hd.y) * stride]; g = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+            const MPR__GDV g = MPR__GP_HNS(hd.y) > P->nslots ? MPR__GM(dv_make)(0, 0, 0, 0)
+                               : MPR__GSN(walk_dv_)(pool + tape + 1u, hd.x, hd.y, consts, sd, stride);
             MPR__GNORMAL(g.dx, g.dy, g.dz, nrm);
         }
         if (o_norm)

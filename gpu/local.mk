@@ -2,7 +2,7 @@
 # once for CUDA and OpenCL C (gpu/*.h), and its host-side passes in the core
 # (libmpr/core/waves.c: SSA form and wave schedules; rebalance.c: min/max
 # chains balanced), tested on the CPU by tests/test-waves.
-libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c
+libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c gpu/gp-mesh.c
 libmpr_la_CPPFLAGS += -I$(top_srcdir)/gpu
 noinst_HEADERS += libmpr/core/waves.h gpu/gp-host.h gpu/gp-format.h gpu/gp-dialect.h \
 	gpu/gp-pipeline.h

@@ -384,6 +384,114 @@ static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const
     return mpr__cl_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
 }
 
+/* ---- the mesher's points (gpu/gp-mesh.c packs the batches) ---------- */
+
+/* One mesher worker's device state: its own queue, kernel object (kernel
+ * arguments are not thread-safe), buffer and host staging. */
+typedef struct mpr__cl_mesh {
+    mpr__cl *c;
+    cl_command_queue q;
+    cl_kernel k;
+    cl_mem buf;
+    uint64_t cap;
+    uint8_t *stage;
+    size_t scap;
+} mpr__cl_mesh;
+
+static void mpr__cl_mesh_msg(char *msg, size_t cap, cl_int e, const char *what) {
+    snprintf(msg, cap, "OpenCL: %s: %s (%d)", what, mpr__cl_errname(e), (int)e);
+}
+
+static void *mpr__cl_mesh_open(mpr_backend *be) {
+    mpr__cl_mesh *m = mpr__calloc(1, sizeof *m);
+    if (m) m->c = be->ctx;
+    return m;
+}
+
+static void mpr__cl_mesh_close(void *d) {
+    mpr__cl_mesh *m = d;
+    if (!m) return;
+    if (m->q) clFinish(m->q);
+    if (m->buf) clReleaseMemObject(m->buf);
+    if (m->k) clReleaseKernel(m->k);
+    if (m->q) clReleaseCommandQueue(m->q);
+    mpr__free(m->stage);
+    mpr__free(m);
+}
+
+static uint32_t mpr__cl_mesh_max_threads(void *d) {
+    mpr__cl_mesh *m = d;
+    return (m->c->cus ? m->c->cus : 1u) * (m->c->gp.dev.cpu ? 256u : 1024u);
+}
+
+static uint8_t *mpr__cl_mesh_stage(void *d, size_t bytes, char *msg, size_t cap) {
+    mpr__cl_mesh *m = d;
+    if (m->stage && m->scap >= bytes) return m->stage;
+    mpr__free(m->stage);
+    m->scap = 0;
+    if (!(m->stage = mpr__malloc(bytes + bytes / 2))) {
+        snprintf(msg, cap, "out of memory for a %zu-byte mesh batch", bytes);
+        return NULL;
+    }
+    m->scap = bytes + bytes / 2;
+    return m->stage;
+}
+
+static mpr_status mpr__cl_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+                                   uint32_t groups, uint32_t threads, char *msg, size_t cap) {
+    mpr__cl_mesh *m = d;
+    mpr__cl *c = m->c;
+    cl_int e = CL_SUCCESS;
+    const char *what = "a queue for the mesher";
+    if (!m->q && (e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) m->q = clCreateCommandQueue(c->ctx, c->dev, 0, &e);
+    if (!m->q) goto fail;
+    what = "the mesh kernel";
+    if (!m->k && (e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) m->k = clCreateKernel(c->prog[0], "mpr__gp_k_mesh", &e);
+    if (!m->k) goto fail;
+    if (!m->buf || m->cap < dev_bytes) {
+        if (m->buf) clReleaseMemObject(m->buf);
+        m->buf = NULL;
+        m->cap = 0;
+        uint64_t want = dev_bytes + dev_bytes / 2;
+        if (want > c->gp.dev.max_buffer) want = dev_bytes;
+        what = "device memory for a mesh batch";
+        if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
+            m->buf = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, (size_t)want, NULL, &e);
+        if (!m->buf) goto fail;
+        m->cap = want;
+    }
+    what = "uploading a mesh batch";
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(m->q, m->buf, CL_FALSE, 0, in_bytes, m->stage, 0, NULL, NULL);
+    if (e != CL_SUCCESS) goto fail;
+    what = "launching the mesh kernel";
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clSetKernelArg(m->k, 0, sizeof(cl_mem), &m->buf);
+    if (e == CL_SUCCESS) e = clSetKernelArg(m->k, 1, sizeof *M, M);
+    if (e == CL_SUCCESS) {
+        const size_t local = threads, global = (size_t)groups * threads;
+        e = clEnqueueNDRangeKernel(m->q, m->k, 1, NULL, &global, &local, 0, NULL, NULL);
+    }
+    if (e != CL_SUCCESS) goto fail;
+    what = "reading a mesh batch";
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueReadBuffer(m->q, m->buf, CL_TRUE, (size_t)M->off_out,
+                                (size_t)M->n_points * (M->derivs ? 16u : 4u), m->stage + M->off_out, 0, NULL, NULL);
+    if (e != CL_SUCCESS) goto fail;
+    return MPR_OK;
+fail:
+    if (m->q) clFinish(m->q);
+    mpr__cl_mesh_msg(msg, cap, e, what);
+    return e == CL_MEM_OBJECT_ALLOCATION_FAILURE || e == CL_OUT_OF_HOST_MEMORY ? MPR_ERR_NOMEM : MPR_ERR_DEVICE;
+}
+
+const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev = {
+    .open = mpr__cl_mesh_open,
+    .close = mpr__cl_mesh_close,
+    .max_threads = mpr__cl_mesh_max_threads,
+    .stage = mpr__cl_mesh_stage,
+    .run = mpr__cl_mesh_run,
+};
+
 const mpr__backend_iface mpr__opencl_gp_iface = {
     .name = "opencl-gp",
     .init = mpr__cl_init,
@@ -392,4 +500,5 @@ const mpr__backend_iface mpr__opencl_gp_iface = {
     .upload = mpr__cl_upload,
     .render_2d = mpr__cl_render_2d,
     .render_3d = mpr__cl_render_3d,
+    .mesh = &mpr__opencl_gp_mesh_evaluator,
 };

@@ -755,7 +755,8 @@ static void test_options(void) {
     st = mpr_mesh_build(tape, &g, &o, &m);
     ok(st == MPR_ERR_CANCELLED && m == NULL, "a progress callback returning nonzero cancels (%s)",
        mpr_status_name(st));
-    /* Backends: the CPU's evaluates; another backend says it cannot. */
+    /* Backends: the CPU's and the GPU pipeline's evaluate (test-mesh-gpu
+     * compares them); any other backend says it cannot. */
     mpr_backend *be = NULL;
     mpr_mesh_options_init(&o);
     if (mpr_backend_new("cpu", 0, &be) == MPR_OK) {
@@ -768,7 +769,7 @@ static void test_options(void) {
     const char *const *names = mpr_backend_list();
     int other = 0;
     for (; *names; names++) {
-        if (!strcmp(*names, "cpu")) continue;
+        if (!strcmp(*names, "cpu") || !strcmp(*names, "cuda-gp") || !strcmp(*names, "opencl-gp")) continue;
         if (mpr_backend_new(*names, -1, &be) != MPR_OK) continue;
         o.backend = be;
         st = mpr_mesh_build(tape, &g, &o, &m);

@@ -40,6 +40,10 @@ typedef struct mpr__backend_iface {
                             const mpr__xform *xf, const mpr_view *view,
                             const mpr_render_params *params, mpr_image *depth,
                             mpr_image *normals, mpr_image *shaded);
+    /* (optional) The mesher's point evaluator (libmpr/mesh/mesh.h): meshes
+     * on this backend evaluate their points with it. NULL: mpr_mesh_build
+     * refuses the backend with MPR_ERR_UNSUPPORTED. */
+    const struct mpr__mesh_evaluator *mesh;
 } mpr__backend_iface;
 
 struct mpr_backend {

@@ -18,7 +18,8 @@ typedef struct mpr__mesh_cpu_ctx {
     float out[MPR__BATCH];
 } mpr__mesh_cpu_ctx;
 
-static void *mpr__mesh_cpu_new(const mpr__tape *root) {
+static void *mpr__mesh_cpu_new(mpr_backend *be, const mpr__tape *root) {
+    (void)be;
     mpr__mesh_cpu_ctx *c = mpr__calloc(1, sizeof *c);
     if (!c) return NULL;
     c->n_slots = root->n_slots;
@@ -135,4 +136,5 @@ const mpr__mesh_evaluator mpr__mesh_cpu_evaluator = {
     .values = mpr__mesh_cpu_values,
     .derivs = mpr__mesh_cpu_derivs,
     .surface = NULL,
+    .errmsg = NULL,
 };

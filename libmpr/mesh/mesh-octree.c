@@ -114,7 +114,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     uint32_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
     uint32_t cap = job->ev->batch_blocks ? job->ev->batch_blocks : 64;
     w->cap_blocks = cap;
-    w->ev = job->ev->ctx_new(t);
+    w->ev = job->ev->ctx_new(job->backend, t);
     w->iv = mpr__malloc(ns * sizeof *w->iv);
     w->ivb = mpr__malloc((size_t)ns * 2 * MPR__BATCH * sizeof *w->ivb);
     w->choices = mpr__malloc(nc);
@@ -173,6 +173,13 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
         return -1;
     return 0;
 }
+
+/* The evaluator's own account of a failure, for the job's message. */
+static const char *mpr__ev_msg(const mpr__mesh_worker *w) {
+    const char *m = w->job->ev->errmsg ? w->job->ev->errmsg(w->ev) : NULL;
+    return m ? m : "";
+}
+static const char *mpr__ev_why(const mpr__mesh_worker *w) { return *mpr__ev_msg(w) ? ": " : ""; }
 
 /* ---- output ---------------------------------------------------------- */
 
@@ -382,7 +389,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     w->cfirst[nb] = np;
     mpr__mesh_points pts = {nb, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
     mpr_status st = job->ev->values(w->ev, &pts);
-    if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed");
+    if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     for (uint32_t q = 0; q < np; q++) {
         w->tval[w->pidx[q]] = w->cval[q];
         w->tgen[w->pidx[q]] = w->tile_gen;
@@ -495,7 +502,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         if (!na) break;
         mpr__mesh_points ep = {nb, w->ltapes, w->afirst, w->ax, w->ay, w->az, w->aval, NULL};
         if ((st = job->ev->values(w->ev, &ep)) != MPR_OK)
-            return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed");
+            return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
         for (uint32_t j = 0; j < na; j++) {
             uint32_t e = w->amap[j];
             uint32_t slot = w->eslot[e], k = slot / MPR__MESH_EDGES, id = slot % MPR__MESH_EDGES;
@@ -533,7 +540,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     if (ne) {
         mpr__mesh_points ep = {nb, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad};
         if ((st = job->ev->derivs(w->ev, &ep)) != MPR_OK)
-            return mpr__mesh_fail(job, st, "mesh: gradient evaluation failed");
+            return mpr__mesh_fail(job, st, "mesh: gradient evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     }
     for (uint32_t e = 0; e < ne; e++) {
         uint32_t slot = w->eslot[e];

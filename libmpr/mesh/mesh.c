@@ -21,6 +21,7 @@
  * the one that gives the better pair of triangles.
  */
 #include "config.h"
+#include "backend/backend.h"
 #include "mesh/mesh.h"
 
 #include <math.h>
@@ -844,13 +845,19 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     if (opts->stats) memset(opts->stats, 0, sizeof *opts->stats);
     unsigned threads = opts->threads;
     const mpr__mesh_evaluator *ev = &mpr__mesh_cpu_evaluator;
+    mpr_backend *backend = NULL;
     if (opts->backend) {
         const char *name = mpr_backend_name(opts->backend);
         if (!name || !*name) return mpr__fail(MPR_ERR_INVALID, "mpr_mesh_build: not a backend");
-        if (strcmp(name, "cpu") != 0)
-            return mpr__fail(MPR_ERR_UNSUPPORTED, "mpr_mesh_build: the %s backend has no mesh evaluator "
-                             "(only the CPU's evaluates meshes so far)", name);
-        if (!threads) {
+        if (strcmp(name, "cpu") != 0) {
+            /* A GPU evaluator takes the point work; the octree, topology and
+             * vertices stay on the CPU's threads (all cores by default). */
+            ev = opts->backend->iface->mesh;
+            if (!ev)
+                return mpr__fail(MPR_ERR_UNSUPPORTED, "mpr_mesh_build: the %s backend has no mesh evaluator "
+                                 "(cpu, cuda-gp and opencl-gp mesh)", name);
+            backend = opts->backend;
+        } else if (!threads) {
             mpr_backend_caps caps;
             if (mpr_backend_capabilities(opts->backend, &caps) == MPR_OK) threads = caps.parallelism;
         }
@@ -865,6 +872,7 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     job.root = root;
     job.opts = opts;
     job.ev = ev;
+    job.backend = backend;
     job.threads = threads;
     job.max_bytes = opts->max_bytes ? opts->max_bytes : mpr__default_max_bytes();
     job.refine = 1;

@@ -108,8 +108,9 @@ typedef struct mpr__mesh_evaluator {
     const char *name;
     uint32_t batch_blocks;
     /* Makes a context for one worker evaluating shortened tapes of `root`
-     * (NULL on out of memory). */
-    void *(*ctx_new)(const mpr__tape *root);
+     * on backend `be` (NULL for the CPU's); NULL on out of memory. Device
+     * work may wait for the first call, whose failure is then a status. */
+    void *(*ctx_new)(mpr_backend *be, const mpr__tape *root);
     void (*ctx_free)(void *ctx);
     /* f at every point. */
     mpr_status (*values)(void *ctx, const mpr__mesh_points *p);
@@ -122,6 +123,9 @@ typedef struct mpr__mesh_evaluator {
      * per owned crossing, by the rules of mesh-grid.h. NULL: the CPU's
      * octree runs and calls values and derivs. */
     mpr_status (*surface)(mpr__mesh_job *job, mpr__mesh_blocks *outs);
+    /* (optional) What the context's last failing call found (a device
+     * error's text), or NULL: the job's message then names the stage only. */
+    const char *(*errmsg)(void *ctx);
 } mpr__mesh_evaluator;
 
 extern const mpr__mesh_evaluator mpr__mesh_cpu_evaluator;
@@ -133,6 +137,7 @@ struct mpr__mesh_job {
     mpr__mesh_grid grid;
     const mpr_mesh_options *opts;
     const mpr__mesh_evaluator *ev;
+    mpr_backend *backend;       /* the evaluator's (borrowed); NULL: the CPU's */
     unsigned threads;
     uint64_t max_bytes;
     atomic_ullong bytes;        /* what the stages hold so far */

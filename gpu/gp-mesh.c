@@ -1,0 +1,260 @@
+/*
+ * gp-mesh.c - the mesher's point evaluator on the GPU pipeline's backends
+ * (cuda-gp, opencl-gp): the mpr__mesh_evaluator of libmpr/mesh/mesh.h,
+ * written once; the backends supply only the device steps
+ * (mpr__gp_mesh_dev in gp-host.h).
+ *
+ * The CPU's octree (mesh-octree.c) still finds the surface, shortening
+ * each leaf block's tape on the way down; every batch of point work it
+ * hands over (corner values, regula-falsi steps, values and gradients at
+ * the crossings: thousands of blocks at once) becomes one buffer here:
+ * the blocks' tapes in the device tape format with their slots renumbered
+ * densely (so the scratch columns are as short as the longest of them),
+ * the points with the tape of each, then one launch of mpr__gp_k_mesh and
+ * one copy back. The kernel walks the tapes with the same op rules as
+ * the CPU (mpr__pt_*, mpr__dv_*) and no fused multiply-add, so the values
+ * are the CPU's bit for bit and the mesh is the CPU path's mesh.
+ */
+#include "config.h"
+
+#include "gp-host.h"
+#include "mesh/mesh.h"
+
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Scratch of one batch at most (slot columns of every thread). */
+#define MPR__GP_MESH_SCRATCH ((uint64_t)256 << 20)
+/* Threads per group. */
+#define MPR__GP_MESH_GROUP 64u
+
+typedef struct mpr__gp_mesh_ctx {
+    const mpr__gp_mesh_dev *dev;
+    mpr_backend *be;
+    void *d;                    /* the device state (opened at the first batch) */
+    int opened;
+    uint32_t n_consts;
+    const float *consts;        /* the root's (shared by its shortened tapes) */
+    uint32_t root_slots;
+    uint32_t *map, *stamp;      /* slot renumbering, per root slot */
+    uint32_t gen;
+    char msg[512];
+} mpr__gp_mesh_ctx;
+
+static void *mpr__gp_mesh_new(const mpr__gp_mesh_dev *dev, mpr_backend *be, const mpr__tape *root) {
+    mpr__gp_mesh_ctx *c = mpr__calloc(1, sizeof *c);
+    if (!c) return NULL;
+    c->dev = dev;
+    c->be = be;
+    c->n_consts = root->n_consts;
+    c->consts = root->consts;
+    c->root_slots = root->n_slots > 3 ? root->n_slots : 3;
+    c->map = mpr__malloc(c->root_slots * sizeof *c->map);
+    c->stamp = mpr__calloc(c->root_slots, sizeof *c->stamp);
+    if (!c->map || !c->stamp) {
+        mpr__free(c->map); mpr__free(c->stamp); mpr__free(c);
+        return NULL;
+    }
+    return c;
+}
+
+static void mpr__gp_mesh_free(void *ctx) {
+    mpr__gp_mesh_ctx *c = ctx;
+    if (!c) return;
+    if (c->d) c->dev->close(c->d);
+    mpr__free(c->map); mpr__free(c->stamp); mpr__free(c);
+}
+
+static const char *mpr__gp_mesh_errmsg(void *ctx) {
+    mpr__gp_mesh_ctx *c = ctx;
+    return c && c->msg[0] ? c->msg : NULL;
+}
+
+static mpr_status mpr__gp_mesh_fail(mpr__gp_mesh_ctx *c, mpr_status st, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static mpr_status mpr__gp_mesh_fail(mpr__gp_mesh_ctx *c, mpr_status st, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(c->msg, sizeof c->msg, fmt, ap);
+    va_end(ap);
+    return st;
+}
+
+static inline uint64_t mpr__gp_mesh_align(uint64_t x) { return (x + 255u) & ~(uint64_t)255u; }
+
+/* Slot s of the tape being written, renumbered densely in order of first
+ * use (x, y, z keep 0..2). */
+static inline uint32_t mpr__gp_mesh_slot(mpr__gp_mesh_ctx *c, uint32_t s, uint32_t *next) {
+    if (s >= c->root_slots) return UINT32_MAX;
+    if (c->stamp[s] != c->gen) {
+        c->stamp[s] = c->gen;
+        c->map[s] = s < 3 ? s : (*next)++;
+    }
+    return c->map[s];
+}
+
+/* Writes tape t at cells[0 ..] (header, then clauses); returns the slots
+ * it uses, or 0 when it does not fit the device format. */
+static uint32_t mpr__gp_mesh_put_tape(mpr__gp_mesh_ctx *c, const mpr__tape *t, uint32_t *cells) {
+    if (++c->gen == 0) {
+        memset(c->stamp, 0, c->root_slots * sizeof *c->stamp);
+        c->gen = 1;
+    }
+    uint32_t next = 3;
+    for (uint32_t s = 0; s < 3; s++) mpr__gp_mesh_slot(c, s, &next);
+    for (uint32_t i = 0; i < t->n_clauses; i++) {
+        const mpr__clause *cl = &t->clauses[i];
+        uint32_t a = cl->a, b = 0;
+        if (cl->flags & MPR__ARG_A_CONST) { if (a > 0xffffu) return 0; }
+        else if ((a = mpr__gp_mesh_slot(c, a, &next)) > 0xffffu) return 0;
+        if (mpr__op_arity(cl->op) == 2) {
+            b = cl->b;
+            if (cl->flags & MPR__ARG_B_CONST) { if (b > 0xffffu) return 0; }
+            else if ((b = mpr__gp_mesh_slot(c, b, &next)) > 0xffffu) return 0;
+        }
+        const uint32_t o = mpr__gp_mesh_slot(c, cl->out, &next);
+        if (o > 0xffffu) return 0;
+        cells[2 + 2 * i] = (uint32_t)cl->op | (uint32_t)cl->flags << 8 | o << 16;
+        cells[3 + 2 * i] = a | b << 16;
+    }
+    uint32_t out;
+    if (t->out_is_const) {
+        if (t->out > 0xffffu) return 0;
+        out = t->out | MPR__GP_OUT_CONST;
+    } else {
+        out = mpr__gp_mesh_slot(c, t->out, &next);
+    }
+    if (next > 0x7fffu || (out & 0x7fffffffu) > 0xffffu) return 0;
+    cells[0] = t->n_clauses;
+    cells[1] = out | next << 16;
+    return next;
+}
+
+static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points *p, int derivs) {
+    const uint32_t n = p->first[p->n_blocks];
+    if (!n) return MPR_OK;
+    c->msg[0] = 0;
+    if (!c->opened) {
+        c->opened = 1;
+        if (c->n_consts > 0x10000u)
+            return mpr__gp_mesh_fail(c, MPR_ERR_UNSUPPORTED, "%s: tapes of more than 65536 constants "
+                                     "do not fit the device tape format", mpr_backend_name(c->be));
+        if (!(c->d = c->dev->open(c->be)))
+            return mpr__gp_mesh_fail(c, MPR_ERR_NOMEM, "out of memory for the mesher's device state");
+    }
+    if (!c->d) return mpr__gp_mesh_fail(c, MPR_ERR_NOMEM, "out of memory for the mesher's device state");
+    /* The layout (gp-format.h). */
+    uint64_t cells = 0;
+    for (uint32_t k = 0; k < p->n_blocks; k++)
+        if (p->first[k + 1] > p->first[k]) cells += 1u + p->tapes[k].n_clauses;
+    mpr__gp_mesh_params M;
+    memset(&M, 0, sizeof M);
+    const uint32_t unit = derivs ? 16u : 4u;
+    M.off_consts = 0;
+    M.off_tapes = mpr__gp_mesh_align((uint64_t)(c->n_consts ? c->n_consts : 1) * 4u);
+    M.off_tape_of = mpr__gp_mesh_align(M.off_tapes + cells * 8u);
+    M.off_xyz = mpr__gp_mesh_align(M.off_tape_of + (uint64_t)n * 4u);
+    M.off_out = mpr__gp_mesh_align(M.off_xyz + (uint64_t)n * 12u);
+    M.off_scratch = mpr__gp_mesh_align(M.off_out + (uint64_t)n * unit);
+    M.n_points = n;
+    M.derivs = (uint32_t)derivs;
+    if (M.off_scratch > SIZE_MAX / 2)
+        return mpr__gp_mesh_fail(c, MPR_ERR_LIMIT, "a batch of %u points is too large", n);
+    uint8_t *buf = c->dev->stage(c->d, (size_t)M.off_scratch, c->msg, sizeof c->msg);
+    if (!buf) return MPR_ERR_NOMEM;
+    if (c->n_consts) memcpy(buf, c->consts, (size_t)c->n_consts * 4u);
+    uint32_t *tcells = (uint32_t *)(buf + M.off_tapes);
+    uint32_t *tape_of = (uint32_t *)(buf + M.off_tape_of);
+    float *xyz = (float *)(buf + M.off_xyz);
+    uint32_t at = 0, nslots = 3;
+    for (uint32_t k = 0; k < p->n_blocks; k++) {
+        if (p->first[k + 1] == p->first[k]) continue;
+        const uint32_t ns = mpr__gp_mesh_put_tape(c, &p->tapes[k], tcells + 2 * (size_t)at);
+        if (!ns)
+            return mpr__gp_mesh_fail(c, MPR_ERR_UNSUPPORTED, "%s: a tape with %u slots does not fit the "
+                                     "device tape format (16-bit slot numbers)", mpr_backend_name(c->be),
+                                     p->tapes[k].n_slots);
+        if (ns > nslots) nslots = ns;
+        for (uint32_t i = p->first[k]; i < p->first[k + 1]; i++) tape_of[i] = at;
+        at += 1u + p->tapes[k].n_clauses;
+    }
+    memcpy(xyz, p->x, (size_t)n * 4u);
+    memcpy(xyz + n, p->y, (size_t)n * 4u);
+    memcpy(xyz + 2 * (size_t)n, p->z, (size_t)n * 4u);
+    /* The launch: enough threads for the points, as many as the device
+     * runs at once at most, and no more than the scratch allows. */
+    uint64_t nt = ((uint64_t)n + MPR__GP_MESH_GROUP - 1) / MPR__GP_MESH_GROUP * MPR__GP_MESH_GROUP;
+    uint64_t most = c->dev->max_threads(c->d);
+    if (nt > most) nt = most;
+    uint64_t fit = MPR__GP_MESH_SCRATCH / ((uint64_t)nslots * unit);
+    if (nt > fit) nt = fit;
+    nt = nt / MPR__GP_MESH_GROUP * MPR__GP_MESH_GROUP;
+    if (nt < MPR__GP_MESH_GROUP) nt = MPR__GP_MESH_GROUP;
+    M.stride = (uint32_t)nt;
+    M.nslots = nslots;
+    const uint64_t dev_bytes = M.off_scratch + (uint64_t)nslots * unit * nt;
+    mpr_status st = c->dev->run(c->d, (size_t)M.off_out, dev_bytes, &M, (uint32_t)(nt / MPR__GP_MESH_GROUP),
+                                MPR__GP_MESH_GROUP, c->msg, sizeof c->msg);
+    if (st != MPR_OK) return st;
+    const float *out = (const float *)(buf + M.off_out);
+    if (!derivs) {
+        memcpy(p->values, out, (size_t)n * 4u);
+    } else {
+        for (uint32_t i = 0; i < n; i++) {
+            p->values[i] = out[4 * (size_t)i];
+            p->grad[3 * (size_t)i] = out[4 * (size_t)i + 1];
+            p->grad[3 * (size_t)i + 1] = out[4 * (size_t)i + 2];
+            p->grad[3 * (size_t)i + 2] = out[4 * (size_t)i + 3];
+        }
+    }
+    return MPR_OK;
+}
+
+static mpr_status mpr__gp_mesh_values(void *ctx, const mpr__mesh_points *p) {
+    return mpr__gp_mesh_batch(ctx, p, 0);
+}
+
+static mpr_status mpr__gp_mesh_derivs(void *ctx, const mpr__mesh_points *p) {
+    return mpr__gp_mesh_batch(ctx, p, 1);
+}
+
+/* Blocks a batch holds at most: half a 64^3 tile's leaf blocks (the
+ * octree flushes at the end of every tile anyway); a worker's host
+ * arrays for it take about 45 MB. */
+#define MPR__GP_MESH_BATCH 2048u
+
+#ifdef MPR_HAVE_CUDA
+static void *mpr__gp_mesh_new_cuda(mpr_backend *be, const mpr__tape *root) {
+    return mpr__gp_mesh_new(&mpr__cuda_gp_mesh_dev, be, root);
+}
+const mpr__mesh_evaluator mpr__cuda_gp_mesh_evaluator = {
+    .name = "cuda-gp",
+    .batch_blocks = MPR__GP_MESH_BATCH,
+    .ctx_new = mpr__gp_mesh_new_cuda,
+    .ctx_free = mpr__gp_mesh_free,
+    .values = mpr__gp_mesh_values,
+    .derivs = mpr__gp_mesh_derivs,
+    .surface = NULL,
+    .errmsg = mpr__gp_mesh_errmsg,
+};
+#endif
+
+#ifdef MPR_HAVE_OPENCL
+static void *mpr__gp_mesh_new_opencl(mpr_backend *be, const mpr__tape *root) {
+    return mpr__gp_mesh_new(&mpr__opencl_gp_mesh_dev, be, root);
+}
+const mpr__mesh_evaluator mpr__opencl_gp_mesh_evaluator = {
+    .name = "opencl-gp",
+    .batch_blocks = MPR__GP_MESH_BATCH,
+    .ctx_new = mpr__gp_mesh_new_opencl,
+    .ctx_free = mpr__gp_mesh_free,
+    .values = mpr__gp_mesh_values,
+    .derivs = mpr__gp_mesh_derivs,
+    .surface = NULL,
+    .errmsg = mpr__gp_mesh_errmsg,
+};
+#endif
