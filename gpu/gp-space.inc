@@ -445,7 +445,9 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
     MPR__G uint2 *pool = mpr__gp_pool(arena, P);
     MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
     MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
-    MPR__L uint32_t *sw = (MPR__L uint32_t *)smem;          /* 64 words */
+#if !defined(MPR__GP_CUDA)
+    MPR__L uint32_t *sw = (MPR__L uint32_t *)smem;          /* 64 words (CUDA: a ballot instead) */
+#endif
 #ifdef MPR__GS_GLOBAL
     const size_t stride = P->scratch_stride;
     MPR__G MPR__GR *sp = (MPR__G MPR__GR *)(arena + P->off_scratch) + gid;
@@ -496,7 +498,6 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
         if (!is3d) {
             MPR__G uint8_t *bits = arena + P->off_bits;
 #if defined(MPR__GP_CUDA)
-            (void)sw;
             /* Warp w holds rows 4w .. 4w + 3 of the 8x8 block, 8 lanes a row. */
             const uint32_t m = __ballot_sync(0xffffffffu, in);
             const uint32_t lane = lid & 31u;
