@@ -30,6 +30,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <pthread.h>
+
 #include <cuda_runtime.h>
 
 extern "C" {
@@ -57,7 +59,16 @@ typedef struct mpr__cu_ctx {
     mpr__gp_op gops[MPR__GP_MAXOPS];
     int gnops;
     uint8_t *garena, *gstage;
+
+    /* the mesher's worker states, kept for the next mesh (streams, device
+     * and pinned buffers cost milliseconds to make) */
+    pthread_mutex_t mesh_lock;
+    int mesh_lock_ok;
+    struct mpr__cu_mesh *mesh_kept[64];
+    int n_mesh_kept;
 } mpr__cu_ctx;
+
+static void mpr__cu_mesh_destroy(struct mpr__cu_mesh *m);
 
 /* Parameters ride at the start of the pinned staging buffer; results
  * follow at MPR__CU_STAGE_RES. */
@@ -124,6 +135,9 @@ static void mpr__cu_free(mpr_backend *be) {
     mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
     if (!c) return;
     cudaSetDevice(c->dev);
+    for (int i = 0; i < c->n_mesh_kept; i++) mpr__cu_mesh_destroy(c->mesh_kept[i]);
+    c->n_mesh_kept = 0;
+    if (c->mesh_lock_ok) pthread_mutex_destroy(&c->mesh_lock);
     if (c->stream) cudaStreamSynchronize(c->stream);
     mpr__cu_drop_graph(c);
     cudaFree(c->arena);
@@ -160,6 +174,11 @@ static mpr_status mpr__cu_init(mpr_backend *be, const mpr_backend_options *opts)
     be->ctx = c;
     mpr_status st = MPR_OK;
     if ((st = mpr__gp_init(be, &c->gp, opts)) != MPR_OK) goto fail;
+    if (pthread_mutex_init(&c->mesh_lock, NULL) != 0) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "CUDA: cannot make a mutex");
+        goto fail;
+    }
+    c->mesh_lock_ok = 1;
     c->dev = dev;
     c->nsm = prop.multiProcessorCount;
     c->smem_optin = prop.sharedMemPerBlockOptin;
@@ -408,15 +427,7 @@ static void mpr__cu_mesh_msg(char *msg, size_t cap, cudaError_t e, const char *w
     cudaGetLastError();
 }
 
-static void *mpr__cu_mesh_open(mpr_backend *be) {
-    mpr__cu_mesh *m = (mpr__cu_mesh *)mpr__calloc(1, sizeof *m);
-    if (m) m->c = (mpr__cu_ctx *)be->ctx;
-    return m;
-}
-
-static void mpr__cu_mesh_close(void *d) {
-    mpr__cu_mesh *m = (mpr__cu_mesh *)d;
-    if (!m) return;
+static void mpr__cu_mesh_destroy(struct mpr__cu_mesh *m) {
     cudaSetDevice(m->c->dev);
     if (m->stream) cudaStreamSynchronize(m->stream);
     cudaFree(m->dbuf);
@@ -424,6 +435,37 @@ static void mpr__cu_mesh_close(void *d) {
     if (m->stream) cudaStreamDestroy(m->stream);
     cudaGetLastError();
     mpr__free(m);
+}
+
+/* A kept state if there is one (the backend's mutex: workers open and
+ * close theirs on their own threads). */
+static void *mpr__cu_mesh_open(mpr_backend *be) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    mpr__cu_mesh *m = NULL;
+    pthread_mutex_lock(&c->mesh_lock);
+    if (c->n_mesh_kept > 0) m = c->mesh_kept[--c->n_mesh_kept];
+    pthread_mutex_unlock(&c->mesh_lock);
+    if (!m && (m = (mpr__cu_mesh *)mpr__calloc(1, sizeof *m)) != NULL) m->c = c;
+    return m;
+}
+
+static void mpr__cu_mesh_close(void *d) {
+    mpr__cu_mesh *m = (mpr__cu_mesh *)d;
+    if (!m) return;
+    mpr__cu_ctx *c = m->c;
+    int kept = 0;
+    cudaSetDevice(c->dev);
+    /* A state whose stream saw an error is not kept. */
+    if (m->stream && cudaStreamSynchronize(m->stream) != cudaSuccess) { cudaGetLastError(); }
+    else {
+        pthread_mutex_lock(&c->mesh_lock);
+        if (c->n_mesh_kept < (int)(sizeof c->mesh_kept / sizeof *c->mesh_kept)) {
+            c->mesh_kept[c->n_mesh_kept++] = m;
+            kept = 1;
+        }
+        pthread_mutex_unlock(&c->mesh_lock);
+    }
+    if (!kept) mpr__cu_mesh_destroy(m);
 }
 
 static uint32_t mpr__cu_mesh_max_threads(void *d) {
