@@ -39,4 +39,4 @@ noinst_PROGRAMS += bench/mesh-bench
 bench_mesh_bench_SOURCES = bench/mesh-bench.c
 bench_mesh_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/libmpr -I$(top_srcdir)/tests -I$(top_srcdir)/programs
 bench_mesh_bench_LDADD = libmpr.la -lm
-EXTRA_DIST += bench/mesh-run bench/mesh-models bench/mesh-libfive.cpp
+EXTRA_DIST += bench/mesh-run bench/mesh-models bench/mesh-libfive.cpp bench/mesh-carry.sh bench/mesh-device.sh

@@ -3,8 +3,14 @@
  * also measures a mesh from elsewhere (libfive's, through bench/mesh-run)
  * the same way, so the two compare on one yardstick.
  *
- *   mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-o OUT.stl] MODEL RES
+ *   mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-o OUT.stl] MODEL RES
  *   mesh-bench --check FILE.stl MODEL RES
+ *
+ * -B names the backend whose mesh evaluator does the point work (cpu,
+ * cuda-gp, opencl-gp; default the CPU's); with one other than cpu the
+ * mesh is also compared with an untimed CPU mesh of the same inputs
+ * ("same as cpu: identical", or the largest vertex difference in cells
+ * when only the rounding differs).
  *
  * The region is [-1, 1]^3 with RES cells a side (the shared models'
  * convention). Timed: the wall clock around mpr_mesh_build, after one
@@ -155,9 +161,9 @@ int main(int argc, char **argv) {
     static const struct option longopts[] = {{"check", required_argument, 0, 'c'}, {0, 0, 0, 0}};
     unsigned threads = 0, repeat = 5;
     double adapt = 0.0, angle = 0.0;
-    const char *out = NULL, *check = NULL;
+    const char *out = NULL, *check = NULL, *backend = NULL;
     int c;
-    while ((c = getopt_long(argc, argv, "t:r:a:A:o:c:", longopts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "t:r:a:A:o:c:B:", longopts, NULL)) != -1) {
         switch (c) {
         case 't': threads = (unsigned)atoi(optarg); break;
         case 'r': repeat = (unsigned)atoi(optarg); break;
@@ -165,11 +171,12 @@ int main(int argc, char **argv) {
         case 'A': angle = atof(optarg); break;
         case 'o': out = optarg; break;
         case 'c': check = optarg; break;
+        case 'B': backend = optarg; break;
         default: return 2;
         }
     }
     if (optind + 2 != argc || repeat < 1) {
-        fprintf(stderr, "usage: mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-o OUT.stl] MODEL RES\n"
+        fprintf(stderr, "usage: mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-o OUT.stl] MODEL RES\n"
                         "       mesh-bench --check FILE.stl MODEL RES\n");
         return 2;
     }
@@ -204,6 +211,12 @@ int main(int argc, char **argv) {
     o.adapt_error = adapt;
     o.feature_angle = angle;
     o.stats = &s;
+    mpr_backend *be = NULL;
+    if (backend && mpr_backend_new(backend, -1, &be) != MPR_OK) {
+        fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg());
+        return 1;
+    }
+    o.backend = be;
     mpr_mesh *m = NULL;
     if (mpr_mesh_build(tape, &g, &o, &m) != MPR_OK) {      /* warm-up */
         fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg());
@@ -222,8 +235,29 @@ int main(int argc, char **argv) {
     }
     double med = median_ms(ms, repeat);
     printf("mpr %s %u adapt %g: %u runs, min %.1f ms, median %.1f ms, max %.1f ms, cpu %.1f ms/run "
-           "(%u threads)\n", model, res, adapt, repeat, ms[0], med, ms[repeat - 1], cpu / repeat,
-           threads);
+           "(%u threads, %s)\n", model, res, adapt, repeat, ms[0], med, ms[repeat - 1], cpu / repeat,
+           threads, be ? mpr_backend_device(be) : "cpu");
+    if (be && strcmp(backend, "cpu") != 0) {
+        mpr_mesh_options oc = o;
+        mpr_mesh *ref = NULL;
+        oc.backend = NULL;
+        oc.stats = NULL;
+        if (mpr_mesh_build(tape, &g, &oc, &ref) != MPR_OK) {
+            fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg());
+            return 1;
+        }
+        if (ref->vertex_count != m->vertex_count || ref->triangle_count != m->triangle_count) {
+            printf("same as cpu: different (cpu %zu vertices, %zu triangles)\n", ref->vertex_count, ref->triangle_count);
+        } else {
+            double d = 0.0;
+            size_t tri = 0;
+            for (size_t i = 0; i < 3 * m->vertex_count; i++) d = fmax(d, fabs((double)m->vertices[i] - ref->vertices[i]));
+            for (size_t i = 0; i < 3 * m->triangle_count; i++) tri += m->triangles[i] != ref->triangles[i];
+            if (d == 0.0 && tri == 0) printf("same as cpu: identical\n");
+            else printf("same as cpu: rounding (max vertex difference %.3g cells, %zu triangle corners differ)\n", d / h, tri);
+        }
+        mpr_mesh_free(ref);
+    }
     printf("mesh: %zu triangles, %zu vertices (before merging %llu triangles); %llu leaf blocks, %llu "
            "surface cells, %llu faces split, %llu feature points moved, %llu merges\n",
            m->triangle_count, m->vertex_count, (unsigned long long)s.leaf_triangles,
@@ -235,6 +269,7 @@ int main(int argc, char **argv) {
     if (out && mpr_mesh_write(m, out, MPR_MESH_AUTO) != MPR_OK) fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg());
     free(ms);
     mpr_mesh_free(m);
+    mpr_backend_free(be);
     mpr_tape_free(tape);
     mpr_tree_unref(tree);
     return 0;
