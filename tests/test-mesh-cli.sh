@@ -73,6 +73,27 @@ if [ -x "$ENV" ] && [ -x "${top_builddir:-.}/guile/mpr-scm-to-vm" ]; then
     printf '(let loop () (loop))\n' > "$TMP/loop.scm"
     "$ENV" "$BIN" -q --time-limit 1 -o "$TMP/loop.stl" "$TMP/loop.scm" > /dev/null 2> "$TMP/err"
     [ $? = 1 ] && grep -q "time limit" "$TMP/err"; ok $? "--time-limit stops a script: exit 1"
+    # Every example script meshed with each GPU pipeline backend present,
+    # against the CPU's mesh (tests/test-mesh-gpu compares vertex by
+    # vertex; here: the same counts, and whether the files are identical).
+    for be in cuda-gp opencl-gp; do
+        if ! "$BIN" -q -r 8 --backend "$be" -o "$TMP/gpu.stl" "$TMP/ball.sexp" > /dev/null 2> "$TMP/err"; then
+            n=$((n + 1)); echo "ok $n # SKIP examples on $be: $(head -1 "$TMP/err")"
+            continue
+        fi
+        for ex in "${top_srcdir:-.}"/examples/*.scm; do
+            case $ex in */render-examples.scm) continue ;; esac
+            name=$(basename "$ex")
+            "$ENV" "$BIN" -q -r 32 -t 2 -o "$TMP/cpu.obj" "$ex" > "$TMP/cpu.out" 2>&1 &&
+                "$ENV" "$BIN" -q -r 32 -t 2 --backend "$be" -o "$TMP/gpu.obj" "$ex" > "$TMP/gpu.out" 2>&1
+            rc=$?
+            c1=$(sed -n 's/.*: \([0-9]* triangles, [0-9]* vertices\).*/\1/p' "$TMP/cpu.out")
+            c2=$(sed -n 's/.*: \([0-9]* triangles, [0-9]* vertices\).*/\1/p' "$TMP/gpu.out")
+            if cmp -s "$TMP/cpu.obj" "$TMP/gpu.obj"; then same="identical files"; else same="files differ in rounding"; fi
+            [ $rc = 0 ] && [ -n "$c1" ] && [ "$c1" = "$c2" ]
+            ok $? "examples/$name on $be: $c2 as on the CPU ($same)"
+        done
+    done
 else
     for what in "a Studio script" "its settings" "its shapes" "overrides" "stdin" "--time-limit"; do
         n=$((n + 1)); echo "ok $n # SKIP $what: no Guile build (pre-inst-env)"
