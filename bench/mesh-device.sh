@@ -23,6 +23,13 @@ echo "rc=$?" >> "$OUT/test-mesh-gpu.txt"
 timeout 30 "$D/build/mpr-mesh" -S -r 256 --backend cuda-gp -o "$OUT/bear-256.stl" "$D/models/bear.vm" > "$OUT/mpr-mesh.txt" 2>&1
 echo "rc=$?" >> "$OUT/mpr-mesh.txt"
 rm -f "$OUT/bear-256.stl"
+# Stage times (surface = the octree with its point batches) of one model.
+for b in cpu cuda-gp; do
+    for res in 256 512; do
+        timeout 40 "$D/build/bench/mesh-bench" -t "$THREADS" -r 3 -B "$b" "$D/models/bear.vm" "$res" \
+            >> "$OUT/stages.txt" 2>&1
+    done
+done
 for res in 256 512; do
     rep=${REPEAT:-5}
     [ "$res" = 512 ] && rep=${REPEAT:-3}
