@@ -18,22 +18,24 @@ export OCL_ICD_VENDORS=/nonexistent
 export MPR_MODELS="$D/models"
 THREADS=${THREADS:-$(nproc)}
 { nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv; nproc; uptime; } > "$OUT/machine.txt" 2>&1
-timeout 90 "$D/build/tests/test-mesh-gpu" > "$OUT/test-mesh-gpu.txt" 2>&1
+timeout 45 "$D/build/tests/test-mesh-gpu" > "$OUT/test-mesh-gpu.txt" 2>&1
 echo "rc=$?" >> "$OUT/test-mesh-gpu.txt"
-timeout 30 "$D/build/mpr-mesh" -S -r 256 --backend cuda-gp -o "$OUT/bear-256.stl" "$D/models/bear.vm" > "$OUT/mpr-mesh.txt" 2>&1
+timeout 15 "$D/build/mpr-mesh" -S -r 256 --backend cuda-gp -o "$OUT/bear-256.stl" "$D/models/bear.vm" > "$OUT/mpr-mesh.txt" 2>&1
 echo "rc=$?" >> "$OUT/mpr-mesh.txt"
 rm -f "$OUT/bear-256.stl"
 # Stage times (surface = the octree with its point batches) of one model.
 for b in cpu cuda-gp; do
     for res in 256 512; do
-        timeout 40 "$D/build/bench/mesh-bench" -t "$THREADS" -r 3 -B "$b" "$D/models/bear.vm" "$res" \
+        timeout 15 "$D/build/bench/mesh-bench" -t "$THREADS" -r 3 -B "$b" "$D/models/bear.vm" "$res" \
             >> "$OUT/stages.txt" 2>&1
     done
 done
 for res in 256 512; do
     rep=${REPEAT:-5}
     [ "$res" = 512 ] && rep=${REPEAT:-3}
-    timeout 150 sh "$D/mesh-run" --build "$D/build" --res "$res" --threads "$THREADS" --repeat "$rep" \
+    lim=50
+    [ "$res" = 512 ] && lim=70
+    timeout "$lim" sh "$D/mesh-run" --build "$D/build" --res "$res" --threads "$THREADS" --repeat "$rep" \
         --adapt "" --models-list "architecture bear gears-3d" --backends cuda-gp > "$OUT/mesh-run-$res.txt" 2>&1
     echo "rc=$?" >> "$OUT/mesh-run-$res.txt"
 done
