@@ -4,7 +4,9 @@
  * MPR_ERR_NOMEM (or succeeds, once N is past the last allocation), and
  * every block the library allocated is freed again. One thread, so the
  * allocations come in the same order each time. Covers meshing with and
- * without merging, appending and writing.
+ * without merging, appending and writing, and meshing with each GPU
+ * pipeline backend present (its evaluator's host allocations; the backend
+ * made, and warmed by one mesh, before the sweep).
  */
 #include "mpr.h"
 #include "tap.h"
@@ -50,6 +52,7 @@ typedef mpr_status (*op_fn)(const mpr_tape *tape, void *arg);
 typedef struct build_arg {
     double adapt;
     uint32_t res;
+    mpr_backend *be;
 } build_arg;
 
 static mpr_status op_build(const mpr_tape *tape, void *varg) {
@@ -59,6 +62,7 @@ static mpr_status op_build(const mpr_tape *tape, void *varg) {
     mpr_mesh_options_init(&o);
     o.threads = 1;
     o.adapt_error = a->adapt;
+    o.backend = a->be;
     mpr_mesh *m = NULL;
     mpr_status st = mpr_mesh_build(tape, &g, &o, &m);
     if (st != MPR_OK && m) return MPR_ERR_INTERNAL;
@@ -112,9 +116,23 @@ int main(void) {
     mpr_tape *tape = NULL;
     mpr_tape_compile(t, &tape);
     mpr_tree_unref(t);
-    build_arg uni = {0.0, 12}, ad = {0.3, 12};
+    build_arg uni = {0.0, 12, NULL}, ad = {0.3, 12, NULL};
     sweep("uniform mesh", tape, op_build, &uni);
     sweep("adaptive mesh", tape, op_build, &ad);
+    static const char *const gpus[] = {"cuda-gp", "opencl-gp"};
+    for (size_t k = 0; k < sizeof gpus / sizeof *gpus; k++) {
+        build_arg gb = {0.0, 12, NULL};
+        if (mpr_backend_new(gpus[k], -1, &gb.be) != MPR_OK) {
+            char why[600];
+            snprintf(why, sizeof why, "%s: %s", gpus[k], mpr_errmsg());
+            tap_skip(1, why);
+            continue;
+        }
+        char what[64];
+        snprintf(what, sizeof what, "uniform mesh on %s", gpus[k]);
+        if (ok(op_build(tape, &gb) == MPR_OK, "%s: a first mesh", what)) sweep(what, tape, op_build, &gb);
+        mpr_backend_free(gb.be);
+    }
     char path[64];
     snprintf(path, sizeof path, "/tmp/test-mesh-oom-%ld.stl", (long)getpid());
     sweep("two meshes appended and written", tape, op_write, path);
