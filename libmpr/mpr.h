@@ -823,7 +823,7 @@ typedef int (*mpr_mesh_progress_fn)(void *user, double done);
  * need: a zero means "the default" for every field. */
 typedef struct mpr_mesh_options {
     unsigned threads;           /* worker threads; 0: the backend's default
-                                   (all cores for "cpu") */
+                                   (all cores for "cpu" and the GPU ones) */
     double feature_angle;       /* degrees, default 30: tangent planes
                                    closer than this are one smooth surface;
                                    sharper creases and corners are kept */
@@ -832,8 +832,12 @@ typedef struct mpr_mesh_options {
                                    cells: the root of its QEF (summed
                                    squared distances to its tangent planes) */
     mpr_backend *backend;       /* evaluates the points (borrowed); NULL:
-                                   the CPU. Backends without a mesh
-                                   evaluator give MPR_ERR_UNSUPPORTED */
+                                   the CPU. "cuda-gp" and "opencl-gp" take
+                                   the point work to the GPU (the octree
+                                   and the rest stay on the CPU's threads;
+                                   the same mesh, README "Meshes"); backends
+                                   without a mesh evaluator ("cuda",
+                                   "opencl") give MPR_ERR_UNSUPPORTED */
     uint64_t max_bytes;         /* memory the mesher may hold; 0: half the
                                    machine's memory. Exceeding it fails
                                    with MPR_ERR_LIMIT before memory runs out */
