@@ -22,6 +22,7 @@
 #include "opencl-device.h"  /* the OpenCL headers and backend/backend.h */
 #include "gp-host.h"
 
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -52,7 +53,15 @@ typedef struct mpr__cl {
     uint8_t *stage;              /* host staging of a frame's results */
     size_t stage_cap;
     cl_event ev_first, ev_last;
+
+    /* the mesher's worker states, kept for the next mesh */
+    pthread_mutex_t mesh_lock;
+    int mesh_lock_ok;
+    struct mpr__cl_mesh *mesh_kept[64];
+    int n_mesh_kept;
 } mpr__cl;
+
+static void mpr__cl_mesh_destroy(struct mpr__cl_mesh *m);
 
 /* ---- errors -------------------------------------------------------- */
 
@@ -86,6 +95,9 @@ static double mpr__cl_device_ms(mpr__cl *c) {
 
 static void mpr__cl_destroy(mpr__cl *c) {
     if (!c) return;
+    for (int i = 0; i < c->n_mesh_kept; i++) mpr__cl_mesh_destroy(c->mesh_kept[i]);
+    c->n_mesh_kept = 0;
+    if (c->mesh_lock_ok) pthread_mutex_destroy(&c->mesh_lock);
     if (c->q) clFinish(c->q);
     mpr__cl_events_release(c);
     if (c->arena) clReleaseMemObject(c->arena);
@@ -160,6 +172,11 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
     cl_platform_id pl = NULL;
     char pname[128], ver[128], drv[64];
     if ((st = mpr__gp_init(be, &c->gp, opts)) != MPR_OK) goto fail;
+    if (pthread_mutex_init(&c->mesh_lock, NULL) != 0) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "OpenCL: cannot make a mutex");
+        goto fail;
+    }
+    c->mesh_lock_ok = 1;
     if (opts->compiler_options && *opts->compiler_options) {
         size_t n = strlen(opts->compiler_options);
         if (n > 900) { st = mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: compiler options are too long"); goto fail; }
@@ -402,21 +419,42 @@ static void mpr__cl_mesh_msg(char *msg, size_t cap, cl_int e, const char *what) 
     snprintf(msg, cap, "OpenCL: %s: %s (%d)", what, mpr__cl_errname(e), (int)e);
 }
 
-static void *mpr__cl_mesh_open(mpr_backend *be) {
-    mpr__cl_mesh *m = mpr__calloc(1, sizeof *m);
-    if (m) m->c = be->ctx;
-    return m;
-}
-
-static void mpr__cl_mesh_close(void *d) {
-    mpr__cl_mesh *m = d;
-    if (!m) return;
+static void mpr__cl_mesh_destroy(struct mpr__cl_mesh *m) {
     if (m->q) clFinish(m->q);
     if (m->buf) clReleaseMemObject(m->buf);
     if (m->k) clReleaseKernel(m->k);
     if (m->q) clReleaseCommandQueue(m->q);
     mpr__free(m->stage);
     mpr__free(m);
+}
+
+/* A kept state if there is one (the backend's mutex: workers open and
+ * close theirs on their own threads). */
+static void *mpr__cl_mesh_open(mpr_backend *be) {
+    mpr__cl *c = be->ctx;
+    mpr__cl_mesh *m = NULL;
+    pthread_mutex_lock(&c->mesh_lock);
+    if (c->n_mesh_kept > 0) m = c->mesh_kept[--c->n_mesh_kept];
+    pthread_mutex_unlock(&c->mesh_lock);
+    if (!m && (m = mpr__calloc(1, sizeof *m)) != NULL) m->c = c;
+    return m;
+}
+
+static void mpr__cl_mesh_close(void *d) {
+    mpr__cl_mesh *m = d;
+    if (!m) return;
+    mpr__cl *c = m->c;
+    int kept = 0;
+    /* A state whose queue saw an error is not kept. */
+    if (!m->q || clFinish(m->q) == CL_SUCCESS) {
+        pthread_mutex_lock(&c->mesh_lock);
+        if (c->n_mesh_kept < (int)(sizeof c->mesh_kept / sizeof *c->mesh_kept)) {
+            c->mesh_kept[c->n_mesh_kept++] = m;
+            kept = 1;
+        }
+        pthread_mutex_unlock(&c->mesh_lock);
+    }
+    if (!kept) mpr__cl_mesh_destroy(m);
 }
 
 static uint32_t mpr__cl_mesh_max_threads(void *d) {
