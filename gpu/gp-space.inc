@@ -746,6 +746,27 @@ MPR__DEV MPR__GR MPR__GSN(walk_pt_)(MPR__G const uint2 *c, uint32_t n, uint32_t 
     return MPR__GP_HCONST(out) ? consts[MPR__GP_HOUT(out)] : sp[(size_t)MPR__GP_HOUT(out) * stride];
 }
 
+/* Forward-mode derivatives along a tape (n clauses, header y `out`): the
+ * seeds are in slots 0..2 of sd (value and its three partials), the
+ * result's value and gradient come back. */
+MPR__DEV MPR__GDV MPR__GSN(walk_dv_)(MPR__G const uint2 *c, uint32_t n, uint32_t out,
+                                     MPR__G const MPR__GR *consts, MPR__GS MPR__GR4 *sd, size_t stride) {
+    for (uint32_t q = 0; q < n; q++) {
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c[q], &op, &fl, &o, &a, &b);
+        MPR__GDV va, vb;
+        if (fl & MPR__ARG_A_CONST) va = MPR__GM(dv_make)(consts[a], 0, 0, 0);
+        else { const MPR__GR4 t = sd[(size_t)a * stride]; va = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+        if (fl & MPR__ARG_B_CONST) vb = MPR__GM(dv_make)(consts[b], 0, 0, 0);
+        else { const MPR__GR4 t = sd[(size_t)b * stride]; vb = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+        const MPR__GDV r = MPR__GM(dv_op)((int)op, va, vb);
+        sd[(size_t)o * stride] = MPR__GR4M(r.v, r.dx, r.dy, r.dz);
+    }
+    if (MPR__GP_HCONST(out)) return MPR__GM(dv_make)(consts[MPR__GP_HOUT(out)], 0, 0, 0);
+    const MPR__GR4 t = sd[(size_t)MPR__GP_HOUT(out) * stride];
+    return MPR__GM(dv_make)(t.x, t.y, t.z, t.w);
+}
+
 /* Groups of 64: one 8x8 leaf tile (2D) or 4x4x4 (3D). Brute force (2D):
  * the 8x8 blocks of the whole image, with the root tape. */
 MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem) {
@@ -754,7 +775,9 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
     MPR__G uint2 *pool = mpr__gp_pool(arena, P);
     MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
     MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
-    MPR__L uint32_t *sw = (MPR__L uint32_t *)smem;          /* 64 words */
+#if !defined(MPR__GP_CUDA)
+    MPR__L uint32_t *sw = (MPR__L uint32_t *)smem;          /* 64 words (CUDA: a ballot instead) */
+#endif
 #ifdef MPR__GS_GLOBAL
     const size_t stride = P->scratch_stride;
     MPR__G MPR__GR *sp = (MPR__G MPR__GR *)(arena + P->off_scratch) + gid;
@@ -920,25 +943,10 @@ MPR__DEV void MPR__GSN(merge_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             sd[stride] = MPR__GR4M(p[1], J[3], J[4], J[5]);
             sd[2u * stride] = MPR__GR4M(p[2], J[6], J[7], J[8]);
             const uint2 hd = pool[tape];
-            MPR__G const uint2 *c = pool + tape + 1u;
             /* A tape above the slot bound cannot occur: the frame that made
              * it was flagged and is rendered again; skip it to be safe. */
-            const uint32_t nq = MPR__GP_HNS(hd.y) > P->nslots ? 0u : hd.x;
-            for (uint32_t q = 0; q < nq; q++) {
-                uint32_t op, fl, o, a, b;
-                mpr__gp_decode(c[q], &op, &fl, &o, &a, &b);
-                MPR__GDV va, vb;
-                if (fl & MPR__ARG_A_CONST) va = MPR__GM(dv_make)(consts[a], 0, 0, 0);
-                else { const MPR__GR4 t = sd[(size_t)a * stride]; va = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
-                if (fl & MPR__ARG_B_CONST) vb = MPR__GM(dv_make)(consts[b], 0, 0, 0);
-                else { const MPR__GR4 t = sd[(size_t)b * stride]; vb = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
-                const MPR__GDV r = MPR__GM(dv_op)((int)op, va, vb);
-                sd[(size_t)o * stride] = MPR__GR4M(r.v, r.dx, r.dy, r.dz);
-            }
-            MPR__GDV g;
-            if (nq != hd.x) g = MPR__GM(dv_make)(0, 0, 0, 0);
-            else if (MPR__GP_HCONST(hd.y)) g = MPR__GM(dv_make)(consts[MPR__GP_HOUT(hd.y)], 0, 0, 0);
-            else { const MPR__GR4 t = sd[(size_t)MPR__GP_HOUT(hd.y) * stride]; g = MPR__GM(dv_make)(t.x, t.y, t.z, t.w); }
+            const MPR__GDV g = MPR__GP_HNS(hd.y) > P->nslots ? MPR__GM(dv_make)(0, 0, 0, 0)
+                               : MPR__GSN(walk_dv_)(pool + tape + 1u, hd.x, hd.y, consts, sd, stride);
             MPR__GNORMAL(g.dx, g.dy, g.dz, nrm);
         }
         if (o_norm)

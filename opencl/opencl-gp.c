@@ -22,6 +22,7 @@
 #include "opencl-device.h"  /* the OpenCL headers and backend/backend.h */
 #include "gp-host.h"
 
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -52,7 +53,15 @@ typedef struct mpr__cl {
     uint8_t *stage;              /* host staging of a frame's results */
     size_t stage_cap;
     cl_event ev_first, ev_last;
+
+    /* the mesher's worker states, kept for the next mesh */
+    pthread_mutex_t mesh_lock;
+    int mesh_lock_ok;
+    struct mpr__cl_mesh *mesh_kept[64];
+    int n_mesh_kept;
 } mpr__cl;
+
+static void mpr__cl_mesh_destroy(struct mpr__cl_mesh *m);
 
 /* ---- errors -------------------------------------------------------- */
 
@@ -86,6 +95,9 @@ static double mpr__cl_device_ms(mpr__cl *c) {
 
 static void mpr__cl_destroy(mpr__cl *c) {
     if (!c) return;
+    for (int i = 0; i < c->n_mesh_kept; i++) mpr__cl_mesh_destroy(c->mesh_kept[i]);
+    c->n_mesh_kept = 0;
+    if (c->mesh_lock_ok) pthread_mutex_destroy(&c->mesh_lock);
     if (c->q) clFinish(c->q);
     mpr__cl_events_release(c);
     if (c->arena) clReleaseMemObject(c->arena);
@@ -161,6 +173,11 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
     cl_platform_id pl = NULL;
     char pname[128], ver[128], drv[64];
     if ((st = mpr__gp_init(be, &c->gp, opts)) != MPR_OK) goto fail;
+    if (pthread_mutex_init(&c->mesh_lock, NULL) != 0) {
+        st = mpr__be_fail(be, MPR_ERR_NOMEM, "OpenCL: cannot make a mutex");
+        goto fail;
+    }
+    c->mesh_lock_ok = 1;
     if (opts->compiler_options && *opts->compiler_options) {
         size_t n = strlen(opts->compiler_options);
         if (n > 900) { st = mpr__be_fail(be, MPR_ERR_INVALID, "OpenCL: compiler options are too long"); goto fail; }
@@ -385,6 +402,135 @@ static mpr_status mpr__cl_render_3d(mpr_backend *be, const mpr_tape *tape, const
     return mpr__cl_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
 }
 
+/* ---- the mesher's points (gpu/gp-mesh.c packs the batches) ---------- */
+
+/* One mesher worker's device state: its own queue, kernel object (kernel
+ * arguments are not thread-safe), buffer and host staging. */
+typedef struct mpr__cl_mesh {
+    mpr__cl *c;
+    cl_command_queue q;
+    cl_kernel k;
+    cl_mem buf;
+    uint64_t cap;
+    uint8_t *stage;
+    size_t scap;
+} mpr__cl_mesh;
+
+static void mpr__cl_mesh_msg(char *msg, size_t cap, cl_int e, const char *what) {
+    snprintf(msg, cap, "OpenCL: %s: %s (%d)", what, mpr__cl_errname(e), (int)e);
+}
+
+static void mpr__cl_mesh_destroy(struct mpr__cl_mesh *m) {
+    if (m->q) clFinish(m->q);
+    if (m->buf) clReleaseMemObject(m->buf);
+    if (m->k) clReleaseKernel(m->k);
+    if (m->q) clReleaseCommandQueue(m->q);
+    mpr__free(m->stage);
+    mpr__free(m);
+}
+
+/* A kept state if there is one (the backend's mutex: workers open and
+ * close theirs on their own threads). */
+static void *mpr__cl_mesh_open(mpr_backend *be) {
+    mpr__cl *c = be->ctx;
+    mpr__cl_mesh *m = NULL;
+    pthread_mutex_lock(&c->mesh_lock);
+    if (c->n_mesh_kept > 0) m = c->mesh_kept[--c->n_mesh_kept];
+    pthread_mutex_unlock(&c->mesh_lock);
+    if (!m && (m = mpr__calloc(1, sizeof *m)) != NULL) m->c = c;
+    return m;
+}
+
+static void mpr__cl_mesh_close(void *d) {
+    mpr__cl_mesh *m = d;
+    if (!m) return;
+    mpr__cl *c = m->c;
+    int kept = 0;
+    /* A state whose queue saw an error is not kept. */
+    if (!m->q || clFinish(m->q) == CL_SUCCESS) {
+        pthread_mutex_lock(&c->mesh_lock);
+        if (c->n_mesh_kept < (int)(sizeof c->mesh_kept / sizeof *c->mesh_kept)) {
+            c->mesh_kept[c->n_mesh_kept++] = m;
+            kept = 1;
+        }
+        pthread_mutex_unlock(&c->mesh_lock);
+    }
+    if (!kept) mpr__cl_mesh_destroy(m);
+}
+
+static uint32_t mpr__cl_mesh_max_threads(void *d) {
+    mpr__cl_mesh *m = d;
+    return (m->c->cus ? m->c->cus : 1u) * (m->c->gp.dev.cpu ? 256u : 1024u);
+}
+
+static uint8_t *mpr__cl_mesh_stage(void *d, size_t bytes, char *msg, size_t cap) {
+    mpr__cl_mesh *m = d;
+    if (m->stage && m->scap >= bytes) return m->stage;
+    mpr__free(m->stage);
+    m->scap = 0;
+    if (!(m->stage = mpr__malloc(bytes + bytes / 2))) {
+        snprintf(msg, cap, "out of memory for a %zu-byte mesh batch", bytes);
+        return NULL;
+    }
+    m->scap = bytes + bytes / 2;
+    return m->stage;
+}
+
+static mpr_status mpr__cl_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+                                   uint32_t groups, uint32_t threads, char *msg, size_t cap) {
+    mpr__cl_mesh *m = d;
+    mpr__cl *c = m->c;
+    cl_int e = CL_SUCCESS;
+    const char *what = "a queue for the mesher";
+    if (!m->q && (e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) m->q = clCreateCommandQueue(c->ctx, c->dev, 0, &e);
+    if (!m->q) goto fail;
+    what = "the mesh kernel";
+    if (!m->k && (e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) m->k = clCreateKernel(c->prog[0], "mpr__gp_k_mesh", &e);
+    if (!m->k) goto fail;
+    if (!m->buf || m->cap < dev_bytes) {
+        if (m->buf) clReleaseMemObject(m->buf);
+        m->buf = NULL;
+        m->cap = 0;
+        uint64_t want = dev_bytes + dev_bytes / 2;
+        if (want > c->gp.dev.max_buffer) want = dev_bytes;
+        what = "device memory for a mesh batch";
+        if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
+            m->buf = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, (size_t)want, NULL, &e);
+        if (!m->buf) goto fail;
+        m->cap = want;
+    }
+    what = "uploading a mesh batch";
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(m->q, m->buf, CL_FALSE, 0, in_bytes, m->stage, 0, NULL, NULL);
+    if (e != CL_SUCCESS) goto fail;
+    what = "launching the mesh kernel";
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clSetKernelArg(m->k, 0, sizeof(cl_mem), &m->buf);
+    if (e == CL_SUCCESS) e = clSetKernelArg(m->k, 1, sizeof *M, M);
+    if (e == CL_SUCCESS) {
+        const size_t local = threads, global = (size_t)groups * threads;
+        e = clEnqueueNDRangeKernel(m->q, m->k, 1, NULL, &global, &local, 0, NULL, NULL);
+    }
+    if (e != CL_SUCCESS) goto fail;
+    what = "reading a mesh batch";
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueReadBuffer(m->q, m->buf, CL_TRUE, (size_t)M->off_out,
+                                (size_t)M->n_points * (M->derivs ? 16u : 4u), m->stage + M->off_out, 0, NULL, NULL);
+    if (e != CL_SUCCESS) goto fail;
+    return MPR_OK;
+fail:
+    if (m->q) clFinish(m->q);
+    mpr__cl_mesh_msg(msg, cap, e, what);
+    return e == CL_MEM_OBJECT_ALLOCATION_FAILURE || e == CL_OUT_OF_HOST_MEMORY ? MPR_ERR_NOMEM : MPR_ERR_DEVICE;
+}
+
+const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev = {
+    .open = mpr__cl_mesh_open,
+    .close = mpr__cl_mesh_close,
+    .max_threads = mpr__cl_mesh_max_threads,
+    .stage = mpr__cl_mesh_stage,
+    .run = mpr__cl_mesh_run,
+};
+
 const mpr__backend_iface mpr__opencl_gp_iface = {
     .name = "opencl-gp",
     .init = mpr__cl_init,
@@ -393,4 +539,5 @@ const mpr__backend_iface mpr__opencl_gp_iface = {
     .upload = mpr__cl_upload,
     .render_2d = mpr__cl_render_2d,
     .render_3d = mpr__cl_render_3d,
+    .mesh = &mpr__opencl_gp_mesh_evaluator,
 };
