@@ -7,7 +7,7 @@
  *   mesh-bench --check FILE.stl MODEL RES
  *
  * -B names the backend whose mesh evaluator does the point work (cpu,
- * cuda, opencl-gp; default the CPU's); with one other than cpu the
+ * cuda, opencl; default the CPU's); with one other than cpu the
  * mesh is also compared with an untimed CPU mesh of the same inputs
  * ("same as cpu: identical", or the largest vertex difference in cells
  * when only the rounding differs).

@@ -1,6 +1,6 @@
 /*
  * gp-mesh.c - the mesher's point evaluator on the GPU pipeline's backends
- * (cuda, opencl-gp): the mpr__mesh_evaluator of libmpr/mesh/mesh.h,
+ * (cuda, opencl): the mpr__mesh_evaluator of libmpr/mesh/mesh.h,
  * written once; the backends supply only the device steps
  * (mpr__gp_mesh_dev in gp-host.h).
  *
@@ -248,7 +248,7 @@ static void *mpr__gp_mesh_new_opencl(mpr_backend *be, const mpr__tape *root) {
     return mpr__gp_mesh_new(&mpr__opencl_gp_mesh_dev, be, root);
 }
 const mpr__mesh_evaluator mpr__opencl_gp_mesh_evaluator = {
-    .name = "opencl-gp",
+    .name = "opencl",
     .batch_blocks = MPR__GP_MESH_BATCH,
     .ctx_new = mpr__gp_mesh_new_opencl,
     .ctx_free = mpr__gp_mesh_free,

@@ -31,9 +31,9 @@ bench_cuda_bench_LDADD = libmpr.la -lm
 
 # What is particular to the pipeline (tuning variants, the pool, stats):
 # tests/test-cuda.c, built for the backend cuda (tests/local.mk) and here
-# for opencl-gp.
+# for opencl (as test-opencl-gp: test-opencl has the device-choice checks).
 check_PROGRAMS += tests/test-opencl-gp
 tests_test_opencl_gp_SOURCES = tests/test-cuda.c
-tests_test_opencl_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"opencl-gp"'
+tests_test_opencl_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"opencl"'
 tests_test_opencl_gp_LDADD = libmpr.la -lm
 TESTS += tests/test-opencl-gp

@@ -832,7 +832,7 @@ typedef struct mpr_mesh_options {
                                    cells: the root of its QEF (summed
                                    squared distances to its tangent planes) */
     mpr_backend *backend;       /* evaluates the points (borrowed); NULL:
-                                   the CPU. "cuda" and "opencl-gp" take
+                                   the CPU. "cuda" and "opencl" take
                                    the point work to the GPU (the octree
                                    and the rest stay on the CPU's threads;
                                    the same mesh, README "Meshes"); backends

@@ -531,8 +531,8 @@ const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev = {
     .run = mpr__cl_mesh_run,
 };
 
-const mpr__backend_iface mpr__opencl_gp_iface = {
-    .name = "opencl-gp",
+const mpr__backend_iface mpr__opencl_iface = {
+    .name = "opencl",
     .init = mpr__cl_init,
     .caps = mpr__cl_caps,
     .free = mpr__cl_free,

@@ -77,7 +77,18 @@ static inline void alloc_resume(void) { atomic_store(&alloc_fail_at, alloc__paus
 typedef mpr_status (*alloc_call)(void *ctx);
 typedef int (*alloc_check)(void *ctx);
 
+/* alloc_sweep_release: the same, but a failing call may also free blocks
+ * it did not allocate (a backend that drops its resident tape when a new
+ * one fails to upload); only blocks left over count as leaked. */
+static inline long alloc__sweep(const char *what, alloc_call call, alloc_check check, void *ctx, int may_release);
 static inline long alloc_sweep(const char *what, alloc_call call, alloc_check check, void *ctx) {
+    return alloc__sweep(what, call, check, ctx, 0);
+}
+static inline long alloc_sweep_release(const char *what, alloc_call call, alloc_check check, void *ctx) {
+    return alloc__sweep(what, call, check, ctx, 1);
+}
+
+static inline long alloc__sweep(const char *what, alloc_call call, alloc_check check, void *ctx, int may_release) {
     for (long n = 0;; n++) {
         long before = atomic_load(&alloc_live);
         atomic_store(&alloc_seen, 0);
@@ -89,7 +100,7 @@ static inline long alloc_sweep(const char *what, alloc_call call, alloc_check ch
             diag("%s, allocation %ld failing: %s (%s)", what, n, mpr_status_name(st), mpr_errmsg());
             return -1;
         }
-        if (atomic_load(&alloc_live) != before) {
+        if (atomic_load(&alloc_live) > before || (!may_release && atomic_load(&alloc_live) != before)) {
             diag("%s, allocation %ld failing: %ld blocks leaked", what, n, atomic_load(&alloc_live) - before);
             return -1;
         }

@@ -95,7 +95,7 @@ static void test_registry(void) {
     ok(!mpr_backend_available("vulkan") && !mpr_backend_available(NULL), "unknown names are not");
     mpr_backend *be = NULL;
     is_int(mpr_backend_new("vulkan", -1, &be), MPR_ERR_NOBACKEND, "an unknown backend");
-    ok(strstr(mpr_errmsg(), "known: cpu, cuda, opencl, opencl-gp") != NULL, "  lists the known ones: %s", mpr_errmsg());
+    ok(strstr(mpr_errmsg(), "known: cpu, cuda, opencl") != NULL, "  lists the known ones: %s", mpr_errmsg());
     if (!mpr_backend_available("cuda")) {
         is_int(mpr_backend_new("cuda", -1, &be), MPR_ERR_NOBACKEND, "cuda, not compiled in");
         ok(strstr(mpr_errmsg(), "--with-cuda") != NULL, "  says how to get it");

@@ -1,5 +1,5 @@
 /*
- * test-cuda-faults - the GPU pipeline's backends (cuda, opencl-gp: each one present)
+ * test-cuda-faults - the GPU pipeline's backends (cuda, opencl: each one present)
  * under device faults, many host threads, and renders too large for the
  * device.
  *
@@ -227,7 +227,7 @@ static void too_large(const char *name, const mpr_tape *t, const images *ref) {
 }
 
 int main(void) {
-    static const char *const names[] = {"cuda", "opencl-gp"};
+    static const char *const names[] = {"cuda", "opencl"};
     mpr_allocator a = {cnt_malloc, cnt_realloc, cnt_free, NULL};
     mpr_set_allocator(&a);
     tap_plan(0);

@@ -11,7 +11,7 @@
  * the rows of tests/test-backends.c.
  *
  * Built for the backend "cuda" (tests/test-cuda) and, with
- * TEST_GP_BACKEND="opencl-gp", for "opencl-gp" (tests/test-opencl-gp).
+ * TEST_GP_BACKEND="opencl", for "opencl" (tests/test-opencl-gp).
  *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
  * few small renders only (for compute-sanitizer).

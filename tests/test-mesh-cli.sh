@@ -76,7 +76,7 @@ if [ -x "$ENV" ] && [ -x "${top_builddir:-.}/guile/mpr-scm-to-vm" ]; then
     # Every example script meshed with each GPU pipeline backend present,
     # against the CPU's mesh (tests/test-mesh-gpu compares vertex by
     # vertex; here: the same counts, and whether the files are identical).
-    for be in cuda opencl-gp; do
+    for be in cuda opencl; do
         if ! "$BIN" -q -r 8 --backend "$be" -o "$TMP/gpu.stl" "$TMP/ball.sexp" > /dev/null 2> "$TMP/err"; then
             n=$((n + 1)); echo "ok $n # SKIP examples on $be: $(head -1 "$TMP/err")"
             continue

@@ -1,6 +1,6 @@
 /*
  * test-mesh-gpu - meshes whose points the GPU pipeline's backends
- * evaluate (cuda, opencl-gp: each one present; SKIP where there is no
+ * evaluate (cuda, opencl: each one present; SKIP where there is no
  * device) against the CPU path's mesh of the same shape, region and
  * options.
  *
@@ -29,7 +29,7 @@
 #include <stdio.h>
 #include <string.h>
 
-static const char *const gp_backends[] = {"cuda", "opencl-gp"};
+static const char *const gp_backends[] = {"cuda", "opencl"};
 
 static mpr_tree *cst(double v) { return mpr_tree_const((float)v); }
 

@@ -119,7 +119,7 @@ int main(void) {
     build_arg uni = {0.0, 12, NULL}, ad = {0.3, 12, NULL};
     sweep("uniform mesh", tape, op_build, &uni);
     sweep("adaptive mesh", tape, op_build, &ad);
-    static const char *const gpus[] = {"cuda", "opencl-gp"};
+    static const char *const gpus[] = {"cuda", "opencl"};
     for (size_t k = 0; k < sizeof gpus / sizeof *gpus; k++) {
         build_arg gb = {0.0, 12, NULL};
         if (mpr_backend_new(gpus[k], -1, &gb.be) != MPR_OK) {

@@ -769,7 +769,7 @@ static void test_options(void) {
     const char *const *names = mpr_backend_list();
     int other = 0;
     for (; *names; names++) {
-        if (!strcmp(*names, "cpu") || !strcmp(*names, "cuda") || !strcmp(*names, "opencl-gp")) continue;
+        if (!strcmp(*names, "cpu") || !strcmp(*names, "cuda") || !strcmp(*names, "opencl")) continue;
         if (mpr_backend_new(*names, -1, &be) != MPR_OK) continue;
         o.backend = be;
         st = mpr_mesh_build(tape, &g, &o, &m);

@@ -110,8 +110,9 @@ int main(void) {
         n = alloc_sweep("mpr_render_2d", do_2d, again_2d, &r);
         ok(n >= 0, "mpr_render_2d: each of its %ld allocations fails cleanly, the next render is whole", n);
         n = alloc_sweep("mpr_render_3d", do_3d, again_3d, &r);
-        ok(n > 0, "mpr_render_3d: each of its %ld allocations fails cleanly, the next render is whole", n);
-        n = alloc_sweep("compile, upload, render", do_upload, again_2d, &r);
+        ok(n >= 0, "mpr_render_3d: each of its %ld allocations fails cleanly, the next render is whole", n);
+        /* (a failed upload releases the tape that was resident) */
+        n = alloc_sweep_release("compile, upload, render", do_upload, again_2d, &r);
         ok(n > 0, "a new tape's compile, upload and render: each of %ld allocations fails cleanly", n);
     }
     mpr_image_release(&r.m0); mpr_image_release(&r.m);

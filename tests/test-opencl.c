@@ -1,7 +1,8 @@
 /*
  * test-opencl.c - what is particular to the OpenCL backend: its tape pool
  * (a pool too small for the shortened tapes falls back to parent tapes,
- * grows for later renders, and never changes a byte), device selection,
+ * grows for later renders, and never changes a byte; a fixed one fails
+ * with MPR_ERR_LIMIT), device selection,
  * the compiler log of a build failure, and the device time in the
  * statistics. Its images against the CPU, on every op, size, view, model
  * and precision, are the opencl rows of tests/test-backends.c.
@@ -90,14 +91,15 @@ static void pool(void) {
     rc_release(&a);
     rc_release(&b);
     mpr_backend_free(tiny);
-    /* A fixed pool never grows: still the same images, from parent tapes. */
+    /* A fixed pool never grows: a render that overflows it fails with
+     * MPR_ERR_LIMIT and says so (mpr.h, options.pool_fixed). */
     one.pool_fixed = 1;
     tiny = NULL;
     st = mpr_backend_new_with("opencl", &one, &tiny);
-    rc_result res;
-    memset(&res, 0, sizeof res);
-    if (st == MPR_OK) rc_check(&res, cpu, tiny, &sc, NULL);
-    rc_ok(&res, "a fixed one-clause pool, 3D, against the CPU");
+    if (st == MPR_OK) st = rc_render(tiny, &sc, NULL, &b);
+    ok(st == MPR_ERR_LIMIT && strstr(mpr_backend_errmsg(tiny), "pool"), "a fixed one-clause pool, 3D: %s (%s)",
+       mpr_status_name(st), tiny ? mpr_backend_errmsg(tiny) : "");
+    rc_release(&b);
     mpr_backend_free(tiny);
     mpr_tape_free(t);
 }
@@ -140,7 +142,7 @@ static void devices(void) {
     /* A program that does not compile: the driver's log is in the message. */
     be = NULL;
     mpr_backend_options_init(&o);
-    o.compiler_options = "-Dget_global_id=no_such_function";
+    o.compiler_options = "-Dget_local_id=no_such_function";
     st = mpr_backend_new_with("opencl", &o, &be);
     is_int(st, MPR_ERR_DEVICE, "a build failure is a device error");
     ok(be == NULL && strstr(mpr_errmsg(), "CL_BUILD_PROGRAM_FAILURE") && strstr(mpr_errmsg(), "no_such_function"),

@@ -29,12 +29,9 @@ static const mpr__backend_entry mpr__registry[] = {
 #endif
 #ifdef MPR_HAVE_OPENCL
     {"opencl", &mpr__opencl_iface, NULL},
-    {"opencl-gp", &mpr__opencl_gp_iface, NULL},
 #else
     {"opencl", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
                      "--with-opencl"},
-    {"opencl-gp", NULL, "install ocl-icd-opencl-dev and opencl-headers and reconfigure with "
-                        "--with-opencl"},
 #endif
 };
 #define MPR__NREG (sizeof mpr__registry / sizeof mpr__registry[0])
@@ -56,8 +53,9 @@ MPR_API const char *const *mpr_backend_list(void) {
 }
 
 /* Names kept for scripts written before a backend was renamed: "cuda-gp"
- * (the shared pipeline, which became "cuda"). Accepted, not listed. */
-static const char *const mpr__aliases[][2] = {{"cuda-gp", "cuda"}};
+ * and "opencl-gp" (the shared pipeline, which became "cuda" and
+ * "opencl"). Accepted, not listed. */
+static const char *const mpr__aliases[][2] = {{"cuda-gp", "cuda"}, {"opencl-gp", "opencl"}};
 
 static const mpr__backend_entry *mpr__find(const char *name) {
     for (size_t i = 0; i < sizeof mpr__aliases / sizeof mpr__aliases[0]; i++)

@@ -86,7 +86,6 @@ extern const mpr__backend_iface mpr__cuda_iface;
 #endif
 #ifdef MPR_HAVE_OPENCL
 extern const mpr__backend_iface mpr__opencl_iface;
-extern const mpr__backend_iface mpr__opencl_gp_iface;
 #endif
 
 #endif /* MPR_BACKEND_H */

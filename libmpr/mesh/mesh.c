@@ -855,7 +855,7 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
             ev = opts->backend->iface->mesh;
             if (!ev)
                 return mpr__fail(MPR_ERR_UNSUPPORTED, "mpr_mesh_build: the %s backend has no mesh evaluator "
-                                 "(cpu, cuda and opencl-gp mesh)", name);
+                                 "(cpu, cuda and opencl mesh)", name);
             backend = opts->backend;
         } else if (!threads) {
             mpr_backend_caps caps;
