@@ -35,7 +35,14 @@
 #define MPR__GP_KERNEL __kernel
 #define MPR__G __global
 #define MPR__L __local
-#define MPR__PC __constant
+/* The frame's parameters: a __constant buffer of their own, or (built
+ * with -DMPR__GP_PARAMS_GLOBAL=1, tuning params=1) read from the arena's
+ * start in device memory, as the CUDA build reads them. */
+#if defined(MPR__GP_PARAMS_GLOBAL) && MPR__GP_PARAMS_GLOBAL
+#  define MPR__PC __global const
+#else
+#  define MPR__PC __constant
+#endif
 #define MPR__DEV static inline
 #define MPR__BARRIER() barrier(CLK_LOCAL_MEM_FENCE | CLK_GLOBAL_MEM_FENCE)
 #define MPR__LID() ((uint32_t)get_local_id(0))
@@ -54,10 +61,12 @@
 #define MPR__F4(x, y, z, w) ((float4)((x), (y), (z), (w)))
 #define MPR__D4(x, y, z, w) ((double4)((x), (y), (z), (w)))
 #define MPR__GP_DOUBLE4 double4
-/* Dynamic group memory arrives as the kernel's last argument. */
-#define MPR__SMEM_PARAM , __local uchar *mpr__smem
+/* Dynamic group memory arrives as the kernel's last argument, declared
+ * as 16-byte vectors so that the driver aligns it for the widest access
+ * (uint4, double2) the kernels make there; used as bytes. */
+#define MPR__SMEM_PARAM , __local uint4 *mpr__smem4
 #define MPR__SMEM_DECL
-#define MPR__SMEM mpr__smem
+#define MPR__SMEM ((__local uchar *)mpr__smem4)
 
 #elif defined(__CUDACC__)
 

@@ -89,6 +89,10 @@ typedef struct mpr__gp_counters {
 /* The parameters of one frame (in device memory; read by every kernel). */
 typedef struct mpr__gp_params {
     mpr__xform xf;
+#if defined(MPR__GP_TEST_SKEW)
+    uint64_t mpr__skew;         /* test only (tests/test-cuda.c): a device build whose
+                                   layout differs from the host's, for the layout check */
+#endif
     /* arena offsets, bytes */
     uint64_t off_pool, off_consts, off_consts_d, off_ctr, off_chw, off_scratch, off_bits;
     uint64_t off_list[MPR__GP_NLISTS + 1];
@@ -129,5 +133,46 @@ typedef struct mpr__gp_params {
 #define MPR__GP_ROOT_OFF_VAL(nbits, ns, n) ((MPR__GP_ROOT_OFF_ST(nbits, ns) + (n) + 15u) & ~15u)
 /* Device-memory variant: choices and values per group in scratch. */
 #define MPR__GP_ROOT_SCRATCH(n, nw, r2) ((((n) + 15u) & ~15u) + (size_t)(nw) * (r2))
+
+/* THE LAYOUT CHECK. Every field the host and the kernels share, as
+ * X(type, field); S(type) for each struct's size. The OpenCL backend runs
+ * mpr__gp_k_layout (gp-pipeline.h) once when it is created: the kernel
+ * writes the device compiler's offsets and sizes in this order (8 bytes
+ * each, at MPR__GP_LAYOUT_OUT in the buffer it is given) and the backend
+ * compares them with its own, so a driver that lays a struct out
+ * differently is an error at creation, not a fault or a wrong image. */
+#define MPR__GP_LAYOUT(X, S)                                                                 \
+    X(mpr__gp_tile, tape) X(mpr__gp_tile, xy) X(mpr__gp_tile, z) X(mpr__gp_tile, pad)          \
+    S(mpr__gp_tile)                                                                           \
+    X(mpr__gp_counters, tiles) X(mpr__gp_counters, filled) X(mpr__gp_counters, empty)          \
+    X(mpr__gp_counters, amb) X(mpr__gp_counters, culled) X(mpr__gp_counters, tape_sum)         \
+    X(mpr__gp_counters, points) X(mpr__gp_counters, point_clauses)                             \
+    X(mpr__gp_counters, interval_clauses) X(mpr__gp_counters, pool_top)                        \
+    X(mpr__gp_counters, overflow) X(mpr__gp_counters, max_slots) X(mpr__gp_counters, n)        \
+    X(mpr__gp_counters, pad) S(mpr__gp_counters)                                              \
+    X(mpr__xform, m) X(mpr__xform, lo) X(mpr__xform, step) X(mpr__xform, z2d)                  \
+    X(mpr__xform, identity) X(mpr__xform, pad) S(mpr__xform)                                  \
+    X(mpr__gp_params, xf) X(mpr__gp_params, off_pool) X(mpr__gp_params, off_consts)            \
+    X(mpr__gp_params, off_consts_d) X(mpr__gp_params, off_ctr) X(mpr__gp_params, off_chw)      \
+    X(mpr__gp_params, off_scratch) X(mpr__gp_params, off_bits) X(mpr__gp_params, off_list)     \
+    X(mpr__gp_params, off_hm) X(mpr__gp_params, off_depth) X(mpr__gp_params, off_norm)         \
+    X(mpr__gp_params, off_shade) X(mpr__gp_params, off_gray) X(mpr__gp_params, scratch_stride) \
+    X(mpr__gp_params, w) X(mpr__gp_params, h) X(mpr__gp_params, d) X(mpr__gp_params, is3d)     \
+    X(mpr__gp_params, stats) X(mpr__gp_params, want_normals) X(mpr__gp_params, shade_rgb)      \
+    X(mpr__gp_params, pitch) X(mpr__gp_params, brute) X(mpr__gp_params, gray_stride)           \
+    X(mpr__gp_params, light) X(mpr__gp_params, ntiles) X(mpr__gp_params, nlev)                 \
+    X(mpr__gp_params, edge) X(mpr__gp_params, hmw) X(mpr__gp_params, cap)                      \
+    X(mpr__gp_params, pool_cap) X(mpr__gp_params, root_cells) X(mpr__gp_params, root_n)        \
+    X(mpr__gp_params, root_ns) X(mpr__gp_params, root_out) X(mpr__gp_params, nslots)           \
+    X(mpr__gp_params, nlive) X(mpr__gp_params, nchw) X(mpr__gp_params, sched)                  \
+    X(mpr__gp_params, sched_steps) X(mpr__gp_params, sched_threads)                            \
+    X(mpr__gp_params, sched_wslots) X(mpr__gp_params, sched_res) X(mpr__gp_params, sched_bits) \
+    X(mpr__gp_params, sched_resbit) X(mpr__gp_params, min_keep) S(mpr__gp_params)
+/* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
+ * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
+#define MPR__GP_LAYOUT_OUT 2048u
+#define MPR__GP_LAYOUT_MAX 128u
+#define MPR__GP_LAYOUT_COPY (MPR__GP_LAYOUT_OUT + 8u * MPR__GP_LAYOUT_MAX)
+#define MPR__GP_LAYOUT_BYTES (MPR__GP_LAYOUT_COPY + 1024u)
 
 #endif /* MPR_GP_FORMAT_H */

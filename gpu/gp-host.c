@@ -100,6 +100,12 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "nvidia")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "nvidia is 0 or 1"); return -1; }
             t->nvidia = (int)v;
+        } else if (!strcmp(key, "sync")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "sync is 0 or 1"); return -1; }
+            t->sync = (int)v;
+        } else if (!strcmp(key, "params")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "params is 0 or 1"); return -1; }
+            t->params = (int)v;
         } else if (!strcmp(key, "counters")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "counters is 0 or 1"); return -1; }
             t->counters = (int)v;

@@ -72,6 +72,10 @@ typedef struct mpr__gp_tuning {
                                           kernels are known to fault there */
     int counters;                      /* bench only: 0 = statistics without the device's
                                           counters (device_ms alone, kernels as without stats) */
+    int sync;                          /* OpenCL, diagnosis: 1 = wait after every step of a
+                                          frame, so a failure names its step */
+    int params;                        /* OpenCL: 0 = parameters in a __constant buffer,
+                                          1 = in the arena (device memory), as CUDA reads them */
 } mpr__gp_tuning;
 
 /* One step of a frame. */

@@ -232,6 +232,27 @@ MPR__GP_KERNEL void mpr__gp_k_widen(MPR__KERNEL_ARGS) {
     }
 }
 
+/* The layout check (gp-format.h): group 0's first thread writes the
+ * device compiler's offsets and sizes of the shared structs (the structs
+ * are placed at the buffer's start for their addresses only, nothing is
+ * read there), then copies the parameter block it was given, word by
+ * word, to MPR__GP_LAYOUT_COPY, so the host sees that it reads what was
+ * written. */
+#define MPR__GP_LAYOUT_OFF(T, f) \
+    out[q++] = (uint64_t)((MPR__G uint8_t *)&((MPR__G T *)arena)->f - arena);
+#define MPR__GP_LAYOUT_SIZE(T) out[q++] = (uint64_t)sizeof(T);
+MPR__GP_KERNEL void mpr__gp_k_layout(MPR__KERNEL_ARGS) {
+    MPR__G uint64_t *out = (MPR__G uint64_t *)(arena + MPR__GP_LAYOUT_OUT);
+    uint32_t q = 0;
+    if (MPR__GROUP() != 0u || MPR__LID() != 0u) return;
+    MPR__GP_LAYOUT(MPR__GP_LAYOUT_OFF, MPR__GP_LAYOUT_SIZE)
+    MPR__G uint32_t *copy = (MPR__G uint32_t *)(arena + MPR__GP_LAYOUT_COPY);
+    MPR__PC uint32_t *words = (MPR__PC uint32_t *)P;
+    for (uint32_t w = 0; w < (uint32_t)(sizeof(mpr__gp_params) / 4u); w++) copy[w] = words[w];
+}
+#undef MPR__GP_LAYOUT_OFF
+#undef MPR__GP_LAYOUT_SIZE
+
 #include "gp-kernels.inc"   /* float */
 #ifdef MPR__GP_WANT_F64
 #  define MPR__GP_DOUBLE 1

@@ -29,6 +29,12 @@ bench_cuda_bench_SOURCES = bench/cuda-bench.c
 bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs
 bench_cuda_bench_LDADD = libmpr.la -lm
 
+# Which frames of a GPU backend work, each in a process of its own (the
+# OpenCL-on-NVIDIA diagnosis: bench/cl-diag.c).
+noinst_PROGRAMS += bench/cl-diag
+bench_cl_diag_SOURCES = bench/cl-diag.c
+bench_cl_diag_LDADD = libmpr.la -lm
+
 # What is particular to the pipeline (tuning variants, the pool, stats):
 # tests/test-cuda.c built for the backends cuda-gp and opencl-gp.
 check_PROGRAMS += tests/test-cuda-gp tests/test-opencl-gp

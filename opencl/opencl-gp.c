@@ -23,6 +23,7 @@
 #include "gp-host.h"
 
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -108,8 +109,9 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, int which) {
     mpr_status st = MPR_OK;
     cl_int e = CL_SUCCESS;
     char opts[1024];
-    snprintf(opts, sizeof opts, "-cl-fp32-correctly-rounded-divide-sqrt%s%s%s",
-             which ? " -DMPR__WANT_F64=1 -DMPR__GP_WANT_F64=1" : "", c->build_extra ? " " : "",
+    snprintf(opts, sizeof opts, "-cl-fp32-correctly-rounded-divide-sqrt%s%s%s%s",
+             which ? " -DMPR__WANT_F64=1 -DMPR__GP_WANT_F64=1" : "",
+             c->gp.tune.params ? " -DMPR__GP_PARAMS_GLOBAL=1" : "", c->build_extra ? " " : "",
              c->build_extra ? c->build_extra : "");
     if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
         c->prog[which] = clCreateProgramWithSource(c->ctx, (cl_uint)mpr__opencl_gp_source_count,
@@ -150,6 +152,72 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, int which) {
                                 "a group on %s; the pipeline needs 64", nm, wg, c->name);
     }
     return MPR_OK;
+}
+
+/* The layout check (gp-format.h): the device compiler's offsets and sizes
+ * of the shared structs against the host's, once per backend, with the
+ * float program's mpr__gp_k_layout on a scratch buffer. */
+#define MPR__CL_LAYOUT_OFF(T, f) offsetof(T, f),
+#define MPR__CL_LAYOUT_SIZE(T) sizeof(T),
+#define MPR__CL_LAYOUT_OFF_NAME(T, f) #T "." #f,
+#define MPR__CL_LAYOUT_SIZE_NAME(T) "sizeof(" #T ")",
+static const uint64_t mpr__cl_layout_host[] = {MPR__GP_LAYOUT(MPR__CL_LAYOUT_OFF, MPR__CL_LAYOUT_SIZE)};
+static const char *const mpr__cl_layout_name[] = {MPR__GP_LAYOUT(MPR__CL_LAYOUT_OFF_NAME, MPR__CL_LAYOUT_SIZE_NAME)};
+enum { MPR__CL_NLAYOUT = sizeof mpr__cl_layout_host / sizeof mpr__cl_layout_host[0] };
+_Static_assert(MPR__CL_NLAYOUT <= MPR__GP_LAYOUT_MAX, "layout values fit the probe's buffer");
+
+static mpr_status mpr__cl_layout_check(mpr_backend *be, mpr__cl *c) {
+    mpr_status st = MPR_OK;
+    cl_int e = CL_SUCCESS;
+    cl_kernel k = NULL;
+    cl_mem buf = NULL;
+    uint64_t dev[MPR__CL_NLAYOUT];
+    uint8_t pat[sizeof(mpr__gp_params)], back[sizeof(mpr__gp_params)];
+    const size_t one = 1;
+    /* The parameter block it reads: a pattern, in the __constant buffer the
+     * frames use, or (tuning params=1) at the start of the scratch buffer,
+     * where a frame's parameters sit in the arena. */
+    for (size_t i = 0; i < sizeof pat; i++) pat[i] = (uint8_t)(i * 7u + 1u);
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) k = clCreateKernel(c->prog[0], "mpr__gp_k_layout", &e);
+    if (!k) return mpr__cl_fail(be, e, "mpr__gp_k_layout");
+    if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
+        buf = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, MPR__GP_LAYOUT_BYTES, NULL, &e);
+    if (!buf) { st = mpr__cl_fail(be, e, "allocating the layout check's buffer"); goto fail; }
+    cl_mem pbuf = c->gp.tune.params ? buf : c->params;
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueWriteBuffer(c->q, pbuf, CL_TRUE, 0, sizeof pat, pat, 0, NULL, NULL);
+    MPR__CL_TRY(e, "writing the layout check's parameters");
+    MPR__CL_TRY(clSetKernelArg(k, 0, sizeof(cl_mem), &buf), "setting kernel arguments");
+    MPR__CL_TRY(clSetKernelArg(k, 1, sizeof(cl_mem), &pbuf), "setting kernel arguments");
+    MPR__CL_TRY(clSetKernelArg(k, 2, 16, NULL), "setting kernel arguments");
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clEnqueueNDRangeKernel(c->q, k, 1, NULL, &one, &one, 0, NULL, NULL);
+    MPR__CL_TRY(e, "mpr__gp_k_layout");
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueReadBuffer(c->q, buf, CL_FALSE, MPR__GP_LAYOUT_OUT, sizeof dev, dev, 0, NULL, NULL);
+    MPR__CL_TRY(e, "reading the layout check");
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+        e = clEnqueueReadBuffer(c->q, buf, CL_TRUE, MPR__GP_LAYOUT_COPY, sizeof back, back, 0, NULL, NULL);
+    MPR__CL_TRY(e, "reading the layout check");
+    for (int q = 0; q < MPR__CL_NLAYOUT; q++)
+        if (dev[q] != mpr__cl_layout_host[q]) {
+            st = mpr__be_fail(be, MPR_ERR_DEVICE, "OpenCL (opencl-gp): %s's compiler gives %s as %llu, the host "
+                              "%llu: the kernels and the host disagree on the layout of their shared data",
+                              c->name, mpr__cl_layout_name[q], (unsigned long long)dev[q],
+                              (unsigned long long)mpr__cl_layout_host[q]);
+            goto fail;
+        }
+    for (size_t i = 0; i < sizeof back; i++)
+        if (back[i] != pat[i]) {
+            st = mpr__be_fail(be, MPR_ERR_DEVICE, "OpenCL (opencl-gp): on %s the kernels read byte %zu of their "
+                              "%s parameter block as %u, written as %u", c->name, i,
+                              c->gp.tune.params ? "device-memory" : "__constant", back[i], pat[i]);
+            goto fail;
+        }
+fail:
+    if (buf) clReleaseMemObject(buf);
+    clReleaseKernel(k);
+    clFinish(c->q);
+    return st;
 }
 
 static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts) {
@@ -206,6 +274,7 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
     if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
         c->params = clCreateBuffer(c->ctx, CL_MEM_READ_ONLY, sizeof(mpr__gp_params), NULL, &e);
     if (!c->params) { st = mpr__cl_fail(be, e, "allocating the parameter block"); goto fail; }
+    if ((st = mpr__cl_layout_check(be, c)) != MPR_OK) goto fail;
     snprintf(be->device, sizeof be->device, "%.90s (%.50s, %.60s, driver %.40s)", c->name, pname, ver, drv);
     be->ctx = c;
     return MPR_OK;
@@ -296,10 +365,15 @@ static mpr_status mpr__cl_stage(mpr_backend *be, mpr__cl *c, size_t bytes) {
 static mpr_status mpr__cl_run(mpr_backend *be, mpr__cl *c, const mpr__gp_frame *f) {
     mpr_status st = MPR_OK;
     cl_int e;
+    char step[96];
     mpr__cl_events_release(c);
     c->P = f->P;
+    /* tuning params=1: the kernels read the parameters from the arena's
+     * start (MPR__GP_OFF_PARAMS), as the CUDA backend's do */
+    cl_mem pbuf = c->gp.tune.params ? c->arena : c->params;
     if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
-        e = clEnqueueWriteBuffer(c->q, c->params, CL_FALSE, 0, sizeof c->P, &c->P, 0, NULL, &c->ev_first);
+        e = clEnqueueWriteBuffer(c->q, pbuf, CL_FALSE, c->gp.tune.params ? MPR__GP_OFF_PARAMS : 0, sizeof c->P, &c->P,
+                                 0, NULL, &c->ev_first);
     MPR__CL_TRY(e, "writing the frame's parameters");
     for (int i = 0; i < f->nops; i++) {
         const mpr__gp_op *o = &f->ops[i];
@@ -323,7 +397,7 @@ static mpr_status mpr__cl_run(mpr_backend *be, mpr__cl *c, const mpr__gp_frame *
             cl_uint a = 0;
             cl_uint lev = o->level;
             MPR__CL_TRY(clSetKernelArg(k, a++, sizeof(cl_mem), &c->arena), "setting kernel arguments");
-            MPR__CL_TRY(clSetKernelArg(k, a++, sizeof(cl_mem), &c->params), "setting kernel arguments");
+            MPR__CL_TRY(clSetKernelArg(k, a++, sizeof(cl_mem), &pbuf), "setting kernel arguments");
             if (mpr__gp_kernel_takes_level(o->kernel))
                 MPR__CL_TRY(clSetKernelArg(k, a++, sizeof lev, &lev), "setting kernel arguments");
             MPR__CL_TRY(clSetKernelArg(k, a++, o->smem, NULL), "setting kernel arguments");
@@ -332,6 +406,13 @@ static mpr_status mpr__cl_run(mpr_backend *be, mpr__cl *c, const mpr__gp_frame *
                         mpr__gp_kernel_name(o->kernel));
             break;
         }
+        }
+        if (c->gp.tune.sync) {
+            /* diagnosis: wait here, so that a failure names its step */
+            snprintf(step, sizeof step, "step %d of %d (%s)", i + 1, f->nops,
+                     o->kind == MPR__GP_OP_CLEAR ? "clearing" : o->kind == MPR__GP_OP_READ ? "reading back"
+                                                                                       : mpr__gp_kernel_name(o->kernel));
+            MPR__CL_TRY(clFinish(c->q), step);
         }
     }
     if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clFinish(c->q);

@@ -123,7 +123,8 @@ static void test_paths(void) {
         return;
     }
     static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
-                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2"};
+                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
+                                          "params=1,sync=1"};
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
@@ -158,6 +159,17 @@ static void test_paths(void) {
     mpr_backend *be = NULL;
     mpr_status st = mpr_backend_new_with(BE, &o, &be);
     ok(st == MPR_ERR_INVALID && be == NULL, "a bad tuning string is refused: %s", mpr_errmsg());
+    if (is_cl) {
+        /* The layout check: kernels built with a parameter block laid out
+         * unlike the host's are refused at creation, not run. */
+        mpr_backend_options_init(&o);
+        o.compiler_options = "-DMPR__GP_TEST_SKEW=1";
+        st = mpr_backend_new_with(BE, &o, &be);
+        ok(st == MPR_ERR_DEVICE && be == NULL && strstr(mpr_errmsg(), "layout") != NULL,
+           "kernels that lay out the parameters unlike the host are refused: %s", mpr_errmsg());
+        mpr_backend_free(be);
+        be = NULL;
+    }
     mpr_tape_free(text);
     mpr_tape_free(gears);
     mpr_tape_free(pros);
