@@ -2,20 +2,23 @@
  * trade - the speed / accuracy trade of the precision modes, one model and
  * size per call:
  *
- *   trade [-r RUNS] [-t THREADS] [-p PERSPECTIVE] [-b MAX] [-o OFFSET] [-R CACHE] [-N]
- *         MODEL {2|3} SIZE
+ *   trade [-B BACKEND] [-r RUNS] [-t THREADS] [-p PERSPECTIVE] [-b MAX] [-o OFFSET]
+ *         [-R CACHE] [-N] MODEL {2|3} SIZE
  *
- * renders MODEL with the CPU backend in each mode (sound, fast, f64) and
- * prints, per mode, one line
+ * renders MODEL with BACKEND (default cpu; e.g. cuda-gp, opencl-gp) in
+ * each mode (sound, fast, f64) and prints, per mode, one line
  *
  *   model dim size mode status median_ms min_ms differing far tiles[0..3] tape[0..3] points point_tape
- *   vs_sound
+ *   vs_sound vs_cpu
  *
  * (far: 3D pixels whose depth is off by more than one voxel; tiles[l]:
  * tiles evaluated with intervals at level l; tape[l]: their mean tape
  * length; points: per-sample evaluations; point_tape: their mean tape
  * length; all from mpr_stats; vs_sound: pixels that differ from the sound
- * mode's image)
+ * mode's image; vs_cpu: pixels that differ from the CPU backend's image in
+ * the same mode, rendered once with THREADS threads ("-" for BACKEND cpu
+ * and for f64-brute, which is compared with the reference only); a
+ * mode the backend refuses prints its status, e.g. MPR_ERR_UNSUPPORTED)
  *
  * where `differing` counts pixels (2D mask; 3D depth) that differ from a
  * brute-force f64 REFERENCE computed here, independently of the library:
@@ -36,8 +39,10 @@
  *
  * Times are the median (and minimum) of RUNS renders after one warm-up
  * frame per mode, the modes interleaved round by round, with THREADS
- * workers (default 0 = all cores). The reference uses THREADS
- * threads too (all cores when 0).
+ * workers (default 0 = all cores); on a GPU backend each is the host clock
+ * around one synchronous render into host images (end to end). The
+ * reference uses THREADS threads too (all cores when 0). The reference is
+ * always this program's double evaluator on the CPU, whatever BACKEND.
  */
 #include "mpr.h"
 #include "prog-time.h"
@@ -295,6 +300,17 @@ static mpr_status render(mpr_backend *be, const mpr_tape *tape, const mpr_view *
     return dim == 2 ? mpr_render_2d(be, tape, v, p, img) : mpr_render_3d(be, tape, v, p, img, NULL, NULL);
 }
 
+/* Pixels (mask / depth) where two images of one view differ. */
+static long count_vs(const mpr_image *a, const mpr_image *b, const mpr_view *v, int dim) {
+    long n = 0;
+    const size_t ps = dim == 2 ? 1 : 2;
+    for (uint32_t r = 0; r < v->height; r++)
+        for (uint32_t i = 0; i < v->width; i++)
+            n += memcmp((const uint8_t *)a->data + r * a->stride + i * ps,
+                        (const uint8_t *)b->data + r * b->stride + i * ps, ps) != 0;
+    return n;
+}
+
 static long count_diff(const mpr_image *img, const mpr_view *v, int dim, const uint16_t *ref, long *far) {
     long n = 0;
     *far = 0;
@@ -316,19 +332,20 @@ int main(int argc, char **argv) {
     double brute_max = 3e7;        /* skip the library's brute force above this many samples */
     unsigned threads = 0;
     double persp = -1, offset = 0;
-    const char *cache = NULL;
+    const char *cache = NULL, *bname = "cpu";
     int ref_only = 0;
-    while ((opt = getopt(argc, argv, "r:t:p:b:o:R:N")) != -1) {
-        if (opt == 'o') offset = atof(optarg);
+    while ((opt = getopt(argc, argv, "B:r:t:p:b:o:R:N")) != -1) {
+        if (opt == 'B') bname = optarg;
+        else if (opt == 'o') offset = atof(optarg);
         else if (opt == 'R') cache = optarg;
         else if (opt == 'N') ref_only = 1;
         else if (opt == 'r') runs = atoi(optarg);
         else if (opt == 'b') brute_max = atof(optarg);
         else if (opt == 't') threads = (unsigned)atoi(optarg);
         else if (opt == 'p') persp = atof(optarg);
-        else { fprintf(stderr, "usage: trade [-r RUNS] [-t THREADS] [-p P] [-b MAX] [-o OFFSET] [-R CACHE] [-N] MODEL {2|3} SIZE\n"); return 2; }
+        else { fprintf(stderr, "usage: trade [-B BACKEND] [-r RUNS] [-t THREADS] [-p P] [-b MAX] [-o OFFSET] [-R CACHE] [-N] MODEL {2|3} SIZE\n"); return 2; }
     }
-    if (argc - optind != 3) { fprintf(stderr, "usage: trade [-r RUNS] [-t THREADS] [-p P] [-b MAX] [-o OFFSET] [-R CACHE] [-N] MODEL {2|3} SIZE\n"); return 2; }
+    if (argc - optind != 3) { fprintf(stderr, "usage: trade [-B BACKEND] [-r RUNS] [-t THREADS] [-p P] [-b MAX] [-o OFFSET] [-R CACHE] [-N] MODEL {2|3} SIZE\n"); return 2; }
     const char *path = argv[optind];
     int dim = atoi(argv[optind + 1]);
     uint32_t size = (uint32_t)atoi(argv[optind + 2]);
@@ -395,10 +412,14 @@ int main(int argc, char **argv) {
            tref, cached ? " (cached)" : "", mpr_tape_clause_count(tape), 100.0 * filled / ((double)size * size), persp);
     if (ref_only) return 0;
 
-    mpr_backend *be = NULL;
-    if (mpr_backend_new("cpu", 0, &be) != MPR_OK) { fprintf(stderr, "%s\n", mpr_errmsg()); return 1; }
-    mpr_image img;
+    mpr_backend *be = NULL, *cpu = NULL;
+    if (mpr_backend_new(bname, 0, &be) != MPR_OK) { fprintf(stderr, "trade: backend %s: %s\n", bname, mpr_errmsg()); return 1; }
+    const int on_cpu = !strcmp(bname, "cpu");
+    if (!on_cpu && mpr_backend_new("cpu", 0, &cpu) != MPR_OK) { fprintf(stderr, "%s\n", mpr_errmsg()); return 1; }
+    printf("# backend %s: %s\n", bname, mpr_backend_device(be));
+    mpr_image img, cimg;
     if (mpr_image_alloc(&img, size, size, dim == 2 ? MPR_PIXEL_GRAY8 : MPR_PIXEL_GRAY16) != MPR_OK) return 1;
+    if (mpr_image_alloc(&cimg, size, size, dim == 2 ? MPR_PIXEL_GRAY8 : MPR_PIXEL_GRAY16) != MPR_OK) return 1;
     static const struct { const char *name; mpr_precision p; int brute; } modes[] = {
         {"sound", MPR_PRECISION_SOUND, 0}, {"fast", MPR_PRECISION_FAST, 0}, {"f64", MPR_PRECISION_F64, 0},
         {"f64-brute", MPR_PRECISION_F64, 1}};
@@ -408,7 +429,7 @@ int main(int argc, char **argv) {
     mpr_render_params pm[NM];
     mpr_stats stm[NM];
     mpr_status stat[NM];
-    long ndm[NM], farm[NM], vsm[NM];
+    long ndm[NM], farm[NM], vsm[NM], vcm[NM];
     double *times = malloc((size_t)NM * (size_t)runs * sizeof *times);
     int skipped[NM];
     /* 1. one frame per mode, with statistics: the pixel counts */
@@ -422,15 +443,25 @@ int main(int argc, char **argv) {
         p->stats = &stm[m];
         double samples = (double)size * size * (dim == 3 ? size : 1);
         skipped[m] = modes[m].brute && samples > brute_max;
-        ndm[m] = farm[m] = vsm[m] = 0;
+        ndm[m] = farm[m] = vsm[m] = vcm[m] = 0;
         stat[m] = MPR_OK;
         if (skipped[m]) continue;
         double tw = now_ms();
         stat[m] = render(be, tape, &v, dim, p, &img);
         times[m * (size_t)runs] = now_ms() - tw;       /* brute force: this one frame */
         p->stats = NULL;
-        if (stat[m] != MPR_OK) continue;
+        if (stat[m] != MPR_OK) {
+            fprintf(stderr, "trade: %s %s: %s\n", bname, modes[m].name, mpr_backend_errmsg(be));
+            continue;
+        }
         ndm[m] = count_diff(&img, &v, dim, ref, &farm[m]);
+        vcm[m] = -1;            /* printed as '-' */
+        if (cpu && !modes[m].brute) {
+            /* the CPU backend's image in the same mode */
+            mpr_render_params cp = *p;
+            cp.stats = NULL;
+            if (render(cpu, tape, &v, dim, &cp, &cimg) == MPR_OK) vcm[m] = count_vs(&img, &cimg, &v, dim);
+        }
         /* pixels that differ from the sound image (the first mode) */
         size_t bytes = img.stride * img.height;
         if (m == 0) { sound_img = malloc(bytes); if (sound_img) memcpy(sound_img, img.data, bytes); }
@@ -451,7 +482,7 @@ int main(int argc, char **argv) {
     /* 3. report */
     for (size_t m = 0; m < NM; m++) {
         if (skipped[m] || stat[m] != MPR_OK) {
-            printf("%s %d %u %s %s - - - - - - - - - - - - - -\n", model, dim, size, modes[m].name,
+            printf("%s %d %u %s %s - - - - - - - - - - - - - - -\n", model, dim, size, modes[m].name,
                    skipped[m] ? "SKIPPED" : mpr_status_name(stat[m]));
             continue;
         }
@@ -464,8 +495,10 @@ int main(int argc, char **argv) {
         for (int l = 0; l < 4; l++) printf(" %llu", l < (int)st->levels ? (unsigned long long)st->tiles[l] : 0ULL);
         for (int l = 0; l < 4; l++)
             printf(" %.1f", l < (int)st->levels && st->tiles[l] ? st->tape_sum[l] / (double)st->tiles[l] : 0.0);
-        printf(" %llu %.1f %ld\n", (unsigned long long)st->points,
+        printf(" %llu %.1f %ld ", (unsigned long long)st->points,
                st->points ? st->point_clauses / (double)st->points : 0.0, vsm[m]);
+        if (vcm[m] >= 0) printf("%ld\n", vcm[m]);
+        else printf("-\n");
         fflush(stdout);
     }
     free(times);
@@ -473,7 +506,9 @@ int main(int argc, char **argv) {
     free(sound_img);
     free(ref);
     mpr_image_release(&img);
+    mpr_image_release(&cimg);
     mpr_backend_free(be);
+    mpr_backend_free(cpu);
     mpr_tape_free(tape);
     mpr_tree_unref(tree);
     return 0;
