@@ -1,8 +1,8 @@
 /*
  * test-extremes - numerical stability of renders at the extremes, in every
  * precision mode (sound, fast, f64) of the CPU backend, and the offset
- * cases (1, 1b) on every GPU backend present in every mode it offers (SKIP
- * where none):
+ * and domain-edge cases (1, 1b, 3) on every GPU backend present in every
+ * mode it offers (SKIP where none):
  *
  *  1. a unit circle / sphere moved to offsets 0, 1e3, 1e4, 1e5, 1e7 with the
  *     bounds moved with it, against the exact analytic answer: f32 modes
@@ -467,30 +467,46 @@ static void tiny_features(void) {
 static mpr_tree *s_mod0(void) { return mpr_tree_mod(X(), k(0)); }
 static mpr_tree *s_min_nan(void) { return mpr_tree_min(k(NAN), mpr_tree_add(X(), mpr_tree_mul(k(0.3f), Z()))); }
 
+/* Each case in every mode the backend under test offers; on a GPU
+ * backend each image must also equal the CPU's in the same mode (the
+ * render-check rule: differing samples only within rounding of zero). */
 static void domain_edges(void) {
-    mpr_tape *t = compile(s_min_nan());
-    mpr_view v;
-    mpr_view_init(&v, 64, 64, 0);
-    mpr_image m;
-    render2d(t, &v, MPR_PRECISION_SOUND, 0, &m);
-    ok(px8(&m, 10, 30) == 255 && px8(&m, 50, 30) == 0, "%smin(NaN, x) is x: the left half is filled", pfx);
-    mpr_image_release(&m);
-    mpr_tape_free(t);
-    t = compile(s_mod0());
-    render2d(t, &v, MPR_PRECISION_SOUND, 0, &m);
-    long n = 0;
-    for (uint32_t r = 0; r < 64; r++) for (uint32_t i = 0; i < 64; i++) n += px8(&m, i, r) != 0;
-    ok(n == 0, "%smod(x, 0) is NaN everywhere: nothing filled (%ld)", pfx, n);
-    mpr_image_release(&m);
-    mpr_tape_free(t);
+    mpr_tape *t[3];
+    t[0] = compile(s_min_nan());
+    t[1] = compile(s_mod0());
     /* nanfill(sqrt x - 1/2, y - 0.4): x < 0 gives y - 0.4 (inside below
      * y = 0.4), x > 1/4 outside, 0 <= x < 1/4 inside. */
-    t = compile(mpr_tree_nanfill(mpr_tree_sub(mpr_tree_sqrt(X()), k(0.5f)), mpr_tree_sub(Y(), k(0.4f))));
-    render2d(t, &v, MPR_PRECISION_SOUND, 0, &m);
-    ok(px8(&m, 10, 50) == 255 && px8(&m, 10, 10) == 0 && px8(&m, 35, 10) == 255 && px8(&m, 60, 10) == 0,
-       "%snanfill fills sqrt's NaN with the other operand", pfx);
-    mpr_image_release(&m);
-    mpr_tape_free(t);
+    t[2] = compile(mpr_tree_nanfill(mpr_tree_sub(mpr_tree_sqrt(X()), k(0.5f)), mpr_tree_sub(Y(), k(0.4f))));
+    mpr_view v;
+    mpr_view_init(&v, 64, 64, 0);
+    for (int m = 0; m < NMODES; m++) {
+        const char *mn = modes[m].name;
+        if (!has_mode(modes[m].p)) { tap_skip(3, "no such mode on this backend"); continue; }
+        for (int c = 0; c < 3; c++) {
+            mpr_image img;
+            mpr_status st = render2d(t[c], &v, modes[m].p, 0, &img);
+            long near = 0, far = 0;
+            int same = st == MPR_OK && (be == cpu || vs_cpu_2d(t[c], &v, modes[m].p, &img, 1, &near, &far));
+            const char *vs = be == cpu ? "" : (far ? " (differs from the CPU's image)" : ", and equals the CPU's image");
+            if (st != MPR_OK) {
+                ok(0, "%sdomain edge case %d, %s: %s", pfx, c, mn, mpr_status_name(st));
+            } else if (c == 0) {
+                ok(px8(&img, 10, 30) == 255 && px8(&img, 50, 30) == 0 && same && far == 0,
+                   "%smin(NaN, x) is x, %s: the left half is filled%s", pfx, mn, vs);
+            } else if (c == 1) {
+                long n = 0;
+                for (uint32_t r = 0; r < 64; r++) for (uint32_t i = 0; i < 64; i++) n += px8(&img, i, r) != 0;
+                ok(n == 0 && same && far == 0, "%smod(x, 0) is NaN everywhere, %s: nothing filled (%ld)%s", pfx, mn, n, vs);
+            } else {
+                ok(px8(&img, 10, 50) == 255 && px8(&img, 10, 10) == 0 && px8(&img, 35, 10) == 255 &&
+                       px8(&img, 60, 10) == 0 && same && far == 0,
+                   "%snanfill fills sqrt's NaN with the other operand, %s%s", pfx, mn, vs);
+            }
+            if (near) diag("%s%ld samples differ from the CPU's within rounding of zero", pfx, near);
+            mpr_image_release(&img);
+        }
+    }
+    for (int c = 0; c < 3; c++) mpr_tape_free(t[c]);
 }
 
 /* ---- 4. image sizes ---------------------------------------------------- */
@@ -775,8 +791,9 @@ int main(void) {
     sizes();
     big_trees();
     normals();
-    /* The offsets on every other backend present (their domain edges are
-     * in tests/test-backends.c). */
+    /* The offsets and the domain edges on every other backend present
+     * (every domain edge, hierarchical against brute force, is also in
+     * tests/test-backends.c). */
     int others = 0;
     for (const char *const *n = mpr_backend_list(); *n; n++) {
         if (strcmp(*n, "cpu") == 0) continue;
@@ -789,6 +806,7 @@ int main(void) {
         diag("%s%s", pfx, mpr_backend_device(be));
         offsets();
         offsets_double();
+        domain_edges();
         mpr_backend_free(be);
     }
     if (!others) tap_skip(1, "no GPU backend compiled in");
