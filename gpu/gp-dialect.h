@@ -108,6 +108,17 @@ static __device__ __forceinline__ mpr__gp_double4 mpr__gp_make_d4(double x, doub
 #error "gp-dialect.h is for device compilers (CUDA or OpenCL C)"
 #endif
 
+/* The barrier between two waves of the root's schedule: only where a wave
+ * ends (the condition is the same for every thread of the group). Built
+ * with -DMPR__GP_UNIFORM_BARRIERS=1, a barrier after every step instead,
+ * with no condition around it (a variant for OpenCL compilers that
+ * mishandle uniform conditional barriers: bench/cl-diag). */
+#if defined(MPR__GP_UNIFORM_BARRIERS) && MPR__GP_UNIFORM_BARRIERS
+#  define MPR__GP_WAVE_BARRIER(cond) MPR__BARRIER()
+#else
+#  define MPR__GP_WAVE_BARRIER(cond) do { if (cond) MPR__BARRIER(); } while (0)
+#endif
+
 /* Every kernel: the arena (all device buffers of the backend, one
  * allocation), the frame's parameters, dynamic group memory. */
 #define MPR__KERNEL_ARGS MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P MPR__SMEM_PARAM

@@ -134,7 +134,7 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
                 val[c.x >> 16] = MPR__GRN(v2_)(r);
                 st[c.w] = (uint8_t)ch;
             }
-            if (bar[s]) MPR__BARRIER();
+            MPR__GP_WAVE_BARRIER(bar[s]);
         }
         const MPR__GIV res = MPR__GSN(wref_)(P->sched_res, val, bx, by, bz, consts);
         const int cls = res.hi < 0 ? -1 : (res.lo >= 0 ? 1 : 0);
@@ -169,7 +169,7 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
         MPR__BARRIER();
         uint4 eb = nsteps ? bwd[(size_t)(nsteps - 1u) * T + lid] : MPR__GP_U4Z;
         for (uint32_t s = nsteps; s-- > 0u;) {
-            if (s + 1u < nsteps && bar[s]) MPR__BARRIER();
+            MPR__GP_WAVE_BARRIER(s + 1u < nsteps && bar[s]);
             const uint4 b = eb;
             if (s > 0u) eb = bwd[(size_t)(s - 1u) * T + lid];
             if (b.x != MPR__GP_NONE && ((live[b.y >> 5] >> (b.y & 31u)) & 1u)) {
