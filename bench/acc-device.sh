@@ -18,6 +18,8 @@
 #          PoCL's debug log (the last kernel it prepared before an abort),
 #          then the same with POCL_WORK_GROUP_METHOD=cbs and with the
 #          pipeline's uniform-barrier variant
+#          (test-extremes runs beside it, OpenCL hidden: the offset and
+#          domain-edge cases on cuda and cuda-gp)
 #   trade  bench/accuracy/run --backend $ACC_BACKEND (default cuda-gp): the
 #          precision modes on the card against the cached f64 references
 #          ($C/refs, computed on the development machine), and against the
@@ -91,6 +93,10 @@ for s in $stages; do
         fi
         unset OCL_ICD_VENDORS ;;
     pocl)
+        # (beside it, CPU-bound too: test-extremes on cpu, cuda, cuda-gp:
+        # the offsets and domain edges on the card, OpenCL hidden)
+        ( OCL_ICD_VENDORS=/nonexistent new timeout 240 "$C/new/test-extremes" > "$L/test-extremes.log" 2>&1
+          echo "test-extremes (OpenCL hidden) rc=$? ok=$(grep -c '^ok' "$L/test-extremes.log") not-ok=$(grep -c '^not ok' "$L/test-extremes.log")" > "$L/test-extremes.res" ) &
         export OCL_ICD_VENDORS=/tmp/icd-pocl
         # ptrial N ENV TRIAL: one trial in the background; its line, then
         # the last kernels PoCL prepared and any assertion, in pocl-N.res
@@ -120,6 +126,8 @@ for s in $stages; do
         done
         wait
         for f in $(ls -v "$L"/pocl-*.res); do cut -c1-600 "$f"; done
+        cat "$L/test-extremes.res" | tee -a "$L/summary.txt"; grep -A3 '^not ok' "$L/test-extremes.log" | head -20
+        grep -c '^ok.*cuda-gp' "$L/test-extremes.log" | sed 's/^/test-extremes cuda-gp rows ok: /'
         rm -f "$L"/pocl-*.err
         unset OCL_ICD_VENDORS ;;
     trade)
@@ -127,6 +135,7 @@ for s in $stages; do
         mkdir -p "$L/acc" /tmp/refs
         for f in "$C"/refs/*.gz; do [ -f "$f" ] && gzip -dc "$f" > "/tmp/refs/$(basename "$f" .gz)"; done
         ACC_RUNS=${ACC_RUNS:-5}
+        export ACC_SIZES3D=${ACC_SIZES3D:-"128 256"}
         new timeout 300 sh "$C/accuracy-run" --backend "${ACC_BACKEND:-cuda-gp}" --trade "$C/new/trade" --models "$M" \
             --refs /tmp/refs --out "$L/acc" --threads 0 --runs "$ACC_RUNS" > "$L/trade.log" 2>&1
         echo "accuracy run ${ACC_BACKEND:-cuda-gp} rc=$?" | tee -a "$L/summary.txt"
