@@ -4,7 +4,7 @@
 # checkout's root with everything in $C (default .dev/acc, filled by
 # bench/acc-carry.sh). Logs go to $L and are packed into $OUT/logs.tgz after
 # every stage; the summary is the end of the output.
-# Stages (default: env nv pocl trade bench):
+# Stages (default: env nv trade pocl bench):
 #   env    card, driver, OpenCL platforms (cl-diag -l)
 #   nv     opencl-gp on NVIDIA's OpenCL driver (tuning nvidia=1, sync=1:
 #          a failure names its step), one process per trial (bench/cl-diag):
@@ -48,7 +48,7 @@ for f in /etc/OpenCL/vendors/*; do
     if grep -qi nvidia "$f"; then cp "$f" /tmp/icd-nv/; else cp "$f" /tmp/icd-pocl/; fi
 done
 NV_VARIANTS=${NV_VARIANTS:-"|;params=1|;space=1|;params=1,space=1|;|-cl-opt-disable;params=1|-DMPR__GP_UNIFORM_BARRIERS=1"}
-stages=${*:-env nv pocl trade bench}
+stages=${*:-env nv trade pocl bench}
 T0=$(date +%s)
 for s in $stages; do
     t0=$(date +%s)
