@@ -68,8 +68,8 @@ typedef struct mpr__gp_tuning {
     long fault;                        /* test only: fail the fault-th device operation (0 none) */
     uint64_t maxmem;                   /* test only: device memory limit (bytes, 0 none) */
     int output;                        /* bench only: 0 = leave the images on the device */
-    int nvidia;                        /* OpenCL: 1 = run on NVIDIA's driver although the
-                                          kernels are known to fault there */
+    int nvidia;                        /* OpenCL: accepted for old scripts, no effect (NVIDIA's
+                                          driver used to be refused: its frames faulted) */
     int counters;                      /* bench only: 0 = statistics without the device's
                                           counters (device_ms alone, kernels as without stats) */
     int sync;                          /* OpenCL, diagnosis: 1 = wait after every step of a

@@ -9,6 +9,12 @@
  */
 
 #define MPR__GSN(x) MPR__GP_XCAT4(mpr__gp_, x, MPR__GRS, MPR__GSS)
+/* The points kernel's barriers (none in its barrier-free variant). */
+#if defined(MPR__GP_POINTS_SERIAL) && !defined(MPR__GP_CUDA)
+#  define MPR__GP_POINTS_BARRIER() do { } while (0)
+#else
+#  define MPR__GP_POINTS_BARRIER() MPR__BARRIER()
+#endif
 #define MPR__GKN(kind) MPR__GP_XCAT5(mpr__gp_k_, kind, _, MPR__GRS, MPR__GSS)
 
 #if defined(__OPENCL_VERSION__)
@@ -453,6 +459,39 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
             i = (e.xy & 0xffffu) * 8u + (lid & 7u);
             j = (e.xy >> 16) * 8u + (lid >> 3);
         }
+#if defined(MPR__GP_POINTS_SERIAL) && !defined(MPR__GP_CUDA)
+        /* The barrier-free variant (OpenCL on CPU devices, where a work
+         * item runs alone anyway, and whose compilers may mishandle the
+         * barriers below: PoCL 5.0 aborts on them): in 2D the first 8
+         * threads each take a row of the 8x8 block, 8 samples in turn,
+         * and write its byte. */
+        if (!is3d) {
+            if (lid < 8u) {
+                const uint2 hd = pool[e.tape];
+                const int fits = MPR__GP_HNS(hd.y) <= P->nslots;
+                const uint32_t row = (e.xy >> 16) * 8u + lid;
+                uint32_t byte = 0, evals = 0;
+                for (uint32_t q = 0; q < 8u; q++) {
+                    const uint32_t col = (e.xy & 0xffffu) * 8u + q;
+                    if (col >= P->w || row >= P->h) continue;
+                    if (!fits) { MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS); continue; }
+                    MPR__GR p[3];
+                    MPR__GRN(point_)(xf, 0, col, row, 0u, p);
+                    sp[0] = p[0]; sp[stride] = p[1]; sp[2u * stride] = p[2];
+                    const MPR__GR f = MPR__GSN(walk_pt_)(pool + e.tape + 1u, hd.x, hd.y, consts, sp, stride);
+                    evals++;
+                    byte |= (uint32_t)(f < 0) << q;
+                }
+                if (P->stats) {
+                    mpr__gp_count(&ctr->points, evals);
+                    mpr__gp_count(&ctr->point_clauses, evals * hd.x);
+                }
+                (arena + P->off_bits)[(size_t)row * P->pitch + (e.xy & 0xffffu)] = (uint8_t)byte;
+            }
+            continue;
+        }
+        (void)sw;
+#endif
         int active = i < P->w && j < P->h && (!is3d || k < P->d);
         if (active && is3d && mpr__gp_hidden(arena, P, lev, i, j, k)) active = 0;
         const uint2 hd = pool[e.tape];
@@ -481,13 +520,13 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
             if (lane < 4u) bits[(size_t)((e.xy >> 16) * 8u + (lid >> 5) * 4u + lane) * P->pitch + (e.xy & 0xffffu)] = (uint8_t)(m >> (8u * lane));
 #else
             sw[lid] = in;
-            MPR__BARRIER();
+            MPR__GP_POINTS_BARRIER();
             if (lid < 8u) {
                 uint32_t byte = 0;
                 for (uint32_t q = 0; q < 8u; q++) byte |= sw[lid * 8u + q] << q;
                 bits[(size_t)((e.xy >> 16) * 8u + lid) * P->pitch + (e.xy & 0xffffu)] = (uint8_t)byte;
             }
-            MPR__BARRIER();
+            MPR__GP_POINTS_BARRIER();
 #endif
             continue;
         }
@@ -495,7 +534,7 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
          * pixels' heightmap. (A reduction over the 16 columns in group
          * memory first was mis-run by PoCL 3.1.) */
         if (in) MPR__ATOM_MAX64(mpr__gp_hm(arena, P, lev) + (size_t)j * P->w + i, mpr__gp_hm_pack(k + 1u, e.tape));
-        MPR__BARRIER();         /* (see the root kernel) */
+        MPR__GP_POINTS_BARRIER();         /* (see the root kernel) */
     }
 }
 
@@ -658,6 +697,7 @@ MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(merge)(MPR__KERNEL_ARGS) {
 
 #undef MPR__GSN
 #undef MPR__GKN
+#undef MPR__GP_POINTS_BARRIER
 #undef MPR__GP_XF
 #undef MPR__GP_LB
 #undef MPR__GP_LB_TILES

@@ -1,9 +1,9 @@
 /*
  * opencl-gp.c - the OpenCL backend "opencl-gp": the shared GPU pipeline
  * (gpu/) on any OpenCL 1.2+ device with cl_khr_fp64 and 64-bit atomics
- * (see opencl/README.md). Tested on PoCL; on NVIDIA's OpenCL driver its
- * kernels still fault (bench/RESULTS.md), so the default "opencl" backend
- * (opencl-backend.c) keeps its own kernels.
+ * (see opencl/README.md). Tested on PoCL 3.1 and on NVIDIA's OpenCL
+ * driver (bench/RESULTS.md); the default "opencl" backend
+ * (opencl-backend.c) keeps its own kernels for now.
  *
  * The kernels are the same text the CUDA backend compiles (gpu/gp-*.h),
  * embedded at build time and compiled by the driver when the backend is
@@ -43,6 +43,8 @@ typedef struct mpr__cl {
     char *build_extra;           /* options.compiler_options, copied */
     char name[128];
     cl_ulong global_mem;
+    cl_ulong local_mem;          /* CL_DEVICE_LOCAL_MEM_SIZE */
+    cl_ulong static_local;       /* the most group memory a kernel uses by itself */
     cl_uint cus;
 
     mpr__gp gp;                  /* the pipeline's host side */
@@ -147,10 +149,21 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, int which) {
         e = clGetKernelWorkGroupInfo(c->k[k], c->dev, CL_KERNEL_WORK_GROUP_SIZE, sizeof wg, &wg, NULL);
         if (e != CL_SUCCESS) return mpr__cl_fail(be, e, "clGetKernelWorkGroupInfo");
         c->gp.dev.max_group[k] = (uint32_t)(wg > 1024 ? 1024 : wg);
+        cl_ulong lm = 0;
+        e = clGetKernelWorkGroupInfo(c->k[k], c->dev, CL_KERNEL_LOCAL_MEM_SIZE, sizeof lm, &lm, NULL);
+        if (e != CL_SUCCESS) return mpr__cl_fail(be, e, "clGetKernelWorkGroupInfo");
+        if (lm > c->static_local) c->static_local = lm;
         if (c->gp.dev.max_group[k] < 64 && k != MPR__GP_K_WIDEN && (k / 4) != MPR__GP_K_ROOT_S && (k / 4) != MPR__GP_K_ROOT_F)
             return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "OpenCL: %s runs at most %zu work items "
                                 "a group on %s; the pipeline needs 64", nm, wg, c->name);
     }
+    /* The group memory a launch may ask for: the device's, less what the
+     * kernels use by themselves, and on a GPU at least 1 KiB less (as the
+     * CUDA backend leaves it: a bear in f64 asking for exactly 48 KiB
+     * failed with CL_OUT_OF_RESOURCES on NVIDIA's driver). */
+    cl_ulong reserve = c->static_local;
+    if (!c->gp.dev.cpu && reserve < 1024) reserve = 1024;
+    c->gp.dev.smem_max = c->local_mem > reserve ? (size_t)(c->local_mem - reserve) : 0;
     return MPR_OK;
 }
 
@@ -244,14 +257,10 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
     if ((st = mpr__cl_check(be, c->dev, c->name, 1)) != MPR_OK) goto fail;
     if (clGetPlatformInfo(pl, CL_PLATFORM_NAME, sizeof pname, pname, NULL) != CL_SUCCESS) pname[0] = 0;
     pname[sizeof pname - 1] = 0;
-    /* On NVIDIA's OpenCL driver every frame of these kernels faults (seen
-     * on an H200, driver 580; bench/RESULTS.md), and the fault breaks the
-     * process's other OpenCL contexts too: refuse it until that is found. */
-    if (strstr(pname, "NVIDIA") && !c->gp.tune.nvidia) {
-        st = mpr__be_fail(be, MPR_ERR_NOBACKEND, "OpenCL (opencl-gp): the pipeline's kernels fault on %s's "
-                          "driver (a known bug); use the backend opencl, or tuning nvidia=1 to try", pname);
-        goto fail;
-    }
+    /* (Every frame used to fault on NVIDIA's OpenCL driver: the dynamic
+     * group memory was declared as bytes, so the driver aligned it for
+     * bytes, and the kernels' 8- and 16-byte accesses there faulted. It is
+     * declared as uint4 now (gp-dialect.h); bench/RESULTS.md.) */
     {
         cl_ulong max_alloc = 0, local = 0;
         cl_device_type type = 0;
@@ -261,7 +270,7 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
         MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_TYPE, sizeof type, &type, NULL), "clGetDeviceInfo");
         MPR__CL_TRY(clGetDeviceInfo(c->dev, CL_DEVICE_LOCAL_MEM_SIZE, sizeof local, &local, NULL), "clGetDeviceInfo");
         c->gp.dev.nsm = c->cus ? c->cus : 1;
-        c->gp.dev.smem_max = (size_t)local;
+        c->local_mem = local;
         c->gp.dev.max_buffer = max_alloc > (cl_ulong)SIZE_MAX ? SIZE_MAX : (size_t)max_alloc;
         c->gp.dev.cpu = (type & CL_DEVICE_TYPE_GPU) == 0;
         c->gp.dev.f64 = 1;
