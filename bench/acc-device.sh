@@ -24,9 +24,15 @@
 #          precision modes on the card against the cached f64 references
 #          ($C/refs, computed on the development machine), and against the
 #          CPU backend's images; the GPU offset series 10 .. 1e7
-#   bench  cuda-bench side by side: cuda-gp, opencl-gp (with the variant
-#          from nv, if one worked), opencl and cuda, every shared model at
-#          1024^2 / 1024^3, $FRAMES frames, each in its own process
+#   nv2    after the fix (dynamic group memory declared uint4): bear f64
+#          (group memory bound), larger frames, and the old declaration
+#          (-DMPR__GP_SMEM_BYTES=1), which should fault
+#   tests  test-opencl-gp, test-backends, test-api, test-extremes against
+#          NVIDIA's OpenCL, cuda and cuda-gp; beside them PoCL 5.0 with the
+#          points kernel's barrier-free variant (-DMPR__GP_POINTS_SERIAL=1)
+#   bench  cuda-bench side by side: cuda-gp, opencl-gp, opencl and cuda,
+#          every shared model at 1024^2 / 1024^3, $FRAMES frames, each
+#          backend in its own process
 C=${C:-.dev/acc}
 OUT=${OUT:-/tmp/out}
 L=${L:-/tmp/acc-logs}
@@ -130,6 +136,44 @@ for s in $stages; do
         grep -c '^ok.*cuda-gp' "$L/test-extremes.log" | sed 's/^/test-extremes cuda-gp rows ok: /'
         rm -f "$L"/pocl-*.err
         unset OCL_ICD_VENDORS ;;
+    nv2)
+        # after the fix: the case that ran out of group memory, larger
+        # frames, and the old byte declaration of group memory (the cause:
+        # it should fault)
+        [ -s /tmp/icd-nv/nvidia.icd ] || { echo "no NVIDIA OpenCL driver: nv2 skipped"; continue; }
+        OCL_ICD_VENDORS=/tmp/icd-nv new timeout 120 "$C/new/cl-diag" -m "$M" -T 60 "opencl-gp|||bear:3:128:f64" \
+            "opencl-gp|||text:2:1024" "opencl-gp|||bear:3:512:f64" "opencl-gp|||prospero:2:1024:f64" \
+            "opencl-gp|sync=1|-DMPR__GP_SMEM_BYTES=1|circle:2:64:sound:brute" \
+            "opencl-gp|sync=1|-DMPR__GP_SMEM_BYTES=1|text:2:256" > "$L/nv2.txt" 2>&1
+        cut -c1-300 "$L/nv2.txt" ;;
+    tests)
+        # test binaries against NVIDIA's OpenCL (and cuda, cuda-gp); beside
+        # them, PoCL 5.0 with the points kernel's barrier-free variant
+        [ -s /tmp/icd-nv/nvidia.icd ] && export OCL_ICD_VENDORS=/tmp/icd-nv
+        for t in test-opencl-gp test-backends test-api test-extremes; do
+            ( new timeout 200 "$C/new/$t" > "$L/$t.log" 2>&1; echo $? > "$L/$t.rc" ) &
+        done
+        unset OCL_ICD_VENDORS
+        i=100
+        for t in "opencl-gp|||circle:2:64:sound:brute" "opencl-gp|||text:2:128" "opencl-gp|||text:2:128:fast" \
+                 "opencl-gp|||gears-3d:3:64" "opencl-gp|||text:2:128:f64" "opencl-gp|space=1||text:2:128" "opencl-gp|||gears-3d:3:64:f64"; do
+            i=$((i + 1))
+            tt=$(echo "$t" | sed 's/^\(opencl-gp|[^|]*\)|/\1|-DMPR__GP_POINTS_SERIAL=1/')
+            ( OCL_ICD_VENDORS=/tmp/icd-pocl POCL_DEBUG=general POCL_KERNEL_CACHE=0 LD_LIBRARY_PATH=$C/new:$LIBS timeout 150 \
+                  "$C/new/cl-diag" -m "$M" -T 140 "$tt" > "$L/pocl-$i.txt" 2> "$L/pocl-$i.err"
+              echo "[pocl 5] $(cat "$L/pocl-$i.txt")" > "$L/pocl-$i.res"
+              echo "    last prepared: $(grep -o "Preparing kernel [a-z_0-9]*" "$L/pocl-$i.err" | tail -2 | tr '\n' ' ')" >> "$L/pocl-$i.res"
+              grep -m1 "Assertion" "$L/pocl-$i.err" | sed 's/^/    /' >> "$L/pocl-$i.res"; rm -f "$L/pocl-$i.err" ) &
+        done
+        wait
+        for t in test-opencl-gp test-backends test-api test-extremes; do
+            echo "$t rc=$(cat "$L/$t.rc") ok=$(grep -c '^ok' "$L/$t.log") not-ok=$(grep -c '^not ok' "$L/$t.log") skip=$(grep -c '# SKIP' "$L/$t.log")" | tee -a "$L/summary.txt"
+            grep -A3 '^not ok' "$L/$t.log" | head -16
+        done
+        grep -c '^ok.*opencl-gp' "$L/test-backends.log" | sed 's/^/test-backends opencl-gp rows ok: /'
+        grep -c '^ok.*opencl-gp' "$L/test-extremes.log" | sed 's/^/test-extremes opencl-gp rows ok: /'
+        grep '^# device\|^# .*NVIDIA' "$L/test-opencl-gp.log" | head -3
+        for f in $(ls -v "$L"/pocl-1[0-9][0-9].res); do cut -c1-400 "$f"; done ;;
     trade)
         [ -s /tmp/icd-nv/nvidia.icd ] && export OCL_ICD_VENDORS=/tmp/icd-nv
         mkdir -p "$L/acc" /tmp/refs
@@ -144,16 +188,8 @@ for s in $stages; do
     bench)
         [ -s /tmp/icd-nv/nvidia.icd ] && export OCL_ICD_VENDORS=/tmp/icd-nv
         cs=text:2:1024,prospero:2:1024,gears-2d:2:1024,architecture:3:1024,gears-3d:3:1024,bear:3:1024
-        tun=""; cop=""
-        if [ -f "$L/nv-variant" ]; then v=$(cat "$L/nv-variant"); tun=${v%%|*}; cop=${v#*|}; fi
-        # (cuda-bench takes no compiler options: a variant that needs one is
-        # measured without it only if its tuning part alone worked)
         for b in cuda-gp opencl-gp opencl cuda; do
             tn=""
-            if [ $b = opencl-gp ]; then
-                [ -f "$L/nv-variant" ] && [ -z "$cop" ] || { echo "opencl-gp: no working variant without compiler options; skipped" | tee -a "$L/summary.txt"; continue; }
-                tn="nvidia=1${tun:+,$tun}"
-            fi
             chk=0; [ $b = opencl-gp ] && chk=1      # (images against the CPU: the new one only)
             MPR_BENCH_CHECK=$chk new timeout 150 "$C/new/cuda-bench" $b "$M" "$FRAMES" "$cs" "$tn" "$L/bench-$b.csv" > "$L/bench-$b.log" 2>&1
             echo "cuda-bench $b [$tn] rc=$?" | tee -a "$L/summary.txt"

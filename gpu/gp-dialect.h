@@ -64,7 +64,13 @@
 /* Dynamic group memory arrives as the kernel's last argument, declared
  * as 16-byte vectors so that the driver aligns it for the widest access
  * (uint4, double2) the kernels make there; used as bytes. */
-#define MPR__SMEM_PARAM , __local uint4 *mpr__smem4
+#if defined(MPR__GP_SMEM_BYTES) && MPR__GP_SMEM_BYTES
+/* (test only, bench/cl-diag: the old byte declaration, which NVIDIA's
+ * driver aligns for bytes: its frames fault) */
+#  define MPR__SMEM_PARAM , __local uchar *mpr__smem4
+#else
+#  define MPR__SMEM_PARAM , __local uint4 *mpr__smem4
+#endif
 #define MPR__SMEM_DECL
 #define MPR__SMEM ((__local uchar *)mpr__smem4)
 
