@@ -8,7 +8,7 @@ EXTRA_DIST += cuda/cuda-backend.cu cuda/cuda-kernels.cuh cuda/cuda-gp.cu cuda/NO
 	bench/gpu-brute.c cuda/cuda-jit.c tests/test-cuda-jit.c
 noinst_HEADERS += cuda/cuda-jit.h
 dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh bench/jit-device.sh \
-	bench/jit-carry.sh bench/gpu-device.sh bench/gpu-carry.sh
+	bench/jit-carry.sh bench/gpu-device.sh bench/gpu-carry.sh bench/acc-device.sh bench/acc-carry.sh
 
 if HAVE_CUDA
 # sm_90 machine code plus compute_90 PTX for later GPUs. --fmad=false keeps
