@@ -35,7 +35,14 @@
 #define MPR__GP_KERNEL __kernel
 #define MPR__G __global
 #define MPR__L __local
-#define MPR__PC __constant
+/* The frame's parameters: a __constant buffer of their own, or (built
+ * with -DMPR__GP_PARAMS_GLOBAL=1, tuning params=1) read from the arena's
+ * start in device memory, as the CUDA build reads them. */
+#if defined(MPR__GP_PARAMS_GLOBAL) && MPR__GP_PARAMS_GLOBAL
+#  define MPR__PC __global const
+#else
+#  define MPR__PC __constant
+#endif
 #define MPR__DEV static inline
 #define MPR__BARRIER() barrier(CLK_LOCAL_MEM_FENCE | CLK_GLOBAL_MEM_FENCE)
 #define MPR__LID() ((uint32_t)get_local_id(0))
@@ -54,10 +61,18 @@
 #define MPR__F4(x, y, z, w) ((float4)((x), (y), (z), (w)))
 #define MPR__D4(x, y, z, w) ((double4)((x), (y), (z), (w)))
 #define MPR__GP_DOUBLE4 double4
-/* Dynamic group memory arrives as the kernel's last argument. */
-#define MPR__SMEM_PARAM , __local uchar *mpr__smem
+/* Dynamic group memory arrives as the kernel's last argument, declared
+ * as 16-byte vectors so that the driver aligns it for the widest access
+ * (uint4, double2) the kernels make there; used as bytes. */
+#if defined(MPR__GP_SMEM_BYTES) && MPR__GP_SMEM_BYTES
+/* (test only, bench/cl-diag: the old byte declaration, which NVIDIA's
+ * driver aligns for bytes: its frames fault) */
+#  define MPR__SMEM_PARAM , __local uchar *mpr__smem4
+#else
+#  define MPR__SMEM_PARAM , __local uint4 *mpr__smem4
+#endif
 #define MPR__SMEM_DECL
-#define MPR__SMEM mpr__smem
+#define MPR__SMEM ((__local uchar *)mpr__smem4)
 
 #elif defined(__CUDACC__)
 
@@ -97,6 +112,17 @@ static __device__ __forceinline__ mpr__gp_double4 mpr__gp_make_d4(double x, doub
 
 #else
 #error "gp-dialect.h is for device compilers (CUDA or OpenCL C)"
+#endif
+
+/* The barrier between two waves of the root's schedule: only where a wave
+ * ends (the condition is the same for every thread of the group). Built
+ * with -DMPR__GP_UNIFORM_BARRIERS=1, a barrier after every step instead,
+ * with no condition around it (a variant for OpenCL compilers that
+ * mishandle uniform conditional barriers: bench/cl-diag). */
+#if defined(MPR__GP_UNIFORM_BARRIERS) && MPR__GP_UNIFORM_BARRIERS
+#  define MPR__GP_WAVE_BARRIER(cond) MPR__BARRIER()
+#else
+#  define MPR__GP_WAVE_BARRIER(cond) do { if (cond) MPR__BARRIER(); } while (0)
 #endif
 
 /* Every kernel: the arena (all device buffers of the backend, one

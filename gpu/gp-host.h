@@ -69,8 +69,8 @@ typedef struct mpr__gp_tuning {
     long fault;                        /* test only: fail the fault-th device operation (0 none) */
     uint64_t maxmem;                   /* test only: device memory limit (bytes, 0 none) */
     int output;                        /* bench only: 0 = leave the images on the device */
-    int nvidia;                        /* OpenCL: 1 = run on NVIDIA's driver although the
-                                          kernels are known to fault there */
+    int nvidia;                        /* OpenCL: accepted for old scripts, no effect (NVIDIA's
+                                          driver used to be refused: its frames faulted) */
     int counters;                      /* bench only: 0 = statistics without the device's
                                           counters (device_ms alone, kernels as without stats) */
     int coop;                          /* group-per-child level 1: -1 auto, 0 never, 1 always */
@@ -79,6 +79,10 @@ typedef struct mpr__gp_tuning {
     uint32_t coop_threads;             /* its group size (0: the default) */
     uint32_t coop_max;                 /* ... while the root tiles sent to it have at most this
                                           many children in all (0: the default) */
+    int sync;                          /* OpenCL, diagnosis: 1 = wait after every step of a
+                                          frame, so a failure names its step */
+    int params;                        /* OpenCL: 0 = parameters in a __constant buffer,
+                                          1 = in the arena (device memory), as CUDA reads them */
 } mpr__gp_tuning;
 
 /* One step of a frame. */
