@@ -214,7 +214,9 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, nlive) X(mpr__gp_params, nchw) X(mpr__gp_params, sched)                  \
     X(mpr__gp_params, sched_steps) X(mpr__gp_params, sched_threads)                            \
     X(mpr__gp_params, sched_wslots) X(mpr__gp_params, sched_res) X(mpr__gp_params, sched_bits) \
-    X(mpr__gp_params, sched_resbit) X(mpr__gp_params, min_keep) S(mpr__gp_params)
+    X(mpr__gp_params, sched_resbit) X(mpr__gp_params, min_keep) X(mpr__gp_params, sched_waves)  \
+    X(mpr__gp_params, coop_min) X(mpr__gp_params, root_off_wc) X(mpr__gp_params, coop_max)    \
+    X(mpr__gp_params, coop_cpp) X(mpr__gp_params, pad_coop) S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
 #define MPR__GP_LAYOUT_OUT 2048u
