@@ -18,8 +18,8 @@
  * point rules of mpr-math.h (all of them branch-free already).
  *
  * Lanes beyond n are padded with copies of lane 0 and computed with the
- * rest (the loops run over a multiple of 16 lanes), so no remainder loop
- * is needed; their results are never read.
+ * rest (the loops run over a multiple of 16 lanes, 8 for intervals), so
+ * no remainder loop is needed; their results are never read.
  *
  * DISPATCH (core/simd.h). On x86-64 with GCC's function multiversioning
  * (target_clones) each evaluator exists as an AVX-512F, an AVX2 and a
@@ -39,8 +39,12 @@
 #include <string.h>
 
 #define MPR__L MPR__BATCH
-/* Lanes computed: n rounded up to a multiple of 16 (two 8-lane vectors). */
+/* Lanes computed: n rounded up to a multiple of 16 (two 8-lane vectors)
+ * for points; intervals, whose loops step by one 8-lane vector, to a
+ * multiple of 8 (a batch of one box, the root tile of a small view, then
+ * costs 8 lanes, not 16). */
 #define MPR__LANES(n) (((n) + 15u) & ~15u)
+#define MPR__IV_LANES(n) (((n) + 7u) & ~7u)
 
 /* ---- branch-free rules on 8 boxes (bit-equal to mpr-math-real.inc) ---- */
 
@@ -335,7 +339,7 @@ void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, cons
         for (uint32_t k = 0; k < n; k++) out[k] = v;
         return;
     }
-    uint32_t m = MPR__LANES(n);
+    uint32_t m = MPR__IV_LANES(n);
     const mpr__iv *in[3] = {x, y, z};
     for (int a = 0; a < 3; a++) {
         float *lo = MPR__LO(a), *hi = MPR__HI(a);
