@@ -1,10 +1,13 @@
 /*
  * cpu-backend.c - the CPU backend: the paper's hierarchy on threads.
  *
- * 2D: 64x64 tiles -> interval -> filled / empty / ambiguous; an ambiguous
- * tile gets a shortened tape and splits into 8x8 subtiles, evaluated the
- * same way; an ambiguous subtile is evaluated per pixel (64 lanes at once)
- * with its own shortened tape.
+ * 2D: root tiles -> interval -> filled / empty / ambiguous; an ambiguous
+ * tile gets a shortened tape and splits into subtiles, evaluated the same
+ * way with it, all of a tile's subtiles in one interval batch; an
+ * ambiguous tile of the last level is evaluated per pixel (at most 64
+ * lanes at once) with its own shortened tape. The edges of the levels are
+ * the paper's 64 -> 8 for small views and deeper for large ones
+ * (mpr__levels_auto), or pinned by the tuning tiles2d.
  *
  * 3D: columns of 64x64 pixels; in each, 64^3 tiles from the viewer down,
  * split 64 -> 16 -> 4 -> voxels, nearest sub-tiles first. A tile whose
@@ -30,8 +33,16 @@
 
 #define MPR__MAX_LEVELS 4
 
+/* The 2D hierarchy: tile edges, largest (the root tiles) first; the
+ * ambiguous tiles of the last level are evaluated per pixel. */
+typedef struct mpr__levels2d {
+    unsigned n;                  /* 0: chosen per render (mpr__levels_auto) */
+    uint32_t size[MPR__MAX_LEVELS];
+} mpr__levels2d;
+
 typedef struct mpr__cpu_ctx {
     unsigned default_threads;
+    mpr__levels2d lv2;           /* tuning tiles2d */
 } mpr__cpu_ctx;
 
 /* What every worker of one render shares. */
@@ -43,6 +54,7 @@ typedef struct mpr__job {
     int is3d, sound, brute, f64;
     uint32_t w, h, d;
     uint32_t tiles_x, tiles_y, tiles_z;
+    mpr__levels2d lv2;           /* 2D: the hierarchy of this render */
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
     int signs;                   /* sign demand (masks and depth only) */
     uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
@@ -82,10 +94,9 @@ typedef struct mpr__worker {
     float *ivb;                  /* n_slots * 2 * MPR__BATCH (bounds as arrays) */
     float *dvb;                  /* 3D normals: n_slots * 4 * MPR__BATCH (derivative batch) */
     mpr__dv nseed[4][MPR__BATCH];        /* its x, y, z seeds and results */
-    uint8_t *bchoices;
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
-    uint8_t *lchoices[MPR__MAX_LEVELS];  /* 3D: each level's batch choices */
-    mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH], bout[MPR__BATCH];
+    uint8_t *lchoices[MPR__MAX_LEVELS];  /* each level's batch choices */
+    mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH];
     mpr_stats st;
 } mpr__worker;
 
@@ -94,9 +105,61 @@ static unsigned mpr__ncpu(void) {
     return n > 0 ? (unsigned)n : 1u;
 }
 
+/* A 2D hierarchy "E0/E1/.../En" (tuning tiles2d): 1 to MPR__MAX_LEVELS
+ * edges, each a multiple of the next and at most 8 times it (a tile's
+ * children, at most 64, are one interval batch), the last at most 8 (its
+ * pixels are one point batch); "auto" or "0": chosen per render. */
+static int mpr__parse_levels(const char *s, size_t len, mpr__levels2d *lv, char *err, size_t errn) {
+    memset(lv, 0, sizeof *lv);
+    if ((len == 4 && !strncmp(s, "auto", 4)) || (len == 1 && s[0] == '0')) return 0;
+    const char *e = s + len;
+    while (s < e) {
+        if (lv->n == MPR__MAX_LEVELS) { snprintf(err, errn, "tiles2d has at most %d levels", MPR__MAX_LEVELS); return -1; }
+        unsigned long v = 0;
+        const char *d = s;
+        while (s < e && *s >= '0' && *s <= '9' && v < 100000) v = v * 10 + (unsigned long)(*s++ - '0');
+        if (s == d || v == 0 || v > 65536 || (s < e && *s != '/')) {
+            snprintf(err, errn, "tiles2d is 'auto' or edges such as 256/64/8");
+            return -1;
+        }
+        if (s < e && ++s == e) { snprintf(err, errn, "tiles2d ends with '/'"); return -1; }
+        if (lv->n && (lv->size[lv->n - 1] <= v || lv->size[lv->n - 1] % v || lv->size[lv->n - 1] / v > 8)) {
+            snprintf(err, errn, "tiles2d: %lu after %u: each edge divides the one before, at most 8 times smaller",
+                     v, lv->size[lv->n - 1]);
+            return -1;
+        }
+        lv->size[lv->n++] = (uint32_t)v;
+    }
+    if (!lv->n || lv->size[lv->n - 1] > 8) { snprintf(err, errn, "tiles2d: the last edge is at most 8"); return -1; }
+    return 0;
+}
+
+/* CPU tuning: "key=value,..."; the one key is tiles2d. */
+static int mpr__cpu_parse_tuning(mpr__cpu_ctx *c, const char *s, char *err, size_t errn) {
+    if (!s) return 0;
+    while (*s) {
+        const char *eq = strchr(s, '='), *end = strchr(s, ',');
+        if (!end) end = s + strlen(s);
+        if (!eq || eq > end) { snprintf(err, errn, "'%.*s' has no value", (int)(end - s), s); return -1; }
+        if ((size_t)(eq - s) == 7 && !strncmp(s, "tiles2d", 7)) {
+            if (mpr__parse_levels(eq + 1, (size_t)(end - eq - 1), &c->lv2, err, errn)) return -1;
+        } else {
+            snprintf(err, errn, "unknown setting '%.*s'", (int)(eq - s), s);
+            return -1;
+        }
+        s = *end ? end + 1 : end;
+    }
+    return 0;
+}
+
 static mpr_status mpr__cpu_init(mpr_backend *be, const mpr_backend_options *opts) {
     mpr__cpu_ctx *c = mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
+    char err[160];
+    if (mpr__cpu_parse_tuning(c, opts->tuning, err, sizeof err)) {
+        mpr__free(c);
+        return mpr__be_fail(be, MPR_ERR_INVALID, "tuning '%s': %s", opts->tuning, err);
+    }
     c->default_threads = opts->threads ? opts->threads : mpr__ncpu();
     be->ctx = c;
     snprintf(be->device, sizeof be->device, "CPU, %u thread%s", c->default_threads,
@@ -127,12 +190,13 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     w->dv = mpr__malloc(ns * sizeof *w->dv);
     if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
     w->ivb = mpr__malloc((size_t)ns * 2 * MPR__BATCH * sizeof *w->ivb);
-    w->bchoices = mpr__malloc((size_t)nc * MPR__BATCH);
     w->rchoices = mpr__malloc((size_t)nc * MPR__BATCH);
-    if (!w->ivb || !w->bchoices || !w->rchoices) return -1;
-    if (job->is3d && !job->f64) {
+    if (!w->ivb || !w->rchoices) return -1;
+    if (!job->f64) {
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->lchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
+    }
+    if (job->is3d && !job->f64) {
         if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
     }
     if (job->signs) {
@@ -155,7 +219,7 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
 static void mpr__worker_release(mpr__worker *w) {
     mpr__free(w->iv); mpr__free(w->choices); mpr__free(w->slots); mpr__free(w->dv);
     mpr__free(w->slots_d); mpr__free(w->ivd); mpr__free(w->dvd);
-    mpr__free(w->ivb); mpr__free(w->bchoices); mpr__free(w->rchoices);
+    mpr__free(w->ivb); mpr__free(w->rchoices);
     for (int l = 0; l < MPR__MAX_LEVELS; l++) {
         mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
     }
@@ -336,6 +400,13 @@ static inline void mpr__gather(mpr__worker *w, uint32_t n, uint32_t i, uint32_t 
 
 static void mpr__fill_rows(mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
                            uint8_t v) {
+    if (i1 - i0 == 8) {
+        /* The common leaf tile: one 8-byte store a row, not a call. */
+        uint64_t v8 = v ? ~(uint64_t)0 : 0;
+        for (uint32_t j = j0; j < j1; j++)
+            memcpy(job->mask + (size_t)(job->h - 1 - j) * job->mask_stride + i0, &v8, 8);
+        return;
+    }
     for (uint32_t j = j0; j < j1; j++) {
         uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride;
         memset(row + i0, v, i1 - i0);
@@ -350,6 +421,13 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
     if (job->f64) {
         for (uint32_t j = j0; j < j1; j++)
             for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, 0);
+    } else if (job->xf->identity) {
+        /* The per-axis coordinates (mpr__axes) are the same floats. */
+        float z = job->zs[0];
+        for (uint32_t j = j0; j < j1; j++) {
+            float y = job->ys[j];
+            for (uint32_t i = i0; i < i1; i++, n++) { w->px[n] = job->xs[i]; w->py[n] = y; w->pz[n] = z; }
+        }
     } else {
         n = (i1 - i0) * (j1 - j0);
         mpr__cpu_sample_block(job->xf, 0, i0, i1 - i0, j0, j1 - j0, 0, 1, w->px, w->py, w->pz);
@@ -362,14 +440,71 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
     }
 }
 
+static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, uint32_t j0,
+                             uint32_t j1);
+
+/* What follows the class c of the 2D tile [i0, i1) x [j0, j1) of level
+ * lvl: a fill, its pixels (the last level) or its children, with its
+ * shortened tape w->tapes[lvl] when c is 0. */
+static void mpr__tile_2d_class(mpr__worker *w, int lvl, int c, uint32_t i0, uint32_t i1,
+                               uint32_t j0, uint32_t j1) {
+    mpr__job *job = w->job;
+    if (c != 0) mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0);
+    else if ((unsigned)lvl + 1 == job->lv2.n) mpr__pixels_2d(w, &w->tapes[lvl], i0, i1, j0, j1);
+    else mpr__children_2d(w, lvl, i0, i1, j0, j1);
+}
+
+/* The children (level lvl + 1) of an ambiguous tile of level lvl, with
+ * its tape w->tapes[lvl]. In the float modes all of them (at most 8 x 8)
+ * are interval-evaluated in one batch, into their level's own choices
+ * (w->lchoices), which the children's children leave alone. */
+static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, uint32_t j0,
+                             uint32_t j1) {
+    mpr__job *job = w->job;
+    const mpr__tape *t = &w->tapes[lvl];
+    int cl = lvl + 1;
+    uint32_t ss = job->lv2.size[cl];
+    if (job->f64) {
+        for (uint32_t sj = j0; sj < j1; sj += ss)
+            for (uint32_t si = i0; si < i1; si += ss) {
+                uint32_t si1 = si + ss < i1 ? si + ss : i1, sj1 = sj + ss < j1 ? sj + ss : j1;
+                int c = mpr__classify(w, t, cl, si, si1 - 1, sj, sj1 - 1, 0, 0, 0);
+                mpr__tile_2d_class(w, cl, c, si, si1, sj, sj1);
+            }
+        return;
+    }
+    uint32_t n = 0, sub[MPR__BATCH][4], box[MPR__BATCH][6];
+    for (uint32_t sj = j0; sj < j1; sj += ss)
+        for (uint32_t si = i0; si < i1; si += ss, n++) {
+            uint32_t si1 = si + ss < i1 ? si + ss : i1, sj1 = sj + ss < j1 ? sj + ss : j1;
+            box[n][0] = si; box[n][1] = si1 - 1; box[n][2] = sj; box[n][3] = sj1 - 1;
+            box[n][4] = box[n][5] = 0;
+            sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
+        }
+    mpr__iv res[MPR__BATCH];
+    uint8_t *ch = w->lchoices[cl];
+    mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
+    const float *dt;
+    const uint8_t *dk = mpr__dem_of(w, t, &dt);
+    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, ch, res, job->sound, dk, dt);
+    for (uint32_t q = 0; q < n; q++) {
+        int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+        if (c == 0) mpr__shorten(w, t, ch + q, MPR__BATCH, cl);
+        mpr__tile_done(w, cl, sub[q][0], sub[q][1], sub[q][2], sub[q][3], 0, 1, c, t->n_clauses,
+                       c == 0 ? w->tapes[cl].n_clauses : 0);
+        mpr__tile_2d_class(w, cl, c, sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
+    }
+}
+
 /* One root tile. `pre` is its class when the caller already evaluated it
  * (-1 filled, 1 empty, 0 ambiguous with w->tapes[0] set), or 2. */
 static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
     mpr__job *job = w->job;
+    uint32_t s = job->lv2.size[0];
     uint32_t tx = tile % job->tiles_x, ty = tile / job->tiles_x;
-    uint32_t i0 = tx * 64, j0 = ty * 64;
-    uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w;
-    uint32_t j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+    uint32_t i0 = tx * s, j0 = ty * s;
+    uint32_t i1 = i0 + s < job->w ? i0 + s : job->w;
+    uint32_t j1 = j0 + s < job->h ? j0 + s : job->h;
     if (job->brute) {
         for (uint32_t j = j0; j < j1; j += 8)
             for (uint32_t i = i0; i < i1; i += 8)
@@ -377,49 +512,14 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
         return;
     }
     int c = pre != 2 ? pre : mpr__classify(w, job->root, 0, i0, i1 - 1, j0, j1 - 1, 0, 0, 0);
-    if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); return; }
-    const mpr__tape *t1 = &w->tapes[0];
-    if (!job->f64) {
-        /* All 8x8 subtiles of the tile in one batched interval pass. */
-        uint32_t n = 0, sub[MPR__BATCH][4], box[MPR__BATCH][6];
-        for (uint32_t sj = j0; sj < j1; sj += 8)
-            for (uint32_t si = i0; si < i1; si += 8, n++) {
-                uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
-                box[n][0] = si; box[n][1] = si1 - 1; box[n][2] = sj; box[n][3] = sj1 - 1;
-                box[n][4] = box[n][5] = 0;
-                sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
-            }
-        mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
-        const float *dt;
-        const uint8_t *dk = mpr__dem_of(w, t1, &dt);
-        mpr__eval_interval_batch(t1, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, job->sound, dk, dt);
-        for (uint32_t q = 0; q < n; q++) {
-            mpr__iv r = w->bout[q];
-            int c2 = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);
-            if (c2 == 0)
-                mpr__shorten(w, t1, w->bchoices + q, MPR__BATCH, 1);
-            mpr__tile_done(w, 1, sub[q][0], sub[q][1], sub[q][2], sub[q][3], 0, 1, c2, t1->n_clauses,
-                           c2 == 0 ? w->tapes[1].n_clauses : 0);
-            if (c2 != 0) mpr__fill_rows(job, sub[q][0], sub[q][1], sub[q][2], sub[q][3], c2 < 0 ? 255 : 0);
-            else mpr__pixels_2d(w, &w->tapes[1], sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
-        }
-        return;
-    }
-    for (uint32_t sj = j0; sj < j1; sj += 8) {
-        for (uint32_t si = i0; si < i1; si += 8) {
-            uint32_t si1 = si + 8 < i1 ? si + 8 : i1, sj1 = sj + 8 < j1 ? sj + 8 : j1;
-            int c2 = mpr__classify(w, t1, 1, si, si1 - 1, sj, sj1 - 1, 0, 0, 0);
-            if (c2 != 0) { mpr__fill_rows(job, si, si1, sj, sj1, c2 < 0 ? 255 : 0); continue; }
-            mpr__pixels_2d(w, &w->tapes[1], si, si1, sj, sj1);
-        }
-    }
+    mpr__tile_2d_class(w, 0, c, i0, i1, j0, j1);
 }
 
 /* A run of root tiles whose intervals are computed in one batched pass
  * over the root tape (float modes). */
 static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     mpr__job *job = w->job;
-    uint32_t ntiles = job->tiles_x * job->tiles_y;
+    uint32_t ntiles = job->tiles_x * job->tiles_y, s = job->lv2.size[0];
     uint32_t t0 = chunk * job->chunk, t1 = t0 + job->chunk < ntiles ? t0 + job->chunk : ntiles;
     if (job->brute || job->f64 || t1 - t0 < 2) {
         for (uint32_t t = t0; t < t1; t++) mpr__tile_2d(w, t, 2);
@@ -428,18 +528,17 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     uint32_t n = t1 - t0, box_idx[MPR__BATCH][4];
     for (uint32_t q = 0; q < n; q++) {
         uint32_t tx = (t0 + q) % job->tiles_x, ty = (t0 + q) / job->tiles_x;
-        uint32_t i0 = tx * 64, j0 = ty * 64;
-        uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w, j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+        uint32_t i0 = tx * s, j0 = ty * s;
+        uint32_t i1 = i0 + s < job->w ? i0 + s : job->w, j1 = j0 + s < job->h ? j0 + s : job->h;
         mpr__iv box[3];
         mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
         w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
         box_idx[q][0] = i0; box_idx[q][1] = i1; box_idx[q][2] = j0; box_idx[q][3] = j1;
     }
     const mpr__tape *root = job->root;
-    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, w->bout, job->sound,
-                             job->root_dk, job->root_dt);
     mpr__iv res[MPR__BATCH];
-    memcpy(res, w->bout, n * sizeof *res);
+    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
+                             job->root_dk, job->root_dt);
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
         if (c == 0)
@@ -797,11 +896,29 @@ static void mpr__job_init(mpr__job *job, const mpr_tape *tape, const mpr__xform 
 
 static void mpr__stats_finish(mpr_stats *s, const mpr__job *job) {
     if (!s) return;
-    s->levels = job->is3d ? 3 : 2;
-    if (job->is3d) { s->tile_size[0] = 64; s->tile_size[1] = 16; s->tile_size[2] = 4; }
-    else { s->tile_size[0] = 64; s->tile_size[1] = 8; }
+    if (job->is3d) {
+        s->levels = 3;
+        s->tile_size[0] = 64; s->tile_size[1] = 16; s->tile_size[2] = 4;
+    } else {
+        s->levels = job->lv2.n;
+        for (unsigned l = 0; l < job->lv2.n; l++) s->tile_size[l] = job->lv2.size[l];
+    }
     s->root_clauses = job->root->n_clauses;
     s->samples = (uint64_t)job->w * job->h * (job->is3d ? job->d : 1);
+}
+
+/* The 2D hierarchy of a render that did not pin one (tuning tiles2d), by
+ * the view's size: the deeper the view, the more the root level over the
+ * whole tape would cost, so large views get larger root tiles and levels
+ * that divide by 4 (16 children a tile), each with a tape shortened from
+ * its parent's; every choice keeps at least 16 root tiles (tasks) for the
+ * threads. Below 512^2 pixels the paper's 64 -> 8 (bench/RESULTS.md, "CPU
+ * engine", has the measurements behind these). */
+static void mpr__levels_auto(mpr__job *job) {
+    static const mpr__levels2d paper = {2, {64, 8, 0, 0}}, mid = {3, {128, 32, 8, 0}},
+                               big = {4, {512, 128, 32, 8}};
+    uint64_t px = (uint64_t)job->w * job->h;
+    job->lv2 = px >= 2048u * 2048u ? big : px >= 512u * 512u ? mid : paper;
 }
 
 static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
@@ -810,6 +927,11 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     mpr_status st;
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 0);
+    job.lv2 = ((mpr__cpu_ctx *)be->ctx)->lv2;
+    if (!job.lv2.n) mpr__levels_auto(&job);
+    job.tiles_x = (job.w + job.lv2.size[0] - 1) / job.lv2.size[0];
+    job.tiles_y = (job.h + job.lv2.size[0] - 1) / job.lv2.size[0];
+    job.ntasks = job.tiles_x * job.tiles_y;
     job.mask = mask->data;
     job.signs = !job.f64 && !job.brute;
     job.mask_stride = mask->stride;

@@ -574,7 +574,11 @@ typedef enum mpr_precision {
 #define MPR_STATS_LEVELS 4
 
 /* Counters a render fills in when asked (params.stats). Level 0 is the
- * root tile level (64^2 or 64^3), then 8^2 (2D) or 16^3, 4^3 (3D). */
+ * root tile level, then smaller tiles level by level, tile_size giving
+ * each level's edge: in 3D 64^3, 16^3, 4^3; in 2D the paper's 64^2, 8^2
+ * on the GPU backends and, on the CPU, below 512^2 pixels, and deeper
+ * hierarchies for larger views on the CPU (backend option tuning,
+ * "tiles2d"). */
 typedef struct mpr_stats {
     unsigned levels;                        /* levels used by this render */
     uint32_t tile_size[MPR_STATS_LEVELS];   /* edge of a tile at each level */
@@ -682,11 +686,19 @@ typedef struct mpr_backend_options {
                                    MPR_ERR_LIMIT instead */
     const char *compiler_options; /* opencl: appended to the kernels' build
                                    options (borrowed during mpr_backend_new) */
-    const char *tuning;         /* cuda, opencl: settings of the GPU pipeline
-                                   for benchmarks and tests, "key=value,..."
-                                   (gpu/README.md lists them); NULL or "" =
-                                   defaults; an unknown key is MPR_ERR_INVALID
-                                   (borrowed during mpr_backend_new) */
+    const char *tuning;         /* settings for benchmarks and tests,
+                                   "key=value,..."; NULL or "" = defaults; an
+                                   unknown key or a bad value is
+                                   MPR_ERR_INVALID (borrowed during
+                                   mpr_backend_new). cpu: tiles2d=E0/E1/...
+                                   the 2D tile edges, root first (1 to 4,
+                                   each dividing the one before, at most 8
+                                   times smaller, the last at most 8), or
+                                   tiles2d=auto (by the view's size: 64/8
+                                   below 512^2 pixels, 128/32/8 below
+                                   2048^2, 512/128/32/8 from there). cuda,
+                                   opencl: the GPU pipeline's settings
+                                   (gpu/README.md) */
 } mpr_backend_options;
 
 /* Defaults: device -1, everything else 0 / NULL. */

@@ -32,6 +32,8 @@ static void usage(FILE *f) {
 "  -B, --backend NAME       cpu | cuda | opencl (default cpu)\n"
 "  -d, --device N           device index for GPU backends (default: first)\n"
 "  -t, --threads N          CPU worker threads (default: all cores)\n"
+"      --tuning KEY=V,...   backend settings (cpu: tiles2d=256/64/8 or auto;\n"
+"                           cuda, opencl: gpu/README.md)\n"
 "  -P, --precision MODE     sound | fast | f64 (default sound)\n"
 "  -o, --output FILE.png    output file (default out.png; none with --repeat unless given;\n"
 "                           - for standard output)\n"
@@ -102,7 +104,7 @@ static void print_stats(FILE *f, const mpr_stats *s, uint32_t w, uint32_t h) {
 }
 
 int main(int argc, char **argv) {
-    enum { OPT_BRUTE = 1000, OPT_TRUSTED, OPT_TIME_LIMIT };
+    enum { OPT_BRUTE = 1000, OPT_TRUSTED, OPT_TIME_LIMIT, OPT_TUNING };
     static const struct option longopts[] = {
         {"size", required_argument, 0, 's'},   {"2d", no_argument, 0, '2'},
         {"3d", no_argument, 0, '3'},           {"mode", required_argument, 0, 'm'},
@@ -113,13 +115,14 @@ int main(int argc, char **argv) {
         {"stats", no_argument, 0, 'S'},        {"brute", no_argument, 0, OPT_BRUTE},
         {"format", required_argument, 0, 'f'}, {"help", no_argument, 0, 'h'},
         {"version", no_argument, 0, 'V'},      {"trusted", no_argument, 0, OPT_TRUSTED},
-        {"time-limit", required_argument, 0, OPT_TIME_LIMIT}, {0, 0, 0, 0}};
+        {"time-limit", required_argument, 0, OPT_TIME_LIMIT}, {"tuning", required_argument, 0, OPT_TUNING},
+        {0, 0, 0, 0}};
     uint32_t dims[3] = {512, 512, 512};
     int ndims = 1, is3d = 0, stats = 0, brute = 0, device = -1;
     int size_given = 0, dim_given = 0, scm = 0;
     model_script_opts so = {0, NULL};
     unsigned threads = 0, repeat = 0;
-    const char *mode = NULL, *backend = "cpu", *output = NULL, *bounds = NULL;
+    const char *mode = NULL, *backend = "cpu", *output = NULL, *bounds = NULL, *tuning = NULL;
     double persp = 0.0;
     mpr_precision prec = MPR_PRECISION_SOUND;
     mpr_format fmt = MPR_FORMAT_AUTO;
@@ -167,6 +170,7 @@ int main(int argc, char **argv) {
         }
         case 'S': stats = 1; break;
         case OPT_BRUTE: brute = 1; break;
+        case OPT_TUNING: tuning = optarg; break;
         case 'f':
             if (model_parse_format(optarg, &fmt, &scm))
                 return bad_usage("bad --format '%s' (sexp, vm, frep, scm)", optarg);
@@ -273,6 +277,7 @@ int main(int argc, char **argv) {
     mpr_backend_options_init(&bopts);
     bopts.device = device;
     bopts.threads = threads;
+    bopts.tuning = tuning;
     if (mpr_backend_new_with(backend, &bopts, &be) != MPR_OK) {
         fprintf(stderr, "%s: %s\n", prog, mpr_errmsg());
         mpr_tape_free(tape);

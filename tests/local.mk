@@ -6,7 +6,7 @@ check_PROGRAMS += tests/test-interval
 tests_test_interval_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_interval_LDADD = libmpr.la -lm
 TESTS += tests/test-interval
-noinst_HEADERS += tests/randexpr.h
+noinst_HEADERS += tests/randexpr.h tests/randcsg.h
 check_PROGRAMS += tests/test-tree tests/test-eval
 tests_test_tree_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_tree_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
@@ -65,3 +65,8 @@ check_PROGRAMS += tests/test-signs
 tests_test_signs_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_signs_LDADD = libmpr.la -lm
 TESTS += tests/test-signs
+# The CPU backend's 2D hierarchies (tuning tiles2d) against brute force.
+check_PROGRAMS += tests/test-levels
+tests_test_levels_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_levels_LDADD = libmpr.la -lm
+TESTS += tests/test-levels

@@ -48,10 +48,21 @@ static void check(mpr_backend *be, const char *name, const mpr_tape *t, const mp
     rc_ok(&r, what);
 }
 
-/* Statistics near the CPU's, and the device time. */
+/* Statistics near the CPU's, and the device time. The CPU is pinned to
+ * the paper's 2D hierarchy (64 -> 8, the GPU pipeline's choice at 1024^2), so that level
+ * 1 means 8^2 tiles on both whatever size the CPU would choose it for. */
 static void test_stats(void) {
     mpr_tape *text = rc_model("text.vm");
     if (!text) { tap_skip(1, "models missing"); return; }
+    mpr_backend *paper = NULL;
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = "tiles2d=64/8";
+    if (mpr_backend_new_with("cpu", &o, &paper) != MPR_OK) {
+        ok(0, "CPU backend with tiles2d=64/8: %s", mpr_errmsg());
+        mpr_tape_free(text);
+        return;
+    }
     mpr_view vs;
     mpr_view_init(&vs, 1024, 1024, 0);
     mpr_stats sc, sg;
@@ -62,7 +73,7 @@ static void test_stats(void) {
     pg.stats = &sg;
     mpr_image m1;
     mpr_image_alloc(&m1, 1024, 1024, MPR_PIXEL_GRAY8);
-    mpr_render_2d(cpu, text, &vs, &pc, &m1);
+    mpr_render_2d(paper, text, &vs, &pc, &m1);
     mpr_status st = mpr_render_2d(gpu, text, &vs, &pg, &m1);
     double r1 = sc.ambiguous[1] ? (double)sg.ambiguous[1] / sc.ambiguous[1] : 0;
     ok(st == MPR_OK && r1 > 0.9 && r1 < 1.1 && sg.tape_sum[1] > 0 && sg.device_ms > 0,
@@ -71,6 +82,7 @@ static void test_stats(void) {
        sg.tiles[1] ? sg.tape_sum[1] / sg.tiles[1] : 0, sc.tiles[1] ? sc.tape_sum[1] / sc.tiles[1] : 0,
        sg.device_ms);
     mpr_image_release(&m1);
+    mpr_backend_free(paper);
     mpr_tape_free(text);
 }
 

@@ -292,9 +292,16 @@ int main(void) {
     trace();
     misuse();
     /* Tape lengths per level on text at 1024^2 (the paper: 6056 -> ~356 in
-     * 64^2 tiles -> ~28 in 8^2 tiles). */
+     * 64^2 tiles -> ~28 in 8^2 tiles), with the paper's hierarchy (the
+     * CPU's default at this size is deeper: tests/test-levels). */
     mpr_tape *text = rc_model("text.vm");
-    if (text) {
+    mpr_backend *paper = NULL;
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = "tiles2d=64/8";
+    if (text && mpr_backend_new_with("cpu", &o, &paper) != MPR_OK) {
+        ok(0, "a CPU backend with tiles2d=64/8: %s", mpr_errmsg());
+    } else if (text) {
         mpr_view v;
         mpr_view_init(&v, 1024, 1024, 0);
         mpr_image m;
@@ -303,7 +310,7 @@ int main(void) {
         mpr_render_params_init(&p);
         p.stats = &st;
         mpr_image_alloc(&m, 1024, 1024, MPR_PIXEL_GRAY8);
-        mpr_render_2d(cpu, text, &v, &p, &m);
+        mpr_render_2d(paper, text, &v, &p, &m);
         double l1 = st.tape_sum[1] / (double)st.tiles[1], leaf = st.point_clauses / (double)st.points;
         diag("text 1024^2: %llu of %llu 64^2 tiles ambiguous, %llu of %llu 8^2 tiles ambiguous",
              (unsigned long long)st.ambiguous[0], (unsigned long long)st.tiles[0],
@@ -312,10 +319,11 @@ int main(void) {
            "text 1024^2: tape %llu clauses -> mean %.1f in 64^2 tiles -> mean %.1f in 8^2 tiles",
            (unsigned long long)st.root_clauses, l1, leaf);
         mpr_image_release(&m);
-        mpr_tape_free(text);
     } else {
         tap_skip(1, "MPR_MODELS not set");
     }
+    mpr_backend_free(paper);
+    mpr_tape_free(text);
     mpr_backend_free(cpu);
     return tap_done();
 }
