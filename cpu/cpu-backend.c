@@ -32,6 +32,8 @@
 #include <unistd.h>
 
 #define MPR__MAX_LEVELS 4
+/* Tapes shorter than this are not shortened (tuning keep). */
+#define MPR__KEEP 16u
 
 /* The 2D hierarchy: tile edges, largest (the root tiles) first; the
  * ambiguous tiles of the last level are evaluated per pixel. */
@@ -43,6 +45,7 @@ typedef struct mpr__levels2d {
 typedef struct mpr__cpu_ctx {
     unsigned default_threads;
     mpr__levels2d lv2;           /* tuning tiles2d */
+    uint32_t keep;               /* tuning keep */
 } mpr__cpu_ctx;
 
 /* What every worker of one render shares. */
@@ -55,6 +58,7 @@ typedef struct mpr__job {
     uint32_t w, h, d;
     uint32_t tiles_x, tiles_y, tiles_z;
     mpr__levels2d lv2;           /* 2D: the hierarchy of this render */
+    uint32_t keep;               /* tapes shorter than this are not shortened */
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
     int signs;                   /* sign demand (masks and depth only) */
     uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
@@ -80,7 +84,9 @@ typedef struct mpr__worker {
     mpr__shorten_scratch sh;
     uint8_t *dk[MPR__MAX_LEVELS];        /* sign demand of tapes[l] (job->signs) */
     float *dt[MPR__MAX_LEVELS];
-    uint32_t *src;                       /* shortening: source clause of each clause */
+    const uint8_t *dkv[MPR__MAX_LEVELS]; /* the one tapes[l] uses: dk[l], or its
+                                            parent's when it was not shortened */
+    const float *dtv[MPR__MAX_LEVELS];
     float *slots;                /* n_slots * MPR__BATCH */
     mpr__dv *dv;
     float px[MPR__BATCH], py[MPR__BATCH], pz[MPR__BATCH], out[MPR__BATCH];
@@ -134,7 +140,7 @@ static int mpr__parse_levels(const char *s, size_t len, mpr__levels2d *lv, char 
     return 0;
 }
 
-/* CPU tuning: "key=value,..."; the one key is tiles2d. */
+/* CPU tuning: "key=value,...": tiles2d, keep. */
 static int mpr__cpu_parse_tuning(mpr__cpu_ctx *c, const char *s, char *err, size_t errn) {
     if (!s) return 0;
     while (*s) {
@@ -143,6 +149,14 @@ static int mpr__cpu_parse_tuning(mpr__cpu_ctx *c, const char *s, char *err, size
         if (!eq || eq > end) { snprintf(err, errn, "'%.*s' has no value", (int)(end - s), s); return -1; }
         if ((size_t)(eq - s) == 7 && !strncmp(s, "tiles2d", 7)) {
             if (mpr__parse_levels(eq + 1, (size_t)(end - eq - 1), &c->lv2, err, errn)) return -1;
+        } else if ((size_t)(eq - s) == 4 && !strncmp(s, "keep", 4)) {
+            char *e = NULL;
+            unsigned long v = strtoul(eq + 1, &e, 10);
+            if (e == eq + 1 || e != end || v > 1000000) {
+                snprintf(err, errn, "keep is a clause count, 0 .. 1000000");
+                return -1;
+            }
+            c->keep = (uint32_t)v;
         } else {
             snprintf(err, errn, "unknown setting '%.*s'", (int)(eq - s), s);
             return -1;
@@ -156,11 +170,12 @@ static mpr_status mpr__cpu_init(mpr_backend *be, const mpr_backend_options *opts
     mpr__cpu_ctx *c = mpr__calloc(1, sizeof *c);
     if (!c) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory");
     char err[160];
+    c->default_threads = opts->threads ? opts->threads : mpr__ncpu();
+    c->keep = MPR__KEEP;
     if (mpr__cpu_parse_tuning(c, opts->tuning, err, sizeof err)) {
         mpr__free(c);
         return mpr__be_fail(be, MPR_ERR_INVALID, "tuning '%s': %s", opts->tuning, err);
     }
-    c->default_threads = opts->threads ? opts->threads : mpr__ncpu();
     be->ctx = c;
     snprintf(be->device, sizeof be->device, "CPU, %u thread%s", c->default_threads,
              c->default_threads == 1 ? "" : "s");
@@ -200,7 +215,6 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
         if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
     }
     if (job->signs) {
-        if (!(w->src = mpr__malloc(nc * sizeof *w->src))) return -1;
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->dk[l] = mpr__malloc(nc)) || !(w->dt[l] = mpr__malloc(nc * sizeof(float)))) return -1;
     }
@@ -223,7 +237,7 @@ static void mpr__worker_release(mpr__worker *w) {
     for (int l = 0; l < MPR__MAX_LEVELS; l++) {
         mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
     }
-    mpr__free(w->src); mpr__free(w->dvb);
+    mpr__free(w->dvb);
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -319,24 +333,31 @@ static inline const uint8_t *mpr__dem_of(const mpr__worker *w, const mpr__tape *
     if (!w->job->signs) { *dt = NULL; return NULL; }
     if (t == w->job->root) { *dt = w->job->root_dt; return w->job->root_dk; }
     int l = (int)(t - w->tapes);
-    *dt = w->dt[l];
-    return w->dk[l];
+    *dt = w->dtv[l];
+    return w->dkv[l];
 }
 
 /* Shortens `t` with the choices at choices[i * stride] into level lvl,
- * carrying the sign demand of the clauses kept over. */
+ * carrying the sign demand of the clauses kept over. A tape shorter than
+ * the tuning `keep` is not shortened: level lvl evaluates `t` itself
+ * (valid in the parent's region, so in this one), which costs less than
+ * shortening where little is left to remove. */
 static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choices,
                          uint32_t stride, int lvl) {
+    const float *dt;
+    const uint8_t *dk = mpr__dem_of(w, t, &dt);
+    if (t->n_clauses < w->job->keep) {
+        w->tapes[lvl] = *t;
+        w->dkv[lvl] = dk; w->dtv[lvl] = dt;
+        return;
+    }
     if (!w->job->signs) {
         mpr__tape_shorten_strided(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
         return;
     }
-    const float *dt;
-    const uint8_t *dk = mpr__dem_of(w, t, &dt);
-    mpr__tape_shorten_src(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], w->src);
-    uint8_t *ok = w->dk[lvl];
-    float *ot = w->dt[lvl];
-    for (uint32_t j = 0; j < w->tapes[lvl].n_clauses; j++) { ok[j] = dk[w->src[j]]; ot[j] = dt[w->src[j]]; }
+    mpr__tape_shorten_demand(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
+                             w->dk[lvl], w->dt[lvl]);
+    w->dkv[lvl] = w->dk[lvl]; w->dtv[lvl] = w->dt[lvl];
 }
 
 /* Interval-evaluates `t` over the block of samples [i0, i1] x [j0, j1] x
@@ -421,8 +442,26 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
     if (job->f64) {
         for (uint32_t j = j0; j < j1; j++)
             for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, 0);
+    } else if (job->xf->identity && i1 - i0 == 8) {
+        /* The common leaf, 8 wide, under the identity: the per-axis
+         * coordinates (mpr__axes) are the same floats; fixed-length rows
+         * the compiler turns into vector moves, and so the mask. */
+        float z = job->zs[0];
+        for (uint32_t j = j0; j < j1; j++, n += 8) {
+            float y = job->ys[j];
+            memcpy(w->px + n, job->xs + i0, 8 * sizeof(float));
+            for (int i = 0; i < 8; i++) { w->py[n + i] = y; w->pz[n + i] = z; }
+        }
+        mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
+        w->st.points += n;
+        w->st.point_clauses += (double)n * t->n_clauses;
+        n = 0;
+        for (uint32_t j = j0; j < j1; j++, n += 8) {
+            uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride + i0;
+            for (int i = 0; i < 8; i++) row[i] = w->out[n + i] < 0.0f ? 255 : 0;
+        }
+        return;
     } else if (job->xf->identity) {
-        /* The per-axis coordinates (mpr__axes) are the same floats. */
         float z = job->zs[0];
         for (uint32_t j = j0; j < j1; j++) {
             float y = job->ys[j];
@@ -928,6 +967,7 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 0);
     job.lv2 = ((mpr__cpu_ctx *)be->ctx)->lv2;
+    job.keep = ((mpr__cpu_ctx *)be->ctx)->keep;
     if (!job.lv2.n) mpr__levels_auto(&job);
     job.tiles_x = (job.w + job.lv2.size[0] - 1) / job.lv2.size[0];
     job.tiles_y = (job.h + job.lv2.size[0] - 1) / job.lv2.size[0];
@@ -952,6 +992,7 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     mpr_status st = MPR_OK;
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 1);
+    job.keep = ((mpr__cpu_ctx *)be->ctx)->keep;
     size_t npix = (size_t)job.w * job.h;
     job.height = mpr__calloc(npix, sizeof *job.height);
     if (normals || shaded) job.normals = mpr__malloc(npix * 3 * sizeof(float));

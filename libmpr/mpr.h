@@ -696,7 +696,11 @@ typedef struct mpr_backend_options {
                                    times smaller, the last at most 8), or
                                    tiles2d=auto (by the view's size: 64/8
                                    below 512^2 pixels, 128/32/8 below
-                                   2048^2, 512/128/32/8 from there). cuda,
+                                   2048^2, 512/128/32/8 from there);
+                                   keep=N: a tile whose parent's tape has
+                                   fewer than N clauses uses that tape
+                                   unshortened (default 16; 0: always
+                                   shorten). cuda,
                                    opencl: the GPU pipeline's settings
                                    (gpu/README.md) */
 } mpr_backend_options;

@@ -32,7 +32,7 @@ static void usage(FILE *f) {
 "  -B, --backend NAME       cpu | cuda | opencl (default cpu)\n"
 "  -d, --device N           device index for GPU backends (default: first)\n"
 "  -t, --threads N          CPU worker threads (default: all cores)\n"
-"      --tuning KEY=V,...   backend settings (cpu: tiles2d=256/64/8 or auto;\n"
+"      --tuning KEY=V,...   backend settings (cpu: tiles2d=256/64/8 or auto, keep=N;\n"
 "                           cuda, opencl: gpu/README.md)\n"
 "  -P, --precision MODE     sound | fast | f64 (default sound)\n"
 "  -o, --output FILE.png    output file (default out.png; none with --repeat unless given;\n"

@@ -39,24 +39,26 @@ void mpr__shorten_scratch_release(mpr__shorten_scratch *s) {
  * Backwards pass. bind[old] = new register + 1 for values still needed
  * "later" (i.e. by clauses already emitted), 0 when dead. New registers
  * start at MPR__FIRST_SLOT; variables keep slots 0..2.
+ *
+ * Free registers are kept on a stack (last freed, first reused). Any
+ * policy that takes a new register only when none is free uses the same
+ * number of registers (the most values live at once), so the choice of
+ * which free one to take changes only the numbering; a stack makes it
+ * O(1) (a min-heap, smallest first, cost a third of all shortening on
+ * prospero, bench/RESULTS.md "CPU engine").
+ *
+ * dki/dti -> dko/dto (NULL: none): the sign demand of `in` carried over to
+ * the clauses written (what mpr__tape_demand computed on the root tape
+ * holds for every tape shortened from it). Inlined into each entry point,
+ * so that without them it costs nothing.
  */
-int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
-                      mpr__shorten_scratch *s, mpr__clause *out_clauses,
-                      mpr__tape *out) {
-    return mpr__tape_shorten_strided(in, choices, 1, s, out_clauses, out);
-}
-
-int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
-                              mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out) {
-    return mpr__tape_shorten_src(in, choices, stride, s, out_clauses, out, NULL);
-}
-
-int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
-                          mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
-                          uint32_t *src) {
+static inline __attribute__((always_inline)) int
+mpr__shorten_core(const mpr__tape *in, const uint8_t *choices, uint32_t stride, mpr__shorten_scratch *s,
+                  mpr__clause *out_clauses, mpr__tape *out, const uint8_t *dki,
+                  const float *dti, uint8_t *dko, float *dto) {
     if (s->cap_slots < in->n_slots) return -1;
-    uint32_t *bind = s->bind, *heap = s->free_slots;
-    uint32_t nheap = 0, next = MPR__FIRST_SLOT;
+    uint32_t *bind = s->bind, *stack = s->free_slots;
+    uint32_t nfree = 0, next = MPR__FIRST_SLOT;
     memset(bind, 0, in->n_slots * sizeof *bind);
     for (uint32_t v = 0; v < MPR__FIRST_SLOT && v < in->n_slots; v++) bind[v] = v + 1;
 
@@ -64,12 +66,18 @@ int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t 
     if (in->out_is_const) { out->n_clauses = 0; out->n_slots = MPR__FIRST_SLOT; return 0; }
     if (in->out >= MPR__FIRST_SLOT) bind[in->out] = (next++) + 1;
 
+    const uint32_t N = in->n_clauses;
     uint32_t n = 0;      /* clauses emitted, in reverse at the end of out_clauses */
-    mpr__clause *w = out_clauses + in->n_clauses;
-    for (uint32_t i = in->n_clauses; i-- > 0;) {
-        const mpr__clause *c = &in->clauses[i];
-        uint32_t r = bind[c->out];
-        if (r == 0) continue;                    /* result never read */
+    mpr__clause *w = out_clauses + N;
+    const mpr__clause *cl = in->clauses;
+    for (uint32_t i = N; i > 0;) {
+        /* Most clauses are dead in a shortened region: skip them in a
+         * loop of their own (one load of out, one of bind, a test). (Four
+         * at a time was tried: no fewer instructions at 4096^2.) */
+        uint32_t r;
+        do r = bind[cl[--i].out]; while (r == 0 && i > 0);
+        if (r == 0) break;                       /* result never read */
+        const mpr__clause *c = &cl[i];
         r -= 1;
         bind[c->out] = 0;
         int op = c->op;
@@ -90,30 +98,45 @@ int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t 
             nc.a = arg;
             nc.b = 0;
         }
-        mpr__heap_push(heap, &nheap, r);     /* r is free before this clause */
+        stack[nfree++] = r;                      /* r is free before this clause */
         /* Operands: bind those not yet live. */
         int arity = mpr__op_arity(nc.op);
-        uint32_t *args[2] = {&nc.a, &nc.b};
-        uint8_t cflag[2] = {MPR__ARG_A_CONST, MPR__ARG_B_CONST};
-        for (int k = 0; k < arity; k++) {
-            if (nc.flags & cflag[k]) continue;
-            uint32_t old = *args[k];
-            if (bind[old] == 0) {
-                uint32_t nr = nheap ? mpr__heap_pop(heap, &nheap) : next++;
-                bind[old] = nr + 1;
-            }
-            *args[k] = bind[old] - 1;
+        if (arity >= 1 && !(nc.flags & MPR__ARG_A_CONST)) {
+            if (bind[nc.a] == 0) bind[nc.a] = (nfree ? stack[--nfree] : next++) + 1;
+            nc.a = bind[nc.a] - 1;
+        }
+        if (arity >= 2 && !(nc.flags & MPR__ARG_B_CONST)) {
+            if (bind[nc.b] == 0) bind[nc.b] = (nfree ? stack[--nfree] : next++) + 1;
+            nc.b = bind[nc.b] - 1;
         }
         nc.out = r;
         *--w = nc;
         n++;
-        if (src) src[in->n_clauses - n] = i;
+        if (dko) { dko[N - n] = dki[i]; dto[N - n] = dti[i]; }
     }
     memmove(out_clauses, w, n * sizeof *out_clauses);
-    if (src) memmove(src, src + in->n_clauses - n, n * sizeof *src);
+    if (dko) { memmove(dko, dko + N - n, n); memmove(dto, dto + N - n, n * sizeof *dto); }
     out->clauses = out_clauses;
     out->n_clauses = n;
     out->n_slots = next;
     out->out = in->out < MPR__FIRST_SLOT ? in->out : MPR__FIRST_SLOT;
     return 0;
+}
+
+int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
+                      mpr__shorten_scratch *s, mpr__clause *out_clauses,
+                      mpr__tape *out) {
+    return mpr__shorten_core(in, choices, 1, s, out_clauses, out, NULL, NULL, NULL, NULL);
+}
+
+int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                              mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out) {
+    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, NULL, NULL, NULL, NULL);
+}
+
+int mpr__tape_shorten_demand(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                             mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                             const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
+                             float *out_dthr) {
+    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, dkind, dthr, out_dkind, out_dthr);
 }

@@ -106,7 +106,7 @@ struct mpr_tape {
 /* Scratch for mpr__tape_shorten, reusable across calls. */
 typedef struct mpr__shorten_scratch {
     uint32_t *bind;             /* old slot -> new slot + 1 (0 = dead) */
-    uint32_t *free_slots;       /* min-heap of free new slots */
+    uint32_t *free_slots;       /* stack of free new slots */
     uint32_t n_free, cap_slots;
 } mpr__shorten_scratch;
 
@@ -133,18 +133,20 @@ uint64_t mpr__tape_new_serial(void);
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
                               mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out);
 
-/* The same, also writing src[j] = the index in `in` of the clause that
- * out_clauses[j] comes from (src may be NULL). */
-int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
-                          mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
-                          uint32_t *src);
+/* The same, carrying the sign demand of `in` (dkind, dthr: one entry per
+ * clause of `in`) over to the clauses written (out_dkind, out_dthr: room
+ * for in->n_clauses entries). */
+int mpr__tape_shorten_demand(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                             mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                             const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
+                             float *out_dthr);
 
 /* SIGN DEMAND (demand.c). What the result needs of clause i's value:
  * dkind[i] = MPR__DEMAND_VALUE, or only whether it is below (LT) or above
  * (GT) dthr[i]; from the result's "f < 0" back through min, max, neg,
  * copy and the addition or subtraction of a constant. sk, st: n_slots
  * scratch. Holds for every tape shortened from t (carry it over with
- * mpr__tape_shorten_src). */
+ * mpr__tape_shorten_demand). */
 enum { MPR__DEMAND_NONE = 0, MPR__DEMAND_VALUE = 1, MPR__DEMAND_LT = 2, MPR__DEMAND_GT = 3 };
 void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr);
 
