@@ -446,19 +446,25 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
         /* The common leaf, 8 wide, under the identity: the per-axis
          * coordinates (mpr__axes) are the same floats; fixed-length rows
          * the compiler turns into vector moves, and so the mask. */
-        float z = job->zs[0];
+        /* (Through local arrays: the compiler cannot tell that the
+         * worker's arrays and the mask do not overlap.) */
+        float zr[8], yr[8], o[8];
+        for (int i = 0; i < 8; i++) zr[i] = job->zs[0];
         for (uint32_t j = j0; j < j1; j++, n += 8) {
-            float y = job->ys[j];
-            memcpy(w->px + n, job->xs + i0, 8 * sizeof(float));
-            for (int i = 0; i < 8; i++) { w->py[n + i] = y; w->pz[n + i] = z; }
+            for (int i = 0; i < 8; i++) yr[i] = job->ys[j];
+            memcpy(w->px + n, job->xs + i0, sizeof yr);
+            memcpy(w->py + n, yr, sizeof yr);
+            memcpy(w->pz + n, zr, sizeof zr);
         }
         mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
         w->st.points += n;
         w->st.point_clauses += (double)n * t->n_clauses;
         n = 0;
         for (uint32_t j = j0; j < j1; j++, n += 8) {
-            uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride + i0;
-            for (int i = 0; i < 8; i++) row[i] = w->out[n + i] < 0.0f ? 255 : 0;
+            uint8_t b[8];
+            memcpy(o, w->out + n, sizeof o);
+            for (int i = 0; i < 8; i++) b[i] = o[i] < 0.0f ? 255 : 0;
+            memcpy(job->mask + (size_t)(job->h - 1 - j) * job->mask_stride + i0, b, sizeof b);
         }
         return;
     } else if (job->xf->identity) {
@@ -522,7 +528,20 @@ static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, 
         }
     mpr__iv res[MPR__BATCH];
     uint8_t *ch = w->lchoices[cl];
-    mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
+    if (job->xf->identity) {
+        /* mpr__box under the identity, from the per-axis floats (the same
+         * roundings of the same doubles). */
+        mpr__iv bz = mpr__iv_make(job->zs[0], job->zs[0]);
+        for (uint32_t q = 0; q < n; q++) {
+            float x0 = job->xs[box[q][0]], x1 = job->xs[box[q][1]];
+            float y0 = job->ys[box[q][2]], y1 = job->ys[box[q][3]];
+            w->bx[q] = mpr__iv_make(mpr__lmin(x0, x1), mpr__lmax(x0, x1));
+            w->by[q] = mpr__iv_make(mpr__lmin(y0, y1), mpr__lmax(y0, y1));
+            w->bz[q] = bz;
+        }
+    } else {
+        mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
+    }
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
     mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, ch, res, job->sound, dk, dt);
