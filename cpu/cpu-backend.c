@@ -32,6 +32,12 @@
 #include <unistd.h>
 
 #define MPR__MAX_LEVELS 4
+/* Longest tape whose 2D batches list their live clauses (64 lists of it
+ * a level and worker). */
+#define MPR__LISTS_MAX 16384u
+/* ... and the shortest: below, most of a short tape's clauses are live in
+ * every child and one dense walk each costs less (bench/RESULTS.md). */
+#define MPR__LISTS_MIN 64u
 /* Tapes shorter than this are not shortened (tuning keep). */
 #define MPR__KEEP 16u
 
@@ -87,6 +93,9 @@ typedef struct mpr__worker {
     const uint8_t *dkv[MPR__MAX_LEVELS]; /* the one tapes[l] uses: dk[l], or its
                                             parent's when it was not shortened */
     const float *dtv[MPR__MAX_LEVELS];
+    uint32_t *lists[MPR__MAX_LEVELS];    /* 2D batches: the clauses each child keeps */
+    uint32_t counts[MPR__MAX_LEVELS][MPR__BATCH];
+    uint64_t *need;                      /* n_slots words (mpr__tape_live_batch) */
     float *slots;                /* n_slots * MPR__BATCH */
     mpr__dv *dv;
     float px[MPR__BATCH], py[MPR__BATCH], pz[MPR__BATCH], out[MPR__BATCH];
@@ -211,6 +220,11 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->lchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
     }
+    if (!job->is3d && job->signs && nc <= MPR__LISTS_MAX) {
+        for (int l = 0; l < MPR__MAX_LEVELS; l++)
+            if (!(w->lists[l] = mpr__malloc((size_t)nc * MPR__BATCH * sizeof(uint32_t)))) return -1;
+        if (!(w->need = mpr__malloc((size_t)ns * sizeof(uint64_t)))) return -1;
+    }
     if (job->is3d && !job->f64) {
         if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
     }
@@ -236,8 +250,9 @@ static void mpr__worker_release(mpr__worker *w) {
     mpr__free(w->ivb); mpr__free(w->rchoices);
     for (int l = 0; l < MPR__MAX_LEVELS; l++) {
         mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
+        mpr__free(w->lists[l]);
     }
-    mpr__free(w->dvb);
+    mpr__free(w->dvb); mpr__free(w->need);
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -357,6 +372,30 @@ static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choi
     }
     mpr__tape_shorten_demand(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
                              w->dk[lvl], w->dt[lvl]);
+    w->dkv[lvl] = w->dk[lvl]; w->dtv[lvl] = w->dt[lvl];
+}
+
+/* After a 2D batch of n tiles evaluated with `t` into `choices` (stride
+ * MPR__BATCH): the clauses each of their shortenings keeps, all at once,
+ * into w->lists[lvl] (1), or nothing (0) where the tiles will not be
+ * shortened (mpr__shorten's keep), there is no sign demand or the tape is
+ * too long for the lists or too short to gain. */
+static int mpr__live_batch(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, uint32_t n,
+                           int lvl) {
+    if (!w->lists[lvl] || t->n_clauses < w->job->keep || t->n_clauses < MPR__LISTS_MIN) return 0;
+    mpr__tape_live_batch(t, choices, MPR__BATCH, n, w->need, w->lists[lvl], w->counts[lvl]);
+    return 1;
+}
+
+/* mpr__shorten for tile q of such a batch, visiting only its live clauses
+ * (mpr__live_batch returned 1). */
+static void mpr__shorten_live(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, uint32_t q,
+                              int lvl) {
+    const float *dt;
+    const uint8_t *dk = mpr__dem_of(w, t, &dt);
+    mpr__tape_shorten_live(t, choices + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
+                           w->dk[lvl], w->dt[lvl], w->lists[lvl] + (size_t)q * t->n_clauses,
+                           w->counts[lvl][q]);
     w->dkv[lvl] = w->dk[lvl]; w->dtv[lvl] = w->dt[lvl];
 }
 
@@ -545,9 +584,11 @@ static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, 
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
     mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, ch, res, job->sound, dk, dt);
+    int lv = mpr__live_batch(w, t, ch, n, cl);
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
-        if (c == 0) mpr__shorten(w, t, ch + q, MPR__BATCH, cl);
+        if (c == 0 && lv) mpr__shorten_live(w, t, ch, q, cl);
+        else if (c == 0) mpr__shorten(w, t, ch + q, MPR__BATCH, cl);
         mpr__tile_done(w, cl, sub[q][0], sub[q][1], sub[q][2], sub[q][3], 0, 1, c, t->n_clauses,
                        c == 0 ? w->tapes[cl].n_clauses : 0);
         mpr__tile_2d_class(w, cl, c, sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
@@ -597,10 +638,11 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     mpr__iv res[MPR__BATCH];
     mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
                              job->root_dk, job->root_dt);
+    int lv = mpr__live_batch(w, root, w->rchoices, n, 0);
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
-        if (c == 0)
-            mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
+        if (c == 0 && lv) mpr__shorten_live(w, root, w->rchoices, q, 0);
+        else if (c == 0) mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
         mpr__tile_done(w, 0, box_idx[q][0], box_idx[q][1], box_idx[q][2], box_idx[q][3], 0, 1, c,
                        root->n_clauses, c == 0 ? w->tapes[0].n_clauses : 0);
         mpr__tile_2d(w, t0 + q, c);

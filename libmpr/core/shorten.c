@@ -55,7 +55,7 @@ void mpr__shorten_scratch_release(mpr__shorten_scratch *s) {
 static inline __attribute__((always_inline)) int
 mpr__shorten_core(const mpr__tape *in, const uint8_t *choices, uint32_t stride, mpr__shorten_scratch *s,
                   mpr__clause *out_clauses, mpr__tape *out, const uint8_t *dki,
-                  const float *dti, uint8_t *dko, float *dto) {
+                  const float *dti, uint8_t *dko, float *dto, const uint32_t *list, uint32_t nlist) {
     if (s->cap_slots < in->n_slots) return -1;
     uint32_t *bind = s->bind, *stack = s->free_slots;
     uint32_t nfree = 0, next = MPR__FIRST_SLOT;
@@ -70,13 +70,21 @@ mpr__shorten_core(const mpr__tape *in, const uint8_t *choices, uint32_t stride, 
     uint32_t n = 0;      /* clauses emitted, in reverse at the end of out_clauses */
     mpr__clause *w = out_clauses + N;
     const mpr__clause *cl = in->clauses;
-    for (uint32_t i = N; i > 0;) {
-        /* Most clauses are dead in a shortened region: skip them in a
-         * loop of their own (one load of out, one of bind, a test). (Four
-         * at a time was tried: no fewer instructions at 4096^2.) */
+    uint32_t k = 0;
+    for (uint32_t i = N; list ? k < nlist : i > 0;) {
         uint32_t r;
-        do r = bind[cl[--i].out]; while (r == 0 && i > 0);
-        if (r == 0) break;                       /* result never read */
+        if (list) {
+            /* The live clauses are listed (mpr__tape_live_batch). */
+            i = list[k++];
+            r = bind[cl[i].out];
+            if (r == 0) continue;
+        } else {
+            /* Most clauses are dead in a shortened region: skip them in a
+             * loop of their own (one load of out, one of bind, a test).
+             * (Four at a time was tried: no fewer instructions at 4096^2.) */
+            do r = bind[cl[--i].out]; while (r == 0 && i > 0);
+            if (r == 0) break;                   /* result never read */
+        }
         const mpr__clause *c = &cl[i];
         r -= 1;
         bind[c->out] = 0;
@@ -126,17 +134,78 @@ mpr__shorten_core(const mpr__tape *in, const uint8_t *choices, uint32_t stride, 
 int mpr__tape_shorten(const mpr__tape *in, const uint8_t *choices,
                       mpr__shorten_scratch *s, mpr__clause *out_clauses,
                       mpr__tape *out) {
-    return mpr__shorten_core(in, choices, 1, s, out_clauses, out, NULL, NULL, NULL, NULL);
+    return mpr__shorten_core(in, choices, 1, s, out_clauses, out, NULL, NULL, NULL, NULL, NULL, 0);
 }
 
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
                               mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out) {
-    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, NULL, NULL, NULL, NULL);
+    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, NULL, NULL, NULL, NULL, NULL, 0);
 }
 
 int mpr__tape_shorten_demand(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
                              mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
                              const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
                              float *out_dthr) {
-    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, dkind, dthr, out_dkind, out_dthr);
+    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, dkind, dthr, out_dkind, out_dthr,
+                             NULL, 0);
+}
+
+int mpr__tape_shorten_live(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                           mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                           const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
+                           float *out_dthr, const uint32_t *list, uint32_t nlist) {
+    return mpr__shorten_core(in, choices, stride, s, out_clauses, out, dkind, dthr, out_dkind, out_dthr,
+                             list, nlist);
+}
+
+/* Bit k of the result: the low bit of byte k of x. */
+static inline uint32_t mpr__lsb8(uint64_t x) {
+    return (uint32_t)(((x & 0x0101010101010101ull) * 0x0102040810204080ull) >> 56);
+}
+
+/*
+ * The liveness of n <= 64 shortenings of `in` at once, one bit a tape:
+ * need[s] holds the tapes that need the value slot s has at this point of
+ * the backward walk, exactly as bind[s] != 0 in mpr__shorten_core. A
+ * clause's readers-to-be get its `need`; a min/max decided for A (B)
+ * passes it on to a (b) alone, as the shortening's copy or register
+ * hand-over reads only the chosen operand. One walk for all n, a few word
+ * operations a clause, and the clauses each tape keeps listed, where n
+ * dense walks would visit every clause n times.
+ */
+void mpr__tape_live_batch(const mpr__tape *in, const uint8_t *choices, uint32_t stride, uint32_t n,
+                          uint64_t *need, uint32_t *lists, uint32_t *counts) {
+    const uint64_t all = n >= 64 ? ~(uint64_t)0 : (((uint64_t)1 << n) - 1);
+    const uint32_t N = in->n_clauses;
+    memset(counts, 0, n * sizeof *counts);
+    if (in->out_is_const) return;
+    memset(need, 0, in->n_slots * sizeof *need);
+    need[in->out] = all;
+    for (uint32_t i = N; i-- > 0;) {
+        const mpr__clause *c = &in->clauses[i];
+        uint64_t m = need[c->out];
+        if (!m) continue;
+        need[c->out] = 0;
+        for (uint64_t b = m; b; b &= b - 1) {
+            uint32_t q = (uint32_t)__builtin_ctzll(b);
+            lists[(size_t)q * N + counts[q]++] = i;
+        }
+        int ar = mpr__op_arity(c->op);
+        uint64_t ma = m, mb = m;
+        if (mpr__op_is_choice(c->op)) {
+            /* Choices are 0 (both), 1 (a) or 2 (b): their two low bits. */
+            const uint8_t *ch = choices + (size_t)i * stride;
+            uint64_t ca = 0, cb = 0;
+            for (uint32_t k = 0; k < n; k += 8) {
+                uint64_t x;
+                memcpy(&x, ch + k, 8);
+                ca |= (uint64_t)mpr__lsb8(x) << k;
+                cb |= (uint64_t)mpr__lsb8(x >> 1) << k;
+            }
+            ma = m & ~cb;
+            mb = m & ~ca;
+        }
+        if (ar >= 1 && !(c->flags & MPR__ARG_A_CONST)) need[c->a] |= ma;
+        if (ar >= 2 && !(c->flags & MPR__ARG_B_CONST)) need[c->b] |= mb;
+    }
 }

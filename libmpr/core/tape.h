@@ -141,6 +141,23 @@ int mpr__tape_shorten_demand(const mpr__tape *in, const uint8_t *choices, uint32
                              const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
                              float *out_dthr);
 
+/* The liveness of n <= 64 shortenings of `in` at once: lists[q * N ..]
+ * (N = in->n_clauses; room for n * N entries) gets the clauses the tape
+ * shortened with the choices at choices[i * stride + q] keeps (as a
+ * clause, or as the operand a decided min/max hands its register to), in
+ * decreasing order, counts[q] of them. need: in->n_slots words of
+ * scratch. Reads the choices 8 bytes at a time: room for n rounded up to
+ * 8 at each clause (the batch evaluator's lanes). */
+void mpr__tape_live_batch(const mpr__tape *in, const uint8_t *choices, uint32_t stride, uint32_t n,
+                          uint64_t *need, uint32_t *lists, uint32_t *counts);
+
+/* mpr__tape_shorten_demand for one tape of such a batch: the same result,
+ * visiting only its list (nlist clauses). */
+int mpr__tape_shorten_live(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                           mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                           const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
+                           float *out_dthr, const uint32_t *list, uint32_t nlist);
+
 /* SIGN DEMAND (demand.c). What the result needs of clause i's value:
  * dkind[i] = MPR__DEMAND_VALUE, or only whether it is below (LT) or above
  * (GT) dthr[i]; from the result's "f < 0" back through min, max, neg,
