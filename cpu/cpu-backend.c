@@ -1008,17 +1008,19 @@ static void mpr__stats_finish(mpr_stats *s, const mpr__job *job) {
 }
 
 /* The 2D hierarchy of a render that did not pin one (tuning tiles2d), by
- * the view's size: the deeper the view, the more the root level over the
- * whole tape would cost, so large views get larger root tiles and levels
- * that divide by 4 (16 children a tile), each with a tape shortened from
- * its parent's; every choice keeps at least 16 root tiles (tasks) for the
- * threads. Below 512^2 pixels the paper's 64 -> 8 (bench/RESULTS.md, "CPU
- * engine", has the measurements behind these). */
-static void mpr__levels_auto(mpr__job *job) {
+ * the view's size and the render's threads: the larger the view, the
+ * more the root level over the whole tape would cost, so large views get
+ * larger root tiles and levels that divide by 4 (16 children a tile), each
+ * with a tape shortened from its parent's. 512^2 root tiles from 1024^2
+ * pixels while there are at least two a thread (tasks to share), else
+ * 128^2 root tiles from 512^2 pixels, else the paper's 64 -> 8
+ * (bench/RESULTS.md, "CPU engine", has the measurements behind these). */
+static void mpr__levels_auto(mpr__job *job, unsigned threads) {
     static const mpr__levels2d paper = {2, {64, 8, 0, 0}}, mid = {3, {128, 32, 8, 0}},
                                big = {4, {512, 128, 32, 8}};
     uint64_t px = (uint64_t)job->w * job->h;
-    job->lv2 = px >= 2048u * 2048u ? big : px >= 512u * 512u ? mid : paper;
+    uint64_t n512 = (uint64_t)((job->w + 511) / 512) * ((job->h + 511) / 512);
+    job->lv2 = px >= 1024u * 1024u && n512 >= 2u * threads ? big : px >= 512u * 512u ? mid : paper;
 }
 
 static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr__xform *xf,
@@ -1027,9 +1029,10 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     mpr_status st;
     mpr__job job;
     mpr__job_init(&job, tape, xf, view, params, 0);
+    unsigned nt = params->threads ? params->threads : ((mpr__cpu_ctx *)be->ctx)->default_threads;
     job.lv2 = ((mpr__cpu_ctx *)be->ctx)->lv2;
     job.keep = ((mpr__cpu_ctx *)be->ctx)->keep;
-    if (!job.lv2.n) mpr__levels_auto(&job);
+    if (!job.lv2.n) mpr__levels_auto(&job, nt);
     job.tiles_x = (job.w + job.lv2.size[0] - 1) / job.lv2.size[0];
     job.tiles_y = (job.h + job.lv2.size[0] - 1) / job.lv2.size[0];
     job.ntasks = job.tiles_x * job.tiles_y;
@@ -1037,7 +1040,6 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     job.signs = !job.f64 && !job.brute;
     job.mask_stride = mask->stride;
     /* Batch root tiles, but keep about eight tasks per thread. */
-    unsigned nt = params->threads ? params->threads : ((mpr__cpu_ctx *)be->ctx)->default_threads;
     uint32_t k = job.ntasks / (8 * nt);
     job.chunk = k < 1 ? 1 : (k > MPR__BATCH ? MPR__BATCH : k);
     job.ntasks = (job.ntasks + job.chunk - 1) / job.chunk;

@@ -578,7 +578,7 @@ typedef enum mpr_precision {
  * each level's edge: in 3D 64^3, 16^3, 4^3; in 2D the paper's 64^2, 8^2
  * on the GPU backends and, on the CPU, below 512^2 pixels, and deeper
  * hierarchies for larger views on the CPU (backend option tuning,
- * "tiles2d"). */
+ * "tiles2d", which also tells the default). */
 typedef struct mpr_stats {
     unsigned levels;                        /* levels used by this render */
     uint32_t tile_size[MPR_STATS_LEVELS];   /* edge of a tile at each level */
@@ -694,9 +694,10 @@ typedef struct mpr_backend_options {
                                    the 2D tile edges, root first (1 to 4,
                                    each dividing the one before, at most 8
                                    times smaller, the last at most 8), or
-                                   tiles2d=auto (by the view's size: 64/8
-                                   below 512^2 pixels, 128/32/8 below
-                                   2048^2, 512/128/32/8 from there);
+                                   tiles2d=auto (the default: 512/128/32/8
+                                   from 1024^2 pixels when the view holds
+                                   two 512^2 tiles a thread, else 128/32/8
+                                   from 512^2, else 64/8);
                                    keep=N: a tile whose parent's tape has
                                    fewer than N clauses uses that tape
                                    unshortened (default 16; 0: always

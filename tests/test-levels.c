@@ -278,29 +278,35 @@ static void trace(mpr_backend **be) {
 
 static void defaults(mpr_backend *be) {
     mpr_tape *t = rc_compile(rc_disc(0.1f, 0.2f, 0.5f));
-    static const uint32_t sz[][2] = {{130, 70}, {511, 512}, {512, 512}, {1024, 1024}, {2047, 2048},
-                                     {2048, 2048}, {4096, 1024}};
-    int good = 1;
-    for (int i = 0; i < 7; i++) {
-        mpr_view v;
-        mpr_view_init(&v, sz[i][0], sz[i][1], 0);
-        mpr_image m;
-        mpr_image_alloc(&m, v.width, v.height, MPR_PIXEL_GRAY8);
-        mpr_render_params p;
-        mpr_render_params_init(&p);
-        mpr_stats st;
-        p.stats = &st;
-        uint64_t px = (uint64_t)sz[i][0] * sz[i][1];
-        static const uint32_t paper[] = {64, 8}, mid[] = {128, 32, 8}, big[] = {512, 128, 32, 8};
-        const uint32_t *e = px >= 2048u * 2048u ? big : px >= 512u * 512u ? mid : paper;
-        unsigned n = px >= 2048u * 2048u ? 4 : px >= 512u * 512u ? 3 : 2;
-        int r = mpr_render_2d(be, t, &v, &p, &m) == MPR_OK && st.levels == n;
-        for (unsigned l = 0; r && l < n; l++) r = st.tile_size[l] == e[l];
-        if (!r) diag("%ux%u: %u levels, root %u", sz[i][0], sz[i][1], st.levels, st.tile_size[0]);
-        good = good && r;
-        mpr_image_release(&m);
-    }
-    ok(good, "without a tuning: 64 -> 8 below 512^2 pixels, 128 -> 32 -> 8 below 2048^2, then 512 -> 128 -> 32 -> 8");
+    static const uint32_t sz[][2] = {{130, 70}, {511, 512}, {512, 512}, {1023, 1024}, {1024, 1024},
+                                     {2048, 2048}, {4096, 1024}, {1500, 1000}};
+    static const unsigned th[] = {1, 2, 3, 8};
+    int good = 1, n = 0;
+    for (int i = 0; i < 8; i++)
+        for (int k = 0; k < 4; k++, n++) {
+            mpr_view v;
+            mpr_view_init(&v, sz[i][0], sz[i][1], 0);
+            mpr_image m;
+            mpr_image_alloc(&m, v.width, v.height, MPR_PIXEL_GRAY8);
+            mpr_render_params p;
+            mpr_render_params_init(&p);
+            mpr_stats st;
+            p.stats = &st;
+            p.threads = th[k];
+            uint64_t px = (uint64_t)sz[i][0] * sz[i][1];
+            uint64_t n512 = (uint64_t)((sz[i][0] + 511) / 512) * ((sz[i][1] + 511) / 512);
+            static const uint32_t paper[] = {64, 8}, mid[] = {128, 32, 8}, big[] = {512, 128, 32, 8};
+            int b = px >= 1024u * 1024u && n512 >= 2u * th[k], md = !b && px >= 512u * 512u;
+            const uint32_t *e = b ? big : md ? mid : paper;
+            unsigned nl = b ? 4 : md ? 3 : 2;
+            int r = mpr_render_2d(be, t, &v, &p, &m) == MPR_OK && st.levels == nl;
+            for (unsigned l = 0; r && l < nl; l++) r = st.tile_size[l] == e[l];
+            if (!r) diag("%ux%u, %u threads: %u levels, root %u", sz[i][0], sz[i][1], th[k], st.levels, st.tile_size[0]);
+            good = good && r;
+            mpr_image_release(&m);
+        }
+    ok(good, "without a tuning (%d views and thread counts): 512 -> 128 -> 32 -> 8 from 1024^2 pixels with two "
+       "512^2 root tiles a thread, else 128 -> 32 -> 8 from 512^2, else 64 -> 8", n);
     mpr_tape_free(t);
 }
 
