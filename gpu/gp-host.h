@@ -31,7 +31,8 @@
 /* Kernels: kind x real type (f, d) x slot space (group l, device g). */
 enum {
     MPR__GP_K_ROOT_S, MPR__GP_K_ROOT_F, MPR__GP_K_TILES_S, MPR__GP_K_TILES_F,
-    MPR__GP_K_POINTS, MPR__GP_K_BRUTE3D, MPR__GP_K_MERGE, MPR__GP_NKINDS
+    MPR__GP_K_POINTS, MPR__GP_K_BRUTE3D, MPR__GP_K_MERGE, MPR__GP_K_COOP_S, MPR__GP_K_COOP_F,
+    MPR__GP_NKINDS
 };
 #define MPR__GP_KID(kind, dbl, glob) (((kind) * 2 + (dbl)) * 2 + (glob))
 #define MPR__GP_K_WIDEN (MPR__GP_NKINDS * 4)
@@ -72,6 +73,12 @@ typedef struct mpr__gp_tuning {
                                           kernels are known to fault there */
     int counters;                      /* bench only: 0 = statistics without the device's
                                           counters (device_ms alone, kernels as without stats) */
+    int coop;                          /* group-per-child level 1: -1 auto, 0 never, 1 always */
+    uint32_t coop_min;                 /* ... for shortened root tapes of at least this many
+                                          clauses (0: the default) */
+    uint32_t coop_threads;             /* its group size (0: the default) */
+    uint32_t coop_max;                 /* ... while the root tiles sent to it have at most this
+                                          many children in all (0: the default) */
 } mpr__gp_tuning;
 
 /* One step of a frame. */
@@ -114,13 +121,16 @@ typedef struct mpr__gp {
     size_t root_cells;
     float *consts_f;
     double *consts_d;
-    struct { uint32_t threads, cell, steps, wslots, bits, res, resbit, widest; } sched[2];
+    struct { uint32_t threads, cell, steps, wslots, bits, res, resbit, widest, waves; } sched[2];
     uint32_t widest;
     /* adaptive sizes, kept across frames */
     uint32_t slot_bound;
     uint64_t pool_cells;
     uint32_t list_cap[2][MPR__GP_NLISTS + 1];   /* per 2D / 3D */
     uint32_t last_edge[2][MPR__GP_MAXLEV];
+    /* tuning coop auto: the last frame of this view (2D / 3D) had more
+     * children than coop_max, so the root writes no wave tapes */
+    struct { uint32_t w, h, d, skip; } coop_seen[2];
     /* test hook: device operations so far (see tuning.fault) */
     long ops_seen;
 } mpr__gp;
@@ -162,6 +172,47 @@ void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage,
 void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask);
 void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,
                       mpr_image *normals, mpr_image *shaded);
+
+/* ---- the mesher's points (gp-mesh.c) ----------------------------- */
+
+/*
+ * What a GPU backend does for the mesher's point evaluator (gp-mesh.c
+ * packs the batches: tapes, points, the layout of gp-format.h). Each of
+ * the mesher's worker threads opens its own device state (a stream or
+ * queue, a device buffer, a host staging buffer), so workers run batches
+ * side by side. Failures write their text into msg (cap bytes) and
+ * return a status (MPR_ERR_NOMEM for memory, MPR_ERR_DEVICE otherwise);
+ * nothing is written to the backend's message (workers are other threads).
+ */
+typedef struct mpr__gp_mesh_dev {
+    /* Per-worker device state of backend be; NULL on out of memory (device
+     * work waits for the first run). */
+    void *(*open)(mpr_backend *be);
+    void (*close)(void *d);
+    /* The most threads one launch should run (the kernel loops over the
+     * points with them). */
+    uint32_t (*max_threads)(void *d);
+    /* A host buffer of at least `bytes` (kept until the next call or close;
+     * pinned where that helps), or NULL with msg set. */
+    uint8_t *(*stage)(void *d, size_t bytes, char *msg, size_t cap);
+    /* Copies stage[0, in_bytes) to the start of a device buffer of at
+     * least dev_bytes, runs mpr__gp_k_mesh(buffer, *M) on groups x threads,
+     * copies the results (M->off_out, n_points x 1 or 4 floats) back into
+     * the stage at the same offset, and waits. */
+    mpr_status (*run)(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+                      uint32_t groups, uint32_t threads, char *msg, size_t cap);
+} mpr__gp_mesh_dev;
+
+/* The backends' device steps, and the evaluators gp-mesh.c makes of them
+ * (their backends' mesh slots). */
+#ifdef MPR_HAVE_CUDA
+extern const mpr__gp_mesh_dev mpr__cuda_mesh_dev;        /* cuda/cuda-backend.cu */
+extern const struct mpr__mesh_evaluator mpr__cuda_mesh_evaluator;
+#endif
+#ifdef MPR_HAVE_OPENCL
+extern const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev;      /* opencl/opencl-gp.c */
+extern const struct mpr__mesh_evaluator mpr__opencl_gp_mesh_evaluator;
+#endif
 
 /* The test hook: 1 if this device operation must fail (tuning.fault). */
 static inline int mpr__gp_fault(mpr__gp *g) {

@@ -14,6 +14,11 @@
  *            marks the clauses that feed the result; the live clauses are
  *            written in root order as the tile's shortened tape (slots
  *            renumbered densely).
+ *   coop     (level 1, root tiles whose shortened tape is long) a group
+ *            per child tile, the threads splitting each wave of the
+ *            root's schedule restricted to the tile's live clauses (its
+ *            "wave tape", written by the root), then shortening as the
+ *            root does.
  *   tiles    (once per lower level) a thread per child tile, the threads
  *            of a group walking their parent's tape together; a child
  *            that stays ambiguous shortens the tape by two backward walks
@@ -128,9 +133,10 @@ MPR__DEV uint32_t mpr__gp_alloc(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
     return P->root_cells + top;
 }
 
-/* Appends a tile to list l (the overflow flag when it is full). */
-MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
-                           uint32_t tape, uint32_t x, uint32_t y, uint32_t z) {
+/* Appends a tile to list l (the overflow flag when it is full); `wt` is
+ * its wave tape (the coop list) or 0. */
+MPR__DEV void mpr__gp_push_wt(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
+                              uint32_t tape, uint32_t wt, uint32_t x, uint32_t y, uint32_t z) {
     MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
     const uint32_t idx = MPR__ATOM_ADD(&ctr->n[l], 1u);
     if (idx >= P->cap[l]) {
@@ -141,7 +147,12 @@ MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uin
     t->tape = tape;
     t->xy = x | (y << 16);
     t->z = z;
-    t->pad = 0;
+    t->pad = wt;
+}
+
+MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
+                           uint32_t tape, uint32_t x, uint32_t y, uint32_t z) {
+    mpr__gp_push_wt(arena, P, l, tape, 0u, x, y, z);
 }
 
 /* 2D: sets an e x e block of mask bits (e a multiple of 8) at sample
@@ -233,6 +244,43 @@ MPR__GP_KERNEL void mpr__gp_k_widen(MPR__KERNEL_ARGS) {
 }
 
 #include "gp-kernels.inc"   /* float */
+
+/* ---- the mesher's points (gp-format.h) ------------------------------ */
+
+/* A thread per point (grid-stride): f, or f and its gradient, with the
+ * shortened tape of the point's leaf block; slots in device memory. The
+ * same walks as the renderer's points and normals, so values round as the
+ * CPU's do (mpr__pt_* / mpr__dv_* rules, no fused multiply-add). */
+MPR__GP_KERNEL void mpr__gp_k_mesh(MPR__G uint8_t *buf, const mpr__gp_mesh_params M) {
+    const uint32_t nt = MPR__LSIZE() * MPR__NGROUPS(), gid = MPR__GROUP() * MPR__LSIZE() + MPR__LID();
+    MPR__G const float *consts = (MPR__G const float *)(buf + M.off_consts);
+    MPR__G const uint2 *tapes = (MPR__G const uint2 *)(buf + M.off_tapes);
+    MPR__G const uint32_t *tape_of = (MPR__G const uint32_t *)(buf + M.off_tape_of);
+    MPR__G const float *xyz = (MPR__G const float *)(buf + M.off_xyz);
+    MPR__G float *out = (MPR__G float *)(buf + M.off_out);
+    const uint32_t n = M.n_points;
+    for (uint32_t i = gid; i < n; i += nt) {
+        const uint32_t t = tape_of[i];
+        const uint2 hd = tapes[t];
+        const float x = xyz[i], y = xyz[(size_t)n + i], z = xyz[2u * (size_t)n + i];
+        if (!M.derivs) {
+            MPR__G float *sp = (MPR__G float *)(buf + M.off_scratch) + gid;
+            sp[0] = x; sp[M.stride] = y; sp[2u * (size_t)M.stride] = z;
+            out[i] = mpr__gp_walk_pt_fg(tapes + t + 1u, hd.x, hd.y, consts, sp, M.stride);
+        } else {
+            MPR__G float4 *sd = (MPR__G float4 *)(buf + M.off_scratch) + gid;
+            sd[0] = MPR__F4(x, 1.0f, 0.0f, 0.0f);
+            sd[M.stride] = MPR__F4(y, 0.0f, 1.0f, 0.0f);
+            sd[2u * (size_t)M.stride] = MPR__F4(z, 0.0f, 0.0f, 1.0f);
+            const mpr__dv g = mpr__gp_walk_dv_fg(tapes + t + 1u, hd.x, hd.y, consts, sd, M.stride);
+            out[4u * (size_t)i] = g.v;
+            out[4u * (size_t)i + 1u] = g.dx;
+            out[4u * (size_t)i + 2u] = g.dy;
+            out[4u * (size_t)i + 3u] = g.dz;
+        }
+    }
+}
+
 #ifdef MPR__GP_WANT_F64
 #  define MPR__GP_DOUBLE 1
 #  include "gp-kernels.inc"   /* double */

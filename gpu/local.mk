@@ -2,7 +2,7 @@
 # once for CUDA and OpenCL C (gpu/*.h), and its host-side passes in the core
 # (libmpr/core/waves.c: SSA form and wave schedules; rebalance.c: min/max
 # chains balanced), tested on the CPU by tests/test-waves.
-libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c
+libmpr_la_SOURCES += libmpr/core/waves.c libmpr/core/rebalance.c gpu/gp-host.c gpu/gp-mesh.c
 libmpr_la_CPPFLAGS += -I$(top_srcdir)/gpu
 noinst_HEADERS += libmpr/core/waves.h gpu/gp-host.h gpu/gp-format.h gpu/gp-dialect.h \
 	gpu/gp-pipeline.h
@@ -30,12 +30,10 @@ bench_cuda_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/programs
 bench_cuda_bench_LDADD = libmpr.la -lm
 
 # What is particular to the pipeline (tuning variants, the pool, stats):
-# tests/test-cuda.c built for the backends cuda-gp and opencl-gp.
-check_PROGRAMS += tests/test-cuda-gp tests/test-opencl-gp
-tests_test_cuda_gp_SOURCES = tests/test-cuda.c
-tests_test_cuda_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"cuda-gp"'
-tests_test_cuda_gp_LDADD = libmpr.la -lm
+# tests/test-cuda.c, built for the backend cuda (tests/local.mk) and here
+# for opencl-gp.
+check_PROGRAMS += tests/test-opencl-gp
 tests_test_opencl_gp_SOURCES = tests/test-cuda.c
 tests_test_opencl_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"opencl-gp"'
 tests_test_opencl_gp_LDADD = libmpr.la -lm
-TESTS += tests/test-cuda-gp tests/test-opencl-gp
+TESTS += tests/test-opencl-gp
