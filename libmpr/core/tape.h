@@ -106,7 +106,7 @@ struct mpr_tape {
 /* Scratch for mpr__tape_shorten, reusable across calls. */
 typedef struct mpr__shorten_scratch {
     uint32_t *bind;             /* old slot -> new slot + 1 (0 = dead) */
-    uint32_t *free_slots;       /* min-heap of free new slots */
+    uint32_t *free_slots;       /* stack of free new slots */
     uint32_t n_free, cap_slots;
 } mpr__shorten_scratch;
 
@@ -133,18 +133,37 @@ uint64_t mpr__tape_new_serial(void);
 int mpr__tape_shorten_strided(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
                               mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out);
 
-/* The same, also writing src[j] = the index in `in` of the clause that
- * out_clauses[j] comes from (src may be NULL). */
-int mpr__tape_shorten_src(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
-                          mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
-                          uint32_t *src);
+/* The same, carrying the sign demand of `in` (dkind, dthr: one entry per
+ * clause of `in`) over to the clauses written (out_dkind, out_dthr: room
+ * for in->n_clauses entries). */
+int mpr__tape_shorten_demand(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                             mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                             const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
+                             float *out_dthr);
+
+/* The liveness of n <= 64 shortenings of `in` at once: lists[q * N ..]
+ * (N = in->n_clauses; room for n * N entries) gets the clauses the tape
+ * shortened with the choices at choices[i * stride + q] keeps (as a
+ * clause, or as the operand a decided min/max hands its register to), in
+ * decreasing order, counts[q] of them. need: in->n_slots words of
+ * scratch. Reads the choices 8 bytes at a time: room for n rounded up to
+ * 8 at each clause (the batch evaluator's lanes). */
+void mpr__tape_live_batch(const mpr__tape *in, const uint8_t *choices, uint32_t stride, uint32_t n,
+                          uint64_t *need, uint32_t *lists, uint32_t *counts);
+
+/* mpr__tape_shorten_demand for one tape of such a batch: the same result,
+ * visiting only its list (nlist clauses). */
+int mpr__tape_shorten_live(const mpr__tape *in, const uint8_t *choices, uint32_t stride,
+                           mpr__shorten_scratch *s, mpr__clause *out_clauses, mpr__tape *out,
+                           const uint8_t *dkind, const float *dthr, uint8_t *out_dkind,
+                           float *out_dthr, const uint32_t *list, uint32_t nlist);
 
 /* SIGN DEMAND (demand.c). What the result needs of clause i's value:
  * dkind[i] = MPR__DEMAND_VALUE, or only whether it is below (LT) or above
  * (GT) dthr[i]; from the result's "f < 0" back through min, max, neg,
  * copy and the addition or subtraction of a constant. sk, st: n_slots
  * scratch. Holds for every tape shortened from t (carry it over with
- * mpr__tape_shorten_src). */
+ * mpr__tape_shorten_demand). */
 enum { MPR__DEMAND_NONE = 0, MPR__DEMAND_VALUE = 1, MPR__DEMAND_LT = 2, MPR__DEMAND_GT = 3 };
 void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr);
 
