@@ -1,5 +1,5 @@
 /*
- * opencl-device.c - the driver calls both OpenCL backends share (see
+ * opencl-device.c - the OpenCL backend's driver calls (see
  * opencl-device.h).
  */
 #include "config.h"

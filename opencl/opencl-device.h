@@ -1,8 +1,7 @@
 /*
- * opencl-device.h - what both OpenCL backends ("opencl", opencl-backend.c,
- * and "opencl-gp", opencl-gp.c) do alike with the driver: error names and
- * statuses, device strings, the choice of device and the checks a device
- * must pass to give the documented results.
+ * opencl-device.h - the OpenCL backend's driver calls (opencl-gp.c): error
+ * names and statuses, device strings, the choice of device and the checks
+ * a device must pass to give the documented results.
  */
 #ifndef MPR_OPENCL_DEVICE_H
 #define MPR_OPENCL_DEVICE_H

@@ -1,9 +1,9 @@
 /*
- * opencl-gp.c - the OpenCL backend "opencl-gp": the shared GPU pipeline
+ * opencl-gp.c - the OpenCL backend "opencl": the shared GPU pipeline
  * (gpu/) on any OpenCL 1.2+ device with cl_khr_fp64 and 64-bit atomics
- * (see opencl/README.md). Tested on PoCL 3.1 and on NVIDIA's OpenCL
- * driver (bench/RESULTS.md); the default "opencl" backend
- * (opencl-backend.c) keeps its own kernels for now.
+ * (see opencl/README.md), tested on PoCL and on NVIDIA's OpenCL driver.
+ * (It was the backend "opencl-gp", a name still accepted, until it
+ * replaced the kernels "opencl" had of its own.)
  *
  * The kernels are the same text the CUDA backend compiles (gpu/gp-*.h),
  * embedded at build time and compiled by the driver when the backend is
@@ -29,7 +29,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-/* The program text (opencl/opencl-embed.sh writes opencl-kernels-src.c at build time). */
+/* The program text (opencl/opencl-gp-embed.sh writes opencl-gp-src.c at build time). */
 extern const char *const mpr__opencl_gp_source[];
 extern const size_t mpr__opencl_gp_source_count;
 
@@ -230,7 +230,7 @@ static mpr_status mpr__cl_layout_check(mpr_backend *be, mpr__cl *c) {
     MPR__CL_TRY(e, "reading the layout check");
     for (int q = 0; q < MPR__CL_NLAYOUT; q++)
         if (dev[q] != mpr__cl_layout_host[q]) {
-            st = mpr__be_fail(be, MPR_ERR_DEVICE, "OpenCL (opencl-gp): %s's compiler gives %s as %llu, the host "
+            st = mpr__be_fail(be, MPR_ERR_DEVICE, "OpenCL: %s's compiler gives %s as %llu, the host "
                               "%llu: the kernels and the host disagree on the layout of their shared data",
                               c->name, mpr__cl_layout_name[q], (unsigned long long)dev[q],
                               (unsigned long long)mpr__cl_layout_host[q]);
@@ -238,7 +238,7 @@ static mpr_status mpr__cl_layout_check(mpr_backend *be, mpr__cl *c) {
         }
     for (size_t i = 0; i < sizeof back; i++)
         if (back[i] != pat[i]) {
-            st = mpr__be_fail(be, MPR_ERR_DEVICE, "OpenCL (opencl-gp): on %s the kernels read byte %zu of their "
+            st = mpr__be_fail(be, MPR_ERR_DEVICE, "OpenCL: on %s the kernels read byte %zu of their "
                               "%s parameter block as %u, written as %u", c->name, i,
                               c->gp.tune.params ? "device-memory" : "__constant", back[i], pat[i]);
             goto fail;
