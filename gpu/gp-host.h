@@ -215,7 +215,7 @@ extern const struct mpr__mesh_evaluator mpr__cuda_mesh_evaluator;
 #endif
 #ifdef MPR_HAVE_OPENCL
 extern const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev;      /* opencl/opencl-gp.c */
-extern const struct mpr__mesh_evaluator mpr__opencl_gp_mesh_evaluator;
+extern const struct mpr__mesh_evaluator mpr__opencl_mesh_evaluator;
 #endif
 
 /* The test hook: 1 if this device operation must fail (tuning.fault). */

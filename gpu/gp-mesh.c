@@ -227,34 +227,24 @@ static mpr_status mpr__gp_mesh_derivs(void *ctx, const mpr__mesh_points *p) {
  * arrays for it take about 45 MB. */
 #define MPR__GP_MESH_BATCH 2048u
 
+/* Each backend's evaluator: the same functions on its device steps. */
+#define MPR__GP_MESH_EVALUATOR(backend, dev)                                          \
+    static void *mpr__gp_mesh_new_##backend(mpr_backend *be, const mpr__tape *root) {  \
+        return mpr__gp_mesh_new(&dev, be, root);                                       \
+    }                                                                                  \
+    const mpr__mesh_evaluator mpr__##backend##_mesh_evaluator = {                      \
+        .name = #backend,                                                              \
+        .batch_blocks = MPR__GP_MESH_BATCH,                                            \
+        .ctx_new = mpr__gp_mesh_new_##backend,                                         \
+        .ctx_free = mpr__gp_mesh_free,                                                 \
+        .values = mpr__gp_mesh_values,                                                 \
+        .derivs = mpr__gp_mesh_derivs,                                                 \
+        .surface = NULL,                                                               \
+        .errmsg = mpr__gp_mesh_errmsg,                                                 \
+    };
 #ifdef MPR_HAVE_CUDA
-static void *mpr__gp_mesh_new_cuda(mpr_backend *be, const mpr__tape *root) {
-    return mpr__gp_mesh_new(&mpr__cuda_mesh_dev, be, root);
-}
-const mpr__mesh_evaluator mpr__cuda_mesh_evaluator = {
-    .name = "cuda",
-    .batch_blocks = MPR__GP_MESH_BATCH,
-    .ctx_new = mpr__gp_mesh_new_cuda,
-    .ctx_free = mpr__gp_mesh_free,
-    .values = mpr__gp_mesh_values,
-    .derivs = mpr__gp_mesh_derivs,
-    .surface = NULL,
-    .errmsg = mpr__gp_mesh_errmsg,
-};
+MPR__GP_MESH_EVALUATOR(cuda, mpr__cuda_mesh_dev)
 #endif
-
 #ifdef MPR_HAVE_OPENCL
-static void *mpr__gp_mesh_new_opencl(mpr_backend *be, const mpr__tape *root) {
-    return mpr__gp_mesh_new(&mpr__opencl_gp_mesh_dev, be, root);
-}
-const mpr__mesh_evaluator mpr__opencl_gp_mesh_evaluator = {
-    .name = "opencl",
-    .batch_blocks = MPR__GP_MESH_BATCH,
-    .ctx_new = mpr__gp_mesh_new_opencl,
-    .ctx_free = mpr__gp_mesh_free,
-    .values = mpr__gp_mesh_values,
-    .derivs = mpr__gp_mesh_derivs,
-    .surface = NULL,
-    .errmsg = mpr__gp_mesh_errmsg,
-};
+MPR__GP_MESH_EVALUATOR(opencl, mpr__opencl_gp_mesh_dev)
 #endif

@@ -633,5 +633,5 @@ const mpr__backend_iface mpr__opencl_iface = {
     .upload = mpr__cl_upload,
     .render_2d = mpr__cl_render_2d,
     .render_3d = mpr__cl_render_3d,
-    .mesh = &mpr__opencl_gp_mesh_evaluator,
+    .mesh = &mpr__opencl_mesh_evaluator,
 };

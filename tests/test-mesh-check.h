@@ -37,6 +37,17 @@ typedef struct mesh_report {
 
 typedef struct mc__edge { uint64_t key; uint32_t count, tri; } mc__edge;
 
+/* Shapes both mesh tests build: a constant, a sphere. */
+static inline mpr_tree *cst(double v) { return mpr_tree_const((float)v); }
+
+static inline mpr_tree *sphere(double r, double cx, double cy, double cz) {
+    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(
+                            mpr_tree_square(mpr_tree_sub(mpr_tree_x(), cst(cx))),
+                            mpr_tree_square(mpr_tree_sub(mpr_tree_y(), cst(cy)))),
+                            mpr_tree_square(mpr_tree_sub(mpr_tree_z(), cst(cz))))),
+                        cst(r));
+}
+
 static inline uint64_t mc__key(uint32_t a, uint32_t b) { return ((uint64_t)a << 32) | b; }
 
 static inline size_t mc__slot(uint64_t k, size_t cap) {

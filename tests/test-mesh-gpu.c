@@ -31,15 +31,6 @@
 
 static const char *const gp_backends[] = {"cuda", "opencl"};
 
-static mpr_tree *cst(double v) { return mpr_tree_const((float)v); }
-
-static mpr_tree *sphere(double r, double cx, double cy, double cz) {
-    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_x(), cst(cx))),
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_y(), cst(cy)))),
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_z(), cst(cz))))),
-                        cst(r));
-}
 
 /* A box of half size s turned about z by angle a, minus a sphere: creases,
  * corners, min and max. */

@@ -26,15 +26,6 @@
 
 /* ---- shapes ------------------------------------------------------------- */
 
-static mpr_tree *cst(double v) { return mpr_tree_const((float)v); }
-
-static mpr_tree *sphere(double r, double cx, double cy, double cz) {
-    return mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_add(
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_x(), cst(cx))),
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_y(), cst(cy)))),
-                            mpr_tree_square(mpr_tree_sub(mpr_tree_z(), cst(cz))))),
-                        cst(r));
-}
 
 static mpr_tree *lin(double a, double b, double c, double d) {
     return mpr_tree_add(mpr_tree_add(mpr_tree_add(mpr_tree_mul(cst(a), mpr_tree_x()), mpr_tree_mul(cst(b), mpr_tree_y())),
