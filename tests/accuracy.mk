@@ -43,4 +43,4 @@ tests_test_extremes_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/tests
 tests_test_extremes_LDADD = libmpr.la -lm
 
 EXTRA_DIST += doc/ACCURACY.md doc/img/accuracy-trade.png doc/img/accuracy-trade-cuda-gp.png \
-	doc/img/accuracy-trade-opencl-gp.png
+	doc/img/accuracy-trade-opencl-gp.png doc/img/accuracy-trade-cuda.png
