@@ -2,7 +2,7 @@
  * test-opencl.c - what is particular to the OpenCL backend: its tape pool
  * (a pool too small for the shortened tapes falls back to parent tapes,
  * grows for later renders, and never changes a byte; a fixed one fails
- * with MPR_ERR_LIMIT), device selection,
+ * with MPR_ERR_LIMIT), device selection, kernels that build with -Werror,
  * the compiler log of a build failure, and the device time in the
  * statistics. Its images against the CPU, on every op, size, view, model
  * and precision, are the opencl rows of tests/test-backends.c.
@@ -139,6 +139,14 @@ static void devices(void) {
         ok(0, "  the same device as index 0");
     mpr_backend_free(be);
     mpr_backend_free(be0);
+    /* The kernels compile without a warning: -Werror (an OpenCL build
+     * option every compiler takes) turns any into a build failure. */
+    be = NULL;
+    mpr_backend_options_init(&o);
+    o.compiler_options = "-Werror";
+    st = mpr_backend_new_with("opencl", &o, &be);
+    ok(st == MPR_OK, "the kernels build with -Werror on this device: %s", st == MPR_OK ? "yes" : mpr_errmsg());
+    mpr_backend_free(be);
     /* A program that does not compile: the driver's log is in the message. */
     be = NULL;
     mpr_backend_options_init(&o);
