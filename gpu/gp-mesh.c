@@ -24,6 +24,9 @@
 #include <stdio.h>
 #include <string.h>
 
+/* (Nothing here without a GPU backend to serve.) */
+#if defined(MPR_HAVE_CUDA) || defined(MPR_HAVE_OPENCL)
+
 /* Scratch of one batch at most (slot columns of every thread). */
 #define MPR__GP_MESH_SCRATCH ((uint64_t)256 << 20)
 /* Threads per group. */
@@ -248,3 +251,5 @@ MPR__GP_MESH_EVALUATOR(cuda, mpr__cuda_mesh_dev)
 #ifdef MPR_HAVE_OPENCL
 MPR__GP_MESH_EVALUATOR(opencl, mpr__opencl_gp_mesh_dev)
 #endif
+
+#endif /* MPR_HAVE_CUDA || MPR_HAVE_OPENCL */

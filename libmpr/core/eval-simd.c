@@ -67,7 +67,7 @@ typedef uint8_t mpr__vb __attribute__((vector_size(8)));
 static inline MPR__AI mpr__vf mpr__v_ld(const float *p) { mpr__vf v; memcpy(&v, p, sizeof v); return v; }
 static inline MPR__AI void mpr__v_st(float *p, mpr__vf v) { memcpy(p, &v, sizeof v); }
 static inline MPR__AI mpr__vf mpr__v_splat(float c) {
-    mpr__vf v;
+    mpr__vf v = {0};
     for (int i = 0; i < MPR__V; i++) v[i] = c;
     return v;
 }
