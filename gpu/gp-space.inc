@@ -68,6 +68,58 @@ MPR__DEV uint32_t MPR__GSN(remap_)(MPR__L const uint32_t *used, MPR__L const uin
     return pre[s >> 5] + MPR__POPC(used[s >> 5] & ((1u << (s & 31u)) - 1u));
 }
 
+/* Pieces of writing a shortened tape, shared by emit_live_ and emit_wt_. */
+
+/* Marks the slots clause c uses in `used`. */
+MPR__DEV void MPR__GSN(mark_used_)(MPR__L uint32_t *used, uint2 c) {
+    uint32_t op, fl, o, a, b;
+    mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+    MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
+    if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
+    if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
+}
+
+/* Thread 0, once `used` is complete: the slots' prefix counts, then the
+ * tape's cells (unless `against` rules it out, see emit_live_) into
+ * sflag[1] and its slot count into sflag[2]. */
+MPR__DEV void MPR__GSN(place_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L const uint32_t *used,
+                                MPR__L uint32_t *pre, MPR__L uint32_t *sflag, uint32_t total, uint32_t against) {
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t nsw = (P->root_ns + 31u) / 32u;
+    uint32_t acc = 0;
+    for (uint32_t q = 0; q < nsw; q++) {
+        pre[q] = acc;
+        acc += MPR__POPC(used[q]);
+    }
+    const int want = !against || (uint64_t)total * P->min_keep < (uint64_t)against * (P->min_keep - 1u);
+    const uint32_t base = want ? mpr__gp_alloc(arena, P, total + 1u) : MPR__GP_NONE;
+    sflag[1] = base;
+    sflag[2] = acc;
+    if (base != MPR__GP_NONE) {
+        MPR__ATOM_MAX(&ctr->max_slots, acc);
+        if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+    }
+}
+
+/* Clause c with its slots renumbered densely. */
+MPR__DEV uint2 MPR__GSN(renumber_)(MPR__L const uint32_t *used, MPR__L const uint32_t *pre, uint2 c) {
+    uint32_t op, fl, o, a, b;
+    mpr__gp_decode(c, &op, &fl, &o, &a, &b);
+    o = MPR__GSN(remap_)(used, pre, o);
+    if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
+    if (mpr__op_arity((int)op) != 2) b = 0u;
+    else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
+    return MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
+}
+
+/* The tape's header: clauses, the renumbered result, the slots used. */
+MPR__DEV uint2 MPR__GSN(header_)(MPR__PC mpr__gp_params *P, MPR__L const uint32_t *used,
+                                  MPR__L const uint32_t *pre, uint32_t total, uint32_t nsn) {
+    const uint32_t rout = P->root_out;
+    const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
+    return MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
+}
+
 /* The shortened tape of the root clauses marked live in st (bit 2; bits
  * 0..1 the choice), in root order, each thread a run of them, the slots
  * they use renumbered densely (x, y, z stay 0..2). `used` must hold the
@@ -79,10 +131,8 @@ MPR__DEV uint32_t MPR__GSN(emit_live_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_pa
                                         MPR__L uint32_t *used, MPR__L uint32_t *pre, MPR__L uint32_t *stmp,
                                         MPR__L uint32_t *sflag, uint32_t against,
                                         MPR__PRIVATE uint32_t *total_out) {
-    const uint32_t T = MPR__LSIZE(), lid = MPR__LID(), n = P->root_n, nsw = (P->root_ns + 31u) / 32u;
-    const uint32_t rout = P->root_out;
+    const uint32_t T = MPR__LSIZE(), lid = MPR__LID(), n = P->root_n;
     MPR__G uint2 *pool = mpr__gp_pool(arena, P);
-    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
     const uint32_t chunk = (n + T - 1u) / T;
     const uint32_t r0 = lid * chunk < n ? lid * chunk : n, r1 = r0 + chunk < n ? r0 + chunk : n;
     uint32_t cnt = 0;
@@ -90,46 +140,18 @@ MPR__DEV uint32_t MPR__GSN(emit_live_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_pa
         uint2 c;
         if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
         cnt++;
-        uint32_t op, fl, o, a, b;
-        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
-        MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
-        if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
-        if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
+        MPR__GSN(mark_used_)(used, c);
     }
     uint32_t total;
     uint32_t pos = mpr__gp_scan(cnt, stmp, &total);    /* its barriers also order `used` */
-    if (lid == 0u) {
-        uint32_t acc = 0;
-        for (uint32_t q = 0; q < nsw; q++) {
-            pre[q] = acc;
-            acc += MPR__POPC(used[q]);
-        }
-        const int want = !against || (uint64_t)total * P->min_keep < (uint64_t)against * (P->min_keep - 1u);
-        const uint32_t base = want ? mpr__gp_alloc(arena, P, total + 1u) : MPR__GP_NONE;
-        sflag[1] = base;
-        sflag[2] = acc;
-        if (base != MPR__GP_NONE) {
-            MPR__ATOM_MAX(&ctr->max_slots, acc);
-            if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
-        }
-    }
+    if (lid == 0u) MPR__GSN(place_)(arena, P, used, pre, sflag, total, against);
     MPR__BARRIER();
     const uint32_t base = sflag[1], nsn = sflag[2];
     for (uint32_t r = r0; base != MPR__GP_NONE && r < r1; r++) {
         uint2 c;
-        if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
-        uint32_t op, fl, o, a, b;
-        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
-        o = MPR__GSN(remap_)(used, pre, o);
-        if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
-        if (mpr__op_arity((int)op) != 2) b = 0u;
-        else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
-        pool[base + 1u + pos++] = MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
+        if (MPR__GSN(emit_)(pool, st, r, &c)) pool[base + 1u + pos++] = MPR__GSN(renumber_)(used, pre, c);
     }
-    if (lid == 0u && base != MPR__GP_NONE) {
-        const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
-        pool[base] = MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
-    }
+    if (lid == 0u && base != MPR__GP_NONE) pool[base] = MPR__GSN(header_)(P, used, pre, total, nsn);
     *total_out = total;
     return base;
 }
@@ -144,19 +166,13 @@ MPR__DEV uint32_t MPR__GSN(emit_wt_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_para
                                       MPR__L uint32_t *em, MPR__L uint32_t *emp, MPR__L uint32_t *stmp,
                                       MPR__L uint32_t *sflag, uint32_t against, MPR__PRIVATE uint32_t *total_out) {
     const uint32_t G = MPR__LSIZE(), lid = MPR__LID(), nw = (P->root_n + 31u) / 32u;
-    const uint32_t nsw = (P->root_ns + 31u) / 32u, rout = P->root_out;
     MPR__G uint2 *pool = mpr__gp_pool(arena, P);
-    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
     for (uint32_t q = lid; q < K; q += G) {
         const uint32_t r = eb[q].x;
         uint2 c;
         if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
         MPR__ATOM_OR(&em[r >> 5], 1u << (r & 31u));
-        uint32_t op, fl, o, a, b;
-        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
-        MPR__ATOM_OR(&used[o >> 5], 1u << (o & 31u));
-        if (!(fl & MPR__ARG_A_CONST)) MPR__ATOM_OR(&used[a >> 5], 1u << (a & 31u));
-        if (mpr__op_arity((int)op) == 2 && !(fl & MPR__ARG_B_CONST)) MPR__ATOM_OR(&used[b >> 5], 1u << (b & 31u));
+        MPR__GSN(mark_used_)(used, c);
     }
     MPR__BARRIER();
     const uint32_t C = (nw + G - 1u) / G;
@@ -169,21 +185,7 @@ MPR__DEV uint32_t MPR__GSN(emit_wt_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_para
         emp[w] = at;
         at += MPR__POPC(em[w]);
     }
-    if (lid == 0u) {
-        uint32_t acc = 0;
-        for (uint32_t q = 0; q < nsw; q++) {
-            pre[q] = acc;
-            acc += MPR__POPC(used[q]);
-        }
-        const int want = !against || (uint64_t)total * P->min_keep < (uint64_t)against * (P->min_keep - 1u);
-        const uint32_t base = want ? mpr__gp_alloc(arena, P, total + 1u) : MPR__GP_NONE;
-        sflag[1] = base;
-        sflag[2] = acc;
-        if (base != MPR__GP_NONE) {
-            MPR__ATOM_MAX(&ctr->max_slots, acc);
-            if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
-        }
-    }
+    if (lid == 0u) MPR__GSN(place_)(arena, P, used, pre, sflag, total, against);
     MPR__BARRIER();
     const uint32_t base = sflag[1], nsn = sflag[2];
     for (uint32_t q = lid; base != MPR__GP_NONE && q < K; q += G) {
@@ -191,18 +193,9 @@ MPR__DEV uint32_t MPR__GSN(emit_wt_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_para
         uint2 c;
         if (!MPR__GSN(emit_)(pool, st, r, &c)) continue;
         const uint32_t pos = emp[r >> 5] + MPR__POPC(em[r >> 5] & ((1u << (r & 31u)) - 1u));
-        uint32_t op, fl, o, a, b;
-        mpr__gp_decode(c, &op, &fl, &o, &a, &b);
-        o = MPR__GSN(remap_)(used, pre, o);
-        if (!(fl & MPR__ARG_A_CONST)) a = MPR__GSN(remap_)(used, pre, a);
-        if (mpr__op_arity((int)op) != 2) b = 0u;
-        else if (!(fl & MPR__ARG_B_CONST)) b = MPR__GSN(remap_)(used, pre, b);
-        pool[base + 1u + pos] = MPR__U2(op | (fl << 8) | (o << 16), a | (b << 16));
+        pool[base + 1u + pos] = MPR__GSN(renumber_)(used, pre, c);
     }
-    if (lid == 0u && base != MPR__GP_NONE) {
-        const uint32_t ro = MPR__GP_HCONST(rout) ? MPR__GP_HOUT(rout) : MPR__GSN(remap_)(used, pre, MPR__GP_HOUT(rout));
-        pool[base] = MPR__U2(total, ro | (nsn << 16) | (rout & MPR__GP_OUT_CONST));
-    }
+    if (lid == 0u && base != MPR__GP_NONE) pool[base] = MPR__GSN(header_)(P, used, pre, total, nsn);
     *total_out = total;
     return base;
 }

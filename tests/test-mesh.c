@@ -80,6 +80,29 @@ static double cell_size(const mpr_mesh_region *g, const mpr_mesh_stats *s) {
     return h;
 }
 
+/* The corners of the box of half sizes s turned by R about o (its +x face
+ * moved out by `off`): the largest distance from one to the nearest mesh
+ * vertex, in cells of edge h. */
+static double corner_gap(const mpr_mesh *m, const double R[3][3], const double s[3], const double o[3],
+                         double off, double h) {
+    double worst = 0.0;
+    for (int k = 0; k < 8; k++) {
+        double q[3] = {(k & 1) ? s[0] + off : -s[0], (k & 2) ? s[1] : -s[1], (k & 4) ? s[2] : -s[2]}, p[3];
+        for (int i = 0; i < 3; i++) {
+            p[i] = o[i];
+            for (int j = 0; j < 3; j++) p[i] += R[i][j] * q[j];
+        }
+        double best = INFINITY;
+        for (size_t v = 0; v < m->vertex_count; v++) {
+            double d = 0.0;
+            for (int i = 0; i < 3; i++) d += (m->vertices[3 * v + i] - p[i]) * (m->vertices[3 * v + i] - p[i]);
+            best = fmin(best, d);
+        }
+        worst = fmax(worst, sqrt(best) / h);
+    }
+    return worst;
+}
+
 /* Topology and orientation; vertices within one cell (every k-th vertex,
  * at most `maxv` checked). Returns the report; prints diagnostics. */
 /* `bound` (may be NULL) gives the free variables' values. */
@@ -248,21 +271,7 @@ static void test_turned_box(void) {
                 if (ok(st == MPR_OK && m, "%s: meshed", what)) {
                     mesh_report rep;
                     check_mesh(what, m, t, &g, &st_, 2000, &rep);
-                    double h = cell_size(&g, &st_), worst = 0.0;
-                    for (int k = 0; k < 8; k++) {
-                        double q[3] = {(k & 1) ? s[0] : -s[0], (k & 2) ? s[1] : -s[1], (k & 4) ? s[2] : -s[2]}, p[3];
-                        for (int i = 0; i < 3; i++) {
-                            p[i] = o[i];
-                            for (int j = 0; j < 3; j++) p[i] += R[i][j] * q[j];
-                        }
-                        double best = INFINITY;
-                        for (size_t v = 0; v < m->vertex_count; v++) {
-                            double d = 0.0;
-                            for (int i = 0; i < 3; i++) d += (m->vertices[3 * v + i] - p[i]) * (m->vertices[3 * v + i] - p[i]);
-                            best = fmin(best, d);
-                        }
-                        worst = fmax(worst, sqrt(best) / h);
-                    }
+                    const double worst = corner_gap(m, R, s, o, 0.0, cell_size(&g, &st_));
                     ok(worst <= 0.1, "%s: every corner has a vertex within 0.1 cell (worst %.3f)", what, worst);
                     double exact = 8.0 * s[0] * s[1] * s[2];
                     ok(fabs(rep.volume - exact) < 0.02 * exact, "%s: volume %.4f within 2%% of %.4f", what,
@@ -532,21 +541,7 @@ static void test_ops(void) {
             double exact = (2.0 * s[0] + off) * 2.0 * s[1] * 2.0 * s[2];
             ok(fabs(rep.volume - exact) < 0.02 * exact, "%s: volume %.4f within 2%% of %.4f", what, rep.volume, exact);
             if (smooth) {
-                double h = cell_size(&g, &st_), worst = 0.0;
-                for (int c = 0; c < 8; c++) {
-                    double q[3] = {(c & 1) ? s[0] + off : -s[0], (c & 2) ? s[1] : -s[1], (c & 4) ? s[2] : -s[2]}, p[3];
-                    for (int i = 0; i < 3; i++) {
-                        p[i] = o[i];
-                        for (int j = 0; j < 3; j++) p[i] += R[i][j] * q[j];
-                    }
-                    double best = INFINITY;
-                    for (size_t v = 0; v < m->vertex_count; v++) {
-                        double d = 0.0;
-                        for (int i = 0; i < 3; i++) d += (m->vertices[3 * v + i] - p[i]) * (m->vertices[3 * v + i] - p[i]);
-                        best = fmin(best, d);
-                    }
-                    worst = fmax(worst, sqrt(best) / h);
-                }
+                const double worst = corner_gap(m, R, s, o, off, cell_size(&g, &st_));
                 ok(worst <= 0.1, "%s: every corner has a vertex within 0.1 cell (worst %.3f)", what, worst);
             }
             /* The variable bound to `off` meshes as the constant `off`. */
