@@ -214,6 +214,17 @@ const char *model_parse_bounds(const char *s, double v[6], int *n) {
     return NULL;
 }
 
+mpr_tape *model_compile(const char *prog, const char *model, mpr_tree *tree) {
+    mpr_tape *tape = NULL;
+    const mpr_status st = mpr_tape_compile(tree, &tape);
+    mpr_tree_unref(tree);
+    if (st != MPR_OK) {
+        fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
+        return NULL;
+    }
+    return tape;
+}
+
 int prog_finish(const char *prog, int rc) {
     if (fflush(stdout) != 0 || ferror(stdout)) {
         fprintf(stderr, "%s: <stdout>: write failed: %s\n", prog, strerror(errno));

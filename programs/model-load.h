@@ -39,6 +39,10 @@ mpr_status model_load(const char *prog, const char *path, mpr_format fmt, int sc
                       unsigned flags, const model_script_opts *so, mpr_tree **out,
                       model_info *info);
 
+/* Compiles the loaded model's tree and drops the caller's reference to
+ * it. NULL (after "PROG: MODEL: message" on stderr) on failure. */
+mpr_tape *model_compile(const char *prog, const char *model, mpr_tree *tree);
+
 /* --format NAME: sexp, vm or frep set *fmt, scm sets *scm. 0, or -1 for
  * another name. */
 int model_parse_format(const char *s, mpr_format *fmt, int *scm);

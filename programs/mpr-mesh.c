@@ -187,13 +187,8 @@ int main(int argc, char **argv) {
     /* Out-of-range resolutions go to the library, which says why. */
     region.resolution = resolution > 0xffffffffUL ? 0xffffffffu : (uint32_t)resolution;
 
-    mpr_tape *tape = NULL;
-    mpr_status st = mpr_tape_compile(tree, &tape);
-    mpr_tree_unref(tree);
-    if (st != MPR_OK) {
-        fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
-        return finish(1);
-    }
+    mpr_tape *tape = model_compile(prog, model, tree);
+    if (!tape) return finish(1);
     /* The backend's own thread count is the one asked for, so that what it
      * reports (mpr_backend_device) is what meshes. */
     mpr_backend *be = NULL;
@@ -219,7 +214,7 @@ int main(int argc, char **argv) {
     o.stats = &s;
     mpr_mesh *m = NULL;
     double t0 = now_ms();
-    st = mpr_mesh_build(tape, &region, &o, &m);
+    mpr_status st = mpr_mesh_build(tape, &region, &o, &m);
     double ms = now_ms() - t0;
     if (pr.shown) fprintf(stderr, "\r%*s\r", 40, "");
     int rc = 1;

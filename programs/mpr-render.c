@@ -262,13 +262,8 @@ int main(int argc, char **argv) {
     int to_stdout = output && strcmp(output, "-") == 0;
     FILE *info_out = to_stdout ? stderr : stdout;   /* the PNG owns stdout then */
 
-    mpr_tape *tape = NULL;
-    st = mpr_tape_compile(tree, &tape);
-    mpr_tree_unref(tree);
-    if (st != MPR_OK) {
-        fprintf(stderr, "%s: %s: %s\n", prog, model, mpr_errmsg());
-        return finish(1);
-    }
+    mpr_tape *tape = model_compile(prog, model, tree);
+    if (!tape) return finish(1);
 
     /* The backend's own thread count is the one asked for, so that what it
      * reports (mpr_backend_device) is what renders. */
