@@ -903,32 +903,12 @@ static void test_misuse(void) {
 
 /* ---- regression inputs of the fuzzers ------------------------------ */
 
-/* Reads path whole; NULL on failure. */
-static char *slurp(const char *path, size_t *len) {
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    char *buf = NULL;
-    size_t cap = 0, n = 0, k;
-    do {
-        if (n == cap) {
-            cap = cap ? cap * 2 : 4096;
-            char *nb = realloc(buf, cap);
-            if (!nb) { free(buf); fclose(f); return NULL; }
-            buf = nb;
-        }
-        k = fread(buf + n, 1, cap - n, f);
-        n += k;
-    } while (k > 0);
-    fclose(f);
-    *len = n;
-    return buf;
-}
 
 /* Each file through every reader: never anything but a tree or a parse
  * error, and any tree round-trips through both printers. */
 static int replay(const char *path) {
     size_t len = 0;
-    char *buf = slurp(path, &len);
+    char *buf = feed_slurp(path, &len);
     if (!buf) return 0;
     int good = 1;
     static const mpr_format fmts[] = {MPR_FORMAT_AUTO, MPR_FORMAT_SEXP, MPR_FORMAT_VM,

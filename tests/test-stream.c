@@ -35,26 +35,6 @@
 #define UNDER_ASAN 0
 #endif
 
-static char *slurp(const char *path, size_t *len) {
-    FILE *f = fopen(path, "rb");
-    *len = 0;
-    if (!f) return NULL;
-    char *buf = NULL;
-    size_t cap = 0, n = 0, k;
-    do {
-        if (n == cap) {
-            cap = cap ? cap * 2 : 4096;
-            char *nb = realloc(buf, cap);
-            if (!nb) { free(buf); fclose(f); return NULL; }
-            buf = nb;
-        }
-        k = fread(buf + n, 1, cap - n, f);
-        n += k;
-    } while (k > 0);
-    fclose(f);
-    *len = n;
-    return buf;
-}
 
 /* ---- the same result, chunk by chunk ---------------------------------- */
 
@@ -105,7 +85,7 @@ static void test_corpora(void) {
             char path[2400];
             snprintf(path, sizeof path, "%s/%s", dpath, e->d_name);
             size_t len;
-            char *buf = slurp(path, &len);
+            char *buf = feed_slurp(path, &len);
             if (!buf) continue;
             files++;
             mpr_format own = strstr(e->d_name, ".sexp") ? MPR_FORMAT_SEXP
@@ -153,7 +133,7 @@ static void test_models(void) {
         char path[1024];
         snprintf(path, sizeof path, "%s/%s", dir, names[i]);
         size_t len;
-        char *buf = slurp(path, &len);
+        char *buf = feed_slurp(path, &len);
         if (!buf) continue;
         n++;
         same(buf, len, MPR_FORMAT_AUTO, 0, 64, path);
