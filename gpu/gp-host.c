@@ -81,10 +81,10 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         if (end == s || (*end && *end != ',')) { snprintf(err, errn, "'%s' needs a number", key); return -1; }
         s = *end ? end + 1 : end;
         if (!strcmp(key, "root2d")) {
-            if (v != 0 && v != 64 && v != 256 && v != 512) { snprintf(err, errn, "root2d is 64, 256 or 512"); return -1; }
+            if (v != 0 && v != 32 && v != 64 && v != 256 && v != 512) { snprintf(err, errn, "root2d is 32, 64, 256 or 512"); return -1; }
             t->root2d = (uint32_t)v;
         } else if (!strcmp(key, "root3d")) {
-            if (v != 0 && v != 64 && v != 256) { snprintf(err, errn, "root3d is 64 or 256"); return -1; }
+            if (v != 0 && v != 32 && v != 64 && v != 256) { snprintf(err, errn, "root3d is 32, 64 or 256"); return -1; }
             t->root3d = (uint32_t)v;
         } else if (!strcmp(key, "threads2d") || !strcmp(key, "threads3d")) {
             if (v != 0 && (v < 32 || v > 1024 || v % 32)) { snprintf(err, errn, "%s is a multiple of 32 up to 1024", key); return -1; }
@@ -398,16 +398,18 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
     if (!E0) E0 = (!is3d && (P->w > 2048 || P->h > 2048)) ? 256u : 64u;
-    static const uint32_t h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
-    static const uint32_t h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
+    static const uint32_t h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
+    static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;
     uint32_t nlev;
     if (!is3d) {
         if (E0 == 512) { edges = h2_512; nlev = 3; }
         else if (E0 == 256) { edges = h2_256; nlev = 3; }
+        else if (E0 == 32) { edges = h2_32; nlev = 2; }
         else { edges = h2_64; nlev = 2; }
     } else {
         if (E0 == 256) { edges = h3_256; nlev = 4; }
+        else if (E0 == 32) { edges = h3_32; nlev = 3; }
         else { edges = h3_64; nlev = 3; }
     }
     P->nlev = nlev;
