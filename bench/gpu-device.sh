@@ -4,14 +4,18 @@
 # bench/gpu-carry.sh). Logs go to $L and are packed into $OUT/logs.tgz after
 # every stage (only a few files come back from a call); the summary is the
 # end of the output.
-# Stages (default: env tests bench brute tiled opencl prof):
+# Stages (default: env tests repeat bench brute tiled opencl prof):
 #   env      card, driver, clocks (nvidia-smi), tools
 #   tests    in parallel: test-backends (every backend, op, size, view,
 #            model and precision against the CPU), test-cuda (backend cuda:
 #            the pipeline's tuning variants), test-cuda-faults, test-extremes,
 #            test-api, test-cuda-jit, test-codegen, test-opencl, and
-#            compute-sanitizer memcheck, racecheck and synccheck on the quick
-#            subset of test-cuda
+#            compute-sanitizer memcheck, racecheck and synccheck on the whole
+#            of test-cuda (every tuning variant; SAN_QUICK=1: its quick
+#            subset), each tool in its own process, after the other tests
+#   repeat   test-cuda's frames again and again for $REPEAT_S seconds
+#            (MPR_CUDA_TEST_REPEAT), fresh backends every round, every image
+#            equal to the first round's: intermittent device faults
 #   bench    cuda-bench: the baseline build (old/, if carried) and each of
 #            $BACKENDS of the new one, every case of $CASES, $FRAMES frames,
 #            images checked against the CPU backend; then cuda with the
@@ -32,6 +36,9 @@ FRAMES=${FRAMES:-30}
 CASES=${CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096,architecture:3:256,architecture:3:512,architecture:3:1024,gears-3d:3:256,gears-3d:3:512,gears-3d:3:1024,bear:3:256,bear:3:512,bear:3:1024}
 BACKENDS=${BACKENDS:-cuda}
 SANITIZE=${SANITIZE-test-cuda}
+SAN_QUICK=${SAN_QUICK:-0}
+SAN_TIMEOUT=${SAN_TIMEOUT:-400}
+REPEAT_S=${REPEAT_S:-60}
 GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
 GP_TUNINGS=${GP_TUNINGS:-;root2d=64;threads2d=1024,threads3d=1024;rebalance=0}
 export MPR_MODELS=$M
@@ -45,7 +52,7 @@ ocl=$(ls /usr/lib/x86_64-linux-gnu/libnvidia-opencl.so* /usr/local/nvidia/lib64/
 if [ -n "$ocl" ] && ! grep -qs nvidia /etc/OpenCL/vendors/*; then
     mkdir -p /tmp/icd; echo "$ocl" > /tmp/icd/nvidia.icd; export OCL_ICD_VENDORS=/tmp/icd
 fi
-stages=${*:-env tests bench brute tiled opencl prof}
+stages=${*:-env tests repeat bench brute tiled opencl prof}
 T0=$(date +%s)
 for s in $stages; do
     t0=$(date +%s)
@@ -65,9 +72,12 @@ for s in $stages; do
         ( new timeout 120 "$C/new/test-cuda-jit" > "$L/test-cuda-jit.log" 2>&1; echo $? > "$L/test-cuda-jit.rc" ) &
         ( new timeout 240 "$C/new/test-codegen" > "$L/test-codegen.log" 2>&1; echo $? > "$L/test-codegen.rc" ) &
         ( new timeout 240 "$C/new/test-opencl" > "$L/test-opencl.log" 2>&1; echo $? > "$L/test-opencl.rc" ) &
+        wait
+        # (after the others: the sanitized processes hold the card and the
+        # tests' CPU references need the host's cores)
         for tc in $SANITIZE; do
             for tool in memcheck racecheck synccheck; do
-                ( MPR_CUDA_TEST_QUICK=1 new timeout 240 compute-sanitizer --tool $tool --error-exitcode 9 \
+                ( MPR_CUDA_TEST_QUICK=$SAN_QUICK new timeout $SAN_TIMEOUT compute-sanitizer --tool $tool --error-exitcode 9 \
                       "$C/new/$tc" > "$L/sanitize-$tool-$tc.log" 2>&1; echo $? > "$L/sanitize-$tool-$tc.rc" ) &
             done
         done
@@ -85,6 +95,11 @@ for s in $stages; do
                 grep -m2 -A8 'Invalid\|Race reported\|Barrier error\|Error:' "$f" | head -20
             done
         done ;;
+    repeat)
+        MPR_CUDA_TEST_REPEAT=$REPEAT_S new timeout $((REPEAT_S + 200)) "$C/new/test-cuda" > "$L/test-repeat.log" 2>&1
+        echo $? > "$L/test-repeat.rc"
+        tap test-repeat "$(cat "$L/test-repeat.rc")"
+        grep -E '^(not )?ok|^# ' "$L/test-repeat.log" | cut -c1-240 ;;
     bench)
         if [ -x "$C/old/cuda-bench" ]; then
             MPR_BENCH_CHECK=1 old timeout 200 "$C/old/cuda-bench" cuda "$M" "$FRAMES" "$CASES" "" "$L/bench-old.csv" > "$L/bench-old.log" 2>&1

@@ -3,7 +3,7 @@
  * pipeline (gpu/): its tape pool (a 4 KiB pool grows and gives the right
  * images; a fixed one fails with MPR_ERR_LIMIT and a message), its
  * statistics against the CPU's, the device time, and its tuning variants
- * (gpu/README.md): larger root tiles (another level), slot arrays in
+ * (gpu/README.md): larger and smaller root tiles, slot arrays in
  * device memory, other root group sizes, rebalanced tapes, no graphs, the
  * group-per-child level 1 (coop) on, off and declining, and a refused
  * tuning string. Images are judged against the CPU brute force by the rule
@@ -14,7 +14,8 @@
  * TEST_GP_BACKEND="opencl", for "opencl" (tests/test-opencl-gp).
  *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
- * few small renders only (for compute-sanitizer).
+ * few small renders only; MPR_CUDA_TEST_REPEAT=S repeats test_paths'
+ * frames for S seconds instead (for intermittent faults).
  */
 #include "mpr.h"
 #include "render-check.h"
@@ -24,6 +25,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #ifdef TEST_GP_BACKEND
 #  define BE TEST_GP_BACKEND
@@ -33,12 +35,57 @@
 
 static mpr_backend *cpu, *gpu;
 
+/* The CPU brute-force references, each scene's computed once: the tuning
+ * variants render the same few scenes again and again. */
+#define N_REFS 16
+static struct ref {
+    const mpr_tape *tape;
+    mpr_view view;
+    int dims;
+    mpr_status st;
+    rc_images im;
+} refs[N_REFS];
+static int n_refs;
+
+static const struct ref *reference(const rc_scene *sc) {
+    for (int q = 0; q < n_refs; q++)
+        if (refs[q].tape == sc->tape && refs[q].dims == sc->dims && !memcmp(&refs[q].view, &sc->view, sizeof sc->view))
+            return &refs[q];
+    struct ref *r = &refs[n_refs < N_REFS ? n_refs++ : N_REFS - 1];
+    if (r->tape) rc_release(&r->im);         /* (full: the last entry is recycled) */
+    r->tape = sc->tape;
+    r->view = sc->view;
+    r->dims = sc->dims;
+    r->st = rc_reference(cpu, sc, MPR_PRECISION_SOUND, &r->im);
+    return r;
+}
+
+static void release_refs(void) {
+    for (int q = 0; q < n_refs; q++) rc_release(&refs[q].im);
+    n_refs = 0;
+}
+
+/* Renders sc on `be` and judges it against the CPU reference into *r. */
+static void judge(rc_result *r, mpr_backend *be, const rc_scene *sc, rc_images *got) {
+    const struct ref *ref = reference(sc);
+    mpr_status st = rc_render(be, sc, NULL, got);
+    if (ref->st != MPR_OK || st != MPR_OK) {
+        r->failed++;
+        diag("  %s: renders: reference %s, %s %s: %s", sc->name, mpr_status_name(ref->st), mpr_backend_name(be),
+             mpr_status_name(st), mpr_backend_errmsg(be));
+    } else {
+        rc_compare(r, sc, &ref->im, got);
+    }
+}
+
 /* Renders on `be` and judges against the CPU brute force: one TAP line. */
 static void check(mpr_backend *be, const char *name, const mpr_tape *t, const mpr_view *v, int dims) {
     rc_scene sc = {name, t, *v, dims, MPR_PIXEL_GRAY8};
     rc_result r;
     memset(&r, 0, sizeof r);
-    rc_check(&r, cpu, be, &sc, NULL);
+    rc_images got;
+    judge(&r, be, &sc, &got);
+    rc_release(&got);
     char what[160];
     snprintf(what, sizeof what, "%s %ux%ux%u", name, v->width, v->height, dims == 3 ? v->depth : 1);
     rc_ok(&r, what);
@@ -133,7 +180,8 @@ static void test_paths(void) {
                                           "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
                                           "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
                                           "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
-                                          "coop=1,coop_max=1", "params=1,sync=1"};
+                                          "coop=1,coop_max=1", "params=1,sync=1", "root2d=32,root3d=32",
+                                          "coop=1,root2d=32,root3d=32"};
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
@@ -184,6 +232,114 @@ static void test_paths(void) {
     mpr_tape_free(pros);
 }
 
+static double now_s(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* Byte equality of two renders' images. */
+static int same_images(const rc_images *a, const rc_images *b) {
+    const mpr_image *x[4] = {&a->mask, &a->depth, &a->normals, &a->shaded};
+    const mpr_image *y[4] = {&b->mask, &b->depth, &b->normals, &b->shaded};
+    for (int q = 0; q < 4; q++) {
+        if (!x[q]->data != !y[q]->data) return 0;
+        if (x[q]->data && memcmp(x[q]->data, y[q]->data, x[q]->stride * x[q]->height)) return 0;
+    }
+    return 1;
+}
+
+/* MPR_CUDA_TEST_REPEAT=S: the frames of test_paths again and again for S
+ * seconds, each round with fresh backends, every image byte-equal to the
+ * first round's (which is judged against the CPU). For intermittent
+ * device faults (bench/RESULTS.md, issue 16): a fault, a failed render or
+ * an image that changes between rounds fails its tuning's line. */
+static void test_repeat(double seconds) {
+    mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm"), *pros = rc_model("prospero.vm");
+    if (!text || !gears || !pros) {
+        tap_skip(1, "models missing");
+        mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
+        return;
+    }
+    static const char *const tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
+                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2"};
+    enum { NT = sizeof tunings / sizeof *tunings, NS = 5 };
+    static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
+    rc_scene sc[NS];
+    for (int m = 0; m < 2; m++) {
+        rc_scene t2 = {"text", text, {0}, 2, MPR_PIXEL_GRAY8}, t3 = {"gears-3d", gears, {0}, 3, MPR_PIXEL_GRAY8};
+        mpr_view_init(&t2.view, sizes[m][0], sizes[m][1], 0);
+        mpr_view_init(&t3.view, sizes[m][1], sizes[m][1], sizes[m][2]);
+        mpr_view_perspective(&t3.view, 0.3);
+        sc[2 * m] = t2;
+        sc[2 * m + 1] = t3;
+    }
+    rc_scene tp = {"prospero", pros, sc[2].view, 2, MPR_PIXEL_GRAY8};
+    sc[4] = tp;
+    /* the order of test_paths: per size text, gears-3d, text, gears-3d; then prospero */
+    static const int order[] = {0, 1, 0, 1, 2, 3, 2, 3, 4};
+    rc_images *first = calloc((size_t)NT * NS, sizeof *first);
+    uint64_t frames[NT] = {0}, bad[NT] = {0}, rounds = 0;
+    char why[NT][200];
+    memset(why, 0, sizeof why);
+    if (!first) { ok(0, "repeat: out of memory"); return; }
+    rc_result judged;
+    memset(&judged, 0, sizeof judged);
+    const double t0 = now_s();
+    while (rounds == 0 || now_s() - t0 < seconds) {
+        for (int k = 0; k < NT; k++) {
+            mpr_backend_options o;
+            mpr_backend_options_init(&o);
+            o.tuning = tunings[k];
+            mpr_backend *be = NULL;
+            if (mpr_backend_new_with(BE, &o, &be) != MPR_OK) {
+                if (!bad[k]++) snprintf(why[k], sizeof why[k], "backend: %s", mpr_errmsg());
+                continue;
+            }
+            for (size_t q = 0; q < sizeof order / sizeof *order; q++) {
+                const int s = order[q];
+                rc_images got;
+                rc_images *f = &first[k * NS + s];
+                frames[k]++;
+                if (!f->mask.data && !f->depth.data) {
+                    const uint64_t failed = judged.failed;
+                    judge(&judged, be, &sc[s], &got);
+                    if (judged.failed != failed) {
+                        if (!bad[k]++) snprintf(why[k], sizeof why[k], "round 0, %s %ux%u: %s", sc[s].name, sc[s].view.width,
+                                                sc[s].view.height, mpr_backend_errmsg(be));
+                        rc_release(&got);
+                    } else {
+                        *f = got;
+                    }
+                    continue;
+                }
+                mpr_status st = rc_render(be, &sc[s], NULL, &got);
+                if (st != MPR_OK) {
+                    if (!bad[k]++) snprintf(why[k], sizeof why[k], "round %llu, %s %ux%u: %s: %s", (unsigned long long)rounds,
+                                            sc[s].name, sc[s].view.width, sc[s].view.height, mpr_status_name(st), mpr_backend_errmsg(be));
+                    rc_release(&got);
+                } else {
+                    if (!same_images(f, &got) && !bad[k]++)
+                        snprintf(why[k], sizeof why[k], "round %llu, %s %ux%u: the image changed", (unsigned long long)rounds,
+                                 sc[s].name, sc[s].view.width, sc[s].view.height);
+                    rc_release(&got);
+                }
+            }
+            mpr_backend_free(be);
+        }
+        rounds++;
+    }
+    rc_ok(&judged, "repeat: the first round's images against the CPU");
+    for (int k = 0; k < NT; k++)
+        ok(bad[k] == 0, "repeat \"%s\": %llu rounds, %llu frames, %llu failed%s%s", tunings[k], (unsigned long long)rounds,
+           (unsigned long long)frames[k], (unsigned long long)bad[k], bad[k] ? "; first: " : "", why[k]);
+    for (int q = 0; q < NT * NS; q++) rc_release(&first[q]);
+    free(first);
+    mpr_tape_free(text);
+    mpr_tape_free(gears);
+    mpr_tape_free(pros);
+}
+
 static void test_quick(void) {
     mpr_tape *text = rc_model("text.vm"), *arch = rc_model("architecture.vm");
     if (text) {
@@ -208,13 +364,17 @@ int main(void) {
     tap_plan(0);
     diag("device: %s", mpr_backend_device(gpu));
     const char *q = getenv("MPR_CUDA_TEST_QUICK");
-    if (q && *q && *q != '0') {
+    const char *rep = getenv("MPR_CUDA_TEST_REPEAT");
+    if (rep && *rep && atof(rep) > 0) {
+        test_repeat(atof(rep));
+    } else if (q && *q && *q != '0') {
         test_quick();
     } else {
         test_stats();
         test_paths();
         test_tiny_pool();
     }
+    release_refs();
     mpr_backend_free(gpu);
     mpr_backend_free(cpu);
     return tap_done();
