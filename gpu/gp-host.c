@@ -107,6 +107,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "nvidia")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "nvidia is 0 or 1"); return -1; }
             t->nvidia = (int)v;
+        } else if (!strcmp(key, "simulator")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "simulator is 0 or 1"); return -1; }
+            t->simulator = (int)v;
         } else if (!strcmp(key, "sync")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "sync is 0 or 1"); return -1; }
             t->sync = (int)v;

@@ -79,6 +79,9 @@ typedef struct mpr__gp_tuning {
     uint32_t coop_threads;             /* its group size (0: the default) */
     uint32_t coop_max;                 /* ... while the root tiles sent to it have at most this
                                           many children in all (0: the default) */
+    int simulator;                     /* OpenCL, test only: 1 = accept a device that does not
+                                        * report correctly rounded float divide and sqrt or
+                                        * denormals (Oclgrind, for its race checks) */
     int sync;                          /* OpenCL, diagnosis: 1 = wait after every step of a
                                           frame, so a failure names its step */
     int params;                        /* OpenCL: 0 = parameters in a __constant buffer,

@@ -121,7 +121,7 @@ mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out,
 }
 
 /* Refuses devices that cannot give the documented results. */
-mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name, int need_atomics64) {
+mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name, int need_atomics64, int lax_fp) {
     char ver[128], ext[8192];
     if (mpr__cl_str(d, CL_DEVICE_VERSION, ver, sizeof ver) ||
         mpr__cl_str(d, CL_DEVICE_EXTENSIONS, ext, sizeof ext))
@@ -143,6 +143,7 @@ mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name, int 
                             "cl_khr_int64_extended_atomics), which the heightmaps and counters "
                             "use", name);
     clGetDeviceInfo(d, CL_DEVICE_SINGLE_FP_CONFIG, sizeof sfp, &sfp, NULL);
+    if (lax_fp) return MPR_OK;
     if (!(sfp & CL_FP_CORRECTLY_ROUNDED_DIVIDE_SQRT))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
                             "OpenCL: %s lacks correctly rounded float divide and sqrt "

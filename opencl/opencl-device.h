@@ -37,7 +37,8 @@ mpr_status mpr__cl_pick(mpr_backend *be, int device, cl_device_id *out, cl_platf
 
 /* Refuses a device that cannot give the documented results (OpenCL 1.2,
  * fp64, correctly rounded divide and sqrt, float denormals; with
- * need_atomics64 also 64-bit atomics). `name` names it in messages. */
-mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name, int need_atomics64);
+ * need_atomics64 also 64-bit atomics). `name` names it in messages.
+ * lax_fp skips the two floating-point checks (a simulator's tests). */
+mpr_status mpr__cl_check(mpr_backend *be, cl_device_id d, const char *name, int need_atomics64, int lax_fp);
 
 #endif

@@ -276,7 +276,7 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory reading device information");
         goto fail;
     }
-    if ((st = mpr__cl_check(be, c->dev, c->name, 1)) != MPR_OK) goto fail;
+    if ((st = mpr__cl_check(be, c->dev, c->name, 1, c->gp.tune.simulator)) != MPR_OK) goto fail;
     if (clGetPlatformInfo(pl, CL_PLATFORM_NAME, sizeof pname, pname, NULL) != CL_SUCCESS) pname[0] = 0;
     pname[sizeof pname - 1] = 0;
     /* (Every frame used to fault on NVIDIA's OpenCL driver: the dynamic
