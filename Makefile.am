@@ -53,6 +53,7 @@ include tests/accuracy.mk
 include gpu/local.mk
 include tests/mesh.mk
 include tests/sanitize.mk
+include tests/oclgrind.mk
 include cuda/local.mk
 include opencl/local.mk
 include guile/local.mk
