@@ -142,7 +142,7 @@ typedef struct mpr__gp_params {
      * they have more than coop_max children in all (then the per-thread
      * level 1 takes them); the root counts the schedule's sched_waves
      * waves at byte root_off_wc of its group memory, the coop kernel keeps
-     * its bit masks of root clauses and then the waves' offsets there */
+     * its bit masks of root clauses there */
     uint32_t sched_waves, coop_min, root_off_wc, coop_max;
     uint32_t coop_cpp, pad_coop[3];     /* (host only: level 1's children a root tile) */
 } mpr__gp_params;

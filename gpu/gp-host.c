@@ -505,7 +505,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         /* (auto: not on a CPU device, where a barrier per wave costs more
          * than a thread's walk) */
         if (g->tune.coop != 0 && !(g->tune.coop < 0 && g->dev.cpu) && nlev >= 2 && sm_root_wc <= smax &&
-            wc_at + 8u * (((size_t)g->n + 31u) / 32u) + 4u * ((size_t)P->sched_waves + 1u) <= smax && G_coop >= 32u && g->dev.max_group[k_coop] >= G_coop &&
+            wc_at + 8u * (((size_t)g->n + 31u) / 32u) <= smax && G_coop >= 32u && g->dev.max_group[k_coop] >= G_coop &&
             P->sched_waves > 0) {
             sm_root = sm_root_wc;
             P->root_off_wc = (uint32_t)wc_at;
@@ -517,7 +517,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             if (g->tune.coop < 0 && g->coop_seen[ks].skip && g->coop_seen[ks].w == P->w &&
                 g->coop_seen[ks].h == P->h && g->coop_seen[ks].d == P->d)
                 P->coop_min = MPR__GP_NONE;
-            sm_coop = wc_at + 8u * (((size_t)g->n + 31u) / 32u) + 4u * ((size_t)P->sched_waves + 1u);
+            sm_coop = wc_at + 8u * (((size_t)g->n + 31u) / 32u);
             P->coop_max = g->tune.coop_max ? g->tune.coop_max : MPR__GP_COOP_PER_SM * (g->dev.nsm ? g->dev.nsm : 1u);
             const uint32_t fan = edges[0] / edges[1];
             const uint64_t cpp1 = is3d ? (uint64_t)fan * fan * fan : (uint64_t)fan * fan;

@@ -617,7 +617,6 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
     if ((uint64_t)nitems * cpp > P->coop_max) return;
     const uint32_t ntask = nitems * cpp;
     MPR__L uint32_t *em = (MPR__L uint32_t *)(smem + P->root_off_wc), *emp = em + (n + 31u) / 32u;
-    MPR__L uint32_t *wo = emp + (n + 31u) / 32u;            /* the waves' offsets, sched_waves + 1 words */
     MPR__GP_XF(P);
     for (uint32_t task = MPR__GROUP(); task < ntask; task += MPR__NGROUPS()) {
         const mpr__gp_tile e = list[task / cpp];
@@ -630,14 +629,6 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
         const uint32_t j1 = inside ? (j0 + ce < P->h ? j0 + ce : P->h) - 1u : j0;
         const uint32_t k1 = is3d && inside ? (k0 + ce < P->d ? k0 + ce : P->d) - 1u : k0;
         MPR__BARRIER();         /* the previous child is done with group memory */
-        const uint2 hw = pool[e.pad];
-        const uint32_t W = hw.y, hc = MPR__GP_WT_HEAD(W);
-        {
-            /* the waves' offsets into group memory, for the dependent
-             * loads of the wave loops below */
-            MPR__G const uint32_t *woff = (MPR__G const uint32_t *)(pool + e.pad + 1u);
-            for (uint32_t q = lid; q <= W; q += G) wo[q] = woff[q];
-        }
         if (lid == 0u) {
             uint32_t go = (uint32_t)inside;
             if (go && is3d && mpr__gp_hidden(arena, P, 1u, i0, j0, k1)) {
@@ -653,17 +644,20 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
         MPR__BARRIER();
         if (!sflag[0]) continue;
         const MPR__GIV bx = MPR__GRN(iv2_)(sbox[0]), by = MPR__GRN(iv2_)(sbox[1]), bz = MPR__GRN(iv2_)(sbox[2]);
+        const uint2 hw = pool[e.pad];
+        const uint32_t W = hw.y, hc = MPR__GP_WT_HEAD(W);
+        MPR__G const uint32_t *woff = (MPR__G const uint32_t *)(pool + e.pad + 1u);
         MPR__G const uint4 *ef = (MPR__G const uint4 *)(pool + e.pad + hc);
         MPR__G const uint4 *eb = ef + hw.x;
 
         /* Forward, a wave at a time; each wave's first entry of this
          * thread is loaded during the wave before. (Only entries of the
          * wave tape are written in st, and only they are read after.) */
-        uint32_t qa = wo[0], qb = W ? wo[1] : 0u;
+        uint32_t qa = woff[0], qb = W ? woff[1] : 0u;
         uint4 pf = qa + lid < qb ? ef[qa + lid] : MPR__GP_U4Z;
         for (uint32_t w = 0; w < W; w++) {
             const uint4 first = pf;
-            const uint32_t qn = w + 2u <= W ? wo[w + 2u] : qb;
+            const uint32_t qn = w + 2u <= W ? woff[w + 2u] : qb;
             if (qb + lid < qn) pf = ef[qb + lid];
             for (uint32_t q = qa + lid; q < qb; q += G) {
                 const uint4 c = q == qa + lid ? first : ef[q];
@@ -713,12 +707,9 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
             if (!MPR__GP_HCONST(rout)) used[MPR__GP_HOUT(rout) >> 5] |= 1u << (MPR__GP_HOUT(rout) & 31u);
         }
         MPR__BARRIER();
-        /* (Loading each wave's first entry during the wave after it, as
-         * the forward walk does, gave wrong tapes on PoCL 3.1 with 64^2
-         * children: not done.) */
         for (uint32_t w = W; w-- > 0u;) {
-            const uint32_t q1 = wo[w + 1u];
-            for (uint32_t q = wo[w] + lid; q < q1; q += G) {
+            const uint32_t q1 = woff[w + 1u];
+            for (uint32_t q = woff[w] + lid; q < q1; q += G) {
                 const uint4 b = eb[q];
                 if (!((live[b.y >> 5] >> (b.y & 31u)) & 1u)) continue;
                 const uint32_t c = st[b.x], ch = c & 3u;
