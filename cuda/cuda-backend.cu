@@ -476,27 +476,30 @@ static uint32_t mpr__cu_mesh_max_threads(void *d) {
     return (uint32_t)((mpr__cu_mesh *)d)->c->nsm * 1024u;
 }
 
-static uint8_t *mpr__cu_mesh_stage(void *d, size_t bytes, char *msg, size_t cap) {
+static uint8_t *mpr__cu_mesh_stage(void *d, size_t bytes, size_t keep, char *msg, size_t cap) {
     mpr__cu_mesh *m = (mpr__cu_mesh *)d;
     if (m->stage && m->scap >= bytes) return m->stage;
     cudaSetDevice(m->c->dev);
     if (m->stream) cudaStreamSynchronize(m->stream);
-    if (m->stage) cudaFreeHost(m->stage);
-    m->stage = NULL;
-    m->scap = 0;
+    uint8_t *old = m->stage, *nw = NULL;
     const size_t want = bytes + bytes / 2;
     cudaError_t e = MPR__CU_FAULT(m->c, 1);
-    if (e == cudaSuccess) e = cudaHostAlloc((void **)&m->stage, want, cudaHostAllocDefault);
+    if (e == cudaSuccess) e = cudaHostAlloc((void **)&nw, want, cudaHostAllocDefault);
     if (e != cudaSuccess) {
+        if (old) cudaFreeHost(old);
         m->stage = NULL;
+        m->scap = 0;
         mpr__cu_mesh_msg(msg, cap, e, "pinned host memory for a mesh batch");
         return NULL;
     }
+    if (old && keep) memcpy(nw, old, keep < m->scap ? keep : m->scap);
+    if (old) cudaFreeHost(old);
+    m->stage = nw;
     m->scap = want;
     return m->stage;
 }
 
-static mpr_status mpr__cu_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+static mpr_status mpr__cu_mesh_run(void *d, size_t in_from, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
                                    uint32_t groups, uint32_t threads, char *msg, size_t cap) {
     mpr__cu_mesh *m = (mpr__cu_mesh *)d;
     mpr__cu_ctx *c = m->c;
@@ -521,11 +524,14 @@ static mpr_status mpr__cu_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes,
             return MPR_ERR_NOMEM;
         }
         m->dcap = want;
+        in_from = 0;
     }
-    const size_t out_bytes = (size_t)M->n_points * (M->derivs ? 16u : 4u);
+    const size_t out_bytes = (size_t)M->n_points * MPR__GP_MESH_OUT_UNIT(M->mode);
     const char *what = "uploading a mesh batch";
+    if (in_from > in_bytes) in_from = in_bytes;
     if ((e = MPR__CU_FAULT(c, 0)) == cudaSuccess)
-        e = cudaMemcpyAsync(m->dbuf, m->stage, in_bytes, cudaMemcpyHostToDevice, m->stream);
+        e = cudaMemcpyAsync(m->dbuf + in_from, m->stage + in_from, in_bytes - in_from, cudaMemcpyHostToDevice,
+                            m->stream);
     if (e == cudaSuccess) {
         what = "launching the mesh kernel";
         if ((e = MPR__CU_FAULT(c, 0)) == cudaSuccess) {

@@ -26,7 +26,8 @@ MPR_CUDA_DEPS = $(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/mpr-ops.def \
 	$(top_srcdir)/libmpr/backend/backend.h $(top_srcdir)/libmpr/core/errors.h \
 	$(top_srcdir)/libmpr/core/tape.h $(top_srcdir)/libmpr/math/mpr-math.h \
 	$(top_srcdir)/libmpr/math/mpr-math-rules.h $(top_srcdir)/libmpr/math/mpr-math-real.inc \
-	$(top_srcdir)/libmpr/math/mpr-sample.h $(top_srcdir)/libmpr/math/mpr-shade.h config.h
+	$(top_srcdir)/libmpr/math/mpr-sample.h $(top_srcdir)/libmpr/math/mpr-shade.h \
+	$(top_srcdir)/libmpr/mesh/mesh-refine.h config.h
 
 cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/gpu/gp-host.h \
 		$(top_srcdir)/gpu/gp-dialect.h $(top_srcdir)/gpu/gp-format.h $(top_srcdir)/gpu/gp-pipeline.h \

@@ -197,13 +197,16 @@ typedef struct mpr__gp_mesh_dev {
      * points with them). */
     uint32_t (*max_threads)(void *d);
     /* A host buffer of at least `bytes` (kept until the next call or close;
-     * pinned where that helps), or NULL with msg set. */
-    uint8_t *(*stage)(void *d, size_t bytes, char *msg, size_t cap);
-    /* Copies stage[0, in_bytes) to the start of a device buffer of at
-     * least dev_bytes, runs mpr__gp_k_mesh(buffer, *M) on groups x threads,
-     * copies the results (M->off_out, n_points x 1 or 4 floats) back into
-     * the stage at the same offset, and waits. */
-    mpr_status (*run)(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+     * pinned where that helps) whose first `keep` bytes are the last
+     * buffer's, or NULL with msg set. */
+    uint8_t *(*stage)(void *d, size_t bytes, size_t keep, char *msg, size_t cap);
+    /* Copies stage[in_from, in_bytes) to the same place of a device buffer
+     * of at least dev_bytes (all of stage[0, in_bytes) when that buffer is
+     * new: the bytes below in_from are the last run's otherwise), runs
+     * mpr__gp_k_mesh(buffer, *M) on groups x threads, copies the results
+     * (M->off_out, n_points x MPR__GP_MESH_OUT_UNIT bytes) back into the
+     * stage at the same offset, and waits. */
+    mpr_status (*run)(void *d, size_t in_from, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
                       uint32_t groups, uint32_t threads, char *msg, size_t cap);
 } mpr__gp_mesh_dev;
 

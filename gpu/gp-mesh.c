@@ -42,6 +42,12 @@ typedef struct mpr__gp_mesh_ctx {
     uint32_t root_slots;
     uint32_t *map, *stamp;      /* slot renumbering, per root slot */
     uint32_t gen;
+    /* The tapes in the stage and on the device (kept for the next call of
+     * the same tapes_gen): each block's header cell, the cells, the slots. */
+    uint32_t tapes_gen, tapes_ok;
+    uint32_t *at, cap_at;
+    uint64_t tape_cells;
+    uint32_t tape_slots;
     char msg[512];
 } mpr__gp_mesh_ctx;
 
@@ -66,7 +72,7 @@ static void mpr__gp_mesh_free(void *ctx) {
     mpr__gp_mesh_ctx *c = ctx;
     if (!c) return;
     if (c->d) c->dev->close(c->d);
-    mpr__free(c->map); mpr__free(c->stamp); mpr__free(c);
+    mpr__free(c->map); mpr__free(c->stamp); mpr__free(c->at); mpr__free(c);
 }
 
 static const char *mpr__gp_mesh_errmsg(void *ctx) {
@@ -137,7 +143,10 @@ static uint32_t mpr__gp_mesh_put_tape(mpr__gp_mesh_ctx *c, const mpr__tape *t, u
     return next;
 }
 
-static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points *p, int derivs) {
+/* One launch: the points of p (mode MPR__GP_MESH_*; x: the crossings'
+ * refinement data in mode crossings). */
+static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points *p, const mpr__mesh_crossings *x,
+                                     uint32_t mode) {
     const uint32_t n = p->first[p->n_blocks];
     if (!n) return MPR_OK;
     c->msg[0] = 0;
@@ -150,44 +159,73 @@ static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points
             return mpr__gp_mesh_fail(c, MPR_ERR_NOMEM, "out of memory for the mesher's device state");
     }
     if (!c->d) return mpr__gp_mesh_fail(c, MPR_ERR_NOMEM, "out of memory for the mesher's device state");
+    /* The tapes of the last call stay where they are (stage and device)
+     * when this call has the same ones. */
+    const int reuse = p->tapes_gen != 0 && c->tapes_ok && c->tapes_gen == p->tapes_gen;
+    c->tapes_ok = 0;
+    if (!reuse) {
+        uint64_t cells = 0;
+        for (uint32_t k = 0; k < p->n_blocks; k++) cells += 1u + p->tapes[k].n_clauses;
+        c->tape_cells = cells;
+    }
     /* The layout (gp-format.h). */
-    uint64_t cells = 0;
-    for (uint32_t k = 0; k < p->n_blocks; k++)
-        if (p->first[k + 1] > p->first[k]) cells += 1u + p->tapes[k].n_clauses;
     mpr__gp_mesh_params M;
     memset(&M, 0, sizeof M);
-    const uint32_t unit = derivs ? 16u : 4u;
+    const uint32_t unit = MPR__GP_MESH_SLOT_UNIT(mode);
     M.off_consts = 0;
     M.off_tapes = mpr__gp_mesh_align((uint64_t)(c->n_consts ? c->n_consts : 1) * 4u);
-    M.off_tape_of = mpr__gp_mesh_align(M.off_tapes + cells * 8u);
+    M.off_tape_of = mpr__gp_mesh_align(M.off_tapes + c->tape_cells * 8u);
     M.off_xyz = mpr__gp_mesh_align(M.off_tape_of + (uint64_t)n * 4u);
-    M.off_out = mpr__gp_mesh_align(M.off_xyz + (uint64_t)n * 12u);
-    M.off_scratch = mpr__gp_mesh_align(M.off_out + (uint64_t)n * unit);
+    M.off_aux = mpr__gp_mesh_align(M.off_xyz + (uint64_t)n * 12u);
+    M.off_out = mpr__gp_mesh_align(M.off_aux + (mode == MPR__GP_MESH_CROSSINGS ? (uint64_t)n * 24u : 0u));
+    M.off_scratch = mpr__gp_mesh_align(M.off_out + (uint64_t)n * MPR__GP_MESH_OUT_UNIT(mode));
     M.n_points = n;
-    M.derivs = (uint32_t)derivs;
+    M.mode = mode;
     if (M.off_scratch > SIZE_MAX / 2)
         return mpr__gp_mesh_fail(c, MPR_ERR_LIMIT, "a batch of %u points is too large", n);
-    uint8_t *buf = c->dev->stage(c->d, (size_t)M.off_scratch, c->msg, sizeof c->msg);
+    uint8_t *buf = c->dev->stage(c->d, (size_t)M.off_scratch, reuse ? (size_t)M.off_tape_of : 0u, c->msg,
+                                 sizeof c->msg);
     if (!buf) return MPR_ERR_NOMEM;
-    if (c->n_consts) memcpy(buf, c->consts, (size_t)c->n_consts * 4u);
     uint32_t *tcells = (uint32_t *)(buf + M.off_tapes);
     uint32_t *tape_of = (uint32_t *)(buf + M.off_tape_of);
     float *xyz = (float *)(buf + M.off_xyz);
-    uint32_t at = 0, nslots = 3;
-    for (uint32_t k = 0; k < p->n_blocks; k++) {
-        if (p->first[k + 1] == p->first[k]) continue;
-        const uint32_t ns = mpr__gp_mesh_put_tape(c, &p->tapes[k], tcells + 2 * (size_t)at);
-        if (!ns)
-            return mpr__gp_mesh_fail(c, MPR_ERR_UNSUPPORTED, "%s: a tape with %u slots does not fit the "
-                                     "device tape format (16-bit slot numbers)", mpr_backend_name(c->be),
-                                     p->tapes[k].n_slots);
-        if (ns > nslots) nslots = ns;
-        for (uint32_t i = p->first[k]; i < p->first[k + 1]; i++) tape_of[i] = at;
-        at += 1u + p->tapes[k].n_clauses;
+    if (!reuse) {
+        if (c->cap_at < p->n_blocks) {
+            uint32_t *na = mpr__realloc(c->at, (size_t)p->n_blocks * sizeof *na);
+            if (!na) return mpr__gp_mesh_fail(c, MPR_ERR_NOMEM, "out of memory for a mesh batch");
+            c->at = na;
+            c->cap_at = p->n_blocks;
+        }
+        if (c->n_consts) memcpy(buf, c->consts, (size_t)c->n_consts * 4u);
+        uint32_t at = 0, nslots = 3;
+        for (uint32_t k = 0; k < p->n_blocks; k++) {
+            const uint32_t ns = mpr__gp_mesh_put_tape(c, &p->tapes[k], tcells + 2 * (size_t)at);
+            if (!ns)
+                return mpr__gp_mesh_fail(c, MPR_ERR_UNSUPPORTED, "%s: a tape with %u slots does not fit the "
+                                         "device tape format (16-bit slot numbers)", mpr_backend_name(c->be),
+                                         p->tapes[k].n_slots);
+            if (ns > nslots) nslots = ns;
+            c->at[k] = at;
+            at += 1u + p->tapes[k].n_clauses;
+        }
+        c->tape_slots = nslots;
     }
+    const uint32_t nslots = c->tape_slots;
+    for (uint32_t k = 0; k < p->n_blocks; k++)
+        for (uint32_t i = p->first[k]; i < p->first[k + 1]; i++) tape_of[i] = c->at[k];
     memcpy(xyz, p->x, (size_t)n * 4u);
     memcpy(xyz + n, p->y, (size_t)n * 4u);
     memcpy(xyz + 2 * (size_t)n, p->z, (size_t)n * 4u);
+    if (mode == MPR__GP_MESH_CROSSINGS) {
+        float *aux = (float *)(buf + M.off_aux);
+        memcpy(aux, x->p0, (size_t)n * 4u);
+        memcpy(aux + n, x->p1, (size_t)n * 4u);
+        memcpy(aux + 2 * (size_t)n, x->t, (size_t)n * 4u);
+        memcpy(aux + 3 * (size_t)n, x->f0, (size_t)n * 4u);
+        memcpy(aux + 4 * (size_t)n, x->f1, (size_t)n * 4u);
+        uint32_t *meta = (uint32_t *)(aux + 5 * (size_t)n);
+        for (uint32_t i = 0; i < n; i++) meta[i] = (uint32_t)x->axis[i] | (uint32_t)x->steps[i] << 8;
+    }
     /* The launch: enough threads for the points, as many as the device
      * runs at once at most, and no more than the scratch allows. */
     uint64_t nt = ((uint64_t)n + MPR__GP_MESH_GROUP - 1) / MPR__GP_MESH_GROUP * MPR__GP_MESH_GROUP;
@@ -200,29 +238,38 @@ static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points
     M.stride = (uint32_t)nt;
     M.nslots = nslots;
     const uint64_t dev_bytes = M.off_scratch + (uint64_t)nslots * unit * nt;
-    mpr_status st = c->dev->run(c->d, (size_t)M.off_out, dev_bytes, &M, (uint32_t)(nt / MPR__GP_MESH_GROUP),
-                                MPR__GP_MESH_GROUP, c->msg, sizeof c->msg);
+    mpr_status st = c->dev->run(c->d, reuse ? (size_t)M.off_tape_of : 0u, (size_t)M.off_out, dev_bytes, &M,
+                                (uint32_t)(nt / MPR__GP_MESH_GROUP), MPR__GP_MESH_GROUP, c->msg, sizeof c->msg);
     if (st != MPR_OK) return st;
+    c->tapes_ok = 1;
+    c->tapes_gen = p->tapes_gen;
     const float *out = (const float *)(buf + M.off_out);
-    if (!derivs) {
+    if (mode == MPR__GP_MESH_VALUES) {
         memcpy(p->values, out, (size_t)n * 4u);
     } else {
+        const uint32_t u = mode == MPR__GP_MESH_CROSSINGS ? 8u : 4u;
         for (uint32_t i = 0; i < n; i++) {
-            p->values[i] = out[4 * (size_t)i];
-            p->grad[3 * (size_t)i] = out[4 * (size_t)i + 1];
-            p->grad[3 * (size_t)i + 1] = out[4 * (size_t)i + 2];
-            p->grad[3 * (size_t)i + 2] = out[4 * (size_t)i + 3];
+            const float *o = out + (size_t)u * i;
+            p->values[i] = o[0];
+            p->grad[3 * (size_t)i] = o[1];
+            p->grad[3 * (size_t)i + 1] = o[2];
+            p->grad[3 * (size_t)i + 2] = o[3];
+            if (u == 8u) { x->fx[i] = o[4]; x->fy[i] = o[5]; x->fz[i] = o[6]; }
         }
     }
     return MPR_OK;
 }
 
 static mpr_status mpr__gp_mesh_values(void *ctx, const mpr__mesh_points *p) {
-    return mpr__gp_mesh_batch(ctx, p, 0);
+    return mpr__gp_mesh_batch(ctx, p, NULL, MPR__GP_MESH_VALUES);
 }
 
 static mpr_status mpr__gp_mesh_derivs(void *ctx, const mpr__mesh_points *p) {
-    return mpr__gp_mesh_batch(ctx, p, 1);
+    return mpr__gp_mesh_batch(ctx, p, NULL, MPR__GP_MESH_DERIVS);
+}
+
+static mpr_status mpr__gp_mesh_crossings(void *ctx, const mpr__mesh_crossings *x) {
+    return mpr__gp_mesh_batch(ctx, &x->pts, x, MPR__GP_MESH_CROSSINGS);
 }
 
 /* Blocks a batch holds at most: half a 64^3 tile's leaf blocks (the
@@ -242,6 +289,7 @@ static mpr_status mpr__gp_mesh_derivs(void *ctx, const mpr__mesh_points *p) {
         .ctx_free = mpr__gp_mesh_free,                                                 \
         .values = mpr__gp_mesh_values,                                                 \
         .derivs = mpr__gp_mesh_derivs,                                                 \
+        .crossings = mpr__gp_mesh_crossings,                                           \
         .surface = NULL,                                                               \
         .errmsg = mpr__gp_mesh_errmsg,                                                 \
     };

@@ -49,6 +49,7 @@
 #  include "math/mpr-math.h"
 #  include "math/mpr-sample.h"
 #  include "math/mpr-shade.h"
+#  include "mesh/mesh-refine.h"
 #endif
 #include "gp-format.h"
 
@@ -271,33 +272,65 @@ MPR__GP_KERNEL void mpr__gp_k_layout(MPR__KERNEL_ARGS) {
 /* A thread per point (grid-stride): f, or f and its gradient, with the
  * shortened tape of the point's leaf block; slots in device memory. The
  * same walks as the renderer's points and normals, so values round as the
- * CPU's do (mpr__pt_* / mpr__dv_* rules, no fused multiply-add). */
+ * CPU's do (mpr__pt_* / mpr__dv_* rules, no fused multiply-add). A
+ * crossing (mode crossings) takes the steps of libmpr/mesh/mesh-refine.h
+ * that its steps word asks for, each with f at its guess, exactly as the
+ * CPU's octree does them one call per step, then f and the gradient at
+ * the last guess. */
 MPR__GP_KERNEL void mpr__gp_k_mesh(MPR__G uint8_t *buf, const mpr__gp_mesh_params M) {
     const uint32_t nt = MPR__LSIZE() * MPR__NGROUPS(), gid = MPR__GROUP() * MPR__LSIZE() + MPR__LID();
     MPR__G const float *consts = (MPR__G const float *)(buf + M.off_consts);
     MPR__G const uint2 *tapes = (MPR__G const uint2 *)(buf + M.off_tapes);
     MPR__G const uint32_t *tape_of = (MPR__G const uint32_t *)(buf + M.off_tape_of);
     MPR__G const float *xyz = (MPR__G const float *)(buf + M.off_xyz);
+    MPR__G const float *aux = (MPR__G const float *)(buf + M.off_aux);
     MPR__G float *out = (MPR__G float *)(buf + M.off_out);
     const uint32_t n = M.n_points;
+    const size_t S = M.stride;
     for (uint32_t i = gid; i < n; i += nt) {
-        const uint32_t t = tape_of[i];
-        const uint2 hd = tapes[t];
-        const float x = xyz[i], y = xyz[(size_t)n + i], z = xyz[2u * (size_t)n + i];
-        if (!M.derivs) {
+        const uint32_t tp = tape_of[i];
+        const uint2 hd = tapes[tp];
+        float p[3];
+        p[0] = xyz[i]; p[1] = xyz[(size_t)n + i]; p[2] = xyz[2u * (size_t)n + i];
+        if (M.mode == MPR__GP_MESH_VALUES) {
             MPR__G float *sp = (MPR__G float *)(buf + M.off_scratch) + gid;
-            sp[0] = x; sp[M.stride] = y; sp[2u * (size_t)M.stride] = z;
-            out[i] = mpr__gp_walk_pt_fg(tapes + t + 1u, hd.x, hd.y, consts, sp, M.stride);
-        } else {
-            MPR__G float4 *sd = (MPR__G float4 *)(buf + M.off_scratch) + gid;
-            sd[0] = MPR__F4(x, 1.0f, 0.0f, 0.0f);
-            sd[M.stride] = MPR__F4(y, 0.0f, 1.0f, 0.0f);
-            sd[2u * (size_t)M.stride] = MPR__F4(z, 0.0f, 0.0f, 1.0f);
-            const mpr__dv g = mpr__gp_walk_dv_fg(tapes + t + 1u, hd.x, hd.y, consts, sd, M.stride);
-            out[4u * (size_t)i] = g.v;
-            out[4u * (size_t)i + 1u] = g.dx;
-            out[4u * (size_t)i + 2u] = g.dy;
-            out[4u * (size_t)i + 3u] = g.dz;
+            sp[0] = p[0]; sp[S] = p[1]; sp[2u * S] = p[2];
+            out[i] = mpr__gp_walk_pt_fg(tapes + tp + 1u, hd.x, hd.y, consts, sp, S);
+            continue;
+        }
+        MPR__G float4 *sd = (MPR__G float4 *)(buf + M.off_scratch) + gid;
+        if (M.mode == MPR__GP_MESH_CROSSINGS) {
+            /* The value walks use the x components of the float4 columns. */
+            MPR__G float *sp = (MPR__G float *)sd;
+            const float p0 = aux[i], p1 = aux[(size_t)n + i];
+            float t = aux[2u * (size_t)n + i], lo = 0.0f, hi = 1.0f;
+            float flo = aux[3u * (size_t)n + i], fhi = aux[4u * (size_t)n + i];
+            const uint32_t meta = ((MPR__G const uint32_t *)aux)[5u * (size_t)n + i];
+            const uint32_t a = meta & 3u;
+            uint32_t steps = meta >> 8;
+            for (uint32_t step = 0; (steps & 0x7fu) > step; step++) {
+                sp[0] = p[0]; sp[4u * S] = p[1]; sp[8u * S] = p[2];
+                const float f = mpr__gp_walk_pt_fg(tapes + tp + 1u, hd.x, hd.y, consts, sp, 4u * S);
+                const float nt2 = mpr__mesh_refine_step(f, t, &lo, &hi, &flo, &fhi);
+                p[a] = mpr__mesh_along(p0, p1, nt2);
+                steps = mpr__mesh_refine_more(steps, step, t, nt2);
+                t = nt2;
+            }
+        }
+        sd[0] = MPR__F4(p[0], 1.0f, 0.0f, 0.0f);
+        sd[S] = MPR__F4(p[1], 0.0f, 1.0f, 0.0f);
+        sd[2u * S] = MPR__F4(p[2], 0.0f, 0.0f, 1.0f);
+        const mpr__dv g = mpr__gp_walk_dv_fg(tapes + tp + 1u, hd.x, hd.y, consts, sd, S);
+        const uint32_t u = M.mode == MPR__GP_MESH_CROSSINGS ? 8u : 4u;
+        out[u * (size_t)i] = g.v;
+        out[u * (size_t)i + 1u] = g.dx;
+        out[u * (size_t)i + 2u] = g.dy;
+        out[u * (size_t)i + 3u] = g.dz;
+        if (u == 8u) {
+            out[8u * (size_t)i + 4u] = p[0];
+            out[8u * (size_t)i + 5u] = p[1];
+            out[8u * (size_t)i + 6u] = p[2];
+            out[8u * (size_t)i + 7u] = 0.0f;
         }
     }
 }

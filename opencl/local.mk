@@ -18,7 +18,8 @@ MPR_OPENCL_MATH = \
 	$(srcdir)/libmpr/math/mpr-math-rules.h \
 	$(srcdir)/libmpr/math/mpr-math-real.inc \
 	$(srcdir)/libmpr/math/mpr-sample.h \
-	$(srcdir)/libmpr/math/mpr-shade.h
+	$(srcdir)/libmpr/math/mpr-shade.h \
+	$(srcdir)/libmpr/mesh/mesh-refine.h
 
 opencl/opencl-gp-src.c: $(srcdir)/opencl/opencl-gp-embed.sh $(MPR_OPENCL_MATH) \
 		$(srcdir)/gpu/gp-dialect.h $(srcdir)/gpu/gp-format.h $(srcdir)/gpu/gp-pipeline.h \

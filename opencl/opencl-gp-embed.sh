@@ -3,8 +3,9 @@
 # the program text of the GPU pipeline as an array of lines
 # (mpr__opencl_gp_source), for the OpenCL driver to compile at run time. The
 # text is the opcode table, tape.h's clause flags, the shared op, sample
-# and shading rules (libmpr/math, the same headers the CPU and CUDA code
-# compile) and the pipeline itself (gpu/gp-*.h, gpu/gp-*.inc, the same text
+# and shading rules (libmpr/math) and the mesher's crossing steps
+# (libmpr/mesh/mesh-refine.h): the same headers the CPU and CUDA code
+# compile, and the pipeline itself (gpu/gp-*.h, gpu/gp-*.inc, the same text
 # nvcc compiles for the CUDA backend), every #include replaced by the text
 # it names, so no file is read at run time. Only POSIX sh and sed are used.
 set -e
@@ -13,6 +14,7 @@ lib="$srcdir/libmpr"
 gpu="$srcdir/gpu"
 for f in "$lib/mpr-ops.def" "$lib/core/tape.h" "$lib/math/mpr-math.h" "$lib/math/mpr-math-rules.h" \
          "$lib/math/mpr-math-real.inc" "$lib/math/mpr-sample.h" "$lib/math/mpr-shade.h" \
+         "$lib/mesh/mesh-refine.h" \
          "$gpu/gp-dialect.h" "$gpu/gp-format.h" "$gpu/gp-pipeline.h" "$gpu/gp-kernels.inc" \
          "$gpu/gp-space.inc"; do
     test -r "$f" || { echo "opencl-gp-embed.sh: cannot read $f" >&2; exit 1; }
@@ -42,7 +44,8 @@ inline "$gpu/gp-pipeline.h" '#include "gp-kernels.inc"   \/\* float \*\/' "$tmp.
 inline "$tmp.p1" '#  include "gp-kernels.inc"   \/\* double \*\/' "$tmp.k" > "$tmp.p2"
 inline "$tmp.p2" '#include "gp-dialect.h"' "$gpu/gp-dialect.h" > "$tmp.p3"
 inline "$tmp.p3" '#include "gp-format.h"' "$gpu/gp-format.h" |
-    sed -e 's|^#  include "math/.*"|/* (the math headers are above) */|' > "$tmp.p4"
+    sed -e 's|^#  include "math/.*"|/* (the math headers are above) */|' \
+        -e 's|^#  include "mesh/mesh-refine.h"|/* (mesh-refine.h is above) */|' > "$tmp.p4"
 if grep -n '^ *# *include "' "$tmp.p4" >&2; then
     echo "opencl-gp-embed.sh: an #include was left in the pipeline text" >&2
     exit 1
@@ -83,6 +86,8 @@ HEAD
     cat "$lib/math/mpr-sample.h"
     echo '#line 1 "libmpr/math/mpr-shade.h"'
     cat "$lib/math/mpr-shade.h"
+    echo '#line 1 "libmpr/mesh/mesh-refine.h"'
+    sed -e 's|^#  include <stdint.h>|/* (uint32_t is above) */|' "$lib/mesh/mesh-refine.h"
     echo '#line 1 "gpu/gp-pipeline.h (with gp-dialect.h, gp-format.h, gp-kernels.inc, gp-space.inc)"'
     cat "$tmp.p4"
 } | quote

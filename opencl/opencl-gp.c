@@ -557,20 +557,25 @@ static uint32_t mpr__cl_mesh_max_threads(void *d) {
     return (m->c->cus ? m->c->cus : 1u) * (m->c->gp.dev.cpu ? 256u : 1024u);
 }
 
-static uint8_t *mpr__cl_mesh_stage(void *d, size_t bytes, char *msg, size_t cap) {
+static uint8_t *mpr__cl_mesh_stage(void *d, size_t bytes, size_t keep, char *msg, size_t cap) {
     mpr__cl_mesh *m = d;
     if (m->stage && m->scap >= bytes) return m->stage;
-    mpr__free(m->stage);
-    m->scap = 0;
-    if (!(m->stage = mpr__malloc(bytes + bytes / 2))) {
+    uint8_t *nw = mpr__malloc(bytes + bytes / 2);
+    if (!nw) {
+        mpr__free(m->stage);
+        m->stage = NULL;
+        m->scap = 0;
         snprintf(msg, cap, "out of memory for a %zu-byte mesh batch", bytes);
         return NULL;
     }
+    if (m->stage && keep) memcpy(nw, m->stage, keep < m->scap ? keep : m->scap);
+    mpr__free(m->stage);
+    m->stage = nw;
     m->scap = bytes + bytes / 2;
     return m->stage;
 }
 
-static mpr_status mpr__cl_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
+static mpr_status mpr__cl_mesh_run(void *d, size_t in_from, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
                                    uint32_t groups, uint32_t threads, char *msg, size_t cap) {
     mpr__cl_mesh *m = d;
     mpr__cl *c = m->c;
@@ -592,10 +597,13 @@ static mpr_status mpr__cl_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes,
             m->buf = clCreateBuffer(c->ctx, CL_MEM_READ_WRITE, (size_t)want, NULL, &e);
         if (!m->buf) goto fail;
         m->cap = want;
+        in_from = 0;
     }
     what = "uploading a mesh batch";
-    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
-        e = clEnqueueWriteBuffer(m->q, m->buf, CL_FALSE, 0, in_bytes, m->stage, 0, NULL, NULL);
+    if (in_from > in_bytes) in_from = in_bytes;
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS && in_bytes > in_from)
+        e = clEnqueueWriteBuffer(m->q, m->buf, CL_FALSE, in_from, in_bytes - in_from, m->stage + in_from, 0, NULL,
+                                 NULL);
     if (e != CL_SUCCESS) goto fail;
     what = "launching the mesh kernel";
     if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clSetKernelArg(m->k, 0, sizeof(cl_mem), &m->buf);
@@ -608,7 +616,8 @@ static mpr_status mpr__cl_mesh_run(void *d, size_t in_bytes, uint64_t dev_bytes,
     what = "reading a mesh batch";
     if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
         e = clEnqueueReadBuffer(m->q, m->buf, CL_TRUE, (size_t)M->off_out,
-                                (size_t)M->n_points * (M->derivs ? 16u : 4u), m->stage + M->off_out, 0, NULL, NULL);
+                                (size_t)M->n_points * MPR__GP_MESH_OUT_UNIT(M->mode), m->stage + M->off_out, 0,
+                                NULL, NULL);
     if (e != CL_SUCCESS) goto fail;
     return MPR_OK;
 fail:

@@ -10,4 +10,5 @@ libmpr_la_SOURCES += \
 	libmpr/mesh/mesh-write.c
 noinst_HEADERS += \
 	libmpr/mesh/mesh.h \
-	libmpr/mesh/mesh-grid.h
+	libmpr/mesh/mesh-grid.h \
+	libmpr/mesh/mesh-refine.h

@@ -135,6 +135,7 @@ const mpr__mesh_evaluator mpr__mesh_cpu_evaluator = {
     .ctx_free = mpr__mesh_cpu_free,
     .values = mpr__mesh_cpu_values,
     .derivs = mpr__mesh_cpu_derivs,
+    .crossings = NULL,
     .surface = NULL,
     .errmsg = NULL,
 };

@@ -17,6 +17,7 @@
 #include "config.h"
 #include "core/eval.h"
 #include "mesh/mesh.h"
+#include "mesh/mesh-refine.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -67,6 +68,9 @@ typedef struct mpr__mesh_worker {
     uint32_t *eslot;            /* crossing -> (block, edge id) */
     float *etp;                 /* the crossing's parameter along its edge */
     uint8_t *esteps;            /* refinement steps it needs; 0x80: a NaN end */
+    uint8_t *eaxis;             /* (an evaluator's crossings call) axis, */
+    float *ep0, *ep1, *et0;     /* the edge's ends, the first guess */
+    uint32_t tapes_gen;         /* of the pending batch (mpr__mesh_points) */
     uint32_t *afirst, *amap;    /* the crossings still refined, by block */
     float *ax, *ay, *az, *aval;
     mpr__mesh_hermite *herm;    /* cap_blocks * 192, by (block, edge id) */
@@ -74,17 +78,6 @@ typedef struct mpr__mesh_worker {
 } mpr__mesh_worker;
 
 #define MPR__MESH_EDGES (3 * 64)
-/* Bisection steps on a crossing into a NaN corner (1/256 of a cell). */
-#define MPR__MESH_NAN_STEPS 8
-/* Regula falsi steps at most on a crossing between finite values: the
- * Illinois steps converge fast where the field is smooth along the edge;
- * more are taken only where it is not (a kink of min or max between
- * fields of unlike slopes, where the linear guess lands on the wrong
- * branch and the Hermite sample would describe the other surface). */
-#define MPR__MESH_MAX_STEPS 12
-/* A step that moves the guess less than this share of the edge ends the
- * refinement. */
-#define MPR__MESH_MOVE 0.02f
 
 static void mpr__worker_release(mpr__mesh_worker *w) {
     if (w->ev) w->job->ev->ctx_free(w->ev);
@@ -98,7 +91,8 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
-    mpr__free(w->etp); mpr__free(w->esteps); mpr__free(w->afirst); mpr__free(w->amap);
+    mpr__free(w->etp); mpr__free(w->esteps);
+    mpr__free(w->eaxis); mpr__free(w->ep0); mpr__free(w->ep1); mpr__free(w->et0); mpr__free(w->afirst); mpr__free(w->amap);
     mpr__free(w->ax); mpr__free(w->ay); mpr__free(w->az); mpr__free(w->aval);
     mpr__free(w->herm); mpr__free(w->etype);
     memset(w, 0, sizeof *w);
@@ -156,6 +150,13 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->eslot = mpr__malloc(ned * sizeof(uint32_t));
     w->etp = mpr__malloc(ned * sizeof(float));
     w->esteps = mpr__malloc(ned);
+    if (job->ev->crossings) {
+        w->eaxis = mpr__malloc(ned);
+        w->ep0 = mpr__malloc(ned * sizeof(float));
+        w->ep1 = mpr__malloc(ned * sizeof(float));
+        w->et0 = mpr__malloc(ned * sizeof(float));
+        if (!w->eaxis || !w->ep0 || !w->ep1 || !w->et0) return -1;
+    }
     w->afirst = mpr__malloc((cap + 1) * sizeof(uint32_t));
     w->amap = mpr__malloc(ned * sizeof(uint32_t));
     w->ax = mpr__malloc(ned * sizeof(float));
@@ -387,7 +388,8 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 }
     }
     w->cfirst[nb] = np;
-    mpr__mesh_points pts = {nb, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
+    if (++w->tapes_gen == 0) w->tapes_gen = 1;
+    mpr__mesh_points pts = {nb, w->tapes_gen, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
     mpr_status st = job->ev->values(w->ev, &pts);
     if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     for (uint32_t q = 0; q < np; q++) {
@@ -459,23 +461,23 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 /* Parameter of the crossing along the edge (0 at the lower
                  * end): linear interpolation, or the middle when a value is
                  * not finite. */
-                float t = 0.5f;
-                if (isfinite(f0) && isfinite(f1) && f0 != f1) t = f0 / (f0 - f1);
-                if (!(t >= 0.0f)) t = 0.0f;
-                if (t > 1.0f) t = 1.0f;
+                const float t = mpr__mesh_guess(f0, f1);
                 w->elo[ne] = 0.0f; w->ehi[ne] = 1.0f;
                 w->eflo[ne] = f0; w->efhi[ne] = f1;
                 float pc[3] = {w->xs[0][c[0]], w->xs[1][c[1]], w->xs[2][c[2]]};
-                float e1 = w->xs[a][c[a] + 1];
-                float pa = pc[a] + t * (e1 - pc[a]);
-                if (pa < pc[a]) pa = pc[a];
-                if (pa > e1) pa = e1;
-                pc[a] = pa;
+                const float e0 = pc[a], e1 = w->xs[a][c[a] + 1];
+                pc[a] = mpr__mesh_along(e0, e1, t);
                 w->ex[ne] = pc[0]; w->ey[ne] = pc[1]; w->ez[ne] = pc[2];
                 w->etp[ne] = t;
                 /* A crossing into a NaN (or infinite) corner is a boundary of
                  * the field's domain, not a zero: bisect it finely. */
-                w->esteps[ne] = (uint8_t)(isfinite(f0) && isfinite(f1) ? job->refine : 0x80 | MPR__MESH_NAN_STEPS);
+                w->esteps[ne] = (uint8_t)(mpr__mesh_finite(f0) && mpr__mesh_finite(f1)
+                                              ? (uint32_t)job->refine
+                                              : MPR__MESH_STEP_NAN | MPR__MESH_NAN_STEPS);
+                if (w->eaxis) {
+                    w->eaxis[ne] = (uint8_t)a;
+                    w->ep0[ne] = e0; w->ep1[ne] = e1; w->et0[ne] = t;
+                }
                 w->eslot[ne] = k * MPR__MESH_EDGES + (uint32_t)id;
                 ne++;
             }
@@ -483,6 +485,15 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         w->efirst[k + 1] = ne;
     }
     w->efirst[nb] = ne;
+    /* 3 and 4 in one call of the evaluator's, when it has one. */
+    if (job->ev->crossings && ne) {
+        mpr__mesh_crossings xc = {
+            {nb, w->tapes_gen, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad},
+            w->eaxis, w->esteps, w->ep0, w->ep1, w->et0, w->eflo, w->efhi, w->ex, w->ey, w->ez};
+        if ((st = job->ev->crossings(w->ev, &xc)) != MPR_OK)
+            return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
+        goto sampled;
+    }
     /* 3. Refinement: regula falsi (Illinois) steps, job->refine of them
      * and more while a step moves the guess by more than MPR__MESH_MOVE of
      * the edge (up to MPR__MESH_MAX_STEPS), or MPR__MESH_NAN_STEPS of
@@ -500,7 +511,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         }
         w->afirst[nb] = na;
         if (!na) break;
-        mpr__mesh_points ep = {nb, w->ltapes, w->afirst, w->ax, w->ay, w->az, w->aval, NULL};
+        mpr__mesh_points ep = {nb, w->tapes_gen, w->ltapes, w->afirst, w->ax, w->ay, w->az, w->aval, NULL};
         if ((st = job->ev->values(w->ev, &ep)) != MPR_OK)
             return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
         for (uint32_t j = 0; j < na; j++) {
@@ -511,37 +522,22 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
             uint32_t l[3];
             mpr__mesh_demorton2(id & 63, &l[0], &l[1], &l[2]);
             uint32_t ca = L->b[a] * MPR__MESH_B + l[a];
-            float f = w->aval[j], t = w->etp[e];
-            /* The bracket keeps one end on each side of the sign rule (NaN
-             * is outside); the end kept twice has its value halved. */
-            int lo_in = w->eflo[e] < 0.0f, in = f < 0.0f;
-            if (in == lo_in) { w->elo[e] = t; w->eflo[e] = f; w->efhi[e] *= 0.5f; }
-            else { w->ehi[e] = t; w->efhi[e] = f; w->eflo[e] *= 0.5f; }
-            float a0 = w->elo[e], a1 = w->ehi[e], g0 = w->eflo[e], g1 = w->efhi[e];
-            float nt = 0.5f * (a0 + a1);
-            if (isfinite(g0) && isfinite(g1) && g0 != g1) {
-                float r = a0 + (a1 - a0) * (g0 / (g0 - g1));
-                if (r > a0 && r < a1) nt = r;
-            }
-            float p0 = w->xs[a][ca], p1 = w->xs[a][ca + 1];
-            float pa = p0 + nt * (p1 - p0);
-            if (pa < p0) pa = p0;
-            if (pa > p1) pa = p1;
+            const float t = w->etp[e];
+            const float nt = mpr__mesh_refine_step(w->aval[j], t, &w->elo[e], &w->ehi[e], &w->eflo[e], &w->efhi[e]);
+            const float pa = mpr__mesh_along(w->xs[a][ca], w->xs[a][ca + 1], nt);
             if (a == 0) w->ex[e] = pa; else if (a == 1) w->ey[e] = pa; else w->ez[e] = pa;
             w->etp[e] = nt;
             /* Still moving: one more step. */
-            uint8_t need = w->esteps[e];
-            if (!(need & 0x80) && need == step + 1 && need < MPR__MESH_MAX_STEPS &&
-                fabsf(nt - t) > MPR__MESH_MOVE)
-                w->esteps[e] = (uint8_t)(need + 1);
+            w->esteps[e] = (uint8_t)mpr__mesh_refine_more(w->esteps[e], (uint32_t)step, t, nt);
         }
     }
     /* 4. Values and gradients at the crossings: Hermite samples. */
     if (ne) {
-        mpr__mesh_points ep = {nb, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad};
+        mpr__mesh_points ep = {nb, w->tapes_gen, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad};
         if ((st = job->ev->derivs(w->ev, &ep)) != MPR_OK)
             return mpr__mesh_fail(job, st, "mesh: gradient evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     }
+sampled:
     for (uint32_t e = 0; e < ne; e++) {
         uint32_t slot = w->eslot[e];
         mpr__mesh_hermite *h = &w->herm[slot];

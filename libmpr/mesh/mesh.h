@@ -86,12 +86,34 @@ typedef struct mpr__mesh_job mpr__mesh_job;
  */
 typedef struct mpr__mesh_points {
     uint32_t n_blocks;
+    /* Nonzero: calls of one context with the same tapes_gen have the same
+     * blocks and tapes (the points differ), so an evaluator may keep the
+     * tapes it prepared at the first of them. 0: new tapes. */
+    uint32_t tapes_gen;
     const mpr__tape *tapes;
     const uint32_t *first;
     const float *x, *y, *z;
     float *values;
     float *grad;
 } mpr__mesh_points;
+
+/*
+ * The crossings of a batch, refined and sampled in one call (the optional
+ * `crossings` slot below): for crossing i (grouped by block as in pts) on
+ * the edge along axis[i] from p0[i] to p1[i] at parameter t[i] (the end
+ * values f0[i], f1[i], the point pts.x/y/z[i] = the first guess), the
+ * steps of mesh-refine.h that steps[i] asks for, each with f from the
+ * block's tape, then f and its gradient at the last point into
+ * pts.values / pts.grad and the point into fx, fy, fz (which may be
+ * pts.x, pts.y, pts.z). Exactly what mesh-octree.c's own loop of values
+ * calls computes.
+ */
+typedef struct mpr__mesh_crossings {
+    mpr__mesh_points pts;
+    const uint8_t *axis, *steps;
+    const float *p0, *p1, *t, *f0, *f1;
+    float *fx, *fy, *fz;
+} mpr__mesh_crossings;
 
 /*
  * The evaluator of the surface stage: what a backend implements to take
@@ -116,6 +138,10 @@ typedef struct mpr__mesh_evaluator {
     mpr_status (*values)(void *ctx, const mpr__mesh_points *p);
     /* f and its gradient (forward-mode derivatives) at every point. */
     mpr_status (*derivs)(void *ctx, const mpr__mesh_points *p);
+    /* (optional) The crossings' refinement and Hermite samples in one
+     * call (a device round trip instead of one per step). NULL: the
+     * octree's loop calls values per step, then derivs. */
+    mpr_status (*crossings)(void *ctx, const mpr__mesh_crossings *c);
     /* (optional) The whole of stage 1 instead of the CPU's octree: fills
      * outs[0 .. job->threads) (any split; one is enough) with the records
      * mpr__mesh_surface would make: every block holding a surface cell,
