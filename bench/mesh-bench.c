@@ -3,14 +3,15 @@
  * also measures a mesh from elsewhere (libfive's, through bench/mesh-run)
  * the same way, so the two compare on one yardstick.
  *
- *   mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-o OUT.stl] MODEL RES
+ *   mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-T TUNING] [-o OUT.stl] MODEL RES
  *   mesh-bench --check FILE.stl MODEL RES
  *
  * -B names the backend whose mesh evaluator does the point work (cpu,
  * cuda, opencl; default the CPU's); with one other than cpu the
  * mesh is also compared with an untimed CPU mesh of the same inputs
  * ("same as cpu: identical", or the largest vertex difference in cells
- * when only the rounding differs).
+ * when only the rounding differs). -T passes the backend's tuning string
+ * (gpu/README.md: mesh=0..3 picks the evaluator's device passes).
  *
  * The region is [-1, 1]^3 with RES cells a side (the shared models'
  * convention). Timed: the wall clock around mpr_mesh_build, after one
@@ -161,9 +162,9 @@ int main(int argc, char **argv) {
     static const struct option longopts[] = {{"check", required_argument, 0, 'c'}, {0, 0, 0, 0}};
     unsigned threads = 0, repeat = 5;
     double adapt = 0.0, angle = 0.0;
-    const char *out = NULL, *check = NULL, *backend = NULL;
+    const char *out = NULL, *check = NULL, *backend = NULL, *tuning = NULL;
     int c;
-    while ((c = getopt_long(argc, argv, "t:r:a:A:o:c:B:", longopts, NULL)) != -1) {
+    while ((c = getopt_long(argc, argv, "t:r:a:A:o:c:B:T:", longopts, NULL)) != -1) {
         switch (c) {
         case 't': threads = (unsigned)atoi(optarg); break;
         case 'r': repeat = (unsigned)atoi(optarg); break;
@@ -172,11 +173,12 @@ int main(int argc, char **argv) {
         case 'o': out = optarg; break;
         case 'c': check = optarg; break;
         case 'B': backend = optarg; break;
+        case 'T': tuning = optarg; break;
         default: return 2;
         }
     }
     if (optind + 2 != argc || repeat < 1) {
-        fprintf(stderr, "usage: mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-o OUT.stl] MODEL RES\n"
+        fprintf(stderr, "usage: mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-T TUNING] [-o OUT.stl] MODEL RES\n"
                         "       mesh-bench --check FILE.stl MODEL RES\n");
         return 2;
     }
@@ -212,7 +214,10 @@ int main(int argc, char **argv) {
     o.feature_angle = angle;
     o.stats = &s;
     mpr_backend *be = NULL;
-    if (backend && mpr_backend_new(backend, -1, &be) != MPR_OK) {
+    mpr_backend_options bo;
+    mpr_backend_options_init(&bo);
+    bo.tuning = tuning;
+    if (backend && mpr_backend_new_with(backend, &bo, &be) != MPR_OK) {
         fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg());
         return 1;
     }

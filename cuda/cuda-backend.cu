@@ -472,6 +472,10 @@ static void mpr__cu_mesh_close(void *d) {
     if (!kept) mpr__cu_mesh_destroy(m);
 }
 
+static uint32_t mpr__cu_mesh_features(mpr_backend *be) {
+    return (uint32_t)((mpr__cu_ctx *)be->ctx)->gp.tune.mesh;
+}
+
 static uint32_t mpr__cu_mesh_max_threads(void *d) {
     return (uint32_t)((mpr__cu_mesh *)d)->c->nsm * 1024u;
 }
@@ -526,7 +530,7 @@ static mpr_status mpr__cu_mesh_run(void *d, size_t in_from, size_t in_bytes, uin
         m->dcap = want;
         in_from = 0;
     }
-    const size_t out_bytes = (size_t)M->n_points * MPR__GP_MESH_OUT_UNIT(M->mode);
+    const size_t out_bytes = (size_t)(M->off_scratch - M->off_out);
     const char *what = "uploading a mesh batch";
     if (in_from > in_bytes) in_from = in_bytes;
     if ((e = MPR__CU_FAULT(c, 0)) == cudaSuccess)
@@ -560,6 +564,7 @@ static mpr_status mpr__cu_mesh_run(void *d, size_t in_from, size_t in_bytes, uin
 extern "C" const mpr__gp_mesh_dev mpr__cuda_mesh_dev = {
     mpr__cu_mesh_open,
     mpr__cu_mesh_close,
+    mpr__cu_mesh_features,
     mpr__cu_mesh_max_threads,
     mpr__cu_mesh_stage,
     mpr__cu_mesh_run,

@@ -156,12 +156,18 @@ typedef struct mpr__gp_params {
  *             format above, slots renumbered densely: x, y, z stay 0..2)
  *   tape_of   per point, the cell of its tape's header
  *   xyz       x of every point, then y, then z
+ *             (intervals: the lower bounds of every box)
  *   aux       (crossings) per point the edge's ends p0, p1 along its
  *             axis, the first guess t, the end values f0, f1 (five float
- *             arrays), then a word axis | steps << 8 (libmpr/mesh/mesh-refine.h)
+ *             arrays), then a word axis | steps << 8 (libmpr/mesh/mesh-refine.h);
+ *             (intervals) the upper bounds, then per box where its choices go
  *   out       per point f (values); f, df/dx, df/dy, df/dz (derivs);
- *             those and the refined point x, y, z and a pad (crossings)
+ *             those and the refined point x, y, z and a pad (crossings);
+ *             the interval lo, hi (intervals)
+ *   ch        (intervals) choice bytes: clause i of a box at its place + 64 i
  *   scratch   slot columns, `stride` threads apart
+ * A launch reads [0, off_out) and writes [off_out, off_scratch), which
+ * goes back to the host.
  *
  * consts and tapes come first, so that the calls of one batch of blocks
  * (its corners, then its crossings) send them once: a later call uploads
@@ -171,11 +177,14 @@ typedef struct mpr__gp_params {
 #define MPR__GP_MESH_VALUES 0u
 #define MPR__GP_MESH_DERIVS 1u
 #define MPR__GP_MESH_CROSSINGS 2u
+#define MPR__GP_MESH_INTERVALS 3u
 /* Bytes of a point's output and of one slot of its scratch column. */
-#define MPR__GP_MESH_OUT_UNIT(mode) ((mode) == MPR__GP_MESH_VALUES ? 4u : (mode) == MPR__GP_MESH_DERIVS ? 16u : 32u)
-#define MPR__GP_MESH_SLOT_UNIT(mode) ((mode) == MPR__GP_MESH_VALUES ? 4u : 16u)
+#define MPR__GP_MESH_OUT_UNIT(mode) \
+    ((mode) == MPR__GP_MESH_VALUES ? 4u : (mode) == MPR__GP_MESH_DERIVS ? 16u : (mode) == MPR__GP_MESH_CROSSINGS ? 32u : 8u)
+#define MPR__GP_MESH_SLOT_UNIT(mode) \
+    ((mode) == MPR__GP_MESH_VALUES ? 4u : (mode) == MPR__GP_MESH_INTERVALS ? 8u : 16u)
 typedef struct mpr__gp_mesh_params {
-    uint64_t off_consts, off_tapes, off_tape_of, off_xyz, off_aux, off_out, off_scratch;
+    uint64_t off_consts, off_tapes, off_tape_of, off_xyz, off_aux, off_out, off_ch, off_scratch;
     uint32_t n_points;
     uint32_t mode;              /* MPR__GP_MESH_* */
     uint32_t stride;            /* threads of the launch */

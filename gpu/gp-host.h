@@ -83,6 +83,8 @@ typedef struct mpr__gp_tuning {
                                           frame, so a failure names its step */
     int params;                        /* OpenCL: 0 = parameters in a __constant buffer,
                                           1 = in the arena (device memory), as CUDA reads them */
+    int mesh;                          /* the mesher's evaluator: MPR__MESH_EV_* bits it uses
+                                          (1 crossings in one call, 2 interval passes; default 3) */
 } mpr__gp_tuning;
 
 /* One step of a frame. */
@@ -193,6 +195,9 @@ typedef struct mpr__gp_mesh_dev {
      * work waits for the first run). */
     void *(*open)(mpr_backend *be);
     void (*close)(void *d);
+    /* The MPR__MESH_EV_* features of the evaluator that backend be's
+     * tuning leaves on (tuning `mesh`). */
+    uint32_t (*features)(mpr_backend *be);
     /* The most threads one launch should run (the kernel loops over the
      * points with them). */
     uint32_t (*max_threads)(void *d);
@@ -204,8 +209,8 @@ typedef struct mpr__gp_mesh_dev {
      * of at least dev_bytes (all of stage[0, in_bytes) when that buffer is
      * new: the bytes below in_from are the last run's otherwise), runs
      * mpr__gp_k_mesh(buffer, *M) on groups x threads, copies the results
-     * (M->off_out, n_points x MPR__GP_MESH_OUT_UNIT bytes) back into the
-     * stage at the same offset, and waits. */
+     * ([M->off_out, M->off_scratch)) back into the stage at the same
+     * offset, and waits. */
     mpr_status (*run)(void *d, size_t in_from, size_t in_bytes, uint64_t dev_bytes, const mpr__gp_mesh_params *M,
                       uint32_t groups, uint32_t threads, char *msg, size_t cap);
 } mpr__gp_mesh_dev;

@@ -48,6 +48,7 @@ typedef struct mpr__gp_mesh_ctx {
     uint32_t *at, cap_at;
     uint64_t tape_cells;
     uint32_t tape_slots;
+    uint32_t features;          /* MPR__MESH_EV_* (the backend's tuning `mesh`) */
     char msg[512];
 } mpr__gp_mesh_ctx;
 
@@ -56,6 +57,7 @@ static void *mpr__gp_mesh_new(const mpr__gp_mesh_dev *dev, mpr_backend *be, cons
     if (!c) return NULL;
     c->dev = dev;
     c->be = be;
+    c->features = dev->features(be);
     c->n_consts = root->n_consts;
     c->consts = root->consts;
     c->root_slots = root->n_slots > 3 ? root->n_slots : 3;
@@ -144,9 +146,10 @@ static uint32_t mpr__gp_mesh_put_tape(mpr__gp_mesh_ctx *c, const mpr__tape *t, u
 }
 
 /* One launch: the points of p (mode MPR__GP_MESH_*; x: the crossings'
- * refinement data in mode crossings). */
+ * refinement data in mode crossings; bx: the boxes in mode intervals,
+ * where p has only its blocks = nodes, tapes and first). */
 static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points *p, const mpr__mesh_crossings *x,
-                                     uint32_t mode) {
+                                     const mpr__mesh_boxes *bx, uint32_t mode) {
     const uint32_t n = p->first[p->n_blocks];
     if (!n) return MPR_OK;
     c->msg[0] = 0;
@@ -177,8 +180,14 @@ static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points
     M.off_tape_of = mpr__gp_mesh_align(M.off_tapes + c->tape_cells * 8u);
     M.off_xyz = mpr__gp_mesh_align(M.off_tape_of + (uint64_t)n * 4u);
     M.off_aux = mpr__gp_mesh_align(M.off_xyz + (uint64_t)n * 12u);
-    M.off_out = mpr__gp_mesh_align(M.off_aux + (mode == MPR__GP_MESH_CROSSINGS ? (uint64_t)n * 24u : 0u));
-    M.off_scratch = mpr__gp_mesh_align(M.off_out + (uint64_t)n * MPR__GP_MESH_OUT_UNIT(mode));
+    const uint64_t aux_bytes = mode == MPR__GP_MESH_CROSSINGS ? (uint64_t)n * 24u
+                               : mode == MPR__GP_MESH_INTERVALS ? (uint64_t)n * 16u : 0u;
+    uint64_t nch = 0;
+    if (mode == MPR__GP_MESH_INTERVALS)
+        for (uint32_t k = 0; k < p->n_blocks; k++) nch += (uint64_t)p->tapes[k].n_clauses * 64u;
+    M.off_out = mpr__gp_mesh_align(M.off_aux + aux_bytes);
+    M.off_ch = mpr__gp_mesh_align(M.off_out + (uint64_t)n * MPR__GP_MESH_OUT_UNIT(mode));
+    M.off_scratch = mpr__gp_mesh_align(M.off_ch + nch);
     M.n_points = n;
     M.mode = mode;
     if (M.off_scratch > SIZE_MAX / 2)
@@ -213,9 +222,25 @@ static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points
     const uint32_t nslots = c->tape_slots;
     for (uint32_t k = 0; k < p->n_blocks; k++)
         for (uint32_t i = p->first[k]; i < p->first[k + 1]; i++) tape_of[i] = c->at[k];
-    memcpy(xyz, p->x, (size_t)n * 4u);
-    memcpy(xyz + n, p->y, (size_t)n * 4u);
-    memcpy(xyz + 2 * (size_t)n, p->z, (size_t)n * 4u);
+    if (mode == MPR__GP_MESH_INTERVALS) {
+        float *hi = (float *)(buf + M.off_aux);
+        uint32_t *place = (uint32_t *)(hi + 3 * (size_t)n);
+        uint64_t c0 = 0;
+        for (uint32_t k = 0; k < p->n_blocks; k++) {
+            for (uint32_t i = p->first[k]; i < p->first[k + 1]; i++) {
+                xyz[i] = bx->x[i].lo; xyz[n + i] = bx->y[i].lo; xyz[2 * (size_t)n + i] = bx->z[i].lo;
+                hi[i] = bx->x[i].hi; hi[n + i] = bx->y[i].hi; hi[2 * (size_t)n + i] = bx->z[i].hi;
+                place[i] = (uint32_t)(c0 * 64u) + (i - p->first[k]);
+            }
+            c0 += p->tapes[k].n_clauses;
+        }
+        if (nch > UINT32_MAX)
+            return mpr__gp_mesh_fail(c, MPR_ERR_LIMIT, "a batch of %u boxes is too large", n);
+    } else {
+        memcpy(xyz, p->x, (size_t)n * 4u);
+        memcpy(xyz + n, p->y, (size_t)n * 4u);
+        memcpy(xyz + 2 * (size_t)n, p->z, (size_t)n * 4u);
+    }
     if (mode == MPR__GP_MESH_CROSSINGS) {
         float *aux = (float *)(buf + M.off_aux);
         memcpy(aux, x->p0, (size_t)n * 4u);
@@ -246,6 +271,9 @@ static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points
     const float *out = (const float *)(buf + M.off_out);
     if (mode == MPR__GP_MESH_VALUES) {
         memcpy(p->values, out, (size_t)n * 4u);
+    } else if (mode == MPR__GP_MESH_INTERVALS) {
+        for (uint32_t i = 0; i < n; i++) { bx->out[i].lo = out[2 * (size_t)i]; bx->out[i].hi = out[2 * (size_t)i + 1]; }
+        memcpy(bx->choices, buf + M.off_ch, (size_t)nch);
     } else {
         const uint32_t u = mode == MPR__GP_MESH_CROSSINGS ? 8u : 4u;
         for (uint32_t i = 0; i < n; i++) {
@@ -261,15 +289,25 @@ static mpr_status mpr__gp_mesh_batch(mpr__gp_mesh_ctx *c, const mpr__mesh_points
 }
 
 static mpr_status mpr__gp_mesh_values(void *ctx, const mpr__mesh_points *p) {
-    return mpr__gp_mesh_batch(ctx, p, NULL, MPR__GP_MESH_VALUES);
+    return mpr__gp_mesh_batch(ctx, p, NULL, NULL, MPR__GP_MESH_VALUES);
 }
 
 static mpr_status mpr__gp_mesh_derivs(void *ctx, const mpr__mesh_points *p) {
-    return mpr__gp_mesh_batch(ctx, p, NULL, MPR__GP_MESH_DERIVS);
+    return mpr__gp_mesh_batch(ctx, p, NULL, NULL, MPR__GP_MESH_DERIVS);
 }
 
 static mpr_status mpr__gp_mesh_crossings(void *ctx, const mpr__mesh_crossings *x) {
-    return mpr__gp_mesh_batch(ctx, &x->pts, x, MPR__GP_MESH_CROSSINGS);
+    return mpr__gp_mesh_batch(ctx, &x->pts, x, NULL, MPR__GP_MESH_CROSSINGS);
+}
+
+static mpr_status mpr__gp_mesh_intervals(void *ctx, const mpr__mesh_boxes *b) {
+    const mpr__mesh_points p = {b->n_nodes, 0, b->tapes, b->first, NULL, NULL, NULL, NULL, NULL};
+    return mpr__gp_mesh_batch(ctx, &p, NULL, b, MPR__GP_MESH_INTERVALS);
+}
+
+static uint32_t mpr__gp_mesh_features(void *ctx) {
+    const mpr__gp_mesh_ctx *c = ctx;
+    return c->features;
 }
 
 /* Blocks a batch holds at most: half a 64^3 tile's leaf blocks (the
@@ -290,6 +328,8 @@ static mpr_status mpr__gp_mesh_crossings(void *ctx, const mpr__mesh_crossings *x
         .values = mpr__gp_mesh_values,                                                 \
         .derivs = mpr__gp_mesh_derivs,                                                 \
         .crossings = mpr__gp_mesh_crossings,                                           \
+        .intervals = mpr__gp_mesh_intervals,                                           \
+        .features = mpr__gp_mesh_features,                                             \
         .surface = NULL,                                                               \
         .errmsg = mpr__gp_mesh_errmsg,                                                 \
     };

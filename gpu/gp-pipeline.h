@@ -277,6 +277,24 @@ MPR__GP_KERNEL void mpr__gp_k_layout(MPR__KERNEL_ARGS) {
  * that its steps word asks for, each with f at its guess, exactly as the
  * CPU's octree does them one call per step, then f and the gradient at
  * the last guess. */
+/* The interval of f over a box with a tape (slots: float2 columns,
+ * `stride` apart; the box in slots 0..2), the choice of every min/max
+ * clause q into ch[64 q]. Sound rules. */
+MPR__DEV mpr__iv mpr__gp_mesh_walk_iv(MPR__G const uint2 *c, uint32_t n, uint32_t out, MPR__G const float *consts,
+                                      MPR__G float2 *sv, size_t stride, MPR__G uint8_t *ch) {
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t op, fl, o, a, b;
+        mpr__gp_decode(c[i], &op, &fl, &o, &a, &b);
+        const mpr__iv va = (fl & MPR__ARG_A_CONST) ? mpr__gp_civ_f(consts[a]) : mpr__gp_iv2_f(sv[(size_t)a * stride]);
+        const mpr__iv vb = (fl & MPR__ARG_B_CONST) ? mpr__gp_civ_f(consts[b]) : mpr__gp_iv2_f(sv[(size_t)b * stride]);
+        int choice = 0;
+        const mpr__iv r = mpr__iv_op((int)op, va, vb, 1, &choice);
+        sv[(size_t)o * stride] = mpr__gp_v2_f(r);
+        if (mpr__op_is_choice((int)op)) ch[64u * (size_t)i] = (uint8_t)choice;
+    }
+    return MPR__GP_HCONST(out) ? mpr__gp_civ_f(consts[MPR__GP_HOUT(out)]) : mpr__gp_iv2_f(sv[(size_t)MPR__GP_HOUT(out) * stride]);
+}
+
 MPR__GP_KERNEL void mpr__gp_k_mesh(MPR__G uint8_t *buf, const mpr__gp_mesh_params M) {
     const uint32_t nt = MPR__LSIZE() * MPR__NGROUPS(), gid = MPR__GROUP() * MPR__LSIZE() + MPR__LID();
     MPR__G const float *consts = (MPR__G const float *)(buf + M.off_consts);
@@ -292,6 +310,17 @@ MPR__GP_KERNEL void mpr__gp_k_mesh(MPR__G uint8_t *buf, const mpr__gp_mesh_param
         const uint2 hd = tapes[tp];
         float p[3];
         p[0] = xyz[i]; p[1] = xyz[(size_t)n + i]; p[2] = xyz[2u * (size_t)n + i];
+        if (M.mode == MPR__GP_MESH_INTERVALS) {
+            MPR__G float2 *sv = (MPR__G float2 *)(buf + M.off_scratch) + gid;
+            MPR__G uint8_t *ch = buf + M.off_ch + ((MPR__G const uint32_t *)aux)[3u * (size_t)n + i];
+            sv[0] = MPR__F2(p[0], aux[i]);
+            sv[S] = MPR__F2(p[1], aux[(size_t)n + i]);
+            sv[2u * S] = MPR__F2(p[2], aux[2u * (size_t)n + i]);
+            const mpr__iv r = mpr__gp_mesh_walk_iv(tapes + tp + 1u, hd.x, hd.y, consts, sv, S, ch);
+            out[2u * (size_t)i] = r.lo;
+            out[2u * (size_t)i + 1u] = r.hi;
+            continue;
+        }
         if (M.mode == MPR__GP_MESH_VALUES) {
             MPR__G float *sp = (MPR__G float *)(buf + M.off_scratch) + gid;
             sp[0] = p[0]; sp[S] = p[1]; sp[2u * S] = p[2];

@@ -552,6 +552,10 @@ static void mpr__cl_mesh_close(void *d) {
     if (!kept) mpr__cl_mesh_destroy(m);
 }
 
+static uint32_t mpr__cl_mesh_features(mpr_backend *be) {
+    return (uint32_t)((mpr__cl *)be->ctx)->gp.tune.mesh;
+}
+
 static uint32_t mpr__cl_mesh_max_threads(void *d) {
     mpr__cl_mesh *m = d;
     return (m->c->cus ? m->c->cus : 1u) * (m->c->gp.dev.cpu ? 256u : 1024u);
@@ -616,8 +620,7 @@ static mpr_status mpr__cl_mesh_run(void *d, size_t in_from, size_t in_bytes, uin
     what = "reading a mesh batch";
     if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
         e = clEnqueueReadBuffer(m->q, m->buf, CL_TRUE, (size_t)M->off_out,
-                                (size_t)M->n_points * MPR__GP_MESH_OUT_UNIT(M->mode), m->stage + M->off_out, 0,
-                                NULL, NULL);
+                                (size_t)(M->off_scratch - M->off_out), m->stage + M->off_out, 0, NULL, NULL);
     if (e != CL_SUCCESS) goto fail;
     return MPR_OK;
 fail:
@@ -629,6 +632,7 @@ fail:
 const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev = {
     .open = mpr__cl_mesh_open,
     .close = mpr__cl_mesh_close,
+    .features = mpr__cl_mesh_features,
     .max_threads = mpr__cl_mesh_max_threads,
     .stage = mpr__cl_mesh_stage,
     .run = mpr__cl_mesh_run,

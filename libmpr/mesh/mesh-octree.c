@@ -71,6 +71,15 @@ typedef struct mpr__mesh_worker {
     uint8_t *eaxis;             /* (an evaluator's crossings call) axis, */
     float *ep0, *ep1, *et0;     /* the edge's ends, the first guess */
     uint32_t tapes_gen;         /* of the pending batch (mpr__mesh_points) */
+    int use_xing, use_iv;       /* the evaluator's crossings, intervals */
+    /* the ambiguous 16^3 nodes of a tile (the evaluator's interval pass) */
+    mpr__tape ntapes[64];
+    mpr__clause *npool;
+    size_t npool_cap, nch_cap;
+    uint32_t nfirst[65];
+    uint32_t nc0[64][64][3], nc1[64][64][3];
+    mpr__iv nbx[64 * 64], nby[64 * 64], nbz[64 * 64], nout[64 * 64];
+    uint8_t *nch;
     uint32_t *afirst, *amap;    /* the crossings still refined, by block */
     float *ax, *ay, *az, *aval;
     mpr__mesh_hermite *herm;    /* cap_blocks * 192, by (block, edge id) */
@@ -92,6 +101,7 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
     mpr__free(w->etp); mpr__free(w->esteps);
+    mpr__free(w->npool); mpr__free(w->nch);
     mpr__free(w->eaxis); mpr__free(w->ep0); mpr__free(w->ep1); mpr__free(w->et0); mpr__free(w->afirst); mpr__free(w->amap);
     mpr__free(w->ax); mpr__free(w->ay); mpr__free(w->az); mpr__free(w->aval);
     mpr__free(w->herm); mpr__free(w->etype);
@@ -150,7 +160,14 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->eslot = mpr__malloc(ned * sizeof(uint32_t));
     w->etp = mpr__malloc(ned * sizeof(float));
     w->esteps = mpr__malloc(ned);
-    if (job->ev->crossings) {
+    if (w->ev) {
+        uint32_t f = job->ev->features ? job->ev->features(w->ev)
+                                       : (job->ev->crossings ? MPR__MESH_EV_CROSSINGS : 0u) |
+                                             (job->ev->intervals ? MPR__MESH_EV_INTERVALS : 0u);
+        w->use_xing = job->ev->crossings && (f & MPR__MESH_EV_CROSSINGS);
+        w->use_iv = job->ev->intervals && (f & MPR__MESH_EV_INTERVALS);
+    }
+    if (w->use_xing) {
         w->eaxis = mpr__malloc(ned);
         w->ep0 = mpr__malloc(ned * sizeof(float));
         w->ep1 = mpr__malloc(ned * sizeof(float));
@@ -486,7 +503,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     }
     w->efirst[nb] = ne;
     /* 3 and 4 in one call of the evaluator's, when it has one. */
-    if (job->ev->crossings && ne) {
+    if (w->use_xing && ne) {
         mpr__mesh_crossings xc = {
             {nb, w->tapes_gen, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad},
             w->eaxis, w->esteps, w->ep0, w->ep1, w->et0, w->eflo, w->efhi, w->ex, w->ey, w->ez};
@@ -616,30 +633,39 @@ static int mpr__child(const mpr__mesh_grid *g, const uint32_t p0[3], const uint3
     return 1;
 }
 
-/* The ambiguous leaf blocks of a 16^3 node with tape t. */
-static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uint32_t p0[3],
-                              const uint32_t p1[3]) {
-    mpr__mesh_job *job = w->job;
-    const mpr__mesh_grid *g = &job->grid;
-    uint32_t c0s[64][3], c1s[64][3];
+/* The children (leaf blocks) of a 16^3 node: their boxes and cell
+ * ranges; returns how many. */
+static uint32_t mpr__node16_children(const mpr__mesh_worker *w, const uint32_t p0[3], const uint32_t p1[3],
+                                     mpr__iv *bx, mpr__iv *by, mpr__iv *bz, uint32_t c0s[64][3],
+                                     uint32_t c1s[64][3]) {
+    const mpr__mesh_grid *g = &w->job->grid;
     uint32_t n = 0;
     for (int q = 0; q < 64; q++) {
         uint32_t c0[3], c1[3];
         if (!mpr__child(g, p0, p1, MPR__MESH_B, q, c0, c1)) continue;
-        w->bx[n] = mpr__iv_make(w->xs[0][c0[0]], w->xs[0][c1[0]]);
-        w->by[n] = mpr__iv_make(w->xs[1][c0[1]], w->xs[1][c1[1]]);
-        w->bz[n] = mpr__iv_make(w->xs[2][c0[2]], w->xs[2][c1[2]]);
+        bx[n] = mpr__iv_make(w->xs[0][c0[0]], w->xs[0][c1[0]]);
+        by[n] = mpr__iv_make(w->xs[1][c0[1]], w->xs[1][c1[1]]);
+        bz[n] = mpr__iv_make(w->xs[2][c0[2]], w->xs[2][c1[2]]);
         memcpy(c0s[n], c0, sizeof c0); memcpy(c1s[n], c1, sizeof c1);
         n++;
     }
-    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1, NULL, NULL);
+    return n;
+}
+
+/* The ambiguous leaf blocks of a 16^3 node with tape t, from its n
+ * children's intervals res and their choices (clause i, child q at
+ * choices[i * MPR__BATCH + q]). */
+static mpr_status mpr__node16_leaves(mpr__mesh_worker *w, const mpr__tape *t, uint32_t n,
+                                     const uint32_t c0s[64][3], const uint32_t c1s[64][3], const mpr__iv *res,
+                                     const uint8_t *choices) {
+    mpr__mesh_job *job = w->job;
     /* Keep the node's blocks in one batch, so they share their corners. */
     if (w->n_leaf + n > w->cap_blocks) {
         mpr_status st = mpr__flush(w);
         if (st != MPR_OK) return st;
     }
     for (uint32_t q = 0; q < n; q++) {
-        int cls = mpr__classify_iv(w->bout[q]);
+        int cls = mpr__classify_iv(res[q]);
         if (cls > 0) continue;
         if (cls < 0) {
             if (mpr__emit_filled(w, c0s[q], c1s[q]) != 0)
@@ -656,9 +682,87 @@ static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uin
             L->nc[a] = c1s[q][a] - c0s[q][a];
         }
         mpr__tape *lt = &w->ltapes[w->n_leaf];
-        mpr__tape_shorten_strided(t, w->bchoices2 + q, MPR__BATCH, &w->sh, w->pool + w->pool_used, lt);
+        mpr__tape_shorten_strided(t, choices + q, MPR__BATCH, &w->sh, w->pool + w->pool_used, lt);
         w->pool_used += lt->n_clauses;
         w->n_leaf++;
+    }
+    return MPR_OK;
+}
+
+/* The ambiguous leaf blocks of a 16^3 node with tape t. */
+static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uint32_t p0[3],
+                              const uint32_t p1[3]) {
+    uint32_t c0s[64][3], c1s[64][3];
+    uint32_t n = mpr__node16_children(w, p0, p1, w->bx, w->by, w->bz, c0s, c1s);
+    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1, NULL, NULL);
+    return mpr__node16_leaves(w, t, n, c0s, c1s, w->bout, w->bchoices2);
+}
+
+/* The ambiguous 16^3 nodes of a tile (tape t0, their intervals res and
+ * choices from the tile's pass) with the evaluator's interval pass: their
+ * tapes shortened first, then the leaf blocks of all of them classified in
+ * one call, then each node's leaves as mpr__node16 does. The mesh is the
+ * same as with the CPU's passes whatever sound intervals the evaluator
+ * computes: a leaf block called ambiguous instead of empty has no corner
+ * inside; one called ambiguous instead of filled has every corner inside
+ * but those on the region's faces (outside by the sign rule), hence the
+ * configurations and forced crossings that mpr__emit_filled gives it; and
+ * every tape shortened by sound choices computes the root's values. */
+static mpr_status mpr__tile_nodes(mpr__mesh_worker *w, const mpr__tape *t0, uint32_t n, const uint32_t c0s[64][3],
+                                  const uint32_t c1s[64][3], const mpr__iv *res) {
+    mpr__mesh_job *job = w->job;
+    uint32_t m = 0, cells = 0;
+    for (uint32_t q = 0; q < n; q++) m += mpr__classify_iv(res[q]) == 0;
+    /* Room for the node tapes, the boxes and the choices. */
+    size_t need = (size_t)m * (t0->n_clauses ? t0->n_clauses : 1);
+    if (need > w->npool_cap) {
+        mpr__free(w->npool);
+        w->npool_cap = 0;
+        if (!(w->npool = mpr__malloc(need * sizeof *w->npool)))
+            return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's octree");
+        w->npool_cap = need;
+    }
+    size_t used = 0;
+    m = 0;
+    for (uint32_t q = 0; q < n; q++) {
+        if (atomic_load(&job->cancel)) return MPR_ERR_CANCELLED;
+        int c2 = mpr__classify_iv(res[q]);
+        if (c2 > 0) continue;
+        if (c2 < 0) {
+            if (mpr__emit_filled(w, c0s[q], c1s[q]) != 0)
+                return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
+            continue;
+        }
+        mpr__tape_shorten_strided(t0, w->bchoices + q, MPR__BATCH, &w->sh, w->npool + used, &w->ntapes[m]);
+        used += w->ntapes[m].n_clauses;
+        w->nfirst[m] = cells;
+        cells += mpr__node16_children(w, c0s[q], c1s[q], w->nbx + cells, w->nby + cells, w->nbz + cells,
+                                      w->nc0[m], w->nc1[m]);
+        m++;
+    }
+    w->nfirst[m] = cells;
+    if (!m) return MPR_OK;
+    size_t nch = 0;
+    for (uint32_t k = 0; k < m; k++) nch += (size_t)w->ntapes[k].n_clauses * MPR__BATCH;
+    if (nch > w->nch_cap) {
+        mpr__free(w->nch);
+        w->nch_cap = 0;
+        if (!(w->nch = mpr__malloc(nch ? nch : 1)))
+            return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's octree");
+        w->nch_cap = nch;
+    }
+    mpr__mesh_boxes bx = {m, w->ntapes, w->nfirst, w->nbx, w->nby, w->nbz, w->nout, w->nch};
+    mpr_status st = job->ev->intervals(w->ev, &bx);
+    if (st != MPR_OK)
+        return mpr__mesh_fail(job, st, "mesh: interval evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
+    size_t c0 = 0;
+    for (uint32_t k = 0; k < m; k++) {
+        if (atomic_load(&job->cancel)) return MPR_ERR_CANCELLED;
+        st = mpr__node16_leaves(w, &w->ntapes[k], w->nfirst[k + 1] - w->nfirst[k],
+                                (const uint32_t(*)[3])w->nc0[k], (const uint32_t(*)[3])w->nc1[k],
+                                w->nout + w->nfirst[k], w->nch + c0 * MPR__BATCH);
+        if (st != MPR_OK) return st;
+        c0 += w->ntapes[k].n_clauses;
     }
     return MPR_OK;
 }
@@ -713,6 +817,11 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
     mpr__iv res[MPR__BATCH];
     mpr__eval_interval_batch(t0, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, 1, NULL, NULL);
     memcpy(res, w->bout, n * sizeof *res);
+    if (w->use_iv) {
+        if (mpr__tile_nodes(w, t0, n, (const uint32_t(*)[3])c0s, (const uint32_t(*)[3])c1s, res) == MPR_OK)
+            mpr__flush(w);
+        return;
+    }
     for (uint32_t q = 0; q < n; q++) {
         if (atomic_load(&job->cancel)) return;
         int c2 = mpr__classify_iv(res[q]);

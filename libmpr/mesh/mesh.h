@@ -29,6 +29,7 @@
 
 #include "core/errors.h"
 #include "core/tape.h"
+#include "math/mpr-math.h"
 #include "mesh/mesh-grid.h"
 
 #include <stdatomic.h>
@@ -116,6 +117,31 @@ typedef struct mpr__mesh_crossings {
 } mpr__mesh_crossings;
 
 /*
+ * Boxes to classify, grouped by octree node: the boxes of node k are
+ * [first[k], first[k + 1]) (at most MPR__BATCH = 64 of them: its children),
+ * all inside node k's box, where tapes[k] is valid. out[j] gets the sound
+ * interval of f over box j (x[j] x y[j] x z[j]); the choice of clause i of
+ * tapes[k] for its q-th box goes to choices[64 * (c0 + i) + q], c0 being
+ * the clauses of tapes[0 .. k) (the layout mpr__eval_interval_batch writes
+ * per node, so mpr__tape_shorten_strided reads it with stride 64). Any
+ * sound interval will do (the mesh does not depend on which, see
+ * mesh-octree.c), so a device's own rounding is fine.
+ */
+typedef struct mpr__mesh_boxes {
+    uint32_t n_nodes;
+    const mpr__tape *tapes;
+    const uint32_t *first;
+    const mpr__iv *x, *y, *z;
+    mpr__iv *out;
+    uint8_t *choices;
+} mpr__mesh_boxes;
+
+/* What an evaluator context does beyond values and derivs (its features
+ * slot; all that it has slots for when that is NULL). */
+#define MPR__MESH_EV_CROSSINGS 1u
+#define MPR__MESH_EV_INTERVALS 2u
+
+/*
  * The evaluator of the surface stage: what a backend implements to take
  * over the point work (corner values, edge refinement, gradients). The
  * CPU's is in mesh-eval-cpu.c. Every worker thread of the surface stage
@@ -142,6 +168,14 @@ typedef struct mpr__mesh_evaluator {
      * call (a device round trip instead of one per step). NULL: the
      * octree's loop calls values per step, then derivs. */
     mpr_status (*crossings)(void *ctx, const mpr__mesh_crossings *c);
+    /* (optional) The interval classification of the leaf blocks of a 64^3
+     * tile (the children of its ambiguous 16^3 nodes) in one call; the
+     * octree shortens the tapes from the choices. NULL: the CPU's batched
+     * interval passes. */
+    mpr_status (*intervals)(void *ctx, const mpr__mesh_boxes *b);
+    /* (optional) The MPR__MESH_EV_* of the slots above that this context
+     * uses (a backend's tuning may turn them off, for comparisons). */
+    uint32_t (*features)(void *ctx);
     /* (optional) The whole of stage 1 instead of the CPU's octree: fills
      * outs[0 .. job->threads) (any split; one is enough) with the records
      * mpr__mesh_surface would make: every block holding a surface cell,
