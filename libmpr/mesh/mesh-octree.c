@@ -28,6 +28,21 @@ typedef struct mpr__mesh_leaf {
     uint32_t nc[3];             /* cells per axis in this block (clipped) */
 } mpr__mesh_leaf;
 
+/* A corner of the tile's table. */
+typedef struct mpr__tcorner {
+    uint32_t gen, bat, idx;
+    float val;
+} mpr__tcorner;
+
+/* Bricks of 4^3 corners a side of the (MPR__MESH_TILE + 1)^3 corners. */
+#define MPR__TBRICKS ((MPR__MESH_TILE + 4) / 4)
+#define MPR__TCORNERS ((size_t)MPR__TBRICKS * MPR__TBRICKS * MPR__TBRICKS * 64)
+
+/* The table entry of tile corner (i, j, k), each in [0, MPR__MESH_TILE]. */
+static inline uint32_t mpr__tcorner_at(uint32_t i, uint32_t j, uint32_t k) {
+    return (((k >> 2) * MPR__TBRICKS + (j >> 2)) * MPR__TBRICKS + (i >> 2)) * 64u + ((k & 3u) << 4 | (j & 3u) << 2 | (i & 3u));
+}
+
 typedef struct mpr__mesh_worker {
     mpr__mesh_job *job;
     mpr__mesh_blocks *out;
@@ -54,11 +69,12 @@ typedef struct mpr__mesh_worker {
     uint32_t *cidx;             /* cap_blocks * 125: the corner's point */
     uint8_t *cfg;               /* cap_blocks * 64: cell configurations */
     /* Corners are evaluated once per tile: a dense 65^3 table of the
-     * tile's corners holds the values of earlier batches (tgen == the
-     * tile's generation) and the points of this batch (tbat == the
-     * batch's generation, tidx the point). */
-    float *tval;
-    uint32_t *tgen, *tbat, *tidx, *pidx;
+     * tile's corners holds the values of earlier batches (gen == the
+     * tile's generation) and the points of this batch (bat == the
+     * batch's generation, idx the point), in bricks of 4^3 corners
+     * (mpr__tcorner_at), so that a block's corners share cache lines. */
+    mpr__tcorner *tc;
+    uint32_t *pidx;
     uint32_t tile_gen, batch_gen, t0[3];
     /* crossing points of the batch */
     uint32_t *efirst;           /* cap_blocks + 1 */
@@ -96,7 +112,7 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->leaf); mpr__free(w->ltapes); mpr__free(w->pool);
     mpr__free(w->cfirst); mpr__free(w->cx); mpr__free(w->cy); mpr__free(w->cz);
     mpr__free(w->cval); mpr__free(w->corner); mpr__free(w->cidx); mpr__free(w->cfg);
-    mpr__free(w->tval); mpr__free(w->tgen); mpr__free(w->tbat); mpr__free(w->tidx); mpr__free(w->pidx);
+    mpr__free(w->tc); mpr__free(w->pidx);
     mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
@@ -141,11 +157,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->corner = mpr__malloc(nco * sizeof(float));
     w->cidx = mpr__malloc(nco * sizeof(uint32_t));
     w->cfg = mpr__malloc((size_t)cap * 64);
-    size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
-    w->tval = mpr__malloc(tc * sizeof *w->tval);
-    w->tgen = mpr__calloc(tc, sizeof *w->tgen);
-    w->tbat = mpr__calloc(tc, sizeof *w->tbat);
-    w->tidx = mpr__malloc(tc * sizeof *w->tidx);
+    w->tc = mpr__calloc(MPR__TCORNERS, sizeof *w->tc);
     w->pidx = mpr__malloc(nco * sizeof *w->pidx);
     w->efirst = mpr__malloc((cap + 1) * sizeof *w->efirst);
     w->ex = mpr__malloc(ned * sizeof(float));
@@ -184,7 +196,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->etype = mpr__malloc(ned);
     if (!w->ev || !w->iv || !w->ivb || !w->choices || !w->bchoices || !w->bchoices2 || !w->tbuf[0] ||
         !w->tbuf[1] || !w->leaf || !w->ltapes || !w->pool || !w->cfirst || !w->cx || !w->cy ||
-        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->tval || !w->tgen || !w->tbat || !w->tidx || !w->pidx || !w->efirst || !w->ex || !w->ey || !w->ez ||
+        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->tc || !w->pidx || !w->efirst || !w->ex || !w->ey || !w->ez ||
         !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot || !w->etp || !w->esteps || !w->afirst || !w->amap || !w->ax ||
         !w->ay || !w->az || !w->aval ||
         !w->herm || !w->etype || mpr__shorten_scratch_reserve(&w->sh, ns) != 0)
@@ -370,11 +382,9 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
      * of different blocks agree wherever both are valid. */
     uint32_t np = 0;
     if (++w->batch_gen == 0) {
-        size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
-        memset(w->tbat, 0, tc * sizeof *w->tbat);
+        for (size_t q = 0; q < MPR__TCORNERS; q++) w->tc[q].bat = 0;
         w->batch_gen = 1;
     }
-    const uint32_t TS = MPR__MESH_TILE + 1;
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
         uint32_t *ci = w->cidx + (size_t)k * MPR__MESH_BCORNERS;
@@ -385,23 +395,24 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 for (uint32_t li = 0; li <= L->nc[0]; li++) {
                     uint32_t gi = L->b[0] * MPR__MESH_B + li, gj = L->b[1] * MPR__MESH_B + lj,
                              gk = L->b[2] * MPR__MESH_B + lk;
-                    uint32_t t = (gi - w->t0[0]) + TS * ((gj - w->t0[1]) + TS * (gk - w->t0[2]));
+                    const uint32_t t = mpr__tcorner_at(gi - w->t0[0], gj - w->t0[1], gk - w->t0[2]);
+                    mpr__tcorner *tcn = &w->tc[t];
                     int x = mpr__lidx(li, lj, lk);
-                    if (w->tgen[t] == w->tile_gen) {
-                        cv[x] = w->tval[t];
+                    if (tcn->gen == w->tile_gen) {
+                        cv[x] = tcn->val;
                         ci[x] = UINT32_MAX;
                         continue;
                     }
-                    if (w->tbat[t] != w->batch_gen) {
-                        w->tbat[t] = w->batch_gen;
-                        w->tidx[t] = np;
+                    if (tcn->bat != w->batch_gen) {
+                        tcn->bat = w->batch_gen;
+                        tcn->idx = np;
                         w->pidx[np] = t;
                         w->cx[np] = w->xs[0][gi];
                         w->cy[np] = w->xs[1][gj];
                         w->cz[np] = w->xs[2][gk];
                         np++;
                     }
-                    ci[x] = w->tidx[t];
+                    ci[x] = tcn->idx;
                 }
     }
     w->cfirst[nb] = np;
@@ -410,8 +421,8 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     mpr_status st = job->ev->values(w->ev, &pts);
     if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     for (uint32_t q = 0; q < np; q++) {
-        w->tval[w->pidx[q]] = w->cval[q];
-        w->tgen[w->pidx[q]] = w->tile_gen;
+        w->tc[w->pidx[q]].val = w->cval[q];
+        w->tc[w->pidx[q]].gen = w->tile_gen;
     }
     /* 2. Signs, configurations, crossings. */
     uint32_t ne = 0;
@@ -787,8 +798,7 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
     }
     for (int a = 0; a < 3; a++) w->t0[a] = p0[a];
     if (++w->tile_gen == 0) {
-        size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
-        memset(w->tgen, 0, tc * sizeof *w->tgen);
+        for (size_t q = 0; q < MPR__TCORNERS; q++) w->tc[q].gen = 0;
         w->tile_gen = 1;
     }
     const mpr__tape *root = job->root;
