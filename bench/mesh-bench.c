@@ -3,7 +3,7 @@
  * also measures a mesh from elsewhere (libfive's, through bench/mesh-run)
  * the same way, so the two compare on one yardstick.
  *
- *   mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-T TUNING] [-o OUT.stl] MODEL RES
+ *   mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-T TUNING] [-q] [-o OUT.stl] MODEL RES
  *   mesh-bench --check FILE.stl MODEL RES
  *
  * -B names the backend whose mesh evaluator does the point work (cpu,
@@ -11,7 +11,9 @@
  * mesh is also compared with an untimed CPU mesh of the same inputs
  * ("same as cpu: identical", or the largest vertex difference in cells
  * when only the rounding differs). -T passes the backend's tuning string
- * (gpu/README.md: mesh=0..3 picks the evaluator's device passes).
+ * (gpu/README.md: mesh=0..3 picks the evaluator's device passes); -q
+ * skips the quality measures below (timings only, as on a device whose
+ * minutes count).
  *
  * The region is [-1, 1]^3 with RES cells a side (the shared models'
  * convention). Timed: the wall clock around mpr_mesh_build, after one
@@ -163,8 +165,8 @@ int main(int argc, char **argv) {
     unsigned threads = 0, repeat = 5;
     double adapt = 0.0, angle = 0.0;
     const char *out = NULL, *check = NULL, *backend = NULL, *tuning = NULL;
-    int c;
-    while ((c = getopt_long(argc, argv, "t:r:a:A:o:c:B:T:", longopts, NULL)) != -1) {
+    int c, noq = 0;
+    while ((c = getopt_long(argc, argv, "t:r:a:A:o:c:B:T:q", longopts, NULL)) != -1) {
         switch (c) {
         case 't': threads = (unsigned)atoi(optarg); break;
         case 'r': repeat = (unsigned)atoi(optarg); break;
@@ -174,11 +176,12 @@ int main(int argc, char **argv) {
         case 'c': check = optarg; break;
         case 'B': backend = optarg; break;
         case 'T': tuning = optarg; break;
+        case 'q': noq = 1; break;
         default: return 2;
         }
     }
     if (optind + 2 != argc || repeat < 1) {
-        fprintf(stderr, "usage: mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-T TUNING] [-o OUT.stl] MODEL RES\n"
+        fprintf(stderr, "usage: mesh-bench [-t THREADS] [-r REPEAT] [-a ADAPT] [-A ANGLE] [-B BACKEND] [-T TUNING] [-q] [-o OUT.stl] MODEL RES\n"
                         "       mesh-bench --check FILE.stl MODEL RES\n");
         return 2;
     }
@@ -270,7 +273,7 @@ int main(int argc, char **argv) {
            (unsigned long long)s.split_faces, (unsigned long long)s.escaped, (unsigned long long)s.merges);
     printf("stages (mean ms): surface %.1f, topology %.1f, vertices %.1f, triangles %.1f, merging %.1f\n",
            stage[0], stage[1], stage[2], stage[3], stage[4]);
-    quality(m, tree, h);
+    if (!noq) quality(m, tree, h);
     if (out && mpr_mesh_write(m, out, MPR_MESH_AUTO) != MPR_OK) fprintf(stderr, "mesh-bench: %s\n", mpr_errmsg());
     free(ms);
     mpr_mesh_free(m);

@@ -1,14 +1,22 @@
 #!/bin/sh
 # mesh-device.sh - run on the device machine from the checkout's root, after
-# bench/mesh-carry.sh filled .dev/gmesh (the folder this script sits in):
+# bench/mesh-carry.sh filled the folder this script sits in (.dev/NAME):
 #   1. tests/test-mesh-gpu (cuda meshes against the CPU's; PoCL hidden
-#      with OCL_ICD_VENDORS=/nonexistent, so opencl-gp SKIPs there);
+#      with OCL_ICD_VENDORS=/nonexistent, so opencl SKIPs there);
 #   2. mpr-mesh --backend cuda on a model (the program's path);
-#   3. bench/mesh-run: the CPU mesher (all cores) and the same with cuda
-#      evaluating the points, architecture, bear and gears-3d at 256 and 512
-#      cells a side, mpr-render's 3D render of the same grid as the baseline.
-# Everything goes to $OUT (default ./mesh-out): nvidia-smi, *.txt.
-# Environment: THREADS (default nproc), REPEAT (default 5 at 256, 3 at 512).
+#   3. stage times (mesh-bench, mean ms per stage) of architecture, bear and
+#      gears-3d at 512 cells a side: the CPU mesher, then cuda with each
+#      setting of its tuning `mesh` (0: point batches only, one call per
+#      refinement step, as before; 1: + the crossings in one call; 2: + the
+#      leaf blocks' interval pass on the device; 3: both, the default);
+#      bear at 512 with cuda on 4 and 8 threads too;
+#   4. bench/mesh-run at 512: the CPU mesher (all cores) and cuda,
+#      architecture, bear and gears-3d, mpr-render's 3D render of the same
+#      grid as the baseline;
+#   5. the same three at 1024 (CPU and cuda, stage times).
+# Everything goes to $OUT (default ./mesh-out): machine.txt, *.txt.
+# Environment: THREADS (default nproc), REPEAT (default 5; 3 at 1024),
+# STEPS (default "1 2 3 4 5").
 set -u
 D=$(cd "$(dirname "$0")" && pwd)
 OUT=${OUT:-$PWD/mesh-out}
@@ -17,26 +25,45 @@ export LD_LIBRARY_PATH="$D/build:$D/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export OCL_ICD_VENDORS=/nonexistent
 export MPR_MODELS="$D/models"
 THREADS=${THREADS:-$(nproc)}
+REPEAT=${REPEAT:-5}
+STEPS=${STEPS:-1 2 3 4 5}
+B="$D/build/bench/mesh-bench"
 { nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv; nproc; uptime; } > "$OUT/machine.txt" 2>&1
-timeout 45 "$D/build/tests/test-mesh-gpu" > "$OUT/test-mesh-gpu.txt" 2>&1
-echo "rc=$?" >> "$OUT/test-mesh-gpu.txt"
-timeout 15 "$D/build/mpr-mesh" -S -r 256 --backend cuda -o "$OUT/bear-256.stl" "$D/models/bear.vm" > "$OUT/mpr-mesh.txt" 2>&1
-echo "rc=$?" >> "$OUT/mpr-mesh.txt"
-rm -f "$OUT/bear-256.stl"
-# Stage times (surface = the octree with its point batches) of one model.
-for b in cpu cuda; do
-    for res in 256 512; do
-        timeout 15 "$D/build/bench/mesh-bench" -t "$THREADS" -r 3 -B "$b" "$D/models/bear.vm" "$res" \
-            >> "$OUT/stages.txt" 2>&1
-    done
-done
-for res in 256 512; do
-    rep=${REPEAT:-5}
-    [ "$res" = 512 ] && rep=${REPEAT:-3}
-    lim=50
-    [ "$res" = 512 ] && lim=70
-    timeout "$lim" sh "$D/mesh-run" --build "$D/build" --res "$res" --threads "$THREADS" --repeat "$rep" \
-        --adapt "" --models-list "architecture bear gears-3d" --backends cuda > "$OUT/mesh-run-$res.txt" 2>&1
-    echo "rc=$?" >> "$OUT/mesh-run-$res.txt"
+for s in $STEPS; do
+    case $s in
+    1)
+        timeout 60 "$D/build/tests/test-mesh-gpu" > "$OUT/test-mesh-gpu.txt" 2>&1
+        echo "rc=$?" >> "$OUT/test-mesh-gpu.txt" ;;
+    2)
+        timeout 15 "$D/build/mpr-mesh" -S -r 256 --backend cuda -o "$OUT/bear-256.stl" "$D/models/bear.vm" \
+            > "$OUT/mpr-mesh.txt" 2>&1
+        echo "rc=$?" >> "$OUT/mpr-mesh.txt"
+        rm -f "$OUT/bear-256.stl" ;;
+    3)
+        for m in architecture bear gears-3d; do
+            echo "== $m 512 cpu" >> "$OUT/stages.txt"
+            timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" "$D/models/$m.vm" 512 >> "$OUT/stages.txt" 2>&1
+            for t in 0 1 2 3; do
+                echo "== $m 512 cuda mesh=$t" >> "$OUT/stages.txt"
+                timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" -B cuda -T "mesh=$t" "$D/models/$m.vm" 512 \
+                    >> "$OUT/stages.txt" 2>&1
+            done
+        done
+        for th in 4 8; do
+            echo "== bear 512 cuda mesh=3 threads $th" >> "$OUT/stages.txt"
+            timeout 30 "$B" -q -t "$th" -r "$REPEAT" -B cuda "$D/models/bear.vm" 512 >> "$OUT/stages.txt" 2>&1
+        done ;;
+    4)
+        timeout 90 sh "$D/mesh-run" --build "$D/build" --res 512 --threads "$THREADS" --repeat "$REPEAT" \
+            --adapt "" --models-list "architecture bear gears-3d" --backends "cuda" > "$OUT/mesh-run-512.txt" 2>&1
+        echo "rc=$?" >> "$OUT/mesh-run-512.txt" ;;
+    5)
+        for m in architecture bear gears-3d; do
+            for b in cpu cuda; do
+                echo "== $m 1024 $b" >> "$OUT/stages-1024.txt"
+                timeout 40 "$B" -q -t "$THREADS" -r 3 -B "$b" "$D/models/$m.vm" 1024 >> "$OUT/stages-1024.txt" 2>&1
+            done
+        done ;;
+    esac
 done
 tail -n +1 "$OUT"/*.txt

@@ -16,6 +16,9 @@
  * near a rank decision moves its vertex inside the cell); the test prints
  * the counts and the largest difference found.
  *
+ * The evaluator's device passes (tuning mesh) are tested one by one, also
+ * on regions of several 64^3 tiles.
+ *
  * Also: every mesh passes the closedness checks; a device fault (tuning
  * fault=N) fails the mesh with MPR_ERR_DEVICE or MPR_ERR_NOMEM and a
  * message, never a crash, and the backend meshes right afterwards; other
@@ -222,6 +225,52 @@ static void test_models(mpr_backend *be, const char *name) {
     }
 }
 
+/* The evaluator's device passes one at a time (tuning mesh: 0 the point
+ * batches only, 1 the crossings in one call, 2 the leaf blocks' interval
+ * pass; the default 3 both, tested above), and a region of several 64^3
+ * tiles (the interval pass and the kept tapes go tile by tile) with each. */
+static void test_settings(const char *name) {
+    const char *dir = tap_models_dir();
+    mpr_tree *arch = NULL, *bear = NULL;
+    if (dir) {
+        char path[4096];
+        snprintf(path, sizeof path, "%s/architecture.vm", dir);
+        if (mpr_tree_load(path, MPR_FORMAT_AUTO, 0, &arch) != MPR_OK) arch = NULL;
+        snprintf(path, sizeof path, "%s/bear.vm", dir);
+        if (mpr_tree_load(path, MPR_FORMAT_AUTO, 0, &bear) != MPR_OK) bear = NULL;
+    }
+    mpr_tree *box = box_minus_ball(0.4);
+    mpr_tape *tbox = compile(box), *tarch = arch ? compile(arch) : NULL, *tbear = bear ? compile(bear) : NULL;
+    for (int f = 0; f <= 3; f++) {
+        char tune[32], nm[64];
+        snprintf(tune, sizeof tune, "mesh=%d", f);
+        snprintf(nm, sizeof nm, "%s mesh=%d", name, f);
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = tune;
+        mpr_backend *be = NULL;
+        if (!ok(mpr_backend_new_with(name, &o, &be) == MPR_OK, "%s: backend made", nm)) continue;
+        if (f < 3) {
+            compare(be, nm, "turned box minus a ball at 37", tbox, 37, 0.0, 1);
+            if (tbear) compare(be, nm, "bear.vm at 40", tbear, 40, 0.0, 0);
+        }
+        compare(be, nm, "turned box minus a ball at 150 (27 tiles)", tbox, 150, 0.0, 1);
+        if (tarch) compare(be, nm, "architecture.vm at 130 (27 tiles)", tarch, 130, 0.0, 1);
+        else tap_skip(1, "MPR_MODELS is not set (no ../shared/models)");
+        mpr_backend_free(be);
+    }
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = "mesh=4";
+    mpr_backend *be = NULL;
+    ok(mpr_backend_new_with(name, &o, &be) == MPR_ERR_INVALID, "%s: tuning mesh=4 refused", name);
+    mpr_backend_free(be);
+    mpr_tape_free(tbox); mpr_tape_free(tarch); mpr_tape_free(tbear);
+    mpr_tree_unref(box);
+    if (arch) mpr_tree_unref(arch);
+    if (bear) mpr_tree_unref(bear);
+}
+
 /* Device faults: every one fails the mesh cleanly; the backend meshes
  * right afterwards. */
 static void test_faults(const char *name) {
@@ -292,6 +341,7 @@ int main(void) {
         test_shapes(be, name);
         test_models(be, name);
         mpr_backend_free(be);
+        test_settings(name);
         test_faults(name);
     }
     (void)present;
