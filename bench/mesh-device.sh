@@ -9,14 +9,15 @@
 #      setting of its tuning `mesh` (0: point batches only, one call per
 #      refinement step, as before; 1: + the crossings in one call; 2: + the
 #      leaf blocks' interval pass on the device; 3: both, the default);
-#      bear at 512 with cuda on 4 and 8 threads too;
 #   4. bench/mesh-run at 512: the CPU mesher (all cores) and cuda,
 #      architecture, bear and gears-3d, mpr-render's 3D render of the same
 #      grid as the baseline;
-#   5. the same three at 1024 (CPU and cuda, stage times).
+#   5. the same three at 1024 (CPU and cuda, stage times);
+#   6. bear at 512 with cuda on 4 and 8 threads.
 # Everything goes to $OUT (default ./mesh-out): machine.txt, *.txt.
-# Environment: THREADS (default nproc), REPEAT (default 5; 3 at 1024),
-# STEPS (default "1 2 3 4 5").
+# Environment: THREADS (default nproc), REPEAT (default 3), STEPS (the
+# order, default "3 4 1 5 2 6": what matters most first, since the files
+# written so far come back when a call runs out of time).
 set -u
 D=$(cd "$(dirname "$0")" && pwd)
 OUT=${OUT:-$PWD/mesh-out}
@@ -25,8 +26,8 @@ export LD_LIBRARY_PATH="$D/build:$D/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 export OCL_ICD_VENDORS=/nonexistent
 export MPR_MODELS="$D/models"
 THREADS=${THREADS:-$(nproc)}
-REPEAT=${REPEAT:-5}
-STEPS=${STEPS:-1 2 3 4 5}
+REPEAT=${REPEAT:-3}
+STEPS=${STEPS:-3 4 1 5 2 6}
 B="$D/build/bench/mesh-bench"
 { nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv; nproc; uptime; } > "$OUT/machine.txt" 2>&1
 for s in $STEPS; do
@@ -48,10 +49,6 @@ for s in $STEPS; do
                 timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" -B cuda -T "mesh=$t" "$D/models/$m.vm" 512 \
                     >> "$OUT/stages.txt" 2>&1
             done
-        done
-        for th in 4 8; do
-            echo "== bear 512 cuda mesh=3 threads $th" >> "$OUT/stages.txt"
-            timeout 30 "$B" -q -t "$th" -r "$REPEAT" -B cuda "$D/models/bear.vm" 512 >> "$OUT/stages.txt" 2>&1
         done ;;
     4)
         timeout 90 sh "$D/mesh-run" --build "$D/build" --res 512 --threads "$THREADS" --repeat "$REPEAT" \
@@ -61,8 +58,13 @@ for s in $STEPS; do
         for m in architecture bear gears-3d; do
             for b in cpu cuda; do
                 echo "== $m 1024 $b" >> "$OUT/stages-1024.txt"
-                timeout 40 "$B" -q -t "$THREADS" -r 3 -B "$b" "$D/models/$m.vm" 1024 >> "$OUT/stages-1024.txt" 2>&1
+                timeout 40 "$B" -q -t "$THREADS" -r "$REPEAT" -B "$b" "$D/models/$m.vm" 1024 >> "$OUT/stages-1024.txt" 2>&1
             done
+        done ;;
+    6)
+        for th in 4 8; do
+            echo "== bear 512 cuda mesh=3 threads $th" >> "$OUT/threads.txt"
+            timeout 30 "$B" -q -t "$th" -r "$REPEAT" -B cuda "$D/models/bear.vm" 512 >> "$OUT/threads.txt" 2>&1
         done ;;
     esac
 done
