@@ -4,16 +4,29 @@
  * written once; the backends supply only the device steps
  * (mpr__gp_mesh_dev in gp-host.h).
  *
- * The CPU's octree (mesh-octree.c) still finds the surface, shortening
- * each leaf block's tape on the way down; every batch of point work it
- * hands over (corner values, regula-falsi steps, values and gradients at
- * the crossings: thousands of blocks at once) becomes one buffer here:
- * the blocks' tapes in the device tape format with their slots renumbered
- * densely (so the scratch columns are as short as the longest of them),
- * the points with the tape of each, then one launch of mpr__gp_k_mesh and
- * one copy back. The kernel walks the tapes with the same op rules as
- * the CPU (mpr__pt_*, mpr__dv_*) and no fused multiply-add, so the values
- * are the CPU's bit for bit and the mesh is the CPU path's mesh.
+ * The CPU's octree (mesh-octree.c) still walks the tiles and shortens
+ * the tapes on the way down; the evaluation goes to the device in three
+ * kinds of batch, each one buffer and one launch of mpr__gp_k_mesh with
+ * one copy back:
+ *   intervals  the leaf blocks of a 64^3 tile (the 4^3 children of its
+ *              ambiguous 16^3 nodes, each node's shortened tape): sound
+ *              intervals and the choice byte of every min/max clause, from
+ *              which the octree shortens each ambiguous block's tape;
+ *   values     the corners of a batch of leaf blocks (thousands at once),
+ *              each with its block's tape;
+ *   crossings  every crossing of the batch: all its regula-falsi steps
+ *              (libmpr/mesh/mesh-refine.h, the octree's own rules) in one
+ *              thread, then f and the gradient at the last guess.
+ * Tapes go in the device tape format with their slots renumbered densely
+ * (the scratch columns are as short as the longest of them); the values
+ * and crossings calls of one batch share the same tapes, sent once. The
+ * kernel walks the tapes with the same op rules as the CPU (mpr__pt_*,
+ * mpr__dv_*) and no fused multiply-add, so the values are the CPU's bit
+ * for bit and the mesh is the CPU path's mesh; the intervals may differ
+ * from the CPU's in rounding (CUDA rounds + - * / sqrt by directed
+ * rounding), which changes no mesh (see mesh-octree.c). The backend's
+ * tuning `mesh` (bits 1 crossings, 2 intervals; default 3) turns the
+ * last two off for comparisons.
  */
 #include "config.h"
 

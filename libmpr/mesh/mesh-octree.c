@@ -12,7 +12,9 @@
  * evaluator computes the corner values of the batch, this file the cell
  * configurations, face decisions and edge crossings, the evaluator the
  * values and gradients at the crossings, and the blocks are appended to
- * the worker's output.
+ * the worker's output. An evaluator with the optional slots (a GPU's)
+ * classifies all the leaf blocks of a tile in one call (mpr__tile_nodes)
+ * and refines and samples a batch's crossings in one call.
  */
 #include "config.h"
 #include "core/eval.h"
@@ -28,10 +30,12 @@ typedef struct mpr__mesh_leaf {
     uint32_t nc[3];             /* cells per axis in this block (clipped) */
 } mpr__mesh_leaf;
 
-/* A corner of the tile's table. */
+/* A corner of the tile's table: stamp == the batch's stamp: u.idx is its
+ * point in the batch; stamp at least the tile's: u.val is its value (an
+ * earlier batch's); else nothing yet. */
 typedef struct mpr__tcorner {
-    uint32_t gen, bat, idx;
-    float val;
+    uint32_t stamp;
+    union { uint32_t idx; float val; } u;
 } mpr__tcorner;
 
 /* Bricks of 4^3 corners a side of the (MPR__MESH_TILE + 1)^3 corners. */
@@ -69,13 +73,13 @@ typedef struct mpr__mesh_worker {
     uint32_t *cidx;             /* cap_blocks * 125: the corner's point */
     uint8_t *cfg;               /* cap_blocks * 64: cell configurations */
     /* Corners are evaluated once per tile: a dense 65^3 table of the
-     * tile's corners holds the values of earlier batches (gen == the
-     * tile's generation) and the points of this batch (bat == the
-     * batch's generation, idx the point), in bricks of 4^3 corners
-     * (mpr__tcorner_at), so that a block's corners share cache lines. */
+     * tile's corners holds the values of earlier batches and the points
+     * of this batch (stamps from one counter: the tile's when it starts,
+     * each batch's), in bricks of 4^3 corners (mpr__tcorner_at), so that
+     * a block's corners share cache lines. */
     mpr__tcorner *tc;
     uint32_t *pidx;
-    uint32_t tile_gen, batch_gen, t0[3];
+    uint32_t stamp, tile_stamp, t0[3];
     /* crossing points of the batch */
     uint32_t *efirst;           /* cap_blocks + 1 */
     float *ex, *ey, *ez, *eval, *egrad;
@@ -381,10 +385,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
      * share faces), with the tape of the first block that needs it: tapes
      * of different blocks agree wherever both are valid. */
     uint32_t np = 0;
-    if (++w->batch_gen == 0) {
-        for (size_t q = 0; q < MPR__TCORNERS; q++) w->tc[q].bat = 0;
-        w->batch_gen = 1;
-    }
+    const uint32_t bs = ++w->stamp;      /* (tiles restart the count long before it wraps) */
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
         uint32_t *ci = w->cidx + (size_t)k * MPR__MESH_BCORNERS;
@@ -398,21 +399,22 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                     const uint32_t t = mpr__tcorner_at(gi - w->t0[0], gj - w->t0[1], gk - w->t0[2]);
                     mpr__tcorner *tcn = &w->tc[t];
                     int x = mpr__lidx(li, lj, lk);
-                    if (tcn->gen == w->tile_gen) {
-                        cv[x] = tcn->val;
+                    if (tcn->stamp == bs) {
+                        ci[x] = tcn->u.idx;
+                        continue;
+                    }
+                    if (tcn->stamp >= w->tile_stamp) {
+                        cv[x] = tcn->u.val;
                         ci[x] = UINT32_MAX;
                         continue;
                     }
-                    if (tcn->bat != w->batch_gen) {
-                        tcn->bat = w->batch_gen;
-                        tcn->idx = np;
-                        w->pidx[np] = t;
-                        w->cx[np] = w->xs[0][gi];
-                        w->cy[np] = w->xs[1][gj];
-                        w->cz[np] = w->xs[2][gk];
-                        np++;
-                    }
-                    ci[x] = tcn->idx;
+                    tcn->stamp = bs;
+                    tcn->u.idx = np;
+                    w->pidx[np] = t;
+                    w->cx[np] = w->xs[0][gi];
+                    w->cy[np] = w->xs[1][gj];
+                    w->cz[np] = w->xs[2][gk];
+                    ci[x] = np++;
                 }
     }
     w->cfirst[nb] = np;
@@ -421,8 +423,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
     mpr_status st = job->ev->values(w->ev, &pts);
     if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     for (uint32_t q = 0; q < np; q++) {
-        w->tc[w->pidx[q]].val = w->cval[q];
-        w->tc[w->pidx[q]].gen = w->tile_gen;
+        w->tc[w->pidx[q]].u.val = w->cval[q];
     }
     /* 2. Signs, configurations, crossings. */
     uint32_t ne = 0;
@@ -797,10 +798,11 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
         p1[a] = p0[a] + MPR__MESH_TILE < g->n[a] ? p0[a] + MPR__MESH_TILE : g->n[a];
     }
     for (int a = 0; a < 3; a++) w->t0[a] = p0[a];
-    if (++w->tile_gen == 0) {
-        for (size_t q = 0; q < MPR__TCORNERS; q++) w->tc[q].gen = 0;
-        w->tile_gen = 1;
+    if (w->stamp > UINT32_MAX - (1u << 20)) {  /* a tile takes far fewer stamps than this */
+        for (size_t q = 0; q < MPR__TCORNERS; q++) w->tc[q].stamp = 0;
+        w->stamp = 0;
     }
+    w->tile_stamp = ++w->stamp;
     const mpr__tape *root = job->root;
     mpr__iv r = mpr__eval_interval(root, w->iv, mpr__iv_make(w->xs[0][p0[0]], w->xs[0][p1[0]]),
                                    mpr__iv_make(w->xs[1][p0[1]], w->xs[1][p1[1]]),

@@ -10,8 +10,10 @@
  *               decisions and, for each sign-changing edge it owns, a
  *               Hermite sample (point and unit normal). The point values
  *               and gradients come in batches from an evaluator
- *               (mpr__mesh_evaluator below), the one piece a GPU backend
- *               replaces.
+ *               (mpr__mesh_evaluator below), the piece a GPU backend
+ *               replaces; a GPU evaluator also takes the leaf blocks'
+ *               interval pass of each tile and a batch's whole crossing
+ *               refinement in one call each.
  *   2. topology (mesh.c) blocks sorted in Morton order and hashed; faces
  *               whose two arcs would form one piece on both sides are
  *               flipped (see mpr__mesh_resolve_digons); one vertex per
