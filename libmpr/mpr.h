@@ -850,11 +850,13 @@ typedef struct mpr_mesh_options {
                                    squared distances to its tangent planes) */
     mpr_backend *backend;       /* evaluates the points (borrowed); NULL:
                                    the CPU. "cuda" and "opencl" take
-                                   the point work to the GPU (the octree
-                                   and the rest stay on the CPU's threads;
-                                   the same mesh, README "Meshes"); backends
-                                   without a mesh evaluator ("cuda",
-                                   "opencl") give MPR_ERR_UNSUPPORTED */
+                                   the evaluation to the GPU (the leaf
+                                   blocks' intervals, corner values,
+                                   crossings; the octree's walk and the
+                                   rest stay on the CPU's threads; the
+                                   same mesh, README "Meshes"); a backend
+                                   without a mesh evaluator gives
+                                   MPR_ERR_UNSUPPORTED */
     uint64_t max_bytes;         /* memory the mesher may hold; 0: half the
                                    machine's memory. Exceeding it fails
                                    with MPR_ERR_LIMIT before memory runs out */
