@@ -325,8 +325,18 @@ static inline void mpr__mesh_demorton3(uint64_t m, uint32_t c[3]) {
     c[2] = mpr__mesh_compact3(m >> 2);
 }
 
-#if defined(__GNUC__)
+#if defined(__GNUC__) && defined(__POPCNT__)
 static inline int mpr__mesh_popcount(uint64_t x) { return __builtin_popcountll(x); }
+static inline int mpr__mesh_ctz(uint64_t x) { return __builtin_ctzll(x); }
+#elif defined(__GNUC__)
+/* Without the popcnt instruction the builtin is a libgcc call with a
+ * table per byte; the bit-parallel count is a few shifts and masks. */
+static inline int mpr__mesh_popcount(uint64_t x) {
+    x = x - ((x >> 1) & 0x5555555555555555ull);
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+    return (int)((x * 0x0101010101010101ull) >> 56);
+}
 static inline int mpr__mesh_ctz(uint64_t x) { return __builtin_ctzll(x); }
 #else
 static inline int mpr__mesh_popcount(uint64_t x) {
