@@ -17,17 +17,22 @@
 # Everything goes to $OUT (default ./mesh-out): machine.txt, *.txt.
 # Environment: THREADS (default nproc), REPEAT (default 3), STEPS (the
 # order, default "3 4 1 5 2 6": what matters most first, since the files
-# written so far come back when a call runs out of time).
+# written so far come back when a call runs out of time); BACKEND (default
+# cuda), RES and RES2 (default 512 and 1024) for a dry run elsewhere
+# (BACKEND=opencl RES=64 RES2=96 on PoCL).
 set -u
 D=$(cd "$(dirname "$0")" && pwd)
 OUT=${OUT:-$PWD/mesh-out}
 mkdir -p "$OUT"
 export LD_LIBRARY_PATH="$D/build:$D/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
-export OCL_ICD_VENDORS=/nonexistent
+export OCL_ICD_VENDORS=${OCL_ICD_VENDORS:-/nonexistent}
 export MPR_MODELS="$D/models"
 THREADS=${THREADS:-$(nproc)}
 REPEAT=${REPEAT:-3}
 STEPS=${STEPS:-3 4 1 5 2 6}
+BE=${BACKEND:-cuda}
+R=${RES:-512}
+R2=${RES2:-1024}
 B="$D/build/bench/mesh-bench"
 { nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv; nproc; uptime; } > "$OUT/machine.txt" 2>&1
 for s in $STEPS; do
@@ -36,35 +41,35 @@ for s in $STEPS; do
         timeout 60 "$D/build/tests/test-mesh-gpu" > "$OUT/test-mesh-gpu.txt" 2>&1
         echo "rc=$?" >> "$OUT/test-mesh-gpu.txt" ;;
     2)
-        timeout 15 "$D/build/mpr-mesh" -S -r 256 --backend cuda -o "$OUT/bear-256.stl" "$D/models/bear.vm" \
+        timeout 15 "$D/build/mpr-mesh" -S -r 256 --backend "$BE" -o "$OUT/bear-256.stl" "$D/models/bear.vm" \
             > "$OUT/mpr-mesh.txt" 2>&1
         echo "rc=$?" >> "$OUT/mpr-mesh.txt"
         rm -f "$OUT/bear-256.stl" ;;
     3)
         for m in architecture bear gears-3d; do
-            echo "== $m 512 cpu" >> "$OUT/stages.txt"
-            timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" "$D/models/$m.vm" 512 >> "$OUT/stages.txt" 2>&1
+            echo "== $m $R cpu" >> "$OUT/stages.txt"
+            timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" "$D/models/$m.vm" "$R" >> "$OUT/stages.txt" 2>&1
             for t in 0 1 2 3; do
-                echo "== $m 512 cuda mesh=$t" >> "$OUT/stages.txt"
-                timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" -B cuda -T "mesh=$t" "$D/models/$m.vm" 512 \
+                echo "== $m $R $BE mesh=$t" >> "$OUT/stages.txt"
+                timeout 30 "$B" -q -t "$THREADS" -r "$REPEAT" -B "$BE" -T "mesh=$t" "$D/models/$m.vm" "$R" \
                     >> "$OUT/stages.txt" 2>&1
             done
         done ;;
     4)
-        timeout 90 sh "$D/mesh-run" --build "$D/build" --res 512 --threads "$THREADS" --repeat "$REPEAT" \
-            --adapt "" --models-list "architecture bear gears-3d" --backends "cuda" > "$OUT/mesh-run-512.txt" 2>&1
-        echo "rc=$?" >> "$OUT/mesh-run-512.txt" ;;
+        timeout 90 sh "$D/mesh-run" --build "$D/build" --res "$R" --threads "$THREADS" --repeat "$REPEAT" \
+            --adapt "" --models-list "architecture bear gears-3d" --backends "$BE" > "$OUT/mesh-run-$R.txt" 2>&1
+        echo "rc=$?" >> "$OUT/mesh-run-$R.txt" ;;
     5)
         for m in architecture bear gears-3d; do
-            for b in cpu cuda; do
-                echo "== $m 1024 $b" >> "$OUT/stages-1024.txt"
-                timeout 40 "$B" -q -t "$THREADS" -r "$REPEAT" -B "$b" "$D/models/$m.vm" 1024 >> "$OUT/stages-1024.txt" 2>&1
+            for b in cpu "$BE"; do
+                echo "== $m $R2 $b" >> "$OUT/stages-$R2.txt"
+                timeout 40 "$B" -q -t "$THREADS" -r "$REPEAT" -B "$b" "$D/models/$m.vm" "$R2" >> "$OUT/stages-$R2.txt" 2>&1
             done
         done ;;
     6)
         for th in 4 8; do
-            echo "== bear 512 cuda mesh=3 threads $th" >> "$OUT/threads.txt"
-            timeout 30 "$B" -q -t "$th" -r "$REPEAT" -B cuda "$D/models/bear.vm" 512 >> "$OUT/threads.txt" 2>&1
+            echo "== bear $R $BE mesh=3 threads $th" >> "$OUT/threads.txt"
+            timeout 30 "$B" -q -t "$th" -r "$REPEAT" -B "$BE" "$D/models/bear.vm" "$R" >> "$OUT/threads.txt" 2>&1
         done ;;
     esac
 done
