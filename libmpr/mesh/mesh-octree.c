@@ -12,11 +12,14 @@
  * evaluator computes the corner values of the batch, this file the cell
  * configurations, face decisions and edge crossings, the evaluator the
  * values and gradients at the crossings, and the blocks are appended to
- * the worker's output.
+ * the worker's output. An evaluator with the optional slots (a GPU's)
+ * classifies all the leaf blocks of a tile in one call (mpr__tile_nodes)
+ * and refines and samples a batch's crossings in one call.
  */
 #include "config.h"
 #include "core/eval.h"
 #include "mesh/mesh.h"
+#include "mesh/mesh-refine.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -26,6 +29,23 @@ typedef struct mpr__mesh_leaf {
     uint32_t b[3];              /* block coordinates */
     uint32_t nc[3];             /* cells per axis in this block (clipped) */
 } mpr__mesh_leaf;
+
+/* A corner of the tile's table: stamp == the batch's stamp: u.idx is its
+ * point in the batch; stamp at least the tile's: u.val is its value (an
+ * earlier batch's); else nothing yet. */
+typedef struct mpr__tcorner {
+    uint32_t stamp;
+    union { uint32_t idx; float val; } u;
+} mpr__tcorner;
+
+/* Bricks of 4^3 corners a side of the (MPR__MESH_TILE + 1)^3 corners. */
+#define MPR__TBRICKS ((MPR__MESH_TILE + 4) / 4)
+#define MPR__TCORNERS ((size_t)MPR__TBRICKS * MPR__TBRICKS * MPR__TBRICKS * 64)
+
+/* The table entry of tile corner (i, j, k), each in [0, MPR__MESH_TILE]. */
+static inline uint32_t mpr__tcorner_at(uint32_t i, uint32_t j, uint32_t k) {
+    return (((k >> 2) * MPR__TBRICKS + (j >> 2)) * MPR__TBRICKS + (i >> 2)) * 64u + ((k & 3u) << 4 | (j & 3u) << 2 | (i & 3u));
+}
 
 typedef struct mpr__mesh_worker {
     mpr__mesh_job *job;
@@ -53,12 +73,13 @@ typedef struct mpr__mesh_worker {
     uint32_t *cidx;             /* cap_blocks * 125: the corner's point */
     uint8_t *cfg;               /* cap_blocks * 64: cell configurations */
     /* Corners are evaluated once per tile: a dense 65^3 table of the
-     * tile's corners holds the values of earlier batches (tgen == the
-     * tile's generation) and the points of this batch (tbat == the
-     * batch's generation, tidx the point). */
-    float *tval;
-    uint32_t *tgen, *tbat, *tidx, *pidx;
-    uint32_t tile_gen, batch_gen, t0[3];
+     * tile's corners holds the values of earlier batches and the points
+     * of this batch (stamps from one counter: the tile's when it starts,
+     * each batch's), in bricks of 4^3 corners (mpr__tcorner_at), so that
+     * a block's corners share cache lines. */
+    mpr__tcorner *tc;
+    uint32_t *pidx;
+    uint32_t stamp, tile_stamp, t0[3];
     /* crossing points of the batch */
     uint32_t *efirst;           /* cap_blocks + 1 */
     float *ex, *ey, *ez, *eval, *egrad;
@@ -67,6 +88,18 @@ typedef struct mpr__mesh_worker {
     uint32_t *eslot;            /* crossing -> (block, edge id) */
     float *etp;                 /* the crossing's parameter along its edge */
     uint8_t *esteps;            /* refinement steps it needs; 0x80: a NaN end */
+    uint8_t *eaxis;             /* (an evaluator's crossings call) axis, */
+    float *ep0, *ep1, *et0;     /* the edge's ends, the first guess */
+    uint32_t tapes_gen;         /* of the pending batch (mpr__mesh_points) */
+    int use_xing, use_iv;       /* the evaluator's crossings, intervals */
+    /* the ambiguous 16^3 nodes of a tile (the evaluator's interval pass) */
+    mpr__tape ntapes[64];
+    mpr__clause *npool;
+    size_t npool_cap, nch_cap;
+    uint32_t nfirst[65];
+    uint32_t nc0[64][64][3], nc1[64][64][3];
+    mpr__iv nbx[64 * 64], nby[64 * 64], nbz[64 * 64], nout[64 * 64];
+    uint8_t *nch;
     uint32_t *afirst, *amap;    /* the crossings still refined, by block */
     float *ax, *ay, *az, *aval;
     mpr__mesh_hermite *herm;    /* cap_blocks * 192, by (block, edge id) */
@@ -74,17 +107,6 @@ typedef struct mpr__mesh_worker {
 } mpr__mesh_worker;
 
 #define MPR__MESH_EDGES (3 * 64)
-/* Bisection steps on a crossing into a NaN corner (1/256 of a cell). */
-#define MPR__MESH_NAN_STEPS 8
-/* Regula falsi steps at most on a crossing between finite values: the
- * Illinois steps converge fast where the field is smooth along the edge;
- * more are taken only where it is not (a kink of min or max between
- * fields of unlike slopes, where the linear guess lands on the wrong
- * branch and the Hermite sample would describe the other surface). */
-#define MPR__MESH_MAX_STEPS 12
-/* A step that moves the guess less than this share of the edge ends the
- * refinement. */
-#define MPR__MESH_MOVE 0.02f
 
 static void mpr__worker_release(mpr__mesh_worker *w) {
     if (w->ev) w->job->ev->ctx_free(w->ev);
@@ -94,11 +116,13 @@ static void mpr__worker_release(mpr__mesh_worker *w) {
     mpr__free(w->leaf); mpr__free(w->ltapes); mpr__free(w->pool);
     mpr__free(w->cfirst); mpr__free(w->cx); mpr__free(w->cy); mpr__free(w->cz);
     mpr__free(w->cval); mpr__free(w->corner); mpr__free(w->cidx); mpr__free(w->cfg);
-    mpr__free(w->tval); mpr__free(w->tgen); mpr__free(w->tbat); mpr__free(w->tidx); mpr__free(w->pidx);
+    mpr__free(w->tc); mpr__free(w->pidx);
     mpr__free(w->efirst); mpr__free(w->ex); mpr__free(w->ey); mpr__free(w->ez);
     mpr__free(w->eval); mpr__free(w->egrad); mpr__free(w->elo); mpr__free(w->ehi);
     mpr__free(w->eflo); mpr__free(w->efhi); mpr__free(w->eslot);
-    mpr__free(w->etp); mpr__free(w->esteps); mpr__free(w->afirst); mpr__free(w->amap);
+    mpr__free(w->etp); mpr__free(w->esteps);
+    mpr__free(w->npool); mpr__free(w->nch);
+    mpr__free(w->eaxis); mpr__free(w->ep0); mpr__free(w->ep1); mpr__free(w->et0); mpr__free(w->afirst); mpr__free(w->amap);
     mpr__free(w->ax); mpr__free(w->ay); mpr__free(w->az); mpr__free(w->aval);
     mpr__free(w->herm); mpr__free(w->etype);
     memset(w, 0, sizeof *w);
@@ -137,11 +161,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->corner = mpr__malloc(nco * sizeof(float));
     w->cidx = mpr__malloc(nco * sizeof(uint32_t));
     w->cfg = mpr__malloc((size_t)cap * 64);
-    size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
-    w->tval = mpr__malloc(tc * sizeof *w->tval);
-    w->tgen = mpr__calloc(tc, sizeof *w->tgen);
-    w->tbat = mpr__calloc(tc, sizeof *w->tbat);
-    w->tidx = mpr__malloc(tc * sizeof *w->tidx);
+    w->tc = mpr__calloc(MPR__TCORNERS, sizeof *w->tc);
     w->pidx = mpr__malloc(nco * sizeof *w->pidx);
     w->efirst = mpr__malloc((cap + 1) * sizeof *w->efirst);
     w->ex = mpr__malloc(ned * sizeof(float));
@@ -156,6 +176,20 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->eslot = mpr__malloc(ned * sizeof(uint32_t));
     w->etp = mpr__malloc(ned * sizeof(float));
     w->esteps = mpr__malloc(ned);
+    if (w->ev) {
+        uint32_t f = job->ev->features ? job->ev->features(w->ev)
+                                       : (job->ev->crossings ? MPR__MESH_EV_CROSSINGS : 0u) |
+                                             (job->ev->intervals ? MPR__MESH_EV_INTERVALS : 0u);
+        w->use_xing = job->ev->crossings && (f & MPR__MESH_EV_CROSSINGS);
+        w->use_iv = job->ev->intervals && (f & MPR__MESH_EV_INTERVALS);
+    }
+    if (w->use_xing) {
+        w->eaxis = mpr__malloc(ned);
+        w->ep0 = mpr__malloc(ned * sizeof(float));
+        w->ep1 = mpr__malloc(ned * sizeof(float));
+        w->et0 = mpr__malloc(ned * sizeof(float));
+        if (!w->eaxis || !w->ep0 || !w->ep1 || !w->et0) return -1;
+    }
     w->afirst = mpr__malloc((cap + 1) * sizeof(uint32_t));
     w->amap = mpr__malloc(ned * sizeof(uint32_t));
     w->ax = mpr__malloc(ned * sizeof(float));
@@ -166,7 +200,7 @@ static int mpr__worker_init(mpr__mesh_worker *w, mpr__mesh_job *job, mpr__mesh_b
     w->etype = mpr__malloc(ned);
     if (!w->ev || !w->iv || !w->ivb || !w->choices || !w->bchoices || !w->bchoices2 || !w->tbuf[0] ||
         !w->tbuf[1] || !w->leaf || !w->ltapes || !w->pool || !w->cfirst || !w->cx || !w->cy ||
-        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->tval || !w->tgen || !w->tbat || !w->tidx || !w->pidx || !w->efirst || !w->ex || !w->ey || !w->ez ||
+        !w->cz || !w->cval || !w->corner || !w->cidx || !w->cfg || !w->tc || !w->pidx || !w->efirst || !w->ex || !w->ey || !w->ez ||
         !w->eval || !w->egrad || !w->elo || !w->ehi || !w->eflo || !w->efhi || !w->eslot || !w->etp || !w->esteps || !w->afirst || !w->amap || !w->ax ||
         !w->ay || !w->az || !w->aval ||
         !w->herm || !w->etype || mpr__shorten_scratch_reserve(&w->sh, ns) != 0)
@@ -351,12 +385,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
      * share faces), with the tape of the first block that needs it: tapes
      * of different blocks agree wherever both are valid. */
     uint32_t np = 0;
-    if (++w->batch_gen == 0) {
-        size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
-        memset(w->tbat, 0, tc * sizeof *w->tbat);
-        w->batch_gen = 1;
-    }
-    const uint32_t TS = MPR__MESH_TILE + 1;
+    const uint32_t bs = ++w->stamp;      /* (tiles restart the count long before it wraps) */
     for (uint32_t k = 0; k < nb; k++) {
         const mpr__mesh_leaf *L = &w->leaf[k];
         uint32_t *ci = w->cidx + (size_t)k * MPR__MESH_BCORNERS;
@@ -367,32 +396,34 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 for (uint32_t li = 0; li <= L->nc[0]; li++) {
                     uint32_t gi = L->b[0] * MPR__MESH_B + li, gj = L->b[1] * MPR__MESH_B + lj,
                              gk = L->b[2] * MPR__MESH_B + lk;
-                    uint32_t t = (gi - w->t0[0]) + TS * ((gj - w->t0[1]) + TS * (gk - w->t0[2]));
+                    const uint32_t t = mpr__tcorner_at(gi - w->t0[0], gj - w->t0[1], gk - w->t0[2]);
+                    mpr__tcorner *tcn = &w->tc[t];
                     int x = mpr__lidx(li, lj, lk);
-                    if (w->tgen[t] == w->tile_gen) {
-                        cv[x] = w->tval[t];
+                    if (tcn->stamp == bs) {
+                        ci[x] = tcn->u.idx;
+                        continue;
+                    }
+                    if (tcn->stamp >= w->tile_stamp) {
+                        cv[x] = tcn->u.val;
                         ci[x] = UINT32_MAX;
                         continue;
                     }
-                    if (w->tbat[t] != w->batch_gen) {
-                        w->tbat[t] = w->batch_gen;
-                        w->tidx[t] = np;
-                        w->pidx[np] = t;
-                        w->cx[np] = w->xs[0][gi];
-                        w->cy[np] = w->xs[1][gj];
-                        w->cz[np] = w->xs[2][gk];
-                        np++;
-                    }
-                    ci[x] = w->tidx[t];
+                    tcn->stamp = bs;
+                    tcn->u.idx = np;
+                    w->pidx[np] = t;
+                    w->cx[np] = w->xs[0][gi];
+                    w->cy[np] = w->xs[1][gj];
+                    w->cz[np] = w->xs[2][gk];
+                    ci[x] = np++;
                 }
     }
     w->cfirst[nb] = np;
-    mpr__mesh_points pts = {nb, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
+    if (++w->tapes_gen == 0) w->tapes_gen = 1;
+    mpr__mesh_points pts = {nb, w->tapes_gen, w->ltapes, w->cfirst, w->cx, w->cy, w->cz, w->cval, NULL};
     mpr_status st = job->ev->values(w->ev, &pts);
     if (st != MPR_OK) return mpr__mesh_fail(job, st, "mesh: corner evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     for (uint32_t q = 0; q < np; q++) {
-        w->tval[w->pidx[q]] = w->cval[q];
-        w->tgen[w->pidx[q]] = w->tile_gen;
+        w->tc[w->pidx[q]].u.val = w->cval[q];
     }
     /* 2. Signs, configurations, crossings. */
     uint32_t ne = 0;
@@ -459,23 +490,23 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
                 /* Parameter of the crossing along the edge (0 at the lower
                  * end): linear interpolation, or the middle when a value is
                  * not finite. */
-                float t = 0.5f;
-                if (isfinite(f0) && isfinite(f1) && f0 != f1) t = f0 / (f0 - f1);
-                if (!(t >= 0.0f)) t = 0.0f;
-                if (t > 1.0f) t = 1.0f;
+                const float t = mpr__mesh_guess(f0, f1);
                 w->elo[ne] = 0.0f; w->ehi[ne] = 1.0f;
                 w->eflo[ne] = f0; w->efhi[ne] = f1;
                 float pc[3] = {w->xs[0][c[0]], w->xs[1][c[1]], w->xs[2][c[2]]};
-                float e1 = w->xs[a][c[a] + 1];
-                float pa = pc[a] + t * (e1 - pc[a]);
-                if (pa < pc[a]) pa = pc[a];
-                if (pa > e1) pa = e1;
-                pc[a] = pa;
+                const float e0 = pc[a], e1 = w->xs[a][c[a] + 1];
+                pc[a] = mpr__mesh_along(e0, e1, t);
                 w->ex[ne] = pc[0]; w->ey[ne] = pc[1]; w->ez[ne] = pc[2];
                 w->etp[ne] = t;
                 /* A crossing into a NaN (or infinite) corner is a boundary of
                  * the field's domain, not a zero: bisect it finely. */
-                w->esteps[ne] = (uint8_t)(isfinite(f0) && isfinite(f1) ? job->refine : 0x80 | MPR__MESH_NAN_STEPS);
+                w->esteps[ne] = (uint8_t)(mpr__mesh_finite(f0) && mpr__mesh_finite(f1)
+                                              ? (uint32_t)job->refine
+                                              : MPR__MESH_STEP_NAN | MPR__MESH_NAN_STEPS);
+                if (w->eaxis) {
+                    w->eaxis[ne] = (uint8_t)a;
+                    w->ep0[ne] = e0; w->ep1[ne] = e1; w->et0[ne] = t;
+                }
                 w->eslot[ne] = k * MPR__MESH_EDGES + (uint32_t)id;
                 ne++;
             }
@@ -483,6 +514,15 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         w->efirst[k + 1] = ne;
     }
     w->efirst[nb] = ne;
+    /* 3 and 4 in one call of the evaluator's, when it has one. */
+    if (w->use_xing && ne) {
+        mpr__mesh_crossings xc = {
+            {nb, w->tapes_gen, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad},
+            w->eaxis, w->esteps, w->ep0, w->ep1, w->et0, w->eflo, w->efhi, w->ex, w->ey, w->ez};
+        if ((st = job->ev->crossings(w->ev, &xc)) != MPR_OK)
+            return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
+        goto sampled;
+    }
     /* 3. Refinement: regula falsi (Illinois) steps, job->refine of them
      * and more while a step moves the guess by more than MPR__MESH_MOVE of
      * the edge (up to MPR__MESH_MAX_STEPS), or MPR__MESH_NAN_STEPS of
@@ -500,7 +540,7 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
         }
         w->afirst[nb] = na;
         if (!na) break;
-        mpr__mesh_points ep = {nb, w->ltapes, w->afirst, w->ax, w->ay, w->az, w->aval, NULL};
+        mpr__mesh_points ep = {nb, w->tapes_gen, w->ltapes, w->afirst, w->ax, w->ay, w->az, w->aval, NULL};
         if ((st = job->ev->values(w->ev, &ep)) != MPR_OK)
             return mpr__mesh_fail(job, st, "mesh: crossing evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
         for (uint32_t j = 0; j < na; j++) {
@@ -511,37 +551,22 @@ static mpr_status mpr__flush(mpr__mesh_worker *w) {
             uint32_t l[3];
             mpr__mesh_demorton2(id & 63, &l[0], &l[1], &l[2]);
             uint32_t ca = L->b[a] * MPR__MESH_B + l[a];
-            float f = w->aval[j], t = w->etp[e];
-            /* The bracket keeps one end on each side of the sign rule (NaN
-             * is outside); the end kept twice has its value halved. */
-            int lo_in = w->eflo[e] < 0.0f, in = f < 0.0f;
-            if (in == lo_in) { w->elo[e] = t; w->eflo[e] = f; w->efhi[e] *= 0.5f; }
-            else { w->ehi[e] = t; w->efhi[e] = f; w->eflo[e] *= 0.5f; }
-            float a0 = w->elo[e], a1 = w->ehi[e], g0 = w->eflo[e], g1 = w->efhi[e];
-            float nt = 0.5f * (a0 + a1);
-            if (isfinite(g0) && isfinite(g1) && g0 != g1) {
-                float r = a0 + (a1 - a0) * (g0 / (g0 - g1));
-                if (r > a0 && r < a1) nt = r;
-            }
-            float p0 = w->xs[a][ca], p1 = w->xs[a][ca + 1];
-            float pa = p0 + nt * (p1 - p0);
-            if (pa < p0) pa = p0;
-            if (pa > p1) pa = p1;
+            const float t = w->etp[e];
+            const float nt = mpr__mesh_refine_step(w->aval[j], t, &w->elo[e], &w->ehi[e], &w->eflo[e], &w->efhi[e]);
+            const float pa = mpr__mesh_along(w->xs[a][ca], w->xs[a][ca + 1], nt);
             if (a == 0) w->ex[e] = pa; else if (a == 1) w->ey[e] = pa; else w->ez[e] = pa;
             w->etp[e] = nt;
             /* Still moving: one more step. */
-            uint8_t need = w->esteps[e];
-            if (!(need & 0x80) && need == step + 1 && need < MPR__MESH_MAX_STEPS &&
-                fabsf(nt - t) > MPR__MESH_MOVE)
-                w->esteps[e] = (uint8_t)(need + 1);
+            w->esteps[e] = (uint8_t)mpr__mesh_refine_more(w->esteps[e], (uint32_t)step, t, nt);
         }
     }
     /* 4. Values and gradients at the crossings: Hermite samples. */
     if (ne) {
-        mpr__mesh_points ep = {nb, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad};
+        mpr__mesh_points ep = {nb, w->tapes_gen, w->ltapes, w->efirst, w->ex, w->ey, w->ez, w->eval, w->egrad};
         if ((st = job->ev->derivs(w->ev, &ep)) != MPR_OK)
             return mpr__mesh_fail(job, st, "mesh: gradient evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
     }
+sampled:
     for (uint32_t e = 0; e < ne; e++) {
         uint32_t slot = w->eslot[e];
         mpr__mesh_hermite *h = &w->herm[slot];
@@ -620,30 +645,39 @@ static int mpr__child(const mpr__mesh_grid *g, const uint32_t p0[3], const uint3
     return 1;
 }
 
-/* The ambiguous leaf blocks of a 16^3 node with tape t. */
-static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uint32_t p0[3],
-                              const uint32_t p1[3]) {
-    mpr__mesh_job *job = w->job;
-    const mpr__mesh_grid *g = &job->grid;
-    uint32_t c0s[64][3], c1s[64][3];
+/* The children (leaf blocks) of a 16^3 node: their boxes and cell
+ * ranges; returns how many. */
+static uint32_t mpr__node16_children(const mpr__mesh_worker *w, const uint32_t p0[3], const uint32_t p1[3],
+                                     mpr__iv *bx, mpr__iv *by, mpr__iv *bz, uint32_t c0s[64][3],
+                                     uint32_t c1s[64][3]) {
+    const mpr__mesh_grid *g = &w->job->grid;
     uint32_t n = 0;
     for (int q = 0; q < 64; q++) {
         uint32_t c0[3], c1[3];
         if (!mpr__child(g, p0, p1, MPR__MESH_B, q, c0, c1)) continue;
-        w->bx[n] = mpr__iv_make(w->xs[0][c0[0]], w->xs[0][c1[0]]);
-        w->by[n] = mpr__iv_make(w->xs[1][c0[1]], w->xs[1][c1[1]]);
-        w->bz[n] = mpr__iv_make(w->xs[2][c0[2]], w->xs[2][c1[2]]);
+        bx[n] = mpr__iv_make(w->xs[0][c0[0]], w->xs[0][c1[0]]);
+        by[n] = mpr__iv_make(w->xs[1][c0[1]], w->xs[1][c1[1]]);
+        bz[n] = mpr__iv_make(w->xs[2][c0[2]], w->xs[2][c1[2]]);
         memcpy(c0s[n], c0, sizeof c0); memcpy(c1s[n], c1, sizeof c1);
         n++;
     }
-    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1, NULL, NULL);
+    return n;
+}
+
+/* The ambiguous leaf blocks of a 16^3 node with tape t, from its n
+ * children's intervals res and their choices (clause i, child q at
+ * choices[i * MPR__BATCH + q]). */
+static mpr_status mpr__node16_leaves(mpr__mesh_worker *w, const mpr__tape *t, uint32_t n,
+                                     const uint32_t c0s[64][3], const uint32_t c1s[64][3], const mpr__iv *res,
+                                     const uint8_t *choices) {
+    mpr__mesh_job *job = w->job;
     /* Keep the node's blocks in one batch, so they share their corners. */
     if (w->n_leaf + n > w->cap_blocks) {
         mpr_status st = mpr__flush(w);
         if (st != MPR_OK) return st;
     }
     for (uint32_t q = 0; q < n; q++) {
-        int cls = mpr__classify_iv(w->bout[q]);
+        int cls = mpr__classify_iv(res[q]);
         if (cls > 0) continue;
         if (cls < 0) {
             if (mpr__emit_filled(w, c0s[q], c1s[q]) != 0)
@@ -660,9 +694,87 @@ static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uin
             L->nc[a] = c1s[q][a] - c0s[q][a];
         }
         mpr__tape *lt = &w->ltapes[w->n_leaf];
-        mpr__tape_shorten_strided(t, w->bchoices2 + q, MPR__BATCH, &w->sh, w->pool + w->pool_used, lt);
+        mpr__tape_shorten_strided(t, choices + q, MPR__BATCH, &w->sh, w->pool + w->pool_used, lt);
         w->pool_used += lt->n_clauses;
         w->n_leaf++;
+    }
+    return MPR_OK;
+}
+
+/* The ambiguous leaf blocks of a 16^3 node with tape t. */
+static mpr_status mpr__node16(mpr__mesh_worker *w, const mpr__tape *t, const uint32_t p0[3],
+                              const uint32_t p1[3]) {
+    uint32_t c0s[64][3], c1s[64][3];
+    uint32_t n = mpr__node16_children(w, p0, p1, w->bx, w->by, w->bz, c0s, c1s);
+    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, w->bchoices2, w->bout, 1, NULL, NULL);
+    return mpr__node16_leaves(w, t, n, c0s, c1s, w->bout, w->bchoices2);
+}
+
+/* The ambiguous 16^3 nodes of a tile (tape t0, their intervals res and
+ * choices from the tile's pass) with the evaluator's interval pass: their
+ * tapes shortened first, then the leaf blocks of all of them classified in
+ * one call, then each node's leaves as mpr__node16 does. The mesh is the
+ * same as with the CPU's passes whatever sound intervals the evaluator
+ * computes: a leaf block called ambiguous instead of empty has no corner
+ * inside; one called ambiguous instead of filled has every corner inside
+ * but those on the region's faces (outside by the sign rule), hence the
+ * configurations and forced crossings that mpr__emit_filled gives it; and
+ * every tape shortened by sound choices computes the root's values. */
+static mpr_status mpr__tile_nodes(mpr__mesh_worker *w, const mpr__tape *t0, uint32_t n, const uint32_t c0s[64][3],
+                                  const uint32_t c1s[64][3], const mpr__iv *res) {
+    mpr__mesh_job *job = w->job;
+    uint32_t m = 0, cells = 0;
+    for (uint32_t q = 0; q < n; q++) m += mpr__classify_iv(res[q]) == 0;
+    /* Room for the node tapes, the boxes and the choices. */
+    size_t need = (size_t)m * (t0->n_clauses ? t0->n_clauses : 1);
+    if (need > w->npool_cap) {
+        mpr__free(w->npool);
+        w->npool_cap = 0;
+        if (!(w->npool = mpr__malloc(need * sizeof *w->npool)))
+            return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's octree");
+        w->npool_cap = need;
+    }
+    size_t used = 0;
+    m = 0;
+    for (uint32_t q = 0; q < n; q++) {
+        if (atomic_load(&job->cancel)) return MPR_ERR_CANCELLED;
+        int c2 = mpr__classify_iv(res[q]);
+        if (c2 > 0) continue;
+        if (c2 < 0) {
+            if (mpr__emit_filled(w, c0s[q], c1s[q]) != 0)
+                return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's cells");
+            continue;
+        }
+        mpr__tape_shorten_strided(t0, w->bchoices + q, MPR__BATCH, &w->sh, w->npool + used, &w->ntapes[m]);
+        used += w->ntapes[m].n_clauses;
+        w->nfirst[m] = cells;
+        cells += mpr__node16_children(w, c0s[q], c1s[q], w->nbx + cells, w->nby + cells, w->nbz + cells,
+                                      w->nc0[m], w->nc1[m]);
+        m++;
+    }
+    w->nfirst[m] = cells;
+    if (!m) return MPR_OK;
+    size_t nch = 0;
+    for (uint32_t k = 0; k < m; k++) nch += (size_t)w->ntapes[k].n_clauses * MPR__BATCH;
+    if (nch > w->nch_cap) {
+        mpr__free(w->nch);
+        w->nch_cap = 0;
+        if (!(w->nch = mpr__malloc(nch ? nch : 1)))
+            return mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory for the mesh's octree");
+        w->nch_cap = nch;
+    }
+    mpr__mesh_boxes bx = {m, w->ntapes, w->nfirst, w->nbx, w->nby, w->nbz, w->nout, w->nch};
+    mpr_status st = job->ev->intervals(w->ev, &bx);
+    if (st != MPR_OK)
+        return mpr__mesh_fail(job, st, "mesh: interval evaluation failed%s%s", mpr__ev_why(w), mpr__ev_msg(w));
+    size_t c0 = 0;
+    for (uint32_t k = 0; k < m; k++) {
+        if (atomic_load(&job->cancel)) return MPR_ERR_CANCELLED;
+        st = mpr__node16_leaves(w, &w->ntapes[k], w->nfirst[k + 1] - w->nfirst[k],
+                                (const uint32_t(*)[3])w->nc0[k], (const uint32_t(*)[3])w->nc1[k],
+                                w->nout + w->nfirst[k], w->nch + c0 * MPR__BATCH);
+        if (st != MPR_OK) return st;
+        c0 += w->ntapes[k].n_clauses;
     }
     return MPR_OK;
 }
@@ -686,11 +798,11 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
         p1[a] = p0[a] + MPR__MESH_TILE < g->n[a] ? p0[a] + MPR__MESH_TILE : g->n[a];
     }
     for (int a = 0; a < 3; a++) w->t0[a] = p0[a];
-    if (++w->tile_gen == 0) {
-        size_t tc = (size_t)(MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1) * (MPR__MESH_TILE + 1);
-        memset(w->tgen, 0, tc * sizeof *w->tgen);
-        w->tile_gen = 1;
+    if (w->stamp > UINT32_MAX - (1u << 20)) {  /* a tile takes far fewer stamps than this */
+        for (size_t q = 0; q < MPR__TCORNERS; q++) w->tc[q].stamp = 0;
+        w->stamp = 0;
     }
+    w->tile_stamp = ++w->stamp;
     const mpr__tape *root = job->root;
     mpr__iv r = mpr__eval_interval(root, w->iv, mpr__iv_make(w->xs[0][p0[0]], w->xs[0][p1[0]]),
                                    mpr__iv_make(w->xs[1][p0[1]], w->xs[1][p1[1]]),
@@ -717,6 +829,11 @@ static void mpr__tile_task(void *vctx, unsigned wi, uint32_t task) {
     mpr__iv res[MPR__BATCH];
     mpr__eval_interval_batch(t0, w->ivb, n, w->bx, w->by, w->bz, w->bchoices, w->bout, 1, NULL, NULL);
     memcpy(res, w->bout, n * sizeof *res);
+    if (w->use_iv) {
+        if (mpr__tile_nodes(w, t0, n, (const uint32_t(*)[3])c0s, (const uint32_t(*)[3])c1s, res) == MPR_OK)
+            mpr__flush(w);
+        return;
+    }
     for (uint32_t q = 0; q < n; q++) {
         if (atomic_load(&job->cancel)) return;
         int c2 = mpr__classify_iv(res[q]);

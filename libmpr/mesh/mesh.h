@@ -10,8 +10,10 @@
  *               decisions and, for each sign-changing edge it owns, a
  *               Hermite sample (point and unit normal). The point values
  *               and gradients come in batches from an evaluator
- *               (mpr__mesh_evaluator below), the one piece a GPU backend
- *               replaces.
+ *               (mpr__mesh_evaluator below), the piece a GPU backend
+ *               replaces; a GPU evaluator also takes the leaf blocks'
+ *               interval pass of each tile and a batch's whole crossing
+ *               refinement in one call each.
  *   2. topology (mesh.c) blocks sorted in Morton order and hashed; faces
  *               whose two arcs would form one piece on both sides are
  *               flipped (see mpr__mesh_resolve_digons); one vertex per
@@ -29,6 +31,7 @@
 
 #include "core/errors.h"
 #include "core/tape.h"
+#include "math/mpr-math.h"
 #include "mesh/mesh-grid.h"
 
 #include <stdatomic.h>
@@ -86,12 +89,59 @@ typedef struct mpr__mesh_job mpr__mesh_job;
  */
 typedef struct mpr__mesh_points {
     uint32_t n_blocks;
+    /* Nonzero: calls of one context with the same tapes_gen have the same
+     * blocks and tapes (the points differ), so an evaluator may keep the
+     * tapes it prepared at the first of them. 0: new tapes. */
+    uint32_t tapes_gen;
     const mpr__tape *tapes;
     const uint32_t *first;
     const float *x, *y, *z;
     float *values;
     float *grad;
 } mpr__mesh_points;
+
+/*
+ * The crossings of a batch, refined and sampled in one call (the optional
+ * `crossings` slot below): for crossing i (grouped by block as in pts) on
+ * the edge along axis[i] from p0[i] to p1[i] at parameter t[i] (the end
+ * values f0[i], f1[i], the point pts.x/y/z[i] = the first guess), the
+ * steps of mesh-refine.h that steps[i] asks for, each with f from the
+ * block's tape, then f and its gradient at the last point into
+ * pts.values / pts.grad and the point into fx, fy, fz (which may be
+ * pts.x, pts.y, pts.z). Exactly what mesh-octree.c's own loop of values
+ * calls computes.
+ */
+typedef struct mpr__mesh_crossings {
+    mpr__mesh_points pts;
+    const uint8_t *axis, *steps;
+    const float *p0, *p1, *t, *f0, *f1;
+    float *fx, *fy, *fz;
+} mpr__mesh_crossings;
+
+/*
+ * Boxes to classify, grouped by octree node: the boxes of node k are
+ * [first[k], first[k + 1]) (at most MPR__BATCH = 64 of them: its children),
+ * all inside node k's box, where tapes[k] is valid. out[j] gets the sound
+ * interval of f over box j (x[j] x y[j] x z[j]); the choice of clause i of
+ * tapes[k] for its q-th box goes to choices[64 * (c0 + i) + q], c0 being
+ * the clauses of tapes[0 .. k) (the layout mpr__eval_interval_batch writes
+ * per node, so mpr__tape_shorten_strided reads it with stride 64). Any
+ * sound interval will do (the mesh does not depend on which, see
+ * mesh-octree.c), so a device's own rounding is fine.
+ */
+typedef struct mpr__mesh_boxes {
+    uint32_t n_nodes;
+    const mpr__tape *tapes;
+    const uint32_t *first;
+    const mpr__iv *x, *y, *z;
+    mpr__iv *out;
+    uint8_t *choices;
+} mpr__mesh_boxes;
+
+/* What an evaluator context does beyond values and derivs (its features
+ * slot; all that it has slots for when that is NULL). */
+#define MPR__MESH_EV_CROSSINGS 1u
+#define MPR__MESH_EV_INTERVALS 2u
 
 /*
  * The evaluator of the surface stage: what a backend implements to take
@@ -116,6 +166,18 @@ typedef struct mpr__mesh_evaluator {
     mpr_status (*values)(void *ctx, const mpr__mesh_points *p);
     /* f and its gradient (forward-mode derivatives) at every point. */
     mpr_status (*derivs)(void *ctx, const mpr__mesh_points *p);
+    /* (optional) The crossings' refinement and Hermite samples in one
+     * call (a device round trip instead of one per step). NULL: the
+     * octree's loop calls values per step, then derivs. */
+    mpr_status (*crossings)(void *ctx, const mpr__mesh_crossings *c);
+    /* (optional) The interval classification of the leaf blocks of a 64^3
+     * tile (the children of its ambiguous 16^3 nodes) in one call; the
+     * octree shortens the tapes from the choices. NULL: the CPU's batched
+     * interval passes. */
+    mpr_status (*intervals)(void *ctx, const mpr__mesh_boxes *b);
+    /* (optional) The MPR__MESH_EV_* of the slots above that this context
+     * uses (a backend's tuning may turn them off, for comparisons). */
+    uint32_t (*features)(void *ctx);
     /* (optional) The whole of stage 1 instead of the CPU's octree: fills
      * outs[0 .. job->threads) (any split; one is enough) with the records
      * mpr__mesh_surface would make: every block holding a surface cell,
@@ -263,8 +325,18 @@ static inline void mpr__mesh_demorton3(uint64_t m, uint32_t c[3]) {
     c[2] = mpr__mesh_compact3(m >> 2);
 }
 
-#if defined(__GNUC__)
+#if defined(__GNUC__) && defined(__POPCNT__)
 static inline int mpr__mesh_popcount(uint64_t x) { return __builtin_popcountll(x); }
+static inline int mpr__mesh_ctz(uint64_t x) { return __builtin_ctzll(x); }
+#elif defined(__GNUC__)
+/* Without the popcnt instruction the builtin is a libgcc call with a
+ * table per byte; the bit-parallel count is a few shifts and masks. */
+static inline int mpr__mesh_popcount(uint64_t x) {
+    x = x - ((x >> 1) & 0x5555555555555555ull);
+    x = (x & 0x3333333333333333ull) + ((x >> 2) & 0x3333333333333333ull);
+    x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0full;
+    return (int)((x * 0x0101010101010101ull) >> 56);
+}
 static inline int mpr__mesh_ctz(uint64_t x) { return __builtin_ctzll(x); }
 #else
 static inline int mpr__mesh_popcount(uint64_t x) {
