@@ -66,6 +66,8 @@ typedef struct mpr__job {
     mpr__levels2d lv2;           /* 2D: the hierarchy of this render */
     uint32_t keep;               /* tapes shorter than this are not shortened */
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
+    mpr__cpu_proj proj;          /* per-axis products of a projective view */
+    const mpr__cpu_proj *pj;     /* &proj when built, else NULL */
     int signs;                   /* sign demand (masks and depth only) */
     uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
     float *root_dt;
@@ -514,7 +516,7 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
         }
     } else {
         n = (i1 - i0) * (j1 - j0);
-        mpr__cpu_sample_block(job->xf, 0, i0, i1 - i0, j0, j1 - j0, 0, 1, w->px, w->py, w->pz);
+        mpr__cpu_sample_block(job->xf, job->pj, 0, i0, i1 - i0, j0, j1 - j0, 0, 1, w->px, w->py, w->pz);
     }
     mpr__eval_samples(w, t, n);
     n = 0;
@@ -579,7 +581,7 @@ static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, 
             w->bz[q] = bz;
         }
     } else {
-        mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
+        mpr__cpu_box_batch(job->xf, job->pj, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
     }
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
@@ -727,7 +729,7 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
                 for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, k);
     } else {
         n = (i1 - i0) * (j1 - j0) * (k1 - k0);
-        mpr__cpu_sample_block(job->xf, 1, i0, i1 - i0, j0, j1 - j0, k0, k1 - k0, w->px, w->py, w->pz);
+        mpr__cpu_sample_block(job->xf, job->pj, 1, i0, i1 - i0, j0, j1 - j0, k0, k1 - k0, w->px, w->py, w->pz);
     }
     mpr__eval_samples(w, t, n);
     uint32_t ni = i1 - i0, nj = j1 - j0, nh = 0, hit[MPR__BATCH][3];
@@ -836,7 +838,7 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
                 slot[nall] = (int8_t)n++;
             }
         if (n) {
-            mpr__cpu_box_batch(job->xf, 0, n, (const uint32_t (*)[6])box, bx, by, bz);
+            mpr__cpu_box_batch(job->xf, job->pj, 0, n, (const uint32_t (*)[6])box, bx, by, bz);
             const float *dt;
             const uint8_t *dk = mpr__dem_of(w, sub, &dt);
             mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound, dk, dt);
@@ -972,6 +974,11 @@ static mpr_status mpr__axes(mpr_backend *be, mpr__job *job) {
         for (uint32_t k = 0; k < job->d; k++) job->zs[k] = (float)mpr__world(job->xf, 2, k);
     else
         job->zs[0] = (float)job->xf->z2d;
+    if (!job->xf->identity && !job->f64) {
+        if (mpr__cpu_proj_init(&job->proj, job->xf, job->is3d, job->w, job->h, job->d) != 0)
+            return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for sample coordinates");
+        job->pj = &job->proj;
+    }
     return MPR_OK;
 }
 
@@ -1046,6 +1053,7 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     if ((st = mpr__axes(be, &job)) == MPR_OK) st = mpr__run(be, &job);
     mpr__stats_finish(params->stats, &job);
     mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);
+    mpr__cpu_proj_release(&job.proj);
     return st;
 }
 
@@ -1074,6 +1082,7 @@ done:
     mpr__stats_finish(params->stats, &job);
     mpr__free(job.height); mpr__free(job.normals);
     mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);
+    mpr__cpu_proj_release(&job.proj);
     return st;
 }
 

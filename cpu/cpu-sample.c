@@ -9,12 +9,96 @@
  * operations in the same order, so every clone gives the same floats.
  */
 #include "config.h"
+#include "core/errors.h"
 #include "cpu-sample.h"
 #include "core/simd.h"
 
+#include <string.h>
+
+int mpr__cpu_proj_init(mpr__cpu_proj *p, const mpr__xform *xf, int is3d, uint32_t w, uint32_t h,
+                       uint32_t d) {
+    uint32_t n[3] = {w, h, is3d ? d : 1};
+    memset(p, 0, sizeof *p);
+    for (int a = 0; a < 3; a++)
+        for (int r = 0; r < 4; r++) {
+            /* (3 spare entries: vector loads may run past the end.) */
+            if (!(p->t[a][r] = mpr__malloc(((n[a] ? n[a] : 1) + 3) * sizeof(double)))) {
+                mpr__cpu_proj_release(p);
+                return -1;
+            }
+            for (uint32_t v = 0; v < n[a] + 3; v++) {
+                uint32_t u = v < n[a] ? v : 0;
+                double s = (a == 2 && !is3d) ? xf->z2d : mpr__world(xf, a, u);
+                p->t[a][r][v] = MPR__DMUL(xf->m[4 * r + a], s);
+            }
+        }
+    for (int r = 0; r < 4; r++) p->m3[r] = xf->m[4 * r + 3];
+    return 0;
+}
+
+void mpr__cpu_proj_release(mpr__cpu_proj *p) {
+    for (int a = 0; a < 3; a++)
+        for (int r = 0; r < 4; r++) mpr__free(p->t[a][r]);
+    memset(p, 0, sizeof *p);
+}
+
+/* (GCC's generic vectors: four doubles in one register where there is
+ * one that wide; only inlined, so no ABI is involved.) */
+#pragma GCC diagnostic ignored "-Wpsabi"
+typedef double mpr__v4d __attribute__((vector_size(32)));
+typedef int64_t mpr__v4l __attribute__((vector_size(32)));
+typedef float mpr__v4f __attribute__((vector_size(16)));
+
+static inline MPR__AI mpr__v4d mpr__v4_sel(mpr__v4l m, mpr__v4d a, mpr__v4d b) {
+    return (mpr__v4d)(((mpr__v4l)a & m) | ((mpr__v4l)b & ~m));
+}
+static inline MPR__AI mpr__v4d mpr__v4_splat(double c) { mpr__v4d v = {c, c, c, c}; return v; }
+
+/* Row r of M (s, 1) for four samples: xr = their t[0][r] entries. */
+static inline MPR__AI mpr__v4d mpr__v4_row(const mpr__cpu_proj *p, int r, mpr__v4d xr, mpr__v4d yr,
+                                          uint32_t k) {
+    return ((xr + yr) + mpr__v4_splat(p->t[2][r][k])) + mpr__v4_splat(p->m3[r]);
+}
+
+/* The table form of mpr__cpu_sample_block: four samples along i at once. */
+static inline MPR__AI void mpr__cpu_sample_proj(const mpr__cpu_proj *pj, int is3d, uint32_t i0,
+                                               uint32_t ni, uint32_t j0, uint32_t nj, uint32_t k0,
+                                               uint32_t nk, float *x, float *y, float *z) {
+    uint32_t n = 0;
+    for (uint32_t k = 0; k < nk; k++) {
+        uint32_t kk = is3d ? k0 + k : 0;
+        for (uint32_t j = 0; j < nj; j++) {
+            mpr__v4d y0 = mpr__v4_splat(pj->t[1][0][j0 + j]), y1 = mpr__v4_splat(pj->t[1][1][j0 + j]);
+            mpr__v4d y2 = mpr__v4_splat(pj->t[1][2][j0 + j]), y3 = mpr__v4_splat(pj->t[1][3][j0 + j]);
+            for (uint32_t i = 0; i < ni; i += 4) {
+                mpr__v4d x0, x1, x2, x3;
+                memcpy(&x0, pj->t[0][0] + i0 + i, sizeof x0);
+                memcpy(&x1, pj->t[0][1] + i0 + i, sizeof x1);
+                memcpy(&x2, pj->t[0][2] + i0 + i, sizeof x2);
+                memcpy(&x3, pj->t[0][3] + i0 + i, sizeof x3);
+                mpr__v4d w = mpr__v4_row(pj, 3, x3, y3, kk);
+                mpr__v4f fx = __builtin_convertvector(mpr__v4_row(pj, 0, x0, y0, kk) / w, mpr__v4f);
+                mpr__v4f fy = __builtin_convertvector(mpr__v4_row(pj, 1, x1, y1, kk) / w, mpr__v4f);
+                mpr__v4f fz = __builtin_convertvector(mpr__v4_row(pj, 2, x2, y2, kk) / w, mpr__v4f);
+                if (ni - i >= 4) {
+                    memcpy(x + n, &fx, sizeof fx); memcpy(y + n, &fy, sizeof fy); memcpy(z + n, &fz, sizeof fz);
+                    n += 4;
+                } else {
+                    for (uint32_t e = 0; e < ni - i; e++, n++) { x[n] = fx[e]; y[n] = fy[e]; z[n] = fz[e]; }
+                }
+            }
+        }
+    }
+}
+
 MPR__CLONES
-void mpr__cpu_sample_block(const mpr__xform *xf, int is3d, uint32_t i0, uint32_t ni, uint32_t j0,
-                           uint32_t nj, uint32_t k0, uint32_t nk, float *x, float *y, float *z) {
+void mpr__cpu_sample_block(const mpr__xform *xf, const mpr__cpu_proj *pj, int is3d, uint32_t i0,
+                           uint32_t ni, uint32_t j0, uint32_t nj, uint32_t k0, uint32_t nk, float *x,
+                           float *y, float *z) {
+    if (pj && !xf->identity) {
+        mpr__cpu_sample_proj(pj, is3d, i0, ni, j0, nj, k0, nk, x, y, z);
+        return;
+    }
     double wx[MPR__SAMPLE_BLOCK], wy[MPR__SAMPLE_BLOCK], wz[MPR__SAMPLE_BLOCK];
     double sx[MPR__SAMPLE_BLOCK], sy[MPR__SAMPLE_BLOCK], sz[MPR__SAMPLE_BLOCK];
     for (uint32_t i = 0; i < ni; i++) wx[i] = mpr__world(xf, 0, i0 + i);
@@ -39,8 +123,48 @@ void mpr__cpu_sample_block(const mpr__xform *xf, int is3d, uint32_t i0, uint32_t
 #define MPR__BOX_CHUNK 16
 
 MPR__CLONES
-void mpr__cpu_box_batch(const mpr__xform *xf, int is2d, uint32_t n, const uint32_t (*blk)[6],
-                        mpr__iv *bx, mpr__iv *by, mpr__iv *bz) {
+void mpr__cpu_box_batch(const mpr__xform *xf, const mpr__cpu_proj *pj, int is2d, uint32_t n,
+                        const uint32_t (*blk)[6], mpr__iv *bx, mpr__iv *by, mpr__iv *bz) {
+    if (pj && !xf->identity) {
+        /* The hull of the corners, as below, four corners (i0 / i1 by
+         * j0 / j1) a vector; min / max ignore a NaN as the comparisons
+         * below do, and the order of the corners does not matter. */
+        for (uint32_t q = 0; q < n; q++) {
+            const uint32_t *b = blk[q];
+            uint32_t kc[2] = {is2d ? 0 : b[4], is2d ? 0 : b[5]};
+            mpr__v4d xy[4], lo[3], hi[3];
+            for (int r = 0; r < 4; r++) {
+                const double *X = pj->t[0][r], *Y = pj->t[1][r];
+                mpr__v4d xr = {X[b[0]], X[b[1]], X[b[0]], X[b[1]]};
+                mpr__v4d yr = {Y[b[2]], Y[b[2]], Y[b[3]], Y[b[3]]};
+                xy[r] = xr + yr;
+            }
+            for (int a = 0; a < 3; a++) { lo[a] = mpr__v4_splat(1e308); hi[a] = mpr__v4_splat(-1e308); }
+            mpr__v4l behind = {0, 0, 0, 0};
+            for (int c = 0; c < (is2d ? 1 : 2); c++) {
+                mpr__v4d w = (xy[3] + mpr__v4_splat(pj->t[2][3][kc[c]])) + mpr__v4_splat(pj->m3[3]);
+                behind |= ~(w > 0.0);
+                for (int a = 0; a < 3; a++) {
+                    mpr__v4d v = ((xy[a] + mpr__v4_splat(pj->t[2][a][kc[c]])) + mpr__v4_splat(pj->m3[a])) / w;
+                    lo[a] = mpr__v4_sel(v < lo[a], v, lo[a]);
+                    hi[a] = mpr__v4_sel(v > hi[a], v, hi[a]);
+                }
+            }
+            mpr__iv box[3];
+            double l[3], h[3];
+            for (int a = 0; a < 3; a++) {
+                l[a] = 1e308; h[a] = -1e308;
+                for (int e = 0; e < 4; e++) {
+                    l[a] = lo[a][e] < l[a] ? lo[a][e] : l[a];
+                    h[a] = hi[a][e] > h[a] ? hi[a][e] : h[a];
+                }
+            }
+            if (behind[0] | behind[1] | behind[2] | behind[3]) box[0] = box[1] = box[2] = mpr__iv_full();
+            else mpr__box_round(l, h, box);
+            bx[q] = box[0]; by[q] = box[1]; bz[q] = box[2];
+        }
+        return;
+    }
     if (xf->identity) {
         for (uint32_t q = 0; q < n; q++) {
             mpr__iv box[3];
