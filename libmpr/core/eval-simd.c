@@ -233,6 +233,141 @@ static inline MPR__AI mpr__vi mpr__v_signch(int op, int lt, float th, mpr__vf al
     return (mpr__vi)mpr__v_sel(ch != 0, (mpr__vf)ch, (mpr__vf)sc);
 }
 
+/* ---- exp, log, atan, acos of float points, four lanes at once -------- */
+
+/* The float point rules of these functions are the C library's double
+ * function of the (exact) double of the operand, rounded to float
+ * (mpr-math-real.inc). Called lane by lane they cost most of the frame on
+ * models made of them (bear: exp and log; gears-3d: atan and acos). Here
+ * each is computed in double precision, four lanes a vector, to a
+ * relative error far below 2^-40 (range reduction and a truncated series;
+ * tests/test-eval-simd measures it), and its float rounding is kept only
+ * where it is certain: where p (1 - E) and p (1 + E) round to the same
+ * float, with E = 2^-36 covering this error, the library's (at most one
+ * ulp of double) and the rounding of the two products, every double in
+ * between, the library's result among them, rounds to that float too
+ * (rounding is monotone). Elsewhere (about one lane in 10^4 near a
+ * rounding boundary, and arguments outside each kernel's range: huge,
+ * infinite, NaN, out of domain) the lane calls the rule itself. So the
+ * result is the rule's, bit for bit, in every clone. */
+typedef double mpr__vd __attribute__((vector_size(32)));
+typedef int64_t mpr__vl __attribute__((vector_size(32)));
+typedef float mpr__v4f __attribute__((vector_size(16)));
+typedef int32_t mpr__v4i __attribute__((vector_size(16)));
+
+#define MPR__TR_E 1.4551915228366852e-11   /* 2^-36 */
+
+static inline MPR__AI mpr__vd mpr__d_splat(double c) { mpr__vd v = {c, c, c, c}; return v; }
+static inline MPR__AI mpr__vd mpr__d_sel(mpr__vl m, mpr__vd a, mpr__vd b) {
+    return (mpr__vd)(((mpr__vl)a & m) | ((mpr__vl)b & ~m));
+}
+static inline MPR__AI mpr__vd mpr__d_bits(mpr__vl v) { return (mpr__vd)v; }
+
+/* exp(x), |x| <= 88: x = n ln2 + r, |r| <= ln2 / 2 (n ln2_hi exact, x - n
+ * ln2_hi exact by Sterbenz), exp(r) by its Taylor series to r^11 / 11!
+ * (truncation < 1.3e-14 relative), times 2^n from the exponent bits. */
+static inline MPR__AI mpr__vd mpr__d_exp(mpr__vd x) {
+    const double shift = 0x1.8p52;
+    mpr__vd kd = x * 0x1.71547652b82fep+0 + shift;
+    mpr__vd n = kd - shift;
+    mpr__vd r = (x - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
+    mpr__vd p = mpr__d_splat(1.0 / 39916800.0);
+    static const double c[11] = {1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
+                                 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
+#pragma GCC unroll 16
+    for (int i = 0; i < 11; i++) p = p * r + c[i];
+    mpr__vl sc = ((mpr__vl)kd << 52) + (mpr__vl)mpr__d_splat(1.0);
+    return p * mpr__d_bits(sc);
+}
+
+/* log(x), x a positive finite float: x = 2^e m, m in [sqrt(1/2), sqrt(2)),
+ * log m = 2 atanh(s), s = (m - 1) / (m + 1), |s| <= 0.172, by its series to
+ * s^21 (truncation < 1e-17 relative); + e ln2 in two parts. */
+static inline MPR__AI mpr__vd mpr__d_log(mpr__vd x) {
+    const double shift = 0x1.8p52;
+    mpr__vl ix = (mpr__vl)x;
+    mpr__vl e = (ix - 0x3fe6a09e667f3bcdLL) >> 52;
+    mpr__vd m = mpr__d_bits(ix - (e << 52));
+    mpr__vd ed = mpr__d_bits((mpr__vl)mpr__d_splat(shift) + e) - shift;
+    mpr__vd sv = (m - 1.0) / (m + 1.0), s2 = sv * sv;
+    static const double c[9] = {1.0 / 19, 1.0 / 17, 1.0 / 15, 1.0 / 13, 1.0 / 11, 1.0 / 9, 1.0 / 7,
+                                1.0 / 5, 1.0 / 3};
+    mpr__vd q = mpr__d_splat(1.0 / 21.0);
+#pragma GCC unroll 16
+    for (int i = 0; i < 9; i++) q = q * s2 + c[i];
+    q = q * s2;                              /* s^2/3 + s^4/5 + ... */
+    mpr__vd s2x = sv + sv;
+    mpr__vd lm = s2x + s2x * q;
+    return ed * 0x1.62e42fee00000p-1 + (lm + ed * 0x1.a39ef35793c76p-33);
+}
+
+/* atan(y) for y >= 0 (y may be +Inf): y > 1 through pi/2 - atan(1/y); then
+ * atan(y) = atan(c) + atan((y - c) / (1 + y c)) with c = 0, 1/2 or 1, so
+ * that |z| <= 0.237, and atan(z) by its series to z^23 (alternating:
+ * truncation < 1e-15 relative). */
+static inline MPR__AI mpr__vd mpr__d_atan_pos(mpr__vd a) {
+    mpr__vl inv = a > 1.0;
+    mpr__vd y = mpr__d_sel(inv, 1.0 / a, a);
+    mpr__vl c1 = y > 0.7208, c5 = (y > 0.2361) & ~c1;
+    mpr__vd c = mpr__d_sel(c1, mpr__d_splat(1.0), mpr__d_sel(c5, mpr__d_splat(0.5), mpr__d_splat(0.0)));
+    mpr__vd chi = mpr__d_sel(c1, mpr__d_splat(0x1.921fb54442d18p-1),
+                             mpr__d_sel(c5, mpr__d_splat(0x1.dac670561bb4fp-2), mpr__d_splat(0.0)));
+    mpr__vd clo = mpr__d_sel(c1, mpr__d_splat(0x1.1a62633145c07p-55),
+                             mpr__d_sel(c5, mpr__d_splat(0x1.a2b7f222f65e2p-56), mpr__d_splat(0.0)));
+    mpr__vd z = (y - c) / (1.0 + y * c), z2 = z * z;
+    static const double k[10] = {1.0 / 21, -1.0 / 19, 1.0 / 17, -1.0 / 15, 1.0 / 13, -1.0 / 11, 1.0 / 9,
+                                 -1.0 / 7, 1.0 / 5, -1.0 / 3};
+    mpr__vd q = mpr__d_splat(-1.0 / 23.0);
+#pragma GCC unroll 16
+    for (int i = 0; i < 10; i++) q = q * z2 + k[i];
+    mpr__vd at = z + z * (q * z2);           /* z - z^3/3 + z^5/5 - ... */
+    mpr__vd r = chi + (at + clo);
+    return mpr__d_sel(inv, (0x1.921fb54442d18p+0 - r) + 0x1.1a62633145c07p-54, r);
+}
+static inline MPR__AI mpr__vd mpr__d_atan(mpr__vd x) {
+    mpr__vl sign = (mpr__vl)x & (mpr__vl)mpr__d_splat(-0.0);
+    mpr__vd a = (mpr__vd)((mpr__vl)x & ~sign);
+    return (mpr__vd)((mpr__vl)mpr__d_atan_pos(a) | sign);
+}
+/* acos(x), |x| < 1: 2 atan(sqrt((1 - x) / (1 + x))), every step relative. */
+static inline MPR__AI mpr__vd mpr__d_acos(mpr__vd x) {
+    mpr__vd t = (1.0 - x) / (1.0 + x), u;
+    for (int i = 0; i < 4; i++) u[i] = sqrt(t[i]);
+    mpr__vd r = mpr__d_atan_pos(u);
+    return r + r;
+}
+
+/* o[k] = the float rule `op` (MPR_OP_EXP, _LOG, _ATAN or _ACOS) of a[k] for
+ * k < m, m a multiple of 4; as described above. */
+#define MPR__TR_LOOP(KERNEL, OKEXPR, RULE)                                          \
+    for (uint32_t k = 0; k < m; k += 4) {                                           \
+        mpr__v4f af;                                                                \
+        memcpy(&af, a + k, sizeof af);                                              \
+        mpr__vd x = __builtin_convertvector(af, mpr__vd);                           \
+        mpr__vl ok = (OKEXPR);                                                      \
+        mpr__vd p = KERNEL(mpr__d_sel(ok, x, mpr__d_splat(0.5)));                   \
+        mpr__v4f f = __builtin_convertvector(p, mpr__v4f);                          \
+        mpr__v4f fl = __builtin_convertvector(p * (1.0 - MPR__TR_E), mpr__v4f);     \
+        mpr__v4f fh = __builtin_convertvector(p * (1.0 + MPR__TR_E), mpr__v4f);     \
+        mpr__v4i good = (fl == fh) & __builtin_convertvector(ok, mpr__v4i);         \
+        memcpy(o + k, &f, sizeof f);                                                \
+        if (!(good[0] & good[1] & good[2] & good[3]))                               \
+            for (int e = 0; e < 4; e++)                                             \
+                if (!good[e]) o[k + e] = RULE(af[e]);   /* (a may be o) */      \
+    }
+static inline MPR__AI void mpr__pt_trans(int op, const float *a, float *o, uint32_t m) {
+    switch (op) {
+    case MPR_OP_EXP: MPR__TR_LOOP(mpr__d_exp, (x >= -87.0) & (x <= 88.0), mpr__pt_exp) break;
+    case MPR_OP_LOG: MPR__TR_LOOP(mpr__d_log, (x > 0.0) & (x <= 3.4028234663852886e38), mpr__pt_log) break;
+    case MPR_OP_ATAN: MPR__TR_LOOP(mpr__d_atan, (x >= -1e30) & (x <= 1e30), mpr__pt_atan) break;
+    case MPR_OP_ACOS: MPR__TR_LOOP(mpr__d_acos, (x > -1.0) & (x < 1.0), mpr__pt_acos) break;
+    default: break;
+    }
+}
+static inline MPR__AI int mpr__is_trans(int op) {
+    return op == MPR_OP_EXP || op == MPR_OP_LOG || op == MPR_OP_ATAN || op == MPR_OP_ACOS;
+}
+
 /* ---- the interval batch ------------------------------------------- */
 
 #define MPR__LO(s) (slots + (size_t)(s) * (2 * MPR__L))
@@ -308,6 +443,27 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
         case MPR_OP_ABS: MPR__SOA1(mpr__v_iabs); break;
         case MPR_OP_SQUARE: MPR__SOA1(mpr__v_isquare); break;
         case MPR_OP_SQRT: MPR__SOA1(mpr__v_isqrt); break;
+        case MPR_OP_EXP: case MPR_OP_LOG: case MPR_OP_ATAN: case MPR_OP_ACOS:
+            if (!(c->flags & MPR__ARG_A_CONST)) {
+                /* The op at both bounds of every box, four at a time, then
+                 * the rest of the rule box by box. */
+                const float *Al = MPR__LO(c->a), *Ah = MPR__HI(c->a);
+                float pl[MPR__L], ph[MPR__L];
+                mpr__pt_trans(c->op, Al, pl, m);
+                mpr__pt_trans(c->op, Ah, ph, m);
+                for (uint32_t k = 0; k < m; k++) {
+                    mpr__iv a = mpr__iv_make(Al[k], Ah[k]), r;
+                    switch (c->op) {
+                    case MPR_OP_EXP: r = mpr__iv_exp_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_LOG: r = mpr__iv_log_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_ATAN: r = mpr__iv_atan_of(a, pl[k], ph[k], s); break;
+                    default: r = mpr__iv_acos_of(a, pl[k], ph[k], s); break;
+                    }
+                    ol[k] = r.lo; oh[k] = r.hi; ch[k] = 0;
+                }
+                break;
+            }
+            /* fall through */
         default: {
             /* Every other op: its rule from mpr-math.h, box by box. */
             int ac = (c->flags & MPR__ARG_A_CONST) != 0, bc = (c->flags & MPR__ARG_B_CONST) != 0;
@@ -413,6 +569,10 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *o = MPR__P(c->out);
+        if (mpr__is_trans(c->op) && !(c->flags & MPR__ARG_A_CONST)) {
+            mpr__pt_trans(c->op, MPR__P(c->a), o, m);
+            continue;
+        }
         switch (c->op) {
         MPR_OPCODES(MPR__PTCASE)
         default:

@@ -266,32 +266,48 @@ MPR__HD MPR__IVT MPR__N(iv_asin)(MPR__IVT a, int s) {
     return MPR__N(iv_make)(MPR__N(lmax)(lo, -MPR__RHALFPI_UP), MPR__N(lmin)(hi, MPR__RHALFPI_UP));
 }
 
-MPR__HD MPR__IVT MPR__N(iv_acos)(MPR__IVT a, int s) {
+/* acos, atan, exp and log in two parts: the rule given the point values
+ * pl and ph of the op at a.lo and a.hi (read only where the rule uses
+ * them), so that the CPU's batches can compute those for many intervals
+ * at once (core/eval-simd.c), and the rule itself. */
+MPR__HD MPR__IVT MPR__N(iv_acos_of)(MPR__IVT a, MPR__R pl, MPR__R ph, int s) {
     if (a.lo < -MPR__K(1.0) || a.hi > MPR__K(1.0)) return MPR__N(iv_full)();
-    MPR__R lo = MPR__N(fn_dn)(MPR__N(pt_acos)(a.hi), s, MPR__TRANS_ULPS);
-    MPR__R hi = MPR__N(fn_up)(MPR__N(pt_acos)(a.lo), s, MPR__TRANS_ULPS);
+    MPR__R lo = MPR__N(fn_dn)(ph, s, MPR__TRANS_ULPS);
+    MPR__R hi = MPR__N(fn_up)(pl, s, MPR__TRANS_ULPS);
     return MPR__N(iv_make)(MPR__N(lmax)(lo, MPR__K(0.0)), MPR__N(lmin)(hi, MPR__RPI_UP));
 }
+MPR__HD MPR__IVT MPR__N(iv_acos)(MPR__IVT a, int s) {
+    return MPR__N(iv_acos_of)(a, MPR__N(pt_acos)(a.lo), MPR__N(pt_acos)(a.hi), s);
+}
 
-MPR__HD MPR__IVT MPR__N(iv_atan)(MPR__IVT a, int s) {
+MPR__HD MPR__IVT MPR__N(iv_atan_of)(MPR__IVT a, MPR__R pl, MPR__R ph, int s) {
     if (MPR__N(iv_is_full)(a)) return a;
-    MPR__R lo = MPR__N(fn_dn)(MPR__N(pt_atan)(a.lo), s, MPR__TRANS_ULPS);
-    MPR__R hi = MPR__N(fn_up)(MPR__N(pt_atan)(a.hi), s, MPR__TRANS_ULPS);
+    MPR__R lo = MPR__N(fn_dn)(pl, s, MPR__TRANS_ULPS);
+    MPR__R hi = MPR__N(fn_up)(ph, s, MPR__TRANS_ULPS);
     return MPR__N(iv_make)(MPR__N(lmax)(lo, -MPR__RHALFPI_UP), MPR__N(lmin)(hi, MPR__RHALFPI_UP));
 }
-
-MPR__HD MPR__IVT MPR__N(iv_exp)(MPR__IVT a, int s) {
-    if (MPR__N(iv_is_full)(a)) return a;
-    MPR__R lo = MPR__N(fn_dn)(MPR__N(pt_exp)(a.lo), s, MPR__TRANS_ULPS);
-    MPR__R hi = MPR__N(fn_up)(MPR__N(pt_exp)(a.hi), s, MPR__TRANS_ULPS);
-    return MPR__N(iv_make)(MPR__N(lmax)(lo, MPR__K(0.0)), hi);
+MPR__HD MPR__IVT MPR__N(iv_atan)(MPR__IVT a, int s) {
+    return MPR__N(iv_atan_of)(a, MPR__N(pt_atan)(a.lo), MPR__N(pt_atan)(a.hi), s);
 }
 
-MPR__HD MPR__IVT MPR__N(iv_log)(MPR__IVT a, int s) {
+MPR__HD MPR__IVT MPR__N(iv_exp_of)(MPR__IVT a, MPR__R pl, MPR__R ph, int s) {
+    if (MPR__N(iv_is_full)(a)) return a;
+    MPR__R lo = MPR__N(fn_dn)(pl, s, MPR__TRANS_ULPS);
+    MPR__R hi = MPR__N(fn_up)(ph, s, MPR__TRANS_ULPS);
+    return MPR__N(iv_make)(MPR__N(lmax)(lo, MPR__K(0.0)), hi);
+}
+MPR__HD MPR__IVT MPR__N(iv_exp)(MPR__IVT a, int s) {
+    return MPR__N(iv_exp_of)(a, MPR__N(pt_exp)(a.lo), MPR__N(pt_exp)(a.hi), s);
+}
+
+MPR__HD MPR__IVT MPR__N(iv_log_of)(MPR__IVT a, MPR__R pl, MPR__R ph, int s) {
     if (a.lo < MPR__K(0.0)) return MPR__N(iv_full)();
-    MPR__R lo = a.lo == MPR__K(0.0) ? -MPR__INF : MPR__N(fn_dn)(MPR__N(pt_log)(a.lo), s, MPR__TRANS_ULPS);
-    MPR__R hi = a.hi == MPR__K(0.0) ? -MPR__INF : MPR__N(fn_up)(MPR__N(pt_log)(a.hi), s, MPR__TRANS_ULPS);
+    MPR__R lo = a.lo == MPR__K(0.0) ? -MPR__INF : MPR__N(fn_dn)(pl, s, MPR__TRANS_ULPS);
+    MPR__R hi = a.hi == MPR__K(0.0) ? -MPR__INF : MPR__N(fn_up)(ph, s, MPR__TRANS_ULPS);
     return MPR__N(iv_make)(lo, hi);
+}
+MPR__HD MPR__IVT MPR__N(iv_log)(MPR__IVT a, int s) {
+    return MPR__N(iv_log_of)(a, MPR__N(pt_log)(a.lo), MPR__N(pt_log)(a.hi), s);
 }
 
 MPR__HD MPR__IVT MPR__N(iv_add)(MPR__IVT a, MPR__IVT b, int s) {
