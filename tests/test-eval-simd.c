@@ -109,6 +109,61 @@ static int check_points(int op, int arity, unsigned *cases) {
     return bad;
 }
 
+/* exp, log, atan and acos are computed four lanes at once in double and
+ * fall back to the rule near a float rounding boundary (eval-simd.c): many
+ * random operands, in the ranges those kernels take and around them,
+ * points and intervals, must still give the rule's bits. */
+static uint64_t rng = 0x9e3779b97f4a7c15ull;
+static float rand_operand(int op) {
+    rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17;
+    uint32_t u = (uint32_t)rng, pick = (uint32_t)(rng >> 40) % 8;
+    float f;
+    memcpy(&f, &u, sizeof f);
+    if (f != f) f = 0.5f;
+    float unit = (float)(u >> 8) * (1.0f / 16777216.0f);         /* [0, 1) */
+    switch (pick) {
+    case 0: case 1: return f;                                     /* any float */
+    case 2: return (unit - 0.5f) * (op == MPR_OP_EXP ? 200.0f : 4.0f);
+    case 3: return 1.0f + (unit - 0.5f) * 1e-3f;                  /* log near 1 */
+    case 4: return (unit - 0.5f) * 2.0f;                          /* acos' domain */
+    case 5: return unit * 1e-6f;
+    case 6: return (unit - 0.5f) * 1e4f;
+    default: return -1.0f + unit * 1e-5f;                         /* acos near -1 */
+    }
+}
+
+static int check_trans(int op, unsigned *cases) {
+    static float slots[8 * 2 * MPR__BATCH];
+    static uint8_t choices[MPR__BATCH];
+    float x[MPR__BATCH], y[MPR__BATCH], z[MPR__BATCH], out[MPR__BATCH];
+    mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH], iout[MPR__BATCH];
+    mpr__clause cl = {(uint8_t)op, 0, 0, 3, 0, 1};
+    mpr__tape t = {&cl, 1, 4, NULL, NULL, 0, 0, 3, 0};
+    int bad = 0;
+    for (unsigned it = 0; it < 4000; it++) {
+        for (unsigned k = 0; k < MPR__BATCH; k++) {
+            x[k] = rand_operand(op); y[k] = z[k] = 0.0f;
+            float b = rand_operand(op);
+            bx[k] = mpr__iv_make(x[k] < b ? x[k] : b, x[k] < b ? b : x[k]);
+            by[k] = bz[k] = mpr__iv_make(0.0f, 0.0f);
+        }
+        mpr__eval_batch(&t, slots, MPR__BATCH, x, y, z, out);
+        for (unsigned k = 0; k < MPR__BATCH; k++, (*cases)++)
+            if (!same(out[k], mpr__pt_op(op, x[k], 0.0f)) && bad++ < 3)
+                diag("point op %d (%a) -> %a, rule %a", op, x[k], out[k], mpr__pt_op(op, x[k], 0.0f));
+        int s = it & 1;
+        mpr__eval_interval_batch(&t, slots, MPR__BATCH, bx, by, bz, choices, iout, s, NULL, NULL);
+        for (unsigned k = 0; k < MPR__BATCH; k++, (*cases)++) {
+            int ch = 0;
+            mpr__iv r = mpr__iv_op(op, mpr__iv_norm(bx[k]), by[k], s, &ch);
+            if ((!same(iout[k].lo, r.lo) || !same(iout[k].hi, r.hi)) && bad++ < 3)
+                diag("interval op %d [%a %a] -> [%a %a], rule [%a %a]", op, bx[k].lo, bx[k].hi, iout[k].lo,
+                     iout[k].hi, r.lo, r.hi);
+        }
+    }
+    return bad;
+}
+
 int main(void) {
     tap_plan(0);
     for (unsigned i = 0; i < NV; i++)
@@ -131,5 +186,12 @@ int main(void) {
     }
     MPR_OPCODES(X)
 #undef X
+    static const int trans[] = {MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ATAN, MPR_OP_ACOS};
+    for (unsigned i = 0; i < sizeof trans / sizeof trans[0]; i++) {
+        unsigned cases = 0;
+        int bad = check_trans(trans[i], &cases);
+        ok(bad == 0, "random operands of op %d, points and intervals: %u cases, %d differ from the rule",
+           trans[i], cases, bad);
+    }
     return tap_done();
 }
