@@ -882,8 +882,47 @@ static void mpr__column_3d(mpr__worker *w, uint32_t col) {
                     }
         return;
     }
-    for (uint32_t kt = job->tiles_z; kt-- > 0;)
-        mpr__tile_3d(w, job->root, 0, i0, j0, kt * 64);
+    if (job->f64) {
+        for (uint32_t kt = job->tiles_z; kt-- > 0;)
+            mpr__tile_3d(w, job->root, 0, i0, j0, kt * 64);
+        return;
+    }
+    /* The column's root tiles, nearest first, in interval batches of up to
+     * MPR__BATCH: a batch of 8 costs what one costs. A tile culled by the
+     * ones above it was evaluated for nothing, but is recorded (and
+     * skipped) exactly as when tiles were evaluated one by one, so stats
+     * and trace are those of the one-by-one walk. The batch's choices
+     * (w->rchoices) stay untouched below level 0. */
+    uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w, j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+    const mpr__tape *root = job->root;
+    for (uint32_t top = job->tiles_z; top > 0;) {
+        uint32_t n = top < MPR__BATCH ? top : MPR__BATCH;
+        mpr__iv res[MPR__BATCH];
+        for (uint32_t q = 0; q < n; q++) {
+            uint32_t k0 = (top - 1 - q) * 64, k1 = k0 + 64 < job->d ? k0 + 64 : job->d;
+            mpr__iv box[3];
+            mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, box);
+            w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
+        }
+        mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
+                                 job->root_dk, job->root_dt);
+        for (uint32_t q = 0; q < n; q++) {
+            uint32_t k0 = (top - 1 - q) * 64, k1 = k0 + 64 < job->d ? k0 + 64 : job->d;
+            if (mpr__culled(job, i0, i1, j0, j1, k1)) {
+                mpr__tile_done(w, 0, i0, i1, j0, j1, k0, k1, 2, root->n_clauses, 0);
+                continue;
+            }
+            int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+            uint32_t out = 0;
+            if (c == 0 || (c < 0 && job->normals)) {
+                mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
+                out = w->tapes[0].n_clauses;
+            }
+            mpr__tile_done(w, 0, i0, i1, j0, j1, k0, k1, c, root->n_clauses, out);
+            mpr__tile_3d_class(w, root, 0, c, i0, i1, j0, j1, k0, k1);
+        }
+        top -= n;
+    }
 }
 
 /* ---- threads ------------------------------------------------------- */
