@@ -109,14 +109,14 @@ static int check_points(int op, int arity, unsigned *cases) {
     return bad;
 }
 
-/* exp, log, atan and acos are computed four lanes at once in double and
+/* exp, log, atan, acos, sin and cos are computed four lanes at once in double and
  * fall back to the rule near a float rounding boundary (eval-simd.c): many
  * random operands, in the ranges those kernels take and around them,
  * points and intervals, must still give the rule's bits. */
 static uint64_t rng = 0x9e3779b97f4a7c15ull;
 static float rand_operand(int op) {
     rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17;
-    uint32_t u = (uint32_t)rng, pick = (uint32_t)(rng >> 40) % 8;
+    uint32_t u = (uint32_t)rng, pick = (uint32_t)(rng >> 40) % 9;
     float f;
     memcpy(&f, &u, sizeof f);
     if (f != f) f = 0.5f;
@@ -128,6 +128,7 @@ static float rand_operand(int op) {
     case 4: return (unit - 0.5f) * 2.0f;                          /* acos' domain */
     case 5: return unit * 1e-6f;
     case 6: return (unit - 0.5f) * 1e4f;
+    case 7: return (float)(u % 200) * 0.78539816f - 80.0f;        /* sin / cos near k pi/4 */
     default: return -1.0f + unit * 1e-5f;                         /* acos near -1 */
     }
 }
@@ -186,7 +187,7 @@ int main(void) {
     }
     MPR_OPCODES(X)
 #undef X
-    static const int trans[] = {MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ATAN, MPR_OP_ACOS};
+    static const int trans[] = {MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ATAN, MPR_OP_ACOS, MPR_OP_SIN, MPR_OP_COS};
     for (unsigned i = 0; i < sizeof trans / sizeof trans[0]; i++) {
         unsigned cases = 0;
         int bad = check_trans(trans[i], &cases);

@@ -329,7 +329,8 @@ static inline MPR__AI mpr__vd mpr__d_atan(mpr__vd x) {
     mpr__vd a = (mpr__vd)((mpr__vl)x & ~sign);
     return (mpr__vd)((mpr__vl)mpr__d_atan_pos(a) | sign);
 }
-/* acos(x), |x| < 1: 2 atan(sqrt((1 - x) / (1 + x))), every step relative. */
+/* acos(x), |x| <= 1: 2 atan(sqrt((1 - x) / (1 + x))), every step relative
+ * (x = -1: atan(+Inf) = pi/2). */
 static inline MPR__AI mpr__vd mpr__d_acos(mpr__vd x) {
     mpr__vd t = (1.0 - x) / (1.0 + x), u;
     for (int i = 0; i < 4; i++) u[i] = sqrt(t[i]);
@@ -337,7 +338,39 @@ static inline MPR__AI mpr__vd mpr__d_acos(mpr__vd x) {
     return r + r;
 }
 
-/* o[k] = the float rule `op` (MPR_OP_EXP, _LOG, _ATAN or _ACOS) of a[k] for
+/* sin(x) (cos: is_cos), |x| <= 1e5: x = n pi/2 + r, |r| <= pi/4, with pi/2
+ * in three parts (n P1 and n P2 exact for |n| < 2^17, x - n P1 exact by
+ * Sterbenz; the parts' sum is pi/2 to 1e-37); sin r and cos r by their
+ * Taylor series to r^17 / r^18 (truncation < 1e-16 relative), chosen and
+ * signed by n mod 4. */
+static inline MPR__AI mpr__vd mpr__d_sincos(mpr__vd x, const int is_cos) {
+    const double shift = 0x1.8p52;
+    mpr__vd kd = x * 0x1.45f306dc9c883p-1 + shift;
+    mpr__vd n = kd - shift;
+    mpr__vd r = ((x - n * 0x1.921fb54400000p+0) - n * 0x1.0b4611a600000p-34) - n * 0x1.3198a2e037073p-69;
+    mpr__vd r2 = r * r;
+    /* sin r = r + r r^2 (-1/3! + r^2/5! - ... + r^14/17!) */
+    static const double cs[7] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0,
+                                 1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0};
+    mpr__vd ps = mpr__d_splat(1.0 / 355687428096000.0);
+#pragma GCC unroll 16
+    for (int i = 0; i < 7; i++) ps = ps * r2 + cs[i];
+    mpr__vd sr = mpr__d_sel(r == 0.0, r, r + r * (r2 * ps));   /* sin(-0) = -0 */
+    /* cos r = 1 + r^2 (-1/2! + r^2/4! - ... - r^16/18!) */
+    static const double cc[8] = {1.0 / 20922789888000.0, -1.0 / 87178291200.0, 1.0 / 479001600.0,
+                                 -1.0 / 3628800.0, 1.0 / 40320.0, -1.0 / 720.0, 1.0 / 24.0, -0.5};
+    mpr__vd pc = mpr__d_splat(-1.0 / 6402373705728000.0);
+#pragma GCC unroll 16
+    for (int i = 0; i < 8; i++) pc = pc * r2 + cc[i];
+    mpr__vd cr = 1.0 + r2 * pc;
+    mpr__vl q = ((mpr__vl)kd + (is_cos ? 1 : 0)) & 3;
+    mpr__vd v = mpr__d_sel(((q & 1) != 0), cr, sr);
+    return mpr__d_sel(((q & 2) != 0), -v, v);
+}
+static inline MPR__AI mpr__vd mpr__d_sin(mpr__vd x) { return mpr__d_sincos(x, 0); }
+static inline MPR__AI mpr__vd mpr__d_cos(mpr__vd x) { return mpr__d_sincos(x, 1); }
+
+/* o[k] = the float rule `op` (MPR_OP_EXP, _LOG, _ATAN, _ACOS, _SIN or _COS) of a[k] for
  * k < m, m a multiple of 4; as described above. */
 #define MPR__TR_LOOP(KERNEL, OKEXPR, RULE)                                          \
     for (uint32_t k = 0; k < m; k += 4) {                                           \
@@ -360,12 +393,15 @@ static inline MPR__AI void mpr__pt_trans(int op, const float *a, float *o, uint3
     case MPR_OP_EXP: MPR__TR_LOOP(mpr__d_exp, (x >= -87.0) & (x <= 88.0), mpr__pt_exp) break;
     case MPR_OP_LOG: MPR__TR_LOOP(mpr__d_log, (x > 0.0) & (x <= 3.4028234663852886e38), mpr__pt_log) break;
     case MPR_OP_ATAN: MPR__TR_LOOP(mpr__d_atan, (x >= -1e30) & (x <= 1e30), mpr__pt_atan) break;
-    case MPR_OP_ACOS: MPR__TR_LOOP(mpr__d_acos, (x > -1.0) & (x < 1.0), mpr__pt_acos) break;
+    case MPR_OP_ACOS: MPR__TR_LOOP(mpr__d_acos, (x >= -1.0) & (x <= 1.0), mpr__pt_acos) break;
+    case MPR_OP_SIN: MPR__TR_LOOP(mpr__d_sin, (x >= -1e5) & (x <= 1e5), mpr__pt_sin) break;
+    case MPR_OP_COS: MPR__TR_LOOP(mpr__d_cos, (x >= -1e5) & (x <= 1e5), mpr__pt_cos) break;
     default: break;
     }
 }
 static inline MPR__AI int mpr__is_trans(int op) {
-    return op == MPR_OP_EXP || op == MPR_OP_LOG || op == MPR_OP_ATAN || op == MPR_OP_ACOS;
+    return op == MPR_OP_EXP || op == MPR_OP_LOG || op == MPR_OP_ATAN || op == MPR_OP_ACOS ||
+           op == MPR_OP_SIN || op == MPR_OP_COS;
 }
 
 /* ---- the interval batch ------------------------------------------- */
@@ -443,20 +479,34 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
         case MPR_OP_ABS: MPR__SOA1(mpr__v_iabs); break;
         case MPR_OP_SQUARE: MPR__SOA1(mpr__v_isquare); break;
         case MPR_OP_SQRT: MPR__SOA1(mpr__v_isqrt); break;
-        case MPR_OP_EXP: case MPR_OP_LOG: case MPR_OP_ATAN: case MPR_OP_ACOS:
+        case MPR_OP_EXP: case MPR_OP_LOG: case MPR_OP_ATAN: case MPR_OP_ACOS: case MPR_OP_SIN:
+        case MPR_OP_COS:
             if (!(c->flags & MPR__ARG_A_CONST)) {
                 /* The op at both bounds of every box, four at a time, then
                  * the rest of the rule box by box. */
                 const float *Al = MPR__LO(c->a), *Ah = MPR__HI(c->a);
                 float pl[MPR__L], ph[MPR__L];
-                mpr__pt_trans(c->op, Al, pl, m);
-                mpr__pt_trans(c->op, Ah, ph, m);
+                if (c->op == MPR_OP_ACOS) {
+                    /* Bounds outside [-1, 1] make the rule full without
+                     * reading pl / ph: clamped, they cost no library call. */
+                    for (uint32_t k = 0; k < m; k++) {
+                        pl[k] = Al[k] < -1.0f ? -1.0f : (Al[k] > 1.0f ? 1.0f : Al[k]);
+                        ph[k] = Ah[k] < -1.0f ? -1.0f : (Ah[k] > 1.0f ? 1.0f : Ah[k]);
+                    }
+                    mpr__pt_trans(c->op, pl, pl, m);
+                    mpr__pt_trans(c->op, ph, ph, m);
+                } else {
+                    mpr__pt_trans(c->op, Al, pl, m);
+                    mpr__pt_trans(c->op, Ah, ph, m);
+                }
                 for (uint32_t k = 0; k < m; k++) {
                     mpr__iv a = mpr__iv_make(Al[k], Ah[k]), r;
                     switch (c->op) {
                     case MPR_OP_EXP: r = mpr__iv_exp_of(a, pl[k], ph[k], s); break;
                     case MPR_OP_LOG: r = mpr__iv_log_of(a, pl[k], ph[k], s); break;
                     case MPR_OP_ATAN: r = mpr__iv_atan_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_SIN: r = mpr__iv_sin_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_COS: r = mpr__iv_cos_of(a, pl[k], ph[k], s); break;
                     default: r = mpr__iv_acos_of(a, pl[k], ph[k], s); break;
                     }
                     ol[k] = r.lo; oh[k] = r.hi; ch[k] = 0;

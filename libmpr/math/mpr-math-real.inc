@@ -226,28 +226,34 @@ MPR__HD MPR__IVT MPR__N(iv_sqrt)(MPR__IVT a, int s) {
     return MPR__N(iv_make)(MPR__N(sqrt_dn)(a.lo, s), MPR__N(sqrt_up)(a.hi, s));
 }
 
-MPR__HD MPR__IVT MPR__N(iv_sin)(MPR__IVT a, int s) {
+/* sin and cos in two parts as acos, atan, exp and log below: the rule given
+ * p = the op at a.lo and q = the op at a.hi (read only where it uses them). */
+MPR__HD MPR__IVT MPR__N(iv_sin_of)(MPR__IVT a, MPR__R p, MPR__R q, int s) {
     if (a.lo == -MPR__INF || a.hi == MPR__INF) return MPR__N(iv_full)();
     if (fabs(a.lo) > MPR__K(1e4) || fabs(a.hi) > MPR__K(1e4) || a.hi - a.lo >= MPR__K(6.283))
         return MPR__N(iv_make)(-MPR__K(1.0), MPR__K(1.0));
-    MPR__R p = MPR__N(pt_sin)(a.lo), q = MPR__N(pt_sin)(a.hi);
     MPR__R lo = MPR__N(fn_dn)(MPR__N(lmin)(p, q), s, MPR__TRANS_ULPS);
     MPR__R hi = MPR__N(fn_up)(MPR__N(lmax)(p, q), s, MPR__TRANS_ULPS);
     if (MPR__N(hits_lattice)(a.lo, a.hi, MPR__K(0.5) * MPR__RPI, MPR__K(2.0) * MPR__RPI)) hi = MPR__K(1.0);
     if (MPR__N(hits_lattice)(a.lo, a.hi, -MPR__K(0.5) * MPR__RPI, MPR__K(2.0) * MPR__RPI)) lo = -MPR__K(1.0);
     return MPR__N(iv_make)(MPR__N(lmax)(lo, -MPR__K(1.0)), MPR__N(lmin)(hi, MPR__K(1.0)));
 }
+MPR__HD MPR__IVT MPR__N(iv_sin)(MPR__IVT a, int s) {
+    return MPR__N(iv_sin_of)(a, MPR__N(pt_sin)(a.lo), MPR__N(pt_sin)(a.hi), s);
+}
 
-MPR__HD MPR__IVT MPR__N(iv_cos)(MPR__IVT a, int s) {
+MPR__HD MPR__IVT MPR__N(iv_cos_of)(MPR__IVT a, MPR__R p, MPR__R q, int s) {
     if (a.lo == -MPR__INF || a.hi == MPR__INF) return MPR__N(iv_full)();
     if (fabs(a.lo) > MPR__K(1e4) || fabs(a.hi) > MPR__K(1e4) || a.hi - a.lo >= MPR__K(6.283))
         return MPR__N(iv_make)(-MPR__K(1.0), MPR__K(1.0));
-    MPR__R p = MPR__N(pt_cos)(a.lo), q = MPR__N(pt_cos)(a.hi);
     MPR__R lo = MPR__N(fn_dn)(MPR__N(lmin)(p, q), s, MPR__TRANS_ULPS);
     MPR__R hi = MPR__N(fn_up)(MPR__N(lmax)(p, q), s, MPR__TRANS_ULPS);
     if (MPR__N(hits_lattice)(a.lo, a.hi, MPR__K(0.0), MPR__K(2.0) * MPR__RPI)) hi = MPR__K(1.0);
     if (MPR__N(hits_lattice)(a.lo, a.hi, MPR__RPI, MPR__K(2.0) * MPR__RPI)) lo = -MPR__K(1.0);
     return MPR__N(iv_make)(MPR__N(lmax)(lo, -MPR__K(1.0)), MPR__N(lmin)(hi, MPR__K(1.0)));
+}
+MPR__HD MPR__IVT MPR__N(iv_cos)(MPR__IVT a, int s) {
+    return MPR__N(iv_cos_of)(a, MPR__N(pt_cos)(a.lo), MPR__N(pt_cos)(a.hi), s);
 }
 
 MPR__HD MPR__IVT MPR__N(iv_tan)(MPR__IVT a, int s) {
@@ -266,7 +272,7 @@ MPR__HD MPR__IVT MPR__N(iv_asin)(MPR__IVT a, int s) {
     return MPR__N(iv_make)(MPR__N(lmax)(lo, -MPR__RHALFPI_UP), MPR__N(lmin)(hi, MPR__RHALFPI_UP));
 }
 
-/* acos, atan, exp and log in two parts: the rule given the point values
+/* acos, atan, exp and log in two parts too: the rule given the point values
  * pl and ph of the op at a.lo and a.hi (read only where the rule uses
  * them), so that the CPU's batches can compute those for many intervals
  * at once (core/eval-simd.c), and the rule itself. */
