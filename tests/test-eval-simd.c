@@ -165,6 +165,41 @@ static int check_trans(int op, unsigned *cases) {
     return bad;
 }
 
+/* The derivative batch (vectorised for the common ops and the
+ * transcendental ones) against the rules, lane by lane: value and the
+ * three derivatives, bit for bit. */
+static int check_deriv(int op, int arity, uint8_t flags, unsigned *cases) {
+    static float D[8 * 4 * MPR__BATCH];
+    mpr__dv x[MPR__BATCH], y[MPR__BATCH], z[MPR__BATCH], out[MPR__BATCH];
+    float consts[2];
+    mpr__clause cl = {(uint8_t)op, flags, 0, 3, 0, 1};
+    if (flags & MPR__ARG_A_CONST) cl.a = 0;
+    if (flags & MPR__ARG_B_CONST) cl.b = 1;
+    mpr__tape t = {&cl, 1, 4, consts, NULL, 2, 0, 3, 0};
+    int bad = 0;
+    for (unsigned it = 0; it < 200; it++) {
+        unsigned n = 1 + it % MPR__BATCH;
+        consts[0] = rand_operand(op); consts[1] = rand_operand(op);
+        for (unsigned k = 0; k < n; k++) {
+            x[k] = mpr__dv_make(rand_operand(op), 1.0f, 0.5f, -2.0f);
+            y[k] = mpr__dv_make(rand_operand(op), -1.0f, 3.0f, 0.25f);
+            z[k] = mpr__dv_make(0.5f, 0.0f, 0.0f, 1.0f);
+        }
+        mpr__eval_deriv_batch(&t, D, n, x, y, z, out);
+        for (unsigned k = 0; k < n; k++, (*cases)++) {
+            mpr__dv a = (flags & MPR__ARG_A_CONST) ? mpr__dv_make(consts[0], 0, 0, 0) : x[k];
+            mpr__dv b = (flags & MPR__ARG_B_CONST) ? mpr__dv_make(consts[1], 0, 0, 0) : y[k];
+            mpr__dv r = mpr__dv_op(op, a, b);
+            if ((!same(out[k].v, r.v) || !same(out[k].dx, r.dx) || !same(out[k].dy, r.dy) ||
+                 !same(out[k].dz, r.dz)) && bad++ < 3)
+                diag("deriv op %d flags %d (%a, %a): (%a %a %a %a), rule (%a %a %a %a)", op, flags, x[k].v,
+                     y[k].v, out[k].v, out[k].dx, out[k].dy, out[k].dz, r.v, r.dx, r.dy, r.dz);
+        }
+    }
+    (void)arity;
+    return bad;
+}
+
 int main(void) {
     tap_plan(0);
     for (unsigned i = 0; i < NV; i++)
@@ -184,6 +219,11 @@ int main(void) {
         cases = 0;                                                                           \
         bad = check_points(MPR_OP_##NAME, arity, &cases);                                    \
         ok(bad == 0, "point batch %s: %u cases, %d differ from the rule", #name, cases, bad);  \
+        cases = 0;                                                                           \
+        bad = check_deriv(MPR_OP_##NAME, arity, 0, &cases) +                                 \
+              check_deriv(MPR_OP_##NAME, arity, MPR__ARG_A_CONST, &cases) +                  \
+              (arity == 2 ? check_deriv(MPR_OP_##NAME, arity, MPR__ARG_B_CONST, &cases) : 0); \
+        ok(bad == 0, "derivative batch %s: %u cases, %d differ from the rule", #name, cases, bad); \
     }
     MPR_OPCODES(X)
 #undef X

@@ -644,20 +644,103 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
     ((c->flags & FLAG) ? mpr__dv_make(t->consts[c->x], 0, 0, 0) : MPR__DV_LD(c->x, k))
 #define MPR__DVCASE(NAME, name, num, arity, kind, sx, vm) MPR__DVCASE_##kind(NAME, mpr__dv_##name, arity)
 #define MPR__DVCASE_LEAF(NAME, fn, arity)
+/* (The operands' rows are read through their own pointers, a constant's
+ * from a row of the scratch filled with it, so that the lane loop has no
+ * branch and no aliasing question: the compiler vectorises it.) */
 #define MPR__DVCASE_PURE(NAME, fn, arity)                                           \
-    case MPR_OP_##NAME:                                                             \
+    case MPR_OP_##NAME: {                                                           \
+        const float *A = mpr__dv_rows(t, c->a, (c->flags & MPR__ARG_A_CONST) != 0, D, kc, n); \
+        const float *B = (arity) == 2 ? mpr__dv_rows(t, c->b, (c->flags & MPR__ARG_B_CONST) != 0, D, kc + 4 * MPR__L, n) : A; \
+        (void)B;                                                                    \
+        _Pragma("GCC ivdep")                                                        \
         for (uint32_t k = 0; k < n; k++) {                                          \
-            mpr__dv a = MPR__DV_OPND(a, MPR__ARG_A_CONST, k);                       \
-            mpr__dv b = (arity) == 2 ? MPR__DV_OPND(b, MPR__ARG_B_CONST, k) : a;    \
+            mpr__dv a = mpr__dv_make(A[k], A[MPR__L + k], A[2 * MPR__L + k], A[3 * MPR__L + k]); \
+            mpr__dv b = mpr__dv_make(B[k], B[MPR__L + k], B[2 * MPR__L + k], B[3 * MPR__L + k]); \
             (void)b;                                                                \
             mpr__dv r = MPR__DVARGS_##arity(fn, a, b);                              \
             o[k] = r.v; o[MPR__L + k] = r.dx; o[2 * MPR__L + k] = r.dy; o[3 * MPR__L + k] = r.dz; \
         }                                                                           \
-        break;
+        break;                                                                      \
+    }
 #define MPR__DVCASE_CHOICE MPR__DVCASE_PURE
 #define MPR__DVCASE_TAPE MPR__DVCASE_PURE
 #define MPR__DVARGS_1(f, a, b) f(a)
 #define MPR__DVARGS_2(f, a, b) f(a, b)
+
+/* The four rows of operand v: its slot's, or for a constant `kc` filled
+ * with (value, 0, 0, 0) for n lanes. */
+static inline MPR__AI const float *mpr__dv_rows(const mpr__tape *t, uint32_t v, int is_const, const float *D,
+                                               float *kc, uint32_t n) {
+    if (!is_const) return D + 4 * (size_t)v * MPR__L;
+    for (uint32_t k = 0; k < n; k++) {
+        kc[k] = t->consts[v]; kc[MPR__L + k] = 0.0f; kc[2 * MPR__L + k] = 0.0f; kc[3 * MPR__L + k] = 0.0f;
+    }
+    return kc;
+}
+
+/* The common ops on 8 lanes at once, the same expressions as their rules
+ * in mpr-math-real.inc (dv_add ... dv_max; dv_scale(a, v, k) is (v, k
+ * a.dx, k a.dy, k a.dz)), and exp, log, sin, cos, atan and acos with the
+ * point values of mpr__pt_trans; A and B the operands' rows, o the
+ * result's, m lanes (a multiple of 8). 0: not one of these ops. */
+static inline MPR__AI int mpr__dv_vec(int op, const float *A, const float *B, float *o, uint32_t m) {
+    switch (op) {
+    case MPR_OP_ADD: case MPR_OP_SUB: case MPR_OP_MUL: case MPR_OP_DIV: case MPR_OP_MIN: case MPR_OP_MAX:
+    case MPR_OP_NEG: case MPR_OP_COPY: case MPR_OP_ABS: case MPR_OP_SQUARE: case MPR_OP_SQRT:
+    case MPR_OP_EXP: case MPR_OP_LOG: case MPR_OP_SIN: case MPR_OP_COS: case MPR_OP_ATAN: case MPR_OP_ACOS:
+        break;
+    default:
+        return 0;
+    }
+    float pv[MPR__L], pw[MPR__L];
+    if (mpr__is_trans(op)) {
+        mpr__pt_trans(op, A, pv, m);
+        if (op == MPR_OP_SIN) mpr__pt_trans(MPR_OP_COS, A, pw, m);
+        if (op == MPR_OP_COS) mpr__pt_trans(MPR_OP_SIN, A, pw, m);
+    }
+    for (uint32_t k = 0; k < m; k += MPR__V) {
+        mpr__vf av = mpr__v_ld(A + k), ax = mpr__v_ld(A + MPR__L + k), ay = mpr__v_ld(A + 2 * MPR__L + k),
+                az = mpr__v_ld(A + 3 * MPR__L + k);
+        mpr__vf bv = mpr__v_ld(B + k), bx = mpr__v_ld(B + MPR__L + k), by = mpr__v_ld(B + 2 * MPR__L + k),
+                bz = mpr__v_ld(B + 3 * MPR__L + k);
+        mpr__vf v, dx, dy, dz, sc = mpr__v_splat(1.0f);
+        int scale = 0;
+        switch (op) {
+        case MPR_OP_ADD: v = av + bv; dx = ax + bx; dy = ay + by; dz = az + bz; break;
+        case MPR_OP_SUB: v = av - bv; dx = ax - bx; dy = ay - by; dz = az - bz; break;
+        case MPR_OP_MUL: v = av * bv; dx = ax * bv + av * bx; dy = ay * bv + av * by; dz = az * bv + av * bz; break;
+        case MPR_OP_DIV: {
+            mpr__vf q = av / bv, ib = 1.0f / bv;
+            v = q; dx = (ax - q * bx) * ib; dy = (ay - q * by) * ib; dz = (az - q * bz) * ib;
+            break;
+        }
+        case MPR_OP_MIN: case MPR_OP_MAX: {
+            mpr__vi ta = (op == MPR_OP_MIN ? av < bv : av > bv) | (bv != bv);
+            v = mpr__v_sel(ta, av, bv); dx = mpr__v_sel(ta, ax, bx);
+            dy = mpr__v_sel(ta, ay, by); dz = mpr__v_sel(ta, az, bz);
+            break;
+        }
+        case MPR_OP_NEG: v = -av; dx = -ax; dy = -ay; dz = -az; break;
+        case MPR_OP_COPY: v = av; dx = ax; dy = ay; dz = az; break;
+        case MPR_OP_ABS:
+            v = mpr__v_abs(av); sc = mpr__v_sel(av < 0.0f, mpr__v_splat(-1.0f), mpr__v_splat(1.0f)); scale = 1;
+            break;
+        case MPR_OP_SQUARE: v = av * av; sc = 2.0f * av; scale = 1; break;
+        case MPR_OP_SQRT: v = mpr__v_sqrt(av); sc = 0.5f / v; scale = 1; break;
+        case MPR_OP_EXP: v = mpr__v_ld(pv + k); sc = v; scale = 1; break;
+        case MPR_OP_LOG: v = mpr__v_ld(pv + k); sc = 1.0f / av; scale = 1; break;
+        case MPR_OP_SIN: v = mpr__v_ld(pv + k); sc = mpr__v_ld(pw + k); scale = 1; break;
+        case MPR_OP_COS: v = mpr__v_ld(pv + k); sc = -mpr__v_ld(pw + k); scale = 1; break;
+        case MPR_OP_ATAN: v = mpr__v_ld(pv + k); sc = 1.0f / (1.0f + av * av); scale = 1; break;
+        default: /* MPR_OP_ACOS */
+            v = mpr__v_ld(pv + k); sc = -1.0f / mpr__v_sqrt(1.0f - av * av); scale = 1; break;
+        }
+        if (scale) { dx = ax * sc; dy = ay * sc; dz = az * sc; }
+        mpr__v_st(o + k, v); mpr__v_st(o + MPR__L + k, dx);
+        mpr__v_st(o + 2 * MPR__L + k, dy); mpr__v_st(o + 3 * MPR__L + k, dz);
+    }
+    return 1;
+}
 
 MPR__CLONES
 void mpr__eval_deriv_batch(const mpr__tape *t, float *D, uint32_t n, const mpr__dv *x,
@@ -667,16 +750,26 @@ void mpr__eval_deriv_batch(const mpr__tape *t, float *D, uint32_t n, const mpr__
         for (uint32_t k = 0; k < n; k++) out[k] = mpr__dv_make(t->consts[t->out], 0.0f, 0.0f, 0.0f);
         return;
     }
+    /* Lanes n .. m - 1 copy lane 0 (their results are never read). */
+    uint32_t m = MPR__IV_LANES(n);
     const mpr__dv *in[3] = {x, y, z};
     for (int a = 0; a < 3; a++)
-        for (uint32_t k = 0; k < n; k++) {
+        for (uint32_t k = 0; k < m; k++) {
             float *o = D + 4 * (size_t)a * MPR__L;
-            o[k] = in[a][k].v; o[MPR__L + k] = in[a][k].dx;
-            o[2 * MPR__L + k] = in[a][k].dy; o[3 * MPR__L + k] = in[a][k].dz;
+            uint32_t e = k < n ? k : 0;
+            o[k] = in[a][e].v; o[MPR__L + k] = in[a][e].dx;
+            o[2 * MPR__L + k] = in[a][e].dy; o[3 * MPR__L + k] = in[a][e].dz;
         }
+    float kc[8 * MPR__L];
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *o = D + 4 * (size_t)c->out * MPR__L;
+        int ar = mpr__op_arity(c->op);
+        if (ar >= 1) {
+            const float *A = mpr__dv_rows(t, c->a, (c->flags & MPR__ARG_A_CONST) != 0, D, kc, m);
+            const float *B = ar == 2 ? mpr__dv_rows(t, c->b, (c->flags & MPR__ARG_B_CONST) != 0, D, kc + 4 * MPR__L, m) : A;
+            if (mpr__dv_vec(c->op, A, B, o, m)) continue;
+        }
         switch (c->op) {
         MPR_OPCODES(MPR__DVCASE)
         default:
