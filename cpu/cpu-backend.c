@@ -68,7 +68,9 @@ typedef struct mpr__job {
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
     mpr__cpu_proj proj;          /* per-axis products of a projective view */
     const mpr__cpu_proj *pj;     /* &proj when built, else NULL */
-    int signs;                   /* sign demand (masks and depth only) */
+    int signs;                   /* sign demand (masks and first hits) */
+    int vnorm;                   /* 3D normals with sign demand: from each root
+                                    tile's value tape (mpr__column_3d) */
     uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
     float *root_dt;
     atomic_uint next;            /* next root tile / column */
@@ -114,6 +116,15 @@ typedef struct mpr__worker {
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
     uint8_t *lchoices[MPR__MAX_LEVELS];  /* each level's batch choices */
     mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH];
+    /* job->vnorm: value tapes of the current root tile (0) and level-1
+     * tile (1), their batches' value choices, the one the hits so far
+     * take (vcur) and those hits, waiting for their normals. */
+    mpr__tape vtape[2];
+    mpr__clause *vbuf[2];
+    uint8_t *vchoices[2];
+    const mpr__tape *vcur;
+    int v1;                      /* this root tile's level-1 tiles get value tapes */
+    uint32_t nhits, hits[MPR__BATCH][3];
     mpr_stats st;
 } mpr__worker;
 
@@ -230,6 +241,10 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     if (job->is3d && !job->f64) {
         if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
     }
+    if (job->vnorm)
+        for (int l = 0; l < 2; l++)
+            if (!(w->vbuf[l] = mpr__malloc(nc * sizeof(mpr__clause))) ||
+                !(w->vchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
     if (job->signs) {
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->dk[l] = mpr__malloc(nc)) || !(w->dt[l] = mpr__malloc(nc * sizeof(float)))) return -1;
@@ -254,7 +269,8 @@ static void mpr__worker_release(mpr__worker *w) {
         mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
         mpr__free(w->lists[l]);
     }
-    mpr__free(w->dvb); mpr__free(w->need);
+    mpr__free(w->dvb); mpr__free(w->need); 
+    for (int l = 0; l < 2; l++) { mpr__free(w->vbuf[l]); mpr__free(w->vchoices[l]); }
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -677,6 +693,28 @@ static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
     }
 }
 
+/* job->vnorm: the normals of the hits gathered so far, with the value
+ * tape w->vcur (valid at each of them). */
+static void mpr__hits_flush(mpr__worker *w) {
+    if (w->nhits) mpr__normals_batch(w, w->vcur, w->nhits, (const uint32_t (*)[3])w->hits);
+    w->nhits = 0;
+}
+
+/* The value tape of level l (0 or 1) shortened from t with the choices
+ * at choices[0], choices[MPR__BATCH], ... (or t itself below keep). */
+static void mpr__vshorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, int l) {
+    if (t->n_clauses < w->job->keep) w->vtape[l] = *t;
+    else mpr__tape_shorten_strided(t, choices, MPR__BATCH, &w->sh, w->vbuf[l], &w->vtape[l]);
+}
+
+/* Records the depth k of pixel (i, j) (job->vnorm), its normal to come. */
+static inline void mpr__hit(mpr__worker *w, uint32_t i, uint32_t j, uint32_t k) {
+    mpr__job *job = w->job;
+    job->height[(size_t)(job->h - 1 - j) * job->w + i] = k + 1;
+    w->hits[w->nhits][0] = i; w->hits[w->nhits][1] = j; w->hits[w->nhits][2] = k;
+    if (++w->nhits == MPR__BATCH) mpr__hits_flush(w);
+}
+
 /* Records the depth of pixel (i, j) and, if wanted, its normal. */
 static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint32_t j,
                            uint32_t k) {
@@ -740,6 +778,7 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
             for (uint32_t k = k1; k-- > k0;) {
                 if (job->height[p] > k) break;
                 if (w->inside[((k - k0) * nj + (j - j0)) * ni + (i - i0)]) {
+                    if (job->vnorm) { mpr__hit(w, i, j, k); break; }
                     if (!batch) { mpr__set_depth(w, t, i, j, k); break; }
                     job->height[p] = k + 1;
                     hit[nh][0] = i; hit[nh][1] = j; hit[nh][2] = k;
@@ -764,13 +803,14 @@ static void mpr__tile_3d_class(mpr__worker *w, const mpr__tape *t, int lvl, int 
     mpr__job *job = w->job;
     if (c > 0) return;
     if (c < 0) {
-        const mpr__tape *tn = job->normals ? &w->tapes[lvl] : t;
+        const mpr__tape *tn = job->normals && !job->vnorm ? &w->tapes[lvl] : t;
         uint32_t nh = 0, hit[MPR__BATCH][3];
         int batch = job->normals && !job->f64;
         for (uint32_t j = j0; j < j1; j++)
             for (uint32_t i = i0; i < i1; i++) {
                 size_t p = (size_t)(job->h - 1 - j) * job->w + i;
                 if (job->height[p] >= k1) continue;
+                if (job->vnorm) { mpr__hit(w, i, j, k1 - 1); continue; }
                 if (!batch) { mpr__set_depth(w, tn, i, j, k1 - 1); continue; }
                 job->height[p] = k1;
                 hit[nh][0] = i; hit[nh][1] = j; hit[nh][2] = k1 - 1;
@@ -797,7 +837,7 @@ static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
         mpr__tile_done(w, lvl, i0, i1, j0, j1, k0, k1, 2, t->n_clauses, 0);
         return;
     }
-    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals != NULL);
+    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals && !job->vnorm);
     mpr__tile_3d_class(w, t, lvl, c, i0, i1, j0, j1, k0, k1);
 }
 
@@ -842,6 +882,13 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             const float *dt;
             const uint8_t *dk = mpr__dem_of(w, sub, &dt);
             mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound, dk, dt);
+            if (job->vnorm && lvl == 1 && w->v1) {
+                /* The value tape's choices on the same boxes, for the
+                 * children's value tapes (their class is the sign tape's). */
+                mpr__iv vres[16];
+                mpr__eval_interval_batch(&w->vtape[0], w->ivb, n, bx, by, bz, w->vchoices[1], vres, job->sound,
+                                         NULL, NULL);
+            }
         }
         /* In the order of the one-by-one walk: trace events and stats agree. */
         for (uint32_t a = 0; a < nall; a++) {
@@ -852,12 +899,22 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             }
             uint32_t q = (uint32_t)slot[a];
             int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+            if (job->vnorm && lvl == 1 && w->v1) w->st.interval_clauses += w->vtape[0].n_clauses;
             uint32_t out = 0;
-            if (c == 0 || (c < 0 && job->normals)) {
+            if (c == 0 || (c < 0 && job->normals && !job->vnorm)) {
                 mpr__shorten(w, sub, ch + q, MPR__BATCH, lvl);
                 out = w->tapes[lvl].n_clauses;
             }
             mpr__tile_done(w, lvl, b[0], b[1], b[2], b[3], kb0, kb1, c, sub->n_clauses, out);
+            if (job->vnorm && lvl == 1 && w->v1 && c <= 0) {
+                mpr__hits_flush(w);
+                mpr__vshorten(w, &w->vtape[0], w->vchoices[1] + q, 1);
+                w->vcur = &w->vtape[1];
+                mpr__tile_3d_class(w, sub, lvl, c, b[0], b[1], b[2], b[3], kb0, kb1);
+                mpr__hits_flush(w);
+                w->vcur = &w->vtape[0];
+                continue;
+            }
             mpr__tile_3d_class(w, sub, lvl, c, b[0], b[1], b[2], b[3], kb0, kb1);
         }
     }
@@ -904,6 +961,9 @@ static void mpr__column_3d(mpr__worker *w, uint32_t col) {
             mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, box);
             w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
         }
+        if (job->vnorm)     /* the value choices too (the same intervals) */
+            mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->vchoices[0], res, job->sound,
+                                     NULL, NULL);
         mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
                                  job->root_dk, job->root_dt);
         for (uint32_t q = 0; q < n; q++) {
@@ -914,12 +974,24 @@ static void mpr__column_3d(mpr__worker *w, uint32_t col) {
             }
             int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
             uint32_t out = 0;
-            if (c == 0 || (c < 0 && job->normals)) {
+            if (c == 0 || (c < 0 && job->normals && !job->vnorm)) {
                 mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
                 out = w->tapes[0].n_clauses;
             }
             mpr__tile_done(w, 0, i0, i1, j0, j1, k0, k1, c, root->n_clauses, out);
+            if (job->vnorm) w->st.interval_clauses += root->n_clauses;   /* its value batch */
+            if (job->vnorm && c <= 0) {
+                mpr__vshorten(w, root, w->vchoices[0] + q, 0);
+                w->vcur = &w->vtape[0];
+                /* Level-1 value tapes cost a second interval batch on every
+                 * level-1 layer; they pay where the value tape is much
+                 * longer than the sign tape the traversal runs (1.25x:
+                 * gears-3d, architecture; not bear, whose smooth blends
+                 * prune alike either way; bench/RESULTS.md). */
+                w->v1 = c == 0 && 4 * (uint64_t)w->vtape[0].n_clauses > 5 * (uint64_t)w->tapes[0].n_clauses;
+            }
             mpr__tile_3d_class(w, root, 0, c, i0, i1, j0, j1, k0, k1);
+            if (job->vnorm) mpr__hits_flush(w);
         }
         top -= n;
     }
@@ -1106,8 +1178,11 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     size_t npix = (size_t)job.w * job.h;
     job.height = mpr__calloc(npix, sizeof *job.height);
     if (normals || shaded) job.normals = mpr__malloc(npix * 3 * sizeof(float));
-    /* Normals need values: sign demand only for depth alone. */
-    job.signs = !job.f64 && !job.brute && !(normals || shaded);
+    /* Sign demand for the first hits; normals then come from a value tape
+     * of each root tile (the same gradients as the leaf's value tape: a
+     * min / max decided on a box is decided so at its points). */
+    job.signs = !job.f64 && !job.brute;
+    job.vnorm = job.signs && job.normals;
     if (!job.height || ((normals || shaded) && !job.normals)) {
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u heightmap", job.w, job.h);
         goto done;
