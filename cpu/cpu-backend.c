@@ -9,12 +9,15 @@
  * the paper's 64 -> 8 for small views and deeper for large ones
  * (mpr__levels_auto), or pinned by the tuning tiles2d.
  *
- * 3D: columns of 64x64 pixels; in each, 64^3 tiles from the viewer down,
- * split 64 -> 16 -> 4 -> voxels, nearest sub-tiles first. A tile whose
- * pixels all already hold a depth at or above its top layer is culled; a
- * filled tile writes its top face. The first depth a pixel receives is
- * final (tiles are visited in decreasing z for every pixel), so its normal
- * is computed right then, with the shortest tape valid there.
+ * 3D: columns of 64x64 pixels; in each, 64^3 tiles from the viewer down
+ * (a column's root tiles in one interval batch), split 64 -> 16 -> 4 ->
+ * voxels, nearest sub-tiles first. A tile whose pixels all already hold a
+ * depth at or above its top layer is culled; a filled tile writes its top
+ * face. The first depth a pixel receives is final (tiles are visited in
+ * decreasing z for every pixel). In the float modes the tapes carry sign
+ * demand whatever the outputs; normals come from a value tape of the root
+ * or level-1 tile, for up to 64 hits at once (job->vnorm); in f64 mode
+ * from the shortest (value) tape valid at the hit, right then.
  *
  * Threads take root tiles (2D) or columns (3D) from a shared atomic
  * counter. Every thread allocates its scratch once per render.
