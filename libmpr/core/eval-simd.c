@@ -263,79 +263,105 @@ static inline MPR__AI mpr__vd mpr__d_sel(mpr__vl m, mpr__vd a, mpr__vd b) {
 }
 static inline MPR__AI mpr__vd mpr__d_bits(mpr__vl v) { return (mpr__vd)v; }
 
+/* The kernels below work on U vectors at once, every step a loop over
+ * them: U independent dependency chains in program order, which the CPU
+ * overlaps (the series are long chains of dependent products and sums). */
+#define MPR__TRU 2
+#define MPR__U for (int u = 0; u < MPR__TRU; u++)
+
 /* exp(x), |x| <= 88: x = n ln2 + r, |r| <= ln2 / 2 (n ln2_hi exact, x - n
  * ln2_hi exact by Sterbenz), exp(r) by its Taylor series to r^11 / 11!
  * (truncation < 1.3e-14 relative), times 2^n from the exponent bits. */
-static inline MPR__AI mpr__vd mpr__d_exp(mpr__vd x) {
+static inline MPR__AI void mpr__d_exp(const mpr__vd *x, mpr__vd *p) {
     const double shift = 0x1.8p52;
-    mpr__vd kd = x * 0x1.71547652b82fep+0 + shift;
-    mpr__vd n = kd - shift;
-    mpr__vd r = (x - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
-    mpr__vd p = mpr__d_splat(1.0 / 39916800.0);
     static const double c[11] = {1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
                                  1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
+    mpr__vd kd[MPR__TRU], r[MPR__TRU];
+    MPR__U {
+        kd[u] = x[u] * 0x1.71547652b82fep+0 + shift;
+        mpr__vd n = kd[u] - shift;
+        r[u] = (x[u] - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
+        p[u] = mpr__d_splat(1.0 / 39916800.0);
+    }
 #pragma GCC unroll 16
-    for (int i = 0; i < 11; i++) p = p * r + c[i];
-    mpr__vl sc = ((mpr__vl)kd << 52) + (mpr__vl)mpr__d_splat(1.0);
-    return p * mpr__d_bits(sc);
+    for (int i = 0; i < 11; i++) MPR__U p[u] = p[u] * r[u] + c[i];
+    MPR__U p[u] = p[u] * mpr__d_bits(((mpr__vl)kd[u] << 52) + (mpr__vl)mpr__d_splat(1.0));
 }
 
 /* log(x), x a positive finite float: x = 2^e m, m in [sqrt(1/2), sqrt(2)),
  * log m = 2 atanh(s), s = (m - 1) / (m + 1), |s| <= 0.172, by its series to
  * s^21 (truncation < 1e-17 relative); + e ln2 in two parts. */
-static inline MPR__AI mpr__vd mpr__d_log(mpr__vd x) {
+static inline MPR__AI void mpr__d_log(const mpr__vd *x, mpr__vd *p) {
     const double shift = 0x1.8p52;
-    mpr__vl ix = (mpr__vl)x;
-    mpr__vl e = (ix - 0x3fe6a09e667f3bcdLL) >> 52;
-    mpr__vd m = mpr__d_bits(ix - (e << 52));
-    mpr__vd ed = mpr__d_bits((mpr__vl)mpr__d_splat(shift) + e) - shift;
-    mpr__vd sv = (m - 1.0) / (m + 1.0), s2 = sv * sv;
     static const double c[9] = {1.0 / 19, 1.0 / 17, 1.0 / 15, 1.0 / 13, 1.0 / 11, 1.0 / 9, 1.0 / 7,
                                 1.0 / 5, 1.0 / 3};
-    mpr__vd q = mpr__d_splat(1.0 / 21.0);
+    mpr__vd ed[MPR__TRU], sv[MPR__TRU], s2[MPR__TRU], q[MPR__TRU];
+    MPR__U {
+        mpr__vl ix = (mpr__vl)x[u];
+        mpr__vl e = (ix - 0x3fe6a09e667f3bcdLL) >> 52;
+        mpr__vd m = mpr__d_bits(ix - (e << 52));
+        ed[u] = mpr__d_bits((mpr__vl)mpr__d_splat(shift) + e) - shift;
+        sv[u] = (m - 1.0) / (m + 1.0);
+        s2[u] = sv[u] * sv[u];
+        q[u] = mpr__d_splat(1.0 / 21.0);
+    }
 #pragma GCC unroll 16
-    for (int i = 0; i < 9; i++) q = q * s2 + c[i];
-    q = q * s2;                              /* s^2/3 + s^4/5 + ... */
-    mpr__vd s2x = sv + sv;
-    mpr__vd lm = s2x + s2x * q;
-    return ed * 0x1.62e42fee00000p-1 + (lm + ed * 0x1.a39ef35793c76p-33);
+    for (int i = 0; i < 9; i++) MPR__U q[u] = q[u] * s2[u] + c[i];
+    MPR__U {
+        mpr__vd qq = q[u] * s2[u];           /* s^2/3 + s^4/5 + ... */
+        mpr__vd s2x = sv[u] + sv[u];
+        mpr__vd lm = s2x + s2x * qq;
+        p[u] = ed[u] * 0x1.62e42fee00000p-1 + (lm + ed[u] * 0x1.a39ef35793c76p-33);
+    }
 }
 
 /* atan(y) for y >= 0 (y may be +Inf): y > 1 through pi/2 - atan(1/y); then
  * atan(y) = atan(c) + atan((y - c) / (1 + y c)) with c = 0, 1/2 or 1, so
  * that |z| <= 0.237, and atan(z) by its series to z^23 (alternating:
  * truncation < 1e-15 relative). */
-static inline MPR__AI mpr__vd mpr__d_atan_pos(mpr__vd a) {
-    mpr__vl inv = a > 1.0;
-    mpr__vd y = mpr__d_sel(inv, 1.0 / a, a);
-    mpr__vl c1 = y > 0.7208, c5 = (y > 0.2361) & ~c1;
-    mpr__vd c = mpr__d_sel(c1, mpr__d_splat(1.0), mpr__d_sel(c5, mpr__d_splat(0.5), mpr__d_splat(0.0)));
-    mpr__vd chi = mpr__d_sel(c1, mpr__d_splat(0x1.921fb54442d18p-1),
-                             mpr__d_sel(c5, mpr__d_splat(0x1.dac670561bb4fp-2), mpr__d_splat(0.0)));
-    mpr__vd clo = mpr__d_sel(c1, mpr__d_splat(0x1.1a62633145c07p-55),
-                             mpr__d_sel(c5, mpr__d_splat(0x1.a2b7f222f65e2p-56), mpr__d_splat(0.0)));
-    mpr__vd z = (y - c) / (1.0 + y * c), z2 = z * z;
+static inline MPR__AI void mpr__d_atan_pos(const mpr__vd *a, mpr__vd *p) {
     static const double k[10] = {1.0 / 21, -1.0 / 19, 1.0 / 17, -1.0 / 15, 1.0 / 13, -1.0 / 11, 1.0 / 9,
                                  -1.0 / 7, 1.0 / 5, -1.0 / 3};
-    mpr__vd q = mpr__d_splat(-1.0 / 23.0);
+    mpr__vl inv[MPR__TRU];
+    mpr__vd chi[MPR__TRU], clo[MPR__TRU], z[MPR__TRU], z2[MPR__TRU], q[MPR__TRU];
+    MPR__U {
+        inv[u] = a[u] > 1.0;
+        mpr__vd y = mpr__d_sel(inv[u], 1.0 / a[u], a[u]);
+        mpr__vl c1 = y > 0.7208, c5 = (y > 0.2361) & ~c1;
+        mpr__vd c = mpr__d_sel(c1, mpr__d_splat(1.0), mpr__d_sel(c5, mpr__d_splat(0.5), mpr__d_splat(0.0)));
+        chi[u] = mpr__d_sel(c1, mpr__d_splat(0x1.921fb54442d18p-1),
+                            mpr__d_sel(c5, mpr__d_splat(0x1.dac670561bb4fp-2), mpr__d_splat(0.0)));
+        clo[u] = mpr__d_sel(c1, mpr__d_splat(0x1.1a62633145c07p-55),
+                            mpr__d_sel(c5, mpr__d_splat(0x1.a2b7f222f65e2p-56), mpr__d_splat(0.0)));
+        z[u] = (y - c) / (1.0 + y * c);
+        z2[u] = z[u] * z[u];
+        q[u] = mpr__d_splat(-1.0 / 23.0);
+    }
 #pragma GCC unroll 16
-    for (int i = 0; i < 10; i++) q = q * z2 + k[i];
-    mpr__vd at = z + z * (q * z2);           /* z - z^3/3 + z^5/5 - ... */
-    mpr__vd r = chi + (at + clo);
-    return mpr__d_sel(inv, (0x1.921fb54442d18p+0 - r) + 0x1.1a62633145c07p-54, r);
+    for (int i = 0; i < 10; i++) MPR__U q[u] = q[u] * z2[u] + k[i];
+    MPR__U {
+        mpr__vd at = z[u] + z[u] * (q[u] * z2[u]);      /* z - z^3/3 + z^5/5 - ... */
+        mpr__vd r = chi[u] + (at + clo[u]);
+        p[u] = mpr__d_sel(inv[u], (0x1.921fb54442d18p+0 - r) + 0x1.1a62633145c07p-54, r);
+    }
 }
-static inline MPR__AI mpr__vd mpr__d_atan(mpr__vd x) {
-    mpr__vl sign = (mpr__vl)x & (mpr__vl)mpr__d_splat(-0.0);
-    mpr__vd a = (mpr__vd)((mpr__vl)x & ~sign);
-    return (mpr__vd)((mpr__vl)mpr__d_atan_pos(a) | sign);
+static inline MPR__AI void mpr__d_atan(const mpr__vd *x, mpr__vd *p) {
+    mpr__vl sign[MPR__TRU];
+    mpr__vd a[MPR__TRU];
+    MPR__U { sign[u] = (mpr__vl)x[u] & (mpr__vl)mpr__d_splat(-0.0); a[u] = (mpr__vd)((mpr__vl)x[u] & ~sign[u]); }
+    mpr__d_atan_pos(a, p);
+    MPR__U p[u] = (mpr__vd)((mpr__vl)p[u] | sign[u]);
 }
 /* acos(x), |x| <= 1: 2 atan(sqrt((1 - x) / (1 + x))), every step relative
  * (x = -1: atan(+Inf) = pi/2). */
-static inline MPR__AI mpr__vd mpr__d_acos(mpr__vd x) {
-    mpr__vd t = (1.0 - x) / (1.0 + x), u;
-    for (int i = 0; i < 4; i++) u[i] = sqrt(t[i]);
-    mpr__vd r = mpr__d_atan_pos(u);
-    return r + r;
+static inline MPR__AI void mpr__d_acos(const mpr__vd *x, mpr__vd *p) {
+    mpr__vd t[MPR__TRU];
+    MPR__U {
+        mpr__vd v = (1.0 - x[u]) / (1.0 + x[u]);
+        for (int i = 0; i < 4; i++) t[u][i] = sqrt(v[i]);
+    }
+    mpr__d_atan_pos(t, p);
+    MPR__U p[u] = p[u] + p[u];
 }
 
 /* sin(x) (cos: is_cos), |x| <= 1e5: x = n pi/2 + r, |r| <= pi/4, with pi/2
@@ -343,52 +369,64 @@ static inline MPR__AI mpr__vd mpr__d_acos(mpr__vd x) {
  * Sterbenz; the parts' sum is pi/2 to 1e-37); sin r and cos r by their
  * Taylor series to r^17 / r^18 (truncation < 1e-16 relative), chosen and
  * signed by n mod 4. */
-static inline MPR__AI mpr__vd mpr__d_sincos(mpr__vd x, const int is_cos) {
+static inline MPR__AI void mpr__d_sincos(const mpr__vd *x, mpr__vd *p, const int is_cos) {
     const double shift = 0x1.8p52;
-    mpr__vd kd = x * 0x1.45f306dc9c883p-1 + shift;
-    mpr__vd n = kd - shift;
-    mpr__vd r = ((x - n * 0x1.921fb54400000p+0) - n * 0x1.0b4611a600000p-34) - n * 0x1.3198a2e037073p-69;
-    mpr__vd r2 = r * r;
     /* sin r = r + r r^2 (-1/3! + r^2/5! - ... + r^14/17!) */
     static const double cs[7] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0,
                                  1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0};
-    mpr__vd ps = mpr__d_splat(1.0 / 355687428096000.0);
-#pragma GCC unroll 16
-    for (int i = 0; i < 7; i++) ps = ps * r2 + cs[i];
-    mpr__vd sr = mpr__d_sel(r == 0.0, r, r + r * (r2 * ps));   /* sin(-0) = -0 */
     /* cos r = 1 + r^2 (-1/2! + r^2/4! - ... - r^16/18!) */
     static const double cc[8] = {1.0 / 20922789888000.0, -1.0 / 87178291200.0, 1.0 / 479001600.0,
                                  -1.0 / 3628800.0, 1.0 / 40320.0, -1.0 / 720.0, 1.0 / 24.0, -0.5};
-    mpr__vd pc = mpr__d_splat(-1.0 / 6402373705728000.0);
+    mpr__vd kd[MPR__TRU], r[MPR__TRU], r2[MPR__TRU], ps[MPR__TRU], pc[MPR__TRU];
+    MPR__U {
+        kd[u] = x[u] * 0x1.45f306dc9c883p-1 + shift;
+        mpr__vd n = kd[u] - shift;
+        r[u] = ((x[u] - n * 0x1.921fb54400000p+0) - n * 0x1.0b4611a600000p-34) - n * 0x1.3198a2e037073p-69;
+        r2[u] = r[u] * r[u];
+        ps[u] = mpr__d_splat(1.0 / 355687428096000.0);
+        pc[u] = mpr__d_splat(-1.0 / 6402373705728000.0);
+    }
 #pragma GCC unroll 16
-    for (int i = 0; i < 8; i++) pc = pc * r2 + cc[i];
-    mpr__vd cr = 1.0 + r2 * pc;
-    mpr__vl q = ((mpr__vl)kd + (is_cos ? 1 : 0)) & 3;
-    mpr__vd v = mpr__d_sel(((q & 1) != 0), cr, sr);
-    return mpr__d_sel(((q & 2) != 0), -v, v);
+    for (int i = 0; i < 7; i++) MPR__U { ps[u] = ps[u] * r2[u] + cs[i]; pc[u] = pc[u] * r2[u] + cc[i]; }
+    MPR__U {
+        pc[u] = pc[u] * r2[u] + cc[7];
+        mpr__vd sr = mpr__d_sel(r[u] == 0.0, r[u], r[u] + r[u] * (r2[u] * ps[u]));   /* sin(-0) = -0 */
+        mpr__vd cr = 1.0 + r2[u] * pc[u];
+        mpr__vl q = ((mpr__vl)kd[u] + (is_cos ? 1 : 0)) & 3;
+        mpr__vd v = mpr__d_sel(((q & 1) != 0), cr, sr);
+        p[u] = mpr__d_sel(((q & 2) != 0), -v, v);
+    }
 }
-static inline MPR__AI mpr__vd mpr__d_sin(mpr__vd x) { return mpr__d_sincos(x, 0); }
-static inline MPR__AI mpr__vd mpr__d_cos(mpr__vd x) { return mpr__d_sincos(x, 1); }
+static inline MPR__AI void mpr__d_sin(const mpr__vd *x, mpr__vd *p) { mpr__d_sincos(x, p, 0); }
+static inline MPR__AI void mpr__d_cos(const mpr__vd *x, mpr__vd *p) { mpr__d_sincos(x, p, 1); }
 
 /* o[k] = the float rule `op` (MPR_OP_EXP, _LOG, _ATAN, _ACOS, _SIN or _COS) of a[k] for
- * k < m, m a multiple of 4; as described above. */
+ * k < m, m a multiple of 4 * MPR__TRU; as described above. */
 #define MPR__TR_LOOP(KERNEL, OKEXPR, RULE)                                          \
-    for (uint32_t k = 0; k < m; k += 4) {                                           \
-        mpr__v4f af;                                                                \
-        memcpy(&af, a + k, sizeof af);                                              \
-        mpr__vd x = __builtin_convertvector(af, mpr__vd);                           \
-        mpr__vl ok = (OKEXPR);                                                      \
-        mpr__vd p = KERNEL(mpr__d_sel(ok, x, mpr__d_splat(0.5)));                   \
-        mpr__v4f f = __builtin_convertvector(p, mpr__v4f);                          \
-        mpr__v4f fl = __builtin_convertvector(p * (1.0 - MPR__TR_E), mpr__v4f);     \
-        mpr__v4f fh = __builtin_convertvector(p * (1.0 + MPR__TR_E), mpr__v4f);     \
-        mpr__v4i good = (fl == fh) & __builtin_convertvector(ok, mpr__v4i);         \
-        memcpy(o + k, &f, sizeof f);                                                \
-        if (!(good[0] & good[1] & good[2] & good[3]))                               \
-            for (int e = 0; e < 4; e++)                                             \
-                if (!good[e]) o[k + e] = RULE(af[e]);   /* (a may be o) */      \
+    for (uint32_t k0 = 0; k0 < m; k0 += 4 * MPR__TRU) {                             \
+        mpr__v4f af[MPR__TRU];                                                      \
+        mpr__vd xs[MPR__TRU], p[MPR__TRU];                                          \
+        mpr__vl ok[MPR__TRU];                                                       \
+        MPR__U {                                                                    \
+            memcpy(&af[u], a + k0 + 4 * u, sizeof af[u]);                           \
+            mpr__vd x = __builtin_convertvector(af[u], mpr__vd);                    \
+            ok[u] = (OKEXPR);                                                       \
+            xs[u] = mpr__d_sel(ok[u], x, mpr__d_splat(0.5));                         \
+        }                                                                           \
+        KERNEL(xs, p);                                                              \
+        MPR__U {                                                                    \
+            uint32_t k = k0 + 4 * (uint32_t)u;                                      \
+            mpr__v4f f = __builtin_convertvector(p[u], mpr__v4f);                   \
+            mpr__v4f fl = __builtin_convertvector(p[u] * (1.0 - MPR__TR_E), mpr__v4f); \
+            mpr__v4f fh = __builtin_convertvector(p[u] * (1.0 + MPR__TR_E), mpr__v4f); \
+            mpr__v4i good = (fl == fh) & __builtin_convertvector(ok[u], mpr__v4i);  \
+            memcpy(o + k, &f, sizeof f);                                            \
+            if (!(good[0] & good[1] & good[2] & good[3]))                           \
+                for (int e = 0; e < 4; e++)                                         \
+                    if (!good[e]) o[k + e] = RULE(af[u][e]);   /* (a may be o) */   \
+        }                                                                           \
     }
-static inline MPR__AI void mpr__pt_trans(int op, const float *a, float *o, uint32_t m) {
+MPR__CLONES __attribute__((noinline)) static void mpr__pt_trans(int op, const float *a, float *o, uint32_t m) {
     switch (op) {
     case MPR_OP_EXP: MPR__TR_LOOP(mpr__d_exp, (x >= -87.0) & (x <= 88.0), mpr__pt_exp) break;
     case MPR_OP_LOG: MPR__TR_LOOP(mpr__d_log, (x > 0.0) & (x <= 3.4028234663852886e38), mpr__pt_log) break;
