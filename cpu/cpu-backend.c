@@ -9,12 +9,15 @@
  * the paper's 64 -> 8 for small views and deeper for large ones
  * (mpr__levels_auto), or pinned by the tuning tiles2d.
  *
- * 3D: columns of 64x64 pixels; in each, 64^3 tiles from the viewer down,
- * split 64 -> 16 -> 4 -> voxels, nearest sub-tiles first. A tile whose
- * pixels all already hold a depth at or above its top layer is culled; a
- * filled tile writes its top face. The first depth a pixel receives is
- * final (tiles are visited in decreasing z for every pixel), so its normal
- * is computed right then, with the shortest tape valid there.
+ * 3D: columns of 64x64 pixels; in each, 64^3 tiles from the viewer down
+ * (a column's root tiles in one interval batch), split 64 -> 16 -> 4 ->
+ * voxels, nearest sub-tiles first. A tile whose pixels all already hold a
+ * depth at or above its top layer is culled; a filled tile writes its top
+ * face. The first depth a pixel receives is final (tiles are visited in
+ * decreasing z for every pixel). In the float modes the tapes carry sign
+ * demand whatever the outputs; normals come from a value tape of the root
+ * or level-1 tile, for up to 64 hits at once (job->vnorm); in f64 mode
+ * from the shortest (value) tape valid at the hit, right then.
  *
  * Threads take root tiles (2D) or columns (3D) from a shared atomic
  * counter. Every thread allocates its scratch once per render.
@@ -66,7 +69,11 @@ typedef struct mpr__job {
     mpr__levels2d lv2;           /* 2D: the hierarchy of this render */
     uint32_t keep;               /* tapes shorter than this are not shortened */
     float *xs, *ys, *zs;         /* per-axis sample coordinates (identity) */
-    int signs;                   /* sign demand (masks and depth only) */
+    mpr__cpu_proj proj;          /* per-axis products of a projective view */
+    const mpr__cpu_proj *pj;     /* &proj when built, else NULL */
+    int signs;                   /* sign demand (masks and first hits) */
+    int vnorm;                   /* 3D normals with sign demand: from each root
+                                    tile's value tape (mpr__column_3d) */
     uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
     float *root_dt;
     atomic_uint next;            /* next root tile / column */
@@ -112,6 +119,15 @@ typedef struct mpr__worker {
     uint8_t *rchoices;           /* root tiles' choices while their subtiles run */
     uint8_t *lchoices[MPR__MAX_LEVELS];  /* each level's batch choices */
     mpr__iv bx[MPR__BATCH], by[MPR__BATCH], bz[MPR__BATCH];
+    /* job->vnorm: value tapes of the current root tile (0) and level-1
+     * tile (1), their batches' value choices, the one the hits so far
+     * take (vcur) and those hits, waiting for their normals. */
+    mpr__tape vtape[2];
+    mpr__clause *vbuf[2];
+    uint8_t *vchoices[2];
+    const mpr__tape *vcur;
+    int v1;                      /* this root tile's level-1 tiles get value tapes */
+    uint32_t nhits, hits[MPR__BATCH][3];
     mpr_stats st;
 } mpr__worker;
 
@@ -228,6 +244,10 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     if (job->is3d && !job->f64) {
         if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
     }
+    if (job->vnorm)
+        for (int l = 0; l < 2; l++)
+            if (!(w->vbuf[l] = mpr__malloc(nc * sizeof(mpr__clause))) ||
+                !(w->vchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
     if (job->signs) {
         for (int l = 0; l < MPR__MAX_LEVELS; l++)
             if (!(w->dk[l] = mpr__malloc(nc)) || !(w->dt[l] = mpr__malloc(nc * sizeof(float)))) return -1;
@@ -252,7 +272,8 @@ static void mpr__worker_release(mpr__worker *w) {
         mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
         mpr__free(w->lists[l]);
     }
-    mpr__free(w->dvb); mpr__free(w->need);
+    mpr__free(w->dvb); mpr__free(w->need); 
+    for (int l = 0; l < 2; l++) { mpr__free(w->vbuf[l]); mpr__free(w->vchoices[l]); }
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -514,7 +535,7 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
         }
     } else {
         n = (i1 - i0) * (j1 - j0);
-        mpr__cpu_sample_block(job->xf, 0, i0, i1 - i0, j0, j1 - j0, 0, 1, w->px, w->py, w->pz);
+        mpr__cpu_sample_block(job->xf, job->pj, 0, i0, i1 - i0, j0, j1 - j0, 0, 1, w->px, w->py, w->pz);
     }
     mpr__eval_samples(w, t, n);
     n = 0;
@@ -579,7 +600,7 @@ static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, 
             w->bz[q] = bz;
         }
     } else {
-        mpr__cpu_box_batch(job->xf, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
+        mpr__cpu_box_batch(job->xf, job->pj, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
     }
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
@@ -675,6 +696,28 @@ static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
     }
 }
 
+/* job->vnorm: the normals of the hits gathered so far, with the value
+ * tape w->vcur (valid at each of them). */
+static void mpr__hits_flush(mpr__worker *w) {
+    if (w->nhits) mpr__normals_batch(w, w->vcur, w->nhits, (const uint32_t (*)[3])w->hits);
+    w->nhits = 0;
+}
+
+/* The value tape of level l (0 or 1) shortened from t with the choices
+ * at choices[0], choices[MPR__BATCH], ... (or t itself below keep). */
+static void mpr__vshorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, int l) {
+    if (t->n_clauses < w->job->keep) w->vtape[l] = *t;
+    else mpr__tape_shorten_strided(t, choices, MPR__BATCH, &w->sh, w->vbuf[l], &w->vtape[l]);
+}
+
+/* Records the depth k of pixel (i, j) (job->vnorm), its normal to come. */
+static inline void mpr__hit(mpr__worker *w, uint32_t i, uint32_t j, uint32_t k) {
+    mpr__job *job = w->job;
+    job->height[(size_t)(job->h - 1 - j) * job->w + i] = k + 1;
+    w->hits[w->nhits][0] = i; w->hits[w->nhits][1] = j; w->hits[w->nhits][2] = k;
+    if (++w->nhits == MPR__BATCH) mpr__hits_flush(w);
+}
+
 /* Records the depth of pixel (i, j) and, if wanted, its normal. */
 static void mpr__set_depth(mpr__worker *w, const mpr__tape *t, uint32_t i, uint32_t j,
                            uint32_t k) {
@@ -727,7 +770,7 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
                 for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, k);
     } else {
         n = (i1 - i0) * (j1 - j0) * (k1 - k0);
-        mpr__cpu_sample_block(job->xf, 1, i0, i1 - i0, j0, j1 - j0, k0, k1 - k0, w->px, w->py, w->pz);
+        mpr__cpu_sample_block(job->xf, job->pj, 1, i0, i1 - i0, j0, j1 - j0, k0, k1 - k0, w->px, w->py, w->pz);
     }
     mpr__eval_samples(w, t, n);
     uint32_t ni = i1 - i0, nj = j1 - j0, nh = 0, hit[MPR__BATCH][3];
@@ -738,6 +781,7 @@ static void mpr__voxels(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint32_
             for (uint32_t k = k1; k-- > k0;) {
                 if (job->height[p] > k) break;
                 if (w->inside[((k - k0) * nj + (j - j0)) * ni + (i - i0)]) {
+                    if (job->vnorm) { mpr__hit(w, i, j, k); break; }
                     if (!batch) { mpr__set_depth(w, t, i, j, k); break; }
                     job->height[p] = k + 1;
                     hit[nh][0] = i; hit[nh][1] = j; hit[nh][2] = k;
@@ -762,13 +806,14 @@ static void mpr__tile_3d_class(mpr__worker *w, const mpr__tape *t, int lvl, int 
     mpr__job *job = w->job;
     if (c > 0) return;
     if (c < 0) {
-        const mpr__tape *tn = job->normals ? &w->tapes[lvl] : t;
+        const mpr__tape *tn = job->normals && !job->vnorm ? &w->tapes[lvl] : t;
         uint32_t nh = 0, hit[MPR__BATCH][3];
         int batch = job->normals && !job->f64;
         for (uint32_t j = j0; j < j1; j++)
             for (uint32_t i = i0; i < i1; i++) {
                 size_t p = (size_t)(job->h - 1 - j) * job->w + i;
                 if (job->height[p] >= k1) continue;
+                if (job->vnorm) { mpr__hit(w, i, j, k1 - 1); continue; }
                 if (!batch) { mpr__set_depth(w, tn, i, j, k1 - 1); continue; }
                 job->height[p] = k1;
                 hit[nh][0] = i; hit[nh][1] = j; hit[nh][2] = k1 - 1;
@@ -795,7 +840,7 @@ static void mpr__tile_3d(mpr__worker *w, const mpr__tape *t, int lvl, uint32_t i
         mpr__tile_done(w, lvl, i0, i1, j0, j1, k0, k1, 2, t->n_clauses, 0);
         return;
     }
-    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals != NULL);
+    int c = mpr__classify(w, t, lvl, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, job->normals && !job->vnorm);
     mpr__tile_3d_class(w, t, lvl, c, i0, i1, j0, j1, k0, k1);
 }
 
@@ -836,10 +881,17 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
                 slot[nall] = (int8_t)n++;
             }
         if (n) {
-            mpr__cpu_box_batch(job->xf, 0, n, (const uint32_t (*)[6])box, bx, by, bz);
+            mpr__cpu_box_batch(job->xf, job->pj, 0, n, (const uint32_t (*)[6])box, bx, by, bz);
             const float *dt;
             const uint8_t *dk = mpr__dem_of(w, sub, &dt);
             mpr__eval_interval_batch(sub, w->ivb, n, bx, by, bz, ch, res, job->sound, dk, dt);
+            if (job->vnorm && lvl == 1 && w->v1) {
+                /* The value tape's choices on the same boxes, for the
+                 * children's value tapes (their class is the sign tape's). */
+                mpr__iv vres[16];
+                mpr__eval_interval_batch(&w->vtape[0], w->ivb, n, bx, by, bz, w->vchoices[1], vres, job->sound,
+                                         NULL, NULL);
+            }
         }
         /* In the order of the one-by-one walk: trace events and stats agree. */
         for (uint32_t a = 0; a < nall; a++) {
@@ -850,12 +902,22 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             }
             uint32_t q = (uint32_t)slot[a];
             int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+            if (job->vnorm && lvl == 1 && w->v1) w->st.interval_clauses += w->vtape[0].n_clauses;
             uint32_t out = 0;
-            if (c == 0 || (c < 0 && job->normals)) {
+            if (c == 0 || (c < 0 && job->normals && !job->vnorm)) {
                 mpr__shorten(w, sub, ch + q, MPR__BATCH, lvl);
                 out = w->tapes[lvl].n_clauses;
             }
             mpr__tile_done(w, lvl, b[0], b[1], b[2], b[3], kb0, kb1, c, sub->n_clauses, out);
+            if (job->vnorm && lvl == 1 && w->v1 && c <= 0) {
+                mpr__hits_flush(w);
+                mpr__vshorten(w, &w->vtape[0], w->vchoices[1] + q, 1);
+                w->vcur = &w->vtape[1];
+                mpr__tile_3d_class(w, sub, lvl, c, b[0], b[1], b[2], b[3], kb0, kb1);
+                mpr__hits_flush(w);
+                w->vcur = &w->vtape[0];
+                continue;
+            }
             mpr__tile_3d_class(w, sub, lvl, c, b[0], b[1], b[2], b[3], kb0, kb1);
         }
     }
@@ -880,8 +942,62 @@ static void mpr__column_3d(mpr__worker *w, uint32_t col) {
                     }
         return;
     }
-    for (uint32_t kt = job->tiles_z; kt-- > 0;)
-        mpr__tile_3d(w, job->root, 0, i0, j0, kt * 64);
+    if (job->f64) {
+        for (uint32_t kt = job->tiles_z; kt-- > 0;)
+            mpr__tile_3d(w, job->root, 0, i0, j0, kt * 64);
+        return;
+    }
+    /* The column's root tiles, nearest first, in interval batches of up to
+     * MPR__BATCH: a batch of 8 costs what one costs. A tile culled by the
+     * ones above it was evaluated for nothing, but is recorded (and
+     * skipped) exactly as when tiles were evaluated one by one, so stats
+     * and trace are those of the one-by-one walk. The batch's choices
+     * (w->rchoices) stay untouched below level 0. */
+    uint32_t i1 = i0 + 64 < job->w ? i0 + 64 : job->w, j1 = j0 + 64 < job->h ? j0 + 64 : job->h;
+    const mpr__tape *root = job->root;
+    for (uint32_t top = job->tiles_z; top > 0;) {
+        uint32_t n = top < MPR__BATCH ? top : MPR__BATCH;
+        mpr__iv res[MPR__BATCH];
+        for (uint32_t q = 0; q < n; q++) {
+            uint32_t k0 = (top - 1 - q) * 64, k1 = k0 + 64 < job->d ? k0 + 64 : job->d;
+            mpr__iv box[3];
+            mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, k0, k1 - 1, box);
+            w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
+        }
+        if (job->vnorm)     /* the value choices too (the same intervals) */
+            mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->vchoices[0], res, job->sound,
+                                     NULL, NULL);
+        mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
+                                 job->root_dk, job->root_dt);
+        for (uint32_t q = 0; q < n; q++) {
+            uint32_t k0 = (top - 1 - q) * 64, k1 = k0 + 64 < job->d ? k0 + 64 : job->d;
+            if (mpr__culled(job, i0, i1, j0, j1, k1)) {
+                mpr__tile_done(w, 0, i0, i1, j0, j1, k0, k1, 2, root->n_clauses, 0);
+                continue;
+            }
+            int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+            uint32_t out = 0;
+            if (c == 0 || (c < 0 && job->normals && !job->vnorm)) {
+                mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
+                out = w->tapes[0].n_clauses;
+            }
+            mpr__tile_done(w, 0, i0, i1, j0, j1, k0, k1, c, root->n_clauses, out);
+            if (job->vnorm) w->st.interval_clauses += root->n_clauses;   /* its value batch */
+            if (job->vnorm && c <= 0) {
+                mpr__vshorten(w, root, w->vchoices[0] + q, 0);
+                w->vcur = &w->vtape[0];
+                /* Level-1 value tapes cost a second interval batch on every
+                 * level-1 layer; they pay where the value tape is much
+                 * longer than the sign tape the traversal runs (1.25x:
+                 * gears-3d, architecture; not bear, whose smooth blends
+                 * prune alike either way; bench/RESULTS.md). */
+                w->v1 = c == 0 && 4 * (uint64_t)w->vtape[0].n_clauses > 5 * (uint64_t)w->tapes[0].n_clauses;
+            }
+            mpr__tile_3d_class(w, root, 0, c, i0, i1, j0, j1, k0, k1);
+            if (job->vnorm) mpr__hits_flush(w);
+        }
+        top -= n;
+    }
 }
 
 /* ---- threads ------------------------------------------------------- */
@@ -972,6 +1088,11 @@ static mpr_status mpr__axes(mpr_backend *be, mpr__job *job) {
         for (uint32_t k = 0; k < job->d; k++) job->zs[k] = (float)mpr__world(job->xf, 2, k);
     else
         job->zs[0] = (float)job->xf->z2d;
+    if (!job->xf->identity && !job->f64) {
+        if (mpr__cpu_proj_init(&job->proj, job->xf, job->is3d, job->w, job->h, job->d) != 0)
+            return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for sample coordinates");
+        job->pj = &job->proj;
+    }
     return MPR_OK;
 }
 
@@ -1046,6 +1167,7 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     if ((st = mpr__axes(be, &job)) == MPR_OK) st = mpr__run(be, &job);
     mpr__stats_finish(params->stats, &job);
     mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);
+    mpr__cpu_proj_release(&job.proj);
     return st;
 }
 
@@ -1059,8 +1181,11 @@ static mpr_status mpr__cpu_render_3d(mpr_backend *be, const mpr_tape *tape, cons
     size_t npix = (size_t)job.w * job.h;
     job.height = mpr__calloc(npix, sizeof *job.height);
     if (normals || shaded) job.normals = mpr__malloc(npix * 3 * sizeof(float));
-    /* Normals need values: sign demand only for depth alone. */
-    job.signs = !job.f64 && !job.brute && !(normals || shaded);
+    /* Sign demand for the first hits; normals then come from a value tape
+     * of each root tile (the same gradients as the leaf's value tape: a
+     * min / max decided on a box is decided so at its points). */
+    job.signs = !job.f64 && !job.brute;
+    job.vnorm = job.signs && job.normals;
     if (!job.height || ((normals || shaded) && !job.normals)) {
         st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u heightmap", job.w, job.h);
         goto done;
@@ -1074,6 +1199,7 @@ done:
     mpr__stats_finish(params->stats, &job);
     mpr__free(job.height); mpr__free(job.normals);
     mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);
+    mpr__cpu_proj_release(&job.proj);
     return st;
 }
 

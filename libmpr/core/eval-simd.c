@@ -233,6 +233,215 @@ static inline MPR__AI mpr__vi mpr__v_signch(int op, int lt, float th, mpr__vf al
     return (mpr__vi)mpr__v_sel(ch != 0, (mpr__vf)ch, (mpr__vf)sc);
 }
 
+/* ---- exp, log, atan, acos of float points, four lanes at once -------- */
+
+/* The float point rules of these functions are the C library's double
+ * function of the (exact) double of the operand, rounded to float
+ * (mpr-math-real.inc). Called lane by lane they cost most of the frame on
+ * models made of them (bear: exp and log; gears-3d: atan and acos). Here
+ * each is computed in double precision, four lanes a vector, to a
+ * relative error far below 2^-40 (range reduction and a truncated series;
+ * tests/test-eval-simd measures it), and its float rounding is kept only
+ * where it is certain: where p (1 - E) and p (1 + E) round to the same
+ * float, with E = 2^-36 covering this error, the library's (at most one
+ * ulp of double) and the rounding of the two products, every double in
+ * between, the library's result among them, rounds to that float too
+ * (rounding is monotone). Elsewhere (about one lane in 10^4 near a
+ * rounding boundary, and arguments outside each kernel's range: huge,
+ * infinite, NaN, out of domain) the lane calls the rule itself. So the
+ * result is the rule's, bit for bit, in every clone. */
+typedef double mpr__vd __attribute__((vector_size(32)));
+typedef int64_t mpr__vl __attribute__((vector_size(32)));
+typedef float mpr__v4f __attribute__((vector_size(16)));
+typedef int32_t mpr__v4i __attribute__((vector_size(16)));
+
+#define MPR__TR_E 1.4551915228366852e-11   /* 2^-36 */
+
+static inline MPR__AI mpr__vd mpr__d_splat(double c) { mpr__vd v = {c, c, c, c}; return v; }
+static inline MPR__AI mpr__vd mpr__d_sel(mpr__vl m, mpr__vd a, mpr__vd b) {
+    return (mpr__vd)(((mpr__vl)a & m) | ((mpr__vl)b & ~m));
+}
+static inline MPR__AI mpr__vd mpr__d_bits(mpr__vl v) { return (mpr__vd)v; }
+
+/* The kernels below work on U vectors at once, every step a loop over
+ * them: U independent dependency chains in program order, which the CPU
+ * overlaps (the series are long chains of dependent products and sums). */
+#define MPR__TRU 2
+#define MPR__U for (int u = 0; u < MPR__TRU; u++)
+
+/* exp(x), |x| <= 88: x = n ln2 + r, |r| <= ln2 / 2 (n ln2_hi exact, x - n
+ * ln2_hi exact by Sterbenz), exp(r) by its Taylor series to r^11 / 11!
+ * (truncation < 1.3e-14 relative), times 2^n from the exponent bits. */
+static inline MPR__AI void mpr__d_exp(const mpr__vd *x, mpr__vd *p) {
+    const double shift = 0x1.8p52;
+    static const double c[11] = {1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
+                                 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
+    mpr__vd kd[MPR__TRU], r[MPR__TRU];
+    MPR__U {
+        kd[u] = x[u] * 0x1.71547652b82fep+0 + shift;
+        mpr__vd n = kd[u] - shift;
+        r[u] = (x[u] - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
+        p[u] = mpr__d_splat(1.0 / 39916800.0);
+    }
+#pragma GCC unroll 16
+    for (int i = 0; i < 11; i++) MPR__U p[u] = p[u] * r[u] + c[i];
+    MPR__U p[u] = p[u] * mpr__d_bits(((mpr__vl)kd[u] << 52) + (mpr__vl)mpr__d_splat(1.0));
+}
+
+/* log(x), x a positive finite float: x = 2^e m, m in [sqrt(1/2), sqrt(2)),
+ * log m = 2 atanh(s), s = (m - 1) / (m + 1), |s| <= 0.172, by its series to
+ * s^21 (truncation < 1e-17 relative); + e ln2 in two parts. */
+static inline MPR__AI void mpr__d_log(const mpr__vd *x, mpr__vd *p) {
+    const double shift = 0x1.8p52;
+    static const double c[9] = {1.0 / 19, 1.0 / 17, 1.0 / 15, 1.0 / 13, 1.0 / 11, 1.0 / 9, 1.0 / 7,
+                                1.0 / 5, 1.0 / 3};
+    mpr__vd ed[MPR__TRU], sv[MPR__TRU], s2[MPR__TRU], q[MPR__TRU];
+    MPR__U {
+        mpr__vl ix = (mpr__vl)x[u];
+        mpr__vl e = (ix - 0x3fe6a09e667f3bcdLL) >> 52;
+        mpr__vd m = mpr__d_bits(ix - (e << 52));
+        ed[u] = mpr__d_bits((mpr__vl)mpr__d_splat(shift) + e) - shift;
+        sv[u] = (m - 1.0) / (m + 1.0);
+        s2[u] = sv[u] * sv[u];
+        q[u] = mpr__d_splat(1.0 / 21.0);
+    }
+#pragma GCC unroll 16
+    for (int i = 0; i < 9; i++) MPR__U q[u] = q[u] * s2[u] + c[i];
+    MPR__U {
+        mpr__vd qq = q[u] * s2[u];           /* s^2/3 + s^4/5 + ... */
+        mpr__vd s2x = sv[u] + sv[u];
+        mpr__vd lm = s2x + s2x * qq;
+        p[u] = ed[u] * 0x1.62e42fee00000p-1 + (lm + ed[u] * 0x1.a39ef35793c76p-33);
+    }
+}
+
+/* atan(y) for y >= 0 (y may be +Inf): y > 1 through pi/2 - atan(1/y); then
+ * atan(y) = atan(c) + atan((y - c) / (1 + y c)) with c = 0, 1/2 or 1, so
+ * that |z| <= 0.237, and atan(z) by its series to z^23 (alternating:
+ * truncation < 1e-15 relative). */
+static inline MPR__AI void mpr__d_atan_pos(const mpr__vd *a, mpr__vd *p) {
+    static const double k[10] = {1.0 / 21, -1.0 / 19, 1.0 / 17, -1.0 / 15, 1.0 / 13, -1.0 / 11, 1.0 / 9,
+                                 -1.0 / 7, 1.0 / 5, -1.0 / 3};
+    mpr__vl inv[MPR__TRU];
+    mpr__vd chi[MPR__TRU], clo[MPR__TRU], z[MPR__TRU], z2[MPR__TRU], q[MPR__TRU];
+    MPR__U {
+        inv[u] = a[u] > 1.0;
+        mpr__vd y = mpr__d_sel(inv[u], 1.0 / a[u], a[u]);
+        mpr__vl c1 = y > 0.7208, c5 = (y > 0.2361) & ~c1;
+        mpr__vd c = mpr__d_sel(c1, mpr__d_splat(1.0), mpr__d_sel(c5, mpr__d_splat(0.5), mpr__d_splat(0.0)));
+        chi[u] = mpr__d_sel(c1, mpr__d_splat(0x1.921fb54442d18p-1),
+                            mpr__d_sel(c5, mpr__d_splat(0x1.dac670561bb4fp-2), mpr__d_splat(0.0)));
+        clo[u] = mpr__d_sel(c1, mpr__d_splat(0x1.1a62633145c07p-55),
+                            mpr__d_sel(c5, mpr__d_splat(0x1.a2b7f222f65e2p-56), mpr__d_splat(0.0)));
+        z[u] = (y - c) / (1.0 + y * c);
+        z2[u] = z[u] * z[u];
+        q[u] = mpr__d_splat(-1.0 / 23.0);
+    }
+#pragma GCC unroll 16
+    for (int i = 0; i < 10; i++) MPR__U q[u] = q[u] * z2[u] + k[i];
+    MPR__U {
+        mpr__vd at = z[u] + z[u] * (q[u] * z2[u]);      /* z - z^3/3 + z^5/5 - ... */
+        mpr__vd r = chi[u] + (at + clo[u]);
+        p[u] = mpr__d_sel(inv[u], (0x1.921fb54442d18p+0 - r) + 0x1.1a62633145c07p-54, r);
+    }
+}
+static inline MPR__AI void mpr__d_atan(const mpr__vd *x, mpr__vd *p) {
+    mpr__vl sign[MPR__TRU];
+    mpr__vd a[MPR__TRU];
+    MPR__U { sign[u] = (mpr__vl)x[u] & (mpr__vl)mpr__d_splat(-0.0); a[u] = (mpr__vd)((mpr__vl)x[u] & ~sign[u]); }
+    mpr__d_atan_pos(a, p);
+    MPR__U p[u] = (mpr__vd)((mpr__vl)p[u] | sign[u]);
+}
+/* acos(x), |x| <= 1: 2 atan(sqrt((1 - x) / (1 + x))), every step relative
+ * (x = -1: atan(+Inf) = pi/2). */
+static inline MPR__AI void mpr__d_acos(const mpr__vd *x, mpr__vd *p) {
+    mpr__vd t[MPR__TRU];
+    MPR__U {
+        mpr__vd v = (1.0 - x[u]) / (1.0 + x[u]);
+        for (int i = 0; i < 4; i++) t[u][i] = sqrt(v[i]);
+    }
+    mpr__d_atan_pos(t, p);
+    MPR__U p[u] = p[u] + p[u];
+}
+
+/* sin(x) (cos: is_cos), |x| <= 1e5: x = n pi/2 + r, |r| <= pi/4, with pi/2
+ * in three parts (n P1 and n P2 exact for |n| < 2^17, x - n P1 exact by
+ * Sterbenz; the parts' sum is pi/2 to 1e-37); sin r and cos r by their
+ * Taylor series to r^17 / r^18 (truncation < 1e-16 relative), chosen and
+ * signed by n mod 4. */
+static inline MPR__AI void mpr__d_sincos(const mpr__vd *x, mpr__vd *p, const int is_cos) {
+    const double shift = 0x1.8p52;
+    /* sin r = r + r r^2 (-1/3! + r^2/5! - ... + r^14/17!) */
+    static const double cs[7] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0,
+                                 1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0};
+    /* cos r = 1 + r^2 (-1/2! + r^2/4! - ... - r^16/18!) */
+    static const double cc[8] = {1.0 / 20922789888000.0, -1.0 / 87178291200.0, 1.0 / 479001600.0,
+                                 -1.0 / 3628800.0, 1.0 / 40320.0, -1.0 / 720.0, 1.0 / 24.0, -0.5};
+    mpr__vd kd[MPR__TRU], r[MPR__TRU], r2[MPR__TRU], ps[MPR__TRU], pc[MPR__TRU];
+    MPR__U {
+        kd[u] = x[u] * 0x1.45f306dc9c883p-1 + shift;
+        mpr__vd n = kd[u] - shift;
+        r[u] = ((x[u] - n * 0x1.921fb54400000p+0) - n * 0x1.0b4611a600000p-34) - n * 0x1.3198a2e037073p-69;
+        r2[u] = r[u] * r[u];
+        ps[u] = mpr__d_splat(1.0 / 355687428096000.0);
+        pc[u] = mpr__d_splat(-1.0 / 6402373705728000.0);
+    }
+#pragma GCC unroll 16
+    for (int i = 0; i < 7; i++) MPR__U { ps[u] = ps[u] * r2[u] + cs[i]; pc[u] = pc[u] * r2[u] + cc[i]; }
+    MPR__U {
+        pc[u] = pc[u] * r2[u] + cc[7];
+        mpr__vd sr = mpr__d_sel(r[u] == 0.0, r[u], r[u] + r[u] * (r2[u] * ps[u]));   /* sin(-0) = -0 */
+        mpr__vd cr = 1.0 + r2[u] * pc[u];
+        mpr__vl q = ((mpr__vl)kd[u] + (is_cos ? 1 : 0)) & 3;
+        mpr__vd v = mpr__d_sel(((q & 1) != 0), cr, sr);
+        p[u] = mpr__d_sel(((q & 2) != 0), -v, v);
+    }
+}
+static inline MPR__AI void mpr__d_sin(const mpr__vd *x, mpr__vd *p) { mpr__d_sincos(x, p, 0); }
+static inline MPR__AI void mpr__d_cos(const mpr__vd *x, mpr__vd *p) { mpr__d_sincos(x, p, 1); }
+
+/* o[k] = the float rule `op` (MPR_OP_EXP, _LOG, _ATAN, _ACOS, _SIN or _COS) of a[k] for
+ * k < m, m a multiple of 4 * MPR__TRU; as described above. */
+#define MPR__TR_LOOP(KERNEL, OKEXPR, RULE)                                          \
+    for (uint32_t k0 = 0; k0 < m; k0 += 4 * MPR__TRU) {                             \
+        mpr__v4f af[MPR__TRU];                                                      \
+        mpr__vd xs[MPR__TRU], p[MPR__TRU];                                          \
+        mpr__vl ok[MPR__TRU];                                                       \
+        MPR__U {                                                                    \
+            memcpy(&af[u], a + k0 + 4 * u, sizeof af[u]);                           \
+            mpr__vd x = __builtin_convertvector(af[u], mpr__vd);                    \
+            ok[u] = (OKEXPR);                                                       \
+            xs[u] = mpr__d_sel(ok[u], x, mpr__d_splat(0.5));                         \
+        }                                                                           \
+        KERNEL(xs, p);                                                              \
+        MPR__U {                                                                    \
+            uint32_t k = k0 + 4 * (uint32_t)u;                                      \
+            mpr__v4f f = __builtin_convertvector(p[u], mpr__v4f);                   \
+            mpr__v4f fl = __builtin_convertvector(p[u] * (1.0 - MPR__TR_E), mpr__v4f); \
+            mpr__v4f fh = __builtin_convertvector(p[u] * (1.0 + MPR__TR_E), mpr__v4f); \
+            mpr__v4i good = (fl == fh) & __builtin_convertvector(ok[u], mpr__v4i);  \
+            memcpy(o + k, &f, sizeof f);                                            \
+            if (!(good[0] & good[1] & good[2] & good[3]))                           \
+                for (int e = 0; e < 4; e++)                                         \
+                    if (!good[e]) o[k + e] = RULE(af[u][e]);   /* (a may be o) */   \
+        }                                                                           \
+    }
+MPR__CLONES __attribute__((noinline)) static void mpr__pt_trans(int op, const float *a, float *o, uint32_t m) {
+    switch (op) {
+    case MPR_OP_EXP: MPR__TR_LOOP(mpr__d_exp, (x >= -87.0) & (x <= 88.0), mpr__pt_exp) break;
+    case MPR_OP_LOG: MPR__TR_LOOP(mpr__d_log, (x > 0.0) & (x <= 3.4028234663852886e38), mpr__pt_log) break;
+    case MPR_OP_ATAN: MPR__TR_LOOP(mpr__d_atan, (x >= -1e30) & (x <= 1e30), mpr__pt_atan) break;
+    case MPR_OP_ACOS: MPR__TR_LOOP(mpr__d_acos, (x >= -1.0) & (x <= 1.0), mpr__pt_acos) break;
+    case MPR_OP_SIN: MPR__TR_LOOP(mpr__d_sin, (x >= -1e5) & (x <= 1e5), mpr__pt_sin) break;
+    case MPR_OP_COS: MPR__TR_LOOP(mpr__d_cos, (x >= -1e5) & (x <= 1e5), mpr__pt_cos) break;
+    default: break;
+    }
+}
+static inline MPR__AI int mpr__is_trans(int op) {
+    return op == MPR_OP_EXP || op == MPR_OP_LOG || op == MPR_OP_ATAN || op == MPR_OP_ACOS ||
+           op == MPR_OP_SIN || op == MPR_OP_COS;
+}
+
 /* ---- the interval batch ------------------------------------------- */
 
 #define MPR__LO(s) (slots + (size_t)(s) * (2 * MPR__L))
@@ -308,6 +517,41 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
         case MPR_OP_ABS: MPR__SOA1(mpr__v_iabs); break;
         case MPR_OP_SQUARE: MPR__SOA1(mpr__v_isquare); break;
         case MPR_OP_SQRT: MPR__SOA1(mpr__v_isqrt); break;
+        case MPR_OP_EXP: case MPR_OP_LOG: case MPR_OP_ATAN: case MPR_OP_ACOS: case MPR_OP_SIN:
+        case MPR_OP_COS:
+            if (!(c->flags & MPR__ARG_A_CONST)) {
+                /* The op at both bounds of every box, four at a time, then
+                 * the rest of the rule box by box. */
+                const float *Al = MPR__LO(c->a), *Ah = MPR__HI(c->a);
+                float pl[MPR__L], ph[MPR__L];
+                if (c->op == MPR_OP_ACOS) {
+                    /* Bounds outside [-1, 1] make the rule full without
+                     * reading pl / ph: clamped, they cost no library call. */
+                    for (uint32_t k = 0; k < m; k++) {
+                        pl[k] = Al[k] < -1.0f ? -1.0f : (Al[k] > 1.0f ? 1.0f : Al[k]);
+                        ph[k] = Ah[k] < -1.0f ? -1.0f : (Ah[k] > 1.0f ? 1.0f : Ah[k]);
+                    }
+                    mpr__pt_trans(c->op, pl, pl, m);
+                    mpr__pt_trans(c->op, ph, ph, m);
+                } else {
+                    mpr__pt_trans(c->op, Al, pl, m);
+                    mpr__pt_trans(c->op, Ah, ph, m);
+                }
+                for (uint32_t k = 0; k < m; k++) {
+                    mpr__iv a = mpr__iv_make(Al[k], Ah[k]), r;
+                    switch (c->op) {
+                    case MPR_OP_EXP: r = mpr__iv_exp_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_LOG: r = mpr__iv_log_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_ATAN: r = mpr__iv_atan_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_SIN: r = mpr__iv_sin_of(a, pl[k], ph[k], s); break;
+                    case MPR_OP_COS: r = mpr__iv_cos_of(a, pl[k], ph[k], s); break;
+                    default: r = mpr__iv_acos_of(a, pl[k], ph[k], s); break;
+                    }
+                    ol[k] = r.lo; oh[k] = r.hi; ch[k] = 0;
+                }
+                break;
+            }
+            /* fall through */
         default: {
             /* Every other op: its rule from mpr-math.h, box by box. */
             int ac = (c->flags & MPR__ARG_A_CONST) != 0, bc = (c->flags & MPR__ARG_B_CONST) != 0;
@@ -413,6 +657,10 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *o = MPR__P(c->out);
+        if (mpr__is_trans(c->op) && !(c->flags & MPR__ARG_A_CONST)) {
+            mpr__pt_trans(c->op, MPR__P(c->a), o, m);
+            continue;
+        }
         switch (c->op) {
         MPR_OPCODES(MPR__PTCASE)
         default:
@@ -434,20 +682,103 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
     ((c->flags & FLAG) ? mpr__dv_make(t->consts[c->x], 0, 0, 0) : MPR__DV_LD(c->x, k))
 #define MPR__DVCASE(NAME, name, num, arity, kind, sx, vm) MPR__DVCASE_##kind(NAME, mpr__dv_##name, arity)
 #define MPR__DVCASE_LEAF(NAME, fn, arity)
+/* (The operands' rows are read through their own pointers, a constant's
+ * from a row of the scratch filled with it, so that the lane loop has no
+ * branch and no aliasing question: the compiler vectorises it.) */
 #define MPR__DVCASE_PURE(NAME, fn, arity)                                           \
-    case MPR_OP_##NAME:                                                             \
+    case MPR_OP_##NAME: {                                                           \
+        const float *A = mpr__dv_rows(t, c->a, (c->flags & MPR__ARG_A_CONST) != 0, D, kc, n); \
+        const float *B = (arity) == 2 ? mpr__dv_rows(t, c->b, (c->flags & MPR__ARG_B_CONST) != 0, D, kc + 4 * MPR__L, n) : A; \
+        (void)B;                                                                    \
+        _Pragma("GCC ivdep")                                                        \
         for (uint32_t k = 0; k < n; k++) {                                          \
-            mpr__dv a = MPR__DV_OPND(a, MPR__ARG_A_CONST, k);                       \
-            mpr__dv b = (arity) == 2 ? MPR__DV_OPND(b, MPR__ARG_B_CONST, k) : a;    \
+            mpr__dv a = mpr__dv_make(A[k], A[MPR__L + k], A[2 * MPR__L + k], A[3 * MPR__L + k]); \
+            mpr__dv b = mpr__dv_make(B[k], B[MPR__L + k], B[2 * MPR__L + k], B[3 * MPR__L + k]); \
             (void)b;                                                                \
             mpr__dv r = MPR__DVARGS_##arity(fn, a, b);                              \
             o[k] = r.v; o[MPR__L + k] = r.dx; o[2 * MPR__L + k] = r.dy; o[3 * MPR__L + k] = r.dz; \
         }                                                                           \
-        break;
+        break;                                                                      \
+    }
 #define MPR__DVCASE_CHOICE MPR__DVCASE_PURE
 #define MPR__DVCASE_TAPE MPR__DVCASE_PURE
 #define MPR__DVARGS_1(f, a, b) f(a)
 #define MPR__DVARGS_2(f, a, b) f(a, b)
+
+/* The four rows of operand v: its slot's, or for a constant `kc` filled
+ * with (value, 0, 0, 0) for n lanes. */
+static inline MPR__AI const float *mpr__dv_rows(const mpr__tape *t, uint32_t v, int is_const, const float *D,
+                                               float *kc, uint32_t n) {
+    if (!is_const) return D + 4 * (size_t)v * MPR__L;
+    for (uint32_t k = 0; k < n; k++) {
+        kc[k] = t->consts[v]; kc[MPR__L + k] = 0.0f; kc[2 * MPR__L + k] = 0.0f; kc[3 * MPR__L + k] = 0.0f;
+    }
+    return kc;
+}
+
+/* The common ops on 8 lanes at once, the same expressions as their rules
+ * in mpr-math-real.inc (dv_add ... dv_max; dv_scale(a, v, k) is (v, k
+ * a.dx, k a.dy, k a.dz)), and exp, log, sin, cos, atan and acos with the
+ * point values of mpr__pt_trans; A and B the operands' rows, o the
+ * result's, m lanes (a multiple of 8). 0: not one of these ops. */
+static inline MPR__AI int mpr__dv_vec(int op, const float *A, const float *B, float *o, uint32_t m) {
+    switch (op) {
+    case MPR_OP_ADD: case MPR_OP_SUB: case MPR_OP_MUL: case MPR_OP_DIV: case MPR_OP_MIN: case MPR_OP_MAX:
+    case MPR_OP_NEG: case MPR_OP_COPY: case MPR_OP_ABS: case MPR_OP_SQUARE: case MPR_OP_SQRT:
+    case MPR_OP_EXP: case MPR_OP_LOG: case MPR_OP_SIN: case MPR_OP_COS: case MPR_OP_ATAN: case MPR_OP_ACOS:
+        break;
+    default:
+        return 0;
+    }
+    float pv[MPR__L], pw[MPR__L];
+    if (mpr__is_trans(op)) {
+        mpr__pt_trans(op, A, pv, m);
+        if (op == MPR_OP_SIN) mpr__pt_trans(MPR_OP_COS, A, pw, m);
+        if (op == MPR_OP_COS) mpr__pt_trans(MPR_OP_SIN, A, pw, m);
+    }
+    for (uint32_t k = 0; k < m; k += MPR__V) {
+        mpr__vf av = mpr__v_ld(A + k), ax = mpr__v_ld(A + MPR__L + k), ay = mpr__v_ld(A + 2 * MPR__L + k),
+                az = mpr__v_ld(A + 3 * MPR__L + k);
+        mpr__vf bv = mpr__v_ld(B + k), bx = mpr__v_ld(B + MPR__L + k), by = mpr__v_ld(B + 2 * MPR__L + k),
+                bz = mpr__v_ld(B + 3 * MPR__L + k);
+        mpr__vf v, dx, dy, dz, sc = mpr__v_splat(1.0f);
+        int scale = 0;
+        switch (op) {
+        case MPR_OP_ADD: v = av + bv; dx = ax + bx; dy = ay + by; dz = az + bz; break;
+        case MPR_OP_SUB: v = av - bv; dx = ax - bx; dy = ay - by; dz = az - bz; break;
+        case MPR_OP_MUL: v = av * bv; dx = ax * bv + av * bx; dy = ay * bv + av * by; dz = az * bv + av * bz; break;
+        case MPR_OP_DIV: {
+            mpr__vf q = av / bv, ib = 1.0f / bv;
+            v = q; dx = (ax - q * bx) * ib; dy = (ay - q * by) * ib; dz = (az - q * bz) * ib;
+            break;
+        }
+        case MPR_OP_MIN: case MPR_OP_MAX: {
+            mpr__vi ta = (op == MPR_OP_MIN ? av < bv : av > bv) | (bv != bv);
+            v = mpr__v_sel(ta, av, bv); dx = mpr__v_sel(ta, ax, bx);
+            dy = mpr__v_sel(ta, ay, by); dz = mpr__v_sel(ta, az, bz);
+            break;
+        }
+        case MPR_OP_NEG: v = -av; dx = -ax; dy = -ay; dz = -az; break;
+        case MPR_OP_COPY: v = av; dx = ax; dy = ay; dz = az; break;
+        case MPR_OP_ABS:
+            v = mpr__v_abs(av); sc = mpr__v_sel(av < 0.0f, mpr__v_splat(-1.0f), mpr__v_splat(1.0f)); scale = 1;
+            break;
+        case MPR_OP_SQUARE: v = av * av; sc = 2.0f * av; scale = 1; break;
+        case MPR_OP_SQRT: v = mpr__v_sqrt(av); sc = 0.5f / v; scale = 1; break;
+        case MPR_OP_EXP: v = mpr__v_ld(pv + k); sc = v; scale = 1; break;
+        case MPR_OP_LOG: v = mpr__v_ld(pv + k); sc = 1.0f / av; scale = 1; break;
+        case MPR_OP_SIN: v = mpr__v_ld(pv + k); sc = mpr__v_ld(pw + k); scale = 1; break;
+        case MPR_OP_COS: v = mpr__v_ld(pv + k); sc = -mpr__v_ld(pw + k); scale = 1; break;
+        case MPR_OP_ATAN: v = mpr__v_ld(pv + k); sc = 1.0f / (1.0f + av * av); scale = 1; break;
+        default: /* MPR_OP_ACOS */
+            v = mpr__v_ld(pv + k); sc = -1.0f / mpr__v_sqrt(1.0f - av * av); scale = 1; break;
+        }
+        if (scale) { dx = ax * sc; dy = ay * sc; dz = az * sc; }
+        mpr__v_st(o + k, v); mpr__v_st(o + MPR__L + k, dx);
+        mpr__v_st(o + 2 * MPR__L + k, dy); mpr__v_st(o + 3 * MPR__L + k, dz);
+    }
+    return 1;
+}
 
 MPR__CLONES
 void mpr__eval_deriv_batch(const mpr__tape *t, float *D, uint32_t n, const mpr__dv *x,
@@ -457,16 +788,26 @@ void mpr__eval_deriv_batch(const mpr__tape *t, float *D, uint32_t n, const mpr__
         for (uint32_t k = 0; k < n; k++) out[k] = mpr__dv_make(t->consts[t->out], 0.0f, 0.0f, 0.0f);
         return;
     }
+    /* Lanes n .. m - 1 copy lane 0 (their results are never read). */
+    uint32_t m = MPR__IV_LANES(n);
     const mpr__dv *in[3] = {x, y, z};
     for (int a = 0; a < 3; a++)
-        for (uint32_t k = 0; k < n; k++) {
+        for (uint32_t k = 0; k < m; k++) {
             float *o = D + 4 * (size_t)a * MPR__L;
-            o[k] = in[a][k].v; o[MPR__L + k] = in[a][k].dx;
-            o[2 * MPR__L + k] = in[a][k].dy; o[3 * MPR__L + k] = in[a][k].dz;
+            uint32_t e = k < n ? k : 0;
+            o[k] = in[a][e].v; o[MPR__L + k] = in[a][e].dx;
+            o[2 * MPR__L + k] = in[a][e].dy; o[3 * MPR__L + k] = in[a][e].dz;
         }
+    float kc[8 * MPR__L];
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *o = D + 4 * (size_t)c->out * MPR__L;
+        int ar = mpr__op_arity(c->op);
+        if (ar >= 1) {
+            const float *A = mpr__dv_rows(t, c->a, (c->flags & MPR__ARG_A_CONST) != 0, D, kc, m);
+            const float *B = ar == 2 ? mpr__dv_rows(t, c->b, (c->flags & MPR__ARG_B_CONST) != 0, D, kc + 4 * MPR__L, m) : A;
+            if (mpr__dv_vec(c->op, A, B, o, m)) continue;
+        }
         switch (c->op) {
         MPR_OPCODES(MPR__DVCASE)
         default:
