@@ -472,8 +472,11 @@ static void mpr__cu_mesh_close(void *d) {
     if (!kept) mpr__cu_mesh_destroy(m);
 }
 
+/* (auto: none of the device passes yet: they have run on PoCL only, not
+ * on a CUDA device; tuning mesh=3 turns them on) */
 static uint32_t mpr__cu_mesh_features(mpr_backend *be) {
-    return (uint32_t)((mpr__cu_ctx *)be->ctx)->gp.tune.mesh;
+    const int m = ((mpr__cu_ctx *)be->ctx)->gp.tune.mesh;
+    return m < 0 ? 0u : (uint32_t)m;
 }
 
 static uint32_t mpr__cu_mesh_max_threads(void *d) {

@@ -68,7 +68,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->output = 1;
     t->counters = 1;
     t->coop = -1;
-    t->mesh = 3;
+    t->mesh = -1;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -133,7 +133,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
             if (v != 0 && (v < 32 || v > 1024 || v % 32)) { snprintf(err, errn, "coop_threads is a multiple of 32 up to 1024"); return -1; }
             t->coop_threads = (uint32_t)v;
         } else if (!strcmp(key, "mesh")) {
-            if (v < 0 || v > 3) { snprintf(err, errn, "mesh is 0 .. 3"); return -1; }
+            if (v < -1 || v > 3) { snprintf(err, errn, "mesh is -1 .. 3"); return -1; }
             t->mesh = (int)v;
         } else if (!strcmp(key, "maxmem")) {
             if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }

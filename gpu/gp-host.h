@@ -87,7 +87,8 @@ typedef struct mpr__gp_tuning {
     int params;                        /* OpenCL: 0 = parameters in a __constant buffer,
                                           1 = in the arena (device memory), as CUDA reads them */
     int mesh;                          /* the mesher's evaluator: MPR__MESH_EV_* bits it uses
-                                          (1 crossings in one call, 2 interval passes; default 3) */
+                                          (1 crossings in one call, 2 interval passes; -1: the
+                                          backend's default, 3 on opencl, 0 on cuda) */
 } mpr__gp_tuning;
 
 /* One step of a frame. */

@@ -553,7 +553,8 @@ static void mpr__cl_mesh_close(void *d) {
 }
 
 static uint32_t mpr__cl_mesh_features(mpr_backend *be) {
-    return (uint32_t)((mpr__cl *)be->ctx)->gp.tune.mesh;
+    const int m = ((mpr__cl *)be->ctx)->gp.tune.mesh;
+    return m < 0 ? 3u : (uint32_t)m;
 }
 
 static uint32_t mpr__cl_mesh_max_threads(void *d) {
