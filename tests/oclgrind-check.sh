@@ -15,7 +15,9 @@ set -u
 OG=$1; PROG=$2
 LOG=${OCLGRIND_LOG:-oclgrind.log}
 TAPF=${OCLGRIND_TAP:-oclgrind.tap}
-"$OG" --data-races --log "$LOG" "$PROG" > "$TAPF" 2>> "$LOG"
+# (--max-errors: Oclgrind stops reporting after 1000 messages by default,
+# and the allowed races alone can reach that)
+"$OG" --data-races --max-errors 100000000 --log "$LOG" "$PROG" > "$TAPF" 2>> "$LOG"
 rc=$?
 cat "$TAPF"
 awk -v rc=$rc -v tapf="$TAPF" '
@@ -28,11 +30,13 @@ awk -v rc=$rc -v tapf="$TAPF" '
     /data race at local memory/ { flush(); kind = "lr" }
     /data race at global memory/ { flush(); kind = "gr" }
     /^Invalid (read|write)|Work-group divergence|[Bb]arrier divergence|Uninitialized address/ { flush(); kind = "err" }
+    /suppressing further errors/ { suppressed = 1 }
     { if (kind != "") { block = block $0 "\n"; if ($0 ~ /load volatile i64/) vol = 1 } }
     END {
         flush()
         notok = 0; oks = 0
         while ((getline l < tapf) > 0) { if (l ~ /^not ok/) notok++; else if (l ~ /^ok/) oks++ }
         printf "check-oclgrind: %d ok, %d not ok; %d findings; %d allowed heightmap culling races; exit %d\n", oks, notok, bad, allowed, rc
-        exit (rc != 0 || notok > 0 || bad > 0 || oks == 0) ? 1 : 0
+        if (suppressed) printf "check-oclgrind: Oclgrind suppressed some of its messages\n"
+        exit (rc != 0 || notok > 0 || bad > 0 || oks == 0 || suppressed) ? 1 : 0
     }' "$LOG"
