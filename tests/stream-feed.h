@@ -10,13 +10,13 @@
  *   mpr_status st = feed_read(&f, fmt, flags, max_bytes, &tree, msg, sizeof msg);
  *   f.written                                  // bytes the reader took
  *
- * feed_slurp(path, &len) reads a file whole (what to feed), NULL on
- * failure.
+ * What to feed is often a file read whole: slurp.h.
  */
 #ifndef MPR_STREAM_FEED_H
 #define MPR_STREAM_FEED_H
 
 #include "mpr.h"
+#include "slurp.h"
 
 #include <errno.h>
 #include <pthread.h>
@@ -25,27 +25,6 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <unistd.h>
-
-static char *feed_slurp(const char *path, size_t *len) {
-    FILE *f = fopen(path, "rb");
-    *len = 0;
-    if (!f) return NULL;
-    char *buf = NULL;
-    size_t cap = 0, n = 0, k;
-    do {
-        if (n == cap) {
-            cap = cap ? cap * 2 : 4096;
-            char *nb = realloc(buf, cap);
-            if (!nb) { free(buf); fclose(f); return NULL; }
-            buf = nb;
-        }
-        k = fread(buf + n, 1, cap - n, f);
-        n += k;
-    } while (k > 0);
-    fclose(f);
-    *len = n;
-    return buf;
-}
 
 typedef struct feed_spec {
     const char *data;

@@ -10,6 +10,7 @@
 #include "mpr.h"
 #include "tap.h"
 #include "alloc-hook.h"
+#include "slurp.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -77,27 +78,6 @@ static void remove_temps(void) {
     closedir(d);
 }
 
-static unsigned char *read_all(const char *path, size_t *len) {
-    *len = 0;
-    FILE *f = fopen(path, "rb");
-    if (!f) return NULL;
-    unsigned char *buf = NULL;
-    size_t cap = 0, n = 0, k;
-    do {
-        if (n == cap) {
-            cap = cap ? cap * 2 : 1 << 16;
-            unsigned char *nb = realloc(buf, cap);
-            if (!nb) { free(buf); fclose(f); return NULL; }
-            buf = nb;
-        }
-        k = fread(buf + n, 1, cap - n, f);
-        n += k;
-    } while (k > 0);
-    fclose(f);
-    *len = n;
-    return buf;
-}
-
 /* A PNG from signature to IEND. */
 static int png_whole(const unsigned char *b, size_t n) {
     static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
@@ -107,7 +87,7 @@ static int png_whole(const unsigned char *b, size_t n) {
 
 static int file_is_png(const char *path) {
     size_t n;
-    unsigned char *b = read_all(path, &n);
+    unsigned char *b = slurp(path, &n);
     int r = png_whole(b, n);
     free(b);
     return r;
@@ -115,7 +95,7 @@ static int file_is_png(const char *path) {
 
 static int same_bytes(const char *path, const unsigned char *want, size_t n) {
     size_t m;
-    unsigned char *b = read_all(path, &m);
+    unsigned char *b = slurp(path, &m);
     int r = b && m == n && memcmp(b, want, n) == 0;
     free(b);
     return r;
@@ -198,7 +178,7 @@ static void test_png(void) {
     /* A full disk: the old file survives. */
     mpr_image_write_png(&small, p);
     size_t oldn;
-    unsigned char *old = read_all(p, &oldn);
+    unsigned char *old = slurp(p, &oldn);
     char msg[1100];
     target = p;
     mpr_status s = limited(4096, write_big, NULL, msg, sizeof msg);
@@ -251,7 +231,7 @@ static void test_png(void) {
         s = mpr_image_write_png(&big, link);
         struct stat ls;
         size_t n;
-        unsigned char *b = read_all(real, &n);
+        unsigned char *b = slurp(real, &n);
         ok(s == MPR_OK && lstat(link, &ls) == 0 && S_ISLNK(ls.st_mode) && png_whole(b, n) &&
            n > 100000 && count_temps() == 0, "through a symbolic link: the file it names is "
            "replaced, the link stays");
@@ -280,7 +260,7 @@ static void test_png(void) {
         const char *q = path_in("packed.png");
         size_t n;
         int good = mpr_image_write_png(&g16, q) == MPR_OK;
-        unsigned char *want = good ? read_all(q, &n) : NULL;
+        unsigned char *want = good ? slurp(q, &n) : NULL;
         good = want && mpr_image_write_png(&odd, q) == MPR_OK && same_bytes(q, want, n);
         ok(good, "gray16 at an odd address and stride: the same PNG as packed");
         free(want);
@@ -315,7 +295,7 @@ static void test_sigint(void) {
     const char *p = path_in("kill.png");
     mpr_image_write_png(&small, p);
     size_t oldn;
-    unsigned char *old = read_all(p, &oldn);
+    unsigned char *old = slurp(p, &oldn);
     int killed = 0, intact = 0, left = 0;
     uint32_t side = 2048;
     for (int attempt = 0; attempt < 4 && !killed; attempt++, side *= 2) {
@@ -374,7 +354,7 @@ static void test_save(void) {
        mpr_tree_load(sx, MPR_FORMAT_AUTO, 0, &back2) == MPR_OK && back2 == t,
        "mpr_tree_save as .sexp reads back as the same tree");
     size_t n;
-    unsigned char *b = read_all(sx, &n);
+    unsigned char *b = slurp(sx, &n);
     ok(b && n > 0 && b[n - 1] == '\n', "a saved model ends in a newline");
     free(b);
     mpr_tree_unref(back);
@@ -386,7 +366,7 @@ static void test_save(void) {
 
     /* A full disk: the old model survives. */
     size_t oldn;
-    unsigned char *old = read_all(vm, &oldn);
+    unsigned char *old = slurp(vm, &oldn);
     save_tree = chain(2000);
     target = vm;
     char msg[1100];
@@ -466,7 +446,7 @@ static void test_oom(void) {
     const char *p = path_in("oom.png");
     mpr_image_write_png(&small, p);
     size_t oldn;
-    unsigned char *old = read_all(p, &oldn);
+    unsigned char *old = slurp(p, &oldn);
     int good = 1;
     long n;
     for (n = 0; n < 10000; n++) {

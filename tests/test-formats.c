@@ -908,7 +908,7 @@ static void test_misuse(void) {
  * error, and any tree round-trips through both printers. */
 static int replay(const char *path) {
     size_t len = 0;
-    char *buf = feed_slurp(path, &len);
+    char *buf = slurp(path, &len);
     if (!buf) return 0;
     int good = 1;
     static const mpr_format fmts[] = {MPR_FORMAT_AUTO, MPR_FORMAT_SEXP, MPR_FORMAT_VM,

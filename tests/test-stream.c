@@ -85,7 +85,7 @@ static void test_corpora(void) {
             char path[2400];
             snprintf(path, sizeof path, "%s/%s", dpath, e->d_name);
             size_t len;
-            char *buf = feed_slurp(path, &len);
+            char *buf = slurp(path, &len);
             if (!buf) continue;
             files++;
             mpr_format own = strstr(e->d_name, ".sexp") ? MPR_FORMAT_SEXP
@@ -133,7 +133,7 @@ static void test_models(void) {
         char path[1024];
         snprintf(path, sizeof path, "%s/%s", dir, names[i]);
         size_t len;
-        char *buf = feed_slurp(path, &len);
+        char *buf = slurp(path, &len);
         if (!buf) continue;
         n++;
         same(buf, len, MPR_FORMAT_AUTO, 0, 64, path);
