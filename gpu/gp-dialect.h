@@ -14,7 +14,7 @@
  *   MPR__ATOM_ADD/OR/MAX    32-bit atomics on device or group memory
  *   MPR__ATOM_ADD64/MAX64   64-bit atomics on device memory
  *   MPR__POPC(x)            set bits of a 32-bit word
- *   MPR__U2(x, y)           a uint2
+ *   MPR__U2(x, y)           a uint2 (MPR__U4(x, y, z, w): a uint4)
  *
  * Every thread of a group reaches every barrier. A loop whose body holds
  * a barrier also ends its body with one: PoCL (which runs the OpenCL
@@ -56,6 +56,7 @@
 #define MPR__ATOM_MAX64(p, v) atom_max((p), (v))
 #define MPR__POPC(x) popcount((uint)(x))
 #define MPR__U2(x, y) ((uint2)((x), (y)))
+#define MPR__U4(x, y, z, w) ((uint4)((x), (y), (z), (w)))
 #define MPR__F2(x, y) ((float2)((x), (y)))
 #define MPR__D2(x, y) ((double2)((x), (y)))
 #define MPR__F4(x, y, z, w) ((float4)((x), (y), (z), (w)))
@@ -94,6 +95,7 @@
 #define MPR__ATOM_MAX64(p, v) atomicMax((unsigned long long *)(p), (unsigned long long)(v))
 #define MPR__POPC(x) __popc(x)
 #define MPR__U2(x, y) make_uint2((x), (y))
+#define MPR__U4(x, y, z, w) make_uint4((x), (y), (z), (w))
 #define MPR__F2(x, y) make_float2((x), (y))
 #define MPR__D2(x, y) make_double2((x), (y))
 #define MPR__F4(x, y, z, w) make_float4((x), (y), (z), (w))

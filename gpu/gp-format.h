@@ -49,7 +49,18 @@
  *            choice in bits 30..31 of the forward entry's clause word (its
  *            backward entry is unchanged: the choice picks the operand).
  * References of the forward entries: 0..2 x, y, z; MPR__GP_REF_CONST | k;
- * 3 + wave slot. Live bits are numbered by wave, each wave padded to 32,
+ * 3 + wave slot.
+ * COMPACT WAVE TAPE (coop_fmt 1): values are numbered by entry, not by
+ * the root's wave slots, so a child's arrays have K places, not the
+ * root's wave slots or clauses; the entries of a wave are in live-bit
+ * order.
+ *   cell 0   x: entries K, y: waves W;  cell 1: x the result's reference
+ *   then     W + 1 wave offsets from cell 2, padded to MPR__GP_WT2_HEAD(W)
+ *   forward  op | flags << 8 | entry << 16;  a;  b;  root clause | choice << 30
+ *            (references: 0..2, MPR__GP_REF_CONST | k, 3 + producer entry)
+ *   backward root clause;  its place in the root tile's tape (MPR__GP_NONE
+ *            if it is not there);  a's producer entry;  b's (MPR__GP_NONE
+ *            where that operand is no clause, or the tile chose the other) Live bits are numbered by wave, each wave padded to 32,
  * so no 32-bit word holds bits of two waves (a thread reads its own bit
  * while others set bits of earlier waves with atomics).
  */
@@ -82,6 +93,18 @@
 /* Cells of a wave tape's header and offsets (even, so entries are 16-byte
  * aligned behind an even first cell). */
 #define MPR__GP_WT_HEAD(W) ((1u + ((W) + 2u) / 2u + 1u) & ~1u)
+
+#define MPR__GP_WT2_HEAD(W) ((2u + ((W) + 2u) / 2u + 1u) & ~1u)
+/* Group memory of the compact coop kernel (bytes): 64 bytes of flags,
+ * then per child a block of MPR__GP_COOP2_BLOCK bytes: its box (3 x r2
+ * bytes, 48 at most), 4 words (tape, slots, state, clauses), used and
+ * prefix words of the root's slots (nsw each), bits and prefix words of
+ * the parent tape's places (nkw each, nkw = (k + 31) / 32), a state word
+ * an entry (choice | live << 2), then k values of r2 bytes. */
+#define MPR__GP_COOP2_OFF_USED 64u
+#define MPR__GP_COOP2_OFF_ST(nsw, nkw) (MPR__GP_COOP2_OFF_USED + 8u * (nsw) + 8u * (nkw))
+#define MPR__GP_COOP2_OFF_VAL(nsw, nkw, k) ((MPR__GP_COOP2_OFF_ST(nsw, nkw) + 4u * (k) + 15u) & ~15u)
+#define MPR__GP_COOP2_BLOCK(nsw, k, r2) (MPR__GP_COOP2_OFF_VAL(nsw, ((k) + 31u) / 32u, k) + (k) * (r2))
 
 /* One tile of a list: its tape, and its position in units of its edge. */
 typedef struct mpr__gp_tile {
@@ -144,7 +167,12 @@ typedef struct mpr__gp_params {
      * waves at byte root_off_wc of its group memory, the coop kernel keeps
      * its bit masks of root clauses there */
     uint32_t sched_waves, coop_min, root_off_wc, coop_max;
-    uint32_t coop_cpp, pad_coop[3];     /* (host only: level 1's children a root tile) */
+    uint32_t coop_cpp;          /* (host only: level 1's children a root tile) */
+    /* the wave tape's format: 0 the root schedule's wave slots, one child
+     * a group; 1 compact (below), coop_c children a group, wave tapes of
+     * at most coop_k entries (a root tile with more goes to the
+     * per-thread level 1) */
+    uint32_t coop_fmt, coop_c, coop_k;
 } mpr__gp_params;
 
 /*
@@ -238,7 +266,8 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, sched_wslots) X(mpr__gp_params, sched_res) X(mpr__gp_params, sched_bits) \
     X(mpr__gp_params, sched_resbit) X(mpr__gp_params, min_keep) X(mpr__gp_params, sched_waves)  \
     X(mpr__gp_params, coop_min) X(mpr__gp_params, root_off_wc) X(mpr__gp_params, coop_max)    \
-    X(mpr__gp_params, coop_cpp) X(mpr__gp_params, pad_coop) S(mpr__gp_params)
+    X(mpr__gp_params, coop_cpp) X(mpr__gp_params, coop_fmt)    \
+    X(mpr__gp_params, coop_c) X(mpr__gp_params, coop_k) S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
 #define MPR__GP_LAYOUT_OUT 2048u

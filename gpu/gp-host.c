@@ -27,6 +27,10 @@ _Static_assert(MPR__GP_OFF_CTR + sizeof(mpr__gp_counters) <= 2048, "counters fit
 /* ... while they have at most this many child tiles a multiprocessor in
  * all (tuning coop_max: children in all). */
 #define MPR__GP_COOP_PER_SM 64u
+/* Compact wave tapes: children a group, most entries (tuning coop_c,
+ * coop_k). */
+#define MPR__GP_COOP_C 4u
+#define MPR__GP_COOP_K 1024u
 
 /* ---- kernel names ---------------------------------------------------- */
 
@@ -68,6 +72,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->output = 1;
     t->counters = 1;
     t->coop = -1;
+    t->coop_fmt = -1;
     t->mesh = -1;
     if (!s) return 0;
     while (*s) {
@@ -132,6 +137,15 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "coop_threads")) {
             if (v != 0 && (v < 32 || v > 1024 || v % 32)) { snprintf(err, errn, "coop_threads is a multiple of 32 up to 1024"); return -1; }
             t->coop_threads = (uint32_t)v;
+        } else if (!strcmp(key, "coop_fmt")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "coop_fmt is -1, 0 or 1"); return -1; }
+            t->coop_fmt = (int)v;
+        } else if (!strcmp(key, "coop_c")) {
+            if (v != 0 && v != 1 && v != 2 && v != 4 && v != 8) { snprintf(err, errn, "coop_c is 0, 1, 2, 4 or 8"); return -1; }
+            t->coop_c = (uint32_t)v;
+        } else if (!strcmp(key, "coop_k")) {
+            if (v < 0 || v > 65535) { snprintf(err, errn, "coop_k is 0 .. 65535"); return -1; }
+            t->coop_k = (uint32_t)v;
         } else if (!strcmp(key, "mesh")) {
             if (v < -1 || v > 3) { snprintf(err, errn, "mesh is -1 .. 3"); return -1; }
             t->mesh = (int)v;
@@ -499,20 +513,43 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         /* The group-per-child level 1 (gp-space.inc, coop): its groups
          * use the root's layout; the root also counts waves in group
          * memory behind its own. */
-        const size_t wc_at = (sm_root + 15u) & ~(size_t)15u;
-        const size_t sm_root_wc = wc_at + 4u * ((size_t)P->sched_waves + 1u);
+        const size_t wc_at = (sm_root + 15u) & ~(size_t)15u, sm_root0 = sm_root;
         k_coop = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_COOP_S : MPR__GP_K_COOP_F, dk, glob);
-        /* (128 threads a group measured better for root tapes of 6000+
-         * clauses, 64 for 1300: bench/RESULTS.md) */
-        G_coop = g->tune.coop_threads ? g->tune.coop_threads : (g->n >= 4096u ? 128u : 64u);
+        /* Compact wave tapes (gp-format.h) unless asked for the root's
+         * wave slots: the root then also keeps the bits and prefix counts
+         * of its tile's tape and of the live bits behind the wave counts,
+         * and a coop group takes coop_c children. */
+        const int fmt = g->tune.coop_fmt != 0;
+        uint32_t Cc = 1, Kc = 0;
+        size_t sm_root_wc, sm_c;
+        if (fmt) {
+            const size_t nw = ((size_t)g->n + 31u) / 32u, nsw = ((size_t)ns + 31u) / 32u;
+            Kc = g->tune.coop_k ? g->tune.coop_k : MPR__GP_COOP_K;
+            if (Kc > g->n) Kc = g->n;
+            if (Kc < 1u) Kc = 1u;
+            Cc = g->tune.coop_c ? g->tune.coop_c : MPR__GP_COOP_C;
+            sm_root_wc = wc_at + 4u * ((((size_t)P->sched_waves + 4u) & ~(size_t)3u) + 2u * nw + P->sched_bits / 32u);
+            while (Cc > 1u && 64u + (size_t)Cc * MPR__GP_COOP2_BLOCK(nsw, Kc, R2) > smax) Cc >>= 1;
+            sm_c = 64u + (size_t)Cc * MPR__GP_COOP2_BLOCK(nsw, Kc, R2);
+        } else {
+            sm_root_wc = wc_at + 4u * ((size_t)P->sched_waves + 1u);
+            sm_c = wc_at + 8u * (((size_t)g->n + 31u) / 32u);
+        }
+        /* (one child a group: 128 threads measured better for root tapes
+         * of 6000+ clauses, 64 for 1300: bench/RESULTS.md; compact: 16 a
+         * child, waves of a tile's tape being narrow) */
+        G_coop = g->tune.coop_threads ? g->tune.coop_threads
+                 : fmt ? (Cc * 16u < 32u ? 32u : Cc * 16u) : (g->n >= 4096u ? 128u : 64u);
         if (g->dev.max_group[k_coop] && G_coop > g->dev.max_group[k_coop]) G_coop = g->dev.max_group[k_coop];
         /* (auto: not on a CPU device, where a barrier per wave costs more
          * than a thread's walk) */
         if (g->tune.coop != 0 && !(g->tune.coop < 0 && g->dev.cpu) && nlev >= 2 && sm_root_wc <= smax &&
-            wc_at + 8u * (((size_t)g->n + 31u) / 32u) <= smax && G_coop >= 32u && g->dev.max_group[k_coop] >= G_coop &&
-            P->sched_waves > 0) {
+            sm_c <= smax && G_coop >= 32u && g->dev.max_group[k_coop] >= G_coop && P->sched_waves > 0) {
             sm_root = sm_root_wc;
             P->root_off_wc = (uint32_t)wc_at;
+            P->coop_fmt = (uint32_t)fmt;
+            P->coop_c = Cc;
+            P->coop_k = Kc;
             P->coop_min = g->tune.coop == 1 ? (g->tune.coop_min ? g->tune.coop_min : 1u)
                                             : (g->tune.coop_min ? g->tune.coop_min : MPR__GP_COOP_MIN);
             /* auto: a view whose last frame sent too many children skips
@@ -521,21 +558,21 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             if (g->tune.coop < 0 && g->coop_seen[ks].skip && g->coop_seen[ks].w == P->w &&
                 g->coop_seen[ks].h == P->h && g->coop_seen[ks].d == P->d)
                 P->coop_min = MPR__GP_NONE;
-            sm_coop = wc_at + 8u * (((size_t)g->n + 31u) / 32u);
+            sm_coop = sm_c;
             P->coop_max = g->tune.coop_max ? g->tune.coop_max : MPR__GP_COOP_PER_SM * (g->dev.nsm ? g->dev.nsm : 1u);
             const uint32_t fan = edges[0] / edges[1];
             const uint64_t cpp1 = is3d ? (uint64_t)fan * fan * fan : (uint64_t)fan * fan;
-            g_coop = mpr__gp_groups(g, k_coop, G_coop, sm_coop, nroot * cpp1);
+            g_coop = mpr__gp_groups(g, k_coop, G_coop, sm_coop, nroot * cpp1 / Cc);
             P->coop_cpp = (uint32_t)cpp1;
             if (P->coop_min == MPR__GP_NONE) {
                 /* (only to watch the view: lists and launch stay as planned) */
                 g_coop = 0;
-                sm_root = sm_root_wc - 4u * ((size_t)P->sched_waves + 1u);
+                sm_root = sm_root0;
             }
         }
         g_root = mpr__gp_groups(g, k_root, T, sm_root, nroot);
         if (glob) {
-            const uint32_t gm = g_root > g_coop ? g_root : g_coop;
+            const uint32_t gm = g_root > g_coop || P->coop_fmt ? g_root : g_coop;   /* (compact coop: none) */
             const uint64_t need = (uint64_t)gm * MPR__GP_ROOT_SCRATCH(g->n, P->sched_wslots, R2);
             if (need > scratch) scratch = need;
         }

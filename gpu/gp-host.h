@@ -79,6 +79,10 @@ typedef struct mpr__gp_tuning {
     uint32_t coop_threads;             /* its group size (0: the default) */
     uint32_t coop_max;                 /* ... while the root tiles sent to it have at most this
                                           many children in all (0: the default) */
+    int coop_fmt;                      /* its wave tapes: 0 by the root's wave slots, a child a
+                                          group; 1 compact, coop_c children a group; -1 auto */
+    uint32_t coop_c;                   /* children a group (1, 2, 4, 8; 0: the default) */
+    uint32_t coop_k;                   /* most entries of a compact wave tape (0: the default) */
     int simulator;                     /* OpenCL, test only: 1 = accept a device that does not
                                         * report correctly rounded float divide and sqrt or
                                         * denormals (Oclgrind, for its race checks) */

@@ -15,10 +15,11 @@
  *            written in root order as the tile's shortened tape (slots
  *            renumbered densely).
  *   coop     (level 1, root tiles whose shortened tape is long) a group
- *            per child tile, the threads splitting each wave of the
- *            root's schedule restricted to the tile's live clauses (its
- *            "wave tape", written by the root), then shortening as the
- *            root does.
+ *            per child tile, or (compact wave tapes, the default) per
+ *            coop_c children of one root tile, the threads splitting each
+ *            wave of the root's schedule restricted to the tile's live
+ *            clauses (its "wave tape", written by the root) x the
+ *            children, then shortening as the root does.
  *   tiles    (once per lower level) a thread per child tile, the threads
  *            of a group walking their parent's tape together; a child
  *            that stays ambiguous shortens the tape by two backward walks

@@ -269,6 +269,126 @@ MPR__DEV uint32_t MPR__GSN(wave_tape_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_pa
     return wt;
 }
 
+/* The rank of live bit `bit` among the set ones (`lpre`: each word's
+ * prefix count). */
+MPR__DEV uint32_t MPR__GSN(lrank_)(MPR__L const uint32_t *live, MPR__L const uint32_t *lpre, uint32_t bit) {
+    return lpre[bit >> 5] + MPR__POPC(live[bit >> 5] & ((1u << (bit & 31u)) - 1u));
+}
+
+/* Root, for the compact coop kernel: this tile's live schedule entries as
+ * a compact wave tape (gp-format.h). An entry's place is the rank of its
+ * live bit, so places follow the waves and the references can be
+ * renumbered from the producers' live bits. `live` is the tile's live
+ * bits (the root's backward pass), `wc` group memory of (sched_waves + 4
+ * rounded down to 4) + 2 (n + 31) / 32 + sched_bits / 32 words. Returns
+ * the wave tape's cell, or MPR__GP_NONE when the pool is full or the tape
+ * has more than coop_k entries. Every thread of the group calls it. */
+MPR__DEV uint32_t MPR__GSN(wave_tape2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__GS const uint8_t *st,
+                                         MPR__G const uint4 *fwd, MPR__G const uint4 *bwd, MPR__G const uint32_t *bar,
+                                         MPR__L const uint32_t *live, MPR__L uint32_t *wc, MPR__L uint32_t *stmp,
+                                         MPR__L uint32_t *sflag) {
+    const uint32_t T = MPR__LSIZE(), lid = MPR__LID(), nsteps = P->sched_steps, W = P->sched_waves;
+    const uint32_t n = P->root_n, nw = (n + 31u) / 32u, nlw = P->sched_bits / 32u;
+    MPR__L uint32_t *em = wc + ((W + 4u) & ~3u), *emp = em + nw, *lpre = emp + nw;
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    for (uint32_t q = lid; q <= W; q += T) wc[q] = 0u;
+    /* The root clauses the tile's tape holds (as emit_live_ wrote it). */
+    for (uint32_t q = lid; q < nw; q += T) {
+        uint32_t m = 0;
+        for (uint32_t b = 0; b < 32u && q * 32u + b < n; b++) {
+            uint2 c;
+            if (MPR__GSN(emit_)(pool, st, q * 32u + b, &c)) m |= 1u << b;
+        }
+        em[q] = m;
+    }
+    MPR__BARRIER();
+    uint32_t w = 0;
+    for (uint32_t s = 0; s < nsteps; s++) {
+        const uint32_t r = bwd[(size_t)s * T + lid].x;
+        if (r != MPR__GP_NONE && (st[r] & 4u)) MPR__ATOM_ADD(&wc[w], 1u);
+        w += bar[s] ? 1u : 0u;
+    }
+    /* Prefix counts of the tape's clauses and of the live bits, then the
+     * waves' offsets: each thread a run of words (the scans' barriers
+     * order the counts above). */
+    {
+        const uint32_t C = (nw + T - 1u) / T;
+        const uint32_t q0 = lid * C < nw ? lid * C : nw, q1 = q0 + C < nw ? q0 + C : nw;
+        uint32_t cnt = 0, tot;
+        for (uint32_t q = q0; q < q1; q++) cnt += MPR__POPC(em[q]);
+        uint32_t at = mpr__gp_scan(cnt, stmp, &tot);
+        for (uint32_t q = q0; q < q1; q++) {
+            emp[q] = at;
+            at += MPR__POPC(em[q]);
+        }
+    }
+    {
+        const uint32_t C = (nlw + T - 1u) / T;
+        const uint32_t q0 = lid * C < nlw ? lid * C : nlw, q1 = q0 + C < nlw ? q0 + C : nlw;
+        uint32_t cnt = 0, tot;
+        for (uint32_t q = q0; q < q1; q++) cnt += MPR__POPC(live[q]);
+        uint32_t at = mpr__gp_scan(cnt, stmp, &tot);
+        for (uint32_t q = q0; q < q1; q++) {
+            lpre[q] = at;
+            at += MPR__POPC(live[q]);
+        }
+    }
+    const uint32_t C = (W + T - 1u) / T;
+    const uint32_t q0 = lid * C < W ? lid * C : W, q1 = q0 + C < W ? q0 + C : W;
+    uint32_t sum = 0;
+    for (uint32_t q = q0; q < q1; q++) sum += wc[q];
+    uint32_t K;
+    uint32_t at = mpr__gp_scan(sum, stmp, &K);
+    for (uint32_t q = q0; q < q1; q++) {
+        const uint32_t t = wc[q];
+        wc[q] = at;
+        at += t;
+    }
+    if (K > P->coop_k) return MPR__GP_NONE;      /* (K is the group's: uniform) */
+    const uint32_t hc = MPR__GP_WT2_HEAD(W);
+    if (lid == 0u) {
+        wc[W] = K;
+        const uint32_t b = mpr__gp_alloc(arena, P, hc + 4u * K + 1u);
+        sflag[3] = b == MPR__GP_NONE ? b : ((b + 1u) & ~1u);     /* entries at an even cell */
+    }
+    MPR__BARRIER();
+    const uint32_t wt = sflag[3];
+    if (wt == MPR__GP_NONE) return wt;
+    MPR__G uint32_t *woff = (MPR__G uint32_t *)(pool + wt + 2u);
+    for (uint32_t q = lid; q <= W; q += T) woff[q] = wc[q];
+    if (lid == 0u) {
+        const uint32_t rb = P->sched_resbit;
+        pool[wt] = MPR__U2(K, W);
+        pool[wt + 1u] = MPR__U2(rb == MPR__GP_NONE ? P->sched_res : 3u + MPR__GSN(lrank_)(live, lpre, rb), 0u);
+    }
+    MPR__G uint4 *ef = (MPR__G uint4 *)(pool + wt + hc);
+    MPR__G uint4 *eb = ef + K;
+    for (uint32_t s = 0; s < nsteps; s++) {
+        const uint4 b = bwd[(size_t)s * T + lid];
+        if (b.x == MPR__GP_NONE || !(st[b.x] & 4u)) continue;
+        const uint4 c = fwd[(size_t)s * T + lid];
+        const uint32_t p = MPR__GSN(lrank_)(live, lpre, b.y), ch = st[b.x] & 3u, r = b.x;
+        uint32_t pa = b.z == MPR__GP_NONE ? MPR__GP_NONE : MPR__GSN(lrank_)(live, lpre, b.z);
+        uint32_t pb = b.w == MPR__GP_NONE ? MPR__GP_NONE : MPR__GSN(lrank_)(live, lpre, b.w);
+        uint32_t ra = pa == MPR__GP_NONE ? c.y : 3u + pa, rb = pb == MPR__GP_NONE ? c.z : 3u + pb;
+        uint32_t x = (c.x & 0xffffu) | (p << 16), cw = r;
+        if (ch && mpr__op_is_choice((int)(c.x & 0xffu))) {
+            /* decided: COPY of the chosen operand; only its producer is
+             * marked by a child (whose state keeps this choice) */
+            x = (uint32_t)MPR_OP_COPY | (c.x & 0xff00u) | (p << 16);
+            if (ch == 2u) { ra = rb; pa = MPR__GP_NONE; }
+            else pb = MPR__GP_NONE;
+            rb = MPR__GP_NONE;
+            cw |= ch << 30;
+        }
+        const uint32_t pp = ((em[r >> 5] >> (r & 31u)) & 1u)
+                                ? emp[r >> 5] + MPR__POPC(em[r >> 5] & ((1u << (r & 31u)) - 1u)) : MPR__GP_NONE;
+        ef[p] = MPR__U4(x, ra, rb, cw);
+        eb[p] = MPR__U4(r, pp, pa, pb);
+    }
+    return wt;
+}
+
 /* ---- level 0: a group per root tile --------------------------------- */
 
 MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
@@ -393,8 +513,11 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
         /* Long tapes of ambiguous tiles go to the group-per-child level 1
          * with their wave tape (MPR__GP_NONE: the thread-per-child one). */
         uint32_t wt = MPR__GP_NONE;
-        if (cls == 0 && base != MPR__GP_NONE && total >= P->coop_min)
-            wt = MPR__GSN(wave_tape_)(arena, P, st, fwd, bwd, bar, (MPR__L uint32_t *)(smem + P->root_off_wc), stmp, sflag);
+        if (cls == 0 && base != MPR__GP_NONE && total >= P->coop_min) {
+            MPR__L uint32_t *wc = (MPR__L uint32_t *)(smem + P->root_off_wc);
+            wt = P->coop_fmt ? MPR__GSN(wave_tape2_)(arena, P, st, fwd, bwd, bar, live, wc, stmp, sflag)
+                             : MPR__GSN(wave_tape_)(arena, P, st, fwd, bwd, bar, wc, stmp, sflag);
+        }
         /* (No `continue` from here on: PoCL 3.1 mis-runs one that ends an
          * iteration after the last barrier.) */
         if (lid == 0u) {
@@ -729,6 +852,278 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
     }
 }
 
+/* ---- level 1 for long tapes: a group per coop_c children -------------- */
+
+/* References of a compact wave tape (gp-format.h), values in group memory. */
+MPR__DEV MPR__GIV MPR__GSN(cref_)(uint32_t r, MPR__L const MPR__GR2 *val, MPR__GIV bx, MPR__GIV by,
+                                   MPR__GIV bz, MPR__G const MPR__GR *consts) {
+    if (r < 3u) return r == 0u ? bx : (r == 1u ? by : bz);
+    if (r & MPR__GP_REF_CONST) return MPR__GRN(civ_)(consts[r & ~MPR__GP_REF_CONST]);
+    return MPR__GRN(iv2_)(val[r - 3u]);
+}
+
+/* Root clause r as it goes into a shortened tape, given its state (choice
+ * | live << 2); as emit_. */
+MPR__DEV int MPR__GSN(emit_s_)(MPR__G const uint2 *pool, uint32_t s, uint32_t r, MPR__PRIVATE uint2 *out) {
+    if (!(s & 4u)) return 0;
+    uint2 c = pool[1u + r];
+    const uint32_t op = c.x & 0xffu, ch = s & 3u;
+    if (ch && mpr__op_is_choice((int)op)) {
+        const uint32_t fl = (c.x >> 8) & 0xffu, o = c.x >> 16;
+        const uint32_t src = ch == 1u ? (c.y & 0xffffu) : (c.y >> 16);
+        const uint32_t sc = ch == 1u ? (fl & MPR__ARG_A_CONST) : (fl & MPR__ARG_B_CONST);
+        if (!sc && src == o) return 0;
+        c = MPR__U2((uint32_t)MPR_OP_COPY | ((sc ? MPR__ARG_A_CONST : 0u) << 8) | (o << 16), src);
+    }
+    *out = c;
+    return 1;
+}
+
+/* The compact form of the group-per-child level 1 (coop_fmt 1): a group
+ * takes coop_c children of one root tile from the coop list at once and
+ * walks the tile's compact wave tape (gp-format.h) a wave at a time, the
+ * group's threads splitting the wave's entries x children, so an entry is
+ * loaded once for all of them and a barrier serves them all; then marks
+ * live entries last wave first and writes each ambiguous child's tape,
+ * in the root tile's tape order, with the clauses and slot numbering the
+ * other form writes. A child's arrays have the wave tape's K places (at
+ * most coop_k), not the root's clauses or wave slots, so more children
+ * fit a multiprocessor. Outputs as the per-thread level 1. */
+MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
+                                const int S) {
+    const uint32_t G = MPR__LSIZE(), lid = MPR__LID();
+    MPR__G uint2 *pool = mpr__gp_pool(arena, P);
+    MPR__G const MPR__GR *consts = MPR__GRN(consts_)(arena, P);
+    MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
+    const uint32_t ns = P->root_ns, nsw = (ns + 31u) / 32u, rout = P->root_out;
+    const uint32_t NC = P->coop_c, cs = NC >= 8u ? 3u : (NC >= 4u ? 2u : (NC >= 2u ? 1u : 0u));
+    const uint32_t Kc = P->coop_k, nkw = (Kc + 31u) / 32u;
+    const uint32_t B = MPR__GP_COOP2_BLOCK(nsw, Kc, (uint32_t)sizeof(MPR__GR2));
+    const uint32_t o_st = MPR__GP_COOP2_OFF_ST(nsw, nkw), o_val = MPR__GP_COOP2_OFF_VAL(nsw, nkw, Kc);
+    MPR__L uint32_t *sflag = (MPR__L uint32_t *)smem;
+    MPR__L uint8_t *blk = smem + 64;
+#define MPR__GP_C2_BOX(c) ((MPR__L MPR__GR2 *)(blk + (size_t)(c) * B))
+#define MPR__GP_C2_CF(c) ((MPR__L uint32_t *)(blk + (size_t)(c) * B + 48u))
+#define MPR__GP_C2_USED(c) ((MPR__L uint32_t *)(blk + (size_t)(c) * B + MPR__GP_COOP2_OFF_USED))
+#define MPR__GP_C2_PRE(c) (MPR__GP_C2_USED(c) + nsw)
+#define MPR__GP_C2_EM(c) (MPR__GP_C2_USED(c) + 2u * nsw)
+#define MPR__GP_C2_EMP(c) (MPR__GP_C2_EM(c) + nkw)
+#define MPR__GP_C2_ST(c) ((MPR__L uint32_t *)(blk + (size_t)(c) * B + o_st))
+#define MPR__GP_C2_VAL(c) ((MPR__L MPR__GR2 *)(blk + (size_t)(c) * B + o_val))
+    MPR__G const mpr__gp_tile *list = mpr__gp_list(arena, P, MPR__GP_LIST_COOP);
+    const uint32_t pe = P->edge[0], ce = P->edge[1], f = pe / ce;
+    const int is3d = (int)P->is3d;
+    const uint32_t cpp = is3d ? f * f * f : f * f, gpp = cpp >> cs;
+    const uint32_t nitems = ctr->n[MPR__GP_LIST_COOP] < P->cap[MPR__GP_LIST_COOP] ? ctr->n[MPR__GP_LIST_COOP]
+                                                                                  : P->cap[MPR__GP_LIST_COOP];
+    /* Too many children for a group each: the per-thread level 1 takes
+     * this list too (mpr__gp_tiles_, decided alike from the same count). */
+    if ((uint64_t)nitems * cpp > P->coop_max) return;
+    const uint32_t ntask = nitems * gpp;
+    MPR__GP_XF(P);
+    for (uint32_t task = MPR__GROUP(); task < ntask; task += MPR__NGROUPS()) {
+        const mpr__gp_tile e = list[task / gpp];
+        const uint32_t cc0 = (task % gpp) << cs;
+        MPR__BARRIER();         /* the previous children are done with group memory */
+        if (lid < NC) {
+            /* thread c: child c's box, and whether it is to be done */
+            const uint32_t cc = cc0 + lid;
+            const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
+            const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
+            const uint32_t k0 = e.z * pe + cz * ce;
+            uint32_t go = i0 < P->w && j0 < P->h && (!is3d || k0 < P->d);
+            const uint32_t i1 = go ? (i0 + ce < P->w ? i0 + ce : P->w) - 1u : i0;
+            const uint32_t j1 = go ? (j0 + ce < P->h ? j0 + ce : P->h) - 1u : j0;
+            const uint32_t k1 = is3d && go ? (k0 + ce < P->d ? k0 + ce : P->d) - 1u : k0;
+            if (go && is3d && mpr__gp_hidden(arena, P, 1u, i0, j0, k1)) {
+                go = 0u;
+                if (P->stats) MPR__ATOM_ADD64(&ctr->culled[1], (uint64_t)1);
+            } else if (go) {
+                MPR__GIV b[3];
+                MPR__GRN(box_)(xf, is3d, i0, i1, j0, j1, k0, k1, b);
+                for (int a = 0; a < 3; a++) MPR__GP_C2_BOX(lid)[a] = MPR__GRN(v2_)(b[a]);
+            }
+            MPR__GP_C2_CF(lid)[2] = go;
+        }
+        MPR__BARRIER();
+        uint32_t gm = 0;
+        for (uint32_t c = 0; c < NC; c++) gm |= MPR__GP_C2_CF(c)[2] << c;
+        const uint2 hw = pool[e.pad];
+        const uint32_t W = hw.y, K = hw.x, hc = MPR__GP_WT2_HEAD(W), resref = pool[e.pad + 1u].x;
+        MPR__G const uint32_t *woff = (MPR__G const uint32_t *)(pool + e.pad + 2u);
+        MPR__G const uint4 *ef = (MPR__G const uint4 *)(pool + e.pad + hc);
+        MPR__G const uint4 *eb = ef + K;
+        const uint32_t np = pool[e.tape].x;     /* the parent's tape, as the stats count it */
+
+        /* Forward, a wave at a time: item p is entry qa + p / coop_c of
+         * child p % coop_c (the children of an entry load it together). */
+        uint32_t qa = W ? woff[0] : 0u, qb = W ? woff[1] : 0u;
+        for (uint32_t w = 0; gm && w < W; w++) {
+            const uint32_t qn = w + 2u <= W ? woff[w + 2u] : qb;
+            for (uint32_t p = lid; p < ((qb - qa) << cs); p += G) {
+                const uint32_t c = p & (NC - 1u);
+                if (!((gm >> c) & 1u)) continue;
+                const uint4 x = ef[qa + (p >> cs)];
+                MPR__L const MPR__GR2 *sb = MPR__GP_C2_BOX(c);
+                MPR__L MPR__GR2 *val = MPR__GP_C2_VAL(c);
+                const MPR__GIV bx = MPR__GRN(iv2_)(sb[0]), by = MPR__GRN(iv2_)(sb[1]), bz = MPR__GRN(iv2_)(sb[2]);
+                const MPR__GIV a = MPR__GSN(cref_)(x.y, val, bx, by, bz, consts);
+                const MPR__GIV b = x.z == MPR__GP_NONE ? MPR__GM(iv_make)(0, 0)
+                                                       : MPR__GSN(cref_)(x.z, val, bx, by, bz, consts);
+                int ch = 0;
+                const MPR__GIV r = MPR__GM(iv_op)((int)(x.x & 0xffu), a, b, S, &ch);
+                val[x.x >> 16] = MPR__GRN(v2_)(r);
+                MPR__GP_C2_ST(c)[x.x >> 16] = (uint32_t)ch | (x.w >> 30);
+            }
+            qa = qb;
+            qb = qn;
+            MPR__BARRIER();
+        }
+        /* Thread c: child c's class and its outputs other than a tape. */
+        if (lid < NC && ((gm >> lid) & 1u)) {
+            MPR__L const MPR__GR2 *sb = MPR__GP_C2_BOX(lid);
+            const MPR__GIV res = MPR__GSN(cref_)(resref, MPR__GP_C2_VAL(lid), MPR__GRN(iv2_)(sb[0]), MPR__GRN(iv2_)(sb[1]),
+                                                  MPR__GRN(iv2_)(sb[2]), consts);
+            const int cls = res.hi < 0 ? -1 : (res.lo >= 0 ? 1 : 0);
+            if (P->stats) {
+                MPR__ATOM_ADD64(&ctr->tiles[1], (uint64_t)1);
+                MPR__ATOM_ADD64(&ctr->tape_sum[1], (uint64_t)np);
+                MPR__ATOM_ADD64(&ctr->interval_clauses, (uint64_t)np);
+                if (cls < 0) MPR__ATOM_ADD64(&ctr->filled[1], (uint64_t)1);
+                else if (cls > 0) MPR__ATOM_ADD64(&ctr->empty[1], (uint64_t)1);
+                else MPR__ATOM_ADD64(&ctr->amb[1], (uint64_t)1);
+            }
+            const uint32_t cc = cc0 + lid;
+            const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
+            const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
+            const uint32_t k0 = e.z * pe + cz * ce;
+            const uint32_t k1 = is3d ? (k0 + ce < P->d ? k0 + ce : P->d) - 1u : 0u;
+            if (is3d && cls < 0)
+                MPR__ATOM_MAX64(mpr__gp_hm(arena, P, 1u) + (size_t)(j0 / ce) * P->hmw[1] + i0 / ce,
+                                mpr__gp_hm_pack(k1 + 1u, e.tape));
+            /* state: 1 filled, 2 empty (2D: to fill), 3 ambiguous */
+            MPR__GP_C2_CF(lid)[2] = cls < 0 ? 1u : (cls > 0 ? 2u : 3u);
+        }
+        MPR__BARRIER();
+        uint32_t am = 0;
+        for (uint32_t c = 0; c < NC; c++) {
+            if (!((gm >> c) & 1u)) continue;
+            const uint32_t k = MPR__GP_C2_CF(c)[2];
+            if (k == 3u) am |= 1u << c;
+            else if (!is3d) {
+                const uint32_t cc = cc0 + c, cx = cc % f, cy = (cc / f) % f;
+                mpr__gp_fill_bits(arena, P, (e.xy & 0xffffu) * pe + cx * ce, (e.xy >> 16) * pe + cy * ce, ce,
+                                  k == 1u, lid, G);
+            }
+        }
+        /* Backward: live entries, last wave first, for the ambiguous
+         * children. (Every thread runs every barrier below, with empty
+         * loops when no child is ambiguous: PoCL 3.1 ran a thread-0 block
+         * of an `if` that held barriers on other threads.) */
+        const uint32_t npw = am ? (np + 31u) / 32u : 0u;
+        for (uint32_t p = lid; p < (nsw + npw) << cs; p += G) {
+            const uint32_t c = p & (NC - 1u), q = p >> cs;
+            if (!((am >> c) & 1u)) continue;
+            if (q < nsw) MPR__GP_C2_USED(c)[q] = 0u;
+            else MPR__GP_C2_EM(c)[q - nsw] = 0u;
+        }
+        MPR__BARRIER();
+        if (lid < NC && ((am >> lid) & 1u)) {
+            MPR__L uint32_t *used = MPR__GP_C2_USED(lid);
+            used[0] |= 7u;
+            if (!MPR__GP_HCONST(rout)) used[MPR__GP_HOUT(rout) >> 5] |= 1u << (MPR__GP_HOUT(rout) & 31u);
+            if (resref >= 3u && !(resref & MPR__GP_REF_CONST)) MPR__GP_C2_ST(lid)[resref - 3u] |= 4u;
+        }
+        MPR__BARRIER();
+        for (uint32_t w = am ? W : 0u; w-- > 0u;) {
+            const uint32_t q0 = woff[w], q1 = woff[w + 1u];
+            for (uint32_t p = lid; p < ((q1 - q0) << cs); p += G) {
+                const uint32_t c = p & (NC - 1u), q = q0 + (p >> cs);
+                if (!((am >> c) & 1u)) continue;
+                MPR__L uint32_t *stc = MPR__GP_C2_ST(c);
+                const uint32_t s = stc[q], ch = s & 3u;
+                if (!(s & 4u)) continue;
+                const uint4 b = eb[q];
+                if (b.z != MPR__GP_NONE && ch != 2u) MPR__ATOM_OR(&stc[b.z], 4u);
+                if (b.w != MPR__GP_NONE && ch != 1u) MPR__ATOM_OR(&stc[b.w], 4u);
+            }
+            MPR__BARRIER();
+        }
+        /* The children's tapes: the clauses each writes, marked by
+         * their place in the parent's tape, and the slots they use. */
+        for (uint32_t p = lid; p < (K << cs); p += G) {
+            const uint32_t c = p & (NC - 1u), q = p >> cs;
+            if (!((am >> c) & 1u)) continue;
+            const uint32_t s = MPR__GP_C2_ST(c)[q];
+            if (!(s & 4u)) continue;
+            const uint4 b = eb[q];
+            uint2 cl;
+            if (b.y == MPR__GP_NONE || !MPR__GSN(emit_s_)(pool, s, b.x, &cl)) continue;
+            MPR__ATOM_OR(&MPR__GP_C2_EM(c)[b.y >> 5], 1u << (b.y & 31u));
+            MPR__GSN(mark_used_)(MPR__GP_C2_USED(c), cl);
+        }
+        MPR__BARRIER();
+        if (lid < NC && ((am >> lid) & 1u)) {
+            /* thread c: child c's places, slots and cells (as place_) */
+            MPR__L uint32_t *em = MPR__GP_C2_EM(lid), *emp = MPR__GP_C2_EMP(lid);
+            MPR__L uint32_t *used = MPR__GP_C2_USED(lid), *pre = MPR__GP_C2_PRE(lid), *cf = MPR__GP_C2_CF(lid);
+            uint32_t total = 0, acc = 0;
+            for (uint32_t q = 0; q < npw; q++) {
+                emp[q] = total;
+                total += MPR__POPC(em[q]);
+            }
+            for (uint32_t q = 0; q < nsw; q++) {
+                pre[q] = acc;
+                acc += MPR__POPC(used[q]);
+            }
+            const int want = (uint64_t)total * P->min_keep < (uint64_t)np * (P->min_keep - 1u);
+            const uint32_t base = want ? mpr__gp_alloc(arena, P, total + 1u) : MPR__GP_NONE;
+            if (base != MPR__GP_NONE) {
+                MPR__ATOM_MAX(&ctr->max_slots, acc);
+                if (acc > P->nslots) MPR__ATOM_OR(&ctr->overflow, MPR__GP_OVF_SLOTS);
+            }
+            cf[0] = base;
+            cf[1] = acc;
+            cf[3] = total;
+        }
+        MPR__BARRIER();
+        for (uint32_t p = lid; p < (K << cs); p += G) {
+            const uint32_t c = p & (NC - 1u), q = p >> cs;
+            if (!((am >> c) & 1u)) continue;
+            const uint32_t base = MPR__GP_C2_CF(c)[0];
+            const uint32_t s = MPR__GP_C2_ST(c)[q];
+            if (base == MPR__GP_NONE || !(s & 4u)) continue;
+            const uint4 b = eb[q];
+            uint2 cl;
+            if (b.y == MPR__GP_NONE || !MPR__GSN(emit_s_)(pool, s, b.x, &cl)) continue;
+            MPR__L const uint32_t *em = MPR__GP_C2_EM(c);
+            const uint32_t pos = MPR__GP_C2_EMP(c)[b.y >> 5] + MPR__POPC(em[b.y >> 5] & ((1u << (b.y & 31u)) - 1u));
+            pool[base + 1u + pos] = MPR__GSN(renumber_)(MPR__GP_C2_USED(c), MPR__GP_C2_PRE(c), cl);
+        }
+        MPR__BARRIER();
+        if (lid < NC && ((am >> lid) & 1u)) {
+            MPR__L uint32_t *cf = MPR__GP_C2_CF(lid);
+            const uint32_t base = cf[0];
+            if (base != MPR__GP_NONE)
+                pool[base] = MPR__GSN(header_)(P, MPR__GP_C2_USED(lid), MPR__GP_C2_PRE(lid), cf[3], cf[1]);
+            const uint32_t cc = cc0 + lid;
+            const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
+            const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
+            const uint32_t k0 = e.z * pe + cz * ce;
+            mpr__gp_push(arena, P, 2u, base == MPR__GP_NONE ? e.tape : base, i0 / ce, j0 / ce, k0 / ce);
+        }
+        MPR__BARRIER();         /* (see the root kernel) */
+    }
+#undef MPR__GP_C2_BOX
+#undef MPR__GP_C2_CF
+#undef MPR__GP_C2_USED
+#undef MPR__GP_C2_PRE
+#undef MPR__GP_C2_EM
+#undef MPR__GP_C2_EMP
+#undef MPR__GP_C2_ST
+#undef MPR__GP_C2_VAL
+}
+
 /* ---- points: a thread per pixel or voxel ----------------------------- */
 
 MPR__DEV MPR__GR MPR__GSN(walk_pt_)(MPR__G const uint2 *c, uint32_t n, uint32_t out,
@@ -1015,12 +1410,14 @@ MPR__GP_KERNEL void MPR__GP_LB_TILES MPR__GKN(tiles_f)(MPR__G uint8_t *arena, MP
 #endif
 MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(coop_s)(MPR__KERNEL_ARGS) {
     MPR__SMEM_DECL
-    MPR__GSN(coop_)(arena, P, MPR__SMEM, 1);
+    if (P->coop_fmt) MPR__GSN(coop2_)(arena, P, MPR__SMEM, 1);
+    else MPR__GSN(coop_)(arena, P, MPR__SMEM, 1);
 }
 #ifndef MPR__GP_DOUBLE
 MPR__GP_KERNEL void MPR__GP_LB(1024) MPR__GKN(coop_f)(MPR__KERNEL_ARGS) {
     MPR__SMEM_DECL
-    MPR__GSN(coop_)(arena, P, MPR__SMEM, 0);
+    if (P->coop_fmt) MPR__GSN(coop2_)(arena, P, MPR__SMEM, 0);
+    else MPR__GSN(coop_)(arena, P, MPR__SMEM, 0);
 }
 #endif
 MPR__GP_KERNEL void MPR__GP_LB(64) MPR__GKN(points)(MPR__KERNEL_ARGS) {

@@ -181,7 +181,10 @@ static void test_paths(void) {
                                           "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
                                           "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
                                           "coop=1,coop_max=1", "params=1,sync=1", "root2d=32,root3d=32",
-                                          "coop=1,root2d=32,root3d=32"};
+                                          "coop=1,root2d=32,root3d=32", "coop=1,coop_fmt=0",
+                                          "coop=1,coop_fmt=0,root2d=256,root3d=256,coop_threads=128",
+                                          "coop=1,coop_c=1,coop_threads=64", "coop=1,coop_c=8,root2d=512",
+                                          "coop=1,coop_c=2,coop_threads=32,coop_k=200"};
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
@@ -262,7 +265,8 @@ static void test_repeat(double seconds) {
         return;
     }
     static const char *const tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
-                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2"};
+                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2",
+                                          "coop=1,coop_fmt=0", "coop=1,coop_c=8"};
     enum { NT = sizeof tunings / sizeof *tunings, NS = 5 };
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     rc_scene sc[NS];
