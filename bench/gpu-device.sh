@@ -19,13 +19,14 @@
 #   bench    cuda-bench: the baseline build (old/, if carried) and each of
 #            $BACKENDS of the new one, every case of $CASES, $FRAMES frames,
 #            images checked against the CPU backend; then cuda with the
-#            tuning series $GP_TUNINGS on $GP_CASES
+#            tuning series $GP_TUNINGS on $GP_CASES (at most $GP_TIMEOUT s)
 #   brute    gpu-brute: the compiled brute force (NVRTC modules from
 #            $C/bcache), kernel time by CUDA events, image checked
 #   tiled    gpu-brute --tiled: the compiled hierarchy (modules from
 #            $C/tcache) against the brute force
 #   opencl   cuda-bench -B opencl beside cuda at 1024^2 / 1024^3
-#   prof     Nsight Compute per-kernel times of 2 frames (old and new)
+#   prof     Nsight Compute per-kernel times of 2 frames: $PROF_BUILDS
+#            (new, old) x $PROF_RUNS (mpr-render arguments, ';' apart)
 C=${C:-.dev/gpu}
 OUT=${OUT:-/tmp/out}
 L=${L:-/tmp/gpu-logs}
@@ -109,7 +110,7 @@ for s in $stages; do
             MPR_BENCH_CHECK=1 new timeout 200 "$C/new/cuda-bench" $b "$M" "$FRAMES" "$CASES" "" "$L/bench-$b.csv" > "$L/bench-$b.log" 2>&1
             echo "cuda-bench $b rc=$?" | tee -a "$L/summary.txt"
         done
-        new timeout 120 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$GP_CASES" "$GP_TUNINGS" "$L/bench-gp-tunings.csv" > "$L/bench-gp-tunings.log" 2>&1
+        new timeout ${GP_TIMEOUT:-120} "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$GP_CASES" "$GP_TUNINGS" "$L/bench-gp-tunings.csv" > "$L/bench-gp-tunings.log" 2>&1
         echo "cuda-bench cuda tunings rc=$?" | tee -a "$L/summary.txt"
         for b in old $BACKENDS gp-tunings; do [ -f "$L/bench-$b.log" ] && grep -v '^    levels' "$L/bench-$b.log" | cut -c1-150 | sed "s/^/$b /"; done ;;
     brute)
@@ -150,14 +151,22 @@ for s in $stages; do
             echo "opencl-gp cuda-bench [$t]: rc=$? $(grep -v '^device\|levels' "$L/cl.txt" | tail -1 | cut -c1-200)"
         done | tee -a "$L/cldiag.txt" ;;
     prof)
-        # Per-kernel device times (Nsight Compute) of 2 frames, old and new.
+        # Per-kernel device times (Nsight Compute) of 2 frames, for each
+        # build of $PROF_BUILDS (new, old) and each mpr-render argument
+        # list of $PROF_RUNS (';'-separated, models by name from $M).
         p() { echo "== $*"
               ncu --clock-control none --metrics gpu__time_duration.sum --csv "$@" 2>/dev/null | grep '^"' |
                   awk -F'","' 'NR > 1 { n = $5; sub(/\(.*/, "", n); print n "\t" $NF }' | sed 's/"//g' | tail -12; }
+        runs=${PROF_RUNS:-"-s 512 text.vm;-s 512 gears-2d.vm;-s 4096 gears-2d.vm;-3 -s 256 -p 0.3 -m normals architecture.vm"}
         for b in ${PROF_BACKENDS:-cuda}; do
-            for a in "-r 2 -s 512 $M/text.vm" "-r 2 -s 512 $M/gears-2d.vm" "-r 2 -s 4096 $M/gears-2d.vm" \
-                     "-r 2 -3 -s 256 -p 0.3 -m normals $M/architecture.vm"; do
-                (export LD_LIBRARY_PATH=$C/new:$LIBS; echo "[$b]"; p timeout 60 "$C/new/mpr-render" -B $b $a)
+            echo "$runs" | tr ';' '\n' | while read -r a; do
+                set -- $a
+                eval "m=\${$#}"
+                a=$(echo "$a" | sed "s|[^ ]*\$|$M/$m|")
+                for v in ${PROF_BUILDS:-new}; do
+                    [ -x "$C/$v/mpr-render" ] || continue
+                    (export LD_LIBRARY_PATH=$C/$v:$LIBS; echo "[$b $v]"; p timeout 60 "$C/$v/mpr-render" -B $b -r 2 $a)
+                done
             done
         done > "$L/prof.txt" 2>&1
         cat "$L/prof.txt" ;;
