@@ -58,9 +58,10 @@
  *   then     W + 1 wave offsets from cell 2, padded to MPR__GP_WT2_HEAD(W)
  *   forward  op | flags << 8 | entry << 16;  a;  b;  root clause | choice << 30
  *            (references: 0..2, MPR__GP_REF_CONST | k, 3 + producer entry)
- *   backward root clause;  its place in the root tile's tape (MPR__GP_NONE
- *            if it is not there);  a's producer entry;  b's (MPR__GP_NONE
- *            where that operand is no clause, or the tile chose the other) Live bits are numbered by wave, each wave padded to 32,
+ *   backward the root clause (its two cells, as in the root tape);  a's
+ *            producer entry | b's << 16 (0xffff where that operand is no
+ *            clause, or the tile chose the other);  the clause's place in
+ *            the root tile's tape (MPR__GP_NONE if it is not there) Live bits are numbered by wave, each wave padded to 32,
  * so no 32-bit word holds bits of two waves (a thread reads its own bit
  * while others set bits of earlier waves with atomics).
  */
@@ -173,6 +174,7 @@ typedef struct mpr__gp_params {
      * at most coop_k entries (a root tile with more goes to the
      * per-thread level 1) */
     uint32_t coop_fmt, coop_c, coop_k;
+    uint32_t coop_pf, pad_coop[3];      /* compact: load each wave's first entry a wave ahead */
 } mpr__gp_params;
 
 /*
@@ -267,7 +269,8 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, sched_resbit) X(mpr__gp_params, min_keep) X(mpr__gp_params, sched_waves)  \
     X(mpr__gp_params, coop_min) X(mpr__gp_params, root_off_wc) X(mpr__gp_params, coop_max)    \
     X(mpr__gp_params, coop_cpp) X(mpr__gp_params, coop_fmt)    \
-    X(mpr__gp_params, coop_c) X(mpr__gp_params, coop_k) S(mpr__gp_params)
+    X(mpr__gp_params, coop_c) X(mpr__gp_params, coop_k) X(mpr__gp_params, coop_pf)             \
+    X(mpr__gp_params, pad_coop) S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
 #define MPR__GP_LAYOUT_OUT 2048u

@@ -73,6 +73,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->counters = 1;
     t->coop = -1;
     t->coop_fmt = -1;
+    t->coop_pf = 1;
     t->mesh = -1;
     if (!s) return 0;
     while (*s) {
@@ -146,6 +147,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "coop_k")) {
             if (v < 0 || v > 65535) { snprintf(err, errn, "coop_k is 0 .. 65535"); return -1; }
             t->coop_k = (uint32_t)v;
+        } else if (!strcmp(key, "coop_pf")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "coop_pf is 0 or 1"); return -1; }
+            t->coop_pf = (int)v;
         } else if (!strcmp(key, "mesh")) {
             if (v < -1 || v > 3) { snprintf(err, errn, "mesh is -1 .. 3"); return -1; }
             t->mesh = (int)v;
@@ -550,6 +554,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             P->coop_fmt = (uint32_t)fmt;
             P->coop_c = Cc;
             P->coop_k = Kc;
+            P->coop_pf = (uint32_t)g->tune.coop_pf;
             P->coop_min = g->tune.coop == 1 ? (g->tune.coop_min ? g->tune.coop_min : 1u)
                                             : (g->tune.coop_min ? g->tune.coop_min : MPR__GP_COOP_MIN);
             /* auto: a view whose last frame sent too many children skips

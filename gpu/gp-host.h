@@ -83,6 +83,7 @@ typedef struct mpr__gp_tuning {
                                           group; 1 compact, coop_c children a group; -1 auto */
     uint32_t coop_c;                   /* children a group (1, 2, 4, 8; 0: the default) */
     uint32_t coop_k;                   /* most entries of a compact wave tape (0: the default) */
+    int coop_pf;                       /* compact: 1 = each wave's first entry loaded a wave ahead */
     int simulator;                     /* OpenCL, test only: 1 = accept a device that does not
                                         * report correctly rounded float divide and sqrt or
                                         * denormals (Oclgrind, for its race checks) */

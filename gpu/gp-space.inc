@@ -383,8 +383,9 @@ MPR__DEV uint32_t MPR__GSN(wave_tape2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_p
         }
         const uint32_t pp = ((em[r >> 5] >> (r & 31u)) & 1u)
                                 ? emp[r >> 5] + MPR__POPC(em[r >> 5] & ((1u << (r & 31u)) - 1u)) : MPR__GP_NONE;
+        const uint2 rc = pool[1u + r];
         ef[p] = MPR__U4(x, ra, rb, cw);
-        eb[p] = MPR__U4(r, pp, pa, pb);
+        eb[p] = MPR__U4(rc.x, rc.y, (pa & 0xffffu) | (pb << 16), pp);
     }
     return wt;
 }
@@ -862,11 +863,10 @@ MPR__DEV MPR__GIV MPR__GSN(cref_)(uint32_t r, MPR__L const MPR__GR2 *val, MPR__G
     return MPR__GRN(iv2_)(val[r - 3u]);
 }
 
-/* Root clause r as it goes into a shortened tape, given its state (choice
+/* Root clause c as it goes into a shortened tape, given its state (choice
  * | live << 2); as emit_. */
-MPR__DEV int MPR__GSN(emit_s_)(MPR__G const uint2 *pool, uint32_t s, uint32_t r, MPR__PRIVATE uint2 *out) {
+MPR__DEV int MPR__GSN(emit_s_)(uint2 c, uint32_t s, MPR__PRIVATE uint2 *out) {
     if (!(s & 4u)) return 0;
-    uint2 c = pool[1u + r];
     const uint32_t op = c.x & 0xffu, ch = s & 3u;
     if (ch && mpr__op_is_choice((int)op)) {
         const uint32_t fl = (c.x >> 8) & 0xffu, o = c.x >> 16;
@@ -958,12 +958,16 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
         /* Forward, a wave at a time: item p is entry qa + p / coop_c of
          * child p % coop_c (the children of an entry load it together). */
         uint32_t qa = W ? woff[0] : 0u, qb = W ? woff[1] : 0u;
+        const uint32_t pf_on = P->coop_pf, lq = lid >> cs;
+        uint4 pf = pf_on && gm && qa + lq < qb ? ef[qa + lq] : MPR__GP_U4Z;
         for (uint32_t w = 0; gm && w < W; w++) {
             const uint32_t qn = w + 2u <= W ? woff[w + 2u] : qb;
+            const uint4 first = pf;
+            if (pf_on && qb + lq < qn) pf = ef[qb + lq];   /* the next wave's first item, during this one */
             for (uint32_t p = lid; p < ((qb - qa) << cs); p += G) {
                 const uint32_t c = p & (NC - 1u);
                 if (!((gm >> c) & 1u)) continue;
-                const uint4 x = ef[qa + (p >> cs)];
+                const uint4 x = pf_on && p == lid ? first : ef[qa + (p >> cs)];
                 MPR__L const MPR__GR2 *sb = MPR__GP_C2_BOX(c);
                 MPR__L MPR__GR2 *val = MPR__GP_C2_VAL(c);
                 const MPR__GIV bx = MPR__GRN(iv2_)(sb[0]), by = MPR__GRN(iv2_)(sb[1]), bz = MPR__GRN(iv2_)(sb[2]);
@@ -1043,9 +1047,9 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                 MPR__L uint32_t *stc = MPR__GP_C2_ST(c);
                 const uint32_t s = stc[q], ch = s & 3u;
                 if (!(s & 4u)) continue;
-                const uint4 b = eb[q];
-                if (b.z != MPR__GP_NONE && ch != 2u) MPR__ATOM_OR(&stc[b.z], 4u);
-                if (b.w != MPR__GP_NONE && ch != 1u) MPR__ATOM_OR(&stc[b.w], 4u);
+                const uint32_t pr = eb[q].z, pa = pr & 0xffffu, pb = pr >> 16;
+                if (pa != 0xffffu && ch != 2u) MPR__ATOM_OR(&stc[pa], 4u);
+                if (pb != 0xffffu && ch != 1u) MPR__ATOM_OR(&stc[pb], 4u);
             }
             MPR__BARRIER();
         }
@@ -1058,8 +1062,8 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             if (!(s & 4u)) continue;
             const uint4 b = eb[q];
             uint2 cl;
-            if (b.y == MPR__GP_NONE || !MPR__GSN(emit_s_)(pool, s, b.x, &cl)) continue;
-            MPR__ATOM_OR(&MPR__GP_C2_EM(c)[b.y >> 5], 1u << (b.y & 31u));
+            if (b.w == MPR__GP_NONE || !MPR__GSN(emit_s_)(MPR__U2(b.x, b.y), s, &cl)) continue;
+            MPR__ATOM_OR(&MPR__GP_C2_EM(c)[b.w >> 5], 1u << (b.w & 31u));
             MPR__GSN(mark_used_)(MPR__GP_C2_USED(c), cl);
         }
         MPR__BARRIER();
@@ -1095,9 +1099,9 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             if (base == MPR__GP_NONE || !(s & 4u)) continue;
             const uint4 b = eb[q];
             uint2 cl;
-            if (b.y == MPR__GP_NONE || !MPR__GSN(emit_s_)(pool, s, b.x, &cl)) continue;
+            if (b.w == MPR__GP_NONE || !MPR__GSN(emit_s_)(MPR__U2(b.x, b.y), s, &cl)) continue;
             MPR__L const uint32_t *em = MPR__GP_C2_EM(c);
-            const uint32_t pos = MPR__GP_C2_EMP(c)[b.y >> 5] + MPR__POPC(em[b.y >> 5] & ((1u << (b.y & 31u)) - 1u));
+            const uint32_t pos = MPR__GP_C2_EMP(c)[b.w >> 5] + MPR__POPC(em[b.w >> 5] & ((1u << (b.w & 31u)) - 1u));
             pool[base + 1u + pos] = MPR__GSN(renumber_)(MPR__GP_C2_USED(c), MPR__GP_C2_PRE(c), cl);
         }
         MPR__BARRIER();

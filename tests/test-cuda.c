@@ -184,7 +184,7 @@ static void test_paths(void) {
                                           "coop=1,root2d=32,root3d=32", "coop=1,coop_fmt=0",
                                           "coop=1,coop_fmt=0,root2d=256,root3d=256,coop_threads=128",
                                           "coop=1,coop_c=1,coop_threads=64", "coop=1,coop_c=8,root2d=512",
-                                          "coop=1,coop_c=2,coop_threads=32,coop_k=200"};
+                                          "coop=1,coop_c=2,coop_threads=32,coop_k=200", "coop=1,coop_pf=0,coop_k=4096"};
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
