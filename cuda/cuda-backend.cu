@@ -237,16 +237,27 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     return mpr__gp_upload(be, &c->gp, tape);
 }
 
+/* The root region and constants, copied on the frame stream and waited
+ * for. (Not cudaMemcpy: from pageable memory it may return before its DMA
+ * has landed, and on the legacy default stream nothing orders it before
+ * the frame's kernels on this non-blocking stream; a frame then read the
+ * previous tape's schedule tail: bench/RESULTS.md, issue 16.) */
 static mpr_status mpr__cu_put_root(mpr_backend *be, mpr__cu_ctx *c) {
     mpr_status st = MPR_OK;
     const mpr__gp *g = &c->gp;
     const size_t nc = g->nconsts ? g->nconsts : 1;
-    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_consts(g), g->consts_f, nc * sizeof(float), cudaMemcpyHostToDevice), "uploading the constants");
-    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_consts_d(g), g->consts_d, nc * sizeof(double), cudaMemcpyHostToDevice), "uploading the constants");
-    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_pool(g), g->root, g->root_cells * 8, cudaMemcpyHostToDevice), "uploading the tape");
+    MPR__CU_TRY(cudaMemcpyAsync(c->arena + mpr__gp_off_consts(g), g->consts_f, nc * sizeof(float), cudaMemcpyHostToDevice,
+                                c->stream), "uploading the constants");
+    MPR__CU_TRY(cudaMemcpyAsync(c->arena + mpr__gp_off_consts_d(g), g->consts_d, nc * sizeof(double), cudaMemcpyHostToDevice,
+                                c->stream), "uploading the constants");
+    MPR__CU_TRY(cudaMemcpyAsync(c->arena + mpr__gp_off_pool(g), g->root, g->root_cells * 8, cudaMemcpyHostToDevice,
+                                c->stream), "uploading the tape");
+    MPR__CU_TRY(cudaStreamSynchronize(c->stream), "uploading the tape");
     c->arena_has_root = 1;
     return MPR_OK;
 fail:
+    cudaStreamSynchronize(c->stream);
+    cudaGetLastError();
     return st;
 }
 

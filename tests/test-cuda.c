@@ -15,7 +15,9 @@
  *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
  * few small renders only; MPR_CUDA_TEST_REPEAT=S repeats test_paths'
- * frames for S seconds instead (for intermittent faults).
+ * frames for S seconds instead (for intermittent faults);
+ * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
+ * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames.
  */
 #include "mpr.h"
 #include "render-check.h"
@@ -129,6 +131,64 @@ static void test_stats(void) {
     mpr_tape_free(text);
 }
 
+/* Tapes switched on one backend frame after frame: each switch uploads
+ * the new tape's root region (tape and wave schedules) into the arena the
+ * last frame used, and the next frame's kernels must see all of it. (The
+ * CUDA backend once copied it with cudaMemcpy, whose DMA from pageable
+ * memory may still be in flight when it returns, onto the default stream,
+ * while frames run on a non-blocking stream: a frame could read the
+ * previous tape's schedule tail.) Every image is judged against the CPU. */
+static void test_switch(int frames) {
+    mpr_tape *t[3] = {rc_model("text.vm"), rc_model("prospero.vm"), rc_model("gears-2d.vm")};
+    if (!t[0] || !t[1] || !t[2]) {
+        tap_skip(1, "models missing");
+        for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+        return;
+    }
+    const int is_cl = strncmp(BE, "opencl", 6) == 0;
+    static const char *const names[3] = {"text", "prospero", "gears-2d"};
+    rc_scene sc[3];
+    for (int q = 0; q < 3; q++) {
+        rc_scene s = {names[q], t[q], {0}, 2, MPR_PIXEL_GRAY8};
+        mpr_view_init(&s.view, is_cl ? 96 : 320, is_cl ? 80 : 240, 0);
+        sc[q] = s;
+    }
+    rc_result r;
+    memset(&r, 0, sizeof r);
+    if (frames <= 0) frames = is_cl ? 6 : 120;
+    for (int f = 0; f < frames; f++) {
+        rc_images got;
+        judge(&r, gpu, &sc[(f * 7 + f / 3) % 3], &got);
+        rc_release(&got);
+    }
+    char what[96];
+    snprintf(what, sizeof what, "%d frames switching between three tapes on one backend", frames);
+    rc_ok(&r, what);
+    for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+}
+
+/* MPR_CUDA_TEST_TUNINGS="a;b;...": the tunings test_paths and test_repeat
+ * walk instead of their own lists (to narrow down an intermittent fault).
+ * Returns the count; *list points into a static copy. */
+static size_t env_tunings(const char *const *dflt, size_t n, const char *const **list) {
+    static char buf[1024];
+    static const char *items[32];
+    const char *e = getenv("MPR_CUDA_TEST_TUNINGS");
+    *list = dflt;
+    if (!e || !*e || strlen(e) >= sizeof buf) return n;
+    strcpy(buf, e);
+    size_t k = 0;
+    for (char *p = buf; k < sizeof items / sizeof *items;) {
+        items[k++] = p;
+        char *semi = strchr(p, ';');
+        if (!semi) break;
+        *semi = '\0';
+        p = semi + 1;
+    }
+    *list = items;
+    return k;
+}
+
 /* A tape pool far too small: it grows (right image) or, when growing is
  * forbidden, the render fails with a message. */
 static void test_tiny_pool(void) {
@@ -176,17 +236,19 @@ static void test_paths(void) {
         mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
         return;
     }
-    static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
+    static const char *const all_tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
                                           "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
                                           "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
                                           "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
                                           "coop=1,coop_max=1", "params=1,sync=1", "root2d=32,root3d=32",
                                           "coop=1,root2d=32,root3d=32"};
+    const char *const *tunings;
+    const size_t nt = env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
     const int is_cl = strncmp(BE, "opencl", 6) == 0;
-    for (size_t k = 0; k < sizeof tunings / sizeof *tunings; k++) {
+    for (size_t k = 0; k < nt; k++) {
         mpr_backend_options o;
         mpr_backend_options_init(&o);
         o.tuning = tunings[k];
@@ -261,9 +323,11 @@ static void test_repeat(double seconds) {
         mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
         return;
     }
-    static const char *const tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
-                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2"};
-    enum { NT = sizeof tunings / sizeof *tunings, NS = 5 };
+    static const char *const all_tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
+                                              "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2"};
+    enum { MAXT = 32, NS = 5 };
+    const char *const *tunings;
+    const int NT = (int)env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     rc_scene sc[NS];
     for (int m = 0; m < 2; m++) {
@@ -279,8 +343,8 @@ static void test_repeat(double seconds) {
     /* the order of test_paths: per size text, gears-3d, text, gears-3d; then prospero */
     static const int order[] = {0, 1, 0, 1, 2, 3, 2, 3, 4};
     rc_images *first = calloc((size_t)NT * NS, sizeof *first);
-    uint64_t frames[NT] = {0}, bad[NT] = {0}, rounds = 0;
-    char why[NT][200];
+    uint64_t frames[MAXT] = {0}, bad[MAXT] = {0}, rounds = 0;
+    char why[MAXT][200];
     memset(why, 0, sizeof why);
     if (!first) { ok(0, "repeat: out of memory"); return; }
     rc_result judged;
@@ -365,7 +429,10 @@ int main(void) {
     diag("device: %s", mpr_backend_device(gpu));
     const char *q = getenv("MPR_CUDA_TEST_QUICK");
     const char *rep = getenv("MPR_CUDA_TEST_REPEAT");
-    if (rep && *rep && atof(rep) > 0) {
+    const char *sw = getenv("MPR_CUDA_TEST_SWITCH");
+    if (sw && *sw && atoi(sw) > 0) {
+        test_switch(atoi(sw));
+    } else if (rep && *rep && atof(rep) > 0) {
         test_repeat(atof(rep));
     } else if (q && *q && *q != '0') {
         test_quick();
@@ -373,6 +440,7 @@ int main(void) {
         test_stats();
         test_paths();
         test_tiny_pool();
+        test_switch(0);
     }
     release_refs();
     mpr_backend_free(gpu);
