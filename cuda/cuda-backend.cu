@@ -221,6 +221,7 @@ static void mpr__cu_caps(mpr_backend *be, mpr_backend_caps *caps) {
     cudaSetDevice(c->dev);
     if (cudaMemGetInfo(&fr, &tot) != cudaSuccess) { cudaGetLastError(); fr = 0; tot = c->mem_total; }
     caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->features |= MPR_CAP_DEVICE_FRAMES;
     caps->memory_bytes = tot;
     caps->memory_free_bytes = fr;
     caps->parallelism = (unsigned)c->nsm;
@@ -399,6 +400,7 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
         if (attempt >= 8)
             return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1);
     }
+    if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage + MPR__CU_STAGE_RES, depth, normals, shaded);
     else mpr__gp_write_2d(&f, c->stage + MPR__CU_STAGE_RES, mask);
     if (params->stats) {
@@ -422,6 +424,41 @@ static mpr_status mpr__cu_render_3d(mpr_backend *be, const mpr_tape *tape, const
                                     mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
     (void)tape;
     return mpr__cu_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
+}
+
+/* ---- frames kept on the device (mpr.h) ----------------------------------- */
+
+static mpr_status mpr__cu_fetch(mpr_backend *be, mpr_image *const im[4]) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    mpr_status st = MPR_OK;
+    mpr__gp_frame r;
+    cudaSetDevice(c->dev);
+    mpr__gp_fetch_plan(&c->gp, &r);
+    for (int i = 0; i < r.nops; i++) {
+        const mpr__gp_op *o = &r.ops[i];
+        MPR__CU_TRY(cudaMemcpyAsync(c->stage + MPR__CU_STAGE_RES + o->stage, c->arena + o->off, (size_t)o->bytes,
+                                    cudaMemcpyDeviceToHost, c->stream), "reading a kept frame");
+    }
+    MPR__CU_TRY(cudaStreamSynchronize(c->stream), "reading a kept frame");
+    if (r.is3d) mpr__gp_write_3d(&r, c->stage + MPR__CU_STAGE_RES, im[1], im[2], im[3]);
+    else mpr__gp_write_2d(&r, c->stage + MPR__CU_STAGE_RES, im[0]);
+    return MPR_OK;
+fail:
+    cudaStreamSynchronize(c->stream);
+    cudaGetLastError();
+    return st;
+}
+
+static mpr_status mpr__cu_device_image(mpr_backend *be, int which, mpr_device_image *out) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    uint64_t off = 0;
+    size_t stride = 0;
+    mpr__gp_kept_image(&c->gp, which, &off, &stride);
+    out->api = MPR_DEVICE_CUDA;
+    out->buffer = c->arena + off;
+    out->offset = 0;
+    out->stride = stride;
+    return MPR_OK;
 }
 
 /* ---- the mesher's points (gpu/gp-mesh.c packs the batches) ------------- */
@@ -593,4 +630,6 @@ extern "C" const mpr__backend_iface mpr__cuda_iface = {
     mpr__cu_render_2d,
     mpr__cu_render_3d,
     &mpr__cuda_mesh_evaluator,
+    mpr__cu_fetch,
+    mpr__cu_device_image,
 };

@@ -614,6 +614,12 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         P->pitch = ntx * E0 / 8u;
         P->off_bits = off;
         off = MPR__GP_ALIGN(off + (uint64_t)P->pitch * nty * E0);
+        if (p->on_device) {
+            /* a kept frame's mask as GRAY8 rows, for a viewer */
+            P->off_gray = off;
+            P->gray_stride = P->w;
+            off = MPR__GP_ALIGN(off + (uint64_t)P->w * P->h);
+        }
     } else {
         hm0 = off;
         for (uint32_t l = 0; l <= nlev; l++) {
@@ -635,7 +641,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
                             (unsigned long long)(g->tune.maxmem && g->tune.maxmem < g->dev.max_buffer ? g->tune.maxmem : g->dev.max_buffer));
 
     /* Staging: counters, then the outputs. */
-    f->no_output = !g->tune.output;
+    f->no_output = !g->tune.output || p->on_device;
     f->stage_out = MPR__GP_STAGE_OUT;
     size_t sb = MPR__GP_STAGE_OUT;
     if (!is3d) {
@@ -661,6 +667,10 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
     }
     if (any3) mpr__gp_op_launch(f, k_merge, g_merge, 64, sm_merge, 0);
+    if (!is3d && p->on_device) {
+        const uint64_t nbytes = (uint64_t)mpr__gp_div_up(P->w, 8) * P->h;
+        mpr__gp_op_launch(f, MPR__GP_K_WIDEN, mpr__gp_groups(g, MPR__GP_K_WIDEN, 64, 0, mpr__gp_div_up(nbytes, 64)), 64, 0, 0);
+    }
     mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
     if (!g->tune.output) {
         /* (bench: the images stay on the device, as for a viewer) */
@@ -836,6 +846,38 @@ void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask
     o.r1 = f->P.h;
     o.mask = mask;
     mpr__gp_out_all(&o, (size_t)f->P.w * f->P.h);
+}
+
+void mpr__gp_keep(mpr__gp *g, const mpr__gp_frame *f) {
+    g->kept = *f;
+}
+
+void mpr__gp_fetch_plan(const mpr__gp *g, mpr__gp_frame *r) {
+    const mpr__gp_frame *f = &g->kept;
+    const mpr__gp_params *P = &f->P;
+    *r = *f;
+    r->nops = 0;
+    r->no_output = 0;
+    if (!f->is3d) {
+        mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_bits, (uint64_t)P->pitch * P->h, f->stage_out);
+    } else {
+        const uint64_t npix = (uint64_t)P->w * P->h;
+        if (f->want_depth) mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_depth, npix * 2, f->stage_out + f->off_d);
+        if (f->want_norm) mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_norm, npix * 3, f->stage_out + f->off_n);
+        if (f->want_shade)
+            mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_shade, npix * (f->shade_rgb ? 3 : 1), f->stage_out + f->off_s);
+    }
+}
+
+void mpr__gp_kept_image(const mpr__gp *g, int which, uint64_t *off, size_t *stride) {
+    const mpr__gp_frame *f = &g->kept;
+    const mpr__gp_params *P = &f->P;
+    switch (which) {
+    case MPR_FRAME_MASK: *off = P->off_gray; *stride = P->gray_stride; break;
+    case MPR_FRAME_DEPTH: *off = P->off_depth; *stride = (size_t)P->w * 2; break;
+    case MPR_FRAME_NORMALS: *off = P->off_norm; *stride = (size_t)P->w * 3; break;
+    default: *off = P->off_shade; *stride = (size_t)P->w * (f->shade_rgb ? 3 : 1); break;
+    }
 }
 
 void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,

@@ -88,7 +88,7 @@ typedef struct mpr__gp_tuning {
                                           1 = in the arena (device memory), as CUDA reads them */
     int mesh;                          /* the mesher's evaluator: MPR__MESH_EV_* bits it uses
                                           (1 crossings in one call, 2 interval passes; -1: the
-                                          backend's default, 3 on opencl, 0 on cuda) */
+                                          backend's default: 3) */
 } mpr__gp_tuning;
 
 /* One step of a frame. */
@@ -114,7 +114,7 @@ typedef struct mpr__gp_frame {
     size_t off_d, off_n, off_s; /* 3D: images in staging, from stage_out */
     int is3d, dbl, sound;
     int shade_rgb, want_depth, want_norm, want_shade;
-    int no_output;              /* tuning output=0 */
+    int no_output;              /* tuning output=0, or params.on_device */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */
@@ -143,6 +143,9 @@ typedef struct mpr__gp {
     struct { uint32_t w, h, d, skip; } coop_seen[2];
     /* test hook: device operations so far (see tuning.fault) */
     long ops_seen;
+    /* the last frame, kept on the device when it had params.on_device
+     * (backend.c knows whether it still is) */
+    mpr__gp_frame kept;
 } mpr__gp;
 
 /* Fills g (zeroed) from the options; MPR_ERR_INVALID (message set on be)
@@ -182,6 +185,16 @@ void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage,
 void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask);
 void mpr__gp_write_3d(const mpr__gp_frame *f, const void *stage, mpr_image *depth,
                       mpr_image *normals, mpr_image *shaded);
+
+/* Frames kept on the device (params.on_device; mpr.h): the backend
+ * keeps the frame after it rendered (mpr__gp_keep); a fetch runs the READ
+ * steps of mpr__gp_fetch_plan (images into staging as the frame would
+ * have put them), then mpr__gp_write_2d / _3d with that plan;
+ * mpr__gp_kept_image gives an image's arena offset and row stride (2D:
+ * the GRAY8 mask the frame's widen step wrote). */
+void mpr__gp_keep(mpr__gp *g, const mpr__gp_frame *f);
+void mpr__gp_fetch_plan(const mpr__gp *g, mpr__gp_frame *r);
+void mpr__gp_kept_image(const mpr__gp *g, int which, uint64_t *off, size_t *stride);
 
 /* ---- the mesher's points (gp-mesh.c) ----------------------------- */
 

@@ -42,4 +42,9 @@ check_PROGRAMS += tests/test-opencl-gp
 tests_test_opencl_gp_SOURCES = tests/test-cuda.c
 tests_test_opencl_gp_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"opencl"'
 tests_test_opencl_gp_LDADD = libmpr.la -lm
+if HAVE_OPENCL
+# (the kept-frame check reads device memory with OpenCL itself)
+tests_test_opencl_gp_CPPFLAGS += $(OPENCL_CFLAGS) -DTEST_OPENCL_RT=1
+tests_test_opencl_gp_LDADD += $(OPENCL_LIBS)
+endif
 TESTS += tests/test-opencl-gp

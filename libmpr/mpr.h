@@ -662,6 +662,10 @@ typedef struct mpr_render_params {
                                   all zero = default (-0.4, 0.5, 0.75) */
     mpr_trace_fn trace;        /* per-tile trace (above), or NULL */
     void *trace_user;          /* passed to trace */
+    int on_device;             /* 1: keep the frame in device memory and
+                                  leave the caller's images untouched (GPU
+                                  backends; "Frames kept on the device"
+                                  below) */
 } mpr_render_params;
 
 MPR_API void mpr_render_params_init(mpr_render_params *p);
@@ -724,6 +728,8 @@ MPR_API mpr_status mpr_backend_new(const char *name, int device,
 #define MPR_CAP_2D 1u            /* mpr_render_2d */
 #define MPR_CAP_3D 2u            /* mpr_render_3d */
 #define MPR_CAP_TRACE 4u         /* renders call params.trace per tile */
+#define MPR_CAP_DEVICE_FRAMES 8u /* params.on_device, mpr_backend_fetch_*,
+                                    mpr_backend_device_image */
 typedef struct mpr_backend_caps {
     unsigned precisions;        /* bit (1u << p) for every mpr_precision p
                                    the backend renders in */
@@ -767,6 +773,61 @@ MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape,
                                  const mpr_render_params *params,
                                  mpr_image *depth, mpr_image *normals,
                                  mpr_image *shaded);
+
+/*
+ * Frames kept on the device (backends with MPR_CAP_DEVICE_FRAMES: cuda,
+ * opencl). A render whose params set on_device = 1 leaves its images in
+ * the backend's device memory and does not write the caller's: they are
+ * still passed, for their shapes and formats, and checked as usual, but
+ * their pixels stay as they were. The frame stays there until the
+ * backend's next render (of any kind), its next tape upload or
+ * mpr_backend_free. Until then an interactive viewer draws from device
+ * memory (mpr_backend_device_image: CUDA-OpenGL interop, an OpenCL copy
+ * into an image) and pays no copy to the host, and mpr_backend_fetch_2d /
+ * _3d copy the frame into host images when they are wanted after all.
+ * Backends without the capability (cpu) refuse on_device = 1 with
+ * MPR_ERR_UNSUPPORTED before any work.
+ */
+typedef enum mpr_frame_image {
+    MPR_FRAME_MASK    = 0,      /* 2D: GRAY8, 255 inside, 0 outside */
+    MPR_FRAME_DEPTH   = 1,      /* 3D: GRAY16, as mpr_render_3d writes it */
+    MPR_FRAME_NORMALS = 2,      /* 3D: RGB8 */
+    MPR_FRAME_SHADED  = 3       /* 3D: GRAY8 or RGB8, the render's format */
+} mpr_frame_image;
+
+typedef enum mpr_device_api {
+    MPR_DEVICE_CUDA   = 1,
+    MPR_DEVICE_OPENCL = 2
+} mpr_device_api;
+
+/* Where a kept frame's image lies: rows top first, `stride` bytes apart,
+ * pixels as in an mpr_image of `format`. Valid while the frame is kept;
+ * read it only (after the render returned, it is complete). */
+typedef struct mpr_device_image {
+    mpr_device_api api;
+    void *buffer;               /* CUDA: device pointer to row 0 (current
+                                   device of the backend's index); OpenCL:
+                                   the cl_mem that holds the image */
+    size_t offset;              /* OpenCL: byte offset of row 0 in buffer;
+                                   CUDA: 0 */
+    size_t stride;              /* bytes from one row to the next */
+    uint32_t width, height;
+    mpr_pixel_format format;
+} mpr_device_image;
+
+/* Copies the kept 2D frame into `mask` (GRAY8, the frame's size), or the
+ * kept 3D frame's images into depth / normals / shaded (each may be NULL;
+ * each given must have been rendered into that frame, same size and
+ * format). MPR_ERR_UNSUPPORTED without the capability; MPR_ERR_INVALID
+ * when no frame is kept, for the other dimension, or for an image that
+ * does not match; MPR_ERR_DEVICE on a device error. */
+MPR_API mpr_status mpr_backend_fetch_2d(mpr_backend *be, mpr_image *mask);
+MPR_API mpr_status mpr_backend_fetch_3d(mpr_backend *be, mpr_image *depth, mpr_image *normals,
+                                        mpr_image *shaded);
+/* Describes image `which` of the kept frame in *out. Errors as for the
+ * fetches (MPR_ERR_INVALID also for an image the frame lacks). */
+MPR_API mpr_status mpr_backend_device_image(mpr_backend *be, mpr_frame_image which,
+                                            mpr_device_image *out);
 
 
 /* ------------------------------------------------------------------ */

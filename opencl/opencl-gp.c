@@ -322,6 +322,7 @@ static void mpr__cl_free(mpr_backend *be) {
 static void mpr__cl_caps(mpr_backend *be, mpr_backend_caps *caps) {
     mpr__cl *c = be->ctx;
     caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->features |= MPR_CAP_DEVICE_FRAMES;
     caps->memory_bytes = c->global_mem;
     caps->parallelism = c->cus;
 }
@@ -473,6 +474,7 @@ static mpr_status mpr__cl_render(mpr_backend *be, const mpr__xform *xf, const mp
         if (r == 0) break;
         if (attempt >= 8) return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: buffers still overflow after %d attempts", attempt + 1);
     }
+    if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage, depth, normals, shaded);
     else mpr__gp_write_2d(&f, c->stage, mask);
     if (params->stats) {
@@ -639,6 +641,43 @@ const mpr__gp_mesh_dev mpr__opencl_gp_mesh_dev = {
     .run = mpr__cl_mesh_run,
 };
 
+/* ---- frames kept on the device (mpr.h) ------------------------------ */
+
+static mpr_status mpr__cl_fetch(mpr_backend *be, mpr_image *const im[4]) {
+    mpr__cl *c = be->ctx;
+    mpr_status st = MPR_OK;
+    cl_int e;
+    mpr__gp_frame r;
+    mpr__gp_fetch_plan(&c->gp, &r);
+    for (int i = 0; i < r.nops; i++) {
+        const mpr__gp_op *o = &r.ops[i];
+        if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS)
+            e = clEnqueueReadBuffer(c->q, c->arena, CL_FALSE, (size_t)o->off, (size_t)o->bytes, c->stage + o->stage, 0, NULL,
+                                    NULL);
+        MPR__CL_TRY(e, "reading a kept frame");
+    }
+    if ((e = MPR__CL_FAULT(c, 0)) == CL_SUCCESS) e = clFinish(c->q);
+    MPR__CL_TRY(e, "reading a kept frame");
+    if (r.is3d) mpr__gp_write_3d(&r, c->stage, im[1], im[2], im[3]);
+    else mpr__gp_write_2d(&r, c->stage, im[0]);
+    return MPR_OK;
+fail:
+    clFinish(c->q);
+    return st;
+}
+
+static mpr_status mpr__cl_device_image(mpr_backend *be, int which, mpr_device_image *out) {
+    mpr__cl *c = be->ctx;
+    uint64_t off = 0;
+    size_t stride = 0;
+    mpr__gp_kept_image(&c->gp, which, &off, &stride);
+    out->api = MPR_DEVICE_OPENCL;
+    out->buffer = (void *)c->arena;
+    out->offset = (size_t)off;
+    out->stride = stride;
+    return MPR_OK;
+}
+
 const mpr__backend_iface mpr__opencl_iface = {
     .name = "opencl",
     .init = mpr__cl_init,
@@ -648,4 +687,6 @@ const mpr__backend_iface mpr__opencl_iface = {
     .render_2d = mpr__cl_render_2d,
     .render_3d = mpr__cl_render_3d,
     .mesh = &mpr__opencl_mesh_evaluator,
+    .fetch = mpr__cl_fetch,
+    .device_image = mpr__cl_device_image,
 };

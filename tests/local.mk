@@ -36,6 +36,11 @@ TESTS += tests/test-backends
 check_PROGRAMS += tests/test-cuda tests/test-opencl tests/test-opencl-oom
 tests_test_cuda_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -DTEST_GP_BACKEND='"cuda"'
 tests_test_cuda_LDADD = libmpr.la -lm
+if HAVE_CUDA
+# (the kept-frame check reads device memory with the CUDA runtime itself)
+tests_test_cuda_CPPFLAGS += $(CUDA_CPPFLAGS) -DTEST_CUDA_RT=1
+tests_test_cuda_LDADD += $(CUDA_LIBS)
+endif
 tests_test_opencl_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_opencl_LDADD = libmpr.la -lm
 tests_test_opencl_oom_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)

@@ -29,6 +29,14 @@
 #include <string.h>
 #include <time.h>
 
+#if defined(TEST_CUDA_RT)
+#  include <cuda_runtime_api.h>
+#endif
+#if defined(TEST_OPENCL_RT)
+#  define CL_TARGET_OPENCL_VERSION 120
+#  include <CL/cl.h>
+#endif
+
 #ifdef TEST_GP_BACKEND
 #  define BE TEST_GP_BACKEND
 #else
@@ -165,6 +173,134 @@ static void test_switch(int frames) {
     snprintf(what, sizeof what, "%d frames switching between three tapes on one backend", frames);
     rc_ok(&r, what);
     for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+}
+
+/* Reads a kept frame's image from device memory through the device API
+ * itself (not libmpr), as a viewer would. Returns 1 when read, 0 when
+ * this build cannot (no runtime headers), -1 on an error. */
+static int read_device_image(const mpr_device_image *d, uint8_t *dst) {
+    const size_t row = (size_t)d->width * mpr_pixel_size(d->format);
+#if defined(TEST_CUDA_RT)
+    if (d->api == MPR_DEVICE_CUDA)
+        return cudaMemcpy2D(dst, row, d->buffer, d->stride, row, d->height, cudaMemcpyDeviceToHost) == cudaSuccess ? 1 : -1;
+#endif
+#if defined(TEST_OPENCL_RT)
+    if (d->api == MPR_DEVICE_OPENCL) {
+        cl_mem m = (cl_mem)d->buffer;
+        cl_context ctx = NULL;
+        cl_device_id dev = NULL;
+        if (clGetMemObjectInfo(m, CL_MEM_CONTEXT, sizeof ctx, &ctx, NULL) != CL_SUCCESS ||
+            clGetContextInfo(ctx, CL_CONTEXT_DEVICES, sizeof dev, &dev, NULL) != CL_SUCCESS)
+            return -1;
+        cl_int e = CL_SUCCESS;
+        cl_command_queue q = clCreateCommandQueue(ctx, dev, 0, &e);
+        if (!q) return -1;
+        for (uint32_t r = 0; r < d->height && e == CL_SUCCESS; r++)
+            e = clEnqueueReadBuffer(q, m, CL_TRUE, d->offset + (size_t)r * d->stride, row, dst + (size_t)r * row, 0, NULL, NULL);
+        clReleaseCommandQueue(q);
+        return e == CL_SUCCESS ? 1 : -1;
+    }
+#endif
+    (void)row; (void)dst;
+    return 0;
+}
+
+/* Byte equality of two images' pixels (strides may differ). */
+static int same_pixels(const mpr_image *a, const uint8_t *b, size_t bstride) {
+    const size_t row = (size_t)a->width * mpr_pixel_size(a->format);
+    for (uint32_t r = 0; r < a->height; r++)
+        if (memcmp((const uint8_t *)a->data + (size_t)r * a->stride, b + (size_t)r * bstride, row)) return 0;
+    return 1;
+}
+
+/* Frames kept on the device (params.on_device): the caller's images stay
+ * untouched, a fetch gives the normal render's bytes, the device image
+ * holds them too (read with the device's own API where this build has
+ * it), and a later render or another dimension is refused. */
+static void test_on_device(void) {
+    mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm");
+    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
+    mpr_view v2, v3;
+    mpr_view_init(&v2, 301, 203, 0);
+    mpr_view_init(&v3, 150, 130, 120);
+    mpr_view_perspective(&v3, 0.3);
+    mpr_render_params keep;
+    mpr_render_params_init(&keep);
+    keep.on_device = 1;
+    mpr_image ref, got, back, d[3], k[3], f3[3];
+    mpr_image_alloc(&ref, v2.width, v2.height, MPR_PIXEL_GRAY8);
+    mpr_image_alloc(&got, v2.width, v2.height, MPR_PIXEL_GRAY8);
+    mpr_image_alloc(&back, v2.width, v2.height, MPR_PIXEL_GRAY8);
+    const mpr_pixel_format fm[3] = {MPR_PIXEL_GRAY16, MPR_PIXEL_RGB8, MPR_PIXEL_RGB8};
+    for (int q = 0; q < 3; q++) {
+        mpr_image_alloc(&d[q], v3.width, v3.height, fm[q]);
+        mpr_image_alloc(&k[q], v3.width, v3.height, fm[q]);
+        mpr_image_alloc(&f3[q], v3.width, v3.height, fm[q]);
+    }
+    memset(got.data, 0x5a, got.stride * got.height);
+    mpr_status s1 = mpr_render_2d(gpu, text, &v2, NULL, &ref);
+    mpr_status s2 = mpr_render_2d(gpu, text, &v2, &keep, &got);
+    int untouched = 1;
+    for (size_t b = 0; b < got.stride * got.height; b++) untouched &= ((uint8_t *)got.data)[b] == 0x5a;
+    ok(s1 == MPR_OK && s2 == MPR_OK && untouched, "2D frame kept on the device: %s, %s; the caller's mask untouched: %d",
+       mpr_status_name(s1), mpr_status_name(s2), untouched);
+    mpr_status s3 = mpr_backend_fetch_2d(gpu, &back);
+    ok(s3 == MPR_OK && same_pixels(&ref, back.data, back.stride), "fetched 2D frame equals the normal render: %s %s",
+       mpr_status_name(s3), mpr_backend_errmsg(gpu));
+    mpr_device_image di;
+    mpr_status s4 = mpr_backend_device_image(gpu, MPR_FRAME_MASK, &di);
+    ok(s4 == MPR_OK && di.buffer && di.width == v2.width && di.height == v2.height && di.format == MPR_PIXEL_GRAY8 &&
+           di.stride >= v2.width && di.api == (strncmp(BE, "opencl", 6) ? MPR_DEVICE_CUDA : MPR_DEVICE_OPENCL),
+       "device mask: %s, %ux%u, stride %zu", mpr_status_name(s4), di.width, di.height, di.stride);
+    {
+        uint8_t *buf = malloc((size_t)v2.width * v2.height);
+        const int rd = s4 == MPR_OK && buf ? read_device_image(&di, buf) : -1;
+        if (rd == 0) tap_skip(1, "this build reads no device memory itself");
+        else ok(rd == 1 && same_pixels(&ref, buf, v2.width), "device mask read through the device's API equals the render");
+        free(buf);
+    }
+    mpr_status s5 = mpr_backend_fetch_3d(gpu, &d[0], NULL, NULL);
+    ok(s5 == MPR_ERR_INVALID, "a 3D fetch of a 2D frame is refused: %s", mpr_errmsg());
+    /* 3D: depth, normals and shading */
+    s1 = mpr_render_3d(gpu, gears, &v3, NULL, &d[0], &d[1], &d[2]);
+    s2 = mpr_render_3d(gpu, gears, &v3, &keep, &k[0], &k[1], &k[2]);
+    s3 = mpr_backend_fetch_3d(gpu, &f3[0], &f3[1], &f3[2]);
+    int same = s3 == MPR_OK;
+    for (int q = 0; q < 3; q++) same = same && same_pixels(&d[q], f3[q].data, f3[q].stride);
+    ok(s1 == MPR_OK && s2 == MPR_OK && same, "fetched 3D frame (depth, normals, shaded) equals the normal render: %s %s %s",
+       mpr_status_name(s1), mpr_status_name(s2), mpr_status_name(s3));
+    {
+        int all = 1, read = 0;
+        for (int q = 0; q < 3 && all; q++) {
+            mpr_device_image e;
+            uint8_t *buf = malloc((size_t)v3.width * v3.height * 3);
+            all = buf && mpr_backend_device_image(gpu, (mpr_frame_image)(MPR_FRAME_DEPTH + q), &e) == MPR_OK &&
+                  e.format == fm[q];
+            const int rd = all ? read_device_image(&e, buf) : -1;
+            if (rd == 1) { read++; all = same_pixels(&d[q], buf, (size_t)v3.width * mpr_pixel_size(fm[q])); }
+            else if (rd < 0) all = 0;
+            free(buf);
+        }
+        ok(all, "device depth, normals and shaded images described%s", read ? " and equal to the render" : "");
+    }
+    /* a later render replaces the kept frame */
+    mpr_render_2d(gpu, text, &v2, NULL, &got);
+    s5 = mpr_backend_fetch_3d(gpu, &f3[0], NULL, NULL);
+    ok(s5 == MPR_ERR_INVALID && strstr(mpr_errmsg(), "no frame"), "after another render nothing is kept: %s", mpr_errmsg());
+    mpr_status s6 = mpr_render_3d(gpu, gears, &v3, &keep, &k[0], NULL, NULL);
+    s5 = mpr_backend_fetch_3d(gpu, NULL, &f3[1], NULL);
+    ok(s6 == MPR_OK && s5 == MPR_ERR_INVALID, "normals of a frame rendered without them are refused: %s", mpr_errmsg());
+    mpr_image small;
+    mpr_image_alloc(&small, 10, 10, MPR_PIXEL_GRAY16);
+    s5 = mpr_backend_fetch_3d(gpu, &small, NULL, NULL);
+    ok(s5 == MPR_ERR_INVALID, "a fetch into an image of another size is refused: %s", mpr_errmsg());
+    mpr_image_release(&small);
+    mpr_status s7 = mpr_render_2d(cpu, text, &v2, &keep, &got);
+    ok(s7 == MPR_ERR_UNSUPPORTED, "the cpu backend refuses on_device: %s", mpr_errmsg());
+    mpr_image_release(&ref); mpr_image_release(&got); mpr_image_release(&back);
+    for (int q = 0; q < 3; q++) { mpr_image_release(&d[q]); mpr_image_release(&k[q]); mpr_image_release(&f3[q]); }
+    mpr_tape_free(text);
+    mpr_tape_free(gears);
 }
 
 /* MPR_CUDA_TEST_TUNINGS="a;b;...": the tunings test_paths and test_repeat
@@ -441,6 +577,7 @@ int main(void) {
         test_paths();
         test_tiny_pool();
         test_switch(0);
+        test_on_device();
     }
     release_refs();
     mpr_backend_free(gpu);

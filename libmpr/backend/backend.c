@@ -295,6 +295,10 @@ static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
     if (params && params->trace && !(caps.features & MPR_CAP_TRACE))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' has no per-tile trace",
                             be->iface->name);
+    if (params && params->on_device && (!(caps.features & MPR_CAP_DEVICE_FRAMES) || !be->iface->fetch))
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' keeps no frames on a device",
+                            be->iface->name);
+    be->kept.valid = 0;         /* this render reuses the device memory */
     if (params && params->stats) memset(params->stats, 0, sizeof *params->stats);
     if (be->iface->upload && be->tape_serial != tape->serial) {
         be->tape_serial = 0;
@@ -304,6 +308,18 @@ static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
     }
     be->errmsg[0] = 0;
     return MPR_OK;
+}
+
+/* Notes the frame a render with params.on_device left on the device. */
+static void mpr__keep(mpr_backend *be, int is3d, const mpr_view *view, mpr_image *const im[4]) {
+    be->kept.valid = 1;
+    be->kept.is3d = is3d;
+    be->kept.width = view->width;
+    be->kept.height = view->height;
+    for (int q = 0; q < 4; q++) {
+        be->kept.have[q] = im[q] != NULL;
+        be->kept.format[q] = im[q] ? im[q]->format : MPR_PIXEL_GRAY8;
+    }
 }
 
 MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape, const mpr_view *view,
@@ -320,7 +336,12 @@ MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape, const mp
     mpr_render_params_init(&defaults);
     mpr__xform xf;
     mpr__xform_from_view(view, &xf);
-    return be->iface->render_2d(be, tape, &xf, view, params ? params : &defaults, mask);
+    st = be->iface->render_2d(be, tape, &xf, view, params ? params : &defaults, mask);
+    if (st == MPR_OK && params && params->on_device) {
+        mpr_image *im[4] = {mask, NULL, NULL, NULL};
+        mpr__keep(be, 0, view, im);
+    }
+    return st;
 }
 
 MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape, const mpr_view *view,
@@ -340,8 +361,76 @@ MPR_API mpr_status mpr_render_3d(mpr_backend *be, const mpr_tape *tape, const mp
     mpr_render_params_init(&defaults);
     mpr__xform xf;
     mpr__xform_from_view(view, &xf);
-    return be->iface->render_3d(be, tape, &xf, view, params ? params : &defaults, depth, normals,
-                                shaded);
+    st = be->iface->render_3d(be, tape, &xf, view, params ? params : &defaults, depth, normals, shaded);
+    if (st == MPR_OK && params && params->on_device) {
+        mpr_image *im[4] = {NULL, depth, normals, shaded};
+        mpr__keep(be, 1, view, im);
+    }
+    return st;
+}
+
+/* ---- frames kept on the device ------------------------------------- */
+
+static mpr_status mpr__kept_ok(mpr_backend *be, const char *fn, int is3d) {
+    if (!be->iface->fetch)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "%s: backend '%s' keeps no frames on a device", fn,
+                            be->iface->name);
+    if (!be->kept.valid)
+        return mpr__be_fail(be, MPR_ERR_INVALID, "%s: no frame is kept (render with params.on_device = 1 "
+                            "first; a later render or tape upload replaces it)", fn);
+    if (is3d >= 0 && be->kept.is3d != is3d)
+        return mpr__be_fail(be, MPR_ERR_INVALID, "%s: the kept frame is %s", fn, be->kept.is3d ? "3D" : "2D");
+    return MPR_OK;
+}
+
+static const char *const mpr__frame_names[4] = {"mask", "depth", "normals", "shaded"};
+
+static mpr_status mpr__fetch(mpr_backend *be, const char *fn, int is3d, mpr_image *const im[4]) {
+    mpr_status st = mpr__kept_ok(be, fn, is3d);
+    if (st) return st;
+    for (int q = 0; q < 4; q++) {
+        if (!im[q]) continue;
+        if (!be->kept.have[q])
+            return mpr__be_fail(be, MPR_ERR_INVALID, "%s: the kept frame has no %s image", fn, mpr__frame_names[q]);
+        if (!im[q]->data || im[q]->width != be->kept.width || im[q]->height != be->kept.height ||
+            im[q]->format != be->kept.format[q] || im[q]->stride < im[q]->width * mpr_pixel_size(im[q]->format))
+            return mpr__be_fail(be, MPR_ERR_INVALID, "%s: the %s image does not match the kept frame's "
+                                "(%ux%u, the render's format)", fn, mpr__frame_names[q], be->kept.width, be->kept.height);
+    }
+    be->errmsg[0] = 0;
+    return be->iface->fetch(be, im);
+}
+
+MPR_API mpr_status mpr_backend_fetch_2d(mpr_backend *be, mpr_image *mask) {
+    if (!mpr__be_ok(be)) return mpr__fail(MPR_ERR_MISUSE, "mpr_backend_fetch_2d: not a live backend");
+    if (!mask) return mpr__be_fail(be, MPR_ERR_INVALID, "mpr_backend_fetch_2d: mask image is NULL");
+    mpr_image *const im[4] = {mask, NULL, NULL, NULL};
+    return mpr__fetch(be, "mpr_backend_fetch_2d", 0, im);
+}
+
+MPR_API mpr_status mpr_backend_fetch_3d(mpr_backend *be, mpr_image *depth, mpr_image *normals,
+                                        mpr_image *shaded) {
+    if (!mpr__be_ok(be)) return mpr__fail(MPR_ERR_MISUSE, "mpr_backend_fetch_3d: not a live backend");
+    mpr_image *const im[4] = {NULL, depth, normals, shaded};
+    return mpr__fetch(be, "mpr_backend_fetch_3d", 1, im);
+}
+
+MPR_API mpr_status mpr_backend_device_image(mpr_backend *be, mpr_frame_image which, mpr_device_image *out) {
+    if (!mpr__be_ok(be)) return mpr__fail(MPR_ERR_MISUSE, "mpr_backend_device_image: not a live backend");
+    if (!out) return mpr__be_fail(be, MPR_ERR_INVALID, "mpr_backend_device_image: out is NULL");
+    memset(out, 0, sizeof *out);
+    mpr_status st = mpr__kept_ok(be, "mpr_backend_device_image", -1);
+    if (st) return st;
+    if ((int)which < 0 || (int)which > 3 || !be->kept.have[which] || !be->iface->device_image)
+        return mpr__be_fail(be, MPR_ERR_INVALID, "mpr_backend_device_image: the kept frame has no image %d",
+                            (int)which);
+    st = be->iface->device_image(be, (int)which, out);
+    if (st == MPR_OK) {
+        out->width = be->kept.width;
+        out->height = be->kept.height;
+        out->format = be->kept.format[which];
+    }
+    return st;
 }
 
 void mpr__light_dir(const mpr_render_params *params, float light[3]) {

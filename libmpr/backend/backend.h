@@ -44,6 +44,13 @@ typedef struct mpr__backend_iface {
      * on this backend evaluate their points with it. NULL: mpr_mesh_build
      * refuses the backend with MPR_ERR_UNSUPPORTED. */
     const struct mpr__mesh_evaluator *mesh;
+    /* (optional, with MPR_CAP_DEVICE_FRAMES) The kept frame (the last
+     * render, which had params.on_device; the wrappers check that it is
+     * there and that the images match): copy its images into out[0..3]
+     * (mask; or depth, normals, shaded; NULL: not wanted), or describe
+     * image `which` of it. */
+    mpr_status (*fetch)(mpr_backend *be, mpr_image *const out[4]);
+    mpr_status (*device_image)(mpr_backend *be, int which, mpr_device_image *out);
 } mpr__backend_iface;
 
 struct mpr_backend {
@@ -53,6 +60,12 @@ struct mpr_backend {
     uint64_t tape_serial;            /* serial of the uploaded tape, 0 none */
     char device[256];
     char errmsg[1024];
+    struct {                         /* the frame kept on the device */
+        int valid, is3d;
+        uint32_t width, height;
+        int have[4];                 /* mpr_frame_image rendered */
+        mpr_pixel_format format[4];
+    } kept;
 };
 
 #define MPR__BACKEND_MAGIC 0xbacc0de5u
