@@ -657,6 +657,10 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     /* The launches. */
     mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, sizeof(mpr__gp_counters), 0);
     if (is3d) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, hm0, hm1 - hm0, 0);
+    /* 2D root tiles past the view's edge leave mask bytes there unwritten,
+     * which the copy of whole rows reads: cleared, so that it reads no
+     * uninitialized memory (compute-sanitizer initcheck) */
+    if (!is3d && (P->pitch * 8u > P->w || nty * E0 > P->h)) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_bits, (uint64_t)P->pitch * P->h, 0);
     if (P->brute) {
         if (is3d) mpr__gp_op_launch(f, k_b3, g_b3, 64, sm_pts, 0);
         else mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
