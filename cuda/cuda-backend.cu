@@ -523,8 +523,10 @@ static void mpr__cu_mesh_close(void *d) {
 /* (auto: none of the device passes yet: they have run on PoCL only, not
  * on a CUDA device; tuning mesh=3 turns them on) */
 static uint32_t mpr__cu_mesh_features(mpr_backend *be) {
+    /* (default: both device passes, as on opencl: identical meshes and
+     * 0.78-0.95x the time at 512 cells on an H200, bench/RESULTS.md) */
     const int m = ((mpr__cu_ctx *)be->ctx)->gp.tune.mesh;
-    return m < 0 ? 0u : (uint32_t)m;
+    return m < 0 ? 3u : (uint32_t)m;
 }
 
 static uint32_t mpr__cu_mesh_max_threads(void *d) {
