@@ -17,8 +17,9 @@
  *   dev     the render's device time (mpr_stats.device_ms: events from
  *           the first step to the last copy back), the device's counters
  *           off (tuning counters=0), so the kernels are those of e2e
- *   kern    the same render with the images left on the device (tuning
- *           output=0, as an interactive viewer would): host clock and
+ *   kern    the same render with the images left on the device
+ *           (params.on_device, as an interactive viewer would: in 2D the
+ *           mask widened to GRAY8 there, no copy back): host clock and
  *           device time
  * medians of each. One more frame with every statistic gives the tiles and
  * tape lengths. Device memory: the drop of the device's free memory while
@@ -124,7 +125,7 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
 #ifdef CUDA_BENCH_NO_TUNING
     mpr_backend *bk = NULL, *bs = NULL;
 #else
-    mpr_backend *bk = open_be(backend, tuning, "counters=0,output=0");
+    mpr_backend *bk = open_be(backend, tuning, "counters=0");
     mpr_backend *bs = open_be(backend, tuning, "");
 #endif
     mpr_view v;
@@ -158,6 +159,9 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
     int kf = 0;
     if (bk && st == MPR_OK) {
         mpr_render_params_init(&p);
+#ifndef CUDA_BENCH_NO_TUNING
+        p.on_device = 1;
+#endif
         imgs ik;
         alloc_imgs(&ik, is3d, n);
         for (int i = 0; i < 10; i++) render(bk, tape, &v, is3d, &p, &ik);
