@@ -221,6 +221,7 @@ static void mpr__cu_caps(mpr_backend *be, mpr_backend_caps *caps) {
     cudaSetDevice(c->dev);
     if (cudaMemGetInfo(&fr, &tot) != cudaSuccess) { cudaGetLastError(); fr = 0; tot = c->mem_total; }
     caps->precisions |= 1u << MPR_PRECISION_F64;
+    caps->features |= MPR_CAP_DEVICE_FRAMES;
     caps->memory_bytes = tot;
     caps->memory_free_bytes = fr;
     caps->parallelism = (unsigned)c->nsm;
@@ -237,16 +238,27 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     return mpr__gp_upload(be, &c->gp, tape);
 }
 
+/* The root region and constants, copied on the frame stream and waited
+ * for. (Not cudaMemcpy: from pageable memory it may return before its DMA
+ * has landed, and on the legacy default stream nothing orders it before
+ * the frame's kernels on this non-blocking stream; a frame then read the
+ * previous tape's schedule tail: bench/RESULTS.md, issue 16.) */
 static mpr_status mpr__cu_put_root(mpr_backend *be, mpr__cu_ctx *c) {
     mpr_status st = MPR_OK;
     const mpr__gp *g = &c->gp;
     const size_t nc = g->nconsts ? g->nconsts : 1;
-    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_consts(g), g->consts_f, nc * sizeof(float), cudaMemcpyHostToDevice), "uploading the constants");
-    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_consts_d(g), g->consts_d, nc * sizeof(double), cudaMemcpyHostToDevice), "uploading the constants");
-    MPR__CU_TRY(cudaMemcpy(c->arena + mpr__gp_off_pool(g), g->root, g->root_cells * 8, cudaMemcpyHostToDevice), "uploading the tape");
+    MPR__CU_TRY(cudaMemcpyAsync(c->arena + mpr__gp_off_consts(g), g->consts_f, nc * sizeof(float), cudaMemcpyHostToDevice,
+                                c->stream), "uploading the constants");
+    MPR__CU_TRY(cudaMemcpyAsync(c->arena + mpr__gp_off_consts_d(g), g->consts_d, nc * sizeof(double), cudaMemcpyHostToDevice,
+                                c->stream), "uploading the constants");
+    MPR__CU_TRY(cudaMemcpyAsync(c->arena + mpr__gp_off_pool(g), g->root, g->root_cells * 8, cudaMemcpyHostToDevice,
+                                c->stream), "uploading the tape");
+    MPR__CU_TRY(cudaStreamSynchronize(c->stream), "uploading the tape");
     c->arena_has_root = 1;
     return MPR_OK;
 fail:
+    cudaStreamSynchronize(c->stream);
+    cudaGetLastError();
     return st;
 }
 
@@ -388,6 +400,7 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
         if (attempt >= 8)
             return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1);
     }
+    if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage + MPR__CU_STAGE_RES, depth, normals, shaded);
     else mpr__gp_write_2d(&f, c->stage + MPR__CU_STAGE_RES, mask);
     if (params->stats) {
@@ -411,6 +424,41 @@ static mpr_status mpr__cu_render_3d(mpr_backend *be, const mpr_tape *tape, const
                                     mpr_image *depth, mpr_image *normals, mpr_image *shaded) {
     (void)tape;
     return mpr__cu_render(be, xf, view, params, 1, NULL, depth, normals, shaded);
+}
+
+/* ---- frames kept on the device (mpr.h) ----------------------------------- */
+
+static mpr_status mpr__cu_fetch(mpr_backend *be, mpr_image *const im[4]) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    mpr_status st = MPR_OK;
+    mpr__gp_frame r;
+    cudaSetDevice(c->dev);
+    mpr__gp_fetch_plan(&c->gp, &r);
+    for (int i = 0; i < r.nops; i++) {
+        const mpr__gp_op *o = &r.ops[i];
+        MPR__CU_TRY(cudaMemcpyAsync(c->stage + MPR__CU_STAGE_RES + o->stage, c->arena + o->off, (size_t)o->bytes,
+                                    cudaMemcpyDeviceToHost, c->stream), "reading a kept frame");
+    }
+    MPR__CU_TRY(cudaStreamSynchronize(c->stream), "reading a kept frame");
+    if (r.is3d) mpr__gp_write_3d(&r, c->stage + MPR__CU_STAGE_RES, im[1], im[2], im[3]);
+    else mpr__gp_write_2d(&r, c->stage + MPR__CU_STAGE_RES, im[0]);
+    return MPR_OK;
+fail:
+    cudaStreamSynchronize(c->stream);
+    cudaGetLastError();
+    return st;
+}
+
+static mpr_status mpr__cu_device_image(mpr_backend *be, int which, mpr_device_image *out) {
+    mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
+    uint64_t off = 0;
+    size_t stride = 0;
+    mpr__gp_kept_image(&c->gp, which, &off, &stride);
+    out->api = MPR_DEVICE_CUDA;
+    out->buffer = c->arena + off;
+    out->offset = 0;
+    out->stride = stride;
+    return MPR_OK;
 }
 
 /* ---- the mesher's points (gpu/gp-mesh.c packs the batches) ------------- */
@@ -475,8 +523,10 @@ static void mpr__cu_mesh_close(void *d) {
 /* (auto: none of the device passes yet: they have run on PoCL only, not
  * on a CUDA device; tuning mesh=3 turns them on) */
 static uint32_t mpr__cu_mesh_features(mpr_backend *be) {
+    /* (default: both device passes, as on opencl: identical meshes and
+     * 0.78-0.95x the time at 512 cells on an H200, bench/RESULTS.md) */
     const int m = ((mpr__cu_ctx *)be->ctx)->gp.tune.mesh;
-    return m < 0 ? 0u : (uint32_t)m;
+    return m < 0 ? 3u : (uint32_t)m;
 }
 
 static uint32_t mpr__cu_mesh_max_threads(void *d) {
@@ -582,4 +632,6 @@ extern "C" const mpr__backend_iface mpr__cuda_iface = {
     mpr__cu_render_2d,
     mpr__cu_render_3d,
     &mpr__cuda_mesh_evaluator,
+    mpr__cu_fetch,
+    mpr__cu_device_image,
 };

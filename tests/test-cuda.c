@@ -15,7 +15,9 @@
  *
  * No CUDA build or no device: "1..0 # SKIP". MPR_CUDA_TEST_QUICK=1 runs a
  * few small renders only; MPR_CUDA_TEST_REPEAT=S repeats test_paths'
- * frames for S seconds instead (for intermittent faults).
+ * frames for S seconds instead (for intermittent faults);
+ * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
+ * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames.
  */
 #include "mpr.h"
 #include "render-check.h"
@@ -26,6 +28,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
+
+#if defined(TEST_CUDA_RT)
+#  include <cuda_runtime_api.h>
+#endif
+#if defined(TEST_OPENCL_RT)
+#  define CL_TARGET_OPENCL_VERSION 120
+#  include <CL/cl.h>
+#endif
 
 #ifdef TEST_GP_BACKEND
 #  define BE TEST_GP_BACKEND
@@ -129,6 +139,192 @@ static void test_stats(void) {
     mpr_tape_free(text);
 }
 
+/* Tapes switched on one backend frame after frame: each switch uploads
+ * the new tape's root region (tape and wave schedules) into the arena the
+ * last frame used, and the next frame's kernels must see all of it. (The
+ * CUDA backend once copied it with cudaMemcpy, whose DMA from pageable
+ * memory may still be in flight when it returns, onto the default stream,
+ * while frames run on a non-blocking stream: a frame could read the
+ * previous tape's schedule tail.) Every image is judged against the CPU. */
+static void test_switch(int frames) {
+    mpr_tape *t[3] = {rc_model("text.vm"), rc_model("prospero.vm"), rc_model("gears-2d.vm")};
+    if (!t[0] || !t[1] || !t[2]) {
+        tap_skip(1, "models missing");
+        for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+        return;
+    }
+    const int is_cl = strncmp(BE, "opencl", 6) == 0;
+    static const char *const names[3] = {"text", "prospero", "gears-2d"};
+    rc_scene sc[3];
+    for (int q = 0; q < 3; q++) {
+        rc_scene s = {names[q], t[q], {0}, 2, MPR_PIXEL_GRAY8};
+        mpr_view_init(&s.view, is_cl ? 96 : 320, is_cl ? 80 : 240, 0);
+        sc[q] = s;
+    }
+    rc_result r;
+    memset(&r, 0, sizeof r);
+    if (frames <= 0) frames = is_cl ? 6 : 120;
+    for (int f = 0; f < frames; f++) {
+        rc_images got;
+        judge(&r, gpu, &sc[(f * 7 + f / 3) % 3], &got);
+        rc_release(&got);
+    }
+    char what[96];
+    snprintf(what, sizeof what, "%d frames switching between three tapes on one backend", frames);
+    rc_ok(&r, what);
+    for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+}
+
+/* Reads a kept frame's image from device memory through the device API
+ * itself (not libmpr), as a viewer would. Returns 1 when read, 0 when
+ * this build cannot (no runtime headers), -1 on an error. */
+static int read_device_image(const mpr_device_image *d, uint8_t *dst) {
+    const size_t row = (size_t)d->width * mpr_pixel_size(d->format);
+#if defined(TEST_CUDA_RT)
+    if (d->api == MPR_DEVICE_CUDA)
+        return cudaMemcpy2D(dst, row, d->buffer, d->stride, row, d->height, cudaMemcpyDeviceToHost) == cudaSuccess ? 1 : -1;
+#endif
+#if defined(TEST_OPENCL_RT)
+    if (d->api == MPR_DEVICE_OPENCL) {
+        cl_mem m = (cl_mem)d->buffer;
+        cl_context ctx = NULL;
+        cl_device_id dev = NULL;
+        if (clGetMemObjectInfo(m, CL_MEM_CONTEXT, sizeof ctx, &ctx, NULL) != CL_SUCCESS ||
+            clGetContextInfo(ctx, CL_CONTEXT_DEVICES, sizeof dev, &dev, NULL) != CL_SUCCESS)
+            return -1;
+        cl_int e = CL_SUCCESS;
+        cl_command_queue q = clCreateCommandQueue(ctx, dev, 0, &e);
+        if (!q) return -1;
+        for (uint32_t r = 0; r < d->height && e == CL_SUCCESS; r++)
+            e = clEnqueueReadBuffer(q, m, CL_TRUE, d->offset + (size_t)r * d->stride, row, dst + (size_t)r * row, 0, NULL, NULL);
+        clReleaseCommandQueue(q);
+        return e == CL_SUCCESS ? 1 : -1;
+    }
+#endif
+    (void)row; (void)dst;
+    return 0;
+}
+
+/* Byte equality of two images' pixels (strides may differ). */
+static int same_pixels(const mpr_image *a, const uint8_t *b, size_t bstride) {
+    const size_t row = (size_t)a->width * mpr_pixel_size(a->format);
+    for (uint32_t r = 0; r < a->height; r++)
+        if (memcmp((const uint8_t *)a->data + (size_t)r * a->stride, b + (size_t)r * bstride, row)) return 0;
+    return 1;
+}
+
+/* Frames kept on the device (params.on_device): the caller's images stay
+ * untouched, a fetch gives the normal render's bytes, the device image
+ * holds them too (read with the device's own API where this build has
+ * it), and a later render or another dimension is refused. */
+static void test_on_device(void) {
+    mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm");
+    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
+    mpr_view v2, v3;
+    mpr_view_init(&v2, 301, 203, 0);
+    mpr_view_init(&v3, 150, 130, 120);
+    mpr_view_perspective(&v3, 0.3);
+    mpr_render_params keep;
+    mpr_render_params_init(&keep);
+    keep.on_device = 1;
+    mpr_image ref, got, back, d[3], k[3], f3[3];
+    mpr_image_alloc(&ref, v2.width, v2.height, MPR_PIXEL_GRAY8);
+    mpr_image_alloc(&got, v2.width, v2.height, MPR_PIXEL_GRAY8);
+    mpr_image_alloc(&back, v2.width, v2.height, MPR_PIXEL_GRAY8);
+    const mpr_pixel_format fm[3] = {MPR_PIXEL_GRAY16, MPR_PIXEL_RGB8, MPR_PIXEL_RGB8};
+    for (int q = 0; q < 3; q++) {
+        mpr_image_alloc(&d[q], v3.width, v3.height, fm[q]);
+        mpr_image_alloc(&k[q], v3.width, v3.height, fm[q]);
+        mpr_image_alloc(&f3[q], v3.width, v3.height, fm[q]);
+    }
+    memset(got.data, 0x5a, got.stride * got.height);
+    mpr_status s1 = mpr_render_2d(gpu, text, &v2, NULL, &ref);
+    mpr_status s2 = mpr_render_2d(gpu, text, &v2, &keep, &got);
+    int untouched = 1;
+    for (size_t b = 0; b < got.stride * got.height; b++) untouched &= ((uint8_t *)got.data)[b] == 0x5a;
+    ok(s1 == MPR_OK && s2 == MPR_OK && untouched, "2D frame kept on the device: %s, %s; the caller's mask untouched: %d",
+       mpr_status_name(s1), mpr_status_name(s2), untouched);
+    mpr_status s3 = mpr_backend_fetch_2d(gpu, &back);
+    ok(s3 == MPR_OK && same_pixels(&ref, back.data, back.stride), "fetched 2D frame equals the normal render: %s %s",
+       mpr_status_name(s3), mpr_backend_errmsg(gpu));
+    mpr_device_image di;
+    mpr_status s4 = mpr_backend_device_image(gpu, MPR_FRAME_MASK, &di);
+    ok(s4 == MPR_OK && di.buffer && di.width == v2.width && di.height == v2.height && di.format == MPR_PIXEL_GRAY8 &&
+           di.stride >= v2.width && di.api == (strncmp(BE, "opencl", 6) ? MPR_DEVICE_CUDA : MPR_DEVICE_OPENCL),
+       "device mask: %s, %ux%u, stride %zu", mpr_status_name(s4), di.width, di.height, di.stride);
+    {
+        uint8_t *buf = malloc((size_t)v2.width * v2.height);
+        const int rd = s4 == MPR_OK && buf ? read_device_image(&di, buf) : -1;
+        if (rd == 0) tap_skip(1, "this build reads no device memory itself");
+        else ok(rd == 1 && same_pixels(&ref, buf, v2.width), "device mask read through the device's API equals the render");
+        free(buf);
+    }
+    mpr_status s5 = mpr_backend_fetch_3d(gpu, &d[0], NULL, NULL);
+    ok(s5 == MPR_ERR_INVALID, "a 3D fetch of a 2D frame is refused: %s", mpr_errmsg());
+    /* 3D: depth, normals and shading */
+    s1 = mpr_render_3d(gpu, gears, &v3, NULL, &d[0], &d[1], &d[2]);
+    s2 = mpr_render_3d(gpu, gears, &v3, &keep, &k[0], &k[1], &k[2]);
+    s3 = mpr_backend_fetch_3d(gpu, &f3[0], &f3[1], &f3[2]);
+    int same = s3 == MPR_OK;
+    for (int q = 0; q < 3; q++) same = same && same_pixels(&d[q], f3[q].data, f3[q].stride);
+    ok(s1 == MPR_OK && s2 == MPR_OK && same, "fetched 3D frame (depth, normals, shaded) equals the normal render: %s %s %s",
+       mpr_status_name(s1), mpr_status_name(s2), mpr_status_name(s3));
+    {
+        int all = 1, read = 0;
+        for (int q = 0; q < 3 && all; q++) {
+            mpr_device_image e;
+            uint8_t *buf = malloc((size_t)v3.width * v3.height * 3);
+            all = buf && mpr_backend_device_image(gpu, (mpr_frame_image)(MPR_FRAME_DEPTH + q), &e) == MPR_OK &&
+                  e.format == fm[q];
+            const int rd = all ? read_device_image(&e, buf) : -1;
+            if (rd == 1) { read++; all = same_pixels(&d[q], buf, (size_t)v3.width * mpr_pixel_size(fm[q])); }
+            else if (rd < 0) all = 0;
+            free(buf);
+        }
+        ok(all, "device depth, normals and shaded images described%s", read ? " and equal to the render" : "");
+    }
+    /* a later render replaces the kept frame */
+    mpr_render_2d(gpu, text, &v2, NULL, &got);
+    s5 = mpr_backend_fetch_3d(gpu, &f3[0], NULL, NULL);
+    ok(s5 == MPR_ERR_INVALID && strstr(mpr_errmsg(), "no frame"), "after another render nothing is kept: %s", mpr_errmsg());
+    mpr_status s6 = mpr_render_3d(gpu, gears, &v3, &keep, &k[0], NULL, NULL);
+    s5 = mpr_backend_fetch_3d(gpu, NULL, &f3[1], NULL);
+    ok(s6 == MPR_OK && s5 == MPR_ERR_INVALID, "normals of a frame rendered without them are refused: %s", mpr_errmsg());
+    mpr_image small;
+    mpr_image_alloc(&small, 10, 10, MPR_PIXEL_GRAY16);
+    s5 = mpr_backend_fetch_3d(gpu, &small, NULL, NULL);
+    ok(s5 == MPR_ERR_INVALID, "a fetch into an image of another size is refused: %s", mpr_errmsg());
+    mpr_image_release(&small);
+    mpr_status s7 = mpr_render_2d(cpu, text, &v2, &keep, &got);
+    ok(s7 == MPR_ERR_UNSUPPORTED, "the cpu backend refuses on_device: %s", mpr_errmsg());
+    mpr_image_release(&ref); mpr_image_release(&got); mpr_image_release(&back);
+    for (int q = 0; q < 3; q++) { mpr_image_release(&d[q]); mpr_image_release(&k[q]); mpr_image_release(&f3[q]); }
+    mpr_tape_free(text);
+    mpr_tape_free(gears);
+}
+
+/* MPR_CUDA_TEST_TUNINGS="a;b;...": the tunings test_paths and test_repeat
+ * walk instead of their own lists (to narrow down an intermittent fault).
+ * Returns the count; *list points into a static copy. */
+static size_t env_tunings(const char *const *dflt, size_t n, const char *const **list) {
+    static char buf[1024];
+    static const char *items[32];
+    const char *e = getenv("MPR_CUDA_TEST_TUNINGS");
+    *list = dflt;
+    if (!e || !*e || strlen(e) >= sizeof buf) return n;
+    strcpy(buf, e);
+    size_t k = 0;
+    for (char *p = buf; k < sizeof items / sizeof *items;) {
+        items[k++] = p;
+        char *semi = strchr(p, ';');
+        if (!semi) break;
+        *semi = '\0';
+        p = semi + 1;
+    }
+    *list = items;
+    return k;
+}
+
 /* A tape pool far too small: it grows (right image) or, when growing is
  * forbidden, the render fails with a message. */
 static void test_tiny_pool(void) {
@@ -176,7 +372,7 @@ static void test_paths(void) {
         mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
         return;
     }
-    static const char *const tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
+    static const char *const all_tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
                                           "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
                                           "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
                                           "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
@@ -185,11 +381,13 @@ static void test_paths(void) {
                                           "coop=1,coop_fmt=0,root2d=256,root3d=256,coop_threads=128",
                                           "coop=1,coop_c=1,coop_threads=64", "coop=1,coop_c=8,root2d=512",
                                           "coop=1,coop_c=2,coop_threads=32,coop_k=200", "coop=1,coop_pf=0,coop_k=4096"};
+    const char *const *tunings;
+    const size_t nt = env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
     const int is_cl = strncmp(BE, "opencl", 6) == 0;
-    for (size_t k = 0; k < sizeof tunings / sizeof *tunings; k++) {
+    for (size_t k = 0; k < nt; k++) {
         mpr_backend_options o;
         mpr_backend_options_init(&o);
         o.tuning = tunings[k];
@@ -264,10 +462,12 @@ static void test_repeat(double seconds) {
         mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
         return;
     }
-    static const char *const tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
-                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2",
-                                          "coop=1,coop_fmt=0", "coop=1,coop_c=8"};
-    enum { NT = sizeof tunings / sizeof *tunings, NS = 5 };
+    static const char *const all_tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
+                                              "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2",
+                                              "coop=1,coop_fmt=0", "coop=1,coop_c=8"};
+    enum { MAXT = 32, NS = 5 };
+    const char *const *tunings;
+    const int NT = (int)env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     rc_scene sc[NS];
     for (int m = 0; m < 2; m++) {
@@ -283,8 +483,8 @@ static void test_repeat(double seconds) {
     /* the order of test_paths: per size text, gears-3d, text, gears-3d; then prospero */
     static const int order[] = {0, 1, 0, 1, 2, 3, 2, 3, 4};
     rc_images *first = calloc((size_t)NT * NS, sizeof *first);
-    uint64_t frames[NT] = {0}, bad[NT] = {0}, rounds = 0;
-    char why[NT][200];
+    uint64_t frames[MAXT] = {0}, bad[MAXT] = {0}, rounds = 0;
+    char why[MAXT][200];
     memset(why, 0, sizeof why);
     if (!first) { ok(0, "repeat: out of memory"); return; }
     rc_result judged;
@@ -369,7 +569,10 @@ int main(void) {
     diag("device: %s", mpr_backend_device(gpu));
     const char *q = getenv("MPR_CUDA_TEST_QUICK");
     const char *rep = getenv("MPR_CUDA_TEST_REPEAT");
-    if (rep && *rep && atof(rep) > 0) {
+    const char *sw = getenv("MPR_CUDA_TEST_SWITCH");
+    if (sw && *sw && atoi(sw) > 0) {
+        test_switch(atoi(sw));
+    } else if (rep && *rep && atof(rep) > 0) {
         test_repeat(atof(rep));
     } else if (q && *q && *q != '0') {
         test_quick();
@@ -377,6 +580,8 @@ int main(void) {
         test_stats();
         test_paths();
         test_tiny_pool();
+        test_switch(0);
+        test_on_device();
     }
     release_refs();
     mpr_backend_free(gpu);
