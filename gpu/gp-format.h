@@ -50,14 +50,17 @@
  *            backward entry is unchanged: the choice picks the operand).
  * References of the forward entries: 0..2 x, y, z; MPR__GP_REF_CONST | k;
  * 3 + wave slot.
- * COMPACT WAVE TAPE (coop_fmt 1): values are numbered by entry, not by
- * the root's wave slots, so a child's arrays have K places, not the
- * root's wave slots or clauses; the entries of a wave are in live-bit
- * order.
- *   cell 0   x: entries K, y: waves W;  cell 1: x the result's reference
+ * COMPACT WAVE TAPE (coop_fmt 1): a child's state is numbered by entry,
+ * and so are its values unless the root's schedule has fewer wave slots
+ * than coop_k (coop_vw: then by wave slot, as above), so its arrays have
+ * K places, not a byte per root clause; the entries of a wave are in
+ * live-bit order.
+ *   cell 0   x: entries K, y: waves W;  cell 1: x the result's reference,
+ *            y its entry (MPR__GP_NONE when the result is no clause)
  *   then     W + 1 wave offsets from cell 2, padded to MPR__GP_WT2_HEAD(W)
- *   forward  op | flags << 8 | entry << 16;  a;  b;  root clause | choice << 30
- *            (references: 0..2, MPR__GP_REF_CONST | k, 3 + producer entry)
+ *   forward  op | flags << 8 | value << 16;  a;  b;  entry | choice << 30
+ *            (values and references by entry: 0..2, MPR__GP_REF_CONST | k,
+ *            3 + producer entry; coop_vw: by wave slot, as above)
  *   backward the root clause (its two cells, as in the root tape);  a's
  *            producer entry | b's << 16 (0xffff where that operand is no
  *            clause, or the tile chose the other);  the clause's place in
@@ -101,11 +104,12 @@
  * bytes, 48 at most), 4 words (tape, slots, state, clauses), used and
  * prefix words of the root's slots (nsw each), bits and prefix words of
  * the parent tape's places (nkw each, nkw = (k + 31) / 32), a state word
- * an entry (choice | live << 2), then k values of r2 bytes. */
+ * an entry (choice | live << 2), then nv values of r2 bytes (k, or the
+ * root's wave slots). */
 #define MPR__GP_COOP2_OFF_USED 64u
 #define MPR__GP_COOP2_OFF_ST(nsw, nkw) (MPR__GP_COOP2_OFF_USED + 8u * (nsw) + 8u * (nkw))
 #define MPR__GP_COOP2_OFF_VAL(nsw, nkw, k) ((MPR__GP_COOP2_OFF_ST(nsw, nkw) + 4u * (k) + 15u) & ~15u)
-#define MPR__GP_COOP2_BLOCK(nsw, k, r2) (MPR__GP_COOP2_OFF_VAL(nsw, ((k) + 31u) / 32u, k) + (k) * (r2))
+#define MPR__GP_COOP2_BLOCK(nsw, k, nv, r2) (MPR__GP_COOP2_OFF_VAL(nsw, ((k) + 31u) / 32u, k) + (nv) * (r2))
 
 /* One tile of a list: its tape, and its position in units of its edge. */
 typedef struct mpr__gp_tile {
@@ -124,7 +128,8 @@ typedef struct mpr__gp_counters {
     uint32_t overflow;          /* MPR__GP_OVF_* */
     uint32_t max_slots;         /* most slots a root-level tape uses */
     uint32_t n[MPR__GP_NLISTS + 1];  /* list lengths (index = list) */
-    uint32_t pad[3];
+    uint32_t wt_kmax;           /* most entries of a compact wave tape the root counted */
+    uint32_t pad[2];
 } mpr__gp_counters;
 
 /* The parameters of one frame (in device memory; read by every kernel). */
@@ -174,7 +179,8 @@ typedef struct mpr__gp_params {
      * at most coop_k entries (a root tile with more goes to the
      * per-thread level 1) */
     uint32_t coop_fmt, coop_c, coop_k;
-    uint32_t coop_pf, pad_coop[3];      /* compact: load each wave's first entry a wave ahead */
+    uint32_t coop_pf;           /* compact: load each wave's first entry a wave ahead */
+    uint32_t coop_vw, pad_coop[2];      /* compact: values by the root's wave slots */
 } mpr__gp_params;
 
 /*
@@ -248,7 +254,7 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_counters, points) X(mpr__gp_counters, point_clauses)                             \
     X(mpr__gp_counters, interval_clauses) X(mpr__gp_counters, pool_top)                        \
     X(mpr__gp_counters, overflow) X(mpr__gp_counters, max_slots) X(mpr__gp_counters, n)        \
-    X(mpr__gp_counters, pad) S(mpr__gp_counters)                                              \
+    X(mpr__gp_counters, wt_kmax) X(mpr__gp_counters, pad) S(mpr__gp_counters)                                              \
     X(mpr__xform, m) X(mpr__xform, lo) X(mpr__xform, step) X(mpr__xform, z2d)                  \
     X(mpr__xform, identity) X(mpr__xform, pad) S(mpr__xform)                                  \
     X(mpr__gp_params, xf) X(mpr__gp_params, off_pool) X(mpr__gp_params, off_consts)            \
@@ -270,7 +276,7 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, coop_min) X(mpr__gp_params, root_off_wc) X(mpr__gp_params, coop_max)    \
     X(mpr__gp_params, coop_cpp) X(mpr__gp_params, coop_fmt)    \
     X(mpr__gp_params, coop_c) X(mpr__gp_params, coop_k) X(mpr__gp_params, coop_pf)             \
-    X(mpr__gp_params, pad_coop) S(mpr__gp_params)
+    X(mpr__gp_params, coop_vw) X(mpr__gp_params, pad_coop) S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
 #define MPR__GP_LAYOUT_OUT 2048u

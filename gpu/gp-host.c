@@ -30,7 +30,9 @@ _Static_assert(MPR__GP_OFF_CTR + sizeof(mpr__gp_counters) <= 2048, "counters fit
 /* Compact wave tapes: children a group, most entries (tuning coop_c,
  * coop_k). */
 #define MPR__GP_COOP_C 4u
-#define MPR__GP_COOP_K 1024u
+#define MPR__GP_COOP_K 2048u
+/* ... and the most entries coop_k auto gives a wave tape */
+#define MPR__GP_COOP_KMAX 4096u
 
 /* ---- kernel names ---------------------------------------------------- */
 
@@ -74,6 +76,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->coop = -1;
     t->coop_fmt = -1;
     t->coop_pf = 1;
+    t->coop_vw = -1;
     t->mesh = -1;
     if (!s) return 0;
     while (*s) {
@@ -147,6 +150,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "coop_k")) {
             if (v < 0 || v > 65535) { snprintf(err, errn, "coop_k is 0 .. 65535"); return -1; }
             t->coop_k = (uint32_t)v;
+        } else if (!strcmp(key, "coop_vw")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "coop_vw is -1, 0 or 1"); return -1; }
+            t->coop_vw = (int)v;
         } else if (!strcmp(key, "coop_pf")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "coop_pf is 0 or 1"); return -1; }
             t->coop_pf = (int)v;
@@ -525,16 +531,30 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
          * and a coop group takes coop_c children. */
         const int fmt = g->tune.coop_fmt != 0;
         uint32_t Cc = 1, Kc = 0;
+        int vw = 0;
         size_t sm_root_wc, sm_c;
         if (fmt) {
             const size_t nw = ((size_t)g->n + 31u) / 32u, nsw = ((size_t)ns + 31u) / 32u;
+            /* auto: as long as the longest wave tape of this view's last
+             * frame (MPR__GP_COOP_K for a new view), so that no tile goes
+             * to the per-thread level 1 while memory is no larger than
+             * needed */
+            const int ks = is3d ? 1 : 0;
             Kc = g->tune.coop_k ? g->tune.coop_k : MPR__GP_COOP_K;
+            if (!g->tune.coop_k && g->coop_kseen[ks].k && g->coop_kseen[ks].w == P->w && g->coop_kseen[ks].h == P->h &&
+                g->coop_kseen[ks].d == P->d) {
+                Kc = (g->coop_kseen[ks].k + 127u) & ~127u;
+                if (Kc > MPR__GP_COOP_KMAX) Kc = MPR__GP_COOP_KMAX;
+            }
             if (Kc > g->n) Kc = g->n;
             if (Kc < 1u) Kc = 1u;
             Cc = g->tune.coop_c ? g->tune.coop_c : MPR__GP_COOP_C;
             sm_root_wc = wc_at + 4u * ((((size_t)P->sched_waves + 4u) & ~(size_t)3u) + 2u * nw + P->sched_bits / 32u);
-            while (Cc > 1u && 64u + (size_t)Cc * MPR__GP_COOP2_BLOCK(nsw, Kc, R2) > smax) Cc >>= 1;
-            sm_c = 64u + (size_t)Cc * MPR__GP_COOP2_BLOCK(nsw, Kc, R2);
+            /* values by wave slot where the schedule has fewer than Kc */
+            vw = g->tune.coop_vw >= 0 ? g->tune.coop_vw : P->sched_wslots < Kc;
+            const size_t nv = vw ? P->sched_wslots : Kc;
+            while (Cc > 1u && 64u + (size_t)Cc * MPR__GP_COOP2_BLOCK(nsw, Kc, nv, R2) > smax) Cc >>= 1;
+            sm_c = 64u + (size_t)Cc * MPR__GP_COOP2_BLOCK(nsw, Kc, nv, R2);
         } else {
             sm_root_wc = wc_at + 4u * ((size_t)P->sched_waves + 1u);
             sm_c = wc_at + 8u * (((size_t)g->n + 31u) / 32u);
@@ -555,6 +575,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             P->coop_c = Cc;
             P->coop_k = Kc;
             P->coop_pf = (uint32_t)g->tune.coop_pf;
+            P->coop_vw = (uint32_t)vw;
             P->coop_min = g->tune.coop == 1 ? (g->tune.coop_min ? g->tune.coop_min : 1u)
                                             : (g->tune.coop_min ? g->tune.coop_min : MPR__GP_COOP_MIN);
             /* auto: a view whose last frame sent too many children skips
@@ -745,6 +766,11 @@ int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const voi
         const uint64_t nc = P->coop_min != MPR__GP_NONE ? c->n[MPR__GP_LIST_COOP] : c->n[1];
         g->coop_seen[ks].w = P->w; g->coop_seen[ks].h = P->h; g->coop_seen[ks].d = P->d;
         g->coop_seen[ks].skip = nc * P->coop_cpp > P->coop_max;
+    }
+    if (P->coop_fmt && c->wt_kmax) {
+        const int ks = f->is3d ? 1 : 0;
+        g->coop_kseen[ks].w = P->w; g->coop_kseen[ks].h = P->h; g->coop_kseen[ks].d = P->d;
+        g->coop_kseen[ks].k = c->wt_kmax;
     }
     if (c->overflow & MPR__GP_OVF_LIST) {
         for (uint32_t l = 1; l <= P->nlev; l++) {

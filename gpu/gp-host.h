@@ -84,6 +84,8 @@ typedef struct mpr__gp_tuning {
     uint32_t coop_c;                   /* children a group (1, 2, 4, 8; 0: the default) */
     uint32_t coop_k;                   /* most entries of a compact wave tape (0: the default) */
     int coop_pf;                       /* compact: 1 = each wave's first entry loaded a wave ahead */
+    int coop_vw;                       /* compact: values by the root's wave slots (1) or by entry
+                                          (0); -1: by wave slot where there are fewer than coop_k */
     int simulator;                     /* OpenCL, test only: 1 = accept a device that does not
                                         * report correctly rounded float divide and sqrt or
                                         * denormals (Oclgrind, for its race checks) */
@@ -146,6 +148,9 @@ typedef struct mpr__gp {
     /* tuning coop auto: the last frame of this view (2D / 3D) had more
      * children than coop_max, so the root writes no wave tapes */
     struct { uint32_t w, h, d, skip; } coop_seen[2];
+    /* compact wave tapes, tuning coop_k auto: the most entries a wave tape
+     * of the last frame of this view (2D / 3D) had */
+    struct { uint32_t w, h, d, k; } coop_kseen[2];
     /* test hook: device operations so far (see tuning.fault) */
     long ops_seen;
     /* the last frame, kept on the device when it had params.on_device

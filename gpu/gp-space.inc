@@ -344,6 +344,7 @@ MPR__DEV uint32_t MPR__GSN(wave_tape2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_p
         wc[q] = at;
         at += t;
     }
+    if (lid == 0u) MPR__ATOM_MAX(&mpr__gp_ctr(arena, P)->wt_kmax, K);     /* (the host sizes coop_k by it) */
     if (K > P->coop_k) return MPR__GP_NONE;      /* (K is the group's: uniform) */
     const uint32_t hc = MPR__GP_WT2_HEAD(W);
     if (lid == 0u) {
@@ -359,7 +360,8 @@ MPR__DEV uint32_t MPR__GSN(wave_tape2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_p
     if (lid == 0u) {
         const uint32_t rb = P->sched_resbit;
         pool[wt] = MPR__U2(K, W);
-        pool[wt + 1u] = MPR__U2(rb == MPR__GP_NONE ? P->sched_res : 3u + MPR__GSN(lrank_)(live, lpre, rb), 0u);
+        const uint32_t rp = rb == MPR__GP_NONE ? MPR__GP_NONE : MPR__GSN(lrank_)(live, lpre, rb);
+        pool[wt + 1u] = MPR__U2(rp == MPR__GP_NONE || P->coop_vw ? P->sched_res : 3u + rp, rp);
     }
     MPR__G uint4 *ef = (MPR__G uint4 *)(pool + wt + hc);
     MPR__G uint4 *eb = ef + K;
@@ -370,12 +372,14 @@ MPR__DEV uint32_t MPR__GSN(wave_tape2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_p
         const uint32_t p = MPR__GSN(lrank_)(live, lpre, b.y), ch = st[b.x] & 3u, r = b.x;
         uint32_t pa = b.z == MPR__GP_NONE ? MPR__GP_NONE : MPR__GSN(lrank_)(live, lpre, b.z);
         uint32_t pb = b.w == MPR__GP_NONE ? MPR__GP_NONE : MPR__GSN(lrank_)(live, lpre, b.w);
-        uint32_t ra = pa == MPR__GP_NONE ? c.y : 3u + pa, rb = pb == MPR__GP_NONE ? c.z : 3u + pb;
-        uint32_t x = (c.x & 0xffffu) | (p << 16), cw = r;
+        /* values by entry, or (coop_vw) by the root's wave slots */
+        const uint32_t vw = P->coop_vw, v = vw ? c.x >> 16 : p;
+        uint32_t ra = pa == MPR__GP_NONE || vw ? c.y : 3u + pa, rb = pb == MPR__GP_NONE || vw ? c.z : 3u + pb;
+        uint32_t x = (c.x & 0xffffu) | (v << 16), cw = p;
         if (ch && mpr__op_is_choice((int)(c.x & 0xffu))) {
             /* decided: COPY of the chosen operand; only its producer is
              * marked by a child (whose state keeps this choice) */
-            x = (uint32_t)MPR_OP_COPY | (c.x & 0xff00u) | (p << 16);
+            x = (uint32_t)MPR_OP_COPY | (c.x & 0xff00u) | (v << 16);
             if (ch == 2u) { ra = rb; pa = MPR__GP_NONE; }
             else pb = MPR__GP_NONE;
             rb = MPR__GP_NONE;
@@ -898,7 +902,8 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
     const uint32_t ns = P->root_ns, nsw = (ns + 31u) / 32u, rout = P->root_out;
     const uint32_t NC = P->coop_c, cs = NC >= 8u ? 3u : (NC >= 4u ? 2u : (NC >= 2u ? 1u : 0u));
     const uint32_t Kc = P->coop_k, nkw = (Kc + 31u) / 32u;
-    const uint32_t B = MPR__GP_COOP2_BLOCK(nsw, Kc, (uint32_t)sizeof(MPR__GR2));
+    const uint32_t nv = P->coop_vw ? P->sched_wslots : Kc;      /* values a child */
+    const uint32_t B = MPR__GP_COOP2_BLOCK(nsw, Kc, nv, (uint32_t)sizeof(MPR__GR2));
     const uint32_t o_st = MPR__GP_COOP2_OFF_ST(nsw, nkw), o_val = MPR__GP_COOP2_OFF_VAL(nsw, nkw, Kc);
     MPR__L uint32_t *sflag = (MPR__L uint32_t *)smem;
     MPR__L uint8_t *blk = smem + 64;
@@ -950,6 +955,7 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
         for (uint32_t c = 0; c < NC; c++) gm |= MPR__GP_C2_CF(c)[2] << c;
         const uint2 hw = pool[e.pad];
         const uint32_t W = hw.y, K = hw.x, hc = MPR__GP_WT2_HEAD(W), resref = pool[e.pad + 1u].x;
+        const uint32_t resp = pool[e.pad + 1u].y;
         MPR__G const uint32_t *woff = (MPR__G const uint32_t *)(pool + e.pad + 2u);
         MPR__G const uint4 *ef = (MPR__G const uint4 *)(pool + e.pad + hc);
         MPR__G const uint4 *eb = ef + K;
@@ -977,7 +983,7 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                 int ch = 0;
                 const MPR__GIV r = MPR__GM(iv_op)((int)(x.x & 0xffu), a, b, S, &ch);
                 val[x.x >> 16] = MPR__GRN(v2_)(r);
-                MPR__GP_C2_ST(c)[x.x >> 16] = (uint32_t)ch | (x.w >> 30);
+                MPR__GP_C2_ST(c)[x.w & 0x3fffffffu] = (uint32_t)ch | (x.w >> 30);
             }
             qa = qb;
             qb = qn;
@@ -1036,7 +1042,7 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             MPR__L uint32_t *used = MPR__GP_C2_USED(lid);
             used[0] |= 7u;
             if (!MPR__GP_HCONST(rout)) used[MPR__GP_HOUT(rout) >> 5] |= 1u << (MPR__GP_HOUT(rout) & 31u);
-            if (resref >= 3u && !(resref & MPR__GP_REF_CONST)) MPR__GP_C2_ST(lid)[resref - 3u] |= 4u;
+            if (resp != MPR__GP_NONE) MPR__GP_C2_ST(lid)[resp] |= 4u;
         }
         MPR__BARRIER();
         for (uint32_t w = am ? W : 0u; w-- > 0u;) {
