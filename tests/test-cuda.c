@@ -17,7 +17,8 @@
  * few small renders only; MPR_CUDA_TEST_REPEAT=S repeats test_paths'
  * frames for S seconds instead (for intermittent faults);
  * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
- * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames.
+ * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames;
+ * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device" only those parts.
  */
 #include "mpr.h"
 #include "render-check.h"
@@ -573,11 +574,16 @@ int main(void) {
     } else if (q && *q && *q != '0') {
         test_quick();
     } else {
-        test_stats();
-        test_paths();
-        test_tiny_pool();
-        test_switch(0);
-        test_on_device();
+        /* MPR_CUDA_TEST_PARTS="paths,pool,...": only those parts (to
+         * spread the suite over several sanitizer processes) */
+        const char *parts = getenv("MPR_CUDA_TEST_PARTS");
+#define WANT(p) (!parts || !*parts || strstr(parts, p) != NULL)
+        if (WANT("stats")) test_stats();
+        if (WANT("paths")) test_paths();
+        if (WANT("pool")) test_tiny_pool();
+        if (WANT("switch")) test_switch(0);
+        if (WANT("device")) test_on_device();
+#undef WANT
     }
     release_refs();
     mpr_backend_free(gpu);
