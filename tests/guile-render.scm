@@ -34,7 +34,7 @@
     (test-assert "mpr_stats: the render fills the counters"
       (and (= (assq-ref stats 'samples) 256) (> (assq-ref stats 'levels) 0))))
   (let* ((bv (make-bytevector 4096 #xAB))
-         (params (make-c-struct %mpr-render-params-type (list 0 0 0 (bytevector->pointer bv) 0. 0. 0. %null-pointer %null-pointer)))
+         (params (make-c-struct %mpr-render-params-type (list 0 0 0 (bytevector->pointer bv) 0. 0. 0. %null-pointer %null-pointer 0)))
          (view (make-c-struct %mpr-view-type (append '(8 8 1) '(-1. -1. -1.) '(1. 1. 1.)
                                                      '(1. 0. 0. 0. 0. 1. 0. 0. 0. 0. 1. 0. 0. 0. 0. 1.))))
          (img (make-image 8 8 'gray8)))

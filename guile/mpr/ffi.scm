@@ -114,8 +114,8 @@
 
 ;; typedef struct mpr_render_params { unsigned threads;
 ;;   mpr_precision precision; int brute; mpr_stats *stats; float light[3];
-;;   mpr_trace_fn trace; void *trace_user; }
-(define %mpr-render-params-type (list unsigned-int int int '* float float float '* '*))
+;;   mpr_trace_fn trace; void *trace_user; int on_device; }
+(define %mpr-render-params-type (list unsigned-int int int '* float float float '* '* int))
 
 ;; typedef struct mpr_stats { ... } (see mpr.h for the meaning of each)
 (define %mpr-stats-type

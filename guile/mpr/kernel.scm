@@ -1163,7 +1163,7 @@ integer for gray images, a list (R G B) for rgb8 ones."
                    (append (list threads (precision-number precision who)
                                  (if brute 1 0) stats)
                            light
-                           (list %null-pointer %null-pointer)))))   ; no trace
+                           (list %null-pointer %null-pointer 0)))))   ; no trace, images to the host
 
 (define (stats-buffer) (make-c-struct %mpr-stats-type (make-list (length %mpr-stats-type) 0)))
 
