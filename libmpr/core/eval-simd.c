@@ -265,84 +265,93 @@ static inline MPR__AI mpr__vd mpr__d_bits(mpr__vl v) { return (mpr__vd)v; }
 
 /* The kernels below work on U vectors at once, every step a loop over
  * them: U independent dependency chains in program order, which the CPU
- * overlaps (the series are long chains of dependent products and sums). */
+ * overlaps. Their polynomials are short (tables and argument reductions
+ * keep the arguments small: the error they must stay under is 2^-36, not
+ * an ulp of double) and evaluated in Estrin's scheme (a tree of products
+ * of even powers rather than one Horner chain), and the clones that have
+ * FMA fuse their products and sums (mpr__pt_trans below): a kernel's
+ * result is checked, never trusted, so its last bits may differ between
+ * clones while the floats it returns may not. */
 #define MPR__TRU 2
 #define MPR__U for (int u = 0; u < MPR__TRU; u++)
 
-/* exp(x), |x| <= 88: x = n ln2 + r, |r| <= ln2 / 2 (n ln2_hi exact, x - n
- * ln2_hi exact by Sterbenz), exp(r) by its Taylor series to r^11 / 11!
- * (truncation < 1.3e-14 relative), times 2^n from the exponent bits. */
+/* 2^(j/32), j = 0 .. 31, rounded to double. */
+static const double mpr__exp2_32[32] = {
+    0x1p+0, 0x1.059b0d3158574p+0, 0x1.0b5586cf9890fp+0, 0x1.11301d0125b51p+0,
+    0x1.172b83c7d517bp+0, 0x1.1d4873168b9aap+0, 0x1.2387a6e756238p+0, 0x1.29e9df51fdee1p+0,
+    0x1.306fe0a31b715p+0, 0x1.371a7373aa9cbp+0, 0x1.3dea64c123422p+0, 0x1.44e086061892dp+0,
+    0x1.4bfdad5362a27p+0, 0x1.5342b569d4f82p+0, 0x1.5ab07dd485429p+0, 0x1.6247eb03a5585p+0,
+    0x1.6a09e667f3bcdp+0, 0x1.71f75e8ec5f74p+0, 0x1.7a11473eb0187p+0, 0x1.82589994cce13p+0,
+    0x1.8ace5422aa0dbp+0, 0x1.93737b0cdc5e5p+0, 0x1.9c49182a3f09p+0, 0x1.a5503b23e255dp+0,
+    0x1.ae89f995ad3adp+0, 0x1.b7f76f2fb5e47p+0, 0x1.c199bdd85529cp+0, 0x1.cb720dcef9069p+0,
+    0x1.d5818dcfba487p+0, 0x1.dfc97337b9b5fp+0, 0x1.ea4afa2a490dap+0, 0x1.f50765b6e454p+0,
+};
+
+/* exp(x), |x| <= 88: x = (32 e + j) ln2 / 32 + r, |r| <= ln2 / 64 (ln2 / 32
+ * in two parts), exp(r) by its Taylor series to r^5 / 5! (truncation
+ * < 2.3e-15 relative), times 2^(j/32) from the table and 2^e from the
+ * exponent bits. */
 static inline MPR__AI void mpr__d_exp(const mpr__vd *x, mpr__vd *p) {
     const double shift = 0x1.8p52;
-    static const double c[11] = {1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
-                                 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0};
-    mpr__vd kd[MPR__TRU], r[MPR__TRU];
     MPR__U {
-        kd[u] = x[u] * 0x1.71547652b82fep+0 + shift;
-        mpr__vd n = kd[u] - shift;
-        r[u] = (x[u] - n * 0x1.62e42fee00000p-1) - n * 0x1.a39ef35793c76p-33;
-        p[u] = mpr__d_splat(1.0 / 39916800.0);
+        mpr__vd kd = x[u] * 0x1.71547652b82fep+5 + shift;
+        mpr__vd n = kd - shift;
+        mpr__vd r = (x[u] - n * 0x1.62e42feep-6) - n * 0x1.a39ef35793c76p-38;
+        mpr__vl ni = (mpr__vl)kd - (mpr__vl)mpr__d_splat(shift), j = ni & 31;
+        mpr__vd t = {mpr__exp2_32[j[0]], mpr__exp2_32[j[1]], mpr__exp2_32[j[2]], mpr__exp2_32[j[3]]};
+        mpr__vd sc = mpr__d_bits((mpr__vl)t + ((ni - j) << 47));      /* times 2^e, e = (ni - j) / 32 */
+        mpr__vd r2 = r * r;
+        mpr__vd q = (1.0 + r) + r2 * ((0.5 + r * (1.0 / 6.0)) + r2 * ((1.0 / 24.0) + r * (1.0 / 120.0)));
+        p[u] = sc * q;
     }
-#pragma GCC unroll 16
-    for (int i = 0; i < 11; i++) MPR__U p[u] = p[u] * r[u] + c[i];
-    MPR__U p[u] = p[u] * mpr__d_bits(((mpr__vl)kd[u] << 52) + (mpr__vl)mpr__d_splat(1.0));
 }
 
 /* log(x), x a positive finite float: x = 2^e m, m in [sqrt(1/2), sqrt(2)),
  * log m = 2 atanh(s), s = (m - 1) / (m + 1), |s| <= 0.172, by its series to
- * s^21 (truncation < 1e-17 relative); + e ln2 in two parts. */
+ * s^15 (truncation < 4e-14 relative); + e ln2. */
 static inline MPR__AI void mpr__d_log(const mpr__vd *x, mpr__vd *p) {
     const double shift = 0x1.8p52;
-    static const double c[9] = {1.0 / 19, 1.0 / 17, 1.0 / 15, 1.0 / 13, 1.0 / 11, 1.0 / 9, 1.0 / 7,
-                                1.0 / 5, 1.0 / 3};
-    mpr__vd ed[MPR__TRU], sv[MPR__TRU], s2[MPR__TRU], q[MPR__TRU];
     MPR__U {
         mpr__vl ix = (mpr__vl)x[u];
         mpr__vl e = (ix - 0x3fe6a09e667f3bcdLL) >> 52;
         mpr__vd m = mpr__d_bits(ix - (e << 52));
-        ed[u] = mpr__d_bits((mpr__vl)mpr__d_splat(shift) + e) - shift;
-        sv[u] = (m - 1.0) / (m + 1.0);
-        s2[u] = sv[u] * sv[u];
-        q[u] = mpr__d_splat(1.0 / 21.0);
-    }
-#pragma GCC unroll 16
-    for (int i = 0; i < 9; i++) MPR__U q[u] = q[u] * s2[u] + c[i];
-    MPR__U {
-        mpr__vd qq = q[u] * s2[u];           /* s^2/3 + s^4/5 + ... */
-        mpr__vd s2x = sv[u] + sv[u];
-        mpr__vd lm = s2x + s2x * qq;
-        p[u] = ed[u] * 0x1.62e42fee00000p-1 + (lm + ed[u] * 0x1.a39ef35793c76p-33);
+        mpr__vd ed = mpr__d_bits((mpr__vl)mpr__d_splat(shift) + e) - shift;
+        mpr__vd s = (m - 1.0) / (m + 1.0);
+        mpr__vd s2 = s * s, s4 = s2 * s2, s8 = s4 * s4;
+        /* 1/3 + s^2/5 + s^4/7 + ... + s^12/15 */
+        mpr__vd q = ((1.0 / 3.0) + s2 * (1.0 / 5.0)) + s4 * ((1.0 / 7.0) + s2 * (1.0 / 9.0)) +
+                    s8 * (((1.0 / 11.0) + s2 * (1.0 / 13.0)) + s4 * (1.0 / 15.0));
+        mpr__vd s2x = s + s;
+        p[u] = ed * 0x1.62e42fefa39efp-1 + (s2x + s2x * (s2 * q));
     }
 }
 
-/* atan(y) for y >= 0 (y may be +Inf): y > 1 through pi/2 - atan(1/y); then
- * atan(y) = atan(c) + atan((y - c) / (1 + y c)) with c = 0, 1/2 or 1, so
- * that |z| <= 0.237, and atan(z) by its series to z^23 (alternating:
- * truncation < 1e-15 relative). */
-static inline MPR__AI void mpr__d_atan_pos(const mpr__vd *a, mpr__vd *p) {
-    static const double k[10] = {1.0 / 21, -1.0 / 19, 1.0 / 17, -1.0 / 15, 1.0 / 13, -1.0 / 11, 1.0 / 9,
-                                 -1.0 / 7, 1.0 / 5, -1.0 / 3};
-    mpr__vl inv[MPR__TRU];
-    mpr__vd chi[MPR__TRU], clo[MPR__TRU], z[MPR__TRU], z2[MPR__TRU], q[MPR__TRU];
-    MPR__U {
-        inv[u] = a[u] > 1.0;
-        mpr__vd y = mpr__d_sel(inv[u], 1.0 / a[u], a[u]);
-        mpr__vl c1 = y > 0.7208, c5 = (y > 0.2361) & ~c1;
-        mpr__vd c = mpr__d_sel(c1, mpr__d_splat(1.0), mpr__d_sel(c5, mpr__d_splat(0.5), mpr__d_splat(0.0)));
-        chi[u] = mpr__d_sel(c1, mpr__d_splat(0x1.921fb54442d18p-1),
+/* atan(n / d) for 0 <= n <= d, d > 0 (d may be +Inf): atan(c) + atan(z),
+ * z = (n - c d) / (d + c n), with c = 0, 1/2 or 1 picked by comparing n
+ * with fractions of d, so that |z| <= 0.2362; atan(z) by its series to
+ * z^19 (alternating: truncation < 1.5e-14 relative). One division. */
+static inline MPR__AI mpr__vd mpr__d_atan_frac(mpr__vd n, mpr__vd d) {
+    mpr__vl c1 = n > d * 0.7208, c5 = (n > d * 0.2361) & ~c1;
+    mpr__vd c = mpr__d_sel(c1, mpr__d_splat(1.0), mpr__d_sel(c5, mpr__d_splat(0.5), mpr__d_splat(0.0)));
+    mpr__vd ac = mpr__d_sel(c1, mpr__d_splat(0x1.921fb54442d18p-1),
                             mpr__d_sel(c5, mpr__d_splat(0x1.dac670561bb4fp-2), mpr__d_splat(0.0)));
-        clo[u] = mpr__d_sel(c1, mpr__d_splat(0x1.1a62633145c07p-55),
-                            mpr__d_sel(c5, mpr__d_splat(0x1.a2b7f222f65e2p-56), mpr__d_splat(0.0)));
-        z[u] = (y - c) / (1.0 + y * c);
-        z2[u] = z[u] * z[u];
-        q[u] = mpr__d_splat(-1.0 / 23.0);
-    }
-#pragma GCC unroll 16
-    for (int i = 0; i < 10; i++) MPR__U q[u] = q[u] * z2[u] + k[i];
+    /* c d and c n only where c is not 0: d may be infinite. */
+    mpr__vd cd = mpr__d_sel(c1 | c5, c * d, mpr__d_splat(0.0)), cn = c * n;
+    mpr__vd z = (n - cd) / (d + cn);
+    mpr__vd z2 = z * z, z4 = z2 * z2, z8 = z4 * z4;
+    /* -1/3 + z^2/5 - z^4/7 + ... - z^16/19 */
+    mpr__vd q = ((-1.0 / 3.0 + z2 * (1.0 / 5.0)) + z4 * (-1.0 / 7.0 + z2 * (1.0 / 9.0))) +
+                z8 * (((-1.0 / 11.0 + z2 * (1.0 / 13.0)) + z4 * (-1.0 / 15.0 + z2 * (1.0 / 17.0))) +
+                      z8 * (-1.0 / 19.0));
+    return ac + (z + z * (z2 * q));
+}
+/* atan(y) for y >= 0 (y may be +Inf): y > 1 through pi/2 - atan(1/y). */
+static inline MPR__AI void mpr__d_atan_pos(const mpr__vd *a, mpr__vd *p) {
     MPR__U {
-        mpr__vd at = z[u] + z[u] * (q[u] * z2[u]);      /* z - z^3/3 + z^5/5 - ... */
-        mpr__vd r = chi[u] + (at + clo[u]);
-        p[u] = mpr__d_sel(inv[u], (0x1.921fb54442d18p+0 - r) + 0x1.1a62633145c07p-54, r);
+        mpr__vl inv = a[u] > 1.0;
+        mpr__vd n = mpr__d_sel(inv, mpr__d_splat(1.0), a[u]), d = mpr__d_sel(inv, a[u], mpr__d_splat(1.0));
+        mpr__vd r = mpr__d_atan_frac(n, d);
+        p[u] = mpr__d_sel(inv, 0x1.921fb54442d18p+0 - r, r);
     }
 }
 static inline MPR__AI void mpr__d_atan(const mpr__vd *x, mpr__vd *p) {
@@ -352,47 +361,43 @@ static inline MPR__AI void mpr__d_atan(const mpr__vd *x, mpr__vd *p) {
     mpr__d_atan_pos(a, p);
     MPR__U p[u] = (mpr__vd)((mpr__vl)p[u] | sign[u]);
 }
-/* acos(x), |x| <= 1: 2 atan(sqrt((1 - x) / (1 + x))), every step relative
- * (x = -1: atan(+Inf) = pi/2). */
+/* acos(x), |x| <= 1: the angle of (x, y), y = sqrt((1 - x) (1 + x)) >= 0:
+ * atan(min / max) of |x| and y, from pi/2 where y > |x|, from pi where
+ * x < 0 (every step relative; the factors are exact where they cancel). */
 static inline MPR__AI void mpr__d_acos(const mpr__vd *x, mpr__vd *p) {
-    mpr__vd t[MPR__TRU];
     MPR__U {
-        mpr__vd v = (1.0 - x[u]) / (1.0 + x[u]);
-        for (int i = 0; i < 4; i++) t[u][i] = sqrt(v[i]);
+        mpr__vd v = (1.0 - x[u]) * (1.0 + x[u]), y;
+        for (int i = 0; i < 4; i++) y[i] = sqrt(v[i]);
+        mpr__vl neg = x[u] < 0.0;
+        mpr__vd ax = mpr__d_sel(neg, -x[u], x[u]);
+        mpr__vl steep = y > ax;
+        mpr__vd r = mpr__d_atan_frac(mpr__d_sel(steep, ax, y), mpr__d_sel(steep, y, ax));
+        r = mpr__d_sel(steep, 0x1.921fb54442d18p+0 - r, r);
+        p[u] = mpr__d_sel(neg, 0x1.921fb54442d18p+1 - r, r);
     }
-    mpr__d_atan_pos(t, p);
-    MPR__U p[u] = p[u] + p[u];
 }
 
 /* sin(x) (cos: is_cos), |x| <= 1e5: x = n pi/2 + r, |r| <= pi/4, with pi/2
  * in three parts (n P1 and n P2 exact for |n| < 2^17, x - n P1 exact by
  * Sterbenz; the parts' sum is pi/2 to 1e-37); sin r and cos r by their
- * Taylor series to r^17 / r^18 (truncation < 1e-16 relative), chosen and
+ * Taylor series to r^13 / r^14 (truncation < 3e-14 relative), chosen and
  * signed by n mod 4. */
 static inline MPR__AI void mpr__d_sincos(const mpr__vd *x, mpr__vd *p, const int is_cos) {
     const double shift = 0x1.8p52;
-    /* sin r = r + r r^2 (-1/3! + r^2/5! - ... + r^14/17!) */
-    static const double cs[7] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0,
-                                 1.0 / 362880.0, -1.0 / 5040.0, 1.0 / 120.0, -1.0 / 6.0};
-    /* cos r = 1 + r^2 (-1/2! + r^2/4! - ... - r^16/18!) */
-    static const double cc[8] = {1.0 / 20922789888000.0, -1.0 / 87178291200.0, 1.0 / 479001600.0,
-                                 -1.0 / 3628800.0, 1.0 / 40320.0, -1.0 / 720.0, 1.0 / 24.0, -0.5};
-    mpr__vd kd[MPR__TRU], r[MPR__TRU], r2[MPR__TRU], ps[MPR__TRU], pc[MPR__TRU];
     MPR__U {
-        kd[u] = x[u] * 0x1.45f306dc9c883p-1 + shift;
-        mpr__vd n = kd[u] - shift;
-        r[u] = ((x[u] - n * 0x1.921fb54400000p+0) - n * 0x1.0b4611a600000p-34) - n * 0x1.3198a2e037073p-69;
-        r2[u] = r[u] * r[u];
-        ps[u] = mpr__d_splat(1.0 / 355687428096000.0);
-        pc[u] = mpr__d_splat(-1.0 / 6402373705728000.0);
-    }
-#pragma GCC unroll 16
-    for (int i = 0; i < 7; i++) MPR__U { ps[u] = ps[u] * r2[u] + cs[i]; pc[u] = pc[u] * r2[u] + cc[i]; }
-    MPR__U {
-        pc[u] = pc[u] * r2[u] + cc[7];
-        mpr__vd sr = mpr__d_sel(r[u] == 0.0, r[u], r[u] + r[u] * (r2[u] * ps[u]));   /* sin(-0) = -0 */
-        mpr__vd cr = 1.0 + r2[u] * pc[u];
-        mpr__vl q = ((mpr__vl)kd[u] + (is_cos ? 1 : 0)) & 3;
+        mpr__vd kd = x[u] * 0x1.45f306dc9c883p-1 + shift;
+        mpr__vd n = kd - shift;
+        mpr__vd r = ((x[u] - n * 0x1.921fb54400000p+0) - n * 0x1.0b4611a600000p-34) - n * 0x1.3198a2e037073p-69;
+        mpr__vd r2 = r * r, r4 = r2 * r2, r8 = r4 * r4;
+        /* sin r = r + r r^2 (-1/3! + r^2/5! - ... + r^10/13!) */
+        mpr__vd ps = ((-1.0 / 6.0 + r2 * (1.0 / 120.0)) + r4 * (-1.0 / 5040.0 + r2 * (1.0 / 362880.0))) +
+                     r8 * (-1.0 / 39916800.0 + r2 * (1.0 / 6227020800.0));
+        /* cos r = 1 + r^2 (-1/2! + r^2/4! - ... - r^12/14!) */
+        mpr__vd pc = ((-0.5 + r2 * (1.0 / 24.0)) + r4 * (-1.0 / 720.0 + r2 * (1.0 / 40320.0))) +
+                     r8 * ((-1.0 / 3628800.0 + r2 * (1.0 / 479001600.0)) + r4 * (-1.0 / 87178291200.0));
+        mpr__vd sr = mpr__d_sel(r == 0.0, r, r + r * (r2 * ps));   /* sin(-0) = -0 */
+        mpr__vd cr = 1.0 + r2 * pc;
+        mpr__vl q = ((mpr__vl)kd + (is_cos ? 1 : 0)) & 3;
         mpr__vd v = mpr__d_sel(((q & 1) != 0), cr, sr);
         p[u] = mpr__d_sel(((q & 2) != 0), -v, v);
     }
@@ -420,13 +425,29 @@ static inline MPR__AI void mpr__d_cos(const mpr__vd *x, mpr__vd *p) { mpr__d_sin
             mpr__v4f fl = __builtin_convertvector(p[u] * (1.0 - MPR__TR_E), mpr__v4f); \
             mpr__v4f fh = __builtin_convertvector(p[u] * (1.0 + MPR__TR_E), mpr__v4f); \
             mpr__v4i good = (fl == fh) & __builtin_convertvector(ok[u], mpr__v4i);  \
+            uint64_t g[2];                                                          \
             memcpy(o + k, &f, sizeof f);                                            \
-            if (!(good[0] & good[1] & good[2] & good[3]))                           \
+            memcpy(g, &good, sizeof g);                                             \
+            if ((g[0] & g[1]) != ~(uint64_t)0)                                      \
                 for (int e = 0; e < 4; e++)                                         \
                     if (!good[e]) o[k + e] = RULE(af[u][e]);   /* (a may be o) */   \
         }                                                                           \
     }
-MPR__CLONES __attribute__((noinline)) static void mpr__pt_trans(int op, const float *a, float *o, uint32_t m) {
+/* Clones with FMA (x86-64-v4 and v3) and the baseline, with contraction
+ * on: only the kernels have products followed by sums here (the rules
+ * called are library calls). No AVX2 clone: a batch's AVX2 clone would
+ * call it directly, bypassing the resolver, where it now picks the v3
+ * clone (a CPU with AVX2 but no FMA gets the baseline). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__has_attribute)
+#  if __has_attribute(target_clones)
+#    define MPR__TR_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"), \
+                                          optimize("fp-contract=fast")))
+#  endif
+#endif
+#ifndef MPR__TR_CLONES
+#  define MPR__TR_CLONES MPR__CLONES
+#endif
+MPR__TR_CLONES __attribute__((noinline)) static void mpr__pt_trans(int op, const float *a, float *o, uint32_t m) {
     switch (op) {
     case MPR_OP_EXP: MPR__TR_LOOP(mpr__d_exp, (x >= -87.0) & (x <= 88.0), mpr__pt_exp) break;
     case MPR_OP_LOG: MPR__TR_LOOP(mpr__d_log, (x > 0.0) & (x <= 3.4028234663852886e38), mpr__pt_log) break;
