@@ -48,11 +48,30 @@ void mpr__cpu_proj_release(mpr__cpu_proj *p) {
 typedef double mpr__v4d __attribute__((vector_size(32)));
 typedef int64_t mpr__v4l __attribute__((vector_size(32)));
 typedef float mpr__v4f __attribute__((vector_size(16)));
+typedef int32_t mpr__v4i __attribute__((vector_size(16)));
 
 static inline MPR__AI mpr__v4d mpr__v4_sel(mpr__v4l m, mpr__v4d a, mpr__v4d b) {
     return (mpr__v4d)(((mpr__v4l)a & m) | ((mpr__v4l)b & ~m));
 }
 static inline MPR__AI mpr__v4d mpr__v4_splat(double c) { mpr__v4d v = {c, c, c, c}; return v; }
+static inline MPR__AI mpr__v4d mpr__v4_abs(mpr__v4d a) {
+    return (mpr__v4d)((mpr__v4l)a & ~(mpr__v4l)mpr__v4_splat(-0.0));
+}
+/* mpr__d2f_dn (up = 0) / mpr__d2f_up of mpr-sample.h on four lanes: the
+ * nearest float, stepped one float down (up) where it lies above (below)
+ * d, as mpr__next_dn / mpr__next_up step (+-0 to the smallest denormal of
+ * that sign; an infinity towards the finite floats; NaN never steps). */
+static inline MPR__AI mpr__v4f mpr__v4_d2f(mpr__v4d d, const int up) {
+    mpr__v4f f = __builtin_convertvector(d, mpr__v4f);
+    mpr__v4d back = __builtin_convertvector(f, mpr__v4d);
+    mpr__v4i need = __builtin_convertvector(up ? (back < d) : (back > d), mpr__v4i);
+    mpr__v4i u = (mpr__v4i)f, pos = f > 0.0f, zero = f == 0.0f;
+    mpr__v4i step = up ? ((pos & 1) | (~pos & -1)) : ((pos & -1) | (~pos & 1));
+    mpr__v4i tiny = {0, 0, 0, 0};
+    tiny += up ? 1 : (int32_t)0x80000001u;
+    mpr__v4i r = (zero & tiny) | (~zero & (u + step));
+    return (mpr__v4f)((need & r) | (~need & u));
+}
 
 /* Row r of M (s, 1) for four samples: xr = their t[0][r] entries. */
 static inline MPR__AI mpr__v4d mpr__v4_row(const mpr__cpu_proj *p, int r, mpr__v4d xr, mpr__v4d yr,
@@ -126,42 +145,58 @@ MPR__CLONES
 void mpr__cpu_box_batch(const mpr__xform *xf, const mpr__cpu_proj *pj, int is2d, uint32_t n,
                         const uint32_t (*blk)[6], mpr__iv *bx, mpr__iv *by, mpr__iv *bz) {
     if (pj && !xf->identity) {
-        /* The hull of the corners, as below, four corners (i0 / i1 by
-         * j0 / j1) a vector; min / max ignore a NaN as the comparisons
-         * below do, and the order of the corners does not matter. */
-        for (uint32_t q = 0; q < n; q++) {
-            const uint32_t *b = blk[q];
-            uint32_t kc[2] = {is2d ? 0 : b[4], is2d ? 0 : b[5]};
-            mpr__v4d xy[4], lo[3], hi[3];
+        /* The hull of the corners, as below, four blocks at a time (one a
+         * lane), corner by corner; min / max ignore a NaN as the
+         * comparisons below do, and the order of the corners does not
+         * matter. Then mpr__box_round, on the four at once. */
+        for (uint32_t q0 = 0; q0 < n; q0 += 4) {
+            const uint32_t *b[4];
+            for (uint32_t e = 0; e < 4; e++) b[e] = blk[q0 + e < n ? q0 + e : q0];
+            mpr__v4d xs[2][4], ys[2][4], lo[3], hi[3];
             for (int r = 0; r < 4; r++) {
                 const double *X = pj->t[0][r], *Y = pj->t[1][r];
-                mpr__v4d xr = {X[b[0]], X[b[1]], X[b[0]], X[b[1]]};
-                mpr__v4d yr = {Y[b[2]], Y[b[2]], Y[b[3]], Y[b[3]]};
-                xy[r] = xr + yr;
+                for (int c = 0; c < 2; c++) {
+                    mpr__v4d xv = {X[b[0][c]], X[b[1][c]], X[b[2][c]], X[b[3][c]]};
+                    mpr__v4d yv = {Y[b[0][2 + c]], Y[b[1][2 + c]], Y[b[2][2 + c]], Y[b[3][2 + c]]};
+                    xs[c][r] = xv; ys[c][r] = yv;
+                }
             }
             for (int a = 0; a < 3; a++) { lo[a] = mpr__v4_splat(1e308); hi[a] = mpr__v4_splat(-1e308); }
             mpr__v4l behind = {0, 0, 0, 0};
-            for (int c = 0; c < (is2d ? 1 : 2); c++) {
-                mpr__v4d w = (xy[3] + mpr__v4_splat(pj->t[2][3][kc[c]])) + mpr__v4_splat(pj->m3[3]);
-                behind |= ~(w > 0.0);
-                for (int a = 0; a < 3; a++) {
-                    mpr__v4d v = ((xy[a] + mpr__v4_splat(pj->t[2][a][kc[c]])) + mpr__v4_splat(pj->m3[a])) / w;
-                    lo[a] = mpr__v4_sel(v < lo[a], v, lo[a]);
-                    hi[a] = mpr__v4_sel(v > hi[a], v, hi[a]);
+            for (int kc = 0; kc < (is2d ? 1 : 2); kc++) {
+                mpr__v4d zs[4];
+                for (int r = 0; r < 4; r++) {
+                    const double *Z = pj->t[2][r];
+                    mpr__v4d zv = {Z[is2d ? 0 : b[0][4 + kc]], Z[is2d ? 0 : b[1][4 + kc]],
+                                   Z[is2d ? 0 : b[2][4 + kc]], Z[is2d ? 0 : b[3][4 + kc]]};
+                    zs[r] = zv;
+                }
+                for (int c = 0; c < 4; c++) {
+                    const int ci = c & 1, cj = c >> 1;
+                    mpr__v4d w = ((xs[ci][3] + ys[cj][3]) + zs[3]) + mpr__v4_splat(pj->m3[3]);
+                    behind |= ~(w > 0.0);
+                    for (int a = 0; a < 3; a++) {
+                        mpr__v4d v = (((xs[ci][a] + ys[cj][a]) + zs[a]) + mpr__v4_splat(pj->m3[a])) / w;
+                        lo[a] = mpr__v4_sel(v < lo[a], v, lo[a]);
+                        hi[a] = mpr__v4_sel(v > hi[a], v, hi[a]);
+                    }
                 }
             }
-            mpr__iv box[3];
-            double l[3], h[3];
+            mpr__v4f fl[3], fh[3];
             for (int a = 0; a < 3; a++) {
-                l[a] = 1e308; h[a] = -1e308;
-                for (int e = 0; e < 4; e++) {
-                    l[a] = lo[a][e] < l[a] ? lo[a][e] : l[a];
-                    h[a] = hi[a][e] > h[a] ? hi[a][e] : h[a];
-                }
+                /* mpr__box_round: the margin for the double rounding of
+                 * interior points, then outward to float. */
+                mpr__v4d ml = 1e-9 * (1.0 + mpr__v4_abs(lo[a])), mh = 1e-9 * (1.0 + mpr__v4_abs(hi[a]));
+                fl[a] = mpr__v4_d2f(lo[a] - ml, 0);
+                fh[a] = mpr__v4_d2f(hi[a] + mh, 1);
             }
-            if (behind[0] | behind[1] | behind[2] | behind[3]) box[0] = box[1] = box[2] = mpr__iv_full();
-            else mpr__box_round(l, h, box);
-            bx[q] = box[0]; by[q] = box[1]; bz[q] = box[2];
+            for (uint32_t e = 0; e < 4 && q0 + e < n; e++) {
+                mpr__iv box[3];
+                if (behind[e]) box[0] = box[1] = box[2] = mpr__iv_full();
+                else
+                    for (int a = 0; a < 3; a++) box[a] = mpr__iv_norm(mpr__iv_make(fl[a][e], fh[a][e]));
+                bx[q0 + e] = box[0]; by[q0 + e] = box[1]; bz[q0 + e] = box[2];
+            }
         }
         return;
     }

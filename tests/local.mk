@@ -53,6 +53,14 @@ tests_test_eval_simd_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_eval_simd_CFLAGS = $(AM_CFLAGS) -O3 -fno-math-errno -Wno-psabi
 tests_test_eval_simd_LDADD = -lm
 TESTS += tests/test-eval-simd
+# The CPU's batched sample points and boxes against mpr-sample.h's rules
+# (cpu-sample.c compiled in, with the library's flags for it).
+check_PROGRAMS += tests/test-cpu-sample
+tests_test_cpu_sample_SOURCES = tests/test-cpu-sample.c cpu/cpu-sample.c libmpr/core/errors.c
+tests_test_cpu_sample_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -I$(srcdir)/cpu
+tests_test_cpu_sample_CFLAGS = $(AM_CFLAGS) -O3 -Wno-psabi
+tests_test_cpu_sample_LDADD = -lm
+TESTS += tests/test-cpu-sample
 check_PROGRAMS += tests/test-atomic
 tests_test_atomic_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_atomic_CFLAGS = $(AM_CFLAGS) -fno-builtin
