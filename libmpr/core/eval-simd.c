@@ -742,7 +742,8 @@ static inline MPR__AI const float *mpr__dv_rows(const mpr__tape *t, uint32_t v, 
  * a.dx, k a.dy, k a.dz)), and exp, log, sin, cos, atan and acos with the
  * point values of mpr__pt_trans; A and B the operands' rows, o the
  * result's, m lanes (a multiple of 8). 0: not one of these ops. */
-static inline MPR__AI int mpr__dv_vec(int op, const float *A, const float *B, float *o, uint32_t m) {
+static inline MPR__AI int mpr__dv_vec(int op, const float *A, const float *B, float *o, uint32_t m,
+                                      const int ac, const float ak, const int bc, const float bk) {
     switch (op) {
     case MPR_OP_ADD: case MPR_OP_SUB: case MPR_OP_MUL: case MPR_OP_DIV: case MPR_OP_MIN: case MPR_OP_MAX:
     case MPR_OP_NEG: case MPR_OP_COPY: case MPR_OP_ABS: case MPR_OP_SQUARE: case MPR_OP_SQRT:
@@ -757,11 +758,12 @@ static inline MPR__AI int mpr__dv_vec(int op, const float *A, const float *B, fl
         if (op == MPR_OP_SIN) mpr__pt_trans(MPR_OP_COS, A, pw, m);
         if (op == MPR_OP_COS) mpr__pt_trans(MPR_OP_SIN, A, pw, m);
     }
+    const mpr__vf zero = mpr__v_splat(0.0f), akv = mpr__v_splat(ak), bkv = mpr__v_splat(bk);
     for (uint32_t k = 0; k < m; k += MPR__V) {
-        mpr__vf av = mpr__v_ld(A + k), ax = mpr__v_ld(A + MPR__L + k), ay = mpr__v_ld(A + 2 * MPR__L + k),
-                az = mpr__v_ld(A + 3 * MPR__L + k);
-        mpr__vf bv = mpr__v_ld(B + k), bx = mpr__v_ld(B + MPR__L + k), by = mpr__v_ld(B + 2 * MPR__L + k),
-                bz = mpr__v_ld(B + 3 * MPR__L + k);
+        mpr__vf av = ac ? akv : mpr__v_ld(A + k), ax = ac ? zero : mpr__v_ld(A + MPR__L + k),
+                ay = ac ? zero : mpr__v_ld(A + 2 * MPR__L + k), az = ac ? zero : mpr__v_ld(A + 3 * MPR__L + k);
+        mpr__vf bv = bc ? bkv : mpr__v_ld(B + k), bx = bc ? zero : mpr__v_ld(B + MPR__L + k),
+                by = bc ? zero : mpr__v_ld(B + 2 * MPR__L + k), bz = bc ? zero : mpr__v_ld(B + 3 * MPR__L + k);
         mpr__vf v, dx, dy, dz, sc = mpr__v_splat(1.0f);
         int scale = 0;
         switch (op) {
@@ -825,9 +827,15 @@ void mpr__eval_deriv_batch(const mpr__tape *t, float *D, uint32_t n, const mpr__
         float *o = D + 4 * (size_t)c->out * MPR__L;
         int ar = mpr__op_arity(c->op);
         if (ar >= 1) {
-            const float *A = mpr__dv_rows(t, c->a, (c->flags & MPR__ARG_A_CONST) != 0, D, kc, m);
-            const float *B = ar == 2 ? mpr__dv_rows(t, c->b, (c->flags & MPR__ARG_B_CONST) != 0, D, kc + 4 * MPR__L, m) : A;
-            if (mpr__dv_vec(c->op, A, B, o, m)) continue;
+            /* A constant operand of the common ops is (value, 0, 0, 0) in
+             * registers (filling rows of kc with it was a third of this
+             * batch's time on gears-3d); exp ... acos read a row. */
+            int ac = (c->flags & MPR__ARG_A_CONST) != 0, bc = ar == 2 && (c->flags & MPR__ARG_B_CONST) != 0;
+            if (ac && mpr__is_trans(c->op)) ac = 0;
+            const float *A = ac ? D : mpr__dv_rows(t, c->a, (c->flags & MPR__ARG_A_CONST) != 0, D, kc, m);
+            const float *B = ar != 2 ? A : bc ? D : mpr__dv_rows(t, c->b, 0, D, kc + 4 * MPR__L, m);
+            if (mpr__dv_vec(c->op, A, B, o, m, ac, ac ? t->consts[c->a] : 0.0f, bc, bc ? t->consts[c->b] : 0.0f))
+                continue;
         }
         switch (c->op) {
         MPR_OPCODES(MPR__DVCASE)
