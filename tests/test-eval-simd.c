@@ -116,7 +116,7 @@ static int check_points(int op, int arity, unsigned *cases) {
 static uint64_t rng = 0x9e3779b97f4a7c15ull;
 static float rand_operand(int op) {
     rng ^= rng << 13; rng ^= rng >> 7; rng ^= rng << 17;
-    uint32_t u = (uint32_t)rng, pick = (uint32_t)(rng >> 40) % 9;
+    uint32_t u = (uint32_t)rng, pick = (uint32_t)(rng >> 40) % 10;
     float f;
     memcpy(&f, &u, sizeof f);
     if (f != f) f = 0.5f;
@@ -129,6 +129,7 @@ static float rand_operand(int op) {
     case 5: return unit * 1e-6f;
     case 6: return (unit - 0.5f) * 1e4f;
     case 7: return (float)(u % 200) * 0.78539816f - 80.0f;        /* sin / cos near k pi/4 */
+    case 9: return (u & 1) ? INFINITY : -INFINITY;
     default: return -1.0f + unit * 1e-5f;                         /* acos near -1 */
     }
 }

@@ -451,7 +451,7 @@ MPR__TR_CLONES __attribute__((noinline)) static void mpr__pt_trans(int op, const
     switch (op) {
     case MPR_OP_EXP: MPR__TR_LOOP(mpr__d_exp, (x >= -87.0) & (x <= 88.0), mpr__pt_exp) break;
     case MPR_OP_LOG: MPR__TR_LOOP(mpr__d_log, (x > 0.0) & (x <= 3.4028234663852886e38), mpr__pt_log) break;
-    case MPR_OP_ATAN: MPR__TR_LOOP(mpr__d_atan, (x >= -1e30) & (x <= 1e30), mpr__pt_atan) break;
+    case MPR_OP_ATAN: MPR__TR_LOOP(mpr__d_atan, x == x, mpr__pt_atan) break;   /* +-Inf: +-pi/2 */
     case MPR_OP_ACOS: MPR__TR_LOOP(mpr__d_acos, (x >= -1.0) & (x <= 1.0), mpr__pt_acos) break;
     case MPR_OP_SIN: MPR__TR_LOOP(mpr__d_sin, (x >= -1e5) & (x <= 1e5), mpr__pt_sin) break;
     case MPR_OP_COS: MPR__TR_LOOP(mpr__d_cos, (x >= -1e5) & (x <= 1e5), mpr__pt_cos) break;
