@@ -679,15 +679,20 @@ static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
                                const uint32_t (*hit)[3]) {
     mpr__job *job = w->job;
     mpr__dv *dx = w->nseed[0], *dy = w->nseed[1], *dz = w->nseed[2], *g = w->nseed[3];
-    for (uint32_t q = 0; q < n; q++) {
-        uint32_t i = hit[q][0], j = hit[q][1], k = hit[q][2];
-        float x, y, z, J[9];
-        mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
-                      mpr__world(job->xf, 2, k), J);
-        mpr__sample(job, i, j, k, &x, &y, &z);
-        dx[q] = mpr__dv_make(x, J[0], J[1], J[2]);
-        dy[q] = mpr__dv_make(y, J[3], J[4], J[5]);
-        dz[q] = mpr__dv_make(z, J[6], J[7], J[8]);
+    if (job->pj && !job->xf->identity) {
+        /* Four hits a vector from the projection tables (cpu-sample.c). */
+        mpr__cpu_seed_batch(job->xf, job->pj, n, hit, dx, dy, dz);
+    } else {
+        for (uint32_t q = 0; q < n; q++) {
+            uint32_t i = hit[q][0], j = hit[q][1], k = hit[q][2];
+            float x, y, z, J[9];
+            mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
+                          mpr__world(job->xf, 2, k), J);
+            mpr__sample(job, i, j, k, &x, &y, &z);
+            dx[q] = mpr__dv_make(x, J[0], J[1], J[2]);
+            dy[q] = mpr__dv_make(y, J[3], J[4], J[5]);
+            dz[q] = mpr__dv_make(z, J[6], J[7], J[8]);
+        }
     }
     mpr__eval_deriv_batch(t, w->dvb, n, dx, dy, dz, g);
     for (uint32_t q = 0; q < n; q++) {

@@ -249,3 +249,37 @@ void mpr__cpu_box_batch(const mpr__xform *xf, const mpr__cpu_proj *pj, int is2d,
         }
     }
 }
+
+MPR__CLONES
+void mpr__cpu_seed_batch(const mpr__xform *xf, const mpr__cpu_proj *pj, uint32_t n,
+                         const uint32_t (*hit)[3], mpr__dv *dx, mpr__dv *dy, mpr__dv *dz) {
+    /* Per hit: q = M (s, 1) from the tables (mpr__project's doubles), the
+     * point q_a / q_3 (mpr__point) and J_rc = (m_rc - q_r / q_3 m_3c) / q_3
+     * (mpr__jacobian), four hits a vector; the same operations in the
+     * same order, so the same floats. */
+    for (uint32_t q0 = 0; q0 < n; q0 += 4) {
+        const uint32_t *h[4];
+        for (uint32_t e = 0; e < 4; e++) h[e] = hit[q0 + e < n ? q0 + e : q0];
+        mpr__v4d qr[4], pr[3];
+        for (int r = 0; r < 4; r++) {
+            const double *X = pj->t[0][r], *Y = pj->t[1][r], *Z = pj->t[2][r];
+            mpr__v4d xv = {X[h[0][0]], X[h[1][0]], X[h[2][0]], X[h[3][0]]};
+            mpr__v4d yv = {Y[h[0][1]], Y[h[1][1]], Y[h[2][1]], Y[h[3][1]]};
+            mpr__v4d zv = {Z[h[0][2]], Z[h[1][2]], Z[h[2][2]], Z[h[3][2]]};
+            qr[r] = ((xv + yv) + zv) + mpr__v4_splat(pj->m3[r]);
+        }
+        for (int r = 0; r < 3; r++) pr[r] = qr[r] / qr[3];
+        mpr__v4f p[3], J[9];
+        for (int r = 0; r < 3; r++) {
+            p[r] = __builtin_convertvector(pr[r], mpr__v4f);
+            for (int c = 0; c < 3; c++)
+                J[3 * r + c] = __builtin_convertvector(
+                    (mpr__v4_splat(xf->m[4 * r + c]) - pr[r] * mpr__v4_splat(xf->m[12 + c])) / qr[3], mpr__v4f);
+        }
+        for (uint32_t e = 0; e < 4 && q0 + e < n; e++) {
+            dx[q0 + e] = mpr__dv_make(p[0][e], J[0][e], J[1][e], J[2][e]);
+            dy[q0 + e] = mpr__dv_make(p[1][e], J[3][e], J[4][e], J[5][e]);
+            dz[q0 + e] = mpr__dv_make(p[2][e], J[6][e], J[7][e], J[8][e]);
+        }
+    }
+}

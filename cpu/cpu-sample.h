@@ -42,4 +42,11 @@ void mpr__cpu_sample_block(const mpr__xform *xf, const mpr__cpu_proj *pj, int is
 void mpr__cpu_box_batch(const mpr__xform *xf, const mpr__cpu_proj *pj, int is2d, uint32_t n, const uint32_t (*blk)[6],
                         mpr__iv *bx, mpr__iv *by, mpr__iv *bz);
 
+/* The derivative seeds of n 3D samples hit[q] = (i, j, k) under a
+ * projective view: dx[q] = (x, dx/dsx, dx/dsy, dx/dsz) etc., the model
+ * point of mpr__point and the rows of mpr__jacobian at the sample's world
+ * point, exactly as those give them (from the tables pj). */
+void mpr__cpu_seed_batch(const mpr__xform *xf, const mpr__cpu_proj *pj, uint32_t n, const uint32_t (*hit)[3],
+                         mpr__dv *dx, mpr__dv *dy, mpr__dv *dz);
+
 #endif /* MPR_CPU_SAMPLE_H */

@@ -3,8 +3,9 @@
  * (cpu/cpu-sample.c, compiled into this test) against the one-at-a-time
  * rules of mpr-sample.h: under random projective views, some with the
  * camera plane crossing the view (w <= 0 at some corners), every box of
- * mpr__cpu_box_batch must have the bits of mpr__box, in 3D and 2D, and
- * every point of mpr__cpu_sample_block those of mpr__point. The clone the
+ * mpr__cpu_box_batch must have the bits of mpr__box, in 3D and 2D, every
+ * point of mpr__cpu_sample_block those of mpr__point, and every seed of
+ * mpr__cpu_seed_batch those of mpr__point and mpr__jacobian. The clone the
  * loader picks for this CPU is the one tested.
  */
 #include "config.h"
@@ -44,7 +45,7 @@ static void rand_view(mpr__xform *xf, int crossing) {
 int main(void) {
     enum { W = 40, H = 30, D = 20 };
     tap_plan(0);
-    unsigned bad_box = 0, boxes = 0, behind = 0, bad_pt = 0, pts = 0;
+    unsigned bad_box = 0, boxes = 0, behind = 0, bad_pt = 0, pts = 0, bad_seed = 0, seeds = 0;
     for (int v = 0; v < 400; v++) {
         mpr__xform xf;
         rand_view(&xf, v % 3 == 0);
@@ -86,6 +87,25 @@ int main(void) {
                     if (!(same(x[q], p[0]) && same(y[q], p[1]) && same(z[q], p[2])) && bad_pt++ < 3)
                         diag("view %d sample %u: (%a %a %a), rule (%a %a %a)", v, q, x[q], y[q], z[q], p[0], p[1], p[2]);
                 }
+        uint32_t nh = 1 + below(16), hit[16][3];
+        for (uint32_t q = 0; q < nh; q++) { hit[q][0] = below(W); hit[q][1] = below(H); hit[q][2] = below(D); }
+        mpr__dv sx[16], sy[16], sz[16];
+        mpr__cpu_seed_batch(&xf, &pj, nh, (const uint32_t (*)[3])hit, sx, sy, sz);
+        for (uint32_t q = 0; q < nh; q++, seeds++) {
+            double wx = mpr__world(&xf, 0, hit[q][0]), wy = mpr__world(&xf, 1, hit[q][1]);
+            double wz = mpr__world(&xf, 2, hit[q][2]);
+            float p[3], J[9];
+            mpr__point(&xf, wx, wy, wz, p);
+            mpr__jacobian(&xf, wx, wy, wz, J);
+            const mpr__dv *g[3] = {&sx[q], &sy[q], &sz[q]};
+            int eq = 1;
+            for (int r = 0; r < 3; r++)
+                eq = eq && same(g[r]->v, p[r]) && same(g[r]->dx, J[3 * r]) && same(g[r]->dy, J[3 * r + 1]) &&
+                     same(g[r]->dz, J[3 * r + 2]);
+            if (!eq && bad_seed++ < 3)
+                diag("view %d seed %u: (%a %a %a %a), rule (%a %a %a %a)", v, q, sx[q].v, sx[q].dx, sx[q].dy,
+                     sx[q].dz, p[0], J[0], J[1], J[2]);
+        }
         mpr__cpu_proj_release(&pj);
         mpr__cpu_proj_release(&pj2);
     }
@@ -93,5 +113,6 @@ int main(void) {
        "%u boxes of random blocks under projective views (%u behind the camera plane): %u differ from mpr__box",
        boxes, behind, bad_box);
     ok(bad_pt == 0, "%u sample points: %u differ from mpr__point", pts, bad_pt);
+    ok(bad_seed == 0, "%u derivative seeds: %u differ from mpr__point and mpr__jacobian", seeds, bad_seed);
     return tap_done();
 }
