@@ -520,6 +520,62 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
         }                                                                           \
     } while (0)
 
+/* The rest of the interval rules of exp, log, atan and acos given the op
+ * at the bounds (iv_X_of in mpr-math-real.inc: fn_dn / fn_up with
+ * MPR__TRANS_ULPS, the clamps, the full cases), eight boxes a vector:
+ * the same float operations, so the same bits (tests/test-eval-simd). */
+#define MPR__S_STEPT ((float)(MPR__TRANS_ULPS + 1) * 1.1920928955078125e-07f)   /* MPR__STEP_K(k + 1) */
+#define MPR__S_KDEN ((float)MPR__TRANS_ULPS * MPR__S_DENORM)
+static inline MPR__AI mpr__vf mpr__v_fstep(mpr__vf r) {
+    mpr__vf t = mpr__v_abs(r) * MPR__S_STEPT;
+    return mpr__v_sel(t < MPR__S_CLAMP, t, mpr__v_splat(MPR__S_CLAMP)) + MPR__S_KDEN;
+}
+static inline MPR__AI mpr__vf mpr__v_fn_dn(mpr__vf r, const int s) {
+    if (!s) return r;
+    mpr__vf x = r - mpr__v_fstep(r);
+    return mpr__v_sel(MPR__S_RMAX < x, mpr__v_splat(MPR__S_RMAX), x);     /* lmin(RMAX, x) */
+}
+static inline MPR__AI mpr__vf mpr__v_fn_up(mpr__vf r, const int s) {
+    if (!s) return r;
+    mpr__vf x = r + mpr__v_fstep(r);
+    return mpr__v_sel(-MPR__S_RMAX > x, mpr__v_splat(-MPR__S_RMAX), x);   /* lmax(-RMAX, x) */
+}
+static inline MPR__AI void mpr__soa_trans_of(int op, const float *Al, const float *Ah, const float *pl,
+                                            const float *ph, float *ol, float *oh, uint32_t m, const int s) {
+    const mpr__vf inf = mpr__v_splat(MPR__INF), zero = mpr__v_splat(0.0f);
+    for (uint32_t k = 0; k < m; k += MPR__V) {
+        mpr__vf al = mpr__v_ld(Al + k), ah = mpr__v_ld(Ah + k), lo, hi;
+        mpr__vf p = mpr__v_ld(pl + k), q = mpr__v_ld(ph + k);
+        mpr__vi full;
+        if (op == MPR_OP_EXP || op == MPR_OP_ATAN) {
+            full = (al == -inf) & (ah == inf);     /* the rule returns a itself */
+            lo = mpr__v_fn_dn(p, s); hi = mpr__v_fn_up(q, s);
+            if (op == MPR_OP_EXP) {
+                lo = mpr__v_sel(lo > zero, lo, zero);
+            } else {
+                const mpr__vf hp = mpr__v_splat(MPR__HALFPI_UP);
+                lo = mpr__v_sel(lo > -hp, lo, -hp);
+                hi = mpr__v_sel(hi < hp, hi, hp);
+            }
+        } else if (op == MPR_OP_LOG) {
+            full = al < zero;
+            lo = mpr__v_sel(al == zero, -inf, mpr__v_fn_dn(p, s));
+            hi = mpr__v_sel(ah == zero, -inf, mpr__v_fn_up(q, s));
+        } else {   /* MPR_OP_ACOS: decreasing */
+            full = (al < -1.0f) | (ah > 1.0f);
+            lo = mpr__v_fn_dn(q, s); hi = mpr__v_fn_up(p, s);
+            lo = mpr__v_sel(lo > zero, lo, zero);
+            hi = mpr__v_sel(hi < MPR__PI_UP, hi, mpr__v_splat(MPR__PI_UP));
+        }
+        if (op == MPR_OP_EXP || op == MPR_OP_ATAN) {
+            lo = mpr__v_sel(full, al, lo); hi = mpr__v_sel(full, ah, hi);
+        } else {
+            lo = mpr__v_sel(full, -inf, lo); hi = mpr__v_sel(full, inf, hi);
+        }
+        mpr__v_st(ol + k, lo); mpr__v_st(oh + k, hi);
+    }
+}
+
 static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32_t m, uint8_t *choices,
                                 const uint8_t *dkind, const float *dthr, const int s) {
     for (uint32_t i = 0; i < t->n_clauses; i++) {
@@ -557,6 +613,11 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
                 } else {
                     mpr__pt_trans(c->op, Al, pl, m);
                     mpr__pt_trans(c->op, Ah, ph, m);
+                }
+                if (c->op != MPR_OP_SIN && c->op != MPR_OP_COS) {
+                    mpr__soa_trans_of(c->op, Al, Ah, pl, ph, ol, oh, m, s);
+                    memset(ch, 0, m);
+                    break;
                 }
                 for (uint32_t k = 0; k < m; k++) {
                     mpr__iv a = mpr__iv_make(Al[k], Ah[k]), r;
