@@ -373,6 +373,12 @@ static inline const uint8_t *mpr__dem_of(const mpr__worker *w, const mpr__tape *
     return w->dkv[l];
 }
 
+/* Is lvl the last tile level (whose ambiguous tiles are evaluated at
+ * their samples)? */
+static inline int mpr__last_level(const mpr__worker *w, int lvl) {
+    return w->job->is3d ? lvl == 2 : lvl == (int)w->job->lv2.n - 1;
+}
+
 /* Shortens `t` with the choices at choices[i * stride] into level lvl,
  * carrying the sign demand of the clauses kept over. A tape shorter than
  * the tuning `keep` is not shortened: level lvl evaluates `t` itself
@@ -387,8 +393,12 @@ static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choi
         w->dkv[lvl] = dk; w->dtv[lvl] = dt;
         return;
     }
-    if (!w->job->signs) {
+    if (!w->job->signs || mpr__last_level(w, lvl)) {
+        /* The same clauses; a last level's tape is only evaluated at
+         * points, so its sign demand is not carried (a fifth of bear's
+         * shortening was that copy). */
         mpr__tape_shorten_strided(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+        w->dkv[lvl] = NULL; w->dtv[lvl] = NULL;
         return;
     }
     mpr__tape_shorten_demand(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
@@ -414,10 +424,12 @@ static void mpr__shorten_live(mpr__worker *w, const mpr__tape *t, const uint8_t 
                               int lvl) {
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
-    mpr__tape_shorten_live(t, choices + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
-                           w->dk[lvl], w->dt[lvl], w->lists[lvl] + (size_t)q * t->n_clauses,
+    int last = mpr__last_level(w, lvl);     /* (no demand carried: as mpr__shorten) */
+    mpr__tape_shorten_live(t, choices + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl],
+                           last ? NULL : dk, last ? NULL : dt, last ? NULL : w->dk[lvl],
+                           last ? NULL : w->dt[lvl], w->lists[lvl] + (size_t)q * t->n_clauses,
                            w->counts[lvl][q]);
-    w->dkv[lvl] = w->dk[lvl]; w->dtv[lvl] = w->dt[lvl];
+    w->dkv[lvl] = last ? NULL : w->dk[lvl]; w->dtv[lvl] = last ? NULL : w->dt[lvl];
 }
 
 /* Interval-evaluates `t` over the block of samples [i0, i1] x [j0, j1] x
