@@ -30,7 +30,9 @@
  * vectorise; results are unchanged (sqrt is correctly rounded either way,
  * and no caller reads errno). Contraction stays off (-ffp-contract=off),
  * so no clone fuses a multiply and an add: every clone gives the same
- * bits.
+ * bits. (The one exception, mpr__pt_trans's double kernels, fuse in its
+ * FMA clones; their results are checked before use, so the floats they
+ * return are the same in every clone.)
  */
 #include "config.h"
 #include "core/eval.h"
