@@ -126,6 +126,7 @@ typedef struct mpr__worker {
     mpr__clause *vbuf[2];
     uint8_t *vchoices[2];
     const mpr__tape *vcur;
+    const uint8_t *vpend;        /* vcur (level 1) still to shorten from these choices */
     int v1;                      /* this root tile's level-1 tiles get value tapes */
     uint32_t nhits, hits[MPR__BATCH][3];
     mpr_stats st;
@@ -713,18 +714,21 @@ static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
     }
 }
 
-/* job->vnorm: the normals of the hits gathered so far, with the value
- * tape w->vcur (valid at each of them). */
-static void mpr__hits_flush(mpr__worker *w) {
-    if (w->nhits) mpr__normals_batch(w, w->vcur, w->nhits, (const uint32_t (*)[3])w->hits);
-    w->nhits = 0;
-}
-
 /* The value tape of level l (0 or 1) shortened from t with the choices
  * at choices[0], choices[MPR__BATCH], ... (or t itself below keep). */
 static void mpr__vshorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, int l) {
     if (t->n_clauses < w->job->keep) w->vtape[l] = *t;
     else mpr__tape_shorten_strided(t, choices, MPR__BATCH, &w->sh, w->vbuf[l], &w->vtape[l]);
+}
+
+/* job->vnorm: the normals of the hits gathered so far, with the value
+ * tape w->vcur (valid at each of them). */
+static void mpr__hits_flush(mpr__worker *w) {
+    if (w->nhits) {
+        if (w->vpend) { mpr__vshorten(w, &w->vtape[0], w->vpend, 1); w->vpend = NULL; }
+        mpr__normals_batch(w, w->vcur, w->nhits, (const uint32_t (*)[3])w->hits);
+    }
+    w->nhits = 0;
 }
 
 /* Records the depth k of pixel (i, j) (job->vnorm), its normal to come. */
@@ -928,10 +932,14 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             mpr__tile_done(w, lvl, b[0], b[1], b[2], b[3], kb0, kb1, c, sub->n_clauses, out);
             if (job->vnorm && lvl == 1 && w->v1 && c <= 0) {
                 mpr__hits_flush(w);
-                mpr__vshorten(w, &w->vtape[0], w->vchoices[1] + q, 1);
+                /* Its value tape when its first normals are wanted (most
+                 * such tiles have no hit: their children are empty or
+                 * culled); the choices stay until the next layer's batch. */
+                w->vpend = w->vchoices[1] + q;
                 w->vcur = &w->vtape[1];
                 mpr__tile_3d_class(w, sub, lvl, c, b[0], b[1], b[2], b[3], kb0, kb1);
                 mpr__hits_flush(w);
+                w->vpend = NULL;
                 w->vcur = &w->vtape[0];
                 continue;
             }
