@@ -126,6 +126,7 @@ typedef struct mpr__worker {
     mpr__clause *vbuf[2];
     uint8_t *vchoices[2];
     const mpr__tape *vcur;
+    const uint8_t *vpend;        /* vcur (level 1) still to shorten from these choices */
     int v1;                      /* this root tile's level-1 tiles get value tapes */
     uint32_t nhits, hits[MPR__BATCH][3];
     mpr_stats st;
@@ -373,6 +374,12 @@ static inline const uint8_t *mpr__dem_of(const mpr__worker *w, const mpr__tape *
     return w->dkv[l];
 }
 
+/* Is lvl the last tile level (whose ambiguous tiles are evaluated at
+ * their samples)? */
+static inline int mpr__last_level(const mpr__worker *w, int lvl) {
+    return w->job->is3d ? lvl == 2 : lvl == (int)w->job->lv2.n - 1;
+}
+
 /* Shortens `t` with the choices at choices[i * stride] into level lvl,
  * carrying the sign demand of the clauses kept over. A tape shorter than
  * the tuning `keep` is not shortened: level lvl evaluates `t` itself
@@ -387,8 +394,12 @@ static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choi
         w->dkv[lvl] = dk; w->dtv[lvl] = dt;
         return;
     }
-    if (!w->job->signs) {
+    if (!w->job->signs || mpr__last_level(w, lvl)) {
+        /* The same clauses; a last level's tape is only evaluated at
+         * points, so its sign demand is not carried (a fifth of bear's
+         * shortening was that copy). */
         mpr__tape_shorten_strided(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl]);
+        w->dkv[lvl] = NULL; w->dtv[lvl] = NULL;
         return;
     }
     mpr__tape_shorten_demand(t, choices, stride, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
@@ -414,10 +425,12 @@ static void mpr__shorten_live(mpr__worker *w, const mpr__tape *t, const uint8_t 
                               int lvl) {
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
-    mpr__tape_shorten_live(t, choices + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl], dk, dt,
-                           w->dk[lvl], w->dt[lvl], w->lists[lvl] + (size_t)q * t->n_clauses,
+    int last = mpr__last_level(w, lvl);     /* (no demand carried: as mpr__shorten) */
+    mpr__tape_shorten_live(t, choices + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl],
+                           last ? NULL : dk, last ? NULL : dt, last ? NULL : w->dk[lvl],
+                           last ? NULL : w->dt[lvl], w->lists[lvl] + (size_t)q * t->n_clauses,
                            w->counts[lvl][q]);
-    w->dkv[lvl] = w->dk[lvl]; w->dtv[lvl] = w->dt[lvl];
+    w->dkv[lvl] = last ? NULL : w->dk[lvl]; w->dtv[lvl] = last ? NULL : w->dt[lvl];
 }
 
 /* Interval-evaluates `t` over the block of samples [i0, i1] x [j0, j1] x
@@ -679,15 +692,20 @@ static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
                                const uint32_t (*hit)[3]) {
     mpr__job *job = w->job;
     mpr__dv *dx = w->nseed[0], *dy = w->nseed[1], *dz = w->nseed[2], *g = w->nseed[3];
-    for (uint32_t q = 0; q < n; q++) {
-        uint32_t i = hit[q][0], j = hit[q][1], k = hit[q][2];
-        float x, y, z, J[9];
-        mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
-                      mpr__world(job->xf, 2, k), J);
-        mpr__sample(job, i, j, k, &x, &y, &z);
-        dx[q] = mpr__dv_make(x, J[0], J[1], J[2]);
-        dy[q] = mpr__dv_make(y, J[3], J[4], J[5]);
-        dz[q] = mpr__dv_make(z, J[6], J[7], J[8]);
+    if (job->pj && !job->xf->identity) {
+        /* Four hits a vector from the projection tables (cpu-sample.c). */
+        mpr__cpu_seed_batch(job->xf, job->pj, n, hit, dx, dy, dz);
+    } else {
+        for (uint32_t q = 0; q < n; q++) {
+            uint32_t i = hit[q][0], j = hit[q][1], k = hit[q][2];
+            float x, y, z, J[9];
+            mpr__jacobian(job->xf, mpr__world(job->xf, 0, i), mpr__world(job->xf, 1, j),
+                          mpr__world(job->xf, 2, k), J);
+            mpr__sample(job, i, j, k, &x, &y, &z);
+            dx[q] = mpr__dv_make(x, J[0], J[1], J[2]);
+            dy[q] = mpr__dv_make(y, J[3], J[4], J[5]);
+            dz[q] = mpr__dv_make(z, J[6], J[7], J[8]);
+        }
     }
     mpr__eval_deriv_batch(t, w->dvb, n, dx, dy, dz, g);
     for (uint32_t q = 0; q < n; q++) {
@@ -696,18 +714,21 @@ static void mpr__normals_batch(mpr__worker *w, const mpr__tape *t, uint32_t n,
     }
 }
 
-/* job->vnorm: the normals of the hits gathered so far, with the value
- * tape w->vcur (valid at each of them). */
-static void mpr__hits_flush(mpr__worker *w) {
-    if (w->nhits) mpr__normals_batch(w, w->vcur, w->nhits, (const uint32_t (*)[3])w->hits);
-    w->nhits = 0;
-}
-
 /* The value tape of level l (0 or 1) shortened from t with the choices
  * at choices[0], choices[MPR__BATCH], ... (or t itself below keep). */
 static void mpr__vshorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, int l) {
     if (t->n_clauses < w->job->keep) w->vtape[l] = *t;
     else mpr__tape_shorten_strided(t, choices, MPR__BATCH, &w->sh, w->vbuf[l], &w->vtape[l]);
+}
+
+/* job->vnorm: the normals of the hits gathered so far, with the value
+ * tape w->vcur (valid at each of them). */
+static void mpr__hits_flush(mpr__worker *w) {
+    if (w->nhits) {
+        if (w->vpend) { mpr__vshorten(w, &w->vtape[0], w->vpend, 1); w->vpend = NULL; }
+        mpr__normals_batch(w, w->vcur, w->nhits, (const uint32_t (*)[3])w->hits);
+    }
+    w->nhits = 0;
 }
 
 /* Records the depth k of pixel (i, j) (job->vnorm), its normal to come. */
@@ -911,10 +932,14 @@ static void mpr__children_3d(mpr__worker *w, const mpr__tape *sub, int lvl, uint
             mpr__tile_done(w, lvl, b[0], b[1], b[2], b[3], kb0, kb1, c, sub->n_clauses, out);
             if (job->vnorm && lvl == 1 && w->v1 && c <= 0) {
                 mpr__hits_flush(w);
-                mpr__vshorten(w, &w->vtape[0], w->vchoices[1] + q, 1);
+                /* Its value tape when its first normals are wanted (most
+                 * such tiles have no hit: their children are empty or
+                 * culled); the choices stay until the next layer's batch. */
+                w->vpend = w->vchoices[1] + q;
                 w->vcur = &w->vtape[1];
                 mpr__tile_3d_class(w, sub, lvl, c, b[0], b[1], b[2], b[3], kb0, kb1);
                 mpr__hits_flush(w);
+                w->vpend = NULL;
                 w->vcur = &w->vtape[0];
                 continue;
             }
