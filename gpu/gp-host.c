@@ -525,11 +525,13 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
          * memory behind its own. */
         const size_t wc_at = (sm_root + 15u) & ~(size_t)15u, sm_root0 = sm_root;
         k_coop = MPR__GP_KID(f->sound || dbl ? MPR__GP_K_COOP_S : MPR__GP_K_COOP_F, dk, glob);
-        /* Compact wave tapes (gp-format.h) unless asked for the root's
-         * wave slots: the root then also keeps the bits and prefix counts
-         * of its tile's tape and of the live bits behind the wave counts,
-         * and a coop group takes coop_c children. */
-        const int fmt = g->tune.coop_fmt != 0;
+        /* Compact wave tapes (gp-format.h) when asked for (coop_fmt=1:
+         * they measured slower than the root's wave slots everywhere at
+         * 512^2 / 256^3 on an H200, bench/RESULTS.md): the root then also
+         * keeps the bits and prefix counts of its tile's tape and of the
+         * live bits behind the wave counts, and a coop group takes coop_c
+         * children. */
+        const int fmt = g->tune.coop_fmt == 1;
         uint32_t Cc = 1, Kc = 0;
         int vw = 0;
         size_t sm_root_wc, sm_c;

@@ -378,11 +378,12 @@ static void test_paths(void) {
                                           "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
                                           "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
                                           "coop=1,coop_max=1", "params=1,sync=1", "root2d=32,root3d=32",
-                                          "coop=1,root2d=32,root3d=32", "coop=1,coop_fmt=0",
-                                          "coop=1,coop_fmt=0,root2d=256,root3d=256,coop_threads=128",
-                                          "coop=1,coop_c=1,coop_threads=64", "coop=1,coop_c=8,root2d=512",
-                                          "coop=1,coop_c=2,coop_threads=32,coop_k=200", "coop=1,coop_pf=0,coop_k=4096",
-                                          "coop=1,coop_vw=1", "coop=1,coop_vw=0,coop_c=8,coop_threads=64"};
+                                          "coop=1,root2d=32,root3d=32", "coop=1,coop_fmt=1",
+                                          "coop=1,coop_fmt=1,root2d=256,root3d=256,coop_threads=128",
+                                          "coop=1,coop_fmt=1,coop_c=1,coop_threads=64", "coop=1,coop_fmt=1,coop_c=8,root2d=512",
+                                          "coop=1,coop_fmt=1,coop_c=2,coop_threads=32,coop_k=200",
+                                          "coop=1,coop_fmt=1,coop_pf=0,coop_k=4096", "coop=1,coop_fmt=1,coop_vw=1",
+                                          "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64"};
     const char *const *tunings;
     const size_t nt = env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
@@ -466,7 +467,7 @@ static void test_repeat(double seconds) {
     }
     static const char *const all_tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
                                               "coop=0", "coop=1", "coop=1,coop_min=1,space=1", "graph=0,keep=2",
-                                              "coop=1,coop_fmt=0", "coop=1,coop_c=8"};
+                                              "coop=1,coop_fmt=1", "coop=1,coop_fmt=1,coop_c=8"};
     enum { MAXT = 32, NS = 5 };
     const char *const *tunings;
     const int NT = (int)env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
