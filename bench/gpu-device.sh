@@ -12,7 +12,8 @@
 #            test-api, test-cuda-jit, test-codegen, test-opencl, and
 #            compute-sanitizer memcheck, racecheck and synccheck on the whole
 #            of test-cuda (every tuning variant; SAN_QUICK=1: its quick
-#            subset), each tool in its own process, after the other tests
+#            subset), each tool in its own process, racecheck split over
+#            RACE_SPLIT (8) + 2 processes, after the other tests
 #   repeat   test-cuda's frames again and again for $REPEAT_S seconds
 #            (MPR_CUDA_TEST_REPEAT), fresh backends every round, every image
 #            equal to the first round's: intermittent device faults
@@ -39,6 +40,7 @@ BACKENDS=${BACKENDS:-cuda}
 SANITIZE=${SANITIZE-test-cuda}
 SAN_QUICK=${SAN_QUICK:-0}
 SAN_TIMEOUT=${SAN_TIMEOUT:-400}
+RACE_SPLIT=${RACE_SPLIT:-8}
 REPEAT_S=${REPEAT_S:-60}
 GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
 GP_TUNINGS=${GP_TUNINGS:-;root2d=64;threads2d=1024,threads3d=1024;rebalance=0}
@@ -78,6 +80,25 @@ for s in $stages; do
         # tests' CPU references need the host's cores)
         for tc in $SANITIZE; do
             for tool in memcheck racecheck synccheck; do
+                if [ $tool = racecheck ] && [ $tc = test-cuda ] && [ "$SAN_QUICK" = 0 ] && [ "$RACE_SPLIT" -gt 1 ]; then
+                    # racecheck is several times slower than the others: the
+                    # suite's parts and its tuning walk (MPR_CUDA_TEST_LIST)
+                    # spread over RACE_SPLIT processes of their own
+                    MPR_CUDA_TEST_LIST=1 new "$C/new/$tc" > "$L/walk.txt" 2>/dev/null
+                    i=0
+                    while [ $i -lt "$RACE_SPLIT" ]; do
+                        tl=$(awk -v n="$RACE_SPLIT" -v i=$i 'NR % n == i' "$L/walk.txt" | paste -sd';' -)
+                        [ -n "$tl" ] && ( MPR_CUDA_TEST_PARTS=paths MPR_CUDA_TEST_TUNINGS="$tl" new timeout $SAN_TIMEOUT \
+                              compute-sanitizer --tool racecheck --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-$i.log" 2>&1
+                          echo $? > "$L/sanitize-racecheck-$tc-$i.rc" ) &
+                        i=$((i + 1))
+                    done
+                    ( MPR_CUDA_TEST_PARTS=stats,pool,device new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck \
+                          --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-p.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-p.rc" ) &
+                    ( MPR_CUDA_TEST_SWITCH=6 new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck --error-exitcode 9 \
+                          "$C/new/$tc" > "$L/sanitize-racecheck-$tc-s.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-s.rc" ) &
+                    continue
+                fi
                 ( MPR_CUDA_TEST_QUICK=$SAN_QUICK new timeout $SAN_TIMEOUT compute-sanitizer --tool $tool --error-exitcode 9 \
                       "$C/new/$tc" > "$L/sanitize-$tool-$tc.log" 2>&1; echo $? > "$L/sanitize-$tool-$tc.rc" ) &
             done
@@ -90,9 +111,10 @@ for s in $stages; do
         for t in $TL; do grep -A4 '^not ok' "$L/$t.log" | head -40; done
         grep '^# ' "$L/test-backends.log" | head -8
         for tc in $SANITIZE; do
-            for tool in memcheck racecheck synccheck; do
-                f=$L/sanitize-$tool-$tc.log
-                echo "compute-sanitizer $tool $tc rc=$(cat "$L/sanitize-$tool-$tc.rc") ok=$(grep -c '^ok' "$f") not-ok=$(grep -c '^not ok' "$f") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$f" | tr '\n' ' ')" | tee -a "$L/summary.txt"
+            for f in "$L"/sanitize-*-"$tc".log "$L"/sanitize-racecheck-"$tc"-*.log; do
+                [ -e "$f" ] || continue
+                n=$(basename "$f" .log)
+                echo "compute-sanitizer ${n#sanitize-} rc=$(cat "$L/$n.rc") ok=$(grep -c '^ok' "$f") not-ok=$(grep -c '^not ok' "$f") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$f" | tr '\n' ' ')" | tee -a "$L/summary.txt"
                 grep -m2 -A8 'Invalid\|Race reported\|Barrier error\|Error:' "$f" | head -20
             done
         done ;;

@@ -18,7 +18,8 @@
  * frames for S seconds instead (for intermittent faults);
  * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
  * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames;
- * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device" only those parts.
+ * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device" only those parts;
+ * MPR_CUDA_TEST_LIST=1 prints the tuning walk and exits.
  */
 #include "mpr.h"
 #include "render-check.h"
@@ -363,6 +364,19 @@ static void test_tiny_pool(void) {
     mpr_tape_free(bear);
 }
 
+/* The tuning walk of test_paths (MPR_CUDA_TEST_LIST=1 prints it). */
+static const char *const walk_tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
+                                           "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
+                                           "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
+                                           "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
+                                           "coop=1,coop_max=1", "params=1,sync=1", "root2d=32,root3d=32",
+                                           "coop=1,root2d=32,root3d=32", "coop=1,coop_fmt=1",
+                                           "coop=1,coop_fmt=1,root2d=256,root3d=256,coop_threads=128",
+                                           "coop=1,coop_fmt=1,coop_c=1,coop_threads=64", "coop=1,coop_fmt=1,coop_c=8,root2d=512",
+                                           "coop=1,coop_fmt=1,coop_c=2,coop_threads=32,coop_k=200",
+                                           "coop=1,coop_fmt=1,coop_pf=0,coop_k=4096", "coop=1,coop_fmt=1,coop_vw=1",
+                                           "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64"};
+
 /* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
  * (the second adapts its buffers); prospero (a deep tape) at the larger
  * size. */
@@ -373,19 +387,9 @@ static void test_paths(void) {
         mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
         return;
     }
-    static const char *const all_tunings[] = {"root2d=256,root3d=256", "root2d=512", "space=1",
-                                          "threads2d=96,threads3d=32", "rebalance=1", "graph=0,keep=2",
-                                          "coop=0", "coop=1", "coop=1,coop_min=1,space=1",
-                                          "coop=1,root2d=256,root3d=256,coop_threads=128", "coop=1,keep=2,coop_min=300",
-                                          "coop=1,coop_max=1", "params=1,sync=1", "root2d=32,root3d=32",
-                                          "coop=1,root2d=32,root3d=32", "coop=1,coop_fmt=1",
-                                          "coop=1,coop_fmt=1,root2d=256,root3d=256,coop_threads=128",
-                                          "coop=1,coop_fmt=1,coop_c=1,coop_threads=64", "coop=1,coop_fmt=1,coop_c=8,root2d=512",
-                                          "coop=1,coop_fmt=1,coop_c=2,coop_threads=32,coop_k=200",
-                                          "coop=1,coop_fmt=1,coop_pf=0,coop_k=4096", "coop=1,coop_fmt=1,coop_vw=1",
-                                          "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64"};
+
     const char *const *tunings;
-    const size_t nt = env_tunings(all_tunings, sizeof all_tunings / sizeof *all_tunings, &tunings);
+    const size_t nt = env_tunings(walk_tunings, sizeof walk_tunings / sizeof *walk_tunings, &tunings);
     /* OpenCL runs in CI on a CPU (PoCL): smaller frames there. */
     static const uint32_t sizes[][3] = {{256, 200, 120}, {700, 513, 130}};
     static const uint32_t small[][3] = {{128, 100, 60}, {300, 257, 66}};
@@ -566,6 +570,12 @@ static void test_quick(void) {
 }
 
 int main(void) {
+    const char *list = getenv("MPR_CUDA_TEST_LIST");
+    if (list && *list && *list != '0') {
+        /* the tuning walk, one a line (bench/gpu-device.sh splits racecheck by it) */
+        for (size_t k = 0; k < sizeof walk_tunings / sizeof *walk_tunings; k++) printf("%s\n", walk_tunings[k]);
+        return 0;
+    }
     gpu = rc_open(BE);
     cpu = rc_open("cpu");
     tap_plan(0);
