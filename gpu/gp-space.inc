@@ -890,9 +890,10 @@ MPR__DEV int MPR__GSN(emit_s_)(uint2 c, uint32_t s, MPR__PRIVATE uint2 *out) {
  * loaded once for all of them and a barrier serves them all; then marks
  * live entries last wave first and writes each ambiguous child's tape,
  * in the root tile's tape order, with the clauses and slot numbering the
- * other form writes. A child's arrays have the wave tape's K places (at
- * most coop_k), not the root's clauses or wave slots, so more children
- * fit a multiprocessor. Outputs as the per-thread level 1. */
+ * other form writes. A child's state has the wave tape's K places (at
+ * most coop_k), not a byte per root clause, and its values K places too
+ * where the root's schedule has more wave slots (coop_vw), so more
+ * children fit a multiprocessor. Outputs as the per-thread level 1. */
 MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
                                 const int S) {
     const uint32_t G = MPR__LSIZE(), lid = MPR__LID();
