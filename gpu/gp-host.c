@@ -401,6 +401,20 @@ static void mpr__gp_op_mem(mpr__gp_frame *f, int kind, uint64_t off, uint64_t by
     o->stage = stage;
 }
 
+/* The copies of a frame's images into staging (READ steps). */
+static void mpr__gp_op_reads(mpr__gp_frame *f) {
+    const mpr__gp_params *P = &f->P;
+    if (!f->is3d) {
+        mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_bits, (uint64_t)P->pitch * P->h, f->stage_out);
+    } else {
+        const uint64_t npix = (uint64_t)P->w * P->h;
+        if (f->want_depth) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_depth, npix * 2, f->stage_out + f->off_d);
+        if (f->want_norm) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_norm, npix * 3, f->stage_out + f->off_n);
+        if (f->want_shade)
+            mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_shade, npix * (f->shade_rgb ? 3 : 1), f->stage_out + f->off_s);
+    }
+}
+
 mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr__xform *xf,
                         const mpr_view *v, const mpr_render_params *p, int is3d,
                         const mpr_image *depth, const mpr_image *normals, const mpr_image *shaded) {
@@ -741,16 +755,8 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         mpr__gp_op_launch(f, MPR__GP_K_WIDEN, mpr__gp_groups(g, MPR__GP_K_WIDEN, 64, 0, mpr__gp_div_up(nbytes, 64)), 64, 0, 0);
     }
     mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
-    if (!g->tune.output) {
-        /* (bench: the images stay on the device, as for a viewer) */
-    } else if (!is3d) {
-        mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_bits, (uint64_t)P->pitch * P->h, f->stage_out);
-    } else {
-        const uint64_t npix = (uint64_t)P->w * P->h;
-        if (depth) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_depth, npix * 2, f->stage_out + f->off_d);
-        if (normals) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_norm, npix * 3, f->stage_out + f->off_n);
-        if (shaded) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_shade, npix * (f->shade_rgb ? 3 : 1), f->stage_out + f->off_s);
-    }
+    /* (tuning output=0 and kept frames: the images stay on the device) */
+    if (!f->no_output) mpr__gp_op_reads(f);
     return MPR_OK;
 }
 
@@ -927,20 +933,10 @@ void mpr__gp_keep(mpr__gp *g, const mpr__gp_frame *f) {
 }
 
 void mpr__gp_fetch_plan(const mpr__gp *g, mpr__gp_frame *r) {
-    const mpr__gp_frame *f = &g->kept;
-    const mpr__gp_params *P = &f->P;
-    *r = *f;
+    *r = g->kept;
     r->nops = 0;
     r->no_output = 0;
-    if (!f->is3d) {
-        mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_bits, (uint64_t)P->pitch * P->h, f->stage_out);
-    } else {
-        const uint64_t npix = (uint64_t)P->w * P->h;
-        if (f->want_depth) mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_depth, npix * 2, f->stage_out + f->off_d);
-        if (f->want_norm) mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_norm, npix * 3, f->stage_out + f->off_n);
-        if (f->want_shade)
-            mpr__gp_op_mem(r, MPR__GP_OP_READ, P->off_shade, npix * (f->shade_rgb ? 3 : 1), f->stage_out + f->off_s);
-    }
+    mpr__gp_op_reads(r);
 }
 
 void mpr__gp_kept_image(const mpr__gp *g, int which, uint64_t *off, size_t *stride) {
