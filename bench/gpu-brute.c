@@ -29,6 +29,12 @@
  *                     then guided point code per sample), its modules from /
  *                     into the disk cache DIR (prebuilt to save device time)
  *     --tiled-outline the same with the interval rules outlined
+ *     --prebuild-leaf DIR  no GPU: compile the CUDA backend's compiled-leaf
+ *                     module of each 2D model (gpu/gp-host.h
+ *                     mpr__gp_leaf_source, the text an upload with tuning
+ *                     jit makes) for sm_90 into the disk cache DIR, and
+ *                     print NVRTC's time (a device run then finds them
+ *                     there: XDG_CACHE_HOME=PARENT with DIR = PARENT/mpr)
  *     --t2 LIST / --t3 LIST  tile edges (default 8,16,32 / 8,16)
  *     --l2 P,T,... / --l3 P,T,...  also two levels: P-tiles, then T-tiles
  *                     guided by their parent's choices (k_subtiles*), then
@@ -48,6 +54,7 @@
 #include "core/codegen.h"
 #include "core/tape.h"
 #include "cuda/cuda-jit.h"
+#include "gpu/gp-host.h"
 
 #include <cuda_runtime_api.h>
 #include <stdio.h>
@@ -93,7 +100,7 @@ typedef struct opts {
     int runs, check, libmpr, compile_only, tiled, tiled_outline, prebuild;
     uint32_t t2[8], t3[8], p2[8], p3[8];   /* tile edges; two-level pairs P,T,P,T,... */
     int nt2, nt3, np2, np3;
-    const char *cache, *tiled_cache, *emit_dialect, *emit_file, *csv;
+    const char *cache, *tiled_cache, *emit_dialect, *emit_file, *csv, *leaf_cache;
 } opts;
 
 static int parse_sizes(const char *s, uint32_t *out) {
@@ -281,6 +288,53 @@ static int prebuild(const opts *o) {
     mpr__cuda_jit_free(jb);
     mpr__cuda_jit_free(j);
     return 0;
+}
+
+/* ---- --prebuild-leaf: the CUDA backend's compiled-leaf modules ---- */
+
+static int prebuild_leaf(const opts *o) {
+    mpr__cuda_jit_config cfg;
+    memset(&cfg, 0, sizeof cfg);
+    cfg.arch = 90;
+    cfg.cache_dir = o->leaf_cache;
+    mpr__cuda_jit *j = NULL;
+    if (mpr__cuda_jit_new(&cfg, &j) != MPR_OK || !mpr__cuda_jit_available(j, NULL)) {
+        fprintf(stderr, "gpu-brute: no NVRTC\n");
+        mpr__cuda_jit_free(j);
+        return 1;
+    }
+    int bad = 0;
+    for (int i = 0; i < o->nm; i++) {
+        if (o->m[i].is3d) continue;
+        mpr_tape *tape = load(o->m[i].path);
+        char *src = NULL;
+        size_t len = 0;
+        mpr__cuda_jit_mod *m = NULL;
+        mpr_status st = mpr__gp_leaf_source(tape, -1, mpr__cuda_leaf_text, &src, &len);
+        if (st == MPR_OK) st = mpr__cuda_jit_submit(j, src, len, &m);
+        if (st == MPR_OK) st = mpr__cuda_jit_wait(m, -1);
+        mpr__cuda_jit_info in;
+        memset(&in, 0, sizeof in);
+        if (m) mpr__cuda_jit_get_info(m, &in);
+        const char *dump = getenv("MPR_LEAF_DUMP");      /* (a folder: each model's source, for nvcc experiments) */
+        if (dump && src) {
+            char fn[1024];
+            snprintf(fn, sizeof fn, "%s/%s-leaf.cu", dump, o->m[i].name);
+            FILE *fp = fopen(fn, "w");
+            if (fp) { fwrite(src, 1, len, fp); fclose(fp); }
+        }
+        printf("%s leaf: %s, %s %.0f ms, source %zu bytes, binary %zu bytes\n", o->m[i].name,
+               st == MPR_OK ? "ok" : mpr_errmsg(), in.from_disk ? "cached" : "compiled", in.compile_ms, len,
+               in.binary_bytes);
+        if (st != MPR_OK && m) fprintf(stderr, "%.2000s\n", mpr__cuda_jit_log(m));
+        fflush(stdout);
+        bad |= st != MPR_OK;
+        mpr__cuda_jit_release(m);
+        free(src);
+        mpr_tape_free(tape);
+    }
+    mpr__cuda_jit_free(j);
+    return bad;
 }
 
 /* ---- the brute force on the GPU ------------------------------------------------ */
@@ -670,6 +724,7 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--l2") && more) o.np2 = parse_sizes(argv[++i], o.p2) / 2 * 2;
         else if (!strcmp(a, "--l3") && more) o.np3 = parse_sizes(argv[++i], o.p3) / 2 * 2;
         else if (!strcmp(a, "--prebuild")) o.prebuild = 1;
+        else if (!strcmp(a, "--prebuild-leaf") && more) o.leaf_cache = argv[++i];
         else if (!strcmp(a, "--emit") && i + 2 < argc) { o.emit_dialect = argv[++i]; o.emit_file = argv[++i]; }
         else { fprintf(stderr, "usage: %s [options] {-2 MODEL | -3 MODEL}... (see the source)\n", argv[0]); return 2; }
     }
@@ -677,6 +732,7 @@ int main(int argc, char **argv) {
     if (o.emit_dialect) return emit(&o);
     if (o.compile_only) return compile_only(&o);
     if (o.prebuild) return prebuild(&o);
+    if (o.leaf_cache) return prebuild_leaf(&o);
     char tmpl[] = "/tmp/mpr-jit-cache-XXXXXX";
     if (!o.cache) {
         if (!mkdtemp(tmpl)) { perror("mkdtemp"); return 1; }

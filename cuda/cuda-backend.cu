@@ -26,6 +26,7 @@
 #define MPR__WANT_F64 1
 #define MPR__GP_WANT_F64 1
 
+#include <stddef.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -37,6 +38,7 @@
 
 extern "C" {
 #include "gp-host.h"
+#include "cuda-jit.h"
 }
 
 #include "gp-pipeline.h"
@@ -61,6 +63,14 @@ typedef struct mpr__cu_ctx {
     int gnops;
     uint8_t *garena, *gstage;
 
+    /* compiled leaves (tuning jit; see "Compiled leaves" below) */
+    mpr__cuda_jit *jit;
+    mpr__cuda_jit_mod *jmod;             /* the uploaded tape's module, or NULL */
+    cudaKernel_t jk;                     /* its kernel, once READY and loaded */
+    int jdead;                           /* NVRTC missing or a module failed: interpret */
+    uint32_t jframes;                    /* 2D frames of this tape so far */
+    struct { uint32_t w, h; int prec; float ms[2]; uint32_t n[2], count; } jv;   /* auto: the view's times */
+
     /* the mesher's worker states, kept for the next mesh (streams, device
      * and pinned buffers cost milliseconds to make) */
     pthread_mutex_t mesh_lock;
@@ -70,6 +80,47 @@ typedef struct mpr__cu_ctx {
 } mpr__cu_ctx;
 
 static void mpr__cu_mesh_destroy(struct mpr__cu_mesh *m);
+
+/* ---- compiled leaves: the kernel text ------------------------------------ */
+
+/* The compiled leaves (tuning jit): a tape's module is its guided point
+ * function (libmpr/core/codegen.h, PT | GUIDED, compiled by NVRTC through
+ * cuda-jit.c) and this kernel. A 2D frame drawn by them runs the root
+ * level only (which writes each ambiguous root tile's choice words,
+ * gp-space.inc) and then this kernel: 256 threads a block, E * E / 256
+ * blocks a root tile of edge E (32 or 64), a thread a pixel, so decided
+ * branches of the tile are skipped in compiled code (uniform over the
+ * block) and the tile's pixels are set in the mask bits as the points
+ * kernel sets them. mpr__gp_leaf is gp-format.h's, checked here. */
+extern "C" const char mpr__cuda_leaf_text[] =
+    "typedef struct mpr__gp_leaf {\n"
+    "    unsigned long long off_jw, off_jcls, off_bits;\n"
+    "    unsigned w, h, edge, ntx, words, pitch;\n"
+    "} mpr__gp_leaf;\n"
+    "static_assert(sizeof(mpr__gp_leaf) == 48, \"mpr__gp_leaf of gpu/gp-format.h\");\n"
+    "extern \"C\" __global__ void __launch_bounds__(256)\n"
+    "mpr__leaf_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
+    "    const unsigned E = L->edge, rows = 256u / E, per = E / rows;\n"
+    "    const unsigned tile = blockIdx.x / per, part = blockIdx.x % per;\n"
+    "    if (!((const unsigned *)(arena + L->off_jcls))[tile]) return;\n"
+    "    const unsigned tx = tile % L->ntx, ty = tile / L->ntx;\n"
+    "    const unsigned c = threadIdx.x % E, i = tx * E + c, j = ty * E + part * rows + threadIdx.x / E;\n"
+    "    int in = 0;\n"
+    "    if (i < L->w && j < L->h) {\n"
+    "        const mpr__xform xf = *xfp;\n"
+    "        float q[3];\n"
+    "        mpr__point(&xf, mpr__world(&xf, 0, (double)i), mpr__world(&xf, 1, (double)j), xf.z2d, q);\n"
+    "        const mpr__u32 *cw = (const mpr__u32 *)(arena + L->off_jw) + (unsigned long long)tile * L->words;\n"
+    "        in = mpr__cg_pt_g(q[0], q[1], q[2], cw, 1u) < 0.0f;\n"
+    "    }\n"
+    "    const unsigned m = __ballot_sync(0xffffffffu, in), lane = threadIdx.x & 31u;\n"
+    "    if (lane < 4u) {\n"
+    "        const unsigned col0 = tx * E + (c & ~31u);\n"
+    "        arena[L->off_bits + (unsigned long long)j * L->pitch + col0 / 8u + lane] = (unsigned char)(m >> (8u * lane));\n"
+    "    }\n"
+    "}\n";
+static_assert(sizeof(mpr__gp_leaf) == 48, "the leaf kernel's view of mpr__gp_leaf");
+static_assert(offsetof(mpr__gp_leaf, w) == 24 && offsetof(mpr__gp_leaf, pitch) == 44, "mpr__gp_leaf layout");
 
 /* Parameters ride at the start of the pinned staging buffer; results
  * follow at MPR__CU_STAGE_RES. */
@@ -144,6 +195,8 @@ static void mpr__cu_free(mpr_backend *be) {
     if (c->mesh_lock_ok) pthread_mutex_destroy(&c->mesh_lock);
     if (c->stream) cudaStreamSynchronize(c->stream);
     mpr__cu_drop_graph(c);
+    mpr__cuda_jit_release(c->jmod);
+    mpr__cuda_jit_free(c->jit);
     cudaFree(c->arena);
     if (c->stage) cudaFreeHost(c->stage);
     if (c->ev0) cudaEventDestroy(c->ev0);
@@ -188,6 +241,7 @@ static mpr_status mpr__cu_init(mpr_backend *be, const mpr_backend_options *opts)
     c->smem_optin = prop.sharedMemPerBlockOptin;
     c->mem_total = prop.totalGlobalMem;
     mpr__cu_kernels(c->fn);
+    if (c->gp.tune.jit != 0) c->gp.jit_extra = mpr__cuda_leaf_text;
     MPR__CU_TRY(cudaSetDevice(dev), "cudaSetDevice");
     MPR__CU_TRY(cudaStreamCreateWithFlags(&c->stream, cudaStreamNonBlocking), "cudaStreamCreate");
     MPR__CU_TRY(cudaEventCreate(&c->ev0), "cudaEventCreate");
@@ -229,13 +283,25 @@ static void mpr__cu_caps(mpr_backend *be, mpr_backend_caps *caps) {
 
 /* ---- the tape ----------------------------------------------------------- */
 
+static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c);
+
 static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     mpr__cu_ctx *c = (mpr__cu_ctx *)be->ctx;
     cudaSetDevice(c->dev);
     cudaStreamSynchronize(c->stream);
     c->arena_has_root = 0;
     mpr__cu_drop_graph(c);
-    return mpr__gp_upload(be, &c->gp, tape);
+    mpr_status st = mpr__gp_upload(be, &c->gp, tape);
+    mpr__cuda_jit_release(c->jmod);
+    c->jmod = NULL;
+    c->jk = NULL;
+    c->jframes = 0;
+    memset(&c->jv, 0, sizeof c->jv);
+    if (st != MPR_OK || !c->gp.jit_src) return st;
+    /* auto compiles a tape once it has drawn a few frames (a one-off
+     * render never waits for NVRTC at exit); asked for, at once */
+    if (c->gp.tune.jit == 1 || c->gp.tune.jit_wait != 0) return mpr__cu_leaf_submit(be, c);
+    return MPR_OK;
 }
 
 /* The root region and constants, copied on the frame stream and waited
@@ -260,6 +326,100 @@ fail:
     cudaStreamSynchronize(c->stream);
     cudaGetLastError();
     return st;
+}
+
+/* ---- compiled leaves: when to use them ------------------------------------ */
+
+/* Submits the uploaded tape's module (the jit and its worker thread are
+ * made on first use; NVRTC missing or failing turns the leaves off for
+ * this backend: frames interpret, as without them). */
+static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c) {
+    if (c->jdead || !c->gp.jit_src || c->jmod) return MPR_OK;
+    if (!c->jit) {
+        mpr__cuda_jit_config cfg;
+        memset(&cfg, 0, sizeof cfg);
+        if (mpr__cuda_jit_new(&cfg, &c->jit) != MPR_OK || !mpr__cuda_jit_available(c->jit, NULL)) {
+            c->jdead = 1;
+            if (c->gp.tune.jit == 1)
+                return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "CUDA: tuning jit=1 needs NVRTC (libnvrtc.so), "
+                                    "which was not found");
+            return MPR_OK;
+        }
+    }
+    mpr_status st = mpr__cuda_jit_submit(c->jit, c->gp.jit_src, c->gp.jit_len, &c->jmod);
+    if (st != MPR_OK) {
+        c->jmod = NULL;
+        c->jdead = 1;
+        if (c->gp.tune.jit == 1) return mpr__be_fail(be, st, "CUDA: compiling the tape: %s", mpr_errmsg());
+        return MPR_OK;
+    }
+    if (c->gp.tune.jit_wait != 0) {
+        st = mpr__cuda_jit_wait(c->jmod, c->gp.tune.jit_wait < 0 ? -1.0 : (double)c->gp.tune.jit_wait);
+        /* asked for (jit=1): a module that failed is an error, not a
+         * silent fallback */
+        if (st != MPR_OK && st != MPR_ERR_LIMIT && c->gp.tune.jit == 1)
+            return mpr__be_fail(be, st, "CUDA: compiling the tape: %s", mpr_errmsg());
+    }
+    return MPR_OK;
+}
+
+/* Should the compiled leaves draw this frame? (2D, float, not brute
+ * force, the module ready.) jit=1: whenever they can; auto: the faster of
+ * the two by this view's last device times, each path measured in turn
+ * (the first leaf frame, which loads the module, not counted) and the
+ * other one again every 64 frames. */
+static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p,
+                             int is3d, mpr_status *st) {
+    *st = MPR_OK;
+    if (is3d || p->precision == MPR_PRECISION_F64 || p->brute || !c->gp.jit_src || c->jdead) return 0;
+    if (!c->jmod && c->gp.tune.jit < 0 && ++c->jframes >= 3) *st = mpr__cu_leaf_submit(be, c);
+    if (*st != MPR_OK || !c->jmod) return 0;
+    if (!c->jk) {
+        const mpr__jit_state js = mpr__cuda_jit_poll(c->jmod);
+        if (js == MPR__JIT_FAILED) {
+            if (c->gp.tune.jit == 1) {
+                *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: compiling the tape failed: %.300s", mpr__cuda_jit_log(c->jmod));
+                return 0;
+            }
+            c->jdead = 1;
+            return 0;
+        }
+        if (js != MPR__JIT_READY) return 0;
+        if (mpr__cuda_jit_kernel(c->jmod, "mpr__leaf_k2d", &c->jk) != MPR_OK) {
+            c->jk = NULL;
+            if (c->gp.tune.jit == 1) {
+                *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the compiled tape: %s", mpr_errmsg());
+                return 0;
+            }
+            c->jdead = 1;
+            return 0;
+        }
+    }
+    if (c->gp.tune.jit == 1) return 1;
+    const int prec = (int)p->precision;
+    if (c->jv.w != v->width || c->jv.h != v->height || c->jv.prec != prec) {
+        memset(&c->jv, 0, sizeof c->jv);
+        c->jv.w = v->width; c->jv.h = v->height; c->jv.prec = prec;
+    }
+    c->jv.count++;
+    if (c->jv.n[1] < 2) return 1;
+    if (c->jv.n[0] < 1) return 0;
+    const int best = c->jv.ms[1] <= c->jv.ms[0];
+    return c->jv.count % 64u == 0 ? !best : best;
+}
+
+/* auto: the frame's device time for its path (see mpr__cu_leaf_pick). */
+static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int leaf) {
+    if (c->gp.tune.jit >= 0 || !c->gp.jit_src) return;
+    if (c->jv.w != v->width || c->jv.h != v->height || c->jv.prec != (int)p->precision) {
+        memset(&c->jv, 0, sizeof c->jv);
+        c->jv.w = v->width; c->jv.h = v->height; c->jv.prec = (int)p->precision;
+    }
+    float ms = 0.0f;
+    if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); return; }
+    const uint32_t n = c->jv.n[leaf]++;
+    if (leaf && n == 0) return;                 /* (the module's load) */
+    c->jv.ms[leaf] = (leaf ? n > 1 : n > 0) ? 0.5f * (c->jv.ms[leaf] + ms) : ms;
 }
 
 /* ---- frames -------------------------------------------------------------- */
@@ -328,6 +488,15 @@ static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
             e = cudaMemcpyAsync(c->stage + MPR__CU_STAGE_RES + o->stage, c->arena + o->off, (size_t)o->bytes,
                                 cudaMemcpyDeviceToHost, c->stream);
             break;
+        case MPR__GP_OP_LEAF: {
+            uint8_t *arena = c->arena;
+            const void *xfp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, xf);
+            const void *lp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, leaf);
+            void *args[3] = {&xfp, &lp, &arena};
+            e = c->jk ? cudaLaunchKernel((const void *)c->jk, dim3(o->groups), dim3(o->threads), args, 0, c->stream)
+                      : cudaErrorInvalidDeviceFunction;
+            break;
+        }
         default: {
             uint8_t *arena = c->arena;
             const mpr__gp_params *P = (const mpr__gp_params *)(c->arena + MPR__GP_OFF_PARAMS);
@@ -389,6 +558,8 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
     mpr__gp_frame f;
     cudaSetDevice(c->dev);
     if (!c->gp.have_tape) return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: no tape uploaded");
+    c->gp.jit_frame = mpr__cu_leaf_pick(be, c, view, params, is3d, &st);
+    if (st != MPR_OK) return st;
     for (int attempt = 0;; attempt++) {
         if ((st = mpr__gp_plan(be, &c->gp, &f, xf, view, params, is3d, depth, normals, shaded))) return st;
         if ((st = mpr__cu_arena(be, c, f.arena_bytes)) || (st = mpr__cu_stage(be, c, f.stage_bytes))) return st;
@@ -400,6 +571,7 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
         if (attempt >= 8)
             return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1);
     }
+    if (!is3d) mpr__cu_leaf_note(c, view, params, f.leaf);
     if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage + MPR__CU_STAGE_RES, depth, normals, shaded);
     else mpr__gp_write_2d(&f, c->stage + MPR__CU_STAGE_RES, mask);

@@ -124,4 +124,8 @@ mpr_status mpr__cuda_jit_kernel(mpr__cuda_jit_mod *m, const char *name, cudaKern
 const void *mpr__cuda_jit_binary(mpr__cuda_jit_mod *m, size_t *size);
 void mpr__cuda_jit_release(mpr__cuda_jit_mod *m);
 
+/* The CUDA backend's compiled-leaf kernel (cuda-backend.cu), the text a
+ * tape's module ends with (gpu/gp-host.h mpr__gp_leaf_source). */
+extern const char mpr__cuda_leaf_text[];
+
 #endif /* MPR_CUDA_JIT_H */

@@ -31,7 +31,7 @@ MPR_CUDA_DEPS = $(top_srcdir)/libmpr/mpr.h $(top_srcdir)/libmpr/mpr-ops.def \
 
 cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/gpu/gp-host.h \
 		$(top_srcdir)/gpu/gp-dialect.h $(top_srcdir)/gpu/gp-format.h $(top_srcdir)/gpu/gp-pipeline.h \
-		$(top_srcdir)/gpu/gp-kernels.inc $(top_srcdir)/gpu/gp-space.inc $(MPR_CUDA_DEPS)
+		$(top_srcdir)/gpu/gp-kernels.inc $(top_srcdir)/gpu/gp-space.inc $(top_srcdir)/cuda/cuda-jit.h $(MPR_CUDA_DEPS)
 	@$(MKDIR_P) cuda
 	$(AM_V_GEN)$(MPR_LTNVCC) -prefer-pic $(MPR_NVCCFLAGS) $(NVCCFLAGS) \
 		-I$(top_srcdir)/libmpr -I$(top_srcdir)/gpu -I$(top_builddir) $(CUDA_CPPFLAGS) \

@@ -132,6 +132,16 @@ typedef struct mpr__gp_counters {
     uint32_t pad[2];
 } mpr__gp_counters;
 
+/* What the compiled leaf kernel of a frame reads (inside the parameter
+ * block; the kernel is generated text, cuda/cuda-leaf.c, which declares
+ * the same struct and checks its size and offsets): per root tile of a 2D
+ * frame its choice words (tile-major, `words` a tile) and whether it is
+ * ambiguous (a uint32 each), and the mask bits it writes. */
+typedef struct mpr__gp_leaf {
+    uint64_t off_jw, off_jcls, off_bits;    /* arena offsets, bytes */
+    uint32_t w, h, edge, ntx, words, pitch;
+} mpr__gp_leaf;
+
 /* The parameters of one frame (in device memory; read by every kernel). */
 typedef struct mpr__gp_params {
     mpr__xform xf;
@@ -180,7 +190,13 @@ typedef struct mpr__gp_params {
      * per-thread level 1) */
     uint32_t coop_fmt, coop_c, coop_k;
     uint32_t coop_pf;           /* compact: load each wave's first entry a wave ahead */
-    uint32_t coop_vw, pad_coop[2];      /* compact: values by the root's wave slots */
+    uint32_t coop_vw;           /* compact: values by the root's wave slots */
+    /* compiled leaves (CUDA, tuning jit; leaf.words 0: off): the root
+     * writes each ambiguous 2D tile's choice words, clause jit_map[k] of
+     * the pool (cells) giving the k-th min/max, and skips the lower
+     * levels; a compiled kernel evaluates those tiles' pixels */
+    uint32_t jit_map, pad_jit;
+    mpr__gp_leaf leaf;
 } mpr__gp_params;
 
 /*
@@ -276,7 +292,11 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, coop_min) X(mpr__gp_params, root_off_wc) X(mpr__gp_params, coop_max)    \
     X(mpr__gp_params, coop_cpp) X(mpr__gp_params, coop_fmt)    \
     X(mpr__gp_params, coop_c) X(mpr__gp_params, coop_k) X(mpr__gp_params, coop_pf)             \
-    X(mpr__gp_params, coop_vw) X(mpr__gp_params, pad_coop) S(mpr__gp_params)
+    X(mpr__gp_params, coop_vw) X(mpr__gp_params, jit_map) X(mpr__gp_params, pad_jit)          \
+    X(mpr__gp_params, leaf) X(mpr__gp_leaf, off_jw) X(mpr__gp_leaf, off_jcls)                  \
+    X(mpr__gp_leaf, off_bits) X(mpr__gp_leaf, w) X(mpr__gp_leaf, h) X(mpr__gp_leaf, edge)      \
+    X(mpr__gp_leaf, ntx) X(mpr__gp_leaf, words) X(mpr__gp_leaf, pitch) S(mpr__gp_leaf)         \
+    S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
 #define MPR__GP_LAYOUT_OUT 2048u

@@ -5,6 +5,7 @@
  */
 #include "config.h"
 #include "gp-host.h"
+#include "core/codegen.h"
 #include "core/waves.h"
 
 #include <pthread.h>
@@ -78,6 +79,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->coop_pf = 1;
     t->coop_vw = -1;
     t->mesh = -1;
+    t->jit = 0;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -159,6 +161,12 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "mesh")) {
             if (v < -1 || v > 3) { snprintf(err, errn, "mesh is -1 .. 3"); return -1; }
             t->mesh = (int)v;
+        } else if (!strcmp(key, "jit")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "jit is -1, 0 or 1"); return -1; }
+            t->jit = (int)v;
+        } else if (!strcmp(key, "jit_wait")) {
+            if (v < -1) { snprintf(err, errn, "jit_wait is -1 or ms >= 0"); return -1; }
+            t->jit_wait = v;
         } else if (!strcmp(key, "maxmem")) {
             if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }
             t->maxmem = (uint64_t)v;
@@ -184,9 +192,47 @@ mpr_status mpr__gp_init(mpr_backend *be, mpr__gp *g, const mpr_backend_options *
 }
 
 static void mpr__gp_drop_tape(mpr__gp *g) {
-    mpr__free(g->root); mpr__free(g->consts_f); mpr__free(g->consts_d);
-    g->root = NULL; g->consts_f = NULL; g->consts_d = NULL;
+    mpr__free(g->root); mpr__free(g->consts_f); mpr__free(g->consts_d); mpr__free(g->jit_src);
+    g->root = NULL; g->consts_f = NULL; g->consts_d = NULL; g->jit_src = NULL;
+    g->jit_len = 0;
+    g->jit_words = 0;
     g->have_tape = 0;
+}
+
+/* The compiled leaves' module of tape t (the tape as it goes to the
+ * device): its guided point function and the backend's kernel text. */
+static mpr_status mpr__gp_leaf_text(const mpr__tape *t, const char *extra, char **src, size_t *len) {
+    mpr__cg_options co;
+    memset(&co, 0, sizeof co);
+    co.dialect = MPR__CG_CUDA;
+    co.what = MPR__CG_PT | MPR__CG_GUIDED;
+    co.sound = 1;
+    co.extra = extra;
+    mpr__cg_text txt;
+    mpr_status st = mpr__cg_generate(t, &co, &txt);
+    if (st != MPR_OK) { mpr__cg_text_free(&txt); return st; }
+    *src = txt.s;
+    *len = txt.len;
+    return MPR_OK;
+}
+
+/* Rebalance when the root's depth drops by half and was deep: a balanced
+ * union prunes a little less well (its groups are compared as wholes), so
+ * shallow tapes stay as they are. */
+static int mpr__gp_use_rebalanced(int tune, uint32_t d0, uint32_t d1) {
+    return tune == 1 || (tune < 0 && d0 > 64 && 2 * d1 < d0);
+}
+
+mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, const char *extra, char **src, size_t *len) {
+    mpr_tape *rb = NULL;
+    uint32_t d0 = 0, d1 = 0;
+    *src = NULL;
+    *len = 0;
+    mpr_status st = mpr__tape_rebalance(tape, &rb, &d0, &d1);
+    if (st) return st;
+    st = mpr__gp_leaf_text(mpr__gp_use_rebalanced(r, d0, d1) ? mpr__tape_get(rb) : mpr__tape_get(tape), extra, src, len);
+    mpr_tape_free(rb);
+    return st;
 }
 
 void mpr__gp_release(mpr__gp *g) { mpr__gp_drop_tape(g); }
@@ -233,6 +279,11 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             g->consts_f[q] = t0->consts[q];
             g->consts_d[q] = t0->consts_d ? t0->consts_d[q] : (double)t0->consts[q];
         }
+        /* (the compiled leaves' code holds the old values: interpreted
+         * until the next upload of new clauses) */
+        mpr__free(g->jit_src);
+        g->jit_src = NULL;
+        g->jit_len = 0;
         return MPR_OK;
     }
     mpr__gp_drop_tape(g);
@@ -253,14 +304,11 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             (ar == 2 && k->b >= ((k->flags & MPR__ARG_B_CONST) ? t0->n_consts : t0->n_slots)))
             return mpr__be_fail(be, MPR_ERR_INVALID, "GPU: malformed tape (clause %u)", i);
     }
-    /* Rebalance when the root's depth drops by half and was deep: a
-     * balanced union prunes a little less well (its groups are compared as
-     * wholes), so shallow tapes stay as they are. */
     mpr_tape *rb = NULL;
     uint32_t d0 = 0, d1 = 0;
     mpr_status st = mpr__tape_rebalance(tape, &rb, &d0, &d1);
     if (st) return mpr__be_fail(be, st, "%s", mpr_errmsg());
-    const int use_rb = g->tune.rebalance == 1 || (g->tune.rebalance < 0 && d0 > 64 && 2 * d1 < d0);
+    const int use_rb = mpr__gp_use_rebalanced(g->tune.rebalance, d0, d1);
     const mpr__tape *t = use_rb ? mpr__tape_get(rb) : t0;
     g->waves_in = d0;
     g->waves_out = use_rb ? d1 : d0;
@@ -291,6 +339,16 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             if (k == 1 && !w[1].threads) { at[1] = at[0]; break; }
             at[k] = cells;
             cells += 4 * (size_t)s->n_steps * s->threads + (((size_t)s->n_steps + 1) / 2 + 1) / 2 * 2;
+        }
+        /* The compiled leaves' choice map: clause of the k-th min/max,
+         * 16 a word (MPR__GP_NONE past the last). */
+        size_t jit_at = 0;
+        uint32_t jit_words = 0;
+        if (g->jit_extra) {
+            jit_words = (mpr__cg_choice_count(t) + 15u) / 16u;
+            if (jit_words == 0) jit_words = 1;
+            jit_at = cells;
+            cells += (size_t)jit_words * 8u;
         }
         if (cells > 0x7fffffffu) { st = MPR_ERR_LIMIT; mpr__fail(st, "GPU: tape too large for the device format"); goto fail_msg; }
         g->root = mpr__calloc(cells * 2, sizeof(uint32_t));
@@ -338,6 +396,15 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
         for (uint32_t q = 0; q < t->n_consts; q++) {
             g->consts_f[q] = t->consts[q];
             g->consts_d[q] = t->consts_d ? t->consts_d[q] : (double)t->consts[q];
+        }
+        if (g->jit_extra) {
+            uint32_t *map = g->root + 2 * jit_at, k = 0;
+            for (size_t q = 0; q < (size_t)jit_words * 16u; q++) map[q] = MPR__GP_NONE;
+            for (uint32_t i = 0; i < n; i++)
+                if (mpr__op_is_choice(t->clauses[i].op)) map[k++] = i;
+            g->jit_map = (uint32_t)jit_at;
+            g->jit_words = jit_words;
+            if ((st = mpr__gp_leaf_text(t, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
         }
         g->root_cells = cells;
         g->n = n;
@@ -440,9 +507,16 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     P->shade_rgb = (uint32_t)f->shade_rgb;
     P->min_keep = g->tune.min_keep ? g->tune.min_keep : 16u;
 
+    /* The compiled leaves draw this frame (2D, float; the backend asked):
+     * root tiles of 64 (or 32), each ambiguous one's pixels by the guided
+     * compiled code, no lower levels. */
+    const int leaf = g->jit_frame && g->jit_src && g->jit_words && !is3d && !dbl && !P->brute;
+    f->leaf = leaf;
+
     /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
     if (!E0) E0 = (!is3d && (P->w > 2048 || P->h > 2048)) ? 256u : 64u;
+    if (leaf && E0 != 32u) E0 = 64u;
     static const uint32_t h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;
@@ -583,7 +657,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         if (g->dev.max_group[k_coop] && G_coop > g->dev.max_group[k_coop]) G_coop = g->dev.max_group[k_coop];
         /* (auto: not on a CPU device, where a barrier per wave costs more
          * than a thread's walk) */
-        if (g->tune.coop != 0 && !(g->tune.coop < 0 && g->dev.cpu) && nlev >= 2 && sm_root_wc <= smax &&
+        if (!leaf && g->tune.coop != 0 && !(g->tune.coop < 0 && g->dev.cpu) && nlev >= 2 && sm_root_wc <= smax &&
             sm_c <= smax && G_coop >= 32u && g->dev.max_group[k_coop] >= G_coop && P->sched_waves > 0) {
             sm_root = sm_root_wc;
             P->root_off_wc = (uint32_t)wc_at;
@@ -686,12 +760,28 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     }
     P->off_chw = off;
     off = MPR__GP_ALIGN(off + chw_words * 4u);
+    if (leaf) {
+        P->jit_map = g->jit_map;
+        P->leaf.words = g->jit_words;
+        P->leaf.off_jw = off;
+        off = MPR__GP_ALIGN(off + nroot * g->jit_words * 4u);
+        P->leaf.off_jcls = off;
+        off = MPR__GP_ALIGN(off + nroot * 4u);
+    }
     P->off_scratch = off;
     off = MPR__GP_ALIGN(off + scratch);
     uint64_t hm0 = 0, hm1 = 0;
     if (!is3d) {
         P->pitch = ntx * E0 / 8u;
         P->off_bits = off;
+        if (leaf) {
+            P->leaf.off_bits = off;
+            P->leaf.w = P->w;
+            P->leaf.h = P->h;
+            P->leaf.edge = E0;
+            P->leaf.ntx = ntx;
+            P->leaf.pitch = P->pitch;
+        }
         off = MPR__GP_ALIGN(off + (uint64_t)P->pitch * nty * E0);
         if (p->on_device) {
             /* a kept frame's mask as GRAY8 rows, for a viewer */
@@ -745,9 +835,15 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         else mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
     } else {
         mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
-        if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);
-        for (uint32_t l = 1; l < nlev; l++) mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
-        mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
+        if (leaf) {
+            /* 256 threads a block, E*E/256 blocks a root tile */
+            mpr__gp_op_launch(f, 0, (uint32_t)(nroot * E0 * E0 / 256u), 256, 0, 0);
+            f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+        } else {
+            if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);
+            for (uint32_t l = 1; l < nlev; l++) mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
+            mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
+        }
     }
     if (any3) mpr__gp_op_launch(f, k_merge, g_merge, 64, sm_merge, 0);
     if (!is3d && p->on_device) {
@@ -826,14 +922,18 @@ void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage, 
     const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
     const mpr__gp_params *P = &f->P;
     memset(s, 0, sizeof *s);
-    s->levels = P->brute ? 0 : P->nlev;
-    for (uint32_t l = 0; l < P->nlev && l < MPR_STATS_LEVELS; l++) {
+    /* (compiled leaves: the root level only; every pixel of its
+     * ambiguous tiles is a point, counted here as tiles x edge^2, an upper
+     * bound at the view's edges; clauses per point are not counted) */
+    const uint32_t nl = f->leaf ? 1u : P->nlev;
+    s->levels = P->brute ? 0 : nl;
+    for (uint32_t l = 0; l < nl && l < MPR_STATS_LEVELS; l++) {
         s->tile_size[l] = P->edge[l];
         s->tiles[l] = c->tiles[l]; s->filled[l] = c->filled[l]; s->empty[l] = c->empty[l];
         s->ambiguous[l] = c->amb[l]; s->culled[l] = c->culled[l];
         s->tape_sum[l] = (double)c->tape_sum[l];
     }
-    s->points = c->points;
+    s->points = f->leaf ? c->amb[0] * P->edge[0] * P->edge[0] : c->points;
     s->point_clauses = (double)c->point_clauses;
     s->interval_clauses = (double)c->interval_clauses;
     s->root_clauses = g->n;

@@ -96,10 +96,16 @@ typedef struct mpr__gp_tuning {
     int mesh;                          /* the mesher's evaluator: MPR__MESH_EV_* bits it uses
                                           (1 crossings in one call, 2 interval passes; -1: the
                                           backend's default: 3) */
+    int jit;                           /* CUDA, compiled leaves in 2D: -1 auto (measured against
+                                          the interpreted levels per view), 0 never (the
+                                          default), 1 whenever the tape's module is ready */
+    long jit_wait;                     /* ms an upload waits for the module (-1: until it is
+                                          compiled; 0, the default: not at all) */
 } mpr__gp_tuning;
 
-/* One step of a frame. */
-enum { MPR__GP_OP_CLEAR, MPR__GP_OP_LAUNCH, MPR__GP_OP_READ };
+/* One step of a frame. LEAF: the compiled leaf kernel of the tape (the
+ * backend's; CUDA only, see mpr__gp.jit_*), `groups` blocks of `threads`. */
+enum { MPR__GP_OP_CLEAR, MPR__GP_OP_LAUNCH, MPR__GP_OP_READ, MPR__GP_OP_LEAF };
 typedef struct mpr__gp_op {
     int kind;
     int kernel;                 /* LAUNCH: MPR__GP_K_* id */
@@ -122,6 +128,7 @@ typedef struct mpr__gp_frame {
     int is3d, dbl, sound;
     int shade_rgb, want_depth, want_norm, want_shade;
     int no_output;              /* tuning output=0, or params.on_device */
+    int leaf;                   /* the compiled leaves draw this 2D frame */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */
@@ -156,6 +163,17 @@ typedef struct mpr__gp {
     /* the last frame, kept on the device when it had params.on_device
      * (backend.c knows whether it still is) */
     mpr__gp_frame kept;
+    /* Compiled leaves (CUDA): when the backend sets jit_extra (its kernel
+     * text, codegen.h part 6), an upload also writes the choice map into
+     * the root region (jit_map: cell; jit_words words a tile) and the
+     * tape's module source (jit_src, jit_len: the uploaded tape's guided
+     * point function + jit_extra). The backend compiles it, and sets
+     * jit_frame before mpr__gp_plan for a frame the leaves should draw. */
+    const char *jit_extra;
+    char *jit_src;
+    size_t jit_len;
+    uint32_t jit_map, jit_words;
+    int jit_frame;
 } mpr__gp;
 
 /* Fills g (zeroed) from the options; MPR_ERR_INVALID (message set on be)
@@ -167,6 +185,13 @@ void mpr__gp_release(mpr__gp *g);
  * and wave schedules) and constants; for a binding of the resident tape
  * (same code_serial) only the constants. On failure the old tape is gone. */
 mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape);
+
+/* The module source of the compiled leaves for tape t as it goes to the
+ * device (rebalanced as mpr__gp_upload would, with tuning rebalance r:
+ * -1 auto), with kernel text `extra`: what mpr__gp_upload puts in jit_src,
+ * for tools that compile it ahead (bench/gpu-brute --prebuild-leaf). The
+ * caller frees *src. */
+mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, const char *extra, char **src, size_t *len);
 
 /* Arena offsets of what mpr__gp_upload prepared: constants (float, then
  * double) and the root region, which starts the pool. */

@@ -478,8 +478,27 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
             else if (cls > 0) MPR__ATOM_ADD64(&ctr->empty[0], (uint64_t)1);
             else MPR__ATOM_ADD64(&ctr->amb[0], (uint64_t)1);
         }
-        if (!is3d && cls != 0) {
-            mpr__gp_fill_bits(arena, P, i0, j0, E, cls < 0, lid, T);
+        if (P->leaf.words) {
+            /* Compiled leaves (2D): an ambiguous tile's choices as the
+             * generated code's words, 2 bits the k-th min/max; no lower
+             * levels (the compiled kernel evaluates its pixels). */
+            MPR__BARRIER();                 /* every choice written */
+            MPR__G const uint32_t *map = (MPR__G const uint32_t *)(pool + P->jit_map);
+            MPR__G uint32_t *jw = (MPR__G uint32_t *)(arena + P->leaf.off_jw) + (size_t)tile * P->leaf.words;
+            if (lid == 0u) ((MPR__G uint32_t *)(arena + P->leaf.off_jcls))[tile] = cls == 0 ? 1u : 0u;
+            if (cls == 0) {
+                for (uint32_t q = lid; q < P->leaf.words; q += T) {
+                    uint32_t wd = 0u;
+                    for (uint32_t b = 0; b < 16u; b++) {
+                        const uint32_t r = map[16u * q + b];
+                        if (r != MPR__GP_NONE) wd |= ((uint32_t)st[r] & 3u) << (2u * b);
+                    }
+                    jw[q] = wd;
+                }
+            }
+        }
+        if (!is3d && (cls != 0 || P->leaf.words)) {
+            if (cls != 0) mpr__gp_fill_bits(arena, P, i0, j0, E, cls < 0, lid, T);
             continue;
         }
         if (cls > 0) continue;

@@ -5,8 +5,8 @@
  * statistics against the CPU's, the device time, and its tuning variants
  * (gpu/README.md): larger and smaller root tiles, slot arrays in
  * device memory, other root group sizes, rebalanced tapes, no graphs, the
- * group-per-child level 1 (coop) on, off and declining, and a refused
- * tuning string. Images are judged against the CPU brute force by the rule
+ * group-per-child level 1 (coop) on, off and declining, the compiled
+ * leaves (jit), and a refused tuning string. Images are judged against the CPU brute force by the rule
  * of tests/render-check.h; every op, size, view, model and precision is in
  * the rows of tests/test-backends.c.
  *
@@ -18,7 +18,7 @@
  * frames for S seconds instead (for intermittent faults);
  * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
  * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames;
- * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device" only those parts;
+ * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device,leaf" only those parts;
  * MPR_CUDA_TEST_LIST=1 prints the tuning walk and exits.
  */
 #include "mpr.h"
@@ -551,6 +551,85 @@ static void test_repeat(double seconds) {
     mpr_tape_free(pros);
 }
 
+/* Compiled leaves (tuning jit, CUDA): the root level writes each
+ * ambiguous root tile's choices, and the tape's guided point code,
+ * compiled by NVRTC, draws those tiles' pixels. Judged against the CPU
+ * like every other path, and the statistics must show the compiled frame
+ * (the root level only, its ambiguous tiles' pixels as points). Small
+ * models: NVRTC takes about a minute for text's module. Without NVRTC the
+ * backend interprets (jit=1 then fails the frame: that is checked too, as
+ * a skip). */
+static void test_leaf(void) {
+    if (strncmp(BE, "cuda", 4) != 0) return;
+    {
+        /* NVRTC there? */
+        mpr_tape *t = rc_model("hello-world.vm");
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = "jit=1,jit_wait=-1";
+        mpr_backend *be = NULL;
+        mpr_status st = t ? mpr_backend_new_with(BE, &o, &be) : MPR_ERR_INVALID;
+        mpr_view v;
+        mpr_view_init(&v, 64, 64, 0);
+        mpr_image im;
+        if (st == MPR_OK && (st = mpr_image_alloc(&im, 64, 64, MPR_PIXEL_GRAY8)) == MPR_OK) {
+            st = mpr_render_2d(be, t, &v, NULL, &im);
+            mpr_image_release(&im);
+        }
+        if (st == MPR_ERR_UNSUPPORTED) diag("  %s", mpr_backend_errmsg(be));
+        mpr_backend_free(be);
+        mpr_tape_free(t);
+        if (st == MPR_ERR_UNSUPPORTED || !t) {
+            tap_skip(1, t ? "compiled leaves: no NVRTC" : "models missing");
+            return;
+        }
+    }
+    static const char *const models[] = {"hello-world.vm", "gears-2d.vm", "colonnade.vm"};
+    static const char *const tun[] = {"jit=1,jit_wait=-1", "jit=1,jit_wait=-1,root2d=32", "jit=-1,jit_wait=-1",
+                                      "jit=1,jit_wait=-1,graph=0"};
+    static const uint32_t sizes[][2] = {{256, 200}, {700, 513}};
+    for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = tun[k];
+        mpr_backend *be = NULL;
+        if (!ok(mpr_backend_new_with(BE, &o, &be) == MPR_OK, "backend with tuning %s", tun[k])) continue;
+        for (size_t m = 0; m < sizeof models / sizeof *models; m++) {
+            mpr_tape *t = rc_model(models[m]);
+            if (!t) { tap_skip(1, "a model is missing"); continue; }
+            for (int z = 0; z < 2; z++) {
+                mpr_view v;
+                mpr_view_init(&v, sizes[z][0], sizes[z][1], 0);
+                if (z) {
+                    /* off-centre and zoomed: root tiles past the view's edge */
+                    v.lower[0] = -0.35; v.upper[0] = 0.9; v.lower[1] = -0.8; v.upper[1] = 0.1;
+                }
+                char name[128];
+                snprintf(name, sizeof name, "%s: %s", tun[k], models[m]);
+                /* (auto measures both paths over its first frames) */
+                for (int rep = 0; rep < (k == 2 ? 4 : 1); rep++) check(be, name, t, &v, 2);
+            }
+            if (k == 0) {
+                mpr_view v;
+                mpr_view_init(&v, 512, 512, 0);
+                mpr_stats s;
+                mpr_render_params p;
+                mpr_render_params_init(&p);
+                p.stats = &s;
+                mpr_image im;
+                mpr_image_alloc(&im, 512, 512, MPR_PIXEL_GRAY8);
+                mpr_status st = mpr_render_2d(be, t, &v, &p, &im);
+                ok(st == MPR_OK && s.levels == 1 && s.points == s.ambiguous[0] * 64u * 64u && s.points > 0,
+                       "%s 512^2 drawn by the compiled leaves: %u level(s), %llu ambiguous root tiles, %llu points",
+                       models[m], s.levels, (unsigned long long)s.ambiguous[0], (unsigned long long)s.points);
+                mpr_image_release(&im);
+            }
+            mpr_tape_free(t);
+        }
+        mpr_backend_free(be);
+    }
+}
+
 static void test_quick(void) {
     mpr_tape *text = rc_model("text.vm"), *arch = rc_model("architecture.vm");
     if (text) {
@@ -599,6 +678,7 @@ int main(void) {
         if (WANT("pool")) test_tiny_pool();
         if (WANT("switch")) test_switch(0);
         if (WANT("device")) test_on_device();
+        if (WANT("leaf")) test_leaf();
 #undef WANT
     }
     release_refs();
