@@ -297,6 +297,9 @@ static int prebuild_leaf(const opts *o) {
     memset(&cfg, 0, sizeof cfg);
     cfg.arch = 90;
     cfg.cache_dir = o->leaf_cache;
+    /* MPR_NVRTC_OPT: one extra NVRTC option (compile-time experiments) */
+    const char *xo = getenv("MPR_NVRTC_OPT");
+    if (xo && *xo) { cfg.options = &xo; cfg.n_options = 1; }
     mpr__cuda_jit *j = NULL;
     if (mpr__cuda_jit_new(&cfg, &j) != MPR_OK || !mpr__cuda_jit_available(j, NULL)) {
         fprintf(stderr, "gpu-brute: no NVRTC\n");

@@ -10,6 +10,9 @@
 #   DEST/bcache/ NVRTC modules of the compiled brute force, if BUILD's
 #                gpu-brute --prebuild --cache wrote them to $BCACHE
 #   DEST/tcache/ the tiled modules ($TCACHE), likewise
+#   DEST/xdg/mpr/ the compiled-leaf modules of tuning jit ($LCACHE, made by
+#                BUILD's gpu-brute --prebuild-leaf), found there through
+#                XDG_CACHE_HOME=DEST/xdg
 #   DEST/gpu-device.sh
 set -e
 B=$1
@@ -40,5 +43,6 @@ fi
 cp "$MODELS"/*.vm "$D/models/"
 [ -n "$BCACHE" ] && [ -d "$BCACHE" ] && cp -r "$BCACHE" "$D/bcache"
 [ -n "$TCACHE" ] && [ -d "$TCACHE" ] && cp -r "$TCACHE" "$D/tcache"
+[ -n "$LCACHE" ] && [ -d "$LCACHE" ] && mkdir -p "$D/xdg" && cp -r "$LCACHE" "$D/xdg/mpr"
 cp "$SRC/bench/gpu-device.sh" "$D/"
 du -sh "$D"

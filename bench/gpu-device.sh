@@ -23,6 +23,11 @@
 #            tuning series $GP_TUNINGS on $GP_CASES (at most $GP_TIMEOUT s)
 #   brute    gpu-brute: the compiled brute force (NVRTC modules from
 #            $C/bcache), kernel time by CUDA events, image checked
+#   leaf     the compiled leaves (tuning jit, CUDA 2D): test-cuda's leaf
+#            part, then cuda-bench on $LEAF_CASES with the series
+#            interpreted / jit=1 / jit=1,root2d=32 (modules from $C/xdg/mpr
+#            when carried, else NVRTC compiles them first: a minute each
+#            for text and prospero)
 #   tiled    gpu-brute --tiled: the compiled hierarchy (modules from
 #            $C/tcache) against the brute force
 #   opencl   cuda-bench -B opencl beside cuda at 1024^2 / 1024^3
@@ -55,7 +60,9 @@ ocl=$(ls /usr/lib/x86_64-linux-gnu/libnvidia-opencl.so* /usr/local/nvidia/lib64/
 if [ -n "$ocl" ] && ! grep -qs nvidia /etc/OpenCL/vendors/*; then
     mkdir -p /tmp/icd; echo "$ocl" > /tmp/icd/nvidia.icd; export OCL_ICD_VENDORS=/tmp/icd
 fi
-stages=${*:-env tests repeat bench brute tiled opencl prof}
+LEAF_CASES=${LEAF_CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096}
+[ -d "$C/xdg" ] && export XDG_CACHE_HOME=$C/xdg
+stages=${*:-env tests repeat bench brute leaf tiled opencl prof}
 T0=$(date +%s)
 for s in $stages; do
     t0=$(date +%s)
@@ -144,6 +151,14 @@ for s in $stages; do
             --csv "$L/brute.csv" $a > "$L/brute.log" 2>&1
         echo "gpu-brute rc=$?" | tee -a "$L/summary.txt"
         cut -c1-200 "$L/brute.log" ;;
+    leaf)
+        MPR_CUDA_TEST_PARTS=leaf new timeout 300 "$C/new/test-cuda" > "$L/test-leaf.log" 2>&1
+        tap test-leaf $?
+        grep -A4 '^not ok' "$L/test-leaf.log" | head -20
+        MPR_BENCH_CHECK=1 new timeout 400 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$LEAF_CASES" ";jit=1,jit_wait=-1;jit=1,jit_wait=-1,root2d=32" \
+            "$L/bench-leaf.csv" > "$L/bench-leaf.log" 2>&1
+        echo "cuda-bench leaf rc=$?" | tee -a "$L/summary.txt"
+        grep -v '^    levels' "$L/bench-leaf.log" | cut -c1-190 ;;
     tiled)
         a=""
         for m in ${TILED2:-text}; do a="$a -2 $M/$m.vm"; done
