@@ -34,7 +34,10 @@
  *                     mpr__gp_leaf_source, the text an upload with tuning
  *                     jit makes) for sm_90 into the disk cache DIR, and
  *                     print NVRTC's time (a device run then finds them
- *                     there: XDG_CACHE_HOME=PARENT with DIR = PARENT/mpr)
+ *                     there: XDG_CACHE_HOME=PARENT with DIR = PARENT/mpr;
+ *                     MPR_LEAF_DUMP=D also writes each source to D, and
+ *                     MPR_NVRTC_OPT=OPT adds one NVRTC option: compile-time
+ *                     experiments, bench/RESULTS.md "Compiled leaves")
  *     --t2 LIST / --t3 LIST  tile edges (default 8,16,32 / 8,16)
  *     --l2 P,T,... / --l3 P,T,...  also two levels: P-tiles, then T-tiles
  *                     guided by their parent's choices (k_subtiles*), then
