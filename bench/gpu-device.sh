@@ -100,7 +100,7 @@ for s in $stages; do
                           echo $? > "$L/sanitize-racecheck-$tc-$i.rc" ) &
                         i=$((i + 1))
                     done
-                    ( MPR_CUDA_TEST_PARTS=stats,pool,device new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck \
+                    ( MPR_CUDA_TEST_PARTS=stats,pool,device,leaf new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck \
                           --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-p.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-p.rc" ) &
                     ( MPR_CUDA_TEST_SWITCH=6 new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck --error-exitcode 9 \
                           "$C/new/$tc" > "$L/sanitize-racecheck-$tc-s.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-s.rc" ) &
