@@ -331,8 +331,9 @@ fail:
 /* ---- compiled leaves: when to use them ------------------------------------ */
 
 /* Submits the uploaded tape's module (the jit and its worker thread are
- * made on first use; NVRTC missing or failing turns the leaves off for
- * this backend: frames interpret, as without them). */
+ * made on first use). NVRTC missing or a failed submit turns the leaves
+ * off for this backend (frames interpret, as without them), except with
+ * jit=1, where it is an error. */
 static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c) {
     if (c->jdead || !c->gp.jit_src || c->jmod) return MPR_OK;
     if (!c->jit) {
@@ -361,6 +362,15 @@ static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c) {
             return mpr__be_fail(be, st, "CUDA: compiling the tape: %s", mpr_errmsg());
     }
     return MPR_OK;
+}
+
+/* auto: the times kept are the last view's; a new view starts afresh. */
+static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p) {
+    if (c->jv.w == v->width && c->jv.h == v->height && c->jv.prec == (int)p->precision) return;
+    memset(&c->jv, 0, sizeof c->jv);
+    c->jv.w = v->width;
+    c->jv.h = v->height;
+    c->jv.prec = (int)p->precision;
 }
 
 /* Should the compiled leaves draw this frame? (2D, float, not brute
@@ -396,11 +406,7 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
         }
     }
     if (c->gp.tune.jit == 1) return 1;
-    const int prec = (int)p->precision;
-    if (c->jv.w != v->width || c->jv.h != v->height || c->jv.prec != prec) {
-        memset(&c->jv, 0, sizeof c->jv);
-        c->jv.w = v->width; c->jv.h = v->height; c->jv.prec = prec;
-    }
+    mpr__cu_leaf_view(c, v, p);
     c->jv.count++;
     if (c->jv.n[1] < 2) return 1;
     if (c->jv.n[0] < 1) return 0;
@@ -411,10 +417,7 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
 /* auto: the frame's device time for its path (see mpr__cu_leaf_pick). */
 static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int leaf) {
     if (c->gp.tune.jit >= 0 || !c->gp.jit_src) return;
-    if (c->jv.w != v->width || c->jv.h != v->height || c->jv.prec != (int)p->precision) {
-        memset(&c->jv, 0, sizeof c->jv);
-        c->jv.w = v->width; c->jv.h = v->height; c->jv.prec = (int)p->precision;
-    }
+    mpr__cu_leaf_view(c, v, p);
     float ms = 0.0f;
     if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); return; }
     const uint32_t n = c->jv.n[leaf]++;
