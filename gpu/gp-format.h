@@ -133,10 +133,11 @@ typedef struct mpr__gp_counters {
 } mpr__gp_counters;
 
 /* What the compiled leaf kernel of a frame reads (inside the parameter
- * block; the kernel is generated text, cuda/cuda-leaf.c, which declares
- * the same struct and checks its size and offsets): per root tile of a 2D
- * frame its choice words (tile-major, `words` a tile) and whether it is
- * ambiguous (a uint32 each), and the mask bits it writes. */
+ * block; the kernel is text, mpr__cuda_leaf_text in cuda/cuda-backend.cu,
+ * which declares the same struct and checks its size and offsets): per
+ * root tile of a 2D frame its choice words (tile-major, `words` a tile)
+ * and whether it is ambiguous (a uint32 each), and the mask bits it
+ * writes. */
 typedef struct mpr__gp_leaf {
     uint64_t off_jw, off_jcls, off_bits;    /* arena offsets, bytes */
     uint32_t w, h, edge, ntx, words, pitch;
