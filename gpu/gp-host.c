@@ -398,10 +398,17 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             g->consts_d[q] = t->consts_d ? t->consts_d[q] : (double)t->consts[q];
         }
         if (g->jit_extra) {
-            uint32_t *map = g->root + 2 * jit_at, k = 0;
+            /* (inverting codegen's own numbering, mpr__cg_choice_map) */
+            uint32_t *map = g->root + 2 * jit_at, *kof = mpr__malloc((n ? n : 1) * sizeof *kof);
+            if (!kof) {
+                st = mpr__fail(MPR_ERR_NOMEM, "out of memory converting a tape");
+                goto fail_msg;
+            }
+            mpr__cg_choice_map(t, kof);
             for (size_t q = 0; q < (size_t)jit_words * 16u; q++) map[q] = MPR__GP_NONE;
             for (uint32_t i = 0; i < n; i++)
-                if (mpr__op_is_choice(t->clauses[i].op)) map[k++] = i;
+                if (kof[i] != UINT32_MAX) map[kof[i]] = i;
+            mpr__free(kof);
             g->jit_map = (uint32_t)jit_at;
             g->jit_words = jit_words;
             if ((st = mpr__gp_leaf_text(t, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
