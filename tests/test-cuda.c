@@ -6,9 +6,9 @@
  * (gpu/README.md): larger and smaller root tiles, slot arrays in
  * device memory, other root group sizes, rebalanced tapes, no graphs, the
  * group-per-child level 1 (coop) on, off and declining, the compiled
- * leaves (jit), and a refused tuning string. Images are judged against the CPU brute force by the rule
- * of tests/render-check.h; every op, size, view, model and precision is in
- * the rows of tests/test-backends.c.
+ * leaves (jit), and a refused tuning string. Images are judged against
+ * the CPU brute force by the rule of tests/render-check.h; every op,
+ * size, view, model and precision is in the rows of tests/test-backends.c.
  *
  * Built for the backend "cuda" (tests/test-cuda) and, with
  * TEST_GP_BACKEND="opencl", for "opencl" (tests/test-opencl-gp).
@@ -556,9 +556,8 @@ static void test_repeat(double seconds) {
  * compiled by NVRTC, draws those tiles' pixels. Judged against the CPU
  * like every other path, and the statistics must show the compiled frame
  * (the root level only, its ambiguous tiles' pixels as points). Small
- * models: NVRTC takes about a minute for text's module. Without NVRTC the
- * backend interprets (jit=1 then fails the frame: that is checked too, as
- * a skip). */
+ * models: NVRTC takes about a minute for text's module. Without NVRTC a
+ * jit=1 render fails with MPR_ERR_UNSUPPORTED, and the part is skipped. */
 static void test_leaf(void) {
     if (strncmp(BE, "cuda", 4) != 0) return;
     {
