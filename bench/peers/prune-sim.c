@@ -5,7 +5,7 @@
  * demand pruning, and does (b) still give today's image?
  *
  *   prune-sim MODEL.vm [-s N] [-3] [-p P] [-l S0,S1,...,Sm] [-m minmax|sign]
- *             [-o OUT.pgm] [-d] [-a]
+ *             [-o OUT.pgm] [-d] [-a] [-g L | -A L [-H]]
  *
  * The hierarchy: root tiles of S0 pixels (voxels in 3D) a side, each
  * interval-evaluated with the whole program; an ambiguous tile's program is
@@ -41,6 +41,28 @@
  * counted as work); -o writes the image (2D mask 255/0, 3D depth k + 1 as
  * 16-bit PGM) to compare with mpr-render's (bench/peers/imgcmp); -d prints
  * a histogram of leaf program lengths.
+ *
+ * -g L: the mean-value form on every ambiguous tile of level L and below
+ * (1 = the root tiles), after its pruning: the pruned program's value at
+ * the box's centre c (a point interval) plus the interval gradient over
+ * the box times (box - c), intersected with the plain interval; a tile it
+ * classifies is filled or empty as if its interval had been. The interval
+ * gradient is forward mode on intervals (min / max / abs take the hull of
+ * the candidates' gradients, a generalised gradient; sqrt at 0, ln at 0
+ * and a divisor around 0 give an unbounded one). It bounds the real
+ * function, not its float evaluation, so pixels where |f| is within
+ * rounding of 0 may change: -o and imgcmp count them. Its cost is counted
+ * apart: gradient clause-boxes (one value and 2 or 3 partials a clause).
+ *
+ * -A L: affine forms instead, on the same tiles: c + x . eps + [-r, r] with
+ * one noise symbol per axis of the box and the rest of a node's error in r,
+ * in doubles with a relative margin; Chebyshev (min-range) linearisations
+ * of exp, ln, sqrt, 1/x and abs, min / max through (a + b -+ |a - b|) / 2
+ * where undecided, the plain interval for every other op, and at every
+ * node the tighter of the affine range and the interval. Counted as affine
+ * clause-boxes, and timed. -H: also try the parent tile's affine form on
+ * each child box before the child's own interval. With -g, the environment
+ * variable PRUNE_SIM_DEBUG prints the bounds of the first tiles of a level.
  */
 #include <float.h>
 #include <math.h>
@@ -48,6 +70,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 enum { CONST, VX, VY, VZ, ADD, SUB, MUL, DIV, MIN, MAX, NEG, SQUARE, SQRT, ABS, SIN, COS, ASIN,
        ACOS, ATAN, EXP, LN, NOPS };
@@ -218,7 +241,9 @@ static float pt_op(int op, float a, float b) {
 
 /* ---- state ---------------------------------------------------------------- */
 
-static int N, is3d, sign_mode, nlev, sizes[16], histo = 0, uniform = 0;
+static int N, is3d, sign_mode, nlev, sizes[16], histo = 0, uniform = 0, gmin = 0, affine = 0;
+static double st_gtried[16], st_gfilled[16], st_gempty[16], st_gwork[16];
+static iv *gv, (*gg)[3];             /* -g: per node value and gradient over the box */
 static double leaf_uniform, leaf_uniform_in, leaf_uniform_out;
 static double persp;
 static float *xs, *ys, *zs;          /* per-axis world coordinates (float of the double) */
@@ -416,6 +441,266 @@ static void leaf(const prog *p, int i0, int i1, int j0, int j1, int k0, int k1) 
         }
 }
 
+
+/* ---- the mean-value form (-g) --------------------------------------------- */
+
+static inline iv ivadd(iv a, iv b) { return iv_op(ADD, a, b); }
+static inline iv ivmul(iv a, iv b) { return iv_op(MUL, a, b); }
+static inline iv ivhull(iv a, iv b) { return (iv){fminf(a.lo, b.lo), fmaxf(a.hi, b.hi)}; }
+static inline iv ivneg(iv a) { return (iv){-a.hi, -a.lo}; }
+static const iv ZERO = {0, 0};
+
+/* Value and gradient intervals of p over box B into gv / gg; returns the
+ * value at the output. */
+static iv mvf_pass(const prog *p, const iv B[3], int grad) {
+    for (int v = 0; v < nvar; v++) {
+        int id = varids[v], ax = nd[id].op - VX;
+        gv[id] = B[ax];
+        for (int d = 0; d < 3; d++) gg[id][d] = d == ax ? (iv){1, 1} : ZERO;
+    }
+    for (int i = 0; i < p->n; i++) {
+        const ent *e = &p->e[i];
+        int op = nd[e->id].op, id = e->id;
+        iv A = nd[e->a].op == CONST ? (iv){nd[e->a].c, nd[e->a].c} : gv[e->a];
+        iv Bv = op <= MAX ? (nd[e->b].op == CONST ? (iv){nd[e->b].c, nd[e->b].c} : gv[e->b]) : FULL;
+        iv V = iv_op(op, A, Bv);
+        gv[id] = V;
+        if (!grad) continue;
+        iv ga[3], gb[3];
+        for (int d = 0; d < 3; d++) {
+            ga[d] = nd[e->a].op == CONST ? ZERO : gg[e->a][d];
+            gb[d] = op <= MAX && nd[e->b].op != CONST ? gg[e->b][d] : ZERO;
+        }
+        for (int d = 0; d < 3; d++) {
+            iv g;
+            switch (op) {
+            case ADD: g = ivadd(ga[d], gb[d]); break;
+            case SUB: g = iv_op(SUB, ga[d], gb[d]); break;
+            case MUL: g = ivadd(ivmul(A, gb[d]), ivmul(Bv, ga[d])); break;
+            case DIV: g = iv_op(DIV, iv_op(SUB, ga[d], ivmul(V, gb[d])), Bv); break;
+            case MIN: g = A.hi < Bv.lo ? ga[d] : Bv.hi < A.lo ? gb[d] : ivhull(ga[d], gb[d]); break;
+            case MAX: g = A.lo > Bv.hi ? ga[d] : Bv.lo > A.hi ? gb[d] : ivhull(ga[d], gb[d]); break;
+            case NEG: g = ivneg(ga[d]); break;
+            case ABS: g = A.lo >= 0 ? ga[d] : A.hi <= 0 ? ivneg(ga[d]) : ivhull(ga[d], ivneg(ga[d])); break;
+            case SQUARE: g = ivmul(ivmul((iv){2, 2}, A), ga[d]); break;
+            case SQRT: g = A.lo > 0 ? iv_op(DIV, ga[d], ivmul((iv){2, 2}, V)) : FULL; break;
+            case SIN: g = ivmul(iv_sincos(A, 1), ga[d]); break;
+            case COS: g = ivneg(ivmul(iv_sincos(A, 0), ga[d])); break;
+            case ASIN: case ACOS: {
+                iv q = iv_op(SUB, (iv){1, 1}, iv_op(SQUARE, A, FULL));
+                g = q.lo > 0 ? iv_op(DIV, ga[d], iv_op(SQRT, q, FULL)) : FULL;
+                if (op == ACOS) g = ivneg(g);
+                break;
+            }
+            case ATAN: g = iv_op(DIV, ga[d], ivadd((iv){1, 1}, iv_op(SQUARE, A, FULL))); break;
+            case EXP: g = ivmul(V, ga[d]); break;
+            case LN: g = A.lo > 0 ? iv_op(DIV, ga[d], A) : FULL; break;
+            default: g = FULL;
+            }
+            if (g.lo != g.lo || g.hi != g.hi) g = FULL;
+            gg[id][d] = g;
+        }
+    }
+    int o = p->out;
+    if (nd[o].op == CONST) return (iv){nd[o].c, nd[o].c};
+    return gv[o];
+}
+
+/* The mean-value form of p over box B: -1 filled, 1 empty, 0 unknown. */
+static int mvf_class(const prog *p, const iv B[3], int lvl) {
+    st_gtried[lvl]++;
+    st_gwork[lvl] += 2.0 * ops_in(p);     /* a gradient pass and a centre pass */
+    if (!is_op(p->out)) return 0;
+    iv F = mvf_pass(p, B, 1);
+    iv G[3];
+    for (int d = 0; d < 3; d++) G[d] = gg[p->out][d];
+    iv C[3];
+    float c[3];
+    for (int d = 0; d < 3; d++) { c[d] = 0.5f * (B[d].lo + B[d].hi); C[d] = (iv){c[d], c[d]}; }
+    iv Fc = mvf_pass(p, C, 0);
+    iv M = Fc;
+    for (int d = 0; d < (is3d ? 3 : 2); d++) M = ivadd(M, ivmul(G[d], iv_op(SUB, B[d], C[d])));
+    if (!(M.lo == M.lo && M.hi == M.hi)) return 0;
+    if (getenv("PRUNE_SIM_DEBUG") && st_gtried[lvl] < 12)
+        fprintf(stderr, "mvf lvl %d: F [%g, %g] M [%g, %g] Fc [%g, %g] G [%g, %g] [%g, %g] [%g, %g] box w %g\n", lvl,
+                F.lo, F.hi, M.lo, M.hi, Fc.lo, Fc.hi, G[0].lo, G[0].hi, G[1].lo, G[1].hi, G[2].lo, G[2].hi,
+                B[0].hi - B[0].lo);
+    float lo = fmaxf(F.lo, M.lo), hi = fminf(F.hi, M.hi);
+    if (hi < 0.0f) { st_gfilled[lvl]++; return -1; }
+    if (lo >= 0.0f) { st_gempty[lvl]++; return 1; }
+    return 0;
+}
+
+/* ---- affine forms (-A) -------------------------------------------------- */
+
+/* c + x . eps + [-r, r]: one noise symbol per axis of the box, and the
+ * rest gathered into r (a node's own error, not shared). Doubles with a
+ * relative margin: a bound of the real function, for measuring. */
+typedef struct { double c, x[3], r; } af;
+static af *av;
+static af lvform[16];                /* -A: the affine form of the ambiguous tile being refined, */
+static iv lvbox[16][3];              /* over this box (lvhave: valid) */
+static int lvhave[16], inherit = 0;
+static double st_hin[16], st_hfilled[16], st_hempty[16];
+
+/* The range of the parent's affine form f over the sub-box C of its box P. */
+static int af_child(const af *f, const iv P[3], const iv C[3], int lvl) {
+    double lo = f->c - f->r, hi = f->c + f->r;
+    for (int d = 0; d < 3; d++) {
+        double m = 0.5 * ((double)P[d].lo + P[d].hi), h = 0.5 * ((double)P[d].hi - P[d].lo);
+        if (!(h > 0)) { lo -= fabs(f->x[d]); hi += fabs(f->x[d]); continue; }
+        double e0 = ((double)C[d].lo - m) / h, e1 = ((double)C[d].hi - m) / h;
+        double a = f->x[d] * e0, b = f->x[d] * e1;
+        lo += fmin(a, b); hi += fmax(a, b);
+    }
+    st_hin[lvl]++;
+    if (hi < 0) { st_hfilled[lvl]++; return -1; }
+    if (lo >= 0) { st_hempty[lvl]++; return 1; }
+    return 0;
+}
+
+static inline double af_rad(const af *a) { return fabs(a->x[0]) + fabs(a->x[1]) + fabs(a->x[2]) + a->r; }
+static inline af af_iv(double lo, double hi) {
+    af z = {0.5 * (lo + hi), {0, 0, 0}, 0.5 * (hi - lo)};
+    return z;
+}
+/* f(a) ~ alpha a + zeta +- delta */
+static inline af af_lin(const af *a, double alpha, double zeta, double delta) {
+    af z;
+    z.c = alpha * a->c + zeta;
+    for (int d = 0; d < 3; d++) z.x[d] = alpha * a->x[d];
+    z.r = fabs(alpha) * a->r + delta;
+    return z;
+}
+/* The Chebyshev (min-range) linearisation of f, convex or concave on
+ * [lo, hi], given its secant slope's tangent point u in (lo, hi). */
+static inline af af_cheb(const af *a, double lo, double hi, double flo, double fhi, double (*f)(double),
+                         double u) {
+    if (!(hi > lo)) return af_iv(fmin(flo, fhi), fmax(flo, fhi));
+    double alpha = (fhi - flo) / (hi - lo);
+    double d1 = flo - alpha * lo, d2 = f(u) - alpha * u;
+    return af_lin(a, alpha, 0.5 * (d1 + d2), 0.5 * fabs(d1 - d2));
+}
+static double inv(double x) { return 1.0 / x; }
+static af af_abs(const af *a) {
+    double R = af_rad(a), lo = a->c - R, hi = a->c + R;
+    if (lo >= 0) return *a;
+    if (hi <= 0) return af_lin(a, -1, 0, 0);
+    return af_cheb(a, lo, hi, -lo, hi, fabs, 0.0);
+}
+static af af_op(int op, const af *a, const af *b, iv fallback) {
+    double R = af_rad(a), lo = a->c - R, hi = a->c + R;
+    af z;
+    switch (op) {
+    case ADD: case SUB: {
+        double s = op == ADD ? 1 : -1;
+        z.c = a->c + s * b->c;
+        for (int d = 0; d < 3; d++) z.x[d] = a->x[d] + s * b->x[d];
+        z.r = a->r + b->r;
+        return z;
+    }
+    case NEG: return af_lin(a, -1, 0, 0);
+    case MUL: {
+        z.c = a->c * b->c;
+        for (int d = 0; d < 3; d++) z.x[d] = a->c * b->x[d] + b->c * a->x[d];
+        z.r = fabs(a->c) * b->r + fabs(b->c) * a->r + R * af_rad(b);
+        return z;
+    }
+    case SQUARE: {
+        z.c = a->c * a->c + 0.5 * R * R;
+        for (int d = 0; d < 3; d++) z.x[d] = 2 * a->c * a->x[d];
+        z.r = 2 * fabs(a->c) * a->r + 0.5 * R * R;
+        return z;
+    }
+    case DIV: {
+        double Rb = af_rad(b), blo = b->c - Rb, bhi = b->c + Rb;
+        if (blo <= 0 && bhi >= 0) break;
+        double ul = blo > 0 ? sqrt(blo * bhi) : -sqrt(blo * bhi);   /* 1/u^2 = -alpha */
+        af ib = af_cheb(b, blo, bhi, 1 / blo, 1 / bhi, inv, ul);
+        return af_op(MUL, a, &ib, fallback);
+    }
+    case EXP: {
+        if (hi > 80 || !(hi > lo)) break;
+        double el = exp(lo), eh = exp(hi), alpha = (eh - el) / (hi - lo);
+        return af_cheb(a, lo, hi, el, eh, exp, alpha > 0 ? log(alpha) : lo);
+    }
+    case LN: {
+        if (lo <= 0 || !(hi > lo)) break;
+        double alpha = (log(hi) - log(lo)) / (hi - lo);
+        return af_cheb(a, lo, hi, log(lo), log(hi), log, 1 / alpha);
+    }
+    case SQRT: {
+        if (lo < 0 || !(hi > lo)) break;
+        double alpha = (sqrt(hi) - sqrt(lo)) / (hi - lo);
+        return af_cheb(a, lo, hi, sqrt(lo), sqrt(hi), sqrt, 1 / (4 * alpha * alpha));
+    }
+    case ABS: return af_abs(a);
+    case MIN: case MAX: {
+        af d = af_op(SUB, a, b, FULL);
+        double Rd = af_rad(&d);
+        if (d.c + Rd <= 0) return op == MIN ? *a : *b;     /* a <= b */
+        if (d.c - Rd >= 0) return op == MIN ? *b : *a;
+        af s = af_op(ADD, a, b, FULL), m = af_abs(&d);
+        af h = af_op(op == MIN ? SUB : ADD, &s, &m, FULL);
+        return af_lin(&h, 0.5, 0, 0);
+    }
+    default: break;
+    }
+    if (isfull(fallback) || fallback.lo != fallback.lo) { af f = {0, {0, 0, 0}, INFINITY}; return f; }
+    return af_iv(fallback.lo, fallback.hi);
+}
+
+/* The affine form of p over box B: -1 filled, 1 empty, 0 unknown. */
+static double aa_ns;
+static inline double now_ns(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec * 1e9 + t.tv_nsec; }
+static int aa_class_(const prog *p, const iv B[3], int lvl);
+static int aa_class(const prog *p, const iv B[3], int lvl) {
+    double t0 = now_ns();
+    int r = aa_class_(p, B, lvl);
+    aa_ns += now_ns() - t0;
+    return r;
+}
+static int aa_class_(const prog *p, const iv B[3], int lvl) {
+    st_gtried[lvl]++;
+    st_gwork[lvl] += ops_in(p);
+    if (!is_op(p->out)) return 0;
+    for (int v = 0; v < nvar; v++) {
+        int id = varids[v], ax = nd[id].op - VX;
+        af z = {0.5 * ((double)B[ax].lo + B[ax].hi), {0, 0, 0}, 0};
+        z.x[ax] = 0.5 * ((double)B[ax].hi - B[ax].lo);
+        av[id] = z;
+        gv[id] = B[ax];
+    }
+    for (int i = 0; i < p->n; i++) {
+        const ent *e = &p->e[i];
+        int op = nd[e->id].op, id = e->id;
+        af ca = {nd[e->a].op == CONST ? nd[e->a].c : 0, {0, 0, 0}, 0}, cb = ca;
+        if (op <= MAX) cb.c = nd[e->b].op == CONST ? nd[e->b].c : 0;
+        const af *A = nd[e->a].op == CONST ? &ca : &av[e->a];
+        const af *Bf = op <= MAX ? (nd[e->b].op == CONST ? &cb : &av[e->b]) : &cb;
+        iv IA = nd[e->a].op == CONST ? (iv){nd[e->a].c, nd[e->a].c} : gv[e->a];
+        iv IB = op <= MAX ? (nd[e->b].op == CONST ? (iv){nd[e->b].c, nd[e->b].c} : gv[e->b]) : FULL;
+        iv V = iv_op(op, IA, IB);
+        af z = af_op(op, A, Bf, V);
+        double R = af_rad(&z);
+        z.r += 1e-9 * (fabs(z.c) + R) + 1e-30;   /* rounding of the doubles, generously */
+        R = af_rad(&z);
+        /* keep the tighter of the two as the node's interval */
+        float lo = fmaxf(V.lo, (float)(z.c - R)), hi = fminf(V.hi, (float)(z.c + R));
+        gv[id] = (iv){lo, hi};
+        av[id] = z;
+    }
+    int o = p->out;
+    af z = av[o];
+    iv F = gv[o];
+    lvform[lvl] = z;
+    for (int d = 0; d < 3; d++) lvbox[lvl][d] = B[d];
+    lvhave[lvl] = 1;
+    if (F.hi < 0.0f) { st_gfilled[lvl]++; return -1; }
+    if (F.lo >= 0.0f) { st_gempty[lvl]++; return 1; }
+    return 0;
+}
+
 /* Refines tile (i0, j0, k0) of level lvl whose program is progs[lvl] and
  * whose class is ambiguous: evaluates its children. */
 static void refine(int lvl, int i0, int j0, int k0) {
@@ -443,11 +728,20 @@ static void refine(int lvl, int i0, int j0, int k0) {
         iv r = ivget(ivs[cl], p->out, q);
         if (r.hi < 0.0f) { st_filled[cl]++; set_fill(ci, ci + c - 1, cj, cj + c - 1, ktop, 1); continue; }
         if (r.lo >= 0.0f) { st_empty[cl]++; if (!is3d) set_fill(ci, ci + c - 1, cj, cj + c - 1, 0, 0); continue; }
+        if (inherit && lvl >= 1 && lvhave[lvl]) {
+            int g = af_child(&lvform[lvl], lvbox[lvl], bx[q], cl);
+            if (g) { set_fill(ci, ci + c - 1, cj, cj + c - 1, ktop, g < 0); continue; }
+        }
         st_amb[cl]++;
         st_pruned_in[cl] += ops_in(p);
         curbx = bx;
         prune(p, ivs[cl], q, &progs[cl]);
         st_lenops[cl] += ops_in(&progs[cl]);
+        if (gmin && cl >= gmin) {
+            lvhave[cl] = 0;
+            int g = affine ? aa_class(&progs[cl], bx[q], cl) : mvf_class(&progs[cl], bx[q], cl);
+            if (g) { set_fill(ci, ci + c - 1, cj, cj + c - 1, ktop, g < 0); continue; }
+        }
         if (cl == nlev - 1) leaf(&progs[cl], ci, ci + c - 1, cj, cj + c - 1, ck, is3d ? ck + c - 1 : ck);
         else refine(cl, ci, cj, ck);
     }
@@ -468,9 +762,12 @@ int main(int argc, char **argv) {
         else if (!strcmp(argv[i], "-o") && i + 1 < argc) outp = argv[++i];
         else if (!strcmp(argv[i], "-d")) histo = 1;
         else if (!strcmp(argv[i], "-a")) uniform = 1;
+        else if (!strcmp(argv[i], "-g") && i + 1 < argc) gmin = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "-A") && i + 1 < argc) { gmin = atoi(argv[++i]); affine = 1; }
+        else if (!strcmp(argv[i], "-H")) inherit = 1;
         else model = argv[i];
     }
-    if (!model) { fprintf(stderr, "usage: prune-sim MODEL.vm [-s N] [-3] [-p P] [-l S0,..,Sm] [-m minmax|sign] [-o OUT.pgm] [-d] [-a]\n"); return 2; }
+    if (!model) { fprintf(stderr, "usage: prune-sim MODEL.vm [-s N] [-3] [-p P] [-l S0,..,Sm] [-m minmax|sign] [-o OUT.pgm] [-d] [-a] [-g L | -A L [-H]]\n"); return 2; }
     if (persp < 0) persp = is3d ? 0.3 : 0.0;
     load(model);
     /* levels: a virtual level 0 of the whole image whose children are the root tiles */
@@ -495,6 +792,7 @@ int main(int argc, char **argv) {
     else mask = calloc((size_t)N * N, 1);
     for (int l = 0; l < nlev; l++) ivs[l] = malloc((size_t)nn * K * sizeof(iv));
     pv = malloc(nn * sizeof *pv);
+    gv = malloc(nn * sizeof *gv); gg = malloc(nn * sizeof *gg); av = malloc(nn * sizeof *av);
     res = malloc(nn * sizeof *res); alias = malloc(nn * sizeof *alias);
     dkind = calloc(nn, 1); dthr = calloc(nn, sizeof *dthr);
     for (int i = 0; i < nn; i++) res[i] = i;
@@ -514,6 +812,7 @@ int main(int argc, char **argv) {
            sign_mode ? "sign" : "minmax", nops);
     for (int l = 1; l < nlev; l++) printf(" %d", sizes[l]);
     printf("\n");
+    if (gmin) printf("  tighter bounds: %s from level %d\n", affine ? "affine forms" : "the mean-value form", gmin);
     double ivwork = 0;
     for (int l = 1; l < nlev; l++) {
         ivwork += st_len[l];
@@ -529,6 +828,24 @@ int main(int argc, char **argv) {
     if (uniform)
         printf("  ambiguous leaves whose samples are all on one side: %.0f of %.0f (%.1f %%: %.0f all filled, %.0f all empty)\n",
                leaf_uniform, leaf_tiles, leaf_tiles ? 100.0 * leaf_uniform / leaf_tiles : 0.0, leaf_uniform_in, leaf_uniform_out);
+    if (gmin) {
+        double gw = 0;
+        for (int l = 1; l < nlev; l++) {
+            if (!st_gtried[l]) continue;
+            gw += st_gwork[l];
+            printf("  %s, tiles %4d: %.0f tried, %.0f filled, %.0f empty (%.1f %%); %.3f %s clause-boxes/px\n",
+                   affine ? "affine forms" : "mean-value form",
+                   sizes[l], st_gtried[l], st_gfilled[l], st_gempty[l],
+                   100.0 * (st_gfilled[l] + st_gempty[l]) / st_gtried[l], st_gwork[l] / px,
+                   affine ? "affine" : "gradient");
+        }
+        if (affine) printf("  affine forms: %.3f affine clause-boxes/px, %.2f ms in all\n", gw / px, aa_ns * 1e-6);
+        else printf("  mean-value form: %.3f gradient clause-boxes/px in all\n", gw / px);
+        for (int l = 1; l < nlev; l++)
+            if (st_hin[l])
+                printf("  the parent's affine form on tiles %4d: %.0f tried, %.0f filled, %.0f empty\n", sizes[l],
+                       st_hin[l], st_hfilled[l], st_hempty[l]);
+    }
     double pr = 0;
     for (int l = 1; l < nlev; l++) pr += st_pruned_in[l];
     printf("  total: %.3f clauses/px (interval %.3f + leaf %.3f); pruning passes walk %.3f clauses/px\n",
