@@ -77,6 +77,21 @@ static void release_refs(void) {
     n_refs = 0;
 }
 
+/* Frees a tape and forgets its references first: they are keyed by the
+ * tape's address, which the next tape loaded may get (a part that freed
+ * hello-world and then drew gears-2d was judged against hello-world's
+ * image). */
+static void tape_done(mpr_tape *t) {
+    int k = 0;
+    for (int q = 0; q < n_refs; q++) {
+        if (refs[q].tape == t) { rc_release(&refs[q].im); continue; }
+        refs[k++] = refs[q];
+    }
+    for (int q = k; q < n_refs; q++) memset(&refs[q], 0, sizeof refs[q]);
+    n_refs = k;
+    mpr_tape_free(t);
+}
+
 /* Renders sc on `be` and judges it against the CPU reference into *r. */
 static void judge(rc_result *r, mpr_backend *be, const rc_scene *sc, rc_images *got) {
     const struct ref *ref = reference(sc);
@@ -115,7 +130,7 @@ static void test_stats(void) {
     o.tuning = "tiles2d=64/8";
     if (mpr_backend_new_with("cpu", &o, &paper) != MPR_OK) {
         ok(0, "CPU backend with tiles2d=64/8: %s", mpr_errmsg());
-        mpr_tape_free(text);
+        tape_done(text);
         return;
     }
     mpr_view vs;
@@ -138,7 +153,7 @@ static void test_stats(void) {
        sg.device_ms);
     mpr_image_release(&m1);
     mpr_backend_free(paper);
-    mpr_tape_free(text);
+    tape_done(text);
 }
 
 /* Tapes switched on one backend frame after frame: each switch uploads
@@ -152,7 +167,7 @@ static void test_switch(int frames) {
     mpr_tape *t[3] = {rc_model("text.vm"), rc_model("prospero.vm"), rc_model("gears-2d.vm")};
     if (!t[0] || !t[1] || !t[2]) {
         tap_skip(1, "models missing");
-        for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+        for (int q = 0; q < 3; q++) tape_done(t[q]);
         return;
     }
     const int is_cl = strncmp(BE, "opencl", 6) == 0;
@@ -174,7 +189,7 @@ static void test_switch(int frames) {
     char what[96];
     snprintf(what, sizeof what, "%d frames switching between three tapes on one backend", frames);
     rc_ok(&r, what);
-    for (int q = 0; q < 3; q++) mpr_tape_free(t[q]);
+    for (int q = 0; q < 3; q++) tape_done(t[q]);
 }
 
 /* Reads a kept frame's image from device memory through the device API
@@ -221,7 +236,7 @@ static int same_pixels(const mpr_image *a, const uint8_t *b, size_t bstride) {
  * it), and a later render or another dimension is refused. */
 static void test_on_device(void) {
     mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm");
-    if (!text || !gears) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(gears); return; }
+    if (!text || !gears) { tap_skip(1, "models missing"); tape_done(text); tape_done(gears); return; }
     mpr_view v2, v3;
     mpr_view_init(&v2, 301, 203, 0);
     mpr_view_init(&v3, 150, 130, 120);
@@ -301,8 +316,8 @@ static void test_on_device(void) {
     ok(s7 == MPR_ERR_UNSUPPORTED, "the cpu backend refuses on_device: %s", mpr_errmsg());
     mpr_image_release(&ref); mpr_image_release(&got); mpr_image_release(&back);
     for (int q = 0; q < 3; q++) { mpr_image_release(&d[q]); mpr_image_release(&k[q]); mpr_image_release(&f3[q]); }
-    mpr_tape_free(text);
-    mpr_tape_free(gears);
+    tape_done(text);
+    tape_done(gears);
 }
 
 /* MPR_CUDA_TEST_TUNINGS="a;b;...": the tunings test_paths and test_repeat
@@ -331,7 +346,7 @@ static size_t env_tunings(const char *const *dflt, size_t n, const char *const *
  * forbidden, the render fails with a message. */
 static void test_tiny_pool(void) {
     mpr_tape *text = rc_model("text.vm"), *bear = rc_model("bear.vm");
-    if (!text || !bear) { tap_skip(1, "models missing"); mpr_tape_free(text); mpr_tape_free(bear); return; }
+    if (!text || !bear) { tap_skip(1, "models missing"); tape_done(text); tape_done(bear); return; }
     mpr_backend *small = NULL;
     mpr_backend_options opts;
     mpr_backend_options_init(&opts);
@@ -360,8 +375,8 @@ static void test_tiny_pool(void) {
         mpr_image_release(&img);
         mpr_backend_free(small);
     }
-    mpr_tape_free(text);
-    mpr_tape_free(bear);
+    tape_done(text);
+    tape_done(bear);
 }
 
 /* The tuning walk of test_paths (MPR_CUDA_TEST_LIST=1 prints it). */
@@ -384,7 +399,7 @@ static void test_paths(void) {
     mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm"), *pros = rc_model("prospero.vm");
     if (!text || !gears) {
         tap_skip(1, "models missing");
-        mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
+        tape_done(text); tape_done(gears); tape_done(pros);
         return;
     }
 
@@ -435,9 +450,9 @@ static void test_paths(void) {
         mpr_backend_free(be);
         be = NULL;
     }
-    mpr_tape_free(text);
-    mpr_tape_free(gears);
-    mpr_tape_free(pros);
+    tape_done(text);
+    tape_done(gears);
+    tape_done(pros);
 }
 
 static double now_s(void) {
@@ -466,7 +481,7 @@ static void test_repeat(double seconds) {
     mpr_tape *text = rc_model("text.vm"), *gears = rc_model("gears-3d.vm"), *pros = rc_model("prospero.vm");
     if (!text || !gears || !pros) {
         tap_skip(1, "models missing");
-        mpr_tape_free(text); mpr_tape_free(gears); mpr_tape_free(pros);
+        tape_done(text); tape_done(gears); tape_done(pros);
         return;
     }
     static const char *const all_tunings[] = {"", "root2d=512", "root2d=256,root3d=256", "root2d=32,root3d=32", "space=1",
@@ -546,9 +561,9 @@ static void test_repeat(double seconds) {
            (unsigned long long)frames[k], (unsigned long long)bad[k], bad[k] ? "; first: " : "", why[k]);
     for (int q = 0; q < NT * NS; q++) rc_release(&first[q]);
     free(first);
-    mpr_tape_free(text);
-    mpr_tape_free(gears);
-    mpr_tape_free(pros);
+    tape_done(text);
+    tape_done(gears);
+    tape_done(pros);
 }
 
 /* Compiled leaves (tuning jit, CUDA): the root level writes each
@@ -577,7 +592,7 @@ static void test_leaf(void) {
         }
         if (st == MPR_ERR_UNSUPPORTED) diag("  %s", mpr_backend_errmsg(be));
         mpr_backend_free(be);
-        mpr_tape_free(t);
+        tape_done(t);
         if (st == MPR_ERR_UNSUPPORTED || !t) {
             tap_skip(1, t ? "compiled leaves: no NVRTC" : "models missing");
             return;
@@ -623,7 +638,7 @@ static void test_leaf(void) {
                    models[m], s.levels, (unsigned long long)s.ambiguous[0], (unsigned long long)s.points);
                 mpr_image_release(&im);
             }
-            mpr_tape_free(t);
+            tape_done(t);
         }
         mpr_backend_free(be);
     }
@@ -643,8 +658,8 @@ static void test_quick(void) {
         check(gpu, "architecture (quick)", arch, &v, 3);
     }
     if (!text && !arch) tap_skip(1, "models missing");
-    mpr_tape_free(text);
-    mpr_tape_free(arch);
+    tape_done(text);
+    tape_done(arch);
 }
 
 int main(void) {
