@@ -515,15 +515,21 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     P->min_keep = g->tune.min_keep ? g->tune.min_keep : 16u;
 
     /* The compiled leaves draw this frame (2D, float; the backend asked):
-     * root tiles of 64 (or 32), each ambiguous one's pixels by the guided
+     * root tiles of 32 or 64, each ambiguous one's pixels by the guided
      * compiled code, no lower levels. */
     const int leaf = g->jit_frame && g->jit_src && g->jit_words && !is3d && !dbl && !P->brute;
     f->leaf = leaf;
 
     /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
+    const int pinned = E0 != 0;
     if (!E0) E0 = (!is3d && (P->w > 2048 || P->h > 2048)) ? 256u : 64u;
-    if (leaf && E0 != 32u) E0 = 64u;
+    /* The leaves' roots: 32 up to 1024^2 pixels, else 64, unless root2d
+     * pins them (32, or 64 for any other value). On an H200, 32 drew
+     * faster in all six cases measured at 512^2 and 1024^2 (fewer pixels
+     * for the compiled code), 64 in both at 4096^2 (bench/RESULTS.md,
+     * "Compiled leaves"). */
+    if (leaf) E0 = E0 == 32u || (!pinned && (uint64_t)P->w * P->h <= 1024u * 1024u) ? 32u : 64u;
     static const uint32_t h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;

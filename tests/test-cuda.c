@@ -633,9 +633,12 @@ static void test_leaf(void) {
                 mpr_image im;
                 mpr_image_alloc(&im, 512, 512, MPR_PIXEL_GRAY8);
                 mpr_status st = mpr_render_2d(be, t, &v, &p, &im);
-                ok(st == MPR_OK && s.levels == 1 && s.points == s.ambiguous[0] * 64u * 64u && s.points > 0,
-                   "%s 512^2 drawn by the compiled leaves: %u level(s), %llu ambiguous root tiles, %llu points",
-                   models[m], s.levels, (unsigned long long)s.ambiguous[0], (unsigned long long)s.points);
+                /* (32^2 roots: the leaves' choice up to 1024^2 pixels) */
+                ok(st == MPR_OK && s.levels == 1 && s.tile_size[0] == 32 &&
+                       s.points == s.ambiguous[0] * 32u * 32u && s.points > 0,
+                   "%s 512^2 drawn by the compiled leaves: %u level(s), %llu ambiguous root tiles of %u^2, %llu points",
+                   models[m], s.levels, (unsigned long long)s.ambiguous[0], s.tile_size[0],
+                   (unsigned long long)s.points);
                 mpr_image_release(&im);
             }
             tape_done(t);
