@@ -43,6 +43,8 @@
 #define MPR__LISTS_MIN 64u
 /* Tapes shorter than this are not shortened (tuning keep). */
 #define MPR__KEEP 16u
+/* The most scratch (bytes, all workers) a backend keeps between renders. */
+#define MPR__KEEP_SCRATCH ((size_t)256 << 20)
 
 /* The 2D hierarchy: tile edges, largest (the root tiles) first; the
  * ambiguous tiles of the last level are evaluated per pixel. */
@@ -55,7 +57,28 @@ typedef struct mpr__cpu_ctx {
     unsigned default_threads;
     mpr__levels2d lv2;           /* tuning tiles2d */
     uint32_t keep;               /* tuning keep */
+    int split;                   /* tuning split (mpr__top_2d), default 1 */
+    struct mpr__worker *ws;      /* the last render's workers and their scratch */
+    unsigned nws;
 } mpr__cpu_ctx;
+
+/* 2D renders with few root tiles for their threads (mpr__top_2d): an
+ * ambiguous root tile's state that its children's subtrees read, shared
+ * by the workers (read only once they start). */
+typedef struct mpr__top {
+    mpr__tape tape;              /* its shortened tape (clauses in cl) */
+    mpr__clause *cl;
+    uint8_t *dk;                 /* its sign demand, or NULL */
+    float *dt;
+    uint8_t *ch;                 /* its children's choices (stride MPR__BATCH) */
+    uint32_t *lists;             /* the clauses each child keeps, or NULL */
+    uint32_t counts[MPR__BATCH];
+} mpr__top;
+
+/* One task of such a render: child q of root tile `top`, ambiguous. */
+typedef struct mpr__toptask {
+    uint32_t top, q, i0, i1, j0, j1;
+} mpr__toptask;
 
 /* What every worker of one render shares. */
 typedef struct mpr__job {
@@ -79,6 +102,10 @@ typedef struct mpr__job {
     atomic_uint next;            /* next root tile / column */
     uint32_t ntasks;
     uint32_t chunk;              /* 2D: root tiles per task */
+    int split;                   /* 2D: the tasks are level-1 tiles (mpr__top_2d) */
+    mpr__top *top;               /* split: per root tile */
+    mpr__toptask *tt;            /* split: the tasks */
+    uint32_t ntop;
     /* outputs */
     uint8_t *mask; size_t mask_stride;
     uint32_t *height;            /* 3D: z index + 1, 0 = empty */
@@ -88,6 +115,8 @@ typedef struct mpr__job {
 
 /* Per-thread scratch and counters. */
 typedef struct mpr__worker {
+    uint8_t *blk;                /* the scratch below, one block (mpr__worker_carve) */
+    size_t blk_cap;
     mpr__job *job;
     unsigned index;              /* 0 .. threads - 1 (mpr_trace_tile.worker) */
     mpr__iv *iv;
@@ -166,7 +195,7 @@ static int mpr__parse_levels(const char *s, size_t len, mpr__levels2d *lv, char 
     return 0;
 }
 
-/* CPU tuning: "key=value,...": tiles2d, keep. */
+/* CPU tuning: "key=value,...": tiles2d, keep, split. */
 static int mpr__cpu_parse_tuning(mpr__cpu_ctx *c, const char *s, char *err, size_t errn) {
     if (!s) return 0;
     while (*s) {
@@ -183,6 +212,12 @@ static int mpr__cpu_parse_tuning(mpr__cpu_ctx *c, const char *s, char *err, size
                 return -1;
             }
             c->keep = (uint32_t)v;
+        } else if ((size_t)(eq - s) == 5 && !strncmp(s, "split", 5)) {
+            if (end - eq != 2 || (eq[1] != '0' && eq[1] != '1')) {
+                snprintf(err, errn, "split is 0 or 1");
+                return -1;
+            }
+            c->split = eq[1] == '1';
         } else {
             snprintf(err, errn, "unknown setting '%.*s'", (int)(eq - s), s);
             return -1;
@@ -198,6 +233,7 @@ static mpr_status mpr__cpu_init(mpr_backend *be, const mpr_backend_options *opts
     char err[160];
     c->default_threads = opts->threads ? opts->threads : mpr__ncpu();
     c->keep = MPR__KEEP;
+    c->split = 1;
     if (mpr__cpu_parse_tuning(c, opts->tuning, err, sizeof err)) {
         mpr__free(c);
         return mpr__be_fail(be, MPR_ERR_INVALID, "tuning '%s': %s", opts->tuning, err);
@@ -214,67 +250,98 @@ static void mpr__cpu_caps(mpr_backend *be, mpr_backend_caps *caps) {
     caps->parallelism = ((mpr__cpu_ctx *)be->ctx)->default_threads;
 }
 
+static void mpr__worker_release(mpr__worker *w);
+
+/* Frees the workers' scratch the backend holds between renders. */
+static void mpr__cpu_workers_release(mpr__cpu_ctx *c) {
+    for (unsigned i = 0; i < c->nws; i++) mpr__worker_release(&c->ws[i]);
+    mpr__free(c->ws);
+    c->ws = NULL;
+    c->nws = 0;
+}
+
 static void mpr__cpu_free(mpr_backend *be) {
+    if (be->ctx) mpr__cpu_workers_release(be->ctx);
     mpr__free(be->ctx);
     be->ctx = NULL;
 }
 
+/* A worker's scratch is one block, carved by mpr__worker_carve; the
+ * backend keeps the blocks of its last render's workers (mpr__cpu_ctx),
+ * so that renders after the first allocate nothing and touch no new pages
+ * (at prospero 1024^2 the fresh pages of each frame's scratch cost 5-10 %
+ * of a frame in page faults). The sub-buffers start 64 bytes apart. */
+static size_t mpr__worker_carve(mpr__worker *w, const mpr__job *job, uint8_t *base) {
+    const mpr__tape *t = job->root;
+    const size_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
+    size_t off = 0;
+#define MPR__CARVE(ptr, bytes)                                                     \
+    do {                                                                           \
+        off = (off + 63u) & ~(size_t)63u;                                          \
+        if (base) (ptr) = (void *)(base + off);                                    \
+        off += (bytes);                                                            \
+    } while (0)
+    MPR__CARVE(w->iv, ns * sizeof *w->iv);
+    MPR__CARVE(w->choices, nc);
+    MPR__CARVE(w->slots, ns * MPR__BATCH * sizeof *w->slots);
+    MPR__CARVE(w->dv, ns * sizeof *w->dv);
+    MPR__CARVE(w->ivb, ns * 2 * MPR__BATCH * sizeof *w->ivb);
+    MPR__CARVE(w->rchoices, nc * MPR__BATCH);
+    if (!job->f64)
+        for (int l = 0; l < MPR__MAX_LEVELS; l++) MPR__CARVE(w->lchoices[l], nc * MPR__BATCH);
+    if (!job->is3d && job->signs && nc <= MPR__LISTS_MAX) {
+        for (int l = 0; l < MPR__MAX_LEVELS; l++) MPR__CARVE(w->lists[l], nc * MPR__BATCH * sizeof(uint32_t));
+        MPR__CARVE(w->need, ns * sizeof(uint64_t));
+    }
+    if (job->is3d && !job->f64 && job->normals) MPR__CARVE(w->dvb, ns * 4 * MPR__BATCH * sizeof *w->dvb);
+    if (job->vnorm)
+        for (int l = 0; l < 2; l++) {
+            MPR__CARVE(w->vbuf[l], nc * sizeof(mpr__clause));
+            MPR__CARVE(w->vchoices[l], nc * MPR__BATCH);
+        }
+    if (job->signs)
+        for (int l = 0; l < MPR__MAX_LEVELS; l++) {
+            MPR__CARVE(w->dk[l], nc);
+            MPR__CARVE(w->dt[l], nc * sizeof(float));
+        }
+    if (job->f64) {
+        MPR__CARVE(w->slots_d, ns * MPR__BATCH * sizeof *w->slots_d);
+        MPR__CARVE(w->ivd, ns * sizeof *w->ivd);
+        MPR__CARVE(w->dvd, ns * sizeof *w->dvd);
+    }
+    for (int l = 0; l < MPR__MAX_LEVELS; l++) MPR__CARVE(w->tapebuf[l], nc * sizeof(mpr__clause));
+#undef MPR__CARVE
+    return off;
+}
+
+/* Sets up worker `index` of `job` in w, reusing the block and shortening
+ * scratch w already holds when they are large enough. */
 static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
+    uint8_t *blk = w->blk;
+    size_t cap = w->blk_cap;
+    mpr__shorten_scratch sh = w->sh;
     memset(w, 0, sizeof *w);
+    w->sh = sh;
     w->job = job;
     w->index = index;
-    const mpr__tape *t = job->root;
-    uint32_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
-    w->iv = mpr__malloc(ns * sizeof *w->iv);
-    w->choices = mpr__malloc(nc);
-    w->slots = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots);
-    w->dv = mpr__malloc(ns * sizeof *w->dv);
-    if (!w->iv || !w->choices || !w->slots || !w->dv) return -1;
-    w->ivb = mpr__malloc((size_t)ns * 2 * MPR__BATCH * sizeof *w->ivb);
-    w->rchoices = mpr__malloc((size_t)nc * MPR__BATCH);
-    if (!w->ivb || !w->rchoices) return -1;
-    if (!job->f64) {
-        for (int l = 0; l < MPR__MAX_LEVELS; l++)
-            if (!(w->lchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
+    size_t need = mpr__worker_carve(w, job, NULL);
+    if (cap < need) {
+        mpr__free(blk);
+        cap = 0;
+        if (!(blk = mpr__malloc(need))) { w->blk = NULL; w->blk_cap = 0; return -1; }
+        cap = need;
     }
-    if (!job->is3d && job->signs && nc <= MPR__LISTS_MAX) {
-        for (int l = 0; l < MPR__MAX_LEVELS; l++)
-            if (!(w->lists[l] = mpr__malloc((size_t)nc * MPR__BATCH * sizeof(uint32_t)))) return -1;
-        if (!(w->need = mpr__malloc((size_t)ns * sizeof(uint64_t)))) return -1;
-    }
-    if (job->is3d && !job->f64) {
-        if (job->normals && !(w->dvb = mpr__malloc((size_t)ns * 4 * MPR__BATCH * sizeof *w->dvb))) return -1;
-    }
-    if (job->vnorm)
-        for (int l = 0; l < 2; l++)
-            if (!(w->vbuf[l] = mpr__malloc(nc * sizeof(mpr__clause))) ||
-                !(w->vchoices[l] = mpr__malloc((size_t)nc * MPR__BATCH))) return -1;
-    if (job->signs) {
-        for (int l = 0; l < MPR__MAX_LEVELS; l++)
-            if (!(w->dk[l] = mpr__malloc(nc)) || !(w->dt[l] = mpr__malloc(nc * sizeof(float)))) return -1;
-    }
-    if (job->f64) {
-        w->slots_d = mpr__malloc((size_t)ns * MPR__BATCH * sizeof *w->slots_d);
-        w->ivd = mpr__malloc(ns * sizeof *w->ivd);
-        w->dvd = mpr__malloc(ns * sizeof *w->dvd);
-        if (!w->slots_d || !w->ivd || !w->dvd) return -1;
-    }
-    for (int l = 0; l < MPR__MAX_LEVELS; l++)
-        if (!(w->tapebuf[l] = mpr__malloc(nc * sizeof(mpr__clause)))) return -1;
-    if (mpr__shorten_scratch_reserve(&w->sh, ns) != 0) return -1;
+    w->blk = blk;
+    w->blk_cap = cap;
+    mpr__worker_carve(w, job, blk);
+    if (mpr__shorten_scratch_reserve(&w->sh, job->root->n_slots) != 0) return -1;
     return 0;
 }
 
 static void mpr__worker_release(mpr__worker *w) {
-    mpr__free(w->iv); mpr__free(w->choices); mpr__free(w->slots); mpr__free(w->dv);
-    mpr__free(w->slots_d); mpr__free(w->ivd); mpr__free(w->dvd);
-    mpr__free(w->ivb); mpr__free(w->rchoices);
-    for (int l = 0; l < MPR__MAX_LEVELS; l++) {
-        mpr__free(w->tapebuf[l]); mpr__free(w->lchoices[l]); mpr__free(w->dk[l]); mpr__free(w->dt[l]);
-        mpr__free(w->lists[l]);
-    }
-    mpr__free(w->dvb); mpr__free(w->need); 
-    for (int l = 0; l < 2; l++) { mpr__free(w->vbuf[l]); mpr__free(w->vchoices[l]); }
+    mpr__free(w->blk);
+    w->blk = NULL;
+    w->blk_cap = 0;
     mpr__shorten_scratch_release(&w->sh);
 }
 
@@ -683,6 +750,132 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     }
 }
 
+/* A split 2D render (job->split: fewer root tiles than the threads can
+ * share well): worker 0 evaluates the root tiles and the children of each
+ * ambiguous one before the other threads start, and keeps in job->top what
+ * a child's subtree reads (the root tile's shortened tape, its sign
+ * demand, the children's choices and live lists); the ambiguous children
+ * are then the workers' tasks (mpr__top_task). The evaluations of
+ * mpr__chunk_2d and mpr__children_2d, in the same order of dependence, so
+ * the same tapes and images; only who runs them changes. */
+static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
+    mpr__job *job = w->job;
+    const mpr__tape *root = job->root;
+    uint32_t n = job->tiles_x * job->tiles_y, s = job->lv2.size[0], ss = job->lv2.size[1];
+    uint32_t m = (s + ss - 1) / ss;
+    job->top = mpr__calloc(n, sizeof *job->top);
+    job->tt = mpr__malloc((size_t)n * m * m * sizeof *job->tt);
+    if (!job->top || !job->tt) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
+    job->ntop = n;
+    uint32_t box_idx[MPR__BATCH][4];
+    for (uint32_t q = 0; q < n; q++) {
+        uint32_t tx = q % job->tiles_x, ty = q / job->tiles_x;
+        uint32_t i0 = tx * s, j0 = ty * s;
+        uint32_t i1 = i0 + s < job->w ? i0 + s : job->w, j1 = j0 + s < job->h ? j0 + s : job->h;
+        mpr__iv box[3];
+        mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
+        w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
+        box_idx[q][0] = i0; box_idx[q][1] = i1; box_idx[q][2] = j0; box_idx[q][3] = j1;
+    }
+    mpr__iv res[MPR__BATCH];
+    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
+                             job->root_dk, job->root_dt);
+    int lv = mpr__live_batch(w, root, w->rchoices, n, 0);
+    uint32_t nt = 0;
+    for (uint32_t q = 0; q < n; q++) {
+        int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
+        if (c == 0 && lv) mpr__shorten_live(w, root, w->rchoices, q, 0);
+        else if (c == 0) mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
+        const uint32_t i0 = box_idx[q][0], i1 = box_idx[q][1], j0 = box_idx[q][2], j1 = box_idx[q][3];
+        mpr__tile_done(w, 0, i0, i1, j0, j1, 0, 1, c, root->n_clauses, c == 0 ? w->tapes[0].n_clauses : 0);
+        if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); continue; }
+        /* The root tile's tape, kept. */
+        mpr__top *tp = &job->top[q];
+        const float *dt;
+        const uint8_t *dk = mpr__dem_of(w, &w->tapes[0], &dt);
+        const uint32_t nc = w->tapes[0].n_clauses ? w->tapes[0].n_clauses : 1;
+        tp->tape = w->tapes[0];
+        tp->cl = mpr__malloc(nc * sizeof *tp->cl);
+        tp->ch = mpr__malloc((size_t)nc * MPR__BATCH);
+        if (dk) { tp->dk = mpr__malloc(nc); tp->dt = mpr__malloc(nc * sizeof *tp->dt); }
+        if (!tp->cl || !tp->ch || (dk && (!tp->dk || !tp->dt)))
+            return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
+        memcpy(tp->cl, w->tapes[0].clauses, w->tapes[0].n_clauses * sizeof *tp->cl);
+        tp->tape.clauses = tp->cl;
+        if (dk) { memcpy(tp->dk, dk, w->tapes[0].n_clauses); memcpy(tp->dt, dt, w->tapes[0].n_clauses * sizeof *dt); }
+        w->tapes[0] = tp->tape; w->dkv[0] = tp->dk; w->dtv[0] = tp->dt;
+        /* Its children, one batch (as mpr__children_2d). */
+        uint32_t nb = 0, sub[MPR__BATCH][4], cbox[MPR__BATCH][6];
+        for (uint32_t sj = j0; sj < j1; sj += ss)
+            for (uint32_t si = i0; si < i1; si += ss, nb++) {
+                uint32_t si1 = si + ss < i1 ? si + ss : i1, sj1 = sj + ss < j1 ? sj + ss : j1;
+                cbox[nb][0] = si; cbox[nb][1] = si1 - 1; cbox[nb][2] = sj; cbox[nb][3] = sj1 - 1;
+                cbox[nb][4] = cbox[nb][5] = 0;
+                sub[nb][0] = si; sub[nb][1] = si1; sub[nb][2] = sj; sub[nb][3] = sj1;
+            }
+        if (job->xf->identity) {
+            mpr__iv bz = mpr__iv_make(job->zs[0], job->zs[0]);
+            for (uint32_t k = 0; k < nb; k++) {
+                float x0 = job->xs[cbox[k][0]], x1 = job->xs[cbox[k][1]];
+                float y0 = job->ys[cbox[k][2]], y1 = job->ys[cbox[k][3]];
+                w->bx[k] = mpr__iv_make(mpr__lmin(x0, x1), mpr__lmax(x0, x1));
+                w->by[k] = mpr__iv_make(mpr__lmin(y0, y1), mpr__lmax(y0, y1));
+                w->bz[k] = bz;
+            }
+        } else {
+            mpr__cpu_box_batch(job->xf, job->pj, 1, nb, (const uint32_t (*)[6])cbox, w->bx, w->by, w->bz);
+        }
+        mpr__iv cres[MPR__BATCH];
+        mpr__eval_interval_batch(&tp->tape, w->ivb, nb, w->bx, w->by, w->bz, tp->ch, cres, job->sound, tp->dk, tp->dt);
+        if (w->lists[1] && tp->tape.n_clauses >= job->keep && tp->tape.n_clauses >= MPR__LISTS_MIN) {
+            if (!(tp->lists = mpr__malloc((size_t)nc * MPR__BATCH * sizeof *tp->lists)))
+                return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
+            mpr__tape_live_batch(&tp->tape, tp->ch, MPR__BATCH, nb, w->need, tp->lists, tp->counts);
+        }
+        for (uint32_t k = 0; k < nb; k++) {
+            int c1 = cres[k].hi < 0.0f ? -1 : (cres[k].lo >= 0.0f ? 1 : 0);
+            if (c1 != 0) {
+                mpr__tile_done(w, 1, sub[k][0], sub[k][1], sub[k][2], sub[k][3], 0, 1, c1, tp->tape.n_clauses, 0);
+                mpr__fill_rows(job, sub[k][0], sub[k][1], sub[k][2], sub[k][3], c1 < 0 ? 255 : 0);
+                continue;
+            }
+            job->tt[nt++] = (mpr__toptask){q, k, sub[k][0], sub[k][1], sub[k][2], sub[k][3]};
+        }
+    }
+    job->ntasks = nt;
+    return MPR_OK;
+}
+
+/* A task of a split render: an ambiguous level-1 tile, shortened from its
+ * root tile's kept tape, and its subtree. */
+static void mpr__top_task(mpr__worker *w, const mpr__toptask *t) {
+    mpr__job *job = w->job;
+    const mpr__top *tp = &job->top[t->top];
+    w->tapes[0] = tp->tape; w->dkv[0] = tp->dk; w->dtv[0] = tp->dt;
+    const mpr__tape *pt = &w->tapes[0];
+    if (tp->lists) {
+        int last = mpr__last_level(w, 1);     /* (no demand carried: as mpr__shorten) */
+        mpr__tape_shorten_live(pt, tp->ch + t->q, MPR__BATCH, &w->sh, w->tapebuf[1], &w->tapes[1],
+                               last ? NULL : tp->dk, last ? NULL : tp->dt, last ? NULL : w->dk[1],
+                               last ? NULL : w->dt[1], tp->lists + (size_t)t->q * pt->n_clauses,
+                               tp->counts[t->q]);
+        w->dkv[1] = last ? NULL : w->dk[1]; w->dtv[1] = last ? NULL : w->dt[1];
+    } else {
+        mpr__shorten(w, pt, tp->ch + t->q, MPR__BATCH, 1);
+    }
+    mpr__tile_done(w, 1, t->i0, t->i1, t->j0, t->j1, 0, 1, 0, pt->n_clauses, w->tapes[1].n_clauses);
+    mpr__tile_2d_class(w, 1, 0, t->i0, t->i1, t->j0, t->j1);
+}
+
+static void mpr__top_release(mpr__job *job) {
+    for (uint32_t q = 0; job->top && q < job->ntop; q++) {
+        mpr__top *tp = &job->top[q];
+        mpr__free(tp->cl); mpr__free(tp->dk); mpr__free(tp->dt); mpr__free(tp->ch); mpr__free(tp->lists);
+    }
+    mpr__free(job->top); mpr__free(job->tt);
+    job->top = NULL; job->tt = NULL; job->ntop = 0;
+}
+
 /* ---- 3D ------------------------------------------------------------ */
 
 /* The normals of n <= MPR__BATCH pixels whose depth was just recorded,
@@ -1034,6 +1227,7 @@ static void *mpr__worker_main(void *arg) {
         unsigned task = atomic_fetch_add(&job->next, 1);
         if (task >= job->ntasks) break;
         if (job->is3d) mpr__column_3d(w, task);
+        else if (job->split) mpr__top_task(w, &job->tt[task]);
         else mpr__chunk_2d(w, task);
     }
     return NULL;
@@ -1055,14 +1249,21 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
     unsigned nt = job->params->threads ? job->params->threads : ctx->default_threads;
     if (nt > job->ntasks) nt = job->ntasks ? job->ntasks : 1;
     if (nt > 256) nt = 256;
-    mpr__worker *ws = mpr__calloc(nt, sizeof *ws);
-    pthread_t *th = mpr__calloc(nt, sizeof *th);
     mpr_status st = MPR_OK;
-    unsigned started = 0, ready = 0;
-    if (!ws || !th) { st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for %u workers", nt); goto done; }
-    for (; ready < nt; ready++) {
-        if (mpr__worker_init(&ws[ready], job, ready) != 0) {
-            mpr__worker_release(&ws[ready]);
+    unsigned started = 0;
+    pthread_t *th = mpr__calloc(nt, sizeof *th);
+    if (!th) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for %u workers", nt);
+    /* The workers (their scratch kept from the last render). */
+    if (ctx->nws < nt) {
+        mpr__worker *nw = mpr__realloc(ctx->ws, nt * sizeof *nw);
+        if (!nw) { mpr__free(th); return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for %u workers", nt); }
+        memset(nw + ctx->nws, 0, (nt - ctx->nws) * sizeof *nw);
+        ctx->ws = nw;
+        ctx->nws = nt;
+    }
+    mpr__worker *ws = ctx->ws;
+    for (unsigned i = 0; i < nt; i++) {
+        if (mpr__worker_init(&ws[i], job, i) != 0) {
             st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for render scratch");
             goto done;
         }
@@ -1081,6 +1282,7 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
             goto done;
         }
     }
+    if (job->split && (st = mpr__top_2d(be, &ws[0])) != MPR_OK) goto done;
     atomic_store(&job->next, 0);
     /* Worker 0 runs on this thread. */
     for (started = 1; started < nt; started++)
@@ -1092,12 +1294,17 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
         for (unsigned i = 0; i < nt; i++) mpr__stats_add(s, &ws[i].st);
     }
 done:
-    if (ws)
-        for (unsigned i = 0; i < ready; i++) mpr__worker_release(&ws[i]);
-    mpr__free(ws);
+    /* Kept for the next render, unless this one failed or its scratch is
+     * large (a huge tape's is not worth holding on to). */
+    {
+        size_t held = 0;
+        for (unsigned i = 0; i < ctx->nws; i++) held += ctx->ws[i].blk_cap;
+        if (st != MPR_OK || held > MPR__KEEP_SCRATCH) mpr__cpu_workers_release(ctx);
+    }
     mpr__free(th);
     mpr__free(job->root_dk); mpr__free(job->root_dt);
     job->root_dk = NULL; job->root_dt = NULL;
+    mpr__top_release(job);
     return st;
 }
 
@@ -1185,10 +1392,18 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     job.mask = mask->data;
     job.signs = !job.f64 && !job.brute;
     job.mask_stride = mask->stride;
-    /* Batch root tiles, but keep about eight tasks per thread. */
+    /* Batch root tiles, but keep about eight tasks per thread; with fewer
+     * than four root tiles a thread, the level-1 tiles are the tasks
+     * (mpr__top_2d; at 1024^2, 4 root tiles of 512^2 for 2 threads). */
     uint32_t k = job.ntasks / (8 * nt);
     job.chunk = k < 1 ? 1 : (k > MPR__BATCH ? MPR__BATCH : k);
     job.ntasks = (job.ntasks + job.chunk - 1) / job.chunk;
+    const uint32_t per = job.lv2.n >= 3 ? (job.lv2.size[0] / job.lv2.size[1]) * (job.lv2.size[0] / job.lv2.size[1]) : 0;
+    if (nt >= 2 && job.signs && job.lv2.n >= 3 && job.tiles_x * job.tiles_y <= MPR__BATCH &&
+        job.tiles_x * job.tiles_y < 4 * nt && per <= MPR__BATCH && ((mpr__cpu_ctx *)be->ctx)->split) {
+        job.split = 1;
+        job.ntasks = job.tiles_x * job.tiles_y * per;   /* at most; mpr__top_2d sets it */
+    }
     if ((st = mpr__axes(be, &job)) == MPR_OK) st = mpr__run(be, &job);
     mpr__stats_finish(params->stats, &job);
     mpr__free(job.xs); mpr__free(job.ys); mpr__free(job.zs);

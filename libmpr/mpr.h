@@ -716,7 +716,10 @@ MPR_API void mpr_backend_options_init(mpr_backend_options *o);
 /* Creates a backend: "cpu" (always there), "cuda", "opencl", with `opts`
  * (NULL: defaults). MPR_ERR_NOBACKEND when not compiled in or no device
  * exists; mpr_errmsg() says which and why. Free with mpr_backend_free. A
- * backend is used by one thread at a time. */
+ * backend is used by one thread at a time. The cpu backend keeps its
+ * worker threads' scratch between renders (up to 256 MiB; after a render
+ * that failed, none), so that the next render of a tape of the same size
+ * allocates nothing; mpr_backend_free releases it. */
 MPR_API mpr_status mpr_backend_new_with(const char *name, const mpr_backend_options *opts,
                                         mpr_backend **out);
 /* The same with default options but the device: `device` picks the GPU (or

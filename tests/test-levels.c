@@ -1,7 +1,8 @@
 /*
  * test-levels - the CPU backend's 2D hierarchies (tuning tiles2d, and
- * keep: tapes shorter than it are used unshortened): every one draws the
- * same image as the paper's 64 -> 8 -> pixels and as brute force, and
+ * keep: tapes shorter than it are used unshortened; split: with few root
+ * tiles for the threads, the level-1 tiles are the tasks): every one draws
+ * the same image as the paper's 64 -> 8 -> pixels and as brute force, and
  * fills the statistics and the trace consistently.
  *
  *  - tuning strings: the valid ones open a backend, the malformed ones are
@@ -41,6 +42,8 @@ static const hier hiers[] = {
     {"tiles2d=96/12/3/1", 4, {96, 12, 3, 1}},
     {"tiles2d=128/32/8", 3, {128, 32, 8}},
     {"tiles2d=512/128/32/8", 4, {512, 128, 32, 8}},
+    {"tiles2d=512/128/32/8,split=0", 4, {512, 128, 32, 8}}, /* root tiles as the tasks */
+    {"split=0,tiles2d=512/64/8", 3, {512, 64, 8}},
     {"tiles2d=128/32/8,keep=0", 3, {128, 32, 8}},           /* every tape shortened */
     {"keep=1000000,tiles2d=256/64/8", 3, {256, 64, 8}},     /* none */
     {NULL, 0, {0}},
@@ -58,11 +61,13 @@ static mpr_backend *open_cpu(const char *tuning) {
 
 static void tunings(void) {
     static const char *good[] = {"tiles2d=auto", "tiles2d=0", "tiles2d=64/8", "tiles2d=256/64/8",
-                                 "tiles2d=8", "tiles2d=4096/512/64/8", "", "keep=0", "keep=20,tiles2d=64/8"};
+                                 "tiles2d=8", "tiles2d=4096/512/64/8", "", "keep=0", "keep=20,tiles2d=64/8",
+                                 "split=0", "split=1,tiles2d=64/8"};
     static const char *bad[] = {"tiles2d=64/7", "tiles2d=128/8", "tiles2d=16", "tiles2d=", "tiles2d=abc",
                                 "tiles2d=64/8/", "tiles2d=8/8", "tiles2d=512/64/16/4/1", "tiles2d",
                                 "nosuch=1", "tiles2d=0/8", "tiles2d=99999999/8", "tiles2d=64/8,x=1",
-                                "keep=", "keep=-1", "keep=12x", "keep=1000001"};
+                                "keep=", "keep=-1", "keep=12x", "keep=1000001", "split=2", "split=",
+                                "split=01"};
     int g = 0;
     for (size_t i = 0; i < sizeof good / sizeof *good; i++) {
         mpr_backend *be = open_cpu(good[i]);

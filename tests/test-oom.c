@@ -28,6 +28,7 @@ static mpr_tree *shape(void) {
 static const mpr_tree *the_tree;
 static mpr_tape *the_tape;
 static mpr_backend *the_be;
+static mpr_backend *split_be;   /* 128^2 root tiles: 2 for 150x100, split over 2 threads */
 static unsigned threads;
 
 static mpr_status do_compile(void *ctx) {
@@ -65,8 +66,16 @@ static mpr_status do_backend(void *ctx) {
     return st;
 }
 
+static mpr_status render2d_on(mpr_backend *be);
 static mpr_status do_render2d(void *ctx) {
     (void)ctx;
+    return render2d_on(the_be);
+}
+static mpr_status do_render2s(void *ctx) {
+    (void)ctx;
+    return render2d_on(split_be);
+}
+static mpr_status render2d_on(mpr_backend *be) {
     mpr_view v;
     mpr_view_init(&v, 150, 100, 0);
     mpr_image img;
@@ -75,8 +84,27 @@ static mpr_status do_render2d(void *ctx) {
     mpr_render_params p;
     mpr_render_params_init(&p);
     p.threads = threads;
-    st = mpr_render_2d(the_be, the_tape, &v, &p, &img);
+    st = mpr_render_2d(be, the_tape, &v, &p, &img);
     mpr_image_release(&img);
+    return st;
+}
+
+/* A render on a backend of its own, created and freed in the call: the
+ * workers' scratch that a backend keeps between renders is allocated
+ * (and failed) here. ctx: a tuning string. */
+static mpr_status do_render3d(void *ctx);
+static mpr_status do_fresh(void *ctx) {
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = ctx;
+    mpr_backend *keep = the_be, *be = NULL;
+    mpr_status st = mpr_backend_new_with("cpu", &o, &be);
+    if (st != MPR_OK) return st;
+    the_be = be;
+    st = render2d_on(be);
+    if (st == MPR_OK) st = do_render3d(NULL);
+    the_be = keep;
+    mpr_backend_free(be);
     return st;
 }
 
@@ -109,7 +137,9 @@ static mpr_status do_png(void *ctx) {
 /* After a failed render the next one is whole: the same image as before
  * the sweep. */
 static mpr_image ref2d, ref3d;
-static int same_as_before(const mpr_image *ref, int is3d) {
+static int same_as_before_on(mpr_backend *be, const mpr_image *ref, int is3d);
+static int same_as_before(const mpr_image *ref, int is3d) { return same_as_before_on(the_be, ref, is3d); }
+static int same_as_before_on(mpr_backend *be, const mpr_image *ref, int is3d) {
     mpr_image a;
     mpr_view v;
     mpr_render_params p;
@@ -120,11 +150,11 @@ static int same_as_before(const mpr_image *ref, int is3d) {
         mpr_view_init(&v, 40, 30, 40);
         mpr_view_perspective(&v, 0.3);
         st = mpr_image_alloc(&a, 40, 30, MPR_PIXEL_GRAY16);
-        if (st == MPR_OK) st = mpr_render_3d(the_be, the_tape, &v, &p, &a, NULL, NULL);
+        if (st == MPR_OK) st = mpr_render_3d(be, the_tape, &v, &p, &a, NULL, NULL);
     } else {
         mpr_view_init(&v, 150, 100, 0);
         st = mpr_image_alloc(&a, 150, 100, MPR_PIXEL_GRAY8);
-        if (st == MPR_OK) st = mpr_render_2d(the_be, the_tape, &v, &p, &a);
+        if (st == MPR_OK) st = mpr_render_2d(be, the_tape, &v, &p, &a);
     }
     int same = st == MPR_OK && memcmp(a.data, ref->data, ref->stride * ref->height) == 0;
     mpr_image_release(&a);
@@ -132,6 +162,7 @@ static int same_as_before(const mpr_image *ref, int is3d) {
 }
 static int check2d(void *ctx) { (void)ctx; return same_as_before(&ref2d, 0); }
 static int check3d(void *ctx) { (void)ctx; return same_as_before(&ref3d, 1); }
+static int check2s(void *ctx) { (void)ctx; return same_as_before_on(split_be, &ref2d, 0); }
 
 int main(void) {
     alloc_hook_install();
@@ -141,6 +172,12 @@ int main(void) {
     /* Warm up: grow the tree table and thread-local state outside sweeps. */
     mpr_tape_compile(t, &the_tape);
     mpr_backend_new("cpu", 0, &the_be);
+    {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = "tiles2d=128/32/8";
+        mpr_backend_new_with("cpu", &o, &split_be);
+    }
     /* glibc allocates some state for good the first time a thread starts. */
     threads = 2;
     ok(the_tape && the_be && do_render2d(NULL) == MPR_OK && do_render3d(NULL) == MPR_OK, "setup");
@@ -164,15 +201,24 @@ int main(void) {
     n = alloc_sweep("backend", do_backend, NULL, NULL);
     ok(n >= 2, "mpr_backend_new: %ld failure points", n);
     threads = 1;
-    n = alloc_sweep("render 2d", do_render2d, check2d, NULL);
+    /* (a failed render frees the scratch the backend keeps: _release) */
+    n = alloc_sweep_release("render 2d", do_render2d, check2d, NULL);
     ok(n > 5, "mpr_render_2d, 1 thread: %ld failure points", n);
-    n = alloc_sweep("render 3d", do_render3d, check3d, NULL);
+    n = alloc_sweep_release("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 1 thread: %ld failure points", n);
     threads = 2;
-    n = alloc_sweep("render 2d", do_render2d, check2d, NULL);
+    n = alloc_sweep_release("render 2d", do_render2d, check2d, NULL);
     ok(n > 5, "mpr_render_2d, 2 threads: %ld failure points", n);
-    n = alloc_sweep("render 3d", do_render3d, check3d, NULL);
+    n = alloc_sweep_release("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 2 threads: %ld failure points", n);
+    n = alloc_sweep("fresh backend", do_fresh, check2d, (void *)"");
+    ok(n > 8, "a new backend's first 2D and 3D renders, 2 threads: %ld failure points", n);
+    /* The level-1 tiles as the tasks (2 root tiles for 2 threads): the
+     * kept root tapes are freed on every failure. */
+    n = split_be ? alloc_sweep_release("render 2d split", do_render2s, check2s, NULL) : 0;
+    ok(n > 8, "mpr_render_2d, 2 threads, 2 root tiles: %ld failure points", n);
+    n = alloc_sweep("fresh backend, split", do_fresh, check2s, (void *)"tiles2d=128/32/8");
+    ok(n > 8, "  the same on a new backend: %ld failure points", n);
     mpr_image img;
     mpr_image_alloc(&img, 64, 48, MPR_PIXEL_GRAY16);
     snprintf(png_path, sizeof png_path, "test-oom-%ld.png", (long)getpid());
@@ -181,6 +227,7 @@ int main(void) {
     unlink(png_path);
     mpr_image_release(&img);
     mpr_backend_free(the_be);
+    mpr_backend_free(split_be);
     mpr_tape_free(the_tape);
     mpr_tree_unref(t);
     mpr_image_release(&ref2d);
