@@ -750,8 +750,7 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     }
 }
 
-/* A split 2D render (job->split: fewer root tiles than the threads can
- * share well): worker 0 evaluates the root tiles and the children of each
+/* A split 2D render (job->split: fewer root tiles than threads): worker 0 evaluates the root tiles and the children of each
  * ambiguous one before the other threads start, and keeps in job->top what
  * a child's subtree reads (the root tile's shortened tape, its sign
  * demand, the children's choices and live lists); the ambiguous children
@@ -1393,14 +1392,16 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     job.signs = !job.f64 && !job.brute;
     job.mask_stride = mask->stride;
     /* Batch root tiles, but keep about eight tasks per thread; with fewer
-     * than four root tiles a thread, the level-1 tiles are the tasks
-     * (mpr__top_2d; at 1024^2, 4 root tiles of 512^2 for 2 threads). */
+     * root tiles than threads (some would idle), the level-1 tiles are the
+     * tasks (mpr__top_2d). Not with more root tiles: at 1024^2 on 2 threads
+     * (4 root tiles of 512^2) that was 1.02-1.15x slower (its serial first
+     * phase; bench/RESULTS.md, "CPU: scratch kept, root tiles split"). */
     uint32_t k = job.ntasks / (8 * nt);
     job.chunk = k < 1 ? 1 : (k > MPR__BATCH ? MPR__BATCH : k);
     job.ntasks = (job.ntasks + job.chunk - 1) / job.chunk;
     const uint32_t per = job.lv2.n >= 3 ? (job.lv2.size[0] / job.lv2.size[1]) * (job.lv2.size[0] / job.lv2.size[1]) : 0;
     if (nt >= 2 && job.signs && job.lv2.n >= 3 && job.tiles_x * job.tiles_y <= MPR__BATCH &&
-        job.tiles_x * job.tiles_y < 4 * nt && per <= MPR__BATCH && ((mpr__cpu_ctx *)be->ctx)->split) {
+        job.tiles_x * job.tiles_y < nt && per <= MPR__BATCH && ((mpr__cpu_ctx *)be->ctx)->split) {
         job.split = 1;
         job.ntasks = job.tiles_x * job.tiles_y * per;   /* at most; mpr__top_2d sets it */
     }

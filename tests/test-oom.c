@@ -28,7 +28,7 @@ static mpr_tree *shape(void) {
 static const mpr_tree *the_tree;
 static mpr_tape *the_tape;
 static mpr_backend *the_be;
-static mpr_backend *split_be;   /* 128^2 root tiles: 2 for 150x100, split over 2 threads */
+static mpr_backend *split_be;   /* 128^2 root tiles: 2 for 150x100, split over 3 threads */
 static unsigned threads;
 
 static mpr_status do_compile(void *ctx) {
@@ -213,12 +213,14 @@ int main(void) {
     ok(n > 5, "mpr_render_3d, 2 threads: %ld failure points", n);
     n = alloc_sweep("fresh backend", do_fresh, check2d, (void *)"");
     ok(n > 8, "a new backend's first 2D and 3D renders, 2 threads: %ld failure points", n);
-    /* The level-1 tiles as the tasks (2 root tiles for 2 threads): the
+    /* The level-1 tiles as the tasks (2 root tiles for 3 threads): the
      * kept root tapes are freed on every failure. */
+    threads = 3;
     n = split_be ? alloc_sweep_release("render 2d split", do_render2s, check2s, NULL) : 0;
-    ok(n > 8, "mpr_render_2d, 2 threads, 2 root tiles: %ld failure points", n);
+    ok(n > 8, "mpr_render_2d, 3 threads, 2 root tiles: %ld failure points", n);
     n = alloc_sweep("fresh backend, split", do_fresh, check2s, (void *)"tiles2d=128/32/8");
     ok(n > 8, "  the same on a new backend: %ld failure points", n);
+    threads = 2;
     mpr_image img;
     mpr_image_alloc(&img, 64, 48, MPR_PIXEL_GRAY16);
     snprintf(png_path, sizeof png_path, "test-oom-%ld.png", (long)getpid());
