@@ -639,6 +639,37 @@ static void mpr__tile_2d_class(mpr__worker *w, int lvl, int c, uint32_t i0, uint
     else mpr__children_2d(w, lvl, i0, i1, j0, j1);
 }
 
+/* The children of edge ss of the 2D tile [i0, i1) x [j0, j1): their
+ * sample ranges into sub (half-open) and their boxes into w->bx, by, bz;
+ * returns how many (at most MPR__BATCH). */
+static uint32_t mpr__child_boxes_2d(mpr__worker *w, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
+                                    uint32_t ss, uint32_t sub[][4]) {
+    const mpr__job *job = w->job;
+    uint32_t n = 0, box[MPR__BATCH][6];
+    for (uint32_t sj = j0; sj < j1; sj += ss)
+        for (uint32_t si = i0; si < i1; si += ss, n++) {
+            uint32_t si1 = si + ss < i1 ? si + ss : i1, sj1 = sj + ss < j1 ? sj + ss : j1;
+            box[n][0] = si; box[n][1] = si1 - 1; box[n][2] = sj; box[n][3] = sj1 - 1;
+            box[n][4] = box[n][5] = 0;
+            sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
+        }
+    if (job->xf->identity) {
+        /* mpr__box under the identity, from the per-axis floats (the same
+         * roundings of the same doubles). */
+        mpr__iv bz = mpr__iv_make(job->zs[0], job->zs[0]);
+        for (uint32_t q = 0; q < n; q++) {
+            float x0 = job->xs[box[q][0]], x1 = job->xs[box[q][1]];
+            float y0 = job->ys[box[q][2]], y1 = job->ys[box[q][3]];
+            w->bx[q] = mpr__iv_make(mpr__lmin(x0, x1), mpr__lmax(x0, x1));
+            w->by[q] = mpr__iv_make(mpr__lmin(y0, y1), mpr__lmax(y0, y1));
+            w->bz[q] = bz;
+        }
+    } else {
+        mpr__cpu_box_batch(job->xf, job->pj, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
+    }
+    return n;
+}
+
 /* The children (level lvl + 1) of an ambiguous tile of level lvl, with
  * its tape w->tapes[lvl]. In the float modes all of them (at most 8 x 8)
  * are interval-evaluated in one batch, into their level's own choices
@@ -658,30 +689,10 @@ static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, 
             }
         return;
     }
-    uint32_t n = 0, sub[MPR__BATCH][4], box[MPR__BATCH][6];
-    for (uint32_t sj = j0; sj < j1; sj += ss)
-        for (uint32_t si = i0; si < i1; si += ss, n++) {
-            uint32_t si1 = si + ss < i1 ? si + ss : i1, sj1 = sj + ss < j1 ? sj + ss : j1;
-            box[n][0] = si; box[n][1] = si1 - 1; box[n][2] = sj; box[n][3] = sj1 - 1;
-            box[n][4] = box[n][5] = 0;
-            sub[n][0] = si; sub[n][1] = si1; sub[n][2] = sj; sub[n][3] = sj1;
-        }
+    uint32_t sub[MPR__BATCH][4];
+    const uint32_t n = mpr__child_boxes_2d(w, i0, i1, j0, j1, ss, sub);
     mpr__iv res[MPR__BATCH];
     uint8_t *ch = w->lchoices[cl];
-    if (job->xf->identity) {
-        /* mpr__box under the identity, from the per-axis floats (the same
-         * roundings of the same doubles). */
-        mpr__iv bz = mpr__iv_make(job->zs[0], job->zs[0]);
-        for (uint32_t q = 0; q < n; q++) {
-            float x0 = job->xs[box[q][0]], x1 = job->xs[box[q][1]];
-            float y0 = job->ys[box[q][2]], y1 = job->ys[box[q][3]];
-            w->bx[q] = mpr__iv_make(mpr__lmin(x0, x1), mpr__lmax(x0, x1));
-            w->by[q] = mpr__iv_make(mpr__lmin(y0, y1), mpr__lmax(y0, y1));
-            w->bz[q] = bz;
-        }
-    } else {
-        mpr__cpu_box_batch(job->xf, job->pj, 1, n, (const uint32_t (*)[6])box, w->bx, w->by, w->bz);
-    }
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
     mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, ch, res, job->sound, dk, dt);
@@ -804,26 +815,8 @@ static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
         if (dk) { memcpy(tp->dk, dk, w->tapes[0].n_clauses); memcpy(tp->dt, dt, w->tapes[0].n_clauses * sizeof *dt); }
         w->tapes[0] = tp->tape; w->dkv[0] = tp->dk; w->dtv[0] = tp->dt;
         /* Its children, one batch (as mpr__children_2d). */
-        uint32_t nb = 0, sub[MPR__BATCH][4], cbox[MPR__BATCH][6];
-        for (uint32_t sj = j0; sj < j1; sj += ss)
-            for (uint32_t si = i0; si < i1; si += ss, nb++) {
-                uint32_t si1 = si + ss < i1 ? si + ss : i1, sj1 = sj + ss < j1 ? sj + ss : j1;
-                cbox[nb][0] = si; cbox[nb][1] = si1 - 1; cbox[nb][2] = sj; cbox[nb][3] = sj1 - 1;
-                cbox[nb][4] = cbox[nb][5] = 0;
-                sub[nb][0] = si; sub[nb][1] = si1; sub[nb][2] = sj; sub[nb][3] = sj1;
-            }
-        if (job->xf->identity) {
-            mpr__iv bz = mpr__iv_make(job->zs[0], job->zs[0]);
-            for (uint32_t k = 0; k < nb; k++) {
-                float x0 = job->xs[cbox[k][0]], x1 = job->xs[cbox[k][1]];
-                float y0 = job->ys[cbox[k][2]], y1 = job->ys[cbox[k][3]];
-                w->bx[k] = mpr__iv_make(mpr__lmin(x0, x1), mpr__lmax(x0, x1));
-                w->by[k] = mpr__iv_make(mpr__lmin(y0, y1), mpr__lmax(y0, y1));
-                w->bz[k] = bz;
-            }
-        } else {
-            mpr__cpu_box_batch(job->xf, job->pj, 1, nb, (const uint32_t (*)[6])cbox, w->bx, w->by, w->bz);
-        }
+        uint32_t sub[MPR__BATCH][4];
+        const uint32_t nb = mpr__child_boxes_2d(w, i0, i1, j0, j1, ss, sub);
         mpr__iv cres[MPR__BATCH];
         mpr__eval_interval_batch(&tp->tape, w->ivb, nb, w->bx, w->by, w->bz, tp->ch, cres, job->sound, tp->dk, tp->dt);
         if (w->lists[1] && tp->tape.n_clauses >= job->keep && tp->tape.n_clauses >= MPR__LISTS_MIN) {
