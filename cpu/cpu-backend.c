@@ -726,17 +726,11 @@ static void mpr__tile_2d(mpr__worker *w, uint32_t tile, int pre) {
     mpr__tile_2d_class(w, 0, c, i0, i1, j0, j1);
 }
 
-/* A run of root tiles whose intervals are computed in one batched pass
- * over the root tape (float modes). */
-static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
-    mpr__job *job = w->job;
-    uint32_t ntiles = job->tiles_x * job->tiles_y, s = job->lv2.size[0];
-    uint32_t t0 = chunk * job->chunk, t1 = t0 + job->chunk < ntiles ? t0 + job->chunk : ntiles;
-    if (job->brute || job->f64 || t1 - t0 < 2) {
-        for (uint32_t t = t0; t < t1; t++) mpr__tile_2d(w, t, 2);
-        return;
-    }
-    uint32_t n = t1 - t0, box_idx[MPR__BATCH][4];
+/* Root tiles t0 .. t0 + n - 1 (n <= MPR__BATCH): their sample ranges into
+ * box_idx (i0, i1, j0, j1, half-open) and their boxes into w->bx, by, bz. */
+static void mpr__root_boxes_2d(mpr__worker *w, uint32_t t0, uint32_t n, uint32_t box_idx[][4]) {
+    const mpr__job *job = w->job;
+    const uint32_t s = job->lv2.size[0];
     for (uint32_t q = 0; q < n; q++) {
         uint32_t tx = (t0 + q) % job->tiles_x, ty = (t0 + q) / job->tiles_x;
         uint32_t i0 = tx * s, j0 = ty * s;
@@ -746,6 +740,20 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
         w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
         box_idx[q][0] = i0; box_idx[q][1] = i1; box_idx[q][2] = j0; box_idx[q][3] = j1;
     }
+}
+
+/* A run of root tiles whose intervals are computed in one batched pass
+ * over the root tape (float modes). */
+static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
+    mpr__job *job = w->job;
+    uint32_t ntiles = job->tiles_x * job->tiles_y;
+    uint32_t t0 = chunk * job->chunk, t1 = t0 + job->chunk < ntiles ? t0 + job->chunk : ntiles;
+    if (job->brute || job->f64 || t1 - t0 < 2) {
+        for (uint32_t t = t0; t < t1; t++) mpr__tile_2d(w, t, 2);
+        return;
+    }
+    uint32_t n = t1 - t0, box_idx[MPR__BATCH][4];
+    mpr__root_boxes_2d(w, t0, n, box_idx);
     const mpr__tape *root = job->root;
     mpr__iv res[MPR__BATCH];
     mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
@@ -778,15 +786,7 @@ static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
     if (!job->top || !job->tt) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
     job->ntop = n;
     uint32_t box_idx[MPR__BATCH][4];
-    for (uint32_t q = 0; q < n; q++) {
-        uint32_t tx = q % job->tiles_x, ty = q / job->tiles_x;
-        uint32_t i0 = tx * s, j0 = ty * s;
-        uint32_t i1 = i0 + s < job->w ? i0 + s : job->w, j1 = j0 + s < job->h ? j0 + s : job->h;
-        mpr__iv box[3];
-        mpr__block_iv(job, i0, i1 - 1, j0, j1 - 1, 0, 0, box);
-        w->bx[q] = box[0]; w->by[q] = box[1]; w->bz[q] = box[2];
-        box_idx[q][0] = i0; box_idx[q][1] = i1; box_idx[q][2] = j0; box_idx[q][3] = j1;
-    }
+    mpr__root_boxes_2d(w, 0, n, box_idx);
     mpr__iv res[MPR__BATCH];
     mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
                              job->root_dk, job->root_dt);
