@@ -269,8 +269,9 @@ static void mpr__cpu_free(mpr_backend *be) {
 /* A worker's scratch is one block, carved by mpr__worker_carve; the
  * backend keeps the blocks of its last render's workers (mpr__cpu_ctx),
  * so that renders after the first allocate nothing and touch no new pages
- * (at prospero 1024^2 the fresh pages of each frame's scratch cost 5-10 %
- * of a frame in page faults). The sub-buffers start 64 bytes apart. */
+ * (at prospero 1024^2 on 2 threads: 359 page faults a frame before, and
+ * 0.84x the CPU time without them; bench/RESULTS.md). The sub-buffers
+ * start 64 bytes apart. */
 static size_t mpr__worker_carve(mpr__worker *w, const mpr__job *job, uint8_t *base) {
     const mpr__tape *t = job->root;
     const size_t ns = t->n_slots, nc = t->n_clauses ? t->n_clauses : 1;
