@@ -25,7 +25,7 @@
 #            $C/bcache), kernel time by CUDA events, image checked
 #   leaf     the compiled leaves (tuning jit, CUDA 2D): test-cuda's leaf
 #            part, then cuda-bench on $LEAF_CASES with the series
-#            interpreted / jit=1 / jit=1,root2d=32 (modules from $C/xdg/mpr
+#            interpreted / jit=1 / jit=1,root2d=64 / jit=-1 (modules from $C/xdg/mpr
 #            when carried, else NVRTC compiles them first: a minute each
 #            for text and prospero)
 #   tiled    gpu-brute --tiled: the compiled hierarchy (modules from
@@ -155,7 +155,7 @@ for s in $stages; do
         MPR_CUDA_TEST_PARTS=leaf new timeout 300 "$C/new/test-cuda" > "$L/test-leaf.log" 2>&1
         tap test-leaf $?
         grep -A4 '^not ok' "$L/test-leaf.log" | head -20
-        MPR_BENCH_CHECK=1 new timeout 400 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$LEAF_CASES" ";jit=1,jit_wait=-1;jit=1,jit_wait=-1,root2d=32" \
+        MPR_BENCH_CHECK=1 new timeout 400 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$LEAF_CASES" ";jit=1,jit_wait=-1;jit=1,jit_wait=-1,root2d=64;jit=-1,jit_wait=-1" \
             "$L/bench-leaf.csv" > "$L/bench-leaf.log" 2>&1
         echo "cuda-bench leaf rc=$?" | tee -a "$L/summary.txt"
         grep -v '^    levels' "$L/bench-leaf.log" | cut -c1-190 ;;
