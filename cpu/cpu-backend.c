@@ -328,8 +328,7 @@ static int mpr__worker_init(mpr__worker *w, mpr__job *job, unsigned index) {
     size_t need = mpr__worker_carve(w, job, NULL);
     if (cap < need) {
         mpr__free(blk);
-        cap = 0;
-        if (!(blk = mpr__malloc(need))) { w->blk = NULL; w->blk_cap = 0; return -1; }
+        if (!(blk = mpr__malloc(need))) return -1;     /* (w->blk stays NULL) */
         cap = need;
     }
     w->blk = blk;
@@ -770,8 +769,9 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     }
 }
 
-/* A split 2D render (job->split: fewer root tiles than threads): worker 0 evaluates the root tiles and the children of each
- * ambiguous one before the other threads start, and keeps in job->top what
+/* A split 2D render (job->split: fewer root tiles than threads): worker 0
+ * evaluates the root tiles and the children of each ambiguous one before
+ * the other threads start, and keeps in job->top what
  * a child's subtree reads (the root tile's shortened tape, its sign
  * demand, the children's choices and live lists); the ambiguous children
  * are then the workers' tasks (mpr__top_task). The evaluations of
@@ -784,7 +784,8 @@ static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
     uint32_t m = (s + ss - 1) / ss;
     job->top = mpr__calloc(n, sizeof *job->top);
     job->tt = mpr__malloc((size_t)n * m * m * sizeof *job->tt);
-    if (!job->top || !job->tt) return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
+    if (!job->top || !job->tt)
+        return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
     job->ntop = n;
     uint32_t box_idx[MPR__BATCH][4];
     mpr__root_boxes_2d(w, 0, n, box_idx);
@@ -804,23 +805,24 @@ static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
         mpr__top *tp = &job->top[q];
         const float *dt;
         const uint8_t *dk = mpr__dem_of(w, &w->tapes[0], &dt);
-        const uint32_t nc = w->tapes[0].n_clauses ? w->tapes[0].n_clauses : 1;
+        const uint32_t len = w->tapes[0].n_clauses, nc = len ? len : 1;
         tp->tape = w->tapes[0];
         tp->cl = mpr__malloc(nc * sizeof *tp->cl);
         tp->ch = mpr__malloc((size_t)nc * MPR__BATCH);
         if (dk) { tp->dk = mpr__malloc(nc); tp->dt = mpr__malloc(nc * sizeof *tp->dt); }
         if (!tp->cl || !tp->ch || (dk && (!tp->dk || !tp->dt)))
             return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
-        memcpy(tp->cl, w->tapes[0].clauses, w->tapes[0].n_clauses * sizeof *tp->cl);
+        memcpy(tp->cl, w->tapes[0].clauses, len * sizeof *tp->cl);
         tp->tape.clauses = tp->cl;
-        if (dk) { memcpy(tp->dk, dk, w->tapes[0].n_clauses); memcpy(tp->dt, dt, w->tapes[0].n_clauses * sizeof *dt); }
+        if (dk) { memcpy(tp->dk, dk, len); memcpy(tp->dt, dt, len * sizeof *dt); }
         w->tapes[0] = tp->tape; w->dkv[0] = tp->dk; w->dtv[0] = tp->dt;
         /* Its children, one batch (as mpr__children_2d). */
         uint32_t sub[MPR__BATCH][4];
         const uint32_t nb = mpr__child_boxes_2d(w, i0, i1, j0, j1, ss, sub);
         mpr__iv cres[MPR__BATCH];
-        mpr__eval_interval_batch(&tp->tape, w->ivb, nb, w->bx, w->by, w->bz, tp->ch, cres, job->sound, tp->dk, tp->dt);
-        if (w->lists[1] && tp->tape.n_clauses >= job->keep && tp->tape.n_clauses >= MPR__LISTS_MIN) {
+        mpr__eval_interval_batch(&tp->tape, w->ivb, nb, w->bx, w->by, w->bz, tp->ch, cres, job->sound, tp->dk,
+                                 tp->dt);
+        if (w->lists[1] && len >= job->keep && len >= MPR__LISTS_MIN) {
             if (!(tp->lists = mpr__malloc((size_t)nc * MPR__BATCH * sizeof *tp->lists)))
                 return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the root tiles' tapes");
             mpr__tape_live_batch(&tp->tape, tp->ch, MPR__BATCH, nb, w->need, tp->lists, tp->counts);
@@ -828,7 +830,7 @@ static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
         for (uint32_t k = 0; k < nb; k++) {
             int c1 = cres[k].hi < 0.0f ? -1 : (cres[k].lo >= 0.0f ? 1 : 0);
             if (c1 != 0) {
-                mpr__tile_done(w, 1, sub[k][0], sub[k][1], sub[k][2], sub[k][3], 0, 1, c1, tp->tape.n_clauses, 0);
+                mpr__tile_done(w, 1, sub[k][0], sub[k][1], sub[k][2], sub[k][3], 0, 1, c1, len, 0);
                 mpr__fill_rows(job, sub[k][0], sub[k][1], sub[k][2], sub[k][3], c1 < 0 ? 255 : 0);
                 continue;
             }

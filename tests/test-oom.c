@@ -66,15 +66,6 @@ static mpr_status do_backend(void *ctx) {
     return st;
 }
 
-static mpr_status render2d_on(mpr_backend *be);
-static mpr_status do_render2d(void *ctx) {
-    (void)ctx;
-    return render2d_on(the_be);
-}
-static mpr_status do_render2s(void *ctx) {
-    (void)ctx;
-    return render2d_on(split_be);
-}
 static mpr_status render2d_on(mpr_backend *be) {
     mpr_view v;
     mpr_view_init(&v, 150, 100, 0);
@@ -89,27 +80,16 @@ static mpr_status render2d_on(mpr_backend *be) {
     return st;
 }
 
-/* A render on a backend of its own, created and freed in the call: the
- * workers' scratch that a backend keeps between renders is allocated
- * (and failed) here. ctx: a tuning string. */
-static mpr_status do_render3d(void *ctx);
-static mpr_status do_fresh(void *ctx) {
-    mpr_backend_options o;
-    mpr_backend_options_init(&o);
-    o.tuning = ctx;
-    mpr_backend *keep = the_be, *be = NULL;
-    mpr_status st = mpr_backend_new_with("cpu", &o, &be);
-    if (st != MPR_OK) return st;
-    the_be = be;
-    st = render2d_on(be);
-    if (st == MPR_OK) st = do_render3d(NULL);
-    the_be = keep;
-    mpr_backend_free(be);
-    return st;
+static mpr_status do_render2d(void *ctx) {
+    (void)ctx;
+    return render2d_on(the_be);
+}
+static mpr_status do_render2s(void *ctx) {
+    (void)ctx;
+    return render2d_on(split_be);
 }
 
-static mpr_status do_render3d(void *ctx) {
-    (void)ctx;
+static mpr_status render3d_on(mpr_backend *be) {
     mpr_view v;
     mpr_view_init(&v, 40, 30, 40);
     mpr_view_perspective(&v, 0.3);
@@ -121,9 +101,30 @@ static mpr_status do_render3d(void *ctx) {
     mpr_render_params p;
     mpr_render_params_init(&p);
     p.threads = threads;
-    st = mpr_render_3d(the_be, the_tape, &v, &p, &d, NULL, &s);
+    st = mpr_render_3d(be, the_tape, &v, &p, &d, NULL, &s);
     mpr_image_release(&d);
     mpr_image_release(&s);
+    return st;
+}
+
+static mpr_status do_render3d(void *ctx) {
+    (void)ctx;
+    return render3d_on(the_be);
+}
+
+/* A render on a backend of its own, created and freed in the call: the
+ * workers' scratch that a backend keeps between renders is allocated
+ * (and failed) here. ctx: a tuning string. */
+static mpr_status do_fresh(void *ctx) {
+    mpr_backend_options o;
+    mpr_backend_options_init(&o);
+    o.tuning = ctx;
+    mpr_backend *be = NULL;
+    mpr_status st = mpr_backend_new_with("cpu", &o, &be);
+    if (st != MPR_OK) return st;
+    st = render2d_on(be);
+    if (st == MPR_OK) st = render3d_on(be);
+    mpr_backend_free(be);
     return st;
 }
 
@@ -137,8 +138,6 @@ static mpr_status do_png(void *ctx) {
 /* After a failed render the next one is whole: the same image as before
  * the sweep. */
 static mpr_image ref2d, ref3d;
-static int same_as_before_on(mpr_backend *be, const mpr_image *ref, int is3d);
-static int same_as_before(const mpr_image *ref, int is3d) { return same_as_before_on(the_be, ref, is3d); }
 static int same_as_before_on(mpr_backend *be, const mpr_image *ref, int is3d) {
     mpr_image a;
     mpr_view v;
@@ -160,6 +159,7 @@ static int same_as_before_on(mpr_backend *be, const mpr_image *ref, int is3d) {
     mpr_image_release(&a);
     return same ? 0 : -1;
 }
+static int same_as_before(const mpr_image *ref, int is3d) { return same_as_before_on(the_be, ref, is3d); }
 static int check2d(void *ctx) { (void)ctx; return same_as_before(&ref2d, 0); }
 static int check3d(void *ctx) { (void)ctx; return same_as_before(&ref3d, 1); }
 static int check2s(void *ctx) { (void)ctx; return same_as_before_on(split_be, &ref2d, 0); }
