@@ -2,7 +2,8 @@
 # gpu-carry.sh BUILD [BASE_BUILD] DEST - fills DEST (a git-ignored folder of
 # the checkout that travels to the device machine, e.g. /work/main/.dev/gpu)
 # with what bench/gpu-device.sh runs there:
-#   DEST/new/    libmpr.so.0 of BUILD and its test and benchmark programs
+#   DEST/new/    libmpr.so.0 of BUILD, its test and benchmark programs and
+#                the compile helper mpr-nvrtc (found beside the library)
 #   DEST/old/    libmpr.so.0, mpr-render and cuda-bench (built with
 #                -DCUDA_BENCH_NO_TUNING) of BASE_BUILD, the baseline
 #   DEST/lib/    the shared libraries the device machine may lack
@@ -24,7 +25,7 @@ rm -rf "$D"
 mkdir -p "$D/new" "$D/lib" "$D/models"
 real() { if [ -x "$(dirname "$1")/.libs/$(basename "$1")" ]; then echo "$(dirname "$1")/.libs/$(basename "$1")"; else echo "$1"; fi; }
 for p in tests/test-cuda tests/test-opencl-gp tests/test-backends tests/test-cuda-faults tests/test-extremes tests/test-api tests/test-opencl \
-         tests/test-cuda-jit tests/test-codegen bench/cuda-bench bench/gpu-brute mpr-render; do
+         tests/test-cuda-jit tests/test-codegen bench/cuda-bench bench/gpu-brute mpr-render cuda/mpr-nvrtc; do
     [ -e "$B/$p" ] && cp "$(real "$B/$p")" "$D/new/"
 done
 cp -L "$B/.libs/libmpr.so.0" "$D/new/"

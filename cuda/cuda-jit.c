@@ -1,80 +1,36 @@
 /*
- * cuda-jit.c - NVRTC compiles, caches and a worker thread for compiled
- * tapes (see cuda-jit.h).
+ * cuda-jit.c - compiled tapes on CUDA: NVRTC compiles (by the helper
+ * mpr-nvrtc, or in the worker thread), caches (see cuda-jit.h).
  */
+#define _GNU_SOURCE 1   /* dladdr, pipe2 */
 #include "config.h"
 #include "cuda/cuda-jit.h"
+#include "cuda/nvrtc-rt.h"
 #include "core/errors.h"
 #include "core/jit.h"
 
 #include <dlfcn.h>
 #include <errno.h>
-#include <pthread.h>
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
-#include <time.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
-/* ---- NVRTC, opened at run time ------------------------------------------ */
+extern char **environ;
 
-/* The few declarations of nvrtc.h used here (a stable C API). */
-typedef int mpr__nvrtc_result;              /* NVRTC_SUCCESS == 0 */
-typedef struct _nvrtcProgram *mpr__nvrtc_prog;
+#ifndef MPR_LIBEXECDIR
+#define MPR_LIBEXECDIR "/usr/local/libexec"
+#endif
 
-typedef struct mpr__nvrtc {
-    void *lib;
-    int version;
-    const char *(*error_string)(mpr__nvrtc_result);
-    mpr__nvrtc_result (*version_fn)(int *, int *);
-    mpr__nvrtc_result (*create)(mpr__nvrtc_prog *, const char *, const char *, int, const char *const *,
-                                const char *const *);
-    mpr__nvrtc_result (*destroy)(mpr__nvrtc_prog *);
-    mpr__nvrtc_result (*compile)(mpr__nvrtc_prog, int, const char *const *);
-    mpr__nvrtc_result (*log_size)(mpr__nvrtc_prog, size_t *);
-    mpr__nvrtc_result (*log)(mpr__nvrtc_prog, char *);
-    mpr__nvrtc_result (*cubin_size)(mpr__nvrtc_prog, size_t *);
-    mpr__nvrtc_result (*cubin)(mpr__nvrtc_prog, char *);
-} mpr__nvrtc;
-
-static void *jit_sym(void *lib, const char *name, int *ok) {
-    void *p = dlsym(lib, name);
-    if (!p) *ok = 0;
-    return p;
-}
-
-static int jit_nvrtc_open(mpr__nvrtc *n) {
-    static const char *const names[] = {"libnvrtc.so.13", "libnvrtc.so.12", "libnvrtc.so"};
-    memset(n, 0, sizeof *n);
-    for (size_t i = 0; i < sizeof names / sizeof names[0] && !n->lib; i++)
-        n->lib = dlopen(names[i], RTLD_NOW | RTLD_LOCAL);
-    if (!n->lib) return 0;
-    int ok = 1;
-    void *p;
-    /* Object pointers to function pointers through memcpy (ISO C). */
-#define JIT_LOAD(field, name) (p = jit_sym(n->lib, name, &ok), memcpy(&n->field, &p, sizeof p))
-    JIT_LOAD(error_string, "nvrtcGetErrorString");
-    JIT_LOAD(version_fn, "nvrtcVersion");
-    JIT_LOAD(create, "nvrtcCreateProgram");
-    JIT_LOAD(destroy, "nvrtcDestroyProgram");
-    JIT_LOAD(compile, "nvrtcCompileProgram");
-    JIT_LOAD(log_size, "nvrtcGetProgramLogSize");
-    JIT_LOAD(log, "nvrtcGetProgramLog");
-    JIT_LOAD(cubin_size, "nvrtcGetCUBINSize");
-    JIT_LOAD(cubin, "nvrtcGetCUBIN");
-#undef JIT_LOAD
-    int maj = 0, min = 0;
-    if (ok && n->version_fn(&maj, &min) != 0) ok = 0;
-    if (!ok) {
-        dlclose(n->lib);
-        memset(n, 0, sizeof *n);
-        return 0;
-    }
-    n->version = 1000 * maj + 10 * min;
-    return 1;
-}
+static void *jit_alloc(size_t n) { return mpr__malloc(n ? n : 1); }
+static const mpr__nv_alloc jit_a = {jit_alloc, mpr__free};
 
 /* ---- the jit ---------------------------------------------------------------- */
 
@@ -84,6 +40,7 @@ typedef struct jit_cubin {
     size_t len;
     cudaLibrary_t lib;
     int loaded;
+    int by_helper;              /* compiled by mpr-nvrtc, which wrote the cache file */
 } jit_cubin;
 
 struct mpr__cuda_jit {
@@ -91,11 +48,14 @@ struct mpr__cuda_jit {
     mpr__nvrtc nvrtc;
     int arch;
     char *cache_dir;
+    uint64_t cache_max;         /* the disk cache's bound in bytes */
     char **opts;
     unsigned n_opts;
     char *key;                  /* everything but the source that decides the code */
     size_t key_len;
     unsigned file_serial;       /* temporary file names (worker only) */
+    char *helper;               /* mpr-nvrtc's path, or NULL: compile in the worker */
+    int cancel[2];              /* a byte here ends the worker's wait for the helper */
 };
 
 static char *jit_strdup(const char *s) {
@@ -142,140 +102,188 @@ static void jit_cubin_destroy(void *user, void *product) {
     mpr__free(c);
 }
 
-/* ---- disk cache ---------------------------------------------------------------- */
-
-#define JIT_MAGIC "MPRJIT01"
-
-static int jit_mkdirs(const char *dir) {
-    char *p = jit_strdup(dir);
-    if (!p) return -1;
-    for (char *s = p + 1; *s; s++) {
-        if (*s != '/') continue;
-        *s = '\0';
-        if (mkdir(p, 0700) != 0 && errno != EEXIST) { mpr__free(p); return -1; }
-        *s = '/';
-    }
-    int r = (mkdir(p, 0700) == 0 || errno == EEXIST) ? 0 : -1;
-    mpr__free(p);
-    return r;
-}
-
-static char *jit_cache_path(const mpr__cuda_jit *j, uint64_t hash, const char *suffix) {
-    return jit_printf("%s/%016llx%s", j->cache_dir, (unsigned long long)hash, suffix);
-}
-
-static int jit_write_all(FILE *f, const void *p, size_t n) { return fwrite(p, 1, n, f) == n ? 0 : -1; }
-static int jit_write_u64(FILE *f, uint64_t v) { return jit_write_all(f, &v, sizeof v); }
+/* ---- disk cache (cuda/nvrtc-rt.h's file) --------------------------------- */
 
 /* Writes a module's entry (worker thread); failures leave no file
- * behind and are not errors. */
+ * behind and are not errors. The helper wrote its own modules' entries. */
 static void jit_disk_store(void *user, const char *src, size_t len, uint64_t hash, const void *product) {
     mpr__cuda_jit *j = user;
     const jit_cubin *c = product;
-    if (!j->cache_dir || !j->cache_dir[0] || jit_mkdirs(j->cache_dir) != 0) return;
-    char *path = jit_cache_path(j, hash, ".cubin");
-    char *tmp = jit_printf("%s/.%016llx.%ld.%p.%u.tmp", j->cache_dir, (unsigned long long)hash, (long)getpid(),
-                           (void *)j, ++j->file_serial);
-    if (!path || !tmp) { mpr__free(path); mpr__free(tmp); return; }
-    FILE *f = fopen(tmp, "wb");
-    int bad = !f;
-    if (f) {
-        uint64_t check = mpr__cg_hash(c->bin, c->len, MPR__CG_HASH_SEED);
-        bad = jit_write_all(f, JIT_MAGIC, 8) || jit_write_u64(f, hash) ||
-              jit_write_u64(f, j->key_len) || jit_write_all(f, j->key, j->key_len) ||
-              jit_write_u64(f, len) || jit_write_all(f, src, len) ||
-              jit_write_u64(f, c->len) || jit_write_all(f, c->bin, c->len) ||
-              jit_write_u64(f, check);
-        if (fclose(f) != 0) bad = 1;
-    }
-    if (bad || rename(tmp, path) != 0) remove(tmp);
-    mpr__free(path);
-    mpr__free(tmp);
-}
-
-static int jit_read_u64(FILE *f, uint64_t *v) { return fread(v, sizeof *v, 1, f) == 1 ? 0 : -1; }
-
-/* Compares the next n bytes of f with p. */
-static int jit_read_same(FILE *f, const void *p, size_t n) {
-    char buf[4096];
-    const char *q = p;
-    while (n) {
-        size_t k = n < sizeof buf ? n : sizeof buf;
-        if (fread(buf, 1, k, f) != k || memcmp(buf, q, k) != 0) return -1;
-        q += k;
-        n -= k;
-    }
-    return 0;
+    if (c->by_helper || !j->cache_dir || !j->cache_dir[0]) return;
+    char uniq[64];
+    snprintf(uniq, sizeof uniq, "%ld.%p.%u", (long)getpid(), (void *)j, ++j->file_serial);
+    mpr__nv_store(&jit_a, j->cache_dir, j->cache_max, hash, j->key, j->key_len, src, len, c->bin, c->len, uniq);
 }
 
 /* Loads machine code from the disk cache (caller's thread); 0 on a hit. */
 static int jit_disk_load(void *user, const char *src, size_t len, uint64_t hash, void **product) {
     mpr__cuda_jit *j = user;
-    if (!j->cache_dir || !j->cache_dir[0]) return -1;
-    char *path = jit_cache_path(j, hash, ".cubin");
-    if (!path) return -1;
-    FILE *f = fopen(path, "rb");
-    mpr__free(path);
-    if (!f) return -1;
-    uint64_t h, kl, sl, bl, check;
     void *bin = NULL;
-    int ok = jit_read_same(f, JIT_MAGIC, 8) == 0 && jit_read_u64(f, &h) == 0 && h == hash &&
-             jit_read_u64(f, &kl) == 0 && kl == j->key_len && jit_read_same(f, j->key, j->key_len) == 0 &&
-             jit_read_u64(f, &sl) == 0 && sl == len && jit_read_same(f, src, len) == 0 &&
-             jit_read_u64(f, &bl) == 0 && bl > 0 && bl < ((uint64_t)1 << 32);
-    if (ok) ok = (bin = mpr__malloc((size_t)bl)) != NULL;
-    if (ok) ok = fread(bin, 1, (size_t)bl, f) == (size_t)bl && jit_read_u64(f, &check) == 0 &&
-                 check == mpr__cg_hash(bin, (size_t)bl, MPR__CG_HASH_SEED);
-    fclose(f);
-    jit_cubin *c = ok ? mpr__calloc(1, sizeof *c) : NULL;
+    size_t bl = 0;
+    if (mpr__nv_load(&jit_a, j->cache_dir, hash, j->key, j->key_len, src, len, &bin, &bl) != 0) return -1;
+    jit_cubin *c = mpr__calloc(1, sizeof *c);
     if (!c) { mpr__free(bin); return -1; }
     c->bin = bin;
-    c->len = (size_t)bl;
+    c->len = bl;
     *product = c;
     return 0;
 }
 
 /* ---- compiling (worker thread: no CUDA calls here) ------------------------- */
 
+/* Out of process: one request to mpr-nvrtc (cuda/nvrtc-rt.h), then its
+ * answer or the jit's abandon, whichever comes first. *fallback: the helper
+ * could not be used (not started, no NVRTC there, another NVRTC version),
+ * so the caller compiles in this thread instead. */
+static mpr_status jit_compile_helper(mpr__cuda_jit *j, const char *src, size_t len, void **product, char **logp,
+                                     int *fallback) {
+    *fallback = 1;
+    int sv[2];
+    if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) return MPR_ERR_INTERNAL;
+    posix_spawn_file_actions_t fa;
+    posix_spawnattr_t at;
+    sigset_t none, dflt;
+    sigemptyset(&none);
+    sigemptyset(&dflt);
+    sigaddset(&dflt, SIGPIPE);
+    int e = posix_spawn_file_actions_init(&fa);
+    if (e == 0) {
+        if ((e = posix_spawnattr_init(&at)) == 0) {
+            posix_spawn_file_actions_adddup2(&fa, sv[1], 0);
+            posix_spawn_file_actions_adddup2(&fa, sv[1], 1);
+            posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+            posix_spawnattr_setsigmask(&at, &none);
+            posix_spawnattr_setsigdefault(&at, &dflt);
+            posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+            char name[] = "mpr-nvrtc";
+            char *argv[] = {name, NULL};
+            pid_t pid;
+            e = posix_spawn(&pid, j->helper, &fa, &at, argv, environ);
+            posix_spawnattr_destroy(&at);
+            close(sv[1]);
+            sv[1] = -1;
+            if (e == 0) {
+                const size_t dl = j->cache_dir ? strlen(j->cache_dir) : 0;
+                int bad = mpr__nv_send(sv[0], MPR__NV_MAGIC, 8) || mpr__nv_send_u64(sv[0], (uint64_t)j->nvrtc.version) ||
+                          mpr__nv_send_u64(sv[0], j->n_opts);
+                for (unsigned i = 0; i < j->n_opts && !bad; i++) {
+                    const size_t ol = strlen(j->opts[i]);
+                    bad = mpr__nv_send_u64(sv[0], ol) || mpr__nv_send(sv[0], j->opts[i], ol);
+                }
+                bad = bad || mpr__nv_send_u64(sv[0], mpr__cg_hash(src, len, mpr__jit_key_hash(j->q))) ||
+                      mpr__nv_send_u64(sv[0], j->key_len) || mpr__nv_send(sv[0], j->key, j->key_len) ||
+                      mpr__nv_send_u64(sv[0], dl) || mpr__nv_send(sv[0], dl ? j->cache_dir : "", dl) ||
+                      mpr__nv_send_u64(sv[0], j->cache_max) || mpr__nv_send_u64(sv[0], len) || mpr__nv_send(sv[0], src, len);
+                shutdown(sv[0], SHUT_WR);
+                /* the first process exits once it has read the request */
+                while (waitpid(pid, NULL, 0) < 0 && errno == EINTR) {}
+                e = bad ? -1 : 0;
+            }
+        }
+        posix_spawn_file_actions_destroy(&fa);
+    }
+    if (sv[1] >= 0) close(sv[1]);
+    if (e != 0) { close(sv[0]); return MPR_ERR_INTERNAL; }
+
+    *fallback = 0;
+    struct pollfd pf[2] = {{sv[0], POLLIN, 0}, {j->cancel[0], POLLIN, 0}};
+    while (poll(pf, 2, -1) < 0 && errno == EINTR) {}
+    if (!(pf[0].revents & (POLLIN | POLLHUP | POLLERR))) {
+        close(sv[0]);
+        *logp = jit_strdup("cuda-jit: the jit was freed before mpr-nvrtc answered (it still writes the disk cache)");
+        return MPR_ERR_LIMIT;
+    }
+    char magic[8];
+    uint64_t st = MPR_ERR_INTERNAL;
+    char *log = NULL, *bin = NULL;
+    size_t ll = 0, bl = 0;
+    const int got = mpr__nv_recv(sv[0], magic, 8) == 0 && !memcmp(magic, MPR__NV_MAGIC, 8) &&
+                    mpr__nv_recv_u64(sv[0], &st) == 0 && mpr__nv_recv_blob(sv[0], &jit_a, (uint64_t)1 << 30, &log, &ll) == 0 &&
+                    mpr__nv_recv_blob(sv[0], &jit_a, (uint64_t)1 << 32, &bin, &bl) == 0;
+    close(sv[0]);
+    if (!got) {
+        mpr__free(log);
+        mpr__free(bin);
+        *logp = jit_strdup("cuda-jit: mpr-nvrtc ended without an answer");
+        return MPR_ERR_INTERNAL;
+    }
+    if (st == MPR_ERR_UNSUPPORTED) {
+        *fallback = 1;
+        mpr__free(log);
+        mpr__free(bin);
+        return MPR_ERR_UNSUPPORTED;
+    }
+    *logp = ll ? log : NULL;
+    if (!ll) mpr__free(log);
+    jit_cubin *c = st == MPR_OK && bl ? mpr__calloc(1, sizeof *c) : NULL;
+    if (!c) {
+        mpr__free(bin);
+        return st == MPR_OK ? (bl ? MPR_ERR_NOMEM : MPR_ERR_INTERNAL) : (mpr_status)st;
+    }
+    c->bin = bin;
+    c->len = bl;
+    c->by_helper = 1;
+    *product = c;
+    return MPR_OK;
+}
+
 static mpr_status jit_compile(void *user, const char *src, size_t len, void **product, char **logp) {
     mpr__cuda_jit *j = user;
-    mpr__nvrtc *n = &j->nvrtc;
-    mpr__nvrtc_prog p = NULL;
-    (void)len;                  /* the text is NUL-terminated */
-    mpr__nvrtc_result r = n->create(&p, src, "mpr-tape.cu", 0, NULL, NULL);
-    if (r != 0) {
-        *logp = jit_printf("nvrtcCreateProgram: %s", n->error_string(r));
+    if (j->helper) {
+        int fallback = 0;
+        mpr_status st = jit_compile_helper(j, src, len, product, logp, &fallback);
+        if (!fallback) return st;
+    }
+    void *bin = NULL;
+    size_t bl = 0;
+    mpr_status st = (mpr_status)mpr__nv_compile(&j->nvrtc, &jit_a, src, j->n_opts, (const char *const *)j->opts,
+                                                &bin, &bl, logp);
+    if (st != MPR_OK) return st;
+    jit_cubin *c = mpr__calloc(1, sizeof *c);
+    if (!c) {
+        mpr__free(bin);
         return MPR_ERR_NOMEM;
     }
-    r = n->compile(p, (int)j->n_opts, (const char *const *)j->opts);
-    size_t ls = 0;
-    char *log = NULL;
-    if (n->log_size(p, &ls) == 0 && ls > 1 && (log = mpr__malloc(ls)) != NULL && n->log(p, log) != 0) {
-        mpr__free(log);
-        log = NULL;
-    }
-    if (r != 0) {
-        *logp = jit_printf("NVRTC: %s%s%s", n->error_string(r), log ? "\n" : "", log ? log : "");
-        mpr__free(log);
-        n->destroy(&p);
-        return MPR_ERR_INVALID;
-    }
-    size_t bs = 0;
-    jit_cubin *c = mpr__calloc(1, sizeof *c);
-    if (!c || n->cubin_size(p, &bs) != 0 || bs == 0 || !(c->bin = mpr__malloc(bs)) || n->cubin(p, c->bin) != 0) {
-        mpr_status st = !c || (bs && !c->bin) ? MPR_ERR_NOMEM : MPR_ERR_INTERNAL;
-        *logp = jit_printf("NVRTC: no machine code (%zu bytes)", bs);
-        if (c) mpr__free(c->bin);
-        mpr__free(c);
-        mpr__free(log);
-        n->destroy(&p);
-        return st;
-    }
-    n->destroy(&p);
-    c->len = bs;
+    c->bin = bin;
+    c->len = bl;
     *product = c;
-    *logp = log;                /* warnings, if any */
     return MPR_OK;
+}
+
+/* The jit is being freed: a wait for the helper ends now. */
+static void jit_abandon(void *user) {
+    mpr__cuda_jit *j = user;
+    if (j->cancel[1] >= 0 && write(j->cancel[1], "x", 1) < 0) { /* (the pipe is full: already told) */ }
+}
+
+/* mpr-nvrtc: beside the library (or the program it is linked into), in
+ * the build tree's cuda/, in ../libexec/mpr, then in LIBEXECDIR/mpr. */
+static char *jit_find_helper(void) {
+    char where[2][4096];
+    int nw = 0;
+    Dl_info di;
+    void *self;
+    mpr_status (*fn)(const mpr__cuda_jit_config *, mpr__cuda_jit **) = mpr__cuda_jit_new;
+    memcpy(&self, &fn, sizeof self);
+    if (dladdr(self, &di) && di.dli_fname && strchr(di.dli_fname, '/'))
+        snprintf(where[nw++], sizeof where[0], "%s", di.dli_fname);
+    ssize_t k = readlink("/proc/self/exe", where[nw], sizeof where[0] - 1);
+    if (k > 0) { where[nw][k] = '\0'; nw++; }
+    for (int w = 0; w < nw; w++) {
+        char *slash = strrchr(where[w], '/');
+        if (!slash) continue;
+        *slash = '\0';
+        static const char *const rel[] = {"%s/mpr-nvrtc", "%s/../cuda/mpr-nvrtc", "%s/../libexec/mpr/mpr-nvrtc"};
+        for (size_t r = 0; r < sizeof rel / sizeof *rel; r++) {
+            char *p = jit_printf(rel[r], where[w]);
+            if (p && access(p, X_OK) == 0) return p;
+            mpr__free(p);
+        }
+    }
+    char *p = jit_printf("%s/mpr/mpr-nvrtc", MPR_LIBEXECDIR);
+    if (p && access(p, X_OK) == 0) return p;
+    mpr__free(p);
+    return NULL;
 }
 
 /* ---- public (internal) API ---------------------------------------------------- */
@@ -285,7 +293,10 @@ static void jit_free_parts(mpr__cuda_jit *j) {
     mpr__free(j->opts);
     mpr__free(j->cache_dir);
     mpr__free(j->key);
-    if (j->nvrtc.lib) dlclose(j->nvrtc.lib);
+    mpr__free(j->helper);
+    for (int i = 0; i < 2; i++)
+        if (j->cancel[i] >= 0) close(j->cancel[i]);
+    mpr__nv_close(&j->nvrtc);
     mpr__free(j);
 }
 
@@ -310,8 +321,18 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
     mpr__cuda_jit *j = mpr__calloc(1, sizeof *j);
     if (!j) return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: out of memory");
     j->arch = arch;
-    jit_nvrtc_open(&j->nvrtc);
+    j->cancel[0] = j->cancel[1] = -1;
+    j->cache_max = cfg->cache_max ? cfg->cache_max : (uint64_t)256 << 20;
+    mpr__nv_open(&j->nvrtc);
     int bad = 0;
+    if (j->nvrtc.lib && (!cfg->helper || cfg->helper[0])) {
+        j->helper = cfg->helper ? (access(cfg->helper, X_OK) == 0 ? jit_strdup(cfg->helper) : NULL) : jit_find_helper();
+        if (j->helper && pipe2(j->cancel, O_CLOEXEC | O_NONBLOCK) != 0) {
+            mpr__free(j->helper);
+            j->helper = NULL;
+            j->cancel[0] = j->cancel[1] = -1;
+        }
+    }
     if (cfg->cache_dir) {
         j->cache_dir = jit_strdup(cfg->cache_dir);
         bad |= !j->cache_dir;
@@ -337,7 +358,7 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
         else { j->key = k.s; j->key_len = k.len; }
     }
     if (bad) { jit_free_parts(j); return mpr__fail(MPR_ERR_NOMEM, "cuda-jit: out of memory"); }
-    mpr__jit_hooks h = {j, jit_compile, jit_disk_load, jit_disk_store, jit_cubin_destroy};
+    mpr__jit_hooks h = {j, jit_compile, jit_disk_load, jit_disk_store, jit_cubin_destroy, jit_abandon};
     mpr_status st = mpr__jit_new(&h, j->key, cfg->max_modules, cfg->max_source, &j->q);
     if (st != MPR_OK) { jit_free_parts(j); return st; }
     *out = j;
@@ -356,6 +377,8 @@ int mpr__cuda_jit_available(const mpr__cuda_jit *j, int *version) {
 }
 
 int mpr__cuda_jit_arch(const mpr__cuda_jit *j) { return j ? j->arch : 0; }
+
+const char *mpr__cuda_jit_helper(const mpr__cuda_jit *j) { return j && j->helper ? j->helper : NULL; }
 
 const char *mpr__cuda_jit_cache_dir(const mpr__cuda_jit *j) {
     return j && j->cache_dir ? j->cache_dir : "";
@@ -398,6 +421,7 @@ void mpr__cuda_jit_get_info(mpr__cuda_jit_mod *m, mpr__cuda_jit_info *info) {
     info->hash = gi.hash;
     const jit_cubin *c = mpr__jit_product(m);
     info->binary_bytes = c ? c->len : 0;
+    info->by_helper = c ? c->by_helper : 0;
 }
 
 typedef struct jit_lookup { const char *name; cudaKernel_t k; cudaError_t e; } jit_lookup;

@@ -33,13 +33,26 @@
  * library and NVRTC versions); the file repeats all of that and is used
  * only when it matches byte for byte, so a hash collision or a stale,
  * truncated or foreign file is a miss, never wrong code. Files are written
- * to a temporary name and renamed. Cache failures are never errors.
+ * to a temporary name and renamed; past cfg->cache_max bytes of modules
+ * the least recently used (written or loaded) are removed down to 3/4 of
+ * it. Cache failures are never errors.
+ *
+ * THE HELPER. NVRTC runs in a process of its own, the helper mpr-nvrtc
+ * (cuda/mpr-nvrtc.c; the protocol is cuda/nvrtc-rt.h's): the worker
+ * sends it the source and waits for its answer, and the helper writes the
+ * disk cache itself. So mpr__cuda_jit_free never waits for a compile (a
+ * minute for a 6000-clause tape): the helper finishes on its own and the
+ * next process finds the module on disk. It is looked for beside the
+ * library (or the program it is linked into), in the build tree's cuda/,
+ * in ../libexec/mpr from there, then in LIBEXECDIR/mpr; cfg->helper names
+ * it instead ("" for none). Without it (or when it cannot start, or finds
+ * another NVRTC version) the worker compiles in the library's process,
+ * and mpr__cuda_jit_free then waits for the compile in progress.
  *
  * BOUNDS. A source longer than cfg->max_source bytes (default 16 MiB) is
  * refused (MPR_ERR_LIMIT) before any work. NVRTC itself cannot be
- * interrupted, so a compile runs to its end in the worker; nothing waits
- * for it unless asked to (wait with a bound), and mpr__cuda_jit_free waits
- * for the compile in progress only.
+ * interrupted, so a compile runs to its end; nothing waits for it unless
+ * asked to (wait with a bound).
  *
  * ERRORS come back as mpr_status with a message (mpr__fail, and
  * mpr__cuda_jit_log for a module: NVRTC's log is included); nothing here
@@ -67,10 +80,14 @@ typedef struct mpr__cuda_jit_config {
     int arch;                   /* compute capability as 10 * major + minor
                                    (90 for sm_90); 0: the current device's */
     const char *cache_dir;      /* NULL: the XDG default; "": no disk cache */
+    uint64_t cache_max;         /* bytes the disk cache's modules may hold (the
+                                   least recently used go first); 0: 256 MiB */
     unsigned max_modules;       /* modules kept in memory; 0: 16 */
     size_t max_source;          /* bytes; 0: 16 MiB */
     const char *const *options; /* extra NVRTC options (copied), or NULL */
     unsigned n_options;
+    const char *helper;         /* mpr-nvrtc's path; NULL: looked for (THE
+                                   HELPER above); "": compile in the worker */
 } mpr__cuda_jit_config;
 
 typedef struct mpr__cuda_jit_info {
@@ -80,13 +97,15 @@ typedef struct mpr__cuda_jit_info {
     double queued_ms;           /* submit to the end of compile or load */
     size_t source_bytes, binary_bytes;
     uint64_t hash;
+    int by_helper;              /* READY from mpr-nvrtc */
 } mpr__cuda_jit_info;
 
 /* Creates a jit (no thread yet; NVRTC is opened here: without it the jit
  * still exists and mpr__cuda_jit_available says 0). MPR_ERR_NOMEM,
  * MPR_ERR_DEVICE (arch 0 and no device). */
 mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **out);
-/* Stops the worker (after the compile in progress), drops every module
+/* Stops the worker (at once with the helper, else after the compile in
+ * progress), drops every module
  * (unloading loaded ones: call it while their device is still usable).
  * Modules still held by callers are freed too: release them first. NULL
  * is a no-op. */
@@ -97,6 +116,8 @@ int mpr__cuda_jit_available(const mpr__cuda_jit *j, int *version);
  * ("" if none). */
 int mpr__cuda_jit_arch(const mpr__cuda_jit *j);
 const char *mpr__cuda_jit_cache_dir(const mpr__cuda_jit *j);
+/* The helper's path, or NULL when compiles run in the worker thread. */
+const char *mpr__cuda_jit_helper(const mpr__cuda_jit *j);
 
 /* Submits `len` bytes of CUDA source (copied). *out gets a new reference
  * (release it). MPR_ERR_UNSUPPORTED without NVRTC, MPR_ERR_LIMIT for a

@@ -4,8 +4,8 @@
 # brute force (bench/gpu-brute). Their tests (tests/local.mk, gpu/local.mk)
 # are built whether or not CUDA is, and skip.
 EXTRA_DIST += cuda/cuda-backend.cu cuda/NOTES.md \
-	bench/gpu-brute.c cuda/cuda-jit.c tests/test-cuda-jit.c
-noinst_HEADERS += cuda/cuda-jit.h
+	bench/gpu-brute.c cuda/cuda-jit.c cuda/nvrtc-rt.c cuda/mpr-nvrtc.c tests/test-cuda-jit.c
+noinst_HEADERS += cuda/cuda-jit.h cuda/nvrtc-rt.h
 dist_noinst_SCRIPTS += cuda/nvcc-libtool bench/cuda-device.sh bench/cuda-carry.sh bench/jit-device.sh \
 	bench/jit-carry.sh bench/gpu-device.sh bench/gpu-carry.sh bench/acc-device.sh bench/acc-carry.sh
 
@@ -38,10 +38,18 @@ cuda/cuda-backend.lo: $(top_srcdir)/cuda/cuda-backend.cu $(top_srcdir)/gpu/gp-ho
 		-c $(top_srcdir)/cuda/cuda-backend.cu -o $@ 2>cuda/cuda-backend.ptxas \
 		|| { cat cuda/cuda-backend.ptxas >&2; exit 1; }
 
-# Compiled tapes: NVRTC (opened at run time), caches, a compile thread.
-libmpr_la_SOURCES += cuda/cuda-jit.c
-libmpr_la_CPPFLAGS += $(CUDA_CPPFLAGS) -I$(top_srcdir)
+# Compiled tapes: NVRTC (opened at run time), caches, a compile thread
+# that hands the compile to the helper mpr-nvrtc (a process of its own, so
+# that nothing waits for NVRTC at exit; cuda/cuda-jit.h "THE HELPER").
+libmpr_la_SOURCES += cuda/cuda-jit.c cuda/nvrtc-rt.c
+libmpr_la_CPPFLAGS += $(CUDA_CPPFLAGS) -I$(top_srcdir) -DMPR_LIBEXECDIR='"$(libexecdir)"'
 libmpr_la_LIBADD += -ldl
+
+mprnvrtcdir = $(libexecdir)/mpr
+mprnvrtc_PROGRAMS = cuda/mpr-nvrtc
+cuda_mpr_nvrtc_SOURCES = cuda/mpr-nvrtc.c cuda/nvrtc-rt.c
+cuda_mpr_nvrtc_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)
+cuda_mpr_nvrtc_LDADD = -ldl
 
 # The compiled brute force (bench/RESULTS.md) and the jit's test call
 # internal functions: they link the static library.

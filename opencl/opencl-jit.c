@@ -82,7 +82,7 @@ mpr_status mpr__opencl_jit_new(cl_context cx, cl_device_id dev, const char *opti
     j->cx = cx;
     j->dev = dev;
     j->options = o.s;
-    mpr__jit_hooks h = {j, ocl_compile, NULL, NULL, ocl_destroy};
+    mpr__jit_hooks h = {j, ocl_compile, NULL, NULL, ocl_destroy, NULL};
     mpr_status st = mpr__jit_new(&h, key.s, 0, 0, &j->q);
     mpr__cg_text_free(&key);
     if (st != MPR_OK) {

@@ -18,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 static char dir[] = "/tmp/mpr-jit-test-XXXXXX";
@@ -80,6 +81,146 @@ static char *module(const mpr_tape *tape, size_t *len) {
     return t.s;
 }
 
+/* A tape whose module takes NVRTC a while: a union of n circles. */
+static mpr_tape *circles(int n) {
+    mpr_tree *u = NULL;
+    for (int i = 0; i < n; i++) {
+        float cx = (float)(i % 17) / 17.0f - 0.5f, cy = (float)(i / 17) / 17.0f - 0.5f;
+        mpr_tree *c = mpr_tree_sub(mpr_tree_sqrt(mpr_tree_add(mpr_tree_square(mpr_tree_sub(mpr_tree_x(), mpr_tree_const(cx))),
+                                                              mpr_tree_square(mpr_tree_sub(mpr_tree_y(), mpr_tree_const(cy))))),
+                                   mpr_tree_const(0.01f + 0.001f * (float)i));
+        u = u ? mpr_tree_min(u, c) : c;
+    }
+    mpr_tape *tape = NULL;
+    if (!u || mpr_tape_compile(u, &tape) != MPR_OK) tape = NULL;
+    mpr_tree_unref(u);
+    return tape;
+}
+
+static int file_exists(const char *p) { return access(p, F_OK) == 0; }
+
+/* The helper: in the worker thread when asked (helper ""), or when the
+ * one named is missing; a helper that dies without answering fails the
+ * module (not the caller); a jit freed while the helper compiles returns
+ * without waiting, and the helper still writes the disk cache. */
+static void test_helper(const mpr__cuda_jit_config *base, const char *s1, size_t l1) {
+    mpr__cuda_jit_config c = *base;
+    char sub[1200];
+    snprintf(sub, sizeof sub, "%s/inproc", dir);
+    c.cache_dir = sub;
+    const char *const helpers[] = {"", "/nonexistent/mpr-nvrtc"};
+    for (int h = 0; h < 2; h++) {
+        c.helper = helpers[h];
+        mpr__cuda_jit *j = NULL;
+        mpr__cuda_jit_mod *m = NULL;
+        mpr__cuda_jit_info in;
+        memset(&in, 0, sizeof in);
+        int made = mpr__cuda_jit_new(&c, &j) == MPR_OK;
+        if (made && mpr__cuda_jit_submit(j, s1, l1, &m) == MPR_OK && mpr__cuda_jit_wait(m, -1) == MPR_OK)
+            mpr__cuda_jit_get_info(m, &in);
+        ok(made && !mpr__cuda_jit_helper(j) && in.state == MPR__JIT_READY && !in.by_helper && !in.from_disk,
+           "helper \"%s\": compiled in the worker thread", helpers[h]);
+        mpr__cuda_jit_release(m);
+        mpr__cuda_jit_free(j);
+        char cmd[1400];
+        snprintf(cmd, sizeof cmd, "rm -rf '%s'", sub);
+        if (system(cmd) != 0) diag("rm failed");
+    }
+
+    /* a bounded disk cache keeps the most recent modules */
+    c = *base;
+    snprintf(sub, sizeof sub, "%s/small", dir);
+    c.cache_dir = sub;
+    c.cache_max = 1;
+    {
+        mpr__cuda_jit *jb = NULL;
+        mpr_tape *ta = circles(3), *tb = circles(4);
+        size_t la = 0, lb = 0;
+        char *sa = ta ? module(ta, &la) : NULL, *sb = tb ? module(tb, &lb) : NULL;
+        mpr__cuda_jit_mod *ma = NULL, *mb = NULL;
+        mpr__cuda_jit_info ia, ib;
+        memset(&ia, 0, sizeof ia);
+        memset(&ib, 0, sizeof ib);
+        if (sa && sb && mpr__cuda_jit_new(&c, &jb) == MPR_OK && mpr__cuda_jit_submit(jb, sa, la, &ma) == MPR_OK &&
+            mpr__cuda_jit_wait(ma, -1) == MPR_OK && mpr__cuda_jit_submit(jb, sb, lb, &mb) == MPR_OK &&
+            mpr__cuda_jit_wait(mb, -1) == MPR_OK) {
+            mpr__cuda_jit_get_info(ma, &ia);
+            mpr__cuda_jit_get_info(mb, &ib);
+        }
+        char pa[1300], pb[1300];
+        snprintf(pa, sizeof pa, "%s/%016llx.cubin", sub, (unsigned long long)ia.hash);
+        snprintf(pb, sizeof pb, "%s/%016llx.cubin", sub, (unsigned long long)ib.hash);
+        ok(ib.state == MPR__JIT_READY && !file_exists(pa) && file_exists(pb),
+           "a disk cache over its bound drops the older module, keeps the newer");
+        mpr__cuda_jit_release(ma);
+        mpr__cuda_jit_release(mb);
+        mpr__cuda_jit_free(jb);
+        free(sa);
+        free(sb);
+        mpr_tape_free(ta);
+        mpr_tape_free(tb);
+        char cmd[1400];
+        snprintf(cmd, sizeof cmd, "rm -rf '%s'", sub);
+        if (system(cmd) != 0) diag("rm failed");
+    }
+
+    /* a helper that reads the request and answers nothing */
+    char mute[1200];
+    snprintf(mute, sizeof mute, "%s/mute-helper", dir);
+    FILE *f = fopen(mute, "w");
+    if (f) { fputs("#!/bin/sh\ncat > /dev/null\n", f); fclose(f); }
+    if (chmod(mute, 0700) != 0) diag("chmod failed");
+    c = *base;
+    c.cache_dir = "";
+    c.helper = mute;
+    mpr__cuda_jit *j = NULL;
+    mpr__cuda_jit_mod *m = NULL;
+    mpr_status st = MPR_ERR_INVALID;
+    if (mpr__cuda_jit_new(&c, &j) == MPR_OK && mpr__cuda_jit_submit(j, s1, l1, &m) == MPR_OK) st = mpr__cuda_jit_wait(m, -1);
+    ok(st == MPR_ERR_INTERNAL && mpr__cuda_jit_poll(m) == MPR__JIT_FAILED && strstr(mpr__cuda_jit_log(m), "without an answer"),
+       "a helper that dies without an answer: the module fails (%s: %s)", mpr_status_name(st), mpr__cuda_jit_log(m));
+    mpr__cuda_jit_release(m);
+    mpr__cuda_jit_free(j);
+    remove(mute);
+
+    /* freed while the helper compiles */
+    mpr_tape *big = circles(400);
+    size_t lb = 0;
+    char *sb = big ? module(big, &lb) : NULL;
+    c = *base;
+    j = NULL;
+    m = NULL;
+    int compiling = 0;
+    if (sb && mpr__cuda_jit_new(&c, &j) == MPR_OK && mpr__cuda_jit_submit(j, sb, lb, &m) == MPR_OK) {
+        for (int i = 0; i < 2000 && mpr__cuda_jit_poll(m) == MPR__JIT_QUEUED; i++) usleep(1000);
+        compiling = mpr__cuda_jit_poll(m) == MPR__JIT_COMPILING;
+    }
+    mpr__cuda_jit_info in;
+    mpr__cuda_jit_get_info(m, &in);
+    char path[1200];
+    snprintf(path, sizeof path, "%s/%016llx.cubin", dir, (unsigned long long)in.hash);
+    mpr__cuda_jit_release(m);
+    mpr__cuda_jit_free(j);
+    const int there_at_free = file_exists(path);
+    int waited = 0;
+    while (!file_exists(path) && waited < 300000) { usleep(10000); waited += 10; }
+    if (!ok(compiling && file_exists(path), "freed while compiling (a %zu-byte module): the helper still writes the disk cache (%.1f s later)",
+            lb, waited / 1000.0))
+        diag("  compiling %d, file %s", compiling, path);
+    if (there_at_free) tap_skip(1, "the compile ended before the free");
+    else ok(1, "mpr__cuda_jit_free did not wait for the compile");
+    /* and a new jit starts from it */
+    j = NULL;
+    m = NULL;
+    memset(&in, 0, sizeof in);
+    if (mpr__cuda_jit_new(&c, &j) == MPR_OK && mpr__cuda_jit_submit(j, sb, lb, &m) == MPR_OK) mpr__cuda_jit_get_info(m, &in);
+    ok(in.state == MPR__JIT_READY && in.from_disk, "the next jit finds the module on disk");
+    mpr__cuda_jit_release(m);
+    mpr__cuda_jit_free(j);
+    free(sb);
+    mpr_tape_free(big);
+}
+
 int main(void) {
     tap_plan(0);
     int ndev = 0;
@@ -101,6 +242,8 @@ int main(void) {
     diag("NVRTC %d.%d, sm_%d, %s", ver / 1000, (ver % 1000) / 10, mpr__cuda_jit_arch(j),
          ndev > 0 ? "a GPU" : "no GPU (compile only)");
     ok(!strcmp(mpr__cuda_jit_cache_dir(j), dir), "the cache folder is the one given");
+    ok(mpr__cuda_jit_helper(j) != NULL, "the compile helper is found in the build tree: %s",
+       mpr__cuda_jit_helper(j) ? mpr__cuda_jit_helper(j) : "no");
 
     mpr_tape *t1 = circle(0.5f), *t2 = circle(0.25f), *t3 = circle(0.125f);
     size_t l1 = 0, l2 = 0, l3 = 0;
@@ -119,7 +262,8 @@ int main(void) {
     mpr__cuda_jit_get_info(m1, &in);
     ok(in.state == MPR__JIT_READY && !in.from_disk && in.compile_ms > 0 && in.binary_bytes > 0,
        "compiled by NVRTC in %.0f ms, %zu bytes of machine code", in.compile_ms, in.binary_bytes);
-    ok(count_files() == 1, "one file in the disk cache");
+    ok(in.by_helper, "by the helper, in a process of its own");
+    ok(count_files() == 1, "one file in the disk cache (the helper's)");
 
     mpr__cuda_jit_mod *again = NULL;
     ok(mpr__cuda_jit_submit(j, s1, l1, &again) == MPR_OK && again == m1 && mpr__cuda_jit_poll(again) == MPR__JIT_READY,
@@ -217,6 +361,8 @@ int main(void) {
            "no GPU: loading fails with MPR_ERR_DEVICE (%s)", mpr_errmsg());
     }
     mpr__cuda_jit_release(m1);
+
+    test_helper(&cfg, s1, l1);
 
     /* Freed with a compile queued. */
     mpr__cuda_jit_mod *q4 = NULL;

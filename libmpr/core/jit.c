@@ -157,6 +157,7 @@ void mpr__jit_free(mpr__jit *j) {
     j->stop = 1;
     pthread_cond_broadcast(&j->cv);
     pthread_mutex_unlock(&j->mu);
+    if (j->have_worker && j->hooks.abandon) j->hooks.abandon(j->hooks.user);
     if (j->have_worker) pthread_join(j->worker, NULL);
     while (j->qhead) jit_dequeue(j, j->qhead);
     while (j->head) {

@@ -47,6 +47,9 @@ typedef struct mpr__jit_hooks {
     void (*store)(void *user, const char *src, size_t len, uint64_t hash, const void *product);
     /* Frees a product (never while the worker compiles that module). */
     void (*destroy)(void *user, void *product);
+    /* (optional) mpr__jit_free's thread, before it joins the worker: a
+     * compile in progress may end now (its module is dropped anyway). */
+    void (*abandon)(void *user);
 } mpr__jit_hooks;
 
 typedef struct mpr__jit_info {
@@ -63,8 +66,8 @@ typedef struct mpr__jit_info {
  * with the source. max_modules 0: 16; max_source 0: 16 MiB. */
 mpr_status mpr__jit_new(const mpr__jit_hooks *hooks, const char *key, unsigned max_modules,
                         size_t max_source, mpr__jit **out);
-/* Waits for the compile in progress, then frees every module (held ones
- * too: release them first). NULL is a no-op. */
+/* Tells hooks->abandon, waits for the compile in progress, then frees
+ * every module (held ones too: release them first). NULL is a no-op. */
 void mpr__jit_free(mpr__jit *j);
 /* The hash seed of the key (what submit hashes the source with). */
 uint64_t mpr__jit_key_hash(const mpr__jit *j);
