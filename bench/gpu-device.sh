@@ -25,7 +25,8 @@
 #            $C/bcache), kernel time by CUDA events, image checked
 #   leaf     the compiled leaves (tuning jit, CUDA 2D): test-cuda's leaf
 #            part, then cuda-bench on $LEAF_CASES with the series
-#            interpreted / jit=1 / jit=1,root2d=64 / jit=-1 (modules from $C/xdg/mpr
+#            $LEAF_TUNINGS (interpreted / the default (auto) / jit=1 / 16^2
+#            and 64^2 leaf roots / jit=-1 waiting; modules from $C/xdg/mpr
 #            when carried, else NVRTC compiles them first: a minute each
 #            for text and prospero)
 #   tiled    gpu-brute --tiled: the compiled hierarchy (modules from
@@ -61,6 +62,7 @@ if [ -n "$ocl" ] && ! grep -qs nvidia /etc/OpenCL/vendors/*; then
     mkdir -p /tmp/icd; echo "$ocl" > /tmp/icd/nvidia.icd; export OCL_ICD_VENDORS=/tmp/icd
 fi
 LEAF_CASES=${LEAF_CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096}
+LEAF_TUNINGS=${LEAF_TUNINGS:-jit=0;;jit=1,jit_wait=-1;jit=1,jit_wait=-1,leaf_root=16;jit=1,jit_wait=-1,leaf_root=64;jit=-1,jit_wait=-1}
 [ -d "$C/xdg" ] && export XDG_CACHE_HOME=$C/xdg
 stages=${*:-env tests repeat bench brute leaf tiled opencl prof}
 T0=$(date +%s)
@@ -155,7 +157,7 @@ for s in $stages; do
         MPR_CUDA_TEST_PARTS=leaf new timeout 300 "$C/new/test-cuda" > "$L/test-leaf.log" 2>&1
         tap test-leaf $?
         grep -A4 '^not ok' "$L/test-leaf.log" | head -20
-        MPR_BENCH_CHECK=1 new timeout 400 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$LEAF_CASES" ";jit=1,jit_wait=-1;jit=1,jit_wait=-1,root2d=64;jit=-1,jit_wait=-1" \
+        MPR_BENCH_CHECK=1 new timeout 400 "$C/new/cuda-bench" cuda "$M" "$FRAMES" "$LEAF_CASES" "$LEAF_TUNINGS" \
             "$L/bench-leaf.csv" > "$L/bench-leaf.log" 2>&1
         echo "cuda-bench leaf rc=$?" | tee -a "$L/summary.txt"
         grep -v '^    levels' "$L/bench-leaf.log" | cut -c1-190 ;;

@@ -88,10 +88,11 @@ static void mpr__cu_mesh_destroy(struct mpr__cu_mesh *m);
  * cuda-jit.c) and this kernel. A 2D frame drawn by them runs the root
  * level only (which writes each ambiguous root tile's choice words,
  * gp-space.inc) and then this kernel: 256 threads a block, E * E / 256
- * blocks a root tile of edge E (32 or 64), a thread a pixel, so decided
- * branches of the tile are skipped in compiled code (uniform over the
- * block) and the tile's pixels are set in the mask bits as the points
- * kernel sets them. mpr__gp_leaf is gp-format.h's, checked here. */
+ * blocks a root tile of edge E (16, 32 or 64), a thread a pixel, so
+ * decided branches of the tile are skipped in compiled code (uniform over
+ * the block) and the tile's pixels are set in the mask bits as the points
+ * kernel sets them: lane 8b of a warp's ballot writes the byte of the
+ * pixels of threads 8b..8b+7 (a row of E >= 32, or 32 / E rows of E). mpr__gp_leaf is gp-format.h's, checked here. */
 extern "C" const char mpr__cuda_leaf_text[] =
     "typedef struct mpr__gp_leaf {\n"
     "    unsigned long long off_jw, off_jcls, off_bits;\n"
@@ -115,8 +116,8 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "    }\n"
     "    const unsigned m = __ballot_sync(0xffffffffu, in), lane = threadIdx.x & 31u;\n"
     "    if (lane < 4u) {\n"
-    "        const unsigned col0 = tx * E + (c & ~31u);\n"
-    "        arena[L->off_bits + (unsigned long long)j * L->pitch + col0 / 8u + lane] = (unsigned char)(m >> (8u * lane));\n"
+    "        const unsigned t8 = (threadIdx.x & ~31u) + 8u * lane, j8 = ty * E + part * rows + t8 / E;\n"
+    "        arena[L->off_bits + (unsigned long long)j8 * L->pitch + (tx * E + t8 % E) / 8u] = (unsigned char)(m >> (8u * lane));\n"
     "    }\n"
     "}\n";
 static_assert(sizeof(mpr__gp_leaf) == 48, "the leaf kernel's view of mpr__gp_leaf");
@@ -242,6 +243,7 @@ static mpr_status mpr__cu_init(mpr_backend *be, const mpr_backend_options *opts)
     c->mem_total = prop.totalGlobalMem;
     mpr__cu_kernels(c->fn);
     if (c->gp.tune.jit != 0) c->gp.jit_extra = mpr__cuda_leaf_text;
+    c->gp.jit_eager = c->gp.tune.jit == 1 || c->gp.tune.jit_wait != 0;
     MPR__CU_TRY(cudaSetDevice(dev), "cudaSetDevice");
     MPR__CU_TRY(cudaStreamCreateWithFlags(&c->stream, cudaStreamNonBlocking), "cudaStreamCreate");
     MPR__CU_TRY(cudaEventCreate(&c->ev0), "cudaEventCreate");
@@ -297,7 +299,7 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     c->jk = NULL;
     c->jframes = 0;
     memset(&c->jv, 0, sizeof c->jv);
-    if (st != MPR_OK || !c->gp.jit_src) return st;
+    if (st != MPR_OK || !mpr__gp_leaf_able(&c->gp)) return st;
     /* auto compiles a tape once it has drawn a few frames (a one-off
      * render never waits for NVRTC at exit); asked for, at once */
     if (c->gp.tune.jit == 1 || c->gp.tune.jit_wait != 0) return mpr__cu_leaf_submit(be, c);
@@ -335,7 +337,13 @@ fail:
  * off for this backend (frames interpret, as without them), except with
  * jit=1, where it is an error. */
 static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c) {
-    if (c->jdead || !c->gp.jit_src || c->jmod) return MPR_OK;
+    if (c->jdead || !mpr__gp_leaf_able(&c->gp) || c->jmod) return MPR_OK;
+    mpr_status st = mpr__gp_leaf_make(&c->gp);
+    if (st != MPR_OK) {
+        c->jdead = 1;
+        if (c->gp.tune.jit == 1) return mpr__be_fail(be, st, "CUDA: writing the tape's code: %s", mpr_errmsg());
+        return MPR_OK;
+    }
     if (!c->jit) {
         mpr__cuda_jit_config cfg;
         memset(&cfg, 0, sizeof cfg);
@@ -347,7 +355,7 @@ static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c) {
             return MPR_OK;
         }
     }
-    mpr_status st = mpr__cuda_jit_submit(c->jit, c->gp.jit_src, c->gp.jit_len, &c->jmod);
+    st = mpr__cuda_jit_submit(c->jit, c->gp.jit_src, c->gp.jit_len, &c->jmod);
     if (st != MPR_OK) {
         c->jmod = NULL;
         c->jdead = 1;
@@ -381,7 +389,7 @@ static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
 static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p,
                              int is3d, mpr_status *st) {
     *st = MPR_OK;
-    if (is3d || p->precision == MPR_PRECISION_F64 || p->brute || !c->gp.jit_src || c->jdead) return 0;
+    if (is3d || p->precision == MPR_PRECISION_F64 || p->brute || !mpr__gp_leaf_able(&c->gp) || c->jdead) return 0;
     if (!c->jmod && c->gp.tune.jit < 0 && ++c->jframes >= 3) *st = mpr__cu_leaf_submit(be, c);
     if (*st != MPR_OK || !c->jmod) return 0;
     if (!c->jk) {
@@ -416,7 +424,7 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
 
 /* auto: the frame's device time for its path (see mpr__cu_leaf_pick). */
 static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int leaf) {
-    if (c->gp.tune.jit >= 0 || !c->gp.jit_src) return;
+    if (c->gp.tune.jit >= 0 || !mpr__gp_leaf_able(&c->gp)) return;
     mpr__cu_leaf_view(c, v, p);
     float ms = 0.0f;
     if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); return; }

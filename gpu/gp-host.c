@@ -79,7 +79,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->coop_pf = 1;
     t->coop_vw = -1;
     t->mesh = -1;
-    t->jit = 0;
+    t->jit = -1;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -164,6 +164,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "jit")) {
             if (v < -1 || v > 1) { snprintf(err, errn, "jit is -1, 0 or 1"); return -1; }
             t->jit = (int)v;
+        } else if (!strcmp(key, "leaf_root")) {
+            if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
+            t->leaf_root = (uint32_t)v;
         } else if (!strcmp(key, "jit_wait")) {
             if (v < -1) { snprintf(err, errn, "jit_wait is -1 or ms >= 0"); return -1; }
             t->jit_wait = v;
@@ -193,7 +196,8 @@ mpr_status mpr__gp_init(mpr_backend *be, mpr__gp *g, const mpr_backend_options *
 
 static void mpr__gp_drop_tape(mpr__gp *g) {
     mpr__free(g->root); mpr__free(g->consts_f); mpr__free(g->consts_d); mpr__free(g->jit_src);
-    g->root = NULL; g->consts_f = NULL; g->consts_d = NULL; g->jit_src = NULL;
+    mpr_tape_free(g->jit_tape);
+    g->root = NULL; g->consts_f = NULL; g->consts_d = NULL; g->jit_src = NULL; g->jit_tape = NULL;
     g->jit_len = 0;
     g->jit_words = 0;
     g->have_tape = 0;
@@ -221,6 +225,17 @@ static mpr_status mpr__gp_leaf_text(const mpr__tape *t, const char *extra, char 
  * shallow tapes stay as they are. */
 static int mpr__gp_use_rebalanced(int tune, uint32_t d0, uint32_t d1) {
     return tune == 1 || (tune < 0 && d0 > 64 && 2 * d1 < d0);
+}
+
+int mpr__gp_leaf_able(const mpr__gp *g) { return g->jit_words && (g->jit_src || g->jit_tape); }
+
+mpr_status mpr__gp_leaf_make(mpr__gp *g) {
+    if (g->jit_src || !g->jit_tape) return MPR_OK;
+    mpr_status st = mpr__gp_leaf_text(mpr__tape_get(g->jit_tape), g->jit_extra, &g->jit_src, &g->jit_len);
+    if (st != MPR_OK) return st;
+    mpr_tape_free(g->jit_tape);
+    g->jit_tape = NULL;
+    return MPR_OK;
 }
 
 mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, const char *extra, char **src, size_t *len) {
@@ -282,7 +297,9 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
         /* (the compiled leaves' code holds the old values: interpreted
          * until the next upload of new clauses) */
         mpr__free(g->jit_src);
+        mpr_tape_free(g->jit_tape);
         g->jit_src = NULL;
+        g->jit_tape = NULL;
         g->jit_len = 0;
         return MPR_OK;
     }
@@ -411,7 +428,19 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             mpr__free(kof);
             g->jit_map = (uint32_t)jit_at;
             g->jit_words = jit_words;
-            if ((st = mpr__gp_leaf_text(t, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
+            if (g->jit_eager) {
+                if ((st = mpr__gp_leaf_text(t, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
+            } else if (use_rb) {
+                g->jit_tape = rb;           /* (the source is written when wanted) */
+                rb = NULL;
+            } else {
+                /* a private copy sharing the clauses; without one, no leaves */
+                size_t nv = mpr_tape_var_count(tape);
+                double *vals = nv ? mpr__malloc(nv * sizeof *vals) : NULL;
+                for (size_t q = 0; vals && q < nv; q++) vals[q] = mpr_tape_var_value(tape, q);
+                if (!nv || vals) mpr_tape_bind(tape, vals, nv, &g->jit_tape);
+                mpr__free(vals);
+            }
         }
         g->root_cells = cells;
         g->n = n;
@@ -524,13 +553,14 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
     const int pinned = E0 != 0;
     if (!E0) E0 = (!is3d && (P->w > 2048 || P->h > 2048)) ? 256u : 64u;
-    /* The leaves' roots: 32 up to 1024^2 pixels, else 64, unless root2d
-     * pins them (32, or 64 for any other value). On an H200, 32 drew
-     * faster in all six cases measured at 512^2 and 1024^2 (fewer pixels
-     * for the compiled code), 64 in both at 4096^2 (bench/RESULTS.md,
-     * "Compiled leaves"). */
-    if (leaf) E0 = E0 == 32u || (!pinned && (uint64_t)P->w * P->h <= 1024u * 1024u) ? 32u : 64u;
-    static const uint32_t h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
+    /* The leaves' roots: leaf_root when set, else 32 up to 1024^2 pixels
+     * and 64 above, unless root2d pins them (32, or 64 for any other
+     * value). On an H200, 32 drew faster in all six cases measured at
+     * 512^2 and 1024^2 (fewer pixels for the compiled code), 64 in both
+     * at 4096^2 (bench/RESULTS.md, "Compiled leaves"). */
+    if (leaf) E0 = g->tune.leaf_root ? g->tune.leaf_root
+                   : E0 == 32u || (!pinned && (uint64_t)P->w * P->h <= 1024u * 1024u) ? 32u : 64u;
+    static const uint32_t h2_16[] = {16, 8}, h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;
     uint32_t nlev;
@@ -538,6 +568,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         if (E0 == 512) { edges = h2_512; nlev = 3; }
         else if (E0 == 256) { edges = h2_256; nlev = 3; }
         else if (E0 == 32) { edges = h2_32; nlev = 2; }
+        else if (E0 == 16) { edges = h2_16; nlev = 2; }     /* (the leaves only) */
         else { edges = h2_64; nlev = 2; }
     } else {
         if (E0 == 256) { edges = h3_256; nlev = 4; }

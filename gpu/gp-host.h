@@ -96,11 +96,14 @@ typedef struct mpr__gp_tuning {
     int mesh;                          /* the mesher's evaluator: MPR__MESH_EV_* bits it uses
                                           (1 crossings in one call, 2 interval passes; -1: the
                                           backend's default: 3) */
-    int jit;                           /* CUDA, compiled leaves in 2D: -1 auto (measured against
-                                          the interpreted levels per view), 0 never (the
-                                          default), 1 whenever the tape's module is ready */
+    int jit;                           /* CUDA, compiled leaves in 2D: -1 auto (the default:
+                                          measured against the interpreted levels per view,
+                                          compiled once a tape has drawn 3 frames), 0 never,
+                                          1 whenever the tape's module is ready */
     long jit_wait;                     /* ms an upload waits for the module (-1: until it is
                                           compiled; 0, the default: not at all) */
+    uint32_t leaf_root;                /* the compiled leaves' root tile edge: 16, 32 or 64
+                                          (0: by view size) */
 } mpr__gp_tuning;
 
 /* One step of a frame. LEAF: the compiled leaf kernel of the tape (the
@@ -165,11 +168,17 @@ typedef struct mpr__gp {
     mpr__gp_frame kept;
     /* Compiled leaves (CUDA): when the backend sets jit_extra (its kernel
      * text, codegen.h part 6), an upload also writes the choice map into
-     * the root region (jit_map: cell; jit_words words a tile) and the
-     * tape's module source (jit_src, jit_len: the uploaded tape's guided
-     * point function + jit_extra). The backend compiles it, and sets
-     * jit_frame before mpr__gp_plan for a frame the leaves should draw. */
+     * the root region (jit_map: cell; jit_words words a tile) and either
+     * the tape's module source (jit_src, jit_len: the uploaded tape's
+     * guided point function + jit_extra) when jit_eager, or the tape as it
+     * went to the device (jit_tape), from which mpr__gp_leaf_make writes
+     * the source when the backend first wants it (about 15 ms for a
+     * 6000-clause tape, which a one-off render need not pay). The backend
+     * compiles it, and sets jit_frame before mpr__gp_plan for a frame the
+     * leaves should draw. */
     const char *jit_extra;
+    int jit_eager;
+    mpr_tape *jit_tape;
     char *jit_src;
     size_t jit_len;
     uint32_t jit_map, jit_words;
@@ -185,6 +194,12 @@ void mpr__gp_release(mpr__gp *g);
  * and wave schedules) and constants; for a binding of the resident tape
  * (same code_serial) only the constants. On failure the old tape is gone. */
 mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape);
+
+/* The compiled leaves of the uploaded tape: 1 when they can be had
+ * (jit_extra set, clauses uploaded since the last binding); make writes
+ * jit_src from jit_tape if it is not there yet. */
+int mpr__gp_leaf_able(const mpr__gp *g);
+mpr_status mpr__gp_leaf_make(mpr__gp *g);
 
 /* The module source of the compiled leaves for tape t as it goes to the
  * device (rebalanced as mpr__gp_upload would, with tuning rebalance r:

@@ -454,15 +454,25 @@ static void stats(backend *B, const mpr_tape *t) {
     mpr_image img;
     mpr_image_alloc(&img, 130, 70, MPR_PIXEL_GRAY8);
     int r = mpr_render_2d(B->be, t, &v, &p, &img) == MPR_OK;
-    ok(r && s.levels == 2 && s.tile_size[0] == 64 && s.tile_size[1] == 8 && s.tiles[0] == 3 * 2 &&
-           s.tiles[0] == s.filled[0] + s.empty[0] + s.ambiguous[0] &&
-           s.tiles[1] == s.filled[1] + s.empty[1] + s.ambiguous[1] && s.tiles[1] <= 64 * s.ambiguous[0] &&
-           s.tiles[1] > 0 && s.points <= 64 * s.ambiguous[1] && s.points > 0 &&
-           s.root_clauses == mpr_tape_clause_count(t) && s.samples == 130 * 70 &&
-           s.tape_sum[0] == (double)s.tiles[0] * s.root_clauses &&
-           s.interval_clauses == s.tape_sum[0] + s.tape_sum[1] && s.culled[0] == 0 &&
-           s.point_clauses <= (double)s.points * s.root_clauses,
-       "%s: 2D statistics are consistent", B->name);
+    if (r && s.levels == 1 && !strncmp(B->name, "cuda", 4)) {
+        /* cuda's compiled leaves (auto, the default) drew it: the root
+         * level, then every pixel of its ambiguous tiles as a point */
+        const uint32_t e = s.tile_size[0];
+        ok((e == 16 || e == 32 || e == 64) && s.tiles[0] == s.filled[0] + s.empty[0] + s.ambiguous[0] &&
+               s.points == s.ambiguous[0] * e * e && s.root_clauses == mpr_tape_clause_count(t) &&
+               s.samples == 130 * 70,
+           "%s: 2D statistics are consistent (the compiled leaves drew it, %u^2 roots)", B->name, e);
+    } else {
+        ok(r && s.levels == 2 && s.tile_size[0] == 64 && s.tile_size[1] == 8 && s.tiles[0] == 3 * 2 &&
+               s.tiles[0] == s.filled[0] + s.empty[0] + s.ambiguous[0] &&
+               s.tiles[1] == s.filled[1] + s.empty[1] + s.ambiguous[1] && s.tiles[1] <= 64 * s.ambiguous[0] &&
+               s.tiles[1] > 0 && s.points <= 64 * s.ambiguous[1] && s.points > 0 &&
+               s.root_clauses == mpr_tape_clause_count(t) && s.samples == 130 * 70 &&
+               s.tape_sum[0] == (double)s.tiles[0] * s.root_clauses &&
+               s.interval_clauses == s.tape_sum[0] + s.tape_sum[1] && s.culled[0] == 0 &&
+               s.point_clauses <= (double)s.points * s.root_clauses,
+           "%s: 2D statistics are consistent", B->name);
+    }
     mpr_image_release(&img);
     mpr_view_init(&v, 70, 70, 70);
     mpr_image d;
