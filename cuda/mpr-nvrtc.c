@@ -101,5 +101,13 @@ int main(int argc, char **argv) {
         mpr__nv_store(&A, dir, max, hash, key, key_len, src, src_len, bin, blen, uniq);
     }
     answer(st, log, bin, blen);
+    free(bin);
+    free(log);
+    mpr__nv_close(&nv);
+    for (uint64_t i = 0; i < nopts; i++) free(opts[i]);
+    free(opts);
+    free(key);
+    free(dir);
+    free(src);
     return 0;
 }
