@@ -87,8 +87,9 @@ static void mpr__cu_mesh_destroy(struct mpr__cu_mesh *m);
  * function (libmpr/core/codegen.h, PT | GUIDED, compiled by NVRTC through
  * cuda-jit.c) and this kernel. A 2D frame drawn by them runs the root
  * level only (which writes each ambiguous root tile's choice words,
- * gp-space.inc) and then this kernel: 256 threads a block, E * E / 256
- * blocks a root tile of edge E (16, 32 or 64), a thread a pixel, so
+ * gp-space.inc) and then this kernel: T threads a block (256, or tuning
+ * leaf_threads), E * E / T blocks a root tile of edge E (16, 32 or 64), a
+ * thread a pixel, so
  * decided branches of the tile are skipped in compiled code (uniform over
  * the block) and the tile's pixels are set in the mask bits as the points
  * kernel sets them: lane 8b of a warp's ballot writes the byte of the
@@ -101,7 +102,7 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "static_assert(sizeof(mpr__gp_leaf) == 48, \"mpr__gp_leaf of gpu/gp-format.h\");\n"
     "extern \"C\" __global__ void __launch_bounds__(256)\n"
     "mpr__leaf_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
-    "    const unsigned E = L->edge, rows = 256u / E, per = E / rows;\n"
+    "    const unsigned E = L->edge, rows = blockDim.x / E, per = E / rows;\n"
     "    const unsigned tile = blockIdx.x / per, part = blockIdx.x % per;\n"
     "    if (!((const unsigned *)(arena + L->off_jcls))[tile]) return;\n"
     "    const unsigned tx = tile % L->ntx, ty = tile / L->ntx;\n"

@@ -164,6 +164,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "jit")) {
             if (v < -1 || v > 1) { snprintf(err, errn, "jit is -1, 0 or 1"); return -1; }
             t->jit = (int)v;
+        } else if (!strcmp(key, "leaf_threads")) {
+            if (v != 0 && v != 64 && v != 128 && v != 256) { snprintf(err, errn, "leaf_threads is 0, 64, 128 or 256"); return -1; }
+            t->leaf_threads = (uint32_t)v;
         } else if (!strcmp(key, "leaf_root")) {
             if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
             t->leaf_root = (uint32_t)v;
@@ -880,8 +883,9 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     } else {
         mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
         if (leaf) {
-            /* 256 threads a block, E*E/256 blocks a root tile */
-            mpr__gp_op_launch(f, 0, (uint32_t)(nroot * E0 * E0 / 256u), 256, 0, 0);
+            /* T threads a block (256 unless leaf_threads), E*E/T blocks a root tile */
+            const uint32_t lt = g->tune.leaf_threads ? g->tune.leaf_threads : 256u;
+            mpr__gp_op_launch(f, 0, (uint32_t)(nroot * E0 * E0 / lt), lt, 0, 0);
             f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
         } else {
             if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);

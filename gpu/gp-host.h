@@ -104,6 +104,7 @@ typedef struct mpr__gp_tuning {
                                           compiled; 0, the default: not at all) */
     uint32_t leaf_root;                /* the compiled leaves' root tile edge: 16, 32 or 64
                                           (0: by view size) */
+    uint32_t leaf_threads;             /* their kernel's block size: 64, 128, 256 (0: 256) */
 } mpr__gp_tuning;
 
 /* One step of a frame. LEAF: the compiled leaf kernel of the tape (the

@@ -601,7 +601,8 @@ static void test_leaf(void) {
     static const char *const models[] = {"hello-world.vm", "gears-2d.vm", "colonnade.vm"};
     static const char *const tun[] = {"jit=1,jit_wait=-1", "jit=1,jit_wait=-1,root2d=32", "jit=-1,jit_wait=-1",
                                       "jit=1,jit_wait=-1,graph=0", "jit=1,jit_wait=-1,leaf_root=16",
-                                      "jit=1,jit_wait=-1,leaf_root=64"};
+                                      "jit=1,jit_wait=-1,leaf_root=64", "jit=1,jit_wait=-1,leaf_root=16,leaf_threads=64",
+                                      "jit=1,jit_wait=-1,leaf_threads=128"};
     static const uint32_t sizes[][2] = {{256, 200}, {700, 513}};
     for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
         mpr_backend_options o;
