@@ -89,11 +89,12 @@ static void mpr__cu_mesh_destroy(struct mpr__cu_mesh *m);
  * level only (which writes each ambiguous root tile's choice words,
  * gp-space.inc) and then this kernel: T threads a block (256, or tuning
  * leaf_threads), E * E / T blocks a root tile of edge E (16, 32 or 64), a
- * thread a pixel, so
- * decided branches of the tile are skipped in compiled code (uniform over
- * the block) and the tile's pixels are set in the mask bits as the points
- * kernel sets them: lane 8b of a warp's ballot writes the byte of the
- * pixels of threads 8b..8b+7 (a row of E >= 32, or 32 / E rows of E). mpr__gp_leaf is gp-format.h's, checked here. */
+ * thread a pixel, so decided branches of the tile are skipped in compiled
+ * code (uniform over the block) and the tile's pixels are set in the mask
+ * bits as the points kernel sets them: lane b < 4 of a warp writes the
+ * byte of threads 8b .. 8b + 7 of its ballot (within one row when E >= 32;
+ * a warp spans 32 / E rows when E is 16). mpr__gp_leaf is gp-format.h's,
+ * checked here. */
 extern "C" const char mpr__cuda_leaf_text[] =
     "typedef struct mpr__gp_leaf {\n"
     "    unsigned long long off_jw, off_jcls, off_bits;\n"
