@@ -5,6 +5,7 @@
 #include "config.h"
 #include "mpr.h"
 #include "cuda/nvrtc-rt.h"
+#include "core/fnv.h"
 
 #include <dirent.h>
 #include <dlfcn.h>
@@ -120,16 +121,6 @@ int mpr__nv_compile(const mpr__nvrtc *n, const mpr__nv_alloc *a, const char *src
 
 #define NV_FILE_MAGIC "MPRJIT01"
 
-uint64_t mpr__nv_fnv(const void *p, size_t n, uint64_t h) {
-    const unsigned char *s = p;
-    for (size_t i = 0; i < n; i++) {
-        h ^= s[i];
-        h *= 0x100000001b3ull;
-    }
-    return h;
-}
-
-#define NV_FNV_SEED 0xcbf29ce484222325ull
 
 static int nv_mkdirs(const mpr__nv_alloc *a, const char *dir) {
     size_t n = strlen(dir);
@@ -213,7 +204,7 @@ int mpr__nv_store(const mpr__nv_alloc *a, const char *dir, uint64_t max, uint64_
         if (f) {
             bad = nv_write(f, NV_FILE_MAGIC, 8) || nv_write_u64(f, hash) || nv_write_u64(f, key_len) ||
                   nv_write(f, key, key_len) || nv_write_u64(f, len) || nv_write(f, src, len) ||
-                  nv_write_u64(f, blen) || nv_write(f, bin, blen) || nv_write_u64(f, mpr__nv_fnv(bin, blen, NV_FNV_SEED));
+                  nv_write_u64(f, blen) || nv_write(f, bin, blen) || nv_write_u64(f, mpr__fnv1a(bin, blen, MPR__FNV_SEED));
             if (fclose(f) != 0) bad = 1;
         }
         if (bad || rename(tmp, path) != 0) { remove(tmp); bad = 1; }
@@ -260,7 +251,7 @@ int mpr__nv_load(const mpr__nv_alloc *a, const char *dir, uint64_t hash, const c
              nv_read_u64(f, &bl) == 0 && bl > 0 && bl < ((uint64_t)1 << 32);
     if (ok) ok = (b = a->alloc((size_t)bl)) != NULL;
     if (ok) ok = fread(b, 1, (size_t)bl, f) == (size_t)bl && nv_read_u64(f, &check) == 0 &&
-                 check == mpr__nv_fnv(b, (size_t)bl, NV_FNV_SEED);
+                 check == mpr__fnv1a(b, (size_t)bl, MPR__FNV_SEED);
     fclose(f);
     if (!ok) { a->release(b); a->release(path); return -1; }
     utimensat(AT_FDCWD, path, NULL, 0);    /* recently used: kept by nv_prune */

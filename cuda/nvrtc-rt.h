@@ -66,9 +66,6 @@ void mpr__nv_close(mpr__nvrtc *n);
 int mpr__nv_compile(const mpr__nvrtc *n, const mpr__nv_alloc *a, const char *src, unsigned nopts,
                     const char *const *opts, void **bin, size_t *blen, char **log);
 
-/* 64-bit FNV-1a (the cache file's check of its machine code). */
-uint64_t mpr__nv_fnv(const void *p, size_t n, uint64_t h);
-
 /* The cache file of module `hash` in dir: store (0 when written; "uniq"
  * makes the temporary name unique among writers; then, when the folder's
  * modules hold more than max bytes (0: no bound), the least recently used

@@ -21,6 +21,7 @@ noinst_HEADERS += \
 	libmpr/core/util.h \
 	libmpr/core/simd.h \
 	libmpr/core/codegen.h \
+	libmpr/core/fnv.h \
 	libmpr/core/jit.h \
 	libmpr/math/mpr-math.h \
 	libmpr/math/mpr-math-rules.h \

@@ -18,6 +18,7 @@
  */
 #include "config.h"
 #include "core/codegen.h"
+#include "core/fnv.h"
 #include "core/errors.h"
 
 #include <math.h>
@@ -89,14 +90,7 @@ void mpr__cg_text_free(mpr__cg_text *t) {
     memset(t, 0, sizeof *t);
 }
 
-uint64_t mpr__cg_hash(const void *p, size_t n, uint64_t h) {
-    const unsigned char *s = p;
-    for (size_t i = 0; i < n; i++) {
-        h ^= s[i];
-        h *= 0x100000001b3ull;
-    }
-    return h;
-}
+uint64_t mpr__cg_hash(const void *p, size_t n, uint64_t h) { return mpr__fnv1a(p, n, h); }
 
 /* ---- choices ----------------------------------------------------------- */
 
