@@ -15,7 +15,6 @@
 #include <poll.h>
 #include <signal.h>
 #include <spawn.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -58,39 +57,13 @@ struct mpr__cuda_jit {
     int cancel[2];              /* a byte here ends the worker's wait for the helper */
 };
 
-static char *jit_strdup(const char *s) {
-    size_t n = strlen(s) + 1;
-    char *d = mpr__malloc(n);
-    if (d) memcpy(d, s, n);
-    return d;
-}
-
-static char *jit_printf(const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 1, 2)))
-#endif
-    ;
-static char *jit_printf(const char *fmt, ...) {
-    va_list ap;
-    va_start(ap, fmt);
-    int n = vsnprintf(NULL, 0, fmt, ap);
-    va_end(ap);
-    if (n < 0) return NULL;
-    char *s = mpr__malloc((size_t)n + 1);
-    if (!s) return NULL;
-    va_start(ap, fmt);
-    vsnprintf(s, (size_t)n + 1, fmt, ap);
-    va_end(ap);
-    return s;
-}
-
 /* The XDG rule: $XDG_CACHE_HOME/mpr if that is an absolute path, else
  * $HOME/.cache/mpr; NULL if neither. */
 static char *jit_default_cache_dir(void) {
     const char *x = getenv("XDG_CACHE_HOME");
-    if (x && x[0] == '/') return jit_printf("%s/mpr", x);
+    if (x && x[0] == '/') return mpr__nv_printf(&jit_a, "%s/mpr", x);
     const char *h = getenv("HOME");
-    if (h && h[0] == '/') return jit_printf("%s/.cache/mpr", h);
+    if (h && h[0] == '/') return mpr__nv_printf(&jit_a, "%s/.cache/mpr", h);
     return NULL;
 }
 
@@ -131,6 +104,46 @@ static int jit_disk_load(void *user, const char *src, size_t len, uint64_t hash,
 
 /* ---- compiling (worker thread: no CUDA calls here) ------------------------- */
 
+/* Starts mpr-nvrtc with fd as its standard input and output (stderr to
+ * /dev/null, signals as by default): 0, or posix_spawn's error. */
+static int jit_spawn(const char *path, int fd, pid_t *pid) {
+    posix_spawn_file_actions_t fa;
+    posix_spawnattr_t at;
+    int e = posix_spawn_file_actions_init(&fa);
+    if (e != 0) return e;
+    if ((e = posix_spawnattr_init(&at)) != 0) {
+        posix_spawn_file_actions_destroy(&fa);
+        return e;
+    }
+    sigset_t none, dflt;
+    sigemptyset(&none);
+    sigemptyset(&dflt);
+    sigaddset(&dflt, SIGPIPE);
+    posix_spawn_file_actions_adddup2(&fa, fd, 0);
+    posix_spawn_file_actions_adddup2(&fa, fd, 1);
+    posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+    posix_spawnattr_setsigmask(&at, &none);
+    posix_spawnattr_setsigdefault(&at, &dflt);
+    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
+    char name[] = "mpr-nvrtc";
+    char *argv[] = {name, NULL};
+    e = posix_spawn(pid, path, &fa, &at, argv, environ);
+    posix_spawnattr_destroy(&at);
+    posix_spawn_file_actions_destroy(&fa);
+    return e;
+}
+
+/* The request of cuda/nvrtc-rt.h for src: 0 when all of it was sent. */
+static int jit_send_request(const mpr__cuda_jit *j, int fd, const char *src, size_t len) {
+    const size_t dl = j->cache_dir ? strlen(j->cache_dir) : 0;
+    int bad = mpr__nv_send(fd, MPR__NV_MAGIC, 8) || mpr__nv_send_u64(fd, (uint64_t)j->nvrtc.version) ||
+              mpr__nv_send_u64(fd, j->n_opts);
+    for (unsigned i = 0; i < j->n_opts && !bad; i++) bad = mpr__nv_send_blob(fd, j->opts[i], strlen(j->opts[i]));
+    return bad || mpr__nv_send_u64(fd, mpr__cg_hash(src, len, mpr__jit_key_hash(j->q))) ||
+           mpr__nv_send_blob(fd, j->key, j->key_len) || mpr__nv_send_blob(fd, dl ? j->cache_dir : "", dl) ||
+           mpr__nv_send_u64(fd, j->cache_max) || mpr__nv_send_blob(fd, src, len);
+}
+
 /* Out of process: one request to mpr-nvrtc (cuda/nvrtc-rt.h), then its
  * answer or the jit's abandon, whichever comes first. *fallback: the helper
  * could not be used (not started, no NVRTC there, another NVRTC version),
@@ -140,49 +153,15 @@ static mpr_status jit_compile_helper(mpr__cuda_jit *j, const char *src, size_t l
     *fallback = 1;
     int sv[2];
     if (socketpair(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0, sv) != 0) return MPR_ERR_INTERNAL;
-    posix_spawn_file_actions_t fa;
-    posix_spawnattr_t at;
-    sigset_t none, dflt;
-    sigemptyset(&none);
-    sigemptyset(&dflt);
-    sigaddset(&dflt, SIGPIPE);
-    int e = posix_spawn_file_actions_init(&fa);
+    pid_t pid;
+    int e = jit_spawn(j->helper, sv[1], &pid);
+    close(sv[1]);
     if (e == 0) {
-        if ((e = posix_spawnattr_init(&at)) == 0) {
-            posix_spawn_file_actions_adddup2(&fa, sv[1], 0);
-            posix_spawn_file_actions_adddup2(&fa, sv[1], 1);
-            posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
-            posix_spawnattr_setsigmask(&at, &none);
-            posix_spawnattr_setsigdefault(&at, &dflt);
-            posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF);
-            char name[] = "mpr-nvrtc";
-            char *argv[] = {name, NULL};
-            pid_t pid;
-            e = posix_spawn(&pid, j->helper, &fa, &at, argv, environ);
-            posix_spawnattr_destroy(&at);
-            close(sv[1]);
-            sv[1] = -1;
-            if (e == 0) {
-                const size_t dl = j->cache_dir ? strlen(j->cache_dir) : 0;
-                int bad = mpr__nv_send(sv[0], MPR__NV_MAGIC, 8) || mpr__nv_send_u64(sv[0], (uint64_t)j->nvrtc.version) ||
-                          mpr__nv_send_u64(sv[0], j->n_opts);
-                for (unsigned i = 0; i < j->n_opts && !bad; i++) {
-                    const size_t ol = strlen(j->opts[i]);
-                    bad = mpr__nv_send_u64(sv[0], ol) || mpr__nv_send(sv[0], j->opts[i], ol);
-                }
-                bad = bad || mpr__nv_send_u64(sv[0], mpr__cg_hash(src, len, mpr__jit_key_hash(j->q))) ||
-                      mpr__nv_send_u64(sv[0], j->key_len) || mpr__nv_send(sv[0], j->key, j->key_len) ||
-                      mpr__nv_send_u64(sv[0], dl) || mpr__nv_send(sv[0], dl ? j->cache_dir : "", dl) ||
-                      mpr__nv_send_u64(sv[0], j->cache_max) || mpr__nv_send_u64(sv[0], len) || mpr__nv_send(sv[0], src, len);
-                shutdown(sv[0], SHUT_WR);
-                /* the first process exits once it has read the request */
-                while (waitpid(pid, NULL, 0) < 0 && errno == EINTR) {}
-                e = bad ? -1 : 0;
-            }
-        }
-        posix_spawn_file_actions_destroy(&fa);
+        e = jit_send_request(j, sv[0], src, len) ? -1 : 0;
+        shutdown(sv[0], SHUT_WR);
+        /* the first process exits once it has read the request */
+        while (waitpid(pid, NULL, 0) < 0 && errno == EINTR) {}
     }
-    if (sv[1] >= 0) close(sv[1]);
     if (e != 0) { close(sv[0]); return MPR_ERR_INTERNAL; }
 
     *fallback = 0;
@@ -190,7 +169,7 @@ static mpr_status jit_compile_helper(mpr__cuda_jit *j, const char *src, size_t l
     while (poll(pf, 2, -1) < 0 && errno == EINTR) {}
     if (!(pf[0].revents & (POLLIN | POLLHUP | POLLERR))) {
         close(sv[0]);
-        *logp = jit_strdup("cuda-jit: the jit was freed before mpr-nvrtc answered (it still writes the disk cache)");
+        *logp = mpr__nv_printf(&jit_a, "cuda-jit: the jit was freed before mpr-nvrtc answered (it still writes the disk cache)");
         return MPR_ERR_LIMIT;
     }
     char magic[8];
@@ -204,7 +183,7 @@ static mpr_status jit_compile_helper(mpr__cuda_jit *j, const char *src, size_t l
     if (!got) {
         mpr__free(log);
         mpr__free(bin);
-        *logp = jit_strdup("cuda-jit: mpr-nvrtc ended without an answer");
+        *logp = mpr__nv_printf(&jit_a, "cuda-jit: mpr-nvrtc ended without an answer");
         return MPR_ERR_INTERNAL;
     }
     if (st == MPR_ERR_UNSUPPORTED) {
@@ -275,12 +254,12 @@ static char *jit_find_helper(void) {
         *slash = '\0';
         static const char *const rel[] = {"%s/mpr-nvrtc", "%s/../cuda/mpr-nvrtc", "%s/../libexec/mpr/mpr-nvrtc"};
         for (size_t r = 0; r < sizeof rel / sizeof *rel; r++) {
-            char *p = jit_printf(rel[r], where[w]);
+            char *p = mpr__nv_printf(&jit_a, rel[r], where[w]);
             if (p && access(p, X_OK) == 0) return p;
             mpr__free(p);
         }
     }
-    char *p = jit_printf("%s/mpr/mpr-nvrtc", MPR_LIBEXECDIR);
+    char *p = mpr__nv_printf(&jit_a, "%s/mpr/mpr-nvrtc", MPR_LIBEXECDIR);
     if (p && access(p, X_OK) == 0) return p;
     mpr__free(p);
     return NULL;
@@ -326,7 +305,7 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
     mpr__nv_open(&j->nvrtc);
     int bad = 0;
     if (j->nvrtc.lib && (!cfg->helper || cfg->helper[0])) {
-        j->helper = cfg->helper ? (access(cfg->helper, X_OK) == 0 ? jit_strdup(cfg->helper) : NULL) : jit_find_helper();
+        j->helper = cfg->helper ? (access(cfg->helper, X_OK) == 0 ? mpr__nv_printf(&jit_a, "%s", cfg->helper) : NULL) : jit_find_helper();
         if (j->helper && pipe2(j->cancel, O_CLOEXEC | O_NONBLOCK) != 0) {
             mpr__free(j->helper);
             j->helper = NULL;
@@ -334,7 +313,7 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
         }
     }
     if (cfg->cache_dir) {
-        j->cache_dir = jit_strdup(cfg->cache_dir);
+        j->cache_dir = mpr__nv_printf(&jit_a, "%s", cfg->cache_dir);
         bad |= !j->cache_dir;
     } else {
         j->cache_dir = jit_default_cache_dir();         /* NULL: no cache */
@@ -345,9 +324,9 @@ mpr_status mpr__cuda_jit_new(const mpr__cuda_jit_config *cfg, mpr__cuda_jit **ou
     j->opts = mpr__calloc(j->n_opts, sizeof *j->opts);
     bad |= !j->opts;
     if (j->opts) {
-        j->opts[0] = jit_printf("-arch=sm_%d", arch);
-        j->opts[1] = jit_strdup("--fmad=false");
-        for (unsigned i = 0; i < cfg->n_options; i++) j->opts[2 + i] = jit_strdup(cfg->options[i]);
+        j->opts[0] = mpr__nv_printf(&jit_a, "-arch=sm_%d", arch);
+        j->opts[1] = mpr__nv_printf(&jit_a, "--fmad=false");
+        for (unsigned i = 0; i < cfg->n_options; i++) j->opts[2 + i] = mpr__nv_printf(&jit_a, "%s", cfg->options[i]);
         for (unsigned i = 0; i < j->n_opts; i++) bad |= !j->opts[i];
     }
     if (!bad) {

@@ -34,11 +34,10 @@ static const mpr__nv_alloc A = {xalloc, xfree};
 
 #define MAX_TEXT ((uint64_t)1 << 30)
 
+/* (A send fails when the caller has gone: the cache has the module.) */
 static void answer(int st, const char *log, const void *bin, size_t blen) {
-    size_t ll = log ? strlen(log) : 0;
-    if (mpr__nv_send(1, MPR__NV_MAGIC, 8) || mpr__nv_send_u64(1, (uint64_t)st) || mpr__nv_send_u64(1, ll) ||
-        mpr__nv_send(1, log ? log : "", ll) || mpr__nv_send_u64(1, blen) || mpr__nv_send(1, bin, blen))
-        return;                 /* the caller has gone: the cache has it */
+    (void)(mpr__nv_send(1, MPR__NV_MAGIC, 8) || mpr__nv_send_u64(1, (uint64_t)st) ||
+           mpr__nv_send_blob(1, log ? log : "", log ? strlen(log) : 0) || mpr__nv_send_blob(1, bin, blen));
 }
 
 int main(int argc, char **argv) {

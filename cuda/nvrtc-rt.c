@@ -57,12 +57,7 @@ void mpr__nv_close(mpr__nvrtc *n) {
     memset(n, 0, sizeof *n);
 }
 
-static char *nv_printf(const mpr__nv_alloc *a, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-static char *nv_printf(const mpr__nv_alloc *a, const char *fmt, ...) {
+char *mpr__nv_printf(const mpr__nv_alloc *a, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     int n = vsnprintf(NULL, 0, fmt, ap);
@@ -84,7 +79,7 @@ int mpr__nv_compile(const mpr__nvrtc *n, const mpr__nv_alloc *a, const char *src
     mpr__nvrtc_prog p = NULL;
     mpr__nvrtc_result r = n->create(&p, src, "mpr-tape.cu", 0, NULL, NULL);
     if (r != 0) {
-        *logp = nv_printf(a, "nvrtcCreateProgram: %s", n->error_string(r));
+        *logp = mpr__nv_printf(a, "nvrtcCreateProgram: %s", n->error_string(r));
         return MPR_ERR_NOMEM;
     }
     r = n->compile(p, (int)nopts, opts);
@@ -95,7 +90,7 @@ int mpr__nv_compile(const mpr__nvrtc *n, const mpr__nv_alloc *a, const char *src
         log = NULL;
     }
     if (r != 0) {
-        *logp = nv_printf(a, "NVRTC: %s%s%s", n->error_string(r), log ? "\n" : "", log ? log : "");
+        *logp = mpr__nv_printf(a, "NVRTC: %s%s%s", n->error_string(r), log ? "\n" : "", log ? log : "");
         a->release(log);
         n->destroy(&p);
         return MPR_ERR_INVALID;
@@ -104,7 +99,7 @@ int mpr__nv_compile(const mpr__nvrtc *n, const mpr__nv_alloc *a, const char *src
     void *b = NULL;
     if (n->cubin_size(p, &bs) != 0 || bs == 0 || !(b = a->alloc(bs)) || n->cubin(p, b) != 0) {
         int st = bs && !b ? MPR_ERR_NOMEM : MPR_ERR_INTERNAL;
-        *logp = nv_printf(a, "NVRTC: no machine code (%zu bytes)", bs);
+        *logp = mpr__nv_printf(a, "NVRTC: no machine code (%zu bytes)", bs);
         a->release(b);
         a->release(log);
         n->destroy(&p);
@@ -195,8 +190,8 @@ static void nv_prune(const mpr__nv_alloc *a, const char *dir, uint64_t max, cons
 int mpr__nv_store(const mpr__nv_alloc *a, const char *dir, uint64_t max, uint64_t hash, const char *key,
                   size_t key_len, const char *src, size_t len, const void *bin, size_t blen, const char *uniq) {
     if (!dir || !dir[0] || nv_mkdirs(a, dir) != 0) return -1;
-    char *path = nv_printf(a, "%s/%016llx.cubin", dir, (unsigned long long)hash);
-    char *tmp = nv_printf(a, "%s/.%016llx.%s.tmp", dir, (unsigned long long)hash, uniq);
+    char *path = mpr__nv_printf(a, "%s/%016llx.cubin", dir, (unsigned long long)hash);
+    char *tmp = mpr__nv_printf(a, "%s/.%016llx.%s.tmp", dir, (unsigned long long)hash, uniq);
     int bad = !path || !tmp;
     FILE *f = bad ? NULL : fopen(tmp, "wb");
     if (!bad) {
@@ -239,7 +234,7 @@ int mpr__nv_load(const mpr__nv_alloc *a, const char *dir, uint64_t hash, const c
     *bin = NULL;
     *blen = 0;
     if (!dir || !dir[0]) return -1;
-    char *path = nv_printf(a, "%s/%016llx.cubin", dir, (unsigned long long)hash);
+    char *path = mpr__nv_printf(a, "%s/%016llx.cubin", dir, (unsigned long long)hash);
     if (!path) return -1;
     FILE *f = fopen(path, "rb");
     if (!f) { a->release(path); return -1; }
@@ -278,6 +273,7 @@ int mpr__nv_send(int fd, const void *p, size_t n) {
 }
 
 int mpr__nv_send_u64(int fd, uint64_t v) { return mpr__nv_send(fd, &v, sizeof v); }
+int mpr__nv_send_blob(int fd, const void *p, size_t n) { return mpr__nv_send_u64(fd, n) || mpr__nv_send(fd, p, n); }
 
 int mpr__nv_recv(int fd, void *p, size_t n) {
     char *s = p;

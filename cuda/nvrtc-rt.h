@@ -56,6 +56,13 @@ typedef struct mpr__nv_alloc {
 
 #define MPR__NV_MAGIC "MPRNV01\n"
 
+/* printf into a buffer of a's (NULL when out of memory). */
+char *mpr__nv_printf(const mpr__nv_alloc *a, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+
 /* dlopen of libnvrtc.so.13, .12 or libnvrtc.so: 1 when found. */
 int mpr__nv_open(mpr__nvrtc *n);
 void mpr__nv_close(mpr__nvrtc *n);
@@ -80,6 +87,8 @@ int mpr__nv_load(const mpr__nv_alloc *a, const char *dir, uint64_t hash, const c
  * sends never raise SIGPIPE): 0, or -1 on an error or an early end. */
 int mpr__nv_send(int fd, const void *p, size_t n);
 int mpr__nv_send_u64(int fd, uint64_t v);
+/* A u64 length, then that many bytes. */
+int mpr__nv_send_blob(int fd, const void *p, size_t n);
 int mpr__nv_recv(int fd, void *p, size_t n);
 int mpr__nv_recv_u64(int fd, uint64_t *v);
 /* Receives a u64 length (at most max) and that many bytes, NUL-terminated,
