@@ -235,6 +235,21 @@ static inline MPR__AI mpr__vi mpr__v_signch(int op, int lt, float th, mpr__vf al
     return (mpr__vi)mpr__v_sel(ch != 0, (mpr__vf)ch, (mpr__vf)sc);
 }
 
+/* The 8 choices of a vector (lanes 0..3) as 8 bytes at p. */
+typedef uint8_t mpr__vb32 __attribute__((vector_size(32)));
+static inline MPR__AI void mpr__v_stch(uint8_t *p, mpr__vi cv) {
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+    /* (the low byte of each lane: a byte shuffle, not eight extractions) */
+    const mpr__vb32 pick = {0, 4, 8, 12, 16, 20, 24, 28, 0, 4, 8, 12, 16, 20, 24, 28,
+                            0, 4, 8, 12, 16, 20, 24, 28, 0, 4, 8, 12, 16, 20, 24, 28};
+    mpr__vb32 b = __builtin_shuffle((mpr__vb32)cv, pick);
+    memcpy(p, &b, 8);
+#else
+    mpr__vb b = __builtin_convertvector(cv, mpr__vb);
+    memcpy(p, &b, sizeof b);
+#endif
+}
+
 /* ---- exp, log, atan, acos of float points, four lanes at once -------- */
 
 /* The float point rules of these functions are the C library's double
@@ -476,48 +491,55 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
     return mpr__iv_norm(mpr__iv_make(c, c));
 }
 
-/* Operand x (a or b) of clause c for lanes k .. k + 15: from its slot or
- * its constant (splatted once per clause). */
-#define MPR__OPND(x, FLAG)                                                          \
-    const int x##c = (c->flags & FLAG) != 0;                                        \
-    mpr__vf x##l0 = mpr__v_splat(0.0f), x##h0 = x##l0;                              \
-    if (x##c) { mpr__iv v_ = mpr__soa_const(t, c->x); x##l0 = mpr__v_splat(v_.lo); x##h0 = mpr__v_splat(v_.hi); } \
-    const float *x##L = MPR__LO(x##c ? 0 : c->x), *x##H = MPR__HI(x##c ? 0 : c->x)
-#define MPR__LD(x, k) mpr__vf x##l = x##c ? x##l0 : mpr__v_ld(x##L + (k)), x##h = x##c ? x##h0 : mpr__v_ld(x##H + (k))
+/* The rows of operand x (a or b) of clause c: its slot's lower and upper
+ * bounds, or, for a constant, the scratch rows cr filled with it (m
+ * lanes, once per clause), so that the lane loops below have no branch. */
+#define MPR__ROWS(x, FLAG, cr)                                                      \
+    const float *x##L, *x##H;                                                       \
+    if (c->flags & FLAG) {                                                          \
+        mpr__iv v_ = mpr__soa_const(t, c->x);                                        \
+        mpr__vf l_ = mpr__v_splat(v_.lo), h_ = mpr__v_splat(v_.hi);                  \
+        for (uint32_t k = 0; k < m; k += MPR__V) { mpr__v_st((cr) + k, l_); mpr__v_st((cr) + MPR__L + k, h_); } \
+        x##L = (cr); x##H = (cr) + MPR__L;                                          \
+    } else {                                                                        \
+        x##L = MPR__LO(c->x); x##H = MPR__HI(c->x);                                 \
+    }
 #define MPR__SOA2(F)                                                                \
     do {                                                                            \
-        MPR__OPND(a, MPR__ARG_A_CONST); MPR__OPND(b, MPR__ARG_B_CONST);             \
+        MPR__ROWS(a, MPR__ARG_A_CONST, crow[0]); MPR__ROWS(b, MPR__ARG_B_CONST, crow[1]); \
         for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
-            MPR__LD(a, k); MPR__LD(b, k);                                           \
             mpr__vf l, h;                                                           \
-            F(al, ah, bl, bh, &l, &h, s);                                           \
+            F(mpr__v_ld(aL + k), mpr__v_ld(aH + k), mpr__v_ld(bL + k), mpr__v_ld(bH + k), &l, &h, s); \
             mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
         }                                                                           \
     } while (0)
-#define MPR__SOAC(F)                                                                \
+/* min / max: the lane loop for no demand, "< t" and "> t" apart (OP and
+ * the demand are constants in each, so mpr__v_signch has no branch). */
+#define MPR__SOAC_LOOP(F, OP, SIGN, LT)                                             \
+    for (uint32_t k = 0; k < m; k += MPR__V) {                                      \
+        mpr__vf al = mpr__v_ld(aL + k), ah = mpr__v_ld(aH + k);                     \
+        mpr__vf bl = mpr__v_ld(bL + k), bh = mpr__v_ld(bH + k), l, h;               \
+        mpr__vi cv;                                                                 \
+        F(al, ah, bl, bh, &l, &h, &cv);                                             \
+        if (SIGN) cv = mpr__v_signch(OP, LT, dt, al, ah, bl, bh, cv);               \
+        mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                                  \
+        mpr__v_stch(ch + k, cv);                                                    \
+    }
+#define MPR__SOAC(F, OP)                                                            \
     do {                                                                            \
-        MPR__OPND(a, MPR__ARG_A_CONST); MPR__OPND(b, MPR__ARG_B_CONST);             \
+        MPR__ROWS(a, MPR__ARG_A_CONST, crow[0]); MPR__ROWS(b, MPR__ARG_B_CONST, crow[1]); \
         int dk = dkind ? dkind[i] : MPR__DEMAND_VALUE;                              \
-        float dt = dk != MPR__DEMAND_VALUE ? dthr[i] : 0.0f;                        \
-        for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
-            MPR__LD(a, k); MPR__LD(b, k);                                           \
-            mpr__vf l, h;                                                           \
-            mpr__vi cv;                                                             \
-            F(al, ah, bl, bh, &l, &h, &cv);                                         \
-            if (dk == MPR__DEMAND_LT || dk == MPR__DEMAND_GT)                        \
-                cv = mpr__v_signch(c->op, dk == MPR__DEMAND_LT, dt, al, ah, bl, bh, cv); \
-            mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
-            mpr__vb cb = __builtin_convertvector(cv, mpr__vb);                      \
-            memcpy(ch + k, &cb, sizeof cb);                                         \
-        }                                                                           \
+        float dt = dk == MPR__DEMAND_LT || dk == MPR__DEMAND_GT ? dthr[i] : 0.0f;   \
+        if (dk == MPR__DEMAND_LT) { MPR__SOAC_LOOP(F, OP, 1, 1) }                   \
+        else if (dk == MPR__DEMAND_GT) { MPR__SOAC_LOOP(F, OP, 1, 0) }              \
+        else { MPR__SOAC_LOOP(F, OP, 0, 0) }                                        \
     } while (0)
 #define MPR__SOA1(F)                                                                \
     do {                                                                            \
-        MPR__OPND(a, MPR__ARG_A_CONST);                                             \
+        MPR__ROWS(a, MPR__ARG_A_CONST, crow[0]);                                    \
         for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
-            MPR__LD(a, k);                                                          \
             mpr__vf l, h;                                                           \
-            F(al, ah, &l, &h, s);                                                   \
+            F(mpr__v_ld(aL + k), mpr__v_ld(aH + k), &l, &h, s);                     \
             mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
         }                                                                           \
     } while (0)
@@ -580,6 +602,7 @@ static inline MPR__AI void mpr__soa_trans_of(int op, const float *Al, const floa
 
 static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32_t m, uint8_t *choices,
                                 const uint8_t *dkind, const float *dthr, const int s) {
+    float crow[2][2 * MPR__L] __attribute__((aligned(32)));   /* constant operands' rows */
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *ol = MPR__LO(c->out), *oh = MPR__HI(c->out);
@@ -589,8 +612,8 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
         case MPR_OP_SUB: MPR__SOA2(mpr__v_isub); break;
         case MPR_OP_MUL: MPR__SOA2(mpr__v_imul); break;
         case MPR_OP_DIV: MPR__SOA2(mpr__v_idiv); break;
-        case MPR_OP_MIN: MPR__SOAC(mpr__v_imin); break;
-        case MPR_OP_MAX: MPR__SOAC(mpr__v_imax); break;
+        case MPR_OP_MIN: MPR__SOAC(mpr__v_imin, MPR_OP_MIN); break;
+        case MPR_OP_MAX: MPR__SOAC(mpr__v_imax, MPR_OP_MAX); break;
         case MPR_OP_NEG: MPR__SOA1(mpr__v_ineg); break;
         case MPR_OP_COPY: MPR__SOA1(mpr__v_icopy); break;
         case MPR_OP_ABS: MPR__SOA1(mpr__v_iabs); break;
@@ -723,6 +746,8 @@ void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, cons
 #define MPR__PTCASE_CHOICE MPR__PTCASE_PURE
 #define MPR__PTCASE_TAPE MPR__PTCASE_PURE
 
+static inline MPR__AI void mpr__pt_run(const mpr__tape *t, float *slots, uint32_t m);
+
 MPR__CLONES
 void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *x,
                      const float *y, const float *z, float *out) {
@@ -738,6 +763,37 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
         memcpy(o, in[a], n * sizeof *o);
         for (uint32_t k = n; k < m; k++) o[k] = in[a][0];
     }
+    mpr__pt_run(t, slots, m);
+    memcpy(out, MPR__P(t->out), n * sizeof *out);
+}
+
+MPR__CLONES
+void mpr__eval_leaf8(const mpr__tape *t, float *slots, const float *xs, const float *ys, float z,
+                     uint32_t rows, uint8_t *mask, ptrdiff_t stride) {
+    /* The samples of row r are (xs[0..7], ys[r], z): slots 0..2 written
+     * directly, 8 lanes a row, the rest of 64 lanes padded with row 0. */
+    const uint32_t n = rows * 8, m = MPR__LANES(n);
+    mpr__vf xv = mpr__v_ld(xs), zv = mpr__v_splat(z);
+    float *X = MPR__P(0), *Y = MPR__P(1), *Z = MPR__P(2);
+    for (uint32_t r = 0; r < m / 8; r++) {
+        mpr__v_st(X + 8 * r, xv);
+        mpr__v_st(Y + 8 * r, mpr__v_splat(ys[r < rows ? r : 0]));
+        mpr__v_st(Z + 8 * r, zv);
+    }
+    if (t->out_is_const) {
+        const uint64_t v = t->consts[t->out] < 0.0f ? ~(uint64_t)0 : 0;
+        for (uint32_t r = 0; r < rows; r++) memcpy(mask - (ptrdiff_t)r * stride, &v, 8);
+        return;
+    }
+    mpr__pt_run(t, slots, m);
+    const float *o = MPR__P(t->out);
+    for (uint32_t r = 0; r < rows; r++) {
+        mpr__vi in = mpr__v_ld(o + 8 * r) < 0.0f;     /* -1 (all bits) inside */
+        mpr__v_stch(mask - (ptrdiff_t)r * stride, in);
+    }
+}
+
+static inline MPR__AI void mpr__pt_run(const mpr__tape *t, float *slots, uint32_t m) {
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *o = MPR__P(c->out);
@@ -752,7 +808,6 @@ void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n, const float *
             break;
         }
     }
-    memcpy(out, MPR__P(t->out), n * sizeof *out);
 }
 
 /* ---- the derivative batch ----------------------------------------- */
