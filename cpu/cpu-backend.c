@@ -584,28 +584,14 @@ static void mpr__pixels_2d(mpr__worker *w, const mpr__tape *t, uint32_t i0, uint
             for (uint32_t i = i0; i < i1; i++, n++) mpr__gather(w, n, i, j, 0);
     } else if (job->xf->identity && i1 - i0 == 8) {
         /* The common leaf, 8 wide, under the identity: the per-axis
-         * coordinates (mpr__axes) are the same floats; fixed-length rows
-         * the compiler turns into vector moves, and so the mask. */
-        /* (Through local arrays: the compiler cannot tell that the
-         * worker's arrays and the mask do not overlap.) */
-        float zr[8], yr[8], o[8];
-        for (int i = 0; i < 8; i++) zr[i] = job->zs[0];
-        for (uint32_t j = j0; j < j1; j++, n += 8) {
-            for (int i = 0; i < 8; i++) yr[i] = job->ys[j];
-            memcpy(w->px + n, job->xs + i0, sizeof yr);
-            memcpy(w->py + n, yr, sizeof yr);
-            memcpy(w->pz + n, zr, sizeof zr);
-        }
-        mpr__eval_batch(t, w->slots, n, w->px, w->py, w->pz, w->out);
+         * coordinates (mpr__axes) are the same floats, written into the
+         * evaluator's slots and the mask by one vectorised call. */
+        mpr__eval_leaf8(t, w->slots, job->xs + i0, job->ys + j0, job->zs[0], j1 - j0,
+                        job->mask + (size_t)(job->h - 1 - j0) * job->mask_stride + i0,
+                        (ptrdiff_t)job->mask_stride);
+        n = (j1 - j0) * 8;
         w->st.points += n;
         w->st.point_clauses += (double)n * t->n_clauses;
-        n = 0;
-        for (uint32_t j = j0; j < j1; j++, n += 8) {
-            uint8_t b[8];
-            memcpy(o, w->out + n, sizeof o);
-            for (int i = 0; i < 8; i++) b[i] = o[i] < 0.0f ? 255 : 0;
-            memcpy(job->mask + (size_t)(job->h - 1 - j) * job->mask_stride + i0, b, sizeof b);
-        }
         return;
     } else if (job->xf->identity) {
         float z = job->zs[0];
@@ -1387,12 +1373,14 @@ static mpr_status mpr__cpu_render_2d(mpr_backend *be, const mpr_tape *tape, cons
     job.mask = mask->data;
     job.signs = !job.f64 && !job.brute;
     job.mask_stride = mask->stride;
-    /* Batch root tiles, but keep about eight tasks per thread; with fewer
+    /* Batch root tiles, but keep about eight tasks per thread (a single
+     * thread batches them all: at 1024^2, 4 root tiles of 512^2 in one
+     * pass over the root tape instead of four); with fewer
      * root tiles than threads (some would idle), the level-1 tiles are the
      * tasks (mpr__top_2d). Not with more root tiles: at 1024^2 on 2 threads
      * (4 root tiles of 512^2) that was 1.02-1.15x slower (its serial first
      * phase; bench/RESULTS.md, "CPU: scratch kept, root tiles split"). */
-    uint32_t k = job.ntasks / (8 * nt);
+    uint32_t k = nt == 1 ? job.ntasks : job.ntasks / (8 * nt);   /* (one thread: no balance to keep) */
     job.chunk = k < 1 ? 1 : (k > MPR__BATCH ? MPR__BATCH : k);
     job.ntasks = (job.ntasks + job.chunk - 1) / job.chunk;
     const uint32_t per = job.lv2.n >= 3 ? (job.lv2.size[0] / job.lv2.size[1]) * (job.lv2.size[0] / job.lv2.size[1]) : 0;

@@ -19,6 +19,13 @@ float mpr__eval_point(const mpr__tape *t, float *slots, float x, float y, float 
 void mpr__eval_batch(const mpr__tape *t, float *slots, uint32_t n,
                      const float *x, const float *y, const float *z, float *out);
 
+/* A leaf of 8 x rows (rows <= 8) 2D samples at once, the inside mask
+ * written: sample (i, r) is (xs[i], ys[r], z); mask[i - r * stride] =
+ * 255 where the value is below 0, else 0 (a render's rows run upwards).
+ * The same values as mpr__eval_batch of those points. */
+void mpr__eval_leaf8(const mpr__tape *t, float *slots, const float *xs, const float *ys, float z,
+                     uint32_t rows, uint8_t *mask, ptrdiff_t stride);
+
 /* Interval value over a box; records one choice per clause into `choices`
  * (may be NULL). `sound` selects the sound (1) or fast (0) rules. */
 mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__iv y,
