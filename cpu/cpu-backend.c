@@ -561,16 +561,20 @@ static inline void mpr__gather(mpr__worker *w, uint32_t n, uint32_t i, uint32_t 
 
 static void mpr__fill_rows(mpr__job *job, uint32_t i0, uint32_t i1, uint32_t j0, uint32_t j1,
                            uint8_t v) {
-    if (i1 - i0 == 8) {
+    /* (Rows run upwards in the mask: row j at h - 1 - j.) */
+    uint8_t *row = job->mask + (size_t)(job->h - 1 - j0) * job->mask_stride + i0;
+    const size_t stride = job->mask_stride, n = i1 - i0;
+    if (n == 8) {
         /* The common leaf tile: one 8-byte store a row, not a call. */
         uint64_t v8 = v ? ~(uint64_t)0 : 0;
-        for (uint32_t j = j0; j < j1; j++)
-            memcpy(job->mask + (size_t)(job->h - 1 - j) * job->mask_stride + i0, &v8, 8);
-        return;
-    }
-    for (uint32_t j = j0; j < j1; j++) {
-        uint8_t *row = job->mask + (size_t)(job->h - 1 - j) * job->mask_stride;
-        memset(row + i0, v, i1 - i0);
+        for (uint32_t j = j0; j < j1; j++, row -= stride) memcpy(row, &v8, 8);
+    } else if (n == 32) {
+        /* The next level's tile likewise: one 32-byte store a row. */
+        uint8_t v32[32];
+        memset(v32, v, sizeof v32);
+        for (uint32_t j = j0; j < j1; j++, row -= stride) memcpy(row, v32, sizeof v32);
+    } else {
+        for (uint32_t j = j0; j < j1; j++, row -= stride) memset(row, v, n);
     }
 }
 
