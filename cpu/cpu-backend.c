@@ -60,6 +60,11 @@ typedef struct mpr__cpu_ctx {
     int split;                   /* tuning split (mpr__top_2d), default 1 */
     struct mpr__worker *ws;      /* the last render's workers and their scratch */
     unsigned nws;
+    /* The sign demand of the last tape rendered (mpr__tape_demand), kept
+     * for the next render of the same tape object (its serial). */
+    uint64_t dem_serial;         /* 0: none kept */
+    uint8_t *dem_dk;
+    float *dem_dt;
 } mpr__cpu_ctx;
 
 /* 2D renders with few root tiles for their threads (mpr__top_2d): an
@@ -97,6 +102,7 @@ typedef struct mpr__job {
     int signs;                   /* sign demand (masks and first hits) */
     int vnorm;                   /* 3D normals with sign demand: from each root
                                     tile's value tape (mpr__column_3d) */
+    uint64_t serial;             /* the tape object's (mpr_tape.serial) */
     uint8_t *root_dk;            /* the root tape's sign demand (mpr__tape_demand) */
     float *root_dt;
     atomic_uint next;            /* next root tile / column */
@@ -260,8 +266,13 @@ static void mpr__cpu_workers_release(mpr__cpu_ctx *c) {
     c->nws = 0;
 }
 
+static void mpr__cpu_dem_release(mpr__cpu_ctx *c) {
+    mpr__free(c->dem_dk); mpr__free(c->dem_dt);
+    c->dem_dk = NULL; c->dem_dt = NULL; c->dem_serial = 0;
+}
+
 static void mpr__cpu_free(mpr_backend *be) {
-    if (be->ctx) mpr__cpu_workers_release(be->ctx);
+    if (be->ctx) { mpr__cpu_workers_release(be->ctx); mpr__cpu_dem_release(be->ctx); }
     mpr__free(be->ctx);
     be->ctx = NULL;
 }
@@ -1253,20 +1264,27 @@ static mpr_status mpr__run(mpr_backend *be, mpr__job *job) {
             goto done;
         }
     }
-    if (job->signs) {
+    if (job->signs && (ctx->dem_serial != job->serial || !job->serial)) {
+        /* The root's sign demand, once per tape object (an edited model is
+         * a new tape, a binding a new serial). */
+        mpr__cpu_dem_release(ctx);
         uint32_t nc = job->root->n_clauses ? job->root->n_clauses : 1, ns = job->root->n_slots;
         uint8_t *sk = mpr__malloc(ns);
         float *sv = mpr__malloc(ns * sizeof *sv);
-        job->root_dk = mpr__malloc(nc);
-        job->root_dt = mpr__malloc(nc * sizeof *job->root_dt);
-        if (sk && sv && job->root_dk && job->root_dt)
-            mpr__tape_demand(job->root, sk, sv, job->root_dk, job->root_dt);
+        ctx->dem_dk = mpr__malloc(nc);
+        ctx->dem_dt = mpr__malloc(nc * sizeof *ctx->dem_dt);
+        if (sk && sv && ctx->dem_dk && ctx->dem_dt) {
+            mpr__tape_demand(job->root, sk, sv, ctx->dem_dk, ctx->dem_dt);
+            ctx->dem_serial = job->serial;
+        }
         mpr__free(sk); mpr__free(sv);
-        if (!job->root_dk || !job->root_dt) {
+        if (!ctx->dem_serial) {
+            mpr__cpu_dem_release(ctx);
             st = mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for the sign demand");
             goto done;
         }
     }
+    if (job->signs) { job->root_dk = ctx->dem_dk; job->root_dt = ctx->dem_dt; }
     if (job->split && (st = mpr__top_2d(be, &ws[0])) != MPR_OK) goto done;
     atomic_store(&job->next, 0);
     /* Worker 0 runs on this thread. */
@@ -1285,10 +1303,10 @@ done:
         size_t held = 0;
         for (unsigned i = 0; i < ctx->nws; i++) held += ctx->ws[i].blk_cap;
         if (st != MPR_OK || held > MPR__KEEP_SCRATCH) mpr__cpu_workers_release(ctx);
+        if (st != MPR_OK) mpr__cpu_dem_release(ctx);
     }
     mpr__free(th);
-    mpr__free(job->root_dk); mpr__free(job->root_dt);
-    job->root_dk = NULL; job->root_dt = NULL;
+    job->root_dk = NULL; job->root_dt = NULL;      /* (the backend's: ctx->dem_*) */
     mpr__top_release(job);
     return st;
 }
@@ -1317,6 +1335,7 @@ static void mpr__job_init(mpr__job *job, const mpr_tape *tape, const mpr__xform 
                           const mpr_view *view, const mpr_render_params *params, int is3d) {
     memset(job, 0, sizeof *job);
     job->root = mpr__tape_get(tape);
+    job->serial = tape->serial;
     job->xf = xf;
     job->view = view;
     job->params = params;

@@ -201,14 +201,16 @@ int main(void) {
     n = alloc_sweep("backend", do_backend, NULL, NULL);
     ok(n >= 2, "mpr_backend_new: %ld failure points", n);
     threads = 1;
-    /* (a failed render frees the scratch the backend keeps: _release) */
+    /* (a failed render frees the scratch the backend keeps: _release; a
+     * warm backend keeps the tape's sign demand too, so a 2D render of
+     * the same tape allocates less than a first one: "fresh backend") */
     n = alloc_sweep_release("render 2d", do_render2d, check2d, NULL);
-    ok(n > 5, "mpr_render_2d, 1 thread: %ld failure points", n);
+    ok(n >= 4, "mpr_render_2d, 1 thread: %ld failure points", n);
     n = alloc_sweep_release("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 1 thread: %ld failure points", n);
     threads = 2;
     n = alloc_sweep_release("render 2d", do_render2d, check2d, NULL);
-    ok(n > 5, "mpr_render_2d, 2 threads: %ld failure points", n);
+    ok(n >= 4, "mpr_render_2d, 2 threads: %ld failure points", n);
     n = alloc_sweep_release("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 2 threads: %ld failure points", n);
     n = alloc_sweep("fresh backend", do_fresh, check2d, (void *)"");
