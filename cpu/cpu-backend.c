@@ -490,21 +490,21 @@ static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choi
  * into w->lists[lvl] (1), or nothing (0) where the tiles will not be
  * shortened (mpr__shorten's keep), there is no sign demand or the tape is
  * too long for the lists or too short to gain. */
-static int mpr__live_batch(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, uint32_t n,
-                           int lvl) {
+static int mpr__live_batch(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, uint32_t cs,
+                           uint32_t n, int lvl) {
     if (!w->lists[lvl] || t->n_clauses < w->job->keep || t->n_clauses < MPR__LISTS_MIN) return 0;
-    mpr__tape_live_batch(t, choices, MPR__BATCH, n, w->need, w->lists[lvl], w->counts[lvl]);
+    mpr__tape_live_batch(t, choices, cs, n, w->need, w->lists[lvl], w->counts[lvl]);
     return 1;
 }
 
 /* mpr__shorten for tile q of such a batch, visiting only its live clauses
  * (mpr__live_batch returned 1). */
-static void mpr__shorten_live(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, uint32_t q,
-                              int lvl) {
+static void mpr__shorten_live(mpr__worker *w, const mpr__tape *t, const uint8_t *choices, uint32_t cs,
+                              uint32_t q, int lvl) {
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
     int last = mpr__last_level(w, lvl);     /* (no demand carried: as mpr__shorten) */
-    mpr__tape_shorten_live(t, choices + q, MPR__BATCH, &w->sh, w->tapebuf[lvl], &w->tapes[lvl],
+    mpr__tape_shorten_live(t, choices + q, cs, &w->sh, w->tapebuf[lvl], &w->tapes[lvl],
                            last ? NULL : dk, last ? NULL : dt, last ? NULL : w->dk[lvl],
                            last ? NULL : w->dt[lvl], w->lists[lvl] + (size_t)q * t->n_clauses,
                            w->counts[lvl][q]);
@@ -696,12 +696,13 @@ static void mpr__children_2d(mpr__worker *w, int lvl, uint32_t i0, uint32_t i1, 
     uint8_t *ch = w->lchoices[cl];
     const float *dt;
     const uint8_t *dk = mpr__dem_of(w, t, &dt);
-    mpr__eval_interval_batch(t, w->ivb, n, w->bx, w->by, w->bz, ch, res, job->sound, dk, dt);
-    int lv = mpr__live_batch(w, t, ch, n, cl);
+    const uint32_t cs = MPR__CSTRIDE(n);      /* (dense choices: a quarter of the lines) */
+    mpr__eval_interval_batch_cs(t, w->ivb, n, w->bx, w->by, w->bz, ch, cs, res, job->sound, dk, dt);
+    int lv = mpr__live_batch(w, t, ch, cs, n, cl);
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
-        if (c == 0 && lv) mpr__shorten_live(w, t, ch, q, cl);
-        else if (c == 0) mpr__shorten(w, t, ch + q, MPR__BATCH, cl);
+        if (c == 0 && lv) mpr__shorten_live(w, t, ch, cs, q, cl);
+        else if (c == 0) mpr__shorten(w, t, ch + q, cs, cl);
         mpr__tile_done(w, cl, sub[q][0], sub[q][1], sub[q][2], sub[q][3], 0, 1, c, t->n_clauses,
                        c == 0 ? w->tapes[cl].n_clauses : 0);
         mpr__tile_2d_class(w, cl, c, sub[q][0], sub[q][1], sub[q][2], sub[q][3]);
@@ -757,13 +758,14 @@ static void mpr__chunk_2d(mpr__worker *w, uint32_t chunk) {
     mpr__root_boxes_2d(w, t0, n, box_idx);
     const mpr__tape *root = job->root;
     mpr__iv res[MPR__BATCH];
-    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
-                             job->root_dk, job->root_dt);
-    int lv = mpr__live_batch(w, root, w->rchoices, n, 0);
+    const uint32_t cs = MPR__CSTRIDE(n);
+    mpr__eval_interval_batch_cs(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, cs, res, job->sound,
+                                job->root_dk, job->root_dt);
+    int lv = mpr__live_batch(w, root, w->rchoices, cs, n, 0);
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
-        if (c == 0 && lv) mpr__shorten_live(w, root, w->rchoices, q, 0);
-        else if (c == 0) mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
+        if (c == 0 && lv) mpr__shorten_live(w, root, w->rchoices, cs, q, 0);
+        else if (c == 0) mpr__shorten(w, root, w->rchoices + q, cs, 0);
         mpr__tile_done(w, 0, box_idx[q][0], box_idx[q][1], box_idx[q][2], box_idx[q][3], 0, 1, c,
                        root->n_clauses, c == 0 ? w->tapes[0].n_clauses : 0);
         mpr__tile_2d(w, t0 + q, c);
@@ -791,14 +793,15 @@ static mpr_status mpr__top_2d(mpr_backend *be, mpr__worker *w) {
     uint32_t box_idx[MPR__BATCH][4];
     mpr__root_boxes_2d(w, 0, n, box_idx);
     mpr__iv res[MPR__BATCH];
-    mpr__eval_interval_batch(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, res, job->sound,
-                             job->root_dk, job->root_dt);
-    int lv = mpr__live_batch(w, root, w->rchoices, n, 0);
+    const uint32_t cs = MPR__CSTRIDE(n);
+    mpr__eval_interval_batch_cs(root, w->ivb, n, w->bx, w->by, w->bz, w->rchoices, cs, res, job->sound,
+                                job->root_dk, job->root_dt);
+    int lv = mpr__live_batch(w, root, w->rchoices, cs, n, 0);
     uint32_t nt = 0;
     for (uint32_t q = 0; q < n; q++) {
         int c = res[q].hi < 0.0f ? -1 : (res[q].lo >= 0.0f ? 1 : 0);
-        if (c == 0 && lv) mpr__shorten_live(w, root, w->rchoices, q, 0);
-        else if (c == 0) mpr__shorten(w, root, w->rchoices + q, MPR__BATCH, 0);
+        if (c == 0 && lv) mpr__shorten_live(w, root, w->rchoices, cs, q, 0);
+        else if (c == 0) mpr__shorten(w, root, w->rchoices + q, cs, 0);
         const uint32_t i0 = box_idx[q][0], i1 = box_idx[q][1], j0 = box_idx[q][2], j1 = box_idx[q][3];
         mpr__tile_done(w, 0, i0, i1, j0, j1, 0, 1, c, root->n_clauses, c == 0 ? w->tapes[0].n_clauses : 0);
         if (c != 0) { mpr__fill_rows(job, i0, i1, j0, j1, c < 0 ? 255 : 0); continue; }

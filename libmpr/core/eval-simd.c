@@ -601,12 +601,12 @@ static inline MPR__AI void mpr__soa_trans_of(int op, const float *Al, const floa
 }
 
 static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32_t m, uint8_t *choices,
-                                const uint8_t *dkind, const float *dthr, const int s) {
+                                uint32_t cs, const uint8_t *dkind, const float *dthr, const int s) {
     float crow[2][2 * MPR__L] __attribute__((aligned(32)));   /* constant operands' rows */
     for (uint32_t i = 0; i < t->n_clauses; i++) {
         const mpr__clause *c = &t->clauses[i];
         float *ol = MPR__LO(c->out), *oh = MPR__HI(c->out);
-        uint8_t *ch = choices + (size_t)i * MPR__L;
+        uint8_t *ch = choices + (size_t)i * cs;
         switch (c->op) {
         case MPR_OP_ADD: MPR__SOA2(mpr__v_iadd); break;
         case MPR_OP_SUB: MPR__SOA2(mpr__v_isub); break;
@@ -680,10 +680,9 @@ static inline MPR__AI void mpr__soa_run(const mpr__tape *t, float *slots, uint32
     }
 }
 
-MPR__CLONES
-void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
-                              const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
-                              int sound, const uint8_t *dkind, const float *dthr) {
+static inline MPR__AI void mpr__ivb(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
+                                    const mpr__iv *y, const mpr__iv *z, uint8_t *choices, uint32_t cs,
+                                    mpr__iv *out, int sound, const uint8_t *dkind, const float *dthr) {
     if (n == 0) return;
     if (t->out_is_const) {
         mpr__iv v = mpr__soa_const(t, t->out);
@@ -699,10 +698,24 @@ void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, cons
             lo[k] = v.lo; hi[k] = v.hi;
         }
     }
-    if (sound) mpr__soa_run(t, slots, m, choices, dkind, dthr, 1);
-    else mpr__soa_run(t, slots, m, choices, dkind, dthr, 0);
+    if (sound) mpr__soa_run(t, slots, m, choices, cs, dkind, dthr, 1);
+    else mpr__soa_run(t, slots, m, choices, cs, dkind, dthr, 0);
     const float *lo = MPR__LO(t->out), *hi = MPR__HI(t->out);
     for (uint32_t k = 0; k < n; k++) out[k] = mpr__iv_make(lo[k], hi[k]);
+}
+
+MPR__CLONES
+void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
+                              const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
+                              int sound, const uint8_t *dkind, const float *dthr) {
+    mpr__ivb(t, slots, n, x, y, z, choices, MPR__L, out, sound, dkind, dthr);
+}
+
+MPR__CLONES
+void mpr__eval_interval_batch_cs(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
+                                 const mpr__iv *y, const mpr__iv *z, uint8_t *choices, uint32_t cs,
+                                 mpr__iv *out, int sound, const uint8_t *dkind, const float *dthr) {
+    mpr__ivb(t, slots, n, x, y, z, choices, cs, out, sound, dkind, dthr);
 }
 
 /* ---- the point batch ---------------------------------------------- */

@@ -42,6 +42,13 @@ mpr__iv mpr__eval_interval(const mpr__tape *t, mpr__iv *slots, mpr__iv x, mpr__i
 void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
                               const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
                               int sound, const uint8_t *dkind, const float *dthr);
+/* The same with the choices of clause i at choices[i * cs .. + n - 1]: cs
+ * at least n rounded up to 8 (MPR__CSTRIDE(n): the densest, for a batch
+ * of n boxes over a long tape). */
+#define MPR__CSTRIDE(n) (((n) + 7u) & ~7u)
+void mpr__eval_interval_batch_cs(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
+                                 const mpr__iv *y, const mpr__iv *z, uint8_t *choices, uint32_t cs,
+                                 mpr__iv *out, int sound, const uint8_t *dkind, const float *dthr);
 
 /* Value and gradient (dx, dy, dz seeds given by the caller, so a view's
  * Jacobian can be folded in). */
