@@ -494,12 +494,21 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
 /* The rows of operand x (a or b) of clause c: its slot's lower and upper
  * bounds, or, for a constant, the scratch rows cr filled with it (m
  * lanes, once per clause), so that the lane loops below have no branch. */
+/* The lane loop over k = 0, 8, .. m - 8, written out for 16 lanes (the
+ * batch of 16 children a 4x step makes): no loop control there. */
+#define MPR__KLOOP(...)                                                             \
+    if (m == 16) {                                                                  \
+        { const uint32_t k = 0; __VA_ARGS__ }                                       \
+        { const uint32_t k = 8; __VA_ARGS__ }                                       \
+    } else {                                                                        \
+        for (uint32_t k = 0; k < m; k += MPR__V) { __VA_ARGS__ }                    \
+    }
 #define MPR__ROWS(x, FLAG, cr)                                                      \
     const float *x##L, *x##H;                                                       \
     if (c->flags & FLAG) {                                                          \
         mpr__iv v_ = mpr__soa_const(t, c->x);                                        \
         mpr__vf l_ = mpr__v_splat(v_.lo), h_ = mpr__v_splat(v_.hi);                  \
-        for (uint32_t k = 0; k < m; k += MPR__V) { mpr__v_st((cr) + k, l_); mpr__v_st((cr) + MPR__L + k, h_); } \
+        MPR__KLOOP(mpr__v_st((cr) + k, l_); mpr__v_st((cr) + MPR__L + k, h_);)      \
         x##L = (cr); x##H = (cr) + MPR__L;                                          \
     } else {                                                                        \
         x##L = MPR__LO(c->x); x##H = MPR__HI(c->x);                                 \
@@ -507,16 +516,16 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
 #define MPR__SOA2(F)                                                                \
     do {                                                                            \
         MPR__ROWS(a, MPR__ARG_A_CONST, crow[0]); MPR__ROWS(b, MPR__ARG_B_CONST, crow[1]); \
-        for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
+        MPR__KLOOP(                                                                 \
             mpr__vf l, h;                                                           \
             F(mpr__v_ld(aL + k), mpr__v_ld(aH + k), mpr__v_ld(bL + k), mpr__v_ld(bH + k), &l, &h, s); \
             mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
-        }                                                                           \
+        )                                                                           \
     } while (0)
 /* min / max: the lane loop for no demand, "< t" and "> t" apart (OP and
  * the demand are constants in each, so mpr__v_signch has no branch). */
 #define MPR__SOAC_LOOP(F, OP, SIGN, LT)                                             \
-    for (uint32_t k = 0; k < m; k += MPR__V) {                                      \
+    MPR__KLOOP(                                                                     \
         mpr__vf al = mpr__v_ld(aL + k), ah = mpr__v_ld(aH + k);                     \
         mpr__vf bl = mpr__v_ld(bL + k), bh = mpr__v_ld(bH + k), l, h;               \
         mpr__vi cv;                                                                 \
@@ -524,7 +533,7 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
         if (SIGN) cv = mpr__v_signch(OP, LT, dt, al, ah, bl, bh, cv);               \
         mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                                  \
         mpr__v_stch(ch + k, cv);                                                    \
-    }
+    )
 #define MPR__SOAC(F, OP)                                                            \
     do {                                                                            \
         MPR__ROWS(a, MPR__ARG_A_CONST, crow[0]); MPR__ROWS(b, MPR__ARG_B_CONST, crow[1]); \
@@ -537,11 +546,11 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
 #define MPR__SOA1(F)                                                                \
     do {                                                                            \
         MPR__ROWS(a, MPR__ARG_A_CONST, crow[0]);                                    \
-        for (uint32_t k = 0; k < m; k += MPR__V) {                                  \
+        MPR__KLOOP(                                                                 \
             mpr__vf l, h;                                                           \
             F(mpr__v_ld(aL + k), mpr__v_ld(aH + k), &l, &h, s);                     \
             mpr__v_st(ol + k, l); mpr__v_st(oh + k, h);                              \
-        }                                                                           \
+        )                                                                           \
     } while (0)
 
 /* The rest of the interval rules of exp, log, atan and acos given the op
