@@ -500,6 +500,8 @@ static inline MPR__AI mpr__iv mpr__soa_const(const mpr__tape *t, uint32_t v) {
     if (m == 16) {                                                                  \
         { const uint32_t k = 0; __VA_ARGS__ }                                       \
         { const uint32_t k = 8; __VA_ARGS__ }                                       \
+    } else if (m == 8) {                                                            \
+        const uint32_t k = 0; __VA_ARGS__                                           \
     } else {                                                                        \
         for (uint32_t k = 0; k < m; k += MPR__V) { __VA_ARGS__ }                    \
     }
