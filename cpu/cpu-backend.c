@@ -486,7 +486,7 @@ static void mpr__shorten(mpr__worker *w, const mpr__tape *t, const uint8_t *choi
 }
 
 /* After a 2D batch of n tiles evaluated with `t` into `choices` (stride
- * MPR__BATCH): the clauses each of their shortenings keeps, all at once,
+ * cs): the clauses each of their shortenings keeps, all at once,
  * into w->lists[lvl] (1), or nothing (0) where the tiles will not be
  * shortened (mpr__shorten's keep), there is no sign demand or the tape is
  * too long for the lists or too short to gain. */
