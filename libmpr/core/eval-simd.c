@@ -716,17 +716,17 @@ static inline MPR__AI void mpr__ivb(const mpr__tape *t, float *slots, uint32_t n
 }
 
 MPR__CLONES
-void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
-                              const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
-                              int sound, const uint8_t *dkind, const float *dthr) {
-    mpr__ivb(t, slots, n, x, y, z, choices, MPR__L, out, sound, dkind, dthr);
-}
-
-MPR__CLONES
 void mpr__eval_interval_batch_cs(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
                                  const mpr__iv *y, const mpr__iv *z, uint8_t *choices, uint32_t cs,
                                  mpr__iv *out, int sound, const uint8_t *dkind, const float *dthr) {
     mpr__ivb(t, slots, n, x, y, z, choices, cs, out, sound, dkind, dthr);
+}
+
+/* (A call, not a second inlined copy of the interpreter.) */
+void mpr__eval_interval_batch(const mpr__tape *t, float *slots, uint32_t n, const mpr__iv *x,
+                              const mpr__iv *y, const mpr__iv *z, uint8_t *choices, mpr__iv *out,
+                              int sound, const uint8_t *dkind, const float *dthr) {
+    mpr__eval_interval_batch_cs(t, slots, n, x, y, z, choices, MPR__L, out, sound, dkind, dthr);
 }
 
 /* ---- the point batch ---------------------------------------------- */
