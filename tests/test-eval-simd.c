@@ -3,7 +3,8 @@
  * compiled into this test) against the scalar rules of mpr-math.h: for
  * every op, both precisions modes and every operand kind (slot or
  * constant), every pair of intervals drawn from a table of awkward values
- * must give the same bits, and the same min/max choices; points likewise.
+ * must give the same bits, and the same min/max choices (also under the
+ * sign demand, against the GPU pipeline's scalar rule); points likewise.
  * The clone the loader picks for this CPU is the one tested (AVX2 on the
  * development machine; the AVX-512 clone is not run here).
  */
@@ -89,6 +90,41 @@ static int check_op(int op, int arity, uint8_t flags, int sound, unsigned *cases
             }
         }
     }
+    return bad;
+}
+
+/* The sign demand's choice at min / max: the batch's (mpr__v_signch, on
+ * slot operands) against the scalar rule the GPU pipeline runs
+ * (mpr__iv_signch), for both kinds and a few thresholds. */
+static int check_demand(int op, unsigned *cases) {
+    static float slots[8 * 2 * MPR__BATCH];
+    static uint8_t choices[MPR__BATCH];
+    mpr__iv x[MPR__BATCH], y[MPR__BATCH], z[MPR__BATCH], out[MPR__BATCH];
+    static const float thr[] = {0.0f, -0.0f, 0.5f, -3.0f, INFINITY};
+    mpr__clause cl = {(uint8_t)op, 0, 0, 3, 0, 1};
+    mpr__tape t = {&cl, 1, 4, NULL, NULL, 0, 0, 3, 0};
+    int bad = 0;
+    for (int lt = 0; lt < 2; lt++)
+        for (unsigned q = 0; q < sizeof thr / sizeof thr[0]; q++) {
+            uint8_t dk = lt ? MPR__DEMAND_LT : MPR__DEMAND_GT;
+            float dt = thr[q];
+            for (unsigned ia = 0; ia < niv; ia++)
+                for (unsigned ib0 = 0; ib0 < niv; ib0 += MPR__BATCH) {
+                    unsigned n = 0;
+                    for (unsigned ib = ib0; ib < niv && n < MPR__BATCH; ib++, n++) {
+                        x[n] = ivs[ia]; y[n] = ivs[ib]; z[n] = ivs[ia];
+                    }
+                    mpr__eval_interval_batch(&t, slots, n, x, y, z, choices, out, 1, &dk, &dt);
+                    for (unsigned k = 0; k < n; k++, (*cases)++) {
+                        int ch = 0;
+                        mpr__iv_op(op, x[k], y[k], 1, &ch);
+                        const int want = mpr__iv_signch(op == MPR_OP_MIN, lt, dt, x[k], y[k], ch);
+                        if (choices[k] != want && bad++ < 3)
+                            diag("%s under %s %g: [%g %g] [%g %g] -> choice %d, rule %d", op == MPR_OP_MIN ? "min" : "max",
+                                 lt ? "<" : ">", dt, x[k].lo, x[k].hi, y[k].lo, y[k].hi, choices[k], want);
+                    }
+                }
+        }
     return bad;
 }
 
@@ -228,6 +264,12 @@ int main(void) {
     }
     MPR_OPCODES(X)
 #undef X
+    for (int mm = 0; mm < 2; mm++) {
+        unsigned cases = 0;
+        int bad = check_demand(mm ? MPR_OP_MAX : MPR_OP_MIN, &cases);
+        ok(bad == 0 && cases > 0, "sign-demand choices of %s: %u cases, %d differ from mpr__iv_signch", mm ? "max" : "min",
+           cases, bad);
+    }
     static const int trans[] = {MPR_OP_EXP, MPR_OP_LOG, MPR_OP_ATAN, MPR_OP_ACOS, MPR_OP_SIN, MPR_OP_COS};
     for (unsigned i = 0; i < sizeof trans / sizeof trans[0]; i++) {
         unsigned cases = 0;

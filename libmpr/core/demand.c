@@ -35,7 +35,11 @@ static void mpr__dem_combine(uint8_t *sk, float *st, uint32_t slot, int kind, fl
     if (sk[slot] != kind || (kind != MPR__DEMAND_VALUE && st[slot] != t)) sk[slot] = MPR__DEMAND_VALUE;
 }
 
-void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr) {
+/* zero_only: thresholds the constants would give (m - c, m + c, c - m)
+ * become a demand of the value, so that only the result's "< 0" and its
+ * flips through neg remain, which no binding of the constants changes. */
+static void mpr__demand_core(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr,
+                             int zero_only) {
     memset(sk, MPR__DEMAND_NONE, t->n_slots);
     if (!t->out_is_const) mpr__dem_combine(sk, st, t->out, MPR__DEMAND_LT, 0.0f);
     for (uint32_t i = t->n_clauses; i-- > 0;) {
@@ -62,10 +66,12 @@ void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind
                 if (!ac) mpr__dem_combine(sk, st, c->a, flip, -th);
                 continue;
             case MPR_OP_SUB:
+                if (zero_only) break;
                 if (th == 0.0f && !ac && bc) { mpr__dem_combine(sk, st, c->a, kind, t->consts[c->b]); continue; }
                 if (th == 0.0f && ac && !bc) { mpr__dem_combine(sk, st, c->b, flip, t->consts[c->a]); continue; }
                 break;
             case MPR_OP_ADD:
+                if (zero_only) break;
                 if (th == 0.0f && !ac && bc) { mpr__dem_combine(sk, st, c->a, kind, -t->consts[c->b]); continue; }
                 if (th == 0.0f && ac && !bc) { mpr__dem_combine(sk, st, c->b, kind, -t->consts[c->a]); continue; }
                 break;
@@ -76,4 +82,12 @@ void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind
         if (ar >= 1 && !ac) mpr__dem_combine(sk, st, c->a, MPR__DEMAND_VALUE, 0.0f);
         if (ar >= 2 && !bc) mpr__dem_combine(sk, st, c->b, MPR__DEMAND_VALUE, 0.0f);
     }
+}
+
+void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr) {
+    mpr__demand_core(t, sk, st, dkind, dthr, 0);
+}
+
+void mpr__tape_demand_zero(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr) {
+    mpr__demand_core(t, sk, st, dkind, dthr, 1);
 }

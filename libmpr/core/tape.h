@@ -166,6 +166,11 @@ int mpr__tape_shorten_live(const mpr__tape *in, const uint8_t *choices, uint32_t
  * mpr__tape_shorten_demand). */
 enum { MPR__DEMAND_NONE = 0, MPR__DEMAND_VALUE = 1, MPR__DEMAND_LT = 2, MPR__DEMAND_GT = 3 };
 void mpr__tape_demand(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr);
+/* The same with every threshold 0: "< 0" or "> 0" through min, max, neg
+ * and copy only (a constant added or subtracted demands the value). It
+ * depends on no constant's value, so it holds for every binding of the
+ * tape's variables (mpr_tape_bind): the GPU pipeline uploads it once. */
+void mpr__tape_demand_zero(const mpr__tape *t, uint8_t *sk, float *st, uint8_t *dkind, float *dthr);
 
 /* Validates a public handle; NULL if it is not a live tape. */
 const mpr__tape *mpr__tape_get(const mpr_tape *t);

@@ -367,6 +367,29 @@ MPR__HD MPR__IVT MPR__N(iv_max)(MPR__IVT a, MPR__IVT b, int s, MPR__PRIVATE int 
     return MPR__N(iv_make)(MPR__N(lmax)(a.lo, b.lo), MPR__N(lmax)(a.hi, b.hi));
 }
 
+/* The sign demand's choice at min (is_min) or max (libmpr/core/demand.c)
+ * whose value matters only through "v < t" (lt) or "v > t": where the
+ * intervals left it undecided (choice 0), the operand whose comparison
+ * with t is the same on the whole box in the way that leaves the other
+ * deciding is dropped (1 keeps a, 2 keeps b), unless the one kept is the
+ * full interval, which may hide a NaN that fmin / fmax would skip. The
+ * CPU's vector form of the same rule is mpr__v_signch (core/eval-simd.c). */
+MPR__HD int MPR__N(iv_signch)(int is_min, int lt, MPR__R t, MPR__IVT a, MPR__IVT b, int choice) {
+    if (choice) return choice;
+    const int is_or = lt == is_min;
+    int da, db;
+    if (lt) {
+        da = is_or ? a.lo >= t : a.hi < t;
+        db = is_or ? b.lo >= t : b.hi < t;
+    } else {
+        da = is_or ? a.hi <= t : a.lo > t;
+        db = is_or ? b.hi <= t : b.lo > t;
+    }
+    if (da && !MPR__N(iv_is_full)(b)) return 2;
+    if (db && !MPR__N(iv_is_full)(a)) return 1;
+    return 0;
+}
+
 /* atan2(a, b) = the angle of the point (x = b, y = a). */
 MPR__HD MPR__IVT MPR__N(iv_atan2)(MPR__IVT a, MPR__IVT b, int s) {
     if (MPR__N(iv_is_full)(a) || MPR__N(iv_is_full)(b)) return MPR__N(iv_full)();
