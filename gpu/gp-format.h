@@ -24,7 +24,8 @@
  *   header   x: number of clauses
  *            y: bits 0..15 the result (slot, or constant index), 16..30
  *               the slots the tape uses, 31 the result is a constant
- *   clause   x: bits 0..7 op, 8..15 flags (MPR__ARG_*_CONST), 16..31 out
+ *   clause   x: bits 0..7 op, 8..15 flags (MPR__ARG_*_CONST, and at a
+ *               min/max MPR__GP_FL_LT / _GT: the sign demand), 16..31 out
  *            y: bits 0..15 a, 16..31 b (slot or constant; b = 0 if unary)
  * A shortened tape is a subset of the root's clauses in the root's order
  * (a decided min/max becomes COPY of the chosen operand, or disappears
@@ -72,6 +73,14 @@
 #define MPR_GP_FORMAT_H
 
 #define MPR__GP_REF_CONST 0x80000000u
+/* Flags (bits 8..15 of a clause's or forward entry's first word) beside
+ * MPR__ARG_A_CONST (1) and MPR__ARG_B_CONST (2): a min/max whose value
+ * the result needs only through "< 0" (LT) or "> 0" (GT), from
+ * mpr__tape_demand_zero at upload. Frames with P->demand set choose by
+ * it where the intervals do not (mpr__iv_signch); every other reader of
+ * the flags tests the two operand bits alone. */
+#define MPR__GP_FL_LT 4u
+#define MPR__GP_FL_GT 8u
 #define MPR__GP_NONE 0xffffffffu
 
 /* Header y: result (bits 0..15), slots used (16..30), constant (31). */
@@ -116,7 +125,7 @@ typedef struct mpr__gp_tile {
     uint32_t tape;
     uint32_t xy;        /* x | y << 16 */
     uint32_t z;
-    uint32_t pad;       /* coop list: the tile's wave tape */
+    uint32_t pad;       /* coop list: the tile's wave tape; other lists: its value tape (demand 2) */
 } mpr__gp_tile;
 
 /* Device counters, zeroed before every frame; copied back after it. */
@@ -196,7 +205,14 @@ typedef struct mpr__gp_params {
      * writes each ambiguous 2D tile's choice words, clause jit_map[k] of
      * the pool (cells) giving the k-th min/max, and skips the lower
      * levels; a compiled kernel evaluates those tiles' pixels */
-    uint32_t jit_map, pad_jit;
+    uint32_t jit_map;
+    /* min/max choose by the sign demand as well (MPR__GP_FL_LT / _GT):
+     * 0 never; 1 at every level (float frames that draw no values:
+     * masks, depth); 2 below the root only (float frames with normals:
+     * the root tiles' tapes stay value tapes, and the tiles below carry
+     * theirs in mpr__gp_tile.pad for the heightmaps, whose tapes give
+     * the normals) */
+    uint32_t demand;
     mpr__gp_leaf leaf;
 } mpr__gp_params;
 
@@ -293,7 +309,7 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, coop_min) X(mpr__gp_params, root_off_wc) X(mpr__gp_params, coop_max)    \
     X(mpr__gp_params, coop_cpp) X(mpr__gp_params, coop_fmt)    \
     X(mpr__gp_params, coop_c) X(mpr__gp_params, coop_k) X(mpr__gp_params, coop_pf)             \
-    X(mpr__gp_params, coop_vw) X(mpr__gp_params, jit_map) X(mpr__gp_params, pad_jit)          \
+    X(mpr__gp_params, coop_vw) X(mpr__gp_params, jit_map) X(mpr__gp_params, demand)          \
     X(mpr__gp_params, leaf) X(mpr__gp_leaf, off_jw) X(mpr__gp_leaf, off_jcls)                  \
     X(mpr__gp_leaf, off_bits) X(mpr__gp_leaf, w) X(mpr__gp_leaf, h) X(mpr__gp_leaf, edge)      \
     X(mpr__gp_leaf, ntx) X(mpr__gp_leaf, words) X(mpr__gp_leaf, pitch) S(mpr__gp_leaf)         \

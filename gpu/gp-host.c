@@ -80,6 +80,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->coop_vw = -1;
     t->mesh = -1;
     t->jit = -1;
+    t->demand = 1;
     if (!s) return 0;
     while (*s) {
         char key[32];
@@ -110,6 +111,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "keep")) {
             if (v < 2 || v > 1024) { snprintf(err, errn, "keep is 2 .. 1024"); return -1; }
             t->min_keep = (uint32_t)v;
+        } else if (!strcmp(key, "demand")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "demand is 0 or 1"); return -1; }
+            t->demand = (int)v;
         } else if (!strcmp(key, "graph")) {
             if (v < -1 || v > 1) { snprintf(err, errn, "graph is -1, 0 or 1"); return -1; }
             t->graph = (int)v;
@@ -386,6 +390,27 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             g->root[2 * (1 + i) + 1] = (c->a & 0xffffu) | ((binary ? c->b & 0xffffu : 0u) << 16);
             nmm += mpr__op_is_choice(c->op);
         }
+        /* The sign demand of each min/max (mpr__tape_demand_zero: no
+         * constant's value enters it, so a binding keeps it valid) in its
+         * flags, here and in the schedules' forward entries below. */
+        uint8_t *dk = mpr__malloc((size_t)n + ns + 1);
+        float *dt = mpr__malloc(((size_t)n + ns + 1) * sizeof *dt);
+        if (!dk || !dt) {
+            mpr__free(dk); mpr__free(dt);
+            st = mpr__fail(MPR_ERR_NOMEM, "out of memory converting a tape");
+            goto fail_msg;
+        }
+        mpr__tape_demand_zero(t, dk + n, dt + n, dk, dt);
+        uint32_t ndem = 0;
+        for (uint32_t i = 0; i < n; i++) {
+            /* (min and max only: and, or, nanfill choose too, by rules of their own) */
+            const int mm = t->clauses[i].op == MPR_OP_MIN || t->clauses[i].op == MPR_OP_MAX;
+            const uint32_t fl = !mm ? 0u : dk[i] == MPR__DEMAND_LT ? MPR__GP_FL_LT
+                                         : dk[i] == MPR__DEMAND_GT ? MPR__GP_FL_GT : 0u;
+            dk[i] = (uint8_t)fl;
+            g->root[2 * (1 + i)] |= fl << 8;
+            ndem += fl != 0;
+        }
         g->root_out = (t->out_is_const ? (MPR__GP_OUT_CONST | t->out) : t->out) | (ns << 16);
         g->root[0] = n;
         g->root[1] = g->root_out;
@@ -394,6 +419,8 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             uint32_t *dst = g->root + 2 * at[k];
             const size_t ent = (size_t)s->n_steps * s->threads;
             memcpy(dst, s->fwd, ent * 16);
+            for (size_t e = 0; e < ent; e++)
+                if (dst[4 * e + 3] < n) dst[4 * e] |= (uint32_t)dk[dst[4 * e + 3]] << 8;
             memcpy(dst + 4 * ent, s->bwd, ent * 16);
             for (uint32_t q = 0; q < s->n_steps; q++) dst[8 * ent + q] = s->barrier[q];
             g->sched[k].threads = s->threads;
@@ -411,6 +438,8 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
                 for (size_t e = 0; e < ent; e++)
                     if (s->bwd[4 * e] == s->result - 3) { g->sched[k].resbit = s->bwd[4 * e + 1]; break; }
         }
+        mpr__free(dk);
+        mpr__free(dt);
         /* f64 reads the double table (a tree's double constants), never
          * the floats widened. */
         for (uint32_t q = 0; q < t->n_consts; q++) {
@@ -450,6 +479,7 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
         g->ns = ns;
         g->nconsts = t->n_consts;
         g->nmm = nmm;
+        g->ndem = ndem;
     }
     mpr__waves_release(&w[0]);
     mpr__waves_release(&w[1]);
@@ -545,6 +575,11 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     P->want_normals = (uint32_t)(normals || shaded);
     P->shade_rgb = (uint32_t)f->shade_rgb;
     P->min_keep = g->tune.min_keep ? g->tune.min_keep : 16u;
+    /* The sign demand: a mask or a depth frame needs signs only (1: every
+     * level uses it); one with normals below the root only (2), its
+     * normals from the root tiles' tapes, which are value tapes then.
+     * (f64's constants are not the ones the marks hold for.) */
+    if (g->tune.demand && g->ndem && !dbl && !P->brute) P->demand = P->want_normals ? 2u : 1u;
 
     /* The compiled leaves draw this frame (2D, float; the backend asked):
      * root tiles of 32 or 64, each ambiguous one's pixels by the guided

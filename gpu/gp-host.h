@@ -65,6 +65,8 @@ typedef struct mpr__gp_tuning {
     int rebalance;                     /* -1 auto, 0 never, 1 always */
     int space;                         /* -1 auto, 0 group memory only, 1 device memory */
     uint32_t min_keep;                 /* tiles keep their parent's tape unless saving 1/min_keep */
+    int demand;                        /* 1 (default): masks and depth frames choose at min/max
+                                          by the sign demand too; 0: by intervals alone */
     int graph;                         /* CUDA: -1 auto, 0 stream, 1 graph */
     long fault;                        /* test only: fail the fault-th device operation (0 none) */
     uint64_t maxmem;                   /* test only: device memory limit (bytes, 0 none) */
@@ -145,6 +147,7 @@ typedef struct mpr__gp {
     int have_tape;
     uint64_t code_serial;       /* of the tape whose clauses are resident */
     uint32_t n, ns, nconsts, nmm, root_out, waves_in, waves_out;
+    uint32_t ndem;                     /* min/max with a sign demand (MPR__GP_FL_LT / _GT) */
     uint32_t *root;             /* the root region, cells (2 words each) */
     size_t root_cells;
     float *consts_f;

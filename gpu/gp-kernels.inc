@@ -37,6 +37,15 @@ MPR__DEV MPR__GIV MPR__GRN(civ_)(MPR__GR c) { return MPR__GM(iv_norm)(MPR__GM(iv
 MPR__DEV MPR__GIV MPR__GRN(iv2_)(MPR__GR2 v) { return MPR__GM(iv_make)(v.x, v.y); }
 MPR__DEV MPR__GR2 MPR__GRN(v2_)(MPR__GIV v) { return MPR__GR2M(v.lo, v.hi); }
 
+/* A min/max's choice `ch` from its intervals a, b, with the sign demand
+ * of its first word x when `on` (gp-format.h, mpr__gp_params.demand). */
+MPR__DEV int MPR__GRN(dem_)(int on, uint32_t x, MPR__GIV a, MPR__GIV b, int ch) {
+    const uint32_t d = (x >> 8) & (MPR__GP_FL_LT | MPR__GP_FL_GT), op = x & 0xffu;
+    /* (only min and max are marked; a decided one's COPY keeps its flags) */
+    if (ch || !d || !on || (op != (uint32_t)MPR_OP_MIN && op != (uint32_t)MPR_OP_MAX)) return ch;
+    return MPR__GM(iv_signch)((int)(op == (uint32_t)MPR_OP_MIN), d == MPR__GP_FL_LT, (MPR__GR)0, a, b, 0);
+}
+
 MPR__DEV MPR__G const MPR__GR *MPR__GRN(consts_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P) {
     return (MPR__G const MPR__GR *)(arena + P->MPR__GOFF_CONSTS);
 }

@@ -136,7 +136,8 @@ MPR__DEV uint32_t mpr__gp_alloc(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
 }
 
 /* Appends a tile to list l (the overflow flag when it is full); `wt` is
- * its wave tape (the coop list) or 0. */
+ * its wave tape (the coop list) or, in the other lists, the value tape
+ * its normals take (mpr__gp_params.demand 2: its root tile's tape). */
 MPR__DEV void mpr__gp_push_wt(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
                               uint32_t tape, uint32_t wt, uint32_t x, uint32_t y, uint32_t z) {
     MPR__G mpr__gp_counters *ctr = mpr__gp_ctr(arena, P);
@@ -153,8 +154,8 @@ MPR__DEV void mpr__gp_push_wt(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
 }
 
 MPR__DEV void mpr__gp_push(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, uint32_t l,
-                           uint32_t tape, uint32_t x, uint32_t y, uint32_t z) {
-    mpr__gp_push_wt(arena, P, l, tape, 0u, x, y, z);
+                           uint32_t tape, uint32_t vtape, uint32_t x, uint32_t y, uint32_t z) {
+    mpr__gp_push_wt(arena, P, l, tape, vtape, x, y, z);
 }
 
 /* 2D: sets an e x e block of mask bits (e a multiple of 8) at sample

@@ -464,7 +464,7 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
                 int ch = 0;
                 const MPR__GIV r = MPR__GM(iv_op)((int)(c.x & 0xffu), a, b, S, &ch);
                 val[c.x >> 16] = MPR__GRN(v2_)(r);
-                st[c.w] = (uint8_t)ch;
+                st[c.w] = (uint8_t)MPR__GRN(dem_)(P->demand == 1u, c.x, a, b, ch);
             }
             MPR__GP_WAVE_BARRIER(bar[s]);
         }
@@ -553,7 +553,7 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
             else if (wt != MPR__GP_NONE)
                 mpr__gp_push_wt(arena, P, MPR__GP_LIST_COOP, tape, wt, tx, ty, tz);
             else
-                mpr__gp_push(arena, P, 1u, tape, tx, ty, tz);
+                mpr__gp_push(arena, P, 1u, tape, tape, tx, ty, tz);    /* (its own value tape) */
         }
         MPR__BARRIER();         /* (PoCL needs a loop with barriers to end with one) */
     }
@@ -677,6 +677,7 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             const MPR__GIV r = MPR__GM(iv_op)((int)op, va, vb, S, &ch);
             sv[(size_t)o * stride] = MPR__GRN(v2_)(r);
             if (mpr__op_is_choice((int)op)) {
+                ch = MPR__GRN(dem_)(P->demand != 0u, op | (fl << 8), va, vb, ch);
                 word |= (uint32_t)ch << (2u * (k & 15u));
                 if ((k & 15u) == 15u) { chw[(size_t)(k >> 4) * cstride] = word; word = 0u; }
                 k++;
@@ -702,7 +703,7 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
         if (cls > 0) continue;
         if (cls < 0) {
             MPR__ATOM_MAX64(mpr__gp_hm(arena, P, level) + (size_t)(j0 / ce) * P->hmw[level] + i0 / ce,
-                            mpr__gp_hm_pack(k1 + 1u, e.tape));
+                            mpr__gp_hm_pack(k1 + 1u, P->demand == 2u ? e.pad : e.tape));
             continue;
         }
         /* Ambiguous: shorten, unless that saves too little to be worth the
@@ -717,7 +718,7 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                 tape = base;
             }
         }
-        mpr__gp_push(arena, P, level + 1u, tape, i0 / ce, j0 / ce, k0 / ce);
+        mpr__gp_push(arena, P, level + 1u, tape, e.pad, i0 / ce, j0 / ce, k0 / ce);
     }
 }
 
@@ -814,7 +815,7 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
                 int ch = 0;
                 const MPR__GIV r = MPR__GM(iv_op)((int)(c.x & 0xffu), a, b, S, &ch);
                 val[c.x >> 16] = MPR__GRN(v2_)(r);
-                st[c.w & 0x3fffffffu] = (uint8_t)((uint32_t)ch | (c.w >> 30));
+                st[c.w & 0x3fffffffu] = (uint8_t)((uint32_t)MPR__GRN(dem_)(P->demand != 0u, c.x, a, b, ch) | (c.w >> 30));
             }
             qa = qb;
             qb = qn;
@@ -871,7 +872,7 @@ MPR__DEV void MPR__GSN(coop_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
         uint32_t total;
         const uint32_t base = MPR__GSN(emit_wt_)(arena, P, st, eb, hw.x, used, pre, em, emp, stmp, sflag, np, &total);
         if (lid == 0u)
-            mpr__gp_push(arena, P, 2u, base == MPR__GP_NONE ? e.tape : base, i0 / ce, j0 / ce, k0 / ce);
+            mpr__gp_push(arena, P, 2u, base == MPR__GP_NONE ? e.tape : base, e.tape, i0 / ce, j0 / ce, k0 / ce);
         MPR__BARRIER();         /* (see the root kernel) */
     }
 }
@@ -925,8 +926,7 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
     const uint32_t nv = P->coop_vw ? P->sched_wslots : Kc;      /* values a child */
     const uint32_t B = MPR__GP_COOP2_BLOCK(nsw, Kc, nv, (uint32_t)sizeof(MPR__GR2));
     const uint32_t o_st = MPR__GP_COOP2_OFF_ST(nsw, nkw), o_val = MPR__GP_COOP2_OFF_VAL(nsw, nkw, Kc);
-    MPR__L uint32_t *sflag = (MPR__L uint32_t *)smem;
-    MPR__L uint8_t *blk = smem + 64;
+    MPR__L uint8_t *blk = smem + 64;            /* (the first 64 bytes: flags, unused here) */
 #define MPR__GP_C2_BOX(c) ((MPR__L MPR__GR2 *)(blk + (size_t)(c) * B))
 #define MPR__GP_C2_CF(c) ((MPR__L uint32_t *)(blk + (size_t)(c) * B + 48u))
 #define MPR__GP_C2_USED(c) ((MPR__L uint32_t *)(blk + (size_t)(c) * B + MPR__GP_COOP2_OFF_USED))
@@ -1003,7 +1003,7 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                 int ch = 0;
                 const MPR__GIV r = MPR__GM(iv_op)((int)(x.x & 0xffu), a, b, S, &ch);
                 val[x.x >> 16] = MPR__GRN(v2_)(r);
-                MPR__GP_C2_ST(c)[x.w & 0x3fffffffu] = (uint32_t)ch | (x.w >> 30);
+                MPR__GP_C2_ST(c)[x.w & 0x3fffffffu] = (uint32_t)MPR__GRN(dem_)(P->demand != 0u, x.x, a, b, ch) | (x.w >> 30);
             }
             qa = qb;
             qb = qn;
@@ -1140,7 +1140,7 @@ MPR__DEV void MPR__GSN(coop2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
             const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
             const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
             const uint32_t k0 = e.z * pe + cz * ce;
-            mpr__gp_push(arena, P, 2u, base == MPR__GP_NONE ? e.tape : base, i0 / ce, j0 / ce, k0 / ce);
+            mpr__gp_push(arena, P, 2u, base == MPR__GP_NONE ? e.tape : base, e.tape, i0 / ce, j0 / ce, k0 / ce);
         }
         MPR__BARRIER();         /* (see the root kernel) */
     }
@@ -1304,7 +1304,8 @@ MPR__DEV void MPR__GSN(points_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P
         /* 3D: the highest filled voxel of each column, straight into the
          * pixels' heightmap. (A reduction over the 16 columns in group
          * memory first was mis-run by PoCL 3.1.) */
-        if (in) MPR__ATOM_MAX64(mpr__gp_hm(arena, P, lev) + (size_t)j * P->w + i, mpr__gp_hm_pack(k + 1u, e.tape));
+        if (in) MPR__ATOM_MAX64(mpr__gp_hm(arena, P, lev) + (size_t)j * P->w + i,
+                                mpr__gp_hm_pack(k + 1u, P->demand == 2u ? e.pad : e.tape));
         MPR__GP_POINTS_BARRIER();         /* (see the root kernel) */
     }
 }

@@ -6,7 +6,7 @@
  * (gpu/README.md): larger and smaller root tiles, slot arrays in
  * device memory, other root group sizes, rebalanced tapes, no graphs, the
  * group-per-child level 1 (coop) on, off and declining, the compiled
- * leaves (jit), and a refused tuning string. Images are judged against
+ * leaves (jit), the sign demand on and off, and a refused tuning string. Images are judged against
  * the CPU brute force by the rule of tests/render-check.h; every op,
  * size, view, model and precision is in the rows of tests/test-backends.c.
  *
@@ -18,7 +18,7 @@
  * frames for S seconds instead (for intermittent faults);
  * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
  * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames;
- * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device,leaf" only those parts;
+ * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device,leaf,demand" only those parts;
  * MPR_CUDA_TEST_LIST=1 prints the tuning walk and exits.
  */
 #include "mpr.h"
@@ -649,6 +649,123 @@ static void test_leaf(void) {
     }
 }
 
+/* The sign demand (tuning demand, gpu/README.md): masks and depth-only
+ * frames choose at min/max by it; the images must be those of the
+ * intervals alone, byte for byte, and the CPU's, while the tapes below
+ * the root get shorter. Frames with normals do not use it, so 3D is
+ * drawn depth-only here (the other parts draw all three images). */
+static uint64_t depth_differ(rc_result *r, const rc_scene *sc, const mpr_image *ref, const mpr_image *got) {
+    uint64_t d = 0;
+    r->renders++;
+    for (uint32_t row = 0; row < sc->view.height; row++)
+        for (uint32_t i = 0; i < sc->view.width; i++) {
+            uint16_t a, b;
+            memcpy(&a, (const uint8_t *)ref->data + row * ref->stride + 2 * (size_t)i, 2);
+            memcpy(&b, (const uint8_t *)got->data + row * got->stride + 2 * (size_t)i, 2);
+            r->samples++;
+            if (b > sc->view.depth) { r->malformed++; continue; }
+            if (a != b) { d++; rc_differ(r, sc, i, sc->view.height - 1 - row, (a > b ? a : b) - 1); }
+        }
+    return d;
+}
+
+static void test_demand(void) {
+    mpr_tape *t[3] = {rc_model("text.vm"), rc_model("prospero.vm"), rc_model("gears-3d.vm")};
+    const char *names[3] = {"text", "prospero", "gears-3d"};
+    if (!t[0] || !t[1] || !t[2]) {
+        tap_skip(1, "models missing");
+        for (int q = 0; q < 3; q++) tape_done(t[q]);
+        return;
+    }
+    const int is_cl = strncmp(BE, "opencl", 6) == 0;
+    mpr_backend *be[2] = {NULL, NULL};
+    const char *tun[2] = {"jit=0,demand=0", "jit=0"};
+    for (int d = 0; d < 2; d++) {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = tun[d];
+        if (!ok(mpr_backend_new_with(BE, &o, &be[d]) == MPR_OK, "backend with tuning %s", tun[d])) goto done;
+    }
+    for (int m = 0; m < 3; m++) {
+        const int dims = m == 2 ? 3 : 2;
+        mpr_view v;
+        if (dims == 2) mpr_view_init(&v, is_cl ? 300 : 700, is_cl ? 257 : 513, 0);
+        else {
+            mpr_view_init(&v, is_cl ? 96 : 256, is_cl ? 96 : 256, is_cl ? 96 : 256);
+            mpr_view_perspective(&v, 0.3);
+        }
+        rc_scene sc = {names[m], t[m], v, dims, MPR_PIXEL_GRAY8};
+        mpr_image img[2];
+        mpr_stats stt[2];
+        mpr_status st[2];
+        for (int d = 0; d < 2; d++) {
+            mpr_render_params p;
+            mpr_render_params_init(&p);
+            p.stats = &stt[d];
+            mpr_image_alloc(&img[d], v.width, v.height, dims == 2 ? MPR_PIXEL_GRAY8 : MPR_PIXEL_GRAY16);
+            st[d] = dims == 2 ? mpr_render_2d(be[d], t[m], &v, &p, &img[d])
+                              : mpr_render_3d(be[d], t[m], &v, &p, &img[d], NULL, NULL);
+        }
+        if (ok(st[0] == MPR_OK && st[1] == MPR_OK, "%s %s: renders with and without the demand (%s)", names[m],
+               dims == 2 ? "mask" : "depth", mpr_backend_errmsg(be[1]))) {
+            ok(!memcmp(img[0].data, img[1].data, img[0].stride * img[0].height), "%s: the same image with and without",
+               names[m]);
+            /* against the CPU's brute force */
+            const struct ref *ref = reference(&sc);
+            rc_result r;
+            memset(&r, 0, sizeof r);
+            if (ref->st != MPR_OK) r.failed++;
+            else if (dims == 3) depth_differ(&r, &sc, &ref->im.depth, &img[1]);
+            else {
+                rc_images got;
+                memset(&got, 0, sizeof got);
+                got.mask = img[1];
+                rc_compare(&r, &sc, &ref->im, &got);
+            }
+            rc_ok(&r, names[m]);
+            /* shorter tapes below the root: the clauses the levels below
+             * walk, intervals and points together */
+            const double w0 = stt[0].interval_clauses + stt[0].point_clauses - stt[0].tape_sum[0];
+            const double w1 = stt[1].interval_clauses + stt[1].point_clauses - stt[1].tape_sum[0];
+            ok(w1 < 0.95 * w0 && stt[1].tiles[0] == stt[0].tiles[0],
+               "%s: the demand prunes more below the root: %.0f clauses walked against %.0f", names[m], w1, w0);
+        }
+        mpr_image_release(&img[0]);
+        mpr_image_release(&img[1]);
+        if (dims != 3) continue;
+        /* With normals the root level chooses by values alone and the
+         * normals come from the root tiles' tapes: the same images again. */
+        rc_images full[2];
+        for (int d = 0; d < 2; d++) {
+            mpr_render_params p;
+            mpr_render_params_init(&p);
+            p.stats = &stt[d];
+            st[d] = rc_render(be[d], &sc, &p, &full[d]);
+        }
+        if (ok(st[0] == MPR_OK && st[1] == MPR_OK, "%s shaded: renders with and without the demand (%s)", names[m],
+               mpr_backend_errmsg(be[1]))) {
+            ok(same_images(&full[0], &full[1]), "%s shaded: the same depth, normals and shading with and without",
+               names[m]);
+            const struct ref *ref = reference(&sc);
+            rc_result r;
+            memset(&r, 0, sizeof r);
+            if (ref->st != MPR_OK) r.failed++;
+            else rc_compare(&r, &sc, &ref->im, &full[1]);
+            rc_ok(&r, "gears-3d shaded");
+            const double w0 = stt[0].interval_clauses + stt[0].point_clauses - stt[0].tape_sum[0];
+            const double w1 = stt[1].interval_clauses + stt[1].point_clauses - stt[1].tape_sum[0];
+            ok(w1 < 0.95 * w0 && stt[1].tape_sum[0] == stt[0].tape_sum[0],
+               "%s shaded: the demand prunes below the root: %.0f clauses walked against %.0f", names[m], w1, w0);
+        }
+        rc_release(&full[0]);
+        rc_release(&full[1]);
+    }
+done:
+    mpr_backend_free(be[0]);
+    mpr_backend_free(be[1]);
+    for (int q = 0; q < 3; q++) tape_done(t[q]);
+}
+
 static void test_quick(void) {
     mpr_tape *text = rc_model("text.vm"), *arch = rc_model("architecture.vm");
     if (text) {
@@ -698,6 +815,7 @@ int main(void) {
         if (WANT("switch")) test_switch(0);
         if (WANT("device")) test_on_device();
         if (WANT("leaf")) test_leaf();
+        if (WANT("demand")) test_demand();
 #undef WANT
     }
     release_refs();
