@@ -208,10 +208,10 @@ typedef struct mpr__gp_params {
     uint32_t jit_map;
     /* min/max choose by the sign demand as well (MPR__GP_FL_LT / _GT):
      * 0 never; 1 at every level (float frames that draw no values:
-     * masks, depth); 2 below the root only (float frames with normals:
-     * the root tiles' tapes stay value tapes, and the tiles below carry
-     * theirs in mpr__gp_tile.pad for the heightmaps, whose tapes give
-     * the normals) */
+     * masks, depth); 2 below the root only (float frames with normals
+     * under tuning demand=2: the root tiles' tapes stay value tapes, and
+     * the tiles below carry theirs in mpr__gp_tile.pad for the
+     * heightmaps, whose tapes give the normals) */
     uint32_t demand;
     mpr__gp_leaf leaf;
 } mpr__gp_params;

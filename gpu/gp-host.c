@@ -112,7 +112,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
             if (v < 2 || v > 1024) { snprintf(err, errn, "keep is 2 .. 1024"); return -1; }
             t->min_keep = (uint32_t)v;
         } else if (!strcmp(key, "demand")) {
-            if (v < 0 || v > 1) { snprintf(err, errn, "demand is 0 or 1"); return -1; }
+            if (v < 0 || v > 2) { snprintf(err, errn, "demand is 0, 1 or 2"); return -1; }
             t->demand = (int)v;
         } else if (!strcmp(key, "graph")) {
             if (v < -1 || v > 1) { snprintf(err, errn, "graph is -1, 0 or 1"); return -1; }
@@ -576,10 +576,13 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     P->shade_rgb = (uint32_t)f->shade_rgb;
     P->min_keep = g->tune.min_keep ? g->tune.min_keep : 16u;
     /* The sign demand: a mask or a depth frame needs signs only (1: every
-     * level uses it); one with normals below the root only (2), its
-     * normals from the root tiles' tapes, which are value tapes then.
-     * (f64's constants are not the ones the marks hold for.) */
-    if (g->tune.demand && g->ndem && !dbl && !P->brute) P->demand = P->want_normals ? 2u : 1u;
+     * level uses it). A frame with normals may use it below the root only
+     * (2, tuning demand=2), its normals then from the root tiles' tapes:
+     * measured slower (the normals walk tapes ten times longer than the
+     * leaves', bench/RESULTS.md), so not by default. (f64's constants are
+     * not the ones the marks hold for.) */
+    if (g->tune.demand && g->ndem && !dbl && !P->brute)
+        P->demand = !P->want_normals ? 1u : g->tune.demand == 2 ? 2u : 0u;
 
     /* The compiled leaves draw this frame (2D, float; the backend asked):
      * root tiles of 32 or 64, each ambiguous one's pixels by the guided

@@ -66,7 +66,8 @@ typedef struct mpr__gp_tuning {
     int space;                         /* -1 auto, 0 group memory only, 1 device memory */
     uint32_t min_keep;                 /* tiles keep their parent's tape unless saving 1/min_keep */
     int demand;                        /* 1 (default): masks and depth frames choose at min/max
-                                          by the sign demand too; 0: by intervals alone */
+                                          by the sign demand too; 2: frames with normals as well,
+                                          below the root; 0: by intervals alone */
     int graph;                         /* CUDA: -1 auto, 0 stream, 1 graph */
     long fault;                        /* test only: fail the fault-th device operation (0 none) */
     uint64_t maxmem;                   /* test only: device memory limit (bytes, 0 none) */

@@ -643,6 +643,9 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
         const uint32_t item = it + lid / cpp, cc = lid % cpp;
         if (item >= nitems) continue;
         const mpr__gp_tile e = item < n1 ? list[item] : listc[item - n1];
+        /* the value tape for the heightmaps (demand 2): a coop entry's pad
+         * is its wave tape, and its own tape the root tile's */
+        const uint32_t vt = item < n1 ? e.pad : e.tape;
         const uint32_t cx = cc % f, cy = (cc / f) % f, cz = is3d ? cc / (f * f) : 0u;
         const uint32_t i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce;
         const uint32_t k0 = e.z * pe + cz * ce;
@@ -703,7 +706,7 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
         if (cls > 0) continue;
         if (cls < 0) {
             MPR__ATOM_MAX64(mpr__gp_hm(arena, P, level) + (size_t)(j0 / ce) * P->hmw[level] + i0 / ce,
-                            mpr__gp_hm_pack(k1 + 1u, P->demand == 2u ? e.pad : e.tape));
+                            mpr__gp_hm_pack(k1 + 1u, P->demand == 2u ? vt : e.tape));
             continue;
         }
         /* Ambiguous: shorten, unless that saves too little to be worth the
@@ -718,7 +721,7 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
                 tape = base;
             }
         }
-        mpr__gp_push(arena, P, level + 1u, tape, e.pad, i0 / ce, j0 / ce, k0 / ce);
+        mpr__gp_push(arena, P, level + 1u, tape, vt, i0 / ce, j0 / ce, k0 / ce);
     }
 }
 

@@ -652,8 +652,9 @@ static void test_leaf(void) {
 /* The sign demand (tuning demand, gpu/README.md): masks and depth-only
  * frames choose at min/max by it; the images must be those of the
  * intervals alone, byte for byte, and the CPU's, while the tapes below
- * the root get shorter. Frames with normals do not use it, so 3D is
- * drawn depth-only here (the other parts draw all three images). */
+ * the root get shorter. Frames with normals use it only with demand=2,
+ * so 3D is drawn depth-only first (the other parts draw all three
+ * images), then with normals under demand=2. */
 static uint64_t depth_differ(rc_result *r, const rc_scene *sc, const mpr_image *ref, const mpr_image *got) {
     uint64_t d = 0;
     r->renders++;
@@ -678,9 +679,9 @@ static void test_demand(void) {
         return;
     }
     const int is_cl = strncmp(BE, "opencl", 6) == 0;
-    mpr_backend *be[2] = {NULL, NULL};
-    const char *tun[2] = {"jit=0,demand=0", "jit=0"};
-    for (int d = 0; d < 2; d++) {
+    mpr_backend *be[3] = {NULL, NULL, NULL};
+    const char *tun[3] = {"jit=0,demand=0", "jit=0", "jit=0,demand=2"};
+    for (int d = 0; d < 3; d++) {
         mpr_backend_options o;
         mpr_backend_options_init(&o);
         o.tuning = tun[d];
@@ -733,17 +734,18 @@ static void test_demand(void) {
         mpr_image_release(&img[0]);
         mpr_image_release(&img[1]);
         if (dims != 3) continue;
-        /* With normals the root level chooses by values alone and the
-         * normals come from the root tiles' tapes: the same images again. */
+        /* With normals and demand=2 the root level chooses by values alone
+         * and the normals come from the root tiles' tapes: the same images
+         * again. */
         rc_images full[2];
         for (int d = 0; d < 2; d++) {
             mpr_render_params p;
             mpr_render_params_init(&p);
             p.stats = &stt[d];
-            st[d] = rc_render(be[d], &sc, &p, &full[d]);
+            st[d] = rc_render(be[d ? 2 : 0], &sc, &p, &full[d]);
         }
-        if (ok(st[0] == MPR_OK && st[1] == MPR_OK, "%s shaded: renders with and without the demand (%s)", names[m],
-               mpr_backend_errmsg(be[1]))) {
+        if (ok(st[0] == MPR_OK && st[1] == MPR_OK, "%s shaded: renders with demand=0 and demand=2 (%s)", names[m],
+               mpr_backend_errmsg(be[2]))) {
             ok(same_images(&full[0], &full[1]), "%s shaded: the same depth, normals and shading with and without",
                names[m]);
             const struct ref *ref = reference(&sc);
@@ -761,8 +763,7 @@ static void test_demand(void) {
         rc_release(&full[1]);
     }
 done:
-    mpr_backend_free(be[0]);
-    mpr_backend_free(be[1]);
+    for (int d = 0; d < 3; d++) mpr_backend_free(be[d]);
     for (int q = 0; q < 3; q++) tape_done(t[q]);
 }
 
