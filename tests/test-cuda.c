@@ -670,6 +670,9 @@ static uint64_t depth_differ(rc_result *r, const rc_scene *sc, const mpr_image *
     return d;
 }
 
+/* The clauses the levels below the root walked, intervals and points. */
+static double below_root(const mpr_stats *s) { return s->interval_clauses + s->point_clauses - s->tape_sum[0]; }
+
 static void test_demand(void) {
     mpr_tape *t[3] = {rc_model("text.vm"), rc_model("prospero.vm"), rc_model("gears-3d.vm")};
     const char *names[3] = {"text", "prospero", "gears-3d"};
@@ -724,10 +727,7 @@ static void test_demand(void) {
                 rc_compare(&r, &sc, &ref->im, &got);
             }
             rc_ok(&r, names[m]);
-            /* shorter tapes below the root: the clauses the levels below
-             * walk, intervals and points together */
-            const double w0 = stt[0].interval_clauses + stt[0].point_clauses - stt[0].tape_sum[0];
-            const double w1 = stt[1].interval_clauses + stt[1].point_clauses - stt[1].tape_sum[0];
+            const double w0 = below_root(&stt[0]), w1 = below_root(&stt[1]);
             ok(w1 < 0.95 * w0 && stt[1].tiles[0] == stt[0].tiles[0],
                "%s: the demand prunes more below the root: %.0f clauses walked against %.0f", names[m], w1, w0);
         }
@@ -753,9 +753,10 @@ static void test_demand(void) {
             memset(&r, 0, sizeof r);
             if (ref->st != MPR_OK) r.failed++;
             else rc_compare(&r, &sc, &ref->im, &full[1]);
-            rc_ok(&r, "gears-3d shaded");
-            const double w0 = stt[0].interval_clauses + stt[0].point_clauses - stt[0].tape_sum[0];
-            const double w1 = stt[1].interval_clauses + stt[1].point_clauses - stt[1].tape_sum[0];
+            char what[64];
+            snprintf(what, sizeof what, "%s shaded", names[m]);
+            rc_ok(&r, what);
+            const double w0 = below_root(&stt[0]), w1 = below_root(&stt[1]);
             ok(w1 < 0.95 * w0 && stt[1].tape_sum[0] == stt[0].tape_sum[0],
                "%s shaded: the demand prunes below the root: %.0f clauses walked against %.0f", names[m], w1, w0);
         }
