@@ -22,6 +22,7 @@
  * MPR_CUDA_TEST_LIST=1 prints the tuning walk and exits.
  */
 #include "mpr.h"
+#include "randcsg.h"
 #include "render-check.h"
 #include "tap.h"
 
@@ -673,14 +674,55 @@ static uint64_t depth_differ(rc_result *r, const rc_scene *sc, const mpr_image *
 /* The clauses the levels below the root walked, intervals and points. */
 static double below_root(const mpr_stats *s) { return s->interval_clauses + s->point_clauses - s->tape_sum[0]; }
 
+/* Random CSG shapes (tests/randcsg.h: min / max through neg and added
+ * constants, over balls, slabs, half-spaces and expressions of every op):
+ * the same masks, depths and (demand=2) 3D images with and without the
+ * demand. Needs no models, so CI's OpenCL device runs it too. */
+static void demand_random(mpr_backend *const be[3]) {
+    rx_rng r = {0xd3a4d5eedu};
+    int n = 0, bad = 0;
+    for (int s = 0; s < 16; s++) {
+        mpr_tree *tr = rnd_csg(&r, 6);
+        mpr_tape *tape = NULL;
+        if (!tr || mpr_tape_compile(tr, &tape) != MPR_OK) { mpr_tree_unref(tr); continue; }
+        mpr_tree_unref(tr);
+        mpr_view v2, v3;
+        mpr_view_init(&v2, 150, 110, 0);
+        mpr_view_init(&v3, 70, 66, 72);
+        if (s & 1) mpr_view_perspective(&v3, 0.3);
+        mpr_image im[2][2];
+        mpr_status st[2][2];
+        for (int d = 0; d < 2; d++) {
+            mpr_image_alloc(&im[d][0], v2.width, v2.height, MPR_PIXEL_GRAY8);
+            mpr_image_alloc(&im[d][1], v3.width, v3.height, MPR_PIXEL_GRAY16);
+            st[d][0] = mpr_render_2d(be[d], tape, &v2, NULL, &im[d][0]);
+            st[d][1] = mpr_render_3d(be[d], tape, &v3, NULL, &im[d][1], NULL, NULL);
+        }
+        for (int k = 0; k < 2; k++, n++)
+            if (st[0][k] != MPR_OK || st[1][k] != MPR_OK ||
+                memcmp(im[0][k].data, im[1][k].data, im[0][k].stride * im[0][k].height)) {
+                if (bad++ < 3) diag("  random CSG %d, %s: %s / %s or the images differ", s, k ? "depth" : "mask",
+                                    mpr_status_name(st[0][k]), mpr_status_name(st[1][k]));
+            }
+        for (int d = 0; d < 2; d++) { mpr_image_release(&im[d][0]); mpr_image_release(&im[d][1]); }
+        rc_scene sc = {"random CSG", tape, v3, 3, MPR_PIXEL_GRAY8};
+        rc_images full[2];
+        mpr_status fs0 = rc_render(be[0], &sc, NULL, &full[0]), fs2 = rc_render(be[2], &sc, NULL, &full[1]);
+        if (fs0 != MPR_OK || fs2 != MPR_OK || !same_images(&full[0], &full[1])) {
+            if (bad++ < 3) diag("  random CSG %d, shaded under demand=2: %s / %s or the images differ", s,
+                                mpr_status_name(fs0), mpr_status_name(fs2));
+        }
+        n++;
+        rc_release(&full[0]);
+        rc_release(&full[1]);
+        mpr_tape_free(tape);
+    }
+    ok(n >= 40 && bad == 0, "random CSG shapes: %d renders, %d differ with and without the demand", n, bad);
+}
+
 static void test_demand(void) {
     mpr_tape *t[3] = {rc_model("text.vm"), rc_model("prospero.vm"), rc_model("gears-3d.vm")};
     const char *names[3] = {"text", "prospero", "gears-3d"};
-    if (!t[0] || !t[1] || !t[2]) {
-        tap_skip(1, "models missing");
-        for (int q = 0; q < 3; q++) tape_done(t[q]);
-        return;
-    }
     const int is_cl = strncmp(BE, "opencl", 6) == 0;
     mpr_backend *be[3] = {NULL, NULL, NULL};
     const char *tun[3] = {"jit=0,demand=0", "jit=0", "jit=0,demand=2"};
@@ -689,6 +731,11 @@ static void test_demand(void) {
         mpr_backend_options_init(&o);
         o.tuning = tun[d];
         if (!ok(mpr_backend_new_with(BE, &o, &be[d]) == MPR_OK, "backend with tuning %s", tun[d])) goto done;
+    }
+    demand_random(be);
+    if (!t[0] || !t[1] || !t[2]) {
+        tap_skip(1, "models missing");
+        goto done;
     }
     for (int m = 0; m < 3; m++) {
         const int dims = m == 2 ? 3 : 2;
