@@ -214,6 +214,22 @@ static void check_tape_waves(const char *name, const mpr_tape *tape, rx_rng *r, 
         }
         ok(bad == 0, "%s: %u threads: %u steps, %u waves, %u wave slots: values, choices and "
            "liveness as the tape's", name, threads[k], w.n_steps, w.n_waves, w.n_wslots);
+        /* Within a wave the entries come by opcode and constant operands
+         * (so a warp's threads mostly take one case of the device's
+         * switch): the kind never decreases in thread-then-step order. */
+        uint32_t unsorted = 0, prev = 0;
+        for (uint32_t st = 0; st < w.n_steps; st++) {
+            for (uint32_t th = 0; th < w.threads; th++) {
+                const uint32_t *f = w.fwd + ((size_t)st * w.threads + th) * 4;
+                if (f[3] == MPR__REF_NONE) continue;
+                const uint32_t kind = (f[0] & 0xffu) << 2 | ((f[0] >> 8) & 3u);
+                if (kind < prev) unsorted++;
+                prev = kind;
+            }
+            if (w.barrier[st]) prev = 0;
+        }
+        ok(unsorted == 0, "%s: %u threads: each wave's entries sorted by opcode (%u out of order)", name,
+           threads[k], unsorted);
         mpr__waves_release(&w);
     }
 }

@@ -81,6 +81,11 @@ void mpr__waves_release(mpr__waves *w) {
     memset(w, 0, sizeof *w);
 }
 
+static int mpr__u64_cmp(const void *x, const void *y) {
+    const uint64_t a = *(const uint64_t *)x, b = *(const uint64_t *)y;
+    return (a > b) - (a < b);
+}
+
 mpr_status mpr__waves_build(const mpr__tape *t, uint32_t threads, mpr__waves *w) {
     memset(w, 0, sizeof *w);
     if (threads == 0) return mpr__fail(MPR_ERR_INVALID, "a wave schedule needs threads");
@@ -99,16 +104,29 @@ mpr_status mpr__waves_build(const mpr__tape *t, uint32_t threads, mpr__waves *w)
         st = mpr__fail(MPR_ERR_NOMEM, "out of memory building a wave schedule");
         goto done;
     }
-    /* Clauses grouped by wave, in tape order within a wave. */
+    /* Clauses grouped by wave; within a wave by opcode and constant
+     * operands, then in tape order, so that the 32 threads of a warp mostly
+     * run the same case of the interpreter's switch (a warp whose entries
+     * hold k different cases runs k of them one after the other). */
     for (uint32_t i = 0; i < n; i++) start[s.depth[i] + 1]++;
     for (uint32_t q = 0; q < nw; q++) {
         if (start[q + 1] > w->widest) w->widest = start[q + 1];
         start[q + 1] += start[q];
     }
     {
+        uint64_t *key = mpr__malloc((n ? n : 1) * sizeof *key);
+        if (!key) { st = mpr__fail(MPR_ERR_NOMEM, "out of memory building a wave schedule"); goto done; }
         uint32_t *fill = dying;     /* borrowed as a cursor, cleared below */
-        for (uint32_t i = 0; i < n; i++) order[start[s.depth[i]] + fill[s.depth[i]]++] = i;
+        for (uint32_t i = 0; i < n; i++) {
+            const mpr__clause *c = &t->clauses[i];
+            const uint32_t kind = (uint32_t)c->op << 2 | (c->flags & (MPR__ARG_A_CONST | MPR__ARG_B_CONST));
+            key[start[s.depth[i]] + fill[s.depth[i]]++] = (uint64_t)kind << 32 | i;
+        }
         memset(dying, 0, ((size_t)nw + 2) * sizeof *dying);
+        for (uint32_t q = 0; q < nw; q++)
+            qsort(key + start[q], start[q + 1] - start[q], sizeof *key, mpr__u64_cmp);
+        for (uint32_t k = 0; k < n; k++) order[k] = (uint32_t)key[k];
+        mpr__free(key);
     }
     /* Last wave that reads each value; the result lives to the end. */
     for (uint32_t i = 0; i < n; i++) last[i] = s.depth[i];
