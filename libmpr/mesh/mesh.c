@@ -200,11 +200,13 @@ static inline int64_t mpr__find_block(const mpr__mesh_build *mb, uint32_t bx, ui
     if (bx >= g->nb[0] || by >= g->nb[1] || bz >= g->nb[2]) return -1;
     uint64_t key = mpr__hkey(bx, by, bz);
     size_t i = mpr__hslot(key, mb->hcap);
-    while (mb->hkeys[i]) {
-        if (mb->hkeys[i] == key) return mb->hvals[i];
+    for (;;) {
+        /* (relaxed: the table was complete a pass before any lookup) */
+        uint64_t k = atomic_load_explicit(&mb->hkeys[i], memory_order_relaxed);
+        if (!k) return -1;
+        if (k == key) return mb->hvals[i];
         i = (i + 1) & (mb->hcap - 1);
     }
-    return -1;
 }
 
 /* The block at block coordinates b: `hint` (an index, or -1) first. */
@@ -265,8 +267,149 @@ static void mpr__cell_coords(const mpr__mesh_block *blk, int rank, int64_t c[3])
     for (int a = 0; a < 3; a++) c[a] = (int64_t)blk->b[a] * MPR__MESH_B + l[a];
 }
 
+/*
+ * The merge of the workers' blocks into one Morton-sorted set runs in
+ * passes, each split into pieces that write only their own part of the
+ * output, so the merged arrays are the same for any thread count (the
+ * blocks' keys are distinct: there is one sorted order):
+ *
+ *   keys     (chunks of the workers' blocks, in worker order) a ref per
+ *            block and, per chunk, a count per bucket (a bucket: the
+ *            key's high bits);
+ *   (serial) each (bucket, chunk)'s first position: a counting sort;
+ *   scatter  (chunks) every ref to its bucket;
+ *   sort     (buckets) each bucket alone; its cells' and edges' totals;
+ *   (serial) each bucket's first cell and edge;
+ *   copy     (buckets) the blocks, their cells and Hermite samples into
+ *            the merged arrays, and into the hash of block coordinates.
+ *
+ * The hash's slots are taken by compare-exchange: where a key lands
+ * depends on the timing, what a lookup finds does not.
+ */
+#define MPR__MERGE_BUCKETS 4096u      /* at most */
+#define MPR__MERGE_CHUNK 8192u        /* blocks per chunk, at least */
+
+typedef struct mpr__merge {
+    mpr__mesh_build *mb;
+    mpr__mesh_blocks *outs;
+    size_t *wfirst;             /* nw + 1: the first ref of each worker's blocks */
+    size_t nb, chunk;
+    uint32_t nchunks, nbuckets, shift;
+    mpr__bref *refs, *sorted;
+    uint32_t *pos;              /* nchunks x nbuckets: counts, then first positions */
+    size_t *bfirst;             /* nbuckets + 1: the first sorted ref of each bucket */
+    size_t *bcell, *bedge;      /* per bucket: its totals, then its first cell, edge */
+    uint32_t *remap;            /* merged index of ref wfirst[w] + i */
+} mpr__merge;
+
+static size_t mpr__block_cells(const mpr__mesh_block *b) { return (size_t)mpr__mesh_popcount(b->cmask); }
+
+static size_t mpr__block_edges(const mpr__mesh_block *b) {
+    return (size_t)mpr__mesh_popcount(b->emask[0]) + (size_t)mpr__mesh_popcount(b->emask[1]) +
+           (size_t)mpr__mesh_popcount(b->emask[2]);
+}
+
+static void mpr__merge_keys_task(void *vctx, unsigned wi, uint32_t c) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    size_t k0 = (size_t)c * mg->chunk, k1 = k0 + mg->chunk < mg->nb ? k0 + mg->chunk : mg->nb;
+    uint32_t *count = mg->pos + (size_t)c * mg->nbuckets;
+    unsigned w = 0;
+    for (size_t k = k0; k < k1; k++) {
+        while (mg->wfirst[w + 1] <= k) w++;
+        uint32_t i = (uint32_t)(k - mg->wfirst[w]);
+        uint64_t key = mpr__block_key(&mg->outs[w].blocks[i]);
+        mg->refs[k].key = key;
+        mg->refs[k].worker = w;
+        mg->refs[k].index = i;
+        count[key >> mg->shift]++;
+    }
+}
+
+static void mpr__merge_scatter_task(void *vctx, unsigned wi, uint32_t c) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    size_t k0 = (size_t)c * mg->chunk, k1 = k0 + mg->chunk < mg->nb ? k0 + mg->chunk : mg->nb;
+    uint32_t *pos = mg->pos + (size_t)c * mg->nbuckets;
+    for (size_t k = k0; k < k1; k++) mg->sorted[pos[mg->refs[k].key >> mg->shift]++] = mg->refs[k];
+}
+
+static void mpr__merge_sort_task(void *vctx, unsigned wi, uint32_t b) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    mpr__bref *r = mg->sorted + mg->bfirst[b];
+    size_t n = mg->bfirst[b + 1] - mg->bfirst[b];
+    /* A bucket is mostly in order already (a worker emits a tile's blocks
+     * in Morton order): insertion sort when small, else qsort unless
+     * sorted. */
+    if (n <= 32) {
+        for (size_t j = 1; j < n; j++) {
+            mpr__bref x = r[j];
+            size_t i = j;
+            for (; i > 0 && r[i - 1].key > x.key; i--) r[i] = r[i - 1];
+            r[i] = x;
+        }
+    } else {
+        size_t j = 1;
+        while (j < n && r[j - 1].key < r[j].key) j++;
+        if (j < n) qsort(r, n, sizeof *r, mpr__bref_cmp);
+    }
+    size_t cells = 0, edges = 0;
+    for (size_t j = 0; j < n; j++) {
+        const mpr__mesh_block *src = &mg->outs[r[j].worker].blocks[r[j].index];
+        cells += mpr__block_cells(src);
+        edges += mpr__block_edges(src);
+    }
+    mg->bcell[b] = cells;
+    mg->bedge[b] = edges;
+}
+
+static void mpr__merge_copy_task(void *vctx, unsigned wi, uint32_t b) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    mpr__mesh_build *mb = mg->mb;
+    mpr__mesh_blocks *all = &mb->all;
+    size_t cell = mg->bcell[b], edge = mg->bedge[b];
+    for (size_t j = mg->bfirst[b]; j < mg->bfirst[b + 1]; j++) {
+        const mpr__bref *r = &mg->sorted[j];
+        const mpr__mesh_blocks *o = &mg->outs[r->worker];
+        const mpr__mesh_block *src = &o->blocks[r->index];
+        mpr__mesh_block *dst = &all->blocks[j];
+        *dst = *src;
+        size_t cells = mpr__block_cells(src), edges = mpr__block_edges(src);
+        dst->cell0 = (uint32_t)cell;
+        dst->edge0 = (uint32_t)edge;
+        /* (an empty array may be NULL: no memcpy from it) */
+        if (cells) memcpy(all->cells + cell, o->cells + src->cell0, cells * sizeof *all->cells);
+        if (edges) memcpy(all->edges + edge, o->edges + src->edge0, edges * sizeof *all->edges);
+        cell += cells;
+        edge += edges;
+        mg->remap[mg->wfirst[r->worker] + r->index] = (uint32_t)j;
+        /* (relaxed: lookups come after the pass, whose end orders them) */
+        uint64_t key = mpr__hkey(src->b[0], src->b[1], src->b[2]);
+        size_t s = mpr__hslot(key, mb->hcap);
+        for (;; s = (s + 1) & (mb->hcap - 1)) {
+            uint64_t empty = 0;
+            if (!atomic_load_explicit(&mb->hkeys[s], memory_order_relaxed) &&
+                atomic_compare_exchange_strong_explicit(&mb->hkeys[s], &empty, key, memory_order_relaxed,
+                                                        memory_order_relaxed))
+                break;
+        }
+        mb->hvals[s] = (uint32_t)j;
+    }
+}
+
+/* Runs a pass of the running stage as its part [f0, f1] of the stage's
+ * progress range [lo, hi] (progress keeps growing over several passes). */
+static mpr_status mpr__pass(mpr__mesh_job *job, double lo, double hi, double f0, double f1, uint32_t n,
+                            mpr__mesh_task task, void *ctx) {
+    mpr__stage(job, lo + (hi - lo) * f0, lo + (hi - lo) * f1);
+    return mpr__mesh_parallel(job, n, task, ctx);
+}
+
 static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs, unsigned nw) {
     mpr__mesh_job *job = mb->job;
+    const double lo = job->progress_lo, hi = job->progress_hi;
     size_t nb = 0, nc = 0, ne = 0, nd = 0;
     for (unsigned w = 0; w < nw; w++) {
         nb += outs[w].n_blocks; nc += outs[w].n_cells; ne += outs[w].n_edges; nd += outs[w].n_digons;
@@ -274,74 +417,100 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
     if (ne > UINT32_MAX / 2 || nc > UINT32_MAX / 4)
         return mpr__mesh_fail(job, MPR_ERR_LIMIT, "mesh: more than 2^31 triangles");
     mpr__mesh_blocks *all = &mb->all;
-    mpr__bref *refs = mpr__malloc((nb ? nb : 1) * sizeof *refs);
-    uint32_t **remap = mpr__calloc(nw, sizeof *remap);
+    mpr__merge mg;
+    memset(&mg, 0, sizeof mg);
+    mg.mb = mb;
+    mg.outs = outs;
+    mg.nb = nb;
+    /* Buckets of about 16 blocks were they spread evenly over the keys
+     * (Morton keys grow with each coordinate: the grid's last block has
+     * the largest). */
+    const mpr__mesh_grid *g = &job->grid;
+    uint64_t maxkey = mpr__mesh_morton3(g->nb[0] - 1, g->nb[1] - 1, g->nb[2] - 1);
+    uint64_t want = nb / 16;
+    if (want < 1) want = 1;
+    if (want > MPR__MERGE_BUCKETS) want = MPR__MERGE_BUCKETS;
+    while ((maxkey >> mg.shift) + 1 > want) mg.shift++;
+    mg.nbuckets = (uint32_t)(maxkey >> mg.shift) + 1;
+    /* Two chunks a thread, of at least MPR__MERGE_CHUNK blocks. */
+    size_t nch = (nb + MPR__MERGE_CHUNK - 1) / MPR__MERGE_CHUNK;
+    if (nch > 2 * (size_t)job->threads) nch = 2 * (size_t)job->threads;
+    if (nch < 1) nch = 1;
+    mg.nchunks = (uint32_t)nch;
+    mg.chunk = (nb + nch - 1) / nch;
     mpr_status st = MPR_OK;
-    if (!refs || !remap || mpr__mesh_blocks_reserve(all, nb ? nb : 1, nc ? nc : 1, ne ? ne : 1) != 0) {
+    mg.wfirst = mpr__malloc((nw + 1) * sizeof *mg.wfirst);
+    mg.refs = mpr__malloc((nb ? nb : 1) * sizeof *mg.refs);
+    mg.sorted = mpr__malloc((nb ? nb : 1) * sizeof *mg.sorted);
+    mg.pos = mpr__calloc(nch * mg.nbuckets, sizeof *mg.pos);
+    mg.bfirst = mpr__malloc((mg.nbuckets + 1) * sizeof *mg.bfirst);
+    mg.bcell = mpr__malloc(mg.nbuckets * sizeof *mg.bcell);
+    mg.bedge = mpr__malloc(mg.nbuckets * sizeof *mg.bedge);
+    mg.remap = mpr__malloc((nb ? nb : 1) * sizeof *mg.remap);
+    /* The hash of block coordinates (all-zero bits: every slot empty). */
+    mb->hcap = 64;
+    while (mb->hcap < 2 * nb) mb->hcap *= 2;
+    mb->hkeys = mpr__calloc(mb->hcap, sizeof *mb->hkeys);
+    mb->hvals = mpr__malloc(mb->hcap * sizeof *mb->hvals);
+    if (!mg.wfirst || !mg.refs || !mg.sorted || !mg.pos || !mg.bfirst || !mg.bcell || !mg.bedge || !mg.remap ||
+        !mb->hkeys || !mb->hvals || mpr__mesh_blocks_reserve(all, nb ? nb : 1, nc ? nc : 1, ne ? ne : 1) != 0) {
         st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks");
         goto done;
     }
-    size_t k = 0;
-    for (unsigned w = 0; w < nw; w++) {
-        remap[w] = mpr__malloc((outs[w].n_blocks ? outs[w].n_blocks : 1) * sizeof **remap);
-        if (!remap[w]) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks"); goto done; }
-        for (size_t i = 0; i < outs[w].n_blocks; i++, k++) {
-            refs[k].key = mpr__block_key(&outs[w].blocks[i]);
-            refs[k].worker = w;
-            refs[k].index = (uint32_t)i;
+    mg.wfirst[0] = 0;
+    for (unsigned w = 0; w < nw; w++) mg.wfirst[w + 1] = mg.wfirst[w] + outs[w].n_blocks;
+    if ((st = mpr__pass(job, lo, hi, 0.0, 0.2, mg.nchunks, mpr__merge_keys_task, &mg)) != MPR_OK) goto done;
+    /* Bucket by bucket, chunk by chunk: a bucket keeps the workers' order
+     * (the sort pass does not depend on it, the blocks' keys being
+     * distinct). */
+    size_t p = 0;
+    for (uint32_t b = 0; b < mg.nbuckets; b++) {
+        mg.bfirst[b] = p;
+        for (uint32_t c = 0; c < mg.nchunks; c++) {
+            uint32_t *q = &mg.pos[(size_t)c * mg.nbuckets + b], n = *q;
+            *q = (uint32_t)p;
+            p += n;
         }
     }
-    if (nb) qsort(refs, nb, sizeof *refs, mpr__bref_cmp);
-    for (size_t i = 0; i < nb; i++) {
-        const mpr__mesh_blocks *o = &outs[refs[i].worker];
-        const mpr__mesh_block *src = &o->blocks[refs[i].index];
-        mpr__mesh_block *dst = &all->blocks[all->n_blocks];
-        *dst = *src;
-        size_t cells = (size_t)mpr__mesh_popcount(src->cmask);
-        size_t edges = (size_t)mpr__mesh_popcount(src->emask[0]) + mpr__mesh_popcount(src->emask[1]) +
-                       mpr__mesh_popcount(src->emask[2]);
-        dst->cell0 = (uint32_t)all->n_cells;
-        dst->edge0 = (uint32_t)all->n_edges;
-        /* (an empty array may be NULL: no memcpy from it) */
-        if (cells) memcpy(all->cells + all->n_cells, o->cells + src->cell0, cells * sizeof *all->cells);
-        if (edges) memcpy(all->edges + all->n_edges, o->edges + src->edge0, edges * sizeof *all->edges);
-        all->n_cells += cells;
-        all->n_edges += edges;
-        remap[refs[i].worker][refs[i].index] = (uint32_t)all->n_blocks;
-        all->n_blocks++;
+    mg.bfirst[mg.nbuckets] = p;
+    if ((st = mpr__pass(job, lo, hi, 0.2, 0.35, mg.nchunks, mpr__merge_scatter_task, &mg)) != MPR_OK) goto done;
+    mpr__free(mg.refs);
+    mg.refs = NULL;
+    if ((st = mpr__pass(job, lo, hi, 0.35, 0.5, mg.nbuckets, mpr__merge_sort_task, &mg)) != MPR_OK) goto done;
+    size_t cells = 0, edges = 0;
+    for (uint32_t b = 0; b < mg.nbuckets; b++) {
+        size_t c = mg.bcell[b], e = mg.bedge[b];
+        mg.bcell[b] = cells;
+        mg.bedge[b] = edges;
+        cells += c;
+        edges += e;
     }
-    /* Digon candidates, in the merged numbering, sorted. */
+    /* (the masks must agree with the counts, or the copy would overrun) */
+    if (cells > (nc ? nc : 1) || edges > (ne ? ne : 1)) {
+        st = mpr__mesh_fail(job, MPR_ERR_INTERNAL, "mesh: the surface stage's blocks disagree with their counts");
+        goto done;
+    }
+    if ((st = mpr__pass(job, lo, hi, 0.5, 1.0, mg.nbuckets, mpr__merge_copy_task, &mg)) != MPR_OK) goto done;
+    all->n_blocks = nb;
+    all->n_cells = cells;
+    all->n_edges = edges;
+    /* Digon candidates, in the merged numbering (mpr__resolve_digons sorts
+     * them). */
     if (nd) {
         all->digons = mpr__malloc(nd * sizeof *all->digons);
         if (!all->digons) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks"); goto done; }
         all->cap_digons = nd;
         for (unsigned w = 0; w < nw; w++)
             for (size_t i = 0; i < outs[w].n_digons; i += 3) {
-                all->digons[all->n_digons++] = remap[w][outs[w].digons[i]];
+                all->digons[all->n_digons++] = mg.remap[mg.wfirst[w] + outs[w].digons[i]];
                 all->digons[all->n_digons++] = outs[w].digons[i + 1];
                 all->digons[all->n_digons++] = outs[w].digons[i + 2];
             }
     }
     for (unsigned w = 0; w < nw; w++) mpr__mesh_blocks_release(&outs[w]);
-    /* The hash of block coordinates. */
-    mb->hcap = 64;
-    while (mb->hcap < 2 * nb) mb->hcap *= 2;
-    mb->hkeys = mpr__calloc(mb->hcap, sizeof *mb->hkeys);
-    mb->hvals = mpr__malloc(mb->hcap * sizeof *mb->hvals);
-    if (!mb->hkeys || !mb->hvals) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory hashing the mesh's blocks"); goto done; }
-    for (size_t i = 0; i < nb; i++) {
-        const mpr__mesh_block *bk = &all->blocks[i];
-        uint64_t key = mpr__hkey(bk->b[0], bk->b[1], bk->b[2]);
-        size_t s = mpr__hslot(key, mb->hcap);
-        while (mb->hkeys[s]) s = (s + 1) & (mb->hcap - 1);
-        mb->hkeys[s] = key;
-        mb->hvals[s] = (uint32_t)i;
-    }
 done:
-    if (remap)
-        for (unsigned w = 0; w < nw; w++) mpr__free(remap[w]);
-    mpr__free(remap);
-    mpr__free(refs);
+    mpr__free(mg.wfirst); mpr__free(mg.refs); mpr__free(mg.sorted); mpr__free(mg.pos);
+    mpr__free(mg.bfirst); mpr__free(mg.bcell); mpr__free(mg.bedge); mpr__free(mg.remap);
     return st;
 }
 
@@ -911,9 +1080,10 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     t1 = mpr__now_ms(); ms[0] = t1 - t0; t0 = t1;
 
     /* 2. Topology. */
-    mpr__stage(&job, 0.7, 0.75);
+    mpr__stage(&job, 0.7, 0.74);
     if ((st = mpr__merge_blocks(&mb, outs, threads)) != MPR_OK) goto fail;
     flips = mpr__resolve_digons(&mb);
+    mpr__stage(&job, 0.74, 0.75);
     if ((st = mpr__mesh_parallel(&job, (uint32_t)mb.all.n_blocks, mpr__count_task, &mb)) != MPR_OK) goto fail;
     {
         uint64_t v = 0;

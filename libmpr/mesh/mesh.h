@@ -280,7 +280,8 @@ double mpr__qef_error(const mpr__qef *q, const double x[3]);
 typedef struct mpr__mesh_build {
     mpr__mesh_job *job;
     mpr__mesh_blocks all;       /* merged, Morton-sorted */
-    uint64_t *hkeys;            /* block hash: key + 1 (0 = empty) */
+    _Atomic uint64_t *hkeys;    /* block hash: key + 1 (0 = empty); slots are
+                                   taken by compare-exchange (mesh.c) */
     uint32_t *hvals;
     size_t hcap;
     size_t n_verts, n_tris;
