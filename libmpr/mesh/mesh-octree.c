@@ -271,6 +271,8 @@ static int mpr__emit(mpr__mesh_worker *w, const uint32_t b[3], const uint8_t *co
     blk->emask[0] = emask[0]; blk->emask[1] = emask[1]; blk->emask[2] = emask[2];
     blk->edge0 = (uint32_t)o->n_edges;
     blk->vert0 = 0;
+    blk->cells = NULL;          /* (set by the merge) */
+    blk->edges = NULL;
     uint32_t rank = 0;
     for (int m = 0; m < 64; m++) {
         if (!((cmask >> m) & 1u)) continue;

@@ -233,7 +233,7 @@ static mpr__mesh_cell *mpr__find_cell_hint(const mpr__mesh_build *mb, const int6
     uint32_t m = mpr__mesh_morton2((uint32_t)c[0] & 3u, (uint32_t)c[1] & 3u, (uint32_t)c[2] & 3u);
     if (!((blk->cmask >> m) & 1u)) return NULL;
     *bi = b;
-    return &mb->all.cells[blk->cell0 + mpr__mesh_popcount(blk->cmask & ((1ull << m) - 1))];
+    return &blk->cells[mpr__mesh_popcount(blk->cmask & ((1ull << m) - 1))];
 }
 
 static mpr__mesh_cell *mpr__find_cell(const mpr__mesh_build *mb, const int64_t c[3], int64_t *bi) {
@@ -253,10 +253,10 @@ static const mpr__mesh_hermite *mpr__find_edge(const mpr__mesh_build *mb, const 
     const mpr__mesh_block *blk = &mb->all.blocks[b];
     uint32_t m = mpr__mesh_morton2((uint32_t)o[0] & 3u, (uint32_t)o[1] & 3u, (uint32_t)o[2] & 3u);
     if (!((blk->emask[a] >> m) & 1u)) return NULL;
-    size_t idx = blk->edge0;
+    size_t idx = 0;
     for (int d = 0; d < a; d++) idx += (size_t)mpr__mesh_popcount(blk->emask[d]);
     idx += (size_t)mpr__mesh_popcount(blk->emask[a] & ((1ull << m) - 1));
-    return &mb->all.edges[idx];
+    return &blk->edges[idx];
 }
 
 static void mpr__cell_coords(const mpr__mesh_block *blk, int rank, int64_t c[3]) {
@@ -280,8 +280,11 @@ static void mpr__cell_coords(const mpr__mesh_block *blk, int rank, int64_t c[3])
  *   scatter  (chunks) every ref to its bucket;
  *   sort     (buckets) each bucket alone; its cells' and edges' totals;
  *   (serial) each bucket's first cell and edge;
- *   copy     (buckets) the blocks, their cells and Hermite samples into
- *            the merged arrays, and into the hash of block coordinates.
+ *   place    (buckets) the blocks into the merged array, pointing at their
+ *            cells and Hermite samples in the workers' arrays (copying
+ *            those took most of the stage: they stay where they are until
+ *            the triangles are made), and into the hash of block
+ *            coordinates.
  *
  * The hash's slots are taken by compare-exchange: where a key lands
  * depends on the timing, what a lookup finds does not.
@@ -364,7 +367,7 @@ static void mpr__merge_sort_task(void *vctx, unsigned wi, uint32_t b) {
     mg->bedge[b] = edges;
 }
 
-static void mpr__merge_copy_task(void *vctx, unsigned wi, uint32_t b) {
+static void mpr__merge_place_task(void *vctx, unsigned wi, uint32_t b) {
     (void)wi;
     mpr__merge *mg = vctx;
     mpr__mesh_build *mb = mg->mb;
@@ -379,9 +382,9 @@ static void mpr__merge_copy_task(void *vctx, unsigned wi, uint32_t b) {
         size_t cells = mpr__block_cells(src), edges = mpr__block_edges(src);
         dst->cell0 = (uint32_t)cell;
         dst->edge0 = (uint32_t)edge;
-        /* (an empty array may be NULL: no memcpy from it) */
-        if (cells) memcpy(all->cells + cell, o->cells + src->cell0, cells * sizeof *all->cells);
-        if (edges) memcpy(all->edges + edge, o->edges + src->edge0, edges * sizeof *all->edges);
+        /* (an empty array may be NULL: no offset from it) */
+        dst->cells = cells ? o->cells + src->cell0 : NULL;
+        dst->edges = edges ? o->edges + src->edge0 : NULL;
         cell += cells;
         edge += edges;
         mg->remap[mg->wfirst[r->worker] + r->index] = (uint32_t)j;
@@ -453,7 +456,7 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
     mb->hkeys = mpr__calloc(mb->hcap, sizeof *mb->hkeys);
     mb->hvals = mpr__malloc(mb->hcap * sizeof *mb->hvals);
     if (!mg.wfirst || !mg.refs || !mg.sorted || !mg.pos || !mg.bfirst || !mg.bcell || !mg.bedge || !mg.remap ||
-        !mb->hkeys || !mb->hvals || mpr__mesh_blocks_reserve(all, nb ? nb : 1, nc ? nc : 1, ne ? ne : 1) != 0) {
+        !mb->hkeys || !mb->hvals || mpr__mesh_blocks_reserve(all, nb ? nb : 1, 0, 0) != 0) {
         st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks");
         goto done;
     }
@@ -485,12 +488,7 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
         cells += c;
         edges += e;
     }
-    /* (the masks must agree with the counts, or the copy would overrun) */
-    if (cells > (nc ? nc : 1) || edges > (ne ? ne : 1)) {
-        st = mpr__mesh_fail(job, MPR_ERR_INTERNAL, "mesh: the surface stage's blocks disagree with their counts");
-        goto done;
-    }
-    if ((st = mpr__pass(job, lo, hi, 0.5, 1.0, mg.nbuckets, mpr__merge_copy_task, &mg)) != MPR_OK) goto done;
+    if ((st = mpr__pass(job, lo, hi, 0.5, 1.0, mg.nbuckets, mpr__merge_place_task, &mg)) != MPR_OK) goto done;
     all->n_blocks = nb;
     all->n_cells = cells;
     all->n_edges = edges;
@@ -507,7 +505,6 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
                 all->digons[all->n_digons++] = outs[w].digons[i + 2];
             }
     }
-    for (unsigned w = 0; w < nw; w++) mpr__mesh_blocks_release(&outs[w]);
 done:
     mpr__free(mg.wfirst); mpr__free(mg.refs); mpr__free(mg.sorted); mpr__free(mg.pos);
     mpr__free(mg.bfirst); mpr__free(mg.bcell); mpr__free(mg.bedge); mpr__free(mg.remap);
@@ -537,7 +534,7 @@ static uint64_t mpr__resolve_digons(mpr__mesh_build *mb) {
     for (size_t i = 0; i < n; i++) {
         const mpr__dig *d = (const mpr__dig *)all->digons + i;
         const mpr__mesh_block *blk = &all->blocks[d->block];
-        mpr__mesh_cell *lo = &all->cells[blk->cell0 + d->rank];
+        mpr__mesh_cell *lo = &blk->cells[d->rank];
         int64_t c[3], bi;
         mpr__cell_coords(blk, (int)d->rank, c);
         int f = (int)d->face, a = f >> 1;
@@ -563,7 +560,7 @@ static void mpr__count_task(void *vctx, unsigned wi, uint32_t i) {
     int n = mpr__mesh_popcount(blk->cmask);
     uint32_t base = 0;
     for (int r = 0; r < n; r++) {
-        mpr__mesh_cell *c = &mb->all.cells[blk->cell0 + r];
+        mpr__mesh_cell *c = &blk->cells[r];
         uint32_t packed;
         if (!(mb->job->ambiguous[c->config] & c->joined)) {
             packed = mb->job->comp0[c->config];
@@ -668,7 +665,7 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
     const mpr__mesh_block *blk = &mb->all.blocks[i];
     int n = mpr__mesh_popcount(blk->cmask);
     for (int r = 0; r < n; r++) {
-        const mpr__mesh_cell *cell = &mb->all.cells[blk->cell0 + r];
+        const mpr__mesh_cell *cell = &blk->cells[r];
         int64_t c[3];
         mpr__cell_coords(blk, r, c);
         double lo[3], hi[3], hsz;
@@ -1143,6 +1140,7 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     }
     /* The topology stage's arrays are not needed any more. */
     mpr__mesh_blocks_release(&mb.all);
+    for (unsigned w = 0; w < threads; w++) mpr__mesh_blocks_release(&outs[w]);
     mpr__free(mb.hkeys); mb.hkeys = NULL;
     mpr__free(mb.hvals); mb.hvals = NULL;
 

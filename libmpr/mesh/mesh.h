@@ -44,6 +44,13 @@ typedef struct mpr__mesh_hermite {
     float n[3];
 } mpr__mesh_hermite;
 
+typedef struct mpr__mesh_cell {
+    uint8_t config;             /* bit c: corner c inside */
+    uint8_t joined;             /* bit f: ambiguous face f joins its inside corners */
+    uint16_t vbase;             /* first vertex, relative to the block's vert0 */
+    uint32_t comp;              /* 2 bits per edge: its piece (stage 2) */
+} mpr__mesh_cell;
+
 /* A leaf block as the surface stage delivers it. Cells are numbered by
  * their local Morton index; only surface cells (sign configuration other
  * than all-in / all-out) are stored, in that order. */
@@ -56,17 +63,17 @@ typedef struct mpr__mesh_block {
     uint32_t edge0;             /* first of its Hermite samples: x edges in
                                    bit order, then y, then z */
     uint32_t vert0;             /* first vertex (stage 2) */
+    /* (merged blocks, stage 2) its cells and Hermite samples where the
+     * surface stage put them: the merge does not copy them. cell0 and
+     * edge0 are then the numbers in the merged order (edge0 numbers the
+     * triangles). */
+    mpr__mesh_cell *cells;
+    const mpr__mesh_hermite *edges;
 } mpr__mesh_block;
 
-typedef struct mpr__mesh_cell {
-    uint8_t config;             /* bit c: corner c inside */
-    uint8_t joined;             /* bit f: ambiguous face f joins its inside corners */
-    uint16_t vbase;             /* first vertex, relative to the block's vert0 */
-    uint32_t comp;              /* 2 bits per edge: its piece (stage 2) */
-} mpr__mesh_cell;
-
 /* Growable arrays of blocks, cells and Hermite samples (one per worker of
- * the surface stage, then one merged set). */
+ * the surface stage, then one merged set of blocks only, which point into
+ * the workers' cells and samples). */
 typedef struct mpr__mesh_blocks {
     mpr__mesh_block *blocks;
     mpr__mesh_cell *cells;
