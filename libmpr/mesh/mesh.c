@@ -180,11 +180,6 @@ typedef struct mpr__bref {
     uint32_t worker, index;
 } mpr__bref;
 
-static int mpr__bref_cmp(const void *x, const void *y) {
-    const mpr__bref *a = x, *b = y;
-    return a->key < b->key ? -1 : a->key > b->key;
-}
-
 static inline uint64_t mpr__hkey(uint32_t bx, uint32_t by, uint32_t bz) {
     return ((uint64_t)bx | (uint64_t)by << 21 | (uint64_t)bz << 42) + 1;
 }
@@ -278,7 +273,8 @@ static void mpr__cell_coords(const mpr__mesh_block *blk, int rank, int64_t c[3])
  *            key's high bits);
  *   (serial) each (bucket, chunk)'s first position: a counting sort;
  *   scatter  (chunks) every ref to its bucket;
- *   sort     (buckets) each bucket alone; its cells' and edges' totals;
+ *   sort     (buckets) each bucket alone (by the key's low bits: radix
+ *            passes); its cells' and edges' totals;
  *   (serial) each bucket's first cell and edge;
  *   place    (buckets) the blocks into the merged array, pointing at their
  *            cells and Hermite samples in the workers' arrays (copying
@@ -337,14 +333,10 @@ static void mpr__merge_scatter_task(void *vctx, unsigned wi, uint32_t c) {
     for (size_t k = k0; k < k1; k++) mg->sorted[pos[mg->refs[k].key >> mg->shift]++] = mg->refs[k];
 }
 
-static void mpr__merge_sort_task(void *vctx, unsigned wi, uint32_t b) {
-    (void)wi;
-    mpr__merge *mg = vctx;
-    mpr__bref *r = mg->sorted + mg->bfirst[b];
-    size_t n = mg->bfirst[b + 1] - mg->bfirst[b];
-    /* A bucket is mostly in order already (a worker emits a tile's blocks
-     * in Morton order): insertion sort when small, else qsort unless
-     * sorted. */
+/* Sorts a bucket's refs (keys below 2^bits apart) by key, with scratch
+ * space for n: insertion sort when short, else least significant digit
+ * first radix passes over the bits that differ. */
+static void mpr__bref_sort(mpr__bref *r, mpr__bref *tmp, size_t n, uint32_t bits) {
     if (n <= 32) {
         for (size_t j = 1; j < n; j++) {
             mpr__bref x = r[j];
@@ -352,11 +344,31 @@ static void mpr__merge_sort_task(void *vctx, unsigned wi, uint32_t b) {
             for (; i > 0 && r[i - 1].key > x.key; i--) r[i] = r[i - 1];
             r[i] = x;
         }
-    } else {
-        size_t j = 1;
-        while (j < n && r[j - 1].key < r[j].key) j++;
-        if (j < n) qsort(r, n, sizeof *r, mpr__bref_cmp);
+        return;
     }
+    mpr__bref *src = r, *dst = tmp;
+    for (uint32_t lo = 0; lo < bits; lo += 6) {
+        size_t count[64] = {0};
+        for (size_t j = 0; j < n; j++) count[(src[j].key >> lo) & 63u]++;
+        size_t p = 0;
+        for (int d = 0; d < 64; d++) {
+            size_t c = count[d];
+            count[d] = p;
+            p += c;
+        }
+        for (size_t j = 0; j < n; j++) dst[count[(src[j].key >> lo) & 63u]++] = src[j];
+        mpr__bref *t = src; src = dst; dst = t;
+    }
+    if (src != r) memcpy(r, src, n * sizeof *r);
+}
+
+static void mpr__merge_sort_task(void *vctx, unsigned wi, uint32_t b) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    mpr__bref *r = mg->sorted + mg->bfirst[b];
+    size_t n = mg->bfirst[b + 1] - mg->bfirst[b];
+    /* (the refs' first array, free since the scatter, is the scratch) */
+    mpr__bref_sort(r, mg->refs + mg->bfirst[b], n, mg->shift);
     size_t cells = 0, edges = 0;
     for (size_t j = 0; j < n; j++) {
         const mpr__mesh_block *src = &mg->outs[r[j].worker].blocks[r[j].index];
@@ -477,8 +489,6 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
     }
     mg.bfirst[mg.nbuckets] = p;
     if ((st = mpr__pass(job, lo, hi, 0.2, 0.35, mg.nchunks, mpr__merge_scatter_task, &mg)) != MPR_OK) goto done;
-    mpr__free(mg.refs);
-    mg.refs = NULL;
     if ((st = mpr__pass(job, lo, hi, 0.35, 0.5, mg.nbuckets, mpr__merge_sort_task, &mg)) != MPR_OK) goto done;
     size_t cells = 0, edges = 0;
     for (uint32_t b = 0; b < mg.nbuckets; b++) {
