@@ -599,6 +599,8 @@ typedef struct mpr__escape {
     uint32_t vertex;            /* the proposer */
     int32_t rank;               /* 2 crease, 3 corner */
     double x[3];
+    uint32_t mover;             /* (settling) the vertex it moves, or UINT32_MAX */
+    int32_t merge;              /* (settling) mover is a piece of the target: sum the QEFs */
 } mpr__escape;
 
 typedef struct mpr__vctx {
@@ -731,6 +733,65 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
 }
 
 /*
+ * The proposals to one target cell (see mpr__vertices): which vertex each
+ * moves depends only on what the stage does not change (the target's
+ * pieces, their QEFs, the proposals), so targets are settled in parallel;
+ * the moves are then made in the proposals' order, as one pass would (a
+ * proposer may itself be moved, and merging sums QEFs as it goes).
+ */
+typedef struct mpr__sctx {
+    mpr__mesh_build *mb;
+    double tau;
+    mpr__escape *all;           /* sorted by mpr__escape_cmp */
+    const uint32_t *group;      /* first proposal of each target, then their count */
+} mpr__sctx;
+
+static void mpr__settle_task(void *vctx, unsigned wi, uint32_t gi) {
+    (void)wi;
+    mpr__sctx *sc = vctx;
+    mpr__mesh_build *mb = sc->mb;
+    mpr__escape *all = sc->all;
+    size_t i = sc->group[gi], j = sc->group[gi + 1];
+    for (size_t e = i; e < j; e++) all[e].mover = UINT32_MAX;
+    uint32_t tc[3];
+    mpr__mesh_demorton3(all[i].target, tc);
+    int64_t t[3] = {tc[0], tc[1], tc[2]}, bi;
+    double lo[3], hi[3], hsz;
+    mpr__cell_box(&mb->job->grid, t, lo, hi, &hsz);
+    const mpr__mesh_cell *cell = mpr__find_cell(mb, t, &bi);
+    if (!cell) {
+        all[i].mover = all[i].vertex;
+        all[i].merge = 0;
+        return;
+    }
+    int k = (int)(cell->comp >> 24);
+    /* Each piece's QEF and rank, solved when first needed (k <= 4). */
+    mpr__qef q[4];
+    int rank[4];
+    uint32_t taken = 0, solved = 0, bad = 0;
+    for (size_t e = i; e < j; e++)
+        for (int p = 0; p < k; p++) {
+            if ((taken >> p) & 1u) continue;
+            if (!((solved >> p) & 1u)) {
+                solved |= 1u << p;
+                if (mpr__piece_qef(mb, cell, t, p, bi, &q[p]) != 0) {
+                    bad |= 1u << p;
+                } else {
+                    double x[3], xf[3];
+                    rank[p] = 0;
+                    mpr__qef_solve_ex(&q[p], sc->tau, lo, hi, x, xf, &rank[p]);
+                }
+            }
+            if ((bad >> p) & 1u) continue;
+            if (rank[p] >= all[e].rank || !(mpr__qef_error(&q[p], all[e].x) <= 0.01 * hsz * hsz)) continue;
+            all[e].mover = mb->all.blocks[bi].vert0 + cell->vbase + (uint32_t)p;
+            all[e].merge = 1;
+            taken |= 1u << p;
+            break;
+        }
+}
+
+/*
  * Stage 3: vertices, then the proposed feature points, by target cell, best
  * first (corners before creases, then by error). A cell without a vertex
  * takes the best proposer itself (it moves there: the tip of a corner).
@@ -749,11 +810,14 @@ static mpr_status mpr__vertices(mpr__mesh_build *mb, double tau, int keep_qef, u
     vc.n_esc = mpr__calloc(job->threads, sizeof *vc.n_esc);
     vc.cap_esc = mpr__calloc(job->threads, sizeof *vc.cap_esc);
     mpr__escape *all = NULL;
+    uint32_t *group = NULL;
+    const double lo = job->progress_lo, hi = job->progress_hi;
     if (!vc.esc || !vc.n_esc || !vc.cap_esc) {
         st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory placing mesh vertices");
         goto done;
     }
-    if ((st = mpr__mesh_parallel(job, (uint32_t)mb->all.n_blocks, mpr__vertex_task, &vc)) != MPR_OK) goto done;
+    if ((st = mpr__pass(job, lo, hi, 0.0, 0.9, (uint32_t)mb->all.n_blocks, mpr__vertex_task, &vc)) != MPR_OK)
+        goto done;
     size_t n = 0;
     for (unsigned w = 0; w < job->threads; w++) n += vc.n_esc[w];
     if (n) {
@@ -765,53 +829,41 @@ static mpr_status mpr__vertices(mpr__mesh_build *mb, double tau, int keep_qef, u
             k += vc.n_esc[w];
         }
         qsort(all, n, sizeof *all, mpr__escape_cmp);
-        for (size_t i = 0; i < n;) {
-            size_t j = i;
-            while (j < n && all[j].target == all[i].target) j++;
+        size_t ng = 0;
+        for (size_t i = 0; i < n; i++) ng += !i || all[i].target != all[i - 1].target;
+        group = mpr__malloc((ng + 1) * sizeof *group);
+        if (!group) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory placing mesh vertices"); goto done; }
+        ng = 0;
+        for (size_t i = 0; i < n; i++)
+            if (!i || all[i].target != all[i - 1].target) group[ng++] = (uint32_t)i;
+        group[ng] = (uint32_t)n;
+        mpr__sctx sc = {mb, tau, all, group};
+        if ((st = mpr__pass(job, lo, hi, 0.9, 1.0, (uint32_t)ng, mpr__settle_task, &sc)) != MPR_OK) goto done;
+        /* The moves, in the proposals' order. */
+        for (size_t e = 0; e < n; e++) {
+            if (all[e].mover == UINT32_MAX) continue;
             uint32_t tc[3];
-            mpr__mesh_demorton3(all[i].target, tc);
-            int64_t t[3] = {tc[0], tc[1], tc[2]}, bi;
-            double lo[3], hi[3], hsz;
-            mpr__cell_box(g, t, lo, hi, &hsz);
-            const mpr__mesh_cell *cell = mpr__find_cell(mb, t, &bi);
-            if (!cell) {
-                float *x = mb->pos + 3 * (size_t)all[i].vertex;
-                for (int a = 0; a < 3; a++) x[a] = (float)fmin(fmax(all[i].x[a], lo[a]), hi[a]);
-                (*moved)++;
-            } else {
-                int k = (int)(cell->comp >> 24);
-                uint32_t taken = 0;
-                for (size_t e = i; e < j; e++)
-                    for (int p = 0; p < k; p++) {
-                        if ((taken >> p) & 1u) continue;
-                        mpr__qef q;
-                        if (mpr__piece_qef(mb, cell, t, p, bi, &q) != 0) continue;
-                        double x[3], xf[3];
-                        int rank = 0;
-                        mpr__qef_solve_ex(&q, tau, lo, hi, x, xf, &rank);
-                        if (rank >= all[e].rank || !(mpr__qef_error(&q, all[e].x) <= 0.01 * hsz * hsz)) continue;
-                        size_t v = (size_t)mb->all.blocks[bi].vert0 + cell->vbase + (size_t)p;
-                        float *px = mb->pos + 3 * v;
-                        for (int a = 0; a < 3; a++) px[a] = (float)fmin(fmax(all[e].x[a], lo[a]), hi[a]);
-                        if (keep_qef) {
-                            /* Merging must know the whole feature. */
-                            const mpr__qef *two[2] = {&mb->qef[v], &mb->qef[all[e].vertex]};
-                            mpr__qef sum;
-                            mpr__qef_merge(&sum, two, 2);
-                            mb->qef[v] = sum;
-                        }
-                        taken |= 1u << p;
-                        (*moved)++;
-                        break;
-                    }
+            mpr__mesh_demorton3(all[e].target, tc);
+            int64_t t[3] = {tc[0], tc[1], tc[2]};
+            double blo[3], bhi[3];
+            mpr__cell_box(g, t, blo, bhi, NULL);
+            size_t v = all[e].mover;
+            float *px = mb->pos + 3 * v;
+            for (int a = 0; a < 3; a++) px[a] = (float)fmin(fmax(all[e].x[a], blo[a]), bhi[a]);
+            if (keep_qef && all[e].merge) {
+                /* Merging must know the whole feature. */
+                const mpr__qef *two[2] = {&mb->qef[v], &mb->qef[all[e].vertex]};
+                mpr__qef sum;
+                mpr__qef_merge(&sum, two, 2);
+                mb->qef[v] = sum;
             }
-            i = j;
+            (*moved)++;
         }
     }
 done:
     if (vc.esc)
         for (unsigned w = 0; w < job->threads; w++) mpr__free(vc.esc[w]);
-    mpr__free(vc.esc); mpr__free(vc.n_esc); mpr__free(vc.cap_esc); mpr__free(all);
+    mpr__free(vc.esc); mpr__free(vc.n_esc); mpr__free(vc.cap_esc); mpr__free(all); mpr__free(group);
     return st;
 }
 
