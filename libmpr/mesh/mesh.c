@@ -180,11 +180,6 @@ typedef struct mpr__bref {
     uint32_t worker, index;
 } mpr__bref;
 
-static int mpr__bref_cmp(const void *x, const void *y) {
-    const mpr__bref *a = x, *b = y;
-    return a->key < b->key ? -1 : a->key > b->key;
-}
-
 static inline uint64_t mpr__hkey(uint32_t bx, uint32_t by, uint32_t bz) {
     return ((uint64_t)bx | (uint64_t)by << 21 | (uint64_t)bz << 42) + 1;
 }
@@ -200,11 +195,13 @@ static inline int64_t mpr__find_block(const mpr__mesh_build *mb, uint32_t bx, ui
     if (bx >= g->nb[0] || by >= g->nb[1] || bz >= g->nb[2]) return -1;
     uint64_t key = mpr__hkey(bx, by, bz);
     size_t i = mpr__hslot(key, mb->hcap);
-    while (mb->hkeys[i]) {
-        if (mb->hkeys[i] == key) return mb->hvals[i];
+    for (;;) {
+        /* (relaxed: the table was complete a pass before any lookup) */
+        uint64_t k = atomic_load_explicit(&mb->hkeys[i], memory_order_relaxed);
+        if (!k) return -1;
+        if (k == key) return mb->hvals[i];
         i = (i + 1) & (mb->hcap - 1);
     }
-    return -1;
 }
 
 /* The block at block coordinates b: `hint` (an index, or -1) first. */
@@ -231,7 +228,7 @@ static mpr__mesh_cell *mpr__find_cell_hint(const mpr__mesh_build *mb, const int6
     uint32_t m = mpr__mesh_morton2((uint32_t)c[0] & 3u, (uint32_t)c[1] & 3u, (uint32_t)c[2] & 3u);
     if (!((blk->cmask >> m) & 1u)) return NULL;
     *bi = b;
-    return &mb->all.cells[blk->cell0 + mpr__mesh_popcount(blk->cmask & ((1ull << m) - 1))];
+    return &blk->cells[mpr__mesh_popcount(blk->cmask & ((1ull << m) - 1))];
 }
 
 static mpr__mesh_cell *mpr__find_cell(const mpr__mesh_build *mb, const int64_t c[3], int64_t *bi) {
@@ -251,10 +248,10 @@ static const mpr__mesh_hermite *mpr__find_edge(const mpr__mesh_build *mb, const 
     const mpr__mesh_block *blk = &mb->all.blocks[b];
     uint32_t m = mpr__mesh_morton2((uint32_t)o[0] & 3u, (uint32_t)o[1] & 3u, (uint32_t)o[2] & 3u);
     if (!((blk->emask[a] >> m) & 1u)) return NULL;
-    size_t idx = blk->edge0;
+    size_t idx = 0;
     for (int d = 0; d < a; d++) idx += (size_t)mpr__mesh_popcount(blk->emask[d]);
     idx += (size_t)mpr__mesh_popcount(blk->emask[a] & ((1ull << m) - 1));
-    return &mb->all.edges[idx];
+    return &blk->edges[idx];
 }
 
 static void mpr__cell_coords(const mpr__mesh_block *blk, int rank, int64_t c[3]) {
@@ -265,8 +262,169 @@ static void mpr__cell_coords(const mpr__mesh_block *blk, int rank, int64_t c[3])
     for (int a = 0; a < 3; a++) c[a] = (int64_t)blk->b[a] * MPR__MESH_B + l[a];
 }
 
+/*
+ * The merge of the workers' blocks into one Morton-sorted set runs in
+ * passes, each split into pieces that write only their own part of the
+ * output, so the merged arrays are the same for any thread count (the
+ * blocks' keys are distinct: there is one sorted order):
+ *
+ *   keys     (chunks of the workers' blocks, in worker order) a ref per
+ *            block and, per chunk, a count per bucket (a bucket: the
+ *            key's high bits);
+ *   (serial) each (bucket, chunk)'s first position: a counting sort;
+ *   scatter  (chunks) every ref to its bucket;
+ *   sort     (buckets) each bucket alone (by the key's low bits: radix
+ *            passes); its cells' and edges' totals;
+ *   (serial) each bucket's first cell and edge;
+ *   place    (buckets) the blocks into the merged array, pointing at their
+ *            cells and Hermite samples in the workers' arrays (copying
+ *            those took most of the stage: they stay where they are until
+ *            the triangles are made), and into the hash of block
+ *            coordinates.
+ *
+ * The hash's slots are taken by compare-exchange: where a key lands
+ * depends on the timing, what a lookup finds does not.
+ */
+#define MPR__MERGE_BUCKETS 4096u      /* at most */
+#define MPR__MERGE_CHUNK 8192u        /* blocks per chunk, at least */
+
+typedef struct mpr__merge {
+    mpr__mesh_build *mb;
+    mpr__mesh_blocks *outs;
+    size_t *wfirst;             /* nw + 1: the first ref of each worker's blocks */
+    size_t nb, chunk;
+    uint32_t nchunks, nbuckets, shift;
+    mpr__bref *refs, *sorted;
+    uint32_t *pos;              /* nchunks x nbuckets: counts, then first positions */
+    size_t *bfirst;             /* nbuckets + 1: the first sorted ref of each bucket */
+    size_t *bcell, *bedge;      /* per bucket: its totals, then its first cell, edge */
+    uint32_t *remap;            /* merged index of ref wfirst[w] + i */
+} mpr__merge;
+
+static size_t mpr__block_cells(const mpr__mesh_block *b) { return (size_t)mpr__mesh_popcount(b->cmask); }
+
+static size_t mpr__block_edges(const mpr__mesh_block *b) {
+    return (size_t)mpr__mesh_popcount(b->emask[0]) + (size_t)mpr__mesh_popcount(b->emask[1]) +
+           (size_t)mpr__mesh_popcount(b->emask[2]);
+}
+
+static void mpr__merge_keys_task(void *vctx, unsigned wi, uint32_t c) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    size_t k0 = (size_t)c * mg->chunk, k1 = k0 + mg->chunk < mg->nb ? k0 + mg->chunk : mg->nb;
+    uint32_t *count = mg->pos + (size_t)c * mg->nbuckets;
+    unsigned w = 0;
+    for (size_t k = k0; k < k1; k++) {
+        while (mg->wfirst[w + 1] <= k) w++;
+        uint32_t i = (uint32_t)(k - mg->wfirst[w]);
+        uint64_t key = mpr__block_key(&mg->outs[w].blocks[i]);
+        mg->refs[k].key = key;
+        mg->refs[k].worker = w;
+        mg->refs[k].index = i;
+        count[key >> mg->shift]++;
+    }
+}
+
+static void mpr__merge_scatter_task(void *vctx, unsigned wi, uint32_t c) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    size_t k0 = (size_t)c * mg->chunk, k1 = k0 + mg->chunk < mg->nb ? k0 + mg->chunk : mg->nb;
+    uint32_t *pos = mg->pos + (size_t)c * mg->nbuckets;
+    for (size_t k = k0; k < k1; k++) mg->sorted[pos[mg->refs[k].key >> mg->shift]++] = mg->refs[k];
+}
+
+/* Sorts a bucket's refs (keys below 2^bits apart) by key, with scratch
+ * space for n: insertion sort when short, else least significant digit
+ * first radix passes over the bits that differ. */
+static void mpr__bref_sort(mpr__bref *r, mpr__bref *tmp, size_t n, uint32_t bits) {
+    if (n <= 32) {
+        for (size_t j = 1; j < n; j++) {
+            mpr__bref x = r[j];
+            size_t i = j;
+            for (; i > 0 && r[i - 1].key > x.key; i--) r[i] = r[i - 1];
+            r[i] = x;
+        }
+        return;
+    }
+    mpr__bref *src = r, *dst = tmp;
+    for (uint32_t lo = 0; lo < bits; lo += 6) {
+        size_t count[64] = {0};
+        for (size_t j = 0; j < n; j++) count[(src[j].key >> lo) & 63u]++;
+        size_t p = 0;
+        for (int d = 0; d < 64; d++) {
+            size_t c = count[d];
+            count[d] = p;
+            p += c;
+        }
+        for (size_t j = 0; j < n; j++) dst[count[(src[j].key >> lo) & 63u]++] = src[j];
+        mpr__bref *t = src; src = dst; dst = t;
+    }
+    if (src != r) memcpy(r, src, n * sizeof *r);
+}
+
+static void mpr__merge_sort_task(void *vctx, unsigned wi, uint32_t b) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    mpr__bref *r = mg->sorted + mg->bfirst[b];
+    size_t n = mg->bfirst[b + 1] - mg->bfirst[b];
+    /* (the refs' first array, free since the scatter, is the scratch) */
+    mpr__bref_sort(r, mg->refs + mg->bfirst[b], n, mg->shift);
+    size_t cells = 0, edges = 0;
+    for (size_t j = 0; j < n; j++) {
+        const mpr__mesh_block *src = &mg->outs[r[j].worker].blocks[r[j].index];
+        cells += mpr__block_cells(src);
+        edges += mpr__block_edges(src);
+    }
+    mg->bcell[b] = cells;
+    mg->bedge[b] = edges;
+}
+
+static void mpr__merge_place_task(void *vctx, unsigned wi, uint32_t b) {
+    (void)wi;
+    mpr__merge *mg = vctx;
+    mpr__mesh_build *mb = mg->mb;
+    mpr__mesh_blocks *all = &mb->all;
+    size_t cell = mg->bcell[b], edge = mg->bedge[b];
+    for (size_t j = mg->bfirst[b]; j < mg->bfirst[b + 1]; j++) {
+        const mpr__bref *r = &mg->sorted[j];
+        const mpr__mesh_blocks *o = &mg->outs[r->worker];
+        const mpr__mesh_block *src = &o->blocks[r->index];
+        mpr__mesh_block *dst = &all->blocks[j];
+        *dst = *src;
+        size_t cells = mpr__block_cells(src), edges = mpr__block_edges(src);
+        dst->cell0 = (uint32_t)cell;
+        dst->edge0 = (uint32_t)edge;
+        /* (an empty array may be NULL: no offset from it) */
+        dst->cells = cells ? o->cells + src->cell0 : NULL;
+        dst->edges = edges ? o->edges + src->edge0 : NULL;
+        cell += cells;
+        edge += edges;
+        mg->remap[mg->wfirst[r->worker] + r->index] = (uint32_t)j;
+        /* (relaxed: lookups come after the pass, whose end orders them) */
+        uint64_t key = mpr__hkey(src->b[0], src->b[1], src->b[2]);
+        size_t s = mpr__hslot(key, mb->hcap);
+        for (;; s = (s + 1) & (mb->hcap - 1)) {
+            uint64_t empty = 0;
+            if (!atomic_load_explicit(&mb->hkeys[s], memory_order_relaxed) &&
+                atomic_compare_exchange_strong_explicit(&mb->hkeys[s], &empty, key, memory_order_relaxed,
+                                                        memory_order_relaxed))
+                break;
+        }
+        mb->hvals[s] = (uint32_t)j;
+    }
+}
+
+/* Runs a pass of the running stage as its part [f0, f1] of the stage's
+ * progress range [lo, hi] (progress keeps growing over several passes). */
+static mpr_status mpr__pass(mpr__mesh_job *job, double lo, double hi, double f0, double f1, uint32_t n,
+                            mpr__mesh_task task, void *ctx) {
+    mpr__stage(job, lo + (hi - lo) * f0, lo + (hi - lo) * f1);
+    return mpr__mesh_parallel(job, n, task, ctx);
+}
+
 static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs, unsigned nw) {
     mpr__mesh_job *job = mb->job;
+    const double lo = job->progress_lo, hi = job->progress_hi;
     size_t nb = 0, nc = 0, ne = 0, nd = 0;
     for (unsigned w = 0; w < nw; w++) {
         nb += outs[w].n_blocks; nc += outs[w].n_cells; ne += outs[w].n_edges; nd += outs[w].n_digons;
@@ -274,74 +432,92 @@ static mpr_status mpr__merge_blocks(mpr__mesh_build *mb, mpr__mesh_blocks *outs,
     if (ne > UINT32_MAX / 2 || nc > UINT32_MAX / 4)
         return mpr__mesh_fail(job, MPR_ERR_LIMIT, "mesh: more than 2^31 triangles");
     mpr__mesh_blocks *all = &mb->all;
-    mpr__bref *refs = mpr__malloc((nb ? nb : 1) * sizeof *refs);
-    uint32_t **remap = mpr__calloc(nw, sizeof *remap);
+    mpr__merge mg;
+    memset(&mg, 0, sizeof mg);
+    mg.mb = mb;
+    mg.outs = outs;
+    mg.nb = nb;
+    /* Buckets of about 16 blocks were they spread evenly over the keys
+     * (Morton keys grow with each coordinate: the grid's last block has
+     * the largest). */
+    const mpr__mesh_grid *g = &job->grid;
+    uint64_t maxkey = mpr__mesh_morton3(g->nb[0] - 1, g->nb[1] - 1, g->nb[2] - 1);
+    uint64_t want = nb / 16;
+    if (want < 1) want = 1;
+    if (want > MPR__MERGE_BUCKETS) want = MPR__MERGE_BUCKETS;
+    while ((maxkey >> mg.shift) + 1 > want) mg.shift++;
+    mg.nbuckets = (uint32_t)(maxkey >> mg.shift) + 1;
+    /* Two chunks a thread, of at least MPR__MERGE_CHUNK blocks. */
+    size_t nch = (nb + MPR__MERGE_CHUNK - 1) / MPR__MERGE_CHUNK;
+    if (nch > 2 * (size_t)job->threads) nch = 2 * (size_t)job->threads;
+    if (nch < 1) nch = 1;
+    mg.nchunks = (uint32_t)nch;
+    mg.chunk = (nb + nch - 1) / nch;
     mpr_status st = MPR_OK;
-    if (!refs || !remap || mpr__mesh_blocks_reserve(all, nb ? nb : 1, nc ? nc : 1, ne ? ne : 1) != 0) {
+    mg.wfirst = mpr__malloc((nw + 1) * sizeof *mg.wfirst);
+    mg.refs = mpr__malloc((nb ? nb : 1) * sizeof *mg.refs);
+    mg.sorted = mpr__malloc((nb ? nb : 1) * sizeof *mg.sorted);
+    mg.pos = mpr__calloc(nch * mg.nbuckets, sizeof *mg.pos);
+    mg.bfirst = mpr__malloc((mg.nbuckets + 1) * sizeof *mg.bfirst);
+    mg.bcell = mpr__malloc(mg.nbuckets * sizeof *mg.bcell);
+    mg.bedge = mpr__malloc(mg.nbuckets * sizeof *mg.bedge);
+    mg.remap = mpr__malloc((nb ? nb : 1) * sizeof *mg.remap);
+    /* The hash of block coordinates (all-zero bits: every slot empty). */
+    mb->hcap = 64;
+    while (mb->hcap < 2 * nb) mb->hcap *= 2;
+    mb->hkeys = mpr__calloc(mb->hcap, sizeof *mb->hkeys);
+    mb->hvals = mpr__malloc(mb->hcap * sizeof *mb->hvals);
+    if (!mg.wfirst || !mg.refs || !mg.sorted || !mg.pos || !mg.bfirst || !mg.bcell || !mg.bedge || !mg.remap ||
+        !mb->hkeys || !mb->hvals || mpr__mesh_blocks_reserve(all, nb ? nb : 1, 0, 0) != 0) {
         st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks");
         goto done;
     }
-    size_t k = 0;
-    for (unsigned w = 0; w < nw; w++) {
-        remap[w] = mpr__malloc((outs[w].n_blocks ? outs[w].n_blocks : 1) * sizeof **remap);
-        if (!remap[w]) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks"); goto done; }
-        for (size_t i = 0; i < outs[w].n_blocks; i++, k++) {
-            refs[k].key = mpr__block_key(&outs[w].blocks[i]);
-            refs[k].worker = w;
-            refs[k].index = (uint32_t)i;
+    mg.wfirst[0] = 0;
+    for (unsigned w = 0; w < nw; w++) mg.wfirst[w + 1] = mg.wfirst[w] + outs[w].n_blocks;
+    if ((st = mpr__pass(job, lo, hi, 0.0, 0.2, mg.nchunks, mpr__merge_keys_task, &mg)) != MPR_OK) goto done;
+    /* Bucket by bucket, chunk by chunk: a bucket keeps the workers' order
+     * (the sort pass does not depend on it, the blocks' keys being
+     * distinct). */
+    size_t p = 0;
+    for (uint32_t b = 0; b < mg.nbuckets; b++) {
+        mg.bfirst[b] = p;
+        for (uint32_t c = 0; c < mg.nchunks; c++) {
+            uint32_t *q = &mg.pos[(size_t)c * mg.nbuckets + b], n = *q;
+            *q = (uint32_t)p;
+            p += n;
         }
     }
-    if (nb) qsort(refs, nb, sizeof *refs, mpr__bref_cmp);
-    for (size_t i = 0; i < nb; i++) {
-        const mpr__mesh_blocks *o = &outs[refs[i].worker];
-        const mpr__mesh_block *src = &o->blocks[refs[i].index];
-        mpr__mesh_block *dst = &all->blocks[all->n_blocks];
-        *dst = *src;
-        size_t cells = (size_t)mpr__mesh_popcount(src->cmask);
-        size_t edges = (size_t)mpr__mesh_popcount(src->emask[0]) + mpr__mesh_popcount(src->emask[1]) +
-                       mpr__mesh_popcount(src->emask[2]);
-        dst->cell0 = (uint32_t)all->n_cells;
-        dst->edge0 = (uint32_t)all->n_edges;
-        /* (an empty array may be NULL: no memcpy from it) */
-        if (cells) memcpy(all->cells + all->n_cells, o->cells + src->cell0, cells * sizeof *all->cells);
-        if (edges) memcpy(all->edges + all->n_edges, o->edges + src->edge0, edges * sizeof *all->edges);
-        all->n_cells += cells;
-        all->n_edges += edges;
-        remap[refs[i].worker][refs[i].index] = (uint32_t)all->n_blocks;
-        all->n_blocks++;
+    mg.bfirst[mg.nbuckets] = p;
+    if ((st = mpr__pass(job, lo, hi, 0.2, 0.35, mg.nchunks, mpr__merge_scatter_task, &mg)) != MPR_OK) goto done;
+    if ((st = mpr__pass(job, lo, hi, 0.35, 0.5, mg.nbuckets, mpr__merge_sort_task, &mg)) != MPR_OK) goto done;
+    size_t cells = 0, edges = 0;
+    for (uint32_t b = 0; b < mg.nbuckets; b++) {
+        size_t c = mg.bcell[b], e = mg.bedge[b];
+        mg.bcell[b] = cells;
+        mg.bedge[b] = edges;
+        cells += c;
+        edges += e;
     }
-    /* Digon candidates, in the merged numbering, sorted. */
+    if ((st = mpr__pass(job, lo, hi, 0.5, 1.0, mg.nbuckets, mpr__merge_place_task, &mg)) != MPR_OK) goto done;
+    all->n_blocks = nb;
+    all->n_cells = cells;
+    all->n_edges = edges;
+    /* Digon candidates, in the merged numbering (mpr__resolve_digons sorts
+     * them). */
     if (nd) {
         all->digons = mpr__malloc(nd * sizeof *all->digons);
         if (!all->digons) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory sorting the mesh's blocks"); goto done; }
         all->cap_digons = nd;
         for (unsigned w = 0; w < nw; w++)
             for (size_t i = 0; i < outs[w].n_digons; i += 3) {
-                all->digons[all->n_digons++] = remap[w][outs[w].digons[i]];
+                all->digons[all->n_digons++] = mg.remap[mg.wfirst[w] + outs[w].digons[i]];
                 all->digons[all->n_digons++] = outs[w].digons[i + 1];
                 all->digons[all->n_digons++] = outs[w].digons[i + 2];
             }
     }
-    for (unsigned w = 0; w < nw; w++) mpr__mesh_blocks_release(&outs[w]);
-    /* The hash of block coordinates. */
-    mb->hcap = 64;
-    while (mb->hcap < 2 * nb) mb->hcap *= 2;
-    mb->hkeys = mpr__calloc(mb->hcap, sizeof *mb->hkeys);
-    mb->hvals = mpr__malloc(mb->hcap * sizeof *mb->hvals);
-    if (!mb->hkeys || !mb->hvals) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory hashing the mesh's blocks"); goto done; }
-    for (size_t i = 0; i < nb; i++) {
-        const mpr__mesh_block *bk = &all->blocks[i];
-        uint64_t key = mpr__hkey(bk->b[0], bk->b[1], bk->b[2]);
-        size_t s = mpr__hslot(key, mb->hcap);
-        while (mb->hkeys[s]) s = (s + 1) & (mb->hcap - 1);
-        mb->hkeys[s] = key;
-        mb->hvals[s] = (uint32_t)i;
-    }
 done:
-    if (remap)
-        for (unsigned w = 0; w < nw; w++) mpr__free(remap[w]);
-    mpr__free(remap);
-    mpr__free(refs);
+    mpr__free(mg.wfirst); mpr__free(mg.refs); mpr__free(mg.sorted); mpr__free(mg.pos);
+    mpr__free(mg.bfirst); mpr__free(mg.bcell); mpr__free(mg.bedge); mpr__free(mg.remap);
     return st;
 }
 
@@ -368,7 +544,7 @@ static uint64_t mpr__resolve_digons(mpr__mesh_build *mb) {
     for (size_t i = 0; i < n; i++) {
         const mpr__dig *d = (const mpr__dig *)all->digons + i;
         const mpr__mesh_block *blk = &all->blocks[d->block];
-        mpr__mesh_cell *lo = &all->cells[blk->cell0 + d->rank];
+        mpr__mesh_cell *lo = &blk->cells[d->rank];
         int64_t c[3], bi;
         mpr__cell_coords(blk, (int)d->rank, c);
         int f = (int)d->face, a = f >> 1;
@@ -394,7 +570,7 @@ static void mpr__count_task(void *vctx, unsigned wi, uint32_t i) {
     int n = mpr__mesh_popcount(blk->cmask);
     uint32_t base = 0;
     for (int r = 0; r < n; r++) {
-        mpr__mesh_cell *c = &mb->all.cells[blk->cell0 + r];
+        mpr__mesh_cell *c = &blk->cells[r];
         uint32_t packed;
         if (!(mb->job->ambiguous[c->config] & c->joined)) {
             packed = mb->job->comp0[c->config];
@@ -423,6 +599,8 @@ typedef struct mpr__escape {
     uint32_t vertex;            /* the proposer */
     int32_t rank;               /* 2 crease, 3 corner */
     double x[3];
+    uint32_t mover;             /* (settling) the vertex it moves, or UINT32_MAX */
+    int32_t merge;              /* (settling) mover is a piece of the target: sum the QEFs */
 } mpr__escape;
 
 typedef struct mpr__vctx {
@@ -499,7 +677,7 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
     const mpr__mesh_block *blk = &mb->all.blocks[i];
     int n = mpr__mesh_popcount(blk->cmask);
     for (int r = 0; r < n; r++) {
-        const mpr__mesh_cell *cell = &mb->all.cells[blk->cell0 + r];
+        const mpr__mesh_cell *cell = &blk->cells[r];
         int64_t c[3];
         mpr__cell_coords(blk, r, c);
         double lo[3], hi[3], hsz;
@@ -555,6 +733,65 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
 }
 
 /*
+ * The proposals to one target cell (see mpr__vertices): which vertex each
+ * moves depends only on what the stage does not change (the target's
+ * pieces, their QEFs, the proposals), so targets are settled in parallel;
+ * the moves are then made in the proposals' order, as one pass would (a
+ * proposer may itself be moved, and merging sums QEFs as it goes).
+ */
+typedef struct mpr__sctx {
+    mpr__mesh_build *mb;
+    double tau;
+    mpr__escape *all;           /* sorted by mpr__escape_cmp */
+    const uint32_t *group;      /* first proposal of each target, then their count */
+} mpr__sctx;
+
+static void mpr__settle_task(void *vctx, unsigned wi, uint32_t gi) {
+    (void)wi;
+    mpr__sctx *sc = vctx;
+    mpr__mesh_build *mb = sc->mb;
+    mpr__escape *all = sc->all;
+    size_t i = sc->group[gi], j = sc->group[gi + 1];
+    for (size_t e = i; e < j; e++) all[e].mover = UINT32_MAX;
+    uint32_t tc[3];
+    mpr__mesh_demorton3(all[i].target, tc);
+    int64_t t[3] = {tc[0], tc[1], tc[2]}, bi;
+    double lo[3], hi[3], hsz;
+    mpr__cell_box(&mb->job->grid, t, lo, hi, &hsz);
+    const mpr__mesh_cell *cell = mpr__find_cell(mb, t, &bi);
+    if (!cell) {
+        all[i].mover = all[i].vertex;
+        all[i].merge = 0;
+        return;
+    }
+    int k = (int)(cell->comp >> 24);
+    /* Each piece's QEF and rank, solved when first needed (k <= 4). */
+    mpr__qef q[4];
+    int rank[4];
+    uint32_t taken = 0, solved = 0, bad = 0;
+    for (size_t e = i; e < j; e++)
+        for (int p = 0; p < k; p++) {
+            if ((taken >> p) & 1u) continue;
+            if (!((solved >> p) & 1u)) {
+                solved |= 1u << p;
+                if (mpr__piece_qef(mb, cell, t, p, bi, &q[p]) != 0) {
+                    bad |= 1u << p;
+                } else {
+                    double x[3], xf[3];
+                    rank[p] = 0;
+                    mpr__qef_solve_ex(&q[p], sc->tau, lo, hi, x, xf, &rank[p]);
+                }
+            }
+            if ((bad >> p) & 1u) continue;
+            if (rank[p] >= all[e].rank || !(mpr__qef_error(&q[p], all[e].x) <= 0.01 * hsz * hsz)) continue;
+            all[e].mover = mb->all.blocks[bi].vert0 + cell->vbase + (uint32_t)p;
+            all[e].merge = 1;
+            taken |= 1u << p;
+            break;
+        }
+}
+
+/*
  * Stage 3: vertices, then the proposed feature points, by target cell, best
  * first (corners before creases, then by error). A cell without a vertex
  * takes the best proposer itself (it moves there: the tip of a corner).
@@ -573,11 +810,14 @@ static mpr_status mpr__vertices(mpr__mesh_build *mb, double tau, int keep_qef, u
     vc.n_esc = mpr__calloc(job->threads, sizeof *vc.n_esc);
     vc.cap_esc = mpr__calloc(job->threads, sizeof *vc.cap_esc);
     mpr__escape *all = NULL;
+    uint32_t *group = NULL;
+    const double lo = job->progress_lo, hi = job->progress_hi;
     if (!vc.esc || !vc.n_esc || !vc.cap_esc) {
         st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory placing mesh vertices");
         goto done;
     }
-    if ((st = mpr__mesh_parallel(job, (uint32_t)mb->all.n_blocks, mpr__vertex_task, &vc)) != MPR_OK) goto done;
+    if ((st = mpr__pass(job, lo, hi, 0.0, 0.9, (uint32_t)mb->all.n_blocks, mpr__vertex_task, &vc)) != MPR_OK)
+        goto done;
     size_t n = 0;
     for (unsigned w = 0; w < job->threads; w++) n += vc.n_esc[w];
     if (n) {
@@ -589,53 +829,41 @@ static mpr_status mpr__vertices(mpr__mesh_build *mb, double tau, int keep_qef, u
             k += vc.n_esc[w];
         }
         qsort(all, n, sizeof *all, mpr__escape_cmp);
-        for (size_t i = 0; i < n;) {
-            size_t j = i;
-            while (j < n && all[j].target == all[i].target) j++;
+        size_t ng = 0;
+        for (size_t i = 0; i < n; i++) ng += !i || all[i].target != all[i - 1].target;
+        group = mpr__malloc((ng + 1) * sizeof *group);
+        if (!group) { st = mpr__mesh_fail(job, MPR_ERR_NOMEM, "out of memory placing mesh vertices"); goto done; }
+        ng = 0;
+        for (size_t i = 0; i < n; i++)
+            if (!i || all[i].target != all[i - 1].target) group[ng++] = (uint32_t)i;
+        group[ng] = (uint32_t)n;
+        mpr__sctx sc = {mb, tau, all, group};
+        if ((st = mpr__pass(job, lo, hi, 0.9, 1.0, (uint32_t)ng, mpr__settle_task, &sc)) != MPR_OK) goto done;
+        /* The moves, in the proposals' order. */
+        for (size_t e = 0; e < n; e++) {
+            if (all[e].mover == UINT32_MAX) continue;
             uint32_t tc[3];
-            mpr__mesh_demorton3(all[i].target, tc);
-            int64_t t[3] = {tc[0], tc[1], tc[2]}, bi;
-            double lo[3], hi[3], hsz;
-            mpr__cell_box(g, t, lo, hi, &hsz);
-            const mpr__mesh_cell *cell = mpr__find_cell(mb, t, &bi);
-            if (!cell) {
-                float *x = mb->pos + 3 * (size_t)all[i].vertex;
-                for (int a = 0; a < 3; a++) x[a] = (float)fmin(fmax(all[i].x[a], lo[a]), hi[a]);
-                (*moved)++;
-            } else {
-                int k = (int)(cell->comp >> 24);
-                uint32_t taken = 0;
-                for (size_t e = i; e < j; e++)
-                    for (int p = 0; p < k; p++) {
-                        if ((taken >> p) & 1u) continue;
-                        mpr__qef q;
-                        if (mpr__piece_qef(mb, cell, t, p, bi, &q) != 0) continue;
-                        double x[3], xf[3];
-                        int rank = 0;
-                        mpr__qef_solve_ex(&q, tau, lo, hi, x, xf, &rank);
-                        if (rank >= all[e].rank || !(mpr__qef_error(&q, all[e].x) <= 0.01 * hsz * hsz)) continue;
-                        size_t v = (size_t)mb->all.blocks[bi].vert0 + cell->vbase + (size_t)p;
-                        float *px = mb->pos + 3 * v;
-                        for (int a = 0; a < 3; a++) px[a] = (float)fmin(fmax(all[e].x[a], lo[a]), hi[a]);
-                        if (keep_qef) {
-                            /* Merging must know the whole feature. */
-                            const mpr__qef *two[2] = {&mb->qef[v], &mb->qef[all[e].vertex]};
-                            mpr__qef sum;
-                            mpr__qef_merge(&sum, two, 2);
-                            mb->qef[v] = sum;
-                        }
-                        taken |= 1u << p;
-                        (*moved)++;
-                        break;
-                    }
+            mpr__mesh_demorton3(all[e].target, tc);
+            int64_t t[3] = {tc[0], tc[1], tc[2]};
+            double blo[3], bhi[3];
+            mpr__cell_box(g, t, blo, bhi, NULL);
+            size_t v = all[e].mover;
+            float *px = mb->pos + 3 * v;
+            for (int a = 0; a < 3; a++) px[a] = (float)fmin(fmax(all[e].x[a], blo[a]), bhi[a]);
+            if (keep_qef && all[e].merge) {
+                /* Merging must know the whole feature. */
+                const mpr__qef *two[2] = {&mb->qef[v], &mb->qef[all[e].vertex]};
+                mpr__qef sum;
+                mpr__qef_merge(&sum, two, 2);
+                mb->qef[v] = sum;
             }
-            i = j;
+            (*moved)++;
         }
     }
 done:
     if (vc.esc)
         for (unsigned w = 0; w < job->threads; w++) mpr__free(vc.esc[w]);
-    mpr__free(vc.esc); mpr__free(vc.n_esc); mpr__free(vc.cap_esc); mpr__free(all);
+    mpr__free(vc.esc); mpr__free(vc.n_esc); mpr__free(vc.cap_esc); mpr__free(all); mpr__free(group);
     return st;
 }
 
@@ -911,9 +1139,10 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     t1 = mpr__now_ms(); ms[0] = t1 - t0; t0 = t1;
 
     /* 2. Topology. */
-    mpr__stage(&job, 0.7, 0.75);
+    mpr__stage(&job, 0.7, 0.74);
     if ((st = mpr__merge_blocks(&mb, outs, threads)) != MPR_OK) goto fail;
     flips = mpr__resolve_digons(&mb);
+    mpr__stage(&job, 0.74, 0.75);
     if ((st = mpr__mesh_parallel(&job, (uint32_t)mb.all.n_blocks, mpr__count_task, &mb)) != MPR_OK) goto fail;
     {
         uint64_t v = 0;
@@ -973,6 +1202,7 @@ MPR_API mpr_status mpr_mesh_build(const mpr_tape *tape, const mpr_mesh_region *r
     }
     /* The topology stage's arrays are not needed any more. */
     mpr__mesh_blocks_release(&mb.all);
+    for (unsigned w = 0; w < threads; w++) mpr__mesh_blocks_release(&outs[w]);
     mpr__free(mb.hkeys); mb.hkeys = NULL;
     mpr__free(mb.hvals); mb.hvals = NULL;
 
