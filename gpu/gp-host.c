@@ -80,6 +80,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->coop_vw = -1;
     t->mesh = -1;
     t->jit = -1;
+    t->narrow2d = -1;
     t->demand = 1;
     if (!s) return 0;
     while (*s) {
@@ -171,6 +172,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "leaf_threads")) {
             if (v != 0 && v != 64 && v != 128 && v != 256) { snprintf(err, errn, "leaf_threads is 0, 64, 128 or 256"); return -1; }
             t->leaf_threads = (uint32_t)v;
+        } else if (!strcmp(key, "narrow2d")) {
+            if (v < -1 || v > 0x7fffffff) { snprintf(err, errn, "narrow2d is -1 (auto), 0 (never) or root tiles >= 1"); return -1; }
+            t->narrow2d = v;
         } else if (!strcmp(key, "leaf_root")) {
             if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
             t->leaf_root = (uint32_t)v;
@@ -634,7 +638,18 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     if (P->nslots < 3) P->nslots = 3;
     P->nlive = (P->nslots + 31u) / 32u;
     P->nchw = (g->nmm + 15u) / 16u + 1u;
-    const int sk = is3d && g->sched[1].threads ? 1 : 0;
+    /* A 3D frame takes the narrow schedule (at most 256 threads a group),
+     * and so does a 2D frame with many root tiles (tuning narrow2d; auto:
+     * at least one a multiprocessor), where a group as wide as the widest
+     * wave idles most of its threads in the narrow waves that groups of
+     * 256 fill, packed several a multiprocessor: text 1024^2 drawn by
+     * the compiled leaves (1024 root tiles) took 0.61x the device time on
+     * an H200, bench/RESULTS.md "Wave order and narrow root groups". */
+    int sk = is3d && g->sched[1].threads ? 1 : 0;
+    if (!is3d && g->sched[1].threads && g->sched[1].threads < g->sched[0].threads && !g->tune.threads2d) {
+        const long at = g->tune.narrow2d < 0 ? (long)(g->dev.nsm ? g->dev.nsm : 1u) : g->tune.narrow2d;
+        if (at > 0 && nroot >= (uint64_t)at) sk = 1;
+    }
     P->sched = g->sched[sk].cell;
     P->sched_steps = g->sched[sk].steps;
     P->sched_threads = g->sched[sk].threads;

@@ -105,6 +105,9 @@ typedef struct mpr__gp_tuning {
                                           1 whenever the tape's module is ready */
     long jit_wait;                     /* ms an upload waits for the module (-1: until it is
                                           compiled; 0, the default: not at all) */
+    long narrow2d;                     /* root tiles from which a 2D frame's root groups use the
+                                          narrow (3D) schedule: -1 auto (the multiprocessors'
+                                          count), 0 never */
     uint32_t leaf_root;                /* the compiled leaves' root tile edge: 16, 32 or 64
                                           (0: by view size) */
     uint32_t leaf_threads;             /* their kernel's block size: 64, 128, 256 (0: 256) */

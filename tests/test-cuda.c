@@ -391,7 +391,8 @@ static const char *const walk_tunings[] = {"root2d=256,root3d=256", "root2d=512"
                                            "coop=1,coop_fmt=1,coop_c=1,coop_threads=64", "coop=1,coop_fmt=1,coop_c=8,root2d=512",
                                            "coop=1,coop_fmt=1,coop_c=2,coop_threads=32,coop_k=200",
                                            "coop=1,coop_fmt=1,coop_pf=0,coop_k=4096", "coop=1,coop_fmt=1,coop_vw=1",
-                                           "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64"};
+                                           "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64",
+                                           "narrow2d=1,coop=1"};
 
 /* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
  * (the second adapts its buffers); prospero (a deep tape) at the larger
@@ -603,7 +604,7 @@ static void test_leaf(void) {
     static const char *const tun[] = {"jit=1,jit_wait=-1", "jit=1,jit_wait=-1,root2d=32", "jit=-1,jit_wait=-1",
                                       "jit=1,jit_wait=-1,graph=0", "jit=1,jit_wait=-1,leaf_root=16",
                                       "jit=1,jit_wait=-1,leaf_root=64", "jit=1,jit_wait=-1,leaf_root=16,leaf_threads=64",
-                                      "jit=1,jit_wait=-1,leaf_threads=128"};
+                                      "jit=1,jit_wait=-1,leaf_threads=128", "jit=1,jit_wait=-1,narrow2d=1"};
     static const uint32_t sizes[][2] = {{256, 200}, {700, 513}};
     for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
         mpr_backend_options o;
