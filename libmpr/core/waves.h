@@ -23,7 +23,11 @@
  * constants, else 1 + the largest depth of the clauses it reads; clauses of
  * equal depth (a wave) are independent. A schedule for T threads lists,
  * step by step, which clause each thread evaluates; the steps of a wave
- * follow each other without a barrier, and a barrier ends each wave. Values
+ * follow each other without a barrier, and a barrier ends each wave. Within
+ * a wave the clauses come by opcode and constant operands (then in tape
+ * order): a warp of the device's interpreter runs one case of its switch
+ * per distinct kind among its 32 entries, so a wave in tape order (min,
+ * mul, sub, square ... interleaved) made most warps run several. Values
  * live in "wave slots" allocated over the waves (a slot freed by a value's
  * last reader in wave u is reused from wave u + 1 on, so no thread writes a
  * slot that another reads in the same step).
