@@ -67,6 +67,7 @@ typedef struct mpr__cu_ctx {
     mpr__cuda_jit *jit;
     mpr__cuda_jit_mod *jmod;             /* the uploaded tape's module, or NULL */
     cudaKernel_t jk;                     /* its kernel, once READY and loaded */
+    cudaKernel_t jrk[2];                 /* its root kernels (tuning jroot 1, 2), if it has them */
     int jdead;                           /* NVRTC missing or a module failed: interpret */
     uint32_t jframes;                    /* 2D frames of this tape so far */
     struct { uint32_t w, h; int prec; float ms[2]; uint32_t n[2], count; } jv;   /* auto: the view's times */
@@ -99,8 +100,10 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "typedef struct mpr__gp_leaf {\n"
     "    unsigned long long off_jw, off_jcls, off_bits;\n"
     "    unsigned w, h, edge, ntx, words, pitch;\n"
+    "    unsigned long long off_ctr;\n"
+    "    unsigned stats, maxlev;\n"
     "} mpr__gp_leaf;\n"
-    "static_assert(sizeof(mpr__gp_leaf) == 48, \"mpr__gp_leaf of gpu/gp-format.h\");\n"
+    "static_assert(sizeof(mpr__gp_leaf) == 64, \"mpr__gp_leaf of gpu/gp-format.h\");\n"
     "extern \"C\" __global__ void __launch_bounds__(256)\n"
     "mpr__leaf_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
     "    const unsigned E = L->edge, rows = blockDim.x / E, per = E / rows;\n"
@@ -121,9 +124,92 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "        const unsigned t8 = (threadIdx.x & ~31u) + 8u * lane, j8 = ty * E + part * rows + t8 / E;\n"
     "        arena[L->off_bits + (unsigned long long)j8 * L->pitch + (tx * E + t8 % E) / 8u] = (unsigned char)(m >> (8u * lane));\n"
     "    }\n"
-    "}\n";
-static_assert(sizeof(mpr__gp_leaf) == 48, "the leaf kernel's view of mpr__gp_leaf");
-static_assert(offsetof(mpr__gp_leaf, w) == 24 && offsetof(mpr__gp_leaf, pitch) == 44, "mpr__gp_leaf layout");
+    "}\n"
+    "#ifdef MPR__GP_JROOT\n"
+    "static __device__ __forceinline__ void mpr__jroot_box(const mpr__xform *xf, const mpr__gp_leaf *L, unsigned tx,\n"
+    "                                                      unsigned ty, mpr__iv *b) {\n"
+    "    const unsigned E = L->edge, i0 = tx * E, j0 = ty * E;\n"
+    "    const unsigned i1 = (i0 + E < L->w ? i0 + E : L->w) - 1u, j1 = (j0 + E < L->h ? j0 + E : L->h) - 1u;\n"
+    "    mpr__box(xf, 1, (double)i0, (double)i1, (double)j0, (double)j1, 0.0, 0.0, b);\n"
+    "    for (int a = 0; a < 3; a++) b[a] = mpr__iv_norm(b[a]);\n"
+    "}\n"
+    "static __device__ __forceinline__ void mpr__jroot_fill(const mpr__gp_leaf *L, unsigned char *arena, unsigned tx,\n"
+    "                                                       unsigned ty, unsigned char v, unsigned t, unsigned nt) {\n"
+    "    const unsigned E = L->edge, bpr = E / 8u;\n"
+    "    for (unsigned q = t; q < E * bpr; q += nt)\n"
+    "        arena[L->off_bits + (unsigned long long)(ty * E + q / bpr) * L->pitch + tx * bpr + q % bpr] = v;\n"
+    "}\n"
+    "static __device__ __forceinline__ void mpr__jroot_count(const mpr__gp_leaf *L, unsigned char *arena, int cls) {\n"
+    "    if (!L->stats) return;\n"
+    "    unsigned long long *c = (unsigned long long *)(arena + L->off_ctr);\n"
+    "    const unsigned M = L->maxlev;\n"
+    "    atomicAdd(c, 1ull);\n"
+    "    atomicAdd(c + (cls < 0 ? M : cls > 0 ? 2u * M : 3u * M), 1ull);\n"
+    "    atomicAdd(c + 5u * M, (unsigned long long)mpr__cg_CLAUSES);\n"
+    "    atomicAdd(c + 6u * M + 2u, (unsigned long long)mpr__cg_CLAUSES);\n"
+    "}\n"
+    "extern \"C\" __global__ void __launch_bounds__(32)\n"
+    "mpr__jroot_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
+    "    const unsigned E = L->edge, ntx = L->ntx, nty = (L->h + E - 1u) / E;\n"
+    "    const unsigned tile = blockIdx.x * blockDim.x + threadIdx.x;\n"
+    "    if (tile >= ntx * nty) return;\n"
+    "    const unsigned tx = tile % ntx, ty = tile / ntx;\n"
+    "    const mpr__xform xf = *xfp;\n"
+    "    mpr__iv b[3];\n"
+    "    mpr__jroot_box(&xf, L, tx, ty, b);\n"
+    "    mpr__u32 *cw = (mpr__u32 *)(arena + L->off_jw) + (unsigned long long)tile * L->words;\n"
+    "    const mpr__iv r = mpr__cg_iv(b[0], b[1], b[2], cw, 1u);\n"
+    "    const int cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);\n"
+    "    ((unsigned *)(arena + L->off_jcls))[tile] = cls == 0 ? 1u : 0u;\n"
+    "    mpr__jroot_count(L, arena, cls);\n"
+    "    if (cls != 0) mpr__jroot_fill(L, arena, tx, ty, cls < 0 ? 0xffu : 0u, 0u, 1u);\n"
+    "}\n"
+    "extern \"C\" __global__ void __launch_bounds__(256)\n"
+    "mpr__jfused_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
+    "    __shared__ mpr__u32 sw[mpr__cg_CHOICE_WORDS + 1u];\n"
+    "    __shared__ int scls;\n"
+    "    const unsigned E = L->edge, tile = blockIdx.x, tx = tile % L->ntx, ty = tile / L->ntx;\n"
+    "    const mpr__xform xf = *xfp;\n"
+    "    if (threadIdx.x == 0u) {\n"
+    "        mpr__iv b[3];\n"
+    "        mpr__jroot_box(&xf, L, tx, ty, b);\n"
+    "        const mpr__iv r = mpr__cg_iv(b[0], b[1], b[2], sw, 1u);\n"
+    "        scls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);\n"
+    "        mpr__jroot_count(L, arena, scls);\n"
+    "    }\n"
+    "    __syncthreads();\n"
+    "    const int cls = scls;\n"
+    "    if (cls != 0) {\n"
+    "        mpr__jroot_fill(L, arena, tx, ty, cls < 0 ? 0xffu : 0u, threadIdx.x, blockDim.x);\n"
+    "        return;\n"
+    "    }\n"
+    "    const unsigned lane = threadIdx.x & 31u;\n"
+    "    for (unsigned p0 = threadIdx.x & ~31u; p0 < E * E; p0 += blockDim.x) {\n"
+    "        const unsigned p = p0 + lane, i = tx * E + p % E, j = ty * E + p / E;\n"
+    "        int in = 0;\n"
+    "        if (i < L->w && j < L->h) {\n"
+    "            float q[3];\n"
+    "            mpr__point(&xf, mpr__world(&xf, 0, (double)i), mpr__world(&xf, 1, (double)j), xf.z2d, q);\n"
+    "            in = mpr__cg_pt_g(q[0], q[1], q[2], sw, 1u) < 0.0f;\n"
+    "        }\n"
+    "        const unsigned m = __ballot_sync(0xffffffffu, in);\n"
+    "        if (lane < 4u) {\n"
+    "            const unsigned t8 = p0 + 8u * lane;\n"
+    "            arena[L->off_bits + (unsigned long long)(ty * E + t8 / E) * L->pitch + (tx * E + t8 % E) / 8u] =\n"
+    "                (unsigned char)(m >> (8u * lane));\n"
+    "        }\n"
+    "    }\n"
+    "}\n"
+    "#endif\n";
+static_assert(sizeof(mpr__gp_leaf) == 64, "the leaf kernel's view of mpr__gp_leaf");
+static_assert(offsetof(mpr__gp_leaf, w) == 24 && offsetof(mpr__gp_leaf, pitch) == 44 &&
+              offsetof(mpr__gp_leaf, off_ctr) == 48 && offsetof(mpr__gp_leaf, maxlev) == 60, "mpr__gp_leaf layout");
+/* (the root kernels' view of the counters: mpr__jroot_count) */
+static_assert(offsetof(mpr__gp_counters, filled) == 8 * MPR__GP_MAXLEV &&
+              offsetof(mpr__gp_counters, empty) == 16 * MPR__GP_MAXLEV &&
+              offsetof(mpr__gp_counters, amb) == 24 * MPR__GP_MAXLEV &&
+              offsetof(mpr__gp_counters, tape_sum) == 40 * MPR__GP_MAXLEV &&
+              offsetof(mpr__gp_counters, interval_clauses) == 48 * MPR__GP_MAXLEV + 16, "mpr__gp_counters layout");
 
 /* Parameters ride at the start of the pinned staging buffer; results
  * follow at MPR__CU_STAGE_RES. */
@@ -299,6 +385,7 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     mpr__cuda_jit_release(c->jmod);
     c->jmod = NULL;
     c->jk = NULL;
+    c->jrk[0] = c->jrk[1] = NULL;
     c->jframes = 0;
     memset(&c->jv, 0, sizeof c->jv);
     if (st != MPR_OK || !mpr__gp_leaf_able(&c->gp)) return st;
@@ -414,6 +501,18 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
             c->jdead = 1;
             return 0;
         }
+        /* a small tape's module has the compiled root too (tuning jroot);
+         * without its kernels frames keep the interpreted root (an error
+         * when jit=1 asked for it) */
+        if (c->gp.jit_root && (mpr__cuda_jit_kernel(c->jmod, "mpr__jroot_k2d", &c->jrk[0]) != MPR_OK ||
+                               mpr__cuda_jit_kernel(c->jmod, "mpr__jfused_k2d", &c->jrk[1]) != MPR_OK)) {
+            c->jrk[0] = c->jrk[1] = NULL;
+            c->gp.jit_root = 0;
+            if (c->gp.tune.jit == 1 && c->gp.tune.jroot) {
+                *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the compiled root: %s", mpr_errmsg());
+                return 0;
+            }
+        }
     }
     if (c->gp.tune.jit == 1) return 1;
     mpr__cu_leaf_view(c, v, p);
@@ -506,8 +605,9 @@ static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
             const void *xfp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, xf);
             const void *lp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, leaf);
             void *args[3] = {&xfp, &lp, &arena};
-            e = c->jk ? cudaLaunchKernel((const void *)c->jk, dim3(o->groups), dim3(o->threads), args, 0, c->stream)
-                      : cudaErrorInvalidDeviceFunction;
+            const cudaKernel_t k = o->level == 0 ? c->jk : c->jrk[o->level == 1 ? 0 : 1];
+            e = k ? cudaLaunchKernel((const void *)k, dim3(o->groups), dim3(o->threads), args, 0, c->stream)
+                  : cudaErrorInvalidDeviceFunction;
             break;
         }
         default: {

@@ -150,6 +150,10 @@ typedef struct mpr__gp_counters {
 typedef struct mpr__gp_leaf {
     uint64_t off_jw, off_jcls, off_bits;    /* arena offsets, bytes */
     uint32_t w, h, edge, ntx, words, pitch;
+    /* the compiled root (tuning jroot) counts its tiles when `stats`:
+     * the counters at off_ctr, their arrays MPR__GP_MAXLEV (`maxlev`) long */
+    uint64_t off_ctr;
+    uint32_t stats, maxlev;
 } mpr__gp_leaf;
 
 /* The parameters of one frame (in device memory; read by every kernel). */
@@ -312,7 +316,8 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_params, coop_vw) X(mpr__gp_params, jit_map) X(mpr__gp_params, demand)          \
     X(mpr__gp_params, leaf) X(mpr__gp_leaf, off_jw) X(mpr__gp_leaf, off_jcls)                  \
     X(mpr__gp_leaf, off_bits) X(mpr__gp_leaf, w) X(mpr__gp_leaf, h) X(mpr__gp_leaf, edge)      \
-    X(mpr__gp_leaf, ntx) X(mpr__gp_leaf, words) X(mpr__gp_leaf, pitch) S(mpr__gp_leaf)         \
+    X(mpr__gp_leaf, ntx) X(mpr__gp_leaf, words) X(mpr__gp_leaf, pitch) X(mpr__gp_leaf, off_ctr)  \
+    X(mpr__gp_leaf, stats) X(mpr__gp_leaf, maxlev) S(mpr__gp_leaf)                             \
     S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */

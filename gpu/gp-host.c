@@ -175,6 +175,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "narrow2d")) {
             if (v < -1 || v > 0x7fffffff) { snprintf(err, errn, "narrow2d is -1 (auto), 0 (never) or root tiles >= 1"); return -1; }
             t->narrow2d = v;
+        } else if (!strcmp(key, "jroot")) {
+            if (v < 0 || v > 2) { snprintf(err, errn, "jroot is 0, 1 or 2"); return -1; }
+            t->jroot = (int)v;
         } else if (!strcmp(key, "leaf_root")) {
             if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
             t->leaf_root = (uint32_t)v;
@@ -211,16 +214,24 @@ static void mpr__gp_drop_tape(mpr__gp *g) {
     g->root = NULL; g->consts_f = NULL; g->consts_d = NULL; g->jit_src = NULL; g->jit_tape = NULL;
     g->jit_len = 0;
     g->jit_words = 0;
+    g->jit_root = 0;
     g->have_tape = 0;
 }
 
 /* The compiled leaves' module of tape t (the tape as it goes to the
- * device): its guided point function and the backend's kernel text. */
+ * device): its guided point function and the backend's kernel text; for
+ * a tape of at most MPR__GP_JROOT_MAX clauses also its interval function
+ * (sound rules) and MPR__GP_JROOT defined, which turns on the root
+ * kernels of the text (tuning jroot). */
 static mpr_status mpr__gp_leaf_text(const mpr__tape *t, const char *extra, char **src, size_t *len) {
     mpr__cg_options co;
     memset(&co, 0, sizeof co);
     co.dialect = MPR__CG_CUDA;
     co.what = MPR__CG_PT | MPR__CG_GUIDED;
+    if (t->n_clauses <= MPR__GP_JROOT_MAX) {
+        co.what |= MPR__CG_IV;
+        co.head = "#define MPR__GP_JROOT 1\n";
+    }
     co.sound = 1;
     co.extra = extra;
     mpr__cg_text txt;
@@ -464,6 +475,7 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             mpr__free(kof);
             g->jit_map = (uint32_t)jit_at;
             g->jit_words = jit_words;
+            g->jit_root = n <= MPR__GP_JROOT_MAX;
             if (g->jit_eager) {
                 if ((st = mpr__gp_leaf_text(t, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
             } else if (use_rb) {
@@ -593,6 +605,9 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * compiled code, no lower levels. */
     const int leaf = g->jit_frame && g->jit_src && g->jit_words && !is3d && !dbl && !P->brute;
     f->leaf = leaf;
+    /* ... and the root level compiled too (tuning jroot; sound frames,
+     * whose rules the module's interval function has) */
+    f->jroot = leaf && g->jit_root && f->sound ? g->tune.jroot : 0;
 
     /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
@@ -881,6 +896,9 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             P->leaf.edge = E0;
             P->leaf.ntx = ntx;
             P->leaf.pitch = P->pitch;
+            P->leaf.off_ctr = P->off_ctr;
+            P->leaf.stats = P->stats;
+            P->leaf.maxlev = MPR__GP_MAXLEV;
         }
         off = MPR__GP_ALIGN(off + (uint64_t)P->pitch * nty * E0);
         if (p->on_device) {
@@ -934,13 +952,23 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         if (is3d) mpr__gp_op_launch(f, k_b3, g_b3, 64, sm_pts, 0);
         else mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
     } else {
-        mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
-        if (leaf) {
+        if (f->jroot == 1) {
+            /* the compiled root level: a thread a root tile, 32 a block */
+            mpr__gp_op_launch(f, 0, (uint32_t)((nroot + 31u) / 32u), 32, 0, 1);
+            f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+        } else if (f->jroot == 2) {
+            /* root and leaves fused: a block of 256 a root tile */
+            mpr__gp_op_launch(f, 0, (uint32_t)nroot, 256, 0, 2);
+            f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+        } else {
+            mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
+        }
+        if (leaf && f->jroot != 2) {
             /* T threads a block (256 unless leaf_threads), E*E/T blocks a root tile */
             const uint32_t lt = g->tune.leaf_threads ? g->tune.leaf_threads : 256u;
             mpr__gp_op_launch(f, 0, (uint32_t)(nroot * E0 * E0 / lt), lt, 0, 0);
             f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
-        } else {
+        } else if (!leaf) {
             if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);
             for (uint32_t l = 1; l < nlev; l++) mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
             mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);

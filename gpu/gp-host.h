@@ -111,10 +111,23 @@ typedef struct mpr__gp_tuning {
     uint32_t leaf_root;                /* the compiled leaves' root tile edge: 16, 32 or 64
                                           (0: by view size) */
     uint32_t leaf_threads;             /* their kernel's block size: 64, 128, 256 (0: 256) */
+    int jroot;                         /* the compiled leaves' root level for a tape of at most
+                                          MPR__GP_JROOT_MAX clauses (its module then has the
+                                          interval function too): 0 interpreted (the default),
+                                          1 a compiled kernel (a thread a root tile) before the
+                                          leaf kernel, 2 one fused kernel (a group a root tile:
+                                          its interval, then its pixels) */
 } mpr__gp_tuning;
 
-/* One step of a frame. LEAF: the compiled leaf kernel of the tape (the
- * backend's; CUDA only, see mpr__gp.jit_*), `groups` blocks of `threads`. */
+/* The largest tape whose compiled-leaf module also has the interval
+ * function (tuning jroot): inlined interval rules compile slowly (a
+ * 6000-clause tape took NVRTC 15 minutes, bench/RESULTS.md). */
+#define MPR__GP_JROOT_MAX 1024u
+
+/* One step of a frame. LEAF: a kernel of the tape's compiled module (the
+ * backend's; CUDA only, see mpr__gp.jit_*), `groups` blocks of `threads`:
+ * level 0 the leaf kernel, 1 the compiled root level, 2 the fused root
+ * and leaves (tuning jroot). */
 enum { MPR__GP_OP_CLEAR, MPR__GP_OP_LAUNCH, MPR__GP_OP_READ, MPR__GP_OP_LEAF };
 typedef struct mpr__gp_op {
     int kind;
@@ -139,6 +152,8 @@ typedef struct mpr__gp_frame {
     int shade_rgb, want_depth, want_norm, want_shade;
     int no_output;              /* tuning output=0, or params.on_device */
     int leaf;                   /* the compiled leaves draw this 2D frame */
+    int jroot;                  /* ... and their root level is compiled too:
+                                   1 a kernel of its own, 2 fused (tuning jroot) */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */
@@ -190,6 +205,8 @@ typedef struct mpr__gp {
     char *jit_src;
     size_t jit_len;
     uint32_t jit_map, jit_words;
+    int jit_root;               /* the module has the root kernels (a tape of at
+                                   most MPR__GP_JROOT_MAX clauses) */
     int jit_frame;
 } mpr__gp;
 

@@ -604,7 +604,10 @@ static void test_leaf(void) {
     static const char *const tun[] = {"jit=1,jit_wait=-1", "jit=1,jit_wait=-1,root2d=32", "jit=-1,jit_wait=-1",
                                       "jit=1,jit_wait=-1,graph=0", "jit=1,jit_wait=-1,leaf_root=16",
                                       "jit=1,jit_wait=-1,leaf_root=64", "jit=1,jit_wait=-1,leaf_root=16,leaf_threads=64",
-                                      "jit=1,jit_wait=-1,leaf_threads=128", "jit=1,jit_wait=-1,narrow2d=1"};
+                                      "jit=1,jit_wait=-1,leaf_threads=128", "jit=1,jit_wait=-1,narrow2d=1",
+                                      "jit=1,jit_wait=-1,jroot=1", "jit=1,jit_wait=-1,jroot=2",
+                                      "jit=1,jit_wait=-1,jroot=1,leaf_root=64", "jit=1,jit_wait=-1,jroot=2,leaf_root=16",
+                                      "jit=1,jit_wait=-1,jroot=2,leaf_root=64,graph=0"};
     static const uint32_t sizes[][2] = {{256, 200}, {700, 513}};
     for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
         mpr_backend_options o;
@@ -649,6 +652,52 @@ static void test_leaf(void) {
         }
         mpr_backend_free(be);
     }
+
+    /* The compiled root (tuning jroot; hello-world's 328 clauses are
+     * under MPR__GP_JROOT_MAX): its boxes and sound rules are the
+     * interpreter's, so each root tile must be classified as the
+     * interpreted root classifies it, in a centred and an off-centre
+     * view with tiles past the edge. (The images are judged above.) */
+    static const char *const jt[] = {"jit=1,jit_wait=-1", "jit=1,jit_wait=-1,jroot=1", "jit=1,jit_wait=-1,jroot=2"};
+    mpr_tape *t = rc_model("hello-world.vm");
+    for (int z = 0; z < 2 && t; z++) {
+        mpr_view v;
+        mpr_view_init(&v, z ? 700 : 512, z ? 513 : 512, 0);
+        if (z) { v.lower[0] = -0.35; v.upper[0] = 0.9; v.lower[1] = -0.8; v.upper[1] = 0.1; }
+        unsigned long long ref[4] = {0, 0, 0, 0};
+        for (int k = 0; k < 3; k++) {
+            mpr_backend_options o;
+            mpr_backend_options_init(&o);
+            o.tuning = jt[k];
+            mpr_backend *be = NULL;
+            mpr_stats s;
+            memset(&s, 0, sizeof s);
+            mpr_render_params p;
+            mpr_render_params_init(&p);
+            p.stats = &s;
+            mpr_image im;
+            mpr_status st = mpr_backend_new_with(BE, &o, &be);
+            if (st == MPR_OK && (st = mpr_image_alloc(&im, v.width, v.height, MPR_PIXEL_GRAY8)) == MPR_OK) {
+                st = mpr_render_2d(be, t, &v, &p, &im);
+                mpr_image_release(&im);
+            }
+            mpr_backend_free(be);
+            const unsigned long long got[4] = {(unsigned long long)s.tiles[0], (unsigned long long)s.filled[0],
+                                               (unsigned long long)s.empty[0], (unsigned long long)s.ambiguous[0]};
+            if (k == 0) {
+                memcpy(ref, got, sizeof ref);
+                ok(st == MPR_OK && got[0] > 0 && got[0] == got[1] + got[2] + got[3], "%s: hello-world %ux%u, "
+                   "%llu root tiles (%llu filled, %llu empty, %llu ambiguous)", jt[k], v.width, v.height,
+                   got[0], got[1], got[2], got[3]);
+            } else {
+                ok(st == MPR_OK && !memcmp(got, ref, sizeof ref) && s.levels == 1,
+                   "%s: hello-world %ux%u, root tiles %llu / %llu / %llu / %llu as the interpreted root's", jt[k],
+                   v.width, v.height, got[0], got[1], got[2], got[3]);
+            }
+        }
+    }
+    if (!t) tap_skip(1, "hello-world.vm is missing");
+    tape_done(t);
 }
 
 /* The sign demand (tuning demand, gpu/README.md): masks and depth-only
