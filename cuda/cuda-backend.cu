@@ -67,7 +67,7 @@ typedef struct mpr__cu_ctx {
     mpr__cuda_jit *jit;
     mpr__cuda_jit_mod *jmod;             /* the uploaded tape's module, or NULL */
     cudaKernel_t jk;                     /* its kernel, once READY and loaded */
-    cudaKernel_t jrk[2];                 /* its root kernels (tuning jroot 1, 2), if it has them */
+    cudaKernel_t jrk[3];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them */
     int jdead;                           /* NVRTC missing or a module failed: interpret */
     uint32_t jframes;                    /* 2D frames of this tape so far */
     struct { uint32_t w, h; int prec; float ms[2]; uint32_t n[2], count; } jv;   /* auto: the view's times */
@@ -104,11 +104,11 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "    unsigned stats, maxlev;\n"
     "} mpr__gp_leaf;\n"
     "static_assert(sizeof(mpr__gp_leaf) == 64, \"mpr__gp_leaf of gpu/gp-format.h\");\n"
-    "extern \"C\" __global__ void __launch_bounds__(256)\n"
-    "mpr__leaf_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
+    "static __device__ __forceinline__ void mpr__leaf_run(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena,\n"
+    "                                                     int brute) {\n"
     "    const unsigned E = L->edge, rows = blockDim.x / E, per = E / rows;\n"
     "    const unsigned tile = blockIdx.x / per, part = blockIdx.x % per;\n"
-    "    if (!((const unsigned *)(arena + L->off_jcls))[tile]) return;\n"
+    "    if (!brute && !((const unsigned *)(arena + L->off_jcls))[tile]) return;\n"
     "    const unsigned tx = tile % L->ntx, ty = tile / L->ntx;\n"
     "    const unsigned c = threadIdx.x % E, i = tx * E + c, j = ty * E + part * rows + threadIdx.x / E;\n"
     "    int in = 0;\n"
@@ -117,7 +117,7 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "        float q[3];\n"
     "        mpr__point(&xf, mpr__world(&xf, 0, (double)i), mpr__world(&xf, 1, (double)j), xf.z2d, q);\n"
     "        const mpr__u32 *cw = (const mpr__u32 *)(arena + L->off_jw) + (unsigned long long)tile * L->words;\n"
-    "        in = mpr__cg_pt_g(q[0], q[1], q[2], cw, 1u) < 0.0f;\n"
+    "        in = (brute ? mpr__cg_pt(q[0], q[1], q[2]) : mpr__cg_pt_g(q[0], q[1], q[2], cw, 1u)) < 0.0f;\n"
     "    }\n"
     "    const unsigned m = __ballot_sync(0xffffffffu, in), lane = threadIdx.x & 31u;\n"
     "    if (lane < 4u) {\n"
@@ -125,7 +125,11 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "        arena[L->off_bits + (unsigned long long)j8 * L->pitch + (tx * E + t8 % E) / 8u] = (unsigned char)(m >> (8u * lane));\n"
     "    }\n"
     "}\n"
+    "extern \"C\" __global__ void __launch_bounds__(256)\n"
+    "mpr__leaf_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) { mpr__leaf_run(xfp, L, arena, 0); }\n"
     "#ifdef MPR__GP_JROOT\n"
+    "extern \"C\" __global__ void __launch_bounds__(256)\n"
+    "mpr__jbrute_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) { mpr__leaf_run(xfp, L, arena, 1); }\n"
     "static __device__ __forceinline__ void mpr__jroot_box(const mpr__xform *xf, const mpr__gp_leaf *L, unsigned tx,\n"
     "                                                      unsigned ty, mpr__iv *b) {\n"
     "    const unsigned E = L->edge, i0 = tx * E, j0 = ty * E;\n"
@@ -385,7 +389,7 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     mpr__cuda_jit_release(c->jmod);
     c->jmod = NULL;
     c->jk = NULL;
-    c->jrk[0] = c->jrk[1] = NULL;
+    c->jrk[0] = c->jrk[1] = c->jrk[2] = NULL;
     c->jframes = 0;
     memset(&c->jv, 0, sizeof c->jv);
     if (st != MPR_OK || !mpr__gp_leaf_able(&c->gp)) return st;
@@ -505,8 +509,9 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
          * without its kernels frames keep the interpreted root (an error
          * when jit=1 asked for it) */
         if (c->gp.jit_root && (mpr__cuda_jit_kernel(c->jmod, "mpr__jroot_k2d", &c->jrk[0]) != MPR_OK ||
-                               mpr__cuda_jit_kernel(c->jmod, "mpr__jfused_k2d", &c->jrk[1]) != MPR_OK)) {
-            c->jrk[0] = c->jrk[1] = NULL;
+                               mpr__cuda_jit_kernel(c->jmod, "mpr__jfused_k2d", &c->jrk[1]) != MPR_OK ||
+                               mpr__cuda_jit_kernel(c->jmod, "mpr__jbrute_k2d", &c->jrk[2]) != MPR_OK)) {
+            c->jrk[0] = c->jrk[1] = c->jrk[2] = NULL;
             c->gp.jit_root = 0;
             if (c->gp.tune.jit == 1 && c->gp.tune.jroot) {
                 *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the compiled root: %s", mpr_errmsg());
@@ -605,7 +610,7 @@ static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
             const void *xfp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, xf);
             const void *lp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, leaf);
             void *args[3] = {&xfp, &lp, &arena};
-            const cudaKernel_t k = o->level == 0 ? c->jk : c->jrk[o->level == 1 ? 0 : 1];
+            const cudaKernel_t k = o->level == 0 ? c->jk : o->level <= 3 ? c->jrk[o->level - 1] : NULL;
             e = k ? cudaLaunchKernel((const void *)k, dim3(o->groups), dim3(o->threads), args, 0, c->stream)
                   : cudaErrorInvalidDeviceFunction;
             break;

@@ -176,7 +176,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
             if (v < -1 || v > 0x7fffffff) { snprintf(err, errn, "narrow2d is -1 (auto), 0 (never) or root tiles >= 1"); return -1; }
             t->narrow2d = v;
         } else if (!strcmp(key, "jroot")) {
-            if (v < 0 || v > 2) { snprintf(err, errn, "jroot is 0, 1 or 2"); return -1; }
+            if (v < 0 || v > 3) { snprintf(err, errn, "jroot is 0, 1, 2 or 3"); return -1; }
             t->jroot = (int)v;
         } else if (!strcmp(key, "leaf_root")) {
             if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
@@ -960,13 +960,15 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             /* root and leaves fused: a block of 256 a root tile */
             mpr__gp_op_launch(f, 0, (uint32_t)nroot, 256, 0, 2);
             f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
-        } else {
+        } else if (f->jroot != 3) {
             mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
         }
         if (leaf && f->jroot != 2) {
-            /* T threads a block (256 unless leaf_threads), E*E/T blocks a root tile */
+            /* T threads a block (256 unless leaf_threads), E*E/T blocks a
+             * root tile; jroot=3: no root level, every tile's pixels by
+             * the unguided code (the compiled brute force) */
             const uint32_t lt = g->tune.leaf_threads ? g->tune.leaf_threads : 256u;
-            mpr__gp_op_launch(f, 0, (uint32_t)(nroot * E0 * E0 / lt), lt, 0, 0);
+            mpr__gp_op_launch(f, 0, (uint32_t)(nroot * E0 * E0 / lt), lt, 0, f->jroot == 3 ? 3u : 0u);
             f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
         } else if (!leaf) {
             if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);
@@ -1054,8 +1056,16 @@ void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage, 
     /* (compiled leaves: the root level only; every pixel of its
      * ambiguous tiles is a point, counted here as tiles x edge^2, an upper
      * bound at the view's edges; clauses per point are not counted) */
-    const uint32_t nl = f->leaf ? 1u : P->nlev;
+    const uint32_t nl = f->jroot == 3 ? 0u : f->leaf ? 1u : P->nlev;
     s->levels = P->brute ? 0 : nl;
+    /* (jroot=3, the compiled brute force: no tiles, every pixel a point) */
+    if (f->jroot == 3) {
+        s->points = (uint64_t)P->w * P->h;
+        s->point_clauses = (double)s->points * g->n;
+        s->root_clauses = g->n;
+        s->samples = (uint64_t)v->width * v->height;
+        return;
+    }
     for (uint32_t l = 0; l < nl && l < MPR_STATS_LEVELS; l++) {
         s->tile_size[l] = P->edge[l];
         s->tiles[l] = c->tiles[l]; s->filled[l] = c->filled[l]; s->empty[l] = c->empty[l];

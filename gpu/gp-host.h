@@ -116,7 +116,9 @@ typedef struct mpr__gp_tuning {
                                           interval function too): 0 interpreted (the default),
                                           1 a compiled kernel (a thread a root tile) before the
                                           leaf kernel, 2 one fused kernel (a group a root tile:
-                                          its interval, then its pixels) */
+                                          its interval, then its pixels), 3 no root level: the
+                                          leaf kernel on every tile, unguided (the compiled
+                                          brute force) */
 } mpr__gp_tuning;
 
 /* The largest tape whose compiled-leaf module also has the interval
@@ -127,7 +129,7 @@ typedef struct mpr__gp_tuning {
 /* One step of a frame. LEAF: a kernel of the tape's compiled module (the
  * backend's; CUDA only, see mpr__gp.jit_*), `groups` blocks of `threads`:
  * level 0 the leaf kernel, 1 the compiled root level, 2 the fused root
- * and leaves (tuning jroot). */
+ * and leaves, 3 the leaf kernel unguided on every tile (tuning jroot). */
 enum { MPR__GP_OP_CLEAR, MPR__GP_OP_LAUNCH, MPR__GP_OP_READ, MPR__GP_OP_LEAF };
 typedef struct mpr__gp_op {
     int kind;
@@ -153,7 +155,7 @@ typedef struct mpr__gp_frame {
     int no_output;              /* tuning output=0, or params.on_device */
     int leaf;                   /* the compiled leaves draw this 2D frame */
     int jroot;                  /* ... and their root level is compiled too:
-                                   1 a kernel of its own, 2 fused (tuning jroot) */
+                                   1 a kernel of its own, 2 fused, 3 none (tuning jroot) */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */

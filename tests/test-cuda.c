@@ -607,7 +607,8 @@ static void test_leaf(void) {
                                       "jit=1,jit_wait=-1,leaf_threads=128", "jit=1,jit_wait=-1,narrow2d=1",
                                       "jit=1,jit_wait=-1,jroot=1", "jit=1,jit_wait=-1,jroot=2",
                                       "jit=1,jit_wait=-1,jroot=1,leaf_root=64", "jit=1,jit_wait=-1,jroot=2,leaf_root=16",
-                                      "jit=1,jit_wait=-1,jroot=2,leaf_root=64,graph=0"};
+                                      "jit=1,jit_wait=-1,jroot=2,leaf_root=64,graph=0", "jit=1,jit_wait=-1,jroot=3",
+                                      "jit=1,jit_wait=-1,jroot=3,leaf_root=16,leaf_threads=64"};
     static const uint32_t sizes[][2] = {{256, 200}, {700, 513}};
     for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
         mpr_backend_options o;
