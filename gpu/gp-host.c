@@ -81,6 +81,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->mesh = -1;
     t->jit = -1;
     t->narrow2d = -1;
+    t->jroot = -1;
     t->demand = 1;
     if (!s) return 0;
     while (*s) {
@@ -176,7 +177,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
             if (v < -1 || v > 0x7fffffff) { snprintf(err, errn, "narrow2d is -1 (auto), 0 (never) or root tiles >= 1"); return -1; }
             t->narrow2d = v;
         } else if (!strcmp(key, "jroot")) {
-            if (v < 0 || v > 3) { snprintf(err, errn, "jroot is 0, 1, 2 or 3"); return -1; }
+            if (v < -1 || v > 3) { snprintf(err, errn, "jroot is -1, 0, 1, 2 or 3"); return -1; }
             t->jroot = (int)v;
         } else if (!strcmp(key, "leaf_root")) {
             if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
@@ -607,7 +608,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     f->leaf = leaf;
     /* ... and the root level compiled too (tuning jroot; sound frames,
      * whose rules the module's interval function has) */
-    f->jroot = leaf && g->jit_root && f->sound ? g->tune.jroot : 0;
+    f->jroot = leaf && g->jit_root && f->sound ? (g->tune.jroot < 0 ? 1 : g->tune.jroot) : 0;
 
     /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
@@ -620,6 +621,11 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * at 4096^2 (bench/RESULTS.md, "Compiled leaves"). */
     if (leaf) E0 = g->tune.leaf_root ? g->tune.leaf_root
                    : E0 == 32u || (!pinned && (uint64_t)P->w * P->h <= 1024u * 1024u) ? 32u : 64u;
+    /* jroot auto: the compiled root on 16^2 tiles (four times the tiles
+     * for the same latency, tighter leaves; hello-world on an H200:
+     * 0.77-1.0x the interpreted root's frames at 512^2-4096^2,
+     * bench/RESULTS.md "compiled root levels") */
+    if (f->jroot && g->tune.jroot < 0 && !g->tune.leaf_root && !pinned) E0 = 16u;
     static const uint32_t h2_16[] = {16, 8}, h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;

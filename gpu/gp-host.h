@@ -113,8 +113,9 @@ typedef struct mpr__gp_tuning {
     uint32_t leaf_threads;             /* their kernel's block size: 64, 128, 256 (0: 256) */
     int jroot;                         /* the compiled leaves' root level for a tape of at most
                                           MPR__GP_JROOT_MAX clauses (its module then has the
-                                          interval function too): 0 interpreted (the default),
-                                          1 a compiled kernel (a thread a root tile) before the
+                                          interval function too): -1 auto (the default: 1 on
+                                          16^2 root tiles unless leaf_root or root2d pins
+                                          them), 0 interpreted, 1 a compiled kernel (a thread a root tile) before the
                                           leaf kernel, 2 one fused kernel (a group a root tile:
                                           its interval, then its pixels), 3 no root level: the
                                           leaf kernel on every tile, unguided (the compiled

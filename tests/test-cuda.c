@@ -641,9 +641,12 @@ static void test_leaf(void) {
                 mpr_image im;
                 mpr_image_alloc(&im, 512, 512, MPR_PIXEL_GRAY8);
                 mpr_status st = mpr_render_2d(be, t, &v, &p, &im);
-                /* (32^2 roots: the leaves' choice up to 1024^2 pixels) */
-                ok(st == MPR_OK && s.levels == 1 && s.tile_size[0] == 32 &&
-                       s.points == s.ambiguous[0] * 32u * 32u && s.points > 0,
+                /* (32^2 roots: the leaves' choice up to 1024^2 pixels; 16^2
+                 * for a tape of at most 1024 clauses, whose root is
+                 * compiled too: tuning jroot auto) */
+                const uint32_t want = s.root_clauses <= 1024 ? 16u : 32u;
+                ok(st == MPR_OK && s.levels == 1 && s.tile_size[0] == want &&
+                       s.points == s.ambiguous[0] * want * want && s.points > 0,
                    "%s 512^2 drawn by the compiled leaves: %u level(s), %llu ambiguous root tiles of %u^2, %llu points",
                    models[m], s.levels, (unsigned long long)s.ambiguous[0], s.tile_size[0],
                    (unsigned long long)s.points);
@@ -659,14 +662,15 @@ static void test_leaf(void) {
      * interpreter's, so each root tile must be classified as the
      * interpreted root classifies it, in a centred and an off-centre
      * view with tiles past the edge. (The images are judged above.) */
-    static const char *const jt[] = {"jit=1,jit_wait=-1", "jit=1,jit_wait=-1,jroot=1", "jit=1,jit_wait=-1,jroot=2"};
+    static const char *const jt[] = {"jit=1,jit_wait=-1,jroot=0", "jit=1,jit_wait=-1,jroot=1", "jit=1,jit_wait=-1,jroot=2",
+                                     "jit=1,jit_wait=-1,jroot=0,leaf_root=16", "jit=1,jit_wait=-1"};
     mpr_tape *t = rc_model("hello-world.vm");
     for (int z = 0; z < 2 && t; z++) {
         mpr_view v;
         mpr_view_init(&v, z ? 700 : 512, z ? 513 : 512, 0);
         if (z) { v.lower[0] = -0.35; v.upper[0] = 0.9; v.lower[1] = -0.8; v.upper[1] = 0.1; }
         unsigned long long ref[4] = {0, 0, 0, 0};
-        for (int k = 0; k < 3; k++) {
+        for (int k = 0; k < 5; k++) {
             mpr_backend_options o;
             mpr_backend_options_init(&o);
             o.tuning = jt[k];
@@ -685,7 +689,9 @@ static void test_leaf(void) {
             mpr_backend_free(be);
             const unsigned long long got[4] = {(unsigned long long)s.tiles[0], (unsigned long long)s.filled[0],
                                                (unsigned long long)s.empty[0], (unsigned long long)s.ambiguous[0]};
-            if (k == 0) {
+            /* jt[0] the reference of jt[1], jt[2]; jt[3] that of jt[4] (auto:
+             * the compiled root on 16^2 tiles) */
+            if (k == 0 || k == 3) {
                 memcpy(ref, got, sizeof ref);
                 ok(st == MPR_OK && got[0] > 0 && got[0] == got[1] + got[2] + got[3], "%s: hello-world %ux%u, "
                    "%llu root tiles (%llu filled, %llu empty, %llu ambiguous)", jt[k], v.width, v.height,
