@@ -507,13 +507,13 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
         }
         /* a small tape's module has the compiled root too (tuning jroot);
          * without its kernels frames keep the interpreted root (an error
-         * when jit=1 asked for it) */
+         * when jit=1 and jroot >= 1 asked for it; auto falls back) */
         if (c->gp.jit_root && (mpr__cuda_jit_kernel(c->jmod, "mpr__jroot_k2d", &c->jrk[0]) != MPR_OK ||
                                mpr__cuda_jit_kernel(c->jmod, "mpr__jfused_k2d", &c->jrk[1]) != MPR_OK ||
                                mpr__cuda_jit_kernel(c->jmod, "mpr__jbrute_k2d", &c->jrk[2]) != MPR_OK)) {
             c->jrk[0] = c->jrk[1] = c->jrk[2] = NULL;
             c->gp.jit_root = 0;
-            if (c->gp.tune.jit == 1 && c->gp.tune.jroot) {
+            if (c->gp.tune.jit == 1 && c->gp.tune.jroot > 0) {
                 *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the compiled root: %s", mpr_errmsg());
                 return 0;
             }
