@@ -38,7 +38,14 @@ SH_LOG_DRIVER = $(LOG_DRIVER)
 AM_TESTS_ENVIRONMENT = \
 	MPR_MODELS='$(MPR_MODELS)'; export MPR_MODELS; \
 	top_srcdir='$(abs_top_srcdir)'; export top_srcdir; \
-	top_builddir='$(abs_top_builddir)'; export top_builddir;
+	top_builddir='$(abs_top_builddir)'; export top_builddir; \
+	POCL_EXTRA_BUILD_FLAGS="$${POCL_EXTRA_BUILD_FLAGS-$(TEST_POCL_FLAGS)}"; export POCL_EXTRA_BUILD_FLAGS;
+# PoCL builds the tests' OpenCL kernels without its optimizer: optimising
+# the four root kernels costs PoCL 3.1 about an hour of a core on a cold
+# kernel cache (every CI run), unoptimised they build in seconds. The
+# optimised kernels: `make check TEST_POCL_FLAGS=` (bench/RESULTS.md,
+# "PoCL: compile time against frame time").
+TEST_POCL_FLAGS = -cl-opt-disable
 
 AM_DISTCHECK_CONFIGURE_FLAGS = MPR_MODELS='$(MPR_MODELS)'
 

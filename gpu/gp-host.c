@@ -82,6 +82,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->jit = -1;
     t->narrow2d = -1;
     t->jroot = -1;
+    t->opt = 1;
     t->demand = 1;
     if (!s) return 0;
     while (*s) {
@@ -131,6 +132,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "sync")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "sync is 0 or 1"); return -1; }
             t->sync = (int)v;
+        } else if (!strcmp(key, "opt")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "opt is 0 or 1"); return -1; }
+            t->opt = (int)v;
         } else if (!strcmp(key, "params")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "params is 0 or 1"); return -1; }
             t->params = (int)v;

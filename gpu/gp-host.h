@@ -94,6 +94,10 @@ typedef struct mpr__gp_tuning {
                                         * denormals (Oclgrind, for its race checks) */
     int sync;                          /* OpenCL, diagnosis: 1 = wait after every step of a
                                           frame, so a failure names its step */
+    int opt;                           /* OpenCL: 1 (default) = the kernels built with the
+                                          compiler's optimizer, 0 = with -cl-opt-disable (PoCL
+                                          3.1: seconds to build instead of 13 minutes a root
+                                          kernel, frames 3.5-6x slower) */
     int params;                        /* OpenCL: 0 = parameters in a __constant buffer,
                                           1 = in the arena (device memory), as CUDA reads them */
     int mesh;                          /* the mesher's evaluator: MPR__MESH_EV_* bits it uses

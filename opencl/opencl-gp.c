@@ -125,12 +125,16 @@ static mpr_status mpr__cl_build(mpr_backend *be, mpr__cl *c, int which) {
     char opts[1024];
     /* On a CPU device the points kernel without barriers: PoCL 5.0's
      * compiler aborts (an assertion in its parallel-region formation,
-     * PoCL issue 1435) on the barriers of the other one. */
-    snprintf(opts, sizeof opts, "-cl-fp32-correctly-rounded-divide-sqrt%s%s%s%s%s",
+     * PoCL issue 1435) on the barriers of the other one. Tuning opt=0:
+     * without the optimizer (PoCL 3.1 spends 13 minutes of a core
+     * optimising one root kernel; unoptimised, frames take 3.5-6x as long;
+     * bench/RESULTS.md "PoCL: compile time against frame time"). */
+    const int noopt = c->gp.tune.opt == 0;
+    snprintf(opts, sizeof opts, "-cl-fp32-correctly-rounded-divide-sqrt%s%s%s%s%s%s",
              which ? " -DMPR__WANT_F64=1 -DMPR__GP_WANT_F64=1" : "",
              c->gp.tune.params ? " -DMPR__GP_PARAMS_GLOBAL=1" : "",
-             c->gp.dev.cpu ? " -DMPR__GP_POINTS_SERIAL=1" : "", c->build_extra ? " " : "",
-             c->build_extra ? c->build_extra : "");
+             c->gp.dev.cpu ? " -DMPR__GP_POINTS_SERIAL=1" : "", noopt ? " -cl-opt-disable" : "",
+             c->build_extra ? " " : "", c->build_extra ? c->build_extra : "");
     if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS)
         c->prog[which] = clCreateProgramWithSource(c->ctx, (cl_uint)mpr__opencl_gp_source_count,
                                                    (const char **)mpr__opencl_gp_source, NULL, &e);

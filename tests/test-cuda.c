@@ -392,7 +392,7 @@ static const char *const walk_tunings[] = {"root2d=256,root3d=256", "root2d=512"
                                            "coop=1,coop_fmt=1,coop_c=2,coop_threads=32,coop_k=200",
                                            "coop=1,coop_fmt=1,coop_pf=0,coop_k=4096", "coop=1,coop_fmt=1,coop_vw=1",
                                            "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64",
-                                           "narrow2d=1,threads3d=32,coop=1"};
+                                           "narrow2d=1,threads3d=32,coop=1", "opt=0"};
 
 /* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
  * (the second adapts its buffers); prospero (a deep tape) at the larger
@@ -441,6 +441,10 @@ static void test_paths(void) {
     mpr_backend *be = NULL;
     mpr_status st = mpr_backend_new_with(BE, &o, &be);
     ok(st == MPR_ERR_INVALID && be == NULL, "a bad tuning string is refused: %s", mpr_errmsg());
+    o.tuning = "opt=2";
+    st = mpr_backend_new_with(BE, &o, &be);
+    ok(st == MPR_ERR_INVALID && be == NULL && strstr(mpr_errmsg(), "opt") != NULL,
+       "opt=2 is refused: %s", mpr_errmsg());
     if (is_cl) {
         /* The layout check: kernels built with a parameter block laid out
          * unlike the host's are refused at creation, not run. */
