@@ -435,6 +435,15 @@ static void test_paths(void) {
         }
         mpr_backend_free(be);
     }
+    tape_done(text);
+    tape_done(gears);
+    tape_done(pros);
+}
+
+/* What the backend refuses at creation (no models needed): bad tuning
+ * strings, and on OpenCL kernels whose parameter layout is not the host's. */
+static void test_refusals(void) {
+    const int is_cl = strncmp(BE, "opencl", 6) == 0;
     mpr_backend_options o;
     mpr_backend_options_init(&o);
     o.tuning = "root2d=100";
@@ -456,9 +465,6 @@ static void test_paths(void) {
         mpr_backend_free(be);
         be = NULL;
     }
-    tape_done(text);
-    tape_done(gears);
-    tape_done(pros);
 }
 
 static double now_s(void) {
@@ -921,6 +927,7 @@ int main(void) {
 #define WANT(p) (!parts || !*parts || strstr(parts, p) != NULL)
         if (WANT("stats")) test_stats();
         if (WANT("paths")) test_paths();
+        if (WANT("refuse")) test_refusals();
         if (WANT("pool")) test_tiny_pool();
         if (WANT("switch")) test_switch(0);
         if (WANT("device")) test_on_device();
