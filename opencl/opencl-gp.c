@@ -301,6 +301,15 @@ static mpr_status mpr__cl_init(mpr_backend *be, const mpr_backend_options *opts)
         c->gp.dev.cpu = (type & CL_DEVICE_TYPE_GPU) == 0;
         c->gp.dev.f64 = 1;
     }
+    /* Tuning opt=0 is for CPU devices (PoCL's compile time). On NVIDIA's
+     * GPU driver (580, H100) the unoptimised program's 3D frames end with
+     * CL_INVALID_COMMAND_QUEUE and every later context of the process
+     * fails, so a GPU device refuses it here, before anything runs. */
+    if (c->gp.tune.opt == 0 && !c->gp.dev.cpu) {
+        st = mpr__be_fail(be, MPR_ERR_UNSUPPORTED,
+                          "OpenCL: tuning opt=0 (-cl-opt-disable) is for CPU devices; %s is a GPU", c->name);
+        goto fail;
+    }
     if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) c->ctx = clCreateContext(NULL, 1, &c->dev, NULL, NULL, &e);
     if (!c->ctx) { st = mpr__cl_fail(be, e, "clCreateContext"); goto fail; }
     if ((e = MPR__CL_FAULT(c, 1)) == CL_SUCCESS) c->q = clCreateCommandQueue(c->ctx, c->dev, CL_QUEUE_PROFILING_ENABLE, &e);

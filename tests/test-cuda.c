@@ -416,7 +416,13 @@ static void test_paths(void) {
         mpr_backend_options_init(&o);
         o.tuning = tunings[k];
         mpr_backend *be = NULL;
-        if (!ok(mpr_backend_new_with(BE, &o, &be) == MPR_OK, "backend with tuning %s", tunings[k])) continue;
+        const mpr_status st = mpr_backend_new_with(BE, &o, &be);
+        if (st == MPR_ERR_UNSUPPORTED && is_cl && strstr(tunings[k], "opt=0") != NULL) {
+            /* (opt=0 is for CPU devices; a GPU refuses it at creation) */
+            tap_skip(1, mpr_errmsg());
+            continue;
+        }
+        if (!ok(st == MPR_OK, "backend with tuning %s", tunings[k])) continue;
         for (int m = 0; m < 2; m++) {
             mpr_view v2, v3;
             const uint32_t *sz = is_cl ? small[m] : sizes[m];
