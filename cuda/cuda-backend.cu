@@ -924,4 +924,5 @@ extern "C" const mpr__backend_iface mpr__cuda_iface = {
     &mpr__cuda_mesh_evaluator,
     mpr__cu_fetch,
     mpr__cu_device_image,
+    1,                          /* bits2d: BIT1 masks are the device's bits */
 };

@@ -1117,9 +1117,17 @@ static void mpr__gp_out_rows(const mpr__gp_out *o) {
             /* The bits' rows run bottom up; image row 0 is the top. */
             const uint8_t *src = o->src + (size_t)(h - 1 - r) * P->pitch;
             uint8_t *dst = (uint8_t *)o->mask->data + (size_t)r * o->mask->stride;
-            const uint32_t nb = w / 8;
-            for (uint32_t b = 0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &mpr__gp_lut[src[b]], 8);
-            for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+            if (o->mask->format == MPR_PIXEL_BIT1) {
+                /* (the device's bits as they are: least significant first;
+                 * the last byte's bits past the width cleared) */
+                const uint32_t nr = (w + 7) / 8;
+                memcpy(dst, src, nr);
+                if (w & 7) dst[nr - 1] &= (uint8_t)((1u << (w & 7)) - 1u);
+            } else {
+                const uint32_t nb = w / 8;
+                for (uint32_t b = 0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &mpr__gp_lut[src[b]], 8);
+                for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+            }
         }
         if (o->depth)
             memcpy((uint8_t *)o->depth->data + r * o->depth->stride, o->src + o->f->off_d + (size_t)r * w * 2, (size_t)w * 2);
@@ -1174,7 +1182,7 @@ void mpr__gp_write_2d(const mpr__gp_frame *f, const void *stage, mpr_image *mask
     o.r0 = 0;
     o.r1 = f->P.h;
     o.mask = mask;
-    mpr__gp_out_all(&o, (size_t)f->P.w * f->P.h);
+    mpr__gp_out_all(&o, mask && mask->format == MPR_PIXEL_BIT1 ? (size_t)f->P.w * f->P.h / 8 : (size_t)f->P.w * f->P.h);
 }
 
 void mpr__gp_keep(mpr__gp *g, const mpr__gp_frame *f) {

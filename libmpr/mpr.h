@@ -462,7 +462,12 @@ MPR_API mpr_status mpr_tape_shorten(const mpr_tape *t, mpr_interval x,
 typedef enum mpr_pixel_format {
     MPR_PIXEL_GRAY8  = 1,   /* one byte per pixel */
     MPR_PIXEL_GRAY16 = 2,   /* uint16_t per pixel, host byte order */
-    MPR_PIXEL_RGB8   = 3    /* three bytes per pixel, R G B */
+    MPR_PIXEL_RGB8   = 3,   /* three bytes per pixel, R G B */
+    MPR_PIXEL_BIT1   = 4    /* one bit per pixel, 2D masks only: pixel x of
+                               a row is bit (x & 7) of byte x / 8 (least
+                               significant bit first), 1 inside; a row
+                               needs (width + 7) / 8 bytes, and its last
+                               byte's bits past the width are written 0 */
 } mpr_pixel_format;
 
 /* A caller-owned pixel buffer. Row 0 is the top of the picture (largest y).
@@ -474,15 +479,20 @@ typedef struct mpr_image {
     void *data;
 } mpr_image;
 
-/* Bytes per pixel of a format, or 0 for an unknown one. */
+/* Bytes per pixel of a format, or 0 for an unknown one (and for
+ * MPR_PIXEL_BIT1, less than a byte: see mpr_image_row_bytes). */
 MPR_API size_t mpr_pixel_size(mpr_pixel_format f);
-/* Allocates a zeroed buffer (stride = width * pixel size). On failure img
+/* Bytes a row of `width` pixels of format f needs (the smallest stride),
+ * or 0 for an unknown format. */
+MPR_API size_t mpr_image_row_bytes(mpr_pixel_format f, uint32_t width);
+/* Allocates a zeroed buffer (stride = mpr_image_row_bytes). On failure img
  * is zeroed. Release with mpr_image_release(). */
 MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t width,
                                    uint32_t height, mpr_pixel_format f);
 /* Frees what mpr_image_alloc allocated and zeroes img. NULL is a no-op. */
 MPR_API void mpr_image_release(mpr_image *img);
-/* Writes img as PNG (8-bit gray, 16-bit gray, or 8-bit RGB) to the file
+/* Writes img as PNG (8-bit gray, 16-bit gray, 8-bit RGB, or 1-bit gray for
+ * MPR_PIXEL_BIT1: white inside, as a GRAY8 mask draws it) to the file
  * `path`, atomically: the PNG goes to a temporary file in the same
  * directory, which is synced and renamed onto `path`; on any failure (a
  * full disk, a write error, a signal that kills the process) `path` keeps
@@ -758,8 +768,12 @@ MPR_API int mpr_backend_available(const char *name);
 /* Names of compiled-in backends, NULL-terminated. */
 MPR_API const char *const *mpr_backend_list(void);
 
-/* Renders a 2D slice into `mask` (MPR_PIXEL_GRAY8, view->width x
- * view->height): 255 where f < 0 at the pixel centre, else 0. */
+/* Renders a 2D slice into `mask` (view->width x view->height): 255 where
+ * f < 0 at the pixel centre, else 0 (MPR_PIXEL_GRAY8), or those pixels as
+ * bits, 1 inside (MPR_PIXEL_BIT1: the same image in an eighth of the
+ * memory; a GPU backend copies its bits back as they are, with no
+ * widening to bytes). A frame kept on the device (params.on_device) is
+ * GRAY8: an on_device render into a BIT1 mask is MPR_ERR_UNSUPPORTED. */
 MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape,
                                  const mpr_view *view,
                                  const mpr_render_params *params,

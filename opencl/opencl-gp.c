@@ -702,4 +702,5 @@ const mpr__backend_iface mpr__opencl_iface = {
     .mesh = &mpr__opencl_mesh_evaluator,
     .fetch = mpr__cl_fetch,
     .device_image = mpr__cl_device_image,
+    .bits2d = 1,
 };

@@ -277,6 +277,41 @@ static inline void rc_check(rc_result *r, mpr_backend *cpu, mpr_backend *be, con
     rc_release(&got);
 }
 
+/* Renders t over v (2D) on `be` into a GRAY8 mask and into a BIT1 one
+ * whose stride is 3 bytes wider than a row and whose bytes start as 0xa5:
+ * returns the pixels whose bit differs from the byte, plus every bit past
+ * the width that is not 0 and every padding byte that was written (so 0
+ * when the two agree and the bits are well formed); -1 when a render
+ * failed (its message in mpr_errmsg). */
+static inline long rc_bits_vs_gray(mpr_backend *be, const mpr_tape *t, const mpr_view *v) {
+    mpr_image g, b;
+    memset(&b, 0, sizeof b);
+    if (mpr_image_alloc(&g, v->width, v->height, MPR_PIXEL_GRAY8) != MPR_OK) return -1;
+    const size_t row = mpr_image_row_bytes(MPR_PIXEL_BIT1, v->width);
+    b.width = v->width;
+    b.height = v->height;
+    b.format = MPR_PIXEL_BIT1;
+    b.stride = row + 3;
+    b.data = malloc(b.stride * b.height);
+    long bad = -1;
+    if (b.data) {
+        memset(b.data, 0xa5, b.stride * b.height);
+        if (mpr_render_2d(be, t, v, NULL, &g) == MPR_OK && mpr_render_2d(be, t, v, NULL, &b) == MPR_OK) {
+            bad = 0;
+            for (uint32_t j = 0; j < v->height; j++) {
+                const uint8_t *gr = (const uint8_t *)g.data + (size_t)j * g.stride;
+                const uint8_t *br = (const uint8_t *)b.data + (size_t)j * b.stride;
+                for (uint32_t i = 0; i < v->width; i++) bad += ((br[i / 8] >> (i % 8)) & 1) != (gr[i] == 255);
+                for (uint32_t i = v->width; i < 8 * row; i++) bad += (br[i / 8] >> (i % 8)) & 1;
+                for (size_t q = row; q < b.stride; q++) bad += br[q] != 0xa5;
+            }
+        }
+    }
+    free(b.data);
+    mpr_image_release(&g);
+    return bad;
+}
+
 /* Opens backend `name` for a test: the whole test is skipped ("1..0 #
  * SKIP") when the backend is not compiled in or has no usable device; any
  * other failure bails out. The caller starts the plan. */

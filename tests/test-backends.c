@@ -30,7 +30,8 @@
  *  - random expressions over every op with wild constants;
  *  - the shared models (MPR_MODELS), 2D and 3D;
  * and per backend: outputs requested one at a time equal all at once,
- * statistics are consistent, a tape switch re-uploads.
+ * statistics are consistent, a tape switch re-uploads, 1-bit masks hold
+ * the GRAY8 masks' pixels.
  */
 #include "mpr.h"
 #include "randexpr.h"
@@ -510,6 +511,48 @@ static void switching(backend *B, const mpr_tape *t1, const mpr_tape *t2) {
     rc_ok(&r, what);
 }
 
+/* 1-bit masks (MPR_PIXEL_BIT1) hold the GRAY8 mask's pixels, with the
+ * bits past the width 0 and the stride's padding untouched: sizes around
+ * a byte and the tile edges, an off-centre view, and a shared model. */
+static void bits(backend *B, const mpr_tape *t) {
+    static const uint32_t sz[][2] = {{1, 1}, {9, 3}, {64, 64}, {203, 77}, {130, 129}};
+    long bad = 0, failed = 0;
+    for (size_t k = 0; k < sizeof sz / sizeof *sz; k++) {
+        for (int off = 0; off < 2; off++) {
+            mpr_view v;
+            mpr_view_init(&v, sz[k][0], sz[k][1], 0);
+            if (off) { v.lower[0] = -0.35; v.upper[0] = 0.9; v.lower[1] = -0.8; v.upper[1] = 0.1; }
+            const long d = rc_bits_vs_gray(B->be, t, &v);
+            if (d < 0) { failed++; diag("  %ux%u: %s", sz[k][0], sz[k][1], mpr_errmsg()); }
+            else bad += d;
+        }
+    }
+    mpr_tape *text = rc_model("text.vm");
+    if (text) {
+        mpr_view v;
+        mpr_view_init(&v, 701, 333, 0);
+        const long d = rc_bits_vs_gray(B->be, text, &v);
+        if (d < 0) { failed++; diag("  text 701x333: %s", mpr_errmsg()); }
+        else bad += d;
+        mpr_tape_free(text);
+    }
+    ok(failed == 0 && bad == 0, "%s: 1-bit masks equal the GRAY8 ones: %ld renders failed, %ld pixels or padding bits wrong%s",
+       B->name, failed, bad, text ? "" : " (text.vm missing: the small scenes only)");
+    /* A frame kept on the device is GRAY8. */
+    if (B->caps.features & MPR_CAP_DEVICE_FRAMES) {
+        mpr_view v;
+        mpr_view_init(&v, 16, 16, 0);
+        mpr_image b;
+        mpr_image_alloc(&b, 16, 16, MPR_PIXEL_BIT1);
+        mpr_render_params p;
+        mpr_render_params_init(&p);
+        p.on_device = 1;
+        ok(mpr_render_2d(B->be, t, &v, &p, &b) == MPR_ERR_UNSUPPORTED, "%s: an on_device render into a 1-bit mask is refused: %s",
+           B->name, mpr_backend_errmsg(B->be));
+        mpr_image_release(&b);
+    }
+}
+
 static void per_backend(void) {
     const mpr_tape *mm = tape_sexp("(min (max (- (abs x) 0.6) (- (abs y) 0.6)) (- (sqrt (+ (square (- x 0.5)) "
                                    "(+ (square (- y 0.5)) (square z)))) 0.3))");
@@ -518,6 +561,7 @@ static void per_backend(void) {
         outputs_one_at_a_time(&backends[b], mm);
         stats(&backends[b], mm);
         switching(&backends[b], mm, s);
+        bits(&backends[b], mm);
     }
 }
 

@@ -11,9 +11,11 @@
 #include "tap.h"
 
 #include <math.h>
+#include <png.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 static mpr_backend *cpu;
 static int render2d(mpr_tape *tape, const mpr_view *v, unsigned threads, mpr_image *img) {
@@ -261,7 +263,7 @@ static void misuse(void) {
     ok(mpr_render_2d(cpu, t, &bad, NULL, &img) == MPR_ERR_INVALID, "image size differs from the view");
     mpr_image rgb;
     mpr_image_alloc(&rgb, 16, 16, MPR_PIXEL_RGB8);
-    ok(mpr_render_2d(cpu, t, &v, NULL, &rgb) == MPR_ERR_INVALID, "mask must be GRAY8");
+    ok(mpr_render_2d(cpu, t, &v, NULL, &rgb) == MPR_ERR_INVALID, "mask must be GRAY8 or BIT1");
     v.depth = 16;
     ok(mpr_render_3d(cpu, t, &v, NULL, &rgb, NULL, NULL) == MPR_ERR_INVALID, "depth must be GRAY16");
     ok(mpr_render_3d(cpu, t, &v, NULL, NULL, NULL, &rgb) == MPR_OK, "shaded may be RGB8");
@@ -285,12 +287,78 @@ static void misuse(void) {
     mpr_tape_free(t);
 }
 
+/* Reads a gray PNG of any bit depth as 8-bit rows (1-bit: 0 / 255) into a
+ * new GRAY8 image; its bit depth into *depth. */
+static int read_gray_png(const char *path, mpr_image *out, int *depth) {
+    FILE *f = fopen(path, "rb");
+    if (!f) return -1;
+    png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    png_infop info = png ? png_create_info_struct(png) : NULL;
+    int rc = -1;
+    memset(out, 0, sizeof *out);
+    if (png && info && !setjmp(png_jmpbuf(png))) {
+        png_init_io(png, f);
+        png_read_info(png, info);
+        *depth = png_get_bit_depth(png, info);
+        if (png_get_color_type(png, info) == PNG_COLOR_TYPE_GRAY && *depth <= 8) {
+            png_set_expand_gray_1_2_4_to_8(png);
+            png_read_update_info(png, info);
+            if (mpr_image_alloc(out, png_get_image_width(png, info), png_get_image_height(png, info),
+                                MPR_PIXEL_GRAY8) == MPR_OK) {
+                for (uint32_t j = 0; j < out->height; j++) png_read_row(png, (uint8_t *)out->data + j * out->stride, NULL);
+                rc = 0;
+            }
+        }
+    }
+    png_destroy_read_struct(png ? &png : NULL, info ? &info : NULL, NULL);
+    fclose(f);
+    return rc;
+}
+
+/* 1-bit masks: their size, the CPU's bits against its bytes, a 1-bit PNG
+ * read back pixel for pixel (the bit order: PNG's is the other way). */
+static void bits(void) {
+    mpr_image b;
+    ok(mpr_image_alloc(&b, 13, 5, MPR_PIXEL_BIT1) == MPR_OK && b.stride == 2 && mpr_pixel_size(MPR_PIXEL_BIT1) == 0 &&
+           mpr_image_row_bytes(MPR_PIXEL_BIT1, 17) == 3 && mpr_image_row_bytes(MPR_PIXEL_RGB8, 5) == 15 &&
+           mpr_image_row_bytes((mpr_pixel_format)9, 5) == 0,
+       "a 13x5 1-bit image has rows of 2 bytes; row bytes of 17 bits 3, of 5 RGB8 pixels 15");
+    mpr_image_release(&b);
+    mpr_tape *t = rc_compile(mpr_tree_min(rc_disc(0.2f, 0.1f, 0.5f), rc_disc(-0.6f, -0.5f, 0.3f)));
+    mpr_view v;
+    mpr_view_init(&v, 203, 77, 0);
+    ok(rc_bits_vs_gray(cpu, t, &v) == 0, "cpu: a 203x77 1-bit mask holds the GRAY8 mask's pixels");
+    mpr_image g;
+    mpr_image_alloc(&g, 203, 77, MPR_PIXEL_GRAY8);
+    mpr_image_alloc(&b, 203, 77, MPR_PIXEL_BIT1);
+    char path[] = "/tmp/mpr-bits-XXXXXX";
+    const int fd = mkstemp(path);
+    mpr_image back;
+    int depth = 0;
+    int good = fd >= 0 && mpr_render_2d(cpu, t, &v, NULL, &g) == MPR_OK && mpr_render_2d(cpu, t, &v, NULL, &b) == MPR_OK &&
+               mpr_image_write_png(&b, path) == MPR_OK && read_gray_png(path, &back, &depth) == 0;
+    long differ = -1;
+    if (good && back.width == 203 && back.height == 77) {
+        differ = 0;
+        for (uint32_t j = 0; j < 77; j++)
+            differ += memcmp((uint8_t *)back.data + j * back.stride, (uint8_t *)g.data + j * g.stride, 203) != 0;
+    }
+    ok(good && depth == 1 && differ == 0, "a 1-bit PNG of a 1-bit mask reads back as the GRAY8 mask (bit depth %d, %ld rows differ)",
+       depth, differ);
+    if (fd >= 0) { close(fd); unlink(path); }
+    if (good) mpr_image_release(&back);
+    mpr_image_release(&g);
+    mpr_image_release(&b);
+    mpr_tape_free(t);
+}
+
 int main(void) {
     cpu = rc_open("cpu");
     tap_plan(0);
     edge_cases();
     trace();
     misuse();
+    bits();
     /* Tape lengths per level on text at 1024^2 (the paper: 6056 -> ~356 in
      * 64^2 tiles -> ~28 in 8^2 tiles), with the paper's hierarchy (the
      * CPU's default at this size is deeper: tests/test-levels). */

@@ -272,7 +272,7 @@ static mpr_status mpr__check_image(mpr_backend *be, const mpr_image *img, const 
     if (img->width != v->width || img->height != v->height)
         return mpr__be_fail(be, MPR_ERR_INVALID, "%s image is %ux%u, the view %ux%u", what,
                             img->width, img->height, v->width, v->height);
-    if (img->stride < (size_t)img->width * mpr_pixel_size(img->format))
+    if (img->stride < mpr_image_row_bytes(img->format, img->width))
         return mpr__be_fail(be, MPR_ERR_INVALID, "%s image stride is too small", what);
     return MPR_OK;
 }
@@ -310,6 +310,20 @@ static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
     return MPR_OK;
 }
 
+/* A GRAY8 mask's pixels as bits (MPR_PIXEL_BIT1, same size): nonzero is
+ * 1; a row's bits past the width are 0. */
+static void mpr__pack_bits(const mpr_image *g, mpr_image *b) {
+    for (uint32_t j = 0; j < g->height; j++) {
+        const uint8_t *src = (const uint8_t *)g->data + (size_t)j * g->stride;
+        uint8_t *dst = (uint8_t *)b->data + (size_t)j * b->stride;
+        for (uint32_t x0 = 0; x0 < g->width; x0 += 8) {
+            unsigned v = 0;
+            for (uint32_t k = 0; k < 8 && x0 + k < g->width; k++) v |= (unsigned)(src[x0 + k] != 0) << k;
+            dst[x0 / 8] = (uint8_t)v;
+        }
+    }
+}
+
 /* Notes the frame a render with params.on_device left on the device. */
 static void mpr__keep(mpr_backend *be, int is3d, const mpr_view *view, mpr_image *const im[4]) {
     be->kept.valid = 1;
@@ -328,14 +342,28 @@ MPR_API mpr_status mpr_render_2d(mpr_backend *be, const mpr_tape *tape, const mp
     mpr_status st = mpr__check_view(be, view, 0);
     if (st) return st;
     if (!mask) return mpr__be_fail(be, MPR_ERR_INVALID, "mask image is NULL");
-    if ((st = mpr__check_image(be, mask, view, "mask", MPR_PIXEL_GRAY8, MPR_PIXEL_GRAY8))) return st;
+    if ((st = mpr__check_image(be, mask, view, "mask", MPR_PIXEL_GRAY8, MPR_PIXEL_BIT1))) return st;
     if (!be->iface->render_2d)
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render 2D", be->iface->name);
+    const int bits = mask->format == MPR_PIXEL_BIT1;
+    if (bits && params && params->on_device)
+        return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "a frame kept on the device is GRAY8: render it into a GRAY8 mask");
     if ((st = mpr__prepare(be, tape, params, MPR_CAP_2D))) return st;
     mpr_render_params defaults;
     mpr_render_params_init(&defaults);
     mpr__xform xf;
     mpr__xform_from_view(view, &xf);
+    if (bits && !be->iface->bits2d) {
+        /* A backend that writes bytes: into a GRAY8 scratch image, packed
+         * into the caller's bits after. */
+        mpr_image g;
+        if (mpr_image_alloc(&g, mask->width, mask->height, MPR_PIXEL_GRAY8) != MPR_OK)
+            return mpr__be_fail(be, MPR_ERR_NOMEM, "out of memory for a %ux%u mask", mask->width, mask->height);
+        st = be->iface->render_2d(be, tape, &xf, view, params ? params : &defaults, &g);
+        if (st == MPR_OK) mpr__pack_bits(&g, mask);
+        mpr_image_release(&g);
+        return st;
+    }
     st = be->iface->render_2d(be, tape, &xf, view, params ? params : &defaults, mask);
     if (st == MPR_OK && params && params->on_device) {
         mpr_image *im[4] = {mask, NULL, NULL, NULL};
@@ -393,7 +421,7 @@ static mpr_status mpr__fetch(mpr_backend *be, const char *fn, int is3d, mpr_imag
         if (!be->kept.have[q])
             return mpr__be_fail(be, MPR_ERR_INVALID, "%s: the kept frame has no %s image", fn, mpr__frame_names[q]);
         if (!im[q]->data || im[q]->width != be->kept.width || im[q]->height != be->kept.height ||
-            im[q]->format != be->kept.format[q] || im[q]->stride < im[q]->width * mpr_pixel_size(im[q]->format))
+            im[q]->format != be->kept.format[q] || im[q]->stride < mpr_image_row_bytes(im[q]->format, im[q]->width))
             return mpr__be_fail(be, MPR_ERR_INVALID, "%s: the %s image does not match the kept frame's "
                                 "(%ux%u, the render's format)", fn, mpr__frame_names[q], be->kept.width, be->kept.height);
     }

@@ -31,7 +31,8 @@ typedef struct mpr__backend_iface {
      * differs from be->tape_serial, and set be->tape_serial after it
      * succeeded, so a backend never checks serials itself. */
     mpr_status (*upload)(mpr_backend *be, const mpr_tape *tape);
-    /* (optional) 2D render into a GRAY8 mask, view/params validated. */
+    /* (optional) 2D render into a GRAY8 mask (or a BIT1 one: bits2d),
+     * view/params validated. */
     mpr_status (*render_2d)(mpr_backend *be, const mpr_tape *tape,
                             const mpr__xform *xf, const mpr_view *view,
                             const mpr_render_params *params, mpr_image *mask);
@@ -51,6 +52,10 @@ typedef struct mpr__backend_iface {
      * image `which` of it. */
     mpr_status (*fetch)(mpr_backend *be, mpr_image *const out[4]);
     mpr_status (*device_image)(mpr_backend *be, int which, mpr_device_image *out);
+    /* 1: render_2d writes MPR_PIXEL_BIT1 masks itself; 0: it is given
+     * GRAY8 masks only (the wrapper renders into a GRAY8 scratch image and
+     * packs its bits). */
+    int bits2d;
 } mpr__backend_iface;
 
 struct mpr_backend {

@@ -24,17 +24,22 @@ MPR_API size_t mpr_pixel_size(mpr_pixel_format f) {
     }
 }
 
+MPR_API size_t mpr_image_row_bytes(mpr_pixel_format f, uint32_t width) {
+    if (f == MPR_PIXEL_BIT1) return ((size_t)width + 7) / 8;
+    return (size_t)width * mpr_pixel_size(f);
+}
+
 MPR_API mpr_status mpr_image_alloc(mpr_image *img, uint32_t w, uint32_t h, mpr_pixel_format f) {
     if (!img) return mpr__fail(MPR_ERR_INVALID, "mpr_image_alloc: image is NULL");
     memset(img, 0, sizeof *img);
-    size_t ps = mpr_pixel_size(f);
-    if (!ps) return mpr__fail(MPR_ERR_INVALID, "mpr_image_alloc: unknown pixel format %d", (int)f);
+    if (!mpr_image_row_bytes(f, 1)) return mpr__fail(MPR_ERR_INVALID, "mpr_image_alloc: unknown pixel format %d", (int)f);
     if (w == 0 || h == 0) return mpr__fail(MPR_ERR_INVALID, "mpr_image_alloc: empty image %ux%u", w, h);
-    if ((size_t)w > SIZE_MAX / ps / h) return mpr__fail(MPR_ERR_NOMEM, "image %ux%u is too large", w, h);
-    void *d = mpr__calloc((size_t)w * h, ps);
+    const size_t row = mpr_image_row_bytes(f, w);     /* (w < 2^32, at most 3 bytes a pixel: no overflow) */
+    if (row > SIZE_MAX / h) return mpr__fail(MPR_ERR_NOMEM, "image %ux%u is too large", w, h);
+    void *d = mpr__calloc(h, row);
     if (!d) return mpr__fail(MPR_ERR_NOMEM, "out of memory for a %ux%u image", w, h);
     img->width = w; img->height = h; img->format = f;
-    img->stride = (size_t)w * ps;
+    img->stride = row;
     img->data = d;
     return MPR_OK;
 }
@@ -98,9 +103,10 @@ static mpr_status mpr__png_check(const mpr_image *img, int *color, int *depth) {
     case MPR_PIXEL_GRAY8: *color = PNG_COLOR_TYPE_GRAY; *depth = 8; break;
     case MPR_PIXEL_GRAY16: *color = PNG_COLOR_TYPE_GRAY; *depth = 16; break;
     case MPR_PIXEL_RGB8: *color = PNG_COLOR_TYPE_RGB; *depth = 8; break;
+    case MPR_PIXEL_BIT1: *color = PNG_COLOR_TYPE_GRAY; *depth = 1; break;
     default: return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: unknown pixel format");
     }
-    if (img->stride < img->width * mpr_pixel_size(img->format))
+    if (img->stride < mpr_image_row_bytes(img->format, img->width))
         return mpr__fail(MPR_ERR_INVALID, "mpr_image_write_png: stride too small");
     return MPR_OK;
 }
@@ -130,6 +136,9 @@ static mpr_status mpr__png_encode(const mpr_image *img, int color, int depth, mp
     png_set_IHDR(png, info, img->width, img->height, depth, color, PNG_INTERLACE_NONE,
                  PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
     png_write_info(png, info);
+    /* (PNG packs 1-bit pixels leftmost in the most significant bit; the
+     * mask's bits are least significant first.) */
+    if (depth == 1) png_set_packswap(png);
     if (depth == 16) {
         row = mpr__malloc((size_t)img->width * 2);
         if (!row) { st = MPR_ERR_NOMEM; snprintf(err.msg, sizeof err.msg, "out of memory"); goto done; }
