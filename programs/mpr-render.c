@@ -26,7 +26,8 @@ static void usage(FILE *f) {
 "  -s, --size N|WxH|WxHxD   image size (default 512; 3D depth defaults to the width)\n"
 "  -2, --2d                 render a 2D slice at z = mid-bounds (default)\n"
 "  -3, --3d                 render a 3D heightmap\n"
-"  -m, --mode MODE          2D: mask; 3D: depth | normals | shaded (default shaded)\n"
+"  -m, --mode MODE          2D: mask | bits (a 1-bit mask and PNG); 3D: depth |\n"
+"                           normals | shaded (default shaded)\n"
 "  -b, --bounds X0,X1,Y0,Y1[,Z0,Z1]  region per axis (default -1,1 each)\n"
 "  -p, --perspective P      the benchmark camera: w = 1 + P*z\n"
 "  -B, --backend NAME       cpu | cuda | opencl (default cpu)\n"
@@ -223,8 +224,8 @@ int main(int argc, char **argv) {
     const char *usage_error = NULL, *usage_arg = "";
     if (!is3d && ndims == 3 && size_given) usage_error = "a WxHxD size needs --3d";
     if (!mode) mode = is3d ? "shaded" : "mask";
-    if (!is3d && strcmp(mode, "mask")) {
-        usage_error = "2D renders have only --mode mask, not '%s'";
+    if (!is3d && strcmp(mode, "mask") && strcmp(mode, "bits")) {
+        usage_error = "2D renders have --mode mask or bits, not '%s'";
         usage_arg = mode;
     }
     if (is3d && strcmp(mode, "depth") && strcmp(mode, "normals") && strcmp(mode, "shaded")) {
@@ -289,7 +290,8 @@ int main(int argc, char **argv) {
     params.precision = prec;
     params.brute = brute;
     mpr_image *depth = NULL, *normals = NULL, *shaded = NULL, *out_img = NULL;
-    mpr_pixel_format pf = !is3d || !strcmp(mode, "shaded") ? MPR_PIXEL_GRAY8
+    mpr_pixel_format pf = !is3d && !strcmp(mode, "bits") ? MPR_PIXEL_BIT1
+                          : !is3d || !strcmp(mode, "shaded") ? MPR_PIXEL_GRAY8
                           : !strcmp(mode, "depth") ? MPR_PIXEL_GRAY16 : MPR_PIXEL_RGB8;
     out_img = &img;
     if (mpr_image_alloc(out_img, dims[0], dims[1], pf) != MPR_OK) {

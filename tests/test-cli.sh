@@ -87,6 +87,18 @@ echo '(+ x y)' | ( cd "$tmp" && "$R" -s 8 -o - - ) > "$tmp/stdin.png" 2> "$tmp/e
 [ $? -eq 0 ] && [ "$(head -c 4 "$tmp/stdin.png" | od -An -tx1 | tr -d ' \n')" = 89504e47 ]
 ok $? "a model on standard input, the PNG on standard output"
 
+# -m bits: a 1-bit PNG (IHDR's bit depth, byte 25, is 1; 8 for -m mask)
+# of the same size; --mode bits is 2D only.
+run -s 37x20 -m bits -o "$tmp/bits.png" "$model"
+b=$(od -An -tu1 -j24 -N1 "$tmp/bits.png" 2>/dev/null | tr -d ' ')
+run -s 37x20 -o "$tmp/mask.png" "$model"
+m=$(od -An -tu1 -j24 -N1 "$tmp/mask.png" 2>/dev/null | tr -d ' ')
+[ "$b" = 1 ] && [ "$m" = 8 ] && [ "$(od -An -tx1 -j16 -N8 "$tmp/bits.png")" = "$(od -An -tx1 -j16 -N8 "$tmp/mask.png")" ]
+ok $? "-m bits writes a 1-bit PNG (bit depth $b, -m mask $m) of the same size"
+run -3 -m bits -s 8 "$model"
+[ "$rc" -eq 2 ]
+ok $? "-3 -m bits is bad usage: $(err1)"
+
 # /dev/zero fails at once (with memory limited where that works: not
 # under AddressSanitizer).
 if ( ulimit -v 1000000 && exec "$R" --version ) > /dev/null 2>&1; then
