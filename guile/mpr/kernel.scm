@@ -1035,16 +1035,22 @@ or exits non-locally; return what PROC returns."
 (define (pixel-format-number f who)
   (match f
     ('gray8 MPR_PIXEL_GRAY8) ('gray16 MPR_PIXEL_GRAY16) ('rgb8 MPR_PIXEL_RGB8)
-    (_ (bad-arg who 3 f "gray8, gray16 or rgb8"))))
+    ('bit1 MPR_PIXEL_BIT1)
+    (_ (bad-arg who 3 f "gray8, gray16, rgb8 or bit1"))))
 
 (define (pixel-bytes f) (match f ('gray8 1) ('gray16 2) ('rgb8 3)))
 
+(define (row-bytes f width)
+  (if (eq? f 'bit1) (quotient (+ width 7) 8) (* width (pixel-bytes f))))
+
 (define (make-image width height format)
-  "A zeroed WIDTH x HEIGHT image of FORMAT: gray8, gray16 or rgb8."
+  "A zeroed WIDTH x HEIGHT image of FORMAT: gray8, gray16, rgb8, or bit1
+(a 2D mask of one bit a pixel, eight pixels a byte, the leftmost in the
+least significant bit)."
   (unless (and (exact-integer? width) (> width 0)) (bad-arg "make-image" 1 width "positive integer"))
   (unless (and (exact-integer? height) (> height 0)) (bad-arg "make-image" 2 height "positive integer"))
   (pixel-format-number format "make-image")
-  (let ((stride (* width (pixel-bytes format))))
+  (let ((stride (row-bytes format width)))
     (%make-image width height format stride (make-bytevector (* stride height) 0))))
 
 (define (image-struct img)
@@ -1056,13 +1062,16 @@ or exits non-locally; return what PROC returns."
 
 (define (image-ref img x y)
   "The pixel of the image IMG in column X and row Y (row 0 is the top): an
-integer for gray images, a list (R G B) for rgb8 ones."
+integer for gray images (0 or 1 for bit1 ones), a list (R G B) for rgb8
+ones."
   (unless (image? img) (bad-arg "image-ref" 1 img "image"))
   (unless (and (exact-integer? x) (< -1 x (image-width img))) (bad-arg "image-ref" 2 x "column index"))
   (unless (and (exact-integer? y) (< -1 y (image-height img))) (bad-arg "image-ref" 3 y "row index"))
   (let ((bv (image-bytevector img))
-        (i (+ (* y (image-stride img)) (* x (pixel-bytes (image-format img))))))
+        (i (+ (* y (image-stride img))
+              (if (eq? (image-format img) 'bit1) (quotient x 8) (* x (pixel-bytes (image-format img)))))))
     (match (image-format img)
+      ('bit1 (logand (ash (bytevector-u8-ref bv i) (- (remainder x 8))) 1))
       ('gray8 (bytevector-u8-ref bv i))
       ('gray16 (bytevector-u16-native-ref bv i))
       ('rgb8 (list (bytevector-u8-ref bv i) (bytevector-u8-ref bv (+ i 1))
@@ -1071,6 +1080,15 @@ integer for gray images, a list (R G B) for rgb8 ones."
 (define (image-coverage img)
   "The fraction of the pixels of IMG that are not zero (black)."
   (unless (image? img) (bad-arg "image-coverage" 1 img "image"))
+  (if (eq? (image-format img) 'bit1)
+      (let ((w (image-width img)) (h (image-height img)))
+        (let loop ((y 0) (x 0) (count 0))
+          (cond ((= y h) (/ count (* w h) 1.0))
+                ((= x w) (loop (+ y 1) 0 count))
+                (else (loop y (+ x 1) (+ count (image-ref img x y)))))))
+      (image-coverage-bytes img)))
+
+(define (image-coverage-bytes img)
   (let* ((bv (image-bytevector img)) (n (pixel-bytes (image-format img)))
          (w (image-width img)) (h (image-height img)) (stride (image-stride img)))
     (let loop ((y 0) (x 0) (count 0))
@@ -1207,9 +1225,10 @@ integer for gray images, a list (R G B) for rgb8 ones."
 
 (define* (render-2d shape #:key (size 512) (bounds #f) (z #f) (backend 'cpu)
                     (precision 'sound) (threads 0) (brute #f) (matrix #f)
-                    (perspective #f) (stats #f) (vars '()))
+                    (perspective #f) (stats #f) (vars '()) (format 'gray8))
   "Render the slice of SHAPE at height Z (default: the middle of the z
-bounds) as a gray8 mask image: 255 where the shape is negative, else 0.
+bounds) as a gray8 mask image: 255 where the shape is negative, else 0
+(FORMAT bit1: a bit1 image, 1 where negative, an eighth of the memory).
 SIZE is N or (W H) pixels; BOUNDS is a half-width R, two corners (LOWER
 UPPER), or ((X0 . X1) (Y0 . Y1)), default [-1, 1].  BACKEND is a backend
 or a backend name (opened and closed around the call); PRECISION is sound,
@@ -1228,7 +1247,9 @@ an alist of the render's counters."
                 (_ (check-view view 2 "render-2d"))
                 (st-buf (if stats (stats-buffer) %null-pointer))
                 (params (make-params threads precision brute #f st-buf "render-2d"))
-                (img (make-image w h 'gray8))
+                (img (if (memq format '(gray8 bit1))
+                         (make-image w h format)
+                         (bad-arg "render-2d" "#:format" format "gray8 or bit1")))
                 (tape (shape-tape shape "render-2d")))
            (with-backend-arg
             backend "render-2d"
