@@ -14,6 +14,8 @@
  *   e2e     host clock around one synchronous render into host images
  *           (mask in 2D; depth + normals in 3D, the paper's outputs;
  *           camera w = 1 + 0.3 z), copy and widening included
+ *   bits    2D: e2e into a 1-bit mask (MPR_PIXEL_BIT1: the device's bits
+ *           copied back as they are, no widening to GRAY8)
  *   dev     the render's device time (mpr_stats.device_ms: events from
  *           the first step to the last copy back), the device's counters
  *           off (tuning counters=0), so the kernels are those of e2e
@@ -42,7 +44,7 @@
 
 static double median(double *v, int n) { return median_ms(v, n > 0 ? (size_t)n : 0); }
 
-typedef struct { mpr_image d, n, m; } imgs;
+typedef struct { mpr_image d, n, m, b; } imgs;
 
 static mpr_status render(mpr_backend *be, const mpr_tape *t, const mpr_view *v, int is3d,
                          mpr_render_params *p, imgs *im) {
@@ -105,6 +107,7 @@ static void alloc_imgs(imgs *im, int is3d, uint32_t n) {
 
 static void free_imgs(imgs *im) {
     mpr_image_release(&im->d); mpr_image_release(&im->n); mpr_image_release(&im->m);
+    mpr_image_release(&im->b);
 }
 
 /* One series: returns 0, or -1 when the backend failed. */
@@ -156,6 +159,30 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
         dev[i] = s.device_ms;
     }
     mpr_stats keep = s;
+    /* 2D into a 1-bit mask; its bits must be the GRAY8 mask's */
+    double *bt = calloc(frames, sizeof *bt);
+    int bf = 0;
+    long bdiff = -1;
+#ifndef CUDA_BENCH_NO_TUNING
+    if (!is3d && st == MPR_OK && mpr_image_alloc(&im.b, n, n, MPR_PIXEL_BIT1) == MPR_OK) {
+        mpr_render_params_init(&p);
+        int ok = 1;
+        for (int i = 0; i < 10 && ok; i++) ok = mpr_render_2d(be, tape, &v, &p, &im.b) == MPR_OK;
+        for (int i = 0; i < frames && ok; i++) {
+            double t0 = now_ms();
+            ok = mpr_render_2d(be, tape, &v, &p, &im.b) == MPR_OK;
+            bt[i] = now_ms() - t0;
+            bf += ok;
+        }
+        if (ok) {
+            bdiff = 0;
+            for (uint32_t y = 0; y < n; y++)
+                for (uint32_t x = 0; x < n; x++)
+                    bdiff += (((const uint8_t *)im.b.data)[(size_t)y * im.b.stride + x / 8] >> (x & 7) & 1) !=
+                             (((const uint8_t *)im.m.data)[(size_t)y * im.m.stride + x] != 0);
+        }
+    }
+#endif
     int kf = 0;
     if (bk && st == MPR_OK) {
         mpr_render_params_init(&p);
@@ -207,8 +234,10 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
         const double mkw = kf ? median(kw, kf) : 0, mkd = kf ? median(kd, kf) : 0;
         const double mem = free0 && free1 && free0 > free1 ? (free0 - free1) / 1048576.0 : 0;
         const mpr_stats *k = &keep;
-        printf("%-12s %s %5u [%s] first %8.3f e2e %8.3f dev %8.3f | kern wall %8.3f dev %8.3f ms | mem %6.0f MB",
-               name, is3d ? "3d" : "2d", n, tuning, first, me, md, mkw, mkd, mem);
+        const double mb = bf ? median(bt, bf) : 0;
+        printf("%-12s %s %5u [%s] first %8.3f e2e %8.3f bits %8.3f dev %8.3f | kern wall %8.3f dev %8.3f ms | mem %6.0f MB",
+               name, is3d ? "3d" : "2d", n, tuning, first, me, mb, md, mkw, mkd, mem);
+        if (bdiff > 0) printf(" | BITS DIFFER from the mask in %ld px", bdiff);
         if (dpx >= 0) printf(" | vs cpu %ld px, %ld normals", dpx, dn);
         printf("\n    levels:");
         for (unsigned l = 0; l < k->levels; l++)
@@ -218,8 +247,8 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
         printf(" | points %llu x %.1f\n", (unsigned long long)k->points,
                k->points ? k->point_clauses / k->points : 0.0);
         if (csv) {
-            fprintf(csv, "%s,%s,%s,%d,%u,\"%s\",%.4f,%.4f,%.4f,%.4f,%.4f,%.0f,%ld,%ld,%llu", backend, name,
-                    is3d ? "3d" : "2d", frames, n, tuning, first, me, md, mkw, mkd, mem, dpx, dn,
+            fprintf(csv, "%s,%s,%s,%d,%u,\"%s\",%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.0f,%ld,%ld,%ld,%llu", backend, name,
+                    is3d ? "3d" : "2d", frames, n, tuning, first, me, mb, md, mkw, mkd, mem, dpx, dn, bdiff,
                     (unsigned long long)k->points);
             for (unsigned l = 0; l < k->levels; l++)
                 fprintf(csv, ",%llu,%llu,%.2f", (unsigned long long)k->tiles[l],
@@ -229,7 +258,7 @@ static int series(const char *backend, const char *tuning, const mpr_tape *tape,
         }
     }
     fflush(stdout);
-    free(e2e); free(dev); free(kw); free(kd);
+    free(e2e); free(dev); free(kw); free(kd); free(bt);
     free_imgs(&im);
     mpr_backend_free(be);
     mpr_backend_free(bk);
