@@ -70,7 +70,7 @@ typedef struct mpr__cu_ctx {
     cudaKernel_t jrk[3];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them */
     int jdead;                           /* NVRTC missing or a module failed: interpret */
     uint32_t jframes;                    /* 2D frames of this tape so far */
-    struct { uint32_t w, h; int prec; float ms[2]; uint32_t n[2], count; } jv;   /* auto: the view's times */
+    struct { uint32_t w, h; int prec; float ms[3]; uint32_t n[3], count; } jv;   /* auto: the view's times per path */
 
     /* the mesher's worker states, kept for the next mesh (streams, device
      * and pinned buffers cost milliseconds to make) */
@@ -475,10 +475,15 @@ static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
 }
 
 /* Should the compiled leaves draw this frame? (2D, float, not brute
- * force, the module ready.) jit=1: whenever they can; auto: the faster of
- * the two by this view's last device times, each path measured in turn
- * (the first leaf frame, which loads the module, not counted) and the
- * other one again every 64 frames. */
+ * force, the module ready.) 0: no, the interpreter; 1: yes; 2: yes, with
+ * no root level (the leaf kernel unguided on every tile, as jroot=3).
+ * jit=1: 1 whenever they can; auto: the fastest path by this view's last
+ * device times, each measured in turn (a compiled path's first frame,
+ * which loads its kernels, not counted) and another one again every 64
+ * frames. Path 2 is one of them when jroot is auto and the module has the
+ * compiled root (a small tape, sound frames): for small views of small
+ * tapes the unguided leaves beat any root level (hello-world 512^2 on an
+ * H200: 0.023 ms against the compiled root's 0.035), and lose from 2048^2. */
 static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p,
                              int is3d, mpr_status *st) {
     *st = MPR_OK;
@@ -524,19 +529,25 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
     c->jv.count++;
     if (c->jv.n[1] < 2) return 1;
     if (c->jv.n[0] < 1) return 0;
-    const int best = c->jv.ms[1] <= c->jv.ms[0];
-    return c->jv.count % 64u == 0 ? !best : best;
+    const int np = c->gp.jit_root && c->gp.tune.jroot < 0 && p->precision == MPR_PRECISION_SOUND ? 3 : 2;
+    if (np == 3 && c->jv.n[2] < 2) return 2;
+    int best = c->jv.ms[1] <= c->jv.ms[0] ? 1 : 0;
+    if (np == 3 && c->jv.ms[2] < c->jv.ms[best]) best = 2;
+    if (c->jv.count % 64u != 0) return best;
+    /* (another path again: the others in turn) */
+    return (int)((best + 1 + (c->jv.count / 64u) % (uint32_t)(np - 1)) % (uint32_t)np);
 }
 
-/* auto: the frame's device time for its path (see mpr__cu_leaf_pick). */
-static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int leaf) {
+/* auto: the frame's device time for its path (0, 1, 2: see
+ * mpr__cu_leaf_pick). */
+static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int path) {
     if (c->gp.tune.jit >= 0 || !mpr__gp_leaf_able(&c->gp)) return;
     mpr__cu_leaf_view(c, v, p);
     float ms = 0.0f;
     if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); return; }
-    const uint32_t n = c->jv.n[leaf]++;
-    if (leaf && n == 0) return;                 /* (the module's load) */
-    c->jv.ms[leaf] = (leaf ? n > 1 : n > 0) ? 0.5f * (c->jv.ms[leaf] + ms) : ms;
+    const uint32_t n = c->jv.n[path]++;
+    if (path && n == 0) return;                 /* (the kernels' load) */
+    c->jv.ms[path] = (path ? n > 1 : n > 0) ? 0.5f * (c->jv.ms[path] + ms) : ms;
 }
 
 /* ---- frames -------------------------------------------------------------- */
@@ -689,7 +700,7 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
         if (attempt >= 8)
             return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1);
     }
-    if (!is3d) mpr__cu_leaf_note(c, view, params, f.leaf);
+    if (!is3d) mpr__cu_leaf_note(c, view, params, f.leaf ? c->gp.jit_frame : 0);
     if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage + MPR__CU_STAGE_RES, depth, normals, shaded);
     else mpr__gp_write_2d(&f, c->stage + MPR__CU_STAGE_RES, mask);

@@ -612,7 +612,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     f->leaf = leaf;
     /* ... and the root level compiled too (tuning jroot; sound frames,
      * whose rules the module's interval function has) */
-    f->jroot = leaf && g->jit_root && f->sound ? (g->tune.jroot < 0 ? 1 : g->tune.jroot) : 0;
+    f->jroot = leaf && g->jit_root && f->sound ? (g->tune.jroot >= 0 ? g->tune.jroot : g->jit_frame == 2 ? 3 : 1) : 0;
 
     /* The hierarchy: root tiles, then levels that divide by 8 (2D) or 4. */
     uint32_t E0 = is3d ? g->tune.root3d : g->tune.root2d;
@@ -629,7 +629,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * for the same latency, tighter leaves; hello-world on an H200:
      * 0.77-1.0x the interpreted root's frames at 512^2-4096^2,
      * bench/RESULTS.md "compiled root levels") */
-    if (f->jroot && g->tune.jroot < 0 && !g->tune.leaf_root && !pinned) E0 = 16u;
+    if (f->jroot == 1 && g->tune.jroot < 0 && !g->tune.leaf_root && !pinned) E0 = 16u;
     static const uint32_t h2_16[] = {16, 8}, h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;

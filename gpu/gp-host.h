@@ -214,7 +214,8 @@ typedef struct mpr__gp {
     uint32_t jit_map, jit_words;
     int jit_root;               /* the module has the root kernels (a tape of at
                                    most MPR__GP_JROOT_MAX clauses) */
-    int jit_frame;
+    int jit_frame;              /* 1: the compiled leaves; 2: they, with no
+                                   root level when jroot is auto (jroot=3) */
 } mpr__gp;
 
 /* Fills g (zeroed) from the options; MPR_ERR_INVALID (message set on be)

@@ -719,6 +719,39 @@ static void test_leaf(void) {
             }
         }
     }
+    /* jroot auto's paths (cuda-backend.cu, mpr__cu_leaf_pick): on a fresh
+     * backend the first frames are interpreted (no module yet), then come
+     * two of the compiled leaves on the compiled root, then two with no
+     * root level (jroot=3), each path timed, then the fastest. Frames in
+     * pairs, one with statistics (which path: levels 2 or more, 1, 0),
+     * one judged against the CPU. */
+    if (t) {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = "jit=-1,jit_wait=-1";
+        mpr_backend *be = NULL;
+        int seen[3] = {0, 0, 0}, failed = 0;
+        if (mpr_backend_new_with(BE, &o, &be) == MPR_OK) {
+            mpr_view v;
+            mpr_view_init(&v, 512, 512, 0);
+            mpr_image im;
+            mpr_image_alloc(&im, 512, 512, MPR_PIXEL_GRAY8);
+            for (int fr = 0; fr < 6; fr++) {
+                mpr_stats s;
+                mpr_render_params p;
+                mpr_render_params_init(&p);
+                p.stats = &s;
+                if (mpr_render_2d(be, t, &v, &p, &im) != MPR_OK) { failed++; continue; }
+                seen[s.levels >= 2 ? 0 : s.levels == 1 ? 1 : 2]++;
+                check(be, "jit auto, jroot auto: hello-world 512^2", t, &v, 2);
+            }
+            mpr_image_release(&im);
+        }
+        mpr_backend_free(be);
+        ok(!failed && seen[0] && seen[1] && seen[2],
+           "jit auto, jroot auto on hello-world 512^2: frames with statistics drawn interpreted %d, "
+           "on the compiled root %d, with no root level %d (%d failed)", seen[0], seen[1], seen[2], failed);
+    }
     if (!t) tap_skip(1, "hello-world.vm is missing");
     tape_done(t);
 }
