@@ -951,8 +951,11 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     }
     f->stage_bytes = sb;
 
-    /* The launches. */
-    mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, sizeof(mpr__gp_counters), 0);
+    /* The launches. (Frames of the compiled leaves whose root is compiled
+     * or absent and that count nothing leave the counters alone: a clear
+     * and a read fewer, about 3 us of a 25 us frame.) */
+    f->no_ctr = leaf && f->jroot >= 1 && !P->stats;
+    if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, sizeof(mpr__gp_counters), 0);
     if (is3d) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, hm0, hm1 - hm0, 0);
     /* 2D root tiles past the view's edge leave mask bytes there unwritten,
      * which the copy of whole rows reads: cleared, so that it reads no
@@ -991,7 +994,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         const uint64_t nbytes = (uint64_t)mpr__gp_div_up(P->w, 8) * P->h;
         mpr__gp_op_launch(f, MPR__GP_K_WIDEN, mpr__gp_groups(g, MPR__GP_K_WIDEN, 64, 0, mpr__gp_div_up(nbytes, 64)), 64, 0, 0);
     }
-    mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
+    if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
     /* (tuning output=0 and kept frames: the images stay on the device) */
     if (!f->no_output) mpr__gp_op_reads(f);
     return MPR_OK;
@@ -1004,6 +1007,7 @@ int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const voi
     const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
     const mpr__gp_params *P = &f->P;
     int again = 0;
+    if (f->no_ctr) return 0;            /* (nothing counted, nothing to overflow) */
     if (P->coop_cpp && g->tune.coop < 0) {
         /* children the group-per-child level had, or would have had (all
          * ambiguous root tiles, when it was skipped) */
@@ -1060,7 +1064,8 @@ int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const voi
 void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage, const mpr_view *v,
                    mpr_stats *s) {
     if (!s) return;
-    const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
+    static const mpr__gp_counters none;     /* (a frame that kept no counters: tuning counters=0) */
+    const mpr__gp_counters *c = f->no_ctr ? &none : (const mpr__gp_counters *)stage;
     const mpr__gp_params *P = &f->P;
     memset(s, 0, sizeof *s);
     /* (compiled leaves: the root level only; every pixel of its

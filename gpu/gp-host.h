@@ -158,6 +158,10 @@ typedef struct mpr__gp_frame {
     int is3d, dbl, sound;
     int shade_rgb, want_depth, want_norm, want_shade;
     int no_output;              /* tuning output=0, or params.on_device */
+    int no_ctr;                 /* the counters neither cleared nor read: a
+                                   frame of the compiled leaves on a compiled
+                                   root or none, without statistics, writes
+                                   none and uses no pool or list */
     int leaf;                   /* the compiled leaves draw this 2D frame */
     int jroot;                  /* ... and their root level is compiled too:
                                    1 a kernel of its own, 2 fused, 3 none (tuning jroot) */
