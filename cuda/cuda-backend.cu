@@ -70,7 +70,7 @@ typedef struct mpr__cu_ctx {
     cudaKernel_t jrk[3];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them */
     int jdead;                           /* NVRTC missing or a module failed: interpret */
     uint32_t jframes;                    /* 2D frames of this tape so far */
-    struct { uint32_t w, h; int prec; float ms[3]; uint32_t n[3], count; } jv;   /* auto: the view's times per path */
+    struct { uint32_t w, h; int prec, last; float ms[3]; uint32_t n[3], count; } jv;   /* auto: the view's times per path */
 
     /* the mesher's worker states, kept for the next mesh (streams, device
      * and pinned buffers cost milliseconds to make) */
@@ -477,13 +477,18 @@ static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
 /* Should the compiled leaves draw this frame? (2D, float, not brute
  * force, the module ready.) 0: no, the interpreter; 1: yes; 2: yes, with
  * no root level (the leaf kernel unguided on every tile, as jroot=3).
- * jit=1: 1 whenever they can; auto: the fastest path by this view's last
- * device times, each measured in turn (a compiled path's first frame,
- * which loads its kernels, not counted) and another one again every 64
- * frames. Path 2 is one of them when jroot is auto and the module has the
+ * jit=1: 1 whenever they can; auto: the fastest path by this view's
+ * device times. Once the module is ready the paths take turns, frame by
+ * frame, until each has MPR__CU_PICK_N timed frames (a compiled path's
+ * first frame, which loads its kernels, not timed), so that the GPU's
+ * clocks rising over the first frames favour none of them; then the
+ * fastest draws, and another one every 64 frames keeps its time fresh.
+ * (The device time excludes a new path's graph capture: mpr__cu_run.)
+ * Path 2 is one of them when jroot is auto and the module has the
  * compiled root (a small tape, sound frames): for small views of small
  * tapes the unguided leaves beat any root level (hello-world 512^2 on an
  * H200: 0.023 ms against the compiled root's 0.035), and lose from 2048^2. */
+#define MPR__CU_PICK_N 3u
 static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p,
                              int is3d, mpr_status *st) {
     *st = MPR_OK;
@@ -523,14 +528,19 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
                 return 0;
             }
         }
+        /* (auto: the interpreted frames so far ran as the clocks rose;
+         * every path is timed afresh, in turns) */
+        memset(&c->jv, 0, sizeof c->jv);
     }
     if (c->gp.tune.jit == 1) return 1;
     mpr__cu_leaf_view(c, v, p);
     c->jv.count++;
-    if (c->jv.n[1] < 2) return 1;
-    if (c->jv.n[0] < 1) return 0;
     const int np = c->gp.jit_root && c->gp.tune.jroot < 0 && p->precision == MPR_PRECISION_SOUND ? 3 : 2;
-    if (np == 3 && c->jv.n[2] < 2) return 2;
+    /* (turns: 1, 2, 0, 1, ... among the paths still short of frames) */
+    for (int k = 1; k <= np; k++) {
+        const int q = (c->jv.last + k) % np;
+        if (c->jv.n[q] < MPR__CU_PICK_N + (q ? 1u : 0u)) return c->jv.last = q;
+    }
     int best = c->jv.ms[1] <= c->jv.ms[0] ? 1 : 0;
     if (np == 3 && c->jv.ms[2] < c->jv.ms[best]) best = 2;
     if (c->jv.count % 64u != 0) return best;
@@ -649,7 +659,9 @@ static mpr_status mpr__cu_run(mpr_backend *be, mpr__cu_ctx *c, const mpr__gp_fra
     mpr_status st = MPR_OK;
     memcpy(c->stage, &f->P, sizeof f->P);
     const int use_graph = c->gp.tune.graph != 0 && c->gp.tune.fault == 0;
-    MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+    /* (with graphs ev0 follows a new frame's capture, so that the device
+     * time, which jit auto compares between paths, holds no host work) */
+    if (!use_graph) MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
     if (use_graph) {
         if (!mpr__cu_graph_fits(c, f)) {
             mpr__cu_drop_graph(c);
@@ -665,6 +677,7 @@ static mpr_status mpr__cu_run(mpr_backend *be, mpr__cu_ctx *c, const mpr__gp_fra
             c->garena = c->arena;
             c->gstage = c->stage;
         }
+        MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
         MPR__CU_TRY(cudaGraphLaunch(c->graph, c->stream), "launching a frame");
     } else {
         cudaError_t e = mpr__cu_enqueue(c, f);

@@ -720,11 +720,11 @@ static void test_leaf(void) {
         }
     }
     /* jroot auto's paths (cuda-backend.cu, mpr__cu_leaf_pick): on a fresh
-     * backend the first frames are interpreted (no module yet), then come
-     * two of the compiled leaves on the compiled root, then two with no
-     * root level (jroot=3), each path timed, then the fastest. Frames in
-     * pairs, one with statistics (which path: levels 2 or more, 1, 0),
-     * one judged against the CPU. */
+     * backend the first frames are interpreted (no module yet), then the
+     * three paths take turns (the compiled leaves on the compiled root,
+     * with no root level (jroot=3), interpreted), each timed, then the
+     * fastest. Frames in pairs, one with statistics (which path: levels 2
+     * or more, 1, 0), one judged against the CPU. */
     if (t) {
         mpr_backend_options o;
         mpr_backend_options_init(&o);
