@@ -482,7 +482,8 @@ static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
  * frame, until each has MPR__CU_PICK_N timed frames (a compiled path's
  * first frame, which loads its kernels, not timed), so that the GPU's
  * clocks rising over the first frames favour none of them; then the
- * fastest draws, and another one every 64 frames keeps its time fresh.
+ * fastest by its least time draws, and another one every 64 frames gets
+ * another chance.
  * (The device time excludes a new path's graph capture: mpr__cu_run.)
  * Path 2 is one of them when jroot is auto and the module has the
  * compiled root (a small tape, sound frames): for small views of small
@@ -557,7 +558,9 @@ static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
     if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); return; }
     const uint32_t n = c->jv.n[path]++;
     if (path && n == 0) return;                 /* (the kernels' load) */
-    c->jv.ms[path] = (path ? n > 1 : n > 0) ? 0.5f * (c->jv.ms[path] + ms) : ms;
+    /* the least of the path's times: what delays a frame (a new graph's
+     * upload, clocks still rising, another process) only adds to it */
+    if ((path ? n == 1 : n == 0) || ms < c->jv.ms[path]) c->jv.ms[path] = ms;
 }
 
 /* ---- frames -------------------------------------------------------------- */
