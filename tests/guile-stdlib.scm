@@ -324,6 +324,14 @@
   (test-raises "a string radius" 'wrong-type-arg (circle "big")))
 
 ;;; ------------------------------------------------------------------
+(test-group "the terminal preview"
+  ;; a bit1 mask draws as its gray8 twin does
+  (let ((g (render-2d (circle 0.5) #:size '(24 16)))
+        (b (render-2d (circle 0.5) #:size '(24 16) #:format 'bit1)))
+    (test-equal "bit1 and gray8 masks preview alike"
+      (with-output-to-string (lambda () (image->terminal g)))
+      (with-output-to-string (lambda () (image->terminal b))))))
+
 (test-group "docstrings"
   ;; Every procedure exported by the library is documented.
   (for-each

@@ -75,10 +75,10 @@ variables COLUMNS and LINES, else from stty, else (80 24)."
           (#f (list (or cols 80) (or lines 24)))))))
 
 (define (gray-level img x y)
-  ;; The brightness 0-255 of a pixel of a gray8, gray16 or rgb8 image.
+  ;; The brightness 0-255 of a pixel of a gray8, gray16, rgb8 or bit1 image.
   (match (image-ref img x y)
     ((r g b) (quotient (+ r g g b) 4))
-    (v (if (eq? (image-format img) 'gray16) (if (zero? v) 0 255) v))))
+    (v (if (memq (image-format img) '(gray16 bit1)) (if (zero? v) 0 255) v))))
 
 (define (gray->ansi v)
   ;; The nearest colour of the 256-colour palette: black, the gray ramp
