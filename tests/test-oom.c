@@ -84,6 +84,22 @@ static mpr_status do_render2d(void *ctx) {
     (void)ctx;
     return render2d_on(the_be);
 }
+/* The same into a 1-bit mask: the CPU renders into a GRAY8 scratch image
+ * and packs it (one allocation more). */
+static mpr_status do_render2b(void *ctx) {
+    (void)ctx;
+    mpr_view v;
+    mpr_view_init(&v, 150, 100, 0);
+    mpr_image img;
+    mpr_status st = mpr_image_alloc(&img, 150, 100, MPR_PIXEL_BIT1);
+    if (st != MPR_OK) return img.data ? MPR_ERR_INTERNAL : st;
+    mpr_render_params p;
+    mpr_render_params_init(&p);
+    p.threads = threads;
+    st = mpr_render_2d(the_be, the_tape, &v, &p, &img);
+    mpr_image_release(&img);
+    return st;
+}
 static mpr_status do_render2s(void *ctx) {
     (void)ctx;
     return render2d_on(split_be);
@@ -211,6 +227,9 @@ int main(void) {
     threads = 2;
     n = alloc_sweep_release("render 2d", do_render2d, check2d, NULL);
     ok(n >= 4, "mpr_render_2d, 2 threads: %ld failure points", n);
+    const long nb = alloc_sweep_release("render 2d bits", do_render2b, check2d, NULL);
+    ok(nb > n, "mpr_render_2d into a 1-bit mask, 2 threads: %ld failure points (%ld for GRAY8: the scratch image too)",
+       nb, n);
     n = alloc_sweep_release("render 3d", do_render3d, check3d, NULL);
     ok(n > 5, "mpr_render_3d, 2 threads: %ld failure points", n);
     n = alloc_sweep("fresh backend", do_fresh, check2d, (void *)"");
@@ -228,6 +247,10 @@ int main(void) {
     snprintf(png_path, sizeof png_path, "test-oom-%ld.png", (long)getpid());
     n = alloc_sweep("png", do_png, NULL, &img);
     ok(n > 2, "mpr_image_write_png: %ld failure points", n);
+    mpr_image_release(&img);
+    mpr_image_alloc(&img, 61, 48, MPR_PIXEL_BIT1);
+    n = alloc_sweep("png bits", do_png, NULL, &img);
+    ok(n > 2, "mpr_image_write_png, a 1-bit image: %ld failure points", n);
     unlink(png_path);
     mpr_image_release(&img);
     mpr_backend_free(the_be);
