@@ -953,7 +953,8 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
 
     /* The launches. (Frames of the compiled leaves whose root is compiled
      * or absent and that count nothing leave the counters alone: a clear
-     * and a read fewer, about 3 us of a 25 us frame.) */
+     * and a read fewer, 6 us of hello-world's 23 us frame at 512^2 on an
+     * H100, bench/RESULTS.md.) */
     f->no_ctr = leaf && f->jroot >= 1 && !P->stats;
     if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, sizeof(mpr__gp_counters), 0);
     if (is3d) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, hm0, hm1 - hm0, 0);
