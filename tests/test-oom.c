@@ -66,11 +66,11 @@ static mpr_status do_backend(void *ctx) {
     return st;
 }
 
-static mpr_status render2d_on(mpr_backend *be) {
+static mpr_status render2d_as(mpr_backend *be, mpr_pixel_format f) {
     mpr_view v;
     mpr_view_init(&v, 150, 100, 0);
     mpr_image img;
-    mpr_status st = mpr_image_alloc(&img, 150, 100, MPR_PIXEL_GRAY8);
+    mpr_status st = mpr_image_alloc(&img, 150, 100, f);
     if (st != MPR_OK) return img.data ? MPR_ERR_INTERNAL : st;
     mpr_render_params p;
     mpr_render_params_init(&p);
@@ -79,6 +79,7 @@ static mpr_status render2d_on(mpr_backend *be) {
     mpr_image_release(&img);
     return st;
 }
+static mpr_status render2d_on(mpr_backend *be) { return render2d_as(be, MPR_PIXEL_GRAY8); }
 
 static mpr_status do_render2d(void *ctx) {
     (void)ctx;
@@ -88,17 +89,7 @@ static mpr_status do_render2d(void *ctx) {
  * and packs it (one allocation more). */
 static mpr_status do_render2b(void *ctx) {
     (void)ctx;
-    mpr_view v;
-    mpr_view_init(&v, 150, 100, 0);
-    mpr_image img;
-    mpr_status st = mpr_image_alloc(&img, 150, 100, MPR_PIXEL_BIT1);
-    if (st != MPR_OK) return img.data ? MPR_ERR_INTERNAL : st;
-    mpr_render_params p;
-    mpr_render_params_init(&p);
-    p.threads = threads;
-    st = mpr_render_2d(the_be, the_tape, &v, &p, &img);
-    mpr_image_release(&img);
-    return st;
+    return render2d_as(the_be, MPR_PIXEL_BIT1);
 }
 static mpr_status do_render2s(void *ctx) {
     (void)ctx;
