@@ -37,7 +37,8 @@
  *                     there: XDG_CACHE_HOME=PARENT with DIR = PARENT/mpr;
  *                     MPR_LEAF_DUMP=D also writes each source to D, and
  *                     MPR_NVRTC_OPT=OPT adds one NVRTC option: compile-time
- *                     experiments, bench/RESULTS.md "Compiled leaves")
+ *                     experiments, bench/RESULTS.md "Compiled leaves";
+ *                     MPR_LEAF_SUB=N the modules of tuning leaf_sub=N)
  *     --t2 LIST / --t3 LIST  tile edges (default 8,16,32 / 8,16)
  *     --l2 P,T,... / --l3 P,T,...  also two levels: P-tiles, then T-tiles
  *                     guided by their parent's choices (k_subtiles*), then
@@ -316,7 +317,9 @@ static int prebuild_leaf(const opts *o) {
         char *src = NULL;
         size_t len = 0;
         mpr__cuda_jit_mod *m = NULL;
-        mpr_status st = mpr__gp_leaf_source(tape, -1, mpr__cuda_leaf_text, &src, &len);
+        /* MPR_LEAF_SUB: the tuning leaf_sub the modules are for (default 0) */
+        const char *ls = getenv("MPR_LEAF_SUB");
+        mpr_status st = mpr__gp_leaf_source(tape, -1, ls && *ls ? atoi(ls) : 0, mpr__cuda_leaf_text, &src, &len);
         if (st == MPR_OK) st = mpr__cuda_jit_submit(j, src, len, &m);
         if (st == MPR_OK) st = mpr__cuda_jit_wait(m, -1);
         mpr__cuda_jit_info in;

@@ -67,7 +67,8 @@ typedef struct mpr__cu_ctx {
     mpr__cuda_jit *jit;
     mpr__cuda_jit_mod *jmod;             /* the uploaded tape's module, or NULL */
     cudaKernel_t jk;                     /* its kernel, once READY and loaded */
-    cudaKernel_t jrk[3];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them */
+    cudaKernel_t jrk[4];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them,
+                                            and the sub-tile leaves (leaf_sub) */
     int jdead;                           /* NVRTC missing or a module failed: interpret */
     uint32_t jframes;                    /* 2D frames of this tape so far */
     struct { uint32_t w, h; int prec, last; float ms[3]; uint32_t n[3], count; } jv;   /* auto: the view's times per path */
@@ -127,6 +128,72 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "}\n"
     "extern \"C\" __global__ void __launch_bounds__(256)\n"
     "mpr__leaf_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) { mpr__leaf_run(xfp, L, arena, 0); }\n"
+    "#ifdef MPR__GP_LEAFSUB\n"
+    "/* a block an ambiguous root tile (edge E, 32 or 64), cut into 4 x 8\n"
+    " * sub-tiles of E/4 x E/8 pixels: warp 0, a lane a sub-tile, runs the\n"
+    " * guided interval code (the tile's words in, the sub-tile's words out,\n"
+    " * interleaved in sw); decided sub-tiles are set as bytes, each\n"
+    " * ambiguous one is drawn by one warp with its own words */\n"
+    "extern \"C\" __global__ void __launch_bounds__(256)\n"
+    "mpr__leafs_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) {\n"
+    "    __shared__ mpr__u32 sw[32u * mpr__cg_CHOICE_WORDS + 1u];\n"
+    "    __shared__ unsigned samb, sfill;\n"
+    "    __shared__ unsigned char slist[32];\n"
+    "    const unsigned tile = blockIdx.x;\n"
+    "    if (!((const unsigned *)(arena + L->off_jcls))[tile]) return;\n"
+    "    const unsigned E = L->edge, SW = E / 4u, SH = E / 8u, tx = tile % L->ntx, ty = tile / L->ntx;\n"
+    "    const unsigned lane = threadIdx.x & 31u, warp = threadIdx.x >> 5;\n"
+    "    const mpr__xform xf = *xfp;\n"
+    "    if (warp == 0u) {\n"
+    "        const unsigned i0 = tx * E + (lane & 3u) * SW, j0 = ty * E + (lane >> 2) * SH;\n"
+    "        int cls = 1;\n"
+    "        unsigned npx = 0u;\n"
+    "        if (i0 < L->w && j0 < L->h) {\n"
+    "            const unsigned i1 = (i0 + SW < L->w ? i0 + SW : L->w) - 1u, j1 = (j0 + SH < L->h ? j0 + SH : L->h) - 1u;\n"
+    "            npx = (i1 - i0 + 1u) * (j1 - j0 + 1u);\n"
+    "            mpr__iv b[3];\n"
+    "            mpr__box(&xf, 1, (double)i0, (double)i1, (double)j0, (double)j1, 0.0, 0.0, b);\n"
+    "            for (int a = 0; a < 3; a++) b[a] = mpr__iv_norm(b[a]);\n"
+    "            const mpr__u32 *cw = (const mpr__u32 *)(arena + L->off_jw) + (unsigned long long)tile * L->words;\n"
+    "            const mpr__iv r = mpr__cg_iv_g(b[0], b[1], b[2], cw, 1u, sw + lane, 32u);\n"
+    "            cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);\n"
+    "        }\n"
+    "        const unsigned amb = __ballot_sync(0xffffffffu, cls == 0), fill = __ballot_sync(0xffffffffu, cls < 0);\n"
+    "        if (cls == 0) slist[__popc(amb & ((1u << lane) - 1u))] = (unsigned char)lane;\n"
+    "        if (lane == 0u) { samb = amb; sfill = fill; }\n"
+    "        /* (statistics: the pixels drawn as points) */\n"
+    "        if (L->stats && cls == 0) atomicAdd((unsigned long long *)(arena + L->off_ctr) + 6u * L->maxlev, (unsigned long long)npx);\n"
+    "    }\n"
+    "    __syncthreads();\n"
+    "    const unsigned amb = samb, fill = sfill, bpr = E / 8u;\n"
+    "    /* the decided sub-tiles' bytes (SW / 8 a row of a sub-tile) */\n"
+    "    for (unsigned q = threadIdx.x; q < E * bpr; q += blockDim.x) {\n"
+    "        const unsigned row = q / bpr, bc = q % bpr, s = (row / SH) * 4u + bc / (SW / 8u);\n"
+    "        if (!((amb >> s) & 1u))\n"
+    "            arena[L->off_bits + (unsigned long long)(ty * E + row) * L->pitch + tx * bpr + bc] =\n"
+    "                ((fill >> s) & 1u) ? 0xffu : 0u;\n"
+    "    }\n"
+    "    const unsigned na = __popc(amb), rpp = 32u / SW;\n"
+    "    for (unsigned k = warp; k < na; k += blockDim.x >> 5) {\n"
+    "        const unsigned s = slist[k], i0 = tx * E + (s & 3u) * SW, j0 = ty * E + (s >> 2) * SH;\n"
+    "        for (unsigned r0 = 0u; r0 < SH; r0 += rpp) {\n"
+    "            const unsigned i = i0 + lane % SW, j = j0 + r0 + lane / SW;\n"
+    "            int in = 0;\n"
+    "            if (i < L->w && j < L->h) {\n"
+    "                float q[3];\n"
+    "                mpr__point(&xf, mpr__world(&xf, 0, (double)i), mpr__world(&xf, 1, (double)j), xf.z2d, q);\n"
+    "                in = mpr__cg_pt_g(q[0], q[1], q[2], sw + s, 32u) < 0.0f;\n"
+    "            }\n"
+    "            const unsigned m = __ballot_sync(0xffffffffu, in);\n"
+    "            if (lane < 4u) {\n"
+    "                const unsigned t8 = 8u * lane;\n"
+    "                arena[L->off_bits + (unsigned long long)(j0 + r0 + t8 / SW) * L->pitch + (i0 + t8 % SW) / 8u] =\n"
+    "                    (unsigned char)(m >> t8);\n"
+    "            }\n"
+    "        }\n"
+    "    }\n"
+    "}\n"
+    "#endif\n"
     "#ifdef MPR__GP_JROOT\n"
     "extern \"C\" __global__ void __launch_bounds__(256)\n"
     "mpr__jbrute_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) { mpr__leaf_run(xfp, L, arena, 1); }\n"
@@ -389,7 +456,7 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     mpr__cuda_jit_release(c->jmod);
     c->jmod = NULL;
     c->jk = NULL;
-    c->jrk[0] = c->jrk[1] = c->jrk[2] = NULL;
+    c->jrk[0] = c->jrk[1] = c->jrk[2] = c->jrk[3] = NULL;
     c->jframes = 0;
     memset(&c->jv, 0, sizeof c->jv);
     if (st != MPR_OK || !mpr__gp_leaf_able(&c->gp)) return st;
@@ -529,6 +596,15 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
                 return 0;
             }
         }
+        /* the sub-tile leaves (tuning leaf_sub), where the module has them */
+        if (c->gp.jit_sub && mpr__cuda_jit_kernel(c->jmod, "mpr__leafs_k2d", &c->jrk[3]) != MPR_OK) {
+            c->jrk[3] = NULL;
+            c->gp.jit_sub = 0;
+            if (c->gp.tune.jit == 1 && c->gp.tune.leaf_sub > 0) {
+                *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the sub-tile leaves: %s", mpr_errmsg());
+                return 0;
+            }
+        }
         /* (auto: the interpreted frames so far ran as the clocks rose;
          * every path is timed afresh, in turns) */
         memset(&c->jv, 0, sizeof c->jv);
@@ -634,7 +710,7 @@ static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
             const void *xfp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, xf);
             const void *lp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, leaf);
             void *args[3] = {&xfp, &lp, &arena};
-            const cudaKernel_t k = o->level == 0 ? c->jk : o->level <= 3 ? c->jrk[o->level - 1] : NULL;
+            const cudaKernel_t k = o->level == 0 ? c->jk : o->level <= 4 ? c->jrk[o->level - 1] : NULL;
             e = k ? cudaLaunchKernel((const void *)k, dim3(o->groups), dim3(o->threads), args, 0, c->stream)
                   : cudaErrorInvalidDeviceFunction;
             break;

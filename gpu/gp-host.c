@@ -82,6 +82,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->jit = -1;
     t->narrow2d = -1;
     t->jroot = -1;
+    t->leaf_sub = 0;
     t->opt = 1;
     t->demand = 1;
     if (!s) return 0;
@@ -183,6 +184,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "jroot")) {
             if (v < -1 || v > 3) { snprintf(err, errn, "jroot is -1, 0, 1, 2 or 3"); return -1; }
             t->jroot = (int)v;
+        } else if (!strcmp(key, "leaf_sub")) {
+            if (v < 0 || v > 1) { snprintf(err, errn, "leaf_sub is 0 or 1"); return -1; }
+            t->leaf_sub = (int)v;
         } else if (!strcmp(key, "leaf_root")) {
             if (v != 0 && v != 16 && v != 32 && v != 64) { snprintf(err, errn, "leaf_root is 0, 16, 32 or 64"); return -1; }
             t->leaf_root = (uint32_t)v;
@@ -220,6 +224,7 @@ static void mpr__gp_drop_tape(mpr__gp *g) {
     g->jit_len = 0;
     g->jit_words = 0;
     g->jit_root = 0;
+    g->jit_sub = 0;
     g->have_tape = 0;
 }
 
@@ -227,16 +232,24 @@ static void mpr__gp_drop_tape(mpr__gp *g) {
  * device): its guided point function and the backend's kernel text; for
  * a tape of at most MPR__GP_JROOT_MAX clauses also its interval function
  * (sound rules) and MPR__GP_JROOT defined, which turns on the root
- * kernels of the text (tuning jroot). */
-static mpr_status mpr__gp_leaf_text(const mpr__tape *t, const char *extra, char **src, size_t *len) {
+ * kernels of the text (tuning jroot); unless sub is 0, for a tape of at
+ * most MPR__GP_LEAFSUB_WORDS choice words the guided interval function
+ * too (outlined rules above MPR__GP_JROOT_MAX clauses) and
+ * MPR__GP_LEAFSUB, the sub-tile leaves (tuning leaf_sub). */
+static int mpr__gp_leaf_has_sub(const mpr__tape *t, int sub) {
+    return sub != 0 && (mpr__cg_choice_count(t) + 15u) / 16u <= MPR__GP_LEAFSUB_WORDS;
+}
+
+static mpr_status mpr__gp_leaf_text(const mpr__tape *t, int sub, const char *extra, char **src, size_t *len) {
     mpr__cg_options co;
     memset(&co, 0, sizeof co);
     co.dialect = MPR__CG_CUDA;
     co.what = MPR__CG_PT | MPR__CG_GUIDED;
-    if (t->n_clauses <= MPR__GP_JROOT_MAX) {
-        co.what |= MPR__CG_IV;
-        co.head = "#define MPR__GP_JROOT 1\n";
-    }
+    const int jroot = t->n_clauses <= MPR__GP_JROOT_MAX, leafsub = mpr__gp_leaf_has_sub(t, sub);
+    if (jroot || leafsub) co.what |= MPR__CG_IV;
+    if (!jroot && leafsub) co.outline = MPR__CG_IV;
+    co.head = jroot && leafsub ? "#define MPR__GP_JROOT 1\n#define MPR__GP_LEAFSUB 1\n"
+              : jroot ? "#define MPR__GP_JROOT 1\n" : leafsub ? "#define MPR__GP_LEAFSUB 1\n" : NULL;
     co.sound = 1;
     co.extra = extra;
     mpr__cg_text txt;
@@ -258,21 +271,21 @@ int mpr__gp_leaf_able(const mpr__gp *g) { return g->jit_words && (g->jit_src || 
 
 mpr_status mpr__gp_leaf_make(mpr__gp *g) {
     if (g->jit_src || !g->jit_tape) return MPR_OK;
-    mpr_status st = mpr__gp_leaf_text(mpr__tape_get(g->jit_tape), g->jit_extra, &g->jit_src, &g->jit_len);
+    mpr_status st = mpr__gp_leaf_text(mpr__tape_get(g->jit_tape), g->tune.leaf_sub, g->jit_extra, &g->jit_src, &g->jit_len);
     if (st != MPR_OK) return st;
     mpr_tape_free(g->jit_tape);
     g->jit_tape = NULL;
     return MPR_OK;
 }
 
-mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, const char *extra, char **src, size_t *len) {
+mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, int sub, const char *extra, char **src, size_t *len) {
     mpr_tape *rb = NULL;
     uint32_t d0 = 0, d1 = 0;
     *src = NULL;
     *len = 0;
     mpr_status st = mpr__tape_rebalance(tape, &rb, &d0, &d1);
     if (st) return st;
-    st = mpr__gp_leaf_text(mpr__gp_use_rebalanced(r, d0, d1) ? mpr__tape_get(rb) : mpr__tape_get(tape), extra, src, len);
+    st = mpr__gp_leaf_text(mpr__gp_use_rebalanced(r, d0, d1) ? mpr__tape_get(rb) : mpr__tape_get(tape), sub, extra, src, len);
     mpr_tape_free(rb);
     return st;
 }
@@ -481,8 +494,9 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             g->jit_map = (uint32_t)jit_at;
             g->jit_words = jit_words;
             g->jit_root = n <= MPR__GP_JROOT_MAX;
+            g->jit_sub = mpr__gp_leaf_has_sub(t, g->tune.leaf_sub);
             if (g->jit_eager) {
-                if ((st = mpr__gp_leaf_text(t, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
+                if ((st = mpr__gp_leaf_text(t, g->tune.leaf_sub, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
             } else if (use_rb) {
                 g->jit_tape = rb;           /* (the source is written when wanted) */
                 rb = NULL;
@@ -630,6 +644,12 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * 0.77-1.0x the interpreted root's frames at 512^2-4096^2,
      * bench/RESULTS.md "compiled root levels") */
     if (f->jroot == 1 && g->tune.jroot < 0 && !g->tune.leaf_root && !pinned) E0 = 16u;
+    /* The sub-tile leaves (tuning leaf_sub): root tiles of 32 or 64 under
+     * an interpreted or compiled root; sound frames (the module's interval
+     * rules are the sound ones: a fast frame's images stay the
+     * interpreter's). */
+    f->leafsub = leaf && g->jit_sub && g->tune.leaf_sub != 0 && f->sound && (f->jroot == 0 || f->jroot == 1) &&
+                 E0 >= 32u;
     static const uint32_t h2_16[] = {16, 8}, h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;
@@ -977,7 +997,12 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         } else if (f->jroot != 3) {
             mpr__gp_op_launch(f, k_root, g_root, T, sm_root, 0);
         }
-        if (leaf && f->jroot != 2) {
+        if (f->leafsub) {
+            /* a block of 256 a root tile (mpr__leafs_k2d; the kernel's
+             * slot 4) */
+            mpr__gp_op_launch(f, 0, (uint32_t)nroot, 256, 0, 4);
+            f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+        } else if (leaf && f->jroot != 2) {
             /* T threads a block (256 unless leaf_threads), E*E/T blocks a
              * root tile; jroot=3: no root level, every tile's pixels by
              * the unguided code (the compiled brute force) */
@@ -1088,7 +1113,8 @@ void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage, 
         s->ambiguous[l] = c->amb[l]; s->culled[l] = c->culled[l];
         s->tape_sum[l] = (double)c->tape_sum[l];
     }
-    s->points = f->leaf ? c->amb[0] * P->edge[0] * P->edge[0] : c->points;
+    /* (the sub-tile leaves count the pixels they draw) */
+    s->points = f->leaf && !f->leafsub ? c->amb[0] * P->edge[0] * P->edge[0] : c->points;
     s->point_clauses = (double)c->point_clauses;
     s->interval_clauses = (double)c->interval_clauses;
     s->root_clauses = g->n;

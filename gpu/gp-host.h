@@ -124,12 +124,27 @@ typedef struct mpr__gp_tuning {
                                           its interval, then its pixels), 3 no root level: the
                                           leaf kernel on every tile, unguided (the compiled
                                           brute force) */
+    int leaf_sub;                      /* 1: the compiled leaves cut each ambiguous root tile
+                                          into 32 sub-tiles, classified by the module's guided
+                                          interval code, their pixels guided by their own
+                                          choices (kernel mpr__leafs_k2d), where the module has
+                                          it (built so only then); 0 (the default): not, and the
+                                          module is built without it (measured slower but on
+                                          the largest views, and NVRTC 3-5x slower on long
+                                          tapes: bench/RESULTS.md) */
 } mpr__gp_tuning;
 
 /* The largest tape whose compiled-leaf module also has the interval
  * function (tuning jroot): inlined interval rules compile slowly (a
  * 6000-clause tape took NVRTC 15 minutes, bench/RESULTS.md). */
 #define MPR__GP_JROOT_MAX 1024u
+
+/* The most choice words a tape may have for its module to carry the
+ * sub-tile leaves (tuning leaf_sub): their kernel keeps 32 sub-tiles'
+ * words in group memory, at most 48 KiB. Tapes longer than
+ * MPR__GP_JROOT_MAX get the interval rules outlined (codegen's
+ * `outline`), which NVRTC compiles in a fraction of the time. */
+#define MPR__GP_LEAFSUB_WORDS 384u
 
 /* One step of a frame. LEAF: a kernel of the tape's compiled module (the
  * backend's; CUDA only, see mpr__gp.jit_*), `groups` blocks of `threads`:
@@ -165,6 +180,7 @@ typedef struct mpr__gp_frame {
     int leaf;                   /* the compiled leaves draw this 2D frame */
     int jroot;                  /* ... and their root level is compiled too:
                                    1 a kernel of its own, 2 fused, 3 none (tuning jroot) */
+    int leafsub;                /* ... by the sub-tile kernel (tuning leaf_sub) */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */
@@ -218,6 +234,8 @@ typedef struct mpr__gp {
     uint32_t jit_map, jit_words;
     int jit_root;               /* the module has the root kernels (a tape of at
                                    most MPR__GP_JROOT_MAX clauses) */
+    int jit_sub;                /* the module has the sub-tile leaves (tuning
+                                   leaf_sub; at most MPR__GP_LEAFSUB_WORDS words) */
     int jit_frame;              /* 1: the compiled leaves; 2: they, with no
                                    root level when jroot is auto (jroot=3) */
 } mpr__gp;
@@ -240,10 +258,10 @@ mpr_status mpr__gp_leaf_make(mpr__gp *g);
 
 /* The module source of the compiled leaves for tape t as it goes to the
  * device (rebalanced as mpr__gp_upload would, with tuning rebalance r:
- * -1 auto), with kernel text `extra`: what mpr__gp_upload puts in jit_src,
+ * -1 auto; sub: tuning leaf_sub), with kernel text `extra`: what mpr__gp_upload puts in jit_src,
  * for tools that compile it ahead (bench/gpu-brute --prebuild-leaf). The
  * caller frees *src. */
-mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, const char *extra, char **src, size_t *len);
+mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, int sub, const char *extra, char **src, size_t *len);
 
 /* Arena offsets of what mpr__gp_upload prepared: constants (float, then
  * double) and the root region, which starts the pool. */

@@ -624,7 +624,9 @@ static void test_leaf(void) {
                                       "jit=1,jit_wait=-1,jroot=1", "jit=1,jit_wait=-1,jroot=2",
                                       "jit=1,jit_wait=-1,jroot=1,leaf_root=64", "jit=1,jit_wait=-1,jroot=2,leaf_root=16",
                                       "jit=1,jit_wait=-1,jroot=2,leaf_root=64,graph=0", "jit=1,jit_wait=-1,jroot=3",
-                                      "jit=1,jit_wait=-1,jroot=3,leaf_root=16,leaf_threads=64"};
+                                      "jit=1,jit_wait=-1,jroot=3,leaf_root=16,leaf_threads=64",
+                                      "jit=1,jit_wait=-1,leaf_sub=1", "jit=1,jit_wait=-1,leaf_sub=1,leaf_root=64",
+                                      "jit=1,jit_wait=-1,leaf_sub=1,jroot=1,leaf_root=32", "jit=1,jit_wait=-1,leaf_sub=1,graph=0"};
     static const uint32_t sizes[][2] = {{256, 200}, {700, 513}};
     for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
         mpr_backend_options o;
@@ -647,7 +649,8 @@ static void test_leaf(void) {
                 /* (auto measures both paths over its first frames) */
                 for (int rep = 0; rep < (k == 2 ? 4 : 1); rep++) check(be, name, t, &v, 2);
             }
-            if (k == 0) {
+            const int sub = strstr(tun[k], "leaf_sub=1") != NULL;
+            if (k == 0 || (sub && !strchr(strstr(tun[k], "leaf_sub=1"), ','))) {
                 mpr_view v;
                 mpr_view_init(&v, 512, 512, 0);
                 mpr_stats s;
@@ -659,13 +662,17 @@ static void test_leaf(void) {
                 mpr_status st = mpr_render_2d(be, t, &v, &p, &im);
                 /* (32^2 roots: the leaves' choice up to 1024^2 pixels; 16^2
                  * for a tape of at most 1024 clauses, whose root is
-                 * compiled too: tuning jroot auto) */
+                 * compiled too: tuning jroot auto. With leaf_sub=1 on 32^2
+                 * roots the sub-tile leaves draw: only the pixels of
+                 * ambiguous sub-tiles are points, fewer than the
+                 * ambiguous root tiles hold.) */
                 const uint32_t want = s.root_clauses <= 1024 ? 16u : 32u;
-                ok(st == MPR_OK && s.levels == 1 && s.tile_size[0] == want &&
-                       s.points == s.ambiguous[0] * want * want && s.points > 0,
-                   "%s 512^2 drawn by the compiled leaves: %u level(s), %llu ambiguous root tiles of %u^2, %llu points",
-                   models[m], s.levels, (unsigned long long)s.ambiguous[0], s.tile_size[0],
-                   (unsigned long long)s.points);
+                const unsigned long long all = (unsigned long long)s.ambiguous[0] * want * want;
+                ok(st == MPR_OK && s.levels == 1 && s.tile_size[0] == want && s.points > 0 &&
+                       (want == 16u || !sub ? s.points == all : s.points < all),
+                   "%s: %s 512^2 drawn by the compiled leaves: %u level(s), %llu ambiguous root tiles of %u^2, "
+                   "%llu points (%s)", tun[k], models[m], s.levels, (unsigned long long)s.ambiguous[0], s.tile_size[0],
+                   (unsigned long long)s.points, want == 16u || !sub ? "every pixel of them" : "sub-tiles: fewer than theirs");
                 mpr_image_release(&im);
             }
             tape_done(t);
