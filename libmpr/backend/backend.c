@@ -283,8 +283,14 @@ static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
     if (!mpr__tape_get(tape)) return mpr__be_fail(be, MPR_ERR_INVALID, "not a live tape");
     if (params && (params->precision < MPR_PRECISION_SOUND || params->precision > MPR_PRECISION_F64))
         return mpr__be_fail(be, MPR_ERR_INVALID, "unknown precision %d", (int)params->precision);
-    mpr_backend_caps caps;
-    mpr__caps(be, &caps);
+    if (!be->have_fixed) {
+        mpr_backend_caps c;
+        mpr__caps(be, &c);
+        be->fixed_precisions = c.precisions;
+        be->fixed_features = c.features;
+        be->have_fixed = 1;
+    }
+    const struct { unsigned precisions, features; } caps = {be->fixed_precisions, be->fixed_features};
     mpr_precision prec = params ? params->precision : MPR_PRECISION_SOUND;
     if (!(caps.precisions & (1u << prec)))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' (%s) has no %s precision mode",

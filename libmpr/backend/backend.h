@@ -71,6 +71,11 @@ struct mpr_backend {
         int have[4];                 /* mpr_frame_image rendered */
         mpr_pixel_format format[4];
     } kept;
+    /* what every render checks (precisions, features): fixed for the
+     * backend's life, so asked once (a backend's caps may query the
+     * device: cudaMemGetInfo is a driver call of microseconds) */
+    int have_fixed;
+    unsigned fixed_precisions, fixed_features;
 };
 
 #define MPR__BACKEND_MAGIC 0xbacc0de5u
