@@ -734,13 +734,15 @@ static int mpr__cu_graph_fits(const mpr__cu_ctx *c, const mpr__gp_frame *f) {
            !memcmp(c->gops, f->ops, sizeof(mpr__gp_op) * (size_t)f->nops);
 }
 
-static mpr_status mpr__cu_run(mpr_backend *be, mpr__cu_ctx *c, const mpr__gp_frame *f) {
+/* timed: record the events around the frame (statistics' device time,
+ * jit auto's timing); a frame nobody times skips them, two driver calls. */
+static mpr_status mpr__cu_run(mpr_backend *be, mpr__cu_ctx *c, const mpr__gp_frame *f, int timed) {
     mpr_status st = MPR_OK;
     memcpy(c->stage, &f->P, sizeof f->P);
     const int use_graph = c->gp.tune.graph != 0 && c->gp.tune.fault == 0;
     /* (with graphs ev0 follows a new frame's capture, so that the device
      * time, which jit auto compares between paths, holds no host work) */
-    if (!use_graph) MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+    if (!use_graph && timed) MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
     if (use_graph) {
         if (!mpr__cu_graph_fits(c, f)) {
             mpr__cu_drop_graph(c);
@@ -756,13 +758,13 @@ static mpr_status mpr__cu_run(mpr_backend *be, mpr__cu_ctx *c, const mpr__gp_fra
             c->garena = c->arena;
             c->gstage = c->stage;
         }
-        MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
+        if (timed) MPR__CU_TRY(cudaEventRecord(c->ev0, c->stream), "cudaEventRecord");
         MPR__CU_TRY(cudaGraphLaunch(c->graph, c->stream), "launching a frame");
     } else {
         cudaError_t e = mpr__cu_enqueue(c, f);
         if (e != cudaSuccess) { st = mpr__cu_fail(be, e, "enqueueing a frame"); goto fail; }
     }
-    MPR__CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
+    if (timed) MPR__CU_TRY(cudaEventRecord(c->ev1, c->stream), "cudaEventRecord");
     MPR__CU_TRY(cudaStreamSynchronize(c->stream), "rendering");
     return MPR_OK;
 fail:
@@ -781,11 +783,13 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
     if (!c->gp.have_tape) return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: no tape uploaded");
     c->gp.jit_frame = mpr__cu_leaf_pick(be, c, view, params, is3d, &st);
     if (st != MPR_OK) return st;
+    /* (jit auto times 2D frames while it has a module to choose by) */
+    const int timed = params->stats != NULL || (!is3d && c->gp.tune.jit < 0 && mpr__gp_leaf_able(&c->gp));
     for (int attempt = 0;; attempt++) {
         if ((st = mpr__gp_plan(be, &c->gp, &f, xf, view, params, is3d, depth, normals, shaded))) return st;
         if ((st = mpr__cu_arena(be, c, f.arena_bytes)) || (st = mpr__cu_stage(be, c, f.stage_bytes))) return st;
         if (!c->arena_has_root && (st = mpr__cu_put_root(be, c))) return st;
-        if ((st = mpr__cu_run(be, c, &f))) return st;
+        if ((st = mpr__cu_run(be, c, &f, timed))) return st;
         int r = mpr__gp_after(be, &c->gp, &f, c->stage + MPR__CU_STAGE_RES, &st);
         if (r < 0) return st;
         if (r == 0) break;
