@@ -918,6 +918,10 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
     uint64_t hm0 = 0, hm1 = 0;
     if (!is3d) {
         P->pitch = ntx * E0 / 8u;
+        /* 2D: the counters right before the mask bits, as far apart as
+         * in staging, so that one copy brings both back */
+        P->off_ctr = off;
+        off += MPR__GP_STAGE_OUT;
         P->off_bits = off;
         if (leaf) {
             P->leaf.off_bits = off;
@@ -976,7 +980,8 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * and a read fewer, 6 us of hello-world's 23 us frame at 512^2 on an
      * H100, bench/RESULTS.md.) */
     f->no_ctr = leaf && f->jroot >= 1 && !P->stats;
-    if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, sizeof(mpr__gp_counters), 0);
+    /* (2D: the whole header the one copy back reads) */
+    if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, P->off_ctr, is3d ? sizeof(mpr__gp_counters) : MPR__GP_STAGE_OUT, 0);
     if (is3d) mpr__gp_op_mem(f, MPR__GP_OP_CLEAR, hm0, hm1 - hm0, 0);
     /* 2D root tiles past the view's edge leave mask bytes there unwritten,
      * which the copy of whole rows reads: cleared, so that it reads no
@@ -1020,9 +1025,14 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         const uint64_t nbytes = (uint64_t)mpr__gp_div_up(P->w, 8) * P->h;
         mpr__gp_op_launch(f, MPR__GP_K_WIDEN, mpr__gp_groups(g, MPR__GP_K_WIDEN, 64, 0, mpr__gp_div_up(nbytes, 64)), 64, 0, 0);
     }
-    if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
-    /* (tuning output=0 and kept frames: the images stay on the device) */
-    if (!f->no_output) mpr__gp_op_reads(f);
+    /* (tuning output=0 and kept frames: the images stay on the device;
+     * a 2D frame reads its counters and bits in one copy) */
+    if (!is3d && !f->no_ctr && !f->no_output) {
+        mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, MPR__GP_STAGE_OUT + (uint64_t)P->pitch * P->h, 0);
+    } else {
+        if (!f->no_ctr) mpr__gp_op_mem(f, MPR__GP_OP_READ, P->off_ctr, sizeof(mpr__gp_counters), 0);
+        if (!f->no_output) mpr__gp_op_reads(f);
+    }
     return MPR_OK;
 }
 
