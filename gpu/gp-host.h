@@ -263,6 +263,11 @@ mpr_status mpr__gp_leaf_make(mpr__gp *g);
  * caller frees *src. */
 mpr_status mpr__gp_leaf_source(const mpr_tape *tape, int r, int sub, const char *extra, char **src, size_t *len);
 
+/* Widens one row of w mask bits (least significant first) into w GRAY8
+ * pixels, 0 or 255: simd 1 with AVX2 where the CPU has it (x86-64), 0
+ * with the byte table only (bench/widen-bench compares them). */
+void mpr__gp_widen_row(const uint8_t *src, uint8_t *dst, uint32_t w, int simd);
+
 /* Arena offsets of what mpr__gp_upload prepared: constants (float, then
  * double) and the root region, which starts the pool. */
 uint64_t mpr__gp_off_consts(const mpr__gp *g);

@@ -15,6 +15,13 @@ tests_test_waves_LDFLAGS = -static
 tests_test_waves_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
 TESTS += tests/test-waves
 
+# The host's widening of mask bits into GRAY8 (table against AVX2), static
+# for the same reason.
+noinst_PROGRAMS += bench/widen-bench
+bench_widen_bench_CPPFLAGS = $(AM_CPPFLAGS) -I$(top_srcdir)/gpu -I$(top_srcdir)/libmpr -I$(top_srcdir)/programs
+bench_widen_bench_LDFLAGS = -static
+bench_widen_bench_LDADD = libmpr.la -lm $(PTHREAD_LIBS)
+
 # Device faults, host threads and memory limits, for each GPU backend
 # present (SKIP otherwise).
 check_PROGRAMS += tests/test-cuda-faults
