@@ -57,5 +57,21 @@
 (test-raises "text of a number" 'wrong-type-arg (text 42))
 (test-raises "a bad alignment" 'wrong-type-arg (text "a" #[0 0] #:align 'justified))
 (test-assert "text is 2D" (equal? '(x y) (shape-variables (text "Hello"))))
+;; The walks over a shape's tree (shape-variables, shape-children, the
+;; printer) hold the tree while the shape itself may be collected: a fresh
+;; temporary each time, the collector run often. Before 2026-12-25 a
+;; loop of 3000 shape-variables calls like these crashed in 2 of 12 runs
+;; (a use after free), and CI's guile-text once; this one catches it only
+;; sometimes.
+(test-assert "tree walks survive their shape's collection"
+  (let loop ((i 0) (ok #t))
+    (if (= i 2000)
+        ok
+        (begin
+          (when (zero? (modulo i 10)) (gc))
+          (loop (+ i 1)
+                (and ok (equal? '(x y) (shape-variables (text "Hello")))
+                     (= 2 (length (shape-children (text "Hi"))))
+                     (string? (object->string (text "a")))))))))
 
 (test-end "guile-text")

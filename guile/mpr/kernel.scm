@@ -168,6 +168,13 @@ status symbol (MPR_ERR_...) is the one datum of its rest list."
   ;; A new reference to the tree of the shape S, for a consuming call.
   (mpr-tree-ref (shape-ptr s)))
 
+(define (call-with-tree s proc)
+  ;; Calls PROC with the tree of the shape S, held by a reference of its
+  ;; own until PROC returns: a walk over the tree's raw pointers must not
+  ;; outlive the tree if S is collected meanwhile (its finalizer unrefs).
+  (let ((p (ref s)))
+    (dynamic-wind (lambda () #f) (lambda () (proc p)) (lambda () (mpr-tree-unref p)))))
+
 (define (number->shape n)
   "The constant shape of the real number N, kept in double precision (the
 f64 mode uses it as it is, the f32 modes rounded to single precision)."
@@ -503,11 +510,12 @@ an S-expression operator name such as + max sqrt atan2."
 (define (shape-children s)
   "The operands of the root operation of the shape S, as a list of zero,
 one or two shapes."
-  (let* ((p (shape-ptr (ensure-shape s "shape-children")))
-         (a (mpr-tree-lhs p)) (b (mpr-tree-rhs p)))
-    (cond ((null-pointer? a) '())
-          ((null-pointer? b) (list (borrowed->shape a)))
-          (else (list (borrowed->shape a) (borrowed->shape b))))))
+  (call-with-tree (ensure-shape s "shape-children")
+    (lambda (p)
+      (let ((a (mpr-tree-lhs p)) (b (mpr-tree-rhs p)))
+        (cond ((null-pointer? a) '())
+              ((null-pointer? b) (list (borrowed->shape a)))
+              (else (list (borrowed->shape a) (borrowed->shape b))))))))
 
 (define (shape-size s)
   "The number of distinct nodes of the shape S (constants and coordinates
@@ -528,20 +536,22 @@ shapes built the same way have the same id while both are alive."
 (define (shape-variables s)
   "The coordinates the shape S depends on: a sublist of (x y z)."
   (let ((seen (make-hash-table)) (found '()))
-    (let loop ((stack (list (shape-ptr (ensure-shape s "shape-variables")))))
-      (unless (null? stack)
-        (let* ((p (car stack)) (addr (pointer-address p)))
-          (if (hashv-ref seen addr)
-              (loop (cdr stack))
-              (let ((op (mpr-tree-op p)))
-                (hashv-set! seen addr #t)
-                (cond ((= op OP_VAR_X) (set! found (cons 'x found)))
-                      ((= op OP_VAR_Y) (set! found (cons 'y found)))
-                      ((= op OP_VAR_Z) (set! found (cons 'z found))))
-                (let ((a (mpr-tree-lhs p)) (b (mpr-tree-rhs p)))
-                  (loop (append (if (null-pointer? a) '() (list a))
-                                (if (null-pointer? b) '() (list b))
-                                (cdr stack)))))))))
+    (call-with-tree (ensure-shape s "shape-variables")
+      (lambda (root)
+        (let loop ((stack (list root)))
+          (unless (null? stack)
+            (let* ((p (car stack)) (addr (pointer-address p)))
+              (if (hashv-ref seen addr)
+                  (loop (cdr stack))
+                  (let ((op (mpr-tree-op p)))
+                    (hashv-set! seen addr #t)
+                    (cond ((= op OP_VAR_X) (set! found (cons 'x found)))
+                          ((= op OP_VAR_Y) (set! found (cons 'y found)))
+                          ((= op OP_VAR_Z) (set! found (cons 'z found))))
+                    (let ((a (mpr-tree-lhs p)) (b (mpr-tree-rhs p)))
+                      (loop (append (if (null-pointer? a) '() (list a))
+                                    (if (null-pointer? b) '() (list b))
+                                    (cdr stack)))))))))))
     (filter (lambda (v) (memq v found)) '(x y z))))
 
 ;; The shortest decimal that reads back as the same single float.
@@ -571,20 +581,22 @@ shapes built the same way have the same id while both are alive."
     (define (put str)
       (set! count (+ count (string-length str)))
       (display str port))
-    (let/ec done
-      (let walk ((p (shape-ptr s)))
-        (when (> count limit) (put " ...") (done #f))
-        (let ((op (mpr-tree-op p)))
-          (cond ((= op OP_CONST) (put (float->string (mpr-tree-value p))))
-                ((= op OP_VAR_X) (put "x"))
-                ((= op OP_VAR_Y) (put "y"))
-                ((= op OP_VAR_Z) (put "z"))
-                (else
-                 (put "(") (put (symbol->string (car (op-info op))))
-                 (put " ") (walk (mpr-tree-lhs p))
-                 (let ((b (mpr-tree-rhs p)))
-                   (unless (null-pointer? b) (put " ") (walk b)))
-                 (put ")"))))))
+    (call-with-tree s
+      (lambda (root)
+        (let/ec done
+          (let walk ((p root))
+            (when (> count limit) (put " ...") (done #f))
+            (let ((op (mpr-tree-op p)))
+              (cond ((= op OP_CONST) (put (float->string (mpr-tree-value p))))
+                    ((= op OP_VAR_X) (put "x"))
+                    ((= op OP_VAR_Y) (put "y"))
+                    ((= op OP_VAR_Z) (put "z"))
+                    (else
+                     (put "(") (put (symbol->string (car (op-info op))))
+                     (put " ") (walk (mpr-tree-lhs p))
+                     (let ((b (mpr-tree-rhs p)))
+                       (unless (null-pointer? b) (put " ") (walk b)))
+                     (put ")"))))))))
     (get-output-string port)))
 
 (define-method (write (s <shape>) port)
