@@ -652,8 +652,7 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * an interpreted or compiled root; sound frames (the module's interval
      * rules are the sound ones: a fast frame's images stay the
      * interpreter's). */
-    f->leafsub = leaf && g->jit_sub && g->tune.leaf_sub != 0 && f->sound && (f->jroot == 0 || f->jroot == 1) &&
-                 E0 >= 32u;
+    f->leafsub = leaf && g->jit_sub && f->sound && (f->jroot == 0 || f->jroot == 1) && E0 >= 32u;
     static const uint32_t h2_16[] = {16, 8}, h2_32[] = {32, 8}, h2_64[] = {64, 8}, h2_256[] = {256, 64, 8}, h2_512[] = {512, 64, 8};
     static const uint32_t h3_32[] = {32, 8, 4}, h3_64[] = {64, 16, 4}, h3_256[] = {256, 64, 16, 4};
     const uint32_t *edges;
@@ -1181,8 +1180,8 @@ __attribute__((target("avx2"))) static uint32_t mpr__gp_widen_avx2(const uint8_t
 }
 #endif
 
-void mpr__gp_widen_row(const uint8_t *src, uint8_t *dst, uint32_t w, int simd) {
-    pthread_once(&mpr__gp_lut_once, mpr__gp_lut_init);
+/* (the table and the CPU check made: mpr__gp_lut_once) */
+static void mpr__gp_widen(const uint8_t *src, uint8_t *dst, uint32_t w, int simd) {
     const uint32_t nb = w / 8;
     uint32_t b0 = 0;
 #ifdef MPR__GP_WIDEN_AVX2
@@ -1192,6 +1191,11 @@ void mpr__gp_widen_row(const uint8_t *src, uint8_t *dst, uint32_t w, int simd) {
 #endif
     for (uint32_t b = b0; b < nb; b++) memcpy(dst + 8 * (size_t)b, &mpr__gp_lut[src[b]], 8);
     for (uint32_t i = nb * 8; i < w; i++) dst[i] = ((src[i >> 3] >> (i & 7)) & 1) ? 255 : 0;
+}
+
+void mpr__gp_widen_row(const uint8_t *src, uint8_t *dst, uint32_t w, int simd) {
+    pthread_once(&mpr__gp_lut_once, mpr__gp_lut_init);
+    mpr__gp_widen(src, dst, w, simd);
 }
 
 static void mpr__gp_out_rows(const mpr__gp_out *o) {
@@ -1209,7 +1213,7 @@ static void mpr__gp_out_rows(const mpr__gp_out *o) {
                 memcpy(dst, src, nr);
                 if (w & 7) dst[nr - 1] &= (uint8_t)((1u << (w & 7)) - 1u);
             } else {
-                mpr__gp_widen_row(src, dst, w, 1);
+                mpr__gp_widen(src, dst, w, 1);
             }
         }
         if (o->depth)

@@ -290,18 +290,17 @@ static mpr_status mpr__prepare(mpr_backend *be, const mpr_tape *tape,
         be->fixed_features = c.features;
         be->have_fixed = 1;
     }
-    const struct { unsigned precisions, features; } caps = {be->fixed_precisions, be->fixed_features};
     mpr_precision prec = params ? params->precision : MPR_PRECISION_SOUND;
-    if (!(caps.precisions & (1u << prec)))
+    if (!(be->fixed_precisions & (1u << prec)))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' (%s) has no %s precision mode",
                             be->iface->name, be->device, pnames[prec]);
-    if (!(caps.features & feature))
+    if (!(be->fixed_features & feature))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' cannot render %s",
                             be->iface->name, feature == MPR_CAP_3D ? "3D" : "2D");
-    if (params && params->trace && !(caps.features & MPR_CAP_TRACE))
+    if (params && params->trace && !(be->fixed_features & MPR_CAP_TRACE))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' has no per-tile trace",
                             be->iface->name);
-    if (params && params->on_device && (!(caps.features & MPR_CAP_DEVICE_FRAMES) || !be->iface->fetch))
+    if (params && params->on_device && (!(be->fixed_features & MPR_CAP_DEVICE_FRAMES) || !be->iface->fetch))
         return mpr__be_fail(be, MPR_ERR_UNSUPPORTED, "backend '%s' keeps no frames on a device",
                             be->iface->name);
     be->kept.valid = 0;         /* this render reuses the device memory */
