@@ -67,11 +67,15 @@ typedef struct mpr__cu_ctx {
     mpr__cuda_jit *jit;
     mpr__cuda_jit_mod *jmod;             /* the uploaded tape's module, or NULL */
     cudaKernel_t jk;                     /* its kernel, once READY and loaded */
-    cudaKernel_t jrk[4];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them,
-                                            and the sub-tile leaves (leaf_sub) */
+    cudaKernel_t jrk[7];                 /* its root kernels (tuning jroot 1, 2, 3), if it has them,
+                                            the sub-tile leaves (leaf_sub), the 3D points and
+                                            merge (jit3d) and the 3D last interval level (jit3d=2) */
     int jdead;                           /* NVRTC missing or a module failed: interpret */
+    int jtime;                           /* auto: this frame's device time is wanted (a turn or
+                                            a path tried again; not the settled best path's) */
     uint32_t jframes;                    /* 2D frames of this tape so far */
-    struct { uint32_t w, h; int prec, last; float ms[3]; uint32_t n[3], count; } jv;   /* auto: the view's times per path */
+    struct { uint32_t w, h, d; int prec, last; float ms[3]; uint32_t n[3], count; } jvs[2];   /* auto: the view's times
+                                            per path, 2D and 3D */
 
     /* the mesher's worker states, kept for the next mesh (streams, device
      * and pinned buffers cost milliseconds to make) */
@@ -194,6 +198,174 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "    }\n"
     "}\n"
     "#endif\n"
+    "#ifdef MPR__GP_LEAF3D\n"
+    "typedef struct mpr__gp_leaf3 {\n"
+    "    unsigned long long off_jw, off_list, off_plist, off_n, off_points;\n"
+    "    unsigned long long off_hm[5];\n"
+    "    unsigned long long off_depth, off_norm, off_shade, off_ctr, off_w;\n"
+    "    unsigned w, h, d, nlev;\n"
+    "    unsigned edge[4];\n"
+    "    unsigned hmw[5], mode;\n"
+    "    unsigned ntx, nty, words, cap;\n"
+    "    unsigned stats, want_normals, shade_rgb, pcap;\n"
+    "    float light[3], pad2;\n"
+    "} mpr__gp_leaf3;\n"
+    "static_assert(sizeof(mpr__gp_leaf3) == 224, \"mpr__gp_leaf3 of gpu/gp-format.h\");\n"
+    "typedef struct mpr__l3_tile { unsigned tape, xy, z, pad; } mpr__l3_tile;   /* gp-format.h's mpr__gp_tile */\n"
+    "/* the choice words of the root tile holding voxel (i, j, k) */\n"
+    "static __device__ __forceinline__ const mpr__u32 *mpr__l3_words(const mpr__gp_leaf3 *L, const unsigned char *arena,\n"
+    "                                                               unsigned i, unsigned j, unsigned k) {\n"
+    "    const unsigned E = L->edge[0];\n"
+    "    return (const mpr__u32 *)(arena + L->off_jw) + (unsigned long long)(((k / E) * L->nty + j / E) * L->ntx + i / E) * L->words;\n"
+    "}\n"
+    "/* the pipeline's mpr__gp_hidden: does a heightmap already hold a depth above layer k? */\n"
+    "static __device__ __forceinline__ int mpr__l3_hidden_upto(const mpr__gp_leaf3 *L, const unsigned char *arena, unsigned upto,\n"
+    "                                                          unsigned i, unsigned j, unsigned k) {\n"
+    "    unsigned m = 0u;\n"
+    "    for (unsigned l = 0u; l <= upto; l++) {\n"
+    "        const unsigned e = l < L->nlev ? L->edge[l] : 1u;\n"
+    "        const volatile unsigned long long *hm = (const volatile unsigned long long *)(arena + L->off_hm[l]);\n"
+    "        const unsigned d = (unsigned)(hm[(unsigned long long)(j / e) * L->hmw[l] + i / e] >> 32);\n"
+    "        m = d > m ? d : m;\n"
+    "    }\n"
+    "    return m > k;\n"
+    "}\n"
+    "static __device__ __forceinline__ int mpr__l3_hidden(const mpr__gp_leaf3 *L, const unsigned char *arena, unsigned i,\n"
+    "                                                     unsigned j, unsigned k) {\n"
+    "    return mpr__l3_hidden_upto(L, arena, L->nlev, i, j, k);\n"
+    "}\n"
+    "/* the points of 3D frames (gp-space.inc's points_): a block of 64 a 4^3\n"
+    " * tile of the last level's list, a thread a voxel, the guided point code\n"
+    " * with its root tile's words; the filled voxels into the per-pixel\n"
+    " * heightmap (depth only: the merge finds the words by position) */\n"
+    "extern \"C\" __global__ void __launch_bounds__(64)\n"
+    "mpr__leaf_k3d(const mpr__xform *xfp, const mpr__gp_leaf3 *L, unsigned char *arena) {\n"
+    "    const unsigned lid = threadIdx.x, n = *(const unsigned *)(arena + L->off_n);\n"
+    "    const unsigned nitems = n < L->cap ? n : L->cap;\n"
+    "    const mpr__l3_tile *list = (const mpr__l3_tile *)(arena + L->off_list);\n"
+    "    unsigned long long *hm = (unsigned long long *)(arena + L->off_hm[L->nlev]);\n"
+    "    const mpr__xform xf = *xfp;\n"
+    "    for (unsigned it = blockIdx.x; it < nitems; it += gridDim.x) {\n"
+    "        const mpr__l3_tile e = list[it];\n"
+    "        const unsigned i = (e.xy & 0xffffu) * 4u + (lid & 3u), j = (e.xy >> 16) * 4u + ((lid >> 2) & 3u), k = e.z * 4u + (lid >> 4);\n"
+    "        int active = i < L->w && j < L->h && k < L->d;\n"
+    "        if (active && mpr__l3_hidden(L, arena, i, j, k)) active = 0;\n"
+    "        int in = 0;\n"
+    "        if (active) {\n"
+    "            float q[3];\n"
+    "            mpr__point(&xf, mpr__world(&xf, 0, (double)i), mpr__world(&xf, 1, (double)j), mpr__world(&xf, 2, (double)k), q);\n"
+    "            const mpr__u32 *cw = L->mode == 2u ? (const mpr__u32 *)(arena + L->off_w) + (unsigned long long)e.tape * L->words\n"
+    "                                               : mpr__l3_words(L, arena, i, j, k);\n"
+    "            in = mpr__cg_pt_g(q[0], q[1], q[2], cw, 1u) < 0.0f;\n"
+    "        }\n"
+    "        if (L->stats) {\n"
+    "            const unsigned m = __ballot_sync(0xffffffffu, active);\n"
+    "            if ((lid & 31u) == 0u && m) atomicAdd((unsigned long long *)(arena + L->off_points), (unsigned long long)__popc(m));\n"
+    "        }\n"
+    "        if (in) atomicMax(hm + (unsigned long long)j * L->w + i, (unsigned long long)(k + 1u) << 32);\n"
+    "    }\n"
+    "}\n"
+    "#ifdef MPR__GP_LEAF3D_IV\n"
+    "/* mode 2: the last interval level (gp-space.inc's tiles_ at level nlev - 1):\n"
+    " * a block of 64 a parent tile of list nlev - 1, a thread one of its 4^3\n"
+    " * children, the guided interval code with the root tile's words; an\n"
+    " * ambiguous child goes to list nlev with its refined words (its entry's\n"
+    " * tape: their slot), a filled one into heightmap nlev - 1 */\n"
+    "extern \"C\" __global__ void __launch_bounds__(64)\n"
+    "mpr__tiles_k3d(const mpr__xform *xfp, const mpr__gp_leaf3 *L, unsigned char *arena) {\n"
+    "    extern __shared__ mpr__u32 sw[];               /* words x 64, interleaved */\n"
+    "    const unsigned lid = threadIdx.x, lev = L->nlev - 1u, pe = L->edge[lev - 1u], ce = L->edge[lev];\n"
+    "    const unsigned pn = *(const unsigned *)(arena + L->off_n - 4u);\n"
+    "    const unsigned nitems = pn < L->pcap ? pn : L->pcap;\n"
+    "    const mpr__l3_tile *plist = (const mpr__l3_tile *)(arena + L->off_plist);\n"
+    "    mpr__l3_tile *list = (mpr__l3_tile *)(arena + L->off_list);\n"
+    "    unsigned long long *ctr = (unsigned long long *)(arena + L->off_ctr);\n"
+    "    unsigned *n = (unsigned *)(arena + L->off_n), *ovf = (unsigned *)(arena + L->off_ctr + 220u);\n"
+    "    unsigned long long *hm = (unsigned long long *)(arena + L->off_hm[lev]);\n"
+    "    const mpr__xform xf = *xfp;\n"
+    "    const unsigned f = pe / ce, cx = lid % f, cy = (lid / f) % f, cz = lid / (f * f);   /* (f: 4 or 2) */\n"
+    "    for (unsigned it = blockIdx.x; it < nitems; it += gridDim.x) {\n"
+    "        const mpr__l3_tile e = plist[it];\n"
+    "        const unsigned i0 = (e.xy & 0xffffu) * pe + cx * ce, j0 = (e.xy >> 16) * pe + cy * ce, k0 = e.z * pe + cz * ce;\n"
+    "        if (lid >= f * f * f || i0 >= L->w || j0 >= L->h || k0 >= L->d) continue;\n"
+    "        const unsigned i1 = (i0 + ce < L->w ? i0 + ce : L->w) - 1u, j1 = (j0 + ce < L->h ? j0 + ce : L->h) - 1u;\n"
+    "        const unsigned k1 = (k0 + ce < L->d ? k0 + ce : L->d) - 1u;\n"
+    "        if (mpr__l3_hidden_upto(L, arena, lev, i0, j0, k1)) {\n"
+    "            if (L->stats) atomicAdd(ctr + 16u + lev, 1ull);\n"
+    "            continue;\n"
+    "        }\n"
+    "        mpr__iv b[3];\n"
+    "        mpr__box(&xf, 0, (double)i0, (double)i1, (double)j0, (double)j1, (double)k0, (double)k1, b);\n"
+    "        for (int a = 0; a < 3; a++) b[a] = mpr__iv_norm(b[a]);\n"
+    "        const mpr__iv r = mpr__cg_iv_g(b[0], b[1], b[2], mpr__l3_words(L, arena, i0, j0, k0), 1u, sw + lid, 64u);\n"
+    "        const int cls = r.hi < 0.0f ? -1 : (r.lo >= 0.0f ? 1 : 0);\n"
+    "        if (L->stats) {\n"
+    "            atomicAdd(ctr + lev, 1ull);\n"
+    "            atomicAdd(ctr + (cls < 0 ? 4u : cls > 0 ? 8u : 12u) + lev, 1ull);\n"
+    "        }\n"
+    "        if (cls > 0) continue;\n"
+    "        if (cls < 0) {\n"
+    "            atomicMax(hm + (unsigned long long)(j0 / ce) * L->hmw[lev] + i0 / ce, (unsigned long long)(k1 + 1u) << 32);\n"
+    "            continue;\n"
+    "        }\n"
+    "        const unsigned idx = atomicAdd(n, 1u);\n"
+    "        if (idx >= L->cap) { atomicOr(ovf, 2u); continue; }\n"
+    "        mpr__u32 *wd = (mpr__u32 *)(arena + L->off_w) + (unsigned long long)idx * L->words;\n"
+    "        for (unsigned q = 0u; q < L->words; q++) wd[q] = sw[q * 64u + lid];\n"
+    "        mpr__l3_tile t;\n"
+    "        t.tape = idx; t.xy = (i0 / ce) | ((j0 / ce) << 16); t.z = k0 / ce; t.pad = 0u;\n"
+    "        list[idx] = t;\n"
+    "    }\n"
+    "}\n"
+    "#endif\n"
+    "/* the 3D output (gp-space.inc's merge_): a block of 64 = 8 x 8 pixels,\n"
+    " * the depth from the heightmaps, the normal at the visible voxel by the\n"
+    " * guided derivative code with its root tile's words, seeded with the\n"
+    " * view's Jacobian */\n"
+    "extern \"C\" __global__ void __launch_bounds__(64)\n"
+    "mpr__merge_k3d(const mpr__xform *xfp, const mpr__gp_leaf3 *L, unsigned char *arena) {\n"
+    "    const unsigned lid = threadIdx.x, nbx = (L->w + 7u) / 8u, nb = nbx * ((L->h + 7u) / 8u);\n"
+    "    unsigned short *o_depth = L->off_depth ? (unsigned short *)(arena + L->off_depth) : 0;\n"
+    "    unsigned char *o_norm = L->off_norm ? arena + L->off_norm : 0;\n"
+    "    unsigned char *o_shade = L->off_shade ? arena + L->off_shade : 0;\n"
+    "    const mpr__xform xf = *xfp;\n"
+    "    float light[3];\n"
+    "    light[0] = L->light[0]; light[1] = L->light[1]; light[2] = L->light[2];\n"
+    "    for (unsigned it = blockIdx.x; it < nb; it += gridDim.x) {\n"
+    "        const unsigned i = (it % nbx) * 8u + (lid & 7u), j = (it / nbx) * 8u + (lid >> 3);\n"
+    "        if (i >= L->w || j >= L->h) continue;\n"
+    "        unsigned long long h = ((const unsigned long long *)(arena + L->off_hm[L->nlev]))[(unsigned long long)j * L->w + i];\n"
+    "        for (unsigned l = 0u; l < L->nlev; l++) {\n"
+    "            const unsigned long long v = ((const unsigned long long *)(arena + L->off_hm[l]))\n"
+    "                [(unsigned long long)(j / L->edge[l]) * L->hmw[l] + i / L->edge[l]];\n"
+    "            h = v > h ? v : h;\n"
+    "        }\n"
+    "        const unsigned depth = (unsigned)(h >> 32);\n"
+    "        const unsigned long long px = (unsigned long long)(L->h - 1u - j) * L->w + i;\n"
+    "        if (o_depth) o_depth[px] = (unsigned short)depth;\n"
+    "        if (!L->want_normals) continue;\n"
+    "        float nrm[3];\n"
+    "        nrm[0] = 0.0f; nrm[1] = 0.0f; nrm[2] = 1.0f;\n"
+    "        if (depth) {\n"
+    "            const unsigned k = depth - 1u;\n"
+    "            const double sx = mpr__world(&xf, 0, (double)i), sy = mpr__world(&xf, 1, (double)j), sz = mpr__world(&xf, 2, (double)k);\n"
+    "            float p[3], J[9];\n"
+    "            mpr__point(&xf, sx, sy, sz, p);\n"
+    "            mpr__jacobian(&xf, sx, sy, sz, J);\n"
+    "            const mpr__dv g = mpr__cg_dv_g(mpr__dv_make(p[0], J[0], J[1], J[2]), mpr__dv_make(p[1], J[3], J[4], J[5]),\n"
+    "                                           mpr__dv_make(p[2], J[6], J[7], J[8]), mpr__l3_words(L, arena, i, j, k), 1u);\n"
+    "            mpr__normal(g.dx, g.dy, g.dz, nrm);\n"
+    "        }\n"
+    "        if (o_norm)\n"
+    "            for (int q = 0; q < 3; q++) o_norm[3u * px + q] = depth ? mpr__normal_byte(nrm[q]) : (unsigned char)0u;\n"
+    "        if (o_shade) {\n"
+    "            const unsigned char s = depth ? mpr__shade_byte(nrm, light) : (unsigned char)0u;\n"
+    "            if (L->shade_rgb) { o_shade[3u * px] = s; o_shade[3u * px + 1u] = s; o_shade[3u * px + 2u] = s; }\n"
+    "            else o_shade[px] = s;\n"
+    "        }\n"
+    "    }\n"
+    "}\n"
+    "#endif\n"
     "#ifdef MPR__GP_JROOT\n"
     "extern \"C\" __global__ void __launch_bounds__(256)\n"
     "mpr__jbrute_k2d(const mpr__xform *xfp, const mpr__gp_leaf *L, unsigned char *arena) { mpr__leaf_run(xfp, L, arena, 1); }\n"
@@ -273,6 +445,12 @@ extern "C" const char mpr__cuda_leaf_text[] =
     "}\n"
     "#endif\n";
 static_assert(sizeof(mpr__gp_leaf) == 64, "the leaf kernel's view of mpr__gp_leaf");
+static_assert(sizeof(mpr__gp_leaf3) == 224 && MPR__GP_MAXLEV == 4 && offsetof(mpr__gp_leaf3, w) == 120 &&
+              offsetof(mpr__gp_leaf3, ntx) == 176 && offsetof(mpr__gp_leaf3, light) == 208,
+              "the 3D kernels' view of mpr__gp_leaf3");
+/* (mpr__tiles_k3d's view of the counters and the list-overflow flag) */
+static_assert(offsetof(mpr__gp_counters, culled) == 32 * MPR__GP_MAXLEV && offsetof(mpr__gp_counters, overflow) == 220 &&
+              offsetof(mpr__gp_counters, n) == 228 && MPR__GP_OVF_LIST == 2u, "mpr__gp_counters for mpr__tiles_k3d");
 static_assert(offsetof(mpr__gp_leaf, w) == 24 && offsetof(mpr__gp_leaf, pitch) == 44 &&
               offsetof(mpr__gp_leaf, off_ctr) == 48 && offsetof(mpr__gp_leaf, maxlev) == 60, "mpr__gp_leaf layout");
 /* (the root kernels' view of the counters: mpr__jroot_count) */
@@ -456,9 +634,9 @@ static mpr_status mpr__cu_upload(mpr_backend *be, const mpr_tape *tape) {
     mpr__cuda_jit_release(c->jmod);
     c->jmod = NULL;
     c->jk = NULL;
-    c->jrk[0] = c->jrk[1] = c->jrk[2] = c->jrk[3] = NULL;
+    memset(c->jrk, 0, sizeof c->jrk);
     c->jframes = 0;
-    memset(&c->jv, 0, sizeof c->jv);
+    memset(c->jvs, 0, sizeof c->jvs);
     if (st != MPR_OK || !mpr__gp_leaf_able(&c->gp)) return st;
     /* auto compiles a tape once it has drawn a few frames (a one-off
      * render never waits for NVRTC at exit); asked for, at once */
@@ -533,11 +711,14 @@ static mpr_status mpr__cu_leaf_submit(mpr_backend *be, mpr__cu_ctx *c) {
 }
 
 /* auto: the times kept are the last view's; a new view starts afresh. */
-static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p) {
-    if (c->jv.w == v->width && c->jv.h == v->height && c->jv.prec == (int)p->precision) return;
+#define jv jvs[is3d ? 1 : 0]
+static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int is3d) {
+    const uint32_t d = is3d ? v->depth : 0u;
+    if (c->jv.w == v->width && c->jv.h == v->height && c->jv.d == d && c->jv.prec == (int)p->precision) return;
     memset(&c->jv, 0, sizeof c->jv);
     c->jv.w = v->width;
     c->jv.h = v->height;
+    c->jv.d = d;
     c->jv.prec = (int)p->precision;
 }
 
@@ -560,7 +741,9 @@ static void mpr__cu_leaf_view(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
 static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p,
                              int is3d, mpr_status *st) {
     *st = MPR_OK;
-    if (is3d || p->precision == MPR_PRECISION_F64 || p->brute || !mpr__gp_leaf_able(&c->gp) || c->jdead) return 0;
+    if (p->precision == MPR_PRECISION_F64 || p->brute || !mpr__gp_leaf_able(&c->gp) || c->jdead) return 0;
+    /* (3D: unless tuning jit3d=0, where the module has the 3D kernels) */
+    if (is3d && (c->gp.tune.jit3d == 0 || !c->gp.jit_3d)) return 0;
     if (!c->jmod && c->gp.tune.jit < 0 && ++c->jframes >= 3) *st = mpr__cu_leaf_submit(be, c);
     if (*st != MPR_OK || !c->jmod) return 0;
     if (!c->jk) {
@@ -605,31 +788,58 @@ static int mpr__cu_leaf_pick(mpr_backend *be, mpr__cu_ctx *c, const mpr_view *v,
                 return 0;
             }
         }
+        /* the 3D points and merge (tuning jit3d), where the module has them */
+        if (c->gp.jit_3d && (mpr__cuda_jit_kernel(c->jmod, "mpr__leaf_k3d", &c->jrk[4]) != MPR_OK ||
+                             mpr__cuda_jit_kernel(c->jmod, "mpr__merge_k3d", &c->jrk[5]) != MPR_OK)) {
+            c->jrk[4] = c->jrk[5] = NULL;
+            c->gp.jit_3d = 0;
+            if (c->gp.tune.jit3d >= 1) {
+                *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the compiled 3D kernels: %s", mpr_errmsg());
+                return 0;
+            }
+        }
+        if (c->gp.jit_3d == 2 && mpr__cuda_jit_kernel(c->jmod, "mpr__tiles_k3d", &c->jrk[6]) != MPR_OK) {
+            c->jrk[6] = NULL;
+            c->gp.jit_3d = 1;
+            if (c->gp.tune.jit3d == 2) {
+                *st = mpr__be_fail(be, MPR_ERR_DEVICE, "CUDA: loading the compiled 3D interval level: %s", mpr_errmsg());
+                return 0;
+            }
+        }
         /* (auto: the interpreted frames so far ran as the clocks rose;
          * every path is timed afresh, in turns) */
-        memset(&c->jv, 0, sizeof c->jv);
+        memset(c->jvs, 0, sizeof c->jvs);
     }
-    if (c->gp.tune.jit == 1) return 1;
-    mpr__cu_leaf_view(c, v, p);
+    /* 3D: two paths, the interpreted one (0) and the compiled points and
+     * merge (1; on the compiled last interval level where the module has
+     * it, sound frames), timed in turns per view as in 2D when jit3d is
+     * auto */
+    if (is3d && (!c->gp.jit_3d || !c->jrk[4] || !c->jrk[5])) return 0;
+    if (is3d ? c->gp.tune.jit3d >= 1 : c->gp.tune.jit == 1) return 1;
+    mpr__cu_leaf_view(c, v, p, is3d);
     c->jv.count++;
-    const int np = c->gp.jit_root && c->gp.tune.jroot < 0 && p->precision == MPR_PRECISION_SOUND ? 3 : 2;
+    const int np = !is3d && c->gp.jit_root && c->gp.tune.jroot < 0 && p->precision == MPR_PRECISION_SOUND ? 3 : 2;
     /* (turns: 1, 2, 0, 1, ... among the paths still short of frames) */
+    c->jtime = 1;
     for (int k = 1; k <= np; k++) {
         const int q = (c->jv.last + k) % np;
         if (c->jv.n[q] < MPR__CU_PICK_N + (q ? 1u : 0u)) return c->jv.last = q;
     }
     int best = c->jv.ms[1] <= c->jv.ms[0] ? 1 : 0;
     if (np == 3 && c->jv.ms[2] < c->jv.ms[best]) best = 2;
-    if (c->jv.count % 64u != 0) return best;
+    /* (the settled best path's frames go untimed: its least time could
+     * only drop, and two event records cost a few microseconds a frame,
+     * text 1024^2 on an H100 0.159 ms end to end against jit=1's 0.153) */
+    if (c->jv.count % 64u != 0) { c->jtime = 0; return best; }
     /* (another path again: the others in turn) */
     return (int)((best + 1 + (c->jv.count / 64u) % (uint32_t)(np - 1)) % (uint32_t)np);
 }
 
 /* auto: the frame's device time for its path (0, 1, 2: see
  * mpr__cu_leaf_pick). */
-static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int path) {
-    if (c->gp.tune.jit >= 0 || !mpr__gp_leaf_able(&c->gp)) return;
-    mpr__cu_leaf_view(c, v, p);
+static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_render_params *p, int is3d, int path) {
+    if (!mpr__gp_leaf_able(&c->gp)) return;
+    mpr__cu_leaf_view(c, v, p, is3d);
     float ms = 0.0f;
     if (cudaEventElapsedTime(&ms, c->ev0, c->ev1) != cudaSuccess) { cudaGetLastError(); return; }
     const uint32_t n = c->jv.n[path]++;
@@ -638,6 +848,7 @@ static void mpr__cu_leaf_note(mpr__cu_ctx *c, const mpr_view *v, const mpr_rende
      * upload, clocks still rising, another process) only adds to it */
     if ((path ? n == 1 : n == 0) || ms < c->jv.ms[path]) c->jv.ms[path] = ms;
 }
+#undef jv
 
 /* ---- frames -------------------------------------------------------------- */
 
@@ -708,10 +919,12 @@ static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
         case MPR__GP_OP_LEAF: {
             uint8_t *arena = c->arena;
             const void *xfp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, xf);
-            const void *lp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, leaf);
+            const void *lp = c->arena + MPR__GP_OFF_PARAMS +
+                             (o->level >= 5 ? offsetof(mpr__gp_params, leaf3) : offsetof(mpr__gp_params, leaf));
             void *args[3] = {&xfp, &lp, &arena};
-            const cudaKernel_t k = o->level == 0 ? c->jk : o->level <= 4 ? c->jrk[o->level - 1] : NULL;
-            e = k ? cudaLaunchKernel((const void *)k, dim3(o->groups), dim3(o->threads), args, 0, c->stream)
+            const cudaKernel_t k = o->level == 0 ? c->jk : o->level <= 7 ? c->jrk[o->level - 1] : NULL;
+            e = k ? cudaLaunchKernel((const void *)k, dim3(o->groups), dim3(o->threads), args,
+                                     o->level == 7 ? o->smem : 0, c->stream)
                   : cudaErrorInvalidDeviceFunction;
             break;
         }
@@ -781,10 +994,11 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
     mpr__gp_frame f;
     cudaSetDevice(c->dev);
     if (!c->gp.have_tape) return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: no tape uploaded");
+    c->jtime = 0;
     c->gp.jit_frame = mpr__cu_leaf_pick(be, c, view, params, is3d, &st);
     if (st != MPR_OK) return st;
-    /* (jit auto times 2D frames while it has a module to choose by) */
-    const int timed = params->stats != NULL || (!is3d && c->gp.tune.jit < 0 && mpr__gp_leaf_able(&c->gp));
+    /* (jit auto times the 2D frames whose times it compares) */
+    const int timed = params->stats != NULL || c->jtime;
     for (int attempt = 0;; attempt++) {
         if ((st = mpr__gp_plan(be, &c->gp, &f, xf, view, params, is3d, depth, normals, shaded))) return st;
         if ((st = mpr__cu_arena(be, c, f.arena_bytes)) || (st = mpr__cu_stage(be, c, f.stage_bytes))) return st;
@@ -793,10 +1007,13 @@ static mpr_status mpr__cu_render(mpr_backend *be, const mpr__xform *xf, const mp
         int r = mpr__gp_after(be, &c->gp, &f, c->stage + MPR__CU_STAGE_RES, &st);
         if (r < 0) return st;
         if (r == 0) break;
-        if (attempt >= 8)
-            return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts", attempt + 1);
+        if (attempt >= 8) {
+            char what[160];
+            mpr__gp_overflow_what(&f, c->stage + MPR__CU_STAGE_RES, what, sizeof what);
+            return mpr__be_fail(be, MPR_ERR_INTERNAL, "CUDA: buffers still overflow after %d attempts (%s)", attempt + 1, what);
+        }
     }
-    if (!is3d) mpr__cu_leaf_note(c, view, params, f.leaf ? c->gp.jit_frame : 0);
+    if (c->jtime) mpr__cu_leaf_note(c, view, params, is3d, f.leaf || f.leaf3 ? c->gp.jit_frame : 0);
     if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage + MPR__CU_STAGE_RES, depth, normals, shaded);
     else mpr__gp_write_2d(&f, c->stage + MPR__CU_STAGE_RES, mask);

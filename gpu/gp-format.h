@@ -156,6 +156,31 @@ typedef struct mpr__gp_leaf {
     uint32_t stats, maxlev;
 } mpr__gp_leaf;
 
+/* What the compiled 3D kernels of a frame read (tuning jit3d; the kernels
+ * are text, mpr__cuda_leaf_text in cuda/cuda-backend.cu, which declares
+ * the same struct and checks its size): per root tile its choice words
+ * (index (z * nty + y) * ntx + x, `words` a tile, written by the root for
+ * every filled or ambiguous tile), the last level's list and its length
+ * (a uint32 at off_n), the heightmaps of levels 0 .. nlev (the per-pixel
+ * one last) and the images the merge writes (offset 0: not drawn). */
+typedef struct mpr__gp_leaf3 {
+    uint64_t off_jw, off_list, off_plist, off_n, off_points;   /* off_plist: list nlev - 1 */
+    uint64_t off_hm[MPR__GP_MAXLEV + 1];
+    uint64_t off_depth, off_norm, off_shade;
+    /* mode 2 (tuning jit3d=2): the last interval level is compiled too
+     * (mpr__tiles_k3d, a block a parent of list nlev - 1, a thread a
+     * child, guided by the root tile's words): each ambiguous child's
+     * refined words at off_w + 4 * words * (its list entry's `tape`),
+     * which the points then take; the counters at off_ctr */
+    uint64_t off_ctr, off_w;
+    uint32_t w, h, d, nlev;
+    uint32_t edge[MPR__GP_MAXLEV];
+    uint32_t hmw[MPR__GP_MAXLEV + 1], mode;
+    uint32_t ntx, nty, words, cap;
+    uint32_t stats, want_normals, shade_rgb, pcap;   /* pcap: list nlev - 1's capacity */
+    float light[3], pad2;
+} mpr__gp_leaf3;
+
 /* The parameters of one frame (in device memory; read by every kernel). */
 typedef struct mpr__gp_params {
     mpr__xform xf;
@@ -218,6 +243,11 @@ typedef struct mpr__gp_params {
      * heightmaps, whose tapes give the normals) */
     uint32_t demand;
     mpr__gp_leaf leaf;
+    /* compiled 3D points and merge (CUDA, tuning jit3d; leaf3.words 0:
+     * off): the root also writes the choice words of each filled or
+     * ambiguous 3D root tile, through jit_map as in 2D, and the levels
+     * below run as usual */
+    mpr__gp_leaf3 leaf3;
 } mpr__gp_params;
 
 /*
@@ -318,7 +348,8 @@ typedef struct mpr__gp_mesh_params {
     X(mpr__gp_leaf, off_bits) X(mpr__gp_leaf, w) X(mpr__gp_leaf, h) X(mpr__gp_leaf, edge)      \
     X(mpr__gp_leaf, ntx) X(mpr__gp_leaf, words) X(mpr__gp_leaf, pitch) X(mpr__gp_leaf, off_ctr)  \
     X(mpr__gp_leaf, stats) X(mpr__gp_leaf, maxlev) S(mpr__gp_leaf)                             \
-    S(mpr__gp_params)
+    X(mpr__gp_params, leaf3) X(mpr__gp_leaf3, off_jw) X(mpr__gp_leaf3, words)                  \
+    X(mpr__gp_leaf3, mode) S(mpr__gp_leaf3) S(mpr__gp_params)
 /* Where mpr__gp_k_layout writes (bytes into its buffer): the values (at
  * most MPR__GP_LAYOUT_MAX), then the copy of its parameter block. */
 #define MPR__GP_LAYOUT_OUT 2048u

@@ -87,6 +87,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->narrow2d = -1;
     t->jroot = -1;
     t->leaf_sub = 0;
+    t->jit3d = -1;
     t->opt = 1;
     t->demand = 1;
     if (!s) return 0;
@@ -188,6 +189,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "jroot")) {
             if (v < -1 || v > 3) { snprintf(err, errn, "jroot is -1, 0, 1, 2 or 3"); return -1; }
             t->jroot = (int)v;
+        } else if (!strcmp(key, "jit3d")) {
+            if (v < -1 || v > 2) { snprintf(err, errn, "jit3d is -1, 0, 1 or 2"); return -1; }
+            t->jit3d = (int)v;
         } else if (!strcmp(key, "leaf_sub")) {
             if (v < 0 || v > 1) { snprintf(err, errn, "leaf_sub is 0 or 1"); return -1; }
             t->leaf_sub = (int)v;
@@ -229,6 +233,7 @@ static void mpr__gp_drop_tape(mpr__gp *g) {
     g->jit_words = 0;
     g->jit_root = 0;
     g->jit_sub = 0;
+    g->jit_3d = 0;
     g->have_tape = 0;
 }
 
@@ -244,16 +249,28 @@ static int mpr__gp_leaf_has_sub(const mpr__tape *t, int sub) {
     return sub != 0 && (mpr__cg_choice_count(t) + 15u) / 16u <= MPR__GP_LEAFSUB_WORDS;
 }
 
+/* The module's 3D kernels (tuning jit3d): 0 none, 1 the points and the
+ * merge (the derivative function), 2 also the last interval level. */
+static int mpr__gp_leaf_3d(const mpr__tape *t) {
+    if (t->n_clauses > MPR__GP_LEAF3D_MAX) return 0;
+    return (mpr__cg_choice_count(t) + 15u) / 16u <= MPR__GP_LEAF3D_WORDS ? 2 : 1;
+}
+
 static mpr_status mpr__gp_leaf_text(const mpr__tape *t, int sub, const char *extra, char **src, size_t *len) {
     mpr__cg_options co;
     memset(&co, 0, sizeof co);
     co.dialect = MPR__CG_CUDA;
     co.what = MPR__CG_PT | MPR__CG_GUIDED;
     const int jroot = t->n_clauses <= MPR__GP_JROOT_MAX, leafsub = mpr__gp_leaf_has_sub(t, sub);
-    if (jroot || leafsub) co.what |= MPR__CG_IV;
-    if (!jroot && leafsub) co.outline = MPR__CG_IV;
-    co.head = jroot && leafsub ? "#define MPR__GP_JROOT 1\n#define MPR__GP_LEAFSUB 1\n"
-              : jroot ? "#define MPR__GP_JROOT 1\n" : leafsub ? "#define MPR__GP_LEAFSUB 1\n" : NULL;
+    const int leaf3d = mpr__gp_leaf_3d(t);
+    if (jroot || leafsub || leaf3d == 2) co.what |= MPR__CG_IV;
+    if (!jroot && (leafsub || leaf3d == 2)) co.outline = MPR__CG_IV;
+    if (leaf3d) co.what |= MPR__CG_DV;
+    char head[160];
+    snprintf(head, sizeof head, "%s%s%s%s", jroot ? "#define MPR__GP_JROOT 1\n" : "",
+             leafsub ? "#define MPR__GP_LEAFSUB 1\n" : "", leaf3d ? "#define MPR__GP_LEAF3D 1\n" : "",
+             leaf3d == 2 ? "#define MPR__GP_LEAF3D_IV 1\n" : "");
+    co.head = head[0] ? head : NULL;
     co.sound = 1;
     co.extra = extra;
     mpr__cg_text txt;
@@ -499,6 +516,7 @@ mpr_status mpr__gp_upload(mpr_backend *be, mpr__gp *g, const mpr_tape *tape) {
             g->jit_words = jit_words;
             g->jit_root = n <= MPR__GP_JROOT_MAX;
             g->jit_sub = mpr__gp_leaf_has_sub(t, g->tune.leaf_sub);
+            g->jit_3d = mpr__gp_leaf_3d(t);
             if (g->jit_eager) {
                 if ((st = mpr__gp_leaf_text(t, g->tune.leaf_sub, g->jit_extra, &g->jit_src, &g->jit_len)) != MPR_OK) goto fail_msg;
             } else if (use_rb) {
@@ -628,6 +646,12 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
      * compiled code, no lower levels. */
     const int leaf = g->jit_frame && g->jit_src && g->jit_words && !is3d && !dbl && !P->brute;
     f->leaf = leaf;
+    /* ... or, in 3D, the points and the merge (the levels above as usual,
+     * the root writing its tiles' choices) */
+    int leaf3 = g->jit_frame && g->jit_src && g->jit_words && g->jit_3d && is3d && !dbl && !P->brute;
+    /* (2: the last interval level compiled too; sound frames, the rules the module has) */
+    if (leaf3 && g->tune.jit3d != 1 && g->jit_3d == 2 && f->sound) leaf3 = 2;
+    f->leaf3 = leaf3;
     /* ... and the root level compiled too (tuning jroot; sound frames,
      * whose rules the module's interval function has) */
     f->jroot = leaf && g->jit_root && f->sound ? (g->tune.jroot >= 0 ? g->tune.jroot : g->jit_frame == 2 ? 3 : 1) : 0;
@@ -721,7 +745,11 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         const uint32_t e = edges[l - 1];
         uint64_t exact = (uint64_t)mpr__gp_div_up(P->w, e) * mpr__gp_div_up(P->h, e) * (is3d ? mpr__gp_div_up(P->d, e) : 1u);
         if (l == 1) exact = nroot;
-        uint64_t want = cap[l] ? cap[l] : exact;
+        /* (list 1, and the coop list of the same capacity, always hold
+         * every root tile: a capacity kept from a smaller view could leave
+         * the coop list short while list 1 is not, and growing follows list
+         * 1 only) */
+        uint64_t want = cap[l] && l > 1 ? cap[l] : exact;
         if (!cap[l] && l > 1) {
             uint64_t lim = is3d ? ((uint64_t)mpr__gp_div_up(P->w, e) * mpr__gp_div_up(P->h, e) * 8 + 65536) : ((uint64_t)1 << 20);
             if (want > lim) want = lim;
@@ -916,6 +944,12 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         P->leaf.off_jcls = off;
         off = MPR__GP_ALIGN(off + nroot * 4u);
     }
+    if (leaf3) {
+        P->jit_map = g->jit_map;
+        P->leaf3.words = g->jit_words;
+        P->leaf3.off_jw = off;
+        off = MPR__GP_ALIGN(off + nroot * g->jit_words * 4u);
+    }
     P->off_scratch = off;
     off = MPR__GP_ALIGN(off + scratch);
     uint64_t hm0 = 0, hm1 = 0;
@@ -957,6 +991,28 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
         if (depth) { P->off_depth = off; off = MPR__GP_ALIGN(off + npix * 2); }
         if (normals) { P->off_norm = off; off = MPR__GP_ALIGN(off + npix * 3); }
         if (shaded) { P->off_shade = off; off = MPR__GP_ALIGN(off + npix * (f->shade_rgb ? 3 : 1)); }
+        if (leaf3) {
+            mpr__gp_leaf3 *L = &P->leaf3;
+            L->off_list = P->off_list[nlev];
+            L->off_n = P->off_ctr + offsetof(mpr__gp_counters, n) + 4u * nlev;
+            L->off_points = P->off_ctr + offsetof(mpr__gp_counters, points);
+            for (uint32_t l = 0; l <= nlev; l++) { L->off_hm[l] = P->off_hm[l]; L->hmw[l] = P->hmw[l]; }
+            for (uint32_t l = 0; l < nlev; l++) L->edge[l] = P->edge[l];
+            L->off_depth = P->off_depth; L->off_norm = P->off_norm; L->off_shade = P->off_shade;
+            L->w = P->w; L->h = P->h; L->d = P->d; L->nlev = nlev;
+            L->ntx = ntx; L->nty = nty; L->cap = P->cap[nlev];
+            L->stats = P->stats; L->want_normals = P->want_normals; L->shade_rgb = P->shade_rgb;
+            for (int a = 0; a < 3; a++) L->light[a] = P->light[a];
+            L->mode = (uint32_t)leaf3;
+            L->off_ctr = P->off_ctr;
+            L->off_plist = P->off_list[nlev - 1];
+            L->pcap = P->cap[nlev - 1];
+            if (leaf3 == 2) {
+                /* the refined words of list nlev's tiles */
+                L->off_w = off;
+                off = MPR__GP_ALIGN(off + (uint64_t)cap[nlev] * g->jit_words * 4u);
+            }
+        }
     }
     f->arena_bytes = off;
     if (off > g->dev.max_buffer || (g->tune.maxmem && off > g->tune.maxmem))
@@ -1019,11 +1075,37 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
             f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
         } else if (!leaf) {
             if (g_coop) mpr__gp_op_launch(f, k_coop, g_coop, G_coop, sm_coop, 0);
-            for (uint32_t l = 1; l < nlev; l++) mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
-            mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
+            for (uint32_t l = 1; l < nlev; l++) {
+                if (leaf3 == 2 && l == nlev - 1) {
+                    /* the compiled last interval level (slot 7): a block of
+                     * 64 a parent, its children's words in group memory */
+                    const uint64_t most = (uint64_t)(g->dev.nsm ? g->dev.nsm : 1u) * 32u;
+                    mpr__gp_op_launch(f, 0, (uint32_t)(cap[l] < most ? cap[l] : most), 64, 64u * 4u * g->jit_words, 7);
+                    f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+                } else {
+                    mpr__gp_op_launch(f, k_tiles, g_tiles[l], 64, sm_tiles, l);
+                }
+            }
+            if (leaf3) {
+                /* the compiled points (the module's slot 5): 64 threads a
+                 * block, a 4^3 tile at a time, as many blocks as 32 a
+                 * multiprocessor keep busy */
+                const uint64_t most = (uint64_t)(g->dev.nsm ? g->dev.nsm : 1u) * 32u;
+                mpr__gp_op_launch(f, 0, (uint32_t)(cap[nlev] < most ? cap[nlev] : most), 64, 0, 5);
+                f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+            } else {
+                mpr__gp_op_launch(f, k_pts, g_pts, 64, sm_pts, 0);
+            }
         }
     }
-    if (any3) mpr__gp_op_launch(f, k_merge, g_merge, 64, sm_merge, 0);
+    if (any3 && leaf3) {
+        /* the compiled merge (slot 6): a block of 64 each 8x8 pixels */
+        const uint64_t most = (uint64_t)(g->dev.nsm ? g->dev.nsm : 1u) * 32u;
+        mpr__gp_op_launch(f, 0, (uint32_t)(nblk8 < most ? nblk8 : most), 64, 0, 6);
+        f->ops[f->nops - 1].kind = MPR__GP_OP_LEAF;
+    } else if (any3) {
+        mpr__gp_op_launch(f, k_merge, g_merge, 64, sm_merge, 0);
+    }
     if (!is3d && p->on_device) {
         const uint64_t nbytes = (uint64_t)mpr__gp_div_up(P->w, 8) * P->h;
         mpr__gp_op_launch(f, MPR__GP_K_WIDEN, mpr__gp_groups(g, MPR__GP_K_WIDEN, 64, 0, mpr__gp_div_up(nbytes, 64)), 64, 0, 0);
@@ -1098,6 +1180,16 @@ int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const voi
         g->slot_bound = b < g->ns ? b : g->ns;
     }
     return again;
+}
+
+void mpr__gp_overflow_what(const mpr__gp_frame *f, const void *stage, char *buf, size_t n) {
+    const mpr__gp_counters *c = (const mpr__gp_counters *)stage;
+    const mpr__gp_params *P = &f->P;
+    int k = snprintf(buf, n, "%s%s%s", (c->overflow & MPR__GP_OVF_LIST) ? " lists" : "",
+                     (c->overflow & MPR__GP_OVF_SLOTS) ? " slots" : "", (c->overflow & MPR__GP_OVF_POOL) ? " pool" : "");
+    for (uint32_t l = 1; l <= P->nlev && k >= 0 && (size_t)k < n; l++)
+        k += snprintf(buf + k, n - (size_t)k, " %u/%u", c->n[l], P->cap[l]);
+    if (k >= 0 && (size_t)k < n) snprintf(buf + k, n - (size_t)k, ", %u slots of %u", c->max_slots, P->nslots);
 }
 
 void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage, const mpr_view *v,

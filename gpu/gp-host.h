@@ -132,7 +132,26 @@ typedef struct mpr__gp_tuning {
                                           module is built without it (measured slower but on
                                           the largest views, and NVRTC 3-5x slower on long
                                           tapes: bench/RESULTS.md) */
+    int jit3d;                         /* CUDA, compiled 3D points and normals (float, not brute
+                                          force; a tape of at most MPR__GP_LEAF3D_MAX clauses,
+                                          whose module then has them): 1 whenever the module
+                                          is ready (the interpreted levels above, the points
+                                          guided by the root tiles' choices), 2 the last
+                                          interval level compiled too (sound frames, at most
+                                          MPR__GP_LEAF3D_WORDS choice words; its children's
+                                          refined choices guide the points), -1 auto (the
+                                          default: 2 where it can be, else 1, against the
+                                          interpreted levels per view as jit auto does in 2D),
+                                          0 never */
 } mpr__gp_tuning;
+
+/* The largest tape whose compiled-leaf module also has the 3D kernels
+ * (tuning jit3d; the derivative function doubles NVRTC's work, which the
+ * 2D giants text and prospero are spared). */
+#define MPR__GP_LEAF3D_MAX 2048u
+/* ... and tuning jit3d=2, whose interval kernel keeps its 64 children's
+ * words in group memory (at most 48 KiB) */
+#define MPR__GP_LEAF3D_WORDS 192u
 
 /* The largest tape whose compiled-leaf module also has the interval
  * function (tuning jroot): inlined interval rules compile slowly (a
@@ -149,7 +168,10 @@ typedef struct mpr__gp_tuning {
 /* One step of a frame. LEAF: a kernel of the tape's compiled module (the
  * backend's; CUDA only, see mpr__gp.jit_*), `groups` blocks of `threads`:
  * level 0 the leaf kernel, 1 the compiled root level, 2 the fused root
- * and leaves, 3 the leaf kernel unguided on every tile (tuning jroot). */
+ * and leaves, 3 the leaf kernel unguided on every tile (tuning jroot), 4
+ * the sub-tile leaves (leaf_sub); 5 the 3D points, 6 the 3D merge, 7 the
+ * 3D last interval level (jit3d, whose kernels read mpr__gp_params.leaf3;
+ * 7 takes `smem` bytes of group memory). */
 enum { MPR__GP_OP_CLEAR, MPR__GP_OP_LAUNCH, MPR__GP_OP_READ, MPR__GP_OP_LEAF };
 typedef struct mpr__gp_op {
     int kind;
@@ -181,6 +203,7 @@ typedef struct mpr__gp_frame {
     int jroot;                  /* ... and their root level is compiled too:
                                    1 a kernel of its own, 2 fused, 3 none (tuning jroot) */
     int leafsub;                /* ... by the sub-tile kernel (tuning leaf_sub) */
+    int leaf3;                  /* 3D: points and merge by the compiled kernels */
 } mpr__gp_frame;
 
 /* The pipeline's host state, one per backend. */
@@ -236,8 +259,12 @@ typedef struct mpr__gp {
                                    most MPR__GP_JROOT_MAX clauses) */
     int jit_sub;                /* the module has the sub-tile leaves (tuning
                                    leaf_sub; at most MPR__GP_LEAFSUB_WORDS words) */
-    int jit_frame;              /* 1: the compiled leaves; 2: they, with no
-                                   root level when jroot is auto (jroot=3) */
+    int jit_3d;                 /* the module has the 3D kernels (at most
+                                   MPR__GP_LEAF3D_MAX clauses): 1 the points and
+                                   merge, 2 also the last interval level */
+    int jit_frame;              /* 1: the compiled leaves (3D: points and
+                                   merge); 2: they, with no root level when
+                                   jroot is auto (jroot=3) */
 } mpr__gp;
 
 /* Fills g (zeroed) from the options; MPR_ERR_INVALID (message set on be)
@@ -287,6 +314,10 @@ mpr_status mpr__gp_plan(mpr_backend *be, mpr__gp *g, mpr__gp_frame *f, const mpr
  * frame must be rendered again (grown), or a status (message set). */
 int mpr__gp_after(mpr_backend *be, mpr__gp *g, const mpr__gp_frame *f, const void *stage,
                   mpr_status *st);
+
+/* What still overflowed in a frame (flags, list lengths / capacities,
+ * slots), for the backends' error message. */
+void mpr__gp_overflow_what(const mpr__gp_frame *f, const void *stage, char *buf, size_t n);
 
 void mpr__gp_stats(const mpr__gp *g, const mpr__gp_frame *f, const void *stage,
                    const mpr_view *v, mpr_stats *s);

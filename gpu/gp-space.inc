@@ -497,6 +497,24 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
                 }
             }
         }
+        if (is3d && P->leaf3.words && cls <= 0) {
+            /* Compiled 3D points and merge: a filled or ambiguous tile's
+             * choices as the generated code's words (index by position,
+             * so that a voxel finds its root tile's); the levels below
+             * run as usual. */
+            MPR__BARRIER();                 /* every choice written */
+            MPR__G const uint32_t *map = (MPR__G const uint32_t *)(pool + P->jit_map);
+            MPR__G uint32_t *jw = (MPR__G uint32_t *)(arena + P->leaf3.off_jw) +
+                                  (size_t)((tz * nty + ty) * ntx + tx) * P->leaf3.words;
+            for (uint32_t q = lid; q < P->leaf3.words; q += T) {
+                uint32_t wd = 0u;
+                for (uint32_t b = 0; b < 16u; b++) {
+                    const uint32_t r = map[16u * q + b];
+                    if (r != MPR__GP_NONE) wd |= ((uint32_t)st[r] & 3u) << (2u * b);
+                }
+                jw[q] = wd;
+            }
+        }
         if (!is3d && (cls != 0 || P->leaf.words)) {
             if (cls != 0) mpr__gp_fill_bits(arena, P, i0, j0, E, cls < 0, lid, T);
             continue;
@@ -707,6 +725,12 @@ MPR__DEV void MPR__GSN(tiles_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P,
         if (cls < 0) {
             MPR__ATOM_MAX64(mpr__gp_hm(arena, P, level) + (size_t)(j0 / ce) * P->hmw[level] + i0 / ce,
                             mpr__gp_hm_pack(k1 + 1u, P->demand == 2u ? vt : e.tape));
+            continue;
+        }
+        /* (compiled 3D points on a compiled last interval level, jit3d=2:
+         * the children's tapes go unread, so none is written) */
+        if (P->leaf3.mode == 2u && level + 2u == P->nlev) {
+            mpr__gp_push(arena, P, level + 1u, e.tape, vt, i0 / ce, j0 / ce, k0 / ce);
             continue;
         }
         /* Ambiguous: shorten, unless that saves too little to be worth the

@@ -485,7 +485,11 @@ static mpr_status mpr__cl_render(mpr_backend *be, const mpr__xform *xf, const mp
         int r = mpr__gp_after(be, &c->gp, &f, c->stage, &st);
         if (r < 0) return st;
         if (r == 0) break;
-        if (attempt >= 8) return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: buffers still overflow after %d attempts", attempt + 1);
+        if (attempt >= 8) {
+            char what[160];
+            mpr__gp_overflow_what(&f, c->stage, what, sizeof what);
+            return mpr__be_fail(be, MPR_ERR_INTERNAL, "OpenCL: buffers still overflow after %d attempts (%s)", attempt + 1, what);
+        }
     }
     if (params->on_device) mpr__gp_keep(&c->gp, &f);
     if (is3d) mpr__gp_write_3d(&f, c->stage, depth, normals, shaded);
