@@ -18,7 +18,7 @@
  * frames for S seconds instead (for intermittent faults);
  * MPR_CUDA_TEST_TUNINGS="a;b" narrows either walk to those tunings;
  * MPR_CUDA_TEST_SWITCH=N runs only the tape-switching check, N frames;
- * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device,leaf,demand" only those parts;
+ * MPR_CUDA_TEST_PARTS="stats,paths,pool,switch,device,leaf,jit3d,demand" only those parts;
  * MPR_CUDA_TEST_LIST=1 prints the tuning walk and exits.
  */
 #include "mpr.h"
@@ -946,6 +946,112 @@ static void test_quick(void) {
     tape_done(arch);
 }
 
+/* Compiled 3D points and normals (tuning jit3d, CUDA): the root writes
+ * each filled or ambiguous root tile's choices, the interpreted levels
+ * below run as usual, and the module's guided point and derivative code
+ * draws the voxels and the normals. Judged against the CPU (depth,
+ * normals, shading) in a centred view, an off-centre one with tiles past
+ * every edge and perspective, and under 32^3 and 256^3 roots; the
+ * statistics must show the compiled points (counted, with no clauses:
+ * the compiled code counts none). jit3d auto (the default) and the
+ * interpreted levels (jit=0) go through the same views. Skipped without
+ * NVRTC, like the 2D leaves. */
+static void test_leaf3(void) {
+    if (strncmp(BE, "cuda", 4) != 0) return;
+    static const char *const models[] = {"colonnade.vm", "bear.vm", "architecture.vm"};
+    static const char *const tun[] = {"jit=1,jit_wait=-1,jit3d=1", "jit=1,jit_wait=-1,jit3d=1,graph=0",
+                                      "jit=1,jit_wait=-1,jit3d=1,root3d=32", "jit=1,jit_wait=-1,jit3d=1,root3d=256",
+                                      "jit=-1,jit_wait=-1,jit3d=1", "jit=1,jit_wait=-1,jit3d=2",
+                                      "jit=1,jit_wait=-1,jit3d=2,graph=0", "jit=1,jit_wait=-1,jit3d=2,root3d=32",
+                                      "jit=1,jit_wait=-1,jit3d=2,root3d=256",
+                                      /* the interpreted levels through the same views: a view with more
+                                         root tiles than the last one, most of them long-taped (the coop
+                                         list), once stopped with "buffers still overflow" */
+                                      "jit=0", "jit=-1,jit_wait=-1"};
+    for (size_t k = 0; k < sizeof tun / sizeof *tun; k++) {
+        mpr_backend_options o;
+        mpr_backend_options_init(&o);
+        o.tuning = tun[k];
+        mpr_backend *be = NULL;
+        if (!ok(mpr_backend_new_with(BE, &o, &be) == MPR_OK, "backend with tuning %s", tun[k])) continue;
+        for (size_t m = 0; m < sizeof models / sizeof *models; m++) {
+            mpr_tape *t = rc_model(models[m]);
+            if (!t) { tap_skip(1, "a model is missing"); continue; }
+            if (k == 0) {
+                /* NVRTC there? (jit=1 fails with MPR_ERR_UNSUPPORTED without it;
+                 * a 64^3 view first, whose one root tile the views below outgrow) */
+                mpr_view v;
+                mpr_view_init(&v, 64, 64, 64);
+                mpr_image im;
+                mpr_status st = mpr_image_alloc(&im, 64, 64, MPR_PIXEL_GRAY16);
+                if (st == MPR_OK) {
+                    st = mpr_render_3d(be, t, &v, NULL, &im, NULL, NULL);
+                    mpr_image_release(&im);
+                }
+                if (st == MPR_ERR_UNSUPPORTED) {
+                    diag("  %s", mpr_backend_errmsg(be));
+                    tap_skip(1, "compiled 3D: no NVRTC");
+                    tape_done(t);
+                    mpr_backend_free(be);
+                    return;
+                }
+            }
+            for (int z = 0; z < 2; z++) {
+                mpr_view v;
+                mpr_view_init(&v, z ? 257 : 160, z ? 190 : 160, z ? 201 : 160);
+                if (z) {
+                    v.lower[0] = -0.35; v.upper[0] = 0.9; v.lower[1] = -0.8; v.upper[1] = 0.1;
+                    mpr_view_perspective(&v, 0.3);
+                }
+                char name[160];
+                snprintf(name, sizeof name, "%s: %s", tun[k], models[m]);
+                check(be, name, t, &v, 3);
+            }
+            if (k == 0 || k == 5) {
+                /* depth only: the root's choices by the sign demand
+                 * (mpr__gp_params.demand 1), the compiled code guided by
+                 * them; the depth must still be the CPU's */
+                mpr_view v;
+                mpr_view_init(&v, 200, 180, 190);
+                mpr_view_perspective(&v, 0.3);
+                rc_scene sc = {models[m], t, v, 3, MPR_PIXEL_GRAY8};
+                mpr_image d;
+                mpr_status st = mpr_image_alloc(&d, v.width, v.height, MPR_PIXEL_GRAY16);
+                if (st == MPR_OK) st = mpr_render_3d(be, t, &v, NULL, &d, NULL, NULL);
+                const struct ref *ref = reference(&sc);
+                rc_result r;
+                memset(&r, 0, sizeof r);
+                if (st != MPR_OK || ref->st != MPR_OK) r.failed++;
+                else depth_differ(&r, &sc, &ref->im.depth, &d);
+                mpr_image_release(&d);
+                char what[160];
+                snprintf(what, sizeof what, "%s: %s depth only", tun[k], models[m]);
+                rc_ok(&r, what);
+            }
+            if (k == 0 || k == 5) {
+                mpr_view v;
+                mpr_view_init(&v, 256, 256, 256);
+                mpr_stats s;
+                mpr_render_params p;
+                mpr_render_params_init(&p);
+                p.stats = &s;
+                mpr_image d, n;
+                mpr_status st = mpr_image_alloc(&d, 256, 256, MPR_PIXEL_GRAY16);
+                if (st == MPR_OK && (st = mpr_image_alloc(&n, 256, 256, MPR_PIXEL_RGB8)) == MPR_OK) {
+                    st = mpr_render_3d(be, t, &v, &p, &d, &n, NULL);
+                    mpr_image_release(&n);
+                }
+                mpr_image_release(&d);
+                ok(st == MPR_OK && s.levels == 3 && s.points > 0 && s.point_clauses == 0,
+                   "%s: %s 256^3 with normals: %u levels, %llu points by the compiled code (%.0f clauses counted)",
+                   tun[k], models[m], s.levels, (unsigned long long)s.points, s.point_clauses);
+            }
+            tape_done(t);
+        }
+        mpr_backend_free(be);
+    }
+}
+
 int main(void) {
     const char *list = getenv("MPR_CUDA_TEST_LIST");
     if (list && *list && *list != '0') {
@@ -978,6 +1084,7 @@ int main(void) {
         if (WANT("switch")) test_switch(0);
         if (WANT("device")) test_on_device();
         if (WANT("leaf")) test_leaf();
+        if (WANT("jit3d")) test_leaf3();
         if (WANT("demand")) test_demand();
 #undef WANT
     }
