@@ -396,6 +396,21 @@ MPR__DEV uint32_t MPR__GSN(wave_tape2_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_p
 
 /* ---- level 0: a group per root tile --------------------------------- */
 
+/* A root tile's choices (st, a byte per clause) as the generated code's
+ * choice words (codegen.h: 2 bits the k-th min/max, clause map[k]); thread
+ * lid of T writes its share of the `words` words at jw. */
+MPR__DEV void MPR__GSN(jit_words_)(MPR__G const uint32_t *map, MPR__GS const uint8_t *st, MPR__G uint32_t *jw,
+                                    uint32_t words, uint32_t lid, uint32_t T) {
+    for (uint32_t q = lid; q < words; q += T) {
+        uint32_t wd = 0u;
+        for (uint32_t b = 0; b < 16u; b++) {
+            const uint32_t r = map[16u * q + b];
+            if (r != MPR__GP_NONE) wd |= ((uint32_t)st[r] & 3u) << (2u * b);
+        }
+        jw[q] = wd;
+    }
+}
+
 MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, MPR__L uint8_t *smem,
                                const int S) {
     const uint32_t T = MPR__LSIZE(), lid = MPR__LID();
@@ -486,16 +501,7 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
             MPR__G const uint32_t *map = (MPR__G const uint32_t *)(pool + P->jit_map);
             MPR__G uint32_t *jw = (MPR__G uint32_t *)(arena + P->leaf.off_jw) + (size_t)tile * P->leaf.words;
             if (lid == 0u) ((MPR__G uint32_t *)(arena + P->leaf.off_jcls))[tile] = cls == 0 ? 1u : 0u;
-            if (cls == 0) {
-                for (uint32_t q = lid; q < P->leaf.words; q += T) {
-                    uint32_t wd = 0u;
-                    for (uint32_t b = 0; b < 16u; b++) {
-                        const uint32_t r = map[16u * q + b];
-                        if (r != MPR__GP_NONE) wd |= ((uint32_t)st[r] & 3u) << (2u * b);
-                    }
-                    jw[q] = wd;
-                }
-            }
+            if (cls == 0) MPR__GSN(jit_words_)(map, st, jw, P->leaf.words, lid, T);
         }
         if (is3d && P->leaf3.words && cls <= 0) {
             /* Compiled 3D points and merge: a filled or ambiguous tile's
@@ -506,14 +512,7 @@ MPR__DEV void MPR__GSN(root_)(MPR__G uint8_t *arena, MPR__PC mpr__gp_params *P, 
             MPR__G const uint32_t *map = (MPR__G const uint32_t *)(pool + P->jit_map);
             MPR__G uint32_t *jw = (MPR__G uint32_t *)(arena + P->leaf3.off_jw) +
                                   (size_t)((tz * nty + ty) * ntx + tx) * P->leaf3.words;
-            for (uint32_t q = lid; q < P->leaf3.words; q += T) {
-                uint32_t wd = 0u;
-                for (uint32_t b = 0; b < 16u; b++) {
-                    const uint32_t r = map[16u * q + b];
-                    if (r != MPR__GP_NONE) wd |= ((uint32_t)st[r] & 3u) << (2u * b);
-                }
-                jw[q] = wd;
-            }
+            MPR__GSN(jit_words_)(map, st, jw, P->leaf3.words, lid, T);
         }
         if (!is3d && (cls != 0 || P->leaf.words)) {
             if (cls != 0) mpr__gp_fill_bits(arena, P, i0, j0, E, cls < 0, lid, T);
