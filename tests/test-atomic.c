@@ -301,6 +301,10 @@ static void test_sigint(void) {
     for (int attempt = 0; attempt < 4 && !killed; attempt++, side *= 2) {
         pid_t pid = fork();
         if (pid == 0) {
+            /* (a harness may start the tests with SIGINT ignored, as a
+             * non-interactive shell does for a command run with &: the
+             * writer must die of it here) */
+            signal(SIGINT, SIG_DFL);
             mpr_image huge;
             noise_image(&huge, side, side, MPR_PIXEL_RGB8, 3);
             mpr_image_write_png(&huge, p);
