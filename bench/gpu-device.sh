@@ -13,7 +13,8 @@
 #            compute-sanitizer memcheck, racecheck and synccheck on the whole
 #            of test-cuda (every tuning variant; SAN_QUICK=1: its quick
 #            subset), each tool in its own process, racecheck split over
-#            RACE_SPLIT (8) + 2 processes, after the other tests
+#            RACE_SPLIT (13) processes for the walk, one for each other
+#            part and one for the switch check, after the other tests
 #   repeat   test-cuda's frames again and again for $REPEAT_S seconds
 #            (MPR_CUDA_TEST_REPEAT), fresh backends every round, every image
 #            equal to the first round's: intermittent device faults
@@ -46,7 +47,7 @@ BACKENDS=${BACKENDS:-cuda}
 SANITIZE=${SANITIZE-test-cuda}
 SAN_QUICK=${SAN_QUICK:-0}
 SAN_TIMEOUT=${SAN_TIMEOUT:-400}
-RACE_SPLIT=${RACE_SPLIT:-8}
+RACE_SPLIT=${RACE_SPLIT:-13}
 REPEAT_S=${REPEAT_S:-60}
 GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
 GP_TUNINGS=${GP_TUNINGS:-;root2d=64;threads2d=1024,threads3d=1024;rebalance=0}
@@ -102,8 +103,13 @@ for s in $stages; do
                           echo $? > "$L/sanitize-racecheck-$tc-$i.rc" ) &
                         i=$((i + 1))
                     done
-                    ( MPR_CUDA_TEST_PARTS=stats,pool,device,leaf new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck \
-                          --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-p.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-p.rc" ) &
+                    # (every other part in a process of its own: the
+                    # compiled 2D leaves and 3D kernels take minutes each)
+                    for part in stats pool device leaf jit3d demand; do
+                        ( MPR_CUDA_TEST_PARTS=$part new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck \
+                              --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-$part.log" 2>&1
+                          echo $? > "$L/sanitize-racecheck-$tc-$part.rc" ) &
+                    done
                     ( MPR_CUDA_TEST_SWITCH=6 new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck --error-exitcode 9 \
                           "$C/new/$tc" > "$L/sanitize-racecheck-$tc-s.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-s.rc" ) &
                     continue
