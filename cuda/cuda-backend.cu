@@ -55,6 +55,8 @@ typedef struct mpr__cu_ctx {
     uint64_t arena_bytes;
     int arena_has_root;
     uint8_t *stage;                      /* pinned: parameters at 0, results behind */
+    uint8_t *stage_dev;                  /* the same memory as the device sees it (mapped), or
+                                            NULL: results come by the copy engine only */
     size_t stage_cap;
 
     /* the captured frame */
@@ -484,6 +486,17 @@ static mpr_status mpr__cu_fail(mpr_backend *be, cudaError_t e, const char *what)
 
 /* ---- kernels ------------------------------------------------------------ */
 
+/* A frame's result into the mapped staging buffer (tuning readk): n bytes
+ * from src to dst, both 16-byte aligned. For the small reads of a 2D frame
+ * a kernel's stores across the bus finish sooner than a copy-engine node
+ * of the graph (bench/RESULTS.md "Results through mapped memory"). */
+__global__ void __launch_bounds__(256) mpr__cu_k_read(const uint8_t *src, uint8_t *dst, unsigned long long n) {
+    const unsigned long long n16 = n / 16u, step = (unsigned long long)gridDim.x * blockDim.x;
+    const unsigned long long i = (unsigned long long)blockIdx.x * blockDim.x + threadIdx.x;
+    for (unsigned long long k = i; k < n16; k += step) ((uint4 *)dst)[k] = ((const uint4 *)src)[k];
+    for (unsigned long long k = n16 * 16u + i; k < n; k += step) dst[k] = src[k];
+}
+
 /* Every kernel of gp-pipeline.h by its gp-host.h id. */
 static void mpr__cu_kernels(const void **fn) {
 #define MPR__CU_K(kind, dbl, gl, f) fn[MPR__GP_KID(kind, dbl, gl)] = (const void *)(f)
@@ -886,14 +899,20 @@ static mpr_status mpr__cu_stage(mpr_backend *be, mpr__cu_ctx *c, size_t bytes) {
     cudaStreamSynchronize(c->stream);
     if (c->stage) cudaFreeHost(c->stage);
     c->stage = NULL;
+    c->stage_dev = NULL;
     c->stage_cap = 0;
     cudaError_t e = MPR__CU_FAULT(c, 1);
-    if (e == cudaSuccess) e = cudaHostAlloc((void **)&c->stage, bytes, cudaHostAllocDefault);
+    if (e == cudaSuccess) e = cudaHostAlloc((void **)&c->stage, bytes, cudaHostAllocMapped);
     if (e != cudaSuccess) {
         c->stage = NULL;
         cudaGetLastError();
         return mpr__be_fail(be, MPR_ERR_NOMEM, "CUDA: cannot allocate %zu bytes of pinned host "
                             "memory: %s", bytes, cudaGetErrorString(e));
+    }
+    /* (no device address: every read by the copy engine) */
+    if (cudaHostGetDevicePointer((void **)&c->stage_dev, c->stage, 0) != cudaSuccess) {
+        c->stage_dev = NULL;
+        cudaGetLastError();
     }
     c->stage_cap = bytes;
     return MPR_OK;
@@ -912,10 +931,23 @@ static cudaError_t mpr__cu_enqueue(mpr__cu_ctx *c, const mpr__gp_frame *f) {
         case MPR__GP_OP_CLEAR:
             e = cudaMemsetAsync(c->arena + o->off, 0, (size_t)o->bytes, c->stream);
             break;
-        case MPR__GP_OP_READ:
-            e = cudaMemcpyAsync(c->stage + MPR__CU_STAGE_RES + o->stage, c->arena + o->off, (size_t)o->bytes,
-                                cudaMemcpyDeviceToHost, c->stream);
+        case MPR__GP_OP_READ: {
+            const uint8_t *src = c->arena + o->off;
+            uint8_t *dst = c->stage_dev ? c->stage_dev + MPR__CU_STAGE_RES + o->stage : NULL;
+            const long rk = c->gp.tune.readk;
+            if (dst && !(((uintptr_t)src | (uintptr_t)dst) & 15u) && o->bytes &&
+                (rk == 1 || (rk < 0 && o->bytes <= MPR__GP_READK_MAX))) {
+                const uint64_t n16 = (o->bytes + 15u) / 16u, most = (uint64_t)c->nsm * 4u;
+                const uint64_t groups = (n16 + 255u) / 256u < most ? (n16 + 255u) / 256u : most;
+                unsigned long long n = (unsigned long long)o->bytes;
+                void *args[3] = {&src, &dst, &n};
+                e = cudaLaunchKernel((const void *)mpr__cu_k_read, dim3((unsigned)groups), dim3(256), args, 0, c->stream);
+            } else {
+                e = cudaMemcpyAsync(c->stage + MPR__CU_STAGE_RES + o->stage, src, (size_t)o->bytes,
+                                    cudaMemcpyDeviceToHost, c->stream);
+            }
             break;
+        }
         case MPR__GP_OP_LEAF: {
             uint8_t *arena = c->arena;
             const void *xfp = c->arena + MPR__GP_OFF_PARAMS + offsetof(mpr__gp_params, xf);

@@ -88,6 +88,7 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
     t->jroot = -1;
     t->leaf_sub = 0;
     t->jit3d = -1;
+    t->readk = -1;
     t->opt = 1;
     t->demand = 1;
     if (!s) return 0;
@@ -201,6 +202,9 @@ static int mpr__gp_parse_tuning(mpr__gp_tuning *t, const char *s, char *err, siz
         } else if (!strcmp(key, "jit_wait")) {
             if (v < -1) { snprintf(err, errn, "jit_wait is -1 or ms >= 0"); return -1; }
             t->jit_wait = v;
+        } else if (!strcmp(key, "readk")) {
+            if (v < -1 || v > 1) { snprintf(err, errn, "readk is -1, 0 or 1"); return -1; }
+            t->readk = v;
         } else if (!strcmp(key, "maxmem")) {
             if (v < 0) { snprintf(err, errn, "maxmem is >= 0"); return -1; }
             t->maxmem = (uint64_t)v;

@@ -109,6 +109,12 @@ typedef struct mpr__gp_tuning {
                                           1 whenever the tape's module is ready */
     long jit_wait;                     /* ms an upload waits for the module (-1: until it is
                                           compiled; 0, the default: not at all) */
+    long readk;                        /* CUDA: how a frame's results reach the pinned staging
+                                          buffer (mapped into the device's address space):
+                                          -1 auto (the default: a copy kernel writing the
+                                          mapped memory for reads up to MPR__GP_READK_MAX bytes,
+                                          the copy engine above), 0 always the copy engine
+                                          (cudaMemcpyAsync), 1 always the kernel */
     long narrow2d;                     /* root tiles from which a 2D frame's root groups use the
                                           narrow (3D) schedule: -1 auto (the multiprocessors'
                                           count), 0 never */
@@ -148,6 +154,10 @@ typedef struct mpr__gp_tuning {
 /* The largest tape whose compiled-leaf module also has the 3D kernels
  * (tuning jit3d; the derivative function doubles NVRTC's work, which the
  * 2D giants text and prospero are spared). */
+/* tuning readk auto: the largest read a copy kernel makes (above it the
+ * copy engine's bandwidth wins; bench/RESULTS.md "Results through mapped
+ * memory") */
+#define MPR__GP_READK_MAX (1u << 20)
 #define MPR__GP_LEAF3D_MAX 2048u
 /* ... and tuning jit3d=2, whose interval kernel keeps its 64 children's
  * words in group memory (at most 48 KiB) */

@@ -392,7 +392,8 @@ static const char *const walk_tunings[] = {"root2d=256,root3d=256", "root2d=512"
                                            "coop=1,coop_fmt=1,coop_c=2,coop_threads=32,coop_k=200",
                                            "coop=1,coop_fmt=1,coop_pf=0,coop_k=4096", "coop=1,coop_fmt=1,coop_vw=1",
                                            "coop=1,coop_fmt=1,coop_vw=0,coop_c=8,coop_threads=64",
-                                           "narrow2d=1,threads3d=32,coop=1", "opt=0"};
+                                           "narrow2d=1,threads3d=32,coop=1", "readk=0",
+                                           "readk=1,graph=0", "opt=0"};
 
 /* The pipeline's other shapes (gpu/README.md "tuning"), each frame twice
  * (the second adapts its buffers); prospero (a deep tape) at the larger
