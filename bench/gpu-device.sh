@@ -4,17 +4,23 @@
 # bench/gpu-carry.sh). Logs go to $L and are packed into $OUT/logs.tgz after
 # every stage (only a few files come back from a call); the summary is the
 # end of the output.
-# Stages (default: env tests repeat bench brute tiled opencl prof):
+# Stages (default: env tests race sanitize repeat bench brute tiled opencl
+# prof; a call runs at most 10 minutes, so give each call a few of them, e.g.
+# "env tests", "race", "sanitize", "bench brute"):
 #   env      card, driver, clocks (nvidia-smi), tools
 #   tests    in parallel: test-backends (every backend, op, size, view,
 #            model and precision against the CPU), test-cuda (backend cuda:
 #            the pipeline's tuning variants), test-cuda-faults, test-extremes,
-#            test-api, test-cuda-jit, test-codegen, test-opencl, and
-#            compute-sanitizer memcheck, racecheck and synccheck on the whole
-#            of test-cuda (every tuning variant; SAN_QUICK=1: its quick
-#            subset), each tool in its own process, racecheck split over
-#            RACE_SPLIT (13) processes for the walk, one for each other
-#            part and one for the switch check, after the other tests
+#            test-api, test-cuda-jit, test-codegen, test-opencl
+#   race     compute-sanitizer racecheck over test-cuda's tuning walk, split
+#            over RACE_SPLIT (13) processes, and over its parts that compile
+#            no modules (stats, pool, device, demand, switch), all at once,
+#            at most SAN_TIMEOUT (540) s each
+#   sanitize compute-sanitizer memcheck and synccheck over the whole of
+#            test-cuda (every tuning variant; SAN_QUICK=1: its quick subset),
+#            racecheck over its parts leaf and jit3d (they compile NVRTC
+#            modules: carry them in $C/xdg); with race, every part of
+#            test-cuda under all three tools
 #   repeat   test-cuda's frames again and again for $REPEAT_S seconds
 #            (MPR_CUDA_TEST_REPEAT), fresh backends every round, every image
 #            equal to the first round's: intermittent device faults
@@ -44,9 +50,8 @@ M=$C/models
 FRAMES=${FRAMES:-30}
 CASES=${CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096,architecture:3:256,architecture:3:512,architecture:3:1024,gears-3d:3:256,gears-3d:3:512,gears-3d:3:1024,bear:3:256,bear:3:512,bear:3:1024}
 BACKENDS=${BACKENDS:-cuda}
-SANITIZE=${SANITIZE-test-cuda}
 SAN_QUICK=${SAN_QUICK:-0}
-SAN_TIMEOUT=${SAN_TIMEOUT:-400}
+SAN_TIMEOUT=${SAN_TIMEOUT:-540}
 RACE_SPLIT=${RACE_SPLIT:-13}
 REPEAT_S=${REPEAT_S:-60}
 GP_CASES=${GP_CASES:-text:2:512,gears-2d:2:512,text:2:4096,prospero:2:4096,gears-2d:2:4096,architecture:3:256,gears-3d:3:256}
@@ -57,6 +62,22 @@ new() { LD_LIBRARY_PATH=$C/new:$LIBS "$@"; }
 old() { LD_LIBRARY_PATH=$C/old:$LIBS "$@"; }
 pack() { (cd "$L" && tar czf "$OUT/logs.tgz" .) 2>/dev/null; }
 tap() { echo "$1 rc=$2 ok=$(grep -c '^ok' "$L/$1.log") not-ok=$(grep -c '^not ok' "$L/$1.log") skip=$(grep -c '# SKIP' "$L/$1.log")" | tee -a "$L/summary.txt"; }
+# san TOOL NAME [VAR=VALUE...]: test-cuda under compute-sanitizer TOOL in the
+# background, with those variables, into $L/san-TOOL-NAME.log and .rc
+san() {
+    tool=$1 name=$2; shift 2
+    SANS="$SANS $tool-$name"
+    ( env "$@" LD_LIBRARY_PATH="$C/new:$LIBS" timeout "$SAN_TIMEOUT" compute-sanitizer --tool "$tool" --error-exitcode 9 \
+          "$C/new/test-cuda" > "$L/san-$tool-$name.log" 2>&1; echo $? > "$L/san-$tool-$name.rc" ) &
+}
+san_summary() {
+    for n in $SANS; do
+        f=$L/san-$n.log n=san-$n
+        echo "compute-sanitizer ${n#san-} rc=$(cat "$L/$n.rc") ok=$(grep -c '^ok' "$f") not-ok=$(grep -c '^not ok' "$f") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$f" | tr '\n' ' ')" | tee -a "$L/summary.txt"
+        grep -m2 -A8 'Invalid\|Race reported\|Barrier error\|Error:' "$f" | head -20
+    done
+    SANS=
+}
 # NVIDIA's OpenCL driver, when the machine has one but no ICD file for it.
 ocl=$(ls /usr/lib/x86_64-linux-gnu/libnvidia-opencl.so* /usr/local/nvidia/lib64/libnvidia-opencl.so* /usr/lib64/libnvidia-opencl.so* 2>/dev/null | head -1)
 if [ -n "$ocl" ] && ! grep -qs nvidia /etc/OpenCL/vendors/*; then
@@ -65,7 +86,7 @@ fi
 LEAF_CASES=${LEAF_CASES:-text:2:512,text:2:1024,text:2:2048,text:2:4096,prospero:2:512,prospero:2:1024,prospero:2:2048,prospero:2:4096,gears-2d:2:512,gears-2d:2:1024,gears-2d:2:2048,gears-2d:2:4096}
 LEAF_TUNINGS=${LEAF_TUNINGS:-jit=0;;jit=1,jit_wait=-1;jit=1,jit_wait=-1,leaf_root=16;jit=1,jit_wait=-1,leaf_root=64;jit=-1,jit_wait=-1}
 [ -d "$C/xdg" ] && export XDG_CACHE_HOME=$C/xdg
-stages=${*:-env tests repeat bench brute leaf tiled opencl prof}
+stages=${*:-env tests race sanitize repeat bench brute leaf tiled opencl prof}
 T0=$(date +%s)
 for s in $stages; do
     t0=$(date +%s)
@@ -77,8 +98,8 @@ for s in $stages; do
           ls /usr/lib/x86_64-linux-gnu /usr/local/nvidia/lib64 2>/dev/null | grep -i 'nvidia-opencl\|libcuda.so' | head; nproc; uptime; } > "$L/env.txt" 2>&1
         cat "$L/env.txt" ;;
     tests)
-        ( new timeout 280 "$C/new/test-backends" > "$L/test-backends.log" 2>&1; echo $? > "$L/test-backends.rc" ) &
-        ( new timeout 240 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
+        ( new timeout 320 "$C/new/test-backends" > "$L/test-backends.log" 2>&1; echo $? > "$L/test-backends.rc" ) &
+        ( new timeout 300 "$C/new/test-cuda" > "$L/test-cuda.log" 2>&1; echo $? > "$L/test-cuda.rc" ) &
         ( new timeout 240 "$C/new/test-opencl-gp" > "$L/test-opencl-gp.log" 2>&1; echo $? > "$L/test-opencl-gp.rc" ) &
         ( new timeout 240 "$C/new/test-extremes" > "$L/test-extremes.log" 2>&1; echo $? > "$L/test-extremes.rc" ) &
         ( new timeout 120 "$C/new/test-api" > "$L/test-api.log" 2>&1; echo $? > "$L/test-api.rc" ) &
@@ -86,53 +107,37 @@ for s in $stages; do
         ( new timeout 240 "$C/new/test-codegen" > "$L/test-codegen.log" 2>&1; echo $? > "$L/test-codegen.rc" ) &
         ( new timeout 240 "$C/new/test-opencl" > "$L/test-opencl.log" 2>&1; echo $? > "$L/test-opencl.rc" ) &
         wait
-        # (after the others: the sanitized processes hold the card and the
-        # tests' CPU references need the host's cores)
-        for tc in $SANITIZE; do
-            for tool in memcheck racecheck synccheck; do
-                if [ $tool = racecheck ] && [ $tc = test-cuda ] && [ "$SAN_QUICK" = 0 ] && [ "$RACE_SPLIT" -gt 1 ]; then
-                    # racecheck is several times slower than the others: the
-                    # suite's parts and its tuning walk (MPR_CUDA_TEST_LIST)
-                    # spread over RACE_SPLIT processes of their own
-                    MPR_CUDA_TEST_LIST=1 new "$C/new/$tc" > "$L/walk.txt" 2>/dev/null
-                    i=0
-                    while [ $i -lt "$RACE_SPLIT" ]; do
-                        tl=$(awk -v n="$RACE_SPLIT" -v i=$i 'NR % n == i' "$L/walk.txt" | paste -sd';' -)
-                        [ -n "$tl" ] && ( MPR_CUDA_TEST_PARTS=paths MPR_CUDA_TEST_TUNINGS="$tl" new timeout $SAN_TIMEOUT \
-                              compute-sanitizer --tool racecheck --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-$i.log" 2>&1
-                          echo $? > "$L/sanitize-racecheck-$tc-$i.rc" ) &
-                        i=$((i + 1))
-                    done
-                    # (every other part in a process of its own: the
-                    # compiled 2D leaves and 3D kernels take minutes each)
-                    for part in stats pool device leaf jit3d demand; do
-                        ( MPR_CUDA_TEST_PARTS=$part new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck \
-                              --error-exitcode 9 "$C/new/$tc" > "$L/sanitize-racecheck-$tc-$part.log" 2>&1
-                          echo $? > "$L/sanitize-racecheck-$tc-$part.rc" ) &
-                    done
-                    ( MPR_CUDA_TEST_SWITCH=6 new timeout $SAN_TIMEOUT compute-sanitizer --tool racecheck --error-exitcode 9 \
-                          "$C/new/$tc" > "$L/sanitize-racecheck-$tc-s.log" 2>&1; echo $? > "$L/sanitize-racecheck-$tc-s.rc" ) &
-                    continue
-                fi
-                ( MPR_CUDA_TEST_QUICK=$SAN_QUICK new timeout $SAN_TIMEOUT compute-sanitizer --tool $tool --error-exitcode 9 \
-                      "$C/new/$tc" > "$L/sanitize-$tool-$tc.log" 2>&1; echo $? > "$L/sanitize-$tool-$tc.rc" ) &
-            done
-        done
-        wait
         # (alone: it compares the whole card's free memory before and after)
         new timeout 240 "$C/new/test-cuda-faults" > "$L/test-cuda-faults.log" 2>&1; echo $? > "$L/test-cuda-faults.rc"
         TL="test-backends test-cuda test-opencl-gp test-cuda-faults test-extremes test-api test-cuda-jit test-codegen test-opencl"
         for t in $TL; do tap $t "$(cat "$L/$t.rc")"; done
         for t in $TL; do grep -A4 '^not ok' "$L/$t.log" | head -40; done
-        grep '^# ' "$L/test-backends.log" | head -8
-        for tc in $SANITIZE; do
-            for f in "$L"/sanitize-*-"$tc".log "$L"/sanitize-racecheck-"$tc"-*.log; do
-                [ -e "$f" ] || continue
-                n=$(basename "$f" .log)
-                echo "compute-sanitizer ${n#sanitize-} rc=$(cat "$L/$n.rc") ok=$(grep -c '^ok' "$f") not-ok=$(grep -c '^not ok' "$f") $(grep -E 'ERROR SUMMARY|RACECHECK SUMMARY' "$f" | tr '\n' ' ')" | tee -a "$L/summary.txt"
-                grep -m2 -A8 'Invalid\|Race reported\|Barrier error\|Error:' "$f" | head -20
-            done
-        done ;;
+        grep '^# ' "$L/test-backends.log" | head -8 ;;
+    race)
+        # racecheck, several times slower than the other tools: test-cuda's
+        # tuning walk (MPR_CUDA_TEST_LIST) over RACE_SPLIT processes, the
+        # parts that compile no modules and the switch check one each, all
+        # at once (about 500 s on an H200 with 16 host cores)
+        MPR_CUDA_TEST_LIST=1 new "$C/new/test-cuda" > "$L/walk.txt" 2>/dev/null
+        i=0
+        while [ $i -lt "$RACE_SPLIT" ]; do
+            tl=$(awk -v n="$RACE_SPLIT" -v i=$i 'NR % n == i' "$L/walk.txt" | paste -sd';' -)
+            [ -n "$tl" ] && san racecheck "walk-$i" MPR_CUDA_TEST_PARTS=paths MPR_CUDA_TEST_TUNINGS="$tl"
+            i=$((i + 1))
+        done
+        for part in stats pool device demand; do san racecheck "$part" MPR_CUDA_TEST_PARTS=$part; done
+        san racecheck switch MPR_CUDA_TEST_SWITCH=6
+        wait
+        san_summary ;;
+    sanitize)
+        # memcheck and synccheck over the whole of test-cuda (SAN_QUICK=1:
+        # its quick subset) and racecheck over the parts that compile NVRTC
+        # modules (the compiled 2D leaves, the compiled 3D kernels): these
+        # need the host's cores, which the race stage's processes take
+        for tool in memcheck synccheck; do san $tool all MPR_CUDA_TEST_QUICK=$SAN_QUICK; done
+        for part in leaf jit3d; do san racecheck "$part" MPR_CUDA_TEST_PARTS=$part; done
+        wait
+        san_summary ;;
     repeat)
         MPR_CUDA_TEST_REPEAT=$REPEAT_S new timeout $((REPEAT_S + 200)) "$C/new/test-cuda" > "$L/test-repeat.log" 2>&1
         echo $? > "$L/test-repeat.rc"
