@@ -154,14 +154,15 @@ typedef struct mpr__gp_tuning {
 /* The largest tape whose compiled-leaf module also has the 3D kernels
  * (tuning jit3d; the derivative function doubles NVRTC's work, which the
  * 2D giants text and prospero are spared). */
-/* tuning readk auto: the largest read a copy kernel makes (above it the
- * copy engine's bandwidth wins; bench/RESULTS.md "Results through mapped
- * memory") */
-#define MPR__GP_READK_MAX (1u << 20)
 #define MPR__GP_LEAF3D_MAX 2048u
 /* ... and tuning jit3d=2, whose interval kernel keeps its 64 children's
  * words in group memory (at most 48 KiB) */
 #define MPR__GP_LEAF3D_WORDS 192u
+
+/* tuning readk auto: the largest read a copy kernel makes (above it the
+ * copy engine's bandwidth wins; bench/RESULTS.md "Results through mapped
+ * memory") */
+#define MPR__GP_READK_MAX (1u << 20)
 
 /* The largest tape whose compiled-leaf module also has the interval
  * function (tuning jroot): inlined interval rules compile slowly (a
