@@ -66,6 +66,13 @@ tests_test_cpu_sample_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS) -I$(srcdir)/cpu
 tests_test_cpu_sample_CFLAGS = $(AM_CFLAGS) -O3 -Wno-psabi
 tests_test_cpu_sample_LDADD = -lm
 TESTS += tests/test-cpu-sample
+# The mesher's QEFs (mesh-qef.c compiled in): batched eigen-decompositions
+# against single ones, their accuracy, planes, creases and corners solved.
+check_PROGRAMS += tests/test-qef
+tests_test_qef_SOURCES = tests/test-qef.c libmpr/mesh/mesh-qef.c
+tests_test_qef_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
+tests_test_qef_LDADD = -lm
+TESTS += tests/test-qef
 check_PROGRAMS += tests/test-atomic
 tests_test_atomic_CPPFLAGS = $(AM_CPPFLAGS) $(TEST_CFLAGS)
 tests_test_atomic_CFLAGS = $(AM_CFLAGS) -fno-builtin

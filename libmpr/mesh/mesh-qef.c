@@ -70,48 +70,81 @@ void mpr__qef_merge(mpr__qef *out, const mpr__qef *const *q, int k) {
     out->count = (float)w;
 }
 
-/* Eigen-decomposition of a symmetric 3x3 matrix by cyclic Jacobi
- * rotations: A = V diag(l) V', eigenvalues in decreasing order, V's columns
- * the eigenvectors. */
-static void mpr__eigen3(const double a6[6], double l[3], double V[3][3]) {
-    double A[3][3] = {{a6[0], a6[1], a6[2]}, {a6[1], a6[3], a6[4]}, {a6[2], a6[4], a6[5]}};
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < 3; j++) V[i][j] = i == j;
+/* Eigen-decompositions of n <= MPR__QEF_LANES symmetric 3x3 matrices by
+ * cyclic Jacobi rotations: A = V diag(l) V', eigenvalues in decreasing
+ * order, V's columns the eigenvectors. The matrices are independent, so
+ * each step runs over all of them before the next: a rotation is a chain
+ * of dependent divisions and square roots, and the processor overlaps the
+ * matrices' chains. Each matrix takes exactly the operations it would
+ * alone (a lane stops when its own off-diagonal part is small), so the
+ * result does not depend on which matrices share a call. */
+void mpr__qef_eigen(const mpr__qef *const *qs, int n, double (*lv)[3], double (*Vv)[3][3]) {
+    double A[MPR__QEF_LANES][3][3], (*V)[3][3] = Vv;
+    int live[MPR__QEF_LANES];
+    for (int k = 0; k < n; k++) {
+        const float *a6 = qs[k]->a;
+        const double a[6] = {a6[0], a6[1], a6[2], a6[3], a6[4], a6[5]};
+        A[k][0][0] = a[0]; A[k][0][1] = a[1]; A[k][0][2] = a[2];
+        A[k][1][0] = a[1]; A[k][1][1] = a[3]; A[k][1][2] = a[4];
+        A[k][2][0] = a[2]; A[k][2][1] = a[4]; A[k][2][2] = a[5];
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) V[k][i][j] = i == j;
+        live[k] = 1;
+    }
     for (int sweep = 0; sweep < 12; sweep++) {
-        double off = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2];
-        double diag = A[0][0] * A[0][0] + A[1][1] * A[1][1] + A[2][2] * A[2][2];
-        if (off <= 1e-30 * diag || off == 0.0) break;
+        int any = 0;
+        for (int k = 0; k < n; k++) {
+            if (!live[k]) continue;
+            double off = A[k][0][1] * A[k][0][1] + A[k][0][2] * A[k][0][2] + A[k][1][2] * A[k][1][2];
+            double diag = A[k][0][0] * A[k][0][0] + A[k][1][1] * A[k][1][1] + A[k][2][2] * A[k][2][2];
+            if (off <= 1e-30 * diag || off == 0.0) live[k] = 0;
+            any |= live[k];
+        }
+        if (!any) break;
         for (int p = 0; p < 2; p++)
             for (int q = p + 1; q < 3; q++) {
-                if (A[p][q] == 0.0) continue;
-                double theta = (A[q][q] - A[p][p]) / (2.0 * A[p][q]);
-                double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
-                double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
-                for (int k = 0; k < 3; k++) {      /* A <- A J */
-                    double akp = A[k][p], akq = A[k][q];
-                    A[k][p] = c * akp - s * akq;
-                    A[k][q] = s * akp + c * akq;
+                double c[MPR__QEF_LANES], sn[MPR__QEF_LANES];
+                int rot[MPR__QEF_LANES];
+                for (int k = 0; k < n; k++) {
+                    rot[k] = live[k] && A[k][p][q] != 0.0;
+                    if (!rot[k]) continue;
+                    double theta = (A[k][q][q] - A[k][p][p]) / (2.0 * A[k][p][q]);
+                    double t = (theta >= 0 ? 1.0 : -1.0) / (fabs(theta) + sqrt(theta * theta + 1.0));
+                    c[k] = 1.0 / sqrt(t * t + 1.0);
+                    sn[k] = t * c[k];
                 }
-                for (int k = 0; k < 3; k++) {      /* A <- J' A */
-                    double apk = A[p][k], aqk = A[q][k];
-                    A[p][k] = c * apk - s * aqk;
-                    A[q][k] = s * apk + c * aqk;
-                }
-                for (int k = 0; k < 3; k++) {
-                    double vkp = V[k][p], vkq = V[k][q];
-                    V[k][p] = c * vkp - s * vkq;
-                    V[k][q] = s * vkp + c * vkq;
+                for (int k = 0; k < n; k++) {
+                    if (!rot[k]) continue;
+                    const double ck = c[k], sk = sn[k];
+                    for (int r = 0; r < 3; r++) {      /* A <- A J */
+                        double akp = A[k][r][p], akq = A[k][r][q];
+                        A[k][r][p] = ck * akp - sk * akq;
+                        A[k][r][q] = sk * akp + ck * akq;
+                    }
+                    for (int r = 0; r < 3; r++) {      /* A <- J' A */
+                        double apk = A[k][p][r], aqk = A[k][q][r];
+                        A[k][p][r] = ck * apk - sk * aqk;
+                        A[k][q][r] = sk * apk + ck * aqk;
+                    }
+                    for (int r = 0; r < 3; r++) {
+                        double vkp = V[k][r][p], vkq = V[k][r][q];
+                        V[k][r][p] = ck * vkp - sk * vkq;
+                        V[k][r][q] = sk * vkp + ck * vkq;
+                    }
                 }
             }
     }
-    for (int i = 0; i < 3; i++) l[i] = A[i][i];
-    /* Sort decreasing. */
-    for (int i = 0; i < 2; i++)
-        for (int j = i + 1; j < 3; j++)
-            if (l[j] > l[i]) {
-                double t = l[i]; l[i] = l[j]; l[j] = t;
-                for (int k = 0; k < 3; k++) { t = V[k][i]; V[k][i] = V[k][j]; V[k][j] = t; }
-            }
+    for (int k = 0; k < n; k++) {
+        double *l = lv[k];
+        for (int i = 0; i < 3; i++) l[i] = A[k][i][i];
+        /* Sort decreasing. */
+        for (int i = 0; i < 2; i++)
+            for (int j = i + 1; j < 3; j++)
+                if (l[j] > l[i]) {
+                    double t = l[i]; l[i] = l[j]; l[j] = t;
+                    for (int r = 0; r < 3; r++) { t = V[k][r][i]; V[k][r][i] = V[k][r][j]; V[k][r][j] = t; }
+                }
+    }
 }
 
 static double mpr__qef_eval_d(const mpr__qef *q, const double d[3]) {
@@ -151,10 +184,14 @@ static int mpr__clip_line(const double x[3], const double v[3], const double lo[
 
 double mpr__qef_solve_ex(const mpr__qef *q, double tau, const double lo[3], const double hi[3],
                          double x[3], double xfree[3], int *rank_free) {
-    double a6[6];
-    for (int d = 0; d < 6; d++) a6[d] = q->a[d];
-    double l[3], V[3][3];
-    mpr__eigen3(a6, l, V);
+    double l[1][3], V[1][3][3];
+    mpr__qef_eigen(&q, 1, l, V);
+    return mpr__qef_solve_eig(q, l[0], (const double (*)[3])V[0], tau, lo, hi, x, xfree, rank_free);
+}
+
+double mpr__qef_solve_eig(const mpr__qef *q, const double l[3], const double V[3][3], double tau,
+                          const double lo[3], const double hi[3], double x[3], double xfree[3],
+                          int *rank_free) {
     int rank = 0;
     double floor_ = l[0] * tau;
     if (floor_ < 1e-9) floor_ = 1e-9;

@@ -662,6 +662,65 @@ static int mpr__piece_qef(const mpr__mesh_build *mb, const mpr__mesh_cell *cell,
     return 0;
 }
 
+/* A piece waiting in a batch of mpr__vertex_task. */
+typedef struct mpr__vpend {
+    mpr__qef q;
+    int64_t c[3];
+    double lo[3], hi[3], hsz;
+    size_t v;
+} mpr__vpend;
+
+/* Solves the batch's QEFs (their eigen-decompositions together) and places
+ * their vertices; 0, or -1 when out of memory. */
+static int mpr__vertex_batch(mpr__vctx *vc, unsigned wi, mpr__vpend *pd, int n) {
+    mpr__mesh_build *mb = vc->mb;
+    const mpr__mesh_grid *g = &mb->job->grid;
+    const mpr__qef *qs[MPR__QEF_LANES] = {NULL};
+    double l[MPR__QEF_LANES][3], V[MPR__QEF_LANES][3][3];
+    for (int k = 0; k < n; k++) qs[k] = &pd[k].q;
+    mpr__qef_eigen(qs, n, l, V);
+    for (int k = 0; k < n; k++) {
+        const mpr__vpend *e = &pd[k];
+        double x[3], xf[3];
+        int rank = 0;
+        mpr__qef_solve_eig(&e->q, l[k], (const double (*)[3])V[k], vc->tau, e->lo, e->hi, x, xf, &rank);
+        const size_t v = e->v;
+        mb->pos[3 * v] = (float)x[0];
+        mb->pos[3 * v + 1] = (float)x[1];
+        mb->pos[3 * v + 2] = (float)x[2];
+        if (vc->keep_qef) {
+            mb->qef[v] = e->q;
+            mb->vkey[v] = mpr__mesh_morton3((uint32_t)e->c[0], (uint32_t)e->c[1], (uint32_t)e->c[2]);
+        }
+        if (rank < 2 || (xf[0] >= e->lo[0] && xf[0] <= e->hi[0] && xf[1] >= e->lo[1] && xf[1] <= e->hi[1] &&
+                         xf[2] >= e->lo[2] && xf[2] <= e->hi[2]))
+            continue;
+        int64_t t[3];
+        int near = 1;
+        for (int a = 0; a < 3; a++) {
+            t[a] = mpr__cell_of(g, a, xf[a]);
+            if (t[a] < e->c[a] - 1 || t[a] > e->c[a] + 1) near = 0;
+        }
+        /* The planes must agree on the point to a tenth of a cell. */
+        double err = mpr__qef_error(&e->q, xf);
+        if (!near || !(err <= 0.01 * e->hsz * e->hsz)) continue;
+        if (vc->n_esc[wi] == vc->cap_esc[wi]) {
+            size_t nc = vc->cap_esc[wi] ? 2 * vc->cap_esc[wi] : 64;
+            mpr__escape *ne = mpr__realloc(vc->esc[wi], nc * sizeof *ne);
+            if (!ne) return -1;
+            vc->esc[wi] = ne;
+            vc->cap_esc[wi] = nc;
+        }
+        mpr__escape *es = &vc->esc[wi][vc->n_esc[wi]++];
+        es->target = mpr__mesh_morton3((uint32_t)t[0], (uint32_t)t[1], (uint32_t)t[2]);
+        es->err = err;
+        es->vertex = (uint32_t)v;
+        es->rank = rank;
+        memcpy(es->x, xf, sizeof es->x);
+    }
+    return 0;
+}
+
 /*
  * One vertex per piece: the QEF of the piece's Hermite samples, solved in
  * its cell. The edges of one cell do not always see every plane of a sharp
@@ -669,6 +728,7 @@ static int mpr__piece_qef(const mpr__mesh_build *mb, const mpr__mesh_cell *cell,
  * a cell whose eight corners are all outside); a neighbour cell that sees
  * them puts the exact point outside itself. Such points are proposed to
  * the cell holding them and settled after this stage (mpr__vertices).
+ * The block's pieces are solved MPR__QEF_LANES at a time.
  */
 static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
     mpr__vctx *vc = vctx;
@@ -676,6 +736,8 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
     const mpr__mesh_grid *g = &mb->job->grid;
     const mpr__mesh_block *blk = &mb->all.blocks[i];
     int n = mpr__mesh_popcount(blk->cmask);
+    mpr__vpend pd[MPR__QEF_LANES];
+    int np = 0;
     for (int r = 0; r < n; r++) {
         const mpr__mesh_cell *cell = &blk->cells[r];
         int64_t c[3];
@@ -684,52 +746,26 @@ static void mpr__vertex_task(void *vctx, unsigned wi, uint32_t i) {
         mpr__cell_box(g, c, lo, hi, &hsz);
         int k = (int)(cell->comp >> 24);
         for (int p = 0; p < k; p++) {
-            mpr__qef q;
-            if (mpr__piece_qef(mb, cell, c, p, (int64_t)i, &q) != 0) {
+            mpr__vpend *e = &pd[np];
+            if (mpr__piece_qef(mb, cell, c, p, (int64_t)i, &e->q) != 0) {
                 mpr__mesh_fail(mb->job, MPR_ERR_INTERNAL, "mesh: a crossing has no Hermite sample");
                 return;
             }
-            double x[3], xf[3];
-            int rank = 0;
-            mpr__qef_solve_ex(&q, vc->tau, lo, hi, x, xf, &rank);
-            size_t v = (size_t)blk->vert0 + cell->vbase + (size_t)p;
-            mb->pos[3 * v] = (float)x[0];
-            mb->pos[3 * v + 1] = (float)x[1];
-            mb->pos[3 * v + 2] = (float)x[2];
-            if (vc->keep_qef) {
-                mb->qef[v] = q;
-                mb->vkey[v] = mpr__mesh_morton3((uint32_t)c[0], (uint32_t)c[1], (uint32_t)c[2]);
+            memcpy(e->c, c, sizeof e->c);
+            memcpy(e->lo, lo, sizeof e->lo);
+            memcpy(e->hi, hi, sizeof e->hi);
+            e->hsz = hsz;
+            e->v = (size_t)blk->vert0 + cell->vbase + (size_t)p;
+            if (++np == MPR__QEF_LANES) {
+                if (mpr__vertex_batch(vc, wi, pd, np) != 0) goto nomem;
+                np = 0;
             }
-            if (rank < 2 || (xf[0] >= lo[0] && xf[0] <= hi[0] && xf[1] >= lo[1] && xf[1] <= hi[1] &&
-                             xf[2] >= lo[2] && xf[2] <= hi[2]))
-                continue;
-            int64_t t[3];
-            int near = 1;
-            for (int a = 0; a < 3; a++) {
-                t[a] = mpr__cell_of(g, a, xf[a]);
-                if (t[a] < c[a] - 1 || t[a] > c[a] + 1) near = 0;
-            }
-            /* The planes must agree on the point to a tenth of a cell. */
-            double err = mpr__qef_error(&q, xf);
-            if (!near || !(err <= 0.01 * hsz * hsz)) continue;
-            if (vc->n_esc[wi] == vc->cap_esc[wi]) {
-                size_t nc = vc->cap_esc[wi] ? 2 * vc->cap_esc[wi] : 64;
-                mpr__escape *ne = mpr__realloc(vc->esc[wi], nc * sizeof *ne);
-                if (!ne) {
-                    mpr__mesh_fail(mb->job, MPR_ERR_NOMEM, "out of memory placing mesh vertices");
-                    return;
-                }
-                vc->esc[wi] = ne;
-                vc->cap_esc[wi] = nc;
-            }
-            mpr__escape *es = &vc->esc[wi][vc->n_esc[wi]++];
-            es->target = mpr__mesh_morton3((uint32_t)t[0], (uint32_t)t[1], (uint32_t)t[2]);
-            es->err = err;
-            es->vertex = (uint32_t)v;
-            es->rank = rank;
-            memcpy(es->x, xf, sizeof es->x);
         }
     }
+    if (np && mpr__vertex_batch(vc, wi, pd, np) != 0) goto nomem;
+    return;
+nomem:
+    mpr__mesh_fail(mb->job, MPR_ERR_NOMEM, "out of memory placing mesh vertices");
 }
 
 /*

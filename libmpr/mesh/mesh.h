@@ -20,7 +20,8 @@
  *               piece of every surface cell.
  *   3. vertices (mesh.c, mesh-qef.c) QEF per piece, solved with a
  *               truncated pseudo-inverse about the mass point, clamped to
- *               the cell.
+ *               the cell (a block's pieces MPR__QEF_LANES at a time: their
+ *               Jacobi rotations overlap).
  *   4. faces    (mesh.c) two triangles per sign-changing edge, wound so
  *               that normals face out.
  *   5. merging  (mesh-simplify.c) optional octree vertex clustering where
@@ -279,6 +280,15 @@ double mpr__qef_solve(const mpr__qef *q, double tau, const double lo[3], const d
  * rank (0: the mass point, 1 a plane, 2 a crease, 3 a corner). */
 double mpr__qef_solve_ex(const mpr__qef *q, double tau, const double lo[3], const double hi[3],
                          double x[3], double xfree[3], int *rank_free);
+/* The eigen-decompositions of n <= MPR__QEF_LANES QEFs' matrices (mesh-qef.c;
+ * several at once run faster, each with the result it would have alone):
+ * eigenvalues l[k] in decreasing order, eigenvectors the columns of V[k]. */
+#define MPR__QEF_LANES 4
+void mpr__qef_eigen(const mpr__qef *const *q, int n, double (*l)[3], double (*V)[3][3]);
+/* mpr__qef_solve_ex from the eigen-decomposition of q's matrix. */
+double mpr__qef_solve_eig(const mpr__qef *q, const double l[3], const double V[3][3], double tau,
+                          const double lo[3], const double hi[3], double x[3], double xfree[3],
+                          int *rank_free);
 /* E at x. */
 double mpr__qef_error(const mpr__qef *q, const double x[3]);
 
