@@ -78,8 +78,8 @@ void mpr__qef_merge(mpr__qef *out, const mpr__qef *const *q, int k) {
  * matrices' chains. Each matrix takes exactly the operations it would
  * alone (a lane stops when its own off-diagonal part is small), so the
  * result does not depend on which matrices share a call. */
-void mpr__qef_eigen(const mpr__qef *const *qs, int n, double (*lv)[3], double (*Vv)[3][3]) {
-    double A[MPR__QEF_LANES][3][3], (*V)[3][3] = Vv;
+void mpr__qef_eigen(const mpr__qef *const *qs, int n, double (*lv)[3], double (*V)[3][3]) {
+    double A[MPR__QEF_LANES][3][3];
     int live[MPR__QEF_LANES];
     for (int k = 0; k < n; k++) {
         const float *a6 = qs[k]->a;
